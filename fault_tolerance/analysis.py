@@ -1,0 +1,417 @@
+"""Relative manipulability indices from the null-space projector (Roberts et al. 2008).
+
+For a full-rank (m, n) Jacobian J with r = n - m, let N be an (n, r) orthonormal basis of
+its null space and P_N = N N^T. The relative manipulability index of the failed joints
+i_1..i_f is rho = w(reduced J) / w(J) with w(J) = sqrt(det(J J^T)); by eqs. (3)-(5) of
+the paper, rho^2 is the (i_1..i_f) principal minor of P_N. Everything here computes
+those minors for all subsets of one size at once (batched determinants).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from math import comb
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError, NotRedundantError, SingularConfigurationError
+
+#: Relative rank tolerance: singular values below RANK_RTOL * s_max count as zero.
+RANK_RTOL = 1e-9
+#: Default absolute tolerance on rho for "equally fault tolerant" (eq. 13). Generous enough
+#: for the paper's tables, which are printed with three decimals.
+EQUAL_TOL = 1e-3
+#: rho below this counts as zero (a critical joint or subset).
+ZERO_TOL = 1e-9
+
+
+def subsets(n: int, f: int) -> np.ndarray:
+    """All f-subsets of range(n) in lexicographic order, shape (C(n, f), f), dtype int."""
+    if f < 0 or f > n:
+        return np.zeros((0, max(f, 0)), dtype=int)
+    if f == 0:
+        return np.zeros((1, 0), dtype=int)
+    from itertools import combinations
+
+    count = comb(n, f)
+    flat = np.fromiter(
+        (i for c in combinations(range(n), f) for i in c), dtype=int, count=count * f
+    )
+    return flat.reshape(count, f)
+
+
+def _check_matrix(J: Any) -> np.ndarray:
+    arr = np.asarray(J, dtype=float)
+    if arr.ndim != 2:
+        raise InputError(f"a Jacobian must be a 2-D (m, n) array, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("the Jacobian has non-finite entries (NaN or infinity)")
+    m, n = arr.shape
+    if n <= m:
+        raise NotRedundantError(n, m)
+    return arr
+
+
+def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
+    """Orthonormal null-space basis N of a full-rank (m, n) Jacobian, shape (n, r).
+
+    Raises:
+        NotRedundantError: n <= m.
+        SingularConfigurationError: J has rank < m (the error carries the rank and the
+            smallest singular values).
+    """
+    arr = _check_matrix(J)
+    m, n = arr.shape
+    _, s, vt = np.linalg.svd(arr, full_matrices=True)
+    rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
+    if rank < m:
+        raise SingularConfigurationError(rank, m, np.sort(s)[: min(3, m)], hint=hint)
+    return vt[m:].T.copy()
+
+
+def projector(J: Any) -> np.ndarray:
+    """Null-space projector P_N = N N^T = I - J^+ J of a full-rank Jacobian, shape (n, n)."""
+    N = null_space(J)
+    return N @ N.T
+
+
+def principal_minors(P: np.ndarray, f: int, idx: np.ndarray | None = None) -> np.ndarray:
+    """Principal minors of a symmetric (..., n, n) matrix for all f-subsets.
+
+    Args:
+        P: (n, n) or (B, n, n) matrices.
+        f: subset size.
+        idx: optional (C, f) subsets; default :func:`subsets` (n, f).
+
+    Returns:
+        (C,) or (B, C) determinants of P[idx, idx].
+    """
+    n = P.shape[-1]
+    if idx is None:
+        idx = subsets(n, f)
+    if f == 0:
+        return np.ones(P.shape[:-2] + (idx.shape[0],))
+    if f == 1:
+        return np.diagonal(P, axis1=-2, axis2=-1)[..., idx[:, 0]]
+    sub = P[..., idx[:, :, None], idx[:, None, :]]
+    return np.linalg.det(sub)
+
+
+def rho_from_null_space(N: np.ndarray, f: int, idx: np.ndarray | None = None) -> np.ndarray:
+    """Relative manipulability indices for all f-subsets from a null-space matrix.
+
+    Args:
+        N: (n, r) orthonormal null-space matrix, or a (B, n, r) stack.
+        f: number of failed joints.
+        idx: optional (C, f) subsets.
+
+    Returns:
+        rho, shape (C,) or (B, C); exactly 0 where f > r.
+    """
+    n, r = N.shape[-2], N.shape[-1]
+    if idx is None:
+        idx = subsets(n, f)
+    if f > r:
+        return np.zeros(N.shape[:-2] + (idx.shape[0],))
+    P = N @ np.swapaxes(N, -1, -2)
+    minors = principal_minors(P, f, idx)
+    return np.sqrt(np.clip(minors, 0.0, 1.0))
+
+
+def relative_manipulability(J: Any, failed: Sequence[int] | int) -> float:
+    """rho for one set of failed joints (0-based column indices) of a Jacobian (m, n)."""
+    arr = _check_matrix(J)
+    n = arr.shape[1]
+    failed_idx = [failed] if isinstance(failed, (int, np.integer)) else list(failed)
+    if len(set(failed_idx)) != len(failed_idx) or any(not 0 <= i < n for i in failed_idx):
+        raise InputError(f"failed joints must be distinct indices in 0..{n - 1}, got {failed}")
+    N = null_space(arr)
+    idx = np.array([sorted(failed_idx)], dtype=int).reshape(1, len(failed_idx))
+    return float(rho_from_null_space(N, len(failed_idx), idx)[0])
+
+
+def null_spaces_batch(jacobians: Any, rtol: float = RANK_RTOL) -> np.ndarray:
+    """Null-space matrices of a (B, m, n) stack of Jacobians, shape (B, n, r).
+
+    Rank-deficient Jacobians are not rejected here; see :func:`worst_case_batch`.
+    """
+    arr = np.asarray(jacobians, dtype=float)
+    if arr.ndim != 3:
+        raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
+    _, m, n = arr.shape
+    if n <= m:
+        raise NotRedundantError(n, m)
+    _, _, vt = np.linalg.svd(arr, full_matrices=True)
+    return np.swapaxes(vt[:, m:, :], -1, -2)
+
+
+def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
+    """Worst-case rho over all f-subsets for each Jacobian of a (B, m, n) stack, shape (B,).
+
+    Vectorized over configurations and subsets (no Python loop over either). Jacobians
+    that lose rank get NaN, since rho is undefined there.
+    """
+    if int(f) != f or f < 1:
+        raise InputError(f"the number of failures must be an integer >= 1, got {f}")
+    arr = np.asarray(jacobians, dtype=float)
+    N = null_spaces_batch(arr)
+    worst = rho_from_null_space(N, int(f)).min(axis=-1)
+    s = np.linalg.svd(arr, compute_uv=False)
+    singular = s[:, -1] <= RANK_RTOL * np.maximum(s[:, 0], np.finfo(float).tiny)
+    worst[singular] = np.nan
+    return worst
+
+
+def manipulability(J: Any) -> float:
+    """Yoshikawa manipulability w(J) = sqrt(det(J J^T)) of an (m, n) Jacobian."""
+    arr = np.asarray(J, dtype=float)
+    return float(np.prod(np.linalg.svd(arr, compute_uv=False)))
+
+
+def bound(n: int, r: int, f: int) -> float:
+    """Bound (9) on the worst case (and (10) on the best case): sqrt(C(r, f) / C(n, f))."""
+    if f > n:
+        return 0.0
+    return float(np.sqrt(comb(r, f) / comb(n, f))) if f <= r else 0.0
+
+
+@dataclass(frozen=True)
+class FailureLevel:
+    """The analysis of all combinations of f failed joints.
+
+    Attributes:
+        f: number of failed joints.
+        subsets: (C(n, f), f) failed column indices, lexicographic.
+        rho: (C(n, f),) relative manipulability index of each subset.
+        joint_names: the joint names of the Jacobian columns.
+        worst: min rho; ``worst_subset`` / ``worst_joints`` name the subset.
+        best: max rho (bounded below by eq. 10).
+        mean: the mean rho (eq. 27).
+        bound: sqrt(C(r, f) / C(n, f)) (eq. 9; also the lower bound (10) on ``best``).
+        sum_squares: sum of rho^2, equal to C(r, f) by eq. (8).
+        expected_sum_squares: C(r, f).
+        speed_retained: worst^(1/m), the end-effector speed retained (Section VI).
+        min_singular_value: smallest singular value of the worst-case reduced Jacobian.
+        equally_fault_tolerant: all rho within ``tolerance`` of the bound (eq. 13).
+        tolerance: the tolerance used for ``equally_fault_tolerant``.
+    """
+
+    f: int
+    subsets: np.ndarray
+    rho: np.ndarray
+    joint_names: tuple[str, ...]
+    worst: float
+    worst_subset: tuple[int, ...]
+    best: float
+    mean: float
+    bound: float
+    sum_squares: float
+    expected_sum_squares: int
+    speed_retained: float
+    min_singular_value: float
+    equally_fault_tolerant: bool
+    tolerance: float
+
+    @property
+    def worst_joints(self) -> tuple[str, ...]:
+        """Names of the joints of the worst-case subset."""
+        return tuple(self.joint_names[i] for i in self.worst_subset)
+
+    @property
+    def gap(self) -> float:
+        """bound - worst: how far the worst case is from the bound (9)."""
+        return self.bound - self.worst
+
+    def order(self) -> np.ndarray:
+        """Indices into :attr:`subsets` sorted worst first (stable)."""
+        return np.argsort(self.rho, kind="stable")
+
+    def names(self, k: int) -> tuple[str, ...]:
+        """Joint names of subset number ``k``."""
+        return tuple(self.joint_names[i] for i in self.subsets[k])
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``)."""
+        return {
+            "f": self.f,
+            "worst": self.worst,
+            "worst_joints": list(self.worst_joints),
+            "best": self.best,
+            "mean": self.mean,
+            "bound": self.bound,
+            "gap": self.gap,
+            "sum_squares": self.sum_squares,
+            "expected_sum_squares": self.expected_sum_squares,
+            "speed_retained": self.speed_retained,
+            "min_singular_value": self.min_singular_value,
+            "equally_fault_tolerant": self.equally_fault_tolerant,
+            "indices": [
+                {"joints": list(self.names(k)), "rho": float(self.rho[k])}
+                for k in range(len(self.rho))
+            ],
+        }
+
+
+@dataclass(frozen=True)
+class Report:
+    """The complete locked-joint failure analysis of one Jacobian.
+
+    Attributes:
+        joint_names: column names, length n.
+        jacobian: the analyzed (m, n) Jacobian.
+        manipulability: w(J).
+        null_space: (n, r) orthonormal null-space matrix N.
+        levels: one :class:`FailureLevel` per f = 1..K.
+    """
+
+    joint_names: tuple[str, ...]
+    jacobian: np.ndarray
+    manipulability: float
+    null_space: np.ndarray
+    levels: tuple[FailureLevel, ...]
+
+    @property
+    def m(self) -> int:
+        """Task dimension."""
+        return int(self.jacobian.shape[0])
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.jacobian.shape[1])
+
+    @property
+    def r(self) -> int:
+        """Degree of redundancy."""
+        return self.n - self.m
+
+    @property
+    def projector(self) -> np.ndarray:
+        """P_N = N N^T, shape (n, n)."""
+        return self.null_space @ self.null_space.T
+
+    def level(self, f: int) -> FailureLevel:
+        """The :class:`FailureLevel` for f failures."""
+        for lvl in self.levels:
+            if lvl.f == f:
+                return lvl
+        raise InputError(f"no level f = {f}; analyzed f = 1..{len(self.levels)}")
+
+    @property
+    def critical_joints(self) -> tuple[str, ...]:
+        """Joints whose single failure leaves the robot without full motion (rho = 0)."""
+        first = self.levels[0] if self.levels and self.levels[0].f == 1 else None
+        if first is None:
+            rho = rho_from_null_space(self.null_space, 1)
+        else:
+            rho = first.rho
+        return tuple(self.joint_names[i] for i in np.flatnonzero(rho <= ZERO_TOL))
+
+    def verdict(self) -> str:
+        """A one-line summary: critical joints, equal fault tolerance, or the worst case."""
+        critical = self.critical_joints
+        if critical:
+            return "critical joint" + ("s" if len(critical) > 1 else "") + ": " + ", ".join(
+                f"{name} (rho = 0.000)" for name in critical
+            )
+        equal = [lvl.f for lvl in self.levels if lvl.equally_fault_tolerant and lvl.f <= self.r]
+        parts = []
+        if equal:
+            k = max(equal)
+            parts.append(f"equally fault tolerant to {k} failure" + ("s" if k > 1 else ""))
+        for lvl in self.levels:
+            if lvl.f > self.r:
+                parts.append(f"any {lvl.f} failures lose full motion (f > r = {self.r})")
+                break
+            if not lvl.equally_fault_tolerant:
+                parts.append(
+                    f"worst {lvl.f}-failure rho = {lvl.worst:.4f} at {', '.join(lvl.worst_joints)} "
+                    f"(bound {lvl.bound:.4f})"
+                )
+                break
+        return "; ".join(parts)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary following the ``analyze --json`` contract."""
+        return {
+            "joints": list(self.joint_names),
+            "n": self.n,
+            "m": self.m,
+            "r": self.r,
+            "manipulability": self.manipulability,
+            "null_space": self.null_space.tolist(),
+            "critical_joints": list(self.critical_joints),
+            "verdict": self.verdict(),
+            "failures": [lvl.to_dict() for lvl in self.levels],
+        }
+
+
+def analyze(
+    J: Any,
+    max_failures: int | None = None,
+    joint_names: Sequence[str] | None = None,
+    tolerance: float = EQUAL_TOL,
+    hint: str = "",
+) -> Report:
+    """Analyze every combination of up to ``max_failures`` locked joints of a Jacobian.
+
+    Args:
+        J: full-rank (m, n) Jacobian with m < n.
+        max_failures: K; default min(r, 3). Levels with f > r are reported with rho = 0.
+        joint_names: column names (default ``q1..qn``).
+        tolerance: absolute tolerance on rho for equal fault tolerance (eq. 13).
+        hint: appended to the singular-configuration error message.
+
+    Returns:
+        A :class:`Report`.
+    """
+    arr = _check_matrix(J)
+    m, n = arr.shape
+    r = n - m
+    names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
+    if len(names) != n:
+        raise InputError(f"{len(names)} joint names for a Jacobian with {n} columns")
+    K = min(r, 3) if max_failures is None else int(max_failures)
+    if K < 1:
+        raise InputError(f"the number of failures must be >= 1, got {max_failures}")
+    if K > n:
+        raise InputError(f"cannot fail {K} of {n} joints; use --failures <= {n}")
+    N = null_space(arr, hint=hint)
+    levels = []
+    for f in range(1, K + 1):
+        idx = subsets(n, f)
+        rho = rho_from_null_space(N, f, idx)
+        k = int(np.argmin(rho))
+        keep = np.setdiff1d(np.arange(n), idx[k])
+        reduced = arr[:, keep]
+        smin = float(np.linalg.svd(reduced, compute_uv=False)[-1]) if reduced.shape[1] >= m else 0.0
+        b = bound(n, r, f)
+        worst = float(rho[k])
+        levels.append(
+            FailureLevel(
+                f=f,
+                subsets=idx,
+                rho=rho,
+                joint_names=names,
+                worst=worst,
+                worst_subset=tuple(int(i) for i in idx[k]),
+                best=float(rho.max()),
+                mean=float(rho.mean()),
+                bound=b,
+                sum_squares=float(np.sum(rho**2)),
+                expected_sum_squares=comb(r, f),
+                speed_retained=float(worst ** (1.0 / m)),
+                min_singular_value=smin,
+                equally_fault_tolerant=bool(np.all(np.abs(rho - b) <= tolerance)),
+                tolerance=tolerance,
+            )
+        )
+    return Report(
+        joint_names=names,
+        jacobian=arr,
+        manipulability=manipulability(arr),
+        null_space=N,
+        levels=tuple(levels),
+    )

@@ -1,0 +1,140 @@
+"""Argument helpers shared by the subcommands: robot source options, vectors, output."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+#: Options whose value may start with "-" (a negative first number): main() rewrites
+#: ``--q -0.5,1`` into ``--q=-0.5,1`` before argparse sees it.
+VECTOR_OPTIONS: set[str] = set()
+
+
+class UsageError(InputError):
+    """Bad command-line usage (raised instead of argparse's exit)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """ArgumentParser that raises :class:`UsageError` instead of printing usage and exiting."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def add_vector_option(parser: argparse.ArgumentParser, flag: str, **kwargs: Any) -> None:
+    """Add an option taking a list of numbers; a negative first value works."""
+    VECTOR_OPTIONS.add(flag)
+    parser.add_argument(flag, **kwargs)
+
+
+def add_source_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add SOURCE and the options that choose the robot and its analyzed chain."""
+    parser.add_argument(
+        "source",
+        metavar="SOURCE",
+        help="a built-in robot (see 'fault-tolerance robots'), an example-robot-data name, "
+        "or a file: *.urdf, a DH table, strut table or Jacobian *.csv",
+    )
+    parser.add_argument("--tip", metavar="FRAME", help="tip frame of a URDF arm")
+    parser.add_argument(
+        "--joints", metavar="NAMES", help="comma-separated joints to analyze (default: the tip chain)"
+    )
+    parser.add_argument(
+        "--package-dir",
+        metavar="DIR",
+        action="append",
+        default=[],
+        help="mesh search directory for package:// URIs (repeatable)",
+    )
+    parser.add_argument(
+        "--task",
+        default="spatial",
+        choices=("spatial", "position", "orientation", "planar"),
+        help="task space: spatial (6), position (3), orientation (3), planar (x, y, yaw)",
+    )
+    parser.add_argument(
+        "--transpose", action="store_true", help="a Jacobian CSV is stored as J^T (n rows)"
+    )
+
+
+def add_q_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add --q and --degrees."""
+    add_vector_option(
+        parser,
+        "--q",
+        metavar="Q1,...,Qn",
+        help="joint values, comma separated (radians and metres; default: nominal)",
+    )
+    parser.add_argument("--degrees", action="store_true", help="--q angles are in degrees")
+
+
+def parse_vector(text: str, what: str = "--q") -> np.ndarray:
+    """Parse '0.1,-2,3' (commas and/or spaces) into a float array; reject NaN and junk."""
+    parts = [p for p in text.replace(",", " ").split() if p]
+    if not parts:
+        raise InputError(f"{what} is empty; give comma-separated numbers")
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError as e:
+        raise InputError(f"{what} must be comma-separated numbers, got {text!r}") from e
+    if not np.all(np.isfinite(values)):
+        raise InputError(f"{what} must be finite numbers, got {text!r}")
+    return values
+
+
+def parse_names(text: str | None) -> list[str] | None:
+    """Split 'a,b,c' into names (None stays None)."""
+    if text is None:
+        return None
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if not names:
+        raise InputError("a list of joint names is empty")
+    return names
+
+
+def load_from_args(args: argparse.Namespace) -> Any:
+    """Load the mechanism that the source options describe."""
+    from ..loaders import load
+
+    return load(
+        args.source,
+        tip=args.tip,
+        joints=parse_names(args.joints),
+        task=args.task,
+        package_dirs=tuple(args.package_dir),
+        transpose=args.transpose,
+    )
+
+
+def q_from_args(mech: Any, args: argparse.Namespace) -> np.ndarray:
+    """The configuration from --q/--degrees (nominal when absent), with a limit warning."""
+    if args.q is None:
+        q = mech.check_q(None)
+    else:
+        q = parse_vector(args.q)
+        if args.degrees:
+            q = q.copy()
+            rot = np.array([t in ("revolute", "continuous") for t in mech.joint_types])
+            if q.size == rot.size:
+                q[rot] = np.deg2rad(q[rot])
+        q = mech.check_q(q)
+    if mech.has_kinematics:
+        outside = mech.outside_limits(q)
+        if outside:
+            warn(f"outside joint limits: {', '.join(outside)}")
+    return q
+
+
+def warn(message: str) -> None:
+    """Print a warning line on stderr."""
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def info(message: str) -> None:
+    """Print an informational line on stderr."""
+    print(message, file=sys.stderr)

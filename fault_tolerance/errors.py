@@ -1,0 +1,156 @@
+"""Exceptions raised by fault-tolerance.
+
+Every error the library raises derives from :class:`FaultToleranceError`. The CLI turns
+any of them into one ``error: ...`` line on stderr and exit code 2. Subclasses carry the
+data that helps debugging (the valid names, the singular values, ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+
+def _listing(names: Iterable[str], limit: int = 40) -> str:
+    """Format a list of names for an error message, shortened when long."""
+    names = list(names)
+    shown = ", ".join(names[:limit])
+    if len(names) > limit:
+        shown += f", ... ({len(names) - limit} more)"
+    return shown
+
+
+class FaultToleranceError(Exception):
+    """Root of every exception raised by fault-tolerance."""
+
+
+class InputError(FaultToleranceError, ValueError):
+    """An argument or a file has a wrong value or format."""
+
+
+class SourceNotFound(InputError):
+    """A robot source is neither a file, a built-in robot nor an example-robot-data name.
+
+    Attributes:
+        source: what the user gave.
+        choices: the valid robot names.
+    """
+
+    def __init__(self, source: str, choices: Sequence[str], reason: str | None = None):
+        self.source = source
+        self.choices = tuple(choices)
+        message = reason or f"unknown robot or missing file {source!r}"
+        super().__init__(f"{message}; valid robot names: {_listing(self.choices)}")
+
+
+class FrameNotFound(InputError):
+    """A frame name is not in the model.
+
+    Attributes:
+        name: the requested frame.
+        frames: the frames of the model.
+    """
+
+    def __init__(self, name: str, frames: Sequence[str]):
+        self.name = name
+        self.frames = tuple(frames)
+        super().__init__(f"unknown frame {name!r}; valid frames: {_listing(self.frames)}")
+
+
+class JointNotFound(InputError):
+    """A joint name is not among the joints that can be analyzed.
+
+    Attributes:
+        name: the requested joint.
+        joints: the valid joint names.
+    """
+
+    def __init__(self, name: str, joints: Sequence[str]):
+        self.name = name
+        self.joints = tuple(joints)
+        super().__init__(f"unknown joint {name!r}; valid joints: {_listing(self.joints)}")
+
+
+class TableFormatError(InputError):
+    """A DH, strut or Jacobian CSV file is malformed.
+
+    Attributes:
+        path: the file.
+        line: the 1-based line number, when known.
+    """
+
+    def __init__(self, path: str, message: str, line: int | None = None):
+        self.path = str(path)
+        self.line = line
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {message}")
+
+
+class ModelError(InputError):
+    """A URDF or robot model could not be built."""
+
+
+class ConfigurationError(InputError):
+    """A joint configuration has the wrong length or non-finite values.
+
+    Attributes:
+        expected: the joint names in order.
+    """
+
+    def __init__(self, message: str, expected: Sequence[str] = ()):
+        self.expected = tuple(expected)
+        super().__init__(message)
+
+
+class SingularConfigurationError(FaultToleranceError):
+    """The Jacobian loses rank at the configuration, so rho is undefined.
+
+    Attributes:
+        rank: the numerical rank of the Jacobian.
+        rows: the task dimension m.
+        singular_values: the smallest singular values, ascending.
+    """
+
+    def __init__(self, rank: int, rows: int, singular_values: Sequence[float], hint: str = ""):
+        self.rank = rank
+        self.rows = rows
+        self.singular_values = tuple(float(s) for s in singular_values)
+        values = ", ".join(f"{s:.3g}" for s in self.singular_values)
+        message = (
+            f"singular configuration: the Jacobian has rank {rank} < {rows} "
+            f"(smallest singular values: {values})"
+        )
+        if hint:
+            message += f"; {hint}"
+        super().__init__(message)
+
+
+class NotRedundantError(FaultToleranceError):
+    """The robot has no more joints than task dimensions (n <= m).
+
+    Attributes:
+        n: number of joints.
+        m: task dimension.
+    """
+
+    def __init__(self, n: int, m: int, hint: str = ""):
+        self.n = n
+        self.m = m
+        message = (
+            f"not redundant: {n} joints for a {m}-dimensional task (need n > m); "
+            "rho is 0 for any failure"
+        )
+        if hint:
+            message += f"; {hint}"
+        super().__init__(message)
+
+
+class SearchError(FaultToleranceError):
+    """A configuration search could not be carried out (for example, an unreachable pose)."""
+
+
+class DesignError(FaultToleranceError):
+    """A design request is impossible or the optimizer found no solution."""
+
+
+class ViewerError(FaultToleranceError):
+    """The viewer could not start or export (for example, a port in use)."""

@@ -1,0 +1,239 @@
+"""Analytic derivatives of the relative manipulability index with respect to the joints.
+
+rho_S^2 is the principal minor det(P_N[S, S]) of the null-space projector P_N = I - J^+ J
+(eqs. 3-5 of Roberts et al. 2008). With dJ_k = dJ/dq_k from Pinocchio's kinematic Hessian,
+
+    dP_N/dq_k = -(B_k + B_k^T),   B_k = J^+ dJ_k P_N,
+
+and Jacobi's formula gives d det(A_S) = tr(adj(A_S) dA_S) for each f-subset S, with the
+adjugate of the (f, f) positive semidefinite block A_S from its eigen-decomposition (well
+defined also where rho_S = 0). rho^2 is smooth wherever J has full rank, so the search
+works with rho^2; :func:`rho_gradient` divides by 2 rho where rho > 0.
+
+Pitfall (pin 4.1): ``getFrameKinematicHessian`` returns a C-contiguous (6, nv, nv) array
+holding Eigen's column-major data; ``H = Hr.reshape(-1).reshape(Hr.shape, order="F")``
+gives H[:, j, k] = dJ[:, j]/dq_k.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .analysis import null_space, subsets
+from .errors import InputError
+from .mechanism import Mechanism
+
+
+def _frame(reference: str) -> Any:
+    import pinocchio as pin
+
+    frames = {
+        "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        "world": pin.ReferenceFrame.WORLD,
+        "local": pin.ReferenceFrame.LOCAL,
+    }
+    if reference not in frames:
+        raise InputError(f"unknown reference frame {reference!r}; valid: {', '.join(frames)}")
+    return frames[reference]
+
+
+def _require_kinematics(mech: Mechanism) -> None:
+    if not mech.has_kinematics:
+        raise InputError(
+            f"{mech.name} ({mech.source}) has a constant Jacobian; it has no joint derivatives"
+        )
+
+
+def jacobian_derivative(
+    mech: Mechanism, q: Any = None, reference: str = "local_world_aligned"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The task Jacobian and its derivative with respect to the analyzed joints.
+
+    Args:
+        mech: a mechanism with a Pinocchio model.
+        q: analyzed joint values (n,), radians or metres; None means ``mech.q0``.
+        reference: ``"local_world_aligned"`` (default, as :meth:`Mechanism.jacobian`),
+            ``"world"`` or ``"local"``.
+
+    Returns:
+        ``(J, dJ)``: J of shape (m, n) equal to ``mech.jacobian(q, reference)``, and dJ of
+        shape (m, n, n) with ``dJ[:, j, k] = dJ[:, j] / dq_k``.
+    """
+    import pinocchio as pin
+
+    _require_kinematics(mech)
+    rf = _frame(reference)
+    model, data = mech.model, mech.data
+    full = mech.configuration(q)
+    pin.computeJointJacobians(model, data, full)
+    J6 = pin.getFrameJacobian(model, data, mech.frame_id, rf)
+    pin.computeJointKinematicHessians(model, data, full)
+    Hr = pin.getFrameKinematicHessian(model, data, mech.frame_id, rf)
+    # Eigen column-major data in a C-contiguous array: reinterpret (see module docstring).
+    H = np.asarray(Hr).reshape(-1).reshape(Hr.shape, order="F")
+    rows = np.asarray(mech.task_rows)
+    cols = mech.v_indices
+    J = np.array(J6[np.ix_(rows, cols)])
+    dJ = np.array(H[np.ix_(rows, cols, cols)])
+    return J, dJ
+
+
+def projector_derivative(J: np.ndarray, dJ: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The null-space projector P_N of J and its derivative.
+
+    Args:
+        J: full-rank (m, n) Jacobian.
+        dJ: (m, n, p) derivative, ``dJ[:, :, k] = dJ/dx_k``.
+
+    Returns:
+        ``(P, dP)``: P of shape (n, n) and dP of shape (n, n, p), ``dP[:, :, k] = dP/dx_k``.
+
+    Raises:
+        SingularConfigurationError: J loses rank.
+    """
+    N = null_space(J)
+    P = N @ N.T
+    Jpinv = np.linalg.pinv(J)
+    B = np.einsum("im,mjk,jl->ilk", Jpinv, dJ, P, optimize=True)
+    dP = -(B + np.swapaxes(B, 0, 1))
+    return P, dP
+
+
+def _psd_adjugate(A: np.ndarray) -> np.ndarray:
+    """Adjugates of a (C, f, f) stack of symmetric matrices (stable where det = 0)."""
+    f = A.shape[-1]
+    if f == 1:
+        return np.ones_like(A)
+    w, V = np.linalg.eigh(A)
+    # prod_{j != i} w_j without dividing by w_i.
+    others = np.empty_like(w)
+    for i in range(f):
+        others[:, i] = np.prod(np.delete(w, i, axis=1), axis=1)
+    return np.einsum("cai,ci,cbi->cab", V, others, V)
+
+
+def minor_gradient(
+    P: np.ndarray, dP: np.ndarray, f: int, idx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Principal minors of P for all f-subsets and their derivatives.
+
+    Args:
+        P: (n, n) symmetric matrix (the null-space projector).
+        dP: (n, n, p) derivative of P.
+        f: subset size (>= 1).
+        idx: optional (C, f) subsets; default all (see :func:`fault_tolerance.subsets`).
+
+    Returns:
+        ``(minors, grad)`` of shapes (C,) and (C, p).
+    """
+    n = P.shape[0]
+    if idx is None:
+        idx = subsets(n, f)
+    if f == 1:
+        i = idx[:, 0]
+        return P[i, i].copy(), dP[i, i, :].copy()
+    A = P[idx[:, :, None], idx[:, None, :]]
+    dA = dP[idx[:, :, None], idx[:, None, :], :]
+    minors = np.linalg.det(A)
+    adj = _psd_adjugate(A)
+    grad = np.einsum("cab,cabk->ck", adj, dA, optimize=True)
+    return minors, grad
+
+
+def rho_squared_gradient(
+    J: np.ndarray, dJ: np.ndarray, f: int, idx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """rho^2 for all f-subsets and its gradient, from a Jacobian and its derivative.
+
+    Args:
+        J: full-rank (m, n) Jacobian.
+        dJ: (m, n, p) derivative of J with respect to p variables.
+        f: number of failed joints.
+        idx: optional (C, f) subsets (default: all, lexicographic).
+
+    Returns:
+        ``(rho2, grad)``: shapes (C,) and (C, p). For f > r, rho^2 = 0 and the gradient is 0.
+    """
+    m, n = J.shape
+    if idx is None:
+        idx = subsets(n, f)
+    if f > n - m:
+        return np.zeros(idx.shape[0]), np.zeros((idx.shape[0], dJ.shape[-1]))
+    P, dP = projector_derivative(J, dJ)
+    minors, grad = minor_gradient(P, dP, f, idx)
+    return np.clip(minors, 0.0, 1.0), grad
+
+
+def rho_squared_jacobian(
+    mech: Mechanism, q: Any, f: int, idx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """rho^2 of all f-subsets of a mechanism at q, and d(rho^2)/dq.
+
+    Args:
+        mech: a mechanism with a Pinocchio model.
+        q: joint values (n,), radians or metres.
+        f: number of failed joints.
+        idx: optional (C, f) subsets.
+
+    Returns:
+        ``(rho2, grad)`` of shapes (C,) and (C, n).
+    """
+    J, dJ = jacobian_derivative(mech, q)
+    return rho_squared_gradient(J, dJ, f, idx)
+
+
+def rho_gradient(
+    mech: Mechanism, q: Any, f: int, idx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """rho of all f-subsets of a mechanism at q, and d rho / dq (analytic).
+
+    Args:
+        mech: a mechanism with a Pinocchio model.
+        q: joint values (n,), radians or metres.
+        f: number of failed joints.
+        idx: optional (C, f) subsets.
+
+    Returns:
+        ``(rho, grad)`` of shapes (C,) and (C, n); rows where rho = 0 (rho is not
+        differentiable there) are NaN.
+    """
+    rho2, g2 = rho_squared_jacobian(mech, q, f, idx)
+    rho = np.sqrt(rho2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        grad = g2 / (2.0 * rho[:, None])
+    grad[rho <= 0.0] = np.nan
+    return rho, grad
+
+
+def pose_error(mech: Mechanism, q: Any, target: Any) -> np.ndarray:
+    """The tip-pose error log6(target^-1 T(q)), shape (6,) [linear (m); angular (rad)]."""
+    import pinocchio as pin
+
+    return np.array(pin.log6(target.actInv(mech.tip_pose(q))).vector)
+
+
+def pose_error_jacobian(mech: Mechanism, q: Any, target: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Tip-pose error e = log6(target^-1 T(q)) and its derivative de/dq.
+
+    Args:
+        mech: a mechanism with a Pinocchio model.
+        q: joint values (n,).
+        target: the desired tip placement (``pin.SE3``, base frame).
+
+    Returns:
+        ``(e, de)``: shapes (6,) and (6, n); ``de = Jlog6(T_err) J_local(q)``.
+    """
+    import pinocchio as pin
+
+    _require_kinematics(mech)
+    model, data = mech.model, mech.data
+    full = mech.configuration(q)
+    pin.computeJointJacobians(model, data, full)
+    pin.updateFramePlacements(model, data)
+    J6 = pin.getFrameJacobian(model, data, mech.frame_id, pin.ReferenceFrame.LOCAL)
+    err_se3 = target.actInv(data.oMf[mech.frame_id])
+    e = np.array(pin.log6(err_se3).vector)
+    de = pin.Jlog6(err_se3) @ J6[:, mech.v_indices]
+    return e, np.array(de)

@@ -1,0 +1,118 @@
+"""One entry point, :func:`load`, for every robot source; each returns a Mechanism.
+
+Sources, tried in this order:
+1. an existing file: ``*.urdf``; ``*.csv`` with DH columns (alpha, a, theta, d), strut
+   columns (nx, ny, nz, rx, ry, rz) or a plain numeric Jacobian;
+2. a built-in robot of ``robots/`` (``table2-7r``, ``table4-8r``, ``table1-gsp7``,
+   ``table3-gsp8``, ``eq11-jacobian``, ``eq26-jacobian``);
+3. an example-robot-data name (``panda``, ``xarm7``, ``baxter``, ``ur5``, ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError, SourceNotFound
+from .builtin import builtin_robots
+from .dh import format_dh_table, is_dh_header, load_dh
+from .matrix import load_matrix
+from .robot_data import load_robot_data, robot_data_names
+from .struts import format_strut_table, is_strut_header, load_struts
+from .table import read_csv
+from .urdf import load_urdf
+
+__all__ = [
+    "builtin_robots",
+    "format_dh_table",
+    "format_strut_table",
+    "load",
+    "load_file",
+    "robot_names",
+]
+
+
+def robot_names() -> list[str]:
+    """Every robot name :func:`load` accepts: built-ins first, then example-robot-data."""
+    return sorted(builtin_robots()) + robot_data_names()
+
+
+def load_file(
+    path: str | Path,
+    *,
+    tip: str | None = None,
+    joints: Sequence[str] | None = None,
+    task: str = "spatial",
+    package_dirs: Sequence[str] = (),
+    transpose: bool = False,
+    name: str | None = None,
+) -> Any:
+    """Load a robot file (URDF, DH, strut or Jacobian CSV) by its extension and header."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix == ".urdf":
+        return load_urdf(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs)
+    if suffix != ".csv":
+        raise InputError(
+            f"unknown file type {str(p)!r}; expected *.urdf or *.csv (DH, strut or Jacobian table)"
+        )
+    table = read_csv(p)
+    if table.header is not None and is_dh_header(table.header):
+        mech = load_dh(p, task=task, name=name)
+    elif table.header is not None and is_strut_header(table.header):
+        mech = load_struts(p, name=name)
+    else:
+        mech = load_matrix(p, transpose=transpose, name=name)
+    if joints and list(joints) != list(mech.joint_names):
+        bad = [j for j in joints if j not in mech.joint_names]
+        if bad:
+            from ..errors import JointNotFound
+
+            raise JointNotFound(bad[0], mech.joint_names)
+        raise InputError("--joints selects joints of URDF robots only; a table uses all rows")
+    if tip:
+        raise InputError(f"--tip applies to URDF robots; {p.name} is a table")
+    return mech.with_task(task) if mech.source != "dh" else mech
+
+
+def load(
+    source: str | Path,
+    *,
+    tip: str | None = None,
+    joints: Sequence[str] | None = None,
+    task: str = "spatial",
+    package_dirs: Sequence[str] = (),
+    transpose: bool = False,
+) -> Any:
+    """Load a robot from a file, a built-in name or an example-robot-data name.
+
+    Args:
+        source: path or robot name.
+        tip: tip frame of a URDF robot (default: a conventional end-effector frame).
+        joints: joints to analyze, in column order (default: the 1-DoF chain to the tip).
+        task: ``spatial`` (m = 6), ``position``, ``orientation`` or ``planar`` (m = 3).
+        package_dirs: mesh directories for URDF ``package://`` URIs.
+        transpose: a Jacobian CSV is stored as J^T.
+
+    Returns:
+        A :class:`~fault_tolerance.mechanism.Mechanism`.
+
+    Raises:
+        SourceNotFound: neither a file nor a known robot name (lists the names).
+    """
+    text = str(source)
+    p = Path(text).expanduser()
+    if p.is_file():
+        return load_file(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs,
+                         transpose=transpose)
+    builtins = builtin_robots()
+    if text in builtins:
+        return load_file(builtins[text], tip=tip, joints=joints, task=task,
+                         package_dirs=package_dirs, transpose=transpose, name=text)
+    if text in robot_data_names():
+        return load_robot_data(text, tip=tip, joints=joints, task=task)
+    reason = None
+    if p.suffix or "/" in text or "\\" in text:
+        reason = f"file not found: {text!r}"
+    raise SourceNotFound(text, robot_names(), reason)

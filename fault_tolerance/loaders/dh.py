@@ -1,0 +1,294 @@
+"""Denavit-Hartenberg tables: read, build into a Pinocchio model, write.
+
+File format (CSV): '#' comment lines, among them ``# convention: standard`` (default;
+row i gives alpha_i, a_i, theta_i, d_i with T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i))
+or ``# convention: modified`` (Craig; row i gives alpha_{i-1}, a_{i-1}, theta_i, d_i with
+T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)), ``# name: ...`` and
+``# base: x y z roll pitch yaw`` (the base transform, metres and radians, rotation
+R = Rz(yaw) Ry(pitch) Rx(roll) as ``pin.rpy.rpyToMatrix``). Then a header row naming the
+columns: required ``alpha,a,theta,d`` (radians, metres, any order); optional ``type``
+(``R`` revolute, default, or ``P`` prismatic), ``lower``, ``upper`` (joint limits; empty
+means unlimited) and ``name``. The joint variable adds to theta (R) or to d (P).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import TableFormatError
+from .table import CsvTable, parse_float, read_csv
+
+DH_COLUMNS = ("alpha", "a", "theta", "d")
+DH_OPTIONAL = ("type", "lower", "upper", "name")
+TIP_FRAME = "tip"
+
+
+def is_dh_header(header: Sequence[str]) -> bool:
+    """True when a header looks like a DH table (it names theta or alpha)."""
+    return bool({"theta", "alpha"} & set(header))
+
+
+def _se3(matrix: np.ndarray) -> Any:
+    import pinocchio as pin
+
+    return pin.SE3(np.array(matrix[:3, :3]), np.array(matrix[:3, 3]))
+
+
+def _rz(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    return T
+
+
+def _rx(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    T = np.eye(4)
+    T[1:3, 1:3] = [[c, -s], [s, c]]
+    return T
+
+
+def _trans(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def base_matrix(base: Any) -> np.ndarray:
+    """A (4, 4) base transform from a (4, 4) matrix or 6 numbers x y z roll pitch yaw."""
+    import pinocchio as pin
+
+    arr = np.asarray(base, dtype=float)
+    if arr.shape == (4, 4):
+        return arr.copy()
+    if arr.shape == (6,):
+        T = np.eye(4)
+        T[:3, :3] = pin.rpy.rpyToMatrix(*arr[3:])
+        T[:3, 3] = arr[:3]
+        return T
+    raise ValueError(f"a base transform is a (4, 4) matrix or 6 numbers, got shape {arr.shape}")
+
+
+def parse_dh(table: CsvTable) -> dict:
+    """Parse a DH table into a dict: convention, alpha, a, theta, d, type, lower, upper, names."""
+    path = table.path
+    header = table.header or ()
+    missing = [c for c in DH_COLUMNS if c not in header]
+    if missing:
+        raise TableFormatError(
+            path,
+            f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}; a DH table "
+            f"needs columns {','.join(DH_COLUMNS)} (optional: {','.join(DH_OPTIONAL)}); "
+            f"found {','.join(header)}",
+        )
+    unknown = [c for c in header if c not in DH_COLUMNS + DH_OPTIONAL]
+    if unknown:
+        raise TableFormatError(
+            path,
+            f"unknown column {unknown[0]!r}; DH columns are {','.join(DH_COLUMNS + DH_OPTIONAL)}",
+        )
+    convention = table.meta.get("convention", "standard").lower()
+    if convention not in ("standard", "modified"):
+        raise TableFormatError(
+            path, f"unknown convention {convention!r}; use 'standard' or 'modified'"
+        )
+    col = {c: header.index(c) for c in header}
+    out: dict[str, Any] = {c: [] for c in DH_COLUMNS + ("type", "lower", "upper", "names")}
+    for i, (ln, cells) in enumerate(table.rows):
+        for c in DH_COLUMNS:
+            out[c].append(parse_float(table, ln, c, cells[col[c]]))
+        kind = cells[col["type"]].upper() if "type" in col and cells[col["type"]] else "R"
+        if kind not in ("R", "P"):
+            raise TableFormatError(
+                path, f"joint type {cells[col['type']]!r}: use R (revolute) or P (prismatic)", ln
+            )
+        out["type"].append(kind)
+        lo = parse_float(table, ln, "lower", cells[col["lower"]], True, -math.inf) \
+            if "lower" in col else -math.inf
+        hi = parse_float(table, ln, "upper", cells[col["upper"]], True, math.inf) \
+            if "upper" in col else math.inf
+        if lo > hi:
+            raise TableFormatError(path, f"lower limit {lo} is above upper limit {hi}", ln)
+        out["lower"].append(lo)
+        out["upper"].append(hi)
+        name = cells[col["name"]] if "name" in col and cells[col["name"]] else f"joint{i + 1}"
+        out["names"].append(name)
+    if len(set(out["names"])) != len(out["names"]):
+        raise TableFormatError(path, "joint names in column 'name' must be distinct")
+    base = np.eye(4)
+    if "base" in table.meta:
+        try:
+            values = [float(v) for v in table.meta["base"].replace(",", " ").split()]
+            if len(values) != 6 or not all(math.isfinite(v) for v in values):
+                raise ValueError
+        except ValueError as e:
+            raise TableFormatError(
+                path, f"'# base:' needs 6 finite numbers x y z roll pitch yaw, got "
+                f"{table.meta['base']!r}"
+            ) from e
+        base = base_matrix(np.array(values))
+    result = {
+        "convention": convention,
+        "alpha": np.array(out["alpha"]),
+        "a": np.array(out["a"]),
+        "theta": np.array(out["theta"]),
+        "d": np.array(out["d"]),
+        "type": tuple(out["type"]),
+        "lower": np.array(out["lower"]),
+        "upper": np.array(out["upper"]),
+        "names": tuple(out["names"]),
+        "base": base,
+    }
+    return result
+
+
+def link_transforms(dh: dict) -> tuple[list[np.ndarray], np.ndarray]:
+    """Fixed transforms of a DH chain: joint placements (each relative to its parent) and tip.
+
+    Returns:
+        (placements, tip): placements[i] is the (4, 4) placement of joint i in the frame of
+        joint i-1 (of the base for i = 0); tip is the tip frame in the frame of the last joint.
+    """
+    n = len(dh["alpha"])
+    alpha, a, theta, d = dh["alpha"], dh["a"], dh["theta"], dh["d"]
+    placements = []
+    if dh["convention"] == "standard":
+        after = [_rz(theta[i]) @ _trans(0, 0, d[i]) @ _trans(a[i], 0, 0) @ _rx(alpha[i])
+                 for i in range(n)]
+        placements.append(dh["base"].copy())
+        placements.extend(after[:-1])
+        tip = after[-1]
+    else:
+        before = [_rx(alpha[i]) @ _trans(a[i], 0, 0) for i in range(n)]
+        after = [_rz(theta[i]) @ _trans(0, 0, d[i]) for i in range(n)]
+        placements.append(dh["base"] @ before[0])
+        placements.extend(after[i - 1] @ before[i] for i in range(1, n))
+        tip = after[-1]
+    return placements, tip
+
+
+def build_model(dh: dict, name: str = "dh_arm") -> Any:
+    """Build a ``pin.Model`` of a DH chain: revolute/prismatic z joints, bodies, a tip frame.
+
+    Unlimited revolute joints get the model range [-pi, pi] (one turn, so that
+    ``pin.randomConfiguration`` stays finite); unlimited prismatic joints get
+    +-10 times the arm's length scale. The mechanism keeps the true (infinite) limits.
+    """
+    import pinocchio as pin
+
+    placements, tip = link_transforms(dh)
+    n = len(placements)
+    scale = max(1.0, float(np.max(np.abs(np.r_[dh["a"], dh["d"]]))))
+    model = pin.Model()
+    model.name = name
+    parent = 0
+    prev_frame = 0
+    lower = np.empty(n)
+    upper = np.empty(n)
+    for i in range(n):
+        joint = pin.JointModelRZ() if dh["type"][i] == "R" else pin.JointModelPZ()
+        jid = model.addJoint(parent, joint, _se3(placements[i]), dh["names"][i])
+        model.appendBodyToJoint(jid, pin.Inertia(1.0, np.zeros(3), 1e-3 * np.eye(3)),
+                                pin.SE3.Identity())
+        joint_frame = model.addJointFrame(jid, prev_frame)
+        prev_frame = model.addBodyFrame(f"link{i + 1}", jid, pin.SE3.Identity(), joint_frame)
+        span = math.pi if dh["type"][i] == "R" else 10.0 * scale
+        lo, hi = dh["lower"][i], dh["upper"][i]
+        lower[i] = lo if math.isfinite(lo) else -span
+        upper[i] = hi if math.isfinite(hi) else span
+        parent = jid
+    model.lowerPositionLimit = lower
+    model.upperPositionLimit = upper
+    model.addFrame(pin.Frame(TIP_FRAME, parent, prev_frame, _se3(tip), pin.FrameType.OP_FRAME))
+    return model
+
+
+def load_dh(path: str | Path, task: str = "spatial", name: str | None = None) -> Any:
+    """Load a DH table file into a :class:`~fault_tolerance.mechanism.Mechanism`."""
+    from ..mechanism import Mechanism
+
+    table = read_csv(path)
+    dh = parse_dh(table)
+    robot = name or table.meta.get("name") or Path(path).stem
+    model = build_model(dh, robot)
+    q0 = np.zeros(len(dh["alpha"]))
+    types = tuple("revolute" if t == "R" else "prismatic" for t in dh["type"])
+    return Mechanism(
+        name=robot,
+        source="dh",
+        joint_names=dh["names"],
+        joint_types=types,
+        q0=q0,
+        lower=dh["lower"],
+        upper=dh["upper"],
+        task=task,
+        model=model,
+        tip_frame=TIP_FRAME,
+        joint_ids=tuple(range(1, model.njoints)),
+        base_q=np.zeros(model.nq),
+        dh=dh,
+    )
+
+
+def format_dh_table(
+    alpha: Sequence[float],
+    a: Sequence[float],
+    theta: Sequence[float],
+    d: Sequence[float],
+    *,
+    types: Sequence[str] | None = None,
+    names: Sequence[str] | None = None,
+    lower: Sequence[float] | None = None,
+    upper: Sequence[float] | None = None,
+    convention: str = "standard",
+    name: str | None = None,
+    base: Any = None,
+    comments: Sequence[str] = (),
+) -> str:
+    """The text of a DH table file in the format that :func:`load_dh` reads.
+
+    Floats are written with ``repr`` (full precision), so a table round-trips exactly.
+    ``base`` is a (4, 4) transform or 6 numbers x y z roll pitch yaw (written as
+    ``# base:``); infinite limits are written as empty cells.
+    """
+    import pinocchio as pin
+
+    n = len(alpha)
+    lines = [f"# {c}" for c in comments]
+    if name:
+        lines.append(f"# name: {name}")
+    lines.append(f"# convention: {convention}")
+    if base is not None:
+        T = base_matrix(base)
+        if not np.allclose(T, np.eye(4), atol=0, rtol=0):
+            rpy = pin.rpy.matrixToRpy(T[:3, :3])
+            values = list(T[:3, 3]) + list(rpy)
+            lines.append("# base: " + " ".join(repr(float(v)) for v in values))
+    cols = ["alpha", "a", "theta", "d"]
+    if types is not None:
+        cols.append("type")
+    if lower is not None or upper is not None:
+        cols += ["lower", "upper"]
+    if names is not None:
+        cols.append("name")
+    lines.append(",".join(cols))
+
+    def cell(v: float) -> str:
+        return repr(float(v)) if math.isfinite(v) else ""
+
+    for i in range(n):
+        row = [repr(float(alpha[i])), repr(float(a[i])), repr(float(theta[i])), repr(float(d[i]))]
+        if types is not None:
+            row.append(types[i])
+        if lower is not None or upper is not None:
+            row.append(cell(lower[i]) if lower is not None else "")
+            row.append(cell(upper[i]) if upper is not None else "")
+        if names is not None:
+            row.append(names[i])
+        lines.append(",".join(row))
+    return "\n".join(lines) + "\n"

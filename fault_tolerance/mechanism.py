@@ -1,0 +1,245 @@
+"""The one mechanism type that every loader returns.
+
+A :class:`Mechanism` is a serial arm (a Pinocchio model with a tip frame and the analyzed
+joints) or a constant-Jacobian mechanism (a Gough-Stewart platform given by its struts, or
+a Jacobian matrix read from a file). Either way it has joint names in Jacobian column
+order, a nominal configuration, joint limits and :meth:`Mechanism.jacobian`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigurationError, InputError
+
+#: Rows of Pinocchio's 6-row Jacobian ([linear; angular]) kept by each task space.
+TASK_ROWS: dict[str, tuple[int, ...]] = {
+    "spatial": (0, 1, 2, 3, 4, 5),
+    "position": (0, 1, 2),
+    "orientation": (3, 4, 5),
+    "planar": (0, 1, 5),
+}
+
+#: Jacobian reference frames accepted by :meth:`Mechanism.jacobian`.
+REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
+
+
+@dataclass(frozen=True, eq=False)
+class Mechanism:
+    """A robot whose locked-joint failures can be analyzed.
+
+    Attributes:
+        name: a display name (robot name or file stem).
+        source: ``"urdf"``, ``"example-robot-data"``, ``"dh"``, ``"struts"`` or ``"jacobian"``.
+        joint_names: the analyzed joints (or struts, or columns), in Jacobian column order.
+        joint_types: per joint: ``"revolute"``, ``"continuous"``, ``"prismatic"``,
+            ``"strut"`` or ``"column"``.
+        q0: nominal configuration, shape (n,), radians or metres.
+        lower: lower joint limits, shape (n,), ``-inf`` where unlimited.
+        upper: upper joint limits, shape (n,), ``+inf`` where unlimited.
+        task: task space, a key of :data:`TASK_ROWS` (``"spatial"`` for matrix sources).
+        model: the Pinocchio model (serial arms only).
+        visual_model: the Pinocchio visual geometry model, when the source has one.
+        collision_model: the Pinocchio collision geometry model, when the source has one.
+        tip_frame: name of the tip frame in ``model``.
+        joint_ids: Pinocchio joint ids of the analyzed joints, shape (n,).
+        base_q: full model configuration (nq,) used for the joints that are not analyzed.
+        matrix: the constant (m, n) Jacobian of matrix and strut sources.
+        struts: (n, 6) rows [n_i, r_i] of a strut table (strut sources only).
+        dh: the DH table (a dict with ``convention`` and the parameter arrays) of DH sources.
+        package_dirs: mesh search directories of URDF sources.
+        urdf_path: the URDF file of URDF and example-robot-data sources.
+    """
+
+    name: str
+    source: str
+    joint_names: tuple[str, ...]
+    joint_types: tuple[str, ...]
+    q0: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    task: str = "spatial"
+    model: Any = None
+    visual_model: Any = None
+    collision_model: Any = None
+    tip_frame: str | None = None
+    joint_ids: tuple[int, ...] = ()
+    base_q: np.ndarray | None = None
+    matrix: np.ndarray | None = None
+    struts: np.ndarray | None = None
+    dh: dict | None = None
+    package_dirs: tuple[str, ...] = ()
+    urdf_path: str | None = None
+    _data: Any = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Create the Pinocchio data and check the task name."""
+        if self.model is None and self.matrix is None:
+            raise InputError("a mechanism needs a Pinocchio model or a Jacobian matrix")
+        if self.model is not None:
+            if self.task not in TASK_ROWS:
+                raise InputError(
+                    f"unknown task {self.task!r}; valid tasks: {', '.join(TASK_ROWS)}"
+                )
+            object.__setattr__(self, "_data", self.model.createData())
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n(self) -> int:
+        """Number of analyzed joints (Jacobian columns)."""
+        return len(self.joint_names)
+
+    @property
+    def m(self) -> int:
+        """Task dimension (Jacobian rows)."""
+        if self.matrix is not None:
+            return int(self.matrix.shape[0])
+        return len(TASK_ROWS[self.task])
+
+    @property
+    def r(self) -> int:
+        """Degree of redundancy n - m (may be <= 0 for a non-redundant robot)."""
+        return self.n - self.m
+
+    @property
+    def has_kinematics(self) -> bool:
+        """True when the Jacobian depends on q (a Pinocchio model), False for constant ones."""
+        return self.model is not None
+
+    @property
+    def data(self) -> Any:
+        """The Pinocchio data of :attr:`model` (a cache; not thread safe)."""
+        return self._data
+
+    @property
+    def frame_id(self) -> int:
+        """Pinocchio frame id of the tip frame."""
+        return int(self.model.getFrameId(self.tip_frame))
+
+    @property
+    def v_indices(self) -> np.ndarray:
+        """Velocity indices (``idx_v``) of the analyzed joints in the model, shape (n,)."""
+        return np.array([self.model.joints[j].idx_v for j in self.joint_ids], dtype=int)
+
+    @property
+    def task_rows(self) -> tuple[int, ...]:
+        """Rows of Pinocchio's 6-row frame Jacobian that make up the task Jacobian."""
+        return TASK_ROWS[self.task]
+
+    @property
+    def periodic(self) -> np.ndarray:
+        """Boolean mask (n,): revolute joints without finite limits (treated as periodic)."""
+        rot = np.array([t in ("revolute", "continuous") for t in self.joint_types], dtype=bool)
+        return rot & ~(np.isfinite(self.lower) & np.isfinite(self.upper))
+
+    def with_task(self, task: str) -> Mechanism:
+        """Return a copy analyzed in another task space (see :data:`TASK_ROWS`)."""
+        if self.model is None:
+            if task != "spatial":
+                raise InputError(
+                    f"--task {task} needs a kinematic model; a {self.source} source has a "
+                    "fixed Jacobian (use the default task)"
+                )
+            return self
+        return dataclasses.replace(self, task=task)
+
+    # ---------------------------------------------------------- configurations
+    def check_q(self, q: Any | None) -> np.ndarray:
+        """Validate a configuration and return it as a float array of shape (n,).
+
+        Args:
+            q: joint values (n,), radians or metres; ``None`` means :attr:`q0`.
+
+        Raises:
+            ConfigurationError: wrong length or non-finite values.
+        """
+        if q is None:
+            return np.array(self.q0, dtype=float)
+        try:
+            arr = np.asarray(q, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as e:
+            raise ConfigurationError(
+                f"configuration must be {self.n} numbers, got {q!r}", self.joint_names
+            ) from e
+        if arr.size != self.n:
+            raise ConfigurationError(
+                f"configuration has {arr.size} values but {self.name} has {self.n} joints: "
+                f"{', '.join(self.joint_names)}",
+                self.joint_names,
+            )
+        if not np.all(np.isfinite(arr)):
+            bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(arr))]
+            raise ConfigurationError(
+                f"configuration values must be finite; not finite for: {', '.join(bad)}",
+                self.joint_names,
+            )
+        return arr
+
+    def outside_limits(self, q: Any | None = None, tol: float = 1e-9) -> tuple[str, ...]:
+        """Names of the joints whose value in ``q`` is outside the joint limits."""
+        arr = self.check_q(q)
+        bad = (arr < self.lower - tol) | (arr > self.upper + tol)
+        return tuple(self.joint_names[i] for i in np.flatnonzero(bad))
+
+    def configuration(self, q: Any | None = None) -> np.ndarray:
+        """The full Pinocchio configuration (nq,) for analyzed joint values ``q`` (n,).
+
+        Joints that are not analyzed keep their value from :attr:`base_q`; continuous joints
+        (nq = 2) get (cos q, sin q).
+        """
+        if self.model is None:
+            raise InputError(f"{self.name} ({self.source}) has no kinematic model")
+        arr = self.check_q(q)
+        full = np.array(self.base_q, dtype=float, copy=True)
+        for value, jid in zip(arr, self.joint_ids):
+            joint = self.model.joints[jid]
+            if joint.nq == 2:
+                full[joint.idx_q : joint.idx_q + 2] = (np.cos(value), np.sin(value))
+            else:
+                full[joint.idx_q] = value
+        return full
+
+    # ----------------------------------------------------------------- kinematics
+    def jacobian(self, q: Any | None = None, reference: str = "local_world_aligned") -> np.ndarray:
+        """The task Jacobian at ``q``, shape (m, n).
+
+        For a serial arm this is Pinocchio's ``computeFrameJacobian`` at the tip frame,
+        rows [linear; angular] restricted to the task, columns of the analyzed joints.
+        ``reference`` is ``"local_world_aligned"`` (default: tip point, world axes),
+        ``"world"`` or ``"local"``. For constant-Jacobian sources ``q`` is ignored.
+        """
+        if self.model is None:
+            return np.array(self.matrix, dtype=float, copy=True)
+        import pinocchio as pin
+
+        frames = {
+            "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+            "world": pin.ReferenceFrame.WORLD,
+            "local": pin.ReferenceFrame.LOCAL,
+        }
+        if reference not in frames:
+            raise InputError(
+                f"unknown reference frame {reference!r}; valid: {', '.join(frames)}"
+            )
+        full = self.configuration(q)
+        J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, frames[reference])
+        return np.array(J6[np.ix_(self.task_rows, self.v_indices)])
+
+    def tip_pose(self, q: Any | None = None) -> Any:
+        """The tip frame placement ``pin.SE3`` in the base (world) frame at ``q``."""
+        import pinocchio as pin
+
+        full = self.configuration(q)
+        pin.framesForwardKinematics(self.model, self._data, full)
+        return pin.SE3(self._data.oMf[self.frame_id])
+
+    def describe(self) -> str:
+        """One line naming the mechanism, its joints and task."""
+        return (
+            f"{self.name} ({self.source}): {self.n} joints, task {self.task} (m = {self.m}), "
+            f"r = {self.r}"
+        )

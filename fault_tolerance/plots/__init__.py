@@ -1,0 +1,1 @@
+"""Matplotlib figures (render only: every number comes from the analysis, search or design)."""
