@@ -1,0 +1,55 @@
+"""``fault-tolerance robots``: the built-in robots and the example-robot-data names."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ..loaders.builtin import builtin_description, builtin_robots
+from ..loaders.robot_data import DEFAULT_TIPS, robot_data_names
+
+EPILOG = """examples:
+  fault-tolerance robots
+  fault-tolerance robots --json
+"""
+
+
+def register(sub: Any) -> None:
+    """Add the ``robots`` subcommand."""
+    p = sub.add_parser(
+        "robots",
+        help="list the built-in robots and the example-robot-data names",
+        description="List the robot names that SOURCE accepts.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``robots``."""
+    builtins = builtin_robots()
+    erd = robot_data_names()
+    if args.json:
+        print(json.dumps({
+            "builtin": {name: builtin_description(path) for name, path in builtins.items()},
+            "example_robot_data": erd,
+        }))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(highlight=False, soft_wrap=True)
+    table = Table(title="built-in robots (robots/)", title_justify="left", show_edge=False)
+    table.add_column("name")
+    table.add_column("source")
+    for name, path in builtins.items():
+        table.add_row(name, builtin_description(path))
+    console.print(table)
+    tips = ", ".join(f"{k} (tip {v})" for k, v in DEFAULT_TIPS.items() if k in erd)
+    console.print(f"\nexample-robot-data ({len(erd)}): " + ", ".join(erd))
+    console.print(f"default tip frames: {tips}; others: a conventional end-effector frame "
+                  "name, else the deepest body frame (override with --tip)")
+    return 0
