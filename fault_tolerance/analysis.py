@@ -25,6 +25,10 @@ RANK_RTOL = 1e-9
 EQUAL_TOL = 1e-3
 #: rho below this counts as zero (a critical joint or subset).
 ZERO_TOL = 1e-9
+#: Principal minors below this are rounding noise of an exact zero (the minors of a
+#: projector are computed to about f * machine epsilon) and are set to 0, so that rho is
+#: either exactly 0 or at least 1e-7.
+MINOR_EPS = 1e-14
 
 
 def subsets(n: int, f: int) -> np.ndarray:
@@ -117,11 +121,12 @@ def rho_from_null_space(N: np.ndarray, f: int, idx: np.ndarray | None = None) ->
         return np.zeros(N.shape[:-2] + (idx.shape[0],))
     P = N @ np.swapaxes(N, -1, -2)
     minors = principal_minors(P, f, idx)
-    return np.sqrt(np.clip(minors, 0.0, 1.0))
+    minors = np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0))
+    return np.sqrt(minors)
 
 
 def relative_manipulability(J: Any, failed: Sequence[int] | int) -> float:
-    """rho for one set of failed joints (0-based column indices) of a Jacobian (m, n)."""
+    """Rho for one set of failed joints (0-based column indices) of a Jacobian (m, n)."""
     arr = _check_matrix(J)
     n = arr.shape[1]
     failed_idx = [failed] if isinstance(failed, (int, np.integer)) else list(failed)
@@ -221,7 +226,7 @@ class FailureLevel:
 
     @property
     def gap(self) -> float:
-        """bound - worst: how far the worst case is from the bound (9)."""
+        """Bound - worst: how far the worst case is from the bound (9)."""
         return self.bound - self.worst
 
     def order(self) -> np.ndarray:

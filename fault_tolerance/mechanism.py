@@ -226,7 +226,9 @@ class Mechanism:
                 f"unknown reference frame {reference!r}; valid: {', '.join(frames)}"
             )
         full = self.configuration(q)
-        J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, frames[reference])
+        J6 = pin.computeFrameJacobian(
+            self.model, self._data, full, self.frame_id, frames[reference]
+        )
         return np.array(J6[np.ix_(self.task_rows, self.v_indices)])
 
     def tip_pose(self, q: Any | None = None) -> Any:

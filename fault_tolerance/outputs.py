@@ -68,7 +68,9 @@ def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 120) -> Path:
     p = check_output_path(path, (".png", ".pdf", ".svg"))
     fmt = p.suffix.lower().lstrip(".")
     try:
-        return atomic_write(p, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt, bbox_inches="tight"))
+        return atomic_write(
+            p, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt, bbox_inches="tight")
+        )
     finally:
         plt.close(fig)
 

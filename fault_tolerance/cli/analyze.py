@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import Report, analyze
-from ..errors import InputError
+from ..errors import InputError, NotRedundantError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import add_q_arguments, add_source_arguments, load_from_args, q_from_args
 
@@ -54,16 +54,13 @@ def analyze_mechanism(mech: Any, q: np.ndarray, failures: int | None, tolerance:
     J = mech.jacobian(q)
     hint = ""
     if mech.has_kinematics and mech.task == "spatial":
-        s = np.linalg.svd(J, compute_uv=False)
-        if s[-1] < 1e-9 * s[0]:
-            if np.allclose(J[[2, 3, 4]], 0, atol=1e-9 * s[0]):
-                hint = "the arm is planar: try --task planar"
-            else:
-                hint = "try another configuration (--q)"
-    from ..errors import NotRedundantError
-
+        scale = float(np.abs(J).max()) or 1.0
+        if np.allclose(J[[2, 3, 4]], 0, atol=1e-9 * scale):
+            hint = "the arm is planar: try --task planar"
+        else:
+            hint = "try another configuration (--q)"
     if mech.n <= mech.m:
-        raise NotRedundantError(mech.n, mech.m, hint=f"{mech.name} has {mech.n} joints")
+        raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
     return analyze(J, max_failures=failures, joint_names=mech.joint_names,
                    tolerance=tolerance, hint=hint)
 

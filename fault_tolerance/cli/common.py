@@ -42,7 +42,9 @@ def add_source_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--tip", metavar="FRAME", help="tip frame of a URDF arm")
     parser.add_argument(
-        "--joints", metavar="NAMES", help="comma-separated joints to analyze (default: the tip chain)"
+        "--joints",
+        metavar="NAMES",
+        help="comma-separated joints to analyze (default: the tip chain)",
     )
     parser.add_argument(
         "--package-dir",

@@ -48,11 +48,13 @@ def default_tip(model: Any) -> str:
     """The default tip frame: a conventional end-effector name, else the deepest body frame."""
     import pinocchio as pin
 
-    names = [f.name for f in model.frames]
-    for pattern in TIP_PATTERNS:
-        hits = [n for n in names if fnmatch.fnmatch(n, pattern)]
-        if hits:
-            return hits[0]
+    bodies = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+    others = [f.name for f in model.frames if f.type != pin.FrameType.BODY]
+    for names in (bodies, others):
+        for pattern in TIP_PATTERNS:
+            hits = [n for n in names if fnmatch.fnmatch(n, pattern)]
+            if hits:
+                return hits[0]
     best, depth = None, -1
     for f in model.frames:
         if f.type != pin.FrameType.BODY:

@@ -1,0 +1,214 @@
+"""Benchmark: the project's analysis against a naive column-deletion loop.
+
+Run: ``.venv/bin/python benchmarks/bench_analyze.py [--quick]``
+
+Part 1, time per configuration on random full-rank 6 x n Jacobians:
+  (a) ``ft.analyze`` (the full report) and the bare kernel ``null_space`` +
+      ``rho_from_null_space`` for every f-subset;
+  (b) eq. (2) by hand: for each subset, ``np.delete`` the columns, ``det(Jr Jr^T)``, ratio.
+Part 2, 10,000 random Panda configurations (example-robot-data ``panda``, 7 arm joints):
+  the Jacobians alone (``mech.jacobian`` and bare ``pin.computeFrameJacobian`` loops),
+  ``ft.worst_case_batch`` on the (B, 6, 7) stack, a per-configuration ``ft.analyze`` loop and
+  a per-configuration column-deletion loop.
+
+Every timing is the best and the median of several repeats (``time.perf_counter``); ratios
+are naive / project (> 1 means the project is faster). Before timing, the script asserts
+that both methods give the same rho (max abs difference < 1e-9).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from math import comb
+
+import numpy as np
+
+import fault_tolerance as ft
+from fault_tolerance.analysis import null_space, rho_from_null_space
+
+AGREE_TOL = 1e-9
+
+
+# ----------------------------------------------------------------------------- naive oracle
+def naive_rho(J: np.ndarray, f: int) -> np.ndarray:
+    """Eq. (2) for every f-subset (lexicographic): delete columns, det(Jr Jr^T) / det(J J^T)."""
+    m, n = J.shape
+    det_full = np.linalg.det(J @ J.T)
+    out = []
+    for failed in itertools.combinations(range(n), f):
+        Jr = np.delete(J, failed, axis=1)
+        if Jr.shape[1] < m:
+            out.append(0.0)
+            continue
+        out.append(np.sqrt(max(np.linalg.det(Jr @ Jr.T), 0.0) / det_full))
+    return np.array(out)
+
+
+def naive_levels(J: np.ndarray, fs: tuple[int, ...]) -> list[np.ndarray]:
+    return [naive_rho(J, f) for f in fs]
+
+
+def project_levels(J: np.ndarray, fs: tuple[int, ...]) -> list[np.ndarray]:
+    N = null_space(J)
+    return [rho_from_null_space(N, f) for f in fs]
+
+
+def project_report(J: np.ndarray, fs: tuple[int, ...]):
+    return ft.analyze(J, max_failures=max(fs))
+
+
+# ------------------------------------------------------------------------------- timing
+def timed(fn: Callable[[], object], repeats: int, per: int) -> tuple[float, float]:
+    """(best, median) seconds per item of ``fn()``, which processes ``per`` items."""
+    fn()  # warm-up (imports, caches)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t0) / per)
+    return min(times), statistics.median(times)
+
+
+def fmt(seconds: float) -> str:
+    if seconds >= 1:
+        return f"{seconds:8.3f} s "
+    if seconds >= 1e-3:
+        return f"{seconds * 1e3:8.3f} ms"
+    return f"{seconds * 1e6:8.1f} us"
+
+
+def row(label: str, best: float, median: float, ref: float | None = None, note: str = "") -> str:
+    ratio = f"{ref / best:9.1f}x" if ref is not None else " " * 10
+    return f"  {label:<46} {fmt(best)}  {fmt(median)}  {ratio}  {note}"
+
+
+HEADER = f"  {'method':<46} {'best':>11}  {'median':>11}  {'speedup':>10}"
+
+
+def random_jacobians(rng: np.random.Generator, count: int, m: int, n: int) -> list[np.ndarray]:
+    out = []
+    while len(out) < count:
+        J = rng.standard_normal((m, n))
+        s = np.linalg.svd(J, compute_uv=False)
+        if s[-1] / s[0] > 1e-3:  # well-conditioned enough for a fair determinant oracle
+            out.append(J)
+    return out
+
+
+# ------------------------------------------------------------------------------ part 1
+def bench_random(quick: bool) -> None:
+    rng = np.random.default_rng(20080501)
+    cases = [(7, (1,), 200, 7), (8, (1, 2), 100, 7), (30, (4,), 3, 3)]
+    if quick:
+        cases = [(n, fs, max(1, k // 10), 3) for n, fs, k, _ in cases]
+    print("Part 1: time per configuration, random full-rank 6 x n Jacobians")
+    print("        (speedup = naive column deletion / project; > 1: the project is faster)")
+    for n, fs, count, repeats in cases:
+        Js = random_jacobians(rng, count, 6, n)
+        # correctness first: the two methods must agree on every subset
+        worst = 0.0
+        for J in Js:
+            for a, b in zip(project_levels(J, fs), naive_levels(J, fs)):
+                worst = max(worst, float(np.max(np.abs(a - b))))
+            rep = project_report(J, fs)
+            for f, b in zip(fs, naive_levels(J, fs)):
+                worst = max(worst, float(np.max(np.abs(rep.level(f).rho - b))))
+        assert worst < AGREE_TOL, f"n = {n}: project and naive rho differ by {worst:.3e}"
+
+        n_subsets = sum(comb(n, f) for f in fs)
+        f_text = ", ".join(str(f) for f in fs)
+        print(f"\n  n = {n}, f = {f_text} ({n_subsets} subsets per configuration, "
+              f"{count} configurations x {repeats} repeats; max |diff| = {worst:.1e})")
+        print(HEADER)
+        naive_b, naive_m = timed(lambda: [naive_levels(J, fs) for J in Js], repeats, count)
+        kern_b, kern_m = timed(lambda: [project_levels(J, fs) for J in Js], repeats, count)
+        rep_b, rep_m = timed(lambda: [project_report(J, fs) for J in Js], repeats, count)
+        print(row("naive column deletion (np.delete + det)", naive_b, naive_m))
+        print(row("project: null_space + rho_from_null_space", kern_b, kern_m, naive_b))
+        note = f"(levels f = 1..{max(fs)})" if fs != tuple(range(1, max(fs) + 1)) else ""
+        print(row(f"project: ft.analyze(J, max_failures={max(fs)})", rep_b, rep_m, naive_b, note))
+
+
+# ------------------------------------------------------------------------------ part 2
+def bench_panda(quick: bool) -> None:
+    import pinocchio as pin
+
+    B = 1000 if quick else 10_000
+    repeats = 3 if quick else 5
+    mech = ft.load("panda")
+    rng = np.random.default_rng(7)
+    qs = rng.uniform(mech.lower, mech.upper, size=(B, mech.n))
+    print(f"\nPart 2: worst single failure over {B} random Panda configurations "
+          f"(7 arm joints, tip {mech.tip_frame}, spatial task)")
+
+    def jacobians_mech() -> np.ndarray:
+        return np.stack([mech.jacobian(q) for q in qs])
+
+    model, data, fid = mech.model, mech.model.createData(), mech.frame_id
+    rows, cols = np.array(mech.task_rows), mech.v_indices
+    full = np.stack([mech.configuration(q) for q in qs])
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    def jacobians_pin() -> np.ndarray:
+        out = np.empty((B, len(rows), len(cols)))
+        for k in range(B):
+            out[k] = pin.computeFrameJacobian(model, data, full[k], fid, lwa)[np.ix_(rows, cols)]
+        return out
+
+    Js = jacobians_mech()
+    assert np.array_equal(Js, jacobians_pin())
+
+    def batch() -> np.ndarray:
+        return ft.worst_case_batch(Js, 1)
+
+    def naive_loop() -> np.ndarray:
+        return np.array([naive_rho(J, 1).min() for J in Js])
+
+    def analyze_loop() -> np.ndarray:
+        return np.array([ft.analyze(J, max_failures=1).level(1).worst for J in Js])
+
+    ours, naive, looped = batch(), naive_loop(), analyze_loop()
+    assert not np.any(np.isnan(ours)), "a random configuration was singular; change the seed"
+    diff = float(np.max(np.abs(ours - naive)))
+    assert diff < AGREE_TOL, f"worst_case_batch and column deletion differ by {diff:.3e}"
+    assert float(np.max(np.abs(ours - looped))) < 1e-12
+
+    jm_b, jm_m = timed(jacobians_mech, repeats, B)
+    jp_b, jp_m = timed(jacobians_pin, repeats, B)
+    bt_b, bt_m = timed(batch, repeats, B)
+    nv_b, nv_m = timed(naive_loop, repeats, B)
+    an_b, an_m = timed(analyze_loop, repeats, B)
+    print(f"  ({repeats} repeats; max |worst_case_batch - column deletion| = {diff:.1e}; "
+          f"worst rho: median {np.median(ours):.4f}, min {ours.min():.2e})")
+    print(f"  {'per configuration':<46} {'best':>11}  {'median':>11}  {'vs batch':>10}")
+    print(row("Jacobians: loop of mech.jacobian(q)", jm_b, jm_m, None,
+              f"batch analysis = {100 * bt_b / jm_b:.0f}% of this"))
+    print(row("Jacobians: loop of pin.computeFrameJacobian", jp_b, jp_m, None,
+              f"batch analysis = {100 * bt_b / jp_b:.0f}% of this"))
+    print(row("project: ft.worst_case_batch(Js, 1)", bt_b, bt_m, None, "(the reference)"))
+    print(row("per-configuration loop of ft.analyze", an_b, an_m, None,
+              f"{an_b / bt_b:.1f}x slower than the batch"))
+    print(row("per-configuration column-deletion loop", nv_b, nv_m, None,
+              f"{nv_b / bt_b:.1f}x slower than the batch"))
+    print(f"  total for {B}: Jacobians {jm_b * B:.3f} s (mech) / {jp_b * B:.3f} s (pin), "
+          f"batch analysis {bt_b * B:.3f} s, column deletion {nv_b * B:.3f} s")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer configurations (smoke run)")
+    args = parser.parse_args(argv)
+    print(f"numpy {np.__version__}, python {sys.version.split()[0]}, fault_tolerance "
+          f"{ft.__version__}")
+    bench_random(args.quick)
+    bench_panda(args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

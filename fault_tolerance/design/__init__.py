@@ -1,0 +1,1 @@
+"""Design of optimally fault-tolerant robots."""

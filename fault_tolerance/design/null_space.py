@@ -1,0 +1,442 @@
+"""Optimally fault-tolerant null spaces (Sections III and V of Roberts et al. 2008, and beyond).
+
+A null-space matrix N (n, r) with orthonormal columns determines every relative manipulability
+index (eq. 3). The design goal is lexicographic (Section V): first the best worst case for one
+failure (equal row norms sqrt(r/n), the bound (9)), then, among those, the best worst case for
+two failures, and so on up to K failures.
+
+- r = 1: the null vector with equal magnitudes 1/sqrt(n) (Section III).
+- r = 2: Theorem 5, rows on the half circle of radius sqrt(2/n) at angles pi k / n (eq. 24).
+- K = 1, any r: a real harmonic frame (equal row norms, orthonormal columns).
+- any r and K: a numerical lexicographic max-min over the Stiefel manifold (multi-start SLSQP
+  with the worst case as an epigraph variable; rho values come from :mod:`..analysis`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from math import comb
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..analysis import bound, principal_minors, rho_from_null_space, subsets
+from ..errors import DesignError
+
+#: A candidate within this (relative, on rho^2) of the best value of a level stays a candidate.
+KEEP_TOL = 1e-9
+
+
+def check_request(n: int, r: int, failures: int) -> None:
+    """Validate (n, r, K) for a null-space design.
+
+    Raises:
+        DesignError: r < 1, n <= r, K < 1 or K > r.
+    """
+    for name, value in (("n", n), ("r", r), ("failures", failures)):
+        if int(value) != value:
+            raise DesignError(f"{name} must be an integer, got {value!r}")
+    if r < 1:
+        raise DesignError(
+            f"the degree of redundancy r = n - m must be >= 1, got r = {r}; "
+            "use more joints than the task dimension"
+        )
+    if n <= r:
+        raise DesignError(f"n = {n} joints cannot have r = {r} degrees of redundancy (need n > r)")
+    if failures < 1:
+        raise DesignError(f"the number of failures must be >= 1, got {failures}")
+    if failures > r:
+        raise DesignError(
+            f"cannot design for {failures} failures with r = {r} degrees of redundancy: any "
+            f"{r + 1} failures lose full motion (rho = 0); use --failures <= {r}"
+        )
+
+
+def equal_null_vector(n: int) -> np.ndarray:
+    """The r = 1 optimum: the null vector with all components 1/sqrt(n), shape (n, 1)."""
+    return np.full((n, 1), 1.0 / np.sqrt(n))
+
+
+def half_circle(n: int) -> np.ndarray:
+    """Theorem 5 (eq. 24): row i is sqrt(2/n) [cos(pi (i-1)/n), sin(pi (i-1)/n)], shape (n, 2).
+
+    Optimally fault tolerant for up to two failures: rho_i = sqrt(2/n), worst pair
+    (2/n) sin(pi/n).
+    """
+    phi = np.pi * np.arange(n) / n
+    return np.sqrt(2.0 / n) * np.column_stack([np.cos(phi), np.sin(phi)])
+
+
+def harmonic_frame(n: int, r: int) -> np.ndarray:
+    """A real harmonic frame: orthonormal columns, every row norm sqrt(r/n), shape (n, r).
+
+    Columns sqrt(2/n) cos(2 pi j k/n), sqrt(2/n) sin(2 pi j k/n) for j = 1..floor(r/2), plus the
+    constant column 1/sqrt(n) when r is odd. Optimal for one failure (bound (9) attained).
+    """
+    k = np.arange(n)
+    cols = []
+    if r % 2:
+        cols.append(np.full(n, 1.0 / np.sqrt(n)))
+    for j in range(1, r // 2 + 1):
+        cols.append(np.sqrt(2.0 / n) * np.cos(2 * np.pi * j * k / n))
+        cols.append(np.sqrt(2.0 / n) * np.sin(2 * np.pi * j * k / n))
+    return np.column_stack(cols)
+
+
+def level_values(N: np.ndarray, failures: int) -> tuple[float, ...]:
+    """Worst-case rho for f = 1..failures of a null-space matrix (via :mod:`..analysis`)."""
+    return tuple(float(rho_from_null_space(N, f).min()) for f in range(1, failures + 1))
+
+
+def _polar(X: np.ndarray) -> np.ndarray:
+    """The closest matrix with orthonormal columns (polar factor), shape of X."""
+    u, _, vt = np.linalg.svd(X, full_matrices=False)
+    return u @ vt
+
+
+def equal_norm_frame(X: np.ndarray, iterations: int = 300) -> np.ndarray:
+    """Alternate row normalization and the polar factor: a unit-norm tight frame near X."""
+    n, r = X.shape
+    target = np.sqrt(r / n)
+    N = _polar(X)
+    for _ in range(iterations):
+        norms = np.linalg.norm(N, axis=1, keepdims=True)
+        N = _polar(N * (target / np.maximum(norms, 1e-300)))
+    return N
+
+
+def _adjugate(G: np.ndarray) -> np.ndarray:
+    """Adjugates of a (C, f, f) stack (exact also where G is singular)."""
+    f = G.shape[-1]
+    if f == 1:
+        return np.ones_like(G)
+    if f == 2:
+        adj = np.empty_like(G)
+        adj[:, 0, 0] = G[:, 1, 1]
+        adj[:, 1, 1] = G[:, 0, 0]
+        adj[:, 0, 1] = -G[:, 0, 1]
+        adj[:, 1, 0] = -G[:, 1, 0]
+        return adj
+    adj = np.empty_like(G)
+    keep = [np.array([k for k in range(f) if k != i]) for i in range(f)]
+    for i in range(f):
+        for j in range(f):
+            minor = G[:, keep[j][:, None], keep[i][None, :]]
+            adj[:, i, j] = (-1) ** (i + j) * np.linalg.det(minor)
+    return adj
+
+
+def minors_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """rho^2 = det(N_S N_S^T) for each subset S and its gradient with respect to N.
+
+    Args:
+        N: (n, r) matrix.
+        idx: (C, f) subsets.
+
+    Returns:
+        values (C,) (from :func:`..analysis.principal_minors`) and gradients (C, n, r).
+    """
+    n, r = N.shape
+    C, f = idx.shape
+    values = principal_minors(N @ N.T, f, idx)
+    NS = N[idx]  # (C, f, r)
+    G = NS @ np.swapaxes(NS, 1, 2)
+    local = 2.0 * _adjugate(G) @ NS  # d det / d N_S, (C, f, r)
+    grad = np.zeros((C, n, r))
+    rows = np.repeat(np.arange(C), f)
+    np.add.at(grad, (rows, idx.ravel()), local.reshape(C * f, r))
+    return values, grad
+
+
+@dataclass(frozen=True)
+class NullSpaceResult:
+    """A lexicographic max-min null-space design.
+
+    Attributes:
+        matrix: (n, r) null-space matrix N (orthonormal columns).
+        n: joints; r: degree of redundancy; failures: K, the levels designed.
+        worst: (K,) worst-case rho per level f = 1..K.
+        bounds: (K,) the bound (9) per level.
+        method: "equal null vector", "theorem 5", "harmonic frame" or "numerical".
+        seed: random seed of the multi-start (numerical method).
+        starts: number of random starts (numerical method).
+        start_values: (starts, K) worst-case rho per level for each start's final candidate,
+            NaN where a start was dropped at an earlier level (numerical method).
+        success: False when the optimizer did not converge for any start.
+        message: how the result was obtained.
+    """
+
+    matrix: np.ndarray
+    n: int
+    r: int
+    failures: int
+    worst: np.ndarray
+    bounds: np.ndarray
+    method: str
+    seed: int | None = None
+    starts: int = 0
+    start_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    success: bool = True
+    message: str = ""
+
+    @property
+    def gaps(self) -> np.ndarray:
+        """bound (9) - worst per level, shape (K,)."""
+        return self.bounds - self.worst
+
+
+def _level_problem(
+    n: int, r: int, f: int, floors: dict[int, float]
+) -> tuple[Callable, Callable, list[dict]]:
+    """SLSQP objective and constraints: maximize t with rho_S^2 >= t for every f-subset S."""
+    idx = subsets(n, f)
+    scale = 1.0 / max(bound(n, r, f) ** 2, 1e-300)
+    prev = {g: (subsets(n, g), 1.0 / bound(n, r, g) ** 2, v) for g, v in floors.items()}
+    iu = np.triu_indices(r)
+    target = r / n
+
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, float]:
+        return x[:-1].reshape(n, r), x[-1]
+
+    def objective(x: np.ndarray) -> float:
+        return -x[-1]
+
+    def objective_grad(x: np.ndarray) -> np.ndarray:
+        g = np.zeros_like(x)
+        g[-1] = -1.0
+        return g
+
+    def eq(x: np.ndarray) -> np.ndarray:
+        N, _ = unpack(x)
+        gram = N.T @ N - np.eye(r)
+        rows = np.sum(N**2, axis=1)[:-1] - target
+        return np.concatenate([gram[iu], rows])
+
+    def eq_jac(x: np.ndarray) -> np.ndarray:
+        N, _ = unpack(x)
+        k, l = iu
+        J1 = np.zeros((len(k), n, r))
+        # d(N^T N)_{kl} / dN_{ij} = delta_{jk} N_{il} + delta_{jl} N_{ik}
+        for c, (a, b) in enumerate(zip(k, l)):
+            J1[c, :, a] += N[:, b]
+            J1[c, :, b] += N[:, a]
+        J2 = np.zeros((n - 1, n, r))
+        J2[np.arange(n - 1), np.arange(n - 1), :] = 2 * N[:-1]
+        J = np.concatenate([J1, J2]).reshape(-1, n * r)
+        return np.hstack([J, np.zeros((J.shape[0], 1))])
+
+    def ineq(x: np.ndarray) -> np.ndarray:
+        N, t = unpack(x)
+        vals = [(principal_minors(N @ N.T, f, idx) * scale - t)]
+        for g, (gidx, gs, v) in prev.items():
+            vals.append(principal_minors(N @ N.T, g, gidx) * gs - v)
+        return np.concatenate(vals)
+
+    def ineq_jac(x: np.ndarray) -> np.ndarray:
+        N, _ = unpack(x)
+        _, grad = minors_and_gradients(N, idx)
+        blocks = [np.hstack([grad.reshape(len(idx), -1) * scale, -np.ones((len(idx), 1))])]
+        for _g, (gidx, gs, _v) in prev.items():
+            _, gg = minors_and_gradients(N, gidx)
+            blocks.append(np.hstack([gg.reshape(len(gidx), -1) * gs, np.zeros((len(gidx), 1))]))
+        return np.vstack(blocks)
+
+    cons = [
+        {"type": "eq", "fun": eq, "jac": eq_jac},
+        {"type": "ineq", "fun": ineq, "jac": ineq_jac},
+    ]
+    return objective, objective_grad, cons
+
+
+def _optimize_level(
+    N0: np.ndarray, f: int, floors: dict[int, float], maxiter: int
+) -> tuple[np.ndarray, bool]:
+    """One SLSQP run maximizing the worst rho^2 of level f from N0; returns (N, converged)."""
+    n, r = N0.shape
+    objective, grad, cons = _level_problem(n, r, f, floors)
+    idx = subsets(n, f)
+    t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
+    x0 = np.concatenate([N0.ravel(), [t0]])
+    res = minimize(
+        objective,
+        x0,
+        jac=grad,
+        constraints=cons,
+        method="SLSQP",
+        options={"maxiter": maxiter, "ftol": 1e-15},
+    )
+    N = res.x[:-1].reshape(n, r)
+    N = _polar(N)  # exact orthonormal columns; the values are then true rho
+    return N, bool(res.success) or res.status == 9
+
+
+def numerical_null_space(
+    n: int,
+    r: int,
+    failures: int,
+    *,
+    seed: int = 0,
+    starts: int = 12,
+    maxiter: int = 400,
+    progress: Callable[[int, int], None] | None = None,
+) -> NullSpaceResult:
+    """Lexicographic max-min of the worst-case rho over (n, r) orthonormal matrices.
+
+    Each random start is first made an equal-norm tight frame (optimal for one failure); then
+    level f = 2..K maximizes the worst rho over f-subsets while every lower level keeps its best
+    value (equal row norms exactly; levels 2..f-1 within KEEP_TOL of the best found). After each
+    level only the starts within KEEP_TOL of the best value go on.
+
+    Args:
+        n: joints; r: degree of redundancy; failures: K (1 <= K <= r).
+        seed: seed of the random starts (the result is reproducible).
+        starts: number of random starts.
+        maxiter: SLSQP iterations per start and level.
+        progress: called as progress(done, total) after each optimization run.
+
+    Returns:
+        A :class:`NullSpaceResult` (``start_values`` holds each start's level values).
+    """
+    check_request(n, r, failures)
+    if starts < 1:
+        raise DesignError(f"the number of starts must be >= 1, got {starts}")
+    rng = np.random.default_rng(seed)
+    cands = [equal_norm_frame(rng.standard_normal((n, r))) for _ in range(starts)]
+    alive = list(range(starts))
+    values = np.full((starts, failures), np.nan)
+    for i in alive:
+        values[i, 0] = float(rho_from_null_space(cands[i], 1).min())
+    floors: dict[int, float] = {}
+    converged = np.zeros(starts, dtype=bool)
+    total = starts * max(failures - 1, 0)
+    done = 0
+    for f in range(2, failures + 1):
+        b2 = bound(n, r, f) ** 2
+        for i in alive:
+            cands[i], ok = _optimize_level(cands[i], f, floors, maxiter)
+            converged[i] = ok
+            values[i, : f] = level_values(cands[i], f)
+            done += 1
+            if progress is not None:
+                progress(done, total)
+        best = max(values[i, f - 1] for i in alive)
+        keep = [i for i in alive if values[i, f - 1] ** 2 >= best**2 - KEEP_TOL * b2]
+        for i in alive:
+            if i not in keep:
+                values[i, f:] = np.nan
+        alive = keep
+        floors[f] = best**2 / b2 - KEEP_TOL
+    final = max(alive, key=lambda i: tuple(values[i]))
+    N = cands[final]
+    worst = np.array(level_values(N, failures))
+    ok = failures == 1 or bool(converged[alive].any())
+    return NullSpaceResult(
+        matrix=N,
+        n=n,
+        r=r,
+        failures=failures,
+        worst=worst,
+        bounds=np.array([bound(n, r, f) for f in range(1, failures + 1)]),
+        method="numerical",
+        seed=seed,
+        starts=starts,
+        start_values=values,
+        success=ok,
+        message=(
+            f"lexicographic max-min over the Stiefel manifold, {starts} starts (seed {seed})"
+            + ("" if ok else "; SLSQP did not report convergence for the best start")
+        ),
+    )
+
+
+def design_null_space(
+    n: int,
+    r: int,
+    failures: int = 1,
+    *,
+    method: str = "auto",
+    seed: int = 0,
+    starts: int = 12,
+    progress: Callable[[int, int], None] | None = None,
+) -> NullSpaceResult:
+    """The optimal null space with the details of how it was found.
+
+    Args:
+        n: joints; r: degree of redundancy (n - m); failures: K, levels to optimize.
+        method: "auto" (closed form when known: r = 1, r = 2 with K <= 2, K = 1; else
+            numerical), "closed-form" (raise if none is known) or "numerical".
+        seed, starts, progress: see :func:`numerical_null_space`.
+
+    Raises:
+        DesignError: a bad request (K > r, K < 1, n <= r) or an unknown method.
+    """
+    check_request(n, r, failures)
+    if method not in ("auto", "closed-form", "numerical"):
+        raise DesignError(f"unknown method {method!r}; use auto, closed-form or numerical")
+    if method == "numerical":
+        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress)
+    if r == 1:
+        N, how = equal_null_vector(n), "equal null vector"
+    elif r == 2:
+        N, how = half_circle(n), "theorem 5"
+    elif failures == 1:
+        N, how = harmonic_frame(n, r), "harmonic frame"
+    elif method == "closed-form":
+        raise DesignError(
+            f"no closed form is known for r = {r} and {failures} failures; use method numerical"
+        )
+    else:
+        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress)
+    bounds = np.array([bound(n, r, f) for f in range(1, failures + 1)])
+    return NullSpaceResult(
+        matrix=N,
+        n=n,
+        r=r,
+        failures=failures,
+        worst=np.array(level_values(N, failures)),
+        bounds=bounds,
+        method=how,
+        message={
+            "equal null vector": "r = 1: all null-vector components 1/sqrt(n) (Section III)",
+            "theorem 5": "rows on the half circle at angles pi k/n (Theorem 5, eq. 24)",
+            "harmonic frame": "real harmonic frame: equal row norms sqrt(r/n) (optimal for f = 1)",
+        }[how],
+    )
+
+
+def optimal_null_space(
+    n: int,
+    r: int,
+    failures: int = 1,
+    *,
+    method: str = "auto",
+    seed: int = 0,
+    starts: int = 12,
+) -> np.ndarray:
+    """An optimally fault-tolerant null-space matrix N, shape (n, r).
+
+    Lexicographically optimal for up to ``failures`` failures: closed form for r = 1 and
+    r = 2 (Theorem 5) and for one failure, numerical otherwise (see :func:`design_null_space`).
+
+    Example:
+        >>> N = optimal_null_space(8, 2, failures=2)  # Theorem 5, eq. (25)
+    """
+    return design_null_space(n, r, failures, method=method, seed=seed, starts=starts).matrix
+
+
+def expected_optimum(n: int, r: int, f: int) -> float | None:
+    """The proven optimal lexicographic worst case of level f, or None when not known.
+
+    f = 1: the bound (9) sqrt(r/n) (equal row norms exist for every r < n); r = 2, f = 2:
+    (2/n) sin(pi/n) (Theorem 5); f > r: 0; C(r, f) = C(n, f) cannot happen for r < n.
+    """
+    if f > r:
+        return 0.0
+    if f == 1:
+        return float(np.sqrt(r / n))
+    if r == 2 and f == 2:
+        return float(2.0 / n * np.sin(np.pi / n))
+    if r == n - 1:
+        return float(np.sqrt(comb(r, f) / comb(n, f)))
+    return None

@@ -1,0 +1,285 @@
+"""Jacobians with a prescribed null space whose columns are lines (Section II-B, eqs. 11, 26).
+
+A spatial Jacobian column c_i = [d_i; m_i] (paper layout: direction first, moment second, as
+the rows of J^T in eqs. (11) and (26) and of a Gough-Stewart inverse Jacobian M) is a line when
+|d_i| = 1 and d_i . m_i = 0: the axis of a revolute joint, or a strut. Every 6 x n J with
+J N = 0 is J = A U^T, where U (n, 6) is an orthonormal basis of the complement of N and A is an
+invertible 6 x 6 matrix, so the singular values of J are those of A. The 2n line conditions on
+the 36 entries of A leave 36 - 2n = 24 - 2r free parameters; J J^T = A A^T diagonal (an
+orthogonal GSP) takes 15 more (9 - 2r left). Among the solutions the condition number is
+minimized (multi-start: min-norm Newton onto the constraints, then SLSQP).
+
+Permuting or sign-flipping the rows of N does not change what can be reached: J is feasible for
+N if and only if J S P^T is feasible for P S N (S a diagonal of signs, P a permutation), with
+the same condition number; so those operations are not searched here. For a serial arm the
+column order matters for the geometry only (see :mod:`.realize`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..errors import DesignError
+
+#: Line and orthogonality conditions hold to this residual in a feasible Jacobian.
+FEASIBLE_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """A synthesized Jacobian.
+
+    Attributes:
+        jacobian: (6, n) J with J N = 0; column i = [d_i; m_i] (direction; moment).
+        condition_number: numpy cond(J) (unit directions, moments in the same length unit).
+        orthogonal: whether J J^T is diagonal (requested and reached).
+        null_space_residual: max |J N|.
+        line_residual: max over columns of ||d_i| - 1| and |d_i . m_i|.
+        starts: number of random starts; feasible: how many reached the constraints.
+        seed: random seed.
+        success: a feasible J was found.
+        message: what happened (why it failed, if it did).
+    """
+
+    jacobian: np.ndarray
+    condition_number: float
+    orthogonal: bool
+    null_space_residual: float
+    line_residual: float
+    starts: int
+    feasible: int
+    seed: int
+    success: bool
+    message: str
+
+
+def complement_basis(N: np.ndarray) -> np.ndarray:
+    """Orthonormal basis U (n, n - r) of the orthogonal complement of the columns of N (n, r)."""
+    N = np.asarray(N, dtype=float)
+    n, r = N.shape
+    u, s, _ = np.linalg.svd(N, full_matrices=True)
+    if s.size and s[-1] < 1e-9 * max(s[0], 1e-300):
+        raise DesignError(f"the null-space matrix has rank {int(np.sum(s > 1e-9 * s[0]))} < r = {r}")
+    return u[:, r:]
+
+
+def line_residuals(J: np.ndarray) -> np.ndarray:
+    """Residuals of the line conditions |d_i|^2 - 1 and d_i . m_i for a (6, n) J, shape (2n,)."""
+    d, mo = J[:3], J[3:]
+    return np.concatenate([np.sum(d * d, axis=0) - 1.0, np.sum(d * mo, axis=0)])
+
+
+#: Off-diagonal entries of J J^T set to zero for an orthogonal J. Entry (2, 5) is left out:
+#: (J J^T)_{03} + (J J^T)_{14} + (J J^T)_{25} = tr(D M^T) = sum_i d_i . m_i, which the line
+#: conditions already make zero, so only 14 of the 15 conditions are independent.
+ORTHO_PAIRS = tuple((k, l) for k in range(6) for l in range(k + 1, 6) if (k, l) != (2, 5))
+
+
+def _residuals(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> np.ndarray:
+    res = line_residuals(A @ U.T)
+    if orthogonal:
+        S = A @ A.T
+        res = np.concatenate([res, [S[k, l] for k, l in ORTHO_PAIRS]])
+    return res
+
+
+def _residual_jacobian(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> np.ndarray:
+    """d residuals / d vec(A) (row-major), shape (len(res), 36)."""
+    n = U.shape[0]
+    C = A @ U.T  # (6, n)
+    rows = []
+    # |d_i|^2: d/dA_{kl} = 2 d_{ik} u_{il} for k < 3
+    g1 = np.zeros((n, 6, 6))
+    g1[:, :3, :] = 2 * C[:3].T[:, :, None] * U[:, None, :]
+    rows.append(g1.reshape(n, 36))
+    # d_i . m_i: d/dA_{kl} = m_{ik} u_{il} (k < 3) + d_{i,k-3} u_{il} (k >= 3)
+    g2 = np.zeros((n, 6, 6))
+    g2[:, :3, :] = C[3:].T[:, :, None] * U[:, None, :]
+    g2[:, 3:, :] = C[:3].T[:, :, None] * U[:, None, :]
+    rows.append(g2.reshape(n, 36))
+    if orthogonal:
+        g3 = np.zeros((len(ORTHO_PAIRS), 6, 6))
+        for c, (k, l) in enumerate(ORTHO_PAIRS):
+            g3[c, k, :] += A[l]
+            g3[c, l, :] += A[k]
+        rows.append(g3.reshape(-1, 36))
+    return np.vstack(rows)
+
+
+def _project(A: np.ndarray, U: np.ndarray, orthogonal: bool, iterations: int = 60) -> np.ndarray:
+    """Min-norm Newton steps onto the constraint set from A; returns the last iterate."""
+    x = A.ravel().copy()
+    for _ in range(iterations):
+        res = _residuals(x.reshape(6, 6), U, orthogonal)
+        if np.max(np.abs(res)) < 1e-14:
+            break
+        Jr = _residual_jacobian(x.reshape(6, 6), U, orthogonal)
+        step, *_ = np.linalg.lstsq(Jr, res, rcond=None)
+        x -= step
+        if not np.all(np.isfinite(x)):
+            break
+    return x.reshape(6, 6)
+
+
+def _spectral_surrogate(A: np.ndarray, p: float) -> tuple[float, np.ndarray]:
+    """Smooth log-condition surrogate (1/p)(LSE(p log lam) + LSE(-p log lam)) of S = A A^T.
+
+    Tends to log(lam_max / lam_min) = 2 log cond(A) as p grows. Returns value and d/dA.
+    """
+    lam, V = np.linalg.eigh(A @ A.T)
+    lam = np.maximum(lam, 1e-300)
+    z = p * np.log(lam)
+    w_hi = np.exp(z - z.max())
+    w_lo = np.exp(-z - (-z).max())
+    value = (np.log(w_hi.sum()) + z.max() + np.log(w_lo.sum()) + (-z).max()) / p
+    w_hi /= w_hi.sum()
+    w_lo /= w_lo.sum()
+    coef = (w_hi - w_lo) / lam
+    G = (V * coef) @ V.T
+    return float(value), 2 * G @ A
+
+
+def _minimize_condition(A0: np.ndarray, U: np.ndarray, orthogonal: bool) -> np.ndarray:
+    """Minimize cond(A U^T) subject to the line (and orthogonality) conditions from A0."""
+    def eq(x: np.ndarray) -> np.ndarray:
+        return _residuals(x[:36].reshape(6, 6), U, orthogonal)
+
+    def eq_jac(x: np.ndarray) -> np.ndarray:
+        Jr = _residual_jacobian(x[:36].reshape(6, 6), U, orthogonal)
+        return Jr
+
+    cons_eq = {"type": "eq", "fun": eq, "jac": eq_jac}
+    x = A0.ravel().copy()
+    for p in (4.0, 16.0, 64.0, 256.0):
+        res = minimize(
+            lambda y, p=p: _spectral_surrogate(y.reshape(6, 6), p)[0],
+            x,
+            jac=lambda y, p=p: _spectral_surrogate(y.reshape(6, 6), p)[1].ravel(),
+            method="SLSQP",
+            constraints=[cons_eq],
+            options={"maxiter": 300, "ftol": 1e-14},
+        )
+        if np.all(np.isfinite(res.x)):
+            x = res.x
+    return x.reshape(6, 6)
+
+
+def _quality(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> tuple[float, float]:
+    """(max constraint residual, cond) of A."""
+    res = _residuals(A, U, orthogonal)
+    scale = max(1.0, float(np.max(np.abs(A @ A.T))))
+    viol = float(np.max(np.abs(res[: 2 * U.shape[0]])))
+    if orthogonal:
+        off = A @ A.T - np.diag(np.diag(A @ A.T))
+        viol = max(viol, float(np.max(np.abs(off))) / scale)
+    return viol, float(np.linalg.cond(A))
+
+
+def synthesize(
+    N: np.ndarray,
+    *,
+    orthogonal: bool = False,
+    seed: int = 0,
+    starts: int = 8,
+) -> Synthesis:
+    """Find a 6 x n Jacobian with null space N whose columns are lines, of minimal cond.
+
+    Args:
+        N: (n, r) null-space matrix (orthonormal columns; r = n - 6).
+        orthogonal: require J J^T diagonal (an orthogonal Gough-Stewart platform, as in the
+            paper's eqs. 11 and 26).
+        seed: random seed of the starts.
+        starts: number of random starts.
+
+    Returns:
+        A :class:`Synthesis`; ``success`` is False (with the reason in ``message``) when no
+        start reached the constraints.
+
+    Raises:
+        DesignError: N is not (n, n - 6) with n >= 7 and full column rank, or starts < 1.
+    """
+    N = np.asarray(N, dtype=float)
+    if N.ndim != 2:
+        raise DesignError(f"the null-space matrix must be 2-D (n, r), got shape {N.shape}")
+    n, r = N.shape
+    if n - r != 6:
+        raise DesignError(
+            f"a spatial Jacobian has 6 rows: the null space must be (n, n - 6), got ({n}, {r})"
+        )
+    if starts < 1:
+        raise DesignError(f"the number of starts must be >= 1, got {starts}")
+    Nq, _ = np.linalg.qr(N)
+    U = complement_basis(Nq)
+    rng = np.random.default_rng(seed)
+    best: tuple[float, np.ndarray] | None = None
+    feasible = 0
+    closest = np.inf
+    for _ in range(starts):
+        Q, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+        scale = np.sqrt(2.0 * n / 6.0) * np.exp(0.3 * rng.standard_normal(6))
+        A = _project(scale[:, None] * Q, U, orthogonal)
+        viol, _ = _quality(A, U, orthogonal)
+        closest = min(closest, viol)
+        if not viol < 1e-8:
+            continue
+        A = _minimize_condition(A, U, orthogonal)
+        A = _project(A, U, orthogonal, iterations=20)
+        viol, cond = _quality(A, U, orthogonal)
+        closest = min(closest, viol)
+        if viol < FEASIBLE_TOL and np.isfinite(cond):
+            feasible += 1
+            if best is None or cond < best[0]:
+                best = (cond, A)
+    if best is None:
+        kind = "orthogonal " if orthogonal else ""
+        dof = (9 if orthogonal else 24) - 2 * r
+        return Synthesis(
+            jacobian=np.full((6, n), np.nan),
+            condition_number=float("nan"),
+            orthogonal=orthogonal,
+            null_space_residual=float("nan"),
+            line_residual=float(closest),
+            starts=starts,
+            feasible=0,
+            seed=seed,
+            success=False,
+            message=(
+                f"no {kind}Jacobian with lines as columns found for this null space in {starts} "
+                f"starts (smallest constraint residual {closest:.2e}); the dimension count "
+                f"leaves {dof} free parameters"
+                + (" (negative: no solution is expected in general)" if dof < 0 else "")
+            ),
+        )
+    cond, A = best
+    J = A @ U.T
+    return Synthesis(
+        jacobian=J,
+        condition_number=float(np.linalg.cond(J)),
+        orthogonal=bool(orthogonal),
+        null_space_residual=float(np.max(np.abs(J @ Nq))),
+        line_residual=float(np.max(np.abs(line_residuals(J)))),
+        starts=starts,
+        feasible=feasible,
+        seed=seed,
+        success=True,
+        message=f"{feasible} of {starts} starts feasible; best cond {cond:.6f}",
+    )
+
+
+def synthesize_jacobian(
+    N: np.ndarray, *, orthogonal: bool = False, seed: int = 0, starts: int = 8
+) -> np.ndarray:
+    """A (6, n) Jacobian with null space N, columns lines [d_i; m_i], minimal condition number.
+
+    See :func:`synthesize`.
+
+    Raises:
+        DesignError: bad N, or no feasible Jacobian found (the message says why).
+    """
+    result = synthesize(N, orthogonal=orthogonal, seed=seed, starts=starts)
+    if not result.success:
+        raise DesignError(result.message)
+    return result.jacobian

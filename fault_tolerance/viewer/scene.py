@@ -1,0 +1,201 @@
+"""Put a mechanism into a meshcat scene: geometry through Pinocchio, colours, camera.
+
+:func:`populate` draws into any ``meshcat.Visualizer`` (a live server's or the in-memory
+recorder of :mod:`.export`), so the served page and the standalone HTML show the same
+scene. Geometry is placed by Pinocchio's forward kinematics of the mechanism's model
+(``pinocchio.visualize.MeshcatVisualizer``).
+
+Camera (meshcat 0.3.2): ``MeshcatVisualizer.setCameraPosition`` fails ("'Visualizer'
+object has no attribute 'set_cam_pos'"), and the viewer's orbit controls always look at
+the world origin, even when ``/Cameras/default`` is translated. So the scene root
+``/meshcat`` is shifted to put the mechanism's centre at the origin, and the camera is
+placed with the ``position`` property of ``/Cameras/default/rotated/<object>`` (three.js
+coordinates, y up) at a distance that fits the mechanism's bounding sphere.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ViewerError
+from . import colors, geometry
+from .marks import JointMarks
+
+#: Vertical field of view of meshcat's default camera, degrees.
+CAMERA_FOV = 75.0
+#: Direction from the target to the camera in the world (z up): the oblique view of the
+#: Robotics Toolbox figures (azimuth -37.5 deg, elevation 30 deg).
+VIEW_DIRECTION = np.array([0.527, -0.687, 0.5])
+
+
+@dataclass(frozen=True)
+class SceneInfo:
+    """What :func:`populate` drew.
+
+    Attributes:
+        kind: ``"chain"`` (generated arm), ``"meshes"`` (URDF meshes) or ``"struts"``.
+        center: world point at the centre of the view, shape (3,), metres.
+        radius: radius of the bounding sphere around ``center``, metres.
+        camera: camera position in the world, shape (3,), metres.
+        extra: legend lines (role, text) for the parts other than joints.
+        root: meshcat path of the mechanism's geometry.
+    """
+
+    kind: str
+    center: np.ndarray
+    radius: float
+    camera: np.ndarray
+    extra: tuple[tuple[colors.Role, str], ...]
+    root: str
+
+
+def node_name(name: str) -> str:
+    """A meshcat-safe node name (letters, digits, '_' and '-')."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name) or "robot"
+
+
+def _visualizer(model: Any, visual_model: Any, vis: Any, root: str) -> Any:
+    from pinocchio.visualize import MeshcatVisualizer
+
+    viz = MeshcatVisualizer(model, None, visual_model)
+    viz.initViewer(viewer=vis)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        viz.loadViewerModel(rootNodeName=root)
+    return viz
+
+
+def _has_meshes(mech: Any) -> bool:
+    return mech.visual_model is not None and len(mech.visual_model.geometryObjects) > 0
+
+
+def _recolour_failed_links(viz: Any, mech: Any, marks: JointMarks) -> int:
+    """Draw the meshes of each failed joint's body red; returns how many were recoloured.
+
+    meshcat draws Collada (.dae) meshes with their own materials, so a red ``meshColor``
+    does not show; the mesh is re-sent as a plain triangle mesh with a red material.
+    """
+    import coal
+    import meshcat.geometry as mg
+    import pinocchio as pin
+    from pinocchio.visualize.meshcat_visualizer import loadMesh
+
+    red_ids = {int(j) for n, j in zip(mech.joint_names, mech.joint_ids) if n in marks.red}
+    count = 0
+    for obj in viz.visual_model.geometryObjects:
+        if obj.parentJoint not in red_ids:
+            continue
+        if not isinstance(obj.geometry, coal.BVHModelBase) or not np.allclose(obj.meshScale, 1):
+            continue
+        mesh = loadMesh(obj.geometry)
+        material = mg.MeshPhongMaterial(color=0xDB1414)
+        node = viz.viewer[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)]
+        node.set_object(mesh, material)
+        count += 1
+    return count
+
+
+def _chain_points(mech: Any, q: np.ndarray) -> np.ndarray:
+    """World positions of the base, the analyzed joint origins and the tip at q, (n + 2, 3)."""
+    import pinocchio as pin
+
+    model = mech.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, mech.configuration(q))
+    pts = [np.zeros(3)] + [np.array(data.oMi[j].translation) for j in mech.joint_ids]
+    pts.append(np.array(data.oMf[model.getFrameId(mech.tip_frame)].translation))
+    return np.array(pts)
+
+
+def _frame_camera(vis: Any, points: np.ndarray, pad: float) -> tuple[np.ndarray, float, np.ndarray]:
+    """Shift the scene and place the camera so that ``points`` (k, 3) fill the view."""
+    import meshcat.transformations as tf
+
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    center = 0.5 * (lo + hi)
+    radius = float(np.max(np.linalg.norm(points - center, axis=1))) + pad
+    radius = max(radius, 1e-3)
+    distance = 1.08 * radius / math.sin(math.radians(CAMERA_FOV / 2))
+    offset = distance * VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
+    vis["/meshcat"].set_transform(tf.translation_matrix(-center))
+    cam = vis["/Cameras/default/rotated/<object>"]
+    # three.js (y up) coordinates of the world offset (x, y, z): (x, z, -y).
+    cam.set_property("position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+    cam.set_property("near", float(max(1e-3, 0.01 * radius)))
+    cam.set_property("far", float(max(100.0, 10 * distance)))
+    return center, radius, center + offset
+
+
+def _setup_background(vis: Any, grid: bool) -> None:
+    vis["/Background"].set_property("top_color", list(colors.BACKGROUND_TOP))
+    vis["/Background"].set_property("bottom_color", list(colors.BACKGROUND_BOTTOM))
+    vis["/Grid"].set_property("visible", bool(grid))
+    vis["/Axes"].set_property("visible", False)
+
+
+def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: bool = False
+             ) -> SceneInfo:
+    """Draw ``mech`` at configuration ``q`` into the meshcat visualizer ``vis``.
+
+    Args:
+        vis: a ``meshcat.Visualizer``.
+        mech: the mechanism (DH, URDF, example-robot-data or strut source).
+        q: configuration, shape (n,) (ignored for struts).
+        marks: highlighted joints.
+        grid: show meshcat's ground grid (hidden by default; the scene is shifted to
+            centre the mechanism, so the grid would not be at the floor).
+
+    Raises:
+        ViewerError: a Jacobian-matrix source (it has no geometry).
+    """
+    root = node_name(str(mech.name))
+    _setup_background(vis, grid)
+    if mech.source == "struts":
+        model, gm, sizes = geometry.strut_geometry(mech, marks)
+        viz = _visualizer(model, gm, vis, root)
+        viz.display(np.zeros(model.nq))
+        base, top, _ = geometry.strut_endpoints(mech.struts)
+        center, radius, camera = _frame_camera(vis, np.vstack([base, top]), sizes.marker_radius)
+        extra = (
+            (colors.BASE, "base attachment points (strut ends)"),
+            (colors.TOOL, "platform attachment points (strut ends)"),
+            (colors.LINK, "closest points r_i and the origin"),
+        )
+        return SceneInfo("struts", center, radius, camera, extra, f"/meshcat/{root}")
+    if mech.model is None:
+        raise ViewerError(
+            f"{mech.name} is a {mech.source} source (a Jacobian matrix) and has no geometry "
+            "to draw; view a DH table, a strut table, a URDF or an example-robot-data robot"
+        )
+    full_q = mech.configuration(q)
+    points = _chain_points(mech, q)
+    if _has_meshes(mech):
+        viz = _visualizer(mech.model, mech.visual_model.copy(), vis, root)
+        recoloured = _recolour_failed_links(viz, mech, marks)
+        reach = geometry.chain_reach(mech)
+        gm, _ = geometry.joint_markers(mech, marks, reach)
+        markers = _visualizer(mech.model, gm, vis, f"{root}_markers")
+        viz.display(full_q)
+        markers.display(full_q)
+        center, radius, camera = _frame_camera(vis, points, 0.12 * reach)
+        extra = [(colors.LINK, "links: the robot's own meshes")]
+        if recoloured:
+            extra.append((colors.FAILED, "meshes of the links moved by failed joints"))
+        extra.append((colors.TOOL, f"tool (tip frame {mech.tip_frame})"))
+        return SceneInfo("meshes", center, radius, camera, tuple(extra), f"/meshcat/{root}")
+    gm, sizes = geometry.chain_geometry(mech, marks)
+    viz = _visualizer(mech.model, gm, vis, root)
+    viz.display(full_q)
+    center, radius, camera = _frame_camera(vis, points, sizes.joint_length)
+    extra = (
+        (colors.LINK, "links: offsets d_i along each joint axis, then common normals a_i"),
+        (colors.BASE, "base"),
+        (colors.TOOL, f"tool (tip frame {mech.tip_frame})"),
+    )
+    return SceneInfo("chain", center, radius, camera, extra, f"/meshcat/{root}")
