@@ -128,13 +128,19 @@ def test_task_rows():
     assert rep.r == 4 and rep.level(4).sum_squares == pytest.approx(1.0)
 
 
-def test_robot_with_floating_base_is_held_fixed():
-    mech = ft.load("tiago_no_hand")
-    assert mech.model.joints[1].nv in (1, 6)
+def test_floating_base_held_fixed_and_continuous_joints_pr2():
+    mech = ft.load("pr2")
+    assert mech.model.joints[1].shortname() == "JointModelFreeFlyer"
     assert all(mech.model.joints[j].nv == 1 for j in mech.joint_ids)
-    assert "torso_lift_joint" in mech.joint_names
-    J = mech.jacobian(random_q(mech, np.random.default_rng(0)))
-    assert J.shape == (6, mech.n)
+    assert mech.joint_names[0] == "torso_lift_joint" and mech.n == 8
+    assert "continuous" in mech.joint_types  # forearm and wrist roll: nq = 2, nv = 1
+    rng = np.random.default_rng(0)
+    q = random_q(mech, rng)
+    J = mech.jacobian(q)
+    np.testing.assert_allclose(J[:3], fd_position_jacobian(mech, q), atol=1e-6)
+    rep = ft.analyze(J, max_failures=2, joint_names=mech.joint_names)
+    np.testing.assert_allclose(rep.level(2).rho ** 2, all_rho_by_deletion(J, 2) ** 2, atol=1e-10)
+    np.testing.assert_allclose(mech.configuration(q)[:7], mech.base_q[:7])  # base unchanged
 
 
 def test_pinocchio_version_pitfall_getframeid():
