@@ -22,6 +22,7 @@ $(DEVSTAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/fault-tolerance analyze table2-7r
 	$(BIN)/fault-tolerance analyze panda
+	$(BIN)/fault-tolerance analyze panda --q 0.3,-0.5,0.2,-2.0,0.1,1.8,0.6
 
 lint: $(DEVSTAMP)
 	$(BIN)/ruff check .

@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import os
 import statistics
 import sys
 import time
 from collections.abc import Callable
+from fractions import Fraction
 from math import comb
 
 import numpy as np
@@ -47,6 +49,65 @@ def naive_rho(J: np.ndarray, f: int) -> np.ndarray:
             continue
         out.append(np.sqrt(max(np.linalg.det(Jr @ Jr.T), 0.0) / det_full))
     return np.array(out)
+
+
+def _exact_det(rows: list[list[Fraction]]) -> Fraction:
+    """Determinant by Gaussian elimination in exact rational arithmetic."""
+    M = [r[:] for r in rows]
+    det = Fraction(1)
+    for c in range(len(M)):
+        p = next((r for r in range(c, len(M)) if M[r][c] != 0), None)
+        if p is None:
+            return Fraction(0)
+        if p != c:
+            M[c], M[p] = M[p], M[c]
+            det = -det
+        det *= M[c][c]
+        for r in range(c + 1, len(M)):
+            factor = M[r][c] / M[c][c]
+            if factor:
+                M[r] = [a - factor * b for a, b in zip(M[r], M[c])]
+    return det
+
+
+def exact_rho(J: np.ndarray, failed: tuple[int, ...]) -> float:
+    """Eq. (2) in exact rational arithmetic on the float64 entries (a referee, slow)."""
+    def gram(A: np.ndarray) -> list[list[Fraction]]:
+        F = [[Fraction(float(x)) for x in row] for row in A]
+        return [[sum(a * b for a, b in zip(u, v)) for v in F] for u in F]
+
+    Jr = np.delete(J, failed, axis=1)
+    if Jr.shape[1] < J.shape[0]:
+        return 0.0
+    return float(np.sqrt(float(_exact_det(gram(Jr)) / _exact_det(gram(J)))))
+
+
+def check_agreement(what: str, ours: np.ndarray, naive: np.ndarray, referee) -> str:
+    """Assert that the project and the naive loop agree to AGREE_TOL.
+
+    Where they differ by more, ``referee(k)`` (exact rational arithmetic) decides: the
+    project must match it to 1e-12, i.e. the float64 determinant of the naive loop is the
+    inaccurate one (it squares the condition number of a nearly rank-deficient reduced
+    Jacobian). Returns a one-line summary.
+    """
+    diff = np.abs(ours - naive)
+    bad = np.flatnonzero(~(diff < AGREE_TOL))
+    assert bad.size <= max(1, diff.size // 100), f"{what}: {bad.size} disagreements"
+    worst_vs_exact = 0.0
+    for k in bad:
+        exact = referee(int(k))
+        worst_vs_exact = max(worst_vs_exact, abs(float(ours.flat[k]) - exact))
+        assert abs(float(ours.flat[k]) - exact) < 1e-12, (
+            f"{what}: item {k}: project {ours.flat[k]!r}, naive {naive.flat[k]!r}, "
+            f"exact {exact!r}"
+        )
+    good = np.delete(diff.ravel(), bad)
+    text = f"max |project - naive| = {good.max() if good.size else 0.0:.1e}"
+    if bad.size:
+        text += (f" except {bad.size} of {diff.size} where naive float64 is off by up to "
+                 f"{diff.max():.1e} and exact rational arithmetic confirms the project "
+                 f"(to {worst_vs_exact:.0e})")
+    return text
 
 
 def naive_levels(J: np.ndarray, fs: tuple[int, ...]) -> list[np.ndarray]:
@@ -111,19 +172,21 @@ def bench_random(quick: bool) -> None:
     for n, fs, count, repeats in cases:
         Js = random_jacobians(rng, count, 6, n)
         # correctness first: the two methods must agree on every subset
-        worst = 0.0
-        for J in Js:
-            for a, b in zip(project_levels(J, fs), naive_levels(J, fs)):
-                worst = max(worst, float(np.max(np.abs(a - b))))
-            rep = project_report(J, fs)
-            for f, b in zip(fs, naive_levels(J, fs)):
-                worst = max(worst, float(np.max(np.abs(rep.level(f).rho - b))))
-        assert worst < AGREE_TOL, f"n = {n}: project and naive rho differ by {worst:.3e}"
-
+        notes = []
+        for f_i, f in enumerate(fs):
+            idx = list(itertools.combinations(range(n), f))
+            ours = np.stack([project_levels(J, fs)[f_i] for J in Js])
+            reports = np.stack([project_report(J, fs).level(f).rho for J in Js])
+            assert np.array_equal(ours, reports)
+            naive = np.stack([naive_rho(J, f) for J in Js])
+            notes.append(f"f = {f}: " + check_agreement(
+                f"n = {n}, f = {f}", ours, naive,
+                lambda k, idx=idx: exact_rho(Js[k // len(idx)], idx[k % len(idx)])))
+        worst = "; ".join(notes)
         n_subsets = sum(comb(n, f) for f in fs)
         f_text = ", ".join(str(f) for f in fs)
         print(f"\n  n = {n}, f = {f_text} ({n_subsets} subsets per configuration, "
-              f"{count} configurations x {repeats} repeats; max |diff| = {worst:.1e})")
+              f"{count} configurations x {repeats} repeats)\n  check: {worst}")
         print(HEADER)
         naive_b, naive_m = timed(lambda: [naive_levels(J, fs) for J in Js], repeats, count)
         kern_b, kern_m = timed(lambda: [project_levels(J, fs) for J in Js], repeats, count)
@@ -174,17 +237,19 @@ def bench_panda(quick: bool) -> None:
 
     ours, naive, looped = batch(), naive_loop(), analyze_loop()
     assert not np.any(np.isnan(ours)), "a random configuration was singular; change the seed"
-    diff = float(np.max(np.abs(ours - naive)))
-    assert diff < AGREE_TOL, f"worst_case_batch and column deletion differ by {diff:.3e}"
     assert float(np.max(np.abs(ours - looped))) < 1e-12
 
+    def referee(k: int) -> float:
+        return min(exact_rho(Js[k], (i,)) for i in range(mech.n))
+
+    check = check_agreement("panda", ours, naive, referee)
     jm_b, jm_m = timed(jacobians_mech, repeats, B)
     jp_b, jp_m = timed(jacobians_pin, repeats, B)
     bt_b, bt_m = timed(batch, repeats, B)
     nv_b, nv_m = timed(naive_loop, repeats, B)
     an_b, an_m = timed(analyze_loop, repeats, B)
-    print(f"  ({repeats} repeats; max |worst_case_batch - column deletion| = {diff:.1e}; "
-          f"worst rho: median {np.median(ours):.4f}, min {ours.min():.2e})")
+    print(f"  ({repeats} repeats; worst rho: median {np.median(ours):.4f}, min {ours.min():.2e})")
+    print(f"  check: {check}")
     print(f"  {'per configuration':<46} {'best':>11}  {'median':>11}  {'vs batch':>10}")
     print(row("Jacobians: loop of mech.jacobian(q)", jm_b, jm_m, None,
               f"batch analysis = {100 * bt_b / jm_b:.0f}% of this"))
@@ -203,8 +268,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer configurations (smoke run)")
     args = parser.parse_args(argv)
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"numpy {np.__version__}, python {sys.version.split()[0]}, fault_tolerance "
-          f"{ft.__version__}")
+          f"{ft.__version__}, {os.cpu_count()} CPUs, load average {load}")
     bench_random(args.quick)
     bench_panda(args.quick)
     return 0

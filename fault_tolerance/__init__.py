@@ -36,6 +36,7 @@ from .errors import (
 )
 from .loaders import builtin_robots, load, robot_names
 from .mechanism import Mechanism
+from .viewer import ViewScene, view
 
 __version__ = "0.1.0"
 
@@ -55,6 +56,7 @@ __all__ = [
     "SingularConfigurationError",
     "SourceNotFound",
     "TableFormatError",
+    "ViewScene",
     "ViewerError",
     "__version__",
     "analyze",
@@ -69,5 +71,6 @@ __all__ = [
     "rho_from_null_space",
     "robot_names",
     "subsets",
+    "view",
     "worst_case_batch",
 ]

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
+from itertools import chain, combinations
 from math import comb
 from typing import Any
 
@@ -23,27 +25,35 @@ RANK_RTOL = 1e-9
 #: Default absolute tolerance on rho for "equally fault tolerant" (eq. 13). Generous enough
 #: for the paper's tables, which are printed with three decimals.
 EQUAL_TOL = 1e-3
-#: rho below this counts as zero (a critical joint or subset).
-ZERO_TOL = 1e-9
 #: Principal minors below this are rounding noise of an exact zero (the minors of a
 #: projector are computed to about f * machine epsilon) and are set to 0, so that rho is
 #: either exactly 0 or at least 1e-7.
 MINOR_EPS = 1e-14
+#: rho below this counts as zero (a critical joint or subset): sqrt(MINOR_EPS).
+ZERO_TOL = 1e-7
 
 
 def subsets(n: int, f: int) -> np.ndarray:
-    """All f-subsets of range(n) in lexicographic order, shape (C(n, f), f), dtype int."""
-    if f < 0 or f > n:
-        return np.zeros((0, max(f, 0)), dtype=int)
-    if f == 0:
-        return np.zeros((1, 0), dtype=int)
-    from itertools import combinations
+    """All f-subsets of range(n) in lexicographic order, shape (C(n, f), f), dtype int.
 
-    count = comb(n, f)
-    flat = np.fromiter(
-        (i for c in combinations(range(n), f) for i in c), dtype=int, count=count * f
-    )
-    return flat.reshape(count, f)
+    The result is cached and read-only (copy it before writing).
+    """
+    return _subsets(int(n), int(f))
+
+
+@lru_cache(maxsize=128)
+def _subsets(n: int, f: int) -> np.ndarray:
+    if f < 0 or f > n:
+        out = np.zeros((0, max(f, 0)), dtype=int)
+    elif f == 0:
+        out = np.zeros((1, 0), dtype=int)
+    else:
+        count = comb(n, f)
+        out = np.fromiter(
+            chain.from_iterable(combinations(range(n), f)), dtype=int, count=count * f
+        ).reshape(count, f)
+    out.setflags(write=False)
+    return out
 
 
 def _check_matrix(J: Any) -> np.ndarray:
@@ -58,6 +68,18 @@ def _check_matrix(J: Any) -> np.ndarray:
     return arr
 
 
+def _null_space_and_singular_values(
+    arr: np.ndarray, rtol: float = RANK_RTOL, hint: str = ""
+) -> tuple[np.ndarray, np.ndarray]:
+    """(N (n, r), singular values (m,)) of a checked full-rank (m, n) array, one SVD."""
+    m, n = arr.shape
+    _, s, vt = np.linalg.svd(arr, full_matrices=True)
+    rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
+    if rank < m:
+        raise SingularConfigurationError(rank, m, np.sort(s)[: min(3, m)], hint=hint)
+    return vt[m:].T.copy(), s
+
+
 def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
     """Orthonormal null-space basis N of a full-rank (m, n) Jacobian, shape (n, r).
 
@@ -66,13 +88,7 @@ def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
         SingularConfigurationError: J has rank < m (the error carries the rank and the
             smallest singular values).
     """
-    arr = _check_matrix(J)
-    m, n = arr.shape
-    _, s, vt = np.linalg.svd(arr, full_matrices=True)
-    rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
-    if rank < m:
-        raise SingularConfigurationError(rank, m, np.sort(s)[: min(3, m)], hint=hint)
-    return vt[m:].T.copy()
+    return _null_space_and_singular_values(_check_matrix(J), rtol, hint)[0]
 
 
 def projector(J: Any) -> np.ndarray:
@@ -137,9 +153,12 @@ def relative_manipulability(J: Any, failed: Sequence[int] | int) -> float:
     return float(rho_from_null_space(N, len(failed_idx), idx)[0])
 
 
-def null_spaces_batch(jacobians: Any, rtol: float = RANK_RTOL) -> np.ndarray:
+def null_spaces_batch(
+    jacobians: Any, rtol: float = RANK_RTOL, return_singular_values: bool = False
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Null-space matrices of a (B, m, n) stack of Jacobians, shape (B, n, r).
 
+    With ``return_singular_values`` also the (B, m) singular values (same SVD).
     Rank-deficient Jacobians are not rejected here; see :func:`worst_case_batch`.
     """
     arr = np.asarray(jacobians, dtype=float)
@@ -148,8 +167,9 @@ def null_spaces_batch(jacobians: Any, rtol: float = RANK_RTOL) -> np.ndarray:
     _, m, n = arr.shape
     if n <= m:
         raise NotRedundantError(n, m)
-    _, _, vt = np.linalg.svd(arr, full_matrices=True)
-    return np.swapaxes(vt[:, m:, :], -1, -2)
+    _, s, vt = np.linalg.svd(arr, full_matrices=True)
+    N = np.swapaxes(vt[:, m:, :], -1, -2)
+    return (N, s) if return_singular_values else N
 
 
 def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
@@ -161,9 +181,8 @@ def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
     if int(f) != f or f < 1:
         raise InputError(f"the number of failures must be an integer >= 1, got {f}")
     arr = np.asarray(jacobians, dtype=float)
-    N = null_spaces_batch(arr)
+    N, s = null_spaces_batch(arr, return_singular_values=True)
     worst = rho_from_null_space(N, int(f)).min(axis=-1)
-    s = np.linalg.svd(arr, compute_uv=False)
     singular = s[:, -1] <= RANK_RTOL * np.maximum(s[:, 0], np.finfo(float).tiny)
     worst[singular] = np.nan
     return worst
@@ -199,7 +218,8 @@ class FailureLevel:
         expected_sum_squares: C(r, f).
         speed_retained: worst^(1/m), the end-effector speed retained (Section VI).
         min_singular_value: smallest singular value of the worst-case reduced Jacobian.
-        equally_fault_tolerant: all rho within ``tolerance`` of the bound (eq. 13).
+        equally_fault_tolerant: all rho within ``tolerance`` of the bound (eq. 13); always
+            False for f > r, where every rho is 0.
         tolerance: the tolerance used for ``equally_fault_tolerant``.
     """
 
@@ -321,7 +341,7 @@ class Report:
             return "critical joint" + ("s" if len(critical) > 1 else "") + ": " + ", ".join(
                 f"{name} (rho = 0.000)" for name in critical
             )
-        equal = [lvl.f for lvl in self.levels if lvl.equally_fault_tolerant and lvl.f <= self.r]
+        equal = [lvl.f for lvl in self.levels if lvl.equally_fault_tolerant]
         parts = []
         if equal:
             k = max(equal)
@@ -383,13 +403,14 @@ def analyze(
         raise InputError(f"the number of failures must be >= 1, got {max_failures}")
     if K > n:
         raise InputError(f"cannot fail {K} of {n} joints; use --failures <= {n}")
-    N = null_space(arr, hint=hint)
+    N, sv = _null_space_and_singular_values(arr, hint=hint)
     levels = []
     for f in range(1, K + 1):
         idx = subsets(n, f)
         rho = rho_from_null_space(N, f, idx)
         k = int(np.argmin(rho))
-        keep = np.setdiff1d(np.arange(n), idx[k])
+        keep = np.ones(n, dtype=bool)
+        keep[idx[k]] = False
         reduced = arr[:, keep]
         smin = float(np.linalg.svd(reduced, compute_uv=False)[-1]) if reduced.shape[1] >= m else 0.0
         b = bound(n, r, f)
@@ -409,14 +430,15 @@ def analyze(
                 expected_sum_squares=comb(r, f),
                 speed_retained=float(worst ** (1.0 / m)),
                 min_singular_value=smin,
-                equally_fault_tolerant=bool(np.all(np.abs(rho - b) <= tolerance)),
+                # eq. (13) is defined for f <= r; for f > r every rho is 0 (no tolerance)
+                equally_fault_tolerant=bool(f <= r and np.all(np.abs(rho - b) <= tolerance)),
                 tolerance=tolerance,
             )
         )
     return Report(
         joint_names=names,
         jacobian=arr,
-        manipulability=manipulability(arr),
+        manipulability=float(np.prod(sv)),
         null_space=N,
         levels=tuple(levels),
     )

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import null_space, subsets
+from .analysis import null_space, principal_minors, subsets
 from .errors import InputError
 from .mechanism import Mechanism
 
@@ -88,40 +88,47 @@ def projector_derivative(J: np.ndarray, dJ: np.ndarray) -> tuple[np.ndarray, np.
         dJ: (m, n, p) derivative, ``dJ[:, :, k] = dJ/dx_k``.
 
     Returns:
-        ``(P, dP)``: P of shape (n, n) and dP of shape (n, n, p), ``dP[:, :, k] = dP/dx_k``.
+        ``(P, dP)``: P of shape (n, n) and dP of shape (p, n, n), ``dP[k] = dP/dx_k``
+        (derivative first, so that ``dP[k]`` is a contiguous matrix).
 
     Raises:
         SingularConfigurationError: J loses rank.
     """
     N = null_space(J)
     P = N @ N.T
-    Jpinv = np.linalg.pinv(J)
-    B = np.einsum("im,mjk,jl->ilk", Jpinv, dJ, P, optimize=True)
-    dP = -(B + np.swapaxes(B, 0, 1))
+    Jpinv = np.linalg.solve(J @ J.T, J).T  # J^+ = J^T (J J^T)^-1, (n, m)
+    B = Jpinv @ np.moveaxis(dJ, -1, 0) @ P  # (p, n, n): J^+ dJ_k P_N
+    dP = -(B + np.swapaxes(B, -1, -2))
     return P, dP
 
 
-def _psd_adjugate(A: np.ndarray) -> np.ndarray:
-    """Adjugates of a (C, f, f) stack of symmetric matrices (stable where det = 0)."""
+def _adjugate(A: np.ndarray) -> np.ndarray:
+    """Adjugates of a (C, f, f) stack of symmetric matrices (well defined where det = 0)."""
     f = A.shape[-1]
     if f == 1:
         return np.ones_like(A)
+    if f == 2:
+        adj = np.empty_like(A)
+        adj[:, 0, 0] = A[:, 1, 1]
+        adj[:, 1, 1] = A[:, 0, 0]
+        adj[:, 0, 1] = adj[:, 1, 0] = -A[:, 0, 1]
+        return adj
+    # A = V diag(w) V^T  =>  adj(A) = V diag(prod_{j != i} w_j) V^T (no division by w_i).
     w, V = np.linalg.eigh(A)
-    # prod_{j != i} w_j without dividing by w_i.
     others = np.empty_like(w)
     for i in range(f):
         others[:, i] = np.prod(np.delete(w, i, axis=1), axis=1)
-    return np.einsum("cai,ci,cbi->cab", V, others, V)
+    return (V * others[:, None, :]) @ np.swapaxes(V, -1, -2)
 
 
 def minor_gradient(
     P: np.ndarray, dP: np.ndarray, f: int, idx: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Principal minors of P for all f-subsets and their derivatives.
+    """Principal minors of P for all f-subsets and their derivatives (Jacobi's formula).
 
     Args:
         P: (n, n) symmetric matrix (the null-space projector).
-        dP: (n, n, p) derivative of P.
+        dP: (p, n, n) derivative of P (``dP[k] = dP/dx_k``).
         f: subset size (>= 1).
         idx: optional (C, f) subsets; default all (see :func:`fault_tolerance.subsets`).
 
@@ -131,14 +138,14 @@ def minor_gradient(
     n = P.shape[0]
     if idx is None:
         idx = subsets(n, f)
+    minors = principal_minors(P, f, idx)
     if f == 1:
         i = idx[:, 0]
-        return P[i, i].copy(), dP[i, i, :].copy()
-    A = P[idx[:, :, None], idx[:, None, :]]
-    dA = dP[idx[:, :, None], idx[:, None, :], :]
-    minors = np.linalg.det(A)
-    adj = _psd_adjugate(A)
-    grad = np.einsum("cab,cabk->ck", adj, dA, optimize=True)
+        return minors, dP[:, i, i].T.copy()
+    rows, cols = idx[:, :, None], idx[:, None, :]
+    adj = _adjugate(P[rows, cols])  # (C, f, f)
+    dA = dP[:, rows, cols]  # (p, C, f, f)
+    grad = (dA * adj[None]).sum(axis=(-1, -2)).T
     return minors, grad
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -120,10 +121,26 @@ class Mechanism:
         """Pinocchio frame id of the tip frame."""
         return int(self.model.getFrameId(self.tip_frame))
 
-    @property
+    @cached_property
     def v_indices(self) -> np.ndarray:
         """Velocity indices (``idx_v``) of the analyzed joints in the model, shape (n,)."""
         return np.array([self.model.joints[j].idx_v for j in self.joint_ids], dtype=int)
+
+    @cached_property
+    def _q_layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(columns, idx_q) of the 1-nq joints and (columns, idx_q) of the continuous ones."""
+        nqs = [self.model.joints[j].nq for j in self.joint_ids]
+        idx = [self.model.joints[j].idx_q for j in self.joint_ids]
+        cols = np.arange(len(nqs))
+        single = np.array([k for k in cols if nqs[k] == 1], dtype=int)
+        cont = np.array([k for k in cols if nqs[k] == 2], dtype=int)
+        idx_arr = np.array(idx, dtype=int)
+        return single, idx_arr[single], cont, idx_arr[cont]
+
+    @cached_property
+    def _jacobian_index(self) -> tuple[np.ndarray, np.ndarray]:
+        """np.ix_ of the task rows and the analyzed velocity columns."""
+        return np.ix_(np.array(self.task_rows), self.v_indices)
 
     @property
     def task_rows(self) -> tuple[int, ...]:
@@ -195,12 +212,11 @@ class Mechanism:
             raise InputError(f"{self.name} ({self.source}) has no kinematic model")
         arr = self.check_q(q)
         full = np.array(self.base_q, dtype=float, copy=True)
-        for value, jid in zip(arr, self.joint_ids):
-            joint = self.model.joints[jid]
-            if joint.nq == 2:
-                full[joint.idx_q : joint.idx_q + 2] = (np.cos(value), np.sin(value))
-            else:
-                full[joint.idx_q] = value
+        single, single_q, cont, cont_q = self._q_layout
+        full[single_q] = arr[single]
+        if cont.size:
+            full[cont_q] = np.cos(arr[cont])
+            full[cont_q + 1] = np.sin(arr[cont])
         return full
 
     # ----------------------------------------------------------------- kinematics
@@ -229,7 +245,7 @@ class Mechanism:
         J6 = pin.computeFrameJacobian(
             self.model, self._data, full, self.frame_id, frames[reference]
         )
-        return np.array(J6[np.ix_(self.task_rows, self.v_indices)])
+        return J6[self._jacobian_index]
 
     def tip_pose(self, q: Any | None = None) -> Any:
         """The tip frame placement ``pin.SE3`` in the base (world) frame at ``q``."""

@@ -19,7 +19,11 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
-from nbclient.exceptions import CellExecutionError, CellTimeoutError  # noqa: E402
+from nbclient.exceptions import (  # noqa: E402
+    CellExecutionError,
+    CellTimeoutError,
+    DeadKernelError,
+)
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
@@ -30,7 +34,7 @@ ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 
 
 class NotebookFailure(Exception):
-    """A notebook cell raised (or timed out); the message says which cell and why."""
+    """A notebook cell raised, timed out or killed the kernel; the message says which and why."""
 
 
 def _kernel_env(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -43,8 +47,8 @@ def run_notebook(path: Path, cwd: Path, timeout: int = CELL_TIMEOUT):
     """Execute the notebook at ``path`` with cwd ``cwd``; return the executed notebook.
 
     Raises:
-        NotebookFailure: a cell raised or timed out (message: notebook, cell index, source,
-            error name, value and traceback without colour codes).
+        NotebookFailure: a cell raised or timed out (message: notebook, cell index, the
+            cell's source, error name, value and traceback without colour codes).
     """
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
@@ -57,27 +61,20 @@ def run_notebook(path: Path, cwd: Path, timeout: int = CELL_TIMEOUT):
     )
     try:
         client.execute()
-    except (CellExecutionError, CellTimeoutError) as e:
+    except (CellExecutionError, CellTimeoutError, DeadKernelError) as e:
         raise NotebookFailure(_describe_failure(path, nb, e)) from None
     return nb
 
 
 def _describe_failure(path: Path, nb, error: Exception) -> str:
-    """Name the failing cell (index among all cells) and give its source and traceback."""
+    """Name the failing cell (index among all cells); nbclient's message has its source."""
     code_cells = [(i, c) for i, c in enumerate(nb.cells) if c.cell_type == "code"]
-    failing = None
-    for i, cell in code_cells:
-        if any(out.get("output_type") == "error" for out in cell.get("outputs", [])):
-            failing = (i, cell)
-    if failing is None:  # a timeout: the last cell that started but has no execution count
-        started = [(i, c) for i, c in code_cells if c.get("execution_count") is not None]
-        failing = started[-1] if started else (code_cells[0] if code_cells else None)
-    where = f"cell {failing[0]}" if failing else "unknown cell"
-    head = f"{path.name}: {where} failed"
-    if failing is not None:
-        source = failing[1].source
-        head += "\n--- cell source ---\n" + source + "\n--- error ---"
-    return head + "\n" + ANSI.sub("", str(error))
+    failing = [i for i, c in code_cells
+               if any(out.get("output_type") == "error" for out in c.get("outputs", []))]
+    if not failing:  # a timeout or a dead kernel (segfault): the last cell that started
+        failing = [i for i, c in code_cells if c.get("execution_count") is not None]
+    where = f"cell {failing[-1]}" if failing else "a cell"
+    return f"{path.name}: {where} failed\n" + ANSI.sub("", str(error))
 
 
 def _write_notebook(path: Path, sources: list[str]) -> Path:
@@ -150,6 +147,7 @@ def test_failing_cell_fails_with_its_error(tmp_path: Path, monkeypatch, kernel_p
     message = str(info.value)
     assert "broken.ipynb: cell 1 failed" in message
     assert "AssertionError" in message and "x is not two" in message
+    assert "assert x == 2" in message  # the failing cell's source
     assert "\x1b[" not in message
 
 

@@ -17,6 +17,7 @@ column order matters for the geometry only (see :mod:`.realize`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,8 @@ from ..errors import DesignError
 
 #: Line and orthogonality conditions hold to this residual in a feasible Jacobian.
 FEASIBLE_TOL = 1e-10
+#: A Jacobian with a larger condition number counts as singular (not a solution).
+MAX_COND = 1e8
 
 
 @dataclass(frozen=True)
@@ -124,47 +127,93 @@ def _project(A: np.ndarray, U: np.ndarray, orthogonal: bool, iterations: int = 6
     return x.reshape(6, 6)
 
 
-def _spectral_surrogate(A: np.ndarray, p: float) -> tuple[float, np.ndarray]:
-    """Smooth log-condition surrogate (1/p)(LSE(p log lam) + LSE(-p log lam)) of S = A A^T.
+def _epigraph(A0: np.ndarray, U: np.ndarray, orthogonal: bool, maxiter: int) -> np.ndarray:
+    """SLSQP on (A, lo, hi): minimize hi - lo with lo <= log eig(A A^T) <= hi and the lines."""
+    lam0 = np.linalg.eigvalsh(A0 @ A0.T)
+    x0 = np.concatenate([A0.ravel(), [np.log(lam0.min()), np.log(lam0.max())]])
 
-    Tends to log(lam_max / lam_min) = 2 log cond(A) as p grows. Returns value and d/dA.
-    """
-    lam, V = np.linalg.eigh(A @ A.T)
-    lam = np.maximum(lam, 1e-300)
-    z = p * np.log(lam)
-    w_hi = np.exp(z - z.max())
-    w_lo = np.exp(-z - (-z).max())
-    value = (np.log(w_hi.sum()) + z.max() + np.log(w_lo.sum()) + (-z).max()) / p
-    w_hi /= w_hi.sum()
-    w_lo /= w_lo.sum()
-    coef = (w_hi - w_lo) / lam
-    G = (V * coef) @ V.T
-    return float(value), 2 * G @ A
-
-
-def _minimize_condition(A0: np.ndarray, U: np.ndarray, orthogonal: bool) -> np.ndarray:
-    """Minimize cond(A U^T) subject to the line (and orthogonality) conditions from A0."""
     def eq(x: np.ndarray) -> np.ndarray:
         return _residuals(x[:36].reshape(6, 6), U, orthogonal)
 
     def eq_jac(x: np.ndarray) -> np.ndarray:
         Jr = _residual_jacobian(x[:36].reshape(6, 6), U, orthogonal)
-        return Jr
+        return np.hstack([Jr, np.zeros((Jr.shape[0], 2))])
 
-    cons_eq = {"type": "eq", "fun": eq, "jac": eq_jac}
-    x = A0.ravel().copy()
-    for p in (4.0, 16.0, 64.0, 256.0):
-        res = minimize(
-            lambda y, p=p: _spectral_surrogate(y.reshape(6, 6), p)[0],
-            x,
-            jac=lambda y, p=p: _spectral_surrogate(y.reshape(6, 6), p)[1].ravel(),
-            method="SLSQP",
-            constraints=[cons_eq],
-            options={"maxiter": 300, "ftol": 1e-14},
-        )
-        if np.all(np.isfinite(res.x)):
-            x = res.x
-    return x.reshape(6, 6)
+    def ineq(x: np.ndarray) -> np.ndarray:
+        A = x[:36].reshape(6, 6)
+        lam = np.log(np.maximum(np.linalg.eigvalsh(A @ A.T), 1e-300))
+        return np.concatenate([lam - x[36], x[37] - lam])
+
+    def ineq_jac(x: np.ndarray) -> np.ndarray:
+        A = x[:36].reshape(6, 6)
+        lam, V = np.linalg.eigh(A @ A.T)
+        # d log(lam_k) / dA = 2 v_k v_k^T A / lam_k
+        g = 2 * np.einsum("ik,jk,jl->kil", V, V, A).reshape(6, 36) / np.maximum(lam, 1e-300)[:, None]
+        Jm = np.zeros((12, 38))
+        Jm[:6, :36], Jm[6:, :36] = g, -g
+        Jm[:6, 36], Jm[6:, 37] = -1.0, 1.0
+        return Jm
+
+    grad = np.zeros(38)
+    grad[36], grad[37] = -1.0, 1.0
+    res = minimize(
+        lambda x: x[37] - x[36],
+        x0,
+        jac=lambda x: grad,
+        method="SLSQP",
+        constraints=[
+            {"type": "eq", "fun": eq, "jac": eq_jac},
+            {"type": "ineq", "fun": ineq, "jac": ineq_jac},
+        ],
+        options={"maxiter": maxiter, "ftol": 1e-15},
+    )
+    x = res.x if np.all(np.isfinite(res.x)) else x0
+    return x[:36].reshape(6, 6)
+
+
+def _isotropic_residuals(x: np.ndarray, U: np.ndarray) -> np.ndarray:
+    A = x.reshape(6, 6)
+    n = U.shape[0]
+    G = A @ A.T - (n / 3.0) * np.eye(6)
+    return np.concatenate([line_residuals(A @ U.T), G[np.triu_indices(6)]])
+
+
+def _isotropic_jacobian(x: np.ndarray, U: np.ndarray) -> np.ndarray:
+    A = x.reshape(6, 6)
+    iu = np.triu_indices(6)
+    g = np.zeros((len(iu[0]), 6, 6))
+    for c, (k, l) in enumerate(zip(*iu)):
+        g[c, k, :] += A[l]
+        g[c, l, :] += A[k]
+    return np.vstack([_residual_jacobian(A, U, False), g.reshape(-1, 36)])
+
+
+def _isotropic_polish(A: np.ndarray, U: np.ndarray) -> np.ndarray | None:
+    """Newton steps onto J J^T = (n/3) I (cond 1; trace of D D^T is n) from a near-isotropic A."""
+    x = A.ravel().copy()
+    for _ in range(30):
+        res = _isotropic_residuals(x, U)
+        if np.max(np.abs(res)) < 1e-14:
+            return x.reshape(6, 6)
+        step, *_ = np.linalg.lstsq(_isotropic_jacobian(x, U), res, rcond=None)
+        x -= step
+    return x.reshape(6, 6) if np.max(np.abs(_isotropic_residuals(x, U))) < 1e-12 else None
+
+
+def _minimize_condition(
+    A0: np.ndarray, U: np.ndarray, orthogonal: bool, maxiter: int = 300
+) -> np.ndarray:
+    """Minimize cond(A U^T) subject to the line (and orthogonality) conditions from A0.
+
+    An epigraph SLSQP on the log-eigenvalues of A A^T; a near-isotropic result (cond < 1.02)
+    is then polished onto J J^T = (n/3) I when that is reachable (cond exactly 1).
+    """
+    A = _epigraph(A0, U, orthogonal, maxiter)
+    if np.linalg.cond(A) < 1.02:
+        iso = _isotropic_polish(A, U)
+        if iso is not None:
+            return iso
+    return A
 
 
 def _quality(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> tuple[float, float]:
@@ -172,6 +221,8 @@ def _quality(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> tuple[float, flo
     res = _residuals(A, U, orthogonal)
     scale = max(1.0, float(np.max(np.abs(A @ A.T))))
     viol = float(np.max(np.abs(res[: 2 * U.shape[0]])))
+    if not np.linalg.cond(A) < MAX_COND:
+        viol = max(viol, np.inf)  # a singular A satisfies the lines but is no Jacobian
     if orthogonal:
         off = A @ A.T - np.diag(np.diag(A @ A.T))
         viol = max(viol, float(np.max(np.abs(off))) / scale)
@@ -184,6 +235,7 @@ def synthesize(
     orthogonal: bool = False,
     seed: int = 0,
     starts: int = 8,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Synthesis:
     """Find a 6 x n Jacobian with null space N whose columns are lines, of minimal cond.
 
@@ -193,6 +245,7 @@ def synthesize(
             paper's eqs. 11 and 26).
         seed: random seed of the starts.
         starts: number of random starts.
+        progress: called as progress(done, starts) after each start.
 
     Returns:
         A :class:`Synthesis`; ``success`` is False (with the reason in ``message``) when no
@@ -217,25 +270,31 @@ def synthesize(
     best: tuple[float, np.ndarray] | None = None
     feasible = 0
     closest = np.inf
-    for _ in range(starts):
+    for k in range(starts):
         Q, _ = np.linalg.qr(rng.standard_normal((6, 6)))
-        scale = np.sqrt(2.0 * n / 6.0) * np.exp(0.3 * rng.standard_normal(6))
-        A = _project(scale[:, None] * Q, U, orthogonal)
-        viol, _ = _quality(A, U, orthogonal)
-        closest = min(closest, viol)
-        if not viol < 1e-8:
-            continue
-        A = _minimize_condition(A, U, orthogonal)
-        A = _project(A, U, orthogonal, iterations=20)
-        viol, cond = _quality(A, U, orthogonal)
-        closest = min(closest, viol)
-        if viol < FEASIBLE_TOL and np.isfinite(cond):
-            feasible += 1
-            if best is None or cond < best[0]:
-                best = (cond, A)
+        A0 = (np.sqrt(2.0 * n / 6.0) * np.exp(0.3 * rng.standard_normal(6)))[:, None] * Q
+        # An isotropic J (J J^T = (n/3) I) is orthogonal too, and the unconstrained search
+        # reaches it more easily: try it first, keep it for orthogonal=True only if isotropic.
+        modes = (False, True) if orthogonal else (False,)
+        reached = False
+        for constrained in modes:
+            A = _project(A0, U, constrained)
+            viol, _ = _quality(A, U, constrained)
+            closest = min(closest, float(np.max(np.abs(_residuals(A, U, constrained)))))
+            if not viol < 1e-8:
+                continue
+            A = _project(_minimize_condition(A, U, constrained), U, constrained, iterations=20)
+            viol, cond = _quality(A, U, orthogonal)
+            if viol < FEASIBLE_TOL and np.isfinite(cond):
+                reached = True
+                if best is None or cond < best[0]:
+                    best = (cond, A)
+        feasible += reached
+        if progress is not None:
+            progress(k + 1, starts)
     if best is None:
         kind = "orthogonal " if orthogonal else ""
-        dof = (9 if orthogonal else 24) - 2 * r
+        dof = (10 if orthogonal else 24) - 2 * r
         return Synthesis(
             jacobian=np.full((6, n), np.nan),
             condition_number=float("nan"),
@@ -247,9 +306,10 @@ def synthesize(
             seed=seed,
             success=False,
             message=(
-                f"no {kind}Jacobian with lines as columns found for this null space in {starts} "
-                f"starts (smallest constraint residual {closest:.2e}); the dimension count "
-                f"leaves {dof} free parameters"
+                f"no full-rank {kind}Jacobian with lines as columns found for this null space in "
+                f"{starts} starts (the constraints were met only by singular matrices, or not "
+                f"at all: smallest residual {closest:.2e}); the dimension count "
+                f"leaves {dof} free parameters" + (" (10 - 2r)" if orthogonal else " (24 - 2r)")
                 + (" (negative: no solution is expected in general)" if dof < 0 else "")
             ),
         )

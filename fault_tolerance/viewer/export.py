@@ -22,6 +22,16 @@ from ..outputs import check_output_path, write_text
 HTML_SUFFIXES = (".html", ".htm")
 
 
+def meshcat_server_module() -> Any:
+    """``meshcat.servers.zmqserver``, imported without its pyzmq deprecation warning."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat.servers.zmqserver as zmqserver
+    return zmqserver
+
+
 class _ReplySocket:
     """Stands in for the server's ZMQ reply socket: keeps the last reply."""
 
@@ -49,9 +59,7 @@ class SceneRecorder:
         self.zmq_socket = _ReplySocket()
 
     def _handle(self, frames: list[bytes]) -> bytes:
-        from meshcat.servers.zmqserver import ZMQWebSocketBridge
-
-        ZMQWebSocketBridge.handle_zmq(self, frames)
+        meshcat_server_module().ZMQWebSocketBridge.handle_zmq(self, frames)
         return self.zmq_socket.reply
 
     def forward_to_websockets(self, frames: list[bytes]) -> None:
@@ -69,7 +77,7 @@ class SceneRecorder:
             raise ViewerError(f"meshcat rejected a {data['type']} command: {reply!r}")
 
     def get_scene(self) -> str:
-        """meshcat's standalone HTML of the recorded scene."""
+        """The standalone HTML page (meshcat's) of the recorded scene."""
         return self._handle([b"get_scene"]).decode("utf-8")
 
     def wait(self) -> str:
@@ -83,20 +91,28 @@ class SceneRecorder:
 
 def recording_visualizer() -> Any:
     """A ``meshcat.Visualizer`` that records into a :class:`SceneRecorder`."""
+    meshcat_server_module()
     import meshcat
 
     return meshcat.Visualizer(window=SceneRecorder())
 
 
+#: Hides the colour-key box when the page's URL ends with ``#nolegend``.
+HIDE_LEGEND_SCRIPT = (
+    '<script>if (location.hash.indexOf("nolegend") >= 0) '
+    '{ document.getElementById("ft-legend").style.display = "none"; }</script>'
+)
+
+
 def finish_html(page: str, title: str, legend_html: str = "") -> str:
-    """Give meshcat's static page a title and the colour-key box."""
+    """Give meshcat's static page a title and the colour-key box (hidden by ``#nolegend``)."""
     page = page.replace(
         "<title>MeshCat</title>", f"<title>{html_lib.escape(title)}</title>", 1
     )
     if legend_html:
         head, sep, tail = page.rpartition("</body>")
         if sep:
-            page = head + legend_html + sep + tail
+            page = head + legend_html + HIDE_LEGEND_SCRIPT + sep + tail
     return page
 
 

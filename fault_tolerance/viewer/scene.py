@@ -121,7 +121,7 @@ def _frame_camera(vis: Any, points: np.ndarray, pad: float) -> tuple[np.ndarray,
     center = 0.5 * (lo + hi)
     radius = float(np.max(np.linalg.norm(points - center, axis=1))) + pad
     radius = max(radius, 1e-3)
-    distance = 1.08 * radius / math.sin(math.radians(CAMERA_FOV / 2))
+    distance = 0.95 * radius / math.sin(math.radians(CAMERA_FOV / 2))
     offset = distance * VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
     vis["/meshcat"].set_transform(tf.translation_matrix(-center))
     cam = vis["/Cameras/default/rotated/<object>"]

@@ -61,13 +61,13 @@ def _bridge_classes() -> tuple[type, type]:
     import tornado.httpserver
     import tornado.web
     import zmq
-    from meshcat.servers.zmqserver import (
-        VIEWER_HTML,
-        VIEWER_ROOT,
-        StaticFileHandlerNoCache,
-        WebSocketHandler,
-        ZMQWebSocketBridge,
-    )
+
+    from .export import meshcat_server_module
+
+    zmqserver = meshcat_server_module()
+    VIEWER_HTML, VIEWER_ROOT = zmqserver.VIEWER_HTML, zmqserver.VIEWER_ROOT
+    StaticFileHandlerNoCache = zmqserver.StaticFileHandlerNoCache
+    WebSocketHandler, ZMQWebSocketBridge = zmqserver.WebSocketHandler, zmqserver.ZMQWebSocketBridge
 
     class QuietWebSocket(WebSocketHandler):
         """meshcat's websocket handler without its prints to stderr."""
@@ -121,6 +121,10 @@ def _bridge_classes() -> tuple[type, type]:
 def _client_window(zmq_url: str, web_url: str) -> Any:
     """A meshcat window connected to the bridge over ZMQ, with a reply timeout."""
     import zmq
+
+    from .export import meshcat_server_module
+
+    meshcat_server_module()
     from meshcat.visualizer import ViewerWindow
 
     class ClientWindow(ViewerWindow):
@@ -154,11 +158,17 @@ class ViewerServer:
         url: the viewer page, ``http://127.0.0.1:<port>/static/``.
         zmq_url: the ZMQ endpoint of the scene commands.
         visualizer: a ``meshcat.Visualizer`` that draws into this server.
+        mechanism: the mechanism shown (set by :func:`~fault_tolerance.viewer.serve`).
+        marks: its highlighted joints (set by :func:`~fault_tolerance.viewer.serve`).
+        info: what was drawn (set by :func:`~fault_tolerance.viewer.serve`).
     """
 
     def __init__(self, port: int | None = None) -> None:
         """Bind the port (raises at once when it is in use) and start the server thread."""
         self.host = HOST
+        self.mechanism: Any = None
+        self.marks: Any = None
+        self.info: Any = None
         self._sockets = bind_loopback(port)
         self.port = int(self._sockets[0].getsockname()[1])
         self.url = f"http://{HOST}:{self.port}/static/"
@@ -172,6 +182,9 @@ class ViewerServer:
             self._close_sockets()
             raise ViewerError(f"the meshcat server did not start: {self._error}") from self._error
         self.zmq_url = self._bridge.zmq_url
+        from .export import meshcat_server_module
+
+        meshcat_server_module()
         import meshcat
 
         self.visualizer = meshcat.Visualizer(window=_client_window(self.zmq_url, self.url))

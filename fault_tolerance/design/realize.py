@@ -1,0 +1,267 @@
+"""Realizations of a line Jacobian: a standard DH serial arm and a Gough-Stewart strut table.
+
+The designed Jacobian J (6, n) has columns c_i = [d_i; m_i]: a unit direction d_i and a moment
+m_i = p_i x d_i of a line (paper layout, as the rows of J^T in eqs. 11 and 26).
+
+- Platform (Tables I, III): strut i along n_i = d_i through r_i = d_i x m_i, the point of the
+  line closest to the origin; its inverse-Jacobian row [n_i, r_i x n_i] is c_i again.
+- Serial arm (Tables II, IV): at q = 0, joint k turns about the line of column order[k]. The
+  standard DH frames (T_k = Rz(theta_k) Tz(d_k) Tx(a_k) Rx(alpha_k); joint k turns about z of
+  frame k-1) follow from the common normals of successive axes: x_k along z_{k-1} x z_k (signed
+  a_k; intersecting axes give a_k = 0), the normal through the previous origin for parallel
+  axes (d_k = 0), and x_k = x_{k-1} for coincident axes. Frame 0 sits at the foot of the first
+  common normal on the first axis with x_0 along it (theta_1 = d_1 = 0), given to the loader as
+  the ``# base:`` transform. Pinocchio's Jacobian of the loaded arm at q = 0 is then L J P with
+  L invertible (tip point and frame) and P the column order: the same rho for every subset.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DesignError
+
+#: Axes whose directions have |z_{k-1} x z_k| below this are treated as parallel.
+PARALLEL_TOL = 1e-9
+
+
+def lines_from_jacobian(J: np.ndarray, tol: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Unit directions and moments of the line columns of a (6, n) Jacobian [d; m].
+
+    Directions are normalized and moments made exactly orthogonal to them, after checking that
+    the columns are lines within ``tol`` (use about 2e-3 for the paper's 3-decimal tables).
+
+    Returns:
+        (d, m): (n, 3) directions and (n, 3) moments.
+
+    Raises:
+        DesignError: J is not (6, n), not finite, or a column is not a line within ``tol``.
+    """
+    J = np.asarray(J, dtype=float)
+    if J.ndim != 2 or J.shape[0] != 6:
+        raise DesignError(
+            f"a line Jacobian is (6, n) with columns [direction; moment], got shape {J.shape}"
+        )
+    if not np.all(np.isfinite(J)):
+        raise DesignError("the Jacobian has non-finite entries")
+    d, m = J[:3].T.copy(), J[3:].T.copy()
+    norms = np.linalg.norm(d, axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > tol)
+    if bad.size:
+        i = int(bad[0])
+        raise DesignError(
+            f"column {i + 1} is not a line: its direction has norm {norms[i]:.6g}, not 1 "
+            f"(tolerance {tol:g})"
+        )
+    d /= norms[:, None]
+    dots = np.sum(d * m, axis=1)
+    bad = np.flatnonzero(np.abs(dots) > tol * np.maximum(1.0, np.linalg.norm(m, axis=1)))
+    if bad.size:
+        i = int(bad[0])
+        raise DesignError(
+            f"column {i + 1} is not a line: direction . moment = {dots[i]:.6g}, not 0 "
+            f"(tolerance {tol:g})"
+        )
+    m -= dots[:, None] * d
+    return d, m
+
+
+def struts_from_jacobian(J: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """Strut table (n, 6) rows [n_i, r_i] of a line Jacobian (6, n); r_i closest to the origin.
+
+    The inverse Jacobian row [n_i, r_i x n_i] of strut i is column i of J.
+    """
+    d, m = lines_from_jacobian(J, tol)
+    return np.hstack([d, np.cross(d, m)])
+
+
+def _check_order(order: Sequence[int] | None, n: int) -> tuple[int, ...]:
+    if order is None:
+        return tuple(range(n))
+    try:
+        out = tuple(int(k) for k in order)
+    except (TypeError, ValueError) as e:
+        raise DesignError(f"the column order must be integers, got {order!r}") from e
+    if sorted(out) != list(range(n)):
+        raise DesignError(
+            f"the column order must be a permutation of 0..{n - 1} (each column once), got "
+            f"{list(out)}"
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class DHTable:
+    """A standard DH table realizing the lines of a Jacobian at q = 0.
+
+    Attributes:
+        alpha, a, theta, d: (n,) DH parameters (radians, length unit of the moments).
+        base: (4, 4) transform of frame 0 in the world (the ``# base:`` line of the file).
+        order: column of J turned about by joint k = 1..n (0-based), length n.
+        frames: (n + 1, 4, 4) frames 0..n at q = 0 (joint k turns about z of frame k-1).
+        directions, points: (n, 3) the realized axis of each joint (in table order) and the
+            point of it closest to the origin.
+    """
+
+    alpha: np.ndarray
+    a: np.ndarray
+    theta: np.ndarray
+    d: np.ndarray
+    base: np.ndarray
+    order: tuple[int, ...]
+    frames: np.ndarray
+    directions: np.ndarray
+    points: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.alpha.size)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names ``joint<c>`` with c the 1-based designed column each joint realizes."""
+        return tuple(f"joint{c + 1}" for c in self.order)
+
+    def to_csv(self, name: str | None = None, comments: Sequence[str] = ()) -> str:
+        """The DH file text (standard convention, full precision, with the base transform)."""
+        from ..loaders.dh import format_dh_table
+
+        return format_dh_table(
+            self.alpha,
+            self.a,
+            self.theta,
+            self.d,
+            types=["R"] * self.n,
+            names=list(self.joint_names),
+            convention="standard",
+            name=name,
+            base=self.base,
+            comments=comments,
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready rows."""
+        return {
+            "convention": "standard",
+            "order": [c + 1 for c in self.order],
+            "alpha": self.alpha.tolist(),
+            "a": self.a.tolist(),
+            "theta": self.theta.tolist(),
+            "d": self.d.tolist(),
+            "base": self.base.tolist(),
+        }
+
+
+def _angle(u: np.ndarray, v: np.ndarray, axis: np.ndarray) -> float:
+    """Signed angle from u to v about ``axis`` (all unit, u and v orthogonal to axis)."""
+    return float(np.arctan2(np.dot(np.cross(u, v), axis), np.dot(u, v)))
+
+
+def _frame(x: np.ndarray, z: np.ndarray, o: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, o
+    return T
+
+
+def _normal(z0: np.ndarray, o0: np.ndarray, z1: np.ndarray, p1: np.ndarray, x_prev: np.ndarray):
+    """Common normal from axis (z0 through o0) to axis (z1 through p1).
+
+    Returns (x, t, Q, a): normal direction, offset t of its foot along z0 from o0, its foot Q
+    on the second axis, and the signed length a along x.
+    """
+    w = p1 - o0
+    cross = np.cross(z0, z1)
+    s = np.linalg.norm(cross)
+    if s > PARALLEL_TOL:
+        x = cross / s
+        b = float(np.dot(z0, z1))
+        dd, e = float(np.dot(z0, w)), float(np.dot(z1, w))
+        t1 = (dd - b * e) / (1.0 - b * b)
+        t2 = (b * dd - e) / (1.0 - b * b)
+        P, Q = o0 + t1 * z0, p1 + t2 * z1
+        return x, t1, Q, float(np.dot(Q - P, x))
+    w_perp = w - np.dot(w, z0) * z0
+    dist = np.linalg.norm(w_perp)
+    if dist > PARALLEL_TOL * max(1.0, np.linalg.norm(w)):
+        x = w_perp / dist
+        return x, 0.0, o0 + w_perp, float(dist)
+    return x_prev.copy(), 0.0, o0.copy(), 0.0
+
+
+def dh_from_jacobian(
+    J: np.ndarray,
+    *,
+    order: Sequence[int] | None = None,
+    tip_length: float = 0.0,
+    tol: float = 1e-6,
+) -> DHTable:
+    """A standard DH table whose joint axes at q = 0 are the lines of the Jacobian columns.
+
+    Args:
+        J: (6, n) line Jacobian [d_i; m_i] (e.g. from :func:`.synthesize_jacobian`).
+        order: order[k] = the (0-based) column realized by joint k + 1; default 0..n-1.
+            Permuting columns changes the arm's geometry, not its fault tolerance.
+        tip_length: d_n, the offset of the tip frame along the last axis (length unit).
+        tol: tolerance of the line check (see :func:`lines_from_jacobian`).
+
+    Returns:
+        A :class:`DHTable`; ``to_csv()`` gives the file the loader reads.
+    """
+    d_all, m_all = lines_from_jacobian(J, tol)
+    n = d_all.shape[0]
+    perm = _check_order(order, n)
+    z = d_all[list(perm)]
+    p = np.cross(z, m_all[list(perm)])  # closest points to the origin
+    alpha, a, theta, dd = (np.zeros(n) for _ in range(4))
+    # Frame 0: on the first axis, at the foot of the common normal to the second axis.
+    ref = np.eye(3)[int(np.argmin(np.abs(z[0])))]
+    x_guess = np.cross(z[0], ref)
+    x_guess /= np.linalg.norm(x_guess)
+    if n > 1:
+        x0, t, _, _ = _normal(z[0], p[0], z[1], p[1], x_guess)
+        o0 = p[0] + t * z[0]
+    else:
+        x0, o0 = x_guess, p[0]
+    frames = [_frame(x0, z[0], o0)]
+    x_prev, o_prev = x0, o0
+    for k in range(1, n):
+        x, t, Q, ak = _normal(z[k - 1], o_prev, z[k], p[k], x_prev)
+        theta[k - 1] = _angle(x_prev, x, z[k - 1])
+        dd[k - 1] = t
+        a[k - 1] = ak
+        alpha[k - 1] = _angle(z[k - 1], z[k], x)
+        frames.append(_frame(x, z[k], Q))
+        x_prev, o_prev = x, Q
+    dd[n - 1] = float(tip_length)
+    last = frames[-1].copy()
+    last[:3, 3] += tip_length * z[n - 1]
+    frames.append(last)
+    return DHTable(
+        alpha=alpha,
+        a=a,
+        theta=theta,
+        d=dd,
+        base=frames[0],
+        order=perm,
+        frames=np.array(frames),
+        directions=z,
+        points=p,
+    )
+
+
+def parse_order(text: str, n: int) -> tuple[int, ...]:
+    """Parse a 1-based column order like '1,3,5,7,2,4,6' into a 0-based permutation."""
+    parts = [s for s in text.replace(",", " ").split() if s]
+    try:
+        order = [int(s) - 1 for s in parts]
+    except ValueError as e:
+        raise DesignError(f"--order must be comma-separated joint numbers 1..{n}, got {text!r}") from e
+    if sorted(order) != list(range(n)):
+        raise DesignError(
+            f"--order must list each of the columns 1..{n} once, got {text!r}"
+        )
+    return tuple(order)

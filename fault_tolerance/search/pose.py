@@ -1,0 +1,170 @@
+"""Holding the tip at a pose: the self-motion manifold as an equality constraint.
+
+The pose error is e(q) = log6(T_target^-1 T(q)) (6,) for the spatial task, or the position
+error p(q) - p_target (3,) for the position task. Starts are projected onto e = 0 by damped
+Gauss-Newton steps (Levenberg-Marquardt, joint limits respected), the optimizer keeps e = 0
+as an equality constraint, and the result is projected once more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError, SearchError
+from ..gradients import pose_error_jacobian
+from ..mechanism import Mechanism
+from .sampling import SearchSpace
+
+#: Pose error (m and rad) below which a configuration holds the pose.
+POSE_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class PoseTarget:
+    """A tip pose to hold.
+
+    Attributes:
+        placement: the target tip placement ``pin.SE3`` in the base frame.
+        values: the given numbers: (x, y, z, roll, pitch, yaw) or (x, y, z).
+        position_only: True for the position task (orientation free).
+    """
+
+    placement: Any
+    values: np.ndarray
+    position_only: bool
+
+    @property
+    def dim(self) -> int:
+        """Number of constrained coordinates (6 or 3)."""
+        return 3 if self.position_only else 6
+
+
+def pose_target(mech: Mechanism, pose: Any) -> PoseTarget:
+    """Build the pose target from "x y z roll pitch yaw" numbers or a ``pin.SE3``.
+
+    Args:
+        mech: the mechanism (its task decides what is held: spatial -> the full pose,
+            position -> the tip point; 3 numbers are enough for the position task).
+        pose: (6,) [x, y, z (m), roll, pitch, yaw (rad)] in the base frame, (3,) [x, y, z]
+            for the position task, or a ``pin.SE3``.
+
+    Raises:
+        InputError: wrong number of values, non-finite values, or a task other than
+            spatial / position.
+    """
+    import pinocchio as pin
+
+    if not mech.has_kinematics:
+        raise InputError(f"--pose needs a kinematic model; {mech.name} has a constant Jacobian")
+    if mech.task not in ("spatial", "position"):
+        raise InputError(
+            f"--pose works with the spatial or position task, not --task {mech.task}"
+        )
+    position_only = mech.task == "position"
+    if isinstance(pose, pin.SE3):
+        placement = pin.SE3(pose)
+        values = np.concatenate([placement.translation, pin.rpy.matrixToRpy(placement.rotation)])
+        return PoseTarget(placement, values, position_only)
+    try:
+        values = np.asarray(pose, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"--pose must be numbers 'x y z roll pitch yaw', got {pose!r}") from e
+    allowed = (3, 6) if position_only else (6,)
+    if values.size not in allowed:
+        need = "3 (x y z) or 6" if position_only else "6 (x y z roll pitch yaw)"
+        raise InputError(f"--pose needs {need} numbers, got {values.size}")
+    if not np.all(np.isfinite(values)):
+        raise InputError(f"--pose values must be finite, got {values.tolist()}")
+    rpy = values[3:6] if values.size == 6 else np.zeros(3)
+    placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), values[:3].copy())
+    return PoseTarget(placement, values, position_only)
+
+
+class PoseConstraint:
+    """e(q) and de/dq for a pose target, cached on the last q."""
+
+    def __init__(self, mech: Mechanism, target: PoseTarget):
+        """Bind a mechanism and a target."""
+        self.mech = mech
+        self.target = target
+        self._q: np.ndarray | None = None
+        self._value: tuple[np.ndarray, np.ndarray] | None = None
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(e (k,), de (k, n)) at q."""
+        q = np.asarray(q, dtype=float)
+        if self._q is not None and np.array_equal(self._q, q):
+            return self._value  # type: ignore[return-value]
+        if self.target.position_only:
+            p = self.mech.tip_pose(q).translation
+            e = np.array(p - self.target.placement.translation)
+            de = self.mech.jacobian(q)[:3]
+        else:
+            e, de = pose_error_jacobian(self.mech, q, self.target.placement)
+        self._q, self._value = q.copy(), (e, de)
+        return e, de
+
+    def errors(self, q: np.ndarray) -> tuple[float, float]:
+        """(position error in m, orientation error in rad) at q; orientation 0 if free."""
+        import pinocchio as pin
+
+        T = self.mech.tip_pose(q)
+        dp = float(np.linalg.norm(T.translation - self.target.placement.translation))
+        if self.target.position_only:
+            return dp, 0.0
+        R = self.target.placement.rotation.T @ T.rotation
+        return dp, float(np.linalg.norm(pin.log3(R)))
+
+
+def project(
+    constraint: PoseConstraint,
+    space: SearchSpace,
+    q: np.ndarray,
+    tol: float = 1e-12,
+    max_iter: int = 100,
+) -> tuple[np.ndarray, float]:
+    """Move q onto the pose by damped Gauss-Newton steps within the joint limits.
+
+    Args:
+        constraint: the pose constraint.
+        space: joint bounds (steps are clipped into them) and periodic joints.
+        q: (n,) start.
+        tol: stop when |e| <= tol.
+        max_iter: iteration limit.
+
+    Returns:
+        ``(q, |e|)``: the projected configuration and its remaining error norm.
+    """
+    q = space.wrap(q)
+    e, de = constraint(q)
+    err = float(np.linalg.norm(e))
+    lam = 1e-3
+    for _ in range(max_iter):
+        if err <= tol:
+            break
+        A = de @ de.T
+        step = -de.T @ np.linalg.solve(A + lam * np.eye(A.shape[0]), e)
+        cand = space.wrap(q + step)
+        e2, de2 = constraint(cand)
+        err2 = float(np.linalg.norm(e2))
+        if err2 < err:
+            q, e, de, err = cand, e2, de2, err2
+            lam = max(lam * 0.1, 1e-12)
+        else:
+            lam *= 10.0
+            if lam > 1e6:
+                break
+    return q, err
+
+
+def unreachable(target: PoseTarget, position_error: float, orientation_error: float, tried: int):
+    """The SearchError for a pose that no start could reach."""
+    v = " ".join(f"{x:g}" for x in target.values)
+    return SearchError(
+        f"pose ({v}) is unreachable within the joint limits: the closest the tip came from "
+        f"{tried} starts is {position_error:.3g} m and {orientation_error:.3g} rad away "
+        f"(need <= {POSE_TOL:g})"
+    )

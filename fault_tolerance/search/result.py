@@ -1,0 +1,234 @@
+"""The result of a configuration search, and how close its null space is to the optimum."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..analysis import Report
+
+
+@dataclass(frozen=True)
+class NullSpaceShape:
+    """How the rows of the null-space matrix N compare with an optimal arrangement.
+
+    Optimal fault tolerance to one failure needs rows of equal norm sqrt(r / n); for
+    r = 2 the rows seen as points on the upper half circle should be spread at the angles
+    pi k / n (eq. 23, Theorem 5), i.e. consecutive gaps of pi / n.
+
+    Attributes:
+        r: degree of redundancy.
+        row_norms: (n,) |N_i|.
+        ideal_norm: sqrt(r / n) (1/sqrt(n) for r = 1).
+        norm_spread: max_i | |N_i| - ideal_norm |.
+        angles: r = 2 only: (n,) angle of each row folded into [0, pi), radians, relative
+            to the row with the smallest angle; else None.
+        gaps: r = 2 only: (n,) consecutive gaps of the sorted angles (cyclic, summing to pi).
+        ideal_gap: pi / n for r = 2, else None.
+        gap_spread: r = 2 only: max | gap - pi / n |, radians.
+    """
+
+    r: int
+    row_norms: np.ndarray
+    ideal_norm: float
+    norm_spread: float
+    angles: np.ndarray | None = None
+    gaps: np.ndarray | None = None
+    ideal_gap: float | None = None
+    gap_spread: float | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        out: dict[str, Any] = {
+            "r": self.r,
+            "row_norms": self.row_norms.tolist(),
+            "ideal_norm": self.ideal_norm,
+            "norm_spread": self.norm_spread,
+        }
+        if self.angles is not None:
+            out.update(
+                angles=self.angles.tolist(),
+                gaps=self.gaps.tolist() if self.gaps is not None else None,
+                ideal_gap=self.ideal_gap,
+                gap_spread=self.gap_spread,
+            )
+        return out
+
+    def describe(self) -> str:
+        """One line for the human output."""
+        text = (
+            f"null-space rows: |N_i| within {self.norm_spread:.2e} of sqrt(r/n) = "
+            f"{self.ideal_norm:.4f}"
+        )
+        if self.gap_spread is not None and self.ideal_gap is not None:
+            text += (
+                f"; row angles on the half circle: gaps within {self.gap_spread:.3f} rad of "
+                f"pi/n = {self.ideal_gap:.4f} (eq. 23)"
+            )
+        return text
+
+
+def null_space_shape(N: np.ndarray) -> NullSpaceShape:
+    """Compare an (n, r) orthonormal null-space matrix with the optimal shape."""
+    N = np.asarray(N, dtype=float)
+    n, r = N.shape
+    norms = np.linalg.norm(N, axis=1)
+    ideal = float(np.sqrt(r / n))
+    shape = NullSpaceShape(
+        r=r, row_norms=norms, ideal_norm=ideal, norm_spread=float(np.max(np.abs(norms - ideal)))
+    )
+    if r != 2:
+        return shape
+    phi = np.mod(np.arctan2(N[:, 1], N[:, 0]), np.pi)
+    rel = np.mod(phi - phi.min(), np.pi)
+    srt = np.sort(rel)
+    gaps = np.diff(np.append(srt, np.pi))
+    ideal_gap = float(np.pi / n)
+    return NullSpaceShape(
+        r=r,
+        row_norms=norms,
+        ideal_norm=ideal,
+        norm_spread=shape.norm_spread,
+        angles=rel,
+        gaps=gaps,
+        ideal_gap=ideal_gap,
+        gap_spread=float(np.max(np.abs(gaps - ideal_gap))),
+    )
+
+
+@dataclass(frozen=True)
+class LevelResult:
+    """The worst case for f failures at the found configuration.
+
+    Attributes:
+        f: number of failed joints.
+        worst: worst-case rho.
+        worst_joints: the joints of the worst-case subset.
+        bound: sqrt(C(r, f) / C(n, f)) (eq. 9).
+        optimized: True if the search maximized this level (f <= r and f <= K).
+    """
+
+    f: int
+    worst: float
+    worst_joints: tuple[str, ...]
+    bound: float
+    optimized: bool
+
+    @property
+    def gap(self) -> float:
+        """bound - worst."""
+        return self.bound - self.worst
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "f": self.f,
+            "worst": self.worst,
+            "worst_joints": list(self.worst_joints),
+            "bound": self.bound,
+            "gap": self.gap,
+            "optimized": self.optimized,
+        }
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """The best configuration a search found, lexicographically (level 1 first).
+
+    Attributes:
+        robot: the mechanism name.
+        joint_names: joint names (n,).
+        q: (n,) the configuration, radians / metres.
+        levels: one :class:`LevelResult` per f = 1..K.
+        report: the full analysis (:func:`fault_tolerance.analyze`) at ``q``.
+        null_space: how close N is to the optimal shape.
+        at_limits: joints that sit at a joint limit.
+        fault_tolerant: False when some single failure leaves rho = 0 at the result.
+        critical_joints: joints whose failure gave rho = 0 in every configuration the search
+            evaluated (the robot cannot be fault tolerant to them anywhere).
+        message: a one-line verdict.
+        evaluations: configurations evaluated (Jacobian + Hessian).
+        starts: starts completed.
+        requested_starts: starts requested.
+        seconds: wall time.
+        seed: the seed.
+        timed_out: the time limit stopped the search early.
+        tolerance: the lexicographic tolerance on rho of the lower levels.
+        pose: the held pose (x, y, z, roll, pitch, yaw) or None.
+        pose_error: max(position error m, orientation error rad), None without a pose.
+        pose_errors: (position error m, orientation error rad), None without a pose.
+        start_values: (starts, K') worst-case rho reached from each start (NaN where a
+            start was skipped); K' optimized levels.
+        history: (seconds, evaluations, start, values) each time the best improved.
+    """
+
+    robot: str
+    joint_names: tuple[str, ...]
+    q: np.ndarray
+    levels: tuple[LevelResult, ...]
+    report: Report
+    null_space: NullSpaceShape
+    at_limits: tuple[str, ...]
+    fault_tolerant: bool
+    critical_joints: tuple[str, ...]
+    message: str
+    evaluations: int
+    starts: int
+    requested_starts: int
+    seconds: float
+    seed: int
+    timed_out: bool
+    tolerance: float
+    pose: np.ndarray | None = None
+    pose_error: float | None = None
+    pose_errors: tuple[float, float] | None = None
+    start_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    history: tuple[tuple[float, int, int, tuple[float, ...]], ...] = ()
+
+    def level(self, f: int) -> LevelResult:
+        """The :class:`LevelResult` for f failures."""
+        for lvl in self.levels:
+            if lvl.f == f:
+                return lvl
+        raise KeyError(f)
+
+    @property
+    def worst(self) -> tuple[float, ...]:
+        """Worst-case rho per level, f = 1..K."""
+        return tuple(lvl.worst for lvl in self.levels)
+
+    def configuration(self) -> dict[str, float]:
+        """The configuration per joint name."""
+        return {name: float(v) for name, v in zip(self.joint_names, self.q)}
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (the ``search --json`` object)."""
+        out: dict[str, Any] = {
+            "robot": self.robot,
+            "joints": list(self.joint_names),
+            "q": self.q.tolist(),
+            "configuration": self.configuration(),
+            "failures": [lvl.to_dict() for lvl in self.levels],
+            "null_space": self.report.null_space.tolist(),
+            "null_space_shape": self.null_space.to_dict(),
+            "at_limits": list(self.at_limits),
+            "fault_tolerant": self.fault_tolerant,
+            "critical_joints": list(self.critical_joints),
+            "message": self.message,
+            "evaluations": self.evaluations,
+            "starts": self.starts,
+            "requested_starts": self.requested_starts,
+            "seconds": self.seconds,
+            "seed": self.seed,
+            "timed_out": self.timed_out,
+            "tolerance": self.tolerance,
+        }
+        if self.pose is not None:
+            out["pose"] = self.pose.tolist()
+            out["pose_error"] = self.pose_error
+            if self.pose_errors is not None:
+                out["pose_error_position"] = self.pose_errors[0]
+                out["pose_error_orientation"] = self.pose_errors[1]
+        return out

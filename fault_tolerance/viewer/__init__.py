@@ -1,0 +1,25 @@
+"""Viewing arms and platforms in the browser with meshcat (``fault-tolerance view``).
+
+- :func:`view`: serve on 127.0.0.1 until Ctrl-C, write a standalone HTML file
+  (``html=``), or render inline in a notebook.
+- :func:`scene`: the standalone page as a :class:`ViewScene` (no server).
+- :func:`serve`: a running :class:`ViewerServer` handle (``url``, ``port``, ``close()``).
+"""
+
+from __future__ import annotations
+
+from .marks import JointMarks, compute_marks
+from .server import ViewerServer, start_server
+from .view import ViewScene, in_notebook, scene, serve, view
+
+__all__ = [
+    "JointMarks",
+    "ViewScene",
+    "ViewerServer",
+    "compute_marks",
+    "in_notebook",
+    "scene",
+    "serve",
+    "start_server",
+    "view",
+]
