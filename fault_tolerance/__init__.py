@@ -19,6 +19,16 @@ from .analysis import (
     subsets,
     worst_case_batch,
 )
+from .design import (
+    Design,
+    DesignLevel,
+    DHTable,
+    design_robot,
+    dh_from_jacobian,
+    optimal_null_space,
+    struts_from_jacobian,
+    synthesize_jacobian,
+)
 from .errors import (
     ConfigurationError,
     DesignError,
@@ -34,15 +44,21 @@ from .errors import (
     TableFormatError,
     ViewerError,
 )
+from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .loaders import builtin_robots, load, robot_names
 from .mechanism import Mechanism
+from .configsearch import SearchResult, search
+from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConfigurationError",
+    "DHTable",
+    "Design",
     "DesignError",
+    "DesignLevel",
     "FailureLevel",
     "FaultToleranceError",
     "FrameNotFound",
@@ -53,24 +69,38 @@ __all__ = [
     "NotRedundantError",
     "Report",
     "SearchError",
+    "SearchResult",
     "SingularConfigurationError",
     "SourceNotFound",
     "TableFormatError",
+    "TheoryReport",
     "ViewScene",
     "ViewerError",
     "__version__",
     "analyze",
     "bound",
     "builtin_robots",
+    "design_robot",
+    "dh_from_jacobian",
+    "equal_fault_tolerance",
+    "integrality",
+    "jacobian_derivative",
     "load",
     "manipulability",
     "null_space",
+    "optimal_null_space",
     "principal_minors",
     "projector",
     "relative_manipulability",
     "rho_from_null_space",
+    "rho_gradient",
+    "rho_squared_jacobian",
     "robot_names",
+    "search",
+    "struts_from_jacobian",
     "subsets",
+    "synthesize_jacobian",
+    "theory",
     "view",
     "worst_case_batch",
 ]

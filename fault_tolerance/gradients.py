@@ -6,9 +6,11 @@ rho_S^2 is the principal minor det(P_N[S, S]) of the null-space projector P_N = 
     dP_N/dq_k = -(B_k + B_k^T),   B_k = J^+ dJ_k P_N,
 
 and Jacobi's formula gives d det(A_S) = tr(adj(A_S) dA_S) for each f-subset S, with the
-adjugate of the (f, f) positive semidefinite block A_S from its eigen-decomposition (well
-defined also where rho_S = 0). rho^2 is smooth wherever J has full rank, so the search
-works with rho^2; :func:`rho_gradient` divides by 2 rho where rho > 0.
+adjugate of the (f, f) block A_S in closed form for f <= 2 and from its eigen-decomposition
+otherwise (well defined also where rho_S = 0, unlike det(A) A^-1). rho^2 is smooth wherever
+J has full rank, so the search works with rho^2; :func:`rho_gradient` divides by 2 rho
+where rho > 0. :func:`pose_error_jacobian` differentiates the tip-pose error log6 for the
+pose-holding search.
 
 Pitfall (pin 4.1): ``getFrameKinematicHessian`` returns a C-contiguous (6, nv, nv) array
 holding Eigen's column-major data; ``H = Hr.reshape(-1).reshape(Hr.shape, order="F")``
@@ -22,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import null_space, principal_minors, subsets
-from .errors import InputError
+from .errors import InputError, SingularConfigurationError
 from .mechanism import Mechanism
 
 
@@ -96,7 +98,11 @@ def projector_derivative(J: np.ndarray, dJ: np.ndarray) -> tuple[np.ndarray, np.
     """
     N = null_space(J)
     P = N @ N.T
-    Jpinv = np.linalg.solve(J @ J.T, J).T  # J^+ = J^T (J J^T)^-1, (n, m)
+    try:
+        Jpinv = np.linalg.solve(J @ J.T, J).T  # J^+ = J^T (J J^T)^-1, (n, m)
+    except np.linalg.LinAlgError as e:
+        s = np.linalg.svd(J, compute_uv=False)
+        raise SingularConfigurationError(int(np.sum(s > 0)) - 1, J.shape[0], np.sort(s)[:3]) from e
     B = Jpinv @ np.moveaxis(dJ, -1, 0) @ P  # (p, n, n): J^+ dJ_k P_N
     dP = -(B + np.swapaxes(B, -1, -2))
     return P, dP
@@ -194,7 +200,7 @@ def rho_squared_jacobian(
 def rho_gradient(
     mech: Mechanism, q: Any, f: int, idx: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """rho of all f-subsets of a mechanism at q, and d rho / dq (analytic).
+    """The rho of all f-subsets of a mechanism at q, and d rho / dq (analytic).
 
     Args:
         mech: a mechanism with a Pinocchio model.

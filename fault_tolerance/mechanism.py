@@ -29,6 +29,31 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
 REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
 
 
+def frame_index(model: Any, name: str) -> int:
+    """Id of the frame called ``name``: the body frame when several frames share the name.
+
+    ``model.getFrameId(name)`` raises when several frames match (a joint and a body frame
+    of the same name, as in example-robot-data's z1) and returns ``nframes`` for a missing
+    name (using that id crashes Pinocchio), so this looks the frame up itself.
+
+    Raises:
+        FrameNotFound: no frame has that name.
+    """
+    import pinocchio as pin
+
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
+        from .errors import FrameNotFound
+
+        raise FrameNotFound(name, [f.name for f in model.frames])
+    order = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.FIXED_JOINT)
+    for kind in order:
+        for i in ids:
+            if model.frames[i].type == kind:
+                return i
+    return ids[0]
+
+
 @dataclass(frozen=True, eq=False)
 class Mechanism:
     """A robot whose locked-joint failures can be analyzed.
@@ -116,10 +141,10 @@ class Mechanism:
         """The Pinocchio data of :attr:`model` (a cache; not thread safe)."""
         return self._data
 
-    @property
+    @cached_property
     def frame_id(self) -> int:
-        """Pinocchio frame id of the tip frame."""
-        return int(self.model.getFrameId(self.tip_frame))
+        """Pinocchio frame id of the tip frame (see :func:`frame_index`)."""
+        return frame_index(self.model, self.tip_frame)
 
     @cached_property
     def v_indices(self) -> np.ndarray:

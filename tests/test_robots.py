@@ -150,3 +150,13 @@ def test_pinocchio_version_pitfall_getframeid():
         ft.load("panda", tip="no_such")
     assert "panda_hand_tcp" in e.value.frames
     assert pin.__version__
+
+
+def test_duplicate_frame_names_z1():
+    """z1 has a joint frame and a body frame named alike; getFrameId would raise."""
+    mech = ft.load("z1", task="position")
+    assert mech.tip_frame == "gripperStator" and mech.n == 6
+    assert mech.model.frames[mech.frame_id].type == pin.FrameType.BODY
+    J = mech.jacobian([0.1, 0.5, -0.6, 0.3, 0.2, 0.4])
+    rep = ft.analyze(J, max_failures=2)
+    np.testing.assert_allclose(rep.level(2).rho ** 2, all_rho_by_deletion(J, 2) ** 2, atol=1e-10)

@@ -407,6 +407,9 @@ def test_server_listens_on_loopback_only_and_serves_the_scene():
                 if m is None:
                     break
                 msgs.append(umsgpack.unpackb(m))
+            assert server.browsers == 1
+            assert server.wait_for_browser(timeout=1)
+            assert server.visualizer.wait() == "ok"  # no ZMQ "wait" request
             ws.close()
             return msgs
 
@@ -417,6 +420,10 @@ def test_server_listens_on_loopback_only_and_serves_the_scene():
             rgb_int(colors.FAILED)
         # the live visualizer keeps working after a browser connected
         server.visualizer["/meshcat/extra"].set_property("visible", True)
+        end = time.monotonic() + 10
+        while server.browsers and time.monotonic() < end:  # the browser has gone
+            time.sleep(0.05)
+        assert not server.wait_for_browser(timeout=0.2)
     finally:
         server.close()
     assert not server.running
@@ -499,3 +506,72 @@ def test_cli_serves_on_loopback_until_interrupted():
     assert "worst case of 2 failures" in err and "stopped" in err and "Traceback" not in err
     time.sleep(0.1)
     assert listening_addresses(port) == []
+
+
+URDF_NO_MESHES = """<?xml version="1.0"?>
+<robot name="bare4">
+  <link name="base"/>
+  <link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/><link name="tool"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>{LIMIT}</joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0 1 0"/>{LIMIT}</joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 1 0"/>{LIMIT}</joint>
+  <joint name="j4" type="revolute"><parent link="l3"/><child link="l4"/>
+    <origin xyz="0.3 0 0"/><axis xyz="1 0 0"/>{LIMIT}</joint>
+  <joint name="tool_joint" type="fixed"><parent link="l4"/><child link="tool"/>
+    <origin xyz="0.1 0 0"/></joint>
+</robot>
+""".replace("{LIMIT}", '<limit lower="-3" upper="3" effort="1" velocity="1"/>')
+
+
+def test_urdf_without_meshes_gets_generated_geometry(tmp_path):
+    path = tmp_path / "bare4.urdf"
+    path.write_text(URDF_NO_MESHES)
+    mech = ft.load(path, tip="tool", task="position")
+    q = np.array([0.3, -0.4, 0.9, 0.2])
+    s = ft.viewer.scene(mech, q, failed=["j2"])
+    assert s.info.kind == "chain"
+    cols = object_colors(scene_commands(s.html))
+    assert [c for p, c in cols.items() if p.endswith("/joint_j2")] == [rgb_int(colors.FAILED)]
+    # the joint cylinders follow the URDF axes (from Pinocchio), not z
+    gm, _ = geometry.chain_geometry(mech, s.marks)
+    M = placements(mech, gm, q)
+    import pinocchio as pin
+
+    data = mech.model.createData()
+    pin.forwardKinematics(mech.model, data, mech.configuration(q))
+    for name, jid, local_axis in zip(mech.joint_names, mech.joint_ids,
+                                     [[0, 0, 1], [0, 1, 0], [0, 1, 0], [1, 0, 0]]):
+        world_axis = data.oMi[jid].rotation @ np.array(local_axis, float)
+        assert abs(abs(M[f"joint_{name}"].rotation[:, 2] @ world_axis) - 1) < 1e-9
+        np.testing.assert_allclose(M[f"joint_{name}"].translation, data.oMi[jid].translation)
+
+
+def test_non_redundant_robot_is_shown_with_a_note(tmp_path):
+    path = tmp_path / "bare4.urdf"
+    path.write_text(URDF_NO_MESHES)
+    mech = ft.load(path, tip="tool")  # spatial: 4 joints for 6 task dimensions
+    s = ft.viewer.scene(mech, failed=["j1"])
+    assert s.marks.critical == () and s.marks.failed_rho is None
+    assert any("not redundant" in n for n in s.marks.notes)
+    assert "note: critical joints not computed" in s.legend
+
+
+def test_view_serves_until_interrupted_and_closes(monkeypatch, capsys):
+    from fault_tolerance.viewer.server import ViewerServer
+
+    seen = {}
+
+    def interrupt(self, poll=0.2):
+        seen["server"] = self
+        seen["addrs"] = listening_addresses(self.port)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ViewerServer, "serve_forever", interrupt)
+    assert ft.view("table1-gsp7", failed="strut3", port=0, open_browser=False) is None
+    err = capsys.readouterr().err
+    assert seen["addrs"] == ["127.0.0.1"]
+    assert not seen["server"].running
+    assert f"{seen['server'].url}\n" in err and "failed: strut3" in err and "stopped" in err

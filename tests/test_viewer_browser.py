@@ -5,8 +5,8 @@ screenshot under test-artifacts/viewer/ and checks the pixels: a substantial cou
 non-background pixels (the arm is drawn), red pixels (the failed joints), and the red
 pixels where the camera model projects the failed joint (the view is framed). A blank
 scene is the negative control. Skipped when no Chromium is found (``.ci/run`` installs
-Debian's ``chromium``). ``FT_UPDATE_DOC_IMAGES=1`` also copies the screenshots to
-docs/images/ for the README.
+Debian's ``chromium``). ``FT_UPDATE_DOC_IMAGES=1`` also takes each arm with its colour
+key and copies it to docs/images/ for the README.
 """
 
 from __future__ import annotations
@@ -78,9 +78,6 @@ def screenshot(chromium: str, url: str, name: str) -> Path:
         ]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=SHOT_TIMEOUT)
     assert out.is_file(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
-    if os.environ.get("FT_UPDATE_DOC_IMAGES") == "1" and not name.startswith("blank"):
-        DOC_IMAGES.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(out, DOC_IMAGES / f"view-{name}.png")
     return out
 
 
@@ -161,6 +158,10 @@ def test_exported_page_draws_the_arm_with_red_failed_joints(chromium, tmp_path, 
     code, _, err = run_cli("view", source, "--failed", ",".join(failed), "--html", str(page))
     assert code == 0, err
     shot = screenshot(chromium, page.as_uri() + "#nolegend", source)
+    if os.environ.get("FT_UPDATE_DOC_IMAGES") == "1":  # the README's copy, with the key
+        DOC_IMAGES.mkdir(parents=True, exist_ok=True)
+        doc = screenshot(chromium, page.as_uri(), f"{source}-with-key")
+        shutil.copyfile(doc, DOC_IMAGES / f"view-{source}.png")
     fg, red = masks(pixels(shot))
     print(f"{source}: {fg.sum()} foreground pixels, {red.sum()} red pixels ({shot})")
     assert fg.sum() > MIN_FOREGROUND * WIDTH * HEIGHT, fg.sum()

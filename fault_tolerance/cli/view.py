@@ -71,14 +71,21 @@ def run(args: argparse.Namespace) -> int:
     mech = load_from_args(args)
     q = q_from_args(mech, args)
     failed = parse_names(args.failed) or ()
-    previous = _stop_on_sigterm() if args.html is None else None
+    if args.html is not None:
+        view(mech, q, failed=failed, worst=args.worst, html=args.html, grid=args.grid)
+        return 0
+    import signal
+    import sys
+
+    from ..viewer import serve
+    from ..viewer.view import run_server
+
+    server = serve(mech, q, failed=failed, worst=args.worst, port=args.port, grid=args.grid)
+    previous = _stop_on_sigterm()
     try:
-        view(mech, q, failed=failed, worst=args.worst, html=args.html, port=args.port,
-             open_browser=not args.no_open, grid=args.grid)
+        run_server(server, open_browser=not args.no_open, url_stream=sys.stdout)
     finally:
         if previous is not None:
-            import signal
-
             signal.signal(signal.SIGTERM, previous)
     return 0
 

@@ -1,1 +1,35 @@
-"""Design of optimally fault-tolerant robots."""
+"""Design of optimally fault-tolerant robots (Sections III and V of Roberts et al. 2008).
+
+Null space (:mod:`.null_space`) -> line Jacobian (:mod:`.synthesis`) -> DH arm and strut
+table (:mod:`.realize`); `design_robot` runs the whole chain and returns a :class:`Design`.
+"""
+
+from .null_space import (
+    NullSpaceResult,
+    design_null_space,
+    half_circle,
+    harmonic_frame,
+    optimal_null_space,
+)
+from .pipeline import design_robot
+from .realize import DHTable, dh_from_jacobian, struts_from_jacobian, verify_dh
+from .report import Design, DesignLevel
+from .synthesis import Synthesis, synthesize, synthesize_jacobian
+
+__all__ = [
+    "DHTable",
+    "Design",
+    "DesignLevel",
+    "NullSpaceResult",
+    "Synthesis",
+    "design_null_space",
+    "design_robot",
+    "dh_from_jacobian",
+    "half_circle",
+    "harmonic_frame",
+    "optimal_null_space",
+    "struts_from_jacobian",
+    "synthesize",
+    "synthesize_jacobian",
+    "verify_dh",
+]

@@ -23,6 +23,7 @@ from scipy.optimize import minimize
 
 from ..analysis import bound, principal_minors, rho_from_null_space, subsets
 from ..errors import DesignError
+from ._threads import single_threaded_blas
 
 #: A candidate within this (relative, on rho^2) of the best value of a level stays a candidate.
 KEEP_TOL = 1e-9
@@ -182,7 +183,7 @@ class NullSpaceResult:
 
     @property
     def gaps(self) -> np.ndarray:
-        """bound (9) - worst per level, shape (K,)."""
+        """The bound (9) minus the worst rho per level, shape (K,)."""
         return self.bounds - self.worst
 
 
@@ -215,10 +216,9 @@ def _level_problem(
 
     def eq_jac(x: np.ndarray) -> np.ndarray:
         N, _ = unpack(x)
-        k, l = iu
-        J1 = np.zeros((len(k), n, r))
-        # d(N^T N)_{kl} / dN_{ij} = delta_{jk} N_{il} + delta_{jl} N_{ik}
-        for c, (a, b) in enumerate(zip(k, l)):
+        J1 = np.zeros((len(iu[0]), n, r))
+        # d(N^T N)_{ab} / dN_{ij} = delta_{ja} N_{ib} + delta_{jb} N_{ia}
+        for c, (a, b) in enumerate(zip(*iu)):
             J1[c, :, a] += N[:, b]
             J1[c, :, b] += N[:, a]
         J2 = np.zeros((n - 1, n, r))
@@ -271,6 +271,7 @@ def _optimize_level(
     return N, bool(res.success) or res.status == 9
 
 
+@single_threaded_blas()
 def numerical_null_space(
     n: int,
     r: int,
@@ -289,7 +290,9 @@ def numerical_null_space(
     level only the starts within KEEP_TOL of the best value go on.
 
     Args:
-        n: joints; r: degree of redundancy; failures: K (1 <= K <= r).
+        n: joints.
+        r: degree of redundancy.
+        failures: K (1 <= K <= r).
         seed: seed of the random starts (the result is reproducible).
         starts: number of random starts.
         maxiter: SLSQP iterations per start and level.
@@ -363,10 +366,14 @@ def design_null_space(
     """The optimal null space with the details of how it was found.
 
     Args:
-        n: joints; r: degree of redundancy (n - m); failures: K, levels to optimize.
+        n: joints.
+        r: degree of redundancy (n - m).
+        failures: K, levels to optimize.
         method: "auto" (closed form when known: r = 1, r = 2 with K <= 2, K = 1; else
             numerical), "closed-form" (raise if none is known) or "numerical".
-        seed, starts, progress: see :func:`numerical_null_space`.
+        seed: see :func:`numerical_null_space`.
+        starts: see :func:`numerical_null_space`.
+        progress: see :func:`numerical_null_space`.
 
     Raises:
         DesignError: a bad request (K > r, K < 1, n <= r) or an unknown method.

@@ -236,6 +236,8 @@ def dh_from_jacobian(
         alpha[k - 1] = _angle(z[k - 1], z[k], x)
         frames.append(_frame(x, z[k], Q))
         x_prev, o_prev = x, Q
+    if n > 1:
+        theta[0] = dd[0] = 0.0  # frame 0 is the foot of the first normal, x_0 along it
     dd[n - 1] = float(tip_length)
     last = frames[-1].copy()
     last[:3, 3] += tip_length * z[n - 1]
@@ -259,9 +261,41 @@ def parse_order(text: str, n: int) -> tuple[int, ...]:
     try:
         order = [int(s) - 1 for s in parts]
     except ValueError as e:
-        raise DesignError(f"--order must be comma-separated joint numbers 1..{n}, got {text!r}") from e
+        raise DesignError(
+            f"--order must be comma-separated joint numbers 1..{n}, got {text!r}"
+        ) from e
     if sorted(order) != list(range(n)):
         raise DesignError(
             f"--order must list each of the columns 1..{n} once, got {text!r}"
         )
     return tuple(order)
+
+
+def verify_dh(table: DHTable, J: np.ndarray, failures: int) -> float:
+    """Reload the DH file with the core loader and compare rho at q = 0 with the design.
+
+    Writes :meth:`DHTable.to_csv` to a temporary file, loads it (a Pinocchio model), takes
+    Pinocchio's Jacobian at q = 0 and returns max |rho_loaded - rho_designed| over every
+    subset of f = 1..failures failed joints (columns matched through ``table.order``).
+    """
+    import os
+    import tempfile
+
+    from ..analysis import null_space, rho_from_null_space
+    from ..loaders import load
+
+    fd, path = tempfile.mkstemp(suffix=".csv", prefix="design-check-")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(table.to_csv(name="design-check"))
+        mech = load(path)
+        loaded = null_space(mech.jacobian(mech.q0))
+    finally:
+        os.remove(path)
+    designed = null_space(np.asarray(J, dtype=float)[:, list(table.order)])
+    return float(
+        max(
+            np.max(np.abs(rho_from_null_space(loaded, f) - rho_from_null_space(designed, f)))
+            for f in range(1, failures + 1)
+        )
+    )

@@ -24,9 +24,12 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..errors import DesignError
+from ._threads import single_threaded_blas
 
 #: Line and orthogonality conditions hold to this residual in a feasible Jacobian.
 FEASIBLE_TOL = 1e-10
+#: Below this condition number, Newton steps onto an isotropic J (cond 1) are tried.
+ISOTROPIC_TRY = 1.1
 #: A Jacobian with a larger condition number counts as singular (not a solution).
 MAX_COND = 1e8
 
@@ -63,9 +66,13 @@ def complement_basis(N: np.ndarray) -> np.ndarray:
     """Orthonormal basis U (n, n - r) of the orthogonal complement of the columns of N (n, r)."""
     N = np.asarray(N, dtype=float)
     n, r = N.shape
+    if not np.all(np.isfinite(N)):
+        raise DesignError("the null-space matrix has non-finite entries")
     u, s, _ = np.linalg.svd(N, full_matrices=True)
-    if s.size and s[-1] < 1e-9 * max(s[0], 1e-300):
-        raise DesignError(f"the null-space matrix has rank {int(np.sum(s > 1e-9 * s[0]))} < r = {r}")
+    rank = int(np.sum(s > 1e-9 * max(float(s.max(initial=0.0)), 1.0)))
+    if rank < r:
+        raise DesignError(f"the null-space matrix has rank {rank} < r = {r}; its columns "
+                          "must be an orthonormal basis")
     return u[:, r:]
 
 
@@ -78,19 +85,19 @@ def line_residuals(J: np.ndarray) -> np.ndarray:
 #: Off-diagonal entries of J J^T set to zero for an orthogonal J. Entry (2, 5) is left out:
 #: (J J^T)_{03} + (J J^T)_{14} + (J J^T)_{25} = tr(D M^T) = sum_i d_i . m_i, which the line
 #: conditions already make zero, so only 14 of the 15 conditions are independent.
-ORTHO_PAIRS = tuple((k, l) for k in range(6) for l in range(k + 1, 6) if (k, l) != (2, 5))
+ORTHO_PAIRS = tuple((i, j) for i in range(6) for j in range(i + 1, 6) if (i, j) != (2, 5))
 
 
 def _residuals(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> np.ndarray:
     res = line_residuals(A @ U.T)
     if orthogonal:
         S = A @ A.T
-        res = np.concatenate([res, [S[k, l] for k, l in ORTHO_PAIRS]])
+        res = np.concatenate([res, [S[i, j] for i, j in ORTHO_PAIRS]])
     return res
 
 
 def _residual_jacobian(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> np.ndarray:
-    """d residuals / d vec(A) (row-major), shape (len(res), 36)."""
+    """Derivative of the residuals by vec(A) (row-major), shape (len(res), 36)."""
     n = U.shape[0]
     C = A @ U.T  # (6, n)
     rows = []
@@ -105,9 +112,9 @@ def _residual_jacobian(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> np.nda
     rows.append(g2.reshape(n, 36))
     if orthogonal:
         g3 = np.zeros((len(ORTHO_PAIRS), 6, 6))
-        for c, (k, l) in enumerate(ORTHO_PAIRS):
-            g3[c, k, :] += A[l]
-            g3[c, l, :] += A[k]
+        for c, (i, j) in enumerate(ORTHO_PAIRS):
+            g3[c, i, :] += A[j]
+            g3[c, j, :] += A[i]
         rows.append(g3.reshape(-1, 36))
     return np.vstack(rows)
 
@@ -148,7 +155,8 @@ def _epigraph(A0: np.ndarray, U: np.ndarray, orthogonal: bool, maxiter: int) -> 
         A = x[:36].reshape(6, 6)
         lam, V = np.linalg.eigh(A @ A.T)
         # d log(lam_k) / dA = 2 v_k v_k^T A / lam_k
-        g = 2 * np.einsum("ik,jk,jl->kil", V, V, A).reshape(6, 36) / np.maximum(lam, 1e-300)[:, None]
+        g = 2 * np.einsum("ik,jk,jl->kil", V, V, A).reshape(6, 36)
+        g /= np.maximum(lam, 1e-300)[:, None]
         Jm = np.zeros((12, 38))
         Jm[:6, :36], Jm[6:, :36] = g, -g
         Jm[:6, 36], Jm[6:, 37] = -1.0, 1.0
@@ -182,9 +190,9 @@ def _isotropic_jacobian(x: np.ndarray, U: np.ndarray) -> np.ndarray:
     A = x.reshape(6, 6)
     iu = np.triu_indices(6)
     g = np.zeros((len(iu[0]), 6, 6))
-    for c, (k, l) in enumerate(zip(*iu)):
-        g[c, k, :] += A[l]
-        g[c, l, :] += A[k]
+    for c, (i, j) in enumerate(zip(*iu)):
+        g[c, i, :] += A[j]
+        g[c, j, :] += A[i]
     return np.vstack([_residual_jacobian(A, U, False), g.reshape(-1, 36)])
 
 
@@ -205,11 +213,11 @@ def _minimize_condition(
 ) -> np.ndarray:
     """Minimize cond(A U^T) subject to the line (and orthogonality) conditions from A0.
 
-    An epigraph SLSQP on the log-eigenvalues of A A^T; a near-isotropic result (cond < 1.02)
-    is then polished onto J J^T = (n/3) I when that is reachable (cond exactly 1).
+    An epigraph SLSQP on the log-eigenvalues of A A^T; a near-isotropic result
+    (cond < ISOTROPIC_TRY) is then polished onto J J^T = (n/3) I when Newton reaches it.
     """
     A = _epigraph(A0, U, orthogonal, maxiter)
-    if np.linalg.cond(A) < 1.02:
+    if np.linalg.cond(A) < ISOTROPIC_TRY:
         iso = _isotropic_polish(A, U)
         if iso is not None:
             return iso
@@ -229,6 +237,7 @@ def _quality(A: np.ndarray, U: np.ndarray, orthogonal: bool) -> tuple[float, flo
     return viol, float(np.linalg.cond(A))
 
 
+@single_threaded_blas()
 def synthesize(
     N: np.ndarray,
     *,
@@ -264,6 +273,7 @@ def synthesize(
         )
     if starts < 1:
         raise DesignError(f"the number of starts must be >= 1, got {starts}")
+    complement_basis(N)  # checks the rank of N
     Nq, _ = np.linalg.qr(N)
     U = complement_basis(Nq)
     rng = np.random.default_rng(seed)

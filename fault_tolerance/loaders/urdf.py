@@ -69,7 +69,9 @@ def default_tip(model: Any) -> str:
 
 def chain_joints(model: Any, tip: str) -> list[int]:
     """Joint ids of the 1-DoF joints that support frame ``tip``, root first."""
-    fid = model.getFrameId(tip)
+    from ..mechanism import frame_index
+
+    fid = frame_index(model, tip)
     return [j for j in model.supports[model.frames[fid].parentJoint] if
             j > 0 and _joint_kind(model.joints[j])]
 

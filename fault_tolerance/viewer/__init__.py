@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from .marks import JointMarks, compute_marks
 from .server import ViewerServer, start_server
-from .view import ViewScene, in_notebook, scene, serve, view
+from .view import ViewScene, in_notebook, run_server, scene, serve, view
 
 __all__ = [
     "JointMarks",
@@ -18,6 +18,7 @@ __all__ = [
     "ViewerServer",
     "compute_marks",
     "in_notebook",
+    "run_server",
     "scene",
     "serve",
     "start_server",

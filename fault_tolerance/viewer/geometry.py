@@ -84,7 +84,7 @@ def _add(gm: Any, name: str, joint: int, placement: Any, shape: Any, role: color
     gm.addGeometryObject(obj)
 
 
-def _link_paths(model: Any, joint_ids: tuple[int, ...], tip_frame: str) -> list[tuple]:
+def _link_paths(model: Any, joint_ids: tuple[int, ...], tip_frame_id: int) -> list[tuple]:
     """Each link as (parent joint, [points]) in that joint's frame: along z first, then across.
 
     The path from a joint origin to the next joint origin (or the tip) goes first along the
@@ -96,7 +96,7 @@ def _link_paths(model: Any, joint_ids: tuple[int, ...], tip_frame: str) -> list[
     for parent, child in zip(chain[:-1], chain[1:]):
         t = np.array(model.jointPlacements[child].translation)
         paths.append((parent, [np.zeros(3), np.array([0.0, 0.0, t[2]]), t]))
-    frame = model.frames[model.getFrameId(tip_frame)]
+    frame = model.frames[int(tip_frame_id)]
     t = np.array(frame.placement.translation)
     paths.append((int(frame.parentJoint), [np.zeros(3), np.array([0.0, 0.0, t[2]]), t]))
     return paths
@@ -113,7 +113,7 @@ def _scale(paths: list[tuple]) -> float:
 
 def chain_sizes(mech: Any) -> Sizes:
     """Marker sizes of a serial mechanism, from its link lengths."""
-    return Sizes(_scale(_link_paths(mech.model, tuple(mech.joint_ids), mech.tip_frame)))
+    return Sizes(_scale(_link_paths(mech.model, tuple(mech.joint_ids), mech.frame_id)))
 
 
 def joint_axes(mech: Any) -> list[np.ndarray]:
@@ -152,7 +152,7 @@ def chain_geometry(mech: Any, marks: JointMarks) -> tuple[Any, Sizes]:
     import pinocchio as pin
 
     model = mech.model
-    paths = _link_paths(model, tuple(mech.joint_ids), mech.tip_frame)
+    paths = _link_paths(model, tuple(mech.joint_ids), mech.frame_id)
     sizes = Sizes(_scale(paths))
     gm = pin.GeometryModel()
     _add(gm, "base", 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5 * sizes.link_radius])),
@@ -175,7 +175,7 @@ def chain_geometry(mech: Any, marks: JointMarks) -> tuple[Any, Sizes]:
         else:
             shape = coal.Cylinder(sizes.joint_radius, sizes.joint_length)
         _add(gm, f"joint_{name}", jid, placement, shape, role)
-    tip = model.frames[model.getFrameId(mech.tip_frame)]
+    tip = model.frames[mech.frame_id]
     _add(gm, "tool", tip.parentJoint, tip.placement, coal.Sphere(sizes.marker_radius),
          colors.TOOL)
     return gm, sizes
@@ -202,14 +202,14 @@ def joint_markers(mech: Any, marks: JointMarks, reach: float) -> tuple[Any, Size
         _add(gm, f"marker_{name}", jid, _axis_placement(np.zeros(3), axis),
              coal.Cylinder(radius, length), role)
     model = mech.model
-    tip = model.frames[model.getFrameId(mech.tip_frame)]
+    tip = model.frames[mech.frame_id]
     _add(gm, "tool", tip.parentJoint, tip.placement, coal.Sphere(0.02 * reach), colors.TOOL)
     return gm, sizes
 
 
 def chain_reach(mech: Any) -> float:
     """Sum of the distances between consecutive joint origins and the tip (metres)."""
-    paths = _link_paths(mech.model, tuple(mech.joint_ids), mech.tip_frame)
+    paths = _link_paths(mech.model, tuple(mech.joint_ids), mech.frame_id)
     total = sum(float(np.linalg.norm(pts[-1])) for _, pts in paths[1:])
     return total if total > 0 else 1.0
 

@@ -78,6 +78,8 @@ class JointMarks:
             text = "critical (rho = 0 when it fails alone): " + ", ".join(critical or also)
             if critical and also:
                 text += f" (also critical, drawn red: {', '.join(also)})"
+            elif also:
+                text += " (drawn red: failed)"
             lines.append((colors.CRITICAL if critical else colors.FAILED, text))
         else:
             lines.append((colors.CRITICAL, "critical (rho = 0 when it fails alone): none"))
@@ -110,7 +112,7 @@ class JointMarks:
         return (
             '<div id="ft-legend" style="position:absolute;left:8px;bottom:8px;max-width:46%;'
             "background:rgba(255,255,255,0.85);border:1px solid #bbb;border-radius:4px;"
-            'padding:6px 8px;font:12px sans-serif;color:#222">'
+            'padding:5px 7px;font:11px sans-serif;color:#222">'
             f"<div><b>{html.escape(self.robot)}</b></div>{items}{notes}</div>"
         )
 

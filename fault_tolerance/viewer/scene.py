@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import ViewerError
 from . import colors, geometry
+from .labels import add_labels
 from .marks import JointMarks
 
 #: Vertical field of view of meshcat's default camera, degrees.
@@ -109,7 +110,7 @@ def _chain_points(mech: Any, q: np.ndarray) -> np.ndarray:
     data = model.createData()
     pin.framesForwardKinematics(model, data, mech.configuration(q))
     pts = [np.zeros(3)] + [np.array(data.oMi[j].translation) for j in mech.joint_ids]
-    pts.append(np.array(data.oMf[model.getFrameId(mech.tip_frame)].translation))
+    pts.append(np.array(data.oMf[mech.frame_id].translation))
     return np.array(pts)
 
 
@@ -121,7 +122,7 @@ def _frame_camera(vis: Any, points: np.ndarray, pad: float) -> tuple[np.ndarray,
     center = 0.5 * (lo + hi)
     radius = float(np.max(np.linalg.norm(points - center, axis=1))) + pad
     radius = max(radius, 1e-3)
-    distance = 0.95 * radius / math.sin(math.radians(CAMERA_FOV / 2))
+    distance = 1.0 * radius / math.sin(math.radians(CAMERA_FOV / 2))
     offset = distance * VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
     vis["/meshcat"].set_transform(tf.translation_matrix(-center))
     cam = vis["/Cameras/default/rotated/<object>"]
@@ -130,6 +131,12 @@ def _frame_camera(vis: Any, points: np.ndarray, pad: float) -> tuple[np.ndarray,
     cam.set_property("near", float(max(1e-3, 0.01 * radius)))
     cam.set_property("far", float(max(100.0, 10 * distance)))
     return center, radius, center + offset
+
+
+def _number(vis: Any, root: str, positions: Any, size: float) -> None:
+    """Label the joints 1..n at their world positions (k, 3)."""
+    add_labels(vis, f"/meshcat/{root}_labels",
+               [(str(k + 1), p) for k, p in enumerate(np.asarray(positions, float))], size)
 
 
 def _setup_background(vis: Any, grid: bool) -> None:
@@ -162,10 +169,13 @@ def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: boo
         viz.display(np.zeros(model.nq))
         base, top, _ = geometry.strut_endpoints(mech.struts)
         center, radius, camera = _frame_camera(vis, np.vstack([base, top]), sizes.marker_radius)
+        lift = np.array([0.0, 0.0, 2.5 * sizes.marker_radius])
+        _number(vis, root, [r + lift for r in mech.struts[:, 3:6]], 0.45 * sizes.scale)
         extra = (
             (colors.BASE, "base attachment points (strut ends)"),
             (colors.TOOL, "platform attachment points (strut ends)"),
             (colors.LINK, "closest points r_i and the origin"),
+            (colors.LABEL, "numbers: strut (Jacobian column) numbers, at r_i"),
         )
         return SceneInfo("struts", center, radius, camera, extra, f"/meshcat/{root}")
     if mech.model is None:
@@ -184,18 +194,28 @@ def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: boo
         viz.display(full_q)
         markers.display(full_q)
         center, radius, camera = _frame_camera(vis, points, 0.12 * reach)
+        _number(vis, root, points[1:-1], 0.12 * reach)
         extra = [(colors.LINK, "links: the robot's own meshes")]
         if recoloured:
             extra.append((colors.FAILED, "meshes of the links moved by failed joints"))
         extra.append((colors.TOOL, f"tool (tip frame {mech.tip_frame})"))
+        extra.append((colors.LABEL, colors.LABEL.meaning))
         return SceneInfo("meshes", center, radius, camera, tuple(extra), f"/meshcat/{root}")
     gm, sizes = geometry.chain_geometry(mech, marks)
     viz = _visualizer(mech.model, gm, vis, root)
     viz.display(full_q)
     center, radius, camera = _frame_camera(vis, points, sizes.joint_length)
+    lift = np.array([0.0, 0.0, 1.6 * sizes.joint_radius])
+    _number(vis, root, points[1:-1] + lift, 0.6 * sizes.scale)
+    if mech.source == "dh":
+        links = "links: offsets d_i along each joint axis, then common normals a_i"
+    else:
+        links = ("links: generated, no meshes loaded (for package:// meshes give "
+                 "--package-dir DIR)")
     extra = (
-        (colors.LINK, "links: offsets d_i along each joint axis, then common normals a_i"),
+        (colors.LINK, links),
         (colors.BASE, "base"),
         (colors.TOOL, f"tool (tip frame {mech.tip_frame})"),
+        (colors.LABEL, colors.LABEL.meaning),
     )
     return SceneInfo("chain", center, radius, camera, extra, f"/meshcat/{root}")

@@ -6,9 +6,11 @@ although it prints a 127.0.0.1 URL. :class:`ViewerServer` runs the same bridge w
 HTTP sockets bound to 127.0.0.1 (``tornado.netutil.bind_sockets(port, "127.0.0.1")``)
 and the ZMQ socket on a free loopback port.
 
-The scene is sent before any browser connects and ``wait()`` is never called: the
-bridge keeps the scene tree and sends all of it to each browser when it connects, so
-there is nothing to wait for (and no request ordering that could hang).
+The scene is sent before any browser connects, and meshcat's ``wait()`` request is never
+sent: with meshcat 0.3.2, a ``wait()`` after a scene command makes the next command hang
+(checked here). The bridge keeps the scene tree and sends all of it to each browser when
+it connects, so there is nothing to wait for; :meth:`ViewerServer.wait_for_browser` (also
+behind ``visualizer.wait()``) watches the connected websockets from Python instead.
 """
 
 from __future__ import annotations
@@ -118,8 +120,11 @@ def _bridge_classes() -> tuple[type, type]:
     return LoopbackBridge, QuietWebSocket
 
 
-def _client_window(zmq_url: str, web_url: str) -> Any:
-    """A meshcat window connected to the bridge over ZMQ, with a reply timeout."""
+def _client_window(zmq_url: str, web_url: str, wait: Any) -> Any:
+    """A meshcat window connected to the bridge over ZMQ, with a reply timeout.
+
+    ``wait()`` calls ``wait`` (no ZMQ ``wait`` request, see the module docstring).
+    """
     import zmq
 
     from .export import meshcat_server_module
@@ -142,6 +147,10 @@ def _client_window(zmq_url: str, web_url: str) -> Any:
                 super().send(command)
             except zmq.Again as e:
                 raise ViewerError("the meshcat server did not answer") from e
+
+        def wait(self) -> str:
+            wait()
+            return "ok"
 
         def close(self) -> None:
             self.zmq_socket.close(linger=0)
@@ -187,7 +196,8 @@ class ViewerServer:
         meshcat_server_module()
         import meshcat
 
-        self.visualizer = meshcat.Visualizer(window=_client_window(self.zmq_url, self.url))
+        window = _client_window(self.zmq_url, self.url, self.wait_for_browser)
+        self.visualizer = meshcat.Visualizer(window=window)
 
     def _run(self) -> None:
         loop = asyncio.new_event_loop()
@@ -234,6 +244,20 @@ class ViewerServer:
             return bool(webbrowser.open(self.url, new=2))
         except webbrowser.Error:
             return False
+
+    @property
+    def browsers(self) -> int:
+        """How many browser pages are connected now."""
+        return len(self._bridge.websocket_pool) if self.running else 0
+
+    def wait_for_browser(self, timeout: float | None = None, poll: float = 0.1) -> bool:
+        """Block until a browser page is connected; False when ``timeout`` (s) ran out."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while self.browsers == 0:
+            if not self.running or (end is not None and time.monotonic() > end):
+                return False
+            time.sleep(poll)
+        return True
 
     def serve_forever(self, poll: float = 0.2) -> None:
         """Block until the server stops (Ctrl-C raises KeyboardInterrupt here)."""

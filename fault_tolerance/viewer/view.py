@@ -176,7 +176,7 @@ def view(source_or_mechanism: Any, q: Any = None, *, failed: Sequence[str | int]
     - Otherwise: serve on 127.0.0.1 (see :func:`serve`), print the URL, open a browser
       unless ``open_browser`` is False, and block until Ctrl-C; returns None.
 
-    The colour key is printed to stderr.
+    The colour key and the URL are printed to stderr (stdout stays free, for ``--json``).
 
     Args:
         source_or_mechanism: a Mechanism or a source for :func:`~fault_tolerance.load`.
@@ -204,11 +204,26 @@ def view(source_or_mechanism: Any, q: Any = None, *, failed: Sequence[str | int]
                      **load_kwargs)
     server = serve(source_or_mechanism, q, failed=failed, worst=worst, port=port,
                    open_browser=False, grid=grid, **load_kwargs)
+    run_server(server, open_browser=open_browser)
+    return None
+
+
+def run_server(server: ViewerServer, *, open_browser: bool = True, url_stream: Any = None
+               ) -> None:
+    """Print the key and the URL, open a browser, serve until Ctrl-C, then close the server.
+
+    Args:
+        server: a server from :func:`serve`.
+        open_browser: open the page in the default browser.
+        url_stream: where the bare URL line goes (default: stderr, with the messages; the
+            ``view`` command prints it on stdout).
+    """
     try:
-        print(server.marks.legend(server.info.extra), file=sys.stderr)
-        print(server.url, flush=True)
-        print(f"serving {server.mechanism.name} on {server.url} (Ctrl-C to stop)",
-              file=sys.stderr, flush=True)
+        if server.marks is not None:
+            print(server.marks.legend(server.info.extra), file=sys.stderr)
+        print(server.url, file=url_stream or sys.stderr, flush=True)
+        name = server.mechanism.name if server.mechanism is not None else "the scene"
+        print(f"serving {name} on {server.url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         if open_browser and not server.open_browser():
             print("no web browser found; open the URL above", file=sys.stderr)
         server.serve_forever()
@@ -216,4 +231,3 @@ def view(source_or_mechanism: Any, q: Any = None, *, failed: Sequence[str | int]
         print("stopped", file=sys.stderr)
     finally:
         server.close()
-    return None

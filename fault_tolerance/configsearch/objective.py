@@ -77,7 +77,7 @@ class Evaluator:
         for f, idx in self.idx.items():
             try:
                 rho2[f], grad[f] = rho_squared_gradient(J, dJ, f, idx)
-            except SingularConfigurationError:
+            except (SingularConfigurationError, np.linalg.LinAlgError):
                 singular = True
                 rho2[f] = np.zeros(idx.shape[0])
                 grad[f] = np.zeros((idx.shape[0], q.size))

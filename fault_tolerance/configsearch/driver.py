@@ -5,7 +5,7 @@ failures when it maximizes the worst-case rho over single failures, then, among 
 configurations reaching that optimum, the worst case over pairs, and so on up to K.
 
 Each start (the nominal configuration, then scrambled Sobol points within the joint
-limits) is refined level by level (:func:`fault_tolerance.search.local.solve_level`); level
+limits) is refined level by level (:func:`fault_tolerance.configsearch.local.solve_level`); level
 f keeps every level g < f within ``tolerance / 2`` of the value that start reached, and a
 start whose level g is already more than ``tolerance / 2`` below the best value found is
 not refined further. The result is chosen lexicographically with ``tolerance``: among the
@@ -24,6 +24,8 @@ import numpy as np
 from ..analysis import ZERO_TOL, analyze, bound
 from ..errors import InputError, NotRedundantError, SearchError
 from ..mechanism import Mechanism
+from .explore import DEFAULT_GENERATIONS
+from .explore import explore as run_explore
 from .local import solve_level
 from .objective import Evaluator
 from .pose import POSE_TOL, PoseConstraint, pose_target, project, unreachable
@@ -31,7 +33,7 @@ from .result import LevelResult, SearchResult, null_space_shape
 from .sampling import search_space, start_points
 
 #: Default number of starts (the nominal configuration included).
-DEFAULT_STARTS = 200
+DEFAULT_STARTS = 300
 #: Default lexicographic tolerance on rho: lower levels stay within it of their optimum.
 LEVEL_TOL = 1e-4
 #: A single-failure rho at or below this counts as zero when naming critical joints.
@@ -113,7 +115,7 @@ class _Progress:
 
 
 def search(
-    mech: Mechanism,
+    mech: Mechanism | str,
     *,
     failures: int | None = None,
     starts: int = DEFAULT_STARTS,
@@ -123,13 +125,15 @@ def search(
     use_limits: bool = True,
     include_nominal: bool = True,
     tolerance: float = LEVEL_TOL,
+    explore: int | None = None,
     progress: bool = False,
     callback: Callable[[int, tuple[float, ...]], None] | None = None,
 ) -> SearchResult:
     """Search for a configuration that is optimally fault tolerant for up to K failures.
 
     Args:
-        mech: a mechanism with a kinematic model (a serial arm).
+        mech: a mechanism with a kinematic model (a serial arm), or a source name for
+            :func:`fault_tolerance.load` (loaded with the default options).
         failures: K, the number of lexicographic levels (default min(r, 3)); levels with
             f > r are reported (rho = 0 there) but not optimized.
         starts: number of starts (>= 1): the nominal configuration (unless
@@ -142,6 +146,10 @@ def search(
             as periodic.
         include_nominal: start from ``mech.q0`` first.
         tolerance: lexicographic tolerance on rho (see the module docstring).
+        explore: generations of the differential-evolution screen whose best members become
+            extra starts (see :mod:`fault_tolerance.configsearch.explore`); 0 disables it. Default:
+            :data:`~fault_tolerance.configsearch.explore.DEFAULT_GENERATIONS` for multi-level
+            searches without a pose, else 0.
         progress: show a rich progress bar on stderr.
         callback: called as ``callback(starts_done, best_values)`` after each start.
 
@@ -153,6 +161,10 @@ def search(
         InputError: invalid arguments.
         NotRedundantError: n <= m.
     """
+    if isinstance(mech, str):
+        from ..loaders import load
+
+        mech = load(mech)
     K = _check_args(mech, failures, starts, time_limit, tolerance)
     t_start = time.perf_counter()
     deadline = None if time_limit is None else t_start + float(time_limit)
@@ -163,6 +175,18 @@ def search(
     nominal = np.asarray(mech.q0, dtype=float) if include_nominal else None
     points = start_points(space, int(starts), int(seed), nominal)
     evaluator = Evaluator(mech, levels)
+    generations = (
+        (DEFAULT_GENERATIONS if len(levels) > 1 and target is None else 0)
+        if explore is None
+        else int(explore)
+    )
+    if generations < 0:
+        raise InputError(f"explore must be >= 0 generations, got {explore}")
+    if generations > 0 and target is None:
+        found, count = run_explore(mech, space, levels, generations, int(seed), deadline)
+        evaluator.evaluations += count
+        head = points[:1] if nominal is not None else points[:0]
+        points = np.vstack([head, found, points[len(head) :]])[: len(points)]
 
     records: list[tuple[tuple[float, ...], np.ndarray, int]] = []
     start_values = np.full((len(points), len(levels)), np.nan)

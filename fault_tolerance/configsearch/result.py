@@ -118,7 +118,7 @@ class LevelResult:
 
     @property
     def gap(self) -> float:
-        """bound - worst."""
+        """The gap bound - worst."""
         return self.bound - self.worst
 
     def to_dict(self) -> dict:

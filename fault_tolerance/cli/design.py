@@ -1,0 +1,181 @@
+"""``fault-tolerance design``: an optimally fault-tolerant robot, its DH and strut tables."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ..errors import DesignError
+from ..outputs import check_output_path, save_figure, to_json, write_text
+
+EPILOG = """examples:
+  fault-tolerance design --joints 7 --dh-out arm7.csv
+  fault-tolerance design --joints 8 --failures 2 --orthogonal --struts-out gsp8.csv
+  fault-tolerance design --joints 9 --failures 3 --seed 1 --json
+  fault-tolerance design --joints 8 --failures 2 --order 1,3,5,7,2,4,6,8 --dh-out arm8.csv
+  fault-tolerance design --joints 6 --task-dim 3 --failures 2 --plot n6.png
+  fault-tolerance analyze arm7.csv      # check the written table
+"""
+
+
+def register(sub: Any) -> None:
+    """Add the ``design`` subcommand."""
+    p = sub.add_parser(
+        "design",
+        help="design an optimally fault-tolerant robot (null space, Jacobian, DH, struts)",
+        description="Design a robot with N joints that is optimally fault tolerant for up to K "
+        "failures at q = 0: the optimal null space (lexicographic max-min of the worst-case "
+        "rho), a Jacobian with that null space whose columns are lines (minimal condition "
+        "number, optionally orthogonal), a standard DH serial arm and a Gough-Stewart strut "
+        "table realizing it, verified by reloading the DH table with Pinocchio.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--joints", type=int, required=True, metavar="N", help="number of joints")
+    p.add_argument("--task-dim", type=int, default=6, metavar="M",
+                   help="task dimension (default 6, spatial; others give the null space only)")
+    p.add_argument("--failures", type=int, default=1, metavar="K",
+                   help="design for up to K failures, 1 <= K <= N - M (default 1)")
+    p.add_argument("--orthogonal", action="store_true",
+                   help="require J J^T diagonal (an orthogonal Gough-Stewart platform)")
+    p.add_argument("--order", metavar="I1,...,IN",
+                   help="DH joint order: the designed columns (1-based) in arm order")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--starts", type=int, default=12,
+                   help="random starts of the numerical null-space search (default 12)")
+    p.add_argument("--synthesis-starts", type=int, default=8,
+                   help="random starts of the Jacobian synthesis (default 8)")
+    p.add_argument("--method", choices=("auto", "closed-form", "numerical"), default="auto",
+                   help="null space: closed form where known (auto), or always numerical")
+    p.add_argument("--tip-length", type=float, default=0.0, metavar="L",
+                   help="offset of the DH tip frame along the last axis (default 0)")
+    p.add_argument("--dh-out", metavar="FILE.csv", help="write the standard DH table")
+    p.add_argument("--struts-out", metavar="FILE.csv", help="write the strut table")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--plot", metavar="FILE.png", help="save the null-space rows and levels")
+    p.set_defaults(func=run)
+
+
+def _progress() -> tuple[Any, Any]:
+    """A rich progress bar on stderr (when it is a terminal) and the callback that drives it."""
+    from contextlib import nullcontext
+
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    console = Console(stderr=True)
+    if not console.is_terminal:
+        return nullcontext(), None
+    bar = Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        console=console, transient=True,
+    )
+    tasks: dict[str, Any] = {}
+
+    def callback(stage: str, done: int, total: int) -> None:
+        if stage not in tasks:
+            tasks[stage] = bar.add_task(stage, total=total)
+        bar.update(tasks[stage], completed=done, total=total)
+
+    return bar, callback
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``design``."""
+    from ..design import design_robot
+    from ..design.null_space import check_request
+    from ..design.realize import parse_order
+    from ..loaders.struts import format_strut_table
+
+    n, m = args.joints, args.task_dim
+    for path, suffixes in ((args.dh_out, (".csv",)), (args.struts_out, (".csv",)),
+                           (args.plot, (".png", ".pdf", ".svg"))):
+        if path:
+            check_output_path(path, suffixes)
+    if m != 6 and (args.dh_out or args.struts_out):
+        raise DesignError(
+            f"--dh-out and --struts-out need a spatial design (--task-dim 6), got --task-dim {m}"
+        )
+    if n < m + 1:
+        raise DesignError(
+            f"--joints {n}: a redundant robot for a task of dimension {m} needs at least "
+            f"{m + 1} joints"
+        )
+    order = parse_order(args.order, n) if args.order else None
+    check_request(n, n - m, args.failures)
+    bar, callback = _progress()
+    with bar:
+        result = design_robot(
+            n, m, args.failures, orthogonal=args.orthogonal, order=order, seed=args.seed,
+            starts=args.starts, synthesis_starts=args.synthesis_starts, method=args.method,
+            tip_length=args.tip_length, progress=callback,
+        )
+    if not result.success:
+        raise DesignError(f"design failed: {result.message}")
+    comments = [
+        f"designed by fault-tolerance: n = {n}, failures = {args.failures}, "
+        f"orthogonal = {args.orthogonal}, seed = {args.seed}",
+        "worst rho per level: " + ", ".join(f"f={lv.f}: {lv.worst!r}" for lv in result.levels),
+    ]
+    written = []
+    if args.dh_out:
+        text = result.dh.to_csv(name=f"design-{n}r-k{args.failures}", comments=comments)
+        write_text(args.dh_out, text)
+        written.append(args.dh_out)
+    if args.struts_out:
+        text = format_strut_table(
+            result.struts, name=f"design-gsp{n}-k{args.failures}", comments=comments
+        )
+        write_text(args.struts_out, text)
+        written.append(args.struts_out)
+    if args.plot:
+        from ..plots.design import design_figure
+
+        save_figure(design_figure(result), args.plot)
+        written.append(args.plot)
+    if args.json:
+        out = result.to_dict()
+        out["written"] = written
+        print(to_json(out))
+    else:
+        print_design(result)
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def print_design(result: Any) -> None:
+    """Human-readable summary: levels with bounds, Jacobian quality, theory, check."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    title = (f"design: n = {result.n}, m = {result.m}, r = {result.r}, up to "
+             f"{result.failures} failure{'s' if result.failures > 1 else ''}")
+    table = Table(title=title)
+    for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "speed"):
+        table.add_column(col, justify="right" if col not in ("joints",) else "left")
+    for lv in result.levels:
+        table.add_row(
+            str(lv.f), f"{lv.worst:.6f}", ",".join(lv.worst_joints), f"{lv.bound:.6f}",
+            f"{lv.gap:.6f}", "-" if lv.optimum is None else f"{lv.optimum:.6f}",
+            f"{100 * lv.speed_retained:.2f}%",
+        )
+    console.print(table)
+    console.print(f"null space: {result.null_space.message}")
+    if result.synthesis is not None:
+        console.print(
+            f"jacobian: cond {result.condition_number:.6f}, "
+            f"{'orthogonal' if result.orthogonal else 'not orthogonal'} (J J^T "
+            f"{'diagonal' if result.orthogonal else 'not diagonal'}), line residual "
+            f"{result.synthesis.line_residual:.1e}, "
+            f"|J N| {result.synthesis.null_space_residual:.1e}"
+        )
+    if result.dh_check is not None:
+        console.print(
+            f"check: the DH table reloaded with Pinocchio gives the designed rho to "
+            f"{result.dh_check:.1e} at q = 0"
+        )
+    for line in result.theory.summary():
+        console.print(f"theory: {line}")

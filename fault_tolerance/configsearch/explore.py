@@ -1,0 +1,108 @@
+"""A global screen before the local refinements: differential evolution on a scalar merit.
+
+For several lexicographic levels the basin of the optimum can be tiny (for the paper's 8R
+arm, about 1e-4 of the joint space: plain multi-start rarely lands in it). The merit
+
+    M(q) = sum_f worst_f(q) / bound_f      (f over the optimized levels)
+
+rewards configurations that are good at every level at once; a vectorized differential
+evolution (all Jacobians of a population at once through
+:func:`fault_tolerance.worst_case_batch`) finds its high region, and the best distinct
+members of the final population become the first starts of the local lexicographic
+refinement.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..analysis import bound, worst_case_batch
+from ..mechanism import Mechanism
+from .sampling import SearchSpace
+
+#: Population size multiplier of the differential evolution (population = POPSIZE * n).
+POPSIZE = 15
+#: Default number of generations when exploring (multi-level searches).
+DEFAULT_GENERATIONS = 300
+#: How many distinct members of the final population become starts.
+CANDIDATES = 12
+
+
+def _difference(space: SearchSpace, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The difference a - b with periodic joints wrapped to [-pi, pi)."""
+    d = np.asarray(a, dtype=float) - b
+    p = space.periodic
+    d[p] = (d[p] + np.pi) % (2.0 * np.pi) - np.pi
+    return d
+
+
+def explore(
+    mech: Mechanism,
+    space: SearchSpace,
+    levels: tuple[int, ...],
+    generations: int,
+    seed: int,
+    deadline: float | None = None,
+) -> tuple[np.ndarray, int]:
+    """Differential evolution on the merit M(q) within the search box.
+
+    Args:
+        mech: the mechanism.
+        space: the search box (periodic joints in [-pi, pi)).
+        levels: the optimized levels f.
+        generations: number of generations (> 0).
+        seed: random seed (deterministic).
+        deadline: ``time.perf_counter()`` value at which to stop early.
+
+    Returns:
+        ``(candidates, evaluations)``: up to :data:`CANDIDATES` distinct configurations
+        (k, n), best first, and the number of configurations evaluated.
+    """
+    from scipy.optimize import differential_evolution
+
+    n, r = mech.n, mech.r
+    scale = {f: bound(n, r, f) for f in levels}
+    count = [0]
+
+    def merit(X: np.ndarray) -> np.ndarray:
+        Q = np.atleast_2d(X.T)
+        count[0] += Q.shape[0]
+        Js = np.array([mech.jacobian(q) for q in Q])
+        total = np.zeros(Q.shape[0])
+        for f in levels:
+            total += np.nan_to_num(worst_case_batch(Js, f), nan=0.0) / scale[f]
+        return -total
+
+    def callback(intermediate_result) -> bool:  # noqa: ANN001
+        if deadline is not None and time.perf_counter() > deadline:
+            return True
+        return False
+
+    res = differential_evolution(
+        merit,
+        list(zip(space.lower, space.upper)),
+        popsize=POPSIZE,
+        maxiter=int(generations),
+        seed=int(seed),
+        vectorized=True,
+        updating="deferred",
+        polish=False,
+        tol=0.0,
+        init="sobol",
+        strategy="randtobest1bin",
+        recombination=0.9,
+        callback=callback,
+    )
+    pop = np.asarray(getattr(res, "population", np.atleast_2d(res.x)), dtype=float)
+    energies = np.asarray(getattr(res, "population_energies", [res.fun]), dtype=float)
+    order = np.argsort(energies)
+    chosen: list[np.ndarray] = [np.asarray(res.x, dtype=float)]
+    for i in order:
+        if len(chosen) >= CANDIDATES:
+            break
+        cand = pop[i]
+        if all(np.max(np.abs(_difference(space, cand, c))) > 0.1 for c in chosen):
+            chosen.append(cand)
+    return np.array(chosen), count[0]

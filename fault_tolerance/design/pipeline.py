@@ -1,0 +1,122 @@
+"""The whole design: null space -> Jacobian -> DH table and strut table -> verification."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..analysis import analyze
+from ..errors import DesignError
+from ..theory import optimum, theory
+from .null_space import check_request, design_null_space
+from .realize import dh_from_jacobian, struts_from_jacobian, verify_dh
+from .report import Design, DesignLevel
+from .synthesis import complement_basis, synthesize
+
+
+def design_robot(
+    n: int,
+    m: int = 6,
+    failures: int = 1,
+    *,
+    orthogonal: bool = False,
+    order: Sequence[int] | None = None,
+    seed: int = 0,
+    starts: int = 12,
+    synthesis_starts: int = 8,
+    method: str = "auto",
+    tip_length: float = 0.0,
+    verify: bool = True,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> Design:
+    """Design an optimally fault-tolerant robot with n joints for a task of dimension m.
+
+    Args:
+        n: number of joints (n >= m + 1).
+        m: task dimension; 6 (spatial) gives a line Jacobian, a DH arm and a strut table.
+        failures: K, the number of failures designed for (lexicographic, 1 <= K <= r).
+        orthogonal: require J J^T diagonal (an orthogonal Gough-Stewart platform).
+        order: DH column order (0-based permutation); default the natural order.
+        seed: random seed (null-space multi-start and synthesis).
+        starts: null-space starts (numerical method).
+        synthesis_starts: random starts of the Jacobian synthesis.
+        method: null-space method (see :func:`.null_space.design_null_space`).
+        tip_length: offset of the tip frame along the last axis of the DH arm.
+        verify: reload the DH table with Pinocchio and compare rho (``dh_check``).
+        progress: called as progress(stage, done, total).
+
+    Returns:
+        A :class:`Design` (``success`` False with the reason when no line Jacobian was found).
+
+    Raises:
+        DesignError: n < m + 1, K < 1, K > r, or other bad arguments.
+    """
+    if int(m) != m or m < 1:
+        raise DesignError(f"the task dimension must be an integer >= 1, got {m!r}")
+    if int(n) != n or n < m + 1:
+        raise DesignError(
+            f"a redundant robot for a task of dimension {m} needs at least {m + 1} joints, "
+            f"got {n}"
+        )
+    r = n - m
+    check_request(n, r, failures)
+    th = theory(n, m, failures)
+
+    def stage(name: str) -> Callable[[int, int], None] | None:
+        return None if progress is None else (lambda done, total: progress(name, done, total))
+
+    ns = design_null_space(
+        n, r, failures, method=method, seed=seed, starts=starts, progress=stage("null space")
+    )
+    N = ns.matrix
+    synthesis = dh = struts = dh_check = None
+    success, message = ns.success, ns.message
+    J = complement_basis(N).T
+    if m == 6:
+        synthesis = synthesize(
+            N, orthogonal=orthogonal, seed=seed, starts=synthesis_starts,
+            progress=stage("jacobian"),
+        )
+        if synthesis.success:
+            J = synthesis.jacobian
+            dh = dh_from_jacobian(J, order=order, tip_length=tip_length)
+            struts = struts_from_jacobian(J)
+            if verify:
+                dh_check = verify_dh(dh, J, failures)
+            message += f"; {synthesis.message}"
+        else:
+            success = False
+            message = synthesis.message
+    elif orthogonal:
+        message += "; the orthonormal complement of N is orthogonal (cond 1)"
+    names = tuple(f"joint{i + 1}" for i in range(n))
+    report = analyze(J, max_failures=failures, joint_names=names)
+    levels = tuple(
+        DesignLevel(
+            f=lvl.f,
+            worst=lvl.worst,
+            worst_joints=lvl.worst_joints,
+            bound=lvl.bound,
+            optimum=optimum(n, m, lvl.f),
+            speed_retained=lvl.speed_retained,
+        )
+        for lvl in report.levels
+    )
+    return Design(
+        n=n,
+        m=m,
+        r=r,
+        failures=failures,
+        levels=levels,
+        null_space=ns,
+        theory=th,
+        jacobian=np.asarray(J),
+        synthesis=synthesis,
+        analysis=report,
+        dh=dh,
+        struts=struts,
+        dh_check=dh_check,
+        success=success,
+        message=message,
+    )

@@ -1,0 +1,124 @@
+"""The result of a design: null space, Jacobian, realizations, and their verification."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis import Report
+from ..theory import TheoryReport
+from .null_space import NullSpaceResult
+from .realize import DHTable
+from .synthesis import Synthesis
+
+
+@dataclass(frozen=True)
+class DesignLevel:
+    """The designed worst case for f failures.
+
+    Attributes:
+        f: number of failed joints.
+        worst: worst-case rho of the designed Jacobian (from :func:`..analysis.analyze`).
+        worst_joints: the joints of the worst case.
+        bound: the bound (9).
+        optimum: the proven optimum of this level (None when not known; see
+            :func:`..theory.optimum`).
+        speed_retained: worst^(1/m) (Section VI).
+    """
+
+    f: int
+    worst: float
+    worst_joints: tuple[str, ...]
+    bound: float
+    optimum: float | None
+    speed_retained: float
+
+    @property
+    def gap(self) -> float:
+        """The bound minus the worst rho."""
+        return self.bound - self.worst
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "f": self.f,
+            "worst": self.worst,
+            "worst_joints": list(self.worst_joints),
+            "bound": self.bound,
+            "gap": self.gap,
+            "optimum": self.optimum,
+            "speed_retained": self.speed_retained,
+        }
+
+
+@dataclass(frozen=True)
+class Design:
+    """An optimally fault-tolerant design and its checks.
+
+    Attributes:
+        n, m, r: joints, task dimension, degree of redundancy; failures: K.
+        levels: one :class:`DesignLevel` per f = 1..K.
+        null_space: how N was found (:class:`.null_space.NullSpaceResult`).
+        theory: the theory checks (:class:`..theory.TheoryReport`).
+        jacobian: (m, n) designed Jacobian with J N = 0: for m = 6 columns are lines
+            [d_i; m_i] (paper layout); otherwise the orthonormal complement of N.
+        synthesis: the line synthesis (m = 6), else None.
+        analysis: :func:`..analysis.analyze` of ``jacobian`` (levels 1..K).
+        dh: the serial-arm realization (m = 6), else None.
+        struts: (n, 6) strut table [n_i, r_i] (m = 6), else None.
+        dh_check: max |rho(reloaded DH arm at q = 0) - rho(design)| over levels 1..K, or None.
+        success: every requested part was found.
+        message: what failed and why, or a summary.
+    """
+
+    n: int
+    m: int
+    r: int
+    failures: int
+    levels: tuple[DesignLevel, ...]
+    null_space: NullSpaceResult
+    theory: TheoryReport
+    jacobian: np.ndarray
+    synthesis: Synthesis | None
+    analysis: Report
+    dh: DHTable | None
+    struts: np.ndarray | None
+    dh_check: float | None
+    success: bool
+    message: str
+
+    @property
+    def condition_number(self) -> float:
+        """Condition number (numpy cond) of the designed Jacobian."""
+        return float(np.linalg.cond(self.jacobian))
+
+    @property
+    def orthogonal(self) -> bool:
+        """J J^T is diagonal (to 1e-9 relative)."""
+        S = self.jacobian @ self.jacobian.T
+        off = S - np.diag(np.diag(S))
+        return bool(np.max(np.abs(off)) <= 1e-9 * np.max(np.abs(S)))
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (the ``design --json`` object)."""
+        return {
+            "n": self.n,
+            "m": self.m,
+            "r": self.r,
+            "failures": self.failures,
+            "success": self.success,
+            "message": self.message,
+            "method": self.null_space.method,
+            "seed": self.null_space.seed,
+            "levels": [lvl.to_dict() for lvl in self.levels],
+            "null_space": self.null_space.matrix.tolist(),
+            "jacobian": self.jacobian.tolist(),
+            "jacobian_layout": "columns [direction; moment]" if self.m == 6 else "complement",
+            "condition_number": self.condition_number,
+            "orthogonal": self.orthogonal,
+            "theory": self.theory.to_dict(),
+            "dh": None if self.dh is None else self.dh.to_dict(),
+            "struts": None if self.struts is None else self.struts.tolist(),
+            "dh_check": self.dh_check,
+        }

@@ -1,0 +1,101 @@
+"""Figures of a configuration search: rho before and after, null-space rows, convergence."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..analysis import Report, analyze
+
+
+def _nominal_report(mech: Any, K: int) -> Report | None:
+    """The analysis at the nominal configuration, or None when it is singular."""
+    from ..errors import FaultToleranceError
+
+    try:
+        return analyze(mech.jacobian(mech.q0), max_failures=K, joint_names=mech.joint_names)
+    except FaultToleranceError:
+        return None
+
+
+def rho_bars(ax: Any, before: Report | None, after: Report, f: int = 1) -> None:
+    """Grouped bars of rho per subset for f failures: before (nominal) and after (found)."""
+    lvl = after.level(f)
+    k = np.arange(len(lvl.rho))
+    width = 0.4
+    if before is not None:
+        ax.bar(k - width / 2, before.level(f).rho, width, color="#aaaaaa", label="nominal")
+    ax.bar(k + width / 2, lvl.rho, width, color="#1f77b4", label="found")
+    ax.axhline(lvl.bound, color="k", ls="--", lw=1, label=f"bound (9) = {lvl.bound:.4f}")
+    ax.axhline(lvl.worst, color="#d62728", ls=":", lw=1, label=f"worst found = {lvl.worst:.4f}")
+    if f == 1:
+        ax.set_xticks(k, lvl.joint_names, rotation=45, ha="right", fontsize=8)
+    else:
+        ax.set_xlabel(f"{f}-joint subsets (lexicographic)")
+    ax.set_ylabel(f"ρ, {f} failure" + ("s" if f > 1 else ""))
+    ax.legend(fontsize=7, loc="lower right")
+
+
+def null_space_circle(ax: Any, N: np.ndarray, labels: Any = None) -> None:
+    """Rows of an (n, 2) null-space matrix as points on the upper half circle (Fig. 8).
+
+    Rows in the lower half plane are flipped (a sign change of a Jacobian column changes
+    no rho); the ideal angles pi k / n (eq. 23) are drawn on the circle of radius sqrt(2/n).
+    """
+    N = np.asarray(N, dtype=float)
+    n = N.shape[0]
+    P = np.where((N[:, 1:2] < 0) | ((N[:, 1:2] == 0) & (N[:, 0:1] < 0)), -N, N)
+    radius = np.sqrt(2.0 / n)
+    t = np.linspace(0, np.pi, 200)
+    ax.plot(radius * np.cos(t), radius * np.sin(t), color="#cccccc", lw=1)
+    phi0 = np.min(np.arctan2(P[:, 1], P[:, 0]))
+    ideal = phi0 + np.pi * np.arange(n) / n
+    ax.scatter(radius * np.cos(ideal), radius * np.sin(ideal), marker="x", color="#999999",
+               label="π k / n (eq. 23)", zorder=2)
+    for i, (x, y) in enumerate(P):
+        ax.plot([0, x], [0, y], color="#1f77b4", lw=1)
+        name = labels[i] if labels is not None else str(i + 1)
+        ax.annotate(name, (x, y), textcoords="offset points", xytext=(3, 3), fontsize=7)
+    ax.scatter(P[:, 0], P[:, 1], color="#1f77b4", zorder=3, label="rows of N")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.15 * radius, 1.15 * radius)
+    ax.set_ylim(-0.1 * radius, 1.2 * radius)
+    ax.set_title("null-space rows on the half circle", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def convergence(ax: Any, result: Any) -> None:
+    """Level-1 worst case reached from each start (sorted) and the best-so-far curve."""
+    values = result.start_values[:, 0] if result.start_values.size else np.zeros(0)
+    done = np.flatnonzero(np.isfinite(values))
+    if done.size:
+        best = np.maximum.accumulate(values[done])
+        ax.plot(done + 1, values[done], ".", ms=3, color="#aaaaaa", label="from each start")
+        ax.plot(done + 1, best, color="#1f77b4", label="best so far")
+    ax.axhline(result.levels[0].bound, color="k", ls="--", lw=1, label="bound (9)")
+    ax.set_xlabel("start")
+    ax.set_ylabel("worst-case ρ, 1 failure")
+    ax.set_title(f"{result.starts} starts, {result.seconds:.1f} s", fontsize=9)
+    ax.legend(fontsize=7, loc="lower right")
+
+
+def search_figure(mech: Any, result: Any) -> Any:
+    """The ``search --plot`` figure: rho before/after, N rows (r = 2) or pairs, convergence."""
+    from matplotlib.figure import Figure
+
+    K = len(result.levels)
+    before = _nominal_report(mech, K)
+    after = result.report
+    panels = 3 if (after.r == 2 or (K >= 2 and after.r >= 2)) else 2
+    fig = Figure(figsize=(5.2 * panels, 4.2), layout="constrained")
+    axes = fig.subplots(1, panels, squeeze=False)[0]
+    rho_bars(axes[0], before, after, 1)
+    axes[0].set_title(f"{result.robot}: single failures", fontsize=9)
+    if panels == 3:
+        if after.r == 2:
+            null_space_circle(axes[1], after.null_space, labels=result.joint_names)
+        else:
+            rho_bars(axes[1], before, after, 2)
+    convergence(axes[-1], result)
+    return fig

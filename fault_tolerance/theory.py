@@ -1,0 +1,338 @@
+"""What the theory of Roberts et al. (2008) says about a design request, before any search.
+
+For n joints, task dimension m (6 for a spatial arm) and up to K failures:
+
+- the bounds (9) and (10) per f: worst <= sqrt(C(r, f) / C(n, f)) <= best;
+- whether equal fault tolerance (eq. 13: every rho equal to the bound) is possible: always for
+  f = 1 (equal row norms of N); for f >= 3 only when m = 1 (Theorem 3); for f = 2 and r = 2
+  only when m = 1 (Theorem 2); for f = 2 and r >= 3, the projector P_N must have the form (16),
+  which requires the integer q = (1 - 2a)/b of eqs. (20)-(22) (q^2 = (m - r)^2 (n - 1)/(r m))
+  and the parity n1 = (q + n)/2 of eq. (20); for m = 6 this leaves r in {6, 10}, which the
+  row-structure argument of Theorem 4 removes;
+- the dimension count of Section II-B: 24 - 2r free parameters for a spatial Jacobian with a
+  prescribed null space and 9 - 2r if it must also be orthogonal (the paper's count; one of the
+  15 orthogonality conditions is implied by the line conditions, since
+  (J J^T)_{14} + (J J^T)_{25} + (J J^T)_{36} = sum_i d_i . m_i, so 10 - 2r are independent),
+  generalized to m(m - c) - c r with c conditions per column;
+- the end-effector speed retained per level, rho^(1/m) (Section VI).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from math import isqrt
+
+import numpy as np
+
+from .analysis import bound
+from .errors import DesignError
+
+#: Conditions per Jacobian column by task: a spatial line (|d| = 1, d . m = 0), a planar
+#: revolute column (unit angular part), a unit rotation axis, an unconstrained position column.
+COLUMN_CONDITIONS = {"spatial": 2, "planar": 1, "orientation": 1, "position": 0}
+TASK_DIMENSION = {"spatial": 6, "planar": 3, "orientation": 3, "position": 3}
+
+
+@dataclass(frozen=True)
+class Integrality:
+    """The necessary conditions of eqs. (20)-(22) for equal fault tolerance to two failures.
+
+    Attributes:
+        q_squared: q^2 = (m - r)^2 (n - 1) / (r m) as an exact fraction.
+        q: |q| when q is an integer, else None.
+        integer: q is an integer (eq. 22).
+        parity: q + n is even, so that n1 = (q + n)/2 is an integer (the parity argument).
+    """
+
+    q_squared: Fraction
+    q: int | None
+    integer: bool
+    parity: bool
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "q_squared": float(self.q_squared),
+            "q": self.q,
+            "integer": self.integer,
+            "parity": self.parity,
+        }
+
+
+def integrality(n: int, m: int) -> Integrality:
+    """Check eqs. (20)-(22): q = (1 - 2a)/b with a = r/n, b = sqrt(r (n - r)/(n - 1))/n.
+
+    For m = 6 this is q = (r - 6) sqrt((r + 5)/(6 r)) (eq. 22), an integer only for
+    r = 1, 3, 6, 10; r = 3 gives |q| = 2, of the wrong parity.
+    """
+    r = n - m
+    q2 = Fraction((m - r) ** 2 * (n - 1), r * m)
+    q = None
+    if q2.denominator == 1:
+        root = isqrt(q2.numerator)
+        if root * root == q2.numerator:
+            q = root
+    return Integrality(
+        q_squared=q2, q=q, integer=q is not None, parity=q is not None and (q + n) % 2 == 0
+    )
+
+
+def equal_fault_tolerance(n: int, m: int, f: int) -> tuple[bool | None, str]:
+    """Whether some (m, n) Jacobian can be equally fault tolerant to f failures (eq. 13).
+
+    Returns:
+        (possible, reason): True, False, or None when the paper's theorems do not decide it.
+    """
+    r = n - m
+    if f > r:
+        return False, f"f = {f} > r = {r}: every rho is 0 (full motion is lost)"
+    if f == 1:
+        return True, "equal row norms sqrt(r/n) of N exist for every r < n (Section III)"
+    if m == 1:
+        return True, "m = 1: J = [+-a ... +-a] is equally fault tolerant to every f <= r " \
+            "(Theorems 2, 3)"
+    if f >= 3:
+        return False, "Theorem 3: equal fault tolerance to f >= 3 failures needs m = 1"
+    if r == 2:
+        return False, "Theorem 2: with r = 2, equal fault tolerance to two failures needs " \
+            "n = 3, m = 1"
+    check = integrality(n, m)
+    if not check.integer:
+        return False, f"eqs. (20)-(22): q^2 = {check.q_squared} is not the square of an integer"
+    if not check.parity:
+        return False, f"parity (Section IV): q = +-{check.q} and n = {n} differ in parity, " \
+            "so n1 = (q + n)/2 is not an integer"
+    if m == 6 and r == 6:
+        return False, "Theorem 4: the row structure of N^T gives a non-integer count (n3 = 5/2)"
+    if m == 6 and r == 10:
+        return False, (
+            "Theorem 4 (the paper omits the r = 10 proof). Note: the null space itself is not "
+            "impossible (the Clebsch-graph equiangular tight frame gives a 16 x 10 N with every "
+            "pair rho = sqrt(3/8), the bound), but no full-rank spatial line Jacobian with it "
+            "is known; the design search finds only singular ones"
+        )
+    return None, (
+        f"not decided by the paper: integrality (|q| = {check.q}) and parity hold; it is "
+        f"possible exactly when the rows of N form a real equiangular tight frame of {n} "
+        f"vectors in R^{r} realizable in this task"
+    )
+
+
+@dataclass(frozen=True)
+class TheoryLevel:
+    """What the theory says about f failures.
+
+    Attributes:
+        f: number of failed joints.
+        bound: sqrt(C(r, f) / C(n, f)): upper bound (9) on the worst rho and lower bound (10)
+            on the best rho.
+        equal_possible: equal fault tolerance to f failures is possible (None: undecided).
+        reason: the theorem or condition behind ``equal_possible``.
+        optimum: the proven lexicographic optimum of the worst rho, or None when not known
+            (f = 1: the bound; r = 2, f = 2: (2/n) sin(pi/n), Theorem 5; equal fault tolerance
+            possible: the bound).
+        speed_bound: bound^(1/m), the end-effector speed retained at the bound (Section VI).
+        speed_optimum: optimum^(1/m) (None when the optimum is unknown).
+    """
+
+    f: int
+    bound: float
+    equal_possible: bool | None
+    reason: str
+    optimum: float | None
+    speed_bound: float
+    speed_optimum: float | None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "f": self.f,
+            "bound": self.bound,
+            "equal_possible": self.equal_possible,
+            "reason": self.reason,
+            "optimum": self.optimum,
+            "speed_bound": self.speed_bound,
+            "speed_optimum": self.speed_optimum,
+        }
+
+
+@dataclass(frozen=True)
+class TheoryReport:
+    """The theory checks of a design request (n joints, task dimension m, K failures).
+
+    Attributes:
+        n, m, r: joints, task dimension, degree of redundancy.
+        task: the task kind used for the dimension count.
+        levels: one :class:`TheoryLevel` per f = 1..K.
+        free_parameters: m (m - c) - c r (24 - 2r for a spatial arm, Section II-B).
+        free_parameters_orthogonal: the paper's count with J J^T diagonal too, minus
+            m (m - 1)/2 (9 - 2r for a spatial arm).
+        free_parameters_orthogonal_independent: the same counting only independent
+            conditions (10 - 2r for a spatial arm; equal to the paper's count otherwise).
+        integrality: eqs. (20)-(22) for two failures (None when r < 3 or m = 1).
+        warnings: messages for negative counts and impossible requests.
+    """
+
+    n: int
+    m: int
+    r: int
+    task: str
+    levels: tuple[TheoryLevel, ...]
+    free_parameters: int
+    free_parameters_orthogonal: int
+    free_parameters_orthogonal_independent: int
+    integrality: Integrality | None
+    warnings: tuple[str, ...]
+
+    def level(self, f: int) -> TheoryLevel:
+        """The :class:`TheoryLevel` of f failures."""
+        for lvl in self.levels:
+            if lvl.f == f:
+                return lvl
+        raise DesignError(f"no theory level f = {f}; the report covers f = 1..{len(self.levels)}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "n": self.n,
+            "m": self.m,
+            "r": self.r,
+            "task": self.task,
+            "levels": [lvl.to_dict() for lvl in self.levels],
+            "free_parameters": self.free_parameters,
+            "free_parameters_orthogonal": self.free_parameters_orthogonal,
+            "free_parameters_orthogonal_independent": self.free_parameters_orthogonal_independent,
+            "integrality": None if self.integrality is None else self.integrality.to_dict(),
+            "warnings": list(self.warnings),
+        }
+
+    def summary(self) -> list[str]:
+        """Human-readable lines."""
+        out = [
+            f"n = {self.n}, m = {self.m}, r = {self.r}: {self.free_parameters} free parameters "
+            f"for a Jacobian with a prescribed null space, "
+            f"{self.free_parameters_orthogonal_independent} if also orthogonal "
+            f"(the paper's count: {self.free_parameters_orthogonal})"
+        ]
+        for lvl in self.levels:
+            opt = "unknown" if lvl.optimum is None else f"{lvl.optimum:.4f}"
+            eq = {True: "possible", False: "impossible", None: "undecided"}[lvl.equal_possible]
+            out.append(
+                f"f = {lvl.f}: bound {lvl.bound:.4f}, optimum {opt}, equal fault tolerance "
+                f"{eq} ({lvl.reason})"
+            )
+        return out + [f"warning: {w}" for w in self.warnings]
+
+
+def dimension_count(n: int, m: int = 6, task: str | None = None) -> tuple[int, int, int]:
+    """Section II-B: free parameters of a Jacobian with a prescribed null space.
+
+    Returns:
+        (free, orthogonal (the paper's count), orthogonal with independent conditions only).
+        Spatial: (24 - 2r, 9 - 2r, 10 - 2r).
+    """
+    kind = task or ("spatial" if m == 6 else "position")
+    c = COLUMN_CONDITIONS.get(kind, 0)
+    r = n - m
+    free = m * (m - c) - c * r
+    ortho = free - m * (m - 1) // 2
+    implied = 1 if c == 2 else 0  # tr(D M^T) = sum_i d_i . m_i for line columns
+    return free, ortho, ortho + implied
+
+
+def optimum(n: int, m: int, f: int) -> float | None:
+    """The proven optimal worst rho of level f in the lexicographic sense, or None if unknown."""
+    r = n - m
+    if f > r:
+        return 0.0
+    if f == 1:
+        return bound(n, r, 1)
+    possible, _ = equal_fault_tolerance(n, m, f)
+    if possible:
+        return bound(n, r, f)
+    if r == 2 and f == 2:
+        return float(2.0 / n * np.sin(np.pi / n))
+    return None
+
+
+def theory(
+    n: int, m: int = 6, failures: int | None = None, task: str | None = None
+) -> TheoryReport:
+    """The theory checks of Sections II-VI for n joints, task dimension m and K failures.
+
+    Args:
+        n: number of joints.
+        m: task dimension (6: spatial).
+        failures: K (default min(r, 3)); levels f = 1..K are reported.
+        task: "spatial", "planar", "orientation" or "position" for the dimension count
+            (default: spatial when m = 6, else position, i.e. unconstrained columns).
+
+    Raises:
+        DesignError: n <= m, m < 1, K < 1 or an unknown task.
+    """
+    if int(n) != n or int(m) != m:
+        raise DesignError(f"n and m must be integers, got n = {n!r}, m = {m!r}")
+    if m < 1:
+        raise DesignError(f"the task dimension must be >= 1, got m = {m}")
+    if n <= m:
+        raise DesignError(
+            f"n = {n} joints are not redundant for a task of dimension m = {m}; need n >= {m + 1}"
+        )
+    if task is not None and task not in COLUMN_CONDITIONS:
+        raise DesignError(f"unknown task {task!r}; use {', '.join(COLUMN_CONDITIONS)}")
+    if task is not None and TASK_DIMENSION[task] != m:
+        raise DesignError(f"task {task!r} has dimension {TASK_DIMENSION[task]}, not m = {m}")
+    r = n - m
+    K = min(r, 3) if failures is None else int(failures)
+    if K < 1:
+        raise DesignError(f"the number of failures must be >= 1, got {failures}")
+    levels = []
+    for f in range(1, K + 1):
+        b = bound(n, r, f)
+        possible, reason = equal_fault_tolerance(n, m, f)
+        opt = optimum(n, m, f)
+        levels.append(
+            TheoryLevel(
+                f=f,
+                bound=b,
+                equal_possible=possible,
+                reason=reason,
+                optimum=opt,
+                speed_bound=float(b ** (1.0 / m)),
+                speed_optimum=None if opt is None else float(opt ** (1.0 / m)),
+            )
+        )
+    free, ortho, ortho_ind = dimension_count(n, m, task)
+    warnings = []
+    if free < 0:
+        warnings.append(
+            f"the dimension count is negative ({free}): a Jacobian with a prescribed null space "
+            "is not expected to exist in general"
+        )
+    if ortho_ind < 0:
+        warnings.append(
+            f"the orthogonal dimension count is negative ({ortho_ind}; the paper: {ortho}): an "
+            "orthogonal Jacobian with this null space is not expected to exist in general"
+        )
+    if K > r:
+        warnings.append(f"K = {K} > r = {r}: any {r + 1} failures lose full motion")
+    check = integrality(n, m) if (r >= 3 and m > 1) else None
+    return TheoryReport(
+        n=n,
+        m=m,
+        r=r,
+        task=task or ("spatial" if m == 6 else "position"),
+        levels=tuple(levels),
+        free_parameters=free,
+        free_parameters_orthogonal=ortho,
+        free_parameters_orthogonal_independent=ortho_ind,
+        integrality=check,
+        warnings=tuple(warnings),
+    )
+
+
+def spatial_integrality_candidates(r_max: int = 200) -> list[int]:
+    """The r <= r_max for which q of eq. (22) (m = 6) is an integer: [1, 3, 6, 10]."""
+    return [r for r in range(1, r_max + 1) if integrality(r + 6, 6).integer]
+

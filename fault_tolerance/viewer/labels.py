@@ -1,0 +1,68 @@
+"""Text labels (joint and strut numbers) as meshcat sprites that always face the camera.
+
+meshcat 0.3.2's JavaScript draws ``"_text"`` textures (text on a canvas), but its Python
+side has no text object; :class:`TextSprite` sends a three.js ``Sprite`` whose material
+shows such a texture, drawn on top of the geometry (no depth test) so it stays readable.
+"""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+
+class TextSprite:
+    """A ``set_object`` command drawing a camera-facing text label at a meshcat path.
+
+    Send it with ``vis[path].window.send(TextSprite(path_string, ...))``.
+
+    Args:
+        path: the meshcat path (``"/meshcat/..."``).
+        text: the label.
+        size: height of the (square) sprite in metres; the text is about 0.4 of it.
+        font_size: font size on the 256 x 256 canvas, pixels.
+    """
+
+    def __init__(self, path: str, text: str, size: float, font_size: int = 110) -> None:
+        """Create the command (see the class docstring)."""
+        self.path = str(path)
+        self.text = str(text)
+        self.size = float(size)
+        self.font_size = int(font_size)
+        self.uuid = str(uuid.uuid1())
+
+    def lower(self) -> dict:
+        """The command: three.js JSON of a Sprite with a ``_text`` texture."""
+        texture = str(uuid.uuid1())
+        material = str(uuid.uuid1())
+        matrix = np.diag([self.size, self.size, self.size, 1.0])
+        obj = {
+            "metadata": {"version": 4.5, "type": "Object"},
+            "geometries": [],
+            "textures": [
+                {"uuid": texture, "type": "_text", "text": self.text,
+                 "font_size": self.font_size, "font_face": "sans-serif"}
+            ],
+            "images": [],
+            "materials": [
+                {"uuid": material, "type": "SpriteMaterial", "map": texture,
+                 "transparent": True, "depthTest": False, "depthWrite": False}
+            ],
+            "object": {"uuid": self.uuid, "type": "Sprite", "material": material,
+                       "renderOrder": 10, "matrix": list(matrix.flatten())},
+        }
+        return {"type": "set_object", "path": self.path, "object": obj}
+
+
+def add_labels(vis: Any, path: str, labels: Sequence[tuple[str, np.ndarray]], size: float
+               ) -> None:
+    """Draw (text, world position (3,)) labels under the meshcat ``path``."""
+    import meshcat.transformations as tf
+
+    for k, (text, position) in enumerate(labels):
+        node = vis[f"{path}/label{k}"]
+        node.window.send(TextSprite(node.path.lower(), text, size))
+        node.set_transform(tf.translation_matrix(np.asarray(position, float)))

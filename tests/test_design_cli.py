@@ -1,0 +1,122 @@
+"""``fault-tolerance design``: JSON contract, written tables confirmed by ``analyze``, errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+V957 = 2 * np.sin(np.pi / 8) / 8
+
+
+def _json(run_cli, *argv):
+    code, out, err = run_cli(*argv, "--json")
+    assert code == 0, err
+    return json.loads(out)
+
+
+def test_help_has_examples(run_cli):
+    with pytest.raises(SystemExit) as exc:
+        run_cli("design", "--help")
+    assert exc.value.code == 0
+
+
+def test_help_text(capsys):
+    from fault_tolerance.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["design", "--help"])
+    out = capsys.readouterr().out
+    assert "examples:" in out and "--joints 8 --failures 2" in out
+
+
+def test_design_7_then_analyze(run_cli, tmp_path):
+    dh = tmp_path / "arm7.csv"
+    d = _json(run_cli, "design", "--joints", "7", "--dh-out", str(dh))
+    assert (d["n"], d["m"], d["r"]) == (7, 6, 1)
+    assert d["levels"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-12)
+    assert d["levels"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
+    assert np.array(d["null_space"]).shape == (7, 1)
+    assert np.array(d["jacobian"]).shape == (6, 7)
+    assert d["condition_number"] <= 1.191
+    a = _json(run_cli, "analyze", str(dh))
+    rho = [e["rho"] for e in a["failures"][0]["indices"]]
+    assert np.allclose(rho, 1 / np.sqrt(7), atol=1e-9)
+
+
+def test_design_8_k2_dh_and_struts_confirmed(run_cli, tmp_path):
+    dh, st = tmp_path / "arm8.csv", tmp_path / "gsp8.csv"
+    d = _json(run_cli, "design", "--joints", "8", "--failures", "2", "--orthogonal",
+              "--dh-out", str(dh), "--struts-out", str(st))
+    assert [lv["worst"] for lv in d["levels"]] == pytest.approx([0.5, V957], abs=1e-12)
+    assert d["orthogonal"] and d["condition_number"] <= 1.060
+    assert d["dh_check"] < 1e-9
+    for path in (dh, st):
+        a = _json(run_cli, "analyze", str(path), "--failures", "2")
+        assert a["failures"][0]["worst"] == pytest.approx(0.5, abs=1e-9)
+        assert a["failures"][1]["worst"] == pytest.approx(V957, abs=1e-9)
+    assert "# base:" in dh.read_text()
+
+
+def test_design_order_changes_geometry_not_rho(run_cli, tmp_path):
+    a_path, b_path = tmp_path / "a.csv", tmp_path / "b.csv"
+    run_cli("design", "--joints", "8", "--failures", "2", "--synthesis-starts", "1",
+            "--dh-out", str(a_path))
+    code, _, err = run_cli("design", "--joints", "8", "--failures", "2", "--order",
+                           "1,3,5,7,2,4,6,8", "--synthesis-starts", "1", "--dh-out", str(b_path))
+    assert code == 0, err
+    assert a_path.read_text() != b_path.read_text()
+    a = _json(run_cli, "analyze", str(a_path), "--failures", "2")
+    b = _json(run_cli, "analyze", str(b_path), "--failures", "2")
+    for fa, fb in zip(a["failures"], b["failures"]):
+        assert fa["worst"] == pytest.approx(fb["worst"], abs=1e-9)
+
+
+def test_design_9_k3_reproducible(run_cli):
+    one = _json(run_cli, "design", "--joints", "9", "--failures", "3", "--seed", "3",
+                "--starts", "4", "--synthesis-starts", "1")
+    two = _json(run_cli, "design", "--joints", "9", "--failures", "3", "--seed", "3",
+                "--starts", "4", "--synthesis-starts", "1")
+    assert one == two
+    assert [lv["f"] for lv in one["levels"]] == [1, 2, 3]
+    for lv in one["levels"]:
+        assert lv["worst"] <= lv["bound"] + 1e-12
+    assert one["levels"][1]["worst"] == pytest.approx(0.2409707, abs=1e-6)
+
+
+def test_human_output_and_plot(run_cli, tmp_path):
+    png = tmp_path / "d.png"
+    code, out, err = run_cli("design", "--joints", "8", "--failures", "2", "--plot", str(png),
+                             "--synthesis-starts", "1")
+    assert code == 0, err
+    assert "0.095671" in out and "bound" in out and "Theorem 2" in out
+    assert png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--joints", "6"], "at least 7 joints"),
+        (["--joints", "8", "--failures", "3"], "--failures <= 2"),
+        (["--joints", "8", "--failures", "0"], ">= 1"),
+        (["--joints", "8", "--order", "1,2,3"], "--order"),
+        (["--joints", "7", "--task-dim", "3", "--dh-out", "x.csv"], "spatial"),
+        (["--joints", "13", "--orthogonal", "--method", "numerical", "--starts", "1",
+          "--synthesis-starts", "1"], "dimension count"),
+        (["--joints", "x"], "invalid int"),
+    ],
+)
+def test_errors_exit_2_one_line(run_cli, tmp_path, argv, words):
+    out_file = tmp_path / "arm.csv"
+    code, out, err = run_cli("design", *argv, "--dh-out", str(out_file)) if "--dh-out" not in \
+        argv else run_cli("design", *argv)
+    assert code == 2
+    assert err.startswith("error:") and words in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out_file.exists()
+
+
+def test_missing_output_directory(run_cli, tmp_path):
+    code, _, err = run_cli("design", "--joints", "7", "--dh-out", str(tmp_path / "no" / "a.csv"))
+    assert code == 2 and "does not exist" in err

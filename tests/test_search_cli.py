@@ -1,0 +1,109 @@
+"""``fault-tolerance search`` on the command line: output, options, bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE = Path(sys.executable).with_name("fault-tolerance")
+
+
+def test_json_output_is_one_object_with_the_contract_fields(run_cli):
+    code, out, err = run_cli("search", "table2-7r", "--starts", "3", "--seed", "1", "--json")
+    assert code == 0
+    d = json.loads(out)
+    for key in ("robot", "joints", "q", "failures", "evaluations", "starts", "seconds", "seed"):
+        assert key in d
+    assert d["robot"] == "table2-7r" and d["seed"] == 1 and d["starts"] == 3
+    assert d["failures"][0]["f"] == 1
+    assert d["failures"][0]["worst"] > 0.3
+    assert len(d["q"]) == 7 and len(d["joints"]) == 7
+    assert d["failures"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
+
+
+def test_human_output_and_plot(run_cli, tmp_path):
+    png = tmp_path / "search.png"
+    code, out, err = run_cli("search", "table4-8r", "--failures", "2", "--starts", "4",
+                             "--explore", "20", "--plot", str(png), "--quiet")
+    assert code == 0
+    assert "worst case per number of failures" in out
+    assert "verdict" in out and "bound" in out
+    assert "half circle" in out  # r = 2: the eq. (23) comparison
+    assert png.stat().st_size > 10_000
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_progress_bar_on_stderr(run_cli):
+    code, out, err = run_cli("search", "table2-7r", "--starts", "2", "--json")
+    assert code == 0
+    assert "starts" in err and "best" in err
+    json.loads(out)  # stdout stays one JSON object
+
+
+def test_pose_with_negative_first_value(run_cli):
+    import pinocchio as pin
+
+    import fault_tolerance as ft
+
+    mech = ft.load("panda")
+    T = mech.tip_pose(np.array([2.5, -0.3, 0.1, -2.0, 0.2, 1.9, 0.5]))
+    assert T.translation[0] < 0  # the pose string starts with a minus sign
+    values = np.concatenate([T.translation, pin.rpy.matrixToRpy(T.rotation)])
+    text = " ".join(f"{v:.12f}" for v in values)
+    code, out, err = run_cli("search", "panda", "--pose", text, "--starts", "3", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["pose_error"] <= 1e-6
+    assert d["pose"] == pytest.approx(values.tolist())
+    np.testing.assert_allclose(mech.tip_pose(np.array(d["q"])).translation, T.translation,
+                               atol=1e-6)
+
+
+def test_html_export_of_the_found_configuration(run_cli, tmp_path):
+    page = tmp_path / "found.html"
+    code, out, err = run_cli("search", "table2-7r", "--starts", "2", "--html", str(page),
+                             "--quiet")
+    assert code == 0, err
+    assert page.exists() and page.stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["--starts", "0"], "--starts must be >= 1"),
+        (["--time-limit", "0"], "--time-limit must be a positive"),
+        (["--time-limit", "-2"], "--time-limit must be a positive"),
+        (["--failures", "0"], "--failures must be >= 1"),
+        (["--pose", "1 2 x 0 0 0"], "--pose must be"),
+        (["--pose", "0.1 0.2 0.3"], "6 (x y z roll pitch yaw)"),
+        (["--pose", "3 0 0.5 0 0 0", "--starts", "2"], "unreachable"),
+        (["--joints", "panda_joint1,nope"], "nope"),
+        (["--plot", "/no/such/dir/x.png"], "does not exist"),
+        (["--html", "out.txt"], ".html"),
+    ],
+)
+def test_bad_input_is_one_error_line_and_exit_2(run_cli, argv, match):
+    code, out, err = run_cli("search", "panda", *argv)
+    assert code == 2
+    lines = [ln for ln in err.strip().splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1 and match in lines[0], err
+    assert "Traceback" not in err
+    assert out == ""
+
+
+def test_constant_jacobian_source_is_an_error(run_cli):
+    code, out, err = run_cli("search", "table1-gsp7")
+    assert code == 2 and "constant Jacobian" in err
+
+
+def test_help_has_examples():
+    res = subprocess.run([str(EXE), "search", "--help"], capture_output=True, text=True,
+                         cwd=ROOT, check=False)
+    assert res.returncode == 0
+    assert "examples:" in res.stdout and "fault-tolerance search panda" in res.stdout
