@@ -19,6 +19,7 @@ from .analysis import (
     subsets,
     worst_case_batch,
 )
+from .configsearch import SearchResult, search
 from .design import (
     Design,
     DesignLevel,
@@ -47,7 +48,6 @@ from .errors import (
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .loaders import builtin_robots, load, robot_names
 from .mechanism import Mechanism
-from .configsearch import SearchResult, search
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
 

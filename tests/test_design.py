@@ -8,6 +8,8 @@ from math import comb
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import fault_tolerance as ft
 from fault_tolerance.design import (
@@ -402,3 +404,54 @@ def test_design_reports_failure():
     assert not d.success
     assert "dimension count" in d.message
     assert d.dh is None
+
+
+# --------------------------------------------------------------------------- properties
+_unit = st.one_of(
+    st.sampled_from([(0, 0, 1), (1, 0, 0), (0, 1, 0), (0, 0, -1), (1, 1, 0), (1, 2, 3)]),
+    st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda v: np.linalg.norm(v) > 0.2),
+)
+_point = st.one_of(
+    st.sampled_from([(0, 0, 0), (1, 0, 0), (0, 0.5, 0.2)]),
+    st.tuples(*[st.floats(-2, 2, allow_nan=False)] * 3),
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(_unit, _point), min_size=2, max_size=9), st.randoms())
+def test_dh_oracle_reproduces_any_lines(lines, rnd):
+    J = _line_jacobian([d for d, _ in lines], [p for _, p in lines])
+    order = list(range(len(lines)))
+    rnd.shuffle(order)
+    table = dh_from_jacobian(J, order=order)
+    d, m = lines_from_jacobian(J)
+    frames = _dh_frames(table)
+    # Nearly parallel (not parallel) successive axes have ill-conditioned common normals (the
+    # error grows like eps / sine^2); such inputs are skipped, exact parallels are kept.
+    z = table.directions
+    sines = np.linalg.norm(np.cross(z[:-1], z[1:]), axis=1)
+    assume(np.all((sines < 1e-12) | (sines > 1e-3)))
+    tol = 1e-9 * max(1.0, float(np.abs(np.r_[table.a, table.d]).max()))
+    for k, c in enumerate(table.order):
+        z, o = frames[k][:3, 2], frames[k][:3, 3]
+        assert np.allclose(z, d[c], atol=1e-9)
+        assert np.allclose(np.cross(o, z), m[c], atol=tol)
+    assert np.allclose(table.frames[:-1], np.array(frames[:-1]), atol=tol)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(3, 12), st.integers(1, 11), st.integers(0, 1000))
+def test_equal_norm_frames_and_invariances(n, r, seed):
+    if r >= n:
+        r = n - 1
+    N = harmonic_frame(n, r)
+    rng = np.random.default_rng(seed)
+    Q, _ = np.linalg.qr(rng.standard_normal((r, r)))
+    P = np.eye(n)[rng.permutation(n)]
+    S = np.diag(rng.choice([-1.0, 1.0], n))
+    M = P @ S @ N @ Q  # the same rho up to the permutation
+    for f in range(1, min(r, 3) + 1):
+        a = np.sort(ft.rho_from_null_space(N, f))
+        b = np.sort(ft.rho_from_null_space(M, f))
+        assert np.allclose(a, b, atol=1e-12)
+        assert a.min() <= ft.bound(n, r, f) + 1e-12

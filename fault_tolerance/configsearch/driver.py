@@ -33,7 +33,7 @@ from .result import LevelResult, SearchResult, null_space_shape
 from .sampling import search_space, start_points
 
 #: Default number of starts (the nominal configuration included).
-DEFAULT_STARTS = 300
+DEFAULT_STARTS = 500
 #: Default lexicographic tolerance on rho: lower levels stay within it of their optimum.
 LEVEL_TOL = 1e-4
 #: A single-failure rho at or below this counts as zero when naming critical joints.

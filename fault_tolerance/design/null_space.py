@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from math import comb
 
 import numpy as np
 from scipy.optimize import minimize
@@ -431,19 +430,3 @@ def optimal_null_space(
     """
     return design_null_space(n, r, failures, method=method, seed=seed, starts=starts).matrix
 
-
-def expected_optimum(n: int, r: int, f: int) -> float | None:
-    """The proven optimal lexicographic worst case of level f, or None when not known.
-
-    f = 1: the bound (9) sqrt(r/n) (equal row norms exist for every r < n); r = 2, f = 2:
-    (2/n) sin(pi/n) (Theorem 5); f > r: 0; C(r, f) = C(n, f) cannot happen for r < n.
-    """
-    if f > r:
-        return 0.0
-    if f == 1:
-        return float(np.sqrt(r / n))
-    if r == 2 and f == 2:
-        return float(2.0 / n * np.sin(np.pi / n))
-    if r == n - 1:
-        return float(np.sqrt(comb(r, f) / comb(n, f)))
-    return None

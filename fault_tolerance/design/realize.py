@@ -13,6 +13,9 @@ m_i = p_i x d_i of a line (paper layout, as the rows of J^T in eqs. 11 and 26).
   common normal on the first axis with x_0 along it (theta_1 = d_1 = 0), given to the loader as
   the ``# base:`` transform. Pinocchio's Jacobian of the loaded arm at q = 0 is then L J P with
   L invertible (tip point and frame) and P the column order: the same rho for every subset.
+  Nearly parallel (not parallel) successive axes have far-away, ill-conditioned common normals
+  (errors grow like eps / sine^2, standard DH's known weakness); :func:`verify_dh` measures the
+  result, and a different ``order`` avoids such pairs.
 """
 
 from __future__ import annotations
@@ -180,8 +183,8 @@ def _normal(z0: np.ndarray, o0: np.ndarray, z1: np.ndarray, p1: np.ndarray, x_pr
         x = cross / s
         b = float(np.dot(z0, z1))
         dd, e = float(np.dot(z0, w)), float(np.dot(z1, w))
-        t1 = (dd - b * e) / (1.0 - b * b)
-        t2 = (b * dd - e) / (1.0 - b * b)
+        t1 = (dd - b * e) / (s * s)
+        t2 = (b * dd - e) / (s * s)
         P, Q = o0 + t1 * z0, p1 + t2 * z1
         return x, t1, Q, float(np.dot(Q - P, x))
     w_perp = w - np.dot(w, z0) * z0
@@ -221,23 +224,27 @@ def dh_from_jacobian(
     ref = np.eye(3)[int(np.argmin(np.abs(z[0])))]
     x_guess = np.cross(z[0], ref)
     x_guess /= np.linalg.norm(x_guess)
+    first = None
     if n > 1:
-        x0, t, _, _ = _normal(z[0], p[0], z[1], p[1], x_guess)
+        first = _normal(z[0], p[0], z[1], p[1], x_guess)
+        x0, t, _, _ = first
         o0 = p[0] + t * z[0]
     else:
         x0, o0 = x_guess, p[0]
     frames = [_frame(x0, z[0], o0)]
     x_prev, o_prev = x0, o0
     for k in range(1, n):
-        x, t, Q, ak = _normal(z[k - 1], o_prev, z[k], p[k], x_prev)
-        theta[k - 1] = _angle(x_prev, x, z[k - 1])
+        if k == 1:  # frame 0 is the foot of the first normal with x_0 along it
+            x, _, Q, ak = first
+            t = 0.0
+        else:
+            x, t, Q, ak = _normal(z[k - 1], o_prev, z[k], p[k], x_prev)
+        theta[k - 1] = 0.0 if k == 1 else _angle(x_prev, x, z[k - 1])
         dd[k - 1] = t
         a[k - 1] = ak
         alpha[k - 1] = _angle(z[k - 1], z[k], x)
         frames.append(_frame(x, z[k], Q))
         x_prev, o_prev = x, Q
-    if n > 1:
-        theta[0] = dd[0] = 0.0  # frame 0 is the foot of the first normal, x_0 along it
     dd[n - 1] = float(tip_length)
     last = frames[-1].copy()
     last[:3, 3] += tip_length * z[n - 1]
