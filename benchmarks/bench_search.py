@@ -13,8 +13,8 @@ is read from its improvement history. The baseline, run in the same process, is 
 would write with scipy alone: SLSQP on the worst case itself (non-smooth) with
 finite-difference gradients, level by level (level 2 constrained to keep level 1 within the
 tolerance), from uniformly random starts within the limits, until the target is reached or
-the time budget is spent. Printed: success rate, median time to target (over successful
-seeds), and the ratios.
+the time budget is spent. Printed: success rates, the median time to target over all seeds
+(a seed that misses the target counts as infinitely slow) and the ratio of the medians.
 
 Usage:
     .venv/bin/python benchmarks/bench_search.py [--seeds 20] [--budget 10] [--case panda ...]
@@ -58,12 +58,12 @@ def reached(values, target) -> bool:
     return all(v >= t for v, t in zip(values, target))
 
 
-def run_project(mech, K, nominal, seed, target) -> tuple[bool, float, float]:
-    """(success, seconds to target, total seconds) of the project's default search."""
+def run_project(mech, K, nominal, seed, target) -> tuple[bool, float, float, tuple]:
+    """(success, seconds to target, total seconds, values) of the project's default search."""
     res = ft.search(mech, failures=K, seed=seed, include_nominal=nominal)
     hit = [h[0] for h in res.history if reached(h[3], target)]
     ok = reached(res.worst, target)
-    return ok, (hit[0] if ok and hit else float("nan")), res.seconds
+    return ok, (hit[0] if ok and hit else float("inf")), res.seconds, res.worst
 
 
 def worst(mech, q, f) -> float:
@@ -98,7 +98,7 @@ def run_baseline(mech, K, seed, target, budget, tol=1e-4) -> tuple[bool, float, 
             best = values
         if reached(values, target):
             return True, time.perf_counter() - t0, starts
-    return False, float("nan"), starts
+    return False, float("inf"), starts
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,21 +120,32 @@ def main(argv: list[str] | None = None) -> int:
             base.append(run_baseline(mech, K, seed, target, args.budget))
         ok_o = sum(o[0] for o in ours)
         ok_b = sum(b[0] for b in base)
-        t_o = np.array([o[1] for o in ours if o[0]])
-        t_b = np.array([b[1] for b in base if b[0]])
-        tot_o = np.median([o[2] for o in ours])
-        med_o = float(np.median(t_o)) if t_o.size else float("nan")
-        med_b = float(np.median(t_b)) if t_b.size else float("nan")
-        ratio = med_b / med_o if t_o.size and t_b.size else float("nan")
+        # Median time to target over all seeds; a seed that never reaches it counts as
+        # infinitely slow (so a median above the budget means most seeds failed).
+        med_o = float(np.median([o[1] for o in ours]))
+        med_b = float(np.median([b[1] for b in base]))
+        tot_o = float(np.median([o[2] for o in ours]))
+
+        def fmt(t: float) -> str:
+            return f"{t:7.3f} s" if np.isfinite(t) else f"> {args.budget:g} s (not reached)"
+
+        if np.isfinite(med_b):
+            ratio = f"{med_b / med_o:.1f}x"
+        else:
+            ratio = f">= {args.budget / med_o:.1f}x (baseline median censored at the budget)"
         tgt = ", ".join(f"rho{f + 1} >= {t:.4f}" for f, t in enumerate(target))
         print(f"\n{case} ({mech.name}, failures {K}; target {tgt})")
         print(f"  search (default)     : success {ok_o:2d}/{args.seeds}, median time to target "
-              f"{med_o:7.3f} s (median run {tot_o:.2f} s)")
+              f"{fmt(med_o)} (median run {tot_o:.2f} s)")
         print(f"  baseline SLSQP + FD  : success {ok_b:2d}/{args.seeds}, median time to target "
-              f"{med_b:7.3f} s (budget {args.budget:g} s, median starts "
+              f"{fmt(med_b)} (budget {args.budget:g} s per seed, median starts "
               f"{int(np.median([b[2] for b in base]))})")
-        print(f"  ratio                : success {ok_o}/{max(ok_b, 0)} "
-              f"(search/baseline), time to target baseline/search = {ratio:.1f}x")
+        print(f"  ratio                : success rate {ok_o / args.seeds:.2f} vs "
+              f"{ok_b / args.seeds:.2f}; median time to target baseline/search {ratio}")
+        missed = [(seed, o[3]) for seed, o in enumerate(ours) if not o[0]]
+        for seed, values in missed:
+            print(f"  search missed the target with seed {seed}: "
+                  + ", ".join(f"rho{f + 1} = {v:.5f}" for f, v in enumerate(values)))
         sys.stdout.flush()
     return 0
 
