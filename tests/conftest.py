@@ -13,6 +13,25 @@ matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+def rz(t: float) -> np.ndarray:
+    """Oracle: homogeneous rotation about z."""
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def rx(t: float) -> np.ndarray:
+    """Oracle: homogeneous rotation about x."""
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+
+def tr(x: float, y: float, z: float) -> np.ndarray:
+    """Oracle: homogeneous translation."""
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
 def rho_by_deletion(J: np.ndarray, failed) -> float:
     """Oracle: eq. (2), rho = w(J with columns removed) / w(J), by determinants."""
     keep = [k for k in range(J.shape[1]) if k not in set(failed)]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from math import comb
 
 import numpy as np
@@ -40,6 +39,8 @@ from fault_tolerance.design.synthesis import (
 )
 from fault_tolerance.errors import DesignError
 from fault_tolerance.loaders.struts import format_strut_table
+
+from conftest import rx, rz, tr
 
 PAPER_COND_EQ11 = 1.191
 PAPER_COND_EQ26 = 1.060
@@ -247,23 +248,11 @@ def test_synthesis_bad_input(bad):
 # --------------------------------------------------------------------------- realizations
 def _dh_frames(table):
     """Oracle: numpy product of standard DH matrices from the base; frames 0..n."""
-    def rz(t):
-        c, s = math.cos(t), math.sin(t)
-        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
-
-    def rx(t):
-        c, s = math.cos(t), math.sin(t)
-        return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
-
-    def tr(x, z):
-        T = np.eye(4)
-        T[0, 3], T[2, 3] = x, z
-        return T
-
     T = table.base.copy()
     frames = [T.copy()]
     for k in range(table.n):
-        T = T @ rz(table.theta[k]) @ tr(0, table.d[k]) @ tr(table.a[k], 0) @ rx(table.alpha[k])
+        T = T @ rz(table.theta[k]) @ tr(0, 0, table.d[k])
+        T = T @ tr(table.a[k], 0, 0) @ rx(table.alpha[k])
         frames.append(T.copy())
     return frames
 

@@ -6,21 +6,7 @@ import pytest
 import fault_tolerance as ft
 from fault_tolerance.loaders.dh import format_dh_table
 
-
-def rz(t):
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
-
-
-def rx(t):
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
-
-
-def tr(x, y, z):
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
+from conftest import rx, rz, tr
 
 
 def oracle(alpha, a, theta, d, types, q, convention, base=np.eye(4)):

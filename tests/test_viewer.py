@@ -29,27 +29,13 @@ from fault_tolerance.viewer import colors, geometry
 from fault_tolerance.viewer.export import recording_visualizer
 from fault_tolerance.viewer.marks import compute_marks, resolve_joints
 
+from conftest import rx, rz, tr
+
 REPO = Path(__file__).resolve().parent.parent
 CLI = [sys.executable, "-m", "fault_tolerance"]
 
 
 # ---------------------------------------------------------------- oracles and helpers
-def rz(t):
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
-
-
-def rx(t):
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
-
-
-def tr(x, y, z):
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
-
-
 def dh_joint_frames(dh, q):
     """Oracle: world frame of each revolute joint (z = axis) and the tip, numpy products."""
     T = dh["base"].copy()
