@@ -25,20 +25,7 @@ import numpy as np
 
 from .analysis import null_space, principal_minors, subsets
 from .errors import InputError, SingularConfigurationError
-from .mechanism import Mechanism
-
-
-def _frame(reference: str) -> Any:
-    import pinocchio as pin
-
-    frames = {
-        "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-        "world": pin.ReferenceFrame.WORLD,
-        "local": pin.ReferenceFrame.LOCAL,
-    }
-    if reference not in frames:
-        raise InputError(f"unknown reference frame {reference!r}; valid: {', '.join(frames)}")
-    return frames[reference]
+from .mechanism import Mechanism, reference_frame
 
 
 def _require_kinematics(mech: Mechanism) -> None:
@@ -66,7 +53,7 @@ def jacobian_derivative(
     import pinocchio as pin
 
     _require_kinematics(mech)
-    rf = _frame(reference)
+    rf = reference_frame(reference)
     model, data = mech.model, mech.data
     full = mech.configuration(q)
     pin.computeJointJacobians(model, data, full)

@@ -29,6 +29,25 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
 REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
 
 
+def reference_frame(reference: str) -> Any:
+    """The ``pin.ReferenceFrame`` named by one of :data:`REFERENCE_FRAMES`.
+
+    Raises:
+        InputError: an unknown name (the valid ones are listed).
+    """
+    import pinocchio as pin
+
+    if reference not in REFERENCE_FRAMES:
+        raise InputError(
+            f"unknown reference frame {reference!r}; valid: {', '.join(REFERENCE_FRAMES)}"
+        )
+    return {
+        "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        "world": pin.ReferenceFrame.WORLD,
+        "local": pin.ReferenceFrame.LOCAL,
+    }[reference]
+
+
 def frame_index(model: Any, name: str) -> int:
     """Id of the frame called ``name``: the body frame when several frames share the name.
 
@@ -257,19 +276,9 @@ class Mechanism:
             return np.array(self.matrix, dtype=float, copy=True)
         import pinocchio as pin
 
-        frames = {
-            "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-            "world": pin.ReferenceFrame.WORLD,
-            "local": pin.ReferenceFrame.LOCAL,
-        }
-        if reference not in frames:
-            raise InputError(
-                f"unknown reference frame {reference!r}; valid: {', '.join(frames)}"
-            )
+        rf = reference_frame(reference)
         full = self.configuration(q)
-        J6 = pin.computeFrameJacobian(
-            self.model, self._data, full, self.frame_id, frames[reference]
-        )
+        J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
         return J6[self._jacobian_index]
 
     def tip_pose(self, q: Any | None = None) -> Any:
