@@ -119,6 +119,31 @@ def principal_minors(P: np.ndarray, f: int, idx: np.ndarray | None = None) -> np
     return np.linalg.det(sub)
 
 
+def adjugate(A: np.ndarray) -> np.ndarray:
+    """Adjugates of a (C, f, f) stack of matrices, by cofactors (exact where det = 0).
+
+    Jacobi's formula d det(A) = tr(adj(A) dA) with this adjugate differentiates the
+    principal minors (rho^2) also where a minor is 0, unlike det(A) A^-1.
+    """
+    f = A.shape[-1]
+    if f == 1:
+        return np.ones_like(A)
+    if f == 2:
+        adj = np.empty_like(A)
+        adj[:, 0, 0] = A[:, 1, 1]
+        adj[:, 1, 1] = A[:, 0, 0]
+        adj[:, 0, 1] = -A[:, 0, 1]
+        adj[:, 1, 0] = -A[:, 1, 0]
+        return adj
+    adj = np.empty_like(A)
+    keep = [np.array([k for k in range(f) if k != i]) for i in range(f)]
+    for i in range(f):
+        for j in range(f):
+            minor = A[:, keep[j][:, None], keep[i][None, :]]
+            adj[:, i, j] = (-1) ** (i + j) * np.linalg.det(minor)
+    return adj
+
+
 def rho_from_null_space(N: np.ndarray, f: int, idx: np.ndarray | None = None) -> np.ndarray:
     """Relative manipulability indices for all f-subsets from a null-space matrix.
 

@@ -6,8 +6,8 @@ rho_S^2 is the principal minor det(P_N[S, S]) of the null-space projector P_N = 
     dP_N/dq_k = -(B_k + B_k^T),   B_k = J^+ dJ_k P_N,
 
 and Jacobi's formula gives d det(A_S) = tr(adj(A_S) dA_S) for each f-subset S, with the
-adjugate of the (f, f) block A_S in closed form for f <= 2 and from its eigen-decomposition
-otherwise (well defined also where rho_S = 0, unlike det(A) A^-1). rho^2 is smooth wherever
+adjugate of the (f, f) block A_S by cofactors (:func:`fault_tolerance.analysis.adjugate`,
+well defined also where rho_S = 0, unlike det(A) A^-1). rho^2 is smooth wherever
 J has full rank, so the search works with rho^2; :func:`rho_gradient` divides by 2 rho
 where rho > 0. :func:`pose_error_jacobian` differentiates the tip-pose error log6 for the
 pose-holding search.
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import null_space, principal_minors, subsets
+from .analysis import adjugate, null_space, principal_minors, subsets
 from .errors import InputError, SingularConfigurationError
 from .mechanism import Mechanism, reference_frame
 
@@ -95,25 +95,6 @@ def projector_derivative(J: np.ndarray, dJ: np.ndarray) -> tuple[np.ndarray, np.
     return P, dP
 
 
-def _adjugate(A: np.ndarray) -> np.ndarray:
-    """Adjugates of a (C, f, f) stack of symmetric matrices (well defined where det = 0)."""
-    f = A.shape[-1]
-    if f == 1:
-        return np.ones_like(A)
-    if f == 2:
-        adj = np.empty_like(A)
-        adj[:, 0, 0] = A[:, 1, 1]
-        adj[:, 1, 1] = A[:, 0, 0]
-        adj[:, 0, 1] = adj[:, 1, 0] = -A[:, 0, 1]
-        return adj
-    # A = V diag(w) V^T  =>  adj(A) = V diag(prod_{j != i} w_j) V^T (no division by w_i).
-    w, V = np.linalg.eigh(A)
-    others = np.empty_like(w)
-    for i in range(f):
-        others[:, i] = np.prod(np.delete(w, i, axis=1), axis=1)
-    return (V * others[:, None, :]) @ np.swapaxes(V, -1, -2)
-
-
 def minor_gradient(
     P: np.ndarray, dP: np.ndarray, f: int, idx: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -136,7 +117,7 @@ def minor_gradient(
         i = idx[:, 0]
         return minors, dP[:, i, i].T.copy()
     rows, cols = idx[:, :, None], idx[:, None, :]
-    adj = _adjugate(P[rows, cols])  # (C, f, f)
+    adj = adjugate(P[rows, cols])  # (C, f, f)
     dA = dP[:, rows, cols]  # (p, C, f, f)
     grad = (dA * adj[None]).sum(axis=(-1, -2)).T
     return minors, grad

@@ -130,3 +130,15 @@ def test_singular_and_nonredundant_errors():
         ft.analyze(np.ones((6, 7)) * np.nan)
     with pytest.raises(ft.InputError):
         ft.analyze(np.random.default_rng(0).normal(size=(6, 7)), max_failures=0)
+
+
+@pytest.mark.parametrize("f", [1, 2, 3, 4])
+def test_adjugate_identity_also_for_singular_blocks(f):
+    from fault_tolerance.analysis import adjugate
+
+    rng = np.random.default_rng(f)
+    X = rng.normal(size=(5, f, f))
+    A = X @ np.swapaxes(X, -1, -2)
+    A[0] = np.outer(X[0, :, 0], X[0, :, 0])  # rank 1: det 0, adjugate still defined
+    adj = adjugate(A)
+    np.testing.assert_allclose(A @ adj, np.linalg.det(A)[:, None, None] * np.eye(f), atol=1e-10)

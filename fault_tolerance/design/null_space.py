@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
-from ..analysis import bound, principal_minors, rho_from_null_space, subsets
+from ..analysis import adjugate, bound, principal_minors, rho_from_null_space, subsets
 from ..errors import DesignError
 from ._threads import single_threaded_blas
 
@@ -106,27 +106,6 @@ def equal_norm_frame(X: np.ndarray, iterations: int = 300) -> np.ndarray:
     return N
 
 
-def _adjugate(G: np.ndarray) -> np.ndarray:
-    """Adjugates of a (C, f, f) stack (exact also where G is singular)."""
-    f = G.shape[-1]
-    if f == 1:
-        return np.ones_like(G)
-    if f == 2:
-        adj = np.empty_like(G)
-        adj[:, 0, 0] = G[:, 1, 1]
-        adj[:, 1, 1] = G[:, 0, 0]
-        adj[:, 0, 1] = -G[:, 0, 1]
-        adj[:, 1, 0] = -G[:, 1, 0]
-        return adj
-    adj = np.empty_like(G)
-    keep = [np.array([k for k in range(f) if k != i]) for i in range(f)]
-    for i in range(f):
-        for j in range(f):
-            minor = G[:, keep[j][:, None], keep[i][None, :]]
-            adj[:, i, j] = (-1) ** (i + j) * np.linalg.det(minor)
-    return adj
-
-
 def minors_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """rho^2 = det(N_S N_S^T) for each subset S and its gradient with respect to N.
 
@@ -142,7 +121,7 @@ def minors_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np
     values = principal_minors(N @ N.T, f, idx)
     NS = N[idx]  # (C, f, r)
     G = NS @ np.swapaxes(NS, 1, 2)
-    local = 2.0 * _adjugate(G) @ NS  # d det / d N_S, (C, f, r)
+    local = 2.0 * adjugate(G) @ NS  # d det / d N_S, (C, f, r)
     grad = np.zeros((C, n, r))
     rows = np.repeat(np.arange(C), f)
     np.add.at(grad, (rows, idx.ravel()), local.reshape(C * f, r))
