@@ -227,6 +227,38 @@ def bound(n: int, r: int, f: int) -> float:
 
 
 @dataclass(frozen=True)
+class LevelSummary:
+    """The worst case for f failures, as search and design results report it.
+
+    Attributes:
+        f: number of failed joints.
+        worst: worst-case rho.
+        worst_joints: the joints of the worst-case subset.
+        bound: sqrt(C(r, f) / C(n, f)) (eq. 9).
+    """
+
+    f: int
+    worst: float
+    worst_joints: tuple[str, ...]
+    bound: float
+
+    @property
+    def gap(self) -> float:
+        """The gap bound - worst: how far the worst case is from the bound (9)."""
+        return self.bound - self.worst
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary: f, worst, worst_joints, bound, gap."""
+        return {
+            "f": self.f,
+            "worst": self.worst,
+            "worst_joints": list(self.worst_joints),
+            "bound": self.bound,
+            "gap": self.gap,
+        }
+
+
+@dataclass(frozen=True)
 class FailureLevel:
     """The analysis of all combinations of f failed joints.
 

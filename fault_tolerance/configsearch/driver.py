@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import ZERO_TOL, analyze, bound
+from ..analysis import ZERO_TOL, analyze
 from ..errors import InputError, NotRedundantError, SearchError
 from ..mechanism import Mechanism
 from .explore import DEFAULT_GENERATIONS
@@ -290,7 +290,7 @@ def _finish(
             f=lvl.f,
             worst=lvl.worst,
             worst_joints=lvl.worst_joints,
-            bound=bound(mech.n, mech.r, lvl.f),
+            bound=lvl.bound,
             optimized=lvl.f in levels,
         )
         for lvl in report.levels

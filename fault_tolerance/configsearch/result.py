@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import Report
+from ..analysis import LevelSummary, Report
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ def null_space_shape(N: np.ndarray) -> NullSpaceShape:
 
 
 @dataclass(frozen=True)
-class LevelResult:
+class LevelResult(LevelSummary):
     """The worst case for f failures at the found configuration.
 
     Attributes:
@@ -110,27 +110,11 @@ class LevelResult:
         optimized: True if the search maximized this level (f <= r and f <= K).
     """
 
-    f: int
-    worst: float
-    worst_joints: tuple[str, ...]
-    bound: float
     optimized: bool
-
-    @property
-    def gap(self) -> float:
-        """The gap bound - worst."""
-        return self.bound - self.worst
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
-        return {
-            "f": self.f,
-            "worst": self.worst,
-            "worst_joints": list(self.worst_joints),
-            "bound": self.bound,
-            "gap": self.gap,
-            "optimized": self.optimized,
-        }
+        return {**super().to_dict(), "optimized": self.optimized}
 
 
 @dataclass(frozen=True)

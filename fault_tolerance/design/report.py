@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis import Report
+from ..analysis import LevelSummary, Report
 from ..theory import TheoryReport
 from .null_space import NullSpaceResult
 from .realize import DHTable
@@ -14,7 +14,7 @@ from .synthesis import Synthesis
 
 
 @dataclass(frozen=True)
-class DesignLevel:
+class DesignLevel(LevelSummary):
     """The designed worst case for f failures.
 
     Attributes:
@@ -27,26 +27,13 @@ class DesignLevel:
         speed_retained: worst^(1/m) (Section VI).
     """
 
-    f: int
-    worst: float
-    worst_joints: tuple[str, ...]
-    bound: float
     optimum: float | None
     speed_retained: float
-
-    @property
-    def gap(self) -> float:
-        """The bound minus the worst rho."""
-        return self.bound - self.worst
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return {
-            "f": self.f,
-            "worst": self.worst,
-            "worst_joints": list(self.worst_joints),
-            "bound": self.bound,
-            "gap": self.gap,
+            **super().to_dict(),
             "optimum": self.optimum,
             "speed_retained": self.speed_retained,
         }
