@@ -46,6 +46,7 @@ from .errors import (
     ViewerError,
 )
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
+from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
 from .mechanism import Mechanism
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
@@ -76,6 +77,7 @@ __all__ = [
     "TheoryReport",
     "ViewScene",
     "ViewerError",
+    "WorstCase",
     "__version__",
     "analyze",
     "bound",
@@ -97,10 +99,12 @@ __all__ = [
     "rho_squared_jacobian",
     "robot_names",
     "search",
+    "singular_mask",
     "struts_from_jacobian",
     "subsets",
     "synthesize_jacobian",
     "theory",
     "view",
+    "worst_case",
     "worst_case_batch",
 ]

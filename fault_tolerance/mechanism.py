@@ -281,6 +281,31 @@ class Mechanism:
         J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
         return J6[self._jacobian_index]
 
+    def jacobians(self, qs: Any, reference: str = "local_world_aligned") -> np.ndarray:
+        """Task Jacobians of a batch of configurations, (B, n) -> (B, m, n).
+
+        Same values as :meth:`jacobian` row by row. Constant-Jacobian sources repeat
+        their matrix.
+        """
+        arr = np.atleast_2d(np.asarray(qs, dtype=float))
+        if arr.ndim != 2 or arr.shape[1] != self.n:
+            raise ConfigurationError(
+                f"configurations must have shape (B, {self.n}), got {arr.shape}",
+                self.joint_names,
+            )
+        if self.model is None:
+            return np.broadcast_to(self.matrix, (arr.shape[0],) + self.matrix.shape).copy()
+        return np.stack([self.jacobian(q, reference) for q in arr]) if len(arr) else (
+            np.zeros((0, self.m, self.n))
+        )
+
+    def tip_positions(self, qs: Any) -> np.ndarray:
+        """Tip frame positions in the world frame, (B, n) -> (B, 3), metres."""
+        arr = np.atleast_2d(np.asarray(qs, dtype=float))
+        if self.model is None:
+            raise InputError(f"{self.name} ({self.source}) has no kinematic model")
+        return np.array([self.tip_pose(q).translation for q in arr]).reshape(-1, 3)
+
     def tip_pose(self, q: Any | None = None) -> Any:
         """The tip frame placement ``pin.SE3`` in the base (world) frame at ``q``."""
         import pinocchio as pin
