@@ -66,6 +66,10 @@ def jacobian_derivative(
     cols = mech.v_indices
     J = np.array(J6[np.ix_(rows, cols)])
     dJ = np.array(H[np.ix_(rows, cols, cols)])
+    scale = mech.column_scale
+    if scale is not None:  # prismatic columns in units of the length scale (q stays in m)
+        J *= scale
+        dJ *= scale[None, :, None]
     return J, dJ
 
 
@@ -145,6 +149,48 @@ def rho_squared_gradient(
     P, dP = projector_derivative(J, dJ)
     minors, grad = minor_gradient(P, dP, f, idx)
     return np.clip(minors, 0.0, 1.0), grad
+
+
+def log_manipulability_gradient(J: np.ndarray, dJ: np.ndarray) -> tuple[float, np.ndarray]:
+    """The log manipulability log w(J) = log det(J J^T) / 2 and its gradient.
+
+    d log det(J J^T) / dx_k = 2 tr(J^+ dJ_k) (Jacobi's formula with d(J J^T) = dJ J^T + J
+    dJ^T), so d log w / dx_k = tr(J^+ dJ_k) with J^+ = J^T (J J^T)^-1.
+
+    Args:
+        J: full-rank (m, n) Jacobian.
+        dJ: (m, n, p) derivative, ``dJ[:, :, k] = dJ/dx_k``.
+
+    Returns:
+        ``(log_w, grad)``: a float and shape (p,). ``log_w`` is -inf (gradient 0) where
+        J J^T is singular.
+    """
+    A = J @ J.T
+    sign, logdet = np.linalg.slogdet(A)
+    if sign <= 0 or not np.isfinite(logdet):
+        return -np.inf, np.zeros(dJ.shape[-1])
+    Jpinv = np.linalg.solve(A, J).T  # (n, m)
+    grad = np.einsum("ji,ijk->k", Jpinv, dJ)
+    return 0.5 * float(logdet), grad
+
+
+def sigma_min_gradient(J: np.ndarray, dJ: np.ndarray) -> tuple[float, np.ndarray]:
+    """The smallest singular value sigma_m of J (m <= n) and its gradient u^T dJ_k v.
+
+    The derivative of a simple singular value sigma = u^T J v is u^T dJ v; where sigma_m
+    is repeated it is a one-sided (sub)gradient.
+
+    Args:
+        J: (m, n) Jacobian, m <= n.
+        dJ: (m, n, p) derivative.
+
+    Returns:
+        ``(sigma_min, grad)``: a float and shape (p,).
+    """
+    U, s, Vt = np.linalg.svd(J)
+    m = J.shape[0]
+    u, v = U[:, m - 1], Vt[m - 1]
+    return float(s[m - 1]), np.einsum("i,ijk,j->k", u, dJ, v)
 
 
 def rho_squared_jacobian(

@@ -98,6 +98,9 @@ class Mechanism:
         dh: the DH table (a dict with ``convention`` and the parameter arrays) of DH sources.
         package_dirs: mesh search directories of URDF sources.
         urdf_path: the URDF file of URDF and example-robot-data sources.
+        length_scale: L, metres per radian: the Jacobian columns of prismatic joints are
+            multiplied by L (the joint is measured in units of L metres), so that rho of a
+            mixed revolute/prismatic chain can be stated for a chosen unit (default 1: metres).
     """
 
     name: str
@@ -119,6 +122,7 @@ class Mechanism:
     dh: dict | None = None
     package_dirs: tuple[str, ...] = ()
     urdf_path: str | None = None
+    length_scale: float = 1.0
     _data: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -131,6 +135,9 @@ class Mechanism:
                     f"unknown task {self.task!r}; valid tasks: {', '.join(TASK_ROWS)}"
                 )
             object.__setattr__(self, "_data", self.model.createData())
+        L = self.length_scale
+        if isinstance(L, bool) or not (np.isfinite(L) and L > 0):
+            raise InputError(f"the length scale must be a positive number of metres, got {L!r}")
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -196,6 +203,40 @@ class Mechanism:
         """Boolean mask (n,): revolute joints without finite limits (treated as periodic)."""
         rot = np.array([t in ("revolute", "continuous") for t in self.joint_types], dtype=bool)
         return rot & ~(np.isfinite(self.lower) & np.isfinite(self.upper))
+
+    @property
+    def mixed_units(self) -> bool:
+        """True when the chain has both revolute and prismatic joints (rho depends on units)."""
+        kinds = set(self.joint_types)
+        return "prismatic" in kinds and bool(kinds & {"revolute", "continuous"})
+
+    @cached_property
+    def column_scale(self) -> np.ndarray | None:
+        """(n,) factor of each Jacobian column (L for prismatic joints), None when all are 1."""
+        if self.length_scale == 1.0 or "prismatic" not in self.joint_types:
+            return None
+        return np.array(
+            [self.length_scale if t == "prismatic" else 1.0 for t in self.joint_types]
+        )
+
+    def unit_warning(self) -> str | None:
+        """A warning for mixed revolute/prismatic chains (rho depends on the length unit)."""
+        if not self.mixed_units:
+            return None
+        names = [n for n, t in zip(self.joint_names, self.joint_types) if t == "prismatic"]
+        return (
+            f"{self.name} mixes revolute and prismatic joints ({', '.join(names)}): rho depends "
+            f"on the unit of the prismatic columns, here {self.length_scale:g} m per radian "
+            "(a different length scale changes rho)"
+        )
+
+    def with_length_scale(self, length_scale: float) -> Mechanism:
+        """Return a copy whose prismatic Jacobian columns are expressed in units of L metres.
+
+        Args:
+            length_scale: L > 0, metres per radian (1 = metres).
+        """
+        return dataclasses.replace(self, length_scale=float(length_scale))
 
     def with_task(self, task: str) -> Mechanism:
         """Return a copy analyzed in another task space (see :data:`TASK_ROWS`)."""
@@ -279,7 +320,8 @@ class Mechanism:
         rf = reference_frame(reference)
         full = self.configuration(q)
         J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
-        return J6[self._jacobian_index]
+        J = J6[self._jacobian_index]
+        return J if self.column_scale is None else J * self.column_scale
 
     def jacobians(self, qs: Any, reference: str = "local_world_aligned") -> np.ndarray:
         """Task Jacobians of a batch of configurations, (B, n) -> (B, m, n).

@@ -23,17 +23,23 @@ import numpy as np
 
 from ..analysis import ZERO_TOL, analyze
 from ..errors import InputError, NotRedundantError, SearchError
+from ..kernel import singular_mask, worst_case
 from ..mechanism import Mechanism
-from .explore import DEFAULT_GENERATIONS
 from .explore import explore as run_explore
+from .floor import DexterityFloor, default_floor
 from .local import solve_level
 from .objective import Evaluator
 from .pose import POSE_TOL, PoseConstraint, pose_target, project, unreachable
-from .result import LevelResult, SearchResult, null_space_shape
+from .result import Dexterity, LevelResult, SearchResult, null_space_shape
+from .robust import DEFAULT_RADIUS, DEFAULT_SAMPLES, Robustness, robust_worst
 from .sampling import search_space, start_points
+from .screen import CLIMB_TOP, DEFAULT_SCREEN, Screen, climb
+from .screen import screen as run_screen
 
-#: Default number of starts (the nominal configuration included).
-DEFAULT_STARTS = 500
+#: Default number of refined starts (the nominal configuration included).
+DEFAULT_STARTS = 100
+#: The search objectives (see :func:`search`).
+OBJECTIVES = ("rho", "post-failure", "robust")
 #: Default lexicographic tolerance on rho: lower levels stay within it of their optimum.
 LEVEL_TOL = 1e-4
 #: A single-failure rho at or below this counts as zero when naming critical joints.
@@ -128,6 +134,13 @@ def search(
     explore: int | None = None,
     progress: bool = False,
     callback: Callable[[int, tuple[float, ...]], None] | None = None,
+    screen: int | None = None,
+    min_manipulability: float | None = None,
+    min_sigma: float = 0.0,
+    objective: str = "rho",
+    robust_radius: float = DEFAULT_RADIUS,
+    robust_samples: int = DEFAULT_SAMPLES,
+    length_scale: float | None = None,
 ) -> SearchResult:
     """Search for a configuration that is optimally fault tolerant for up to K failures.
 
@@ -136,22 +149,39 @@ def search(
             :func:`fault_tolerance.load` (loaded with the default options).
         failures: K, the number of lexicographic levels (default min(r, 3)); levels with
             f > r are reported (rho = 0 there) but not optimized.
-        starts: number of starts (>= 1): the nominal configuration (unless
-            ``include_nominal`` is False) and scrambled Sobol points within the limits.
-        seed: seed of the start points (the search is deterministic for a given seed).
+        starts: number of refined starts (>= 1): the nominal configuration (unless
+            ``include_nominal`` is False), then the best screened configurations in order
+            (or scrambled Sobol points when ``screen`` is 0 or a pose is held).
+        seed: seed of the screening sample, the starts and the robustness samples (the
+            search is deterministic for a given seed).
         time_limit: stop after this many seconds (> 0) with the best found so far.
         pose: hold the tip at this pose: (6,) [x, y, z (m), roll, pitch, yaw (rad)] in the
             base frame (3 numbers for the position task) or a ``pin.SE3``.
         use_limits: respect the joint limits (default); False treats every revolute joint
             as periodic.
         include_nominal: start from ``mech.q0`` first.
-        tolerance: lexicographic tolerance on rho (see the module docstring).
+        tolerance: lexicographic tolerance on rho (see the module docstring; relative for
+            the post-failure objective).
         explore: generations of the differential-evolution screen whose best members become
-            extra starts (see :mod:`fault_tolerance.configsearch.explore`); 0 disables it. Default:
-            :data:`~fault_tolerance.configsearch.explore.DEFAULT_GENERATIONS` for multi-level
-            searches without a pose, else 0.
+            extra starts (see :mod:`fault_tolerance.configsearch.explore`); 0 disables it.
+            Default 0 (the screening replaces it).
         progress: show a rich progress bar on stderr.
         callback: called as ``callback(starts_done, best_values)`` after each start.
+        screen: configurations screened with the batch kernel before refining (default
+            :data:`~fault_tolerance.configsearch.screen.DEFAULT_SCREEN`; 0 = Sobol starts
+            without screening; ignored with a pose).
+        min_manipulability: the floor W on w(J) (task units). None (default): 0.1 times
+            the median w(J) of the screening sample (see
+            :mod:`fault_tolerance.configsearch.floor`); 0: no floor (the paper's problem).
+        min_sigma: the floor S on sigma_min(J) (task units; 0 = none).
+        objective: ``"rho"`` (the paper's worst-case rho), ``"post-failure"`` (the worst
+            post-failure manipulability rho w(J), task units) or ``"robust"`` (choose the
+            refined optimum whose *sampled* worst case over the perturbation box is best).
+        robust_radius: half-width of the joint perturbation box for the reported robust
+            worst case (rad, m for prismatic joints; 0 = skip).
+        robust_samples: sampled perturbations for the robust worst case.
+        length_scale: L, metres per radian for the prismatic columns (see
+            :meth:`Mechanism.with_length_scale`); None keeps the mechanism's.
 
     Returns:
         A :class:`SearchResult`.
@@ -165,7 +195,17 @@ def search(
         from ..loaders import load
 
         mech = load(mech)
+    if length_scale is not None:
+        mech = mech.with_length_scale(length_scale)
     K = _check_args(mech, failures, starts, time_limit, tolerance)
+    if objective not in OBJECTIVES:
+        raise InputError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
+    if screen is not None and (isinstance(screen, bool) or int(screen) != screen or screen < 0):
+        raise InputError(f"the screening sample must be an integer >= 0, got {screen!r}")
+    if not (np.isfinite(robust_radius) and robust_radius >= 0):
+        raise InputError(f"the robust radius must be >= 0, got {robust_radius!r}")
+    if int(robust_samples) != robust_samples or robust_samples < 1:
+        raise InputError(f"the robust samples must be an integer >= 1, got {robust_samples!r}")
     t_start = time.perf_counter()
     deadline = None if time_limit is None else t_start + float(time_limit)
     levels = tuple(range(1, min(K, mech.r) + 1))
@@ -173,20 +213,39 @@ def search(
     constraint = None if target is None else PoseConstraint(mech, target)
     space = search_space(mech, use_limits=use_limits)
     nominal = np.asarray(mech.q0, dtype=float) if include_nominal else None
-    points = start_points(space, int(starts), int(seed), nominal)
-    evaluator = Evaluator(mech, levels)
-    generations = (
-        (DEFAULT_GENERATIONS if len(levels) > 1 and target is None else 0)
-        if explore is None
-        else int(explore)
-    )
+    local_objective = "post-failure" if objective == "post-failure" else "rho"
+    evaluator = Evaluator(mech, levels, local_objective)
+    n_screen = DEFAULT_SCREEN if screen is None else int(screen)
+    screened = None
+    if target is None and n_screen > 0:
+        screened = run_screen(mech, space, n_screen, int(seed), levels, local_objective,
+                              deadline=deadline)
+    dex = _floor(min_manipulability, min_sigma, screened, mech, space, seed)
+    if screened is not None:
+        ranked = screened.ranked(dex)
+        head = [space.wrap(nominal)] if nominal is not None else []
+        top = ranked[:CLIMB_TOP]
+        climbed, merit = climb(mech, space, screened.q[top], screened.merit[top], int(seed),
+                               levels, local_objective, dex, deadline=deadline)
+        order = np.argsort(-merit, kind="stable")
+        pool = np.vstack([climbed[order], screened.q[ranked[CLIMB_TOP:]]])
+        picked = pool[: max(int(starts) - len(head), 0)]
+        points = np.vstack(head + [picked]) if head or len(picked) else np.zeros((0, mech.n))
+        if len(points) == 0:
+            raise SearchError(
+                f"no screened configuration of {mech.name} satisfies the "
+                f"{dex.describe()}; lower the floor"
+            )
+    else:
+        points = start_points(space, int(starts), int(seed), nominal)
+    generations = 0 if explore is None else int(explore)
     if generations < 0:
         raise InputError(f"explore must be >= 0 generations, got {explore}")
     if generations > 0 and target is None:
         found, count = run_explore(mech, space, levels, generations, int(seed), deadline)
         evaluator.evaluations += count
         head = points[:1] if nominal is not None else points[:0]
-        points = np.vstack([head, found, points[len(head) :]])[: len(points)]
+        points = np.vstack([head, found, points[len(head) :]])[: max(len(points), 1)]
 
     records: list[tuple[tuple[float, ...], np.ndarray, int]] = []
     start_values = np.full((len(points), len(levels)), np.nan)
@@ -214,28 +273,32 @@ def search(
             floors: dict[int, float] = {}
             for f in levels:
                 if f > 1 and best is not None:
-                    if any(values[g - 1] < best[g - 1] - tolerance / 2 for g in floors):
+                    if any(values[g - 1] < evaluator.lower(best[g - 1], tolerance)
+                           for g in floors):
                         break
                 out = solve_level(
-                    evaluator, space, q, f, floors, equality=constraint, deadline=deadline
+                    evaluator, space, q, f, floors, equality=constraint, deadline=deadline,
+                    floor=dex,
                 )
                 q = out.q
                 if constraint is not None:
                     q, _ = project(constraint, space, q)
                 values = evaluator.worst(q)
-                floors[f] = values[f - 1] - tolerance / 2
+                floors[f] = evaluator.lower(values[f - 1], tolerance)
                 if out.timed_out:
                     timed_out = True
                     break
+            done += 1
             if constraint is not None:
                 errs = constraint.errors(q)
                 if max(errs) > POSE_TOL:
                     closest = min(closest, errs, key=max)
-                    done += 1
                     continue
+            if not _acceptable(mech, evaluator, dex, q):
+                bar.update(done, best or ())
+                continue
             records.append((values, q, k))
             start_values[k] = values
-            done += 1
             if best is None or (values != best and _select([best, values], tolerance) == 1):
                 best = values
                 history.append(
@@ -252,15 +315,69 @@ def search(
     if not records:
         if target is not None:
             raise unreachable(target, closest[0], closest[1], done)
-        raise SearchError(f"the search of {mech.name} evaluated no configuration")
-    chosen = _select([r[0] for r in records], tolerance)
+        raise SearchError(
+            f"the search of {mech.name} found no non-singular configuration"
+            + (f" satisfying the {dex.describe()}" if dex.active else "")
+        )
+    if objective == "robust":
+        chosen = _most_robust(mech, space, records, K, robust_radius, robust_samples, seed,
+                              tolerance)
+    else:
+        sel_tol = tolerance if local_objective == "rho" else 0.0
+        chosen = _select([r[0] for r in records], sel_tol)
     values, q, _ = records[chosen]
+    if screened is not None:
+        np.maximum(evaluator.max_rho1, screened.max_rho1, out=evaluator.max_rho1)
+    robust = (
+        robust_worst(mech, space, q, K, robust_radius, robust_samples, seed)
+        if robust_radius > 0
+        else None
+    )
     seconds = time.perf_counter() - t_start
     return _finish(
         mech, K, levels, q, evaluator, constraint, target, space, seed, tolerance,
         starts=done, requested=len(points), seconds=seconds, timed_out=timed_out,
-        start_values=start_values, history=tuple(history),
+        start_values=start_values, history=tuple(history), floor=dex, objective=objective,
+        robust=robust, screened=0 if screened is None else len(screened),
     )
+
+
+def _floor(
+    min_manipulability: float | None,
+    min_sigma: float,
+    screened: Screen | None,
+    mech: Mechanism,
+    space: Any,
+    seed: int,
+) -> DexterityFloor:
+    """The dexterity floor: given, or the default from the screening sample."""
+    if min_manipulability is not None:
+        return DexterityFloor(float(min_manipulability), float(min_sigma), "given")
+    if screened is None:  # a pose is held or screening is off: a small sample for the median
+        sample = start_points(space, 1024, int(seed) + 104729)
+        w = worst_case(mech, sample, max_failures=1).manipulability
+    else:
+        w = screened.manipulability
+    return default_floor(w, float(min_sigma))
+
+
+def _acceptable(mech: Mechanism, evaluator: Evaluator, dex: DexterityFloor,
+                q: np.ndarray) -> bool:
+    """A refined configuration can be a result: non-singular (kernel rule), above the floor."""
+    if singular_mask(mech.jacobian(q)[None])[0]:
+        return False
+    ev = evaluator(q)
+    return bool(dex.satisfied(np.exp(ev.log_w), ev.sigma_min, slack=1e-6))
+
+
+def _most_robust(mech, space, records, K, radius, samples, seed, tolerance) -> int:  # noqa: ANN001
+    """Index of the record with the best sampled robust worst case (lexicographic)."""
+    values = []
+    for _, q, _ in records:
+        rob = robust_worst(mech, space, q, K, radius if radius > 0 else DEFAULT_RADIUS,
+                           max(256, samples // 4), seed)
+        values.append(tuple(rob.worst[: max(1, min(K, mech.r))]))
+    return _select(values, tolerance)
 
 
 def _finish(
@@ -281,10 +398,24 @@ def _finish(
     timed_out: bool,
     start_values: np.ndarray,
     history: tuple,
+    floor: DexterityFloor,
+    objective: str,
+    robust: Robustness | None,
+    screened: int,
 ) -> SearchResult:
     """Analyze the chosen configuration and assemble the :class:`SearchResult`."""
     names = mech.joint_names
-    report = analyze(mech.jacobian(q), max_failures=K, joint_names=names)
+    J = mech.jacobian(q)
+    report = analyze(J, max_failures=K, joint_names=names)
+    sv = np.linalg.svd(J, compute_uv=False)
+    w = float(np.prod(sv))
+    dexterity = Dexterity(
+        sigma_min=float(sv[-1]),
+        manipulability=w,
+        condition=float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf"),
+        singular=bool(singular_mask(J[None])[0]),
+        post_failure=tuple(float(lvl.worst) * w for lvl in report.levels),
+    )
     level_results = tuple(
         LevelResult(
             f=lvl.f,
@@ -353,4 +484,11 @@ def _finish(
         pose_errors=pose_errs,
         start_values=start_values,
         history=history,
+        dexterity=dexterity,
+        floor=floor,
+        objective=objective,
+        robust=robust,
+        screened=screened,
+        length_scale=float(mech.length_scale),
+        warnings=tuple(w for w in (mech.unit_warning(),) if w),
     )

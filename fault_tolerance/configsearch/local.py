@@ -10,7 +10,10 @@ exactly in epigraph form on the smooth squares: variables x = (q, t),
 
 where b_f is the bound (9) (a normalization) and c_g = ((v_g - tol) / b_g)^2 keeps the
 lower levels within ``tol`` of the value v_g already reached. The constraint Jacobians are
-analytic (:mod:`fault_tolerance.gradients`).
+analytic (:mod:`fault_tolerance.gradients`). With a dexterity floor
+(:class:`~fault_tolerance.configsearch.floor.DexterityFloor`) the constraints
+log w(J) >= log W and sigma_min(J) >= S are added; with the post-failure objective the
+constrained values are log(rho_S^2 w^2) instead (:meth:`Evaluator.merit`).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from .floor import DexterityFloor
 from .objective import Evaluator
 from .sampling import SearchSpace
 
@@ -62,6 +66,7 @@ def solve_level(
     floors: dict[int, float],
     equality: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
     deadline: float | None = None,
+    floor: DexterityFloor | None = None,
 ) -> LevelOutcome:
     """Maximize the worst-case rho for f failures from q0, keeping lower levels above floors.
 
@@ -73,13 +78,14 @@ def solve_level(
         floors: for each lower level g, the minimum worst-case rho to keep.
         equality: optional ``q -> (e (k,), de (k, n))`` constraint e(q) = 0 (pose holding).
         deadline: ``time.perf_counter()`` value after which the solve stops.
+        floor: optional dexterity floor (constraints on w(J) and sigma_min(J)).
 
     Returns:
         A :class:`LevelOutcome`.
     """
     n = space.n
-    scale = evaluator.scale
-    cut = {g: (max(v, 0.0) ** 2) / scale[g] for g, v in floors.items()}
+    cut = {g: evaluator.merit_floor(g, v) for g, v in floors.items()}
+    dex = floor if floor is not None and floor.active else None
 
     def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
         g = np.zeros(n + 1)
@@ -88,17 +94,22 @@ def solve_level(
 
     def ineq(x: np.ndarray) -> np.ndarray:
         ev = evaluator(x[:n])
-        parts = [ev.rho2[f] / scale[f] - x[-1]]
-        parts += [ev.rho2[g] / scale[g] - c for g, c in cut.items()]
+        parts = [evaluator.merit(ev, f)[0] - x[-1]]
+        parts += [evaluator.merit(ev, g)[0] - c for g, c in cut.items()]
+        if dex is not None:
+            parts.append(np.array(dex.constraint_values(ev.log_w, ev.sigma_min)))
         return np.concatenate(parts)
 
     def ineq_jac(x: np.ndarray) -> np.ndarray:
         ev = evaluator(x[:n])
-        top = np.hstack([ev.grad[f] / scale[f], -np.ones((ev.grad[f].shape[0], 1))])
-        rows = [top]
-        rows += [
-            np.hstack([ev.grad[g] / scale[g], np.zeros((ev.grad[g].shape[0], 1))]) for g in cut
-        ]
+        grad_f = evaluator.merit(ev, f)[1]
+        rows = [np.hstack([grad_f, -np.ones((grad_f.shape[0], 1))])]
+        for g in cut:
+            grad_g = evaluator.merit(ev, g)[1]
+            rows.append(np.hstack([grad_g, np.zeros((grad_g.shape[0], 1))]))
+        if dex is not None:
+            for row in dex.constraint_gradients(ev.log_w_grad, ev.sigma_grad):
+                rows.append(np.append(row, 0.0)[None, :])
         return np.vstack(rows)
 
     constraints = [{"type": "ineq", "fun": ineq, "jac": ineq_jac}]
@@ -115,7 +126,7 @@ def solve_level(
     start = np.asarray(q0, dtype=float) if equality is not None else space.wrap(q0)
     level = evaluator.levels.index(f)
     start_values = evaluator.worst(start)
-    t0 = float(evaluator(start).rho2[f].min()) / scale[f]
+    t0 = float(evaluator.merit(evaluator(start), f)[0].min())
     bounds = space.scipy_bounds() + [(None, None)]
     x0 = np.append(start, t0)
     last = [x0]
@@ -147,7 +158,18 @@ def solve_level(
     # SLSQP can (rarely) end worse than it started; never go backwards from a feasible start.
     start_feasible = all(
         start_values[evaluator.levels.index(g)] >= v - 1e-12 for g, v in floors.items()
-    )
-    if equality is None and start_feasible and start_values[level] > values[level]:
+    ) and _above(evaluator, dex, start)
+    end_feasible = _above(evaluator, dex, q)
+    if equality is None and start_feasible and (
+        start_values[level] > values[level] or not end_feasible
+    ):
         q, values = start, start_values
     return LevelOutcome(q=q, values=values, iterations=nit, success=success, timed_out=timed_out)
+
+
+def _above(evaluator: Evaluator, floor: DexterityFloor | None, q: np.ndarray) -> bool:
+    """True when q satisfies the dexterity floor (to 1e-9 relative), or there is none."""
+    if floor is None:
+        return True
+    ev = evaluator(q)
+    return bool(floor.satisfied(np.exp(ev.log_w), ev.sigma_min, slack=1e-9))

@@ -1,8 +1,18 @@
 """The lexicographic fault-tolerance objective: rho^2 of every subset and its gradient.
 
 One evaluation at q computes the Jacobian, its derivative (Pinocchio's kinematic Hessian)
-and, for every level f = 1..K, rho^2 of all C(n, f) subsets with d(rho^2)/dq. Values are
-cached on q, so the objective and the constraints of the optimizer share an evaluation.
+and, for every level f = 1..K, rho^2 of all C(n, f) subsets with d(rho^2)/dq, plus the
+dexterity measures log w(J) and sigma_min(J) with their gradients (for the dexterity
+floor). Values are cached on q, so the objective and the constraints of the optimizer
+share an evaluation.
+
+Two objectives (:data:`OBJECTIVES`) share the evaluation:
+
+- ``"rho"`` (the paper's): the worst-case relative index rho_S; the optimizer sees the
+  smooth rho_S^2 / b_f^2 (b_f the bound (9));
+- ``"post-failure"``: the worst post-failure manipulability w(J without the columns S)
+  = rho_S w(J), in the task's units; the optimizer sees log(rho_S^2 w^2), and the
+  lexicographic tolerance is relative.
 """
 
 from __future__ import annotations
@@ -13,8 +23,18 @@ import numpy as np
 
 from ..analysis import bound, subsets
 from ..errors import SingularConfigurationError
-from ..gradients import jacobian_derivative, rho_squared_gradient
+from ..gradients import (
+    jacobian_derivative,
+    log_manipulability_gradient,
+    rho_squared_gradient,
+    sigma_min_gradient,
+)
 from ..mechanism import Mechanism
+
+#: Objectives of the local solver (see the module docstring).
+OBJECTIVES = ("rho", "post-failure")
+#: log w used where J is singular (w = 2e-22), so the floor constraint stays finite.
+LOG_W_SINGULAR = -50.0
 
 
 @dataclass(frozen=True)
@@ -26,12 +46,20 @@ class Evaluation:
         rho2: per level f (key), (C(n, f),) values of rho^2.
         grad: per level f, (C(n, f), n) gradients d(rho^2)/dq.
         singular: True when the Jacobian lost rank (rho^2 = 0, gradients 0).
+        log_w: log w(J) (:data:`LOG_W_SINGULAR` where singular).
+        log_w_grad: (n,) d log w / dq.
+        sigma_min: sigma_min(J), task units.
+        sigma_grad: (n,) d sigma_min / dq.
     """
 
     q: np.ndarray
     rho2: dict[int, np.ndarray]
     grad: dict[int, np.ndarray]
     singular: bool
+    log_w: float = LOG_W_SINGULAR
+    log_w_grad: np.ndarray | None = None
+    sigma_min: float = 0.0
+    sigma_grad: np.ndarray | None = None
 
     def worst(self, f: int) -> float:
         """Worst-case rho for f failures."""
@@ -51,9 +79,12 @@ class Evaluator:
             configuration (to detect joints that are never fault tolerant).
     """
 
-    def __init__(self, mech: Mechanism, levels: tuple[int, ...]):
+    def __init__(self, mech: Mechanism, levels: tuple[int, ...], objective: str = "rho"):
         """Prepare the subsets of every level."""
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
         self.mech = mech
+        self.objective = objective
         self.levels = tuple(levels)
         n, r = mech.n, mech.r
         needed = sorted(set(self.levels) | {1})
@@ -83,11 +114,44 @@ class Evaluator:
                 grad[f] = np.zeros((idx.shape[0], q.size))
         if not singular:
             np.maximum(self.max_rho1, np.sqrt(rho2[1]), out=self.max_rho1)
-        ev = Evaluation(q=q.copy(), rho2=rho2, grad=grad, singular=singular)
+        log_w, log_w_grad = log_manipulability_gradient(J, dJ)
+        if singular or not np.isfinite(log_w) or log_w < LOG_W_SINGULAR:
+            log_w, log_w_grad = LOG_W_SINGULAR, np.zeros(q.size)
+        sigma, sigma_grad = sigma_min_gradient(J, dJ)
+        ev = Evaluation(
+            q=q.copy(), rho2=rho2, grad=grad, singular=singular, log_w=log_w,
+            log_w_grad=log_w_grad, sigma_min=sigma, sigma_grad=sigma_grad,
+        )
         self._last = ev
         return ev
 
     def worst(self, q: np.ndarray) -> tuple[float, ...]:
-        """Worst-case rho for each optimized level at q."""
+        """Worst case of the objective for each optimized level at q (rho, or rho w)."""
         ev = self(q)
+        if self.objective == "post-failure":
+            w = float(np.exp(ev.log_w)) if not ev.singular else 0.0
+            return tuple(ev.worst(f) * w for f in self.levels)
         return tuple(ev.worst(f) for f in self.levels)
+
+    def merit(self, ev: Evaluation, f: int) -> tuple[np.ndarray, np.ndarray]:
+        """The smooth per-subset values the optimizer keeps above t, and their gradients.
+
+        ``"rho"``: rho_S^2 / b_f^2; ``"post-failure"``: log(rho_S^2) + 2 log w.
+        """
+        if self.objective == "post-failure":
+            r2 = np.maximum(ev.rho2[f], 1e-300)
+            values = np.log(r2) + 2.0 * ev.log_w
+            return values, ev.grad[f] / r2[:, None] + 2.0 * ev.log_w_grad[None, :]
+        return ev.rho2[f] / self.scale[f], ev.grad[f] / self.scale[f]
+
+    def merit_floor(self, f: int, value: float) -> float:
+        """The merit value of level f that corresponds to a worst-case objective ``value``."""
+        if self.objective == "post-failure":
+            return 2.0 * float(np.log(max(value, 1e-150)))
+        return max(value, 0.0) ** 2 / self.scale[f]
+
+    def lower(self, value: float, tolerance: float) -> float:
+        """``value`` lowered by the lexicographic tolerance (relative for post-failure)."""
+        if self.objective == "post-failure":
+            return value * (1.0 - tolerance / 2)
+        return value - tolerance / 2

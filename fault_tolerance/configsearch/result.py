@@ -118,6 +118,35 @@ class LevelResult(LevelSummary):
 
 
 @dataclass(frozen=True)
+class Dexterity:
+    """How well conditioned the found configuration is (reported next to rho).
+
+    Attributes:
+        sigma_min: smallest singular value of J (task units).
+        manipulability: w(J) = sqrt(det(J J^T)) (task units).
+        condition: sigma_max / sigma_min of J (inf where singular).
+        singular: the kernel's scale-free rank test (:func:`fault_tolerance.singular_mask`).
+        post_failure: per f = 1..K, the worst post-failure manipulability rho_f w(J).
+    """
+
+    sigma_min: float
+    manipulability: float
+    condition: float
+    singular: bool
+    post_failure: tuple[float, ...]
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "sigma_min": self.sigma_min,
+            "manipulability": self.manipulability,
+            "condition": self.condition,
+            "singular": self.singular,
+            "post_failure": list(self.post_failure),
+        }
+
+
+@dataclass(frozen=True)
 class SearchResult:
     """The best configuration a search found, lexicographically (level 1 first).
 
@@ -146,6 +175,15 @@ class SearchResult:
         start_values: (starts, K') worst-case rho reached from each start (NaN where a
             start was skipped); K' optimized levels.
         history: (seconds, evaluations, start, values) each time the best improved.
+        dexterity: sigma_min(J), w(J), condition number, singular flag at ``q``.
+        floor: the dexterity floor the search kept (a
+            :class:`~fault_tolerance.configsearch.floor.DexterityFloor`).
+        objective: ``"rho"``, ``"post-failure"`` or ``"robust"``.
+        robust: the sampled worst case over the joint perturbation box (a
+            :class:`~fault_tolerance.configsearch.robust.Robustness`), None if radius 0.
+        screened: configurations screened with the batch kernel (0 = Sobol starts).
+        length_scale: metres per radian of the prismatic columns.
+        warnings: warnings about the result (mixed revolute/prismatic units).
     """
 
     robot: str
@@ -170,6 +208,13 @@ class SearchResult:
     pose_errors: tuple[float, float] | None = None
     start_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     history: tuple[tuple[float, int, int, tuple[float, ...]], ...] = ()
+    dexterity: Dexterity | None = None
+    floor: Any = None
+    objective: str = "rho"
+    robust: Any = None
+    screened: int = 0
+    length_scale: float = 1.0
+    warnings: tuple[str, ...] = ()
 
     def level(self, f: int) -> LevelResult:
         """The :class:`LevelResult` for f failures."""
@@ -208,7 +253,17 @@ class SearchResult:
             "seed": self.seed,
             "timed_out": self.timed_out,
             "tolerance": self.tolerance,
+            "objective": self.objective,
+            "screened": self.screened,
+            "length_scale": self.length_scale,
+            "warnings": list(self.warnings),
         }
+        if self.dexterity is not None:
+            out.update(self.dexterity.to_dict())
+        if self.floor is not None:
+            out["floor"] = self.floor.to_dict()
+        if self.robust is not None:
+            out["robust"] = self.robust.to_dict()
         if self.pose is not None:
             out["pose"] = self.pose.tolist()
             out["pose_error"] = self.pose_error

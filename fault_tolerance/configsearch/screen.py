@@ -1,0 +1,197 @@
+"""Screened starts: evaluate a large sample with the batch kernel, refine the best first.
+
+Only a few percent of random starts end in the basin of the best optimum (6 of 500 for the
+Panda), so refining every Sobol point spends most of the time in basins that cannot win.
+:func:`screen` streams a large scrambled Sobol sample (seeded) through
+:func:`fault_tolerance.kernel.worst_case` in chunks (bounded memory) and keeps, per
+configuration, a merit (the worst-case objective of level 1, or the sum over the optimized
+levels of worst_f / bound_f), w(J), sigma_min(J) and the kernel's singular flag.
+
+A raw sample value says little about the height of the basin it sits in, so
+:func:`climb` then improves the best ``top`` configurations that satisfy the dexterity
+floor by a batched stochastic hill climb (each round, ``proposals`` Gaussian steps per
+configuration with a step that shrinks from 0.3 to 0.03 rad, all evaluated in one kernel
+call; a step is kept when it improves the merit and stays above the floor). The search
+then refines the climbed configurations with the local solver, best merit first. On the
+Panda this raises the share of refined starts that reach the optimum from about 3 % to
+about 10 % of the first 60.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kernel import CHUNK_SIZE, worst_case
+from ..mechanism import Mechanism
+from .floor import DexterityFloor
+from .sampling import SearchSpace, start_points
+
+#: Default number of screened configurations.
+DEFAULT_SCREEN = 8192
+#: Default number of screened configurations improved by :func:`climb`.
+CLIMB_TOP = 128
+#: Proposals per configuration and round of :func:`climb`.
+CLIMB_PROPOSALS = 8
+#: Rounds of :func:`climb`.
+CLIMB_ROUNDS = 8
+
+
+@dataclass(frozen=True, eq=False)
+class Screen:
+    """The screened sample of a search.
+
+    Attributes:
+        q: (B, n) configurations.
+        merit: (B,) ranking value (higher is better; -inf where singular).
+        manipulability: (B,) w(J).
+        sigma_min: (B,) sigma_min(J).
+        singular: (B,) the kernel's scale-free singular flag.
+        max_rho1: (n,) the largest single-failure rho of each joint over the sample.
+        seconds: time spent screening.
+    """
+
+    q: np.ndarray
+    merit: np.ndarray
+    manipulability: np.ndarray
+    sigma_min: np.ndarray
+    singular: np.ndarray
+    max_rho1: np.ndarray
+    seconds: float
+
+    def __len__(self) -> int:
+        """Number of screened configurations."""
+        return int(self.merit.shape[0])
+
+    def ranked(self, floor: DexterityFloor | None = None) -> np.ndarray:
+        """Indices of the non-singular configurations above the floor, best merit first."""
+        ok = ~self.singular & np.isfinite(self.merit)
+        if floor is not None and floor.active:
+            ok &= floor.satisfied(self.manipulability, self.sigma_min)
+        idx = np.flatnonzero(ok)
+        return idx[np.argsort(-self.merit[idx], kind="stable")]
+
+
+def _merit(wc, levels: tuple[int, ...], objective: str) -> np.ndarray:  # noqa: ANN001
+    """The ranking value of a :class:`~fault_tolerance.kernel.WorstCase` (-inf if singular)."""
+    worst = np.nan_to_num(wc.worst, nan=0.0)
+    if objective == "post-failure":
+        merit = worst[:, 0] * np.nan_to_num(wc.manipulability, nan=0.0)
+    elif len(levels) == 1:
+        merit = worst[:, levels[0] - 1]
+    else:
+        merit = sum(worst[:, f - 1] / wc.bounds[f - 1] for f in levels)
+    return np.where(wc.singular, -np.inf, merit)
+
+
+def screen(
+    mech: Mechanism,
+    space: SearchSpace,
+    count: int,
+    seed: int,
+    levels: tuple[int, ...],
+    objective: str = "rho",
+    chunk_size: int = CHUNK_SIZE,
+    deadline: float | None = None,
+) -> Screen:
+    """Screen ``count`` scrambled Sobol configurations with the batch kernel.
+
+    Args:
+        mech: the mechanism.
+        space: the sampling box.
+        count: number of configurations (>= 1).
+        seed: seed of the scrambled Sobol sequence (a different stream from the starts).
+        levels: the optimized levels f.
+        objective: ``"rho"`` or ``"post-failure"`` (merit worst_1 * w for the latter).
+        chunk_size: configurations per kernel call.
+        deadline: ``time.perf_counter()`` value after which screening stops early (at
+            least one chunk is always screened).
+
+    Returns:
+        A :class:`Screen` (possibly shorter than ``count`` when the deadline passed).
+    """
+    t0 = time.perf_counter()
+    qs = start_points(space, int(count), int(seed) + 7919)
+    K = max(levels) if levels else 1
+    parts: list[tuple[np.ndarray, ...]] = []
+    max_rho1 = np.zeros(mech.n)
+    for i in range(0, len(qs), int(chunk_size)):
+        if parts and deadline is not None and time.perf_counter() > deadline:
+            break
+        chunk = qs[i : i + int(chunk_size)]
+        wc = worst_case(mech, chunk, max_failures=K, chunk_size=chunk_size)
+        merit = _merit(wc, levels, objective)
+        if np.any(~wc.singular):
+            np.maximum(max_rho1, np.nanmax(wc.rho1[~wc.singular], axis=0), out=max_rho1)
+        parts.append((chunk, merit, wc.manipulability, wc.sigma_min, wc.singular))
+    cols = [np.concatenate([p[k] for p in parts]) for k in range(5)]
+    return Screen(
+        q=cols[0], merit=cols[1], manipulability=cols[2], sigma_min=cols[3],
+        singular=cols[4].astype(bool), max_rho1=max_rho1, seconds=time.perf_counter() - t0,
+    )
+
+
+def climb(
+    mech: Mechanism,
+    space: SearchSpace,
+    q: np.ndarray,
+    merit: np.ndarray,
+    seed: int,
+    levels: tuple[int, ...],
+    objective: str = "rho",
+    floor: DexterityFloor | None = None,
+    proposals: int = CLIMB_PROPOSALS,
+    rounds: int = CLIMB_ROUNDS,
+    deadline: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Batched stochastic hill climb of configurations on the screening merit.
+
+    Args:
+        mech: the mechanism.
+        space: the search space (steps are wrapped / clipped into it).
+        q: (M, n) configurations.
+        merit: (M,) their merit.
+        seed: random seed.
+        levels: the optimized levels.
+        objective: ``"rho"`` or ``"post-failure"``.
+        floor: steps below this dexterity floor are refused.
+        proposals: Gaussian steps per configuration and round.
+        rounds: rounds (the step shrinks geometrically from 0.3 to 0.03 rad).
+        deadline: ``time.perf_counter()`` value after which the climb stops.
+
+    Returns:
+        ``(q, merit)``: the climbed configurations and merits (never worse than given).
+    """
+    rng = np.random.default_rng(int(seed) + 15485863)
+    Q = np.array(q, dtype=float, copy=True)
+    v = np.array(merit, dtype=float, copy=True)
+    M, n = Q.shape
+    if M == 0:
+        return Q, v
+    K = max(levels) if levels else 1
+    width = np.minimum(space.upper - space.lower, 2.0 * np.pi)
+    for r in range(int(rounds)):
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+        step = 0.3 * (0.1 ** (r / max(int(rounds) - 1, 1)))
+        C = Q[:, None, :] + step * (width / (2.0 * np.pi)) * rng.standard_normal(
+            (M, int(proposals), n)
+        )
+        C = C.reshape(-1, n)
+        p = space.periodic
+        C[:, p] = (C[:, p] + np.pi) % (2.0 * np.pi) - np.pi
+        b = space.bounded
+        C[:, b] = np.clip(C[:, b], space.lower[b], space.upper[b])
+        wc = worst_case(mech, C, max_failures=K)
+        vc = _merit(wc, levels, objective)
+        if floor is not None and floor.active:
+            vc = np.where(floor.satisfied(wc.manipulability, wc.sigma_min), vc, -np.inf)
+        vc = vc.reshape(M, int(proposals))
+        j = np.argmax(vc, axis=1)
+        best = vc[np.arange(M), j]
+        better = best > v
+        Q[better] = C.reshape(M, int(proposals), n)[np.arange(M), j][better]
+        v[better] = best[better]
+    return Q, v
