@@ -9,23 +9,41 @@ from typing import Any
 import numpy as np
 
 from ..configsearch import DEFAULT_STARTS, LEVEL_TOL, SearchResult, search
+from ..configsearch.floor import DEFAULT_FLOOR_FRACTION
+from ..configsearch.robust import DEFAULT_RADIUS, DEFAULT_SAMPLES
+from ..configsearch.screen import DEFAULT_SCREEN
+from ..configsearch.tradeoff import DEFAULT_FRACTIONS, TRADEOFF_STARTS, TradeoffCurve, tradeoff
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
-from .common import add_source_arguments, add_vector_option, info, load_from_args, parse_vector
+from .common import (
+    add_source_arguments,
+    add_vector_option,
+    info,
+    load_from_args,
+    parse_vector,
+    warn,
+)
 
 EPILOG = f"""examples:
-  fault-tolerance search table2-7r --no-nominal --seed 1
+  fault-tolerance search panda
+  fault-tolerance search panda --min-manipulability 0 --failures 1
+  fault-tolerance search panda --tradeoff --plot panda_tradeoff.png
+  fault-tolerance search panda --objective post-failure --json
+  fault-tolerance search tiago_no_hand --failures 1 --length-scale 0.5
   fault-tolerance search table4-8r --failures 2 --json
-  fault-tolerance search panda --starts 400 --time-limit 30 --plot panda_search.png
-  fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0"
   fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0" --html found.html
 
 The objective is lexicographic (Section V of the paper): maximize the worst-case rho for
 single failures, then, keeping it within --tolerance (default {LEVEL_TOL:g}) of its best
-value, the worst case for pairs, and so on up to --failures K. Each of --starts (default
-{DEFAULT_STARTS}) starts (the nominal configuration, then quasi-random ones within the
-joint limits) is refined by SLSQP with analytic gradients; multi-level searches first
-screen the joint space with differential evolution (--explore generations).
+value, the worst case for pairs, and so on up to --failures K. --screen (default
+{DEFAULT_SCREEN}) configurations are evaluated with the batch kernel, the best are improved
+by a batched hill climb, and the best --starts (default {DEFAULT_STARTS}) are refined in order
+by SLSQP with analytic gradients (multi-level searches also screen with differential
+evolution, --explore). A dexterity floor keeps w(J) >= --min-manipulability (default
+{DEFAULT_FLOOR_FRACTION:g} x the median w(J) of the screening sample; 0 = the paper's
+unconstrained problem, which sends real arms next to singularities) and sigma_min(J) >=
+--min-sigma. Every result reports sigma_min(J), w(J), the condition number and the sampled
+worst case over joint perturbations of +-{DEFAULT_RADIUS:g} rad (--robust-radius).
 --pose holds the tip at x y z (m) roll pitch yaw (rad) in the base frame while searching.
 """
 
@@ -44,8 +62,33 @@ def register(sub: Any) -> None:
     add_source_arguments(p)
     p.add_argument("--failures", type=int, metavar="K",
                    help="optimize f = 1..K failures lexicographically (default min(r, 3))")
-    p.add_argument("--starts", type=int, default=DEFAULT_STARTS, metavar="N",
-                   help=f"number of starts, the nominal one included (default {DEFAULT_STARTS})")
+    p.add_argument("--starts", type=int, default=None, metavar="N",
+                   help=f"number of refined starts, the nominal one included (default "
+                   f"{DEFAULT_STARTS}; {TRADEOFF_STARTS} per point with --tradeoff)")
+    p.add_argument("--screen", type=int, default=None, metavar="N",
+                   help=f"configurations screened with the batch kernel before refining "
+                   f"(default {DEFAULT_SCREEN}; 0 = quasi-random starts without screening)")
+    p.add_argument("--min-manipulability", type=float, metavar="W",
+                   help=f"keep w(J) >= W (task units; default {DEFAULT_FLOOR_FRACTION:g} x the "
+                   "median w(J) of the screening sample; 0 = no floor)")
+    p.add_argument("--min-sigma", type=float, default=0.0, metavar="S",
+                   help="keep sigma_min(J) >= S (task units; default 0 = no floor)")
+    p.add_argument("--objective", choices=("rho", "post-failure", "robust"), default="rho",
+                   help="rho: worst-case rho (the paper); post-failure: worst w(J without the "
+                   "failed columns) = rho w(J); robust: the refined optimum with the best "
+                   "sampled worst case over the perturbation box (default rho)")
+    p.add_argument("--robust-radius", type=float, default=DEFAULT_RADIUS, metavar="RAD",
+                   help=f"half-width of the joint perturbation box of the reported robust "
+                   f"worst case (default {DEFAULT_RADIUS:g} rad; 0 = skip)")
+    p.add_argument("--robust-samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
+                   help=f"sampled perturbations (default {DEFAULT_SAMPLES})")
+    p.add_argument("--length-scale", type=float, default=None, metavar="L",
+                   help="metres per radian of prismatic joints: their Jacobian columns are "
+                   "multiplied by L (default 1; rho of mixed chains depends on it)")
+    p.add_argument("--tradeoff", action="store_true",
+                   help="compute the best worst-case rho1 for floors on w(J) of "
+                   + ", ".join(f"{c:g}" for c in DEFAULT_FRACTIONS)
+                   + " x the best w(J) (with --plot: the curve)")
     p.add_argument("--seed", type=int, default=0, help="seed of the start points (default 0)")
     p.add_argument("--time-limit", type=float, metavar="SEC",
                    help="stop after SEC seconds with the best found so far")
@@ -77,8 +120,25 @@ def register(sub: Any) -> None:
 def _check_args(args: argparse.Namespace) -> np.ndarray | None:
     if args.failures is not None and args.failures < 1:
         raise InputError(f"--failures must be >= 1, got {args.failures}")
-    if args.starts < 1:
+    if args.starts is not None and args.starts < 1:
         raise InputError(f"--starts must be >= 1, got {args.starts}")
+    if args.screen is not None and args.screen < 0:
+        raise InputError(f"--screen must be >= 0 configurations, got {args.screen}")
+    if args.min_manipulability is not None and not args.min_manipulability >= 0:
+        raise InputError(f"--min-manipulability must be >= 0, got {args.min_manipulability:g}")
+    if not args.min_sigma >= 0:
+        raise InputError(f"--min-sigma must be >= 0, got {args.min_sigma:g}")
+    if not args.robust_radius >= 0:
+        raise InputError(f"--robust-radius must be >= 0 radians, got {args.robust_radius:g}")
+    if args.robust_samples < 1:
+        raise InputError(f"--robust-samples must be >= 1, got {args.robust_samples}")
+    if args.length_scale is not None and not args.length_scale > 0:
+        raise InputError(f"--length-scale must be a positive number of metres, got "
+                         f"{args.length_scale:g}")
+    if args.tradeoff and args.pose is not None:
+        raise InputError("--tradeoff cannot be combined with --pose")
+    if args.tradeoff and args.min_manipulability is not None:
+        raise InputError("--tradeoff chooses the floors itself; drop --min-manipulability")
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit must be a positive number of seconds, got "
                          f"{args.time_limit:g}")
@@ -140,6 +200,24 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
                        f"{lvl.bound:.5f}", f"{lvl.gap:.5f}", note)
     console.print(levels)
     console.print(result.null_space.describe())
+    d = result.dexterity
+    if d is not None:
+        console.print(
+            f"dexterity: sigma_min(J) = {d.sigma_min:.4g}, w(J) = {d.manipulability:.4g}, "
+            f"condition number {d.condition:.4g}"
+            + (" [red](singular)[/red]" if d.singular else "")
+            + f"; worst post-failure w = rho1 w(J) = {d.post_failure[0]:.4g}"
+        )
+    if result.floor is not None:
+        console.print(result.floor.describe())
+    if result.robust is not None:
+        rob = result.robust
+        vals = ", ".join(f"rho{f + 1} {v:.4f}" for f, v in enumerate(rob.worst)
+                         if result.levels[f].optimized)
+        console.print(
+            f"robust: sampled worst case over |dq_i| <= {rob.radius:g} ({rob.samples} "
+            f"samples): {vals} (median rho1 {rob.median[0]:.4f})"
+        )
     if result.pose_errors is not None:
         dp, dr = result.pose_errors
         console.print(f"pose held: position error {dp:.2e} m, orientation error {dr:.2e} rad")
@@ -147,14 +225,62 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
     console.print(f"[bold]{label}:[/bold] {result.message}")
 
 
+def print_tradeoff(mech: Any, curve: TradeoffCurve) -> None:
+    """Human output of ``--tradeoff``: one row per floor."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
+    console.print(f"[bold]{mech.describe()}[/bold]")
+    console.print(f"best w(J) found: w_max = {curve.w_max:.4g}; {curve.seconds:.2f} s")
+    table = Table(title="best worst-case ρ1 against a floor on w(J)", title_justify="left",
+                  show_edge=False)
+    for col in ("floor / w_max", "floor W", "worst ρ1", "w(J) / w_max", "σ_min(J)",
+                f"robust ρ1 (±{curve.radius:g})"):
+        table.add_column(col, justify="right")
+    for i, c in enumerate(curve.fractions):
+        table.add_row(f"{c:.2f}", f"{curve.floors[i]:.4g}", f"{curve.worst[i, 0]:.5f}",
+                      f"{curve.manipulability[i] / curve.w_max:.4f}",
+                      f"{curve.sigma_min[i]:.4g}", f"{curve.robust[i]:.4f}")
+    console.print(table)
+
+
+def _run_tradeoff(args: argparse.Namespace, mech: Any) -> int:
+    curve = tradeoff(
+        mech, failures=args.failures or 1, seed=args.seed,
+        starts=args.starts or TRADEOFF_STARTS, use_limits=not args.no_limits,
+        robust_radius=args.robust_radius, screen=args.screen, min_sigma=args.min_sigma,
+        objective=args.objective, tolerance=args.tolerance,
+    )
+    if args.plot:
+        from ..plots.search import tradeoff_figure
+
+        save_figure(tradeoff_figure(curve), args.plot)
+        info(f"wrote {args.plot}")
+    if args.json:
+        out = {"robot": mech.name, "source": mech.source, "task": mech.task,
+               "tip": mech.tip_frame}
+        out.update(curve.to_dict())
+        print(to_json(out))
+    else:
+        print_tradeoff(mech, curve)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``search``."""
     pose = _check_args(args)
     mech = load_from_args(args)
+    if args.length_scale is not None:
+        mech = mech.with_length_scale(args.length_scale)
+    if mech.unit_warning():
+        warn(mech.unit_warning() + "; choose it with --length-scale L")
+    if args.tradeoff:
+        return _run_tradeoff(args, mech)
     result = search(
         mech,
         failures=args.failures,
-        starts=args.starts,
+        starts=args.starts or DEFAULT_STARTS,
         seed=args.seed,
         time_limit=args.time_limit,
         pose=pose,
@@ -163,6 +289,12 @@ def run(args: argparse.Namespace) -> int:
         tolerance=args.tolerance,
         explore=args.explore,
         progress=not args.quiet,
+        screen=args.screen,
+        min_manipulability=args.min_manipulability,
+        min_sigma=args.min_sigma,
+        objective=args.objective,
+        robust_radius=args.robust_radius,
+        robust_samples=args.robust_samples,
     )
     if args.plot:
         from ..plots.search import search_figure

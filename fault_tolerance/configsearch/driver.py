@@ -25,6 +25,7 @@ from ..analysis import ZERO_TOL, analyze
 from ..errors import InputError, NotRedundantError, SearchError
 from ..kernel import singular_mask, worst_case
 from ..mechanism import Mechanism
+from .explore import DEFAULT_GENERATIONS
 from .explore import explore as run_explore
 from .floor import DexterityFloor, default_floor
 from .local import solve_level
@@ -149,9 +150,9 @@ def search(
             :func:`fault_tolerance.load` (loaded with the default options).
         failures: K, the number of lexicographic levels (default min(r, 3)); levels with
             f > r are reported (rho = 0 there) but not optimized.
-        starts: number of refined starts (>= 1): the nominal configuration (unless
-            ``include_nominal`` is False), then the best screened configurations in order
-            (or scrambled Sobol points when ``screen`` is 0 or a pose is held).
+        starts: number of refined starts (>= 1): the best screened configurations in
+            order, with the nominal configuration second (unless ``include_nominal`` is
+            False); with ``screen=0`` or a pose, the nominal one then scrambled Sobol points.
         seed: seed of the screening sample, the starts and the robustness samples (the
             search is deterministic for a given seed).
         time_limit: stop after this many seconds (> 0) with the best found so far.
@@ -164,7 +165,9 @@ def search(
             the post-failure objective).
         explore: generations of the differential-evolution screen whose best members become
             extra starts (see :mod:`fault_tolerance.configsearch.explore`); 0 disables it.
-            Default 0 (the screening replaces it).
+            Default: :data:`~fault_tolerance.configsearch.explore.DEFAULT_GENERATIONS` for
+            multi-level searches without a pose (the 8R arm's two-level optimum has a basin
+            the screening alone misses in 1 of 3 seeds), else 0.
         progress: show a rich progress bar on stderr.
         callback: called as ``callback(starts_done, best_values)`` after each start.
         screen: configurations screened with the batch kernel before refining (default
@@ -230,7 +233,9 @@ def search(
         order = np.argsort(-merit, kind="stable")
         pool = np.vstack([climbed[order], screened.q[ranked[CLIMB_TOP:]]])
         picked = pool[: max(int(starts) - len(head), 0)]
-        points = np.vstack(head + [picked]) if head or len(picked) else np.zeros((0, mech.n))
+        # The best screened configuration first (a time limit never returns worse than the
+        # screen), then the nominal one, then the rest in order.
+        points = np.vstack([picked[:1]] + head + [picked[1:]])
         if len(points) == 0:
             raise SearchError(
                 f"no screened configuration of {mech.name} satisfies the "
@@ -238,7 +243,11 @@ def search(
             )
     else:
         points = start_points(space, int(starts), int(seed), nominal)
-    generations = 0 if explore is None else int(explore)
+    generations = (
+        (DEFAULT_GENERATIONS if len(levels) > 1 and target is None else 0)
+        if explore is None
+        else int(explore)
+    )
     if generations < 0:
         raise InputError(f"explore must be >= 0 generations, got {explore}")
     if generations > 0 and target is None:

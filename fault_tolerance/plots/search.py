@@ -99,3 +99,23 @@ def search_figure(mech: Any, result: Any) -> Any:
             rho_bars(axes[1], before, after, 2)
     convergence(axes[-1], result)
     return fig
+
+
+def tradeoff_figure(curve: Any) -> Any:
+    """The ``search --tradeoff --plot`` figure: best worst-case rho1 against the floor on w."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(curve.fractions, curve.worst[:, 0], "o-", color="#1f77b4",
+            label="best worst-case ρ1")
+    ax.plot(curve.fractions, curve.robust, "s--", color="#d62728", ms=4,
+            label=f"sampled worst ρ1 over ±{curve.radius:g} rad")
+    ax.set_xlabel("floor on w(J) / w_max")
+    ax.set_ylabel("worst-case ρ, 1 failure")
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"{curve.robot}: fault tolerance against dexterity "
+                 f"(w_max = {curve.w_max:.3g})", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    return fig

@@ -1,0 +1,200 @@
+"""The trade-off curve: best worst-case rho as a function of a floor on w(J).
+
+Maximizing rho alone sends real arms next to singularities (rho is relative: a nearly
+singular arm loses little *relative* dexterity because it has almost none). The curve
+shows what fault tolerance costs in dexterity: for floors W = c w_max (c in
+``fractions``, w_max the robot's best w(J) found), the best worst-case rho1 a search
+reaches with w(J) >= W. A configuration found for a higher floor is feasible for every
+lower one, so the curve is made non-increasing by carrying the best result down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..mechanism import Mechanism
+from .objective import Evaluator
+from .sampling import SearchSpace, search_space
+from .screen import screen as run_screen
+
+#: Default floors, as fractions of the best w(J).
+DEFAULT_FRACTIONS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5)
+#: Refined starts per point of the curve.
+TRADEOFF_STARTS = 40
+
+
+@dataclass(frozen=True, eq=False)
+class TradeoffCurve:
+    """Best worst-case rho against a floor on w(J).
+
+    Attributes:
+        robot: the mechanism name.
+        failures: K of the searches.
+        w_max: the best w(J) found (task units).
+        q_w_max: (n,) where w_max is reached.
+        fractions: (P,) the floors as fractions of w_max.
+        floors: (P,) the floors W = fraction * w_max.
+        worst: (P, K) best worst-case rho per level found with w(J) >= W.
+        manipulability: (P,) w(J) at each point's configuration.
+        sigma_min: (P,) sigma_min(J) at each point's configuration.
+        robust: (P,) sampled robust worst-case rho1 of each point (perturbation box).
+        q: (P, n) the configurations.
+        radius: the perturbation radius of ``robust``.
+        seconds: wall time.
+    """
+
+    robot: str
+    failures: int
+    w_max: float
+    q_w_max: np.ndarray
+    fractions: np.ndarray
+    floors: np.ndarray
+    worst: np.ndarray
+    manipulability: np.ndarray
+    sigma_min: np.ndarray
+    robust: np.ndarray
+    q: np.ndarray
+    radius: float
+    seconds: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary."""
+        return {
+            "robot": self.robot,
+            "failures": self.failures,
+            "w_max": self.w_max,
+            "q_w_max": self.q_w_max.tolist(),
+            "points": [
+                {
+                    "fraction": float(c),
+                    "min_manipulability": float(W),
+                    "worst": self.worst[i].tolist(),
+                    "manipulability": float(self.manipulability[i]),
+                    "relative_manipulability": float(self.manipulability[i] / self.w_max),
+                    "sigma_min": float(self.sigma_min[i]),
+                    "robust_worst": float(self.robust[i]),
+                    "q": self.q[i].tolist(),
+                }
+                for i, (c, W) in enumerate(zip(self.fractions, self.floors))
+            ],
+            "robust_radius": self.radius,
+            "seconds": self.seconds,
+        }
+
+
+def max_manipulability(mech: Mechanism, space: SearchSpace, seed: int = 0,
+                       sample: int = 4096, refine: int = 4) -> tuple[float, np.ndarray]:
+    """The best w(J) found: a screened sample, then SLSQP on log w from the best few.
+
+    Args:
+        mech: the mechanism.
+        space: the search space.
+        seed: seed of the sample.
+        sample: screened configurations.
+        refine: how many of the best are refined (gradient d log w = tr(J^+ dJ)).
+
+    Returns:
+        ``(w_max, q)``.
+    """
+    sc = run_screen(mech, space, sample, seed, (1,))
+    order = np.argsort(-np.nan_to_num(sc.manipulability, nan=0.0))[:refine]
+    ev = Evaluator(mech, (1,))
+
+    def fun(q: np.ndarray) -> tuple[float, np.ndarray]:
+        e = ev(q)
+        return -e.log_w, -e.log_w_grad
+
+    best_q = sc.q[order[0]]
+    best = float(ev(best_q).log_w)
+    for i in order:
+        res = minimize(fun, sc.q[i], jac=True, method="SLSQP", bounds=space.scipy_bounds(),
+                       options={"maxiter": 200, "ftol": 1e-12})
+        q = space.wrap(np.asarray(res.x, dtype=float))
+        v = float(ev(q).log_w)
+        if v > best:
+            best, best_q = v, q
+    return float(np.exp(best)), best_q
+
+
+def tradeoff(
+    mech: Mechanism,
+    *,
+    fractions: Any = DEFAULT_FRACTIONS,
+    failures: int = 1,
+    seed: int = 0,
+    starts: int = TRADEOFF_STARTS,
+    use_limits: bool = True,
+    robust_radius: float = 0.01,
+    progress: bool = False,
+    **search_options: Any,
+) -> TradeoffCurve:
+    """Best worst-case rho for each floor W = fraction * w_max on w(J).
+
+    Args:
+        mech: a mechanism with a kinematic model.
+        fractions: floors relative to the best w(J), each in [0, 1].
+        failures: K of each search.
+        seed: seed of every search (and of the w_max screen).
+        starts: refined starts per point.
+        use_limits: respect the joint limits.
+        robust_radius: perturbation radius of the reported robust worst case.
+        progress: print nothing (kept for symmetry; the CLI shows a bar per point).
+        **search_options: passed to :func:`fault_tolerance.search` (``screen``, ...).
+
+    Returns:
+        A :class:`TradeoffCurve`.
+    """
+    import time
+
+    from ..errors import InputError
+    from .driver import search
+
+    fr = np.sort(np.asarray(fractions, dtype=float).reshape(-1))
+    if fr.size == 0 or np.any(~np.isfinite(fr)) or np.any(fr < 0) or np.any(fr >= 1):
+        raise InputError(f"trade-off fractions must be in [0, 1), got {list(fractions)}")
+    t0 = time.perf_counter()
+    space = search_space(mech, use_limits=use_limits)
+    w_max, q_w = max_manipulability(mech, space, seed)
+    P = fr.size
+    results = [None] * P
+    for i in range(P - 1, -1, -1):  # highest floor first
+        results[i] = search(
+            mech, failures=failures, seed=seed, starts=starts, use_limits=use_limits,
+            min_manipulability=float(fr[i] * w_max), robust_radius=robust_radius,
+            progress=progress, **search_options,
+        )
+    # A configuration found for a higher floor is feasible for the lower ones.
+    for i in range(P - 2, -1, -1):
+        if _better(results[i + 1].worst, results[i].worst):
+            results[i] = results[i + 1]
+    K = len(results[0].worst)
+    return TradeoffCurve(
+        robot=mech.name,
+        failures=K,
+        w_max=w_max,
+        q_w_max=q_w,
+        fractions=fr,
+        floors=fr * w_max,
+        worst=np.array([r.worst for r in results]).reshape(P, K),
+        manipulability=np.array([r.dexterity.manipulability for r in results]),
+        sigma_min=np.array([r.dexterity.sigma_min for r in results]),
+        robust=np.array([r.robust.worst[0] if r.robust is not None else np.nan
+                         for r in results]),
+        q=np.array([r.q for r in results]),
+        radius=float(robust_radius),
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _better(a: tuple[float, ...], b: tuple[float, ...], tol: float = 1e-9) -> bool:
+    """Lexicographically a > b (level 1 first)."""
+    for x, y in zip(a, b):
+        if x > y + tol:
+            return True
+        if x < y - tol:
+            return False
+    return False
