@@ -90,9 +90,9 @@ def test_panda_reference_file_is_complete():
     assert report.levels[0].worst == pytest.approx(ref["worst_rho1"], abs=1e-9)
 
 
-def test_panda_default_search_reaches_the_reference(panda):
+def test_panda_unconstrained_search_reaches_the_reference(panda):
     ref = json.loads(REFERENCE.read_text())["worst_rho1"]
-    result = ft.search(panda, seed=3)
+    result = ft.search(panda, seed=3, min_manipulability=0)
     assert result.level(1).worst >= ref - 1e-3
     assert result.level(1).worst <= ref + 1e-6  # the reference is the best known value
     assert not panda.outside_limits(result.q)  # joint limits respected
