@@ -1,23 +1,31 @@
-"""Benchmark of ``fault_tolerance.search`` against a naive baseline, over 20 seeds.
+"""Benchmark of ``fault_tolerance.search``: reliability, time to target, floor, trade-off.
 
-Cases (the issue's "must show"):
-  table2   the paper's 7R arm (Table II), random starts only: worst rho1 >= 0.3775
-  table4   the paper's 8R arm (Table IV), --failures 2, random starts only:
-           rho1 >= 0.4995 and rho2 >= 0.0955
-  panda    the Panda within its joint limits, default settings: worst rho1 within 1e-3 of
-           the reference in robots/reference/panda_search.json
+Cases (the issue's goals), each over ``--seeds`` seeds (20; ``--quick``: 3):
 
-For each seed the project's search runs with its default settings (the paper's arms without
-the nominal start q = 0, which is optimal by construction) and the time to reach the target
-is read from its improvement history. The baseline, run in the same process, is what a user
-would write with scipy alone: SLSQP on the worst case itself (non-smooth) with
-finite-difference gradients, level by level (level 2 constrained to keep level 1 within the
-tolerance), from uniformly random starts within the limits, until the target is reached or
-the time budget is spent. Printed: success rates, the median time to target over all seeds
-(a seed that misses the target counts as infinitely slow) and the ratio of the medians.
+  unconstrained (``min_manipulability=0``, the paper's problem), one failure unless noted:
+    panda     Franka Panda within its limits    target: best known rho1 - 1e-3
+    table2    the paper's 7R arm (Table II)     no nominal start (q = 0 is optimal)
+    table4    the paper's 8R arm, failures 2    rho1 and rho2 within 1e-3 of q = 0's values
+              (Table IV with shifted offsets)   no nominal start
+    xarm7     UFactory xArm7
+    baxter    Baxter's left arm
+    tiago     TIAGo torso + arm (tiago_no_hand; prismatic torso in metres)
+  The best known values are robots/reference/<robot>_search.json (long unconstrained
+  searches by benchmarks/panda_reference.py) and the paper's designs at q = 0.
+
+  default floor: the default search of each robot; checks that no returned pose is below
+    its floor and prints the sampled robust worst rho1 over +-0.01 rad.
+  trade-off: the Panda's curve from w >= 0 to w >= 0.5 w_max (``ft`` tradeoff).
+
+Time to target is read from the result's improvement history (wall seconds from the call);
+the search's total wall and CPU (time.process_time) seconds are printed too. The baseline,
+run in the same process, is the previous search strategy: 500 scrambled Sobol starts
+without screening (``screen=0``), each refined by the same local solver, with a time limit
+of ``--budget`` seconds; it runs on the first ``--baseline-seeds`` seeds (a seed that
+misses counts as infinitely slow in the medians).
 
 Usage:
-    .venv/bin/python benchmarks/bench_search.py [--seeds 20] [--budget 10] [--case panda ...]
+    .venv/bin/python benchmarks/bench_search.py [--quick] [--seeds 20] [--case panda ...]
 """
 
 from __future__ import annotations
@@ -29,124 +37,138 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize
 
 import fault_tolerance as ft
-from fault_tolerance.analysis import worst_case_batch
+from fault_tolerance.configsearch.tradeoff import tradeoff
 
 ROOT = Path(__file__).resolve().parents[1]
+CASES = ("panda", "table2", "table4", "xarm7", "baxter", "tiago")
+ROBOT = {"panda": "panda", "table2": "table2-7r", "table4": "table4-8r", "xarm7": "xarm7",
+         "baxter": "baxter", "tiago": "tiago_no_hand"}
 
 
-def targets(case: str) -> tuple[float, ...]:
-    if case == "table2":
-        return (0.3775,)
-    if case == "table4":
-        return (0.4995, 0.0955)
-    ref = json.loads((ROOT / "robots" / "reference" / "panda_search.json").read_text())
-    return (ref["worst_rho1"] - 1e-3,)
-
-
-def setup(case: str):
-    if case == "table2":
-        return ft.load("table2-7r"), 1, False
-    if case == "table4":
-        return ft.load("table4-8r"), 2, False
-    return ft.load("panda"), 1, True
+def setup(case: str) -> tuple[ft.Mechanism, int, bool, tuple[float, ...], str]:
+    """(mechanism, failures, nominal start, best known values, where they come from)."""
+    mech = ft.load(ROBOT[case])
+    if case in ("table2", "table4"):
+        K = 1 if case == "table2" else 2
+        rep = ft.analyze(mech.jacobian(mech.q0), K)
+        return mech, K, False, tuple(lvl.worst for lvl in rep.levels), "the design at q = 0"
+    path = ROOT / "robots" / "reference" / f"{ROBOT[case]}_search.json"
+    ref = json.loads(path.read_text())
+    return mech, 1, True, (ref["worst_rho1"],), str(path.relative_to(ROOT))
 
 
 def reached(values, target) -> bool:
     return all(v >= t for v, t in zip(values, target))
 
 
-def run_project(mech, K, nominal, seed, target) -> tuple[bool, float, float, tuple]:
-    """(success, seconds to target, total seconds, values) of the project's default search."""
-    res = ft.search(mech, failures=K, seed=seed, include_nominal=nominal)
+def run(mech, K, nominal, seed, target, **kw) -> dict:
+    c0 = time.process_time()
+    res = ft.search(mech, failures=K, seed=seed, include_nominal=nominal, **kw)
+    cpu = time.process_time() - c0
     hit = [h[0] for h in res.history if reached(h[3], target)]
     ok = reached(res.worst, target)
-    return ok, (hit[0] if ok and hit else float("inf")), res.seconds, res.worst
+    return {"ok": ok, "t": hit[0] if ok and hit else float("inf"), "wall": res.seconds,
+            "cpu": cpu, "values": res.worst, "result": res}
 
 
-def worst(mech, q, f) -> float:
-    w = worst_case_batch(mech.jacobian(q)[None], f)[0]
-    return 0.0 if not np.isfinite(w) else float(w)
+def fmt(t: float) -> str:
+    return f"{t:6.3f} s" if np.isfinite(t) else "not reached"
 
 
-def run_baseline(mech, K, seed, target, budget, tol=1e-4) -> tuple[bool, float, int]:
-    """(success, seconds to target, starts used) of SLSQP + finite differences."""
-    rng = np.random.default_rng(seed)
-    lo = np.where(np.isfinite(mech.lower), mech.lower, -np.pi)
-    hi = np.where(np.isfinite(mech.upper), mech.upper, np.pi)
-    bounds = list(zip(lo, hi)) if np.all(np.isfinite(mech.lower)) else None
-    t0 = time.perf_counter()
-    best: tuple[float, ...] = ()
-    starts = 0
-    while time.perf_counter() - t0 < budget:
-        starts += 1
-        q = lo + rng.random(mech.n) * (hi - lo)
-        values = []
-        cons = []
-        for f in range(1, K + 1):
-            res = minimize(lambda x, f=f: -worst(mech, x, f), q, method="SLSQP", bounds=bounds,
-                           constraints=cons, options={"maxiter": 200})
-            q = res.x
-            v = worst(mech, q, f)
-            values.append(v)
-            cons = cons + [{"type": "ineq",
-                            "fun": lambda x, f=f, v=v: worst(mech, x, f) - (v - tol / 2)}]
-        values = tuple(worst(mech, q, f) for f in range(1, K + 1))
-        if not best or values > best:
-            best = values
-        if reached(values, target):
-            return True, time.perf_counter() - t0, starts
-    return False, float("inf"), starts
+def unconstrained(case: str, seeds: int, baseline_seeds: int, budget: float) -> None:
+    mech, K, nominal, best, source = setup(case)
+    target = tuple(b - 1e-3 for b in best)
+    ours = [run(mech, K, nominal, s, target, min_manipulability=0, robust_radius=0)
+            for s in range(seeds)]
+    ok = sum(o["ok"] for o in ours)
+    med_t = float(np.median([o["t"] for o in ours]))
+    tgt = ", ".join(f"rho{f + 1} >= {t:.5f}" for f, t in enumerate(target))
+    print(f"\n{case} ({mech.name}, failures {K}, unconstrained; best known "
+          f"{', '.join(f'{b:.6f}' for b in best)} from {source}; target {tgt})")
+    print(f"  search (screened)    : {ok:2d}/{seeds} seeds within 1e-3; median time to target "
+          f"{fmt(med_t)}; median run {np.median([o['wall'] for o in ours]):.2f} s wall, "
+          f"{np.median([o['cpu'] for o in ours]):.2f} s CPU")
+    for s, o in enumerate(ours):
+        if not o["ok"]:
+            print(f"  missed with seed {s}: "
+                  + ", ".join(f"rho{f + 1} = {v:.5f}" for f, v in enumerate(o["values"])))
+    if baseline_seeds > 0:
+        base = [run(mech, K, nominal, s, target, min_manipulability=0, robust_radius=0,
+                    screen=0, starts=500, time_limit=budget) for s in range(baseline_seeds)]
+        ok_b = sum(b["ok"] for b in base)
+        med_b = float(np.median([b["t"] for b in base]))
+        med_o = float(np.median([o["t"] for o in ours[:baseline_seeds]]))
+        ratio = (f"{med_b / med_o:.1f}x" if np.isfinite(med_b) and np.isfinite(med_o)
+                 else "n/a (a median is not reached)")
+        print(f"  baseline (Sobol, 500): {ok_b:2d}/{baseline_seeds} seeds; median time to target "
+              f"{fmt(med_b)}; median run {np.median([b['wall'] for b in base]):.2f} s wall, "
+              f"{np.median([b['cpu'] for b in base]):.2f} s CPU (time limit {budget:g} s)")
+        cpu_b = np.median([b["cpu"] for b in base])
+        cpu_o = np.median([o["cpu"] for o in ours[:baseline_seeds]])
+        print(f"  ratio on the same {baseline_seeds} seeds: median time to target "
+              f"baseline/screened {ratio}; median CPU per run {cpu_b / cpu_o:.1f}x")
+    sys.stdout.flush()
+
+
+def floored(case: str, seeds: int) -> None:
+    mech, K, nominal, _, _ = setup(case)
+    runs = [run(mech, K, nominal, s, (np.inf,)) for s in range(seeds)]
+    res = [r["result"] for r in runs]
+    ratio_w = [r.dexterity.manipulability / r.floor.min_manipulability for r in res]
+    below = sum(x < 1 - 1e-6 for x in ratio_w)
+    print(f"\n{case} ({mech.name}, failures {K}, default floor; {res[0].floor.describe()})")
+    print(f"  {seeds - below}/{seeds} seeds at or above the floor (min w(J)/W = "
+          f"{min(ratio_w):.4f}); none singular: {not any(r.dexterity.singular for r in res)}")
+    print("  worst rho1 per seed   : " + " ".join(f"{r.level(1).worst:.4f}" for r in res))
+    print("  robust rho1 (+-0.01)  : " + " ".join(f"{r.robust.worst[0]:.4f}" for r in res)
+          + f"  (sampled, {res[0].robust.samples} perturbations)")
+    print("  sigma_min(J) per seed : " + " ".join(f"{r.dexterity.sigma_min:.4f}" for r in res))
+    print(f"  median run {np.median([r['wall'] for r in runs]):.2f} s wall, "
+          f"{np.median([r['cpu'] for r in runs]):.2f} s CPU")
+    sys.stdout.flush()
+
+
+def curve() -> None:
+    mech = ft.load("panda")
+    c0 = time.process_time()
+    c = tradeoff(mech, seed=0)
+    cpu = time.process_time() - c0
+    print(f"\npanda trade-off (w >= 0 ... 0.5 w_max, {len(c.fractions)} points): "
+          f"{c.seconds:.1f} s wall, {cpu:.1f} s CPU; w_max = {c.w_max:.4f}")
+    for i, fr in enumerate(c.fractions):
+        print(f"  w >= {fr:.2f} w_max: worst rho1 {c.worst[i, 0]:.4f}, w/w_max "
+              f"{c.manipulability[i] / c.w_max:.3f}, sigma_min {c.sigma_min[i]:.4f}, robust rho1 "
+              f"{c.robust[i]:.4f}")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="search benchmark")
-    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--quick", action="store_true", help="3 seeds per robot, baseline on 1")
+    parser.add_argument("--seeds", type=int, default=None)
+    parser.add_argument("--baseline-seeds", type=int, default=None)
+    parser.add_argument("--floor-seeds", type=int, default=None)
     parser.add_argument("--budget", type=float, default=10.0,
-                        help="baseline time budget per seed, seconds (default 10)")
-    parser.add_argument("--case", action="append", choices=("table2", "table4", "panda"))
+                        help="baseline time limit per seed, seconds (default 10)")
+    parser.add_argument("--case", action="append", choices=CASES)
+    parser.add_argument("--no-tradeoff", action="store_true")
     args = parser.parse_args(argv)
-    cases = args.case or ["table2", "table4", "panda"]
-    print(f"fault-tolerance {ft.__version__}: search benchmark, {args.seeds} seeds, "
-          f"baseline budget {args.budget:g} s per seed")
+    seeds = args.seeds or (3 if args.quick else 20)
+    base = args.baseline_seeds if args.baseline_seeds is not None else (1 if args.quick else 5)
+    fseeds = args.floor_seeds or (1 if args.quick else 5)
+    cases = args.case or list(CASES)
+    w0, c0 = time.perf_counter(), time.process_time()
+    print(f"fault-tolerance {ft.__version__}: search benchmark, {seeds} seeds per robot "
+          f"(baseline on {base}, default floor on {fseeds})")
     for case in cases:
-        mech, K, nominal = setup(case)
-        target = targets(case)
-        ours, base = [], []
-        for seed in range(args.seeds):
-            ours.append(run_project(mech, K, nominal, seed, target))
-            base.append(run_baseline(mech, K, seed, target, args.budget))
-        ok_o = sum(o[0] for o in ours)
-        ok_b = sum(b[0] for b in base)
-        # Median time to target over all seeds; a seed that never reaches it counts as
-        # infinitely slow (so a median above the budget means most seeds failed).
-        med_o = float(np.median([o[1] for o in ours]))
-        med_b = float(np.median([b[1] for b in base]))
-        tot_o = float(np.median([o[2] for o in ours]))
-
-        def fmt(t: float) -> str:
-            return f"{t:7.3f} s" if np.isfinite(t) else f"> {args.budget:g} s (not reached)"
-
-        if np.isfinite(med_b):
-            ratio = f"{med_b / med_o:.1f}x"
-        else:
-            ratio = f">= {args.budget / med_o:.1f}x (baseline median censored at the budget)"
-        tgt = ", ".join(f"rho{f + 1} >= {t:.4f}" for f, t in enumerate(target))
-        print(f"\n{case} ({mech.name}, failures {K}; target {tgt})")
-        print(f"  search (default)     : success {ok_o:2d}/{args.seeds}, median time to target "
-              f"{fmt(med_o)} (median run {tot_o:.2f} s)")
-        print(f"  baseline SLSQP + FD  : success {ok_b:2d}/{args.seeds}, median time to target "
-              f"{fmt(med_b)} (budget {args.budget:g} s per seed, median starts "
-              f"{int(np.median([b[2] for b in base]))})")
-        print(f"  ratio                : success rate {ok_o / args.seeds:.2f} vs "
-              f"{ok_b / args.seeds:.2f}; median time to target baseline/search {ratio}")
-        missed = [(seed, o[3]) for seed, o in enumerate(ours) if not o[0]]
-        for seed, values in missed:
-            print(f"  search missed the target with seed {seed}: "
-                  + ", ".join(f"rho{f + 1} = {v:.5f}" for f, v in enumerate(values)))
-        sys.stdout.flush()
+        unconstrained(case, seeds, base if case in ("panda", "tiago", "xarm7") else 0,
+                      args.budget)
+    for case in cases:
+        floored(case, fseeds)
+    if not args.no_tradeoff:
+        curve()
+    print(f"\ntotal {time.perf_counter() - w0:.1f} s wall, {time.process_time() - c0:.1f} s CPU")
     return 0
 
 

@@ -34,8 +34,7 @@ from .pose import POSE_TOL, PoseConstraint, pose_target, project, unreachable
 from .result import Dexterity, LevelResult, SearchResult, null_space_shape
 from .robust import DEFAULT_RADIUS, DEFAULT_SAMPLES, Robustness, robust_worst
 from .sampling import search_space, start_points
-from .screen import CLIMB_TOP, DEFAULT_SCREEN, Screen, climb
-from .screen import screen as run_screen
+from .screen import DEFAULT_SCREEN, ScreenedStarts
 
 #: Default number of refined starts (the nominal configuration included).
 DEFAULT_STARTS = 100
@@ -219,30 +218,7 @@ def search(
     local_objective = "post-failure" if objective == "post-failure" else "rho"
     evaluator = Evaluator(mech, levels, local_objective)
     n_screen = DEFAULT_SCREEN if screen is None else int(screen)
-    screened = None
-    if target is None and n_screen > 0:
-        screened = run_screen(mech, space, n_screen, int(seed), levels, local_objective,
-                              deadline=deadline)
-    dex = _floor(min_manipulability, min_sigma, screened, mech, space, seed)
-    if screened is not None:
-        ranked = screened.ranked(dex)
-        head = [space.wrap(nominal)] if nominal is not None else []
-        top = ranked[:CLIMB_TOP]
-        climbed, merit = climb(mech, space, screened.q[top], screened.merit[top], int(seed),
-                               levels, local_objective, dex, deadline=deadline)
-        order = np.argsort(-merit, kind="stable")
-        pool = np.vstack([climbed[order], screened.q[ranked[CLIMB_TOP:]]])
-        picked = pool[: max(int(starts) - len(head), 0)]
-        # The best screened configuration first (a time limit never returns worse than the
-        # screen), then the nominal one, then the rest in order.
-        points = np.vstack([picked[:1]] + head + [picked[1:]])
-        if len(points) == 0:
-            raise SearchError(
-                f"no screened configuration of {mech.name} satisfies the "
-                f"{dex.describe()}; lower the floor"
-            )
-    else:
-        points = start_points(space, int(starts), int(seed), nominal)
+    screened: ScreenedStarts | None = None
     generations = (
         (DEFAULT_GENERATIONS if len(levels) > 1 and target is None else 0)
         if explore is None
@@ -250,11 +226,26 @@ def search(
     )
     if generations < 0:
         raise InputError(f"explore must be >= 0 generations, got {explore}")
+    found = np.zeros((0, mech.n))
     if generations > 0 and target is None:
         found, count = run_explore(mech, space, levels, generations, int(seed), deadline)
         evaluator.evaluations += count
+    if target is None and n_screen > 0:
+        screened = ScreenedStarts(
+            mech, space, n_screen, int(seed), levels, local_objective,
+            lambda sc: _floor(min_manipulability, min_sigma, sc, mech, space, seed),
+            int(starts), deadline=deadline,
+        )
+        dex = screened.floor
+        if nominal is not None:
+            screened.head.append(space.wrap(nominal))
+        screened.head.extend(found)
+        points: Any = screened
+    else:
+        dex = _floor(min_manipulability, min_sigma, None, mech, space, seed)
+        points = start_points(space, int(starts), int(seed), nominal)
         head = points[:1] if nominal is not None else points[:0]
-        points = np.vstack([head, found, points[len(head) :]])[: max(len(points), 1)]
+        points = np.vstack([head, found, points[len(head) :]])[: len(points)]
 
     records: list[tuple[tuple[float, ...], np.ndarray, int]] = []
     start_values = np.full((len(points), len(levels)), np.nan)
@@ -321,6 +312,7 @@ def search(
     finally:
         bar.close()
 
+    start_values = start_values[: max(done, 1)]
     if not records:
         if target is not None:
             raise unreachable(target, closest[0], closest[1], done)
@@ -336,7 +328,7 @@ def search(
         chosen = _select([r[0] for r in records], sel_tol)
     values, q, _ = records[chosen]
     if screened is not None:
-        np.maximum(evaluator.max_rho1, screened.max_rho1, out=evaluator.max_rho1)
+        np.maximum(evaluator.max_rho1, screened.screen.max_rho1, out=evaluator.max_rho1)
     robust = (
         robust_worst(mech, space, q, K, robust_radius, robust_samples, seed)
         if robust_radius > 0
@@ -347,14 +339,14 @@ def search(
         mech, K, levels, q, evaluator, constraint, target, space, seed, tolerance,
         starts=done, requested=len(points), seconds=seconds, timed_out=timed_out,
         start_values=start_values, history=tuple(history), floor=dex, objective=objective,
-        robust=robust, screened=0 if screened is None else len(screened),
+        robust=robust, screened=0 if screened is None else len(screened.screen),
     )
 
 
 def _floor(
     min_manipulability: float | None,
     min_sigma: float,
-    screened: Screen | None,
+    screened: Any,
     mech: Mechanism,
     space: Any,
     seed: int,

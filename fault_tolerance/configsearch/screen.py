@@ -15,12 +15,22 @@ call; a step is kept when it improves the merit and stays above the floor). The 
 then refines the climbed configurations with the local solver, best merit first. On the
 Panda this raises the share of refined starts that reach the optimum from about 3 % to
 about 10 % of the first 60.
+
+:class:`ScreenedStarts` does this in two stages so that an easy robot is not kept waiting:
+the first half of the sample is screened and its best :data:`CLIMB_TOP` [0] climbed, and
+the best :data:`STAGE1_STARTS` of them refined first; only when the search gets past them
+is the second half screened and the
+best :data:`CLIMB_TOP` [1] of the whole sample climbed for longer (Baxter's optimum, next
+to a singularity, needs the larger climb: 3 of 3 seeds against 1 of 3 with one small
+stage).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,14 +39,18 @@ from ..mechanism import Mechanism
 from .floor import DexterityFloor
 from .sampling import SearchSpace, start_points
 
-#: Default number of screened configurations.
-DEFAULT_SCREEN = 8192
-#: Default number of screened configurations improved by :func:`climb`.
-CLIMB_TOP = 128
+#: Default number of screened configurations (two stages of half each).
+DEFAULT_SCREEN = 16384
+#: Configurations improved by :func:`climb` in the first and the second stage.
+CLIMB_TOP = (128, 512)
+#: Starts refined from stage 1 before stage 2 is screened.
+STAGE1_STARTS = 25
+#: Starts closer than this (max over joints, rad or m) to an earlier start are skipped.
+DISTINCT = 0.05
 #: Proposals per configuration and round of :func:`climb`.
 CLIMB_PROPOSALS = 8
-#: Rounds of :func:`climb`.
-CLIMB_ROUNDS = 8
+#: Rounds of :func:`climb` in the first and the second stage.
+CLIMB_ROUNDS = (8, 12)
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,7 +157,7 @@ def climb(
     objective: str = "rho",
     floor: DexterityFloor | None = None,
     proposals: int = CLIMB_PROPOSALS,
-    rounds: int = CLIMB_ROUNDS,
+    rounds: int = CLIMB_ROUNDS[0],
     deadline: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Batched stochastic hill climb of configurations on the screening merit.
@@ -195,3 +209,108 @@ def climb(
         Q[better] = C.reshape(M, int(proposals), n)[np.arange(M), j][better]
         v[better] = best[better]
     return Q, v
+
+
+def _join(a: Screen, b: Screen) -> Screen:
+    """Two screens as one (the first one's rows first)."""
+    return Screen(
+        q=np.vstack([a.q, b.q]), merit=np.concatenate([a.merit, b.merit]),
+        manipulability=np.concatenate([a.manipulability, b.manipulability]),
+        sigma_min=np.concatenate([a.sigma_min, b.sigma_min]),
+        singular=np.concatenate([a.singular, b.singular]),
+        max_rho1=np.maximum(a.max_rho1, b.max_rho1), seconds=a.seconds + b.seconds,
+    )
+
+
+class ScreenedStarts:
+    """The start configurations of a screened search, produced lazily in two stages.
+
+    The first stage (half the sample) is screened on construction, so that the default
+    dexterity floor (from its median w(J)) is known; ``floor_of(screen)`` returns it.
+    Iterating yields the best climbed configuration of stage 1, then ``head`` (the
+    nominal configuration and any extra starts), stage 1's next climbed ones up to
+    :data:`STAGE1_STARTS`, then (screened only when reached) stage 2's climbed ones, the
+    rest of stage 1's and the rest of the pool in merit order; at most ``count`` in all,
+    skipping any start within :data:`DISTINCT` of an earlier one (climbed configurations
+    often end on the same point).
+    """
+
+    def __init__(
+        self,
+        mech: Mechanism,
+        space: SearchSpace,
+        total: int,
+        seed: int,
+        levels: tuple[int, ...],
+        objective: str,
+        floor_of: Callable[[Screen], DexterityFloor],
+        count: int,
+        deadline: float | None = None,
+    ):
+        """Screen stage 1 and climb its best configurations."""
+        self.mech, self.space, self.seed = mech, space, int(seed)
+        self.levels, self.objective, self.deadline = levels, objective, deadline
+        self.count = int(count)
+        first = max(1, int(total) // 2)
+        self.rest = int(total) - first
+        self.screen = screen(mech, space, first, seed, levels, objective, deadline=deadline)
+        self.floor = floor_of(self.screen)
+        self.head: list[np.ndarray] = []
+        self.used: set[int] = set()
+        self.stage1 = self._climbed(CLIMB_TOP[0], CLIMB_ROUNDS[0])
+
+    def _climbed(self, top: int, rounds: int) -> np.ndarray:
+        ranked = [i for i in self.screen.ranked(self.floor) if i not in self.used][:top]
+        self.used.update(ranked)
+        idx = np.array(ranked, dtype=int)
+        if idx.size == 0:
+            return np.zeros((0, self.mech.n))
+        q, merit = climb(self.mech, self.space, self.screen.q[idx], self.screen.merit[idx],
+                         self.seed + len(self.used), self.levels, self.objective, self.floor,
+                         rounds=rounds, deadline=self.deadline)
+        return q[np.argsort(-merit, kind="stable")]
+
+    def __len__(self) -> int:
+        """The number of starts that will be yielded at most."""
+        return self.count
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        """Start configurations in order (see the class docstring)."""
+        given = 0
+
+        seen: list[np.ndarray] = []
+        p = self.space.periodic
+
+        def distinct(q: np.ndarray) -> bool:
+            if not seen:
+                return True
+            d = np.abs(np.asarray(seen) - q)
+            d[:, p] = np.minimum(d[:, p], 2.0 * np.pi - d[:, p])
+            return bool(np.min(np.max(d, axis=1)) > DISTINCT)
+
+        def more(rows: Any) -> Iterator[np.ndarray]:
+            nonlocal given
+            for q in rows:
+                if given >= self.count:
+                    return
+                q = np.asarray(q, dtype=float)
+                if not distinct(q):
+                    continue
+                seen.append(q)
+                given += 1
+                yield q
+
+        yield from more(self.stage1[:1])
+        yield from more(self.head)
+        yield from more(self.stage1[1:STAGE1_STARTS])
+        if given >= self.count:
+            return
+        if self.rest > 0:
+            second = screen(self.mech, self.space, self.rest, self.seed + 1, self.levels,
+                            self.objective, deadline=self.deadline)
+            self.screen = _join(self.screen, second)
+        self.used.clear()  # stage 2 climbs the best of the whole sample, longer
+        yield from more(self._climbed(CLIMB_TOP[1], CLIMB_ROUNDS[1]))
+        yield from more(self.stage1[STAGE1_STARTS:])
+        remaining = [i for i in self.screen.ranked(self.floor) if i not in self.used]
+        yield from more(self.screen.q[remaining])
