@@ -17,8 +17,10 @@ Cases (the issue's goals), each over ``--seeds`` seeds (20; ``--quick``: 3):
     its floor and prints the sampled robust worst rho1 over +-0.01 rad.
   trade-off: the Panda's curve from w >= 0 to w >= 0.5 w_max (``ft`` tradeoff).
 
-Time to target is read from the result's improvement history (wall seconds from the call);
-the search's total wall and CPU (time.process_time) seconds are printed too. The baseline,
+Time to target is the CPU time (time.process_time, so that the load of a shared machine
+does not count) from the call until the search's callback first reports a best value at
+the target; the wall time from the result's improvement history and the total CPU and
+wall seconds of each run are printed too. The baseline,
 run in the same process, is the previous search strategy: 500 scrambled Sobol starts
 without screening (``screen=0``), each refined by the same local solver, with a time limit
 of ``--budget`` seconds; it runs on the first ``--baseline-seeds`` seeds (a seed that
@@ -65,11 +67,19 @@ def reached(values, target) -> bool:
 
 def run(mech, K, nominal, seed, target, **kw) -> dict:
     c0 = time.process_time()
-    res = ft.search(mech, failures=K, seed=seed, include_nominal=nominal, **kw)
+    first_cpu = [float("inf")]
+
+    def callback(done, best) -> None:  # noqa: ANN001
+        if not np.isfinite(first_cpu[0]) and best and reached(best, target):
+            first_cpu[0] = time.process_time() - c0
+
+    res = ft.search(mech, failures=K, seed=seed, include_nominal=nominal, callback=callback,
+                    **kw)
     cpu = time.process_time() - c0
     hit = [h[0] for h in res.history if reached(h[3], target)]
     ok = reached(res.worst, target)
-    return {"ok": ok, "t": hit[0] if ok and hit else float("inf"), "wall": res.seconds,
+    return {"ok": ok, "t": hit[0] if ok and hit else float("inf"),
+            "tc": first_cpu[0] if ok else float("inf"), "wall": res.seconds,
             "cpu": cpu, "values": res.worst, "result": res}
 
 
@@ -84,12 +94,14 @@ def unconstrained(case: str, seeds: int, baseline_seeds: int, budget: float) -> 
             for s in range(seeds)]
     ok = sum(o["ok"] for o in ours)
     med_t = float(np.median([o["t"] for o in ours]))
+    med_tc = float(np.median([o["tc"] for o in ours]))
     tgt = ", ".join(f"rho{f + 1} >= {t:.5f}" for f, t in enumerate(target))
     print(f"\n{case} ({mech.name}, failures {K}, unconstrained; best known "
           f"{', '.join(f'{b:.6f}' for b in best)} from {source}; target {tgt})")
     print(f"  search (screened)    : {ok:2d}/{seeds} seeds within 1e-3; median time to target "
-          f"{fmt(med_t)}; median run {np.median([o['wall'] for o in ours]):.2f} s wall, "
-          f"{np.median([o['cpu'] for o in ours]):.2f} s CPU")
+          f"{fmt(med_tc)} CPU ({fmt(med_t)} wall); median run "
+          f"{np.median([o['cpu'] for o in ours]):.2f} s CPU "
+          f"({np.median([o['wall'] for o in ours]):.2f} s wall)")
     for s, o in enumerate(ours):
         if not o["ok"]:
             print(f"  missed with seed {s}: "
@@ -98,16 +110,17 @@ def unconstrained(case: str, seeds: int, baseline_seeds: int, budget: float) -> 
         base = [run(mech, K, nominal, s, target, min_manipulability=0, robust_radius=0,
                     screen=0, starts=500, time_limit=budget) for s in range(baseline_seeds)]
         ok_b = sum(b["ok"] for b in base)
-        med_b = float(np.median([b["t"] for b in base]))
-        med_o = float(np.median([o["t"] for o in ours[:baseline_seeds]]))
+        med_b = float(np.median([b["tc"] for b in base]))
+        med_o = float(np.median([o["tc"] for o in ours[:baseline_seeds]]))
         ratio = (f"{med_b / med_o:.1f}x" if np.isfinite(med_b) and np.isfinite(med_o)
                  else "n/a (a median is not reached)")
         print(f"  baseline (Sobol, 500): {ok_b:2d}/{baseline_seeds} seeds; median time to target "
-              f"{fmt(med_b)}; median run {np.median([b['wall'] for b in base]):.2f} s wall, "
-              f"{np.median([b['cpu'] for b in base]):.2f} s CPU (time limit {budget:g} s)")
+              f"{fmt(med_b)} CPU; median run {np.median([b['cpu'] for b in base]):.2f} s CPU "
+              f"({np.median([b['wall'] for b in base]):.2f} s wall, time limit {budget:g} s "
+              "wall)")
         cpu_b = np.median([b["cpu"] for b in base])
         cpu_o = np.median([o["cpu"] for o in ours[:baseline_seeds]])
-        print(f"  ratio on the same {baseline_seeds} seeds: median time to target "
+        print(f"  ratio on the same {baseline_seeds} seeds: median CPU time to target "
               f"baseline/screened {ratio}; median CPU per run {cpu_b / cpu_o:.1f}x")
     sys.stdout.flush()
 
@@ -125,8 +138,8 @@ def floored(case: str, seeds: int) -> None:
     print("  robust rho1 (+-0.01)  : " + " ".join(f"{r.robust.worst[0]:.4f}" for r in res)
           + f"  (sampled, {res[0].robust.samples} perturbations)")
     print("  sigma_min(J) per seed : " + " ".join(f"{r.dexterity.sigma_min:.4f}" for r in res))
-    print(f"  median run {np.median([r['wall'] for r in runs]):.2f} s wall, "
-          f"{np.median([r['cpu'] for r in runs]):.2f} s CPU")
+    print(f"  median run {np.median([r['cpu'] for r in runs]):.2f} s CPU "
+          f"({np.median([r['wall'] for r in runs]):.2f} s wall)")
     sys.stdout.flush()
 
 

@@ -107,3 +107,68 @@ def test_help_has_examples():
                          cwd=ROOT, check=False)
     assert res.returncode == 0
     assert "examples:" in res.stdout and "fault-tolerance search panda" in res.stdout
+
+
+def test_json_reports_dexterity_floor_and_robustness(run_cli):
+    code, out, err = run_cli("search", "panda", "--starts", "3", "--screen", "512", "--json",
+                             "--robust-samples", "50", "--quiet")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["floor"]["min_manipulability"] > 0 and "median" in d["floor"]["source"]
+    assert d["manipulability"] >= d["floor"]["min_manipulability"] * (1 - 1e-6)
+    assert d["sigma_min"] > 0 and d["condition"] >= 1 and d["singular"] is False
+    assert d["robust"]["radius"] == 0.01 and d["robust"]["samples"] == 50
+    assert d["objective"] == "rho" and d["screened"] > 0
+
+
+def test_human_output_prints_dexterity_and_the_floor(run_cli):
+    code, out, err = run_cli("search", "panda", "--starts", "2", "--screen", "512",
+                             "--min-manipulability", "0", "--robust-radius", "0", "--quiet")
+    assert code == 0, err
+    assert "sigma_min(J)" in out and "condition number" in out
+    assert "unconstrained" in out  # --min-manipulability 0: the paper's problem
+    assert "robust:" not in out  # radius 0 skips the robustness samples
+
+
+def test_tradeoff_json_and_plot(run_cli, tmp_path):
+    png = tmp_path / "tradeoff.png"
+    code, out, err = run_cli("search", "panda", "--tradeoff", "--starts", "2", "--screen",
+                             "512", "--json", "--plot", str(png), "--quiet")
+    assert code == 0, err
+    d = json.loads(out)
+    worst = [p["worst"][0] for p in d["points"]]
+    assert len(worst) == 8 and all(a >= b - 1e-12 for a, b in zip(worst, worst[1:]))
+    assert all(p["manipulability"] >= p["min_manipulability"] * (1 - 1e-6) for p in d["points"])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_mixed_chain_warns_and_takes_a_length_scale(run_cli):
+    code, out, err = run_cli("analyze", "tiago_no_hand", "--json")
+    assert code == 0 and "warning:" in err and "--length-scale" in err
+    base = json.loads(out)
+    code, out, err = run_cli("analyze", "tiago_no_hand", "--json", "--length-scale", "0.001")
+    assert code == 0
+    scaled = json.loads(out)
+    assert scaled["failures"][0]["worst"] != pytest.approx(base["failures"][0]["worst"])
+    code, out, err = run_cli("analyze", "panda", "--json")
+    assert "warning:" not in err  # a revolute-only chain does not depend on the unit
+
+
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["--min-manipulability", "-1"], "--min-manipulability must be >= 0"),
+        (["--min-sigma", "-0.1"], "--min-sigma must be >= 0"),
+        (["--robust-radius", "-1"], "--robust-radius must be >= 0"),
+        (["--screen", "-5"], "--screen must be >= 0"),
+        (["--length-scale", "0"], "--length-scale must be a positive"),
+        (["--objective", "fast"], "invalid choice"),
+        (["--tradeoff", "--min-manipulability", "0.1"], "--tradeoff chooses the floors"),
+    ],
+)
+def test_bad_new_options_are_one_error_line(run_cli, argv, match):
+    code, out, err = run_cli("search", "panda", *argv)
+    assert code == 2
+    lines = [ln for ln in err.strip().splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1 and match in lines[0], err
+    assert out == ""

@@ -11,7 +11,14 @@ import numpy as np
 from ..analysis import Report, analyze
 from ..errors import InputError, NotRedundantError
 from ..outputs import check_output_path, save_figure, to_json
-from .common import add_q_arguments, add_source_arguments, load_from_args, q_from_args
+from .common import (
+    add_length_scale_argument,
+    add_q_arguments,
+    add_source_arguments,
+    apply_length_scale,
+    load_from_args,
+    q_from_args,
+)
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r
@@ -44,6 +51,7 @@ def register(sub: Any) -> None:
                    help="rows per table in the human output, worst first (default 12; 0 = all)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save a bar chart (and pair heatmap)")
+    add_length_scale_argument(p)
     p.set_defaults(func=run)
 
 
@@ -122,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--failures must be >= 1, got {args.failures}")
     if args.plot:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
-    mech = load_from_args(args)
+    mech = apply_length_scale(load_from_args(args), args)
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, args.failures, args.tolerance)
     if args.plot:

@@ -140,3 +140,24 @@ def warn(message: str) -> None:
 def info(message: str) -> None:
     """Print an informational line on stderr."""
     print(message, file=sys.stderr)
+
+
+def add_length_scale_argument(parser: argparse.ArgumentParser) -> None:
+    """Add --length-scale L (metres per radian of the prismatic joints)."""
+    parser.add_argument(
+        "--length-scale", type=float, default=None, metavar="L",
+        help="metres per radian of prismatic joints: their Jacobian columns are multiplied "
+        "by L (default 1; rho of a mixed revolute/prismatic chain depends on it)",
+    )
+
+
+def apply_length_scale(mech: Any, args: argparse.Namespace) -> Any:
+    """The mechanism with --length-scale applied, warning when rho depends on the unit."""
+    L = getattr(args, "length_scale", None)
+    if L is not None:
+        if not L > 0:
+            raise InputError(f"--length-scale must be a positive number of metres, got {L:g}")
+        mech = mech.with_length_scale(L)
+    if mech.unit_warning():
+        warn(mech.unit_warning() + "; choose it with --length-scale L")
+    return mech

@@ -16,12 +16,13 @@ from ..configsearch.tradeoff import DEFAULT_FRACTIONS, TRADEOFF_STARTS, Tradeoff
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import (
+    add_length_scale_argument,
     add_source_arguments,
     add_vector_option,
+    apply_length_scale,
     info,
     load_from_args,
     parse_vector,
-    warn,
 )
 
 EPILOG = f"""examples:
@@ -82,9 +83,7 @@ def register(sub: Any) -> None:
                    f"worst case (default {DEFAULT_RADIUS:g} rad; 0 = skip)")
     p.add_argument("--robust-samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
                    help=f"sampled perturbations (default {DEFAULT_SAMPLES})")
-    p.add_argument("--length-scale", type=float, default=None, metavar="L",
-                   help="metres per radian of prismatic joints: their Jacobian columns are "
-                   "multiplied by L (default 1; rho of mixed chains depends on it)")
+    add_length_scale_argument(p)
     p.add_argument("--tradeoff", action="store_true",
                    help="compute the best worst-case rho1 for floors on w(J) of "
                    + ", ".join(f"{c:g}" for c in DEFAULT_FRACTIONS)
@@ -132,9 +131,6 @@ def _check_args(args: argparse.Namespace) -> np.ndarray | None:
         raise InputError(f"--robust-radius must be >= 0 radians, got {args.robust_radius:g}")
     if args.robust_samples < 1:
         raise InputError(f"--robust-samples must be >= 1, got {args.robust_samples}")
-    if args.length_scale is not None and not args.length_scale > 0:
-        raise InputError(f"--length-scale must be a positive number of metres, got "
-                         f"{args.length_scale:g}")
     if args.tradeoff and args.pose is not None:
         raise InputError("--tradeoff cannot be combined with --pose")
     if args.tradeoff and args.min_manipulability is not None:
@@ -270,11 +266,7 @@ def _run_tradeoff(args: argparse.Namespace, mech: Any) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run ``search``."""
     pose = _check_args(args)
-    mech = load_from_args(args)
-    if args.length_scale is not None:
-        mech = mech.with_length_scale(args.length_scale)
-    if mech.unit_warning():
-        warn(mech.unit_warning() + "; choose it with --length-scale L")
+    mech = apply_length_scale(load_from_args(args), args)
     if args.tradeoff:
         return _run_tradeoff(args, mech)
     result = search(

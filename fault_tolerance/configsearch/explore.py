@@ -7,9 +7,9 @@ arm, about 1e-4 of the joint space: plain multi-start rarely lands in it). The m
 
 rewards configurations that are good at every level at once; a vectorized differential
 evolution (all Jacobians of a population at once through
-:func:`fault_tolerance.worst_case_batch`) finds its high region, and the best distinct
-members of the final population become the first starts of the local lexicographic
-refinement.
+:func:`fault_tolerance.worst_case`, the one batch kernel) finds its high region, and the
+best distinct members of the final population become the first starts of the local
+lexicographic refinement.
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from ..analysis import bound, worst_case_batch
+from ..analysis import bound
+from ..kernel import worst_case
 from ..mechanism import Mechanism
 from .sampling import SearchSpace
 
@@ -69,10 +70,10 @@ def explore(
     def merit(X: np.ndarray) -> np.ndarray:
         Q = np.atleast_2d(X.T)
         count[0] += Q.shape[0]
-        Js = np.array([mech.jacobian(q) for q in Q])
+        worst = np.nan_to_num(worst_case(mech, Q, max_failures=max(levels)).worst, nan=0.0)
         total = np.zeros(Q.shape[0])
         for f in levels:
-            total += np.nan_to_num(worst_case_batch(Js, f), nan=0.0) / scale[f]
+            total += worst[:, f - 1] / scale[f]
         return -total
 
     def callback(intermediate_result) -> bool:  # noqa: ANN001
