@@ -143,10 +143,13 @@ def test_tradeoff_json_and_plot(run_cli, tmp_path):
 
 
 def test_mixed_chain_warns_and_takes_a_length_scale(run_cli):
-    code, out, err = run_cli("analyze", "tiago_no_hand", "--json")
+    q = "0.2,0.7,-0.7,-2.5,1.1,1.2,0.6,0.3"
+    code, out, err = run_cli("analyze", "tiago_no_hand", "--q", q, "--json")
     assert code == 0 and "warning:" in err and "--length-scale" in err
     base = json.loads(out)
-    code, out, err = run_cli("analyze", "tiago_no_hand", "--json", "--length-scale", "0.001")
+    assert base["failures"][0]["worst"] > 0.01
+    code, out, err = run_cli("analyze", "tiago_no_hand", "--q", q, "--json",
+                             "--length-scale", "0.001")
     assert code == 0
     scaled = json.loads(out)
     assert scaled["failures"][0]["worst"] != pytest.approx(base["failures"][0]["worst"])
