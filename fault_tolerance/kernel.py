@@ -16,11 +16,12 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 from typing import Any
 
 import numpy as np
 
-from .analysis import RANK_RTOL, bound, null_spaces_batch, rho_from_null_space
+from .analysis import MINOR_EPS, RANK_RTOL, bound, subsets
 from .errors import InputError
 
 #: Default number of configurations per chunk.
@@ -31,16 +32,154 @@ def singular_mask(jacobians: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
     """True for the members of a (B, m, n) stack that are numerically rank-deficient.
 
     Scale-free: each row is divided by its norm first (a row of zeros is singular), and
-    the rank test is sigma_min < rtol * sigma_max of the equilibrated matrix.
+    the rank test is sigma_min < rtol * sigma_max of the equilibrated matrix. Decided
+    from the Gram-Schmidt pivots of the equilibrated rows (see :func:`factor`); only
+    members in the narrow band the pivots cannot decide get an SVD.
     """
     arr = np.asarray(jacobians, dtype=float)
-    norms = np.sqrt(np.einsum("bij,bij->bi", arr, arr))
-    zero_row = np.any(norms == 0.0, axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        eq = arr / np.where(norms == 0.0, 1.0, norms)[..., None]
+    if arr.ndim != 3:
+        raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    return factor(arr, rtol).singular
+
+
+def _svd_singular(eq: np.ndarray, rtol: float) -> np.ndarray:
+    """The reference rule on (B, m, n) equilibrated members: s_min <= rtol * s_max."""
     s = np.linalg.svd(eq, compute_uv=False)
-    bad = ~np.all(np.isfinite(arr), axis=(-1, -2))
-    return zero_row | bad | (s[:, -1] <= rtol * np.maximum(s[:, 0], np.finfo(float).tiny))
+    return s[:, -1] <= rtol * np.maximum(s[:, 0], np.finfo(float).tiny)
+
+
+@dataclass(frozen=True, eq=False)
+class Factor:
+    """Row-equilibrated Gram-Schmidt factorization of a stack of Jacobians, batch last.
+
+    J_b = diag(row_norms_b) L_b Q_b with Q_b (m, n) orthonormal rows and L_b lower
+    triangular with unit-norm rows and diagonal ``pivots``.
+
+    Attributes:
+        q: (m, n, B) orthonormal rows (rows of a singular member are meaningless).
+        lower: (m, m, B) the factor L (unit-norm rows).
+        pivots: (m, B) diagonal of L: distance of each equilibrated row from the span of
+            the previous ones, in [0, 1].
+        row_norms: (m, B) Euclidean norms of the rows of J.
+        singular: (B,) the scale-free rank test (non-finite members are singular).
+    """
+
+    q: np.ndarray
+    lower: np.ndarray
+    pivots: np.ndarray
+    row_norms: np.ndarray
+    singular: np.ndarray
+
+
+def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
+    """:class:`Factor` of a (B, m, n) stack: Gram-Schmidt applied twice, no SVD.
+
+    The singular test is the one of :func:`singular_mask`: with unit rows E = L Q,
+    sigma_min(E) <= min(pivots) and sigma_min(E) >= prod(pivots) / sigma_max^(m-1), and
+    1 <= sigma_max(E) <= sqrt(m), so the pivots decide the test except in a narrow band,
+    where the members get the SVD of E.
+    """
+    B, m, n = arr.shape
+    A = np.ascontiguousarray(np.moveaxis(arr, 0, -1))
+    bad = ~np.isfinite(A).all(axis=(0, 1))
+    if bad.any():
+        A[:, :, bad] = np.eye(m, n)[:, :, None]
+    nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
+    zero = (nr == 0.0).any(axis=0)
+    E = A / np.where(nr == 0.0, 1.0, nr)[:, None, :]
+    if zero.any():
+        E[:, :, zero] = np.eye(m, n)[:, :, None]
+    Q = np.empty_like(E)
+    Lw = np.zeros((m, m, B))
+    d = np.empty((m, B))
+    for i in range(m):
+        v = E[i].copy()
+        if i:
+            Qi = Q[:i]
+            c = np.einsum("kjb,jb->kb", Qi, v)
+            v -= np.einsum("kjb,kb->jb", Qi, c)
+            c2 = np.einsum("kjb,jb->kb", Qi, v)
+            v -= np.einsum("kjb,kb->jb", Qi, c2)
+            Lw[i, :i] = c + c2
+        di = np.sqrt(np.einsum("jb,jb->b", v, v))
+        d[i] = di
+        Lw[i, i] = di
+        Q[i] = v / np.where(di > 0.0, di, 1.0)
+    sure = d.min(axis=0) <= rtol
+    regular = np.prod(d, axis=0) > rtol * float(m) ** (m / 2.0)
+    singular = bad | zero | sure
+    band = np.flatnonzero(~singular & ~regular)
+    if band.size:
+        singular[band] = _svd_singular(np.moveaxis(E[:, :, band], -1, 0), rtol)
+    return Factor(q=Q, lower=Lw, pivots=d, row_norms=nr, singular=singular)
+
+
+#: Single-failure rho^2 below this are recomputed from the off-diagonal entries of P
+#: (P_ii = sum_{j != i} P_ij^2 / (1 - P_ii), P being a projector), which avoids the
+#: cancellation of 1 - |q_i|^2 when rho -> 0.
+_SMALL_P = 1e-4
+
+
+def projector_diagonal(fac: Factor) -> np.ndarray:
+    """(n, B) diagonal of P_N = I - Q^T Q (rho_i^2), accurate also where rho_i -> 0."""
+    Q = fac.q
+    c = np.einsum("kib,kib->ib", Q, Q)
+    diag = 1.0 - c
+    small = np.flatnonzero((diag < _SMALL_P).any(axis=0))
+    if small.size:
+        Qs = Q[:, :, small]
+        off = np.einsum("kib,kjb->ijb", Qs, Qs)
+        n = Q.shape[1]
+        off[np.arange(n), np.arange(n)] = 0.0
+        cs = c[:, small]
+        acc = np.einsum("ijb,ijb->ib", off, off) / np.where(cs > 0.0, cs, 1.0)
+        diag[:, small] = np.where(diag[:, small] < _SMALL_P, acc, diag[:, small])
+    return diag
+
+
+def projector_batch(fac: Factor, diag: np.ndarray) -> np.ndarray:
+    """(n, n, B) P_N = I - Q^T Q with the accurate diagonal ``diag``."""
+    n = fac.q.shape[1]
+    P = -np.einsum("kib,kjb->ijb", fac.q, fac.q)
+    P[np.arange(n), np.arange(n)] = diag
+    return P
+
+
+def _clip(minors: np.ndarray) -> np.ndarray:
+    """Rho from principal minors: rounding noise below MINOR_EPS is 0, at most 1."""
+    return np.sqrt(np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0)))
+
+
+def minors_batch(P: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
+    """Principal minors (C, B) of a (n, n, B) stack for the (C, f) subsets ``idx``.
+
+    f = 1 the diagonal, f = 2 P_ii P_jj - P_ij^2, f = 3 the closed form; larger f by
+    batched LU determinants.
+    """
+    if f == 1:
+        return np.diagonal(P).T[idx[:, 0]]
+    if f == 2:
+        i, j = idx[:, 0], idx[:, 1]
+        dg = np.diagonal(P).T
+        return dg[i] * dg[j] - P[i, j] ** 2
+    if f == 3:
+        i, j, k = idx[:, 0], idx[:, 1], idx[:, 2]
+        dg = np.diagonal(P).T
+        a, b, c = dg[i], dg[j], dg[k]
+        x, y, z = P[i, j], P[i, k], P[j, k]
+        return a * (b * c - z * z) - x * (x * c - z * y) + y * (x * z - b * y)
+    sub = P[idx[:, :, None], idx[:, None, :]]
+    return np.linalg.det(np.moveaxis(sub, -1, 0))
+
+
+def _sigma_min(fac: Factor, members: np.ndarray | None = None) -> np.ndarray:
+    """sigma_min(J) from the m x m factor diag(row_norms) L (task units)."""
+    M = fac.row_norms[:, None, :] * fac.lower
+    if members is not None:
+        M = M[:, :, members]
+    return np.linalg.svd(np.moveaxis(M, -1, 0), compute_uv=False)[:, -1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,37 +213,68 @@ class WorstCase:
 
 
 def worst_case_jacobians(jacobians: Any, max_failures: int = 1) -> WorstCase:
-    """:class:`WorstCase` of a (B, m, n) stack of Jacobians (one chunk, no chunking)."""
+    """:class:`WorstCase` of a (B, m, n) stack of Jacobians (one chunk, no chunking).
+
+    No per-configuration SVD: rows are equilibrated and orthonormalized by Gram-Schmidt
+    applied twice (:func:`factor`), rho^2 are the principal minors of P = I - Q^T Q
+    (:func:`minors_batch`), w(J) is the product of the pivots and the row norms.
+    Singular members (:func:`singular_mask`) get NaN and -1 without affecting the others.
+    """
     arr = np.asarray(jacobians, dtype=float)
     if arr.ndim != 3:
         raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
     B, m, n = arr.shape
+    if n <= m:
+        from .errors import NotRedundantError
+
+        raise NotRedundantError(n, m)
     K = int(max_failures)
-    singular = singular_mask(arr)
-    safe = np.where(singular[:, None, None], np.eye(m, n), arr)
-    N, s = null_spaces_batch(safe, return_singular_values=True)
+    if K != max_failures or K < 1 or K > n:
+        raise InputError(f"max_failures must be an integer in 1..{n}, got {max_failures!r}")
+    if B == 0:
+        e = np.zeros((0, K))
+        return WorstCase(K, e, e.astype(np.int64), np.zeros((0, n)), np.zeros(0),
+                         np.zeros(0), np.zeros(0, dtype=bool),
+                         np.array([bound(n, n - m, f) for f in range(1, K + 1)]))
+    fac = factor(arr)
+    singular = fac.singular
+    diag = projector_diagonal(fac)
+    rho1 = _clip(diag).T
     worst = np.empty((B, K))
     which = np.empty((B, K), dtype=np.int64)
-    rho1 = None
+    P = projector_batch(fac, diag) if K >= 2 else None
     for f in range(1, K + 1):
-        rho = rho_from_null_space(N, f)
         if f == 1:
-            rho1 = rho.copy()
-        which[:, f - 1] = np.argmin(rho, axis=-1)
-        worst[:, f - 1] = np.take_along_axis(rho, which[:, f - 1 : f], axis=-1)[:, 0]
-    if rho1 is None:
-        rho1 = rho_from_null_space(N, 1)
+            rho = rho1.T
+        elif f > n - m:
+            rho = np.zeros((comb(n, f), B))
+        else:
+            rho = _clip(minors_batch(P, f, subsets(n, f)))
+        which[:, f - 1] = np.argmin(rho, axis=0)
+        worst[:, f - 1] = np.take_along_axis(rho, which[None, :, f - 1], axis=0)[0]
     worst[singular] = np.nan
     which[singular] = -1
+    rho1 = rho1.copy()
     rho1[singular] = np.nan
-    s_true = np.linalg.svd(arr, compute_uv=False) if singular.any() else s
+    w = np.prod(fac.row_norms * fac.pivots, axis=0)
+    sigma = _sigma_min(fac)
+    if singular.any():
+        # the factor of a singular member is meaningless: the SVD of J itself
+        bad = np.flatnonzero(singular)
+        sub = arr[bad]
+        fin = np.isfinite(sub).all(axis=(1, 2))
+        s = np.full((bad.size, m), np.nan)
+        if fin.any():
+            s[fin] = np.linalg.svd(sub[fin], compute_uv=False)
+        sigma[bad] = s[:, -1]
+        w[bad] = np.prod(s, axis=-1)
     return WorstCase(
         max_failures=K,
         worst=worst,
         worst_subset=which,
         rho1=rho1,
-        sigma_min=s_true[:, -1].copy(),
-        manipulability=np.prod(s_true, axis=-1),
+        sigma_min=sigma,
+        manipulability=w,
         singular=singular,
         bounds=np.array([bound(n, n - m, f) for f in range(1, K + 1)]),
     )
@@ -123,6 +293,13 @@ def concatenate(parts: list[WorstCase]) -> WorstCase:
         singular=np.concatenate([p.singular for p in parts]),
         bounds=first.bounds,
     )
+
+
+def _jacobians(mech: Any, qs: np.ndarray, method: str | None) -> np.ndarray:
+    """The chunk's Jacobians, all chunks by the same method (bit-identical rows)."""
+    if method is None:
+        return mech.jacobians(qs)
+    return mech.jacobians(qs, method=method)
 
 
 def worst_case(
@@ -149,8 +326,11 @@ def worst_case(
     if int(max_failures) > mech.n:
         raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}")
     chunk = max(1, int(chunk_size))
+    arr = mech.check_qs(arr)
+    # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
+    method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
     parts = [
-        worst_case_jacobians(mech.jacobians(arr[i : i + chunk]), int(max_failures))
+        worst_case_jacobians(_jacobians(mech, arr[i : i + chunk], method), int(max_failures))
         for i in range(0, max(arr.shape[0], 1), chunk)
     ]
     return concatenate(parts)

@@ -25,6 +25,11 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
     "planar": (0, 1, 5),
 }
 
+#: Batches at least this large use the vectorized chain; smaller ones loop over Pinocchio
+#: (measured on Panda: the chain costs 160 us at B = 1, 2.2 us/config at B = 100 like the
+#: loop, 0.75 us/config at B = 4096 against 2.2 for the loop).
+CHAIN_MIN_BATCH = 100
+
 #: Jacobian reference frames accepted by :meth:`Mechanism.jacobian`.
 REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
 
@@ -281,30 +286,112 @@ class Mechanism:
         J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
         return J6[self._jacobian_index]
 
-    def jacobians(self, qs: Any, reference: str = "local_world_aligned") -> np.ndarray:
-        """Task Jacobians of a batch of configurations, (B, n) -> (B, m, n).
+    def check_qs(self, qs: Any) -> np.ndarray:
+        """Validate a batch of configurations once and return it as a (B, n) float array.
 
-        Same values as :meth:`jacobian` row by row. Constant-Jacobian sources repeat
-        their matrix.
+        Raises:
+            ConfigurationError: wrong shape or non-finite values (naming the joints).
         """
-        arr = np.atleast_2d(np.asarray(qs, dtype=float))
+        try:
+            arr = np.atleast_2d(np.asarray(qs, dtype=float))
+        except (TypeError, ValueError) as e:
+            raise ConfigurationError(
+                f"configurations must be numbers of shape (B, {self.n})", self.joint_names
+            ) from e
         if arr.ndim != 2 or arr.shape[1] != self.n:
             raise ConfigurationError(
-                f"configurations must have shape (B, {self.n}), got {arr.shape}",
+                f"configurations must have shape (B, {self.n}) for the joints "
+                f"{', '.join(self.joint_names)}, got {arr.shape}",
                 self.joint_names,
             )
+        if not np.isfinite(np.einsum("bj->", arr)):
+            finite = np.isfinite(arr)
+            if not finite.all():
+                bad = [self.joint_names[i] for i in np.flatnonzero(~finite.all(axis=0))]
+                raise ConfigurationError(
+                    f"configuration values must be finite; not finite for: {', '.join(bad)}",
+                    self.joint_names,
+                )
+        return arr
+
+    @cached_property
+    def chain(self) -> Any:
+        """The vectorized :class:`fault_tolerance.chain.Chain` (None: Pinocchio loop)."""
+        from .chain import build_chain
+
+        return build_chain(self.model, self.frame_id, self.joint_ids, self.base_q)
+
+    @cached_property
+    def _lean(self) -> tuple[Any, ...]:
+        """Precomputed pieces of the per-configuration Pinocchio loop."""
+        rows = np.array(self.task_rows)
+        cols = self.v_indices
+        row_slice = slice(int(rows[0]), int(rows[-1]) + 1) if np.all(np.diff(rows) == 1) else rows
+        contiguous = cols.size and np.all(np.diff(cols) == 1)
+        col_slice = slice(int(cols[0]), int(cols[-1]) + 1) if contiguous else cols
+        return row_slice, col_slice, self._q_layout
+
+    def _jacobians_pinocchio(self, arr: np.ndarray, reference: str) -> np.ndarray:
+        """The per-configuration Pinocchio loop with precomputed slices (B, m, n)."""
+        import pinocchio as pin
+
+        rf = reference_frame(reference)
+        row_slice, col_slice, (single, single_q, cont, cont_q) = self._lean
+        out = np.empty((arr.shape[0], self.m, self.n))
+        full = np.array(self.base_q, dtype=float, copy=True)
+        model, data, fid = self.model, self._data, self.frame_id
+        cs = np.cos(arr[:, cont]) if cont.size else None
+        sn = np.sin(arr[:, cont]) if cont.size else None
+        for b in range(arr.shape[0]):
+            full[single_q] = arr[b, single]
+            if cont.size:
+                full[cont_q] = cs[b]
+                full[cont_q + 1] = sn[b]
+            J6 = pin.computeFrameJacobian(model, data, full, fid, rf)
+            block = J6[row_slice]
+            out[b] = block[:, col_slice]
+        return out
+
+    def jacobian_method(self, batch: int) -> str:
+        """``"chain"`` or ``"pinocchio"``: how :meth:`jacobians` evaluates ``batch`` rows."""
+        if self.model is None or self.chain is None or batch < CHAIN_MIN_BATCH:
+            return "pinocchio"
+        return "chain"
+
+    def jacobians(
+        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None
+    ) -> np.ndarray:
+        """Task Jacobians of a batch of configurations, (B, n) -> (B, m, n).
+
+        Same values as :meth:`jacobian` row by row (to rounding), validated once per call.
+        Serial arms use the chain vectorized over configurations (:attr:`chain`, built
+        from the Pinocchio model) for large batches and a Pinocchio loop for small ones
+        (:meth:`jacobian_method`); ``method`` forces one (``"chain"`` falls back to the
+        loop for a chain with mimic joints), so that a batch split into chunks gives
+        bit-identical rows. Constant-Jacobian sources repeat their matrix.
+        """
+        arr = self.check_qs(qs)
         if self.model is None:
             return np.broadcast_to(self.matrix, (arr.shape[0],) + self.matrix.shape).copy()
-        return np.stack([self.jacobian(q, reference) for q in arr]) if len(arr) else (
-            np.zeros((0, self.m, self.n))
-        )
+        reference_frame(reference)
+        if arr.shape[0] == 0:
+            return np.zeros((0, self.m, self.n))
+        if method not in (None, "chain", "pinocchio"):
+            raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
+        method = method or self.jacobian_method(arr.shape[0])
+        if method == "pinocchio" or self.chain is None:
+            return self._jacobians_pinocchio(arr, reference)
+        return self.chain.jacobians(arr, np.array(self.task_rows), reference)
 
     def tip_positions(self, qs: Any) -> np.ndarray:
         """Tip frame positions in the world frame, (B, n) -> (B, 3), metres."""
-        arr = np.atleast_2d(np.asarray(qs, dtype=float))
         if self.model is None:
             raise InputError(f"{self.name} ({self.source}) has no kinematic model")
-        return np.array([self.tip_pose(q).translation for q in arr]).reshape(-1, 3)
+        arr = self.check_qs(qs)
+        if self.chain is None or arr.shape[0] < CHAIN_MIN_BATCH:
+            return np.array([self.tip_pose(q).translation for q in arr]).reshape(-1, 3)
+        _, p = self.chain.forward(arr, jacobian=False)
+        return np.ascontiguousarray(p.T)
 
     def tip_pose(self, q: Any | None = None) -> Any:
         """The tip frame placement ``pin.SE3`` in the base (world) frame at ``q``."""
