@@ -57,7 +57,8 @@ def _subsets(n: int, f: int) -> np.ndarray:
 
 
 def _check_matrix(J: Any) -> np.ndarray:
-    arr = np.asarray(J, dtype=float)
+    # C order: the results do not depend on how the caller laid the matrix out
+    arr = np.ascontiguousarray(J, dtype=float)
     if arr.ndim != 2:
         raise InputError(f"a Jacobian must be a 2-D (m, n) array, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -68,16 +69,44 @@ def _check_matrix(J: Any) -> np.ndarray:
     return arr
 
 
+def _gesdd(a: np.ndarray, full: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(singular values, V^T or None) of an (m, n) array by LAPACK gesdd, called directly."""
+    from scipy.linalg import lapack
+
+    if full:
+        _, s, vt, info = lapack.dgesdd(a, compute_uv=1, full_matrices=1)
+    else:
+        _, s, vt, info = lapack.dgesdd(a, compute_uv=0)
+        vt = None
+    if info != 0:  # gesdd did not converge: numpy's driver (gesdd as well, other workspace)
+        if full:
+            _, s, vt = np.linalg.svd(a, full_matrices=True)
+        else:
+            s = np.linalg.svd(a, compute_uv=False)
+    return s, vt
+
+
 def _null_space_and_singular_values(
     arr: np.ndarray, rtol: float = RANK_RTOL, hint: str = ""
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(N (n, r), singular values (m,)) of a checked full-rank (m, n) array, one SVD."""
+    """(N (n, r), w(J)) of a checked full-rank (m, n) array, one SVD.
+
+    The rank test is scale-free (the rule of :func:`fault_tolerance.singular_mask`): the
+    SVD is of the row-equilibrated J (rows of unit norm), which has the same null space;
+    w(J) is the product of its singular values and the row norms.
+    """
     m, n = arr.shape
-    _, s, vt = np.linalg.svd(arr, full_matrices=True)
+    norms = np.sqrt(np.einsum("ij,ij->i", arr, arr))
+    if np.any(norms == 0.0):
+        s = np.linalg.svd(arr, compute_uv=False)
+        rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
+        raise SingularConfigurationError(min(rank, m - 1), m, np.sort(s)[: min(3, m)], hint=hint)
+    s, vt = _gesdd(arr / norms[:, None], full=True)
     rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
     if rank < m:
-        raise SingularConfigurationError(rank, m, np.sort(s)[: min(3, m)], hint=hint)
-    return vt[m:].T.copy(), s
+        sj = np.linalg.svd(arr, compute_uv=False)
+        raise SingularConfigurationError(rank, m, np.sort(sj)[: min(3, m)], hint=hint)
+    return vt[m:].T.copy(), float(np.prod(s) * np.prod(norms))
 
 
 def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
@@ -200,17 +229,24 @@ def null_spaces_batch(
 def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
     """Worst-case rho over all f-subsets for each Jacobian of a (B, m, n) stack, shape (B,).
 
-    Vectorized over configurations and subsets (no Python loop over either). Jacobians
-    that lose rank get NaN, since rho is undefined there.
+    Vectorized over configurations and subsets (no Python loop over either), without a
+    per-configuration SVD (:func:`fault_tolerance.kernel.worst_case_jacobians`).
+    Jacobians that lose rank (the scale-free :func:`fault_tolerance.singular_mask`) or
+    have non-finite entries get NaN, since rho is undefined there; the others are not
+    affected.
     """
+    from .kernel import worst_case_jacobians
+
     if int(f) != f or f < 1:
         raise InputError(f"the number of failures must be an integer >= 1, got {f}")
     arr = np.asarray(jacobians, dtype=float)
-    N, s = null_spaces_batch(arr, return_singular_values=True)
-    worst = rho_from_null_space(N, int(f)).min(axis=-1)
-    singular = s[:, -1] <= RANK_RTOL * np.maximum(s[:, 0], np.finfo(float).tiny)
-    worst[singular] = np.nan
-    return worst
+    if arr.ndim != 3:
+        raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
+    if arr.shape[2] <= arr.shape[1]:
+        raise NotRedundantError(arr.shape[2], arr.shape[1])
+    if f > arr.shape[2]:
+        raise InputError(f"cannot fail {f} of {arr.shape[2]} joints")
+    return worst_case_jacobians(arr, int(f), singular_values=False).worst[:, -1].copy()
 
 
 def manipulability(J: Any) -> float:
@@ -460,7 +496,7 @@ def analyze(
         raise InputError(f"the number of failures must be >= 1, got {max_failures}")
     if K > n:
         raise InputError(f"cannot fail {K} of {n} joints; use --failures <= {n}")
-    N, sv = _null_space_and_singular_values(arr, hint=hint)
+    N, w = _null_space_and_singular_values(arr, hint=hint)
     levels = []
     for f in range(1, K + 1):
         idx = subsets(n, f)
@@ -469,7 +505,7 @@ def analyze(
         keep = np.ones(n, dtype=bool)
         keep[idx[k]] = False
         reduced = arr[:, keep]
-        smin = float(np.linalg.svd(reduced, compute_uv=False)[-1]) if reduced.shape[1] >= m else 0.0
+        smin = float(_gesdd(reduced, full=False)[0][-1]) if reduced.shape[1] >= m else 0.0
         b = bound(n, r, f)
         worst = float(rho[k])
         levels.append(
@@ -495,7 +531,7 @@ def analyze(
     return Report(
         joint_names=names,
         jacobian=arr,
-        manipulability=float(np.prod(sv)),
+        manipulability=w,
         null_space=N,
         levels=tuple(levels),
     )

@@ -212,13 +212,17 @@ class WorstCase:
         return int(self.singular.shape[0])
 
 
-def worst_case_jacobians(jacobians: Any, max_failures: int = 1) -> WorstCase:
+def worst_case_jacobians(
+    jacobians: Any, max_failures: int = 1, singular_values: bool = True
+) -> WorstCase:
     """:class:`WorstCase` of a (B, m, n) stack of Jacobians (one chunk, no chunking).
 
-    No per-configuration SVD: rows are equilibrated and orthonormalized by Gram-Schmidt
-    applied twice (:func:`factor`), rho^2 are the principal minors of P = I - Q^T Q
-    (:func:`minors_batch`), w(J) is the product of the pivots and the row norms.
-    Singular members (:func:`singular_mask`) get NaN and -1 without affecting the others.
+    No per-configuration SVD for rho: rows are equilibrated and orthonormalized by
+    Gram-Schmidt applied twice (:func:`factor`), rho^2 are the principal minors of
+    P = I - Q^T Q (:func:`minors_batch`), w(J) is the product of the pivots and the row
+    norms. Singular members (:func:`singular_mask`) get NaN and -1 without affecting the
+    others. ``singular_values=False`` skips sigma_min(J) (the only per-configuration
+    LAPACK call, on the m x m factor) and leaves it NaN.
     """
     arr = np.asarray(jacobians, dtype=float)
     if arr.ndim != 3:
@@ -257,8 +261,8 @@ def worst_case_jacobians(jacobians: Any, max_failures: int = 1) -> WorstCase:
     rho1 = rho1.copy()
     rho1[singular] = np.nan
     w = np.prod(fac.row_norms * fac.pivots, axis=0)
-    sigma = _sigma_min(fac)
-    if singular.any():
+    sigma = _sigma_min(fac) if singular_values else np.full(B, np.nan)
+    if singular_values and singular.any():
         # the factor of a singular member is meaningless: the SVD of J itself
         bad = np.flatnonzero(singular)
         sub = arr[bad]
@@ -303,7 +307,11 @@ def _jacobians(mech: Any, qs: np.ndarray, method: str | None) -> np.ndarray:
 
 
 def worst_case(
-    mech: Any, qs: Any, max_failures: int = 1, chunk_size: int = CHUNK_SIZE
+    mech: Any,
+    qs: Any,
+    max_failures: int = 1,
+    chunk_size: int = CHUNK_SIZE,
+    singular_values: bool = True,
 ) -> WorstCase:
     """Worst-case rho per f <= ``max_failures`` for each configuration of ``qs``.
 
@@ -312,6 +320,7 @@ def worst_case(
         qs: (B, n) configurations (radians or metres), or (n,) for one.
         max_failures: K >= 1.
         chunk_size: configurations per chunk (memory is O(chunk_size * C(n, K))).
+        singular_values: compute sigma_min(J) (else NaN; see :func:`worst_case_jacobians`).
 
     Returns:
         A :class:`WorstCase` with B rows, independent of ``chunk_size``.
@@ -330,7 +339,9 @@ def worst_case(
     # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
     method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
     parts = [
-        worst_case_jacobians(_jacobians(mech, arr[i : i + chunk], method), int(max_failures))
+        worst_case_jacobians(
+            _jacobians(mech, arr[i : i + chunk], method), int(max_failures), singular_values
+        )
         for i in range(0, max(arr.shape[0], 1), chunk)
     ]
     return concatenate(parts)
