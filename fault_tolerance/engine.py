@@ -2,21 +2,82 @@
 
 A task is a picklable callable ``fn(chunk_index) -> partial`` (a module-level function
 bound with :func:`functools.partial` to plain data, such as a robot source spec, so that
-each worker builds its mechanism once and caches it). :func:`map_chunks` returns the
-partial results in chunk order, so that the caller's reduction is done in one fixed
-order and the result is identical for any backend and any number of workers.
+each worker builds its mechanism once and keeps it in :func:`cached`). :func:`map_chunks`
+returns the partial results in chunk order (or hands them to ``consume`` in chunk order),
+so the caller's reduction is done in one fixed order and the result is identical for any
+backend and any number of workers.
 
-This module is the contract; the Dask backends (``workers=`` for a
-``distributed.LocalCluster``, ``scheduler=`` for an existing cluster) are filled in by
-the map issue.
+Backends:
+
+* in process (default): a plain loop, no Dask import.
+* ``workers=N``: a ``distributed.LocalCluster`` of N single-threaded worker processes
+  bound to 127.0.0.1, without a dashboard, started and closed by the call.
+* ``scheduler="tcp://HOST:PORT"``: an existing Dask cluster (``dask scheduler`` and
+  ``dask worker``); the workers must be able to import fault_tolerance.
+
+Dask recomputes the tasks of a worker that dies (the LocalCluster's nanny restarts it),
+so a lost worker changes nothing in the result.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+import logging
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
-from .errors import InputError
+from .errors import FaultToleranceError, InputError
+
+#: Seconds to wait for the scheduler of ``scheduler=`` to answer.
+CONNECT_TIMEOUT = 10.0
+
+_CACHE: dict[Hashable, Any] = {}
+
+
+class EngineError(FaultToleranceError):
+    """The Dask backend could not start, connect or finish (for example, a bad address)."""
+
+
+def cached(key: Hashable, build: Callable[[], Any]) -> Any:
+    """The value of ``build()`` computed once per process for ``key`` (a worker-side cache).
+
+    Tasks call this to load their mechanism once per worker process: the key is the
+    picklable source spec (for example the arguments of :func:`fault_tolerance.load`).
+    """
+    try:
+        return _CACHE[key]
+    except KeyError:
+        value = _CACHE[key] = build()
+        return value
+
+
+def _dask() -> Any:
+    try:
+        import distributed
+    except ImportError as e:  # pragma: no cover - the dev extra installs it
+        raise EngineError(
+            "the Dask backends need the 'distributed' package: "
+            "pip install 'fault-tolerance[distributed]'"
+        ) from e
+    return distributed
+
+
+class _Ordered:
+    """Hands results to ``consume`` in chunk order as they arrive in completion order."""
+
+    def __init__(self, n: int, consume: Callable[[int, Any], None] | None):
+        self.consume = consume
+        self.results: list[Any] = [None] * n
+        self.next = 0
+        self.pending: dict[int, Any] = {}
+
+    def add(self, pos: int, value: Any) -> None:
+        if self.consume is None:
+            self.results[pos] = value
+            return
+        self.pending[pos] = value
+        while self.next in self.pending:
+            self.consume(self.next, self.pending.pop(self.next))
+            self.next += 1
 
 
 def map_chunks(
@@ -26,6 +87,7 @@ def map_chunks(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[int, Any], None] | None = None,
+    consume: Callable[[int, Any], None] | None = None,
 ) -> list[Any]:
     """Run ``fn`` on every chunk index and return the results in the order of ``chunks``.
 
@@ -33,21 +95,84 @@ def map_chunks(
         fn: picklable ``fn(chunk_index) -> partial result`` (small: a reduction, never
             raw samples).
         chunks: the chunk indices.
-        workers: run on a local Dask cluster with this many worker processes.
+        workers: run on a local Dask cluster with this many worker processes (>= 1).
         scheduler: address of an existing Dask scheduler (``tcp://HOST:PORT``).
         progress: called as ``progress(chunk_index, result)`` when a chunk finishes
             (in completion order).
+        consume: if given, called as ``consume(position, result)`` in chunk order (position
+            in ``chunks``) as soon as every earlier chunk has been consumed, and the results
+            are not kept (bounded memory for long runs); the return value is then ``[]``.
 
     Returns:
-        ``[fn(c) for c in chunks]``.
+        ``[fn(c) for c in chunks]`` (``[]`` with ``consume``).
+
+    Raises:
+        InputError: both ``workers`` and ``scheduler``, or ``workers < 1``.
+        EngineError: the cluster could not be started or reached.
     """
     ids = list(chunks)
-    if workers is not None or scheduler is not None:
-        raise InputError("the Dask backends are not built yet (see the map issue)")
-    out = []
-    for c in ids:
-        res = fn(c)
-        if progress is not None:
-            progress(c, res)
-        out.append(res)
-    return out
+    if workers is not None and scheduler is not None:
+        raise InputError("give either workers (a local cluster) or scheduler, not both")
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise InputError(f"workers must be an integer >= 1, got {workers!r}")
+    order = _Ordered(len(ids), consume)
+    if workers is None and scheduler is None:
+        for pos, c in enumerate(ids):
+            res = fn(c)
+            if progress is not None:
+                progress(c, res)
+            order.add(pos, res)
+    else:
+        _run_dask(fn, ids, order, progress, workers=workers, scheduler=scheduler)
+    return order.results if consume is None else []
+
+
+def _run_dask(
+    fn: Callable[[int], Any],
+    ids: list[int],
+    order: _Ordered,
+    progress: Callable[[int, Any], None] | None,
+    *,
+    workers: int | None,
+    scheduler: str | None,
+) -> None:
+    """Submit one task per chunk index and collect the results as they complete."""
+    distributed = _dask()
+    cluster = None
+    try:
+        if workers is not None:
+            try:
+                cluster = distributed.LocalCluster(
+                    n_workers=int(workers),
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    silence_logs=logging.CRITICAL,
+                )
+            except Exception as e:  # noqa: BLE001 - any start-up failure
+                raise EngineError(f"could not start a local Dask cluster: {e}") from e
+            address = cluster
+        else:
+            address = scheduler
+        try:
+            client = distributed.Client(address, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise EngineError(
+                f"could not connect to the Dask scheduler at {scheduler!r}: {e}; "
+                "start one with 'dask scheduler' and 'dask worker ADDRESS'"
+            ) from e
+        with client:
+            futures = client.map(fn, ids, pure=False)
+            position = {f.key: pos for pos, f in enumerate(futures)}
+            done = distributed.as_completed(futures, with_results=True)
+            del futures  # as_completed holds them; each is dropped once its result is in
+            for future, result in done:
+                pos = position[future.key]
+                future.release()
+                if progress is not None:
+                    progress(ids[pos], result)
+                order.add(pos, result)
+    finally:
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,66 @@
+"""The execution engine: in process, a local Dask cluster and an existing scheduler agree."""
+
+from __future__ import annotations
+
+import functools
+import operator
+
+import pytest
+
+from fault_tolerance import engine
+from fault_tolerance.errors import FaultToleranceError, InputError
+
+triple = functools.partial(operator.mul, 3)
+
+
+def test_in_process_order_progress_and_consume():
+    seen = []
+    assert engine.map_chunks(triple, [4, 1, 7], progress=lambda c, r: seen.append((c, r))) == [
+        12, 3, 21]
+    assert seen == [(4, 12), (1, 3), (7, 21)]
+    got = []
+    assert engine.map_chunks(triple, [4, 1], consume=lambda p, r: got.append((p, r))) == []
+    assert got == [(0, 12), (1, 3)]
+
+
+def test_ordered_consume_reorders_completion_order():
+    got = []
+    order = engine._Ordered(4, lambda p, r: got.append((p, r)))
+    for pos in (2, 0, 3, 1):
+        order.add(pos, pos * 10)
+    assert got == [(0, 0), (1, 10), (2, 20), (3, 30)]
+
+
+def test_bad_arguments():
+    with pytest.raises(InputError, match="not both"):
+        engine.map_chunks(triple, [1], workers=2, scheduler="tcp://127.0.0.1:8786")
+    with pytest.raises(InputError, match="workers must be an integer >= 1"):
+        engine.map_chunks(triple, [1], workers=0)
+
+
+def test_cached_builds_once():
+    calls = []
+    key = ("test_cached_builds_once", 1)
+    for _ in range(3):
+        assert engine.cached(key, lambda: calls.append(1) or "value") == "value"
+    assert calls == [1]
+
+
+@pytest.mark.slow
+def test_local_cluster_matches_in_process_and_propagates_errors():
+    pytest.importorskip("distributed")
+    seen = []
+    out = engine.map_chunks(triple, range(30), workers=2, progress=lambda c, r: seen.append(c))
+    assert out == [3 * c for c in range(30)]
+    assert sorted(seen) == list(range(30))
+    with pytest.raises(ZeroDivisionError):
+        engine.map_chunks(functools.partial(operator.truediv, 1), [1, 0], workers=1)
+
+
+@pytest.mark.slow
+def test_scheduler_unreachable_is_an_engine_error(monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", 1.0)
+    with pytest.raises(engine.EngineError, match="could not connect") as info:
+        engine.map_chunks(triple, [1], scheduler="tcp://127.0.0.1:9")
+    assert isinstance(info.value, FaultToleranceError)
