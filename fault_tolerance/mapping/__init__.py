@@ -1,0 +1,12 @@
+"""Global fault tolerance: ``ft.map`` over sampled joint space and the workspace.
+
+Modules: :mod:`.sampling` (Sobol chunks from (seed, chunk)), :mod:`.reductions` (exact
+joint-space partial statistics), :mod:`.voxels` (the workspace voxel table),
+:mod:`.result` (the frozen :class:`MapResult`), :mod:`.run` (:func:`map`), :mod:`.output`
+(``--out`` files).
+"""
+
+from .result import SCHEMA, MapLevel, MapResult, WorkspaceMap
+from .run import map
+
+__all__ = ["SCHEMA", "MapLevel", "MapResult", "WorkspaceMap", "map"]

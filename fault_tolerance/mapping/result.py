@@ -1,0 +1,297 @@
+"""The frozen result of a map: joint-space statistics per f and the workspace voxel table."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..analysis import subsets
+from .reductions import LOG_EDGES, JointStats, correlation, histogram_quantiles, rho_edges
+from .voxels import VoxelStats, voxel_centers
+
+SCHEMA = "fault-tolerance/map/1"
+#: Quantiles reported per failure level.
+QUANTILES = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
+
+
+@dataclass(frozen=True, eq=False)
+class MapLevel:
+    """Distribution of the worst-case rho over the samples for f failed joints.
+
+    Attributes:
+        f: number of failed joints.
+        bound: the bound (9) on the worst-case rho for this f.
+        histogram: (RHO_BINS,) counts of the worst-case rho on :func:`rho_edges`.
+        worst: the smallest worst-case rho over the regular samples.
+        best: the largest.
+        mean: the mean.
+        std: the standard deviation.
+        quantiles: values at :data:`QUANTILES` (resolution 1 / RHO_BINS, clipped to
+            [worst, best]).
+        subsets: (C(n, f), f) joint indices of each f-subset.
+        worst_fraction: (C(n, f),) fraction of the regular samples where that subset is
+            the worst.
+        corr_sigma_min: Pearson correlation of the worst-case rho with sigma_min(J).
+        corr_manipulability: Pearson correlation with w(J).
+    """
+
+    f: int
+    bound: float
+    histogram: np.ndarray
+    worst: float
+    best: float
+    mean: float
+    std: float
+    quantiles: np.ndarray
+    subsets: np.ndarray
+    worst_fraction: np.ndarray
+    corr_sigma_min: float
+    corr_manipulability: float
+
+    def cdf(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x, F(x)): the empirical CDF at the histogram edges, F(0) = 0, F(1) = 1."""
+        total = max(int(self.histogram.sum()), 1)
+        return rho_edges(), np.concatenate([[0.0], np.cumsum(self.histogram) / total])
+
+    def fraction_at_least(self, value: float) -> float:
+        """Fraction of the regular samples whose worst-case rho is >= ``value`` (bin-resolved)."""
+        total = int(self.histogram.sum())
+        if total == 0:
+            return float("nan")
+        first = int(np.ceil(value * self.histogram.size - 1e-9))
+        return float(self.histogram[max(first, 0):].sum() / total)
+
+
+@dataclass(frozen=True, eq=False)
+class Distribution:
+    """Summary of sigma_min(J) or w(J) over the regular samples (task units).
+
+    Attributes:
+        histogram: counts on the log10 bin edges :data:`LOG_EDGES`.
+        min, max, mean, std: exact extremes and moments.
+    """
+
+    histogram: np.ndarray
+    min: float
+    max: float
+    mean: float
+    std: float
+
+    def to_dict(self) -> dict:
+        """Plain values (the histogram with its log10 edges)."""
+        return {"min": self.min, "max": self.max, "mean": self.mean, "std": self.std,
+                "log10_edges": LOG_EDGES.tolist(), "histogram": self.histogram.tolist()}
+
+
+@dataclass(frozen=True, eq=False)
+class WorkspaceMap:
+    """The voxel table of the tip positions.
+
+    Attributes:
+        size: voxel edge, metres.
+        dims: 3 (cubic voxels, x y z) or 2 (squares in x y, planar task).
+        centers: (V, dims) voxel centres, metres.
+        count: (V,) samples per voxel.
+        regular: (V,) regular samples per voxel.
+        best: (V,) best worst-case rho_1 (the most fault-tolerant way to be there).
+        mean: (V,) mean worst-case rho_1 of the regular samples.
+        best_floor: (V,) best worst-case rho_1 among samples with w(J) >= the floor.
+    """
+
+    size: float
+    dims: int
+    centers: np.ndarray
+    count: np.ndarray
+    regular: np.ndarray
+    best: np.ndarray
+    mean: np.ndarray
+    best_floor: np.ndarray
+
+    @classmethod
+    def from_stats(cls, stats: VoxelStats, size: float, dims: int) -> WorkspaceMap:
+        """Final table of merged :class:`VoxelStats`."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(stats.regular > 0, stats.rho_sum / stats.regular, np.nan)
+        return cls(size=float(size), dims=int(dims), centers=voxel_centers(stats.keys, size, dims),
+                   count=stats.count, regular=stats.regular, best=stats.best, mean=mean,
+                   best_floor=stats.best_floor)
+
+    def fraction_at_least(self, value: float, floor: bool = False) -> float:
+        """Fraction of the non-empty voxels (= of the sampled volume) with best rho_1 >= value."""
+        vals = self.best_floor if floor else self.best
+        if vals.size == 0:
+            return float("nan")
+        return float(np.sum(np.nan_to_num(vals, nan=-1.0) >= value) / vals.size)
+
+
+@dataclass(frozen=True, eq=False)
+class MapResult:
+    """Global fault tolerance of a robot over sampled joint space and its workspace.
+
+    Attributes:
+        robot: robot name.
+        task: task space.
+        joint_names: analyzed joints.
+        n, m: joints and task dimension.
+        samples: configurations sampled.
+        seed: sampling seed.
+        chunk_size: configurations per chunk (with the seed, fixes the samples).
+        lower, upper: (n,) the sampled joint box.
+        length_scale: metres per radian of prismatic columns.
+        singular_fraction: fraction of singular samples (left out of the statistics).
+        levels: one :class:`MapLevel` per f = 1..K.
+        critical_fraction: (n,) fraction of regular samples where the joint is critical.
+        sigma_min: :class:`Distribution` of sigma_min(J).
+        manipulability: :class:`Distribution` of w(J).
+        floor: the dexterity floor on w(J) used for ``workspace.best_floor``.
+        floor_rule: how the floor was chosen.
+        threshold: the fraction of bound (9) of the workspace summary.
+        workspace: the :class:`WorkspaceMap`.
+        stats: the merged raw :class:`JointStats`.
+    """
+
+    robot: str
+    task: str
+    joint_names: tuple[str, ...]
+    n: int
+    m: int
+    samples: int
+    seed: int
+    chunk_size: int
+    lower: np.ndarray
+    upper: np.ndarray
+    length_scale: float
+    singular_fraction: float
+    levels: tuple[MapLevel, ...]
+    critical_fraction: np.ndarray
+    sigma_min: Distribution
+    manipulability: Distribution
+    floor: float
+    floor_rule: str
+    threshold: float
+    workspace: WorkspaceMap
+    stats: JointStats
+
+    @property
+    def max_failures(self) -> int:
+        """K, the largest number of failed joints mapped."""
+        return len(self.levels)
+
+    @property
+    def critical_joints(self) -> tuple[str, ...]:
+        """Joints that are critical (rho = 0 alone) in at least one regular sample."""
+        return tuple(j for j, c in zip(self.joint_names, self.critical_fraction) if c > 0)
+
+    @property
+    def workspace_fraction(self) -> float:
+        """Fraction of the sampled workspace where best rho_1 >= threshold * bound (9)."""
+        return self.workspace.fraction_at_least(self.threshold * self.levels[0].bound)
+
+    @property
+    def workspace_fraction_floor(self) -> float:
+        """The same, counting only samples above the dexterity floor."""
+        return self.workspace.fraction_at_least(self.threshold * self.levels[0].bound, True)
+
+    def names(self, idx: Any) -> list[str]:
+        """Joint names of a subset of joint indices."""
+        return [self.joint_names[int(i)] for i in np.atleast_1d(idx)]
+
+    def to_dict(self) -> dict:
+        """The statistics as plain values (schema ``fault-tolerance/map/1``; no voxels)."""
+        from .. import __version__
+
+        levels = []
+        for lvl in self.levels:
+            top = int(np.argmax(lvl.worst_fraction)) if lvl.worst_fraction.sum() else 0
+            levels.append({
+                "f": lvl.f,
+                "worst": lvl.worst,
+                "worst_joints": self.names(lvl.subsets[top]),
+                "bound": lvl.bound,
+                "best": lvl.best,
+                "mean": lvl.mean,
+                "std": lvl.std,
+                "quantiles": {str(q): float(v) for q, v in zip(QUANTILES, lvl.quantiles)},
+                "fraction_at_bound_threshold": lvl.fraction_at_least(self.threshold * lvl.bound),
+                "worst_fraction": {",".join(self.names(s)): float(v)
+                                   for s, v in zip(lvl.subsets, lvl.worst_fraction)},
+                "corr_sigma_min": lvl.corr_sigma_min,
+                "corr_manipulability": lvl.corr_manipulability,
+                "histogram": lvl.histogram.tolist(),
+            })
+        return {
+            "schema": SCHEMA,
+            "version": __version__,
+            "robot": self.robot,
+            "task": self.task,
+            "joints": list(self.joint_names),
+            "n": self.n,
+            "m": self.m,
+            "samples": self.samples,
+            "seed": self.seed,
+            "chunk_size": self.chunk_size,
+            "lower": self.lower.tolist(),
+            "upper": self.upper.tolist(),
+            "length_scale": self.length_scale,
+            "singular_fraction": self.singular_fraction,
+            "critical_joints": list(self.critical_joints),
+            "critical_fraction": {j: float(c) for j, c in zip(self.joint_names,
+                                                              self.critical_fraction)},
+            "failures": levels,
+            "sigma_min": self.sigma_min.to_dict(),
+            "manipulability": self.manipulability.to_dict(),
+            "workspace": {
+                "voxel": self.workspace.size,
+                "dims": self.workspace.dims,
+                "cells": int(self.workspace.count.size),
+                "floor": self.floor,
+                "floor_rule": self.floor_rule,
+                "threshold": self.threshold,
+                "fraction_best_at_threshold": self.workspace_fraction,
+                "fraction_best_floor_at_threshold": self.workspace_fraction_floor,
+            },
+        }
+
+
+def _distribution(hist, n, lo, hi, s, sq) -> Distribution:
+    mean = s / n if n else float("nan")
+    var = max(sq / n - mean * mean, 0.0) if n else float("nan")
+    return Distribution(histogram=hist, min=lo, max=hi, mean=mean, std=float(np.sqrt(var)))
+
+
+def build_levels(stats: JointStats, n: int, bounds: np.ndarray) -> tuple[MapLevel, ...]:
+    """The :class:`MapLevel` of each f from the merged statistics."""
+    R = stats.regular
+    levels = []
+    offset = 0
+    for k, bnd in enumerate(bounds):
+        f = k + 1
+        subs = subsets(n, f)
+        counts = stats.worst_counts[offset: offset + len(subs)]
+        offset += len(subs)
+        mean = stats.rho_sum[k] / R if R else float("nan")
+        var = max(stats.rho_sq[k] / R - mean * mean, 0.0) if R else float("nan")
+        lo, hi = float(stats.rho_min[k]), float(stats.rho_max[k])
+        levels.append(MapLevel(
+            f=f, bound=float(bnd), histogram=stats.rho_hist[k], worst=lo, best=hi,
+            mean=float(mean), std=float(np.sqrt(var)),
+            quantiles=histogram_quantiles(stats.rho_hist[k], np.array(QUANTILES), lo, hi),
+            subsets=np.array(subs), worst_fraction=counts / max(R, 1),
+            corr_sigma_min=correlation(R, stats.rho_sum[k], stats.rho_sq[k], stats.sig_sum,
+                                       stats.sig_sq, stats.rho_sig[k]),
+            corr_manipulability=correlation(R, stats.rho_sum[k], stats.rho_sq[k], stats.w_sum,
+                                            stats.w_sq, stats.rho_w[k]),
+        ))
+    return tuple(levels)
+
+
+def distributions(stats: JointStats) -> tuple[Distribution, Distribution]:
+    """(sigma_min, w) summaries of the merged statistics."""
+    R = stats.regular
+    return (
+        _distribution(stats.sig_hist, R, stats.sig_min, stats.sig_max, stats.sig_sum,
+                      stats.sig_sq),
+        _distribution(stats.w_hist, R, stats.w_min, stats.w_max, stats.w_sum, stats.w_sq),
+    )

@@ -1,0 +1,263 @@
+"""``ft.map``: global fault tolerance over sampled joint space and the workspace.
+
+The samples are split into chunks (:mod:`.sampling`); each chunk is one engine task that
+loads the mechanism once per process (:func:`fault_tolerance.engine.cached`, keyed by the
+source spec), evaluates the batch kernel, bins the tip positions and returns partial
+reductions (:mod:`.reductions`, :mod:`.voxels`), never raw samples. The partials are
+merged in chunk order, so the result is bitwise identical in process, on a local Dask
+cluster and on a remote one, for any number of workers.
+
+Dexterity floor: ``best_floor`` per voxel counts only samples with w(J) >= the floor. The
+default floor is :data:`FLOOR_FRACTION` times the median w(J) of a deterministic pilot
+sample (the first :data:`PILOT_SAMPLES` configurations of chunk 0); the search issue's
+own floor may replace this rule later. ``min_manipulability`` overrides it (0 disables).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import engine
+from ..errors import InputError
+from ..kernel import concatenate, worst_case, worst_case_jacobians
+from .reductions import JointStats, joint_stats
+from .result import MapResult, WorkspaceMap, build_levels, distributions
+from .sampling import CHUNK_SIZE, chunk_configurations, chunk_count, joint_box
+from .voxels import VoxelStats, empty_voxels, voxel_stats
+
+#: Default dexterity floor: this fraction of the median w(J) of the pilot sample.
+FLOOR_FRACTION = 0.1
+#: Configurations of the pilot sample that sets the default floor.
+PILOT_SAMPLES = 4096
+#: Default voxel edge, metres.
+VOXEL = 0.05
+#: Kernel sub-chunk when the Jacobian columns are rescaled (``length_scale``).
+_KERNEL_CHUNK = 4096
+
+
+@dataclass(frozen=True)
+class ChunkPlan:
+    """Everything a task needs besides the chunk index (small, picklable).
+
+    Attributes:
+        spec: the :func:`fault_tolerance.load` arguments as sorted (name, value) pairs.
+        lower, upper: the sampled joint box.
+        seed, chunk_size, samples: fix the configurations of every chunk.
+        max_failures: K.
+        voxel: voxel edge, metres.
+        planar: bin (x, y) squares instead of (x, y, z) cubes.
+        floor: dexterity floor on w(J).
+        length_scale: metres per radian; prismatic Jacobian columns are multiplied by it.
+    """
+
+    spec: tuple | None
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    seed: int
+    chunk_size: int
+    samples: int
+    max_failures: int
+    voxel: float
+    planar: bool
+    floor: float
+    length_scale: float
+
+
+def _load_spec(spec: tuple) -> Any:
+    from ..loaders import load
+
+    kwargs = dict(spec)
+    return load(kwargs.pop("source"), **kwargs)
+
+
+def evaluate(mech: Any, qs: np.ndarray, max_failures: int, length_scale: float = 1.0):
+    """The kernel's :class:`WorstCase` of ``qs``, prismatic columns scaled by ``length_scale``."""
+    prismatic = np.array([t == "prismatic" for t in mech.joint_types])
+    if length_scale == 1.0 or not prismatic.any():
+        return worst_case(mech, qs, max_failures=max_failures)
+    scale = np.where(prismatic, float(length_scale), 1.0)
+    parts = [worst_case_jacobians(mech.jacobians(qs[i: i + _KERNEL_CHUNK]) * scale, max_failures)
+             for i in range(0, len(qs), _KERNEL_CHUNK)]
+    return concatenate(parts)
+
+
+def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple[JointStats, VoxelStats]:
+    """The partial reductions of chunk ``chunk`` (a task of the engine)."""
+    if mech is None:
+        mech = engine.cached(("mechanism", plan.spec), lambda: _load_spec(plan.spec))
+    qs = chunk_configurations(np.array(plan.lower), np.array(plan.upper), plan.seed, chunk,
+                              plan.chunk_size, plan.samples)
+    wc = evaluate(mech, qs, plan.max_failures, plan.length_scale)
+    tips = mech.tip_positions(qs)[:, : 2 if plan.planar else 3]
+    return (joint_stats(wc, mech.n),
+            voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))
+
+
+def _spec(source: Any, tip, joints, task, package_dirs, transpose) -> tuple:
+    text = str(source)
+    p = Path(text).expanduser()
+    if p.is_file():
+        text = str(p.resolve())
+    return tuple(sorted({
+        "source": text, "tip": tip, "joints": tuple(joints) if joints else None, "task": task,
+        "package_dirs": tuple(str(Path(d).resolve()) for d in package_dirs),
+        "transpose": bool(transpose)}.items()))
+
+
+def default_floor(mech: Any, plan: ChunkPlan) -> tuple[float, str]:
+    """The default dexterity floor and a sentence saying how it was chosen."""
+    size = min(PILOT_SAMPLES, plan.samples, plan.chunk_size)
+    qs = chunk_configurations(np.array(plan.lower), np.array(plan.upper), plan.seed, 0,
+                              plan.chunk_size, plan.samples)[:size]
+    wc = evaluate(mech, qs, 1, plan.length_scale)
+    w = wc.manipulability[~wc.singular]
+    median = float(np.median(w)) if w.size else 0.0
+    return FLOOR_FRACTION * median, (
+        f"{FLOOR_FRACTION:g} x median w(J) = {median:.4g} of the first {size} samples")
+
+
+def _check(samples, max_failures, voxel, threshold, chunk_size, seed, length_scale) -> None:
+    def integer(v):
+        return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+    if not integer(samples) or samples < 1:
+        raise InputError(f"samples must be an integer >= 1, got {samples!r}")
+    if not integer(max_failures) or max_failures < 1:
+        raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}")
+    if not integer(chunk_size) or chunk_size < 1:
+        raise InputError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    if not integer(seed) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    if not (np.isfinite(voxel) and voxel > 0):
+        raise InputError(f"voxel must be a positive size in metres, got {voxel!r}")
+    if not (np.isfinite(threshold) and 0 <= threshold <= 1):
+        raise InputError(f"threshold must be a fraction of the bound in [0, 1], got {threshold!r}")
+    if not (np.isfinite(length_scale) and length_scale > 0):
+        raise InputError(f"length_scale must be positive (metres per radian), got {length_scale!r}")
+
+
+def map(  # noqa: A001 - the public name is ft.map
+    source: Any,
+    *,
+    samples: int = 100_000,
+    max_failures: int = 1,
+    seed: int = 0,
+    voxel: float = VOXEL,
+    task: str = "spatial",
+    tip: str | None = None,
+    joints: Any = None,
+    package_dirs: tuple[str, ...] = (),
+    transpose: bool = False,
+    length_scale: float = 1.0,
+    threshold: float = 0.5,
+    min_manipulability: float | None = None,
+    chunk_size: int = CHUNK_SIZE,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Any = None,
+) -> MapResult:
+    """Map the fault tolerance of a robot over its joint space and workspace.
+
+    Args:
+        source: a robot name or file (as for :func:`fault_tolerance.load`), or a loaded
+            :class:`~fault_tolerance.Mechanism` (in process only).
+        samples: configurations (scrambled Sobol within the joint limits, +-pi for
+            unlimited revolute joints).
+        max_failures: K: statistics for f = 1..K failed joints.
+        seed: sampling seed; chunk c depends on (seed, c) alone.
+        voxel: voxel edge, metres (squares in x, y for ``task="planar"``).
+        task: task space (``"planar"`` bins squares in x, y).
+        tip: tip frame of a URDF arm.
+        joints: joints to analyze (default: the chain to the tip).
+        package_dirs: mesh directories of a URDF.
+        transpose: a Jacobian CSV is stored as J^T (rejected: map needs kinematics).
+        length_scale: metres per radian; prismatic Jacobian columns are multiplied by it.
+        threshold: the workspace summary counts voxels whose best rho_1 is at least this
+            fraction of bound (9).
+        min_manipulability: dexterity floor on w(J) for the per-voxel ``best_floor``
+            (default: see :func:`default_floor`; 0 disables).
+        chunk_size: configurations per task (changes the samples, not their distribution).
+        workers: run on a local Dask cluster of this many worker processes.
+        scheduler: run on an existing Dask cluster (``tcp://HOST:PORT``).
+        progress: called as ``progress(done, total)`` in configurations.
+
+    Returns:
+        A frozen :class:`MapResult`.
+
+    Raises:
+        InputError: bad arguments, a source without kinematics, joints without limits.
+    """
+    from ..mechanism import Mechanism
+
+    _check(samples, max_failures, voxel, threshold, chunk_size, seed, length_scale)
+    if isinstance(source, Mechanism):
+        mech, spec = source, None
+        if workers is not None or scheduler is not None:
+            raise InputError("a loaded Mechanism runs in process only; pass its source name "
+                             "or file to run on a Dask cluster")
+        if task != "spatial" and task != mech.task:
+            mech = mech.with_task(task)
+    else:
+        spec = _spec(source, tip, joints, task, package_dirs, transpose)
+        mech = engine.cached(("mechanism", spec), lambda: _load_spec(spec))
+    if not mech.has_kinematics:
+        raise InputError(f"{mech.name} ({mech.source}) has a constant Jacobian and no tip "
+                         "position to map; map needs a kinematic chain (URDF, DH or robot name)")
+    if mech.r < 1:
+        from ..errors import NotRedundantError
+
+        raise NotRedundantError(mech.n, mech.m)
+    if max_failures > mech.n:
+        raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}")
+    lo, hi = joint_box(mech)
+    plan = ChunkPlan(spec=spec, lower=tuple(lo.tolist()), upper=tuple(hi.tolist()),
+                     seed=int(seed), chunk_size=int(chunk_size), samples=int(samples),
+                     max_failures=int(max_failures), voxel=float(voxel),
+                     planar=mech.task == "planar", floor=0.0, length_scale=float(length_scale))
+    if min_manipulability is None:
+        floor, rule = default_floor(mech, plan)
+    else:
+        if not (np.isfinite(min_manipulability) and min_manipulability >= 0):
+            raise InputError(f"min_manipulability must be >= 0, got {min_manipulability!r}")
+        floor, rule = float(min_manipulability), "given"
+    plan = ChunkPlan(**{**plan.__dict__, "floor": float(floor)})
+    fn = functools.partial(chunk_partial, plan) if spec is not None else functools.partial(
+        _chunk_with, mech, plan)
+    state: dict[str, Any] = {"joint": None, "voxels": empty_voxels(), "done": 0}
+
+    def consume(_pos: int, part: tuple[JointStats, VoxelStats]) -> None:
+        js, vs = part
+        state["joint"] = js if state["joint"] is None else state["joint"].merge(js)
+        state["voxels"] = state["voxels"].merge(vs)
+
+    def tick(_chunk: int, part: tuple[JointStats, VoxelStats]) -> None:
+        state["done"] += part[0].samples
+        if progress is not None:
+            progress(state["done"], plan.samples)
+
+    engine.map_chunks(fn, range(chunk_count(samples, chunk_size)), workers=workers,
+                      scheduler=scheduler, progress=tick, consume=consume)
+    stats: JointStats = state["joint"]
+    bounds = worst_case(mech, mech.q0, max_failures=max_failures).bounds
+    sig, w = distributions(stats)
+    R = max(stats.regular, 1)
+    return MapResult(
+        robot=mech.name, task=mech.task, joint_names=tuple(mech.joint_names), n=mech.n,
+        m=mech.m, samples=int(samples), seed=int(seed), chunk_size=int(chunk_size),
+        lower=lo, upper=hi, length_scale=float(length_scale),
+        singular_fraction=stats.singular / stats.samples,
+        levels=build_levels(stats, mech.n, bounds), critical_fraction=stats.critical / R,
+        sigma_min=sig, manipulability=w, floor=float(floor), floor_rule=rule,
+        threshold=float(threshold),
+        workspace=WorkspaceMap.from_stats(state["voxels"], voxel, 2 if plan.planar else 3),
+        stats=stats,
+    )
+
+
+def _chunk_with(mech: Any, plan: ChunkPlan, chunk: int) -> tuple[JointStats, VoxelStats]:
+    return chunk_partial(plan, chunk, mech)
