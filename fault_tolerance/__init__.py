@@ -48,6 +48,7 @@ from .errors import (
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
+from .mapping import MapResult, map
 from .mechanism import Mechanism
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
@@ -65,6 +66,7 @@ __all__ = [
     "FrameNotFound",
     "InputError",
     "JointNotFound",
+    "MapResult",
     "Mechanism",
     "ModelError",
     "NotRedundantError",
@@ -89,6 +91,7 @@ __all__ = [
     "jacobian_derivative",
     "load",
     "manipulability",
+    "map",
     "null_space",
     "optimal_null_space",
     "principal_minors",

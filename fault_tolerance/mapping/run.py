@@ -109,6 +109,14 @@ def _spec(source: Any, tip, joints, task, package_dirs, transpose) -> tuple:
         "transpose": bool(transpose)}.items()))
 
 
+def load_cached(source: Any, tip: str | None = None, joints: Any = None,
+                task: str = "spatial", package_dirs: tuple[str, ...] = (),
+                transpose: bool = False) -> Any:
+    """The mechanism of a source spec, loaded once per process (shared with :func:`map`)."""
+    spec = _spec(source, tip, joints, task, package_dirs, transpose)
+    return engine.cached(("mechanism", spec), lambda: _load_spec(spec))
+
+
 def default_floor(mech: Any, plan: ChunkPlan) -> tuple[float, str]:
     """The default dexterity floor and a sentence saying how it was chosen."""
     size = min(PILOT_SAMPLES, plan.samples, plan.chunk_size)

@@ -1,0 +1,230 @@
+"""``fault-tolerance map``: global fault tolerance over joint space and the workspace."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from contextlib import nullcontext
+from typing import Any
+
+from ..errors import InputError
+from ..outputs import check_output_path, save_figure, to_json
+from .common import add_source_arguments, info, parse_names, warn
+
+EPILOG = """examples:
+  fault-tolerance map panda --samples 100000
+  fault-tolerance map table2-7r --failures 2 --samples 200000 --json
+  fault-tolerance map panda --samples 1000000 --workers 2 --out panda_map.parquet
+  fault-tolerance map panda --samples 200000 --voxel 0.1 --plot map.png --html map.html
+  fault-tolerance map planar4r.csv --task planar --voxel 0.1
+  fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
+
+A cluster past one machine: run 'dask scheduler' on one host and
+'dask worker tcp://HOST:8786' on each worker host (each with fault-tolerance installed and
+the robot files at the same absolute paths), then pass --scheduler tcp://HOST:8786.
+"""
+
+
+def register(sub: Any) -> None:
+    """Add the ``map`` subcommand."""
+    p = sub.add_parser(
+        "map",
+        help="fault tolerance over the whole joint space and workspace (Sobol sampling)",
+        description="Sample the joint space (scrambled Sobol within the joint limits, +-pi "
+        "for unlimited revolute joints) and report, for each f <= K, the distribution of the "
+        "worst-case rho against bound (9), how often each joint is critical or the worst, "
+        "sigma_min(J) and w(J), and a workspace voxel map of the best worst-case rho_1. "
+        "Bitwise identical in process and on any Dask cluster.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_source_arguments(p)
+    p.add_argument("--samples", type=int, default=100_000, metavar="N",
+                   help="configurations to sample (default 100000)")
+    p.add_argument("--failures", type=int, default=1, metavar="K",
+                   help="statistics for f = 1..K failed joints (default 1)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="sampling seed (default 0)")
+    p.add_argument("--voxel", type=float, default=0.05, metavar="SIZE",
+                   help="voxel edge in metres (squares in x, y with --task planar; default 0.05)")
+    p.add_argument("--length-scale", type=float, default=1.0, metavar="L",
+                   help="metres per radian: prismatic Jacobian columns are multiplied by L "
+                   "(default 1)")
+    p.add_argument("--threshold", type=float, default=0.5, metavar="FRACTION",
+                   help="workspace summary: voxels whose best rho_1 >= FRACTION x bound (9) "
+                   "(default 0.5)")
+    p.add_argument("--min-manipulability", type=float, metavar="W",
+                   help="dexterity floor on w(J) for the per-voxel best above the floor "
+                   "(default 0.1 x the median w(J) of the first 4096 samples; 0 disables)")
+    p.add_argument("--chunk-size", type=int, default=2**15, metavar="B",
+                   help="configurations per task (default 32768; it fixes the samples with "
+                   "--seed)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="start a local Dask cluster with N worker processes")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="submit to an existing Dask cluster, e.g. tcp://HOST:8786")
+    p.add_argument("--out", metavar="FILE",
+                   help="write the voxel table and statistics: .parquet (pyarrow) or .npz")
+    p.add_argument("--json", action="store_true",
+                   help="print the statistics (not the voxels) as one JSON object on stdout")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="CDFs per f vs bound (9), per-joint criticality, workspace views")
+    p.add_argument("--html", metavar="FILE.html",
+                   help="the voxels as coloured points beside the robot (standalone meshcat)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run)
+
+
+def _progress(total: int, enabled: bool) -> tuple[Any, Any]:
+    """A rich progress bar on stderr with configurations per second, and its callback."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        ProgressColumn,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+    from rich.text import Text
+
+    class Rate(ProgressColumn):
+        def render(self, task: Any) -> Text:
+            speed = task.finished_speed or task.speed
+            return Text("" if speed is None else f"{speed:,.0f} configurations/s")
+
+    console = Console(stderr=True)
+    if not enabled or not console.is_terminal:
+        return nullcontext(), None
+    bar = Progress(TextColumn("map"), BarColumn(), MofNCompleteColumn(), Rate(),
+                   TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True)
+    task = bar.add_task("map", total=total)
+
+    def callback(done: int, _total: int) -> None:
+        bar.update(task, completed=done)
+
+    return bar, callback
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    checks = [
+        (args.samples >= 1, f"--samples must be >= 1, got {args.samples}"),
+        (args.failures >= 1, f"--failures must be >= 1, got {args.failures}"),
+        (args.seed >= 0, f"--seed must be >= 0, got {args.seed}"),
+        (args.voxel > 0, f"--voxel must be a positive size in metres, got {args.voxel}"),
+        (args.length_scale > 0, f"--length-scale must be > 0, got {args.length_scale}"),
+        (0 <= args.threshold <= 1, f"--threshold must be in [0, 1], got {args.threshold}"),
+        (args.chunk_size >= 1, f"--chunk-size must be >= 1, got {args.chunk_size}"),
+        (args.workers is None or args.workers >= 1,
+         f"--workers must be >= 1, got {args.workers}"),
+        (args.min_manipulability is None or args.min_manipulability >= 0,
+         f"--min-manipulability must be >= 0, got {args.min_manipulability}"),
+        (args.scheduler is None or "://" in args.scheduler,
+         f"--scheduler must be an address like tcp://HOST:8786, got {args.scheduler!r}"),
+    ]
+    for ok, message in checks:
+        if not ok:
+            raise InputError(message)
+
+
+def print_summary(res: Any) -> None:
+    """Rich tables: per f the distribution vs the bound; per joint; the workspace."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
+    if not console.is_terminal:
+        console.width = 150
+    console.print(f"[bold]{res.robot}[/bold]: {res.n} joints, task {res.task} (m = {res.m}), "
+                  f"{res.samples:,} configurations (Sobol, seed {res.seed}), "
+                  f"singular {100 * res.singular_fraction:.3f} %")
+    table = Table(title="worst-case ρ over the sampled joint space", title_justify="left",
+                  show_edge=False)
+    for col in ("f", "bound (9)", "worst", "q05", "median", "mean", "q95", "best",
+                f"≥ {res.threshold:g}·bound", "most often worst"):
+        table.add_column(col, justify="left" if col == "most often worst" else "right")
+    for lvl in res.levels:
+        if lvl.f > res.n - res.m:
+            table.add_row(str(lvl.f), "0", "0", "", "", "", "", "0", "",
+                          f"every ρ = 0 (f > r = {res.n - res.m})")
+            continue
+        top = int(lvl.worst_fraction.argmax())
+        q = dict(zip((0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99), lvl.quantiles))
+        table.add_row(str(lvl.f), f"{lvl.bound:.4f}", f"{lvl.worst:.4f}", f"{q[0.05]:.4f}",
+                      f"{q[0.5]:.4f}", f"{lvl.mean:.4f}", f"{q[0.95]:.4f}", f"{lvl.best:.4f}",
+                      f"{100 * lvl.fraction_at_least(res.threshold * lvl.bound):.2f} %",
+                      f"{', '.join(res.names(lvl.subsets[top]))} "
+                      f"({100 * lvl.worst_fraction[top]:.1f} %)")
+    console.print(table)
+    joints = Table(title="per joint (f = 1)", title_justify="left", show_edge=False)
+    for col in ("joint", "worst", "critical (ρ = 0)"):
+        joints.add_column(col, justify="left" if col == "joint" else "right")
+    for k, name in enumerate(res.joint_names):
+        joints.add_row(name, f"{100 * res.levels[0].worst_fraction[k]:.2f} %",
+                       f"{100 * res.critical_fraction[k]:.3f} %")
+    console.print(joints)
+    s, w, lvl = res.sigma_min, res.manipulability, res.levels[0]
+    console.print(f"σ_min(J): min {s.min:.3g}, mean {s.mean:.3g}, max "
+                  f"{s.max:.3g}; w(J): min {w.min:.3g}, mean {w.mean:.3g}, max {w.max:.3g}; "
+                  f"corr(worst ρ₁, σ_min) = {lvl.corr_sigma_min:.3f}, "
+                  f"corr(worst ρ₁, w) = {lvl.corr_manipulability:.3f}")
+    ws = res.workspace
+    kind = "squares" if ws.dims == 2 else "voxels"
+    console.print(f"workspace: {ws.count.size:,} {kind} of {ws.size:g} m; best ρ₁ ≥ "
+                  f"{res.threshold:g} × bound in {100 * res.workspace_fraction:.1f} % of the "
+                  f"sampled volume ({100 * res.workspace_fraction_floor:.1f} % with w(J) ≥ "
+                  f"floor {res.floor:.3g}: {res.floor_rule})")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``map``."""
+    from ..mapping import map as run_map
+    from ..mapping.output import check_out_path
+    from ..mapping.run import load_cached
+    from ..viewer.export import check_html_path
+
+    _check_args(args)
+    if args.out:
+        check_out_path(args.out)
+    if args.plot:
+        check_output_path(args.plot, (".png", ".pdf", ".svg"))
+    if args.html:
+        check_html_path(args.html)
+    mech = load_cached(args.source, tip=args.tip, joints=parse_names(args.joints),
+                       task=args.task, package_dirs=tuple(args.package_dir),
+                       transpose=args.transpose)
+    kinds = set(mech.joint_types)
+    if "prismatic" in kinds and kinds & {"revolute", "continuous"}:
+        warn("revolute and prismatic joints: rho depends on the prismatic unit; "
+             "--length-scale L sets the metres per radian (default 1)")
+    bar, callback = _progress(args.samples, not args.no_progress)
+    with bar:
+        res = run_map(
+            args.source, samples=args.samples, max_failures=args.failures, seed=args.seed,
+            voxel=args.voxel, task=args.task, tip=args.tip, joints=parse_names(args.joints),
+            package_dirs=tuple(args.package_dir), transpose=args.transpose,
+            length_scale=args.length_scale, threshold=args.threshold,
+            min_manipulability=args.min_manipulability, chunk_size=args.chunk_size,
+            workers=args.workers, scheduler=args.scheduler, progress=callback,
+        )
+    if args.out:
+        from ..mapping.output import write
+
+        write(res, args.out)
+        info(f"wrote {args.out}")
+    if args.plot:
+        from ..plots.map import map_figure
+
+        save_figure(map_figure(res), args.plot)
+        info(f"wrote {args.plot}")
+    if args.html:
+        from ..viewer.workspace import write_workspace_html
+
+        write_workspace_html(res, mech, args.html)
+        info(f"wrote {args.html}")
+    if args.json:
+        print(to_json(res.to_dict()))
+    else:
+        print_summary(res)
+    return 0
