@@ -5,6 +5,7 @@ Maciejewski (IEEE T-RO 2008) for every combination of failed joints, computed fr
 principal minors of the null-space projector.
 """
 
+from ._version import __version__
 from .analysis import (
     FailureLevel,
     Report,
@@ -51,8 +52,6 @@ from .loaders import builtin_robots, load, robot_names
 from .mechanism import Mechanism
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
-
-__version__ = "0.1.0"
 
 __all__ = [
     "ConfigurationError",

@@ -154,3 +154,7 @@ class DesignError(FaultToleranceError):
 
 class ViewerError(FaultToleranceError):
     """The viewer could not start or export (for example, a port in use)."""
+
+
+class FaultToleranceWarning(UserWarning):
+    """Something works but is probably not what was meant (the CLI prints ``warning: ...``)."""

@@ -320,3 +320,11 @@ class Mechanism:
             f"{self.name} ({self.source}): {self.n} joints, task {self.task} (m = {self.m}), "
             f"r = {self.r}"
         )
+
+    def describe_chain(self) -> str:
+        """One line naming the tip frame (for kinematic models) and the analyzed joints."""
+        what = "struts" if self.source == "struts" else "joints"
+        text = f"analyzed {what} ({self.n}): {', '.join(self.joint_names)}"
+        if self.tip_frame:
+            text = f"tip frame {self.tip_frame}; {text}"
+        return text

@@ -18,7 +18,7 @@ EPILOG = """examples:
   fault-tolerance analyze table4-8r --failures 2 --json
   fault-tolerance analyze panda --q 0.3,-0.5,0.2,-2.0,0.1,1.8,0.6 --plot panda.png
   fault-tolerance analyze panda --q -30,20,10,-100,0,90,45 --degrees
-  fault-tolerance analyze robots/table1-gsp7.csv
+  fault-tolerance analyze my_platform.csv
   fault-tolerance analyze my_arm.urdf --tip tool0 --package-dir ./meshes
 """
 
@@ -80,6 +80,7 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
 
     console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
     console.print(f"[bold]{mech.describe()}[/bold]")
+    console.print(mech.describe_chain(), markup=False)
     if mech.has_kinematics:
         console.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
     console.print(f"manipulability w(J) = {report.manipulability:.6g}")

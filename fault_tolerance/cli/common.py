@@ -80,6 +80,14 @@ def parse_vector(text: str, what: str = "--q") -> np.ndarray:
     parts = [p for p in text.replace(",", " ").split() if p]
     if not parts:
         raise InputError(f"{what} is empty; give comma-separated numbers")
+    fields = text.split(",")
+    if len(fields) > 1:
+        empty = [k + 1 for k, field in enumerate(fields) if not field.strip()]
+        if empty:
+            raise InputError(
+                f"{what} has an empty value (position {empty[0]} of {len(fields)}) in {text!r}; "
+                "give one number between each pair of commas"
+            )
     try:
         values = np.array([float(p) for p in parts])
     except ValueError as e:
@@ -101,16 +109,27 @@ def parse_names(text: str | None) -> list[str] | None:
 
 def load_from_args(args: argparse.Namespace) -> Any:
     """Load the mechanism that the source options describe."""
+    import warnings
+
+    from ..errors import FaultToleranceWarning
     from ..loaders import load
 
-    return load(
-        args.source,
-        tip=args.tip,
-        joints=parse_names(args.joints),
-        task=args.task,
-        package_dirs=tuple(args.package_dir),
-        transpose=args.transpose,
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FaultToleranceWarning)
+        mech = load(
+            args.source,
+            tip=args.tip,
+            joints=parse_names(args.joints),
+            task=args.task,
+            package_dirs=tuple(args.package_dir),
+            transpose=args.transpose,
+        )
+    for w in caught:
+        if issubclass(w.category, FaultToleranceWarning):
+            warn(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return mech
 
 
 def q_from_args(mech: Any, args: argparse.Namespace) -> np.ndarray:

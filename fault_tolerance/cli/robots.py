@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     console = Console(highlight=False, soft_wrap=True)
-    table = Table(title="built-in robots (robots/)", title_justify="left", show_edge=False)
+    table = Table(title="built-in robots", title_justify="left", show_edge=False)
     table.add_column("name")
     table.add_column("source")
     for name, path in builtins.items():

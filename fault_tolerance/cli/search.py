@@ -109,6 +109,7 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
 
     console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
     console.print(f"[bold]{mech.describe()}[/bold]")
+    console.print(mech.describe_chain(), markup=False)
     stop = " (time limit reached)" if result.timed_out else ""
     console.print(
         f"{result.starts} of {result.requested_starts} starts{stop}, "

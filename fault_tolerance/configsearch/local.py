@@ -20,7 +20,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from .objective import Evaluator
 from .sampling import SearchSpace
@@ -127,6 +126,7 @@ def solve_level(
 
     timed_out = False
     try:
+        from scipy.optimize import minimize  # lazy: import fault_tolerance stays light
         res = minimize(
             objective,
             x0,

@@ -18,7 +18,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..analysis import adjugate, bound, principal_minors, rho_from_null_space, subsets
 from ..errors import DesignError
@@ -236,6 +235,7 @@ def _optimize_level(
     idx = subsets(n, f)
     t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
     x0 = np.concatenate([N0.ravel(), [t0]])
+    from scipy.optimize import minimize  # lazy: import fault_tolerance stays light
     res = minimize(
         objective,
         x0,

@@ -21,7 +21,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..errors import DesignError
 from ._threads import single_threaded_blas
@@ -164,6 +163,7 @@ def _epigraph(A0: np.ndarray, U: np.ndarray, orthogonal: bool, maxiter: int) -> 
 
     grad = np.zeros(38)
     grad[36], grad[37] = -1.0, 1.0
+    from scipy.optimize import minimize  # lazy: import fault_tolerance stays light
     res = minimize(
         lambda x: x[37] - x[36],
         x0,

@@ -3,8 +3,8 @@
 Sources, tried in this order:
 1. an existing file: ``*.urdf``; ``*.csv`` with DH columns (alpha, a, theta, d), strut
    columns (nx, ny, nz, rx, ry, rz) or a plain numeric Jacobian;
-2. a built-in robot of ``robots/`` (``table2-7r``, ``table4-8r``, ``table1-gsp7``,
-   ``table3-gsp8``, ``eq11-jacobian``, ``eq26-jacobian``);
+2. a built-in robot of the package's ``robots_data/`` (``table2-7r``, ``table4-8r``,
+   ``table1-gsp7``, ``table3-gsp8``, ``eq11-jacobian``, ``eq26-jacobian``);
 3. an example-robot-data name (``panda``, ``xarm7``, ``baxter``, ``ur5``, ...).
 """
 
@@ -21,7 +21,7 @@ from .matrix import load_matrix
 from .robot_data import load_robot_data, robot_data_names
 from .struts import format_strut_table, is_strut_header, load_struts
 from .table import read_csv
-from .urdf import load_urdf
+from .urdf import check_package_dirs, load_urdf
 
 __all__ = [
     "builtin_robots",
@@ -100,7 +100,9 @@ def load(
 
     Raises:
         SourceNotFound: neither a file nor a known robot name (lists the names).
+        InputError: a package directory does not exist.
     """
+    check_package_dirs(package_dirs)
     text = str(source)
     p = Path(text).expanduser()
     if p.is_file():

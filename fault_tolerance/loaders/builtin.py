@@ -1,9 +1,12 @@
-"""Built-in robots: the data files in the repository's ``robots/`` directory."""
+"""Built-in robots: the paper's tables, shipped inside the package (``robots_data/``)."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+
+#: The package directory of the built-in robot tables (installed with the package).
+PACKAGE_ROBOTS = Path(__file__).resolve().parents[1] / "robots_data"
 
 
 def robots_dir() -> Path:
@@ -11,7 +14,7 @@ def robots_dir() -> Path:
     env = os.environ.get("FAULT_TOLERANCE_ROBOTS")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2] / "robots"
+    return PACKAGE_ROBOTS
 
 
 def builtin_robots() -> dict[str, Path]:

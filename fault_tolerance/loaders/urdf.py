@@ -1,28 +1,52 @@
 """URDF robots: a Pinocchio model, its geometry, and the 1-DoF joint chain to the tip frame.
 
 The analyzed joints are the 1-DoF joints (revolute, continuous, prismatic) that support
-the tip frame; joints not on that chain (fingers, the other arm, the head, mimic joints)
-and any floating base are held fixed at the nominal configuration.
+the tip frame; joints not on that chain (fingers, the other arm, the head) and any floating
+base are held fixed at the nominal configuration. A mimic joint (URDF ``<mimic>``) follows
+its master: it is no column of its own, and the master's column includes its motion.
 """
 
 from __future__ import annotations
 
 import fnmatch
 import os
+import re
 import tempfile
+import warnings
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import FrameNotFound, InputError, JointNotFound, ModelError
+from ..errors import FaultToleranceWarning, FrameNotFound, InputError, JointNotFound, ModelError
 
 #: Conventional end-effector frame names, tried in order (shell patterns) for the default tip.
+#: A pattern with a leading ``*`` needs a separator before the name (``*_ee_link``), so that
+#: "ee_link" does not match "left_knee_link".
 TIP_PATTERNS = (
-    "*hand_tcp", "tool0", "*_tcp", "tcp", "ee_link", "*end_effector*", "*ee_link",
-    "link_eef", "*_eef", "left_gripper", "*gripper", "*flange", "*tool*",
+    "*hand_tcp", "tool0", "*_tcp", "tcp", "ee_link", "*_ee_link", "*end_effector*",
+    "link_eef", "*_eef", "left_gripper", "*_gripper", "gripper", "*flange", "*_tool*",
+    "*_hand_palm_link", "*_hand",
 )
+
+#: Words that name a gripper, finger or jaw joint (the hand, not the arm): the default tip
+#: stops at the body these joints are mounted on.
+GRIPPER_WORDS = frozenset({
+    "finger", "fingers", "gripper", "jaw", "jaws", "thumb", "knuckle", "claw", "hand",
+    "grasp",
+})
+
+
+def name_words(name: str) -> list[str]:
+    """The lower-case words of a joint or frame name (split at ``_``, digits and camelCase)."""
+    return [w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+", name)]
+
+
+def is_gripper_joint(name: str) -> bool:
+    """True for a joint whose name says it moves a gripper, a finger or a jaw."""
+    return any(w in GRIPPER_WORDS for w in name_words(name))
 
 
 def _joint_kind(joint: Any) -> str | None:
@@ -39,22 +63,45 @@ def _joint_kind(joint: Any) -> str | None:
     return None
 
 
+def _is_mimic(joint: Any) -> bool:
+    return "Mimic" in joint.shortname()
+
+
+def _joint_list(names: Sequence[str]) -> str:
+    """'joint a does' / 'joints a, b do'."""
+    if len(names) == 1:
+        return f"joint {names[0]} does"
+    return f"joints {', '.join(names)} do"
+
+
 def one_dof_joints(model: Any) -> list[str]:
     """Names of the 1-DoF joints of a model (the joints that can be analyzed)."""
     return [model.names[j] for j in range(1, model.njoints) if _joint_kind(model.joints[j])]
 
 
-def default_tip(model: Any) -> str:
-    """The default tip frame: a conventional end-effector name, else the deepest body frame."""
+def _pattern_hit(name: str, pattern: str) -> bool:
+    """``fnmatch`` where ``*`` must not end inside a word: ``*_tcp`` matches "panda_tcp"."""
+    return fnmatch.fnmatchcase(name, pattern) or fnmatch.fnmatchcase(name.lower(), pattern)
+
+
+def _named_tip(model: Any) -> str | None:
+    """The first frame (bodies before other frames) with a conventional end-effector name."""
     import pinocchio as pin
 
     bodies = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
     others = [f.name for f in model.frames if f.type != pin.FrameType.BODY]
     for names in (bodies, others):
         for pattern in TIP_PATTERNS:
-            hits = [n for n in names if fnmatch.fnmatch(n, pattern)]
+            hits = [n for n in names if _pattern_hit(n, pattern)]
             if hits:
                 return hits[0]
+    return None
+
+
+def _deepest_body(model: Any) -> str | None:
+    """The body frame supported by the most 1-DoF joints (the last one on ties)."""
+    import pinocchio as pin
+
     best, depth = None, -1
     for f in model.frames:
         if f.type != pin.FrameType.BODY:
@@ -62,9 +109,54 @@ def default_tip(model: Any) -> str:
         k = sum(1 for j in model.supports[f.parentJoint] if _joint_kind(model.joints[j]))
         if k >= depth:
             best, depth = f.name, k
-    if best is None:
-        raise ModelError("the model has no body frame to use as the tip; give --tip")
     return best
+
+
+def arm_tip(model: Any, frame: str) -> str:
+    """The last body before the gripper: ``frame`` itself unless a gripper joint moves it.
+
+    When a finger, jaw or gripper joint (:func:`is_gripper_joint`) supports ``frame`` after
+    at least one arm joint, the tip becomes the body that the first such joint of the chain
+    is mounted on, so that the analyzed chain is the arm. (A robot that is all fingers, such
+    as a hand, keeps ``frame``.)
+    """
+    from ..mechanism import frame_index
+
+    arm = 0
+    for j in model.supports[model.frames[frame_index(model, frame)].parentJoint]:
+        if j == 0 or not _joint_kind(model.joints[j]):
+            continue
+        if not is_gripper_joint(model.names[j]):
+            arm += 1
+            continue
+        if arm == 0:
+            return frame
+        joint_frames = [f for f in model.frames
+                        if f.parentJoint == j and f.name == model.names[j]]
+        if not joint_frames:
+            return frame
+        return model.frames[joint_frames[0].parentFrame].name
+    return frame
+
+
+def default_tip(model: Any, preferred: str | None = None) -> str:
+    """The default tip frame, chosen by the chain.
+
+    The candidate is ``preferred`` (a known robot's tip) when the model has it, else the
+    first frame with a conventional end-effector name (:data:`TIP_PATTERNS`), else the
+    deepest body frame; then :func:`arm_tip` stops it before any gripper, finger or jaw
+    joint.
+
+    Raises:
+        ModelError: the model has no body frame.
+    """
+    if preferred is not None and model.existFrame(preferred):
+        candidate: str | None = preferred
+    else:
+        candidate = _named_tip(model) or _deepest_body(model)
+    if candidate is None:
+        raise ModelError("the model has no body frame to use as the tip; give a tip frame")
+    return arm_tip(model, candidate)
 
 
 def chain_joints(model: Any, tip: str) -> list[int]:
@@ -95,7 +187,7 @@ def mechanism_from_model(
     from ..mechanism import Mechanism
 
     frames = [f.name for f in model.frames]
-    tip_name = tip or default or default_tip(model)
+    tip_name = tip or default_tip(model, default)
     # getFrameId returns nframes for a missing frame, and using that id segfaults: check first.
     if not model.existFrame(tip_name):
         raise FrameNotFound(tip_name, frames)
@@ -104,10 +196,26 @@ def mechanism_from_model(
         ids = []
         for j in joints:
             if j not in valid:
+                if model.existJointName(j) and _is_mimic(model.joints[model.getJointId(j)]):
+                    raise InputError(
+                        f"joint {j!r} is a mimic joint: it follows its master joint and is "
+                        f"analyzed through it; valid joints: {', '.join(valid)}"
+                    )
                 raise JointNotFound(j, valid)
             ids.append(model.getJointId(j))
         if len(set(ids)) != len(ids):
-            raise InputError(f"--joints lists a joint twice: {', '.join(joints)}")
+            raise InputError(f"the joint list names a joint twice: {', '.join(joints)}")
+        from ..mechanism import frame_index
+
+        supports = set(model.supports[model.frames[frame_index(model, tip_name)].parentJoint])
+        idle = [model.names[j] for j in ids if j not in supports]
+        if idle:
+            warnings.warn(
+                f"{_joint_list(idle)} not move the tip frame {tip_name!r} (a zero column "
+                "of the Jacobian)",
+                FaultToleranceWarning,
+                stacklevel=3,
+            )
     else:
         ids = chain_joints(model, tip_name)
         if not ids:
@@ -172,6 +280,48 @@ def _parse_quietly(func: Any, *args: Any) -> tuple[Any, str]:
     return result, printed
 
 
+def check_package_dirs(package_dirs: Sequence[str | Path]) -> None:
+    """Every mesh directory must exist.
+
+    Raises:
+        InputError: a directory does not exist or is not a directory.
+    """
+    for d in package_dirs:
+        path = Path(d).expanduser()
+        if not path.exists():
+            raise InputError(f"package directory {str(d)!r} does not exist")
+        if not path.is_dir():
+            raise InputError(f"package directory {str(d)!r} is not a directory")
+
+
+def mimic_joints(path: str | Path) -> dict[str, str]:
+    """The mimic joints of a URDF file, each mapped to the joint it follows.
+
+    Raises:
+        ModelError: a ``<mimic>`` names a joint the file does not have (or none at all).
+    """
+    try:
+        root = ET.parse(str(path)).getroot()
+    except (ET.ParseError, OSError):
+        return {}  # Pinocchio's parser reports what is wrong with the file
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    out: dict[str, str] = {}
+    for name, joint in joints.items():
+        tag = joint.find("mimic")
+        if tag is None:
+            continue
+        master = tag.get("joint")
+        if not master:
+            raise ModelError(f"joint {name!r} has a <mimic> without a joint attribute")
+        if master not in joints:
+            raise ModelError(
+                f"joint {name!r} mimics joint {master!r}, which {str(path)!r} does not have; "
+                f"joints: {', '.join(n for n in joints if n)}"
+            )
+        out[name] = master
+    return out
+
+
 def load_urdf(
     path: str | Path,
     *,
@@ -189,8 +339,11 @@ def load_urdf(
     p = Path(path)
     if not p.is_file():
         raise InputError(f"URDF file not found: {str(p)!r}")
+    check_package_dirs(package_dirs)
+    mimics = mimic_joints(p)
+    build = (lambda f: pin.buildModelFromUrdf(f, mimic=True)) if mimics else pin.buildModelFromUrdf
     try:
-        model, _ = _parse_quietly(pin.buildModelFromUrdf, str(p))
+        model, _ = _parse_quietly(build, str(p))
     except ModelError as e:
         raise ModelError(f"{str(p)!r} is not a valid URDF model: {e}") from e
     dirs = [str(d) for d in package_dirs] or [str(p.parent), str(p.parent.parent)]
