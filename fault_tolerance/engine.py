@@ -127,6 +127,30 @@ def map_chunks(
     return order.results if consume is None else []
 
 
+def local_cluster(workers: int) -> Any:
+    """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
+
+    Everything listens on 127.0.0.1 only: the scheduler, the workers and the scheduler's
+    plain HTTP routes (health, metrics; a free port, not :8787); no dashboard.
+
+    Raises:
+        EngineError: the cluster did not start.
+    """
+    distributed = _dask()
+    try:
+        return distributed.LocalCluster(
+            n_workers=int(workers),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.CRITICAL,
+        )
+    except Exception as e:  # noqa: BLE001 - any start-up failure
+        raise EngineError(f"could not start a local Dask cluster: {e}") from e
+
+
 def _run_dask(
     fn: Callable[[int], Any],
     ids: list[int],
@@ -141,17 +165,7 @@ def _run_dask(
     cluster = None
     try:
         if workers is not None:
-            try:
-                cluster = distributed.LocalCluster(
-                    n_workers=int(workers),
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,
-                    silence_logs=logging.CRITICAL,
-                )
-            except Exception as e:  # noqa: BLE001 - any start-up failure
-                raise EngineError(f"could not start a local Dask cluster: {e}") from e
+            cluster = local_cluster(int(workers))
             address = cluster
         else:
             address = scheduler

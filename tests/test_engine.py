@@ -64,3 +64,17 @@ def test_scheduler_unreachable_is_an_engine_error(monkeypatch):
     with pytest.raises(engine.EngineError, match="could not connect") as info:
         engine.map_chunks(triple, [1], scheduler="tcp://127.0.0.1:9")
     assert isinstance(info.value, FaultToleranceError)
+
+
+@pytest.mark.slow
+def test_local_cluster_listens_on_loopback_only():
+    pytest.importorskip("distributed")
+    cluster = engine.local_cluster(1)
+    try:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        assert cluster.scheduler.http_server.address == "127.0.0.1"
+        assert cluster.scheduler.http_server.port != 8787
+        workers = cluster.scheduler_info["workers"]
+        assert workers and all(w.startswith("tcp://127.0.0.1:") for w in workers)
+    finally:
+        cluster.close()

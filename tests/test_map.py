@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
+from fault_tolerance import engine
 from fault_tolerance.analysis import ZERO_TOL
 from fault_tolerance.errors import InputError
 from fault_tolerance.mapping import map as ft_map
@@ -204,17 +205,13 @@ def test_two_workers_bitwise_identical_to_in_process_panda_50k():
 @pytest.mark.slow
 def test_killed_worker_chunk_is_recomputed():
     distributed = pytest.importorskip("distributed")
-    import logging
     import os
     import signal
 
     kwargs = dict(samples=24 * 512, max_failures=2, seed=5, voxel=0.2, chunk_size=512)
     local = ft_map("table2-7r", **kwargs)
     killed = []
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  silence_logs=logging.CRITICAL) as cluster, \
-            distributed.Client(cluster) as client:
+    with engine.local_cluster(2) as cluster, distributed.Client(cluster) as client:
         pids = client.run(os.getpid)
 
         def kill_one(done, total):

@@ -1,0 +1,140 @@
+"""Benchmark: ``ft.map`` throughput, two-worker speedup and memory, against a naive loop.
+
+Run: ``.venv/bin/python benchmarks/bench_map.py [--quick] [--samples N] [--big N]``
+
+1. Baseline, same process: a naive per-configuration loop doing what one map sample does
+   (``mech.jacobian`` + rho of every single failure by column deletion + sigma_min, w +
+   ``tip_pose``), on ``--baseline`` configurations of Panda.
+2. In process, one core: ``ft.map("panda", samples=N, max_failures=1)`` end to end (Sobol
+   sampling, batch kernel, tip positions, voxel binning, reductions); configurations/s in
+   CPU time (``time.process_time``) and wall time, the ratio to the baseline. Goals:
+   >= 150k configurations/s and a 10^6-sample map in <= 15 s.
+3. ``--workers 2`` on a ``--big``-sample map vs in process on the same map. Throughput is
+   measured between the first and the last finished chunk (start-up excluded); the start-up
+   (LocalCluster + first chunk) is reported separately. Goal: >= 1.6x.
+4. Memory: a ``--big``-sample in-process map in a child process; its peak RSS
+   (``ru_maxrss``). Goal: < 500 MB.
+
+``--quick`` uses 10^5 samples for 2 and 10^6 for 3 and 4 (a smoke run, not the goals).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import fault_tolerance as ft
+from fault_tolerance.outputs import to_json
+
+
+def naive_rate(n_configs: int) -> tuple[float, float]:
+    """(configurations per CPU second, per wall second) of the naive per-configuration loop."""
+    mech = ft.load("panda")
+    lo = np.where(np.isfinite(mech.lower), mech.lower, -np.pi)
+    hi = np.where(np.isfinite(mech.upper), mech.upper, np.pi)
+    qs = np.random.default_rng(0).uniform(lo, hi, size=(n_configs, mech.n))
+    c0, w0 = time.process_time(), time.perf_counter()
+    for q in qs:
+        J = mech.jacobian(q)
+        det = np.linalg.det(J @ J.T)
+        rho = [np.sqrt(max(np.linalg.det(np.delete(J, i, 1) @ np.delete(J, i, 1).T), 0) / det)
+               for i in range(mech.n)]
+        s = np.linalg.svd(J, compute_uv=False)
+        _ = (min(rho), s[-1], np.prod(s), mech.tip_pose(q).translation)
+    return n_configs / (time.process_time() - c0), n_configs / (time.perf_counter() - w0)
+
+
+class Clock:
+    """Times of the chunk completions (progress callback)."""
+
+    def __init__(self) -> None:
+        self.start = time.perf_counter()
+        self.marks: list[tuple[float, int]] = []
+
+    def __call__(self, done: int, total: int) -> None:
+        self.marks.append((time.perf_counter(), done))
+
+    def steady_rate(self) -> float:
+        """Configurations per wall second between the first and the last finished chunk."""
+        (t0, d0), (t1, d1) = self.marks[0], self.marks[-1]
+        return (d1 - d0) / (t1 - t0) if t1 > t0 else float("nan")
+
+    def startup(self) -> float:
+        """Seconds from the call to the first finished chunk."""
+        return self.marks[0][0] - self.start
+
+
+def timed_map(samples: int, **kwargs) -> tuple[object, float, float, Clock]:
+    clock = Clock()
+    c0, w0 = time.process_time(), time.perf_counter()
+    res = ft.map("panda", samples=samples, max_failures=1, progress=clock, **kwargs)
+    return res, time.process_time() - c0, time.perf_counter() - w0, clock
+
+
+CHILD = """
+import resource, sys, time
+import fault_tolerance as ft
+from fault_tolerance.outputs import to_json
+t = time.perf_counter()
+ft.map("panda", samples=int(sys.argv[1]), max_failures=1)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, time.perf_counter() - t)
+"""
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--samples", type=int, help="in-process map size (default 10^6)")
+    parser.add_argument("--big", type=int, help="speedup and memory map size (default 10^7)")
+    parser.add_argument("--baseline", type=int, default=2000)
+    parser.add_argument("--skip-workers", action="store_true")
+    parser.add_argument("--skip-memory", action="store_true")
+    args = parser.parse_args()
+    samples = args.samples or (100_000 if args.quick else 1_000_000)
+    big = args.big or (1_000_000 if args.quick else 10_000_000)
+
+    cpu_rate, wall_rate = naive_rate(args.baseline)
+    print(f"baseline (naive loop, {args.baseline} configurations): {cpu_rate:,.0f}/s CPU, "
+          f"{wall_rate:,.0f}/s wall")
+    ft.map("panda", samples=2048, chunk_size=2048)  # warm-up: imports, Sobol tables
+    res, cpu, wall, _ = timed_map(samples)
+    rate_cpu, rate_wall = samples / cpu, samples / wall
+    print(f"in process, panda f=1 with binning, {samples:,} samples: {cpu:.2f} s CPU, "
+          f"{wall:.2f} s wall -> {rate_cpu:,.0f} configurations/s CPU, {rate_wall:,.0f}/s "
+          f"wall; ratio to the naive loop {rate_cpu / cpu_rate:.1f}x CPU, "
+          f"{rate_wall / wall_rate:.1f}x wall")
+    print(f"  goal >= 150,000/s: {'met' if rate_cpu >= 150_000 else 'NOT met'} (CPU); "
+          f"10^6 samples in {1e6 / rate_wall:.1f} s wall at this rate "
+          f"({'met' if 1e6 / rate_wall <= 15 else 'NOT met'}: goal <= 15 s); "
+          f"{res.workspace.count.size:,} voxels")
+
+    if not args.skip_workers:
+        local, _, lwall, lclock = timed_map(big)
+        dask, dcpu, dwall, dclock = timed_map(big, workers=2)
+        same = to_json(local.to_dict()) == to_json(dask.to_dict())
+        speed = dclock.steady_rate() / lclock.steady_rate()
+        print(f"--workers 2 on {big:,} samples: in process {lwall:.1f} s wall "
+              f"({lclock.steady_rate():,.0f}/s steady), 2 workers {dwall:.1f} s wall "
+              f"({dclock.steady_rate():,.0f}/s steady); speedup {speed:.2f}x "
+              f"({'met' if speed >= 1.6 else 'NOT met'}: goal >= 1.6x); start-up (cluster + "
+              f"first chunk) {dclock.startup():.1f} s vs {lclock.startup():.1f} s in process; "
+              f"identical statistics: {same}")
+        print(f"  load: os.getloadavg() = {tuple(round(x, 2) for x in os.getloadavg())} on "
+              f"{os.cpu_count()} cores (other processes share them)")
+
+    if not args.skip_memory:
+        out = subprocess.run([sys.executable, "-c", CHILD, str(big)], capture_output=True,
+                             text=True, check=True).stdout.split()
+        peak, secs = float(out[0]), float(out[1])
+        print(f"memory: {big:,}-sample in-process map peak RSS {peak:.0f} MB in {secs:.1f} s "
+              f"({'met' if peak < 500 else 'NOT met'}: goal < 500 MB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
