@@ -23,6 +23,7 @@ demo: $(STAMP)
 	$(BIN)/fault-tolerance analyze table2-7r
 	$(BIN)/fault-tolerance analyze panda
 	$(BIN)/fault-tolerance analyze panda --q 0.3,-0.5,0.2,-2.0,0.1,1.8,0.6
+	$(BIN)/fault-tolerance map panda --samples 20000 --voxel 0.1
 
 lint: $(DEVSTAMP)
 	$(BIN)/ruff check .
