@@ -226,3 +226,29 @@ def test_killed_worker_chunk_is_recomputed():
                         **kwargs)
     assert killed, "no worker was busy when the first chunk finished"
     _assert_identical(local, remote)
+
+
+def test_length_scale_multiplies_prismatic_columns(tmp_path):
+    path = tmp_path / "rrp.csv"
+    path.write_text(
+        "# name: rrpr\n# convention: standard\n"
+        "alpha,a,theta,d,type,lower,upper\n"
+        "1.2,0.5,0.3,0.2,R,-3,3\n"
+        "0.7,0.4,-0.4,0.1,R,-3,3\n"
+        "1.9,0.2,0.8,0.1,P,0,0.5\n"
+        "0.5,0.3,0.2,0.3,R,-3,3\n"
+    )
+    scale = 3.0
+    res = ft_map(path, task="position", samples=200, chunk_size=64, length_scale=scale,
+                 voxel=0.1)
+    mech = ft.load(path, task="position")
+    assert mech.joint_types[2] == "prismatic"
+    qs = _samples(mech, 200, 64, 0)
+    cols = np.array([1.0, 1.0, scale, 1.0])
+    worst = []
+    for q in qs:
+        J = mech.jacobian(q) * cols
+        worst.append(all_rho_by_deletion(J, 1).min())
+    assert res.levels[0].mean == pytest.approx(np.mean(worst), abs=1e-9)
+    plain = ft_map(path, task="position", samples=200, chunk_size=64, voxel=0.1)
+    assert plain.levels[0].mean != pytest.approx(res.levels[0].mean, abs=1e-6)
