@@ -144,6 +144,21 @@ def test_planar_small_map_stays_in_disc():
     c = res.workspace.centers
     assert np.all(np.linalg.norm(np.maximum(np.abs(c) - h / 2, 0.0), axis=1) <= 4.0)
     assert res.workspace.count.sum() == 4000
+    mech = ft.load(DATA / "planar4r.csv", task="planar")
+    tips = mech.tip_positions(_samples(mech, 4000, res.chunk_size, res.seed))
+    assert np.all(np.linalg.norm(tips[:, :2], axis=1) <= 4.0 + 1e-12)
+    assert np.allclose(tips[:, 2], 0.0)
+
+
+def test_in_process_map_does_not_import_dask():
+    import subprocess
+    import sys
+
+    code = ("import sys, fault_tolerance as ft; ft.map('table2-7r', samples=64, voxel=0.5); "
+            "print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
 
 
 @pytest.mark.slow
@@ -202,6 +217,10 @@ def test_two_workers_bitwise_identical_to_in_process_panda_50k():
     assert local.workspace.count.sum() == 50_000
 
 
+def _cached_mechanisms() -> int:
+    return sum(1 for key in engine._CACHE if key[0] == "mechanism")
+
+
 @pytest.mark.slow
 def test_killed_worker_chunk_is_recomputed():
     distributed = pytest.importorskip("distributed")
@@ -224,6 +243,8 @@ def test_killed_worker_chunk_is_recomputed():
 
         remote = ft_map("table2-7r", scheduler=cluster.scheduler_address, progress=kill_one,
                         **kwargs)
+        cached = client.run(_cached_mechanisms)  # each worker loaded the robot once
+        assert cached and all(v == 1 for v in cached.values()), cached
     assert killed, "no worker was busy when the first chunk finished"
     _assert_identical(local, remote)
 
