@@ -87,7 +87,9 @@ def test_length_scale_multiplies_the_prismatic_columns(tiago):
     Js = scaled.jacobian(q)
     np.testing.assert_allclose(Js[:, 0], 1e-3 * J[:, 0])  # torso_lift_joint (prismatic)
     np.testing.assert_allclose(Js[:, 1:], J[:, 1:])
-    np.testing.assert_allclose(scaled.jacobians(np.stack([q, q]))[1], Js)
+    for method in ("pinocchio", "chain"):  # both batch paths (and the kernel) see L
+        np.testing.assert_allclose(scaled.jacobians(np.stack([q, q]), method=method)[1], Js,
+                                   atol=1e-12)
     # rho depends on the unit of the prismatic column (the TIAGo example) ...
     assert ft.analyze(Js, 1).levels[0].worst != pytest.approx(ft.analyze(J, 1).levels[0].worst)
     # ... and equals rho of the matrix with that column scaled (an independent oracle).

@@ -23,7 +23,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from .floor import DexterityFloor
 from .objective import Evaluator
@@ -138,6 +137,7 @@ def solve_level(
 
     timed_out = False
     try:
+        from scipy.optimize import minimize  # lazy: import fault_tolerance stays light
         res = minimize(
             objective,
             x0,
