@@ -20,7 +20,7 @@ from .analysis import (
     subsets,
     worst_case_batch,
 )
-from .configsearch import SearchResult, search
+from .configsearch import SearchResult, TradeoffCurve, search, tradeoff
 from .design import (
     Design,
     DesignLevel,
@@ -72,6 +72,7 @@ __all__ = [
     "Report",
     "SearchError",
     "SearchResult",
+    "TradeoffCurve",
     "SingularConfigurationError",
     "SourceNotFound",
     "TableFormatError",
@@ -106,6 +107,7 @@ __all__ = [
     "subsets",
     "synthesize_jacobian",
     "theory",
+    "tradeoff",
     "view",
     "worst_case",
     "worst_case_batch",

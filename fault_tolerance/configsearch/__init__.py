@@ -1,19 +1,35 @@
 """Search for optimally fault-tolerant configurations (Section V of Roberts et al. 2008).
 
 :func:`search` maximizes the worst-case relative manipulability index lexicographically
-(single failures first, then pairs, ...) from many starts, optionally while the tip holds a
-pose; it returns a :class:`SearchResult`.
+(single failures first, then pairs, ...) from screened starts, optionally while the tip
+holds a pose, above a dexterity floor on w(J) and sigma_min(J); it returns a
+:class:`SearchResult` with the dexterity (sigma_min, w, condition number) and the sampled
+worst case over joint perturbations. :func:`tradeoff` gives the best worst-case rho as a
+function of the floor on w(J).
 """
 
-from .driver import DEFAULT_STARTS, LEVEL_TOL, search
-from .result import LevelResult, NullSpaceShape, SearchResult, null_space_shape
+from .driver import DEFAULT_STARTS, LEVEL_TOL, OBJECTIVES, search
+from .floor import DEFAULT_FLOOR_FRACTION, DexterityFloor, default_floor
+from .result import Dexterity, LevelResult, NullSpaceShape, SearchResult, null_space_shape
+from .robust import Robustness, robust_worst
+from .tradeoff import TradeoffCurve, max_manipulability, tradeoff
 
 __all__ = [
+    "DEFAULT_FLOOR_FRACTION",
     "DEFAULT_STARTS",
     "LEVEL_TOL",
+    "OBJECTIVES",
+    "Dexterity",
+    "DexterityFloor",
     "LevelResult",
     "NullSpaceShape",
+    "Robustness",
     "SearchResult",
+    "TradeoffCurve",
+    "default_floor",
+    "max_manipulability",
     "null_space_shape",
+    "robust_worst",
     "search",
+    "tradeoff",
 ]
