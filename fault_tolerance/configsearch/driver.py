@@ -318,7 +318,8 @@ def search(
             raise unreachable(target, closest[0], closest[1], done)
         raise SearchError(
             f"the search of {mech.name} found no non-singular configuration"
-            + (f" satisfying the {dex.describe()}" if dex.active else "")
+            + (f" satisfying the {dex.describe()}; lower min_manipulability / min_sigma "
+               "(0 = no floor)" if dex.active else "")
         )
     if objective == "robust":
         chosen = _most_robust(mech, space, records, K, robust_radius, robust_samples, seed,
