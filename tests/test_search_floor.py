@@ -180,7 +180,10 @@ def test_robust_objective_prefers_a_robust_optimum(panda):
     rob = ft.search(panda, starts=20, seed=2, screen=2048, min_manipulability=0,
                     objective="robust")
     assert rob.objective == "robust"
-    assert rob.robust.worst[0] >= rho.robust.worst[0] - 1e-9
+    # The rho optimum (0.3135, next to a singularity) keeps about 0.14 under +-0.01 rad;
+    # the scenario refinement trades a little rho for about twice the sampled worst case.
+    assert rho.level(1).worst > rob.level(1).worst
+    assert rob.robust.worst[0] > 1.5 * rho.robust.worst[0]
 
 
 # ----------------------------------------------------------------- post-failure

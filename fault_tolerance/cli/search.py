@@ -76,8 +76,8 @@ def register(sub: Any) -> None:
                    help="keep sigma_min(J) >= S (task units; default 0 = no floor)")
     p.add_argument("--objective", choices=("rho", "post-failure", "robust"), default="rho",
                    help="rho: worst-case rho (the paper); post-failure: worst w(J without the "
-                   "failed columns) = rho w(J); robust: the refined optimum with the best "
-                   "sampled worst case over the perturbation box (default rho)")
+                   "failed columns) = rho w(J); robust: maximize the sampled worst case over the "
+                   "perturbation box (scenario refinement of the best optima; default rho)")
     p.add_argument("--robust-radius", type=float, default=DEFAULT_RADIUS, metavar="RAD",
                    help=f"half-width of the joint perturbation box of the reported robust "
                    f"worst case (default {DEFAULT_RADIUS:g} rad; 0 = skip)")

@@ -32,12 +32,14 @@ from .local import solve_level
 from .objective import Evaluator
 from .pose import POSE_TOL, PoseConstraint, pose_target, project, unreachable
 from .result import Dexterity, LevelResult, SearchResult, null_space_shape
-from .robust import DEFAULT_RADIUS, DEFAULT_SAMPLES, Robustness, robust_worst
+from .robust import DEFAULT_RADIUS, DEFAULT_SAMPLES, Robustness, refine_robust, robust_worst
 from .sampling import search_space, start_points
 from .screen import DEFAULT_SCREEN, ScreenedStarts
 
 #: Default number of refined starts (the nominal configuration included).
 DEFAULT_STARTS = 100
+#: Refined optima that the robust objective refines and compares.
+ROBUST_CANDIDATES = 4
 #: The search objectives (see :func:`search`).
 OBJECTIVES = ("rho", "post-failure", "robust")
 #: Default lexicographic tolerance on rho: lower levels stay within it of their optimum.
@@ -177,8 +179,9 @@ def search(
             :mod:`fault_tolerance.configsearch.floor`); 0: no floor (the paper's problem).
         min_sigma: the floor S on sigma_min(J) (task units; 0 = none).
         objective: ``"rho"`` (the paper's worst-case rho), ``"post-failure"`` (the worst
-            post-failure manipulability rho w(J), task units) or ``"robust"`` (choose the
-            refined optimum whose *sampled* worst case over the perturbation box is best).
+            post-failure manipulability rho w(J), task units) or ``"robust"`` (the best
+            refined optima are refined further on the *sampled* worst case over the
+            perturbation box, scenario approach, and the best sampled one is returned).
         robust_radius: half-width of the joint perturbation box for the reported robust
             worst case (rad, m for prismatic joints; 0 = skip).
         robust_samples: sampled perturbations for the robust worst case.
@@ -322,12 +325,11 @@ def search(
                "(0 = no floor)" if dex.active else "")
         )
     if objective == "robust":
-        chosen = _most_robust(mech, space, records, K, robust_radius, robust_samples, seed,
-                              tolerance)
+        values, q = _most_robust(mech, space, records, K, robust_radius, robust_samples, seed,
+                                 tolerance, evaluator, dex)
     else:
         sel_tol = tolerance if local_objective == "rho" else 0.0
-        chosen = _select([r[0] for r in records], sel_tol)
-    values, q, _ = records[chosen]
+        values, q, _ = records[_select([r[0] for r in records], sel_tol)]
     if screened is not None:
         np.maximum(evaluator.max_rho1, screened.screen.max_rho1, out=evaluator.max_rho1)
     robust = (
@@ -372,14 +374,28 @@ def _acceptable(mech: Mechanism, evaluator: Evaluator, dex: DexterityFloor,
     return bool(dex.satisfied(np.exp(ev.log_w), ev.sigma_min, slack=1e-6))
 
 
-def _most_robust(mech, space, records, K, radius, samples, seed, tolerance) -> int:  # noqa: ANN001
-    """Index of the record with the best sampled robust worst case (lexicographic)."""
+def _most_robust(mech, space, records, K, radius, samples, seed, tolerance, evaluator,  # noqa: ANN001
+                 dex):  # noqa: ANN001
+    """(values, q) of the best sampled robust worst case among the refined optima.
+
+    The :data:`ROBUST_CANDIDATES` best records (by the lexicographic values) are refined
+    by :func:`~fault_tolerance.configsearch.robust.refine_robust` (level 1, scenario
+    approach) and compared, with the records themselves, by their sampled robust worst
+    case (lexicographic over the levels).
+    """
+    radius = radius if radius > 0 else DEFAULT_RADIUS
+    order = sorted(range(len(records)), key=lambda i: records[i][0], reverse=True)
+    cands = []
+    for i in order[:ROBUST_CANDIDATES]:
+        q = records[i][1]
+        cands.append(q)
+        cands.append(refine_robust(mech, space, q, dex, radius, seed=seed))
     values = []
-    for _, q, _ in records:
-        rob = robust_worst(mech, space, q, K, radius if radius > 0 else DEFAULT_RADIUS,
-                           max(256, samples // 4), seed)
+    for q in cands:
+        rob = robust_worst(mech, space, q, K, radius, max(256, samples // 4), seed)
         values.append(tuple(rob.worst[: max(1, min(K, mech.r))]))
-    return _select(values, tolerance)
+    q = cands[_select(values, tolerance)]
+    return evaluator.worst(q), q
 
 
 def _finish(

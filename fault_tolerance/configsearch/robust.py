@@ -12,6 +12,7 @@ on the true minimum over the ball). A singular perturbed configuration counts as
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -111,3 +112,108 @@ def robust_worst(
         min_manipulability=float(np.nanmin(np.where(wc.singular, 0.0, wc.manipulability))),
         singular=int(np.sum(wc.singular)),
     )
+
+
+#: Rounds of the scenario refinement of ``objective="robust"``.
+ROBUST_ROUNDS = 3
+#: Worst sampled perturbations added as scenarios per round.
+ROBUST_SCENARIOS = 6
+
+
+def refine_robust(
+    mech: Mechanism,
+    space: SearchSpace,
+    q: np.ndarray,
+    floor: Any = None,
+    radius: float = DEFAULT_RADIUS,
+    samples: int = 512,
+    seed: int = 0,
+    rounds: int = ROBUST_ROUNDS,
+    scenarios: int = ROBUST_SCENARIOS,
+) -> np.ndarray:
+    """Raise the sampled worst-case rho1 over the perturbation box around q (scenarios).
+
+    A sampled (scenario) method, not a bound: each round samples ``samples``
+    perturbations dq at the current q with the batch kernel, adds the ``scenarios`` worst
+    ones to the scenario set (dq = 0 is always in it), and solves
+
+        maximize t  subject to  rho_S(q + dq)^2 / b^2 >= t  for every S and scenario dq,
+
+    (plus the dexterity floor at q) by SLSQP with the analytic gradients. The result is
+    kept only if its sampled worst case (fresh samples) is better than the start's.
+
+    Args:
+        mech: the mechanism.
+        space: the search space.
+        q: (n,) start (a local optimum of rho).
+        floor: optional :class:`~fault_tolerance.configsearch.floor.DexterityFloor`.
+        radius: half-width of the perturbation box.
+        samples: perturbations sampled per round.
+        seed: seed of the perturbations.
+        rounds: scenario rounds.
+        scenarios: worst perturbations added per round.
+
+    Returns:
+        (n,) the refined configuration.
+    """
+    from scipy.optimize import minimize
+
+    from .objective import Evaluator
+
+    q = space.wrap(np.asarray(q, dtype=float))
+    n = space.n
+    dex = floor if floor is not None and floor.active else None
+    deltas: list[np.ndarray] = [np.zeros(n)]
+    evaluators: list[Evaluator] = [Evaluator(mech, (1,))]
+    scale = evaluators[0].scale[1]
+
+    def value(x: np.ndarray) -> float:
+        return robust_worst(mech, space, x, 1, radius, samples, seed + 7).worst[0]
+
+    start_value = value(q)
+    best_q, best_v = q, start_value
+    for r in range(int(rounds)):
+        Q = perturbations(space, q, radius, samples, seed + 101 * (r + 1))
+        worst = np.nan_to_num(worst_case(mech, Q, max_failures=1).worst[:, 0], nan=0.0)
+        for i in np.argsort(worst)[: int(scenarios)]:
+            deltas.append(Q[i] - q)
+            evaluators.append(Evaluator(mech, (1,)))
+
+        def ineq(x: np.ndarray) -> np.ndarray:
+            parts = [ev(space.wrap(x[:n] + d)).rho2[1] / scale - x[-1]
+                     for d, ev in zip(deltas, evaluators)]
+            if dex is not None:
+                e0 = evaluators[0](x[:n])
+                parts.append(np.array(dex.constraint_values(e0.log_w, e0.sigma_min)))
+            return np.concatenate(parts)
+
+        def ineq_jac(x: np.ndarray) -> np.ndarray:
+            rows = []
+            for d, ev in zip(deltas, evaluators):
+                g = ev(space.wrap(x[:n] + d)).grad[1] / scale
+                rows.append(np.hstack([g, -np.ones((g.shape[0], 1))]))
+            if dex is not None:
+                e0 = evaluators[0](x[:n])
+                for row in dex.constraint_gradients(e0.log_w_grad, e0.sigma_grad):
+                    rows.append(np.append(row, 0.0)[None, :])
+            return np.vstack(rows)
+
+        t0 = min(float(ev(space.wrap(q + d)).rho2[1].min()) / scale
+                 for d, ev in zip(deltas, evaluators))
+        x0 = np.append(q, t0)
+        res = minimize(lambda x: (-x[-1], np.append(np.zeros(n), -1.0)), x0, jac=True,
+                       method="SLSQP", bounds=space.scipy_bounds() + [(None, None)],
+                       constraints=[{"type": "ineq", "fun": ineq, "jac": ineq_jac}],
+                       options={"maxiter": 100, "ftol": 1e-10})
+        cand = space.wrap(np.asarray(res.x[:n], dtype=float))
+        if not np.all(np.isfinite(cand)):
+            break
+        if dex is not None:
+            e0 = evaluators[0](cand)
+            if not dex.satisfied(np.exp(e0.log_w), e0.sigma_min, slack=1e-6):
+                break
+        q = cand
+        v = value(q)
+        if v > best_v:
+            best_q, best_v = q, v
+    return best_q
