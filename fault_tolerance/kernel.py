@@ -240,6 +240,13 @@ def worst_case_jacobians(
         return WorstCase(K, e, e.astype(np.int64), np.zeros((0, n)), np.zeros(0),
                          np.zeros(0), np.zeros(0, dtype=bool),
                          np.array([bound(n, n - m, f) for f in range(1, K + 1)]))
+    if B == 1:
+        # numpy's einsum takes another summation path for a batch of one; evaluate a
+        # batch of two so that a row's result never depends on the chunk it is in
+        two = worst_case_jacobians(np.concatenate([arr, arr]), K, singular_values)
+        return WorstCase(K, *(getattr(two, k)[:1] for k in (
+            "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")),
+            bounds=two.bounds)
     fac = factor(arr)
     singular = fac.singular
     diag = projector_diagonal(fac)

@@ -49,3 +49,267 @@ def test_singular_members_are_nan_and_scale_free():
     assert wc.singular.tolist() == [False, True, False, False]
     assert np.isnan(wc.worst[1]).all() and wc.worst_subset[1].tolist() == [-1, -1]
     assert np.isfinite(wc.worst[[0, 2, 3]]).all()
+
+
+# ------------------------------------------------------------------ fast paths vs oracles
+def _svd_oracle(J: np.ndarray, K: int):
+    """Vectorized SVD oracle: rho for every f-subset from N of the full SVD (B, C) per f."""
+    B, m, n = J.shape
+    _, s, vt = np.linalg.svd(J, full_matrices=True)
+    N = np.swapaxes(vt[:, m:, :], 1, 2)
+    P = N @ np.swapaxes(N, 1, 2)
+    out = []
+    for f in range(1, K + 1):
+        idx = ft.subsets(n, f)
+        minors = np.linalg.det(P[:, idx[:, :, None], idx[:, None, :]]) if f > 1 else (
+            np.diagonal(P, axis1=1, axis2=2))
+        out.append(np.sqrt(np.clip(np.where(minors < 1e-14, 0.0, minors), 0.0, 1.0)))
+    return out, s
+
+
+def _deletion_oracle(J: np.ndarray, f: int) -> np.ndarray:
+    """Vectorized column deletion (eq. 2): det(J_-F J_-F^T) / det(J J^T), (B, C)."""
+    n = J.shape[2]
+    full = np.linalg.det(J @ np.swapaxes(J, 1, 2))
+    out = []
+    for F in ft.subsets(n, f):
+        keep = np.setdiff1d(np.arange(n), F)
+        Jr = J[:, :, keep]
+        out.append(np.linalg.det(Jr @ np.swapaxes(Jr, 1, 2)) / full)
+    return np.sqrt(np.clip(np.array(out).T, 0.0, 1.0))
+
+
+def _stack(name: str, count: int, seed: int) -> np.ndarray:
+    """Random Jacobians of a built-in robot, or of a random 6 x 12 matrix ('random6x12')."""
+    rng = np.random.default_rng(seed)
+    if name == "random6x12":
+        return rng.normal(size=(count, 6, 12))
+    mech = ft.load(name)
+    return mech.jacobians(rng.uniform(-np.pi, np.pi, size=(count, mech.n)))
+
+
+def _with_hard_members(
+    J: np.ndarray, seed: int, near_mask: bool = False
+) -> tuple[np.ndarray, ...]:
+    """Plant exactly rank-deficient and near-singular members; return (J, expected singular).
+
+    With ``near_mask`` also the mask of the planted near-singular members.
+    """
+    rng = np.random.default_rng(seed)
+    J = J.copy()
+    B, m, n = J.shape
+    singular = np.zeros(B, dtype=bool)
+    k = rng.choice(B, size=60, replace=False)
+    exact, zero_row, near, nonfinite = k[:20], k[20:30], k[30:50], k[50:]
+    # a row that is a combination of two others: rank m - 1 exactly (up to rounding)
+    J[exact, 0] = 0.3 * J[exact, 1] - 0.7 * J[exact, 2]
+    J[zero_row, 3] = 0.0
+    J[nonfinite, 2, 1] = np.nan
+    singular[exact] = singular[zero_row] = singular[nonfinite] = True
+    # near-singular but regular: row 0 moved 1e-4 (relative) off a combination of rows 1, 2
+    comb2 = 0.3 * J[near, 1] - 0.7 * J[near, 2]
+    noise = rng.normal(size=comb2.shape)
+    J[near, 0] = comb2 + 1e-4 * np.linalg.norm(comb2, axis=-1, keepdims=True) * noise / (
+        np.linalg.norm(noise, axis=-1, keepdims=True))
+    if near_mask:
+        mask = np.zeros(B, dtype=bool)
+        mask[near] = True
+        return J, singular, mask
+    return J, singular
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,K", [("panda", 2), ("table4-8r", 3), ("random6x12", 2)])
+def test_fast_kernel_matches_svd_oracle_on_1e5(name, K):
+    J, expect = _with_hard_members(_stack(name, 100_000, 7), 8)
+    wc = ft.kernel.worst_case_jacobians(J, K)
+    np.testing.assert_array_equal(wc.singular, expect)
+    ok = ~expect
+    rho, s = _svd_oracle(J[ok], K)
+    for f in range(1, K + 1):
+        want = rho[f - 1].min(axis=1)
+        # rho^2 (the minors) agree to 1e-12 everywhere; rho to 1e-10 where rho > 1e-6 (at
+        # rho ~ 1e-7 the minor is ~1e-14, at the rounding floor of any float64 method)
+        np.testing.assert_allclose(wc.worst[ok, f - 1] ** 2, want**2, atol=1e-12, rtol=1e-9)
+        big = want > 1e-6
+        np.testing.assert_allclose(wc.worst[ok, f - 1][big], want[big], atol=1e-10, rtol=0)
+        # the reported subset attains the worst case
+        got = np.take_along_axis(rho[f - 1], wc.worst_subset[ok, f - 1 : f], axis=1)[:, 0]
+        np.testing.assert_allclose(got**2, want**2, atol=1e-12, rtol=1e-9)
+        assert np.isnan(wc.worst[expect, f - 1]).all()
+        assert (wc.worst_subset[expect, f - 1] == -1).all()
+    np.testing.assert_allclose(wc.rho1[ok], rho[0], atol=1e-10)
+    np.testing.assert_allclose(wc.sigma_min[ok], s[:, -1], rtol=1e-9)
+    np.testing.assert_allclose(wc.manipulability[ok], np.prod(s, axis=1), rtol=1e-9)
+    # worst_case_batch (the analysis API) is the same kernel
+    np.testing.assert_array_equal(ft.worst_case_batch(J, K), wc.worst[:, K - 1])
+
+
+@pytest.mark.parametrize("name,K", [("panda", 1), ("table4-8r", 2), ("random6x12", 2)])
+def test_fast_kernel_matches_column_deletion(name, K):
+    J, expect, near = _with_hard_members(_stack(name, 3000, 11), 12, near_mask=True)
+    wc = ft.kernel.worst_case_jacobians(J, K)
+    np.testing.assert_array_equal(wc.singular, expect)
+    # determinant ratios lose cond(J)^2 digits: the deletion oracle only where it is sound
+    s = np.linalg.svd(np.where(expect[:, None, None], 1.0, J), compute_uv=False)
+    ok = ~expect & ~near & (s[:, -1] > 1e-3 * s[:, 0])
+    for f in range(1, K + 1):
+        rho = _deletion_oracle(J[ok], f).min(axis=1)
+        # rho^2 = a det ratio, which loses cond(J)^2 digits: the SVD oracle above is the
+        # 1e-10 one; this independent oracle checks the formulas
+        np.testing.assert_allclose(wc.worst[ok, f - 1] ** 2, rho**2, atol=1e-12, rtol=1e-9)
+        big = rho > 1e-3
+        np.testing.assert_allclose(wc.worst[ok, f - 1][big], rho[big], atol=1e-10, rtol=1e-7)
+
+
+def test_small_rho_has_no_cancellation():
+    """A joint whose column is almost in the row space: rho_i ~ 1e-6, exact to 1e-16."""
+    rng = np.random.default_rng(4)
+    N = np.linalg.qr(rng.normal(size=(7, 1)))[0][:, 0]
+    N[3] = 1e-6
+    N /= np.linalg.norm(N)
+    # J with null space N: rows orthogonal to N
+    J = np.linalg.svd(N[None, :])[2][1:]  # (6, 7)
+    wc = ft.kernel.worst_case_jacobians(J[None], 1)
+    np.testing.assert_allclose(wc.rho1[0], np.abs(N), rtol=1e-9, atol=1e-17)
+
+
+@pytest.mark.parametrize("scale", [1e-9, 1e8])
+def test_singular_rule_is_scale_free_everywhere(scale):
+    mech = ft.load("table2-7r")
+    J = mech.jacobian(np.full(7, 0.3))
+    ref = ft.analyze(J, 1)
+    scaled = J.copy()
+    scaled[:3] *= scale  # lengths in other units
+    rep = ft.analyze(scaled, 1)
+    np.testing.assert_allclose(rep.level(1).rho, ref.level(1).rho, atol=1e-12)
+    assert rep.manipulability == pytest.approx(ref.manipulability * scale**3, rel=1e-10)
+    assert not ft.singular_mask(np.stack([J, scaled, J * scale])).any()
+    with pytest.raises(ft.SingularConfigurationError):
+        bad = scaled.copy()
+        bad[0] = 2.0 * bad[1]
+        ft.analyze(bad, 1)
+
+
+def test_singular_mask_matches_reference_svd_rule():
+    """The pivot-based decision equals the SVD rule, also in the band near rtol."""
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(400, 6, 8))
+    t = np.logspace(-12, -6, 400)
+    J[:, 0] = J[:, 1] + t[:, None] * rng.normal(size=(400, 8))
+    norms = np.linalg.norm(J, axis=2, keepdims=True)
+    s = np.linalg.svd(J / norms, compute_uv=False)
+    ref = s[:, -1] <= ft.kernel.RANK_RTOL * s[:, 0]
+    assert 0 < ref.sum() < 400
+    np.testing.assert_array_equal(ft.singular_mask(J), ref)
+
+
+def test_one_bad_member_does_not_poison_the_batch():
+    J = np.random.default_rng(6).normal(size=(5, 6, 9))
+    clean = ft.kernel.worst_case_jacobians(J, 2)
+    J[2, 1, 4] = np.inf
+    dirty = ft.kernel.worst_case_jacobians(J, 2)
+    keep = [0, 1, 3, 4]
+    np.testing.assert_array_equal(dirty.worst[keep], clean.worst[keep])
+    np.testing.assert_array_equal(dirty.sigma_min[keep], clean.sigma_min[keep])
+    assert dirty.singular.tolist() == [False, False, True, False, False]
+    assert np.isnan(dirty.worst[2]).all() and np.isnan(dirty.sigma_min[2])
+
+
+@pytest.mark.parametrize("chunks", [(1, 50, 4096), (3, 64, 1000)])
+def test_chunk_size_independent_both_jacobian_methods(chunks):
+    mech = ft.load("panda")
+    qs = np.random.default_rng(9).uniform(-2, 2, size=(257, 7))
+    results = [ft.worst_case(mech, qs, 2, chunk_size=c) for c in chunks]
+    for other in results[1:]:
+        for field in ("worst", "worst_subset", "rho1", "sigma_min", "manipulability"):
+            np.testing.assert_array_equal(getattr(other, field), getattr(results[0], field))
+
+
+# ----------------------------------------------------------- Mechanism.jacobians (batched)
+def _arm_with_every_joint_type():
+    """A pin.Model with a floating base, unaligned revolute/prismatic, continuous, fixed."""
+    import pinocchio as pin
+
+    from fault_tolerance.loaders.urdf import mechanism_from_model
+
+    rng = np.random.default_rng(10)
+
+    def se3():
+        R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        return pin.SE3(R * np.sign(np.linalg.det(R)), rng.normal(size=3) * 0.3)
+
+    model = pin.Model()
+    inertia = pin.Inertia(1.0, np.zeros(3), np.eye(3) * 1e-2)
+    axis = np.array([0.2, -0.6, 0.77])
+    joints = [
+        pin.JointModelFreeFlyer(),
+        pin.JointModelRX(),
+        pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis)),
+        pin.JointModelRUBZ(),
+        pin.JointModelPY(),
+        pin.JointModelPrismaticUnaligned(axis[::-1] / np.linalg.norm(axis)),
+        pin.JointModelRZ(),
+        pin.JointModelRY(),
+        pin.JointModelSpherical(),
+        pin.JointModelRX(),
+    ]
+    parent, prev = 0, 0
+    for k, jm in enumerate(joints):
+        parent = model.addJoint(parent, jm, se3(), f"j{k}")
+        model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
+        jf = model.addJointFrame(parent, prev)
+        prev = model.addBodyFrame(f"link{k}", parent, pin.SE3.Identity(), jf)
+    # a fixed joint between the last link and the tool frame
+    fixed = model.addFrame(pin.Frame("flange", parent, prev, se3(), pin.FrameType.FIXED_JOINT))
+    model.addFrame(pin.Frame("tool", parent, fixed, se3(), pin.FrameType.OP_FRAME))
+    base = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+    base = pin.normalize(model, base)
+    names = ["j1", "j2", "j3", "j4", "j5", "j6", "j7", "j9"]  # j8 (spherical) held fixed
+    return mechanism_from_model(model, name="every-joint", source="urdf", tip="tool",
+                                joints=names, task="spatial", base_q=base)
+
+
+@pytest.mark.parametrize("reference", ["local_world_aligned", "world", "local"])
+@pytest.mark.parametrize("task", ["spatial", "position", "planar"])
+def test_jacobians_match_pinocchio_for_every_joint_type(reference, task):
+    mech = _arm_with_every_joint_type().with_task(task)
+    assert mech.chain is not None
+    assert set(mech.joint_types) == {"revolute", "continuous", "prismatic"}
+    qs = np.random.default_rng(11).uniform(-3, 3, size=(150, mech.n))
+    want = np.stack([mech.jacobian(q, reference) for q in qs])
+    for method in ("chain", "pinocchio"):
+        got = mech.jacobians(qs, reference, method=method)
+        np.testing.assert_allclose(got, want, atol=1e-12, rtol=0)
+    want_p = np.array([mech.tip_pose(q).translation for q in qs])
+    np.testing.assert_allclose(mech.tip_positions(qs), want_p, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize("name", ["panda", "table2-7r", "tiago_no_hand"])
+def test_jacobians_match_pinocchio_on_loaded_robots(name):
+    mech = ft.load(name)
+    qs = np.random.default_rng(12).uniform(-3, 3, size=(120, mech.n))
+    want = np.stack([mech.jacobian(q) for q in qs])
+    np.testing.assert_allclose(mech.jacobians(qs, method="chain"), want, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(mech.jacobians(qs[:5]), want[:5], atol=1e-12, rtol=0)
+
+
+def test_jacobians_joint_off_the_chain_is_a_zero_column():
+    mech = ft.load("talos", tip="gripper_left_base_link", joints=[
+        "arm_left_1_joint", "arm_left_2_joint", "arm_left_3_joint", "arm_left_4_joint",
+        "arm_left_5_joint", "arm_left_6_joint", "arm_left_7_joint", "arm_right_1_joint"])
+    qs = np.random.default_rng(13).uniform(-1, 1, size=(110, mech.n))
+    got = mech.jacobians(qs, method="chain")
+    assert np.all(got[:, :, -1] == 0.0)
+    np.testing.assert_allclose(got, np.stack([mech.jacobian(q) for q in qs]), atol=1e-12)
+
+
+def test_jacobians_validate_once_and_name_the_joints():
+    mech = ft.load("panda")
+    qs = np.zeros((3, 7))
+    qs[1, 4] = np.nan
+    with pytest.raises(ft.ConfigurationError, match="panda_joint5"):
+        mech.jacobians(qs)
+    with pytest.raises(ft.ConfigurationError, match=r"\(B, 7\)"):
+        mech.jacobians(np.zeros((3, 6)))
+    assert mech.jacobians(np.zeros((0, 7))).shape == (0, 6, 7)
