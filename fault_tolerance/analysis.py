@@ -12,7 +12,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from itertools import chain, combinations
 from math import comb
 from typing import Any
 
@@ -33,25 +32,42 @@ MINOR_EPS = 1e-14
 ZERO_TOL = 1e-7
 
 
+#: Subset arrays up to this many entries are cached (at most 64 of them: <= 512 MB is
+#: never reached in practice, a few MB typically); larger ones are built on each call.
+_SUBSET_CACHE_ENTRIES = 1 << 20
+
+
 def subsets(n: int, f: int) -> np.ndarray:
     """All f-subsets of range(n) in lexicographic order, shape (C(n, f), f), dtype int.
 
-    The result is cached and read-only (copy it before writing).
+    Built vectorized (each level bordered from the previous one, :func:`.minors.grow`);
+    small results are cached. The result is read-only (copy it before writing).
     """
-    return _subsets(int(n), int(f))
+    n, f = int(n), int(f)
+    if 0 <= f <= n and comb(n, f) * max(f, 1) > _SUBSET_CACHE_ENTRIES:
+        return _build_subsets(n, f)
+    return _subsets(n, f)
 
 
-@lru_cache(maxsize=128)
+@lru_cache(maxsize=64)
 def _subsets(n: int, f: int) -> np.ndarray:
+    return _build_subsets(n, f)
+
+
+def _build_subsets(n: int, f: int) -> np.ndarray:
+    from .minors import grow
+
     if f < 0 or f > n:
         out = np.zeros((0, max(f, 0)), dtype=int)
     elif f == 0:
         out = np.zeros((1, 0), dtype=int)
     else:
-        count = comb(n, f)
-        out = np.fromiter(
-            chain.from_iterable(combinations(range(n), f)), dtype=int, count=count * f
-        ).reshape(count, f)
+        start = f - 1
+        while start > 0 and comb(n, start) * start > _SUBSET_CACHE_ENTRIES:
+            start -= 1
+        out = _subsets(n, start) if start > 0 else np.zeros((1, 0), dtype=int)
+        for _ in range(start, f):
+            out = grow(out, n)
     out.setflags(write=False)
     return out
 
@@ -365,11 +381,17 @@ class FailureLevel:
             "speed_retained": self.speed_retained,
             "min_singular_value": self.min_singular_value,
             "equally_fault_tolerant": self.equally_fault_tolerant,
-            "indices": [
-                {"joints": list(self.names(k)), "rho": float(self.rho[k])}
-                for k in range(len(self.rho))
-            ],
+            "indices": self.indices(),
         }
+
+    def indices(self) -> list[dict]:
+        """The ``indices`` entries: ``{"joints": [...], "rho": rho}`` per subset, in order.
+
+        Built from whole-array conversions (one object array of names gathered by the
+        subsets, ``tolist``), not a numpy lookup per subset.
+        """
+        names = np.array(self.joint_names, dtype=object)[self.subsets].tolist()
+        return [{"joints": j, "rho": r} for j, r in zip(names, self.rho.tolist())]
 
 
 @dataclass(frozen=True)
@@ -466,6 +488,64 @@ class Report:
         }
 
 
+#: Levels with at most this many subsets get their statistics in plain Python (numpy's
+#: per-call overhead dominates for a handful of numbers).
+_TINY = 32
+
+
+def _level(
+    arr: np.ndarray,
+    names: tuple[str, ...],
+    f: int,
+    r: int,
+    idx: np.ndarray,
+    rho: np.ndarray,
+    tolerance: float,
+) -> FailureLevel:
+    """The :class:`FailureLevel` of f failures from its subsets and rho."""
+    m, n = arr.shape
+    C = rho.shape[0]
+    if C <= _TINY:
+        vals = rho.tolist()
+        k = vals.index(min(vals))
+        worst, best = vals[k], max(vals)
+        mean = sum(vals) / C
+        sum_squares = sum(v * v for v in vals)
+    else:
+        k = int(np.argmin(rho))
+        worst, best = float(rho[k]), float(rho.max())
+        mean = float(rho.mean())
+        sum_squares = float(np.einsum("i,i->", rho, rho))
+    failed = idx[k]
+    keep = np.ones(n, dtype=bool)
+    keep[failed] = False
+    smin = float(_gesdd(arr[:, keep], full=False)[0][-1]) if n - f >= m else 0.0
+    b = bound(n, r, f)
+    if f > r:
+        equal = False  # eq. (13) is defined for f <= r; for f > r every rho is 0
+    elif C <= _TINY:
+        equal = all(abs(v - b) <= tolerance for v in vals)
+    else:
+        equal = bool(np.all(np.abs(rho - b) <= tolerance))
+    return FailureLevel(
+        f=f,
+        subsets=idx,
+        rho=rho,
+        joint_names=names,
+        worst=worst,
+        worst_subset=tuple(int(i) for i in failed),
+        best=best,
+        mean=mean,
+        bound=b,
+        sum_squares=sum_squares,
+        expected_sum_squares=comb(r, f),
+        speed_retained=float(worst ** (1.0 / m)),
+        min_singular_value=smin,
+        equally_fault_tolerant=equal,
+        tolerance=tolerance,
+    )
+
+
 def analyze(
     J: Any,
     max_failures: int | None = None,
@@ -498,36 +578,20 @@ def analyze(
         raise InputError(f"cannot fail {K} of {n} joints; use --failures <= {n}")
     N, w = _null_space_and_singular_values(arr, hint=hint)
     levels = []
+    P = np.einsum("ia,ja->ij", N, N)
+    # the diagonal without cancellation: P_ii = |N_i|^2
+    P[np.arange(n), np.arange(n)] = np.einsum("ia,ia->i", N, N)
+    from .minors import level_minors
+
+    computed = level_minors(P, min(K, r), subsets) if r >= 1 else []
     for f in range(1, K + 1):
-        idx = subsets(n, f)
-        rho = rho_from_null_space(N, f, idx)
-        k = int(np.argmin(rho))
-        keep = np.ones(n, dtype=bool)
-        keep[idx[k]] = False
-        reduced = arr[:, keep]
-        smin = float(_gesdd(reduced, full=False)[0][-1]) if reduced.shape[1] >= m else 0.0
-        b = bound(n, r, f)
-        worst = float(rho[k])
-        levels.append(
-            FailureLevel(
-                f=f,
-                subsets=idx,
-                rho=rho,
-                joint_names=names,
-                worst=worst,
-                worst_subset=tuple(int(i) for i in idx[k]),
-                best=float(rho.max()),
-                mean=float(rho.mean()),
-                bound=b,
-                sum_squares=float(np.sum(rho**2)),
-                expected_sum_squares=comb(r, f),
-                speed_retained=float(worst ** (1.0 / m)),
-                min_singular_value=smin,
-                # eq. (13) is defined for f <= r; for f > r every rho is 0 (no tolerance)
-                equally_fault_tolerant=bool(f <= r and np.all(np.abs(rho - b) <= tolerance)),
-                tolerance=tolerance,
-            )
-        )
+        if f <= r:
+            idx, minors = computed[f - 1]
+            rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0)))
+        else:
+            idx = subsets(n, f)
+            rho = np.zeros(idx.shape[0])
+        levels.append(_level(arr, names, f, r, idx, rho, tolerance))
     return Report(
         joint_names=names,
         jacobian=arr,

@@ -313,3 +313,51 @@ def test_jacobians_validate_once_and_name_the_joints():
     with pytest.raises(ft.ConfigurationError, match=r"\(B, 7\)"):
         mech.jacobians(np.zeros((3, 6)))
     assert mech.jacobians(np.zeros((0, 7))).shape == (0, 6, 7)
+
+
+# ------------------------------------------------------------------- analyze internals
+@pytest.mark.parametrize("n,K", [(9, 7), (14, 5)])
+def test_bordered_minors_match_lu_determinants(n, K, monkeypatch):
+    import fault_tolerance.minors as minors
+
+    monkeypatch.setattr(minors, "CHUNK_ROWS", 64)  # several chunks
+    rng = np.random.default_rng(n)
+    N = np.linalg.qr(rng.normal(size=(n, 6)))[0]
+    P = N @ N.T
+    for f, (idx, mi) in enumerate(minors.level_minors(P, K, ft.subsets), start=1):
+        np.testing.assert_array_equal(idx, ft.subsets(n, f))
+        ref = np.linalg.det(P[idx[:, :, None], idx[:, None, :]])
+        np.testing.assert_allclose(mi, ref, atol=1e-15)
+
+
+def test_subsets_are_lexicographic_and_read_only():
+    import itertools
+
+    for n, f in [(7, 1), (9, 4), (12, 12), (40, 5), (5, 0), (3, 5)]:
+        got = ft.subsets(n, f)
+        combos = list(itertools.combinations(range(n), f))
+        want = np.array(combos, dtype=int).reshape(len(combos), f)
+        np.testing.assert_array_equal(got, want)
+        assert not got.flags.writeable
+
+
+@pytest.mark.parametrize("n,K", [(7, 1), (12, 4), (16, 5)])
+def test_analyze_matches_column_deletion(n, K):
+    J = np.random.default_rng(n).normal(size=(6, n))
+    rep = ft.analyze(J, K)
+    for lvl in rep.levels:
+        rho = all_rho_by_deletion(J, lvl.f)
+        np.testing.assert_allclose(lvl.rho, rho, atol=1e-10)
+        assert lvl.worst == pytest.approx(rho.min(), abs=1e-10)
+        assert lvl.mean == pytest.approx(rho.mean(), abs=1e-10)
+        assert lvl.sum_squares == pytest.approx(comb_(n - 6, lvl.f), abs=1e-9)
+        d = lvl.to_dict()
+        assert [e["joints"] for e in d["indices"][:3]] == [
+            [f"q{i + 1}" for i in s] for s in lvl.subsets[:3]]
+        assert [e["rho"] for e in d["indices"]] == lvl.rho.tolist()
+
+
+def comb_(a: int, b: int) -> int:
+    from math import comb
+
+    return comb(a, b)
