@@ -366,9 +366,13 @@ class FailureLevel:
         """Joint names of subset number ``k``."""
         return tuple(self.joint_names[i] for i in self.subsets[k])
 
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``)."""
-        return {
+    def to_dict(self, indices: bool = True) -> dict:
+        """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``).
+
+        ``indices=False`` leaves out the per-subset ``indices`` list (streamed
+        separately by :mod:`fault_tolerance.report_json`).
+        """
+        out = {
             "f": self.f,
             "worst": self.worst,
             "worst_joints": list(self.worst_joints),
@@ -381,8 +385,10 @@ class FailureLevel:
             "speed_retained": self.speed_retained,
             "min_singular_value": self.min_singular_value,
             "equally_fault_tolerant": self.equally_fault_tolerant,
-            "indices": self.indices(),
         }
+        if indices:
+            out["indices"] = self.indices()
+        return out
 
     def indices(self) -> list[dict]:
         """The ``indices`` entries: ``{"joints": [...], "rho": rho}`` per subset, in order.
@@ -473,8 +479,11 @@ class Report:
                 break
         return "; ".join(parts)
 
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary following the ``analyze --json`` contract."""
+    def to_dict(self, indices: bool = True) -> dict:
+        """JSON-ready dictionary following the ``analyze --json`` contract.
+
+        ``indices=False``: the levels without their per-subset ``indices`` lists.
+        """
         return {
             "joints": list(self.joint_names),
             "n": self.n,
@@ -484,7 +493,7 @@ class Report:
             "null_space": self.null_space.tolist(),
             "critical_joints": list(self.critical_joints),
             "verdict": self.verdict(),
-            "failures": [lvl.to_dict() for lvl in self.levels],
+            "failures": [lvl.to_dict(indices) for lvl in self.levels],
         }
 
 

@@ -10,7 +10,8 @@ import numpy as np
 
 from ..analysis import Report, analyze
 from ..errors import InputError, NotRedundantError
-from ..outputs import check_output_path, save_figure, to_json
+from ..outputs import check_output_path, save_figure
+from ..report_json import write_report_json
 from .common import add_q_arguments, add_source_arguments, load_from_args, q_from_args
 
 EPILOG = """examples:
@@ -65,11 +66,11 @@ def analyze_mechanism(mech: Any, q: np.ndarray, failures: int | None, tolerance:
                    tolerance=tolerance, hint=hint)
 
 
-def report_dict(mech: Any, q: np.ndarray, report: Report) -> dict:
+def report_dict(mech: Any, q: np.ndarray, report: Report, indices: bool = True) -> dict:
     """The ``--json`` object: the report plus the robot, source, task and q."""
     out = {"robot": mech.name, "source": mech.source, "task": mech.task,
            "tip": mech.tip_frame, "q": [float(v) for v in q]}
-    out.update(report.to_dict())
+    out.update(report.to_dict(indices))
     return out
 
 
@@ -131,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         save_figure(report_figure(report, title=mech.name), args.plot)
         print(f"wrote {args.plot}", file=sys.stderr)
     if args.json:
-        print(to_json(report_dict(mech, q, report)))
+        # the per-subset indices are streamed (800,000 of them at n = 40, K = 5)
+        write_report_json(report_dict(mech, q, report, indices=False), report, sys.stdout)
     else:
         print_report(mech, q, report, top=args.top)
     return 0
