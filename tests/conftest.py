@@ -58,3 +58,31 @@ def run_cli(capsys):
         return code, out, err
 
     return _run
+
+
+# Robots loaded once per test session (loading the Panda with its meshes takes ~0.5 s).
+# Mechanisms are frozen; tests must not change them.
+
+
+@pytest.fixture(scope="session")
+def panda():
+    """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, with its meshes."""
+    import fault_tolerance as ft
+
+    return ft.load("panda")
+
+
+@pytest.fixture(scope="session")
+def table2():
+    """The paper's Table II 7R arm (DH)."""
+    import fault_tolerance as ft
+
+    return ft.load("table2-7r")
+
+
+@pytest.fixture(scope="session")
+def table4():
+    """The paper's Table IV 8R arm (DH)."""
+    import fault_tolerance as ft
+
+    return ft.load("table4-8r")

@@ -41,7 +41,7 @@ def test_negative_first_value_both_forms(run_cli):
     assert a[0] == b[0] == 0
     da, db = json.loads(a[1]), json.loads(b[1])
     assert da["q"] == PANDA_Q and da["failures"] == db["failures"]
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)
     ref = ft.analyze(mech.jacobian(PANDA_Q), max_failures=1)
     assert da["failures"][0]["worst"] == pytest.approx(ref.level(1).worst, abs=1e-12)
 
@@ -82,7 +82,7 @@ def test_json_is_one_object_and_messages_on_stderr(run_cli):
 def test_struts_and_matrix_sources(run_cli, tmp_path):
     code, out, _ = run_cli("analyze", "table1-gsp7", "--json")
     assert code == 0 and json.loads(out)["joints"][0] == "strut1"
-    J = ft.load("eq11-jacobian").jacobian()
+    J = ft.load("eq11-jacobian", geometry=False).jacobian()
     path = tmp_path / "jt.csv"
     np.savetxt(path, J.T, delimiter=",")
     code, out, _ = run_cli("analyze", str(path), "--transpose", "--json")

@@ -42,10 +42,10 @@ def _random_q(mech, seed: int) -> np.ndarray:
 @pytest.fixture(scope="module")
 def robots():
     return {
-        "table2-7r": ft.load("table2-7r"),
-        "table4-8r": ft.load("table4-8r"),
-        "panda": ft.load("panda"),
-        "panda-position": ft.load("panda", task="position"),
+        "table2-7r": ft.load("table2-7r", geometry=False),
+        "table4-8r": ft.load("table4-8r", geometry=False),
+        "panda": ft.load("panda", geometry=False),
+        "panda-position": ft.load("panda", task="position", geometry=False),
     }
 
 
@@ -111,7 +111,7 @@ def test_rho_gradient_matches_finite_differences(robots, name, f):
 
 
 def test_continuous_joint_robot_gradient():
-    mech = ft.load(str(PLANAR), task="planar")
+    mech = ft.load(str(PLANAR), task="planar", geometry=False)
     assert "continuous" in mech.joint_types
     q = np.array([0.3, -0.7, 1.1, 0.4])
     rho2, grad = ft.rho_squared_jacobian(mech, q, 1)
@@ -161,6 +161,6 @@ def test_pose_error_jacobian_matches_finite_differences(robots):
 
 
 def test_constant_jacobian_has_no_derivative():
-    mech = ft.load("table1-gsp7")
+    mech = ft.load("table1-gsp7", geometry=False)
     with pytest.raises(ft.InputError, match="constant Jacobian"):
         jacobian_derivative(mech)

@@ -12,7 +12,7 @@ from conftest import all_rho_by_deletion
 
 @pytest.mark.parametrize("name,K", [("panda", 1), ("table4-8r", 2)])
 def test_worst_case_matches_deletion_oracle(name, K):
-    mech = ft.load(name)
+    mech = ft.load(name, geometry=False)
     rng = np.random.default_rng(1)
     lo = np.where(np.isfinite(mech.lower), mech.lower, -np.pi)
     hi = np.where(np.isfinite(mech.upper), mech.upper, np.pi)
@@ -32,7 +32,7 @@ def test_worst_case_matches_deletion_oracle(name, K):
 
 
 def test_chunk_size_does_not_change_results():
-    mech = ft.load("table2-7r")
+    mech = ft.load("table2-7r", geometry=False)
     qs = np.random.default_rng(2).uniform(-np.pi, np.pi, size=(101, 7))
     a = ft.worst_case(mech, qs, 1, chunk_size=7)
     b = ft.worst_case(mech, qs, 1, chunk_size=1000)

@@ -42,7 +42,7 @@ def fd_position_jacobian(mech, q, h=1e-6):
     ],
 )
 def test_arm_chains_and_rho_cross_check(name, tip, joints):
-    mech = ft.load(name, tip=tip)
+    mech = ft.load(name, tip=tip, geometry=False)
     assert list(mech.joint_names) == joints  # fingers, head and the other arm excluded
     assert mech.source == "example-robot-data" and mech.n == 7 and mech.m == 6
     rng = np.random.default_rng(7)
@@ -57,8 +57,8 @@ def test_arm_chains_and_rho_cross_check(name, tip, joints):
 
 
 def test_panda_urdf_file_same_as_robot_data():
-    erd = ft.load("panda")
-    urdf = ft.load(erd.urdf_path)
+    erd = ft.load("panda", geometry=False)
+    urdf = ft.load(erd.urdf_path, geometry=False)
     assert urdf.source == "urdf" and urdf.joint_names == erd.joint_names
     assert urdf.tip_frame == "panda_hand_tcp"
     q = np.array([0.1, -0.4, 0.2, -2.1, 0.3, 1.7, 0.5])
@@ -72,7 +72,7 @@ def test_explicit_joints_and_tip():
                                                          "panda_joint4", "panda_joint5",
                                                          "panda_joint6"])
     assert mech.joint_names[0] == "panda_joint7"
-    ref = ft.load("panda", tip="panda_link8")
+    ref = ft.load("panda", tip="panda_link8", geometry=False)
     q_ref = np.array([0.1, -0.4, 0.2, -2.1, 0.3, 1.7, 0.5])
     q = np.r_[q_ref[6], q_ref[:6]]
     np.testing.assert_allclose(mech.jacobian(q), ref.jacobian(q_ref)[:, [6, 0, 1, 2, 3, 4, 5]],
@@ -80,7 +80,7 @@ def test_explicit_joints_and_tip():
 
 
 def test_continuous_joints_planar_arm():
-    mech = ft.load(PLANAR, task="planar")
+    mech = ft.load(PLANAR, task="planar", geometry=False)
     assert mech.joint_types == ("continuous",) * 4
     assert mech.model.nq == 8 and mech.model.nv == 4
     assert mech.tip_frame == "tool" and (mech.n, mech.m) == (4, 3)
@@ -100,36 +100,40 @@ def test_continuous_joints_planar_arm():
 
 
 def test_spatial_rho_independent_of_reference_frame_and_tip_point():
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)
     q = np.array([0.4, -0.3, 0.2, -1.9, -0.3, 1.5, 0.9])
     reps = [ft.analyze(mech.jacobian(q, reference=ref), max_failures=1).level(1).rho
             for ref in ("local_world_aligned", "world", "local")]
     np.testing.assert_allclose(reps[1], reps[0], atol=1e-10)
     np.testing.assert_allclose(reps[2], reps[0], atol=1e-10)
-    other_tip = ft.load("panda", tip="panda_link7")
+    other_tip = ft.load("panda", tip="panda_link7", geometry=False)
     np.testing.assert_allclose(ft.analyze(other_tip.jacobian(q)).level(1).rho, reps[0],
                                atol=1e-10)
     # ...whereas the position task depends on the tip point
-    pos = ft.load("panda", task="position")
-    pos7 = ft.load("panda", task="position", tip="panda_link7")
+    pos = ft.load("panda", task="position", geometry=False)
+    pos7 = ft.load("panda", task="position", tip="panda_link7", geometry=False)
     a = ft.analyze(pos.jacobian(q), max_failures=1).level(1).rho
     b = ft.analyze(pos7.jacobian(q), max_failures=1).level(1).rho
     assert np.abs(a - b).max() > 1e-3
 
 
 def test_task_rows():
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)
     q = np.array([0.4, -0.3, 0.2, -1.9, -0.3, 1.5, 0.9])
     J6 = mech.jacobian(q)
-    np.testing.assert_allclose(ft.load("panda", task="position").jacobian(q), J6[:3])
-    np.testing.assert_allclose(ft.load("panda", task="orientation").jacobian(q), J6[3:])
-    np.testing.assert_allclose(ft.load("panda", task="planar").jacobian(q), J6[[0, 1, 5]])
-    rep = ft.analyze(ft.load("panda", task="position").jacobian(q), max_failures=4)
+
+    def task(name):
+        return ft.load("panda", task=name, geometry=False)
+
+    np.testing.assert_allclose(task("position").jacobian(q), J6[:3])
+    np.testing.assert_allclose(task("orientation").jacobian(q), J6[3:])
+    np.testing.assert_allclose(task("planar").jacobian(q), J6[[0, 1, 5]])
+    rep = ft.analyze(task("position").jacobian(q), max_failures=4)
     assert rep.r == 4 and rep.level(4).sum_squares == pytest.approx(1.0)
 
 
 def test_floating_base_held_fixed_and_continuous_joints_pr2():
-    mech = ft.load("pr2")
+    mech = ft.load("pr2", geometry=False)
     assert mech.model.joints[1].shortname() == "JointModelFreeFlyer"
     assert all(mech.model.joints[j].nv == 1 for j in mech.joint_ids)
     assert mech.joint_names[0] == "torso_lift_joint" and mech.n == 8
@@ -144,17 +148,17 @@ def test_floating_base_held_fixed_and_continuous_joints_pr2():
 
 
 def test_pinocchio_version_pitfall_getframeid():
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)
     assert mech.model.getFrameId("no_such") == mech.model.nframes  # why we check existFrame
     with pytest.raises(ft.FrameNotFound) as e:
-        ft.load("panda", tip="no_such")
+        ft.load("panda", tip="no_such", geometry=False)
     assert "panda_hand_tcp" in e.value.frames
     assert pin.__version__
 
 
 def test_duplicate_frame_names_z1():
     """z1 has a joint frame and a body frame named alike; getFrameId would raise."""
-    mech = ft.load("z1", task="position")
+    mech = ft.load("z1", task="position", geometry=False)
     assert mech.tip_frame == "gripperStator" and mech.n == 6
     assert mech.model.frames[mech.frame_id].type == pin.FrameType.BODY
     J = mech.jacobian([0.1, 0.5, -0.6, 0.3, 0.2, 0.4])

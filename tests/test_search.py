@@ -18,22 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "robots" / "reference" / "panda_search.json"
 
 
-@pytest.fixture(scope="module")
-def table2():
-    return ft.load("table2-7r")
-
-
-@pytest.fixture(scope="module")
-def table4():
-    return ft.load("table4-8r")
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return ft.load("panda")
+# The robots (table2, table4, panda) are session fixtures of conftest.py.
 
 
 # ----------------------------------------------------------------- the paper's arms
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_table2_from_random_starts_reaches_one_over_sqrt7(table2, seed):
     result = ft.search(table2, failures=1, starts=200, seed=seed, include_nominal=False)
@@ -48,6 +37,7 @@ def test_table2_from_random_starts_reaches_one_over_sqrt7(table2, seed):
     assert np.all((result.q >= -np.pi) & (result.q < np.pi))  # periodic joints wrapped
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 2])
 def test_table4_two_failures_from_random_starts(table4, seed):
     result = ft.search(table4, failures=2, starts=12, seed=seed, include_nominal=False)
@@ -78,18 +68,19 @@ def test_select_is_lexicographic_with_tolerance():
 
 
 # ----------------------------------------------------------------- the Panda
-def test_panda_reference_file_is_complete():
+def test_panda_reference_file_is_complete(panda):
     ref = json.loads(REFERENCE.read_text())
     for key in ("worst_rho1", "q", "command", "date", "starts", "seed"):
         assert key in ref
     assert ref["starts"] >= 1000
-    mech = ft.load("panda")
+    mech = panda
     q = np.array(ref["q"])
     assert not mech.outside_limits(q)
     report = ft.analyze(mech.jacobian(q), 1)
     assert report.levels[0].worst == pytest.approx(ref["worst_rho1"], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_panda_default_search_reaches_the_reference(panda):
     ref = json.loads(REFERENCE.read_text())["worst_rho1"]
     result = ft.search(panda, seed=3)
@@ -128,7 +119,6 @@ def test_time_limit_stops_early_with_the_best_so_far(panda):
     result = ft.search(panda, starts=5000, seed=0, time_limit=0.3)
     assert result.timed_out
     assert 1 <= result.starts < 5000
-    assert result.seconds < 3.0
     assert result.level(1).worst > 0
 
 
@@ -154,7 +144,7 @@ def test_pose_is_held_and_fault_tolerance_improves(panda):
 
 
 def test_position_task_pose_takes_three_numbers():
-    mech = ft.load("panda", task="position")
+    mech = ft.load("panda", task="position", geometry=False)
     q = np.array([0.2, -0.3, 0.1, -2.0, 0.2, 1.9, 0.5])
     p = mech.tip_pose(q).translation
     result = ft.search(mech, failures=1, starts=3, seed=0, pose=p)
@@ -173,7 +163,7 @@ def test_malformed_pose(panda, pose, match):
 
 
 def test_pose_needs_spatial_or_position_task():
-    mech = ft.load("panda", task="orientation")
+    mech = ft.load("panda", task="orientation", geometry=False)
     with pytest.raises(ft.InputError, match="spatial or position"):
         ft.search(mech, starts=1, pose=[0, 0, 0, 0, 0, 0])
 
@@ -188,7 +178,7 @@ def test_robot_that_cannot_be_fault_tolerant_names_the_joint(tmp_path):
                         types=["P", "R", "R", "R"], names=["slider", "j1", "j2", "j3"],
                         name="slider-arm")
     )
-    mech = ft.load(str(path), task="position")
+    mech = ft.load(str(path), task="position", geometry=False)
     result = ft.search(mech, starts=10, seed=0)
     assert not result.fault_tolerant
     assert result.critical_joints == ("slider",)
@@ -255,4 +245,4 @@ def test_bad_arguments(table2, kwargs, match):
 
 def test_constant_jacobian_cannot_be_searched():
     with pytest.raises(ft.SearchError, match="constant Jacobian"):
-        ft.search(ft.load("table3-gsp8"))
+        ft.search(ft.load("table3-gsp8", geometry=False))

@@ -51,7 +51,7 @@ def test_pose_with_negative_first_value(run_cli):
 
     import fault_tolerance as ft
 
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)
     T = mech.tip_pose(np.array([2.5, -0.3, 0.1, -2.0, 0.2, 1.9, 0.5]))
     assert T.translation[0] < 0  # the pose string starts with a minus sign
     values = np.concatenate([T.translation, pin.rpy.matrixToRpy(T.rotation)])

@@ -137,8 +137,8 @@ def non_loopback_ipv4() -> str | None:
 
 
 # ---------------------------------------------------------------------------- marks
-def test_marks_table2_failed_joint_rho_is_one_over_sqrt7():
-    mech = ft.load("table2-7r")
+def test_marks_table2_failed_joint_rho_is_one_over_sqrt7(table2):
+    mech = table2
     marks = compute_marks(mech, mech.q0, ["joint3"])
     assert marks.failed == ("joint3",)
     assert marks.red == ("joint3",)
@@ -148,8 +148,8 @@ def test_marks_table2_failed_joint_rho_is_one_over_sqrt7():
     assert marks.role_of("joint1") is colors.JOINT
 
 
-def test_marks_table4_worst_pair_is_the_papers_value():
-    mech = ft.load("table4-8r")
+def test_marks_table4_worst_pair_is_the_papers_value(table4):
+    mech = table4
     marks = compute_marks(mech, mech.q0, worst=2)
     assert abs(marks.worst_rho - 2 * np.sin(np.pi / 8) / 8) < 2e-3
     # the marked pair really is the worst: no pair of deleted columns is lower
@@ -163,8 +163,8 @@ def test_marks_table4_worst_pair_is_the_papers_value():
     assert set(marks.red) == set(marks.worst)
 
 
-def test_marks_critical_joints_match_rank_loss_of_the_reduced_jacobian():
-    mech = ft.load("panda")
+def test_marks_critical_joints_match_rank_loss_of_the_reduced_jacobian(panda):
+    mech = panda
     # q2 = 0 aligns the axes of joints 1 and 3: the null space is (e1 - e3) / sqrt(2), so
     # every other joint is critical
     q = np.array([0.0, 0.0, 0.0, -1.5, 0.0, 1.5, 0.8])
@@ -181,8 +181,8 @@ def test_marks_critical_joints_match_rank_loss_of_the_reduced_jacobian():
     assert ZERO_TOL < 1e-6
 
 
-def test_marks_unknown_joint_lists_the_valid_ones():
-    mech = ft.load("table2-7r")
+def test_marks_unknown_joint_lists_the_valid_ones(table2):
+    mech = table2
     with pytest.raises(JointNotFound) as e:
         compute_marks(mech, mech.q0, ["joint9"])
     assert "joint1" in str(e.value) and "joint7" in str(e.value)
@@ -193,8 +193,8 @@ def test_marks_unknown_joint_lists_the_valid_ones():
         compute_marks(mech, mech.q0, worst=0)
 
 
-def test_legend_names_every_colour_in_use():
-    mech = ft.load("table4-8r")
+def test_legend_names_every_colour_in_use(table4):
+    mech = table4
     marks = compute_marks(mech, mech.q0, ["joint1"], worst=2)
     text = marks.legend([(colors.TOOL, "tool")])
     assert text.startswith("colour key for table4-8r:")
@@ -282,8 +282,8 @@ def test_strut_geometry_lies_on_each_strut_line():
     assert model.njoints == 1
 
 
-def test_urdf_joint_axes_come_from_pinocchio():
-    mech = ft.load("panda")
+def test_urdf_joint_axes_come_from_pinocchio(panda):
+    mech = panda
     axes = geometry.joint_axes(mech)
     # every Panda arm joint turns about its own z axis
     for a in axes:

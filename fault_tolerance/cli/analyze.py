@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--failures must be >= 1, got {args.failures}")
     if args.plot:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
-    mech = load_from_args(args)
+    mech = load_from_args(args, geometry=False)
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, args.failures, args.tolerance)
     if args.plot:

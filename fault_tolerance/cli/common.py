@@ -107,8 +107,8 @@ def parse_names(text: str | None) -> list[str] | None:
     return names
 
 
-def load_from_args(args: argparse.Namespace) -> Any:
-    """Load the mechanism that the source options describe."""
+def load_from_args(args: argparse.Namespace, geometry: bool = True) -> Any:
+    """Load the mechanism that the source options describe (meshes only with ``geometry``)."""
     import warnings
 
     from ..errors import FaultToleranceWarning
@@ -123,6 +123,7 @@ def load_from_args(args: argparse.Namespace) -> Any:
             task=args.task,
             package_dirs=tuple(args.package_dir),
             transpose=args.transpose,
+            geometry=geometry,
         )
     for w in caught:
         if issubclass(w.category, FaultToleranceWarning):

@@ -151,7 +151,7 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
 def run(args: argparse.Namespace) -> int:
     """Run ``search``."""
     pose = _check_args(args)
-    mech = load_from_args(args)
+    mech = load_from_args(args, geometry=bool(args.html or args.view))
     result = search(
         mech,
         failures=args.failures,

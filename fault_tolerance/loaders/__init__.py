@@ -47,12 +47,14 @@ def load_file(
     package_dirs: Sequence[str] = (),
     transpose: bool = False,
     name: str | None = None,
+    geometry: bool = True,
 ) -> Any:
     """Load a robot file (URDF, DH, strut or Jacobian CSV) by its extension and header."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".urdf":
-        return load_urdf(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs)
+        return load_urdf(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs,
+                         geometry=geometry)
     if suffix != ".csv":
         raise InputError(
             f"unknown file type {str(p)!r}; expected *.urdf or *.csv (DH, strut or Jacobian table)"
@@ -84,6 +86,7 @@ def load(
     task: str = "spatial",
     package_dirs: Sequence[str] = (),
     transpose: bool = False,
+    geometry: bool = True,
 ) -> Any:
     """Load a robot from a file, a built-in name or an example-robot-data name.
 
@@ -94,6 +97,8 @@ def load(
         task: ``spatial`` (m = 6), ``position``, ``orientation`` or ``planar`` (m = 3).
         package_dirs: mesh directories for URDF ``package://`` URIs.
         transpose: a Jacobian CSV is stored as J^T.
+        geometry: load the meshes of URDF and example-robot-data robots (the viewer needs
+            them; the kinematics and every number are the same without).
 
     Returns:
         A :class:`~fault_tolerance.mechanism.Mechanism`.
@@ -107,13 +112,13 @@ def load(
     p = Path(text).expanduser()
     if p.is_file():
         return load_file(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs,
-                         transpose=transpose)
+                         transpose=transpose, geometry=geometry)
     builtins = builtin_robots()
     if text in builtins:
         return load_file(builtins[text], tip=tip, joints=joints, task=task,
                          package_dirs=package_dirs, transpose=transpose, name=text)
     if text in robot_data_names():
-        return load_robot_data(text, tip=tip, joints=joints, task=task)
+        return load_robot_data(text, tip=tip, joints=joints, task=task, geometry=geometry)
     reason = None
     if p.suffix or "/" in text or "\\" in text:
         reason = f"file not found: {text!r}"

@@ -34,30 +34,75 @@ def robot_data_names() -> list[str]:
     return sorted(ROBOTS)
 
 
+def _kinematics_only(name: str) -> tuple[Any, np.ndarray, str] | None:
+    """(model, reference posture, URDF path) of a robot without loading its meshes.
+
+    Follows ``example_robot_data.RobotLoader`` (URDF, optional free flyer, SRDF reference
+    posture) for the loaders that do not customize it; None for the others (they are loaded
+    in full).
+    """
+    from os.path import join
+
+    import pinocchio as pin
+    from example_robot_data import robots_loader as rl
+
+    loader = rl.ROBOTS[name]
+    if loader.sdf_filename or not loader.urdf_filename:
+        return None
+    if any("__init__" in vars(c) for c in loader.__mro__ if c not in (rl.RobotLoader, object)):
+        return None
+    rel = join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    urdf = join(loader.model_path or rl.getModelPath(rel), rel)
+    if loader.free_flyer:
+        model = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
+        model.upperPositionLimit[:7] = 1  # as RobotLoader.addFreeFlyerJointLimits
+        model.lowerPositionLimit[:7] = -1
+    else:
+        model = pin.buildModelFromUrdf(urdf)
+    if loader.srdf_filename:
+        srdf = join(loader.model_path or rl.getModelPath(rel), loader.path, loader.srdf_subpath,
+                    loader.srdf_filename)
+        q0 = rl.readParamsFromSrdf(model, srdf, False, loader.has_rotor_parameters,
+                                   loader.ref_posture)
+    else:
+        q0 = pin.neutral(model)
+    return model, np.array(q0, dtype=float), urdf
+
+
 def load_robot_data(
     name: str,
     *,
     tip: str | None = None,
     joints: Sequence[str] | None = None,
     task: str = "spatial",
+    geometry: bool = True,
 ) -> Any:
     """Load an example-robot-data robot into a :class:`Mechanism`.
 
     The nominal configuration is the robot's reference posture (``robot.q0``); a floating
-    base stays at it.
+    base stays at it. With ``geometry=False`` the meshes are not loaded (the kinematics and
+    every number are the same; the viewer needs the geometry).
     """
     import example_robot_data
 
     from .urdf import mechanism_from_model
 
-    try:
-        robot = example_robot_data.load(name)
-    except Exception as e:  # the loaders raise assorted errors (missing files, SRDF, ...)
-        raise ModelError(f"example-robot-data could not load {name!r}: {e}") from e
-    model = robot.model
-    default = DEFAULT_TIPS.get(name)
-    if default is not None and not model.existFrame(default):
-        default = None
+    kinematic = None
+    if not geometry:
+        try:
+            kinematic = _kinematics_only(name)
+        except Exception:  # an example-robot-data layout this does not know: load in full
+            kinematic = None
+    if kinematic is not None:
+        model, q0, urdf = kinematic
+        visual = collision = None
+    else:
+        try:
+            robot = example_robot_data.load(name)
+        except Exception as e:  # the loaders raise assorted errors (missing files, SRDF, ...)
+            raise ModelError(f"example-robot-data could not load {name!r}: {e}") from e
+        model, q0, urdf = robot.model, robot.q0, getattr(robot, "urdf", None)
+        visual, collision = robot.visual_model, robot.collision_model
     return mechanism_from_model(
         model,
         name=name,
@@ -65,9 +110,9 @@ def load_robot_data(
         tip=tip,
         joints=joints,
         task=task,
-        base_q=np.array(robot.q0, dtype=float),
-        visual_model=robot.visual_model,
-        collision_model=robot.collision_model,
-        urdf_path=getattr(robot, "urdf", None),
-        default=default,
+        base_q=np.array(q0, dtype=float),
+        visual_model=visual,
+        collision_model=collision,
+        urdf_path=urdf,
+        default=DEFAULT_TIPS.get(name),
     )

@@ -322,6 +322,24 @@ def mimic_joints(path: str | Path) -> dict[str, str]:
     return out
 
 
+def _mimic_builder(mimics: dict[str, str]) -> Any:
+    """``buildModelFromUrdf(path, mimic=True)``, or a clear error on a Pinocchio without it."""
+    import pinocchio as pin
+
+    def build(path: str) -> Any:
+        try:
+            return pin.buildModelFromUrdf(path, mimic=True)
+        except TypeError as e:  # Boost.Python.ArgumentError: no ``mimic`` argument
+            pairs = ", ".join(f"{k} follows {v}" for k, v in mimics.items())
+            raise ModelError(
+                f"the URDF has mimic joints ({pairs}) and Pinocchio {pin.__version__} cannot "
+                "load them as mimic joints; install a Pinocchio whose buildModelFromUrdf "
+                "takes mimic=True (pin >= 3.5)"
+            ) from e
+
+    return build
+
+
 def load_urdf(
     path: str | Path,
     *,
@@ -329,10 +347,12 @@ def load_urdf(
     joints: Sequence[str] | None = None,
     task: str = "spatial",
     package_dirs: Sequence[str] = (),
+    geometry: bool = True,
 ) -> Any:
     """Load a URDF file (fixed base) into a :class:`Mechanism`, with its visual geometry.
 
-    Missing meshes do not prevent the analysis: the visual model is then ``None``.
+    Missing meshes do not prevent the analysis: the visual model is then ``None`` (as with
+    ``geometry=False``, which does not load them).
     """
     import pinocchio as pin
 
@@ -341,17 +361,20 @@ def load_urdf(
         raise InputError(f"URDF file not found: {str(p)!r}")
     check_package_dirs(package_dirs)
     mimics = mimic_joints(p)
-    build = (lambda f: pin.buildModelFromUrdf(f, mimic=True)) if mimics else pin.buildModelFromUrdf
+    build = pin.buildModelFromUrdf
+    if mimics:
+        build = _mimic_builder(mimics)
     try:
         model, _ = _parse_quietly(build, str(p))
     except ModelError as e:
         raise ModelError(f"{str(p)!r} is not a valid URDF model: {e}") from e
     dirs = [str(d) for d in package_dirs] or [str(p.parent), str(p.parent.parent)]
     visual = collision = None
-    try:
-        (visual, collision), _ = _parse_quietly(_geometry, model, str(p), dirs)
-    except ModelError:
-        visual = collision = None
+    if geometry:
+        try:
+            (visual, collision), _ = _parse_quietly(_geometry, model, str(p), dirs)
+        except ModelError:
+            visual = collision = None
     base_q = pin.neutral(model)
     return mechanism_from_model(
         model,

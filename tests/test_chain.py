@@ -1,0 +1,246 @@
+"""The analyzed chain is what the user means: mimic joints, default tips, warnings, input checks."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.loaders.urdf import default_tip, is_gripper_joint, name_words
+
+AXES = ("0 0 1", "0 1 0", "0 0 1", "0 1 0", "0 0 1", "0 1 0", "0 0 1", "0 1 0")
+
+
+def chain_urdf(path, n=8, mimic=None, extra="", tip_links=()):
+    """A serial URDF j1..jn (alternating z/y axes); ``mimic`` = (joint, master, mult, offset)."""
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
+    links += "".join(f'<link name="{name}"/>' for name, _ in tip_links)
+    joints = ""
+    for i in range(1, n + 1):
+        tag = ""
+        if mimic and mimic[0] == f"j{i}":
+            tag = f'<mimic joint="{mimic[1]}" multiplier="{mimic[2]}" offset="{mimic[3]}"/>'
+        joints += (
+            f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
+            f'<origin xyz="0.1 0.02 0.3" rpy="0.1 0.2 0.3"/><axis xyz="{AXES[(i - 1) % 8]}"/>'
+            f'<limit lower="-3" upper="3" effort="1" velocity="1"/>{tag}</joint>'
+        )
+    for name, parent in tip_links:
+        joints += (
+            f'<joint name="{name}_joint" type="fixed"><parent link="{parent}"/>'
+            f'<child link="{name}"/><origin xyz="0 0 0.1"/></joint>'
+        )
+    path.write_text(f'<robot name="chain">{links}{joints}{extra}</robot>')
+    return path
+
+
+@pytest.fixture(scope="module")
+def mimic_urdf(tmp_path_factory):
+    return chain_urdf(tmp_path_factory.mktemp("mimic") / "mimic8.urdf",
+                      mimic=("j8", "j6", 2.0, 0.1))
+
+
+def test_mimic_joint_follows_its_master(mimic_urdf, tmp_path):
+    mech = ft.load(mimic_urdf)
+    assert mech.joint_names == tuple(f"j{i}" for i in range(1, 8))
+    assert (mech.n, mech.m, mech.r) == (7, 6, 1)
+    # Oracle: the same chain with j8 independent; j8 = 2 j6 + 0.1, so column j6 of the
+    # coupled Jacobian is J6 + 2 J8 (chain rule) and the other columns are unchanged.
+    free = ft.load(chain_urdf(tmp_path / "free8.urdf"))
+    assert free.n == 8
+    q = np.linspace(-0.4, 0.8, 7)
+    J = mech.jacobian(q)
+    Jf = free.jacobian(np.r_[q, 2 * q[5] + 0.1])
+    expected = Jf[:, :7].copy()
+    expected[:, 5] += 2.0 * Jf[:, 7]
+    np.testing.assert_allclose(J, expected, atol=1e-12)
+    np.testing.assert_allclose(mech.tip_positions(q[None])[0],
+                               free.tip_positions(np.r_[q, 2 * q[5] + 0.1][None])[0], atol=1e-12)
+
+
+def test_mimic_joint_is_not_a_column(mimic_urdf, run_cli):
+    code, out, err = run_cli("analyze", str(mimic_urdf), "--json")
+    assert code == 0, err
+    import json
+
+    data = json.loads(out)
+    assert data["n"] == 7 and data["r"] == 1
+    assert "j8" not in data["joints"]
+    code, out, err = run_cli("analyze", str(mimic_urdf), "--joints", "j1,j2,j3,j4,j5,j6,j8")
+    assert code == 2 and out == ""
+    assert err.startswith("error: joint 'j8' is a mimic joint")
+
+
+def test_mimic_of_a_missing_joint_is_an_error(tmp_path, run_cli):
+    path = chain_urdf(tmp_path / "bad.urdf", mimic=("j8", "nope", 1.0, 0.0))
+    with pytest.raises(ft.ModelError, match="joint 'j8' mimics joint 'nope'"):
+        ft.load(path)
+    code, out, err = run_cli("analyze", str(path))
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("error: joint 'j8' mimics joint 'nope'")
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("name", "words", "gripper"),
+    [
+        ("left_knee_joint", ["left", "knee", "joint"], False),
+        ("jointGripper", ["joint", "gripper"], True),
+        ("bravo_finger2_joint", ["bravo", "finger", "joint"], True),
+        ("Right_GRIPPER_X2", ["right", "gripper", "x"], True),
+        ("panda_joint7", ["panda", "joint"], False),
+        ("left_hand_index_0_joint", ["left", "hand", "index", "joint"], True),
+        ("wrist_roll", ["wrist", "roll"], False),
+    ],
+)
+def test_gripper_joint_names(name, words, gripper):
+    assert name_words(name) == words
+    assert is_gripper_joint(name) is gripper
+
+
+def test_ee_link_pattern_needs_a_separator(tmp_path):
+    # "*ee_link" used to match "knee_link": a knee is not an end effector.
+    path = chain_urdf(tmp_path / "knee.urdf", n=7,
+                      tip_links=(("knee_link", "l2"), ("arm_ee_link", "l7")))
+    mech = ft.load(path)
+    assert mech.tip_frame == "arm_ee_link" and mech.n == 7
+
+
+def test_default_tip_stops_before_the_gripper(tmp_path):
+    # j7 is named like a jaw joint: the arm is j1..j6 and the tip the body it is mounted on.
+    text = chain_urdf(tmp_path / "g.urdf", n=7).read_text()
+    text = text.replace('name="j7"', 'name="jaw_joint"').replace('name="l7"', 'name="jaw"')
+    text = text.replace('<child link="l7"/>', '<child link="jaw"/>')
+    (tmp_path / "g.urdf").write_text(text)
+    mech = ft.load(tmp_path / "g.urdf")
+    assert mech.tip_frame == "l6"
+    assert mech.joint_names == tuple(f"j{i}" for i in range(1, 7))
+    # An explicit tip is taken as given.
+    assert ft.load(tmp_path / "g.urdf", tip="jaw").n == 7
+
+
+def test_joints_off_the_tip_chain_warn(mimic_urdf, run_cli):
+    with pytest.warns(ft.errors.FaultToleranceWarning, match="joint j5 does not move the tip"):
+        mech = ft.load(mimic_urdf, tip="l3", joints=["j1", "j2", "j3", "j5"])
+    assert np.all(mech.jacobian(np.zeros(4))[:, 3] == 0)
+    code, out, err = run_cli("analyze", str(mimic_urdf), "--tip", "l4",
+                             "--joints", "j1,j2,j3,j4,j5,j6,j7", "--failures", "1")
+    # Three joints beyond l4: the warning names them; the analysis still runs (n = 7).
+    assert "warning: joints j5, j6, j7 do not move the tip frame 'l4'" in err
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ft.load(mimic_urdf, tip="l8", joints=["j1", "j2", "j3", "j4", "j5", "j6", "j7"])
+
+
+def test_missing_package_dir_is_an_error(mimic_urdf, tmp_path, run_cli):
+    missing = tmp_path / "no-such-dir"
+    with pytest.raises(ft.InputError, match="does not exist"):
+        ft.load(mimic_urdf, package_dirs=[str(missing)])
+    code, out, err = run_cli("analyze", str(mimic_urdf), "--package-dir", str(missing))
+    assert (code, out) == (2, "")
+    assert err == f"error: package directory {str(missing)!r} does not exist\n"
+    afile = tmp_path / "file.txt"
+    afile.write_text("x")
+    code, out, err = run_cli("analyze", "table2-7r", "--package-dir", str(afile))
+    assert code == 2 and "is not a directory" in err
+
+
+@pytest.mark.parametrize("q", ["0,,0,0,0,0,0", "0,0,0,0,0,0,", ",0,0,0,0,0,0", "0, ,0,0,0,0,0"])
+def test_empty_q_field_is_an_error(q, run_cli):
+    code, out, err = run_cli("analyze", "table2-7r", "--q", q)
+    assert (code, out) == (2, "")
+    assert err.startswith("error: --q has an empty value") and q in err
+    assert err.count("\n") == 1
+
+
+def test_text_output_names_tip_and_joints(run_cli):
+    code, out, err = run_cli("analyze", "table4-8r", "--failures", "1")
+    assert code == 0, err
+    line = out.splitlines()[1]
+    assert line == ("tip frame tip; analyzed joints (8): joint1, joint2, joint3, joint4, "
+                    "joint5, joint6, joint7, joint8")
+    code, out, err = run_cli("analyze", "table1-gsp7")
+    assert code == 0, err
+    assert out.splitlines()[1] == ("analyzed struts (7): strut1, strut2, strut3, strut4, "
+                                   "strut5, strut6, strut7")
+
+
+def test_search_text_output_names_tip_and_joints(run_cli):
+    code, out, err = run_cli("search", "table2-7r", "--starts", "2", "--failures", "1",
+                             "--quiet")
+    assert code == 0, err
+    assert out.splitlines()[1] == ("tip frame tip; analyzed joints (7): joint1, joint2, "
+                                   "joint3, joint4, joint5, joint6, joint7")
+
+
+def test_text_output_names_a_urdf_tip(mimic_urdf, run_cli):
+    code, out, err = run_cli("analyze", str(mimic_urdf), "--failures", "1")
+    assert code == 0, err
+    assert out.splitlines()[1] == ("tip frame l8; analyzed joints (7): j1, j2, j3, j4, j5, "
+                                   "j6, j7")
+
+
+#: Every arm of example-robot-data with the joint count of the arm itself (its data sheet;
+#: torso joints that move the tip count, gripper/finger/jaw joints do not) and, where the
+#: default used to be wrong, the tip frame.
+ARMS = {
+    "panda": 7, "panda_collision": 7, "xarm7": 7, "baxter": 7,
+    "kinova": 6, "anymal_kinova": 6,
+    "ur3": 6, "ur3_limited": 6, "ur3_gripper": 6, "ur5": 6, "ur5_limited": 6,
+    "ur5_gripper": 6, "ur10": 6, "ur10_limited": 6,
+    "z1": 6, "b1_z1": 6,
+    "bravo7_gripper": 6, "bravo7_no_ee": 6, "bluevolta_bravo7_gripper": 6,
+    "bluevolta_bravo7_no_ee": 6, "falcon_bravo7_gripper": 6, "falcon_bravo7_no_ee": 6,
+    "talos_arm": 6,  # example-robot-data's talos_arm has arm_left_2..7 (no arm_left_1)
+    "so100": 5, "so101": 5,
+    "tiago": 8, "tiago_no_hand": 8, "pr2": 8,  # torso lift + 7 arm joints
+    "finger_edu": 3, "double_pendulum": 2, "asr_twodof": 2,
+}
+TIPS = {
+    "b1_z1": "gripperStator", "z1": "gripperStator",
+    "bravo7_gripper": "bravo_finger_jaws_base_link",
+    "bluevolta_bravo7_gripper": "bravo_finger_jaws_base_link",
+    "falcon_bravo7_gripper": "bravo_finger_jaws_base_link",
+    "so101": "gripper_link",
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_every_example_robot_data_arm_has_its_real_joint_count(name):
+    if name not in ft.robot_names():
+        pytest.skip(f"{name} is not in this example-robot-data")
+    mech = ft.load(name, geometry=False)
+    assert mech.n == ARMS[name], (mech.tip_frame, mech.joint_names)
+    if name != "finger_edu":  # a finger robot: its joints are finger joints
+        assert not [j for j in mech.joint_names if is_gripper_joint(j)]
+    if name in TIPS:
+        assert mech.tip_frame == TIPS[name]
+
+
+@pytest.mark.slow
+def test_g1_tip_is_a_hand_not_a_knee():
+    mech = ft.load("g1", geometry=False)
+    assert "knee" not in mech.tip_frame and mech.tip_frame.endswith("hand")
+    assert mech.n == 10  # 3 waist + 7 arm joints
+    assert all("leg" not in j and "knee" not in j for j in mech.joint_names)
+
+
+def test_kinematics_only_load_is_the_same_robot(panda):
+    light = ft.load("panda", geometry=False)
+    assert light.visual_model is None and panda.visual_model is not None
+    assert light.joint_names == panda.joint_names and light.tip_frame == panda.tip_frame
+    np.testing.assert_array_equal(light.q0, panda.q0)
+    np.testing.assert_array_equal(light.lower, panda.lower)
+    q = np.array([0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.6])
+    np.testing.assert_allclose(light.jacobian(q), panda.jacobian(q), atol=1e-14)
+
+
+def test_default_tip_of_a_model_without_bodies_is_an_error():
+    import pinocchio as pin
+
+    model = pin.Model()
+    with pytest.raises(ft.ModelError):
+        default_tip(model)
