@@ -1,11 +1,14 @@
-# Quick start: `make demo` and `make test`. Both create .venv in the repo root when needed.
+# Quick start: `make demo`, `make check` (fast tests) and `make test` (the whole suite, as CI
+# runs it). Each creates .venv in the repo root when needed.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
+# Two pytest workers (pytest-xdist) for the whole suite: the machine has two cores.
+WORKERS ?= 2
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test check lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,9 +30,15 @@ demo: $(STAMP)
 lint: $(DEVSTAMP)
 	$(BIN)/ruff check .
 
+# The whole suite (notebooks, browser screenshots, random-start searches, the wheel install).
 test: $(DEVSTAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(WORKERS)
+
+# The fast lane for development: every test not marked slow, in one process.
+check: $(DEVSTAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done

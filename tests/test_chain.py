@@ -167,6 +167,7 @@ def test_text_output_names_tip_and_joints(run_cli):
                                    "strut5, strut6, strut7")
 
 
+@pytest.mark.slow
 def test_search_text_output_names_tip_and_joints(run_cli):
     code, out, err = run_cli("search", "table2-7r", "--starts", "2", "--failures", "1",
                              "--quiet")

@@ -63,6 +63,7 @@ def test_human_output_and_verdicts(run_cli):
     assert "every ρ = 0 (f > r = 2" in out
 
 
+@pytest.mark.slow
 def test_plot_written(run_cli, tmp_path):
     png = tmp_path / "t4.png"
     code, _, err = run_cli("analyze", "table4-8r", "--plot", str(png))
@@ -115,6 +116,7 @@ def test_every_command_has_help_with_example(capsys):
         assert "examples:" in out and f"fault-tolerance {name}" in out
 
 
+@pytest.mark.slow
 def test_module_entry_point():
     res = subprocess.run([sys.executable, "-m", "fault_tolerance", "analyze", "eq11-jacobian",
                           "--json"], capture_output=True, text=True, timeout=120)

@@ -79,6 +79,7 @@ def test_harmonic_frame_is_optimal_for_one_failure(n, r):
     assert ft.rho_from_null_space(N, 1).min() == pytest.approx(ft.bound(n, r, 1))
 
 
+@pytest.mark.slow
 def test_numerical_n8_r2_reaches_theorem_5():
     res = numerical_null_space(8, 2, 2, seed=0, starts=4)
     assert _is_stiefel(res.matrix)
@@ -106,6 +107,7 @@ def test_numerical_reaches_the_bound_when_an_etf_exists():
     assert res.worst[1] == pytest.approx(ft.bound(6, 3, 2), abs=1e-7)
 
 
+@pytest.mark.slow
 def test_n9_k3_reproducible_and_stable():
     a = numerical_null_space(9, 3, 3, seed=5, starts=4)
     b = numerical_null_space(9, 3, 3, seed=5, starts=4)
@@ -174,6 +176,7 @@ def test_synthesis_residual_jacobian_matches_finite_differences():
         assert np.allclose(J, fd, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_eq11_null_space_condition_no_worse_than_paper():
     J11 = ft.load("eq11-jacobian", transpose=True).matrix
     assert np.linalg.cond(J11) == pytest.approx(1.19096, abs=1e-5)
@@ -191,6 +194,7 @@ def test_eq11_null_space_condition_no_worse_than_paper():
         assert rho == pytest.approx(np.full(7, 1 / np.sqrt(7)), abs=1e-12)
 
 
+@pytest.mark.slow
 def test_eq26_null_space_condition_no_worse_than_paper():
     J26 = ft.load("eq26-jacobian", transpose=True).matrix
     assert np.linalg.cond(J26) == pytest.approx(1.06014, abs=1e-5)
@@ -230,6 +234,7 @@ def test_epigraph_improves_condition():
     assert np.max(np.abs(_residuals(A2, U, False))) < 1e-12
 
 
+@pytest.mark.slow
 def test_impossible_orthogonal_request_fails_with_reason():
     N = numerical_null_space(13, 7, 1, seed=0, starts=1).matrix  # generic equal-norm frame
     res = synthesize(N, orthogonal=True, seed=0, starts=2)
@@ -359,6 +364,7 @@ def test_realization_errors():
 
 
 # --------------------------------------------------------------------------- the whole design
+@pytest.mark.slow
 def test_design_n8_k2():
     d = design_robot(8, failures=2)
     assert d.success

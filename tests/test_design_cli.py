@@ -31,6 +31,7 @@ def test_help_text(capsys):
     assert "examples:" in out and "--joints 8 --failures 2" in out
 
 
+@pytest.mark.slow
 def test_design_7_then_analyze(run_cli, tmp_path):
     dh = tmp_path / "arm7.csv"
     d = _json(run_cli, "design", "--joints", "7", "--dh-out", str(dh))
@@ -45,6 +46,7 @@ def test_design_7_then_analyze(run_cli, tmp_path):
     assert np.allclose(rho, 1 / np.sqrt(7), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_design_8_k2_dh_and_struts_confirmed(run_cli, tmp_path):
     dh, st = tmp_path / "arm8.csv", tmp_path / "gsp8.csv"
     d = _json(run_cli, "design", "--joints", "8", "--failures", "2", "--orthogonal",
@@ -73,6 +75,7 @@ def test_design_order_changes_geometry_not_rho(run_cli, tmp_path):
         assert fa["worst"] == pytest.approx(fb["worst"], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_design_9_k3_reproducible(run_cli):
     one = _json(run_cli, "design", "--joints", "9", "--failures", "3", "--seed", "3",
                 "--starts", "4", "--synthesis-starts", "1")
@@ -85,6 +88,7 @@ def test_design_9_k3_reproducible(run_cli):
     assert one["levels"][1]["worst"] == pytest.approx(0.2409707, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_human_output_and_plot(run_cli, tmp_path):
     png = tmp_path / "d.png"
     code, out, err = run_cli("design", "--joints", "8", "--failures", "2", "--plot", str(png),

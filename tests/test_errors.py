@@ -125,6 +125,7 @@ def test_plot_in_missing_directory_leaves_nothing(run_cli, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_no_traceback_from_real_process(tmp_path):
     res = subprocess.run([sys.executable, "-m", "fault_tolerance", "analyze", "pandaa"],
                          capture_output=True, text=True, timeout=120)

@@ -25,6 +25,8 @@ from nbclient.exceptions import (  # noqa: E402
     DeadKernelError,
 )
 
+pytestmark = pytest.mark.slow  # each notebook starts a kernel and runs its examples
+
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 KERNEL_NAME = "python3"

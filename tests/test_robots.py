@@ -70,7 +70,7 @@ def test_explicit_joints_and_tip():
     mech = ft.load("panda", tip="panda_link8", joints=["panda_joint7", "panda_joint1",
                                                          "panda_joint2", "panda_joint3",
                                                          "panda_joint4", "panda_joint5",
-                                                         "panda_joint6"])
+                                                         "panda_joint6"], geometry=False)
     assert mech.joint_names[0] == "panda_joint7"
     ref = ft.load("panda", tip="panda_link8", geometry=False)
     q_ref = np.array([0.1, -0.4, 0.2, -2.1, 0.3, 1.7, 0.5])

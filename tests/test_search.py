@@ -93,6 +93,7 @@ def test_panda_default_search_reaches_the_reference(panda):
         assert min(abs(q - panda.lower[i]), abs(q - panda.upper[i])) < 1e-6
 
 
+@pytest.mark.slow
 def test_panda_search_is_deterministic(panda):
     a = ft.search(panda, starts=8, seed=7)
     b = ft.search(panda, starts=8, seed=7)
@@ -143,6 +144,7 @@ def test_pose_is_held_and_fault_tolerance_improves(panda):
     assert d["pose_error"] <= 1e-6 and len(d["pose"]) == 6
 
 
+@pytest.mark.slow
 def test_position_task_pose_takes_three_numbers():
     mech = ft.load("panda", task="position", geometry=False)
     q = np.array([0.2, -0.3, 0.1, -2.0, 0.2, 1.9, 0.5])
@@ -162,6 +164,7 @@ def test_malformed_pose(panda, pose, match):
         ft.search(panda, starts=1, pose=pose)
 
 
+@pytest.mark.slow
 def test_pose_needs_spatial_or_position_task():
     mech = ft.load("panda", task="orientation", geometry=False)
     with pytest.raises(ft.InputError, match="spatial or position"):

@@ -27,6 +27,7 @@ def test_json_output_is_one_object_with_the_contract_fields(run_cli):
     assert d["failures"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
 
 
+@pytest.mark.slow
 def test_human_output_and_plot(run_cli, tmp_path):
     png = tmp_path / "search.png"
     code, out, err = run_cli("search", "table4-8r", "--failures", "2", "--starts", "4",
@@ -46,6 +47,7 @@ def test_progress_bar_on_stderr(run_cli):
     json.loads(out)  # stdout stays one JSON object
 
 
+@pytest.mark.slow
 def test_pose_with_negative_first_value(run_cli):
     import pinocchio as pin
 

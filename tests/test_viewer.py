@@ -318,6 +318,7 @@ def test_scene_colours_camera_and_standalone_page():
     assert '"' not in s.iframe().split('srcdoc="', 1)[1].split('" style=', 1)[0]
 
 
+@pytest.mark.slow
 def test_panda_scene_has_meshes_and_a_red_failed_link():
     s = ft.viewer.scene("panda", failed=["panda_joint4"])
     cmds = scene_commands(s.html)
@@ -359,6 +360,7 @@ def test_recorder_rejects_nothing_and_replays_meshcat_html():
 
 
 # --------------------------------------------------------------------------- server
+@pytest.mark.slow
 def test_server_listens_on_loopback_only_and_serves_the_scene():
     import tornado.ioloop
     import tornado.websocket
@@ -469,6 +471,7 @@ def test_cli_html_in_missing_directory(tmp_path, run_cli):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_cli_serves_on_loopback_until_interrupted():
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(
