@@ -51,5 +51,6 @@ def run(args: argparse.Namespace) -> int:
     tips = ", ".join(f"{k} (tip {v})" for k, v in DEFAULT_TIPS.items() if k in erd)
     console.print(f"\nexample-robot-data ({len(erd)}): " + ", ".join(erd))
     console.print(f"default tip frames: {tips}; others: a conventional end-effector frame "
-                  "name, else the deepest body frame (override with --tip)")
+                  "name, else the deepest body frame, stopped before any gripper, finger or "
+                  "jaw joint (override with --tip)", markup=False)
     return 0
