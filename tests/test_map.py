@@ -150,6 +150,7 @@ def test_planar_small_map_stays_in_disc():
     assert np.allclose(tips[:, 2], 0.0)
 
 
+@pytest.mark.slow
 def test_in_process_map_does_not_import_dask():
     import subprocess
     import sys
