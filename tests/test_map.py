@@ -86,6 +86,7 @@ def test_statistics_match_column_deletion_loop(name):
         near_edge = np.sum(np.abs(x * RHO_BINS - np.round(x * RHO_BINS)) < 1e-6)
         assert np.abs(lvl.histogram - hist).sum() <= 2 * near_edge
         assert lvl.histogram.sum() == samples
+        assert lvl.fraction_at_threshold == np.mean(x >= res.threshold * lvl.bound)
         if f <= r:
             expected = np.bincount(arg[:, f - 1], minlength=comb(mech.n, f)) / samples
             np.testing.assert_array_equal(lvl.worst_fraction, expected)
@@ -188,6 +189,8 @@ def test_bad_arguments():
         ft_map("panda", samples=0)
     with pytest.raises(InputError, match="voxel must be a positive"):
         ft_map("panda", samples=10, voxel=-1.0)
+    with pytest.raises(InputError, match="voxel must be a number"):
+        ft_map("panda", samples=10, voxel="big")
     with pytest.raises(InputError, match="threshold"):
         ft_map("panda", samples=10, threshold=2.0)
     with pytest.raises(InputError, match="max_failures must be <= n"):

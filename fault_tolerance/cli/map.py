@@ -153,7 +153,7 @@ def print_summary(res: Any) -> None:
         q = dict(zip((0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99), lvl.quantiles))
         table.add_row(str(lvl.f), f"{lvl.bound:.4f}", f"{lvl.worst:.4f}", f"{q[0.05]:.4f}",
                       f"{q[0.5]:.4f}", f"{lvl.mean:.4f}", f"{q[0.95]:.4f}", f"{lvl.best:.4f}",
-                      f"{100 * lvl.fraction_at_least(res.threshold * lvl.bound):.2f} %",
+                      f"{100 * lvl.fraction_at_threshold:.2f} %",
                       f"{', '.join(res.names(lvl.subsets[top]))} "
                       f"({100 * lvl.worst_fraction[top]:.1f} %)")
     console.print(table)

@@ -61,6 +61,8 @@ class JointStats:
         w_hist, w_min, w_max, w_sum, w_sq: the same for w(J).
         rho_sig: (K,) sum of worst-case rho times sigma_min (for the correlation).
         rho_w: (K,) sum of worst-case rho times w.
+        at_levels: (K,) samples whose worst-case rho is >= the level given per f (the
+            threshold times bound (9); exact, not bin-resolved).
     """
 
     samples: int
@@ -84,6 +86,7 @@ class JointStats:
     w_sq: float
     rho_sig: np.ndarray
     rho_w: np.ndarray
+    at_levels: np.ndarray
 
     @property
     def regular(self) -> int:
@@ -111,8 +114,12 @@ def _extreme(fn, values: np.ndarray) -> float:
     return float(fn(values)) if values.size else float("nan")
 
 
-def joint_stats(wc, n: int) -> JointStats:
-    """Reduce a chunk's :class:`~fault_tolerance.kernel.WorstCase` (n joints)."""
+def joint_stats(wc, n: int, levels: np.ndarray | None = None) -> JointStats:
+    """Reduce a chunk's :class:`~fault_tolerance.kernel.WorstCase` (n joints).
+
+    ``levels`` (K,): count the samples whose worst-case rho per f is at least that value
+    (default: 0, every regular sample).
+    """
     K = int(wc.max_failures)
     ok = ~np.asarray(wc.singular, dtype=bool)
     worst = np.asarray(wc.worst)[ok]  # (R, K)
@@ -145,6 +152,8 @@ def joint_stats(wc, n: int) -> JointStats:
         w_sq=float((w * w).sum()),
         rho_sig=worst.T @ sig,
         rho_w=worst.T @ w,
+        at_levels=(worst >= (np.zeros(K) if levels is None else np.asarray(levels))[None, :]
+                   ).sum(axis=0).astype(np.int64),
     )
 
 

@@ -35,6 +35,8 @@ class MapLevel:
             the worst.
         corr_sigma_min: Pearson correlation of the worst-case rho with sigma_min(J).
         corr_manipulability: Pearson correlation with w(J).
+        fraction_at_threshold: fraction of the regular samples whose worst-case rho is at
+            least the map's threshold times the bound (exact).
     """
 
     f: int
@@ -49,6 +51,7 @@ class MapLevel:
     worst_fraction: np.ndarray
     corr_sigma_min: float
     corr_manipulability: float
+    fraction_at_threshold: float
 
     def cdf(self) -> tuple[np.ndarray, np.ndarray]:
         """(x, F(x)): the empirical CDF at the histogram edges, F(0) = 0, F(1) = 1."""
@@ -214,7 +217,7 @@ class MapResult:
                 "mean": lvl.mean,
                 "std": lvl.std,
                 "quantiles": {str(q): float(v) for q, v in zip(QUANTILES, lvl.quantiles)},
-                "fraction_at_bound_threshold": lvl.fraction_at_least(self.threshold * lvl.bound),
+                "fraction_at_bound_threshold": lvl.fraction_at_threshold,
                 "worst_fraction": {",".join(self.names(s)): float(v)
                                    for s, v in zip(lvl.subsets, lvl.worst_fraction)},
                 "corr_sigma_min": lvl.corr_sigma_min,
@@ -283,6 +286,7 @@ def build_levels(stats: JointStats, n: int, bounds: np.ndarray) -> tuple[MapLeve
                                        stats.sig_sq, stats.rho_sig[k]),
             corr_manipulability=correlation(R, stats.rho_sum[k], stats.rho_sq[k], stats.w_sum,
                                             stats.w_sq, stats.rho_w[k]),
+            fraction_at_threshold=float(stats.at_levels[k] / R) if R else float("nan"),
         ))
     return tuple(levels)
 

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from .. import engine
+from ..analysis import bound
 from ..errors import InputError
 from ..kernel import concatenate, worst_case, worst_case_jacobians
 from .reductions import JointStats, joint_stats
@@ -53,6 +54,7 @@ class ChunkPlan:
         planar: bin (x, y) squares instead of (x, y, z) cubes.
         floor: dexterity floor on w(J).
         length_scale: metres per radian; prismatic Jacobian columns are multiplied by it.
+        levels: (K,) per f, the worst-case rho counted in ``JointStats.at_levels``.
     """
 
     spec: tuple | None
@@ -66,6 +68,7 @@ class ChunkPlan:
     planar: bool
     floor: float
     length_scale: float
+    levels: tuple[float, ...] = ()
 
 
 def _load_spec(spec: tuple) -> Any:
@@ -94,7 +97,7 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple[JointS
                               plan.chunk_size, plan.samples)
     wc = evaluate(mech, qs, plan.max_failures, plan.length_scale)
     tips = mech.tip_positions(qs)[:, : 2 if plan.planar else 3]
-    return (joint_stats(wc, mech.n),
+    return (joint_stats(wc, mech.n, np.array(plan.levels) if plan.levels else None),
             voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))
 
 
@@ -141,6 +144,10 @@ def _check(samples, max_failures, voxel, threshold, chunk_size, seed, length_sca
         raise InputError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     if not integer(seed) or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    for name, value in (("voxel", voxel), ("threshold", threshold),
+                        ("length_scale", length_scale)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+            raise InputError(f"{name} must be a number, got {value!r}")
     if not (np.isfinite(voxel) and voxel > 0):
         raise InputError(f"voxel must be a positive size in metres, got {voxel!r}")
     if not (np.isfinite(threshold) and 0 <= threshold <= 1):
@@ -226,7 +233,9 @@ def map(  # noqa: A001 - the public name is ft.map
     plan = ChunkPlan(spec=spec, lower=tuple(lo.tolist()), upper=tuple(hi.tolist()),
                      seed=int(seed), chunk_size=int(chunk_size), samples=int(samples),
                      max_failures=int(max_failures), voxel=float(voxel),
-                     planar=mech.task == "planar", floor=0.0, length_scale=float(length_scale))
+                     planar=mech.task == "planar", floor=0.0, length_scale=float(length_scale),
+                     levels=tuple(float(threshold) * bound(mech.n, mech.r, f)
+                                  for f in range(1, int(max_failures) + 1)))
     if min_manipulability is None:
         floor, rule = default_floor(mech, plan)
     else:
