@@ -97,7 +97,7 @@ def _progress(total: int, enabled: bool) -> tuple[Any, Any]:
     console = Console(stderr=True)
     if not enabled or not console.is_terminal:
         return nullcontext(), None
-    bar = Progress(TextColumn("map"), BarColumn(), MofNCompleteColumn(), Rate(),
+    bar = Progress(TextColumn("map"), BarColumn(bar_width=20), MofNCompleteColumn(), Rate(),
                    TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True)
     task = bar.add_task("map", total=total)
 
