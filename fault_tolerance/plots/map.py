@@ -58,22 +58,22 @@ def map_figure(result: Any, title: str = "") -> Any:
 
     ws = result.workspace
     vmax = max(result.levels[0].bound, 1e-9)
-    views = [((0, 1), ax_top, "x (m)", "y (m)", "top view (max over z)")]
     if ws.dims == 3:
-        views.append(((0, 2), ax_side, "x (m)", "z (m)", "side view (max over y)"))
+        views = [((0, 1), ax_top, "x (m)", "y (m)", ws.best, "best", "top view (max over z)"),
+                 ((0, 2), ax_side, "x (m)", "z (m)", ws.best, "best", "side view (max over y)")]
     else:
-        ax_side.axis("off")
+        views = [((0, 1), ax_top, "x (m)", "y (m)", ws.best, "best", "plane"),
+                 ((0, 1), ax_side, "x (m)", "y (m)", ws.mean, "mean", "plane")]
     image = None
-    for axes, ax, xl, yl, name in views:
-        img, extent = projection(ws.centers, ws.best, ws.size, axes)
+    for axes, ax, xl, yl, values, what, name in views:
+        img, extent = projection(ws.centers, values, ws.size, axes)
         image = ax.imshow(img, origin="lower", extent=extent, vmin=0, vmax=vmax,
                           cmap="viridis", interpolation="nearest")
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.set_aspect("equal")
-        ax.set_title(f"best worst-case ρ₁ per voxel, {name}", fontsize=10)
+        ax.set_title(f"{what} worst-case ρ₁ per voxel, {name}", fontsize=10)
     if image is not None:
-        fig.colorbar(image, ax=[v[1] for v in views], label="best ρ₁ (top: bound (9))",
-                     shrink=0.8)
+        fig.colorbar(image, ax=[v[1] for v in views], label="ρ₁ (top: bound (9))", shrink=0.8)
     fig.suptitle(title or f"{result.robot}: {result.samples} configurations", fontsize=11)
     return fig
