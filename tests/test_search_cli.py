@@ -27,6 +27,7 @@ def test_json_output_is_one_object_with_the_contract_fields(run_cli):
     assert d["failures"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
 
 
+@pytest.mark.slow
 def test_human_output_and_plot(run_cli, tmp_path):
     png = tmp_path / "search.png"
     code, out, err = run_cli("search", "table4-8r", "--failures", "2", "--starts", "4",
@@ -46,12 +47,13 @@ def test_progress_bar_on_stderr(run_cli):
     json.loads(out)  # stdout stays one JSON object
 
 
+@pytest.mark.slow
 def test_pose_with_negative_first_value(run_cli):
     import pinocchio as pin
 
     import fault_tolerance as ft
 
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)
     T = mech.tip_pose(np.array([2.5, -0.3, 0.1, -2.0, 0.2, 1.9, 0.5]))
     assert T.translation[0] < 0  # the pose string starts with a minus sign
     values = np.concatenate([T.translation, pin.rpy.matrixToRpy(T.rotation)])

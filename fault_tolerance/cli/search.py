@@ -267,7 +267,7 @@ def _run_tradeoff(args: argparse.Namespace, mech: Any) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run ``search``."""
     pose = _check_args(args)
-    mech = apply_length_scale(load_from_args(args), args)
+    mech = apply_length_scale(load_from_args(args, geometry=bool(args.html or args.view)), args)
     if args.tradeoff:
         return _run_tradeoff(args, mech)
     result = search(
