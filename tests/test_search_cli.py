@@ -132,6 +132,7 @@ def test_human_output_prints_dexterity_and_the_floor(run_cli):
     assert "robust:" not in out  # radius 0 skips the robustness samples
 
 
+@pytest.mark.slow
 def test_tradeoff_json_and_plot(run_cli, tmp_path):
     png = tmp_path / "tradeoff.png"
     code, out, err = run_cli("search", "panda", "--tradeoff", "--starts", "2", "--screen",

@@ -151,6 +151,7 @@ def test_min_sigma_floor_is_kept(panda):
     assert free.level(1).worst >= result.level(1).worst - 1e-3
 
 
+@pytest.mark.slow
 def test_unconstrained_panda_reaches_the_reference_next_to_a_singularity(panda):
     ref = json.loads(REFERENCE.read_text())
     result = ft.search(panda, seed=3, min_manipulability=0, robust_radius=0.01)
@@ -175,6 +176,7 @@ def test_robust_worst_is_the_minimum_over_the_sampled_box(panda):
     assert again.worst[0] == rob.worst[0]  # seeded
 
 
+@pytest.mark.slow
 def test_robust_objective_prefers_a_robust_optimum(panda):
     rho = ft.search(panda, starts=20, seed=2, screen=2048, min_manipulability=0)
     rob = ft.search(panda, starts=20, seed=2, screen=2048, min_manipulability=0,
@@ -222,6 +224,7 @@ def test_singular_configurations_are_never_results():
 
 
 # ----------------------------------------------------------------- trade-off
+@pytest.mark.slow
 def test_tradeoff_curve_is_monotone_and_keeps_each_floor(panda):
     curve = tradeoff(panda, fractions=(0.0, 0.2, 0.5), starts=4, seed=0, screen=1024,
                      robust_radius=0.01)
