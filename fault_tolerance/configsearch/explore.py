@@ -27,6 +27,8 @@ from .sampling import SearchSpace
 POPSIZE = 15
 #: Default number of generations when exploring (multi-level searches).
 DEFAULT_GENERATIONS = 300
+#: Independent differential evolutions per search (different seeds).
+RUNS = 2
 #: How many distinct members of the final population become starts.
 CANDIDATES = 12
 
@@ -40,6 +42,38 @@ def _difference(space: SearchSpace, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def explore(
+    mech: Mechanism,
+    space: SearchSpace,
+    levels: tuple[int, ...],
+    generations: int,
+    seed: int,
+    deadline: float | None = None,
+    runs: int | None = None,
+) -> tuple[np.ndarray, int]:
+    """:data:`RUNS` independent differential evolutions (:func:`explore_once`), joined.
+
+    One population sometimes converges away from the optimum's basin: on the 8R arm
+    with two failures, 1 seed in 20 (seed 19) of one run, while a second run with another
+    seed finds it. The candidates of the runs are interleaved (best of each first).
+
+    Returns:
+        ``(candidates, evaluations)`` as :func:`explore_once`, up to ``runs`` times
+        :data:`CANDIDATES` configurations.
+    """
+    parts, total = [], 0
+    for k in range(RUNS if runs is None else int(runs)):
+        if k and deadline is not None and time.perf_counter() > deadline:
+            break
+        found, count = explore_once(mech, space, levels, generations, int(seed) + 7919 * k,
+                                    deadline)
+        parts.append(found)
+        total += count
+    width = max(len(p) for p in parts)
+    rows = [p[i] for i in range(width) for p in parts if i < len(p)]
+    return np.array(rows), total
+
+
+def explore_once(
     mech: Mechanism,
     space: SearchSpace,
     levels: tuple[int, ...],
