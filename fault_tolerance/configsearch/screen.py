@@ -22,7 +22,7 @@ the best :data:`STAGE1_STARTS` of them refined first; only when the search gets 
 is the second half screened and the
 best :data:`CLIMB_TOP` [1] of the whole sample climbed for longer (Baxter's optimum, next
 to a singularity, needs the larger climb: 3 of 3 seeds against 1 of 3 with one small
-stage).
+stage; 16 rather than 12 rounds rescue seed 12, the one miss in 20 with 12).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ DISTINCT = 0.05
 #: Proposals per configuration and round of :func:`climb`.
 CLIMB_PROPOSALS = 8
 #: Rounds of :func:`climb` in the first and the second stage.
-CLIMB_ROUNDS = (8, 12)
+CLIMB_ROUNDS = (8, 16)
 
 
 @dataclass(frozen=True, eq=False)
