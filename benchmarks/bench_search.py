@@ -162,21 +162,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=None)
     parser.add_argument("--baseline-seeds", type=int, default=None)
     parser.add_argument("--floor-seeds", type=int, default=None)
-    parser.add_argument("--budget", type=float, default=10.0,
-                        help="baseline time limit per seed, seconds (default 10)")
+    parser.add_argument("--budget", type=float, default=None,
+                        help="baseline time limit per seed, wall seconds (default 10; --quick 3)")
     parser.add_argument("--case", action="append", choices=CASES)
     parser.add_argument("--no-tradeoff", action="store_true")
     args = parser.parse_args(argv)
     seeds = args.seeds or (3 if args.quick else 20)
     base = args.baseline_seeds if args.baseline_seeds is not None else (1 if args.quick else 5)
     fseeds = args.floor_seeds or (1 if args.quick else 5)
+    budget = args.budget or (3.0 if args.quick else 10.0)
     cases = args.case or list(CASES)
     w0, c0 = time.perf_counter(), time.process_time()
     print(f"fault-tolerance {ft.__version__}: search benchmark, {seeds} seeds per robot "
           f"(baseline on {base}, default floor on {fseeds})")
     for case in cases:
-        unconstrained(case, seeds, base if case in ("panda", "tiago", "xarm7") else 0,
-                      args.budget)
+        unconstrained(case, seeds, base if case in ("panda", "tiago", "xarm7") else 0, budget)
     for case in cases:
         floored(case, fseeds)
     if not args.no_tradeoff:
