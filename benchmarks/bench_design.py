@@ -41,15 +41,15 @@ def timed(fn, repeat: int = 1):
 def part1(quick: bool) -> None:
     print("== design cases (ft.design, default settings) ==")
     cases = [
-        ("n=7 K=1", dict(n=7, failures=1)),
-        ("n=7 K=1 orthogonal", dict(n=7, failures=1, orthogonal=True)),
-        ("n=8 K=2", dict(n=8, failures=2)),
-        ("n=8 K=2 orthogonal", dict(n=8, failures=2, orthogonal=True)),
-        ("n=8 K=2 numerical N", dict(n=8, failures=2, method="numerical")),
-        ("n=9 K=3 (numerical N)", dict(n=9, failures=3)),
+        ("n=7 K=1", dict(n=7, max_failures=1)),
+        ("n=7 K=1 orthogonal", dict(n=7, max_failures=1, orthogonal=True)),
+        ("n=8 K=2", dict(n=8, max_failures=2)),
+        ("n=8 K=2 orthogonal", dict(n=8, max_failures=2, orthogonal=True)),
+        ("n=8 K=2 numerical N", dict(n=8, max_failures=2, method="numerical")),
+        ("n=9 K=3 (numerical N)", dict(n=9, max_failures=3)),
     ]
     if not quick:
-        cases.append(("n=10 K=2 (numerical N)", dict(n=10, failures=2)))
+        cases.append(("n=10 K=2 (numerical N)", dict(n=10, max_failures=2)))
     for name, kw in cases:
         dt, d = timed(lambda kw=kw: design_robot(**kw))
         levels = "  ".join(f"f={lv.f}: {lv.worst:.6f} (bound {lv.bound:.6f})" for lv in d.levels)

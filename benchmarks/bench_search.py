@@ -60,7 +60,7 @@ def reached(values, target) -> bool:
 
 def run_project(mech, K, nominal, seed, target) -> tuple[bool, float, float, tuple]:
     """(success, seconds to target, total seconds, values) of the project's default search."""
-    res = ft.search(mech, failures=K, seed=seed, include_nominal=nominal)
+    res = ft.search(mech, max_failures=K, seed=seed, include_nominal=nominal)
     hit = [h[0] for h in res.history if reached(h[3], target)]
     ok = reached(res.worst, target)
     return ok, (hit[0] if ok and hit else float("inf")), res.seconds, res.worst

@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(ROOT / "robots" / "reference" / "panda_search.json"))
     args = parser.parse_args(argv)
     mech = ft.load("panda")
-    result = ft.search(mech, failures=1, starts=args.starts, seed=args.seed, progress=True)
+    result = ft.search(mech, max_failures=1, starts=args.starts, seed=args.seed, progress=True)
     values = result.start_values[:, 0]
     best = result.level(1).worst
     command = (

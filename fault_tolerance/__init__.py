@@ -39,6 +39,7 @@ from .errors import (
     JointNotFound,
     ModelError,
     NotRedundantError,
+    ProblemTooLarge,
     SearchError,
     SingularConfigurationError,
     SourceNotFound,
@@ -49,7 +50,9 @@ from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
 from .mechanism import Mechanism
+from .mechanism_analysis import analyze_mechanism
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
+from .units import q_from_degrees, q_to_degrees
 from .viewer import ViewScene, view
 
 __version__ = "0.1.0"
@@ -68,6 +71,7 @@ __all__ = [
     "Mechanism",
     "ModelError",
     "NotRedundantError",
+    "ProblemTooLarge",
     "Report",
     "SearchError",
     "SearchResult",
@@ -80,6 +84,7 @@ __all__ = [
     "WorstCase",
     "__version__",
     "analyze",
+    "analyze_mechanism",
     "bound",
     "builtin_robots",
     "design_robot",
@@ -93,6 +98,8 @@ __all__ = [
     "optimal_null_space",
     "principal_minors",
     "projector",
+    "q_from_degrees",
+    "q_to_degrees",
     "relative_manipulability",
     "rho_from_null_space",
     "rho_gradient",

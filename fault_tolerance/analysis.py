@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, NotRedundantError, SingularConfigurationError
+from .validate import check_max_failures, check_problem_size
 
 #: Relative rank tolerance: singular values below RANK_RTOL * s_max count as zero.
 RANK_RTOL = 1e-9
@@ -57,7 +58,12 @@ def _subsets(n: int, f: int) -> np.ndarray:
 
 
 def _check_matrix(J: Any) -> np.ndarray:
-    arr = np.asarray(J, dtype=float)
+    if np.iscomplexobj(J):
+        raise InputError("a Jacobian must be real; got a complex matrix")
+    try:
+        arr = np.asarray(J, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"a Jacobian must be a 2-D array of real numbers: {e}") from e
     if arr.ndim != 2:
         raise InputError(f"a Jacobian must be a 2-D (m, n) array, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -170,9 +176,14 @@ def relative_manipulability(J: Any, failed: Sequence[int] | int) -> float:
     """Rho for one set of failed joints (0-based column indices) of a Jacobian (m, n)."""
     arr = _check_matrix(J)
     n = arr.shape[1]
-    failed_idx = [failed] if isinstance(failed, (int, np.integer)) else list(failed)
+    failed_idx = [failed] if np.ndim(failed) == 0 else list(failed)
+    if any(isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer))
+           for i in failed_idx):
+        raise InputError(f"failed must be whole-number column indices in 0..{n - 1}, got "
+                         f"{failed!r}", parameter="failed")
     if len(set(failed_idx)) != len(failed_idx) or any(not 0 <= i < n for i in failed_idx):
-        raise InputError(f"failed joints must be distinct indices in 0..{n - 1}, got {failed}")
+        raise InputError(f"failed must be distinct indices in 0..{n - 1}, got {failed}",
+                         parameter="failed")
     N = null_space(arr)
     idx = np.array([sorted(failed_idx)], dtype=int).reshape(1, len(failed_idx))
     return float(rho_from_null_space(N, len(failed_idx), idx)[0])
@@ -203,12 +214,18 @@ def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
     Vectorized over configurations and subsets (no Python loop over either). Jacobians
     that lose rank get NaN, since rho is undefined there.
     """
-    if int(f) != f or f < 1:
-        raise InputError(f"the number of failures must be an integer >= 1, got {f}")
+    if np.iscomplexobj(jacobians):
+        raise InputError("Jacobians must be real; got complex values")
     arr = np.asarray(jacobians, dtype=float)
-    N, s = null_spaces_batch(arr, return_singular_values=True)
-    worst = rho_from_null_space(N, int(f)).min(axis=-1)
-    singular = s[:, -1] <= RANK_RTOL * np.maximum(s[:, 0], np.finfo(float).tiny)
+    if arr.ndim != 3:
+        raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
+    K = check_max_failures(f, arr.shape[2], parameter="f")
+    check_problem_size(arr.shape[2], arr.shape[1], K, parameter="f")
+    bad = ~np.all(np.isfinite(arr), axis=(-1, -2))
+    safe = np.where(bad[:, None, None], np.eye(*arr.shape[1:]), arr) if bad.any() else arr
+    N, s = null_spaces_batch(safe, return_singular_values=True)
+    worst = rho_from_null_space(N, K).min(axis=-1)
+    singular = bad | (s[:, -1] <= RANK_RTOL * np.maximum(s[:, 0], np.finfo(float).tiny))
     worst[singular] = np.nan
     return worst
 
@@ -258,7 +275,7 @@ class LevelSummary:
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FailureLevel:
     """The analysis of all combinations of f failed joints.
 
@@ -336,7 +353,7 @@ class FailureLevel:
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Report:
     """The complete locked-joint failure analysis of one Jacobian.
 
@@ -426,6 +443,8 @@ class Report:
             "null_space": self.null_space.tolist(),
             "critical_joints": list(self.critical_joints),
             "verdict": self.verdict(),
+            "max_failures": len(self.levels),
+            "tolerance": self.levels[0].tolerance if self.levels else None,
             "failures": [lvl.to_dict() for lvl in self.levels],
         }
 
@@ -455,11 +474,11 @@ def analyze(
     names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
     if len(names) != n:
         raise InputError(f"{len(names)} joint names for a Jacobian with {n} columns")
-    K = min(r, 3) if max_failures is None else int(max_failures)
-    if K < 1:
-        raise InputError(f"the number of failures must be >= 1, got {max_failures}")
-    if K > n:
-        raise InputError(f"cannot fail {K} of {n} joints; use --failures <= {n}")
+    K = min(r, 3) if max_failures is None else check_max_failures(max_failures, n)
+    if isinstance(tolerance, (bool, np.bool_)) or not np.isfinite(tolerance) or tolerance < 0:
+        raise InputError(f"tolerance must be a finite number >= 0, got {tolerance!r}",
+                         parameter="tolerance")
+    check_problem_size(n, m, K)
     N, sv = _null_space_and_singular_values(arr, hint=hint)
     levels = []
     for f in range(1, K + 1):

@@ -20,11 +20,36 @@ def _listing(names: Iterable[str], limit: int = 40) -> str:
 
 
 class FaultToleranceError(Exception):
-    """Root of every exception raised by fault-tolerance."""
+    """Root of every exception raised by fault-tolerance.
+
+    Messages use Python names (``max_failures``, ``time_limit``); the CLI rewrites the
+    name in :attr:`parameter` to its flag (``--failures``, ``--time-limit``).
+
+    Attributes:
+        parameter: the Python argument the error is about, when there is one.
+    """
+
+    def __init__(self, *args: object, parameter: str | None = None):
+        super().__init__(*args)
+        self.parameter = parameter
 
 
 class InputError(FaultToleranceError, ValueError):
     """An argument or a file has a wrong value or format."""
+
+
+class ProblemTooLarge(InputError):
+    """A request would need more memory than is supported (too many failure subsets).
+
+    Attributes:
+        count: what the request needs (subsets, or matrix entries).
+        limit: the supported maximum.
+    """
+
+    def __init__(self, message: str, count: int, limit: int, parameter: str | None = None):
+        self.count = int(count)
+        self.limit = int(limit)
+        super().__init__(message, parameter=parameter)
 
 
 class SourceNotFound(InputError):
@@ -136,7 +161,8 @@ class NotRedundantError(FaultToleranceError):
         self.n = n
         self.m = m
         message = (
-            f"not redundant: {n} joints for a {m}-dimensional task (need n > m); "
+            f"not redundant: {n} joint{'s' if n != 1 else ''} for a {m}-dimensional task "
+            "(need n > m); "
             "rho is 0 for any failure"
         )
         if hint:

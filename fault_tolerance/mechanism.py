@@ -202,8 +202,8 @@ class Mechanism:
         if self.model is None:
             if task != "spatial":
                 raise InputError(
-                    f"--task {task} needs a kinematic model; a {self.source} source has a "
-                    "fixed Jacobian (use the default task)"
+                    f"task={task!r} needs a kinematic model; a {self.source} source has a "
+                    "fixed Jacobian, analyzed as given", parameter="task"
                 )
             return self
         return dataclasses.replace(self, task=task)
@@ -279,6 +279,8 @@ class Mechanism:
         rf = reference_frame(reference)
         full = self.configuration(q)
         J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
+        # Pinocchio returns a 1-D array when the model has one degree of freedom (nv = 1)
+        J6 = np.asarray(J6).reshape(6, self.model.nv)
         return J6[self._jacobian_index]
 
     def jacobians(self, qs: Any, reference: str = "local_world_aligned") -> np.ndarray:

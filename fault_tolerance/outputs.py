@@ -1,14 +1,19 @@
-"""Writing output files safely: check the target first, write to a temporary file, rename.
+"""Writing output files safely: check every target first, stage, then rename all at once.
 
-A failed command never leaves a half-written file behind.
+A failed command never leaves a half-written file behind, and a command with several
+outputs (``design --dh-out A --struts-out B --plot C``) replaces none of them unless all
+of them could be written: :class:`OutputBatch` writes each to a temporary file next to its
+target and renames them only when every one succeeded. An existing file keeps its mode.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import stat
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,42 +21,219 @@ import numpy as np
 
 from .errors import InputError
 
+#: Suffixes of the figure formats matplotlib writes.
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
-def check_output_path(path: str | os.PathLike, suffixes: tuple[str, ...] = ()) -> Path:
-    """Check that ``path`` can be written: its directory exists and the suffix is expected.
+
+class OutputError(InputError):
+    """An output file cannot be written (missing or read-only directory, device, full disk).
+
+    Attributes:
+        path: the target.
+    """
+
+    def __init__(self, path: str | os.PathLike, reason: str, parameter: str | None = None):
+        self.path = str(path)
+        super().__init__(f"cannot write {self.path!r}: {reason}", parameter=parameter)
+
+
+def _reason(e: OSError) -> str:
+    return e.strerror or str(e)
+
+
+def _resolve(path: str | os.PathLike) -> Path:
+    """The path to write: a symlink's target (so the link survives), else the path."""
+    p = Path(path).expanduser()
+    try:
+        if p.is_symlink():
+            return Path(os.path.realpath(p))
+    except OSError:
+        return p
+    return p
+
+
+def check_output_path(
+    path: str | os.PathLike, suffixes: tuple[str, ...] = (), probe: bool = True
+) -> Path:
+    """Check that ``path`` can be written, before any long work starts.
+
+    The directory must exist and accept a new file (``probe`` creates and removes an empty
+    temporary file there: this catches read-only directories and file systems, /proc and
+    /sys), an existing target must be a regular file (not a directory, a device such as
+    /dev/full, or a symlink loop), and the suffix must be one of ``suffixes``.
+
+    Returns:
+        The path that will be written (a symlink's target).
 
     Raises:
-        InputError: the directory does not exist, or the suffix is not one of ``suffixes``.
+        OutputError: the path cannot be written; the message says why.
     """
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"cannot write {str(p)!r}: directory {str(parent)!r} does not exist")
-    if p.is_dir():
-        raise InputError(f"cannot write {str(p)!r}: it is a directory")
+    p = _resolve(path)
     if suffixes and p.suffix.lower() not in suffixes:
-        raise InputError(f"{str(p)!r} must end with {' or '.join(suffixes)}")
+        raise OutputError(path, f"the name must end with {' or '.join(suffixes)}")
+    parent = p.parent if str(p.parent) else Path(".")
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise OutputError(path, "it is a symlink loop") from e
+        if e.errno != errno.ENOTDIR:
+            raise OutputError(path, _reason(e)) from e
+        st = None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise OutputError(path, "it is a directory")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise OutputError(path, "it is not a regular file (a device, pipe or socket)")
+    if not parent.is_dir():
+        what = "is not a directory" if parent.exists() else "does not exist"
+        raise OutputError(path, f"directory {str(parent)!r} {what}")
+    if probe:
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
+        except OSError as e:
+            why = "a virtual file system" if e.errno == errno.ENOENT else _reason(e)
+            raise OutputError(path, f"directory {str(parent)!r} does not accept new files "
+                                    f"({why})") from e
+        os.close(fd)
+        os.remove(tmp)
     return p
+
+
+def _file_mode(target: Path) -> int:
+    """The mode for a new version of ``target``: its current one, else 0666 & ~umask."""
+    try:
+        return stat.S_IMODE(os.stat(target).st_mode)
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+def _stage(target: Path, write: Callable[[str], None]) -> str:
+    """Write a temporary file next to ``target`` with ``write(tmp)``; return its path."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
+                                   dir=target.parent)
+    except OSError as e:
+        raise OutputError(target, _reason(e)) from e
+    os.close(fd)
+    try:
+        write(tmp)
+        with open(tmp, "rb+") as fh:  # flush to the device: a full disk fails here
+            os.fsync(fh.fileno())
+        os.chmod(tmp, _file_mode(target))
+    except OSError as e:
+        _remove(tmp)
+        raise OutputError(target, _reason(e)) from e
+    except BaseException:
+        _remove(tmp)
+        raise
+    return tmp
+
+
+def _remove(tmp: str) -> None:
+    try:
+        os.remove(tmp)
+    except OSError:
+        pass
+
+
+class OutputBatch:
+    """All output files of one command: checked up front, written together or not at all.
+
+    Usage::
+
+        batch = OutputBatch([("table", "a.csv", (".csv",)), ("plot", "b.png", FIGURE_SUFFIXES)])
+        ...  # long work
+        batch.text("table", text)
+        batch.figure("plot", fig)
+        batch.commit()          # renames every staged file; nothing is replaced before
+
+    Targets are checked when the batch is made (see :func:`check_output_path`); two
+    options naming the same file is an error. If staging any file fails, or the batch is
+    abandoned, the staged files are removed and every existing target is left as it was.
+    """
+
+    def __init__(self, targets: Sequence[tuple[str, str | os.PathLike | None, tuple[str, ...]]]):
+        self.targets: dict[str, Path] = {}
+        seen: dict[str, str] = {}
+        for key, path, suffixes in targets:
+            if path is None or str(path) == "":
+                continue
+            p = check_output_path(path, suffixes)
+            ident = os.path.normcase(os.path.abspath(p))
+            if ident in seen:
+                raise InputError(
+                    f"{seen[ident]} and {key} name the same file {str(path)!r}; give each "
+                    "output its own file"
+                )
+            seen[ident] = key
+            self.targets[key] = p
+        self.names = {key: str(path) for key, path, _ in targets if path}
+        self._staged: dict[str, str] = {}
+
+    def __contains__(self, key: str) -> bool:
+        """True when the output ``key`` was requested."""
+        return key in self.targets
+
+    def stage(self, key: str, write: Callable[[str], None]) -> None:
+        """Stage the output ``key`` by calling ``write(tmp_path)``; abort all on failure."""
+        try:
+            self._staged[key] = _stage(self.targets[key], write)
+        except BaseException:
+            self.abort()
+            raise
+
+    def text(self, key: str, text: str) -> None:
+        """Stage a text output (UTF-8)."""
+        self.stage(key, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+
+    def figure(self, key: str, fig: Any, dpi: int = 120) -> None:
+        """Stage a matplotlib figure (format from the suffix) and close it."""
+        import matplotlib.pyplot as plt
+
+        fmt = self.targets[key].suffix.lower().lstrip(".")
+        try:
+            self.stage(key, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt,
+                                                    bbox_inches="tight"))
+        finally:
+            plt.close(fig)
+
+    def commit(self) -> list[str]:
+        """Rename every staged file onto its target; returns the written names (as given)."""
+        written = []
+        try:
+            for key, tmp in list(self._staged.items()):
+                os.replace(tmp, self.targets[key])
+                del self._staged[key]
+                written.append(self.names[key])
+        except OSError as e:
+            self.abort()
+            raise OutputError(self.targets[key], _reason(e)) from e
+        return written
+
+    def abort(self) -> None:
+        """Remove the staged files; the targets stay as they were."""
+        for tmp in self._staged.values():
+            _remove(tmp)
+        self._staged.clear()
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file next to ``path``, then rename it.
 
-    If ``write`` raises, the temporary file is removed and ``path`` is untouched.
+    If ``write`` raises, the temporary file is removed and ``path`` is untouched. An
+    existing file keeps its mode.
     """
-    p = check_output_path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent or ".")
-    os.close(fd)
+    p = check_output_path(path, probe=False)
+    tmp = _stage(p, write)
     try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual permissions
         os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    except OSError as e:
+        _remove(tmp)
+        raise OutputError(path, _reason(e)) from e
     return p
 
 
@@ -68,9 +250,9 @@ def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 120) -> Path:
     """Save a matplotlib figure atomically (format from the suffix) and close it."""
     import matplotlib.pyplot as plt
 
-    p = check_output_path(path, (".png", ".pdf", ".svg"))
-    fmt = p.suffix.lower().lstrip(".")
     try:
+        p = check_output_path(path, FIGURE_SUFFIXES, probe=False)
+        fmt = p.suffix.lower().lstrip(".")
         return atomic_write(
             p, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt, bbox_inches="tight")
         )
@@ -90,6 +272,18 @@ def _default(obj: Any) -> Any:
     if isinstance(obj, (tuple, set)):
         return list(obj)
     raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+
+
+def schema_name(command: str) -> str:
+    """The ``schema`` value of a command's JSON object: ``fault-tolerance/<command>/1``."""
+    return f"fault-tolerance/{command}/1"
+
+
+def json_document(command: str, body: dict) -> dict:
+    """``body`` headed by ``schema`` and ``version`` (see docs/schema.md)."""
+    from . import __version__
+
+    return {"schema": schema_name(command), "version": __version__, **body}
 
 
 def to_json(obj: Any) -> str:

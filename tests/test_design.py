@@ -69,7 +69,7 @@ def test_theorem_5_half_circle(n):
 def test_eq_25():
     paper = np.array([[0.500, 0.000], [0.462, 0.191], [0.354, 0.354], [0.191, 0.462],
                       [0.000, 0.500], [-0.191, 0.462], [-0.354, 0.354], [-0.462, 0.191]])
-    assert np.allclose(optimal_null_space(8, 2, failures=2), paper, atol=5e-4)
+    assert np.allclose(optimal_null_space(8, 2, max_failures=2), paper, atol=5e-4)
 
 
 @pytest.mark.parametrize("n, r", [(7, 3), (9, 4), (10, 5), (12, 7), (5, 2)])
@@ -360,36 +360,37 @@ def test_realization_errors():
 
 # --------------------------------------------------------------------------- the whole design
 def test_design_n8_k2():
-    d = design_robot(8, failures=2)
+    d = design_robot(8, max_failures=2)
     assert d.success
     assert [lv.worst for lv in d.levels] == pytest.approx([0.5, 2 * np.sin(np.pi / 8) / 8])
     assert [lv.bound for lv in d.levels] == pytest.approx([0.5, 1 / np.sqrt(28)])
     assert d.dh_check < 1e-9
     assert d.condition_number <= PAPER_COND_EQ26
     out = d.to_dict()
-    for key in ("n", "m", "r", "levels", "null_space", "jacobian", "condition_number"):
+    for key in ("n", "m", "r", "max_failures", "failures", "null_space", "jacobian",
+                "condition_number"):
         assert key in out
-    assert set(out["levels"][0]) >= {"f", "worst", "bound"}
+    assert set(out["failures"][0]) >= {"f", "worst", "bound"}
     with pytest.raises(dataclasses.FrozenInstanceError):
         d.n = 3
 
 
 def test_design_task_dim_3_gives_null_space_only():
-    d = design_robot(6, m=3, failures=2, starts=3)
+    d = design_robot(6, m=3, max_failures=2, starts=3)
     assert d.synthesis is None and d.dh is None and d.struts is None
     assert d.levels[1].worst == pytest.approx(ft.bound(6, 3, 2), abs=1e-7)
 
 
-@pytest.mark.parametrize("kw", [dict(n=6), dict(n=8, failures=3), dict(n=8, failures=0),
-                                dict(n=4, m=3, failures=2), dict(n=7, m=0)])
+@pytest.mark.parametrize("kw", [dict(n=6), dict(n=8, max_failures=3), dict(n=8, max_failures=0),
+                                dict(n=4, m=3, max_failures=2), dict(n=7, m=0)])
 def test_design_bad_input(kw):
     with pytest.raises(DesignError):
         design_robot(**kw)
 
 
 def test_design_reports_failure():
-    d = design_robot(13, failures=1, orthogonal=True, method="numerical", starts=1,
-               synthesis_starts=1)
+    d = design_robot(13, max_failures=1, orthogonal=True, method="numerical", starts=1,
+                     synthesis_starts=1)
     assert not d.success
     assert "dimension count" in d.message
     assert d.dh is None

@@ -28,15 +28,15 @@ def test_help_text(capsys):
     with pytest.raises(SystemExit):
         main(["design", "--help"])
     out = capsys.readouterr().out
-    assert "examples:" in out and "--joints 8 --failures 2" in out
+    assert "examples:" in out and "--n 8 --failures 2" in out
 
 
 def test_design_7_then_analyze(run_cli, tmp_path):
     dh = tmp_path / "arm7.csv"
-    d = _json(run_cli, "design", "--joints", "7", "--dh-out", str(dh))
+    d = _json(run_cli, "design", "--n", "7", "--dh-out", str(dh))
     assert (d["n"], d["m"], d["r"]) == (7, 6, 1)
-    assert d["levels"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-12)
-    assert d["levels"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
+    assert d["failures"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-12)
+    assert d["failures"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
     assert np.array(d["null_space"]).shape == (7, 1)
     assert np.array(d["jacobian"]).shape == (6, 7)
     assert d["condition_number"] <= 1.191
@@ -47,9 +47,9 @@ def test_design_7_then_analyze(run_cli, tmp_path):
 
 def test_design_8_k2_dh_and_struts_confirmed(run_cli, tmp_path):
     dh, st = tmp_path / "arm8.csv", tmp_path / "gsp8.csv"
-    d = _json(run_cli, "design", "--joints", "8", "--failures", "2", "--orthogonal",
+    d = _json(run_cli, "design", "--n", "8", "--failures", "2", "--orthogonal",
               "--dh-out", str(dh), "--struts-out", str(st))
-    assert [lv["worst"] for lv in d["levels"]] == pytest.approx([0.5, V957], abs=1e-12)
+    assert [lv["worst"] for lv in d["failures"]] == pytest.approx([0.5, V957], abs=1e-12)
     assert d["orthogonal"] and d["condition_number"] <= 1.060
     assert d["dh_check"] < 1e-9
     for path in (dh, st):
@@ -61,9 +61,9 @@ def test_design_8_k2_dh_and_struts_confirmed(run_cli, tmp_path):
 
 def test_design_order_changes_geometry_not_rho(run_cli, tmp_path):
     a_path, b_path = tmp_path / "a.csv", tmp_path / "b.csv"
-    run_cli("design", "--joints", "8", "--failures", "2", "--synthesis-starts", "1",
+    run_cli("design", "--n", "8", "--failures", "2", "--synthesis-starts", "1",
             "--dh-out", str(a_path))
-    code, _, err = run_cli("design", "--joints", "8", "--failures", "2", "--order",
+    code, _, err = run_cli("design", "--n", "8", "--failures", "2", "--order",
                            "1,3,5,7,2,4,6,8", "--synthesis-starts", "1", "--dh-out", str(b_path))
     assert code == 0, err
     assert a_path.read_text() != b_path.read_text()
@@ -74,20 +74,20 @@ def test_design_order_changes_geometry_not_rho(run_cli, tmp_path):
 
 
 def test_design_9_k3_reproducible(run_cli):
-    one = _json(run_cli, "design", "--joints", "9", "--failures", "3", "--seed", "3",
+    one = _json(run_cli, "design", "--n", "9", "--failures", "3", "--seed", "3",
                 "--starts", "4", "--synthesis-starts", "1")
-    two = _json(run_cli, "design", "--joints", "9", "--failures", "3", "--seed", "3",
+    two = _json(run_cli, "design", "--n", "9", "--failures", "3", "--seed", "3",
                 "--starts", "4", "--synthesis-starts", "1")
     assert one == two
-    assert [lv["f"] for lv in one["levels"]] == [1, 2, 3]
-    for lv in one["levels"]:
+    assert [lv["f"] for lv in one["failures"]] == [1, 2, 3]
+    for lv in one["failures"]:
         assert lv["worst"] <= lv["bound"] + 1e-12
-    assert one["levels"][1]["worst"] == pytest.approx(0.2409707, abs=1e-6)
+    assert one["failures"][1]["worst"] == pytest.approx(0.2409707, abs=1e-6)
 
 
 def test_human_output_and_plot(run_cli, tmp_path):
     png = tmp_path / "d.png"
-    code, out, err = run_cli("design", "--joints", "8", "--failures", "2", "--plot", str(png),
+    code, out, err = run_cli("design", "--n", "8", "--failures", "2", "--plot", str(png),
                              "--synthesis-starts", "1")
     assert code == 0, err
     assert "0.095671" in out and "bound" in out and "Theorem 2" in out
@@ -97,14 +97,15 @@ def test_human_output_and_plot(run_cli, tmp_path):
 @pytest.mark.parametrize(
     "argv, words",
     [
-        (["--joints", "6"], "at least 7 joints"),
-        (["--joints", "8", "--failures", "3"], "--failures <= 2"),
-        (["--joints", "8", "--failures", "0"], ">= 1"),
-        (["--joints", "8", "--order", "1,2,3"], "--order"),
-        (["--joints", "7", "--task-dim", "3", "--dh-out", "x.csv"], "spatial"),
-        (["--joints", "13", "--orthogonal", "--method", "numerical", "--starts", "1",
+        (["--n", "6"], "at least 7 joints"),
+        (["--n", "8", "--failures", "3"], "--failures <= 2"),
+        (["--n", "8", "--failures", "0"], ">= 1"),
+        (["--n", "8", "--order", "1,2,3"], "--order"),
+        (["--n", "7", "--task-dim", "3", "--dh-out", "x.csv"], "spatial"),
+        (["--n", "13", "--orthogonal", "--method", "numerical", "--starts", "1",
           "--synthesis-starts", "1"], "dimension count"),
-        (["--joints", "x"], "invalid int"),
+        (["--n", "x"], "whole number"),
+        (["--joints", "7"], "--n 7"),
     ],
 )
 def test_errors_exit_2_one_line(run_cli, tmp_path, argv, words):
@@ -118,5 +119,5 @@ def test_errors_exit_2_one_line(run_cli, tmp_path, argv, words):
 
 
 def test_missing_output_directory(run_cli, tmp_path):
-    code, _, err = run_cli("design", "--joints", "7", "--dh-out", str(tmp_path / "no" / "a.csv"))
+    code, _, err = run_cli("design", "--n", "7", "--dh-out", str(tmp_path / "no" / "a.csv"))
     assert code == 2 and "does not exist" in err

@@ -93,10 +93,8 @@ def test_continuous_joints_planar_arm():
     rep = ft.analyze(J, max_failures=2)
     np.testing.assert_allclose(rep.level(2).rho ** 2, all_rho_by_deletion(J, 2) ** 2, atol=1e-10)
     assert np.all(mech.periodic)
-    from fault_tolerance.cli.analyze import analyze_mechanism
-
-    with pytest.raises(ft.NotRedundantError, match="--task planar"):
-        analyze_mechanism(mech.with_task("spatial"), q, None, 1e-3)
+    with pytest.raises(ft.NotRedundantError, match="task='planar'"):
+        ft.analyze_mechanism(mech.with_task("spatial"), q)
 
 
 def test_spatial_rho_independent_of_reference_frame_and_tip_point():

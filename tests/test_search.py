@@ -36,7 +36,7 @@ def panda():
 # ----------------------------------------------------------------- the paper's arms
 @pytest.mark.parametrize("seed", [1, 2])
 def test_table2_from_random_starts_reaches_one_over_sqrt7(table2, seed):
-    result = ft.search(table2, failures=1, starts=200, seed=seed, include_nominal=False)
+    result = ft.search(table2, max_failures=1, starts=200, seed=seed, include_nominal=False)
     lvl = result.level(1)
     assert lvl.worst >= 0.3775  # 1/sqrt(7) = 0.37796 up to the table's rounding
     assert lvl.bound == pytest.approx(1 / np.sqrt(7))
@@ -50,7 +50,7 @@ def test_table2_from_random_starts_reaches_one_over_sqrt7(table2, seed):
 
 @pytest.mark.parametrize("seed", [0, 2])
 def test_table4_two_failures_from_random_starts(table4, seed):
-    result = ft.search(table4, failures=2, starts=12, seed=seed, include_nominal=False)
+    result = ft.search(table4, max_failures=2, starts=12, seed=seed, include_nominal=False)
     rho1, rho2 = result.worst
     assert rho1 >= 0.4995
     assert rho2 >= 0.0955  # Theorem 5: 2 sin(pi/8)/8 = 0.0957
@@ -62,10 +62,10 @@ def test_table4_two_failures_from_random_starts(table4, seed):
 
 
 def test_lexicographic_levels_respect_the_tolerance(table4):
-    single = ft.search(table4, failures=1, starts=6, seed=0, include_nominal=False)
-    double = ft.search(table4, failures=2, starts=6, seed=0, include_nominal=False, explore=0)
+    single = ft.search(table4, max_failures=1, starts=6, seed=0, include_nominal=False)
+    double = ft.search(table4, max_failures=2, starts=6, seed=0, include_nominal=False, explore=0)
     # Level 2 is optimized only among configurations within the tolerance at level 1.
-    assert double.level(1).worst >= single.level(1).worst - double.tolerance - 1e-9
+    assert double.level(1).worst >= single.level(1).worst - double.level_tolerance - 1e-9
     assert single.levels[0].optimized
     assert len(single.levels) == 1
 
@@ -157,7 +157,7 @@ def test_position_task_pose_takes_three_numbers():
     mech = ft.load("panda", task="position")
     q = np.array([0.2, -0.3, 0.1, -2.0, 0.2, 1.9, 0.5])
     p = mech.tip_pose(q).translation
-    result = ft.search(mech, failures=1, starts=3, seed=0, pose=p)
+    result = ft.search(mech, max_failures=1, starts=3, seed=0, pose=p)
     assert result.pose_errors[0] <= 1e-6
 
 
@@ -194,11 +194,12 @@ def test_robot_that_cannot_be_fault_tolerant_names_the_joint(tmp_path):
     assert result.critical_joints == ("slider",)
     assert "cannot be fault tolerant" in result.message and "slider" in result.message
     assert result.to_dict()["critical_joints"] == ["slider"]
+    assert result.always_critical_joints == ("slider",)
 
 
 # ----------------------------------------------------------------- levels and shapes
 def test_levels_above_r_are_reported_not_optimized(table2):
-    result = ft.search(table2, failures=2, starts=3, seed=0)
+    result = ft.search(table2, max_failures=2, starts=3, seed=0)
     assert [lvl.f for lvl in result.levels] == [1, 2]
     assert result.level(2).worst == 0.0 and not result.level(2).optimized
     assert result.level(2).bound == 0.0
@@ -240,11 +241,12 @@ def test_result_dict_has_the_contract_fields(table2):
     "kwargs,match",
     [
         ({"starts": 0}, "starts"),
-        ({"time_limit": 0}, "time limit"),
-        ({"time_limit": -1.0}, "time limit"),
-        ({"failures": 0}, "failures"),
-        ({"failures": 9}, "cannot fail"),
-        ({"tolerance": 0.0}, "tolerance"),
+        ({"time_limit": 0}, "time_limit"),
+        ({"time_limit": -1.0}, "time_limit"),
+        ({"max_failures": 0}, "max_failures"),
+        ({"max_failures": 9}, "cannot fail"),
+        ({"level_tolerance": 0.0}, "level_tolerance"),
+        ({"seed": -1}, "seed"),
         ({"explore": -1}, "explore"),
     ],
 )

@@ -76,7 +76,7 @@ def test_html_export_of_the_found_configuration(run_cli, tmp_path):
 @pytest.mark.parametrize(
     "argv,match",
     [
-        (["--starts", "0"], "--starts must be >= 1"),
+        (["--starts", "0"], "--starts must be a whole number >= 1"),
         (["--time-limit", "0"], "--time-limit must be a positive"),
         (["--time-limit", "-2"], "--time-limit must be a positive"),
         (["--failures", "0"], "--failures must be >= 1"),

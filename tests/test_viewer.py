@@ -189,7 +189,7 @@ def test_marks_unknown_joint_lists_the_valid_ones():
     with pytest.raises(InputError):
         resolve_joints([7], mech.joint_names)
     assert resolve_joints([2, "joint1", "joint1"], mech.joint_names) == ("joint1", "joint3")
-    with pytest.raises(InputError, match="--worst"):
+    with pytest.raises(InputError, match="worst must be"):
         compute_marks(mech, mech.q0, worst=0)
 
 

@@ -1,13 +1,23 @@
-"""The ``fault-tolerance`` command line: subcommands, error handling, negative values."""
+"""The ``fault-tolerance`` command line: subcommands, error handling, negative values.
+
+Every failure ends as one ``error: ...`` line on stderr and exit code 2 (130 for Ctrl-C),
+never a traceback. Library errors speak Python (``max_failures must be <= 7``); here the
+parameter names become the flags of the command (``--failures must be <= 7``).
+"""
 
 from __future__ import annotations
 
+import argparse
 import importlib
+import os
+import re
 import sys
+import warnings
 from collections.abc import Sequence
 
 from ..errors import FaultToleranceError
-from .common import VECTOR_OPTIONS, Parser
+from .common import VECTOR_OPTIONS, Parser, flag_names
+from .terminal import error_line, setup_streams
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
 COMMANDS: tuple[str, ...] = ("analyze", "robots", "view", "design", "search")
@@ -21,8 +31,6 @@ EPILOG = """examples:
 
 def build_parser() -> Parser:
     """The top-level parser with every subcommand registered."""
-    import argparse
-
     parser = Parser(
         prog="fault-tolerance",
         description="Locked-joint fault tolerance of redundant robots "
@@ -34,38 +42,96 @@ def build_parser() -> Parser:
     sub.required = True
     for name in COMMANDS:
         importlib.import_module(f"{__name__}.{name}").register(sub)
+    parser.set_defaults(_commands=sub.choices)
     return parser
 
 
+_NUMBER = re.compile(r"^-(\d|\.\d|inf|nan|infinity)", re.IGNORECASE)
+
+
 def _join_negative_values(argv: list[str]) -> list[str]:
-    """Rewrite ``--q -0.5,1`` as ``--q=-0.5,1`` so argparse takes the negative value."""
+    """Rewrite ``--q -0.5,1`` (or ``--q -inf``) as ``--q=-0.5,1`` so argparse takes it."""
     out: list[str] = []
     i = 0
     while i < len(argv):
         tok = argv[i]
-        if tok in VECTOR_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith("-"):
-            nxt = argv[i + 1]
-            if len(nxt) > 1 and (nxt[1].isdigit() or nxt[1] in ".,"):
-                out.append(f"{tok}={nxt}")
-                i += 2
-                continue
+        if tok in VECTOR_OPTIONS and i + 1 < len(argv) and _NUMBER.match(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
         out.append(tok)
         i += 1
     return out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 other failure)."""
-    args_list = list(sys.argv[1:] if argv is None else argv)
+_KWARG = re.compile(r"(?<![\w-])([a-z_]+)=('[^']*'|[^\s,;)]+)")
+
+
+def cli_message(error: BaseException, flags: dict[str, str]) -> str:
+    """The error's message with Python parameter names replaced by the command's flags.
+
+    ``name=value`` becomes ``--flag value`` for every known name, and the error's own
+    :attr:`~fault_tolerance.errors.FaultToleranceError.parameter` becomes its flag wherever
+    it appears as a word.
+    """
+    message = str(error)
+
+    def kwarg(m: re.Match) -> str:
+        flag = flags.get(m.group(1))
+        return f"{flag} {m.group(2).strip(chr(39))}" if flag else m.group(0)
+
+    message = _KWARG.sub(kwarg, message)
+    parameter = getattr(error, "parameter", None)
+    if parameter and parameter in flags:
+        message = re.sub(rf"(?<![\w-]){re.escape(parameter)}(?![\w-])", flags[parameter],
+                         message)
+    return message
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
     try:
-        parser = build_parser()
-        args = parser.parse_args(_join_negative_values(args_list))
-        return int(args.func(args) or 0)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _fail(message: str, code: int = 2) -> int:
+    try:
+        print(error_line(message), file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+    return code
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    setup_streams()
+    flags: dict[str, str] = {}
+    try:
+        with warnings.catch_warnings():
+            # numerical warnings (overflow, invalid value) never reach the user's terminal;
+            # results that they would flag are NaN/inf and reported as errors or nulls
+            warnings.simplefilter("ignore", RuntimeWarning)
+            parser = build_parser()
+            args = parser.parse_args(_join_negative_values(args_list))
+            flags = flag_names(args._commands[args.command])
+            code = int(args.func(args) or 0)
+            sys.stdout.flush()
+        return code
     except FaultToleranceError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return _fail(cli_message(e, flags))
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+        return _fail("interrupted", 130)
     except BrokenPipeError:
-        return 0
+        _silence_stdout()
+        return _fail("stdout was closed before the output was complete (broken pipe)")
+    except OSError as e:
+        if e.filename is None:  # writing stdout failed (a full device)
+            _silence_stdout()
+            return _fail(f"cannot write the output to stdout: {e.strerror or e}")
+        return _fail(f"{e.strerror or e}: {e.filename!r}")
+    except MemoryError:
+        return _fail("out of memory; ask for less (fewer failures, starts or joints)")

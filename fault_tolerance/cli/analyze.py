@@ -3,15 +3,25 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 import numpy as np
 
-from ..analysis import Report, analyze
-from ..errors import InputError, NotRedundantError
-from ..outputs import check_output_path, save_figure, to_json
-from .common import add_q_arguments, add_source_arguments, load_from_args, q_from_args
+from ..analysis import Report
+from ..mechanism_analysis import analyze_mechanism
+from ..outputs import FIGURE_SUFFIXES, OutputBatch
+from .common import (
+    add_q_arguments,
+    add_source_arguments,
+    console,
+    count,
+    info,
+    load_from_args,
+    number,
+    print_json,
+    q_from_args,
+)
+from .terminal import markup_safe, plain_title
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r
@@ -36,37 +46,19 @@ def register(sub: Any) -> None:
     )
     add_source_arguments(p)
     add_q_arguments(p)
-    p.add_argument("--failures", type=int, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, metavar="K",
                    help="analyze f = 1..K failed joints (default min(r, 3))")
-    p.add_argument("--tolerance", type=float, default=1e-3,
+    p.add_argument("--tolerance", type=number, default=1e-3,
                    help="tolerance on rho for 'equally fault tolerant' (default 1e-3)")
-    p.add_argument("--top", type=int, default=12, metavar="N",
+    p.add_argument("--top", type=count, default=12, metavar="N",
                    help="rows per table in the human output, worst first (default 12; 0 = all)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save a bar chart (and pair heatmap)")
     p.set_defaults(func=run)
 
 
-def analyze_mechanism(mech: Any, q: np.ndarray, failures: int | None, tolerance: float) -> Report:
-    """Analyze a mechanism at q, with the planar hint for singular spatial Jacobians."""
-    if failures is not None and failures < 1:
-        raise InputError(f"--failures must be >= 1, got {failures}")
-    J = mech.jacobian(q)
-    hint = ""
-    if mech.has_kinematics and mech.task == "spatial":
-        scale = float(np.abs(J).max()) or 1.0
-        if np.allclose(J[[2, 3, 4]], 0, atol=1e-9 * scale):
-            hint = "the arm is planar: try --task planar"
-        else:
-            hint = "try another configuration (--q)"
-    if mech.n <= mech.m:
-        raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
-    return analyze(J, max_failures=failures, joint_names=mech.joint_names,
-                   tolerance=tolerance, hint=hint)
-
-
 def report_dict(mech: Any, q: np.ndarray, report: Report) -> dict:
-    """The ``--json`` object: the report plus the robot, source, task and q."""
+    """The ``--json`` body: the report plus the robot, source, task and q (docs/schema.md)."""
     out = {"robot": mech.name, "source": mech.source, "task": mech.task,
            "tip": mech.tip_frame, "q": [float(v) for v in q]}
     out.update(report.to_dict())
@@ -75,21 +67,21 @@ def report_dict(mech: Any, q: np.ndarray, report: Report) -> dict:
 
 def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> None:
     """Rich tables per f, worst first, with the bound and a verdict line."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
-    console.print(f"[bold]{mech.describe()}[/bold]")
+    out = console()
+    out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
     if mech.has_kinematics:
-        console.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
-    console.print(f"manipulability w(J) = {report.manipulability:.6g}")
+        out.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
+    out.print(f"manipulability w(J) = {report.manipulability:.6g}")
     for lvl in report.levels:
         if lvl.f > report.r:
-            console.print(f"f = {lvl.f}: every ρ = 0 (f > r = {report.r}: any {lvl.f} failed "
+            out.print(f"f = {lvl.f}: every ρ = 0 (f > r = {report.r}: any {lvl.f} failed "
                           f"joints lose full motion; {len(lvl.rho)} combinations)")
             continue
         head = (
-            f"f = {lvl.f}: worst ρ = {lvl.worst:.4f} ({', '.join(lvl.worst_joints)}), "
+            f"f = {lvl.f}: worst ρ = {lvl.worst:.4f} "
+            f"({markup_safe(', '.join(lvl.worst_joints))}), "
             f"mean {lvl.mean:.4f}, bound (9) {lvl.bound:.4f}, "
             f"Σρ² = {lvl.sum_squares:.6f} (eq. 8: C({report.r},{lvl.f}) = "
             f"{lvl.expected_sum_squares}), speed retained {100 * lvl.speed_retained:.2f} %, "
@@ -108,30 +100,29 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
             rho = float(lvl.rho[k])
             ratio = f"{rho / lvl.bound:.3f}" if lvl.bound > 0 else "-"
             style = "red" if rho <= 1e-9 else None
-            table.add_row(str(rank), ", ".join(lvl.names(k)), f"{rho:.4f}", ratio,
+            table.add_row(str(rank), markup_safe(", ".join(lvl.names(k))), f"{rho:.4f}", ratio,
                           f"{100 * rho ** (1 / m):.1f} %", style=style)
         if len(shown) < len(order):
             table.add_row("", f"... {len(order) - len(shown)} more (--top 0 shows all)", "", "", "")
-        console.print(table)
-    console.print(f"[bold]verdict:[/bold] {report.verdict()}")
+        out.print(table)
+    out.print(f"[bold]verdict:[/bold] {markup_safe(report.verdict())}")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
-    if args.failures is not None and args.failures < 1:
-        raise InputError(f"--failures must be >= 1, got {args.failures}")
-    if args.plot:
-        check_output_path(args.plot, (".png", ".pdf", ".svg"))
+    outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES)])
     mech = load_from_args(args)
     q = q_from_args(mech, args)
-    report = analyze_mechanism(mech, q, args.failures, args.tolerance)
-    if args.plot:
+    report = analyze_mechanism(mech, q, max_failures=args.max_failures,
+                               tolerance=args.tolerance)
+    if "--plot" in outputs:
         from ..plots.analysis import report_figure
 
-        save_figure(report_figure(report, title=mech.name), args.plot)
-        print(f"wrote {args.plot}", file=sys.stderr)
+        outputs.figure("--plot", report_figure(report, title=plain_title(mech.name)))
+    for path in outputs.commit():
+        info(f"wrote {path}")
     if args.json:
-        print(to_json(report_dict(mech, q, report)))
+        print_json("analyze", report_dict(mech, q, report))
     else:
         print_report(mech, q, report, top=args.top)
     return 0

@@ -20,10 +20,64 @@ class UsageError(InputError):
 
 
 class Parser(argparse.ArgumentParser):
-    """ArgumentParser that raises :class:`UsageError` instead of printing usage and exiting."""
+    """ArgumentParser that raises :class:`UsageError` instead of printing usage and exiting.
+
+    Abbreviations are off (``search --q`` must not silently mean ``--quiet``).
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # noqa: D102
         raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def flag_names(parser: argparse.ArgumentParser) -> dict[str, str]:
+    """Python parameter name (the option's ``dest``) -> its flag, for error messages."""
+    out = {}
+    for action in parser._actions:
+        longs = [s for s in action.option_strings if s.startswith("--")]
+        if longs and action.dest not in ("help",):
+            out[action.dest] = longs[0]
+    return out
+
+
+def count(text: str) -> int:
+    """Parse a count: an integer, also written as ``1e9``; fractions are refused."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not np.isfinite(value) or value != int(value):
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}")
+    return int(value)
+
+
+def number(text: str) -> float:
+    """Parse a real number (range checks are the library's)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def print_json(command: str, body: dict) -> None:
+    """Print the command's one JSON object (with ``schema`` and ``version``) on stdout."""
+    from ..outputs import json_document, to_json
+
+    print(to_json(json_document(command, body)))
+
+
+def console(stderr: bool = False) -> Any:
+    """A rich console on stdout (or stderr) that keeps long lines whole."""
+    from rich.console import Console
+
+    return Console(file=sys.stderr if stderr else sys.stdout, highlight=False, soft_wrap=True)
 
 
 def add_vector_option(parser: argparse.ArgumentParser, flag: str, **kwargs: Any) -> None:
@@ -48,6 +102,7 @@ def add_source_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--package-dir",
+        dest="package_dirs",
         metavar="DIR",
         action="append",
         default=[],
@@ -108,23 +163,20 @@ def load_from_args(args: argparse.Namespace) -> Any:
         tip=args.tip,
         joints=parse_names(args.joints),
         task=args.task,
-        package_dirs=tuple(args.package_dir),
+        package_dirs=tuple(args.package_dirs),
         transpose=args.transpose,
     )
 
 
 def q_from_args(mech: Any, args: argparse.Namespace) -> np.ndarray:
     """The configuration from --q/--degrees (nominal when absent), with a limit warning."""
+    from ..units import q_from_degrees
+
     if args.q is None:
         q = mech.check_q(None)
     else:
         q = parse_vector(args.q)
-        if args.degrees:
-            q = q.copy()
-            rot = np.array([t in ("revolute", "continuous") for t in mech.joint_types])
-            if q.size == rot.size:
-                q[rot] = np.deg2rad(q[rot])
-        q = mech.check_q(q)
+        q = q_from_degrees(mech, q) if args.degrees else mech.check_q(q)
     if mech.has_kinematics:
         outside = mech.outside_limits(q)
         if outside:
@@ -133,10 +185,14 @@ def q_from_args(mech: Any, args: argparse.Namespace) -> np.ndarray:
 
 
 def warn(message: str) -> None:
-    """Print a warning line on stderr."""
-    print(f"warning: {message}", file=sys.stderr)
+    """Print a warning line on stderr (control characters made visible)."""
+    from .terminal import visible
+
+    print(f"warning: {visible(message)}", file=sys.stderr)
 
 
 def info(message: str) -> None:
-    """Print an informational line on stderr."""
-    print(message, file=sys.stderr)
+    """Print an informational line on stderr (control characters made visible)."""
+    from .terminal import visible
+
+    print(visible(message), file=sys.stderr)

@@ -3,20 +3,31 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from ..errors import DesignError
-from ..outputs import check_output_path, save_figure, to_json, write_text
+from ..outputs import FIGURE_SUFFIXES, OutputBatch
+from .common import count, info, number, print_json
 
 EPILOG = """examples:
-  fault-tolerance design --joints 7 --dh-out arm7.csv
-  fault-tolerance design --joints 8 --failures 2 --orthogonal --struts-out gsp8.csv
-  fault-tolerance design --joints 9 --failures 3 --seed 1 --json
-  fault-tolerance design --joints 8 --failures 2 --order 1,3,5,7,2,4,6,8 --dh-out arm8.csv
-  fault-tolerance design --joints 6 --task-dim 3 --failures 2 --plot n6.png
+  fault-tolerance design --n 7 --dh-out arm7.csv
+  fault-tolerance design --n 8 --failures 2 --orthogonal --struts-out gsp8.csv
+  fault-tolerance design --n 9 --failures 3 --seed 1 --json
+  fault-tolerance design --n 8 --failures 2 --order 1,3,5,7,2,4,6,8 --dh-out arm8.csv
+  fault-tolerance design --n 6 --task-dim 3 --failures 2 --plot n6.png
+  fault-tolerance design --n 30 --time-limit 60 --json
   fault-tolerance analyze arm7.csv      # check the written table
 """
+
+
+class _JointsIsCount(argparse.Action):
+    """``--joints`` is a list of joint names in the other commands; here it says so."""
+
+    def __call__(self, parser: Any, namespace: Any, values: Any, option_string: Any = None):
+        from .common import UsageError
+
+        raise UsageError(f"design takes the number of joints as --n (--n {values}); "
+                         "--joints is a list of joint names in the other commands")
 
 
 def register(sub: Any) -> None:
@@ -32,33 +43,42 @@ def register(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--joints", type=int, required=True, metavar="N", help="number of joints")
-    p.add_argument("--task-dim", type=int, default=6, metavar="M",
+    p.add_argument("--n", type=count, required=True, metavar="N", help="number of joints")
+    p.add_argument("--joints", action=_JointsIsCount, help=argparse.SUPPRESS)
+    p.add_argument("--task-dim", dest="m", type=count, default=6, metavar="M",
                    help="task dimension (default 6, spatial; others give the null space only)")
-    p.add_argument("--failures", type=int, default=1, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="design for up to K failures, 1 <= K <= N - M (default 1)")
     p.add_argument("--orthogonal", action="store_true",
                    help="require J J^T diagonal (an orthogonal Gough-Stewart platform)")
     p.add_argument("--order", metavar="I1,...,IN",
                    help="DH joint order: the designed columns (1-based) in arm order")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--starts", type=int, default=12,
+    p.add_argument("--seed", type=count, default=0, help="random seed, >= 0 (default 0)")
+    p.add_argument("--starts", type=count, default=12,
                    help="random starts of the numerical null-space search (default 12)")
-    p.add_argument("--synthesis-starts", type=int, default=8,
+    p.add_argument("--synthesis-starts", type=count, default=8,
                    help="random starts of the Jacobian synthesis (default 8)")
     p.add_argument("--method", choices=("auto", "closed-form", "numerical"), default="auto",
                    help="null space: closed form where known (auto), or always numerical")
-    p.add_argument("--tip-length", type=float, default=0.0, metavar="L",
+    p.add_argument("--tip-length", type=number, default=0.0, metavar="L",
                    help="offset of the DH tip frame along the last axis (default 0)")
     p.add_argument("--dh-out", metavar="FILE.csv", help="write the standard DH table")
     p.add_argument("--struts-out", metavar="FILE.csv", help="write the strut table")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save the null-space rows and levels")
+    p.add_argument("--time-limit", type=number, metavar="SEC",
+                   help="stop the numerical null-space search after SEC seconds and finish "
+                   "with the best found so far")
     p.set_defaults(func=run)
 
 
 def _progress() -> tuple[Any, Any]:
-    """A rich progress bar on stderr (when it is a terminal) and the callback that drives it."""
+    """Progress on stderr and the callback that drives it.
+
+    A rich bar when stderr is a terminal; otherwise one line per stage and at most one
+    line every few seconds, so that a long design is never silent.
+    """
+    import time
     from contextlib import nullcontext
 
     from rich.console import Console
@@ -66,7 +86,18 @@ def _progress() -> tuple[Any, Any]:
 
     console = Console(stderr=True)
     if not console.is_terminal:
-        return nullcontext(), None
+        started = time.monotonic()
+        last: dict[str, float] = {}
+
+        def lines(stage: str, done: int, total: int) -> None:
+            now = time.monotonic()
+            if now - started < 2.0:  # quick designs stay quiet
+                return
+            if stage not in last or now - last[stage] >= 5.0 or done == total:
+                last[stage] = now
+                info(f"design: {stage} {done}/{total} ({now - started:.0f} s)")
+
+        return nullcontext(), lines
     bar = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         console=console, transient=True,
@@ -84,64 +115,55 @@ def _progress() -> tuple[Any, Any]:
 def run(args: argparse.Namespace) -> int:
     """Run ``design``."""
     from ..design import design_robot
-    from ..design.null_space import check_request
+    from ..design.pipeline import check_design
     from ..design.realize import parse_order
     from ..loaders.struts import format_strut_table
 
-    n, m = args.joints, args.task_dim
-    for path, suffixes in ((args.dh_out, (".csv",)), (args.struts_out, (".csv",)),
-                           (args.plot, (".png", ".pdf", ".svg"))):
-        if path:
-            check_output_path(path, suffixes)
+    n, m, K = args.n, args.m, args.max_failures
+    outputs = OutputBatch([("--dh-out", args.dh_out, (".csv",)),
+                           ("--struts-out", args.struts_out, (".csv",)),
+                           ("--plot", args.plot, FIGURE_SUFFIXES)])
     if m != 6 and (args.dh_out or args.struts_out):
         raise DesignError(
             f"--dh-out and --struts-out need a spatial design (--task-dim 6), got --task-dim {m}"
         )
-    if n < m + 1:
-        raise DesignError(
-            f"--joints {n}: a redundant robot for a task of dimension {m} needs at least "
-            f"{m + 1} joints"
-        )
+    check_design(n, m, K)
     order = parse_order(args.order, n) if args.order else None
-    check_request(n, n - m, args.failures)
     bar, callback = _progress()
     with bar:
         result = design_robot(
-            n, m, args.failures, orthogonal=args.orthogonal, order=order, seed=args.seed,
+            n, m, K, orthogonal=args.orthogonal, order=order, seed=args.seed,
             starts=args.starts, synthesis_starts=args.synthesis_starts, method=args.method,
-            tip_length=args.tip_length, progress=callback,
+            tip_length=args.tip_length, progress=callback, time_limit=args.time_limit,
         )
     if not result.success:
         raise DesignError(f"design failed: {result.message}")
+    if result.null_space.timed_out:
+        info("design: time limit reached; the result is the best found so far")
     comments = [
-        f"designed by fault-tolerance: n = {n}, failures = {args.failures}, "
+        f"designed by fault-tolerance: n = {n}, max_failures = {K}, "
         f"orthogonal = {args.orthogonal}, seed = {args.seed}",
         "worst rho per level: " + ", ".join(f"f={lv.f}: {lv.worst!r}" for lv in result.levels),
     ]
-    written = []
-    if args.dh_out:
-        text = result.dh.to_csv(name=f"design-{n}r-k{args.failures}", comments=comments)
-        write_text(args.dh_out, text)
-        written.append(args.dh_out)
-    if args.struts_out:
-        text = format_strut_table(
-            result.struts, name=f"design-gsp{n}-k{args.failures}", comments=comments
-        )
-        write_text(args.struts_out, text)
-        written.append(args.struts_out)
-    if args.plot:
+    if "--dh-out" in outputs:
+        outputs.text("--dh-out", result.dh.to_csv(name=f"design-{n}r-k{K}", comments=comments))
+    if "--struts-out" in outputs:
+        outputs.text("--struts-out", format_strut_table(
+            result.struts, name=f"design-gsp{n}-k{K}", comments=comments
+        ))
+    if "--plot" in outputs:
         from ..plots.design import design_figure
 
-        save_figure(design_figure(result), args.plot)
-        written.append(args.plot)
+        outputs.figure("--plot", design_figure(result))
+    written = outputs.commit()
     if args.json:
         out = result.to_dict()
         out["written"] = written
-        print(to_json(out))
+        print_json("design", out)
     else:
         print_design(result)
     for path in written:
-        print(f"wrote {path}", file=sys.stderr)
+        info(f"wrote {path}")
     return 0
 
 
@@ -150,9 +172,10 @@ def print_design(result: Any) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = Console(highlight=False, soft_wrap=True)
+    K = result.max_failures
     title = (f"design: n = {result.n}, m = {result.m}, r = {result.r}, up to "
-             f"{result.failures} failure{'s' if result.failures > 1 else ''}")
+             f"{K} failure{'s' if K > 1 else ''}")
     table = Table(title=title)
     for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "speed"):
         table.add_column(col, justify="right" if col not in ("joints",) else "left")

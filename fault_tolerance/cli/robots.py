@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 from ..loaders.builtin import builtin_description, builtin_robots
 from ..loaders.robot_data import DEFAULT_TIPS, robot_data_names
+from .common import console, print_json
 
 EPILOG = """examples:
   fault-tolerance robots
@@ -33,23 +33,24 @@ def run(args: argparse.Namespace) -> int:
     builtins = builtin_robots()
     erd = robot_data_names()
     if args.json:
-        print(json.dumps({
+        print_json("robots", {
             "builtin": {name: builtin_description(path) for name, path in builtins.items()},
             "example_robot_data": erd,
-        }))
+        })
         return 0
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(highlight=False, soft_wrap=True)
+    from .terminal import markup_safe
+
+    out = console()
     table = Table(title="built-in robots (robots/)", title_justify="left", show_edge=False)
     table.add_column("name")
     table.add_column("source")
     for name, path in builtins.items():
-        table.add_row(name, builtin_description(path))
-    console.print(table)
+        table.add_row(markup_safe(name), markup_safe(builtin_description(path)))
+    out.print(table)
     tips = ", ".join(f"{k} (tip {v})" for k, v in DEFAULT_TIPS.items() if k in erd)
-    console.print(f"\nexample-robot-data ({len(erd)}): " + ", ".join(erd))
-    console.print(f"default tip frames: {tips}; others: a conventional end-effector frame "
-                  "name, else the deepest body frame (override with --tip)")
+    out.print(f"\nexample-robot-data ({len(erd)}): " + ", ".join(erd))
+    out.print(f"default tip frames: {tips}; others: a conventional end-effector frame "
+            "name, else the deepest body frame (override with --tip)")
     return 0

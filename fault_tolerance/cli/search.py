@@ -3,15 +3,27 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import dataclasses
 from typing import Any
 
 import numpy as np
 
 from ..configsearch import DEFAULT_STARTS, LEVEL_TOL, SearchResult, search
 from ..errors import InputError
-from ..outputs import check_output_path, save_figure, to_json
-from .common import add_source_arguments, add_vector_option, info, load_from_args, parse_vector
+from ..outputs import FIGURE_SUFFIXES, OutputBatch
+from .common import (
+    add_source_arguments,
+    add_vector_option,
+    console,
+    count,
+    info,
+    load_from_args,
+    number,
+    parse_vector,
+    print_json,
+    q_from_args,
+)
+from .terminal import markup_safe
 
 EPILOG = f"""examples:
   fault-tolerance search table2-7r --no-nominal --seed 1
@@ -19,11 +31,12 @@ EPILOG = f"""examples:
   fault-tolerance search panda --starts 400 --time-limit 30 --plot panda_search.png
   fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0"
   fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0" --html found.html
+  fault-tolerance search panda --q 0,-0.5,0,-2,0,1.6,0.8 --starts 1e9 --time-limit 10
 
 The objective is lexicographic (Section V of the paper): maximize the worst-case rho for
-single failures, then, keeping it within --tolerance (default {LEVEL_TOL:g}) of its best
+single failures, then, keeping it within --level-tolerance (default {LEVEL_TOL:g}) of its best
 value, the worst case for pairs, and so on up to --failures K. Each of --starts (default
-{DEFAULT_STARTS}) starts (the nominal configuration, then quasi-random ones within the
+{DEFAULT_STARTS}) starts (the nominal configuration or --q, then quasi-random ones within the
 joint limits) is refined by SLSQP with analytic gradients; multi-level searches first
 screen the joint space with differential evolution (--explore generations).
 --pose holds the tip at x y z (m) roll pitch yaw (rad) in the base frame while searching.
@@ -42,13 +55,18 @@ def register(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_source_arguments(p)
-    p.add_argument("--failures", type=int, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, metavar="K",
                    help="optimize f = 1..K failures lexicographically (default min(r, 3))")
-    p.add_argument("--starts", type=int, default=DEFAULT_STARTS, metavar="N",
-                   help=f"number of starts, the nominal one included (default {DEFAULT_STARTS})")
-    p.add_argument("--seed", type=int, default=0, help="seed of the start points (default 0)")
-    p.add_argument("--time-limit", type=float, metavar="SEC",
+    p.add_argument("--starts", type=count, default=DEFAULT_STARTS, metavar="N",
+                   help=f"number of starts, the nominal one included (default {DEFAULT_STARTS}; "
+                   "1e9 is fine with --time-limit: starts are drawn as needed)")
+    p.add_argument("--seed", type=count, default=0,
+                   help="seed of the start points, a whole number >= 0 (default 0)")
+    p.add_argument("--time-limit", type=number, metavar="SEC",
                    help="stop after SEC seconds with the best found so far")
+    add_vector_option(p, "--q", metavar="Q1,...,Qn",
+                      help="the first start instead of the nominal configuration (radians and "
+                      "metres; degrees with --degrees)")
     add_vector_option(p, "--pose", metavar='"X Y Z ROLL PITCH YAW"',
                       help="hold the tip at this pose (m, rad, base frame) while searching; "
                       "3 numbers (x y z) with --task position")
@@ -56,13 +74,14 @@ def register(sub: Any) -> None:
                    help="ignore joint limits (every revolute joint becomes periodic)")
     p.add_argument("--no-nominal", action="store_true",
                    help="do not start from the nominal configuration (random starts only)")
-    p.add_argument("--tolerance", type=float, default=LEVEL_TOL,
+    p.add_argument("--level-tolerance", type=number, default=LEVEL_TOL, metavar="TOL",
                    help=f"lexicographic tolerance on rho of the lower levels (default "
                    f"{LEVEL_TOL:g})")
-    p.add_argument("--explore", type=int, metavar="GEN",
+    p.add_argument("--explore", type=count, metavar="GEN",
                    help="differential-evolution generations before the local starts "
                    "(default 300 for multi-level searches, else 0; 0 disables)")
-    p.add_argument("--degrees", action="store_true", help="print the configuration in degrees")
+    p.add_argument("--degrees", action="store_true",
+                   help="angles in degrees: --q, and the printed configuration")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png",
                    help="save a figure: rho before (nominal) and after, convergence")
@@ -74,29 +93,8 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _check_args(args: argparse.Namespace) -> np.ndarray | None:
-    if args.failures is not None and args.failures < 1:
-        raise InputError(f"--failures must be >= 1, got {args.failures}")
-    if args.starts < 1:
-        raise InputError(f"--starts must be >= 1, got {args.starts}")
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InputError(f"--time-limit must be a positive number of seconds, got "
-                         f"{args.time_limit:g}")
-    if not args.tolerance > 0:
-        raise InputError(f"--tolerance must be positive, got {args.tolerance:g}")
-    if args.explore is not None and args.explore < 0:
-        raise InputError(f"--explore must be >= 0 generations, got {args.explore}")
-    if args.plot:
-        check_output_path(args.plot, (".png", ".pdf", ".svg"))
-    if args.html:
-        check_output_path(args.html, (".html",))
-    if args.pose is None:
-        return None
-    return parse_vector(args.pose, "--pose")
-
-
 def result_dict(mech: Any, result: SearchResult) -> dict:
-    """The ``--json`` object."""
+    """The ``--json`` body (docs/schema.md)."""
     out = {"robot": mech.name, "source": mech.source, "task": mech.task, "tip": mech.tip_frame}
     out.update(result.to_dict())
     return out
@@ -104,14 +102,13 @@ def result_dict(mech: Any, result: SearchResult) -> dict:
 
 def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None:
     """Human output: configuration table, worst case per f with the bound, verdict."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
-    console.print(f"[bold]{mech.describe()}[/bold]")
+    out = console()
+    out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
     stop = " (time limit reached)" if result.timed_out else ""
-    console.print(
-        f"{result.starts} of {result.requested_starts} starts{stop}, "
+    out.print(
+        f"{result.starts} of {result.requested_starts:,} starts{stop}, "
         f"{result.evaluations} evaluations, {result.seconds:.2f} s, seed {result.seed}"
     )
     unit = "deg" if degrees else "rad / m"
@@ -127,8 +124,8 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
         lo = f"{conv(mech.lower[i]):.4f}" if np.isfinite(mech.lower[i]) else "-"
         hi = f"{conv(mech.upper[i]):.4f}" if np.isfinite(mech.upper[i]) else "-"
         mark = "at limit" if name in result.at_limits else ""
-        table.add_row(name, f"{conv(result.q[i]):.6f}", lo, hi, mark)
-    console.print(table)
+        table.add_row(markup_safe(name), f"{conv(result.q[i]):.6f}", lo, hi, mark)
+    out.print(table)
     levels = Table(title="worst case per number of failures", title_justify="left",
                    show_edge=False)
     for col in ("f", "worst ρ", "failed joints", "bound (9)", "gap", ""):
@@ -136,57 +133,57 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
                           else "left")
     for lvl in result.levels:
         note = "optimized" if lvl.optimized else ("f > r: ρ = 0" if lvl.f > mech.r else "")
-        levels.add_row(str(lvl.f), f"{lvl.worst:.5f}", ", ".join(lvl.worst_joints),
+        levels.add_row(str(lvl.f), f"{lvl.worst:.5f}", markup_safe(", ".join(lvl.worst_joints)),
                        f"{lvl.bound:.5f}", f"{lvl.gap:.5f}", note)
-    console.print(levels)
-    console.print(result.null_space.describe())
+    out.print(levels)
+    out.print(result.null_space.describe())
     if result.pose_errors is not None:
         dp, dr = result.pose_errors
-        console.print(f"pose held: position error {dp:.2e} m, orientation error {dr:.2e} rad")
+        out.print(f"pose held: position error {dp:.2e} m, orientation error {dr:.2e} rad")
     label = "verdict" if result.fault_tolerant else "[red]not fault tolerant[/red]"
-    console.print(f"[bold]{label}:[/bold] {result.message}")
+    out.print(f"[bold]{label}:[/bold] {markup_safe(result.message)}")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``search``."""
-    pose = _check_args(args)
+    outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES),
+                           ("--html", args.html, (".html", ".htm"))])
+    pose = None if args.pose is None else parse_vector(args.pose, "--pose")
+    if args.q is not None and args.no_nominal:
+        raise InputError("--q gives the first start; it cannot be combined with --no-nominal")
     mech = load_from_args(args)
+    if args.q is not None:
+        mech = dataclasses.replace(mech, q0=q_from_args(mech, args))
     result = search(
         mech,
-        failures=args.failures,
+        max_failures=args.max_failures,
         starts=args.starts,
         seed=args.seed,
         time_limit=args.time_limit,
         pose=pose,
         use_limits=not args.no_limits,
         include_nominal=not args.no_nominal,
-        tolerance=args.tolerance,
+        level_tolerance=args.level_tolerance,
         explore=args.explore,
         progress=not args.quiet,
     )
-    if args.plot:
+    failed = result.levels[0].worst_joints if result.levels else ()
+    if "--plot" in outputs:
         from ..plots.search import search_figure
 
-        save_figure(search_figure(mech, result), args.plot)
-        info(f"wrote {args.plot}")
+        outputs.figure("--plot", search_figure(mech, result))
+    if "--html" in outputs:
+        from ..viewer.view import scene
+
+        outputs.text("--html", scene(mech, result.q, failed=failed).html)
+    for path in outputs.commit():
+        info(f"wrote {path}")
     if args.json:
-        print(to_json(result_dict(mech, result)))
+        print_json("search", result_dict(mech, result))
     else:
         print_result(mech, result, degrees=args.degrees)
-    if args.html or args.view:
-        _show(mech, result, html=args.html, open_browser=args.view)
-    return 0
-
-
-def _show(mech: Any, result: SearchResult, html: str | None, open_browser: bool) -> None:
-    """Show or export the found configuration with the viewer (imported lazily)."""
-    try:
+    if args.view:
         from ..viewer import view
-    except ImportError as e:  # pragma: no cover - the viewer ships with the package
-        raise InputError("the viewer is not available in this installation") from e
-    failed = result.levels[0].worst_joints if result.levels else ()
-    if html:
-        view(mech, q=result.q, failed=failed, html=html, open_browser=False)
-        info(f"wrote {html}")
-    if open_browser:
+
         view(mech, q=result.q, failed=failed, open_browser=True)
+    return 0

@@ -15,6 +15,7 @@ best level-2 value, ..., the one with the best level-K value.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -24,13 +25,14 @@ import numpy as np
 from ..analysis import ZERO_TOL, analyze
 from ..errors import InputError, NotRedundantError, SearchError
 from ..mechanism import Mechanism
+from ..validate import check_max_failures, check_seed
 from .explore import DEFAULT_GENERATIONS
 from .explore import explore as run_explore
 from .local import solve_level
 from .objective import Evaluator
 from .pose import POSE_TOL, PoseConstraint, pose_target, project, unreachable
 from .result import LevelResult, SearchResult, null_space_shape
-from .sampling import search_space, start_points
+from .sampling import iter_start_points, search_space
 
 #: Default number of starts (the nominal configuration included).
 DEFAULT_STARTS = 500
@@ -50,17 +52,15 @@ def _check_args(
         )
     if mech.n <= mech.m:
         raise NotRedundantError(mech.n, mech.m)
-    K = min(mech.r, 3) if failures is None else failures
-    if isinstance(K, bool) or int(K) != K or K < 1:
-        raise InputError(f"the number of failures must be an integer >= 1, got {failures}")
-    if K > mech.n:
-        raise InputError(f"cannot fail {K} of {mech.n} joints; use --failures <= {mech.n}")
+    K = min(mech.r, 3) if failures is None else check_max_failures(failures, mech.n)
     if isinstance(starts, bool) or int(starts) != starts or starts < 1:
-        raise InputError(f"the number of starts must be an integer >= 1, got {starts}")
+        raise InputError(f"starts must be a whole number >= 1, got {starts}", parameter="starts")
     if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
+        raise InputError(f"time_limit must be a positive number of seconds, got {time_limit}",
+                         parameter="time_limit")
     if not (np.isfinite(tol) and tol > 0):
-        raise InputError(f"the tolerance must be positive, got {tol}")
+        raise InputError(f"level_tolerance must be a positive number, got {tol}",
+                         parameter="level_tolerance")
     return int(K)
 
 
@@ -117,14 +117,14 @@ class _Progress:
 def search(
     mech: Mechanism | str,
     *,
-    failures: int | None = None,
+    max_failures: int | None = None,
     starts: int = DEFAULT_STARTS,
     seed: int = 0,
     time_limit: float | None = None,
     pose: Any = None,
     use_limits: bool = True,
     include_nominal: bool = True,
-    tolerance: float = LEVEL_TOL,
+    level_tolerance: float = LEVEL_TOL,
     explore: int | None = None,
     progress: bool = False,
     callback: Callable[[int, tuple[float, ...]], None] | None = None,
@@ -134,7 +134,7 @@ def search(
     Args:
         mech: a mechanism with a kinematic model (a serial arm), or a source name for
             :func:`fault_tolerance.load` (loaded with the default options).
-        failures: K, the number of lexicographic levels (default min(r, 3)); levels with
+        max_failures: K, the number of lexicographic levels (default min(r, 3)); levels with
             f > r are reported (rho = 0 there) but not optimized.
         starts: number of starts (>= 1): the nominal configuration (unless
             ``include_nominal`` is False) and scrambled Sobol points within the limits.
@@ -145,7 +145,8 @@ def search(
         use_limits: respect the joint limits (default); False treats every revolute joint
             as periodic.
         include_nominal: start from ``mech.q0`` first.
-        tolerance: lexicographic tolerance on rho (see the module docstring).
+        level_tolerance: lexicographic tolerance on rho (see the module docstring); not the
+            ``tolerance`` of :func:`fault_tolerance.analyze` (equal fault tolerance).
         explore: generations of the differential-evolution screen whose best members become
             extra starts (see :mod:`fault_tolerance.configsearch.explore`); 0 disables it. Default:
             :data:`~fault_tolerance.configsearch.explore.DEFAULT_GENERATIONS` for multi-level
@@ -165,7 +166,9 @@ def search(
         from ..loaders import load
 
         mech = load(mech)
-    K = _check_args(mech, failures, starts, time_limit, tolerance)
+    tolerance = level_tolerance
+    K = _check_args(mech, max_failures, starts, time_limit, tolerance)
+    seed = check_seed(seed)
     t_start = time.perf_counter()
     deadline = None if time_limit is None else t_start + float(time_limit)
     levels = tuple(range(1, min(K, mech.r) + 1))
@@ -173,7 +176,8 @@ def search(
     constraint = None if target is None else PoseConstraint(mech, target)
     space = search_space(mech, use_limits=use_limits)
     nominal = np.asarray(mech.q0, dtype=float) if include_nominal else None
-    points = start_points(space, int(starts), int(seed), nominal)
+    requested = int(starts)
+    points = iter_start_points(space, requested, int(seed), nominal)
     evaluator = Evaluator(mech, levels)
     generations = (
         (DEFAULT_GENERATIONS if len(levels) > 1 and target is None else 0)
@@ -181,26 +185,28 @@ def search(
         else int(explore)
     )
     if generations < 0:
-        raise InputError(f"explore must be >= 0 generations, got {explore}")
+        raise InputError(f"explore must be >= 0 generations, got {explore}",
+                         parameter="explore")
     if generations > 0 and target is None:
         found, count = run_explore(mech, space, levels, generations, int(seed), deadline)
         evaluator.evaluations += count
-        head = points[:1] if nominal is not None else points[:0]
-        points = np.vstack([head, found, points[len(head) :]])[: len(points)]
+        head = [next(points)] if nominal is not None else []
+        points = itertools.islice(itertools.chain(head, found, points), requested)
 
     records: list[tuple[tuple[float, ...], np.ndarray, int]] = []
-    start_values = np.full((len(points), len(levels)), np.nan)
+    start_rows: list[tuple[float, ...]] = []
     history: list[tuple[float, int, int, tuple[float, ...]]] = []
     best: tuple[float, ...] | None = None
     closest = (np.inf, np.inf)
     done = 0
     timed_out = False
-    bar = _Progress(progress, len(points), f"search {mech.name}")
+    bar = _Progress(progress, requested, f"search {mech.name}")
     try:
         for k, q0 in enumerate(points):
             if deadline is not None and time.perf_counter() > deadline and records:
                 timed_out = True
                 break
+            start_rows.append((np.nan,) * len(levels))
             q = q0
             if constraint is not None:
                 q, _ = project(constraint, space, q)
@@ -234,7 +240,7 @@ def search(
                     done += 1
                     continue
             records.append((values, q, k))
-            start_values[k] = values
+            start_rows[k] = tuple(values)
             done += 1
             if best is None or (values != best and _select([best, values], tolerance) == 1):
                 best = values
@@ -258,8 +264,9 @@ def search(
     seconds = time.perf_counter() - t_start
     return _finish(
         mech, K, levels, q, evaluator, constraint, target, space, seed, tolerance,
-        starts=done, requested=len(points), seconds=seconds, timed_out=timed_out,
-        start_values=start_values, history=tuple(history),
+        starts=done, requested=requested, seconds=seconds, timed_out=timed_out,
+        start_values=np.array(start_rows, dtype=float).reshape(-1, len(levels)),
+        history=tuple(history),
     )
 
 
@@ -339,7 +346,7 @@ def _finish(
         null_space=null_space_shape(report.null_space),
         at_limits=at_limits,
         fault_tolerant=fault_tolerant,
-        critical_joints=critical,
+        always_critical_joints=critical,
         message=message,
         evaluations=evaluator.evaluations,
         starts=starts,
@@ -347,7 +354,7 @@ def _finish(
         seconds=seconds,
         seed=int(seed),
         timed_out=timed_out,
-        tolerance=float(tolerance),
+        level_tolerance=float(tolerance),
         pose=pose_values,
         pose_error=pose_err,
         pose_errors=pose_errs,

@@ -85,7 +85,8 @@ def explore(
         list(zip(space.lower, space.upper)),
         popsize=POPSIZE,
         maxiter=int(generations),
-        seed=int(seed),
+        # RandomState seeds stop at 2**32; larger seeds go through a Generator
+        seed=int(seed) if int(seed) < 2**32 else np.random.default_rng(int(seed)),
         vectorized=True,
         updating="deferred",
         polish=False,

@@ -35,7 +35,7 @@ class _Deadline(Exception):
     """Raised inside a local solve when the time limit has passed."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LevelOutcome:
     """The end of one local solve.
 

@@ -17,7 +17,7 @@ from ..gradients import jacobian_derivative, rho_squared_gradient
 from ..mechanism import Mechanism
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Evaluation:
     """rho^2 of every subset for each level at one configuration.
 

@@ -22,7 +22,7 @@ from .sampling import SearchSpace
 POSE_TOL = 1e-6
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PoseTarget:
     """A tip pose to hold.
 
@@ -58,10 +58,12 @@ def pose_target(mech: Mechanism, pose: Any) -> PoseTarget:
     import pinocchio as pin
 
     if not mech.has_kinematics:
-        raise InputError(f"--pose needs a kinematic model; {mech.name} has a constant Jacobian")
+        raise InputError(f"pose needs a kinematic model; {mech.name} has a constant Jacobian",
+                         parameter="pose")
     if mech.task not in ("spatial", "position"):
         raise InputError(
-            f"--pose works with the spatial or position task, not --task {mech.task}"
+            f"pose works with the spatial or position task, not task={mech.task!r}",
+            parameter="pose",
         )
     position_only = mech.task == "position"
     if isinstance(pose, pin.SE3):
@@ -71,13 +73,15 @@ def pose_target(mech: Mechanism, pose: Any) -> PoseTarget:
     try:
         values = np.asarray(pose, dtype=float).reshape(-1)
     except (TypeError, ValueError) as e:
-        raise InputError(f"--pose must be numbers 'x y z roll pitch yaw', got {pose!r}") from e
+        raise InputError(f"pose must be numbers 'x y z roll pitch yaw', got {pose!r}",
+                         parameter="pose") from e
     allowed = (3, 6) if position_only else (6,)
     if values.size not in allowed:
         need = "3 (x y z) or 6" if position_only else "6 (x y z roll pitch yaw)"
-        raise InputError(f"--pose needs {need} numbers, got {values.size}")
+        raise InputError(f"pose needs {need} numbers, got {values.size}", parameter="pose")
     if not np.all(np.isfinite(values)):
-        raise InputError(f"--pose values must be finite, got {values.tolist()}")
+        raise InputError(f"pose values must be finite, got {values.tolist()}",
+                         parameter="pose")
     rpy = values[3:6] if values.size == 6 else np.zeros(3)
     placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), values[:3].copy())
     return PoseTarget(placement, values, position_only)

@@ -10,7 +10,7 @@ import numpy as np
 from ..analysis import LevelSummary, Report
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NullSpaceShape:
     """How the rows of the null-space matrix N compare with an optimal arrangement.
 
@@ -117,7 +117,7 @@ class LevelResult(LevelSummary):
         return {**super().to_dict(), "optimized": self.optimized}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SearchResult:
     """The best configuration a search found, lexicographically (level 1 first).
 
@@ -130,8 +130,9 @@ class SearchResult:
         null_space: how close N is to the optimal shape.
         at_limits: joints that sit at a joint limit.
         fault_tolerant: False when some single failure leaves rho = 0 at the result.
-        critical_joints: joints whose failure gave rho = 0 in every configuration the search
-            evaluated (the robot cannot be fault tolerant to them anywhere).
+        always_critical_joints: joints whose failure gave rho = 0 in every configuration the
+            search evaluated (the robot cannot be fault tolerant to them anywhere); compare
+            :attr:`critical_joints`, rho = 0 at ``q``.
         message: a one-line verdict.
         evaluations: configurations evaluated (Jacobian + Hessian).
         starts: starts completed.
@@ -139,7 +140,7 @@ class SearchResult:
         seconds: wall time.
         seed: the seed.
         timed_out: the time limit stopped the search early.
-        tolerance: the lexicographic tolerance on rho of the lower levels.
+        level_tolerance: the lexicographic tolerance on rho of the lower levels.
         pose: the held pose (x, y, z, roll, pitch, yaw) or None.
         pose_error: max(position error m, orientation error rad), None without a pose.
         pose_errors: (position error m, orientation error rad), None without a pose.
@@ -156,7 +157,7 @@ class SearchResult:
     null_space: NullSpaceShape
     at_limits: tuple[str, ...]
     fault_tolerant: bool
-    critical_joints: tuple[str, ...]
+    always_critical_joints: tuple[str, ...]
     message: str
     evaluations: int
     starts: int
@@ -164,7 +165,7 @@ class SearchResult:
     seconds: float
     seed: int
     timed_out: bool
-    tolerance: float
+    level_tolerance: float
     pose: np.ndarray | None = None
     pose_error: float | None = None
     pose_errors: tuple[float, float] | None = None
@@ -179,6 +180,11 @@ class SearchResult:
         raise KeyError(f)
 
     @property
+    def critical_joints(self) -> tuple[str, ...]:
+        """Joints whose failure alone leaves rho = 0 at :attr:`q` (as in every command)."""
+        return self.report.critical_joints
+
+    @property
     def worst(self) -> tuple[float, ...]:
         """Worst-case rho per level, f = 1..K."""
         return tuple(lvl.worst for lvl in self.levels)
@@ -188,18 +194,20 @@ class SearchResult:
         return {name: float(v) for name, v in zip(self.joint_names, self.q)}
 
     def to_dict(self) -> dict:
-        """JSON-ready dictionary (the ``search --json`` object)."""
+        """JSON-ready dictionary (the ``search --json`` object; see docs/schema.md)."""
         out: dict[str, Any] = {
             "robot": self.robot,
             "joints": list(self.joint_names),
             "q": self.q.tolist(),
             "configuration": self.configuration(),
+            "max_failures": len(self.levels),
             "failures": [lvl.to_dict() for lvl in self.levels],
             "null_space": self.report.null_space.tolist(),
             "null_space_shape": self.null_space.to_dict(),
             "at_limits": list(self.at_limits),
             "fault_tolerant": self.fault_tolerant,
             "critical_joints": list(self.critical_joints),
+            "always_critical_joints": list(self.always_critical_joints),
             "message": self.message,
             "evaluations": self.evaluations,
             "starts": self.starts,
@@ -207,7 +215,7 @@ class SearchResult:
             "seconds": self.seconds,
             "seed": self.seed,
             "timed_out": self.timed_out,
-            "tolerance": self.tolerance,
+            "level_tolerance": self.level_tolerance,
         }
         if self.pose is not None:
             out["pose"] = self.pose.tolist()

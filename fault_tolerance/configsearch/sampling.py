@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +14,7 @@ from ..mechanism import Mechanism
 UNLIMITED_PRISMATIC_RANGE = 1.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SearchSpace:
     """The box a search samples from and the bounds it respects.
 
@@ -83,6 +85,44 @@ def search_space(mech: Mechanism, use_limits: bool = True) -> SearchSpace:
         bounded=finite.copy(),
         periodic=periodic,
     )
+
+
+#: Points drawn from the Sobol sequence at a time by :func:`iter_start_points`.
+START_CHUNK = 1024
+#: Points of one scrambled Sobol sequence (scipy's limit is 2**30); more starts continue
+#: with a new scrambling.
+SOBOL_BLOCK = 2**30
+
+
+def iter_start_points(
+    space: SearchSpace, count: int, seed: int, nominal: np.ndarray | None = None
+) -> Iterator[np.ndarray]:
+    """The start configurations of :func:`start_points`, one (n,) array at a time.
+
+    Memory does not grow with ``count`` (points are drawn :data:`START_CHUNK` at a time),
+    so ``count`` may be astronomically large when a time limit ends the search.
+    """
+    from scipy.stats import qmc
+
+    done = 0
+    if nominal is not None and count > 0:
+        yield space.wrap(np.asarray(nominal, dtype=float))
+        done = 1
+    block = 0
+    while done < count:
+        rng = np.random.default_rng(seed if block == 0 else [seed, block])
+        sampler = qmc.Sobol(d=space.n, scramble=True, seed=rng)
+        drawn = 0
+        while done < count and drawn < SOBOL_BLOCK:
+            k = int(min(START_CHUNK, count - done, SOBOL_BLOCK - drawn))
+            with warnings.catch_warnings():  # chunks need not be powers of 2
+                warnings.simplefilter("ignore", UserWarning)
+                u = sampler.random(k)
+            drawn += k
+            for row in space.lower + u * (space.upper - space.lower):
+                yield row
+                done += 1
+        block += 1
 
 
 def start_points(

@@ -14,6 +14,7 @@ two failures, and so on up to K failures.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -34,9 +35,9 @@ def check_request(n: int, r: int, failures: int) -> None:
     Raises:
         DesignError: r < 1, n <= r, K < 1 or K > r.
     """
-    for name, value in (("n", n), ("r", r), ("failures", failures)):
-        if int(value) != value:
-            raise DesignError(f"{name} must be an integer, got {value!r}")
+    for name, value in (("n", n), ("r", r), ("max_failures", failures)):
+        if isinstance(value, bool) or int(value) != value:
+            raise DesignError(f"{name} must be a whole number, got {value!r}", parameter=name)
     if r < 1:
         raise DesignError(
             f"the degree of redundancy r = n - m must be >= 1, got r = {r}; "
@@ -45,11 +46,12 @@ def check_request(n: int, r: int, failures: int) -> None:
     if n <= r:
         raise DesignError(f"n = {n} joints cannot have r = {r} degrees of redundancy (need n > r)")
     if failures < 1:
-        raise DesignError(f"the number of failures must be >= 1, got {failures}")
+        raise DesignError(f"max_failures must be >= 1, got {failures}", parameter="max_failures")
     if failures > r:
         raise DesignError(
             f"cannot design for {failures} failures with r = {r} degrees of redundancy: any "
-            f"{r + 1} failures lose full motion (rho = 0); use --failures <= {r}"
+            f"{r + 1} failures lose full motion (rho = 0); use max_failures <= {r}",
+            parameter="max_failures",
         )
 
 
@@ -128,7 +130,7 @@ def minors_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np
     return values, grad
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NullSpaceResult:
     """A lexicographic max-min null-space design.
 
@@ -144,6 +146,7 @@ class NullSpaceResult:
             NaN where a start was dropped at an earlier level (numerical method).
         success: False when the optimizer did not converge for any start.
         message: how the result was obtained.
+        timed_out: the deadline stopped the numerical search early (best found so far).
     """
 
     matrix: np.ndarray
@@ -158,6 +161,7 @@ class NullSpaceResult:
     start_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     success: bool = True
     message: str = ""
+    timed_out: bool = False
 
     @property
     def gaps(self) -> np.ndarray:
@@ -227,23 +231,43 @@ def _level_problem(
     return objective, objective_grad, cons
 
 
+class _Deadline(Exception):
+    """Raised inside an SLSQP run when the time limit has passed."""
+
+
 def _optimize_level(
-    N0: np.ndarray, f: int, floors: dict[int, float], maxiter: int
+    N0: np.ndarray, f: int, floors: dict[int, float], maxiter: int,
+    deadline: float | None = None,
 ) -> tuple[np.ndarray, bool]:
-    """One SLSQP run maximizing the worst rho^2 of level f from N0; returns (N, converged)."""
+    """One SLSQP run maximizing the worst rho^2 of level f from N0; returns (N, converged).
+
+    Past ``deadline`` (a ``time.perf_counter()`` value) the run stops and returns N0.
+    """
     n, r = N0.shape
     objective, grad, cons = _level_problem(n, r, f, floors)
+    if deadline is not None:
+        inner = cons[1]["fun"]
+
+        def timed(x: np.ndarray) -> np.ndarray:
+            if time.perf_counter() > deadline:
+                raise _Deadline
+            return inner(x)
+
+        cons[1] = {**cons[1], "fun": timed}
     idx = subsets(n, f)
     t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
     x0 = np.concatenate([N0.ravel(), [t0]])
-    res = minimize(
-        objective,
-        x0,
-        jac=grad,
-        constraints=cons,
-        method="SLSQP",
-        options={"maxiter": maxiter, "ftol": 1e-15},
-    )
+    try:
+        res = minimize(
+            objective,
+            x0,
+            jac=grad,
+            constraints=cons,
+            method="SLSQP",
+            options={"maxiter": maxiter, "ftol": 1e-15},
+        )
+    except _Deadline:
+        return N0, False
     N = res.x[:-1].reshape(n, r)
     N = _polar(N)  # exact orthonormal columns; the values are then true rho
     return N, bool(res.success) or res.status == 9
@@ -259,6 +283,7 @@ def numerical_null_space(
     starts: int = 12,
     maxiter: int = 400,
     progress: Callable[[int, int], None] | None = None,
+    deadline: float | None = None,
 ) -> NullSpaceResult:
     """Lexicographic max-min of the worst-case rho over (n, r) orthonormal matrices.
 
@@ -275,13 +300,15 @@ def numerical_null_space(
         starts: number of random starts.
         maxiter: SLSQP iterations per start and level.
         progress: called as progress(done, total) after each optimization run.
+        deadline: a ``time.perf_counter()`` value; past it the search stops with the best
+            found so far (``timed_out``).
 
     Returns:
         A :class:`NullSpaceResult` (``start_values`` holds each start's level values).
     """
     check_request(n, r, failures)
     if starts < 1:
-        raise DesignError(f"the number of starts must be >= 1, got {starts}")
+        raise DesignError(f"starts must be >= 1, got {starts}", parameter="starts")
     rng = np.random.default_rng(seed)
     cands = [equal_norm_frame(rng.standard_normal((n, r))) for _ in range(starts)]
     alive = list(range(starts))
@@ -292,11 +319,16 @@ def numerical_null_space(
     converged = np.zeros(starts, dtype=bool)
     total = starts * max(failures - 1, 0)
     done = 0
+    timed_out = False
     for f in range(2, failures + 1):
         b2 = bound(n, r, f) ** 2
         for i in alive:
-            cands[i], ok = _optimize_level(cands[i], f, floors, maxiter)
-            converged[i] = ok
+            if deadline is not None and time.perf_counter() > deadline:
+                timed_out = True
+            if not timed_out:
+                cands[i], ok = _optimize_level(cands[i], f, floors, maxiter, deadline)
+                converged[i] = ok
+                timed_out = deadline is not None and time.perf_counter() > deadline
             values[i, : f] = level_values(cands[i], f)
             done += 1
             if progress is not None:
@@ -311,7 +343,7 @@ def numerical_null_space(
     final = max(alive, key=lambda i: tuple(values[i]))
     N = cands[final]
     worst = np.array(level_values(N, failures))
-    ok = failures == 1 or bool(converged[alive].any())
+    ok = failures == 1 or bool(converged[alive].any()) or timed_out
     return NullSpaceResult(
         matrix=N,
         n=n,
@@ -327,7 +359,9 @@ def numerical_null_space(
         message=(
             f"lexicographic max-min over the Stiefel manifold, {starts} starts (seed {seed})"
             + ("" if ok else "; SLSQP did not report convergence for the best start")
+            + ("; time limit reached: the best found so far" if timed_out else "")
         ),
+        timed_out=timed_out,
     )
 
 
@@ -340,6 +374,7 @@ def design_null_space(
     seed: int = 0,
     starts: int = 12,
     progress: Callable[[int, int], None] | None = None,
+    deadline: float | None = None,
 ) -> NullSpaceResult:
     """The optimal null space with the details of how it was found.
 
@@ -352,6 +387,7 @@ def design_null_space(
         seed: see :func:`numerical_null_space`.
         starts: see :func:`numerical_null_space`.
         progress: see :func:`numerical_null_space`.
+        deadline: see :func:`numerical_null_space`.
 
     Raises:
         DesignError: a bad request (K > r, K < 1, n <= r) or an unknown method.
@@ -360,7 +396,8 @@ def design_null_space(
     if method not in ("auto", "closed-form", "numerical"):
         raise DesignError(f"unknown method {method!r}; use auto, closed-form or numerical")
     if method == "numerical":
-        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress)
+        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress,
+                                    deadline=deadline)
     if r == 1:
         N, how = equal_null_vector(n), "equal null vector"
     elif r == 2:
@@ -372,7 +409,8 @@ def design_null_space(
             f"no closed form is known for r = {r} and {failures} failures; use method numerical"
         )
     else:
-        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress)
+        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress,
+                                    deadline=deadline)
     bounds = np.array([bound(n, r, f) for f in range(1, failures + 1)])
     return NullSpaceResult(
         matrix=N,
@@ -393,7 +431,7 @@ def design_null_space(
 def optimal_null_space(
     n: int,
     r: int,
-    failures: int = 1,
+    max_failures: int = 1,
     *,
     method: str = "auto",
     seed: int = 0,
@@ -401,11 +439,12 @@ def optimal_null_space(
 ) -> np.ndarray:
     """An optimally fault-tolerant null-space matrix N, shape (n, r).
 
-    Lexicographically optimal for up to ``failures`` failures: closed form for r = 1 and
+    Lexicographically optimal for up to ``max_failures`` failures: closed form for r = 1 and
     r = 2 (Theorem 5) and for one failure, numerical otherwise (see :func:`design_null_space`).
 
     Example:
-        >>> N = optimal_null_space(8, 2, failures=2)  # Theorem 5, eq. (25)
+        >>> N = optimal_null_space(8, 2, max_failures=2)  # Theorem 5, eq. (25)
     """
-    return design_null_space(n, r, failures, method=method, seed=seed, starts=starts).matrix
+    return design_null_space(n, r, max_failures, method=method, seed=seed,
+                             starts=starts).matrix
 

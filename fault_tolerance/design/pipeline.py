@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -9,16 +10,34 @@ import numpy as np
 from ..analysis import analyze
 from ..errors import DesignError
 from ..theory import optimum, theory
+from ..validate import check_seed
 from .null_space import check_request, design_null_space
 from .realize import dh_from_jacobian, struts_from_jacobian, verify_dh
 from .report import Design, DesignLevel
 from .synthesis import complement_basis, synthesize
 
 
+def check_design(n: int, m: int, max_failures: int) -> None:
+    """Validate a design request (n joints, task dimension m, K failures) before any work.
+
+    Raises:
+        DesignError: m < 1, n < m + 1, K < 1 or K > n - m (the message names the parameter).
+    """
+    if isinstance(m, bool) or int(m) != m or m < 1:
+        raise DesignError(f"m (the task dimension) must be a whole number >= 1, got {m!r}",
+                          parameter="m")
+    if isinstance(n, bool) or int(n) != n or n < m + 1:
+        raise DesignError(
+            f"n must be >= {m + 1}: a redundant robot for a task of dimension {m} needs at "
+            f"least {m + 1} joints, got {n}", parameter="n"
+        )
+    check_request(n, n - m, max_failures)
+
+
 def design_robot(
     n: int,
     m: int = 6,
-    failures: int = 1,
+    max_failures: int = 1,
     *,
     orthogonal: bool = False,
     order: Sequence[int] | None = None,
@@ -29,13 +48,14 @@ def design_robot(
     tip_length: float = 0.0,
     verify: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
+    time_limit: float | None = None,
 ) -> Design:
     """Design an optimally fault-tolerant robot with n joints for a task of dimension m.
 
     Args:
         n: number of joints (n >= m + 1).
         m: task dimension; 6 (spatial) gives a line Jacobian, a DH arm and a strut table.
-        failures: K, the number of failures designed for (lexicographic, 1 <= K <= r).
+        max_failures: K, the number of failures designed for (lexicographic, 1 <= K <= r).
         orthogonal: require J J^T diagonal (an orthogonal Gough-Stewart platform).
         order: DH column order (0-based permutation); default the natural order.
         seed: random seed (null-space multi-start and synthesis).
@@ -45,6 +65,8 @@ def design_robot(
         tip_length: offset of the tip frame along the last axis of the DH arm.
         verify: reload the DH table with Pinocchio and compare rho (``dh_check``).
         progress: called as progress(stage, done, total).
+        time_limit: seconds (> 0) for the numerical null-space search; when it runs out the
+            design continues with the best null space found so far (``timed_out``).
 
     Returns:
         A :class:`Design` (``success`` False with the reason when no line Jacobian was found).
@@ -52,22 +74,26 @@ def design_robot(
     Raises:
         DesignError: n < m + 1, K < 1, K > r, or other bad arguments.
     """
-    if int(m) != m or m < 1:
-        raise DesignError(f"the task dimension must be an integer >= 1, got {m!r}")
-    if int(n) != n or n < m + 1:
-        raise DesignError(
-            f"a redundant robot for a task of dimension {m} needs at least {m + 1} joints, "
-            f"got {n}"
-        )
+    check_design(n, m, max_failures)
+    failures = max_failures
+    seed = check_seed(seed)
+    if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
+        raise DesignError(f"time_limit must be a positive number of seconds, got {time_limit}",
+                          parameter="time_limit")
+    deadline = None if time_limit is None else time.perf_counter() + float(time_limit)
+    if isinstance(synthesis_starts, bool) or int(synthesis_starts) != synthesis_starts or (
+            synthesis_starts < 1):
+        raise DesignError(f"synthesis_starts must be a whole number >= 1, got "
+                          f"{synthesis_starts!r}", parameter="synthesis_starts")
     r = n - m
-    check_request(n, r, failures)
     th = theory(n, m, failures)
 
     def stage(name: str) -> Callable[[int, int], None] | None:
         return None if progress is None else (lambda done, total: progress(name, done, total))
 
     ns = design_null_space(
-        n, r, failures, method=method, seed=seed, starts=starts, progress=stage("null space")
+        n, r, failures, method=method, seed=seed, starts=starts, progress=stage("null space"),
+        deadline=deadline,
     )
     N = ns.matrix
     synthesis = dh = struts = dh_check = None
@@ -107,7 +133,7 @@ def design_robot(
         n=n,
         m=m,
         r=r,
-        failures=failures,
+        max_failures=failures,
         levels=levels,
         null_space=ns,
         theory=th,

@@ -96,7 +96,7 @@ def _check_order(order: Sequence[int] | None, n: int) -> tuple[int, ...]:
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DHTable:
     """A standard DH table realizing the lines of a Jacobian at q = 0.
 
@@ -269,11 +269,13 @@ def parse_order(text: str, n: int) -> tuple[int, ...]:
         order = [int(s) - 1 for s in parts]
     except ValueError as e:
         raise DesignError(
-            f"--order must be comma-separated joint numbers 1..{n}, got {text!r}"
+            f"order must be comma-separated joint numbers 1..{n}, got {text!r}",
+            parameter="order",
         ) from e
     if sorted(order) != list(range(n)):
         raise DesignError(
-            f"--order must list each of the columns 1..{n} once, got {text!r}"
+            f"order must list each of the columns 1..{n} once, got {text!r}",
+            parameter="order",
         )
     return tuple(order)
 

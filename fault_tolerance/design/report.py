@@ -39,12 +39,12 @@ class DesignLevel(LevelSummary):
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Design:
     """An optimally fault-tolerant design and its checks.
 
     Attributes:
-        n, m, r: joints, task dimension, degree of redundancy; failures: K.
+        n, m, r: joints, task dimension, degree of redundancy; max_failures: K.
         levels: one :class:`DesignLevel` per f = 1..K.
         null_space: how N was found (:class:`.null_space.NullSpaceResult`).
         theory: the theory checks (:class:`..theory.TheoryReport`).
@@ -62,7 +62,7 @@ class Design:
     n: int
     m: int
     r: int
-    failures: int
+    max_failures: int
     levels: tuple[DesignLevel, ...]
     null_space: NullSpaceResult
     theory: TheoryReport
@@ -88,17 +88,20 @@ class Design:
         return bool(np.max(np.abs(off)) <= 1e-9 * np.max(np.abs(S)))
 
     def to_dict(self) -> dict:
-        """JSON-ready dictionary (the ``design --json`` object)."""
+        """JSON-ready dictionary (the ``design --json`` object; see docs/schema.md)."""
         return {
             "n": self.n,
             "m": self.m,
             "r": self.r,
-            "failures": self.failures,
+            "joints": list(self.analysis.joint_names),
+            "max_failures": self.max_failures,
+            "failures": [lvl.to_dict() for lvl in self.levels],
+            "critical_joints": list(self.analysis.critical_joints),
             "success": self.success,
             "message": self.message,
+            "timed_out": self.null_space.timed_out,
             "method": self.null_space.method,
             "seed": self.null_space.seed,
-            "levels": [lvl.to_dict() for lvl in self.levels],
             "null_space": self.null_space.matrix.tolist(),
             "jacobian": self.jacobian.tolist(),
             "jacobian_layout": "columns [direction; moment]" if self.m == 6 else "complement",

@@ -34,7 +34,7 @@ ISOTROPIC_TRY = 1.1
 MAX_COND = 1e8
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Synthesis:
     """A synthesized Jacobian.
 

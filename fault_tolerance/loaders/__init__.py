@@ -70,9 +70,10 @@ def load_file(
             from ..errors import JointNotFound
 
             raise JointNotFound(bad[0], mech.joint_names)
-        raise InputError("--joints selects joints of URDF robots only; a table uses all rows")
+        raise InputError("joints selects joints of URDF robots only; a table uses all rows",
+                         parameter="joints")
     if tip:
-        raise InputError(f"--tip applies to URDF robots; {p.name} is a table")
+        raise InputError(f"tip applies to URDF robots; {p.name} is a table", parameter="tip")
     return mech.with_task(task) if mech.source != "dh" else mech
 
 

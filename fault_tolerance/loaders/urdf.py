@@ -63,7 +63,7 @@ def default_tip(model: Any) -> str:
         if k >= depth:
             best, depth = f.name, k
     if best is None:
-        raise ModelError("the model has no body frame to use as the tip; give --tip")
+        raise ModelError("the model has no body frame to use as the tip; give tip=FRAME")
     return best
 
 
@@ -107,15 +107,17 @@ def mechanism_from_model(
                 raise JointNotFound(j, valid)
             ids.append(model.getJointId(j))
         if len(set(ids)) != len(ids):
-            raise InputError(f"--joints lists a joint twice: {', '.join(joints)}")
+            raise InputError(f"joints lists a joint twice: {', '.join(joints)}",
+                             parameter="joints")
     else:
         ids = chain_joints(model, tip_name)
         if not ids:
             raise InputError(
-                f"no 1-DoF joint supports the tip frame {tip_name!r}; choose another --tip "
-                "or give --joints"
+                f"no 1-DoF joint supports the tip frame {tip_name!r}; choose another tip=FRAME "
+                "or give joints=NAMES"
             )
     kinds = tuple(_joint_kind(model.joints[j]) for j in ids)
+    _check_axes(model, ids, base_q)
     lower = np.full(len(ids), -np.inf)
     upper = np.full(len(ids), np.inf)
     q0 = np.zeros(len(ids))
@@ -127,6 +129,11 @@ def mechanism_from_model(
             continue
         lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
         # Pinocchio's "no limit" is +-max double; URDF files without limits give 0, 0.
+        if lo >= hi and not lo == hi == 0:
+            raise ModelError(
+                f"joint {model.names[j]!r} has lower limit {lo:g} >= upper limit {hi:g}; "
+                "a joint needs lower < upper (or no limits)"
+            )
         if np.isfinite(lo) and np.isfinite(hi) and lo < hi and max(abs(lo), abs(hi)) < 1e300:
             lower[k], upper[k] = lo, hi
         q0[k] = np.clip(base_q[jm.idx_q], lower[k], upper[k])
@@ -149,6 +156,18 @@ def mechanism_from_model(
         package_dirs=tuple(package_dirs),
         urdf_path=urdf_path,
     )
+
+
+def _check_axes(model: Any, ids: Sequence[int], q: np.ndarray) -> None:
+    """Raise ModelError for an analyzed joint whose axis is zero (it cannot move anything)."""
+    import pinocchio as pin
+
+    data = model.createData()
+    for j in ids:
+        J = np.asarray(pin.computeJointJacobian(model, data, q, int(j))).reshape(6, model.nv)
+        if not np.linalg.norm(J[:, model.joints[j].idx_v]) > 0:
+            raise ModelError(f"joint {model.names[j]!r} has a zero axis (axis xyz='0 0 0'); "
+                             "give it a unit axis")
 
 
 def _parse_quietly(func: Any, *args: Any) -> tuple[Any, str]:

@@ -77,7 +77,7 @@ def design_figure(design: Any) -> Figure:
     levels_axes(ax2, design.levels)
     fig.suptitle(
         f"optimally fault-tolerant design: n = {design.n}, m = {design.m}, "
-        f"K = {design.failures}, cond(J) = {design.condition_number:.3f}"
+        f"K = {design.max_failures}, cond(J) = {design.condition_number:.3f}"
     )
     fig.tight_layout()
     return fig

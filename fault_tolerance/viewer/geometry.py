@@ -128,7 +128,7 @@ def joint_axes(mech: Any) -> list[np.ndarray]:
     q = mech.configuration(mech.q0)
     axes = []
     for jid, kind in zip(mech.joint_ids, mech.joint_types):
-        J = pin.computeJointJacobian(model, data, q, int(jid))
+        J = np.asarray(pin.computeJointJacobian(model, data, q, int(jid))).reshape(6, model.nv)
         col = J[:, model.joints[jid].idx_v]
         vec = col[:3] if kind == "prismatic" else col[3:]
         axes.append(np.array(vec) / np.linalg.norm(vec))

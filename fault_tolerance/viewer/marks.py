@@ -162,7 +162,8 @@ def compute_marks(
     if worst is not None:
         if isinstance(worst, bool) or int(worst) != worst or not 1 <= int(worst) <= len(names):
             raise InputError(
-                f"--worst must be a number of failures in 1..{len(names)}, got {worst!r}"
+                f"worst must be a number of failures in 1..{len(names)}, got {worst!r}",
+                parameter="worst",
             )
         worst = int(worst)
     J = mech.jacobian(q)

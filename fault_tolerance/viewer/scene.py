@@ -35,7 +35,7 @@ CAMERA_FOV = 75.0
 VIEW_DIRECTION = np.array([0.527, -0.687, 0.5])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SceneInfo:
     """What :func:`populate` drew.
 

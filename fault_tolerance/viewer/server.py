@@ -48,13 +48,14 @@ def bind_loopback(port: int | None) -> list:
                 continue
         return bind_sockets(0, address=HOST)
     if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
-        raise InputError(f"--port must be an integer in 0..65535 (0: any free port), got {port!r}")
+        raise InputError(f"port must be an integer in 0..65535 (0: any free one), got {port!r}",
+                         parameter="port")
     try:
         return bind_sockets(port, address=HOST)
     except OSError as e:
         raise ViewerError(
-            f"cannot serve on {HOST}:{port}: {e.strerror or e} (is the port in use?); "
-            "choose another --port, or omit --port to use a free one"
+            f"cannot serve on {HOST}:{port}: {e.strerror or e} (in use?); "
+            "choose another port, or omit port to use a free one", parameter="port"
         ) from e
 
 

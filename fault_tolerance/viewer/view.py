@@ -18,7 +18,7 @@ from .scene import SceneInfo, populate
 from .server import ViewerServer
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ViewScene:
     """A mechanism drawn as one standalone HTML page (meshcat's static export).
 

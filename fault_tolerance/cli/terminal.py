@@ -1,0 +1,82 @@
+"""Text that reaches the terminal: names literal, control characters visible, ASCII fallback.
+
+Names from files (``[/red]``, escape sequences) are printed as written; streams that
+cannot encode Unicode (``LANG=C``, ``PYTHONIOENCODING=ascii``) get ASCII spellings.
+"""
+
+from __future__ import annotations
+
+import codecs
+import re
+import sys
+from typing import Any
+
+#: Characters that would act on the terminal instead of being shown: C0/C1 controls, DEL,
+#: and the bidirectional overrides that reorder what the user sees.
+_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+
+#: ASCII spellings of the non-ASCII characters the output uses.
+ASCII_NAMES = {
+    "ρ": "rho", "σ": "sigma", "Σ": "sum", "π": "pi", "²": "^2", "≤": "<=", "≥": ">=",
+    "×": "x", "…": "...", "–": "-", "—": "-", "→": "->", "·": "*", "°": "deg", "≈": "~",
+    "√": "sqrt", "━": "-", "─": "-", "│": "|", "•": "*", "✓": "ok", "✗": "x",
+}
+
+_HANDLER = "fault-tolerance-ascii"
+
+
+def visible(text: Any) -> str:
+    r"""``text`` with every control character replaced by its escape (ESC -> ``\x1b``)."""
+    return _CONTROL.sub(lambda m: m.group(0).encode("unicode_escape").decode("ascii"), str(text))
+
+
+def markup_safe(text: Any) -> str:
+    """``text`` to insert into rich markup: shown literally (``[/red]`` stays ``[/red]``)."""
+    from rich.markup import escape
+
+    return escape(visible(text))
+
+
+def _ascii_replace(error: UnicodeError) -> tuple[str, int]:
+    if not isinstance(error, UnicodeEncodeError):
+        raise error
+    chunk = error.object[error.start : error.end]
+    return "".join(ASCII_NAMES.get(c, "?") for c in chunk), error.end
+
+
+def _register() -> None:
+    try:
+        codecs.lookup_error(_HANDLER)
+    except LookupError:
+        codecs.register_error(_HANDLER, _ascii_replace)
+
+
+def degrade_to_ascii(stream: Any) -> None:
+    """Make ``stream`` write ``rho`` for ``ρ`` (and ``?`` for others) if it cannot encode them."""
+    encoding = getattr(stream, "encoding", None) or "ascii"
+    try:
+        "ρσΣ≤".encode(encoding)
+        return
+    except (UnicodeEncodeError, LookupError):
+        pass
+    _register()
+    try:
+        stream.reconfigure(errors=_HANDLER)
+    except (AttributeError, ValueError):  # not a TextIOWrapper (a test capture)
+        pass
+
+
+def setup_streams() -> None:
+    """Apply :func:`degrade_to_ascii` to stdout and stderr."""
+    degrade_to_ascii(sys.stdout)
+    degrade_to_ascii(sys.stderr)
+
+
+def error_line(message: str) -> str:
+    """One ``error: ...`` line: newlines and control characters made visible."""
+    return "error: " + visible(message)
+
+
+def plain_title(text: Any) -> str:
+    """``text`` for a matplotlib title: ``$`` shown literally (no math mode), controls visible."""
+    return visible(text).replace("$", r"\$")

@@ -1,0 +1,81 @@
+"""Argument checks shared by the analysis, the search and the design.
+
+Each raises an :class:`~fault_tolerance.errors.InputError` whose message uses the Python
+parameter name (the CLI replaces it with its flag).
+"""
+
+from __future__ import annotations
+
+from math import comb
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError, ProblemTooLarge
+
+#: Most subsets one analysis enumerates (all levels together): about 0.3 GB of work arrays
+#: at f = 6. Larger requests are refused up front with the count and a smaller K.
+MAX_SUBSETS = 1_000_000
+#: Most entries of the (n, r) null-space matrix (0.4 GB).
+MAX_NULL_SPACE_ENTRIES = 50_000_000
+
+
+def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures") -> int:
+    """Validate K = ``max_failures`` against n joints; returns it as an int.
+
+    Raises:
+        InputError: not a whole number, < 1 or > n (the message names ``parameter``).
+    """
+    if isinstance(max_failures, (bool, np.bool_)) or not isinstance(
+        max_failures, (int, np.integer, float, np.floating)
+    ) or not np.isfinite(max_failures) or int(max_failures) != max_failures:
+        raise InputError(f"{parameter} must be a whole number >= 1, got {max_failures!r}",
+                         parameter=parameter)
+    K = int(max_failures)
+    if K < 1:
+        raise InputError(f"{parameter} must be >= 1, got {K}", parameter=parameter)
+    if K > n:
+        raise InputError(f"{parameter} must be <= {n} (cannot fail {K} of {n} joints), got {K}",
+                         parameter=parameter)
+    return K
+
+
+def subset_count(n: int, max_failures: int) -> int:
+    """Number of subsets of 1..K failed joints of n: sum of C(n, f) for f = 1..K."""
+    return sum(comb(n, f) for f in range(1, int(max_failures) + 1))
+
+
+def check_problem_size(n: int, m: int, max_failures: int, parameter: str = "max_failures",
+                       limit: int = MAX_SUBSETS) -> None:
+    """Refuse, before any work, an analysis too large for memory.
+
+    Raises:
+        ProblemTooLarge: more than ``limit`` subsets (names the count and the largest
+            ``max_failures`` that fits), or a null-space matrix above
+            :data:`MAX_NULL_SPACE_ENTRIES` entries.
+    """
+    r = n - m
+    if n * max(r, 0) > MAX_NULL_SPACE_ENTRIES:
+        gib = n * r * 8 / 2**30
+        raise ProblemTooLarge(
+            f"a ({m}, {n}) Jacobian has an ({n}, {r}) null-space matrix ({gib:.3g} GiB); "
+            f"at most {MAX_NULL_SPACE_ENTRIES:,} entries are supported: analyze fewer joints",
+            count=n * r, limit=MAX_NULL_SPACE_ENTRIES)
+    total = subset_count(n, max_failures)
+    if total > limit:
+        fits = max((k for k in range(1, max_failures) if subset_count(n, k) <= limit),
+                   default=0)
+        way_out = (f"use {parameter} <= {fits}" if fits else "analyze fewer joints")
+        raise ProblemTooLarge(
+            f"{parameter} = {max_failures} with {n} joints means {total:,} failure subsets "
+            f"(C({n}, {max_failures}) = {comb(n, max_failures):,} at the last level), more "
+            f"than the {limit:,} supported; {way_out}",
+            count=total, limit=limit, parameter=parameter)
+
+
+def check_seed(seed: Any, parameter: str = "seed") -> int:
+    """A random seed: a whole number >= 0 (any size)."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"{parameter} must be a whole number >= 0, got {seed!r}",
+                         parameter=parameter)
+    return int(seed)
