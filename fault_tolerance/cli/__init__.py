@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 from ..errors import FaultToleranceError
 from .common import VECTOR_OPTIONS, Parser, flag_names
-from .terminal import error_line, setup_streams
+from .terminal import error_line, setup_streams, visible
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
 COMMANDS: tuple[str, ...] = ("analyze", "robots", "view", "design", "search")
@@ -97,6 +97,12 @@ def _silence_stdout() -> None:
         pass
 
 
+def _show_warning(message: Warning | str, category: type, filename: str, lineno: int,
+                  file: object = None, line: str | None = None) -> None:
+    """Library warnings as one ``warning: ...`` line on stderr (no file name, no source)."""
+    print(f"warning: {visible(str(message))}", file=sys.stderr)
+
+
 def _fail(message: str, code: int = 2) -> int:
     try:
         print(error_line(message), file=sys.stderr, flush=True)
@@ -115,6 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             # numerical warnings (overflow, invalid value) never reach the user's terminal;
             # results that they would flag are NaN/inf and reported as errors or nulls
             warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.showwarning = _show_warning
             parser = build_parser()
             args = parser.parse_args(_join_negative_values(args_list))
             flags = flag_names(args._commands[args.command])

@@ -7,13 +7,10 @@ cannot encode Unicode (``LANG=C``, ``PYTHONIOENCODING=ascii``) get ASCII spellin
 from __future__ import annotations
 
 import codecs
-import re
 import sys
 from typing import Any
 
-#: Characters that would act on the terminal instead of being shown: C0/C1 controls, DEL,
-#: and the bidirectional overrides that reorder what the user sees.
-_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+from ..printable import visible
 
 #: ASCII spellings of the non-ASCII characters the output uses.
 ASCII_NAMES = {
@@ -23,11 +20,6 @@ ASCII_NAMES = {
 }
 
 _HANDLER = "fault-tolerance-ascii"
-
-
-def visible(text: Any) -> str:
-    r"""``text`` with every control character replaced by its escape (ESC -> ``\x1b``)."""
-    return _CONTROL.sub(lambda m: m.group(0).encode("unicode_escape").decode("ascii"), str(text))
 
 
 def markup_safe(text: Any) -> str:

@@ -84,6 +84,7 @@ class _Progress:
         if not enabled:
             return
         from rich.console import Console
+        from rich.markup import escape
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -92,6 +93,10 @@ class _Progress:
             TimeElapsedColumn,
         )
 
+        from ..printable import visible
+
+        # the label holds the robot's name: shown literally (no markup, no format fields)
+        label = escape(visible(label)).replace("{", "{{").replace("}", "}}")
         self.bar = Progress(
             TextColumn(f"[bold]{label}"),
             BarColumn(),

@@ -10,6 +10,10 @@ Sources, tried in this order:
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -24,6 +28,7 @@ from .table import read_csv
 from .urdf import load_urdf
 
 __all__ = [
+    "AmbiguousSource",
     "builtin_robots",
     "format_dh_table",
     "format_strut_table",
@@ -77,6 +82,41 @@ def load_file(
     return mech.with_task(task) if mech.source != "dh" else mech
 
 
+class AmbiguousSource(UserWarning):
+    """A source names both a robot and an existing file; the robot is used."""
+
+
+def _existing_file(p: Path, text: str) -> bool:
+    """True for a readable regular file; raise InputError for what cannot be a robot file.
+
+    Raises:
+        InputError: a directory, a device or pipe, a symlink loop, a broken symlink, or an
+            unreadable file (each named as such, not as "not found").
+    """
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        if p.is_symlink():
+            raise InputError(f"cannot read {text!r}: it is a broken symlink "
+                             f"(to {os.readlink(p)!r})") from None
+        return False
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise InputError(f"cannot read {text!r}: it is a symlink loop") from e
+        if e.errno == errno.ENOTDIR:
+            return False
+        raise InputError(f"cannot read {text!r}: {e.strerror or e}") from e
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(f"cannot read {text!r}: it is a directory; give a robot file "
+                         "(*.urdf, *.csv) or a robot name")
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"cannot read {text!r}: it is not a regular file (a device, pipe or "
+                         "socket)")
+    if not os.access(p, os.R_OK):
+        raise InputError(f"cannot read {text!r}: permission denied")
+    return True
+
+
 def load(
     source: str | Path,
     *,
@@ -104,10 +144,17 @@ def load(
     """
     text = str(source)
     p = Path(text).expanduser()
-    if p.is_file():
-        return load_file(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs,
-                         transpose=transpose)
     builtins = builtin_robots()
+    is_name = text in builtins or text in robot_data_names()
+    if _existing_file(p, text):
+        if not is_name:
+            return load_file(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs,
+                             transpose=transpose)
+        warnings.warn(
+            f"{text!r} is a robot name and also a file in {str(p.resolve().parent)!r}; using "
+            f"the robot (give ./{text} or a full path for the file)", AmbiguousSource,
+            stacklevel=2,
+        )
     if text in builtins:
         return load_file(builtins[text], tip=tip, joints=joints, task=task,
                          package_dirs=package_dirs, transpose=transpose, name=text)

@@ -47,7 +47,7 @@ def read_csv(path: str | Path) -> CsvTable:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # spreadsheets write a byte-order mark
     except (OSError, UnicodeDecodeError) as e:
         raise InputError(f"cannot read {str(p)!r}: {e}") from e
     meta: dict[str, str] = {}
@@ -63,6 +63,13 @@ def read_csv(path: str | Path) -> CsvTable:
                 key, value = body.split(":", 1)
                 meta.setdefault(key.strip().lower(), value.strip())
             continue
+        if header is None and not rows and "," not in stripped:
+            for sep, what in ((";", "semicolons"), ("\t", "tabs")):
+                if sep in stripped:
+                    raise TableFormatError(
+                        str(p), f"the values are separated by {what} ({sep!r}); "
+                        "fault-tolerance reads comma-separated files: save it with commas",
+                        lineno)
         cells = tuple(c.strip() for c in next(csv.reader(io.StringIO(stripped))))
         if header is None and not rows and not all(_is_number(c) for c in cells if c):
             header = tuple(c.lower() for c in cells)

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..analysis import analyze, relative_manipulability
 from ..errors import FaultToleranceError, InputError, JointNotFound
+from ..printable import visible
 from . import colors
 
 
@@ -97,7 +98,7 @@ class JointMarks:
         for r, text in [*self.key_lines(), *extra]:
             out.append(f"  {r.name:<9} {text}")
         out.extend(f"  note: {note}" for note in self.notes)
-        return "\n".join(out)
+        return "\n".join(visible(line) for line in out)  # names are printed to a terminal
 
     def legend_html(self, extra: Sequence[tuple[colors.Role, str]] = ()) -> str:
         """The colour key as a small HTML box (for the standalone export)."""

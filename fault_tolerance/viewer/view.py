@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..printable import visible
 from . import export
 from .marks import JointMarks, compute_marks
 from .scene import SceneInfo, populate
@@ -223,7 +224,8 @@ def run_server(server: ViewerServer, *, open_browser: bool = True, url_stream: A
             print(server.marks.legend(server.info.extra), file=sys.stderr)
         print(server.url, file=url_stream or sys.stderr, flush=True)
         name = server.mechanism.name if server.mechanism is not None else "the scene"
-        print(f"serving {name} on {server.url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        print(f"serving {visible(name)} on {server.url} (Ctrl-C to stop)", file=sys.stderr,
+              flush=True)
         if open_browser and not server.open_browser():
             print("no web browser found; open the URL above", file=sys.stderr)
         server.serve_forever()
