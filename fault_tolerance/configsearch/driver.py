@@ -24,6 +24,7 @@ import numpy as np
 
 from ..analysis import ZERO_TOL, analyze
 from ..errors import InputError, NotRedundantError, SearchError
+from ..kernel import singular_mask
 from ..mechanism import Mechanism
 from ..validate import check_max_failures, check_seed
 from .explore import DEFAULT_GENERATIONS
@@ -62,6 +63,21 @@ def _check_args(
         raise InputError(f"level_tolerance must be a positive number, got {tol}",
                          parameter="level_tolerance")
     return int(K)
+
+
+def _kernel_values(mech: Mechanism, q: np.ndarray, levels: tuple[int, ...]) -> tuple[float, ...]:
+    """Worst-case rho per level at q without gradients (NaN -> 0 where singular)."""
+    from ..kernel import worst_case
+
+    worst = worst_case(mech, np.asarray(q)[None], max_failures=max(levels)).worst[0]
+    return tuple(float(np.nan_to_num(worst[f - 1], nan=0.0)) for f in levels)
+
+
+def _evaluation_cost(mech: Mechanism, q: np.ndarray, levels: tuple[int, ...]) -> float:
+    """Rough wall time of one rho^2-and-gradient evaluation: (n + 1) kernel evaluations."""
+    t = time.perf_counter()
+    _kernel_values(mech, q, levels)
+    return (mech.n + 1) * (time.perf_counter() - t)
 
 
 def _select(values: Sequence[tuple[float, ...]], tol: float) -> int:
@@ -193,12 +209,17 @@ def search(
         raise InputError(f"explore must be >= 0 generations, got {explore}",
                          parameter="explore")
     if generations > 0 and target is None:
-        found, count = run_explore(mech, space, levels, generations, int(seed), deadline)
+        # the screen gets at most half of the time limit; the local starts get the rest
+        screen_deadline = None if deadline is None else t_start + 0.5 * float(time_limit)
+        found, count = run_explore(mech, space, levels, generations, int(seed),
+                                   screen_deadline)
         evaluator.evaluations += count
         head = [next(points)] if nominal is not None else []
         points = itertools.islice(itertools.chain(head, found, points), requested)
 
     records: list[tuple[tuple[float, ...], np.ndarray, int]] = []
+    regular = False  # a full-rank configuration has been recorded
+    eval_cost: float | None = None  # estimated seconds of one gradient evaluation
     start_rows: list[tuple[float, ...]] = []
     history: list[tuple[float, int, int, tuple[float, ...]]] = []
     best: tuple[float, ...] | None = None
@@ -208,11 +229,18 @@ def search(
     bar = _Progress(progress, requested, f"search {mech.name}")
     try:
         for k, q0 in enumerate(points):
-            if deadline is not None and time.perf_counter() > deadline and records:
+            if deadline is not None and time.perf_counter() > deadline and (
+                    regular or (records and time.perf_counter() > deadline + time_limit)):
+                # stop once a regular (full-rank) configuration is in hand
                 timed_out = True
                 break
             start_rows.append((np.nan,) * len(levels))
             q = q0
+            if deadline is not None and constraint is None and singular_mask(
+                    mech.jacobian(q)[None])[0]:
+                done += 1  # with a time limit, do not spend it on a singular start
+                bar.update(done, best or ())
+                continue
             if constraint is not None:
                 q, _ = project(constraint, space, q)
                 errs = constraint.errors(q)
@@ -221,6 +249,19 @@ def search(
                     done += 1
                     bar.update(done, best or ())
                     continue
+            if deadline is not None and eval_cost is None:
+                eval_cost = _evaluation_cost(mech, q, levels)
+            if deadline is not None and deadline - time.perf_counter() < eval_cost:
+                # no time left for one gradient evaluation: take this start as it is
+                values = _kernel_values(mech, q, levels)
+                timed_out = True
+                records.append((values, q, k))
+                regular = regular or not bool(singular_mask(mech.jacobian(q)[None])[0])
+                start_rows[k] = tuple(values)
+                done += 1
+                if regular or time.perf_counter() > deadline + time_limit:
+                    break
+                continue
             values = evaluator.worst(q)
             floors: dict[int, float] = {}
             for f in levels:
@@ -245,6 +286,7 @@ def search(
                     done += 1
                     continue
             records.append((values, q, k))
+            regular = regular or not bool(singular_mask(mech.jacobian(q)[None])[0])
             start_rows[k] = tuple(values)
             done += 1
             if best is None or (values != best and _select([best, values], tolerance) == 1):
@@ -255,7 +297,7 @@ def search(
             bar.update(done, best)
             if callback is not None:
                 callback(done, best)
-            if timed_out:
+            if timed_out and (regular or time.perf_counter() > deadline + time_limit):
                 break
     finally:
         bar.close()
@@ -264,6 +306,8 @@ def search(
         if target is not None:
             raise unreachable(target, closest[0], closest[1], done)
         raise SearchError(f"the search of {mech.name} evaluated no configuration")
+    if regular:  # never report a singular configuration when a regular one was found
+        records = [r for r in records if not singular_mask(mech.jacobian(r[1])[None])[0]]
     chosen = _select([r[0] for r in records], tolerance)
     values, q, _ = records[chosen]
     seconds = time.perf_counter() - t_start

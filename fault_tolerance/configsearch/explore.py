@@ -15,6 +15,7 @@ refinement.
 from __future__ import annotations
 
 import time
+from math import comb
 
 import numpy as np
 
@@ -66,13 +67,22 @@ def explore(
     scale = {f: bound(n, r, f) for f in levels}
     count = [0]
 
+    # members per batch: bounded memory (C(n, f) minors each), and a deadline check between
+    chunk = max(1, min(256, 200_000 // max(1, sum(comb(n, f) for f in levels))))
+
     def merit(X: np.ndarray) -> np.ndarray:
         Q = np.atleast_2d(X.T)
-        count[0] += Q.shape[0]
-        Js = np.array([mech.jacobian(q) for q in Q])
         total = np.zeros(Q.shape[0])
-        for f in levels:
-            total += np.nan_to_num(worst_case_batch(Js, f), nan=0.0) / scale[f]
+        for start in range(0, Q.shape[0], chunk):
+            if deadline is not None and time.perf_counter() > deadline:
+                break  # the rest keep merit 0 (the worst); the callback then stops
+            part = Q[start : start + chunk]
+            count[0] += part.shape[0]
+            Js = np.array([mech.jacobian(q) for q in part])
+            for f in levels:
+                total[start : start + chunk] += (
+                    np.nan_to_num(worst_case_batch(Js, f), nan=0.0) / scale[f]
+                )
         return -total
 
     def callback(intermediate_result) -> bool:  # noqa: ANN001
