@@ -21,7 +21,7 @@ from .common import (
     print_json,
     q_from_args,
 )
-from .terminal import markup_safe, plain_title
+from .terminal import for_stdout, markup_safe, plain_title
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r
@@ -76,8 +76,9 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
     out.print(f"manipulability w(J) = {report.manipulability:.6g}")
     for lvl in report.levels:
         if lvl.f > report.r:
-            out.print(f"f = {lvl.f}: every ρ = 0 (f > r = {report.r}: any {lvl.f} failed "
-                          f"joints lose full motion; {len(lvl.rho)} combinations)")
+            out.print(for_stdout(
+                f"f = {lvl.f}: every ρ = 0 (f > r = {report.r}: any {lvl.f} failed "
+                f"joints lose full motion; {len(lvl.rho)} combinations)"))
             continue
         head = (
             f"f = {lvl.f}: worst ρ = {lvl.worst:.4f} "
@@ -87,11 +88,11 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
             f"{lvl.expected_sum_squares}), speed retained {100 * lvl.speed_retained:.2f} %, "
             f"σ_min of worst reduced J = {lvl.min_singular_value:.4g}"
         )
-        table = Table(title=head, title_justify="left", show_edge=False)
+        table = Table(title=for_stdout(head), title_justify="left", show_edge=False)
         table.add_column("#", justify="right")
         table.add_column("failed " + ("joint" if lvl.f == 1 else "joints"))
-        table.add_column("ρ", justify="right")
-        table.add_column("ρ / bound", justify="right")
+        table.add_column(for_stdout("ρ"), justify="right")
+        table.add_column(for_stdout("ρ / bound"), justify="right")
         table.add_column("speed retained", justify="right")
         order = lvl.order()
         shown = order if top <= 0 else order[:top]

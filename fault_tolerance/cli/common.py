@@ -74,10 +74,17 @@ def print_json(command: str, body: dict) -> None:
 
 
 def console(stderr: bool = False) -> Any:
-    """A rich console on stdout (or stderr) that keeps long lines whole."""
+    """A rich console on stdout (or stderr) that keeps long lines whole.
+
+    A closed pipe raises BrokenPipeError (main() reports it) instead of rich's exit(1).
+    """
     from rich.console import Console
 
-    return Console(file=sys.stderr if stderr else sys.stdout, highlight=False, soft_wrap=True)
+    class _Console(Console):
+        def on_broken_pipe(self) -> None:
+            raise BrokenPipeError
+
+    return _Console(file=sys.stderr if stderr else sys.stdout, highlight=False, soft_wrap=True)
 
 
 def add_vector_option(parser: argparse.ArgumentParser, flag: str, **kwargs: Any) -> None:

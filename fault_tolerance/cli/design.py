@@ -169,10 +169,11 @@ def run(args: argparse.Namespace) -> int:
 
 def print_design(result: Any) -> None:
     """Human-readable summary: levels with bounds, Jacobian quality, theory, check."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(highlight=False, soft_wrap=True)
+    from .common import console as make_console
+
+    console = make_console()
     K = result.max_failures
     title = (f"design: n = {result.n}, m = {result.m}, r = {result.r}, up to "
              f"{K} failure{'s' if K > 1 else ''}")

@@ -23,7 +23,7 @@ from .common import (
     print_json,
     q_from_args,
 )
-from .terminal import markup_safe
+from .terminal import for_stdout, markup_safe
 
 EPILOG = f"""examples:
   fault-tolerance search table2-7r --no-nominal --seed 1
@@ -129,10 +129,11 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
     levels = Table(title="worst case per number of failures", title_justify="left",
                    show_edge=False)
     for col in ("f", "worst ρ", "failed joints", "bound (9)", "gap", ""):
-        levels.add_column(col, justify="right" if col in ("f", "worst ρ", "bound (9)", "gap")
-                          else "left")
+        levels.add_column(for_stdout(col), justify="right"
+                          if col in ("f", "worst ρ", "bound (9)", "gap") else "left")
     for lvl in result.levels:
-        note = "optimized" if lvl.optimized else ("f > r: ρ = 0" if lvl.f > mech.r else "")
+        note = "optimized" if lvl.optimized else (
+            for_stdout("f > r: ρ = 0") if lvl.f > mech.r else "")
         levels.add_row(str(lvl.f), f"{lvl.worst:.5f}", markup_safe(", ".join(lvl.worst_joints)),
                        f"{lvl.bound:.5f}", f"{lvl.gap:.5f}", note)
     out.print(levels)

@@ -14,7 +14,7 @@ from ..printable import visible
 
 #: ASCII spellings of the non-ASCII characters the output uses.
 ASCII_NAMES = {
-    "ρ": "rho", "σ": "sigma", "Σ": "sum", "π": "pi", "²": "^2", "≤": "<=", "≥": ">=",
+    "ρ": "rho", "σ": "sigma", "Σ": "sum ", "π": "pi", "²": "^2", "≤": "<=", "≥": ">=",
     "×": "x", "…": "...", "–": "-", "—": "-", "→": "->", "·": "*", "°": "deg", "≈": "~",
     "√": "sqrt", "━": "-", "─": "-", "│": "|", "•": "*", "✓": "ok", "✗": "x",
 }
@@ -72,3 +72,16 @@ def error_line(message: str) -> str:
 def plain_title(text: Any) -> str:
     """``text`` for a matplotlib title: ``$`` shown literally (no math mode), controls visible."""
     return visible(text).replace("$", r"\$")
+
+
+def for_stdout(text: str) -> str:
+    """``text`` with ASCII spellings (``rho``) when stdout cannot encode it.
+
+    Applied before rich measures the text, so that table columns stay aligned.
+    """
+    encoding = getattr(sys.stdout, "encoding", None) or "ascii"
+    try:
+        text.encode(encoding)
+        return text
+    except (UnicodeEncodeError, LookupError):
+        return "".join(c if ord(c) < 128 else ASCII_NAMES.get(c, "?") for c in text)
