@@ -91,7 +91,7 @@ def _progress() -> tuple[Any, Any]:
 
         def lines(stage: str, done: int, total: int) -> None:
             now = time.monotonic()
-            if now - started < 2.0:  # quick designs stay quiet
+            if now - started < 10.0:  # quick designs stay quiet
                 return
             if stage not in last or now - last[stage] >= 5.0 or done == total:
                 last[stage] = now

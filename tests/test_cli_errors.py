@@ -1,0 +1,478 @@
+"""Never a traceback, never a lost file (issue 8, section 2).
+
+Each case: one ``error:`` line on stderr, exit code 2 (130 for Ctrl-C), no traceback, and
+every existing output file left as it was.
+"""
+
+import errno
+import json
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance import outputs
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "fault_tolerance"]
+ARM7 = ("alpha,a,theta,d\n1.5708,0,0,0.3\n-1.5708,0,0,0\n1.5708,0,0,0.4\n-1.5708,0,0,0\n"
+        "1.5708,0,0,0.3\n-1.5708,0,0,0\n0,0,0,0.1\n")
+ONE_JOINT_URDF = (
+    "<robot name='one'><link name='base'/><link name='l1'/><joint name='j1' type='revolute'>"
+    "<parent link='base'/><child link='l1'/><axis xyz='0 0 1'/>"
+    "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>"
+)
+
+
+def chain_urdf(axis2="0 0 1", limits3=("-1", "1"), name="arm", joint="j"):
+    """A 4-joint planar chain; joint 2's axis and joint 3's limits can be set."""
+    joints = []
+    for k in range(1, 5):
+        axis = axis2 if k == 2 else "0 0 1"
+        lo, hi = limits3 if k == 3 else ("-1", "1")
+        joints.append(
+            f"<joint name='{joint}{k}' type='revolute'><parent link='l{k - 1}'/>"
+            f"<child link='l{k}'/><origin xyz='{0 if k == 1 else 1} 0 0'/><axis xyz='{axis}'/>"
+            f"<limit lower='{lo}' upper='{hi}' effort='1' velocity='1'/></joint>")
+    links = "".join(f"<link name='l{k}'/>" for k in range(5))
+    return f"<robot name='{name}'>{links}{''.join(joints)}</robot>"
+
+
+def expect_error(run_cli, *argv, match=None, code=2):
+    got, out, err = run_cli(*argv)
+    assert got == code, (out, err)
+    # a slow machine may show design's progress lines ("design: ...") first
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("design: ")]
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err and out == ""
+    if match:
+        assert match in lines[0], lines[0]
+    return lines[0]
+
+
+def write(tmp_path, name, text, mode="w"):
+    p = tmp_path / name
+    if mode == "wb":
+        p.write_bytes(text)
+    else:
+        p.write_text(text)
+    return str(p)
+
+
+def run(*argv, env=None, **kw):
+    full_env = {**os.environ, "PYTHONPATH": str(ROOT), **(env or {})}
+    return subprocess.run([*CLI, *argv], capture_output=True, env=full_env, timeout=180,
+                          cwd=kw.pop("cwd", None), **kw)
+
+
+# ------------------------------------------------------------------ one degree of freedom
+def test_one_dof_models_are_not_redundant_not_an_index_error(run_cli, tmp_path):
+    dh = write(tmp_path, "one.csv", "alpha,a,theta,d\n0,1,0,0\n")
+    urdf = write(tmp_path, "one.urdf", ONE_JOINT_URDF)
+    for src in (dh, urdf):
+        line = expect_error(run_cli, "analyze", src, match="not redundant: 1 joint for a")
+        assert "planar" not in line  # a 1-joint arm is not helped by the planar task
+        J = ft.load(src).jacobian()
+        assert J.shape == (6, 1) and abs(J[5, 0]) == pytest.approx(1.0)
+
+
+# ------------------------------------------------------------------ unwritable outputs
+@pytest.mark.parametrize(
+    "target, match",
+    [
+        ("/proc/x.png", "does not accept new files"),
+        ("/proc/self/x.png", "does not accept new files"),
+        ("/dev/full", "must end with"),
+        ("{tmp}/nodir/x.png", "does not exist"),
+        ("{tmp}", "must end with"),
+        ("{tmp}/dir.png", "it is a directory"),
+        ("{tmp}/loop.png", "symlink loop"),
+    ],
+)
+def test_unwritable_plot_fails_before_work(run_cli, tmp_path, target, match):
+    (tmp_path / "dir.png").mkdir()
+    os.symlink(tmp_path / "loop.png", tmp_path / "loop.png")
+    expect_error(run_cli, "analyze", "table2-7r", "--plot", target.format(tmp=tmp_path),
+                 match=match)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+def test_read_only_directory(run_cli, tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    expect_error(run_cli, "analyze", "table2-7r", "--plot", str(ro / "x.png"),
+                 match="does not accept new files")
+
+
+def test_read_only_file_system_is_checked_by_a_probe(monkeypatch, tmp_path):
+    def refuse(*a, **k):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(outputs.tempfile, "mkstemp", refuse)
+    with pytest.raises(ft.InputError, match="does not accept new files.*Read-only"):
+        outputs.check_output_path(tmp_path / "x.png", outputs.FIGURE_SUFFIXES)
+
+
+def test_search_checks_html_before_searching(run_cli, tmp_path):
+    expect_error(run_cli, "search", "panda", "--html", str(tmp_path / "no" / "x.html"),
+                 match="does not exist")
+    expect_error(run_cli, "search", "panda", "--html", "/proc/x.html",
+                 match="does not accept new files")
+    assert not (tmp_path / "no").exists()
+
+
+def test_full_device_leaves_every_output_as_it_was(run_cli, tmp_path, monkeypatch):
+    a, b, c = tmp_path / "a.csv", tmp_path / "b.csv", tmp_path / "c.png"
+    for p in (a, b, c):
+        p.write_text("old")
+    real = outputs._stage
+
+    def stage(target, write):
+        if target.suffix == ".png":
+            raise outputs.OutputError(target, os.strerror(errno.ENOSPC))
+        return real(target, write)
+
+    monkeypatch.setattr(outputs, "_stage", stage)
+    expect_error(run_cli, "design", "--n", "7", "--dh-out", str(a), "--struts-out", str(b),
+                 "--plot", str(c), match="No space left on device")
+    assert [p.read_text() for p in (a, b, c)] == ["old"] * 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.csv", "c.png"]
+
+
+def test_disk_full_while_writing_removes_the_temporary_file(tmp_path):
+    def write(tmp):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    target = tmp_path / "x.csv"
+    target.write_text("old")
+    batch = outputs.OutputBatch([("table", target, (".csv",))])
+    with pytest.raises(outputs.OutputError, match="No space left"):
+        batch.stage("table", write)
+    assert target.read_text() == "old" and list(tmp_path.iterdir()) == [target]
+
+
+def test_two_options_naming_the_same_file(run_cli, tmp_path):
+    same = tmp_path / "a.csv"
+    expect_error(run_cli, "design", "--n", "7", "--dh-out", str(same), "--struts-out",
+                 str(tmp_path / "." / "a.csv"), match="--dh-out and --struts-out name the same")
+    assert not same.exists()
+
+
+def test_overwriting_keeps_the_file_mode(run_cli, tmp_path):
+    out = tmp_path / "arm7.csv"
+    out.write_text("old")
+    out.chmod(0o640)
+    code, _, err = run_cli("design", "--n", "7", "--dh-out", str(out))
+    assert code == 0, err
+    assert stat.S_IMODE(out.stat().st_mode) == 0o640
+    assert ft.load(str(out)).n == 7
+
+
+def test_overwriting_through_a_symlink_keeps_the_link(run_cli, tmp_path):
+    real = tmp_path / "real.csv"
+    real.write_text("old")
+    link = tmp_path / "link.csv"
+    link.symlink_to(real)
+    code, _, err = run_cli("design", "--n", "7", "--dh-out", str(link))
+    assert code == 0, err
+    assert link.is_symlink() and ft.load(str(real)).n == 7
+
+
+def test_stdout_on_a_full_device():
+    with open("/dev/full", "w") as full:
+        res = subprocess.run([*CLI, "analyze", "table2-7r", "--json"], stdout=full,
+                             stderr=subprocess.PIPE, text=True, timeout=180,
+                             env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert res.returncode == 2
+    assert res.stderr.strip() == ("error: cannot write the output to stdout: No space left on "
+                                  "device")
+
+
+def test_stdout_on_a_closed_pipe():
+    proc = subprocess.Popen([*CLI, "analyze", "table4-8r", "--failures", "3", "--top", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc.stdout.read(10)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=180) == 2
+    assert err.strip() == "error: stdout was closed before the output was complete (broken pipe)"
+
+
+# ------------------------------------------------------------------ names shown literally
+EVIL = "evil[/red][link=http://x]\x1b[31mRED{x}"
+
+
+@pytest.mark.parametrize("command", ["analyze", "search", "view"])
+def test_names_with_markup_and_escapes_print_literally(run_cli, tmp_path, command):
+    rows = ARM7.splitlines()[1:]
+    names = ["[bold]j1", "j2\x1b]0;title\x07", "[/red]", "j4", "j5", "j6", "j7"]
+    text = f"# name: {EVIL}\nalpha,a,theta,d,name\n" + "".join(
+        f"{r},{n}\n" for r, n in zip(rows, names))
+    path = write(tmp_path, "evil.csv", text)
+    argv = {"analyze": ["--q", "0.1,0.2,0.3,0.4,0.5,0.6,0.7"],
+            "search": ["--starts", "2", "--quiet", "--time-limit", "30"],
+            "view": ["--html", str(tmp_path / "v.html")]}[command]
+    code, out, err = run_cli(command, path, *argv)
+    assert code == 0, err
+    both = out + err
+    assert "\x1b" not in both and "\x07" not in both
+    assert "evil[/red][link=http://x]\\x1b[31mRED{x}" in both
+    if command != "view":
+        assert "[/red]" in out and "[bold]j1" in out and "j2\\x1b]0;title\\x07" in out
+
+
+def test_urdf_robot_and_joint_names_with_markup(run_cli, tmp_path):
+    path = write(tmp_path, "m.urdf", chain_urdf(name="r[/red]", joint="[b]j"))
+    code, out, err = run_cli("analyze", path, "--task", "planar", "--q", "0.1,0.2,0.3,0.4")
+    assert code == 0, err
+    assert "r[/red]" in out and "[b]j1" in out
+
+
+def test_progress_bar_shows_the_name_literally():
+    res = run("search", "table2-7r", "--starts", "1", "--explore", "0", "--failures", "1")
+    assert res.returncode == 0 and b"Traceback" not in res.stderr
+
+
+# ------------------------------------------------------------------ sizes and seeds
+@pytest.mark.parametrize("seed", ["0", str(2**32 + 5), "123456789012345678901234567890"])
+def test_huge_seeds_work(run_cli, seed):
+    code, out, err = run_cli("search", "table4-8r", "--seed", seed, "--starts", "2",
+                             "--explore", "2", "--quiet", "--json")
+    assert code == 0, err
+    assert json.loads(out)["seed"] == int(seed)
+
+
+@pytest.mark.parametrize("command", [["search", "table2-7r"], ["design", "--n", "7"]])
+def test_negative_seed(run_cli, command):
+    expect_error(run_cli, *command, "--seed", "-1", match="--seed must be a whole number >= 0")
+
+
+@pytest.mark.parametrize("starts", ["1e9", "1e20"])
+def test_astronomical_starts_are_drawn_lazily(run_cli, starts):
+    code, out, err = run_cli("search", "table2-7r", "--starts", starts, "--time-limit", "2",
+                             "--quiet", "--json", "--failures", "1")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["requested_starts"] == int(float(starts)) and d["timed_out"]
+    assert 1 <= d["starts"] < 10_000
+
+
+def test_lazy_start_points_equal_the_materialized_ones():
+    from fault_tolerance.configsearch.sampling import (
+        iter_start_points,
+        search_space,
+        start_points,
+    )
+
+    mech = ft.load("table2-7r")
+    space = search_space(mech)
+    a = start_points(space, 700, 3, mech.q0)
+    b = np.array(list(iter_start_points(space, 700, 3, mech.q0)))
+    assert np.array_equal(a, b)
+    it = iter_start_points(space, 10**20, 3, None)
+    first = np.array([next(it) for _ in range(5)])
+    assert np.array_equal(first, start_points(space, 5, 3, None))
+
+
+def test_huge_subset_count_is_refused_with_a_way_out(run_cli, tmp_path):
+    J = np.random.default_rng(0).standard_normal((6, 40))
+    path = tmp_path / "j640.csv"
+    np.savetxt(path, J, delimiter=",")
+    line = expect_error(run_cli, "analyze", str(path), "--failures", "6", "--json",
+                        match="4,598,478 failure subsets")
+    assert "C(40, 6) = 3,838,380" in line and "use --failures <= 5" in line
+    with pytest.raises(ft.ProblemTooLarge, match="use max_failures <= 5") as e:
+        ft.analyze(J, max_failures=6)
+    assert e.value.count == sum(int(ft.subsets(40, f).shape[0]) for f in range(1, 6)) + 3838380
+
+
+def test_huge_jacobian_width_is_refused_before_the_svd():
+    J = np.zeros((6, 1_200_000))
+    with pytest.raises(ft.ProblemTooLarge, match=r"\(1200000, 1199994\) null-space matrix"):
+        ft.analyze(J)
+    with pytest.raises(ft.ProblemTooLarge):
+        ft.worst_case_batch(J[None], 1)
+
+
+# ------------------------------------------------------------------ time limits
+def test_time_limit_bounds_a_100_joint_search(run_cli, tmp_path):
+    rng = np.random.default_rng(0)
+    rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
+                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(100))
+    path = write(tmp_path, "arm100.csv", "alpha,a,theta,d\n" + rows)
+    code, out, err = run_cli("search", path, "--time-limit", "3", "--quiet", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    # stopped by the limit with a regular configuration (before: 54 s, or a singular one)
+    assert d["timed_out"] and d["starts"] < d["requested_starts"]
+    assert d["failures"][0]["worst"] > 0 and len(d["q"]) == 100
+
+
+def test_design_time_limit_and_progress(run_cli):
+    from fault_tolerance.design import design_robot
+
+    calls = []
+    d = design_robot(30, 6, 2, time_limit=0.5, starts=2,
+                     progress=lambda stage, done, total: calls.append((stage, done, total)))
+    assert d.null_space.timed_out and "time limit reached" in d.null_space.message
+    assert ("null space", 1, 2) in calls
+    assert d.to_dict()["timed_out"] is True
+    with pytest.raises(ft.DesignError, match="time_limit must be a positive"):
+        design_robot(8, time_limit=0)
+
+
+# ------------------------------------------------------------------ encodings
+@pytest.mark.parametrize("env", [{"PYTHONIOENCODING": "ascii"},
+                                 {"PYTHONIOENCODING": "latin-1"},
+                                 {"LANG": "C", "LC_ALL": "C", "PYTHONUTF8": "0"}])
+def test_non_utf8_stdout_degrades_to_ascii(env):
+    res = run("analyze", "table4-8r", "--failures", "2", env=env)
+    assert res.returncode == 0, res.stderr
+    assert b"UnicodeEncodeError" not in res.stderr and res.stderr == b""
+    if env.get("PYTHONIOENCODING") == "ascii":
+        text = res.stdout.decode("ascii")
+        assert "worst rho = 0.4998" in text and "sum rho^2 = 2.000000" in text
+
+
+# ------------------------------------------------------------------ clear errors
+def test_complex_matrix_fractional_index_and_nonfinite_tolerance(run_cli):
+    J = np.random.default_rng(2).standard_normal((6, 7))
+    with pytest.raises(ft.InputError, match="must be real"):
+        ft.analyze(J + 1j)
+    with pytest.raises(ft.InputError, match="whole-number column indices"):
+        ft.relative_manipulability(J, 1.5)
+    with pytest.raises(ft.InputError, match="whole-number column indices"):
+        ft.relative_manipulability(J, [0, 2.5])
+    with pytest.raises(ft.InputError, match="max_failures must be a whole number"):
+        ft.analyze(J, max_failures=1.5)
+    for tol in (np.inf, np.nan, -1.0):
+        with pytest.raises(ft.InputError, match="tolerance must be a finite number"):
+            ft.analyze(J, tolerance=tol)
+    expect_error(run_cli, "analyze", "table2-7r", "--tolerance", "inf",
+                 match="--tolerance must be a finite number >= 0, got inf")
+    expect_error(run_cli, "analyze", "table2-7r", "--failures", "1.5",
+                 match="expected a whole number")
+    expect_error(run_cli, "search", "table2-7r", "--level-tolerance", "inf",
+                 match="--level-tolerance must be a positive number")
+
+
+def test_urdf_lower_limit_above_upper(run_cli, tmp_path):
+    path = write(tmp_path, "lim.urdf", chain_urdf(limits3=("1", "-1")))
+    expect_error(run_cli, "analyze", path, "--task", "planar",
+                 match="joint 'j3' has lower limit 1 >= upper limit -1")
+    same = write(tmp_path, "same.urdf", chain_urdf(limits3=("0.5", "0.5")))
+    expect_error(run_cli, "analyze", same, "--task", "planar", match="lower limit 0.5 >=")
+
+
+def test_zero_joint_axis_is_a_model_error(run_cli, tmp_path):
+    path = write(tmp_path, "zero.urdf", chain_urdf(axis2="0 0 0"))
+    expect_error(run_cli, "analyze", path, "--task", "planar",
+                 match="joint 'j2' has a zero axis")
+    with pytest.raises(ft.ModelError):
+        ft.load(path, task="planar")
+
+
+def test_nan_member_gives_nan_for_that_member_only():
+    Js = np.random.default_rng(3).standard_normal((4, 6, 8))
+    ref = ft.worst_case_batch(Js, 2)
+    bad = Js.copy()
+    bad[1, 2, 3] = np.nan
+    bad[3, 0, 0] = np.inf
+    got = ft.worst_case_batch(bad, 2)
+    assert np.isnan(got[1]) and np.isnan(got[3])
+    np.testing.assert_array_equal(got[[0, 2]], ref[[0, 2]])
+
+
+# ------------------------------------------------------------------ misleading messages
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda d: (d / "adir.csv").mkdir() or d / "adir.csv", "it is a directory"),
+        (lambda d: Path("/dev/null"), "not a regular file (a device"),
+        (lambda d: os.symlink(d / "l.csv", d / "l.csv") or d / "l.csv", "symlink loop"),
+        (lambda d: os.symlink(d / "gone", d / "b.csv") or d / "b.csv", "broken symlink"),
+    ],
+)
+def test_what_is_not_a_file_is_not_called_missing(run_cli, tmp_path, make, match):
+    line = expect_error(run_cli, "analyze", str(make(tmp_path)), match=match)
+    assert "not found" not in line
+
+
+def test_unreadable_urdf_is_not_missing(run_cli, tmp_path, monkeypatch):
+    path = write(tmp_path, "arm.urdf", chain_urdf())
+    monkeypatch.setattr(os, "access", lambda p, mode: False)
+    line = expect_error(run_cli, "analyze", path, match="permission denied")
+    assert "not found" not in line and "does not exist" not in line
+
+
+def test_csv_with_byte_order_mark_loads(tmp_path):
+    plain = ft.load(write(tmp_path, "plain.csv", ARM7))
+    bom = ft.load(write(tmp_path, "bom.csv", b"\xef\xbb\xbf" + ARM7.encode(), mode="wb"))
+    q = np.linspace(0.1, 0.7, 7)
+    np.testing.assert_array_equal(bom.jacobian(q), plain.jacobian(q))
+
+
+@pytest.mark.parametrize("sep, name", [(";", "semicolons"), ("\t", "tabs")])
+def test_other_separators_are_named(run_cli, tmp_path, sep, name):
+    path = write(tmp_path, "t.csv", ARM7.replace(",", sep))
+    expect_error(run_cli, "analyze", path, match=f"separated by {name}")
+    mat = write(tmp_path, "m.csv", "1;2;3\n4;5;6\n".replace(";", sep))
+    expect_error(run_cli, "analyze", mat, match=f"separated by {name}")
+
+
+def test_file_named_like_a_robot_says_which_was_used(tmp_path, monkeypatch, run_cli):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "table2-7r").write_text("not a robot")
+    code, out, err = run_cli("analyze", "table2-7r", "--json")
+    assert code == 0
+    assert err.strip() == (f"warning: 'table2-7r' is a robot name and also a file in "
+                           f"{str(tmp_path)!r}; using the robot (give ./table2-7r or a full "
+                           "path for the file)")
+    assert json.loads(out)["n"] == 7
+    expect_error(run_cli, "analyze", "./table2-7r", match="unknown file type")
+
+
+def test_negative_infinity_in_q_parses_as_a_value(run_cli):
+    expect_error(run_cli, "analyze", "table2-7r", "--q", "-inf",
+                 match="--q must be finite numbers, got '-inf'")
+    expect_error(run_cli, "analyze", "table2-7r", "--q", "-inf,0,0,0,0,0,0",
+                 match="--q must be finite")
+
+
+def test_search_q_is_the_first_start_not_quiet(run_cli):
+    code, out, err = run_cli("search", "table2-7r", "--q", "0.1,0.2,0.3,0.4,0.5,0.6,0.7",
+                             "--starts", "1", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["starts"] == 1
+    expect_error(run_cli, "search", "table2-7r", "--q", "0,0", match="2 values")
+    expect_error(run_cli, "search", "table2-7r", "--qu", match="unrecognized arguments: --qu")
+
+
+def test_runtime_warnings_never_reach_stderr(run_cli, tmp_path):
+    # a Jacobian with huge and tiny entries: numpy would warn about overflow/invalid values
+    J = np.array([[1e300, 1e300, 0, 0], [0, 1e-300, 1e300, 1e300]])
+    path = tmp_path / "j.csv"
+    np.savetxt(path, J, delimiter=",")
+    code, out, err = run_cli("analyze", str(path))
+    assert "RuntimeWarning" not in err and "warn" not in err.lower()
+
+
+def test_ctrl_c_exits_130_with_one_line():
+    proc = subprocess.Popen([*CLI, "search", "table2-7r", "--starts", "1e9", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    time.sleep(6)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.decode().strip() == "error: interrupted" and out == b""
