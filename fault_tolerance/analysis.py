@@ -12,7 +12,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from itertools import chain, combinations
 from math import comb
 from typing import Any
 
@@ -34,25 +33,42 @@ MINOR_EPS = 1e-14
 ZERO_TOL = 1e-7
 
 
+#: Subset arrays up to this many entries are cached (at most 64 of them: <= 512 MB is
+#: never reached in practice, a few MB typically); larger ones are built on each call.
+_SUBSET_CACHE_ENTRIES = 1 << 20
+
+
 def subsets(n: int, f: int) -> np.ndarray:
     """All f-subsets of range(n) in lexicographic order, shape (C(n, f), f), dtype int.
 
-    The result is cached and read-only (copy it before writing).
+    Built vectorized (each level bordered from the previous one, :func:`.minors.grow`);
+    small results are cached. The result is read-only (copy it before writing).
     """
-    return _subsets(int(n), int(f))
+    n, f = int(n), int(f)
+    if 0 <= f <= n and comb(n, f) * max(f, 1) > _SUBSET_CACHE_ENTRIES:
+        return _build_subsets(n, f)
+    return _subsets(n, f)
 
 
-@lru_cache(maxsize=128)
+@lru_cache(maxsize=64)
 def _subsets(n: int, f: int) -> np.ndarray:
+    return _build_subsets(n, f)
+
+
+def _build_subsets(n: int, f: int) -> np.ndarray:
+    from .minors import grow
+
     if f < 0 or f > n:
         out = np.zeros((0, max(f, 0)), dtype=int)
     elif f == 0:
         out = np.zeros((1, 0), dtype=int)
     else:
-        count = comb(n, f)
-        out = np.fromiter(
-            chain.from_iterable(combinations(range(n), f)), dtype=int, count=count * f
-        ).reshape(count, f)
+        start = f - 1
+        while start > 0 and comb(n, start) * start > _SUBSET_CACHE_ENTRIES:
+            start -= 1
+        out = _subsets(n, start) if start > 0 else np.zeros((1, 0), dtype=int)
+        for _ in range(start, f):
+            out = grow(out, n)
     out.setflags(write=False)
     return out
 
@@ -61,7 +77,8 @@ def _check_matrix(J: Any) -> np.ndarray:
     if np.iscomplexobj(J):
         raise InputError("a Jacobian must be real; got a complex matrix")
     try:
-        arr = np.asarray(J, dtype=float)
+        # C order: the results do not depend on how the caller laid the matrix out
+        arr = np.ascontiguousarray(J, dtype=float)
     except (TypeError, ValueError) as e:
         raise InputError(f"a Jacobian must be a 2-D array of real numbers: {e}") from e
     if arr.ndim != 2:
@@ -74,16 +91,44 @@ def _check_matrix(J: Any) -> np.ndarray:
     return arr
 
 
+def _gesdd(a: np.ndarray, full: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(singular values, V^T or None) of an (m, n) array by LAPACK gesdd, called directly."""
+    from scipy.linalg import lapack
+
+    if full:
+        _, s, vt, info = lapack.dgesdd(a, compute_uv=1, full_matrices=1)
+    else:
+        _, s, vt, info = lapack.dgesdd(a, compute_uv=0)
+        vt = None
+    if info != 0:  # gesdd did not converge: numpy's driver (gesdd as well, other workspace)
+        if full:
+            _, s, vt = np.linalg.svd(a, full_matrices=True)
+        else:
+            s = np.linalg.svd(a, compute_uv=False)
+    return s, vt
+
+
 def _null_space_and_singular_values(
     arr: np.ndarray, rtol: float = RANK_RTOL, hint: str = ""
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(N (n, r), singular values (m,)) of a checked full-rank (m, n) array, one SVD."""
+    """(N (n, r), w(J)) of a checked full-rank (m, n) array, one SVD.
+
+    The rank test is scale-free (the rule of :func:`fault_tolerance.singular_mask`): the
+    SVD is of the row-equilibrated J (rows of unit norm), which has the same null space;
+    w(J) is the product of its singular values and the row norms.
+    """
     m, n = arr.shape
-    _, s, vt = np.linalg.svd(arr, full_matrices=True)
+    norms = np.sqrt(np.einsum("ij,ij->i", arr, arr))
+    if np.any(norms == 0.0):
+        s = np.linalg.svd(arr, compute_uv=False)
+        rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
+        raise SingularConfigurationError(min(rank, m - 1), m, np.sort(s)[: min(3, m)], hint=hint)
+    s, vt = _gesdd(arr / norms[:, None], full=True)
     rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
     if rank < m:
-        raise SingularConfigurationError(rank, m, np.sort(s)[: min(3, m)], hint=hint)
-    return vt[m:].T.copy(), s
+        sj = np.linalg.svd(arr, compute_uv=False)
+        raise SingularConfigurationError(rank, m, np.sort(sj)[: min(3, m)], hint=hint)
+    return vt[m:].T.copy(), float(np.prod(s) * np.prod(norms))
 
 
 def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
@@ -211,23 +256,24 @@ def null_spaces_batch(
 def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
     """Worst-case rho over all f-subsets for each Jacobian of a (B, m, n) stack, shape (B,).
 
-    Vectorized over configurations and subsets (no Python loop over either). Jacobians
-    that lose rank get NaN, since rho is undefined there.
+    Vectorized over configurations and subsets (no Python loop over either), without a
+    per-configuration SVD (:func:`fault_tolerance.kernel.worst_case_jacobians`).
+    Jacobians that lose rank (the scale-free :func:`fault_tolerance.singular_mask`) or
+    have non-finite entries get NaN, since rho is undefined there; the others are not
+    affected.
     """
+    from .kernel import worst_case_jacobians
+
     if np.iscomplexobj(jacobians):
         raise InputError("Jacobians must be real; got complex values")
     arr = np.asarray(jacobians, dtype=float)
     if arr.ndim != 3:
         raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
+    if arr.shape[2] <= arr.shape[1]:
+        raise NotRedundantError(arr.shape[2], arr.shape[1])
     K = check_max_failures(f, arr.shape[2], parameter="f")
     check_problem_size(arr.shape[2], arr.shape[1], K, parameter="f")
-    bad = ~np.all(np.isfinite(arr), axis=(-1, -2))
-    safe = np.where(bad[:, None, None], np.eye(*arr.shape[1:]), arr) if bad.any() else arr
-    N, s = null_spaces_batch(safe, return_singular_values=True)
-    worst = rho_from_null_space(N, K).min(axis=-1)
-    singular = bad | (s[:, -1] <= RANK_RTOL * np.maximum(s[:, 0], np.finfo(float).tiny))
-    worst[singular] = np.nan
-    return worst
+    return worst_case_jacobians(arr, K, singular_values=False).worst[:, -1].copy()
 
 
 def manipulability(J: Any) -> float:
@@ -331,9 +377,13 @@ class FailureLevel:
         """Joint names of subset number ``k``."""
         return tuple(self.joint_names[i] for i in self.subsets[k])
 
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``)."""
-        return {
+    def to_dict(self, indices: bool = True) -> dict:
+        """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``).
+
+        ``indices=False`` leaves out the per-subset ``indices`` list (streamed
+        separately by :mod:`fault_tolerance.report_json`).
+        """
+        out = {
             "f": self.f,
             "worst": self.worst,
             "worst_joints": list(self.worst_joints),
@@ -346,11 +396,19 @@ class FailureLevel:
             "speed_retained": self.speed_retained,
             "min_singular_value": self.min_singular_value,
             "equally_fault_tolerant": self.equally_fault_tolerant,
-            "indices": [
-                {"joints": list(self.names(k)), "rho": float(self.rho[k])}
-                for k in range(len(self.rho))
-            ],
         }
+        if indices:
+            out["indices"] = self.indices()
+        return out
+
+    def indices(self) -> list[dict]:
+        """The ``indices`` entries: ``{"joints": [...], "rho": rho}`` per subset, in order.
+
+        Built from whole-array conversions (one object array of names gathered by the
+        subsets, ``tolist``), not a numpy lookup per subset.
+        """
+        names = np.array(self.joint_names, dtype=object)[self.subsets].tolist()
+        return [{"joints": j, "rho": r} for j, r in zip(names, self.rho.tolist())]
 
 
 @dataclass(frozen=True, eq=False)
@@ -432,8 +490,11 @@ class Report:
                 break
         return "; ".join(parts)
 
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary following the ``analyze --json`` contract."""
+    def to_dict(self, indices: bool = True) -> dict:
+        """JSON-ready dictionary following the ``analyze --json`` contract.
+
+        ``indices=False``: the levels without their per-subset ``indices`` lists.
+        """
         return {
             "joints": list(self.joint_names),
             "n": self.n,
@@ -445,8 +506,66 @@ class Report:
             "verdict": self.verdict(),
             "max_failures": len(self.levels),
             "tolerance": self.levels[0].tolerance if self.levels else None,
-            "failures": [lvl.to_dict() for lvl in self.levels],
+            "failures": [lvl.to_dict(indices) for lvl in self.levels],
         }
+
+
+#: Levels with at most this many subsets get their statistics in plain Python (numpy's
+#: per-call overhead dominates for a handful of numbers).
+_TINY = 32
+
+
+def _level(
+    arr: np.ndarray,
+    names: tuple[str, ...],
+    f: int,
+    r: int,
+    idx: np.ndarray,
+    rho: np.ndarray,
+    tolerance: float,
+) -> FailureLevel:
+    """The :class:`FailureLevel` of f failures from its subsets and rho."""
+    m, n = arr.shape
+    C = rho.shape[0]
+    if C <= _TINY:
+        vals = rho.tolist()
+        k = vals.index(min(vals))
+        worst, best = vals[k], max(vals)
+        mean = sum(vals) / C
+        sum_squares = sum(v * v for v in vals)
+    else:
+        k = int(np.argmin(rho))
+        worst, best = float(rho[k]), float(rho.max())
+        mean = float(rho.mean())
+        sum_squares = float(np.einsum("i,i->", rho, rho))
+    failed = idx[k]
+    keep = np.ones(n, dtype=bool)
+    keep[failed] = False
+    smin = float(_gesdd(arr[:, keep], full=False)[0][-1]) if n - f >= m else 0.0
+    b = bound(n, r, f)
+    if f > r:
+        equal = False  # eq. (13) is defined for f <= r; for f > r every rho is 0
+    elif C <= _TINY:
+        equal = all(abs(v - b) <= tolerance for v in vals)
+    else:
+        equal = bool(np.all(np.abs(rho - b) <= tolerance))
+    return FailureLevel(
+        f=f,
+        subsets=idx,
+        rho=rho,
+        joint_names=names,
+        worst=worst,
+        worst_subset=tuple(int(i) for i in failed),
+        best=best,
+        mean=mean,
+        bound=b,
+        sum_squares=sum_squares,
+        expected_sum_squares=comb(r, f),
+        speed_retained=float(worst ** (1.0 / m)),
+        min_singular_value=smin,
+        equally_fault_tolerant=equal,
+        tolerance=tolerance,
+    )
 
 
 def analyze(
@@ -479,42 +598,26 @@ def analyze(
         raise InputError(f"tolerance must be a finite number >= 0, got {tolerance!r}",
                          parameter="tolerance")
     check_problem_size(n, m, K)
-    N, sv = _null_space_and_singular_values(arr, hint=hint)
+    N, w = _null_space_and_singular_values(arr, hint=hint)
     levels = []
+    P = np.einsum("ia,ja->ij", N, N)
+    # the diagonal without cancellation: P_ii = |N_i|^2
+    P[np.arange(n), np.arange(n)] = np.einsum("ia,ia->i", N, N)
+    from .minors import level_minors
+
+    computed = level_minors(P, min(K, r), subsets) if r >= 1 else []
     for f in range(1, K + 1):
-        idx = subsets(n, f)
-        rho = rho_from_null_space(N, f, idx)
-        k = int(np.argmin(rho))
-        keep = np.ones(n, dtype=bool)
-        keep[idx[k]] = False
-        reduced = arr[:, keep]
-        smin = float(np.linalg.svd(reduced, compute_uv=False)[-1]) if reduced.shape[1] >= m else 0.0
-        b = bound(n, r, f)
-        worst = float(rho[k])
-        levels.append(
-            FailureLevel(
-                f=f,
-                subsets=idx,
-                rho=rho,
-                joint_names=names,
-                worst=worst,
-                worst_subset=tuple(int(i) for i in idx[k]),
-                best=float(rho.max()),
-                mean=float(rho.mean()),
-                bound=b,
-                sum_squares=float(np.sum(rho**2)),
-                expected_sum_squares=comb(r, f),
-                speed_retained=float(worst ** (1.0 / m)),
-                min_singular_value=smin,
-                # eq. (13) is defined for f <= r; for f > r every rho is 0 (no tolerance)
-                equally_fault_tolerant=bool(f <= r and np.all(np.abs(rho - b) <= tolerance)),
-                tolerance=tolerance,
-            )
-        )
+        if f <= r:
+            idx, minors = computed[f - 1]
+            rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0)))
+        else:
+            idx = subsets(n, f)
+            rho = np.zeros(idx.shape[0])
+        levels.append(_level(arr, names, f, r, idx, rho, tolerance))
     return Report(
         joint_names=names,
         jacobian=arr,
-        manipulability=float(np.prod(sv)),
+        manipulability=w,
         null_space=N,
         levels=tuple(levels),
     )

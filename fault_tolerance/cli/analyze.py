@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 import numpy as np
 
 from ..analysis import Report
 from ..mechanism_analysis import analyze_mechanism
-from ..outputs import FIGURE_SUFFIXES, OutputBatch
+from ..outputs import FIGURE_SUFFIXES, OutputBatch, json_document
+from ..report_json import write_report_json
 from .common import (
     add_q_arguments,
     add_source_arguments,
@@ -18,17 +20,16 @@ from .common import (
     info,
     load_from_args,
     number,
-    print_json,
     q_from_args,
 )
-from .terminal import for_stdout, markup_safe, plain_title
+from .terminal import for_stdout, markup_safe, plain_title, visible
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r
   fault-tolerance analyze table4-8r --failures 2 --json
   fault-tolerance analyze panda --q 0.3,-0.5,0.2,-2.0,0.1,1.8,0.6 --plot panda.png
   fault-tolerance analyze panda --q -30,20,10,-100,0,90,45 --degrees
-  fault-tolerance analyze robots/table1-gsp7.csv
+  fault-tolerance analyze my_platform.csv
   fault-tolerance analyze my_arm.urdf --tip tool0 --package-dir ./meshes
 """
 
@@ -57,11 +58,11 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def report_dict(mech: Any, q: np.ndarray, report: Report) -> dict:
+def report_dict(mech: Any, q: np.ndarray, report: Report, indices: bool = True) -> dict:
     """The ``--json`` body: the report plus the robot, source, task and q (docs/schema.md)."""
     out = {"robot": mech.name, "source": mech.source, "task": mech.task,
            "tip": mech.tip_frame, "q": [float(v) for v in q]}
-    out.update(report.to_dict())
+    out.update(report.to_dict(indices))
     return out
 
 
@@ -71,6 +72,7 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
 
     out = console()
     out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
+    out.print(visible(mech.describe_chain()), markup=False)
     if mech.has_kinematics:
         out.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
     out.print(f"manipulability w(J) = {report.manipulability:.6g}")
@@ -112,7 +114,7 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
 def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
     outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES)])
-    mech = load_from_args(args)
+    mech = load_from_args(args, geometry=False)
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, max_failures=args.max_failures,
                                tolerance=args.tolerance)
@@ -123,7 +125,9 @@ def run(args: argparse.Namespace) -> int:
     for path in outputs.commit():
         info(f"wrote {path}")
     if args.json:
-        print_json("analyze", report_dict(mech, q, report))
+        # the per-subset indices are streamed (800,000 of them at n = 40, K = 5)
+        write_report_json(json_document("analyze", report_dict(mech, q, report, indices=False)),
+                          report, sys.stdout)
     else:
         print_report(mech, q, report, top=args.top)
     return 0

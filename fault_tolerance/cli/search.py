@@ -23,7 +23,7 @@ from .common import (
     print_json,
     q_from_args,
 )
-from .terminal import for_stdout, markup_safe
+from .terminal import for_stdout, markup_safe, visible
 
 EPILOG = f"""examples:
   fault-tolerance search table2-7r --no-nominal --seed 1
@@ -106,6 +106,7 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
 
     out = console()
     out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
+    out.print(visible(mech.describe_chain()), markup=False)
     stop = " (time limit reached)" if result.timed_out else ""
     out.print(
         f"{result.starts} of {result.requested_starts:,} starts{stop}, "
@@ -152,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     pose = None if args.pose is None else parse_vector(args.pose, "--pose")
     if args.q is not None and args.no_nominal:
         raise InputError("--q gives the first start; it cannot be combined with --no-nominal")
-    mech = load_from_args(args)
+    mech = load_from_args(args, geometry=bool(args.html or args.view))
     if args.q is not None:
         mech = dataclasses.replace(mech, q0=q_from_args(mech, args))
     result = search(
