@@ -31,6 +31,7 @@ def _json(run_cli, *argv):
         ("search", ["table4-8r", "--failures", "2", "--starts", "2", "--explore", "0",
                     "--quiet"]),
         ("design", ["--n", "8", "--failures", "2"]),
+        ("map", ["table4-8r", "--failures", "2", "--samples", "256", "--no-progress"]),
     ],
 )
 def test_every_command_has_schema_version_and_failure_levels(run_cli, command, argv):

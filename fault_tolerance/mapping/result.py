@@ -242,6 +242,7 @@ class MapResult:
             "critical_joints": list(self.critical_joints),
             "critical_fraction": {j: float(c) for j, c in zip(self.joint_names,
                                                               self.critical_fraction)},
+            "max_failures": len(levels),
             "failures": levels,
             "sigma_min": self.sigma_min.to_dict(),
             "manipulability": self.manipulability.to_dict(),
