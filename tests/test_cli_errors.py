@@ -186,6 +186,7 @@ def test_overwriting_through_a_symlink_keeps_the_link(run_cli, tmp_path):
     assert link.is_symlink() and ft.load(str(real)).n == 7
 
 
+@pytest.mark.slow
 def test_stdout_on_a_full_device():
     with open("/dev/full", "w") as full:
         res = subprocess.run([*CLI, "analyze", "table2-7r", "--json"], stdout=full,
@@ -196,6 +197,7 @@ def test_stdout_on_a_full_device():
                                   "device")
 
 
+@pytest.mark.slow
 def test_stdout_on_a_closed_pipe():
     proc = subprocess.Popen([*CLI, "analyze", "table4-8r", "--failures", "3", "--top", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -237,12 +239,14 @@ def test_urdf_robot_and_joint_names_with_markup(run_cli, tmp_path):
     assert "r[/red]" in out and "[b]j1" in out
 
 
+@pytest.mark.slow
 def test_progress_bar_shows_the_name_literally():
     res = run("search", "table2-7r", "--starts", "1", "--explore", "0", "--failures", "1")
     assert res.returncode == 0 and b"Traceback" not in res.stderr
 
 
 # ------------------------------------------------------------------ sizes and seeds
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", ["0", str(2**32 + 5), "123456789012345678901234567890"])
 def test_huge_seeds_work(run_cli, seed):
     code, out, err = run_cli("search", "table4-8r", "--seed", seed, "--starts", "2",
@@ -256,6 +260,7 @@ def test_negative_seed(run_cli, command):
     expect_error(run_cli, *command, "--seed", "-1", match="--seed must be a whole number >= 0")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("starts", ["1e9", "1e20"])
 def test_astronomical_starts_are_drawn_lazily(run_cli, starts):
     code, out, err = run_cli("search", "table2-7r", "--starts", starts, "--time-limit", "2",
@@ -304,6 +309,7 @@ def test_huge_jacobian_width_is_refused_before_the_svd():
 
 
 # ------------------------------------------------------------------ time limits
+@pytest.mark.slow
 def test_time_limit_bounds_a_100_joint_search(run_cli, tmp_path):
     rng = np.random.default_rng(0)
     rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
@@ -317,6 +323,7 @@ def test_time_limit_bounds_a_100_joint_search(run_cli, tmp_path):
     assert d["failures"][0]["worst"] > 0 and len(d["q"]) == 100
 
 
+@pytest.mark.slow
 def test_design_time_limit_and_progress(run_cli):
     from fault_tolerance.design import design_robot
 
@@ -331,6 +338,7 @@ def test_design_time_limit_and_progress(run_cli):
 
 
 # ------------------------------------------------------------------ encodings
+@pytest.mark.slow
 @pytest.mark.parametrize("env", [{"PYTHONIOENCODING": "ascii"},
                                  {"PYTHONIOENCODING": "latin-1"},
                                  {"LANG": "C", "LC_ALL": "C", "PYTHONUTF8": "0"}])
@@ -467,6 +475,7 @@ def test_runtime_warnings_never_reach_stderr(run_cli, tmp_path):
     assert "RuntimeWarning" not in err and "warn" not in err.lower()
 
 
+@pytest.mark.slow
 def test_ctrl_c_exits_130_with_one_line():
     proc = subprocess.Popen([*CLI, "search", "table2-7r", "--starts", "1e9", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,

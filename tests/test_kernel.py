@@ -369,12 +369,12 @@ def test_streamed_json_equals_the_dict(name, K, monkeypatch):
     import json
 
     import fault_tolerance.report_json as rj
-    from fault_tolerance.cli.analyze import analyze_mechanism, report_dict
+    from fault_tolerance.cli.analyze import report_dict
     from fault_tolerance.outputs import to_json
 
     monkeypatch.setattr(rj, "CHUNK", 7)
     mech = ft.load(name)
-    rep = analyze_mechanism(mech, mech.q0 + 0.1, K, 1e-3)
+    rep = ft.analyze_mechanism(mech, mech.q0 + 0.1, max_failures=K)
     buf = io.StringIO()
     rj.write_report_json(report_dict(mech, mech.q0 + 0.1, rep, indices=False), rep, buf)
     assert json.loads(buf.getvalue()) == json.loads(to_json(report_dict(mech, mech.q0 + 0.1, rep)))

@@ -24,6 +24,7 @@ def _json(run_cli, *argv):
     return json.loads(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "command, argv",
     [
@@ -54,6 +55,7 @@ def test_robots_json_has_schema(run_cli):
     assert d["schema"] == "fault-tolerance/robots/1" and "table2-7r" in d["builtin"]
 
 
+@pytest.mark.slow
 def test_critical_joints_mean_the_same_in_search_and_analyze(run_cli, tmp_path):
     # a prismatic slider that never moves the tip (position task): rho = 0 when it fails alone
     path = tmp_path / "slider.csv"
