@@ -234,6 +234,17 @@ class _Deadline(Exception):
     """Raised inside an SLSQP run when the time limit has passed."""
 
 
+def _timed(func: Callable, deadline: float) -> Callable:
+    """``func`` that raises :class:`_Deadline` once ``time.perf_counter()`` passes ``deadline``."""
+
+    def timed(x: np.ndarray) -> np.ndarray:
+        if time.perf_counter() > deadline:
+            raise _Deadline
+        return func(x)
+
+    return timed
+
+
 def _optimize_level(
     N0: np.ndarray, f: int, floors: dict[int, float], maxiter: int,
     deadline: float | None = None,
@@ -245,14 +256,8 @@ def _optimize_level(
     n, r = N0.shape
     objective, grad, cons = _level_problem(n, r, f, floors)
     if deadline is not None:
-        inner = cons[1]["fun"]
-
-        def timed(x: np.ndarray) -> np.ndarray:
-            if time.perf_counter() > deadline:
-                raise _Deadline
-            return inner(x)
-
-        cons[1] = {**cons[1], "fun": timed}
+        cons = [{**c, "fun": _timed(c["fun"], deadline), "jac": _timed(c["jac"], deadline)}
+                for c in cons]
     idx = subsets(n, f)
     t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
     x0 = np.concatenate([N0.ravel(), [t0]])
