@@ -34,7 +34,7 @@ lint: $(DEVSTAMP)
 # The whole suite (notebooks, browser screenshots, random-start searches, the wheel install).
 test: $(DEVSTAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -n $(WORKERS)
+	$(BIN)/python -m pytest -n $(WORKERS) --dist loadgroup
 
 # The fast lane for development: every test not marked slow, in one process.
 check: $(DEVSTAMP)

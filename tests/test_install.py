@@ -24,6 +24,9 @@ from fault_tolerance.loaders.builtin import PACKAGE_ROBOTS
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# One wheel and one venv for the module, also under pytest-xdist (make test: --dist loadgroup).
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("install")]
+
 
 def _run(cmd, cwd, env=None, timeout=600):
     proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True,
@@ -63,7 +66,6 @@ def installed(tmp_path_factory):
     return python, venv / "bin", wheel, env, elsewhere
 
 
-@pytest.mark.slow
 def test_wheel_ships_the_robot_tables_license_and_version(installed):
     _, _, wheel, _, _ = installed
     with zipfile.ZipFile(wheel) as zf:
@@ -80,7 +82,6 @@ def test_wheel_ships_the_robot_tables_license_and_version(installed):
     assert "Requires-Dist: meshcat<0.4,>=0.3.2" in metadata
 
 
-@pytest.mark.slow
 def test_installed_package_loads_every_builtin_from_another_directory(installed):
     python, _, _, env, elsewhere = installed
     code = (
@@ -101,7 +102,6 @@ def test_installed_package_loads_every_builtin_from_another_directory(installed)
                              "eq11-jacobian", "eq12-jacobian", "eq26-jacobian"}
 
 
-@pytest.mark.slow
 def test_installed_command_analyzes_a_builtin_from_another_directory(installed):
     _, bindir, _, env, elsewhere = installed
     proc = _run([str(bindir / "fault-tolerance"), "analyze", "table2-7r", "--json"],

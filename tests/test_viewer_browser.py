@@ -36,7 +36,7 @@ FG_DELTA = 30
 MIN_FOREGROUND = 0.015
 MIN_RED = 300
 
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
 
 def find_chromium() -> str | None:
