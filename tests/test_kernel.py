@@ -145,7 +145,8 @@ def test_fast_kernel_matches_svd_oracle_on_1e5(name, K):
     np.testing.assert_array_equal(ft.worst_case_batch(J, K), wc.worst[:, K - 1])
 
 
-@pytest.mark.parametrize("name,K", [("panda", 1), ("table4-8r", 2), ("random6x12", 2)])
+@pytest.mark.parametrize("name,K", [pytest.param("panda", 1, marks=pytest.mark.slow),
+                                    ("table4-8r", 2), ("random6x12", 2)])
 def test_fast_kernel_matches_column_deletion(name, K):
     J, expect, near = _with_hard_members(_stack(name, 3000, 11), 12, near_mask=True)
     wc = ft.kernel.worst_case_jacobians(J, K)
@@ -216,6 +217,7 @@ def test_one_bad_member_does_not_poison_the_batch():
     assert np.isnan(dirty.worst[2]).all() and np.isnan(dirty.sigma_min[2])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("chunks", [(1, 50, 4096), (3, 64, 1000)])
 def test_chunk_size_independent_both_jacobian_methods(chunks):
     mech = ft.load("panda")

@@ -35,6 +35,7 @@ def _samples(mech, samples, chunk_size, seed):
     ])
 
 
+@pytest.mark.slow
 def test_chunks_depend_on_seed_and_index_only():
     a = unit_chunk(7, 3, 5, 64)
     assert np.array_equal(a, unit_chunk(7, 3, 5, 64))
@@ -48,6 +49,7 @@ def test_chunks_depend_on_seed_and_index_only():
     assert np.all(qs >= mech.lower) and np.all(qs <= mech.upper)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["table2-7r", "panda"])
 def test_statistics_match_column_deletion_loop(name):
     samples, chunk, seed, voxel = 240, 100, 7, 0.4

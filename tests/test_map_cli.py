@@ -45,6 +45,7 @@ def test_out_file_round_trip(run_cli, tmp_path, suffix):
     assert [p.name for p in tmp_path.iterdir()] == [path.name]  # no temporary left
 
 
+@pytest.mark.slow
 def test_planar_plot_and_html(run_cli, tmp_path):
     png, html = tmp_path / "m.png", tmp_path / "m.html"
     code, out, err = run_cli("map", str(DATA / "planar4r.csv"), "--task", "planar",
