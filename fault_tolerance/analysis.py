@@ -9,6 +9,7 @@ those minors for all subsets of one size at once (batched determinants).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -77,7 +78,8 @@ def _check_matrix(J: Any) -> np.ndarray:
     arr = np.ascontiguousarray(J, dtype=float)
     if arr.ndim != 2:
         raise InputError(f"a Jacobian must be a 2-D (m, n) array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    # one reduction decides the common case (a sum of finite numbers may still overflow)
+    if not math.isfinite(float(np.einsum("ij->", arr))) and not np.all(np.isfinite(arr)):
         raise InputError("the Jacobian has non-finite entries (NaN or infinity)")
     m, n = arr.shape
     if n <= m:
@@ -85,14 +87,21 @@ def _check_matrix(J: Any) -> np.ndarray:
     return arr
 
 
+_DGESDD = None
+_QR = None
+
+
 def _gesdd(a: np.ndarray, full: bool) -> tuple[np.ndarray, np.ndarray]:
     """(singular values, V^T or None) of an (m, n) array by LAPACK gesdd, called directly."""
-    from scipy.linalg import lapack
+    global _DGESDD
+    if _DGESDD is None:
+        from scipy.linalg import lapack
 
+        _DGESDD = lapack.dgesdd
     if full:
-        _, s, vt, info = lapack.dgesdd(a, compute_uv=1, full_matrices=1)
+        _, s, vt, info = _DGESDD(a, compute_uv=1, full_matrices=1)
     else:
-        _, s, vt, info = lapack.dgesdd(a, compute_uv=0)
+        _, s, vt, info = _DGESDD(a, compute_uv=0)
         vt = None
     if info != 0:  # gesdd did not converge: numpy's driver (gesdd as well, other workspace)
         if full:
@@ -104,25 +113,45 @@ def _gesdd(a: np.ndarray, full: bool) -> tuple[np.ndarray, np.ndarray]:
 
 def _null_space_and_singular_values(
     arr: np.ndarray, rtol: float = RANK_RTOL, hint: str = ""
-) -> tuple[np.ndarray, np.ndarray]:
-    """(N (n, r), w(J)) of a checked full-rank (m, n) array, one SVD.
+) -> tuple[np.ndarray, float]:
+    """(N (n, r), w(J)) of a checked full-rank (m, n) array, one Householder QR.
 
-    The rank test is scale-free (the rule of :func:`fault_tolerance.singular_mask`): the
-    SVD is of the row-equilibrated J (rows of unit norm), which has the same null space;
-    w(J) is the product of its singular values and the row norms.
+    Scale-free, the rule of :func:`fault_tolerance.singular_mask`: the rows are
+    equilibrated (unit norm; same null space), E^T = Q R by LAPACK (geqrf, orgqr, called
+    directly) gives N = the last r columns of Q and the pivots |R_ii|, which decide
+    sigma_min(E) <= rtol sigma_max(E) except in a narrow band (then the SVD of E does).
+    w(J) = prod |R_ii| * prod(row norms).
     """
     m, n = arr.shape
     norms = np.sqrt(np.einsum("ij,ij->i", arr, arr))
-    if np.any(norms == 0.0):
+    if min(norms.tolist()) == 0.0:
         s = np.linalg.svd(arr, compute_uv=False)
         rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
         raise SingularConfigurationError(min(rank, m - 1), m, np.sort(s)[: min(3, m)], hint=hint)
-    s, vt = _gesdd(arr / norms[:, None], full=True)
-    rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
-    if rank < m:
+    E = arr / norms[:, None]
+    global _QR
+    if _QR is None:
+        from scipy.linalg import lapack
+
+        _QR = (lapack.dgeqrf, lapack.dorgqr)
+    a = np.zeros((n, n), order="F")
+    a[:, :m] = E.T
+    qr, tau, _, info = _QR[0](a, overwrite_a=1)
+    pivots = np.abs(np.diagonal(qr)[:m]).tolist()
+    q, _, info2 = _QR[1](qr, tau, overwrite_a=1) if info == 0 else (None, None, 1)
+    if info2 != 0:  # pragma: no cover - LAPACK argument errors only
+        raise RuntimeError(f"LAPACK geqrf/orgqr failed (info {info}, {info2})")
+    singular = min(pivots) <= rtol
+    if not singular and not math.prod(pivots) > rtol * float(m) ** (m / 2.0):
+        se = _gesdd(E, full=False)[0]
+        singular = not se[-1] > rtol * se[0]
+    if singular:
+        se = _gesdd(E, full=False)[0].tolist()
+        rank = sum(1 for v in se if v > rtol * se[0])
         sj = np.linalg.svd(arr, compute_uv=False)
-        raise SingularConfigurationError(rank, m, np.sort(sj)[: min(3, m)], hint=hint)
-    return vt[m:].T.copy(), float(np.prod(s) * np.prod(norms))
+        raise SingularConfigurationError(min(rank, m - 1), m, np.sort(sj)[: min(3, m)],
+                                         hint=hint)
+    return np.ascontiguousarray(q[:, m:]), math.prod(pivots) * math.prod(norms.tolist())
 
 
 def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
@@ -275,7 +304,7 @@ def bound(n: int, r: int, f: int) -> float:
     """Bound (9) on the worst case (and (10) on the best case): sqrt(C(r, f) / C(n, f))."""
     if f > n:
         return 0.0
-    return float(np.sqrt(comb(r, f) / comb(n, f))) if f <= r else 0.0
+    return math.sqrt(comb(r, f) / comb(n, f)) if f <= r else 0.0
 
 
 @dataclass(frozen=True)
@@ -525,10 +554,12 @@ def _level(
         worst, best = float(rho[k]), float(rho.max())
         mean = float(rho.mean())
         sum_squares = float(np.einsum("i,i->", rho, rho))
-    failed = idx[k]
-    keep = np.ones(n, dtype=bool)
-    keep[failed] = False
-    smin = float(_gesdd(arr[:, keep], full=False)[0][-1]) if n - f >= m else 0.0
+    failed = idx[k].tolist()
+    if n - f >= m:
+        lost = set(failed)
+        smin = float(_gesdd(arr[:, [c for c in range(n) if c not in lost]], full=False)[0][-1])
+    else:
+        smin = 0.0
     b = bound(n, r, f)
     if f > r:
         equal = False  # eq. (13) is defined for f <= r; for f > r every rho is 0
@@ -542,7 +573,7 @@ def _level(
         rho=rho,
         joint_names=names,
         worst=worst,
-        worst_subset=tuple(int(i) for i in failed),
+        worst_subset=tuple(failed),
         best=best,
         mean=mean,
         bound=b,
@@ -587,16 +618,24 @@ def analyze(
         raise InputError(f"cannot fail {K} of {n} joints; use --failures <= {n}")
     N, w = _null_space_and_singular_values(arr, hint=hint)
     levels = []
-    P = np.einsum("ia,ja->ij", N, N)
     # the diagonal without cancellation: P_ii = |N_i|^2
-    P[np.arange(n), np.arange(n)] = np.einsum("ia,ia->i", N, N)
-    from .minors import level_minors
+    diag = np.einsum("ia,ia->i", N, N)
+    if min(K, r) == 1:
+        computed = [(subsets(n, 1), diag)]
+    else:
+        from .minors import level_minors
 
-    computed = level_minors(P, min(K, r), subsets) if r >= 1 else []
+        P = np.einsum("ia,ja->ij", N, N)
+        P[np.arange(n), np.arange(n)] = diag
+        computed = level_minors(P, min(K, r), subsets)
     for f in range(1, K + 1):
         if f <= r:
             idx, minors = computed[f - 1]
-            rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0)))
+            if minors.shape[0] <= _TINY:
+                rho = np.array([math.sqrt(min(v, 1.0)) if v >= MINOR_EPS else 0.0
+                                for v in minors.tolist()])
+            else:
+                rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0)))
         else:
             idx = subsets(n, f)
             rho = np.zeros(idx.shape[0])

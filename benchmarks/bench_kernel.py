@@ -1,0 +1,277 @@
+"""Benchmark: the batch kernel and analyze against same-process baselines (issue 9 goals).
+
+Run: ``.venv/bin/python benchmarks/bench_kernel.py [--quick]``
+
+Every row of the issue's goal table, each against a baseline run in this process:
+  * naive: column deletion per configuration and per subset (eq. 2, ``np.delete`` +
+    ``det(Jr Jr^T) / det(J J^T)``);
+  * lean Pinocchio loop: ``computeFrameJacobian`` per configuration with precomputed
+    slices (``Mechanism._jacobians_pinocchio``);
+  * SVD baseline: the previous ``worst_case_batch`` (a full batched SVD, null-space
+    minors), kept here as :func:`svd_worst_case_batch`;
+  * reference end to end: ``mech.jacobian`` per configuration + the SVD baseline;
+  * previous analyze: one SVD, LU determinants of every principal block (``old_analyze``).
+Figures are medians of CPU time (``time.process_time``) and of wall time
+(``time.perf_counter``) over repeats; ratios are baseline / project (> 1: faster). Peak
+memory of analyze is from ``tracemalloc``. Before timing, each fast path is checked
+against its baseline (max abs difference printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import itertools
+import os
+import statistics
+import sys
+import tempfile
+import time
+import tracemalloc
+from collections.abc import Callable
+from math import comb
+
+import numpy as np
+
+import fault_tolerance as ft
+from fault_tolerance.analysis import (
+    MINOR_EPS,
+    RANK_RTOL,
+    null_spaces_batch,
+    rho_from_null_space,
+)
+
+
+# --------------------------------------------------------------------------- baselines
+def naive_rho(J: np.ndarray, f: int) -> np.ndarray:
+    """Eq. (2) for every f-subset: delete columns, det(Jr Jr^T) / det(J J^T)."""
+    m, n = J.shape
+    full = np.linalg.det(J @ J.T)
+    out = []
+    for failed in itertools.combinations(range(n), f):
+        Jr = np.delete(J, failed, axis=1)
+        out.append(np.sqrt(max(np.linalg.det(Jr @ Jr.T), 0.0) / full) if Jr.shape[1] >= m
+                   else 0.0)
+    return np.array(out)
+
+
+def naive_worst(Js: np.ndarray, f: int) -> np.ndarray:
+    """Naive worst case per configuration (a Python loop over configurations)."""
+    return np.array([naive_rho(J, f).min() for J in Js])
+
+
+def svd_worst_case_batch(jacobians: np.ndarray, f: int = 1) -> np.ndarray:
+    """The previous worst_case_batch: batched full SVD, minors of N N^T, rank test."""
+    N, s = null_spaces_batch(jacobians, return_singular_values=True)
+    worst = rho_from_null_space(N, int(f)).min(axis=-1)
+    singular = s[:, -1] <= RANK_RTOL * np.maximum(s[:, 0], np.finfo(float).tiny)
+    worst[singular] = np.nan
+    return worst
+
+
+def old_analyze(J: np.ndarray, K: int) -> list[np.ndarray]:
+    """The previous analyze's work: SVD null space, LU determinants of every block, stats."""
+    m, n = J.shape
+    _, s, vt = np.linalg.svd(J, full_matrices=True)
+    N = vt[m:].T
+    out = []
+    for f in range(1, K + 1):
+        idx = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(n), f)),
+                          dtype=int, count=comb(n, f) * f).reshape(-1, f)
+        rho = rho_from_null_space(N, f, idx)
+        k = int(np.argmin(rho))
+        keep = np.ones(n, dtype=bool)
+        keep[idx[k]] = False
+        np.linalg.svd(J[:, keep], compute_uv=False)
+        float(rho.max()), float(rho.mean()), float(np.sum(rho**2))
+        out.append(rho)
+    return out
+
+
+# ----------------------------------------------------------------------------- timing
+def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
+    """(median CPU seconds, median wall seconds) of ``fn`` over ``repeat`` runs."""
+    cpu, wall = [], []
+    for _ in range(repeat):
+        c, w = time.process_time(), time.perf_counter()
+        fn()
+        cpu.append(time.process_time() - c)
+        wall.append(time.perf_counter() - w)
+    return statistics.median(cpu), statistics.median(wall)
+
+
+def row(what: str, t: tuple[float, float], per: int, base: dict[str, tuple], goal: str) -> None:
+    """Print one result line: per-item CPU/wall times and ratios against the baselines."""
+    cpu, wall = t[0] / per * 1e6, t[1] / per * 1e6
+    parts = [f"{what}: {cpu:.3g} us CPU, {wall:.3g} us wall per item"]
+    for name, (bt, bper) in base.items():
+        bc, bw = bt[0] / bper * 1e6, bt[1] / bper * 1e6
+        parts.append(f"{bc / cpu:.2f}x (wall {bw / wall:.2f}x) vs {name} "
+                     f"[{bc:.3g} us CPU]")
+    print("  " + "; ".join(parts) + f"   goal: {goal}")
+
+
+def random_qs(mech: ft.Mechanism, count: int, seed: int) -> np.ndarray:
+    """Uniform configurations within the limits (or +-pi)."""
+    lo = np.where(np.isfinite(mech.lower), mech.lower, -np.pi)
+    hi = np.where(np.isfinite(mech.upper), mech.upper, np.pi)
+    return np.random.default_rng(seed).uniform(lo, hi, size=(count, mech.n))
+
+
+# ------------------------------------------------------------------------------ rows
+def bench_batch(quick: bool) -> None:
+    """Rows 1-3: worst_case_batch f = 1 (Panda), end to end, f = 2 (table4-8r)."""
+    B = 2000 if quick else 10_000
+    rep = 3 if quick else 5
+    panda = ft.load("panda")
+    qs = random_qs(panda, B, 0)
+    Js = panda.jacobians(qs)
+    nv = 200 if quick else 500
+    err = np.nanmax(np.abs(ft.worst_case_batch(Js[:nv], 1) - naive_worst(Js[:nv], 1)))
+    print(f"worst_case_batch vs naive deletion, max |diff| over {nv}: {err:.2e}")
+    t_fast = timed(lambda: ft.worst_case_batch(Js, 1), rep)
+    t_naive = timed(lambda: naive_worst(Js[:nv], 1), 1)
+    t_lean = timed(lambda: panda._jacobians_pinocchio(qs, "local_world_aligned"), rep)
+    t_svd = timed(lambda: svd_worst_case_batch(Js, 1), rep)
+    print(f"1. worst_case_batch, f = 1, {B} Panda Jacobians")
+    row("worst_case_batch", t_fast, B,
+        {"naive": (t_naive, nv), "lean Pinocchio Jacobian loop": (t_lean, B),
+         "SVD baseline": (t_svd, B)},
+        ">= 80x naive and >= 1.0x the lean loop")
+
+    ref_n = 1000 if quick else 3000
+
+    def reference() -> None:
+        J = np.stack([panda.jacobian(q) for q in qs[:ref_n]])
+        svd_worst_case_batch(J, 1)
+
+    wc = ft.worst_case(panda, qs, 1)
+    err = np.nanmax(np.abs(wc.worst[:, 0] - svd_worst_case_batch(Js, 1)))
+    print(f"2. configurations -> worst rho_1, Panda, end to end ({B} configurations, "
+          f"max |diff| vs SVD {err:.2e})")
+    t_ref = timed(reference, max(1, rep - 2))
+    t_e2e = timed(lambda: ft.worst_case(panda, qs, 1), rep)
+    t_e2e_ns = timed(lambda: ft.worst_case(panda, qs, 1, singular_values=False), rep)
+    t_jac = timed(lambda: panda.jacobians(qs), rep)
+    row("ft.worst_case (all fields)", t_e2e, B, {"reference": (t_ref, ref_n)},
+        ">= 6x (<= 2.5 us)")
+    row("ft.worst_case(singular_values=False)", t_e2e_ns, B, {"reference": (t_ref, ref_n)},
+        ">= 6x (<= 2.5 us)")
+    row("  of which Mechanism.jacobians", t_jac, B,
+        {"lean Pinocchio Jacobian loop": (t_lean, B)}, "(chain vs loop)")
+
+    t4 = ft.load("table4-8r")
+    qs4 = random_qs(t4, B, 1)
+    J4 = t4.jacobians(qs4)
+    err = np.nanmax(np.abs(ft.worst_case_batch(J4, 2) - svd_worst_case_batch(J4, 2)))
+    print(f"3. worst_case_batch, f = 2, {B} table4-8r Jacobians (max |diff| vs SVD {err:.2e})")
+    t_f2 = timed(lambda: ft.worst_case_batch(J4, 2), rep)
+    t_f2_svd = timed(lambda: svd_worst_case_batch(J4, 2), rep)
+    row("worst_case_batch f = 2", t_f2, B, {"SVD baseline": (t_f2_svd, B)}, ">= 5x today")
+
+
+def bench_analyze(quick: bool) -> None:
+    """Rows 4-6: analyze at n = 7 (f = 1), n = 30 (f <= 4), n = 40 (f <= 5)."""
+    rng = np.random.default_rng(3)
+    J7 = ft.load("table2-7r").jacobian(np.full(7, 0.3))
+    reps = 200 if quick else 1000
+
+    def many(fn: Callable[[], object], k: int) -> Callable[[], None]:
+        def run() -> None:
+            for _ in range(k):
+                fn()
+        return run
+
+    err = np.abs(ft.analyze(J7, 1).level(1).rho - naive_rho(J7, 1)).max()
+    print(f"4. analyze, n = 7, f = 1 (table2-7r; max |diff| vs naive {err:.2e})")
+    t_a = timed(many(lambda: ft.analyze(J7, 1), reps), 5)
+    t_n = timed(many(lambda: naive_rho(J7, 1), reps), 5)
+    t_o = timed(many(lambda: old_analyze(J7, 1), reps), 5)
+    row("analyze", t_a, reps, {"naive": (t_n, reps), "previous analyze": (t_o, reps)},
+        ">= 1.5x naive")
+
+    J30 = rng.normal(size=(6, 30))
+    rep = ft.analyze(J30, 4)
+    err = max(np.abs(lvl.rho - r).max() for lvl, r in zip(rep.levels, old_analyze(J30, 4)))
+    print(f"5. analyze, n = 30, f <= 4 (random 6 x 30; max |diff| vs previous {err:.2e})")
+    t_a = timed(lambda: ft.analyze(J30, 4), 5 if quick else 11)
+    t_o = timed(lambda: old_analyze(J30, 4), 3)
+    print(f"  analyze: {t_a[0] * 1e3:.2f} ms CPU, {t_a[1] * 1e3:.2f} ms wall; "
+          f"{t_o[0] / t_a[0]:.2f}x (wall {t_o[1] / t_a[1]:.2f}x) vs previous analyze "
+          f"[{t_o[0] * 1e3:.2f} ms CPU]   goal: <= 3 ms")
+
+    J40 = rng.normal(size=(6, 40))
+    t_a = timed(lambda: ft.analyze(J40, 5), 3 if quick else 5)
+    tracemalloc.start()
+    ft.analyze(J40, 5)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    if quick:
+        t_o, peak_o = (float("nan"), float("nan")), float("nan")
+    else:
+        t_o = timed(lambda: old_analyze(J40, 5), 1)
+        tracemalloc.start()
+        old_analyze(J40, 5)
+        peak_o = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    print("6. analyze, n = 40, f <= 5 (random 6 x 40)")
+    print(f"  analyze: {t_a[0] * 1e3:.1f} ms CPU, {t_a[1] * 1e3:.1f} ms wall, peak "
+          f"{peak / 1e6:.1f} MB; {t_o[0] / t_a[0]:.2f}x vs previous analyze "
+          f"[{t_o[0] * 1e3:.1f} ms CPU, peak {peak_o / 1e6:.1f} MB]   "
+          "goal: <= 120 ms, <= 120 MB")
+
+    from fault_tolerance.cli import main
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "j40.csv")
+        np.savetxt(path, J40, delimiter=",")
+
+        def command() -> None:
+            with contextlib.redirect_stdout(io.StringIO()) as out:
+                code = main(["analyze", path, "--failures", "5", "--json"])
+            if code != 0 or not out.getvalue().startswith("{"):
+                raise RuntimeError("analyze --json failed")
+
+        def old_json() -> None:
+            from fault_tolerance.cli.analyze import report_dict
+            from fault_tolerance.outputs import to_json
+
+            mech = ft.load(path)
+            to_json(report_dict(mech, mech.q0, ft.analyze(mech.jacobian(), 5)))
+
+        t_c = timed(command, 1 if quick else 3)
+        t_j = timed(old_json, 1)
+    print("7. analyze --json, n = 40, f <= 5, whole command (in process)")
+    print(f"  command: {t_c[0]:.2f} s CPU, {t_c[1]:.2f} s wall; {t_j[0] / t_c[0]:.2f}x vs "
+          f"the dict + to_json path [{t_j[0]:.2f} s CPU]   goal: <= 2 s")
+
+
+def bench_memory() -> None:
+    """Peak memory of ft.worst_case streaming 100k Panda configurations (K = 2)."""
+    panda = ft.load("panda")
+    qs = random_qs(panda, 100_000, 5)
+    tracemalloc.start()
+    ft.worst_case(panda, qs, 2, chunk_size=4096)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    print(f"8. ft.worst_case streaming 100,000 Panda configurations, K = 2: peak "
+          f"{peak / 1e6:.1f} MB (input {qs.nbytes / 1e6:.1f} MB)")
+
+
+def main() -> int:
+    """Run all rows."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller batches, fewer repeats")
+    args = ap.parse_args()
+    print(f"fault-tolerance {ft.__version__}, numpy {np.__version__}, "
+          f"{os.cpu_count()} CPUs; MINOR_EPS {MINOR_EPS}")
+    bench_batch(args.quick)
+    bench_analyze(args.quick)
+    if not args.quick:
+        bench_memory()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
