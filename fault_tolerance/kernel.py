@@ -174,12 +174,43 @@ def minors_batch(P: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
     return np.linalg.det(np.moveaxis(sub, -1, 0))
 
 
-def _sigma_min(fac: Factor, members: np.ndarray | None = None) -> np.ndarray:
-    """sigma_min(J) from the m x m factor diag(row_norms) L (task units)."""
+def _lower_inverse(M: np.ndarray) -> np.ndarray:
+    """Inverses of a (m, m, B) stack of lower-triangular matrices, by forward substitution."""
+    m = M.shape[0]
+    X = np.zeros_like(M)
+    for i in range(m):
+        inv = 1.0 / M[i, i]
+        X[i, i] = inv
+        if i:
+            X[i, :i] = -np.einsum("kb,kjb->jb", M[i, :i], X[:i, :i]) * inv
+    return X
+
+
+def _sigma_min(fac: Factor) -> np.ndarray:
+    """sigma_min(J) (task units) of the regular members, from the m x m factor.
+
+    J = M Q with M = diag(row_norms) L lower triangular, so sigma_min(J) = sigma_min(M)
+    = 1 / sqrt(lambda_max(W)), W = M^-T M^-1: the largest eigenvalue of a symmetric m x m
+    matrix (batched ``eigvalsh``, relative accuracy ~ eps), with M^-1 by forward
+    substitution (relative accuracy ~ eps cond(J), like an SVD of J). Singular members
+    get NaN here (the caller takes their SVD).
+    """
     M = fac.row_norms[:, None, :] * fac.lower
-    if members is not None:
-        M = M[:, :, members]
-    return np.linalg.svd(np.moveaxis(M, -1, 0), compute_uv=False)[:, -1]
+    m, _, B = M.shape
+    M[:, :, fac.singular] = np.eye(m)[:, :, None]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        X = _lower_inverse(M)
+        W = np.einsum("kib,kjb->bij", X, X)
+    fine = np.isfinite(W).all(axis=(1, 2))
+    out = np.full(B, np.nan)
+    if fine.all():
+        out = 1.0 / np.sqrt(np.linalg.eigvalsh(W)[:, -1])
+    else:
+        out[fine] = 1.0 / np.sqrt(np.linalg.eigvalsh(W[fine])[:, -1])
+        rest = np.flatnonzero(~fine)
+        out[rest] = np.linalg.svd(np.moveaxis(M[:, :, rest], -1, 0), compute_uv=False)[:, -1]
+    out[fac.singular] = np.nan
+    return out
 
 
 @dataclass(frozen=True, eq=False)
