@@ -118,8 +118,9 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
 
 #: Single-failure rho^2 below this are recomputed from the off-diagonal entries of P
 #: (P_ii = sum_{j != i} P_ij^2 / (1 - P_ii), P being a projector), which avoids the
-#: cancellation of 1 - |q_i|^2 when rho -> 0.
-_SMALL_P = 1e-4
+#: cancellation of 1 - |q_i|^2 when rho -> 0. Above it, 1 - |q_i|^2 has an absolute
+#: error ~ m eps, i.e. an error below 1e-12 in rho.
+_SMALL_P = 1e-6
 
 
 def projector_diagonal(fac: Factor) -> np.ndarray:
@@ -127,15 +128,13 @@ def projector_diagonal(fac: Factor) -> np.ndarray:
     Q = fac.q
     c = np.einsum("kib,kib->ib", Q, Q)
     diag = 1.0 - c
-    small = np.flatnonzero((diag < _SMALL_P).any(axis=0))
-    if small.size:
-        Qs = Q[:, :, small]
-        off = np.einsum("kib,kjb->ijb", Qs, Qs)
-        n = Q.shape[1]
-        off[np.arange(n), np.arange(n)] = 0.0
-        cs = c[:, small]
-        acc = np.einsum("ijb,ijb->ib", off, off) / np.where(cs > 0.0, cs, 1.0)
-        diag[:, small] = np.where(diag[:, small] < _SMALL_P, acc, diag[:, small])
+    i, b = np.nonzero(diag < _SMALL_P)
+    if i.size:
+        # only the (joint, configuration) pairs concerned: P_ij = -q_i . q_j for all j
+        dots = np.einsum("kjp,kp->jp", Q[:, :, b], Q[:, i, b])
+        dots[i, np.arange(i.size)] = 0.0
+        ci = c[i, b]
+        diag[i, b] = np.einsum("jp,jp->p", dots, dots) / np.where(ci > 0.0, ci, 1.0)
     return diag
 
 
