@@ -5,6 +5,7 @@ Maciejewski (IEEE T-RO 2008) for every combination of failed joints, computed fr
 principal minors of the null-space projector.
 """
 
+from ._version import __version__
 from .analysis import (
     FailureLevel,
     Report,
@@ -48,11 +49,10 @@ from .errors import (
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
+from .mapping import MapResult, map
 from .mechanism import Mechanism
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
-
-__version__ = "0.1.0"
 
 __all__ = [
     "ConfigurationError",
@@ -65,6 +65,7 @@ __all__ = [
     "FrameNotFound",
     "InputError",
     "JointNotFound",
+    "MapResult",
     "Mechanism",
     "ModelError",
     "NotRedundantError",
@@ -89,6 +90,7 @@ __all__ = [
     "jacobian_derivative",
     "load",
     "manipulability",
+    "map",
     "null_space",
     "optimal_null_space",
     "principal_minors",

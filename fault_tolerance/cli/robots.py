@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     console = Console(highlight=False, soft_wrap=True)
-    table = Table(title="built-in robots (robots/)", title_justify="left", show_edge=False)
+    table = Table(title="built-in robots", title_justify="left", show_edge=False)
     table.add_column("name")
     table.add_column("source")
     for name, path in builtins.items():
@@ -51,5 +51,6 @@ def run(args: argparse.Namespace) -> int:
     tips = ", ".join(f"{k} (tip {v})" for k, v in DEFAULT_TIPS.items() if k in erd)
     console.print(f"\nexample-robot-data ({len(erd)}): " + ", ".join(erd))
     console.print(f"default tip frames: {tips}; others: a conventional end-effector frame "
-                  "name, else the deepest body frame (override with --tip)")
+                  "name, else the deepest body frame, stopped before any gripper, finger or "
+                  "jaw joint (override with --tip)", markup=False)
     return 0

@@ -3,8 +3,8 @@
 Sources, tried in this order:
 1. an existing file: ``*.urdf``; ``*.csv`` with DH columns (alpha, a, theta, d), strut
    columns (nx, ny, nz, rx, ry, rz) or a plain numeric Jacobian;
-2. a built-in robot of ``robots/`` (``table2-7r``, ``table4-8r``, ``table1-gsp7``,
-   ``table3-gsp8``, ``eq11-jacobian``, ``eq26-jacobian``);
+2. a built-in robot of the package's ``robots_data/`` (``table2-7r``, ``table4-8r``,
+   ``table1-gsp7``, ``table3-gsp8``, ``eq11-jacobian``, ``eq26-jacobian``);
 3. an example-robot-data name (``panda``, ``xarm7``, ``baxter``, ``ur5``, ...).
 """
 
@@ -21,7 +21,7 @@ from .matrix import load_matrix
 from .robot_data import load_robot_data, robot_data_names
 from .struts import format_strut_table, is_strut_header, load_struts
 from .table import read_csv
-from .urdf import load_urdf
+from .urdf import check_package_dirs, load_urdf
 
 __all__ = [
     "builtin_robots",
@@ -47,12 +47,14 @@ def load_file(
     package_dirs: Sequence[str] = (),
     transpose: bool = False,
     name: str | None = None,
+    geometry: bool = True,
 ) -> Any:
     """Load a robot file (URDF, DH, strut or Jacobian CSV) by its extension and header."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".urdf":
-        return load_urdf(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs)
+        return load_urdf(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs,
+                         geometry=geometry)
     if suffix != ".csv":
         raise InputError(
             f"unknown file type {str(p)!r}; expected *.urdf or *.csv (DH, strut or Jacobian table)"
@@ -84,6 +86,7 @@ def load(
     task: str = "spatial",
     package_dirs: Sequence[str] = (),
     transpose: bool = False,
+    geometry: bool = True,
 ) -> Any:
     """Load a robot from a file, a built-in name or an example-robot-data name.
 
@@ -94,24 +97,28 @@ def load(
         task: ``spatial`` (m = 6), ``position``, ``orientation`` or ``planar`` (m = 3).
         package_dirs: mesh directories for URDF ``package://`` URIs.
         transpose: a Jacobian CSV is stored as J^T.
+        geometry: load the meshes of URDF and example-robot-data robots (the viewer needs
+            them; the kinematics and every number are the same without).
 
     Returns:
         A :class:`~fault_tolerance.mechanism.Mechanism`.
 
     Raises:
         SourceNotFound: neither a file nor a known robot name (lists the names).
+        InputError: a package directory does not exist.
     """
+    check_package_dirs(package_dirs)
     text = str(source)
     p = Path(text).expanduser()
     if p.is_file():
         return load_file(p, tip=tip, joints=joints, task=task, package_dirs=package_dirs,
-                         transpose=transpose)
+                         transpose=transpose, geometry=geometry)
     builtins = builtin_robots()
     if text in builtins:
         return load_file(builtins[text], tip=tip, joints=joints, task=task,
                          package_dirs=package_dirs, transpose=transpose, name=text)
     if text in robot_data_names():
-        return load_robot_data(text, tip=tip, joints=joints, task=task)
+        return load_robot_data(text, tip=tip, joints=joints, task=task, geometry=geometry)
     reason = None
     if p.suffix or "/" in text or "\\" in text:
         reason = f"file not found: {text!r}"
