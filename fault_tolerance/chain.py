@@ -89,13 +89,16 @@ class Chain:
             return R, p, axes, origins
         return R, p
 
-    def jacobians(self, qs: np.ndarray, rows: np.ndarray, reference: str) -> np.ndarray:
+    def jacobians(
+        self, qs: np.ndarray, rows: np.ndarray, reference: str, tips: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Task Jacobians (B, m, n) at the tip frame, rows ``rows`` of [linear; angular].
 
         Args:
             qs: (B, n) validated configurations.
             rows: indices into the 6 rows [v; omega] of the frame Jacobian.
             reference: ``"local_world_aligned"``, ``"world"`` or ``"local"`` (as Pinocchio).
+            tips: also return the (B, 3) tip positions of the same forward pass.
         """
         B = qs.shape[0]
         R, p, axes, origins = self.forward(qs)
@@ -113,7 +116,8 @@ class Chain:
         J6[:3, self.columns] = np.swapaxes(lin, 0, 1)
         J6[3:, self.columns] = np.swapaxes(ang, 0, 1)
         out = J6[rows] if len(rows) != 6 else J6
-        return np.ascontiguousarray(np.moveaxis(out, -1, 0)).reshape(B, len(rows), self.n)
+        J = np.ascontiguousarray(np.moveaxis(out, -1, 0)).reshape(B, len(rows), self.n)
+        return (J, np.ascontiguousarray(p.T)) if tips else J
 
 
 def _rotate(R: np.ndarray, axis: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from math import comb
 from typing import Any
@@ -229,6 +230,8 @@ class WorstCase:
         manipulability: (B,) w(J) = sqrt(det(J J^T)) (task units).
         singular: (B,) True where J is numerically rank-deficient (:func:`singular_mask`).
         bounds: (K,) bound (9) for each f.
+        tip_positions: (B, 3) tip positions (metres) from the same forward pass, when
+            :func:`worst_case` was asked for them (``tip_positions=True``), else None.
     """
 
     max_failures: int
@@ -239,6 +242,7 @@ class WorstCase:
     manipulability: np.ndarray
     singular: np.ndarray
     bounds: np.ndarray
+    tip_positions: np.ndarray | None = None
 
     def __len__(self) -> int:
         """Number of configurations."""
@@ -340,14 +344,21 @@ def concatenate(parts: list[WorstCase]) -> WorstCase:
         manipulability=np.concatenate([p.manipulability for p in parts]),
         singular=np.concatenate([p.singular for p in parts]),
         bounds=first.bounds,
+        tip_positions=None if first.tip_positions is None else np.concatenate(
+            [p.tip_positions for p in parts]),
     )
 
 
-def _jacobians(mech: Any, qs: np.ndarray, method: str | None) -> np.ndarray:
-    """The chunk's Jacobians, all chunks by the same method (bit-identical rows)."""
+def _chunk(
+    mech: Any, qs: np.ndarray, method: str | None, K: int, singular_values: bool, tips: bool
+) -> WorstCase:
+    """One chunk; every chunk's Jacobians by the same method (bit-identical rows)."""
     if method is None:
-        return mech.jacobians(qs)
-    return mech.jacobians(qs, method=method)
+        return worst_case_jacobians(mech.jacobians(qs), K, singular_values)
+    if tips:
+        J, P = mech.jacobians_and_tips(qs, method=method)
+        return dataclasses.replace(worst_case_jacobians(J, K, singular_values), tip_positions=P)
+    return worst_case_jacobians(mech.jacobians(qs, method=method), K, singular_values)
 
 
 def worst_case(
@@ -356,6 +367,7 @@ def worst_case(
     max_failures: int = 1,
     chunk_size: int = CHUNK_SIZE,
     singular_values: bool = True,
+    tip_positions: bool = False,
 ) -> WorstCase:
     """Worst-case rho per f <= ``max_failures`` for each configuration of ``qs``.
 
@@ -365,6 +377,8 @@ def worst_case(
         max_failures: K >= 1.
         chunk_size: configurations per chunk (memory is O(chunk_size * C(n, K))).
         singular_values: compute sigma_min(J) (else NaN; see :func:`worst_case_jacobians`).
+        tip_positions: also return the tip positions, from the same forward pass (serial
+            arms only).
 
     Returns:
         A :class:`WorstCase` with B rows, independent of ``chunk_size``.
@@ -382,10 +396,11 @@ def worst_case(
     arr = mech.check_qs(arr)
     # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
     method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
+    if tip_positions and not mech.has_kinematics:
+        raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
     parts = [
-        worst_case_jacobians(
-            _jacobians(mech, arr[i : i + chunk], method), int(max_failures), singular_values
-        )
+        _chunk(mech, arr[i : i + chunk], method, int(max_failures), singular_values,
+               tip_positions)
         for i in range(0, max(arr.shape[0], 1), chunk)
     ]
     return concatenate(parts)

@@ -331,8 +331,14 @@ class Mechanism:
         col_slice = slice(int(cols[0]), int(cols[-1]) + 1) if contiguous else cols
         return row_slice, col_slice, self._q_layout
 
-    def _jacobians_pinocchio(self, arr: np.ndarray, reference: str) -> np.ndarray:
-        """The per-configuration Pinocchio loop with precomputed slices (B, m, n)."""
+    def _jacobians_pinocchio(
+        self, arr: np.ndarray, reference: str, tips: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The per-configuration Pinocchio loop with precomputed slices (B, m, n).
+
+        With ``tips`` (a (B, 3) array), also fills in the tip positions (the frame
+        placement that ``computeFrameJacobian`` updates).
+        """
         import pinocchio as pin
 
         rf = reference_frame(reference)
@@ -350,6 +356,8 @@ class Mechanism:
             J6 = pin.computeFrameJacobian(model, data, full, fid, rf)
             block = J6[row_slice]
             out[b] = block[:, col_slice]
+            if tips is not None:
+                tips[b] = data.oMf[fid].translation
         return out
 
     def jacobian_method(self, batch: int) -> str:
@@ -382,6 +390,22 @@ class Mechanism:
         if method == "pinocchio" or self.chain is None:
             return self._jacobians_pinocchio(arr, reference)
         return self.chain.jacobians(arr, np.array(self.task_rows), reference)
+
+    def jacobians_and_tips(
+        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`jacobians`, :meth:`tip_positions`) of a batch from one forward pass."""
+        if self.model is None:
+            raise InputError(f"{self.name} ({self.source}) has no kinematic model")
+        arr = self.check_qs(qs)
+        reference_frame(reference)
+        if method not in (None, "chain", "pinocchio"):
+            raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
+        method = method or self.jacobian_method(arr.shape[0])
+        if method == "pinocchio" or self.chain is None:
+            tips = np.empty((arr.shape[0], 3))
+            return self._jacobians_pinocchio(arr, reference, tips), tips
+        return self.chain.jacobians(arr, np.array(self.task_rows), reference, tips=True)
 
     def tip_positions(self, qs: Any) -> np.ndarray:
         """Tip frame positions in the world frame, (B, n) -> (B, 3), metres."""

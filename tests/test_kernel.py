@@ -379,3 +379,17 @@ def test_streamed_json_equals_the_dict(name, K, monkeypatch):
     rj.write_report_json(report_dict(mech, mech.q0 + 0.1, rep, indices=False), rep, buf)
     assert json.loads(buf.getvalue()) == json.loads(to_json(report_dict(mech, mech.q0 + 0.1, rep)))
     assert buf.getvalue().count("\n") == 1
+
+
+def test_worst_case_tip_positions_from_the_same_pass():
+    mech = ft.load("panda")
+    qs = np.random.default_rng(14).uniform(-2, 2, size=(150, 7))
+    wc = ft.worst_case(mech, qs, 1, chunk_size=64, tip_positions=True)
+    want = np.array([mech.tip_pose(q).translation for q in qs])
+    np.testing.assert_allclose(wc.tip_positions, want, atol=1e-12)
+    plain = ft.worst_case(mech, qs, 1, chunk_size=64)
+    assert plain.tip_positions is None
+    np.testing.assert_array_equal(plain.worst, wc.worst)
+    J, P = mech.jacobians_and_tips(qs[:3])
+    np.testing.assert_allclose(J, np.stack([mech.jacobian(q) for q in qs[:3]]), atol=1e-12)
+    np.testing.assert_allclose(P, want[:3], atol=1e-12)
