@@ -126,13 +126,18 @@ def _bordered(
         adj = adj_fn(_entries(P, block))
         r = rep[lo:hi] - start
         kk = k[lo:hi]
-        p = [np.take(flat, np.take(np.ascontiguousarray(block[:, a]), r) * n + kk)
-             for a in range(f)]
+        blockn = block * n
+        p = [np.take(flat, np.take(blockn[:, a], r) + kk) for a in range(f)]
         quad = np.zeros(r.size)
         for (a, b), v in adj.items():
-            term = np.take(v, r) * p[a] * p[b]
-            quad += term if a == b else 2.0 * term
-        out[lo:hi] = np.take(prev_det[start : start + step], r) * np.take(diag, kk) - quad
+            term = np.take(v if a == b else 2.0 * v, r)  # doubled at the parents: cheaper
+            term *= p[a]
+            term *= p[b]
+            quad += term
+        det = np.take(prev_det[start : start + step], r)
+        det *= np.take(diag, kk)
+        det -= quad
+        out[lo:hi] = det
     return out
 
 
