@@ -9,6 +9,7 @@ order, a nominal configuration, joint limits and :meth:`Mechanism.jacobian`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -34,23 +35,30 @@ CHAIN_MIN_BATCH = 100
 REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
 
 
+_REFERENCE_FRAMES: dict[str, Any] = {}
+
+
 def reference_frame(reference: str) -> Any:
     """The ``pin.ReferenceFrame`` named by one of :data:`REFERENCE_FRAMES`.
 
     Raises:
         InputError: an unknown name (the valid ones are listed).
     """
+    rf = _REFERENCE_FRAMES.get(reference)
+    if rf is not None:
+        return rf
     import pinocchio as pin
 
     if reference not in REFERENCE_FRAMES:
         raise InputError(
             f"unknown reference frame {reference!r}; valid: {', '.join(REFERENCE_FRAMES)}"
         )
-    return {
+    _REFERENCE_FRAMES.update({
         "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
         "world": pin.ReferenceFrame.WORLD,
         "local": pin.ReferenceFrame.LOCAL,
-    }[reference]
+    })
+    return _REFERENCE_FRAMES[reference]
 
 
 def frame_index(model: Any, name: str) -> int:
@@ -237,7 +245,8 @@ class Mechanism:
                 f"{', '.join(self.joint_names)}",
                 self.joint_names,
             )
-        if not np.all(np.isfinite(arr)):
+        # one sum decides the common case (isfinite + all costs more than the Jacobian)
+        if not math.isfinite(float(np.einsum("i->", arr))) and not np.all(np.isfinite(arr)):
             bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(arr))]
             raise ConfigurationError(
                 f"configuration values must be finite; not finite for: {', '.join(bad)}",
@@ -284,7 +293,8 @@ class Mechanism:
         rf = reference_frame(reference)
         full = self.configuration(q)
         J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
-        return J6[self._jacobian_index]
+        row_slice, col_slice, _ = self._lean
+        return J6[row_slice][:, col_slice].copy()
 
     def check_qs(self, qs: Any) -> np.ndarray:
         """Validate a batch of configurations once and return it as a (B, n) float array.

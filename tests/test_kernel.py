@@ -295,9 +295,10 @@ def test_jacobians_match_pinocchio_on_loaded_robots(name):
 
 
 def test_jacobians_joint_off_the_chain_is_a_zero_column():
-    mech = ft.load("talos", tip="gripper_left_base_link", joints=[
-        "arm_left_1_joint", "arm_left_2_joint", "arm_left_3_joint", "arm_left_4_joint",
-        "arm_left_5_joint", "arm_left_6_joint", "arm_left_7_joint", "arm_right_1_joint"])
+    with pytest.warns(ft.errors.FaultToleranceWarning, match="does not move the tip"):
+        mech = ft.load("talos", tip="gripper_left_base_link", joints=[
+            "arm_left_1_joint", "arm_left_2_joint", "arm_left_3_joint", "arm_left_4_joint",
+            "arm_left_5_joint", "arm_left_6_joint", "arm_left_7_joint", "arm_right_1_joint"])
     qs = np.random.default_rng(13).uniform(-1, 1, size=(110, mech.n))
     got = mech.jacobians(qs, method="chain")
     assert np.all(got[:, :, -1] == 0.0)
