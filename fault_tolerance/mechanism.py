@@ -9,6 +9,7 @@ order, a nominal configuration, joint limits and :meth:`Mechanism.jacobian`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -34,23 +35,30 @@ CHAIN_MIN_BATCH = 100
 REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
 
 
+_REFERENCE_FRAMES: dict[str, Any] = {}
+
+
 def reference_frame(reference: str) -> Any:
     """The ``pin.ReferenceFrame`` named by one of :data:`REFERENCE_FRAMES`.
 
     Raises:
         InputError: an unknown name (the valid ones are listed).
     """
+    rf = _REFERENCE_FRAMES.get(reference)
+    if rf is not None:
+        return rf
     import pinocchio as pin
 
     if reference not in REFERENCE_FRAMES:
         raise InputError(
             f"unknown reference frame {reference!r}; valid: {', '.join(REFERENCE_FRAMES)}"
         )
-    return {
+    _REFERENCE_FRAMES.update({
         "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
         "world": pin.ReferenceFrame.WORLD,
         "local": pin.ReferenceFrame.LOCAL,
-    }[reference]
+    })
+    return _REFERENCE_FRAMES[reference]
 
 
 def frame_index(model: Any, name: str) -> int:
@@ -237,7 +245,8 @@ class Mechanism:
                 f"{', '.join(self.joint_names)}",
                 self.joint_names,
             )
-        if not np.all(np.isfinite(arr)):
+        # one sum decides the common case (isfinite + all costs more than the Jacobian)
+        if not math.isfinite(float(np.einsum("i->", arr))) and not np.all(np.isfinite(arr)):
             bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(arr))]
             raise ConfigurationError(
                 f"configuration values must be finite; not finite for: {', '.join(bad)}",
@@ -284,7 +293,8 @@ class Mechanism:
         rf = reference_frame(reference)
         full = self.configuration(q)
         J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
-        return J6[self._jacobian_index]
+        row_slice, col_slice, _ = self._lean
+        return J6[row_slice][:, col_slice].copy()
 
     def check_qs(self, qs: Any) -> np.ndarray:
         """Validate a batch of configurations once and return it as a (B, n) float array.
@@ -331,8 +341,14 @@ class Mechanism:
         col_slice = slice(int(cols[0]), int(cols[-1]) + 1) if contiguous else cols
         return row_slice, col_slice, self._q_layout
 
-    def _jacobians_pinocchio(self, arr: np.ndarray, reference: str) -> np.ndarray:
-        """The per-configuration Pinocchio loop with precomputed slices (B, m, n)."""
+    def _jacobians_pinocchio(
+        self, arr: np.ndarray, reference: str, tips: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The per-configuration Pinocchio loop with precomputed slices (B, m, n).
+
+        With ``tips`` (a (B, 3) array), also fills in the tip positions (the frame
+        placement that ``computeFrameJacobian`` updates).
+        """
         import pinocchio as pin
 
         rf = reference_frame(reference)
@@ -350,6 +366,8 @@ class Mechanism:
             J6 = pin.computeFrameJacobian(model, data, full, fid, rf)
             block = J6[row_slice]
             out[b] = block[:, col_slice]
+            if tips is not None:
+                tips[b] = data.oMf[fid].translation
         return out
 
     def jacobian_method(self, batch: int) -> str:
@@ -382,6 +400,22 @@ class Mechanism:
         if method == "pinocchio" or self.chain is None:
             return self._jacobians_pinocchio(arr, reference)
         return self.chain.jacobians(arr, np.array(self.task_rows), reference)
+
+    def jacobians_and_tips(
+        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`jacobians`, :meth:`tip_positions`) of a batch from one forward pass."""
+        if self.model is None:
+            raise InputError(f"{self.name} ({self.source}) has no kinematic model")
+        arr = self.check_qs(qs)
+        reference_frame(reference)
+        if method not in (None, "chain", "pinocchio"):
+            raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
+        method = method or self.jacobian_method(arr.shape[0])
+        if method == "pinocchio" or self.chain is None:
+            tips = np.empty((arr.shape[0], 3))
+            return self._jacobians_pinocchio(arr, reference, tips), tips
+        return self.chain.jacobians(arr, np.array(self.task_rows), reference, tips=True)
 
     def tip_positions(self, qs: Any) -> np.ndarray:
         """Tip frame positions in the world frame, (B, n) -> (B, 3), metres."""
