@@ -150,8 +150,10 @@ def joint_stats(wc, n: int, levels: np.ndarray | None = None) -> JointStats:
         w_max=_extreme(np.max, w),
         w_sum=float(w.sum()),
         w_sq=float((w * w).sum()),
-        rho_sig=worst.T @ sig,
-        rho_w=worst.T @ w,
+        # numpy reductions, not BLAS (a threaded gemv sums in an order that depends on
+        # the thread count, and Dask workers run BLAS single-threaded)
+        rho_sig=np.sum(worst * sig[:, None], axis=0),
+        rho_w=np.sum(worst * w[:, None], axis=0),
         at_levels=(worst >= (np.zeros(K) if levels is None else np.asarray(levels))[None, :]
                    ).sum(axis=0).astype(np.int64),
     )
