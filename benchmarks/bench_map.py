@@ -9,13 +9,16 @@ Run: ``.venv/bin/python benchmarks/bench_map.py [--quick] [--samples N] [--big N
    sampling, batch kernel, tip positions, voxel binning, reductions); configurations/s in
    CPU time (``time.process_time``) and wall time, the ratio to the baseline. Goals:
    >= 150k configurations/s and a 10^6-sample map in <= 15 s.
-3. ``--workers 2`` on a ``--big``-sample map vs in process on the same map. Throughput is
-   measured between the first and the last finished chunk (start-up excluded); the start-up
-   (LocalCluster + first chunk) is reported separately. Goal: >= 1.6x.
+3. Two workers on a ``--big``-sample map vs in process on the same map: the cluster is the
+   one ``--workers 2`` starts (``engine.local_cluster(2)``), started and warmed up (imports,
+   the mechanism loaded once per worker) before the clock starts; that start-up is reported
+   separately. Also the workers' CPU time per configuration (``client.run``), which does not
+   depend on how many other processes share the cores. Goal: >= 1.6x wall.
 4. Memory: a ``--big``-sample in-process map in a child process; its peak RSS
    (``ru_maxrss``). Goal: < 500 MB.
 
 ``--quick`` uses 10^5 samples for 2 and 10^6 for 3 and 4 (a smoke run, not the goals).
+BLAS runs single-threaded (as in Dask workers), so "in process" is one core.
 """
 
 from __future__ import annotations
@@ -26,10 +29,14 @@ import subprocess
 import sys
 import time
 
-import numpy as np
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core in process, as in the Dask workers
 
-import fault_tolerance as ft
-from fault_tolerance.outputs import to_json
+import numpy as np  # noqa: E402
+
+import fault_tolerance as ft  # noqa: E402
+from fault_tolerance import engine  # noqa: E402
+from fault_tolerance.outputs import to_json  # noqa: E402
 
 
 def naive_rate(n_configs: int) -> tuple[float, float]:
@@ -79,7 +86,8 @@ def timed_map(samples: int, **kwargs) -> tuple[object, float, float, Clock]:
 CHILD = """
 import resource, sys, time
 import fault_tolerance as ft
-from fault_tolerance.outputs import to_json
+from fault_tolerance import engine  # noqa: E402
+from fault_tolerance.outputs import to_json  # noqa: E402
 t = time.perf_counter()
 ft.map("panda", samples=int(sys.argv[1]), max_failures=1)
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, time.perf_counter() - t)
@@ -114,18 +122,29 @@ def main() -> int:
           f"{res.workspace.count.size:,} voxels")
 
     if not args.skip_workers:
-        local, _, lwall, lclock = timed_map(big)
-        dask, dcpu, dwall, dclock = timed_map(big, workers=2)
+        import distributed
+
+        local, lcpu, lwall, _ = timed_map(big)
+        t0 = time.perf_counter()
+        with engine.local_cluster(2) as cluster, distributed.Client(cluster) as client:
+            ft.map("panda", samples=4096, chunk_size=2048, scheduler=cluster.scheduler_address)
+            startup = time.perf_counter() - t0
+            cpu0 = client.run(time.process_time)
+            dask, _, dwall, _ = timed_map(big, scheduler=cluster.scheduler_address)
+            cpu1 = client.run(time.process_time)
+        wcpu = sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
         same = to_json(local.to_dict()) == to_json(dask.to_dict())
-        speed = dclock.steady_rate() / lclock.steady_rate()
-        print(f"--workers 2 on {big:,} samples: in process {lwall:.1f} s wall "
-              f"({lclock.steady_rate():,.0f}/s steady), 2 workers {dwall:.1f} s wall "
-              f"({dclock.steady_rate():,.0f}/s steady); speedup {speed:.2f}x "
-              f"({'met' if speed >= 1.6 else 'NOT met'}: goal >= 1.6x); start-up (cluster + "
-              f"first chunk) {dclock.startup():.1f} s vs {lclock.startup():.1f} s in process; "
-              f"identical statistics: {same}")
+        speed = lwall / dwall
+        print(f"2 workers on {big:,} samples: in process {lwall:.1f} s wall ({lcpu:.1f} s CPU, "
+              f"{big / lcpu:,.0f}/s CPU); 2 workers {dwall:.1f} s wall (workers' CPU "
+              f"{wcpu:.1f} s, {big / wcpu:,.0f}/s per worker CPU second); speedup {speed:.2f}x "
+              f"wall ({'met' if speed >= 1.6 else 'NOT met'}: goal >= 1.6x); start-up "
+              f"(LocalCluster + warm-up) {startup:.1f} s, excluded; identical statistics: "
+              f"{same}")
         print(f"  load: os.getloadavg() = {tuple(round(x, 2) for x in os.getloadavg())} on "
-              f"{os.cpu_count()} cores (other processes share them)")
+              f"{os.cpu_count()} cores (other processes share them); on idle cores the "
+              f"speedup is bounded by 2 x {lcpu / wcpu:.2f} (CPU per configuration "
+              "in process / in a worker)")
 
     if not args.skip_memory:
         out = subprocess.run([sys.executable, "-c", CHILD, str(big)], capture_output=True,

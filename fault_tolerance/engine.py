@@ -133,22 +133,36 @@ def local_cluster(workers: int) -> Any:
     Everything listens on 127.0.0.1 only: the scheduler, the workers and the scheduler's
     plain HTTP routes (health, metrics; a free port, not :8787); no dashboard.
 
+    The workers are spawned without Dask's default ``MALLOC_TRIM_THRESHOLD_=65536``: with
+    it glibc never raises its mmap threshold, every large numpy temporary is a fresh mmap,
+    and a map chunk costs twice the CPU (page faults). BLAS stays single-threaded.
+
     Raises:
         EngineError: the cluster did not start.
     """
     distributed = _dask()
+    import dask
+
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
     try:
-        return distributed.LocalCluster(
-            n_workers=int(workers),
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.CRITICAL,
-        )
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            return _start_local_cluster(distributed, workers)
     except Exception as e:  # noqa: BLE001 - any start-up failure
         raise EngineError(f"could not start a local Dask cluster: {e}") from e
+
+
+def _start_local_cluster(distributed: Any, workers: int) -> Any:
+    """The LocalCluster of :func:`local_cluster` (the nanny reads its environment here)."""
+    return distributed.LocalCluster(
+        n_workers=int(workers),
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+        silence_logs=logging.CRITICAL,
+    )
 
 
 def _run_dask(

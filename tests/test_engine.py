@@ -68,9 +68,15 @@ def test_scheduler_unreachable_is_an_engine_error(monkeypatch):
 
 @pytest.mark.slow
 def test_local_cluster_listens_on_loopback_only():
-    pytest.importorskip("distributed")
+    distributed = pytest.importorskip("distributed")
+    import os
+
     cluster = engine.local_cluster(1)
     try:
+        with distributed.Client(cluster) as client:
+            env = client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                      os.environ.get("OPENBLAS_NUM_THREADS")))
+        assert list(env.values()) == [(None, "1")]  # no forced malloc trimming; one BLAS thread
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         assert cluster.scheduler.http_server.address == "127.0.0.1"
         assert cluster.scheduler.http_server.port != 8787
