@@ -135,7 +135,8 @@ def local_cluster(workers: int) -> Any:
 
     The workers are spawned without Dask's default ``MALLOC_TRIM_THRESHOLD_=65536``: with
     it glibc never raises its mmap threshold, every large numpy temporary is a fresh mmap,
-    and a map chunk costs twice the CPU (page faults). BLAS stays single-threaded.
+    and a map chunk costs twice the CPU (page faults). BLAS stays single-threaded, and the
+    workers' statistical profiler (a thread sampling every 10 ms) is off.
 
     Raises:
         EngineError: the cluster did not start.
@@ -146,7 +147,8 @@ def local_cluster(workers: int) -> Any:
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
     env.pop("MALLOC_TRIM_THRESHOLD_", None)
     try:
-        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env,
+                              "distributed.worker.profile.enabled": False}):
             return _start_local_cluster(distributed, workers)
     except Exception as e:  # noqa: BLE001 - any start-up failure
         raise EngineError(f"could not start a local Dask cluster: {e}") from e
