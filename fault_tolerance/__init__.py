@@ -45,6 +45,15 @@ from .errors import (
     TableFormatError,
     ViewerError,
 )
+from .failures import (
+    FailureReport,
+    FreeLevel,
+    ProbabilityReport,
+    analyze_failures,
+    failure_probabilities,
+    free_swinging_jacobian,
+    free_swinging_rho,
+)
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
@@ -61,13 +70,16 @@ __all__ = [
     "DesignError",
     "DesignLevel",
     "FailureLevel",
+    "FailureReport",
     "FaultToleranceError",
     "FrameNotFound",
+    "FreeLevel",
     "InputError",
     "JointNotFound",
     "Mechanism",
     "ModelError",
     "NotRedundantError",
+    "ProbabilityReport",
     "Report",
     "SearchError",
     "SearchResult",
@@ -80,11 +92,15 @@ __all__ = [
     "WorstCase",
     "__version__",
     "analyze",
+    "analyze_failures",
     "bound",
     "builtin_robots",
     "design_robot",
     "dh_from_jacobian",
     "equal_fault_tolerance",
+    "failure_probabilities",
+    "free_swinging_jacobian",
+    "free_swinging_rho",
     "integrality",
     "jacobian_derivative",
     "load",

@@ -25,6 +25,10 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
     "planar": (0, 1, 5),
 }
 
+#: Sources whose links carry inertias (the URDF ``<inertial>`` elements), so that
+#: :meth:`Mechanism.mass_matrix` is defined (a DH model's placeholder inertias are not).
+INERTIAL_SOURCES = ("urdf", "example-robot-data")
+
 #: Jacobian reference frames accepted by :meth:`Mechanism.jacobian`.
 REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
 
@@ -298,6 +302,49 @@ class Mechanism:
         return np.stack([self.jacobian(q, reference) for q in arr]) if len(arr) else (
             np.zeros((0, self.m, self.n))
         )
+
+    def mass_matrix(self, q: Any | None = None) -> np.ndarray:
+        """Joint-space inertia matrix of the analyzed joints at ``q``, shape (n, n).
+
+        Pinocchio's ``crba`` of the full model at :meth:`configuration` (q), restricted to
+        the analyzed joints' velocity indices. The joints that are not analyzed (fingers,
+        another arm, a torso) are held fixed, i.e. locked: their accelerations are zero and
+        the dynamics of the analyzed joints is exactly this block of the full matrix (the
+        same as ``crba`` of ``pin.buildReducedModel`` locking those joints). Units: kg m^2
+        for revolute joints, kg for prismatic ones (mixed entries kg m).
+
+        Raises:
+            ModelError: the source has no link inertias (DH tables, strut tables and
+                Jacobian files), or the matrix is not positive definite (links without
+                inertia).
+        """
+        from .errors import ModelError
+
+        if self.model is None or self.source not in INERTIAL_SOURCES:
+            kind = {"dh": "a DH table", "struts": "a strut table",
+                    "jacobian": "a Jacobian matrix"}.get(self.source, f"a {self.source} source")
+            raise ModelError(
+                f"{self.name} is {kind}, which has no link masses or inertias, so its "
+                "joint-space inertia matrix (needed for free-swinging failures) is unknown; "
+                "use a URDF or example-robot-data robot, or pass the inertia matrix yourself"
+            )
+        import pinocchio as pin
+
+        full = self.configuration(q)
+        try:
+            M = np.array(pin.crba(self.model, self._data, full), dtype=float)
+        except Exception as e:  # pinocchio raises plain RuntimeError/ValueError
+            raise ModelError(f"{self.name}: crba failed: {e}") from e
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        block = M[np.ix_(self.v_indices, self.v_indices)]
+        eig = np.linalg.eigvalsh(block)
+        if not np.all(np.isfinite(eig)) or eig[0] <= 1e-12 * max(abs(eig[-1]), 1e-300):
+            raise ModelError(
+                f"{self.name}: the joint-space inertia matrix of the analyzed joints is not "
+                f"positive definite (smallest eigenvalue {eig[0]:.3g}); some moving links "
+                "have no mass or inertia in the model"
+            )
+        return block
 
     def tip_positions(self, qs: Any) -> np.ndarray:
         """Tip frame positions in the world frame, (B, n) -> (B, 3), metres."""

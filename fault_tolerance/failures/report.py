@@ -1,0 +1,256 @@
+"""One analysis under both failure models (locked, free-swinging) and failure probabilities.
+
+:func:`analyze_failures` wraps :func:`fault_tolerance.analyze` (the locked-joint report,
+unchanged) and adds the free-swinging levels and the probability summaries that were asked
+for.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..analysis import EQUAL_TOL, ZERO_TOL, Report, analyze, bound, subsets
+from ..errors import InputError
+from .free_swinging import check_inertia, free_swinging_rho
+from .probabilities import ProbabilityReport, failure_probabilities
+
+#: Failure models: locked joints (the paper), free-swinging joints, or both side by side.
+FAILURE_MODES = ("locked", "free", "both")
+
+
+@dataclass(frozen=True, eq=False)
+class FreeLevel:
+    """Free-swinging index w(J_free) / w(J) of every combination of f failed joints.
+
+    Attributes:
+        f: number of failed joints.
+        subsets: (C(n, f), f) failed column indices, lexicographic (as the locked level).
+        rho: (C(n, f),) free-swinging index of each subset (not bounded by 1).
+        joint_names: the joint names of the Jacobian columns.
+        worst: min rho; ``worst_subset`` / ``worst_joints`` name the subset.
+        best: max rho.
+        mean: mean rho over the subsets.
+        bound: the locked-joint bound (9), for reference (it does not bound free rho).
+    """
+
+    f: int
+    subsets: np.ndarray
+    rho: np.ndarray
+    joint_names: tuple[str, ...]
+    worst: float
+    worst_subset: tuple[int, ...]
+    best: float
+    mean: float
+    bound: float
+
+    @property
+    def worst_joints(self) -> tuple[str, ...]:
+        """Names of the joints of the worst-case subset."""
+        return tuple(self.joint_names[i] for i in self.worst_subset)
+
+    @property
+    def gap(self) -> float:
+        """Bound - worst."""
+        return self.bound - self.worst
+
+    def order(self) -> np.ndarray:
+        """Indices into :attr:`subsets` sorted worst first (stable)."""
+        return np.argsort(self.rho, kind="stable")
+
+    def names(self, k: int) -> tuple[str, ...]:
+        """Joint names of subset number ``k``."""
+        return tuple(self.joint_names[i] for i in self.subsets[k])
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary, keys as the locked-joint levels."""
+        return {
+            "f": self.f,
+            "worst": self.worst,
+            "worst_joints": list(self.worst_joints),
+            "best": self.best,
+            "mean": self.mean,
+            "bound": self.bound,
+            "gap": self.gap,
+            "indices": [
+                {"joints": list(self.names(k)), "rho": float(self.rho[k])}
+                for k in range(len(self.rho))
+            ],
+        }
+
+
+def free_levels(
+    J: Any, M: Any, max_failures: int, joint_names: Sequence[str]
+) -> tuple[FreeLevel, ...]:
+    """The free-swinging levels f = 1..K of a full-rank (m, n) Jacobian and inertia M."""
+    Ja, Ma = check_inertia(J, M)
+    m, n = Ja.shape
+    names = tuple(joint_names)
+    out = []
+    for f in range(1, int(max_failures) + 1):
+        idx = subsets(n, f)
+        rho = free_swinging_rho(Ja, Ma, f, idx)
+        k = int(np.argmin(rho))
+        out.append(
+            FreeLevel(
+                f=f, subsets=idx, rho=rho, joint_names=names, worst=float(rho[k]),
+                worst_subset=tuple(int(i) for i in idx[k]), best=float(rho.max()),
+                mean=float(rho.mean()), bound=bound(n, n - m, f),
+            )
+        )
+    return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class FailureReport:
+    """The analysis of one Jacobian under the chosen failure model(s).
+
+    Attributes:
+        failure_mode: ``"locked"``, ``"free"`` or ``"both"``.
+        locked: the locked-joint :class:`~fault_tolerance.analysis.Report` (always computed:
+            it holds w(J), N and the checks).
+        free: the free-swinging levels f = 1..K (``None`` for ``"locked"``).
+        mass_matrix: the (n, n) joint-space inertia matrix used (``None`` for ``"locked"``).
+        locked_probabilities: the probability summary of the locked rho (``None`` without
+            probabilities or in mode ``"free"``).
+        free_probabilities: the same for the free-swinging index.
+    """
+
+    failure_mode: str
+    locked: Report
+    free: tuple[FreeLevel, ...] | None = None
+    mass_matrix: np.ndarray | None = None
+    locked_probabilities: ProbabilityReport | None = None
+    free_probabilities: ProbabilityReport | None = None
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joint names."""
+        return self.locked.joint_names
+
+    @property
+    def free_critical_joints(self) -> tuple[str, ...]:
+        """Joints whose free-swinging failure alone leaves rho = 0."""
+        if not self.free:
+            return ()
+        first = self.free[0]
+        return tuple(self.joint_names[i] for i in np.flatnonzero(first.rho <= ZERO_TOL))
+
+    @property
+    def probabilities(self) -> np.ndarray | None:
+        """The (n,) failure probabilities, if given."""
+        rep = self.locked_probabilities or self.free_probabilities
+        return None if rep is None else rep.probabilities
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary with the ``analyze --json`` keys.
+
+        ``failures`` holds the locked levels (modes locked and both) or the free-swinging
+        levels (mode free); added are ``failure_mode``, ``free_swinging`` (mode both) and
+        ``probabilities`` (``None`` when not given).
+        """
+        out = self.locked.to_dict()
+        out["failure_mode"] = self.failure_mode
+        free = None
+        if self.free is not None:
+            free = {
+                "critical_joints": list(self.free_critical_joints),
+                "failures": [lvl.to_dict() for lvl in self.free],
+            }
+        if self.failure_mode == "free":
+            out["failures"] = free["failures"]
+            out["critical_joints"] = free["critical_joints"]
+            out["locked_critical_joints"] = list(self.locked.critical_joints)
+            out["verdict"] = self.free_verdict()
+        elif self.failure_mode == "both":
+            out["free_swinging"] = free
+        probs = None
+        if self.probabilities is not None:
+            probs = {"p": [float(v) for v in self.probabilities]}
+            if self.locked_probabilities is not None:
+                probs["locked"] = self.locked_probabilities.to_dict()
+            if self.free_probabilities is not None:
+                probs["free"] = self.free_probabilities.to_dict()
+        out["probabilities"] = probs
+        return out
+
+    def free_verdict(self) -> str:
+        """One line on the free-swinging failures: critical joints or the worst cases."""
+        if not self.free:
+            return ""
+        critical = self.free_critical_joints
+        if critical:
+            return "free-swinging critical joint" + ("s" if len(critical) > 1 else "") + ": " + (
+                ", ".join(critical)
+            )
+        lvl = self.free[0]
+        return (
+            f"worst free-swinging rho = {lvl.worst:.4f} at {', '.join(lvl.worst_joints)} "
+            f"(locked bound {lvl.bound:.4f})"
+        )
+
+
+def analyze_failures(
+    J: Any,
+    max_failures: int | None = None,
+    joint_names: Sequence[str] | None = None,
+    tolerance: float = EQUAL_TOL,
+    hint: str = "",
+    mass_matrix: Any = None,
+    failure_mode: str = "locked",
+    probabilities: Any = None,
+    rho_min: float | Sequence[float] | None = None,
+) -> FailureReport:
+    """Analyze every combination of up to K failed joints, locked and/or free-swinging.
+
+    Args:
+        J: full-rank (m, n) Jacobian with m < n.
+        max_failures: K; default min(r, 3) (as :func:`fault_tolerance.analyze`).
+        joint_names: column names (default ``q1..qn``).
+        tolerance: tolerance on rho for equal fault tolerance (locked levels).
+        hint: appended to the singular-configuration error message.
+        mass_matrix: (n, n) joint-space inertia matrix of the analyzed joints (kg m^2),
+            needed for ``"free"`` and ``"both"``; see ``Mechanism.mass_matrix``.
+        failure_mode: one of :data:`FAILURE_MODES`.
+        probabilities: optional (n,) independent failure probabilities p_i in [0, 1].
+        rho_min: threshold for the probability of keeping rho >= rho_min (one number, one
+            per level, or ``None`` for a fraction of each level's bound; see
+            :mod:`fault_tolerance.failures.probabilities`).
+
+    Returns:
+        A :class:`FailureReport`; ``report.locked`` equals ``analyze(J, ...)``.
+
+    Raises:
+        InputError: an unknown mode, a missing or wrong-shaped mass matrix, bad
+            probabilities.
+    """
+    if failure_mode not in FAILURE_MODES:
+        raise InputError(
+            f"unknown failure mode {failure_mode!r}; valid: {', '.join(FAILURE_MODES)}"
+        )
+    locked = analyze(J, max_failures=max_failures, joint_names=joint_names,
+                     tolerance=tolerance, hint=hint)
+    free = None
+    M = None
+    if failure_mode in ("free", "both"):
+        if mass_matrix is None:
+            raise InputError(
+                f"failure mode {failure_mode!r} needs the joint-space inertia matrix "
+                "(mass_matrix)"
+            )
+        _, M = check_inertia(locked.jacobian, mass_matrix)
+        free = free_levels(locked.jacobian, M, len(locked.levels), locked.joint_names)
+    locked_p = free_p = None
+    if probabilities is not None:
+        if failure_mode in ("locked", "both"):
+            locked_p = failure_probabilities(locked.levels, probabilities,
+                                             locked.joint_names, rho_min)
+        if free is not None:
+            free_p = failure_probabilities(free, probabilities, locked.joint_names, rho_min)
+    return FailureReport(
+        failure_mode=failure_mode, locked=locked, free=free, mass_matrix=M,
+        locked_probabilities=locked_p, free_probabilities=free_p,
+    )
