@@ -12,6 +12,13 @@ from ..analysis import Report, analyze
 from ..errors import InputError, NotRedundantError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import add_q_arguments, add_source_arguments, load_from_args, q_from_args
+from .failure_options import (
+    add_failure_arguments,
+    check_failure_args,
+    failure_report_from_args,
+    print_failure_sections,
+    wants_failure_models,
+)
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r
@@ -20,6 +27,8 @@ EPILOG = """examples:
   fault-tolerance analyze panda --q -30,20,10,-100,0,90,45 --degrees
   fault-tolerance analyze robots/table1-gsp7.csv
   fault-tolerance analyze my_arm.urdf --tip tool0 --package-dir ./meshes
+  fault-tolerance analyze panda --failure-mode both --q 0.3,-0.5,0.2,-2.0,0.1,1.8,0.6
+  fault-tolerance analyze panda --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
 """
 
 
@@ -44,6 +53,7 @@ def register(sub: Any) -> None:
                    help="rows per table in the human output, worst first (default 12; 0 = all)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save a bar chart (and pair heatmap)")
+    add_failure_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -65,16 +75,28 @@ def analyze_mechanism(mech: Any, q: np.ndarray, failures: int | None, tolerance:
                    tolerance=tolerance, hint=hint)
 
 
-def report_dict(mech: Any, q: np.ndarray, report: Report) -> dict:
-    """The ``--json`` object: the report plus the robot, source, task and q."""
+def report_dict(mech: Any, q: np.ndarray, report: Report, failures: Any = None) -> dict:
+    """The ``--json`` object: the report plus the robot, source, task and q.
+
+    ``failures`` is the optional :class:`~fault_tolerance.failures.FailureReport` (its
+    ``failure_mode``, ``free_swinging`` and ``probabilities`` keys; ``failures`` holds the
+    free-swinging levels in mode free).
+    """
     out = {"robot": mech.name, "source": mech.source, "task": mech.task,
            "tip": mech.tip_frame, "q": [float(v) for v in q]}
     out.update(report.to_dict())
+    out.update(failures.to_dict() if failures is not None
+               else {"failure_mode": "locked", "probabilities": None})
     return out
 
 
-def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> None:
-    """Rich tables per f, worst first, with the bound and a verdict line."""
+def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12,
+                 failures: Any = None) -> None:
+    """Rich tables per f, worst first, with the bound and a verdict line.
+
+    With a :class:`~fault_tolerance.failures.FailureReport` also the free-swinging tables
+    (instead of the locked ones in mode free) and the failure probabilities.
+    """
     from rich.console import Console
     from rich.table import Table
 
@@ -83,6 +105,9 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
     if mech.has_kinematics:
         console.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
     console.print(f"manipulability w(J) = {report.manipulability:.6g}")
+    if failures is not None and failures.failure_mode == "free":
+        print_failure_sections(console, failures, top)
+        return
     for lvl in report.levels:
         if lvl.f > report.r:
             console.print(f"f = {lvl.f}: every ρ = 0 (f > r = {report.r}: any {lvl.f} failed "
@@ -114,24 +139,35 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
             table.add_row("", f"... {len(order) - len(shown)} more (--top 0 shows all)", "", "", "")
         console.print(table)
     console.print(f"[bold]verdict:[/bold] {report.verdict()}")
+    if failures is not None:
+        print_failure_sections(console, failures, top)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
     if args.failures is not None and args.failures < 1:
         raise InputError(f"--failures must be >= 1, got {args.failures}")
+    check_failure_args(args)
     if args.plot:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
     mech = load_from_args(args)
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, args.failures, args.tolerance)
+    failures = failure_report_from_args(mech, q, report, args) if wants_failure_models(
+        args) else None
     if args.plot:
         from ..plots.analysis import report_figure
 
-        save_figure(report_figure(report, title=mech.name), args.plot)
+        if failures is not None:
+            from ..plots.failures import failure_figure
+
+            figure = failure_figure(failures, title=mech.name)
+        else:
+            figure = report_figure(report, title=mech.name)
+        save_figure(figure, args.plot)
         print(f"wrote {args.plot}", file=sys.stderr)
     if args.json:
-        print(to_json(report_dict(mech, q, report)))
+        print(to_json(report_dict(mech, q, report, failures)))
     else:
-        print_report(mech, q, report, top=args.top)
+        print_report(mech, q, report, top=args.top, failures=failures)
     return 0

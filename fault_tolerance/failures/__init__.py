@@ -16,7 +16,14 @@ from .probabilities import (
     failure_probabilities,
     set_probabilities,
 )
-from .report import FAILURE_MODES, FailureReport, FreeLevel, analyze_failures, free_levels
+from .report import (
+    FAILURE_MODES,
+    FailureReport,
+    FreeLevel,
+    analyze_failures,
+    failure_report,
+    free_levels,
+)
 
 __all__ = [
     "FAILURE_MODES",
@@ -30,6 +37,7 @@ __all__ = [
     "check_probabilities",
     "exactly_probabilities",
     "failure_probabilities",
+    "failure_report",
     "free_levels",
     "free_swinging_jacobian",
     "free_swinging_rho",

@@ -193,6 +193,14 @@ class FailureReport:
         )
 
 
+def _check_mode(failure_mode: str) -> None:
+    """Raise InputError for a mode not in :data:`FAILURE_MODES`."""
+    if failure_mode not in FAILURE_MODES:
+        raise InputError(
+            f"unknown failure mode {failure_mode!r}; valid: {', '.join(FAILURE_MODES)}"
+        )
+
+
 def analyze_failures(
     J: Any,
     max_failures: int | None = None,
@@ -227,12 +235,26 @@ def analyze_failures(
         InputError: an unknown mode, a missing or wrong-shaped mass matrix, bad
             probabilities.
     """
-    if failure_mode not in FAILURE_MODES:
-        raise InputError(
-            f"unknown failure mode {failure_mode!r}; valid: {', '.join(FAILURE_MODES)}"
-        )
+    _check_mode(failure_mode)
     locked = analyze(J, max_failures=max_failures, joint_names=joint_names,
                      tolerance=tolerance, hint=hint)
+    return failure_report(locked, mass_matrix=mass_matrix, failure_mode=failure_mode,
+                          probabilities=probabilities, rho_min=rho_min)
+
+
+def failure_report(
+    locked: Report,
+    mass_matrix: Any = None,
+    failure_mode: str = "locked",
+    probabilities: Any = None,
+    rho_min: float | Sequence[float] | None = None,
+) -> FailureReport:
+    """Extend a locked-joint :class:`~fault_tolerance.analysis.Report` with the other models.
+
+    Same arguments as :func:`analyze_failures`, for a report that is already computed
+    (the free-swinging levels use its Jacobian and its K).
+    """
+    _check_mode(failure_mode)
     free = None
     M = None
     if failure_mode in ("free", "both"):

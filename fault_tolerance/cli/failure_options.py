@@ -1,0 +1,182 @@
+"""CLI options of the failure models and their text output.
+
+``--failure-mode``, ``--failure-probability`` and ``--rho-min``, kept here so that every
+command that offers them (analyze first) shares one parser and one printer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from typing import Any
+
+import numpy as np
+
+from ..analysis import Report
+from ..errors import InputError, ModelError
+from ..failures import FAILURE_MODES, RHO_MIN_FRACTION, FailureReport, failure_report
+from .common import add_vector_option, parse_vector
+
+
+def add_failure_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add --failure-mode, --failure-probability and --rho-min."""
+    parser.add_argument(
+        "--failure-mode", choices=FAILURE_MODES, default="locked",
+        help="locked joints (default, the paper), free-swinging joints (zero torque, "
+        "driven by the inertia coupling; needs a URDF robot), or both side by side",
+    )
+    add_vector_option(
+        parser, "--failure-probability", metavar="P1,...,Pn|FILE",
+        help="independent failure probability of each joint over a mission, in [0, 1] "
+        "(comma separated, or a file of numbers or 'joint,p' lines)",
+    )
+    parser.add_argument(
+        "--rho-min", type=float, metavar="RHO",
+        help="threshold for the probability of keeping rho >= RHO (default "
+        f"{RHO_MIN_FRACTION:g} x the bound (9) of each f)",
+    )
+
+
+def probabilities_from_args(mech: Any, text: str | None) -> np.ndarray | None:
+    """Parse --failure-probability: numbers, or a file of numbers or 'joint,p' lines."""
+    if text is None:
+        return None
+    if os.path.isfile(text):
+        return _read_probability_file(mech, text)
+    return parse_vector(text, "--failure-probability")
+
+
+def _read_probability_file(mech: Any, path: str) -> np.ndarray:
+    lines = []
+    with open(path, encoding="utf-8") as fh:
+        for raw in fh:
+            line = raw.split("#", 1)[0].strip()
+            if line:
+                lines.append([p.strip() for p in line.replace(";", ",").split(",") if p.strip()])
+    if not lines:
+        raise InputError(f"--failure-probability file {path} has no values")
+    named = [row for row in lines if len(row) == 2 and not _is_number(row[0])]
+    if not named:
+        return parse_vector(" ".join(" ".join(row) for row in lines),
+                            f"--failure-probability file {path}")
+    if len(named) != len(lines):
+        raise InputError(f"--failure-probability file {path}: mix 'joint,p' lines and numbers")
+    values = {}
+    for name, value in named:
+        if name not in mech.joint_names:
+            raise InputError(f"--failure-probability file {path}: unknown joint {name!r}; "
+                             f"valid joints: {', '.join(mech.joint_names)}")
+        values[name] = parse_vector(value, f"--failure-probability for {name}")[0]
+    missing = [name for name in mech.joint_names if name not in values]
+    if missing:
+        raise InputError(f"--failure-probability file {path}: no probability for "
+                         f"{', '.join(missing)}")
+    return np.array([values[name] for name in mech.joint_names])
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def wants_failure_models(args: argparse.Namespace) -> bool:
+    """True when any failure-model option differs from the paper's default."""
+    return (args.failure_mode != "locked" or args.failure_probability is not None
+            or args.rho_min is not None)
+
+
+def check_failure_args(args: argparse.Namespace) -> None:
+    """Reject bad values before any work."""
+    if args.rho_min is not None and not (np.isfinite(args.rho_min) and args.rho_min >= 0):
+        raise InputError(f"--rho-min must be a number >= 0, got {args.rho_min}")
+
+
+def failure_report_from_args(mech: Any, q: np.ndarray, locked: Report,
+                             args: argparse.Namespace) -> FailureReport:
+    """The :class:`FailureReport` that the options ask for (the locked one by default)."""
+    M = None
+    if args.failure_mode != "locked":
+        try:
+            M = mech.mass_matrix(q)
+        except ModelError as e:
+            raise InputError(
+                f"--failure-mode {args.failure_mode} needs link inertias: {e}"
+            ) from e
+    p = probabilities_from_args(mech, args.failure_probability)
+    try:
+        return failure_report(locked, mass_matrix=M, failure_mode=args.failure_mode,
+                              probabilities=p, rho_min=args.rho_min)
+    except InputError as e:
+        if p is not None and "probabilit" in str(e):
+            raise InputError(f"--failure-probability: {e}") from e
+        raise
+
+
+def print_failure_sections(console: Any, fr: FailureReport, top: int = 12) -> None:
+    """Free-swinging tables (mode free: alone; both: next to locked) and probabilities."""
+    from rich.table import Table
+
+    locked = fr.locked
+    if fr.free is not None:
+        both = fr.failure_mode == "both"
+        for lvl in fr.free:
+            llvl = locked.level(lvl.f)
+            if lvl.f > locked.r:
+                console.print(f"free-swinging f = {lvl.f}: every ρ = 0 (f > r = {locked.r}: "
+                              f"fewer working joints than task dimensions)")
+                continue
+            head = (f"free-swinging f = {lvl.f}: worst ρ = {lvl.worst:.4f} "
+                    f"({', '.join(lvl.worst_joints)}), mean {lvl.mean:.4f}"
+                    + (f"; locked worst {llvl.worst:.4f}, mean {llvl.mean:.4f}" if both else "")
+                    + f" (locked bound (9) {lvl.bound:.4f})")
+            table = Table(title=head, title_justify="left", show_edge=False)
+            table.add_column("#", justify="right")
+            table.add_column("failed " + ("joint" if lvl.f == 1 else "joints"))
+            if both:
+                table.add_column("ρ locked", justify="right")
+            table.add_column("ρ free", justify="right")
+            if both:
+                table.add_column("free / locked", justify="right")
+            order = lvl.order()
+            shown = order if top <= 0 else order[:top]
+            for rank, k in enumerate(shown, start=1):
+                rf, rl = float(lvl.rho[k]), float(llvl.rho[k])
+                row = [str(rank), ", ".join(lvl.names(k))]
+                if both:
+                    row.append(f"{rl:.4f}")
+                row.append(f"{rf:.4f}")
+                if both:
+                    row.append(f"{rf / rl:.3f}" if rl > 0 else "-")
+                table.add_row(*row, style="red" if rf <= 1e-9 else None)
+            if len(shown) < len(order):
+                table.add_row("", f"... {len(order) - len(shown)} more (--top 0 shows all)",
+                              *[""] * (3 if both else 1))
+            console.print(table)
+        console.print(f"[bold]free-swinging:[/bold] {fr.free_verdict()}")
+    models = (("locked", fr.locked_probabilities), ("free-swinging", fr.free_probabilities))
+    for label, pr in models:
+        if pr is None:
+            continue
+        table = Table(title=f"failure probabilities ({label}): P(no failure) = "
+                      f"{pr.none_probability:.4g}, P(more than K = {len(pr.levels)}) = "
+                      f"{pr.beyond_probability:.3g}", title_justify="left", show_edge=False)
+        for col in ("f", "P(exactly f)", "E[ρ | f]", "ρ_min", "P(f, ρ ≥ ρ_min)"):
+            table.add_column(col, justify="right")
+        for lvl in pr.levels:
+            e = "-" if np.isnan(lvl.expected_rho) else f"{lvl.expected_rho:.4f}"
+            table.add_row(str(lvl.f), f"{lvl.probability:.4g}", e, f"{lvl.rho_min:.4f}",
+                          f"{lvl.kept_probability:.4g}")
+        console.print(table)
+        console.print(f"P(ρ ≥ ρ_min over the mission) = {pr.keep_probability:.6g} (more than "
+                      f"K failures count as lost); E[ρ] = {pr.expected_rho:.6g}")
+        imp = Table(title=f"joint importance ({label}): drop in E[ρ] if p_i doubles",
+                    title_justify="left", show_edge=False)
+        for col in ("joint", "p", "drop in E[ρ]", "dE/dp"):
+            imp.add_column(col, justify="right" if col != "joint" else "left")
+        for i in np.argsort(-pr.importance, kind="stable"):
+            imp.add_row(pr.joint_names[i], f"{pr.probabilities[i]:.4g}",
+                        f"{pr.importance[i]:.4g}", f"{pr.gradient[i]:.4g}")
+        console.print(imp)

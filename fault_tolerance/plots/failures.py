@@ -1,0 +1,64 @@
+"""Figures of the failure models: locked vs free-swinging rho per joint, joint importance."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..failures import FailureReport
+
+LOCKED_COLOR = "#1f77b4"
+FREE_COLOR = "#ff7f0e"
+
+
+def failure_figure(fr: FailureReport, title: str = "") -> Any:
+    """Single-failure rho per joint (locked and/or free-swinging), and joint importance.
+
+    With failure probabilities a second panel shows each joint's importance: the drop in
+    the expected rho if its p_i doubles.
+    """
+    from matplotlib.figure import Figure
+
+    probs = [(label, rep) for label, rep in (("locked", fr.locked_probabilities),
+                                              ("free-swinging", fr.free_probabilities))
+             if rep is not None]
+    ncols = 2 if probs else 1
+    fig = Figure(figsize=(5.8 * ncols, 4.4), layout="constrained")
+    axes = fig.subplots(1, ncols, squeeze=False)[0]
+    names = fr.joint_names
+    x = np.arange(len(names))
+    series = []
+    if fr.failure_mode in ("locked", "both"):
+        series.append(("locked", fr.locked.level(1).rho, LOCKED_COLOR))
+    if fr.free is not None:
+        series.append(("free-swinging", fr.free[0].rho, FREE_COLOR))
+    width = 0.8 / len(series)
+    ax = axes[0]
+    for k, (label, rho, color) in enumerate(series):
+        ax.bar(x + (k - (len(series) - 1) / 2) * width, rho, width, color=color,
+               label=f"{label} (worst {np.min(rho):.4f})")
+    b = fr.locked.level(1).bound
+    ax.axhline(b, color="k", ls="--", lw=1, label=f"locked bound (9) = {b:.4f}")
+    ax.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
+    top = max(1.05, 1.05 * max(float(np.max(rho)) for _, rho, _ in series))
+    ax.set_ylim(0, top)
+    ax.set_ylabel("relative index ρ (one failed joint)")
+    ax.set_title("single failures: " + " vs ".join(label for label, _, _ in series))
+    ax.legend(loc="upper right", fontsize=8)
+    if probs:
+        ax2 = axes[1]
+        width = 0.8 / len(probs)
+        colors = {"locked": LOCKED_COLOR, "free-swinging": FREE_COLOR}
+        for k, (label, rep) in enumerate(probs):
+            ax2.bar(x + (k - (len(probs) - 1) / 2) * width, rep.importance, width,
+                    color=colors[label], label=f"{label}: E[ρ] = {rep.expected_rho:.4f}")
+        p = probs[0][1].probabilities
+        ax2.set_xticks(x, [f"{n}\np = {v:.3g}" for n, v in zip(names, p, strict=True)],
+                       rotation=45, ha="right", fontsize=7)
+        ax2.set_ylabel("drop in E[ρ] if p_i doubles")
+        ax2.set_title("joint importance under the failure probabilities")
+        ax2.legend(loc="upper right", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return fig

@@ -1,0 +1,126 @@
+"""``analyze --failure-mode`` / ``--failure-probability`` / ``--rho-min``: JSON, text, errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.failures import free_swinging_rho
+
+Q = "0.3,-0.5,0.2,-2.0,0.1,1.8,0.6"
+QV = [float(v) for v in Q.split(",")]
+P = "0.01,0.01,0.01,0.1,0.01,0.01,0.01"
+
+
+def test_default_json_names_the_locked_mode(run_cli):
+    code, out, _ = run_cli("analyze", "table2-7r", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["failure_mode"] == "locked" and data["probabilities"] is None
+    assert "free_swinging" not in data
+
+
+def test_free_and_both_json(run_cli):
+    mech = ft.load("panda")
+    J, M = mech.jacobian(QV), mech.mass_matrix(QV)
+    code, out, err = run_cli("analyze", "panda", "--q", Q, "--failure-mode", "free", "--json")
+    assert code == 0, err
+    free = json.loads(out)
+    assert free["failure_mode"] == "free"
+    rho = free_swinging_rho(J, M, 1)
+    got = [i["rho"] for i in free["failures"][0]["indices"]]
+    np.testing.assert_allclose(got, rho, rtol=1e-12)
+    assert free["failures"][0]["worst"] == pytest.approx(rho.min())
+    assert free["critical_joints"] == ["panda_joint7"]  # a free wrist roll cannot be driven
+    code, out, _ = run_cli("analyze", "panda", "--q", Q, "--failure-mode", "both", "--json")
+    both = json.loads(out)
+    locked = ft.analyze(J, 1, mech.joint_names)
+    assert both["failures"][0]["worst"] == pytest.approx(locked.level(1).worst, abs=1e-15)
+    assert both["free_swinging"]["failures"][0]["worst"] == pytest.approx(rho.min())
+
+
+def test_probabilities_json_and_text(run_cli, tmp_path):
+    code, out, err = run_cli("analyze", "table4-8r", "--failures", "2",
+                             "--failure-probability", "0.02,0.02,0.02,0.2,0.02,0.02,0.02,0.02",
+                             "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    pr = data["probabilities"]
+    assert pr["p"][3] == 0.2 and set(pr) == {"p", "locked"}
+    lock = pr["locked"]
+    assert [lvl["f"] for lvl in lock["levels"]] == [1, 2]
+    # every single failure of table4-8r has rho = 0.5, whatever the probabilities
+    assert lock["levels"][0]["expected_rho"] == pytest.approx(0.5, abs=1e-3)
+    assert lock["levels"][0]["rho_min"] == pytest.approx(0.25)  # half the bound 0.5
+    top = max(lock["importance"], key=lambda d: d["importance"])
+    assert top["joint"] == "joint4"
+    # the same from a file of 'joint,p' lines, with a comment
+    path = tmp_path / "p.csv"
+    lines = [f"joint{i + 1},{0.2 if i == 3 else 0.02}" for i in range(8)]
+    path.write_text("# mission failure probabilities\n" + "\n".join(lines) + "\n")
+    code, out2, err = run_cli("analyze", "table4-8r", "--failures", "2",
+                              "--failure-probability", str(path), "--json")
+    assert code == 0, err
+    assert json.loads(out2)["probabilities"] == pr
+    code, text, _ = run_cli("analyze", "table4-8r", "--failures", "2",
+                            "--failure-probability", str(path), "--rho-min", "0.3")
+    assert code == 0
+    assert "failure probabilities (locked)" in text and "joint importance (locked)" in text
+    assert "P(ρ ≥ ρ_min over the mission)" in text and "0.3000" in text
+
+
+def test_both_text_side_by_side_and_plot(run_cli, tmp_path):
+    png = tmp_path / "fm.png"
+    code, out, err = run_cli("analyze", "panda", "--q", Q, "--failure-mode", "both",
+                             "--failure-probability", P, "--plot", str(png))
+    assert code == 0, err
+    assert "ρ locked" in out and "ρ free" in out and "free / locked" in out
+    assert "failure probabilities (free-swinging)" in out
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["table2-7r", "--failure-mode", "free"],
+         "error: --failure-mode free needs link inertias: table2-7r is a DH table"),
+        (["table1-gsp7", "--failure-mode", "both"], "a strut table"),
+        (["table2-7r", "--failure-probability", "0.1,0.2"],
+         "error: --failure-probability: 2 failure probabilities for 7 joints"),
+        (["table2-7r", "--failure-probability", "0.1,0.1,0.1,1.2,0.1,0.1,-0.1"],
+         "must be in [0, 1]; got 1.2, -0.1 for joint4, joint7"),
+        (["table2-7r", "--failure-probability", "0.1,x"], "must be comma-separated numbers"),
+        (["table2-7r", "--rho-min", "-1"], "error: --rho-min must be a number >= 0"),
+        (["table2-7r", "--failure-mode", "swing"], "invalid choice"),
+    ],
+)
+def test_errors(run_cli, argv, message):
+    code, out, err = run_cli("analyze", *argv)
+    assert code == 2 and out == ""
+    assert err.startswith("error:") and message in err and "Traceback" not in err
+
+
+def test_probability_file_errors(run_cli, tmp_path):
+    bad = tmp_path / "p.txt"
+    bad.write_text("joint1,0.1\nnope,0.2\n")
+    code, _, err = run_cli("analyze", "table2-7r", "--failure-probability", str(bad))
+    assert code == 2 and "unknown joint 'nope'" in err
+    plain = tmp_path / "plain.txt"
+    plain.write_text("0.1 0.1\n0.1,0.1\n0.1\n0.1\n0.1\n")
+    code, out, err = run_cli("analyze", "table2-7r", "--failure-probability", str(plain),
+                             "--json")
+    assert code == 0, err
+    assert json.loads(out)["probabilities"]["p"] == [0.1] * 7
+
+
+def test_help_has_examples(capsys):
+    from fault_tolerance.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["analyze", "--help"])
+    out = capsys.readouterr().out
+    assert "--failure-mode {locked,free,both}" in out and "--rho-min" in out
+    assert "analyze panda --failure-mode both" in out
