@@ -344,3 +344,14 @@ def test_analyze_failures_modes():
         analyze_failures(J, 2, failure_mode="free")
     with pytest.raises(InputError, match="unknown failure mode"):
         analyze_failures(J, 2, failure_mode="swinging")
+
+
+def test_singular_jacobian_gives_nan_rows():
+    rng = np.random.default_rng(4)
+    good = rng.normal(size=(3, 5))
+    bad = good.copy()
+    bad[2] = bad[0] + bad[1]  # rank 2
+    M = _spd(rng, 5)
+    rho = free_swinging_rho(np.stack([good, bad]), np.stack([M, M]), 1)
+    assert np.all(np.isfinite(rho[0])) and np.all(np.isnan(rho[1]))
+    np.testing.assert_allclose(rho[0], free_swinging_rho(good, M, 1))

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import ZERO_TOL, subsets
+from ..analysis import MINOR_EPS, subsets
 from ..errors import InputError
+from ..kernel import singular_mask
 
 
 def check_inertia(J: Any, M: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -121,14 +122,6 @@ def _free_jacobians(J: np.ndarray, M: np.ndarray, idx: np.ndarray) -> np.ndarray
     return J_work - J_fail @ X
 
 
-def _w(A: np.ndarray) -> np.ndarray:
-    """w(A) = sqrt(det(A A^T)) of a (..., m, k) stack: 0 where k < m."""
-    m, k = A.shape[-2], A.shape[-1]
-    if k < m:
-        return np.zeros(A.shape[:-2])
-    return np.prod(np.linalg.svd(A, compute_uv=False), axis=-1)
-
-
 def free_swinging_rho(J: Any, M: Any, f: int = 1, idx: np.ndarray | None = None) -> np.ndarray:
     """Free-swinging relative index w(J_free) / w(J) for every f-subset of failed joints.
 
@@ -143,8 +136,8 @@ def free_swinging_rho(J: Any, M: Any, f: int = 1, idx: np.ndarray | None = None)
         below ``ZERO_TOL``; not bounded by 1.
 
     Raises:
-        InputError: bad shapes or f; SingularConfigurationError is not raised here, a
-            rank-deficient J gives NaN.
+        InputError: bad shapes or f. A rank-deficient J (``kernel.singular_mask``) is not
+            an error here: its row is NaN.
     """
     Ja, Ma = check_inertia(J, M)
     m, n = Ja.shape[-2], Ja.shape[-1]
@@ -153,10 +146,17 @@ def free_swinging_rho(J: Any, M: Any, f: int = 1, idx: np.ndarray | None = None)
     if idx is None:
         idx = subsets(n, int(f))
     idx = np.asarray(idx, dtype=int).reshape(-1, int(f))
-    w = _w(Ja)
     if n - f < m:
         return np.zeros(Ja.shape[:-2] + (idx.shape[0],))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rho = _w(_free_jacobians(Ja, Ma, idx)) / np.asarray(w)[..., None]
-    rho = np.where(np.asarray(w)[..., None] > 0, rho, np.nan)
-    return np.where(rho < ZERO_TOL, 0.0, rho)
+    # w(A J_free) / w(A J) does not depend on an invertible A: with J J^T = L L^T and
+    # A = L^-1 the denominator is 1 and rho^2 = det(G), G = (L^-1 J_free)(L^-1 J_free)^T, a
+    # well-scaled Gram matrix (batched LU determinants: cheaper than an SVD per subset)
+    batch = Ja.reshape((-1,) + Ja.shape[-2:])
+    singular = singular_mask(batch).reshape(Ja.shape[:-2])
+    gram = Ja @ np.swapaxes(Ja, -1, -2)
+    gram = np.where(np.asarray(singular)[..., None, None], np.eye(m), gram)
+    Jw = np.linalg.solve(np.linalg.cholesky(gram), Ja)
+    Jf = _free_jacobians(Jw, Ma, idx)
+    minors = np.linalg.det(Jf @ np.swapaxes(Jf, -1, -2))
+    rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, minors))
+    return np.where(np.asarray(singular)[..., None], np.nan, rho)
