@@ -107,9 +107,9 @@ def _free_jacobians(J: np.ndarray, M: np.ndarray, idx: np.ndarray) -> np.ndarray
     """(..., C, m, n - f) free-swinging Jacobians of the (C, f) subsets ``idx``."""
     n = J.shape[-1]
     comp = _complements(idx, n)
-    Jt = np.swapaxes(J, -1, -2)[..., None, :, :]  # (..., 1, n, m)
-    J_fail = np.swapaxes(np.take_along_axis(Jt, idx[..., None], axis=-2), -1, -2)  # (..., C, m, f)
-    J_work = np.swapaxes(np.take_along_axis(Jt, comp[..., None], axis=-2), -1, -2)
+    Jt = np.swapaxes(J, -1, -2)  # (..., n, m)
+    J_fail = np.swapaxes(Jt[..., idx, :], -1, -2)  # (..., C, m, f)
+    J_work = np.swapaxes(Jt[..., comp, :], -1, -2)  # (..., C, m, n - f)
     M_ff = M[..., idx[:, :, None], idx[:, None, :]]  # (..., C, f, f)
     M_fw = M[..., idx[:, :, None], comp[:, None, :]]  # (..., C, f, n - f)
     try:
