@@ -26,7 +26,8 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
 }
 
 #: Sources whose links carry inertias (the URDF ``<inertial>`` elements), so that
-#: :meth:`Mechanism.mass_matrix` is defined (a DH model's placeholder inertias are not).
+#: :meth:`Mechanism.mass_matrix` is defined (a DH model's placeholder inertias are not;
+#: a DH table with ``mass`` columns is accepted too).
 INERTIAL_SOURCES = ("urdf", "example-robot-data")
 
 #: Jacobian reference frames accepted by :meth:`Mechanism.jacobian`.
@@ -314,14 +315,17 @@ class Mechanism:
         for revolute joints, kg for prismatic ones (mixed entries kg m).
 
         Raises:
-            ModelError: the source has no link inertias (DH tables, strut tables and
-                Jacobian files), or the matrix is not positive definite (links without
+            ModelError: the source has no link inertias (DH tables without the optional
+                ``mass``/``com_*``/``inertia_*`` columns, strut tables and Jacobian
+                files), or the matrix is not positive definite (links without
                 inertia).
         """
         from .errors import ModelError
 
-        if self.model is None or self.source not in INERTIAL_SOURCES:
-            kind = {"dh": "a DH table", "struts": "a strut table",
+        dh_inertias = self.dh is not None and self.dh.get("inertias") is not None
+        if self.model is None or (self.source not in INERTIAL_SOURCES and not dh_inertias):
+            kind = {"dh": "a DH table without mass/com/inertia columns",
+                    "struts": "a strut table",
                     "jacobian": "a Jacobian matrix"}.get(self.source, f"a {self.source} source")
             raise ModelError(
                 f"{self.name} is {kind}, which has no link masses or inertias, so its "

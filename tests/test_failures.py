@@ -355,3 +355,60 @@ def test_singular_jacobian_gives_nan_rows():
     rho = free_swinging_rho(np.stack([good, bad]), np.stack([M, M]), 1)
     assert np.all(np.isfinite(rho[0])) and np.all(np.isnan(rho[1]))
     np.testing.assert_allclose(rho[0], free_swinging_rho(good, M, 1))
+
+
+def _planar_dh(tmp_path, masses, lengths, izz, name="planar"):
+    rows = "\n".join(f"0,{a},0,0,{m},{a / 2},0,0,{i}" for m, a, i in
+                     zip(masses, lengths, izz, strict=True))
+    path = tmp_path / f"{name}.csv"
+    path.write_text("# convention: standard\nalpha,a,theta,d,mass,com_x,com_y,com_z,inertia_zz\n"
+                    + rows + "\n")
+    return path
+
+
+def test_dh_inertia_columns_give_the_textbook_two_link_mass_matrix(tmp_path):
+    """Planar 2R arm, links of length l_i with the COM at l_i / 2 (Spong's M(q))."""
+    m1, m2, l1, l2, i1, i2 = 2.0, 1.5, 0.8, 0.6, 0.05, 0.03
+    mech = ft.load(str(_planar_dh(tmp_path, [m1, m2], [l1, l2], [i1, i2])))
+    c1, c2 = l1 / 2, l2 / 2
+    for q2 in (0.0, 0.7, -2.1):
+        c = np.cos(q2)
+        expected = np.array([
+            [m1 * c1**2 + m2 * (l1**2 + c2**2 + 2 * l1 * c2 * c) + i1 + i2,
+             m2 * (c2**2 + l1 * c2 * c) + i2],
+            [m2 * (c2**2 + l1 * c2 * c) + i2, m2 * c2**2 + i2],
+        ])
+        np.testing.assert_allclose(mech.mass_matrix([0.4, q2]), expected, rtol=1e-12)
+
+
+def test_dh_free_swinging_cli_and_oracle(tmp_path, run_cli):
+    path = _planar_dh(tmp_path, [2.0, 1.5, 1.0, 0.5], [0.8, 0.6, 0.5, 0.3],
+                      [0.05, 0.03, 0.02, 0.01])
+    mech = ft.load(str(path), task="planar")
+    q = np.array([0.3, 0.8, -0.6, 1.1])
+    J, M = mech.jacobian(q), mech.mass_matrix(q)
+    tau = np.array([0.7, -0.2, 0.0, 0.4])  # joint 3 free
+    acc, qdd = _tip_acceleration(mech, q, tau)
+    planar = acc[list(mech.task_rows)]
+    np.testing.assert_allclose(free_swinging_jacobian(J, M, 2) @ qdd[[0, 1, 3]], planar,
+                               atol=1e-12 * max(1, np.abs(planar).max()))
+    code, out, err = run_cli("analyze", str(path), "--task", "planar", "--q",
+                             ",".join(map(str, q)), "--failure-mode", "free", "--json")
+    assert code == 0, err
+    import json
+
+    got = [i["rho"] for i in json.loads(out)["failures"][0]["indices"]]
+    np.testing.assert_allclose(got, free_swinging_rho(J, M, 1), rtol=1e-12)
+
+
+def test_dh_inertia_errors(tmp_path, run_cli):
+    path = tmp_path / "bad.csv"
+    path.write_text("alpha,a,theta,d,com_x\n0,1,0,0,0.5\n0,1,0,0,0.5\n")
+    code, _, err = run_cli("analyze", str(path))
+    assert code == 2 and "column 'com_x' needs a 'mass' column" in err
+    path.write_text("alpha,a,theta,d,mass\n0,1,0,0,0\n0,1,0,0,1\n")
+    code, _, err = run_cli("analyze", str(path))
+    assert code == 2 and "mass must be > 0 kg" in err
+    path.write_text("alpha,a,theta,d,mass,inertia_xx\n0,1,0,0,1,-1\n0,1,0,0,1,0\n")
+    code, _, err = run_cli("analyze", str(path))
+    assert code == 2 and "positive semi-definite" in err

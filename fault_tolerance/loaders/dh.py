@@ -9,6 +9,14 @@ R = Rz(yaw) Ry(pitch) Rx(roll) as ``pin.rpy.rpyToMatrix``). Then a header row na
 columns: required ``alpha,a,theta,d`` (radians, metres, any order); optional ``type``
 (``R`` revolute, default, or ``P`` prismatic), ``lower``, ``upper`` (joint limits; empty
 means unlimited) and ``name``. The joint variable adds to theta (R) or to d (P).
+
+Optional link inertias (needed only for free-swinging failures): ``mass`` (kg, > 0) and
+``com_x, com_y, com_z`` (m), ``inertia_xx, inertia_yy, inertia_zz, inertia_xy,
+inertia_xz, inertia_yz`` (kg m^2, about the centre of mass; a symmetric positive
+semi-definite tensor), all in the frame of the row's joint (z = its axis, moving with it;
+for the standard convention the link extends along its x axis by ``a``). Empty com and
+inertia cells are 0; when ``mass`` is absent the model has placeholder inertias and
+``Mechanism.mass_matrix`` refuses it.
 """
 
 from __future__ import annotations
@@ -24,7 +32,9 @@ from ..errors import TableFormatError
 from .table import CsvTable, parse_float, read_csv
 
 DH_COLUMNS = ("alpha", "a", "theta", "d")
-DH_OPTIONAL = ("type", "lower", "upper", "name")
+DH_INERTIA = ("mass", "com_x", "com_y", "com_z", "inertia_xx", "inertia_yy", "inertia_zz",
+              "inertia_xy", "inertia_xz", "inertia_yz")
+DH_OPTIONAL = ("type", "lower", "upper", "name") + DH_INERTIA
 TIP_FRAME = "tip"
 
 
@@ -120,6 +130,7 @@ def parse_dh(table: CsvTable) -> dict:
         out["names"].append(name)
     if len(set(out["names"])) != len(out["names"]):
         raise TableFormatError(path, "joint names in column 'name' must be distinct")
+    inertias = _parse_inertias(table, col)
     base = np.eye(4)
     if "base" in table.meta:
         try:
@@ -144,7 +155,40 @@ def parse_dh(table: CsvTable) -> dict:
         "names": tuple(out["names"]),
         "base": base,
     }
+    if inertias is not None:
+        result["inertias"] = inertias
     return result
+
+
+def _parse_inertias(table: CsvTable, col: dict[str, int]) -> np.ndarray | None:
+    """(n, 10) rows [mass, com (3), Ixx, Iyy, Izz, Ixy, Ixz, Iyz] of the inertia columns."""
+    present = [c for c in DH_INERTIA if c in col]
+    if not present:
+        return None
+    if "mass" not in col:
+        raise TableFormatError(table.path, f"column {present[0]!r} needs a 'mass' column "
+                               f"(the inertia columns are {','.join(DH_INERTIA)})")
+    rows = []
+    for ln, cells in table.rows:
+        vals = [parse_float(table, ln, c, cells[col[c]]) if c == "mass" else
+                parse_float(table, ln, c, cells[col[c]], True, 0.0) if c in col else 0.0
+                for c in DH_INERTIA]
+        if vals[0] <= 0:
+            raise TableFormatError(table.path, f"mass must be > 0 kg, got {vals[0]:g}", ln)
+        tensor = inertia_tensor(np.array(vals))
+        eig = np.linalg.eigvalsh(tensor)
+        if eig[0] < -1e-12 * max(1.0, abs(eig[-1])):
+            raise TableFormatError(
+                table.path, "the inertia tensor must be positive semi-definite, got "
+                f"eigenvalues {', '.join(f'{e:.3g}' for e in eig)}", ln)
+        rows.append(vals)
+    return np.array(rows)
+
+
+def inertia_tensor(row: np.ndarray) -> np.ndarray:
+    """The symmetric (3, 3) tensor of a row [mass, com (3), Ixx, Iyy, Izz, Ixy, Ixz, Iyz]."""
+    xx, yy, zz, xy, xz, yz = row[4:10]
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]], dtype=float)
 
 
 def link_transforms(dh: dict) -> tuple[list[np.ndarray], np.ndarray]:
@@ -193,8 +237,10 @@ def build_model(dh: dict, name: str = "dh_arm") -> Any:
     for i in range(n):
         joint = pin.JointModelRZ() if dh["type"][i] == "R" else pin.JointModelPZ()
         jid = model.addJoint(parent, joint, _se3(placements[i]), dh["names"][i])
-        model.appendBodyToJoint(jid, pin.Inertia(1.0, np.zeros(3), 1e-3 * np.eye(3)),
-                                pin.SE3.Identity())
+        inertia = (pin.Inertia(1.0, np.zeros(3), 1e-3 * np.eye(3)) if dh.get("inertias") is None
+                   else pin.Inertia(float(dh["inertias"][i, 0]), np.array(dh["inertias"][i, 1:4]),
+                                    inertia_tensor(dh["inertias"][i])))
+        model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
         joint_frame = model.addJointFrame(jid, prev_frame)
         prev_frame = model.addBodyFrame(f"link{i + 1}", jid, pin.SE3.Identity(), joint_frame)
         span = math.pi if dh["type"][i] == "R" else 10.0 * scale
