@@ -327,10 +327,13 @@ class Mechanism:
             kind = {"dh": "a DH table without mass/com/inertia columns",
                     "struts": "a strut table",
                     "jacobian": "a Jacobian matrix"}.get(self.source, f"a {self.source} source")
+            fix = ("add mass, com_x/y/z and inertia_* columns to the table, "
+                   if self.source == "dh" else "")
             raise ModelError(
                 f"{self.name} is {kind}, which has no link masses or inertias, so its "
                 "joint-space inertia matrix (needed for free-swinging failures) is unknown; "
-                "use a URDF or example-robot-data robot, or pass the inertia matrix yourself"
+                f"{fix}use a URDF or example-robot-data robot, or pass the inertia matrix "
+                "yourself"
             )
         import pinocchio as pin
 
