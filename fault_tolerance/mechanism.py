@@ -353,6 +353,22 @@ class Mechanism:
             )
         return block
 
+    def mass_matrices(self, qs: Any) -> np.ndarray:
+        """Inertia matrices of a batch of configurations, (B, n) -> (B, n, n).
+
+        Same values as :meth:`mass_matrix` row by row (one ``crba`` per configuration).
+        """
+        arr = np.atleast_2d(np.asarray(qs, dtype=float))
+        if arr.ndim != 2 or arr.shape[1] != self.n:
+            raise ConfigurationError(
+                f"configurations must have shape (B, {self.n}), got {arr.shape}",
+                self.joint_names,
+            )
+        if not len(arr):
+            self.mass_matrix(None)  # the same error for sources without inertias
+            return np.zeros((0, self.n, self.n))
+        return np.stack([self.mass_matrix(q) for q in arr])
+
     def tip_positions(self, qs: Any) -> np.ndarray:
         """Tip frame positions in the world frame, (B, n) -> (B, 3), metres."""
         arr = np.atleast_2d(np.asarray(qs, dtype=float))

@@ -412,3 +412,16 @@ def test_dh_inertia_errors(tmp_path, run_cli):
     path.write_text("alpha,a,theta,d,mass,inertia_xx\n0,1,0,0,1,-1\n0,1,0,0,1,0\n")
     code, _, err = run_cli("analyze", str(path))
     assert code == 2 and "positive semi-definite" in err
+
+
+def test_mass_matrices_batch():
+    mech = ft.load("xarm7")
+    rng = np.random.default_rng(9)
+    qs = np.stack([_random_q(mech, rng) for _ in range(3)])
+    Ms = mech.mass_matrices(qs)
+    assert Ms.shape == (3, 7, 7)
+    for q, M in zip(qs, Ms, strict=True):
+        np.testing.assert_array_equal(M, mech.mass_matrix(q))
+        assert np.allclose(M, M.T) and np.linalg.eigvalsh(M)[0] > 0
+    with pytest.raises(ModelError):
+        ft.load("table2-7r").mass_matrices(np.zeros((2, 7)))
