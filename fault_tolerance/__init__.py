@@ -57,6 +57,7 @@ from .failures import (
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
+from .mapping import MapResult, map
 from .mechanism import Mechanism
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
@@ -76,6 +77,7 @@ __all__ = [
     "FreeLevel",
     "InputError",
     "JointNotFound",
+    "MapResult",
     "Mechanism",
     "ModelError",
     "NotRedundantError",
@@ -105,6 +107,7 @@ __all__ = [
     "jacobian_derivative",
     "load",
     "manipulability",
+    "map",
     "null_space",
     "optimal_null_space",
     "principal_minors",
