@@ -425,3 +425,18 @@ def test_mass_matrices_batch():
         assert np.allclose(M, M.T) and np.linalg.eigvalsh(M)[0] > 0
     with pytest.raises(ModelError):
         ft.load("table2-7r").mass_matrices(np.zeros((2, 7)))
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_free_last_joint_is_exactly_critical(robot):
+    """tau_n = s_n^T I_n a_n = 0 constrains the tip link's acceleration: rank 5, rho = 0.
+
+    Also a precision check: the index of an exact zero stays at rounding level (a Gram
+    determinant would leave about sqrt(eps) and miss the ZERO_TOL cut).
+    """
+    mech = ft.load(robot)
+    rng = np.random.default_rng(21)
+    qs = np.stack([_random_q(mech, rng) for _ in range(40)])
+    rho = free_swinging_rho(mech.jacobians(qs), mech.mass_matrices(qs), 1)
+    assert np.all(rho[:, -1] == 0.0)
+    assert np.all(rho[:, :-1] > 0)

@@ -18,8 +18,8 @@ from ..failures import FAILURE_MODES, RHO_MIN_FRACTION, FailureReport, failure_r
 from .common import add_vector_option, parse_vector
 
 
-def add_failure_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add --failure-mode, --failure-probability and --rho-min."""
+def add_failure_arguments(parser: argparse.ArgumentParser, rho_min: bool = True) -> None:
+    """Add --failure-mode, --failure-probability and (unless ``rho_min`` is False) --rho-min."""
     parser.add_argument(
         "--failure-mode", choices=FAILURE_MODES, default="locked",
         help="locked joints (default, the paper), free-swinging joints (zero torque, "
@@ -30,6 +30,8 @@ def add_failure_arguments(parser: argparse.ArgumentParser) -> None:
         help="independent failure probability of each joint over a mission, in [0, 1] "
         "(comma separated, or a file of numbers or 'joint,p' lines)",
     )
+    if not rho_min:
+        return
     parser.add_argument(
         "--rho-min", type=float, metavar="RHO",
         help="threshold for the probability of keeping rho >= RHO (default "
@@ -85,7 +87,47 @@ def _is_number(text: str) -> bool:
 def wants_failure_models(args: argparse.Namespace) -> bool:
     """True when any failure-model option differs from the paper's default."""
     return (args.failure_mode != "locked" or args.failure_probability is not None
-            or args.rho_min is not None)
+            or getattr(args, "rho_min", None) is not None)
+
+
+def map_failure_kwargs(mech: Any, args: argparse.Namespace) -> dict:
+    """``failure_mode`` and ``probabilities`` for ``ft.map`` from the options (checked now)."""
+    p = probabilities_from_args(mech, args.failure_probability)
+    if args.failure_mode != "locked":
+        try:
+            mech.mass_matrix(mech.q0)
+        except ModelError as e:
+            raise InputError(f"--failure-mode {args.failure_mode} needs link inertias: {e}") from e
+    if p is not None:
+        from ..failures.mapstats import single_failure_weights
+
+        try:
+            single_failure_weights(p, mech.n, mech.joint_names)
+        except InputError as e:
+            raise InputError(f"--failure-probability: {e}") from e
+    return {"failure_mode": args.failure_mode, "probabilities": p}
+
+
+def print_map_failures(console: Any, summary: Any) -> None:
+    """The map's failure-model series (distribution over the samples) and free criticality."""
+    from rich.table import Table
+
+    if summary is None:
+        return
+    table = Table(title=f"failure models over the sampled joint space ({summary.failure_mode})",
+                  title_justify="left", show_edge=False)
+    for col in ("series", "min", "q05", "median", "mean", "q95", "max"):
+        table.add_column(col, justify="left" if col == "series" else "right")
+    for s in summary.series:
+        q = dict(zip((0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99), s.quantiles, strict=True))
+        table.add_row(s.name, f"{s.min:.4f}", f"{q[0.05]:.4f}", f"{q[0.5]:.4f}",
+                      f"{s.mean:.4f}", f"{q[0.95]:.4f}", f"{s.max:.4f}")
+    console.print(table)
+    if summary.free_critical_fraction is not None:
+        crit = ", ".join(f"{name} {100 * c:.2f} %" for name, c in
+                         zip(summary.joint_names, summary.free_critical_fraction, strict=True)
+                         if c > 0)
+        console.print(f"free-swinging critical (ρ = 0 when it swings alone): {crit or 'none'}")
 
 
 def check_failure_args(args: argparse.Namespace) -> None:

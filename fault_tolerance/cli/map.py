@@ -10,6 +10,7 @@ from typing import Any
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import add_source_arguments, info, parse_names, warn
+from .failure_options import add_failure_arguments, map_failure_kwargs, print_map_failures
 
 EPILOG = """examples:
   fault-tolerance map panda --samples 100000
@@ -18,6 +19,8 @@ EPILOG = """examples:
   fault-tolerance map panda --samples 200000 --voxel 0.1 --plot map.png --html map.html
   fault-tolerance map planar4r.csv --task planar --voxel 0.1
   fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
+  fault-tolerance map panda --samples 20000 --failure-mode both \
+      --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
 
 A cluster past one machine: run 'dask scheduler' on one host and
 'dask worker tcp://HOST:8786' on each worker host (each with fault-tolerance installed and
@@ -72,6 +75,7 @@ def register(sub: Any) -> None:
     p.add_argument("--html", metavar="FILE.html",
                    help="the voxels as coloured points beside the robot (standalone meshcat)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_failure_arguments(p, rho_min=False)
     p.set_defaults(func=run)
 
 
@@ -175,6 +179,7 @@ def print_summary(res: Any) -> None:
                   f"{res.threshold:g} × bound in {100 * res.workspace_fraction:.1f} % of the "
                   f"sampled volume ({100 * res.workspace_fraction_floor:.1f} % with w(J) ≥ "
                   f"floor {res.floor:.3g}: {res.floor_rule})")
+    print_map_failures(console, res.failure_models)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -194,6 +199,7 @@ def run(args: argparse.Namespace) -> int:
     mech = load_cached(args.source, tip=args.tip, joints=parse_names(args.joints),
                        task=args.task, package_dirs=tuple(args.package_dir),
                        transpose=args.transpose)
+    failure_kwargs = map_failure_kwargs(mech, args)
     kinds = set(mech.joint_types)
     if "prismatic" in kinds and kinds & {"revolute", "continuous"}:
         warn("revolute and prismatic joints: rho depends on the prismatic unit; "
@@ -207,6 +213,7 @@ def run(args: argparse.Namespace) -> int:
             length_scale=args.length_scale, threshold=args.threshold,
             min_manipulability=args.min_manipulability, chunk_size=args.chunk_size,
             workers=args.workers, scheduler=args.scheduler, progress=callback,
+            **failure_kwargs,
         )
     if args.out:
         from ..mapping.output import write

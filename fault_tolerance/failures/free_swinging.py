@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import MINOR_EPS, subsets
+from ..analysis import ZERO_TOL, subsets
 from ..errors import InputError
 from ..kernel import singular_mask
 
@@ -149,14 +149,16 @@ def free_swinging_rho(J: Any, M: Any, f: int = 1, idx: np.ndarray | None = None)
     if n - f < m:
         return np.zeros(Ja.shape[:-2] + (idx.shape[0],))
     # w(A J_free) / w(A J) does not depend on an invertible A: with J J^T = L L^T and
-    # A = L^-1 the denominator is 1 and rho^2 = det(G), G = (L^-1 J_free)(L^-1 J_free)^T, a
-    # well-scaled Gram matrix (batched LU determinants: cheaper than an SVD per subset)
+    # A = L^-1 the denominator is 1, and w(L^-1 J_free) = |prod diag R| of the QR
+    # factorization of its transpose (backward stable like an SVD, so an exact zero stays
+    # at rounding level, and about 4x cheaper; a Gram determinant would square the noise)
     batch = Ja.reshape((-1,) + Ja.shape[-2:])
     singular = singular_mask(batch).reshape(Ja.shape[:-2])
     gram = Ja @ np.swapaxes(Ja, -1, -2)
     gram = np.where(np.asarray(singular)[..., None, None], np.eye(m), gram)
     Jw = np.linalg.solve(np.linalg.cholesky(gram), Ja)
     Jf = _free_jacobians(Jw, Ma, idx)
-    minors = np.linalg.det(Jf @ np.swapaxes(Jf, -1, -2))
-    rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, minors))
+    R = np.linalg.qr(np.swapaxes(Jf, -1, -2), mode="r")
+    rho = np.abs(np.prod(np.diagonal(R, axis1=-2, axis2=-1), axis=-1))
+    rho = np.where(rho < ZERO_TOL, 0.0, rho)
     return np.where(np.asarray(singular)[..., None], np.nan, rho)

@@ -150,6 +150,8 @@ class MapResult:
         threshold: the fraction of bound (9) of the workspace summary.
         workspace: the :class:`WorkspaceMap`.
         stats: the merged raw :class:`JointStats`.
+        failure_models: the free-swinging / failure-probability distributions
+            (:class:`~fault_tolerance.failures.mapstats.FailureMapSummary`), or ``None``.
     """
 
     robot: str
@@ -173,6 +175,7 @@ class MapResult:
     threshold: float
     workspace: WorkspaceMap
     stats: JointStats
+    failure_models: Any = None
 
     @property
     def max_failures(self) -> int:
@@ -252,6 +255,13 @@ class MapResult:
                 "fraction_best_at_threshold": self.workspace_fraction,
                 "fraction_best_floor_at_threshold": self.workspace_fraction_floor,
             },
+            "failure_mode": "locked" if self.failure_models is None
+            else self.failure_models.failure_mode,
+            "probabilities": None if self.failure_models is None
+            or self.failure_models.probabilities is None
+            else [float(v) for v in self.failure_models.probabilities],
+            "failure_models": None if self.failure_models is None
+            else self.failure_models.to_dict(),
         }
 
 

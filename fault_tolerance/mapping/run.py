@@ -53,6 +53,8 @@ class ChunkPlan:
         planar: bin (x, y) squares instead of (x, y, z) cubes.
         floor: dexterity floor on w(J).
         length_scale: metres per radian; prismatic Jacobian columns are multiplied by it.
+        failure_mode: ``"locked"``, ``"free"`` or ``"both"`` (:mod:`fault_tolerance.failures`).
+        probabilities: per-joint failure probabilities, or ``None``.
     """
 
     spec: tuple | None
@@ -66,6 +68,13 @@ class ChunkPlan:
     planar: bool
     floor: float
     length_scale: float
+    failure_mode: str = "locked"
+    probabilities: tuple[float, ...] | None = None
+
+    @property
+    def failure_models(self) -> bool:
+        """True when the chunks also reduce the failure-model series."""
+        return self.failure_mode != "locked" or self.probabilities is not None
 
 
 def _load_spec(spec: tuple) -> Any:
@@ -86,16 +95,27 @@ def evaluate(mech: Any, qs: np.ndarray, max_failures: int, length_scale: float =
     return concatenate(parts)
 
 
-def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple[JointStats, VoxelStats]:
-    """The partial reductions of chunk ``chunk`` (a task of the engine)."""
+def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple:
+    """The partial reductions of chunk ``chunk`` (a task of the engine).
+
+    (JointStats, VoxelStats), and a third item, the
+    :class:`~fault_tolerance.failures.mapstats.FailureMapStats`, when the plan asks for
+    failure models.
+    """
     if mech is None:
         mech = engine.cached(("mechanism", plan.spec), lambda: _load_spec(plan.spec))
     qs = chunk_configurations(np.array(plan.lower), np.array(plan.upper), plan.seed, chunk,
                               plan.chunk_size, plan.samples)
     wc = evaluate(mech, qs, plan.max_failures, plan.length_scale)
     tips = mech.tip_positions(qs)[:, : 2 if plan.planar else 3]
-    return (joint_stats(wc, mech.n),
-            voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))
+    out = (joint_stats(wc, mech.n),
+           voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))
+    if plan.failure_models:
+        from ..failures.mapstats import chunk_failure_stats
+
+        out += (chunk_failure_stats(mech, qs, wc, plan.failure_mode, plan.probabilities,
+                                    plan.length_scale),)
+    return out
 
 
 def _spec(source: Any, tip, joints, task, package_dirs, transpose) -> tuple:
@@ -168,6 +188,8 @@ def map(  # noqa: A001 - the public name is ft.map
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Any = None,
+    failure_mode: str = "locked",
+    probabilities: Any = None,
 ) -> MapResult:
     """Map the fault tolerance of a robot over its joint space and workspace.
 
@@ -193,6 +215,10 @@ def map(  # noqa: A001 - the public name is ft.map
         workers: run on a local Dask cluster of this many worker processes.
         scheduler: run on an existing Dask cluster (``tcp://HOST:PORT``).
         progress: called as ``progress(done, total)`` in configurations.
+        failure_mode: ``"free"`` or ``"both"`` add the distribution of the worst
+            free-swinging rho over single failures (needs link inertias).
+        probabilities: (n,) per-joint failure probabilities: add the distribution of the
+            expected rho given one failure (:mod:`fault_tolerance.failures.mapstats`).
 
     Returns:
         A frozen :class:`MapResult`.
@@ -222,11 +248,13 @@ def map(  # noqa: A001 - the public name is ft.map
         raise NotRedundantError(mech.n, mech.m)
     if max_failures > mech.n:
         raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}")
+    probs = _check_failure_models(mech, failure_mode, probabilities)
     lo, hi = joint_box(mech)
     plan = ChunkPlan(spec=spec, lower=tuple(lo.tolist()), upper=tuple(hi.tolist()),
                      seed=int(seed), chunk_size=int(chunk_size), samples=int(samples),
                      max_failures=int(max_failures), voxel=float(voxel),
-                     planar=mech.task == "planar", floor=0.0, length_scale=float(length_scale))
+                     planar=mech.task == "planar", floor=0.0, length_scale=float(length_scale),
+                     failure_mode=failure_mode, probabilities=probs)
     if min_manipulability is None:
         floor, rule = default_floor(mech, plan)
     else:
@@ -236,12 +264,14 @@ def map(  # noqa: A001 - the public name is ft.map
     plan = ChunkPlan(**{**plan.__dict__, "floor": float(floor)})
     fn = functools.partial(chunk_partial, plan) if spec is not None else functools.partial(
         _chunk_with, mech, plan)
-    state: dict[str, Any] = {"joint": None, "voxels": empty_voxels(), "done": 0}
+    state: dict[str, Any] = {"joint": None, "voxels": empty_voxels(), "done": 0, "fail": None}
 
-    def consume(_pos: int, part: tuple[JointStats, VoxelStats]) -> None:
-        js, vs = part
+    def consume(_pos: int, part: tuple) -> None:
+        js, vs = part[:2]
         state["joint"] = js if state["joint"] is None else state["joint"].merge(js)
         state["voxels"] = state["voxels"].merge(vs)
+        if len(part) > 2:
+            state["fail"] = part[2] if state["fail"] is None else state["fail"].merge(part[2])
 
     def tick(_chunk: int, part: tuple[JointStats, VoxelStats]) -> None:
         state["done"] += part[0].samples
@@ -264,7 +294,32 @@ def map(  # noqa: A001 - the public name is ft.map
         threshold=float(threshold),
         workspace=WorkspaceMap.from_stats(state["voxels"], voxel, 2 if plan.planar else 3),
         stats=stats,
+        failure_models=None if state["fail"] is None else _summarize_failures(
+            state["fail"], plan, mech, stats.regular),
     )
+
+
+def _check_failure_models(mech: Any, failure_mode: str, probabilities: Any):
+    """Validate the failure-model arguments early (before any chunk runs)."""
+    from ..failures import FAILURE_MODES
+    from ..failures.mapstats import single_failure_weights
+
+    if failure_mode not in FAILURE_MODES:
+        raise InputError(
+            f"unknown failure mode {failure_mode!r}; valid: {', '.join(FAILURE_MODES)}")
+    if failure_mode != "locked":
+        mech.mass_matrix(mech.q0)  # ModelError for sources without inertias
+    if probabilities is None:
+        return None
+    single_failure_weights(probabilities, mech.n, mech.joint_names)
+    return tuple(float(v) for v in np.asarray(probabilities, dtype=float).reshape(-1))
+
+
+def _summarize_failures(fail: Any, plan: ChunkPlan, mech: Any, regular: int) -> Any:
+    from ..failures.mapstats import summarize
+
+    return summarize(fail, plan.failure_mode, plan.probabilities, tuple(mech.joint_names),
+                     regular)
 
 
 def _chunk_with(mech: Any, plan: ChunkPlan, chunk: int) -> tuple[JointStats, VoxelStats]:

@@ -1,0 +1,109 @@
+"""``map --failure-mode`` / ``--failure-probability``: the series against a per-sample oracle."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.failures import free_swinging_jacobian
+from fault_tolerance.mapping import map as run_map
+from fault_tolerance.mapping.sampling import chunk_configurations, chunk_count, joint_box
+
+P = [0.01, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01]
+
+
+def _oracle(mech, samples, chunk_size, p):
+    """Per sample, one at a time: worst free rho_1 and the expected rho given one failure."""
+    lo, hi = joint_box(mech)
+    qs = np.vstack([chunk_configurations(lo, hi, 0, c, chunk_size, samples)
+                    for c in range(chunk_count(samples, chunk_size))])
+    wc = ft.worst_case(mech, qs, max_failures=1)
+    p = np.array(p)
+    P1 = np.array([p[i] * np.prod(np.delete(1 - p, i)) for i in range(mech.n)])
+    weights = P1 / P1.sum()
+    free_worst, exp_locked, exp_free, critical = [], [], [], np.zeros(mech.n)
+    for q, sing, rho1 in zip(qs, wc.singular, wc.rho1, strict=True):
+        if sing:
+            continue
+        J, M = mech.jacobian(q), mech.mass_matrix(q)
+        w = np.prod(np.linalg.svd(J, compute_uv=False))
+        rho = []
+        for i in range(mech.n):  # w(J_free) by SVD (a Gram determinant squares the noise)
+            Jf = free_swinging_jacobian(J, M, i)
+            rho.append(np.prod(np.linalg.svd(Jf, compute_uv=False)) / w)
+        rho = np.where(np.array(rho) < 1e-7, 0.0, rho)
+        free_worst.append(rho.min())
+        exp_locked.append(rho1 @ weights)
+        exp_free.append(rho @ weights)
+        critical += rho < 1e-7
+    R = len(free_worst)
+    return np.array(free_worst), np.array(exp_locked), np.array(exp_free), critical / R
+
+
+def test_map_failure_series_match_the_oracle():
+    mech = ft.load("xarm7")
+    samples, chunk = 300, 128
+    res = run_map("xarm7", samples=samples, chunk_size=chunk, failure_mode="both",
+                  probabilities=P)
+    fm = res.failure_models
+    free_worst, exp_locked, exp_free, critical = _oracle(mech, samples, chunk, P)
+    for name, values in (("free_worst", free_worst), ("expected_locked", exp_locked),
+                         ("expected_free", exp_free)):
+        s = fm.get(name)
+        assert s.count == values.size == res.stats.regular
+        assert s.mean == pytest.approx(values.mean(), abs=1e-9)
+        assert s.min == pytest.approx(values.min(), abs=1e-9)
+        assert s.max == pytest.approx(values.max(), abs=1e-9)
+        assert s.std == pytest.approx(values.std(), abs=1e-7)
+    np.testing.assert_allclose(fm.free_critical_fraction, critical)
+    assert fm.free_critical_fraction[-1] == 1.0  # a free last joint is always critical
+    d = res.to_dict()
+    assert d["failure_mode"] == "both" and d["probabilities"] == P
+    assert set(d["failure_models"]) >= {"free_worst", "expected_locked", "expected_free",
+                                        "free_critical_fraction"}
+    # the locked statistics are those of a map without failure models
+    plain = run_map("xarm7", samples=samples, chunk_size=chunk)
+    assert plain.failure_models is None and plain.to_dict()["failure_models"] is None
+    assert plain.levels[0].mean == res.levels[0].mean
+
+
+def test_map_probabilities_only_and_equal_p():
+    """Equal p_i: the expected locked rho given one failure is the mean of rho_i per sample."""
+    samples, chunk = 256, 128
+    res = run_map("table2-7r", samples=samples, chunk_size=chunk, probabilities=[0.05] * 7)
+    mech = ft.load("table2-7r")
+    lo, hi = joint_box(mech)
+    qs = np.vstack([chunk_configurations(lo, hi, 0, c, chunk, samples) for c in range(2)])
+    wc = ft.worst_case(mech, qs, max_failures=1)
+    means = wc.rho1[~wc.singular].mean(axis=1)
+    s = res.failure_models.get("expected_locked")
+    assert s.mean == pytest.approx(means.mean(), abs=1e-12)
+    assert [x.name for x in res.failure_models.series] == ["expected_locked"]
+
+
+def test_map_cli(run_cli):
+    code, out, err = run_cli("map", "panda", "--samples", "256", "--chunk-size", "128",
+                             "--failure-mode", "free", "--failure-probability",
+                             ",".join(map(str, P)), "--json", "--no-progress")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["failure_mode"] == "free"
+    assert set(data["failure_models"]) >= {"free_worst", "expected_free"}
+    assert "expected_locked" not in data["failure_models"]
+    code, out, _ = run_cli("map", "panda", "--samples", "256", "--chunk-size", "128",
+                           "--failure-mode", "both", "--no-progress")
+    assert code == 0 and "failure models over the sampled joint space (both)" in out
+    assert "panda_joint7 100.00 %" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["table2-7r", "--failure-mode", "free"], "--failure-mode free needs link inertias"),
+    (["panda", "--failure-probability", "0.1,0.1"], "2 failure probabilities for 7 joints"),
+    (["panda", "--failure-probability", "0,0,0,0,0,0,0"], "probability of exactly one failure"),
+])
+def test_map_cli_errors(run_cli, argv, message):
+    code, out, err = run_cli("map", *argv, "--samples", "64", "--no-progress")
+    assert code == 2 and out == "" and err.startswith("error:") and message in err
