@@ -107,3 +107,12 @@ def test_map_cli(run_cli):
 def test_map_cli_errors(run_cli, argv, message):
     code, out, err = run_cli("map", *argv, "--samples", "64", "--no-progress")
     assert code == 2 and out == "" and err.startswith("error:") and message in err
+
+
+def test_map_plot_with_failure_models(run_cli, tmp_path):
+    png = tmp_path / "map.png"
+    code, _, err = run_cli("map", "panda", "--samples", "256", "--chunk-size", "128",
+                           "--failure-mode", "both", "--failure-probability",
+                           ",".join(map(str, P)), "--plot", str(png), "--no-progress")
+    assert code == 0, err
+    assert png.stat().st_size > 20_000

@@ -62,3 +62,27 @@ def failure_figure(fr: FailureReport, title: str = "") -> Any:
     if title:
         fig.suptitle(title)
     return fig
+
+
+def add_map_failure_cdfs(ax: Any, summary: Any) -> None:
+    """Dotted CDFs of a map's failure-model series on the map's CDF axes (render only)."""
+    top = ax.get_xlim()[1]
+    for s in summary.series:
+        total = max(int(s.histogram.sum()), 1)
+        x = np.linspace(0.0, 1.0, s.histogram.size + 1)
+        F = np.concatenate([[0.0], np.cumsum(s.histogram) / total])
+        ax.plot(x, F, ls=":", lw=1.6, label=f"{s.name}: mean {s.mean:.3f}")
+        top = max(top, min(1.0, 1.1 * float(s.quantiles[-1])))
+    ax.set_xlim(0, top)
+    ax.legend(fontsize=8, loc="lower right")
+
+
+def add_map_free_criticality(ax: Any, summary: Any) -> None:
+    """Orange markers: the fraction of samples where a joint's free-swinging failure is critical."""
+    if summary.free_critical_fraction is None:
+        return
+    x = np.arange(len(summary.joint_names))
+    ax.plot(x, summary.free_critical_fraction, "D", color=FREE_COLOR, ms=6,
+            label="critical when free-swinging")
+    ax.set_ylim(0, max(ax.get_ylim()[1], 1.05 * float(summary.free_critical_fraction.max())))
+    ax.legend(fontsize=8)

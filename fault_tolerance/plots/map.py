@@ -44,6 +44,10 @@ def map_figure(result: Any, title: str = "") -> Any:
     ax_cdf.set_xlim(0, max(0.05, max(lvl.bound for lvl in result.levels) * 1.1))
     ax_cdf.set_title("CDF of the worst-case ρ (dashed: bound (9))", fontsize=10)
     ax_cdf.legend(fontsize=8, loc="lower right")
+    if getattr(result, "failure_models", None) is not None:
+        from .failures import add_map_failure_cdfs
+
+        add_map_failure_cdfs(ax_cdf, result.failure_models)
 
     n = result.n
     x = np.arange(n)
@@ -55,6 +59,10 @@ def map_figure(result: Any, title: str = "") -> Any:
     ax_joint.set_ylabel("fraction of configurations")
     ax_joint.set_title("which joint is the weak one", fontsize=10)
     ax_joint.legend(fontsize=8)
+    if getattr(result, "failure_models", None) is not None:
+        from .failures import add_map_free_criticality
+
+        add_map_free_criticality(ax_joint, result.failure_models)
 
     ws = result.workspace
     vmax = max(result.levels[0].bound, 1e-9)
