@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
+from fault_tolerance import engine
 from fault_tolerance.analysis import ZERO_TOL
 from fault_tolerance.errors import InputError
 from fault_tolerance.mapping import map as ft_map
@@ -143,6 +144,21 @@ def test_planar_small_map_stays_in_disc():
     c = res.workspace.centers
     assert np.all(np.linalg.norm(np.maximum(np.abs(c) - h / 2, 0.0), axis=1) <= 4.0)
     assert res.workspace.count.sum() == 4000
+    mech = ft.load(DATA / "planar4r.csv", task="planar")
+    tips = mech.tip_positions(_samples(mech, 4000, res.chunk_size, res.seed))
+    assert np.all(np.linalg.norm(tips[:, :2], axis=1) <= 4.0 + 1e-12)
+    assert np.allclose(tips[:, 2], 0.0)
+
+
+def test_in_process_map_does_not_import_dask():
+    import subprocess
+    import sys
+
+    code = ("import sys, fault_tolerance as ft; ft.map('table2-7r', samples=64, voxel=0.5); "
+            "print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
 
 
 @pytest.mark.slow
@@ -201,20 +217,20 @@ def test_two_workers_bitwise_identical_to_in_process_panda_50k():
     assert local.workspace.count.sum() == 50_000
 
 
+def _cached_mechanisms() -> int:
+    return sum(1 for key in engine._CACHE if key[0] == "mechanism")
+
+
 @pytest.mark.slow
 def test_killed_worker_chunk_is_recomputed():
     distributed = pytest.importorskip("distributed")
-    import logging
     import os
     import signal
 
     kwargs = dict(samples=24 * 512, max_failures=2, seed=5, voxel=0.2, chunk_size=512)
     local = ft_map("table2-7r", **kwargs)
     killed = []
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  silence_logs=logging.CRITICAL) as cluster, \
-            distributed.Client(cluster) as client:
+    with engine.local_cluster(2) as cluster, distributed.Client(cluster) as client:
         pids = client.run(os.getpid)
 
         def kill_one(done, total):
@@ -227,5 +243,33 @@ def test_killed_worker_chunk_is_recomputed():
 
         remote = ft_map("table2-7r", scheduler=cluster.scheduler_address, progress=kill_one,
                         **kwargs)
+        cached = client.run(_cached_mechanisms)  # each worker loaded the robot once
+        assert cached and all(v == 1 for v in cached.values()), cached
     assert killed, "no worker was busy when the first chunk finished"
     _assert_identical(local, remote)
+
+
+def test_length_scale_multiplies_prismatic_columns(tmp_path):
+    path = tmp_path / "rrp.csv"
+    path.write_text(
+        "# name: rrpr\n# convention: standard\n"
+        "alpha,a,theta,d,type,lower,upper\n"
+        "1.2,0.5,0.3,0.2,R,-3,3\n"
+        "0.7,0.4,-0.4,0.1,R,-3,3\n"
+        "1.9,0.2,0.8,0.1,P,0,0.5\n"
+        "0.5,0.3,0.2,0.3,R,-3,3\n"
+    )
+    scale = 3.0
+    res = ft_map(path, task="position", samples=200, chunk_size=64, length_scale=scale,
+                 voxel=0.1)
+    mech = ft.load(path, task="position")
+    assert mech.joint_types[2] == "prismatic"
+    qs = _samples(mech, 200, 64, 0)
+    cols = np.array([1.0, 1.0, scale, 1.0])
+    worst = []
+    for q in qs:
+        J = mech.jacobian(q) * cols
+        worst.append(all_rho_by_deletion(J, 1).min())
+    assert res.levels[0].mean == pytest.approx(np.mean(worst), abs=1e-9)
+    plain = ft_map(path, task="position", samples=200, chunk_size=64, voxel=0.1)
+    assert plain.levels[0].mean != pytest.approx(res.levels[0].mean, abs=1e-6)
