@@ -440,3 +440,22 @@ def test_free_last_joint_is_exactly_critical(robot):
     rho = free_swinging_rho(mech.jacobians(qs), mech.mass_matrices(qs), 1)
     assert np.all(rho[:, -1] == 0.0)
     assert np.all(rho[:, :-1] > 0)
+
+
+@pytest.mark.parametrize("robot", ["panda", "table2-7r"])
+def test_expected_single_objective_gradient(robot):
+    """E1 = sum_i w_i rho_i: value against analyze(), gradient against central differences."""
+    from fault_tolerance.failures.objectives import expected_single
+
+    mech = ft.load(robot)
+    rng = np.random.default_rng(17)
+    q = np.clip(mech.q0 + rng.uniform(-0.4, 0.4, mech.n), mech.lower, mech.upper)
+    p = rng.uniform(0.01, 0.2, mech.n)
+    value, grad = expected_single(mech, q, p)
+    rep = ft.analyze(mech.jacobian(q), 1)
+    ref = failure_probabilities(rep.levels, p, rep.joint_names).levels[0].expected_rho
+    assert value == pytest.approx(ref, abs=1e-12)
+    h = 1e-6
+    fd = np.array([(expected_single(mech, q + h * e, p)[0]
+                    - expected_single(mech, q - h * e, p)[0]) / (2 * h) for e in np.eye(mech.n)])
+    np.testing.assert_allclose(grad, fd, atol=1e-6)
