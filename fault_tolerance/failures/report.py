@@ -35,6 +35,7 @@ class FreeLevel:
         best: max rho.
         mean: mean rho over the subsets.
         bound: the locked-joint bound (9), for reference (it does not bound free rho).
+        m: the task dimension.
     """
 
     f: int
@@ -46,6 +47,7 @@ class FreeLevel:
     best: float
     mean: float
     bound: float
+    m: int
 
     @property
     def worst_joints(self) -> tuple[str, ...]:
@@ -65,8 +67,16 @@ class FreeLevel:
         """Joint names of subset number ``k``."""
         return tuple(self.joint_names[i] for i in self.subsets[k])
 
+    @property
+    def speed_retained(self) -> float:
+        """worst^(1/m): the tip acceleration retained in the worst case (as Section VI)."""
+        return float(self.worst ** (1.0 / self.m))
+
     def to_dict(self) -> dict:
-        """JSON-ready dictionary, keys as the locked-joint levels."""
+        """JSON-ready dictionary, keys as the locked-joint levels.
+
+        ``sum_squares`` is plain sum(rho^2): the identity (8) does not hold here.
+        """
         return {
             "f": self.f,
             "worst": self.worst,
@@ -75,6 +85,8 @@ class FreeLevel:
             "mean": self.mean,
             "bound": self.bound,
             "gap": self.gap,
+            "sum_squares": float(np.sum(self.rho ** 2)),
+            "speed_retained": self.speed_retained,
             "indices": [
                 {"joints": list(self.names(k)), "rho": float(self.rho[k])}
                 for k in range(len(self.rho))
@@ -98,7 +110,7 @@ def free_levels(
             FreeLevel(
                 f=f, subsets=idx, rho=rho, joint_names=names, worst=float(rho[k]),
                 worst_subset=tuple(int(i) for i in idx[k]), best=float(rho.max()),
-                mean=float(rho.mean()), bound=bound(n, n - m, f),
+                mean=float(rho.mean()), bound=bound(n, n - m, f), m=m,
             )
         )
     return tuple(out)
