@@ -45,6 +45,9 @@ def probabilities_from_args(mech: Any, text: str | None) -> np.ndarray | None:
         return None
     if os.path.isfile(text):
         return _read_probability_file(mech, text)
+    if any(ch.isalpha() and ch not in "eE" for ch in text) or os.sep in text:
+        raise InputError(f"--failure-probability {text!r} is neither an existing file nor "
+                         f"comma-separated numbers (one per joint: {', '.join(mech.joint_names)})")
     return parse_vector(text, "--failure-probability")
 
 
