@@ -35,9 +35,15 @@ def expected_single_gradient(J: np.ndarray, dJ: np.ndarray,
     """
     n = J.shape[1]
     rho2, g2 = rho_squared_gradient(J, dJ, 1, subsets(n, 1))
-    rho = np.sqrt(rho2)
+    return expected_from_squares(rho2, g2, weights)
+
+
+def expected_from_squares(rho2: np.ndarray, grad2: np.ndarray,
+                          weights: np.ndarray) -> tuple[float, np.ndarray]:
+    """E1 = sum_i w_i rho_i and its gradient from rho_i^2 (n,) and d(rho_i^2)/dq (n, p)."""
+    rho = np.sqrt(np.maximum(rho2, 0.0))
     value = float(weights @ rho)
-    grad = (weights / (2.0 * np.maximum(rho, RHO_FLOOR))) @ g2
+    grad = (weights / (2.0 * np.maximum(rho, RHO_FLOOR))) @ grad2
     return value, grad
 
 
