@@ -10,7 +10,8 @@ import numpy as np
 
 from ..analysis import Report, analyze
 from ..errors import InputError, NotRedundantError
-from ..outputs import check_output_path, save_figure, to_json
+from ..outputs import check_output_path, save_figure
+from ..report_json import write_report_json
 from .common import add_q_arguments, add_source_arguments, load_from_args, q_from_args
 from .failure_options import (
     add_failure_arguments,
@@ -75,7 +76,8 @@ def analyze_mechanism(mech: Any, q: np.ndarray, failures: int | None, tolerance:
                    tolerance=tolerance, hint=hint)
 
 
-def report_dict(mech: Any, q: np.ndarray, report: Report, failures: Any = None) -> dict:
+def report_dict(mech: Any, q: np.ndarray, report: Report, indices: bool = True,
+                failures: Any = None) -> dict:
     """The ``--json`` object: the report plus the robot, source, task and q.
 
     ``failures`` is the optional :class:`~fault_tolerance.failures.FailureReport` (its
@@ -84,8 +86,8 @@ def report_dict(mech: Any, q: np.ndarray, report: Report, failures: Any = None) 
     """
     out = {"robot": mech.name, "source": mech.source, "task": mech.task,
            "tip": mech.tip_frame, "q": [float(v) for v in q]}
-    out.update(report.to_dict())
-    out.update(failures.to_dict() if failures is not None
+    out.update(report.to_dict(indices))
+    out.update(failures.to_dict(indices) if failures is not None
                else {"failure_mode": "locked", "probabilities": None})
     return out
 
@@ -151,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     check_failure_args(args)
     if args.plot:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
-    mech = load_from_args(args)
+    mech = load_from_args(args, geometry=False)
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, args.failures, args.tolerance)
     failures = failure_report_from_args(mech, q, report, args) if wants_failure_models(
@@ -168,7 +170,10 @@ def run(args: argparse.Namespace) -> int:
         save_figure(figure, args.plot)
         print(f"wrote {args.plot}", file=sys.stderr)
     if args.json:
-        print(to_json(report_dict(mech, q, report, failures)))
+        # the per-subset indices are streamed (800,000 of them at n = 40, K = 5)
+        listed = report if failures is None else failures.json_levels
+        write_report_json(report_dict(mech, q, report, indices=False, failures=failures),
+                          listed, sys.stdout)
     else:
         print_report(mech, q, report, top=args.top, failures=failures)
     return 0

@@ -72,12 +72,13 @@ class FreeLevel:
         """worst^(1/m): the tip acceleration retained in the worst case (as Section VI)."""
         return float(self.worst ** (1.0 / self.m))
 
-    def to_dict(self) -> dict:
+    def to_dict(self, indices: bool = True) -> dict:
         """JSON-ready dictionary, keys as the locked-joint levels.
 
         ``sum_squares`` is plain sum(rho^2): the identity (8) does not hold here.
+        ``indices=False`` leaves out the per-subset list (streamed separately).
         """
-        return {
+        out = {
             "f": self.f,
             "worst": self.worst,
             "worst_joints": list(self.worst_joints),
@@ -87,11 +88,13 @@ class FreeLevel:
             "gap": self.gap,
             "sum_squares": float(np.sum(self.rho ** 2)),
             "speed_retained": self.speed_retained,
-            "indices": [
+        }
+        if indices:
+            out["indices"] = [
                 {"joints": list(self.names(k)), "rho": float(self.rho[k])}
                 for k in range(len(self.rho))
-            ],
-        }
+            ]
+        return out
 
 
 def free_levels(
@@ -157,14 +160,27 @@ class FailureReport:
         rep = self.locked_probabilities or self.free_probabilities
         return None if rep is None else rep.probabilities
 
-    def to_dict(self) -> dict:
+    @property
+    def json_levels(self) -> Any:
+        """An object whose ``levels`` are those listed under ``failures`` in :meth:`to_dict`.
+
+        (The free-swinging levels in mode free, else the locked report.) For the streamed
+        ``indices`` of :func:`fault_tolerance.report_json.write_report_json`.
+        """
+        if self.failure_mode == "free":
+            from types import SimpleNamespace
+
+            return SimpleNamespace(levels=self.free)
+        return self.locked
+
+    def to_dict(self, indices: bool = True) -> dict:
         """JSON-ready dictionary with the ``analyze --json`` keys.
 
         ``failures`` holds the locked levels (modes locked and both) or the free-swinging
         levels (mode free); added are ``failure_mode``, ``free_swinging`` (mode both) and
         ``probabilities`` (``None`` when not given).
         """
-        out = self.locked.to_dict()
+        out = self.locked.to_dict(indices)
         out["failure_mode"] = self.failure_mode
         free = None
         if self.free is not None:
@@ -172,8 +188,9 @@ class FailureReport:
                 "critical_joints": list(self.free_critical_joints),
                 "failures": [lvl.to_dict() for lvl in self.free],
             }
+            listed = [lvl.to_dict(indices) for lvl in self.free]
         if self.failure_mode == "free":
-            out["failures"] = free["failures"]
+            out["failures"] = listed
             out["critical_joints"] = free["critical_joints"]
             out["locked_critical_joints"] = list(self.locked.critical_joints)
             out["verdict"] = self.free_verdict()
