@@ -126,3 +126,22 @@ def test_help_has_examples(capsys):
     out = capsys.readouterr().out
     assert "--failure-mode {locked,free,both}" in out and "--rho-min" in out
     assert "analyze panda --failure-mode both" in out
+
+
+@pytest.mark.parametrize("mode", ["free", "both"])
+def test_streamed_json_equals_the_dictionary(run_cli, mode):
+    """The streamed --json text parses to report_dict(..., failures=...) with the indices."""
+    from fault_tolerance.cli.analyze import analyze_mechanism, report_dict
+    from fault_tolerance.failures import failure_report
+    from fault_tolerance.outputs import to_json
+
+    code, out, err = run_cli("analyze", "panda", "--q", Q, "--failures", "2",
+                             "--failure-mode", mode, "--failure-probability", P, "--json")
+    assert code == 0, err
+    mech = ft.load("panda")
+    q = np.array(QV)
+    report = analyze_mechanism(mech, q, 2, 1e-3)
+    fr = failure_report(report, mass_matrix=mech.mass_matrix(q), failure_mode=mode,
+                        probabilities=[float(v) for v in P.split(",")])
+    expected = json.loads(to_json(report_dict(mech, q, report, failures=fr)))
+    assert json.loads(out) == expected
