@@ -7,11 +7,16 @@ For n joints, task dimension m (6 for a spatial arm) and up to K failures:
   f = 1 (equal row norms of N); for f >= 3 only when m = 1 (Theorem 3); for f = 2 and r = 2
   only when m = 1 (Theorem 2); for f = 2 and r >= 3, the projector P_N must have the form (16),
   which requires the integer q = (1 - 2a)/b of eqs. (20)-(22) (q^2 = (m - r)^2 (n - 1)/(r m))
-  and the parity n1 = (q + n)/2 of eq. (20); for m = 6 this leaves r in {6, 10}, which the
-  row-structure argument of Theorem 4 removes;
+  and the parity n1 = (q + n)/2 of eq. (20); for m = 6 this leaves r in {6, 10}, which
+  Theorem 4 removes (r = 10: the paper omits the proof; the null space exists, and every line
+  Jacobian with it found numerically is singular, see docs/theory.md). Beyond the paper:
+  n = 6, m = 3 is decided by the icosahedral frame (possible) and, for all-revolute planar
+  arms, by a vector a with a . u_i = +-1 (impossible);
 - the dimension count of Section II-B: 24 - 2r free parameters for a spatial Jacobian with a
-  prescribed null space and 9 - 2r if it must also be orthogonal (the paper's count; one of the
-  15 orthogonality conditions is implied by the line conditions, since
+  prescribed null space (the paper's count), of which 7 are a gauge (the rigid motions of the
+  lines and the length unit), so 17 - 2r are effective: a generic null space is realizable
+  only for r <= 8 (special ones go further); 9 - 2r if it must also be orthogonal (the paper's
+  count; one of the 15 orthogonality conditions is implied by the line conditions, since
   (J J^T)_{14} + (J J^T)_{25} + (J J^T)_{36} = sum_i d_i . m_i, so 10 - 2r are independent),
   generalized to m(m - c) - c r with c conditions per column;
 - the end-effector speed retained per level, rho^(1/m) (Section VI).
@@ -30,8 +35,22 @@ from .errors import DesignError
 
 #: Conditions per Jacobian column by task: a spatial line (|d| = 1, d . m = 0), a planar
 #: revolute column (unit angular part), a unit rotation axis, an unconstrained position column.
-COLUMN_CONDITIONS = {"spatial": 2, "planar": 1, "orientation": 1, "position": 0}
-TASK_DIMENSION = {"spatial": 6, "planar": 3, "orientation": 3, "position": 3}
+COLUMN_CONDITIONS = {
+    "spatial": 2, "planar": 1, "orientation": 1, "position": 0, "planar-position": 0,
+}
+TASK_DIMENSION = {
+    "spatial": 6, "planar": 3, "orientation": 3, "position": 3, "planar-position": 2,
+}
+#: Dimension of the gauge group acting on the Jacobians with a prescribed null space without
+#: changing the mechanism's shape: rigid motions of the lines (6) and the length unit (1) for a
+#: spatial arm; planar motions (3) and the unit for a planar arm; rotations (3) for the
+#: orientation task; rotations (3) and the unit for the position task; the in-plane rotation
+#: and the unit for the planar position task.
+GAUGE_DIMENSION = {
+    "spatial": 7, "planar": 4, "orientation": 3, "position": 4, "planar-position": 2,
+}
+#: The verdicts of :func:`equal_fault_tolerance` as words.
+VERDICTS = {True: "possible", False: "impossible", None: "open"}
 
 
 @dataclass(frozen=True)
@@ -78,13 +97,29 @@ def integrality(n: int, m: int) -> Integrality:
     )
 
 
-def equal_fault_tolerance(n: int, m: int, f: int) -> tuple[bool | None, str]:
+def default_task(m: int) -> str:
+    """The task assumed for a task dimension: spatial (6), planar position (2), else position."""
+    return {6: "spatial", 2: "planar-position"}.get(m, "position")
+
+
+def equal_fault_tolerance(
+    n: int, m: int, f: int, task: str | None = None
+) -> tuple[bool | None, str]:
     """Whether some (m, n) Jacobian can be equally fault tolerant to f failures (eq. 13).
 
+    Args:
+        n: joints.
+        m: task dimension.
+        f: number of failures.
+        task: the kind of Jacobian columns (see :data:`COLUMN_CONDITIONS`); it matters only for
+            n = 6, m = 3, where a planar all-revolute arm cannot do what a null space can.
+
     Returns:
-        (possible, reason): True, False, or None when the paper's theorems do not decide it.
+        (possible, reason): True, False, or None when neither the paper's theorems nor the
+        checks past the paper decide it (the reason names the theorem or argument).
     """
     r = n - m
+    kind = task or default_task(m)
     if f > r:
         return False, f"f = {f} > r = {r}: every rho is 0 (full motion is lost)"
     if f == 1:
@@ -107,13 +142,26 @@ def equal_fault_tolerance(n: int, m: int, f: int) -> tuple[bool | None, str]:
         return False, "Theorem 4: the row structure of N^T gives a non-integer count (n3 = 5/2)"
     if m == 6 and r == 10:
         return False, (
-            "Theorem 4 (the paper omits the r = 10 proof). Note: the null space itself is not "
-            "impossible (the Clebsch-graph equiangular tight frame gives a 16 x 10 N with every "
-            "pair rho = sqrt(3/8), the bound), but no full-rank spatial line Jacobian with it "
-            "is known; the design search finds only singular ones"
+            "Theorem 4 (the paper omits the r = 10 proof, and its row-structure argument "
+            "cannot work: the Clebsch-graph frame gives a 16 x 10 N with every pair rho = "
+            "sqrt(3/8), the bound); the statement holds numerically: every line Jacobian "
+            "with that null space has its moments in the row space of its directions, "
+            "rank [D; M] = 3, so J is singular (docs/theory.md)"
+        )
+    if n == 6 and m == 3:
+        if kind == "planar":
+            return False, (
+                "n = 6, m = 3, planar revolute arm: the yaw row of J is all +-1, so a . u_i = "
+                "+-1 for the six unit equiangular lines u_i of the row space; then their parts "
+                "normal to a are six vectors in a plane at mutual angles arccos(0.1708): "
+                "impossible (docs/theory.md)"
+            )
+        return True, (
+            "n = 6, m = 3: the six diagonals of the icosahedron are equiangular lines, a "
+            "tight frame whose null space has every pair at the bound (docs/theory.md)"
         )
     return None, (
-        f"not decided by the paper: integrality (|q| = {check.q}) and parity hold; it is "
+        f"open: integrality (|q| = {check.q}) and parity hold; it is "
         f"possible exactly when the rows of N form a real equiangular tight frame of {n} "
         f"vectors in R^{r} realizable in this task"
     )
@@ -127,8 +175,8 @@ class TheoryLevel:
         f: number of failed joints.
         bound: sqrt(C(r, f) / C(n, f)): upper bound (9) on the worst rho and lower bound (10)
             on the best rho.
-        equal_possible: equal fault tolerance to f failures is possible (None: undecided).
-        reason: the theorem or condition behind ``equal_possible``.
+        equal_possible: equal fault tolerance to f failures is possible (None: open).
+        reason: the theorem or argument behind ``equal_possible``.
         optimum: the proven lexicographic optimum of the worst rho, or None when not known
             (f = 1: the bound; r = 2, f = 2: (2/n) sin(pi/n), Theorem 5; equal fault tolerance
             possible: the bound).
@@ -144,11 +192,19 @@ class TheoryLevel:
     speed_bound: float
     speed_optimum: float | None
 
+    @property
+    def verdict(self) -> str:
+        """``"possible"``, ``"impossible"`` or ``"open"`` (equal fault tolerance, eq. 13)."""
+        return VERDICTS[self.equal_possible]
+
     def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
+        """JSON-ready dictionary (``worst`` is the proven optimal worst rho, or None)."""
         return {
             "f": self.f,
             "bound": self.bound,
+            "worst": self.optimum,
+            "worst_joints": None,
+            "verdict": self.verdict,
             "equal_possible": self.equal_possible,
             "reason": self.reason,
             "optimum": self.optimum,
@@ -165,7 +221,12 @@ class TheoryReport:
         n, m, r: joints, task dimension, degree of redundancy.
         task: the task kind used for the dimension count.
         levels: one :class:`TheoryLevel` per f = 1..K.
-        free_parameters: m (m - c) - c r (24 - 2r for a spatial arm, Section II-B).
+        free_parameters: m (m - c) - c r (24 - 2r for a spatial arm, Section II-B: the
+            paper's count).
+        gauge: dimension of the group that changes the Jacobian but not the mechanism's shape
+            (7 for a spatial arm: rigid motions and the length unit).
+        free_parameters_effective: ``free_parameters - gauge`` (17 - 2r for a spatial arm): a
+            generic null space is realizable only when it is >= 0 (r <= 8 for m = 6).
         free_parameters_orthogonal: the paper's count with J J^T diagonal too, minus
             m (m - 1)/2 (9 - 2r for a spatial arm).
         free_parameters_orthogonal_independent: the same counting only independent
@@ -184,6 +245,8 @@ class TheoryReport:
     free_parameters_orthogonal_independent: int
     integrality: Integrality | None
     warnings: tuple[str, ...]
+    gauge: int = 0
+    free_parameters_effective: int = 0
 
     def level(self, f: int) -> TheoryLevel:
         """The :class:`TheoryLevel` of f failures."""
@@ -201,6 +264,9 @@ class TheoryReport:
             "task": self.task,
             "levels": [lvl.to_dict() for lvl in self.levels],
             "free_parameters": self.free_parameters,
+            "free_parameters_paper": self.free_parameters,
+            "gauge": self.gauge,
+            "free_parameters_effective": self.free_parameters_effective,
             "free_parameters_orthogonal": self.free_parameters_orthogonal,
             "free_parameters_orthogonal_independent": self.free_parameters_orthogonal_independent,
             "integrality": None if self.integrality is None else self.integrality.to_dict(),
@@ -210,14 +276,16 @@ class TheoryReport:
     def summary(self) -> list[str]:
         """Human-readable lines."""
         out = [
-            f"n = {self.n}, m = {self.m}, r = {self.r}: {self.free_parameters} free parameters "
-            f"for a Jacobian with a prescribed null space, "
+            f"n = {self.n}, m = {self.m}, r = {self.r} ({self.task}): {self.free_parameters} "
+            f"free parameters for a Jacobian with a prescribed null space (the paper's count, "
+            f"Section II-B), {self.free_parameters_effective} effective after the "
+            f"{self.gauge}-dimensional gauge (rigid motions and the length unit); "
             f"{self.free_parameters_orthogonal_independent} if also orthogonal "
             f"(the paper's count: {self.free_parameters_orthogonal})"
         ]
         for lvl in self.levels:
             opt = "unknown" if lvl.optimum is None else f"{lvl.optimum:.4f}"
-            eq = {True: "possible", False: "impossible", None: "undecided"}[lvl.equal_possible]
+            eq = lvl.verdict
             out.append(
                 f"f = {lvl.f}: bound {lvl.bound:.4f}, optimum {opt}, equal fault tolerance "
                 f"{eq} ({lvl.reason})"
@@ -232,7 +300,7 @@ def dimension_count(n: int, m: int = 6, task: str | None = None) -> tuple[int, i
         (free, orthogonal (the paper's count), orthogonal with independent conditions only).
         Spatial: (24 - 2r, 9 - 2r, 10 - 2r).
     """
-    kind = task or ("spatial" if m == 6 else "position")
+    kind = task or default_task(m)
     c = COLUMN_CONDITIONS.get(kind, 0)
     r = n - m
     free = m * (m - c) - c * r
@@ -241,14 +309,26 @@ def dimension_count(n: int, m: int = 6, task: str | None = None) -> tuple[int, i
     return free, ortho, ortho + implied
 
 
-def optimum(n: int, m: int, f: int) -> float | None:
+def effective_count(n: int, m: int = 6, task: str | None = None) -> tuple[int, int]:
+    """(gauge, effective free parameters): the count of Section II-B minus the gauge.
+
+    The paper's 24 - 2r counts Jacobians; rigid motions of the lines and a change of the
+    length unit (7 parameters) map a line Jacobian with null space N to another one of the same
+    shape, so 17 - 2r parameters are left to satisfy design constraints (r <= 8 generically).
+    """
+    kind = task or default_task(m)
+    gauge = GAUGE_DIMENSION.get(kind, 0)
+    return gauge, dimension_count(n, m, kind)[0] - gauge
+
+
+def optimum(n: int, m: int, f: int, task: str | None = None) -> float | None:
     """The proven optimal worst rho of level f in the lexicographic sense, or None if unknown."""
     r = n - m
     if f > r:
         return 0.0
     if f == 1:
         return bound(n, r, 1)
-    possible, _ = equal_fault_tolerance(n, m, f)
+    possible, _ = equal_fault_tolerance(n, m, f, task)
     if possible:
         return bound(n, r, f)
     if r == 2 and f == 2:
@@ -265,8 +345,9 @@ def theory(
         n: number of joints.
         m: task dimension (6: spatial).
         failures: K (default min(r, 3)); levels f = 1..K are reported.
-        task: "spatial", "planar", "orientation" or "position" for the dimension count
-            (default: spatial when m = 6, else position, i.e. unconstrained columns).
+        task: "spatial", "planar", "orientation", "position" or "planar-position" for the
+            dimension count and the n = 6, m = 3 verdict (default: spatial when m = 6,
+            planar-position when m = 2, else position, i.e. unconstrained columns).
 
     Raises:
         DesignError: n <= m, m < 1, K < 1 or an unknown task.
@@ -290,8 +371,8 @@ def theory(
     levels = []
     for f in range(1, K + 1):
         b = bound(n, r, f)
-        possible, reason = equal_fault_tolerance(n, m, f)
-        opt = optimum(n, m, f)
+        possible, reason = equal_fault_tolerance(n, m, f, task)
+        opt = optimum(n, m, f, task)
         levels.append(
             TheoryLevel(
                 f=f,
@@ -304,11 +385,19 @@ def theory(
             )
         )
     free, ortho, ortho_ind = dimension_count(n, m, task)
+    gauge, effective = effective_count(n, m, task)
     warnings = []
     if free < 0:
         warnings.append(
             f"the dimension count is negative ({free}): a Jacobian with a prescribed null space "
             "is not expected to exist in general"
+        )
+    elif effective < 0:
+        warnings.append(
+            f"the effective dimension count is negative ({free} - {gauge} gauge = {effective}): "
+            "a generic null space is not expected to be realizable (the paper's count "
+            f"{free} ignores the gauge); special null spaces can be (a harmonic frame at "
+            "n = 15, m = 6)"
         )
     if ortho_ind < 0:
         warnings.append(
@@ -322,13 +411,15 @@ def theory(
         n=n,
         m=m,
         r=r,
-        task=task or ("spatial" if m == 6 else "position"),
+        task=task or default_task(m),
         levels=tuple(levels),
         free_parameters=free,
         free_parameters_orthogonal=ortho,
         free_parameters_orthogonal_independent=ortho_ind,
         integrality=check,
         warnings=tuple(warnings),
+        gauge=gauge,
+        free_parameters_effective=effective,
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 from fractions import Fraction
 from math import comb
 
@@ -10,9 +11,11 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
-from fault_tolerance.design.null_space import equal_null_vector
+from fault_tolerance.design.null_space import equal_null_vector, harmonic_frame, icosahedral_frame
 from fault_tolerance.design.synthesis import (
+    _project,
     _residual_jacobian,
+    _residuals,
     complement_basis,
     line_residuals,
     synthesize,
@@ -20,6 +23,7 @@ from fault_tolerance.design.synthesis import (
 from fault_tolerance.errors import DesignError
 from fault_tolerance.theory import (
     dimension_count,
+    effective_count,
     equal_fault_tolerance,
     integrality,
     optimum,
@@ -86,13 +90,59 @@ def test_parity_removes_r3_and_keeps_6_and_10():
         (16, 6, 2, False, "Theorem 4"),
         (13, 6, 2, False, "(20)-(22)"),
         (7, 6, 2, False, "f = 2 > r = 1"),
-        (6, 3, 2, None, "not decided"),
+        (6, 3, 2, True, "icosahedron"),
+        (10, 3, 2, False, "(20)-(22)"),
+        (10, 5, 2, None, "open"),
     ],
 )
 def test_equal_fault_tolerance(n, m, f, expected, word):
     possible, reason = equal_fault_tolerance(n, m, f)
     assert possible is expected
     assert word in reason
+
+
+def test_n6_m3_is_decided_by_the_task():
+    assert equal_fault_tolerance(6, 3, 2, "position")[0] is True
+    assert equal_fault_tolerance(6, 3, 2, "orientation")[0] is True
+    possible, reason = equal_fault_tolerance(6, 3, 2, "planar")
+    assert possible is False and "planar" in reason
+    assert theory(6, 3, 2).level(2).optimum == pytest.approx(1 / np.sqrt(5))
+    assert theory(6, 3, 2, task="planar").level(2).optimum is None
+
+
+def test_icosahedral_frame_is_equally_fault_tolerant_to_pairs():
+    N = icosahedral_frame()
+    assert np.allclose(N.T @ N, np.eye(3), atol=1e-12)
+    rho2 = ft.rho_from_null_space(N, 2)
+    assert rho2 == pytest.approx(np.full(15, ft.bound(6, 3, 2)), abs=1e-12)
+    # an orientation arm (unit axes): J = sqrt(2) U^T has unit columns and null space N
+    U = complement_basis(N)
+    assert ft.rho_from_null_space(U, 2) == pytest.approx(np.full(15, 1 / np.sqrt(5)))
+    J = U.T * np.sqrt(2.0)
+    assert np.allclose(np.linalg.norm(J, axis=0), 1.0)
+    assert np.allclose(J @ N, 0, atol=1e-12)
+    rep = ft.analyze(J, max_failures=2)
+    assert rep.levels[1].worst == pytest.approx(theory(6, 3, 2).level(2).bound)
+
+
+def test_no_planar_revolute_jacobian_has_the_icosahedral_null_space():
+    # The yaw row of a planar revolute Jacobian is +-1 per column and lies in the row space
+    # span(U); six equiangular lines in R^3 are unique up to rotation, so checking every sign
+    # pattern s (up to a global sign) of U a = s decides it: no solution.
+    U = complement_basis(icosahedral_frame())
+    residuals = []
+    for signs in itertools.product([1.0, -1.0], repeat=5):
+        s = np.r_[1.0, signs]
+        a, *_ = np.linalg.lstsq(U, s, rcond=None)
+        residuals.append(np.linalg.norm(U @ a - s))
+    assert min(residuals) > 0.5
+    # the angle of the argument: cos = (1/sqrt(5) - 1/3) * 3/2
+    assert (1 / np.sqrt(5) - 1 / 3) * 1.5 == pytest.approx(0.1708, abs=1e-4)
+
+
+def test_design_n6_m3_reaches_the_bound():
+    d = ft.design_robot(6, 3, 2, starts=4, seed=0)
+    assert d.levels[1].worst == pytest.approx(d.levels[1].bound, abs=1e-6)
 
 
 def test_no_spatial_arm_is_equally_fault_tolerant_to_two_failures():
@@ -127,6 +177,44 @@ def test_clebsch_null_space_has_no_full_rank_line_jacobian_found():
     res = synthesize(clebsch_null_space(), starts=2, seed=0)
     assert not res.success
     assert "singular" in res.message
+
+
+def test_theorem_4_r10_every_line_jacobian_of_the_clebsch_null_space_is_singular():
+    # The evidence behind keeping Theorem 4 for r = 10: projecting random starts onto the line
+    # conditions (|d_i| = 1, d_i . m_i = 0, J N = 0) always ends at a J whose moment rows lie in
+    # the row space of its direction rows: rank [D; M] = rank D = 3.
+    N = clebsch_null_space()
+    U = complement_basis(N)
+    rng = np.random.default_rng(1)
+    for _ in range(4):
+        Q, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+        A = _project(np.sqrt(16 / 3) * Q, U, False, iterations=200)
+        assert np.max(np.abs(_residuals(A, U, False))) < 1e-10
+        J = A @ U.T
+        assert np.allclose(line_residuals(J), 0, atol=1e-10)
+        assert np.allclose(J @ N, 0, atol=1e-10)
+        assert np.linalg.matrix_rank(J[:3], tol=1e-8) == 3
+        assert np.linalg.matrix_rank(J, tol=1e-8) == 3
+    reason = equal_fault_tolerance(16, 6, 2)[1]
+    assert "Clebsch" in reason and "rank [D; M] = 3" in reason
+
+
+def test_effective_count_17_minus_2r():
+    for r in range(1, 14):
+        gauge, eff = effective_count(6 + r, 6)
+        assert (gauge, eff) == (7, 17 - 2 * r)
+        rep = theory(6 + r, 6, 1)
+        assert rep.free_parameters == 24 - 2 * r and rep.free_parameters_effective == 17 - 2 * r
+        assert any("effective" in w for w in rep.warnings) == (r > 8 and 24 - 2 * r >= 0)
+    assert "the paper's count" in theory(9, 6, 1).summary()[0]
+
+
+def test_special_null_space_beyond_the_effective_count():
+    # r = 9 has 17 - 18 = -1 effective parameters, yet the harmonic frame is realizable.
+    res = synthesize(harmonic_frame(15, 9), starts=4, seed=0)
+    assert res.success
+    assert np.allclose(line_residuals(res.jacobian), 0, atol=1e-8)
+    assert np.linalg.matrix_rank(res.jacobian) == 6
 
 
 def test_dimension_counts_section_2b():
@@ -194,3 +282,53 @@ def test_report_dict_and_summary():
 def test_bad_input(args):
     with pytest.raises(DesignError):
         theory(*args)
+
+
+def _cli(capsys, *argv):
+    from fault_tolerance.cli import main
+
+    code = main(["theory", *map(str, argv)])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_cli_theory_json(capsys):
+    code, out, err = _cli(capsys, 16, "--failures", 3, "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["schema"] == "fault-tolerance/theory/1" and d["version"] == ft.__version__
+    assert (d["n"], d["m"], d["r"]) == (16, 6, 10)
+    assert d["free_parameters_paper"] == 4 and d["free_parameters_effective"] == -3
+    levels = d["failures"]
+    assert [lv["f"] for lv in levels] == [1, 2, 3]
+    assert [lv["verdict"] for lv in levels] == ["possible", "impossible", "impossible"]
+    assert levels[1]["bound"] == pytest.approx(np.sqrt(comb(10, 2) / comb(16, 2)))
+    assert "Theorem 4" in levels[1]["reason"] and "Theorem 3" in levels[2]["reason"]
+    assert levels[0]["worst"] == pytest.approx(levels[0]["bound"])
+    assert levels[1]["speed_bound"] == pytest.approx(levels[1]["bound"] ** (1 / 6))
+
+
+def test_cli_theory_text(capsys):
+    code, out, _ = _cli(capsys, 6, "--task-dim", 3, "--failures", 2)
+    assert code == 0
+    assert "f = 2: bound (9) 0.447214, equal fault tolerance possible" in out
+    assert "icosahedron" in out
+    code, out, _ = _cli(capsys, 6, "--task", "planar", "--failures", 2)
+    assert "equal fault tolerance impossible" in out
+    code, out, _ = _cli(capsys, 8, "--failures", 2)
+    assert "24 - 2r" in out and "17 - 2r" in out and "20 (the paper's count" in out
+    assert "13 effective" in out and "Theorem 2" in out and "bound 89.09 %" in out
+    assert "proven optimum 0.095671" in out and "(at the optimum 67.63 %)" in out
+    code, out, _ = _cli(capsys, 4, "--task", "planar-position", "--failures", 2)
+    assert "proven optimum 0.353553" in out
+
+
+@pytest.mark.parametrize(
+    "argv, word",
+    [((6,), "N >= 7"), ((7, "--failures", 0), "--failures"), ((7, "--task-dim", 0), "--task-dim"),
+     ((8, "--task", "planar", "--task-dim", 6), "--task planar"), (("x",), "invalid int")],
+)
+def test_cli_theory_bad_input(capsys, argv, word):
+    code, out, err = _cli(capsys, *argv)
+    assert code == 2 and out == ""
+    assert err.startswith("error:") and word in err and "Traceback" not in err

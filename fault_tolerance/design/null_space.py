@@ -84,6 +84,20 @@ def harmonic_frame(n: int, r: int) -> np.ndarray:
     return np.column_stack(cols)
 
 
+def icosahedral_frame() -> np.ndarray:
+    """The six diagonals of the icosahedron as a null space, shape (6, 3).
+
+    Rows sqrt(1/2) u_i with u_i the unit vectors along (0, +-1, phi) and their cyclic shifts
+    (phi the golden ratio): equiangular lines (|u_i . u_j| = 1/sqrt(5)) forming a tight
+    frame, so N has orthonormal columns and every pair of failures gives the bound
+    sqrt(C(3, 2)/C(6, 2)) = 1/sqrt(5): equal fault tolerance to two failures for n = 6, m = 3.
+    """
+    phi = (1.0 + np.sqrt(5.0)) / 2.0
+    base = np.array([[0.0, 1.0, phi], [0.0, -1.0, phi]])
+    rows = np.vstack([np.roll(base, k, axis=1) for k in range(3)])
+    return rows / np.linalg.norm(rows, axis=1, keepdims=True) / np.sqrt(2.0)
+
+
 def level_values(N: np.ndarray, failures: int) -> tuple[float, ...]:
     """Worst-case rho for f = 1..failures of a null-space matrix (via :mod:`..analysis`)."""
     return tuple(float(rho_from_null_space(N, f).min()) for f in range(1, failures + 1))

@@ -1,0 +1,122 @@
+"""``fault-tolerance theory``: the fundamental limitations of Section IV for n joints, no search."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ..errors import DesignError
+from ..outputs import to_json
+
+EPILOG = """examples:
+  fault-tolerance theory 8 --failures 2          # Theorem 2: no 8-DOF arm is equal for pairs
+  fault-tolerance theory 6 --task-dim 3 --failures 2
+  fault-tolerance theory 6 --task planar --failures 2
+  fault-tolerance theory 16 --failures 2 --json
+  fault-tolerance theory 4 --task planar-position --failures 2   # Theorem 5: (1/2) sin(pi/4)
+"""
+
+#: JSON schema name of ``theory --json``.
+SCHEMA = "fault-tolerance/theory/1"
+
+
+def register(sub: Any) -> None:
+    """Add the ``theory`` subcommand."""
+    from ..theory import TASK_DIMENSION
+
+    p = sub.add_parser(
+        "theory",
+        help="what the paper's theorems allow for N joints: bounds, equal fault tolerance, counts",
+        description="For N joints and a task of dimension M, for each number of failures f <= K: "
+        "the bound (9) on the worst-case rho, whether equal fault tolerance (every rho at the "
+        "bound) is possible, impossible (naming the theorem, the integrality or parity argument) "
+        "or open, the proven optimum where known, the end-effector speed retained (rho^(1/M), "
+        "Section VI), and the free-parameter counts of Section II-B (the paper's 24 - 2r and "
+        "the effective 17 - 2r after the 7-dimensional gauge, for M = 6). No search is run.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("joints", type=int, metavar="N", help="number of joints")
+    p.add_argument("--task-dim", type=int, default=None, metavar="M",
+                   help="task dimension (default 6, or the dimension of --task)")
+    p.add_argument("--task", choices=tuple(TASK_DIMENSION), default=None,
+                   help="kind of Jacobian columns: spatial lines (6), planar revolute (3), "
+                   "orientation (3), position (3), planar-position (2)")
+    p.add_argument("--failures", type=int, default=None, metavar="K",
+                   help="report f = 1..K (default min(N - M, 3))")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=run)
+
+
+def theory_from_args(args: argparse.Namespace) -> Any:
+    """The :class:`~fault_tolerance.theory.TheoryReport` of the parsed arguments."""
+    from ..theory import TASK_DIMENSION, theory
+
+    m = args.task_dim
+    if args.task is not None:
+        dim = TASK_DIMENSION[args.task]
+        if m is not None and m != dim:
+            raise DesignError(f"--task {args.task} has dimension {dim}; drop --task-dim {m} "
+                              f"or use --task-dim {dim}")
+        m = dim
+    m = 6 if m is None else m
+    if m < 1:
+        raise DesignError(f"--task-dim must be >= 1, got {m}")
+    n = args.joints
+    if n <= m:
+        raise DesignError(f"N = {n} joints are not redundant for a task of dimension {m}; "
+                          f"give N >= {m + 1}")
+    if args.failures is not None and args.failures < 1:
+        raise DesignError(f"--failures must be >= 1, got {args.failures}")
+    return theory(n, m, args.failures, task=args.task)
+
+
+def to_output(report: Any) -> dict:
+    """The ``--json`` object: schema, version and the report, levels under ``failures``."""
+    from .. import __version__
+
+    body = report.to_dict()
+    levels = body.pop("levels")
+    return {"schema": SCHEMA, "version": __version__, **body, "failures": levels}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``theory``."""
+    report = theory_from_args(args)
+    if args.json:
+        print(to_json(to_output(report)))
+        return 0
+    print_theory(report)
+    return 0
+
+
+def print_theory(report: Any) -> None:
+    """Human-readable lines: one block per level, then the counts and the warnings."""
+    print(f"theory: n = {report.n}, m = {report.m} ({report.task}), r = {report.r}")
+    for lvl in report.levels:
+        opt = "unknown" if lvl.optimum is None else f"{lvl.optimum:.6f}"
+        print(
+            f"f = {lvl.f}: bound (9) {lvl.bound:.6f}, equal fault tolerance {lvl.verdict}, "
+            f"proven optimum {opt}, speed retained at the bound {100 * lvl.speed_bound:.2f} %"
+            + ("" if lvl.speed_optimum is None or lvl.optimum == lvl.bound
+               else f" (at the optimum {100 * lvl.speed_optimum:.2f} %)")
+        )
+        print(f"       why: {lvl.reason}")
+    spatial = report.task == "spatial"
+    print(
+        f"free parameters: {report.free_parameters} (the paper's count, Section II-B"
+        + (": 24 - 2r" if spatial else "")
+        + f"); {report.free_parameters_effective} effective after the {report.gauge}-dimensional "
+        "gauge" + (" of rigid motions and the length unit (17 - 2r)" if spatial else "")
+        + f"; orthogonal: {report.free_parameters_orthogonal_independent} independent "
+        f"(the paper's count {report.free_parameters_orthogonal})"
+    )
+    if report.integrality is not None:
+        c = report.integrality
+        print(
+            f"eqs. (20)-(22): q^2 = {c.q_squared}, q an integer: {c.integer}, "
+            f"n1 = (q + n)/2 an integer: {c.parity}"
+        )
+    for w in report.warnings:
+        print(f"warning: {w}", file=sys.stderr)
