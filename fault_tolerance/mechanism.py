@@ -23,6 +23,7 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
     "position": (0, 1, 2),
     "orientation": (3, 4, 5),
     "planar": (0, 1, 5),
+    "planar-position": (0, 1),
 }
 
 #: Jacobian reference frames accepted by :meth:`Mechanism.jacobian`.
@@ -131,6 +132,10 @@ class Mechanism:
                     f"unknown task {self.task!r}; valid tasks: {', '.join(TASK_ROWS)}"
                 )
             object.__setattr__(self, "_data", self.model.createData())
+            if self.task == "planar-position":
+                from .planar import check_planar_axes
+
+                check_planar_axes(self)
 
     # ------------------------------------------------------------------ sizes
     @property

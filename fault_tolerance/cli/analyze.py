@@ -56,9 +56,13 @@ def analyze_mechanism(mech: Any, q: np.ndarray, failures: int | None, tolerance:
     if mech.has_kinematics and mech.task == "spatial":
         scale = float(np.abs(J).max()) or 1.0
         if np.allclose(J[[2, 3, 4]], 0, atol=1e-9 * scale):
-            hint = "the arm is planar: try --task planar"
+            hint = "the arm is planar: try --task planar or --task planar-position"
         else:
             hint = "try another configuration (--q)"
+    elif mech.has_kinematics and mech.task == "position":
+        scale = float(np.abs(J).max()) or 1.0
+        if np.allclose(J[2], 0, atol=1e-9 * scale):
+            hint = "the arm is planar: try --task planar-position"
     if mech.n <= mech.m:
         raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
     return analyze(J, max_failures=failures, joint_names=mech.joint_names,

@@ -56,8 +56,9 @@ def add_source_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--task",
         default="spatial",
-        choices=("spatial", "position", "orientation", "planar"),
-        help="task space: spatial (6), position (3), orientation (3), planar (x, y, yaw)",
+        choices=("spatial", "position", "orientation", "planar", "planar-position"),
+        help="task space: spatial (6), position (3), orientation (3), planar (x, y, yaw), "
+        "planar-position (x, y; an arm whose axes are all parallel to z)",
     )
     parser.add_argument(
         "--transpose", action="store_true", help="a Jacobian CSV is stored as J^T (n rows)"
