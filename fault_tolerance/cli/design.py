@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from math import comb
 from typing import Any
 
 from ..errors import DesignError
@@ -140,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
         print(to_json(out))
     else:
         print_design(result)
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
     return 0
@@ -154,13 +157,15 @@ def print_design(result: Any) -> None:
     title = (f"design: n = {result.n}, m = {result.m}, r = {result.r}, up to "
              f"{result.failures} failure{'s' if result.failures > 1 else ''}")
     table = Table(title=title)
-    for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "speed"):
+    for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "speed",
+                "lost"):
         table.add_column(col, justify="right" if col not in ("joints",) else "left")
     for lv in result.levels:
         table.add_row(
             str(lv.f), f"{lv.worst:.6f}", ",".join(lv.worst_joints), f"{lv.bound:.6f}",
             f"{lv.gap:.6f}", "-" if lv.optimum is None else f"{lv.optimum:.6f}",
             f"{100 * lv.speed_retained:.2f}%",
+            f"{lv.zero_subsets} of {comb(result.n, lv.f)}" if lv.zero_subsets else "-",
         )
     console.print(table)
     console.print(f"null space: {result.null_space.message}")

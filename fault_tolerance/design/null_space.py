@@ -142,6 +142,34 @@ def minors_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np
     return values, grad
 
 
+def abs_dets_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The values rho = |det N_S| of the r-subsets S (f = r) and their one-sided gradients.
+
+    Unlike rho^2 = det^2, whose gradient vanishes where det N_S = 0, |det N_S| has the gradient
+    sign(det) adj(N_S)^T (sign 1 at det = 0), which is nonzero unless N_S has rank < r - 1: the
+    top level f = r can leave rho = 0.
+
+    Args:
+        N: (n, r) matrix.
+        idx: (C, r) subsets.
+
+    Returns:
+        values (C,) and gradients (C, n, r).
+    """
+    n, r = N.shape
+    C, f = idx.shape
+    if f != r:
+        raise DesignError(f"|det N_S| needs square blocks: subsets of size {f}, r = {r}")
+    NS = N[idx]  # (C, r, r)
+    det = np.linalg.det(NS)
+    sign = np.where(det < 0, -1.0, 1.0)
+    local = sign[:, None, None] * np.swapaxes(adjugate(NS), 1, 2)
+    grad = np.zeros((C, n, r))
+    rows = np.repeat(np.arange(C), f)
+    np.add.at(grad, (rows, idx.ravel()), local.reshape(C * f, r))
+    return np.abs(det), grad
+
+
 @dataclass(frozen=True)
 class NullSpaceResult:
     """A lexicographic max-min null-space design.
@@ -182,9 +210,15 @@ class NullSpaceResult:
 def _level_problem(
     n: int, r: int, f: int, floors: dict[int, float]
 ) -> tuple[Callable, Callable, list[dict]]:
-    """SLSQP objective and constraints: maximize t with rho_S^2 >= t for every f-subset S."""
+    """SLSQP objective and constraints: maximize t with rho_S^2 >= t for every f-subset S.
+
+    At the top level f = r the constraints are on rho_S = |det N_S| instead (scaled by the
+    bound, not its square): the gradient of rho^2 = det^2 vanishes at rho = 0, so an optimizer
+    on rho^2 cannot leave a zero worst case there.
+    """
     idx = subsets(n, f)
-    scale = 1.0 / max(bound(n, r, f) ** 2, 1e-300)
+    top = f == r
+    scale = 1.0 / max(bound(n, r, f) ** (1 if top else 2), 1e-300)
     prev = {g: (subsets(n, g), 1.0 / bound(n, r, g) ** 2, v) for g, v in floors.items()}
     iu = np.triu_indices(r)
     target = r / n
@@ -218,16 +252,20 @@ def _level_problem(
         J = np.concatenate([J1, J2]).reshape(-1, n * r)
         return np.hstack([J, np.zeros((J.shape[0], 1))])
 
+    def level(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return abs_dets_and_gradients(N, idx) if top else minors_and_gradients(N, idx)
+
     def ineq(x: np.ndarray) -> np.ndarray:
         N, t = unpack(x)
-        vals = [(principal_minors(N @ N.T, f, idx) * scale - t)]
+        own = level(N)[0] if top else principal_minors(N @ N.T, f, idx)
+        vals = [own * scale - t]
         for g, (gidx, gs, v) in prev.items():
             vals.append(principal_minors(N @ N.T, g, gidx) * gs - v)
         return np.concatenate(vals)
 
     def ineq_jac(x: np.ndarray) -> np.ndarray:
         N, _ = unpack(x)
-        _, grad = minors_and_gradients(N, idx)
+        _, grad = level(N)
         blocks = [np.hstack([grad.reshape(len(idx), -1) * scale, -np.ones((len(idx), 1))])]
         for _g, (gidx, gs, _v) in prev.items():
             _, gg = minors_and_gradients(N, gidx)
@@ -248,7 +286,10 @@ def _optimize_level(
     n, r = N0.shape
     objective, grad, cons = _level_problem(n, r, f, floors)
     idx = subsets(n, f)
-    t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
+    if f == r:  # the top level is optimized on rho = |det N_S| (see _level_problem)
+        t0 = float(abs_dets_and_gradients(N0, idx)[0].min()) / bound(n, r, f)
+    else:
+        t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
     x0 = np.concatenate([N0.ravel(), [t0]])
     res = minimize(
         objective,

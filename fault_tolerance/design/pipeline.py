@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from math import comb
 
 import numpy as np
 
@@ -13,6 +14,7 @@ from .null_space import check_request, design_null_space
 from .realize import dh_from_jacobian, struts_from_jacobian, verify_dh
 from .report import Design, DesignLevel
 from .synthesis import complement_basis, synthesize
+from .zero_levels import ZERO_TOL, zero_level
 
 
 def design_robot(
@@ -100,9 +102,19 @@ def design_robot(
             bound=lvl.bound,
             optimum=optimum(n, m, lvl.f),
             speed_retained=lvl.speed_retained,
+            zero_subsets=int(np.sum(np.asarray(lvl.rho) < ZERO_TOL)),
         )
         for lvl in report.levels
     )
+    zero, warnings = None, []
+    first = next((lv for lv in levels if lv.zero_subsets), None)
+    if first is not None:
+        zero = zero_level(N, first.f) if first.f >= 2 else None
+        warnings.append(
+            zero.message if zero is not None else
+            f"f = {first.f}: the designed worst rho is 0 ({first.zero_subsets} of "
+            f"{comb(n, first.f)} {first.f}-joint failures lose full motion)"
+        )
     return Design(
         n=n,
         m=m,
@@ -119,4 +131,6 @@ def design_robot(
         dh_check=dh_check,
         success=success,
         message=message,
+        zero_level=zero,
+        warnings=tuple(warnings),
     )

@@ -11,6 +11,7 @@ from ..theory import TheoryReport
 from .null_space import NullSpaceResult
 from .realize import DHTable
 from .synthesis import Synthesis
+from .zero_levels import ZeroLevel
 
 
 @dataclass(frozen=True)
@@ -25,10 +26,12 @@ class DesignLevel(LevelSummary):
         optimum: the proven optimum of this level (None when not known; see
             :func:`..theory.optimum`).
         speed_retained: worst^(1/m) (Section VI).
+        zero_subsets: how many f-joint failures have rho = 0 (lose full motion).
     """
 
     optimum: float | None
     speed_retained: float
+    zero_subsets: int = 0
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
@@ -36,6 +39,7 @@ class DesignLevel(LevelSummary):
             **super().to_dict(),
             "optimum": self.optimum,
             "speed_retained": self.speed_retained,
+            "zero_subsets": self.zero_subsets,
         }
 
 
@@ -57,6 +61,9 @@ class Design:
         dh_check: max |rho(reloaded DH arm at q = 0) - rho(design)| over levels 1..K, or None.
         success: every requested part was found.
         message: what failed and why, or a summary.
+        zero_level: the diagnosis of the first level whose worst rho is 0 (why it cannot be
+            raised, :mod:`.zero_levels`), or None.
+        warnings: messages about the design (a level at 0, ...).
     """
 
     n: int
@@ -74,6 +81,8 @@ class Design:
     dh_check: float | None
     success: bool
     message: str
+    zero_level: ZeroLevel | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def condition_number(self) -> float:
@@ -108,4 +117,6 @@ class Design:
             "dh": None if self.dh is None else self.dh.to_dict(),
             "struts": None if self.struts is None else self.struts.tolist(),
             "dh_check": self.dh_check,
+            "zero_level": None if self.zero_level is None else self.zero_level.to_dict(),
+            "warnings": list(self.warnings),
         }

@@ -1,0 +1,105 @@
+"""Honest design levels: a worst rho of 0 is counted, diagnosed and warned about."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.analysis import subsets
+from fault_tolerance.cli import main
+from fault_tolerance.design.null_space import (
+    _optimize_level,
+    _polar,
+    abs_dets_and_gradients,
+    level_values,
+    numerical_null_space,
+)
+from fault_tolerance.design.zero_levels import rho_gradients, zero_level
+
+
+def _fd(fun, N, h=1e-6):
+    out = np.zeros(N.shape + fun(N).shape)
+    for i in range(N.shape[0]):
+        for j in range(N.shape[1]):
+            E = np.zeros_like(N)
+            E[i, j] = h
+            out[i, j] = (fun(N + E) - fun(N - E)) / (2 * h)
+    return np.moveaxis(out, (0, 1), (-2, -1))
+
+
+def test_abs_det_gradients_match_finite_differences():
+    rng = np.random.default_rng(0)
+    N = rng.standard_normal((6, 3))
+    idx = subsets(6, 3)
+    values, grads = abs_dets_and_gradients(N, idx)
+    assert values == pytest.approx(np.abs(np.linalg.det(N[idx])))
+    fd = _fd(lambda M: abs_dets_and_gradients(M, idx)[0], N)
+    assert np.allclose(grads, fd, atol=1e-7)
+
+
+def test_rho_gradients_match_finite_differences_and_survive_at_zero():
+    rng = np.random.default_rng(1)
+    N = rng.standard_normal((7, 4))
+    idx = subsets(7, 2)
+    fd = _fd(lambda M: np.prod(np.linalg.svd(M[idx], compute_uv=False), axis=1), N)
+    assert np.allclose(rho_gradients(N, idx), fd, atol=1e-6)
+    # a zero pair (rows 0 and 1 parallel): the one-sided derivative along the gradient is its norm
+    N[1] = 2 * N[0]
+    g = rho_gradients(N, idx[:1])[0]
+    assert np.linalg.norm(g) > 0.1
+    h = 1e-7
+
+    def rho01(M):
+        return float(np.prod(np.linalg.svd(M[:2], compute_uv=False)))
+
+    assert rho01(N) < 1e-12
+    assert (rho01(N + h * g) - rho01(N)) / h == pytest.approx(np.sum(g * g), rel=1e-5)
+
+
+def test_top_level_leaves_a_zero_start():
+    # n = 5, r = 2: two equal rows give rho = 0 for that pair, where d(rho^2) = 0; the top level
+    # is optimized on |det N_S| and reaches Theorem 5's (2/n) sin(pi/n).
+    phi = np.pi * np.array([0, 0, 1, 2, 3]) / 4
+    N0 = _polar(np.sqrt(2 / 5) * np.column_stack([np.cos(phi), np.sin(phi)]))
+    assert level_values(N0, 2)[1] == 0.0
+    N, ok = _optimize_level(N0, 2, {}, 300)
+    assert ok
+    assert level_values(N, 2)[1] == pytest.approx(2 / 5 * np.sin(np.pi / 5), abs=1e-8)
+
+
+def test_a_raisable_zero_is_reported_as_raisable():
+    phi = np.pi * np.array([0, 0, 1, 2, 3]) / 4
+    N0 = _polar(np.sqrt(2 / 5) * np.column_stack([np.cos(phi), np.sin(phi)]))
+    z = zero_level(N0, 2)
+    assert z is not None and z.raisable and z.zero_subsets == 1 and z.total == 10
+    assert "local point" in z.message
+    assert zero_level(ft.optimal_null_space(5, 2, 2), 2) is None
+
+
+def test_n10_r4_top_level_zero_is_diagnosed():
+    res = numerical_null_space(10, 4, 4, seed=0, starts=4)
+    assert res.worst[3] == 0.0 or res.worst[3] < 1e-12
+    z = zero_level(res.matrix, 4)
+    assert z is not None
+    assert (z.zero_subsets, z.total) == (22, 210)
+    assert not z.raisable
+    assert z.active == {2: 24, 3: 24}
+    assert "cannot be raised" in z.message
+
+
+def test_design_warns_about_a_zero_level(capsys):
+    code = main(["design", "--joints", "10", "--failures", "4", "--starts", "4",
+                 "--synthesis-starts", "2", "--json"])
+    out = capsys.readouterr()
+    assert code == 0
+    d = json.loads(out.out)
+    assert d["levels"][3]["zero_subsets"] == 22 and d["levels"][3]["worst"] < 1e-12
+    assert d["zero_level"]["raisable"] is False
+    assert "warning: f = 4: the designed worst rho is 0 (22 of 210" in out.err
+    # a design without zero levels has no warning
+    assert main(["design", "--joints", "8", "--failures", "2", "--json"]) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)["warnings"] == [] and "warning" not in out.err
