@@ -95,7 +95,8 @@ class Mechanism:
         joint_ids: Pinocchio joint ids of the analyzed joints, shape (n,).
         base_q: full model configuration (nq,) used for the joints that are not analyzed.
         matrix: the constant (m, n) Jacobian of matrix and strut sources.
-        struts: (n, 6) rows [n_i, r_i] of a strut table (strut sources only).
+        struts: (n, 6) rows [n_i, r_i] of a strut table, or (n, 8) [n_i, r_i, tb_i, tp_i] with
+            the attachment positions along each line (strut sources only).
         dh: the DH table (a dict with ``convention`` and the parameter arrays) of DH sources.
         package_dirs: mesh search directories of URDF sources.
         urdf_path: the URDF file of URDF and example-robot-data sources.

@@ -16,6 +16,7 @@ EPILOG = """examples:
   fault-tolerance design --joints 9 --failures 3 --seed 1 --json
   fault-tolerance design --joints 8 --failures 2 --order 1,3,5,7,2,4,6,8 --dh-out arm8.csv
   fault-tolerance design --joints 6 --task-dim 3 --failures 2 --plot n6.png
+  fault-tolerance design --null-space eq12.csv --struts-out fig4.csv   # realize eq. (12)
   fault-tolerance analyze arm7.csv      # check the written table
 """
 
@@ -33,7 +34,11 @@ def register(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--joints", type=int, required=True, metavar="N", help="number of joints")
+    p.add_argument("--joints", type=int, metavar="N",
+                   help="number of joints (required unless --null-space gives it)")
+    p.add_argument("--null-space", metavar="FILE.csv",
+                   help="realize this null space (a CSV of n rows and r columns, any basis, "
+                   "e.g. eq. (12)) instead of designing one; N = n, M = n - r")
     p.add_argument("--task-dim", type=int, default=6, metavar="M",
                    help="task dimension (default 6, spatial; others give the null space only)")
     p.add_argument("--failures", type=int, default=1, metavar="K",
@@ -82,6 +87,36 @@ def _progress() -> tuple[Any, Any]:
     return bar, callback
 
 
+def read_null_space(path: str) -> Any:
+    """The (n, r) matrix of a null-space CSV file ('#' comments, no header).
+
+    Raises:
+        DesignError: a missing file or a table that is not numeric (n, r) with n > r >= 1.
+    """
+    import numpy as np
+
+    from ..errors import FaultToleranceError
+    from ..loaders.table import read_csv
+
+    try:
+        table = read_csv(path)
+    except FaultToleranceError as e:
+        raise DesignError(f"--null-space {path}: {e}") from e
+    if table.header is not None:
+        raise DesignError(f"--null-space {path}: expected numbers only (n rows, r columns), "
+                          f"found a header {','.join(table.header)}")
+    try:
+        rows = [[float(c) for c in cells] for _, cells in table.rows]
+        N = np.array(rows, dtype=float)
+    except ValueError as e:
+        raise DesignError(f"--null-space {path}: rows of different lengths or non-numbers "
+                          f"({e})") from e
+    if N.ndim != 2 or N.shape[0] <= N.shape[1] or not np.all(np.isfinite(N)):
+        raise DesignError(f"--null-space {path}: need an (n, r) matrix with n > r >= 1 and "
+                          f"finite values, got shape {N.shape}")
+    return N
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``design``."""
     from ..design import design_robot
@@ -89,6 +124,17 @@ def run(args: argparse.Namespace) -> int:
     from ..design.realize import parse_order
     from ..loaders.struts import format_strut_table
 
+    given = None
+    if args.null_space:
+        given = read_null_space(args.null_space)
+        n_given, r_given = given.shape
+        if args.joints is not None and args.joints != n_given:
+            raise DesignError(f"--joints {args.joints} does not match --null-space "
+                              f"{args.null_space} ({n_given} rows); drop --joints")
+        args.joints = n_given
+        args.task_dim = n_given - r_given
+    elif args.joints is None:
+        raise DesignError("give --joints N (the number of joints) or --null-space FILE.csv")
     n, m = args.joints, args.task_dim
     for path, suffixes in ((args.dh_out, (".csv",)), (args.struts_out, (".csv",)),
                            (args.plot, (".png", ".pdf", ".svg"))):
@@ -110,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         result = design_robot(
             n, m, args.failures, orthogonal=args.orthogonal, order=order, seed=args.seed,
             starts=args.starts, synthesis_starts=args.synthesis_starts, method=args.method,
-            tip_length=args.tip_length, progress=callback,
+            tip_length=args.tip_length, progress=callback, null_space=given,
         )
     if not result.success:
         raise DesignError(f"design failed: {result.message}")

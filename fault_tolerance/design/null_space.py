@@ -445,6 +445,46 @@ def design_null_space(
     )
 
 
+def given_null_space(N: np.ndarray, failures: int = 1) -> NullSpaceResult:
+    """A user-supplied null space (any basis, shape (n, r)) as a :class:`NullSpaceResult`.
+
+    The columns are orthonormalized (QR); the worst rho per level is that of the given space.
+
+    Raises:
+        DesignError: not a finite 2-D array with n > r >= 1, rank-deficient columns, or a bad
+            number of failures.
+    """
+    try:
+        A = np.asarray(N, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise DesignError(f"the null space must be a numeric (n, r) matrix: {e}") from e
+    if A.ndim == 1:
+        A = A[:, None]
+    if A.ndim != 2 or A.shape[1] < 1 or not np.all(np.isfinite(A)):
+        raise DesignError(
+            f"the null space must be a finite (n, r) matrix with r >= 1, got shape {A.shape}"
+        )
+    n, r = A.shape
+    check_request(n, r, failures)
+    s = np.linalg.svd(A, compute_uv=False)
+    if s[-1] <= 1e-10 * s[0]:
+        raise DesignError(
+            f"the {r} null-space columns are linearly dependent (singular values "
+            f"{', '.join(f'{v:.3g}' for v in s)}); give r independent columns"
+        )
+    Q, _ = np.linalg.qr(A)
+    return NullSpaceResult(
+        matrix=Q,
+        n=n,
+        r=r,
+        failures=failures,
+        worst=np.array(level_values(Q, failures)),
+        bounds=np.array([bound(n, r, f) for f in range(1, failures + 1)]),
+        method="given",
+        message=f"given null space ({n} x {r}, columns orthonormalized)",
+    )
+
+
 def optimal_null_space(
     n: int,
     r: int,

@@ -10,7 +10,7 @@ import numpy as np
 from ..analysis import analyze
 from ..errors import DesignError
 from ..theory import optimum, theory
-from .null_space import check_request, design_null_space
+from .null_space import check_request, design_null_space, given_null_space
 from .realize import dh_from_jacobian, struts_from_jacobian, verify_dh
 from .report import Design, DesignLevel
 from .synthesis import complement_basis, synthesize
@@ -31,6 +31,7 @@ def design_robot(
     tip_length: float = 0.0,
     verify: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
+    null_space: np.ndarray | None = None,
 ) -> Design:
     """Design an optimally fault-tolerant robot with n joints for a task of dimension m.
 
@@ -47,6 +48,8 @@ def design_robot(
         tip_length: offset of the tip frame along the last axis of the DH arm.
         verify: reload the DH table with Pinocchio and compare rho (``dh_check``).
         progress: called as progress(stage, done, total).
+        null_space: a given (n, r) null space (any basis) to realize instead of designing one
+            (e.g. eq. (12)); n and m must match its shape.
 
     Returns:
         A :class:`Design` (``success`` False with the reason when no line Jacobian was found).
@@ -68,9 +71,18 @@ def design_robot(
     def stage(name: str) -> Callable[[int, int], None] | None:
         return None if progress is None else (lambda done, total: progress(name, done, total))
 
-    ns = design_null_space(
-        n, r, failures, method=method, seed=seed, starts=starts, progress=stage("null space")
-    )
+    if null_space is not None:
+        ns = given_null_space(null_space, failures)
+        if ns.n != n or ns.r != r:
+            raise DesignError(
+                f"the given null space is {ns.n} x {ns.r}, but n = {n}, m = {m} need "
+                f"{n} x {r}"
+            )
+    else:
+        ns = design_null_space(
+            n, r, failures, method=method, seed=seed, starts=starts,
+            progress=stage("null space"),
+        )
     N = ns.matrix
     synthesis = dh = struts = dh_check = None
     success, message = ns.success, ns.message
@@ -109,11 +121,13 @@ def design_robot(
     zero, warnings = None, []
     first = next((lv for lv in levels if lv.zero_subsets), None)
     if first is not None:
-        zero = zero_level(N, first.f) if first.f >= 2 else None
+        given = ns.method == "given"
+        zero = zero_level(N, first.f) if first.f >= 2 and not given else None
         warnings.append(
             zero.message if zero is not None else
-            f"f = {first.f}: the designed worst rho is 0 ({first.zero_subsets} of "
-            f"{comb(n, first.f)} {first.f}-joint failures lose full motion)"
+            f"f = {first.f}: the {'given null space has' if given else 'designed'} worst "
+            f"rho {'' if given else 'is '}0 ({first.zero_subsets} of {comb(n, first.f)} "
+            f"{first.f}-joint failures lose full motion)"
         )
     return Design(
         n=n,

@@ -217,12 +217,18 @@ def chain_reach(mech: Any) -> float:
 def strut_endpoints(struts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """Base and platform ends of each strut segment, shapes (n, 3) and (n, 3), and its half length.
 
-    Strut i lies on the line through r_i with direction n_i; the drawn segment is
-    r_i -+ s n_i with s = 0.75 max_i |r_i| (base end first).
+    Strut i lies on the line through r_i with direction n_i. With attachment positions
+    (rows [n_i, r_i, tb_i, tp_i], shape (n, 8)) the segment is the finite strut from
+    r_i + tb_i n_i (base) to r_i + tp_i n_i (platform), and the half length is half the longest
+    strut; otherwise it is r_i -+ s n_i with s = 0.75 max_i |r_i| (base end first).
     """
     arr = np.asarray(struts, float)
     n_dir = arr[:, :3] / np.linalg.norm(arr[:, :3], axis=1, keepdims=True)
     r = arr[:, 3:6]
+    if arr.shape[1] >= 8:
+        base, top = r + arr[:, 6:7] * n_dir, r + arr[:, 7:8] * n_dir
+        half = 0.5 * float(np.max(np.linalg.norm(top - base, axis=1)))
+        return base, top, half if half > 0 else 1.0
     radius = float(np.max(np.linalg.norm(r, axis=1)))
     s = 0.75 * (radius if radius > 0 else 1.0)
     return r - s * n_dir, r + s * n_dir, s
