@@ -77,3 +77,11 @@ def test_cli_planar_position(capsys):
     assert err.startswith("error:") and "planar arm" in err and "Traceback" not in err
     assert main(["analyze", "planar4r", "--task", "position"]) == 2
     assert "--task planar-position" in capsys.readouterr().err
+
+
+def test_planar_position_batch_jacobians_match_single():
+    mech = ft.load("planar4r", task="planar-position")
+    qs = np.random.default_rng(5).uniform(-np.pi, np.pi, (40, 4))
+    Js = mech.jacobians(qs)
+    assert Js.shape == (40, 2, 4)
+    np.testing.assert_allclose(Js, np.stack([mech.jacobian(q) for q in qs]), atol=1e-12)
