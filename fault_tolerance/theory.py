@@ -277,8 +277,10 @@ class TheoryReport:
         """Human-readable lines."""
         out = [
             f"n = {self.n}, m = {self.m}, r = {self.r} ({self.task}): {self.free_parameters} "
-            f"free parameters for a Jacobian with a prescribed null space (the paper's count, "
-            f"Section II-B), {self.free_parameters_effective} effective after the "
+            f"free parameters for a Jacobian with a prescribed null space ("
+            + ("the paper's count, Section II-B" if self.task == "spatial" else
+               "Section II-B's count generalized")
+            + f"), {self.free_parameters_effective} effective after the "
             f"{self.gauge}-dimensional gauge (rigid motions and the length unit); "
             f"{self.free_parameters_orthogonal_independent} if also orthogonal "
             f"(the paper's count: {self.free_parameters_orthogonal})"

@@ -105,8 +105,9 @@ def print_theory(report: Any) -> None:
         print(f"       why: {lvl.reason}")
     spatial = report.task == "spatial"
     print(
-        f"free parameters: {report.free_parameters} (the paper's count, Section II-B"
-        + (": 24 - 2r" if spatial else "")
+        f"free parameters: {report.free_parameters} ("
+        + ("the paper's count, Section II-B: 24 - 2r" if spatial else
+           "Section II-B's count generalized: m (m - c) - c r, c conditions per column")
         + f"); {report.free_parameters_effective} effective after the {report.gauge}-dimensional "
         "gauge" + (" of rigid motions and the length unit (17 - 2r)" if spatial else "")
         + f"; orthogonal: {report.free_parameters_orthogonal_independent} independent "
