@@ -7,14 +7,17 @@ table (:mod:`.realize`); `design_robot` runs the whole chain and returns a :clas
 from .null_space import (
     NullSpaceResult,
     design_null_space,
+    given_null_space,
     half_circle,
     harmonic_frame,
+    icosahedral_frame,
     optimal_null_space,
 )
 from .pipeline import design_robot
 from .realize import DHTable, dh_from_jacobian, struts_from_jacobian, verify_dh
 from .report import Design, DesignLevel
 from .synthesis import Synthesis, synthesize, synthesize_jacobian
+from .zero_levels import ZeroLevel, zero_level
 
 __all__ = [
     "DHTable",
@@ -22,14 +25,18 @@ __all__ = [
     "DesignLevel",
     "NullSpaceResult",
     "Synthesis",
+    "ZeroLevel",
     "design_null_space",
     "design_robot",
     "dh_from_jacobian",
+    "given_null_space",
     "half_circle",
     "harmonic_frame",
+    "icosahedral_frame",
     "optimal_null_space",
     "struts_from_jacobian",
     "synthesize",
     "synthesize_jacobian",
     "verify_dh",
+    "zero_level",
 ]
