@@ -332,3 +332,14 @@ def test_cli_theory_bad_input(capsys, argv, word):
     code, out, err = _cli(capsys, *argv)
     assert code == 2 and out == ""
     assert err.startswith("error:") and word in err and "Traceback" not in err
+
+
+def test_cli_theory_plot(tmp_path, capsys):
+    out = tmp_path / "th.png"
+    code, stdout, err = _cli(capsys, 10, "--failures", 4, "--plot", out)
+    assert code == 0 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "f = 4: bound (9) 0.069007" in stdout and f"wrote {out}" in err
+    code, stdout, err = _cli(capsys, 10, "--plot", tmp_path / "no" / "th.png")
+    assert code == 2 and stdout == "" and err.startswith("error:")
+    code, stdout, err = _cli(capsys, 10, "--plot", tmp_path / "th.txt")
+    assert code == 2 and not (tmp_path / "th.txt").exists()

@@ -7,13 +7,14 @@ import sys
 from typing import Any
 
 from ..errors import DesignError
-from ..outputs import to_json
+from ..outputs import check_output_path, save_figure, to_json
 
 EPILOG = """examples:
   fault-tolerance theory 8 --failures 2          # Theorem 2: no 8-DOF arm is equal for pairs
   fault-tolerance theory 6 --task-dim 3 --failures 2
   fault-tolerance theory 6 --task planar --failures 2
   fault-tolerance theory 16 --failures 2 --json
+  fault-tolerance theory 10 --failures 4 --plot theory10.png
   fault-tolerance theory 4 --task planar-position --failures 2   # Theorem 5: (1/2) sin(pi/4)
 """
 
@@ -46,6 +47,8 @@ def register(sub: Any) -> None:
     p.add_argument("--failures", type=int, default=None, metavar="K",
                    help="report f = 1..K (default min(N - M, 3))")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="save the bound, the proven optima and the speed per level")
     p.set_defaults(func=run)
 
 
@@ -83,11 +86,18 @@ def to_output(report: Any) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``theory``."""
+    if args.plot:
+        check_output_path(args.plot, (".png", ".pdf", ".svg"))
     report = theory_from_args(args)
     if args.json:
         print(to_json(to_output(report)))
-        return 0
-    print_theory(report)
+    else:
+        print_theory(report)
+    if args.plot:
+        from ..plots.theory import theory_figure
+
+        save_figure(theory_figure(report), args.plot)
+        print(f"wrote {args.plot}", file=sys.stderr)
     return 0
 
 
