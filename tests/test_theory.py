@@ -11,7 +11,12 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
-from fault_tolerance.design.null_space import equal_null_vector, harmonic_frame, icosahedral_frame
+from fault_tolerance.design.null_space import (
+    equal_norm_frame,
+    equal_null_vector,
+    harmonic_frame,
+    icosahedral_frame,
+)
 from fault_tolerance.design.synthesis import (
     _project,
     _residual_jacobian,
@@ -343,3 +348,14 @@ def test_cli_theory_plot(tmp_path, capsys):
     assert code == 2 and stdout == "" and err.startswith("error:")
     code, stdout, err = _cli(capsys, 10, "--plot", tmp_path / "th.txt")
     assert code == 2 and not (tmp_path / "th.txt").exists()
+
+
+def test_generic_realizability_ends_at_r_8_not_12():
+    # Random equal-norm null spaces: realizable at n = 14 (17 - 2r = 1), not at n = 15
+    # (17 - 2r = -1) although the paper's count 24 - 2r = 6 is positive; the special harmonic
+    # frames behave the other way round (n = 15 realizable, n = 14 not).
+    rng = np.random.default_rng(0)
+    assert synthesize(equal_norm_frame(rng.standard_normal((14, 8))), starts=3, seed=0).success
+    res = synthesize(equal_norm_frame(rng.standard_normal((15, 9))), starts=3, seed=0)
+    assert not res.success and "17 - 2r" in res.message and "not realizable" in res.message
+    assert not synthesize(harmonic_frame(14, 8), starts=3, seed=0).success

@@ -321,6 +321,10 @@ def synthesize(
                 f"at all: smallest residual {closest:.2e}); the dimension count "
                 f"leaves {dof} free parameters" + (" (10 - 2r)" if orthogonal else " (24 - 2r)")
                 + (" (negative: no solution is expected in general)" if dof < 0 else "")
+                + ("" if orthogonal or dof < 0 else
+                   f", {dof - 7} after the 7-dimensional gauge of rigid motions and the length "
+                   "unit (17 - 2r)" + (": a generic null space is not realizable"
+                                       if dof - 7 < 0 else ""))
             ),
         )
     cond, A = best
