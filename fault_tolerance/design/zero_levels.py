@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
 
 from ..analysis import rho_from_null_space, subsets
 from .null_space import minors_and_gradients
@@ -117,6 +116,8 @@ def zero_level(N: np.ndarray, f: int) -> ZeroLevel | None:
     zero = rho < ZERO_TOL
     if not zero.any():
         return None
+    from scipy.optimize import linprog  # lazy: import fault_tolerance stays light
+
     eq, act, counts = _constraint_rows(N, f)
     grads = rho_gradients(N, idx[zero]).reshape(int(zero.sum()), -1)
     best = 0.0
