@@ -91,7 +91,8 @@ def load(
         source: path or robot name.
         tip: tip frame of a URDF robot (default: a conventional end-effector frame).
         joints: joints to analyze, in column order (default: the 1-DoF chain to the tip).
-        task: ``spatial`` (m = 6), ``position``, ``orientation`` or ``planar`` (m = 3).
+        task: ``spatial`` (m = 6), ``position``, ``orientation`` or ``planar`` (m = 3), or
+            ``planar-position`` (m = 2; an arm whose joint axes are all parallel to z).
         package_dirs: mesh directories for URDF ``package://`` URIs.
         transpose: a Jacobian CSV is stored as J^T.
 
