@@ -41,7 +41,7 @@ def test_negative_first_value_both_forms(run_cli):
     assert a[0] == b[0] == 0
     da, db = json.loads(a[1]), json.loads(b[1])
     assert da["q"] == PANDA_Q and da["failures"] == db["failures"]
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)
     ref = ft.analyze(mech.jacobian(PANDA_Q), max_failures=1)
     assert da["failures"][0]["worst"] == pytest.approx(ref.level(1).worst, abs=1e-12)
 
@@ -63,6 +63,7 @@ def test_human_output_and_verdicts(run_cli):
     assert "every ρ = 0 (f > r = 2" in out
 
 
+@pytest.mark.slow
 def test_plot_written(run_cli, tmp_path):
     png = tmp_path / "t4.png"
     code, _, err = run_cli("analyze", "table4-8r", "--plot", str(png))
@@ -82,7 +83,7 @@ def test_json_is_one_object_and_messages_on_stderr(run_cli):
 def test_struts_and_matrix_sources(run_cli, tmp_path):
     code, out, _ = run_cli("analyze", "table1-gsp7", "--json")
     assert code == 0 and json.loads(out)["joints"][0] == "strut1"
-    J = ft.load("eq11-jacobian").jacobian()
+    J = ft.load("eq11-jacobian", geometry=False).jacobian()
     path = tmp_path / "jt.csv"
     np.savetxt(path, J.T, delimiter=",")
     code, out, _ = run_cli("analyze", str(path), "--transpose", "--json")
@@ -115,6 +116,7 @@ def test_every_command_has_help_with_example(capsys):
         assert "examples:" in out and f"fault-tolerance {name}" in out
 
 
+@pytest.mark.slow
 def test_module_entry_point():
     res = subprocess.run([sys.executable, "-m", "fault_tolerance", "analyze", "eq11-jacobian",
                           "--json"], capture_output=True, text=True, timeout=120)

@@ -97,7 +97,7 @@ def _progress(total: int, enabled: bool) -> tuple[Any, Any]:
     console = Console(stderr=True)
     if not enabled or not console.is_terminal:
         return nullcontext(), None
-    bar = Progress(TextColumn("map"), BarColumn(), MofNCompleteColumn(), Rate(),
+    bar = Progress(TextColumn("map"), BarColumn(bar_width=20), MofNCompleteColumn(), Rate(),
                    TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=True)
     task = bar.add_task("map", total=total)
 
@@ -153,7 +153,7 @@ def print_summary(res: Any) -> None:
         q = dict(zip((0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99), lvl.quantiles))
         table.add_row(str(lvl.f), f"{lvl.bound:.4f}", f"{lvl.worst:.4f}", f"{q[0.05]:.4f}",
                       f"{q[0.5]:.4f}", f"{lvl.mean:.4f}", f"{q[0.95]:.4f}", f"{lvl.best:.4f}",
-                      f"{100 * lvl.fraction_at_least(res.threshold * lvl.bound):.2f} %",
+                      f"{100 * lvl.fraction_at_threshold:.2f} %",
                       f"{', '.join(res.names(lvl.subsets[top]))} "
                       f"({100 * lvl.worst_fraction[top]:.1f} %)")
     console.print(table)
