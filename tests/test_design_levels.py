@@ -90,6 +90,7 @@ def test_n10_r4_top_level_zero_is_diagnosed():
     assert "cannot be raised" in z.message
 
 
+@pytest.mark.slow
 def test_design_warns_about_a_zero_level(capsys):
     code = main(["design", "--joints", "10", "--failures", "4", "--starts", "4",
                  "--synthesis-starts", "2", "--json"])
