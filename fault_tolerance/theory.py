@@ -339,14 +339,14 @@ def optimum(n: int, m: int, f: int, task: str | None = None) -> float | None:
 
 
 def theory(
-    n: int, m: int = 6, failures: int | None = None, task: str | None = None
+    n: int, m: int = 6, max_failures: int | None = None, task: str | None = None
 ) -> TheoryReport:
     """The theory checks of Sections II-VI for n joints, task dimension m and K failures.
 
     Args:
         n: number of joints.
         m: task dimension (6: spatial).
-        failures: K (default min(r, 3)); levels f = 1..K are reported.
+        max_failures: K (default min(r, 3)); levels f = 1..K are reported.
         task: "spatial", "planar", "orientation", "position" or "planar-position" for the
             dimension count and the n = 6, m = 3 verdict (default: spatial when m = 6,
             planar-position when m = 2, else position, i.e. unconstrained columns).
@@ -367,9 +367,9 @@ def theory(
     if task is not None and TASK_DIMENSION[task] != m:
         raise DesignError(f"task {task!r} has dimension {TASK_DIMENSION[task]}, not m = {m}")
     r = n - m
-    K = min(r, 3) if failures is None else int(failures)
+    K = min(r, 3) if max_failures is None else int(max_failures)
     if K < 1:
-        raise DesignError(f"the number of failures must be >= 1, got {failures}")
+        raise DesignError(f"max_failures must be >= 1, got {max_failures}")
     levels = []
     for f in range(1, K + 1):
         b = bound(n, r, f)

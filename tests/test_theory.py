@@ -302,7 +302,7 @@ def test_cli_theory_json(capsys):
     assert code == 0
     d = json.loads(out)
     assert d["schema"] == "fault-tolerance/theory/1" and d["version"] == ft.__version__
-    assert (d["n"], d["m"], d["r"]) == (16, 6, 10)
+    assert (d["n"], d["m"], d["r"], d["max_failures"]) == (16, 6, 10, 3)
     assert d["free_parameters_paper"] == 4 and d["free_parameters_effective"] == -3
     levels = d["failures"]
     assert [lv["f"] for lv in levels] == [1, 2, 3]

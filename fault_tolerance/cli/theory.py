@@ -81,7 +81,8 @@ def to_output(report: Any) -> dict:
 
     body = report.to_dict()
     levels = body.pop("levels")
-    return {"schema": SCHEMA, "version": __version__, **body, "failures": levels}
+    return {"schema": SCHEMA, "version": __version__, **body,
+            "max_failures": len(levels), "failures": levels}
 
 
 def run(args: argparse.Namespace) -> int:
