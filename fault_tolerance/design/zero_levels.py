@@ -141,8 +141,9 @@ def zero_level(N: np.ndarray, f: int) -> ZeroLevel | None:
     else:
         why = (f"it cannot be raised without lowering a lower level: every direction that "
                f"keeps levels 1..{f - 1} at their optimum ({held}) leaves the zero rho "
-               f"unchanged to first order (linear program, largest rate {best:.1e}); the "
-               f"level was optimized on rho = |det N_S|, whose gradient does not vanish at 0")
+               f"unchanged to first order (linear program, largest rate {best:.1e})"
+               + ("; the level was optimized on rho = |det N_S|, whose gradient does not "
+                  "vanish at 0" if f == r else ""))
     return ZeroLevel(
         f=f, zero_subsets=int(zero.sum()), total=len(idx), raisable=raisable,
         derivative=best, active=counts,
