@@ -104,3 +104,11 @@ def test_design_warns_about_a_zero_level(capsys):
     assert main(["design", "--joints", "8", "--failures", "2", "--json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out)["warnings"] == [] and "warning" not in out.err
+
+
+def test_a_zero_below_the_top_level():
+    # n = 6, r = 3: N = [I; I]/sqrt(2) has equal row norms and rho = 0 for the pairs (i, i + 3)
+    N = np.vstack([np.eye(3), np.eye(3)]) / np.sqrt(2)
+    z = zero_level(N, 2)
+    assert z is not None and (z.zero_subsets, z.total) == (3, 15)
+    assert z.raisable and "|det" not in z.message
