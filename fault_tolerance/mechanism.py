@@ -24,6 +24,7 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
     "position": (0, 1, 2),
     "orientation": (3, 4, 5),
     "planar": (0, 1, 5),
+    "planar-position": (0, 1),
 }
 
 #: Sources whose links carry inertias (the URDF ``<inertial>`` elements), so that
@@ -112,7 +113,8 @@ class Mechanism:
         joint_ids: Pinocchio joint ids of the analyzed joints, shape (n,).
         base_q: full model configuration (nq,) used for the joints that are not analyzed.
         matrix: the constant (m, n) Jacobian of matrix and strut sources.
-        struts: (n, 6) rows [n_i, r_i] of a strut table (strut sources only).
+        struts: (n, 6) rows [n_i, r_i] of a strut table, or (n, 8) [n_i, r_i, tb_i, tp_i] with
+            the attachment positions along each line (strut sources only).
         dh: the DH table (a dict with ``convention`` and the parameter arrays) of DH sources.
         package_dirs: mesh search directories of URDF sources.
         urdf_path: the URDF file of URDF and example-robot-data sources.
@@ -149,6 +151,10 @@ class Mechanism:
                     f"unknown task {self.task!r}; valid tasks: {', '.join(TASK_ROWS)}"
                 )
             object.__setattr__(self, "_data", self.model.createData())
+            if self.task == "planar-position":
+                from .planar import check_planar_axes
+
+                check_planar_axes(self)
 
     # ------------------------------------------------------------------ sizes
     @property
