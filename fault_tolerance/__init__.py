@@ -49,6 +49,7 @@ from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
 from .mechanism import Mechanism
+from .ranking import RankResult, rank
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
 
@@ -68,6 +69,7 @@ __all__ = [
     "Mechanism",
     "ModelError",
     "NotRedundantError",
+    "RankResult",
     "Report",
     "SearchError",
     "SearchResult",
@@ -92,6 +94,7 @@ __all__ = [
     "null_space",
     "optimal_null_space",
     "principal_minors",
+    "rank",
     "projector",
     "relative_manipulability",
     "rho_from_null_space",

@@ -10,7 +10,7 @@ from ..errors import FaultToleranceError
 from .common import VECTOR_OPTIONS, Parser
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
-COMMANDS: tuple[str, ...] = ("analyze", "robots", "view", "design", "search")
+COMMANDS: tuple[str, ...] = ("analyze", "robots", "view", "design", "search", "rank")
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r

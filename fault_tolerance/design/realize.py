@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -145,6 +146,29 @@ class DHTable:
             base=self.base,
             comments=comments,
         )
+
+    def mechanism(self, name: str = "dh-arm") -> Any:
+        """The :class:`~fault_tolerance.mechanism.Mechanism` of this table, built in memory.
+
+        The same model as writing :meth:`to_csv` and loading the file (unlimited revolute
+        joints named by :attr:`joint_names`, the base transform, the tip frame).
+        """
+        from ..loaders.dh import dh_mechanism
+
+        n = self.n
+        dh = {
+            "convention": "standard",
+            "alpha": self.alpha.copy(),
+            "a": self.a.copy(),
+            "theta": self.theta.copy(),
+            "d": self.d.copy(),
+            "type": ("R",) * n,
+            "lower": np.full(n, -np.inf),
+            "upper": np.full(n, np.inf),
+            "names": self.joint_names,
+            "base": self.base.copy(),
+        }
+        return dh_mechanism(dh, name)
 
     def to_dict(self) -> dict:
         """JSON-ready rows."""

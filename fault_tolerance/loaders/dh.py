@@ -210,22 +210,33 @@ def build_model(dh: dict, name: str = "dh_arm") -> Any:
 
 def load_dh(path: str | Path, task: str = "spatial", name: str | None = None) -> Any:
     """Load a DH table file into a :class:`~fault_tolerance.mechanism.Mechanism`."""
-    from ..mechanism import Mechanism
-
     table = read_csv(path)
     dh = parse_dh(table)
-    robot = name or table.meta.get("name") or Path(path).stem
-    model = build_model(dh, robot)
+    return dh_mechanism(dh, name or table.meta.get("name") or Path(path).stem, task)
+
+
+def dh_mechanism(dh: dict, name: str = "dh_arm", task: str = "spatial") -> Any:
+    """The :class:`~fault_tolerance.mechanism.Mechanism` of a parsed DH table (no file).
+
+    Args:
+        dh: a dict as :func:`parse_dh` returns (convention, alpha, a, theta, d, type,
+            lower, upper, names, base).
+        name: the robot name.
+        task: the task space (see :data:`fault_tolerance.mechanism.TASK_ROWS`).
+    """
+    from ..mechanism import Mechanism
+
+    model = build_model(dh, name)
     q0 = np.zeros(len(dh["alpha"]))
     types = tuple("revolute" if t == "R" else "prismatic" for t in dh["type"])
     return Mechanism(
-        name=robot,
+        name=name,
         source="dh",
-        joint_names=dh["names"],
+        joint_names=tuple(dh["names"]),
         joint_types=types,
         q0=q0,
-        lower=dh["lower"],
-        upper=dh["upper"],
+        lower=np.asarray(dh["lower"], dtype=float),
+        upper=np.asarray(dh["upper"], dtype=float),
         task=task,
         model=model,
         tip_frame=TIP_FRAME,

@@ -1,0 +1,231 @@
+"""``fault-tolerance rank``: the n! robots of one optimal Jacobian, ranked by global measures."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..outputs import check_output_path, save_figure, to_json, write_text
+
+EPILOG = """examples:
+  fault-tolerance rank eq11-jacobian --orders all --samples 2000 --workers 2 --out rank7.csv
+  fault-tolerance rank --n 7 --orders 120 --samples 200 --plot front.png --top 5
+  fault-tolerance rank design7.json --signs --json
+  fault-tolerance rank eq26-jacobian --orders 50 --failures 2 --dh-out-dir best8/
+  fault-tolerance rank eq11-jacobian --orders 120 --view-index 0 --html cand0.html
+  fault-tolerance view best8/rank01-cand0012.csv --html best.html   # view a written table
+
+SOURCE is an optimal line Jacobian: a design result (*.json from 'design --json'), a
+Jacobian CSV, a built-in (eq11-jacobian, eq26-jacobian), or a spatial serial arm (its
+joint axes at q = 0, e.g. table2-7r); --n N designs one inline. Candidate k turns joint
+j about column order[j]; indices are stable for given --orders/--seed/--signs.
+"""
+
+
+def register(sub: Any) -> None:
+    """Add the ``rank`` subcommand."""
+    p = sub.add_parser(
+        "rank",
+        help="rank the robots realizing the column orders of an optimal Jacobian",
+        description="Realize every column order (and, with --signs, sign pattern) of an "
+        "optimal Jacobian as a standard DH arm, check that each keeps the design's rho at "
+        "q = 0, and measure each over the same joint-space samples: pre- and post-failure "
+        "dexterity, worst-case rho per f <= K, singular fraction. Sorts by a score and "
+        "gives the Pareto front of (pre-failure, post-failure) dexterity.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("source", nargs="?", metavar="SOURCE",
+                   help="design JSON, Jacobian CSV, built-in Jacobian or serial arm")
+    p.add_argument("--n", type=int, metavar="N", help="design an optimal N-joint robot inline")
+    p.add_argument("--orders", default="all", metavar="all|N",
+                   help="all n! column orders (default) or N seeded random ones")
+    p.add_argument("--signs", action="store_true",
+                   help="also the 2^(n-1) column sign patterns (provably equivalent: removed)")
+    p.add_argument("--no-dedupe", action="store_true",
+                   help="keep candidates that are provably equivalent to an earlier one")
+    p.add_argument("--samples", type=int, default=2000, metavar="S",
+                   help="joint-space samples per candidate (default 2000)")
+    p.add_argument("--failures", type=int, default=1, metavar="K",
+                   help="worst-case rho for f = 1..K (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of samples and orders (default 0)")
+    grp = p.add_mutually_exclusive_group()
+    grp.add_argument("--workers", type=int, metavar="N", help="local Dask cluster of N workers")
+    grp.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler tcp://H:P")
+    p.add_argument("--score", default=None, metavar="MEASURE",
+                   help="measure to sort by (default post_w_mean)")
+    p.add_argument("--pareto", default=None, metavar="X,Y",
+                   help="two measures of the Pareto front (default pre_w_mean,post_w_mean)")
+    p.add_argument("--tip-length", type=float, default=0.0, metavar="L",
+                   help="tip offset along the last axis of every arm (default 0)")
+    p.add_argument("--out", metavar="FILE", help="write all candidates (.csv or .parquet)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--plot", metavar="FILE.png", help="save the Pareto plot")
+    p.add_argument("--top", type=int, default=10, metavar="T",
+                   help="candidates printed, labelled and written by --dh-out-dir (default 10)")
+    p.add_argument("--dh-out-dir", metavar="DIR", help="write the DH tables of the top T")
+    p.add_argument("--view-index", type=int, metavar="K", help="candidate to export with --html")
+    p.add_argument("--html", metavar="FILE.html", help="write candidate K's viewer page")
+    p.set_defaults(func=run)
+
+
+def _progress() -> tuple[Any, Any]:
+    """A rich progress bar with candidates/s and configurations/s (on a terminal only)."""
+    import time
+    from contextlib import nullcontext
+
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    console = Console(stderr=True)
+    if not console.is_terminal:
+        return nullcontext(), None
+    bar = Progress(
+        TextColumn("rank"), BarColumn(),
+        TextColumn("{task.fields[cands]}/{task.total:.0f} candidates"),
+        TextColumn("{task.fields[cps]:.1f} candidates/s"),
+        TextColumn("{task.fields[qps]:,.0f} configurations/s"),
+        TimeRemainingColumn(), console=console, transient=True,
+    )
+    state: dict = {}
+
+    def callback(done: int, total: int, configs: int, all_configs: int) -> None:
+        now = time.perf_counter()
+        if "task" not in state:
+            state["t0"] = now
+            state["task"] = bar.add_task("rank", total=total, cands=0, cps=0.0, qps=0.0)
+        dt = max(now - state["t0"], 1e-9)
+        bar.update(state["task"], completed=configs / max(all_configs, 1) * total,
+                   cands=done, cps=done / dt, qps=configs / dt)
+
+    return bar, callback
+
+
+def _parse_orders(text: str) -> str | int:
+    if text == "all":
+        return "all"
+    try:
+        value = int(text)
+    except ValueError as e:
+        raise InputError(f"--orders must be 'all' or a number >= 1, got {text!r}") from e
+    if value < 1:
+        raise InputError(f"--orders must be 'all' or a number >= 1, got {text!r}")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``rank``."""
+    from ..ranking import rank
+    from ..ranking.run import DEFAULT_PARETO, DEFAULT_SCORE
+
+    if (args.source is None) == (args.n is None):
+        raise InputError("give SOURCE (a design JSON, Jacobian CSV or built-in) or --n N, "
+                         "not both or neither")
+    orders = _parse_orders(args.orders)
+    if args.samples < 1:
+        raise InputError(f"--samples must be >= 1, got {args.samples}")
+    if args.top < 0:
+        raise InputError(f"--top must be >= 0, got {args.top}")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    if (args.view_index is None) != (args.html is None):
+        raise InputError("--view-index K and --html FILE.html go together")
+    if args.out:
+        check_output_path(args.out, (".csv", ".parquet"))
+    if args.plot:
+        check_output_path(args.plot, (".png", ".pdf", ".svg"))
+    if args.html:
+        check_output_path(args.html, (".html",))
+    if args.dh_out_dir and not Path(args.dh_out_dir).is_dir():
+        raise InputError(f"--dh-out-dir {args.dh_out_dir!r} is not an existing directory")
+    pareto = DEFAULT_PARETO
+    if args.pareto:
+        pareto = tuple(s.strip() for s in args.pareto.split(","))
+        if len(pareto) != 2:
+            raise InputError(f"--pareto needs two measures X,Y, got {args.pareto!r}")
+    bar, callback = _progress()
+    try:
+        with bar:
+            result = rank(
+                args.n if args.n is not None else args.source, orders=orders,
+                signs=args.signs, samples=args.samples, max_failures=args.failures,
+                seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+                dedupe=not args.no_dedupe, tip_length=args.tip_length,
+                score=args.score or DEFAULT_SCORE, pareto=pareto, progress=callback,
+            )
+    except InputError as e:
+        raise InputError(_flag_names(str(e))) from e
+    if args.view_index is not None:
+        result.check_index(args.view_index)
+    written = []
+    if args.out:
+        result.write(args.out)
+        written.append(args.out)
+    if args.dh_out_dir:
+        for r, c in enumerate(result.ranking[: args.top]):
+            path = Path(args.dh_out_dir) / f"rank{r + 1:02d}-cand{int(c):04d}.csv"
+            text = result.table(int(c)).to_csv(
+                name=f"{result.source}-cand{int(c)}",
+                comments=[f"rank {r + 1} of {len(result)} by {result.score_name} "
+                          f"({result.score[c]!r}); column order {result.order_text(int(c))}"],
+            )
+            write_text(path, text)
+            written.append(str(path))
+    if args.plot:
+        from ..plots.rank import rank_figure
+
+        save_figure(rank_figure(result, top=min(args.top, 5)), args.plot)
+        written.append(args.plot)
+    if args.html:
+        from ..viewer import view
+
+        mech = result.mechanism(args.view_index)
+        view(mech, mech.q0, html=args.html)  # prints its own "wrote" line
+    if args.json:
+        out = result.to_dict(top=args.top)
+        out["written"] = written
+        print(to_json(out))
+    else:
+        print_rank(result, args.top)
+    for path in written:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def _flag_names(message: str) -> str:
+    """Library wording -> CLI flags."""
+    for a, b in (("max_failures", "--failures"), ("samples must", "--samples must")):
+        message = message.replace(a, b)
+    return message
+
+
+def print_rank(result: Any, top: int) -> None:
+    """The top candidates as a table, then the design check and the Pareto front."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    K = result.max_failures
+    cols = ["pre_w_mean", "post_w_mean", "pre_smin_mean", "post_smin_mean"] + [
+        f"rho{f}_mean" for f in range(1, K + 1)]
+    table = Table(title=f"rank {result.source}: {len(result)} candidates "
+                  f"({result.generated} generated), {result.samples} samples, "
+                  f"by {result.score_name}")
+    for c in ("rank", "index", "order", "pareto", *cols):
+        table.add_column(c, justify="left" if c == "order" else "right")
+    for row in result.rows(top):
+        table.add_row(str(row["rank"]), str(row["index"]), row["order"],
+                      "*" if row["pareto"] else "", *(f"{row[c]:.4g}" for c in cols))
+    console.print(table)
+    console.print(
+        f"design point: every candidate keeps the design's rho to "
+        f"{float(result.design_error.max()):.1e} (worst rho "
+        + ", ".join(f"f={f + 1}: {result.design_rho[:, f].min():.6f}" for f in range(K))
+        + ")"
+    )
+    front = [int(c) for c in result.ranking if result.pareto[c]]
+    console.print(f"Pareto front ({', '.join(result.pareto_axes)}): candidates "
+                  + ", ".join(f"{c} ({result.order_text(c)})" for c in front))

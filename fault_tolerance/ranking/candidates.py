@@ -1,0 +1,237 @@
+"""The candidate robots of one optimal Jacobian: column orders, sign patterns, equivalences.
+
+Permuting the columns of a line Jacobian J (6, n) or flipping their signs keeps its null space
+up to a signed permutation of rows, so every local property at the design point (rho of every
+subset) is kept; the serial arms that realize the reordered columns are different robots.
+
+Which candidates are distinct robots (joints revolute, sampled within +-pi):
+
+- **Sign patterns never give a distinct robot.** Flipping column i reverses the direction of
+  joint i's axis; turning by q about -d is turning by -q about d, so the arm with signs S
+  reaches at q exactly the pose the unsigned arm reaches at S q, with Jacobian J(S q) S.
+  w(J), sigma_min(J) and every rho are the same at corresponding samples, and the map
+  q -> S q preserves the sampling box [-pi, pi]^n and its uniform measure: all 2^(n-1)
+  patterns (2^n, the global flip included) are one robot. With ``signs=True`` they are
+  generated and, with ``dedupe=True``, removed as equivalent.
+- **Column orders are distinct robots in general**, except when the line set has a symmetry:
+  two ordered line sets whose Gram matrices (below) agree are congruent (a rigid motion, up to
+  the orientation of all lines, maps one onto the other), hence the same arm.
+- **Mirror images** (a reflection of the whole arm; moment Gram matrix negated) have the same
+  measures at q -> -q and are merged too.
+- **Reversed orders are different robots**, kept: the reversed arm's forward kinematics is the
+  inverse of the original's (up to constant transforms and q -> -reversed(q)), so w(J) and every
+  rho have the same distribution, but sigma_min, which depends on where the tip is, differs.
+
+The Gram matrices of the oriented lines (d_i, m_i) in arm order are
+A_ij = d_i . d_j and K_ij = d_i . m_j + d_j . m_i (the reciprocal product, Klein form). They
+determine the ordered lines up to a rigid motion and a global orientation flip when the
+columns span R^6 (the linear map taking one line set to the other preserves both forms, hence
+is a rigid motion acting on Plucker coordinates). The dedupe key is (A, K) brought to a
+canonical sign pattern (S A S, S K S) and mirror sign (K or -K), rounded; candidates with
+equal keys are provably equivalent, the first one (lowest index) is kept. The rounding makes
+the dedupe conservative: an equivalence lost to rounding keeps both, never merges two
+different robots beyond the tolerance.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design.realize import lines_from_jacobian
+from ..errors import InputError
+
+#: Relative tolerance of the Gram-matrix equivalence key.
+KEY_DECIMALS = 7
+#: Upper limit on the number of candidates generated at once (memory of the order table).
+MAX_CANDIDATES = 5_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class CandidateSet:
+    """The candidate robots: column orders and column signs of one Jacobian.
+
+    Attributes:
+        orders: (C, n) int, orders[c, k] = the (0-based) column of J realized by joint k + 1.
+        signs: (C, n) +-1, signs[c, j] multiplies column j of J before ordering.
+        generated: number of candidates generated before removing equivalent ones.
+        duplicates: (C,) number of generated candidates merged into each kept one.
+    """
+
+    orders: np.ndarray
+    signs: np.ndarray
+    generated: int
+    duplicates: np.ndarray
+
+    def __len__(self) -> int:
+        """Number of (distinct) candidates."""
+        return int(self.orders.shape[0])
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.orders.shape[1])
+
+
+def all_orders(n: int) -> np.ndarray:
+    """All n! column orders, (n!, n), in lexicographic order (the identity first)."""
+    if math.factorial(n) > MAX_CANDIDATES:
+        raise InputError(f"{n}! orders is too many; sample a subset of the orders instead")
+    return np.array(list(itertools.permutations(range(n))), dtype=np.int64).reshape(-1, n)
+
+
+def random_orders(n: int, count: int, seed: int = 0) -> np.ndarray:
+    """``count`` distinct column orders: the identity first, then seeded random ones.
+
+    The identity is the source's own order (``design``'s default arm, Table II for eq. 11).
+    ``count`` >= n! gives all orders (lexicographic).
+    """
+    if int(count) != count or count < 1:
+        raise InputError(f"the number of orders must be an integer >= 1, got {count!r}")
+    total = math.factorial(n)
+    if count >= total:
+        return all_orders(n)
+    rng = np.random.default_rng(seed)
+    seen = {tuple(range(n))}
+    out = [tuple(range(n))]
+    while len(out) < count:
+        p = tuple(int(k) for k in rng.permutation(n))
+        if p not in seen:
+            seen.add(p)
+            out.append(p)
+    return np.array(out, dtype=np.int64)
+
+
+def sign_patterns(n: int) -> np.ndarray:
+    """The 2^(n-1) sign patterns with the first column positive, (2^(n-1), n)."""
+    rest = np.array(list(itertools.product((1, -1), repeat=n - 1)), dtype=np.int64)
+    return np.hstack([np.ones((rest.shape[0], 1), dtype=np.int64), rest.reshape(-1, n - 1)])
+
+
+def line_gram(d: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gram matrices (A, K) of oriented lines: A = D D^T, K = D M^T + M D^T (n, n)."""
+    return d @ d.T, d @ m.T + m @ d.T
+
+
+def _canonical_signs(A: np.ndarray, K: np.ndarray, tol: float) -> np.ndarray | None:
+    """Canonical signs s (s_0 = 1), or None when the sign graph is disconnected.
+
+    s_j makes the first significant entry linking line j to an earlier line positive.
+    """
+    n = A.shape[0]
+    s = np.zeros(n)
+    s[0] = 1.0
+    for j in range(1, n):
+        for i in range(j):
+            v = A[i, j] if abs(A[i, j]) > tol else (K[i, j] if abs(K[i, j]) > tol else 0.0)
+            if v != 0.0:
+                s[j] = s[i] * np.sign(v)
+                break
+        else:
+            return None
+    return s
+
+
+def equivalence_key(A: np.ndarray, K: np.ndarray, decimals: int = KEY_DECIMALS) -> bytes | None:
+    """A key equal for congruent, sign-flipped or mirrored ordered line sets (or None).
+
+    Args:
+        A: (n, n) direction Gram matrix of the lines in arm order.
+        K: (n, n) reciprocal-product Gram matrix.
+        decimals: rounding of the entries (relative to the largest entry of K, or 1).
+
+    Returns:
+        Bytes of the canonical (A, +-K), or None when no canonical sign pattern exists.
+    """
+    tol = 10.0 ** (-decimals + 2)
+    s = _canonical_signs(A, K, tol)
+    if s is None:
+        return None
+    A2, K2 = s[:, None] * A * s, s[:, None] * K * s
+    flat = K2[np.triu_indices_from(K2, 1)]
+    big = flat[np.abs(flat) > tol]
+    if big.size and big[0] < 0:  # mirror image: K -> -K
+        K2 = -K2
+    scale = max(1.0, float(np.max(np.abs(K2))))
+    return np.round(np.concatenate([A2.ravel(), K2.ravel() / scale]), decimals).tobytes()
+
+
+def make_candidates(
+    J: np.ndarray,
+    orders: str | int = "all",
+    *,
+    signs: bool = False,
+    seed: int = 0,
+    dedupe: bool = True,
+    tol: float = 1e-6,
+) -> CandidateSet:
+    """The candidate robots of a line Jacobian.
+
+    Args:
+        J: (6, n) line Jacobian [d_i; m_i].
+        orders: ``"all"`` for the n! orders, or a number N of seeded random orders (the
+            identity first).
+        signs: also every sign pattern of the columns (2^(n-1) per order; all equivalent
+            to the unsigned robot, see the module docstring, so removed by ``dedupe``).
+        seed: seed of the random orders.
+        dedupe: remove candidates provably equivalent to an earlier one.
+        tol: line tolerance of :func:`~fault_tolerance.design.realize.lines_from_jacobian`.
+
+    Returns:
+        A :class:`CandidateSet`.
+    """
+    d, m = lines_from_jacobian(J, tol)
+    n = d.shape[0]
+    if isinstance(orders, str):
+        if orders != "all":
+            raise InputError(f"orders must be 'all' or a number of orders, got {orders!r}")
+        order_arr = all_orders(n)
+    else:
+        order_arr = random_orders(n, orders, seed)
+    sign_arr = sign_patterns(n) if signs else np.ones((1, n), dtype=np.int64)
+    if order_arr.shape[0] * sign_arr.shape[0] > MAX_CANDIDATES:
+        raise InputError(
+            f"{order_arr.shape[0]} orders x {sign_arr.shape[0]} sign patterns is too many "
+            f"candidates (limit {MAX_CANDIDATES})"
+        )
+    all_o = np.repeat(order_arr, sign_arr.shape[0], axis=0)
+    all_s = np.tile(sign_arr, (order_arr.shape[0], 1))
+    generated = all_o.shape[0]
+    if not dedupe:
+        return CandidateSet(all_o, all_s, generated, np.zeros(generated, dtype=np.int64))
+    A0, K0 = line_gram(d, m)
+    keep: list[int] = []
+    first: dict[bytes, int] = {}
+    dup = np.zeros(generated, dtype=np.int64)
+    for c in range(generated):
+        o, s = all_o[c], all_s[c][all_o[c]]
+        sa = s[:, None] * s
+        key = equivalence_key(A0[np.ix_(o, o)] * sa, K0[np.ix_(o, o)] * sa)
+        if key is not None and key in first:
+            dup[first[key]] += 1
+            continue
+        if key is not None:
+            first[key] = c
+        keep.append(c)
+    idx = np.array(keep, dtype=np.int64)
+    return CandidateSet(all_o[idx], all_s[idx], generated, dup[idx])
+
+
+def candidate_jacobian(J: np.ndarray, sign: np.ndarray) -> np.ndarray:
+    """J with column j multiplied by sign[j] (the order is applied by the realization)."""
+    return np.asarray(J, dtype=float) * np.asarray(sign, dtype=float)[None, :]
+
+
+__all__ = [
+    "CandidateSet",
+    "all_orders",
+    "candidate_jacobian",
+    "equivalence_key",
+    "line_gram",
+    "make_candidates",
+    "random_orders",
+    "sign_patterns",
+]

@@ -1,0 +1,194 @@
+"""The result of ``rank``: every candidate's measures, the ranking and the Pareto front."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+SCHEMA = "fault-tolerance/rank/1"
+#: Table formats :meth:`RankResult.write` understands, by suffix.
+TABLE_SUFFIXES = (".csv", ".parquet")
+
+
+@dataclass(frozen=True, eq=False)
+class RankResult:
+    """Global measures of the candidate robots of one optimal Jacobian.
+
+    Candidate c is the arm whose joint k + 1 turns about column ``orders[c, k]`` of
+    ``jacobian`` (columns multiplied by ``signs[c]`` first), realized as a standard DH table
+    by :func:`fault_tolerance.dh_from_jacobian` (see :meth:`table`).
+
+    Attributes:
+        source: the source name.
+        jacobian: (6, n) the cleaned line Jacobian.
+        orders: (C, n) 0-based column orders.
+        signs: (C, n) column signs (+-1).
+        measure_names: names of the columns of ``measures`` (see
+            :mod:`fault_tolerance.ranking.measures`).
+        measures: (C, M) global measures.
+        design_rho: (C, K) worst-case rho per f at the design point q = 0 of each
+            realized arm (Pinocchio).
+        design_error: (C,) max |rho_arm - rho_designed| over every subset of f <= K at
+            q = 0.
+        score_name: the measure the ranking sorts by (descending).
+        pareto_axes: the two measures of the Pareto front (both maximized).
+        ranking: (C,) candidate indices, best first.
+        pareto: (C,) True for the candidates on the Pareto front.
+        duplicates: (C,) generated candidates merged into each one as equivalent.
+        generated: number of candidates generated before the equivalence dedupe.
+        samples: joint-space samples per candidate.
+        seed: the sampling seed.
+        max_failures: K.
+        bounds: (K,) bound (9) per f.
+        tip_length: offset of the tip along the last axis of every realized arm.
+    """
+
+    source: str
+    jacobian: np.ndarray
+    orders: np.ndarray
+    signs: np.ndarray
+    measure_names: tuple[str, ...]
+    measures: np.ndarray
+    design_rho: np.ndarray
+    design_error: np.ndarray
+    score_name: str
+    pareto_axes: tuple[str, str]
+    ranking: np.ndarray
+    pareto: np.ndarray
+    duplicates: np.ndarray
+    generated: int
+    samples: int
+    seed: int
+    max_failures: int
+    bounds: np.ndarray
+    tip_length: float = 0.0
+
+    def __len__(self) -> int:
+        """Number of candidates."""
+        return int(self.orders.shape[0])
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.orders.shape[1])
+
+    def column(self, name: str) -> np.ndarray:
+        """The (C,) values of one measure."""
+        if name not in self.measure_names:
+            raise InputError(f"unknown measure {name!r}; measures: {', '.join(self.measure_names)}")
+        return self.measures[:, self.measure_names.index(name)]
+
+    @property
+    def score(self) -> np.ndarray:
+        """(C,) the ranking score (the ``score_name`` measure)."""
+        return self.column(self.score_name)
+
+    def check_index(self, index: int) -> int:
+        """``index`` as an int in 0..C-1 (a candidate index), or InputError."""
+        if int(index) != index or not 0 <= index < len(self):
+            raise InputError(f"candidate index must be in 0..{len(self) - 1}, got {index!r}")
+        return int(index)
+
+    def order_text(self, index: int) -> str:
+        """The 1-based column order of a candidate, '-' marking flipped columns: '1,-3,2'."""
+        c = self.check_index(index)
+        return ",".join(
+            ("-" if self.signs[c, j] < 0 else "") + str(j + 1) for j in self.orders[c]
+        )
+
+    def table(self, index: int) -> Any:
+        """The standard DH table (:class:`fault_tolerance.DHTable`) of candidate ``index``."""
+        from ..design.realize import dh_from_jacobian
+        from .candidates import candidate_jacobian
+
+        c = self.check_index(index)
+        J = candidate_jacobian(self.jacobian, self.signs[c])
+        return dh_from_jacobian(J, order=self.orders[c], tip_length=self.tip_length)
+
+    def mechanism(self, index: int) -> Any:
+        """The :class:`fault_tolerance.Mechanism` of candidate ``index``."""
+        c = self.check_index(index)
+        return self.table(c).mechanism(f"{self.source}-candidate{c}")
+
+    def rows(self, top: int | None = None) -> list[dict]:
+        """Table rows, best first: rank, index, order, on_pareto, measures, design check."""
+        idx = self.ranking if top is None else self.ranking[: max(0, int(top))]
+        out = []
+        for r, c in enumerate(idx):
+            row: dict = {
+                "rank": r + 1,
+                "index": int(c),
+                "order": self.order_text(int(c)),
+                "pareto": bool(self.pareto[c]),
+                "duplicates": int(self.duplicates[c]),
+            }
+            row.update({k: float(v) for k, v in zip(self.measure_names, self.measures[c])})
+            for f in range(self.max_failures):
+                row[f"design_rho{f + 1}"] = float(self.design_rho[c, f])
+            row["design_error"] = float(self.design_error[c])
+            out.append(row)
+        return out
+
+    def write(self, path: str | Path) -> Path:
+        """Write the table of all candidates (best first) as CSV or Parquet, atomically."""
+        from ..outputs import atomic_write, check_output_path
+
+        p = check_output_path(path, TABLE_SUFFIXES)
+        rows = self.rows()
+        cols = list(rows[0]) if rows else ["rank", "index", "order"]
+
+        def write_csv(tmp: str) -> None:
+            import csv
+
+            with open(tmp, "w", newline="", encoding="utf-8") as fh:
+                fh.write(f"# schema: {SCHEMA}; source: {self.source}; samples: {self.samples}; "
+                         f"seed: {self.seed}; score: {self.score_name}\n")
+                w = csv.DictWriter(fh, fieldnames=cols)
+                w.writeheader()
+                for row in rows:
+                    w.writerow({k: (repr(v) if isinstance(v, float) else v)
+                                for k, v in row.items()})
+
+        def write_parquet(tmp: str) -> None:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.Table.from_pylist(rows) if rows else pa.table({c: [] for c in cols})
+            table = table.replace_schema_metadata(
+                {"schema": SCHEMA, "source": self.source, "samples": str(self.samples),
+                 "seed": str(self.seed), "score": self.score_name}
+            )
+            pq.write_table(table, tmp)
+
+        return atomic_write(p, write_parquet if p.suffix.lower() == ".parquet" else write_csv)
+
+    def to_dict(self, top: int | None = 10) -> dict:
+        """JSON-ready summary: settings, the top candidates, the Pareto front."""
+        from .. import __version__
+
+        front = [int(c) for c in self.ranking if self.pareto[c]]
+        return {
+            "schema": SCHEMA,
+            "version": __version__,
+            "source": self.source,
+            "n": self.n,
+            "candidates": len(self),
+            "generated": self.generated,
+            "samples": self.samples,
+            "seed": self.seed,
+            "max_failures": self.max_failures,
+            "bounds": self.bounds.tolist(),
+            "score": self.score_name,
+            "pareto_axes": list(self.pareto_axes),
+            "design_check": float(np.max(self.design_error)) if len(self) else None,
+            "top": self.rows(top),
+            "pareto": [r for r in self.rows() if r["pareto"]] if front else [],
+        }
+
+
+__all__ = ["SCHEMA", "TABLE_SUFFIXES", "RankResult"]

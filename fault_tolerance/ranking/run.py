@@ -1,0 +1,244 @@
+"""``ft.rank``: the candidate robots of one optimal Jacobian, measured on the map engine.
+
+Work is a grid of tasks (candidate block, sample block) run by
+:func:`fault_tolerance.engine.map_chunks`. A task realizes its candidates as DH arms
+(:func:`fault_tolerance.dh_from_jacobian`, built in memory as Pinocchio models), checks the
+design point (sample block 0 only), draws its sample block from (seed, block) alone with the
+map's sampler, runs the kernel and returns a :class:`~.measures.Partial` per candidate. The
+driver merges the partials of each candidate in sample-block order, so the result is the same
+for any number of workers and any backend (the candidate block size only groups work).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..analysis import bound, null_space, rho_from_null_space
+from ..design.realize import dh_from_jacobian
+from ..engine import map_chunks
+from ..errors import InputError
+from ..mapping.sampling import CHUNK_SIZE, chunk_configurations
+from .candidates import candidate_jacobian, make_candidates
+from .measures import (
+    finalize,
+    keep_count,
+    measure_names,
+    merge,
+    quantity_names,
+    reduce_block,
+    sample_quantities,
+)
+from .pareto import pareto_front
+from .result import RankResult
+from .source import resolve_source
+
+#: Default ranking score and Pareto axes (all maximized); see docs/rank.md.
+DEFAULT_SCORE = "post_w_mean"
+DEFAULT_PARETO = ("pre_w_mean", "post_w_mean")
+#: Target configurations per task (candidate block size x sample block size).
+TASK_CONFIGURATIONS = 2**14
+#: Largest memory (bytes) the exact quantiles may hold for all candidates.
+QUANTILE_MEMORY = 1 << 30
+
+
+def _design_check(mech: Any, J: np.ndarray, max_failures: int) -> tuple[np.ndarray, float]:
+    """Worst rho per f of the arm at q = 0 and max |rho_arm - rho_J| over all subsets."""
+    N_arm = null_space(mech.jacobian(mech.q0))
+    N_des = null_space(J)
+    worst = np.empty(max_failures)
+    err = 0.0
+    for f in range(1, max_failures + 1):
+        r_arm = rho_from_null_space(N_arm, f)
+        err = max(err, float(np.max(np.abs(r_arm - rho_from_null_space(N_des, f)))))
+        worst[f - 1] = float(np.min(r_arm))
+    return worst, err
+
+
+def rank_task(spec: dict, chunk: int) -> tuple[Any, np.ndarray | None, np.ndarray | None]:
+    """One task: candidate block and sample block ``divmod(chunk, sample_blocks)``.
+
+    Args:
+        spec: plain data (the Jacobian, candidate orders and signs, sampling settings).
+        chunk: the task index.
+
+    Returns:
+        (partial, design_rho, design_error): the :class:`~.measures.Partial` of the block's
+        candidates; design-point worst rho (Cb, K) and errors (Cb,) on sample block 0,
+        None on the others.
+    """
+    cb, sb = divmod(int(chunk), spec["sample_blocks"])
+    lo = cb * spec["candidate_block"]
+    hi = min(lo + spec["candidate_block"], spec["orders"].shape[0])
+    K = spec["max_failures"]
+    n = spec["orders"].shape[1]
+    qs = chunk_configurations(
+        np.full(n, -np.pi), np.full(n, np.pi), spec["seed"], sb, spec["sample_block"],
+        spec["samples"],
+    )
+    values, singular = [], []
+    d_rho, d_err = [], []
+    for c in range(lo, hi):
+        order = spec["orders"][c].astype(np.int64)
+        J = candidate_jacobian(spec["jacobian"], spec["signs"][c])
+        table = dh_from_jacobian(J, order=order, tip_length=spec["tip_length"])
+        mech = table.mechanism()
+        if sb == 0:
+            w, e = _design_check(mech, J[:, order], K)
+            d_rho.append(w)
+            d_err.append(e)
+        v, s = sample_quantities(mech.jacobians(qs), K)
+        values.append(v)
+        singular.append(s)
+    part = reduce_block(np.stack(values), np.stack(singular), spec["keep"])
+    if sb == 0:
+        return part, np.array(d_rho), np.array(d_err)
+    return part, None, None
+
+
+def rank(
+    source: Any,
+    *,
+    orders: str | int = "all",
+    signs: bool = False,
+    samples: int = 2000,
+    max_failures: int = 1,
+    seed: int = 0,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    dedupe: bool = True,
+    tip_length: float = 0.0,
+    score: str = DEFAULT_SCORE,
+    pareto: tuple[str, str] = DEFAULT_PARETO,
+    sample_block: int = CHUNK_SIZE,
+    candidate_block: int | None = None,
+    progress: Callable[[int, int, int, int], None] | None = None,
+) -> RankResult:
+    """Rank the robots that realize the column orders of one optimal Jacobian.
+
+    Args:
+        source: the Jacobian (see :func:`~.source.resolve_source`: an array, a design, an int
+            n, a design JSON path, a Jacobian CSV, a built-in name or a serial arm).
+        orders: ``"all"`` (n! orders) or a number of seeded random orders (identity first).
+        signs: also the column sign patterns (provably equivalent; removed by ``dedupe``).
+        samples: joint-space samples per candidate (scrambled Sobol in [-pi, pi]^n, the same
+            for every candidate and the same as a map with this seed).
+        max_failures: K, the worst-case rho levels measured (f = 1..K).
+        seed: the seed of the samples, of the random orders and of an int source's design.
+        workers: run on a local Dask cluster with this many worker processes.
+        scheduler: address of an existing Dask scheduler.
+        dedupe: remove candidates provably equivalent to an earlier one.
+        tip_length: tip offset along the last axis of every realized arm (length unit).
+        score: the measure the ranking sorts by (descending).
+        pareto: the two measures of the Pareto front (maximized).
+        sample_block: samples per task (the map's chunk size, so samples match a map).
+        candidate_block: candidates per task (default from the sample block size; does not
+            change the result).
+        progress: called as ``progress(candidates_done, candidates, configurations_done,
+            configurations)`` after each task.
+
+    Returns:
+        A :class:`~.result.RankResult`.
+
+    Raises:
+        InputError: bad arguments (unknown measure, samples < 1, K > n - 6, ...).
+    """
+    if int(samples) != samples or samples < 1:
+        raise InputError(f"samples must be an integer >= 1, got {samples!r}")
+    K = int(max_failures)
+    if K != max_failures or K < 1:
+        raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}")
+    names = measure_names(K)
+    for name in (score, *pareto):
+        if name not in names:
+            raise InputError(f"unknown measure {name!r}; measures: {', '.join(names)}")
+    if len(pareto) != 2:
+        raise InputError(f"pareto needs two measures, got {pareto!r}")
+    src = resolve_source(source, design_failures=K, seed=seed)
+    n = src.n
+    if K > n - 6:
+        raise InputError(f"max_failures must be <= n - m = {n - 6}, got {K}")
+    cands = make_candidates(src.jacobian, orders, signs=signs, seed=seed, dedupe=dedupe)
+    C = len(cands)
+    S = int(samples)
+    B = max(1, min(int(sample_block), S))
+    sample_blocks = math.ceil(S / B)
+    k = keep_count(S)
+    Q = len(quantity_names(K))
+    if C * Q * k * 8 * 2 > QUANTILE_MEMORY:
+        raise InputError(
+            f"{C} candidates x {S} samples need {C * Q * k * 16 / 2**30:.1f} GB for the exact "
+            "quantiles; rank fewer orders or fewer samples"
+        )
+    par = max(1, int(workers or 1))
+    if candidate_block is None:
+        candidate_block = max(1, min(TASK_CONFIGURATIONS // B, math.ceil(C / (4 * par))))
+    cbs = math.ceil(C / candidate_block)
+    spec = {
+        "jacobian": src.jacobian,
+        "orders": cands.orders.astype(np.int8),
+        "signs": cands.signs.astype(np.int8),
+        "tip_length": float(tip_length),
+        "samples": S,
+        "sample_block": B,
+        "sample_blocks": sample_blocks,
+        "candidate_block": int(candidate_block),
+        "seed": int(seed),
+        "max_failures": K,
+        "keep": k,
+    }
+    state = {"configs": 0, "blocks": np.zeros(cbs, dtype=np.int64), "cands": 0}
+
+    def on_done(chunk: int, res: Any) -> None:
+        cb = chunk // sample_blocks
+        size = res[0].count.shape[0]
+        state["configs"] += size * res[0].samples
+        state["blocks"][cb] += 1
+        if state["blocks"][cb] == sample_blocks:
+            state["cands"] += size
+        if progress is not None:
+            progress(state["cands"], C, state["configs"], C * S)
+
+    results = map_chunks(
+        functools.partial(rank_task, spec), range(cbs * sample_blocks),
+        workers=workers, scheduler=scheduler, progress=on_done,
+    )
+    measures, d_rho, d_err = [], [], []
+    for cb in range(cbs):
+        parts = results[cb * sample_blocks : (cb + 1) * sample_blocks]
+        measures.append(finalize(merge([p[0] for p in parts])))
+        d_rho.append(parts[0][1])
+        d_err.append(parts[0][2])
+    M = np.concatenate(measures)
+    col = {nm: i for i, nm in enumerate(names)}
+    sc = M[:, col[score]]
+    ranking = np.lexsort((np.arange(C), -np.nan_to_num(sc, nan=-np.inf)))
+    front = pareto_front(M[:, col[pareto[0]]], M[:, col[pareto[1]]])
+    return RankResult(
+        source=src.name,
+        jacobian=src.jacobian,
+        orders=cands.orders,
+        signs=cands.signs,
+        measure_names=names,
+        measures=M,
+        design_rho=np.concatenate(d_rho),
+        design_error=np.concatenate(d_err),
+        score_name=score,
+        pareto_axes=(pareto[0], pareto[1]),
+        ranking=ranking,
+        pareto=front,
+        duplicates=cands.duplicates,
+        generated=cands.generated,
+        samples=S,
+        seed=int(seed),
+        max_failures=K,
+        bounds=np.array([bound(n, n - 6, f) for f in range(1, K + 1)]),
+        tip_length=float(tip_length),
+    )
+
+
+__all__ = ["DEFAULT_PARETO", "DEFAULT_SCORE", "rank", "rank_task"]
