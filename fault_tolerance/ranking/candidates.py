@@ -156,7 +156,8 @@ def equivalence_key(A: np.ndarray, K: np.ndarray, decimals: int = KEY_DECIMALS) 
     if big.size and big[0] < 0:  # mirror image: K -> -K
         K2 = -K2
     scale = max(1.0, float(np.max(np.abs(K2))))
-    return np.round(np.concatenate([A2.ravel(), K2.ravel() / scale]), decimals).tobytes()
+    key = np.round(np.concatenate([A2.ravel(), K2.ravel() / scale]), decimals) + 0.0
+    return key.tobytes()  # (+ 0.0 turns -0.0 into 0.0)
 
 
 def make_candidates(
@@ -172,8 +173,8 @@ def make_candidates(
 
     Args:
         J: (6, n) line Jacobian [d_i; m_i].
-        orders: ``"all"`` for the n! orders, or a number N of seeded random orders (the
-            identity first).
+        orders: ``"all"`` for the n! orders, a number N of seeded random orders (the
+            identity first), or an explicit (C, n) array of 0-based orders.
         signs: also every sign pattern of the columns (2^(n-1) per order; all equivalent
             to the unsigned robot, see the module docstring, so removed by ``dedupe``).
         seed: seed of the random orders.
@@ -189,6 +190,13 @@ def make_candidates(
         if orders != "all":
             raise InputError(f"orders must be 'all' or a number of orders, got {orders!r}")
         order_arr = all_orders(n)
+    elif np.ndim(orders) == 2:
+        order_arr = np.asarray(orders, dtype=np.int64)
+        bad = [list(o) for o in order_arr if sorted(o) != list(range(n))]
+        if order_arr.shape[1] != n or bad:
+            raise InputError(
+                f"each order must be a permutation of 0..{n - 1}, got {bad[0] if bad else orders}"
+            )
     else:
         order_arr = random_orders(n, orders, seed)
     sign_arr = sign_patterns(n) if signs else np.ones((1, n), dtype=np.int64)

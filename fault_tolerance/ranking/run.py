@@ -29,7 +29,6 @@ from .measures import (
     keep_count,
     measure_names,
     merge,
-    quantity_names,
     reduce_block,
     sample_quantities,
 )
@@ -42,8 +41,6 @@ DEFAULT_SCORE = "post_w_mean"
 DEFAULT_PARETO = ("pre_w_mean", "post_w_mean")
 #: Target configurations per task (candidate block size x sample block size).
 TASK_CONFIGURATIONS = 2**14
-#: Largest memory (bytes) the exact quantiles may hold for all candidates.
-QUANTILE_MEMORY = 1 << 30
 
 
 def _design_check(mech: Any, J: np.ndarray, max_failures: int) -> tuple[np.ndarray, float]:
@@ -103,7 +100,7 @@ def rank_task(spec: dict, chunk: int) -> tuple[Any, np.ndarray | None, np.ndarra
 def rank(
     source: Any,
     *,
-    orders: str | int = "all",
+    orders: Any = "all",
     signs: bool = False,
     samples: int = 2000,
     max_failures: int = 1,
@@ -123,7 +120,8 @@ def rank(
     Args:
         source: the Jacobian (see :func:`~.source.resolve_source`: an array, a design, an int
             n, a design JSON path, a Jacobian CSV, a built-in name or a serial arm).
-        orders: ``"all"`` (n! orders) or a number of seeded random orders (identity first).
+        orders: ``"all"`` (n! orders), a number of seeded random orders (identity first),
+            or an explicit (C, n) array of 0-based column orders.
         signs: also the column sign patterns (provably equivalent; removed by ``dedupe``).
         samples: joint-space samples per candidate (scrambled Sobol in [-pi, pi]^n, the same
             for every candidate and the same as a map with this seed).
@@ -168,12 +166,6 @@ def rank(
     B = max(1, min(int(sample_block), S))
     sample_blocks = math.ceil(S / B)
     k = keep_count(S)
-    Q = len(quantity_names(K))
-    if C * Q * k * 8 * 2 > QUANTILE_MEMORY:
-        raise InputError(
-            f"{C} candidates x {S} samples need {C * Q * k * 16 / 2**30:.1f} GB for the exact "
-            "quantiles; rank fewer orders or fewer samples"
-        )
     par = max(1, int(workers or 1))
     if candidate_block is None:
         candidate_block = max(1, min(TASK_CONFIGURATIONS // B, math.ceil(C / (4 * par))))
@@ -203,16 +195,24 @@ def rank(
         if progress is not None:
             progress(state["cands"], C, state["configs"], C * S)
 
-    results = map_chunks(
+    measures: list[np.ndarray] = []
+    d_rho: list[np.ndarray] = []
+    d_err: list[np.ndarray] = []
+    pending: list[Any] = []
+
+    def consume(pos: int, res: Any) -> None:
+        # chunks are candidate-block major: a block's sample blocks arrive consecutively
+        pending.append(res)
+        if len(pending) == sample_blocks:
+            measures.append(finalize(merge([p[0] for p in pending])))
+            d_rho.append(pending[0][1])
+            d_err.append(pending[0][2])
+            pending.clear()
+
+    map_chunks(
         functools.partial(rank_task, spec), range(cbs * sample_blocks),
-        workers=workers, scheduler=scheduler, progress=on_done,
+        workers=workers, scheduler=scheduler, progress=on_done, consume=consume,
     )
-    measures, d_rho, d_err = [], [], []
-    for cb in range(cbs):
-        parts = results[cb * sample_blocks : (cb + 1) * sample_blocks]
-        measures.append(finalize(merge([p[0] for p in parts])))
-        d_rho.append(parts[0][1])
-        d_err.append(parts[0][2])
     M = np.concatenate(measures)
     col = {nm: i for i, nm in enumerate(names)}
     sc = M[:, col[score]]

@@ -1,0 +1,224 @@
+"""rank: candidates, equivalences, exact partial measures, Pareto front, paper designs, engine."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.kernel import worst_case
+from fault_tolerance.mapping.sampling import chunk_configurations
+from fault_tolerance.ranking.candidates import (
+    candidate_jacobian,
+    equivalence_key,
+    line_gram,
+    make_candidates,
+    random_orders,
+)
+from fault_tolerance.ranking.measures import (
+    finalize,
+    keep_count,
+    merge,
+    reduce_block,
+    sample_quantities,
+)
+from fault_tolerance.ranking.pareto import pareto_front
+from fault_tolerance.ranking.source import resolve_source
+
+
+@pytest.fixture(scope="module")
+def eq11():
+    return resolve_source("eq11-jacobian")
+
+
+@pytest.fixture(scope="module")
+def design7():
+    return resolve_source(7)
+
+
+def _arm(J, order, signs=None):
+    signs = np.ones(J.shape[1]) if signs is None else signs
+    return ft.dh_from_jacobian(candidate_jacobian(J, signs), order=order).mechanism()
+
+
+def test_partials_give_exact_mean_and_quantile():
+    rng = np.random.default_rng(1)
+    S = 333
+    vals = rng.normal(size=(2, S, 3))
+    vals[0, rng.choice(S, 20, replace=False), 2] = np.nan  # singular rows: rho undefined
+    sing = np.zeros((2, S), dtype=bool)
+    k = keep_count(S)
+    parts = [reduce_block(vals[:, a:b], sing[:, a:b], k) for a, b in ((0, 50), (50, 51), (51, S))]
+    got = finalize(merge(parts))
+    whole = finalize(reduce_block(vals, sing, k))
+    for c in range(2):
+        for q in range(3):
+            v = vals[c, :, q]
+            v = v[~np.isnan(v)]
+            assert got[c, 2 * q] == pytest.approx(v.mean(), rel=1e-12)
+            assert got[c, 2 * q + 1] == pytest.approx(np.quantile(v, 0.05), rel=1e-12)
+    np.testing.assert_allclose(got, whole, rtol=1e-13)
+
+
+def test_pareto_front_matches_brute_force():
+    rng = np.random.default_rng(2)
+    x = rng.integers(0, 8, 200).astype(float)
+    y = rng.integers(0, 8, 200).astype(float)
+    x[3] = np.nan
+    front = pareto_front(x, y)
+    for i in range(200):
+        if not np.isfinite(x[i]):
+            assert not front[i]
+            continue
+        dominated = np.any((x >= x[i]) & (y >= y[i]) & ((x > x[i]) | (y > y[i])))
+        assert front[i] == (not dominated)
+
+
+def test_candidates_all_orders_distinct_and_signs_equivalent(eq11):
+    allc = make_candidates(eq11.jacobian, "all")
+    assert len(allc) == 5040 and allc.generated == 5040  # no order is congruent to another
+    assert len({tuple(o) for o in allc.orders}) == 5040
+    sc = make_candidates(eq11.jacobian, 3, signs=True, seed=4)
+    assert sc.generated == 3 * 2**6 and len(sc) == 3
+    assert np.all(sc.duplicates == 2**6 - 1)
+    raw = make_candidates(eq11.jacobian, 3, signs=True, seed=4, dedupe=False)
+    assert len(raw) == 192
+    np.testing.assert_array_equal(random_orders(7, 5, seed=9)[0], np.arange(7))
+
+
+def test_equivalence_key_congruent_mirror_and_different(eq11):
+    d, m = eq11.jacobian[:3].T, eq11.jacobian[3:].T
+    rng = np.random.default_rng(3)
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    R = Q * np.sign(np.linalg.det(Q))
+    t = rng.normal(size=3)
+    d2, m2 = d @ R.T, m @ R.T + np.cross(t, d @ R.T)  # a rigid motion of the lines
+    s = np.array([1, -1, 1, 1, -1, -1, 1.0])
+    key = equivalence_key(*line_gram(d, m))
+    assert key is not None
+    assert equivalence_key(*line_gram(d2 * s[:, None], m2 * s[:, None])) == key
+    P = np.diag([1.0, 1.0, -1.0])  # mirror image: directions reflected, moments -P m
+    assert equivalence_key(*line_gram(d @ P, -(m @ P))) == key
+    o = [1, 0, 2, 3, 4, 5, 6]
+    assert equivalence_key(*line_gram(d[o], m[o])) != key
+
+
+def test_sign_pattern_is_the_same_robot_at_flipped_joints(design7):
+    J = design7.jacobian
+    order = [2, 0, 6, 1, 5, 3, 4]
+    s = np.array([1, -1, -1, 1, 1, -1, 1.0])
+    qs = chunk_configurations(np.full(7, -np.pi), np.full(7, np.pi), 5, 0, 64, 64)
+    v0, _ = sample_quantities(_arm(J, order).jacobians(qs), 1)
+    s_arm = s[order]  # joint k turns about column order[k]
+    v1, _ = sample_quantities(_arm(J, order, s).jacobians(qs * s_arm), 1)
+    np.testing.assert_allclose(v1, v0, rtol=1e-9, atol=1e-12)
+
+
+def test_reversed_order_same_rho_distribution_different_sigma(design7):
+    J = design7.jacobian
+    order = [3, 6, 0, 5, 1, 4, 2]
+    a, b = _arm(J, order), _arm(J, order[::-1])
+    N_a, N_b = ft.null_space(a.jacobian(a.q0)), ft.null_space(b.jacobian(b.q0))
+    np.testing.assert_allclose(
+        np.sort(ft.rho_from_null_space(N_a, 1)), np.sort(ft.rho_from_null_space(N_b, 1)),
+        atol=1e-12,
+    )
+    qs = chunk_configurations(np.full(7, -np.pi), np.full(7, np.pi), 7, 0, 128, 128)
+    va, _ = sample_quantities(a.jacobians(qs), 1)
+    vb, _ = sample_quantities(b.jacobians(-qs[:, ::-1]), 1)  # the inverse kinematics map
+    for q in (0, 2, 4):  # pre_w, post_w, rho1: the same at corresponding configurations
+        np.testing.assert_allclose(vb[:, q], va[:, q], rtol=1e-8)
+    assert np.max(np.abs(vb[:, 1] - va[:, 1])) > 1e-2  # sigma_min depends on the tip
+    res = ft.rank(J, orders=[order, order[::-1]], samples=256, seed=7)
+    assert res.order_text(1) == ",".join(str(c + 1) for c in order[::-1])
+    np.testing.assert_allclose(res.design_rho[0], res.design_rho[1], atol=1e-12)
+    assert abs(res.column("pre_smin_mean")[0] - res.column("pre_smin_mean")[1]) > 1e-2
+    assert res.column("post_w_mean")[0] != res.column("post_w_mean")[1]  # sampling noise
+
+
+def test_design_point_7r_every_candidate(design7):
+    res = ft.rank(7, orders=40, samples=16, seed=2)
+    assert len(res) == 40
+    assert np.max(res.design_error) <= 1e-9
+    np.testing.assert_allclose(res.design_rho[:, 0], 1 / math.sqrt(7), atol=1e-9)
+
+
+def test_design_point_8r_sampled_orders():
+    res = ft.rank(8, orders=12, samples=8, max_failures=2, seed=3)
+    assert np.max(res.design_error) <= 1e-9
+    np.testing.assert_allclose(res.design_rho[:, 0], 0.5, atol=1e-9)
+    np.testing.assert_allclose(res.design_rho[:, 1], 2 * math.sin(math.pi / 8) / 8, atol=1e-9)
+
+
+def test_table2_is_the_identity_order_of_eq11(eq11):
+    t2 = resolve_source("table2-7r")
+    A2, K2 = line_gram(t2.jacobian[:3].T, t2.jacobian[3:].T)
+    A, K = line_gram(eq11.jacobian[:3].T, eq11.jacobian[3:].T)
+    dist = []
+    for p in itertools.permutations(range(7)):
+        ix = np.ix_(p, p)
+        # signs of columns are free: compare magnitudes of the Gram entries
+        dist.append(max(np.abs(np.abs(A[ix]) - np.abs(A2)).max(),
+                        np.abs(np.abs(K[ix]) - np.abs(K2)).max()))
+    dist = np.array(dist)
+    assert np.argmin(dist) == 0  # lexicographic index 0 = the identity order
+    assert dist[0] < 5e-3  # the 3-decimal rounding of the paper's tables
+    assert np.partition(dist, 1)[1] > 0.1  # every other order is a different robot
+    # without sign changes: Table II's axes are eq. (11)'s columns as printed
+    assert np.abs(A - A2).max() < 5e-3 and np.abs(K - K2).max() < 5e-3
+
+
+def test_rank_measures_match_map_and_kernel_on_table2():
+    from fault_tolerance.mapping.run import map as ft_map
+
+    S, seed = 256, 3
+    res = ft.rank("table2-7r", orders=4, samples=S, seed=seed)
+    assert res.order_text(0) == "1,2,3,4,5,6,7"
+    mp = ft_map("table2-7r", samples=S, seed=seed)
+    assert res.column("rho1_mean")[0] == pytest.approx(mp.levels[0].mean, rel=1e-9)
+    assert res.column("singular_fraction")[0] == mp.singular_fraction
+    mech = ft.load("table2-7r")
+    qs = chunk_configurations(np.full(7, -np.pi), np.full(7, np.pi), seed, 0, S, S)
+    wc = worst_case(mech, qs)
+    w6 = wc.manipulability ** (1 / 6)
+    post = (wc.manipulability * wc.worst[:, 0]) ** (1 / 6)
+    for name, v in (("pre_w", w6), ("post_w", post), ("rho1", wc.worst[:, 0])):
+        assert res.column(f"{name}_mean")[0] == pytest.approx(v.mean(), rel=1e-9)
+        assert res.column(f"{name}_q05")[0] == pytest.approx(np.quantile(v, 0.05), rel=1e-9)
+    # sigma_min depends on the tip point: oracle on the realized arm, by column deletion
+    arm = res.mechanism(0)
+    Js = arm.jacobians(qs)
+    smin = np.linalg.svd(Js, compute_uv=False)[:, -1]
+    post_s = np.min([np.linalg.svd(np.delete(Js, i, axis=2), compute_uv=False)[:, -1]
+                     for i in range(7)], axis=0)
+    assert res.column("pre_smin_mean")[0] == pytest.approx(smin.mean(), rel=1e-9)
+    assert res.column("post_smin_mean")[0] == pytest.approx(post_s.mean(), rel=1e-7)
+    assert res.column("post_smin_q05")[0] == pytest.approx(np.quantile(post_s, 0.05), rel=1e-7)
+    # eq. (11) as printed realizes the same arm up to the tables' 3-decimal rounding
+    r11 = ft.rank("eq11-jacobian", orders=1, samples=S, seed=seed)
+    assert r11.column("rho1_mean")[0] == pytest.approx(mp.levels[0].mean, rel=0.02)
+    assert r11.column("pre_w_mean")[0] == pytest.approx(w6.mean(), rel=0.01)
+
+
+def test_workers_2_identical_to_in_process(eq11):
+    kw = dict(orders=6, samples=48, seed=1, sample_block=32)
+    a = ft.rank(eq11.jacobian, **kw)
+    b = ft.rank(eq11.jacobian, workers=2, **kw)
+    np.testing.assert_array_equal(a.measures, b.measures)
+    np.testing.assert_array_equal(a.ranking, b.ranking)
+    c = ft.rank(eq11.jacobian, candidate_block=1, **kw)
+    np.testing.assert_array_equal(a.measures, c.measures)
+
+
+def test_errors():
+    with pytest.raises(ft.InputError, match="unknown measure"):
+        ft.rank(7, orders=2, samples=4, score="nope")
+    with pytest.raises(ft.InputError, match="max_failures must be <= n - m"):
+        ft.rank("eq11-jacobian", orders=2, samples=4, max_failures=2)
+    with pytest.raises(ft.InputError, match="orders must be"):
+        ft.rank("eq11-jacobian", orders="some", samples=4)
+    with pytest.raises(ft.FaultToleranceError):
+        ft.rank("table1-gsp7", orders=2, samples=4)
