@@ -1,0 +1,96 @@
+"""Benchmark: ``ft.rank`` of the 7R design of eq. (11), CI size and the 7! x 2,000 goal.
+
+Run: ``.venv/bin/python benchmarks/bench_rank.py [--full] [--subset N]``
+
+1. CI size: 120 orders x 200 samples, f = 1, in process and with ``workers=2`` (goal <= 60 s).
+2. Baseline in the same process: the same first candidates measured by a plain loop
+   (realize, Mechanism.jacobians, kernel, and sigma_min after each column deletion by one SVD
+   per deleted column), against ``rank`` on the same candidates: ratio of CPU and wall time.
+3. The goal, all 5,040 orders x 2,000 samples, f = 1, ``workers=2`` (<= 10 min): with
+   ``--full`` the whole run; otherwise ``--subset`` orders (default 240) x 2,000 samples,
+   extrapolated linearly in the number of candidates (tasks are independent; cluster start-up
+   is measured separately and not extrapolated).
+Times are wall (perf_counter) and this process's CPU (process_time; the Dask workers' CPU is
+not in it). The machine is shared, so wall times vary with the load; the ratios less so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import fault_tolerance as ft
+from fault_tolerance.kernel import worst_case
+from fault_tolerance.mapping.sampling import chunk_configurations
+from fault_tolerance.ranking.source import resolve_source
+
+
+def timed(fn):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w, time.process_time() - c, out
+
+
+def baseline(J: np.ndarray, orders: np.ndarray, samples: int, seed: int) -> np.ndarray:
+    """A plain per-candidate loop: the mean of post-failure sigma_min per candidate."""
+    qs = chunk_configurations(np.full(7, -np.pi), np.full(7, np.pi), seed, 0, samples, samples)
+    out = []
+    for o in orders:
+        mech = ft.dh_from_jacobian(J, order=o).mechanism()
+        wc = worst_case(mech, qs)
+        Js = mech.jacobians(qs)
+        post = np.min([np.linalg.svd(np.delete(Js, i, axis=2), compute_uv=False)[:, -1]
+                       for i in range(7)], axis=0)
+        out.append((wc.worst[:, 0].mean(), post.mean()))
+    return np.array(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--full", action="store_true", help="run all 5,040 orders x 2,000")
+    ap.add_argument("--subset", type=int, default=240, help="orders of the extrapolated run")
+    args = ap.parse_args()
+    J = resolve_source("eq11-jacobian").jacobian
+
+    print("== CI size: 120 orders x 200 samples, f = 1 ==")
+    w, c, r1 = timed(lambda: ft.rank(J, orders=120, samples=200))
+    print(f"in process : wall {w:6.2f} s  cpu {c:6.2f} s  "
+          f"{120 * 200 / w:,.0f} configurations/s  (goal <= 60 s)")
+    w2, c2, r2 = timed(lambda: ft.rank(J, orders=120, samples=200, workers=2))
+    same = np.array_equal(r1.measures, r2.measures)
+    print(f"workers=2  : wall {w2:6.2f} s  (cluster start-up included)  identical: {same}")
+
+    print("== baseline (plain loop) vs rank, same 24 candidates x 500 samples, in process ==")
+    orders = r1.orders[:24]
+    wb, cb, base = timed(lambda: baseline(J, orders, 500, 0))
+    wr, cr, rr = timed(lambda: ft.rank(J, orders=orders, samples=500))
+    agree = np.allclose(base[:, 0], rr.column("rho1_mean")) and np.allclose(
+        base[:, 1], rr.column("post_smin_mean"), rtol=1e-7)
+    print(f"baseline   : wall {wb:6.2f} s  cpu {cb:6.2f} s")
+    print(f"rank       : wall {wr:6.2f} s  cpu {cr:6.2f} s   ratio baseline/rank: "
+          f"cpu {cb / cr:.2f}x  wall {wb / wr:.2f}x   same values: {agree}")
+
+    print("== goal: 5,040 orders x 2,000 samples, f = 1, workers=2 (<= 600 s) ==")
+    ws, _, _ = timed(lambda: ft.rank(J, orders=[list(range(7))], samples=8, workers=2))
+    print(f"cluster start-up + 1 tiny task: {ws:.2f} s")
+    count = 5040 if args.full else int(args.subset)
+    wg, cg, rg = timed(lambda: ft.rank(J, orders=count if count < 5040 else "all",
+                                       samples=2000, workers=2))
+    rate = count * 2000 / max(wg - ws, 1e-9)
+    print(f"{count} orders x 2000: wall {wg:7.2f} s  ({rate:,.0f} configurations/s, "
+          f"{count / max(wg - ws, 1e-9):.2f} candidates/s after start-up)")
+    if count < 5040:
+        est = ws + 5040 * 2000 / rate
+        print(f"extrapolated to 5,040 orders: {est:7.1f} s  (goal 600 s; "
+              f"{'met' if est <= 600 else 'not met'} at this load)")
+    else:
+        print(f"goal {'met' if wg <= 600 else 'not met'} ({wg:.1f} s)")
+    best = int(rg.ranking[0])
+    print(f"best by {rg.score_name}: #{best} order {rg.order_text(best)} "
+          f"({rg.score[best]:.4f}); design check {rg.design_error.max():.1e}")
+
+
+if __name__ == "__main__":
+    main()
