@@ -48,6 +48,7 @@ from .errors import (
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
+from .mapping import MapResult, map
 from .mechanism import Mechanism
 from .ranking import RankResult, rank
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
@@ -66,6 +67,7 @@ __all__ = [
     "FrameNotFound",
     "InputError",
     "JointNotFound",
+    "MapResult",
     "Mechanism",
     "ModelError",
     "NotRedundantError",
@@ -91,6 +93,7 @@ __all__ = [
     "jacobian_derivative",
     "load",
     "manipulability",
+    "map",
     "null_space",
     "optimal_null_space",
     "principal_minors",
