@@ -167,6 +167,33 @@ class RankResult:
 
         return atomic_write(p, write_parquet if p.suffix.lower() == ".parquet" else write_csv)
 
+    def failure_levels(self) -> list[dict]:
+        """The ``failures`` levels: design point and sampled worst-case rho per f.
+
+        Each has f, worst (the design-point worst rho, every candidate's), worst_joints (of
+        the best candidate at q = 0), bound (9), and the best and median candidate means of
+        the worst-case rho over the samples.
+        """
+        from ..analysis import analyze
+
+        if not len(self):
+            return []
+        best = int(self.ranking[0])
+        mech = self.mechanism(best)
+        report = analyze(mech.jacobian(mech.q0), self.max_failures, mech.joint_names)
+        out = []
+        for lvl in report.levels:
+            means = self.column(f"rho{lvl.f}_mean")
+            out.append({
+                "f": lvl.f,
+                "worst": float(np.min(self.design_rho[:, lvl.f - 1])),
+                "worst_joints": list(lvl.worst_joints),
+                "bound": float(self.bounds[lvl.f - 1]),
+                "best_mean": float(np.nanmax(means)),
+                "median_mean": float(np.nanmedian(means)),
+            })
+        return out
+
     def to_dict(self, top: int | None = 10) -> dict:
         """JSON-ready summary: settings, the top candidates, the Pareto front."""
         from .. import __version__
@@ -186,6 +213,7 @@ class RankResult:
             "score": self.score_name,
             "pareto_axes": list(self.pareto_axes),
             "design_check": float(np.max(self.design_error)) if len(self) else None,
+            "failures": self.failure_levels(),
             "top": self.rows(top),
             "pareto": [r for r in self.rows() if r["pareto"]] if front else [],
         }
