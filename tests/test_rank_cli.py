@@ -1,0 +1,83 @@
+"""``fault-tolerance rank``: JSON contract, tables written and re-analyzed, outputs, errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+
+def test_help_has_examples(capsys):
+    from fault_tolerance.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["rank", "--help"])
+    out = capsys.readouterr().out
+    assert "examples:" in out and "--orders all" in out
+
+
+def test_rank_json_and_outputs(run_cli, tmp_path):
+    out_csv, plot, html = tmp_path / "r.csv", tmp_path / "f.png", tmp_path / "c.html"
+    code, out, err = run_cli(
+        "rank", "--n", "7", "--orders", "6", "--samples", "32", "--top", "2", "--json",
+        "--out", str(out_csv), "--plot", str(plot), "--dh-out-dir", str(tmp_path),
+        "--view-index", "3", "--html", str(html),
+    )
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["schema"] == "fault-tolerance/rank/1" and d["candidates"] == 6
+    lvl = d["failures"][0]
+    assert lvl["f"] == 1 and lvl["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-9)
+    assert lvl["bound"] == pytest.approx(1 / np.sqrt(7)) and lvl["worst_joints"]
+    assert d["design_check"] <= 1e-9
+    assert [r["rank"] for r in d["top"]] == [1, 2]
+    assert d["top"][0]["post_w_mean"] >= d["top"][1]["post_w_mean"]
+    lines = out_csv.read_text().splitlines()
+    assert lines[0].startswith("# schema: fault-tolerance/rank/1") and len(lines) == 2 + 6
+    assert plot.stat().st_size > 1000 and html.read_text().lstrip().startswith("<!DOCTYPE html")
+    assert "design-7r-candidate3" in html.read_text()
+    tables = sorted(tmp_path.glob("rank0*-cand*.csv"))
+    assert len(tables) == 2
+    code, out, err = run_cli("analyze", str(tables[0]), "--json")
+    assert code == 0, err
+    a = json.loads(out)
+    assert a["failures"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-9)
+
+
+def test_rank_parquet(run_cli, tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "r.parquet"
+    code, _, err = run_cli("rank", "eq11-jacobian", "--orders", "3", "--samples", "16",
+                           "--out", str(out))
+    assert code == 0, err
+    t = pq.read_table(out)
+    assert t.num_rows == 3 and "rho1_q05" in t.column_names
+    assert t.schema.metadata[b"schema"] == b"fault-tolerance/rank/1"
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--orders", "x"], "--orders must be"),
+        (["--orders", "2", "--out", "r.txt"], "must end with"),
+        (["--orders", "2", "--failures", "2"], "--failures must be <= n - m"),
+        (["--orders", "2", "--dh-out-dir", "nope/"], "not an existing directory"),
+        (["--orders", "2", "--view-index", "1"], "go together"),
+        (["--orders", "2", "--view-index", "7", "--html", "v.html"], "candidate index"),
+        (["--orders", "2", "--score", "speed"], "unknown measure"),
+    ],
+)
+def test_rank_errors(run_cli, tmp_path, monkeypatch, argv, words):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli("rank", "eq11-jacobian", "--samples", "4", *argv)
+    assert code == 2 and err.startswith("error:") and words in err, err
+    assert "Traceback" not in err and out == ""
+    assert not list(tmp_path.iterdir())  # no partial output
+
+
+def test_rank_source_errors(run_cli):
+    code, _, err = run_cli("rank", "--samples", "4")
+    assert code == 2 and "SOURCE" in err
+    code, _, err = run_cli("rank", "table1-gsp7", "--orders", "2", "--samples", "4")
+    assert code == 2 and err.startswith("error:")
