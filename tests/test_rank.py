@@ -169,6 +169,13 @@ def test_table2_is_the_identity_order_of_eq11(eq11):
     assert np.partition(dist, 1)[1] > 0.1  # every other order is a different robot
     # without sign changes: Table II's axes are eq. (11)'s columns as printed
     assert np.abs(A - A2).max() < 5e-3 and np.abs(K - K2).max() < 5e-3
+    # and the realization of that order is Table II's DH table, rows 1-6 (theta_1 is in our
+    # base transform; row 7 is the tip, which Table II places 0.875 off the last axis)
+    tab = ft.rank("eq11-jacobian", orders=1, samples=4).table(0)
+    t2dh = ft.load("table2-7r").dh
+    for key in ("alpha", "a", "d"):
+        np.testing.assert_allclose(getattr(tab, key)[:6], t2dh[key][:6], atol=5e-3)
+    np.testing.assert_allclose(tab.theta[1:6], t2dh["theta"][1:6], atol=5e-3)
 
 
 def test_rank_measures_match_map_and_kernel_on_table2():
