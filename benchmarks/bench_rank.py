@@ -72,6 +72,13 @@ def main() -> None:
     print(f"rank       : wall {wr:6.2f} s  cpu {cr:6.2f} s   ratio baseline/rank: "
           f"cpu {cb / cr:.2f}x  wall {wb / wr:.2f}x   same values: {agree}")
 
+    print("== load-independent estimate: CPU of 24 orders x 2,000 samples in process ==")
+    wi, ci, _ = timed(lambda: ft.rank(J, orders=24, samples=2000))
+    per = ci / 24
+    print(f"cpu {ci:6.2f} s (wall {wi:6.2f} s): {per * 1e3:.0f} ms CPU per candidate, "
+          f"{ci / 48000 * 1e6:.1f} us per configuration; 5,040 orders on 2 idle cores: "
+          f"{per * 5040 / 2:6.1f} s + start-up (goal 600 s)")
+
     print("== goal: 5,040 orders x 2,000 samples, f = 1, workers=2 (<= 600 s) ==")
     ws, _, _ = timed(lambda: ft.rank(J, orders=[list(range(7))], samples=8, workers=2))
     print(f"cluster start-up + 1 tiny task: {ws:.2f} s")
