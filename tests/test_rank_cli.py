@@ -81,3 +81,17 @@ def test_rank_source_errors(run_cli):
     assert code == 2 and "SOURCE" in err
     code, _, err = run_cli("rank", "table1-gsp7", "--orders", "2", "--samples", "4")
     assert code == 2 and err.startswith("error:")
+
+
+def test_rank_design_json_with_signs(run_cli, tmp_path):
+    code, out, err = run_cli("design", "--joints", "7", "--json")
+    assert code == 0, err
+    src = tmp_path / "d7.json"
+    src.write_text(out)
+    code, out, err = run_cli("rank", str(src), "--orders", "3", "--signs", "--samples", "8",
+                             "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert (d["source"], d["candidates"], d["generated"]) == ("d7", 3, 3 * 64)
+    assert all(r["duplicates"] == 63 for r in d["top"])  # every sign pattern is equivalent
+    assert d["failures"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-9)
