@@ -210,6 +210,7 @@ def test_rank_measures_match_map_and_kernel_on_table2():
     assert r11.column("pre_w_mean")[0] == pytest.approx(w6.mean(), rel=0.01)
 
 
+@pytest.mark.slow
 def test_workers_2_identical_to_in_process(eq11):
     kw = dict(orders=6, samples=48, seed=1, sample_block=32)
     a = ft.rank(eq11.jacobian, **kw)
