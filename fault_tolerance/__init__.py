@@ -60,6 +60,7 @@ from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
 from .mapping import MapResult, map
 from .mechanism import Mechanism
+from .ranking import RankResult, rank
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
 
@@ -81,6 +82,7 @@ __all__ = [
     "ModelError",
     "NotRedundantError",
     "ProbabilityReport",
+    "RankResult",
     "Report",
     "SearchError",
     "SearchResult",
@@ -110,6 +112,7 @@ __all__ = [
     "null_space",
     "optimal_null_space",
     "principal_minors",
+    "rank",
     "projector",
     "relative_manipulability",
     "rho_from_null_space",
