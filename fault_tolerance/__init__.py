@@ -47,12 +47,22 @@ from .errors import (
     TableFormatError,
     ViewerError,
 )
+from .failures import (
+    FailureReport,
+    FreeLevel,
+    ProbabilityReport,
+    analyze_failures,
+    failure_probabilities,
+    free_swinging_jacobian,
+    free_swinging_rho,
+)
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
 from .mapping import MapResult, map
 from .mechanism import Mechanism
 from .mechanism_analysis import analyze_mechanism
+from .ranking import RankResult, rank
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .units import q_from_degrees, q_to_degrees
 from .viewer import ViewScene, view
@@ -64,8 +74,10 @@ __all__ = [
     "DesignError",
     "DesignLevel",
     "FailureLevel",
+    "FailureReport",
     "FaultToleranceError",
     "FrameNotFound",
+    "FreeLevel",
     "InputError",
     "JointNotFound",
     "MapResult",
@@ -73,6 +85,8 @@ __all__ = [
     "ModelError",
     "NotRedundantError",
     "ProblemTooLarge",
+    "ProbabilityReport",
+    "RankResult",
     "Report",
     "SearchError",
     "SearchResult",
@@ -85,12 +99,16 @@ __all__ = [
     "WorstCase",
     "__version__",
     "analyze",
+    "analyze_failures",
     "analyze_mechanism",
     "bound",
     "builtin_robots",
     "design_robot",
     "dh_from_jacobian",
     "equal_fault_tolerance",
+    "failure_probabilities",
+    "free_swinging_jacobian",
+    "free_swinging_rho",
     "integrality",
     "jacobian_derivative",
     "load",
@@ -102,6 +120,7 @@ __all__ = [
     "projector",
     "q_from_degrees",
     "q_to_degrees",
+    "rank",
     "relative_manipulability",
     "rho_from_null_space",
     "rho_gradient",

@@ -27,10 +27,18 @@ def is_planar(J: np.ndarray) -> bool:
 
 def singular_hint(mech: Any, J: np.ndarray) -> str:
     """Advice appended to a singular-configuration or not-redundant error (may be empty)."""
-    if not mech.has_kinematics or mech.task != "spatial":
+    if not mech.has_kinematics:
         return ""
-    if is_planar(J) and mech.n > 3:
-        return "the arm is planar: try task='planar'"
+    J = np.asarray(J, dtype=float)
+    scale = float(np.abs(J).max()) or 1.0
+    if mech.task == "position":
+        if np.allclose(J[2], 0, atol=1e-9 * scale) and mech.n > 2:
+            return "the arm is planar: try task='planar-position'"
+        return ""
+    if mech.task != "spatial":
+        return ""
+    if is_planar(J) and mech.n > 2:
+        return "the arm is planar: try task='planar' or task='planar-position'"
     return "try another configuration q=..."
 
 

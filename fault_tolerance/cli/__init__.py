@@ -20,7 +20,9 @@ from .common import VECTOR_OPTIONS, Parser, flag_names
 from .terminal import error_line, setup_streams, visible
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
-COMMANDS: tuple[str, ...] = ("analyze", "robots", "view", "design", "search", "map")
+COMMANDS: tuple[str, ...] = (
+    "analyze", "robots", "view", "design", "search", "map", "rank", "theory"
+)
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r

@@ -22,6 +22,13 @@ from .common import (
     number,
     q_from_args,
 )
+from .failure_options import (
+    add_failure_arguments,
+    check_failure_args,
+    failure_report_from_args,
+    print_failure_sections,
+    wants_failure_models,
+)
 from .terminal import for_stdout, markup_safe, plain_title, visible
 
 EPILOG = """examples:
@@ -31,6 +38,8 @@ EPILOG = """examples:
   fault-tolerance analyze panda --q -30,20,10,-100,0,90,45 --degrees
   fault-tolerance analyze my_platform.csv
   fault-tolerance analyze my_arm.urdf --tip tool0 --package-dir ./meshes
+  fault-tolerance analyze panda --failure-mode both --q 0.3,-0.5,0.2,-2.0,0.1,1.8,0.6
+  fault-tolerance analyze panda --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
 """
 
 
@@ -55,19 +64,33 @@ def register(sub: Any) -> None:
                    help="rows per table in the human output, worst first (default 12; 0 = all)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save a bar chart (and pair heatmap)")
+    add_failure_arguments(p)
     p.set_defaults(func=run)
 
 
-def report_dict(mech: Any, q: np.ndarray, report: Report, indices: bool = True) -> dict:
-    """The ``--json`` body: the report plus the robot, source, task and q (docs/schema.md)."""
+def report_dict(mech: Any, q: np.ndarray, report: Report, indices: bool = True,
+                failures: Any = None) -> dict:
+    """The ``--json`` body: the report plus the robot, source, task and q (docs/schema.md).
+
+    ``failures`` is the optional :class:`~fault_tolerance.failures.FailureReport` (its
+    ``failure_mode``, ``free_swinging`` and ``probabilities`` keys; ``failures`` holds the
+    free-swinging levels in mode free).
+    """
     out = {"robot": mech.name, "source": mech.source, "task": mech.task,
            "tip": mech.tip_frame, "q": [float(v) for v in q]}
     out.update(report.to_dict(indices))
+    out.update(failures.to_dict(indices) if failures is not None
+               else {"failure_mode": "locked", "probabilities": None})
     return out
 
 
-def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> None:
-    """Rich tables per f, worst first, with the bound and a verdict line."""
+def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12,
+                 failures: Any = None) -> None:
+    """Rich tables per f, worst first, with the bound and a verdict line.
+
+    With a :class:`~fault_tolerance.failures.FailureReport` also the free-swinging tables
+    (instead of the locked ones in mode free) and the failure probabilities.
+    """
     from rich.table import Table
 
     out = console()
@@ -76,6 +99,9 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
     if mech.has_kinematics:
         out.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
     out.print(f"manipulability w(J) = {report.manipulability:.6g}")
+    if failures is not None and failures.failure_mode == "free":
+        print_failure_sections(out, failures, top)
+        return
     for lvl in report.levels:
         if lvl.f > report.r:
             out.print(for_stdout(
@@ -109,25 +135,37 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
             table.add_row("", f"... {len(order) - len(shown)} more (--top 0 shows all)", "", "", "")
         out.print(table)
     out.print(f"[bold]verdict:[/bold] {markup_safe(report.verdict())}")
+    if failures is not None:
+        print_failure_sections(out, failures, top)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
+    check_failure_args(args)
     outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES)])
     mech = load_from_args(args, geometry=False)
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, max_failures=args.max_failures,
                                tolerance=args.tolerance)
+    failures = failure_report_from_args(mech, q, report, args) if wants_failure_models(
+        args) else None
     if "--plot" in outputs:
         from ..plots.analysis import report_figure
 
-        outputs.figure("--plot", report_figure(report, title=plain_title(mech.name)))
+        if failures is not None:
+            from ..plots.failures import failure_figure
+
+            figure = failure_figure(failures, title=plain_title(mech.name))
+        else:
+            figure = report_figure(report, title=plain_title(mech.name))
+        outputs.figure("--plot", figure)
     for path in outputs.commit():
         info(f"wrote {path}")
     if args.json:
         # the per-subset indices are streamed (800,000 of them at n = 40, K = 5)
-        write_report_json(json_document("analyze", report_dict(mech, q, report, indices=False)),
-                          report, sys.stdout)
+        listed = report if failures is None else failures.json_levels
+        body = report_dict(mech, q, report, indices=False, failures=failures)
+        write_report_json(json_document("analyze", body), listed, sys.stdout)
     else:
-        print_report(mech, q, report, top=args.top)
+        print_report(mech, q, report, top=args.top, failures=failures)
     return 0

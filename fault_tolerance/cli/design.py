@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from math import comb
 from typing import Any
 
 from ..errors import DesignError
 from ..outputs import FIGURE_SUFFIXES, OutputBatch
-from .common import count, info, number, print_json
+from .common import count, info, number, print_json, warn
 
 EPILOG = """examples:
   fault-tolerance design --n 7 --dh-out arm7.csv
@@ -16,6 +17,7 @@ EPILOG = """examples:
   fault-tolerance design --n 8 --failures 2 --order 1,3,5,7,2,4,6,8 --dh-out arm8.csv
   fault-tolerance design --n 6 --task-dim 3 --failures 2 --plot n6.png
   fault-tolerance design --n 30 --time-limit 60 --json
+  fault-tolerance design --null-space eq12.csv --struts-out fig4.csv   # realize eq. (12)
   fault-tolerance analyze arm7.csv      # check the written table
 """
 
@@ -43,7 +45,11 @@ def register(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--n", type=count, required=True, metavar="N", help="number of joints")
+    p.add_argument("--n", type=count, metavar="N",
+                   help="number of joints (required unless --null-space gives it)")
+    p.add_argument("--null-space", metavar="FILE.csv",
+                   help="realize this null space (a CSV of n rows and r columns, any basis, "
+                   "e.g. eq. (12)) instead of designing one; N = n, M = n - r")
     p.add_argument("--joints", action=_JointsIsCount, help=argparse.SUPPRESS)
     p.add_argument("--task-dim", dest="m", type=count, default=6, metavar="M",
                    help="task dimension (default 6, spatial; others give the null space only)")
@@ -112,6 +118,36 @@ def _progress() -> tuple[Any, Any]:
     return bar, callback
 
 
+def read_null_space(path: str) -> Any:
+    """The (n, r) matrix of a null-space CSV file ('#' comments, no header).
+
+    Raises:
+        DesignError: a missing file or a table that is not numeric (n, r) with n > r >= 1.
+    """
+    import numpy as np
+
+    from ..errors import FaultToleranceError
+    from ..loaders.table import read_csv
+
+    try:
+        table = read_csv(path)
+    except FaultToleranceError as e:
+        raise DesignError(f"--null-space {path!r}: {e}") from e
+    if table.header is not None:
+        raise DesignError(f"--null-space {path!r}: expected numbers only (n rows, r columns), "
+                          f"found a header {','.join(table.header)}")
+    try:
+        rows = [[float(c) for c in cells] for _, cells in table.rows]
+        N = np.array(rows, dtype=float)
+    except ValueError as e:
+        raise DesignError(f"--null-space {path!r}: rows of different lengths or non-numbers "
+                          f"({e})") from e
+    if N.ndim != 2 or N.shape[0] <= N.shape[1] or not np.all(np.isfinite(N)):
+        raise DesignError(f"--null-space {path!r}: need an (n, r) matrix with n > r >= 1 and "
+                          f"finite values, got shape {N.shape}")
+    return N
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``design``."""
     from ..design import design_robot
@@ -119,6 +155,17 @@ def run(args: argparse.Namespace) -> int:
     from ..design.realize import parse_order
     from ..loaders.struts import format_strut_table
 
+    given = None
+    if args.null_space:
+        given = read_null_space(args.null_space)
+        n_given, r_given = given.shape
+        if args.n is not None and args.n != n_given:
+            raise DesignError(f"--n {args.n} does not match --null-space "
+                              f"{args.null_space!r} ({n_given} rows); drop --n")
+        args.n = n_given
+        args.m = n_given - r_given
+    elif args.n is None:
+        raise DesignError("give --n N (the number of joints) or --null-space FILE.csv")
     n, m, K = args.n, args.m, args.max_failures
     outputs = OutputBatch([("--dh-out", args.dh_out, (".csv",)),
                            ("--struts-out", args.struts_out, (".csv",)),
@@ -135,6 +182,7 @@ def run(args: argparse.Namespace) -> int:
             n, m, K, orthogonal=args.orthogonal, order=order, seed=args.seed,
             starts=args.starts, synthesis_starts=args.synthesis_starts, method=args.method,
             tip_length=args.tip_length, progress=callback, time_limit=args.time_limit,
+            null_space=given,
         )
     if not result.success:
         raise DesignError(f"design failed: {result.message}")
@@ -162,6 +210,8 @@ def run(args: argparse.Namespace) -> int:
         print_json("design", out)
     else:
         print_design(result)
+    for warning in result.warnings:
+        warn(warning)
     for path in written:
         info(f"wrote {path}")
     return 0
@@ -178,13 +228,15 @@ def print_design(result: Any) -> None:
     title = (f"design: n = {result.n}, m = {result.m}, r = {result.r}, up to "
              f"{K} failure{'s' if K > 1 else ''}")
     table = Table(title=title)
-    for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "speed"):
+    for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "speed",
+                "lost"):
         table.add_column(col, justify="right" if col not in ("joints",) else "left")
     for lv in result.levels:
         table.add_row(
             str(lv.f), f"{lv.worst:.6f}", ",".join(lv.worst_joints), f"{lv.bound:.6f}",
             f"{lv.gap:.6f}", "-" if lv.optimum is None else f"{lv.optimum:.6f}",
             f"{100 * lv.speed_retained:.2f}%",
+            f"{lv.zero_subsets} of {comb(result.n, lv.f)}" if lv.zero_subsets else "-",
         )
     console.print(table)
     console.print(f"null space: {result.null_space.message}")

@@ -85,6 +85,20 @@ def harmonic_frame(n: int, r: int) -> np.ndarray:
     return np.column_stack(cols)
 
 
+def icosahedral_frame() -> np.ndarray:
+    """The six diagonals of the icosahedron as a null space, shape (6, 3).
+
+    Rows sqrt(1/2) u_i with u_i the unit vectors along (0, +-1, phi) and their cyclic shifts
+    (phi the golden ratio): equiangular lines (|u_i . u_j| = 1/sqrt(5)) forming a tight
+    frame, so N has orthonormal columns and every pair of failures gives the bound
+    sqrt(C(3, 2)/C(6, 2)) = 1/sqrt(5): equal fault tolerance to two failures for n = 6, m = 3.
+    """
+    phi = (1.0 + np.sqrt(5.0)) / 2.0
+    base = np.array([[0.0, 1.0, phi], [0.0, -1.0, phi]])
+    rows = np.vstack([np.roll(base, k, axis=1) for k in range(3)])
+    return rows / np.linalg.norm(rows, axis=1, keepdims=True) / np.sqrt(2.0)
+
+
 def level_values(N: np.ndarray, failures: int) -> tuple[float, ...]:
     """Worst-case rho for f = 1..failures of a null-space matrix (via :mod:`..analysis`)."""
     return tuple(float(rho_from_null_space(N, f).min()) for f in range(1, failures + 1))
@@ -129,6 +143,34 @@ def minors_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np
     return values, grad
 
 
+def abs_dets_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The values rho = |det N_S| of the r-subsets S (f = r) and their one-sided gradients.
+
+    Unlike rho^2 = det^2, whose gradient vanishes where det N_S = 0, |det N_S| has the gradient
+    sign(det) adj(N_S)^T (sign 1 at det = 0), which is nonzero unless N_S has rank < r - 1: the
+    top level f = r can leave rho = 0.
+
+    Args:
+        N: (n, r) matrix.
+        idx: (C, r) subsets.
+
+    Returns:
+        values (C,) and gradients (C, n, r).
+    """
+    n, r = N.shape
+    C, f = idx.shape
+    if f != r:
+        raise DesignError(f"|det N_S| needs square blocks: subsets of size {f}, r = {r}")
+    NS = N[idx]  # (C, r, r)
+    det = np.linalg.det(NS)
+    sign = np.where(det < 0, -1.0, 1.0)
+    local = sign[:, None, None] * np.swapaxes(adjugate(NS), 1, 2)
+    grad = np.zeros((C, n, r))
+    rows = np.repeat(np.arange(C), f)
+    np.add.at(grad, (rows, idx.ravel()), local.reshape(C * f, r))
+    return np.abs(det), grad
+
+
 @dataclass(frozen=True, eq=False)
 class NullSpaceResult:
     """A lexicographic max-min null-space design.
@@ -171,9 +213,15 @@ class NullSpaceResult:
 def _level_problem(
     n: int, r: int, f: int, floors: dict[int, float]
 ) -> tuple[Callable, Callable, list[dict]]:
-    """SLSQP objective and constraints: maximize t with rho_S^2 >= t for every f-subset S."""
+    """SLSQP objective and constraints: maximize t with rho_S^2 >= t for every f-subset S.
+
+    At the top level f = r the constraints are on rho_S = |det N_S| instead (scaled by the
+    bound, not its square): the gradient of rho^2 = det^2 vanishes at rho = 0, so an optimizer
+    on rho^2 cannot leave a zero worst case there.
+    """
     idx = subsets(n, f)
-    scale = 1.0 / max(bound(n, r, f) ** 2, 1e-300)
+    top = f == r
+    scale = 1.0 / max(bound(n, r, f) ** (1 if top else 2), 1e-300)
     prev = {g: (subsets(n, g), 1.0 / bound(n, r, g) ** 2, v) for g, v in floors.items()}
     iu = np.triu_indices(r)
     target = r / n
@@ -207,16 +255,20 @@ def _level_problem(
         J = np.concatenate([J1, J2]).reshape(-1, n * r)
         return np.hstack([J, np.zeros((J.shape[0], 1))])
 
+    def level(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return abs_dets_and_gradients(N, idx) if top else minors_and_gradients(N, idx)
+
     def ineq(x: np.ndarray) -> np.ndarray:
         N, t = unpack(x)
-        vals = [(principal_minors(N @ N.T, f, idx) * scale - t)]
+        own = level(N)[0] if top else principal_minors(N @ N.T, f, idx)
+        vals = [own * scale - t]
         for g, (gidx, gs, v) in prev.items():
             vals.append(principal_minors(N @ N.T, g, gidx) * gs - v)
         return np.concatenate(vals)
 
     def ineq_jac(x: np.ndarray) -> np.ndarray:
         N, _ = unpack(x)
-        _, grad = minors_and_gradients(N, idx)
+        _, grad = level(N)
         blocks = [np.hstack([grad.reshape(len(idx), -1) * scale, -np.ones((len(idx), 1))])]
         for _g, (gidx, gs, _v) in prev.items():
             _, gg = minors_and_gradients(N, gidx)
@@ -259,7 +311,10 @@ def _optimize_level(
         cons = [{**c, "fun": _timed(c["fun"], deadline), "jac": _timed(c["jac"], deadline)}
                 for c in cons]
     idx = subsets(n, f)
-    t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
+    if f == r:  # the top level is optimized on rho = |det N_S| (see _level_problem)
+        t0 = float(abs_dets_and_gradients(N0, idx)[0].min()) / bound(n, r, f)
+    else:
+        t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
     x0 = np.concatenate([N0.ravel(), [t0]])
     from scipy.optimize import minimize  # lazy: import fault_tolerance stays light
 
@@ -431,6 +486,46 @@ def design_null_space(
             "theorem 5": "rows on the half circle at angles pi k/n (Theorem 5, eq. 24)",
             "harmonic frame": "real harmonic frame: equal row norms sqrt(r/n) (optimal for f = 1)",
         }[how],
+    )
+
+
+def given_null_space(N: np.ndarray, failures: int = 1) -> NullSpaceResult:
+    """A user-supplied null space (any basis, shape (n, r)) as a :class:`NullSpaceResult`.
+
+    The columns are orthonormalized (QR); the worst rho per level is that of the given space.
+
+    Raises:
+        DesignError: not a finite 2-D array with n > r >= 1, rank-deficient columns, or a bad
+            number of failures.
+    """
+    try:
+        A = np.asarray(N, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise DesignError(f"the null space must be a numeric (n, r) matrix: {e}") from e
+    if A.ndim == 1:
+        A = A[:, None]
+    if A.ndim != 2 or A.shape[1] < 1 or not np.all(np.isfinite(A)):
+        raise DesignError(
+            f"the null space must be a finite (n, r) matrix with r >= 1, got shape {A.shape}"
+        )
+    n, r = A.shape
+    check_request(n, r, failures)
+    s = np.linalg.svd(A, compute_uv=False)
+    if s[-1] <= 1e-10 * s[0]:
+        raise DesignError(
+            f"the {r} null-space columns are linearly dependent (singular values "
+            f"{', '.join(f'{v:.3g}' for v in s)}); give r independent columns"
+        )
+    Q, _ = np.linalg.qr(A)
+    return NullSpaceResult(
+        matrix=Q,
+        n=n,
+        r=r,
+        failures=failures,
+        worst=np.array(level_values(Q, failures)),
+        bounds=np.array([bound(n, r, f) for f in range(1, failures + 1)]),
+        method="given",
+        message=f"given null space ({n} x {r}, columns orthonormalized)",
     )
 
 
