@@ -44,7 +44,7 @@ def register(sub: Any) -> None:
     p.add_argument("--task", choices=tuple(TASK_DIMENSION), default=None,
                    help="kind of Jacobian columns: spatial lines (6), planar revolute (3), "
                    "orientation (3), position (3), planar-position (2)")
-    p.add_argument("--failures", type=int, default=None, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=int, default=None, metavar="K",
                    help="report f = 1..K (default min(N - M, 3))")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png",
@@ -70,9 +70,9 @@ def theory_from_args(args: argparse.Namespace) -> Any:
     if n <= m:
         raise DesignError(f"N = {n} joints are not redundant for a task of dimension {m}; "
                           f"give N >= {m + 1}")
-    if args.failures is not None and args.failures < 1:
-        raise DesignError(f"--failures must be >= 1, got {args.failures}")
-    return theory(n, m, args.failures, task=args.task)
+    if args.max_failures is not None and args.max_failures < 1:
+        raise DesignError(f"--failures must be >= 1, got {args.max_failures}")
+    return theory(n, m, args.max_failures, task=args.task)
 
 
 def to_output(report: Any) -> dict:
