@@ -213,7 +213,7 @@ def test_stdout_on_a_closed_pipe():
 EVIL = "evil[/red][link=http://x]\x1b[31mRED{x}"
 
 
-@pytest.mark.parametrize("command", ["analyze", "search", "view"])
+@pytest.mark.parametrize("command", ["analyze", "search", "view", "map"])
 def test_names_with_markup_and_escapes_print_literally(run_cli, tmp_path, command):
     rows = ARM7.splitlines()[1:]
     names = ["[bold]j1", "j2\x1b]0;title\x07", "[/red]", "j4", "j5", "j6", "j7"]
@@ -222,7 +222,8 @@ def test_names_with_markup_and_escapes_print_literally(run_cli, tmp_path, comman
     path = write(tmp_path, "evil.csv", text)
     argv = {"analyze": ["--q", "0.1,0.2,0.3,0.4,0.5,0.6,0.7"],
             "search": ["--starts", "2", "--quiet", "--time-limit", "30"],
-            "view": ["--html", str(tmp_path / "v.html")]}[command]
+            "view": ["--html", str(tmp_path / "v.html")],
+            "map": ["--samples", "64", "--no-progress"]}[command]
     code, out, err = run_cli(command, path, *argv)
     assert code == 0, err
     both = out + err

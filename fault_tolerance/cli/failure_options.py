@@ -16,6 +16,7 @@ from ..analysis import Report
 from ..errors import InputError, ModelError
 from ..failures import FAILURE_MODES, RHO_MIN_FRACTION, FailureReport, failure_report
 from .common import add_vector_option, parse_vector
+from .terminal import markup_safe
 
 
 def add_failure_arguments(parser: argparse.ArgumentParser, rho_min: bool = True) -> None:
@@ -127,7 +128,7 @@ def print_map_failures(console: Any, summary: Any) -> None:
                       f"{s.mean:.4f}", f"{q[0.95]:.4f}", f"{s.max:.4f}")
     console.print(table)
     if summary.free_critical_fraction is not None:
-        crit = ", ".join(f"{name} {100 * c:.2f} %" for name, c in
+        crit = ", ".join(f"{markup_safe(name)} {100 * c:.2f} %" for name, c in
                          zip(summary.joint_names, summary.free_critical_fraction, strict=True)
                          if c > 0)
         console.print(f"free-swinging critical (ρ = 0 when it swings alone): {crit or 'none'}")
@@ -189,7 +190,7 @@ def print_failure_sections(console: Any, fr: FailureReport, top: int = 12) -> No
             shown = order if top <= 0 else order[:top]
             for rank, k in enumerate(shown, start=1):
                 rf, rl = float(lvl.rho[k]), float(llvl.rho[k])
-                row = [str(rank), ", ".join(lvl.names(k))]
+                row = [str(rank), markup_safe(", ".join(lvl.names(k)))]
                 if both:
                     row.append(f"{rl:.4f}")
                 row.append(f"{rf:.4f}")
@@ -222,6 +223,6 @@ def print_failure_sections(console: Any, fr: FailureReport, top: int = 12) -> No
         for col in ("joint", "p", "drop in E[ρ]", "dE/dp"):
             imp.add_column(col, justify="right" if col != "joint" else "left")
         for i in np.argsort(-pr.importance, kind="stable"):
-            imp.add_row(pr.joint_names[i], f"{pr.probabilities[i]:.4g}",
+            imp.add_row(markup_safe(pr.joint_names[i]), f"{pr.probabilities[i]:.4g}",
                         f"{pr.importance[i]:.4g}", f"{pr.gradient[i]:.4g}")
         console.print(imp)

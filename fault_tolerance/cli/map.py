@@ -11,6 +11,7 @@ from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import add_source_arguments, info, parse_names, warn
 from .failure_options import add_failure_arguments, map_failure_kwargs, print_map_failures
+from .terminal import markup_safe
 
 EPILOG = """examples:
   fault-tolerance map panda --samples 100000
@@ -140,8 +141,8 @@ def print_summary(res: Any) -> None:
     console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
     if not console.is_terminal:
         console.width = 150
-    console.print(f"[bold]{res.robot}[/bold]: {res.n} joints, task {res.task} (m = {res.m}), "
-                  f"{res.samples:,} configurations (Sobol, seed {res.seed}), "
+    console.print(f"[bold]{markup_safe(res.robot)}[/bold]: {res.n} joints, task {res.task} "
+                  f"(m = {res.m}), {res.samples:,} configurations (Sobol, seed {res.seed}), "
                   f"singular {100 * res.singular_fraction:.3f} %")
     table = Table(title="worst-case ρ over the sampled joint space", title_justify="left",
                   show_edge=False)
@@ -158,14 +159,14 @@ def print_summary(res: Any) -> None:
         table.add_row(str(lvl.f), f"{lvl.bound:.4f}", f"{lvl.worst:.4f}", f"{q[0.05]:.4f}",
                       f"{q[0.5]:.4f}", f"{lvl.mean:.4f}", f"{q[0.95]:.4f}", f"{lvl.best:.4f}",
                       f"{100 * lvl.fraction_at_threshold:.2f} %",
-                      f"{', '.join(res.names(lvl.subsets[top]))} "
+                      f"{markup_safe(', '.join(res.names(lvl.subsets[top])))} "
                       f"({100 * lvl.worst_fraction[top]:.1f} %)")
     console.print(table)
     joints = Table(title="per joint (f = 1)", title_justify="left", show_edge=False)
     for col in ("joint", "worst", "critical (ρ = 0)"):
         joints.add_column(col, justify="left" if col == "joint" else "right")
     for k, name in enumerate(res.joint_names):
-        joints.add_row(name, f"{100 * res.levels[0].worst_fraction[k]:.2f} %",
+        joints.add_row(markup_safe(name), f"{100 * res.levels[0].worst_fraction[k]:.2f} %",
                        f"{100 * res.critical_fraction[k]:.3f} %")
     console.print(joints)
     s, w, lvl = res.sigma_min, res.manipulability, res.levels[0]
