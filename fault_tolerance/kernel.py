@@ -87,10 +87,22 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
     """
     B, m, n = arr.shape
     A = np.ascontiguousarray(np.moveaxis(arr, 0, -1))
-    bad = ~np.isfinite(A).all(axis=(0, 1))
-    if bad.any():
+    with np.errstate(over="ignore", invalid="ignore"):
+        nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
+    # a NaN or infinite entry makes its row norm non-finite (so does an overflow), and
+    # rows below ~1e-150 may underflow: check those members entry by entry
+    suspect = np.flatnonzero(~(np.isfinite(nr) & (nr > 1e-140)).all(axis=0))
+    bad = np.zeros(B, dtype=bool)
+    if suspect.size:
+        bad[suspect] = ~np.isfinite(A[:, :, suspect]).all(axis=(0, 1))
         A[:, :, bad] = np.eye(m, n)[:, :, None]
-    nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
+        odd = suspect[~bad[suspect]]
+        if odd.size:  # finite but huge or tiny rows: norms after scaling by max |entry|
+            sub = A[:, :, odd]
+            scale = np.abs(sub).max(axis=1)
+            unit = sub / np.where(scale > 0.0, scale, 1.0)[:, None]
+            nr[:, odd] = scale * np.sqrt(np.einsum("ijb,ijb->ib", unit, unit))
+        nr[:, bad] = 1.0
     zero = (nr == 0.0).any(axis=0)
     E = A / np.where(nr == 0.0, 1.0, nr)[:, None, :]
     if zero.any():
@@ -189,7 +201,7 @@ def _lower_inverse(M: np.ndarray) -> np.ndarray:
     return X
 
 
-def _sigma_min(fac: Factor) -> np.ndarray:
+def _sigma_min(fac: Factor, arr: np.ndarray) -> np.ndarray:
     """sigma_min(J) (task units) of the regular members, from the m x m factor.
 
     J = M Q with M = diag(row_norms) L lower triangular, so sigma_min(J) = sigma_min(M)
@@ -205,13 +217,14 @@ def _sigma_min(fac: Factor) -> np.ndarray:
         X = _lower_inverse(M)
         W = np.einsum("kib,kjb->bij", X, X)
     fine = np.isfinite(W).all(axis=(1, 2))
-    out = np.full(B, np.nan)
-    if fine.all():
-        out = 1.0 / np.sqrt(np.linalg.eigvalsh(W)[:, -1])
-    else:
-        out[fine] = 1.0 / np.sqrt(np.linalg.eigvalsh(W[fine])[:, -1])
-        rest = np.flatnonzero(~fine)
-        out[rest] = np.linalg.svd(np.moveaxis(M[:, :, rest], -1, 0), compute_uv=False)[:, -1]
+    lam = np.zeros(B)
+    lam[fine] = np.linalg.eigvalsh(W if fine.all() else W[fine])[:, -1]
+    with np.errstate(divide="ignore"):
+        out = 1.0 / np.sqrt(lam)
+    # over- or underflow of M^-1 (entries beyond ~1e+-150): the SVD of J for those
+    rest = np.flatnonzero(~(np.isfinite(out) & (lam > 0.0)) & ~fac.singular)
+    if rest.size:
+        out[rest] = np.linalg.svd(arr[rest], compute_uv=False)[:, -1]
     out[fac.singular] = np.nan
     return out
 
@@ -308,8 +321,9 @@ def worst_case_jacobians(
     which[singular] = -1
     rho1 = rho1.copy()
     rho1[singular] = np.nan
-    w = np.prod(fac.row_norms * fac.pivots, axis=0)
-    sigma = _sigma_min(fac) if singular_values else np.full(B, np.nan)
+    with np.errstate(over="ignore"):
+        w = np.prod(fac.row_norms * fac.pivots, axis=0)
+    sigma = _sigma_min(fac, arr) if singular_values else np.full(B, np.nan)
     if singular_values and singular.any():
         # the factor of a singular member is meaningless: the SVD of J itself
         bad = np.flatnonzero(singular)

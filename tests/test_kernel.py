@@ -394,3 +394,20 @@ def test_worst_case_tip_positions_from_the_same_pass():
     J, P = mech.jacobians_and_tips(qs[:3])
     np.testing.assert_allclose(J, np.stack([mech.jacobian(q) for q in qs[:3]]), atol=1e-12)
     np.testing.assert_allclose(P, want[:3], atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e-9, 1e8, 1e200])
+def test_kernel_is_scale_free_to_extreme_units(scale):
+    J = np.random.default_rng(15).normal(size=(50, 6, 9))
+    ref = ft.kernel.worst_case_jacobians(J, 2)
+    scaled = J.copy()
+    scaled[:, :3] *= scale  # the linear rows in other units
+    wc = ft.kernel.worst_case_jacobians(scaled, 2)
+    assert not wc.singular.any()
+    np.testing.assert_allclose(wc.worst, ref.worst, atol=1e-12)
+    np.testing.assert_array_equal(wc.worst_subset, ref.worst_subset)
+    # sigma_min in task units: mixing 1e-9 and 1 makes cond(J) ~ 1e9, and any float64
+    # method (the SVD too) is accurate to ~ eps cond(J) relative
+    s = np.linalg.svd(scaled, compute_uv=False)
+    cond = s[:, 0] / s[:, -1]
+    assert np.all(np.abs(wc.sigma_min / s[:, -1] - 1.0) <= np.maximum(1e-9, 1e-14 * cond))
