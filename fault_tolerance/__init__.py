@@ -46,11 +46,21 @@ from .errors import (
     TableFormatError,
     ViewerError,
 )
+from .failures import (
+    FailureReport,
+    FreeLevel,
+    ProbabilityReport,
+    analyze_failures,
+    failure_probabilities,
+    free_swinging_jacobian,
+    free_swinging_rho,
+)
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
 from .mapping import MapResult, map
 from .mechanism import Mechanism
+from .ranking import RankResult, rank
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
 from .viewer import ViewScene, view
 
@@ -61,14 +71,18 @@ __all__ = [
     "DesignError",
     "DesignLevel",
     "FailureLevel",
+    "FailureReport",
     "FaultToleranceError",
     "FrameNotFound",
+    "FreeLevel",
     "InputError",
     "JointNotFound",
     "MapResult",
     "Mechanism",
     "ModelError",
     "NotRedundantError",
+    "ProbabilityReport",
+    "RankResult",
     "Report",
     "SearchError",
     "SearchResult",
@@ -81,11 +95,15 @@ __all__ = [
     "WorstCase",
     "__version__",
     "analyze",
+    "analyze_failures",
     "bound",
     "builtin_robots",
     "design_robot",
     "dh_from_jacobian",
     "equal_fault_tolerance",
+    "failure_probabilities",
+    "free_swinging_jacobian",
+    "free_swinging_rho",
     "integrality",
     "jacobian_derivative",
     "load",
@@ -95,6 +113,7 @@ __all__ = [
     "optimal_null_space",
     "principal_minors",
     "projector",
+    "rank",
     "relative_manipulability",
     "rho_from_null_space",
     "rho_gradient",
