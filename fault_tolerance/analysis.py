@@ -9,10 +9,10 @@ those minors for all subsets of one size at once (batched determinants).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from itertools import chain, combinations
 from math import comb
 from typing import Any
 
@@ -33,25 +33,42 @@ MINOR_EPS = 1e-14
 ZERO_TOL = 1e-7
 
 
+#: Subset arrays up to this many entries are cached (at most 64 of them: <= 512 MB is
+#: never reached in practice, a few MB typically); larger ones are built on each call.
+_SUBSET_CACHE_ENTRIES = 1 << 20
+
+
 def subsets(n: int, f: int) -> np.ndarray:
     """All f-subsets of range(n) in lexicographic order, shape (C(n, f), f), dtype int.
 
-    The result is cached and read-only (copy it before writing).
+    Built vectorized (each level bordered from the previous one, :func:`.minors.grow`);
+    small results are cached. The result is read-only (copy it before writing).
     """
-    return _subsets(int(n), int(f))
+    n, f = int(n), int(f)
+    if 0 <= f <= n and comb(n, f) * max(f, 1) > _SUBSET_CACHE_ENTRIES:
+        return _build_subsets(n, f)
+    return _subsets(n, f)
 
 
-@lru_cache(maxsize=128)
+@lru_cache(maxsize=64)
 def _subsets(n: int, f: int) -> np.ndarray:
+    return _build_subsets(n, f)
+
+
+def _build_subsets(n: int, f: int) -> np.ndarray:
+    from .minors import grow
+
     if f < 0 or f > n:
         out = np.zeros((0, max(f, 0)), dtype=int)
     elif f == 0:
         out = np.zeros((1, 0), dtype=int)
     else:
-        count = comb(n, f)
-        out = np.fromiter(
-            chain.from_iterable(combinations(range(n), f)), dtype=int, count=count * f
-        ).reshape(count, f)
+        start = f - 1
+        while start > 0 and comb(n, start) * start > _SUBSET_CACHE_ENTRIES:
+            start -= 1
+        out = _subsets(n, start) if start > 0 else np.zeros((1, 0), dtype=int)
+        for _ in range(start, f):
+            out = grow(out, n)
     out.setflags(write=False)
     return out
 
@@ -61,7 +78,8 @@ def _check_matrix(J: Any) -> np.ndarray:
     arr = np.ascontiguousarray(J, dtype=float)
     if arr.ndim != 2:
         raise InputError(f"a Jacobian must be a 2-D (m, n) array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    # one reduction decides the common case (a sum of finite numbers may still overflow)
+    if not math.isfinite(float(np.einsum("ij->", arr))) and not np.all(np.isfinite(arr)):
         raise InputError("the Jacobian has non-finite entries (NaN or infinity)")
     m, n = arr.shape
     if n <= m:
@@ -69,14 +87,21 @@ def _check_matrix(J: Any) -> np.ndarray:
     return arr
 
 
+_DGESDD = None
+_QR = None
+
+
 def _gesdd(a: np.ndarray, full: bool) -> tuple[np.ndarray, np.ndarray]:
     """(singular values, V^T or None) of an (m, n) array by LAPACK gesdd, called directly."""
-    from scipy.linalg import lapack
+    global _DGESDD
+    if _DGESDD is None:
+        from scipy.linalg import lapack
 
+        _DGESDD = lapack.dgesdd
     if full:
-        _, s, vt, info = lapack.dgesdd(a, compute_uv=1, full_matrices=1)
+        _, s, vt, info = _DGESDD(a, compute_uv=1, full_matrices=1)
     else:
-        _, s, vt, info = lapack.dgesdd(a, compute_uv=0)
+        _, s, vt, info = _DGESDD(a, compute_uv=0)
         vt = None
     if info != 0:  # gesdd did not converge: numpy's driver (gesdd as well, other workspace)
         if full:
@@ -88,25 +113,45 @@ def _gesdd(a: np.ndarray, full: bool) -> tuple[np.ndarray, np.ndarray]:
 
 def _null_space_and_singular_values(
     arr: np.ndarray, rtol: float = RANK_RTOL, hint: str = ""
-) -> tuple[np.ndarray, np.ndarray]:
-    """(N (n, r), w(J)) of a checked full-rank (m, n) array, one SVD.
+) -> tuple[np.ndarray, float]:
+    """(N (n, r), w(J)) of a checked full-rank (m, n) array, one Householder QR.
 
-    The rank test is scale-free (the rule of :func:`fault_tolerance.singular_mask`): the
-    SVD is of the row-equilibrated J (rows of unit norm), which has the same null space;
-    w(J) is the product of its singular values and the row norms.
+    Scale-free, the rule of :func:`fault_tolerance.singular_mask`: the rows are
+    equilibrated (unit norm; same null space), E^T = Q R by LAPACK (geqrf, orgqr, called
+    directly) gives N = the last r columns of Q and the pivots |R_ii|, which decide
+    sigma_min(E) <= rtol sigma_max(E) except in a narrow band (then the SVD of E does).
+    w(J) = prod |R_ii| * prod(row norms).
     """
     m, n = arr.shape
     norms = np.sqrt(np.einsum("ij,ij->i", arr, arr))
-    if np.any(norms == 0.0):
+    if min(norms.tolist()) == 0.0:
         s = np.linalg.svd(arr, compute_uv=False)
         rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
         raise SingularConfigurationError(min(rank, m - 1), m, np.sort(s)[: min(3, m)], hint=hint)
-    s, vt = _gesdd(arr / norms[:, None], full=True)
-    rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
-    if rank < m:
+    E = arr / norms[:, None]
+    global _QR
+    if _QR is None:
+        from scipy.linalg import lapack
+
+        _QR = (lapack.dgeqrf, lapack.dorgqr)
+    a = np.zeros((n, n), order="F")
+    a[:, :m] = E.T
+    qr, tau, _, info = _QR[0](a, overwrite_a=1)
+    pivots = np.abs(np.diagonal(qr)[:m]).tolist()
+    q, _, info2 = _QR[1](qr, tau, overwrite_a=1) if info == 0 else (None, None, 1)
+    if info2 != 0:  # pragma: no cover - LAPACK argument errors only
+        raise RuntimeError(f"LAPACK geqrf/orgqr failed (info {info}, {info2})")
+    singular = min(pivots) <= rtol
+    if not singular and not math.prod(pivots) > rtol * float(m) ** (m / 2.0):
+        se = _gesdd(E, full=False)[0]
+        singular = not se[-1] > rtol * se[0]
+    if singular:
+        se = _gesdd(E, full=False)[0].tolist()
+        rank = sum(1 for v in se if v > rtol * se[0])
         sj = np.linalg.svd(arr, compute_uv=False)
-        raise SingularConfigurationError(rank, m, np.sort(sj)[: min(3, m)], hint=hint)
-    return vt[m:].T.copy(), float(np.prod(s) * np.prod(norms))
+        raise SingularConfigurationError(min(rank, m - 1), m, np.sort(sj)[: min(3, m)],
+                                         hint=hint)
+    return np.ascontiguousarray(q[:, m:]), math.prod(pivots) * math.prod(norms.tolist())
 
 
 def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
@@ -259,7 +304,7 @@ def bound(n: int, r: int, f: int) -> float:
     """Bound (9) on the worst case (and (10) on the best case): sqrt(C(r, f) / C(n, f))."""
     if f > n:
         return 0.0
-    return float(np.sqrt(comb(r, f) / comb(n, f))) if f <= r else 0.0
+    return math.sqrt(comb(r, f) / comb(n, f)) if f <= r else 0.0
 
 
 @dataclass(frozen=True)
@@ -350,9 +395,13 @@ class FailureLevel:
         """Joint names of subset number ``k``."""
         return tuple(self.joint_names[i] for i in self.subsets[k])
 
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``)."""
-        return {
+    def to_dict(self, indices: bool = True) -> dict:
+        """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``).
+
+        ``indices=False`` leaves out the per-subset ``indices`` list (streamed
+        separately by :mod:`fault_tolerance.report_json`).
+        """
+        out = {
             "f": self.f,
             "worst": self.worst,
             "worst_joints": list(self.worst_joints),
@@ -365,11 +414,19 @@ class FailureLevel:
             "speed_retained": self.speed_retained,
             "min_singular_value": self.min_singular_value,
             "equally_fault_tolerant": self.equally_fault_tolerant,
-            "indices": [
-                {"joints": list(self.names(k)), "rho": float(self.rho[k])}
-                for k in range(len(self.rho))
-            ],
         }
+        if indices:
+            out["indices"] = self.indices()
+        return out
+
+    def indices(self) -> list[dict]:
+        """The ``indices`` entries: ``{"joints": [...], "rho": rho}`` per subset, in order.
+
+        Built from whole-array conversions (one object array of names gathered by the
+        subsets, ``tolist``), not a numpy lookup per subset.
+        """
+        names = np.array(self.joint_names, dtype=object)[self.subsets].tolist()
+        return [{"joints": j, "rho": r} for j, r in zip(names, self.rho.tolist())]
 
 
 @dataclass(frozen=True)
@@ -451,8 +508,11 @@ class Report:
                 break
         return "; ".join(parts)
 
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary following the ``analyze --json`` contract."""
+    def to_dict(self, indices: bool = True) -> dict:
+        """JSON-ready dictionary following the ``analyze --json`` contract.
+
+        ``indices=False``: the levels without their per-subset ``indices`` lists.
+        """
         return {
             "joints": list(self.joint_names),
             "n": self.n,
@@ -462,8 +522,68 @@ class Report:
             "null_space": self.null_space.tolist(),
             "critical_joints": list(self.critical_joints),
             "verdict": self.verdict(),
-            "failures": [lvl.to_dict() for lvl in self.levels],
+            "failures": [lvl.to_dict(indices) for lvl in self.levels],
         }
+
+
+#: Levels with at most this many subsets get their statistics in plain Python (numpy's
+#: per-call overhead dominates for a handful of numbers).
+_TINY = 32
+
+
+def _level(
+    arr: np.ndarray,
+    names: tuple[str, ...],
+    f: int,
+    r: int,
+    idx: np.ndarray,
+    rho: np.ndarray,
+    tolerance: float,
+) -> FailureLevel:
+    """The :class:`FailureLevel` of f failures from its subsets and rho."""
+    m, n = arr.shape
+    C = rho.shape[0]
+    if C <= _TINY:
+        vals = rho.tolist()
+        k = vals.index(min(vals))
+        worst, best = vals[k], max(vals)
+        mean = sum(vals) / C
+        sum_squares = sum(v * v for v in vals)
+    else:
+        k = int(np.argmin(rho))
+        worst, best = float(rho[k]), float(rho.max())
+        mean = float(rho.mean())
+        sum_squares = float(np.einsum("i,i->", rho, rho))
+    failed = idx[k].tolist()
+    if n - f >= m:
+        lost = set(failed)
+        smin = float(_gesdd(arr[:, [c for c in range(n) if c not in lost]], full=False)[0][-1])
+    else:
+        smin = 0.0
+    b = bound(n, r, f)
+    if f > r:
+        equal = False  # eq. (13) is defined for f <= r; for f > r every rho is 0
+    elif C <= _TINY:
+        equal = all(abs(v - b) <= tolerance for v in vals)
+    else:
+        equal = bool(np.all(np.abs(rho - b) <= tolerance))
+    return FailureLevel(
+        f=f,
+        subsets=idx,
+        rho=rho,
+        joint_names=names,
+        worst=worst,
+        worst_subset=tuple(failed),
+        best=best,
+        mean=mean,
+        bound=b,
+        sum_squares=sum_squares,
+        expected_sum_squares=comb(r, f),
+        speed_retained=float(worst ** (1.0 / m)),
+        min_singular_value=smin,
+        equally_fault_tolerant=equal,
+        tolerance=tolerance,
+    )
 
 
 def analyze(
@@ -498,36 +618,28 @@ def analyze(
         raise InputError(f"cannot fail {K} of {n} joints; use --failures <= {n}")
     N, w = _null_space_and_singular_values(arr, hint=hint)
     levels = []
+    # the diagonal without cancellation: P_ii = |N_i|^2
+    diag = np.einsum("ia,ia->i", N, N)
+    if min(K, r) == 1:
+        computed = [(subsets(n, 1), diag)]
+    else:
+        from .minors import level_minors
+
+        P = np.einsum("ia,ja->ij", N, N)
+        P[np.arange(n), np.arange(n)] = diag
+        computed = level_minors(P, min(K, r), subsets)
     for f in range(1, K + 1):
-        idx = subsets(n, f)
-        rho = rho_from_null_space(N, f, idx)
-        k = int(np.argmin(rho))
-        keep = np.ones(n, dtype=bool)
-        keep[idx[k]] = False
-        reduced = arr[:, keep]
-        smin = float(_gesdd(reduced, full=False)[0][-1]) if reduced.shape[1] >= m else 0.0
-        b = bound(n, r, f)
-        worst = float(rho[k])
-        levels.append(
-            FailureLevel(
-                f=f,
-                subsets=idx,
-                rho=rho,
-                joint_names=names,
-                worst=worst,
-                worst_subset=tuple(int(i) for i in idx[k]),
-                best=float(rho.max()),
-                mean=float(rho.mean()),
-                bound=b,
-                sum_squares=float(np.sum(rho**2)),
-                expected_sum_squares=comb(r, f),
-                speed_retained=float(worst ** (1.0 / m)),
-                min_singular_value=smin,
-                # eq. (13) is defined for f <= r; for f > r every rho is 0 (no tolerance)
-                equally_fault_tolerant=bool(f <= r and np.all(np.abs(rho - b) <= tolerance)),
-                tolerance=tolerance,
-            )
-        )
+        if f <= r:
+            idx, minors = computed[f - 1]
+            if minors.shape[0] <= _TINY:
+                rho = np.array([math.sqrt(min(v, 1.0)) if v >= MINOR_EPS else 0.0
+                                for v in minors.tolist()])
+            else:
+                rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0)))
+        else:
+            idx = subsets(n, f)
+            rho = np.zeros(idx.shape[0])
+        levels.append(_level(arr, names, f, r, idx, rho, tolerance))
     return Report(
         joint_names=names,
         jacobian=arr,

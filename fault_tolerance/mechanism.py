@@ -9,6 +9,7 @@ order, a nominal configuration, joint limits and :meth:`Mechanism.jacobian`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -23,7 +24,13 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
     "position": (0, 1, 2),
     "orientation": (3, 4, 5),
     "planar": (0, 1, 5),
+    "planar-position": (0, 1),
 }
+
+#: Sources whose links carry inertias (the URDF ``<inertial>`` elements), so that
+#: :meth:`Mechanism.mass_matrix` is defined (a DH model's placeholder inertias are not;
+#: a DH table with ``mass`` columns is accepted too).
+INERTIAL_SOURCES = ("urdf", "example-robot-data")
 
 #: Batches at least this large use the vectorized chain; smaller ones loop over Pinocchio
 #: (measured on Panda: the chain costs 160 us at B = 1, 2.2 us/config at B = 100 like the
@@ -34,23 +41,30 @@ CHAIN_MIN_BATCH = 100
 REFERENCE_FRAMES = ("local_world_aligned", "world", "local")
 
 
+_REFERENCE_FRAMES: dict[str, Any] = {}
+
+
 def reference_frame(reference: str) -> Any:
     """The ``pin.ReferenceFrame`` named by one of :data:`REFERENCE_FRAMES`.
 
     Raises:
         InputError: an unknown name (the valid ones are listed).
     """
+    rf = _REFERENCE_FRAMES.get(reference)
+    if rf is not None:
+        return rf
     import pinocchio as pin
 
     if reference not in REFERENCE_FRAMES:
         raise InputError(
             f"unknown reference frame {reference!r}; valid: {', '.join(REFERENCE_FRAMES)}"
         )
-    return {
+    _REFERENCE_FRAMES.update({
         "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
         "world": pin.ReferenceFrame.WORLD,
         "local": pin.ReferenceFrame.LOCAL,
-    }[reference]
+    })
+    return _REFERENCE_FRAMES[reference]
 
 
 def frame_index(model: Any, name: str) -> int:
@@ -99,7 +113,8 @@ class Mechanism:
         joint_ids: Pinocchio joint ids of the analyzed joints, shape (n,).
         base_q: full model configuration (nq,) used for the joints that are not analyzed.
         matrix: the constant (m, n) Jacobian of matrix and strut sources.
-        struts: (n, 6) rows [n_i, r_i] of a strut table (strut sources only).
+        struts: (n, 6) rows [n_i, r_i] of a strut table, or (n, 8) [n_i, r_i, tb_i, tp_i] with
+            the attachment positions along each line (strut sources only).
         dh: the DH table (a dict with ``convention`` and the parameter arrays) of DH sources.
         package_dirs: mesh search directories of URDF sources.
         urdf_path: the URDF file of URDF and example-robot-data sources.
@@ -136,6 +151,10 @@ class Mechanism:
                     f"unknown task {self.task!r}; valid tasks: {', '.join(TASK_ROWS)}"
                 )
             object.__setattr__(self, "_data", self.model.createData())
+            if self.task == "planar-position":
+                from .planar import check_planar_axes
+
+                check_planar_axes(self)
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -237,7 +256,8 @@ class Mechanism:
                 f"{', '.join(self.joint_names)}",
                 self.joint_names,
             )
-        if not np.all(np.isfinite(arr)):
+        # one sum decides the common case (isfinite + all costs more than the Jacobian)
+        if not math.isfinite(float(np.einsum("i->", arr))) and not np.all(np.isfinite(arr)):
             bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(arr))]
             raise ConfigurationError(
                 f"configuration values must be finite; not finite for: {', '.join(bad)}",
@@ -284,7 +304,8 @@ class Mechanism:
         rf = reference_frame(reference)
         full = self.configuration(q)
         J6 = pin.computeFrameJacobian(self.model, self._data, full, self.frame_id, rf)
-        return J6[self._jacobian_index]
+        row_slice, col_slice, _ = self._lean
+        return J6[row_slice][:, col_slice].copy()
 
     def check_qs(self, qs: Any) -> np.ndarray:
         """Validate a batch of configurations once and return it as a (B, n) float array.
@@ -331,8 +352,14 @@ class Mechanism:
         col_slice = slice(int(cols[0]), int(cols[-1]) + 1) if contiguous else cols
         return row_slice, col_slice, self._q_layout
 
-    def _jacobians_pinocchio(self, arr: np.ndarray, reference: str) -> np.ndarray:
-        """The per-configuration Pinocchio loop with precomputed slices (B, m, n)."""
+    def _jacobians_pinocchio(
+        self, arr: np.ndarray, reference: str, tips: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The per-configuration Pinocchio loop with precomputed slices (B, m, n).
+
+        With ``tips`` (a (B, 3) array), also fills in the tip positions (the frame
+        placement that ``computeFrameJacobian`` updates).
+        """
         import pinocchio as pin
 
         rf = reference_frame(reference)
@@ -350,6 +377,8 @@ class Mechanism:
             J6 = pin.computeFrameJacobian(model, data, full, fid, rf)
             block = J6[row_slice]
             out[b] = block[:, col_slice]
+            if tips is not None:
+                tips[b] = data.oMf[fid].translation
         return out
 
     def jacobian_method(self, batch: int) -> str:
@@ -382,6 +411,87 @@ class Mechanism:
         if method == "pinocchio" or self.chain is None:
             return self._jacobians_pinocchio(arr, reference)
         return self.chain.jacobians(arr, np.array(self.task_rows), reference)
+
+    def jacobians_and_tips(
+        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`jacobians`, :meth:`tip_positions`) of a batch from one forward pass."""
+        if self.model is None:
+            raise InputError(f"{self.name} ({self.source}) has no kinematic model")
+        arr = self.check_qs(qs)
+        reference_frame(reference)
+        if method not in (None, "chain", "pinocchio"):
+            raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
+        method = method or self.jacobian_method(arr.shape[0])
+        if method == "pinocchio" or self.chain is None:
+            tips = np.empty((arr.shape[0], 3))
+            return self._jacobians_pinocchio(arr, reference, tips), tips
+        return self.chain.jacobians(arr, np.array(self.task_rows), reference, tips=True)
+
+    def mass_matrix(self, q: Any | None = None) -> np.ndarray:
+        """Joint-space inertia matrix of the analyzed joints at ``q``, shape (n, n).
+
+        Pinocchio's ``crba`` of the full model at :meth:`configuration` (q), restricted to
+        the analyzed joints' velocity indices. The joints that are not analyzed (fingers,
+        another arm, a torso) are held fixed, i.e. locked: their accelerations are zero and
+        the dynamics of the analyzed joints is exactly this block of the full matrix (the
+        same as ``crba`` of ``pin.buildReducedModel`` locking those joints). Units: kg m^2
+        for revolute joints, kg for prismatic ones (mixed entries kg m).
+
+        Raises:
+            ModelError: the source has no link inertias (DH tables without the optional
+                ``mass``/``com_*``/``inertia_*`` columns, strut tables and Jacobian
+                files), or the matrix is not positive definite (links without
+                inertia).
+        """
+        from .errors import ModelError
+
+        dh_inertias = self.dh is not None and self.dh.get("inertias") is not None
+        if self.model is None or (self.source not in INERTIAL_SOURCES and not dh_inertias):
+            kind = {"dh": "a DH table without mass/com/inertia columns",
+                    "struts": "a strut table",
+                    "jacobian": "a Jacobian matrix"}.get(self.source, f"a {self.source} source")
+            fix = ("add mass, com_x/y/z and inertia_* columns to the table, "
+                   if self.source == "dh" else "")
+            raise ModelError(
+                f"{self.name} is {kind}, which has no link masses or inertias, so its "
+                "joint-space inertia matrix (needed for free-swinging failures) is unknown; "
+                f"{fix}use a URDF or example-robot-data robot, or pass the inertia matrix "
+                "yourself"
+            )
+        import pinocchio as pin
+
+        full = self.configuration(q)
+        try:
+            M = np.array(pin.crba(self.model, self._data, full), dtype=float)
+        except Exception as e:  # pinocchio raises plain RuntimeError/ValueError
+            raise ModelError(f"{self.name}: crba failed: {e}") from e
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        block = M[np.ix_(self.v_indices, self.v_indices)]
+        eig = np.linalg.eigvalsh(block)
+        if not np.all(np.isfinite(eig)) or eig[0] <= 1e-12 * max(abs(eig[-1]), 1e-300):
+            raise ModelError(
+                f"{self.name}: the joint-space inertia matrix of the analyzed joints is not "
+                f"positive definite (smallest eigenvalue {eig[0]:.3g}); some moving links "
+                "have no mass or inertia in the model"
+            )
+        return block
+
+    def mass_matrices(self, qs: Any) -> np.ndarray:
+        """Inertia matrices of a batch of configurations, (B, n) -> (B, n, n).
+
+        Same values as :meth:`mass_matrix` row by row (one ``crba`` per configuration).
+        """
+        arr = np.atleast_2d(np.asarray(qs, dtype=float))
+        if arr.ndim != 2 or arr.shape[1] != self.n:
+            raise ConfigurationError(
+                f"configurations must have shape (B, {self.n}), got {arr.shape}",
+                self.joint_names,
+            )
+        if not len(arr):
+            self.mass_matrix(None)  # the same error for sources without inertias
+            return np.zeros((0, self.n, self.n))
+        return np.stack([self.mass_matrix(q) for q in arr])
 
     def tip_positions(self, qs: Any) -> np.ndarray:
         """Tip frame positions in the world frame, (B, n) -> (B, 3), metres."""

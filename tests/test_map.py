@@ -35,6 +35,7 @@ def _samples(mech, samples, chunk_size, seed):
     ])
 
 
+@pytest.mark.slow
 def test_chunks_depend_on_seed_and_index_only():
     a = unit_chunk(7, 3, 5, 64)
     assert np.array_equal(a, unit_chunk(7, 3, 5, 64))
@@ -48,6 +49,7 @@ def test_chunks_depend_on_seed_and_index_only():
     assert np.all(qs >= mech.lower) and np.all(qs <= mech.upper)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["table2-7r", "panda"])
 def test_statistics_match_column_deletion_loop(name):
     samples, chunk, seed, voxel = 240, 100, 7, 0.4
@@ -86,6 +88,7 @@ def test_statistics_match_column_deletion_loop(name):
         near_edge = np.sum(np.abs(x * RHO_BINS - np.round(x * RHO_BINS)) < 1e-6)
         assert np.abs(lvl.histogram - hist).sum() <= 2 * near_edge
         assert lvl.histogram.sum() == samples
+        assert lvl.fraction_at_threshold == np.mean(x >= res.threshold * lvl.bound)
         if f <= r:
             expected = np.bincount(arg[:, f - 1], minlength=comb(mech.n, f)) / samples
             np.testing.assert_array_equal(lvl.worst_fraction, expected)
@@ -150,6 +153,7 @@ def test_planar_small_map_stays_in_disc():
     assert np.allclose(tips[:, 2], 0.0)
 
 
+@pytest.mark.slow
 def test_in_process_map_does_not_import_dask():
     import subprocess
     import sys
@@ -187,6 +191,8 @@ def test_bad_arguments():
         ft_map("panda", samples=0)
     with pytest.raises(InputError, match="voxel must be a positive"):
         ft_map("panda", samples=10, voxel=-1.0)
+    with pytest.raises(InputError, match="voxel must be a number"):
+        ft_map("panda", samples=10, voxel="big")
     with pytest.raises(InputError, match="threshold"):
         ft_map("panda", samples=10, threshold=2.0)
     with pytest.raises(InputError, match="max_failures must be <= n"):
@@ -210,7 +216,9 @@ def _assert_identical(a, b):
 @pytest.mark.slow
 def test_two_workers_bitwise_identical_to_in_process_panda_50k():
     pytest.importorskip("distributed")
-    kwargs = dict(samples=50_000, max_failures=1, seed=3, voxel=0.1, chunk_size=4096)
+    # the default chunk size: arrays large enough for threaded BLAS in this process, while
+    # Dask workers run BLAS single-threaded (a threaded dot product is not reproducible)
+    kwargs = dict(samples=50_000, max_failures=1, seed=3, voxel=0.1)
     local = ft_map("panda", **kwargs)
     dask = ft_map("panda", workers=2, **kwargs)
     _assert_identical(local, dask)

@@ -56,8 +56,9 @@ def add_source_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--task",
         default="spatial",
-        choices=("spatial", "position", "orientation", "planar"),
-        help="task space: spatial (6), position (3), orientation (3), planar (x, y, yaw)",
+        choices=("spatial", "position", "orientation", "planar", "planar-position"),
+        help="task space: spatial (6), position (3), orientation (3), planar (x, y, yaw), "
+        "planar-position (x, y; an arm whose axes are all parallel to z)",
     )
     parser.add_argument(
         "--transpose", action="store_true", help="a Jacobian CSV is stored as J^T (n rows)"
@@ -107,8 +108,8 @@ def parse_names(text: str | None) -> list[str] | None:
     return names
 
 
-def load_from_args(args: argparse.Namespace) -> Any:
-    """Load the mechanism that the source options describe."""
+def load_from_args(args: argparse.Namespace, geometry: bool = True) -> Any:
+    """Load the mechanism that the source options describe (meshes only with ``geometry``)."""
     import warnings
 
     from ..errors import FaultToleranceWarning
@@ -123,6 +124,7 @@ def load_from_args(args: argparse.Namespace) -> Any:
             task=args.task,
             package_dirs=tuple(args.package_dir),
             transpose=args.transpose,
+            geometry=geometry,
         )
     for w in caught:
         if issubclass(w.category, FaultToleranceWarning):
