@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fault_tolerance as ft
 from fault_tolerance.kernel import worst_case
@@ -230,3 +232,45 @@ def test_errors():
         ft.rank("eq11-jacobian", orders="some", samples=4)
     with pytest.raises(ft.FaultToleranceError):
         ft.rank("table1-gsp7", orders=2, samples=4)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    samples=st.integers(1, 120),
+    cuts=st.lists(st.integers(1, 119), max_size=4),
+    nan_fraction=st.sampled_from([0.0, 0.1, 1.0]),
+)
+def test_property_partials_independent_of_blocking(seed, samples, cuts, nan_fraction):
+    rng = np.random.default_rng(seed)
+    vals = rng.exponential(size=(1, samples, 2))
+    vals[0, rng.random(samples) < nan_fraction, 1] = np.nan
+    sing = np.isnan(vals[..., 1])
+    k = keep_count(samples)
+    edges = [0, *sorted({c for c in cuts if c < samples}), samples]
+    parts = [reduce_block(vals[:, a:b], sing[:, a:b], k) for a, b in zip(edges, edges[1:])]
+    got = finalize(merge(parts))[0]
+    for q in range(2):
+        v = vals[0, :, q]
+        v = v[~np.isnan(v)]
+        if v.size == 0:
+            assert np.isnan(got[2 * q]) and np.isnan(got[2 * q + 1])
+            continue
+        assert got[2 * q] == pytest.approx(v.mean(), rel=1e-12)
+        assert got[2 * q + 1] == pytest.approx(np.quantile(v, 0.05), rel=1e-12, abs=1e-15)
+    assert got[-1] == pytest.approx(sing.mean())
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), flips=st.lists(st.booleans(), min_size=7, max_size=7))
+def test_property_equivalence_key_invariant_under_motion_and_signs(seed, flips):
+    J = resolve_source("eq11-jacobian").jacobian
+    d, m = J[:3].T, J[3:].T
+    rng = np.random.default_rng(seed)
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    R = Q * np.sign(np.linalg.det(Q))
+    t = rng.normal(size=3) * 3
+    s = np.where(flips, -1.0, 1.0)[:, None]
+    d2 = (d @ R.T) * s
+    m2 = (m @ R.T + np.cross(t, d @ R.T)) * s
+    assert equivalence_key(*line_gram(d2, m2)) == equivalence_key(*line_gram(d, m))

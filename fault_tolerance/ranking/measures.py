@@ -153,7 +153,8 @@ def finalize(part: Partial) -> np.ndarray:
     x0 = np.take_along_axis(part.smallest, lo_c[..., None], axis=2)[..., 0]
     x1 = np.take_along_axis(part.smallest, hi_c[..., None], axis=2)[..., 0]
     x1 = np.where(lo + 1 < part.count, x1, x0)
-    q = x0 + (h - lo) * (x1 - x0)
+    with np.errstate(invalid="ignore"):  # inf - inf where a quantity has no value
+        q = x0 + (h - lo) * (x1 - x0)
     out[:, 1 : 2 * Q : 2] = np.where(part.count > 0, q, np.nan)
     out[:, -1] = part.singular / max(part.samples, 1)
     return out
