@@ -85,3 +85,13 @@ def test_planar_position_batch_jacobians_match_single():
     Js = mech.jacobians(qs)
     assert Js.shape == (40, 2, 4)
     np.testing.assert_allclose(Js, np.stack([mech.jacobian(q) for q in qs]), atol=1e-12)
+
+
+@pytest.mark.slow
+def test_search_reaches_theorem_5_in_the_planar_position_task(capsys):
+    # from random starts only (not the nominal optimum): the optimum is (1/2) sin(pi/4)
+    code = main(["search", "planar4r", "--task", "planar-position", "--failures", "2",
+                 "--starts", "20", "--seed", "1", "--no-nominal", "--quiet"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "0.70711" in out and "0.35355" in out
