@@ -73,7 +73,7 @@ def run(mech, K, nominal, seed, target, **kw) -> dict:
         if not np.isfinite(first_cpu[0]) and best and reached(best, target):
             first_cpu[0] = time.process_time() - c0
 
-    res = ft.search(mech, failures=K, seed=seed, include_nominal=nominal, callback=callback,
+    res = ft.search(mech, max_failures=K, seed=seed, include_nominal=nominal, callback=callback,
                     **kw)
     cpu = time.process_time() - c0
     hit = [h[0] for h in res.history if reached(h[3], target)]

@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
     mech = ft.load(args.robot)
-    result = ft.search(mech, failures=1, starts=args.starts, seed=args.seed, progress=True,
+    result = ft.search(mech, max_failures=1, starts=args.starts, seed=args.seed, progress=True,
                        screen=args.screen, min_manipulability=0, include_nominal=True)
     values = result.start_values[:, 0]
     best = result.level(1).worst

@@ -40,18 +40,31 @@ from .errors import (
     JointNotFound,
     ModelError,
     NotRedundantError,
+    ProblemTooLarge,
     SearchError,
     SingularConfigurationError,
     SourceNotFound,
     TableFormatError,
     ViewerError,
 )
+from .failures import (
+    FailureReport,
+    FreeLevel,
+    ProbabilityReport,
+    analyze_failures,
+    failure_probabilities,
+    free_swinging_jacobian,
+    free_swinging_rho,
+)
 from .gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
 from .kernel import WorstCase, singular_mask, worst_case
 from .loaders import builtin_robots, load, robot_names
 from .mapping import MapResult, map
 from .mechanism import Mechanism
+from .mechanism_analysis import analyze_mechanism
+from .ranking import RankResult, rank
 from .theory import TheoryReport, equal_fault_tolerance, integrality, theory
+from .units import q_from_degrees, q_to_degrees
 from .viewer import ViewScene, view
 
 __all__ = [
@@ -61,14 +74,19 @@ __all__ = [
     "DesignError",
     "DesignLevel",
     "FailureLevel",
+    "FailureReport",
     "FaultToleranceError",
     "FrameNotFound",
+    "FreeLevel",
     "InputError",
     "JointNotFound",
     "MapResult",
     "Mechanism",
     "ModelError",
     "NotRedundantError",
+    "ProbabilityReport",
+    "ProblemTooLarge",
+    "RankResult",
     "Report",
     "SearchError",
     "SearchResult",
@@ -82,11 +100,16 @@ __all__ = [
     "WorstCase",
     "__version__",
     "analyze",
+    "analyze_failures",
+    "analyze_mechanism",
     "bound",
     "builtin_robots",
     "design_robot",
     "dh_from_jacobian",
     "equal_fault_tolerance",
+    "failure_probabilities",
+    "free_swinging_jacobian",
+    "free_swinging_rho",
     "integrality",
     "jacobian_derivative",
     "load",
@@ -96,6 +119,9 @@ __all__ = [
     "optimal_null_space",
     "principal_minors",
     "projector",
+    "q_from_degrees",
+    "q_to_degrees",
+    "rank",
     "relative_manipulability",
     "rho_from_null_space",
     "rho_gradient",

@@ -15,6 +15,7 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from math import comb
 from typing import Any
@@ -26,6 +27,9 @@ from .errors import InputError
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
+#: Members per block inside :func:`worst_case_jacobians` (measured: 0.66 us/config at
+#: 1024, 0.76 at 10,000 for the Gram-Schmidt factor of Panda Jacobians).
+_BLOCK = 1024
 
 
 def singular_mask(jacobians: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
@@ -83,10 +87,22 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
     """
     B, m, n = arr.shape
     A = np.ascontiguousarray(np.moveaxis(arr, 0, -1))
-    bad = ~np.isfinite(A).all(axis=(0, 1))
-    if bad.any():
+    with np.errstate(over="ignore", invalid="ignore"):
+        nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
+    # a NaN or infinite entry makes its row norm non-finite (so does an overflow), and
+    # rows below ~1e-150 may underflow: check those members entry by entry
+    suspect = np.flatnonzero(~(np.isfinite(nr) & (nr > 1e-140)).all(axis=0))
+    bad = np.zeros(B, dtype=bool)
+    if suspect.size:
+        bad[suspect] = ~np.isfinite(A[:, :, suspect]).all(axis=(0, 1))
         A[:, :, bad] = np.eye(m, n)[:, :, None]
-    nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
+        odd = suspect[~bad[suspect]]
+        if odd.size:  # finite but huge or tiny rows: norms after scaling by max |entry|
+            sub = A[:, :, odd]
+            scale = np.abs(sub).max(axis=1)
+            unit = sub / np.where(scale > 0.0, scale, 1.0)[:, None]
+            nr[:, odd] = scale * np.sqrt(np.einsum("ijb,ijb->ib", unit, unit))
+        nr[:, bad] = 1.0
     zero = (nr == 0.0).any(axis=0)
     E = A / np.where(nr == 0.0, 1.0, nr)[:, None, :]
     if zero.any():
@@ -118,8 +134,9 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
 
 #: Single-failure rho^2 below this are recomputed from the off-diagonal entries of P
 #: (P_ii = sum_{j != i} P_ij^2 / (1 - P_ii), P being a projector), which avoids the
-#: cancellation of 1 - |q_i|^2 when rho -> 0.
-_SMALL_P = 1e-4
+#: cancellation of 1 - |q_i|^2 when rho -> 0. Above it, 1 - |q_i|^2 has an absolute
+#: error ~ m eps, i.e. an error below 1e-12 in rho.
+_SMALL_P = 1e-6
 
 
 def projector_diagonal(fac: Factor) -> np.ndarray:
@@ -127,15 +144,13 @@ def projector_diagonal(fac: Factor) -> np.ndarray:
     Q = fac.q
     c = np.einsum("kib,kib->ib", Q, Q)
     diag = 1.0 - c
-    small = np.flatnonzero((diag < _SMALL_P).any(axis=0))
-    if small.size:
-        Qs = Q[:, :, small]
-        off = np.einsum("kib,kjb->ijb", Qs, Qs)
-        n = Q.shape[1]
-        off[np.arange(n), np.arange(n)] = 0.0
-        cs = c[:, small]
-        acc = np.einsum("ijb,ijb->ib", off, off) / np.where(cs > 0.0, cs, 1.0)
-        diag[:, small] = np.where(diag[:, small] < _SMALL_P, acc, diag[:, small])
+    i, b = np.nonzero(diag < _SMALL_P)
+    if i.size:
+        # only the (joint, configuration) pairs concerned: P_ij = -q_i . q_j for all j
+        dots = np.einsum("kjp,kp->jp", Q[:, :, b], Q[:, i, b])
+        dots[i, np.arange(i.size)] = 0.0
+        ci = c[i, b]
+        diag[i, b] = np.einsum("jp,jp->p", dots, dots) / np.where(ci > 0.0, ci, 1.0)
     return diag
 
 
@@ -174,12 +189,44 @@ def minors_batch(P: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
     return np.linalg.det(np.moveaxis(sub, -1, 0))
 
 
-def _sigma_min(fac: Factor, members: np.ndarray | None = None) -> np.ndarray:
-    """sigma_min(J) from the m x m factor diag(row_norms) L (task units)."""
+def _lower_inverse(M: np.ndarray) -> np.ndarray:
+    """Inverses of a (m, m, B) stack of lower-triangular matrices, by forward substitution."""
+    m = M.shape[0]
+    X = np.zeros_like(M)
+    for i in range(m):
+        inv = 1.0 / M[i, i]
+        X[i, i] = inv
+        if i:
+            X[i, :i] = -np.einsum("kb,kjb->jb", M[i, :i], X[:i, :i]) * inv
+    return X
+
+
+def _sigma_min(fac: Factor, arr: np.ndarray) -> np.ndarray:
+    """sigma_min(J) (task units) of the regular members, from the m x m factor.
+
+    J = M Q with M = diag(row_norms) L lower triangular, so sigma_min(J) = sigma_min(M)
+    = 1 / sqrt(lambda_max(W)), W = M^-T M^-1: the largest eigenvalue of a symmetric m x m
+    matrix (batched ``eigvalsh``, relative accuracy ~ eps), with M^-1 by forward
+    substitution (relative accuracy ~ eps cond(J), like an SVD of J). Singular members
+    get NaN here (the caller takes their SVD).
+    """
     M = fac.row_norms[:, None, :] * fac.lower
-    if members is not None:
-        M = M[:, :, members]
-    return np.linalg.svd(np.moveaxis(M, -1, 0), compute_uv=False)[:, -1]
+    m, _, B = M.shape
+    M[:, :, fac.singular] = np.eye(m)[:, :, None]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        X = _lower_inverse(M)
+        W = np.einsum("kib,kjb->bij", X, X)
+    fine = np.isfinite(W).all(axis=(1, 2))
+    lam = np.zeros(B)
+    lam[fine] = np.linalg.eigvalsh(W if fine.all() else W[fine])[:, -1]
+    with np.errstate(divide="ignore"):
+        out = 1.0 / np.sqrt(lam)
+    # over- or underflow of M^-1 (entries beyond ~1e+-150): the SVD of J for those
+    rest = np.flatnonzero(~(np.isfinite(out) & (lam > 0.0)) & ~fac.singular)
+    if rest.size:
+        out[rest] = np.linalg.svd(arr[rest], compute_uv=False)[:, -1]
+    out[fac.singular] = np.nan
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,6 +243,8 @@ class WorstCase:
         manipulability: (B,) w(J) = sqrt(det(J J^T)) (task units).
         singular: (B,) True where J is numerically rank-deficient (:func:`singular_mask`).
         bounds: (K,) bound (9) for each f.
+        tip_positions: (B, 3) tip positions (metres) from the same forward pass, when
+            :func:`worst_case` was asked for them (``tip_positions=True``), else None.
     """
 
     max_failures: int
@@ -206,6 +255,7 @@ class WorstCase:
     manipulability: np.ndarray
     singular: np.ndarray
     bounds: np.ndarray
+    tip_positions: np.ndarray | None = None
 
     def __len__(self) -> int:
         """Number of configurations."""
@@ -240,6 +290,10 @@ def worst_case_jacobians(
         return WorstCase(K, e, e.astype(np.int64), np.zeros((0, n)), np.zeros(0),
                          np.zeros(0), np.zeros(0, dtype=bool),
                          np.array([bound(n, n - m, f) for f in range(1, K + 1)]))
+    if B > _BLOCK:
+        # cache-sized blocks (the (m, n, B) temporaries of a block stay in L2)
+        return concatenate([worst_case_jacobians(arr[i : i + _BLOCK], K, singular_values)
+                            for i in range(0, B, _BLOCK)])
     if B == 1:
         # numpy's einsum takes another summation path for a batch of one; evaluate a
         # batch of two so that a row's result never depends on the chunk it is in
@@ -267,8 +321,9 @@ def worst_case_jacobians(
     which[singular] = -1
     rho1 = rho1.copy()
     rho1[singular] = np.nan
-    w = np.prod(fac.row_norms * fac.pivots, axis=0)
-    sigma = _sigma_min(fac) if singular_values else np.full(B, np.nan)
+    with np.errstate(over="ignore"):
+        w = np.prod(fac.row_norms * fac.pivots, axis=0)
+    sigma = _sigma_min(fac, arr) if singular_values else np.full(B, np.nan)
     if singular_values and singular.any():
         # the factor of a singular member is meaningless: the SVD of J itself
         bad = np.flatnonzero(singular)
@@ -303,14 +358,21 @@ def concatenate(parts: list[WorstCase]) -> WorstCase:
         manipulability=np.concatenate([p.manipulability for p in parts]),
         singular=np.concatenate([p.singular for p in parts]),
         bounds=first.bounds,
+        tip_positions=None if first.tip_positions is None else np.concatenate(
+            [p.tip_positions for p in parts]),
     )
 
 
-def _jacobians(mech: Any, qs: np.ndarray, method: str | None) -> np.ndarray:
-    """The chunk's Jacobians, all chunks by the same method (bit-identical rows)."""
+def _chunk(
+    mech: Any, qs: np.ndarray, method: str | None, K: int, singular_values: bool, tips: bool
+) -> WorstCase:
+    """One chunk; every chunk's Jacobians by the same method (bit-identical rows)."""
     if method is None:
-        return mech.jacobians(qs)
-    return mech.jacobians(qs, method=method)
+        return worst_case_jacobians(mech.jacobians(qs), K, singular_values)
+    if tips:
+        J, P = mech.jacobians_and_tips(qs, method=method)
+        return dataclasses.replace(worst_case_jacobians(J, K, singular_values), tip_positions=P)
+    return worst_case_jacobians(mech.jacobians(qs, method=method), K, singular_values)
 
 
 def worst_case(
@@ -319,6 +381,7 @@ def worst_case(
     max_failures: int = 1,
     chunk_size: int = CHUNK_SIZE,
     singular_values: bool = True,
+    tip_positions: bool = False,
 ) -> WorstCase:
     """Worst-case rho per f <= ``max_failures`` for each configuration of ``qs``.
 
@@ -328,6 +391,8 @@ def worst_case(
         max_failures: K >= 1.
         chunk_size: configurations per chunk (memory is O(chunk_size * C(n, K))).
         singular_values: compute sigma_min(J) (else NaN; see :func:`worst_case_jacobians`).
+        tip_positions: also return the tip positions, from the same forward pass (serial
+            arms only).
 
     Returns:
         A :class:`WorstCase` with B rows, independent of ``chunk_size``.
@@ -345,10 +410,11 @@ def worst_case(
     arr = mech.check_qs(arr)
     # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
     method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
+    if tip_positions and not mech.has_kinematics:
+        raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
     parts = [
-        worst_case_jacobians(
-            _jacobians(mech, arr[i : i + chunk], method), int(max_failures), singular_values
-        )
+        _chunk(mech, arr[i : i + chunk], method, int(max_failures), singular_values,
+               tip_positions)
         for i in range(0, max(arr.shape[0], 1), chunk)
     ]
     return concatenate(parts)

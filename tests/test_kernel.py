@@ -145,7 +145,8 @@ def test_fast_kernel_matches_svd_oracle_on_1e5(name, K):
     np.testing.assert_array_equal(ft.worst_case_batch(J, K), wc.worst[:, K - 1])
 
 
-@pytest.mark.parametrize("name,K", [("panda", 1), ("table4-8r", 2), ("random6x12", 2)])
+@pytest.mark.parametrize("name,K", [pytest.param("panda", 1, marks=pytest.mark.slow),
+                                    ("table4-8r", 2), ("random6x12", 2)])
 def test_fast_kernel_matches_column_deletion(name, K):
     J, expect, near = _with_hard_members(_stack(name, 3000, 11), 12, near_mask=True)
     wc = ft.kernel.worst_case_jacobians(J, K)
@@ -216,6 +217,7 @@ def test_one_bad_member_does_not_poison_the_batch():
     assert np.isnan(dirty.worst[2]).all() and np.isnan(dirty.sigma_min[2])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("chunks", [(1, 50, 4096), (3, 64, 1000)])
 def test_chunk_size_independent_both_jacobian_methods(chunks):
     mech = ft.load("panda")
@@ -295,9 +297,10 @@ def test_jacobians_match_pinocchio_on_loaded_robots(name):
 
 
 def test_jacobians_joint_off_the_chain_is_a_zero_column():
-    mech = ft.load("talos", tip="gripper_left_base_link", joints=[
-        "arm_left_1_joint", "arm_left_2_joint", "arm_left_3_joint", "arm_left_4_joint",
-        "arm_left_5_joint", "arm_left_6_joint", "arm_left_7_joint", "arm_right_1_joint"])
+    with pytest.warns(ft.errors.FaultToleranceWarning, match="does not move the tip"):
+        mech = ft.load("talos", tip="gripper_left_base_link", joints=[
+            "arm_left_1_joint", "arm_left_2_joint", "arm_left_3_joint", "arm_left_4_joint",
+            "arm_left_5_joint", "arm_left_6_joint", "arm_left_7_joint", "arm_right_1_joint"])
     qs = np.random.default_rng(13).uniform(-1, 1, size=(110, mech.n))
     got = mech.jacobians(qs, method="chain")
     assert np.all(got[:, :, -1] == 0.0)
@@ -369,13 +372,44 @@ def test_streamed_json_equals_the_dict(name, K, monkeypatch):
     import json
 
     import fault_tolerance.report_json as rj
-    from fault_tolerance.cli.analyze import analyze_mechanism, report_dict
+    from fault_tolerance.cli.analyze import report_dict
     from fault_tolerance.outputs import to_json
 
     monkeypatch.setattr(rj, "CHUNK", 7)
     mech = ft.load(name)
-    rep = analyze_mechanism(mech, mech.q0 + 0.1, K, 1e-3)
+    rep = ft.analyze_mechanism(mech, mech.q0 + 0.1, max_failures=K)
     buf = io.StringIO()
     rj.write_report_json(report_dict(mech, mech.q0 + 0.1, rep, indices=False), rep, buf)
     assert json.loads(buf.getvalue()) == json.loads(to_json(report_dict(mech, mech.q0 + 0.1, rep)))
     assert buf.getvalue().count("\n") == 1
+
+
+def test_worst_case_tip_positions_from_the_same_pass():
+    mech = ft.load("panda")
+    qs = np.random.default_rng(14).uniform(-2, 2, size=(150, 7))
+    wc = ft.worst_case(mech, qs, 1, chunk_size=64, tip_positions=True)
+    want = np.array([mech.tip_pose(q).translation for q in qs])
+    np.testing.assert_allclose(wc.tip_positions, want, atol=1e-12)
+    plain = ft.worst_case(mech, qs, 1, chunk_size=64)
+    assert plain.tip_positions is None
+    np.testing.assert_array_equal(plain.worst, wc.worst)
+    J, P = mech.jacobians_and_tips(qs[:3])
+    np.testing.assert_allclose(J, np.stack([mech.jacobian(q) for q in qs[:3]]), atol=1e-12)
+    np.testing.assert_allclose(P, want[:3], atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e-9, 1e8, 1e200])
+def test_kernel_is_scale_free_to_extreme_units(scale):
+    J = np.random.default_rng(15).normal(size=(50, 6, 9))
+    ref = ft.kernel.worst_case_jacobians(J, 2)
+    scaled = J.copy()
+    scaled[:, :3] *= scale  # the linear rows in other units
+    wc = ft.kernel.worst_case_jacobians(scaled, 2)
+    assert not wc.singular.any()
+    np.testing.assert_allclose(wc.worst, ref.worst, atol=1e-12)
+    np.testing.assert_array_equal(wc.worst_subset, ref.worst_subset)
+    # sigma_min in task units: mixing 1e-9 and 1 makes cond(J) ~ 1e9, and any float64
+    # method (the SVD too) is accurate to ~ eps cond(J) relative
+    s = np.linalg.svd(scaled, compute_uv=False)
+    cond = s[:, 0] / s[:, -1]
+    assert np.all(np.abs(wc.sigma_min / s[:, -1] - 1.0) <= np.maximum(1e-9, 1e-14 * cond))

@@ -35,6 +35,7 @@ def _samples(mech, samples, chunk_size, seed):
     ])
 
 
+@pytest.mark.slow
 def test_chunks_depend_on_seed_and_index_only():
     a = unit_chunk(7, 3, 5, 64)
     assert np.array_equal(a, unit_chunk(7, 3, 5, 64))
@@ -48,6 +49,7 @@ def test_chunks_depend_on_seed_and_index_only():
     assert np.all(qs >= mech.lower) and np.all(qs <= mech.upper)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["table2-7r", "panda"])
 def test_statistics_match_column_deletion_loop(name):
     samples, chunk, seed, voxel = 240, 100, 7, 0.4
@@ -214,7 +216,9 @@ def _assert_identical(a, b):
 @pytest.mark.slow
 def test_two_workers_bitwise_identical_to_in_process_panda_50k():
     pytest.importorskip("distributed")
-    kwargs = dict(samples=50_000, max_failures=1, seed=3, voxel=0.1, chunk_size=4096)
+    # the default chunk size: arrays large enough for threaded BLAS in this process, while
+    # Dask workers run BLAS single-threaded (a threaded dot product is not reproducible)
+    kwargs = dict(samples=50_000, max_failures=1, seed=3, voxel=0.1)
     local = ft_map("panda", **kwargs)
     dask = ft_map("panda", workers=2, **kwargs)
     _assert_identical(local, dask)

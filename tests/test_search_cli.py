@@ -78,7 +78,7 @@ def test_html_export_of_the_found_configuration(run_cli, tmp_path):
 @pytest.mark.parametrize(
     "argv,match",
     [
-        (["--starts", "0"], "--starts must be >= 1"),
+        (["--starts", "0"], "--starts must be a whole number >= 1"),
         (["--time-limit", "0"], "--time-limit must be a positive"),
         (["--time-limit", "-2"], "--time-limit must be a positive"),
         (["--failures", "0"], "--failures must be >= 1"),
@@ -163,10 +163,10 @@ def test_mixed_chain_warns_and_takes_a_length_scale(run_cli):
 @pytest.mark.parametrize(
     "argv,match",
     [
-        (["--min-manipulability", "-1"], "--min-manipulability must be >= 0"),
-        (["--min-sigma", "-0.1"], "--min-sigma must be >= 0"),
+        (["--min-manipulability", "-1"], "--min-manipulability must be a number >= 0"),
+        (["--min-sigma", "-0.1"], "--min-sigma must be a number >= 0"),
         (["--robust-radius", "-1"], "--robust-radius must be >= 0"),
-        (["--screen", "-5"], "--screen must be >= 0"),
+        (["--screen", "-5"], "--screen must be a whole number >= 0"),
         (["--length-scale", "0"], "--length-scale must be a positive"),
         (["--objective", "fast"], "invalid choice"),
         (["--tradeoff", "--min-manipulability", "0.1"], "--tradeoff chooses the floors"),

@@ -99,12 +99,12 @@ def test_length_scale_multiplies_the_prismatic_columns(tiago):
     assert "torso_lift_joint" in tiago.unit_warning()
     assert tiago.mixed_units and not ft.load("panda").mixed_units
     assert ft.load("panda").unit_warning() is None
-    with pytest.raises(ft.InputError, match="length scale"):
+    with pytest.raises(ft.InputError, match="length_scale"):
         tiago.with_length_scale(0.0)
 
 
 def test_search_takes_the_length_scale(tiago):
-    result = ft.search(tiago, failures=1, starts=3, seed=0, screen=1024, length_scale=0.5,
+    result = ft.search(tiago, max_failures=1, starts=3, seed=0, screen=1024, length_scale=0.5,
                        robust_radius=0)
     assert result.length_scale == 0.5
     assert result.warnings and "prismatic" in result.warnings[0]

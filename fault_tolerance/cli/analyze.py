@@ -8,18 +8,30 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import Report, analyze
-from ..errors import InputError, NotRedundantError
-from ..outputs import check_output_path, save_figure
+from ..analysis import Report
+from ..mechanism_analysis import analyze_mechanism
+from ..outputs import FIGURE_SUFFIXES, OutputBatch, json_document
 from ..report_json import write_report_json
 from .common import (
     add_length_scale_argument,
     add_q_arguments,
     add_source_arguments,
     apply_length_scale,
+    console,
+    count,
+    info,
     load_from_args,
+    number,
     q_from_args,
 )
+from .failure_options import (
+    add_failure_arguments,
+    check_failure_args,
+    failure_report_from_args,
+    print_failure_sections,
+    wants_failure_models,
+)
+from .terminal import for_stdout, markup_safe, plain_title, visible
 
 EPILOG = """examples:
   fault-tolerance analyze table2-7r
@@ -28,6 +40,8 @@ EPILOG = """examples:
   fault-tolerance analyze panda --q -30,20,10,-100,0,90,45 --degrees
   fault-tolerance analyze my_platform.csv
   fault-tolerance analyze my_arm.urdf --tip tool0 --package-dir ./meshes
+  fault-tolerance analyze panda --failure-mode both --q 0.3,-0.5,0.2,-2.0,0.1,1.8,0.6
+  fault-tolerance analyze panda --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
 """
 
 
@@ -44,72 +58,72 @@ def register(sub: Any) -> None:
     )
     add_source_arguments(p)
     add_q_arguments(p)
-    p.add_argument("--failures", type=int, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, metavar="K",
                    help="analyze f = 1..K failed joints (default min(r, 3))")
-    p.add_argument("--tolerance", type=float, default=1e-3,
+    p.add_argument("--tolerance", type=number, default=1e-3,
                    help="tolerance on rho for 'equally fault tolerant' (default 1e-3)")
-    p.add_argument("--top", type=int, default=12, metavar="N",
+    p.add_argument("--top", type=count, default=12, metavar="N",
                    help="rows per table in the human output, worst first (default 12; 0 = all)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save a bar chart (and pair heatmap)")
+    add_failure_arguments(p)
     add_length_scale_argument(p)
     p.set_defaults(func=run)
 
 
-def analyze_mechanism(mech: Any, q: np.ndarray, failures: int | None, tolerance: float) -> Report:
-    """Analyze a mechanism at q, with the planar hint for singular spatial Jacobians."""
-    if failures is not None and failures < 1:
-        raise InputError(f"--failures must be >= 1, got {failures}")
-    J = mech.jacobian(q)
-    hint = ""
-    if mech.has_kinematics and mech.task == "spatial":
-        scale = float(np.abs(J).max()) or 1.0
-        if np.allclose(J[[2, 3, 4]], 0, atol=1e-9 * scale):
-            hint = "the arm is planar: try --task planar"
-        else:
-            hint = "try another configuration (--q)"
-    if mech.n <= mech.m:
-        raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
-    return analyze(J, max_failures=failures, joint_names=mech.joint_names,
-                   tolerance=tolerance, hint=hint)
+def report_dict(mech: Any, q: np.ndarray, report: Report, indices: bool = True,
+                failures: Any = None) -> dict:
+    """The ``--json`` body: the report plus the robot, source, task and q (docs/schema.md).
 
-
-def report_dict(mech: Any, q: np.ndarray, report: Report, indices: bool = True) -> dict:
-    """The ``--json`` object: the report plus the robot, source, task and q."""
+    ``failures`` is the optional :class:`~fault_tolerance.failures.FailureReport` (its
+    ``failure_mode``, ``free_swinging`` and ``probabilities`` keys; ``failures`` holds the
+    free-swinging levels in mode free).
+    """
     out = {"robot": mech.name, "source": mech.source, "task": mech.task,
            "tip": mech.tip_frame, "q": [float(v) for v in q]}
     out.update(report.to_dict(indices))
+    out.update(failures.to_dict(indices) if failures is not None
+               else {"failure_mode": "locked", "probabilities": None})
     return out
 
 
-def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> None:
-    """Rich tables per f, worst first, with the bound and a verdict line."""
-    from rich.console import Console
+def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12,
+                 failures: Any = None) -> None:
+    """Rich tables per f, worst first, with the bound and a verdict line.
+
+    With a :class:`~fault_tolerance.failures.FailureReport` also the free-swinging tables
+    (instead of the locked ones in mode free) and the failure probabilities.
+    """
     from rich.table import Table
 
-    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
-    console.print(f"[bold]{mech.describe()}[/bold]")
-    console.print(mech.describe_chain(), markup=False)
+    out = console()
+    out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
+    out.print(visible(mech.describe_chain()), markup=False)
     if mech.has_kinematics:
-        console.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
-    console.print(f"manipulability w(J) = {report.manipulability:.6g}")
+        out.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]")
+    out.print(f"manipulability w(J) = {report.manipulability:.6g}")
+    if failures is not None and failures.failure_mode == "free":
+        print_failure_sections(out, failures, top)
+        return
     for lvl in report.levels:
         if lvl.f > report.r:
-            console.print(f"f = {lvl.f}: every ρ = 0 (f > r = {report.r}: any {lvl.f} failed "
-                          f"joints lose full motion; {len(lvl.rho)} combinations)")
+            out.print(for_stdout(
+                f"f = {lvl.f}: every ρ = 0 (f > r = {report.r}: any {lvl.f} failed "
+                f"joints lose full motion; {len(lvl.rho)} combinations)"))
             continue
         head = (
-            f"f = {lvl.f}: worst ρ = {lvl.worst:.4f} ({', '.join(lvl.worst_joints)}), "
+            f"f = {lvl.f}: worst ρ = {lvl.worst:.4f} "
+            f"({markup_safe(', '.join(lvl.worst_joints))}), "
             f"mean {lvl.mean:.4f}, bound (9) {lvl.bound:.4f}, "
             f"Σρ² = {lvl.sum_squares:.6f} (eq. 8: C({report.r},{lvl.f}) = "
             f"{lvl.expected_sum_squares}), speed retained {100 * lvl.speed_retained:.2f} %, "
             f"σ_min of worst reduced J = {lvl.min_singular_value:.4g}"
         )
-        table = Table(title=head, title_justify="left", show_edge=False)
+        table = Table(title=for_stdout(head), title_justify="left", show_edge=False)
         table.add_column("#", justify="right")
         table.add_column("failed " + ("joint" if lvl.f == 1 else "joints"))
-        table.add_column("ρ", justify="right")
-        table.add_column("ρ / bound", justify="right")
+        table.add_column(for_stdout("ρ"), justify="right")
+        table.add_column(for_stdout("ρ / bound"), justify="right")
         table.add_column("speed retained", justify="right")
         order = lvl.order()
         shown = order if top <= 0 else order[:top]
@@ -118,31 +132,43 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12) -> Non
             rho = float(lvl.rho[k])
             ratio = f"{rho / lvl.bound:.3f}" if lvl.bound > 0 else "-"
             style = "red" if rho <= 1e-9 else None
-            table.add_row(str(rank), ", ".join(lvl.names(k)), f"{rho:.4f}", ratio,
+            table.add_row(str(rank), markup_safe(", ".join(lvl.names(k))), f"{rho:.4f}", ratio,
                           f"{100 * rho ** (1 / m):.1f} %", style=style)
         if len(shown) < len(order):
             table.add_row("", f"... {len(order) - len(shown)} more (--top 0 shows all)", "", "", "")
-        console.print(table)
-    console.print(f"[bold]verdict:[/bold] {report.verdict()}")
+        out.print(table)
+    out.print(f"[bold]verdict:[/bold] {markup_safe(report.verdict())}")
+    if failures is not None:
+        print_failure_sections(out, failures, top)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
-    if args.failures is not None and args.failures < 1:
-        raise InputError(f"--failures must be >= 1, got {args.failures}")
-    if args.plot:
-        check_output_path(args.plot, (".png", ".pdf", ".svg"))
+    check_failure_args(args)
+    outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES)])
     mech = apply_length_scale(load_from_args(args, geometry=False), args)
     q = q_from_args(mech, args)
-    report = analyze_mechanism(mech, q, args.failures, args.tolerance)
-    if args.plot:
+    report = analyze_mechanism(mech, q, max_failures=args.max_failures,
+                               tolerance=args.tolerance)
+    failures = failure_report_from_args(mech, q, report, args) if wants_failure_models(
+        args) else None
+    if "--plot" in outputs:
         from ..plots.analysis import report_figure
 
-        save_figure(report_figure(report, title=mech.name), args.plot)
-        print(f"wrote {args.plot}", file=sys.stderr)
+        if failures is not None:
+            from ..plots.failures import failure_figure
+
+            figure = failure_figure(failures, title=plain_title(mech.name))
+        else:
+            figure = report_figure(report, title=plain_title(mech.name))
+        outputs.figure("--plot", figure)
+    for path in outputs.commit():
+        info(f"wrote {path}")
     if args.json:
         # the per-subset indices are streamed (800,000 of them at n = 40, K = 5)
-        write_report_json(report_dict(mech, q, report, indices=False), report, sys.stdout)
+        listed = report if failures is None else failures.json_levels
+        body = report_dict(mech, q, report, indices=False, failures=failures)
+        write_report_json(json_document("analyze", body), listed, sys.stdout)
     else:
-        print_report(mech, q, report, top=args.top)
+        print_report(mech, q, report, top=args.top, failures=failures)
     return 0

@@ -10,6 +10,8 @@ from typing import Any
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import add_source_arguments, info, parse_names, warn
+from .failure_options import add_failure_arguments, map_failure_kwargs, print_map_failures
+from .terminal import markup_safe
 
 EPILOG = """examples:
   fault-tolerance map panda --samples 100000
@@ -18,6 +20,8 @@ EPILOG = """examples:
   fault-tolerance map panda --samples 200000 --voxel 0.1 --plot map.png --html map.html
   fault-tolerance map planar4r.csv --task planar --voxel 0.1
   fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
+  fault-tolerance map panda --samples 20000 --failure-mode both \
+      --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
 
 A cluster past one machine: run 'dask scheduler' on one host and
 'dask worker tcp://HOST:8786' on each worker host (each with fault-tolerance installed and
@@ -41,7 +45,7 @@ def register(sub: Any) -> None:
     add_source_arguments(p)
     p.add_argument("--samples", type=int, default=100_000, metavar="N",
                    help="configurations to sample (default 100000)")
-    p.add_argument("--failures", type=int, default=1, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=int, default=1, metavar="K",
                    help="statistics for f = 1..K failed joints (default 1)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="sampling seed (default 0)")
     p.add_argument("--voxel", type=float, default=0.05, metavar="SIZE",
@@ -72,6 +76,7 @@ def register(sub: Any) -> None:
     p.add_argument("--html", metavar="FILE.html",
                    help="the voxels as coloured points beside the robot (standalone meshcat)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_failure_arguments(p, rho_min=False)
     p.set_defaults(func=run)
 
 
@@ -110,7 +115,7 @@ def _progress(total: int, enabled: bool) -> tuple[Any, Any]:
 def _check_args(args: argparse.Namespace) -> None:
     checks = [
         (args.samples >= 1, f"--samples must be >= 1, got {args.samples}"),
-        (args.failures >= 1, f"--failures must be >= 1, got {args.failures}"),
+        (args.max_failures >= 1, f"--failures must be >= 1, got {args.max_failures}"),
         (args.seed >= 0, f"--seed must be >= 0, got {args.seed}"),
         (args.voxel > 0, f"--voxel must be a positive size in metres, got {args.voxel}"),
         (args.length_scale > 0, f"--length-scale must be > 0, got {args.length_scale}"),
@@ -136,8 +141,8 @@ def print_summary(res: Any) -> None:
     console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
     if not console.is_terminal:
         console.width = 150
-    console.print(f"[bold]{res.robot}[/bold]: {res.n} joints, task {res.task} (m = {res.m}), "
-                  f"{res.samples:,} configurations (Sobol, seed {res.seed}), "
+    console.print(f"[bold]{markup_safe(res.robot)}[/bold]: {res.n} joints, task {res.task} "
+                  f"(m = {res.m}), {res.samples:,} configurations (Sobol, seed {res.seed}), "
                   f"singular {100 * res.singular_fraction:.3f} %")
     table = Table(title="worst-case ρ over the sampled joint space", title_justify="left",
                   show_edge=False)
@@ -154,14 +159,14 @@ def print_summary(res: Any) -> None:
         table.add_row(str(lvl.f), f"{lvl.bound:.4f}", f"{lvl.worst:.4f}", f"{q[0.05]:.4f}",
                       f"{q[0.5]:.4f}", f"{lvl.mean:.4f}", f"{q[0.95]:.4f}", f"{lvl.best:.4f}",
                       f"{100 * lvl.fraction_at_threshold:.2f} %",
-                      f"{', '.join(res.names(lvl.subsets[top]))} "
+                      f"{markup_safe(', '.join(res.names(lvl.subsets[top])))} "
                       f"({100 * lvl.worst_fraction[top]:.1f} %)")
     console.print(table)
     joints = Table(title="per joint (f = 1)", title_justify="left", show_edge=False)
     for col in ("joint", "worst", "critical (ρ = 0)"):
         joints.add_column(col, justify="left" if col == "joint" else "right")
     for k, name in enumerate(res.joint_names):
-        joints.add_row(name, f"{100 * res.levels[0].worst_fraction[k]:.2f} %",
+        joints.add_row(markup_safe(name), f"{100 * res.levels[0].worst_fraction[k]:.2f} %",
                        f"{100 * res.critical_fraction[k]:.3f} %")
     console.print(joints)
     s, w, lvl = res.sigma_min, res.manipulability, res.levels[0]
@@ -175,6 +180,7 @@ def print_summary(res: Any) -> None:
                   f"{res.threshold:g} × bound in {100 * res.workspace_fraction:.1f} % of the "
                   f"sampled volume ({100 * res.workspace_fraction_floor:.1f} % with w(J) ≥ "
                   f"floor {res.floor:.3g}: {res.floor_rule})")
+    print_map_failures(console, res.failure_models)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -192,8 +198,9 @@ def run(args: argparse.Namespace) -> int:
     if args.html:
         check_html_path(args.html)
     mech = load_cached(args.source, tip=args.tip, joints=parse_names(args.joints),
-                       task=args.task, package_dirs=tuple(args.package_dir),
+                       task=args.task, package_dirs=tuple(args.package_dirs),
                        transpose=args.transpose)
+    failure_kwargs = map_failure_kwargs(mech, args)
     kinds = set(mech.joint_types)
     if "prismatic" in kinds and kinds & {"revolute", "continuous"}:
         warn("revolute and prismatic joints: rho depends on the prismatic unit; "
@@ -201,12 +208,13 @@ def run(args: argparse.Namespace) -> int:
     bar, callback = _progress(args.samples, not args.no_progress)
     with bar:
         res = run_map(
-            args.source, samples=args.samples, max_failures=args.failures, seed=args.seed,
+            args.source, samples=args.samples, max_failures=args.max_failures, seed=args.seed,
             voxel=args.voxel, task=args.task, tip=args.tip, joints=parse_names(args.joints),
-            package_dirs=tuple(args.package_dir), transpose=args.transpose,
+            package_dirs=tuple(args.package_dirs), transpose=args.transpose,
             length_scale=args.length_scale, threshold=args.threshold,
             min_manipulability=args.min_manipulability, chunk_size=args.chunk_size,
             workers=args.workers, scheduler=args.scheduler, progress=callback,
+            **failure_kwargs,
         )
     if args.out:
         from ..mapping.output import write

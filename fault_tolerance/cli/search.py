@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -14,16 +14,22 @@ from ..configsearch.robust import DEFAULT_RADIUS, DEFAULT_SAMPLES
 from ..configsearch.screen import DEFAULT_SCREEN
 from ..configsearch.tradeoff import DEFAULT_FRACTIONS, TRADEOFF_STARTS, TradeoffCurve, tradeoff
 from ..errors import InputError
-from ..outputs import check_output_path, save_figure, to_json
+from ..outputs import FIGURE_SUFFIXES, OutputBatch
 from .common import (
     add_length_scale_argument,
     add_source_arguments,
     add_vector_option,
     apply_length_scale,
+    console,
+    count,
     info,
     load_from_args,
+    number,
     parse_vector,
+    print_json,
+    q_from_args,
 )
+from .terminal import for_stdout, markup_safe, visible
 
 EPILOG = f"""examples:
   fault-tolerance search panda
@@ -33,9 +39,10 @@ EPILOG = f"""examples:
   fault-tolerance search tiago_no_hand --failures 1 --length-scale 0.5
   fault-tolerance search table4-8r --failures 2 --json
   fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0" --html found.html
+  fault-tolerance search panda --q 0,-0.5,0,-2,0,1.6,0.8 --starts 1e9 --time-limit 10
 
 The objective is lexicographic (Section V of the paper): maximize the worst-case rho for
-single failures, then, keeping it within --tolerance (default {LEVEL_TOL:g}) of its best
+single failures, then, keeping it within --level-tolerance (default {LEVEL_TOL:g}) of its best
 value, the worst case for pairs, and so on up to --failures K. --screen (default
 {DEFAULT_SCREEN}) configurations are evaluated with the batch kernel, the best are improved
 by a batched hill climb, and the best --starts (default {DEFAULT_STARTS}) are refined in order
@@ -61,36 +68,40 @@ def register(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_source_arguments(p)
-    p.add_argument("--failures", type=int, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, metavar="K",
                    help="optimize f = 1..K failures lexicographically (default min(r, 3))")
-    p.add_argument("--starts", type=int, default=None, metavar="N",
+    p.add_argument("--starts", type=count, default=None, metavar="N",
                    help=f"number of refined starts, the nominal one included (default "
                    f"{DEFAULT_STARTS}; {TRADEOFF_STARTS} per point with --tradeoff)")
-    p.add_argument("--screen", type=int, default=None, metavar="N",
+    p.add_argument("--screen", type=count, default=None, metavar="N",
                    help=f"configurations screened with the batch kernel before refining "
                    f"(default {DEFAULT_SCREEN}; 0 = quasi-random starts without screening)")
-    p.add_argument("--min-manipulability", type=float, metavar="W",
+    p.add_argument("--min-manipulability", type=number, metavar="W",
                    help=f"keep w(J) >= W (task units; default {DEFAULT_FLOOR_FRACTION:g} x the "
                    "median w(J) of the screening sample; 0 = no floor)")
-    p.add_argument("--min-sigma", type=float, default=0.0, metavar="S",
+    p.add_argument("--min-sigma", type=number, default=0.0, metavar="S",
                    help="keep sigma_min(J) >= S (task units; default 0 = no floor)")
     p.add_argument("--objective", choices=("rho", "post-failure", "robust"), default="rho",
                    help="rho: worst-case rho (the paper); post-failure: worst w(J without the "
                    "failed columns) = rho w(J); robust: maximize the sampled worst case over the "
                    "perturbation box (scenario refinement of the best optima; default rho)")
-    p.add_argument("--robust-radius", type=float, default=DEFAULT_RADIUS, metavar="RAD",
+    p.add_argument("--robust-radius", type=number, default=DEFAULT_RADIUS, metavar="RAD",
                    help=f"half-width of the joint perturbation box of the reported robust "
                    f"worst case (default {DEFAULT_RADIUS:g} rad; 0 = skip)")
-    p.add_argument("--robust-samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
+    p.add_argument("--robust-samples", type=count, default=DEFAULT_SAMPLES, metavar="N",
                    help=f"sampled perturbations (default {DEFAULT_SAMPLES})")
     add_length_scale_argument(p)
     p.add_argument("--tradeoff", action="store_true",
                    help="compute the best worst-case rho1 for floors on w(J) of "
                    + ", ".join(f"{c:g}" for c in DEFAULT_FRACTIONS)
                    + " x the best w(J) (with --plot: the curve)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the start points (default 0)")
-    p.add_argument("--time-limit", type=float, metavar="SEC",
+    p.add_argument("--seed", type=count, default=0,
+                   help="seed of the start points, a whole number >= 0 (default 0)")
+    p.add_argument("--time-limit", type=number, metavar="SEC",
                    help="stop after SEC seconds with the best found so far")
+    add_vector_option(p, "--q", metavar="Q1,...,Qn",
+                      help="the first start instead of the nominal configuration (radians and "
+                      "metres; degrees with --degrees)")
     add_vector_option(p, "--pose", metavar='"X Y Z ROLL PITCH YAW"',
                       help="hold the tip at this pose (m, rad, base frame) while searching; "
                       "3 numbers (x y z) with --task position")
@@ -98,13 +109,14 @@ def register(sub: Any) -> None:
                    help="ignore joint limits (every revolute joint becomes periodic)")
     p.add_argument("--no-nominal", action="store_true",
                    help="do not start from the nominal configuration (random starts only)")
-    p.add_argument("--tolerance", type=float, default=LEVEL_TOL,
+    p.add_argument("--level-tolerance", type=number, default=LEVEL_TOL, metavar="TOL",
                    help=f"lexicographic tolerance on rho of the lower levels (default "
                    f"{LEVEL_TOL:g})")
-    p.add_argument("--explore", type=int, metavar="GEN",
+    p.add_argument("--explore", type=count, metavar="GEN",
                    help="differential-evolution generations before the local starts "
                    "(default 300 for multi-level searches, else 0; 0 disables)")
-    p.add_argument("--degrees", action="store_true", help="print the configuration in degrees")
+    p.add_argument("--degrees", action="store_true",
+                   help="angles in degrees: --q, and the printed configuration")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png",
                    help="save a figure: rho before (nominal) and after, convergence")
@@ -116,43 +128,8 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _check_args(args: argparse.Namespace) -> np.ndarray | None:
-    if args.failures is not None and args.failures < 1:
-        raise InputError(f"--failures must be >= 1, got {args.failures}")
-    if args.starts is not None and args.starts < 1:
-        raise InputError(f"--starts must be >= 1, got {args.starts}")
-    if args.screen is not None and args.screen < 0:
-        raise InputError(f"--screen must be >= 0 configurations, got {args.screen}")
-    if args.min_manipulability is not None and not args.min_manipulability >= 0:
-        raise InputError(f"--min-manipulability must be >= 0, got {args.min_manipulability:g}")
-    if not args.min_sigma >= 0:
-        raise InputError(f"--min-sigma must be >= 0, got {args.min_sigma:g}")
-    if not args.robust_radius >= 0:
-        raise InputError(f"--robust-radius must be >= 0 radians, got {args.robust_radius:g}")
-    if args.robust_samples < 1:
-        raise InputError(f"--robust-samples must be >= 1, got {args.robust_samples}")
-    if args.tradeoff and args.pose is not None:
-        raise InputError("--tradeoff cannot be combined with --pose")
-    if args.tradeoff and args.min_manipulability is not None:
-        raise InputError("--tradeoff chooses the floors itself; drop --min-manipulability")
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InputError(f"--time-limit must be a positive number of seconds, got "
-                         f"{args.time_limit:g}")
-    if not args.tolerance > 0:
-        raise InputError(f"--tolerance must be positive, got {args.tolerance:g}")
-    if args.explore is not None and args.explore < 0:
-        raise InputError(f"--explore must be >= 0 generations, got {args.explore}")
-    if args.plot:
-        check_output_path(args.plot, (".png", ".pdf", ".svg"))
-    if args.html:
-        check_output_path(args.html, (".html",))
-    if args.pose is None:
-        return None
-    return parse_vector(args.pose, "--pose")
-
-
 def result_dict(mech: Any, result: SearchResult) -> dict:
-    """The ``--json`` object."""
+    """The ``--json`` body (docs/schema.md)."""
     out = {"robot": mech.name, "source": mech.source, "task": mech.task, "tip": mech.tip_frame}
     out.update(result.to_dict())
     return out
@@ -160,15 +137,14 @@ def result_dict(mech: Any, result: SearchResult) -> dict:
 
 def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None:
     """Human output: configuration table, worst case per f with the bound, verdict."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
-    console.print(f"[bold]{mech.describe()}[/bold]")
-    console.print(mech.describe_chain(), markup=False)
+    out = console()
+    out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
+    out.print(visible(mech.describe_chain()), markup=False)
     stop = " (time limit reached)" if result.timed_out else ""
-    console.print(
-        f"{result.starts} of {result.requested_starts} starts{stop}, "
+    out.print(
+        f"{result.starts} of {result.requested_starts:,} starts{stop}, "
         f"{result.evaluations} evaluations, {result.seconds:.2f} s, seed {result.seed}"
     )
     unit = "deg" if degrees else "rad / m"
@@ -184,52 +160,52 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
         lo = f"{conv(mech.lower[i]):.4f}" if np.isfinite(mech.lower[i]) else "-"
         hi = f"{conv(mech.upper[i]):.4f}" if np.isfinite(mech.upper[i]) else "-"
         mark = "at limit" if name in result.at_limits else ""
-        table.add_row(name, f"{conv(result.q[i]):.6f}", lo, hi, mark)
-    console.print(table)
+        table.add_row(markup_safe(name), f"{conv(result.q[i]):.6f}", lo, hi, mark)
+    out.print(table)
     levels = Table(title="worst case per number of failures", title_justify="left",
                    show_edge=False)
     for col in ("f", "worst ρ", "failed joints", "bound (9)", "gap", ""):
-        levels.add_column(col, justify="right" if col in ("f", "worst ρ", "bound (9)", "gap")
-                          else "left")
+        levels.add_column(for_stdout(col), justify="right"
+                          if col in ("f", "worst ρ", "bound (9)", "gap") else "left")
     for lvl in result.levels:
-        note = "optimized" if lvl.optimized else ("f > r: ρ = 0" if lvl.f > mech.r else "")
-        levels.add_row(str(lvl.f), f"{lvl.worst:.5f}", ", ".join(lvl.worst_joints),
+        note = "optimized" if lvl.optimized else (
+            for_stdout("f > r: ρ = 0") if lvl.f > mech.r else "")
+        levels.add_row(str(lvl.f), f"{lvl.worst:.5f}", markup_safe(", ".join(lvl.worst_joints)),
                        f"{lvl.bound:.5f}", f"{lvl.gap:.5f}", note)
-    console.print(levels)
-    console.print(result.null_space.describe())
+    out.print(levels)
+    out.print(result.null_space.describe())
     d = result.dexterity
     if d is not None:
-        console.print(
+        out.print(
             f"dexterity: sigma_min(J) = {d.sigma_min:.4g}, w(J) = {d.manipulability:.4g}, "
             f"condition number {d.condition:.4g}"
             + (" [red](singular)[/red]" if d.singular else "")
             + f"; worst post-failure w = rho1 w(J) = {d.post_failure[0]:.4g}"
         )
     if result.floor is not None:
-        console.print(result.floor.describe())
+        out.print(result.floor.describe())
     if result.robust is not None:
         rob = result.robust
         vals = ", ".join(f"rho{f + 1} {v:.4f}" for f, v in enumerate(rob.worst)
                          if result.levels[f].optimized)
-        console.print(
+        out.print(
             f"robust: sampled worst case over |dq_i| <= {rob.radius:g} ({rob.samples} "
             f"samples): {vals} (median rho1 {rob.median[0]:.4f})"
         )
     if result.pose_errors is not None:
         dp, dr = result.pose_errors
-        console.print(f"pose held: position error {dp:.2e} m, orientation error {dr:.2e} rad")
+        out.print(f"pose held: position error {dp:.2e} m, orientation error {dr:.2e} rad")
     label = "verdict" if result.fault_tolerant else "[red]not fault tolerant[/red]"
-    console.print(f"[bold]{label}:[/bold] {result.message}")
+    out.print(f"[bold]{label}:[/bold] {markup_safe(result.message)}")
 
 
 def print_tradeoff(mech: Any, curve: TradeoffCurve) -> None:
     """Human output of ``--tradeoff``: one row per floor."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
-    console.print(f"[bold]{mech.describe()}[/bold]")
-    console.print(f"best w(J) found: w_max = {curve.w_max:.4g}; {curve.seconds:.2f} s")
+    out = console()
+    out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
+    out.print(f"best w(J) found: w_max = {curve.w_max:.4g}; {curve.seconds:.2f} s")
     table = Table(title="best worst-case ρ1 against a floor on w(J)", title_justify="left",
                   show_edge=False)
     for col in ("floor / w_max", "floor W", "worst ρ1", "w(J) / w_max", "σ_min(J)",
@@ -239,26 +215,27 @@ def print_tradeoff(mech: Any, curve: TradeoffCurve) -> None:
         table.add_row(f"{c:.2f}", f"{curve.floors[i]:.4g}", f"{curve.worst[i, 0]:.5f}",
                       f"{curve.manipulability[i] / curve.w_max:.4f}",
                       f"{curve.sigma_min[i]:.4g}", f"{curve.robust[i]:.4f}")
-    console.print(table)
+    out.print(table)
 
 
-def _run_tradeoff(args: argparse.Namespace, mech: Any) -> int:
+def _run_tradeoff(args: argparse.Namespace, mech: Any, outputs: Any) -> int:
     curve = tradeoff(
-        mech, failures=args.failures or 1, seed=args.seed,
+        mech, max_failures=args.max_failures or 1, seed=args.seed,
         starts=args.starts or TRADEOFF_STARTS, use_limits=not args.no_limits,
         robust_radius=args.robust_radius, screen=args.screen, min_sigma=args.min_sigma,
-        objective=args.objective, tolerance=args.tolerance,
+        objective=args.objective, level_tolerance=args.level_tolerance,
     )
-    if args.plot:
+    if "--plot" in outputs:
         from ..plots.search import tradeoff_figure
 
-        save_figure(tradeoff_figure(curve), args.plot)
-        info(f"wrote {args.plot}")
+        outputs.figure("--plot", tradeoff_figure(curve))
+    for path in outputs.commit():
+        info(f"wrote {path}")
     if args.json:
         out = {"robot": mech.name, "source": mech.source, "task": mech.task,
                "tip": mech.tip_frame}
         out.update(curve.to_dict())
-        print(to_json(out))
+        print_json("search", out)
     else:
         print_tradeoff(mech, curve)
     return 0
@@ -266,20 +243,30 @@ def _run_tradeoff(args: argparse.Namespace, mech: Any) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``search``."""
-    pose = _check_args(args)
+    outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES),
+                           ("--html", args.html, (".html", ".htm"))])
+    pose = None if args.pose is None else parse_vector(args.pose, "--pose")
+    if args.q is not None and args.no_nominal:
+        raise InputError("--q gives the first start; it cannot be combined with --no-nominal")
+    if args.tradeoff and args.pose is not None:
+        raise InputError("--tradeoff cannot be combined with --pose")
+    if args.tradeoff and args.min_manipulability is not None:
+        raise InputError("--tradeoff chooses the floors itself; drop --min-manipulability")
     mech = apply_length_scale(load_from_args(args, geometry=bool(args.html or args.view)), args)
+    if args.q is not None:
+        mech = dataclasses.replace(mech, q0=q_from_args(mech, args))
     if args.tradeoff:
-        return _run_tradeoff(args, mech)
+        return _run_tradeoff(args, mech, outputs)
     result = search(
         mech,
-        failures=args.failures,
+        max_failures=args.max_failures,
         starts=args.starts or DEFAULT_STARTS,
         seed=args.seed,
         time_limit=args.time_limit,
         pose=pose,
         use_limits=not args.no_limits,
         include_nominal=not args.no_nominal,
-        tolerance=args.tolerance,
+        level_tolerance=args.level_tolerance,
         explore=args.explore,
         progress=not args.quiet,
         screen=args.screen,
@@ -289,29 +276,23 @@ def run(args: argparse.Namespace) -> int:
         robust_radius=args.robust_radius,
         robust_samples=args.robust_samples,
     )
-    if args.plot:
+    failed = result.levels[0].worst_joints if result.levels else ()
+    if "--plot" in outputs:
         from ..plots.search import search_figure
 
-        save_figure(search_figure(mech, result), args.plot)
-        info(f"wrote {args.plot}")
+        outputs.figure("--plot", search_figure(mech, result))
+    if "--html" in outputs:
+        from ..viewer.view import scene
+
+        outputs.text("--html", scene(mech, result.q, failed=failed).html)
+    for path in outputs.commit():
+        info(f"wrote {path}")
     if args.json:
-        print(to_json(result_dict(mech, result)))
+        print_json("search", result_dict(mech, result))
     else:
         print_result(mech, result, degrees=args.degrees)
-    if args.html or args.view:
-        _show(mech, result, html=args.html, open_browser=args.view)
-    return 0
-
-
-def _show(mech: Any, result: SearchResult, html: str | None, open_browser: bool) -> None:
-    """Show or export the found configuration with the viewer (imported lazily)."""
-    try:
+    if args.view:
         from ..viewer import view
-    except ImportError as e:  # pragma: no cover - the viewer ships with the package
-        raise InputError("the viewer is not available in this installation") from e
-    failed = result.levels[0].worst_joints if result.levels else ()
-    if html:
-        view(mech, q=result.q, failed=failed, html=html, open_browser=False)
-        info(f"wrote {html}")
-    if open_browser:
+
         view(mech, q=result.q, failed=failed, open_browser=True)
+    return 0

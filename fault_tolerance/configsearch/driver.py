@@ -15,6 +15,7 @@ best level-2 value, ..., the one with the best level-K value.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -25,6 +26,7 @@ from ..analysis import ZERO_TOL, analyze
 from ..errors import InputError, NotRedundantError, SearchError
 from ..kernel import singular_mask, worst_case
 from ..mechanism import Mechanism
+from ..validate import check_max_failures, check_seed
 from .explore import DEFAULT_GENERATIONS
 from .explore import explore as run_explore
 from .floor import DexterityFloor, default_floor
@@ -33,7 +35,7 @@ from .objective import Evaluator
 from .pose import POSE_TOL, PoseConstraint, pose_target, project, unreachable
 from .result import Dexterity, LevelResult, SearchResult, null_space_shape
 from .robust import DEFAULT_RADIUS, DEFAULT_SAMPLES, Robustness, refine_robust, robust_worst
-from .sampling import search_space, start_points
+from .sampling import iter_start_points, search_space, start_points
 from .screen import DEFAULT_SCREEN, ScreenedStarts
 
 #: Default number of refined starts (the nominal configuration included).
@@ -58,18 +60,31 @@ def _check_args(
         )
     if mech.n <= mech.m:
         raise NotRedundantError(mech.n, mech.m)
-    K = min(mech.r, 3) if failures is None else failures
-    if isinstance(K, bool) or int(K) != K or K < 1:
-        raise InputError(f"the number of failures must be an integer >= 1, got {failures}")
-    if K > mech.n:
-        raise InputError(f"cannot fail {K} of {mech.n} joints; use --failures <= {mech.n}")
+    K = min(mech.r, 3) if failures is None else check_max_failures(failures, mech.n)
     if isinstance(starts, bool) or int(starts) != starts or starts < 1:
-        raise InputError(f"the number of starts must be an integer >= 1, got {starts}")
+        raise InputError(f"starts must be a whole number >= 1, got {starts}", parameter="starts")
     if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"the time limit must be a positive number of seconds, got {time_limit}")
+        raise InputError(f"time_limit must be a positive number of seconds, got {time_limit}",
+                         parameter="time_limit")
     if not (np.isfinite(tol) and tol > 0):
-        raise InputError(f"the tolerance must be positive, got {tol}")
+        raise InputError(f"level_tolerance must be a positive number, got {tol}",
+                         parameter="level_tolerance")
     return int(K)
+
+
+def _kernel_values(mech: Mechanism, q: np.ndarray, levels: tuple[int, ...]) -> tuple[float, ...]:
+    """Worst-case rho per level at q without gradients (NaN -> 0 where singular)."""
+    from ..kernel import worst_case
+
+    worst = worst_case(mech, np.asarray(q)[None], max_failures=max(levels)).worst[0]
+    return tuple(float(np.nan_to_num(worst[f - 1], nan=0.0)) for f in levels)
+
+
+def _evaluation_cost(mech: Mechanism, q: np.ndarray, levels: tuple[int, ...]) -> float:
+    """Rough wall time of one rho^2-and-gradient evaluation: (n + 1) kernel evaluations."""
+    t = time.perf_counter()
+    _kernel_values(mech, q, levels)
+    return (mech.n + 1) * (time.perf_counter() - t)
 
 
 def _select(values: Sequence[tuple[float, ...]], tol: float) -> int:
@@ -92,6 +107,7 @@ class _Progress:
         if not enabled:
             return
         from rich.console import Console
+        from rich.markup import escape
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -100,6 +116,10 @@ class _Progress:
             TimeElapsedColumn,
         )
 
+        from ..printable import visible
+
+        # the label holds the robot's name: shown literally (no markup, no format fields)
+        label = escape(visible(label)).replace("{", "{{").replace("}", "}}")
         self.bar = Progress(
             TextColumn(f"[bold]{label}"),
             BarColumn(),
@@ -125,14 +145,14 @@ class _Progress:
 def search(
     mech: Mechanism | str,
     *,
-    failures: int | None = None,
+    max_failures: int | None = None,
     starts: int = DEFAULT_STARTS,
     seed: int = 0,
     time_limit: float | None = None,
     pose: Any = None,
     use_limits: bool = True,
     include_nominal: bool = True,
-    tolerance: float = LEVEL_TOL,
+    level_tolerance: float = LEVEL_TOL,
     explore: int | None = None,
     progress: bool = False,
     callback: Callable[[int, tuple[float, ...]], None] | None = None,
@@ -149,7 +169,7 @@ def search(
     Args:
         mech: a mechanism with a kinematic model (a serial arm), or a source name for
             :func:`fault_tolerance.load` (loaded with the default options).
-        failures: K, the number of lexicographic levels (default min(r, 3)); levels with
+        max_failures: K, the number of lexicographic levels (default min(r, 3)); levels with
             f > r are reported (rho = 0 there) but not optimized.
         starts: number of refined starts (>= 1): the best screened configurations in
             order, with the nominal configuration second (unless ``include_nominal`` is
@@ -162,8 +182,9 @@ def search(
         use_limits: respect the joint limits (default); False treats every revolute joint
             as periodic.
         include_nominal: start from ``mech.q0`` first.
-        tolerance: lexicographic tolerance on rho (see the module docstring; relative for
-            the post-failure objective).
+        level_tolerance: lexicographic tolerance on rho (see the module docstring; relative
+            for the post-failure objective); not the ``tolerance`` of
+            :func:`fault_tolerance.analyze` (equal fault tolerance).
         explore: generations of the differential-evolution screen whose best members become
             extra starts (see :mod:`fault_tolerance.configsearch.explore`); 0 disables it.
             Default: :data:`~fault_tolerance.configsearch.explore.DEFAULT_GENERATIONS` for
@@ -202,15 +223,22 @@ def search(
         mech = load(mech)
     if length_scale is not None:
         mech = mech.with_length_scale(length_scale)
-    K = _check_args(mech, failures, starts, time_limit, tolerance)
+    tolerance = level_tolerance
+    K = _check_args(mech, max_failures, starts, time_limit, tolerance)
+    seed = check_seed(seed)
     if objective not in OBJECTIVES:
-        raise InputError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
+        raise InputError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}",
+                         parameter="objective")
     if screen is not None and (isinstance(screen, bool) or int(screen) != screen or screen < 0):
-        raise InputError(f"the screening sample must be an integer >= 0, got {screen!r}")
+        raise InputError(f"screen must be a whole number >= 0, got {screen!r}",
+                         parameter="screen")
     if not (np.isfinite(robust_radius) and robust_radius >= 0):
-        raise InputError(f"the robust radius must be >= 0, got {robust_radius!r}")
+        raise InputError(f"robust_radius must be >= 0, got {robust_radius!r}",
+                         parameter="robust_radius")
+    DexterityFloor(0.0 if min_manipulability is None else min_manipulability, min_sigma)
     if int(robust_samples) != robust_samples or robust_samples < 1:
-        raise InputError(f"the robust samples must be an integer >= 1, got {robust_samples!r}")
+        raise InputError(f"robust_samples must be a whole number >= 1, got {robust_samples!r}",
+                         parameter="robust_samples")
     t_start = time.perf_counter()
     deadline = None if time_limit is None else t_start + float(time_limit)
     levels = tuple(range(1, min(K, mech.r) + 1))
@@ -222,22 +250,27 @@ def search(
     evaluator = Evaluator(mech, levels, local_objective)
     n_screen = DEFAULT_SCREEN if screen is None else int(screen)
     screened: ScreenedStarts | None = None
+    requested = int(starts)
+    # the screens get at most half of the time limit; the local starts get the rest
+    screen_deadline = None if deadline is None else t_start + 0.5 * float(time_limit)
     generations = (
         (DEFAULT_GENERATIONS if len(levels) > 1 and target is None else 0)
         if explore is None
         else int(explore)
     )
     if generations < 0:
-        raise InputError(f"explore must be >= 0 generations, got {explore}")
+        raise InputError(f"explore must be >= 0 generations, got {explore}",
+                         parameter="explore")
     found = np.zeros((0, mech.n))
     if generations > 0 and target is None:
-        found, count = run_explore(mech, space, levels, generations, int(seed), deadline)
+        found, count = run_explore(mech, space, levels, generations, int(seed),
+                                   screen_deadline)
         evaluator.evaluations += count
     if target is None and n_screen > 0:
         screened = ScreenedStarts(
             mech, space, n_screen, int(seed), levels, local_objective,
             lambda sc: _floor(min_manipulability, min_sigma, sc, mech, space, seed),
-            int(starts), deadline=deadline,
+            requested, deadline=screen_deadline,
         )
         dex = screened.floor
         if nominal is not None:
@@ -246,24 +279,34 @@ def search(
         points: Any = screened
     else:
         dex = _floor(min_manipulability, min_sigma, None, mech, space, seed)
-        points = start_points(space, int(starts), int(seed), nominal)
-        head = points[:1] if nominal is not None else points[:0]
-        points = np.vstack([head, found, points[len(head) :]])[: len(points)]
+        points = iter_start_points(space, requested, int(seed), nominal)
+        head = [next(points)] if nominal is not None else []
+        points = itertools.islice(itertools.chain(head, found, points), requested)
 
     records: list[tuple[tuple[float, ...], np.ndarray, int]] = []
-    start_values = np.full((len(points), len(levels)), np.nan)
+    regular = False  # a full-rank configuration has been recorded
+    eval_cost: float | None = None  # estimated seconds of one gradient evaluation
+    start_rows: list[tuple[float, ...]] = []
     history: list[tuple[float, int, int, tuple[float, ...]]] = []
     best: tuple[float, ...] | None = None
     closest = (np.inf, np.inf)
     done = 0
     timed_out = False
-    bar = _Progress(progress, len(points), f"search {mech.name}")
+    bar = _Progress(progress, requested, f"search {mech.name}")
     try:
         for k, q0 in enumerate(points):
-            if deadline is not None and time.perf_counter() > deadline and records:
+            if deadline is not None and time.perf_counter() > deadline and (
+                    regular or (records and time.perf_counter() > deadline + time_limit)):
+                # stop once a regular (full-rank) configuration is in hand
                 timed_out = True
                 break
+            start_rows.append((np.nan,) * len(levels))
             q = q0
+            if deadline is not None and constraint is None and singular_mask(
+                    mech.jacobian(q)[None])[0]:
+                done += 1  # with a time limit, do not spend it on a singular start
+                bar.update(done, best or ())
+                continue
             if constraint is not None:
                 q, _ = project(constraint, space, q)
                 errs = constraint.errors(q)
@@ -272,6 +315,20 @@ def search(
                     done += 1
                     bar.update(done, best or ())
                     continue
+            if deadline is not None and eval_cost is None:
+                eval_cost = _evaluation_cost(mech, q, levels)
+            if deadline is not None and deadline - time.perf_counter() < eval_cost:
+                # no time left for one gradient evaluation: take this start as it is
+                values, ok = _kernel_check(mech, q, levels, dex)
+                timed_out = True
+                done += 1
+                if ok:  # non-singular and above the floor
+                    records.append((values, q, k))
+                    regular = True
+                    start_rows[k] = tuple(values)
+                if regular or time.perf_counter() > deadline + time_limit:
+                    break
+                continue
             values = evaluator.worst(q)
             floors: dict[int, float] = {}
             for f in levels:
@@ -301,7 +358,8 @@ def search(
                 bar.update(done, best or ())
                 continue
             records.append((values, q, k))
-            start_values[k] = values
+            regular = True
+            start_rows[k] = tuple(values)
             if best is None or (values != best and _select([best, values], tolerance) == 1):
                 best = values
                 history.append(
@@ -310,12 +368,11 @@ def search(
             bar.update(done, best)
             if callback is not None:
                 callback(done, best)
-            if timed_out:
+            if timed_out and (regular or time.perf_counter() > deadline + time_limit):
                 break
     finally:
         bar.close()
 
-    start_values = start_values[: max(done, 1)]
     if not records:
         if target is not None:
             raise unreachable(target, closest[0], closest[1], done)
@@ -340,8 +397,9 @@ def search(
     seconds = time.perf_counter() - t_start
     return _finish(
         mech, K, levels, q, evaluator, constraint, target, space, seed, tolerance,
-        starts=done, requested=len(points), seconds=seconds, timed_out=timed_out,
-        start_values=start_values, history=tuple(history), floor=dex, objective=objective,
+        starts=done, requested=requested, seconds=seconds, timed_out=timed_out,
+        start_values=np.array(start_rows, dtype=float).reshape(-1, len(levels)),
+        history=tuple(history), floor=dex, objective=objective,
         robust=robust, screened=0 if screened is None else len(screened.screen),
     )
 
@@ -363,6 +421,16 @@ def _floor(
     else:
         w = screened.manipulability
     return default_floor(w, float(min_sigma))
+
+
+def _kernel_check(mech: Mechanism, q: np.ndarray, levels: tuple[int, ...],
+                  dex: DexterityFloor) -> tuple[tuple[float, ...], bool]:
+    """(worst per level, acceptable) at q from one kernel call, without gradients."""
+    wc = worst_case(mech, np.asarray(q)[None], max_failures=max(levels))
+    values = tuple(float(np.nan_to_num(wc.worst[0, f - 1], nan=0.0)) for f in levels)
+    ok = not bool(wc.singular[0]) and bool(
+        dex.satisfied(wc.manipulability, wc.sigma_min, slack=1e-6)[0])
+    return values, ok
 
 
 def _acceptable(mech: Mechanism, evaluator: Evaluator, dex: DexterityFloor,
@@ -488,7 +556,7 @@ def _finish(
         null_space=null_space_shape(report.null_space),
         at_limits=at_limits,
         fault_tolerant=fault_tolerant,
-        critical_joints=critical,
+        always_critical_joints=critical,
         message=message,
         evaluations=evaluator.evaluations,
         starts=starts,
@@ -496,7 +564,7 @@ def _finish(
         seconds=seconds,
         seed=int(seed),
         timed_out=timed_out,
-        tolerance=float(tolerance),
+        level_tolerance=float(tolerance),
         pose=pose_values,
         pose_error=pose_err,
         pose_errors=pose_errs,

@@ -15,6 +15,7 @@ lexicographic refinement.
 from __future__ import annotations
 
 import time
+from math import comb
 
 import numpy as np
 
@@ -101,13 +102,21 @@ def explore_once(
     scale = {f: bound(n, r, f) for f in levels}
     count = [0]
 
+    # members per batch: bounded memory (C(n, f) minors each), and a deadline check between
+    chunk = max(1, min(256, 200_000 // max(1, sum(comb(n, f) for f in levels))))
+
     def merit(X: np.ndarray) -> np.ndarray:
         Q = np.atleast_2d(X.T)
-        count[0] += Q.shape[0]
-        worst = np.nan_to_num(worst_case(mech, Q, max_failures=max(levels)).worst, nan=0.0)
         total = np.zeros(Q.shape[0])
-        for f in levels:
-            total += worst[:, f - 1] / scale[f]
+        for start in range(0, Q.shape[0], chunk):
+            if deadline is not None and time.perf_counter() > deadline:
+                break  # the rest keep merit 0 (the worst); the callback then stops
+            part = Q[start : start + chunk]
+            count[0] += part.shape[0]
+            worst = np.nan_to_num(
+                worst_case(mech, part, max_failures=max(levels)).worst, nan=0.0)
+            for f in levels:
+                total[start : start + chunk] += worst[:, f - 1] / scale[f]
         return -total
 
     def callback(intermediate_result) -> bool:  # noqa: ANN001
@@ -120,7 +129,8 @@ def explore_once(
         list(zip(space.lower, space.upper)),
         popsize=POPSIZE,
         maxiter=int(generations),
-        seed=int(seed),
+        # RandomState seeds stop at 2**32; larger seeds go through a Generator
+        seed=int(seed) if int(seed) < 2**32 else np.random.default_rng(int(seed)),
         vectorized=True,
         updating="deferred",
         polish=False,

@@ -46,7 +46,7 @@ class DexterityFloor:
         for name, v in (("min_manipulability", self.min_manipulability),
                         ("min_sigma", self.min_sigma)):
             if isinstance(v, bool) or not (np.isfinite(v) and v >= 0):
-                raise InputError(f"{name} must be a number >= 0, got {v!r}")
+                raise InputError(f"{name} must be a number >= 0, got {v!r}", parameter=name)
 
     @property
     def active(self) -> bool:

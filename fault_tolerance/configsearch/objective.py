@@ -37,7 +37,7 @@ OBJECTIVES = ("rho", "post-failure")
 LOG_W_SINGULAR = -50.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Evaluation:
     """rho^2 of every subset for each level at one configuration.
 

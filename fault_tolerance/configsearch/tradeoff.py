@@ -33,7 +33,7 @@ class TradeoffCurve:
 
     Attributes:
         robot: the mechanism name.
-        failures: K of the searches.
+        max_failures: K of the searches.
         w_max: the best w(J) found (task units).
         q_w_max: (n,) where w_max is reached.
         fractions: (P,) the floors as fractions of w_max.
@@ -48,7 +48,7 @@ class TradeoffCurve:
     """
 
     robot: str
-    failures: int
+    max_failures: int
     w_max: float
     q_w_max: np.ndarray
     fractions: np.ndarray
@@ -65,7 +65,7 @@ class TradeoffCurve:
         """JSON-ready dictionary."""
         return {
             "robot": self.robot,
-            "failures": self.failures,
+            "max_failures": self.max_failures,
             "w_max": self.w_max,
             "q_w_max": self.q_w_max.tolist(),
             "points": [
@@ -124,7 +124,7 @@ def tradeoff(
     mech: Mechanism,
     *,
     fractions: Any = DEFAULT_FRACTIONS,
-    failures: int = 1,
+    max_failures: int = 1,
     seed: int = 0,
     starts: int = TRADEOFF_STARTS,
     use_limits: bool = True,
@@ -137,7 +137,7 @@ def tradeoff(
     Args:
         mech: a mechanism with a kinematic model.
         fractions: floors relative to the best w(J), each in [0, 1].
-        failures: K of each search.
+        max_failures: K of each search.
         seed: seed of every search (and of the w_max screen).
         starts: refined starts per point.
         use_limits: respect the joint limits.
@@ -163,7 +163,7 @@ def tradeoff(
     results = [None] * P
     for i in range(P - 1, -1, -1):  # highest floor first
         results[i] = search(
-            mech, failures=failures, seed=seed, starts=starts, use_limits=use_limits,
+            mech, max_failures=max_failures, seed=seed, starts=starts, use_limits=use_limits,
             min_manipulability=float(fr[i] * w_max), robust_radius=robust_radius,
             progress=progress, **search_options,
         )
@@ -174,7 +174,7 @@ def tradeoff(
     K = len(results[0].worst)
     return TradeoffCurve(
         robot=mech.name,
-        failures=K,
+        max_failures=K,
         w_max=w_max,
         q_w_max=q_w,
         fractions=fr,

@@ -14,6 +14,7 @@ two failures, and so on up to K failures.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -33,9 +34,9 @@ def check_request(n: int, r: int, failures: int) -> None:
     Raises:
         DesignError: r < 1, n <= r, K < 1 or K > r.
     """
-    for name, value in (("n", n), ("r", r), ("failures", failures)):
-        if int(value) != value:
-            raise DesignError(f"{name} must be an integer, got {value!r}")
+    for name, value in (("n", n), ("r", r), ("max_failures", failures)):
+        if isinstance(value, bool) or int(value) != value:
+            raise DesignError(f"{name} must be a whole number, got {value!r}", parameter=name)
     if r < 1:
         raise DesignError(
             f"the degree of redundancy r = n - m must be >= 1, got r = {r}; "
@@ -44,11 +45,12 @@ def check_request(n: int, r: int, failures: int) -> None:
     if n <= r:
         raise DesignError(f"n = {n} joints cannot have r = {r} degrees of redundancy (need n > r)")
     if failures < 1:
-        raise DesignError(f"the number of failures must be >= 1, got {failures}")
+        raise DesignError(f"max_failures must be >= 1, got {failures}", parameter="max_failures")
     if failures > r:
         raise DesignError(
             f"cannot design for {failures} failures with r = {r} degrees of redundancy: any "
-            f"{r + 1} failures lose full motion (rho = 0); use --failures <= {r}"
+            f"{r + 1} failures lose full motion (rho = 0); use max_failures <= {r}",
+            parameter="max_failures",
         )
 
 
@@ -81,6 +83,20 @@ def harmonic_frame(n: int, r: int) -> np.ndarray:
         cols.append(np.sqrt(2.0 / n) * np.cos(2 * np.pi * j * k / n))
         cols.append(np.sqrt(2.0 / n) * np.sin(2 * np.pi * j * k / n))
     return np.column_stack(cols)
+
+
+def icosahedral_frame() -> np.ndarray:
+    """The six diagonals of the icosahedron as a null space, shape (6, 3).
+
+    Rows sqrt(1/2) u_i with u_i the unit vectors along (0, +-1, phi) and their cyclic shifts
+    (phi the golden ratio): equiangular lines (|u_i . u_j| = 1/sqrt(5)) forming a tight
+    frame, so N has orthonormal columns and every pair of failures gives the bound
+    sqrt(C(3, 2)/C(6, 2)) = 1/sqrt(5): equal fault tolerance to two failures for n = 6, m = 3.
+    """
+    phi = (1.0 + np.sqrt(5.0)) / 2.0
+    base = np.array([[0.0, 1.0, phi], [0.0, -1.0, phi]])
+    rows = np.vstack([np.roll(base, k, axis=1) for k in range(3)])
+    return rows / np.linalg.norm(rows, axis=1, keepdims=True) / np.sqrt(2.0)
 
 
 def level_values(N: np.ndarray, failures: int) -> tuple[float, ...]:
@@ -127,7 +143,35 @@ def minors_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np
     return values, grad
 
 
-@dataclass(frozen=True)
+def abs_dets_and_gradients(N: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The values rho = |det N_S| of the r-subsets S (f = r) and their one-sided gradients.
+
+    Unlike rho^2 = det^2, whose gradient vanishes where det N_S = 0, |det N_S| has the gradient
+    sign(det) adj(N_S)^T (sign 1 at det = 0), which is nonzero unless N_S has rank < r - 1: the
+    top level f = r can leave rho = 0.
+
+    Args:
+        N: (n, r) matrix.
+        idx: (C, r) subsets.
+
+    Returns:
+        values (C,) and gradients (C, n, r).
+    """
+    n, r = N.shape
+    C, f = idx.shape
+    if f != r:
+        raise DesignError(f"|det N_S| needs square blocks: subsets of size {f}, r = {r}")
+    NS = N[idx]  # (C, r, r)
+    det = np.linalg.det(NS)
+    sign = np.where(det < 0, -1.0, 1.0)
+    local = sign[:, None, None] * np.swapaxes(adjugate(NS), 1, 2)
+    grad = np.zeros((C, n, r))
+    rows = np.repeat(np.arange(C), f)
+    np.add.at(grad, (rows, idx.ravel()), local.reshape(C * f, r))
+    return np.abs(det), grad
+
+
+@dataclass(frozen=True, eq=False)
 class NullSpaceResult:
     """A lexicographic max-min null-space design.
 
@@ -143,6 +187,7 @@ class NullSpaceResult:
             NaN where a start was dropped at an earlier level (numerical method).
         success: False when the optimizer did not converge for any start.
         message: how the result was obtained.
+        timed_out: the deadline stopped the numerical search early (best found so far).
     """
 
     matrix: np.ndarray
@@ -157,6 +202,7 @@ class NullSpaceResult:
     start_values: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     success: bool = True
     message: str = ""
+    timed_out: bool = False
 
     @property
     def gaps(self) -> np.ndarray:
@@ -167,9 +213,15 @@ class NullSpaceResult:
 def _level_problem(
     n: int, r: int, f: int, floors: dict[int, float]
 ) -> tuple[Callable, Callable, list[dict]]:
-    """SLSQP objective and constraints: maximize t with rho_S^2 >= t for every f-subset S."""
+    """SLSQP objective and constraints: maximize t with rho_S^2 >= t for every f-subset S.
+
+    At the top level f = r the constraints are on rho_S = |det N_S| instead (scaled by the
+    bound, not its square): the gradient of rho^2 = det^2 vanishes at rho = 0, so an optimizer
+    on rho^2 cannot leave a zero worst case there.
+    """
     idx = subsets(n, f)
-    scale = 1.0 / max(bound(n, r, f) ** 2, 1e-300)
+    top = f == r
+    scale = 1.0 / max(bound(n, r, f) ** (1 if top else 2), 1e-300)
     prev = {g: (subsets(n, g), 1.0 / bound(n, r, g) ** 2, v) for g, v in floors.items()}
     iu = np.triu_indices(r)
     target = r / n
@@ -203,16 +255,20 @@ def _level_problem(
         J = np.concatenate([J1, J2]).reshape(-1, n * r)
         return np.hstack([J, np.zeros((J.shape[0], 1))])
 
+    def level(N: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return abs_dets_and_gradients(N, idx) if top else minors_and_gradients(N, idx)
+
     def ineq(x: np.ndarray) -> np.ndarray:
         N, t = unpack(x)
-        vals = [(principal_minors(N @ N.T, f, idx) * scale - t)]
+        own = level(N)[0] if top else principal_minors(N @ N.T, f, idx)
+        vals = [own * scale - t]
         for g, (gidx, gs, v) in prev.items():
             vals.append(principal_minors(N @ N.T, g, gidx) * gs - v)
         return np.concatenate(vals)
 
     def ineq_jac(x: np.ndarray) -> np.ndarray:
         N, _ = unpack(x)
-        _, grad = minors_and_gradients(N, idx)
+        _, grad = level(N)
         blocks = [np.hstack([grad.reshape(len(idx), -1) * scale, -np.ones((len(idx), 1))])]
         for _g, (gidx, gs, _v) in prev.items():
             _, gg = minors_and_gradients(N, gidx)
@@ -226,24 +282,53 @@ def _level_problem(
     return objective, objective_grad, cons
 
 
+class _Deadline(Exception):
+    """Raised inside an SLSQP run when the time limit has passed."""
+
+
+def _timed(func: Callable, deadline: float) -> Callable:
+    """``func`` that raises :class:`_Deadline` once ``time.perf_counter()`` passes ``deadline``."""
+
+    def timed(x: np.ndarray) -> np.ndarray:
+        if time.perf_counter() > deadline:
+            raise _Deadline
+        return func(x)
+
+    return timed
+
+
 def _optimize_level(
-    N0: np.ndarray, f: int, floors: dict[int, float], maxiter: int
+    N0: np.ndarray, f: int, floors: dict[int, float], maxiter: int,
+    deadline: float | None = None,
 ) -> tuple[np.ndarray, bool]:
-    """One SLSQP run maximizing the worst rho^2 of level f from N0; returns (N, converged)."""
+    """One SLSQP run maximizing the worst rho^2 of level f from N0; returns (N, converged).
+
+    Past ``deadline`` (a ``time.perf_counter()`` value) the run stops and returns N0.
+    """
     n, r = N0.shape
     objective, grad, cons = _level_problem(n, r, f, floors)
+    if deadline is not None:
+        cons = [{**c, "fun": _timed(c["fun"], deadline), "jac": _timed(c["jac"], deadline)}
+                for c in cons]
     idx = subsets(n, f)
-    t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
+    if f == r:  # the top level is optimized on rho = |det N_S| (see _level_problem)
+        t0 = float(abs_dets_and_gradients(N0, idx)[0].min()) / bound(n, r, f)
+    else:
+        t0 = float(principal_minors(N0 @ N0.T, f, idx).min()) / bound(n, r, f) ** 2
     x0 = np.concatenate([N0.ravel(), [t0]])
     from scipy.optimize import minimize  # lazy: import fault_tolerance stays light
-    res = minimize(
-        objective,
-        x0,
-        jac=grad,
-        constraints=cons,
-        method="SLSQP",
-        options={"maxiter": maxiter, "ftol": 1e-15},
-    )
+
+    try:
+        res = minimize(
+            objective,
+            x0,
+            jac=grad,
+            constraints=cons,
+            method="SLSQP",
+            options={"maxiter": maxiter, "ftol": 1e-15},
+        )
+    except _Deadline:
+        return N0, False
     N = res.x[:-1].reshape(n, r)
     N = _polar(N)  # exact orthonormal columns; the values are then true rho
     return N, bool(res.success) or res.status == 9
@@ -259,6 +344,7 @@ def numerical_null_space(
     starts: int = 12,
     maxiter: int = 400,
     progress: Callable[[int, int], None] | None = None,
+    deadline: float | None = None,
 ) -> NullSpaceResult:
     """Lexicographic max-min of the worst-case rho over (n, r) orthonormal matrices.
 
@@ -275,13 +361,15 @@ def numerical_null_space(
         starts: number of random starts.
         maxiter: SLSQP iterations per start and level.
         progress: called as progress(done, total) after each optimization run.
+        deadline: a ``time.perf_counter()`` value; past it the search stops with the best
+            found so far (``timed_out``).
 
     Returns:
         A :class:`NullSpaceResult` (``start_values`` holds each start's level values).
     """
     check_request(n, r, failures)
     if starts < 1:
-        raise DesignError(f"the number of starts must be >= 1, got {starts}")
+        raise DesignError(f"starts must be >= 1, got {starts}", parameter="starts")
     rng = np.random.default_rng(seed)
     cands = [equal_norm_frame(rng.standard_normal((n, r))) for _ in range(starts)]
     alive = list(range(starts))
@@ -292,11 +380,16 @@ def numerical_null_space(
     converged = np.zeros(starts, dtype=bool)
     total = starts * max(failures - 1, 0)
     done = 0
+    timed_out = False
     for f in range(2, failures + 1):
         b2 = bound(n, r, f) ** 2
         for i in alive:
-            cands[i], ok = _optimize_level(cands[i], f, floors, maxiter)
-            converged[i] = ok
+            if deadline is not None and time.perf_counter() > deadline:
+                timed_out = True
+            if not timed_out:
+                cands[i], ok = _optimize_level(cands[i], f, floors, maxiter, deadline)
+                converged[i] = ok
+                timed_out = deadline is not None and time.perf_counter() > deadline
             values[i, : f] = level_values(cands[i], f)
             done += 1
             if progress is not None:
@@ -311,7 +404,7 @@ def numerical_null_space(
     final = max(alive, key=lambda i: tuple(values[i]))
     N = cands[final]
     worst = np.array(level_values(N, failures))
-    ok = failures == 1 or bool(converged[alive].any())
+    ok = failures == 1 or bool(converged[alive].any()) or timed_out
     return NullSpaceResult(
         matrix=N,
         n=n,
@@ -327,7 +420,9 @@ def numerical_null_space(
         message=(
             f"lexicographic max-min over the Stiefel manifold, {starts} starts (seed {seed})"
             + ("" if ok else "; SLSQP did not report convergence for the best start")
+            + ("; time limit reached: the best found so far" if timed_out else "")
         ),
+        timed_out=timed_out,
     )
 
 
@@ -340,6 +435,7 @@ def design_null_space(
     seed: int = 0,
     starts: int = 12,
     progress: Callable[[int, int], None] | None = None,
+    deadline: float | None = None,
 ) -> NullSpaceResult:
     """The optimal null space with the details of how it was found.
 
@@ -352,6 +448,7 @@ def design_null_space(
         seed: see :func:`numerical_null_space`.
         starts: see :func:`numerical_null_space`.
         progress: see :func:`numerical_null_space`.
+        deadline: see :func:`numerical_null_space`.
 
     Raises:
         DesignError: a bad request (K > r, K < 1, n <= r) or an unknown method.
@@ -360,7 +457,8 @@ def design_null_space(
     if method not in ("auto", "closed-form", "numerical"):
         raise DesignError(f"unknown method {method!r}; use auto, closed-form or numerical")
     if method == "numerical":
-        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress)
+        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress,
+                                    deadline=deadline)
     if r == 1:
         N, how = equal_null_vector(n), "equal null vector"
     elif r == 2:
@@ -372,7 +470,8 @@ def design_null_space(
             f"no closed form is known for r = {r} and {failures} failures; use method numerical"
         )
     else:
-        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress)
+        return numerical_null_space(n, r, failures, seed=seed, starts=starts, progress=progress,
+                                    deadline=deadline)
     bounds = np.array([bound(n, r, f) for f in range(1, failures + 1)])
     return NullSpaceResult(
         matrix=N,
@@ -390,10 +489,50 @@ def design_null_space(
     )
 
 
+def given_null_space(N: np.ndarray, failures: int = 1) -> NullSpaceResult:
+    """A user-supplied null space (any basis, shape (n, r)) as a :class:`NullSpaceResult`.
+
+    The columns are orthonormalized (QR); the worst rho per level is that of the given space.
+
+    Raises:
+        DesignError: not a finite 2-D array with n > r >= 1, rank-deficient columns, or a bad
+            number of failures.
+    """
+    try:
+        A = np.asarray(N, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise DesignError(f"the null space must be a numeric (n, r) matrix: {e}") from e
+    if A.ndim == 1:
+        A = A[:, None]
+    if A.ndim != 2 or A.shape[1] < 1 or not np.all(np.isfinite(A)):
+        raise DesignError(
+            f"the null space must be a finite (n, r) matrix with r >= 1, got shape {A.shape}"
+        )
+    n, r = A.shape
+    check_request(n, r, failures)
+    s = np.linalg.svd(A, compute_uv=False)
+    if s[-1] <= 1e-10 * s[0]:
+        raise DesignError(
+            f"the {r} null-space columns are linearly dependent (singular values "
+            f"{', '.join(f'{v:.3g}' for v in s)}); give r independent columns"
+        )
+    Q, _ = np.linalg.qr(A)
+    return NullSpaceResult(
+        matrix=Q,
+        n=n,
+        r=r,
+        failures=failures,
+        worst=np.array(level_values(Q, failures)),
+        bounds=np.array([bound(n, r, f) for f in range(1, failures + 1)]),
+        method="given",
+        message=f"given null space ({n} x {r}, columns orthonormalized)",
+    )
+
+
 def optimal_null_space(
     n: int,
     r: int,
-    failures: int = 1,
+    max_failures: int = 1,
     *,
     method: str = "auto",
     seed: int = 0,
@@ -401,11 +540,12 @@ def optimal_null_space(
 ) -> np.ndarray:
     """An optimally fault-tolerant null-space matrix N, shape (n, r).
 
-    Lexicographically optimal for up to ``failures`` failures: closed form for r = 1 and
+    Lexicographically optimal for up to ``max_failures`` failures: closed form for r = 1 and
     r = 2 (Theorem 5) and for one failure, numerical otherwise (see :func:`design_null_space`).
 
     Example:
-        >>> N = optimal_null_space(8, 2, failures=2)  # Theorem 5, eq. (25)
+        >>> N = optimal_null_space(8, 2, max_failures=2)  # Theorem 5, eq. (25)
     """
-    return design_null_space(n, r, failures, method=method, seed=seed, starts=starts).matrix
+    return design_null_space(n, r, max_failures, method=method, seed=seed,
+                             starts=starts).matrix
 

@@ -2,23 +2,44 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
+from math import comb
 
 import numpy as np
 
 from ..analysis import analyze
 from ..errors import DesignError
 from ..theory import optimum, theory
-from .null_space import check_request, design_null_space
+from ..validate import check_seed
+from .null_space import check_request, design_null_space, given_null_space
 from .realize import dh_from_jacobian, struts_from_jacobian, verify_dh
 from .report import Design, DesignLevel
 from .synthesis import complement_basis, synthesize
+from .zero_levels import ZERO_TOL, zero_level
+
+
+def check_design(n: int, m: int, max_failures: int) -> None:
+    """Validate a design request (n joints, task dimension m, K failures) before any work.
+
+    Raises:
+        DesignError: m < 1, n < m + 1, K < 1 or K > n - m (the message names the parameter).
+    """
+    if isinstance(m, bool) or int(m) != m or m < 1:
+        raise DesignError(f"m (the task dimension) must be a whole number >= 1, got {m!r}",
+                          parameter="m")
+    if isinstance(n, bool) or int(n) != n or n < m + 1:
+        raise DesignError(
+            f"n must be >= {m + 1}: a redundant robot for a task of dimension {m} needs at "
+            f"least {m + 1} joints, got {n}", parameter="n"
+        )
+    check_request(n, n - m, max_failures)
 
 
 def design_robot(
     n: int,
     m: int = 6,
-    failures: int = 1,
+    max_failures: int = 1,
     *,
     orthogonal: bool = False,
     order: Sequence[int] | None = None,
@@ -29,13 +50,15 @@ def design_robot(
     tip_length: float = 0.0,
     verify: bool = True,
     progress: Callable[[str, int, int], None] | None = None,
+    time_limit: float | None = None,
+    null_space: np.ndarray | None = None,
 ) -> Design:
     """Design an optimally fault-tolerant robot with n joints for a task of dimension m.
 
     Args:
         n: number of joints (n >= m + 1).
         m: task dimension; 6 (spatial) gives a line Jacobian, a DH arm and a strut table.
-        failures: K, the number of failures designed for (lexicographic, 1 <= K <= r).
+        max_failures: K, the number of failures designed for (lexicographic, 1 <= K <= r).
         orthogonal: require J J^T diagonal (an orthogonal Gough-Stewart platform).
         order: DH column order (0-based permutation); default the natural order.
         seed: random seed (null-space multi-start and synthesis).
@@ -45,6 +68,10 @@ def design_robot(
         tip_length: offset of the tip frame along the last axis of the DH arm.
         verify: reload the DH table with Pinocchio and compare rho (``dh_check``).
         progress: called as progress(stage, done, total).
+        time_limit: seconds (> 0) for the numerical null-space search; when it runs out the
+            design continues with the best null space found so far (``timed_out``).
+        null_space: a given (n, r) null space (any basis) to realize instead of designing one
+            (e.g. eq. (12)); n and m must match its shape.
 
     Returns:
         A :class:`Design` (``success`` False with the reason when no line Jacobian was found).
@@ -52,23 +79,35 @@ def design_robot(
     Raises:
         DesignError: n < m + 1, K < 1, K > r, or other bad arguments.
     """
-    if int(m) != m or m < 1:
-        raise DesignError(f"the task dimension must be an integer >= 1, got {m!r}")
-    if int(n) != n or n < m + 1:
-        raise DesignError(
-            f"a redundant robot for a task of dimension {m} needs at least {m + 1} joints, "
-            f"got {n}"
-        )
+    check_design(n, m, max_failures)
+    failures = max_failures
+    seed = check_seed(seed)
+    if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
+        raise DesignError(f"time_limit must be a positive number of seconds, got {time_limit}",
+                          parameter="time_limit")
+    deadline = None if time_limit is None else time.perf_counter() + float(time_limit)
+    if isinstance(synthesis_starts, bool) or int(synthesis_starts) != synthesis_starts or (
+            synthesis_starts < 1):
+        raise DesignError(f"synthesis_starts must be a whole number >= 1, got "
+                          f"{synthesis_starts!r}", parameter="synthesis_starts")
     r = n - m
-    check_request(n, r, failures)
     th = theory(n, m, failures)
 
     def stage(name: str) -> Callable[[int, int], None] | None:
         return None if progress is None else (lambda done, total: progress(name, done, total))
 
-    ns = design_null_space(
-        n, r, failures, method=method, seed=seed, starts=starts, progress=stage("null space")
-    )
+    if null_space is not None:
+        ns = given_null_space(null_space, failures)
+        if ns.n != n or ns.r != r:
+            raise DesignError(
+                f"the given null space is {ns.n} x {ns.r}, but n = {n}, m = {m} need "
+                f"{n} x {r}"
+            )
+    else:
+        ns = design_null_space(
+            n, r, failures, method=method, seed=seed, starts=starts,
+            progress=stage("null space"), deadline=deadline,
+        )
     N = ns.matrix
     synthesis = dh = struts = dh_check = None
     success, message = ns.success, ns.message
@@ -100,14 +139,26 @@ def design_robot(
             bound=lvl.bound,
             optimum=optimum(n, m, lvl.f),
             speed_retained=lvl.speed_retained,
+            zero_subsets=int(np.sum(np.asarray(lvl.rho) < ZERO_TOL)),
         )
         for lvl in report.levels
     )
+    zero, warnings = None, []
+    first = next((lv for lv in levels if lv.zero_subsets), None)
+    if first is not None:
+        given = ns.method == "given"
+        zero = zero_level(N, first.f) if first.f >= 2 and not given else None
+        warnings.append(
+            zero.message if zero is not None else
+            f"f = {first.f}: the {'given null space has' if given else 'designed'} worst "
+            f"rho {'' if given else 'is '}0 ({first.zero_subsets} of {comb(n, first.f)} "
+            f"{first.f}-joint failures lose full motion)"
+        )
     return Design(
         n=n,
         m=m,
         r=r,
-        failures=failures,
+        max_failures=failures,
         levels=levels,
         null_space=ns,
         theory=th,
@@ -119,4 +170,6 @@ def design_robot(
         dh_check=dh_check,
         success=success,
         message=message,
+        zero_level=zero,
+        warnings=tuple(warnings),
     )

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -96,7 +97,7 @@ def _check_order(order: Sequence[int] | None, n: int) -> tuple[int, ...]:
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DHTable:
     """A standard DH table realizing the lines of a Jacobian at q = 0.
 
@@ -145,6 +146,29 @@ class DHTable:
             base=self.base,
             comments=comments,
         )
+
+    def mechanism(self, name: str = "dh-arm") -> Any:
+        """The :class:`~fault_tolerance.mechanism.Mechanism` of this table, built in memory.
+
+        The same model as writing :meth:`to_csv` and loading the file (unlimited revolute
+        joints named by :attr:`joint_names`, the base transform, the tip frame).
+        """
+        from ..loaders.dh import dh_mechanism
+
+        n = self.n
+        dh = {
+            "convention": "standard",
+            "alpha": self.alpha.copy(),
+            "a": self.a.copy(),
+            "theta": self.theta.copy(),
+            "d": self.d.copy(),
+            "type": ("R",) * n,
+            "lower": np.full(n, -np.inf),
+            "upper": np.full(n, np.inf),
+            "names": self.joint_names,
+            "base": self.base.copy(),
+        }
+        return dh_mechanism(dh, name)
 
     def to_dict(self) -> dict:
         """JSON-ready rows."""
@@ -269,11 +293,13 @@ def parse_order(text: str, n: int) -> tuple[int, ...]:
         order = [int(s) - 1 for s in parts]
     except ValueError as e:
         raise DesignError(
-            f"--order must be comma-separated joint numbers 1..{n}, got {text!r}"
+            f"order must be comma-separated joint numbers 1..{n}, got {text!r}",
+            parameter="order",
         ) from e
     if sorted(order) != list(range(n)):
         raise DesignError(
-            f"--order must list each of the columns 1..{n} once, got {text!r}"
+            f"order must list each of the columns 1..{n} once, got {text!r}",
+            parameter="order",
         )
     return tuple(order)
 

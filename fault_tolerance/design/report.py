@@ -11,6 +11,7 @@ from ..theory import TheoryReport
 from .null_space import NullSpaceResult
 from .realize import DHTable
 from .synthesis import Synthesis
+from .zero_levels import ZeroLevel
 
 
 @dataclass(frozen=True)
@@ -25,10 +26,12 @@ class DesignLevel(LevelSummary):
         optimum: the proven optimum of this level (None when not known; see
             :func:`..theory.optimum`).
         speed_retained: worst^(1/m) (Section VI).
+        zero_subsets: how many f-joint failures have rho = 0 (lose full motion).
     """
 
     optimum: float | None
     speed_retained: float
+    zero_subsets: int = 0
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
@@ -36,15 +39,16 @@ class DesignLevel(LevelSummary):
             **super().to_dict(),
             "optimum": self.optimum,
             "speed_retained": self.speed_retained,
+            "zero_subsets": self.zero_subsets,
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Design:
     """An optimally fault-tolerant design and its checks.
 
     Attributes:
-        n, m, r: joints, task dimension, degree of redundancy; failures: K.
+        n, m, r: joints, task dimension, degree of redundancy; max_failures: K.
         levels: one :class:`DesignLevel` per f = 1..K.
         null_space: how N was found (:class:`.null_space.NullSpaceResult`).
         theory: the theory checks (:class:`..theory.TheoryReport`).
@@ -57,12 +61,15 @@ class Design:
         dh_check: max |rho(reloaded DH arm at q = 0) - rho(design)| over levels 1..K, or None.
         success: every requested part was found.
         message: what failed and why, or a summary.
+        zero_level: the diagnosis of the first level whose worst rho is 0 (why it cannot be
+            raised, :mod:`.zero_levels`), or None.
+        warnings: messages about the design (a level at 0, ...).
     """
 
     n: int
     m: int
     r: int
-    failures: int
+    max_failures: int
     levels: tuple[DesignLevel, ...]
     null_space: NullSpaceResult
     theory: TheoryReport
@@ -74,6 +81,8 @@ class Design:
     dh_check: float | None
     success: bool
     message: str
+    zero_level: ZeroLevel | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def condition_number(self) -> float:
@@ -88,17 +97,20 @@ class Design:
         return bool(np.max(np.abs(off)) <= 1e-9 * np.max(np.abs(S)))
 
     def to_dict(self) -> dict:
-        """JSON-ready dictionary (the ``design --json`` object)."""
+        """JSON-ready dictionary (the ``design --json`` object; see docs/schema.md)."""
         return {
             "n": self.n,
             "m": self.m,
             "r": self.r,
-            "failures": self.failures,
+            "joints": list(self.analysis.joint_names),
+            "max_failures": self.max_failures,
+            "failures": [lvl.to_dict() for lvl in self.levels],
+            "critical_joints": list(self.analysis.critical_joints),
             "success": self.success,
             "message": self.message,
+            "timed_out": self.null_space.timed_out,
             "method": self.null_space.method,
             "seed": self.null_space.seed,
-            "levels": [lvl.to_dict() for lvl in self.levels],
             "null_space": self.null_space.matrix.tolist(),
             "jacobian": self.jacobian.tolist(),
             "jacobian_layout": "columns [direction; moment]" if self.m == 6 else "complement",
@@ -108,4 +120,6 @@ class Design:
             "dh": None if self.dh is None else self.dh.to_dict(),
             "struts": None if self.struts is None else self.struts.tolist(),
             "dh_check": self.dh_check,
+            "zero_level": None if self.zero_level is None else self.zero_level.to_dict(),
+            "warnings": list(self.warnings),
         }
