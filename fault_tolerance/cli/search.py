@@ -221,7 +221,8 @@ def print_tradeoff(mech: Any, curve: TradeoffCurve) -> None:
 def _run_tradeoff(args: argparse.Namespace, mech: Any, outputs: Any) -> int:
     curve = tradeoff(
         mech, max_failures=args.max_failures or 1, seed=args.seed,
-        starts=args.starts or TRADEOFF_STARTS, use_limits=not args.no_limits,
+        starts=TRADEOFF_STARTS if args.starts is None else args.starts,
+        use_limits=not args.no_limits,
         robust_radius=args.robust_radius, screen=args.screen, min_sigma=args.min_sigma,
         objective=args.objective, level_tolerance=args.level_tolerance,
     )
@@ -260,7 +261,7 @@ def run(args: argparse.Namespace) -> int:
     result = search(
         mech,
         max_failures=args.max_failures,
-        starts=args.starts or DEFAULT_STARTS,
+        starts=DEFAULT_STARTS if args.starts is None else args.starts,
         seed=args.seed,
         time_limit=args.time_limit,
         pose=pose,
