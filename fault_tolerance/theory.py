@@ -204,6 +204,7 @@ class TheoryLevel:
             "bound": self.bound,
             "worst": self.optimum,
             "worst_joints": None,
+            "gap": None if self.optimum is None else self.bound - self.optimum,
             "verdict": self.verdict,
             "equal_possible": self.equal_possible,
             "reason": self.reason,

@@ -331,7 +331,8 @@ def test_cli_theory_text(capsys):
 @pytest.mark.parametrize(
     "argv, word",
     [((6,), "N >= 7"), ((7, "--failures", 0), "--failures"), ((7, "--task-dim", 0), "--task-dim"),
-     ((8, "--task", "planar", "--task-dim", 6), "--task planar"), (("x",), "invalid int")],
+     ((8, "--task", "planar", "--task-dim", 6), "--task planar"), (("x",), "whole number"),
+     ((7, "--failures", "1.5"), "whole number")],
 )
 def test_cli_theory_bad_input(capsys, argv, word):
     code, out, err = _cli(capsys, *argv)
@@ -359,3 +360,14 @@ def test_generic_realizability_ends_at_r_8_not_12():
     res = synthesize(equal_norm_frame(rng.standard_normal((15, 9))), starts=3, seed=0)
     assert not res.success and "17 - 2r" in res.message and "not realizable" in res.message
     assert not synthesize(harmonic_frame(14, 8), starts=3, seed=0).success
+
+
+def test_cli_theory_levels_follow_the_json_vocabulary(capsys):
+    code, out, _ = _cli(capsys, 8, "--failures", 2, "--json")
+    levels = json.loads(out)["failures"]
+    for lv in levels:
+        assert {"f", "worst", "worst_joints", "bound", "gap", "verdict"} <= set(lv)
+    assert levels[1]["gap"] == pytest.approx(1 / np.sqrt(28) - 2 * np.sin(np.pi / 8) / 8)
+    code, out, _ = _cli(capsys, 9, "--failures", 2, "--json")
+    assert json.loads(out)["failures"][1]["worst"] is None  # no proven optimum: null
+    assert json.loads(out)["failures"][1]["gap"] is None

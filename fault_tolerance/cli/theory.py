@@ -7,7 +7,8 @@ import sys
 from typing import Any
 
 from ..errors import DesignError
-from ..outputs import check_output_path, save_figure, to_json
+from ..outputs import FIGURE_SUFFIXES, check_output_path, save_figure, to_json
+from .common import count
 
 EPILOG = """examples:
   fault-tolerance theory 8 --failures 2          # Theorem 2: no 8-DOF arm is equal for pairs
@@ -38,13 +39,13 @@ def register(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("joints", type=int, metavar="N", help="number of joints")
-    p.add_argument("--task-dim", type=int, default=None, metavar="M",
+    p.add_argument("joints", type=count, metavar="N", help="number of joints")
+    p.add_argument("--task-dim", type=count, default=None, metavar="M",
                    help="task dimension (default 6, or the dimension of --task)")
     p.add_argument("--task", choices=tuple(TASK_DIMENSION), default=None,
                    help="kind of Jacobian columns: spatial lines (6), planar revolute (3), "
                    "orientation (3), position (3), planar-position (2)")
-    p.add_argument("--failures", dest="max_failures", type=int, default=None, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, default=None, metavar="K",
                    help="report f = 1..K (default min(N - M, 3))")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png",
@@ -77,18 +78,17 @@ def theory_from_args(args: argparse.Namespace) -> Any:
 
 def to_output(report: Any) -> dict:
     """The ``--json`` object: schema, version and the report, levels under ``failures``."""
-    from .. import __version__
+    from ..outputs import json_document
 
     body = report.to_dict()
     levels = body.pop("levels")
-    return {"schema": SCHEMA, "version": __version__, **body,
-            "max_failures": len(levels), "failures": levels}
+    return json_document("theory", {**body, "max_failures": len(levels), "failures": levels})
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``theory``."""
     if args.plot:
-        check_output_path(args.plot, (".png", ".pdf", ".svg"))
+        check_output_path(args.plot, FIGURE_SUFFIXES)
     report = theory_from_args(args)
     if args.json:
         print(to_json(to_output(report)))
