@@ -33,6 +33,8 @@ def _json(run_cli, *argv):
                     "--quiet"]),
         ("design", ["--n", "8", "--failures", "2"]),
         ("map", ["table4-8r", "--failures", "2", "--samples", "256", "--no-progress"]),
+        ("rank", ["eq26-jacobian", "--failures", "2", "--orders", "3", "--samples", "16",
+                  "--no-progress"]),
     ],
 )
 def test_every_command_has_schema_version_and_failure_levels(run_cli, command, argv):

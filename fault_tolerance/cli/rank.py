@@ -55,6 +55,7 @@ def register(sub: Any) -> None:
     grp = p.add_mutually_exclusive_group()
     grp.add_argument("--workers", type=int, metavar="N", help="local Dask cluster of N workers")
     grp.add_argument("--scheduler", metavar="ADDRESS", help="existing Dask scheduler tcp://H:P")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--score", default=None, metavar="MEASURE",
                    help="measure to sort by (default post_w_mean)")
     p.add_argument("--pareto", default=None, metavar="X,Y",
@@ -72,7 +73,7 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _progress() -> tuple[Any, Any]:
+def _progress(show: bool = True) -> tuple[Any, Any]:
     """A rich progress bar with candidates/s and configurations/s (on a terminal only)."""
     import time
     from contextlib import nullcontext
@@ -81,7 +82,7 @@ def _progress() -> tuple[Any, Any]:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     console = Console(stderr=True)
-    if not console.is_terminal:
+    if not show or not console.is_terminal:
         return nullcontext(), None
     bar = Progress(
         TextColumn("rank"), BarColumn(),
@@ -146,18 +147,15 @@ def run(args: argparse.Namespace) -> int:
         pareto = tuple(s.strip() for s in args.pareto.split(","))
         if len(pareto) != 2:
             raise InputError(f"--pareto needs two measures X,Y, got {args.pareto!r}")
-    bar, callback = _progress()
-    try:
-        with bar:
-            result = rank(
-                args.n if args.n is not None else args.source, orders=orders,
-                signs=args.signs, samples=args.samples, max_failures=args.max_failures,
-                seed=args.seed, workers=args.workers, scheduler=args.scheduler,
-                dedupe=not args.no_dedupe, tip_length=args.tip_length,
-                score=args.score or DEFAULT_SCORE, pareto=pareto, progress=callback,
-            )
-    except InputError as e:
-        raise InputError(_flag_names(str(e))) from e
+    bar, callback = _progress(not args.no_progress)
+    with bar:
+        result = rank(
+            args.n if args.n is not None else args.source, orders=orders,
+            signs=args.signs, samples=args.samples, max_failures=args.max_failures,
+            seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+            dedupe=not args.no_dedupe, tip_length=args.tip_length,
+            score=args.score or DEFAULT_SCORE, pareto=pareto, progress=callback,
+        )
     if args.view_index is not None:
         result.check_index(args.view_index)
     written = []
@@ -193,13 +191,6 @@ def run(args: argparse.Namespace) -> int:
     for path in written:
         print(f"wrote {path}", file=sys.stderr)
     return 0
-
-
-def _flag_names(message: str) -> str:
-    """Library wording -> CLI flags."""
-    for a, b in (("max_failures", "--failures"), ("samples must", "--samples must")):
-        message = message.replace(a, b)
-    return message
 
 
 def print_rank(result: Any, top: int) -> None:

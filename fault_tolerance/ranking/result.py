@@ -167,20 +167,25 @@ class RankResult:
 
         return atomic_write(p, write_parquet if p.suffix.lower() == ".parquet" else write_csv)
 
-    def failure_levels(self) -> list[dict]:
+    def design_report(self) -> Any:
+        """:func:`fault_tolerance.analyze` of the best candidate's arm at q = 0 (or None)."""
+        from ..analysis import analyze
+
+        if not len(self):
+            return None
+        mech = self.mechanism(int(self.ranking[0]))
+        return analyze(mech.jacobian(mech.q0), self.max_failures, mech.joint_names)
+
+    def failure_levels(self, report: Any = None) -> list[dict]:
         """The ``failures`` levels: design point and sampled worst-case rho per f.
 
         Each has f, worst (the design-point worst rho, every candidate's), worst_joints (of
         the best candidate at q = 0), bound (9), and the best and median candidate means of
         the worst-case rho over the samples.
         """
-        from ..analysis import analyze
-
-        if not len(self):
+        report = self.design_report() if report is None else report
+        if report is None:
             return []
-        best = int(self.ranking[0])
-        mech = self.mechanism(best)
-        report = analyze(mech.jacobian(mech.q0), self.max_failures, mech.joint_names)
         out = []
         for lvl in report.levels:
             means = self.column(f"rho{lvl.f}_mean")
@@ -199,6 +204,7 @@ class RankResult:
         from .. import __version__
 
         front = [int(c) for c in self.ranking if self.pareto[c]]
+        report = self.design_report()
         return {
             "schema": SCHEMA,
             "version": __version__,
@@ -213,7 +219,9 @@ class RankResult:
             "score": self.score_name,
             "pareto_axes": list(self.pareto_axes),
             "design_check": float(np.max(self.design_error)) if len(self) else None,
-            "failures": self.failure_levels(),
+            "joints": list(report.joint_names) if report is not None else [],
+            "critical_joints": list(report.critical_joints) if report is not None else [],
+            "failures": self.failure_levels(report),
             "top": self.rows(top),
             "pareto": [r for r in self.rows() if r["pareto"]] if front else [],
         }

@@ -146,20 +146,24 @@ def rank(
         InputError: bad arguments (unknown measure, samples < 1, K > n - 6, ...).
     """
     if int(samples) != samples or samples < 1:
-        raise InputError(f"samples must be an integer >= 1, got {samples!r}")
+        raise InputError(f"samples must be an integer >= 1, got {samples!r}",
+                         parameter="samples")
     K = int(max_failures)
     if K != max_failures or K < 1:
-        raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}")
+        raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}",
+                         parameter="max_failures")
     names = measure_names(K)
     for name in (score, *pareto):
         if name not in names:
-            raise InputError(f"unknown measure {name!r}; measures: {', '.join(names)}")
+            raise InputError(f"unknown measure {name!r}; measures: {', '.join(names)}",
+                             parameter="score" if name == score else "pareto")
     if len(pareto) != 2:
         raise InputError(f"pareto needs two measures, got {pareto!r}")
     src = resolve_source(source, design_failures=K, seed=seed)
     n = src.n
     if K > n - 6:
-        raise InputError(f"max_failures must be <= n - m = {n - 6}, got {K}")
+        raise InputError(f"max_failures must be <= n - m = {n - 6}, got {K}",
+                         parameter="max_failures")
     cands = make_candidates(src.jacobian, orders, signs=signs, seed=seed, dedupe=dedupe)
     C = len(cands)
     S = int(samples)
