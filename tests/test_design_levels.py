@@ -92,16 +92,16 @@ def test_n10_r4_top_level_zero_is_diagnosed():
 
 @pytest.mark.slow
 def test_design_warns_about_a_zero_level(capsys):
-    code = main(["design", "--joints", "10", "--failures", "4", "--starts", "4",
+    code = main(["design", "--n", "10", "--failures", "4", "--starts", "4",
                  "--synthesis-starts", "2", "--json"])
     out = capsys.readouterr()
     assert code == 0
     d = json.loads(out.out)
-    assert d["levels"][3]["zero_subsets"] == 22 and d["levels"][3]["worst"] < 1e-12
+    assert d["failures"][3]["zero_subsets"] == 22 and d["failures"][3]["worst"] < 1e-12
     assert d["zero_level"]["raisable"] is False
     assert "warning: f = 4: the designed worst rho is 0 (22 of 210" in out.err
     # a design without zero levels has no warning
-    assert main(["design", "--joints", "8", "--failures", "2", "--json"]) == 0
+    assert main(["design", "--n", "8", "--failures", "2", "--json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out)["warnings"] == [] and "warning" not in out.err
 

@@ -136,8 +136,8 @@ def test_design_null_space_realizes_eq_12(tmp_path, run_cli):
     assert code == 0
     d = json.loads(stdout)
     assert (d["n"], d["m"], d["r"]) == (8, 6, 2) and d["method"] == "given"
-    assert d["levels"][0]["worst"] == pytest.approx(0.5)
-    assert d["levels"][1]["worst"] < 1e-12 and d["levels"][1]["zero_subsets"] == 12
+    assert d["failures"][0]["worst"] == pytest.approx(0.5)
+    assert d["failures"][1]["worst"] < 1e-12 and d["failures"][1]["zero_subsets"] == 12
     assert "given null space has worst rho 0 (12 of 28" in err
     J = ft.load(str(out)).jacobian()
     assert np.allclose(J @ N12, 0, atol=1e-10)
@@ -152,8 +152,8 @@ def test_design_null_space_realizes_eq_12(tmp_path, run_cli):
         (None, ["--null-space", "MISSING"], "cannot read"),
         ("a,b\n1,2\n3,4\n5,6\n", [], "header"),
         ("1,0\n0,1\n", [], "n > r"),
-        ("1,0\n0,1\n1,1\n0,0\n0,0\n0,0\n0,0\n1,2\n", ["--joints", "9"], "does not match"),
-        (None, [], "give --joints"),
+        ("1,0\n0,1\n1,1\n0,0\n0,0\n0,0\n0,0\n1,2\n", ["--n", "9"], "does not match"),
+        (None, [], "give --n"),
     ],
 )
 def test_design_null_space_bad_input(tmp_path, run_cli, text, argv, message):

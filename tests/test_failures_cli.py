@@ -133,7 +133,7 @@ def test_streamed_json_equals_the_dictionary(run_cli, mode):
     """The streamed --json text parses to report_dict(..., failures=...) with the indices."""
     from fault_tolerance.cli.analyze import report_dict
     from fault_tolerance.failures import failure_report
-    from fault_tolerance.outputs import to_json
+    from fault_tolerance.outputs import json_document, to_json
 
     code, out, err = run_cli("analyze", "panda", "--q", Q, "--failures", "2",
                              "--failure-mode", mode, "--failure-probability", P, "--json")
@@ -143,5 +143,6 @@ def test_streamed_json_equals_the_dictionary(run_cli, mode):
     report = ft.analyze_mechanism(mech, q, max_failures=2)
     fr = failure_report(report, mass_matrix=mech.mass_matrix(q), failure_mode=mode,
                         probabilities=[float(v) for v in P.split(",")])
-    expected = json.loads(to_json(report_dict(mech, q, report, failures=fr)))
+    expected = json.loads(to_json(json_document("analyze",
+                                                report_dict(mech, q, report, failures=fr))))
     assert json.loads(out) == expected

@@ -84,7 +84,7 @@ def test_rank_source_errors(run_cli):
 
 
 def test_rank_design_json_with_signs(run_cli, tmp_path):
-    code, out, err = run_cli("design", "--joints", "7", "--json")
+    code, out, err = run_cli("design", "--n", "7", "--json")
     assert code == 0, err
     src = tmp_path / "d7.json"
     src.write_text(out)
