@@ -36,6 +36,7 @@ EPILOG = f"""examples:
   fault-tolerance search panda --min-manipulability 0 --failures 1
   fault-tolerance search panda --tradeoff --plot panda_tradeoff.png
   fault-tolerance search panda --objective post-failure --json
+  fault-tolerance search panda --objective expected --failure-probability p.csv
   fault-tolerance search tiago_no_hand --failures 1 --length-scale 0.5
   fault-tolerance search table4-8r --failures 2 --json
   fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0" --html found.html
@@ -81,10 +82,15 @@ def register(sub: Any) -> None:
                    "median w(J) of the screening sample; 0 = no floor)")
     p.add_argument("--min-sigma", type=number, default=0.0, metavar="S",
                    help="keep sigma_min(J) >= S (task units; default 0 = no floor)")
-    p.add_argument("--objective", choices=("rho", "post-failure", "robust"), default="rho",
+    p.add_argument("--objective", choices=("rho", "post-failure", "robust", "expected"),
+                   default="rho",
                    help="rho: worst-case rho (the paper); post-failure: worst w(J without the "
                    "failed columns) = rho w(J); robust: maximize the sampled worst case over the "
-                   "perturbation box (scenario refinement of the best optima; default rho)")
+                   "perturbation box (scenario refinement of the best optima); expected: the "
+                   "expected rho given one failure under --failure-probability (default rho)")
+    add_vector_option(p, "--failure-probability", metavar="P1,...,Pn|FILE",
+                      help="per-joint failure probabilities in [0, 1] for --objective "
+                      "expected (comma separated, or a file of numbers or 'joint,p' lines)")
     p.add_argument("--robust-radius", type=number, default=DEFAULT_RADIUS, metavar="RAD",
                    help=f"half-width of the joint perturbation box of the reported robust "
                    f"worst case (default {DEFAULT_RADIUS:g} rad; 0 = skip)")
@@ -256,7 +262,11 @@ def run(args: argparse.Namespace) -> int:
     mech = apply_length_scale(load_from_args(args, geometry=bool(args.html or args.view)), args)
     if args.q is not None:
         mech = dataclasses.replace(mech, q0=q_from_args(mech, args))
+    expected = _expected_kwargs(mech, args)
     if args.tradeoff:
+        if expected:
+            raise InputError("--tradeoff does not take --objective expected; use rho or "
+                             "post-failure")
         return _run_tradeoff(args, mech, outputs)
     result = search(
         mech,
@@ -276,6 +286,7 @@ def run(args: argparse.Namespace) -> int:
         objective=args.objective,
         robust_radius=args.robust_radius,
         robust_samples=args.robust_samples,
+        **expected,
     )
     failed = result.levels[0].worst_joints if result.levels else ()
     if "--plot" in outputs:
@@ -297,3 +308,24 @@ def run(args: argparse.Namespace) -> int:
 
         view(mech, q=result.q, failed=failed, open_browser=True)
     return 0
+
+
+def _expected_kwargs(mech: Any, args: argparse.Namespace) -> dict:
+    """``probabilities`` for the expected objective, with the errors in flag terms."""
+    from .failure_options import probabilities_from_args
+
+    p = probabilities_from_args(mech, args.failure_probability)
+    if args.objective == "expected" and p is None:
+        raise InputError("--objective expected needs --failure-probability P1,...,Pn "
+                         f"(one per joint: {', '.join(mech.joint_names)})")
+    if p is not None and args.objective != "expected":
+        raise InputError("--failure-probability is used by --objective expected only")
+    if p is None:
+        return {}
+    from ..failures.mapstats import single_failure_weights
+
+    try:
+        single_failure_weights(p, mech.n, mech.joint_names)
+    except InputError as e:
+        raise InputError(f"--failure-probability: {e}") from e
+    return {"probabilities": p}

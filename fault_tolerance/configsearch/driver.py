@@ -43,7 +43,7 @@ DEFAULT_STARTS = 100
 #: Refined optima that the robust objective refines and compares.
 ROBUST_CANDIDATES = 4
 #: The search objectives (see :func:`search`).
-OBJECTIVES = ("rho", "post-failure", "robust")
+OBJECTIVES = ("rho", "post-failure", "robust", "expected")
 #: Default lexicographic tolerance on rho: lower levels stay within it of their optimum.
 LEVEL_TOL = 1e-4
 #: A single-failure rho at or below this counts as zero when naming critical joints.
@@ -163,6 +163,7 @@ def search(
     robust_radius: float = DEFAULT_RADIUS,
     robust_samples: int = DEFAULT_SAMPLES,
     length_scale: float | None = None,
+    probabilities: Any = None,
 ) -> SearchResult:
     """Search for a configuration that is optimally fault tolerant for up to K failures.
 
@@ -208,6 +209,9 @@ def search(
         robust_samples: sampled perturbations for the robust worst case.
         length_scale: L, metres per radian for the prismatic columns (see
             :meth:`Mechanism.with_length_scale`); None keeps the mechanism's.
+        probabilities: (n,) per-joint failure probabilities, needed by the ``"expected"``
+            objective: level 1 maximizes the expected rho given one failure
+            (:mod:`fault_tolerance.failures.objectives`) instead of the worst case.
 
     Returns:
         A :class:`SearchResult`.
@@ -246,8 +250,11 @@ def search(
     constraint = None if target is None else PoseConstraint(mech, target)
     space = search_space(mech, use_limits=use_limits)
     nominal = np.asarray(mech.q0, dtype=float) if include_nominal else None
-    local_objective = "post-failure" if objective == "post-failure" else "rho"
-    evaluator = Evaluator(mech, levels, local_objective)
+    local_objective = objective if objective in ("post-failure", "expected") else "rho"
+    weights = _expected_weights(mech, objective, probabilities)
+    evaluator = Evaluator(mech, levels, local_objective, weights)
+    # the screen ranks starts by the worst case (the expected objective has no batch merit)
+    screen_objective = "rho" if local_objective == "expected" else local_objective
     n_screen = DEFAULT_SCREEN if screen is None else int(screen)
     screened: ScreenedStarts | None = None
     requested = int(starts)
@@ -268,7 +275,7 @@ def search(
         evaluator.evaluations += count
     if target is None and n_screen > 0:
         screened = ScreenedStarts(
-            mech, space, n_screen, int(seed), levels, local_objective,
+            mech, space, n_screen, int(seed), levels, screen_objective,
             lambda sc: _floor(min_manipulability, min_sigma, sc, mech, space, seed),
             requested, deadline=screen_deadline,
         )
@@ -385,7 +392,7 @@ def search(
         values, q = _most_robust(mech, space, records, K, robust_radius, robust_samples, seed,
                                  tolerance, evaluator, dex)
     else:
-        sel_tol = tolerance if local_objective == "rho" else 0.0
+        sel_tol = tolerance if local_objective in ("rho", "expected") else 0.0
         values, q, _ = records[_select([r[0] for r in records], sel_tol)]
     if screened is not None:
         np.maximum(evaluator.max_rho1, screened.screen.max_rho1, out=evaluator.max_rho1)
@@ -401,7 +408,23 @@ def search(
         start_values=np.array(start_rows, dtype=float).reshape(-1, len(levels)),
         history=tuple(history), floor=dex, objective=objective,
         robust=robust, screened=0 if screened is None else len(screened.screen),
+        expected=None if weights is None else (evaluator.expected(evaluator(q)), probabilities),
     )
+
+
+def _expected_weights(mech: Mechanism, objective: str, probabilities: Any) -> np.ndarray | None:
+    """The single-failure weights of the expected objective (None for the others)."""
+    if objective != "expected":
+        if probabilities is not None:
+            raise InputError("failure probabilities are used by the expected objective only "
+                             "(objective='expected')")
+        return None
+    if probabilities is None:
+        raise InputError("the expected objective needs per-joint failure probabilities "
+                         "(probabilities=[p1, ..., pn])")
+    from ..failures.mapstats import single_failure_weights
+
+    return single_failure_weights(probabilities, mech.n, mech.joint_names)
 
 
 def _floor(
@@ -488,6 +511,7 @@ def _finish(
     objective: str,
     robust: Robustness | None,
     screened: int,
+    expected: tuple[float, Any] | None = None,
 ) -> SearchResult:
     """Analyze the chosen configuration and assemble the :class:`SearchResult`."""
     names = mech.joint_names
@@ -539,6 +563,8 @@ def _finish(
             if lvl.optimized
         ]
         message = "; ".join(parts)
+    if expected is not None:
+        message = f"expected rho given one failure = {expected[0]:.4f}; " + message
     pose_values = None
     pose_err = None
     pose_errs = None
@@ -577,4 +603,6 @@ def _finish(
         screened=screened,
         length_scale=float(mech.length_scale),
         warnings=tuple(w for w in (mech.unit_warning(),) if w),
+        expected_rho=None if expected is None else float(expected[0]),
+        probabilities=None if expected is None else np.asarray(expected[1], dtype=float),
     )

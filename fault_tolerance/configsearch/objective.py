@@ -6,13 +6,17 @@ dexterity measures log w(J) and sigma_min(J) with their gradients (for the dexte
 floor). Values are cached on q, so the objective and the constraints of the optimizer
 share an evaluation.
 
-Two objectives (:data:`OBJECTIVES`) share the evaluation:
+Three objectives (:data:`OBJECTIVES`) share the evaluation:
 
 - ``"rho"`` (the paper's): the worst-case relative index rho_S; the optimizer sees the
   smooth rho_S^2 / b_f^2 (b_f the bound (9));
 - ``"post-failure"``: the worst post-failure manipulability w(J without the columns S)
   = rho_S w(J), in the task's units; the optimizer sees log(rho_S^2 w^2), and the
-  lexicographic tolerance is relative.
+  lexicographic tolerance is relative;
+- ``"expected"``: level 1 is the expected rho given one failure under per-joint failure
+  probabilities, E1 = sum_i w_i rho_i, w_i = P({i}) / sum_j P({j})
+  (:mod:`fault_tolerance.failures.objectives`); the optimizer sees E1 itself (one smooth
+  value, so the epigraph maximizes it); higher levels stay worst-case rho.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from ..gradients import (
 from ..mechanism import Mechanism
 
 #: Objectives of the local solver (see the module docstring).
-OBJECTIVES = ("rho", "post-failure")
+OBJECTIVES = ("rho", "post-failure", "expected")
 #: log w used where J is singular (w = 2e-22), so the floor constraint stays finite.
 LOG_W_SINGULAR = -50.0
 
@@ -79,10 +83,14 @@ class Evaluator:
             configuration (to detect joints that are never fault tolerant).
     """
 
-    def __init__(self, mech: Mechanism, levels: tuple[int, ...], objective: str = "rho"):
-        """Prepare the subsets of every level."""
+    def __init__(self, mech: Mechanism, levels: tuple[int, ...], objective: str = "rho",
+                 weights: np.ndarray | None = None):
+        """Prepare the subsets of every level (``weights``: (n,) for ``"expected"``)."""
         if objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        if objective == "expected" and weights is None:
+            raise ValueError("the expected objective needs the single-failure weights")
+        self.weights = None if weights is None else np.asarray(weights, dtype=float)
         self.mech = mech
         self.objective = objective
         self.levels = tuple(levels)
@@ -131,13 +139,26 @@ class Evaluator:
         if self.objective == "post-failure":
             w = float(np.exp(ev.log_w)) if not ev.singular else 0.0
             return tuple(ev.worst(f) * w for f in self.levels)
+        if self.objective == "expected":
+            return tuple(self.expected(ev) if f == 1 else ev.worst(f) for f in self.levels)
         return tuple(ev.worst(f) for f in self.levels)
+
+    def expected(self, ev: Evaluation) -> float:
+        """The expected rho given one failure at the evaluation (0 where singular)."""
+        from ..failures.objectives import expected_from_squares
+
+        return expected_from_squares(ev.rho2[1], ev.grad[1], self.weights)[0]
 
     def merit(self, ev: Evaluation, f: int) -> tuple[np.ndarray, np.ndarray]:
         """The smooth per-subset values the optimizer keeps above t, and their gradients.
 
         ``"rho"``: rho_S^2 / b_f^2; ``"post-failure"``: log(rho_S^2) + 2 log w.
         """
+        if self.objective == "expected" and f == 1:
+            from ..failures.objectives import expected_from_squares
+
+            value, grad = expected_from_squares(ev.rho2[1], ev.grad[1], self.weights)
+            return np.array([value]), grad[None, :]
         if self.objective == "post-failure":
             r2 = np.maximum(ev.rho2[f], 1e-300)
             values = np.log(r2) + 2.0 * ev.log_w
@@ -148,6 +169,8 @@ class Evaluator:
         """The merit value of level f that corresponds to a worst-case objective ``value``."""
         if self.objective == "post-failure":
             return 2.0 * float(np.log(max(value, 1e-150)))
+        if self.objective == "expected" and f == 1:
+            return float(value)
         return max(value, 0.0) ** 2 / self.scale[f]
 
     def lower(self, value: float, tolerance: float) -> float:

@@ -185,6 +185,9 @@ class SearchResult:
         screened: configurations screened with the batch kernel (0 = Sobol starts).
         length_scale: metres per radian of the prismatic columns.
         warnings: warnings about the result (mixed revolute/prismatic units).
+        expected_rho: the expected rho given one failure at ``q`` (objective
+            ``"expected"``), else None.
+        probabilities: (n,) the failure probabilities of the expected objective, or None.
     """
 
     robot: str
@@ -216,6 +219,8 @@ class SearchResult:
     screened: int = 0
     length_scale: float = 1.0
     warnings: tuple[str, ...] = ()
+    expected_rho: float | None = None
+    probabilities: np.ndarray | None = None
 
     def level(self, f: int) -> LevelResult:
         """The :class:`LevelResult` for f failures."""
@@ -265,6 +270,9 @@ class SearchResult:
             "screened": self.screened,
             "length_scale": self.length_scale,
             "warnings": list(self.warnings),
+            "expected_rho": self.expected_rho,
+            "probabilities": None if self.probabilities is None
+            else [float(v) for v in self.probabilities],
         }
         if self.dexterity is not None:
             out.update(self.dexterity.to_dict())
