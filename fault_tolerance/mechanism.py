@@ -489,7 +489,9 @@ class Mechanism:
         another arm, a torso) are held fixed, i.e. locked: their accelerations are zero and
         the dynamics of the analyzed joints is exactly this block of the full matrix (the
         same as ``crba`` of ``pin.buildReducedModel`` locking those joints). Units: kg m^2
-        for revolute joints, kg for prismatic ones (mixed entries kg m).
+        for revolute joints, kg for prismatic ones (mixed entries kg m); with a length
+        scale L (prismatic joints in units of L metres, Jacobian J S) it is S M S, so that
+        the free-swinging Jacobian is J_free S.
 
         Raises:
             ModelError: the source has no link inertias (DH tables without the optional
@@ -521,6 +523,8 @@ class Mechanism:
             raise ModelError(f"{self.name}: crba failed: {e}") from e
         M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
         block = M[np.ix_(self.v_indices, self.v_indices)]
+        if self.column_scale is not None:  # prismatic joints in units of L metres: S M S
+            block = block * np.outer(self.column_scale, self.column_scale)
         eig = np.linalg.eigvalsh(block)
         if not np.all(np.isfinite(eig)) or eig[0] <= 1e-12 * max(abs(eig[-1]), 1e-300):
             raise ModelError(

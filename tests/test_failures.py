@@ -459,3 +459,17 @@ def test_expected_single_objective_gradient(robot):
     fd = np.array([(expected_single(mech, q + h * e, p)[0]
                     - expected_single(mech, q - h * e, p)[0]) / (2 * h) for e in np.eye(mech.n)])
     np.testing.assert_allclose(grad, fd, atol=1e-6)
+
+
+def test_length_scale_scales_the_inertia_consistently():
+    """Prismatic joints in units of L: J' = J S and M' = S M S, so J'_free = J_free S_-F."""
+    mech = ft.load("tiago_no_hand")  # torso_lift_joint is prismatic
+    assert "prismatic" in mech.joint_types
+    q = mech.q0
+    scaled = mech.with_length_scale(0.25)
+    S = np.where(np.array(mech.joint_types) == "prismatic", 0.25, 1.0)
+    M, Ms = mech.mass_matrix(q), scaled.mass_matrix(q)
+    np.testing.assert_allclose(Ms, M * np.outer(S, S), rtol=1e-14)
+    Jf = free_swinging_jacobian(mech.jacobian(q), M, [2])
+    Jfs = free_swinging_jacobian(scaled.jacobian(q), Ms, [2])
+    np.testing.assert_allclose(Jfs, Jf * np.delete(S, 2), rtol=1e-12, atol=1e-14)
