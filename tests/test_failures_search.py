@@ -20,7 +20,7 @@ def _expected_at(mech, q, p):
 
 def test_expected_objective_beats_the_worst_case_optimum():
     mech = ft.load("panda")
-    kw = dict(failures=1, starts=4, seed=0, explore=0)
+    kw = dict(max_failures=1, starts=4, seed=0, explore=0)
     res = ft.search(mech, objective="expected", probabilities=P, **kw)
     assert res.objective == "expected"
     assert res.expected_rho == pytest.approx(_expected_at(mech, res.q, P), abs=1e-12)
