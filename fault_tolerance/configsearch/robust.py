@@ -100,7 +100,9 @@ def robust_worst(
         np.asarray(q, dtype=float)[None, :]
     )
     Kr = min(K, mech.r)
-    wc = worst_case(mech, Q, max_failures=Kr)
+    from .screen import _chunk
+
+    wc = worst_case(mech, Q, max_failures=Kr, chunk_size=_chunk(mech, tuple(range(1, Kr + 1))))
     worst = np.zeros((len(Q), K))
     worst[:, :Kr] = np.nan_to_num(wc.worst, nan=0.0)
     return Robustness(

@@ -30,6 +30,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from math import comb
 from typing import Any
 
 import numpy as np
@@ -88,6 +89,12 @@ class Screen:
         return idx[np.argsort(-self.merit[idx], kind="stable")]
 
 
+def _chunk(mech: Mechanism, levels: tuple[int, ...], chunk_size: int = CHUNK_SIZE) -> int:
+    """Configurations per kernel call: bounded memory and deadline checks for large n."""
+    subsets = sum(comb(mech.n, f) for f in range(1, (max(levels) if levels else 1) + 1))
+    return max(1, min(int(chunk_size), 2_000_000 // max(1, subsets)))
+
+
 def _merit(wc, levels: tuple[int, ...], objective: str) -> np.ndarray:  # noqa: ANN001
     """The ranking value of a :class:`~fault_tolerance.kernel.WorstCase` (-inf if singular)."""
     worst = np.nan_to_num(wc.worst, nan=0.0)
@@ -129,6 +136,7 @@ def screen(
     t0 = time.perf_counter()
     qs = start_points(space, int(count), int(seed) + 7919)
     K = max(levels) if levels else 1
+    chunk_size = _chunk(mech, levels, chunk_size)
     parts: list[tuple[np.ndarray, ...]] = []
     max_rho1 = np.zeros(mech.n)
     for i in range(0, len(qs), int(chunk_size)):
@@ -198,10 +206,16 @@ def climb(
         C[:, p] = (C[:, p] + np.pi) % (2.0 * np.pi) - np.pi
         b = space.bounded
         C[:, b] = np.clip(C[:, b], space.lower[b], space.upper[b])
-        wc = worst_case(mech, C, max_failures=K)
-        vc = _merit(wc, levels, objective)
-        if floor is not None and floor.active:
-            vc = np.where(floor.satisfied(wc.manipulability, wc.sigma_min), vc, -np.inf)
+        vc = np.full(C.shape[0], -np.inf)
+        step_chunk = _chunk(mech, levels)
+        for i in range(0, C.shape[0], step_chunk):
+            if deadline is not None and time.perf_counter() > deadline:
+                break  # the rest keep -inf (never accepted)
+            wc = worst_case(mech, C[i : i + step_chunk], max_failures=K)
+            part = _merit(wc, levels, objective)
+            if floor is not None and floor.active:
+                part = np.where(floor.satisfied(wc.manipulability, wc.sigma_min), part, -np.inf)
+            vc[i : i + step_chunk] = part
         vc = vc.reshape(M, int(proposals))
         j = np.argmax(vc, axis=1)
         best = vc[np.arange(M), j]

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..mechanism import Mechanism
 from .objective import Evaluator
@@ -100,6 +99,8 @@ def max_manipulability(mech: Mechanism, space: SearchSpace, seed: int = 0,
     Returns:
         ``(w_max, q)``.
     """
+    from scipy.optimize import minimize
+
     sc = run_screen(mech, space, sample, seed, (1,))
     order = np.argsort(-np.nan_to_num(sc.manipulability, nan=0.0))[:refine]
     ev = Evaluator(mech, (1,))
