@@ -21,6 +21,7 @@ so a lost worker changes nothing in the result.
 
 from __future__ import annotations
 
+import itertools
 import logging
 from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
@@ -66,7 +67,8 @@ class _Ordered:
 
     def __init__(self, n: int, consume: Callable[[int, Any], None] | None):
         self.consume = consume
-        self.results: list[Any] = [None] * n
+        # With ``consume`` nothing is kept: no list of n slots (n may be billions).
+        self.results: list[Any] = [None] * n if consume is None else []
         self.next = 0
         self.pending: dict[int, Any] = {}
 
@@ -110,7 +112,8 @@ def map_chunks(
         InputError: both ``workers`` and ``scheduler``, or ``workers < 1``.
         EngineError: the cluster could not be started or reached.
     """
-    ids = list(chunks)
+    # A range stays lazy: a map of 10^14 samples is 3 x 10^9 chunk indices.
+    ids = chunks if isinstance(chunks, range) else list(chunks)
     if workers is not None and scheduler is not None:
         raise InputError("give either workers (a local cluster) or scheduler, not both")
     if workers is not None and (int(workers) != workers or workers < 1):
@@ -167,9 +170,14 @@ def _start_local_cluster(distributed: Any, workers: int) -> Any:
     )
 
 
+#: Tasks in flight on a Dask cluster at once (more are submitted as these complete), so
+#: the scheduler and this process hold a bounded number of futures for any chunk count.
+WINDOW = 512
+
+
 def _run_dask(
     fn: Callable[[int], Any],
-    ids: list[int],
+    ids: Sequence[int],
     order: _Ordered,
     progress: Callable[[int, Any], None] | None,
     *,
@@ -193,16 +201,24 @@ def _run_dask(
                 "start one with 'dask scheduler' and 'dask worker ADDRESS'"
             ) from e
         with client:
-            futures = client.map(fn, ids, pure=False)
-            position = {f.key: pos for pos, f in enumerate(futures)}
-            done = distributed.as_completed(futures, with_results=True)
-            del futures  # as_completed holds them; each is dropped once its result is in
+            todo = iter(enumerate(ids))
+            position: dict[Any, int] = {}
+            done = distributed.as_completed([], with_results=True)
+
+            def submit(k: int) -> None:
+                for pos, c in itertools.islice(todo, k):
+                    future = client.submit(fn, c, pure=False)
+                    position[future.key] = pos
+                    done.add(future)
+
+            submit(WINDOW)
             for future, result in done:
-                pos = position[future.key]
+                pos = position.pop(future.key)
                 future.release()
                 if progress is not None:
                     progress(ids[pos], result)
                 order.add(pos, result)
+                submit(1)
     finally:
         if cluster is not None:
             cluster.close()
