@@ -9,7 +9,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
-from .common import add_source_arguments, info, parse_names, warn
+from .common import add_source_arguments, count, info, parse_names, warn
 from .failure_options import add_failure_arguments, map_failure_kwargs, print_map_failures
 from .terminal import markup_safe
 
@@ -43,7 +43,7 @@ def register(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_source_arguments(p)
-    p.add_argument("--samples", type=int, default=100_000, metavar="N",
+    p.add_argument("--samples", type=count, default=100_000, metavar="N",
                    help="configurations to sample (default 100000)")
     p.add_argument("--failures", dest="max_failures", type=int, default=1, metavar="K",
                    help="statistics for f = 1..K failed joints (default 1)")

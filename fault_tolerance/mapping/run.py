@@ -37,6 +37,8 @@ FLOOR_FRACTION = 0.1
 PILOT_SAMPLES = 4096
 #: Default voxel edge, metres.
 VOXEL = 0.05
+#: Largest chunk: its configurations, tips and per-sample results are in memory at once.
+MAX_CHUNK = 2**20
 #: Kernel sub-chunk when the Jacobian columns are rescaled (``length_scale``).
 _KERNEL_CHUNK = 4096
 
@@ -157,13 +159,16 @@ def _check(samples, max_failures, voxel, threshold, chunk_size, seed, length_sca
         return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
 
     if not integer(samples) or samples < 1:
-        raise InputError(f"samples must be an integer >= 1, got {samples!r}")
+        raise InputError(f"samples must be an integer >= 1, got {samples!r}", parameter="samples")
     if not integer(max_failures) or max_failures < 1:
-        raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}")
-    if not integer(chunk_size) or chunk_size < 1:
-        raise InputError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+        raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}",
+                         parameter="max_failures")
+    if not integer(chunk_size) or not 1 <= chunk_size <= MAX_CHUNK:
+        raise InputError(f"chunk_size must be an integer in [1, {MAX_CHUNK}] (a chunk's "
+                         f"configurations are held in memory at once), got {chunk_size!r}",
+                         parameter="chunk_size")
     if not integer(seed) or seed < 0:
-        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}", parameter="seed")
     for name, value in (("voxel", voxel), ("threshold", threshold),
                         ("length_scale", length_scale)):
         if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
@@ -254,7 +259,8 @@ def map(  # noqa: A001 - the public name is ft.map
 
         raise NotRedundantError(mech.n, mech.m)
     if max_failures > mech.n:
-        raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}")
+        raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}",
+                         parameter="max_failures")
     probs = _check_failure_models(mech, failure_mode, probabilities)
     lo, hi = joint_box(mech)
     plan = ChunkPlan(spec=spec, lower=tuple(lo.tolist()), upper=tuple(hi.tolist()),
