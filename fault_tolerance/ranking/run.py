@@ -21,7 +21,7 @@ import numpy as np
 from ..analysis import bound, null_space, rho_from_null_space
 from ..design.realize import dh_from_jacobian
 from ..engine import map_chunks
-from ..errors import InputError
+from ..errors import InputError, ProblemTooLarge
 from ..mapping.sampling import CHUNK_SIZE, chunk_configurations
 from .candidates import candidate_jacobian, make_candidates
 from .measures import (
@@ -29,6 +29,7 @@ from .measures import (
     keep_count,
     measure_names,
     merge,
+    quantity_names,
     reduce_block,
     sample_quantities,
 )
@@ -97,6 +98,35 @@ def rank_task(spec: dict, chunk: int) -> tuple[Any, np.ndarray | None, np.ndarra
     return part, None, None
 
 
+#: Bytes the exact 5 % quantiles may hold for one candidate (see :func:`_quantile_bytes`).
+QUANTILE_MEMORY = 2**30
+
+
+def _quantile_bytes(samples: int, q: int) -> int:
+    """Peak bytes of one candidate's quantile state.
+
+    The k smallest values per quantity of the running merge and of the arriving block,
+    their concatenation and its sort.
+    """
+    return 8 * q * 6 * keep_count(samples)
+
+
+def _check_quantile_memory(samples: int, max_failures: int) -> None:
+    """Refuse a sample count whose exact quantiles would not fit :data:`QUANTILE_MEMORY`."""
+    q = len(quantity_names(max_failures))
+    need = _quantile_bytes(samples, q)
+    if need <= QUANTILE_MEMORY:
+        return
+    lo, hi = 1, samples
+    while hi - lo > 1:  # the largest sample count that fits
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if _quantile_bytes(mid, q) <= QUANTILE_MEMORY else (lo, mid)
+    raise ProblemTooLarge(
+        f"samples = {samples:,} would hold {need / 2**30:,.1f} GiB per candidate for the "
+        f"exact 5 % quantiles of {q} quantities; use samples <= {lo:,}",
+        count=samples, limit=lo, parameter="samples")
+
+
 def rank(
     source: Any,
     *,
@@ -152,6 +182,7 @@ def rank(
     if K != max_failures or K < 1:
         raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}",
                          parameter="max_failures")
+    _check_quantile_memory(int(samples), K)
     names = measure_names(K)
     for name in (score, *pareto):
         if name not in names:
@@ -202,16 +233,22 @@ def rank(
     measures: list[np.ndarray] = []
     d_rho: list[np.ndarray] = []
     d_err: list[np.ndarray] = []
-    pending: list[Any] = []
+    pending: dict[str, Any] = {"part": None, "blocks": 0}
 
     def consume(pos: int, res: Any) -> None:
-        # chunks are candidate-block major: a block's sample blocks arrive consecutively
-        pending.append(res)
-        if len(pending) == sample_blocks:
-            measures.append(finalize(merge([p[0] for p in pending])))
-            d_rho.append(pending[0][1])
-            d_err.append(pending[0][2])
-            pending.clear()
+        # chunks are candidate-block major: a block's sample blocks arrive consecutively.
+        # Merged as they arrive (the same sums in the same order, the same k smallest), so
+        # only k values per quantity wait, not k per sample block.
+        if pending["blocks"] == 0:
+            pending["part"], pending["rho"], pending["err"] = res
+        else:
+            pending["part"] = merge([pending["part"], res[0]])
+        pending["blocks"] += 1
+        if pending["blocks"] == sample_blocks:
+            measures.append(finalize(pending["part"]))
+            d_rho.append(pending["rho"])
+            d_err.append(pending["err"])
+            pending["blocks"] = 0
 
     map_chunks(
         functools.partial(rank_task, spec), range(cbs * sample_blocks),

@@ -1,0 +1,59 @@
+"""QA pass: rank's exact 5 % quantiles in bounded memory; huge sample counts refused up front."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from fault_tolerance.errors import ProblemTooLarge
+from fault_tolerance.ranking import rank
+from fault_tolerance.ranking.measures import finalize, keep_count, merge, reduce_block
+
+
+def test_huge_samples_refused_with_the_largest_that_fits(run_cli):
+    # Before: "error: out of memory; ask for less (fewer failures, starts or joints)".
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "5", "--samples",
+                             "100000000000000")
+    assert code == 2 and out == ""
+    assert err.startswith("error: --samples = 100,000,000,000,000 would hold")
+    assert "use --samples <= " in err
+    with pytest.raises(ProblemTooLarge) as info:
+        rank("eq11-jacobian", orders=1, samples=10**9)
+    assert info.value.parameter == "samples" and info.value.limit < 10**9
+    assert "--" not in str(info.value)
+
+
+def test_running_merge_is_the_exact_quantile_and_the_exact_mean():
+    rng = np.random.default_rng(3)
+    values = rng.random((2, 1000, 5))
+    values[0, ::7, 2] = np.nan
+    singular = np.isnan(values[..., 2])
+    k = keep_count(1000)
+    parts = [reduce_block(values[:, i: i + 64], singular[:, i: i + 64], k)
+             for i in range(0, 1000, 64)]
+    acc = parts[0]
+    for p in parts[1:]:
+        acc = merge([acc, p])
+    got = finalize(acc)
+    assert np.array_equal(got, finalize(merge(parts)), equal_nan=True)
+    for c in range(2):
+        for q in range(5):
+            v = values[c, :, q]
+            v = v[~np.isnan(v)]
+            assert got[c, 2 * q] == pytest.approx(v.mean(), rel=1e-12)
+            assert got[c, 2 * q + 1] == pytest.approx(np.quantile(v, 0.05), rel=1e-12)
+
+
+def test_quantile_state_does_not_grow_with_the_number_of_sample_blocks():
+    # Before: every sample block's k smallest values (k = 5 % of all samples) waited for
+    # one merge: 225 MB peak here (896 MB at 400,000 samples), O(samples^2); now ~6 MB.
+    rank("eq11-jacobian", orders=1, samples=2000)  # imports and caches outside the trace
+    tracemalloc.start()
+    try:
+        rank("eq11-jacobian", orders=1, samples=200_000, sample_block=1024)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 30 * 2**20, peak
