@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import tracemalloc
 
 import numpy as np
@@ -57,3 +58,33 @@ def test_quantile_state_does_not_grow_with_the_number_of_sample_blocks():
     finally:
         tracemalloc.stop()
     assert peak < 30 * 2**20, peak
+
+
+def test_dh_out_dir_is_created_and_its_tables_analyze_to_the_design_rho(run_cli, tmp_path):
+    # Before: the --help example '--dh-out-dir best8/' failed unless best8/ existed.
+    out_dir = tmp_path / "best"
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "4", "--samples", "100",
+                             "--top", "2", "--dh-out-dir", str(out_dir), "--json",
+                             "--no-progress")
+    assert code == 0, err
+    d = json.loads(out)
+    files = sorted(out_dir.glob("rank*.csv"))
+    assert len(files) == 2
+    res = rank("eq11-jacobian", orders=4, samples=100)
+    for r, path in enumerate(files):
+        c = int(res.ranking[r])
+        assert path.name == f"rank{r + 1:02d}-cand{c:04d}.csv"
+        code, out2, err = run_cli("analyze", str(path), "--json")
+        assert code == 0, err
+        a = json.loads(out2)
+        assert a["failures"][0]["worst"] == pytest.approx(res.design_rho[c, 0], abs=1e-9)
+        assert a["failures"][0]["bound"] == pytest.approx(d["failures"][0]["bound"])
+
+
+def test_dh_out_dir_unwritable_or_orphan_is_refused_before_work(run_cli, tmp_path):
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
+                             "--dh-out-dir", "/proc", "--no-progress")
+    assert code == 2 and err.startswith("error: cannot write '/proc/rank01-cand0000.csv'")
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
+                             "--dh-out-dir", str(tmp_path / "a" / "b"), "--no-progress")
+    assert code == 2 and "parent directory" in err and not (tmp_path / "a").exists()

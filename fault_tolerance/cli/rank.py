@@ -140,8 +140,8 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
     if args.html:
         check_output_path(args.html, (".html",))
-    if args.dh_out_dir and not Path(args.dh_out_dir).is_dir():
-        raise InputError(f"--dh-out-dir {args.dh_out_dir!r} is not an existing directory")
+    if args.dh_out_dir:
+        _check_dh_out_dir(Path(args.dh_out_dir))
     pareto = DEFAULT_PARETO
     if args.pareto:
         pareto = tuple(s.strip() for s in args.pareto.split(","))
@@ -163,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
         result.write(args.out)
         written.append(args.out)
     if args.dh_out_dir:
+        Path(args.dh_out_dir).mkdir(exist_ok=True)
         for r, c in enumerate(result.ranking[: args.top]):
             path = Path(args.dh_out_dir) / f"rank{r + 1:02d}-cand{int(c):04d}.csv"
             text = result.table(int(c)).to_csv(
@@ -220,3 +221,14 @@ def print_rank(result: Any, top: int) -> None:
     front = [int(c) for c in result.ranking if result.pareto[c]]
     console.print(f"Pareto front ({', '.join(result.pareto_axes)}): candidates "
                   + ", ".join(f"{c} ({result.order_text(c)})" for c in front))
+
+
+def _check_dh_out_dir(d: Path) -> None:
+    """--dh-out-dir: an existing directory, or a new one in an existing directory; writable."""
+    if d.exists() and not d.is_dir():
+        raise InputError(f"--dh-out-dir {str(d)!r} exists and is not a directory")
+    where = d if d.is_dir() else d.parent
+    if not where.is_dir():
+        raise InputError(f"--dh-out-dir {str(d)!r}: its parent directory {str(where)!r} does "
+                         "not exist (only the last directory is created)")
+    check_output_path(where / "rank01-cand0000.csv", (".csv",))
