@@ -62,7 +62,7 @@ def test_rank_parquet(run_cli, tmp_path):
         (["--orders", "x"], "--orders must be"),
         (["--orders", "2", "--out", "r.txt"], "must end with"),
         (["--orders", "2", "--failures", "2"], "--failures must be <= n - m"),
-        (["--orders", "2", "--dh-out-dir", "nope/"], "not an existing directory"),
+        (["--orders", "2", "--dh-out-dir", "nope/deeper/"], "parent directory"),
         (["--orders", "2", "--view-index", "1"], "go together"),
         (["--orders", "2", "--view-index", "7", "--html", "v.html"], "candidate index"),
         (["--orders", "2", "--score", "speed"], "unknown measure"),
