@@ -88,3 +88,12 @@ def test_dh_out_dir_unwritable_or_orphan_is_refused_before_work(run_cli, tmp_pat
     code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
                              "--dh-out-dir", str(tmp_path / "a" / "b"), "--no-progress")
     assert code == 2 and "parent directory" in err and not (tmp_path / "a").exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "inf"])
+def test_non_finite_tip_length_names_the_flag(run_cli, value):
+    # Before: "error: the Jacobian has non-finite entries (NaN or infinity)".
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
+                             "--tip-length", value, "--no-progress")
+    assert code == 2 and out == ""
+    assert err.startswith("error: --tip-length must be a finite length, got ")

@@ -183,6 +183,10 @@ def rank(
         raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}",
                          parameter="max_failures")
     _check_quantile_memory(int(samples), K)
+    if isinstance(tip_length, bool) or not isinstance(tip_length, (int, float, np.number)) \
+            or not np.isfinite(tip_length):
+        raise InputError(f"tip_length must be a finite length, got {tip_length!r}",
+                         parameter="tip_length")
     names = measure_names(K)
     for name in (score, *pareto):
         if name not in names:
