@@ -36,3 +36,22 @@ def test_samples_accepts_scientific_notation(run_cli):
     assert json.loads(out)["samples"] == 600
     code, out, err = run_cli("map", "table2-7r", "--samples", "1.5", "--no-progress")
     assert code == 2 and "expected a whole number" in err
+
+
+def test_help_examples_name_sources_that_exist(run_cli):
+    # Before: 'map planar4r.csv --task planar' (help) and 'map tests/data/planar4r.csv'
+    # (docs/map.md) named files a user does not have; the built-in is 'planar4r'.
+    import re
+    from pathlib import Path
+
+    code, out, err = run_cli("map", "--help")
+    assert code == 0
+    doc = (Path(__file__).parent.parent / "docs" / "map.md").read_text()
+    for text in (out, doc):
+        sources = re.findall(r"fault-tolerance map (\S+)", text)
+        assert sources and "planar4r" in sources
+        assert not [s for s in sources if s.endswith(".csv")], sources
+    code, out, err = run_cli("map", "planar4r", "--task", "planar", "--voxel", "0.1",
+                             "--samples", "1000", "--no-progress", "--json")
+    assert code == 0, err
+    assert json.loads(out)["task"] == "planar"

@@ -18,7 +18,7 @@ EPILOG = """examples:
   fault-tolerance map table2-7r --failures 2 --samples 200000 --json
   fault-tolerance map panda --samples 1000000 --workers 2 --out panda_map.parquet
   fault-tolerance map panda --samples 200000 --voxel 0.1 --plot map.png --html map.html
-  fault-tolerance map planar4r.csv --task planar --voxel 0.1
+  fault-tolerance map planar4r --task planar --voxel 0.1
   fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
   fault-tolerance map panda --samples 20000 --failure-mode both \
       --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
