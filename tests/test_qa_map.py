@@ -38,14 +38,17 @@ def test_samples_accepts_scientific_notation(run_cli):
     assert code == 2 and "expected a whole number" in err
 
 
-def test_help_examples_name_sources_that_exist(run_cli):
+def test_help_examples_name_sources_that_exist(run_cli, capsys):
     # Before: 'map planar4r.csv --task planar' (help) and 'map tests/data/planar4r.csv'
     # (docs/map.md) named files a user does not have; the built-in is 'planar4r'.
     import re
     from pathlib import Path
 
-    code, out, err = run_cli("map", "--help")
-    assert code == 0
+    from fault_tolerance.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["map", "--help"])
+    out = capsys.readouterr().out
     doc = (Path(__file__).parent.parent / "docs" / "map.md").read_text()
     for text in (out, doc):
         sources = re.findall(r"fault-tolerance map (\S+)", text)
