@@ -95,7 +95,7 @@ def test_both_text_side_by_side_and_plot(run_cli, tmp_path):
         (["table2-7r", "--failure-probability", "0.1,x"], "neither an existing file nor"),
         (["table2-7r", "--failure-probability", "missing/p.csv"], "neither an existing file"),
         (["table2-7r", "--failure-probability", "0.1,1e-1e"], "--failure-probability"),
-        (["table2-7r", "--rho-min", "-1"], "error: --rho-min must be a number >= 0"),
+        (["table2-7r", "--rho-min", "-1"], "error: --rho-min must be a number in [0, 1]"),
         (["table2-7r", "--failure-mode", "swing"], "invalid choice"),
     ],
 )

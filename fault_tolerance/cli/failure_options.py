@@ -15,7 +15,7 @@ import numpy as np
 from ..analysis import Report
 from ..errors import InputError, ModelError
 from ..failures import FAILURE_MODES, RHO_MIN_FRACTION, FailureReport, failure_report
-from .common import add_vector_option, parse_vector
+from .common import add_vector_option, parse_vector, warn
 from .terminal import markup_safe
 
 
@@ -136,8 +136,12 @@ def print_map_failures(console: Any, summary: Any) -> None:
 
 def check_failure_args(args: argparse.Namespace) -> None:
     """Reject bad values before any work."""
-    if args.rho_min is not None and not (np.isfinite(args.rho_min) and args.rho_min >= 0):
-        raise InputError(f"--rho-min must be a number >= 0, got {args.rho_min}")
+    if args.rho_min is not None and not (np.isfinite(args.rho_min) and 0 <= args.rho_min <= 1):
+        raise InputError(f"--rho-min must be a number in [0, 1] (rho is at most 1), "
+                         f"got {args.rho_min}")
+    if args.rho_min is not None and args.failure_probability is None:
+        warn("--rho-min only changes the --failure-probability summaries; it has no effect "
+             "without --failure-probability")
 
 
 def failure_report_from_args(mech: Any, q: np.ndarray, locked: Report,
