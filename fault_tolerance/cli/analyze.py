@@ -13,8 +13,10 @@ from ..mechanism_analysis import analyze_mechanism
 from ..outputs import FIGURE_SUFFIXES, OutputBatch, json_document
 from ..report_json import write_report_json
 from .common import (
+    add_length_scale_argument,
     add_q_arguments,
     add_source_arguments,
+    apply_length_scale,
     console,
     count,
     info,
@@ -65,6 +67,7 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save a bar chart (and pair heatmap)")
     add_failure_arguments(p)
+    add_length_scale_argument(p)
     p.set_defaults(func=run)
 
 
@@ -143,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
     check_failure_args(args)
     outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES)])
-    mech = load_from_args(args, geometry=False)
+    mech = apply_length_scale(load_from_args(args, geometry=False), args)
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, max_failures=args.max_failures,
                                tolerance=args.tolerance)

@@ -9,11 +9,17 @@ from typing import Any
 import numpy as np
 
 from ..configsearch import DEFAULT_STARTS, LEVEL_TOL, SearchResult, search
+from ..configsearch.floor import DEFAULT_FLOOR_FRACTION
+from ..configsearch.robust import DEFAULT_RADIUS, DEFAULT_SAMPLES
+from ..configsearch.screen import DEFAULT_SCREEN
+from ..configsearch.tradeoff import DEFAULT_FRACTIONS, TRADEOFF_STARTS, TradeoffCurve, tradeoff
 from ..errors import InputError
 from ..outputs import FIGURE_SUFFIXES, OutputBatch
 from .common import (
+    add_length_scale_argument,
     add_source_arguments,
     add_vector_option,
+    apply_length_scale,
     console,
     count,
     info,
@@ -26,19 +32,26 @@ from .common import (
 from .terminal import for_stdout, markup_safe, visible
 
 EPILOG = f"""examples:
-  fault-tolerance search table2-7r --no-nominal --seed 1
+  fault-tolerance search panda
+  fault-tolerance search panda --min-manipulability 0 --failures 1
+  fault-tolerance search panda --tradeoff --plot panda_tradeoff.png
+  fault-tolerance search panda --objective post-failure --json
+  fault-tolerance search tiago_no_hand --failures 1 --length-scale 0.5
   fault-tolerance search table4-8r --failures 2 --json
-  fault-tolerance search panda --starts 400 --time-limit 30 --plot panda_search.png
-  fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0"
   fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0" --html found.html
   fault-tolerance search panda --q 0,-0.5,0,-2,0,1.6,0.8 --starts 1e9 --time-limit 10
 
 The objective is lexicographic (Section V of the paper): maximize the worst-case rho for
 single failures, then, keeping it within --level-tolerance (default {LEVEL_TOL:g}) of its best
-value, the worst case for pairs, and so on up to --failures K. Each of --starts (default
-{DEFAULT_STARTS}) starts (the nominal configuration or --q, then quasi-random ones within the
-joint limits) is refined by SLSQP with analytic gradients; multi-level searches first
-screen the joint space with differential evolution (--explore generations).
+value, the worst case for pairs, and so on up to --failures K. --screen (default
+{DEFAULT_SCREEN}) configurations are evaluated with the batch kernel, the best are improved
+by a batched hill climb, and the best --starts (default {DEFAULT_STARTS}) are refined in order
+by SLSQP with analytic gradients (multi-level searches also screen with differential
+evolution, --explore). A dexterity floor keeps w(J) >= --min-manipulability (default
+{DEFAULT_FLOOR_FRACTION:g} x the median w(J) of the screening sample; 0 = the paper's
+unconstrained problem, which sends real arms next to singularities) and sigma_min(J) >=
+--min-sigma. Every result reports sigma_min(J), w(J), the condition number and the sampled
+worst case over joint perturbations of +-{DEFAULT_RADIUS:g} rad (--robust-radius).
 --pose holds the tip at x y z (m) roll pitch yaw (rad) in the base frame while searching.
 """
 
@@ -57,9 +70,31 @@ def register(sub: Any) -> None:
     add_source_arguments(p)
     p.add_argument("--failures", dest="max_failures", type=count, metavar="K",
                    help="optimize f = 1..K failures lexicographically (default min(r, 3))")
-    p.add_argument("--starts", type=count, default=DEFAULT_STARTS, metavar="N",
-                   help=f"number of starts, the nominal one included (default {DEFAULT_STARTS}; "
-                   "1e9 is fine with --time-limit: starts are drawn as needed)")
+    p.add_argument("--starts", type=count, default=None, metavar="N",
+                   help=f"number of refined starts, the nominal one included (default "
+                   f"{DEFAULT_STARTS}; {TRADEOFF_STARTS} per point with --tradeoff)")
+    p.add_argument("--screen", type=count, default=None, metavar="N",
+                   help=f"configurations screened with the batch kernel before refining "
+                   f"(default {DEFAULT_SCREEN}; 0 = quasi-random starts without screening)")
+    p.add_argument("--min-manipulability", type=number, metavar="W",
+                   help=f"keep w(J) >= W (task units; default {DEFAULT_FLOOR_FRACTION:g} x the "
+                   "median w(J) of the screening sample; 0 = no floor)")
+    p.add_argument("--min-sigma", type=number, default=0.0, metavar="S",
+                   help="keep sigma_min(J) >= S (task units; default 0 = no floor)")
+    p.add_argument("--objective", choices=("rho", "post-failure", "robust"), default="rho",
+                   help="rho: worst-case rho (the paper); post-failure: worst w(J without the "
+                   "failed columns) = rho w(J); robust: maximize the sampled worst case over the "
+                   "perturbation box (scenario refinement of the best optima; default rho)")
+    p.add_argument("--robust-radius", type=number, default=DEFAULT_RADIUS, metavar="RAD",
+                   help=f"half-width of the joint perturbation box of the reported robust "
+                   f"worst case (default {DEFAULT_RADIUS:g} rad; 0 = skip)")
+    p.add_argument("--robust-samples", type=count, default=DEFAULT_SAMPLES, metavar="N",
+                   help=f"sampled perturbations (default {DEFAULT_SAMPLES})")
+    add_length_scale_argument(p)
+    p.add_argument("--tradeoff", action="store_true",
+                   help="compute the best worst-case rho1 for floors on w(J) of "
+                   + ", ".join(f"{c:g}" for c in DEFAULT_FRACTIONS)
+                   + " x the best w(J) (with --plot: the curve)")
     p.add_argument("--seed", type=count, default=0,
                    help="seed of the start points, a whole number >= 0 (default 0)")
     p.add_argument("--time-limit", type=number, metavar="SEC",
@@ -139,11 +174,72 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
                        f"{lvl.bound:.5f}", f"{lvl.gap:.5f}", note)
     out.print(levels)
     out.print(result.null_space.describe())
+    d = result.dexterity
+    if d is not None:
+        out.print(
+            f"dexterity: sigma_min(J) = {d.sigma_min:.4g}, w(J) = {d.manipulability:.4g}, "
+            f"condition number {d.condition:.4g}"
+            + (" [red](singular)[/red]" if d.singular else "")
+            + f"; worst post-failure w = rho1 w(J) = {d.post_failure[0]:.4g}"
+        )
+    if result.floor is not None:
+        out.print(result.floor.describe())
+    if result.robust is not None:
+        rob = result.robust
+        vals = ", ".join(f"rho{f + 1} {v:.4f}" for f, v in enumerate(rob.worst)
+                         if result.levels[f].optimized)
+        out.print(
+            f"robust: sampled worst case over |dq_i| <= {rob.radius:g} ({rob.samples} "
+            f"samples): {vals} (median rho1 {rob.median[0]:.4f})"
+        )
     if result.pose_errors is not None:
         dp, dr = result.pose_errors
         out.print(f"pose held: position error {dp:.2e} m, orientation error {dr:.2e} rad")
     label = "verdict" if result.fault_tolerant else "[red]not fault tolerant[/red]"
     out.print(f"[bold]{label}:[/bold] {markup_safe(result.message)}")
+
+
+def print_tradeoff(mech: Any, curve: TradeoffCurve) -> None:
+    """Human output of ``--tradeoff``: one row per floor."""
+    from rich.table import Table
+
+    out = console()
+    out.print(f"[bold]{markup_safe(mech.describe())}[/bold]")
+    out.print(f"best w(J) found: w_max = {curve.w_max:.4g}; {curve.seconds:.2f} s")
+    table = Table(title="best worst-case ρ1 against a floor on w(J)", title_justify="left",
+                  show_edge=False)
+    for col in ("floor / w_max", "floor W", "worst ρ1", "w(J) / w_max", "σ_min(J)",
+                f"robust ρ1 (±{curve.radius:g})"):
+        table.add_column(col, justify="right")
+    for i, c in enumerate(curve.fractions):
+        table.add_row(f"{c:.2f}", f"{curve.floors[i]:.4g}", f"{curve.worst[i, 0]:.5f}",
+                      f"{curve.manipulability[i] / curve.w_max:.4f}",
+                      f"{curve.sigma_min[i]:.4g}", f"{curve.robust[i]:.4f}")
+    out.print(table)
+
+
+def _run_tradeoff(args: argparse.Namespace, mech: Any, outputs: Any) -> int:
+    curve = tradeoff(
+        mech, max_failures=args.max_failures or 1, seed=args.seed,
+        starts=TRADEOFF_STARTS if args.starts is None else args.starts,
+        use_limits=not args.no_limits,
+        robust_radius=args.robust_radius, screen=args.screen, min_sigma=args.min_sigma,
+        objective=args.objective, level_tolerance=args.level_tolerance,
+    )
+    if "--plot" in outputs:
+        from ..plots.search import tradeoff_figure
+
+        outputs.figure("--plot", tradeoff_figure(curve))
+    for path in outputs.commit():
+        info(f"wrote {path}")
+    if args.json:
+        out = {"robot": mech.name, "source": mech.source, "task": mech.task,
+               "tip": mech.tip_frame}
+        out.update(curve.to_dict())
+        print_json("search", out)
+    else:
+        print_tradeoff(mech, curve)
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -153,13 +249,19 @@ def run(args: argparse.Namespace) -> int:
     pose = None if args.pose is None else parse_vector(args.pose, "--pose")
     if args.q is not None and args.no_nominal:
         raise InputError("--q gives the first start; it cannot be combined with --no-nominal")
-    mech = load_from_args(args, geometry=bool(args.html or args.view))
+    if args.tradeoff and args.pose is not None:
+        raise InputError("--tradeoff cannot be combined with --pose")
+    if args.tradeoff and args.min_manipulability is not None:
+        raise InputError("--tradeoff chooses the floors itself; drop --min-manipulability")
+    mech = apply_length_scale(load_from_args(args, geometry=bool(args.html or args.view)), args)
     if args.q is not None:
         mech = dataclasses.replace(mech, q0=q_from_args(mech, args))
+    if args.tradeoff:
+        return _run_tradeoff(args, mech, outputs)
     result = search(
         mech,
         max_failures=args.max_failures,
-        starts=args.starts,
+        starts=DEFAULT_STARTS if args.starts is None else args.starts,
         seed=args.seed,
         time_limit=args.time_limit,
         pose=pose,
@@ -168,6 +270,12 @@ def run(args: argparse.Namespace) -> int:
         level_tolerance=args.level_tolerance,
         explore=args.explore,
         progress=not args.quiet,
+        screen=args.screen,
+        min_manipulability=args.min_manipulability,
+        min_sigma=args.min_sigma,
+        objective=args.objective,
+        robust_radius=args.robust_radius,
+        robust_samples=args.robust_samples,
     )
     failed = result.levels[0].worst_joints if result.levels else ()
     if "--plot" in outputs:
