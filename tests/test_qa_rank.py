@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,3 +98,19 @@ def test_non_finite_tip_length_names_the_flag(run_cli, value):
                              "--tip-length", value, "--no-progress")
     assert code == 2 and out == ""
     assert err.startswith("error: --tip-length must be a finite length, got ")
+
+
+def test_markup_and_escapes_in_the_source_name_print_literally(run_cli, tmp_path):
+    # Before: rich.errors.MarkupError traceback from the table title.
+    import fault_tolerance
+
+    data = Path(fault_tolerance.__file__).parent / "robots_data"
+    table = (data / "table2-7r.csv").read_text().splitlines()
+    body = [line for line in table if not line.startswith("# name")]
+    path = tmp_path / "evil.csv"
+    path.write_text("\n".join(["# name: [/red][link=x]evil\x1b[31m", *body]) + "\n")
+    code, out, err = run_cli("rank", str(path), "--orders", "2", "--samples", "50",
+                             "--no-progress")
+    assert code == 0, err
+    assert "rank [/red][link=x]evil\\x1b[31m: 2 candidates" in out
+    assert "\x1b" not in out

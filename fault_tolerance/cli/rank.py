@@ -9,6 +9,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json, write_text
+from .common import console
 
 EPILOG = """examples:
   fault-tolerance rank eq11-jacobian --orders all --samples 2000 --workers 2 --out rank7.csv
@@ -196,14 +197,15 @@ def run(args: argparse.Namespace) -> int:
 
 def print_rank(result: Any, top: int) -> None:
     """The top candidates as a table, then the design check and the Pareto front."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    from .terminal import markup_safe
+
+    out = console()
     K = result.max_failures
     cols = ["pre_w_mean", "post_w_mean", "pre_smin_mean", "post_smin_mean"] + [
         f"rho{f}_mean" for f in range(1, K + 1)]
-    table = Table(title=f"rank {result.source}: {len(result)} candidates "
+    table = Table(title=f"rank {markup_safe(result.source)}: {len(result)} candidates "
                   f"({result.generated} generated), {result.samples} samples, "
                   f"by {result.score_name}")
     for c in ("rank", "index", "order", "pareto", *cols):
@@ -211,15 +213,15 @@ def print_rank(result: Any, top: int) -> None:
     for row in result.rows(top):
         table.add_row(str(row["rank"]), str(row["index"]), row["order"],
                       "*" if row["pareto"] else "", *(f"{row[c]:.4g}" for c in cols))
-    console.print(table)
-    console.print(
+    out.print(table)
+    out.print(
         f"design point: every candidate keeps the design's rho to "
         f"{float(result.design_error.max()):.1e} (worst rho "
         + ", ".join(f"f={f + 1}: {result.design_rho[:, f].min():.6f}" for f in range(K))
         + ")"
     )
     front = [int(c) for c in result.ranking if result.pareto[c]]
-    console.print(f"Pareto front ({', '.join(result.pareto_axes)}): candidates "
+    out.print(f"Pareto front ({', '.join(result.pareto_axes)}): candidates "
                   + ", ".join(f"{c} ({result.order_text(c)})" for c in front))
 
 
