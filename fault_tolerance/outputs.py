@@ -196,6 +196,7 @@ class OutputBatch:
 
         fmt = self.targets[key].suffix.lower().lstrip(".")
         try:
+            _literal_bad_math(fig)
             self.stage(key, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt,
                                                     bbox_inches="tight"))
         finally:
@@ -253,11 +254,35 @@ def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 120) -> Path:
     try:
         p = check_output_path(path, FIGURE_SUFFIXES, probe=False)
         fmt = p.suffix.lower().lstrip(".")
+        _literal_bad_math(fig)
         return atomic_write(
             p, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt, bbox_inches="tight")
         )
     finally:
         plt.close(fig)
+
+
+def _literal_bad_math(fig: Any) -> None:
+    r"""Show texts whose ``$...$`` is not valid mathtext literally.
+
+    A robot or joint name such as ``$\\foo{$`` in a title or a tick label would otherwise
+    make ``savefig`` raise a mathtext ParseFatalException.
+    """
+    from matplotlib.mathtext import MathTextParser
+    from matplotlib.text import Text
+
+    parser = MathTextParser("path")
+    for t in fig.findobj(Text):
+        text = t.get_text()
+        if "$" not in text:
+            continue
+        body, is_math = t._preprocess_math(text)
+        if is_math is not True:
+            continue
+        try:
+            parser.parse(body, 72, t.get_fontproperties())
+        except ValueError:
+            t.set_parse_math(False)
 
 
 def _default(obj: Any) -> Any:
