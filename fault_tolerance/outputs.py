@@ -265,7 +265,7 @@ def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 120) -> Path:
 def _literal_bad_math(fig: Any) -> None:
     r"""Show texts whose ``$...$`` is not valid mathtext literally.
 
-    A robot or joint name such as ``$\\foo{$`` in a title or a tick label would otherwise
+    A robot or joint name such as ``$\foo{$`` in a title or a tick label would otherwise
     make ``savefig`` raise a mathtext ParseFatalException.
     """
     from matplotlib.mathtext import MathTextParser
