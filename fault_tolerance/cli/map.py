@@ -9,7 +9,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
-from .common import add_source_arguments, info, parse_names, warn
+from .common import add_source_arguments, count, info, parse_names, warn
 from .failure_options import add_failure_arguments, map_failure_kwargs, print_map_failures
 from .terminal import markup_safe
 
@@ -18,7 +18,7 @@ EPILOG = """examples:
   fault-tolerance map table2-7r --failures 2 --samples 200000 --json
   fault-tolerance map panda --samples 1000000 --workers 2 --out panda_map.parquet
   fault-tolerance map panda --samples 200000 --voxel 0.1 --plot map.png --html map.html
-  fault-tolerance map planar4r.csv --task planar --voxel 0.1
+  fault-tolerance map planar4r --task planar --voxel 0.1
   fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
   fault-tolerance map panda --samples 20000 --failure-mode both \
       --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
@@ -43,7 +43,7 @@ def register(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_source_arguments(p)
-    p.add_argument("--samples", type=int, default=100_000, metavar="N",
+    p.add_argument("--samples", type=count, default=100_000, metavar="N",
                    help="configurations to sample (default 100000)")
     p.add_argument("--failures", dest="max_failures", type=int, default=1, metavar="K",
                    help="statistics for f = 1..K failed joints (default 1)")

@@ -9,6 +9,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json, write_text
+from .common import console
 
 EPILOG = """examples:
   fault-tolerance rank eq11-jacobian --orders all --samples 2000 --workers 2 --out rank7.csv
@@ -140,8 +141,8 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
     if args.html:
         check_output_path(args.html, (".html",))
-    if args.dh_out_dir and not Path(args.dh_out_dir).is_dir():
-        raise InputError(f"--dh-out-dir {args.dh_out_dir!r} is not an existing directory")
+    if args.dh_out_dir:
+        _check_dh_out_dir(Path(args.dh_out_dir))
     pareto = DEFAULT_PARETO
     if args.pareto:
         pareto = tuple(s.strip() for s in args.pareto.split(","))
@@ -163,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
         result.write(args.out)
         written.append(args.out)
     if args.dh_out_dir:
+        Path(args.dh_out_dir).mkdir(exist_ok=True)
         for r, c in enumerate(result.ranking[: args.top]):
             path = Path(args.dh_out_dir) / f"rank{r + 1:02d}-cand{int(c):04d}.csv"
             text = result.table(int(c)).to_csv(
@@ -195,14 +197,15 @@ def run(args: argparse.Namespace) -> int:
 
 def print_rank(result: Any, top: int) -> None:
     """The top candidates as a table, then the design check and the Pareto front."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    from .terminal import markup_safe
+
+    out = console()
     K = result.max_failures
     cols = ["pre_w_mean", "post_w_mean", "pre_smin_mean", "post_smin_mean"] + [
         f"rho{f}_mean" for f in range(1, K + 1)]
-    table = Table(title=f"rank {result.source}: {len(result)} candidates "
+    table = Table(title=f"rank {markup_safe(result.source)}: {len(result)} candidates "
                   f"({result.generated} generated), {result.samples} samples, "
                   f"by {result.score_name}")
     for c in ("rank", "index", "order", "pareto", *cols):
@@ -210,13 +213,24 @@ def print_rank(result: Any, top: int) -> None:
     for row in result.rows(top):
         table.add_row(str(row["rank"]), str(row["index"]), row["order"],
                       "*" if row["pareto"] else "", *(f"{row[c]:.4g}" for c in cols))
-    console.print(table)
-    console.print(
+    out.print(table)
+    out.print(
         f"design point: every candidate keeps the design's rho to "
         f"{float(result.design_error.max()):.1e} (worst rho "
         + ", ".join(f"f={f + 1}: {result.design_rho[:, f].min():.6f}" for f in range(K))
         + ")"
     )
     front = [int(c) for c in result.ranking if result.pareto[c]]
-    console.print(f"Pareto front ({', '.join(result.pareto_axes)}): candidates "
+    out.print(f"Pareto front ({', '.join(result.pareto_axes)}): candidates "
                   + ", ".join(f"{c} ({result.order_text(c)})" for c in front))
+
+
+def _check_dh_out_dir(d: Path) -> None:
+    """--dh-out-dir: an existing directory, or a new one in an existing directory; writable."""
+    if d.exists() and not d.is_dir():
+        raise InputError(f"--dh-out-dir {str(d)!r} exists and is not a directory")
+    where = d if d.is_dir() else d.parent
+    if not where.is_dir():
+        raise InputError(f"--dh-out-dir {str(d)!r}: its parent directory {str(where)!r} does "
+                         "not exist (only the last directory is created)")
+    check_output_path(where / "rank01-cand0000.csv", (".csv",))
