@@ -114,3 +114,12 @@ def test_markup_and_escapes_in_the_source_name_print_literally(run_cli, tmp_path
     assert code == 0, err
     assert "rank [/red][link=x]evil\\x1b[31m: 2 candidates" in out
     assert "\x1b" not in out
+
+
+def test_samples_accepts_scientific_notation(run_cli):
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "1e2",
+                             "--no-progress", "--json")
+    assert code == 0, err
+    assert json.loads(out)["samples"] == 100
+    code, _, err = run_cli("rank", "eq11-jacobian", "--samples", "1.5")
+    assert code == 2 and "expected a whole number" in err

@@ -9,7 +9,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json, write_text
-from .common import console
+from .common import console, count
 
 EPILOG = """examples:
   fault-tolerance rank eq11-jacobian --orders all --samples 2000 --workers 2 --out rank7.csv
@@ -48,7 +48,7 @@ def register(sub: Any) -> None:
                    help="also the 2^(n-1) column sign patterns (provably equivalent: removed)")
     p.add_argument("--no-dedupe", action="store_true",
                    help="keep candidates that are provably equivalent to an earlier one")
-    p.add_argument("--samples", type=int, default=2000, metavar="S",
+    p.add_argument("--samples", type=count, default=2000, metavar="S",
                    help="joint-space samples per candidate (default 2000)")
     p.add_argument("--failures", dest="max_failures", type=int, default=1, metavar="K",
                    help="worst-case rho for f = 1..K (default 1)")

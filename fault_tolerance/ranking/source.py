@@ -82,7 +82,7 @@ def resolve_source(
             raise InputError(f"rank designs a spatial robot with n >= 7 joints, got n = {n}")
         design = design_robot(n, 6, max(1, min(int(design_failures), n - 6)), seed=seed)
         if not design.success:
-            raise InputError(f"the design of an {n}-joint robot failed: {design.message}")
+            raise InputError(f"the design of a robot with {n} joints failed: {design.message}")
         return _clean(f"design-{n}r", design.jacobian, 1e-6 if tol is None else tol)
     if isinstance(source, Design):
         return _clean(f"design-{source.n}r", source.jacobian, 1e-6 if tol is None else tol)
