@@ -86,3 +86,42 @@ def table4():
     import fault_tolerance as ft
 
     return ft.load("table4-8r")
+
+
+# One local Dask cluster per pytest process for the tests that need a running cluster (each
+# LocalCluster start spawns two nannies and two workers: seconds of CPU). Tests using it are
+# marked xdist_group("dask") so that under --dist loadgroup one worker runs them all and the
+# cluster starts once. The engine's own start/close path keeps its own test (test_engine.py),
+# and the killed-worker test its own cluster (it kills a worker and counts worker caches).
+
+
+@pytest.fixture(scope="session")
+def dask_cluster():
+    """A ``fault_tolerance.engine.local_cluster(2)`` shared by the session's Dask tests."""
+    pytest.importorskip("distributed")
+    from fault_tolerance import engine
+
+    cluster = engine.local_cluster(2)
+    yield cluster
+    cluster.close()
+
+
+class _SessionClusterAddress(str):
+    """The shared cluster's address standing in for a new LocalCluster; close() keeps it."""
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.fixture
+def reuse_dask_cluster(dask_cluster, monkeypatch):
+    """``workers=2`` (map_chunks and what calls it) runs on the shared cluster, not a new one."""
+    from fault_tolerance import engine
+
+    def local_cluster(workers: int):
+        if workers != len(dask_cluster.scheduler_info["workers"]):
+            raise AssertionError(f"the shared cluster has 2 workers, not {workers}")
+        return _SessionClusterAddress(dask_cluster.scheduler_address)
+
+    monkeypatch.setattr(engine, "local_cluster", local_cluster)
+    return dask_cluster

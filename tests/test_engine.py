@@ -47,14 +47,16 @@ def test_cached_builds_once():
 
 
 @pytest.mark.slow
-def test_local_cluster_matches_in_process_and_propagates_errors():
-    pytest.importorskip("distributed")
+@pytest.mark.xdist_group("dask")
+def test_local_cluster_matches_in_process_and_propagates_errors(dask_cluster):
     seen = []
+    # workers=2 starts and closes its own LocalCluster (the shared one is not used here)
     out = engine.map_chunks(triple, range(30), workers=2, progress=lambda c, r: seen.append(c))
     assert out == [3 * c for c in range(30)]
     assert sorted(seen) == list(range(30))
     with pytest.raises(ZeroDivisionError):
-        engine.map_chunks(functools.partial(operator.truediv, 1), [1, 0], workers=1)
+        engine.map_chunks(functools.partial(operator.truediv, 1), [1, 0],
+                          scheduler=dask_cluster.scheduler_address)
 
 
 @pytest.mark.slow
@@ -67,20 +69,19 @@ def test_scheduler_unreachable_is_an_engine_error(monkeypatch):
 
 
 @pytest.mark.slow
-def test_local_cluster_listens_on_loopback_only():
+@pytest.mark.xdist_group("dask")
+def test_local_cluster_listens_on_loopback_only(dask_cluster):
     distributed = pytest.importorskip("distributed")
     import os
 
-    cluster = engine.local_cluster(1)
-    try:
-        with distributed.Client(cluster) as client:
-            env = client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
-                                      os.environ.get("OPENBLAS_NUM_THREADS")))
-        assert list(env.values()) == [(None, "1")]  # no forced malloc trimming; one BLAS thread
-        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        assert cluster.scheduler.http_server.address == "127.0.0.1"
-        assert cluster.scheduler.http_server.port != 8787
-        workers = cluster.scheduler_info["workers"]
-        assert workers and all(w.startswith("tcp://127.0.0.1:") for w in workers)
-    finally:
-        cluster.close()
+    cluster = dask_cluster  # engine.local_cluster(2), shared by the session's Dask tests
+    with distributed.Client(cluster) as client:
+        env = client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                  os.environ.get("OPENBLAS_NUM_THREADS")))
+    # no forced malloc trimming; one BLAS thread, in both workers
+    assert list(env.values()) == [(None, "1")] * 2
+    assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+    assert cluster.scheduler.http_server.address == "127.0.0.1"
+    assert cluster.scheduler.http_server.port != 8787
+    workers = cluster.scheduler_info["workers"]
+    assert len(workers) == 2 and all(w.startswith("tcp://127.0.0.1:") for w in workers)

@@ -214,8 +214,9 @@ def _assert_identical(a, b):
 
 
 @pytest.mark.slow
-def test_two_workers_bitwise_identical_to_in_process_panda_50k():
-    pytest.importorskip("distributed")
+@pytest.mark.xdist_group("dask")
+def test_two_workers_bitwise_identical_to_in_process_panda_50k(reuse_dask_cluster):
+    # workers=2 runs on the session's two-worker cluster (conftest.reuse_dask_cluster)
     # the default chunk size: arrays large enough for threaded BLAS in this process, while
     # Dask workers run BLAS single-threaded (a threaded dot product is not reproducible)
     kwargs = dict(samples=50_000, max_failures=1, seed=3, voxel=0.1)

@@ -90,14 +90,11 @@ def test_help_text_lists_examples(capsys):
 
 
 @pytest.mark.slow
-def test_scheduler_option_gives_the_in_process_json(run_cli):
-    distributed = pytest.importorskip("distributed")
-    from fault_tolerance import engine
-
+@pytest.mark.xdist_group("dask")
+def test_scheduler_option_gives_the_in_process_json(run_cli, dask_cluster):
     argv = ("map", "table2-7r", *SMALL, "--failures", "2", "--json")
     code, local, err = run_cli(*argv)
     assert code == 0, err
-    with engine.local_cluster(2) as cluster, distributed.Client(cluster):
-        code, remote, err = run_cli(*argv, "--scheduler", cluster.scheduler_address)
+    code, remote, err = run_cli(*argv, "--scheduler", dask_cluster.scheduler_address)
     assert code == 0, err
     assert json.loads(remote) == json.loads(local)

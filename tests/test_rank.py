@@ -213,7 +213,9 @@ def test_rank_measures_match_map_and_kernel_on_table2():
 
 
 @pytest.mark.slow
-def test_workers_2_identical_to_in_process(eq11):
+@pytest.mark.xdist_group("dask")
+def test_workers_2_identical_to_in_process(eq11, reuse_dask_cluster):
+    # workers=2 runs on the session's two-worker cluster (conftest.reuse_dask_cluster)
     kw = dict(orders=6, samples=48, seed=1, sample_block=32)
     a = ft.rank(eq11.jacobian, **kw)
     b = ft.rank(eq11.jacobian, workers=2, **kw)
