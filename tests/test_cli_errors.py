@@ -481,8 +481,13 @@ def test_ctrl_c_exits_130_with_one_line():
     proc = subprocess.Popen([*CLI, "search", "table2-7r", "--starts", "1e9", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
-    time.sleep(6)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        time.sleep(6)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:  # never leave a 1e9-start search running after a failure (it runs for hours)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     assert proc.returncode == 130, err
     assert err.decode().strip() == "error: interrupted" and out == b""
