@@ -476,18 +476,36 @@ def test_runtime_warnings_never_reach_stderr(run_cli, tmp_path):
     assert "RuntimeWarning" not in err and "warn" not in err.lower()
 
 
+def _as_from_a_terminal() -> None:
+    """In the child: SIGINT as a shell gives it (default action, not blocked).
+
+    A pytest-xdist worker can hand its children SIGINT ignored or blocked (both survive
+    exec); Python then never raises KeyboardInterrupt and the search runs on.
+    """
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _signal_state(pid: int) -> str:
+    with open(f"/proc/{pid}/status") as fh:
+        return " ".join(ln.strip() for ln in fh if ln.startswith(("SigBlk", "SigIgn", "SigCgt")))
+
+
 @pytest.mark.slow
 def test_ctrl_c_exits_130_with_one_line():
     proc = subprocess.Popen([*CLI, "search", "table2-7r", "--starts", "1e9", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+                            env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            preexec_fn=_as_from_a_terminal)
+    state = ""
     try:
         time.sleep(6)
+        state = _signal_state(proc.pid)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)
     finally:  # never leave a 1e9-start search running after a failure (it runs for hours)
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (err, state)
     assert err.decode().strip() == "error: interrupted" and out == b""
