@@ -20,7 +20,7 @@ from .analysis import (
     subsets,
     worst_case_batch,
 )
-from .configsearch import SearchResult, search
+from .configsearch import SearchResult, TradeoffCurve, search, tradeoff
 from .design import (
     Design,
     DesignLevel,
@@ -94,6 +94,7 @@ __all__ = [
     "SourceNotFound",
     "TableFormatError",
     "TheoryReport",
+    "TradeoffCurve",
     "ViewScene",
     "ViewerError",
     "WorstCase",
@@ -132,6 +133,7 @@ __all__ = [
     "subsets",
     "synthesize_jacobian",
     "theory",
+    "tradeoff",
     "view",
     "worst_case",
     "worst_case_batch",

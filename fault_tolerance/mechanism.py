@@ -118,6 +118,9 @@ class Mechanism:
         dh: the DH table (a dict with ``convention`` and the parameter arrays) of DH sources.
         package_dirs: mesh search directories of URDF sources.
         urdf_path: the URDF file of URDF and example-robot-data sources.
+        length_scale: L, metres per radian: the Jacobian columns of prismatic joints are
+            multiplied by L (the joint is measured in units of L metres), so that rho of a
+            mixed revolute/prismatic chain can be stated for a chosen unit (default 1: metres).
     """
 
     name: str
@@ -139,6 +142,7 @@ class Mechanism:
     dh: dict | None = None
     package_dirs: tuple[str, ...] = ()
     urdf_path: str | None = None
+    length_scale: float = 1.0
     _data: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -155,6 +159,10 @@ class Mechanism:
                 from .planar import check_planar_axes
 
                 check_planar_axes(self)
+        L = self.length_scale
+        if isinstance(L, bool) or not (np.isfinite(L) and L > 0):
+            raise InputError(f"length_scale must be a positive number of metres, got {L!r}",
+                             parameter="length_scale")
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -220,6 +228,40 @@ class Mechanism:
         """Boolean mask (n,): revolute joints without finite limits (treated as periodic)."""
         rot = np.array([t in ("revolute", "continuous") for t in self.joint_types], dtype=bool)
         return rot & ~(np.isfinite(self.lower) & np.isfinite(self.upper))
+
+    @property
+    def mixed_units(self) -> bool:
+        """True when the chain has both revolute and prismatic joints (rho depends on units)."""
+        kinds = set(self.joint_types)
+        return "prismatic" in kinds and bool(kinds & {"revolute", "continuous"})
+
+    @cached_property
+    def column_scale(self) -> np.ndarray | None:
+        """(n,) factor of each Jacobian column (L for prismatic joints), None when all are 1."""
+        if self.length_scale == 1.0 or "prismatic" not in self.joint_types:
+            return None
+        return np.array(
+            [self.length_scale if t == "prismatic" else 1.0 for t in self.joint_types]
+        )
+
+    def unit_warning(self) -> str | None:
+        """A warning for mixed revolute/prismatic chains (rho depends on the length unit)."""
+        if not self.mixed_units:
+            return None
+        names = [n for n, t in zip(self.joint_names, self.joint_types) if t == "prismatic"]
+        return (
+            f"{self.name} mixes revolute and prismatic joints ({', '.join(names)}): rho depends "
+            f"on the unit of the prismatic columns, here {self.length_scale:g} m per radian "
+            "(a different length scale changes rho)"
+        )
+
+    def with_length_scale(self, length_scale: float) -> Mechanism:
+        """Return a copy whose prismatic Jacobian columns are expressed in units of L metres.
+
+        Args:
+            length_scale: L > 0, metres per radian (1 = metres).
+        """
+        return dataclasses.replace(self, length_scale=float(length_scale))
 
     def with_task(self, task: str) -> Mechanism:
         """Return a copy analyzed in another task space (see :data:`TASK_ROWS`)."""
@@ -307,7 +349,8 @@ class Mechanism:
         # Pinocchio returns a 1-D array when the model has one degree of freedom (nv = 1)
         J6 = np.asarray(J6).reshape(6, self.model.nv)
         row_slice, col_slice, _ = self._lean
-        return J6[row_slice][:, col_slice].copy()
+        J = J6[row_slice][:, col_slice].copy()
+        return J if self.column_scale is None else J * self.column_scale
 
     def check_qs(self, qs: Any) -> np.ndarray:
         """Validate a batch of configurations once and return it as a (B, n) float array.
@@ -411,8 +454,12 @@ class Mechanism:
             raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
         method = method or self.jacobian_method(arr.shape[0])
         if method == "pinocchio" or self.chain is None:
-            return self._jacobians_pinocchio(arr, reference)
-        return self.chain.jacobians(arr, np.array(self.task_rows), reference)
+            out = self._jacobians_pinocchio(arr, reference)
+        else:
+            out = self.chain.jacobians(arr, np.array(self.task_rows), reference)
+        if self.column_scale is not None:  # prismatic columns in units of the length scale
+            out *= self.column_scale
+        return out
 
     def jacobians_and_tips(
         self, qs: Any, reference: str = "local_world_aligned", method: str | None = None
@@ -427,8 +474,12 @@ class Mechanism:
         method = method or self.jacobian_method(arr.shape[0])
         if method == "pinocchio" or self.chain is None:
             tips = np.empty((arr.shape[0], 3))
-            return self._jacobians_pinocchio(arr, reference, tips), tips
-        return self.chain.jacobians(arr, np.array(self.task_rows), reference, tips=True)
+            Js = self._jacobians_pinocchio(arr, reference, tips)
+        else:
+            Js, tips = self.chain.jacobians(arr, np.array(self.task_rows), reference, tips=True)
+        if self.column_scale is not None:  # prismatic columns in units of the length scale
+            Js *= self.column_scale
+        return Js, tips
 
     def mass_matrix(self, q: Any | None = None) -> np.ndarray:
         """Joint-space inertia matrix of the analyzed joints at ``q``, shape (n, n).

@@ -7,9 +7,9 @@ arm, about 1e-4 of the joint space: plain multi-start rarely lands in it). The m
 
 rewards configurations that are good at every level at once; a vectorized differential
 evolution (all Jacobians of a population at once through
-:func:`fault_tolerance.worst_case_batch`) finds its high region, and the best distinct
-members of the final population become the first starts of the local lexicographic
-refinement.
+:func:`fault_tolerance.worst_case`, the one batch kernel) finds its high region, and the
+best distinct members of the final population become the first starts of the local
+lexicographic refinement.
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ from math import comb
 
 import numpy as np
 
-from ..analysis import bound, worst_case_batch
+from ..analysis import bound
+from ..kernel import worst_case
 from ..mechanism import Mechanism
 from .sampling import SearchSpace
 
@@ -27,6 +28,8 @@ from .sampling import SearchSpace
 POPSIZE = 15
 #: Default number of generations when exploring (multi-level searches).
 DEFAULT_GENERATIONS = 300
+#: Independent differential evolutions per search (different seeds).
+RUNS = 2
 #: How many distinct members of the final population become starts.
 CANDIDATES = 12
 
@@ -40,6 +43,38 @@ def _difference(space: SearchSpace, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def explore(
+    mech: Mechanism,
+    space: SearchSpace,
+    levels: tuple[int, ...],
+    generations: int,
+    seed: int,
+    deadline: float | None = None,
+    runs: int | None = None,
+) -> tuple[np.ndarray, int]:
+    """:data:`RUNS` independent differential evolutions (:func:`explore_once`), joined.
+
+    One population sometimes converges away from the optimum's basin: on the 8R arm
+    with two failures, 1 seed in 20 (seed 19) of one run, while a second run with another
+    seed finds it. The candidates of the runs are interleaved (best of each first).
+
+    Returns:
+        ``(candidates, evaluations)`` as :func:`explore_once`, up to ``runs`` times
+        :data:`CANDIDATES` configurations.
+    """
+    parts, total = [], 0
+    for k in range(RUNS if runs is None else int(runs)):
+        if k and deadline is not None and time.perf_counter() > deadline:
+            break
+        found, count = explore_once(mech, space, levels, generations, int(seed) + 7919 * k,
+                                    deadline)
+        parts.append(found)
+        total += count
+    width = max(len(p) for p in parts)
+    rows = [p[i] for i in range(width) for p in parts if i < len(p)]
+    return np.array(rows), total
+
+
+def explore_once(
     mech: Mechanism,
     space: SearchSpace,
     levels: tuple[int, ...],
@@ -78,11 +113,10 @@ def explore(
                 break  # the rest keep merit 0 (the worst); the callback then stops
             part = Q[start : start + chunk]
             count[0] += part.shape[0]
-            Js = np.array([mech.jacobian(q) for q in part])
+            worst = np.nan_to_num(
+                worst_case(mech, part, max_failures=max(levels)).worst, nan=0.0)
             for f in levels:
-                total[start : start + chunk] += (
-                    np.nan_to_num(worst_case_batch(Js, f), nan=0.0) / scale[f]
-                )
+                total[start : start + chunk] += worst[:, f - 1] / scale[f]
         return -total
 
     def callback(intermediate_result) -> bool:  # noqa: ANN001

@@ -1,0 +1,330 @@
+"""Screened starts: evaluate a large sample with the batch kernel, refine the best first.
+
+Only a few percent of random starts end in the basin of the best optimum (6 of 500 for the
+Panda), so refining every Sobol point spends most of the time in basins that cannot win.
+:func:`screen` streams a large scrambled Sobol sample (seeded) through
+:func:`fault_tolerance.kernel.worst_case` in chunks (bounded memory) and keeps, per
+configuration, a merit (the worst-case objective of level 1, or the sum over the optimized
+levels of worst_f / bound_f), w(J), sigma_min(J) and the kernel's singular flag.
+
+A raw sample value says little about the height of the basin it sits in, so
+:func:`climb` then improves the best ``top`` configurations that satisfy the dexterity
+floor by a batched stochastic hill climb (each round, ``proposals`` Gaussian steps per
+configuration with a step that shrinks from 0.3 to 0.03 rad, all evaluated in one kernel
+call; a step is kept when it improves the merit and stays above the floor). The search
+then refines the climbed configurations with the local solver, best merit first. On the
+Panda this raises the share of refined starts that reach the optimum from about 3 % to
+about 10 % of the first 60.
+
+:class:`ScreenedStarts` does this in two stages so that an easy robot is not kept waiting:
+the first half of the sample is screened and its best :data:`CLIMB_TOP` [0] climbed, and
+the best :data:`STAGE1_STARTS` of them refined first; only when the search gets past them
+is the second half screened and the
+best :data:`CLIMB_TOP` [1] of the whole sample climbed for longer (Baxter's optimum, next
+to a singularity, needs the larger climb: 3 of 3 seeds against 1 of 3 with one small
+stage; 16 rather than 12 rounds rescue seed 12, the one miss in 20 with 12).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from math import comb
+from typing import Any
+
+import numpy as np
+
+from ..kernel import CHUNK_SIZE, worst_case
+from ..mechanism import Mechanism
+from .floor import DexterityFloor
+from .sampling import SearchSpace, start_points
+
+#: Default number of screened configurations (two stages of half each).
+DEFAULT_SCREEN = 16384
+#: Configurations improved by :func:`climb` in the first and the second stage.
+CLIMB_TOP = (128, 512)
+#: Starts refined from stage 1 before stage 2 is screened.
+STAGE1_STARTS = 25
+#: Starts closer than this (max over joints, rad or m) to an earlier start are skipped.
+DISTINCT = 0.05
+#: Proposals per configuration and round of :func:`climb`.
+CLIMB_PROPOSALS = 8
+#: Rounds of :func:`climb` in the first and the second stage.
+CLIMB_ROUNDS = (8, 16)
+
+
+@dataclass(frozen=True, eq=False)
+class Screen:
+    """The screened sample of a search.
+
+    Attributes:
+        q: (B, n) configurations.
+        merit: (B,) ranking value (higher is better; -inf where singular).
+        manipulability: (B,) w(J).
+        sigma_min: (B,) sigma_min(J).
+        singular: (B,) the kernel's scale-free singular flag.
+        max_rho1: (n,) the largest single-failure rho of each joint over the sample.
+        seconds: time spent screening.
+    """
+
+    q: np.ndarray
+    merit: np.ndarray
+    manipulability: np.ndarray
+    sigma_min: np.ndarray
+    singular: np.ndarray
+    max_rho1: np.ndarray
+    seconds: float
+
+    def __len__(self) -> int:
+        """Number of screened configurations."""
+        return int(self.merit.shape[0])
+
+    def ranked(self, floor: DexterityFloor | None = None) -> np.ndarray:
+        """Indices of the non-singular configurations above the floor, best merit first."""
+        ok = ~self.singular & np.isfinite(self.merit)
+        if floor is not None and floor.active:
+            ok &= floor.satisfied(self.manipulability, self.sigma_min)
+        idx = np.flatnonzero(ok)
+        return idx[np.argsort(-self.merit[idx], kind="stable")]
+
+
+def _chunk(mech: Mechanism, levels: tuple[int, ...], chunk_size: int = CHUNK_SIZE) -> int:
+    """Configurations per kernel call: bounded memory and deadline checks for large n."""
+    subsets = sum(comb(mech.n, f) for f in range(1, (max(levels) if levels else 1) + 1))
+    return max(1, min(int(chunk_size), 2_000_000 // max(1, subsets)))
+
+
+def _merit(wc, levels: tuple[int, ...], objective: str) -> np.ndarray:  # noqa: ANN001
+    """The ranking value of a :class:`~fault_tolerance.kernel.WorstCase` (-inf if singular)."""
+    worst = np.nan_to_num(wc.worst, nan=0.0)
+    if objective == "post-failure":
+        merit = worst[:, 0] * np.nan_to_num(wc.manipulability, nan=0.0)
+    elif len(levels) == 1:
+        merit = worst[:, levels[0] - 1]
+    else:
+        merit = sum(worst[:, f - 1] / wc.bounds[f - 1] for f in levels)
+    return np.where(wc.singular, -np.inf, merit)
+
+
+def screen(
+    mech: Mechanism,
+    space: SearchSpace,
+    count: int,
+    seed: int,
+    levels: tuple[int, ...],
+    objective: str = "rho",
+    chunk_size: int = CHUNK_SIZE,
+    deadline: float | None = None,
+) -> Screen:
+    """Screen ``count`` scrambled Sobol configurations with the batch kernel.
+
+    Args:
+        mech: the mechanism.
+        space: the sampling box.
+        count: number of configurations (>= 1).
+        seed: seed of the scrambled Sobol sequence (a different stream from the starts).
+        levels: the optimized levels f.
+        objective: ``"rho"`` or ``"post-failure"`` (merit worst_1 * w for the latter).
+        chunk_size: configurations per kernel call.
+        deadline: ``time.perf_counter()`` value after which screening stops early (at
+            least one chunk is always screened).
+
+    Returns:
+        A :class:`Screen` (possibly shorter than ``count`` when the deadline passed).
+    """
+    t0 = time.perf_counter()
+    qs = start_points(space, int(count), int(seed) + 7919)
+    K = max(levels) if levels else 1
+    chunk_size = _chunk(mech, levels, chunk_size)
+    parts: list[tuple[np.ndarray, ...]] = []
+    max_rho1 = np.zeros(mech.n)
+    for i in range(0, len(qs), int(chunk_size)):
+        if parts and deadline is not None and time.perf_counter() > deadline:
+            break
+        chunk = qs[i : i + int(chunk_size)]
+        wc = worst_case(mech, chunk, max_failures=K, chunk_size=chunk_size)
+        merit = _merit(wc, levels, objective)
+        if np.any(~wc.singular):
+            np.maximum(max_rho1, np.nanmax(wc.rho1[~wc.singular], axis=0), out=max_rho1)
+        parts.append((chunk, merit, wc.manipulability, wc.sigma_min, wc.singular))
+    cols = [np.concatenate([p[k] for p in parts]) for k in range(5)]
+    return Screen(
+        q=cols[0], merit=cols[1], manipulability=cols[2], sigma_min=cols[3],
+        singular=cols[4].astype(bool), max_rho1=max_rho1, seconds=time.perf_counter() - t0,
+    )
+
+
+def climb(
+    mech: Mechanism,
+    space: SearchSpace,
+    q: np.ndarray,
+    merit: np.ndarray,
+    seed: int,
+    levels: tuple[int, ...],
+    objective: str = "rho",
+    floor: DexterityFloor | None = None,
+    proposals: int = CLIMB_PROPOSALS,
+    rounds: int = CLIMB_ROUNDS[0],
+    deadline: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Batched stochastic hill climb of configurations on the screening merit.
+
+    Args:
+        mech: the mechanism.
+        space: the search space (steps are wrapped / clipped into it).
+        q: (M, n) configurations.
+        merit: (M,) their merit.
+        seed: random seed.
+        levels: the optimized levels.
+        objective: ``"rho"`` or ``"post-failure"``.
+        floor: steps below this dexterity floor are refused.
+        proposals: Gaussian steps per configuration and round.
+        rounds: rounds (the step shrinks geometrically from 0.3 to 0.03 rad).
+        deadline: ``time.perf_counter()`` value after which the climb stops.
+
+    Returns:
+        ``(q, merit)``: the climbed configurations and merits (never worse than given).
+    """
+    rng = np.random.default_rng(int(seed) + 15485863)
+    Q = np.array(q, dtype=float, copy=True)
+    v = np.array(merit, dtype=float, copy=True)
+    M, n = Q.shape
+    if M == 0:
+        return Q, v
+    K = max(levels) if levels else 1
+    width = np.minimum(space.upper - space.lower, 2.0 * np.pi)
+    for r in range(int(rounds)):
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+        step = 0.3 * (0.1 ** (r / max(int(rounds) - 1, 1)))
+        C = Q[:, None, :] + step * (width / (2.0 * np.pi)) * rng.standard_normal(
+            (M, int(proposals), n)
+        )
+        C = C.reshape(-1, n)
+        p = space.periodic
+        C[:, p] = (C[:, p] + np.pi) % (2.0 * np.pi) - np.pi
+        b = space.bounded
+        C[:, b] = np.clip(C[:, b], space.lower[b], space.upper[b])
+        vc = np.full(C.shape[0], -np.inf)
+        step_chunk = _chunk(mech, levels)
+        for i in range(0, C.shape[0], step_chunk):
+            if deadline is not None and time.perf_counter() > deadline:
+                break  # the rest keep -inf (never accepted)
+            wc = worst_case(mech, C[i : i + step_chunk], max_failures=K)
+            part = _merit(wc, levels, objective)
+            if floor is not None and floor.active:
+                part = np.where(floor.satisfied(wc.manipulability, wc.sigma_min), part, -np.inf)
+            vc[i : i + step_chunk] = part
+        vc = vc.reshape(M, int(proposals))
+        j = np.argmax(vc, axis=1)
+        best = vc[np.arange(M), j]
+        better = best > v
+        Q[better] = C.reshape(M, int(proposals), n)[np.arange(M), j][better]
+        v[better] = best[better]
+    return Q, v
+
+
+def _join(a: Screen, b: Screen) -> Screen:
+    """Two screens as one (the first one's rows first)."""
+    return Screen(
+        q=np.vstack([a.q, b.q]), merit=np.concatenate([a.merit, b.merit]),
+        manipulability=np.concatenate([a.manipulability, b.manipulability]),
+        sigma_min=np.concatenate([a.sigma_min, b.sigma_min]),
+        singular=np.concatenate([a.singular, b.singular]),
+        max_rho1=np.maximum(a.max_rho1, b.max_rho1), seconds=a.seconds + b.seconds,
+    )
+
+
+class ScreenedStarts:
+    """The start configurations of a screened search, produced lazily in two stages.
+
+    The first stage (half the sample) is screened on construction, so that the default
+    dexterity floor (from its median w(J)) is known; ``floor_of(screen)`` returns it.
+    Iterating yields the best climbed configuration of stage 1, then ``head`` (the
+    nominal configuration and any extra starts), stage 1's next climbed ones up to
+    :data:`STAGE1_STARTS`, then (screened only when reached) stage 2's climbed ones, the
+    rest of stage 1's and the rest of the pool in merit order; at most ``count`` in all,
+    skipping any start within :data:`DISTINCT` of an earlier one (climbed configurations
+    often end on the same point).
+    """
+
+    def __init__(
+        self,
+        mech: Mechanism,
+        space: SearchSpace,
+        total: int,
+        seed: int,
+        levels: tuple[int, ...],
+        objective: str,
+        floor_of: Callable[[Screen], DexterityFloor],
+        count: int,
+        deadline: float | None = None,
+    ):
+        """Screen stage 1 and climb its best configurations."""
+        self.mech, self.space, self.seed = mech, space, int(seed)
+        self.levels, self.objective, self.deadline = levels, objective, deadline
+        self.count = int(count)
+        first = max(1, int(total) // 2)
+        self.rest = int(total) - first
+        self.screen = screen(mech, space, first, seed, levels, objective, deadline=deadline)
+        self.floor = floor_of(self.screen)
+        self.head: list[np.ndarray] = []
+        self.used: set[int] = set()
+        self.stage1 = self._climbed(CLIMB_TOP[0], CLIMB_ROUNDS[0])
+
+    def _climbed(self, top: int, rounds: int) -> np.ndarray:
+        ranked = [i for i in self.screen.ranked(self.floor) if i not in self.used][:top]
+        self.used.update(ranked)
+        idx = np.array(ranked, dtype=int)
+        if idx.size == 0:
+            return np.zeros((0, self.mech.n))
+        q, merit = climb(self.mech, self.space, self.screen.q[idx], self.screen.merit[idx],
+                         self.seed + len(self.used), self.levels, self.objective, self.floor,
+                         rounds=rounds, deadline=self.deadline)
+        return q[np.argsort(-merit, kind="stable")]
+
+    def __len__(self) -> int:
+        """The number of starts that will be yielded at most."""
+        return self.count
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        """Start configurations in order (see the class docstring)."""
+        given = 0
+
+        seen: list[np.ndarray] = []
+        p = self.space.periodic
+
+        def distinct(q: np.ndarray) -> bool:
+            if not seen:
+                return True
+            d = np.abs(np.asarray(seen) - q)
+            d[:, p] = np.minimum(d[:, p], 2.0 * np.pi - d[:, p])
+            return bool(np.min(np.max(d, axis=1)) > DISTINCT)
+
+        def more(rows: Any) -> Iterator[np.ndarray]:
+            nonlocal given
+            for q in rows:
+                if given >= self.count:
+                    return
+                q = np.asarray(q, dtype=float)
+                if not distinct(q):
+                    continue
+                seen.append(q)
+                given += 1
+                yield q
+
+        yield from more(self.stage1[:1])
+        yield from more(self.head)
+        yield from more(self.stage1[1:STAGE1_STARTS])
+        if given >= self.count:
+            return
+        if self.rest > 0:
+            second = screen(self.mech, self.space, self.rest, self.seed + 1, self.levels,
+                            self.objective, deadline=self.deadline)
+            self.screen = _join(self.screen, second)
+        self.used.clear()  # stage 2 climbs the best of the whole sample, longer
+        yield from more(self._climbed(CLIMB_TOP[1], CLIMB_ROUNDS[1]))
+        yield from more(self.stage1[STAGE1_STARTS:])
+        remaining = [i for i in self.screen.ranked(self.floor) if i not in self.used]
+        yield from more(self.screen.q[remaining])
