@@ -491,6 +491,21 @@ def _signal_state(pid: int) -> str:
         return " ".join(ln.strip() for ln in fh if ln.startswith(("SigBlk", "SigIgn", "SigCgt")))
 
 
+def _wait_until_running(proc, timeout: float = 120.0) -> None:
+    """Wait until the child is inside the command (Pinocchio mapped: the robot is loading).
+
+    A SIGINT that lands while Python is still importing the CLI module cannot be caught by
+    the CLI, so a fixed sleep made this test depend on the machine's load.
+    """
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        with open(f"/proc/{proc.pid}/maps") as fh:
+            if "pinocchio" in fh.read():
+                break
+        time.sleep(0.1)
+    time.sleep(1.0)  # past the robot load, into the search
+
+
 @pytest.mark.slow
 def test_ctrl_c_exits_130_with_one_line():
     proc = subprocess.Popen([*CLI, "search", "table2-7r", "--starts", "1e9", "--quiet"],
@@ -499,7 +514,7 @@ def test_ctrl_c_exits_130_with_one_line():
                             preexec_fn=_as_from_a_terminal)
     state = ""
     try:
-        time.sleep(6)
+        _wait_until_running(proc)
         state = _signal_state(proc.pid)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=120)

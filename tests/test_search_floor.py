@@ -176,6 +176,28 @@ def test_robust_worst_is_the_minimum_over_the_sampled_box(panda):
     assert again.worst[0] == rob.worst[0]  # seeded
 
 
+def test_robust_worst_stops_at_the_deadline_after_one_chunk(tmp_path):
+    # A 100-joint arm with three failure levels: 161,700 triples per configuration, so the
+    # default 2000 perturbations would take ~20 s; a past deadline evaluates one chunk only,
+    # and that chunk is the first perturbations of the seed (the same minimum over them).
+    from fault_tolerance.configsearch.screen import _chunk
+
+    rng = np.random.default_rng(0)
+    rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
+                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(100))
+    path = tmp_path / "arm100.csv"
+    path.write_text("alpha,a,theta,d\n" + rows)
+    mech = ft.load(str(path))
+    space = search_space(mech)
+    q = mech.q0
+    chunk = _chunk(mech, (1, 2, 3))
+    rob = robust_worst(mech, space, q, 3, samples=2000, seed=1, deadline=0.0)
+    assert rob.samples == chunk < 2000
+    Q = perturbations(space, q, 0.01, 2000, 1)[:chunk]
+    oracle = ft.worst_case(mech, Q, 3).worst.min(axis=0)
+    np.testing.assert_allclose(rob.worst, oracle, atol=1e-12)
+
+
 @pytest.mark.slow
 def test_robust_objective_prefers_a_robust_optimum(panda):
     rho = ft.search(panda, starts=20, seed=2, screen=2048, min_manipulability=0)

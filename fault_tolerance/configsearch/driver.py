@@ -397,7 +397,7 @@ def search(
     if screened is not None:
         np.maximum(evaluator.max_rho1, screened.screen.max_rho1, out=evaluator.max_rho1)
     robust = (
-        robust_worst(mech, space, q, K, robust_radius, robust_samples, seed)
+        robust_worst(mech, space, q, K, robust_radius, robust_samples, seed, deadline=deadline)
         if robust_radius > 0
         else None
     )

@@ -11,12 +11,13 @@ on the true minimum over the ball). A singular perturbed configuration counts as
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..kernel import worst_case
+from ..kernel import concatenate, worst_case
 from ..mechanism import Mechanism
 from .sampling import SearchSpace
 
@@ -83,8 +84,14 @@ def robust_worst(
     radius: float = DEFAULT_RADIUS,
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
+    deadline: float | None = None,
 ) -> Robustness:
     """The sampled worst case over the perturbation box around q (see the module docstring).
+
+    The perturbations are evaluated in chunks; past ``deadline`` (a ``time.perf_counter()``
+    value) no further chunk starts, so a search's time limit also bounds this report, and
+    :attr:`Robustness.samples` says how many perturbations were evaluated (at least one
+    chunk, always including the first ones drawn from the seed).
 
     Args:
         mech: the mechanism.
@@ -94,6 +101,7 @@ def robust_worst(
         radius: half-width of the box, rad (m for prismatic joints); 0 evaluates q only.
         samples: number of perturbations (>= 1).
         seed: seed of the perturbations.
+        deadline: ``time.perf_counter()`` value after which no further chunk starts.
     """
     K = int(max_failures)
     Q = perturbations(space, q, float(radius), int(samples), seed) if radius > 0 else (
@@ -102,7 +110,14 @@ def robust_worst(
     Kr = min(K, mech.r)
     from .screen import _chunk
 
-    wc = worst_case(mech, Q, max_failures=Kr, chunk_size=_chunk(mech, tuple(range(1, Kr + 1))))
+    chunk = _chunk(mech, tuple(range(1, Kr + 1)))
+    parts = []
+    for start in range(0, len(Q), chunk):
+        if parts and deadline is not None and time.perf_counter() > deadline:
+            break
+        parts.append(worst_case(mech, Q[start:start + chunk], max_failures=Kr, chunk_size=chunk))
+    wc = concatenate(parts)
+    Q = Q[: len(wc)]
     worst = np.zeros((len(Q), K))
     worst[:, :Kr] = np.nan_to_num(wc.worst, nan=0.0)
     return Robustness(
