@@ -350,8 +350,34 @@ class LevelSummary:
         }
 
 
+class SubsetLevel:
+    """Accessors shared by the per-level results that hold rho for every f-subset.
+
+    A subclass (a frozen dataclass) has ``joint_names``, ``subsets`` (C, f), ``rho`` (C,),
+    ``worst``, ``worst_subset`` and ``bound``.
+    """
+
+    @property
+    def worst_joints(self) -> tuple[str, ...]:
+        """Names of the joints of the worst-case subset."""
+        return tuple(self.joint_names[i] for i in self.worst_subset)
+
+    @property
+    def gap(self) -> float:
+        """Bound - worst: how far the worst case is from the bound (9)."""
+        return self.bound - self.worst
+
+    def order(self) -> np.ndarray:
+        """Indices into :attr:`subsets` sorted worst first (stable)."""
+        return np.argsort(self.rho, kind="stable")
+
+    def names(self, k: int) -> tuple[str, ...]:
+        """Joint names of subset number ``k``."""
+        return tuple(self.joint_names[i] for i in self.subsets[k])
+
+
 @dataclass(frozen=True, eq=False)
-class FailureLevel:
+class FailureLevel(SubsetLevel):
     """The analysis of all combinations of f failed joints.
 
     Attributes:
@@ -387,24 +413,6 @@ class FailureLevel:
     min_singular_value: float
     equally_fault_tolerant: bool
     tolerance: float
-
-    @property
-    def worst_joints(self) -> tuple[str, ...]:
-        """Names of the joints of the worst-case subset."""
-        return tuple(self.joint_names[i] for i in self.worst_subset)
-
-    @property
-    def gap(self) -> float:
-        """Bound - worst: how far the worst case is from the bound (9)."""
-        return self.bound - self.worst
-
-    def order(self) -> np.ndarray:
-        """Indices into :attr:`subsets` sorted worst first (stable)."""
-        return np.argsort(self.rho, kind="stable")
-
-    def names(self, k: int) -> tuple[str, ...]:
-        """Joint names of subset number ``k``."""
-        return tuple(self.joint_names[i] for i in self.subsets[k])
 
     def to_dict(self, indices: bool = True) -> dict:
         """JSON-ready dictionary (the ``failures`` entries of ``analyze --json``).

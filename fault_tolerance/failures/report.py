@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import EQUAL_TOL, ZERO_TOL, Report, analyze, bound, subsets
+from ..analysis import EQUAL_TOL, ZERO_TOL, Report, SubsetLevel, analyze, bound, subsets
 from ..errors import InputError
 from .free_swinging import check_inertia, free_swinging_rho
 from .probabilities import ProbabilityReport, failure_probabilities
@@ -23,7 +23,7 @@ FAILURE_MODES = ("locked", "free", "both")
 
 
 @dataclass(frozen=True, eq=False)
-class FreeLevel:
+class FreeLevel(SubsetLevel):
     """Free-swinging index w(J_free) / w(J) of every combination of f failed joints.
 
     Attributes:
@@ -48,24 +48,6 @@ class FreeLevel:
     mean: float
     bound: float
     m: int
-
-    @property
-    def worst_joints(self) -> tuple[str, ...]:
-        """Names of the joints of the worst-case subset."""
-        return tuple(self.joint_names[i] for i in self.worst_subset)
-
-    @property
-    def gap(self) -> float:
-        """Bound - worst."""
-        return self.bound - self.worst
-
-    def order(self) -> np.ndarray:
-        """Indices into :attr:`subsets` sorted worst first (stable)."""
-        return np.argsort(self.rho, kind="stable")
-
-    def names(self, k: int) -> tuple[str, ...]:
-        """Joint names of subset number ``k``."""
-        return tuple(self.joint_names[i] for i in self.subsets[k])
 
     @property
     def speed_retained(self) -> float:
