@@ -476,14 +476,18 @@ def test_runtime_warnings_never_reach_stderr(run_cli, tmp_path):
     assert "RuntimeWarning" not in err and "warn" not in err.lower()
 
 
-def _as_from_a_terminal() -> None:
-    """In the child: SIGINT as a shell gives it (default action, not blocked).
-
-    A pytest-xdist worker can hand its children SIGINT ignored or blocked (both survive
-    exec); Python then never raises KeyboardInterrupt and the search runs on.
-    """
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+#: The child restores SIGINT as a shell gives it (default handler, not blocked) in Python
+#: after exec, then runs the CLI. A pytest-xdist worker can hand its children SIGINT ignored
+#: or blocked (both survive exec), and a preexec_fn cannot do this safely: the worker has
+#: threads (the shared Dask cluster), and Python code between fork and exec can deadlock
+#: on a lock another thread held at the fork (the child then never starts).
+_SIGINT_AS_FROM_A_TERMINAL = (
+    "import runpy, signal, sys; "
+    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
+    "signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "sys.argv = ['fault-tolerance', *sys.argv[1:]]; "
+    "runpy.run_module('fault_tolerance', run_name='__main__')"
+)
 
 
 def _signal_state(pid: int) -> str:
@@ -508,10 +512,10 @@ def _wait_until_running(proc, timeout: float = 120.0) -> None:
 
 @pytest.mark.slow
 def test_ctrl_c_exits_130_with_one_line():
-    proc = subprocess.Popen([*CLI, "search", "table2-7r", "--starts", "1e9", "--quiet"],
+    proc = subprocess.Popen([sys.executable, "-c", _SIGINT_AS_FROM_A_TERMINAL,
+                             "search", "table2-7r", "--starts", "1e9", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)},
-                            preexec_fn=_as_from_a_terminal)
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
     state = ""
     try:
         _wait_until_running(proc)
