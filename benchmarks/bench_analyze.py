@@ -29,6 +29,7 @@ from fractions import Fraction
 from math import comb
 
 import numpy as np
+from oracles import naive_rho
 
 import fault_tolerance as ft
 from fault_tolerance.analysis import null_space, rho_from_null_space
@@ -37,20 +38,6 @@ AGREE_TOL = 1e-9
 
 
 # ----------------------------------------------------------------------------- naive oracle
-def naive_rho(J: np.ndarray, f: int) -> np.ndarray:
-    """Eq. (2) for every f-subset (lexicographic): delete columns, det(Jr Jr^T) / det(J J^T)."""
-    m, n = J.shape
-    det_full = np.linalg.det(J @ J.T)
-    out = []
-    for failed in itertools.combinations(range(n), f):
-        Jr = np.delete(J, failed, axis=1)
-        if Jr.shape[1] < m:
-            out.append(0.0)
-            continue
-        out.append(np.sqrt(max(np.linalg.det(Jr @ Jr.T), 0.0) / det_full))
-    return np.array(out)
-
-
 def _exact_det(rows: list[list[Fraction]]) -> Fraction:
     """Determinant by Gaussian elimination in exact rational arithmetic."""
     M = [r[:] for r in rows]
@@ -177,7 +164,9 @@ def bench_random(quick: bool) -> None:
             idx = list(itertools.combinations(range(n), f))
             ours = np.stack([project_levels(J, fs)[f_i] for J in Js])
             reports = np.stack([project_report(J, fs).level(f).rho for J in Js])
-            assert np.array_equal(ours, reports)
+            # two implementations since the kernel issue (SVD null space + batched minors,
+            # and analyze's QR + bordered minors): they agree to rounding, not bit for bit
+            np.testing.assert_allclose(ours, reports, rtol=0, atol=1e-12)
             naive = np.stack([naive_rho(J, f) for J in Js])
             notes.append(f"f = {f}: " + check_agreement(
                 f"n = {n}, f = {f}", ours, naive,

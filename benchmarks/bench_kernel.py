@@ -33,6 +33,7 @@ from collections.abc import Callable
 from math import comb
 
 import numpy as np
+from oracles import naive_rho
 
 import fault_tolerance as ft
 from fault_tolerance.analysis import (
@@ -44,18 +45,6 @@ from fault_tolerance.analysis import (
 
 
 # --------------------------------------------------------------------------- baselines
-def naive_rho(J: np.ndarray, f: int) -> np.ndarray:
-    """Eq. (2) for every f-subset: delete columns, det(Jr Jr^T) / det(J J^T)."""
-    m, n = J.shape
-    full = np.linalg.det(J @ J.T)
-    out = []
-    for failed in itertools.combinations(range(n), f):
-        Jr = np.delete(J, failed, axis=1)
-        out.append(np.sqrt(max(np.linalg.det(Jr @ Jr.T), 0.0) / full) if Jr.shape[1] >= m
-                   else 0.0)
-    return np.array(out)
-
-
 def naive_worst(Js: np.ndarray, f: int) -> np.ndarray:
     """Naive worst case per configuration (a Python loop over configurations)."""
     return np.array([naive_rho(J, f).min() for J in Js])
