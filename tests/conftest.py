@@ -1,16 +1,111 @@
-"""Shared fixtures: the paper's robots, a numpy column-deletion oracle, a CLI runner."""
+"""Shared fixtures: the paper's robots, a numpy column-deletion oracle, a CLI runner.
+
+Also the fast-lane rule (``make check`` = ``pytest -m "not slow"``): a test is ``slow`` when it
+costs more than ``FAST_LANE_CPU_SECONDS`` of CPU (the process's and its waited-for children's,
+setup and teardown included) or starts a notebook kernel, a browser, a Dask cluster or a pip
+install. The last four are marked here by construction (``pytest_collection_modifyitems``);
+the CPU rule is checked by ``--cpu-durations``, and every run that deselects ``slow`` lists the
+unmarked tests that went over it.
+"""
 
 from __future__ import annotations
 
 import itertools
 import os
+import time
 
-import matplotlib
 import numpy as np
 import pytest
 
-matplotlib.use("Agg")
-os.environ.setdefault("MPLBACKEND", "Agg")
+# Figures render headless, here and in subprocesses; matplotlib itself loads only in the tests
+# that plot (importing it here cost every pytest process ~0.25 s).
+os.environ["MPLBACKEND"] = "Agg"
+
+FAST_LANE_CPU_SECONDS = 0.3
+_SLOW_FILES = frozenset({"test_notebooks.py", "test_viewer_browser.py", "test_install.py"})
+_SLOW_FIXTURES = frozenset({"dask_cluster", "reuse_dask_cluster"})
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--cpu-durations",
+        type=int,
+        default=None,
+        metavar="N",
+        help="show the N tests that cost the most CPU seconds (0: all), not wall seconds: "
+        "on a shared machine CPU time is what a test costs",
+    )
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Mark slow what starts a notebook kernel, a browser, a Dask cluster or a pip install."""
+    for item in items:
+        if (
+            item.path.name in _SLOW_FILES
+            or item.get_closest_marker("browser") is not None
+            or _SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ()))
+        ):
+            item.add_marker(pytest.mark.slow)
+
+
+def _cpu_now() -> float:
+    t = os.times()
+    return time.process_time() + t.children_user + t.children_system
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_setup(item):
+    start = _cpu_now()
+    yield
+    item._cpu_phase = _cpu_now() - start
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    start = _cpu_now()
+    yield
+    item._cpu_phase = _cpu_now() - start
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_teardown(item):
+    start = _cpu_now()
+    yield
+    item._cpu_phase = _cpu_now() - start
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    # A report attribute travels from pytest-xdist workers to the controller.
+    outcome.get_result().cpu_seconds = item.__dict__.pop("_cpu_phase", 0.0)
+
+
+_cpu_by_test: dict[str, list] = {}
+
+
+def pytest_runtest_logreport(report):
+    entry = _cpu_by_test.setdefault(report.nodeid, [0.0, "slow" in report.keywords])
+    entry[0] += getattr(report, "cpu_seconds", 0.0)
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    n = config.getoption("--cpu-durations")
+    ranked = sorted(_cpu_by_test.items(), key=lambda kv: -kv[1][0])
+    write = terminalreporter.write_line
+    if n is not None and ranked:
+        total = sum(v[0] for _, v in ranked)
+        terminalreporter.write_sep("=", f"CPU seconds per test (total {total:.1f})")
+        for nodeid, (cpu, slow) in ranked[: n or None]:
+            write(f"{cpu:7.2f}s {'slow ' if slow else '     '}{nodeid}")
+    if "not slow" in (config.getoption("markexpr") or ""):
+        over = [(k, v[0]) for k, v in ranked if not v[1] and v[0] > FAST_LANE_CPU_SECONDS]
+        if over:
+            title = f"fast lane: {len(over)} unmarked tests over {FAST_LANE_CPU_SECONDS} CPU s"
+            terminalreporter.write_sep("=", title)
+            for nodeid, cpu in over:
+                write(f"{cpu:7.2f}s {nodeid}")
 
 
 def rz(t: float) -> np.ndarray:
@@ -60,32 +155,46 @@ def run_cli(capsys):
     return _run
 
 
-# Robots loaded once per test session (loading the Panda with its meshes takes ~0.5 s).
-# Mechanisms are frozen; tests must not change them.
+# Robots loaded once per test session. Mechanisms are frozen; tests must not change them.
+# Kinematics only (geometry=False): loading the Panda's meshes costs ~0.9 s of CPU and only
+# the viewer's scenes draw them (those tests load their own robot).
 
 
 @pytest.fixture(scope="session")
-def panda():
-    """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, with its meshes."""
+def load_robot():
+    """``ft.load`` with a per-session cache: ``load_robot("tiago_no_hand", geometry=False)``.
+
+    Keyword values must be hashable (a tuple of joint names, not a list).
+    """
     import fault_tolerance as ft
 
-    return ft.load("panda")
+    cache: dict = {}
+
+    def load(name: str, **kwargs):
+        key = (name, tuple(sorted(kwargs.items())))
+        if key not in cache:
+            cache[key] = ft.load(name, **kwargs)
+        return cache[key]
+
+    return load
 
 
 @pytest.fixture(scope="session")
-def table2():
+def panda(load_robot):
+    """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, without its meshes."""
+    return load_robot("panda", geometry=False)
+
+
+@pytest.fixture(scope="session")
+def table2(load_robot):
     """The paper's Table II 7R arm (DH)."""
-    import fault_tolerance as ft
-
-    return ft.load("table2-7r")
+    return load_robot("table2-7r")
 
 
 @pytest.fixture(scope="session")
-def table4():
+def table4(load_robot):
     """The paper's Table IV 8R arm (DH)."""
-    import fault_tolerance as ft
-
-    return ft.load("table4-8r")
+    return load_robot("table4-8r")
 
 
 # One local Dask cluster per pytest process for the tests that need a running cluster (each

@@ -229,14 +229,16 @@ def test_g1_tip_is_a_hand_not_a_knee():
     assert all("leg" not in j and "knee" not in j for j in mech.joint_names)
 
 
+@pytest.mark.slow  # loading the meshes costs ~0.9 s
 def test_kinematics_only_load_is_the_same_robot(panda):
-    light = ft.load("panda", geometry=False)
-    assert light.visual_model is None and panda.visual_model is not None
-    assert light.joint_names == panda.joint_names and light.tip_frame == panda.tip_frame
-    np.testing.assert_array_equal(light.q0, panda.q0)
-    np.testing.assert_array_equal(light.lower, panda.lower)
+    light = panda  # the session fixture is kinematics only
+    full = ft.load("panda")
+    assert light.visual_model is None and full.visual_model is not None
+    assert light.joint_names == full.joint_names and light.tip_frame == full.tip_frame
+    np.testing.assert_array_equal(light.q0, full.q0)
+    np.testing.assert_array_equal(light.lower, full.lower)
     q = np.array([0.3, -0.5, 0.2, -2.0, 0.1, 1.8, 0.6])
-    np.testing.assert_allclose(light.jacobian(q), panda.jacobian(q), atol=1e-14)
+    np.testing.assert_allclose(light.jacobian(q), full.jacobian(q), atol=1e-14)
 
 
 def test_default_tip_of_a_model_without_bodies_is_an_error():

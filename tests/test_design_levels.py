@@ -80,7 +80,7 @@ def test_a_raisable_zero_is_reported_as_raisable():
 
 
 def test_n10_r4_top_level_zero_is_diagnosed():
-    res = numerical_null_space(10, 4, 4, seed=0, starts=4)
+    res = numerical_null_space(10, 4, 4, seed=0, starts=2)  # 2 starts reach the 4-start optimum
     assert res.worst[3] == 0.0 or res.worst[3] < 1e-12
     z = zero_level(res.matrix, 4)
     assert z is not None

@@ -63,8 +63,8 @@ def test_theorem5_rows_are_also_optimal_for_the_mean_index(n):
     # failures among the null spaces optimal for one failure (equal row norms).
     best = mean_pair_index(half_circle(n))
     rng = np.random.default_rng(n)
-    sampled = max(mean_pair_index(equal_norm_frame(rng.standard_normal((n, 2))))
-                  for _ in range(100))
+    frames = equal_norm_frame(rng.standard_normal((100, n, 2)))  # 100 frames, one pass
+    sampled = float(ft.rho_from_null_space(frames, 2).mean(axis=1).max())
     assert sampled <= best + 1e-12
 
     def negative_mean(phi):

@@ -26,14 +26,10 @@ from conftest import rho_by_deletion
 REFERENCE = Path(__file__).resolve().parents[1] / "robots" / "reference" / "panda_search.json"
 
 
+# panda is the session fixture of conftest.py (kinematics only, like this one).
 @pytest.fixture(scope="module")
-def panda():
-    return ft.load("panda")
-
-
-@pytest.fixture(scope="module")
-def tiago():
-    return ft.load("tiago_no_hand")
+def tiago(load_robot):
+    return load_robot("tiago_no_hand", geometry=False)
 
 
 def _fd(fun, q, h=1e-6):
@@ -57,8 +53,8 @@ def _sigma(mech, q):
 # ----------------------------------------------------------------- gradients
 @pytest.mark.parametrize("name,L", [("panda", 1.0), ("tiago_no_hand", 1.0),
                                     ("tiago_no_hand", 0.1), ("table4-8r", 1.0)])
-def test_log_manipulability_and_sigma_gradients_match_finite_differences(name, L):
-    mech = ft.load(name).with_length_scale(L)
+def test_log_manipulability_and_sigma_gradients_match_finite_differences(load_robot, name, L):
+    mech = load_robot(name, geometry=False).with_length_scale(L)
     rng = np.random.default_rng(3)
     space = search_space(mech)
     for _ in range(3):
@@ -80,7 +76,7 @@ def test_log_manipulability_of_a_singular_jacobian_is_minus_inf():
 
 
 # ----------------------------------------------------------------- length scale
-def test_length_scale_multiplies_the_prismatic_columns(tiago):
+def test_length_scale_multiplies_the_prismatic_columns(tiago, panda):
     q = tiago.q0 + 0.3
     J = tiago.jacobian(q)
     scaled = tiago.with_length_scale(1e-3)
@@ -97,8 +93,8 @@ def test_length_scale_multiplies_the_prismatic_columns(tiago):
     np.testing.assert_allclose(ft.analyze(J @ D, 1).levels[0].rho,
                                ft.analyze(Js, 1).levels[0].rho, atol=1e-12)
     assert "torso_lift_joint" in tiago.unit_warning()
-    assert tiago.mixed_units and not ft.load("panda").mixed_units
-    assert ft.load("panda").unit_warning() is None
+    assert tiago.mixed_units and not panda.mixed_units
+    assert panda.unit_warning() is None
     with pytest.raises(ft.InputError, match="length_scale"):
         tiago.with_length_scale(0.0)
 

@@ -105,18 +105,26 @@ def level_values(N: np.ndarray, failures: int) -> tuple[float, ...]:
 
 
 def _polar(X: np.ndarray) -> np.ndarray:
-    """The closest matrix with orthonormal columns (polar factor), shape of X."""
+    """The closest matrix with orthonormal columns (polar factor), shape of X (or a stack)."""
     u, _, vt = np.linalg.svd(X, full_matrices=False)
     return u @ vt
 
 
 def equal_norm_frame(X: np.ndarray, iterations: int = 300) -> np.ndarray:
-    """Alternate row normalization and the polar factor: a unit-norm tight frame near X."""
-    n, r = X.shape
+    """Alternate row normalization and the polar factor: a unit-norm tight frame near X.
+
+    Args:
+        X: (n, r) matrix, or a (B, n, r) stack (one frame per member, in one batched pass).
+        iterations: alternations.
+
+    Returns:
+        The frame(s), shape of X: orthonormal columns, rows of norm sqrt(r / n).
+    """
+    n, r = X.shape[-2:]
     target = np.sqrt(r / n)
     N = _polar(X)
     for _ in range(iterations):
-        norms = np.linalg.norm(N, axis=1, keepdims=True)
+        norms = np.linalg.norm(N, axis=-1, keepdims=True)
         N = _polar(N * (target / np.maximum(norms, 1e-300)))
     return N
 
@@ -371,7 +379,7 @@ def numerical_null_space(
     if starts < 1:
         raise DesignError(f"starts must be >= 1, got {starts}", parameter="starts")
     rng = np.random.default_rng(seed)
-    cands = [equal_norm_frame(rng.standard_normal((n, r))) for _ in range(starts)]
+    cands = list(equal_norm_frame(rng.standard_normal((starts, n, r))))
     alive = list(range(starts))
     values = np.full((starts, failures), np.nan)
     for i in alive:
