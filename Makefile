@@ -36,7 +36,9 @@ test: $(DEVSTAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n $(WORKERS) --dist loadgroup
 
-# The fast lane for development: every test not marked slow, in one process.
+# The fast lane for development: every test not marked slow, in one process (<= 15 s). Slow =
+# over 0.3 CPU s, or a notebook, browser, Dask cluster or pip install (docs/development.md); the
+# run ends with any unmarked test over 0.3 s. `pytest --cpu-durations=30` ranks tests by CPU.
 check: $(DEVSTAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -m "not slow"

@@ -311,7 +311,7 @@ def _rho_all(N, K):
     "n, K, order", [(7, 1, None), (8, 2, None), (8, 2, [0, 2, 4, 6, 1, 3, 5, 7]), (9, 3, None)]
 )
 def test_dh_round_trip_through_the_loader_and_pinocchio(tmp_path, n, K, order):
-    N = design_null_space(n, n - 6, K, starts=3).matrix
+    N = design_null_space(n, n - 6, K, starts=1).matrix  # any designed N: the round trip is exact
     J = synthesize_jacobian(N, starts=1)
     table = dh_from_jacobian(J, order=order, tip_length=0.1)
     _assert_axes_are_lines(table, J)

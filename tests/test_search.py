@@ -22,10 +22,12 @@ REFERENCE = ROOT / "robots" / "reference" / "panda_search.json"
 
 
 # ----------------------------------------------------------------- the paper's arms
+# Starts: with 50 all of seeds 0..7 reach the optimum (and the spread below), with 20 six of
+# eight, with 10 four of eight: 50 is where the property still bites (was 200, 4x the cost).
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_table2_from_random_starts_reaches_one_over_sqrt7(table2, seed):
-    result = ft.search(table2, max_failures=1, starts=200, seed=seed, include_nominal=False)
+    result = ft.search(table2, max_failures=1, starts=50, seed=seed, include_nominal=False)
     lvl = result.level(1)
     assert lvl.worst >= 0.3775  # 1/sqrt(7) = 0.37796 up to the table's rounding
     assert lvl.bound == pytest.approx(1 / np.sqrt(7))
@@ -37,8 +39,10 @@ def test_table2_from_random_starts_reaches_one_over_sqrt7(table2, seed):
     assert np.all((result.q >= -np.pi) & (result.q < np.pi))  # periodic joints wrapped
 
 
+# With 12 starts seeds 0..7 reach both levels in 7 of 8 (seed 1 misses rho2), with 6 in 5 of
+# 8; the differential-evolution screen dominates the cost, so one seed runs (was 0 and 2).
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 2])
+@pytest.mark.parametrize("seed", [0])
 def test_table4_two_failures_from_random_starts(table4, seed):
     result = ft.search(table4, max_failures=2, starts=12, seed=seed, include_nominal=False)
     rho1, rho2 = result.worst
@@ -51,6 +55,7 @@ def test_table4_two_failures_from_random_starts(table4, seed):
     assert shape.ideal_gap == pytest.approx(np.pi / 8)
 
 
+@pytest.mark.slow  # two searches with the default 16384-point screen
 def test_lexicographic_levels_respect_the_tolerance(table4):
     single = ft.search(table4, max_failures=1, starts=6, seed=0, include_nominal=False)
     double = ft.search(table4, max_failures=2, starts=6, seed=0, include_nominal=False, explore=0)
@@ -83,7 +88,7 @@ def test_panda_reference_file_is_complete(panda):
 @pytest.mark.slow
 def test_panda_unconstrained_search_reaches_the_reference(panda):
     ref = json.loads(REFERENCE.read_text())["worst_rho1"]
-    result = ft.search(panda, seed=3, min_manipulability=0)
+    result = ft.search(panda, seed=3, min_manipulability=0, robust_radius=0.01)
     assert result.level(1).worst >= ref - 1e-3
     assert result.level(1).worst <= ref + 1e-6  # the reference is the best known value
     assert not panda.outside_limits(result.q)  # joint limits respected
@@ -91,6 +96,11 @@ def test_panda_unconstrained_search_reaches_the_reference(panda):
         i = panda.joint_names.index(name)
         q = result.q[i]
         assert min(abs(q - panda.lower[i]), abs(q - panda.upper[i])) < 1e-6
+    # No floor, so the optimum is razor sharp (the reason for the default dexterity floor):
+    # sigma_min ~ 0.006, and 0.01 rad perturbations lose about half of rho.
+    assert not result.floor.active
+    assert result.dexterity.sigma_min < 0.02
+    assert result.robust.worst[0] < 0.7 * result.level(1).worst
 
 
 @pytest.mark.slow
@@ -105,13 +115,13 @@ def test_panda_search_is_deterministic(panda):
 
 def test_nominal_start_is_used_and_never_worse(panda):
     nominal = ft.analyze(panda.jacobian(panda.q0), 1).levels[0].worst
-    result = ft.search(panda, starts=1, seed=0)
+    result = ft.search(panda, starts=1, seed=0, screen=256)
     assert result.level(1).worst >= nominal - 1e-12
     assert result.starts == 1
 
 
 def test_no_limits_treats_revolute_joints_as_periodic(panda):
-    result = ft.search(panda, starts=6, seed=0, use_limits=False)
+    result = ft.search(panda, starts=6, seed=0, use_limits=False, screen=1024)
     assert result.at_limits == ()
     assert np.all(np.abs(result.q) <= np.pi)
 
@@ -144,7 +154,6 @@ def test_pose_is_held_and_fault_tolerance_improves(panda):
     assert d["pose_error"] <= 1e-6 and len(d["pose"]) == 6
 
 
-@pytest.mark.slow
 def test_position_task_pose_takes_three_numbers():
     mech = ft.load("panda", task="position", geometry=False)
     q = np.array([0.2, -0.3, 0.1, -2.0, 0.2, 1.9, 0.5])
@@ -164,7 +173,6 @@ def test_malformed_pose(panda, pose, match):
         ft.search(panda, starts=1, pose=pose)
 
 
-@pytest.mark.slow
 def test_pose_needs_spatial_or_position_task():
     mech = ft.load("panda", task="orientation", geometry=False)
     with pytest.raises(ft.InputError, match="spatial or position"):
@@ -192,7 +200,7 @@ def test_robot_that_cannot_be_fault_tolerant_names_the_joint(tmp_path):
 
 # ----------------------------------------------------------------- levels and shapes
 def test_levels_above_r_are_reported_not_optimized(table2):
-    result = ft.search(table2, max_failures=2, starts=3, seed=0)
+    result = ft.search(table2, max_failures=2, starts=3, seed=0, screen=256)
     assert [lvl.f for lvl in result.levels] == [1, 2]
     assert result.level(2).worst == 0.0 and not result.level(2).optimized
     assert result.level(2).bound == 0.0
@@ -217,7 +225,7 @@ def test_null_space_shape_of_theorem5():
 
 
 def test_result_dict_has_the_contract_fields(table2):
-    result = ft.search(table2, starts=2, seed=0)
+    result = ft.search(table2, starts=2, seed=0, screen=256)
     d = json.loads(to_json(result.to_dict()))
     for key in ("robot", "joints", "q", "failures", "evaluations", "starts", "seconds", "seed"):
         assert key in d
@@ -226,7 +234,7 @@ def test_result_dict_has_the_contract_fields(table2):
     assert "pose_error" not in d
     assert result.configuration() == dict(zip(result.joint_names, result.q.tolist()))
     # A source name works as well as a mechanism.
-    np.testing.assert_array_equal(ft.search("table2-7r", starts=2, seed=0).q, result.q)
+    np.testing.assert_array_equal(ft.search("table2-7r", starts=2, seed=0, screen=256).q, result.q)
 
 
 # ----------------------------------------------------------------- bad input

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,8 +21,6 @@ from fault_tolerance.gradients import (
 from fault_tolerance.outputs import to_json
 
 from conftest import rho_by_deletion
-
-REFERENCE = Path(__file__).resolve().parents[1] / "robots" / "reference" / "panda_search.json"
 
 
 # panda is the session fixture of conftest.py (kinematics only, like this one).
@@ -147,15 +144,8 @@ def test_min_sigma_floor_is_kept(panda):
     assert free.level(1).worst >= result.level(1).worst - 1e-3
 
 
-@pytest.mark.slow
-def test_unconstrained_panda_reaches_the_reference_next_to_a_singularity(panda):
-    ref = json.loads(REFERENCE.read_text())
-    result = ft.search(panda, seed=3, min_manipulability=0, robust_radius=0.01)
-    assert result.level(1).worst >= ref["worst_rho1"] - 1e-3
-    assert not result.floor.active
-    # Razor sharp: sigma_min ~ 0.006, and 0.01 rad perturbations lose about half of rho.
-    assert result.dexterity.sigma_min < 0.02
-    assert result.robust.worst[0] < 0.7 * result.level(1).worst
+# The unconstrained Panda optimum next to a singularity: test_search.py's
+# test_panda_unconstrained_search_reaches_the_reference (one search for both files' checks).
 
 
 # ----------------------------------------------------------------- robustness
@@ -172,6 +162,7 @@ def test_robust_worst_is_the_minimum_over_the_sampled_box(panda):
     assert again.worst[0] == rob.worst[0]  # seeded
 
 
+@pytest.mark.slow  # one chunk is ~2e6 subset evaluations, twice (the oracle)
 def test_robust_worst_stops_at_the_deadline_after_one_chunk(tmp_path):
     # A 100-joint arm with three failure levels: 161,700 triples per configuration, so the
     # default 2000 perturbations would take ~20 s; a past deadline evaluates one chunk only,

@@ -351,6 +351,7 @@ def test_cli_theory_plot(tmp_path, capsys):
     assert code == 2 and not (tmp_path / "th.txt").exists()
 
 
+@pytest.mark.slow  # three multi-start syntheses of 14-15 lines
 def test_generic_realizability_ends_at_r_8_not_12():
     # Random equal-norm null spaces: realizable at n = 14 (17 - 2r = 1), not at n = 15
     # (17 - 2r = -1) although the paper's count 24 - 2r = 6 is positive; the special harmonic

@@ -16,6 +16,7 @@ from fault_tolerance.cli import cli_message
 
 PACKAGE = Path(ft.__file__).parent
 LEVEL_KEYS = {"f", "worst", "worst_joints", "bound"}
+FLAG = re.compile(r"(?<![\w-])--[a-z]")  # a CLI flag such as --failures
 
 
 def _json(run_cli, *argv):
@@ -99,7 +100,10 @@ def _library_messages():
     for path in PACKAGE.rglob("*.py"):
         if "cli" in path.relative_to(PACKAGE).parts:
             continue
-        tree = ast.parse(path.read_text())
+        text = path.read_text()
+        if not FLAG.search(text):  # no flag-like text anywhere in the file: nothing to parse
+            continue
+        tree = ast.parse(text)
         for node in ast.walk(tree):
             if isinstance(node, ast.Raise) and node.exc is not None:
                 for sub in ast.walk(node.exc):
@@ -108,7 +112,7 @@ def _library_messages():
 
 
 def test_library_errors_do_not_name_cli_flags():
-    bad = [(f, s) for f, s in _library_messages() if re.search(r"(?<![\w-])--[a-z]", s)]
+    bad = [(f, s) for f, s in _library_messages() if FLAG.search(s)]
     assert bad == []
 
 
@@ -147,7 +151,7 @@ def test_planar_hint_and_degrees_are_library_features(tmp_path):
 def test_result_types_holding_arrays_compare_by_identity():
     report = ft.analyze(np.random.default_rng(1).standard_normal((6, 8)), max_failures=2)
     assert report == report and report != ft.analyze(report.jacobian, max_failures=2)
-    design = ft.design_robot(7)
+    design = ft.design_robot(7, synthesis_starts=1)
     assert design == design
     holders = [ft.Report, ft.FailureLevel, ft.SearchResult, ft.Design, ft.DHTable, ft.WorstCase,
                ft.Mechanism]
