@@ -167,7 +167,6 @@ def test_text_output_names_tip_and_joints(run_cli):
                                    "strut5, strut6, strut7")
 
 
-@pytest.mark.slow
 def test_search_text_output_names_tip_and_joints(run_cli):
     code, out, err = run_cli("search", "table2-7r", "--starts", "2", "--failures", "1",
                              "--quiet")
@@ -221,7 +220,6 @@ def test_every_example_robot_data_arm_has_its_real_joint_count(name):
         assert mech.tip_frame == TIPS[name]
 
 
-@pytest.mark.slow
 def test_g1_tip_is_a_hand_not_a_knee():
     mech = ft.load("g1", geometry=False)
     assert "knee" not in mech.tip_frame and mech.tip_frame.endswith("hand")

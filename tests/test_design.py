@@ -79,7 +79,6 @@ def test_harmonic_frame_is_optimal_for_one_failure(n, r):
     assert ft.rho_from_null_space(N, 1).min() == pytest.approx(ft.bound(n, r, 1))
 
 
-@pytest.mark.slow
 def test_numerical_n8_r2_reaches_theorem_5():
     res = numerical_null_space(8, 2, 2, seed=0, starts=4)
     assert _is_stiefel(res.matrix)

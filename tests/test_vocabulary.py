@@ -25,14 +25,13 @@ def _json(run_cli, *argv):
     return json.loads(out)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     "command, argv",
     [
         ("analyze", ["table4-8r", "--failures", "2"]),
-        ("search", ["table4-8r", "--failures", "2", "--starts", "2", "--explore", "0",
-                    "--quiet"]),
-        ("design", ["--n", "8", "--failures", "2"]),
+        pytest.param("search", ["table4-8r", "--failures", "2", "--starts", "2", "--explore",
+                                "0", "--quiet"], marks=pytest.mark.slow),
+        pytest.param("design", ["--n", "8", "--failures", "2"], marks=pytest.mark.slow),
         ("map", ["table4-8r", "--failures", "2", "--samples", "256", "--no-progress"]),
         ("rank", ["eq26-jacobian", "--failures", "2", "--orders", "3", "--samples", "16",
                   "--no-progress"]),
@@ -58,7 +57,6 @@ def test_robots_json_has_schema(run_cli):
     assert d["schema"] == "fault-tolerance/robots/1" and "table2-7r" in d["builtin"]
 
 
-@pytest.mark.slow
 def test_critical_joints_mean_the_same_in_search_and_analyze(run_cli, tmp_path):
     # a prismatic slider that never moves the tip (position task): rho = 0 when it fails alone
     path = tmp_path / "slider.csv"
