@@ -79,6 +79,7 @@ def test_a_raisable_zero_is_reported_as_raisable():
     assert zero_level(ft.optimal_null_space(5, 2, 2), 2) is None
 
 
+@pytest.mark.slow  # a 4-level numerical design of a 10 x 4 null space
 def test_n10_r4_top_level_zero_is_diagnosed():
     res = numerical_null_space(10, 4, 4, seed=0, starts=2)  # 2 starts reach the 4-start optimum
     assert res.worst[3] == 0.0 or res.worst[3] < 1e-12

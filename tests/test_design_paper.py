@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
 import fault_tolerance as ft
 from fault_tolerance.design.null_space import equal_norm_frame, half_circle
@@ -61,6 +60,8 @@ def mean_pair_index(N: np.ndarray) -> float:
 def test_theorem5_rows_are_also_optimal_for_the_mean_index(n):
     # Section VI: with r = 2 the half circle (eq. 24) also maximizes the mean index (27) of two
     # failures among the null spaces optimal for one failure (equal row norms).
+    from scipy.optimize import minimize  # here, not at collection (0.4 s of imports)
+
     best = mean_pair_index(half_circle(n))
     rng = np.random.default_rng(n)
     frames = equal_norm_frame(rng.standard_normal((100, n, 2)))  # 100 frames, one pass

@@ -132,7 +132,7 @@ def test_design_null_space_realizes_eq_12(tmp_path, run_cli):
     ns.write_text("# eq. (12)\n" + "\n".join(f"{a},{b}" for a, b in N12) + "\n")
     out = tmp_path / "gsp.csv"
     code, stdout, err = run_cli("design", "--null-space", str(ns), "--failures", "2",
-                                "--struts-out", str(out), "--json")
+                                "--synthesis-starts", "1", "--struts-out", str(out), "--json")
     assert code == 0
     d = json.loads(stdout)
     assert (d["n"], d["m"], d["r"]) == (8, 6, 2) and d["method"] == "given"
