@@ -169,7 +169,7 @@ def test_text_output_names_tip_and_joints(run_cli):
 
 def test_search_text_output_names_tip_and_joints(run_cli):
     code, out, err = run_cli("search", "table2-7r", "--starts", "2", "--failures", "1",
-                             "--quiet")
+                             "--screen", "256", "--quiet")
     assert code == 0, err
     assert out.splitlines()[1] == ("tip frame tip; analyzed joints (7): joint1, joint2, "
                                    "joint3, joint4, joint5, joint6, joint7")

@@ -127,7 +127,7 @@ def test_no_limits_treats_revolute_joints_as_periodic(panda):
 
 
 def test_time_limit_stops_early_with_the_best_so_far(panda):
-    result = ft.search(panda, starts=5000, seed=0, time_limit=0.3)
+    result = ft.search(panda, starts=5000, seed=0, time_limit=0.15)
     assert result.timed_out
     assert 1 <= result.starts < 5000
     assert result.level(1).worst > 0

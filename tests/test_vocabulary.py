@@ -63,7 +63,8 @@ def test_critical_joints_mean_the_same_in_search_and_analyze(run_cli, tmp_path):
     path.write_text(ft.loaders.format_dh_table(
         [0, 0, 0, 0], [0, 1, 1, 1], [0, 0, 0, 0], [0, 0, 0, 0], types=["P", "R", "R", "R"],
         names=["slider", "j1", "j2", "j3"], name="slider-arm"))
-    s = _json(run_cli, "search", str(path), "--task", "position", "--starts", "3", "--quiet")
+    s = _json(run_cli, "search", str(path), "--task", "position", "--starts", "3", "--screen",
+              "256", "--quiet")
     q = ",".join(repr(v) for v in s["q"])
     a = _json(run_cli, "analyze", str(path), "--task", "position", "--q", q)
     assert s["critical_joints"] == a["critical_joints"] == ["slider"]
@@ -76,7 +77,7 @@ def test_tolerance_has_two_names(run_cli):
     code, _, err = run_cli("search", "table2-7r", "--tolerance", "1e-3")
     assert code == 2 and "unrecognized arguments: --tolerance" in err
     s = _json(run_cli, "search", "table2-7r", "--level-tolerance", "1e-3", "--starts", "2",
-              "--quiet")
+              "--screen", "256", "--quiet")
     assert s["level_tolerance"] == 1e-3
     a = _json(run_cli, "analyze", "table2-7r", "--tolerance", "0.5")
     assert a["tolerance"] == 0.5
