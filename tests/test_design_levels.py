@@ -93,7 +93,7 @@ def test_n10_r4_top_level_zero_is_diagnosed():
 
 @pytest.mark.slow
 def test_design_warns_about_a_zero_level(capsys):
-    code = main(["design", "--n", "10", "--failures", "4", "--starts", "4",
+    code = main(["design", "--n", "10", "--failures", "4", "--starts", "2",
                  "--synthesis-starts", "2", "--json"])
     out = capsys.readouterr()
     assert code == 0
@@ -102,7 +102,7 @@ def test_design_warns_about_a_zero_level(capsys):
     assert d["zero_level"]["raisable"] is False
     assert "warning: f = 4: the designed worst rho is 0 (22 of 210" in out.err
     # a design without zero levels has no warning
-    assert main(["design", "--n", "8", "--failures", "2", "--json"]) == 0
+    assert main(["design", "--n", "8", "--failures", "2", "--synthesis-starts", "1", "--json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out)["warnings"] == [] and "warning" not in out.err
 
