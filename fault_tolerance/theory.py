@@ -31,7 +31,7 @@ from math import isqrt
 import numpy as np
 
 from .analysis import bound
-from .errors import DesignError
+from .errors import DesignError, ProblemTooLarge
 
 #: Conditions per Jacobian column by task: a spatial line (|d| = 1, d . m = 0), a planar
 #: revolute column (unit angular part), a unit rotation axis, an unconstrained position column.
@@ -324,16 +324,50 @@ def effective_count(n: int, m: int = 6, task: str | None = None) -> tuple[int, i
     return gauge, dimension_count(n, m, kind)[0] - gauge
 
 
-def optimum(n: int, m: int, f: int, task: str | None = None) -> float | None:
-    """The proven optimal worst rho of level f in the lexicographic sense, or None if unknown."""
+#: Up to this many joints the bounds are exact ratios of binomial coefficients (math.comb);
+#: past it C(n, f) has thousands of digits (comb(100000, 50000): 4 ms) and the bounds come from
+#: a sum of log1p terms instead (relative error ~1e-13).
+EXACT_BOUND_JOINTS = 1000
+
+#: The most levels one theory report holds (each is a dataclass and an output line).
+MAX_LEVELS = 100_000
+
+
+def level_bounds(n: int, r: int, max_failures: int) -> np.ndarray:
+    """Bound (9) sqrt(C(r, f) / C(n, f)) for f = 1..K, shape (K,), in O(K) operations.
+
+    C(r, f) / C(n, f) = prod_{i < f} (r - i) / (n - i) = exp(sum_{i < f} log1p(-m / (n - i)))
+    with m = n - r: every term is accurate to a rounding error, so the bound keeps ~13 digits
+    for any n, where the exact ratio of binomials costs milliseconds per level once n is large.
+    Levels f > r are 0.
+    """
+    K = int(max_failures)
+    if n <= EXACT_BOUND_JOINTS:
+        return np.array([bound(n, r, f) for f in range(1, K + 1)], dtype=float)
+    m = n - r
+    i = np.arange(min(K, r), dtype=float)
+    logs = np.cumsum(np.log1p(-m / (n - i)))
+    out = np.zeros(K)
+    out[: len(logs)] = np.exp(0.5 * logs)
+    return out
+
+
+def optimum(
+    n: int, m: int, f: int, task: str | None = None, level_bound: float | None = None
+) -> float | None:
+    """The proven optimal worst rho of level f in the lexicographic sense, or None if unknown.
+
+    ``level_bound`` is bound (9) for this level when the caller has it (:func:`level_bounds`).
+    """
     r = n - m
     if f > r:
         return 0.0
+    b = bound(n, r, f) if level_bound is None else float(level_bound)
     if f == 1:
-        return bound(n, r, 1)
+        return b
     possible, _ = equal_fault_tolerance(n, m, f, task)
     if possible:
-        return bound(n, r, f)
+        return b
     if r == 2 and f == 2:
         return float(2.0 / n * np.sin(np.pi / n))
     return None
@@ -371,15 +405,20 @@ def theory(
     K = min(r, 3) if max_failures is None else int(max_failures)
     if K < 1:
         raise DesignError(f"max_failures must be >= 1, got {max_failures}")
+    if K > MAX_LEVELS:
+        raise ProblemTooLarge(
+            f"max_failures = {K} asks for {K} levels, one report line each; the limit is "
+            f"{MAX_LEVELS} (levels past r = {r} are all 0)",
+            count=K, limit=MAX_LEVELS, parameter="max_failures",
+        )
     levels = []
-    for f in range(1, K + 1):
-        b = bound(n, r, f)
+    for f, b in zip(range(1, K + 1), level_bounds(n, r, K)):
         possible, reason = equal_fault_tolerance(n, m, f, task)
-        opt = optimum(n, m, f, task)
+        opt = optimum(n, m, f, task, level_bound=b)
         levels.append(
             TheoryLevel(
                 f=f,
-                bound=b,
+                bound=float(b),
                 equal_possible=possible,
                 reason=reason,
                 optimum=opt,
