@@ -113,6 +113,29 @@ def _fail(message: str, code: int = 2) -> int:
     return code
 
 
+#: Import name -> the PyPI requirement that provides it (pyproject's dependencies and extras).
+PYPI_NAMES = {
+    "pinocchio": "pin",
+    "example_robot_data": "example-robot-data-loaders",
+    "meshcat": "meshcat>=0.3.2,<0.4",
+    "matplotlib": "matplotlib",
+    "scipy": "scipy",
+    "rich": "rich",
+    "numpy": "numpy",
+    "dask": "fault-tolerance[distributed]",
+    "distributed": "fault-tolerance[distributed]",
+}
+
+
+def missing_package_message(e: ModuleNotFoundError) -> str:
+    """One line for a dependency that is not importable: which package, and how to install it."""
+    top = (e.name or "").split(".")[0]
+    if top not in PYPI_NAMES:
+        return f"internal error: {e}"
+    return (f"this command needs the Python package {top!r}, which is not installed in "
+            f"{sys.prefix}; install it with: pip install '{PYPI_NAMES[top]}'")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
     args_list = list(sys.argv[1:] if argv is None else argv)
@@ -142,5 +165,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             _silence_stdout()
             return _fail(f"cannot write the output to stdout: {e.strerror or e}")
         return _fail(f"{e.strerror or e}: {e.filename!r}")
+    except ModuleNotFoundError as e:
+        return _fail(missing_package_message(e))
     except MemoryError:
         return _fail("out of memory; ask for less (fewer failures, starts or joints)")

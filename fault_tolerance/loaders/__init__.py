@@ -22,7 +22,7 @@ from ..errors import FaultToleranceWarning, InputError, SourceNotFound
 from .builtin import builtin_robots
 from .dh import format_dh_table, is_dh_header, load_dh
 from .matrix import load_matrix
-from .robot_data import load_robot_data, robot_data_names
+from .robot_data import load_robot_data, robot_data_available, robot_data_names
 from .struts import format_strut_table, is_strut_header, load_struts
 from .table import read_csv
 from .urdf import check_package_dirs, load_urdf
@@ -171,4 +171,8 @@ def load(
     reason = None
     if p.suffix or "/" in text or "\\" in text:
         reason = f"file not found: {text!r}"
+    elif not robot_data_available():
+        reason = (f"unknown robot {text!r}: the example-robot-data robots (panda, baxter, "
+                  "xarm7, ...) need the Python package example-robot-data-loaders, which is not "
+                  "installed (pip install example-robot-data-loaders)")
     raise SourceNotFound(text, robot_names(), reason)

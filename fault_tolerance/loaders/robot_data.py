@@ -34,6 +34,16 @@ def robot_data_names() -> list[str]:
     return sorted(ROBOTS)
 
 
+def robot_data_available() -> bool:
+    """Whether ``example_robot_data`` (PyPI example-robot-data-loaders) can be imported."""
+    from importlib.util import find_spec
+
+    try:
+        return find_spec("example_robot_data") is not None
+    except (ImportError, ValueError):  # a None entry in sys.modules, or a broken package
+        return False
+
+
 def _kinematics_only(name: str) -> tuple[Any, np.ndarray, str] | None:
     """(model, reference posture, URDF path) of a robot without loading its meshes.
 
