@@ -80,11 +80,23 @@ def console(stderr: bool = False) -> Any:
     """
     from rich.console import Console
 
+    from .terminal import for_stream
+
+    stream = sys.stderr if stderr else sys.stdout
+
     class _Console(Console):
         def on_broken_pipe(self) -> None:
             raise BrokenPipeError
 
-    return _Console(file=sys.stderr if stderr else sys.stdout, highlight=False, soft_wrap=True)
+        def render_str(self, text: str, **kwargs: Any) -> Any:
+            # ASCII spellings before rich measures the text: table columns stay aligned
+            # on a stream that cannot encode Unicode (LANG=C)
+            return super().render_str(for_stream(text, stream), **kwargs)
+
+    out = _Console(file=stream, highlight=False, soft_wrap=True)
+    if not out.is_terminal:
+        out.width = max(out.width, 200)  # a pipe or a file: wide tables are not cut at 80
+    return out
 
 
 def add_vector_option(parser: argparse.ArgumentParser, flag: str, **kwargs: Any) -> None:

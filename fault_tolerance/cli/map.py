@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from contextlib import nullcontext
 from typing import Any
 
@@ -135,12 +134,11 @@ def _check_args(args: argparse.Namespace) -> None:
 
 def print_summary(res: Any) -> None:
     """Rich tables: per f the distribution vs the bound; per joint; the workspace."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
-    if not console.is_terminal:
-        console.width = 150
+    from .common import console as make_console
+
+    console = make_console()
     console.print(f"[bold]{markup_safe(res.robot)}[/bold]: {res.n} joints, task {res.task} "
                   f"(m = {res.m}), {res.samples:,} configurations (Sobol, seed {res.seed}), "
                   f"singular {100 * res.singular_fraction:.3f} %")

@@ -17,6 +17,10 @@ ASCII_NAMES = {
     "ρ": "rho", "σ": "sigma", "Σ": "sum ", "π": "pi", "²": "^2", "≤": "<=", "≥": ">=",
     "×": "x", "…": "...", "–": "-", "—": "-", "→": "->", "·": "*", "°": "deg", "≈": "~",
     "√": "sqrt", "━": "-", "─": "-", "│": "|", "•": "*", "✓": "ok", "✗": "x",
+    "₀": "0", "₁": "1", "₂": "2", "₃": "3", "₄": "4", "₅": "5", "₆": "6", "₇": "7", "₈": "8",
+    "₉": "9", "ₖ": "k", "₋": "-", "¹": "^1", "³": "^3", "⁻": "^-", "ᵀ": "^T", "∞": "inf",
+    "±": "+-", "≠": "!=", "⋅": "*", "∑": "sum ", "δ": "delta", "θ": "theta", "λ": "lambda",
+    "μ": "mu", "τ": "tau", "ω": "omega", "ε": "eps",
 }
 
 _HANDLER = "fault-tolerance-ascii"
@@ -79,7 +83,12 @@ def for_stdout(text: str) -> str:
 
     Applied before rich measures the text, so that table columns stay aligned.
     """
-    encoding = getattr(sys.stdout, "encoding", None) or "ascii"
+    return for_stream(text, sys.stdout)
+
+
+def for_stream(text: str, stream: Any) -> str:
+    """``text`` with ASCII spellings (``rho``) when ``stream`` cannot encode it."""
+    encoding = getattr(stream, "encoding", None) or "ascii"
     try:
         text.encode(encoding)
         return text
