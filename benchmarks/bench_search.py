@@ -121,7 +121,9 @@ def unconstrained(case: str, seeds: int, baseline_seeds: int, budget: float) -> 
         cpu_b = np.median([b["cpu"] for b in base])
         cpu_o = np.median([o["cpu"] for o in ours[:baseline_seeds]])
         print(f"  ratio on the same {baseline_seeds} seeds: median CPU time to target "
-              f"baseline/screened {ratio}; median CPU per run {cpu_b / cpu_o:.1f}x")
+              f"baseline/screened {ratio}; median CPU per run {cpu_b / cpu_o:.1f}x"
+              + (" (one seed: which strategy is luckier on it, not a ratio to quote; run "
+                 "without --quick for five)" if baseline_seeds == 1 else ""))
     sys.stdout.flush()
 
 
