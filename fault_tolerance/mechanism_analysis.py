@@ -42,6 +42,67 @@ def singular_hint(mech: Any, J: np.ndarray) -> str:
     return "try another configuration q=..."
 
 
+#: Perturbation sizes (rad, or m for prismatic joints) tried, in order, by
+#: :func:`nearby_regular_configuration`, and the samples drawn at each size.
+NEARBY_SCALES = (0.05, 0.2, 0.5, 1.5)
+NEARBY_SAMPLES = 64
+#: The widening stops at the first size whose best sample reaches this fraction of the
+#: bound (9) on the worst rho for one failure.
+NEARBY_FRACTION = 0.25
+
+
+def nearby_regular_configuration(
+    mech: Any, q: np.ndarray, decimals: int = 2
+) -> tuple[np.ndarray, float, float] | None:
+    """A non-singular configuration near ``q`` within the limits, or None if none is found.
+
+    Returns:
+        (q_near (n,), its worst-case rho for one failure, the perturbation size (rad or m)
+        it was drawn at), or None.
+
+    Draws :data:`NEARBY_SAMPLES` perturbations of each size in :data:`NEARBY_SCALES` (seeded:
+    the same robot and q always give the same answer), clipped to the joint limits and
+    rounded to ``decimals`` so that it can be typed back, and returns the member with the
+    largest worst-case rho for one failure (singular members, by the scale-free rule of
+    :func:`~fault_tolerance.kernel.singular_mask`, never) of the first size at which it
+    reaches :data:`NEARBY_FRACTION` of the bound (9), else the best regular member seen.
+    """
+    from .analysis import bound
+    from .kernel import worst_case
+
+    rng = np.random.default_rng(0)
+    q = np.asarray(q, dtype=float)
+    target = NEARBY_FRACTION * bound(mech.n, mech.r, 1)
+    best, best_worst, best_scale = None, -1.0, 0.0
+    for scale in NEARBY_SCALES:
+        qs = q + rng.uniform(-scale, scale, size=(NEARBY_SAMPLES, q.size))
+        qs = np.round(np.clip(qs, mech.lower, mech.upper), decimals)
+        qs = np.clip(qs, mech.lower, mech.upper)  # rounding may step over a limit
+        worst = worst_case(mech, qs, 1, singular_values=False).worst[:, 0]
+        worst = np.where(np.isnan(worst), -1.0, worst)  # singular members lose
+        k = int(np.argmax(worst))
+        if worst[k] > best_worst and worst[k] >= 0:
+            best, best_worst, best_scale = qs[k], float(worst[k]), scale
+        if best_worst >= target:
+            break
+    return None if best is None else (best, best_worst, best_scale)
+
+
+def singular_advice(mech: Any, q: np.ndarray, J: np.ndarray) -> str:
+    """The hint for a singular spatial configuration: a nearby regular q to try, or search."""
+    hint = singular_hint(mech, J)
+    if hint != "try another configuration q=...":
+        return hint
+    near = nearby_regular_configuration(mech, q)
+    if near is None:
+        return hint
+    qn, worst, scale = near
+    values = ",".join(f"{v:g}" for v in qn)
+    return (f"try another configuration, e.g. q={values} (each joint within {scale:g} of this "
+            f"one; worst-case rho for one failure {worst:.3g} there), or search for the most "
+            "fault-tolerant one")
+
+
 def analyze_mechanism(
     mech: Any,
     q: Any = None,
@@ -56,13 +117,21 @@ def analyze_mechanism(
         SingularConfigurationError: J loses rank at ``q`` (with a hint).
         InputError: bad ``max_failures`` or ``tolerance``.
     """
+    from .kernel import singular_mask
+
     q = mech.check_q(q)
     J = mech.jacobian(q)
-    hint = singular_hint(mech, J)
+    if mech.n > mech.m and mech.has_kinematics and singular_mask(J[None])[0]:
+        hint = singular_advice(mech, q, J)
+    else:
+        hint = singular_hint(mech, J)
     if mech.n <= mech.m:
         raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
     return analyze(J, max_failures=max_failures, joint_names=mech.joint_names,
                    tolerance=tolerance, hint=hint)
 
 
-__all__ = ["analyze_mechanism", "is_planar", "singular_hint"]
+__all__ = [
+    "analyze_mechanism", "is_planar", "nearby_regular_configuration", "singular_advice",
+    "singular_hint",
+]
