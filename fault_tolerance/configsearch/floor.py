@@ -33,7 +33,7 @@ class DexterityFloor:
     Attributes:
         min_manipulability: W, the minimum w(J) = sqrt(det(J J^T)).
         min_sigma: S, the minimum smallest singular value of J.
-        source: how W was chosen: ``"given"`` or ``"default: <fraction> x median w(J) of
+        source: how W was chosen: ``"given"`` or ``"default: <fraction> x the median w(J) of
             <count> screened configurations"``.
     """
 
@@ -118,6 +118,6 @@ def default_floor(manipulability: np.ndarray, min_sigma: float = 0.0,
     return DexterityFloor(
         min_manipulability=fraction * median,
         min_sigma=float(min_sigma),
-        source=f"default: {fraction:g} x median w(J) = {median:.4g} of {w.size} screened "
+        source=f"default: {fraction:g} x the median w(J), {median:.4g}, of {w.size} screened "
         "configurations",
     )

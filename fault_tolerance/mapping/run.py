@@ -151,7 +151,7 @@ def default_floor(mech: Any, plan: ChunkPlan) -> tuple[float, str]:
     w = wc.manipulability[~wc.singular]
     median = float(np.median(w)) if w.size else 0.0
     return FLOOR_FRACTION * median, (
-        f"{FLOOR_FRACTION:g} x median w(J) = {median:.4g} of the first {size} samples")
+        f"{FLOOR_FRACTION:g} x the median w(J), {median:.4g}, of the first {size} samples")
 
 
 def _check(samples, max_failures, voxel, threshold, chunk_size, seed, length_scale) -> None:
