@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Sequence
 
 from ..errors import FaultToleranceError
-from .common import VECTOR_OPTIONS, Parser, flag_names
+from .common import VECTOR_OPTIONS, Parser, UsageError, flag_names
 from .terminal import error_line, setup_streams, visible
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
@@ -136,6 +136,14 @@ def missing_package_message(e: ModuleNotFoundError) -> str:
             f"{sys.prefix}; install it with: pip install '{PYPI_NAMES[top]}'")
 
 
+def unrecognized_message(command: str, extras: Sequence[str]) -> str:
+    """``unrecognized arguments`` naming the command's help, with a hint for old spellings."""
+    message = f"unrecognized arguments: {' '.join(extras)}"
+    if command == "design" and len(extras) == 1 and extras[0].isdigit():
+        message += f"; the number of joints is an option: --n {extras[0]}"
+    return f"{message} (see 'fault-tolerance {command} --help')"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
     args_list = list(sys.argv[1:] if argv is None else argv)
@@ -148,7 +156,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _show_warning
             parser = build_parser()
-            args = parser.parse_args(_join_negative_values(args_list))
+            args, extras = parser.parse_known_args(_join_negative_values(args_list))
+            if extras:
+                raise UsageError(unrecognized_message(args.command, extras))
             flags = flag_names(args._commands[args.command])
             code = int(args.func(args) or 0)
             sys.stdout.flush()

@@ -1,4 +1,4 @@
-"""A dependency missing from the environment is one error line naming the package to install."""
+"""Environment and usage errors: a missing dependency, arguments a command does not take."""
 
 from __future__ import annotations
 
@@ -35,3 +35,12 @@ def test_an_unknown_module_is_not_blamed_on_the_environment():
 
     assert missing_package_message(ModuleNotFoundError("x", name="nope")).startswith(
         "internal error")
+
+
+def test_unrecognized_arguments_name_the_command_help(run_cli):
+    code, out, err = run_cli("design", "8", "--failures", "2")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "unrecognized arguments: 8; the number of joints is an option: --n 8" in err
+    assert "(see 'fault-tolerance design --help')" in err
+    code, _, err = run_cli("analyze", "table2-7r", "--bogus", "3")
+    assert code == 2 and "arguments: --bogus 3 (see 'fault-tolerance analyze --help')" in err
