@@ -5,7 +5,9 @@ costs more than ``FAST_LANE_CPU_SECONDS`` of CPU (the process's and its waited-f
 setup and teardown included) or starts a notebook kernel, a browser, a Dask cluster or a pip
 install. The last four are marked here by construction (``pytest_collection_modifyitems``);
 the CPU rule is checked by ``--cpu-durations``, and every run that deselects ``slow`` lists the
-unmarked tests that went over it.
+unmarked tests that went over it. A child's CPU counts when the child is reaped: a notebook
+kernel reaped later by a background thread lands on whatever test runs then (full runs only;
+the fast lane starts no kernels).
 """
 
 from __future__ import annotations
