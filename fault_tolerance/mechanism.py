@@ -503,16 +503,14 @@ class Mechanism:
 
         dh_inertias = self.dh is not None and self.dh.get("inertias") is not None
         if self.model is None or (self.source not in INERTIAL_SOURCES and not dh_inertias):
-            kind = {"dh": "a DH table without mass/com/inertia columns",
-                    "struts": "a strut table",
+            kind = {"dh": "a DH table", "struts": "a strut table",
                     "jacobian": "a Jacobian matrix"}.get(self.source, f"a {self.source} source")
-            fix = ("add mass, com_x/y/z and inertia_* columns to the table, "
-                   if self.source == "dh" else "")
+            fix = "add mass, com_* and inertia_* columns to the table, " if (
+                self.source == "dh") else ""
             raise ModelError(
-                f"{self.name} is {kind}, which has no link masses or inertias, so its "
+                f"{self.name} is {kind} and has no link masses or inertias, so its "
                 "joint-space inertia matrix (needed for free-swinging failures) is unknown; "
-                f"{fix}use a URDF or example-robot-data robot, or pass the inertia matrix "
-                "yourself"
+                f"{fix}use a URDF robot, or pass the inertia matrix yourself (mass_matrix)"
             )
         import pinocchio as pin
 

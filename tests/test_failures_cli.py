@@ -86,7 +86,8 @@ def test_both_text_side_by_side_and_plot(run_cli, tmp_path):
     "argv, message",
     [
         (["table2-7r", "--failure-mode", "free"],
-         "error: --failure-mode free needs link inertias: table2-7r is a DH table"),
+         "error: --failure-mode free needs link masses and inertias, and table2-7r is a DH "
+         "table without mass columns; add mass, com_x, com_y, com_z and inertia_xx"),
         (["table1-gsp7", "--failure-mode", "both"], "a strut table"),
         (["table2-7r", "--failure-probability", "0.1,0.2"],
          "error: --failure-probability: 2 failure probabilities for 7 joints"),

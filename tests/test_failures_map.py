@@ -100,7 +100,7 @@ def test_map_cli(run_cli):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["table2-7r", "--failure-mode", "free"], "--failure-mode free needs link inertias"),
+    (["table2-7r", "--failure-mode", "free"], "--failure-mode free needs link masses and inertias"),
     (["panda", "--failure-probability", "0.1,0.1"], "2 failure probabilities for 7 joints"),
     (["panda", "--failure-probability", "0,0,0,0,0,0,0"], "probability of exactly one failure"),
 ])

@@ -45,11 +45,46 @@ def probabilities_from_args(mech: Any, text: str | None) -> np.ndarray | None:
     if text is None:
         return None
     if os.path.isfile(text):
-        return _read_probability_file(mech, text)
-    if any(ch.isalpha() and ch not in "eE" for ch in text) or os.sep in text:
+        return _checked(mech, _read_probability_file(mech, text))
+    try:
+        values = [float(part) for part in text.replace(",", " ").split()]
+    except ValueError:
+        values = []
+    if not values or os.sep in text:
         raise InputError(f"--failure-probability {text!r} is neither an existing file nor "
                          f"comma-separated numbers (one per joint: {', '.join(mech.joint_names)})")
-    return parse_vector(text, "--failure-probability")
+    return _checked(mech, parse_vector_allowing_nan(text))
+
+
+def parse_vector_allowing_nan(text: str) -> np.ndarray:
+    """Comma-separated numbers (NaN and inf parse: the range check names them)."""
+    fields = text.split(",")
+    if len(fields) > 1 and any(not field.strip() for field in fields):
+        return parse_vector(text, "--failure-probability")  # its empty-value message
+    return np.array([float(part) for part in text.replace(",", " ").split()])
+
+
+def _checked(mech: Any, p: np.ndarray) -> np.ndarray:
+    """Probabilities in [0, 1], one per joint, with the error in flag terms."""
+    from ..failures import check_probabilities
+
+    try:
+        return check_probabilities(p, mech.n, mech.joint_names)
+    except InputError as e:
+        raise InputError(f"--failure-probability: {e}") from e
+
+
+def inertia_error(mech: Any, mode: str, error: Exception) -> InputError:
+    """The CLI error for ``--failure-mode free|both`` on a source without inertias."""
+    if mech.model is None or "no link masses" in str(error):
+        kind = {"dh": "a DH table without mass columns", "struts": "a strut table",
+                "jacobian": "a Jacobian matrix"}.get(mech.source, f"a {mech.source} source")
+        fix = ("add mass, com_x, com_y, com_z and inertia_xx .. inertia_zz columns to the "
+               "table, or use a URDF robot (e.g. panda)" if mech.source == "dh"
+               else "use a URDF robot (e.g. panda) or a DH table with mass columns")
+        return InputError(f"--failure-mode {mode} needs link masses and inertias, and "
+                          f"{mech.name} is {kind}; {fix}")
+    return InputError(f"--failure-mode {mode}: {error}")
 
 
 def _read_probability_file(mech: Any, path: str) -> np.ndarray:
@@ -63,8 +98,11 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
         raise InputError(f"--failure-probability file {path} has no values")
     named = [row for row in lines if len(row) == 2 and not _is_number(row[0])]
     if not named:
-        return parse_vector(" ".join(" ".join(row) for row in lines),
-                            f"--failure-probability file {path}")
+        try:
+            return parse_vector_allowing_nan(" ".join(" ".join(row) for row in lines))
+        except ValueError as e:
+            raise InputError(f"--failure-probability file {path} must hold numbers or "
+                             "'joint,p' lines") from e
     if len(named) != len(lines):
         raise InputError(f"--failure-probability file {path}: mix 'joint,p' lines and numbers")
     values = {}
@@ -72,7 +110,10 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
         if name not in mech.joint_names:
             raise InputError(f"--failure-probability file {path}: unknown joint {name!r}; "
                              f"valid joints: {', '.join(mech.joint_names)}")
-        values[name] = parse_vector(value, f"--failure-probability for {name}")[0]
+        if not _is_number(value):
+            raise InputError(f"--failure-probability file {path}: {value!r} for {name} "
+                             "is not a number")
+        values[name] = float(value)
     missing = [name for name in mech.joint_names if name not in values]
     if missing:
         raise InputError(f"--failure-probability file {path}: no probability for "
@@ -101,7 +142,7 @@ def map_failure_kwargs(mech: Any, args: argparse.Namespace) -> dict:
         try:
             mech.mass_matrix(mech.q0)
         except ModelError as e:
-            raise InputError(f"--failure-mode {args.failure_mode} needs link inertias: {e}") from e
+            raise inertia_error(mech, args.failure_mode, e) from e
     if p is not None:
         from ..failures.mapstats import single_failure_weights
 
@@ -152,9 +193,7 @@ def failure_report_from_args(mech: Any, q: np.ndarray, locked: Report,
         try:
             M = mech.mass_matrix(q)
         except ModelError as e:
-            raise InputError(
-                f"--failure-mode {args.failure_mode} needs link inertias: {e}"
-            ) from e
+            raise inertia_error(mech, args.failure_mode, e) from e
     p = probabilities_from_args(mech, args.failure_probability)
     try:
         return failure_report(locked, mass_matrix=M, failure_mode=args.failure_mode,
