@@ -125,3 +125,21 @@ def reuse_dask_cluster(dask_cluster, monkeypatch):
 
     monkeypatch.setattr(engine, "local_cluster", local_cluster)
     return dask_cluster
+
+
+@pytest.fixture(scope="session")
+def load_robot():
+    """``ft.load(name)`` once per session and name (URDF robots take 0.3-2 s to load).
+
+    Mechanisms are frozen; tests must not change them.
+    """
+    import fault_tolerance as ft
+
+    cache: dict = {}
+
+    def _load(name: str):
+        if name not in cache:
+            cache[name] = ft.load(name)
+        return cache[name]
+
+    return _load

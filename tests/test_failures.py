@@ -69,9 +69,9 @@ def _random_q(mech, rng):
 
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("f", [1, 2])
-def test_free_swinging_matches_forward_dynamics(robot, f):
+def test_free_swinging_matches_forward_dynamics(robot, f, load_robot):
     """J qdd from aba with tau_F = 0 equals J_free qdd_-F (to 1e-9 relative)."""
-    mech = ft.load(robot)
+    mech = load_robot(robot)
     rng = np.random.default_rng(13 + f)
     for _ in range(3):
         q = _random_q(mech, rng)
@@ -95,9 +95,9 @@ def test_free_swinging_matches_forward_dynamics(robot, f):
                                    atol=1e-9 * max(1.0, np.abs(qdd).max()))
 
 
-def test_mass_matrix_is_the_locked_reduced_model():
+def test_mass_matrix_is_the_locked_reduced_model(load_robot):
     """The analyzed block of crba equals crba of the model with the other joints locked."""
-    mech = ft.load("baxter")  # 19 joints, 7 analyzed
+    mech = load_robot("baxter")  # 19 joints, 7 analyzed
     q = _random_q(mech, np.random.default_rng(1))
     model, lock = _reduced(mech)
     rmodel = pin.buildReducedModel(model, lock, mech.configuration(q))
@@ -113,8 +113,8 @@ def test_mass_matrix_is_the_locked_reduced_model():
     np.testing.assert_allclose(mech.mass_matrix(q), Mr[np.ix_(vi, vi)], rtol=1e-12, atol=1e-12)
 
 
-def test_batched_subsets_equal_one_at_a_time():
-    mech = ft.load("panda")
+def test_batched_subsets_equal_one_at_a_time(panda):
+    mech = panda
     q = _random_q(mech, np.random.default_rng(2))
     J, M = mech.jacobian(q), mech.mass_matrix(q)
     idx = ft.subsets(mech.n, 2)
@@ -204,8 +204,8 @@ def test_free_input_errors():
 
 
 @pytest.mark.parametrize("robot", ["table2-7r", "table1-gsp7", "eq11-jacobian"])
-def test_mass_matrix_needs_inertias(robot):
-    mech = ft.load(robot)
+def test_mass_matrix_needs_inertias(robot, load_robot):
+    mech = load_robot(robot)
     with pytest.raises(ModelError, match="no link masses or inertias"):
         mech.mass_matrix()
 
@@ -285,8 +285,8 @@ def test_importance_is_the_drop_when_p_doubles(seed):
         assert pr.gradient[i] == pytest.approx(fd, abs=1e-7)
 
 
-def test_keep_probability_by_enumeration():
-    rep = ft.analyze(ft.load("table4-8r").jacobian(), max_failures=2)
+def test_keep_probability_by_enumeration(load_robot):
+    rep = ft.analyze(load_robot("table4-8r").jacobian(), max_failures=2)
     p = np.linspace(0.01, 0.2, 8)
     rho_min = 0.3
     pr = failure_probabilities(rep.levels, p, rep.joint_names, rho_min=rho_min)
@@ -320,8 +320,8 @@ def test_probability_errors():
 
 
 # ------------------------------------------------------------------- the report
-def test_analyze_failures_modes():
-    mech = ft.load("panda")
+def test_analyze_failures_modes(panda):
+    mech = panda
     q = _random_q(mech, np.random.default_rng(5))
     J, M = mech.jacobian(q), mech.mass_matrix(q)
     locked = ft.analyze(J, 2, mech.joint_names)
@@ -414,8 +414,8 @@ def test_dh_inertia_errors(tmp_path, run_cli):
     assert code == 2 and "positive semi-definite" in err
 
 
-def test_mass_matrices_batch():
-    mech = ft.load("xarm7")
+def test_mass_matrices_batch(load_robot):
+    mech = load_robot("xarm7")
     rng = np.random.default_rng(9)
     qs = np.stack([_random_q(mech, rng) for _ in range(3)])
     Ms = mech.mass_matrices(qs)
@@ -424,17 +424,17 @@ def test_mass_matrices_batch():
         np.testing.assert_array_equal(M, mech.mass_matrix(q))
         assert np.allclose(M, M.T) and np.linalg.eigvalsh(M)[0] > 0
     with pytest.raises(ModelError):
-        ft.load("table2-7r").mass_matrices(np.zeros((2, 7)))
+        load_robot("table2-7r").mass_matrices(np.zeros((2, 7)))
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_free_last_joint_is_exactly_critical(robot):
+def test_free_last_joint_is_exactly_critical(robot, load_robot):
     """tau_n = s_n^T I_n a_n = 0 constrains the tip link's acceleration: rank 5, rho = 0.
 
     Also a precision check: the index of an exact zero stays at rounding level (a Gram
     determinant would leave about sqrt(eps) and miss the ZERO_TOL cut).
     """
-    mech = ft.load(robot)
+    mech = load_robot(robot)
     rng = np.random.default_rng(21)
     qs = np.stack([_random_q(mech, rng) for _ in range(40)])
     rho = free_swinging_rho(mech.jacobians(qs), mech.mass_matrices(qs), 1)
@@ -443,11 +443,11 @@ def test_free_last_joint_is_exactly_critical(robot):
 
 
 @pytest.mark.parametrize("robot", ["panda", "table2-7r"])
-def test_expected_single_objective_gradient(robot):
+def test_expected_single_objective_gradient(robot, load_robot):
     """E1 = sum_i w_i rho_i: value against analyze(), gradient against central differences."""
     from fault_tolerance.failures.objectives import expected_single
 
-    mech = ft.load(robot)
+    mech = load_robot(robot)
     rng = np.random.default_rng(17)
     q = np.clip(mech.q0 + rng.uniform(-0.4, 0.4, mech.n), mech.lower, mech.upper)
     p = rng.uniform(0.01, 0.2, mech.n)
