@@ -91,6 +91,11 @@ def register(sub: Any) -> None:
     add_vector_option(p, "--failure-probability", metavar="P1,...,Pn|FILE",
                       help="per-joint failure probabilities in [0, 1] for --objective "
                       "expected (comma separated, or a file of numbers or 'joint,p' lines)")
+    p.add_argument("--failure-mode", choices=("locked", "free", "both"), default="locked",
+                   help="failure model of the worst case: locked joints (default, the paper), "
+                   "free-swinging joints (zero torque; needs a URDF robot; joints that are "
+                   "free-critical everywhere, a free last joint, are left out and named) or "
+                   "both (each failed joint locked or free: the worse counts)")
     p.add_argument("--robust-radius", type=number, default=DEFAULT_RADIUS, metavar="RAD",
                    help=f"half-width of the joint perturbation box of the reported robust "
                    f"worst case (default {DEFAULT_RADIUS:g} rad; 0 = skip)")
@@ -198,11 +203,25 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
             f"robust: sampled worst case over |dq_i| <= {rob.radius:g} ({rob.samples} "
             f"samples): {vals} (median rho1 {rob.median[0]:.4f})"
         )
+    if result.free is not None:
+        _print_free(out, result.free)
     if result.pose_errors is not None:
         dp, dr = result.pose_errors
         out.print(f"pose held: position error {dp:.2e} m, orientation error {dr:.2e} rad")
     label = "verdict" if result.fault_tolerant else "[red]not fault tolerant[/red]"
     out.print(f"[bold]{label}:[/bold] {markup_safe(result.message)}")
+
+
+def _print_free(out: Any, free: Any) -> None:
+    """The free-swinging side of a ``--failure-mode free|both`` search."""
+    for lvl in free.levels:
+        out.print(for_stdout(
+            f"free-swinging f = {lvl['f']}: worst ρ = {lvl['worst']:.5f} at "
+            f"{markup_safe(', '.join(lvl['worst_joints']))}"
+            + (f" (with every joint: {lvl['worst_all']:.5f})" if free.excluded_joints else "")
+            + f"; maximized ({free.failure_mode}): {free.objective[lvl['f'] - 1]:.5f}"))
+    if free.reason:
+        out.print(markup_safe(free.reason))
 
 
 def print_tradeoff(mech: Any, curve: TradeoffCurve) -> None:
@@ -263,7 +282,10 @@ def run(args: argparse.Namespace) -> int:
     if args.q is not None:
         mech = dataclasses.replace(mech, q0=q_from_args(mech, args))
     expected = _expected_kwargs(mech, args)
+    free = _free_kwargs(mech, args)
     if args.tradeoff:
+        if free:
+            raise InputError("--tradeoff does not take --failure-mode free or both")
         if expected:
             raise InputError("--tradeoff does not take --objective expected; use rho or "
                              "post-failure")
@@ -287,6 +309,7 @@ def run(args: argparse.Namespace) -> int:
         robust_radius=args.robust_radius,
         robust_samples=args.robust_samples,
         **expected,
+        **free,
     )
     failed = result.levels[0].worst_joints if result.levels else ()
     if "--plot" in outputs:
@@ -308,6 +331,23 @@ def run(args: argparse.Namespace) -> int:
 
         view(mech, q=result.q, failed=failed, open_browser=True)
     return 0
+
+
+def _free_kwargs(mech: Any, args: argparse.Namespace) -> dict:
+    """``failure_mode`` for free and both, with the errors in flag terms."""
+    if args.failure_mode == "locked":
+        return {}
+    from ..errors import ModelError
+    from .failure_options import inertia_error
+
+    if args.objective != "rho":
+        raise InputError(f"--failure-mode {args.failure_mode} maximizes the worst-case rho; "
+                         f"it cannot be combined with --objective {args.objective}")
+    try:
+        mech.mass_matrix(mech.q0)
+    except ModelError as e:
+        raise inertia_error(mech, args.failure_mode, e) from e
+    return {"failure_mode": args.failure_mode}
 
 
 def _expected_kwargs(mech: Any, args: argparse.Namespace) -> dict:

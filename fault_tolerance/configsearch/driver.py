@@ -164,6 +164,7 @@ def search(
     robust_samples: int = DEFAULT_SAMPLES,
     length_scale: float | None = None,
     probabilities: Any = None,
+    failure_mode: str = "locked",
 ) -> SearchResult:
     """Search for a configuration that is optimally fault tolerant for up to K failures.
 
@@ -212,6 +213,13 @@ def search(
         probabilities: (n,) per-joint failure probabilities, needed by the ``"expected"``
             objective: level 1 maximizes the expected rho given one failure
             (:mod:`fault_tolerance.failures.objectives`) instead of the worst case.
+        failure_mode: ``"locked"`` (the paper's locked joints), ``"free"`` (maximize the
+            worst free-swinging rho, English and Maciejewski 1998; needs link inertias) or
+            ``"both"`` (each failed joint may be locked or free: maximize the worse of
+            the two). Joints whose free-swinging rho is 0 at every configuration (a free
+            last joint for the spatial task) are left out of the free-swinging worst case
+            and named in ``result.free`` (:mod:`fault_tolerance.configsearch.free`).
+            Objective ``"rho"`` only.
 
     Returns:
         A :class:`SearchResult`.
@@ -243,6 +251,7 @@ def search(
     if int(robust_samples) != robust_samples or robust_samples < 1:
         raise InputError(f"robust_samples must be a whole number >= 1, got {robust_samples!r}",
                          parameter="robust_samples")
+    _check_failure_mode(mech, failure_mode, objective)
     t_start = time.perf_counter()
     deadline = None if time_limit is None else t_start + float(time_limit)
     levels = tuple(range(1, min(K, mech.r) + 1))
@@ -252,7 +261,12 @@ def search(
     nominal = np.asarray(mech.q0, dtype=float) if include_nominal else None
     local_objective = objective if objective in ("post-failure", "expected") else "rho"
     weights = _expected_weights(mech, objective, probabilities)
-    evaluator = Evaluator(mech, levels, local_objective, weights)
+    excluded: tuple[int, ...] = ()
+    if failure_mode != "locked":
+        from .free import structural_free_critical
+
+        excluded = structural_free_critical(mech, space, int(seed))
+    evaluator = Evaluator(mech, levels, local_objective, weights, failure_mode, excluded)
     # the screen ranks starts by the worst case (the expected objective has no batch merit)
     screen_objective = "rho" if local_objective == "expected" else local_objective
     n_screen = DEFAULT_SCREEN if screen is None else int(screen)
@@ -327,6 +341,8 @@ def search(
             if deadline is not None and deadline - time.perf_counter() < eval_cost:
                 # no time left for one gradient evaluation: take this start as it is
                 values, ok = _kernel_check(mech, q, levels, dex)
+                if failure_mode != "locked":
+                    values = evaluator.worst(q)
                 timed_out = True
                 done += 1
                 if ok:  # non-singular and above the floor
@@ -409,6 +425,51 @@ def search(
         history=tuple(history), floor=dex, objective=objective,
         robust=robust, screened=0 if screened is None else len(screened.screen),
         expected=None if weights is None else (evaluator.expected(evaluator(q)), probabilities),
+        free=None if failure_mode == "locked" else _free_side(mech, q, K, levels, evaluator),
+    )
+
+
+def _check_failure_mode(mech: Mechanism, failure_mode: str, objective: str) -> None:
+    """Reject a bad failure mode before any work (inertias needed for free and both)."""
+    from .objective import FAILURE_MODES
+
+    if failure_mode not in FAILURE_MODES:
+        raise InputError(f"unknown failure mode {failure_mode!r}; valid: "
+                         f"{', '.join(FAILURE_MODES)}", parameter="failure_mode")
+    if failure_mode == "locked":
+        return
+    if objective != "rho":
+        raise InputError(f"failure_mode={failure_mode!r} maximizes the worst-case rho "
+                         f"(objective='rho'), not objective={objective!r}",
+                         parameter="failure_mode")
+    mech.mass_matrix(mech.q0)  # ModelError for sources without inertias
+
+
+def _free_side(mech: Mechanism, q: np.ndarray, K: int, levels: tuple[int, ...],
+               evaluator: Evaluator) -> Any:
+    """The :class:`FreeSearch` of the chosen configuration."""
+    from ..failures import failure_report
+    from .free import reason
+    from .result import FreeSearch
+
+    report = failure_report(analyze(mech.jacobian(q), max_failures=K,
+                                    joint_names=mech.joint_names),
+                            mass_matrix=mech.mass_matrix(q), failure_mode="both")
+    excluded = evaluator.free_excluded
+    out = []
+    for lvl in report.free:
+        if lvl.f not in levels:
+            continue
+        keep = evaluator.free_keep[lvl.f]
+        k = int(np.flatnonzero(keep)[np.argmin(lvl.rho[keep])]) if keep.any() else int(
+            np.argmin(lvl.rho))
+        out.append({"f": lvl.f, "worst": float(lvl.rho[k]), "worst_joints": list(lvl.names(k)),
+                    "worst_all": float(lvl.worst), "bound": float(lvl.bound)})
+    return FreeSearch(
+        failure_mode=evaluator.failure_mode,
+        excluded_joints=tuple(mech.joint_names[i] for i in excluded),
+        reason=reason(mech, excluded), levels=tuple(out),
+        objective=tuple(evaluator.worst(q)), report=report,
     )
 
 
@@ -512,6 +573,7 @@ def _finish(
     robust: Robustness | None,
     screened: int,
     expected: tuple[float, Any] | None = None,
+    free: Any = None,
 ) -> SearchResult:
     """Analyze the chosen configuration and assemble the :class:`SearchResult`."""
     names = mech.joint_names
@@ -565,6 +627,13 @@ def _finish(
         message = "; ".join(parts)
     if expected is not None:
         message = f"expected rho given one failure = {expected[0]:.4f}; " + message
+    if free is not None:
+        head = "; ".join(
+            f"worst free-swinging rho{lvl['f']} = {lvl['worst']:.4f} at "
+            f"{', '.join(lvl['worst_joints'])}" for lvl in free.levels)
+        if free.excluded_joints:
+            head += f" (without {', '.join(free.excluded_joints)}: always 0 when free)"
+        message = head + "; locked: " + message
     pose_values = None
     pose_err = None
     pose_errs = None
@@ -605,4 +674,6 @@ def _finish(
         warnings=tuple(w for w in (mech.unit_warning(),) if w),
         expected_rho=None if expected is None else float(expected[0]),
         probabilities=None if expected is None else np.asarray(expected[1], dtype=float),
+        failure_mode="locked" if free is None else free.failure_mode,
+        free=free,
     )

@@ -17,6 +17,13 @@ Three objectives (:data:`OBJECTIVES`) share the evaluation:
   probabilities, E1 = sum_i w_i rho_i, w_i = P({i}) / sum_j P({j})
   (:mod:`fault_tolerance.failures.objectives`); the optimizer sees E1 itself (one smooth
   value, so the epigraph maximizes it); higher levels stay worst-case rho.
+
+With a failure mode (:data:`FAILURE_MODES`) other than ``"locked"`` the worst case of
+every level is taken over free-swinging failures (``"free"``: rho_free,S = w(J_free,S) /
+w(J), :mod:`fault_tolerance.failures.gradients`) or over both models (``"both"``: each
+subset may fail locked or free, the worst of the two counts), leaving out the subsets
+that contain a joint whose free swinging leaves rho = 0 at every configuration
+(``free_excluded``; see :func:`fault_tolerance.configsearch.free.structural_free_critical`).
 """
 
 from __future__ import annotations
@@ -37,6 +44,8 @@ from ..mechanism import Mechanism
 
 #: Objectives of the local solver (see the module docstring).
 OBJECTIVES = ("rho", "post-failure", "expected")
+#: Failure models of the worst case (see the module docstring).
+FAILURE_MODES = ("locked", "free", "both")
 #: log w used where J is singular (w = 2e-22), so the floor constraint stays finite.
 LOG_W_SINGULAR = -50.0
 
@@ -54,6 +63,8 @@ class Evaluation:
         log_w_grad: (n,) d log w / dq.
         sigma_min: sigma_min(J), task units.
         sigma_grad: (n,) d sigma_min / dq.
+        free_rho2: per level f, (C(n, f),) free-swinging rho^2 (failure modes free, both).
+        free_grad: per level f, (C(n, f), n) its gradients.
     """
 
     q: np.ndarray
@@ -64,9 +75,11 @@ class Evaluation:
     log_w_grad: np.ndarray | None = None
     sigma_min: float = 0.0
     sigma_grad: np.ndarray | None = None
+    free_rho2: dict[int, np.ndarray] | None = None
+    free_grad: dict[int, np.ndarray] | None = None
 
     def worst(self, f: int) -> float:
-        """Worst-case rho for f failures."""
+        """Worst-case (locked) rho for f failures."""
         return float(np.sqrt(max(float(self.rho2[f].min()), 0.0)))
 
 
@@ -84,10 +97,25 @@ class Evaluator:
     """
 
     def __init__(self, mech: Mechanism, levels: tuple[int, ...], objective: str = "rho",
-                 weights: np.ndarray | None = None):
-        """Prepare the subsets of every level (``weights``: (n,) for ``"expected"``)."""
+                 weights: np.ndarray | None = None, failure_mode: str = "locked",
+                 free_excluded: tuple[int, ...] = ()):
+        """Prepare the subsets of every level.
+
+        Args:
+            mech: the mechanism.
+            levels: the optimized levels f.
+            objective: one of :data:`OBJECTIVES`.
+            weights: (n,) single-failure weights for ``"expected"``.
+            failure_mode: one of :data:`FAILURE_MODES` (``"rho"`` objective only).
+            free_excluded: joints whose free-swinging subsets are left out of the worst case.
+        """
         if objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        if failure_mode not in FAILURE_MODES or (failure_mode != "locked"
+                                                 and objective != "rho"):
+            raise ValueError(f"failure_mode {failure_mode!r} needs the rho objective")
+        self.failure_mode = failure_mode
+        self.free_excluded = tuple(int(i) for i in free_excluded)
         if objective == "expected" and weights is None:
             raise ValueError("the expected objective needs the single-failure weights")
         self.weights = None if weights is None else np.asarray(weights, dtype=float)
@@ -98,8 +126,12 @@ class Evaluator:
         needed = sorted(set(self.levels) | {1})
         self.idx = {f: subsets(n, f) for f in needed}
         self.scale = {f: bound(n, r, f) ** 2 for f in needed}
+        # per level, the free-swinging subsets in the worst case (none with an excluded joint)
+        self.free_keep = {f: ~np.isin(idx, self.free_excluded).any(axis=1)
+                          for f, idx in self.idx.items()}
         self.evaluations = 0
         self.max_rho1 = np.zeros(n)
+        self.max_free_rho1 = np.zeros(n)
         self._last: Evaluation | None = None
 
     def __call__(self, q: np.ndarray) -> Evaluation:
@@ -126,12 +158,41 @@ class Evaluator:
         if singular or not np.isfinite(log_w) or log_w < LOG_W_SINGULAR:
             log_w, log_w_grad = LOG_W_SINGULAR, np.zeros(q.size)
         sigma, sigma_grad = sigma_min_gradient(J, dJ)
+        free_rho2 = free_grad = None
+        if self.failure_mode != "locked":
+            free_rho2, free_grad = self._free(J, dJ, q, singular)
         ev = Evaluation(
             q=q.copy(), rho2=rho2, grad=grad, singular=singular, log_w=log_w,
             log_w_grad=log_w_grad, sigma_min=sigma, sigma_grad=sigma_grad,
+            free_rho2=free_rho2, free_grad=free_grad,
         )
         self._last = ev
         return ev
+
+    def _free(self, J: np.ndarray, dJ: np.ndarray, q: np.ndarray, singular: bool
+              ) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
+        """Free-swinging rho^2 and gradients of every level (zeros where singular)."""
+        from ..errors import InputError
+        from ..failures.gradients import free_rho_squared_gradient, mass_matrix_derivative
+
+        rho2: dict[int, np.ndarray] = {}
+        grad: dict[int, np.ndarray] = {}
+        M, dM = mass_matrix_derivative(self.mech, q)
+        for f, idx in self.idx.items():
+            rho2[f], grad[f] = np.zeros(idx.shape[0]), np.zeros((idx.shape[0], q.size))
+            if not singular:
+                try:
+                    rho2[f], grad[f] = free_rho_squared_gradient(J, dJ, M, dM, f, idx)
+                except InputError:
+                    pass
+        np.maximum(self.max_free_rho1, np.sqrt(rho2[1]), out=self.max_free_rho1)
+        return rho2, grad
+
+    def free_worst(self, ev: Evaluation, f: int) -> float:
+        """Worst free-swinging rho for f failures over the kept subsets (all if none kept)."""
+        keep = self.free_keep[f]
+        vals = ev.free_rho2[f][keep] if keep.any() else ev.free_rho2[f]
+        return float(np.sqrt(max(float(vals.min()), 0.0)))
 
     def worst(self, q: np.ndarray) -> tuple[float, ...]:
         """Worst case of the objective for each optimized level at q (rho, or rho w)."""
@@ -141,6 +202,10 @@ class Evaluator:
             return tuple(ev.worst(f) * w for f in self.levels)
         if self.objective == "expected":
             return tuple(self.expected(ev) if f == 1 else ev.worst(f) for f in self.levels)
+        if self.failure_mode == "free":
+            return tuple(self.free_worst(ev, f) for f in self.levels)
+        if self.failure_mode == "both":
+            return tuple(min(ev.worst(f), self.free_worst(ev, f)) for f in self.levels)
         return tuple(ev.worst(f) for f in self.levels)
 
     def expected(self, ev: Evaluation) -> float:
@@ -163,6 +228,13 @@ class Evaluator:
             r2 = np.maximum(ev.rho2[f], 1e-300)
             values = np.log(r2) + 2.0 * ev.log_w
             return values, ev.grad[f] / r2[:, None] + 2.0 * ev.log_w_grad[None, :]
+        if self.failure_mode != "locked":
+            keep = self.free_keep[f] if self.free_keep[f].any() else slice(None)
+            values, grads = ev.free_rho2[f][keep], ev.free_grad[f][keep]
+            if self.failure_mode == "both":
+                values = np.concatenate([ev.rho2[f], values])
+                grads = np.vstack([ev.grad[f], grads])
+            return values / self.scale[f], grads / self.scale[f]
         return ev.rho2[f] / self.scale[f], ev.grad[f] / self.scale[f]
 
     def merit_floor(self, f: int, value: float) -> float:

@@ -147,6 +147,42 @@ class Dexterity:
 
 
 @dataclass(frozen=True, eq=False)
+class FreeSearch:
+    """The free-swinging side of a search with ``failure_mode`` free or both.
+
+    Attributes:
+        failure_mode: ``"free"`` or ``"both"``.
+        excluded_joints: joints left out of the free-swinging worst case because their
+            free-swinging rho is 0 at every configuration (see
+            :mod:`fault_tolerance.configsearch.free`).
+        reason: one sentence on why (empty when none is left out).
+        levels: per optimized level, the free-swinging analysis at ``q``: ``f``,
+            ``worst`` (over the subsets without an excluded joint), ``worst_joints``,
+            ``worst_all`` (over every subset, 0 with an excluded joint) and ``bound``.
+        objective: per optimized level, the value that was maximized (``worst`` for
+            ``"free"``, min(locked worst, free worst) for ``"both"``).
+        report: the :class:`~fault_tolerance.failures.FailureReport` (mode both) at ``q``.
+    """
+
+    failure_mode: str
+    excluded_joints: tuple[str, ...]
+    reason: str
+    levels: tuple[dict, ...]
+    objective: tuple[float, ...]
+    report: Any = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (the ``free_swinging`` object of ``search --json``)."""
+        return {
+            "failure_mode": self.failure_mode,
+            "excluded_joints": list(self.excluded_joints),
+            "reason": self.reason,
+            "failures": [dict(lvl) for lvl in self.levels],
+            "objective": list(self.objective),
+        }
+
+
+@dataclass(frozen=True, eq=False)
 class SearchResult:
     """The best configuration a search found, lexicographically (level 1 first).
 
@@ -188,6 +224,9 @@ class SearchResult:
         expected_rho: the expected rho given one failure at ``q`` (objective
             ``"expected"``), else None.
         probabilities: (n,) the failure probabilities of the expected objective, or None.
+        failure_mode: ``"locked"`` (the paper), ``"free"`` or ``"both"``: the failure model
+            of the maximized worst case.
+        free: the free-swinging side (:class:`FreeSearch`), None in mode locked.
     """
 
     robot: str
@@ -221,6 +260,8 @@ class SearchResult:
     warnings: tuple[str, ...] = ()
     expected_rho: float | None = None
     probabilities: np.ndarray | None = None
+    failure_mode: str = "locked"
+    free: FreeSearch | None = None
 
     def level(self, f: int) -> LevelResult:
         """The :class:`LevelResult` for f failures."""
@@ -273,6 +314,8 @@ class SearchResult:
             "expected_rho": self.expected_rho,
             "probabilities": None if self.probabilities is None
             else [float(v) for v in self.probabilities],
+            "failure_mode": self.failure_mode,
+            "free_swinging": None if self.free is None else self.free.to_dict(),
         }
         if self.dexterity is not None:
             out.update(self.dexterity.to_dict())
