@@ -81,7 +81,7 @@ def test_map_probabilities_only_and_equal_p():
     means = wc.rho1[~wc.singular].mean(axis=1)
     s = res.failure_models.get("expected_locked")
     assert s.mean == pytest.approx(means.mean(), abs=1e-12)
-    assert [x.name for x in res.failure_models.series] == ["expected_locked"]
+    assert [x.name for x in res.failure_models.series] == ["expected_locked", "keep_locked"]
 
 
 def test_map_cli(run_cli):
@@ -116,3 +116,65 @@ def test_map_plot_with_failure_models(run_cli, tmp_path):
                            ",".join(map(str, P)), "--plot", str(png), "--no-progress")
     assert code == 0, err
     assert png.stat().st_size > 20_000
+
+
+def test_map_keep_probability_and_voxel_columns_match_analyze(load_robot, tmp_path):
+    """keep_* per sample is analyze's keep_probability (K = 2, rho_min); --out has the
+    per-voxel mean_/best_ columns of every series (oracle: group the samples by voxel)."""
+    from fault_tolerance.failures import analyze_failures
+    from fault_tolerance.mapping.output import read, write
+    from fault_tolerance.mapping.voxels import voxel_keys
+
+    mech = load_robot("xarm7")
+    samples, chunk, K, rho_min = 48, 16, 2, 0.1
+    res = run_map("xarm7", samples=samples, chunk_size=chunk, failure_mode="both",
+                  probabilities=P, max_failures=K, rho_min=rho_min)
+    lo, hi = joint_box(mech)
+    qs = np.vstack([chunk_configurations(lo, hi, 0, c, chunk, samples)
+                    for c in range(chunk_count(samples, chunk))])
+    wc = ft.worst_case(mech, qs, max_failures=1)
+    keep_l, keep_f, exp_l, keys = [], [], [], []
+    for q, sing in zip(qs, wc.singular, strict=True):
+        if sing:
+            continue
+        fr = analyze_failures(mech.jacobian(q), K, mech.joint_names,
+                              mass_matrix=mech.mass_matrix(q), failure_mode="both",
+                              probabilities=P, rho_min=rho_min)
+        keep_l.append(fr.locked_probabilities.keep_probability)
+        keep_f.append(fr.free_probabilities.keep_probability)
+        exp_l.append(fr.locked_probabilities.levels[0].expected_rho)
+        keys.append(voxel_keys(mech.tip_positions(q[None]), res.workspace.size)[0])
+    fm = res.failure_models
+    assert fm.rho_min == (rho_min, rho_min)
+    for name, values in (("keep_locked", keep_l), ("keep_free", keep_f)):
+        s = fm.get(name)
+        assert s.count == len(values)
+        assert s.mean == pytest.approx(np.mean(values), abs=1e-12)
+        assert s.min == pytest.approx(min(values), abs=1e-12)
+        assert s.max == pytest.approx(max(values), abs=1e-12)
+    out = tmp_path / "m.npz"
+    write(res, out)
+    cols, stats = read(out)
+    assert stats["failure_models"]["rho_min"] == [rho_min, rho_min]
+    col_keys = voxel_keys(np.column_stack([cols[a] for a in "xyz"]), res.workspace.size)
+    keys, exp_l, keep_l = np.array(keys), np.array(exp_l), np.array(keep_l)
+    for k in np.unique(keys):
+        row = int(np.flatnonzero(col_keys == k)[0])
+        mine = keys == k
+        assert cols["mean_expected_locked"][row] == pytest.approx(exp_l[mine].mean(), abs=1e-12)
+        assert cols["best_keep_locked"][row] == pytest.approx(keep_l[mine].max(), abs=1e-12)
+    assert {f"{a}_{s}" for a in ("mean", "best") for s in
+            ("free_worst", "expected_free", "keep_free")} <= set(cols)
+
+
+def test_map_rho_min_errors(run_cli):
+    code, out, err = run_cli("map", "xarm7", "--samples", "8", "--rho-min", "1.5",
+                             "--failure-probability", ",".join(map(str, P)), "--no-progress")
+    assert code == 2 and out == "" and "--rho-min must be a number in [0, 1]" in err
+    with pytest.raises(ft.errors.InputError, match="needs failure probabilities"):
+        run_map("xarm7", samples=8, rho_min=0.2)
+    code, out, err = run_cli("map", "xarm7", "--samples", "64", "--chunk-size", "32",
+                             "--failure-probability", ",".join(map(str, P)), "--rho-min", "0.2",
+                             "--no-progress")
+    assert code == 0, err
+    assert "keep_locked" in out and "ρ_min = 0.2000 (f = 1)" in out

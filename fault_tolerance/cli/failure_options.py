@@ -150,7 +150,10 @@ def map_failure_kwargs(mech: Any, args: argparse.Namespace) -> dict:
             single_failure_weights(p, mech.n, mech.joint_names)
         except InputError as e:
             raise InputError(f"--failure-probability: {e}") from e
-    return {"failure_mode": args.failure_mode, "probabilities": p}
+    out = {"failure_mode": args.failure_mode, "probabilities": p}
+    if p is not None and getattr(args, "rho_min", None) is not None:
+        out["rho_min"] = args.rho_min
+    return out
 
 
 def print_map_failures(console: Any, summary: Any) -> None:
@@ -168,6 +171,10 @@ def print_map_failures(console: Any, summary: Any) -> None:
         table.add_row(s.name, f"{s.min:.4f}", f"{q[0.05]:.4f}", f"{q[0.5]:.4f}",
                       f"{s.mean:.4f}", f"{q[0.95]:.4f}", f"{s.max:.4f}")
     console.print(table)
+    if summary.rho_min is not None:
+        console.print("keep_*: P(ρ ≥ ρ_min over the mission, more than K failures lost) "
+                      "with ρ_min = " + ", ".join(f"{t:.4f} (f = {f})" for f, t in
+                                                   enumerate(summary.rho_min, start=1)))
     if summary.free_critical_fraction is not None:
         crit = ", ".join(f"{markup_safe(name)} {100 * c:.2f} %" for name, c in
                          zip(summary.joint_names, summary.free_critical_fraction, strict=True)

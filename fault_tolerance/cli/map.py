@@ -10,7 +10,12 @@ from typing import Any
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import add_source_arguments, count, info, parse_names, warn
-from .failure_options import add_failure_arguments, map_failure_kwargs, print_map_failures
+from .failure_options import (
+    add_failure_arguments,
+    check_failure_args,
+    map_failure_kwargs,
+    print_map_failures,
+)
 from .terminal import markup_safe
 
 EPILOG = """examples:
@@ -76,7 +81,7 @@ def register(sub: Any) -> None:
     p.add_argument("--html", metavar="FILE.html",
                    help="the voxels as coloured points beside the robot (standalone meshcat)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    add_failure_arguments(p, rho_min=False)
+    add_failure_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -191,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
     from ..viewer.export import check_html_path
 
     _check_args(args)
+    check_failure_args(args)
     if args.out:
         check_out_path(args.out)
     if args.plot:

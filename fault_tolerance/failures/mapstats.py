@@ -6,7 +6,15 @@ reduces, depending on the failure mode and the probabilities:
 - ``free_worst``: the worst free-swinging index over the single failures, min_i
   w(J_free,i) / w(J) (needs the inertia matrix at each sample: one ``crba`` per sample);
 - ``expected_locked`` / ``expected_free``: the expected rho given one failure,
-  sum_i P({i}) rho_i / sum_i P({i}) with P({i}) = p_i prod_{j != i} (1 - p_j).
+  sum_i P({i}) rho_i / sum_i P({i}) with P({i}) = p_i prod_{j != i} (1 - p_j);
+- ``keep_locked`` / ``keep_free``: the probability that the robot keeps rho >= rho_min
+  over the mission, P(no failure) + sum over the sets S of up to K failures with
+  rho(S) >= rho_min(|S|) and rho(S) > 0 of P(S) (more than K failures count as lost), as
+  ``analyze --rho-min`` (:mod:`fault_tolerance.failures.probabilities`) at each sample.
+
+Per voxel of the tip position the same series keep their sum and maximum
+(:class:`VoxelSeries`), written by ``map --out`` as columns ``mean_<series>`` and
+``best_<series>``.
 
 Each series is kept as a histogram on [0, 1] (values above 1, possible for free-swinging
 rho, fall in the last bin; min and max are exact) with its count, sum and sum of squares,
@@ -35,6 +43,8 @@ SERIES = {
     "free_worst": "worst free-swinging rho over single failures",
     "expected_locked": "expected locked rho given one failure (weighted by P({i}))",
     "expected_free": "expected free-swinging rho given one failure (weighted by P({i}))",
+    "keep_locked": "probability of keeping locked rho >= rho_min over the mission",
+    "keep_free": "probability of keeping free-swinging rho >= rho_min over the mission",
 }
 
 
@@ -63,6 +73,10 @@ def series_names(failure_mode: str, probabilities: Any) -> tuple[str, ...]:
             names.append("expected_locked")
         if failure_mode in ("free", "both"):
             names.append("expected_free")
+        if failure_mode in ("locked", "both"):
+            names.append("keep_locked")
+        if failure_mode in ("free", "both"):
+            names.append("keep_free")
     return tuple(names)
 
 
@@ -110,6 +124,7 @@ class FailureMapStats:
     series: tuple[tuple[str, SeriesStats], ...]
     free_critical: np.ndarray
     free_worst_counts: np.ndarray
+    voxels: VoxelSeries | None = None
 
     def merge(self, other: FailureMapStats) -> FailureMapStats:
         """Both sets (``self`` first)."""
@@ -118,11 +133,115 @@ class FailureMapStats:
             series=tuple((k, s.merge(theirs[k])) for k, s in self.series),
             free_critical=self.free_critical + other.free_critical,
             free_worst_counts=self.free_worst_counts + other.free_worst_counts,
+            voxels=None if self.voxels is None else self.voxels.merge(other.voxels),
         )
 
 
+@dataclass(frozen=True, eq=False)
+class VoxelSeries:
+    """Per voxel (packed keys, ascending): count, sum and max of each series.
+
+    Attributes:
+        keys: (V,) voxel keys (:func:`fault_tolerance.mapping.voxels.voxel_keys`).
+        count: (V,) regular samples.
+        sums: (S, V) per series, the sum over the voxel's regular samples.
+        best: (S, V) per series, the maximum.
+    """
+
+    keys: np.ndarray
+    count: np.ndarray
+    sums: np.ndarray
+    best: np.ndarray
+
+    @classmethod
+    def of(cls, keys: np.ndarray, values: np.ndarray) -> VoxelSeries:
+        """Bin (S, B) series values of B samples with voxel ``keys`` (B,)."""
+        uniq, inv = np.unique(keys, return_inverse=True)
+        V = uniq.size
+        sums = np.zeros((values.shape[0], V))
+        best = np.full((values.shape[0], V), -np.inf)
+        for k, row in enumerate(values):  # S <= 5 series
+            np.add.at(sums[k], inv, row)
+            np.maximum.at(best[k], inv, row)
+        return cls(uniq, np.bincount(inv, minlength=V).astype(np.int64), sums, best)
+
+    def merge(self, other: VoxelSeries) -> VoxelSeries:
+        """Union of two tables (``self`` first: sums are added in that order)."""
+        keys = np.concatenate([self.keys, other.keys])
+        uniq, inv = np.unique(keys, return_inverse=True)
+        V = uniq.size
+        count = np.zeros(V, dtype=np.int64)
+        np.add.at(count, inv, np.concatenate([self.count, other.count]))
+        sums = np.zeros((self.sums.shape[0], V))
+        best = np.full((self.sums.shape[0], V), -np.inf)
+        for k in range(self.sums.shape[0]):
+            np.add.at(sums[k], inv, np.concatenate([self.sums[k], other.sums[k]]))
+            np.maximum.at(best[k], inv, np.concatenate([self.best[k], other.best[k]]))
+        return VoxelSeries(uniq, count, sums, best)
+
+    def columns(self, names: tuple[str, ...], keys: np.ndarray) -> dict[str, np.ndarray]:
+        """``mean_<name>`` and ``best_<name>`` aligned to the voxel ``keys`` (NaN if empty)."""
+        pos = np.searchsorted(self.keys, keys)
+        pos = np.clip(pos, 0, max(self.keys.size - 1, 0))
+        hit = (self.keys.size > 0) & (self.keys[pos] == keys) if self.keys.size else (
+            np.zeros(keys.size, dtype=bool))
+        out = {}
+        for k, name in enumerate(names):
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean = self.sums[k][pos] / self.count[pos] if self.keys.size else keys * 0.0
+            out[f"mean_{name}"] = np.where(hit, mean, np.nan)
+            out[f"best_{name}"] = np.where(hit, self.best[k][pos] if self.keys.size else 0.0,
+                                           np.nan)
+        return out
+
+
+def keep_probability(rho_levels: list[np.ndarray], idx_levels: list[np.ndarray],
+                     p: np.ndarray, thresholds: Any) -> np.ndarray:
+    """Per sample, P(no failure) + sum of P(S) over the kept sets S of up to K failures.
+
+    Args:
+        rho_levels: per level f = 1..K, (B, C(n, f)) rho of each subset.
+        idx_levels: per level, the (C, f) subsets.
+        p: (n,) failure probabilities.
+        thresholds: per level, rho_min(f).
+
+    Returns:
+        (B,) probabilities (the ``keep_probability`` of
+        :func:`fault_tolerance.failures.failure_probabilities` at each sample).
+    """
+    B = rho_levels[0].shape[0] if rho_levels else 0
+    keep = np.full(B, float(np.prod(1.0 - p)))
+    for rho, idx, t in zip(rho_levels, idx_levels, thresholds, strict=True):
+        P = set_probabilities(p, idx)
+        keep = keep + ((rho >= t) & (rho > ZERO_TOL)) @ P
+    return keep
+
+
+def locked_rho_levels(Js: np.ndarray, K: int) -> list[np.ndarray]:
+    """Per level f = 1..K, (B, C(n, f)) locked rho of every subset (principal minors of P_N)."""
+    from ..analysis import subsets
+
+    B, m, n = Js.shape
+    if not B:
+        return [np.zeros((0, len(subsets(n, f)))) for f in range(1, K + 1)]
+    Vt = np.linalg.svd(Js)[2]  # (B, n, n); rows m.. span the null space
+    N = np.swapaxes(Vt[:, m:, :], 1, 2)
+    P = N @ np.swapaxes(N, 1, 2)
+    out = []
+    for f in range(1, K + 1):
+        idx = subsets(n, f)
+        if f > n - m:
+            out.append(np.zeros((B, len(idx))))
+            continue
+        minors = np.linalg.det(P[:, idx[:, :, None], idx[:, None, :]])
+        out.append(np.sqrt(np.clip(minors, 0.0, 1.0)))
+    return out
+
+
 def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, failure_mode: str,
-                        probabilities: Any, length_scale: float = 1.0) -> FailureMapStats:
+                        probabilities: Any, length_scale: float = 1.0,
+                        rho_min: Any = None, max_failures: int = 1,
+                        voxel_keys: np.ndarray | None = None) -> FailureMapStats:
     """The failure-model statistics of one chunk.
 
     Args:
@@ -133,6 +252,11 @@ def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, failure_mode: str,
         failure_mode: ``"locked"``, ``"free"`` or ``"both"``.
         probabilities: (n,) failure probabilities or ``None``.
         length_scale: metres per radian of prismatic columns (J S and S M S).
+        rho_min: per level f = 1..K, the threshold of the keep probability (None: the
+            default :data:`~fault_tolerance.failures.probabilities.RHO_MIN_FRACTION` x
+            the bound (9)).
+        max_failures: K, the largest failure sets counted in the keep probability.
+        voxel_keys: (B,) voxel keys of the samples' tips, to bin the series per voxel.
     """
     n = mech.n
     ok = ~np.asarray(wc.singular, dtype=bool)
@@ -157,10 +281,56 @@ def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, failure_mode: str,
             worst_counts = np.bincount(rho.argmin(axis=1), minlength=n).astype(np.int64)
         if "expected_free" in names:
             out["expected_free"] = rho @ weights
+    if probabilities is not None:
+        _keep_series(out, names, mech, qs[ok], wc, ok, probabilities, length_scale, rho_min,
+                     int(max_failures))
+    voxels = None
+    if voxel_keys is not None:
+        values = np.array([out[k] for k in names]).reshape(len(names), -1)
+        voxels = VoxelSeries.of(np.asarray(voxel_keys)[ok], values)
     return FailureMapStats(
         series=tuple((k, SeriesStats.of(out[k])) for k in names),
-        free_critical=critical, free_worst_counts=worst_counts,
+        free_critical=critical, free_worst_counts=worst_counts, voxels=voxels,
     )
+
+
+def default_thresholds(mech: Any, K: int, rho_min: Any = None) -> tuple[float, ...]:
+    """rho_min(f), f = 1..K: the given value(s), or the fraction of the bound (9)."""
+    from ..analysis import bound
+    from .probabilities import RHO_MIN_FRACTION
+
+    if rho_min is None:
+        return tuple(RHO_MIN_FRACTION * bound(mech.n, mech.r, f) for f in range(1, K + 1))
+    vals = np.broadcast_to(np.asarray(rho_min, dtype=float), (K,))
+    if not np.all(np.isfinite(vals) & (vals >= 0)):
+        raise InputError(f"rho_min must be finite and >= 0, got {rho_min!r}")
+    return tuple(float(v) for v in vals)
+
+
+def _keep_series(out: dict, names: tuple[str, ...], mech: Any, good: np.ndarray, wc: Any,
+                 ok: np.ndarray, probabilities: Any, length_scale: float, rho_min: Any,
+                 K: int) -> None:
+    """Add ``keep_locked`` / ``keep_free`` (the per-sample keep probability) to ``out``."""
+    from ..analysis import subsets
+
+    p = np.asarray(probabilities, dtype=float)
+    n = mech.n
+    thresholds = default_thresholds(mech, K, rho_min)
+    idx = [subsets(n, f) for f in range(1, K + 1)]
+    scale = np.where([t == "prismatic" for t in mech.joint_types], float(length_scale), 1.0)
+    Js = mech.jacobians(good) * scale if len(good) else np.zeros((0, mech.m, n))
+    if "keep_locked" in names:
+        levels = locked_rho_levels(Js, K)
+        levels[0] = np.asarray(wc.rho1)[ok]  # the kernel's rho_1, as the other series
+        out["keep_locked"] = keep_probability(levels, idx, p, thresholds)
+    if "keep_free" in names:
+        if len(good):
+            Ms = mech.mass_matrices(good) * np.outer(scale, scale)
+            levels = [np.nan_to_num(free_swinging_rho(Js, Ms, f, i), nan=0.0)
+                      for f, i in enumerate(idx, start=1)]
+        else:
+            levels = [np.zeros((0, len(i))) for i in idx]
+        out["keep_free"] = keep_probability(levels, idx, p, thresholds)
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,6 +369,8 @@ class FailureMapSummary:
         free_critical_fraction: (n,) fraction of regular samples where the joint's
             free-swinging failure gives rho = 0 (``None`` without the free model).
         free_worst_fraction: (n,) fraction where it is the free-swinging worst case.
+        rho_min: per level f = 1..K, the threshold of the keep series (with probabilities).
+        voxels: the per-voxel sums and maxima of the series (``map --out`` columns).
     """
 
     failure_mode: str
@@ -207,6 +379,8 @@ class FailureMapSummary:
     series: tuple[SeriesSummary, ...]
     free_critical_fraction: np.ndarray | None
     free_worst_fraction: np.ndarray | None
+    rho_min: tuple[float, ...] | None = None
+    voxels: VoxelSeries | None = None
 
     def get(self, name: str) -> SeriesSummary:
         """The series called ``name``."""
@@ -218,6 +392,8 @@ class FailureMapSummary:
     def to_dict(self) -> dict:
         """JSON-ready dictionary (the map's ``failure_models``)."""
         out = {s.name: s.to_dict() for s in self.series}
+        if self.rho_min is not None:
+            out["rho_min"] = list(self.rho_min)
         if self.free_critical_fraction is not None:
             out["free_critical_fraction"] = dict(zip(
                 self.joint_names, map(float, self.free_critical_fraction), strict=True))
@@ -236,7 +412,8 @@ def _quantiles(hist: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 
 def summarize(stats: FailureMapStats, failure_mode: str, probabilities: Any,
-              joint_names: tuple[str, ...], regular: int) -> FailureMapSummary:
+              joint_names: tuple[str, ...], regular: int,
+              rho_min: tuple[float, ...] | None = None) -> FailureMapSummary:
     """The :class:`FailureMapSummary` of the merged statistics."""
     series = []
     for name, s in stats.series:
@@ -254,4 +431,5 @@ def summarize(stats: FailureMapStats, failure_mode: str, probabilities: Any,
         joint_names=tuple(joint_names), series=tuple(series),
         free_critical_fraction=stats.free_critical / R if free else None,
         free_worst_fraction=stats.free_worst_counts / R if free else None,
+        rho_min=None if probabilities is None else rho_min, voxels=stats.voxels,
     )

@@ -3,7 +3,10 @@
 Two formats, chosen by the suffix:
 
 * ``.parquet`` (recommended for analysis): one row per voxel (columns ``x``, ``y``[, ``z``],
-  ``count``, ``regular``, ``best_rho1``, ``mean_rho1``, ``best_rho1_floor``), readable by
+  ``count``, ``regular``, ``best_rho1``, ``mean_rho1``, ``best_rho1_floor``, and with the
+  failure models ``mean_<series>`` / ``best_<series>`` for each series of
+  :mod:`fault_tolerance.failures.mapstats`: ``free_worst``, ``expected_locked``,
+  ``expected_free``, ``keep_locked``, ``keep_free``), readable by
   pandas, polars, DuckDB and Spark without this package; the statistics (the ``--json``
   object) are stored as JSON in the schema metadata under the key ``fault_tolerance``.
   Needs pyarrow (installed with the dev extra).
@@ -50,6 +53,12 @@ def voxel_columns(result: Any) -> dict[str, np.ndarray]:
     cols = {axis: ws.centers[:, k] for k, axis in enumerate("xyz"[: ws.dims])}
     cols.update(count=ws.count, regular=ws.regular, best_rho1=ws.best, mean_rho1=ws.mean,
                 best_rho1_floor=ws.best_floor)
+    fm = getattr(result, "failure_models", None)
+    if fm is not None and fm.voxels is not None:
+        from .voxels import voxel_keys
+
+        keys = voxel_keys(ws.centers, ws.size)
+        cols.update(fm.voxels.columns(tuple(s.name for s in fm.series), keys))
     return cols
 
 

@@ -59,6 +59,7 @@ class ChunkPlan:
         levels: (K,) per f, the worst-case rho counted in ``JointStats.at_levels``.
         failure_mode: ``"locked"``, ``"free"`` or ``"both"`` (:mod:`fault_tolerance.failures`).
         probabilities: per-joint failure probabilities, or ``None``.
+        rho_min: per level f = 1..K, the keep-probability threshold (with probabilities).
     """
 
     spec: tuple | None
@@ -75,6 +76,7 @@ class ChunkPlan:
     levels: tuple[float, ...] = ()
     failure_mode: str = "locked"
     probabilities: tuple[float, ...] | None = None
+    rho_min: tuple[float, ...] | None = None
 
     @property
     def failure_models(self) -> bool:
@@ -117,9 +119,11 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple:
            voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))
     if plan.failure_models:
         from ..failures.mapstats import chunk_failure_stats
+        from .voxels import voxel_keys
 
         out += (chunk_failure_stats(mech, qs, wc, plan.failure_mode, plan.probabilities,
-                                    plan.length_scale),)
+                                    plan.length_scale, plan.rho_min, plan.max_failures,
+                                    voxel_keys(tips, plan.voxel)),)
     return out
 
 
@@ -202,6 +206,7 @@ def map(  # noqa: A001 - the public name is ft.map
     progress: Any = None,
     failure_mode: str = "locked",
     probabilities: Any = None,
+    rho_min: Any = None,
 ) -> MapResult:
     """Map the fault tolerance of a robot over its joint space and workspace.
 
@@ -230,7 +235,11 @@ def map(  # noqa: A001 - the public name is ft.map
         failure_mode: ``"free"`` or ``"both"`` add the distribution of the worst
             free-swinging rho over single failures (needs link inertias).
         probabilities: (n,) per-joint failure probabilities: add the distribution of the
-            expected rho given one failure (:mod:`fault_tolerance.failures.mapstats`).
+            expected rho given one failure (:mod:`fault_tolerance.failures.mapstats`)
+            and of the probability of keeping rho >= rho_min.
+        rho_min: the keep-probability threshold: one number in [0, 1], one per level
+            f = 1..K, or None for 0.5 x the bound (9) of each level (as
+            :func:`fault_tolerance.failures.failure_probabilities`); needs probabilities.
 
     Returns:
         A frozen :class:`MapResult`.
@@ -262,6 +271,14 @@ def map(  # noqa: A001 - the public name is ft.map
         raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}",
                          parameter="max_failures")
     probs = _check_failure_models(mech, failure_mode, probabilities)
+    thresholds = None
+    if probs is not None:
+        from ..failures.mapstats import default_thresholds
+
+        thresholds = default_thresholds(mech, int(max_failures), rho_min)
+    elif rho_min is not None:
+        raise InputError("rho_min is the threshold of the keep probability; it needs "
+                         "failure probabilities", parameter="rho_min")
     lo, hi = joint_box(mech)
     plan = ChunkPlan(spec=spec, lower=tuple(lo.tolist()), upper=tuple(hi.tolist()),
                      seed=int(seed), chunk_size=int(chunk_size), samples=int(samples),
@@ -269,7 +286,7 @@ def map(  # noqa: A001 - the public name is ft.map
                      planar=mech.task == "planar", floor=0.0, length_scale=float(length_scale),
                      levels=tuple(float(threshold) * bound(mech.n, mech.r, f)
                                   for f in range(1, int(max_failures) + 1)),
-                     failure_mode=failure_mode, probabilities=probs)
+                     failure_mode=failure_mode, probabilities=probs, rho_min=thresholds)
     if min_manipulability is None:
         floor, rule = default_floor(mech, plan)
     else:
@@ -334,7 +351,7 @@ def _summarize_failures(fail: Any, plan: ChunkPlan, mech: Any, regular: int) -> 
     from ..failures.mapstats import summarize
 
     return summarize(fail, plan.failure_mode, plan.probabilities, tuple(mech.joint_names),
-                     regular)
+                     regular, plan.rho_min)
 
 
 def _chunk_with(mech: Any, plan: ChunkPlan, chunk: int) -> tuple[JointStats, VoxelStats]:
