@@ -24,7 +24,7 @@ def _oracle(mech, samples, chunk_size, p):
     p = np.array(p)
     P1 = np.array([p[i] * np.prod(np.delete(1 - p, i)) for i in range(mech.n)])
     weights = P1 / P1.sum()
-    free_worst, exp_locked, exp_free, critical = [], [], [], np.zeros(mech.n)
+    free_worst, kept, exp_locked, exp_free, critical = [], [], [], [], np.zeros(mech.n)
     for q, sing, rho1 in zip(qs, wc.singular, wc.rho1, strict=True):
         if sing:
             continue
@@ -36,11 +36,13 @@ def _oracle(mech, samples, chunk_size, p):
             rho.append(np.prod(np.linalg.svd(Jf, compute_uv=False)) / w)
         rho = np.where(np.array(rho) < 1e-7, 0.0, rho)
         free_worst.append(rho.min())
+        kept.append(rho[:-1].min())  # without the last joint (free-critical everywhere)
         exp_locked.append(rho1 @ weights)
         exp_free.append(rho @ weights)
         critical += rho < 1e-7
     R = len(free_worst)
-    return np.array(free_worst), np.array(exp_locked), np.array(exp_free), critical / R
+    return (np.array(free_worst), np.array(kept), np.array(exp_locked), np.array(exp_free),
+            critical / R)
 
 
 def test_map_failure_series_match_the_oracle():
@@ -49,8 +51,11 @@ def test_map_failure_series_match_the_oracle():
     res = run_map("xarm7", samples=samples, chunk_size=chunk, failure_mode="both",
                   probabilities=P)
     fm = res.failure_models
-    free_worst, exp_locked, exp_free, critical = _oracle(mech, samples, chunk, P)
-    for name, values in (("free_worst", free_worst), ("expected_locked", exp_locked),
+    free_worst, kept, exp_locked, exp_free, critical = _oracle(mech, samples, chunk, P)
+    assert fm.free_excluded_joints == ("joint7",)
+    assert kept.max() > 0.01  # the kept series is informative where free_worst is 0
+    for name, values in (("free_worst", free_worst), ("free_worst_kept", kept),
+                         ("expected_locked", exp_locked),
                          ("expected_free", exp_free)):
         s = fm.get(name)
         assert s.count == values.size == res.stats.regular
@@ -62,8 +67,9 @@ def test_map_failure_series_match_the_oracle():
     assert fm.free_critical_fraction[-1] == 1.0  # a free last joint is always critical
     d = res.to_dict()
     assert d["failure_mode"] == "both" and d["probabilities"] == P
-    assert set(d["failure_models"]) >= {"free_worst", "expected_locked", "expected_free",
-                                        "free_critical_fraction"}
+    assert set(d["failure_models"]) >= {"free_worst", "free_worst_kept", "expected_locked",
+                                        "expected_free", "free_critical_fraction"}
+    assert d["failure_models"]["free_excluded_joints"] == ["joint7"]
     # the locked statistics are those of a map without failure models
     plain = run_map("xarm7", samples=samples, chunk_size=chunk)
     assert plain.failure_models is None and plain.to_dict()["failure_models"] is None

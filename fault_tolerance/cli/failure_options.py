@@ -180,6 +180,10 @@ def print_map_failures(console: Any, summary: Any) -> None:
                          zip(summary.joint_names, summary.free_critical_fraction, strict=True)
                          if c > 0)
         console.print(f"free-swinging critical (ρ = 0 when it swings alone): {crit or 'none'}")
+        if summary.free_excluded_joints:
+            console.print("free_worst_kept leaves out "
+                          + ", ".join(map(markup_safe, summary.free_excluded_joints))
+                          + " (free-swinging ρ = 0 at every pilot configuration)")
 
 
 def check_failure_args(args: argparse.Namespace) -> None:

@@ -218,7 +218,7 @@ def search(
             ``"both"`` (each failed joint may be locked or free: maximize the worse of
             the two). Joints whose free-swinging rho is 0 at every configuration (a free
             last joint for the spatial task) are left out of the free-swinging worst case
-            and named in ``result.free`` (:mod:`fault_tolerance.configsearch.free`).
+            and named in ``result.free`` (:mod:`fault_tolerance.failures.structural`).
             Objective ``"rho"`` only.
 
     Returns:
@@ -263,9 +263,9 @@ def search(
     weights = _expected_weights(mech, objective, probabilities)
     excluded: tuple[int, ...] = ()
     if failure_mode != "locked":
-        from .free import structural_free_critical
+        from ..failures.structural import PILOT, structural_free_critical
 
-        excluded = structural_free_critical(mech, space, int(seed))
+        excluded = structural_free_critical(mech, start_points(space, PILOT, int(seed) + 7919))
     evaluator = Evaluator(mech, levels, local_objective, weights, failure_mode, excluded)
     # the screen ranks starts by the worst case (the expected objective has no batch merit)
     screen_objective = "rho" if local_objective == "expected" else local_objective
@@ -449,7 +449,7 @@ def _free_side(mech: Mechanism, q: np.ndarray, K: int, levels: tuple[int, ...],
                evaluator: Evaluator) -> Any:
     """The :class:`FreeSearch` of the chosen configuration."""
     from ..failures import failure_report
-    from .free import reason
+    from ..failures.structural import reason
     from .result import FreeSearch
 
     report = failure_report(analyze(mech.jacobian(q), max_failures=K,

@@ -23,7 +23,7 @@ every level is taken over free-swinging failures (``"free"``: rho_free,S = w(J_f
 w(J), :mod:`fault_tolerance.failures.gradients`) or over both models (``"both"``: each
 subset may fail locked or free, the worst of the two counts), leaving out the subsets
 that contain a joint whose free swinging leaves rho = 0 at every configuration
-(``free_excluded``; see :func:`fault_tolerance.configsearch.free.structural_free_critical`).
+(``free_excluded``; see :func:`fault_tolerance.failures.structural.structural_free_critical`).
 """
 
 from __future__ import annotations

@@ -154,7 +154,7 @@ class FreeSearch:
         failure_mode: ``"free"`` or ``"both"``.
         excluded_joints: joints left out of the free-swinging worst case because their
             free-swinging rho is 0 at every configuration (see
-            :mod:`fault_tolerance.configsearch.free`).
+            :mod:`fault_tolerance.failures.structural`).
         reason: one sentence on why (empty when none is left out).
         levels: per optimized level, the free-swinging analysis at ``q``: ``f``,
             ``worst`` (over the subsets without an excluded joint), ``worst_joints``,

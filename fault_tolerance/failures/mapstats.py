@@ -5,6 +5,9 @@ reduces, depending on the failure mode and the probabilities:
 
 - ``free_worst``: the worst free-swinging index over the single failures, min_i
   w(J_free,i) / w(J) (needs the inertia matrix at each sample: one ``crba`` per sample);
+- ``free_worst_kept``: the same over the joints that are not structurally free-critical
+  (:mod:`fault_tolerance.failures.structural`: a free last joint leaves rho = 0 at every
+  configuration of a spatial arm, so ``free_worst`` is 0 there);
 - ``expected_locked`` / ``expected_free``: the expected rho given one failure,
   sum_i P({i}) rho_i / sum_i P({i}) with P({i}) = p_i prod_{j != i} (1 - p_j);
 - ``keep_locked`` / ``keep_free``: the probability that the robot keeps rho >= rho_min
@@ -41,6 +44,8 @@ QUANTILES = (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
 #: Series names and what they are.
 SERIES = {
     "free_worst": "worst free-swinging rho over single failures",
+    "free_worst_kept": "worst free-swinging rho over the single failures of the joints that "
+                       "are not free-critical at every configuration",
     "expected_locked": "expected locked rho given one failure (weighted by P({i}))",
     "expected_free": "expected free-swinging rho given one failure (weighted by P({i}))",
     "keep_locked": "probability of keeping locked rho >= rho_min over the mission",
@@ -67,7 +72,7 @@ def series_names(failure_mode: str, probabilities: Any) -> tuple[str, ...]:
     """The series that a mode (``locked``, ``free``, ``both``) and probabilities ask for."""
     names = []
     if failure_mode in ("free", "both"):
-        names.append("free_worst")
+        names += ["free_worst", "free_worst_kept"]
     if probabilities is not None:
         if failure_mode in ("locked", "both"):
             names.append("expected_locked")
@@ -241,7 +246,8 @@ def locked_rho_levels(Js: np.ndarray, K: int) -> list[np.ndarray]:
 def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, failure_mode: str,
                         probabilities: Any, length_scale: float = 1.0,
                         rho_min: Any = None, max_failures: int = 1,
-                        voxel_keys: np.ndarray | None = None) -> FailureMapStats:
+                        voxel_keys: np.ndarray | None = None,
+                        free_excluded: tuple[int, ...] = ()) -> FailureMapStats:
     """The failure-model statistics of one chunk.
 
     Args:
@@ -257,6 +263,7 @@ def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, failure_mode: str,
             the bound (9)).
         max_failures: K, the largest failure sets counted in the keep probability.
         voxel_keys: (B,) voxel keys of the samples' tips, to bin the series per voxel.
+        free_excluded: joints left out of ``free_worst_kept``.
     """
     n = mech.n
     ok = ~np.asarray(wc.singular, dtype=bool)
@@ -276,6 +283,9 @@ def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, failure_mode: str,
         rho = free_swinging_rho(Js, Ms, 1) if len(good) else np.zeros((0, n))
         rho = np.nan_to_num(rho, nan=0.0)  # the map's singular test already removed singular J
         out["free_worst"] = rho.min(axis=1) if len(good) else np.zeros(0)
+        kept = np.setdiff1d(np.arange(n), np.asarray(free_excluded, dtype=int))
+        kept = kept if kept.size else np.arange(n)
+        out["free_worst_kept"] = rho[:, kept].min(axis=1) if len(good) else np.zeros(0)
         critical = (rho < ZERO_TOL).sum(axis=0).astype(np.int64)
         if len(good):
             worst_counts = np.bincount(rho.argmin(axis=1), minlength=n).astype(np.int64)
@@ -371,6 +381,7 @@ class FailureMapSummary:
         free_worst_fraction: (n,) fraction where it is the free-swinging worst case.
         rho_min: per level f = 1..K, the threshold of the keep series (with probabilities).
         voxels: the per-voxel sums and maxima of the series (``map --out`` columns).
+        free_excluded_joints: the joints left out of ``free_worst_kept``.
     """
 
     failure_mode: str
@@ -381,6 +392,7 @@ class FailureMapSummary:
     free_worst_fraction: np.ndarray | None
     rho_min: tuple[float, ...] | None = None
     voxels: VoxelSeries | None = None
+    free_excluded_joints: tuple[str, ...] = ()
 
     def get(self, name: str) -> SeriesSummary:
         """The series called ``name``."""
@@ -395,6 +407,7 @@ class FailureMapSummary:
         if self.rho_min is not None:
             out["rho_min"] = list(self.rho_min)
         if self.free_critical_fraction is not None:
+            out["free_excluded_joints"] = list(self.free_excluded_joints)
             out["free_critical_fraction"] = dict(zip(
                 self.joint_names, map(float, self.free_critical_fraction), strict=True))
             out["free_worst_fraction"] = dict(zip(
@@ -413,7 +426,8 @@ def _quantiles(hist: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 def summarize(stats: FailureMapStats, failure_mode: str, probabilities: Any,
               joint_names: tuple[str, ...], regular: int,
-              rho_min: tuple[float, ...] | None = None) -> FailureMapSummary:
+              rho_min: tuple[float, ...] | None = None,
+              free_excluded: tuple[int, ...] = ()) -> FailureMapSummary:
     """The :class:`FailureMapSummary` of the merged statistics."""
     series = []
     for name, s in stats.series:
@@ -432,4 +446,5 @@ def summarize(stats: FailureMapStats, failure_mode: str, probabilities: Any,
         free_critical_fraction=stats.free_critical / R if free else None,
         free_worst_fraction=stats.free_worst_counts / R if free else None,
         rho_min=None if probabilities is None else rho_min, voxels=stats.voxels,
+        free_excluded_joints=tuple(joint_names[i] for i in free_excluded),
     )

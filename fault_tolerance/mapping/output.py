@@ -5,7 +5,8 @@ Two formats, chosen by the suffix:
 * ``.parquet`` (recommended for analysis): one row per voxel (columns ``x``, ``y``[, ``z``],
   ``count``, ``regular``, ``best_rho1``, ``mean_rho1``, ``best_rho1_floor``, and with the
   failure models ``mean_<series>`` / ``best_<series>`` for each series of
-  :mod:`fault_tolerance.failures.mapstats`: ``free_worst``, ``expected_locked``,
+  :mod:`fault_tolerance.failures.mapstats`: ``free_worst``, ``free_worst_kept``,
+  ``expected_locked``,
   ``expected_free``, ``keep_locked``, ``keep_free``), readable by
   pandas, polars, DuckDB and Spark without this package; the statistics (the ``--json``
   object) are stored as JSON in the schema metadata under the key ``fault_tolerance``.

@@ -60,6 +60,8 @@ class ChunkPlan:
         failure_mode: ``"locked"``, ``"free"`` or ``"both"`` (:mod:`fault_tolerance.failures`).
         probabilities: per-joint failure probabilities, or ``None``.
         rho_min: per level f = 1..K, the keep-probability threshold (with probabilities).
+        free_excluded: joints whose free-swinging rho is 0 at every pilot configuration
+            (left out of ``free_worst_kept``).
     """
 
     spec: tuple | None
@@ -77,6 +79,7 @@ class ChunkPlan:
     failure_mode: str = "locked"
     probabilities: tuple[float, ...] | None = None
     rho_min: tuple[float, ...] | None = None
+    free_excluded: tuple[int, ...] = ()
 
     @property
     def failure_models(self) -> bool:
@@ -123,7 +126,7 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple:
 
         out += (chunk_failure_stats(mech, qs, wc, plan.failure_mode, plan.probabilities,
                                     plan.length_scale, plan.rho_min, plan.max_failures,
-                                    voxel_keys(tips, plan.voxel)),)
+                                    voxel_keys(tips, plan.voxel), plan.free_excluded),)
     return out
 
 
@@ -287,6 +290,12 @@ def map(  # noqa: A001 - the public name is ft.map
                      levels=tuple(float(threshold) * bound(mech.n, mech.r, f)
                                   for f in range(1, int(max_failures) + 1)),
                      failure_mode=failure_mode, probabilities=probs, rho_min=thresholds)
+    if failure_mode != "locked":
+        from ..failures.structural import PILOT, structural_free_critical
+
+        pilot = chunk_configurations(lo, hi, int(seed), 0, int(chunk_size), int(samples))
+        plan = ChunkPlan(**{**plan.__dict__, "free_excluded": structural_free_critical(
+            mech, pilot[:PILOT])})
     if min_manipulability is None:
         floor, rule = default_floor(mech, plan)
     else:
@@ -351,7 +360,7 @@ def _summarize_failures(fail: Any, plan: ChunkPlan, mech: Any, regular: int) -> 
     from ..failures.mapstats import summarize
 
     return summarize(fail, plan.failure_mode, plan.probabilities, tuple(mech.joint_names),
-                     regular, plan.rho_min)
+                     regular, plan.rho_min, plan.free_excluded)
 
 
 def _chunk_with(mech: Any, plan: ChunkPlan, chunk: int) -> tuple[JointStats, VoxelStats]:

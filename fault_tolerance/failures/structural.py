@@ -9,7 +9,8 @@ planar task of a planar one) the free-swinging Jacobian loses a rank, w(J_free) 
 the free-swinging rho of the last joint is 0 at *every* configuration (for the position
 task of a spatial arm it is not). The worst case over single free-swinging failures is
 then 0 everywhere and maximizing it is meaningless; the search leaves such joints out of
-the free-swinging worst case and names them (:func:`structural_free_critical`).
+the free-swinging worst case and names them (:func:`structural_free_critical`), and the
+map reports the worst over the other joints as a series of its own (``free_worst_kept``).
 
 The joints are found by sampling, not by the argument above, so that any structural zero
 is caught: a joint is left out when its free-swinging rho is 0 at every regular
@@ -23,28 +24,24 @@ from typing import Any
 import numpy as np
 
 from ..analysis import ZERO_TOL
-from .sampling import start_points
 
 #: Configurations of the sample that finds the structurally free-critical joints.
 PILOT = 32
 
 
-def structural_free_critical(mech: Any, space: Any, seed: int,
-                             samples: int = PILOT) -> tuple[int, ...]:
-    """Indices of the joints whose free-swinging rho is 0 at every sampled configuration.
+def structural_free_critical(mech: Any, qs: Any) -> tuple[int, ...]:
+    """Indices of the joints whose free-swinging rho is 0 at every regular configuration.
 
     Args:
         mech: a mechanism with link inertias.
-        space: the search space (its joint box is sampled).
-        seed: sampling seed.
-        samples: sampled configurations.
+        qs: (B, n) sampled configurations (e.g. :data:`PILOT` of them).
 
     Returns:
         Sorted joint indices (empty when no sample is regular).
     """
-    from ..failures import free_swinging_rho
+    from .free_swinging import free_swinging_rho
 
-    qs = start_points(space, int(samples), int(seed) + 7919)
+    qs = mech.check_qs(qs)
     rho = free_swinging_rho(mech.jacobians(qs), mech.mass_matrices(qs), 1)
     rho = rho[~np.isnan(rho).any(axis=1)]
     if not len(rho):
