@@ -166,8 +166,10 @@ def test_structural_zeros_are_found_by_sampling(panda):
 
 
 def test_search_free_errors(panda):
-    with pytest.raises(InputError, match="objective='rho'"):
+    with pytest.raises(InputError, match="works with objective 'rho' or 'expected'"):
         ft.search(panda, failure_mode="free", objective="post-failure", starts=1)
+    with pytest.raises(InputError, match="works with objective 'rho', not objective='expected'"):
+        ft.search(panda, failure_mode="both", objective="expected", probabilities=P, starts=1)
     with pytest.raises(InputError, match="unknown failure mode"):
         ft.search(panda, failure_mode="swinging", starts=1)
     with pytest.raises(ft.errors.ModelError, match="no link masses or inertias"):
@@ -188,3 +190,35 @@ def test_search_cli_free(run_cli):
     code, out, err = run_cli("search", "panda", "--failure-mode", "free", "--objective",
                              "robust", "--quiet")
     assert code == 2 and "cannot be combined with --objective robust" in err
+    code, out, err = run_cli("search", "panda", "--failure-mode", "both", "--objective",
+                             "expected", "--failure-probability", ",".join(map(str, P)),
+                             "--quiet")
+    assert code == 2 and err == ("error: --failure-mode both works with --objective rho; it "
+                                 "cannot be combined with --objective expected\n")
+
+
+def test_search_expected_free_swinging_rho(panda):
+    """--objective expected --failure-mode free: E1 weighs the free-swinging rho_i."""
+    from fault_tolerance.configsearch.objective import Evaluator
+    from fault_tolerance.failures import analyze_failures
+    from fault_tolerance.failures.mapstats import single_failure_weights
+
+    def e_free(q):
+        fr = analyze_failures(panda.jacobian(q), 1, panda.joint_names,
+                              mass_matrix=panda.mass_matrix(q), failure_mode="free",
+                              probabilities=P)
+        return fr.free_probabilities.levels[0].expected_rho
+
+    # the evaluator's E1 and its gradient (d rho = d rho^2 / 2 rho) against differences
+    weights = single_failure_weights(P, panda.n)
+    ev = Evaluator(panda, (1,), "expected", weights, "free")
+    q = _near(panda, np.random.default_rng(4))
+    value, grad = ev.merit(ev(q), 1)
+    assert value[0] == pytest.approx(e_free(q), abs=1e-12)
+    fd = _fd(lambda x: np.array([e_free(x)]), q)
+    np.testing.assert_allclose(grad, fd, atol=1e-7)
+    res = ft.search(panda, objective="expected", probabilities=P, failure_mode="free",
+                    max_failures=1, starts=2, seed=0, explore=0, screen=256, robust_radius=0)
+    assert res.expected_rho == pytest.approx(e_free(res.q), abs=1e-12)
+    assert res.expected_rho >= e_free(panda.q0) - 1e-12
+    assert res.message.startswith("expected free-swinging rho given one failure")

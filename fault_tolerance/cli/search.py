@@ -340,9 +340,11 @@ def _free_kwargs(mech: Any, args: argparse.Namespace) -> dict:
     from ..errors import ModelError
     from .failure_options import inertia_error
 
-    if args.objective != "rho":
-        raise InputError(f"--failure-mode {args.failure_mode} maximizes the worst-case rho; "
-                         f"it cannot be combined with --objective {args.objective}")
+    allowed = ("rho", "expected") if args.failure_mode == "free" else ("rho",)
+    if args.objective not in allowed:
+        raise InputError(f"--failure-mode {args.failure_mode} works with --objective "
+                         f"{' or '.join(allowed)}; it cannot be combined with --objective "
+                         f"{args.objective}")
     try:
         mech.mass_matrix(mech.q0)
     except ModelError as e:

@@ -438,9 +438,10 @@ def _check_failure_mode(mech: Mechanism, failure_mode: str, objective: str) -> N
                          f"{', '.join(FAILURE_MODES)}", parameter="failure_mode")
     if failure_mode == "locked":
         return
-    if objective != "rho":
-        raise InputError(f"failure_mode={failure_mode!r} maximizes the worst-case rho "
-                         f"(objective='rho'), not objective={objective!r}",
+    allowed = ("rho", "expected") if failure_mode == "free" else ("rho",)
+    if objective not in allowed:
+        raise InputError(f"failure_mode={failure_mode!r} works with objective "
+                         f"{' or '.join(map(repr, allowed))}, not objective={objective!r}",
                          parameter="failure_mode")
     mech.mass_matrix(mech.q0)  # ModelError for sources without inertias
 
@@ -625,8 +626,6 @@ def _finish(
             if lvl.optimized
         ]
         message = "; ".join(parts)
-    if expected is not None:
-        message = f"expected rho given one failure = {expected[0]:.4f}; " + message
     if free is not None:
         head = "; ".join(
             f"worst free-swinging rho{lvl['f']} = {lvl['worst']:.4f} at "
@@ -634,6 +633,9 @@ def _finish(
         if free.excluded_joints:
             head += f" (without {', '.join(free.excluded_joints)}: always 0 when free)"
         message = head + "; locked: " + message
+    if expected is not None:
+        kind = "free-swinging " if free is not None else ""
+        message = f"expected {kind}rho given one failure = {expected[0]:.4f}; " + message
     pose_values = None
     pose_err = None
     pose_errs = None

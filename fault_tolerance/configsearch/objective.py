@@ -16,7 +16,8 @@ Three objectives (:data:`OBJECTIVES`) share the evaluation:
 - ``"expected"``: level 1 is the expected rho given one failure under per-joint failure
   probabilities, E1 = sum_i w_i rho_i, w_i = P({i}) / sum_j P({j})
   (:mod:`fault_tolerance.failures.objectives`); the optimizer sees E1 itself (one smooth
-  value, so the epigraph maximizes it); higher levels stay worst-case rho.
+  value, so the epigraph maximizes it); higher levels stay worst-case rho. With failure
+  mode ``"free"`` E1 weighs the free-swinging rho_i instead.
 
 With a failure mode (:data:`FAILURE_MODES`) other than ``"locked"`` the worst case of
 every level is taken over free-swinging failures (``"free"``: rho_free,S = w(J_free,S) /
@@ -111,9 +112,9 @@ class Evaluator:
         """
         if objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-        if failure_mode not in FAILURE_MODES or (failure_mode != "locked"
-                                                 and objective != "rho"):
-            raise ValueError(f"failure_mode {failure_mode!r} needs the rho objective")
+        if failure_mode not in FAILURE_MODES or (failure_mode != "locked" and objective not in (
+                "rho", "expected")) or (failure_mode == "both" and objective == "expected"):
+            raise ValueError(f"failure_mode {failure_mode!r} does not go with {objective!r}")
         self.failure_mode = failure_mode
         self.free_excluded = tuple(int(i) for i in free_excluded)
         if objective == "expected" and weights is None:
@@ -201,18 +202,28 @@ class Evaluator:
             w = float(np.exp(ev.log_w)) if not ev.singular else 0.0
             return tuple(ev.worst(f) * w for f in self.levels)
         if self.objective == "expected":
-            return tuple(self.expected(ev) if f == 1 else ev.worst(f) for f in self.levels)
+            return tuple(self.expected(ev) if f == 1 else self._worst(ev, f) for f in self.levels)
+        return tuple(self._worst(ev, f) for f in self.levels)
+
+    def _worst(self, ev: Evaluation, f: int) -> float:
+        """Worst-case rho of level f under the failure mode."""
         if self.failure_mode == "free":
-            return tuple(self.free_worst(ev, f) for f in self.levels)
+            return self.free_worst(ev, f)
         if self.failure_mode == "both":
-            return tuple(min(ev.worst(f), self.free_worst(ev, f)) for f in self.levels)
-        return tuple(ev.worst(f) for f in self.levels)
+            return min(ev.worst(f), self.free_worst(ev, f))
+        return ev.worst(f)
 
     def expected(self, ev: Evaluation) -> float:
         """The expected rho given one failure at the evaluation (0 where singular)."""
         from ..failures.objectives import expected_from_squares
 
-        return expected_from_squares(ev.rho2[1], ev.grad[1], self.weights)[0]
+        return expected_from_squares(*self._single(ev), self.weights)[0]
+
+    def _single(self, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
+        """rho_i^2 and gradients of the single failures under the failure mode (locked/free)."""
+        if self.failure_mode == "free":
+            return ev.free_rho2[1], ev.free_grad[1]
+        return ev.rho2[1], ev.grad[1]
 
     def merit(self, ev: Evaluation, f: int) -> tuple[np.ndarray, np.ndarray]:
         """The smooth per-subset values the optimizer keeps above t, and their gradients.
@@ -222,7 +233,7 @@ class Evaluator:
         if self.objective == "expected" and f == 1:
             from ..failures.objectives import expected_from_squares
 
-            value, grad = expected_from_squares(ev.rho2[1], ev.grad[1], self.weights)
+            value, grad = expected_from_squares(*self._single(ev), self.weights)
             return np.array([value]), grad[None, :]
         if self.objective == "post-failure":
             r2 = np.maximum(ev.rho2[f], 1e-300)

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import adjugate, subsets
+from ..analysis import ZERO_TOL, adjugate, subsets
 from ..errors import InputError
 from .free_swinging import _complements
 
@@ -76,7 +76,8 @@ def free_rho_squared_gradient(
         idx: (C, f) subsets (default: all, lexicographic).
 
     Returns:
-        ``(rho2, grad)`` of shapes (C,) and (C, p); 0 and 0 where f > n - m.
+        ``(rho2, grad)`` of shapes (C,) and (C, p); 0 and 0 where f > n - m; rho2 below
+        ZERO_TOL^2 is 0.
 
     Raises:
         InputError: J J^T or a block M_FF is singular.
@@ -114,4 +115,6 @@ def free_rho_squared_gradient(
     ddet = 2.0 * np.einsum("cij,kcij->ck", B, dA)
     dlogG = 2.0 * np.einsum("ij,kij->k", Gi_J, dJp)
     grad = ddet / detG - rho2[:, None] * dlogG[None, :]
-    return np.maximum(rho2, 0.0), grad
+    # an exact zero (a free last joint) leaves rounding noise in the determinant; below
+    # ZERO_TOL^2 it is 0, as free_swinging_rho's rho < ZERO_TOL (the gradient is kept)
+    return np.where(rho2 < ZERO_TOL**2, 0.0, rho2), grad
