@@ -461,9 +461,9 @@ def test_expected_single_objective_gradient(robot, load_robot):
     np.testing.assert_allclose(grad, fd, atol=1e-6)
 
 
-def test_length_scale_scales_the_inertia_consistently():
+def test_length_scale_scales_the_inertia_consistently(load_robot):
     """Prismatic joints in units of L: J' = J S and M' = S M S, so J'_free = J_free S_-F."""
-    mech = ft.load("tiago_no_hand")  # torso_lift_joint is prismatic
+    mech = load_robot("tiago_no_hand")  # torso_lift_joint is prismatic
     assert "prismatic" in mech.joint_types
     q = mech.q0
     scaled = mech.with_length_scale(0.25)
@@ -473,3 +473,18 @@ def test_length_scale_scales_the_inertia_consistently():
     Jf = free_swinging_jacobian(mech.jacobian(q), M, [2])
     Jfs = free_swinging_jacobian(scaled.jacobian(q), Ms, [2])
     np.testing.assert_allclose(Jfs, Jf * np.delete(S, 2), rtol=1e-12, atol=1e-14)
+
+
+def test_mass_matrix_derivative_with_a_length_scale(load_robot):
+    """dM/dq of S M S (q in metres) against central differences, prismatic torso included."""
+    from fault_tolerance.failures.gradients import mass_matrix_derivative
+
+    mech = load_robot("tiago_no_hand").with_length_scale(0.25)
+    q = np.clip(mech.q0 + np.random.default_rng(8).uniform(-0.3, 0.3, mech.n), mech.lower,
+                mech.upper)
+    M, dM = mass_matrix_derivative(mech, q)
+    h = 1e-6
+    fd = np.stack([(mech.mass_matrix(q + h * e) - mech.mass_matrix(q - h * e)) / (2 * h)
+                   for e in np.eye(mech.n)], -1)
+    np.testing.assert_allclose(dM, fd, atol=1e-7 * max(1.0, np.abs(fd).max()))
+    assert np.abs(dM[0]).max() > 0  # the prismatic row moves
