@@ -141,6 +141,11 @@ def test_search_free_maximizes_the_worst_free_rho_without_the_last_joint(panda):
     assert d["failure_mode"] == "free" and d["free_swinging"]["excluded_joints"] == [
         "panda_joint7"]
     assert "worst free-swinging rho1" in res.message
+    from fault_tolerance.plots.search import search_figure
+
+    ax = search_figure(panda, res).axes[0]
+    (line,) = [ln for ln in ax.lines if ln.get_label() == "free-swinging (found)"]
+    np.testing.assert_allclose(line.get_ydata(), res.free.report.free[0].rho)
 
 
 def test_search_both_maximizes_the_worse_of_locked_and_free(panda):

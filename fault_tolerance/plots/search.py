@@ -91,6 +91,12 @@ def search_figure(mech: Any, result: Any) -> Any:
     fig = Figure(figsize=(5.2 * panels, 4.2), layout="constrained")
     axes = fig.subplots(1, panels, squeeze=False)[0]
     rho_bars(axes[0], before, after, 1)
+    free = getattr(result, "free", None)
+    if free is not None and free.report is not None:  # --failure-mode free|both
+        rho = free.report.free[0].rho
+        axes[0].plot(np.arange(len(rho)) + 0.2, rho, "D", color="#ff7f0e", ms=5,
+                     label="free-swinging (found)")
+        axes[0].legend(fontsize=7, loc="lower right")
     axes[0].set_title(f"{result.robot}: single failures", fontsize=9)
     if panels == 3:
         if after.r == 2:
