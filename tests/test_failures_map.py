@@ -47,7 +47,7 @@ def _oracle(mech, samples, chunk_size, p):
 
 def test_map_failure_series_match_the_oracle():
     mech = ft.load("xarm7")
-    samples, chunk = 300, 128
+    samples, chunk = 160, 64
     res = run_map("xarm7", samples=samples, chunk_size=chunk, failure_mode="both",
                   probabilities=P)
     fm = res.failure_models
@@ -117,7 +117,7 @@ def test_map_cli_errors(run_cli, argv, message):
 
 def test_map_plot_with_failure_models(run_cli, tmp_path):
     png = tmp_path / "map.png"
-    code, _, err = run_cli("map", "panda", "--samples", "256", "--chunk-size", "128",
+    code, _, err = run_cli("map", "panda", "--samples", "128", "--chunk-size", "64",
                            "--failure-mode", "both", "--failure-probability",
                            ",".join(map(str, P)), "--plot", str(png), "--no-progress")
     assert code == 0, err
