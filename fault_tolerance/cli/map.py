@@ -25,7 +25,7 @@ EPILOG = """examples:
   fault-tolerance map planar4r --task planar --voxel 0.1
   fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
   fault-tolerance map panda --samples 20000 --failure-mode both \
-      --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
+      --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01 --rho-min 0.2 --out m.parquet
 
 A cluster past one machine: run 'dask scheduler' on one host and
 'dask worker tcp://HOST:8786' on each worker host (each with fault-tolerance installed and

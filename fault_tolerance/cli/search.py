@@ -37,6 +37,7 @@ EPILOG = f"""examples:
   fault-tolerance search panda --tradeoff --plot panda_tradeoff.png
   fault-tolerance search panda --objective post-failure --json
   fault-tolerance search panda --objective expected --failure-probability p.csv
+  fault-tolerance search xarm7 --failures 1 --failure-mode both
   fault-tolerance search tiago_no_hand --failures 1 --length-scale 0.5
   fault-tolerance search table4-8r --failures 2 --json
   fault-tolerance search panda --pose "0.4 0.1 0.5 3.1416 0 0" --html found.html
