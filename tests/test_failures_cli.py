@@ -130,8 +130,10 @@ def test_help_has_examples(capsys):
 
 
 @pytest.mark.parametrize("mode", ["free", "both"])
-def test_streamed_json_equals_the_dictionary(run_cli, mode):
+def test_streamed_json_equals_the_dictionary(run_cli, mode, panda):
     """The streamed --json text parses to report_dict(..., failures=...) with the indices."""
+    import dataclasses
+
     from fault_tolerance.cli.analyze import report_dict
     from fault_tolerance.failures import failure_report
     from fault_tolerance.outputs import json_document, to_json
@@ -139,11 +141,29 @@ def test_streamed_json_equals_the_dictionary(run_cli, mode):
     code, out, err = run_cli("analyze", "panda", "--q", Q, "--failures", "2",
                              "--failure-mode", mode, "--failure-probability", P, "--json")
     assert code == 0, err
-    mech = ft.load("panda")
+    mech = panda
     q = np.array(QV)
     report = ft.analyze_mechanism(mech, q, max_failures=2)
     fr = failure_report(report, mass_matrix=mech.mass_matrix(q), failure_mode=mode,
                         probabilities=[float(v) for v in P.split(",")])
+    # the CLI also names the joints free-critical at every configuration (a free last joint)
+    fr = dataclasses.replace(fr, structural_joints=("panda_joint7",))
     expected = json.loads(to_json(json_document("analyze",
                                                 report_dict(mech, q, report, failures=fr))))
     assert json.loads(out) == expected
+
+
+def test_structural_free_critical_joint_is_named(run_cli):
+    """A free last joint is critical at every configuration: analyze names it with the reason."""
+    code, out, err = run_cli("analyze", "panda", "--failure-mode", "both", "--json")
+    assert code == 0, err
+    free = json.loads(out)["free_swinging"]
+    assert free["critical_joints"] == free["structural_critical_joints"] == ["panda_joint7"]
+    code, out, err = run_cli("analyze", "panda", "--failure-mode", "free")
+    assert code == 0, err
+    assert ("panda_joint7 is free-swinging critical at every configuration: a free last joint "
+            "has zero torque") in " ".join(out.split())
+    code, out, err = run_cli("analyze", "panda", "--failure-mode", "free", "--task", "position",
+                             "--json")
+    data = json.loads(out)
+    assert data["critical_joints"] == data["structural_critical_joints"] == []

@@ -207,12 +207,22 @@ def failure_report_from_args(mech: Any, q: np.ndarray, locked: Report,
             raise inertia_error(mech, args.failure_mode, e) from e
     p = probabilities_from_args(mech, args.failure_probability)
     try:
-        return failure_report(locked, mass_matrix=M, failure_mode=args.failure_mode,
-                              probabilities=p, rho_min=args.rho_min)
+        fr = failure_report(locked, mass_matrix=M, failure_mode=args.failure_mode,
+                            probabilities=p, rho_min=args.rho_min)
     except InputError as e:
         if p is not None and "probabilit" in str(e):
             raise InputError(f"--failure-probability: {e}") from e
         raise
+    if fr.free is None or not fr.free_critical_joints:
+        return fr
+    import dataclasses
+
+    from ..configsearch.sampling import search_space, start_points
+    from ..failures.structural import PILOT, reason, structural_free_critical
+
+    joints = structural_free_critical(mech, start_points(search_space(mech), PILOT, 7919))
+    return dataclasses.replace(fr, structural_joints=tuple(mech.joint_names[i] for i in joints),
+                               structural_reason=reason(mech, joints))
 
 
 def print_failure_sections(console: Any, fr: FailureReport, top: int = 12) -> None:
@@ -256,6 +266,8 @@ def print_failure_sections(console: Any, fr: FailureReport, top: int = 12) -> No
                               *[""] * (3 if both else 1))
             console.print(table)
         console.print(f"[bold]free-swinging:[/bold] {fr.free_verdict()}")
+        if fr.structural_reason:
+            console.print(markup_safe(fr.structural_reason))
     models = (("locked", fr.locked_probabilities), ("free-swinging", fr.free_probabilities))
     for label, pr in models:
         if pr is None:

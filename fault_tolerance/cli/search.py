@@ -222,7 +222,7 @@ def _print_free(out: Any, free: Any) -> None:
             + (f" (with every joint: {lvl['worst_all']:.5f})" if free.excluded_joints else "")
             + f"; maximized ({free.failure_mode}): {free.objective[lvl['f'] - 1]:.5f}"))
     if free.reason:
-        out.print(markup_safe(free.reason))
+        out.print(markup_safe(free.reason + "; left out of the free-swinging worst case"))
 
 
 def print_tradeoff(mech: Any, curve: TradeoffCurve) -> None:

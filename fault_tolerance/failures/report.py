@@ -114,6 +114,10 @@ class FailureReport:
         locked_probabilities: the probability summary of the locked rho (``None`` without
             probabilities or in mode ``"free"``).
         free_probabilities: the same for the free-swinging index.
+        structural_joints: joints whose free-swinging rho is 0 at every configuration of
+            the mechanism (:mod:`fault_tolerance.failures.structural`; empty when unknown,
+            e.g. for a bare Jacobian).
+        structural_reason: one sentence on why.
     """
 
     failure_mode: str
@@ -122,6 +126,8 @@ class FailureReport:
     mass_matrix: np.ndarray | None = None
     locked_probabilities: ProbabilityReport | None = None
     free_probabilities: ProbabilityReport | None = None
+    structural_joints: tuple[str, ...] = ()
+    structural_reason: str = ""
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -168,12 +174,14 @@ class FailureReport:
         if self.free is not None:
             free = {
                 "critical_joints": list(self.free_critical_joints),
+                "structural_critical_joints": list(self.structural_joints),
                 "failures": [lvl.to_dict() for lvl in self.free],
             }
             listed = [lvl.to_dict(indices) for lvl in self.free]
         if self.failure_mode == "free":
             out["failures"] = listed
             out["critical_joints"] = free["critical_joints"]
+            out["structural_critical_joints"] = free["structural_critical_joints"]
             out["locked_critical_joints"] = list(self.locked.critical_joints)
             out["verdict"] = self.free_verdict()
         elif self.failure_mode == "both":

@@ -50,14 +50,13 @@ def structural_free_critical(mech: Any, qs: Any) -> tuple[int, ...]:
 
 
 def reason(mech: Any, joints: tuple[int, ...], samples: int = PILOT) -> str:
-    """One sentence on why ``joints`` are left out of the free-swinging worst case."""
+    """One sentence on why ``joints`` are free-critical at every configuration."""
     if not joints:
         return ""
     names = ", ".join(mech.joint_names[i] for i in joints)
     if joints == (mech.n - 1,):
-        return (f"{names} is left out of the free-swinging worst case: a free last joint "
-                "has zero torque s^T I a = 0 (I the inertia it carries, a the tip's spatial "
-                "acceleration), one constraint on the tip's acceleration, so its "
-                "free-swinging rho is 0 at every configuration")
-    return (f"{names} {'is' if len(joints) == 1 else 'are'} left out of the free-swinging "
-            f"worst case: free-swinging rho = 0 at all {samples} sampled configurations")
+        return (f"{names} is free-swinging critical at every configuration: a free last "
+                "joint has zero torque s^T I a = 0 (I the inertia it carries, a the tip's "
+                "spatial acceleration), one linear constraint on the tip's acceleration")
+    return (f"{names} {'is' if len(joints) == 1 else 'are'} free-swinging critical at every "
+            f"configuration (free-swinging rho = 0 at all {samples} sampled configurations)")
