@@ -129,9 +129,10 @@ def reuse_dask_cluster(dask_cluster, monkeypatch):
 
 @pytest.fixture(scope="session")
 def load_robot():
-    """``ft.load(name)`` once per session and name (URDF robots take 0.3-2 s to load).
+    """``ft.load(name, geometry=False)`` once per session and name.
 
-    Mechanisms are frozen; tests must not change them.
+    Without the meshes a URDF robot loads in milliseconds (Baxter's meshes take ~2 s);
+    kinematics and inertias are the same. Mechanisms are frozen; tests must not change them.
     """
     import fault_tolerance as ft
 
@@ -139,7 +140,7 @@ def load_robot():
 
     def _load(name: str):
         if name not in cache:
-            cache[name] = ft.load(name)
+            cache[name] = ft.load(name, geometry=False)
         return cache[name]
 
     return _load

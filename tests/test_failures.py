@@ -26,6 +26,12 @@ pin = pytest.importorskip("pinocchio")
 ROBOTS = ("panda", "xarm7", "baxter")
 
 
+@pytest.fixture
+def panda(load_robot):
+    """The Panda without meshes (the inertias and kinematics are the same)."""
+    return load_robot("panda")
+
+
 def _reduced(mech):
     """Oracle model: the full model with every non-analyzed joint locked, gravity off."""
     model = mech.model

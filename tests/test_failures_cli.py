@@ -15,6 +15,12 @@ QV = [float(v) for v in Q.split(",")]
 P = "0.01,0.01,0.01,0.1,0.01,0.01,0.01"
 
 
+@pytest.fixture
+def panda(load_robot):
+    """The Panda without meshes (the inertias and kinematics are the same)."""
+    return load_robot("panda")
+
+
 def test_default_json_names_the_locked_mode(run_cli):
     code, out, _ = run_cli("analyze", "table2-7r", "--json")
     assert code == 0
@@ -23,8 +29,8 @@ def test_default_json_names_the_locked_mode(run_cli):
     assert "free_swinging" not in data
 
 
-def test_free_and_both_json(run_cli):
-    mech = ft.load("panda")
+def test_free_and_both_json(run_cli, load_robot):
+    mech = load_robot("panda")
     J, M = mech.jacobian(QV), mech.mass_matrix(QV)
     code, out, err = run_cli("analyze", "panda", "--q", Q, "--failure-mode", "free", "--json")
     assert code == 0, err

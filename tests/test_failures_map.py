@@ -45,8 +45,8 @@ def _oracle(mech, samples, chunk_size, p):
             critical / R)
 
 
-def test_map_failure_series_match_the_oracle():
-    mech = ft.load("xarm7")
+def test_map_failure_series_match_the_oracle(load_robot):
+    mech = load_robot("xarm7")
     samples, chunk = 160, 64
     res = run_map("xarm7", samples=samples, chunk_size=chunk, failure_mode="both",
                   probabilities=P)
@@ -76,11 +76,11 @@ def test_map_failure_series_match_the_oracle():
     assert plain.levels[0].mean == res.levels[0].mean
 
 
-def test_map_probabilities_only_and_equal_p():
+def test_map_probabilities_only_and_equal_p(load_robot):
     """Equal p_i: the expected locked rho given one failure is the mean of rho_i per sample."""
     samples, chunk = 256, 128
     res = run_map("table2-7r", samples=samples, chunk_size=chunk, probabilities=[0.05] * 7)
-    mech = ft.load("table2-7r")
+    mech = load_robot("table2-7r")
     lo, hi = joint_box(mech)
     qs = np.vstack([chunk_configurations(lo, hi, 0, c, chunk, samples) for c in range(2)])
     wc = ft.worst_case(mech, qs, max_failures=1)

@@ -14,6 +14,12 @@ from fault_tolerance.failures import failure_probabilities
 P = [0.01, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01]
 
 
+@pytest.fixture
+def panda(load_robot):
+    """The Panda without meshes (the inertias and kinematics are the same)."""
+    return load_robot("panda")
+
+
 def _expected_at(mech, q, p):
     rep = ft.analyze(mech.jacobian(q), 1, mech.joint_names)
     return failure_probabilities(rep.levels, p, rep.joint_names).levels[0].expected_rho
