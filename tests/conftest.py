@@ -236,3 +236,22 @@ def reuse_dask_cluster(dask_cluster, monkeypatch):
 
     monkeypatch.setattr(engine, "local_cluster", local_cluster)
     return dask_cluster
+
+
+@pytest.fixture(scope="session")
+def load_robot():
+    """``ft.load(name, geometry=False)`` once per session and name.
+
+    Without the meshes a URDF robot loads in milliseconds (Baxter's meshes take ~2 s);
+    kinematics and inertias are the same. Mechanisms are frozen; tests must not change them.
+    """
+    import fault_tolerance as ft
+
+    cache: dict = {}
+
+    def _load(name: str):
+        if name not in cache:
+            cache[name] = ft.load(name, geometry=False)
+        return cache[name]
+
+    return _load

@@ -9,7 +9,12 @@ from typing import Any
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
 from .common import add_source_arguments, count, info, parse_names, warn
-from .failure_options import add_failure_arguments, map_failure_kwargs, print_map_failures
+from .failure_options import (
+    add_failure_arguments,
+    check_failure_args,
+    map_failure_kwargs,
+    print_map_failures,
+)
 from .terminal import markup_safe
 
 EPILOG = """examples:
@@ -20,7 +25,7 @@ EPILOG = """examples:
   fault-tolerance map planar4r --task planar --voxel 0.1
   fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
   fault-tolerance map panda --samples 20000 --failure-mode both \
-      --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01
+      --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01 --rho-min 0.2 --out m.parquet
 
 A cluster past one machine: run 'dask scheduler' on one host and
 'dask worker tcp://HOST:8786' on each worker host (each with fault-tolerance installed and
@@ -75,7 +80,7 @@ def register(sub: Any) -> None:
     p.add_argument("--html", metavar="FILE.html",
                    help="the voxels as coloured points beside the robot (standalone meshcat)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    add_failure_arguments(p, rho_min=False)
+    add_failure_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -189,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
     from ..viewer.export import check_html_path
 
     _check_args(args)
+    check_failure_args(args)
     if args.out:
         check_out_path(args.out)
     if args.plot:
