@@ -164,18 +164,22 @@ def run_cli(capsys):
 
 @pytest.fixture(scope="session")
 def load_robot():
-    """``ft.load`` with a per-session cache: ``load_robot("tiago_no_hand", geometry=False)``.
+    """``ft.load(name, **options)`` once per session and (name, options), without meshes.
 
-    Keyword values must be hashable (a tuple of joint names, not a list).
+    ``geometry=False`` unless the options say otherwise: without the meshes a URDF robot loads
+    in milliseconds (the Panda's take ~0.9 s, Baxter's ~2.5 s); kinematics and inertias are the
+    same. Option values must be hashable (a tuple of joint names, not a list). Mechanisms are
+    frozen; tests must not change them.
     """
     import fault_tolerance as ft
 
     cache: dict = {}
 
-    def load(name: str, **kwargs):
-        key = (name, tuple(sorted(kwargs.items())))
+    def load(name: str, **options):
+        options.setdefault("geometry", False)
+        key = (name, tuple(sorted(options.items())))
         if key not in cache:
-            cache[key] = ft.load(name, **kwargs)
+            cache[key] = ft.load(name, **options)
         return cache[key]
 
     return load
@@ -184,7 +188,7 @@ def load_robot():
 @pytest.fixture(scope="session")
 def panda(load_robot):
     """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, without its meshes."""
-    return load_robot("panda", geometry=False)
+    return load_robot("panda")
 
 
 @pytest.fixture(scope="session")
@@ -237,21 +241,3 @@ def reuse_dask_cluster(dask_cluster, monkeypatch):
     monkeypatch.setattr(engine, "local_cluster", local_cluster)
     return dask_cluster
 
-
-@pytest.fixture(scope="session")
-def load_robot():
-    """``ft.load(name, geometry=False)`` once per session and name.
-
-    Without the meshes a URDF robot loads in milliseconds (Baxter's meshes take ~2 s);
-    kinematics and inertias are the same. Mechanisms are frozen; tests must not change them.
-    """
-    import fault_tolerance as ft
-
-    cache: dict = {}
-
-    def _load(name: str):
-        if name not in cache:
-            cache[name] = ft.load(name, geometry=False)
-        return cache[name]
-
-    return _load

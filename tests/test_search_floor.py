@@ -26,7 +26,7 @@ from conftest import rho_by_deletion
 # panda is the session fixture of conftest.py (kinematics only, like this one).
 @pytest.fixture(scope="module")
 def tiago(load_robot):
-    return load_robot("tiago_no_hand", geometry=False)
+    return load_robot("tiago_no_hand")
 
 
 def _fd(fun, q, h=1e-6):
@@ -51,7 +51,7 @@ def _sigma(mech, q):
 @pytest.mark.parametrize("name,L", [("panda", 1.0), ("tiago_no_hand", 1.0),
                                     ("tiago_no_hand", 0.1), ("table4-8r", 1.0)])
 def test_log_manipulability_and_sigma_gradients_match_finite_differences(load_robot, name, L):
-    mech = load_robot(name, geometry=False).with_length_scale(L)
+    mech = load_robot(name).with_length_scale(L)
     rng = np.random.default_rng(3)
     space = search_space(mech)
     for _ in range(3):
