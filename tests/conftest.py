@@ -22,6 +22,12 @@ import pytest
 # Figures render headless, here and in subprocesses; matplotlib itself loads only in the tests
 # that plot (importing it here cost every pytest process ~0.25 s).
 os.environ["MPLBACKEND"] = "Agg"
+# One OpenBLAS thread per test process (set before numpy loads; subprocesses inherit it): the
+# suite runs one process per core, and the tests' small matrices gain nothing from threads
+# while idle OpenBLAS threads spin. On a loaded machine the searches and syntheses of
+# test_search/test_design cost 3-4x the CPU (and wall) time with threads. An explicit
+# OPENBLAS_NUM_THREADS in the environment wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 FAST_LANE_CPU_SECONDS = 0.3
 _SLOW_FILES = frozenset({"test_notebooks.py", "test_viewer_browser.py", "test_install.py"})

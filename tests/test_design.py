@@ -198,7 +198,9 @@ def test_eq26_null_space_condition_no_worse_than_paper():
     J26 = ft.load("eq26-jacobian", transpose=True).matrix
     assert np.linalg.cond(J26) == pytest.approx(1.06014, abs=1e-5)
     N = half_circle(8)
-    res = synthesize(N, orthogonal=True, seed=0)  # the default 8 starts
+    # 4 starts reach cond 1.0 for seed 0 (3 reach 1.07 > 1.060: the check bites); the CLI test
+    # test_design_8_k2_dh_and_struts_confirmed runs the default 8.
+    res = synthesize(N, orthogonal=True, seed=0, starts=4)
     assert res.success and res.orthogonal
     _check_lines(res.jacobian, N)
     assert res.condition_number <= PAPER_COND_EQ26

@@ -34,7 +34,8 @@ def test_help_text(capsys):
 @pytest.mark.slow
 def test_design_7_then_analyze(run_cli, tmp_path):
     dh = tmp_path / "arm7.csv"
-    d = _json(run_cli, "design", "--n", "7", "--dh-out", str(dh))
+    # one synthesis start already reaches cond 1.1198 (the same as 8 starts)
+    d = _json(run_cli, "design", "--n", "7", "--synthesis-starts", "1", "--dh-out", str(dh))
     assert (d["n"], d["m"], d["r"]) == (7, 6, 1)
     assert d["failures"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-12)
     assert d["failures"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
