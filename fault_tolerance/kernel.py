@@ -201,24 +201,68 @@ def _lower_inverse(M: np.ndarray) -> np.ndarray:
     return X
 
 
+#: Squarings of W in :func:`_lambda_max` (W^128: members whose second eigenvalue is below
+#: ~0.86 of the first are certified; measured 1-3 % fall back on ``eigvalsh``).
+_SQUARINGS = 7
+#: Relative width of the certified interval [theta, upper] on lambda_max in
+#: :func:`_lambda_max` (sigma_min is then accurate to half of it).
+_CERTIFY = 4e-11
+
+
+def _lambda_max(W: np.ndarray) -> np.ndarray:
+    """Largest eigenvalues (B,) of a (B, m, m) stack of symmetric positive definite matrices.
+
+    Certified, no LAPACK call for most members: with A = (W / tr W)^(2^s) (s squarings),
+    the column x of A with the largest diagonal is a power-iteration vector, and
+
+        theta = x^T W x / x^T x <= lambda_max <= tr(W) tr(A)^(1/2^s) = upper
+
+    (a Rayleigh quotient, and lambda_max^(2^s) <= tr(W^(2^s)) for a positive
+    semidefinite W). Where upper - theta <= _CERTIFY theta, theta is returned (relative
+    error below _CERTIFY; measured ~2e-15 against ``eigvalsh``); the other members (second
+    eigenvalue close to the first) get ``eigvalsh``. A has trace 1, so its powers neither
+    overflow nor lose the dominant eigenvalue (>= 6^-128 tr for m = 6) to underflow.
+    """
+    t = np.trace(W, axis1=1, axis2=2)
+    A0 = W / t[:, None, None]
+    A = A0
+    for _ in range(_SQUARINGS):
+        A = A @ A
+    dg = np.diagonal(A, axis1=1, axis2=2)
+    upper = t * np.sum(dg, axis=1) ** (1.0 / 2**_SQUARINGS)
+    x = A[np.arange(A.shape[0]), np.argmax(dg, axis=1)]  # a row = a column (symmetric)
+    # with the trace-1 A0 (entries <= 1, x >= 6^-129): no under- or overflow at any scale
+    theta = t * np.einsum("bi,bi->b", np.einsum("bij,bj->bi", A0, x), x) / np.einsum(
+        "bi,bi->b", x, x)
+    todo = np.flatnonzero(~(upper - theta <= _CERTIFY * theta))
+    if todo.size:
+        theta[todo] = np.linalg.eigvalsh(W[todo])[:, -1]
+    return theta
+
+
 def _sigma_min(fac: Factor, arr: np.ndarray) -> np.ndarray:
     """sigma_min(J) (task units) of the regular members, from the m x m factor.
 
     J = M Q with M = diag(row_norms) L lower triangular, so sigma_min(J) = sigma_min(M)
     = 1 / sqrt(lambda_max(W)), W = M^-T M^-1: the largest eigenvalue of a symmetric m x m
-    matrix (batched ``eigvalsh``, relative accuracy ~ eps), with M^-1 by forward
+    matrix (:func:`_lambda_max`, relative accuracy ~ eps), with M^-1 by forward
     substitution (relative accuracy ~ eps cond(J), like an SVD of J). Singular members
     get NaN here (the caller takes their SVD).
     """
     M = fac.row_norms[:, None, :] * fac.lower
     m, _, B = M.shape
-    M[:, :, fac.singular] = np.eye(m)[:, :, None]
+    if fac.singular.any():
+        M[:, :, fac.singular] = np.eye(m)[:, :, None]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         X = _lower_inverse(M)
-        W = np.einsum("kib,kjb->bij", X, X)
+        W = np.einsum("kib,kjb->bij", X, X, order="C")
     fine = np.isfinite(W).all(axis=(1, 2))
-    lam = np.zeros(B)
-    lam[fine] = np.linalg.eigvalsh(W if fine.all() else W[fine])[:, -1]
+    with np.errstate(all="ignore"):  # a non-finite estimate is not certified
+        if fine.all():
+            lam = _lambda_max(W)
+        else:
+            lam = np.zeros(B)
+            lam[fine] = _lambda_max(W[fine])
     with np.errstate(divide="ignore"):
         out = 1.0 / np.sqrt(lam)
     # over- or underflow of M^-1 (entries beyond ~1e+-150): the SVD of J for those

@@ -9,10 +9,18 @@ import fault_tolerance as ft
 
 from conftest import all_rho_by_deletion
 
+#: The session fixtures of conftest for the built-in robots these tests use (loaded once).
+_FIXTURE = {"panda": "panda", "table2-7r": "table2", "table4-8r": "table4"}
+
+
+def _robot(request, name: str):
+    """The session fixture's Mechanism for ``name`` (no second load)."""
+    return request.getfixturevalue(_FIXTURE[name])
+
 
 @pytest.mark.parametrize("name,K", [("panda", 1), ("table4-8r", 2)])
-def test_worst_case_matches_deletion_oracle(name, K):
-    mech = ft.load(name, geometry=False)
+def test_worst_case_matches_deletion_oracle(name, K, request):
+    mech = _robot(request, name)
     rng = np.random.default_rng(1)
     lo = np.where(np.isfinite(mech.lower), mech.lower, -np.pi)
     hi = np.where(np.isfinite(mech.upper), mech.upper, np.pi)
@@ -31,8 +39,8 @@ def test_worst_case_matches_deletion_oracle(name, K):
     assert not wc.singular.any()
 
 
-def test_chunk_size_does_not_change_results():
-    mech = ft.load("table2-7r", geometry=False)
+def test_chunk_size_does_not_change_results(table2):
+    mech = table2
     qs = np.random.default_rng(2).uniform(-np.pi, np.pi, size=(101, 7))
     a = ft.worst_case(mech, qs, 1, chunk_size=7)
     b = ft.worst_case(mech, qs, 1, chunk_size=1000)
@@ -53,18 +61,44 @@ def test_singular_members_are_nan_and_scale_free():
 
 # ------------------------------------------------------------------ fast paths vs oracles
 def _svd_oracle(J: np.ndarray, K: int):
-    """Vectorized SVD oracle: rho for every f-subset from N of the full SVD (B, C) per f."""
+    """rho^2 for every f-subset, f <= K, from N of one batched full SVD: (B, C) per level.
+
+    The minors of P = N N^T by the Leibniz sum over permutations (no LAPACK call per
+    block); f > r is 0 by counting (the reduced Jacobian has fewer than m columns).
+    """
+    import itertools
+
     B, m, n = J.shape
     _, s, vt = np.linalg.svd(J, full_matrices=True)
-    N = np.swapaxes(vt[:, m:, :], 1, 2)
-    P = N @ np.swapaxes(N, 1, 2)
+    N = np.ascontiguousarray(vt[:, m:, :])  # (B, r, n)
+    P = (np.ascontiguousarray(np.swapaxes(N, 1, 2)) @ N).reshape(B, n * n)
+
+    def entries(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        return np.take(P, rows * n + cols, axis=1)  # (B, C) entries P[:, rows, cols]
+
     out = []
     for f in range(1, K + 1):
         idx = ft.subsets(n, f)
-        minors = np.linalg.det(P[:, idx[:, :, None], idx[:, None, :]]) if f > 1 else (
-            np.diagonal(P, axis1=1, axis2=2))
-        out.append(np.sqrt(np.clip(np.where(minors < 1e-14, 0.0, minors), 0.0, 1.0)))
+        if f > n - m:
+            out.append(np.zeros((B, idx.shape[0])))
+            continue
+        det = 0.0
+        for perm in itertools.permutations(range(f)):
+            term = entries(idx[:, 0], idx[:, perm[0]])
+            for a in range(1, f):
+                term *= entries(idx[:, a], idx[:, perm[a]])
+            inversions = sum(a > b for a, b in itertools.combinations(perm, 2))
+            det = det - term if inversions % 2 else det + term
+        out.append(det)
     return out, s
+
+
+def _sigma_by_eigvalsh(J: np.ndarray) -> np.ndarray:
+    """sigma_min(J) = 1 / sqrt(lambda_max(M^-T M^-1)) of the kernel's factor, by eigvalsh."""
+    fac = ft.kernel.factor(J)
+    M = np.moveaxis(fac.row_norms[:, None, :] * fac.lower, -1, 0)
+    X = np.linalg.inv(M)
+    return 1.0 / np.sqrt(np.linalg.eigvalsh(np.swapaxes(X, 1, 2) @ X)[:, -1])
 
 
 def _deletion_oracle(J: np.ndarray, f: int) -> np.ndarray:
@@ -79,12 +113,12 @@ def _deletion_oracle(J: np.ndarray, f: int) -> np.ndarray:
     return np.sqrt(np.clip(np.array(out).T, 0.0, 1.0))
 
 
-def _stack(name: str, count: int, seed: int) -> np.ndarray:
+def _stack(request, name: str, count: int, seed: int) -> np.ndarray:
     """Random Jacobians of a built-in robot, or of a random 6 x 12 matrix ('random6x12')."""
     rng = np.random.default_rng(seed)
     if name == "random6x12":
         return rng.normal(size=(count, 6, 12))
-    mech = ft.load(name)
+    mech = _robot(request, name)
     return mech.jacobians(rng.uniform(-np.pi, np.pi, size=(count, mech.n)))
 
 
@@ -120,35 +154,44 @@ def _with_hard_members(
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name,K", [("panda", 2), ("table4-8r", 3), ("random6x12", 2)])
-def test_fast_kernel_matches_svd_oracle_on_1e5(name, K):
-    J, expect = _with_hard_members(_stack(name, 100_000, 7), 8)
+def test_fast_kernel_matches_svd_oracle_on_1e5(name, K, request):
+    J, expect = _with_hard_members(_stack(request, name, 100_000, 7), 8)
     wc = ft.kernel.worst_case_jacobians(J, K)
     np.testing.assert_array_equal(wc.singular, expect)
     ok = ~expect
-    rho, s = _svd_oracle(J[ok], K)
+    minors, s = _svd_oracle(J[ok], K)
     for f in range(1, K + 1):
-        want = rho[f - 1].min(axis=1)
+        sq = minors[f - 1]
+        want2 = np.clip(np.where(sq < 1e-14, 0.0, sq), 0.0, 1.0).min(axis=1)
+        want = np.sqrt(want2)
         # rho^2 (the minors) agree to 1e-12 everywhere; rho to 1e-10 where rho > 1e-6 (at
         # rho ~ 1e-7 the minor is ~1e-14, at the rounding floor of any float64 method)
-        np.testing.assert_allclose(wc.worst[ok, f - 1] ** 2, want**2, atol=1e-12, rtol=1e-9)
+        np.testing.assert_allclose(wc.worst[ok, f - 1] ** 2, want2, atol=1e-12, rtol=1e-9)
         big = want > 1e-6
         np.testing.assert_allclose(wc.worst[ok, f - 1][big], want[big], atol=1e-10, rtol=0)
         # the reported subset attains the worst case
-        got = np.take_along_axis(rho[f - 1], wc.worst_subset[ok, f - 1 : f], axis=1)[:, 0]
-        np.testing.assert_allclose(got**2, want**2, atol=1e-12, rtol=1e-9)
+        got = np.take_along_axis(sq, wc.worst_subset[ok, f - 1 : f], axis=1)[:, 0]
+        np.testing.assert_allclose(got, want2, atol=1e-12, rtol=1e-9)
         assert np.isnan(wc.worst[expect, f - 1]).all()
         assert (wc.worst_subset[expect, f - 1] == -1).all()
-    np.testing.assert_allclose(wc.rho1[ok], rho[0], atol=1e-10)
+    rho1 = np.sqrt(np.clip(np.where(minors[0] < 1e-14, 0.0, minors[0]), 0.0, 1.0))
+    np.testing.assert_allclose(wc.rho1[ok], rho1, atol=1e-10, rtol=0)
+    # sigma_min: against the SVD of J to 1e-9 (both lose ~ eps cond(J), and random Panda
+    # configurations reach cond ~ 1e7), and, on the 1e5 Panda configurations, to 1e-10
+    # against eigvalsh of the same m x m factor W = M^-T M^-1 (the fast path is the
+    # certified power iteration of _lambda_max)
     np.testing.assert_allclose(wc.sigma_min[ok], s[:, -1], rtol=1e-9)
+    if name == "panda":
+        np.testing.assert_allclose(wc.sigma_min[ok], _sigma_by_eigvalsh(J[ok]), rtol=1e-10)
     np.testing.assert_allclose(wc.manipulability[ok], np.prod(s, axis=1), rtol=1e-9)
-    # worst_case_batch (the analysis API) is the same kernel
-    np.testing.assert_array_equal(ft.worst_case_batch(J, K), wc.worst[:, K - 1])
+    # worst_case_batch (the analysis API) is the same kernel (a slice: same code path)
+    np.testing.assert_array_equal(ft.worst_case_batch(J[:3000], K), wc.worst[:3000, K - 1])
 
 
 @pytest.mark.parametrize("name,K", [pytest.param("panda", 1, marks=pytest.mark.slow),
                                     ("table4-8r", 2), ("random6x12", 2)])
-def test_fast_kernel_matches_column_deletion(name, K):
-    J, expect, near = _with_hard_members(_stack(name, 3000, 11), 12, near_mask=True)
+def test_fast_kernel_matches_column_deletion(name, K, request):
+    J, expect, near = _with_hard_members(_stack(request, name, 3000, 11), 12, near_mask=True)
     wc = ft.kernel.worst_case_jacobians(J, K)
     np.testing.assert_array_equal(wc.singular, expect)
     # determinant ratios lose cond(J)^2 digits: the deletion oracle only where it is sound
@@ -161,6 +204,25 @@ def test_fast_kernel_matches_column_deletion(name, K):
         np.testing.assert_allclose(wc.worst[ok, f - 1] ** 2, rho**2, atol=1e-12, rtol=1e-9)
         big = rho > 1e-3
         np.testing.assert_allclose(wc.worst[ok, f - 1][big], rho[big], atol=1e-10, rtol=1e-7)
+
+
+def test_lambda_max_certified_against_eigvalsh():
+    """The squaring/Rayleigh-quotient lambda_max equals eigvalsh to 1e-10, including
+    repeated and nearly repeated top eigenvalues (the eigvalsh fallback) and spectra over
+    30 decades (near-singular Jacobians)."""
+    rng = np.random.default_rng(16)
+    B = 20_000
+    Q = np.linalg.qr(rng.normal(size=(B, 6, 6)))[0]
+    lam = 10.0 ** rng.uniform(-15, 15, size=(B, 6))
+    top = lam.max(axis=1)
+    lam[: B // 4, 1] = top[: B // 4]  # repeated
+    gap = 10.0 ** rng.uniform(-12, -1, size=B // 4)
+    lam[B // 4 : B // 2, 1] = top[B // 4 : B // 2] * (1.0 - gap)  # nearly repeated
+    W = np.einsum("bij,bj,bkj->bik", Q, lam, Q)
+    W = 0.5 * (W + np.swapaxes(W, 1, 2))
+    want = np.linalg.eigvalsh(W)[:, -1]
+    got = ft.kernel._lambda_max(W.copy())
+    np.testing.assert_allclose(got, want, rtol=1e-10)
 
 
 def test_small_rho_has_no_cancellation():
@@ -176,8 +238,8 @@ def test_small_rho_has_no_cancellation():
 
 
 @pytest.mark.parametrize("scale", [1e-9, 1e8])
-def test_singular_rule_is_scale_free_everywhere(scale):
-    mech = ft.load("table2-7r")
+def test_singular_rule_is_scale_free_everywhere(scale, table2):
+    mech = table2
     J = mech.jacobian(np.full(7, 0.3))
     ref = ft.analyze(J, 1)
     scaled = J.copy()
@@ -219,8 +281,8 @@ def test_one_bad_member_does_not_poison_the_batch():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("chunks", [(1, 50, 4096), (3, 64, 1000)])
-def test_chunk_size_independent_both_jacobian_methods(chunks):
-    mech = ft.load("panda")
+def test_chunk_size_independent_both_jacobian_methods(chunks, panda):
+    mech = panda
     qs = np.random.default_rng(9).uniform(-2, 2, size=(257, 7))
     results = [ft.worst_case(mech, qs, 2, chunk_size=c) for c in chunks]
     for other in results[1:]:
@@ -288,8 +350,8 @@ def test_jacobians_match_pinocchio_for_every_joint_type(reference, task):
 
 
 @pytest.mark.parametrize("name", ["panda", "table2-7r", "tiago_no_hand"])
-def test_jacobians_match_pinocchio_on_loaded_robots(name):
-    mech = ft.load(name)
+def test_jacobians_match_pinocchio_on_loaded_robots(name, request):
+    mech = _robot(request, name) if name in _FIXTURE else ft.load(name, geometry=False)
     qs = np.random.default_rng(12).uniform(-3, 3, size=(120, mech.n))
     want = np.stack([mech.jacobian(q) for q in qs])
     np.testing.assert_allclose(mech.jacobians(qs, method="chain"), want, atol=1e-12, rtol=0)
@@ -298,7 +360,7 @@ def test_jacobians_match_pinocchio_on_loaded_robots(name):
 
 def test_jacobians_joint_off_the_chain_is_a_zero_column():
     with pytest.warns(ft.errors.FaultToleranceWarning, match="does not move the tip"):
-        mech = ft.load("talos", tip="gripper_left_base_link", joints=[
+        mech = ft.load("talos", geometry=False, tip="gripper_left_base_link", joints=[
             "arm_left_1_joint", "arm_left_2_joint", "arm_left_3_joint", "arm_left_4_joint",
             "arm_left_5_joint", "arm_left_6_joint", "arm_left_7_joint", "arm_right_1_joint"])
     qs = np.random.default_rng(13).uniform(-1, 1, size=(110, mech.n))
@@ -307,8 +369,8 @@ def test_jacobians_joint_off_the_chain_is_a_zero_column():
     np.testing.assert_allclose(got, np.stack([mech.jacobian(q) for q in qs]), atol=1e-12)
 
 
-def test_jacobians_validate_once_and_name_the_joints():
-    mech = ft.load("panda")
+def test_jacobians_validate_once_and_name_the_joints(panda):
+    mech = panda
     qs = np.zeros((3, 7))
     qs[1, 4] = np.nan
     with pytest.raises(ft.ConfigurationError, match="panda_joint5"):
@@ -367,7 +429,7 @@ def comb_(a: int, b: int) -> int:
 
 
 @pytest.mark.parametrize("name,K", [("table4-8r", 3), ("panda", 1)])
-def test_streamed_json_equals_the_dict(name, K, monkeypatch):
+def test_streamed_json_equals_the_dict(name, K, monkeypatch, request):
     import io
     import json
 
@@ -376,7 +438,7 @@ def test_streamed_json_equals_the_dict(name, K, monkeypatch):
     from fault_tolerance.outputs import to_json
 
     monkeypatch.setattr(rj, "CHUNK", 7)
-    mech = ft.load(name)
+    mech = _robot(request, name)
     rep = ft.analyze_mechanism(mech, mech.q0 + 0.1, max_failures=K)
     buf = io.StringIO()
     rj.write_report_json(report_dict(mech, mech.q0 + 0.1, rep, indices=False), rep, buf)
@@ -384,8 +446,8 @@ def test_streamed_json_equals_the_dict(name, K, monkeypatch):
     assert buf.getvalue().count("\n") == 1
 
 
-def test_worst_case_tip_positions_from_the_same_pass():
-    mech = ft.load("panda")
+def test_worst_case_tip_positions_from_the_same_pass(panda):
+    mech = panda
     qs = np.random.default_rng(14).uniform(-2, 2, size=(150, 7))
     wc = ft.worst_case(mech, qs, 1, chunk_size=64, tip_positions=True)
     want = np.array([mech.tip_pose(q).translation for q in qs])
