@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, NotRedundantError, SingularConfigurationError
-from .validate import check_max_failures, check_problem_size
+from .validate import check_max_failures, check_problem_size, check_tolerance
 
 #: Relative rank tolerance: singular values below RANK_RTOL * s_max count as zero.
 RANK_RTOL = 1e-9
@@ -129,35 +129,38 @@ def _null_space_and_singular_values(
     w(J) = prod |R_ii| * prod(row norms).
     """
     m, n = arr.shape
-    norms = np.sqrt(np.einsum("ij,ij->i", arr, arr))
-    if min(norms.tolist()) == 0.0:
+    # row norms in plain Python (hypot: no overflow; numpy's per-call cost dominates here)
+    norms = [math.hypot(*row) for row in arr.tolist()]
+    if min(norms) == 0.0:
         s = np.linalg.svd(arr, compute_uv=False)
         rank = int(np.sum(s > rtol * max(s[0], np.finfo(float).tiny)))
         raise SingularConfigurationError(min(rank, m - 1), m, np.sort(s)[: min(3, m)], hint=hint)
-    E = arr / norms[:, None]
     global _QR
     if _QR is None:
         from scipy.linalg import lapack
 
         _QR = (lapack.dgeqrf, lapack.dorgqr)
     a = np.zeros((n, n), order="F")
-    a[:, :m] = E.T
+    np.divide(arr.T, norms, out=a[:, :m])  # E^T, E = the row-equilibrated J
     qr, tau, _, info = _QR[0](a, overwrite_a=1)
-    pivots = np.abs(np.diagonal(qr)[:m]).tolist()
+    pivots = [abs(v) for v in qr.diagonal()[:m].tolist()]
     q, _, info2 = _QR[1](qr, tau, overwrite_a=1) if info == 0 else (None, None, 1)
     if info2 != 0:  # pragma: no cover - LAPACK argument errors only
         raise RuntimeError(f"LAPACK geqrf/orgqr failed (info {info}, {info2})")
     singular = min(pivots) <= rtol
+    E = None
     if not singular and not math.prod(pivots) > rtol * float(m) ** (m / 2.0):
+        E = arr / np.array(norms)[:, None]
         se = _gesdd(E, full=False)[0]
         singular = not se[-1] > rtol * se[0]
     if singular:
+        E = arr / np.array(norms)[:, None] if E is None else E
         se = _gesdd(E, full=False)[0].tolist()
         rank = sum(1 for v in se if v > rtol * se[0])
         sj = np.linalg.svd(arr, compute_uv=False)
         raise SingularConfigurationError(min(rank, m - 1), m, np.sort(sj)[: min(3, m)],
                                          hint=hint)
-    return np.ascontiguousarray(q[:, m:]), math.prod(pivots) * math.prod(norms.tolist())
+    return np.ascontiguousarray(q[:, m:]), math.prod(pivots) * math.prod(norms)
 
 
 def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
@@ -552,6 +555,13 @@ class Report:
 _TINY = 32
 
 
+@lru_cache(maxsize=1024)
+def _kept_columns(n: int, failed: tuple[int, ...]) -> np.ndarray:
+    """The column indices of range(n) not in ``failed`` (an index array, cached)."""
+    lost = set(failed)
+    return np.array([c for c in range(n) if c not in lost], dtype=np.intp)
+
+
 def _level(
     arr: np.ndarray,
     names: tuple[str, ...],
@@ -560,12 +570,17 @@ def _level(
     idx: np.ndarray,
     rho: np.ndarray,
     tolerance: float,
+    vals: list[float] | None = None,
 ) -> FailureLevel:
-    """The :class:`FailureLevel` of f failures from its subsets and rho."""
+    """The :class:`FailureLevel` of f failures from its subsets and rho.
+
+    ``vals`` is the same rho as a list (tiny levels; else None).
+    """
     m, n = arr.shape
     C = rho.shape[0]
     if C <= _TINY:
-        vals = rho.tolist()
+        if vals is None:
+            vals = rho.tolist()
         k = vals.index(min(vals))
         worst, best = vals[k], max(vals)
         mean = sum(vals) / C
@@ -577,8 +592,7 @@ def _level(
         sum_squares = float(np.einsum("i,i->", rho, rho))
     failed = idx[k].tolist()
     if n - f >= m:
-        lost = set(failed)
-        smin = float(_gesdd(arr[:, [c for c in range(n) if c not in lost]], full=False)[0][-1])
+        smin = float(_gesdd(arr[:, _kept_columns(n, tuple(failed))], full=False)[0][-1])
     else:
         smin = 0.0
     b = bound(n, r, f)
@@ -607,6 +621,12 @@ def _level(
     )
 
 
+@lru_cache(maxsize=256)
+def _default_names(n: int) -> tuple[str, ...]:
+    """``("q1", ..., "qn")``."""
+    return tuple(f"q{i + 1}" for i in range(n))
+
+
 def analyze(
     J: Any,
     max_failures: int | None = None,
@@ -629,13 +649,11 @@ def analyze(
     arr = _check_matrix(J)
     m, n = arr.shape
     r = n - m
-    names = tuple(joint_names) if joint_names is not None else tuple(f"q{i + 1}" for i in range(n))
+    names = tuple(joint_names) if joint_names is not None else _default_names(n)
     if len(names) != n:
         raise InputError(f"{len(names)} joint names for a Jacobian with {n} columns")
     K = min(r, 3) if max_failures is None else check_max_failures(max_failures, n)
-    if isinstance(tolerance, (bool, np.bool_)) or not np.isfinite(tolerance) or tolerance < 0:
-        raise InputError(f"tolerance must be a finite number >= 0, got {tolerance!r}",
-                         parameter="tolerance")
+    check_tolerance(tolerance)
     check_problem_size(n, m, K)
     N, w = _null_space_and_singular_values(arr, hint=hint)
     levels = []
@@ -653,14 +671,17 @@ def analyze(
         if f <= r:
             idx, minors = computed[f - 1]
             if minors.shape[0] <= _TINY:
-                rho = np.array([math.sqrt(min(v, 1.0)) if v >= MINOR_EPS else 0.0
-                                for v in minors.tolist()])
+                vals = [math.sqrt(min(v, 1.0)) if v >= MINOR_EPS else 0.0
+                        for v in minors.tolist()]
+                rho = np.array(vals)
             else:
+                vals = None
                 rho = np.sqrt(np.where(minors < MINOR_EPS, 0.0, np.minimum(minors, 1.0)))
         else:
             idx = subsets(n, f)
             rho = np.zeros(idx.shape[0])
-        levels.append(_level(arr, names, f, r, idx, rho, tolerance))
+            vals = None
+        levels.append(_level(arr, names, f, r, idx, rho, tolerance, vals))
     return Report(
         joint_names=names,
         jacobian=arr,

@@ -6,6 +6,7 @@ parameter name (the CLI replaces it with its flag).
 
 from __future__ import annotations
 
+import math
 from math import comb
 from typing import Any
 
@@ -26,6 +27,8 @@ def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures
     Raises:
         InputError: not a whole number, < 1 or > n (the message names ``parameter``).
     """
+    if type(max_failures) is int and 1 <= max_failures <= n:  # the common case, ~0.1 us
+        return max_failures
     if isinstance(max_failures, (bool, np.bool_)) or not isinstance(
         max_failures, (int, np.integer, float, np.floating)
     ) or not np.isfinite(max_failures) or int(max_failures) != max_failures:
@@ -38,6 +41,26 @@ def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures
         raise InputError(f"{parameter} must be <= {n} (cannot fail {K} of {n} joints), got {K}",
                          parameter=parameter)
     return K
+
+
+#: Up to this many joints every analysis fits (2^19 subsets < MAX_SUBSETS).
+_ALWAYS_FITS = 19
+
+
+def check_tolerance(tolerance: Any, parameter: str = "tolerance") -> float:
+    """A tolerance: a finite real number >= 0 (not a bool); returns it as given.
+
+    Raises:
+        InputError: anything else (the message names ``parameter``).
+    """
+    if type(tolerance) is float and 0.0 <= tolerance < math.inf:  # the common case
+        return tolerance
+    if isinstance(tolerance, (bool, np.bool_)) or not isinstance(
+        tolerance, (int, float, np.integer, np.floating)
+    ) or not np.isfinite(tolerance) or tolerance < 0:
+        raise InputError(f"{parameter} must be a finite number >= 0, got {tolerance!r}",
+                         parameter=parameter)
+    return tolerance
 
 
 def subset_count(n: int, max_failures: int) -> int:
@@ -54,6 +77,8 @@ def check_problem_size(n: int, m: int, max_failures: int, parameter: str = "max_
             ``max_failures`` that fits), or a null-space matrix above
             :data:`MAX_NULL_SPACE_ENTRIES` entries.
     """
+    if n <= _ALWAYS_FITS and limit >= 2**_ALWAYS_FITS:
+        return  # at most 2^n subsets and n^2 null-space entries: nothing to refuse
     r = n - m
     if n * max(r, 0) > MAX_NULL_SPACE_ENTRIES:
         gib = n * r * 8 / 2**30
