@@ -27,9 +27,10 @@ from .errors import InputError
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
-#: Members per block inside :func:`worst_case_jacobians` (measured: 0.66 us/config at
-#: 1024, 0.76 at 10,000 for the Gram-Schmidt factor of Panda Jacobians).
-_BLOCK = 1024
+#: Members per block inside :func:`worst_case_jacobians` (worst_case_batch f = 1 on 10k
+#: Panda Jacobians, same-process ratio to the naive loop: 74x at 512, 81-87x at 1024,
+#: 86-97x at 2048 and 96x at 4096; the (m, n, B) temporaries of a block stay in L2).
+_BLOCK = 2048
 
 
 def singular_mask(jacobians: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
@@ -63,7 +64,7 @@ class Factor:
 
     Attributes:
         q: (m, n, B) orthonormal rows (rows of a singular member are meaningless).
-        lower: (m, m, B) the factor L (unit-norm rows).
+        lower: (m, m, B) the factor L (unit-norm rows), or None (``factor(lower=False)``).
         pivots: (m, B) diagonal of L: distance of each equilibrated row from the span of
             the previous ones, in [0, 1].
         row_norms: (m, B) Euclidean norms of the rows of J.
@@ -71,22 +72,23 @@ class Factor:
     """
 
     q: np.ndarray
-    lower: np.ndarray
+    lower: np.ndarray | None
     pivots: np.ndarray
     row_norms: np.ndarray
     singular: np.ndarray
 
 
-def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
+def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Factor:
     """:class:`Factor` of a (B, m, n) stack: Gram-Schmidt applied twice, no SVD.
 
-    The singular test is the one of :func:`singular_mask`: with unit rows E = L Q,
+    ``lower=False`` skips the factor L (``Factor.lower`` is then None; only sigma_min
+    needs it). The singular test is the one of :func:`singular_mask`: with unit rows E = L Q,
     sigma_min(E) <= min(pivots) and sigma_min(E) >= prod(pivots) / sigma_max^(m-1), and
     1 <= sigma_max(E) <= sqrt(m), so the pivots decide the test except in a narrow band,
     where the members get the SVD of E.
     """
     B, m, n = arr.shape
-    A = np.ascontiguousarray(np.moveaxis(arr, 0, -1))
+    A = np.moveaxis(arr, 0, -1).copy(order="C")  # always a copy: modified in place below
     with np.errstate(over="ignore", invalid="ignore"):
         nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
     # a NaN or infinite entry makes its row norm non-finite (so does an overflow), and
@@ -104,31 +106,37 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
             nr[:, odd] = scale * np.sqrt(np.einsum("ijb,ijb->ib", unit, unit))
         nr[:, bad] = 1.0
     zero = (nr == 0.0).any(axis=0)
-    E = A / np.where(nr == 0.0, 1.0, nr)[:, None, :]
+    E = A  # a copy of the input: equilibrated in place, then orthogonalized row by row
+    E /= np.where(nr == 0.0, 1.0, nr)[:, None, :] if zero.any() else nr[:, None, :]
     if zero.any():
         E[:, :, zero] = np.eye(m, n)[:, :, None]
-    Q = np.empty_like(E)
-    Lw = np.zeros((m, m, B))
+    Q = E
+    Lw = np.zeros((m, m, B)) if lower else None
     d = np.empty((m, B))
     for i in range(m):
-        v = E[i].copy()
+        v = E[i]
         if i:
             Qi = Q[:i]
             c = np.einsum("kjb,jb->kb", Qi, v)
             v -= np.einsum("kjb,kb->jb", Qi, c)
             c2 = np.einsum("kjb,jb->kb", Qi, v)
             v -= np.einsum("kjb,kb->jb", Qi, c2)
-            Lw[i, :i] = c + c2
+            if lower:
+                Lw[i, :i] = c + c2
         di = np.sqrt(np.einsum("jb,jb->b", v, v))
         d[i] = di
-        Lw[i, i] = di
-        Q[i] = v / np.where(di > 0.0, di, 1.0)
+        if lower:
+            Lw[i, i] = di
+        v *= 1.0 / np.where(di > 0.0, di, 1.0)
     sure = d.min(axis=0) <= rtol
     regular = np.prod(d, axis=0) > rtol * float(m) ** (m / 2.0)
     singular = bad | zero | sure
     band = np.flatnonzero(~singular & ~regular)
     if band.size:
-        singular[band] = _svd_singular(np.moveaxis(E[:, :, band], -1, 0), rtol)
+        # the equilibrated rows of those members again (E now holds Q)
+        sub = np.asarray(arr[band], dtype=float)
+        eq = sub / np.where(nr[:, band] == 0.0, 1.0, nr[:, band]).T[:, :, None]
+        singular[band] = _svd_singular(eq, rtol)
     return Factor(q=Q, lower=Lw, pivots=d, row_norms=nr, singular=singular)
 
 
@@ -345,7 +353,7 @@ def worst_case_jacobians(
         return WorstCase(K, *(getattr(two, k)[:1] for k in (
             "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")),
             bounds=two.bounds)
-    fac = factor(arr)
+    fac = factor(arr, lower=singular_values)
     singular = fac.singular
     diag = projector_diagonal(fac)
     rho1 = _clip(diag).T
