@@ -263,7 +263,9 @@ def _sigma_min(fac: Factor, arr: np.ndarray) -> np.ndarray:
         M[:, :, fac.singular] = np.eye(m)[:, :, None]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         X = _lower_inverse(M)
-        W = np.einsum("kib,kjb->bij", X, X, order="C")
+        # (B, m, m) C-contiguous for the batched matmuls (einsum writing "bij" directly,
+        # or with order="C", is 1.5-3.5x slower than this copy)
+        W = np.ascontiguousarray(np.moveaxis(np.einsum("kib,kjb->ijb", X, X), -1, 0))
     fine = np.isfinite(W).all(axis=(1, 2))
     with np.errstate(all="ignore"):  # a non-finite estimate is not certified
         if fine.all():
