@@ -29,10 +29,10 @@ def test_worst_case_matches_deletion_oracle(name, K, request):
     for b, q in enumerate(qs):
         J = mech.jacobian(q)
         for f in range(1, K + 1):
-            rho = all_rho_by_deletion(J, f)
+            rho = _deletion_all(J, f)
             assert wc.worst[b, f - 1] == pytest.approx(rho.min(), abs=1e-9)
             assert rho[wc.worst_subset[b, f - 1]] == pytest.approx(rho.min(), abs=1e-9)
-        np.testing.assert_allclose(wc.rho1[b], all_rho_by_deletion(J, 1), atol=1e-9)
+        np.testing.assert_allclose(wc.rho1[b], _deletion_all(J, 1), atol=1e-9)
         s = np.linalg.svd(J, compute_uv=False)
         assert wc.sigma_min[b] == pytest.approx(s[-1], rel=1e-9)
         assert wc.manipulability[b] == pytest.approx(np.prod(s), rel=1e-9)
@@ -99,6 +99,24 @@ def _sigma_by_eigvalsh(J: np.ndarray) -> np.ndarray:
     M = np.moveaxis(fac.row_norms[:, None, :] * fac.lower, -1, 0)
     X = np.linalg.inv(M)
     return 1.0 / np.sqrt(np.linalg.eigvalsh(np.swapaxes(X, 1, 2) @ X)[:, -1])
+
+
+def _deletion_all(J: np.ndarray, f: int) -> np.ndarray:
+    """Eq. (2) for every f-subset of one (m, n) J, batched: det(J_-F J_-F^T) / det(J J^T).
+
+    All reduced Jacobians in one (C, m, n - f) stack, one batched determinant (the same
+    column deletion as conftest's ``all_rho_by_deletion``, without a Python loop).
+    """
+    m, n = J.shape
+    idx = ft.subsets(n, f)
+    if n - f < m:
+        return np.zeros(idx.shape[0])
+    mask = np.ones((idx.shape[0], n), dtype=bool)
+    mask[np.arange(idx.shape[0])[:, None], idx] = False
+    keep = np.nonzero(mask)[1].reshape(idx.shape[0], n - f)
+    Jr = np.moveaxis(J[:, keep], 1, 0)  # (C, m, n - f)
+    ratio = np.linalg.det(Jr @ np.swapaxes(Jr, 1, 2)) / np.linalg.det(J @ J.T)
+    return np.sqrt(np.maximum(ratio, 0.0))
 
 
 def _deletion_oracle(J: np.ndarray, f: int) -> np.ndarray:
@@ -283,7 +301,7 @@ def test_one_bad_member_does_not_poison_the_batch():
 @pytest.mark.parametrize("chunks", [(1, 50, 4096), (3, 64, 1000)])
 def test_chunk_size_independent_both_jacobian_methods(chunks, panda):
     mech = panda
-    qs = np.random.default_rng(9).uniform(-2, 2, size=(257, 7))
+    qs = np.random.default_rng(9).uniform(-2, 2, size=(150, 7))  # >= 100: the chain
     results = [ft.worst_case(mech, qs, 2, chunk_size=c) for c in chunks]
     for other in results[1:]:
         for field in ("worst", "worst_subset", "rho1", "sigma_min", "manipulability"):
@@ -398,7 +416,8 @@ def test_bordered_minors_match_lu_determinants(n, K, monkeypatch):
 def test_subsets_are_lexicographic_and_read_only():
     import itertools
 
-    for n, f in [(7, 1), (9, 4), (12, 12), (40, 5), (5, 0), (3, 5)]:
+    # (20, 10): 1.8M entries, past the cache limit (built from the cached 8-subsets)
+    for n, f in [(7, 1), (9, 4), (12, 12), (20, 10), (5, 0), (3, 5)]:
         got = ft.subsets(n, f)
         combos = list(itertools.combinations(range(n), f))
         want = np.array(combos, dtype=int).reshape(len(combos), f)
@@ -411,7 +430,9 @@ def test_analyze_matches_column_deletion(n, K):
     J = np.random.default_rng(n).normal(size=(6, n))
     rep = ft.analyze(J, K)
     for lvl in rep.levels:
-        rho = all_rho_by_deletion(J, lvl.f)
+        rho = _deletion_all(J, lvl.f)
+        if lvl.f == 1:  # the batched oracle is the loop of conftest's, subset by subset
+            np.testing.assert_allclose(rho, all_rho_by_deletion(J, 1), rtol=0, atol=1e-14)
         np.testing.assert_allclose(lvl.rho, rho, atol=1e-10)
         assert lvl.worst == pytest.approx(rho.min(), abs=1e-10)
         assert lvl.mean == pytest.approx(rho.mean(), abs=1e-10)
