@@ -496,3 +496,18 @@ def test_kernel_is_scale_free_to_extreme_units(scale):
     s = np.linalg.svd(scaled, compute_uv=False)
     cond = s[:, 0] / s[:, -1]
     assert np.all(np.abs(wc.sigma_min / s[:, -1] - 1.0) <= np.maximum(1e-9, 1e-14 * cond))
+
+
+def test_kernel_leaves_its_input_alone():
+    """The Gram-Schmidt works in place on a copy, also when the input is a (m, n, B) view."""
+    rng = np.random.default_rng(17)
+    base = rng.normal(size=(6, 9, 40))  # batch-last memory, passed as a (B, m, n) view
+    base[:, :, 3] = np.nan
+    base[1, :, 5] = 0.0
+    view = np.moveaxis(base, -1, 0)
+    before = base.copy()
+    wc = ft.kernel.worst_case_jacobians(view, 2)
+    np.testing.assert_array_equal(base, before)
+    again = ft.kernel.worst_case_jacobians(np.ascontiguousarray(view), 2)
+    np.testing.assert_array_equal(wc.worst, again.worst)
+    assert wc.singular[[3, 5]].all() and wc.singular.sum() == 2
