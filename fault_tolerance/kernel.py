@@ -325,8 +325,9 @@ def worst_case_jacobians(
     Gram-Schmidt applied twice (:func:`factor`), rho^2 are the principal minors of
     P = I - Q^T Q (:func:`minors_batch`), w(J) is the product of the pivots and the row
     norms. Singular members (:func:`singular_mask`) get NaN and -1 without affecting the
-    others. ``singular_values=False`` skips sigma_min(J) (the only per-configuration
-    LAPACK call, on the m x m factor) and leaves it NaN.
+    others. ``singular_values=False`` skips sigma_min(J) (:func:`_sigma_min`: the m x m
+    factor's inverse, seven batched squarings and ``eigvalsh`` for the 1-3 % it cannot
+    certify; about half the cost of the call for Panda, K = 1) and leaves it NaN.
     """
     arr = np.asarray(jacobians, dtype=float)
     if arr.ndim != 3:
