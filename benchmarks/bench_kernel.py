@@ -12,7 +12,8 @@ Every row of the issue's goal table, each against a baseline run in this process
   * reference end to end: ``mech.jacobian`` per configuration + the SVD baseline;
   * previous analyze: one SVD, LU determinants of every principal block (``old_analyze``).
 Figures are medians of CPU time (``time.process_time``) and of wall time
-(``time.perf_counter``) over repeats; ratios are baseline / project (> 1: faster). Peak
+(``time.perf_counter``) over repeats, the candidates of a row interleaved repeat by repeat
+(same load for each); ratios are baseline / project (> 1: faster). Peak
 memory of analyze is from ``tracemalloc``. Before timing, each fast path is checked
 against its baseline (max abs difference printed).
 """
@@ -90,6 +91,23 @@ def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
     return statistics.median(cpu), statistics.median(wall)
 
 
+def timed_together(fns: list[Callable[[], object]], repeat: int) -> list[tuple[float, float]]:
+    """:func:`timed` for several functions, interleaved repeat by repeat.
+
+    On a shared machine the load changes within seconds; alternating the candidates
+    exposes them to the same load, so the ratios of the medians are steadier.
+    """
+    cpu: list[list[float]] = [[] for _ in fns]
+    wall: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeat):
+        for k, fn in enumerate(fns):
+            c, w = time.process_time(), time.perf_counter()
+            fn()
+            cpu[k].append(time.process_time() - c)
+            wall[k].append(time.perf_counter() - w)
+    return [(statistics.median(c), statistics.median(w)) for c, w in zip(cpu, wall)]
+
+
 def row(what: str, t: tuple[float, float], per: int, base: dict[str, tuple], goal: str) -> None:
     """Print one result line: per-item CPU/wall times and ratios against the baselines."""
     cpu, wall = t[0] / per * 1e6, t[1] / per * 1e6
@@ -119,10 +137,10 @@ def bench_batch(quick: bool) -> None:
     nv = 200 if quick else 500
     err = np.nanmax(np.abs(ft.worst_case_batch(Js[:nv], 1) - naive_worst(Js[:nv], 1)))
     print(f"worst_case_batch vs naive deletion, max |diff| over {nv}: {err:.2e}")
-    t_fast = timed(lambda: ft.worst_case_batch(Js, 1), rep)
-    t_naive = timed(lambda: naive_worst(Js[:nv], 1), 1)
-    t_lean = timed(lambda: panda._jacobians_pinocchio(qs, "local_world_aligned"), rep)
-    t_svd = timed(lambda: svd_worst_case_batch(Js, 1), rep)
+    t_fast, t_naive, t_lean, t_svd = timed_together([
+        lambda: ft.worst_case_batch(Js, 1), lambda: naive_worst(Js[:nv], 1),
+        lambda: panda._jacobians_pinocchio(qs, "local_world_aligned"),
+        lambda: svd_worst_case_batch(Js, 1)], rep)
     print(f"1. worst_case_batch, f = 1, {B} Panda Jacobians")
     row("worst_case_batch", t_fast, B,
         {"naive": (t_naive, nv), "lean Pinocchio Jacobian loop": (t_lean, B),
@@ -139,10 +157,10 @@ def bench_batch(quick: bool) -> None:
     err = np.nanmax(np.abs(wc.worst[:, 0] - svd_worst_case_batch(Js, 1)))
     print(f"2. configurations -> worst rho_1, Panda, end to end ({B} configurations, "
           f"max |diff| vs SVD {err:.2e})")
-    t_ref = timed(reference, max(1, rep - 2))
-    t_e2e = timed(lambda: ft.worst_case(panda, qs, 1), rep)
-    t_e2e_ns = timed(lambda: ft.worst_case(panda, qs, 1, singular_values=False), rep)
-    t_jac = timed(lambda: panda.jacobians(qs), rep)
+    t_ref, t_e2e, t_e2e_ns, t_jac = timed_together([
+        reference, lambda: ft.worst_case(panda, qs, 1),
+        lambda: ft.worst_case(panda, qs, 1, singular_values=False),
+        lambda: panda.jacobians(qs)], rep)
     row("ft.worst_case (all fields)", t_e2e, B, {"reference": (t_ref, ref_n)},
         ">= 6x (<= 2.5 us)")
     row("ft.worst_case(singular_values=False)", t_e2e_ns, B, {"reference": (t_ref, ref_n)},
@@ -174,9 +192,11 @@ def bench_analyze(quick: bool) -> None:
 
     err = np.abs(ft.analyze(J7, 1).level(1).rho - naive_rho(J7, 1)).max()
     print(f"4. analyze, n = 7, f = 1 (table2-7r; max |diff| vs naive {err:.2e})")
-    t_a = timed(many(lambda: ft.analyze(J7, 1), reps), 5)
-    t_n = timed(many(lambda: naive_rho(J7, 1), reps), 5)
-    t_o = timed(many(lambda: old_analyze(J7, 1), reps), 5)
+    k = reps // 10
+    t_a, t_n, t_o = timed_together([many(lambda: ft.analyze(J7, 1), k),
+                                    many(lambda: naive_rho(J7, 1), k),
+                                    many(lambda: old_analyze(J7, 1), k)], 21)
+    reps = k
     row("analyze", t_a, reps, {"naive": (t_n, reps), "previous analyze": (t_o, reps)},
         ">= 1.5x naive")
 
