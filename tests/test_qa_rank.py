@@ -50,15 +50,20 @@ def test_running_merge_is_the_exact_quantile_and_the_exact_mean():
 
 def test_quantile_state_does_not_grow_with_the_number_of_sample_blocks():
     # Before: every sample block's k smallest values (k = 5 % of all samples) waited for
-    # one merge: 225 MB peak here (896 MB at 400,000 samples), O(samples^2); now ~6 MB.
-    rank("eq11-jacobian", orders=1, samples=2000)  # imports and caches outside the trace
-    tracemalloc.start()
-    try:
-        rank("eq11-jacobian", orders=1, samples=200_000, sample_block=1024)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert peak < 30 * 2**20, peak
+    # one merge, O(samples^2 / block) memory: 225 MB peak at 200,000 samples in blocks of
+    # 1024. Same property, small: 8 and 64 blocks of 64 samples. Waiting for one merge
+    # (the old driver, checked by hand) grows the peak by 1.18 MB from 512 to 4096 samples;
+    # merging as blocks arrive grows it by the k smallest values alone (0.03 MB).
+    rank("eq11-jacobian", orders=1, samples=128, sample_block=64)  # imports and caches
+    peaks = []
+    for samples in (512, 4096):
+        tracemalloc.start()
+        try:
+            rank("eq11-jacobian", orders=1, samples=samples, sample_block=64)
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+    assert peaks[1] - peaks[0] < 0.3 * 2**20, peaks
 
 
 def test_dh_out_dir_is_created_and_its_tables_analyze_to_the_design_rho(run_cli, tmp_path):

@@ -46,6 +46,52 @@ def _arm(J, order, signs=None):
     return ft.dh_from_jacobian(candidate_jacobian(J, signs), order=order).mechanism()
 
 
+def test_batched_arms_are_the_pinocchio_models_of_their_tables(eq11):
+    """ArmBatch (rank's hot path) against a freshly built pin.Model per arm, to 1e-12.
+
+    The chain data equal what chain.build_chain reads from each arm's model, and the
+    Jacobians at random configurations and at q = 0 equal Pinocchio's computeFrameJacobian.
+    The batch of tables is dh_from_jacobian row by row, bit for bit, in any grouping.
+    """
+    from fault_tolerance.chain import build_chain
+    from fault_tolerance.design import dh_tables
+    from fault_tolerance.ranking.arms import ArmBatch
+
+    J = eq11.jacobian
+    orders = random_orders(7, 8, seed=11)
+    orders = np.concatenate([orders, orders[:, ::-1]])
+    signs = np.where(np.random.default_rng(4).random(orders.shape) < 0.5, -1.0, 1.0)
+    tables = dh_tables(J, orders, signs=signs, tip_length=0.35)
+    arms = ArmBatch.from_tables(tables)
+    qs = np.random.default_rng(5).uniform(-np.pi, np.pi, (6, 7))
+    Jb = arms.jacobians(np.vstack([np.zeros((1, 7)), qs]))
+    for c in range(len(orders)):
+        single = ft.dh_from_jacobian(candidate_jacobian(J, signs[c]), order=orders[c],
+                                     tip_length=0.35)
+        for key in ("alpha", "a", "theta", "d", "base", "frames"):
+            np.testing.assert_array_equal(getattr(tables.table(c), key), getattr(single, key))
+        mech = single.mechanism()
+        chain = build_chain(mech.model, mech.frame_id, mech.joint_ids, mech.base_q)
+        np.testing.assert_allclose(arms.rotations[c], chain.rotations, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arms.translations[c], chain.translations, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arms.tip_translation[c], chain.tip_translation, atol=1e-12)
+        np.testing.assert_allclose(Jb[c, 0], mech.jacobian(np.zeros(7)), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(Jb[c, 1:], mech.jacobians(qs, method="pinocchio"),
+                                   rtol=0, atol=1e-12)
+    part = dh_tables(J, orders[5:7], signs=signs[5:7], tip_length=0.35)
+    np.testing.assert_array_equal(part.frames, tables.frames[5:7])
+
+
+def test_results_do_not_depend_on_the_candidate_block(eq11):
+    kw = dict(orders=6, samples=40, seed=1, sample_block=16, max_failures=1)
+    a = ft.rank(eq11.jacobian, **kw)
+    for block in (1, 4):
+        b = ft.rank(eq11.jacobian, candidate_block=block, **kw)
+        np.testing.assert_array_equal(a.measures, b.measures)
+        np.testing.assert_array_equal(a.design_rho, b.design_rho)
+        np.testing.assert_array_equal(a.design_error, b.design_error)
+
+
 def test_partials_give_exact_mean_and_quantile():
     rng = np.random.default_rng(1)
     S = 333

@@ -14,13 +14,21 @@ from .null_space import (
     optimal_null_space,
 )
 from .pipeline import design_robot
-from .realize import DHTable, dh_from_jacobian, struts_from_jacobian, verify_dh
+from .realize import (
+    DHTable,
+    DHTables,
+    dh_from_jacobian,
+    dh_tables,
+    struts_from_jacobian,
+    verify_dh,
+)
 from .report import Design, DesignLevel
 from .synthesis import Synthesis, synthesize, synthesize_jacobian
 from .zero_levels import ZeroLevel, zero_level
 
 __all__ = [
     "DHTable",
+    "DHTables",
     "Design",
     "DesignLevel",
     "NullSpaceResult",
@@ -29,6 +37,7 @@ __all__ = [
     "design_null_space",
     "design_robot",
     "dh_from_jacobian",
+    "dh_tables",
     "given_null_space",
     "half_circle",
     "harmonic_frame",

@@ -183,40 +183,192 @@ class DHTable:
         }
 
 
-def _angle(u: np.ndarray, v: np.ndarray, axis: np.ndarray) -> float:
-    """Signed angle from u to v about ``axis`` (all unit, u and v orthogonal to axis)."""
-    return float(np.arctan2(np.dot(np.cross(u, v), axis), np.dot(u, v)))
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of (..., 3) arrays."""
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
 
 
-def _frame(x: np.ndarray, z: np.ndarray, o: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, o
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (..., 3) arrays (numpy's formula, without its overhead)."""
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
+    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
+    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
+    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    return out
+
+
+def _norm(u: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(u, u))
+
+
+def _angle(u: np.ndarray, v: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Signed angles from u to v about ``axis``, (C, 3) rows (unit, u and v orthogonal to axis)."""
+    return np.arctan2(_dot(_cross(u, v), axis), _dot(u, v))
+
+
+def _frames(x: np.ndarray, z: np.ndarray, o: np.ndarray) -> np.ndarray:
+    """(C, 4, 4) frames with x and z axes and origin o, (C, 3) rows."""
+    T = np.zeros(x.shape[:-1] + (4, 4))
+    T[..., :3, 0], T[..., :3, 1], T[..., :3, 2], T[..., :3, 3] = x, _cross(z, x), z, o
+    T[..., 3, 3] = 1.0
     return T
 
 
 def _normal(z0: np.ndarray, o0: np.ndarray, z1: np.ndarray, p1: np.ndarray, x_prev: np.ndarray):
-    """Common normal from axis (z0 through o0) to axis (z1 through p1).
+    """Common normals from axes (z0 through o0) to axes (z1 through p1), (C, 3) rows each.
 
-    Returns (x, t, Q, a): normal direction, offset t of its foot along z0 from o0, its foot Q
-    on the second axis, and the signed length a along x.
+    Returns (x, t, Q, a): normal directions (C, 3), offsets t (C,) of their feet along z0 from
+    o0, their feet Q (C, 3) on the second axes, and the signed lengths a (C,) along x.
+    Skew axes: the unique normal; parallel axes: the normal through o0 (t = 0); coincident
+    axes: x = x_prev, a = 0.
     """
     w = p1 - o0
-    cross = np.cross(z0, z1)
-    s = np.linalg.norm(cross)
-    if s > PARALLEL_TOL:
-        x = cross / s
-        b = float(np.dot(z0, z1))
-        dd, e = float(np.dot(z0, w)), float(np.dot(z1, w))
-        t1 = (dd - b * e) / (s * s)
-        t2 = (b * dd - e) / (s * s)
-        P, Q = o0 + t1 * z0, p1 + t2 * z1
-        return x, t1, Q, float(np.dot(Q - P, x))
-    w_perp = w - np.dot(w, z0) * z0
-    dist = np.linalg.norm(w_perp)
-    if dist > PARALLEL_TOL * max(1.0, np.linalg.norm(w)):
-        x = w_perp / dist
-        return x, 0.0, o0 + w_perp, float(dist)
-    return x_prev.copy(), 0.0, o0.copy(), 0.0
+    cross = _cross(z0, z1)
+    s = _norm(cross)
+    skew = s > PARALLEL_TOL
+    s = np.where(skew, s, 1.0)
+    x_skew = cross / s[:, None]
+    b, dd, e = _dot(z0, z1), _dot(z0, w), _dot(z1, w)
+    t1 = (dd - b * e) / (s * s)
+    t2 = (b * dd - e) / (s * s)
+    P, Q_skew = o0 + t1[:, None] * z0, p1 + t2[:, None] * z1
+    a_skew = _dot(Q_skew - P, x_skew)
+    w_perp = w - _dot(w, z0)[:, None] * z0
+    dist = _norm(w_perp)
+    apart = ~skew & (dist > PARALLEL_TOL * np.maximum(1.0, _norm(w)))
+    x_par = w_perp / np.where(apart, dist, 1.0)[:, None]
+    x = np.where(skew[:, None], x_skew, np.where(apart[:, None], x_par, x_prev))
+    t = np.where(skew, t1, 0.0)
+    Q = np.where(skew[:, None], Q_skew, np.where(apart[:, None], o0 + w_perp, o0))
+    a = np.where(skew, a_skew, np.where(apart, dist, 0.0))
+    return x, t, Q, a
+
+
+@dataclass(frozen=True, eq=False)
+class DHTables:
+    """The standard DH tables of C column orders of one Jacobian (:func:`dh_tables`).
+
+    Attributes:
+        alpha, a, theta, d: (C, n) DH parameters (radians, length unit of the moments).
+        base: (C, 4, 4) transform of frame 0 in the world.
+        orders: (C, n) the column realized by each joint (0-based).
+        frames: (C, n + 1, 4, 4) frames 0..n at q = 0.
+        directions, points: (C, n, 3) the realized axes (in table order) and their points
+            closest to the origin.
+    """
+
+    alpha: np.ndarray
+    a: np.ndarray
+    theta: np.ndarray
+    d: np.ndarray
+    base: np.ndarray
+    orders: np.ndarray
+    frames: np.ndarray
+    directions: np.ndarray
+    points: np.ndarray
+
+    def __len__(self) -> int:
+        """Number of tables C."""
+        return int(self.alpha.shape[0])
+
+    def table(self, index: int) -> DHTable:
+        """Table ``index`` as a :class:`DHTable`."""
+        i = int(index)
+        return DHTable(
+            alpha=self.alpha[i].copy(),
+            a=self.a[i].copy(),
+            theta=self.theta[i].copy(),
+            d=self.d[i].copy(),
+            base=self.base[i].copy(),
+            order=tuple(int(k) for k in self.orders[i]),
+            frames=self.frames[i].copy(),
+            directions=self.directions[i].copy(),
+            points=self.points[i].copy(),
+        )
+
+
+def dh_tables(
+    J: np.ndarray,
+    orders: np.ndarray,
+    *,
+    signs: np.ndarray | None = None,
+    tip_length: float = 0.0,
+    tol: float = 1e-6,
+) -> DHTables:
+    """The standard DH tables of many column orders (and sign patterns) of one Jacobian.
+
+    Row c is :func:`dh_from_jacobian` of J with column j multiplied by ``signs[c, j]`` and
+    ``order=orders[c]`` (that function is this one with C = 1), computed for all rows at
+    once: the frames are built joint by joint, each step vectorized over the C tables.
+
+    Args:
+        J: (6, n) line Jacobian [d_i; m_i].
+        orders: (C, n) permutations of 0..n-1 (validated).
+        signs: optional (C, n) column signs +-1 (flipping a column flips its line's
+            direction and moment).
+        tip_length: d_n of every table (length unit).
+        tol: tolerance of the line check (see :func:`lines_from_jacobian`).
+
+    Raises:
+        DesignError: J is not a line Jacobian, or a row of ``orders`` is not a permutation.
+    """
+    d_all, m_all = lines_from_jacobian(J, tol)
+    n = d_all.shape[0]
+    try:
+        perm = np.asarray(orders, dtype=np.int64).reshape(-1, n)
+    except (TypeError, ValueError) as e:
+        raise DesignError(f"the column orders must be (C, {n}) integers, got {orders!r}") from e
+    bad = np.flatnonzero(np.any(np.sort(perm, axis=1) != np.arange(n), axis=1))
+    if bad.size:
+        _check_order(perm[bad[0]], n)  # raises with the message for that order
+    C = perm.shape[0]
+    z = d_all[perm]
+    mm = m_all[perm]
+    if signs is not None:
+        s = np.take_along_axis(np.asarray(signs, dtype=float).reshape(C, n), perm, axis=1)
+        z, mm = z * s[..., None], mm * s[..., None]
+    p = _cross(z, mm)  # closest points to the origin
+    alpha, a, theta, dd = (np.zeros((C, n)) for _ in range(4))
+    # Frame 0: on the first axis, at the foot of the common normal to the second axis.
+    ref = np.eye(3)[np.argmin(np.abs(z[:, 0]), axis=1)]
+    x_guess = _cross(z[:, 0], ref)
+    x_guess /= _norm(x_guess)[:, None]
+    frames = np.empty((C, n + 1, 4, 4))
+    if n > 1:
+        first = _normal(z[:, 0], p[:, 0], z[:, 1], p[:, 1], x_guess)
+        x0, t = first[0], first[1]
+        o0 = p[:, 0] + t[:, None] * z[:, 0]
+    else:
+        x0, o0 = x_guess, p[:, 0]
+    frames[:, 0] = _frames(x0, z[:, 0], o0)
+    x_prev, o_prev = x0, o0
+    for k in range(1, n):
+        if k == 1:  # frame 0 is the foot of the first normal with x_0 along it
+            x, _, Q, ak = first
+            t = np.zeros(C)
+            theta[:, 0] = 0.0
+        else:
+            x, t, Q, ak = _normal(z[:, k - 1], o_prev, z[:, k], p[:, k], x_prev)
+            theta[:, k - 1] = _angle(x_prev, x, z[:, k - 1])
+        dd[:, k - 1] = t
+        a[:, k - 1] = ak
+        alpha[:, k - 1] = _angle(z[:, k - 1], z[:, k], x)
+        frames[:, k] = _frames(x, z[:, k], Q)
+        x_prev, o_prev = x, Q
+    dd[:, n - 1] = float(tip_length)
+    frames[:, n] = frames[:, n - 1]
+    frames[:, n, :3, 3] += tip_length * z[:, n - 1]
+    return DHTables(
+        alpha=alpha,
+        a=a,
+        theta=theta,
+        d=dd,
+        base=frames[:, 0].copy(),
+        orders=perm,
+        frames=frames,
+        directions=z,
+        points=p,
+    )
 
 
 def dh_from_jacobian(
@@ -236,54 +388,12 @@ def dh_from_jacobian(
         tol: tolerance of the line check (see :func:`lines_from_jacobian`).
 
     Returns:
-        A :class:`DHTable`; ``to_csv()`` gives the file the loader reads.
+        A :class:`DHTable`; ``to_csv()`` gives the file the loader reads. (Many orders at
+        once: :func:`dh_tables`, of which this is the one-order case.)
     """
-    d_all, m_all = lines_from_jacobian(J, tol)
-    n = d_all.shape[0]
-    perm = _check_order(order, n)
-    z = d_all[list(perm)]
-    p = np.cross(z, m_all[list(perm)])  # closest points to the origin
-    alpha, a, theta, dd = (np.zeros(n) for _ in range(4))
-    # Frame 0: on the first axis, at the foot of the common normal to the second axis.
-    ref = np.eye(3)[int(np.argmin(np.abs(z[0])))]
-    x_guess = np.cross(z[0], ref)
-    x_guess /= np.linalg.norm(x_guess)
-    first = None
-    if n > 1:
-        first = _normal(z[0], p[0], z[1], p[1], x_guess)
-        x0, t, _, _ = first
-        o0 = p[0] + t * z[0]
-    else:
-        x0, o0 = x_guess, p[0]
-    frames = [_frame(x0, z[0], o0)]
-    x_prev, o_prev = x0, o0
-    for k in range(1, n):
-        if k == 1:  # frame 0 is the foot of the first normal with x_0 along it
-            x, _, Q, ak = first
-            t = 0.0
-        else:
-            x, t, Q, ak = _normal(z[k - 1], o_prev, z[k], p[k], x_prev)
-        theta[k - 1] = 0.0 if k == 1 else _angle(x_prev, x, z[k - 1])
-        dd[k - 1] = t
-        a[k - 1] = ak
-        alpha[k - 1] = _angle(z[k - 1], z[k], x)
-        frames.append(_frame(x, z[k], Q))
-        x_prev, o_prev = x, Q
-    dd[n - 1] = float(tip_length)
-    last = frames[-1].copy()
-    last[:3, 3] += tip_length * z[n - 1]
-    frames.append(last)
-    return DHTable(
-        alpha=alpha,
-        a=a,
-        theta=theta,
-        d=dd,
-        base=frames[0],
-        order=perm,
-        frames=np.array(frames),
-        directions=z,
-        points=p,
-    )
+    d_all, _ = lines_from_jacobian(J, tol)
+    perm = _check_order(order, d_all.shape[0])
+    return dh_tables(J, np.array([perm]), tip_length=tip_length, tol=tol).table(0)
 
 
 def parse_order(text: str, n: int) -> tuple[int, ...]:

@@ -191,6 +191,45 @@ def inertia_tensor(row: np.ndarray) -> np.ndarray:
     return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]], dtype=float)
 
 
+def standard_links(alpha: Any, a: Any, theta: Any, d: Any) -> np.ndarray:
+    """Standard DH link transforms Rz(theta) Tz(d) Tx(a) Rx(alpha), shape (..., 4, 4).
+
+    Vectorized over any leading shape of the (equal-shaped) parameter arrays; each entry is
+    the one nonzero product of the matrix product (the same floats).
+    """
+    alpha, a, theta, d = (np.asarray(v, dtype=float) for v in (alpha, a, theta, d))
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, 0], T[..., 0, 1], T[..., 0, 2], T[..., 0, 3] = ct, -st * ca, st * sa, ct * a
+    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st, ct * ca, -ct * sa, st * a
+    T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = sa, ca, d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def standard_placements(
+    alpha: Any, a: Any, theta: Any, d: Any, base: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint placements and tip transform of standard DH chains, batched over rows.
+
+    Args:
+        alpha: (..., n) link twists (radians).
+        a: (..., n) link lengths.
+        theta: (..., n) joint angle offsets (radians).
+        d: (..., n) link offsets.
+        base: (..., 4, 4) base transforms.
+
+    Returns:
+        (placements (..., n, 4, 4), tip (..., 4, 4)): placement i is joint i's frame in the
+        frame of joint i - 1 (of the world for i = 0: the base), as :func:`link_transforms`
+        gives :func:`build_model`.
+    """
+    after = standard_links(alpha, a, theta, d)
+    placements = np.concatenate([np.asarray(base, dtype=float)[..., None, :, :],
+                                 after[..., :-1, :, :]], axis=-3)
+    return placements, after[..., -1, :, :]
+
+
 def link_transforms(dh: dict) -> tuple[list[np.ndarray], np.ndarray]:
     """Fixed transforms of a DH chain: joint placements (each relative to its parent) and tip.
 
@@ -200,20 +239,14 @@ def link_transforms(dh: dict) -> tuple[list[np.ndarray], np.ndarray]:
     """
     n = len(dh["alpha"])
     alpha, a, theta, d = dh["alpha"], dh["a"], dh["theta"], dh["d"]
-    placements = []
     if dh["convention"] == "standard":
-        after = [_rz(theta[i]) @ _trans(0, 0, d[i]) @ _trans(a[i], 0, 0) @ _rx(alpha[i])
-                 for i in range(n)]
-        placements.append(dh["base"].copy())
-        placements.extend(after[:-1])
-        tip = after[-1]
-    else:
-        before = [_rx(alpha[i]) @ _trans(a[i], 0, 0) for i in range(n)]
-        after = [_rz(theta[i]) @ _trans(0, 0, d[i]) for i in range(n)]
-        placements.append(dh["base"] @ before[0])
-        placements.extend(after[i - 1] @ before[i] for i in range(1, n))
-        tip = after[-1]
-    return placements, tip
+        placements, tip = standard_placements(alpha, a, theta, d, dh["base"])
+        return list(placements), tip
+    before = [_rx(alpha[i]) @ _trans(a[i], 0, 0) for i in range(n)]
+    after = [_rz(theta[i]) @ _trans(0, 0, d[i]) for i in range(n)]
+    placements = [dh["base"] @ before[0]]
+    placements.extend(after[i - 1] @ before[i] for i in range(1, n))
+    return placements, after[-1]
 
 
 def build_model(dh: dict, name: str = "dh_arm") -> Any:

@@ -2,7 +2,8 @@
 
 Work is a grid of tasks (candidate block, sample block) run by
 :func:`fault_tolerance.engine.map_chunks`. A task realizes its candidates as DH arms
-(:func:`fault_tolerance.dh_from_jacobian`, built in memory as Pinocchio models), checks the
+(:func:`fault_tolerance.design.dh_tables`, all of the block at once), evaluates them as one batched
+chain with the placements of their Pinocchio models (:class:`~.arms.ArmBatch`), checks the
 design point (sample block 0 only), draws its sample block from (seed, block) alone with the
 map's sampler, runs the kernel and returns a :class:`~.measures.Partial` per candidate. The
 driver merges the partials of each candidate in sample-block order, so the result is the same
@@ -13,17 +14,19 @@ from __future__ import annotations
 
 import functools
 import math
+import uuid
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from ..analysis import bound, null_space, rho_from_null_space
-from ..design.realize import dh_from_jacobian
+from ..analysis import bound, null_spaces_batch, rho_from_null_space
+from ..design.realize import DHTables, dh_tables
 from ..engine import map_chunks
 from ..errors import InputError, ProblemTooLarge
 from ..mapping.sampling import CHUNK_SIZE, chunk_configurations
-from .candidates import candidate_jacobian, make_candidates
+from .arms import ArmBatch
+from .candidates import make_candidates
 from .measures import (
     finalize,
     keep_count,
@@ -44,21 +47,54 @@ DEFAULT_PARETO = ("pre_w_mean", "post_w_mean")
 TASK_CONFIGURATIONS = 2**14
 
 
-def _design_check(mech: Any, J: np.ndarray, max_failures: int) -> tuple[np.ndarray, float]:
-    """Worst rho per f of the arm at q = 0 and max |rho_arm - rho_J| over all subsets."""
-    N_arm = null_space(mech.jacobian(mech.q0))
-    N_des = null_space(J)
-    worst = np.empty(max_failures)
-    err = 0.0
+def _design_check(
+    arms: ArmBatch, tables: DHTables, J: np.ndarray, signs: np.ndarray, max_failures: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Worst rho per f of each arm at q = 0 and max |rho_arm - rho_J| over all subsets.
+
+    Returns:
+        (worst (C, K), error (C,)): the arms' worst rho per f = 1..K and, per arm, the
+        largest difference from rho of the designed columns in the arm's order (signs
+        applied) over every subset of f <= K joints.
+    """
+    n = J.shape[1]
+    J_arm = arms.jacobians(np.zeros((1, n)))[:, 0]
+    J_des = np.take_along_axis((J[None] * signs[:, None, :]), tables.orders[:, None, :], axis=2)
+    N_arm, N_des = null_spaces_batch(J_arm), null_spaces_batch(J_des)
+    worst = np.empty((len(arms), max_failures))
+    err = np.zeros(len(arms))
     for f in range(1, max_failures + 1):
         r_arm = rho_from_null_space(N_arm, f)
-        err = max(err, float(np.max(np.abs(r_arm - rho_from_null_space(N_des, f)))))
-        worst[f - 1] = float(np.min(r_arm))
+        err = np.maximum(err, np.max(np.abs(r_arm - rho_from_null_space(N_des, f)), axis=1))
+        worst[:, f - 1] = np.min(r_arm, axis=1)
     return worst, err
+
+
+#: (key, (tables, arms)) of the last candidate block realized in this process: the sample
+#: blocks of a candidate block are consecutive tasks, so in process each block is realized
+#: once. One tuple, replaced whole (safe when tasks run in threads).
+_LAST_BLOCK: list[Any] = [None]
+
+
+def _block_arms(spec: dict, cb: int, lo: int, hi: int, signs: np.ndarray):
+    """The DH tables and :class:`~.arms.ArmBatch` of candidates lo..hi (cached by block)."""
+    key = (spec["token"], cb)
+    entry = _LAST_BLOCK[0]
+    if entry is None or entry[0] != key:
+        tables = dh_tables(spec["jacobian"], spec["orders"][lo:hi], signs=signs,
+                           tip_length=spec["tip_length"])
+        entry = (key, (tables, ArmBatch.from_tables(tables)))
+        _LAST_BLOCK[0] = entry
+    return entry[1]
 
 
 def rank_task(spec: dict, chunk: int) -> tuple[Any, np.ndarray | None, np.ndarray | None]:
     """One task: candidate block and sample block ``divmod(chunk, sample_blocks)``.
+
+    The block's candidates are realized together (:func:`fault_tolerance.design.dh_tables`) and
+    evaluated as one batched chain (:class:`~.arms.ArmBatch`, the placements of their
+    Pinocchio models); each candidate's values depend only on its own arm and the samples,
+    not on the block it is in.
 
     Args:
         spec: plain data (the Jacobian, candidate orders and signs, sampling settings).
@@ -78,23 +114,15 @@ def rank_task(spec: dict, chunk: int) -> tuple[Any, np.ndarray | None, np.ndarra
         np.full(n, -np.pi), np.full(n, np.pi), spec["seed"], sb, spec["sample_block"],
         spec["samples"],
     )
-    values, singular = [], []
-    d_rho, d_err = [], []
-    for c in range(lo, hi):
-        order = spec["orders"][c].astype(np.int64)
-        J = candidate_jacobian(spec["jacobian"], spec["signs"][c])
-        table = dh_from_jacobian(J, order=order, tip_length=spec["tip_length"])
-        mech = table.mechanism()
-        if sb == 0:
-            w, e = _design_check(mech, J[:, order], K)
-            d_rho.append(w)
-            d_err.append(e)
-        v, s = sample_quantities(mech.jacobians(qs), K)
-        values.append(v)
-        singular.append(s)
-    part = reduce_block(np.stack(values), np.stack(singular), spec["keep"])
+    signs = spec["signs"][lo:hi].astype(float)
+    tables, arms = _block_arms(spec, cb, lo, hi, signs)
+    Js = arms.jacobians(qs)
+    C, B = Js.shape[:2]
+    values, singular = sample_quantities(Js.reshape(C * B, *Js.shape[2:]), K)
+    part = reduce_block(values.reshape(C, B, -1), singular.reshape(C, B), spec["keep"])
     if sb == 0:
-        return part, np.array(d_rho), np.array(d_err)
+        d_rho, d_err = _design_check(arms, tables, spec["jacobian"], signs, K)
+        return part, d_rho, d_err
     return part, None, None
 
 
@@ -221,6 +249,7 @@ def rank(
         "seed": int(seed),
         "max_failures": K,
         "keep": k,
+        "token": uuid.uuid4().hex,  # names this run's candidate blocks in the arms cache
     }
     state = {"configs": 0, "blocks": np.zeros(cbs, dtype=np.int64), "cands": 0}
 
