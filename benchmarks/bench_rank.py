@@ -1,7 +1,14 @@
 """Benchmark: ``ft.rank`` of the 7R design of eq. (11), CI size and the 7! x 2,000 goal.
 
-Run: ``.venv/bin/python benchmarks/bench_rank.py [--full] [--subset N]``
+Run: ``.venv/bin/python benchmarks/bench_rank.py [--full] [--subset N] [--paths]``
 
+0. The candidate path, old vs new, same process and candidates: the old task realized each
+   candidate alone (``dh_from_jacobian``), built its Pinocchio model and chain
+   (``DHTable.mechanism()``, ``Mechanism.jacobians``) and checked the design point per arm;
+   ``rank_task`` now realizes a block at once (``dh_tables``) and evaluates one batched chain
+   (``ArmBatch``). Both in rank's candidate blocks; printed: the ratio of CPU and wall time
+   and the largest differences of the measures, at the notebook's size (5,040 orders x 16
+   samples) and at the goal's (24 orders x 2,000).
 1. CI size: 120 orders x 200 samples, f = 1, in process and with ``workers=2`` (goal <= 60 s).
 2. Baseline in the same process: the same first candidates measured by a plain loop
    (realize, Mechanism.jacobians, kernel, and sigma_min after each column deletion by one SVD
@@ -22,8 +29,18 @@ import time
 import numpy as np
 
 import fault_tolerance as ft
+from fault_tolerance.analysis import null_space, rho_from_null_space
 from fault_tolerance.kernel import worst_case
 from fault_tolerance.mapping.sampling import chunk_configurations
+from fault_tolerance.ranking.candidates import all_orders, candidate_jacobian
+from fault_tolerance.ranking.measures import (
+    finalize,
+    keep_count,
+    measure_names,
+    reduce_block,
+    sample_quantities,
+)
+from fault_tolerance.ranking.run import TASK_CONFIGURATIONS, rank_task
 from fault_tolerance.ranking.source import resolve_source
 
 
@@ -47,12 +64,74 @@ def baseline(J: np.ndarray, orders: np.ndarray, samples: int, seed: int) -> np.n
     return np.array(out)
 
 
+def old_task(spec: dict) -> tuple:
+    """The rank task before batching (one candidate block, sample block 0), kept as baseline."""
+    n = spec["orders"].shape[1]
+    qs = chunk_configurations(np.full(n, -np.pi), np.full(n, np.pi), spec["seed"], 0,
+                              spec["sample_block"], spec["samples"])
+    values, singular, d_rho, d_err = [], [], [], []
+    for c in range(spec["orders"].shape[0]):
+        order = spec["orders"][c].astype(np.int64)
+        J = candidate_jacobian(spec["jacobian"], spec["signs"][c])
+        mech = ft.dh_from_jacobian(J, order=order, tip_length=spec["tip_length"]).mechanism()
+        N_arm, N_des = null_space(mech.jacobian(mech.q0)), null_space(J[:, order])
+        r_arm = rho_from_null_space(N_arm, 1)
+        d_err.append(np.max(np.abs(r_arm - rho_from_null_space(N_des, 1))))
+        d_rho.append([r_arm.min()])
+        v, s = sample_quantities(mech.jacobians(qs), spec["max_failures"])
+        values.append(v)
+        singular.append(s)
+    part = reduce_block(np.stack(values), np.stack(singular), spec["keep"])
+    return part, np.array(d_rho), np.array(d_err)
+
+
+def task_spec(J: np.ndarray, orders: np.ndarray, samples: int) -> dict:
+    """The plain-data spec of one task holding every candidate and every sample."""
+    return {
+        "jacobian": J, "orders": orders.astype(np.int8),
+        "signs": np.ones(orders.shape, dtype=np.int8), "tip_length": 0.0,
+        "samples": samples, "sample_block": samples, "sample_blocks": 1,
+        "candidate_block": len(orders), "seed": 0, "max_failures": 1,
+        "keep": keep_count(samples), "token": f"bench-{len(orders)}-{samples}",
+    }
+
+
+def compare_paths(J: np.ndarray, orders: np.ndarray, samples: int) -> None:
+    """Old and new task bodies on the same candidates, in rank's candidate blocks."""
+    block = max(1, TASK_CONFIGURATIONS // samples)
+    specs = [task_spec(J, orders[i:i + block], samples) for i in range(0, len(orders), block)]
+    wo, co, old = timed(lambda: [old_task(sp) for sp in specs])
+    wn, cn, new = timed(lambda: [rank_task(sp, 0) for sp in specs])
+    m_old = np.concatenate([finalize(r[0]) for r in old])
+    m_new = np.concatenate([finalize(r[0]) for r in new])
+    names = measure_names(1)
+    smin = np.array(["post_smin" in nm for nm in names])
+    rel = np.abs(m_new - m_old) / np.maximum(np.abs(m_old), 1e-300)
+    rel[np.isnan(m_old) & np.isnan(m_new)] = 0.0
+    d_rho = max(np.abs(a[1] - b[1]).max() for a, b in zip(old, new))
+    C = len(orders)
+    print(f"{C:5d} orders x {samples:5d} samples: old {co:7.2f} s cpu ({co / C * 1e3:6.2f} ms "
+          f"per arm), wall {wo:7.2f} s;  new {cn:6.2f} s cpu ({cn / C * 1e3:5.2f} ms per arm), "
+          f"wall {wn:6.2f} s;  ratio cpu {co / cn:5.1f}x  wall {wo / wn:5.1f}x")
+    print(f"      same measures: max relative difference {rel[:, ~smin].max():.1e} (w, rho, "
+          f"pre sigma_min), post_smin {np.abs(m_new - m_old)[:, smin].max():.1e} absolute "
+          f"(eigenvalues of G - c c^T: ~sqrt(eps) |J|); design rho {d_rho:.1e}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true", help="run all 5,040 orders x 2,000")
     ap.add_argument("--subset", type=int, default=240, help="orders of the extrapolated run")
+    ap.add_argument("--paths", action="store_true", help="only the old vs new candidate path")
     args = ap.parse_args()
     J = resolve_source("eq11-jacobian").jacobian
+
+    print("== candidate path: old (a Pinocchio model per arm) vs new (one batched chain) ==")
+    rank_task(task_spec(J, all_orders(7)[:8], 8), 0)  # imports outside the timings
+    compare_paths(J, all_orders(7), 16)
+    compare_paths(J, all_orders(7)[::210], 2000)
+    if args.paths:
+        return
 
     print("== CI size: 120 orders x 200 samples, f = 1 ==")
     w, c, r1 = timed(lambda: ft.rank(J, orders=120, samples=200))

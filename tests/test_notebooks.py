@@ -36,7 +36,14 @@ ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 
 
 class NotebookFailure(Exception):
-    """A notebook cell raised, timed out or killed the kernel; the message says which and why."""
+    """A notebook cell raised, timed out or killed the kernel; the message says which and why.
+
+    ``notebook`` is the notebook as executed up to the failure (outputs included).
+    """
+
+    def __init__(self, message: str, notebook=None) -> None:
+        super().__init__(message)
+        self.notebook = notebook
 
 
 def _kernel_env(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -64,7 +71,7 @@ def run_notebook(path: Path, cwd: Path, timeout: int = CELL_TIMEOUT):
     try:
         client.execute()
     except (CellExecutionError, CellTimeoutError, DeadKernelError) as e:
-        raise NotebookFailure(_describe_failure(path, nb, e)) from None
+        raise NotebookFailure(_describe_failure(path, nb, e), nb) from None
     return nb
 
 
@@ -97,29 +104,37 @@ def _stream_text(nb) -> str:
 
 @pytest.fixture(scope="session")
 def kernel_python(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
-    """Run a one-cell notebook once and check that the kernel is this interpreter.
+    """Run one probe notebook once: the kernel is this interpreter, and a broken cell fails.
 
     The check is on ``sys.prefix`` (the virtualenv), ``sys.executable`` and the kernel's
     cwd and MPLBACKEND, so a "python3" kernelspec that points elsewhere (a user-wide
-    kernel.json, a system python) is caught before any notebook runs.
+    kernel.json, a system python) is caught before any notebook runs. The same kernel start
+    then runs a failing cell (the runner must fail it, naming the cell and the error) and a
+    cell after it (which must not run); the failure message is returned as ``"failure"``.
     """
     mp = pytest.MonkeyPatch()
     _kernel_env(mp)
     try:
         tmp = tmp_path_factory.mktemp("kernel_check")
         path = _write_notebook(
-            tmp / "probe.ipynb",
+            tmp / "broken.ipynb",
             [
                 "import os, sys\n"
                 "print('prefix=' + sys.prefix)\n"
                 "print('executable=' + sys.executable)\n"
                 "print('cwd=' + os.getcwd())\n"
-                "print('mpl=' + os.environ.get('MPLBACKEND', ''))"
+                "print('mpl=' + os.environ.get('MPLBACKEND', ''))",
+                "x = 1",
+                "assert x == 2, 'x is not two'",
+                "print('never runs')",
             ],
         )
-        nb = run_notebook(path, tmp, timeout=120)
+        with pytest.raises(NotebookFailure) as failed:
+            run_notebook(path, tmp, timeout=120)
     finally:
         mp.undo()
+    nb = failed.value.notebook
+    assert not nb.cells[3].get("outputs") and nb.cells[3].get("execution_count") is None
     info = dict(
         line.split("=", 1) for line in _stream_text(nb).splitlines() if "=" in line
     )
@@ -130,6 +145,7 @@ def kernel_python(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     assert os.path.realpath(info["executable"]) == os.path.realpath(sys.executable)
     assert Path(info["cwd"]).resolve() == tmp.resolve()
     assert info["mpl"] == "Agg"
+    info["failure"] = str(failed.value)
     return info
 
 
@@ -137,17 +153,10 @@ def test_kernel_is_this_python(kernel_python: dict[str, str]) -> None:
     assert os.path.realpath(kernel_python["prefix"]) == os.path.realpath(sys.prefix)
 
 
-def test_failing_cell_fails_with_its_error(tmp_path: Path, monkeypatch, kernel_python) -> None:
+def test_failing_cell_fails_with_its_error(kernel_python: dict[str, str]) -> None:
     """The runner cannot pass a broken notebook: the error names the cell and the exception."""
-    _kernel_env(monkeypatch)
-    path = _write_notebook(
-        tmp_path / "broken.ipynb",
-        ["x = 1", "assert x == 2, 'x is not two'", "print('never runs')"],
-    )
-    with pytest.raises(NotebookFailure) as info:
-        run_notebook(path, tmp_path, timeout=60)
-    message = str(info.value)
-    assert "broken.ipynb: cell 1 failed" in message
+    message = kernel_python["failure"]
+    assert "broken.ipynb: cell 2 failed" in message
     assert "AssertionError" in message and "x is not two" in message
     assert "assert x == 2" in message  # the failing cell's source
     assert "\x1b[" not in message

@@ -56,6 +56,11 @@ class ArmBatch:
         """Number of arms C."""
         return int(self.rotations.shape[0])
 
+    def __getitem__(self, index: slice) -> ArmBatch:
+        """The arms of a slice (views)."""
+        return ArmBatch(self.rotations[index], self.translations[index],
+                        self.tip_rotation[index], self.tip_translation[index])
+
     def jacobians(self, qs: np.ndarray) -> np.ndarray:
         """Spatial tip Jacobians of every arm at every configuration, shape (C, B, 6, n).
 

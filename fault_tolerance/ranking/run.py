@@ -45,6 +45,9 @@ DEFAULT_SCORE = "post_w_mean"
 DEFAULT_PARETO = ("pre_w_mean", "post_w_mean")
 #: Target configurations per task (candidate block size x sample block size).
 TASK_CONFIGURATIONS = 2**14
+#: Configurations evaluated at once inside a task (arms x samples; per-configuration values
+#: do not depend on it): 16,384 at once was 1.4x slower than 4,096 (memory traffic).
+EVAL_CONFIGURATIONS = 2**12
 
 
 def _design_check(
@@ -116,10 +119,16 @@ def rank_task(spec: dict, chunk: int) -> tuple[Any, np.ndarray | None, np.ndarra
     )
     signs = spec["signs"][lo:hi].astype(float)
     tables, arms = _block_arms(spec, cb, lo, hi, signs)
-    Js = arms.jacobians(qs)
-    C, B = Js.shape[:2]
-    values, singular = sample_quantities(Js.reshape(C * B, *Js.shape[2:]), K)
-    part = reduce_block(values.reshape(C, B, -1), singular.reshape(C, B), spec["keep"])
+    C, B = len(arms), qs.shape[0]
+    values = np.empty((C, B, len(quantity_names(K))))
+    singular = np.empty((C, B), dtype=bool)
+    step = max(1, EVAL_CONFIGURATIONS // B)  # arms per evaluation, to stay in cache
+    for a in range(0, C, step):
+        Js = arms[a : a + step].jacobians(qs)
+        v, s = sample_quantities(Js.reshape(-1, *Js.shape[2:]), K)
+        values[a : a + step] = v.reshape(-1, B, v.shape[1])
+        singular[a : a + step] = s.reshape(-1, B)
+    part = reduce_block(values, singular, spec["keep"])
     if sb == 0:
         d_rho, d_err = _design_check(arms, tables, spec["jacobian"], signs, K)
         return part, d_rho, d_err
