@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import uuid
 
 import numpy as np
 
@@ -92,7 +93,7 @@ def task_spec(J: np.ndarray, orders: np.ndarray, samples: int) -> dict:
         "signs": np.ones(orders.shape, dtype=np.int8), "tip_length": 0.0,
         "samples": samples, "sample_block": samples, "sample_blocks": 1,
         "candidate_block": len(orders), "seed": 0, "max_failures": 1,
-        "keep": keep_count(samples), "token": f"bench-{len(orders)}-{samples}",
+        "keep": keep_count(samples), "token": uuid.uuid4().hex,
     }
 
 

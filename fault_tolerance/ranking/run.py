@@ -81,9 +81,9 @@ _LAST_BLOCK: list[Any] = [None]
 
 def _block_arms(spec: dict, cb: int, lo: int, hi: int, signs: np.ndarray):
     """The DH tables and :class:`~.arms.ArmBatch` of candidates lo..hi (cached by block)."""
-    key = (spec["token"], cb)
+    key = (spec.get("token"), cb)  # a spec without a token (not from rank) is not cached
     entry = _LAST_BLOCK[0]
-    if entry is None or entry[0] != key:
+    if entry is None or entry[0] != key or key[0] is None:
         tables = dh_tables(spec["jacobian"], spec["orders"][lo:hi], signs=signs,
                            tip_length=spec["tip_length"])
         entry = (key, (tables, ArmBatch.from_tables(tables)))
