@@ -35,6 +35,7 @@ different robots beyond the tolerance.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -135,6 +136,12 @@ def _canonical_signs(A: np.ndarray, K: np.ndarray, tol: float) -> np.ndarray | N
     return s
 
 
+@functools.lru_cache(maxsize=16)
+def _upper(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the strict upper triangle of an (n, n) matrix (cached: one per n)."""
+    return np.triu_indices(n, 1)
+
+
 def equivalence_key(A: np.ndarray, K: np.ndarray, decimals: int = KEY_DECIMALS) -> bytes | None:
     """A key equal for congruent, sign-flipped or mirrored ordered line sets (or None).
 
@@ -151,7 +158,7 @@ def equivalence_key(A: np.ndarray, K: np.ndarray, decimals: int = KEY_DECIMALS) 
     if s is None:
         return None
     A2, K2 = s[:, None] * A * s, s[:, None] * K * s
-    flat = K2[np.triu_indices_from(K2, 1)]
+    flat = K2[_upper(K2.shape[0])]
     big = flat[np.abs(flat) > tol]
     if big.size and big[0] < 0:  # mirror image: K -> -K
         K2 = -K2
@@ -217,7 +224,8 @@ def make_candidates(
     for c in range(generated):
         o, s = all_o[c], all_s[c][all_o[c]]
         sa = s[:, None] * s
-        key = equivalence_key(A0[np.ix_(o, o)] * sa, K0[np.ix_(o, o)] * sa)
+        ix = (o[:, None], o[None, :])
+        key = equivalence_key(A0[ix] * sa, K0[ix] * sa)
         if key is not None and key in first:
             dup[first[key]] += 1
             continue
