@@ -15,6 +15,12 @@ QV = [float(v) for v in Q.split(",")]
 P = "0.01,0.01,0.01,0.1,0.01,0.01,0.01"
 
 
+@pytest.fixture
+def panda(load_robot):
+    """The Panda without meshes (the inertias and kinematics are the same)."""
+    return load_robot("panda")
+
+
 def test_default_json_names_the_locked_mode(run_cli):
     code, out, _ = run_cli("analyze", "table2-7r", "--json")
     assert code == 0
@@ -23,8 +29,8 @@ def test_default_json_names_the_locked_mode(run_cli):
     assert "free_swinging" not in data
 
 
-def test_free_and_both_json(run_cli):
-    mech = ft.load("panda")
+def test_free_and_both_json(run_cli, load_robot):
+    mech = load_robot("panda")
     J, M = mech.jacobian(QV), mech.mass_matrix(QV)
     code, out, err = run_cli("analyze", "panda", "--q", Q, "--failure-mode", "free", "--json")
     assert code == 0, err
@@ -86,7 +92,8 @@ def test_both_text_side_by_side_and_plot(run_cli, tmp_path):
     "argv, message",
     [
         (["table2-7r", "--failure-mode", "free"],
-         "error: --failure-mode free needs link inertias: table2-7r is a DH table"),
+         "error: --failure-mode free needs link masses and inertias, and table2-7r is a DH "
+         "table without mass columns; add mass, com_x, com_y, com_z and inertia_xx"),
         (["table1-gsp7", "--failure-mode", "both"], "a strut table"),
         (["table2-7r", "--failure-probability", "0.1,0.2"],
          "error: --failure-probability: 2 failure probabilities for 7 joints"),
@@ -129,8 +136,10 @@ def test_help_has_examples(capsys):
 
 
 @pytest.mark.parametrize("mode", ["free", "both"])
-def test_streamed_json_equals_the_dictionary(run_cli, mode):
+def test_streamed_json_equals_the_dictionary(run_cli, mode, panda):
     """The streamed --json text parses to report_dict(..., failures=...) with the indices."""
+    import dataclasses
+
     from fault_tolerance.cli.analyze import report_dict
     from fault_tolerance.failures import failure_report
     from fault_tolerance.outputs import json_document, to_json
@@ -138,11 +147,29 @@ def test_streamed_json_equals_the_dictionary(run_cli, mode):
     code, out, err = run_cli("analyze", "panda", "--q", Q, "--failures", "2",
                              "--failure-mode", mode, "--failure-probability", P, "--json")
     assert code == 0, err
-    mech = ft.load("panda")
+    mech = panda
     q = np.array(QV)
     report = ft.analyze_mechanism(mech, q, max_failures=2)
     fr = failure_report(report, mass_matrix=mech.mass_matrix(q), failure_mode=mode,
                         probabilities=[float(v) for v in P.split(",")])
+    # the CLI also names the joints free-critical at every configuration (a free last joint)
+    fr = dataclasses.replace(fr, structural_joints=("panda_joint7",))
     expected = json.loads(to_json(json_document("analyze",
                                                 report_dict(mech, q, report, failures=fr))))
     assert json.loads(out) == expected
+
+
+def test_structural_free_critical_joint_is_named(run_cli):
+    """A free last joint is critical at every configuration: analyze names it with the reason."""
+    code, out, err = run_cli("analyze", "panda", "--failure-mode", "both", "--json")
+    assert code == 0, err
+    free = json.loads(out)["free_swinging"]
+    assert free["critical_joints"] == free["structural_critical_joints"] == ["panda_joint7"]
+    code, out, err = run_cli("analyze", "panda", "--failure-mode", "free")
+    assert code == 0, err
+    assert ("panda_joint7 is free-swinging critical at every configuration: a free last joint "
+            "has zero torque") in " ".join(out.split())
+    code, out, err = run_cli("analyze", "panda", "--failure-mode", "free", "--task", "position",
+                             "--json")
+    data = json.loads(out)
+    assert data["critical_joints"] == data["structural_critical_joints"] == []
