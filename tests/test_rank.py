@@ -83,9 +83,10 @@ def test_batched_arms_are_the_pinocchio_models_of_their_tables(eq11):
 
 
 def test_results_do_not_depend_on_the_candidate_block(eq11):
-    kw = dict(orders=6, samples=40, seed=1, sample_block=16, max_failures=1)
+    # 5 candidates in blocks of 2 (the default here), 1 and 3 (an uneven last block)
+    kw = dict(orders=5, samples=20, seed=1, sample_block=10, max_failures=1)
     a = ft.rank(eq11.jacobian, **kw)
-    for block in (1, 4):
+    for block in (1, 3):
         b = ft.rank(eq11.jacobian, candidate_block=block, **kw)
         np.testing.assert_array_equal(a.measures, b.measures)
         np.testing.assert_array_equal(a.design_rho, b.design_rho)
