@@ -27,9 +27,10 @@ from .errors import InputError
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
-#: Members per block inside :func:`worst_case_jacobians` (measured: 0.66 us/config at
-#: 1024, 0.76 at 10,000 for the Gram-Schmidt factor of Panda Jacobians).
-_BLOCK = 1024
+#: Members per block inside :func:`worst_case_jacobians` (worst_case_batch f = 1 on 10k
+#: Panda Jacobians, same-process ratio to the naive loop: 74x at 512, 81-87x at 1024,
+#: 86-97x at 2048 and 96x at 4096; the (m, n, B) temporaries of a block stay in L2).
+_BLOCK = 2048
 
 
 def singular_mask(jacobians: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
@@ -63,7 +64,7 @@ class Factor:
 
     Attributes:
         q: (m, n, B) orthonormal rows (rows of a singular member are meaningless).
-        lower: (m, m, B) the factor L (unit-norm rows).
+        lower: (m, m, B) the factor L (unit-norm rows), or None (``factor(lower=False)``).
         pivots: (m, B) diagonal of L: distance of each equilibrated row from the span of
             the previous ones, in [0, 1].
         row_norms: (m, B) Euclidean norms of the rows of J.
@@ -71,22 +72,23 @@ class Factor:
     """
 
     q: np.ndarray
-    lower: np.ndarray
+    lower: np.ndarray | None
     pivots: np.ndarray
     row_norms: np.ndarray
     singular: np.ndarray
 
 
-def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
+def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Factor:
     """:class:`Factor` of a (B, m, n) stack: Gram-Schmidt applied twice, no SVD.
 
-    The singular test is the one of :func:`singular_mask`: with unit rows E = L Q,
+    ``lower=False`` skips the factor L (``Factor.lower`` is then None; only sigma_min
+    needs it). The singular test is the one of :func:`singular_mask`: with unit rows E = L Q,
     sigma_min(E) <= min(pivots) and sigma_min(E) >= prod(pivots) / sigma_max^(m-1), and
     1 <= sigma_max(E) <= sqrt(m), so the pivots decide the test except in a narrow band,
     where the members get the SVD of E.
     """
     B, m, n = arr.shape
-    A = np.ascontiguousarray(np.moveaxis(arr, 0, -1))
+    A = np.moveaxis(arr, 0, -1).copy(order="C")  # always a copy: modified in place below
     with np.errstate(over="ignore", invalid="ignore"):
         nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
     # a NaN or infinite entry makes its row norm non-finite (so does an overflow), and
@@ -104,31 +106,37 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL) -> Factor:
             nr[:, odd] = scale * np.sqrt(np.einsum("ijb,ijb->ib", unit, unit))
         nr[:, bad] = 1.0
     zero = (nr == 0.0).any(axis=0)
-    E = A / np.where(nr == 0.0, 1.0, nr)[:, None, :]
+    E = A  # a copy of the input: equilibrated in place, then orthogonalized row by row
+    E /= np.where(nr == 0.0, 1.0, nr)[:, None, :] if zero.any() else nr[:, None, :]
     if zero.any():
         E[:, :, zero] = np.eye(m, n)[:, :, None]
-    Q = np.empty_like(E)
-    Lw = np.zeros((m, m, B))
+    Q = E
+    Lw = np.zeros((m, m, B)) if lower else None
     d = np.empty((m, B))
     for i in range(m):
-        v = E[i].copy()
+        v = E[i]
         if i:
             Qi = Q[:i]
             c = np.einsum("kjb,jb->kb", Qi, v)
             v -= np.einsum("kjb,kb->jb", Qi, c)
             c2 = np.einsum("kjb,jb->kb", Qi, v)
             v -= np.einsum("kjb,kb->jb", Qi, c2)
-            Lw[i, :i] = c + c2
+            if lower:
+                Lw[i, :i] = c + c2
         di = np.sqrt(np.einsum("jb,jb->b", v, v))
         d[i] = di
-        Lw[i, i] = di
-        Q[i] = v / np.where(di > 0.0, di, 1.0)
+        if lower:
+            Lw[i, i] = di
+        v *= 1.0 / np.where(di > 0.0, di, 1.0)
     sure = d.min(axis=0) <= rtol
     regular = np.prod(d, axis=0) > rtol * float(m) ** (m / 2.0)
     singular = bad | zero | sure
     band = np.flatnonzero(~singular & ~regular)
     if band.size:
-        singular[band] = _svd_singular(np.moveaxis(E[:, :, band], -1, 0), rtol)
+        # the equilibrated rows of those members again (E now holds Q)
+        sub = np.asarray(arr[band], dtype=float)
+        eq = sub / np.where(nr[:, band] == 0.0, 1.0, nr[:, band]).T[:, :, None]
+        singular[band] = _svd_singular(eq, rtol)
     return Factor(q=Q, lower=Lw, pivots=d, row_norms=nr, singular=singular)
 
 
@@ -201,24 +209,70 @@ def _lower_inverse(M: np.ndarray) -> np.ndarray:
     return X
 
 
+#: Squarings of W in :func:`_lambda_max` (W^128: members whose second eigenvalue is below
+#: ~0.86 of the first are certified; measured 1-3 % fall back on ``eigvalsh``).
+_SQUARINGS = 7
+#: Relative width of the certified interval [theta, upper] on lambda_max in
+#: :func:`_lambda_max` (sigma_min is then accurate to half of it).
+_CERTIFY = 4e-11
+
+
+def _lambda_max(W: np.ndarray) -> np.ndarray:
+    """Largest eigenvalues (B,) of a (B, m, m) stack of symmetric positive definite matrices.
+
+    Certified, no LAPACK call for most members: with A = (W / tr W)^(2^s) (s squarings),
+    the column x of A with the largest diagonal is a power-iteration vector, and
+
+        theta = x^T W x / x^T x <= lambda_max <= tr(W) tr(A)^(1/2^s) = upper
+
+    (a Rayleigh quotient, and lambda_max^(2^s) <= tr(W^(2^s)) for a positive
+    semidefinite W). Where upper - theta <= _CERTIFY theta, theta is returned (relative
+    error below _CERTIFY; measured ~2e-15 against ``eigvalsh``); the other members (second
+    eigenvalue close to the first) get ``eigvalsh``. A has trace 1, so its powers neither
+    overflow nor lose the dominant eigenvalue (>= 6^-128 tr for m = 6) to underflow.
+    """
+    t = np.trace(W, axis1=1, axis2=2)
+    A0 = W / t[:, None, None]
+    A = A0
+    for _ in range(_SQUARINGS):
+        A = A @ A
+    dg = np.diagonal(A, axis1=1, axis2=2)
+    upper = t * np.sum(dg, axis=1) ** (1.0 / 2**_SQUARINGS)
+    x = A[np.arange(A.shape[0]), np.argmax(dg, axis=1)]  # a row = a column (symmetric)
+    # with the trace-1 A0 (entries <= 1, x >= 6^-129): no under- or overflow at any scale
+    theta = t * np.einsum("bi,bi->b", np.einsum("bij,bj->bi", A0, x), x) / np.einsum(
+        "bi,bi->b", x, x)
+    todo = np.flatnonzero(~(upper - theta <= _CERTIFY * theta))
+    if todo.size:
+        theta[todo] = np.linalg.eigvalsh(W[todo])[:, -1]
+    return theta
+
+
 def _sigma_min(fac: Factor, arr: np.ndarray) -> np.ndarray:
     """sigma_min(J) (task units) of the regular members, from the m x m factor.
 
     J = M Q with M = diag(row_norms) L lower triangular, so sigma_min(J) = sigma_min(M)
     = 1 / sqrt(lambda_max(W)), W = M^-T M^-1: the largest eigenvalue of a symmetric m x m
-    matrix (batched ``eigvalsh``, relative accuracy ~ eps), with M^-1 by forward
+    matrix (:func:`_lambda_max`, relative accuracy ~ eps), with M^-1 by forward
     substitution (relative accuracy ~ eps cond(J), like an SVD of J). Singular members
     get NaN here (the caller takes their SVD).
     """
     M = fac.row_norms[:, None, :] * fac.lower
     m, _, B = M.shape
-    M[:, :, fac.singular] = np.eye(m)[:, :, None]
+    if fac.singular.any():
+        M[:, :, fac.singular] = np.eye(m)[:, :, None]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         X = _lower_inverse(M)
-        W = np.einsum("kib,kjb->bij", X, X)
+        # (B, m, m) C-contiguous for the batched matmuls (einsum writing "bij" directly,
+        # or with order="C", is 1.5-3.5x slower than this copy)
+        W = np.ascontiguousarray(np.moveaxis(np.einsum("kib,kjb->ijb", X, X), -1, 0))
     fine = np.isfinite(W).all(axis=(1, 2))
-    lam = np.zeros(B)
-    lam[fine] = np.linalg.eigvalsh(W if fine.all() else W[fine])[:, -1]
+    with np.errstate(all="ignore"):  # a non-finite estimate is not certified
+        if fine.all():
+            lam = _lambda_max(W)
+        else:
+            lam = np.zeros(B)
+            lam[fine] = _lambda_max(W[fine])
     with np.errstate(divide="ignore"):
         out = 1.0 / np.sqrt(lam)
     # over- or underflow of M^-1 (entries beyond ~1e+-150): the SVD of J for those
@@ -271,8 +325,9 @@ def worst_case_jacobians(
     Gram-Schmidt applied twice (:func:`factor`), rho^2 are the principal minors of
     P = I - Q^T Q (:func:`minors_batch`), w(J) is the product of the pivots and the row
     norms. Singular members (:func:`singular_mask`) get NaN and -1 without affecting the
-    others. ``singular_values=False`` skips sigma_min(J) (the only per-configuration
-    LAPACK call, on the m x m factor) and leaves it NaN.
+    others. ``singular_values=False`` skips sigma_min(J) (:func:`_sigma_min`: the m x m
+    factor's inverse, seven batched squarings and ``eigvalsh`` for the 1-3 % it cannot
+    certify; about half the cost of the call for Panda, K = 1) and leaves it NaN.
     """
     arr = np.asarray(jacobians, dtype=float)
     if arr.ndim != 3:
@@ -301,7 +356,7 @@ def worst_case_jacobians(
         return WorstCase(K, *(getattr(two, k)[:1] for k in (
             "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")),
             bounds=two.bounds)
-    fac = factor(arr)
+    fac = factor(arr, lower=singular_values)
     singular = fac.singular
     diag = projector_diagonal(fac)
     rho1 = _clip(diag).T
