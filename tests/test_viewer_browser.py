@@ -1,6 +1,7 @@
 """The viewer in a real headless browser: exported pages and the live server, screenshotted.
 
-Each test renders a page in headless Chromium (WebGL through SwiftShader), saves the
+Each test renders a page in headless Chromium (WebGL through SwiftShader; one browser for
+the module, driven over its DevTools pipe, screenshotted once the picture is still), saves the
 screenshot under test-artifacts/viewer/ and checks the pixels: a substantial count of
 non-background pixels (the arm is drawn), red pixels (the failed joints), and the red
 pixels where the camera model projects the failed joint (the view is framed). A blank
@@ -11,11 +12,16 @@ key and copies it to docs/images/ for the README.
 
 from __future__ import annotations
 
+import base64
+import fcntl
+import json
 import math
 import os
+import select
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +33,13 @@ REPO = Path(__file__).resolve().parent.parent
 ARTIFACTS = REPO / "test-artifacts" / "viewer"
 DOC_IMAGES = REPO / "docs" / "images"
 WIDTH, HEIGHT = 800, 600
-#: Virtual time for the page to load and draw (ms) and the wall-clock limit per shot (s).
-VIRTUAL_TIME_MS = 8000
+#: The wall-clock limit for one DevTools answer (s).
 SHOT_TIMEOUT = 120
+#: A page is drawn when two screenshots in a row, each after two animation frames and
+#: SETTLE_S seconds apart, are the same picture (at most MAX_FRAMES screenshots).
+TWO_FRAMES = "new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
+SETTLE_S = 0.2
+MAX_FRAMES = 20
 #: A pixel is foreground when a channel differs from the row's background by more than this.
 FG_DELTA = 30
 #: Thresholds: foreground pixels (fraction of the image) and red pixels.
@@ -62,22 +72,132 @@ def chromium() -> str:
     return path
 
 
-def screenshot(chromium: str, url: str, name: str) -> Path:
-    """Render ``url`` in headless Chromium and save test-artifacts/viewer/<name>.png."""
+class Browser:
+    """One headless Chromium for the module, driven over the DevTools pipe (no websocket).
+
+    Chromium reads DevTools commands on fd 3 and writes replies on fd 4, each a JSON
+    message ended by a NUL byte (``--remote-debugging-pipe``). bash puts the two pipes on
+    fds 3 and 4 after exec; no ``preexec_fn``, which can deadlock in a threaded xdist worker.
+    Starting Chromium costs seconds, so the module's pages share one browser and one tab.
+    """
+
+    def __init__(self, executable: str) -> None:
+        self.profile = tempfile.TemporaryDirectory(prefix="ft-chromium-")
+        to_read, to_write = os.pipe()  # commands: we write, Chromium reads (its fd 3)
+        from_read, from_write = os.pipe()  # replies: Chromium writes (its fd 4), we read
+        child = [fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 10) for fd in (to_read, from_write)]
+        for fd in (to_read, from_write):
+            os.close(fd)
+        cmd = [
+            executable, "--headless", "--no-sandbox", "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--no-first-run",
+            "--hide-scrollbars", f"--user-data-dir={self.profile.name}",
+            f"--window-size={WIDTH},{HEIGHT}", "--remote-debugging-pipe", "about:blank",
+        ]
+        shell = f'exec "$@" 3<&{child[0]} 4>&{child[1]} {child[0]}<&- {child[1]}>&-'
+        self.log = tempfile.TemporaryFile()  # Chromium's stderr (a pipe could fill up)
+        self.proc = subprocess.Popen(["bash", "-c", shell, "bash", *cmd], pass_fds=child,
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                     stderr=self.log)
+        for fd in child:
+            os.close(fd)
+        self._write, self._read = to_write, from_read
+        self._buffer = b""
+        self._id = 0
+        self._events: list[dict] = []
+        self.session = None
+        targets = self.call("Target.getTargets")["targetInfos"]
+        page = next(t for t in targets if t["type"] == "page")
+        self.session = self.call("Target.attachToTarget", targetId=page["targetId"],
+                                 flatten=True)["sessionId"]
+        self.call("Page.enable")
+        self.call("Emulation.setDeviceMetricsOverride", width=WIDTH, height=HEIGHT,
+                  deviceScaleFactor=1, mobile=False)
+
+    def _message(self, deadline: float) -> dict:
+        while b"\0" not in self._buffer:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([self._read], [], [], left)[0]:
+                raise TimeoutError(f"chromium did not answer within {SHOT_TIMEOUT} s")
+            chunk = os.read(self._read, 1 << 20)
+            if not chunk:
+                self.log.seek(0)
+                raise RuntimeError(f"chromium exited: {self.log.read()[-2000:]!r}")
+            self._buffer += chunk
+        message, self._buffer = self._buffer.split(b"\0", 1)
+        return json.loads(message)
+
+    def call(self, method: str, **params):
+        """Send one DevTools command (to the page once attached) and return its result."""
+        self._id += 1
+        message = {"id": self._id, "method": method, "params": params}
+        if self.session is not None and not method.startswith(("Target.", "Browser.")):
+            message["sessionId"] = self.session
+        os.write(self._write, json.dumps(message).encode() + b"\0")
+        deadline = time.monotonic() + SHOT_TIMEOUT
+        while True:
+            reply = self._message(deadline)
+            if reply.get("id") == self._id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply["result"]
+            self._events.append(reply)
+
+    def wait_for(self, event: str) -> None:
+        deadline = time.monotonic() + SHOT_TIMEOUT
+        while True:
+            for k, message in enumerate(self._events):
+                if message.get("method") == event:
+                    del self._events[k]
+                    return
+            self._events.append(self._message(deadline))
+
+    def settled_screenshot(self, url: str) -> bytes:
+        """Load ``url`` and return a PNG once two frames in a row are the same picture."""
+        self._events.clear()
+        self.call("Page.navigate", url=url)
+        self.wait_for("Page.loadEventFired")
+        previous = None
+        for _ in range(MAX_FRAMES):
+            self.call("Runtime.evaluate", awaitPromise=True, expression=TWO_FRAMES)
+            png = self.call("Page.captureScreenshot", format="png")["data"]
+            if png == previous:
+                break
+            previous = png
+            time.sleep(SETTLE_S)
+        else:
+            raise AssertionError(f"{url}: the page still changed after {MAX_FRAMES} frames")
+        return base64.b64decode(png)
+
+    def close(self) -> None:
+        try:
+            self.call("Browser.close")
+            self.proc.wait(timeout=30)
+        except (OSError, RuntimeError, TimeoutError, subprocess.TimeoutExpired):
+            self.proc.kill()
+            self.proc.wait()
+        finally:
+            os.close(self._write)
+            os.close(self._read)
+            self.log.close()
+            self.profile.cleanup()
+
+
+@pytest.fixture(scope="module")
+def browser(chromium):
+    b = Browser(chromium)
+    yield b
+    b.close()
+
+
+def screenshot(browser: Browser, url: str, name: str) -> Path:
+    """Render ``url`` in the module's Chromium; save test-artifacts/viewer/<name>.png."""
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     out = ARTIFACTS / f"{name}.png"
     if out.exists():
         out.unlink()
-    with tempfile.TemporaryDirectory(prefix="ft-chromium-") as profile:
-        cmd = [
-            chromium, "--headless", "--no-sandbox", "--use-gl=swiftshader",
-            "--enable-unsafe-swiftshader", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--no-first-run",
-            "--hide-scrollbars", f"--user-data-dir={profile}", f"--screenshot={out}",
-            f"--window-size={WIDTH},{HEIGHT}", f"--virtual-time-budget={VIRTUAL_TIME_MS}", url,
-        ]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=SHOT_TIMEOUT)
-    assert out.is_file(), f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    out.write_bytes(browser.settled_screenshot(url))
     return out
 
 
@@ -130,7 +250,7 @@ def failed_point(mech, name: str) -> np.ndarray:
     return np.array(data.oMi[mech.joint_ids[k]].translation)
 
 
-def test_blank_scene_has_no_foreground(chromium, tmp_path):
+def test_blank_scene_has_no_foreground(browser, tmp_path):
     """Negative control: the same page with nothing drawn has no arm and no red pixels."""
     from fault_tolerance.viewer.export import finish_html, recording_visualizer
     from fault_tolerance.viewer.scene import _setup_background
@@ -139,7 +259,7 @@ def test_blank_scene_has_no_foreground(chromium, tmp_path):
     _setup_background(vis, grid=False)
     page = tmp_path / "blank.html"
     page.write_text(finish_html(vis.static_html(), "blank"))
-    fg, red = masks(pixels(screenshot(chromium, page.as_uri(), "blank")))
+    fg, red = masks(pixels(screenshot(browser, page.as_uri(), "blank")))
     assert fg.sum() < 200 and red.sum() == 0, (fg.sum(), red.sum())
 
 
@@ -152,15 +272,15 @@ ARMS = [
 
 
 @pytest.mark.parametrize("source, failed", ARMS, ids=[a[0] for a in ARMS])
-def test_exported_page_draws_the_arm_with_red_failed_joints(chromium, tmp_path, run_cli,
+def test_exported_page_draws_the_arm_with_red_failed_joints(browser, tmp_path, run_cli,
                                                             source, failed):
     page = tmp_path / f"{source}.html"
     code, _, err = run_cli("view", source, "--failed", ",".join(failed), "--html", str(page))
     assert code == 0, err
-    shot = screenshot(chromium, page.as_uri() + "#nolegend", source)
+    shot = screenshot(browser, page.as_uri() + "#nolegend", source)
     if os.environ.get("FT_UPDATE_DOC_IMAGES") == "1":  # the README's copy, with the key
         DOC_IMAGES.mkdir(parents=True, exist_ok=True)
-        doc = screenshot(chromium, page.as_uri(), f"{source}-with-key")
+        doc = screenshot(browser, page.as_uri(), f"{source}-with-key")
         shutil.copyfile(doc, DOC_IMAGES / f"view-{source}.png")
     fg, red = masks(pixels(shot))
     print(f"{source}: {fg.sum()} foreground pixels, {red.sum()} red pixels ({shot})")
@@ -176,11 +296,11 @@ def test_exported_page_draws_the_arm_with_red_failed_joints(chromium, tmp_path, 
             assert near.sum() > 0.2 * MIN_RED, (name, u, v, near.sum())
 
 
-def test_live_server_page_draws_the_arm(chromium):
+def test_live_server_page_draws_the_arm(browser):
     """The served page (websocket scene, sent before the browser connected)."""
     server = ft.viewer.serve("table2-7r", failed=["joint3"], port=0)
     try:
-        shot = screenshot(chromium, server.url, "live-table2-7r")
+        shot = screenshot(browser, server.url, "live-table2-7r")
     finally:
         server.close()
     fg, red = masks(pixels(shot))
