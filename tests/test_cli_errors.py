@@ -141,8 +141,8 @@ def test_full_device_leaves_every_output_as_it_was(run_cli, tmp_path, monkeypatc
         return real(target, write)
 
     monkeypatch.setattr(outputs, "_stage", stage)
-    expect_error(run_cli, "design", "--n", "7", "--dh-out", str(a), "--struts-out", str(b),
-                 "--plot", str(c), match="No space left on device")
+    expect_error(run_cli, "design", "--n", "7", "--synthesis-starts", "1", "--dh-out", str(a),
+                 "--struts-out", str(b), "--plot", str(c), match="No space left on device")
     assert [p.read_text() for p in (a, b, c)] == ["old"] * 3
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.csv", "c.png"]
 
@@ -170,7 +170,7 @@ def test_overwriting_keeps_the_file_mode(run_cli, tmp_path):
     out = tmp_path / "arm7.csv"
     out.write_text("old")
     out.chmod(0o640)
-    code, _, err = run_cli("design", "--n", "7", "--dh-out", str(out))
+    code, _, err = run_cli("design", "--n", "7", "--synthesis-starts", "1", "--dh-out", str(out))
     assert code == 0, err
     assert stat.S_IMODE(out.stat().st_mode) == 0o640
     assert ft.load(str(out)).n == 7
@@ -181,7 +181,7 @@ def test_overwriting_through_a_symlink_keeps_the_link(run_cli, tmp_path):
     real.write_text("old")
     link = tmp_path / "link.csv"
     link.symlink_to(real)
-    code, _, err = run_cli("design", "--n", "7", "--dh-out", str(link))
+    code, _, err = run_cli("design", "--n", "7", "--synthesis-starts", "1", "--dh-out", str(link))
     assert code == 0, err
     assert link.is_symlink() and ft.load(str(real)).n == 7
 
@@ -240,10 +240,11 @@ def test_urdf_robot_and_joint_names_with_markup(run_cli, tmp_path):
     assert "r[/red]" in out and "[b]j1" in out
 
 
-@pytest.mark.slow
-def test_progress_bar_shows_the_name_literally():
-    res = run("search", "table2-7r", "--starts", "1", "--explore", "0", "--failures", "1")
-    assert res.returncode == 0 and b"Traceback" not in res.stderr
+def test_progress_bar_shows_the_name_literally(run_cli):
+    code, out, err = run_cli("search", "table2-7r", "--starts", "1", "--explore", "0",
+                             "--failures", "1")
+    assert code == 0 and "Traceback" not in err, err
+    assert "search table2-7r" in err and "1/1 starts" in err, err  # the bar, drawn on stderr
 
 
 # ------------------------------------------------------------------ sizes and seeds
@@ -264,7 +265,7 @@ def test_negative_seed(run_cli, command):
 @pytest.mark.slow
 @pytest.mark.parametrize("starts", ["1e9", "1e20"])
 def test_astronomical_starts_are_drawn_lazily(run_cli, starts):
-    code, out, err = run_cli("search", "table2-7r", "--starts", starts, "--time-limit", "2",
+    code, out, err = run_cli("search", "table2-7r", "--starts", starts, "--time-limit", "0.5",
                              "--quiet", "--json", "--failures", "1")
     assert code == 0, err
     d = json.loads(out)
@@ -316,7 +317,7 @@ def test_time_limit_bounds_a_100_joint_search(run_cli, tmp_path):
     rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
                    f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(100))
     path = write(tmp_path, "arm100.csv", "alpha,a,theta,d\n" + rows)
-    code, out, err = run_cli("search", path, "--time-limit", "3", "--quiet", "--json")
+    code, out, err = run_cli("search", path, "--time-limit", "1", "--quiet", "--json")
     assert code == 0, err
     d = json.loads(out)
     # stopped by the limit with a regular configuration (before: 54 s, or a singular one)
