@@ -153,16 +153,7 @@ def test_planar_small_map_stays_in_disc():
     assert np.allclose(tips[:, 2], 0.0)
 
 
-@pytest.mark.slow
-def test_in_process_map_does_not_import_dask():
-    import subprocess
-    import sys
-
-    code = ("import sys, fault_tolerance as ft; ft.map('table2-7r', samples=64, voxel=0.5); "
-            "print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.strip() == "[]"
+# test_in_process_map_does_not_import_dask: in tests/test_import.py (one fresh interpreter).
 
 
 @pytest.mark.slow
