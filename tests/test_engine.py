@@ -62,7 +62,7 @@ def test_local_cluster_matches_in_process_and_propagates_errors(dask_cluster):
 @pytest.mark.slow
 def test_scheduler_unreachable_is_an_engine_error(monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", 0.2)
     with pytest.raises(engine.EngineError, match="could not connect") as info:
         engine.map_chunks(triple, [1], scheduler="tcp://127.0.0.1:9")
     assert isinstance(info.value, FaultToleranceError)

@@ -30,12 +30,14 @@ def test_in_process_range_of_a_trillion_chunks_is_not_materialized():
 
 
 @pytest.mark.slow
-def test_dask_submits_a_bounded_window_in_chunk_order(monkeypatch):
-    pytest.importorskip("distributed")
+@pytest.mark.xdist_group("dask")
+def test_dask_submits_a_bounded_window_in_chunk_order(monkeypatch, reuse_dask_cluster):
+    # workers=2 runs on the session's two-worker cluster (conftest.reuse_dask_cluster):
+    # chunks complete in any order there, and consume still sees them in chunk order
     monkeypatch.setattr(engine, "WINDOW", 2)
     triple = functools.partial(operator.mul, 3)
     got = []
-    assert engine.map_chunks(triple, range(9), workers=1,
+    assert engine.map_chunks(triple, range(9), workers=2,
                              consume=lambda p, r: got.append((p, r))) == []
     assert got == [(p, 3 * p) for p in range(9)]
-    assert engine.map_chunks(triple, [5, 2, 8], workers=1) == [15, 6, 24]
+    assert engine.map_chunks(triple, [5, 2, 8], workers=2) == [15, 6, 24]
