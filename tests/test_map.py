@@ -43,7 +43,7 @@ def test_chunks_depend_on_seed_and_index_only():
     assert not np.array_equal(a, unit_chunk(7, 4, 5, 64))
     assert np.array_equal(unit_chunk(7, 3, 5, 10), a[:10])  # the last chunk is a prefix
     assert a.min() >= 0 and a.max() < 1
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)  # the kinematics only: no meshes
     qs = _samples(mech, 300, 128, 0)
     assert qs.shape == (300, 7)
     assert np.all(qs >= mech.lower) and np.all(qs <= mech.upper)
@@ -55,7 +55,7 @@ def test_statistics_match_column_deletion_loop(name):
     samples, chunk, seed, voxel = 240, 100, 7, 0.4
     res = ft_map(name, samples=samples, max_failures=2, seed=seed, chunk_size=chunk,
                  voxel=voxel, min_manipulability=0.05)
-    mech = ft.load(name)
+    mech = ft.load(name, geometry=False)
     qs = _samples(mech, samples, chunk, seed)
     r = mech.r
     worst = np.empty((samples, 2))

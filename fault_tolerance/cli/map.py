@@ -227,9 +227,13 @@ def run(args: argparse.Namespace) -> int:
         save_figure(map_figure(res), args.plot)
         info(f"wrote {args.plot}")
     if args.html:
+        from ..mapping.run import load_with_geometry
         from ..viewer.workspace import write_workspace_html
 
-        write_workspace_html(res, mech, args.html)
+        drawn = load_with_geometry(args.source, tip=args.tip, joints=parse_names(args.joints),
+                                   task=args.task, package_dirs=tuple(args.package_dirs),
+                                   transpose=args.transpose)
+        write_workspace_html(res, drawn, args.html)
         info(f"wrote {args.html}")
     if args.json:
         print(to_json(res.to_dict()))

@@ -82,11 +82,16 @@ class ChunkPlan:
         return self.failure_mode != "locked" or self.probabilities is not None
 
 
-def _load_spec(spec: tuple) -> Any:
+def _load_spec(spec: tuple, geometry: bool = False) -> Any:
+    """The mechanism of a source spec, without its meshes unless ``geometry``.
+
+    A map needs the kinematics only: the Panda loads in 6 ms instead of 0.5 s, in process
+    and in every Dask worker.
+    """
     from ..loaders import load
 
     kwargs = dict(spec)
-    return load(kwargs.pop("source"), **kwargs)
+    return load(kwargs.pop("source"), geometry=geometry, **kwargs)
 
 
 def evaluate(mech: Any, qs: np.ndarray, max_failures: int, length_scale: float = 1.0):
@@ -137,9 +142,19 @@ def _spec(source: Any, tip, joints, task, package_dirs, transpose) -> tuple:
 def load_cached(source: Any, tip: str | None = None, joints: Any = None,
                 task: str = "spatial", package_dirs: tuple[str, ...] = (),
                 transpose: bool = False) -> Any:
-    """The mechanism of a source spec, loaded once per process (shared with :func:`map`)."""
+    """The mechanism of a source spec, loaded once per process (shared with :func:`map`).
+
+    Its meshes are not loaded (:func:`load_with_geometry` gives them, for a picture).
+    """
     spec = _spec(source, tip, joints, task, package_dirs, transpose)
     return engine.cached(("mechanism", spec), lambda: _load_spec(spec))
+
+
+def load_with_geometry(source: Any, tip: str | None = None, joints: Any = None,
+                       task: str = "spatial", package_dirs: tuple[str, ...] = (),
+                       transpose: bool = False) -> Any:
+    """The mechanism of a source spec with its meshes (the ``--html`` page draws them)."""
+    return _load_spec(_spec(source, tip, joints, task, package_dirs, transpose), geometry=True)
 
 
 def default_floor(mech: Any, plan: ChunkPlan) -> tuple[float, str]:
