@@ -319,8 +319,8 @@ def test_scene_colours_camera_and_standalone_page():
 
 
 @pytest.mark.slow
-def test_panda_scene_has_meshes_and_a_red_failed_link():
-    s = ft.viewer.scene("panda", failed=["panda_joint4"])
+def test_panda_scene_has_meshes_and_a_red_failed_link(panda):
+    s = ft.viewer.scene(panda, failed=["panda_joint4"])  # the session's Panda, with meshes
     cmds = scene_commands(s.html)
     meshes = [c for c in cmds if c["type"] == "set_object"
               and c["object"]["object"].get("type") == "_meshfile_object"]
@@ -381,27 +381,34 @@ def test_server_listens_on_loopback_only_and_serves_the_scene():
         page = urllib.request.urlopen(server.url, timeout=10).read().decode()
         assert "main.min.js" in page
 
-        # a browser that connects after the scene was sent gets all of it (no wait())
+        # a browser that connects after the scene was sent gets all of it (no wait()): the
+        # same commands as the exported page of the same scene, and nothing more
+        static = scene_commands(ft.viewer.scene("table2-7r", failed=["joint3"]).html)
+
         async def receive() -> list:
+            import asyncio
+
             ws = await tornado.websocket.websocket_connect(f"ws://127.0.0.1:{server.port}/")
             msgs = []
-            while True:
-                try:
-                    import asyncio
-
-                    m = await asyncio.wait_for(ws.read_message(), timeout=2)
-                except Exception:  # noqa: BLE001 - timeout: the scene has been sent
-                    break
+            while len(msgs) < len(static):
+                m = await asyncio.wait_for(ws.read_message(), timeout=30)
                 if m is None:
                     break
                 msgs.append(umsgpack.unpackb(m))
+            try:
+                extra = await asyncio.wait_for(ws.read_message(), timeout=0.3)
+            except asyncio.TimeoutError:
+                extra = None
+            assert extra is None, umsgpack.unpackb(extra)
             assert server.browsers == 1
             assert server.wait_for_browser(timeout=1)
             assert server.visualizer.wait() == "ok"  # no ZMQ "wait" request
             ws.close()
             return msgs
 
-        msgs = tornado.ioloop.IOLoop().run_sync(receive, timeout=30)
+        msgs = tornado.ioloop.IOLoop().run_sync(receive, timeout=60)
+        key = lambda c: (c["type"], c["path"])  # noqa: E731
+        assert sorted(map(key, msgs)) == sorted(map(key, static))
         paths = {m["path"] for m in msgs if m["type"] == "set_object"}
         assert any(p.endswith("/joint_joint3") for p in paths)
         assert object_colors(msgs)[[p for p in paths if p.endswith("/joint_joint3")][0]] == \
