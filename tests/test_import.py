@@ -12,6 +12,9 @@ import sys
 
 import pytest
 
+#: The module's tests share one interpreter run (the fixture): one xdist worker runs them.
+pytestmark = pytest.mark.xdist_group("import")
+
 #: Modules that ``import fault_tolerance`` must not load (each costs 0.1 s to 0.6 s).
 HEAVY = ("scipy.optimize", "pinocchio", "matplotlib", "meshcat", "example_robot_data",
          "dask", "distributed", "pyarrow", "hypothesis")
