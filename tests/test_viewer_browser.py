@@ -38,7 +38,7 @@ SHOT_TIMEOUT = 120
 #: A page is drawn when two screenshots in a row, each after two animation frames and
 #: SETTLE_S seconds apart, are the same picture (at most MAX_FRAMES screenshots).
 TWO_FRAMES = "new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
-SETTLE_S = 0.2
+SETTLE_S = 0.05
 MAX_FRAMES = 20
 #: A pixel is foreground when a channel differs from the row's background by more than this.
 FG_DELTA = 30
