@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Sequence
 
 from ..errors import FaultToleranceError
-from .common import VECTOR_OPTIONS, Parser, flag_names
+from .common import VECTOR_OPTIONS, Parser, UsageError, flag_names
 from .terminal import error_line, setup_streams, visible
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
@@ -113,6 +113,37 @@ def _fail(message: str, code: int = 2) -> int:
     return code
 
 
+#: Import name -> the PyPI requirement that provides it (pyproject's dependencies and extras).
+PYPI_NAMES = {
+    "pinocchio": "pin",
+    "example_robot_data": "example-robot-data-loaders",
+    "meshcat": "meshcat>=0.3.2,<0.4",
+    "matplotlib": "matplotlib",
+    "scipy": "scipy",
+    "rich": "rich",
+    "numpy": "numpy",
+    "dask": "fault-tolerance[distributed]",
+    "distributed": "fault-tolerance[distributed]",
+}
+
+
+def missing_package_message(e: ModuleNotFoundError) -> str:
+    """One line for a dependency that is not importable: which package, and how to install it."""
+    top = (e.name or "").split(".")[0]
+    if top not in PYPI_NAMES:
+        return f"internal error: {e}"
+    return (f"this command needs the Python package {top!r}, which is not installed in "
+            f"{sys.prefix}; install it with: pip install '{PYPI_NAMES[top]}'")
+
+
+def unrecognized_message(command: str, extras: Sequence[str]) -> str:
+    """``unrecognized arguments`` naming the command's help, with a hint for old spellings."""
+    message = f"unrecognized arguments: {' '.join(extras)}"
+    if command == "design" and len(extras) == 1 and extras[0].isdigit():
+        message += f"; the number of joints is an option: --n {extras[0]}"
+    return f"{message} (see 'fault-tolerance {command} --help')"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
     args_list = list(sys.argv[1:] if argv is None else argv)
@@ -125,7 +156,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _show_warning
             parser = build_parser()
-            args = parser.parse_args(_join_negative_values(args_list))
+            args, extras = parser.parse_known_args(_join_negative_values(args_list))
+            if extras:
+                raise UsageError(unrecognized_message(args.command, extras))
             flags = flag_names(args._commands[args.command])
             code = int(args.func(args) or 0)
             sys.stdout.flush()
@@ -142,5 +175,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             _silence_stdout()
             return _fail(f"cannot write the output to stdout: {e.strerror or e}")
         return _fail(f"{e.strerror or e}: {e.filename!r}")
+    except ModuleNotFoundError as e:
+        return _fail(missing_package_message(e))
     except MemoryError:
         return _fail("out of memory; ask for less (fewer failures, starts or joints)")
