@@ -50,8 +50,9 @@ def test_cached_builds_once():
 @pytest.mark.xdist_group("dask")
 def test_local_cluster_matches_in_process_and_propagates_errors(dask_cluster):
     seen = []
-    # workers=2 starts and closes its own LocalCluster (the shared one is not used here)
-    out = engine.map_chunks(triple, range(30), workers=2, progress=lambda c, r: seen.append(c))
+    # workers=1 starts and closes its own LocalCluster (the shared one is not used here; one
+    # worker process is enough for the start/close path, the shared cluster has two)
+    out = engine.map_chunks(triple, range(30), workers=1, progress=lambda c, r: seen.append(c))
     assert out == [3 * c for c in range(30)]
     assert sorted(seen) == list(range(30))
     with pytest.raises(ZeroDivisionError):
