@@ -198,12 +198,24 @@ def test_stdout_on_a_full_device():
 
 
 @pytest.mark.slow
-def test_stdout_on_a_closed_pipe():
-    proc = subprocess.Popen([*CLI, "analyze", "table4-8r", "--failures", "3", "--top", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+def test_stdout_on_a_closed_pipe(tmp_path):
+    # The pipe holds 4 KiB (F_SETPIPE_SZ, set before the child starts) and the report is
+    # 10 KiB, so the child cannot finish writing before this end is closed: with the default
+    # 64 KiB pipe a short report fitted whole and the child sometimes exited 0 (a race).
+    import fcntl
+
+    path = tmp_path / "j616.csv"
+    np.savetxt(path, np.random.default_rng(0).standard_normal((6, 16)), delimiter=",")
+    read_end, write_end = os.pipe()
+    fcntl.fcntl(write_end, fcntl.F_SETPIPE_SZ, 4096)
+    proc = subprocess.Popen([*CLI, "analyze", str(path), "--failures", "2", "--top", "0"],
+                            stdout=write_end, stderr=subprocess.PIPE,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
-    proc.stdout.read(10)
-    proc.stdout.close()
+    os.close(write_end)
+    try:
+        assert len(os.read(read_end, 10)) == 10  # unbuffered: at most 10 bytes leave the pipe
+    finally:
+        os.close(read_end)
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=180) == 2
     assert err.strip() == "error: stdout was closed before the output was complete (broken pipe)"
