@@ -217,12 +217,17 @@ def test_two_workers_bitwise_identical_to_in_process_panda_50k(reuse_dask_cluste
     assert local.workspace.count.sum() == 50_000
 
 
-def _cached_mechanisms() -> int:
-    return sum(1 for key in engine._CACHE if key[0] == "mechanism")
+def _cached_table2() -> int:
+    """How many table2-7r mechanisms this process (a Dask worker) has loaded and cached."""
+    return sum(1 for key in engine._CACHE
+               if key[0] == "mechanism" and dict(key[1]).get("source") == "table2-7r")
 
 
 @pytest.mark.slow
-def test_killed_worker_chunk_is_recomputed():
+@pytest.mark.xdist_group("dask")
+def test_killed_worker_chunk_is_recomputed(dask_cluster):
+    # on the session's shared cluster (conftest.dask_cluster): its nanny restarts the killed
+    # worker, and the test waits for it so that the later Dask tests see two workers again
     distributed = pytest.importorskip("distributed")
     import os
     import signal
@@ -230,7 +235,8 @@ def test_killed_worker_chunk_is_recomputed():
     kwargs = dict(samples=24 * 512, max_failures=2, seed=5, voxel=0.2, chunk_size=512)
     local = ft_map("table2-7r", **kwargs)
     killed = []
-    with engine.local_cluster(2) as cluster, distributed.Client(cluster) as client:
+    with distributed.Client(dask_cluster) as client:
+        client.wait_for_workers(2, timeout=120)
         pids = client.run(os.getpid)
 
         def kill_one(done, total):
@@ -241,9 +247,12 @@ def test_killed_worker_chunk_is_recomputed():
                 os.kill(pids[busy[0]], signal.SIGKILL)
                 killed.append(busy[0])
 
-        remote = ft_map("table2-7r", scheduler=cluster.scheduler_address, progress=kill_one,
-                        **kwargs)
-        cached = client.run(_cached_mechanisms)  # each worker loaded the robot once
+        try:
+            remote = ft_map("table2-7r", scheduler=dask_cluster.scheduler_address,
+                            progress=kill_one, **kwargs)
+            cached = client.run(_cached_table2)  # each worker loaded the robot once
+        finally:  # the scheduler dropped the killed worker (its chunk was recomputed)
+            client.wait_for_workers(2, timeout=120)  # and the nanny's new one has joined
         assert cached and all(v == 1 for v in cached.values()), cached
     assert killed, "no worker was busy when the first chunk finished"
     _assert_identical(local, remote)
