@@ -43,7 +43,7 @@ def test_chunks_depend_on_seed_and_index_only():
     assert not np.array_equal(a, unit_chunk(7, 4, 5, 64))
     assert np.array_equal(unit_chunk(7, 3, 5, 10), a[:10])  # the last chunk is a prefix
     assert a.min() >= 0 and a.max() < 1
-    mech = ft.load("panda")
+    mech = ft.load("panda", geometry=False)  # the kinematics only: no meshes
     qs = _samples(mech, 300, 128, 0)
     assert qs.shape == (300, 7)
     assert np.all(qs >= mech.lower) and np.all(qs <= mech.upper)
@@ -55,7 +55,7 @@ def test_statistics_match_column_deletion_loop(name):
     samples, chunk, seed, voxel = 240, 100, 7, 0.4
     res = ft_map(name, samples=samples, max_failures=2, seed=seed, chunk_size=chunk,
                  voxel=voxel, min_manipulability=0.05)
-    mech = ft.load(name)
+    mech = ft.load(name, geometry=False)
     qs = _samples(mech, samples, chunk, seed)
     r = mech.r
     worst = np.empty((samples, 2))
@@ -153,16 +153,7 @@ def test_planar_small_map_stays_in_disc():
     assert np.allclose(tips[:, 2], 0.0)
 
 
-@pytest.mark.slow
-def test_in_process_map_does_not_import_dask():
-    import subprocess
-    import sys
-
-    code = ("import sys, fault_tolerance as ft; ft.map('table2-7r', samples=64, voxel=0.5); "
-            "print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.strip() == "[]"
+# test_in_process_map_does_not_import_dask: in tests/test_import.py (one fresh interpreter).
 
 
 @pytest.mark.slow
@@ -226,12 +217,17 @@ def test_two_workers_bitwise_identical_to_in_process_panda_50k(reuse_dask_cluste
     assert local.workspace.count.sum() == 50_000
 
 
-def _cached_mechanisms() -> int:
-    return sum(1 for key in engine._CACHE if key[0] == "mechanism")
+def _cached_table2() -> int:
+    """How many table2-7r mechanisms this process (a Dask worker) has loaded and cached."""
+    return sum(1 for key in engine._CACHE
+               if key[0] == "mechanism" and dict(key[1]).get("source") == "table2-7r")
 
 
 @pytest.mark.slow
-def test_killed_worker_chunk_is_recomputed():
+@pytest.mark.xdist_group("dask")
+def test_killed_worker_chunk_is_recomputed(dask_cluster):
+    # on the session's shared cluster (conftest.dask_cluster): its nanny restarts the killed
+    # worker, and the test waits for it so that the later Dask tests see two workers again
     distributed = pytest.importorskip("distributed")
     import os
     import signal
@@ -239,7 +235,8 @@ def test_killed_worker_chunk_is_recomputed():
     kwargs = dict(samples=24 * 512, max_failures=2, seed=5, voxel=0.2, chunk_size=512)
     local = ft_map("table2-7r", **kwargs)
     killed = []
-    with engine.local_cluster(2) as cluster, distributed.Client(cluster) as client:
+    with distributed.Client(dask_cluster) as client:
+        client.wait_for_workers(2, timeout=120)
         pids = client.run(os.getpid)
 
         def kill_one(done, total):
@@ -250,9 +247,12 @@ def test_killed_worker_chunk_is_recomputed():
                 os.kill(pids[busy[0]], signal.SIGKILL)
                 killed.append(busy[0])
 
-        remote = ft_map("table2-7r", scheduler=cluster.scheduler_address, progress=kill_one,
-                        **kwargs)
-        cached = client.run(_cached_mechanisms)  # each worker loaded the robot once
+        try:
+            remote = ft_map("table2-7r", scheduler=dask_cluster.scheduler_address,
+                            progress=kill_one, **kwargs)
+            cached = client.run(_cached_table2)  # each worker loaded the robot once
+        finally:  # the scheduler dropped the killed worker (its chunk was recomputed)
+            client.wait_for_workers(2, timeout=120)  # and the nanny's new one has joined
         assert cached and all(v == 1 for v in cached.values()), cached
     assert killed, "no worker was busy when the first chunk finished"
     _assert_identical(local, remote)
