@@ -164,8 +164,8 @@ def run_cli(capsys):
 
 
 # Robots loaded once per test session. Mechanisms are frozen; tests must not change them.
-# Kinematics only (geometry=False): loading the Panda's meshes costs ~0.9 s of CPU and only
-# the viewer's scenes draw them (those tests load their own robot).
+# ``panda`` carries its meshes (the viewer's scenes draw them; ~0.9 s once per process); a
+# test that needs only kinematics or inertias can use ``load_robot("panda")`` (milliseconds).
 
 
 @pytest.fixture(scope="session")
@@ -193,8 +193,8 @@ def load_robot():
 
 @pytest.fixture(scope="session")
 def panda(load_robot):
-    """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, without its meshes."""
-    return load_robot("panda")
+    """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, with its meshes."""
+    return load_robot("panda", geometry=True)
 
 
 @pytest.fixture(scope="session")

@@ -227,10 +227,9 @@ def test_g1_tip_is_a_hand_not_a_knee():
     assert all("leg" not in j and "knee" not in j for j in mech.joint_names)
 
 
-@pytest.mark.slow  # loading the meshes costs ~0.9 s
 def test_kinematics_only_load_is_the_same_robot(panda):
-    light = panda  # the session fixture is kinematics only
-    full = ft.load("panda")
+    light = ft.load("panda", geometry=False)
+    full = panda  # the session's Panda, with its meshes
     assert light.visual_model is None and full.visual_model is not None
     assert light.joint_names == full.joint_names and light.tip_frame == full.tip_frame
     np.testing.assert_array_equal(light.q0, full.q0)

@@ -23,7 +23,7 @@ from fault_tolerance.outputs import to_json
 from conftest import rho_by_deletion
 
 
-# panda is the session fixture of conftest.py (kinematics only, like this one).
+# panda is the session fixture of conftest.py; tiago is kinematics only (load_robot).
 @pytest.fixture(scope="module")
 def tiago(load_robot):
     return load_robot("tiago_no_hand")
