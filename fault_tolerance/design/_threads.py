@@ -42,8 +42,15 @@ def _openblas_controls() -> list[tuple[object, object]]:
 
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
-    """Context manager: OpenBLAS uses one thread inside, the previous count after."""
+    """Context manager: OpenBLAS uses one thread inside, the previous count after.
+
+    scipy's own OpenBLAS is loaded first: a block that imports scipy.optimize lazily
+    would otherwise run its first call multi-threaded, and the optimizers' results would
+    depend on what the process imported before (a different null space for the same seed).
+    """
     try:
+        import scipy.linalg  # noqa: F401  (maps scipy's OpenBLAS before it is looked up)
+
         controls = _openblas_controls()
         saved = [(get(), setter) for get, setter in controls]
         for _, setter in saved:
