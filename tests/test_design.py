@@ -11,6 +11,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import fault_tolerance as ft
+from fault_tolerance.blas import single_threaded_blas
 from fault_tolerance.design import (
     design_null_space,
     design_robot,
@@ -22,7 +23,6 @@ from fault_tolerance.design import (
     synthesize,
     synthesize_jacobian,
 )
-from fault_tolerance.design._threads import single_threaded_blas
 from fault_tolerance.design.null_space import (
     _level_problem,
     equal_null_vector,

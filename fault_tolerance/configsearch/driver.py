@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import ZERO_TOL, analyze
+from ..blas import single_threaded_blas
 from ..errors import InputError, NotRedundantError, SearchError
 from ..kernel import singular_mask, worst_case
 from ..mechanism import Mechanism
@@ -142,6 +143,7 @@ class _Progress:
             self.bar.stop()
 
 
+@single_threaded_blas()
 def search(
     mech: Mechanism | str,
     *,

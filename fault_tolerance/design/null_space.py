@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis import adjugate, bound, principal_minors, rho_from_null_space, subsets
+from ..blas import single_threaded_blas
 from ..errors import DesignError
-from ._threads import single_threaded_blas
 
 #: A candidate within this (relative, on rho^2) of the best value of a level stays a candidate.
 KEEP_TOL = 1e-9

@@ -1,6 +1,6 @@
-"""Run many tiny optimizations with single-threaded OpenBLAS.
+"""Run many tiny linear-algebra calls (the design and search optimizers) with one OpenBLAS thread.
 
-The design optimizers call LAPACK/BLAS on 6 x 6 to 40 x 40 matrices thousands of times.
+The design and search optimizers call LAPACK/BLAS on 6 x 6 to 40 x 40 matrices thousands of times.
 Multi-threaded OpenBLAS makes each call slower (thread wake-up), and 10-20 times slower on a
 loaded machine. :func:`single_threaded_blas` sets the OpenBLAS libraries loaded by numpy and
 scipy to one thread for the duration of a block (a no-op where they cannot be found).
