@@ -77,7 +77,8 @@ def _kernel_values(mech: Mechanism, q: np.ndarray, levels: tuple[int, ...]) -> t
     """Worst-case rho per level at q without gradients (NaN -> 0 where singular)."""
     from ..kernel import worst_case
 
-    worst = worst_case(mech, np.asarray(q)[None], max_failures=max(levels)).worst[0]
+    worst = worst_case(mech, np.asarray(q)[None], max_failures=max(levels),
+                       singular_values=False).worst[0]
     return tuple(float(np.nan_to_num(worst[f - 1], nan=0.0)) for f in levels)
 
 
@@ -504,7 +505,7 @@ def _floor(
         return DexterityFloor(float(min_manipulability), float(min_sigma), "given")
     if screened is None:  # a pose is held or screening is off: a small sample for the median
         sample = start_points(space, 1024, int(seed) + 104729)
-        w = worst_case(mech, sample, max_failures=1).manipulability
+        w = worst_case(mech, sample, max_failures=1, singular_values=False).manipulability
     else:
         w = screened.manipulability
     return default_floor(w, float(min_sigma))

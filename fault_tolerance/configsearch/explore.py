@@ -114,7 +114,8 @@ def explore_once(
             part = Q[start : start + chunk]
             count[0] += part.shape[0]
             worst = np.nan_to_num(
-                worst_case(mech, part, max_failures=max(levels)).worst, nan=0.0)
+                worst_case(mech, part, max_failures=max(levels), singular_values=False).worst,
+                nan=0.0)
             for f in levels:
                 total[start : start + chunk] += worst[:, f - 1] / scale[f]
         return -total

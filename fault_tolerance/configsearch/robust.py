@@ -115,7 +115,8 @@ def robust_worst(
     for start in range(0, len(Q), chunk):
         if parts and deadline is not None and time.perf_counter() > deadline:
             break
-        parts.append(worst_case(mech, Q[start:start + chunk], max_failures=Kr, chunk_size=chunk))
+        parts.append(worst_case(mech, Q[start:start + chunk], max_failures=Kr, chunk_size=chunk,
+                                singular_values=False))
     wc = concatenate(parts)
     Q = Q[: len(wc)]
     worst = np.zeros((len(Q), K))
@@ -191,7 +192,8 @@ def refine_robust(
     best_q, best_v = q, start_value
     for r in range(int(rounds)):
         Q = perturbations(space, q, radius, samples, seed + 101 * (r + 1))
-        worst = np.nan_to_num(worst_case(mech, Q, max_failures=1).worst[:, 0], nan=0.0)
+        worst = np.nan_to_num(
+            worst_case(mech, Q, max_failures=1, singular_values=False).worst[:, 0], nan=0.0)
         for i in np.argsort(worst)[: int(scenarios)]:
             deltas.append(Q[i] - q)
             evaluators.append(Evaluator(mech, (1,)))
