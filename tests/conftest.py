@@ -30,7 +30,8 @@ os.environ["MPLBACKEND"] = "Agg"
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 FAST_LANE_CPU_SECONDS = 0.3
-_SLOW_FILES = frozenset({"test_notebooks.py", "test_viewer_browser.py", "test_install.py"})
+_SLOW_FILES = frozenset({"test_notebooks.py", "test_viewer_browser.py", "test_install.py",
+                         "test_import.py", "test_design_reproducible.py"})  # fresh interpreters
 _SLOW_FIXTURES = frozenset({"dask_cluster", "reuse_dask_cluster"})
 
 

@@ -129,6 +129,7 @@ def test_search_checks_html_before_searching(run_cli, tmp_path):
     assert not (tmp_path / "no").exists()
 
 
+@pytest.mark.slow
 def test_full_device_leaves_every_output_as_it_was(run_cli, tmp_path, monkeypatch):
     a, b, c = tmp_path / "a.csv", tmp_path / "b.csv", tmp_path / "c.png"
     for p in (a, b, c):

@@ -78,6 +78,7 @@ def test_probabilities_json_and_text(run_cli, tmp_path):
     assert "P(ρ ≥ ρ_min over the mission)" in text and "0.3000" in text
 
 
+@pytest.mark.slow
 def test_both_text_side_by_side_and_plot(run_cli, tmp_path):
     png = tmp_path / "fm.png"
     code, out, err = run_cli("analyze", "panda", "--q", Q, "--failure-mode", "both",

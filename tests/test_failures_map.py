@@ -115,6 +115,7 @@ def test_map_cli_errors(run_cli, argv, message):
     assert code == 2 and out == "" and err.startswith("error:") and message in err
 
 
+@pytest.mark.slow
 def test_map_plot_with_failure_models(run_cli, tmp_path):
     png = tmp_path / "map.png"
     code, _, err = run_cli("map", "panda", "--samples", "128", "--chunk-size", "64",

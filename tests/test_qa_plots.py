@@ -25,6 +25,7 @@ def math_name_table(tmp_path):
     ("rank", "--orders", "2", "--samples", "50", "--no-progress"),
     ("search", "--starts", "2", "--seed", "0"),
 ])
+@pytest.mark.slow
 def test_plot_with_a_mathtext_name(run_cli, tmp_path, math_name_table, argv):
     # Before: ParseFatalException traceback from matplotlib's mathtext (map, rank, search).
     png = tmp_path / "p.png"

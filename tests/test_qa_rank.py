@@ -48,6 +48,7 @@ def test_running_merge_is_the_exact_quantile_and_the_exact_mean():
             assert got[c, 2 * q + 1] == pytest.approx(np.quantile(v, 0.05), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_quantile_state_does_not_grow_with_the_number_of_sample_blocks():
     # Before: every sample block's k smallest values (k = 5 % of all samples) waited for
     # one merge, O(samples^2 / block) memory: 225 MB peak at 200,000 samples in blocks of

@@ -155,6 +155,7 @@ def test_equivalence_key_congruent_mirror_and_different(eq11):
     assert equivalence_key(*line_gram(d[o], m[o])) != key
 
 
+@pytest.mark.slow
 def test_sign_pattern_is_the_same_robot_at_flipped_joints(design7):
     J = design7.jacobian
     order = [2, 0, 6, 1, 5, 3, 4]
@@ -166,6 +167,7 @@ def test_sign_pattern_is_the_same_robot_at_flipped_joints(design7):
     np.testing.assert_allclose(v1, v0, rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_reversed_order_same_rho_distribution_different_sigma(design7):
     J = design7.jacobian
     order = [3, 6, 0, 5, 1, 4, 2]
@@ -188,6 +190,7 @@ def test_reversed_order_same_rho_distribution_different_sigma(design7):
     assert res.column("post_w_mean")[0] != res.column("post_w_mean")[1]  # sampling noise
 
 
+@pytest.mark.slow
 def test_design_point_7r_every_candidate(design7):
     res = ft.rank(7, orders=40, samples=16, seed=2)
     assert len(res) == 40
@@ -195,6 +198,7 @@ def test_design_point_7r_every_candidate(design7):
     np.testing.assert_allclose(res.design_rho[:, 0], 1 / math.sqrt(7), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_design_point_8r_sampled_orders():
     res = ft.rank(8, orders=12, samples=8, max_failures=2, seed=3)
     assert np.max(res.design_error) <= 1e-9

@@ -17,6 +17,7 @@ def test_help_has_examples(capsys):
     assert "examples:" in out and "--orders all" in out
 
 
+@pytest.mark.slow
 def test_rank_json_and_outputs(run_cli, tmp_path):
     out_csv, plot, html = tmp_path / "r.csv", tmp_path / "f.png", tmp_path / "c.html"
     code, out, err = run_cli(
@@ -83,6 +84,7 @@ def test_rank_source_errors(run_cli):
     assert code == 2 and err.startswith("error:")
 
 
+@pytest.mark.slow
 def test_rank_design_json_with_signs(run_cli, tmp_path):
     code, out, err = run_cli("design", "--n", "7", "--json")
     assert code == 0, err

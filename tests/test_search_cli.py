@@ -104,6 +104,7 @@ def test_constant_jacobian_source_is_an_error(run_cli):
     assert code == 2 and "constant Jacobian" in err
 
 
+@pytest.mark.slow
 def test_help_has_examples():
     res = subprocess.run([str(EXE), "search", "--help"], capture_output=True, text=True,
                          cwd=ROOT, check=False)
