@@ -172,7 +172,7 @@ def print_map_failures(console: Any, summary: Any) -> None:
                       f"{s.mean:.4f}", f"{q[0.95]:.4f}", f"{s.max:.4f}")
     console.print(table)
     if summary.rho_min is not None:
-        console.print("keep_*: P(ρ ≥ ρ_min over the mission, more than K failures lost) "
+        console.print("keep_*: P(ρ ≥ ρ_min over the mission, more than K failures counted as lost) "
                       "with ρ_min = " + ", ".join(f"{t:.4f} (f = {f})" for f, t in
                                                    enumerate(summary.rho_min, start=1)))
     if summary.free_critical_fraction is not None:
