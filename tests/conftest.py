@@ -63,25 +63,26 @@ def _cpu_now() -> float:
     return time.process_time() + t.children_user + t.children_system
 
 
-@pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_setup(item):
+def _cpu_phase(item):
+    """Hook wrapper body: the CPU seconds of one phase (setup, call, teardown) on the item."""
     start = _cpu_now()
     yield
     item._cpu_phase = _cpu_now() - start
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_setup(item):
+    yield from _cpu_phase(item)
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_call(item):
-    start = _cpu_now()
-    yield
-    item._cpu_phase = _cpu_now() - start
+    yield from _cpu_phase(item)
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_teardown(item):
-    start = _cpu_now()
-    yield
-    item._cpu_phase = _cpu_now() - start
+    yield from _cpu_phase(item)
 
 
 @pytest.hookimpl(hookwrapper=True)
