@@ -55,14 +55,24 @@ def test_table4_two_failures_from_random_starts(table4, seed):
     assert shape.ideal_gap == pytest.approx(np.pi / 8)
 
 
-@pytest.mark.slow  # two searches with the default 16384-point screen
-def test_lexicographic_levels_respect_the_tolerance(table4):
-    single = ft.search(table4, max_failures=1, starts=6, seed=0, include_nominal=False)
-    double = ft.search(table4, max_failures=2, starts=6, seed=0, include_nominal=False, explore=0)
-    # Level 2 is optimized only among configurations within the tolerance at level 1.
-    assert double.level(1).worst >= single.level(1).worst - double.level_tolerance - 1e-9
-    assert single.levels[0].optimized
-    assert len(single.levels) == 1
+@pytest.mark.slow  # two searches per seed
+@pytest.mark.parametrize("seed", [0, 2])
+def test_lexicographic_levels_respect_the_tolerance(table4, seed):
+    single = ft.search(table4, max_failures=1, starts=6, seed=seed, include_nominal=False,
+                       screen=1024)
+    assert single.levels[0].optimized and len(single.levels) == 1
+    double = ft.search(table4, max_failures=2, starts=6, seed=seed, include_nominal=False,
+                       explore=0, screen=1024)
+    # Level 2 is chosen only among the refined starts within the tolerance at level 1 (the
+    # starts' own values: two independent random searches need not reach the same level 1,
+    # and with seed 2 they do not)
+    values = double.start_values
+    assert values.shape == (6, 2)
+    best1 = np.nanmax(values[:, 0])
+    within = values[:, 0] >= best1 - double.level_tolerance
+    assert double.level(1).worst >= best1 - double.level_tolerance - 1e-12
+    assert double.level(2).worst >= np.nanmax(values[within, 1]) - 1e-12
+    assert double.level(1).worst <= ft.bound(8, 2, 1) + 1e-12  # 0.5, bound (9)
 
 
 def test_select_is_lexicographic_with_tolerance():
