@@ -71,18 +71,20 @@ class Chain:
         axes = np.empty((k, 3, B)) if jacobian else None
         origins = np.empty((k, 3, B)) if jacobian else None
         qT = np.ascontiguousarray(qs.T)
+        # cos and sin of every revolute joint angle in two calls, not two per joint
+        cos, sin = np.cos(qT), np.sin(qT)
         for i in range(k):
             p = p + np.einsum("ijb,j->ib", R, self.translations[i])
             R = np.einsum("ijb,jk->ikb", R, self.rotations[i])
             a = np.einsum("ijb,j->ib", R, self.axes[i])
-            q = qT[self.columns[i]]
+            col = self.columns[i]
             if jacobian:
                 axes[i] = a
                 origins[i] = p
             if self.revolute[i]:
-                R = _rotate(R, self.axes[i], q)
+                R = _rotate(R, self.axes[i], cos[col], sin[col])
             else:
-                p = p + a * q
+                p = p + a * qT[col]
         p = p + np.einsum("ijb,j->ib", R, self.tip_translation)
         R = np.einsum("ijb,jk->ikb", R, self.tip_rotation)
         if jacobian:
@@ -103,36 +105,51 @@ class Chain:
         B = qs.shape[0]
         R, p, axes, origins = self.forward(qs)
         rev = self.revolute
-        J6 = np.zeros((6, self.n, B))
         if reference == "world":
             lever = -origins
         else:
             lever = p[None] - origins
-        lin = np.where(rev[:, None, None], np.cross(axes, lever, axis=1), axes)
-        ang = np.where(rev[:, None, None], axes, 0.0)
+        if rev.all():  # the common case: no mixing of revolute and prismatic columns
+            lin, ang = _cross(axes, lever), axes
+        else:
+            lin = np.where(rev[:, None, None], _cross(axes, lever), axes)
+            ang = np.where(rev[:, None, None], axes, 0.0)
         if reference == "local":
             lin = np.einsum("jib,kjb->kib", R, lin)
             ang = np.einsum("jib,kjb->kib", R, ang)
-        J6[:3, self.columns] = np.swapaxes(lin, 0, 1)
-        J6[3:, self.columns] = np.swapaxes(ang, 0, 1)
-        out = J6[rows] if len(rows) != 6 else J6
-        J = np.ascontiguousarray(np.moveaxis(out, -1, 0)).reshape(B, len(rows), self.n)
+        # each task row written once, straight into the (B, m, n) result
+        J = np.zeros((B, len(rows), self.n)) if len(self.columns) < self.n else np.empty(
+            (B, len(rows), self.n))
+        for r, src in enumerate(rows):
+            part = lin[:, src] if src < 3 else ang[:, src - 3]  # (k, B)
+            J[:, r, self.columns] = part.T
         return (J, np.ascontiguousarray(p.T)) if tips else J
 
 
-def _rotate(R: np.ndarray, axis: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """R @ Rot(axis, q) for (3, 3, B) rotations, a constant unit axis and (B,) angles."""
-    c, s = np.cos(q), np.sin(q)
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Cross products of (k, 3, B) stacks along axis 1 (np.cross copies both inputs)."""
+    out = np.empty_like(u)
+    np.subtract(u[:, 1] * v[:, 2], u[:, 2] * v[:, 1], out=out[:, 0])
+    np.subtract(u[:, 2] * v[:, 0], u[:, 0] * v[:, 2], out=out[:, 1])
+    np.subtract(u[:, 0] * v[:, 1], u[:, 1] * v[:, 0], out=out[:, 2])
+    return out
+
+
+def _rotate(R: np.ndarray, axis: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """R @ Rot(axis, q) for (3, 3, B) rotations, a constant unit axis, c = cos q, s = sin q.
+
+    ``R`` is the forward pass's own intermediate: it may be overwritten.
+    """
     nz = np.flatnonzero(np.abs(axis) > 0)
     if len(nz) == 1 and abs(abs(axis[nz[0]]) - 1.0) == 0.0:
-        # an axis along x, y or z: two columns change, by a plane rotation
+        # an axis along x, y or z: two columns change, by a plane rotation (in place)
         i = int(nz[0])
         a, b = (i + 1) % 3, (i + 2) % 3
         s = s * np.sign(axis[i])
-        out = R.copy()
-        out[:, a] = R[:, a] * c + R[:, b] * s
-        out[:, b] = R[:, b] * c - R[:, a] * s
-        return out
+        ra = R[:, a] * c + R[:, b] * s
+        R[:, b] = R[:, b] * c - R[:, a] * s
+        R[:, a] = ra
+        return R
     K = np.array(
         [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
     )
