@@ -353,12 +353,33 @@ class LevelSummary:
         }
 
 
+@dataclass(frozen=True, eq=False)
 class SubsetLevel:
-    """Accessors shared by the per-level results that hold rho for every f-subset.
+    """Fields and accessors shared by the per-level results holding rho for every f-subset.
 
-    A subclass (a frozen dataclass) has ``joint_names``, ``subsets`` (C, f), ``rho`` (C,),
-    ``worst``, ``worst_subset`` and ``bound``.
+    The subclasses are the locked :class:`FailureLevel` and the free-swinging ``FreeLevel``.
+
+    Attributes:
+        f: number of failed joints.
+        subsets: (C(n, f), f) failed column indices, lexicographic.
+        rho: (C(n, f),) the index of each subset.
+        joint_names: the joint names of the Jacobian columns.
+        worst: min rho; ``worst_subset`` (column indices) attains it.
+        worst_subset: the subset of the worst case.
+        best: max rho.
+        mean: mean rho over the subsets.
+        bound: the bound (9) sqrt(C(r, f) / C(n, f)).
     """
+
+    f: int
+    subsets: np.ndarray
+    rho: np.ndarray
+    joint_names: tuple[str, ...]
+    worst: float
+    worst_subset: tuple[int, ...]
+    best: float
+    mean: float
+    bound: float
 
     @property
     def worst_joints(self) -> tuple[str, ...]:
@@ -401,15 +422,6 @@ class FailureLevel(SubsetLevel):
         tolerance: the tolerance used for ``equally_fault_tolerant``.
     """
 
-    f: int
-    subsets: np.ndarray
-    rho: np.ndarray
-    joint_names: tuple[str, ...]
-    worst: float
-    worst_subset: tuple[int, ...]
-    best: float
-    mean: float
-    bound: float
     sum_squares: float
     expected_sum_squares: int
     speed_retained: float

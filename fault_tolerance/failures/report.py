@@ -38,15 +38,6 @@ class FreeLevel(SubsetLevel):
         m: the task dimension.
     """
 
-    f: int
-    subsets: np.ndarray
-    rho: np.ndarray
-    joint_names: tuple[str, ...]
-    worst: float
-    worst_subset: tuple[int, ...]
-    best: float
-    mean: float
-    bound: float
     m: int
 
     @property
