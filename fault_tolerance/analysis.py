@@ -399,6 +399,27 @@ class SubsetLevel:
         """Joint names of subset number ``k``."""
         return tuple(self.joint_names[i] for i in self.subsets[k])
 
+    def summary_dict(self) -> dict:
+        """The JSON keys every level starts with: f, worst, worst_joints, best, mean, bound, gap."""
+        return {
+            "f": self.f,
+            "worst": self.worst,
+            "worst_joints": list(self.worst_joints),
+            "best": self.best,
+            "mean": self.mean,
+            "bound": self.bound,
+            "gap": self.gap,
+        }
+
+    def indices(self) -> list[dict]:
+        """The ``indices`` entries: ``{"joints": [...], "rho": rho}`` per subset, in order.
+
+        Built from whole-array conversions (one object array of names gathered by the
+        subsets, ``tolist``), not a numpy lookup per subset.
+        """
+        names = np.array(self.joint_names, dtype=object)[self.subsets].tolist()
+        return [{"joints": j, "rho": r} for j, r in zip(names, self.rho.tolist())]
+
 
 @dataclass(frozen=True, eq=False)
 class FailureLevel(SubsetLevel):
@@ -436,13 +457,7 @@ class FailureLevel(SubsetLevel):
         separately by :mod:`fault_tolerance.report_json`).
         """
         out = {
-            "f": self.f,
-            "worst": self.worst,
-            "worst_joints": list(self.worst_joints),
-            "best": self.best,
-            "mean": self.mean,
-            "bound": self.bound,
-            "gap": self.gap,
+            **self.summary_dict(),
             "sum_squares": self.sum_squares,
             "expected_sum_squares": self.expected_sum_squares,
             "speed_retained": self.speed_retained,
@@ -452,15 +467,6 @@ class FailureLevel(SubsetLevel):
         if indices:
             out["indices"] = self.indices()
         return out
-
-    def indices(self) -> list[dict]:
-        """The ``indices`` entries: ``{"joints": [...], "rho": rho}`` per subset, in order.
-
-        Built from whole-array conversions (one object array of names gathered by the
-        subsets, ``tolist``), not a numpy lookup per subset.
-        """
-        names = np.array(self.joint_names, dtype=object)[self.subsets].tolist()
-        return [{"joints": j, "rho": r} for j, r in zip(names, self.rho.tolist())]
 
 
 @dataclass(frozen=True, eq=False)

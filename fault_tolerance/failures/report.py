@@ -52,21 +52,12 @@ class FreeLevel(SubsetLevel):
         ``indices=False`` leaves out the per-subset list (streamed separately).
         """
         out = {
-            "f": self.f,
-            "worst": self.worst,
-            "worst_joints": list(self.worst_joints),
-            "best": self.best,
-            "mean": self.mean,
-            "bound": self.bound,
-            "gap": self.gap,
+            **self.summary_dict(),
             "sum_squares": float(np.sum(self.rho ** 2)),
             "speed_retained": self.speed_retained,
         }
         if indices:
-            out["indices"] = [
-                {"joints": list(self.names(k)), "rho": float(self.rho[k])}
-                for k in range(len(self.rho))
-            ]
+            out["indices"] = self.indices()
         return out
 
 
