@@ -15,6 +15,7 @@ import numpy as np
 from ..analysis import Report
 from ..errors import InputError, ModelError
 from ..failures import FAILURE_MODES, RHO_MIN_FRACTION, FailureReport, failure_report
+from ..loaders.table import is_number
 from .common import add_vector_option, parse_vector, warn
 from .terminal import markup_safe
 
@@ -96,7 +97,7 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
                 lines.append([p.strip() for p in line.replace(";", ",").split(",") if p.strip()])
     if not lines:
         raise InputError(f"--failure-probability file {path} has no values")
-    named = [row for row in lines if len(row) == 2 and not _is_number(row[0])]
+    named = [row for row in lines if len(row) == 2 and not is_number(row[0])]
     if not named:
         try:
             return parse_vector_allowing_nan(" ".join(" ".join(row) for row in lines))
@@ -110,7 +111,7 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
         if name not in mech.joint_names:
             raise InputError(f"--failure-probability file {path}: unknown joint {name!r}; "
                              f"valid joints: {', '.join(mech.joint_names)}")
-        if not _is_number(value):
+        if not is_number(value):
             raise InputError(f"--failure-probability file {path}: {value!r} for {name} "
                              "is not a number")
         values[name] = float(value)
@@ -119,14 +120,6 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
         raise InputError(f"--failure-probability file {path}: no probability for "
                          f"{', '.join(missing)}")
     return np.array([values[name] for name in mech.joint_names])
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def wants_failure_models(args: argparse.Namespace) -> bool:

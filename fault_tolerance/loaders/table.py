@@ -30,7 +30,8 @@ class CsvTable:
     rows: tuple[tuple[int, tuple[str, ...]], ...]
 
 
-def _is_number(text: str) -> bool:
+def is_number(text: str) -> bool:
+    """True when ``text`` parses as a float (a number cell rather than a name)."""
     try:
         float(text)
     except ValueError:
@@ -71,7 +72,7 @@ def read_csv(path: str | Path) -> CsvTable:
                         "fault-tolerance reads comma-separated files: save it with commas",
                         lineno)
         cells = tuple(c.strip() for c in next(csv.reader(io.StringIO(stripped))))
-        if header is None and not rows and not all(_is_number(c) for c in cells if c):
+        if header is None and not rows and not all(is_number(c) for c in cells if c):
             header = tuple(c.lower() for c in cells)
             if len(set(header)) != len(header):
                 raise TableFormatError(str(p), f"duplicate column names in {cells}", lineno)
