@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import EQUAL_TOL, Report, analyze
-from .errors import NotRedundantError
+from .errors import NotRedundantError, SingularConfigurationError
 
 
 def is_planar(J: np.ndarray) -> bool:
@@ -117,18 +117,20 @@ def analyze_mechanism(
         SingularConfigurationError: J loses rank at ``q`` (with a hint).
         InputError: bad ``max_failures`` or ``tolerance``.
     """
-    from .kernel import singular_mask
-
     q = mech.check_q(q)
     J = mech.jacobian(q)
-    if mech.n > mech.m and mech.has_kinematics and singular_mask(J[None])[0]:
-        hint = singular_advice(mech, q, J)
-    else:
-        hint = singular_hint(mech, J)
+    hint = singular_hint(mech, J)
     if mech.n <= mech.m:
         raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
-    return analyze(J, max_failures=max_failures, joint_names=mech.joint_names,
-                   tolerance=tolerance, hint=hint)
+    try:
+        return analyze(J, max_failures=max_failures, joint_names=mech.joint_names,
+                       tolerance=tolerance, hint=hint)
+    except SingularConfigurationError as e:
+        # only now, on the error path: sample for a regular configuration to suggest
+        advice = singular_advice(mech, q, J)
+        if advice == hint:
+            raise
+        raise SingularConfigurationError(e.rank, e.rows, e.singular_values, hint=advice) from e
 
 
 __all__ = [
