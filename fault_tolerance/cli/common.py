@@ -80,9 +80,14 @@ def console(stderr: bool = False) -> Any:
     """
     from rich.console import Console
 
-    from .terminal import for_stream
+    from .terminal import ASCII_NAMES, for_stream
 
     stream = sys.stderr if stderr else sys.stdout
+    try:  # decided once: a UTF-8 stream needs no per-string check
+        "".join(ASCII_NAMES).encode(getattr(stream, "encoding", None) or "ascii")
+        spell_ascii = False
+    except (UnicodeEncodeError, LookupError):
+        spell_ascii = True
 
     class _Console(Console):
         def on_broken_pipe(self) -> None:
@@ -91,7 +96,9 @@ def console(stderr: bool = False) -> Any:
         def render_str(self, text: str, **kwargs: Any) -> Any:
             # ASCII spellings before rich measures the text: table columns stay aligned
             # on a stream that cannot encode Unicode (LANG=C)
-            return super().render_str(for_stream(text, stream), **kwargs)
+            if spell_ascii:
+                text = for_stream(text, stream)
+            return super().render_str(text, **kwargs)
 
     out = _Console(file=stream, highlight=False, soft_wrap=True)
     if not out.is_terminal:
