@@ -110,9 +110,9 @@ class Chain:
         else:
             lever = p[None] - origins
         if rev.all():  # the common case: no mixing of revolute and prismatic columns
-            lin, ang = _cross(axes, lever), axes
+            lin, ang = cross3(axes, lever), axes
         else:
-            lin = np.where(rev[:, None, None], _cross(axes, lever), axes)
+            lin = np.where(rev[:, None, None], cross3(axes, lever), axes)
             ang = np.where(rev[:, None, None], axes, 0.0)
         if reference == "local":
             lin = np.einsum("jib,kjb->kib", R, lin)
@@ -126,8 +126,8 @@ class Chain:
         return (J, np.ascontiguousarray(p.T)) if tips else J
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Cross products of (k, 3, B) stacks along axis 1 (np.cross copies both inputs)."""
+def cross3(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Cross products along axis 1 of (k, 3, ...) stacks (np.cross copies both inputs)."""
     out = np.empty_like(u)
     np.subtract(u[:, 1] * v[:, 2], u[:, 2] * v[:, 1], out=out[:, 0])
     np.subtract(u[:, 2] * v[:, 0], u[:, 0] * v[:, 2], out=out[:, 1])

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..chain import cross3
 from ..design.realize import DHTables
 from ..loaders.dh import standard_placements
 
@@ -92,11 +93,7 @@ class ArmBatch:
         tip = p + np.einsum("ijcb,cj->icb", R, self.tip_translation)
         lever = tip[None] - origins
         J = np.empty((C, B, 6, n))
-        lin = np.empty_like(axes)
-        lin[:, 0] = axes[:, 1] * lever[:, 2] - axes[:, 2] * lever[:, 1]
-        lin[:, 1] = axes[:, 2] * lever[:, 0] - axes[:, 0] * lever[:, 2]
-        lin[:, 2] = axes[:, 0] * lever[:, 1] - axes[:, 1] * lever[:, 0]
-        J[:, :, :3] = lin.transpose(2, 3, 1, 0)
+        J[:, :, :3] = cross3(axes, lever).transpose(2, 3, 1, 0)
         J[:, :, 3:] = axes.transpose(2, 3, 1, 0)
         return J
 
