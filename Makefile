@@ -7,6 +7,12 @@ STAMP := $(VENV)/.installed
 DEVSTAMP := $(VENV)/.installed-dev
 # Two pytest workers (pytest-xdist) for the whole suite: the machine has two cores.
 WORKERS ?= 2
+# Bytecode caching stays on even where the environment turns it off (PYTHONDONTWRITEBYTECODE=1,
+# common in containers): the suite starts about a hundred Python processes (CLI subprocesses,
+# notebook kernels, Dask workers), each of which would compile the package again, and pytest
+# would rewrite every test module's asserts again in each worker. Measured on the two-core
+# machine: `make test`'s pytest 55-58 s with it, 64-68 s without (docs/development.md).
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: demo test check lint bench clean
 
@@ -36,12 +42,14 @@ test: $(DEVSTAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n $(WORKERS) --dist loadgroup
 
-# The fast lane for development: every test not marked slow, in one process (<= 15 s). Slow =
-# over 0.3 CPU s, or a notebook, browser, Dask cluster or pip install (docs/development.md); the
-# run ends with any unmarked test over 0.3 s. `pytest --cpu-durations=30` ranks tests by CPU.
+# The fast lane for development: every test not marked slow, on the same two workers (<= 15 s;
+# one process takes 15-19 s, most of the difference being the imports each test process pays
+# once). Slow = over 0.3 CPU s, or a notebook, browser, Dask cluster or pip install
+# (docs/development.md); the run ends with any unmarked test over 0.3 s (a worker's first test
+# pays that worker's imports). `pytest --cpu-durations=30` ranks tests by CPU.
 check: $(DEVSTAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n $(WORKERS) -m "not slow"
 
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done

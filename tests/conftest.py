@@ -56,6 +56,13 @@ def pytest_collection_modifyitems(config, items):
             or _SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ()))
         ):
             item.add_marker(pytest.mark.slow)
+    # the tests on the shared Dask cluster run one after the other (also without xdist), where
+    # the first of them is: the cluster then starts once (see dask_cluster)
+    dask = [item for item in items if _uses_dask_cluster(item)]
+    if dask:
+        first = items.index(dask[0])
+        rest = [item for item in items if not _uses_dask_cluster(item)]
+        items[:] = rest[:first] + dask + rest[first:]
 
 
 def _cpu_now() -> float:
@@ -81,8 +88,12 @@ def pytest_runtest_call(item):
 
 
 @pytest.hookimpl(hookwrapper=True)
-def pytest_runtest_teardown(item):
-    yield from _cpu_phase(item)
+def pytest_runtest_teardown(item, nextitem):
+    start = _cpu_now()
+    yield
+    if not _uses_dask_cluster(nextitem):
+        _close_dask_cluster()  # charged to the last test that used it
+    item._cpu_phase = _cpu_now() - start
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -195,7 +206,13 @@ def load_robot():
 
 @pytest.fixture(scope="session")
 def panda(load_robot):
-    """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, with its meshes."""
+    """example-robot-data's Panda, 7 arm joints, tip panda_hand_tcp, kinematics only."""
+    return load_robot("panda")
+
+
+@pytest.fixture(scope="session")
+def panda_meshes(load_robot):
+    """The Panda with its meshes (``geometry=True``: ~0.6 CPU-s more), for viewer scenes."""
     return load_robot("panda", geometry=True)
 
 
@@ -213,20 +230,36 @@ def table4(load_robot):
 
 # One local Dask cluster per pytest process for the tests that need a running cluster (each
 # LocalCluster start spawns two nannies and two workers: seconds of CPU). Tests using it are
-# marked xdist_group("dask") so that under --dist loadgroup one worker runs them all and the
-# cluster starts once. The engine's own start/close path keeps its own test (test_engine.py),
-# and the killed-worker test its own cluster (it kills a worker and counts worker caches).
+# marked xdist_group("dask") so that under --dist loadgroup one worker runs them all, one after
+# the other, and the cluster starts once. It is closed as soon as the next test to run does not
+# use it (an idle cluster's heartbeats cost CPU for the rest of the run), and started again if
+# a later test needs it. The engine's own start/close path keeps its own test (test_engine.py).
+_dask = {"cluster": None}
 
 
-@pytest.fixture(scope="session")
+def _uses_dask_cluster(item) -> bool:
+    return item is not None and bool(_SLOW_FIXTURES.intersection(item.fixturenames))
+
+
+def _close_dask_cluster() -> None:
+    cluster, _dask["cluster"] = _dask["cluster"], None
+    if cluster is not None:
+        cluster.close()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _close_dask_cluster()
+
+
+@pytest.fixture
 def dask_cluster():
-    """A ``fault_tolerance.engine.local_cluster(2)`` shared by the session's Dask tests."""
+    """A ``fault_tolerance.engine.local_cluster(2)`` shared by consecutive Dask tests."""
     pytest.importorskip("distributed")
     from fault_tolerance import engine
 
-    cluster = engine.local_cluster(2)
-    yield cluster
-    cluster.close()
+    if _dask["cluster"] is None:
+        _dask["cluster"] = engine.local_cluster(2)
+    return _dask["cluster"]
 
 
 class _SessionClusterAddress(str):

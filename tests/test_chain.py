@@ -227,9 +227,10 @@ def test_g1_tip_is_a_hand_not_a_knee():
     assert all("leg" not in j and "knee" not in j for j in mech.joint_names)
 
 
-def test_kinematics_only_load_is_the_same_robot(panda):
+@pytest.mark.slow  # loads the meshes (~0.6 CPU-s)
+def test_kinematics_only_load_is_the_same_robot(panda_meshes):
     light = ft.load("panda", geometry=False)
-    full = panda  # the session's Panda, with its meshes
+    full = panda_meshes
     assert light.visual_model is None and full.visual_model is not None
     assert light.joint_names == full.joint_names and light.tip_frame == full.tip_frame
     np.testing.assert_array_equal(light.q0, full.q0)

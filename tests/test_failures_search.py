@@ -125,6 +125,7 @@ def _free_worst(mech, q, keep):
                for i in keep)
 
 
+@pytest.mark.slow
 def test_search_free_maximizes_the_worst_free_rho_without_the_last_joint(panda):
     kw = dict(max_failures=1, starts=3, seed=0, explore=0, screen=256, robust_radius=0)
     res = ft.search(panda, failure_mode="free", **kw)

@@ -1,9 +1,17 @@
 """Execute every notebooks/*.ipynb so the notebooks never rot.
 
 One test case per notebook, named by its file stem (``pytest -k 01_analyze`` selects one).
-The kernel is ipykernel's "python3" started with this interpreter (checked once per session),
-cwd = notebooks/, MPLBACKEND=Agg, and each cell has a timeout. A cell that raises fails the
-case with the notebook name, the cell number, its source and the traceback.
+The kernel is ipykernel's "python3" started with this interpreter (checked first, in the same
+kernel), cwd = notebooks/, MPLBACKEND=Agg, and each cell has a timeout. A cell that raises
+fails the case with the notebook name, the cell number, its source and the traceback.
+
+One kernel runs every notebook (a kernel start and the imports of numpy, Pinocchio and
+matplotlib cost about 1.5 CPU-s, and there are seven notebooks; the module is one
+pytest-xdist group, so one worker runs it all). Before each notebook the kernel's namespace
+is cleared (``%reset -f``: a notebook that forgets an import or uses a name another defined
+still fails, see ``test_names_do_not_leak_between_notebooks``), its cwd is set back and open
+matplotlib figures are closed (:func:`fresh_namespace`); a kernel that died is restarted.
+The kernel's CPU time is charged, in ``--cpu-durations``, to the test that ends the module.
 """
 
 from __future__ import annotations
@@ -19,13 +27,16 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
+from jupyter_core.utils import run_sync  # noqa: E402
 from nbclient.exceptions import (  # noqa: E402
     CellExecutionError,
     CellTimeoutError,
     DeadKernelError,
 )
 
-pytestmark = pytest.mark.slow  # each notebook starts a kernel and runs its examples
+# slow: a kernel start and every example; one group: one pytest-xdist worker runs them all in
+# its one kernel (see the module docstring)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("notebooks")]
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
@@ -52,24 +63,90 @@ def _kernel_env(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("PYDEVD_DISABLE_FILE_VALIDATION", "1")
 
 
-def run_notebook(path: Path, cwd: Path, timeout: int = CELL_TIMEOUT):
+RESET = """\
+%reset -f
+import os as _os
+_os.chdir({cwd!r})
+del _os
+import sys as _sys
+if "matplotlib.pyplot" in _sys.modules:
+    _sys.modules["matplotlib.pyplot"].close("all")
+del _sys
+"""
+
+
+def _client(nb, km=None, timeout: int = CELL_TIMEOUT, cwd: Path | None = None):
+    return nbclient.NotebookClient(
+        nb,
+        km=km,
+        kernel_name=KERNEL_NAME,
+        timeout=timeout,
+        startup_timeout=STARTUP_TIMEOUT,
+        resources={"metadata": {"path": str(cwd)}} if cwd is not None else {},
+        allow_errors=False,
+    )
+
+
+def start_kernel(cwd: Path):
+    """A running "python3" kernel (nbclient's asynchronous ``KernelManager``) with cwd ``cwd``.
+
+    nbclient notices a kernel that dies mid-cell only through an asynchronous manager, so
+    the kernel is started the way nbclient starts its own.
+    """
+    client = _client(nbformat.v4.new_notebook(), cwd=cwd)
+    km = client.create_kernel_manager()
+    client.start_new_kernel()
+    return km
+
+
+def stop_kernel(km) -> None:
+    """Shut the kernel of :func:`start_kernel` down."""
+    run_sync(km.shutdown_kernel)(now=True)
+
+
+def _execute(client) -> None:
+    """Execute ``client``'s notebook in its ``km``, then close its channels (the kernel runs on)."""
+    try:
+        client.execute()
+    finally:
+        if client.kc is not None:
+            client.kc.stop_channels()
+
+
+def fresh_namespace(km, cwd: Path) -> None:
+    """Clear the user namespace of the running kernel ``km`` and set its cwd to ``cwd``.
+
+    A kernel that died (a notebook killed it) is restarted first.
+    """
+    if not run_sync(km.is_alive)():
+        run_sync(km.restart_kernel)(now=True)
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(RESET.format(cwd=str(cwd)))]
+    try:
+        _execute(_client(nb, km=km, timeout=60))
+    except (CellExecutionError, CellTimeoutError, DeadKernelError) as e:
+        raise NotebookFailure(f"resetting the kernel failed: {ANSI.sub('', str(e))}") from None
+
+
+def run_notebook(path: Path, cwd: Path, timeout: int = CELL_TIMEOUT, km=None):
     """Execute the notebook at ``path`` with cwd ``cwd``; return the executed notebook.
+
+    ``km``: a running kernel (:func:`start_kernel`) to execute in, after
+    :func:`fresh_namespace`; by default a new kernel is started and shut down.
 
     Raises:
         NotebookFailure: a cell raised or timed out (message: notebook, cell index, the
             cell's source, error name, value and traceback without colour codes).
     """
     nb = nbformat.read(path, as_version=4)
-    client = nbclient.NotebookClient(
-        nb,
-        kernel_name=KERNEL_NAME,
-        timeout=timeout,
-        startup_timeout=STARTUP_TIMEOUT,
-        resources={"metadata": {"path": str(cwd)}},
-        allow_errors=False,
-    )
+    if km is not None:
+        fresh_namespace(km, cwd)
+    client = _client(nb, km=km, timeout=timeout, cwd=cwd)
     try:
-        client.execute()
+        if km is None:
+            client.execute()  # starts and shuts down its own kernel
+        else:
+            _execute(client)
     except (CellExecutionError, CellTimeoutError, DeadKernelError) as e:
         raise NotebookFailure(_describe_failure(path, nb, e), nb) from None
     return nb
@@ -102,15 +179,31 @@ def _stream_text(nb) -> str:
     )
 
 
-@pytest.fixture(scope="session")
-def kernel_python(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
-    """Run one probe notebook once: the kernel is this interpreter, and a broken cell fails.
+@pytest.fixture(scope="module")
+def kernel():
+    """One running "python3" kernel for the module (cwd notebooks/, MPLBACKEND=Agg)."""
+    mp = pytest.MonkeyPatch()
+    _kernel_env(mp)
+    try:
+        km = start_kernel(NOTEBOOK_DIR)
+    finally:
+        mp.undo()
+    try:
+        yield km
+    finally:
+        stop_kernel(km)
+
+
+@pytest.fixture(scope="module")
+def kernel_python(kernel, tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """Run one probe notebook first: the kernel is this interpreter, and a broken cell fails.
 
     The check is on ``sys.prefix`` (the virtualenv), ``sys.executable`` and the kernel's
     cwd and MPLBACKEND, so a "python3" kernelspec that points elsewhere (a user-wide
-    kernel.json, a system python) is caught before any notebook runs. The same kernel start
-    then runs a failing cell (the runner must fail it, naming the cell and the error) and a
+    kernel.json, a system python) is caught before any notebook runs. The same kernel then
+    runs a failing cell (the runner must fail it, naming the cell and the error) and a
     cell after it (which must not run); the failure message is returned as ``"failure"``.
+    The notebooks run in this kernel afterwards, each after :func:`fresh_namespace`.
     """
     mp = pytest.MonkeyPatch()
     _kernel_env(mp)
@@ -130,7 +223,7 @@ def kernel_python(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
             ],
         )
         with pytest.raises(NotebookFailure) as failed:
-            run_notebook(path, tmp, timeout=120)
+            run_notebook(path, tmp, timeout=120, km=kernel)
     finally:
         mp.undo()
     nb = failed.value.notebook
@@ -163,11 +256,32 @@ def test_failing_cell_fails_with_its_error(kernel_python: dict[str, str]) -> Non
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs(path: Path, monkeypatch, kernel_python) -> None:
-    _kernel_env(monkeypatch)
+def test_notebook_runs(path: Path, kernel, kernel_python) -> None:
     try:
-        nb = run_notebook(path, NOTEBOOK_DIR)
+        nb = run_notebook(path, NOTEBOOK_DIR, km=kernel)
     except NotebookFailure as e:
         pytest.fail(str(e), pytrace=False)
     executed = [c for c in nb.cells if c.cell_type == "code" and c.source.strip()]
     assert executed and all(c.get("execution_count") for c in executed)
+
+
+def test_names_do_not_leak_between_notebooks(kernel, kernel_python, tmp_path: Path) -> None:
+    """The shared kernel is reset: a name one notebook defines is unknown to the next."""
+    first = _write_notebook(tmp_path / "first.ipynb", ["leaked = 1", "import os\nos.chdir('/')"])
+    run_notebook(first, tmp_path, km=kernel)
+    second = _write_notebook(tmp_path / "second.ipynb", ["import os\nprint(os.getcwd())",
+                                                          "leaked"])
+    with pytest.raises(NotebookFailure) as failed:
+        run_notebook(second, tmp_path, km=kernel)
+    assert "NameError" in str(failed.value) and "leaked" in str(failed.value)
+    assert Path(_stream_text(failed.value.notebook).strip()).resolve() == tmp_path.resolve()
+
+
+def test_a_dead_kernel_fails_its_notebook_and_is_restarted(kernel, kernel_python,
+                                                            tmp_path: Path) -> None:
+    """A notebook that kills the shared kernel fails alone; the next one runs."""
+    dying = _write_notebook(tmp_path / "dying.ipynb", ["import os\nos._exit(1)"])
+    with pytest.raises(NotebookFailure, match="dying.ipynb"):
+        run_notebook(dying, tmp_path, timeout=60, km=kernel)
+    after = _write_notebook(tmp_path / "after.ipynb", ["print(6 * 7)"])
+    assert _stream_text(run_notebook(after, tmp_path, km=kernel)).strip() == "42"

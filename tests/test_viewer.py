@@ -319,8 +319,9 @@ def test_scene_colours_camera_and_standalone_page():
 
 
 @pytest.mark.slow
-def test_panda_scene_has_meshes_and_a_red_failed_link(panda):
-    s = ft.viewer.scene(panda, failed=["panda_joint4"])  # the session's Panda, with meshes
+def test_panda_scene_has_meshes_and_a_red_failed_link(panda_meshes):
+    panda = panda_meshes
+    s = ft.viewer.scene(panda, failed=["panda_joint4"])
     cmds = scene_commands(s.html)
     meshes = [c for c in cmds if c["type"] == "set_object"
               and c["object"]["object"].get("type") == "_meshfile_object"]
