@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from math import comb
 from typing import Any
 
 import numpy as np
 
 from .analysis import MINOR_EPS, RANK_RTOL, bound, subsets
 from .errors import InputError
+from .mechanism import Mechanism
+from .validate import check_max_failures, check_problem_size
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
@@ -193,8 +194,42 @@ def minors_batch(P: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
         a, b, c = dg[i], dg[j], dg[k]
         x, y, z = P[i, j], P[i, k], P[j, k]
         return a * (b * c - z * z) - x * (x * c - z * y) + y * (x * z - b * y)
-    sub = P[idx[:, :, None], idx[:, None, :]]
-    return np.linalg.det(np.moveaxis(sub, -1, 0))
+    sub = P[idx[:, :, None], idx[:, None, :]]  # (C, f, f, B)
+    return np.linalg.det(np.moveaxis(sub, -1, 1))  # (C, B), like the closed forms
+
+
+#: Bytes of subset temporaries (the (C, B) minors, and the (C, f, f, B) submatrices for
+#: f >= 4) one step of :func:`_worst_minor` may hold: the subsets are taken in slices so
+#: that memory stays bounded whatever C(n, f) is (the count is capped by
+#: :data:`~fault_tolerance.validate.MAX_SUBSETS`).
+_SUBSET_BYTES = 256 * 2**20
+
+
+def _subset_weight(f: int) -> int:
+    """Float64 temporaries per (subset, member) of :func:`minors_batch` at level f."""
+    return 12 if f <= 3 else 2 * f * f + 4
+
+
+def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest rho over the (C, f) subsets ``idx`` of a (n, n, B) stack, and its index.
+
+    The subsets are evaluated in slices of at most :data:`_SUBSET_BYTES` of temporaries;
+    the result (the first smallest, as ``argmin``) does not depend on the slicing.
+    """
+    B = P.shape[-1]
+    step = max(1, _SUBSET_BYTES // (8 * B * _subset_weight(f)))
+    best = at = None
+    for s in range(0, idx.shape[0], step):
+        rho = _clip(minors_batch(P, f, idx[s : s + step]))
+        arg = np.argmin(rho, axis=0)
+        val = np.take_along_axis(rho, arg[None], axis=0)[0]
+        if best is None:
+            best, at = val, arg
+        else:
+            better = val < best
+            best = np.where(better, val, best)
+            at = np.where(better, arg + s, at)
+    return best, at
 
 
 def _lower_inverse(M: np.ndarray) -> np.ndarray:
@@ -339,16 +374,20 @@ def worst_case_jacobians(
         raise NotRedundantError(n, m)
     K = int(max_failures)
     if K != max_failures or K < 1 or K > n:
-        raise InputError(f"max_failures must be an integer in 1..{n}, got {max_failures!r}")
+        raise InputError(f"max_failures must be an integer in 1..{n}, got {max_failures!r}",
+                         parameter="max_failures")
+    check_problem_size(n, m, min(K, n - m))  # levels above r = n - m are 0 without work
     if B == 0:
         e = np.zeros((0, K))
         return WorstCase(K, e, e.astype(np.int64), np.zeros((0, n)), np.zeros(0),
                          np.zeros(0), np.zeros(0, dtype=bool),
                          np.array([bound(n, n - m, f) for f in range(1, K + 1)]))
-    if B > _BLOCK:
-        # cache-sized blocks (the (m, n, B) temporaries of a block stay in L2)
-        return concatenate([worst_case_jacobians(arr[i : i + _BLOCK], K, singular_values)
-                            for i in range(0, B, _BLOCK)])
+    # cache-sized blocks (the (m, n, B) temporaries of a block stay in L2), fewer members
+    # when the (n, n, B) projectors of a block would exceed the temporaries' budget
+    block = _BLOCK if K == 1 else min(_BLOCK, max(2, _SUBSET_BYTES // (16 * n * n)))
+    if B > block:
+        return concatenate([worst_case_jacobians(arr[i : i + block], K, singular_values)
+                            for i in range(0, B, block)])
     if B == 1:
         # numpy's einsum takes another summation path for a batch of one; evaluate a
         # batch of two so that a row's result never depends on the chunk it is in
@@ -364,14 +403,13 @@ def worst_case_jacobians(
     which = np.empty((B, K), dtype=np.int64)
     P = projector_batch(fac, diag) if K >= 2 else None
     for f in range(1, K + 1):
-        if f == 1:
-            rho = rho1.T
-        elif f > n - m:
-            rho = np.zeros((comb(n, f), B))
+        if f > n - m:  # more failures than redundancy: every subset has rho = 0
+            worst[:, f - 1], which[:, f - 1] = 0.0, 0
+        elif f == 1:
+            which[:, 0] = np.argmin(rho1, axis=1)
+            worst[:, 0] = np.take_along_axis(rho1, which[:, :1], axis=1)[:, 0]
         else:
-            rho = _clip(minors_batch(P, f, subsets(n, f)))
-        which[:, f - 1] = np.argmin(rho, axis=0)
-        worst[:, f - 1] = np.take_along_axis(rho, which[None, :, f - 1], axis=0)[0]
+            worst[:, f - 1], which[:, f - 1] = _worst_minor(P, f, subsets(n, f))
     worst[singular] = np.nan
     which[singular] = -1
     rho1 = rho1.copy()
@@ -452,15 +490,18 @@ def worst_case(
     Returns:
         A :class:`WorstCase` with B rows, independent of ``chunk_size``.
     """
-    if int(max_failures) != max_failures or max_failures < 1:
-        raise InputError(f"max_failures must be an integer >= 1, got {max_failures!r}")
+    if not isinstance(mech, Mechanism):
+        raise InputError(
+            f"worst_case takes a Mechanism (ft.load(...)) and configurations, got "
+            f"{type(mech).__name__}; for a (B, m, n) stack of Jacobians use "
+            "ft.worst_case_batch(jacobians, f)", parameter="mech")
     if mech.r < 1:
         from .errors import NotRedundantError
 
         raise NotRedundantError(mech.n, mech.m)
+    K = check_max_failures(max_failures, mech.n)
+    check_problem_size(mech.n, mech.m, min(K, mech.r))  # before any Jacobian is built
     arr = np.atleast_2d(np.asarray(qs, dtype=float))
-    if int(max_failures) > mech.n:
-        raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}")
     chunk = max(1, int(chunk_size))
     arr = mech.check_qs(arr)
     # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
@@ -468,8 +509,7 @@ def worst_case(
     if tip_positions and not mech.has_kinematics:
         raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
     parts = [
-        _chunk(mech, arr[i : i + chunk], method, int(max_failures), singular_values,
-               tip_positions)
+        _chunk(mech, arr[i : i + chunk], method, K, singular_values, tip_positions)
         for i in range(0, max(arr.shape[0], 1), chunk)
     ]
     return concatenate(parts)

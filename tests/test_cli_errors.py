@@ -348,7 +348,7 @@ def test_design_time_limit_and_progress(run_cli):
     assert d.null_space.timed_out and "time limit reached" in d.null_space.message
     assert ("null space", 1, 2) in calls
     assert d.to_dict()["timed_out"] is True
-    with pytest.raises(ft.DesignError, match="time_limit must be a positive"):
+    with pytest.raises(ft.DesignError, match="time_limit must be a finite positive"):
         design_robot(8, time_limit=0)
 
 

@@ -79,8 +79,8 @@ def test_html_export_of_the_found_configuration(run_cli, tmp_path):
     "argv,match",
     [
         (["--starts", "0"], "--starts must be a whole number >= 1"),
-        (["--time-limit", "0"], "--time-limit must be a positive"),
-        (["--time-limit", "-2"], "--time-limit must be a positive"),
+        (["--time-limit", "0"], "--time-limit must be a finite positive"),
+        (["--time-limit", "-2"], "--time-limit must be a finite positive"),
         (["--failures", "0"], "--failures must be >= 1"),
         (["--pose", "1 2 x 0 0 0"], "--pose must be"),
         (["--pose", "0.1 0.2 0.3"], "6 (x y z roll pitch yaw)"),

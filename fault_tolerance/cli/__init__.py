@@ -67,6 +67,10 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 _KWARG = re.compile(r"(?<![\w-])([a-z_]+)=('[^']*'|[^\s,;)]+)")
+#: Library functions a message may point to -> the command that does the same.
+_COMMANDS = {"analyze": "analyze", "search": "search", "map": "map", "rank": "rank",
+             "design_robot": "design", "view": "view"}
+_FUNCTION = re.compile(rf"(?<![\w.])ft\.({'|'.join(_COMMANDS)})(?![\w.(])")
 
 
 def cli_message(error: BaseException, flags: dict[str, str]) -> str:
@@ -74,9 +78,10 @@ def cli_message(error: BaseException, flags: dict[str, str]) -> str:
 
     ``name=value`` becomes ``--flag value`` for every known name, and the error's own
     :attr:`~fault_tolerance.errors.FaultToleranceError.parameter` becomes its flag wherever
-    it appears as a word.
+    it appears as a word; ``ft.analyze`` (a library function) becomes
+    ``'fault-tolerance analyze'`` (its command).
     """
-    message = str(error)
+    message = _FUNCTION.sub(lambda m: f"'fault-tolerance {_COMMANDS[m.group(1)]}'", str(error))
 
     def kwarg(m: re.Match) -> str:
         flag = flags.get(m.group(1))

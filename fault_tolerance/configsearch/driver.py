@@ -27,7 +27,7 @@ from ..blas import single_threaded_blas
 from ..errors import InputError, NotRedundantError, SearchError
 from ..kernel import singular_mask, worst_case
 from ..mechanism import Mechanism
-from ..validate import check_max_failures, check_seed
+from ..validate import check_max_failures, check_problem_size, check_seed
 from .explore import DEFAULT_GENERATIONS
 from .explore import explore as run_explore
 from .floor import DexterityFloor, default_floor
@@ -57,16 +57,17 @@ def _check_args(
     if not mech.has_kinematics:
         raise SearchError(
             f"{mech.name} ({mech.source}) has a constant Jacobian, so there is no configuration "
-            "to search; use 'fault-tolerance analyze'"
+            "to search; analyze it as it is (ft.analyze)"
         )
     if mech.n <= mech.m:
         raise NotRedundantError(mech.n, mech.m)
     K = min(mech.r, 3) if failures is None else check_max_failures(failures, mech.n)
+    check_problem_size(mech.n, mech.m, K)  # the subsets of every level, before any start
     if isinstance(starts, bool) or int(starts) != starts or starts < 1:
         raise InputError(f"starts must be a whole number >= 1, got {starts}", parameter="starts")
     if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"time_limit must be a positive number of seconds, got {time_limit}",
-                         parameter="time_limit")
+        raise InputError(f"time_limit must be a finite positive number of seconds, got "
+                         f"{time_limit} (omit time_limit for no limit)", parameter="time_limit")
     if not (np.isfinite(tol) and tol > 0):
         raise InputError(f"level_tolerance must be a positive number, got {tol}",
                          parameter="level_tolerance")

@@ -83,8 +83,8 @@ def design_robot(
     failures = max_failures
     seed = check_seed(seed)
     if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
-        raise DesignError(f"time_limit must be a positive number of seconds, got {time_limit}",
-                          parameter="time_limit")
+        raise DesignError(f"time_limit must be a finite positive number of seconds, got "
+                          f"{time_limit} (omit time_limit for no limit)", parameter="time_limit")
     deadline = None if time_limit is None else time.perf_counter() + float(time_limit)
     if isinstance(synthesis_starts, bool) or int(synthesis_starts) != synthesis_starts or (
             synthesis_starts < 1):

@@ -26,6 +26,7 @@ from .. import engine
 from ..analysis import bound
 from ..errors import InputError
 from ..kernel import concatenate, worst_case, worst_case_jacobians
+from ..validate import check_problem_size
 from .reductions import JointStats, joint_stats
 from .result import MapResult, WorkspaceMap, build_levels, distributions
 from .sampling import CHUNK_SIZE, chunk_configurations, chunk_count, joint_box
@@ -288,6 +289,7 @@ def map(  # noqa: A001 - the public name is ft.map
     if max_failures > mech.n:
         raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}",
                          parameter="max_failures")
+    check_problem_size(mech.n, mech.m, int(max_failures))  # before any sample is drawn
     probs = _check_failure_models(mech, failure_mode, probabilities)
     thresholds = None
     if probs is not None:
