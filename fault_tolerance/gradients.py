@@ -1,7 +1,9 @@
 """Analytic derivatives of the relative manipulability index with respect to the joints.
 
 rho_S^2 is the principal minor det(P_N[S, S]) of the null-space projector P_N = I - J^+ J
-(eqs. 3-5 of Roberts et al. 2008). With dJ_k = dJ/dq_k from Pinocchio's kinematic Hessian,
+(eqs. 3-5 of Roberts et al. 2008). With dJ_k = dJ/dq_k from Pinocchio's kinematic Hessian
+(central differences of Pinocchio's Jacobian for models with mimic joints, which the Hessian
+does not support),
 
     dP_N/dq_k = -(B_k + B_k^T),   B_k = J^+ dJ_k P_N,
 
@@ -58,19 +60,60 @@ def jacobian_derivative(
     full = mech.configuration(q)
     pin.computeJointJacobians(model, data, full)
     J6 = pin.getFrameJacobian(model, data, mech.frame_id, rf)
-    pin.computeJointKinematicHessians(model, data, full)
-    Hr = pin.getFrameKinematicHessian(model, data, mech.frame_id, rf)
-    # Eigen column-major data in a C-contiguous array: reinterpret (see module docstring).
-    H = np.asarray(Hr).reshape(-1).reshape(Hr.shape, order="F")
     rows = np.asarray(mech.task_rows)
     cols = mech.v_indices
     J = np.array(J6[np.ix_(rows, cols)])
-    dJ = np.array(H[np.ix_(rows, cols, cols)])
+    if _hessian_supported(model):
+        pin.computeJointKinematicHessians(model, data, full)
+        Hr = pin.getFrameKinematicHessian(model, data, mech.frame_id, rf)
+        # Eigen column-major data in a C-contiguous array: reinterpret (module docstring).
+        H = np.asarray(Hr).reshape(-1).reshape(Hr.shape, order="F")
+        dJ = np.array(H[np.ix_(rows, cols, cols)])
+    else:
+        dJ = _jacobian_derivative_fd(mech, full, rf)[np.ix_(rows, cols, cols)]
     scale = mech.column_scale
     if scale is not None:  # prismatic columns in units of the length scale (q stays in m)
         J *= scale
         dJ *= scale[None, :, None]
     return J, dJ
+
+
+#: Joint types ``computeJointKinematicHessians`` rejects (pin 3: "does not support Joint
+#: Mimic"): their models get the central-difference derivative of
+#: :func:`_jacobian_derivative_fd`.
+_NO_HESSIAN = ("JointModelMimic",)
+#: Step (rad or m) of :func:`_jacobian_derivative_fd`: about eps^(1/3), which balances the
+#: O(h^2) truncation and the O(eps / h) rounding (~1e-10 relative, measured on a mimic arm
+#: against the analytic Hessian of the same arm without the mimic joint).
+_FD_STEP = 6e-6
+
+
+def _hessian_supported(model: Any) -> bool:
+    return not any(j.shortname().startswith(_NO_HESSIAN) for j in model.joints)
+
+
+def _jacobian_derivative_fd(mech: Mechanism, full: np.ndarray, rf: Any) -> np.ndarray:
+    """(6, nv, nv) frame-Jacobian derivative by central differences along each velocity.
+
+    For models whose joints Pinocchio's kinematic Hessian does not support (mimic joints:
+    a mimic's column follows its primary joint). Each step moves the configuration with
+    ``pin.integrate`` (any joint type), so ``H[:, :, k] = (J(q + h e_k) - J(q - h e_k)) / 2h``.
+    """
+    import pinocchio as pin
+
+    model, data = mech.model, mech.data
+    H = np.empty((6, model.nv, model.nv))
+    for k in range(model.nv):
+        dv = np.zeros(model.nv)
+        dv[k] = _FD_STEP
+        side = []
+        for sign in (1.0, -1.0):
+            qk = pin.integrate(model, full, sign * dv)
+            pin.computeJointJacobians(model, data, qk)
+            side.append(np.array(pin.getFrameJacobian(model, data, mech.frame_id, rf)))
+        H[:, :, k] = (side[0] - side[1]) / (2.0 * _FD_STEP)
+    pin.computeJointJacobians(model, data, full)  # leave data at q, as the analytic path
+    return H
 
 
 def projector_derivative(J: np.ndarray, dJ: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -245,3 +245,32 @@ def test_default_tip_of_a_model_without_bodies_is_an_error():
     model = pin.Model()
     with pytest.raises(ft.ModelError):
         default_tip(model)
+
+
+def test_search_gradients_on_a_mimic_chain(mimic_urdf, tmp_path):
+    """Pinocchio's kinematic Hessian rejects mimic joints: dJ/dq comes from central
+    differences of Pinocchio's Jacobian, and search works on such a model."""
+    from fault_tolerance.gradients import jacobian_derivative, rho_squared_gradient
+
+    mech = ft.load(mimic_urdf)
+    q = np.linspace(-0.5, 0.6, mech.n)
+    J, dJ = jacobian_derivative(mech, q)
+    np.testing.assert_allclose(J, mech.jacobian(q), atol=1e-14)
+    # Oracle: the analytic Hessian of the same chain with j8 independent. With j8 = 2 j6 +
+    # 0.1, J(q) = J_free(phi(q)) A and phi(q) = A q + c, so dJ = H_free[:, A, A].
+    free = ft.load(chain_urdf(tmp_path / "free8.urdf"))
+    A = np.eye(8, 7)
+    A[7, 5] = 2.0
+    Jf, Hf = jacobian_derivative(free, np.r_[q, 2 * q[5] + 0.1])
+    np.testing.assert_allclose(J, Jf @ A, atol=1e-12)
+    np.testing.assert_allclose(dJ, np.einsum("sil,ij,lk->sjk", Hf, A, A), atol=1e-9)
+    assert np.abs(dJ[:, :, 5]).max() > 0.1  # j6 also moves its mimic j8
+    rho2, grad = rho_squared_gradient(J, dJ, 1)
+    h, eye = 1e-6, np.eye(mech.n)
+    fd = np.stack([(ft.analyze(mech.jacobian(q + h * eye[k])).levels[0].rho ** 2
+                    - ft.analyze(mech.jacobian(q - h * eye[k])).levels[0].rho ** 2) / (2 * h)
+                   for k in range(mech.n)], axis=-1)
+    np.testing.assert_allclose(grad, fd, atol=1e-7)
+    res = ft.search(mech, max_failures=1, starts=2, seed=0, explore=0, screen=64,
+                    robust_radius=0)
+    assert 0 < res.levels[0].worst <= ft.bound(7, 1, 1) + 1e-12

@@ -452,6 +452,26 @@ def test_other_separators_are_named(run_cli, tmp_path, sep, name):
     expect_error(run_cli, "analyze", mat, match=f"separated by {name}")
 
 
+@pytest.mark.parametrize("text, cell, where", [
+    ("1+1j,0,0,0,0,0,0\n0,1,0,0,0,0,0\n", "1+1j", "m.csv:1:"),      # first row: not a header
+    ("1,0,0,0,0,0,0\n0,(1+2j),0,0,0,0,0\n", "(1+2j)", "m.csv:2:"),
+    ("alpha,a,theta,d\n0,0.1,2j,0\n", "2j", "m.csv:2:"),
+])
+def test_complex_entries_are_named_as_complex(run_cli, tmp_path, text, cell, where):
+    path = write(tmp_path, "m.csv", text)
+    line = expect_error(run_cli, "analyze", path, match=f"complex value {cell!r}")
+    assert where in line and "must be real" in line
+    with pytest.raises(ft.TableFormatError, match="must be real numbers"):
+        ft.load(path)
+
+
+def test_a_column_named_j_is_a_name_not_the_complex_unit(tmp_path):
+    from fault_tolerance.loaders.table import is_complex, read_csv
+
+    assert read_csv(write(tmp_path, "t.csv", "j,k\n1,2\n")).header == ("j", "k")
+    assert not is_complex("j") and is_complex("3j") and not is_complex("3")
+
+
 def test_file_named_like_a_robot_says_which_was_used(tmp_path, monkeypatch, run_cli):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "table2-7r").write_text("not a robot")

@@ -39,6 +39,22 @@ def is_number(text: str) -> bool:
     return True
 
 
+def is_complex(text: str) -> bool:
+    """True when ``text`` is a complex number but not a real one (``1+2j``, ``(1+2j)``, ``3j``)."""
+    if is_number(text) or not any(ch.isdigit() for ch in text):  # complex("j") is 1j
+        return False
+    try:
+        complex(text.replace(" ", ""))
+    except ValueError:
+        return False
+    return True
+
+
+def _complex_message(text: str, column: str) -> str:
+    return (f"complex value {text!r} in column {column}: the entries must be real numbers "
+            "(a Jacobian, DH or strut table of a real mechanism)")
+
+
 def read_csv(path: str | Path) -> CsvTable:
     """Read a CSV file with optional '#' comments and an optional header row.
 
@@ -73,6 +89,9 @@ def read_csv(path: str | Path) -> CsvTable:
                         lineno)
         cells = tuple(c.strip() for c in next(csv.reader(io.StringIO(stripped))))
         if header is None and not rows and not all(is_number(c) for c in cells if c):
+            for k, c in enumerate(cells):
+                if is_complex(c):  # a data row of a complex matrix, not a header
+                    raise TableFormatError(str(p), _complex_message(c, repr(str(k + 1))), lineno)
             header = tuple(c.lower() for c in cells)
             if len(set(header)) != len(header):
                 raise TableFormatError(str(p), f"duplicate column names in {cells}", lineno)
@@ -99,6 +118,9 @@ def parse_float(table: CsvTable, lineno: int, column: str, text: str, allow_empt
     try:
         value = float(text)
     except ValueError as e:
+        if is_complex(text):
+            raise TableFormatError(table.path, _complex_message(text, repr(column)),
+                                   lineno) from e
         raise TableFormatError(
             table.path, f"non-numeric value {text!r} in column {column!r}", lineno
         ) from e
