@@ -16,7 +16,7 @@ EPILOG = """examples:
   fault-tolerance design --n 9 --failures 3 --seed 1 --json
   fault-tolerance design --n 8 --failures 2 --order 1,3,5,7,2,4,6,8 --dh-out arm8.csv
   fault-tolerance design --n 6 --task-dim 3 --failures 2 --plot n6.png
-  fault-tolerance design --n 30 --time-limit 60 --json
+  fault-tolerance design --n 12 --failures 2 --time-limit 60 --json   # a limit for large n
   fault-tolerance design --null-space eq12.csv --struts-out fig4.csv   # realize eq. (12)
   fault-tolerance analyze arm7.csv      # check the written table
 """
