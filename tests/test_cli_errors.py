@@ -396,6 +396,16 @@ def test_urdf_lower_limit_above_upper(run_cli, tmp_path):
     expect_error(run_cli, "analyze", same, "--task", "planar", match="lower limit 0.5 >=")
 
 
+@pytest.mark.parametrize("lower, upper", [("1", "-1"), ("0.5", "0.5")])
+def test_dh_lower_limit_not_below_upper(run_cli, tmp_path, lower, upper):
+    """A DH table, like a URDF, needs lower < upper (equal limits are not "no limit")."""
+    rows = ARM7.splitlines()
+    body = [rows[0] + ",lower,upper"] + [r + ",-3,3" for r in rows[1:]]
+    body[3] = rows[3] + f",{lower},{upper}"
+    path = write(tmp_path, "lim.csv", "\n".join(body) + "\n")
+    expect_error(run_cli, "analyze", path, match=f"lim.csv:4: lower limit {lower} is not below")
+
+
 def test_zero_joint_axis_is_a_model_error(run_cli, tmp_path):
     path = write(tmp_path, "zero.urdf", chain_urdf(axis2="0 0 0"))
     expect_error(run_cli, "analyze", path, "--task", "planar",

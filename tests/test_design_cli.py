@@ -35,8 +35,11 @@ def test_help_text(capsys):
 def test_design_7_then_analyze(run_cli, tmp_path):
     dh = tmp_path / "arm7.csv"
     # one synthesis start already reaches cond 1.1198 (the same as 8 starts)
-    d = _json(run_cli, "design", "--n", "7", "--synthesis-starts", "1", "--dh-out", str(dh))
+    d = _json(run_cli, "design", "--n", "7", "--synthesis-starts", "1", "--dh-out", str(dh),
+              "--seed", "3")
     assert (d["n"], d["m"], d["r"]) == (7, 6, 1)
+    # the closed-form null space has no seed of its own; the synthesis used --seed
+    assert d["seed"] == 3 and d["method"] != "numerical"
     assert d["failures"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-12)
     assert d["failures"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
     assert np.array(d["null_space"]).shape == (7, 1)

@@ -172,4 +172,5 @@ def design_robot(
         message=message,
         zero_level=zero,
         warnings=tuple(warnings),
+        seed=seed,
     )

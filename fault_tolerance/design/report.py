@@ -64,6 +64,7 @@ class Design:
         zero_level: the diagnosis of the first level whose worst rho is 0 (why it cannot be
             raised, :mod:`.zero_levels`), or None.
         warnings: messages about the design (a level at 0, ...).
+        seed: the random seed of the null-space multi-start and of the line synthesis.
     """
 
     n: int
@@ -83,6 +84,7 @@ class Design:
     message: str
     zero_level: ZeroLevel | None = None
     warnings: tuple[str, ...] = ()
+    seed: int | None = None
 
     @property
     def condition_number(self) -> float:
@@ -110,7 +112,7 @@ class Design:
             "message": self.message,
             "timed_out": self.null_space.timed_out,
             "method": self.null_space.method,
-            "seed": self.null_space.seed,
+            "seed": self.seed,
             "null_space": self.null_space.matrix.tolist(),
             "jacobian": self.jacobian.tolist(),
             "jacobian_layout": "columns [direction; moment]" if self.m == 6 else "complement",

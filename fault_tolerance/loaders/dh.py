@@ -122,8 +122,10 @@ def parse_dh(table: CsvTable) -> dict:
             if "lower" in col else -math.inf
         hi = parse_float(table, ln, "upper", cells[col["upper"]], True, math.inf) \
             if "upper" in col else math.inf
-        if lo > hi:
-            raise TableFormatError(path, f"lower limit {lo} is above upper limit {hi}", ln)
+        if lo >= hi:  # as for a URDF joint: lower < upper, or no limit
+            raise TableFormatError(
+                path, f"lower limit {lo:g} is not below upper limit {hi:g}; a joint needs "
+                "lower < upper (leave both empty for no limit)", ln)
         out["lower"].append(lo)
         out["upper"].append(hi)
         name = cells[col["name"]] if "name" in col and cells[col["name"]] else f"joint{i + 1}"
