@@ -347,6 +347,7 @@ def test_design_time_limit_and_progress(run_cli):
                      progress=lambda stage, done, total: calls.append((stage, done, total)))
     assert d.null_space.timed_out and "time limit reached" in d.null_space.message
     assert ("null space", 1, 2) in calls
+    assert ("null space", 2, 2) not in calls  # the start the deadline skipped is not "done"
     assert d.to_dict()["timed_out"] is True
     with pytest.raises(ft.DesignError, match="time_limit must be a positive"):
         design_robot(8, time_limit=0)

@@ -394,13 +394,14 @@ def numerical_null_space(
         for i in alive:
             if deadline is not None and time.perf_counter() > deadline:
                 timed_out = True
-            if not timed_out:
+            ran = not timed_out
+            if ran:
                 cands[i], ok = _optimize_level(cands[i], f, floors, maxiter, deadline)
                 converged[i] = ok
                 timed_out = deadline is not None and time.perf_counter() > deadline
             values[i, : f] = level_values(cands[i], f)
             done += 1
-            if progress is not None:
+            if progress is not None and ran:  # starts skipped by the deadline are not "done"
                 progress(done, total)
         best = max(values[i, f - 1] for i in alive)
         keep = [i for i in alive if values[i, f - 1] ** 2 >= best**2 - KEEP_TOL * b2]
