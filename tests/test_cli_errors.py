@@ -347,6 +347,7 @@ def test_design_time_limit_and_progress(run_cli):
                      progress=lambda stage, done, total: calls.append((stage, done, total)))
     assert d.null_space.timed_out and "time limit reached" in d.null_space.message
     assert ("null space", 1, 2) in calls
+    assert ("null space", 2, 2) not in calls  # the start the deadline skipped is not "done"
     assert d.to_dict()["timed_out"] is True
     with pytest.raises(ft.DesignError, match="time_limit must be a finite positive"):
         design_robot(8, time_limit=0)
@@ -394,6 +395,16 @@ def test_urdf_lower_limit_above_upper(run_cli, tmp_path):
                  match="joint 'j3' has lower limit 1 >= upper limit -1")
     same = write(tmp_path, "same.urdf", chain_urdf(limits3=("0.5", "0.5")))
     expect_error(run_cli, "analyze", same, "--task", "planar", match="lower limit 0.5 >=")
+
+
+@pytest.mark.parametrize("lower, upper", [("1", "-1"), ("0.5", "0.5")])
+def test_dh_lower_limit_not_below_upper(run_cli, tmp_path, lower, upper):
+    """A DH table, like a URDF, needs lower < upper (equal limits are not "no limit")."""
+    rows = ARM7.splitlines()
+    body = [rows[0] + ",lower,upper"] + [r + ",-3,3" for r in rows[1:]]
+    body[3] = rows[3] + f",{lower},{upper}"
+    path = write(tmp_path, "lim.csv", "\n".join(body) + "\n")
+    expect_error(run_cli, "analyze", path, match=f"lim.csv:4: lower limit {lower} is not below")
 
 
 def test_zero_joint_axis_is_a_model_error(run_cli, tmp_path):
@@ -450,6 +461,26 @@ def test_other_separators_are_named(run_cli, tmp_path, sep, name):
     expect_error(run_cli, "analyze", path, match=f"separated by {name}")
     mat = write(tmp_path, "m.csv", "1;2;3\n4;5;6\n".replace(";", sep))
     expect_error(run_cli, "analyze", mat, match=f"separated by {name}")
+
+
+@pytest.mark.parametrize("text, cell, where", [
+    ("1+1j,0,0,0,0,0,0\n0,1,0,0,0,0,0\n", "1+1j", "m.csv:1:"),      # first row: not a header
+    ("1,0,0,0,0,0,0\n0,(1+2j),0,0,0,0,0\n", "(1+2j)", "m.csv:2:"),
+    ("alpha,a,theta,d\n0,0.1,2j,0\n", "2j", "m.csv:2:"),
+])
+def test_complex_entries_are_named_as_complex(run_cli, tmp_path, text, cell, where):
+    path = write(tmp_path, "m.csv", text)
+    line = expect_error(run_cli, "analyze", path, match=f"complex value {cell!r}")
+    assert where in line and "must be real" in line
+    with pytest.raises(ft.TableFormatError, match="must be real numbers"):
+        ft.load(path)
+
+
+def test_a_column_named_j_is_a_name_not_the_complex_unit(tmp_path):
+    from fault_tolerance.loaders.table import is_complex, read_csv
+
+    assert read_csv(write(tmp_path, "t.csv", "j,k\n1,2\n")).header == ("j", "k")
+    assert not is_complex("j") and is_complex("3j") and not is_complex("3")
 
 
 def test_file_named_like_a_robot_says_which_was_used(tmp_path, monkeypatch, run_cli):
