@@ -111,3 +111,11 @@ def test_infinite_time_limit_is_not_called_non_positive(run_cli, table2):
         ft.search(table2, time_limit=math.inf)
     with pytest.raises(ft.DesignError, match="finite positive.*omit time_limit"):
         ft.design_robot(8, time_limit=math.inf)
+
+
+def test_a_design_whose_verification_would_be_refused_is_refused_up_front(run_cli):
+    # Before: design --n 100 --failures 4 ran silently, to be refused by analyze at the end
+    line = _one_error(run_cli, "design", "--n", "100", "--failures", "4")
+    assert "4,087,975 failure subsets" in line and line.endswith("use --failures <= 3")
+    with pytest.raises(ft.ProblemTooLarge, match="use max_failures <= 3"):
+        ft.design_robot(100, max_failures=4)

@@ -23,6 +23,7 @@ import numpy as np
 from ..analysis import adjugate, bound, principal_minors, rho_from_null_space, subsets
 from ..blas import single_threaded_blas
 from ..errors import DesignError
+from ..validate import check_problem_size
 
 #: A candidate within this (relative, on rho^2) of the best value of a level stays a candidate.
 KEEP_TOL = 1e-9
@@ -33,6 +34,8 @@ def check_request(n: int, r: int, failures: int) -> None:
 
     Raises:
         DesignError: r < 1, n <= r, K < 1 or K > r.
+        ProblemTooLarge: more failure subsets than an analysis supports (the design's
+            verification is one).
     """
     for name, value in (("n", n), ("r", r), ("max_failures", failures)):
         if isinstance(value, bool) or int(value) != value:
@@ -52,6 +55,8 @@ def check_request(n: int, r: int, failures: int) -> None:
             f"{r + 1} failures lose full motion (rho = 0); use max_failures <= {r}",
             parameter="max_failures",
         )
+    # the m = n - r of the designed Jacobian: the same refusal (and limit) as its analysis
+    check_problem_size(n, n - r, failures)
 
 
 def equal_null_vector(n: int) -> np.ndarray:
