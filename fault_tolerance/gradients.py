@@ -28,6 +28,7 @@ import numpy as np
 from .analysis import adjugate, null_space, principal_minors, subsets
 from .errors import InputError, SingularConfigurationError
 from .mechanism import Mechanism, reference_frame
+from .validate import SUBSET_SLICE_BYTES, check_problem_size
 
 
 def _require_kinematics(mech: Mechanism) -> None:
@@ -163,10 +164,15 @@ def minor_gradient(
     if f == 1:
         i = idx[:, 0]
         return minors, dP[:, i, i].T.copy()
-    rows, cols = idx[:, :, None], idx[:, None, :]
-    adj = adjugate(P[rows, cols])  # (C, f, f)
-    dA = dP[:, rows, cols]  # (p, C, f, f)
-    grad = (dA * adj[None]).sum(axis=(-1, -2)).T
+    # the (p, C, f, f) derivatives in slices of subsets (bounded memory, same bits)
+    grad = np.empty((idx.shape[0], dP.shape[0]))
+    step = max(1, SUBSET_SLICE_BYTES // (8 * f * f * (2 * dP.shape[0] + 2)))
+    for s in range(0, idx.shape[0], step):
+        sl = idx[s : s + step]
+        rows, cols = sl[:, :, None], sl[:, None, :]
+        adj = adjugate(P[rows, cols])  # (S, f, f)
+        dA = dP[:, rows, cols]  # (p, S, f, f)
+        grad[s : s + step] = (dA * adj[None]).sum(axis=(-1, -2)).T
     return minors, grad
 
 
@@ -186,6 +192,7 @@ def rho_squared_gradient(
     """
     m, n = J.shape
     if idx is None:
+        check_problem_size(n, m, f, parameter="f")
         idx = subsets(n, f)
     if f > n - m:
         return np.zeros(idx.shape[0]), np.zeros((idx.shape[0], dJ.shape[-1]))

@@ -24,7 +24,7 @@ import numpy as np
 from .analysis import MINOR_EPS, RANK_RTOL, bound, subsets
 from .errors import InputError
 from .mechanism import Mechanism
-from .validate import check_max_failures, check_problem_size
+from .validate import SUBSET_SLICE_BYTES, check_max_failures, check_problem_size
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
@@ -199,10 +199,8 @@ def minors_batch(P: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
 
 
 #: Bytes of subset temporaries (the (C, B) minors, and the (C, f, f, B) submatrices for
-#: f >= 4) one step of :func:`_worst_minor` may hold: the subsets are taken in slices so
-#: that memory stays bounded whatever C(n, f) is (the count is capped by
-#: :data:`~fault_tolerance.validate.MAX_SUBSETS`).
-_SUBSET_BYTES = 256 * 2**20
+#: f >= 4) one step of :func:`_worst_minor` may hold.
+_SUBSET_BYTES = SUBSET_SLICE_BYTES
 
 
 def _subset_weight(f: int) -> int:

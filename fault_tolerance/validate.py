@@ -19,6 +19,10 @@ from .errors import InputError, ProblemTooLarge
 MAX_SUBSETS = 1_000_000
 #: Most entries of the (n, r) null-space matrix (0.4 GB).
 MAX_NULL_SPACE_ENTRIES = 50_000_000
+#: Bytes of per-subset temporaries one step over the subsets may hold: the kernel's minors
+#: and the gradients' submatrices are taken in slices of subsets within it, so memory stays
+#: bounded below :data:`MAX_SUBSETS` whatever C(n, f) is.
+SUBSET_SLICE_BYTES = 256 * 2**20
 
 
 def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures") -> int:

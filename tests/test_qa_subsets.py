@@ -119,3 +119,18 @@ def test_a_design_whose_verification_would_be_refused_is_refused_up_front(run_cl
     assert "4,087,975 failure subsets" in line and line.endswith("use --failures <= 3")
     with pytest.raises(ft.ProblemTooLarge, match="use max_failures <= 3"):
         ft.design_robot(100, max_failures=4)
+
+
+def test_gradients_refuse_millions_of_subsets_and_slice_the_rest(arm100, monkeypatch):
+    from fault_tolerance import gradients
+
+    mech = ft.load(arm100)
+    with pytest.raises(ft.ProblemTooLarge, match="use f <= 3"):
+        ft.rho_gradient(mech, mech.q0, 4)  # before: a MemoryError for (100, 3921225, 4, 4)
+    rng = np.random.default_rng(7)
+    J, dJ = rng.standard_normal((3, 8)), rng.standard_normal((3, 8, 8))
+    whole = gradients.rho_squared_gradient(J, dJ, 3)
+    monkeypatch.setattr(gradients, "SUBSET_SLICE_BYTES", 1)  # one subset per slice
+    sliced = gradients.rho_squared_gradient(J, dJ, 3)
+    np.testing.assert_array_equal(whole[0], sliced[0])
+    np.testing.assert_array_equal(whole[1], sliced[1])
