@@ -134,3 +134,23 @@ def test_gradients_refuse_millions_of_subsets_and_slice_the_rest(arm100, monkeyp
     sliced = gradients.rho_squared_gradient(J, dJ, 3)
     np.testing.assert_array_equal(whole[0], sliced[0])
     np.testing.assert_array_equal(whole[1], sliced[1])
+
+
+def test_map_failure_models_in_slices_give_the_same_statistics(monkeypatch, load_robot):
+    # keep_* of every subset per sample: (samples, C) arrays and (samples, C, m, n - f) free
+    # Jacobians, taken in slices (before: 6.8 GB for 512 samples of a 100-joint arm, K = 3)
+    from fault_tolerance.failures import free_swinging, mapstats
+
+    mech = load_robot("xarm7")
+    kwargs = dict(samples=12, chunk_size=12, failure_mode="both", max_failures=2,
+                  probabilities=[0.01, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01], rho_min=0.1)
+    whole = ft.map(mech, **kwargs).failure_models.series
+    monkeypatch.setattr(mapstats, "SUBSET_SLICE_BYTES", 1)  # one sample, one subset a slice
+    monkeypatch.setattr(free_swinging, "SUBSET_SLICE_BYTES", 1)
+    sliced = ft.map(mech, **kwargs).failure_models.series
+    assert [s.name for s in whole] == [s.name for s in sliced]
+    assert {"keep_locked", "keep_free"} <= {s.name for s in whole}
+    for a, b in zip(whole, sliced, strict=True):
+        assert (a.count, a.min, a.max) == pytest.approx((b.count, b.min, b.max), abs=1e-12)
+        assert a.mean == pytest.approx(b.mean, abs=1e-12)
+        np.testing.assert_array_equal(a.histogram, b.histogram)

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..analysis import ZERO_TOL
 from ..errors import InputError
+from ..validate import SUBSET_SLICE_BYTES
 from .free_swinging import free_swinging_rho
 from .probabilities import check_probabilities, set_probabilities
 
@@ -238,8 +239,14 @@ def locked_rho_levels(Js: np.ndarray, K: int) -> list[np.ndarray]:
         if f > n - m:
             out.append(np.zeros((B, len(idx))))
             continue
-        minors = np.linalg.det(P[:, idx[:, :, None], idx[:, None, :]])
-        out.append(np.sqrt(np.clip(minors, 0.0, 1.0)))
+        # the (B, S, f, f) submatrices in slices of subsets (bounded memory)
+        rho = np.empty((B, len(idx)))
+        step = max(1, SUBSET_SLICE_BYTES // (8 * B * (2 * f * f + 2)))
+        for s in range(0, len(idx), step):
+            sl = idx[s : s + step]
+            rho[:, s : s + step] = np.sqrt(np.clip(
+                np.linalg.det(P[:, sl[:, :, None], sl[:, None, :]]), 0.0, 1.0))
+        out.append(rho)
     return out
 
 
@@ -320,7 +327,34 @@ def default_thresholds(mech: Any, K: int, rho_min: Any = None) -> tuple[float, .
 def _keep_series(out: dict, names: tuple[str, ...], mech: Any, good: np.ndarray, wc: Any,
                  ok: np.ndarray, probabilities: Any, length_scale: float, rho_min: Any,
                  K: int) -> None:
-    """Add ``keep_locked`` / ``keep_free`` (the per-sample keep probability) to ``out``."""
+    """Add ``keep_locked`` / ``keep_free`` (the per-sample keep probability) to ``out``.
+
+    The samples are taken in slices whose (samples, C(n, f)) rho of every subset stay within
+    :data:`~fault_tolerance.validate.SUBSET_SLICE_BYTES` (each sample's value is its own).
+    """
+    from ..analysis import subsets
+
+    n = mech.n
+    rows = max(1, SUBSET_SLICE_BYTES // (8 * 4 * sum(len(subsets(n, f)) for f in range(1, K + 1))))
+    if len(good) > rows:
+        rho1 = np.asarray(wc.rho1)[ok]
+        parts = []
+        for s in range(0, len(good), rows):
+            part: dict = {}
+            _keep_slice(part, names, mech, good[s : s + rows], rho1[s : s + rows],
+                        probabilities, length_scale, rho_min, K)
+            parts.append(part)
+        for key in parts[0]:
+            out[key] = np.concatenate([part[key] for part in parts])
+        return
+    _keep_slice(out, names, mech, good, np.asarray(wc.rho1)[ok], probabilities, length_scale,
+                rho_min, K)
+
+
+def _keep_slice(out: dict, names: tuple[str, ...], mech: Any, good: np.ndarray,
+                rho1: np.ndarray, probabilities: Any, length_scale: float, rho_min: Any,
+                K: int) -> None:
+    """:func:`_keep_series` of the samples ``good`` (their kernel rho_1 is ``rho1``)."""
     from ..analysis import subsets
 
     p = np.asarray(probabilities, dtype=float)
@@ -331,7 +365,7 @@ def _keep_series(out: dict, names: tuple[str, ...], mech: Any, good: np.ndarray,
     Js = mech.jacobians(good) * scale if len(good) else np.zeros((0, mech.m, n))
     if "keep_locked" in names:
         levels = locked_rho_levels(Js, K)
-        levels[0] = np.asarray(wc.rho1)[ok]  # the kernel's rho_1, as the other series
+        levels[0] = rho1  # the kernel's rho_1, as the other series
         out["keep_locked"] = keep_probability(levels, idx, p, thresholds)
     if "keep_free" in names:
         if len(good):
