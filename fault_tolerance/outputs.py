@@ -4,6 +4,10 @@ A failed command never leaves a half-written file behind, and a command with sev
 outputs (``design --dh-out A --struts-out B --plot C``) replaces none of them unless all
 of them could be written: :class:`OutputBatch` writes each to a temporary file next to its
 target and renames them only when every one succeeded. An existing file keeps its mode.
+
+Inside :func:`deferred_outputs` (the CLI runs every command in it) nothing is renamed until
+the caller commits the :class:`PendingOutputs`: the command line first writes and flushes
+stdout, so that a closed pipe or a full device on stdout leaves every file as it was.
 """
 
 from __future__ import annotations
@@ -13,7 +17,9 @@ import json
 import os
 import stat
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
 
@@ -69,8 +75,6 @@ def check_output_path(
         OutputError: the path cannot be written; the message says why.
     """
     p = _resolve(path)
-    if suffixes and p.suffix.lower() not in suffixes:
-        raise OutputError(path, f"the name must end with {' or '.join(suffixes)}")
     parent = p.parent if str(p.parent) else Path(".")
     try:
         st = os.stat(p)
@@ -82,10 +86,14 @@ def check_output_path(
         if e.errno != errno.ENOTDIR:
             raise OutputError(path, _reason(e)) from e
         st = None
+    # what the target is comes before its name: a symlink full.png -> /dev/full is a device
+    link = f"it is a symlink to {str(p)!r}, which " if p != Path(path).expanduser() else "it "
     if st is not None and stat.S_ISDIR(st.st_mode):
-        raise OutputError(path, "it is a directory")
+        raise OutputError(path, f"{link}is a directory")
     if st is not None and not stat.S_ISREG(st.st_mode):
-        raise OutputError(path, "it is not a regular file (a device, pipe or socket)")
+        raise OutputError(path, f"{link}is not a regular file ({_kind(st.st_mode)})")
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise OutputError(path, f"the name must end with {' or '.join(suffixes)}")
     if not parent.is_dir():
         what = "is not a directory" if parent.exists() else "does not exist"
         raise OutputError(path, f"directory {str(parent)!r} {what}")
@@ -99,6 +107,17 @@ def check_output_path(
         os.close(fd)
         os.remove(tmp)
     return p
+
+
+def _kind(mode: int) -> str:
+    """What a non-regular, non-directory file is, for a message."""
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISFIFO(mode):
+        return "a named pipe"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "a device, pipe or socket"
 
 
 def _file_mode(target: Path) -> int:
@@ -138,6 +157,74 @@ def _remove(tmp: str) -> None:
         os.remove(tmp)
     except OSError:
         pass
+
+
+class PendingOutputs:
+    """Staged files of one command, renamed onto their targets together by :meth:`commit`.
+
+    Attributes:
+        not_written: names (as given) of the staged files that :meth:`abort` removed.
+    """
+
+    def __init__(self) -> None:
+        self._staged: dict[Path, tuple[str, str]] = {}  # target -> (temporary file, name)
+        self.not_written: list[str] = []
+
+    def add(self, target: Path, tmp: str, name: str) -> None:
+        """Take over the staged ``tmp`` for ``target`` (a second write to it replaces the first)."""
+        target = Path(os.path.abspath(target))
+        previous = self._staged.pop(target, None)
+        if previous is not None:
+            _remove(previous[0])
+        self._staged[target] = (tmp, name)
+
+    def commit(self) -> list[str]:
+        """Rename every staged file onto its target; returns the written names (as given)."""
+        written = []
+        try:
+            for target, (tmp, name) in list(self._staged.items()):
+                os.replace(tmp, target)
+                del self._staged[target]
+                written.append(name)
+        except OSError as e:
+            self.abort()
+            raise OutputError(target, _reason(e)) from e
+        return written
+
+    def abort(self) -> None:
+        """Remove the staged files; the targets stay as they were."""
+        for tmp, name in self._staged.values():
+            _remove(tmp)
+            self.not_written.append(name)
+        self._staged.clear()
+
+
+_PENDING: ContextVar[PendingOutputs | None] = ContextVar("fault_tolerance_outputs",
+                                                         default=None)
+
+
+@contextmanager
+def deferred_outputs() -> Iterator[PendingOutputs]:
+    """Within this block every output file is staged, not renamed, until it is committed.
+
+    :meth:`OutputBatch.commit`, :func:`atomic_write` (and so :func:`write_text` and
+    :func:`save_figure`) hand their staged files to the yielded :class:`PendingOutputs`;
+    the caller calls its ``commit()`` when the rest of the command's output (stdout) has
+    been written. Files not committed when the block ends (an exception) are removed, and
+    every target is left as it was.
+    """
+    pending = PendingOutputs()
+    token = _PENDING.set(pending)
+    try:
+        yield pending
+    finally:
+        _PENDING.reset(token)
+        pending.abort()
+
+
+def pending_outputs() -> PendingOutputs | None:
+    """The :class:`PendingOutputs` of the enclosing :func:`deferred_outputs`, if any."""
+    return _PENDING.get()
 
 
 class OutputBatch:
@@ -203,7 +290,18 @@ class OutputBatch:
             plt.close(fig)
 
     def commit(self) -> list[str]:
-        """Rename every staged file onto its target; returns the written names (as given)."""
+        """Rename every staged file onto its target; returns the written names (as given).
+
+        Inside :func:`deferred_outputs` the files are handed to its pending outputs instead
+        (renamed when those are committed); the names are returned all the same.
+        """
+        pending = _PENDING.get()
+        if pending is not None:
+            for key, tmp in self._staged.items():
+                pending.add(self.targets[key], tmp, self.names[key])
+            names = [self.names[key] for key in self._staged]
+            self._staged.clear()
+            return names
         written = []
         try:
             for key, tmp in list(self._staged.items()):
@@ -226,10 +324,15 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file next to ``path``, then rename it.
 
     If ``write`` raises, the temporary file is removed and ``path`` is untouched. An
-    existing file keeps its mode.
+    existing file keeps its mode. Inside :func:`deferred_outputs` the rename waits for
+    the pending outputs' commit.
     """
     p = check_output_path(path, probe=False)
     tmp = _stage(p, write)
+    pending = _PENDING.get()
+    if pending is not None:
+        pending.add(p, tmp, str(path))
+        return p
     try:
         os.replace(tmp, p)
     except OSError as e:

@@ -5,6 +5,7 @@ every existing output file left as it was.
 """
 
 import errno
+import io
 import json
 import os
 import signal
@@ -89,9 +90,12 @@ def test_one_dof_models_are_not_redundant_not_an_index_error(run_cli, tmp_path):
     [
         ("/proc/x.png", "does not accept new files"),
         ("/proc/self/x.png", "does not accept new files"),
-        ("/dev/full", "must end with"),
+        ("/dev/full", "it is not a regular file (a device)"),
+        ("{tmp}/full.png", "it is a symlink to '/dev/full', which is not a regular file (a "
+                           "device)"),
+        ("{tmp}/x.txt", "the name must end with .png or .pdf or .svg"),
         ("{tmp}/nodir/x.png", "does not exist"),
-        ("{tmp}", "must end with"),
+        ("{tmp}", "it is a directory"),
         ("{tmp}/dir.png", "it is a directory"),
         ("{tmp}/loop.png", "symlink loop"),
     ],
@@ -99,6 +103,7 @@ def test_one_dof_models_are_not_redundant_not_an_index_error(run_cli, tmp_path):
 def test_unwritable_plot_fails_before_work(run_cli, tmp_path, target, match):
     (tmp_path / "dir.png").mkdir()
     os.symlink(tmp_path / "loop.png", tmp_path / "loop.png")
+    os.symlink("/dev/full", tmp_path / "full.png")
     expect_error(run_cli, "analyze", "table2-7r", "--plot", target.format(tmp=tmp_path),
                  match=match)
 
@@ -167,6 +172,128 @@ def test_two_options_naming_the_same_file(run_cli, tmp_path):
     assert not same.exists()
 
 
+def test_a_symlink_to_a_device_is_named_a_device(run_cli, tmp_path):
+    os.symlink("/dev/full", tmp_path / "full.csv")
+    expect_error(run_cli, "design", "--n", "7", "--dh-out", str(tmp_path / "full.csv"),
+                 match="it is a symlink to '/dev/full', which is not a regular file (a device)")
+    assert os.readlink(tmp_path / "full.csv") == "/dev/full"
+
+
+class FullDevice(io.StringIO):
+    """stdout on /dev/full (writes are buffered, the flush fails) or a pipe closed by the
+    reader (``| head -c0``)."""
+
+    def __init__(self, error):
+        super().__init__()
+        self.error = error
+
+    def flush(self):
+        raise self.error
+
+
+FULL = OSError(errno.ENOSPC, "No space left on device")
+CLOSED = BrokenPipeError(errno.EPIPE, "Broken pipe")
+
+
+@pytest.mark.parametrize(
+    "argv, name, error, match",
+    [
+        (("design", "--n", "7", "--synthesis-starts", "1", "--dh-out"), "d.csv", FULL,
+         "error: cannot write the output to stdout: No space left on device; not written "
+         "(left as it was): "),
+        (("design", "--n", "7", "--synthesis-starts", "1", "--json", "--dh-out"), "d.csv",
+         CLOSED, "error: stdout was closed before the output was complete (broken pipe); not "
+         "written (left as it was): "),
+        pytest.param(
+            ("search", "table2-7r", "--starts", "2", "--failures", "1", "--quiet", "--explore",
+             "0", "--screen", "0", "--robust-radius", "0", "--html"), "s.html", FULL,
+            "error: cannot write the output to stdout: No space left on device; not written",
+            marks=pytest.mark.slow),
+    ],
+    ids=["design-full", "design-json-head-c0", "search-html-full"],
+)
+def test_stdout_that_fails_leaves_every_output_file_as_it_was(
+        run_cli, tmp_path, monkeypatch, argv, name, error, match):
+    target = tmp_path / name
+    target.write_text("old")
+    monkeypatch.setattr(sys, "stdout", FullDevice(error))
+    line = expect_error(run_cli, *argv, str(target), match=match)
+    assert line.endswith(repr(str(target)))
+    assert target.read_text() == "old" and list(tmp_path.iterdir()) == [target]
+
+
+@pytest.mark.slow
+def test_stdout_that_fails_leaves_the_plot_as_it_was(run_cli, tmp_path, monkeypatch):
+    plot = tmp_path / "a.png"
+    plot.write_text("old")
+    monkeypatch.setattr(sys, "stdout", FullDevice(FULL))
+    expect_error(run_cli, "analyze", "table2-7r", "--plot", str(plot),
+                 match="cannot write the output to stdout: No space left on device; not written")
+    assert plot.read_text() == "old" and list(tmp_path.iterdir()) == [plot]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [("robots",), ("robots", "--json"), ("analyze", "table2-7r"),
+     ("analyze", "table2-7r", "--json"), ("search", "table2-7r", "--json", "--quiet"),
+     ("design", "--n", "7", "--json", "--dh-out", "{d}"), ("design", "--n", "7", "--dh-out", "{d}"),
+     ("theory", "7"), ("map", "table2-7r", "--samples", "64"), ("rank", "table2-7r"),
+     ("view", "table2-7r")],
+)
+def test_closed_stdout_is_refused_before_any_work(run_cli, tmp_path, monkeypatch, argv):
+    # `>&-`: Python starts with sys.stdout None (a real closed descriptor is tested below)
+    target = tmp_path / "d.csv"
+    target.write_text("old")
+    monkeypatch.setattr(sys, "stdout", None)
+    argv = [a.format(d=target) for a in argv]
+    expect_error(run_cli, *argv, match=f"error: stdout is not writable (it is closed), so the "
+                 f"output of '{argv[0]}' has nowhere to go; redirect it instead (> FILE, or "
+                 "> /dev/null to discard it)")
+    assert sys.stdout is None  # restored
+    assert target.read_text() == "old" and list(tmp_path.iterdir()) == [target]
+
+
+def test_closed_stdout_is_fine_for_a_command_that_does_not_use_it(monkeypatch):
+    from fault_tolerance.cli import build_parser, check_stdout
+    from fault_tolerance.cli.terminal import ClosedStdout
+
+    parse = build_parser().parse_args
+    monkeypatch.setattr(sys, "stdout", ClosedStdout())
+    check_stdout(parse(["view", "table2-7r", "--html", "v.html"]))  # nothing on stdout
+    with pytest.raises(ft.InputError, match="stdout is not writable"):
+        check_stdout(parse(["view", "table2-7r"]))  # prints the URL
+    with pytest.raises(OSError, match="stdout is closed"):
+        print("x", file=sys.stdout)
+
+
+def test_closed_stderr_keeps_the_error_off_stdout(run_cli, monkeypatch):
+    # `2>&-`: sys.stderr is None, and print(file=None) would write to stdout
+    monkeypatch.setattr(sys, "stderr", None)
+    code, out, err = run_cli("analyze", "pandaa")
+    assert code == 2 and out == "" and err == ""
+    assert sys.stderr is None  # restored
+
+
+def test_staged_files_wait_for_the_commit(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.png"
+    a.write_text("old")
+    with outputs.deferred_outputs() as pending:
+        outputs.write_text(a, "new")
+        batch = outputs.OutputBatch([("--plot", b, outputs.FIGURE_SUFFIXES)])
+        batch.stage("--plot", lambda tmp: Path(tmp).write_text("png"))
+        assert batch.commit() == [str(b)]
+        outputs.write_text(a, "newer")  # a second write to the same file replaces the first
+        assert a.read_text() == "old" and not b.exists()
+        assert sorted(pending.commit()) == [str(a), str(b)]
+    assert a.read_text() == "newer" and b.read_text() == "png"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.png"]
+    with pytest.raises(RuntimeError), outputs.deferred_outputs() as pending:
+        outputs.write_text(a, "lost")
+        raise RuntimeError  # e.g. stdout failed: nothing is renamed, the staged file removed
+    assert a.read_text() == "newer" and pending.not_written == [str(a)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.png"]
+
+
 def test_overwriting_keeps_the_file_mode(run_cli, tmp_path):
     out = tmp_path / "arm7.csv"
     out.write_text("old")
@@ -196,6 +323,26 @@ def test_stdout_on_a_full_device():
     assert res.returncode == 2
     assert res.stderr.strip() == ("error: cannot write the output to stdout: No space left on "
                                   "device")
+
+
+@pytest.mark.slow
+def test_real_closed_stdout_and_full_device_keep_the_files(tmp_path):
+    # the real descriptors: fd 1 closed (`>&-`), and stdout on /dev/full after the plot
+    plot = tmp_path / "a.png"
+    plot.write_text("old")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    res = subprocess.run([*CLI, "analyze", "table2-7r", "--json", "--plot", str(plot)],
+                         preexec_fn=lambda: os.close(1), stderr=subprocess.PIPE, text=True,
+                         env=env, timeout=180)
+    assert res.returncode == 2
+    assert res.stderr.startswith("error: stdout is not writable (it is closed)"), res.stderr
+    with open("/dev/full", "w") as full:
+        res = subprocess.run([*CLI, "analyze", "table2-7r", "--plot", str(plot)], stdout=full,
+                             stderr=subprocess.PIPE, text=True, env=env, timeout=180)
+    assert res.returncode == 2 and plot.read_text() == "old"
+    assert res.stderr.strip() == ("error: cannot write the output to stdout: No space left on "
+                                  f"device; not written (left as it was): {str(plot)!r}")
+    assert list(tmp_path.iterdir()) == [plot]
 
 
 @pytest.mark.slow

@@ -1,8 +1,11 @@
 """The ``fault-tolerance`` command line: subcommands, error handling, negative values.
 
 Every failure ends as one ``error: ...`` line on stderr and exit code 2 (130 for Ctrl-C),
-never a traceback. Library errors speak Python (``max_failures must be <= 7``); here the
-parameter names become the flags of the command (``--failures must be <= 7``).
+never a traceback, and leaves every output file as it was: a command's files are staged
+and renamed into place only after its stdout has been written and flushed
+(:func:`~fault_tolerance.outputs.deferred_outputs`). Library errors speak Python
+(``max_failures must be <= 7``); here the parameter names become the flags of the command
+(``--failures must be <= 7``).
 """
 
 from __future__ import annotations
@@ -16,8 +19,9 @@ import warnings
 from collections.abc import Sequence
 
 from ..errors import FaultToleranceError
-from .common import VECTOR_OPTIONS, Parser, UsageError, flag_names
-from .terminal import error_line, setup_streams, visible
+from ..outputs import PendingOutputs, deferred_outputs
+from .common import VECTOR_OPTIONS, Parser, UsageError, finish_outputs, flag_names
+from .terminal import cli_streams, error_line, stdout_closed, visible
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
 COMMANDS: tuple[str, ...] = (
@@ -144,13 +148,40 @@ def unrecognized_message(command: str, extras: Sequence[str]) -> str:
     return f"{message} (see 'fault-tolerance {command} --help')"
 
 
+def check_stdout(args: argparse.Namespace) -> None:
+    """Refuse, before any work, a command whose output would go to a closed stdout (``>&-``).
+
+    A command that writes nothing on stdout in this call (``view --html``) says so with
+    ``set_defaults(needs_stdout=lambda args: ...)``.
+    """
+    needs = getattr(args, "needs_stdout", None)
+    if stdout_closed() and (needs is None or needs(args)):
+        raise UsageError(
+            f"stdout is not writable (it is closed), so the output of '{args.command}' has "
+            "nowhere to go; redirect it instead (> FILE, or > /dev/null to discard it)"
+        )
+
+
+def _not_written(pending: PendingOutputs | None) -> str:
+    """``; not written: a.csv`` when staged files were dropped (their targets kept as they were)."""
+    if pending is None or not pending.not_written:
+        return ""
+    names = ", ".join(repr(n) for n in pending.not_written)
+    return f"; not written (left as it was): {names}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
     args_list = list(sys.argv[1:] if argv is None else argv)
-    setup_streams()
+    with cli_streams():
+        return _main(args_list)
+
+
+def _main(args_list: list[str]) -> int:
     flags: dict[str, str] = {}
+    pending: PendingOutputs | None = None
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), deferred_outputs() as pending:
             # numerical warnings (overflow, invalid value) never reach the user's terminal;
             # results that they would flag are NaN/inf and reported as errors or nulls
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -160,22 +191,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             if extras:
                 raise UsageError(unrecognized_message(args.command, extras))
             flags = flag_names(args._commands[args.command])
+            check_stdout(args)
             code = int(args.func(args) or 0)
-            sys.stdout.flush()
+            finish_outputs()  # stdout first: files are replaced only if it took the output
         return code
     except FaultToleranceError as e:
-        return _fail(cli_message(e, flags))
+        return _fail(cli_message(e, flags) + _not_written(pending))
     except KeyboardInterrupt:
-        return _fail("interrupted", 130)
+        return _fail("interrupted" + _not_written(pending), 130)
     except BrokenPipeError:
         _silence_stdout()
-        return _fail("stdout was closed before the output was complete (broken pipe)")
+        return _fail("stdout was closed before the output was complete (broken pipe)"
+                     + _not_written(pending))
     except OSError as e:
         if e.filename is None:  # writing stdout failed (a full device)
             _silence_stdout()
-            return _fail(f"cannot write the output to stdout: {e.strerror or e}")
-        return _fail(f"{e.strerror or e}: {e.filename!r}")
+            return _fail(f"cannot write the output to stdout: {e.strerror or e}"
+                         + _not_written(pending))
+        return _fail(f"{e.strerror or e}: {e.filename!r}" + _not_written(pending))
     except ModuleNotFoundError as e:
         return _fail(missing_package_message(e))
     except MemoryError:
-        return _fail("out of memory; ask for less (fewer failures, starts or joints)")
+        return _fail("out of memory; ask for less (fewer failures, starts or joints)"
+                     + _not_written(pending))

@@ -19,7 +19,6 @@ from .common import (
     apply_length_scale,
     console,
     count,
-    info,
     load_from_args,
     number,
     q_from_args,
@@ -162,8 +161,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             figure = report_figure(report, title=plain_title(mech.name))
         outputs.figure("--plot", figure)
-    for path in outputs.commit():
-        info(f"wrote {path}")
+    outputs.commit()  # renamed into place once stdout has taken the output (main)
     if args.json:
         # the per-subset indices are streamed (800,000 of them at n = 40, K = 5)
         listed = report if failures is None else failures.json_levels

@@ -73,6 +73,40 @@ def print_json(command: str, body: dict) -> None:
     print(to_json(json_document(command, body)))
 
 
+def flush_stdout() -> None:
+    """Write out everything printed on stdout; raises OSError when stdout cannot take it.
+
+    A regular file is also synced (a full disk may accept a write and fail later).
+    """
+    import os
+    import stat
+
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # a test capture, or closed
+        return
+    if stat.S_ISREG(os.fstat(fd).st_mode):
+        os.fsync(fd)
+
+
+def finish_outputs() -> None:
+    """Flush stdout, then rename the command's staged output files into place.
+
+    main() calls it when a command has returned; a command that then blocks (``search
+    --view`` serving the page) calls it before. stdout that cannot take the output (a closed
+    pipe, a full device) raises here, before any file is replaced: every output file of the
+    command is written only when all of its output could be.
+    """
+    from ..outputs import pending_outputs
+
+    flush_stdout()
+    pending = pending_outputs()
+    if pending is not None:
+        for name in pending.commit():
+            info(f"wrote {name}")
+
+
 def console(stderr: bool = False) -> Any:
     """A rich console on stdout (or stderr) that keeps long lines whole.
 

@@ -203,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
         from ..plots.design import design_figure
 
         outputs.figure("--plot", design_figure(result))
-    written = outputs.commit()
+    written = outputs.commit()  # renamed into place once stdout has taken the output (main)
     if args.json:
         out = result.to_dict()
         out["written"] = written
@@ -212,8 +212,6 @@ def run(args: argparse.Namespace) -> int:
         print_design(result)
     for warning in result.warnings:
         warn(warning)
-    for path in written:
-        info(f"wrote {path}")
     return 0
 
 

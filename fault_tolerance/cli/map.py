@@ -8,7 +8,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..outputs import check_output_path, save_figure, to_json
-from .common import add_source_arguments, count, info, parse_names, warn
+from .common import add_source_arguments, count, parse_names, warn
 from .failure_options import (
     add_failure_arguments,
     check_failure_args,
@@ -224,12 +224,10 @@ def run(args: argparse.Namespace) -> int:
         from ..mapping.output import write
 
         write(res, args.out)
-        info(f"wrote {args.out}")
     if args.plot:
         from ..plots.map import map_figure
 
         save_figure(map_figure(res), args.plot)
-        info(f"wrote {args.plot}")
     if args.html:
         from ..mapping.run import load_with_geometry
         from ..viewer.workspace import write_workspace_html
@@ -238,7 +236,6 @@ def run(args: argparse.Namespace) -> int:
                                    task=args.task, package_dirs=tuple(args.package_dirs),
                                    transpose=args.transpose)
         write_workspace_html(res, drawn, args.html)
-        info(f"wrote {args.html}")
     if args.json:
         print(to_json(res.to_dict()))
     else:

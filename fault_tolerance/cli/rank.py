@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -183,15 +182,13 @@ def run(args: argparse.Namespace) -> int:
         from ..viewer import view
 
         mech = result.mechanism(args.view_index)
-        view(mech, mech.q0, html=args.html)  # prints its own "wrote" line
+        view(mech, mech.q0, html=args.html)
     if args.json:
         out = result.to_dict(top=args.top)
         out["written"] = written
         print(to_json(out))
     else:
         print_rank(result, args.top)
-    for path in written:
-        print(f"wrote {path}", file=sys.stderr)
     return 0
 
 

@@ -22,7 +22,7 @@ from .common import (
     apply_length_scale,
     console,
     count,
-    info,
+    finish_outputs,
     load_from_args,
     number,
     parse_vector,
@@ -256,8 +256,7 @@ def _run_tradeoff(args: argparse.Namespace, mech: Any, outputs: Any) -> int:
         from ..plots.search import tradeoff_figure
 
         outputs.figure("--plot", tradeoff_figure(curve))
-    for path in outputs.commit():
-        info(f"wrote {path}")
+    outputs.commit()  # renamed into place once stdout has taken the output (main)
     if args.json:
         out = {"robot": mech.name, "source": mech.source, "task": mech.task,
                "tip": mech.tip_frame}
@@ -321,8 +320,7 @@ def run(args: argparse.Namespace) -> int:
         from ..viewer.view import scene
 
         outputs.text("--html", scene(mech, result.q, failed=failed).html)
-    for path in outputs.commit():
-        info(f"wrote {path}")
+    outputs.commit()  # renamed into place once stdout has taken the output (main)
     if args.json:
         print_json("search", result_dict(mech, result))
     else:
@@ -330,6 +328,7 @@ def run(args: argparse.Namespace) -> int:
     if args.view:
         from ..viewer import view
 
+        finish_outputs()  # the files are in place while the page is served
         view(mech, q=result.q, failed=failed, open_browser=True)
     return 0
 

@@ -7,7 +7,12 @@ cannot encode Unicode (``LANG=C``, ``PYTHONIOENCODING=ascii``) get ASCII spellin
 from __future__ import annotations
 
 import codecs
+import errno
+import io
+import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from ..printable import visible
@@ -62,10 +67,72 @@ def degrade_to_ascii(stream: Any) -> None:
         pass
 
 
-def setup_streams() -> None:
-    """Apply :func:`degrade_to_ascii` to stdout and stderr."""
-    degrade_to_ascii(sys.stdout)
-    degrade_to_ascii(sys.stderr)
+class ClosedStdout(io.TextIOBase):
+    """``sys.stdout`` of a process started with stdout closed (``>&-``): writing raises."""
+
+    encoding = "utf-8"
+
+    def writable(self) -> bool:  # noqa: D102
+        return True
+
+    def write(self, text: str) -> int:  # noqa: D102
+        raise OSError(errno.EBADF, "stdout is closed")
+
+    def flush(self) -> None:  # noqa: D102
+        pass
+
+
+def stdout_closed() -> bool:
+    """True when the process was started with stdout closed (see :func:`cli_streams`)."""
+    return isinstance(sys.stdout, ClosedStdout)
+
+
+def _hold_fd(fd: int) -> None:
+    """Open /dev/null as the closed descriptor ``fd``, so no file opened later gets it.
+
+    (A temporary output file opened as descriptor 1 or 2 would receive what a C library
+    prints to stdout or stderr.)
+    """
+    try:
+        os.fstat(fd)
+        return
+    except OSError:
+        pass
+    try:
+        new = os.open(os.devnull, os.O_RDWR)
+    except OSError:
+        return
+    if new != fd:
+        os.dup2(new, fd)
+        os.close(new)
+
+
+@contextmanager
+def cli_streams() -> Iterator[None]:
+    """The standard streams for one run of the command line; restored afterwards.
+
+    A closed stderr (``2>&-``) becomes /dev/null: messages are dropped, and never reach
+    stdout (``print(file=None)`` would print there). A closed stdout (``>&-``) becomes a
+    :class:`ClosedStdout`, whose writes raise. Streams that cannot encode Unicode get ASCII
+    spellings (:func:`degrade_to_ascii`).
+    """
+    saved = sys.stdout, sys.stderr
+    sink = None
+    try:
+        if sys.stderr is None:
+            _hold_fd(2)
+            sink = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115
+            sys.stderr = sink
+        if sys.stdout is None:
+            _hold_fd(1)
+            sys.stdout = ClosedStdout()
+        degrade_to_ascii(sys.stdout)
+        degrade_to_ascii(sys.stderr)
+        yield
+    finally:
+        sys.stdout, sys.stderr = saved
+        if sink is not None:
+            sink.close()
 
 
 def error_line(message: str) -> str:

@@ -98,7 +98,6 @@ def run(args: argparse.Namespace) -> int:
         from ..plots.theory import theory_figure
 
         save_figure(theory_figure(report), args.plot)
-        print(f"wrote {args.plot}", file=sys.stderr)
     return 0
 
 

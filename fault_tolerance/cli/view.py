@@ -53,7 +53,7 @@ def register(subparsers: Any) -> None:
         "--port", type=int, help="HTTP port on 127.0.0.1 (default: first free from 7000)"
     )
     p.add_argument("--grid", action="store_true", help="show meshcat's grid")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, needs_stdout=lambda args: args.html is None)  # the URL
 
 
 def run(args: argparse.Namespace) -> int:

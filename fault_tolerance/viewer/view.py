@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..outputs import pending_outputs
 from ..printable import visible
 from . import export
 from .marks import JointMarks, compute_marks
@@ -197,7 +198,8 @@ def view(source_or_mechanism: Any, q: Any = None, *, failed: Sequence[str | int]
                        **load_kwargs)
         path = result.save(target)
         print(result.legend, file=sys.stderr)
-        print(f"wrote {path}", file=sys.stderr)
+        if pending_outputs() is None:  # else the command line says so once it is renamed
+            print(f"wrote {path}", file=sys.stderr)
         return ViewScene(result.mechanism, result.q, result.marks, result.info, result.html,
                          path)
     if in_notebook():
