@@ -222,6 +222,15 @@ def test_stdout_that_fails_leaves_every_output_file_as_it_was(
     assert target.read_text() == "old" and list(tmp_path.iterdir()) == [target]
 
 
+@pytest.mark.parametrize("error, match", [
+    (FULL, "error: cannot write the output to stdout: No space left on device"),
+    (CLOSED, "error: stdout was closed before the output was complete (broken pipe)")])
+def test_help_that_stdout_cannot_take_is_an_error(run_cli, monkeypatch, error, match):
+    # argparse drops a failed write and exits 0; `--help > /dev/full` must not look fine
+    monkeypatch.setattr(sys, "stdout", FullDevice(error))
+    assert expect_error(run_cli, "analyze", "--help") == match
+
+
 @pytest.mark.slow
 def test_stdout_that_fails_leaves_the_plot_as_it_was(run_cli, tmp_path, monkeypatch):
     plot = tmp_path / "a.png"

@@ -32,6 +32,17 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # noqa: D102
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
+    def _print_message(self, message: str, file: Any = None) -> None:
+        # argparse drops a failed write; here a stdout that cannot take --help raises
+        if message:
+            (file or sys.stderr).write(message)
+
+    def exit(self, status: int = 0, message: str | None = None) -> None:  # noqa: D102
+        if message:
+            self._print_message(message, sys.stderr)
+        flush_stdout()  # --help on a full device or a closed pipe is an error, not exit 0
+        raise SystemExit(status)
+
 
 def flag_names(parser: argparse.ArgumentParser) -> dict[str, str]:
     """Python parameter name (the option's ``dest``) -> its flag, for error messages."""
