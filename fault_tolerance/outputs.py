@@ -296,22 +296,15 @@ class OutputBatch:
         (renamed when those are committed); the names are returned all the same.
         """
         pending = _PENDING.get()
-        if pending is not None:
-            for key, tmp in self._staged.items():
-                pending.add(self.targets[key], tmp, self.names[key])
-            names = [self.names[key] for key in self._staged]
-            self._staged.clear()
-            return names
-        written = []
-        try:
-            for key, tmp in list(self._staged.items()):
-                os.replace(tmp, self.targets[key])
-                del self._staged[key]
-                written.append(self.names[key])
-        except OSError as e:
-            self.abort()
-            raise OutputError(self.targets[key], _reason(e)) from e
-        return written
+        now = pending is None
+        if now:
+            pending = PendingOutputs()
+        names = []
+        for key, tmp in self._staged.items():
+            pending.add(self.targets[key], tmp, self.names[key])
+            names.append(self.names[key])
+        self._staged.clear()
+        return pending.commit() if now else names
 
     def abort(self) -> None:
         """Remove the staged files; the targets stay as they were."""
@@ -328,16 +321,13 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
     the pending outputs' commit.
     """
     p = check_output_path(path, probe=False)
-    tmp = _stage(p, write)
     pending = _PENDING.get()
-    if pending is not None:
-        pending.add(p, tmp, str(path))
-        return p
-    try:
-        os.replace(tmp, p)
-    except OSError as e:
-        _remove(tmp)
-        raise OutputError(path, _reason(e)) from e
+    now = pending is None
+    if now:
+        pending = PendingOutputs()
+    pending.add(p, _stage(p, write), str(path))
+    if now:
+        pending.commit()
     return p
 
 
