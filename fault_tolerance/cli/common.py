@@ -32,6 +32,17 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # noqa: D102
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
+    def _print_message(self, message: str, file: Any = None) -> None:
+        # argparse drops a failed write; here a stdout that cannot take --help raises
+        if message:
+            (file or sys.stderr).write(message)
+
+    def exit(self, status: int = 0, message: str | None = None) -> None:  # noqa: D102
+        if message:
+            self._print_message(message, sys.stderr)
+        flush_stdout()  # --help on a full device or a closed pipe is an error, not exit 0
+        raise SystemExit(status)
+
 
 def flag_names(parser: argparse.ArgumentParser) -> dict[str, str]:
     """Python parameter name (the option's ``dest``) -> its flag, for error messages."""
@@ -71,6 +82,40 @@ def print_json(command: str, body: dict) -> None:
     from ..outputs import json_document, to_json
 
     print(to_json(json_document(command, body)))
+
+
+def flush_stdout() -> None:
+    """Write out everything printed on stdout; raises OSError when stdout cannot take it.
+
+    A regular file is also synced (a full disk may accept a write and fail later).
+    """
+    import os
+    import stat
+
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # a test capture, or closed
+        return
+    if stat.S_ISREG(os.fstat(fd).st_mode):
+        os.fsync(fd)
+
+
+def finish_outputs() -> None:
+    """Flush stdout, then rename the command's staged output files into place.
+
+    main() calls it when a command has returned; a command that then blocks (``search
+    --view`` serving the page) calls it before. stdout that cannot take the output (a closed
+    pipe, a full device) raises here, before any file is replaced: every output file of the
+    command is written only when all of its output could be.
+    """
+    from ..outputs import pending_outputs
+
+    flush_stdout()
+    pending = pending_outputs()
+    if pending is not None:
+        for name in pending.commit():
+            info(f"wrote {name}")
 
 
 def console(stderr: bool = False) -> Any:
