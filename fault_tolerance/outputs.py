@@ -66,7 +66,8 @@ def check_output_path(
     The directory must exist and accept a new file (``probe`` creates and removes an empty
     temporary file there: this catches read-only directories and file systems, /proc and
     /sys), an existing target must be a regular file (not a directory, a device such as
-    /dev/full, or a symlink loop), and the suffix must be one of ``suffixes``.
+    /dev/full, or a symlink loop) that this user may write (a write-protected file is not
+    replaced), and the suffix must be one of ``suffixes``.
 
     Returns:
         The path that will be written (a symlink's target).
@@ -92,6 +93,12 @@ def check_output_path(
         raise OutputError(path, f"{link}is a directory")
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise OutputError(path, f"{link}is not a regular file ({_kind(st.st_mode)})")
+    if st is not None and not os.access(p, os.W_OK):
+        # the atomic rename would replace it although it is write-protected (as mv does);
+        # a program opening it for writing (cp, savefig) would be refused: refuse too
+        raise OutputError(path, f"{link}is a write-protected file (mode "
+                                f"{stat.S_IMODE(st.st_mode):04o}); make it writable "
+                                "(chmod u+w) or remove it to replace it")
     if suffixes and p.suffix.lower() not in suffixes:
         raise OutputError(path, f"the name must end with {' or '.join(suffixes)}")
     if not parent.is_dir():

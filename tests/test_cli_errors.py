@@ -313,6 +313,22 @@ def test_overwriting_keeps_the_file_mode(run_cli, tmp_path):
     assert ft.load(str(out)).n == 7
 
 
+def test_a_write_protected_file_is_not_replaced(run_cli, tmp_path, monkeypatch):
+    """A mode-0444 file is refused, as cp or savefig would be (a rename would replace it)."""
+    from fault_tolerance import outputs
+
+    out = tmp_path / "arm7.png"
+    out.write_text("old")
+    out.chmod(0o444)
+    if os.geteuid() == 0:  # root may write any file: answer os.access as for its owner
+        real = os.access
+        monkeypatch.setattr(outputs.os, "access", lambda path, mode: False if (
+            Path(path) == out and mode == os.W_OK) else real(path, mode))
+    line = expect_error(run_cli, "analyze", "table2-7r", "--plot", str(out),
+                        match="is a write-protected file (mode 0444)")
+    assert "chmod u+w" in line and out.read_text() == "old"
+
+
 def test_overwriting_through_a_symlink_keeps_the_link(run_cli, tmp_path):
     real = tmp_path / "real.csv"
     real.write_text("old")
