@@ -234,6 +234,19 @@ def pending_outputs() -> PendingOutputs | None:
     return _PENDING.get()
 
 
+def _rename_or_defer(staged: list[tuple[Path, str, str]]) -> list[str]:
+    """Rename staged ``(target, temporary file, name)`` files onto their targets.
+
+    Inside :func:`deferred_outputs` they are handed to its pending outputs instead (renamed
+    when those are committed). Returns the names, as given.
+    """
+    pending = _PENDING.get()
+    batch = PendingOutputs() if pending is None else pending
+    for item in staged:
+        batch.add(*item)
+    return batch.commit() if pending is None else [name for _, _, name in staged]
+
+
 class OutputBatch:
     """All output files of one command: checked up front, written together or not at all.
 
@@ -302,16 +315,9 @@ class OutputBatch:
         Inside :func:`deferred_outputs` the files are handed to its pending outputs instead
         (renamed when those are committed); the names are returned all the same.
         """
-        pending = _PENDING.get()
-        now = pending is None
-        if now:
-            pending = PendingOutputs()
-        names = []
-        for key, tmp in self._staged.items():
-            pending.add(self.targets[key], tmp, self.names[key])
-            names.append(self.names[key])
+        staged = [(self.targets[key], tmp, self.names[key]) for key, tmp in self._staged.items()]
         self._staged.clear()
-        return pending.commit() if now else names
+        return _rename_or_defer(staged)
 
     def abort(self) -> None:
         """Remove the staged files; the targets stay as they were."""
@@ -328,13 +334,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
     the pending outputs' commit.
     """
     p = check_output_path(path, probe=False)
-    pending = _PENDING.get()
-    now = pending is None
-    if now:
-        pending = PendingOutputs()
-    pending.add(p, _stage(p, write), str(path))
-    if now:
-        pending.commit()
+    _rename_or_defer([(p, _stage(p, write), str(path))])
     return p
 
 

@@ -205,27 +205,22 @@ def kernel_python(kernel, tmp_path_factory: pytest.TempPathFactory) -> dict[str,
     cell after it (which must not run); the failure message is returned as ``"failure"``.
     The notebooks run in this kernel afterwards, each after :func:`fresh_namespace`.
     """
-    mp = pytest.MonkeyPatch()
-    _kernel_env(mp)
-    try:
-        tmp = tmp_path_factory.mktemp("kernel_check")
-        path = _write_notebook(
-            tmp / "broken.ipynb",
-            [
-                "import os, sys\n"
-                "print('prefix=' + sys.prefix)\n"
-                "print('executable=' + sys.executable)\n"
-                "print('cwd=' + os.getcwd())\n"
-                "print('mpl=' + os.environ.get('MPLBACKEND', ''))",
-                "x = 1",
-                "assert x == 2, 'x is not two'",
-                "print('never runs')",
-            ],
-        )
-        with pytest.raises(NotebookFailure) as failed:
-            run_notebook(path, tmp, timeout=120, km=kernel)
-    finally:
-        mp.undo()
+    tmp = tmp_path_factory.mktemp("kernel_check")
+    path = _write_notebook(
+        tmp / "broken.ipynb",
+        [
+            "import os, sys\n"
+            "print('prefix=' + sys.prefix)\n"
+            "print('executable=' + sys.executable)\n"
+            "print('cwd=' + os.getcwd())\n"
+            "print('mpl=' + os.environ.get('MPLBACKEND', ''))",
+            "x = 1",
+            "assert x == 2, 'x is not two'",
+            "print('never runs')",
+        ],
+    )
+    with pytest.raises(NotebookFailure) as failed:  # its environment is the kernel's start
+        run_notebook(path, tmp, timeout=120, km=kernel)
     nb = failed.value.notebook
     assert not nb.cells[3].get("outputs") and nb.cells[3].get("execution_count") is None
     info = dict(
