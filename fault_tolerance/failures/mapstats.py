@@ -336,19 +336,16 @@ def _keep_series(out: dict, names: tuple[str, ...], mech: Any, good: np.ndarray,
 
     n = mech.n
     rows = max(1, SUBSET_SLICE_BYTES // (8 * 4 * sum(len(subsets(n, f)) for f in range(1, K + 1))))
-    if len(good) > rows:
-        rho1 = np.asarray(wc.rho1)[ok]
-        parts = []
-        for s in range(0, len(good), rows):
-            part: dict = {}
-            _keep_slice(part, names, mech, good[s : s + rows], rho1[s : s + rows],
-                        probabilities, length_scale, rho_min, K)
-            parts.append(part)
-        for key in parts[0]:
-            out[key] = np.concatenate([part[key] for part in parts])
-        return
-    _keep_slice(out, names, mech, good, np.asarray(wc.rho1)[ok], probabilities, length_scale,
-                rho_min, K)
+    rho1 = np.asarray(wc.rho1)[ok]
+    parts = []
+    for s in range(0, max(len(good), 1), rows):  # one slice (maybe empty) for few samples
+        part: dict = {}
+        _keep_slice(part, names, mech, good[s : s + rows], rho1[s : s + rows],
+                    probabilities, length_scale, rho_min, K)
+        parts.append(part)
+    for key in parts[0]:
+        out[key] = parts[0][key] if len(parts) == 1 else np.concatenate(
+            [part[key] for part in parts])
 
 
 def _keep_slice(out: dict, names: tuple[str, ...], mech: Any, good: np.ndarray,
