@@ -13,12 +13,15 @@ joint), and a constant SE(3) to the tip frame.
 
 The forward pass keeps the configurations on the last axis, (3, 3, B) rotations and
 (3, B) positions, so that every step is an elementwise numpy operation on long
-contiguous rows (no per-configuration Python loop, no BLAS call).
+contiguous rows (no per-configuration Python loop, no BLAS call). The constant rotations
+are carried along as one constant product (:class:`ChainPlan`), so a chain whose fixed
+rotations are multiples of 90 degrees (most URDFs) costs two column updates per joint.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -51,18 +54,29 @@ class Chain:
     tip_translation: np.ndarray
     n: int
 
-    def forward(self, qs: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, ...]:
+    @cached_property
+    def plan(self) -> ChainPlan:
+        """The forward pass with the constant rotations carried along (:class:`ChainPlan`)."""
+        return _plan(self)
+
+    def forward(
+        self, qs: np.ndarray, jacobian: bool = True, rotation: bool = True
+    ) -> tuple[np.ndarray | None, ...]:
         """Tip placement and, optionally, the joint axes and origins in the world frame.
 
         Args:
             qs: (B, n) analyzed joint values (radians or metres), already validated.
             jacobian: also return the world axes and origins of the chain joints.
+            rotation: compute the tip rotation (else it is returned as None).
 
         Returns:
-            (R_tip (3, 3, B), p_tip (3, B)) and, with ``jacobian``, the world axes
+            (R_tip (3, 3, B) or None, p_tip (3, B)) and, with ``jacobian``, the world axes
             (k, 3, B) and joint origins (k, 3, B).
         """
+        plan = self.plan
         B = qs.shape[0]
+        # the world rotation of the current link is R D, with D the constant product of the
+        # fixed rotations met since R was last updated (ChainPlan): R is (3, 3, B)
         R = np.zeros((3, 3, B))
         for i in range(3):
             R[i, i] = 1.0
@@ -71,28 +85,47 @@ class Chain:
         axes = np.empty((k, 3, B)) if jacobian else None
         origins = np.empty((k, 3, B)) if jacobian else None
         qT = np.ascontiguousarray(qs.T)
-        # cos and sin of every revolute joint angle in two calls, not two per joint
-        cos, sin = np.cos(qT), np.sin(qT)
-        for i in range(k):
-            p = p + np.einsum("ijb,j->ib", R, self.translations[i])
-            R = np.einsum("ijb,jk->ikb", R, self.rotations[i])
-            a = np.einsum("ijb,j->ib", R, self.axes[i])
+        cos, sin = cos_sin(qT)
+        axis = np.empty((3, B))
+        for i, step in enumerate(plan.steps):
+            _add_columns(p, R, step.offset)
+            if step.fold is not None:
+                R = np.einsum("ijb,jk->ikb", R, step.fold)
             col = self.columns[i]
-            if jacobian:
-                axes[i] = a
-                origins[i] = p
-            if self.revolute[i]:
-                R = _rotate(R, self.axes[i], cos[col], sin[col])
+            if step.principal is not None:
+                kk, sign = step.principal
+                a = axes[i] if jacobian else axis
+                np.multiply(R[:, kk], sign, out=a)
             else:
+                a = np.einsum("ijb,j->ib", R, step.axis)
+                if jacobian:
+                    axes[i] = a
+            if jacobian:
+                origins[i] = p
+            if not self.revolute[i]:
                 p = p + a * qT[col]
-        p = p + np.einsum("ijb,j->ib", R, self.tip_translation)
-        R = np.einsum("ijb,jk->ikb", R, self.tip_rotation)
+            elif step.principal is not None:
+                # a rotation about +-e_k: two columns of R change, by a plane rotation
+                kk, sign = step.principal
+                u, v = (kk + 1) % 3, (kk + 2) % 3
+                s = sin[col] if sign > 0 else -sin[col]
+                c = cos[col]
+                ru = R[:, u] * c
+                ru += R[:, v] * s
+                R[:, v] *= c
+                R[:, v] -= R[:, u] * s
+                R[:, u] = ru
+            else:
+                R = _rotate(R, step.axis, cos[col], sin[col])
+        _add_columns(p, R, plan.tip_offset)
+        Rt = np.einsum("ijb,jk->ikb", R, plan.tip_rotation) if rotation else None
         if jacobian:
-            return R, p, axes, origins
-        return R, p
+            return Rt, p, axes, origins
+        return Rt, p
 
     def jacobians(
-        self, qs: np.ndarray, rows: np.ndarray, reference: str, tips: bool = False
+        self, qs: np.ndarray, rows: np.ndarray, reference: str, tips: bool = False,
+        batch_last: bool = False,
     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Task Jacobians (B, m, n) at the tip frame, rows ``rows`` of [linear; angular].
 
@@ -101,14 +134,16 @@ class Chain:
             rows: indices into the 6 rows [v; omega] of the frame Jacobian.
             reference: ``"local_world_aligned"``, ``"world"`` or ``"local"`` (as Pinocchio).
             tips: also return the (B, 3) tip positions of the same forward pass.
+            batch_last: return the Jacobians as an (m, n, B) array (the kernel's layout)
+                instead of (B, m, n).
         """
         B = qs.shape[0]
-        R, p, axes, origins = self.forward(qs)
+        R, p, axes, origins = self.forward(qs, rotation=reference == "local")
         rev = self.revolute
         if reference == "world":
-            lever = -origins
+            lever = np.negative(origins, out=origins)
         else:
-            lever = p[None] - origins
+            lever = np.subtract(p[None], origins, out=origins)
         if rev.all():  # the common case: no mixing of revolute and prismatic columns
             lin, ang = cross3(axes, lever), axes
         else:
@@ -117,13 +152,119 @@ class Chain:
         if reference == "local":
             lin = np.einsum("jib,kjb->kib", R, lin)
             ang = np.einsum("jib,kjb->kib", R, ang)
-        # each task row written once, straight into the (B, m, n) result
-        J = np.zeros((B, len(rows), self.n)) if len(self.columns) < self.n else np.empty(
-            (B, len(rows), self.n))
+        # each task row written once, straight into the result
+        k = len(self.columns)
+        cols = slice(0, k) if np.array_equal(self.columns, np.arange(k)) else self.columns
+        shape = (len(rows), self.n, B) if batch_last else (B, len(rows), self.n)
+        J = np.zeros(shape) if k < self.n else np.empty(shape)
         for r, src in enumerate(rows):
             part = lin[:, src] if src < 3 else ang[:, src - 3]  # (k, B)
-            J[:, r, self.columns] = part.T
+            if batch_last:
+                J[r, cols] = part
+            else:
+                J[:, r, cols] = part.T
         return (J, np.ascontiguousarray(p.T)) if tips else J
+
+
+@dataclass(frozen=True, eq=False)
+class PlanStep:
+    """One chain joint of a :class:`ChainPlan` (constants only).
+
+    Attributes:
+        offset: the joint's constant translation in the axes of R, as (index, value)
+            pairs of its nonzero components (p += sum value * R[:, index]).
+        fold: None, or the constant rotation D folded into R (R <- R D) before this joint,
+            because D does not map its axis onto a coordinate axis.
+        principal: (k, sign) when the joint axis in the axes of R is sign * e_k (then the
+            world axis is a column of R and a rotation turns two columns), else None.
+        axis: the joint axis in the axes of R (unit vector).
+    """
+
+    offset: tuple[tuple[int, float], ...]
+    fold: np.ndarray | None
+    principal: tuple[int, float] | None
+    axis: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ChainPlan:
+    """The forward pass of a :class:`Chain` with its constant rotations carried along.
+
+    The world rotation of link i is R_i D_i, with R_i the running (3, 3, B) product and
+    D_i a constant. A constant rotation C before a joint updates only D (D <- D C); a
+    rotation G about the joint axis a updates R, as R D G = (R Rot(D a, q)) D, which is a
+    plane rotation of two columns of R when D a is a coordinate axis (URDF joints are
+    mostly such: rotations by multiples of 90 degrees), and the world axis R D a is then a
+    column of R. D is folded into R (one 3 x 3 product per configuration) only before a
+    joint whose axis it does not map onto a coordinate axis (a DH twist, say).
+
+    Attributes:
+        steps: one :class:`PlanStep` per chain joint.
+        tip_offset: the tip frame's translation, as :attr:`PlanStep.offset`.
+        tip_rotation: D times the tip frame's constant rotation.
+    """
+
+    steps: tuple[PlanStep, ...]
+    tip_offset: tuple[tuple[int, float], ...]
+    tip_rotation: np.ndarray
+
+
+#: Components of a constant unit vector (an axis, a rotation folded into another) below
+#: this are rounding of a multiple of 90 degrees (cos(pi / 2) = 6e-17): they are taken as
+#: 0 (an error below 1e-14 in the Jacobian entries, whose tolerance is 1e-12).
+_AXIS_TOL = 1e-14
+
+
+def _principal(u: np.ndarray) -> tuple[int, float] | None:
+    """(k, sign) if the unit vector ``u`` is sign * e_k to :data:`_AXIS_TOL`, else None."""
+    k = int(np.argmax(np.abs(u)))
+    rest = np.abs(np.delete(u, k))
+    if abs(abs(u[k]) - 1.0) <= _AXIS_TOL and np.all(rest <= _AXIS_TOL):
+        return k, float(np.sign(u[k]))
+    return None
+
+
+def _sparse(v: np.ndarray) -> tuple[tuple[int, float], ...]:
+    """The nonzero components of a constant translation, relative to its norm."""
+    size = float(np.max(np.abs(v)))
+    return tuple((j, float(v[j])) for j in range(3) if abs(v[j]) > _AXIS_TOL * size)
+
+
+def _plan(chain: Chain) -> ChainPlan:
+    """The :class:`ChainPlan` of a chain."""
+    D = np.eye(3)
+    steps = []
+    for i in range(len(chain.columns)):
+        offset = _sparse(D @ chain.translations[i])
+        D = D @ chain.rotations[i]
+        axis = D @ chain.axes[i]
+        principal = _principal(axis)
+        fold = None
+        if principal is None:
+            fold, D = D, np.eye(3)
+            axis = chain.axes[i]
+            principal = _principal(axis)
+        steps.append(PlanStep(offset, fold, principal, np.array(axis)))
+    return ChainPlan(tuple(steps), _sparse(D @ chain.tip_translation), D @ chain.tip_rotation)
+
+
+def _add_columns(p: np.ndarray, R: np.ndarray, offset: tuple[tuple[int, float], ...]) -> None:
+    """Add R v to p in place, for a constant v given by its nonzero components."""
+    for j, value in offset:
+        p += R[:, j] * value
+
+
+def cos_sin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos q, sin q) from t = tan(q / 2): cos = (1 - t^2) / (1 + t^2), sin = 2 t / (1 + t^2).
+
+    numpy evaluates float64 ``tan`` with SIMD instructions but ``cos`` and ``sin`` one
+    element at a time; this is 5-10 times faster than both calls for 7 joints. Absolute
+    error a few eps (t = +-1e16 at q = +-pi gives cos = -1 and sin ~ 1e-16).
+    """
+    t = np.tan(0.5 * q)
+    t2 = t * t
+    u = 1.0 / (1.0 + t2)
+    return (1.0 - t2) * u, 2.0 * t * u
 
 
 def cross3(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -136,20 +277,7 @@ def cross3(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _rotate(R: np.ndarray, axis: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """R @ Rot(axis, q) for (3, 3, B) rotations, a constant unit axis, c = cos q, s = sin q.
-
-    ``R`` is the forward pass's own intermediate: it may be overwritten.
-    """
-    nz = np.flatnonzero(np.abs(axis) > 0)
-    if len(nz) == 1 and abs(abs(axis[nz[0]]) - 1.0) == 0.0:
-        # an axis along x, y or z: two columns change, by a plane rotation (in place)
-        i = int(nz[0])
-        a, b = (i + 1) % 3, (i + 2) % 3
-        s = s * np.sign(axis[i])
-        ra = R[:, a] * c + R[:, b] * s
-        R[:, b] = R[:, b] * c - R[:, a] * s
-        R[:, a] = ra
-        return R
+    """R @ Rot(axis, q) for (3, 3, B) rotations, a constant unit axis, c = cos q, s = sin q."""
     K = np.array(
         [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
     )

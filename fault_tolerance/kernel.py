@@ -16,6 +16,8 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 from __future__ import annotations
 
 import dataclasses
+import math
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,17 +90,29 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Fact
     1 <= sigma_max(E) <= sqrt(m), so the pivots decide the test except in a narrow band,
     where the members get the SVD of E.
     """
-    B, m, n = arr.shape
-    A = np.moveaxis(arr, 0, -1).copy(order="C")  # always a copy: modified in place below
+    A = np.moveaxis(np.asarray(arr, dtype=float), 0, -1)
+    # the same contiguous work copy as worst_case_batch_last (the same rounding)
+    return factor_batch_last(A, rtol, lower, work=np.ascontiguousarray(A))
+
+
+def factor_batch_last(
+    A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True, work: np.ndarray | None = None
+) -> Factor:
+    """:func:`factor` of an (m, n, B) stack (any strides; ``A`` is not modified).
+
+    ``work``: a C-contiguous copy of ``A`` that may be overwritten (it becomes Q), so that
+    no other (m, n, B) array is allocated; the row norms are then taken from it.
+    """
+    m, n, B = A.shape
+    src = A if work is None else work
     with np.errstate(over="ignore", invalid="ignore"):
-        nr = np.sqrt(np.einsum("ijb,ijb->ib", A, A))
+        nr = np.sqrt(np.einsum("ijb,ijb->ib", src, src))
     # a NaN or infinite entry makes its row norm non-finite (so does an overflow), and
     # rows below ~1e-150 may underflow: check those members entry by entry
     suspect = np.flatnonzero(~(np.isfinite(nr) & (nr > 1e-140)).all(axis=0))
     bad = np.zeros(B, dtype=bool)
     if suspect.size:
         bad[suspect] = ~np.isfinite(A[:, :, suspect]).all(axis=(0, 1))
-        A[:, :, bad] = np.eye(m, n)[:, :, None]
         odd = suspect[~bad[suspect]]
         if odd.size:  # finite but huge or tiny rows: norms after scaling by max |entry|
             sub = A[:, :, odd]
@@ -107,10 +121,14 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Fact
             nr[:, odd] = scale * np.sqrt(np.einsum("ijb,ijb->ib", unit, unit))
         nr[:, bad] = 1.0
     zero = (nr == 0.0).any(axis=0)
-    E = A  # a copy of the input: equilibrated in place, then orthogonalized row by row
-    E /= np.where(nr == 0.0, 1.0, nr)[:, None, :] if zero.any() else nr[:, None, :]
-    if zero.any():
-        E[:, :, zero] = np.eye(m, n)[:, :, None]
+    # E: the equilibrated rows, a new (m, n, B) array (the division is the layout copy),
+    # then orthogonalized row by row in place
+    E = np.empty((m, n, B)) if work is None else work
+    with np.errstate(invalid="ignore", over="ignore"):
+        np.divide(src, np.where(nr == 0.0, 1.0, nr)[:, None, :] if zero.any()
+                  else nr[:, None, :], out=E)
+    if bad.any() or zero.any():
+        E[:, :, bad | zero] = np.eye(m, n)[:, :, None]
     Q = E
     Lw = np.zeros((m, m, B)) if lower else None
     d = np.empty((m, B))
@@ -135,10 +153,15 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Fact
     band = np.flatnonzero(~singular & ~regular)
     if band.size:
         # the equilibrated rows of those members again (E now holds Q)
-        sub = np.asarray(arr[band], dtype=float)
+        sub = _members(A, band)
         eq = sub / np.where(nr[:, band] == 0.0, 1.0, nr[:, band]).T[:, :, None]
         singular[band] = _svd_singular(eq, rtol)
     return Factor(q=Q, lower=Lw, pivots=d, row_norms=nr, singular=singular)
+
+
+def _members(A: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The members ``idx`` of an (m, n, B) stack as a (k, m, n) array."""
+    return np.ascontiguousarray(np.moveaxis(A[:, :, idx], -1, 0))
 
 
 #: Single-failure rho^2 below this are recomputed from the off-diagonal entries of P
@@ -230,10 +253,39 @@ def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np
     return best, at
 
 
+#: Per-thread reusable work arrays of :func:`_scratch`.
+_SCRATCH = threading.local()
+#: Largest work array :func:`_scratch` keeps (floats): the (B, 6, 6) stacks of a block.
+_SCRATCH_MAX = _BLOCK * 36
+
+
+def _scratch(name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A float64 work array of ``shape`` (contents undefined), one buffer per name and thread.
+
+    The sigma_min path holds four (B, m, m) temporaries per block. Allocated afresh for
+    every block, they made glibc unmap and fault in their pages again each time (measured
+    on 2,048 Panda Jacobians: ~960 page faults per block, a quarter of the kernel's CPU
+    time, all of it system time); reused, they do not. Only for temporaries that never
+    leave the kernel; arrays larger than :data:`_SCRATCH_MAX` floats are not kept.
+    """
+    size = math.prod(shape)
+    if size > _SCRATCH_MAX:
+        return np.empty(shape)
+    buf = getattr(_SCRATCH, name, None)
+    if buf is None or buf.size < size:
+        buf = np.empty(_SCRATCH_MAX)
+        setattr(_SCRATCH, name, buf)
+    return buf[:size].reshape(shape)
+
+
 def _lower_inverse(M: np.ndarray) -> np.ndarray:
-    """Inverses of a (m, m, B) stack of lower-triangular matrices, by forward substitution."""
+    """Inverses of a (m, m, B) stack of lower-triangular matrices, by forward substitution.
+
+    The result is a :func:`_scratch` array (valid until the next call in this thread).
+    """
     m = M.shape[0]
-    X = np.zeros_like(M)
+    X = _scratch("inverse", M.shape)
+    X.fill(0.0)
     for i in range(m):
         inv = 1.0 / M[i, i]
         X[i, i] = inv
@@ -242,77 +294,138 @@ def _lower_inverse(M: np.ndarray) -> np.ndarray:
     return X
 
 
-#: Squarings of W in :func:`_lambda_max` (W^128: members whose second eigenvalue is below
-#: ~0.86 of the first are certified; measured 1-3 % fall back on ``eigvalsh``).
-_SQUARINGS = 7
-#: Relative width of the certified interval [theta, upper] on lambda_max in
-#: :func:`_lambda_max` (sigma_min is then accurate to half of it).
-_CERTIFY = 4e-11
+def _gram_lower(X: np.ndarray) -> np.ndarray:
+    """X^T X of a (m, m, B) stack of lower-triangular matrices, as a (B, m, m) C array.
+
+    Only the nonzero products are formed (W_ij = sum_{k >= max(i, j)} X_ki X_kj: 56 of
+    216 for m = 6), each column of W written straight into the batch-first result that the
+    batched squarings of :func:`_lambda_max_unit` need.
+    """
+    m, _, B = X.shape
+    W = _scratch("gram", (B, m, m))
+    for j in range(m):
+        w = np.einsum("kib,kb->ib", X[j:, : j + 1], X[j:, j])  # W[i, j] for i <= j
+        W[:, : j + 1, j] = w.T
+        W[:, j, :j] = w[:j].T
+    return W
+
+
+#: Squarings of A in :func:`_lambda_max_unit`: all members get the first number, the
+#: members the certificate leaves undecided are squared on to the second (A0^16, then
+#: A0^128). On random Panda configurations ~25 % go on, and 0.4 % (second eigenvalue
+#: above ~0.9 of the first) fall back on ``eigvalsh``. Against seven squarings for all
+#: members (the trace bound alone): 14 % less time for sigma_min, and a certificate 40
+#: times tighter.
+_SQUARINGS = (4, 7)
+#: Relative width of the certified interval on lambda_max in :func:`_lambda_max_unit`
+#: (sigma_min is then accurate to half of it). Above the rounding margins of
+#: :func:`_temple` (~1e-14), which a tighter width would send to ``eigvalsh``.
+_CERTIFY = 1e-12
+_EPS = float(np.finfo(float).eps)
+
+
+def _temple(A0: np.ndarray, A: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rayleigh quotients theta (B,) of A0 and whether each is certified to _CERTIFY.
+
+    x is the column of A = A0^p (computed) with the largest diagonal, theta = x^T A0 x /
+    x^T x <= mu_1 and eps^2 = |A0 x - theta x|^2 / |x|^2. The trace bounds the second
+    eigenvalue: mu_2^p <= tr(A) - mu_1^p <= tr(A) - theta^p = beta^p (A0 is positive
+    semidefinite), and the Kato-Temple inequality then gives mu_1 <= theta + eps^2 /
+    (theta - beta) when theta > beta. Margins cover the rounding of the squarings (a
+    relative p m^2 eps in tr(A)) and of eps^2 (formed as |A0 x|^2 / |x|^2 - theta^2).
+    """
+    B, m, _ = A.shape
+    k = np.argmax(np.einsum("bii->bi", A), axis=1)
+    x = A[np.arange(B), k]  # a row = a column (symmetric)
+    y = np.einsum("bij,bj->bi", A0, x)
+    xx = np.einsum("bi,bi->b", x, x)
+    theta = np.einsum("bi,bi->b", x, y) / xx
+    with np.errstate(invalid="ignore", over="ignore", under="ignore"):
+        eps2 = np.maximum(np.einsum("bi,bi->b", y, y) / xx - theta * theta, 0.0)
+        eps2 += 8.0 * m * _EPS * theta * theta
+        tr = np.einsum("bii->b", A)
+        beta = (np.maximum(tr - theta**p, 0.0) + 4.0 * p * m * m * _EPS * tr) ** (1.0 / p)
+        ok = (theta > beta) & (eps2 <= _CERTIFY * theta * (theta - beta))
+    return theta, ok
+
+
+def _lambda_max_unit(A0: np.ndarray) -> np.ndarray:
+    """Largest eigenvalues (B,) of a (B, m, m) C stack of trace-1 PSD matrices.
+
+    ``A0`` (symmetric positive semidefinite, trace 1) is not modified. Certified, no
+    LAPACK call for most members: A0 is squared :data:`_SQUARINGS` times (A = A0^16) and
+    the Rayleigh quotient of a column of A is certified by :func:`_temple` (relative
+    error below _CERTIFY; measured up to 9.8e-13 against ``eigvalsh`` of the same
+    matrices, on 1e5 random Panda configurations); the members it cannot
+    certify are squared on (A0^128) and certified again, and the last few (a second
+    eigenvalue close to the first) get ``eigvalsh``. A0 has trace 1 (entries <= 1), so its
+    powers neither overflow nor lose the dominant eigenvalue (>= m^-128) to underflow.
+    """
+    first, second = _SQUARINGS
+    A = np.matmul(A0, A0, out=_scratch("power", A0.shape))
+    spare = _scratch("spare", A0.shape)
+    for _ in range(first - 1):  # two buffers, reused: no fresh pages per squaring
+        np.matmul(A, A, out=spare)
+        A, spare = spare, A
+    theta, ok = _temple(A0, A, 2**first)
+    todo = np.flatnonzero(~ok)
+    if todo.size:
+        sub, sub0 = A[todo], A0[todo]
+        for _ in range(second - first):
+            sub = np.matmul(sub, sub)
+        again, ok = _temple(sub0, sub, 2**second)
+        theta[todo] = again
+        todo = todo[~ok]
+    if todo.size:
+        theta[todo] = np.linalg.eigvalsh(A0[todo])[:, -1]
+    return theta
 
 
 def _lambda_max(W: np.ndarray) -> np.ndarray:
     """Largest eigenvalues (B,) of a (B, m, m) stack of symmetric positive definite matrices.
 
-    Certified, no LAPACK call for most members: with A = (W / tr W)^(2^s) (s squarings),
-    the column x of A with the largest diagonal is a power-iteration vector, and
-
-        theta = x^T W x / x^T x <= lambda_max <= tr(W) tr(A)^(1/2^s) = upper
-
-    (a Rayleigh quotient, and lambda_max^(2^s) <= tr(W^(2^s)) for a positive
-    semidefinite W). Where upper - theta <= _CERTIFY theta, theta is returned (relative
-    error below _CERTIFY; measured ~2e-15 against ``eigvalsh``); the other members (second
-    eigenvalue close to the first) get ``eigvalsh``. A has trace 1, so its powers neither
-    overflow nor lose the dominant eigenvalue (>= 6^-128 tr for m = 6) to underflow.
+    :func:`_lambda_max_unit` of W / tr(W) (the traces must be finite and positive).
     """
     t = np.trace(W, axis1=1, axis2=2)
-    A0 = W / t[:, None, None]
-    A = A0
-    for _ in range(_SQUARINGS):
-        A = A @ A
-    dg = np.diagonal(A, axis1=1, axis2=2)
-    upper = t * np.sum(dg, axis=1) ** (1.0 / 2**_SQUARINGS)
-    x = A[np.arange(A.shape[0]), np.argmax(dg, axis=1)]  # a row = a column (symmetric)
-    # with the trace-1 A0 (entries <= 1, x >= 6^-129): no under- or overflow at any scale
-    theta = t * np.einsum("bi,bi->b", np.einsum("bij,bj->bi", A0, x), x) / np.einsum(
-        "bi,bi->b", x, x)
-    todo = np.flatnonzero(~(upper - theta <= _CERTIFY * theta))
-    if todo.size:
-        theta[todo] = np.linalg.eigvalsh(W[todo])[:, -1]
-    return theta
+    return t * _lambda_max_unit(np.ascontiguousarray(W / t[:, None, None]))
 
 
-def _sigma_min(fac: Factor, arr: np.ndarray) -> np.ndarray:
+def _sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
     """sigma_min(J) (task units) of the regular members, from the m x m factor.
 
     J = M Q with M = diag(row_norms) L lower triangular, so sigma_min(J) = sigma_min(M)
-    = 1 / sqrt(lambda_max(W)), W = M^-T M^-1: the largest eigenvalue of a symmetric m x m
-    matrix (:func:`_lambda_max`, relative accuracy ~ eps), with M^-1 by forward
-    substitution (relative accuracy ~ eps cond(J), like an SVD of J). Singular members
-    get NaN here (the caller takes their SVD).
+    = 1 / sqrt(lambda_max(W)), W = X^T X with X = M^-1 = L^-1 diag(1 / row_norms): the
+    largest eigenvalue of a symmetric m x m matrix (:func:`_lambda_max_unit` of
+    W / tr(W), relative accuracy ~ eps), with L^-1 by forward substitution (relative
+    accuracy ~ eps cond(J), like an SVD of J). ``A`` is the (m, n, B) stack of Jacobians,
+    for the SVD of the few members whose X over- or underflows. Singular members get NaN
+    here (the caller takes their SVD).
     """
-    M = fac.row_norms[:, None, :] * fac.lower
-    m, _, B = M.shape
-    if fac.singular.any():
-        M[:, :, fac.singular] = np.eye(m)[:, :, None]
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        X = _lower_inverse(M)
-        # (B, m, m) C-contiguous for the batched matmuls (einsum writing "bij" directly,
-        # or with order="C", is 1.5-3.5x slower than this copy)
-        W = np.ascontiguousarray(np.moveaxis(np.einsum("kib,kjb->ijb", X, X), -1, 0))
-    fine = np.isfinite(W).all(axis=(1, 2))
-    with np.errstate(all="ignore"):  # a non-finite estimate is not certified
-        if fine.all():
-            lam = _lambda_max(W)
-        else:
-            lam = np.zeros(B)
-            lam[fine] = _lambda_max(W[fine])
+    L = fac.lower
+    m, _, B = L.shape
+    sing = fac.singular
     with np.errstate(divide="ignore"):
+        scale = 1.0 / fac.row_norms
+    if sing.any():
+        L = L.copy()
+        L[:, :, sing] = np.eye(m)[:, :, None]
+        scale[:, sing] = 1.0
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        Li = _lower_inverse(L)
+        # t = tr(W) = ||X||_F^2, then X / sqrt(t) in one pass: W / t has trace 1
+        t = np.einsum("jb,jb->b", np.einsum("ijb,ijb->jb", Li, Li), scale * scale)
+        fine = np.isfinite(t) & (t >= np.finfo(float).tiny)
+        X = np.multiply(Li, (scale / np.sqrt(np.where(fine, t, 1.0)))[None], out=Li)
+    A0 = _gram_lower(X)
+    if not fine.all():  # over- or underflow of X: placeholders here, the SVD below
+        A0[~fine] = np.eye(m) / m
+    with np.errstate(all="ignore"):
+        lam = t * _lambda_max_unit(A0)
         out = 1.0 / np.sqrt(lam)
-    # over- or underflow of M^-1 (entries beyond ~1e+-150): the SVD of J for those
-    rest = np.flatnonzero(~(np.isfinite(out) & (lam > 0.0)) & ~fac.singular)
+    rest = np.flatnonzero(~(fine & np.isfinite(out) & (lam > 0.0)) & ~sing)
     if rest.size:
-        out[rest] = np.linalg.svd(arr[rest], compute_uv=False)[:, -1]
-    out[fac.singular] = np.nan
+        out[rest] = np.linalg.svd(_members(A, rest), compute_uv=False)[:, -1]
+    out[sing] = np.nan
     return out
 
 
@@ -359,13 +472,25 @@ def worst_case_jacobians(
     P = I - Q^T Q (:func:`minors_batch`), w(J) is the product of the pivots and the row
     norms. Singular members (:func:`singular_mask`) get NaN and -1 without affecting the
     others. ``singular_values=False`` skips sigma_min(J) (:func:`_sigma_min`: the m x m
-    factor's inverse, seven batched squarings and ``eigvalsh`` for the 1-3 % it cannot
-    certify; about half the cost of the call for Panda, K = 1) and leaves it NaN.
+    factor's inverse, four to seven batched squarings and ``eigvalsh`` for the 0.4 % it
+    cannot certify) and leaves it NaN.
     """
     arr = np.asarray(jacobians, dtype=float)
     if arr.ndim != 3:
         raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
-    B, m, n = arr.shape
+    return worst_case_batch_last(np.moveaxis(arr, 0, -1), max_failures, singular_values)
+
+
+def worst_case_batch_last(
+    A: np.ndarray, max_failures: int = 1, singular_values: bool = True
+) -> WorstCase:
+    """:func:`worst_case_jacobians` of an (m, n, B) stack (any strides; not modified).
+
+    The layout of :meth:`fault_tolerance.Mechanism.jacobians` with ``batch_last=True``:
+    the kernel works with the configurations on the last axis, so this skips a
+    transposing copy.
+    """
+    m, n, B = A.shape
     if n <= m:
         from .errors import NotRedundantError
 
@@ -384,16 +509,19 @@ def worst_case_jacobians(
     # when the (n, n, B) projectors of a block would exceed the temporaries' budget
     block = _BLOCK if K == 1 else min(_BLOCK, max(2, _SUBSET_BYTES // (16 * n * n)))
     if B > block:
-        return concatenate([worst_case_jacobians(arr[i : i + block], K, singular_values)
+        return concatenate([worst_case_batch_last(A[:, :, i : i + block], K, singular_values)
                             for i in range(0, B, block)])
     if B == 1:
         # numpy's einsum takes another summation path for a batch of one; evaluate a
         # batch of two so that a row's result never depends on the chunk it is in
-        two = worst_case_jacobians(np.concatenate([arr, arr]), K, singular_values)
+        two = worst_case_batch_last(np.concatenate([A, A], axis=-1), K, singular_values)
         return WorstCase(K, *(getattr(two, k)[:1] for k in (
             "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")),
             bounds=two.bounds)
-    fac = factor(arr, lower=singular_values)
+    # one memory layout for every block: einsum's summation order, hence the rounding,
+    # depends on the strides, and a row's result must not depend on its chunk or layout
+    work = None if A.flags.c_contiguous else np.ascontiguousarray(A)
+    fac = factor_batch_last(A, lower=singular_values, work=work)
     singular = fac.singular
     diag = projector_diagonal(fac)
     rho1 = _clip(diag).T
@@ -414,11 +542,11 @@ def worst_case_jacobians(
     rho1[singular] = np.nan
     with np.errstate(over="ignore"):
         w = np.prod(fac.row_norms * fac.pivots, axis=0)
-    sigma = _sigma_min(fac, arr) if singular_values else np.full(B, np.nan)
+    sigma = _sigma_min(fac, A) if singular_values else np.full(B, np.nan)
     if singular_values and singular.any():
         # the factor of a singular member is meaningless: the SVD of J itself
         bad = np.flatnonzero(singular)
-        sub = arr[bad]
+        sub = _members(A, bad)
         fin = np.isfinite(sub).all(axis=(1, 2))
         s = np.full((bad.size, m), np.nan)
         if fin.any():
@@ -457,13 +585,20 @@ def concatenate(parts: list[WorstCase]) -> WorstCase:
 def _chunk(
     mech: Any, qs: np.ndarray, method: str | None, K: int, singular_values: bool, tips: bool
 ) -> WorstCase:
-    """One chunk; every chunk's Jacobians by the same method (bit-identical rows)."""
-    if method is None:
-        return worst_case_jacobians(mech.jacobians(qs), K, singular_values)
+    """One chunk; every chunk's Jacobians by the same method (bit-identical rows).
+
+    The Jacobians are built block by block, in the (m, n, B) layout of the kernel, so
+    that each block arrives C-contiguous (no copy).
+    """
+    if qs.shape[0] > _BLOCK:
+        return concatenate([_chunk(mech, qs[i : i + _BLOCK], method, K, singular_values, tips)
+                            for i in range(0, qs.shape[0], _BLOCK)])
     if tips:
-        J, P = mech.jacobians_and_tips(qs, method=method)
-        return dataclasses.replace(worst_case_jacobians(J, K, singular_values), tip_positions=P)
-    return worst_case_jacobians(mech.jacobians(qs, method=method), K, singular_values)
+        J, P = mech.jacobians_and_tips(qs, method=method, batch_last=True)
+        return dataclasses.replace(worst_case_batch_last(J, K, singular_values),
+                                   tip_positions=P)
+    return worst_case_batch_last(mech.jacobians(qs, method=method, batch_last=True), K,
+                                 singular_values)
 
 
 def worst_case(
@@ -518,5 +653,6 @@ __all__ = [
     "concatenate",
     "singular_mask",
     "worst_case",
+    "worst_case_batch_last",
     "worst_case_jacobians",
 ]

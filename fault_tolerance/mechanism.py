@@ -433,7 +433,8 @@ class Mechanism:
         return "chain"
 
     def jacobians(
-        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None
+        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None,
+        batch_last: bool = False,
     ) -> np.ndarray:
         """Task Jacobians of a batch of configurations, (B, n) -> (B, m, n).
 
@@ -443,43 +444,49 @@ class Mechanism:
         (:meth:`jacobian_method`); ``method`` forces one (``"chain"`` falls back to the
         loop for a chain with mimic joints), so that a batch split into chunks gives
         bit-identical rows. Constant-Jacobian sources repeat their matrix.
+        ``batch_last=True`` returns the same Jacobians as an (m, n, B) array, the layout
+        of :func:`fault_tolerance.kernel.worst_case_batch_last`.
         """
-        arr = self.check_qs(qs)
-        if self.model is None:
-            return np.broadcast_to(self.matrix, (arr.shape[0],) + self.matrix.shape).copy()
-        reference_frame(reference)
-        if arr.shape[0] == 0:
-            return np.zeros((0, self.m, self.n))
-        if method not in (None, "chain", "pinocchio"):
-            raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
-        method = method or self.jacobian_method(arr.shape[0])
-        if method == "pinocchio" or self.chain is None:
-            out = self._jacobians_pinocchio(arr, reference)
-        else:
-            out = self.chain.jacobians(arr, np.array(self.task_rows), reference)
-        if self.column_scale is not None:  # prismatic columns in units of the length scale
-            out *= self.column_scale
-        return out
+        return self._jacobian_batch(qs, reference, method, batch_last, tips=False)
 
     def jacobians_and_tips(
-        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None
+        self, qs: Any, reference: str = "local_world_aligned", method: str | None = None,
+        batch_last: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(:meth:`jacobians`, :meth:`tip_positions`) of a batch from one forward pass."""
         if self.model is None:
             raise InputError(f"{self.name} ({self.source}) has no kinematic model")
+        return self._jacobian_batch(qs, reference, method, batch_last, tips=True)
+
+    def _jacobian_batch(
+        self, qs: Any, reference: str, method: str | None, batch_last: bool, tips: bool
+    ) -> Any:
+        """:meth:`jacobians` (and, with ``tips``, the (B, 3) tip positions)."""
         arr = self.check_qs(qs)
+        B = arr.shape[0]
+        if self.model is None:
+            shape = (self.m, self.n, B) if batch_last else (B, self.m, self.n)
+            src = self.matrix[:, :, None] if batch_last else self.matrix
+            return np.broadcast_to(src, shape).copy()
         reference_frame(reference)
         if method not in (None, "chain", "pinocchio"):
             raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
-        method = method or self.jacobian_method(arr.shape[0])
-        if method == "pinocchio" or self.chain is None:
-            tips = np.empty((arr.shape[0], 3))
-            Js = self._jacobians_pinocchio(arr, reference, tips)
+        method = method or self.jacobian_method(B)
+        if B == 0:
+            out = np.zeros((self.m, self.n, 0) if batch_last else (0, self.m, self.n))
+            P = np.zeros((0, 3))
+        elif method == "pinocchio" or self.chain is None:
+            P = np.empty((B, 3)) if tips else None
+            out = self._jacobians_pinocchio(arr, reference, P)
+            if batch_last:
+                out = np.moveaxis(out, 0, -1)
         else:
-            Js, tips = self.chain.jacobians(arr, np.array(self.task_rows), reference, tips=True)
+            got = self.chain.jacobians(arr, np.array(self.task_rows), reference, tips=tips,
+                                       batch_last=batch_last)
+            out, P = got if tips else (got, None)
         if self.column_scale is not None:  # prismatic columns in units of the length scale
-            Js *= self.column_scale
-        return Js, tips
+            out *= self.column_scale[:, None] if batch_last else self.column_scale
+        return (out, P) if tips else out
 
     def mass_matrix(self, q: Any | None = None) -> np.ndarray:
         """Joint-space inertia matrix of the analyzed joints at ``q``, shape (n, n).

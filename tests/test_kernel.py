@@ -511,3 +511,118 @@ def test_kernel_leaves_its_input_alone():
     again = ft.kernel.worst_case_jacobians(np.ascontiguousarray(view), 2)
     np.testing.assert_array_equal(wc.worst, again.worst)
     assert wc.singular[[3, 5]].all() and wc.singular.sum() == 2
+
+
+# ------------------------------------------------- the chain's constants, cos/sin, layouts
+def test_cos_sin_from_the_half_angle_tangent():
+    """cos and sin from tan(q/2) agree with numpy's to 2 eps, at +-pi, +-pi/2, large |q|."""
+    from fault_tolerance.chain import cos_sin
+
+    rng = np.random.default_rng(30)
+    q = np.concatenate([rng.uniform(-10, 10, 200_000), rng.uniform(-1e4, 1e4, 20_000),
+                        [np.pi, -np.pi, np.pi / 2, -np.pi / 2, 0.0, 3 * np.pi, 1e-300]])
+    c, s = cos_sin(q)
+    np.testing.assert_allclose(c, np.cos(q), rtol=0, atol=4.5e-16)
+    np.testing.assert_allclose(s, np.sin(q), rtol=0, atol=4.5e-16)
+    small = rng.uniform(-1e-8, 1e-8, 1000)  # relative accuracy of sin near 0
+    np.testing.assert_allclose(cos_sin(small)[1], np.sin(small), rtol=1e-15)
+
+
+def test_chain_plan_folds_only_what_it_must(panda, table2):
+    """Panda's fixed rotations (multiples of 90 degrees) never reach the running product;
+    a DH twist is folded in before its joint. Both still match Pinocchio (large angles
+    too: the chain does not reduce them)."""
+    plan = panda.chain.plan
+    assert all(step.fold is None and step.principal is not None for step in plan.steps)
+    assert all(step.fold is not None for step in table2.chain.plan.steps[1:])
+    qs = np.random.default_rng(31).uniform(-60, 60, size=(150, 7))
+    for mech in (panda, table2):
+        want = np.stack([mech.jacobian(q) for q in qs])
+        np.testing.assert_allclose(mech.jacobians(qs, method="chain"), want, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize("source", ["panda", "table2-7r", "prismatic", "struts", "loop"])
+def test_batch_last_is_the_same_jacobians(source, panda, table2, tmp_path):
+    """``batch_last=True`` is the (m, n, B) transpose of the (B, m, n) result, for the
+    chain, the Pinocchio loop, a length-scaled prismatic column and constant Jacobians;
+    and the kernel gives bit-identical results from either layout."""
+    if source == "prismatic":
+        from fault_tolerance.loaders.dh import format_dh_table
+
+        rng = np.random.default_rng(35)
+        path = tmp_path / "rprr.csv"
+        path.write_text(format_dh_table(
+            rng.uniform(-3, 3, 8), rng.uniform(-1, 1, 8), rng.uniform(-3, 3, 8),
+            rng.uniform(-1, 1, 8), types=list("RPRRPRRR"), convention="standard",
+            name="rprr"))
+        mech = ft.load(str(path)).with_length_scale(0.5)
+        assert mech.column_scale is not None
+    elif source == "struts":
+        mech = ft.load("table1-gsp7")
+        assert mech.model is None
+    else:
+        mech = {"panda": panda, "table2-7r": table2, "loop": panda}[source]
+    lo = np.where(np.isfinite(mech.lower), mech.lower, -1.0)
+    hi = np.where(np.isfinite(mech.upper), mech.upper, 1.0)
+    qs = np.random.default_rng(32).uniform(lo, hi, size=(130, mech.n))
+    method = "pinocchio" if source == "loop" else None
+    first = mech.jacobians(qs, method=method)
+    last = mech.jacobians(qs, method=method, batch_last=True)
+    assert last.shape == (mech.m, mech.n, len(qs))
+    np.testing.assert_array_equal(np.moveaxis(last, -1, 0), first)
+    if mech.r >= 1:
+        a = ft.kernel.worst_case_jacobians(first, 1)
+        b = ft.kernel.worst_case_batch_last(last, 1)
+        for field in ("worst", "rho1", "sigma_min", "manipulability", "singular"):
+            np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+
+
+def test_temple_certificate_refuses_a_bad_vector():
+    """The certificate is rigorous: a power iterate pointing at the second eigenvector
+    (or a near tie) is never certified, whatever its Rayleigh quotient."""
+    rng = np.random.default_rng(33)
+    B, m = 400, 6
+    V = np.linalg.qr(rng.normal(size=(B, m, m)))[0]
+    mu = np.sort(10.0 ** rng.uniform(-4, 0, size=(B, m)), axis=1)[:, ::-1]
+    mu /= mu.sum(axis=1, keepdims=True)
+    A0 = np.einsum("bij,bj,bkj->bik", V, mu, V)
+    # a fake "A" whose largest-diagonal column is the second eigenvector direction
+    v2 = V[:, :, 1]
+    fake = np.einsum("bi,bj->bij", v2, v2) * 10.0 + np.eye(m) * 1e-3
+    theta, ok = ft.kernel._temple(A0, fake, 16)
+    assert not ok.any()
+    # the real A0^16: where certified, theta is within the certificate of eigvalsh
+    A = np.linalg.matrix_power(A0, 16)
+    theta, ok = ft.kernel._temple(A0, A, 16)
+    want = np.linalg.eigvalsh(A0)[:, -1]
+    assert ok.mean() > 0.3
+    assert np.all(theta <= want * (1 + 1e-14))
+    assert np.all(want[ok] - theta[ok] <= ft.kernel._CERTIFY * theta[ok])
+
+
+def test_kernel_work_arrays_never_leak_into_results(panda):
+    """The reused per-thread work arrays of sigma_min: a result is not changed by later
+    calls, and concurrent threads get the serial results."""
+    import threading
+
+    rng = np.random.default_rng(34)
+    qs = [rng.uniform(panda.lower, panda.upper, size=(700, 7)) for _ in range(4)]
+    serial = [ft.worst_case(panda, q, 1) for q in qs]
+    kept = [wc.sigma_min.copy() for wc in serial]
+    ft.worst_case(panda, rng.uniform(panda.lower, panda.upper, size=(900, 7)), 1)
+    for wc, before in zip(serial, kept):
+        np.testing.assert_array_equal(wc.sigma_min, before)
+    out: list = [None] * len(qs)
+
+    def work(k: int) -> None:
+        for _ in range(3):
+            out[k] = ft.worst_case(panda, qs[k], 1)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(len(qs))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for got, want in zip(out, serial):
+        np.testing.assert_array_equal(got.sigma_min, want.sigma_min)
+        np.testing.assert_array_equal(got.worst, want.worst)
