@@ -312,7 +312,7 @@ def _gram_lower(X: np.ndarray) -> np.ndarray:
 
 #: Squarings of A in :func:`_lambda_max_unit`: all members get the first number, the
 #: members the certificate leaves undecided are squared on to the second (A0^16, then
-#: A0^128). On random Panda configurations ~25 % go on, and 0.4 % (second eigenvalue
+#: A0^128). On 20,480 random Panda configurations 17.5 % go on, and 0.28 % (second eigenvalue
 #: above ~0.9 of the first) fall back on ``eigvalsh``. Against seven squarings for all
 #: members (the trace bound alone): 14 % less time for sigma_min, and a certificate 40
 #: times tighter.
@@ -472,7 +472,7 @@ def worst_case_jacobians(
     P = I - Q^T Q (:func:`minors_batch`), w(J) is the product of the pivots and the row
     norms. Singular members (:func:`singular_mask`) get NaN and -1 without affecting the
     others. ``singular_values=False`` skips sigma_min(J) (:func:`_sigma_min`: the m x m
-    factor's inverse, four to seven batched squarings and ``eigvalsh`` for the 0.4 % it
+    factor's inverse, four to seven batched squarings and ``eigvalsh`` for the 0.3 % it
     cannot certify) and leaves it NaN.
     """
     arr = np.asarray(jacobians, dtype=float)
