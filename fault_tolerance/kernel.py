@@ -90,20 +90,19 @@ def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Fact
     1 <= sigma_max(E) <= sqrt(m), so the pivots decide the test except in a narrow band,
     where the members get the SVD of E.
     """
-    A = np.moveaxis(np.asarray(arr, dtype=float), 0, -1)
-    # the same contiguous work copy as worst_case_batch_last (the same rounding)
-    return factor_batch_last(A, rtol, lower, work=np.ascontiguousarray(A))
+    return factor_batch_last(np.moveaxis(np.asarray(arr, dtype=float), 0, -1), rtol, lower)
 
 
-def factor_batch_last(
-    A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True, work: np.ndarray | None = None
-) -> Factor:
+def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Factor:
     """:func:`factor` of an (m, n, B) stack (any strides; ``A`` is not modified).
 
-    ``work``: a C-contiguous copy of ``A`` that may be overwritten (it becomes Q), so that
-    no other (m, n, B) array is allocated; the row norms are then taken from it.
+    Every stack is reduced in C-contiguous memory: einsum's summation order, hence the
+    rounding, depends on the strides, and a member's result must not depend on the layout
+    or the chunk it came in. A strided ``A`` is copied once, and that private copy becomes
+    Q in place; a C-contiguous ``A`` is read, and Q is a new array.
     """
     m, n, B = A.shape
+    work = None if A.flags.c_contiguous else np.ascontiguousarray(A)
     src = A if work is None else work
     with np.errstate(over="ignore", invalid="ignore"):
         nr = np.sqrt(np.einsum("ijb,ijb->ib", src, src))
@@ -518,10 +517,7 @@ def worst_case_batch_last(
         return WorstCase(K, *(getattr(two, k)[:1] for k in (
             "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")),
             bounds=two.bounds)
-    # one memory layout for every block: einsum's summation order, hence the rounding,
-    # depends on the strides, and a row's result must not depend on its chunk or layout
-    work = None if A.flags.c_contiguous else np.ascontiguousarray(A)
-    fac = factor_batch_last(A, lower=singular_values, work=work)
+    fac = factor_batch_last(A, lower=singular_values)
     singular = fac.singular
     diag = projector_diagonal(fac)
     rho1 = _clip(diag).T

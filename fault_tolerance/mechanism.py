@@ -562,7 +562,7 @@ class Mechanism:
         arr = self.check_qs(qs)
         if self.chain is None or arr.shape[0] < CHAIN_MIN_BATCH:
             return np.array([self.tip_pose(q).translation for q in arr]).reshape(-1, 3)
-        _, p = self.chain.forward(arr, jacobian=False)
+        _, p = self.chain.forward(arr, jacobian=False, rotation=False)
         return np.ascontiguousarray(p.T)
 
     def tip_pose(self, q: Any | None = None) -> Any:

@@ -511,6 +511,15 @@ def test_kernel_leaves_its_input_alone():
     again = ft.kernel.worst_case_jacobians(np.ascontiguousarray(view), 2)
     np.testing.assert_array_equal(wc.worst, again.worst)
     assert wc.singular[[3, 5]].all() and wc.singular.sum() == 2
+    # the rank test alone, on the same view and on a single member (whose moved axes
+    # are already C-contiguous memory): neither input is written to
+    mask = ft.singular_mask(view)
+    np.testing.assert_array_equal(base, before)
+    np.testing.assert_array_equal(mask, wc.singular)
+    one = np.ascontiguousarray(view[:1])
+    kept = one.copy()
+    ft.singular_mask(one)
+    np.testing.assert_array_equal(one, kept)
 
 
 # ------------------------------------------------- the chain's constants, cos/sin, layouts
