@@ -289,12 +289,13 @@ def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
     """Worst-case rho over all f-subsets for each Jacobian of a (B, m, n) stack, shape (B,).
 
     Vectorized over configurations and subsets (no Python loop over either), without a
-    per-configuration SVD (:func:`fault_tolerance.kernel.worst_case_jacobians`).
+    per-configuration SVD (:func:`fault_tolerance.kernel.worst_batch_last`: the worst
+    values of :func:`fault_tolerance.kernel.worst_case_jacobians`, bit for bit).
     Jacobians that lose rank (the scale-free :func:`fault_tolerance.singular_mask`) or
     have non-finite entries get NaN, since rho is undefined there; the others are not
     affected.
     """
-    from .kernel import worst_case_jacobians
+    from .kernel import worst_batch_last
 
     if np.iscomplexobj(jacobians):
         raise InputError("Jacobians must be real; got complex values")
@@ -305,7 +306,7 @@ def worst_case_batch(jacobians: Any, f: int = 1) -> np.ndarray:
         raise NotRedundantError(arr.shape[2], arr.shape[1])
     K = check_max_failures(f, arr.shape[2], parameter="f")
     check_problem_size(arr.shape[2], arr.shape[1], K, parameter="f")
-    return worst_case_jacobians(arr, K, singular_values=False).worst[:, -1].copy()
+    return worst_batch_last(np.moveaxis(arr, 0, -1), K)
 
 
 def manipulability(J: Any) -> float:

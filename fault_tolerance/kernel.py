@@ -16,181 +16,27 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 from __future__ import annotations
 
 import dataclasses
-import math
-import threading
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .analysis import MINOR_EPS, RANK_RTOL, bound, subsets
+from .analysis import MINOR_EPS, bound, subsets
 from .errors import InputError
+from .factor import (
+    factor_batch_last,
+    members,
+    projector_batch,
+    projector_diagonal,
+    singular_mask,
+)
 from .mechanism import Mechanism
+from .scratch import BLOCK as _BLOCK
+from .smallest_singular import sigma_min
 from .validate import SUBSET_SLICE_BYTES, check_max_failures, check_problem_size
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
-#: Members per block inside :func:`worst_case_jacobians` (worst_case_batch f = 1 on 10k
-#: Panda Jacobians, same-process ratio to the naive loop: 74x at 512, 81-87x at 1024,
-#: 86-97x at 2048 and 96x at 4096; the (m, n, B) temporaries of a block stay in L2).
-_BLOCK = 2048
-
-
-def singular_mask(jacobians: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
-    """True for the members of a (B, m, n) stack that are numerically rank-deficient.
-
-    Scale-free: each row is divided by its norm first (a row of zeros is singular), and
-    the rank test is sigma_min < rtol * sigma_max of the equilibrated matrix. Decided
-    from the Gram-Schmidt pivots of the equilibrated rows (see :func:`factor`); only
-    members in the narrow band the pivots cannot decide get an SVD.
-    """
-    arr = np.asarray(jacobians, dtype=float)
-    if arr.ndim != 3:
-        raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
-    if arr.shape[0] == 0:
-        return np.zeros(0, dtype=bool)
-    return factor(arr, rtol).singular
-
-
-def _svd_singular(eq: np.ndarray, rtol: float) -> np.ndarray:
-    """The reference rule on (B, m, n) equilibrated members: s_min <= rtol * s_max."""
-    s = np.linalg.svd(eq, compute_uv=False)
-    return s[:, -1] <= rtol * np.maximum(s[:, 0], np.finfo(float).tiny)
-
-
-@dataclass(frozen=True, eq=False)
-class Factor:
-    """Row-equilibrated Gram-Schmidt factorization of a stack of Jacobians, batch last.
-
-    J_b = diag(row_norms_b) L_b Q_b with Q_b (m, n) orthonormal rows and L_b lower
-    triangular with unit-norm rows and diagonal ``pivots``.
-
-    Attributes:
-        q: (m, n, B) orthonormal rows (rows of a singular member are meaningless).
-        lower: (m, m, B) the factor L (unit-norm rows), or None (``factor(lower=False)``).
-        pivots: (m, B) diagonal of L: distance of each equilibrated row from the span of
-            the previous ones, in [0, 1].
-        row_norms: (m, B) Euclidean norms of the rows of J.
-        singular: (B,) the scale-free rank test (non-finite members are singular).
-    """
-
-    q: np.ndarray
-    lower: np.ndarray | None
-    pivots: np.ndarray
-    row_norms: np.ndarray
-    singular: np.ndarray
-
-
-def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Factor:
-    """:class:`Factor` of a (B, m, n) stack: Gram-Schmidt applied twice, no SVD.
-
-    ``lower=False`` skips the factor L (``Factor.lower`` is then None; only sigma_min
-    needs it). The singular test is the one of :func:`singular_mask`: with unit rows E = L Q,
-    sigma_min(E) <= min(pivots) and sigma_min(E) >= prod(pivots) / sigma_max^(m-1), and
-    1 <= sigma_max(E) <= sqrt(m), so the pivots decide the test except in a narrow band,
-    where the members get the SVD of E.
-    """
-    return factor_batch_last(np.moveaxis(np.asarray(arr, dtype=float), 0, -1), rtol, lower)
-
-
-def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Factor:
-    """:func:`factor` of an (m, n, B) stack (any strides; ``A`` is not modified).
-
-    Every stack is reduced in C-contiguous memory: einsum's summation order, hence the
-    rounding, depends on the strides, and a member's result must not depend on the layout
-    or the chunk it came in. A strided ``A`` is copied once, and that private copy becomes
-    Q in place; a C-contiguous ``A`` is read, and Q is a new array.
-    """
-    m, n, B = A.shape
-    work = None if A.flags.c_contiguous else np.ascontiguousarray(A)
-    src = A if work is None else work
-    with np.errstate(over="ignore", invalid="ignore"):
-        nr = np.sqrt(np.einsum("ijb,ijb->ib", src, src))
-    # a NaN or infinite entry makes its row norm non-finite (so does an overflow), and
-    # rows below ~1e-150 may underflow: check those members entry by entry
-    suspect = np.flatnonzero(~(np.isfinite(nr) & (nr > 1e-140)).all(axis=0))
-    bad = np.zeros(B, dtype=bool)
-    if suspect.size:
-        bad[suspect] = ~np.isfinite(A[:, :, suspect]).all(axis=(0, 1))
-        odd = suspect[~bad[suspect]]
-        if odd.size:  # finite but huge or tiny rows: norms after scaling by max |entry|
-            sub = A[:, :, odd]
-            scale = np.abs(sub).max(axis=1)
-            unit = sub / np.where(scale > 0.0, scale, 1.0)[:, None]
-            nr[:, odd] = scale * np.sqrt(np.einsum("ijb,ijb->ib", unit, unit))
-        nr[:, bad] = 1.0
-    zero = (nr == 0.0).any(axis=0)
-    # E: the equilibrated rows, a new (m, n, B) array (the division is the layout copy),
-    # then orthogonalized row by row in place
-    E = np.empty((m, n, B)) if work is None else work
-    with np.errstate(invalid="ignore", over="ignore"):
-        np.divide(src, np.where(nr == 0.0, 1.0, nr)[:, None, :] if zero.any()
-                  else nr[:, None, :], out=E)
-    if bad.any() or zero.any():
-        E[:, :, bad | zero] = np.eye(m, n)[:, :, None]
-    Q = E
-    Lw = np.zeros((m, m, B)) if lower else None
-    d = np.empty((m, B))
-    for i in range(m):
-        v = E[i]
-        if i:
-            Qi = Q[:i]
-            c = np.einsum("kjb,jb->kb", Qi, v)
-            v -= np.einsum("kjb,kb->jb", Qi, c)
-            c2 = np.einsum("kjb,jb->kb", Qi, v)
-            v -= np.einsum("kjb,kb->jb", Qi, c2)
-            if lower:
-                Lw[i, :i] = c + c2
-        di = np.sqrt(np.einsum("jb,jb->b", v, v))
-        d[i] = di
-        if lower:
-            Lw[i, i] = di
-        v *= 1.0 / np.where(di > 0.0, di, 1.0)
-    sure = d.min(axis=0) <= rtol
-    regular = np.prod(d, axis=0) > rtol * float(m) ** (m / 2.0)
-    singular = bad | zero | sure
-    band = np.flatnonzero(~singular & ~regular)
-    if band.size:
-        # the equilibrated rows of those members again (E now holds Q)
-        sub = _members(A, band)
-        eq = sub / np.where(nr[:, band] == 0.0, 1.0, nr[:, band]).T[:, :, None]
-        singular[band] = _svd_singular(eq, rtol)
-    return Factor(q=Q, lower=Lw, pivots=d, row_norms=nr, singular=singular)
-
-
-def _members(A: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """The members ``idx`` of an (m, n, B) stack as a (k, m, n) array."""
-    return np.ascontiguousarray(np.moveaxis(A[:, :, idx], -1, 0))
-
-
-#: Single-failure rho^2 below this are recomputed from the off-diagonal entries of P
-#: (P_ii = sum_{j != i} P_ij^2 / (1 - P_ii), P being a projector), which avoids the
-#: cancellation of 1 - |q_i|^2 when rho -> 0. Above it, 1 - |q_i|^2 has an absolute
-#: error ~ m eps, i.e. an error below 1e-12 in rho.
-_SMALL_P = 1e-6
-
-
-def projector_diagonal(fac: Factor) -> np.ndarray:
-    """(n, B) diagonal of P_N = I - Q^T Q (rho_i^2), accurate also where rho_i -> 0."""
-    Q = fac.q
-    c = np.einsum("kib,kib->ib", Q, Q)
-    diag = 1.0 - c
-    i, b = np.nonzero(diag < _SMALL_P)
-    if i.size:
-        # only the (joint, configuration) pairs concerned: P_ij = -q_i . q_j for all j
-        dots = np.einsum("kjp,kp->jp", Q[:, :, b], Q[:, i, b])
-        dots[i, np.arange(i.size)] = 0.0
-        ci = c[i, b]
-        diag[i, b] = np.einsum("jp,jp->p", dots, dots) / np.where(ci > 0.0, ci, 1.0)
-    return diag
-
-
-def projector_batch(fac: Factor, diag: np.ndarray) -> np.ndarray:
-    """(n, n, B) P_N = I - Q^T Q with the accurate diagonal ``diag``."""
-    n = fac.q.shape[1]
-    P = -np.einsum("kib,kjb->ijb", fac.q, fac.q)
-    P[np.arange(n), np.arange(n)] = diag
-    return P
 
 
 def _clip(minors: np.ndarray) -> np.ndarray:
@@ -252,182 +98,6 @@ def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np
     return best, at
 
 
-#: Per-thread reusable work arrays of :func:`_scratch`.
-_SCRATCH = threading.local()
-#: Largest work array :func:`_scratch` keeps (floats): the (B, 6, 6) stacks of a block.
-_SCRATCH_MAX = _BLOCK * 36
-
-
-def _scratch(name: str, shape: tuple[int, ...]) -> np.ndarray:
-    """A float64 work array of ``shape`` (contents undefined), one buffer per name and thread.
-
-    The sigma_min path holds four (B, m, m) temporaries per block. Allocated afresh for
-    every block, they made glibc unmap and fault in their pages again each time (measured
-    on 2,048 Panda Jacobians: ~960 page faults per block, a quarter of the kernel's CPU
-    time, all of it system time); reused, they do not. Only for temporaries that never
-    leave the kernel; arrays larger than :data:`_SCRATCH_MAX` floats are not kept.
-    """
-    size = math.prod(shape)
-    if size > _SCRATCH_MAX:
-        return np.empty(shape)
-    buf = getattr(_SCRATCH, name, None)
-    if buf is None or buf.size < size:
-        buf = np.empty(_SCRATCH_MAX)
-        setattr(_SCRATCH, name, buf)
-    return buf[:size].reshape(shape)
-
-
-def _lower_inverse(M: np.ndarray) -> np.ndarray:
-    """Inverses of a (m, m, B) stack of lower-triangular matrices, by forward substitution.
-
-    The result is a :func:`_scratch` array (valid until the next call in this thread).
-    """
-    m = M.shape[0]
-    X = _scratch("inverse", M.shape)
-    X.fill(0.0)
-    for i in range(m):
-        inv = 1.0 / M[i, i]
-        X[i, i] = inv
-        if i:
-            X[i, :i] = -np.einsum("kb,kjb->jb", M[i, :i], X[:i, :i]) * inv
-    return X
-
-
-def _gram_lower(X: np.ndarray) -> np.ndarray:
-    """X^T X of a (m, m, B) stack of lower-triangular matrices, as a (B, m, m) C array.
-
-    Only the nonzero products are formed (W_ij = sum_{k >= max(i, j)} X_ki X_kj: 56 of
-    216 for m = 6), each column of W written straight into the batch-first result that the
-    batched squarings of :func:`_lambda_max_unit` need.
-    """
-    m, _, B = X.shape
-    W = _scratch("gram", (B, m, m))
-    for j in range(m):
-        w = np.einsum("kib,kb->ib", X[j:, : j + 1], X[j:, j])  # W[i, j] for i <= j
-        W[:, : j + 1, j] = w.T
-        W[:, j, :j] = w[:j].T
-    return W
-
-
-#: Squarings of A in :func:`_lambda_max_unit`: all members get the first number, the
-#: members the certificate leaves undecided are squared on to the second (A0^16, then
-#: A0^128). On 20,480 random Panda configurations 17.5 % go on, and 0.28 % (second eigenvalue
-#: above ~0.9 of the first) fall back on ``eigvalsh``. Against seven squarings for all
-#: members (the trace bound alone): 14 % less time for sigma_min, and a certificate 40
-#: times tighter.
-_SQUARINGS = (4, 7)
-#: Relative width of the certified interval on lambda_max in :func:`_lambda_max_unit`
-#: (sigma_min is then accurate to half of it). Above the rounding margins of
-#: :func:`_temple` (~1e-14), which a tighter width would send to ``eigvalsh``.
-_CERTIFY = 1e-12
-_EPS = float(np.finfo(float).eps)
-
-
-def _temple(A0: np.ndarray, A: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rayleigh quotients theta (B,) of A0 and whether each is certified to _CERTIFY.
-
-    x is the column of A = A0^p (computed) with the largest diagonal, theta = x^T A0 x /
-    x^T x <= mu_1 and eps^2 = |A0 x - theta x|^2 / |x|^2. The trace bounds the second
-    eigenvalue: mu_2^p <= tr(A) - mu_1^p <= tr(A) - theta^p = beta^p (A0 is positive
-    semidefinite), and the Kato-Temple inequality then gives mu_1 <= theta + eps^2 /
-    (theta - beta) when theta > beta. Margins cover the rounding of the squarings (a
-    relative p m^2 eps in tr(A)) and of eps^2 (formed as |A0 x|^2 / |x|^2 - theta^2).
-    """
-    B, m, _ = A.shape
-    k = np.argmax(np.einsum("bii->bi", A), axis=1)
-    x = A[np.arange(B), k]  # a row = a column (symmetric)
-    y = np.einsum("bij,bj->bi", A0, x)
-    xx = np.einsum("bi,bi->b", x, x)
-    theta = np.einsum("bi,bi->b", x, y) / xx
-    with np.errstate(invalid="ignore", over="ignore", under="ignore"):
-        eps2 = np.maximum(np.einsum("bi,bi->b", y, y) / xx - theta * theta, 0.0)
-        eps2 += 8.0 * m * _EPS * theta * theta
-        tr = np.einsum("bii->b", A)
-        beta = (np.maximum(tr - theta**p, 0.0) + 4.0 * p * m * m * _EPS * tr) ** (1.0 / p)
-        ok = (theta > beta) & (eps2 <= _CERTIFY * theta * (theta - beta))
-    return theta, ok
-
-
-def _lambda_max_unit(A0: np.ndarray) -> np.ndarray:
-    """Largest eigenvalues (B,) of a (B, m, m) C stack of trace-1 PSD matrices.
-
-    ``A0`` (symmetric positive semidefinite, trace 1) is not modified. Certified, no
-    LAPACK call for most members: A0 is squared :data:`_SQUARINGS` times (A = A0^16) and
-    the Rayleigh quotient of a column of A is certified by :func:`_temple` (relative
-    error below _CERTIFY; measured up to 9.8e-13 against ``eigvalsh`` of the same
-    matrices, on 1e5 random Panda configurations); the members it cannot
-    certify are squared on (A0^128) and certified again, and the last few (a second
-    eigenvalue close to the first) get ``eigvalsh``. A0 has trace 1 (entries <= 1), so its
-    powers neither overflow nor lose the dominant eigenvalue (>= m^-128) to underflow.
-    """
-    first, second = _SQUARINGS
-    A = np.matmul(A0, A0, out=_scratch("power", A0.shape))
-    spare = _scratch("spare", A0.shape)
-    for _ in range(first - 1):  # two buffers, reused: no fresh pages per squaring
-        np.matmul(A, A, out=spare)
-        A, spare = spare, A
-    theta, ok = _temple(A0, A, 2**first)
-    todo = np.flatnonzero(~ok)
-    if todo.size:
-        sub, sub0 = A[todo], A0[todo]
-        for _ in range(second - first):
-            sub = np.matmul(sub, sub)
-        again, ok = _temple(sub0, sub, 2**second)
-        theta[todo] = again
-        todo = todo[~ok]
-    if todo.size:
-        theta[todo] = np.linalg.eigvalsh(A0[todo])[:, -1]
-    return theta
-
-
-def _lambda_max(W: np.ndarray) -> np.ndarray:
-    """Largest eigenvalues (B,) of a (B, m, m) stack of symmetric positive definite matrices.
-
-    :func:`_lambda_max_unit` of W / tr(W) (the traces must be finite and positive).
-    """
-    t = np.trace(W, axis1=1, axis2=2)
-    return t * _lambda_max_unit(np.ascontiguousarray(W / t[:, None, None]))
-
-
-def _sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
-    """sigma_min(J) (task units) of the regular members, from the m x m factor.
-
-    J = M Q with M = diag(row_norms) L lower triangular, so sigma_min(J) = sigma_min(M)
-    = 1 / sqrt(lambda_max(W)), W = X^T X with X = M^-1 = L^-1 diag(1 / row_norms): the
-    largest eigenvalue of a symmetric m x m matrix (:func:`_lambda_max_unit` of
-    W / tr(W), relative accuracy ~ eps), with L^-1 by forward substitution (relative
-    accuracy ~ eps cond(J), like an SVD of J). ``A`` is the (m, n, B) stack of Jacobians,
-    for the SVD of the few members whose X over- or underflows. Singular members get NaN
-    here (the caller takes their SVD).
-    """
-    L = fac.lower
-    m, _, B = L.shape
-    sing = fac.singular
-    with np.errstate(divide="ignore"):
-        scale = 1.0 / fac.row_norms
-    if sing.any():
-        L = L.copy()
-        L[:, :, sing] = np.eye(m)[:, :, None]
-        scale[:, sing] = 1.0
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        Li = _lower_inverse(L)
-        # t = tr(W) = ||X||_F^2, then X / sqrt(t) in one pass: W / t has trace 1
-        t = np.einsum("jb,jb->b", np.einsum("ijb,ijb->jb", Li, Li), scale * scale)
-        fine = np.isfinite(t) & (t >= np.finfo(float).tiny)
-        X = np.multiply(Li, (scale / np.sqrt(np.where(fine, t, 1.0)))[None], out=Li)
-    A0 = _gram_lower(X)
-    if not fine.all():  # over- or underflow of X: placeholders here, the SVD below
-        A0[~fine] = np.eye(m) / m
-    with np.errstate(all="ignore"):
-        lam = t * _lambda_max_unit(A0)
-        out = 1.0 / np.sqrt(lam)
-    rest = np.flatnonzero(~(fine & np.isfinite(out) & (lam > 0.0)) & ~sing)
-    if rest.size:
-        out[rest] = np.linalg.svd(_members(A, rest), compute_uv=False)[:, -1]
-    out[sing] = np.nan
-    return out
-
-
 @dataclass(frozen=True, eq=False)
 class WorstCase:
     """Per-configuration fault-tolerance measures of a batch.
@@ -461,18 +131,28 @@ class WorstCase:
         return int(self.singular.shape[0])
 
 
+def _block_size(n: int, K: int) -> int:
+    """Members per block of the kernel for n joints and K levels.
+
+    Cache-sized (the (m, n, B) temporaries of a block stay in L2), fewer when the
+    (n, n, B) projectors of a block would exceed the temporaries' budget.
+    """
+    return _BLOCK if K == 1 else min(_BLOCK, max(2, _SUBSET_BYTES // (16 * n * n)))
+
+
 def worst_case_jacobians(
     jacobians: Any, max_failures: int = 1, singular_values: bool = True
 ) -> WorstCase:
     """:class:`WorstCase` of a (B, m, n) stack of Jacobians (one chunk, no chunking).
 
-    No per-configuration SVD for rho: rows are equilibrated and orthonormalized by
-    Gram-Schmidt applied twice (:func:`factor`), rho^2 are the principal minors of
-    P = I - Q^T Q (:func:`minors_batch`), w(J) is the product of the pivots and the row
-    norms. Singular members (:func:`singular_mask`) get NaN and -1 without affecting the
-    others. ``singular_values=False`` skips sigma_min(J) (:func:`_sigma_min`: the m x m
-    factor's inverse, four to seven batched squarings and ``eigvalsh`` for the 0.3 % it
-    cannot certify) and leaves it NaN.
+    No per-configuration SVD for rho: a batched Householder QR of J^T gives an
+    orthonormal null-space basis N (:func:`fault_tolerance.factor.factor`), rho^2 are the
+    principal minors of P = N N^T (:func:`minors_batch`), w(J) is the product of the
+    pivots and the row norms. Singular members (:func:`singular_mask`) get NaN and -1
+    without affecting the others. ``singular_values=False`` skips sigma_min(J)
+    (:func:`fault_tolerance.smallest_singular.sigma_min`: the m x m factor's inverse,
+    four to seven batched squarings and ``eigvalsh`` for the 0.3 % it cannot certify)
+    and leaves it NaN.
     """
     arr = np.asarray(jacobians, dtype=float)
     if arr.ndim != 3:
@@ -504,9 +184,7 @@ def worst_case_batch_last(
         return WorstCase(K, e, e.astype(np.int64), np.zeros((0, n)), np.zeros(0),
                          np.zeros(0), np.zeros(0, dtype=bool),
                          np.array([bound(n, n - m, f) for f in range(1, K + 1)]))
-    # cache-sized blocks (the (m, n, B) temporaries of a block stay in L2), fewer members
-    # when the (n, n, B) projectors of a block would exceed the temporaries' budget
-    block = _BLOCK if K == 1 else min(_BLOCK, max(2, _SUBSET_BYTES // (16 * n * n)))
+    block = _block_size(n, K)
     if B > block:
         return concatenate([worst_case_batch_last(A[:, :, i : i + block], K, singular_values)
                             for i in range(0, B, block)])
@@ -538,11 +216,11 @@ def worst_case_batch_last(
     rho1[singular] = np.nan
     with np.errstate(over="ignore"):
         w = np.prod(fac.row_norms * fac.pivots, axis=0)
-    sigma = _sigma_min(fac, A) if singular_values else np.full(B, np.nan)
+    sigma = sigma_min(fac, A) if singular_values else np.full(B, np.nan)
     if singular_values and singular.any():
         # the factor of a singular member is meaningless: the SVD of J itself
         bad = np.flatnonzero(singular)
-        sub = _members(A, bad)
+        sub = members(A, bad)
         fin = np.isfinite(sub).all(axis=(1, 2))
         s = np.full((bad.size, m), np.nan)
         if fin.any():
@@ -559,6 +237,41 @@ def worst_case_batch_last(
         singular=singular,
         bounds=np.array([bound(n, n - m, f) for f in range(1, K + 1)]),
     )
+
+
+def worst_batch_last(A: np.ndarray, f: int) -> np.ndarray:
+    """Worst-case rho (B,) over the f-subsets of an (m, n, B) stack; NaN where singular.
+
+    The values of ``worst_case_batch_last(A, f).worst[:, f - 1]``, bit for bit, without
+    the rest: no other level, no argmin (the minimum of the minors is taken first and
+    clipped after, which commutes: the clip is monotone), no w(J), no sigma_min. This is
+    :func:`fault_tolerance.worst_case_batch`; the caller has validated ``A`` and ``f``.
+    """
+    m, n, B = A.shape
+    block = _block_size(n, f)
+    if B > block:
+        return np.concatenate([worst_batch_last(A[:, :, i : i + block], f)
+                               for i in range(0, B, block)])
+    if B == 1:  # as in worst_case_batch_last: a batch of two
+        return worst_batch_last(np.concatenate([A, A], axis=-1), f)[:1]
+    if B == 0:
+        return np.zeros(0)
+    fac = factor_batch_last(A, lower=False)
+    if f > n - m:
+        worst = np.zeros(B)
+    else:
+        diag = projector_diagonal(fac)
+        if f == 1:
+            least = diag.min(axis=0)
+        else:
+            P = projector_batch(fac, diag)
+            idx = subsets(n, f)
+            step = max(1, _SUBSET_BYTES // (8 * B * _subset_weight(f)))
+            least = np.min([minors_batch(P, f, idx[s : s + step]).min(axis=0)
+                            for s in range(0, idx.shape[0], step)], axis=0)
+        worst = _clip(least)
+    worst[fac.singular] = np.nan
+    return worst
 
 
 def concatenate(parts: list[WorstCase]) -> WorstCase:
@@ -649,6 +362,7 @@ __all__ = [
     "concatenate",
     "singular_mask",
     "worst_case",
+    "worst_batch_last",
     "worst_case_batch_last",
     "worst_case_jacobians",
 ]

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
+from fault_tolerance import smallest_singular
+from fault_tolerance.factor import factor
 
 from conftest import all_rho_by_deletion
 
@@ -95,8 +97,8 @@ def _svd_oracle(J: np.ndarray, K: int):
 
 def _sigma_by_eigvalsh(J: np.ndarray) -> np.ndarray:
     """sigma_min(J) = 1 / sqrt(lambda_max(M^-T M^-1)) of the kernel's factor, by eigvalsh."""
-    fac = ft.kernel.factor(J)
-    M = np.moveaxis(fac.row_norms[:, None, :] * fac.lower, -1, 0)
+    fac = factor(J)
+    M = np.moveaxis(fac.lower, -1, 0)
     X = np.linalg.inv(M)
     return 1.0 / np.sqrt(np.linalg.eigvalsh(np.swapaxes(X, 1, 2) @ X)[:, -1])
 
@@ -239,7 +241,7 @@ def test_lambda_max_certified_against_eigvalsh():
     W = np.einsum("bij,bj,bkj->bik", Q, lam, Q)
     W = 0.5 * (W + np.swapaxes(W, 1, 2))
     want = np.linalg.eigvalsh(W)[:, -1]
-    got = ft.kernel._lambda_max(W.copy())
+    got = smallest_singular._lambda_max(W.copy())
     np.testing.assert_allclose(got, want, rtol=1e-10)
 
 
@@ -280,7 +282,7 @@ def test_singular_mask_matches_reference_svd_rule():
     J[:, 0] = J[:, 1] + t[:, None] * rng.normal(size=(400, 8))
     norms = np.linalg.norm(J, axis=2, keepdims=True)
     s = np.linalg.svd(J / norms, compute_uv=False)
-    ref = s[:, -1] <= ft.kernel.RANK_RTOL * s[:, 0]
+    ref = s[:, -1] <= ft.analysis.RANK_RTOL * s[:, 0]
     assert 0 < ref.sum() < 400
     np.testing.assert_array_equal(ft.singular_mask(J), ref)
 
@@ -499,7 +501,7 @@ def test_kernel_is_scale_free_to_extreme_units(scale):
 
 
 def test_kernel_leaves_its_input_alone():
-    """The Gram-Schmidt works in place on a copy, also when the input is a (m, n, B) view."""
+    """The factorization works on a private copy, also when the input is a (m, n, B) view."""
     rng = np.random.default_rng(17)
     base = rng.normal(size=(6, 9, 40))  # batch-last memory, passed as a (B, m, n) view
     base[:, :, 3] = np.nan
@@ -598,15 +600,15 @@ def test_temple_certificate_refuses_a_bad_vector():
     # a fake "A" whose largest-diagonal column is the second eigenvector direction
     v2 = V[:, :, 1]
     fake = np.einsum("bi,bj->bij", v2, v2) * 10.0 + np.eye(m) * 1e-3
-    theta, ok = ft.kernel._temple(A0, fake, 16)
+    theta, ok = smallest_singular._temple(A0, fake, 16)
     assert not ok.any()
     # the real A0^16: where certified, theta is within the certificate of eigvalsh
     A = np.linalg.matrix_power(A0, 16)
-    theta, ok = ft.kernel._temple(A0, A, 16)
+    theta, ok = smallest_singular._temple(A0, A, 16)
     want = np.linalg.eigvalsh(A0)[:, -1]
     assert ok.mean() > 0.3
     assert np.all(theta <= want * (1 + 1e-14))
-    assert np.all(want[ok] - theta[ok] <= ft.kernel._CERTIFY * theta[ok])
+    assert np.all(want[ok] - theta[ok] <= smallest_singular._CERTIFY * theta[ok])
 
 
 def test_kernel_work_arrays_never_leak_into_results(panda):
@@ -635,3 +637,20 @@ def test_kernel_work_arrays_never_leak_into_results(panda):
     for got, want in zip(out, serial):
         np.testing.assert_array_equal(got.sigma_min, want.sigma_min)
         np.testing.assert_array_equal(got.worst, want.worst)
+
+
+@pytest.mark.parametrize("name,f", [("panda", 1), ("table4-8r", 1), ("table4-8r", 2),
+                                    ("random6x12", 3), ("table4-8r", 3)])
+def test_worst_case_batch_is_the_kernel_worst_bit_for_bit(name, f, request):
+    """ft.worst_case_batch (the lean path: no argmin, no other levels) gives exactly the
+    kernel's worst column, singular members NaN, for every batch size and block split
+    (f = 3 on table4-8r is beyond r = 2: 0 for every regular member)."""
+    J, expect = _with_hard_members(_stack(request, name, 4200, 41), 42)
+    want = ft.kernel.worst_case_jacobians(J, f, singular_values=False).worst[:, f - 1]
+    got = ft.worst_case_batch(J, f)
+    np.testing.assert_array_equal(got, want)
+    assert np.isnan(got[expect]).all() and np.isfinite(got[~expect]).all()
+    if name == "table4-8r" and f == 3:
+        assert (got[~expect] == 0.0).all()
+    for sl in (slice(0, 1), slice(5, 7), slice(100, 2149)):
+        np.testing.assert_array_equal(ft.worst_case_batch(J[sl], f), want[sl])
