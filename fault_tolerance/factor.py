@@ -161,11 +161,12 @@ def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True
 
     The reflections run on a private C-contiguous copy (a per-thread work array, see
     :func:`fault_tolerance.scratch.scratch`; ``A`` is read once): einsum's summation
-    order, hence the rounding, depends on the strides, and a member's result must not depend on the
-    layout or the chunk it came in. Row k of J is column k of J^T; reflection k acts on
-    joints k..n-1. Measured on 2,048 Panda Jacobians (with the diagonal of P_N): 337
-    against 492 ns per configuration for Gram-Schmidt applied twice, which also needed a
-    second formula for rho -> 0 (1 - |q_i|^2 cancels; |N_i|^2 does not).
+    order, hence the rounding, depends on the strides, and a member's result must not
+    depend on the layout or the chunk it came in. Row k of J is column k of J^T;
+    reflection k acts on joints k..n-1. Measured on 2,048 Panda Jacobians with the
+    diagonal of P_N, in one process: 337 against 492 ns per configuration for the
+    Gram-Schmidt applied twice that this replaced, which also needed a second formula for
+    rho -> 0 (1 - |q_i|^2 cancels; |N_i|^2 does not).
     """
     m, n, B = A.shape
     if n < m:  # rank <= n < m: every member is rank-deficient

@@ -198,7 +198,7 @@ def worst_case_batch_last(
     fac = factor_batch_last(A, lower=singular_values)
     singular = fac.singular
     diag = projector_diagonal(fac)
-    rho1 = _clip(diag).T
+    rho1 = np.ascontiguousarray(_clip(diag).T)  # (B, n): argmin over contiguous rows
     worst = np.empty((B, K))
     which = np.empty((B, K), dtype=np.int64)
     P = projector_batch(fac, diag) if K >= 2 else None
@@ -212,7 +212,6 @@ def worst_case_batch_last(
             worst[:, f - 1], which[:, f - 1] = _worst_minor(P, f, subsets(n, f))
     worst[singular] = np.nan
     which[singular] = -1
-    rho1 = rho1.copy()
     rho1[singular] = np.nan
     with np.errstate(over="ignore"):
         w = np.prod(fac.row_norms * fac.pivots, axis=0)

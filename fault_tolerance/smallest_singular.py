@@ -15,21 +15,24 @@ from .factor import Factor, members
 from .scratch import scratch
 
 
-def _lower_inverse(M: np.ndarray) -> np.ndarray:
-    """Inverses of a (m, m, B) stack of lower-triangular matrices, by forward substitution.
+def _lower_inverse(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverses X of a (m, m, B) stack of lower-triangular matrices, and ||X||_F^2 (B,).
 
-    The result is a :func:`fault_tolerance.scratch.scratch` array (valid until the next
-    call in this thread).
+    Forward substitution, row by row; only the lower triangle of ``M`` is read. X is a
+    :func:`fault_tolerance.scratch.scratch` array (valid until the next call in this
+    thread).
     """
-    m = M.shape[0]
+    m, _, B = M.shape
     X = scratch("inverse", M.shape)
-    X.fill(0.0)
+    t = np.zeros(B)
     for i in range(m):
         inv = 1.0 / M[i, i]
         X[i, i] = inv
+        X[i, i + 1 :] = 0.0  # the products below read the first rows whole
         if i:
             X[i, :i] = -np.einsum("kb,kjb->jb", M[i, :i], X[:i, :i]) * inv
-    return X
+        t += np.einsum("jb,jb->b", X[i, : i + 1], X[i, : i + 1])
+    return X, t
 
 
 def _gram_lower(X: np.ndarray) -> np.ndarray:
@@ -146,11 +149,11 @@ def sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
         M = M.copy()
         M[:, :, sing] = np.eye(m)[:, :, None]
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        X = _lower_inverse(M)
-        # t = tr(W) = ||X||_F^2, then X / sqrt(t): W / t has trace 1
-        t = np.einsum("ijb,ijb->b", X, X)
+        X, t = _lower_inverse(M)  # t = tr(W) = ||X||_F^2
         fine = np.isfinite(t) & (t >= np.finfo(float).tiny)
-        X *= (1.0 / np.sqrt(np.where(fine, t, 1.0)))[None]
+        scale = 1.0 / np.sqrt(np.where(fine, t, 1.0))
+        for i in range(m):  # X / sqrt(t), the lower triangle: W / t has trace 1
+            X[i, : i + 1] *= scale
     A0 = _gram_lower(X)
     if not fine.all():  # over- or underflow of X: placeholders here, the SVD below
         A0[~fine] = np.eye(m) / m

@@ -483,7 +483,7 @@ def test_worst_case_tip_positions_from_the_same_pass(panda):
     np.testing.assert_allclose(P, want[:3], atol=1e-12)
 
 
-@pytest.mark.parametrize("scale", [1e-200, 1e-9, 1e8, 1e200])
+@pytest.mark.parametrize("scale", [1e-200, 1e-130, 1e-9, 1e8, 1e130, 1e200])
 def test_kernel_is_scale_free_to_extreme_units(scale):
     J = np.random.default_rng(15).normal(size=(50, 6, 9))
     ref = ft.kernel.worst_case_jacobians(J, 2)
