@@ -745,3 +745,43 @@ def test_ctrl_c_exits_130_with_one_line():
             proc.wait()
     assert proc.returncode == 130, (err, state)
     assert err.decode().strip() == "error: interrupted" and out == b""
+
+
+def test_an_interrupt_in_a_finalizer_still_stops_the_command(monkeypatch, capsys):
+    """A Ctrl-C whose handler runs inside a __del__, where Python drops exceptions
+    ("Exception ignored in ..."), still stops the command: exit 130, one line, no traceback
+    (seen in CI: the SIGINT landed in numpy's NpzFile.__del__ and search --starts 1e9 ran on)."""
+    import fault_tolerance.cli.robots as robots_cli
+    from fault_tolerance.cli import main
+
+    class Finalized:
+        def __del__(self):
+            raise KeyboardInterrupt  # what the SIGINT handler does when it runs here
+
+    ran = []
+
+    def run(args):
+        Finalized()  # dropped at once: the interrupt is raised inside its finalizer
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end:  # the command's work, which the interrupt must stop
+            time.sleep(0.005)
+        ran.append(True)
+        return 0
+
+    monkeypatch.setattr(robots_cli, "run", run)
+    assert main(["robots"]) == 130
+    assert not ran
+    assert capsys.readouterr().err.strip() == "error: interrupted"
+    # outside a command the previous hook is back (an unrelated finalizer error is reported)
+    assert sys.unraisablehook is not None and "keep_interrupts" not in repr(sys.unraisablehook)
+
+    # a command that ends before the interrupt comes back is still interrupted, and no
+    # interrupt arrives later (the re-delivery is cancelled)
+    def quick(args):
+        Finalized()
+        return 0
+
+    monkeypatch.setattr(robots_cli, "run", quick)
+    assert main(["robots"]) == 130
+    assert capsys.readouterr().err.strip() == "error: interrupted"
+    time.sleep(0.2)  # past REDELIVER_AFTER: a stray interrupt would be raised here

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from ..errors import FaultToleranceError
 from ..outputs import PendingOutputs, deferred_outputs
 from .common import VECTOR_OPTIONS, Parser, UsageError, finish_outputs, flag_names
+from .interrupts import keep_interrupts
 from .terminal import cli_streams, error_line, stdout_closed, visible
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
@@ -197,7 +198,8 @@ def _main(args_list: list[str]) -> int:
                 raise UsageError(unrecognized_message(args.command, extras))
             flags = flag_names(args._commands[args.command])
             check_stdout(args)
-            code = int(args.func(args) or 0)
+            with keep_interrupts():  # the command's work: a Ctrl-C in a finalizer stops it
+                code = int(args.func(args) or 0)
             finish_outputs()  # stdout first: files are replaced only if it took the output
         return code
     except FaultToleranceError as e:
