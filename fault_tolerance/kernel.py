@@ -216,16 +216,19 @@ def worst_case_batch_last(
     with np.errstate(over="ignore"):
         w = np.prod(fac.row_norms * fac.pivots, axis=0)
     sigma = sigma_min(fac, A) if singular_values else np.full(B, np.nan)
-    if singular_values and singular.any():
-        # the factor of a singular member is meaningless: the SVD of J itself
+    if singular.any():
         bad = np.flatnonzero(singular)
         sub = members(A, bad)
         fin = np.isfinite(sub).all(axis=(1, 2))
-        s = np.full((bad.size, m), np.nan)
-        if fin.any():
-            s[fin] = np.linalg.svd(sub[fin], compute_uv=False)
-        sigma[bad] = s[:, -1]
-        w[bad] = np.prod(s, axis=-1)
+        if singular_values:
+            # the factor of a singular member is meaningless: the SVD of J itself
+            s = np.full((bad.size, m), np.nan)
+            if fin.any():
+                s[fin] = np.linalg.svd(sub[fin], compute_uv=False)
+            sigma[bad] = s[:, -1]
+            w[bad] = np.prod(s, axis=-1)
+        else:  # w from the pivots is ~0 for a rank-deficient member, undefined for NaN
+            w[bad[~fin]] = np.nan
     return WorstCase(
         max_failures=K,
         worst=worst,

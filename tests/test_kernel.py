@@ -61,6 +61,23 @@ def test_singular_members_are_nan_and_scale_free():
     assert np.isfinite(wc.worst[[0, 2, 3]]).all()
 
 
+@pytest.mark.parametrize("singular_values", [True, False])
+def test_manipulability_of_singular_and_non_finite_members(singular_values):
+    """w(J) is ~0 for a rank-deficient member and NaN for a member with a NaN entry, with or
+    without sigma_min (the pivots of a NaN member's placeholder rows said w = 1)."""
+    J = np.random.default_rng(31).normal(size=(5, 6, 8))
+    J[1, 4] = 0.5 * J[1, 0] - J[1, 2]  # rank 5
+    J[2, 5] = 0.0  # a zero row
+    J[3, 1, 3] = np.nan
+    J[4, 0, 0] = np.inf
+    wc = ft.kernel.worst_case_jacobians(J, 1, singular_values=singular_values)
+    assert wc.singular.tolist() == [False, True, True, True, True]
+    s = np.linalg.svd(J[[0, 1, 2]], compute_uv=False)
+    assert wc.manipulability[0] == pytest.approx(np.prod(s[0]), rel=1e-12)
+    assert abs(wc.manipulability[1]) < 1e-12 * np.prod(s[1, :5]) and wc.manipulability[2] == 0
+    assert np.isnan(wc.manipulability[3:]).all()
+
+
 # ------------------------------------------------------------------ fast paths vs oracles
 def _svd_oracle(J: np.ndarray, K: int):
     """rho^2 for every f-subset, f <= K, from N of one batched full SVD: (B, C) per level.
