@@ -87,29 +87,31 @@ def members(A: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
 
 def factor(arr: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Factor:
-    """:class:`Factor` of a (B, m, n) stack (m < n), no SVD.
+    """:class:`Factor` of a (B, m, n) stack, no SVD.
 
-    ``lower=False`` skips the factor L (``Factor.lower`` is then None; only sigma_min
+    ``lower=False`` skips the factor M (``Factor.lower`` is then None; only sigma_min
     needs it). The singular test is the one of :func:`singular_mask`: with unit rows
-    E = L U^T, sigma_min(E) <= min(pivots) and sigma_min(E) >= prod(pivots) /
-    sigma_max^(m-1), and 1 <= sigma_max(E) <= sqrt(m), so the pivots decide the test
-    except in a narrow band, where the members get the SVD of E.
+    E = L U^T (L = M scaled to unit rows), sigma_min(E) <= min(pivots) and
+    sigma_min(E) >= prod(pivots) / sigma_max^(m-1), and 1 <= sigma_max(E) <= sqrt(m), so
+    the pivots decide the test except in a narrow band, where the members get the SVD of E.
     """
     return factor_batch_last(np.moveaxis(np.asarray(arr, dtype=float), 0, -1), rtol, lower)
 
 
-def _reduce_rows(W: np.ndarray, nr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _reduce_rows(
+    W: np.ndarray, nr: np.ndarray, plain: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Prepare the work copy ``W`` (m, n, B) in place: (special members, norms of W's rows).
 
-    For blocks with a member whose row norms are not all in (TINY_ROW, HUGE_ROW). Members
+    For blocks with a member that is not ``plain`` (its row norms not all in
+    (TINY_ROW, HUGE_ROW)). Members
     with a non-finite entry are bad; they, and members with a zero row, are special and
     replaced by the identity rows. Members with finite rows of extreme norm are
     equilibrated, so the reflections cannot overflow or underflow. ``nr`` (the norms of
     the rows of J, (m, B)) is completed in place for those members.
     """
     m, n, B = W.shape
-    with np.errstate(invalid="ignore"):
-        suspect = np.flatnonzero(~((nr > TINY_ROW) & (nr < HUGE_ROW)).all(axis=0))
+    suspect = np.flatnonzero(~plain)
     eff = nr.copy()
     bad = np.zeros(B, dtype=bool)
     bad[suspect] = ~np.isfinite(W[:, :, suspect]).all(axis=(0, 1))
@@ -183,7 +185,7 @@ def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True
     if plain.all():
         special, eff = np.zeros(B, dtype=bool), nr
     else:
-        special, eff = _reduce_rows(W, nr)
+        special, eff = _reduce_rows(W, nr, plain)
     piv = np.empty((m, B))
     tau = np.empty((m, B))
     a = np.empty((m, B))  # sign(x0) |x| = -R_kk

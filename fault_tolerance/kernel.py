@@ -16,6 +16,7 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,7 +68,7 @@ def minors_batch(P: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
 
 
 #: Bytes of subset temporaries (the (C, B) minors, and the (C, f, f, B) submatrices for
-#: f >= 4) one step of :func:`_worst_minor` may hold.
+#: f >= 4) one step of :func:`_minor_slices` may hold.
 _SUBSET_BYTES = SUBSET_SLICE_BYTES
 
 
@@ -76,17 +77,25 @@ def _subset_weight(f: int) -> int:
     return 12 if f <= 3 else 2 * f * f + 4
 
 
+def _minor_slices(P: np.ndarray, f: int, idx: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
+    """(first subset, minors (c, B)) of the (C, f) subsets ``idx`` of a (n, n, B) stack.
+
+    In slices of at most :data:`_SUBSET_BYTES` of temporaries, whatever C is.
+    """
+    step = max(1, _SUBSET_BYTES // (8 * P.shape[-1] * _subset_weight(f)))
+    for s in range(0, idx.shape[0], step):
+        yield s, minors_batch(P, f, idx[s : s + step])
+
+
 def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Smallest rho over the (C, f) subsets ``idx`` of a (n, n, B) stack, and its index.
 
-    The subsets are evaluated in slices of at most :data:`_SUBSET_BYTES` of temporaries;
-    the result (the first smallest, as ``argmin``) does not depend on the slicing.
+    The result (the first smallest, as ``argmin``) does not depend on the slicing of
+    :func:`_minor_slices`.
     """
-    B = P.shape[-1]
-    step = max(1, _SUBSET_BYTES // (8 * B * _subset_weight(f)))
     best = at = None
-    for s in range(0, idx.shape[0], step):
-        rho = _clip(minors_batch(P, f, idx[s : s + step]))
+    for s, minors in _minor_slices(P, f, idx):
+        rho = _clip(minors)
         arg = np.argmin(rho, axis=0)
         val = np.take_along_axis(rho, arg[None], axis=0)[0]
         if best is None:
@@ -267,10 +276,8 @@ def worst_batch_last(A: np.ndarray, f: int) -> np.ndarray:
             least = diag.min(axis=0)
         else:
             P = projector_batch(fac, diag)
-            idx = subsets(n, f)
-            step = max(1, _SUBSET_BYTES // (8 * B * _subset_weight(f)))
-            least = np.min([minors_batch(P, f, idx[s : s + step]).min(axis=0)
-                            for s in range(0, idx.shape[0], step)], axis=0)
+            least = np.min([minors.min(axis=0)
+                            for _, minors in _minor_slices(P, f, subsets(n, f))], axis=0)
         worst = _clip(least)
     worst[fac.singular] = np.nan
     return worst
