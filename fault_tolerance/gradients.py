@@ -28,7 +28,7 @@ import numpy as np
 from .analysis import adjugate, null_space, principal_minors, subsets
 from .errors import InputError, SingularConfigurationError
 from .mechanism import Mechanism, reference_frame
-from .validate import SUBSET_SLICE_BYTES, check_problem_size
+from .validate import bounded_slices, check_problem_size
 
 
 def _require_kinematics(mech: Mechanism) -> None:
@@ -166,13 +166,11 @@ def minor_gradient(
         return minors, dP[:, i, i].T.copy()
     # the (p, C, f, f) derivatives in slices of subsets (bounded memory, same bits)
     grad = np.empty((idx.shape[0], dP.shape[0]))
-    step = max(1, SUBSET_SLICE_BYTES // (8 * f * f * (2 * dP.shape[0] + 2)))
-    for s in range(0, idx.shape[0], step):
-        sl = idx[s : s + step]
-        rows, cols = sl[:, :, None], sl[:, None, :]
+    for sl in bounded_slices(idx.shape[0], 8 * f * f * (2 * dP.shape[0] + 2)):
+        rows, cols = idx[sl, :, None], idx[sl, None, :]
         adj = adjugate(P[rows, cols])  # (S, f, f)
         dA = dP[:, rows, cols]  # (p, S, f, f)
-        grad[s : s + step] = (dA * adj[None]).sum(axis=(-1, -2)).T
+        grad[sl] = (dA * adj[None]).sum(axis=(-1, -2)).T
     return minors, grad
 
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from . import validate
 from .analysis import MINOR_EPS, bound, subsets
 from .errors import InputError
 from .factor import (
@@ -34,7 +35,7 @@ from .factor import (
 from .mechanism import Mechanism
 from .scratch import BLOCK as _BLOCK
 from .smallest_singular import sigma_min
-from .validate import SUBSET_SLICE_BYTES, check_max_failures, check_problem_size
+from .validate import bounded_slices, check_max_failures, check_problem_size
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
@@ -67,11 +68,6 @@ def minors_batch(P: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
     return np.linalg.det(np.moveaxis(sub, -1, 1))  # (C, B), like the closed forms
 
 
-#: Bytes of subset temporaries (the (C, B) minors, and the (C, f, f, B) submatrices for
-#: f >= 4) one step of :func:`_minor_slices` may hold.
-_SUBSET_BYTES = SUBSET_SLICE_BYTES
-
-
 def _subset_weight(f: int) -> int:
     """Float64 temporaries per (subset, member) of :func:`minors_batch` at level f."""
     return 12 if f <= 3 else 2 * f * f + 4
@@ -80,11 +76,10 @@ def _subset_weight(f: int) -> int:
 def _minor_slices(P: np.ndarray, f: int, idx: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
     """(first subset, minors (c, B)) of the (C, f) subsets ``idx`` of a (n, n, B) stack.
 
-    In slices of at most :data:`_SUBSET_BYTES` of temporaries, whatever C is.
+    In slices of :func:`~fault_tolerance.validate.bounded_slices`, whatever C is.
     """
-    step = max(1, _SUBSET_BYTES // (8 * P.shape[-1] * _subset_weight(f)))
-    for s in range(0, idx.shape[0], step):
-        yield s, minors_batch(P, f, idx[s : s + step])
+    for sl in bounded_slices(idx.shape[0], 8 * P.shape[-1] * _subset_weight(f)):
+        yield sl.start, minors_batch(P, f, idx[sl])
 
 
 def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,7 +141,7 @@ def _block_size(n: int, K: int) -> int:
     Cache-sized (the (m, n, B) temporaries of a block stay in L2), fewer when the
     (n, n, B) projectors of a block would exceed the temporaries' budget.
     """
-    return _BLOCK if K == 1 else min(_BLOCK, max(2, _SUBSET_BYTES // (16 * n * n)))
+    return _BLOCK if K == 1 else min(_BLOCK, max(2, validate.SUBSET_SLICE_BYTES // (16 * n * n)))
 
 
 def worst_case_jacobians(

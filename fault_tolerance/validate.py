@@ -7,6 +7,7 @@ parameter name (the CLI replaces it with its flag).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from math import comb
 from typing import Any
 
@@ -23,6 +24,20 @@ MAX_NULL_SPACE_ENTRIES = 50_000_000
 #: and the gradients' submatrices are taken in slices of subsets within it, so memory stays
 #: bounded below :data:`MAX_SUBSETS` whatever C(n, f) is.
 SUBSET_SLICE_BYTES = 256 * 2**20
+
+
+def bounded_slices(count: int, item_bytes: int) -> Iterator[slice]:
+    """Consecutive slices covering range(count), each within :data:`SUBSET_SLICE_BYTES`.
+
+    A slice holds as many items as fit at ``item_bytes`` of temporaries each (at least one).
+
+    The one rule behind every walk over subsets (or samples) that must keep its memory
+    bounded whatever C(n, f) is: the kernel's minors, the gradients' submatrices, the
+    free-swinging Jacobians, the map's failure-model series.
+    """
+    step = max(1, SUBSET_SLICE_BYTES // max(1, int(item_bytes)))
+    for s in range(0, int(count), step):
+        yield slice(s, s + step)
 
 
 def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures") -> int:

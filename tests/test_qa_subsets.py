@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
-from fault_tolerance import kernel
+from fault_tolerance import kernel, validate
 
 from conftest import all_rho_by_deletion
 
@@ -83,7 +83,7 @@ def test_a_hundred_joints_match_column_deletion():
 def test_subsets_in_slices_give_the_same_bits(monkeypatch):
     J = np.random.default_rng(6).standard_normal((5, 3, 10))
     whole = kernel.worst_case_jacobians(J, 5)
-    monkeypatch.setattr(kernel, "_SUBSET_BYTES", 1)  # one subset per slice
+    monkeypatch.setattr(validate, "SUBSET_SLICE_BYTES", 1)  # one subset per slice
     sliced = kernel.worst_case_jacobians(J, 5)
     np.testing.assert_array_equal(whole.worst, sliced.worst)
     np.testing.assert_array_equal(whole.worst_subset, sliced.worst_subset)
@@ -130,7 +130,7 @@ def test_gradients_refuse_millions_of_subsets_and_slice_the_rest(arm100, monkeyp
     rng = np.random.default_rng(7)
     J, dJ = rng.standard_normal((3, 8)), rng.standard_normal((3, 8, 8))
     whole = gradients.rho_squared_gradient(J, dJ, 3)
-    monkeypatch.setattr(gradients, "SUBSET_SLICE_BYTES", 1)  # one subset per slice
+    monkeypatch.setattr(validate, "SUBSET_SLICE_BYTES", 1)  # one subset per slice
     sliced = gradients.rho_squared_gradient(J, dJ, 3)
     np.testing.assert_array_equal(whole[0], sliced[0])
     np.testing.assert_array_equal(whole[1], sliced[1])
@@ -139,14 +139,11 @@ def test_gradients_refuse_millions_of_subsets_and_slice_the_rest(arm100, monkeyp
 def test_map_failure_models_in_slices_give_the_same_statistics(monkeypatch, load_robot):
     # keep_* of every subset per sample: (samples, C) arrays and (samples, C, m, n - f) free
     # Jacobians, taken in slices (before: 6.8 GB for 512 samples of a 100-joint arm, K = 3)
-    from fault_tolerance.failures import free_swinging, mapstats
-
     mech = load_robot("xarm7")
     kwargs = dict(samples=12, chunk_size=12, failure_mode="both", max_failures=2,
                   probabilities=[0.01, 0.01, 0.01, 0.1, 0.01, 0.01, 0.01], rho_min=0.1)
     whole = ft.map(mech, **kwargs).failure_models.series
-    monkeypatch.setattr(mapstats, "SUBSET_SLICE_BYTES", 1)  # one sample, one subset a slice
-    monkeypatch.setattr(free_swinging, "SUBSET_SLICE_BYTES", 1)
+    monkeypatch.setattr(validate, "SUBSET_SLICE_BYTES", 1)  # one sample, one subset a slice
     sliced = ft.map(mech, **kwargs).failure_models.series
     assert [s.name for s in whole] == [s.name for s in sliced]
     assert {"keep_locked", "keep_free"} <= {s.name for s in whole}

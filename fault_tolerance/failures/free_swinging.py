@@ -23,7 +23,7 @@ import numpy as np
 from ..analysis import ZERO_TOL, subsets
 from ..errors import InputError
 from ..kernel import singular_mask
-from ..validate import SUBSET_SLICE_BYTES
+from ..validate import bounded_slices
 
 
 def check_inertia(J: Any, M: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -160,11 +160,10 @@ def free_swinging_rho(J: Any, M: Any, f: int = 1, idx: np.ndarray | None = None)
     Jw = np.linalg.solve(np.linalg.cholesky(gram), Ja)
     # the (..., C, m, n - f) free Jacobians in slices of subsets (bounded memory)
     members = int(np.prod(Ja.shape[:-2], dtype=np.int64))
-    step = max(1, SUBSET_SLICE_BYTES // (8 * max(members, 1) * (4 * m * n + n * n)))
     rho = np.empty(Ja.shape[:-2] + (idx.shape[0],))
-    for s in range(0, idx.shape[0], step):
-        Jf = _free_jacobians(Jw, Ma, idx[s : s + step])
+    for sl in bounded_slices(idx.shape[0], 8 * max(members, 1) * (4 * m * n + n * n)):
+        Jf = _free_jacobians(Jw, Ma, idx[sl])
         R = np.linalg.qr(np.swapaxes(Jf, -1, -2), mode="r")
-        rho[..., s : s + step] = np.abs(np.prod(np.diagonal(R, axis1=-2, axis2=-1), axis=-1))
+        rho[..., sl] = np.abs(np.prod(np.diagonal(R, axis1=-2, axis2=-1), axis=-1))
     rho = np.where(rho < ZERO_TOL, 0.0, rho)
     return np.where(np.asarray(singular)[..., None], np.nan, rho)

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..analysis import ZERO_TOL
 from ..errors import InputError
-from ..validate import SUBSET_SLICE_BYTES
+from ..validate import bounded_slices
 from .free_swinging import free_swinging_rho
 from .probabilities import check_probabilities, set_probabilities
 
@@ -241,11 +241,9 @@ def locked_rho_levels(Js: np.ndarray, K: int) -> list[np.ndarray]:
             continue
         # the (B, S, f, f) submatrices in slices of subsets (bounded memory)
         rho = np.empty((B, len(idx)))
-        step = max(1, SUBSET_SLICE_BYTES // (8 * B * (2 * f * f + 2)))
-        for s in range(0, len(idx), step):
-            sl = idx[s : s + step]
-            rho[:, s : s + step] = np.sqrt(np.clip(
-                np.linalg.det(P[:, sl[:, :, None], sl[:, None, :]]), 0.0, 1.0))
+        for sl in bounded_slices(len(idx), 8 * B * (2 * f * f + 2)):
+            rho[:, sl] = np.sqrt(np.clip(
+                np.linalg.det(P[:, idx[sl, :, None], idx[sl, None, :]]), 0.0, 1.0))
         out.append(rho)
     return out
 
@@ -335,13 +333,13 @@ def _keep_series(out: dict, names: tuple[str, ...], mech: Any, good: np.ndarray,
     from ..analysis import subsets
 
     n = mech.n
-    rows = max(1, SUBSET_SLICE_BYTES // (8 * 4 * sum(len(subsets(n, f)) for f in range(1, K + 1))))
+    per_sample = 8 * 4 * sum(len(subsets(n, f)) for f in range(1, K + 1))
     rho1 = np.asarray(wc.rho1)[ok]
     parts = []
-    for s in range(0, max(len(good), 1), rows):  # one slice (maybe empty) for few samples
+    for sl in bounded_slices(max(len(good), 1), per_sample):  # one slice (maybe empty)
         part: dict = {}
-        _keep_slice(part, names, mech, good[s : s + rows], rho1[s : s + rows],
-                    probabilities, length_scale, rho_min, K)
+        _keep_slice(part, names, mech, good[sl], rho1[sl], probabilities, length_scale,
+                    rho_min, K)
         parts.append(part)
     for key in parts[0]:
         out[key] = parts[0][key] if len(parts) == 1 else np.concatenate(
