@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, ProblemTooLarge
+from .errors import FaultToleranceError, InputError, ProblemTooLarge
 
 #: Most subsets one analysis enumerates (all levels together): about 0.3 GB of work arrays
 #: at f = 6. Larger requests are refused up front with the count and a smaller K.
@@ -115,6 +115,17 @@ def check_problem_size(n: int, m: int, max_failures: int, parameter: str = "max_
             f"(C({n}, {max_failures}) = {comb(n, max_failures):,} at the last level), more "
             f"than the {limit:,} supported; {way_out}",
             count=total, limit=limit, parameter=parameter)
+
+
+def check_time_limit(time_limit: Any, error: type[FaultToleranceError] = InputError) -> None:
+    """A time limit: None (no limit) or a finite positive number of seconds.
+
+    ``error`` is the exception class to raise (search raises InputError, design its
+    DesignError); either way the message names ``time_limit``.
+    """
+    if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
+        raise error(f"time_limit must be a finite positive number of seconds, got "
+                    f"{time_limit} (omit time_limit for no limit)", parameter="time_limit")
 
 
 def check_seed(seed: Any, parameter: str = "seed") -> int:

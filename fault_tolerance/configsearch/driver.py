@@ -27,7 +27,7 @@ from ..blas import single_threaded_blas
 from ..errors import InputError, NotRedundantError, SearchError
 from ..kernel import singular_mask, worst_case
 from ..mechanism import Mechanism
-from ..validate import check_max_failures, check_problem_size, check_seed
+from ..validate import check_max_failures, check_problem_size, check_seed, check_time_limit
 from .explore import DEFAULT_GENERATIONS
 from .explore import explore as run_explore
 from .floor import DexterityFloor, default_floor
@@ -65,9 +65,7 @@ def _check_args(
     check_problem_size(mech.n, mech.m, K)  # the subsets of every level, before any start
     if isinstance(starts, bool) or int(starts) != starts or starts < 1:
         raise InputError(f"starts must be a whole number >= 1, got {starts}", parameter="starts")
-    if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"time_limit must be a finite positive number of seconds, got "
-                         f"{time_limit} (omit time_limit for no limit)", parameter="time_limit")
+    check_time_limit(time_limit)
     if not (np.isfinite(tol) and tol > 0):
         raise InputError(f"level_tolerance must be a positive number, got {tol}",
                          parameter="level_tolerance")

@@ -11,7 +11,7 @@ import numpy as np
 from ..analysis import analyze
 from ..errors import DesignError
 from ..theory import optimum, theory
-from ..validate import check_seed
+from ..validate import check_seed, check_time_limit
 from .null_space import check_request, design_null_space, given_null_space
 from .realize import dh_from_jacobian, struts_from_jacobian, verify_dh
 from .report import Design, DesignLevel
@@ -82,9 +82,7 @@ def design_robot(
     check_design(n, m, max_failures)
     failures = max_failures
     seed = check_seed(seed)
-    if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
-        raise DesignError(f"time_limit must be a finite positive number of seconds, got "
-                          f"{time_limit} (omit time_limit for no limit)", parameter="time_limit")
+    check_time_limit(time_limit, DesignError)
     deadline = None if time_limit is None else time.perf_counter() + float(time_limit)
     if isinstance(synthesis_starts, bool) or int(synthesis_starts) != synthesis_starts or (
             synthesis_starts < 1):
