@@ -1,6 +1,6 @@
 """Benchmark: the batch kernel and analyze against same-process baselines (issue 9 goals).
 
-Run: ``.venv/bin/python benchmarks/bench_kernel.py [--quick]``
+Run: ``.venv/bin/python benchmarks/bench_kernel.py [--quick] [--accuracy]``
 
 Every row of the issue's goal table, each against a baseline run in this process:
   * naive: column deletion per configuration and per subset (eq. 2, ``np.delete`` +
@@ -256,6 +256,37 @@ def bench_analyze(quick: bool) -> None:
           f"the dict + to_json path [{t_j[0]:.2f} s CPU]   goal: <= 2 s")
 
 
+def bench_accuracy() -> None:
+    """The kernel against the SVD on 10^5 random configurations (``--accuracy``; no timing).
+
+    rho^2 of every single failure and rho itself where rho < 1e-3 (Panda), the worst rho for
+    f = 2 where rho > 1e-6 (table4-8r; at rho ~ 1e-7 the minor is at any float64 method's
+    rounding floor), sigma_min and w(J) relative; the SVD's minors clipped as the kernel's.
+    """
+    print("accuracy: ft.kernel.worst_case_jacobians against the SVD, 100,000 configurations")
+    for name, K in (("panda", 1), ("table4-8r", 2)):
+        mech = ft.load(name)
+        Js = mech.jacobians(random_qs(mech, 100_000, 21))
+        wc = ft.kernel.worst_case_jacobians(Js, K)
+        ok = ~wc.singular
+        N, s = null_spaces_batch(Js[ok], return_singular_values=True)
+        sq = np.einsum("bic,bic->bi", N, N)
+        rho1 = np.sqrt(np.where(sq < MINOR_EPS, 0.0, np.minimum(sq, 1.0)))
+        small = rho1 < 1e-3
+        parts = [f"rho^2 {np.abs(wc.rho1[ok] ** 2 - sq).max():.1e}"]
+        if small.any():
+            parts.append(f"rho where rho < 1e-3 ({int(small.sum())} entries) "
+                         f"{np.abs(wc.rho1[ok] - rho1)[small].max():.1e}")
+        if K >= 2:
+            want = np.sqrt(np.clip(rho_from_null_space(N, 2) ** 2, 0.0, 1.0)).min(axis=1)
+            big = want > 1e-6
+            parts.append(f"worst rho f = 2 where rho > 1e-6 "
+                         f"{np.abs(wc.worst[ok, 1][big] - want[big]).max():.1e}")
+        parts.append(f"sigma_min rel {np.abs(wc.sigma_min[ok] / s[:, -1] - 1).max():.1e}")
+        parts.append(f"w rel {np.abs(wc.manipulability[ok] / np.prod(s, axis=1) - 1).max():.1e}")
+        print(f"  {name}: " + "; ".join(parts) + f"; singular {int(wc.singular.sum())}")
+
+
 def bench_memory() -> None:
     """Peak memory of ft.worst_case streaming 100k Panda configurations (K = 2)."""
     panda = ft.load("panda")
@@ -272,9 +303,14 @@ def main() -> int:
     """Run all rows."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller batches, fewer repeats")
+    ap.add_argument("--accuracy", action="store_true",
+                    help="only the accuracy against the SVD on 10^5 configurations")
     args = ap.parse_args()
     print(f"fault-tolerance {ft.__version__}, numpy {np.__version__}, "
           f"{os.cpu_count()} CPUs; MINOR_EPS {MINOR_EPS}")
+    if args.accuracy:
+        bench_accuracy()
+        return 0
     bench_batch(args.quick)
     bench_analyze(args.quick)
     if not args.quick:
