@@ -7,6 +7,7 @@ principal minors of the null-space projector.
 
 from fault_tolerance._version import __version__
 from fault_tolerance.batch.kernel import WorstCase, singular_mask, worst_case_batch
+from fault_tolerance.compare import Comparison, compare
 from fault_tolerance.configsearch import SearchResult, TradeoffCurve, search, tradeoff
 from fault_tolerance.core.analysis import (
     FailureLevel,
@@ -58,6 +59,7 @@ from fault_tolerance.failures import (
     free_swinging_jacobian,
     free_swinging_rho,
 )
+from fault_tolerance.failures.zero_sets import StructuralZeros, structural_zeros
 from fault_tolerance.manifolds.engine import self_motion, self_motions
 from fault_tolerance.manifolds.reach import SingularTarget, UnreachableTarget
 from fault_tolerance.manifolds.result import (
@@ -69,6 +71,7 @@ from fault_tolerance.manifolds.result import (
     SelfMotion,
 )
 from fault_tolerance.mapping import MapResult, map
+from fault_tolerance.mapping.optimal import OptimalMap, optimal_map
 from fault_tolerance.paths import PathPlan, TaskPath, arc_path, line_path, plan_path
 from fault_tolerance.ranking import RankResult, rank
 from fault_tolerance.robot.evaluate import analyze_mechanism
@@ -81,6 +84,7 @@ from fault_tolerance.workspaces import FTWResult, ftw
 
 __all__ = [
     "BestLevel",
+    "Comparison",
     "Component",
     "ConfigurationError",
     "CriticalPoint",
@@ -101,6 +105,7 @@ __all__ = [
     "Mechanism",
     "ModelError",
     "NotRedundantError",
+    "OptimalMap",
     "PathPlan",
     "ProbabilityReport",
     "ProblemTooLarge",
@@ -113,6 +118,7 @@ __all__ = [
     "SingularConfigurationError",
     "SingularTarget",
     "SourceNotFound",
+    "StructuralZeros",
     "TableFormatError",
     "TaskPath",
     "TheoryReport",
@@ -128,6 +134,7 @@ __all__ = [
     "arc_path",
     "bound",
     "builtin_robots",
+    "compare",
     "design_robot",
     "dh_from_jacobian",
     "equal_fault_tolerance",
@@ -142,6 +149,7 @@ __all__ = [
     "manipulability",
     "map",
     "null_space",
+    "optimal_map",
     "optimal_null_space",
     "plan_path",
     "principal_minors",
@@ -158,6 +166,7 @@ __all__ = [
     "self_motion",
     "self_motions",
     "singular_mask",
+    "structural_zeros",
     "struts_from_jacobian",
     "subsets",
     "synthesize_jacobian",

@@ -226,8 +226,10 @@ class MapReduction:
                ) -> MapResult:
         """The :class:`MapResult` of the merged partials."""
         from fault_tolerance.failures.mapstats import summarize
+        from fault_tolerance.failures.zero_sets import structural_zeros
 
         stats, plan = self.joint, self.plan
+        structural = structural_zeros(mech, plan.max_failures, exclude=plan.cannot_fail)
         assert stats is not None  # at least one chunk (run_map refuses a map of none)
         sig, w = distributions(stats)
         bounds = worst_case(mech, mech.q0, max_failures=plan.max_failures).bounds
@@ -239,7 +241,7 @@ class MapReduction:
             lower=np.array(plan.lower), upper=np.array(plan.upper),
             length_scale=float(mech.length_scale),
             singular_fraction=stats.singular / stats.samples,
-            levels=build_levels(stats, mech.n, bounds),
+            levels=build_levels(stats, mech.n, bounds, structural), structural=structural,
             critical_fraction=stats.critical / max(stats.regular, 1),
             sigma_min=sig, manipulability=w, floor=plan.floor, floor_rule=floor.rule,
             threshold=settings.threshold,

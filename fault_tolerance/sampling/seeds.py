@@ -39,6 +39,9 @@ STREAMS: dict[str, int] = {
     "ftw.starts": 16,  # multi-start of the artificial-limit and design optimizations
     "ftw.locks": 17,  # lock values of two locked joints, index (pair,)
     "ftw.reach": 18,  # starts of the bounded and locked inverse kinematics
+    # 19-29 left to the streams of other features
+    "map.bootstrap": 30,  # bootstrap of map's workspace fractions (voxels resampled)
+    "map.optimize": 31,  # per-point optimal map: local ascent on sampled manifolds (r >= 2)
 }
 
 
