@@ -667,7 +667,7 @@ def test_temple_certificate_refuses_a_bad_vector():
     want = np.linalg.eigvalsh(A0)[:, -1]
     assert ok.mean() > 0.3
     assert np.all(theta <= want * (1 + 1e-14))
-    assert np.all(want[ok] - theta[ok] <= smallest_singular._CERTIFY * theta[ok])
+    assert np.all(want[ok] - theta[ok] <= smallest_singular.CERTIFY * theta[ok])
 
 
 def test_kernel_work_arrays_never_leak_into_results(panda):

@@ -57,16 +57,16 @@ def _gram_lower(X: np.ndarray) -> np.ndarray:
 #: above ~0.9 of the first) fall back on ``eigvalsh``. Against seven squarings for all
 #: members (the trace bound alone): 14 % less time for sigma_min, and a certificate 40
 #: times tighter.
-_SQUARINGS = (4, 7)
+SQUARINGS = (4, 7)
 #: Relative width of the certified interval on lambda_max in :func:`_lambda_max_unit`
 #: (sigma_min is then accurate to half of it). Above the rounding margins of
 #: :func:`_temple` (~1e-14), which a tighter width would send to ``eigvalsh``.
-_CERTIFY = 1e-12
+CERTIFY = 1e-12
 _EPS = float(np.finfo(float).eps)
 
 
 def _temple(A0: np.ndarray, A: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rayleigh quotients theta (B,) of A0 and whether each is certified to _CERTIFY.
+    """Rayleigh quotients theta (B,) of A0 and whether each is certified to CERTIFY.
 
     x is the column of A = A0^p (computed) with the largest diagonal, theta = x^T A0 x /
     x^T x <= mu_1 and eps^2 = |A0 x - theta x|^2 / |x|^2. The trace bounds the second
@@ -86,7 +86,7 @@ def _temple(A0: np.ndarray, A: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarr
         eps2 += 8.0 * m * _EPS * theta * theta
         tr = np.einsum("bii->b", A)
         beta = (np.maximum(tr - theta**p, 0.0) + 4.0 * p * m * m * _EPS * tr) ** (1.0 / p)
-        ok = (theta > beta) & (eps2 <= _CERTIFY * theta * (theta - beta))
+        ok = (theta > beta) & (eps2 <= CERTIFY * theta * (theta - beta))
     return theta, ok
 
 
@@ -94,15 +94,15 @@ def _lambda_max_unit(A0: np.ndarray) -> np.ndarray:
     """Largest eigenvalues (B,) of a (B, m, m) C stack of trace-1 PSD matrices.
 
     ``A0`` (symmetric positive semidefinite, trace 1) is not modified. Certified, no
-    LAPACK call for most members: A0 is squared :data:`_SQUARINGS` times (A = A0^16) and
+    LAPACK call for most members: A0 is squared :data:`SQUARINGS` times (A = A0^16) and
     the Rayleigh quotient of a column of A is certified by :func:`_temple` (relative
-    error below _CERTIFY; measured up to 9.8e-13 against ``eigvalsh`` of the same
+    error below CERTIFY; measured up to 9.8e-13 against ``eigvalsh`` of the same
     matrices, on 1e5 random Panda configurations); the members it cannot
     certify are squared on (A0^128) and certified again, and the last few (a second
     eigenvalue close to the first) get ``eigvalsh``. A0 has trace 1 (entries <= 1), so its
     powers neither overflow nor lose the dominant eigenvalue (>= m^-128) to underflow.
     """
-    first, second = _SQUARINGS
+    first, second = SQUARINGS
     A = np.matmul(A0, A0, out=scratch("power", A0.shape))
     spare = scratch("spare", A0.shape)
     for _ in range(first - 1):  # two buffers, reused: no fresh pages per squaring
@@ -167,4 +167,4 @@ def sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
     return out
 
 
-__all__ = ["sigma_min"]
+__all__ = ["CERTIFY", "SQUARINGS", "sigma_min"]

@@ -59,6 +59,11 @@ class Chain:
         """The forward pass with the constant rotations carried along (:class:`ChainPlan`)."""
         return _plan(self)
 
+    @cached_property
+    def arrays(self) -> tuple:
+        """:attr:`plan` as the arrays of the compiled forward pass (:func:`plan_arrays`)."""
+        return plan_arrays(self)
+
     def forward(
         self, qs: np.ndarray, jacobian: bool = True, rotation: bool = True
     ) -> tuple[np.ndarray | None, ...]:
@@ -365,3 +370,35 @@ def build_chain(
         tip_translation=np.array(tip.translation),
         n=len(joint_ids),
     )
+
+
+def plan_arrays(chain: Chain) -> tuple:
+    """The :class:`ChainPlan` of ``chain`` as the plain arrays of the compiled forward pass.
+
+    Returns:
+        (offsets (k + 1, 3): each joint's constant translation in the axes of R, then the
+        tip's; folds (k, 3, 3) and has_fold (k,); principal (k,) the coordinate axis k of a
+        joint axis sign * e_k, else -1, with signs (k,); axes (k, 3) the joint axes in the
+        axes of R; revolute (k,); columns (k,); n), read by
+        :func:`fault_tolerance.batch.numba_chain.chain_block`.
+    """
+    plan = chain.plan
+    k = len(plan.steps)
+    offsets = np.zeros((k + 1, 3))
+    folds = np.zeros((k, 3, 3))
+    has_fold = np.zeros(k, dtype=np.bool_)
+    principal = np.full(k, -1, dtype=np.int64)
+    signs = np.ones(k)
+    for i, step in enumerate(plan.steps):
+        for j, value in step.offset:
+            offsets[i, j] = value
+        if step.fold is not None:
+            folds[i], has_fold[i] = step.fold, True
+        if step.principal is not None:
+            principal[i], signs[i] = step.principal
+    for j, value in plan.tip_offset:
+        offsets[k, j] = value
+    axes = np.array([step.axis for step in plan.steps], dtype=float).reshape(k, 3)
+    return (offsets, folds, has_fold, principal, signs, axes,
+            np.ascontiguousarray(chain.revolute, dtype=np.bool_),
+            np.ascontiguousarray(chain.columns, dtype=np.int64), int(chain.n))

@@ -3,7 +3,10 @@
 :func:`worst_case` builds the Jacobians of a (B, n) batch of configurations with
 :meth:`Mechanism.jacobians` (in the kernel's (m, n, B) layout, block by block) and hands
 them to :func:`fault_tolerance.batch.kernel.worst_case_batch_last`, in chunks of bounded
-memory; the result does not depend on the chunk size.
+memory; the result does not depend on the chunk size. When the compiled kernel is
+selected (:func:`fault_tolerance.batch.compiled.compiled_for`, decided once for the
+whole batch) a serial chain goes through the fused kernel instead: configurations ->
+Jacobians -> worst case in one compiled pass, no Jacobian stack stored.
 """
 
 from __future__ import annotations
@@ -13,10 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.batch.kernel import CHUNK_SIZE, WorstCase, concatenate, worst_case_batch_last
 from fault_tolerance.batch.scratch import BLOCK as _BLOCK
 from fault_tolerance.core.validate import check_max_failures, check_problem_size
 from fault_tolerance.errors import InputError, NotRedundantError
+from fault_tolerance.robot.chain import cos_sin
 from fault_tolerance.robot.mechanism import Mechanism
 
 
@@ -28,6 +33,8 @@ def _chunk(
     The Jacobians are built block by block, in the (m, n, B) layout of the kernel, so
     that each block arrives C-contiguous (no copy).
     """
+    if method == "fused":
+        return _fused(mech, qs, K, singular_values, tips)
     if qs.shape[0] > _BLOCK:
         return concatenate([_chunk(mech, qs[i : i + _BLOCK], method, K, singular_values, tips)
                             for i in range(0, qs.shape[0], _BLOCK)])
@@ -77,8 +84,25 @@ def worst_case(
     method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
     if tip_positions and not mech.has_kinematics:
         raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
+    if method == "chain" and compiled.compiled_for(arr.shape[0], K, mech.m):
+        method, chunk = "fused", max(chunk, compiled.COMPILED_CHUNK)
     parts = [
         _chunk(mech, arr[i : i + chunk], method, K, singular_values, tip_positions)
         for i in range(0, max(arr.shape[0], 1), chunk)
     ]
     return concatenate(parts)
+
+
+def _fused(mech: Any, qs: np.ndarray, K: int, singular_values: bool, tips: bool) -> WorstCase:
+    """One chunk through the fused compiled kernel; its flagged members by the numpy kernel."""
+    chain = mech.chain
+    scale = mech.column_scale if mech.column_scale is not None else np.ones(mech.n)
+
+    def redo(idx: np.ndarray) -> WorstCase:
+        return _chunk(mech, qs[idx], "chain", K, singular_values, False)
+
+    wc, P = compiled.worst_case_chain(chain.arrays, cos_sin(np.ascontiguousarray(qs.T)), qs,
+                                      np.array(mech.task_rows, dtype=np.int64), scale, K,
+                                      singular_values, tips,
+                                      redo)
+    return dataclasses.replace(wc, tip_positions=P) if tips else wc

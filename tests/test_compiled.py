@@ -1,0 +1,159 @@
+"""The fused compiled kernel (numba) against the numpy kernel, its reference and fallback.
+
+The numpy kernel is the reference: on 10^5 random configurations of Panda, table4-8r and a
+random 6 x 12 stack the compiled kernel gives rho to 1e-12 and sigma_min, w to 1e-11
+relative (in practice rho, w and the worst subsets bit for bit, sigma_min to ~5e-13), the
+same singular members, and the members it does not decide itself (non-finite, zero rows,
+extreme row norms, singular, the rank test's band) are the numpy kernel's exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.batch import compiled
+from fault_tolerance.batch import kernel as batch_kernel
+from fault_tolerance.errors import InputError
+
+pytestmark = pytest.mark.skipif(not compiled.available(), reason="numba is not installed")
+
+_FIXTURE = {"panda": "panda", "table2-7r": "table2", "table4-8r": "table4"}
+
+
+def _configurations(mech, count: int, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-np.pi, np.pi, size=(count, mech.n))
+
+
+def _assert_same_contract(got, want, rho_atol=1e-12, rel=1e-11):
+    """The compiled result against the numpy kernel's (the tolerances of issue 26)."""
+    np.testing.assert_array_equal(got.singular, want.singular)
+    np.testing.assert_allclose(got.worst, want.worst, atol=rho_atol, rtol=0)
+    np.testing.assert_allclose(got.rho1, want.rho1, atol=rho_atol, rtol=0)
+    np.testing.assert_allclose(got.sigma_min, want.sigma_min, rtol=rel, atol=0)
+    np.testing.assert_allclose(got.manipulability, want.manipulability, rtol=rel, atol=0)
+    np.testing.assert_array_equal(got.bounds, want.bounds)
+    differ = got.worst_subset != want.worst_subset
+    # a different worst subset only at a tie to rounding (none on these samples)
+    assert not differ.any(), f"{int(differ.sum())} worst subsets differ"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name,K", [("panda", 1), ("table4-8r", 2), ("random6x12", 3)])
+def test_compiled_kernel_matches_numpy_on_1e5(name, K, request):
+    """10^5 configurations: configurations -> worst case through the fused kernel (the
+    robots) or the stack kernel (the random 6 x 12), against the numpy kernel."""
+    if name == "random6x12":
+        J = np.random.default_rng(5).normal(size=(100_000, 6, 12))
+        want = batch_kernel.worst_case_jacobians(J, K)
+        got = compiled.worst_case_stack(J, K)
+    else:
+        mech = request.getfixturevalue(_FIXTURE[name])
+        qs = _configurations(mech, 100_000, 3)
+        with compiled.use_kernel("numpy"):
+            want = ft.worst_case(mech, qs, K, tip_positions=True)
+        with compiled.use_kernel("numba"):
+            got = ft.worst_case(mech, qs, K, tip_positions=True)
+        np.testing.assert_array_equal(got.tip_positions, want.tip_positions)
+    _assert_same_contract(got, want)
+    assert np.isfinite(got.sigma_min).all()
+
+
+@pytest.mark.slow
+def test_compiled_members_it_cannot_decide_are_the_numpy_kernels(table4):
+    """Planted singular, zero-row, non-finite, extreme-norm and near-singular members go to
+    the numpy kernel: their every field is the numpy kernel's, bit for bit; the others
+    are unaffected by them."""
+    rng = np.random.default_rng(8)
+    J = table4.jacobians(_configurations(table4, 3000, 9))
+    J[5, 0] = 0.3 * J[5, 1] - 0.7 * J[5, 2]  # rank m - 1
+    J[6, 1] = 0.0  # a zero row
+    J[7, 2, 3] = np.nan
+    J[8, 0] *= 1e160  # a row the reflections would overflow
+    J[9] *= 1e-150
+    J[10, 0] = J[10, 1] * (1 + 1e-10)  # the rank test's band or singular
+    J[11] = rng.normal(size=J[11].shape) * 1e12  # large but plain: decided compiled
+    want = batch_kernel.worst_case_jacobians(J, 2)
+    got = compiled.worst_case_stack(J, 2)
+    _assert_same_contract(got, want)
+    planted = np.arange(5, 11)
+    for key in ("worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular"):
+        np.testing.assert_array_equal(getattr(got, key)[planted], getattr(want, key)[planted])
+    assert got.singular[[5, 6, 7]].all()
+    keep = np.setdiff1d(np.arange(3000), planted)  # the others do not depend on them
+    alone = compiled.worst_case_stack(J[keep], 2)
+    for key in ("worst", "rho1", "sigma_min", "manipulability"):
+        np.testing.assert_array_equal(getattr(got, key)[keep], getattr(alone, key))
+
+
+@pytest.mark.slow
+def test_compiled_without_sigma_and_in_one_thread_is_the_same(panda):
+    """singular_values=False gives NaN sigma_min and the same other fields; running in the
+    calling thread only (threads=False) gives the same bits as numba's threads."""
+    qs = _configurations(panda, 5000, 4)
+    with compiled.use_kernel("numba"):
+        full = ft.worst_case(panda, qs)
+        lean = ft.worst_case(panda, qs, singular_values=False)
+    assert np.isnan(lean.sigma_min).all()
+    for key in ("worst", "worst_subset", "rho1", "manipulability", "singular"):
+        np.testing.assert_array_equal(getattr(lean, key), getattr(full, key))
+    J = panda.jacobians(qs)
+    a = compiled.worst_case_stack(J, 1)
+    b = compiled.worst_case_stack(J, 1, threads=False)
+    for key in ("worst", "rho1", "sigma_min", "manipulability"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+
+
+def test_kernel_switch(monkeypatch):
+    """auto: numba from COMPILED_MIN_BATCH configurations on, never for K > 3 or m > 6;
+    the environment names the kernel; a bad name is one InputError."""
+    monkeypatch.delenv(compiled.ENV, raising=False)
+    assert compiled.kernel_setting() == "auto"
+    big = compiled.COMPILED_MIN_BATCH
+    assert compiled.compiled_for(big, 1, 6) and not compiled.compiled_for(big - 1, 1, 6)
+    assert not compiled.compiled_for(big, compiled.COMPILED_MAX_LEVEL + 1, 6)
+    assert not compiled.compiled_for(big, 1, compiled.COMPILED_MAX_ROWS + 1)
+    monkeypatch.setenv(compiled.ENV, "numpy")
+    assert not compiled.compiled_for(10**9, 1, 6)
+    monkeypatch.setenv(compiled.ENV, "numba")
+    assert compiled.compiled_for(1, 1, 6)
+    with compiled.use_kernel("numpy"):
+        assert not compiled.compiled_for(10**9, 1, 6)
+    assert compiled.kernel_setting() == "numba"
+    monkeypatch.setenv(compiled.ENV, "fortran")
+    with pytest.raises(InputError, match="not a kernel; valid: auto, numba, numpy"):
+        compiled.kernel_setting()
+    with pytest.raises(InputError, match="unknown kernel 'cuda'"):
+        compiled.set_kernel("cuda")
+
+
+def test_cache_fingerprint_covers_every_kernel_source():
+    """numba's cache stamp of the kernel covers all its modules and constants, so an edit
+    of a callee or of MINOR_EPS cannot leave stale machine code in use."""
+    from pathlib import Path
+
+    from fault_tolerance.batch import numba_cache
+
+    here = Path(numba_cache.__file__).parent
+    assert {p.name for p in here.glob("numba_*.py")} >= {
+        "numba_cache.py", "numba_chain.py", "numba_fused.py", "numba_kernel.py",
+        "numba_sigma.py"}
+    assert numba_cache._ours(str(here / "numba_sigma.py"))
+    assert not numba_cache._ours(str(here / "kernel.py"))
+    assert len(numba_cache.fingerprint()) == 64
+
+
+@pytest.mark.slow
+def test_one_compilation_serves_every_caller(panda, table4):
+    """Every call (stacks and chains, K = 1..3, read-only inputs, with and without tips)
+    runs the one machine code compiled at load: no caller triggers a second compilation."""
+    J = table4.jacobians(_configurations(table4, 200, 1))
+    J.flags.writeable = False
+    for K in (1, 2, 3):
+        compiled.worst_case_stack(J, K)
+    with compiled.use_kernel("numba"):
+        for K in (1, 2):
+            ft.worst_case(panda, _configurations(panda, 300, 2), K, tip_positions=K == 1)
+        ft.worst_case(table4, _configurations(table4, 300, 2), 3)
+    assert len(compiled._modules().fused.signatures) == 1
