@@ -165,13 +165,10 @@ def test_sign_pattern_is_the_same_robot_at_flipped_joints(design7):
     v0, _ = sample_quantities(_arm(J, order).jacobians(qs), 1)
     s_arm = s[order]  # joint k turns about column order[k]
     v1, _ = sample_quantities(_arm(J, order, s).jacobians(qs * s_arm), 1)
-    post_smin = quantity_names(1).index("post_smin")
-    rest = [k for k in range(v0.shape[1]) if k != post_smin]
-    np.testing.assert_allclose(v1[:, rest], v0[:, rest], rtol=1e-9, atol=1e-12)
-    # post_smin is the root of the smallest eigenvalue of J_f J_f^T: the eigenvalue agrees to
-    # rounding (eps ||J||^2), its root only to eps ||J||^2 / post_smin (6e-12 at 7.6e-5)
-    np.testing.assert_allclose(v1[:, post_smin] ** 2, v0[:, post_smin] ** 2, rtol=1e-9,
-                               atol=1e-12)
+    # every quantity, post_smin included (one factorization and a QR row deletion per
+    # joint: accurate to ~eps ||J|| also where it is small, 7.6e-5 on these samples)
+    assert v0[:, quantity_names(1).index("post_smin")].min() < 1e-4
+    np.testing.assert_allclose(v1, v0, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.slow
@@ -262,8 +259,8 @@ def test_rank_measures_match_map_and_kernel_on_table2():
     post_s = np.min([np.linalg.svd(np.delete(Js, i, axis=2), compute_uv=False)[:, -1]
                      for i in range(7)], axis=0)
     assert res.column("pre_smin_mean")[0] == pytest.approx(smin.mean(), rel=1e-9)
-    assert res.column("post_smin_mean")[0] == pytest.approx(post_s.mean(), rel=1e-7)
-    assert res.column("post_smin_q05")[0] == pytest.approx(np.quantile(post_s, 0.05), rel=1e-7)
+    assert res.column("post_smin_mean")[0] == pytest.approx(post_s.mean(), rel=1e-9)
+    assert res.column("post_smin_q05")[0] == pytest.approx(np.quantile(post_s, 0.05), rel=1e-9)
     # eq. (11) as printed realizes the same arm up to the tables' 3-decimal rounding
     r11 = ft.rank("eq11-jacobian", orders=1, samples=S, seed=seed)
     assert r11.column("rho1_mean")[0] == pytest.approx(mp.levels[0].mean, rel=0.02)

@@ -50,6 +50,8 @@ class Factor:
             span of the previous ones, in [0, 1].
         row_norms: (m, B) Euclidean norms of the rows of J (1 for non-finite members).
         singular: (B,) the scale-free rank test (non-finite members are singular).
+        range: (n, m, B) the orthonormal U of J = M U^T (the first m columns of the
+            orthogonal factor), or None (``factor(range_basis=False)``, the default).
     """
 
     null: np.ndarray
@@ -57,6 +59,7 @@ class Factor:
     pivots: np.ndarray
     row_norms: np.ndarray
     singular: np.ndarray
+    range: np.ndarray | None = None
 
 
 def singular_mask(jacobians: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
@@ -133,15 +136,16 @@ def _reduce_rows(
     return special, eff
 
 
-def _null_basis(W: np.ndarray, tau: np.ndarray) -> np.ndarray:
+def _null_basis(W: np.ndarray, tau: np.ndarray, range_columns: bool = False) -> np.ndarray:
     """N = H_0 ... H_{m-1} [0; I_r] (n, r, B): the last r columns of the orthogonal factor.
 
     ``W`` holds the Householder vectors (row k, joints k..n-1), ``tau`` (m, B) their
     coefficients. r = 1 (a 7-joint arm in 6-D) works on (n, B) vectors.
+    ``range_columns`` gives the first m columns instead: U (n, m, B).
     """
     m, n, B = W.shape
-    r = n - m
-    if r == 1:
+    r, start = (m, 0) if range_columns else (n - m, m)
+    if r == 1 and start == m:
         N = np.zeros((n, B))
         N[m] = 1.0
         for k in range(m - 1, -1, -1):
@@ -151,7 +155,7 @@ def _null_basis(W: np.ndarray, tau: np.ndarray) -> np.ndarray:
             Nk -= v * s
         return N[:, None]
     N = np.zeros((n, r, B))
-    N[m + np.arange(r), np.arange(r)] = 1.0
+    N[start + np.arange(r), np.arange(r)] = 1.0
     for k in range(m - 1, -1, -1):
         v, Nk = W[k, k:], N[k:]
         s = np.einsum("jb,jcb->cb", v, Nk)
@@ -160,8 +164,11 @@ def _null_basis(W: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return N
 
 
-def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True) -> Factor:
+def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True,
+                      range_basis: bool = False) -> Factor:
     """:func:`factor` of an (m, n, B) stack (any strides; ``A`` is not modified).
+
+    ``range_basis`` also forms U (:attr:`Factor.range`), which :mod:`.deletion` reads.
 
     The reflections run on a private C-contiguous copy (a per-thread work array, see
     :func:`fault_tolerance.batch.scratch.scratch`; ``A`` is read once): einsum's summation
@@ -220,7 +227,8 @@ def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True
         if not plain.all():  # equilibrated members: J = diag(nr / eff) R^T U^T
             M *= (nr / eff)[:, None, :]
     return Factor(null=N, lower=M, pivots=d, row_norms=nr,
-                  singular=_rank_test(A, d, nr, special, rtol))
+                  singular=_rank_test(A, d, nr, special, rtol),
+                  range=_null_basis(W, tau, range_columns=True) if range_basis else None)
 
 
 def _rank_test(A: np.ndarray, d: np.ndarray, nr: np.ndarray, special: np.ndarray,

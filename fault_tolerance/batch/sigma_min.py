@@ -142,9 +142,16 @@ def sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
     ``A`` is the (m, n, B) stack of Jacobians, for the SVD of the few members whose X
     over- or underflows. Singular members get NaN here (the caller takes their SVD).
     """
-    M = fac.lower
+    return sigma_min_lower(fac.lower, fac.singular, A)
+
+
+def sigma_min_lower(M: np.ndarray, sing: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """:func:`sigma_min` of the matrices A = M U^T (m, k, B) from their (m, m, B) lower M.
+
+    ``sing`` (B,) marks members to skip (NaN); members whose M^-1 over- or underflows, or
+    that the certificate cannot decide to a positive value, get the SVD of their ``A``.
+    """
     m, _, _B = M.shape
-    sing = fac.singular
     if sing.any():
         M = M.copy()
         M[:, :, sing] = np.eye(m)[:, :, None]
@@ -167,4 +174,4 @@ def sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
     return out
 
 
-__all__ = ["CERTIFY", "SQUARINGS", "sigma_min"]
+__all__ = ["CERTIFY", "SQUARINGS", "sigma_min", "sigma_min_lower"]

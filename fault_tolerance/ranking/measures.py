@@ -12,7 +12,8 @@ quantity                value at one configuration
 ``pre_smin``            sigma_min(J)
 ``post_w``              min_i w(J_-i)^(1/m) = (w(J) min_i rho_i)^(1/m) (the worst single
                         failure's dexterity; 0 where J is singular)
-``post_smin``           min_i sigma_min(J_-i) (from the eigenvalues of J J^T - c_i c_i^T)
+``post_smin``           min_i sigma_min(J_-i) (one factorization of J and a QR row deletion
+                        per joint: :func:`fault_tolerance.batch.deletion.deleted_sigma_min`)
 ``rho<f>``              min over f-subsets F of rho_F (the kernel's worst case; NaN where J
                         is singular, and left out of its statistics)
 ======================  ====================================================================
@@ -37,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fault_tolerance.batch.deletion import deleted_sigma_min
 from fault_tolerance.batch.kernel import worst_case_jacobians
 
 #: The quantile reported next to each mean.
@@ -76,14 +78,11 @@ def sample_quantities(jacobians: np.ndarray, max_failures: int) -> tuple[np.ndar
     w = wc.manipulability
     sing = wc.singular
     min_rho1 = np.where(sing, 0.0, np.nan_to_num(wc.worst[:, 0], nan=0.0))
-    G = Js @ Js.transpose(0, 2, 1)
-    Gi = G[:, None] - np.einsum("bmi,bki->bimk", Js, Js)
-    lam = np.linalg.eigvalsh(Gi)[..., 0]
     values = np.empty((B, len(BASE_QUANTITIES) + max_failures))
     values[:, 0] = np.maximum(w, 0.0) ** (1.0 / m)
     values[:, 1] = wc.sigma_min
     values[:, 2] = np.maximum(w * min_rho1, 0.0) ** (1.0 / m)
-    values[:, 3] = np.sqrt(np.maximum(lam, 0.0)).min(axis=1)
+    values[:, 3] = deleted_sigma_min(Js).min(axis=1)
     values[:, 4:] = wc.worst
     return values, sing
 
