@@ -24,6 +24,7 @@ from fault_tolerance.sampling import (
 )
 from fault_tolerance.sampling import sobol as sobol_module
 from fault_tolerance.sampling.sobol import sobol
+from fault_tolerance.sampling.sobol_engine import SHIPPED_DIMENSIONS, ScrambledSobol
 
 PACKAGE = Path(ft.__file__).parent
 
@@ -106,7 +107,8 @@ def test_streams_are_spawned_children_of_the_seed():
 
 
 def test_no_additive_seed_offsets_and_one_sobol():
-    """Seeds come from streams: no ``seed + 7919``; scipy's Sobol appears in sobol.py only."""
+    """Seeds come from streams: no ``seed + 7919``; scipy's Sobol appears in sobol.py only
+    (the fallback above the shipped dimensions)."""
     offset = re.compile(r"\bseed\)?\s*\+\s*(\d|len\(|1\b)")  # seed + 7919, seed + len(..)
     for path in PACKAGE.rglob("*.py"):
         text = path.read_text(encoding="utf-8")
@@ -127,6 +129,47 @@ def test_sobol_prefixes_slices_and_balance():
         assert np.array_equal(np.sort(np.floor(a[128:, dim] * 128)), np.arange(128))
     assert not np.array_equal(a, sobol(5, 256, stream(5, "search.screen")))
     np.testing.assert_array_equal(unit_chunk(5, 4, 2, 64), sobol(5, 64, stream(4, "map", 2)))
+
+
+@pytest.mark.parametrize("dim,start,count", [
+    (1, 0, 8), (7, 0, 1000), (7, 12345, 777), (12, 2**20 + 3, 100), (30, 0, 4096),
+    (SHIPPED_DIMENSIONS, 7, 33), (3, 5, 0), (2, 2**30 - 5, 5)])
+def test_sobol_engine_is_scipys_sequence_bit_for_bit(dim, start, count):
+    """The numpy generator against scipy.stats.qmc.Sobol (imported here only): the same
+    points, bit for bit, for prefixes, fast-forwards, high dimensions and the last points."""
+    import warnings
+
+    from scipy.stats import qmc
+
+    seeds = stream(11, "map", dim, start)
+    fresh = np.random.SeedSequence(seeds.entropy, spawn_key=seeds.spawn_key)
+    want = qmc.Sobol(dim, scramble=True, rng=np.random.default_rng(fresh))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        want = (want.fast_forward(start) if start else want).random(count)
+    got = sobol(dim, count, seeds, start=start)
+    assert got.dtype == np.float64 and got.shape == (count, dim)
+    np.testing.assert_array_equal(got, want)
+    again = np.random.SeedSequence(seeds.entropy, spawn_key=seeds.spawn_key)  # unspawned
+    engine = ScrambledSobol(dim, np.random.default_rng(again))
+    np.testing.assert_array_equal(engine.fast_forward(start).random(count), want)
+
+
+def test_no_command_imports_scipy_stats():
+    """analyze, map, rank and search run without importing scipy.stats (1.3-1.8 s)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, contextlib, io\n"
+        "from fault_tolerance.cli import main\n"
+        "for argv in (['analyze', 'panda', '--json'], ['map', 'table2-7r', '--samples', '300'],"
+        " ['rank', 'table2-7r', '--orders', '2', '--samples', '64'],"
+        " ['search', 'table2-7r', '--starts', '2', '--screen', '64']):\n"
+        "    with contextlib.redirect_stdout(io.StringIO()):\n"
+        "        assert main(argv) == 0, argv\n"
+        "    assert 'scipy.stats' not in sys.modules, argv\n")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=300)
 
 
 def test_a_long_stream_continues_with_a_new_scrambling(monkeypatch):

@@ -3,8 +3,9 @@
 Modules: :mod:`.box` (:func:`joint_box`, :class:`JointBox`: bounded and periodic joints,
 wrap), :mod:`.seeds` (:func:`stream`: ``numpy.random.SeedSequence`` streams from a fixed
 table of names), :mod:`.sobol` (``sobol.sobol``, :func:`iter_sobol`, map chunks) and
-:mod:`.points` (configurations in a box: starts, chunks, pilots). numpy only at import;
-scipy is imported by :func:`.sobol._sampler` alone.
+:mod:`.points` (configurations in a box: starts, chunks, pilots). numpy only: the Sobol
+points are scipy's sequence computed without scipy (:mod:`.sobol_engine`); scipy is
+imported by :func:`.sobol._sampler` alone, above 1,111 dimensions.
 """
 
 from fault_tolerance.sampling.box import JointBox, joint_box, revolute_box

@@ -1,10 +1,13 @@
 """The one scrambled Sobol wrapper: points in [0, 1)^d from a named random stream.
 
 Every quasi-random sample of the package (map and rank chunks, search screening and
-starts, pilots) is a prefix or a slice of a scrambled Sobol sequence
-(``scipy.stats.qmc.Sobol``: LMS scrambling and a digital shift) whose scrambling is drawn
-from a :func:`~fault_tolerance.sampling.seeds.stream`. Only :func:`_sampler` touches scipy,
-so another Sobol implementation replaces one function.
+starts, pilots) is a prefix or a slice of a scrambled Sobol sequence (LMS scrambling and a
+digital shift, the sequence of ``scipy.stats.qmc.Sobol``) whose scrambling is drawn from a
+:func:`~fault_tolerance.sampling.seeds.stream`. The points come from
+:class:`~fault_tolerance.sampling.sobol_engine.ScrambledSobol`, scipy's sequence bit for
+bit without importing ``scipy.stats`` (1.3-1.8 s); only :func:`_sampler` chooses, and only
+above :data:`~fault_tolerance.sampling.sobol_engine.SHIPPED_DIMENSIONS` dimensions does it
+use scipy itself.
 
 The first 2^k points of a scrambled Sobol sequence, and every aligned block of 2^k points
 after them, are balanced (a (t, k, d)-net); other counts are still low-discrepancy, only
@@ -20,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.sampling.seeds import stream
+from fault_tolerance.sampling.sobol_engine import SHIPPED_DIMENSIONS, ScrambledSobol
 
 #: Points of one scrambled sequence (scipy's limit is 2**30); a longer stream continues
 #: with a new scrambling, drawn from the stream's next block index.
@@ -29,15 +33,17 @@ DRAW = 1024
 
 
 def _sampler(dim: int, seeds: np.random.SeedSequence) -> Any:
-    """A scrambled ``scipy.stats.qmc.Sobol`` engine of dimension ``dim`` (the one use of scipy).
+    """A scrambled Sobol engine of dimension ``dim`` (``random(n)``, ``fast_forward(n)``).
 
-    scipy spawns children of the generator's ``SeedSequence`` (which counts them), so the
-    engine gets a fresh copy: the same ``seeds`` always give the same points.
+    The engine spawns a child of the generator's ``SeedSequence`` (which counts its
+    children), so it gets a fresh copy: the same ``seeds`` always give the same points.
     """
-    from scipy.stats import qmc
-
     fresh = np.random.SeedSequence(seeds.entropy, spawn_key=seeds.spawn_key,
                                    pool_size=seeds.pool_size)
+    if int(dim) <= SHIPPED_DIMENSIONS:
+        return ScrambledSobol(int(dim), np.random.default_rng(fresh))
+    from scipy.stats import qmc
+
     return qmc.Sobol(int(dim), scramble=True, rng=np.random.default_rng(fresh))
 
 
