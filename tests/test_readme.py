@@ -125,7 +125,8 @@ def test_install_section_names_every_user_extra():
     extras = tomllib.loads(PYPROJECT.read_text())["project"]["optional-dependencies"]
     assert extras["parquet"] == ["pyarrow>=14"]
     assert extras["distributed"] == ["dask[distributed]>=2023.1"]
-    assert extras["all"] == ["fault-tolerance[parquet,distributed]"]
+    assert extras["numba"] == ["numba>=0.60"]
+    assert extras["all"] == ["fault-tolerance[parquet,distributed,numba]"]
     assert "fault-tolerance[all]" in extras["dev"]
     text = README.read_text(encoding="utf-8")
     install = text[text.index("## Install"):text.index("## What it does")]

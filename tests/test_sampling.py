@@ -133,7 +133,8 @@ def test_sobol_prefixes_slices_and_balance():
 
 @pytest.mark.parametrize("dim,start,count", [
     (1, 0, 8), (7, 0, 1000), (7, 12345, 777), (12, 2**20 + 3, 100), (30, 0, 4096),
-    (SHIPPED_DIMENSIONS, 7, 33), (3, 5, 0), (2, 2**30 - 5, 5)])
+    (SHIPPED_DIMENSIONS, 7, 33), (3, 5, 0),
+    pytest.param(2, 2**30 - 5, 5, marks=pytest.mark.slow)])  # scipy steps to 2^30 one by one
 def test_sobol_engine_is_scipys_sequence_bit_for_bit(dim, start, count):
     """The numpy generator against scipy.stats.qmc.Sobol (imported here only): the same
     points, bit for bit, for prefixes, fast-forwards, high dimensions and the last points."""
@@ -155,6 +156,7 @@ def test_sobol_engine_is_scipys_sequence_bit_for_bit(dim, start, count):
     np.testing.assert_array_equal(engine.fast_forward(start).random(count), want)
 
 
+@pytest.mark.slow
 def test_no_command_imports_scipy_stats():
     """analyze, map, rank and search run without importing scipy.stats (1.3-1.8 s)."""
     import subprocess

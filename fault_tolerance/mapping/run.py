@@ -16,6 +16,7 @@ own floor may replace this rule later. ``min_manipulability`` overrides it (0 di
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -110,15 +111,20 @@ def _load_spec(spec: tuple, geometry: bool = False) -> Any:
     return load(kwargs.pop("source"), geometry=geometry, **kwargs)
 
 
-def evaluate(mech: Any, qs: np.ndarray, max_failures: int, length_scale: float = 1.0):
-    """The kernel's :class:`WorstCase` of ``qs``, prismatic columns scaled by ``length_scale``."""
+def evaluate(mech: Any, qs: np.ndarray, max_failures: int, length_scale: float = 1.0,
+             tips: bool = False):
+    """The kernel's :class:`WorstCase` of ``qs``, prismatic columns scaled by ``length_scale``.
+
+    ``tips``: with the tip positions, from the kernel's own forward pass.
+    """
     prismatic = np.array([t == "prismatic" for t in mech.joint_types])
     if length_scale == 1.0 or not prismatic.any():
-        return worst_case(mech, qs, max_failures=max_failures)
+        return worst_case(mech, qs, max_failures=max_failures, tip_positions=tips)
     scale = np.where(prismatic, float(length_scale), 1.0)
     parts = [worst_case_jacobians(mech.jacobians(qs[i: i + _KERNEL_CHUNK]) * scale, max_failures)
              for i in range(0, len(qs), _KERNEL_CHUNK)]
-    return concatenate(parts)
+    wc = concatenate(parts)
+    return dataclasses.replace(wc, tip_positions=mech.tip_positions(qs)) if tips else wc
 
 
 def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple:
@@ -132,8 +138,8 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Any = None) -> tuple:
         mech = engine.cached(("mechanism", plan.spec), lambda: _load_spec(plan.spec))
     qs = chunk_configurations(np.array(plan.lower), np.array(plan.upper), plan.seed, chunk,
                               plan.chunk_size, plan.samples)
-    wc = evaluate(mech, qs, plan.max_failures, plan.length_scale)
-    tips = mech.tip_positions(qs)[:, : 2 if plan.planar else 3]
+    wc = evaluate(mech, qs, plan.max_failures, plan.length_scale, tips=True)
+    tips = wc.tip_positions[:, : 2 if plan.planar else 3]
     out = (joint_stats(wc, mech.n, np.array(plan.levels) if plan.levels else None),
            voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))
     if plan.failure_models:
