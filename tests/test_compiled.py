@@ -157,3 +157,22 @@ def test_one_compilation_serves_every_caller(panda, table4):
             ft.worst_case(panda, _configurations(panda, 300, 2), K, tip_positions=K == 1)
         ft.worst_case(table4, _configurations(table4, 300, 2), 3)
     assert len(compiled._modules().fused.signatures) == 1
+
+
+@pytest.mark.slow
+def test_a_slow_first_load_says_compiling(monkeypatch):
+    """A load (or compilation) slower than NOTICE_AFTER tells the notice (the CLI prints it
+    on stderr); a quick one says nothing."""
+    import time
+
+    said: list[str] = []
+    monkeypatch.setitem(compiled._STATE, "modules", None)
+    monkeypatch.setitem(compiled._STATE, "notice", said.append)
+    monkeypatch.setattr(compiled, "NOTICE_AFTER", 0.05)
+    monkeypatch.setattr(compiled, "_warm", lambda fused: time.sleep(0.4))
+    compiled.prepare()
+    assert len(said) == 1 and said[0].startswith("compiling the numba kernel")
+    monkeypatch.setitem(compiled._STATE, "modules", None)
+    monkeypatch.setattr(compiled, "_warm", lambda fused: None)
+    compiled.prepare()
+    assert len(said) == 1

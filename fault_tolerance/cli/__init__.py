@@ -19,6 +19,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.cli.common import (
     VECTOR_OPTIONS,
     Parser,
@@ -122,6 +123,12 @@ def _show_warning(message: Warning | str, category: type, filename: str, lineno:
     print(f"warning: {visible(str(message))}", file=sys.stderr)
 
 
+def _say(message: str) -> None:
+    """One progress line on stderr (the compiled kernel's "compiling..." on a cold start)."""
+    with contextlib.suppress(OSError, ValueError):
+        print(message, file=sys.stderr, flush=True)
+
+
 def _fail(message: str, code: int = 2) -> int:
     with contextlib.suppress(OSError, ValueError):
         print(error_line(message), file=sys.stderr, flush=True)
@@ -197,6 +204,7 @@ def _main(args_list: list[str]) -> int:
             # results that they would flag are NaN/inf and reported as errors or nulls
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _show_warning
+            compiled.set_notice(_say)  # a cold first compilation says so on stderr
             parser = build_parser()
             args, extras = parser.parse_known_args(_join_negative_values(args_list))
             if extras:
