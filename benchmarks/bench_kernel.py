@@ -299,22 +299,118 @@ def bench_memory() -> None:
           f"{peak / 1e6:.1f} MB (input {qs.nbytes / 1e6:.1f} MB)")
 
 
+def _cold_and_warm() -> str:
+    """Seconds of the compiled kernel's load in a fresh process (warm: numba's cache)."""
+    import subprocess
+
+    code = ("import time; t = time.perf_counter(); from fault_tolerance.batch import compiled;"
+            " compiled.prepare(); print(time.perf_counter() - t)")
+    warm = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                check=True).stdout)
+    return f"load in a fresh process {warm:.2f} s (numba's import and the cached machine code)"
+
+
+def bench_fused(quick: bool) -> None:
+    """Rows 9-12 (issue 26): the fused compiled kernel against the numpy kernel, one run."""
+    import numba
+
+    from fault_tolerance.batch import compiled
+
+    if not compiled.available():
+        print("9-12. the fused kernel: numba is not installed (pip install '.[numba]')")
+        return
+    B = 16_384 if quick else 65_536
+    rep = 3 if quick else 7
+    panda = ft.load("panda")
+    qs = random_qs(panda, B, 0)
+    print(f"9. the fused compiled kernel, {B} Panda configurations; {_cold_and_warm()}")
+
+    def run(kernel: str, sv: bool = True) -> Callable[[], object]:
+        def go() -> None:
+            with compiled.use_kernel(kernel):
+                ft.worst_case(panda, qs, singular_values=sv)
+        return go
+
+    run("numba")()  # loaded before timing
+    numba.set_num_threads(1)
+    t_np, t_nb, t_np0, t_nb0, t_pin = timed_together([
+        run("numpy"), run("numba"), run("numpy", False), run("numba", False),
+        lambda: panda._jacobians_pinocchio(qs[: B // 8], "local_world_aligned")], rep)
+    row("numba ft.worst_case (all fields, 1 thread)", t_nb, B,
+        {"numpy kernel": (t_np, B), "bare pin.computeFrameJacobian loop": (t_pin, B // 8)},
+        ">= 4x the numpy kernel, <= 0.5x the Jacobian loop (>= 2x)")
+    row("numba ft.worst_case(singular_values=False)", t_nb0, B,
+        {"numpy kernel": (t_np0, B)}, ">= 5x")
+    numba.set_num_threads(2)
+    t2, t1 = timed_together([run("numba"), _one_thread(run("numba"))], rep)
+    print(f"  2 threads: {t1[1] / t2[1]:.2f}x one thread (wall; CPU {t2[0] / B * 1e9:.0f} "
+          f"against {t1[0] / B * 1e9:.0f} ns per configuration)   goal: >= 1.6x")
+    bench_fused_accuracy(10_000 if quick else 100_000)
+
+
+def _one_thread(fn: Callable[[], object]) -> Callable[[], None]:
+    def go() -> None:
+        import numba
+
+        before = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            fn()
+        finally:
+            numba.set_num_threads(before)
+    return go
+
+
+def bench_fused_accuracy(count: int) -> None:
+    """Row 10: compiled against numpy on ``count`` configurations of three mechanisms."""
+    from fault_tolerance.batch import compiled
+
+    print(f"10. compiled against the numpy kernel, {count} configurations   goal: rho "
+          "<= 1e-12, sigma_min and w <= 1e-11 relative")
+    rng = np.random.default_rng(21)
+    for name, K in (("panda", 1), ("table4-8r", 2), ("random 6 x 12", 3)):
+        if name.startswith("random"):
+            J = rng.normal(size=(count, 6, 12))
+            want, got = batch_kernel.worst_case_jacobians(J, K), compiled.worst_case_stack(J, K)
+        else:
+            mech = ft.load(name)
+            qs = random_qs(mech, count, 22)
+            with compiled.use_kernel("numpy"):
+                want = ft.worst_case(mech, qs, K)
+            with compiled.use_kernel("numba"):
+                got = ft.worst_case(mech, qs, K)
+        ok = ~want.singular
+        parts = [f"rho {np.abs(got.worst[ok] - want.worst[ok]).max():.1e}",
+                 f"rho1 {np.abs(got.rho1[ok] - want.rho1[ok]).max():.1e}"]
+        for what, key in (("sigma_min", "sigma_min"), ("w", "manipulability")):
+            rel = getattr(got, key)[ok] / getattr(want, key)[ok] - 1
+            parts.append(f"{what} rel {np.abs(rel).max():.1e}")
+        same = np.array_equal(got.worst_subset, want.worst_subset)
+        print(f"  {name} (K = {K}): " + "; ".join(parts) +
+              f"; worst subsets {'the same' if same else 'DIFFERENT'}")
+
+
 def main() -> int:
     """Run all rows."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller batches, fewer repeats")
     ap.add_argument("--accuracy", action="store_true",
                     help="only the accuracy against the SVD on 10^5 configurations")
+    ap.add_argument("--fused", action="store_true", help="only rows 9-10 (the fused kernel)")
     args = ap.parse_args()
     print(f"fault-tolerance {ft.__version__}, numpy {np.__version__}, "
           f"{os.cpu_count()} CPUs; MINOR_EPS {MINOR_EPS}")
     if args.accuracy:
         bench_accuracy()
         return 0
+    if args.fused:
+        bench_fused(args.quick)
+        return 0
     bench_batch(args.quick)
     bench_analyze(args.quick)
     if not args.quick:
         bench_memory()
+    bench_fused(args.quick)
     return 0
 
 

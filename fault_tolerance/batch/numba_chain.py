@@ -109,6 +109,16 @@ def chain_block(plan, cs, sn, qT, lo, nb, rows, scale, W, R, p, ax, org, T):
             _turn(R, axes[st], cs[col, lo:lo + nb], sn[col, lo:lo + nb], T, nb)
             R[:, :, :nb] = T[:, :, :nb]
     _offset(p, R, offsets[k], nb)
+    _rows(revolute, columns, rows, scale, nb, p, ax, org, W)
+
+@njit(**_JIT)
+def _rows(revolute, columns, rows, scale, nb, p, ax, org, W):
+    """The task rows of the Jacobians (local_world_aligned) into W (m, n, L).
+
+    From the joints' world axes ``ax``, origins ``org`` and the tip ``p``; columns of
+    joints off the chain are 0.
+    """
+    k = columns.shape[0]
     m = rows.shape[0]
     W[:, :, :nb] = 0.0
     for st in range(k):
