@@ -126,6 +126,83 @@ def compiled_for(batch: int, max_failures: int, m: int) -> bool:
     return batch >= COMPILED_MIN_BATCH and available()
 
 
+def engine_compiled() -> bool:
+    """True when the manifold engine's inner loops run compiled (:func:`trace_kernels`).
+
+    ``numba``: always; ``numpy``: never; ``auto``: when numba can be imported (the engine's
+    calls are small and many: no batch size makes the numpy path the cheaper one).
+    """
+    name = kernel_setting()
+    if name == "numba" and not available():
+        raise InputError(f"{ENV}=numba needs numba: pip install 'fault-tolerance[numba]'",
+                         parameter="kernel")
+    return name == "numba" or (name == "auto" and available())
+
+
+def trace_kernels() -> tuple[Any, Any]:
+    """The compiled modules of the manifold engine (numba_trace, numba_curve), loaded once.
+
+    Their first use compiles them (once per installation; the notice of
+    :func:`set_notice` is told as for the batch kernel).
+    """
+    mods = _STATE.get("trace")
+    if mods is None:
+        with _LOCK:
+            if _STATE.get("trace") is None:
+                _STATE["trace"] = _with_notice(_load_trace)
+            mods = _STATE["trace"]
+    return mods
+
+
+def _load_trace() -> tuple[Any, Any]:
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    from fault_tolerance.batch import numba_cache
+
+    numba_cache.install()
+    from fault_tolerance.batch import numba_curve, numba_trace
+
+    _warm_trace(numba_trace, numba_curve)
+    return numba_trace, numba_curve
+
+
+def _warm_trace(trace: Any, curve: Any) -> None:
+    """Run every entry point of the compiled engine once on a planar 3R arm (loads them)."""
+    plan = (np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]]), np.zeros((3, 3, 3)),
+            np.zeros(3, dtype=np.bool_), np.full(3, 2, dtype=np.int64), np.ones(3),
+            np.tile([0.0, 0.0, 1.0], (3, 1)), np.ones(3, dtype=np.bool_),
+            np.arange(3, dtype=np.int64), 3)
+    task = (plan, np.eye(3), 4, np.array([0, 1], dtype=np.int64))
+    tp, tR, ta = np.array([[1.5, 0.5, 0.0]]), np.eye(3)[None].copy(), np.zeros(1)
+    q = np.array([[0.3, 0.4, -0.2]])
+    err = np.empty(1)
+    trace.ik_batch(task, tp, tR, ta, q, 1e-12, 200, 1e-4, err)
+    e, J = np.empty((1, 2)), np.empty((1, 2, 3))
+    trace.residual_batch(task, tp, tR, ta, q, e, J)
+    t, sign = np.empty((1, 3)), np.empty(1)
+    trace.tangents_batch(task, J, np.ones((1, 3)), t, sign)
+    out = (np.empty((1, 3)), np.empty((1, 2, 3)), np.empty(1, dtype=np.bool_), np.empty(1),
+           np.empty(1))
+    trace.correct_batch(task, tp, tR, ta, q, t, q.copy(), 1e-12, 6, *out)
+    curve.trace_curve(task, (tp[0], tR[0], 0.0), q[0], np.ones(3, dtype=np.bool_), 0.25,
+                      200.0, 100_000, (1e-12, 6.0, 0.3, 0.3, 1e-7, 1e-4, 1e-8))
+
+
+def _with_notice(load: Callable[[], Any]) -> Any:
+    """``load()``, telling the notice of :func:`set_notice` if it takes over NOTICE_AFTER s."""
+    timer = None
+    notice = _STATE["notice"]
+    if notice is not None:
+        timer = threading.Timer(NOTICE_AFTER, notice, args=(
+            "compiling the numba kernel (once per installation; about half a minute)...",))
+        timer.daemon = True
+        timer.start()
+    try:
+        return load()
+    finally:
+        if timer is not None:
+            timer.cancel()
+
+
 def set_notice(notice: Callable[[str], None] | None) -> None:
     """Where to say that the kernel is being compiled (the CLI prints it on stderr)."""
     _STATE["notice"] = notice
@@ -150,26 +227,19 @@ def _load() -> Any:
     :data:`NOTICE_AFTER`,
     the notice of :func:`set_notice` is told, so that a first run does not stall silently.
     """
-    timer = None
-    notice = _STATE["notice"]
-    if notice is not None:
-        timer = threading.Timer(NOTICE_AFTER, notice, args=(
-            "compiling the numba kernel (once per installation; about half a minute)...",))
-        timer.daemon = True
-        timer.start()
-    try:
-        # GNU OpenMP threads spin between parallel regions by default: CPU time a process
-        # pays for nothing (measured: 2 threads 1,253 against 450 ns CPU per configuration)
-        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-        from fault_tolerance.batch import numba_cache
+    return _with_notice(_load_fused)
 
-        numba_cache.install()
-        from fault_tolerance.batch import numba_fused
 
-        _warm(numba_fused.fused)
-    finally:
-        if timer is not None:
-            timer.cancel()
+def _load_fused() -> Any:
+    # GNU OpenMP threads spin between parallel regions by default: CPU time a process
+    # pays for nothing (measured: 2 threads 1,253 against 450 ns CPU per configuration)
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    from fault_tolerance.batch import numba_cache
+
+    numba_cache.install()
+    from fault_tolerance.batch import numba_fused
+
+    _warm(numba_fused.fused)
     return numba_fused
 
 
@@ -328,5 +398,6 @@ def _warm(fused: Any) -> None:
 
 
 __all__ = ["COMPILED_CHUNK", "COMPILED_MAX_LEVEL", "COMPILED_MAX_ROWS", "COMPILED_MIN_BATCH",
-           "ENV", "KERNELS", "available", "compiled_for", "kernel_setting", "prepare",
-           "set_kernel", "set_notice", "use_kernel", "worst_case_chain", "worst_case_stack"]
+           "ENV", "KERNELS", "available", "compiled_for", "engine_compiled", "kernel_setting",
+           "prepare", "set_kernel", "set_notice", "trace_kernels", "use_kernel",
+           "worst_case_chain", "worst_case_stack"]

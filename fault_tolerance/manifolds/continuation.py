@@ -30,9 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.manifolds.torus import difference
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets, task_residuals
+from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_residuals
 
 #: Residual norm (metres and radians) every traced point satisfies.
 CORRECTOR_TOL = 1e-12
@@ -108,7 +109,13 @@ def correct(
     Returns:
         (q (B, n), J (B, m, n) at q, converged (B,), first correction (B,), contraction
         (B,): the ratio of the second to the first correction, 0 if one was enough).
+
+    Compiled row by row (:func:`fault_tolerance.batch.numba_trace.correct1`) when the
+    engine is (:func:`fault_tolerance.robot.task.compiled_task`); the same iteration.
     """
+    task = compiled_task(mech)
+    if task is not None:
+        return _correct_compiled(task, targets, qp, normal, anchor, tol, iterations)
     q = np.array(qp, dtype=float, copy=True)
     anchor = q.copy() if anchor is None else anchor
     B, n = q.shape
@@ -143,6 +150,22 @@ def correct(
     return q, J, converged, first, contraction
 
 
+def _correct_compiled(task: tuple, targets: TaskTargets, qp: np.ndarray, normal: np.ndarray,
+                      anchor: np.ndarray | None, tol: float,
+                      iterations: int) -> tuple[np.ndarray, ...]:
+    """:func:`correct` by the compiled corrector."""
+    qp = compiled._arg(qp)
+    B, n = qp.shape
+    out = (np.empty((B, n)), np.empty((B, task[3].shape[0], n)), np.empty(B, dtype=bool),
+           np.empty(B), np.empty(B))
+    if B:
+        compiled.trace_kernels()[0].correct_batch(
+            task, *target_rows(targets, B), qp, compiled._arg(normal),
+            qp.copy() if anchor is None else compiled._arg(anchor), float(tol),
+            int(iterations), *out)
+    return out
+
+
 def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Least-squares solutions of a (B, n, n) stack that contains singular members."""
     return np.stack([np.linalg.lstsq(a, v, rcond=None)[0] for a, v in zip(A, b)])
@@ -156,6 +179,12 @@ def tangents(J: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarr
         solution (a direction in the larger null space) and the sign may be 0.
     """
     B, _m, n = J.shape
+    task = _engine_task(B, n)
+    if task is not None:
+        t, sign = np.empty((B, n)), np.empty(B)
+        compiled.trace_kernels()[0].tangents_batch(task, compiled._arg(J),
+                                                   compiled._arg(reference), t, sign)
+        return t, sign
     A = np.concatenate([J, reference[:, None, :]], axis=1)
     rhs = np.zeros((B, n))
     rhs[:, -1] = 1.0
@@ -166,6 +195,16 @@ def tangents(J: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarr
     t = y / np.linalg.norm(y, axis=1, keepdims=True)
     A[:, -1] = t
     return t, np.sign(np.linalg.det(A))
+
+
+def _engine_task(B: int, n: int) -> tuple | None:
+    """A compiled task whose work arrays fit n joints (tangents need no robot), or None."""
+    if not (B and compiled.engine_compiled()):
+        return None
+    plan = (np.zeros((1, 3)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.bool_),
+            np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 3)),
+            np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64), n)
+    return (plan, np.eye(3), 1, np.arange(n - 1, dtype=np.int64))
 
 
 def null_tangents(J: np.ndarray) -> np.ndarray:
@@ -231,59 +270,82 @@ def trace(
         One :class:`Curve` per start, in order.
     """
     starts = np.asarray(starts, dtype=float)
-    C, _n = starts.shape
-    _, J0 = task_residuals(mech, starts, targets)
-    t0 = null_tangents(J0)
-    _, o0 = tangents(J0, t0)
-    q, t, o = starts.copy(), t0.copy(), o0.copy()
-    h = np.full(C, min(step, 0.05))
-    s = np.zeros(C)
-    rejected = np.zeros(C, dtype=int)
-    steps = np.zeros(C, dtype=int)
-    reason = np.array([""] * C, dtype=object)
-    buf = _Buffer()
-    ids = np.arange(C)
-    buf.add(ids, q, t, s, o0)
-    g_prev = np.zeros(C)  # t0 . (q - q0) on the torus: the section through the start
-    left = np.zeros(C, dtype=bool)  # the curve has left the start's neighbourhood
-    active = ids.copy()
-    while active.size:
-        a = active
-        qp = q[a] + h[a, None] * t[a]
-        qc, Jc, ok, first, contraction = correct(mech, targets.take(a), qp, t[a])
-        tc, oc = tangents(Jc, t[a])
-        turn = np.arccos(np.clip(np.einsum("bi,bi->b", tc, t[a]), -1.0, 1.0))
+    task = compiled_task(mech)
+    if task is not None:
+        return _trace_compiled(task, targets, starts, periodic, step, max_length, max_steps)
+    tracer = _Tracer(mech, targets, starts, periodic, step)
+    while tracer.active.size:
+        tracer.round(max_length, max_steps)
+    return tracer.curves()
+
+
+#: The constants of the compiled trace, in the order of
+#: :func:`fault_tolerance.batch.numba_curve.trace_curve`.
+_LIMITS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MAX_TURN, MAX_FIRST_CORRECTION, MIN_STEP,
+           FLIP_STEP, CLOSURE_TOL)
+
+
+def _trace_compiled(task: tuple, targets: TaskTargets, starts: np.ndarray,
+                    periodic: np.ndarray, step: float, max_length: float,
+                    max_steps: int) -> list[Curve]:
+    """:func:`trace` by the compiled tracer, one curve at a time."""
+    from fault_tolerance.batch.numba_trace import REASONS
+
+    curve = compiled.trace_kernels()[1].trace_curve
+    C, n = starts.shape
+    tp, tR, ta = target_rows(targets, C)
+    per = compiled._arg(periodic, np.bool_)
+    out = []
+    for c in range(C):
+        buf, reason, rejected = curve(task, (tp[c], tR[c], float(ta[c])),
+                                      compiled._arg(starts[c]), per, float(step),
+                                      float(max_length), int(max_steps), _LIMITS)
+        out.append(Curve(points=buf[:, :n].copy(), tangents=buf[:, n:2 * n].copy(),
+                         arc=buf[:, 2 * n].copy(), orientation=buf[:, 2 * n + 1].copy(),
+                         closed=reason == 1, reason=REASONS[reason], rejected=int(rejected)))
+    return out
+
+
+class _Tracer:
+    """The numpy tracer: every active curve advanced one step per :meth:`round`."""
+
+    def __init__(self, mech: Mechanism, targets: TaskTargets, starts: np.ndarray,
+                 periodic: np.ndarray, step: float):
+        C = starts.shape[0]
+        self.mech, self.targets, self.starts, self.periodic = mech, targets, starts, periodic
+        self.step = step
+        _, J0 = task_residuals(mech, starts, targets)
+        self.t0 = null_tangents(J0)
+        _, self.o0 = tangents(J0, self.t0)
+        self.q, self.t, self.o = starts.copy(), self.t0.copy(), self.o0.copy()
+        self.h = np.full(C, min(step, 0.05))
+        self.s = np.zeros(C)
+        self.rejected = np.zeros(C, dtype=int)
+        self.steps = np.zeros(C, dtype=int)
+        self.reason = np.array([""] * C, dtype=object)
+        self.buf = _Buffer()
+        self.ids = np.arange(C)
+        self.buf.add(self.ids, self.q, self.t, self.s, self.o0)
+        self.g_prev = np.zeros(C)  # t0 . (q - q0) on the torus: the section through the start
+        self.left = np.zeros(C, dtype=bool)  # the curve has left the start's neighbourhood
+        self.active = self.ids.copy()
+
+    def round(self, max_length: float, max_steps: int) -> None:
+        """One predictor-corrector step of every active curve (refused steps halve h)."""
+        a, h, step = self.active, self.h, self.step
+        qp = self.q[a] + h[a, None] * self.t[a]
+        qc, Jc, ok, first, contraction = correct(self.mech, self.targets.take(a), qp,
+                                                 self.t[a])
+        tc, oc = tangents(Jc, self.t[a])
+        turn = np.arccos(np.clip(np.einsum("bi,bi->b", tc, self.t[a]), -1.0, 1.0))
         good = ok & (first <= MAX_FIRST_CORRECTION * h[a]) & (contraction <= 0.5) & \
-            (turn <= MAX_TURN) & ((oc == o[a]) | (h[a] <= FLIP_STEP * step))
+            (turn <= MAX_TURN) & ((oc == self.o[a]) | (h[a] <= FLIP_STEP * step))
         bad = a[~good]
         h[bad] *= 0.5
-        rejected[bad] += 1
-        stuck = bad[h[bad] < MIN_STEP]
-        reason[stuck] = "stuck"
-        # accepted steps
+        self.rejected[bad] += 1
+        self.reason[bad[h[bad] < MIN_STEP]] = "stuck"
         acc = a[good]
-        qa, ta, oa = qc[good], tc[good], oc[good]
-        q_prev = q[acc]
-        d0 = difference(qa, starts[acc], periodic)
-        g = np.einsum("bi,bi->b", t0[acc], d0)
-        dist = np.linalg.norm(d0, axis=1)
-        left[acc] |= dist > 4.0 * h[acc]
-        crossing = left[acc] & (g_prev[acc] < 0) & (g >= 0) & \
-            (np.einsum("bi,bi->b", ta, t0[acc]) > 0) & (dist <= 2.0 * step + 4.0 * h[acc])
-        closing = np.zeros(acc.size, dtype=bool)
-        if crossing.any():
-            confirmed = _confirm_closure(mech, targets, acc[crossing], q_prev[crossing],
-                                         starts, t0, periodic)
-            closing[np.flatnonzero(crossing)[confirmed]] = True
-            cid = acc[closing]
-            # the last station is the start itself, on the sheet of the previous station
-            qa[closing] = q_prev[closing] - difference(q_prev[closing], starts[cid], periodic)
-            ta[closing], oa[closing] = t0[cid], o0[cid]
-            reason[cid] = "closed"
-        s[acc] += np.linalg.norm(qa - q_prev, axis=1)
-        q[acc], t[acc], o[acc], g_prev[acc] = qa, ta, oa, g
-        steps[acc] += 1
-        buf.add(acc, qa, ta, s[acc], oa)
+        self._accept(acc, qc[good], tc[good], oc[good])
         # grow or shrink the next step with how easy this one was
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.maximum.reduce([
@@ -293,15 +355,44 @@ def trace(
             ])
         factor = np.clip(1.0 / np.where(ratio > 0, ratio, 0.5), 0.5, 2.0)
         h[acc] = np.minimum(h[acc] * factor, step)
-        reason[acc[(s[acc] >= max_length) & (reason[acc] == "")]] = "length"
-        reason[acc[(steps[acc] >= max_steps) & (reason[acc] == "")]] = "steps"
-        active = ids[reason == ""]
-    out = []
-    for c, (pts, tans, arc, orient) in enumerate(buf.split(C)):
-        out.append(Curve(points=pts, tangents=tans, arc=arc, orientation=orient,
-                         closed=reason[c] == "closed", reason=str(reason[c]),
-                         rejected=int(rejected[c])))
-    return out
+        reason = self.reason
+        reason[acc[(self.s[acc] >= max_length) & (reason[acc] == "")]] = "length"
+        reason[acc[(self.steps[acc] >= max_steps) & (reason[acc] == "")]] = "steps"
+        self.active = self.ids[reason == ""]
+
+    def _accept(self, acc: np.ndarray, qa: np.ndarray, ta: np.ndarray, oa: np.ndarray) -> None:
+        """Take the accepted steps of the curves ``acc``; close those back at their start."""
+        starts, t0, periodic, h = self.starts, self.t0, self.periodic, self.h
+        q_prev = self.q[acc]
+        d0 = difference(qa, starts[acc], periodic)
+        g = np.einsum("bi,bi->b", t0[acc], d0)
+        dist = np.linalg.norm(d0, axis=1)
+        self.left[acc] |= dist > 4.0 * h[acc]
+        crossing = self.left[acc] & (self.g_prev[acc] < 0) & (g >= 0) & \
+            (np.einsum("bi,bi->b", ta, t0[acc]) > 0) & (dist <= 2.0 * self.step + 4.0 * h[acc])
+        if crossing.any():
+            closing = np.zeros(acc.size, dtype=bool)
+            confirmed = _confirm_closure(self.mech, self.targets, acc[crossing],
+                                         q_prev[crossing], starts, t0, periodic)
+            closing[np.flatnonzero(crossing)[confirmed]] = True
+            cid = acc[closing]
+            # the last station is the start itself, on the sheet of the previous station
+            qa[closing] = q_prev[closing] - difference(q_prev[closing], starts[cid], periodic)
+            ta[closing], oa[closing] = t0[cid], self.o0[cid]
+            self.reason[cid] = "closed"
+        self.s[acc] += np.linalg.norm(qa - q_prev, axis=1)
+        self.q[acc], self.t[acc], self.o[acc], self.g_prev[acc] = qa, ta, oa, g
+        self.steps[acc] += 1
+        self.buf.add(acc, qa, ta, self.s[acc], oa)
+
+    def curves(self) -> list[Curve]:
+        """One :class:`Curve` per start, in order."""
+        out = []
+        for c, (pts, tans, arc, orient) in enumerate(self.buf.split(len(self.ids))):
+            out.append(Curve(points=pts, tangents=tans, arc=arc, orientation=orient,
+                             closed=self.reason[c] == "closed", reason=str(self.reason[c]),
+                             rejected=int(self.rejected[c])))
+        return out
 
 
 def _confirm_closure(

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets, task_residuals
+from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_residuals
 
 #: Residual norm (metres and radians) at which a pair has converged.
 IK_TOL = 1e-12
@@ -54,10 +55,19 @@ def solve_ik(
 
     Returns:
         An :class:`IKSolution`; pairs that did not reach ``tol`` keep their best point.
+        Compiled pair by pair (:func:`fault_tolerance.batch.numba_trace.ik_batch`) when the
+        engine is; the same iteration.
     """
     q = np.array(seeds, dtype=float, copy=True)
     B, _n = q.shape
     idx = np.zeros(B, dtype=int) if len(targets) == 1 and B > 1 else np.arange(B)
+    task = compiled_task(mech)
+    if task is not None:
+        err = np.empty(B)
+        it = compiled.trace_kernels()[0].ik_batch(
+            task, *target_rows(targets.take(idx), B), q, float(tol), int(max_iter),
+            _NEWTON_ZONE, err) if B else 0
+        return IKSolution(q=q, error=err, converged=err <= tol, iterations=int(it))
     e, J = task_residuals(mech, q, targets.take(idx))
     err = np.linalg.norm(e, axis=1)
     lam = np.full(B, 1e-2)

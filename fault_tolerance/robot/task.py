@@ -214,6 +214,35 @@ def inverse_left_jacobian(phi: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Task spaces in the order of the compiled residual's task number
+#: (:data:`fault_tolerance.batch.numba_task.TASKS`).
+TASK_NUMBERS = {name: i for i, name in enumerate(
+    ("spatial", "position", "orientation", "planar", "planar-position"))}
+
+
+def compiled_task(mech: Mechanism) -> tuple | None:
+    """The compiled residual's constants of ``mech`` (plan, tip rotation, task, rows), or None.
+
+    None when the manifold engine runs in numpy (:func:`fault_tolerance.batch.compiled.
+    engine_compiled`) or the mechanism has no vectorized chain.
+    """
+    from fault_tolerance.batch import compiled
+
+    if not mech.has_kinematics or mech.chain is None or not compiled.engine_compiled():
+        return None
+    chain = mech.chain
+    plan = (*(compiled._arg(a, a.dtype) for a in chain.arrays[:8]), int(chain.arrays[8]))
+    return (plan, compiled._arg(chain.plan.tip_rotation), TASK_NUMBERS[mech.task],
+            np.array(mech.task_rows, dtype=np.int64))
+
+
+def target_rows(targets: TaskTargets, B: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(positions (B, 3), rotations (B, 3, 3), angles (B,)) of B rows (one target broadcast)."""
+    return (np.ascontiguousarray(np.broadcast_to(targets.positions, (B, 3)), dtype=float),
+            np.ascontiguousarray(np.broadcast_to(targets.rotations, (B, 3, 3)), dtype=float),
+            np.ascontiguousarray(np.broadcast_to(targets.angles, (B,)), dtype=float))
+
+
 def task_residuals(
     mech: Mechanism, qs: np.ndarray, targets: TaskTargets, method: str | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -221,7 +250,12 @@ def task_residuals(
 
     Row b pairs configuration ``qs[b]`` with target ``targets`` row b (one target is
     broadcast to every configuration). Units: metres for positions, radians for angles.
+    Compiled (:mod:`fault_tolerance.batch.numba_task`) when the manifold engine is and
+    ``method`` is None; ``method`` ("chain", "pinocchio") forces the numpy reference.
     """
+    task = compiled_task(mech) if method is None else None
+    if task is not None:
+        return _compiled_residuals(task, mech, qs, targets)
     R, p, J = mech.tip_kinematics(qs, method=method)
     B = R.shape[0]
     tgt_p = np.broadcast_to(targets.positions, (B, 3))
@@ -242,6 +276,19 @@ def task_residuals(
     if task == "spatial":
         return np.concatenate([p - tgt_p, phi], axis=1), Jr
     return phi, Jr
+
+
+def _compiled_residuals(task: tuple, mech: Mechanism, qs: np.ndarray,
+                        targets: TaskTargets) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`task_residuals` by the compiled residual."""
+    from fault_tolerance.batch import compiled
+
+    arr = compiled._arg(mech.check_qs(qs))
+    B = arr.shape[0]
+    e, J = np.empty((B, mech.m)), np.empty((B, mech.m, mech.n))
+    if B:
+        compiled.trace_kernels()[0].residual_batch(task, *target_rows(targets, B), arr, e, J)
+    return e, J
 
 
 def task_coordinates(mech: Mechanism, qs: Any) -> np.ndarray:

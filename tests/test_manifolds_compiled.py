@@ -1,0 +1,108 @@
+"""The compiled manifold engine (batch/numba_task, numba_trace, numba_curve) against numpy.
+
+The numpy engine is the reference: the compiled residual and Jacobian agree to rounding
+for every task space, the corrector and the IK converge to the same points (to the
+corrector's tolerance), and traced curves have the same stations (count, closure, reason)
+at the same places to ~1e-8 (both stop Newton at a residual of 1e-12, from iterates that
+differ by rounding).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fault_tolerance.batch import compiled
+from fault_tolerance.manifolds import continuation, ik
+from fault_tolerance.manifolds.engine import self_motions
+from fault_tolerance.robot.task import task_coordinates, task_residuals, task_targets
+
+pytestmark = [pytest.mark.skipif(not compiled.available(), reason="numba is not installed"),
+              pytest.mark.slow]
+
+
+def _both(fn):
+    """(numpy result, compiled result) of ``fn()``."""
+    with compiled.use_kernel("numpy"):
+        want = fn()
+    with compiled.use_kernel("numba"):
+        got = fn()
+    return want, got
+
+
+@pytest.mark.parametrize("task", ["spatial", "position", "orientation"])
+def test_compiled_residual_is_the_numpy_residual(panda, task):
+    mech = panda.with_task(task)
+    rng = np.random.default_rng(1)
+    Q = rng.uniform(-np.pi, np.pi, size=(300, 7))
+    X = task_coordinates(mech, rng.uniform(-np.pi, np.pi, size=(300, 7)))
+    tg = task_targets(mech, X)
+    (e0, J0), (e1, J1) = _both(lambda: task_residuals(mech, Q, tg))
+    np.testing.assert_allclose(e1, e0, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(J1, J0, atol=1e-12, rtol=0)
+    # near pi the log's axis comes from the symmetric part: the targets rotated by ~pi
+    near = task_targets(mech, task_coordinates(mech, Q) + np.r_[[0.0] * (X.shape[1] - 3),
+                                                                [np.pi - 1e-3, 0.0, 0.0]])
+    (e0, _), (e1, _) = _both(lambda: task_residuals(mech, Q, near))
+    np.testing.assert_allclose(e1, e0, atol=1e-10, rtol=0)
+
+
+def test_compiled_planar_residual(table2):
+    mech = table2.with_task("planar")
+    rng = np.random.default_rng(2)
+    Q = rng.uniform(-np.pi, np.pi, size=(200, mech.n))
+    tg = task_targets(mech, task_coordinates(mech, rng.uniform(-3, 3, size=(200, mech.n))))
+    (e0, J0), (e1, J1) = _both(lambda: task_residuals(mech, Q, tg))
+    np.testing.assert_allclose(e1, e0, atol=1e-12, rtol=0)
+    np.testing.assert_allclose(J1, J0, atol=1e-12, rtol=0)
+
+
+def test_compiled_ik_and_corrector_reach_the_same_points(panda):
+    rng = np.random.default_rng(3)
+    X = task_coordinates(panda, rng.uniform(panda.lower, panda.upper, size=(4, 7)))
+    tg = task_targets(panda, np.repeat(X, 16, axis=0))
+    seeds = rng.uniform(-np.pi, np.pi, size=(64, 7))
+    a, b = _both(lambda: ik.solve_ik(panda, seeds, tg))
+    np.testing.assert_array_equal(b.converged, a.converged)
+    both = a.converged & b.converged
+    assert both.mean() > 0.5
+    np.testing.assert_allclose(b.q[both], a.q[both], atol=1e-8)
+    assert (b.error[both] <= ik.IK_TOL).all()
+    # the corrector from a perturbed point on the plane normal to a random direction
+    q0 = a.q[both]
+    normal = rng.normal(size=q0.shape)
+    qp = q0 + 1e-3 * rng.normal(size=q0.shape)
+    sub = tg.take(np.flatnonzero(both))
+    r0, r1 = _both(lambda: continuation.correct(panda, sub, qp, normal))
+    np.testing.assert_array_equal(r1[2], r0[2])
+    np.testing.assert_allclose(r1[0], r0[0], atol=1e-9)
+    np.testing.assert_allclose(r1[1], r0[1], atol=1e-9)
+    np.testing.assert_allclose(r1[3], r0[3], rtol=1e-6, atol=1e-12)
+
+
+def test_compiled_curves_have_the_numpy_stations(panda):
+    """Whole manifolds of Panda pose targets: the same components, the same number of
+    stations, closure and reason, the stations within 1e-8, the critical points and
+    joint ranges alike."""
+    rng = np.random.default_rng(4)
+    X = task_coordinates(panda, rng.uniform(panda.lower, panda.upper, size=(3, 7)))
+    want, got = _both(lambda: self_motions(panda, X))
+    for w, g in zip(want, got):
+        assert len(g.components) == len(w.components)
+        for cw, cg in zip(w.components, g.components):
+            assert cg.points.shape == cw.points.shape
+            assert (cg.closed, cg.reason) == (cw.closed, cw.reason)
+            d = (cg.points - cw.points + np.pi) % (2 * np.pi) - np.pi
+            assert np.abs(d).max() < 1e-8
+            np.testing.assert_allclose(cg.arc, cw.arc, atol=1e-8)
+            assert len(cg.critical) == len(cw.critical)
+
+            def order(points):  # points of two joints at one arc may swap by rounding
+                return sorted(points, key=lambda c: (round(c.arc, 6), c.joint))
+
+            for pg, pw in zip(order(cg.critical), order(cw.critical)):
+                assert pg.joint == pw.joint
+                assert abs(pg.value - pw.value) < 1e-8
+            for rg, rw in zip(cg.ranges, cw.ranges):
+                assert rg.full == rw.full
+                assert abs(rg.lower - rw.lower) < 1e-8 and abs(rg.upper - rw.upper) < 1e-8
