@@ -71,6 +71,16 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         free_swinging_jacobian,
         free_swinging_rho,
     )
+    from fault_tolerance.manifolds.engine import self_motion, self_motions
+    from fault_tolerance.manifolds.reach import SingularTarget, UnreachableTarget
+    from fault_tolerance.manifolds.result import (
+        BestLevel,
+        Component,
+        CriticalPoint,
+        JointRange,
+        Run,
+        SelfMotion,
+    )
     from fault_tolerance.mapping import MapResult, map
     from fault_tolerance.ranking import RankResult, rank
     from fault_tolerance.robot.evaluate import analyze_mechanism
@@ -125,6 +135,16 @@ _LAZY: dict[str, str] = {
     "failure_probabilities": "fault_tolerance.failures",
     "free_swinging_jacobian": "fault_tolerance.failures",
     "free_swinging_rho": "fault_tolerance.failures",
+    "self_motion": "fault_tolerance.manifolds.engine",
+    "self_motions": "fault_tolerance.manifolds.engine",
+    "SingularTarget": "fault_tolerance.manifolds.reach",
+    "UnreachableTarget": "fault_tolerance.manifolds.reach",
+    "BestLevel": "fault_tolerance.manifolds.result",
+    "Component": "fault_tolerance.manifolds.result",
+    "CriticalPoint": "fault_tolerance.manifolds.result",
+    "JointRange": "fault_tolerance.manifolds.result",
+    "Run": "fault_tolerance.manifolds.result",
+    "SelfMotion": "fault_tolerance.manifolds.result",
     "MapResult": "fault_tolerance.mapping",
     "map": "fault_tolerance.mapping",
     "RankResult": "fault_tolerance.ranking",
@@ -161,7 +181,10 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "BestLevel",
+    "Component",
     "ConfigurationError",
+    "CriticalPoint",
     "DHTable",
     "Design",
     "DesignError",
@@ -173,6 +196,7 @@ __all__ = [
     "FreeLevel",
     "InputError",
     "JointNotFound",
+    "JointRange",
     "MapResult",
     "Mechanism",
     "ModelError",
@@ -181,13 +205,17 @@ __all__ = [
     "ProblemTooLarge",
     "RankResult",
     "Report",
+    "Run",
     "SearchError",
     "SearchResult",
+    "SelfMotion",
     "SingularConfigurationError",
+    "SingularTarget",
     "SourceNotFound",
     "TableFormatError",
     "TheoryReport",
     "TradeoffCurve",
+    "UnreachableTarget",
     "ViewScene",
     "ViewerError",
     "WorstCase",
@@ -221,6 +249,8 @@ __all__ = [
     "rho_squared_jacobian",
     "robot_names",
     "search",
+    "self_motion",
+    "self_motions",
     "singular_mask",
     "struts_from_jacobian",
     "subsets",

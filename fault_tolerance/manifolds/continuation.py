@@ -246,6 +246,93 @@ class _Buffer:
         return [tuple(c[bounds[i]:bounds[i + 1]] for c in cols) for i in range(count)]
 
 
+@dataclass(eq=False)
+class _Trace:
+    """The state of C curves being traced (every array has C rows)."""
+
+    starts: np.ndarray
+    t0: np.ndarray
+    o0: np.ndarray
+    q: np.ndarray
+    t: np.ndarray
+    o: np.ndarray
+    h: np.ndarray
+    s: np.ndarray
+    rejected: np.ndarray
+    steps: np.ndarray
+    reason: np.ndarray
+    g_prev: np.ndarray  # t0 . (q - q0) on the torus: the section through the start
+    left: np.ndarray  # the curve has left the start's neighbourhood
+    buf: _Buffer
+
+
+def _begin(mech: Mechanism, targets: TaskTargets, starts: np.ndarray, step: float) -> _Trace:
+    """The state at the starts: tangents oriented by det [J; t^T] > 0, a first small step."""
+    C = starts.shape[0]
+    _, J0 = task_residuals(mech, starts, targets)
+    t0 = null_tangents(J0)
+    _, o0 = tangents(J0, t0)
+    st = _Trace(starts=starts, t0=t0, o0=o0, q=starts.copy(), t=t0.copy(), o=o0.copy(),
+                h=np.full(C, min(step, 0.05)), s=np.zeros(C), rejected=np.zeros(C, dtype=int),
+                steps=np.zeros(C, dtype=int), reason=np.array([""] * C, dtype=object),
+                g_prev=np.zeros(C), left=np.zeros(C, dtype=bool), buf=_Buffer())
+    st.buf.add(np.arange(C), st.q, st.t, st.s, o0)
+    return st
+
+
+def _advance(mech: Mechanism, targets: TaskTargets, st: _Trace, a: np.ndarray,
+             periodic: np.ndarray, step: float) -> None:
+    """One predictor-corrector step of the active curves ``a``: accept or halve each."""
+    qp = st.q[a] + st.h[a, None] * st.t[a]
+    qc, Jc, ok, first, contraction = correct(mech, targets.take(a), qp, st.t[a])
+    tc, oc = tangents(Jc, st.t[a])
+    turn = np.arccos(np.clip(np.einsum("bi,bi->b", tc, st.t[a]), -1.0, 1.0))
+    good = ok & (first <= MAX_FIRST_CORRECTION * st.h[a]) & (contraction <= 0.5) & \
+        (turn <= MAX_TURN) & ((oc == st.o[a]) | (st.h[a] <= FLIP_STEP * step))
+    bad = a[~good]
+    st.h[bad] *= 0.5
+    st.rejected[bad] += 1
+    st.reason[bad[st.h[bad] < MIN_STEP]] = "stuck"
+    acc = a[good]
+    _accept(mech, targets, st, acc, qc[good], tc[good], oc[good], periodic, step)
+    # grow or shrink the next step with how easy this one was
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.maximum.reduce([
+            np.sqrt(first[good] / (0.1 * st.h[acc])),
+            np.sqrt(contraction[good] / 0.1),
+            turn[good] / (0.3 * MAX_TURN),
+        ])
+    factor = np.clip(1.0 / np.where(ratio > 0, ratio, 0.5), 0.5, 2.0)
+    st.h[acc] = np.minimum(st.h[acc] * factor, step)
+
+
+def _accept(mech: Mechanism, targets: TaskTargets, st: _Trace, acc: np.ndarray,
+            qa: np.ndarray, ta: np.ndarray, oa: np.ndarray, periodic: np.ndarray,
+            step: float) -> None:
+    """Take the accepted steps of curves ``acc``; a step over the start's section closes."""
+    q_prev = st.q[acc]
+    d0 = difference(qa, st.starts[acc], periodic)
+    g = np.einsum("bi,bi->b", st.t0[acc], d0)
+    dist = np.linalg.norm(d0, axis=1)
+    st.left[acc] |= dist > 4.0 * st.h[acc]
+    crossing = st.left[acc] & (st.g_prev[acc] < 0) & (g >= 0) & \
+        (np.einsum("bi,bi->b", ta, st.t0[acc]) > 0) & (dist <= 2.0 * step + 4.0 * st.h[acc])
+    if crossing.any():
+        confirmed = _confirm_closure(mech, targets, acc[crossing], q_prev[crossing],
+                                     st.starts, st.t0, periodic)
+        closing = np.zeros(acc.size, dtype=bool)
+        closing[np.flatnonzero(crossing)[confirmed]] = True
+        cid = acc[closing]
+        # the last station is the start itself, on the sheet of the previous station
+        qa[closing] = q_prev[closing] - difference(q_prev[closing], st.starts[cid], periodic)
+        ta[closing], oa[closing] = st.t0[cid], st.o0[cid]
+        st.reason[cid] = "closed"
+    st.s[acc] += np.linalg.norm(qa - q_prev, axis=1)
+    st.q[acc], st.t[acc], st.o[acc], st.g_prev[acc] = qa, ta, oa, g
+    st.steps[acc] += 1
+    st.buf.add(acc, qa, ta, st.s[acc], oa)
+
+
 def trace(
     mech: Mechanism,
     targets: TaskTargets,
@@ -273,10 +360,23 @@ def trace(
     task = compiled_task(mech)
     if task is not None:
         return _trace_compiled(task, targets, starts, periodic, step, max_length, max_steps)
-    tracer = _Tracer(mech, targets, starts, periodic, step)
-    while tracer.active.size:
-        tracer.round(max_length, max_steps)
-    return tracer.curves()
+    C = starts.shape[0]
+    st = _begin(mech, targets, starts, step)
+    active = np.arange(C)
+    while active.size:
+        _advance(mech, targets, st, active, periodic, step)
+        st.reason[active[(st.s[active] >= max_length) & (st.reason[active] == "")]] = "length"
+        st.reason[active[(st.steps[active] >= max_steps) & (st.reason[active] == "")]] = "steps"
+        active = np.flatnonzero(st.reason == "")
+    reason, rejected, buf = st.reason, st.rejected, st.buf
+    out = []
+    for c, (pts, tans, arc, orient) in enumerate(buf.split(C)):
+        out.append(Curve(points=pts, tangents=tans, arc=arc, orientation=orient,
+                         closed=reason[c] == "closed", reason=str(reason[c]),
+                         rejected=int(rejected[c])))
+    return out
+
+
 
 
 #: The constants of the compiled trace, in the order of
@@ -304,95 +404,6 @@ def _trace_compiled(task: tuple, targets: TaskTargets, starts: np.ndarray,
                          arc=buf[:, 2 * n].copy(), orientation=buf[:, 2 * n + 1].copy(),
                          closed=reason == 1, reason=REASONS[reason], rejected=int(rejected)))
     return out
-
-
-class _Tracer:
-    """The numpy tracer: every active curve advanced one step per :meth:`round`."""
-
-    def __init__(self, mech: Mechanism, targets: TaskTargets, starts: np.ndarray,
-                 periodic: np.ndarray, step: float):
-        C = starts.shape[0]
-        self.mech, self.targets, self.starts, self.periodic = mech, targets, starts, periodic
-        self.step = step
-        _, J0 = task_residuals(mech, starts, targets)
-        self.t0 = null_tangents(J0)
-        _, self.o0 = tangents(J0, self.t0)
-        self.q, self.t, self.o = starts.copy(), self.t0.copy(), self.o0.copy()
-        self.h = np.full(C, min(step, 0.05))
-        self.s = np.zeros(C)
-        self.rejected = np.zeros(C, dtype=int)
-        self.steps = np.zeros(C, dtype=int)
-        self.reason = np.array([""] * C, dtype=object)
-        self.buf = _Buffer()
-        self.ids = np.arange(C)
-        self.buf.add(self.ids, self.q, self.t, self.s, self.o0)
-        self.g_prev = np.zeros(C)  # t0 . (q - q0) on the torus: the section through the start
-        self.left = np.zeros(C, dtype=bool)  # the curve has left the start's neighbourhood
-        self.active = self.ids.copy()
-
-    def round(self, max_length: float, max_steps: int) -> None:
-        """One predictor-corrector step of every active curve (refused steps halve h)."""
-        a, h, step = self.active, self.h, self.step
-        qp = self.q[a] + h[a, None] * self.t[a]
-        qc, Jc, ok, first, contraction = correct(self.mech, self.targets.take(a), qp,
-                                                 self.t[a])
-        tc, oc = tangents(Jc, self.t[a])
-        turn = np.arccos(np.clip(np.einsum("bi,bi->b", tc, self.t[a]), -1.0, 1.0))
-        good = ok & (first <= MAX_FIRST_CORRECTION * h[a]) & (contraction <= 0.5) & \
-            (turn <= MAX_TURN) & ((oc == self.o[a]) | (h[a] <= FLIP_STEP * step))
-        bad = a[~good]
-        h[bad] *= 0.5
-        self.rejected[bad] += 1
-        self.reason[bad[h[bad] < MIN_STEP]] = "stuck"
-        acc = a[good]
-        self._accept(acc, qc[good], tc[good], oc[good])
-        # grow or shrink the next step with how easy this one was
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.maximum.reduce([
-                np.sqrt(first[good] / (0.1 * h[acc])),
-                np.sqrt(contraction[good] / 0.1),
-                turn[good] / (0.3 * MAX_TURN),
-            ])
-        factor = np.clip(1.0 / np.where(ratio > 0, ratio, 0.5), 0.5, 2.0)
-        h[acc] = np.minimum(h[acc] * factor, step)
-        reason = self.reason
-        reason[acc[(self.s[acc] >= max_length) & (reason[acc] == "")]] = "length"
-        reason[acc[(self.steps[acc] >= max_steps) & (reason[acc] == "")]] = "steps"
-        self.active = self.ids[reason == ""]
-
-    def _accept(self, acc: np.ndarray, qa: np.ndarray, ta: np.ndarray, oa: np.ndarray) -> None:
-        """Take the accepted steps of the curves ``acc``; close those back at their start."""
-        starts, t0, periodic, h = self.starts, self.t0, self.periodic, self.h
-        q_prev = self.q[acc]
-        d0 = difference(qa, starts[acc], periodic)
-        g = np.einsum("bi,bi->b", t0[acc], d0)
-        dist = np.linalg.norm(d0, axis=1)
-        self.left[acc] |= dist > 4.0 * h[acc]
-        crossing = self.left[acc] & (self.g_prev[acc] < 0) & (g >= 0) & \
-            (np.einsum("bi,bi->b", ta, t0[acc]) > 0) & (dist <= 2.0 * self.step + 4.0 * h[acc])
-        if crossing.any():
-            closing = np.zeros(acc.size, dtype=bool)
-            confirmed = _confirm_closure(self.mech, self.targets, acc[crossing],
-                                         q_prev[crossing], starts, t0, periodic)
-            closing[np.flatnonzero(crossing)[confirmed]] = True
-            cid = acc[closing]
-            # the last station is the start itself, on the sheet of the previous station
-            qa[closing] = q_prev[closing] - difference(q_prev[closing], starts[cid], periodic)
-            ta[closing], oa[closing] = t0[cid], self.o0[cid]
-            self.reason[cid] = "closed"
-        self.s[acc] += np.linalg.norm(qa - q_prev, axis=1)
-        self.q[acc], self.t[acc], self.o[acc], self.g_prev[acc] = qa, ta, oa, g
-        self.steps[acc] += 1
-        self.buf.add(acc, qa, ta, self.s[acc], oa)
-
-    def curves(self) -> list[Curve]:
-        """One :class:`Curve` per start, in order."""
-        out = []
-        for c, (pts, tans, arc, orient) in enumerate(self.buf.split(len(self.ids))):
-            out.append(Curve(points=pts, tangents=tans, arc=arc, orientation=orient,
-                             closed=self.reason[c] == "closed", reason=str(self.reason[c]),
-                             rejected=int(self.rejected[c])))
-        return out
 
 
 def _confirm_closure(
