@@ -17,6 +17,9 @@ In one process, on one core (BLAS single-threaded), each line with the goal of i
    station from the closed-form manifold. Goal: matched to 1e-9 on 10^4 targets.
 
 ``--quick``: 5 single targets, 100 together, 10^3 oracle targets (a smoke run, not the goals).
+Rows 1 and 2 run for both engines in the same process, the compiled one (issue 26: the
+corrector, tangents, tracing and IK in numba) and the numpy one (the reference);
+``--kernel numba|numpy`` runs one.
 """
 
 from __future__ import annotations
@@ -149,17 +152,27 @@ def main() -> int:
     parser.add_argument("--single", type=int, help="targets one at a time (default 20)")
     parser.add_argument("--batch", type=int, help="targets traced together (default 1000)")
     parser.add_argument("--oracle", type=int, help="planar 3R oracle targets (default 10^4)")
+    parser.add_argument("--kernel", choices=("numba", "numpy"),
+                        help="one engine only (default: both, the compiled one first)")
     args = parser.parse_args()
     n_single = args.single or (5 if args.quick else 20)
     n_batch = args.batch or (100 if args.quick else 1000)
     n_oracle = args.oracle or (1000 if args.quick else 10_000)
     print(f"fault-tolerance {ft.__version__}, one core (OPENBLAS_NUM_THREADS="
           f"{os.environ['OPENBLAS_NUM_THREADS']})")
-    for name in ("table2-7r", "panda"):
-        single(name, n_single)
-    for name in ("table2-7r", "panda"):
-        batch(name, n_batch)
-    oracle(n_oracle)
+    from fault_tolerance.batch import compiled
+
+    kernels = [args.kernel] if args.kernel else (
+        ["numba", "numpy"] if compiled.available() else ["numpy"])
+    for kernel in kernels:
+        with compiled.use_kernel(kernel):
+            print(f"engine: {kernel}")
+            for name in ("table2-7r", "panda"):
+                single(name, n_single)
+            for name in ("table2-7r", "panda"):
+                batch(name, n_batch)
+    with compiled.use_kernel(kernels[0]):
+        oracle(n_oracle)
     return 0
 
 
