@@ -17,6 +17,10 @@ Run: ``.venv/bin/python benchmarks/bench_map.py [--quick] [--samples N] [--big N
 4. Memory: a ``--big``-sample in-process map in a child process; its peak RSS
    (``ru_maxrss``). Goal: < 500 MB.
 
+5. Whole processes (issue 26): the CPU time (user + system, ``RUSAGE_CHILDREN``) of
+   ``fault-tolerance analyze panda --json`` and of ``map panda`` with 10^4 and 10^6 samples,
+   start-up included. Goals: <= 0.6 s, <= 0.8 s and <= 2.5 s.
+
 ``--quick`` uses 10^5 samples for 2 and 10^6 for 3 and 4 (a smoke run, not the goals).
 BLAS runs single-threaded (as in Dask workers), so "in process" is one core.
 """
@@ -94,6 +98,27 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, time.perf_count
 """
 
 
+def whole_process(argv: list[str]) -> float:
+    """CPU seconds (user + system) of one ``fault-tolerance`` process, start-up included."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run([sys.executable, "-m", "fault_tolerance", *argv], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def processes() -> None:
+    """Row 5: whole-process CPU of analyze and of two maps (the best of three runs)."""
+    for argv, goal in ((["analyze", "panda", "--json"], 0.6),
+                       (["map", "panda", "--samples", "10000", "--json"], 0.8),
+                       (["map", "panda", "--samples", "1000000", "--json"], 2.5)):
+        cpu = min(whole_process(argv) for _ in range(3))
+        print(f"whole process: fault-tolerance {' '.join(argv)}: {cpu:.2f} s CPU "
+              f"({'met' if cpu <= goal else 'NOT met'}: goal <= {goal} s)")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -102,7 +127,11 @@ def main() -> int:
     parser.add_argument("--baseline", type=int, default=2000)
     parser.add_argument("--skip-workers", action="store_true")
     parser.add_argument("--skip-memory", action="store_true")
+    parser.add_argument("--processes", action="store_true", help="only row 5")
     args = parser.parse_args()
+    if args.processes:
+        processes()
+        return 0
     samples = args.samples or (100_000 if args.quick else 1_000_000)
     big = args.big or (1_000_000 if args.quick else 10_000_000)
 
@@ -152,6 +181,7 @@ def main() -> int:
         peak, secs = float(out[0]), float(out[1])
         print(f"memory: {big:,}-sample in-process map peak RSS {peak:.0f} MB in {secs:.1f} s "
               f"({'met' if peak < 500 else 'NOT met'}: goal < 500 MB)")
+    processes()
     return 0
 
 

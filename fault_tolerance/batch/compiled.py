@@ -328,6 +328,7 @@ _NO_PLAN = (np.zeros((2, 3)), np.zeros((1, 3, 3)), np.zeros(1, dtype=np.bool_),
             np.ones(1, dtype=np.bool_), np.zeros(1, dtype=np.int64), 2)
 _NO_Q = np.zeros((2, 0))
 _NO_TIPS = np.zeros((0, 3))
+_NO_POST = np.zeros((0, 1))
 
 
 def worst_case_stack(jacobians: np.ndarray, max_failures: int, singular_values: bool = True,
@@ -340,6 +341,30 @@ def worst_case_stack(jacobians: np.ndarray, max_failures: int, singular_values: 
         singular_values: compute sigma_min(J) (else NaN).
         threads: run on numba's threads (False: in the calling thread only).
     """
+    return _stack(jacobians, max_failures, singular_values, threads, None)[0]
+
+
+def worst_case_and_deletions(jacobians: np.ndarray, max_failures: int,
+                             threads: bool = True) -> tuple[WorstCase, np.ndarray]:
+    """:func:`worst_case_stack` and sigma_min(J_-i) (B, n) of every deleted column i.
+
+    The deletions are :func:`fault_tolerance.batch.deletion.deleted_sigma_min`'s, compiled
+    (:mod:`fault_tolerance.batch.numba_deletion`); members the compiled kernel flags get
+    both from numpy.
+    """
+    from fault_tolerance.batch.deletion import deleted_sigma_min
+
+    J = _arg(jacobians)
+    post = np.empty((J.shape[0], J.shape[2]))
+    wc, bad = _stack(J, max_failures, True, threads, post)
+    if bad.size:
+        post[bad] = deleted_sigma_min(J[bad])
+    return wc, post
+
+
+def _stack(jacobians: np.ndarray, max_failures: int, singular_values: bool, threads: bool,
+           post: np.ndarray | None) -> tuple[WorstCase, np.ndarray]:
+    """(:class:`WorstCase`, the flagged members) of a stack; ``post`` filled when given."""
     J = _arg(jacobians)
     B, m, n = J.shape
     K = int(max_failures)
@@ -348,9 +373,11 @@ def worst_case_stack(jacobians: np.ndarray, max_failures: int, singular_values: 
         fused = _modules().fused
         with _threads(threads):
             fused(J, _NO_PLAN, _NO_Q, _NO_Q, _NO_Q, np.arange(m, dtype=np.int64), np.ones(n), K,
-                  bool(singular_values), *_subsets(n, K), _groups(B), *outs, _NO_TIPS)
+                  bool(singular_values), *_subsets(n, K), _groups(B), *outs, _NO_TIPS,
+                  _NO_POST if post is None else post)
+    bad = np.flatnonzero(outs[-1])
     return _finish(outs, n, m, K, singular_values, lambda idx: worst_case_batch_last(
-        np.moveaxis(J[idx], 0, -1), K, singular_values))
+        np.moveaxis(J[idx], 0, -1), K, singular_values)), bad
 
 
 def worst_case_chain(plan: tuple, cos_sin: tuple[np.ndarray, np.ndarray], qs: np.ndarray,
@@ -383,7 +410,7 @@ def worst_case_chain(plan: tuple, cos_sin: tuple[np.ndarray, np.ndarray], qs: np
         fused = _modules().fused
         with _threads(threads):
             fused(_NO_STACK, plan, cs, sn, _arg(qs.T), _arg(rows, np.int64), _arg(scale),
-                  K, bool(singular_values), *_subsets(n, K), _groups(B), *outs, P)
+                  K, bool(singular_values), *_subsets(n, K), _groups(B), *outs, P, _NO_POST)
     return _finish(outs, n, len(rows), K, singular_values, redo), (P if tips else None)
 
 
@@ -392,7 +419,7 @@ def _warm(fused: Any) -> None:
     J = np.array([[[1.0, 0.0, 0.5], [0.0, 1.0, 0.25]]] * 2)
     outs = _outputs(2, 3, 1)
     fused(J, _NO_PLAN, _NO_Q, _NO_Q, _NO_Q, np.arange(2, dtype=np.int64), np.ones(3), 1, True,
-          *_subsets(3, 1), 1, *outs, _NO_TIPS)
+          *_subsets(3, 1), 1, *outs, _NO_TIPS, np.empty((2, 3)))
     if len(fused.signatures) != 1:  # pragma: no cover - a second type would be compiled
         raise RuntimeError(f"the compiled kernel has {len(fused.signatures)} signatures")
 
@@ -400,4 +427,4 @@ def _warm(fused: Any) -> None:
 __all__ = ["COMPILED_CHUNK", "COMPILED_MAX_LEVEL", "COMPILED_MAX_ROWS", "COMPILED_MIN_BATCH",
            "ENV", "KERNELS", "available", "compiled_for", "engine_compiled", "kernel_setting",
            "prepare", "set_kernel", "set_notice", "trace_kernels", "use_kernel",
-           "worst_case_chain", "worst_case_stack"]
+           "worst_case_and_deletions", "worst_case_chain", "worst_case_stack"]

@@ -12,12 +12,13 @@ import numpy as np
 from numba import njit, prange
 
 from fault_tolerance.batch.numba_chain import chain_block
+from fault_tolerance.batch.numba_deletion import deletion_work
 from fault_tolerance.batch.numba_kernel import _JIT, LANES, _work, kernel_block, stack_block
 
 
 @njit(**_JIT)
 def _group(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
-           sigma, w, flag, tips):
+           sigma, w, flag, tips, post):
     """Blocks g * per .. (g + 1) * per - 1 (one thread's share), from J or from the chain."""
     n = J.shape[2] if J.shape[0] else plan[8]
     m = rows.shape[0]
@@ -25,6 +26,7 @@ def _group(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, w
     B = worst.shape[0]
     blocks = (B + LANES - 1) // LANES
     work = _work(m, n, K)
+    dwork = deletion_work(m if post.shape[0] else 1, n if post.shape[0] else 1)
     W = np.empty((m, n, LANES))
     R = np.empty((3, 3, LANES))
     T = np.empty((3, 3, LANES))
@@ -42,21 +44,23 @@ def _group(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, w
                 for i in range(3):
                     for b in range(nb):
                         tips[lo + b, i] = p[i, b]
-        kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, w, flag)
+        kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, w, flag,
+                     post, dwork)
 
 
 @njit(parallel=True, **_JIT)
 def fused(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, groups, worst, which, rho1,
-          sigma, w, flag, tips):
+          sigma, w, flag, tips, post):
     """The kernel on B members (the rows of the outputs), threaded over ``groups``.
 
     The Jacobians are J (B, m, n) when it has members, else the chain's (``plan`` of
     :func:`fault_tolerance.robot.chain.plan_arrays`; ``cs``, ``sn``, ``qT`` (n, B) cos q,
     sin q, q; ``rows`` the task rows, ``scale`` the column factors). ``tips`` (B, 3)
-    receives the tip positions when it has rows.
+    receives the tip positions when it has rows, ``post`` (B, n) sigma_min(J_-i) of every
+    deleted column when it has rows.
     """
     B = worst.shape[0]
     per = ((B + LANES - 1) // LANES + groups - 1) // groups
     for g in prange(groups):
         _group(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
-               sigma, w, flag, tips)
+               sigma, w, flag, tips, post)

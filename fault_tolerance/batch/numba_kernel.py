@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from fault_tolerance.batch.factor import HUGE_ROW, TINY_ROW
+from fault_tolerance.batch.numba_deletion import deletions_block
 from fault_tolerance.batch.numba_sigma import _JIT, LANES, MS, sigma_block
 from fault_tolerance.core.numerics import MINOR_EPS, RANK_RTOL
 
@@ -208,8 +209,13 @@ def _work(m, n, K):
 
 
 @njit(**_JIT)
-def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, w, flag):
-    """Every output of members lo .. lo + nb - 1 from their Jacobians in W (m, n, L), in place."""
+def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, w, flag,
+                 post, dwork):
+    """Every output of members lo .. lo + nb - 1 from their Jacobians in W (m, n, L), in place.
+
+    ``post`` (B, n) with rows: also sigma_min(J_-i) of every deleted column
+    (:mod:`.numba_deletion`, with the work ``dwork``).
+    """
     nr, piv, tau, a, acc, N, diag, P, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = work
     plain = _householder(W, nb, nr, piv, tau, a, acc)
     _rank_and_w(nb, nr, piv, plain, RANK_RTOL, flag, w, lo)
@@ -218,6 +224,9 @@ def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, 
     if sv:
         sigma_block(W, a, nb, flag, lo, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, tw,
                     kb, acc)
+    if post.shape[0]:
+        deletions_block(W, a, tau, diag, nb, lo, flag, post, dwork,
+                        (X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb), acc)
 
 
 @njit(**_JIT)

@@ -65,8 +65,13 @@ def keep_count(samples: int) -> int:
     return int(np.floor(QUANTILE * (max(int(samples), 1) - 1))) + 2
 
 
-def sample_quantities(jacobians: np.ndarray, max_failures: int) -> tuple[np.ndarray, np.ndarray]:
+def sample_quantities(jacobians: np.ndarray, max_failures: int,
+                      compiled: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Per-configuration quantities of a (B, m, n) stack of Jacobians.
+
+    ``compiled``: the kernel and the deletions by the compiled kernel
+    (:func:`fault_tolerance.batch.compiled.worst_case_and_deletions`; the same values to
+    rounding).
 
     Returns:
         (values, singular): values (B, Q) in the order of :func:`quantity_names` (NaN in the
@@ -74,7 +79,12 @@ def sample_quantities(jacobians: np.ndarray, max_failures: int) -> tuple[np.ndar
     """
     Js = np.asarray(jacobians, dtype=float)
     B, m, _n = Js.shape
-    wc = worst_case_jacobians(Js, max_failures)
+    if compiled:
+        from fault_tolerance.batch.compiled import worst_case_and_deletions
+
+        wc, post = worst_case_and_deletions(Js, max_failures)
+    else:
+        wc, post = worst_case_jacobians(Js, max_failures), None
     w = wc.manipulability
     sing = wc.singular
     min_rho1 = np.where(sing, 0.0, np.nan_to_num(wc.worst[:, 0], nan=0.0))
@@ -82,7 +92,7 @@ def sample_quantities(jacobians: np.ndarray, max_failures: int) -> tuple[np.ndar
     values[:, 0] = np.maximum(w, 0.0) ** (1.0 / m)
     values[:, 1] = wc.sigma_min
     values[:, 2] = np.maximum(w * min_rho1, 0.0) ** (1.0 / m)
-    values[:, 3] = deleted_sigma_min(Js).min(axis=1)
+    values[:, 3] = (deleted_sigma_min(Js) if post is None else post).min(axis=1)
     values[:, 4:] = wc.worst
     return values, sing
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.core.analysis import null_spaces_batch, rho_from_null_space
 from fault_tolerance.design.realize import DHTables, dh_tables
 from fault_tolerance.ranking.arms import ArmBatch
@@ -51,6 +52,9 @@ class RankPlan:
         seed: the seed of the samples.
         max_failures: K.
         token: names this run's candidate blocks in the arms cache (None: not cached).
+        compiled: the samples go through the compiled kernel (decided once for the whole
+            run, by its C x S configurations: :func:`fault_tolerance.batch.compiled.
+            compiled_for`), so every task and worker computes the same bits.
     """
 
     jacobian: np.ndarray
@@ -63,6 +67,7 @@ class RankPlan:
     seed: int
     max_failures: int
     token: str | None = None
+    compiled: bool = False
 
     @classmethod
     def of(cls, jacobian: np.ndarray, orders: np.ndarray, signs: np.ndarray, *, samples: int,
@@ -82,7 +87,8 @@ class RankPlan:
         return cls(jacobian=jacobian, orders=np.asarray(orders).astype(np.int8),
                    signs=np.asarray(signs).astype(np.int8), tip_length=float(tip_length),
                    samples=S, sample_block=B, candidate_block=int(candidate_block),
-                   seed=int(seed), max_failures=int(max_failures), token=uuid.uuid4().hex)
+                   seed=int(seed), max_failures=int(max_failures), token=uuid.uuid4().hex,
+                   compiled=compiled.compiled_for(C * S, int(max_failures), jacobian.shape[0]))
 
     @property
     def candidates(self) -> int:
@@ -150,7 +156,8 @@ def _block_arms(plan: RankPlan, cb: int, lo: int, hi: int, signs: np.ndarray):
     return entry[1]
 
 
-def _evaluate(arms: ArmBatch, qs: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
+def _evaluate(arms: ArmBatch, qs: np.ndarray, K: int,
+              fast: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(values (C, B, Q), singular (C, B)) of every arm at every sample, in cache-sized steps."""
     C, B = len(arms), qs.shape[0]
     values = np.empty((C, B, len(quantity_names(K))))
@@ -158,7 +165,7 @@ def _evaluate(arms: ArmBatch, qs: np.ndarray, K: int) -> tuple[np.ndarray, np.nd
     step = max(1, EVAL_CONFIGURATIONS // B)  # arms per evaluation, to stay in cache
     for a in range(0, C, step):
         Js = arms[a : a + step].jacobians(qs)
-        v, s = sample_quantities(Js.reshape(-1, *Js.shape[2:]), K)
+        v, s = sample_quantities(Js.reshape(-1, *Js.shape[2:]), K, compiled=fast)
         values[a : a + step] = v.reshape(-1, B, v.shape[1])
         singular[a : a + step] = s.reshape(-1, B)
     return values, singular
@@ -189,7 +196,7 @@ def rank_task(plan: RankPlan, chunk: int) -> tuple[Any, np.ndarray | None, np.nd
                               plan.samples)
     signs = plan.signs[lo:hi].astype(float)
     tables, arms = _block_arms(plan, cb, lo, hi, signs)
-    values, singular = _evaluate(arms, qs, plan.max_failures)
+    values, singular = _evaluate(arms, qs, plan.max_failures, plan.compiled)
     part = reduce_block(values, singular, plan.keep)
     if sb == 0:
         d_rho, d_err = _design_check(arms, tables, plan.jacobian, signs, plan.max_failures)
