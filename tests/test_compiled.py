@@ -176,3 +176,22 @@ def test_a_slow_first_load_says_compiling(monkeypatch):
     monkeypatch.setattr(compiled, "_warm", lambda fused: None)
     compiled.prepare()
     assert len(said) == 1
+
+
+@pytest.mark.slow
+def test_compiled_rank_quantities_and_deletions(panda, table4):
+    """rank's per-sample quantities through the compiled kernel and its QR row deletions:
+    the numpy ones to rounding (post_smin relative 1e-11), planted singular members by the
+    numpy fallback."""
+    from fault_tolerance.batch.deletion import deleted_sigma_min
+    from fault_tolerance.ranking.measures import sample_quantities
+
+    for mech, K in ((panda, 1), (table4, 2)):
+        J = mech.jacobians(_configurations(mech, 3000, 6))
+        J[7, 0] = 0.5 * J[7, 1]  # singular: the Gram fallback, from numpy
+        want, ws = sample_quantities(J, K)
+        got, gs = sample_quantities(J, K, compiled=True)
+        np.testing.assert_array_equal(gs, ws)
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-14)
+        _, post = compiled.worst_case_and_deletions(J, K)
+        np.testing.assert_allclose(post, deleted_sigma_min(J), rtol=1e-11, atol=1e-14)
