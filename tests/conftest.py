@@ -46,6 +46,22 @@ def pytest_addoption(parser):
     )
 
 
+def pytest_sessionstart(session):
+    """Load (on a cold cache: compile, once) the numba kernels before any test runs.
+
+    In the controlling process only: the xdist workers then load the cached machine code
+    instead of compiling it side by side, and no test's output carries the one-off
+    "compiling ..." notice.
+    """
+    if hasattr(session.config, "workerinput"):
+        return
+    from fault_tolerance.batch import compiled
+
+    if compiled.available() and compiled.kernel_setting() != "numpy":
+        compiled.prepare()
+        compiled.trace_kernels()
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     """Mark slow what starts a notebook kernel, a browser, a Dask cluster or a pip install."""

@@ -55,8 +55,10 @@ COMPILED_MAX_ROWS = 6
 #: larger chunk than the numpy kernel's costs little; measured on 10^5 Panda
 #: configurations: 500 ns per configuration at 4,096 per call, 400 at 65,536).
 COMPILED_CHUNK = 65_536
-#: Seconds after which a first compilation says so (:func:`prepare`).
-NOTICE_AFTER = 0.5
+#: Seconds after which a load says that it is compiling (:func:`prepare`): a warm load (numba's
+#: import and the cached code) takes 0.4-2 s on the loaded two-core machine, a compilation
+#: 40-160 s.
+NOTICE_AFTER = 5.0
 
 _STATE: dict[str, Any] = {"kernel": None, "notice": None, "modules": None}
 _LOCK = threading.Lock()
@@ -193,7 +195,7 @@ def _with_notice(load: Callable[[], Any]) -> Any:
     notice = _STATE["notice"]
     if notice is not None:
         timer = threading.Timer(NOTICE_AFTER, notice, args=(
-            "compiling the numba kernel (once per installation; about half a minute)...",))
+            "compiling the numba kernel (once per installation; a minute or two)...",))
         timer.daemon = True
         timer.start()
     try:
@@ -222,10 +224,10 @@ def _modules() -> Any:
 def _load() -> Any:
     """Import the compiled module and run its entry point once on a tiny batch.
 
-    The first run loads the machine code from numba's cache, or compiles it (about 20 s
-    on the two-core machine, once per installation); if that takes longer than
-    :data:`NOTICE_AFTER`,
-    the notice of :func:`set_notice` is told, so that a first run does not stall silently.
+    The first run loads the machine code from numba's cache, or compiles it (40-160 s on
+    the two-core machine, once per installation); if that takes longer than
+    :data:`NOTICE_AFTER`, the notice of :func:`set_notice` is told, so that a first run
+    does not stall silently.
     """
     return _with_notice(_load_fused)
 

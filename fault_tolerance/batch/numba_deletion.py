@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from fault_tolerance.batch.numba_reflect import basis
 from fault_tolerance.batch.numba_sigma import _JIT, LANES, sigma_block
 
 
@@ -27,28 +28,6 @@ def deletion_work(m, n):
     L = LANES
     return (np.empty((n, m, L)), np.empty((m + 1, m, L)), np.empty((m + 1, L)),
             np.zeros((m, m, L)), np.empty((m, L)), np.empty(L, np.bool_), np.empty(L))
-
-
-@njit(**_JIT)
-def _range_basis(W, nb, tau, U, acc):
-    """U = H_0 ... H_{m-1} [I_m; 0] (n, m, L): the first m columns of the orthogonal factor."""
-    m, n, _ = W.shape
-    for j in range(n):
-        for c in range(m):
-            for b in range(nb):
-                U[j, c, b] = 1.0 if j == c else 0.0
-    for k in range(m - 1, -1, -1):
-        for c in range(m):
-            for b in range(nb):
-                acc[b] = 0.0
-            for j in range(k, n):
-                for b in range(nb):
-                    acc[b] += W[k, j, b] * U[j, c, b]
-            for b in range(nb):
-                acc[b] *= tau[k, b]
-            for j in range(k, n):
-                for b in range(nb):
-                    U[j, c, b] -= W[k, j, b] * acc[b]
 
 
 @njit(**_JIT)
@@ -90,7 +69,7 @@ def deletions_block(W, a, tau, diag, nb, lo, flag, post, dwork, swork, acc):
     U, T, q, W2, a2, fl, sig = dwork
     X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = swork
     n = U.shape[0]
-    _range_basis(W, nb, tau, U, acc)
+    basis(W, nb, tau, U, 0, acc)
     for i in range(n):
         _delete_row(W, a, U, diag, i, nb, T, q, W2, a2)
         for b in range(nb):

@@ -21,6 +21,7 @@ from numba import njit
 
 from fault_tolerance.batch.factor import HUGE_ROW, TINY_ROW
 from fault_tolerance.batch.numba_deletion import deletions_block
+from fault_tolerance.batch.numba_reflect import basis, reflect
 from fault_tolerance.batch.numba_sigma import _JIT, LANES, MS, sigma_block
 from fault_tolerance.core.numerics import MINOR_EPS, RANK_RTOL
 
@@ -77,40 +78,8 @@ def _householder(W, nb, nr, piv, tau, a, acc):
             t = max(ak * x0, _TINY)
             tau[k, b] = 1.0 / t
         for i in range(k + 1, m):
-            for b in range(nb):
-                acc[b] = 0.0
-            for j in range(k, n):
-                for b in range(nb):
-                    acc[b] += W[k, j, b] * W[i, j, b]
-            for b in range(nb):
-                acc[b] *= tau[k, b]
-            for j in range(k, n):
-                for b in range(nb):
-                    W[i, j, b] -= W[k, j, b] * acc[b]
+            reflect(W, k, W[i], nb, tau, acc)
     return plain
-
-
-@njit(**_JIT)
-def _null_basis(W, nb, tau, N, acc):
-    """N = H_0 ... H_{m-1} [0; I_r] (n, r, L) from the reflections in W (as the numpy kernel)."""
-    m, n, _ = W.shape
-    r = n - m
-    for j in range(n):
-        for c in range(r):
-            for b in range(nb):
-                N[j, c, b] = 1.0 if j == m + c else 0.0
-    for k in range(m - 1, -1, -1):
-        for c in range(r):
-            for b in range(nb):
-                acc[b] = 0.0
-            for j in range(k, n):
-                for b in range(nb):
-                    acc[b] += W[k, j, b] * N[j, c, b]
-            for b in range(nb):
-                acc[b] *= tau[k, b]
-            for j in range(k, n):
-                for b in range(nb):
-                    N[j, c, b] -= W[k, j, b] * acc[b]
 
 
 @njit(**_JIT)
@@ -217,9 +186,10 @@ def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, 
     (:mod:`.numba_deletion`, with the work ``dwork``).
     """
     nr, piv, tau, a, acc, N, diag, P, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = work
+    m = W.shape[0]
     plain = _householder(W, nb, nr, piv, tau, a, acc)
     _rank_and_w(nb, nr, piv, plain, RANK_RTOL, flag, w, lo)
-    _null_basis(W, nb, tau, N, acc)
+    basis(W, nb, tau, N, m, acc)
     _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, lo)
     if sv:
         sigma_block(W, a, nb, flag, lo, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, tw,
