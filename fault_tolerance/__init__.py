@@ -82,6 +82,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         SelfMotion,
     )
     from fault_tolerance.mapping import MapResult, map
+    from fault_tolerance.paths import PathPlan, TaskPath, arc_path, line_path, plan_path
     from fault_tolerance.ranking import RankResult, rank
     from fault_tolerance.robot.evaluate import analyze_mechanism
     from fault_tolerance.robot.gradients import (
@@ -147,6 +148,11 @@ _LAZY: dict[str, str] = {
     "SelfMotion": "fault_tolerance.manifolds.result",
     "MapResult": "fault_tolerance.mapping",
     "map": "fault_tolerance.mapping",
+    "PathPlan": "fault_tolerance.paths",
+    "TaskPath": "fault_tolerance.paths",
+    "arc_path": "fault_tolerance.paths",
+    "line_path": "fault_tolerance.paths",
+    "plan_path": "fault_tolerance.paths",
     "RankResult": "fault_tolerance.ranking",
     "rank": "fault_tolerance.ranking",
     "analyze_mechanism": "fault_tolerance.robot.evaluate",
@@ -201,6 +207,7 @@ __all__ = [
     "Mechanism",
     "ModelError",
     "NotRedundantError",
+    "PathPlan",
     "ProbabilityReport",
     "ProblemTooLarge",
     "RankResult",
@@ -213,6 +220,7 @@ __all__ = [
     "SingularTarget",
     "SourceNotFound",
     "TableFormatError",
+    "TaskPath",
     "TheoryReport",
     "TradeoffCurve",
     "UnreachableTarget",
@@ -223,6 +231,7 @@ __all__ = [
     "analyze",
     "analyze_failures",
     "analyze_mechanism",
+    "arc_path",
     "bound",
     "builtin_robots",
     "design_robot",
@@ -233,11 +242,13 @@ __all__ = [
     "free_swinging_rho",
     "integrality",
     "jacobian_derivative",
+    "line_path",
     "load",
     "manipulability",
     "map",
     "null_space",
     "optimal_null_space",
+    "plan_path",
     "principal_minors",
     "projector",
     "q_from_degrees",

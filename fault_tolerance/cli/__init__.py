@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import logging
 import os
 import re
 import sys
@@ -27,14 +28,14 @@ from fault_tolerance.cli.common import (
     finish_outputs,
     flag_names,
 )
-from fault_tolerance.cli.interrupts import keep_interrupts
+from fault_tolerance.cli.interrupts import Terminated, keep_interrupts, terminate_as_interrupt
 from fault_tolerance.cli.terminal import cli_streams, error_line, stdout_closed, visible
 from fault_tolerance.errors import FaultToleranceError
 from fault_tolerance.io.files import PendingOutputs, deferred_outputs
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
 COMMANDS: tuple[str, ...] = (
-    "analyze", "robots", "view", "design", "search", "map", "rank", "theory", "smm"
+    "analyze", "robots", "view", "design", "search", "map", "rank", "theory", "smm", "path"
 )
 
 EPILOG = """examples:
@@ -62,18 +63,43 @@ def build_parser() -> Parser:
 
 
 _NUMBER = re.compile(r"^-(\d|\.\d|inf|nan|infinity)", re.IGNORECASE)
+#: A negative number as one value (argparse takes ``-1`` and ``-.5`` but not ``-1e6``).
+_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$|^-(inf|infinity|nan)$",
+                       re.IGNORECASE)
 
 
-def _join_negative_values(argv: list[str]) -> list[str]:
-    """Rewrite ``--q -0.5,1`` (or ``--q -inf``) as ``--q=-0.5,1`` so argparse takes it."""
+def value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """Every option string of the parser's subcommands that takes one value."""
+    out: set[str] = set()
+    for sub in parser._actions:
+        if isinstance(sub, argparse._SubParsersAction):
+            for command in sub.choices.values():
+                for action in command._actions:
+                    if action.option_strings and action.nargs is None:
+                        out.update(action.option_strings)
+    return out
+
+
+def _join_negative_values(argv: list[str], takes_value: set[str] = frozenset()) -> list[str]:
+    """Rewrite ``--q -0.5,1`` (or ``--q -inf``, ``--tip-length -1e6``) as ``--q=-0.5,1``.
+
+    argparse reads a value that starts with ``-`` as an option unless it looks like a
+    plain negative number; vector options (``VECTOR_OPTIONS``) take any value starting
+    with a negative number, the other options in ``takes_value`` a negative number.
+    """
     out: list[str] = []
     i = 0
     while i < len(argv):
         tok = argv[i]
-        if tok in VECTOR_OPTIONS and i + 1 < len(argv) and _NUMBER.match(argv[i + 1]):
-            out.append(f"{tok}={argv[i + 1]}")
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if (tok in VECTOR_OPTIONS and _NUMBER.match(nxt)) or (
+                tok in takes_value and _NEGATIVE.match(nxt)):
+            out.append(f"{tok}={nxt}")
             i += 2
             continue
+        if tok == "--":
+            out.extend(argv[i:])
+            break
         out.append(tok)
         i += 1
     return out
@@ -130,6 +156,8 @@ def _say(message: str) -> None:
 
 
 def _fail(message: str, code: int = 2) -> int:
+    if "distributed" in sys.modules:  # a closing Dask client logs its lost connection late
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
     with contextlib.suppress(OSError, ValueError):
         print(error_line(message), file=sys.stderr, flush=True)
     return code
@@ -166,6 +194,23 @@ def unrecognized_message(command: str, extras: Sequence[str]) -> str:
     return f"{message} (see 'fault-tolerance {command} --help')"
 
 
+def dash_hint(argv: Sequence[str]) -> str:
+    """A hint for a name that starts with ``-`` (argparse reads it as an option).
+
+    Every option of the command line is spelled ``--name`` (``-h`` aside), so a longer
+    single-dash word is a file or robot name.
+    """
+    for k, tok in enumerate(argv):
+        if tok == "--":
+            return ""
+        if tok.startswith("-") and not tok.startswith("--") and len(tok) > 2 \
+                and not _NEGATIVE.match(tok):
+            before = " ".join(argv[:k])
+            return (f"; {tok!r} starts with '-' and is read as an option: give the file as "
+                    f"./{tok} (or after --: 'fault-tolerance {before} -- {tok}')")
+    return ""
+
+
 def check_stdout(args: argparse.Namespace) -> None:
     """Refuse, before any work, a command whose output would go to a closed stdout (``>&-``).
 
@@ -189,9 +234,13 @@ def _not_written(pending: PendingOutputs | None) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
+    """Run the command line; returns the exit code.
+
+    0 ok, 2 bad input, 130 interrupted (Ctrl-C), 128 + N for signal N (SIGTERM 143,
+    SIGHUP 129).
+    """
     args_list = list(sys.argv[1:] if argv is None else argv)
-    with cli_streams():
+    with cli_streams(), terminate_as_interrupt():
         return _main(args_list)
 
 
@@ -206,9 +255,13 @@ def _main(args_list: list[str]) -> int:
             warnings.showwarning = _show_warning
             compiled.set_notice(_say)  # a cold first compilation says so on stderr
             parser = build_parser()
-            args, extras = parser.parse_known_args(_join_negative_values(args_list))
-            if extras:
-                raise UsageError(unrecognized_message(args.command, extras))
+            try:
+                args, extras = parser.parse_known_args(
+                    _join_negative_values(args_list, value_options(parser)))
+                if extras:
+                    raise UsageError(unrecognized_message(args.command, extras))
+            except UsageError as e:
+                raise UsageError(str(e) + dash_hint(args_list)) from e
             flags = flag_names(args._commands[args.command])
             check_stdout(args)
             with keep_interrupts():  # the command's work: a Ctrl-C in a finalizer stops it
@@ -217,6 +270,8 @@ def _main(args_list: list[str]) -> int:
         return code
     except FaultToleranceError as e:
         return _fail(cli_message(e, flags) + _not_written(pending))
+    except Terminated as e:
+        return _fail(f"terminated by {e}" + _not_written(pending), e.exit_code)
     except KeyboardInterrupt:
         return _fail("interrupted" + _not_written(pending), 130)
     except BrokenPipeError:

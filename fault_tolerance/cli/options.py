@@ -1,7 +1,8 @@
 """Option groups that several commands share, each defined once with the value it gives.
 
-- :func:`add_engine_arguments` -> :func:`engine_options`: ``--workers`` / ``--scheduler``
-  (and ``--chunk-size``) -> :class:`~fault_tolerance.engine.options.EngineOptions` (map, rank).
+- :func:`add_engine_arguments` -> :func:`engine_options`: ``--workers`` / ``--scheduler``,
+  ``--time-limit`` and ``--max-work`` (and ``--chunk-size``) ->
+  :class:`~fault_tolerance.engine.options.EngineOptions` (map, rank).
 - :func:`add_floor_arguments` -> :func:`dexterity_floor`: ``--min-manipulability`` (and
   ``--min-sigma``) -> :class:`~fault_tolerance.core.floor.DexterityFloor` (map, search).
 - :func:`add_budget_arguments` -> :func:`budget`: ``--starts`` (and ``--screen``) and
@@ -21,6 +22,7 @@ import argparse
 
 from fault_tolerance.cli.common import count, number
 from fault_tolerance.core.floor import DexterityFloor
+from fault_tolerance.engine.budget import MAX_WORK
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.errors import FaultToleranceError, InputError
 from fault_tolerance.optimize.budget import Budget
@@ -37,7 +39,18 @@ __all__ = [
 
 
 def add_engine_arguments(parser: argparse.ArgumentParser, chunk_size: bool = False) -> None:
-    """Add --workers and --scheduler (mutually exclusive) and, with ``chunk_size``, --chunk-size."""
+    """Add --workers and --scheduler (mutually exclusive), --time-limit and --max-work.
+
+    With ``chunk_size``, also --chunk-size.
+    """
+    parser.add_argument(
+        "--time-limit", type=number, default=None, metavar="SEC",
+        help="stop taking new work after SEC seconds and report what finished (labelled "
+        "timed_out; no work estimate is refused then)")
+    parser.add_argument(
+        "--max-work", type=number, default=None, metavar="SEC",
+        help="largest estimated work, in CPU seconds, started without --time-limit (default "
+        f"{MAX_WORK:g} = {MAX_WORK / 3600:g} h; the estimate times a pilot of the work)")
     if chunk_size:
         parser.add_argument("--chunk-size", type=int, default=CHUNK_SIZE, metavar="B",
                             help=f"configurations per task (default {CHUNK_SIZE}; it fixes the "
@@ -63,7 +76,8 @@ def engine_options(args: argparse.Namespace, chunk_size: int | None = None) -> E
         raise InputError(f"--scheduler must be an address like tcp://HOST:8786, got "
                          f"{args.scheduler!r}")
     size = getattr(args, "chunk_size", None) if chunk_size is None else chunk_size
-    return EngineOptions(args.workers, args.scheduler, CHUNK_SIZE if size is None else size)
+    return EngineOptions(args.workers, args.scheduler, CHUNK_SIZE if size is None else size,
+                         args.time_limit, args.max_work)
 
 
 def add_floor_arguments(parser: argparse.ArgumentParser, manipulability_help: str,

@@ -3,15 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import re
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from fault_tolerance.cli.common import console, count, print_document
+from fault_tolerance.cli.common import console, count, number, print_document
 from fault_tolerance.cli.options import add_engine_arguments, engine_options
 from fault_tolerance.cli.progress import progress_display
 from fault_tolerance.errors import InputError
-from fault_tolerance.io.files import check_output_path, save_figure, write_text
+from fault_tolerance.io.files import (
+    check_distinct,
+    check_output_path,
+    make_output_directory,
+    same_file_key,
+    save_figure,
+    write_text,
+)
 from fault_tolerance.ranking.settings import DEFAULT_PARETO, DEFAULT_SCORE, RankSettings
 
 EPILOG = """examples:
@@ -62,7 +70,7 @@ def register(sub: Any) -> None:
                    help="measure to sort by (default post_w_mean)")
     p.add_argument("--pareto", default=None, metavar="X,Y",
                    help="two measures of the Pareto front (default pre_w_mean,post_w_mean)")
-    p.add_argument("--tip-length", type=float, default=0.0, metavar="L",
+    p.add_argument("--tip-length", type=number, default=0.0, metavar="L",
                    help="tip offset along the last axis of every arm (default 0)")
     p.add_argument("--out", metavar="FILE", help="write all candidates (.csv or .parquet)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -79,8 +87,8 @@ def _parse_orders(text: str) -> str | int:
     if text == "all":
         return "all"
     try:
-        value = int(text)
-    except ValueError as e:
+        value = count(text)  # 1e3 as for --samples
+    except argparse.ArgumentTypeError as e:
         raise InputError(f"--orders must be 'all' or a number >= 1, got {text!r}") from e
     if value < 1:
         raise InputError(f"--orders must be 'all' or a number >= 1, got {text!r}")
@@ -142,8 +150,10 @@ def _check_outputs(args: argparse.Namespace) -> None:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
     if args.html:
         check_output_path(args.html, (".html",))
+    files = {"--out": args.out, "--plot": args.plot, "--html": args.html}
+    check_distinct(list(files.items()))
     if args.dh_out_dir:
-        _check_dh_out_dir(Path(args.dh_out_dir))
+        _check_dh_out_dir(Path(args.dh_out_dir), files)
 
 
 def _write_outputs(args: argparse.Namespace, result: Any) -> list[str]:
@@ -153,13 +163,14 @@ def _write_outputs(args: argparse.Namespace, result: Any) -> list[str]:
         result.write(args.out)
         written.append(args.out)
     if args.dh_out_dir:
-        Path(args.dh_out_dir).mkdir(exist_ok=True)
+        make_output_directory(args.dh_out_dir)  # removed again if the command fails
         for r, c in enumerate(result.ranking[: args.top]):
-            path = Path(args.dh_out_dir) / f"rank{r + 1:02d}-cand{int(c):04d}.csv"
+            path = Path(args.dh_out_dir) / dh_table_name(r, int(c))
             text = result.table(int(c)).to_csv(
                 name=f"{result.source}-cand{int(c)}",
                 comments=[f"rank {r + 1} of {len(result)} by {result.score_name} "
-                          f"({result.score[c]!r}); column order {result.order_text(int(c))}"],
+                          f"({float(result.score[c])!r}); column order "
+                          f"{result.order_text(int(c))}"],
             )
             write_text(path, text)
             written.append(str(path))
@@ -173,6 +184,7 @@ def _write_outputs(args: argparse.Namespace, result: Any) -> list[str]:
 
         mech = result.mechanism(args.view_index)
         view(mech, mech.q0, html=args.html)
+        written.append(args.html)
     return written
 
 
@@ -195,6 +207,9 @@ def print_rank(result: Any, top: int) -> None:
         table.add_row(str(row["rank"]), str(row["index"]), row["order"],
                       "*" if row["pareto"] else "", *(f"{row[c]:.4g}" for c in cols))
     out.print(table)
+    if result.timed_out:
+        out.print(f"time limit: the first {len(result):,} of the {result.requested:,} "
+                  "candidates were measured (a partial ranking)")
     out.print(
         f"design point: every candidate keeps the design's rho to "
         f"{float(result.design_error.max()):.1e} (worst rho "
@@ -206,8 +221,21 @@ def print_rank(result: Any, top: int) -> None:
                   + ", ".join(f"{c} ({result.order_text(c)})" for c in front))
 
 
-def _check_dh_out_dir(d: Path) -> None:
-    """--dh-out-dir: an existing directory, or a new one in an existing directory; writable."""
+#: The DH tables --dh-out-dir writes: rank r + 1 and candidate index c.
+DH_TABLE = re.compile(r"rank\d{2,}-cand\d{4,}\.csv")
+
+
+def dh_table_name(r: int, c: int) -> str:
+    """The file name of the DH table of rank ``r + 1``, candidate ``c``."""
+    return f"rank{r + 1:02d}-cand{c:04d}.csv"
+
+
+def _check_dh_out_dir(d: Path, others: dict[str, str | None]) -> None:
+    """--dh-out-dir: an existing directory, or a new one in an existing directory; writable.
+
+    ``others``: the other output options; one naming a file that --dh-out-dir may write
+    (``rankNN-candCCCC.csv`` in it) is refused, before any work.
+    """
     if d.exists() and not d.is_dir():
         raise InputError(f"--dh-out-dir {str(d)!r} exists and is not a directory")
     where = d if d.is_dir() else d.parent
@@ -215,3 +243,9 @@ def _check_dh_out_dir(d: Path) -> None:
         raise InputError(f"--dh-out-dir {str(d)!r}: its parent directory {str(where)!r} does "
                          "not exist (only the last directory is created)")
     check_output_path(where / "rank01-cand0000.csv", (".csv",))
+    for flag, path in others.items():
+        if path and same_file_key(Path(path).parent) == same_file_key(d) \
+                and DH_TABLE.fullmatch(Path(path).name):
+            raise InputError(f"{flag} {path!r} is in --dh-out-dir {str(d)!r} under a DH "
+                             "table's name (rankNN-candCCCC.csv), which it may replace; give "
+                             f"{flag} another name")

@@ -284,7 +284,7 @@ def _run_tradeoff(args: argparse.Namespace, mech: Any, outputs: Any) -> int:
         mech, max_failures=args.max_failures or 1, seed=args.seed, starts=work.starts,
         use_limits=not args.no_limits, robust_radius=args.robust_radius, screen=work.screen,
         min_sigma=args.min_sigma, objective=args.objective,
-        level_tolerance=args.level_tolerance,
+        level_tolerance=args.level_tolerance, time_limit=work.time_limit,
     )
     if "--plot" in outputs:
         from fault_tolerance.plots.search import tradeoff_figure

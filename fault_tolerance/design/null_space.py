@@ -20,12 +20,12 @@ import numpy as np
 
 from fault_tolerance.batch.threads import single_threaded_blas
 from fault_tolerance.core.analysis import bound, rho_from_null_space
+from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.minors import adjugate, principal_minors
 from fault_tolerance.core.subsets import subsets
 from fault_tolerance.core.validate import check_problem_size
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import DesignError
-from fault_tolerance.optimize.deadline import Deadline
 from fault_tolerance.optimize.lexicographic import StartReport, maximize
 from fault_tolerance.optimize.problem import Problem, SolverOptions
 

@@ -1,6 +1,6 @@
 """Lexicographic max-min optimization: one driver for the configuration search and the design.
 
-- :mod:`.deadline`: :class:`Deadline`, the one time limit of a run.
+- :class:`Deadline` (:mod:`fault_tolerance.core.deadline`): the one time limit of a run.
 - :mod:`.problem`: :class:`Problem`, what a caller supplies (variables, level values, merits
   and their gradients, floors, constraints, a retraction).
 - :mod:`.level`: :func:`solve_level`, one level in epigraph form by SLSQP, with the
@@ -12,7 +12,7 @@
 numpy and scipy only; it knows nothing of robots or null spaces.
 """
 
-from fault_tolerance.optimize.deadline import Deadline, DeadlineReached
+from fault_tolerance.core.deadline import Deadline, DeadlineReached
 from fault_tolerance.optimize.level import LevelOutcome, solve_level
 from fault_tolerance.optimize.lexicographic import (
     MultiStart,

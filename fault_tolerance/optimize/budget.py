@@ -2,8 +2,8 @@
 
 The search (refined starts, screened configurations, a time limit), its trade-off curve and
 the null-space design (random starts, a time limit) take their budget as one value, checked
-once (:meth:`Budget.of`) and turned into the run's :class:`~.deadline.Deadline` when the run
-starts (:meth:`Budget.deadline`).
+once (:meth:`Budget.of`) and turned into the run's
+:class:`~fault_tolerance.core.deadline.Deadline` when the run starts (:meth:`Budget.deadline`).
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.validate import check_time_limit
 from fault_tolerance.errors import FaultToleranceError, InputError
-from fault_tolerance.optimize.deadline import Deadline
 
 __all__ = ["Budget"]
 

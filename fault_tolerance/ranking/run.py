@@ -17,10 +17,16 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.analysis import bound
+from fault_tolerance.engine.budget import check_work
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError
-from fault_tolerance.ranking.candidates import CandidateSet, make_candidates
+from fault_tolerance.ranking.candidates import (
+    CandidateSet,
+    check_candidate_count,
+    make_candidates,
+)
+from fault_tolerance.ranking.estimate import rank_estimate
 from fault_tolerance.ranking.measures import finalize, measure_names, merge
 from fault_tolerance.ranking.pareto import pareto_front
 from fault_tolerance.ranking.result import RankResult
@@ -49,6 +55,8 @@ def rank(
     sample_block: int = CHUNK_SIZE,
     candidate_block: int | None = None,
     progress: Progress | None = None,
+    time_limit: float | None = None,
+    max_work: float | None = None,
 ) -> RankResult:
     """Rank the robots that realize the column orders of one optimal Jacobian.
 
@@ -76,18 +84,24 @@ def rank(
         progress: called as ``progress(configurations_done, configurations,
             unit="configurations", candidates=candidates_done)`` after each task
             (:mod:`fault_tolerance.engine.progress`; configurations = candidates x samples).
+        time_limit: seconds; no new candidate block is started then, and the result holds
+            the candidates measured so far (the first ones, same indices; ``timed_out``).
+        max_work: CPU seconds of estimated work allowed without a time limit (default
+            :data:`~fault_tolerance.engine.budget.MAX_WORK`; see :mod:`.estimate`).
 
     Returns:
         A :class:`~.result.RankResult`.
 
     Raises:
         InputError: bad arguments (unknown measure, samples < 1, K > n - 6, ...).
+        ProblemTooLarge: too many candidates, or the estimated work is above ``max_work``
+            (and no ``time_limit``).
     """
     settings = RankSettings(orders=orders, signs=signs, samples=samples,
                             max_failures=max_failures, seed=seed, dedupe=dedupe,
                             tip_length=tip_length, score=score, pareto=pareto)
     block = max(1, min(int(sample_block), settings.samples))
-    engine = EngineOptions(workers, scheduler, block)
+    engine = EngineOptions(workers, scheduler, block, time_limit, max_work)
     return run_rank(source, settings, engine=engine, candidate_block=candidate_block,
                     progress=progress)
 
@@ -110,6 +124,11 @@ def run_rank(source: Any, settings: RankSettings | None = None, *,
     if src.n - 6 < K:
         raise InputError(f"max_failures must be <= n - m = {src.n - 6}, got {K}",
                          parameter="max_failures")
+    check_candidate_count(src.n, settings.orders, settings.signs)  # counted, not generated
+    if engine.time_limit is None:
+        estimate = rank_estimate(rank_task, src.jacobian, settings, engine.chunk_size)
+        check_work(estimate, engine.max_work, parameter="orders", also="fewer samples",
+                   what=f"ranking {estimate.count:,} candidates x {settings.samples:,} samples")
     cands = make_candidates(src.jacobian, settings.orders, signs=settings.signs,
                             seed=settings.seed, dedupe=settings.dedupe)
     plan = RankPlan.of(src.jacobian, cands.orders, cands.signs, samples=settings.samples,
@@ -120,6 +139,11 @@ def run_rank(source: Any, settings: RankSettings | None = None, *,
     engine.run(functools.partial(rank_task, plan),
                range(plan.candidate_blocks * plan.sample_blocks),
                progress=reduction.tick, consume=reduction.consume)
+    if not reduction.measures:  # the time limit passed before the first candidate block
+        raise InputError(
+            f"the time limit (time_limit={engine.time_limit:g} s) ran out before the first "
+            f"{plan.candidate_block} candidates were measured; give a longer one, or fewer "
+            "samples", parameter="time_limit")
     return reduction.result(src, cands, settings)
 
 
@@ -175,6 +199,9 @@ class RankReduction:
         """The :class:`~.result.RankResult`: measures, ranking by the score, Pareto front."""
         K, names = settings.max_failures, measure_names(settings.max_failures)
         M = np.concatenate(self.measures)
+        C = len(M)  # all candidates, or the first ones the time limit left
+        cands = CandidateSet(cands.orders[:C], cands.signs[:C], cands.generated,
+                             cands.duplicates[:C])
         col = {nm: i for i, nm in enumerate(names)}
         sc = M[:, col[settings.score]]
         ranking = np.lexsort((np.arange(len(M)), -np.nan_to_num(sc, nan=-np.inf)))
@@ -188,4 +215,5 @@ class RankReduction:
             generated=cands.generated, samples=settings.samples, seed=int(settings.seed),
             max_failures=K, bounds=np.array([bound(src.n, src.n - 6, f) for f in range(1, K + 1)]),
             tip_length=float(settings.tip_length),
+            requested=self.plan.candidates, timed_out=self.plan.candidates > C,
         )
