@@ -93,6 +93,9 @@ def map_chunks(
     progress: Progress | None = None,
     consume: Callable[[int, Any], None] | None = None,
     deadline: Deadline | None = None,
+    merge: Callable[[Any, Any], Any] | None = None,
+    group: int = 1,
+    warm: Callable[[], Any] | None = None,
 ) -> list[Any]:
     """Run ``fn`` on every chunk index and return the results in the order of ``chunks``.
 
@@ -110,6 +113,13 @@ def map_chunks(
             are not kept (bounded memory for long runs); the return value is then ``[]``.
         deadline: stop taking new chunks once it has passed; the chunks consumed (or
             returned) are then the longest finished prefix of ``chunks``.
+        merge: with ``group`` > 1, ``merge(a, b)`` of two partials: each task runs ``group``
+            consecutive chunks and returns their partials merged left to right, on the
+            worker (:func:`grouped`), and the results (and ``consume``'s positions) are per
+            group. The grouping is the same on every backend, so the merged result is too.
+        group: chunks per task (with ``merge``).
+        warm: a picklable ``warm()`` every Dask worker runs once as it starts (loading the
+            mechanism, the compiled kernel: :mod:`fault_tolerance.engine.warmup`).
 
     Returns:
         ``[fn(c) for c in chunks]`` (``[]`` with ``consume``; the finished prefix when the
@@ -121,6 +131,9 @@ def map_chunks(
     """
     # A range stays lazy: a map of 10^14 samples is 3 x 10^9 chunk indices.
     ids = chunks if isinstance(chunks, range) else list(chunks)
+    chunk_of = None  # with groups: the chunk indices (ids are then the groups)
+    if merge is not None and int(group) > 1:
+        fn, ids, chunk_of = functools.partial(grouped, fn, merge), _groups(ids, int(group)), ids
     if workers is not None and scheduler is not None:
         raise InputError("give either workers (a local cluster) or scheduler, not both")
     if workers is not None and (int(workers) != workers or workers < 1):
@@ -134,8 +147,10 @@ def map_chunks(
 
     def finished(pos: int, result: Any) -> None:
         nonlocal done
-        done += 1
-        report(done, total, unit="chunks", chunk=ids[pos])
+        for c in (ids[pos] if chunk_of is not None else (ids[pos],)):
+            done += 1
+            report(done, len(chunk_of) if chunk_of is not None else total, unit="chunks",
+                   chunk=c)
         order.add(pos, result)
 
     if workers is None and scheduler is None:
@@ -146,8 +161,43 @@ def map_chunks(
                 finished(pos, fn(c))
     else:
         _run_dask(functools.partial(single_threaded, fn), ids, finished, workers=workers,
-                  scheduler=scheduler, deadline=deadline)
+                  scheduler=scheduler, deadline=deadline, warm=warm)
     return order.results[: order.next] if consume is None else []
+
+
+def grouped(fn: Callable[[int], Any], merge: Callable[[Any, Any], Any],
+            chunks: Sequence[int]) -> Any:
+    """The partials of ``chunks`` merged left to right (one task of a grouped run)."""
+    out = None
+    for c in chunks:
+        part = fn(c)
+        out = part if out is None else merge(out, part)
+    return out
+
+
+def _groups(ids: Sequence[int], g: int) -> Sequence[Sequence[int]]:
+    """Consecutive groups of ``g`` chunk indices (lazy for a range)."""
+    if isinstance(ids, range):
+        return _RangeGroups(ids, g)
+    return [ids[i : i + g] for i in range(0, len(ids), g)]
+
+
+class _RangeGroups:
+    """The groups of a range, computed on demand (a map may have billions of chunks)."""
+
+    def __init__(self, ids: range, g: int):
+        self.ids, self.g = ids, g
+
+    def __len__(self) -> int:
+        return -(-len(self.ids) // self.g)
+
+    def __getitem__(self, k: int) -> range:
+        if not 0 <= k < len(self):
+            raise IndexError(k)
+        return self.ids[k * self.g : (k + 1) * self.g]
+
+    def __iter__(self) -> Iterator[range]:
+        return (self[k] for k in range(len(self)))
 
 
 def local_cluster(workers: int) -> Any:
@@ -253,6 +303,7 @@ def _run_dask(
     workers: int | None,
     scheduler: str | None,
     deadline: Deadline,
+    warm: Callable[[], Any] | None = None,
 ) -> None:
     """Submit one task per chunk index; ``finished(position, result)`` as they complete."""
     distributed = _dask()
@@ -262,6 +313,10 @@ def _run_dask(
             cluster, client = _connect(distributed, workers, scheduler)
             address = scheduler or client.scheduler.address
             with client:
+                if warm is not None:
+                    from fault_tolerance.engine.warmup import register
+
+                    register(client, warm)
                 _collect(distributed, client, fn, ids, finished,
                          _cluster.Watch(client, address), deadline)
         finally:
@@ -329,6 +384,7 @@ __all__ = [
     "WINDOW",
     "EngineError",
     "cached",
+    "grouped",
     "local_cluster",
     "map_chunks",
     "single_threaded",

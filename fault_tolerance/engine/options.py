@@ -106,12 +106,15 @@ class EngineOptions:
 
     def run(self, fn: Callable[[int], Any], chunks: Sequence[int] | Iterable[int], *,
             progress: Progress | None = None,
-            consume: Callable[[int, Any], None] | None = None) -> list[Any]:
+            consume: Callable[[int, Any], None] | None = None,
+            merge: Callable[[Any, Any], Any] | None = None, group: int = 1,
+            warm: Callable[[], Any] | None = None) -> list[Any]:
         """:func:`~fault_tolerance.engine.chunks.map_chunks` of ``fn`` on this backend.
 
         The time limit starts here: no chunk starts after it (the finished prefix is what
-        ``consume`` got).
+        ``consume`` got). ``merge``, ``group`` and ``warm`` as for ``map_chunks``.
         """
         return map_chunks(fn, chunks, workers=self.workers, scheduler=self.scheduler,
                           progress=progress, consume=consume,
-                          deadline=Deadline.after(self.time_limit))
+                          deadline=Deadline.after(self.time_limit), merge=merge, group=group,
+                          warm=warm)

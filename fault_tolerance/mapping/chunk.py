@@ -24,7 +24,17 @@ from fault_tolerance.robot.spec import RobotSpec
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.points import chunk_configurations
 
-__all__ = ["ChunkPlan", "chunk_partial", "chunk_with", "evaluate"]
+__all__ = ["MIN_TASKS", "TASK_CONFIGURATIONS", "ChunkPlan", "chunk_partial", "chunk_with",
+           "evaluate",
+           "merge_partials", "task_group", "warm_worker"]
+
+#: Configurations per engine task: the chunks of a task are reduced and merged on the
+#: worker (:func:`fault_tolerance.engine.chunks.grouped`), so that the driver merges one
+#: partial per task; 2^18 is 0.1-0.3 s of compiled work, against a Dask task overhead of
+#: ~5-10 ms (under 5 %).
+TASK_CONFIGURATIONS = 2**18
+#: Tasks a map is split into at least, when it has that many chunks.
+MIN_TASKS = 16
 
 #: Kernel sub-chunk when the Jacobian columns are rescaled (a length scale).
 _KERNEL_CHUNK = 4096
@@ -114,3 +124,33 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Mechanism | None = None) ->
 def chunk_with(mech: Mechanism, plan: ChunkPlan, chunk: int) -> tuple:
     """:func:`chunk_partial` of a mechanism handed in process (the plan has no robot)."""
     return chunk_partial(plan, chunk, mech)
+
+
+def merge_partials(a: tuple, b: tuple) -> tuple:
+    """Two partials of :func:`chunk_partial` merged (``a``'s chunks first: sums in order)."""
+    return tuple(x.merge(y) for x, y in zip(a, b))
+
+
+def task_group(plan: ChunkPlan) -> int:
+    """Chunks per engine task: up to :data:`TASK_CONFIGURATIONS` configurations.
+
+    At least :data:`MIN_TASKS` tasks when the chunks allow, so that workers have work to
+    share; from the plan alone (never the backend), so the merged result is the same on
+    every backend.
+    """
+    chunks = -(-plan.samples // plan.chunk_size)
+    return max(1, min(TASK_CONFIGURATIONS // plan.chunk_size, chunks // MIN_TASKS))
+
+
+def warm_worker(plan: ChunkPlan) -> None:
+    """A Dask worker's warm-up for ``plan`` (:mod:`fault_tolerance.engine.warmup`).
+
+    The mechanism and, when the plan's chunks run compiled, the compiled kernel.
+    """
+    from fault_tolerance.batch import compiled
+
+    if plan.robot is None:
+        return
+    mech = plan.robot.cached()
+    if compiled.compiled_for(plan.chunk_size, plan.max_failures, mech.m):
+        compiled.prepare()

@@ -28,7 +28,15 @@ from fault_tolerance.engine.options import MAX_CHUNK, EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError
 from fault_tolerance.failures.model import FailureMode, FailureModel
-from fault_tolerance.mapping.chunk import ChunkPlan, chunk_partial, chunk_with, evaluate
+from fault_tolerance.mapping.chunk import (
+    ChunkPlan,
+    chunk_partial,
+    chunk_with,
+    evaluate,
+    merge_partials,
+    task_group,
+    warm_worker,
+)
 from fault_tolerance.mapping.plan import FLOOR_FRACTION, PILOT_SAMPLES, plan_map
 from fault_tolerance.mapping.reductions import JointStats
 from fault_tolerance.mapping.result import MapResult, WorkspaceMap, build_levels, distributions
@@ -173,7 +181,9 @@ def run_map(robot: RobotSpec | Mechanism, settings: MapSettings | None = None, *
             else functools.partial(chunk_with, mech, plan))
     reduction = MapReduction(plan, report)
     engine.run(task, range(chunk_count(plan.samples, plan.chunk_size)),
-               progress=reduction.tick, consume=reduction.consume)
+               progress=reduction.tick, consume=reduction.consume, merge=merge_partials,
+               group=task_group(plan),
+               warm=None if spec is None else functools.partial(warm_worker, plan))
     if reduction.joint is None:  # the time limit passed before the first chunk
         raise InputError(
             f"the time limit (time_limit={engine.time_limit:g} s) ran out before the first "
@@ -207,12 +217,15 @@ class MapReduction:
     done: int = 0
 
     def consume(self, _pos: int, part: tuple) -> None:
-        """Merge one chunk's partials (called in chunk order)."""
-        js, vs = part[:2]
-        self.joint = js if self.joint is None else self.joint.merge(js)
-        self.voxels = self.voxels.merge(vs)
+        """Merge one task's partials (called in task order; a task's chunks are merged)."""
+        if self.joint is None:
+            self.joint, self.voxels = part[:2]
+            self.failures = part[2] if len(part) > 2 else None
+            return
+        merged = merge_partials((self.joint, self.voxels, self.failures)[:len(part)], part)
+        self.joint, self.voxels = merged[:2]
         if len(part) > 2:
-            self.failures = part[2] if self.failures is None else self.failures.merge(part[2])
+            self.failures = merged[2]
 
     def tick(self, _done: int, _chunks: int, chunk: int, **_info: Any) -> None:
         """Report the configurations of a finished chunk (in completion order)."""
