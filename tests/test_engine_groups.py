@@ -10,7 +10,7 @@ import pytest
 
 from fault_tolerance.engine.chunks import grouped, map_chunks
 from fault_tolerance.io.documents import to_json
-from fault_tolerance.mapping.chunk import MIN_TASKS, TASK_CONFIGURATIONS, task_group
+from fault_tolerance.mapping.chunk import MAX_GROUP, TASK_CONFIGURATIONS, task_group
 from fault_tolerance.mapping.run import map as ft_map
 
 
@@ -38,22 +38,23 @@ def test_grouped_tasks_merge_their_chunks_in_order():
     assert map_chunks(_chunk_value, range(3), merge=_concat, group=1) == [[0], [1], [2]]
 
 
-def test_task_group_is_from_the_plan_alone():
-    """Up to TASK_CONFIGURATIONS configurations per task, and at least MIN_TASKS tasks."""
-    plan = SimpleNamespace(samples=10**7, chunk_size=2**15)
-    assert task_group(plan) == TASK_CONFIGURATIONS // 2**15
-    small = SimpleNamespace(samples=2**15 * 3 * MIN_TASKS, chunk_size=2**15)
-    assert task_group(small) == 3
-    assert task_group(SimpleNamespace(samples=1000, chunk_size=2**15)) == 1
+def test_task_group_is_from_the_chunk_size_alone():
+    """Up to TASK_CONFIGURATIONS configurations and MAX_GROUP chunks per task, whatever the
+    number of samples (a time-limited map's prefix of whole tasks is a map of its own)."""
+    for samples in (1000, 10**6, 10**12):
+        assert task_group(SimpleNamespace(samples=samples, chunk_size=2**15)) == min(
+            MAX_GROUP, TASK_CONFIGURATIONS // 2**15)
+    assert task_group(SimpleNamespace(samples=10**6, chunk_size=2**19)) == 1
+    assert task_group(SimpleNamespace(samples=10**6, chunk_size=512)) == MAX_GROUP
 
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("dask")
 def test_grouped_map_is_the_same_in_process_and_on_workers(reuse_dask_cluster):
-    """A map whose tasks hold 4 chunks each (merged on the workers) gives the same bits in
-    process and on two workers, whose warm-up plugin loaded the robot once each."""
+    """A map whose tasks hold 8 chunks each (merged on the workers) gives the same bits in
+    process and on two workers."""
     kwargs = dict(samples=512 * 64, max_failures=2, seed=7, voxel=0.2, chunk_size=512)
-    assert task_group(SimpleNamespace(samples=512 * 64, chunk_size=512)) == 4
+    assert task_group(SimpleNamespace(samples=512 * 64, chunk_size=512)) == 8
     local = ft_map("table2-7r", **kwargs)
     dask = ft_map("table2-7r", workers=2, **kwargs)
     for field in local.stats.__dataclass_fields__:

@@ -24,7 +24,7 @@ from fault_tolerance.robot.spec import RobotSpec
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.points import chunk_configurations
 
-__all__ = ["MIN_TASKS", "TASK_CONFIGURATIONS", "ChunkPlan", "chunk_partial", "chunk_with",
+__all__ = ["MAX_GROUP", "TASK_CONFIGURATIONS", "ChunkPlan", "chunk_partial", "chunk_with",
            "evaluate",
            "merge_partials", "task_group", "warm_worker"]
 
@@ -33,8 +33,8 @@ __all__ = ["MIN_TASKS", "TASK_CONFIGURATIONS", "ChunkPlan", "chunk_partial", "ch
 #: partial per task; 2^18 is 0.1-0.3 s of compiled work, against a Dask task overhead of
 #: ~5-10 ms (under 5 %).
 TASK_CONFIGURATIONS = 2**18
-#: Tasks a map is split into at least, when it has that many chunks.
-MIN_TASKS = 16
+#: Chunks per task at most (maps of small chunks keep several tasks to share out).
+MAX_GROUP = 8
 
 #: Kernel sub-chunk when the Jacobian columns are rescaled (a length scale).
 _KERNEL_CHUNK = 4096
@@ -132,14 +132,13 @@ def merge_partials(a: tuple, b: tuple) -> tuple:
 
 
 def task_group(plan: ChunkPlan) -> int:
-    """Chunks per engine task: up to :data:`TASK_CONFIGURATIONS` configurations.
+    """Chunks per engine task: up to TASK_CONFIGURATIONS configurations and MAX_GROUP chunks.
 
-    At least :data:`MIN_TASKS` tasks when the chunks allow, so that workers have work to
-    share; from the plan alone (never the backend), so the merged result is the same on
-    every backend.
+    From the chunk size alone (never the backend, nor the number of samples), so that the
+    merged result is the same bits on every backend, and the finished prefix of a
+    time-limited map (whole tasks) is the map of that many samples.
     """
-    chunks = -(-plan.samples // plan.chunk_size)
-    return max(1, min(TASK_CONFIGURATIONS // plan.chunk_size, chunks // MIN_TASKS))
+    return max(1, min(MAX_GROUP, TASK_CONFIGURATIONS // plan.chunk_size))
 
 
 def warm_worker(plan: ChunkPlan) -> None:
