@@ -21,6 +21,7 @@ import warnings
 from collections.abc import Sequence
 
 from fault_tolerance import _version
+from fault_tolerance.batch import compiled
 from fault_tolerance.cli.common import (
     VECTOR_OPTIONS,
     Parser,
@@ -170,6 +171,12 @@ def _quiet_finalizers() -> None:
     atexit.register(quiet)
 
 
+def _say(message: str) -> None:
+    """One progress line on stderr (the compiled kernel's "compiling..." on a cold start)."""
+    with contextlib.suppress(OSError, ValueError):
+        print(message, file=sys.stderr, flush=True)
+
+
 def _fail(message: str, code: int = 2) -> int:
     if "distributed" in sys.modules:  # a closing Dask client logs its lost connection late
         logging.getLogger("distributed").setLevel(logging.CRITICAL)
@@ -276,6 +283,7 @@ def _main(args_list: list[str]) -> int:
             # results that they would flag are NaN/inf and reported as errors or nulls
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _show_warning
+            compiled.set_notice(_say)  # a cold first compilation says so on stderr
             parser = build_parser()
             try:
                 args, extras = parser.parse_known_args(

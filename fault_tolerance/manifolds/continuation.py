@@ -30,9 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.manifolds.torus import difference
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets, task_residuals
+from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_residuals
 
 #: Residual norm (metres and radians) every traced point satisfies.
 CORRECTOR_TOL = 1e-12
@@ -108,7 +109,13 @@ def correct(
     Returns:
         (q (B, n), J (B, m, n) at q, converged (B,), first correction (B,), contraction
         (B,): the ratio of the second to the first correction, 0 if one was enough).
+
+    Compiled row by row (:func:`fault_tolerance.batch.numba_trace.correct1`) when the
+    engine is (:func:`fault_tolerance.robot.task.compiled_task`); the same iteration.
     """
+    task = compiled_task(mech)
+    if task is not None:
+        return _correct_compiled(task, targets, qp, normal, anchor, tol, iterations)
     q = np.array(qp, dtype=float, copy=True)
     anchor = q.copy() if anchor is None else anchor
     B, n = q.shape
@@ -143,6 +150,22 @@ def correct(
     return q, J, converged, first, contraction
 
 
+def _correct_compiled(task: tuple, targets: TaskTargets, qp: np.ndarray, normal: np.ndarray,
+                      anchor: np.ndarray | None, tol: float,
+                      iterations: int) -> tuple[np.ndarray, ...]:
+    """:func:`correct` by the compiled corrector."""
+    qp = compiled._arg(qp)
+    B, n = qp.shape
+    out = (np.empty((B, n)), np.empty((B, task[3].shape[0], n)), np.empty(B, dtype=bool),
+           np.empty(B), np.empty(B))
+    if B:
+        compiled.trace_kernels()[0].correct_batch(
+            task, *target_rows(targets, B), qp, compiled._arg(normal),
+            qp.copy() if anchor is None else compiled._arg(anchor), float(tol),
+            int(iterations), *out)
+    return out
+
+
 def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Least-squares solutions of a (B, n, n) stack that contains singular members."""
     return np.stack([np.linalg.lstsq(a, v, rcond=None)[0] for a, v in zip(A, b)])
@@ -156,6 +179,12 @@ def tangents(J: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarr
         solution (a direction in the larger null space) and the sign may be 0.
     """
     B, _m, n = J.shape
+    task = _engine_task(B, n)
+    if task is not None:
+        t, sign = np.empty((B, n)), np.empty(B)
+        compiled.trace_kernels()[0].tangents_batch(task, compiled._arg(J),
+                                                   compiled._arg(reference), t, sign)
+        return t, sign
     A = np.concatenate([J, reference[:, None, :]], axis=1)
     rhs = np.zeros((B, n))
     rhs[:, -1] = 1.0
@@ -166,6 +195,16 @@ def tangents(J: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarr
     t = y / np.linalg.norm(y, axis=1, keepdims=True)
     A[:, -1] = t
     return t, np.sign(np.linalg.det(A))
+
+
+def _engine_task(B: int, n: int) -> tuple | None:
+    """A compiled task whose work arrays fit n joints (tangents need no robot), or None."""
+    if not (B and compiled.engine_compiled()):
+        return None
+    plan = (np.zeros((1, 3)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.bool_),
+            np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 3)),
+            np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.int64), n)
+    return (plan, np.eye(3), 1, np.arange(n - 1, dtype=np.int64))
 
 
 def null_tangents(J: np.ndarray) -> np.ndarray:
@@ -318,6 +357,9 @@ def trace(
         One :class:`Curve` per start, in order.
     """
     starts = np.asarray(starts, dtype=float)
+    task = compiled_task(mech)
+    if task is not None:
+        return _trace_compiled(task, targets, starts, periodic, step, max_length, max_steps)
     C = starts.shape[0]
     st = _begin(mech, targets, starts, step)
     active = np.arange(C)
@@ -335,6 +377,33 @@ def trace(
     return out
 
 
+
+
+#: The constants of the compiled trace, in the order of
+#: :func:`fault_tolerance.batch.numba_curve.trace_curve`.
+_LIMITS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MAX_TURN, MAX_FIRST_CORRECTION, MIN_STEP,
+           FLIP_STEP, CLOSURE_TOL)
+
+
+def _trace_compiled(task: tuple, targets: TaskTargets, starts: np.ndarray,
+                    periodic: np.ndarray, step: float, max_length: float,
+                    max_steps: int) -> list[Curve]:
+    """:func:`trace` by the compiled tracer, one curve at a time."""
+    from fault_tolerance.batch.numba_trace import REASONS
+
+    curve = compiled.trace_kernels()[1].trace_curve
+    C, n = starts.shape
+    tp, tR, ta = target_rows(targets, C)
+    per = compiled._arg(periodic, np.bool_)
+    out = []
+    for c in range(C):
+        buf, reason, rejected = curve(task, (tp[c], tR[c], float(ta[c])),
+                                      compiled._arg(starts[c]), per, float(step),
+                                      float(max_length), int(max_steps), _LIMITS)
+        out.append(Curve(points=buf[:, :n].copy(), tangents=buf[:, n:2 * n].copy(),
+                         arc=buf[:, 2 * n].copy(), orientation=buf[:, 2 * n + 1].copy(),
+                         closed=reason == 1, reason=REASONS[reason], rejected=int(rejected)))
+    return out
 
 
 def _confirm_closure(

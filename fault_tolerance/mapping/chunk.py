@@ -9,6 +9,7 @@ kernel, bins the tip positions and returns partial reductions (:mod:`.reductions
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,7 +24,17 @@ from fault_tolerance.robot.spec import RobotSpec
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.points import chunk_configurations
 
-__all__ = ["ChunkPlan", "chunk_partial", "chunk_with", "evaluate"]
+__all__ = ["MAX_GROUP", "TASK_CONFIGURATIONS", "ChunkPlan", "chunk_partial", "chunk_with",
+           "evaluate",
+           "merge_partials", "task_group", "warm_worker"]
+
+#: Configurations per engine task: the chunks of a task are reduced and merged on the
+#: worker (:func:`fault_tolerance.engine.chunks.grouped`), so that the driver merges one
+#: partial per task; 2^18 is 0.1-0.3 s of compiled work, against a Dask task overhead of
+#: ~5-10 ms (under 5 %).
+TASK_CONFIGURATIONS = 2**18
+#: Chunks per task at most (maps of small chunks keep several tasks to share out).
+MAX_GROUP = 8
 
 #: Kernel sub-chunk when the Jacobian columns are rescaled (a length scale).
 _KERNEL_CHUNK = 4096
@@ -74,17 +85,20 @@ class ChunkPlan:
 
 
 def evaluate(mech: Mechanism, qs: np.ndarray, max_failures: int,
-             exclude: tuple[int, ...] = ()) -> WorstCase:
+             exclude: tuple[int, ...] = (), tips: bool = False) -> WorstCase:
     """The kernel's :class:`WorstCase` of ``qs`` (prismatic columns in the mechanism's unit).
 
-    ``exclude``: the columns that cannot fail.
+    ``exclude``: the columns that cannot fail. ``tips``: with the tip positions, from the
+    kernel's own forward pass.
     """
     if mech.column_scale is None:
-        return worst_case(mech, qs, max_failures=max_failures, exclude=exclude)
+        return worst_case(mech, qs, max_failures=max_failures, exclude=exclude,
+                          tip_positions=tips)
     parts = [worst_case_jacobians(mech.jacobians(qs[i: i + _KERNEL_CHUNK]), max_failures,
                                   exclude=exclude)
              for i in range(0, len(qs), _KERNEL_CHUNK)]
-    return concatenate(parts)
+    wc = concatenate(parts)
+    return dataclasses.replace(wc, tip_positions=mech.tip_positions(qs)) if tips else wc
 
 
 def chunk_partial(plan: ChunkPlan, chunk: int, mech: Mechanism | None = None) -> tuple:
@@ -100,8 +114,8 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Mechanism | None = None) ->
         mech = plan.robot.cached()
     qs = chunk_configurations(np.array(plan.lower), np.array(plan.upper), plan.seed, chunk,
                               plan.chunk_size, plan.samples)
-    wc = evaluate(mech, qs, plan.max_failures, plan.cannot_fail)
-    tips = mech.tip_positions(qs)[:, : 2 if plan.planar else 3]
+    wc = evaluate(mech, qs, plan.max_failures, plan.cannot_fail, tips=True)
+    tips = wc.tip_positions[:, : 2 if plan.planar else 3]
     out: tuple[Any, ...] = (
         joint_stats(wc, mech.n, np.array(plan.levels) if plan.levels else None),
         voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))
@@ -117,3 +131,32 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Mechanism | None = None) ->
 def chunk_with(mech: Mechanism, plan: ChunkPlan, chunk: int) -> tuple:
     """:func:`chunk_partial` of a mechanism handed in process (the plan has no robot)."""
     return chunk_partial(plan, chunk, mech)
+
+
+def merge_partials(a: tuple, b: tuple) -> tuple:
+    """Two partials of :func:`chunk_partial` merged (``a``'s chunks first: sums in order)."""
+    return tuple(x.merge(y) for x, y in zip(a, b))
+
+
+def task_group(plan: ChunkPlan) -> int:
+    """Chunks per engine task: up to TASK_CONFIGURATIONS configurations and MAX_GROUP chunks.
+
+    From the chunk size alone (never the backend, nor the number of samples), so that the
+    merged result is the same bits on every backend, and the finished prefix of a
+    time-limited map (whole tasks) is the map of that many samples.
+    """
+    return max(1, min(MAX_GROUP, TASK_CONFIGURATIONS // plan.chunk_size))
+
+
+def warm_worker(plan: ChunkPlan) -> None:
+    """A Dask worker's warm-up for ``plan`` (:mod:`fault_tolerance.engine.warmup`).
+
+    The mechanism and, when the plan's chunks run compiled, the compiled kernel.
+    """
+    from fault_tolerance.batch import compiled
+
+    if plan.robot is None:
+        return
+    mech = plan.robot.cached()
+    if compiled.compiled_for(plan.chunk_size, plan.max_failures, mech.m):
+        compiled.prepare()

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.core.analysis import null_spaces_batch, rho_from_null_space
 from fault_tolerance.core.subsets import failable_rows, subsets
 from fault_tolerance.design.realize import DHTables, dh_tables
@@ -53,6 +54,9 @@ class RankPlan:
         max_failures: K.
         token: names this run's candidate blocks in the arms cache (None: not cached).
         cannot_fail: the 0-based arm joints that cannot fail.
+        compiled: the samples go through the compiled kernel (decided once for the whole
+            run, by its C x S configurations: :func:`fault_tolerance.batch.compiled.
+            compiled_for`), so every task and worker computes the same bits.
     """
 
     jacobian: np.ndarray
@@ -66,6 +70,7 @@ class RankPlan:
     max_failures: int
     token: str | None = None
     cannot_fail: tuple[int, ...] = ()
+    compiled: bool = False
 
     @classmethod
     def of(cls, jacobian: np.ndarray, orders: np.ndarray, signs: np.ndarray, *, samples: int,
@@ -87,7 +92,9 @@ class RankPlan:
                    signs=np.asarray(signs).astype(np.int8), tip_length=float(tip_length),
                    samples=S, sample_block=B, candidate_block=int(candidate_block),
                    seed=int(seed), max_failures=int(max_failures), token=uuid.uuid4().hex,
-                   cannot_fail=tuple(int(i) for i in cannot_fail))
+                   cannot_fail=tuple(int(i) for i in cannot_fail),
+                   compiled=not cannot_fail and compiled.compiled_for(
+                       C * S, int(max_failures), jacobian.shape[0]))
 
     @property
     def candidates(self) -> int:
@@ -158,8 +165,8 @@ def _block_arms(plan: RankPlan, cb: int, lo: int, hi: int, signs: np.ndarray):
     return entry[1]
 
 
-def _evaluate(arms: ArmBatch, qs: np.ndarray, K: int, cannot_fail: tuple[int, ...] = ()
-              ) -> tuple[np.ndarray, np.ndarray]:
+def _evaluate(arms: ArmBatch, qs: np.ndarray, K: int, cannot_fail: tuple[int, ...] = (),
+              fast: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(values (C, B, Q), singular (C, B)) of every arm at every sample, in cache-sized steps."""
     C, B = len(arms), qs.shape[0]
     values = np.empty((C, B, len(quantity_names(K))))
@@ -167,7 +174,7 @@ def _evaluate(arms: ArmBatch, qs: np.ndarray, K: int, cannot_fail: tuple[int, ..
     step = max(1, EVAL_CONFIGURATIONS // B)  # arms per evaluation, to stay in cache
     for a in range(0, C, step):
         Js = arms[a : a + step].jacobians(qs)
-        v, s = sample_quantities(Js.reshape(-1, *Js.shape[2:]), K, cannot_fail)
+        v, s = sample_quantities(Js.reshape(-1, *Js.shape[2:]), K, cannot_fail, compiled=fast)
         values[a : a + step] = v.reshape(-1, B, v.shape[1])
         singular[a : a + step] = s.reshape(-1, B)
     return values, singular
@@ -198,7 +205,7 @@ def rank_task(plan: RankPlan, chunk: int) -> tuple[Any, np.ndarray | None, np.nd
                               plan.samples)
     signs = plan.signs[lo:hi].astype(float)
     tables, arms = _block_arms(plan, cb, lo, hi, signs)
-    values, singular = _evaluate(arms, qs, plan.max_failures, plan.cannot_fail)
+    values, singular = _evaluate(arms, qs, plan.max_failures, plan.cannot_fail, plan.compiled)
     part = reduce_block(values, singular, plan.keep)
     if sb == 0:
         d_rho, d_err = _design_check(arms, tables, plan.jacobian, signs, plan.max_failures,
