@@ -36,10 +36,12 @@ demo: $(STAMP)
 
 lint: $(DEVSTAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mypy fault_tolerance
 
 # The whole suite (notebooks, browser screenshots, random-start searches, the wheel install).
 test: $(DEVSTAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mypy fault_tolerance
 	$(BIN)/python -m pytest -n $(WORKERS) --dist loadgroup
 
 # The fast lane for development: every test not marked slow, on the same two workers (<= 15 s;
@@ -49,10 +51,11 @@ test: $(DEVSTAMP)
 # pays that worker's imports). `pytest --cpu-durations=30` ranks tests by CPU.
 check: $(DEVSTAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mypy fault_tolerance
 	$(BIN)/python -m pytest -q -n $(WORKERS) -m "not slow"
 
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache .mypy_cache

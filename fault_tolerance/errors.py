@@ -135,7 +135,7 @@ class SingularConfigurationError(FaultToleranceError):
         singular_values: the smallest singular values, ascending.
     """
 
-    def __init__(self, rank: int, rows: int, singular_values: Sequence[float], hint: str = ""):
+    def __init__(self, rank: int, rows: int, singular_values: Iterable[float], hint: str = ""):
         self.rank = rank
         self.rows = rows
         self.singular_values = tuple(float(s) for s in singular_values)

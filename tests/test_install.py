@@ -66,7 +66,7 @@ def installed(tmp_path_factory):
     return python, venv / "bin", wheel, env, elsewhere
 
 
-def test_wheel_ships_the_robot_tables_license_and_version(installed):
+def test_wheel_ships_the_robot_tables_license_version_and_type_marker(installed):
     _, _, wheel, _, _ = installed
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
@@ -77,6 +77,7 @@ def test_wheel_ships_the_robot_tables_license_and_version(installed):
     for t in tables:
         assert f"fault_tolerance/robot/data/{t}" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    assert "fault_tolerance/py.typed" in names  # PEP 561: type checkers read the hints
     assert f"Version: {ft.__version__}\n" in metadata
     assert "License-Expression: BSD-3-Clause" in metadata
     assert "Requires-Dist: meshcat<0.4,>=0.3.2" in metadata

@@ -15,7 +15,7 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -47,17 +47,19 @@ def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np
     The result (the first smallest, as ``argmin``) does not depend on the slicing of
     :func:`fault_tolerance.core.minors.minor_slices`.
     """
-    best = at = None
+    best: np.ndarray | None = None
+    at: np.ndarray | None = None
     for s, minors in minor_slices(P, idx):
         rho = rho_from_minors(minors)
         arg = np.argmin(rho, axis=0)
         val = np.take_along_axis(rho, arg[None], axis=0)[0]
-        if best is None:
+        if best is None or at is None:
             best, at = val, arg
         else:
             better = val < best
             best = np.where(better, val, best)
             at = np.where(better, arg + s, at)
+    assert best is not None and at is not None  # idx has a subset: one slice at least
     return best, at
 
 
@@ -195,16 +197,15 @@ def worst_case_batch_last(
         # numpy's einsum takes another summation path for a batch of one; evaluate a
         # batch of two so that a row's result never depends on the chunk it is in
         two = worst_case_batch_last(np.concatenate([A, A], axis=-1), K, singular_values)
-        return WorstCase(K, *(getattr(two, k)[:1] for k in (
-            "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")),
-            bounds=two.bounds)
+        return replace(two, **{k: getattr(two, k)[:1] for k in (
+            "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")})
     fac = factor_batch_last(A, lower=singular_values)
     singular = fac.singular
     diag = projector_diagonal(fac)
     rho1 = np.ascontiguousarray(rho_from_minors(diag).T)  # (B, n): argmin over contiguous rows
     worst = np.empty((B, K))
     which = np.empty((B, K), dtype=np.int64)
-    P = projector_batch(fac, diag) if K >= 2 else None
+    P = None  # the projector stack, for the first level f >= 2 that is not all zeros
     for f in range(1, K + 1):
         if f > n - m:  # more failures than redundancy: every subset has rho = 0
             worst[:, f - 1], which[:, f - 1] = 0.0, 0
@@ -212,6 +213,7 @@ def worst_case_batch_last(
             which[:, 0] = np.argmin(rho1, axis=1)
             worst[:, 0] = np.take_along_axis(rho1, which[:, :1], axis=1)[:, 0]
         else:
+            P = projector_batch(fac, diag) if P is None else P
             worst[:, f - 1], which[:, f - 1] = _worst_minor(P, f, subsets(n, f))
     worst[singular] = np.nan
     which[singular] = -1

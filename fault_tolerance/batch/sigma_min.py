@@ -143,6 +143,7 @@ def sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
     over- or underflows. Singular members get NaN here (the caller takes their SVD).
     """
     M = fac.lower
+    assert M is not None  # the factor of factor(lower=True)
     m, _, _B = M.shape
     sing = fac.singular
     if sing.any():

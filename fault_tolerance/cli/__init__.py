@@ -19,6 +19,7 @@ import re
 import sys
 import warnings
 from collections.abc import Sequence
+from collections.abc import Set as AbstractSet
 
 from fault_tolerance.cli.common import (
     VECTOR_OPTIONS,
@@ -79,7 +80,9 @@ def value_options(parser: argparse.ArgumentParser) -> set[str]:
     return out
 
 
-def _join_negative_values(argv: list[str], takes_value: set[str] = frozenset()) -> list[str]:
+def _join_negative_values(
+    argv: list[str], takes_value: AbstractSet[str] = frozenset()
+) -> list[str]:
     """Rewrite ``--q -0.5,1`` (or ``--q -inf``, ``--tip-length -1e6``) as ``--q=-0.5,1``.
 
     argparse reads a value that starts with ``-`` as an option unless it looks like a

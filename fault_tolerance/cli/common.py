@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -36,7 +36,7 @@ class Parser(argparse.ArgumentParser):
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str) -> None:  # noqa: D102
+    def error(self, message: str) -> NoReturn:  # noqa: D102
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
     def _print_message(self, message: str, file: Any = None) -> None:
@@ -44,7 +44,7 @@ class Parser(argparse.ArgumentParser):
         if message:
             (file or sys.stderr).write(message)
 
-    def exit(self, status: int = 0, message: str | None = None) -> None:  # noqa: D102
+    def exit(self, status: int = 0, message: str | None = None) -> NoReturn:  # noqa: D102
         if message:
             self._print_message(message, sys.stderr)
         flush_stdout()  # --help on a full device or a closed pipe is an error, not exit 0
@@ -300,8 +300,9 @@ def load_from_args(args: argparse.Namespace, geometry: bool = True,
             warn(str(w.message))
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    if hasattr(args, "length_scale") and mech.unit_warning():
-        warn(mech.unit_warning() + "; choose it with --length-scale L")
+    unit = mech.unit_warning() if hasattr(args, "length_scale") else None
+    if unit:
+        warn(unit + "; choose it with --length-scale L")
     return mech
 
 

@@ -153,7 +153,7 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
                              "'joint,p' lines") from e
     if len(named) != len(lines):
         raise InputError(f"--failure-probability file {path}: mix 'joint,p' lines and numbers")
-    values = {}
+    values: dict[str, float] = {}
     for name, value in named:
         if name not in mech.joint_names:
             raise InputError(f"--failure-probability file {path}: unknown joint {name!r}; "

@@ -129,14 +129,14 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_pareto(text: str | None) -> tuple[str, ...]:
+def _parse_pareto(text: str | None) -> tuple[str, str]:
     """--pareto X,Y as two measure names (default pre_w_mean,post_w_mean)."""
     if not text:
         return DEFAULT_PARETO
-    pareto = tuple(s.strip() for s in text.split(","))
+    pareto = [s.strip() for s in text.split(",")]
     if len(pareto) != 2:
         raise InputError(f"--pareto needs two measures X,Y, got {text!r}")
-    return pareto
+    return pareto[0], pareto[1]
 
 
 def _check_outputs(args: argparse.Namespace) -> None:

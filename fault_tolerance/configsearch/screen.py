@@ -203,7 +203,7 @@ def climb(
             (M, int(proposals), n)
         )
         C = space.wrap(C.reshape(-1, n))
-        vc = np.full(C.shape[0], -np.inf)
+        flat = np.full(C.shape[0], -np.inf)
         step_chunk = _chunk(mech, levels)
         for i in range(0, C.shape[0], step_chunk):
             if deadline is not None and time.perf_counter() > deadline:
@@ -212,8 +212,8 @@ def climb(
             part = objective.screen_merit(wc, levels)
             if floor is not None and floor.active:
                 part = np.where(floor.satisfied(wc.manipulability, wc.sigma_min), part, -np.inf)
-            vc[i : i + step_chunk] = part
-        vc = vc.reshape(M, int(proposals))
+            flat[i : i + step_chunk] = part
+        vc = flat.reshape(M, int(proposals))
         j = np.argmax(vc, axis=1)
         best = vc[np.arange(M), j]
         better = best > v

@@ -124,7 +124,7 @@ def max_manipulability(mech: Mechanism, space: JointBox, seed: int = 0,
 
     def fun(q: np.ndarray) -> tuple[float, np.ndarray]:
         e = ev(q)
-        return -e.log_w, -e.log_w_grad
+        return -e.log_w, -np.asarray(e.log_w_grad)
 
     best_q = sc.q[order[0]]
     best = float(ev(best_q).log_w)

@@ -10,11 +10,11 @@ those minors for all subsets of one size at once (batched determinants).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from math import comb
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -100,10 +100,12 @@ def _null_space_and_singular_values(
     a = np.zeros((n, n), order="F")
     np.divide(arr.T, norms, out=a[:, :m])  # E^T, E = the row-equilibrated J
     qr, tau, _, info = _QR[0](a, overwrite_a=1)
+    if info != 0:  # pragma: no cover - LAPACK argument errors only
+        raise RuntimeError(f"LAPACK geqrf failed (info {info})")
     pivots = [abs(v) for v in qr.diagonal()[:m].tolist()]
-    q, _, info2 = _QR[1](qr, tau, overwrite_a=1) if info == 0 else (None, None, 1)
-    if info2 != 0:  # pragma: no cover - LAPACK argument errors only
-        raise RuntimeError(f"LAPACK geqrf/orgqr failed (info {info}, {info2})")
+    q, _, info = _QR[1](qr, tau, overwrite_a=1)
+    if info != 0:  # pragma: no cover - LAPACK argument errors only
+        raise RuntimeError(f"LAPACK orgqr failed (info {info})")
     singular = min(pivots) <= rtol
     E = None
     if not singular and not math.prod(pivots) > rtol * float(m) ** (m / 2.0):
@@ -161,7 +163,10 @@ def relative_manipulability(J: Any, failed: Sequence[int] | int) -> float:
     """Rho for one set of failed joints (0-based column indices) of a Jacobian (m, n)."""
     arr = _check_matrix(J)
     n = arr.shape[1]
-    failed_idx = [failed] if np.ndim(failed) == 0 else list(failed)
+    if isinstance(failed, Iterable) and np.ndim(failed) > 0:
+        failed_idx: list[Any] = list(failed)
+    else:
+        failed_idx = [failed]
     if any(isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer))
            for i in failed_idx):
         raise InputError(f"failed must be whole-number column indices in 0..{n - 1}, got "
@@ -172,6 +177,24 @@ def relative_manipulability(J: Any, failed: Sequence[int] | int) -> float:
     N = null_space(arr)
     idx = np.array([sorted(failed_idx)], dtype=int).reshape(1, len(failed_idx))
     return float(rho_from_null_space(N, len(failed_idx), idx)[0])
+
+
+@overload
+def null_spaces_batch(
+    jacobians: Any, rtol: float = ..., return_singular_values: Literal[False] = ...
+) -> np.ndarray: ...
+
+
+@overload
+def null_spaces_batch(
+    jacobians: Any, rtol: float, return_singular_values: Literal[True]
+) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@overload
+def null_spaces_batch(
+    jacobians: Any, rtol: float = ..., *, return_singular_values: Literal[True]
+) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def null_spaces_batch(
@@ -326,13 +349,12 @@ def _level(
     """
     m, n = arr.shape
     C = rho.shape[0]
-    if C <= _TINY:
-        if vals is None:
-            vals = rho.tolist()
-        k = vals.index(min(vals))
-        worst, best = vals[k], max(vals)
-        mean = sum(vals) / C
-        sum_squares = sum(v * v for v in vals)
+    small = (rho.tolist() if vals is None else vals) if C <= _TINY else None
+    if small is not None:
+        k = small.index(min(small))
+        worst, best = small[k], max(small)
+        mean = sum(small) / C
+        sum_squares = sum(v * v for v in small)
     else:
         k = int(np.argmin(rho))
         worst, best = float(rho[k]), float(rho.max())
@@ -346,8 +368,8 @@ def _level(
     b = bound(n, r, f)
     if f > r:
         equal = False  # eq. (13) is defined for f <= r; for f > r every rho is 0
-    elif C <= _TINY:
-        equal = all(abs(v - b) <= tolerance for v in vals)
+    elif small is not None:
+        equal = all(abs(v - b) <= tolerance for v in small)
     else:
         equal = bool(np.all(np.abs(rho - b) <= tolerance))
     return FailureLevel(

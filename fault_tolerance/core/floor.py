@@ -69,6 +69,18 @@ class DexterityFloor:
         return self.min_manipulability is None
 
     @property
+    def _w(self) -> float:
+        """W of a resolved floor.
+
+        Raises:
+            InputError: the floor is still :attr:`pending` (:meth:`resolve` chooses W).
+        """
+        if self.min_manipulability is None:
+            raise InputError("the default dexterity floor is not chosen yet: resolve() it "
+                             "with the command's sample first", parameter="min_manipulability")
+        return self.min_manipulability
+
+    @property
     def rule(self) -> str:
         """How W was chosen, without the ``"default: "`` prefix (the map's ``floor_rule``)."""
         return self.source.removeprefix(_DEFAULT)
@@ -95,7 +107,7 @@ class DexterityFloor:
     @property
     def active(self) -> bool:
         """True when at least one bound is positive."""
-        return self.min_manipulability > 0 or self.min_sigma > 0
+        return self._w > 0 or self.min_sigma > 0
 
     def satisfied(self, manipulability: np.ndarray | float, sigma_min: np.ndarray | float,
                   slack: float = 0.0) -> np.ndarray:
@@ -103,8 +115,8 @@ class DexterityFloor:
         w = np.asarray(manipulability, dtype=float)
         s = np.asarray(sigma_min, dtype=float)
         ok = np.isfinite(w) & np.isfinite(s)
-        if self.min_manipulability > 0:
-            ok &= w >= self.min_manipulability * (1.0 - slack)
+        if self._w > 0:
+            ok &= w >= self._w * (1.0 - slack)
         if self.min_sigma > 0:
             ok &= s >= self.min_sigma * (1.0 - slack)
         return ok
@@ -112,8 +124,8 @@ class DexterityFloor:
     def constraint_values(self, log_w: float, sigma: float) -> list[float]:
         """The floor constraints (each >= 0 when satisfied), in the order of the gradients."""
         out = []
-        if self.min_manipulability > 0:
-            out.append(log_w - float(np.log(self.min_manipulability)))
+        if self._w > 0:
+            out.append(log_w - float(np.log(self._w)))
         if self.min_sigma > 0:
             out.append(sigma / self.min_sigma - 1.0)
         return out
@@ -121,7 +133,7 @@ class DexterityFloor:
     def constraint_gradients(self, log_w_grad: np.ndarray, sigma_grad: np.ndarray) -> list:
         """Gradients (n,) of :meth:`constraint_values`."""
         out = []
-        if self.min_manipulability > 0:
+        if self._w > 0:
             out.append(np.asarray(log_w_grad, dtype=float))
         if self.min_sigma > 0:
             out.append(np.asarray(sigma_grad, dtype=float) / self.min_sigma)
@@ -142,8 +154,8 @@ class DexterityFloor:
         if not self.active:
             return "dexterity floor: none (the paper's unconstrained problem)"
         parts = []
-        if self.min_manipulability > 0:
-            parts.append(f"w(J) >= {self.min_manipulability:.4g}")
+        if self._w > 0:
+            parts.append(f"w(J) >= {self._w:.4g}")
         if self.min_sigma > 0:
             parts.append(f"sigma_min(J) >= {self.min_sigma:.4g}")
         return f"dexterity floor: {' and '.join(parts)} ({self.source})"
@@ -151,7 +163,7 @@ class DexterityFloor:
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return {
-            "min_manipulability": self.min_manipulability,
+            "min_manipulability": self._w,
             "min_sigma": self.min_sigma,
             "source": self.source,
         }

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
+from functools import partial
 from math import comb
 
 import numpy as np
@@ -238,7 +239,7 @@ def _bordered_level(
         rows = block * n
         p = [np.take(flat, np.take(rows[:, a], r) + kk) for a in range(f)]
         out[lo:hi] = _bordered(np.take(prev_det[sl], r), adj, p, np.take(flat, kk * (n + 1)),
-                               gather=lambda v, r=r: np.take(v, r))
+                               gather=partial(np.take, indices=r))
     return grow(prev, n, (rep, k)), out
 
 

@@ -89,7 +89,7 @@ _ALWAYS_FITS = 19
 
 
 def check_tolerance(tolerance: Any, parameter: str = "tolerance") -> float:
-    """A tolerance: a finite real number >= 0 (not a bool); returns it as given.
+    """A tolerance: a finite real number >= 0 (not a bool); returns it as a float.
 
     Raises:
         InputError: anything else (the message names ``parameter``).
@@ -101,7 +101,7 @@ def check_tolerance(tolerance: Any, parameter: str = "tolerance") -> float:
     ) or not np.isfinite(tolerance) or tolerance < 0:
         raise InputError(f"{parameter} must be a finite number >= 0, got {tolerance!r}",
                          parameter=parameter)
-    return tolerance
+    return float(tolerance)
 
 
 def subset_count(n: int, max_failures: int) -> int:

@@ -223,6 +223,7 @@ def _connect(distributed: Any, workers: int | None, scheduler: str | None) -> tu
     if workers is not None:
         cluster = local_cluster(int(workers))
         return cluster, distributed.Client(cluster, timeout=CONNECT_TIMEOUT)
+    assert scheduler is not None  # the engine options name workers or a scheduler
     security = _cluster.check_address(scheduler)
     _cluster.probe(scheduler, security)
     try:

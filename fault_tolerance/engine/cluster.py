@@ -74,7 +74,10 @@ def check_address(address: str) -> Any:
         security = Security()
     except Exception as e:  # a configured certificate file that cannot be read
         raise EngineError(f"{address!r}: the Dask TLS configuration cannot be used: {e}") from e
-    if scheme in ("tls", "wss") and not (security.tls_ca_file and security.tls_client_cert):
+    # Security sets its tls_* attributes from the configuration (not declared in its class)
+    certificates = (getattr(security, "tls_ca_file", None),
+                    getattr(security, "tls_client_cert", None))
+    if scheme in ("tls", "wss") and not all(certificates):
         raise EngineError(
             f"{address!r}: {scheme}:// needs certificates and none are configured: set "
             "distributed.comm.tls.ca-file, distributed.comm.tls.client.cert and "

@@ -120,7 +120,9 @@ class FailureMapStats:
             series=tuple((k, s.merge(theirs[k])) for k, s in self.series),
             free_critical=self.free_critical + other.free_critical,
             free_worst_counts=self.free_worst_counts + other.free_worst_counts,
-            voxels=None if self.voxels is None else self.voxels.merge(other.voxels),
+            # both parts of one map have voxel series, or neither
+            voxels=None if self.voxels is None or other.voxels is None
+            else self.voxels.merge(other.voxels),
         )
 
 
@@ -390,10 +392,10 @@ class FailureMapSummary:
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (the map's ``failure_models``)."""
-        out = {s.name: s.to_dict() for s in self.series}
+        out: dict[str, Any] = {s.name: s.to_dict() for s in self.series}
         if self.rho_min is not None:
             out["rho_min"] = list(self.rho_min)
-        if self.free_critical_fraction is not None:
+        if self.free_critical_fraction is not None and self.free_worst_fraction is not None:
             out["free_excluded_joints"] = list(self.free_excluded_joints)
             out["free_critical_fraction"] = dict(zip(
                 self.joint_names, map(float, self.free_critical_fraction), strict=True))

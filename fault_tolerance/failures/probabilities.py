@@ -52,7 +52,7 @@ def check_probabilities(p: Any, n: int, joint_names: Sequence[str] | None = None
         )
     bad = ~(np.isfinite(arr) & (arr >= 0) & (arr <= 1))
     if np.any(bad):
-        where = np.flatnonzero(bad)
+        where = np.flatnonzero(bad).tolist()
         which = [joint_names[i] if joint_names else f"#{i + 1}" for i in where]
         values = ", ".join(f"{arr[i]:g}" for i in where)
         raise InputError(

@@ -186,7 +186,7 @@ class FailureReport:
         """
         out = self.locked.to_dict(indices)
         out["failure_mode"] = self.failure_mode.value
-        free = None
+        free: dict[str, Any] | None = None
         if self.free is not None:
             free = {
                 "critical_joints": list(self.free_critical_joints),
@@ -195,6 +195,7 @@ class FailureReport:
             }
             listed = [lvl.to_dict(indices) for lvl in self.free]
         if self.failure_mode is FailureMode.FREE:
+            assert free is not None  # the free mode evaluates the free-swinging levels
             out["failures"] = listed
             out["critical_joints"] = free["critical_joints"]
             out["structural_critical_joints"] = free["structural_critical_joints"]
@@ -202,7 +203,7 @@ class FailureReport:
             out["verdict"] = self.free_verdict()
         elif self.failure_mode is FailureMode.BOTH:
             out["free_swinging"] = free
-        probs = None
+        probs: dict[str, Any] | None = None
         if self.probabilities is not None:
             probs = {"p": [float(v) for v in self.probabilities]}
             if self.locked_probabilities is not None:

@@ -134,7 +134,7 @@ def _file_mode(target: Path) -> int:
         return 0o666 & ~umask
 
 
-def _stage(target: Path, write: Callable[[str], None]) -> str:
+def _stage(target: Path, write: Callable[[str], object]) -> str:
     """Write a temporary file next to ``target`` with ``write(tmp)``; return its path."""
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
@@ -346,7 +346,7 @@ class OutputBatch:
         """True when the output ``key`` was requested."""
         return key in self.targets
 
-    def stage(self, key: str, write: Callable[[str], None]) -> None:
+    def stage(self, key: str, write: Callable[[str], object]) -> None:
         """Stage the output ``key`` by calling ``write(tmp_path)``; abort all on failure."""
         try:
             self._staged[key] = _stage(self.targets[key], write)

@@ -151,9 +151,11 @@ def _write_csv(tmp: str, cols: dict, meta: dict[str, str]) -> None:
 
 
 def _write_npz(tmp: str, cols: dict, meta: dict[str, str]) -> None:
-    arrays = {k: np.asarray(v) for k, v in cols.items()}
+    # dict[str, Any]: numpy's stub has allow_pickle: bool among savez's keywords
+    arrays: dict[str, Any] = {k: np.asarray(v) for k, v in cols.items()}
+    notes: dict[str, Any] = {k: np.array(v) for k, v in meta.items()}
     with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays, **{k: np.array(v) for k, v in meta.items()})
+        np.savez_compressed(fh, **arrays, **notes)
 
 
 def read_table(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str]]:

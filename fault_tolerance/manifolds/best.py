@@ -94,7 +94,7 @@ def best_along(
         wc = worst_case(mech, q, max_failures=f)
         v = np.nan_to_num(wc.worst[:, f - 1], nan=-1.0)
         adm = good & (wc.manipulability >= min_manipulability)
-        if lower is not None:
+        if lower is not None and upper is not None:
             adm &= inside_limits(q, lower, upper, periodic).all(axis=1)
         return np.where(adm, v, -1.0), q
 
@@ -117,7 +117,7 @@ def _stations(comp: Component, f: int, lower: np.ndarray | None, upper: np.ndarr
     P = comp.points
     val = np.nan_to_num(comp.worst[:, f - 1], nan=-1.0)
     ok = comp.manipulability >= min_manipulability
-    if lower is not None:
+    if lower is not None and upper is not None:
         ok &= inside_limits(P, lower, upper, periodic).all(axis=1)
     if not ok.any():
         return []

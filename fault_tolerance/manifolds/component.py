@@ -156,9 +156,9 @@ def limit_runs(
         loc, arc = _locate_all(mech, targets, curves, c, k, events.limit_distance(j, offset))
         at = wrap(loc.q, periodic)[np.arange(c.size), j]
         side = np.where(np.abs(at - lower[j]) <= np.abs(at - upper[j]), "lower", "upper")
-    out = []
+    out: list[tuple[Run, ...]] = []
     for i, cv in enumerate(curves):
-        inside = inside_j[i].all(axis=1)
+        inside = np.asarray(inside_j[i].all(axis=1))
         if inside.all():
             out.append((Run(None, None, None, None, cv.length,
                             joint_ranges(cv, critical[i], periodic)),))
@@ -177,9 +177,9 @@ def _runs_from_crossings(
     crossings: list, located: np.ndarray, periodic: np.ndarray,
 ) -> tuple[Run, ...]:
     """Walk the stations (cyclically for a closed curve) and cut runs at the crossings."""
-    runs = []
+    runs: list[tuple[tuple, tuple]] = []
     total = curve.length
-    start = None  # (arc, joint, side, point) where the current run started
+    start: tuple | None = None  # (arc, joint, side, point) where the current run started
     first_open: tuple | None = None  # a run that was already inside at station 0
     if inside[0]:
         first_open = (0.0, None, None, curve.points[0])

@@ -128,16 +128,16 @@ def check_reached(mech: Mechanism, tg: TaskTargets, sol: IKSolution, seeds: int)
     conv = sol.converged.reshape(B, seeds)
     err = sol.error.reshape(B, seeds)
     q = sol.q.reshape(B, seeds, -1)
-    for b in np.flatnonzero(~conv.any(axis=1)):
+    for b in np.flatnonzero(~conv.any(axis=1)).tolist():
         k = int(np.argmin(err[b]))
         if err[b, k] <= NEAR_MISS:
-            ratio = float(_ratios(mech, tg, q[b, k][None], np.array([b]))[0])
-            if ratio <= NEAR_MISS_RATIO:
-                raise SingularTarget(tg.describe(b), ratio, 0, seeds, float(err[b, k]))
+            near = float(_ratios(mech, tg, q[b, k][None], np.array([b]))[0])
+            if near <= NEAR_MISS_RATIO:
+                raise SingularTarget(tg.describe(b), near, 0, seeds, float(err[b, k]))
         raise UnreachableTarget(tg.describe(b), float(err[b, k]), seeds)
     first = np.argmax(conv, axis=1)
     ratio = _ratios(mech, tg, q[np.arange(B), first], np.arange(B))
-    for b in np.flatnonzero(ratio <= SINGULAR_RATIO):
+    for b in np.flatnonzero(ratio <= SINGULAR_RATIO).tolist():
         mine = np.flatnonzero(conv[b])
         all_ratios = _ratios(mech, tg, q[b, mine], np.full(mine.size, b))
         if np.all(all_ratios <= SINGULAR_RATIO):

@@ -310,7 +310,7 @@ class SelfMotion:
         Over every run inside the limits (``within_limits``) or every whole component;
         on the circle for a revolute joint.
         """
-        parts = []
+        parts: list[JointRange] = []
         for c in self.components:
             if within_limits:
                 parts.extend(run.ranges[joint] for run in c.runs)
@@ -410,9 +410,9 @@ def station_columns(motions: Sequence[SelfMotion], first: int = 0) -> dict[str, 
             part.update({f"q_{n}": c.points[:, j] for j, n in enumerate(names)})
             part.update({f"rho_{n}": c.rho[:, j] for j, n in enumerate(names)})
             part.update({f"worst_f{f}": c.worst[:, f - 1] for f in range(1, F + 1)})
+            inside = inside_limits(c.points, sm.lower, sm.upper, sm.periodic)
             part.update(sigma_min=c.sigma_min, manipulability=c.manipulability,
-                        inside_limits=inside_limits(c.points, sm.lower, sm.upper,
-                                                    sm.periodic).all(axis=1))
+                        inside_limits=np.asarray(inside.all(axis=1)))
             parts.append(part)
     if not parts:
         return {}

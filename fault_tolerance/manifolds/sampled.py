@@ -180,8 +180,9 @@ def _ranges(mech: Mechanism, target: TaskTargets, pts: np.ndarray, periodic: np.
     certified when such an ascent ends on a critical point or a bound beyond every sample.
     """
     n = mech.n
-    bounded = np.zeros(n, dtype=bool) if lower is None else \
-        np.isfinite(lower) & np.isfinite(upper) & (upper - lower < TWO_PI)
+    lo_lim = np.full(n, -np.inf) if lower is None else lower
+    hi_lim = np.full(n, np.inf) if upper is None else upper
+    bounded = np.isfinite(lo_lim) & np.isfinite(hi_lim) & (hi_lim - lo_lim < TWO_PI)
     # a joint with limits narrower than a turn stays on the limits' sheet (pts are there)
     sheets = [pts[:, j].copy() if bounded[j] else _sheet(pts[:, j], bool(periodic[j]))
               for j in range(n)]
@@ -210,7 +211,7 @@ def _ranges(mech: Mechanism, target: TaskTargets, pts: np.ndarray, periodic: np.
             ends.append((best, k is not None and d * value[k] >= d * best - 1e-12, k))
         (hi, hi_ok, k_hi), (lo, lo_ok, k_lo) = ends
         if bounded[j]:
-            lo, hi = max(lo, float(lower[j])), min(hi, float(upper[j]))
+            lo, hi = max(lo, float(lo_lim[j])), min(hi, float(hi_lim[j]))
         elif periodic[j] and hi - lo >= TWO_PI - 1e-9:
             out.append(JointRange(j, -np.pi, np.pi, True))
             continue

@@ -86,6 +86,7 @@ def plan_map(mech: Mechanism, robot: RobotSpec | None, settings: MapSettings,
         free_excluded=failure.excluded(mech, box, settings.seed),
     )
     floor = pilot_floor(mech, plan, floor)
+    assert floor.min_manipulability is not None  # pilot_floor resolves a pending floor
     return replace(plan, floor=float(floor.min_manipulability)), floor
 
 

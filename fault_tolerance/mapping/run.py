@@ -123,11 +123,10 @@ def map(
     engine = EngineOptions(workers, scheduler, chunk_size, time_limit, max_work)
     floor = DexterityFloor(min_manipulability)
     failure = FailureModel.of(failure_mode, probabilities, rho_min)
+    robot: RobotSpec | Mechanism
     if isinstance(source, Mechanism):
-        robot: RobotSpec | Mechanism = source if task in ("spatial", source.task) else (
-            source.with_task(task))
-        if length_scale is not None:
-            robot = robot.with_length_scale(length_scale)
+        mech = source if task in ("spatial", source.task) else source.with_task(task)
+        robot = mech if length_scale is None else mech.with_length_scale(length_scale)
     else:
         robot = RobotSpec.of(source, tip=tip, joints=joints, task=task,
                              package_dirs=package_dirs, transpose=transpose,
@@ -214,8 +213,12 @@ class MapReduction:
         if len(part) > 2:
             self.failures = part[2] if self.failures is None else self.failures.merge(part[2])
 
-    def tick(self, _done: int, _chunks: int, chunk: int, **_info: Any) -> None:
-        """Report the configurations of a finished chunk (in completion order)."""
+    def tick(self, done: int, total: int, **info: Any) -> None:
+        """Report the configurations of the finished chunk ``info["chunk"]`` (any order).
+
+        ``done`` and ``total`` count chunks; configurations are reported instead.
+        """
+        chunk = info["chunk"]
         self.done += chunk_size_of(chunk, self.plan.chunk_size, self.plan.samples)
         self.report(self.done, self.plan.samples, unit="configurations")
 

@@ -120,7 +120,7 @@ def follow_events(
         k[a[arrived]] += 1
         u[a] = np.where(arrived, 0.0, step.u)
         reason[a], joint[a] = step.reason, step.joint
-        if record:
+        if traj is not None:
             traj[a[arrived], k[a[arrived]]] = step.q[arrived]
         active = a[arrived & (k[a] < K)]
     s = np.minimum((k + u) / max(K, 1), 1.0)

@@ -11,7 +11,10 @@ own speed goes to 0).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import DTypeLike
 
 from fault_tolerance.paths.events import follow_events
 from fault_tolerance.paths.follow import Limits, locked_columns, take_columns
@@ -58,7 +61,7 @@ def _jumps(mech: Mechanism, path: TaskPath, q: np.ndarray, qdot: np.ndarray, k: 
 
 
 def _grid(at: tuple[np.ndarray, np.ndarray], values: np.ndarray, shape: tuple[int, int],
-          fill: object, dtype: object) -> np.ndarray:
+          fill: Any, dtype: DTypeLike) -> np.ndarray:
     """A (K + 1, n) table with ``values`` at the (station, joint) pairs ``at``."""
     g = np.full(shape, fill, dtype=dtype)
     g[at] = values

@@ -115,7 +115,7 @@ def sample_nodes(
     q, _, ok, _, _ = correct(mech, path.targets.take(st), a + (np.concatenate(frac) * length)
                              [:, None] * unit, unit)
     q = wrap(np.where(ok[:, None], q, a), periodic)  # a component station if it fails
-    keep = limits.inside(q).all(axis=1)  # only nodes inside the limits, re-linked
+    keep = np.asarray(limits.inside(q).all(axis=1))  # only nodes inside the limits, re-linked
     index = np.cumsum(keep) - 1
 
     def linked(links: np.ndarray) -> np.ndarray:

@@ -110,8 +110,8 @@ def manifolds(mech: Mechanism, path: TaskPath, limits: Any, seeds: int, seed: in
     fn = functools.partial(_manifold_chunk, arm, path.values, limits, seeds, seed, chunks)
     try:
         out = engine.run(fn, range(len(chunks)),
-                         progress=lambda d, t, **i: progress(d, t, stage="manifolds",
-                                                             unit="chunks"))
+                         progress=lambda done, total, **_: progress(
+                             done, total, stage="manifolds", unit="chunks"))
     except UnreachableTarget as e:
         bad = [k for k in range(K1) if path.targets.describe(k) in str(e)]
         raise UnreachableStation(bad[0] if bad else -1, e) from e
@@ -130,9 +130,8 @@ def best_start(mech: Mechanism, path: TaskPath, lim: Limits, seeds: int, seed: i
     limits = np.column_stack([lim.lower, lim.upper])
     first = self_motions(mech, path.values[:1], limits=limits, seeds=seeds, seed=seed)[0]
     tg = path.targets.take(np.array([0]))
-    found = [best_along(mech, tg, c, 1, lim.lower, lim.upper, lim.periodic)
-             for c in first.components]
-    found = [b for b in found if b is not None]
+    found = [b for c in first.components
+             if (b := best_along(mech, tg, c, 1, lim.lower, lim.upper, lim.periodic)) is not None]
     if not found:
         raise InputError("no configuration of the first station is inside the joint limits",
                          parameter="path")
@@ -140,7 +139,7 @@ def best_start(mech: Mechanism, path: TaskPath, lim: Limits, seeds: int, seed: i
     # (wrapped, rounded, lexicographic), so that the start does not depend on rounding
     top = max(b.value for b in found)
     tied = [wrap(b.q, lim.periodic) for b in found if b.value >= top - TIE]
-    return min(tied, key=lambda q: tuple(np.round(q, 6)))
+    return min(tied, key=lambda q: np.round(q, 6).tolist())
 
 
 def check_start(mech: Mechanism, path: TaskPath, start: Any, lim: Limits) -> np.ndarray:

@@ -39,7 +39,7 @@ import functools
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -209,7 +209,7 @@ def equivalence_key(A: np.ndarray, K: np.ndarray, decimals: int = KEY_DECIMALS) 
 
 def make_candidates(
     J: np.ndarray,
-    orders: str | int = "all",
+    orders: str | int | np.ndarray = "all",
     *,
     signs: bool = False,
     seed: int = 0,
@@ -245,8 +245,8 @@ def make_candidates(
             raise InputError(
                 f"each order must be a permutation of 0..{n - 1}, got {bad[0] if bad else orders}"
             )
-    else:
-        order_arr = random_orders(n, orders, seed)
+    else:  # a count (random_orders refuses one that is not a whole number >= 1)
+        order_arr = random_orders(n, cast(int, orders), seed)
     sign_arr = sign_patterns(n) if signs else np.ones((1, n), dtype=np.int64)
     all_o = np.repeat(order_arr, sign_arr.shape[0], axis=0)
     all_s = np.tile(sign_arr, (order_arr.shape[0], 1))

@@ -181,8 +181,12 @@ class RankReduction:
             self.design_error.append(err)
             self.blocks = 0
 
-    def tick(self, _done: int, _chunks: int, chunk: int, **_info: Any) -> None:
-        """Report the configurations and the candidates finished (in completion order)."""
+    def tick(self, done: int, total: int, **info: Any) -> None:
+        """Report the configurations and candidates of the finished chunk ``info["chunk"]``.
+
+        ``done`` and ``total`` count chunks; configurations are reported instead.
+        """
+        chunk = info["chunk"]
         plan = self.plan
         cb, sb = divmod(chunk, plan.sample_blocks)
         size = plan.block_size(cb)

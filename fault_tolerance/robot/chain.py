@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -59,9 +59,22 @@ class Chain:
         """The forward pass with the constant rotations carried along (:class:`ChainPlan`)."""
         return _plan(self)
 
+    @overload
+    def forward(
+        self, qs: np.ndarray, jacobian: Literal[True] = ..., rotation: bool = ...
+    ) -> tuple[np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]: ...
+
+    @overload
+    def forward(
+        self, qs: np.ndarray, jacobian: Literal[False], rotation: bool = ...
+    ) -> tuple[np.ndarray | None, np.ndarray]: ...
+
     def forward(
         self, qs: np.ndarray, jacobian: bool = True, rotation: bool = True
-    ) -> tuple[np.ndarray | None, ...]:
+    ) -> (
+        tuple[np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]
+        | tuple[np.ndarray | None, np.ndarray]
+    ):
         """Tip placement and, optionally, the joint axes and origins in the world frame.
 
         Args:
@@ -94,13 +107,13 @@ class Chain:
             col = self.columns[i]
             if step.principal is not None:
                 kk, sign = step.principal
-                a = axes[i] if jacobian else axis
+                a = axes[i] if axes is not None else axis
                 np.multiply(R[:, kk], sign, out=a)
             else:
                 a = np.einsum("ijb,j->ib", R, step.axis)
-                if jacobian:
+                if axes is not None:
                     axes[i] = a
-            if jacobian:
+            if origins is not None:
                 origins[i] = p
             if not self.revolute[i]:
                 p = p + a * qT[col]
@@ -119,7 +132,7 @@ class Chain:
                 R = _rotate(R, step.axis, cos[col], sin[col])
         _add_columns(p, R, plan.tip_offset)
         Rt = np.einsum("ijb,jk->ikb", R, plan.tip_rotation) if rotation else None
-        if jacobian:
+        if axes is not None and origins is not None:
             return Rt, p, axes, origins
         return Rt, p
 
@@ -151,6 +164,7 @@ class Chain:
         and ``batch_last=True`` (the tip point, world axes).
         """
         R, p, axes, origins = self.forward(qs, rotation=True)
+        assert R is not None  # rotation=True
         return R, p, self._assemble(R, p, axes, origins, rows, "local_world_aligned", True)
 
     def _assemble(
@@ -170,6 +184,7 @@ class Chain:
             lin = np.where(rev[:, None, None], cross3(axes, lever), axes)
             ang = np.where(rev[:, None, None], axes, 0.0)
         if reference == "local":
+            assert R is not None  # forward(rotation=True) for the local frame
             lin = np.einsum("jib,kjb->kib", R, lin)
             ang = np.einsum("jib,kjb->kib", R, ang)
         # each task row written once, straight into the result

@@ -200,6 +200,8 @@ class Mechanism:
     @cached_property
     def frame_id(self) -> int:
         """Pinocchio frame id of the tip frame (see :func:`frame_index`)."""
+        if self.tip_frame is None:
+            raise InputError(f"{self.name} ({self.source}) has no kinematic model")
         return frame_index(self.model, self.tip_frame)
 
     @cached_property
@@ -219,7 +221,7 @@ class Mechanism:
         return single, idx_arr[single], cont, idx_arr[cont]
 
     @cached_property
-    def _jacobian_index(self) -> tuple[np.ndarray, np.ndarray]:
+    def _jacobian_index(self) -> tuple[np.ndarray, ...]:
         """np.ix_ of the task rows and the analyzed velocity columns."""
         return np.ix_(np.array(self.task_rows), self.v_indices)
 
@@ -389,6 +391,7 @@ class Mechanism:
         """The vectorized :class:`fault_tolerance.robot.chain.Chain` (None: Pinocchio loop)."""
         from fault_tolerance.robot.chain import build_chain
 
+        assert self.base_q is not None  # every loader of a Pinocchio model sets it
         return build_chain(self.model, self.frame_id, self.joint_ids, self.base_q)
 
     @cached_property
@@ -416,8 +419,7 @@ class Mechanism:
         out = np.empty((arr.shape[0], self.m, self.n))
         full = np.array(self.base_q, dtype=float, copy=True)
         model, data, fid = self.model, self._data, self.frame_id
-        cs = np.cos(arr[:, cont]) if cont.size else None
-        sn = np.sin(arr[:, cont]) if cont.size else None
+        cs, sn = np.cos(arr[:, cont]), np.sin(arr[:, cont])  # (B, 0) without continuous joints
         for b in range(arr.shape[0]):
             full[single_q] = arr[b, single]
             if cont.size:
@@ -469,6 +471,7 @@ class Mechanism:
         arr = self.check_qs(qs)
         B = arr.shape[0]
         if self.model is None:
+            assert self.matrix is not None  # __post_init__: a model or a matrix
             shape = (self.m, self.n, B) if batch_last else (B, self.m, self.n)
             src = self.matrix[:, :, None] if batch_last else self.matrix
             return np.broadcast_to(src, shape).copy()
@@ -476,6 +479,7 @@ class Mechanism:
         if method not in (None, "chain", "pinocchio"):
             raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
         method = method or self.jacobian_method(B)
+        P: np.ndarray | None
         if B == 0:
             out = np.zeros((self.m, self.n, 0) if batch_last else (0, self.m, self.n))
             P = np.zeros((0, 3))

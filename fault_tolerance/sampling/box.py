@@ -32,10 +32,21 @@ UNLIMITED_PRISMATIC_RANGE = 1.0
 class JointModel(Protocol):
     """What :func:`joint_box` reads of a mechanism (a :class:`~fault_tolerance.Mechanism`)."""
 
-    joint_types: Sequence[str]
-    lower: np.ndarray
-    upper: np.ndarray
-    q0: np.ndarray
+    @property
+    def joint_types(self) -> Sequence[str]:
+        """Per joint: ``"revolute"``, ``"continuous"``, ``"prismatic"``, ..."""
+
+    @property
+    def lower(self) -> np.ndarray:
+        """(n,) lower joint limits, ``-inf`` where unlimited."""
+
+    @property
+    def upper(self) -> np.ndarray:
+        """(n,) upper joint limits, ``+inf`` where unlimited."""
+
+    @property
+    def q0(self) -> np.ndarray:
+        """(n,) nominal configuration."""
 
 
 def periodic_joints(joint_types: Sequence[str], lower: Any, upper: Any) -> np.ndarray:

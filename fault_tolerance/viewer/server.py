@@ -30,7 +30,8 @@ import logging
 import threading
 import time
 import webbrowser
-from typing import Any, ClassVar
+from collections.abc import Sequence
+from typing import Any
 
 from fault_tolerance.core.printable import visible
 from fault_tolerance.errors import InputError, ViewerError
@@ -108,6 +109,8 @@ def _handler_classes(zmqserver: Any) -> tuple[type, type]:
     class LoopbackOnly:
         """Refuses (403) a request whose ``Host`` is not this loopback server."""
 
+        request: Any  # tornado's RequestHandler.request, in the classes that mix this in
+
         def prepare(self) -> None:
             port = int(self.request.connection.stream.socket.getsockname()[1])
             if not allowed_host(self.request.headers.get("Host"), port):
@@ -149,24 +152,23 @@ def _bridge_classes() -> tuple[type, type]:
 
     from fault_tolerance.viewer.export import meshcat_server_module
 
-    zmqserver = meshcat_server_module()
+    zmqserver: Any = meshcat_server_module()  # a module: its classes are subclassed here
     VIEWER_HTML, VIEWER_ROOT = zmqserver.VIEWER_HTML, zmqserver.VIEWER_ROOT
-    ZMQWebSocketBridge = zmqserver.ZMQWebSocketBridge
     LoopbackStatic, QuietWebSocket = _handler_classes(zmqserver)
 
     class LoopbackApplication(tornado.web.Application):
         """A tornado application whose listen() serves pre-bound loopback sockets."""
 
-        sockets: ClassVar[list] = []
+        sockets: Sequence[Any] = ()
         http_server: Any = None
 
-        def listen(self, port: int, **kwargs: Any) -> Any:
+        def listen(self, port: int, address: str | None = None, **kwargs: Any) -> Any:
             server = tornado.httpserver.HTTPServer(self, **kwargs)
             server.add_sockets(self.sockets)
             self.http_server = server
             return server
 
-    class LoopbackBridge(ZMQWebSocketBridge):
+    class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
         """meshcat's ZMQ/websocket bridge listening on 127.0.0.1 only."""
 
         def __init__(self, sockets: list) -> None:
@@ -263,7 +265,8 @@ class ViewerServer:
         if not self._ready.wait(TIMEOUT) or self._error is not None:
             self._close_sockets()
             raise ViewerError(f"the meshcat server did not start: {self._error}") from self._error
-        self.zmq_url = self._bridge.zmq_url
+        bridge: Any = self._bridge  # set by the server thread (_run) before _ready
+        self.zmq_url = bridge.zmq_url
         from fault_tolerance.viewer.export import meshcat_server_module
 
         meshcat_server_module()

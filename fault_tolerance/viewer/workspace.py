@@ -65,8 +65,8 @@ def workspace_html(result: Any, mech: Any, floor: bool = False) -> str:
         _frame_camera(vis, np.vstack([chain, centers]), ws.size)
     steps = []
     for k, s in enumerate(STEPS):
-        rgb = _viridis(np.array([s]))[0]
-        steps.append((colors.Role(f"voxel{k}", "", (*rgb, 1.0), ""),
+        r, gr, b = (float(c) for c in _viridis(np.array([s]))[0][:3])
+        steps.append((colors.Role(f"voxel{k}", "", (r, gr, b, 1.0), ""),
                       f"voxel: best rho_1 = {s * bound:.3f} ({s:.0%} of bound (9))"))
     steps.append((colors.LABEL, f"voxels drawn beside the robot: shifted {shift[1]:.2f} m "
                                 "along +y from where the tip reaches them"))

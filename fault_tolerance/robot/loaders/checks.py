@@ -53,6 +53,20 @@ def moving_joints(root: Any) -> int:
     return sum(1 for j in root.iter("joint") if j.get("type", "") != "fixed")
 
 
+def _end_link(joint: Any, tag: str, declared: set[str], source: str) -> str:
+    """The declared link that a URDF joint's ``<parent>`` or ``<child>`` element names.
+
+    Raises:
+        ModelError: the element is missing, names no link, or one not declared.
+    """
+    element = joint.find(tag)
+    link = element.get("link") if element is not None else None
+    if link is None or link not in declared:
+        raise ModelError(f"{source}: joint {joint.get('name')!r} has {tag} link {link!r}, "
+                         "which is not a declared <link>")
+    return link
+
+
 def check_tree(root: Any, source: str) -> None:
     """Refuse a URDF whose links and joints are not one tree.
 
@@ -69,13 +83,7 @@ def check_tree(root: Any, source: str) -> None:
     children: dict[str, list[str]] = {}
     for j in joints:
         name = j.get("name")
-        ends = [(tag, (j.find(tag).get("link") if j.find(tag) is not None else None))
-                for tag in ("parent", "child")]
-        for tag, link in ends:
-            if link is None or link not in declared:
-                raise ModelError(f"{source}: joint {name!r} has {tag} link {link!r}, which is "
-                                 "not a declared <link>")
-        parent, child = ends[0][1], ends[1][1]
+        parent, child = (_end_link(j, tag, declared, source) for tag in ("parent", "child"))
         if child in parent_of:
             raise ModelError(
                 f"{source}: link {child!r} is the child of two joints ({parent_of[child]!r} "

@@ -243,8 +243,8 @@ def link_transforms(dh: dict) -> tuple[list[np.ndarray], np.ndarray]:
     n = len(dh["alpha"])
     alpha, a, theta, d = dh["alpha"], dh["a"], dh["theta"], dh["d"]
     if dh["convention"] == "standard":
-        placements, tip = standard_placements(alpha, a, theta, d, dh["base"])
-        return list(placements), tip
+        stacked, tip = standard_placements(alpha, a, theta, d, dh["base"])
+        return list(stacked), tip
     before = [_rx(alpha[i]) @ _trans(a[i], 0, 0) for i in range(n)]
     after = [_rz(theta[i]) @ _trans(0, 0, d[i]) for i in range(n)]
     placements = [dh["base"] @ before[0]]
@@ -332,15 +332,15 @@ def dh_mechanism(dh: dict, name: str = "dh_arm", task: str = "spatial") -> Any:
 
 
 def format_dh_table(
-    alpha: Sequence[float],
-    a: Sequence[float],
-    theta: Sequence[float],
-    d: Sequence[float],
+    alpha: Sequence[float] | np.ndarray,
+    a: Sequence[float] | np.ndarray,
+    theta: Sequence[float] | np.ndarray,
+    d: Sequence[float] | np.ndarray,
     *,
     types: Sequence[str] | None = None,
     names: Sequence[str] | None = None,
-    lower: Sequence[float] | None = None,
-    upper: Sequence[float] | None = None,
+    lower: Sequence[float] | np.ndarray | None = None,
+    upper: Sequence[float] | np.ndarray | None = None,
     convention: str = "standard",
     name: str | None = None,
     base: Any = None,

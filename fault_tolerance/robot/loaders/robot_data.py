@@ -103,6 +103,7 @@ def load_robot_data(
             kinematic = _kinematics_only(name)
         except Exception:  # an example-robot-data layout this does not know: load in full
             kinematic = None
+    urdf: str | None
     if kinematic is not None:
         model, q0, urdf = kinematic
         visual = collision = None

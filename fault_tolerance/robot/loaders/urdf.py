@@ -230,7 +230,8 @@ def mechanism_from_model(
                 f"no 1-DoF joint supports the tip frame {tip_name!r}; choose another tip=FRAME "
                 "or give joints=NAMES"
             )
-    kinds = tuple(_joint_kind(model.joints[j]) for j in ids)
+    kinds = tuple(kind for j in ids if (kind := _joint_kind(model.joints[j])) is not None)
+    assert len(kinds) == len(ids)  # the analyzed joints are 1-DoF joints (one_dof_joints)
     lower = np.full(len(ids), -np.inf)
     upper = np.full(len(ids), np.inf)
     q0 = np.zeros(len(ids))
@@ -330,7 +331,7 @@ def mimic_joints(path: str | Path) -> dict[str, str]:
         root = ET.parse(str(path)).getroot()
     except (ET.ParseError, OSError):
         return {}  # Pinocchio's parser reports what is wrong with the file
-    joints = {j.get("name"): j for j in root.iter("joint")}
+    joints = {name: j for j in root.iter("joint") if (name := j.get("name")) is not None}
     out: dict[str, str] = {}
     for name, joint in joints.items():
         tag = joint.find("mimic")
