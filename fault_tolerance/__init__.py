@@ -3,6 +3,10 @@
 The relative manipulability index rho = w(reduced J) / w(J) of Roberts, Yu and
 Maciejewski (IEEE T-RO 2008) for every combination of failed joints, computed from the
 principal minors of the null-space projector.
+
+``__all__`` is the public API, one line per name in docs/api.md (tests/test_public_api.py
+keeps the two equal); the option values and the building blocks are imported from their
+modules.
 """
 
 from fault_tolerance._version import __version__
@@ -15,7 +19,6 @@ from fault_tolerance.core.analysis import (
     bound,
     manipulability,
     null_space,
-    principal_minors,
     projector,
     relative_manipulability,
     rho_from_null_space,
@@ -54,7 +57,6 @@ from fault_tolerance.failures import (
     FreeLevel,
     ProbabilityReport,
     analyze_failures,
-    failure_probabilities,
     free_swinging_jacobian,
     free_swinging_rho,
 )
@@ -72,8 +74,8 @@ from fault_tolerance.mapping import MapResult, map
 from fault_tolerance.paths import PathPlan, TaskPath, arc_path, line_path, plan_path
 from fault_tolerance.ranking import RankResult, rank
 from fault_tolerance.robot.evaluate import analyze_mechanism
-from fault_tolerance.robot.gradients import jacobian_derivative, rho_gradient, rho_squared_jacobian
-from fault_tolerance.robot.loaders import builtin_robots, load, robot_names
+from fault_tolerance.robot.gradients import rho_gradient
+from fault_tolerance.robot.loaders import load, robot_names
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.viewer import ViewScene, view
@@ -125,15 +127,12 @@ __all__ = [
     "analyze_mechanism",
     "arc_path",
     "bound",
-    "builtin_robots",
     "design_robot",
     "dh_from_jacobian",
     "equal_fault_tolerance",
-    "failure_probabilities",
     "free_swinging_jacobian",
     "free_swinging_rho",
     "integrality",
-    "jacobian_derivative",
     "line_path",
     "load",
     "manipulability",
@@ -141,7 +140,6 @@ __all__ = [
     "null_space",
     "optimal_null_space",
     "plan_path",
-    "principal_minors",
     "projector",
     "q_from_degrees",
     "q_to_degrees",
@@ -149,7 +147,6 @@ __all__ = [
     "relative_manipulability",
     "rho_from_null_space",
     "rho_gradient",
-    "rho_squared_jacobian",
     "robot_names",
     "search",
     "self_motion",

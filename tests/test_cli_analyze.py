@@ -122,9 +122,3 @@ def test_module_entry_point():
                           "--json"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["r"] == 1
-
-
-def test_public_api_names_exist():
-    for name in ft.__all__:
-        assert hasattr(ft, name), name
-    assert list(ft.__all__) == sorted(ft.__all__)

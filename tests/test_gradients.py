@@ -16,6 +16,7 @@ from fault_tolerance.robot.gradients import (
     pose_error_jacobian,
     projector_derivative,
     rho_squared_gradient,
+    rho_squared_jacobian,
 )
 
 PLANAR = Path(__file__).parent / "data" / "planar4_continuous.urdf"
@@ -106,7 +107,7 @@ def test_rho_gradient_matches_finite_differences(robots, name, f):
     assert np.all(rho > 1e-3)
     fd = _fd(lambda x: ft.rho_gradient(mech, x, f)[0], q)
     np.testing.assert_allclose(grad, fd, atol=1e-7)
-    rho2, grad2 = ft.rho_squared_jacobian(mech, q, f)
+    rho2, grad2 = rho_squared_jacobian(mech, q, f)
     np.testing.assert_allclose(grad2, 2 * rho[:, None] * grad, atol=1e-12)
 
 
@@ -114,11 +115,11 @@ def test_continuous_joint_robot_gradient():
     mech = ft.load(str(PLANAR), task="planar", geometry=False)
     assert "continuous" in mech.joint_types
     q = np.array([0.3, -0.7, 1.1, 0.4])
-    rho2, grad = ft.rho_squared_jacobian(mech, q, 1)
-    fd = _fd(lambda x: ft.rho_squared_jacobian(mech, x, 1)[0], q)
+    rho2, grad = rho_squared_jacobian(mech, q, 1)
+    fd = _fd(lambda x: rho_squared_jacobian(mech, x, 1)[0], q)
     np.testing.assert_allclose(grad, fd, atol=1e-7)
     # Continuous joints are periodic: q + 2 pi gives the same values.
-    np.testing.assert_allclose(ft.rho_squared_jacobian(mech, q + 2 * np.pi, 1)[0], rho2,
+    np.testing.assert_allclose(rho_squared_jacobian(mech, q + 2 * np.pi, 1)[0], rho2,
                                atol=1e-12)
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 import fault_tolerance as ft
+from fault_tolerance.robot.loaders import builtin_robots
 from fault_tolerance.robot.loaders.builtin import PACKAGE_ROBOTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,8 +88,9 @@ def test_installed_package_loads_every_builtin_from_another_directory(installed)
     python, _, _, env, elsewhere = installed
     code = (
         "import json, fault_tolerance as ft\n"
+        "from fault_tolerance.robot.loaders import builtin_robots\n"
         "out = {'file': ft.__file__, 'version': ft.__version__, 'robots': {}}\n"
-        "for name in sorted(ft.builtin_robots()):\n"
+        "for name in sorted(builtin_robots()):\n"
         "    m = ft.load(name)\n"
         "    out['robots'][name] = [m.n, m.m, m.source]\n"
         "print(json.dumps(out))\n"
@@ -97,7 +99,7 @@ def test_installed_package_loads_every_builtin_from_another_directory(installed)
     assert Path(data["file"]).is_relative_to(python.parents[1])  # the wheel, not the checkout
     assert data["version"] == ft.__version__
     expected = {name: [m.n, m.m, m.source]
-                for name, m in ((n, ft.load(n)) for n in sorted(ft.builtin_robots()))}
+                for name, m in ((n, ft.load(n)) for n in sorted(builtin_robots()))}
     assert data["robots"] == expected
     assert set(expected) >= {"table1-gsp7", "table2-7r", "table3-gsp8", "table4-8r",
                              "eq11-jacobian", "eq12-jacobian", "eq26-jacobian"}
@@ -111,4 +113,4 @@ def test_installed_command_analyzes_a_builtin_from_another_directory(installed):
     assert data["robot"] == "table2-7r" and data["n"] == 7
     assert abs(data["failures"][0]["worst"] - 0.3775) < 5e-4
     proc = _run([str(bindir / "fault-tolerance"), "robots", "--json"], cwd=elsewhere, env=env)
-    assert sorted(json.loads(proc.stdout)["builtin"]) == sorted(ft.builtin_robots())
+    assert sorted(json.loads(proc.stdout)["builtin"]) == sorted(builtin_robots())

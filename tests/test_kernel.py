@@ -11,6 +11,7 @@ from fault_tolerance.batch import sigma_min as smallest_singular
 from fault_tolerance.batch.factor import factor
 from fault_tolerance.batch.reference import deletion_rho, worst_case_reference
 from fault_tolerance.core import numerics as ft_numerics
+from fault_tolerance.core.minors import principal_minors
 
 from conftest import all_rho_by_deletion
 
@@ -471,7 +472,7 @@ def test_bordered_minors_match_lu_determinants(n, K, monkeypatch):
         np.testing.assert_array_equal(batch[:, 1], mi)
         # the public (B, n, n) form: one minors() routine for each layout
         np.testing.assert_array_equal(
-            ft.principal_minors(np.moveaxis(stack, -1, 0), f, idx), batch.T)
+            principal_minors(np.moveaxis(stack, -1, 0), f, idx), batch.T)
 
 
 def test_subsets_are_lexicographic_and_read_only():

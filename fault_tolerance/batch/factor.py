@@ -167,10 +167,8 @@ def factor_batch_last(A: np.ndarray, rtol: float = RANK_RTOL, lower: bool = True
     :func:`fault_tolerance.batch.scratch.scratch`; ``A`` is read once): einsum's summation
     order, hence the rounding, depends on the strides, and a member's result must not
     depend on the layout or the chunk it came in. Row k of J is column k of J^T;
-    reflection k acts on joints k..n-1. Measured on 2,048 Panda Jacobians with the
-    diagonal of P_N, in one process: 337 against 492 ns per configuration for the
-    Gram-Schmidt applied twice that this replaced, which also needed a second formula for
-    rho -> 0 (1 - |q_i|^2 cancels; |N_i|^2 does not).
+    reflection k acts on joints k..n-1. The null-space basis N gives rho -> 0 accurately
+    from |N_i|^2 (1 - |q_i|^2 of a range basis would cancel).
     """
     m, n, B = A.shape
     if n < m:  # rank <= n < m: every member is rank-deficient

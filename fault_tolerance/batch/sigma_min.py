@@ -96,8 +96,8 @@ def _lambda_max_unit(A0: np.ndarray) -> np.ndarray:
     ``A0`` (symmetric positive semidefinite, trace 1) is not modified. Certified, no
     LAPACK call for most members: A0 is squared :data:`_SQUARINGS` times (A = A0^16) and
     the Rayleigh quotient of a column of A is certified by :func:`_temple` (relative
-    error below _CERTIFY; measured up to 9.8e-13 against ``eigvalsh`` of the same
-    matrices, on 1e5 random Panda configurations); the members it cannot
+    error below _CERTIFY; the accuracy against ``eigvalsh``: benchmarks/README.md); the
+    members it cannot
     certify are squared on (A0^128) and certified again, and the last few (a second
     eigenvalue close to the first) get ``eigvalsh``. A0 has trace 1 (entries <= 1), so its
     powers neither overflow nor lose the dominant eigenvalue (>= m^-128) to underflow.

@@ -1,8 +1,8 @@
 """Run many tiny linear-algebra calls (the design and search optimizers) with one BLAS thread.
 
 The design and search optimizers call LAPACK/BLAS on 6 x 6 to 40 x 40 matrices thousands of
-times. Multi-threaded BLAS makes each call slower (thread wake-up), and 10-20 times slower
-on a loaded machine. :func:`single_threaded_blas` limits every BLAS library loaded by numpy
+times. Multi-threaded BLAS makes each call slower (thread wake-up), much slower on a loaded
+machine. :func:`single_threaded_blas` limits every BLAS library loaded by numpy
 and scipy to one thread for the duration of a block (``threadpoolctl``), and restores the
 previous counts after it.
 """

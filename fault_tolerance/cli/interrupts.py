@@ -1,8 +1,8 @@
 """A Ctrl-C is never lost, and SIGTERM and SIGHUP stop a command as cleanly as Ctrl-C.
 
 An interrupt that Python would drop in a finalizer comes back (:func:`keep_interrupts`).
-SIGTERM and SIGHUP killed the process where it stood (exit status -15): a local Dask
-cluster's worker processes and semaphores were left to ``multiprocessing``'s resource
+By default SIGTERM and SIGHUP kill the process where it stands (exit status -15), leaving
+a local Dask cluster's worker processes and semaphores to ``multiprocessing``'s resource
 tracker ("leaked semaphore objects"); :func:`terminate_as_interrupt` raises
 :class:`Terminated` (a KeyboardInterrupt) instead, so the command's ``finally`` blocks
 close what it started, and the command line exits with 128 + the signal number.

@@ -328,8 +328,8 @@ def effective_count(n: int, m: int = 6, task: str | None = None) -> tuple[int, i
 
 
 #: Up to this many joints the bounds are exact ratios of binomial coefficients (math.comb);
-#: past it C(n, f) has thousands of digits (comb(100000, 50000): 4 ms) and the bounds come from
-#: a sum of log1p terms instead (relative error ~1e-13).
+#: past it C(n, f) has thousands of digits (C(100000, 50000) has 30,101) and the bounds come
+#: from a sum of log1p terms instead (relative error ~1e-13).
 EXACT_BOUND_JOINTS = 1000
 
 #: The most levels one theory report holds (each is a dataclass and an output line).

@@ -68,7 +68,7 @@ def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures
     Raises:
         InputError: not a whole number, < 1 or > n (the message names ``parameter``).
     """
-    if type(max_failures) is int and 1 <= max_failures <= n:  # the common case, ~0.1 us
+    if type(max_failures) is int and 1 <= max_failures <= n:  # the common case, no numpy call
         return max_failures
     if isinstance(max_failures, (bool, np.bool_)) or not isinstance(
         max_failures, (int, np.integer, float, np.floating)

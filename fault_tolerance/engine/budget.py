@@ -151,8 +151,8 @@ def timed_slices(total: int, size: int, deadline: float | None) -> Iterator[tupl
     Without a deadline: slices of ``size``. With one (a ``time.perf_counter()`` value): at
     least one slice, of :data:`FIRST_SLICE` items, then each sized from the time the
     previous one took per item to a quarter of the time left (at most ``size``), and none
-    once the deadline has passed. A 200-joint arm's first screening chunk of 10,000
-    configurations took 10 s of a 3 s time limit.
+    once the deadline has passed, so that one slice of a large arm (a 200-joint arm takes
+    seconds per 10,000 configurations) cannot overrun a short time limit.
     """
     start, step = 0, int(size) if deadline is None else min(int(size), FIRST_SLICE)
     while start < total:

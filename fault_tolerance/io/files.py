@@ -421,8 +421,8 @@ def _figure_writer(fig: Any, dpi: int, fmt: str) -> Callable[[str], None]:
     """``write(tmp)`` that saves ``fig``: bad mathtext shown literally, missing glyphs quiet.
 
     A name in a script the font lacks (CJK joint names and DejaVu Sans) is drawn as boxes;
-    matplotlib warned once per character and figure (eight lines per plot), now it does
-    not: the text on stdout still names the joints.
+    matplotlib's warning for each such character and figure is silenced: the text on
+    stdout still names the joints.
     """
     import warnings
 

@@ -1,4 +1,4 @@
-"""Fault-tolerant paths: plan the redundancy along a task path for locked joints (issue 24).
+"""Fault-tolerant paths: plan the redundancy along a task path for locked joints.
 
 :func:`plan_path` samples every station's self-motion manifold, computes for every sample
 which joints may lock there with the path still finished, and picks one sample per

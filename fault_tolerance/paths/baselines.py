@@ -11,8 +11,8 @@ station: the largest worst-case rho on its self-motion manifold inside the limit
   :func:`fault_tolerance.rho_gradient` of the joint whose failure is the worst), scaled by
   ``gain`` and capped at half the joint step; backtracking halves it (up to three times)
   until the worst-case rho increases, else no null-space step is taken. This is the local
-  policy the issue contrasts with planning: it maximizes the index where the robot is,
-  not the events it will tolerate.
+  policy that planning is compared with: it maximizes the index where the robot is, not
+  the events it will tolerate.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ __all__ = ["EVAL_CONFIGURATIONS", "TASK_CONFIGURATIONS", "RankPlan", "rank_task"
 #: Target configurations per task (candidate block size x sample block size).
 TASK_CONFIGURATIONS = 2**14
 #: Configurations evaluated at once inside a task (arms x samples; per-configuration values
-#: do not depend on it): 16,384 at once was 1.4x slower than 4,096 (memory traffic).
+#: do not depend on it); larger blocks are slower (memory traffic: benchmarks/README.md).
 EVAL_CONFIGURATIONS = 2**12
 
 

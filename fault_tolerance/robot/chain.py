@@ -293,8 +293,8 @@ def cos_sin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(cos q, sin q) from t = tan(q / 2): cos = (1 - t^2) / (1 + t^2), sin = 2 t / (1 + t^2).
 
     numpy evaluates float64 ``tan`` with SIMD instructions but ``cos`` and ``sin`` one
-    element at a time; this is 5-10 times faster than both calls for 7 joints. Absolute
-    error a few eps (t = +-1e16 at q = +-pi gives cos = -1 and sin ~ 1e-16).
+    element at a time, so one ``tan`` costs less than both calls (benchmarks/README.md).
+    Absolute error a few eps (t = +-1e16 at q = +-pi gives cos = -1 and sin ~ 1e-16).
     """
     t = np.tan(0.5 * q)
     t2 = t * t

@@ -87,8 +87,7 @@ def jacobian_derivative(
 #: :func:`_jacobian_derivative_fd`.
 _NO_HESSIAN = ("JointModelMimic",)
 #: Step (rad or m) of :func:`_jacobian_derivative_fd`: about eps^(1/3), which balances the
-#: O(h^2) truncation and the O(eps / h) rounding (~1e-10 relative, measured on a mimic arm
-#: against the analytic Hessian of the same arm without the mimic joint).
+#: O(h^2) truncation and the O(eps / h) rounding (~1e-10 relative error).
 _FD_STEP = 6e-6
 
 

@@ -34,8 +34,7 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
 INERTIAL_SOURCES = ("urdf", "example-robot-data")
 
 #: Batches at least this large use the vectorized chain; smaller ones loop over Pinocchio
-#: (measured on Panda: the chain costs 160 us at B = 1, 2.2 us/config at B = 100 like the
-#: loop, 0.75 us/config at B = 4096 against 2.2 for the loop).
+#: (where the two costs per configuration meet: benchmarks/README.md).
 CHAIN_MIN_BATCH = 100
 
 #: Jacobian reference frames accepted by :meth:`Mechanism.jacobian`.

@@ -10,8 +10,8 @@ Loopback binding alone does not keep other pages out: a page the user visits can
 its own host to 127.0.0.1 (DNS rebinding) and then read the viewer and open its websocket.
 Every request must name a loopback host and this port in ``Host`` (else 403), and the
 websocket also in ``Origin`` (:func:`allowed_host`, :func:`allowed_origin`); messages a
-browser sends on the websocket that are not meshcat's image replies are ignored (2,000
-garbage frames printed 2,000 tracebacks), and tornado's log lines are made visible
+browser sends on the websocket that are not meshcat's image replies are ignored (meshcat's
+own handler prints a traceback for each), and tornado's log lines are made visible
 (:class:`VisibleLog`: a request path with escape sequences cannot reach the terminal).
 
 The scene is sent before any browser connects, and meshcat's ``wait()`` request is never

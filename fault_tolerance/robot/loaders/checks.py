@@ -1,10 +1,10 @@
 """Checks of a robot description before Pinocchio sees it: size, tree, inertial values.
 
-Pinocchio trusts its input: a URDF link with two parent joints (a kinematic loop) gave a
-corrupt model (joint names doubled) or a segmentation fault, a 400-joint model allocated
-4 GB of data per ``createData`` (about 52 n^3 bytes), and inertial values its parser cannot
-read (``nan``, ``inf``, text) became 0 without a word. These checks read the XML (or the
-row count of a table) first:
+Pinocchio trusts its input: a URDF link with two parent joints (a kinematic loop) gives a
+corrupt model (joint names doubled) or a segmentation fault, a model of n joints takes
+about 52 n^3 bytes per ``createData`` (4 GB for 400 joints), and inertial values its
+parser cannot read (``nan``, ``inf``, text) become 0 without a word. These checks read the
+XML (or the row count of a table) first:
 
 * :func:`check_joint_count`: at most :data:`MAX_JOINTS` moving joints.
 * :func:`check_tree`: unique names, every joint between declared links, each link the
@@ -27,7 +27,8 @@ from fault_tolerance.errors import ModelError
 #: Most moving joints a model may have: Pinocchio's data takes about 52 n^3 bytes (300
 #: joints: 1.4 GB, built once per mechanism).
 MAX_JOINTS = 300
-#: Bytes per n^3 of one Pinocchio data (measured: 200 joints 0.47 GB, 300 joints 1.41 GB).
+#: Bytes per n^3 of one Pinocchio data (fitted to its size at 200 and 300 joints:
+#: benchmarks/README.md).
 DATA_BYTES_PER_CUBE = 52
 #: Relative tolerance of the inertia checks (URDF values carry a few digits).
 INERTIA_TOL = 1e-6
