@@ -21,12 +21,14 @@ import warnings
 from collections.abc import Sequence
 from collections.abc import Set as AbstractSet
 
+from fault_tolerance import _version
 from fault_tolerance.cli.common import (
     VECTOR_OPTIONS,
     Parser,
     UsageError,
     finish_outputs,
     flag_names,
+    option_hint,
 )
 from fault_tolerance.cli.interrupts import Terminated, keep_interrupts, terminate_as_interrupt
 from fault_tolerance.cli.terminal import cli_streams, error_line, stdout_closed, visible
@@ -54,6 +56,9 @@ def build_parser() -> Parser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version",
+                        version=f"fault-tolerance {_version.__version__}",
+                        help="print the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     for name in COMMANDS:
@@ -170,6 +175,7 @@ PYPI_NAMES = {
     "numpy": "numpy",
     "dask": "fault-tolerance[distributed]",
     "distributed": "fault-tolerance[distributed]",
+    "xacro": "fault-tolerance[xacro]",
 }
 
 
@@ -182,11 +188,18 @@ def missing_package_message(e: ModuleNotFoundError) -> str:
             f"{sys.prefix}; install it with: pip install '{PYPI_NAMES[top]}'")
 
 
-def unrecognized_message(command: str, extras: Sequence[str]) -> str:
-    """``unrecognized arguments`` naming the command's help, with a hint for old spellings."""
+def unrecognized_message(command: str, extras: Sequence[str],
+                         parser: argparse.ArgumentParser | None = None) -> str:
+    """``unrecognized arguments`` naming the command's help, with a hint for old spellings.
+
+    With the command's ``parser``, a misspelled option gets the closest one
+    (:func:`~fault_tolerance.cli.common.option_hint`).
+    """
     message = f"unrecognized arguments: {' '.join(extras)}"
     if command == "design" and len(extras) == 1 and extras[0].isdigit():
         message += f"; the number of joints is an option: --n {extras[0]}"
+    elif parser is not None:
+        message += option_hint(parser, list(extras))
     return f"{message} (see 'fault-tolerance {command} --help')"
 
 
@@ -254,7 +267,8 @@ def _main(args_list: list[str]) -> int:
                 args, extras = parser.parse_known_args(
                     _join_negative_values(args_list, value_options(parser)))
                 if extras:
-                    raise UsageError(unrecognized_message(args.command, extras))
+                    raise UsageError(unrecognized_message(args.command, extras,
+                                                          args._commands[args.command]))
             except UsageError as e:
                 raise UsageError(str(e) + dash_hint(args_list)) from e
             flags = flag_names(args._commands[args.command])

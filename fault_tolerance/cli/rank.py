@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from fault_tolerance.cli.common import console, count, number, print_document
+from fault_tolerance.cli.failure_options import excluded_from_args
 from fault_tolerance.cli.options import add_engine_arguments, engine_options
 from fault_tolerance.cli.progress import progress_display
 from fault_tolerance.errors import InputError
@@ -64,12 +65,16 @@ def register(sub: Any) -> None:
     p.add_argument("--failures", dest="max_failures", type=int, default=1, metavar="K",
                    help="worst-case rho for f = 1..K (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of samples and orders (default 0)")
+    p.add_argument("--exclude-failures", metavar="JOINTS",
+                   help="comma-separated arm joints that cannot fail, joint1..jointN (the "
+                   "position in every realized arm)")
     add_engine_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
     p.add_argument("--score", default=None, metavar="MEASURE",
-                   help="measure to sort by (default post_w_mean)")
+                   help=f"measure to sort by (default {DEFAULT_SCORE}; a w- or rho-based "
+                   "measure ranks each reversed pair as one group)")
     p.add_argument("--pareto", default=None, metavar="X,Y",
-                   help="two measures of the Pareto front (default pre_w_mean,post_w_mean)")
+                   help=f"two measures of the Pareto front (default {','.join(DEFAULT_PARETO)})")
     p.add_argument("--tip-length", type=number, default=0.0, metavar="L",
                    help="tip offset along the last axis of every arm (default 0)")
     p.add_argument("--out", metavar="FILE", help="write all candidates (.csv or .parquet)")
@@ -114,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
     settings = RankSettings(orders=orders, signs=args.signs, samples=args.samples,
                             max_failures=args.max_failures, seed=args.seed,
                             dedupe=not args.no_dedupe, tip_length=args.tip_length,
-                            score=args.score or DEFAULT_SCORE, pareto=_parse_pareto(args.pareto))
+                            score=args.score or DEFAULT_SCORE, pareto=_parse_pareto(args.pareto),
+                            exclude_failures=excluded_from_args(args))
     with progress_display("rank", enabled=not args.no_progress) as progress:
         result = run_rank(args.n if args.n is not None else args.source, settings,
                           engine=replace(engine, chunk_size=min(engine.chunk_size, args.samples)),
@@ -130,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _parse_pareto(text: str | None) -> tuple[str, str]:
-    """--pareto X,Y as two measure names (default pre_w_mean,post_w_mean)."""
+    """--pareto X,Y as two measure names (default :data:`DEFAULT_PARETO`)."""
     if not text:
         return DEFAULT_PARETO
     pareto = [s.strip() for s in text.split(",")]
@@ -196,20 +202,26 @@ def print_rank(result: Any, top: int) -> None:
 
     out = console()
     K = result.max_failures
-    cols = ["pre_w_mean", "post_w_mean", "pre_smin_mean", "post_smin_mean"] + [
+    cols = ["pre_smin_mean", "post_smin_mean", "pre_w_mean", "post_w_mean"] + [
         f"rho{f}_mean" for f in range(1, K + 1)]
     table = Table(title=f"rank {markup_safe(result.source)}: {len(result)} candidates "
                   f"({result.generated} generated), {result.samples} samples, "
                   f"by {result.score_name}")
-    for c in ("rank", "index", "order", "pareto", *cols):
+    for c in ("rank", "index", "order", "twin", "pareto", *cols):
         table.add_column(c, justify="left" if c == "order" else "right")
     for row in result.rows(top):
         table.add_row(str(row["rank"]), str(row["index"]), row["order"],
+                      "-" if row["twin"] < 0 else str(row["twin"]),
                       "*" if row["pareto"] else "", *(f"{row[c]:.4g}" for c in cols))
     out.print(table)
     if result.timed_out:
         out.print(f"time limit: the first {len(result):,} of the {result.requested:,} "
                   "candidates were measured (a partial ranking)")
+    if result.grouped:
+        out.print(f"{result.score_name} has the same distribution on an arm and its reversed "
+                  "arm (twin): each pair is ranked as one, by the mean of its two values")
+    if result.cannot_fail:
+        out.print(f"cannot fail (--exclude-failures): {', '.join(result.cannot_fail)}")
     out.print(
         f"design point: every candidate keeps the design's rho to "
         f"{float(result.design_error.max()):.1e} (worst rho "

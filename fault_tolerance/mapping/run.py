@@ -69,6 +69,7 @@ def map(
     rho_min: Any = None,
     time_limit: float | None = None,
     max_work: float | None = None,
+    exclude_failures: Any = None,
 ) -> MapResult:
     """Map the fault tolerance of a robot over its joint space and workspace.
 
@@ -111,6 +112,8 @@ def map(
         max_work: CPU seconds of estimated work allowed without a time limit (default
             :data:`~fault_tolerance.engine.budget.MAX_WORK`; the estimate is ``samples``
             times the cost of a configuration measured on a pilot chunk).
+        exclude_failures: names of joints that cannot fail (a brake, a joint assumed
+            reliable): every worst case is over the failed sets without them.
 
     Returns:
         A frozen :class:`MapResult`.
@@ -122,7 +125,7 @@ def map(
     settings = MapSettings(samples, max_failures, seed, voxel, threshold)
     engine = EngineOptions(workers, scheduler, chunk_size, time_limit, max_work)
     floor = DexterityFloor(min_manipulability)
-    failure = FailureModel.of(failure_mode, probabilities, rho_min)
+    failure = FailureModel.of(failure_mode, probabilities, rho_min, exclude_failures)
     robot: RobotSpec | Mechanism
     if isinstance(source, Mechanism):
         mech = source if task in ("spatial", source.task) else source.with_task(task)
@@ -232,7 +235,9 @@ class MapReduction:
         sig, w = distributions(stats)
         bounds = worst_case(mech, mech.q0, max_failures=plan.max_failures).bounds
         return MapResult(
-            robot=mech.name, task=mech.task, joint_names=tuple(mech.joint_names), n=mech.n,
+            robot=mech.name, task=mech.task, tip=mech.tip_frame,
+            cannot_fail=tuple(mech.joint_names[i] for i in plan.cannot_fail),
+            joint_names=tuple(mech.joint_names), n=mech.n,
             m=mech.m, samples=stats.samples, seed=plan.seed, chunk_size=plan.chunk_size,
             lower=np.array(plan.lower), upper=np.array(plan.upper),
             length_scale=float(mech.length_scale),

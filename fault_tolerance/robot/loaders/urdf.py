@@ -250,8 +250,10 @@ def mechanism_from_model(
             )
         if np.isfinite(lo) and np.isfinite(hi) and lo < hi and max(abs(lo), abs(hi)) < 1e300:
             lower[k], upper[k] = lo, hi
-        q0[k] = np.clip(base_q[jm.idx_q], lower[k], upper[k])
+        q0[k] = base_q[jm.idx_q]  # the reference; the nominal rule clips it
     base = np.array(base_q, dtype=float, copy=True)
+    from fault_tolerance.robot.nominal import with_regular_nominal
+
     mech = Mechanism(
         name=name,
         source=source,
@@ -271,8 +273,8 @@ def mechanism_from_model(
         urdf_path=urdf_path,
         inertia_problems=tuple(inertia_problems),
     )
-    _check_axes(model, ids, base, mech._data)  # the mechanism's data: built once (O(n^3))
-    return mech
+    _check_axes(model, ids, base, mech.data)  # the mechanism's data: built once (O(n^3))
+    return with_regular_nominal(mech)
 
 
 def _check_axes(model: Any, ids: Sequence[int], q: np.ndarray, data: Any) -> None:
