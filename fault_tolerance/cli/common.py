@@ -212,8 +212,11 @@ def console(stderr: bool = False) -> Any:
     return out
 
 
-def add_vector_option(parser: argparse.ArgumentParser, flag: str, **kwargs: Any) -> None:
-    """Add an option taking a list of numbers; a negative first value works."""
+def add_vector_option(parser: argparse._ActionsContainer, flag: str, **kwargs: Any) -> None:
+    """Add an option taking a list of numbers; a negative first value works.
+
+    ``parser``: a parser or one of its (mutually exclusive) argument groups.
+    """
     VECTOR_OPTIONS.add(flag)
     parser.add_argument(flag, **kwargs)
 

@@ -120,10 +120,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 
 
 def _pose_alias(p: argparse.ArgumentParser) -> None:
-    """Accept ``--task pose`` (the spatial task) as the issue names it."""
+    """Accept ``--task pose`` as another name of the spatial task."""
     for action in p._actions:
         if action.dest == "task":
-            action.choices = (*action.choices, "pose")
+            action.choices = (*(action.choices or ()), "pose")
 
 
 def _artificial(args: argparse.Namespace) -> Any:

@@ -81,8 +81,8 @@ def solve_ik(
     m = e.shape[1]
     eye = np.eye(m)
     mask = None if free is None else np.broadcast_to(np.asarray(free, bool), q.shape)
-    box = None if lower is None else (np.broadcast_to(lower, q.shape),
-                                      np.broadcast_to(upper, q.shape))
+    box = None if lower is None or upper is None else (np.broadcast_to(lower, q.shape),
+                                                       np.broadcast_to(upper, q.shape))
     while active.size and it < max_iter:
         it += 1
         Ja, ea = J[active], e[active]

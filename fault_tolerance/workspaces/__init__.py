@@ -1,4 +1,4 @@
-"""The failure-tolerant workspace: where a task survives any locked joint (issue 23).
+"""The failure-tolerant workspace: where a task survives any locked joint.
 
 FTW(A) = W(A) intersected with every post-failure workspace W_i(c), c in A_i: the task
 points that some configuration inside the artificial limits A reaches, and that stay

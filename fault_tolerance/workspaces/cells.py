@@ -62,6 +62,7 @@ def chunk_flags(plan: CellPlan, chunk: int, mech: Any = None) -> PointFlags:
     """The flags of chunk ``chunk``'s points (an engine task)."""
     t0 = time.process_time()
     if mech is None:
+        assert plan.spec is not None  # a plan run on workers carries the robot's spec
         mech = plan.spec.cached()
     pts = plan.points[chunk * plan.chunk: (chunk + 1) * plan.chunk]
     fl = engine_flags(mech, pts, np.array(plan.lower), np.array(plan.upper), plan.physical,
@@ -71,15 +72,15 @@ def chunk_flags(plan: CellPlan, chunk: int, mech: Any = None) -> PointFlags:
 
 def prefilter(mech: Any, box: JointBox, grid: Grid, coords: int, seed: int) -> np.ndarray:
     """(shape) True for the nodes within one cell of a sampled tip of the box."""
-    hit = np.zeros(int(np.prod(grid.shape)), dtype=bool)
-    span = np.prod(np.array(grid.shape) * grid.step) / grid.step**grid.dims
+    flat_hit = np.zeros(int(np.prod(grid.shape)), dtype=bool)
+    span = float(np.prod(np.array(grid.shape) * grid.step)) / grid.step**grid.dims
     total = int(min(PREFILTER_MAX, max(20_000, PREFILTER_PER_CELL * span / 4)))
     block = 2**16
     for start in range(0, total, block):
         q = box_points(box, min(block, total - start), seed, "ftw.prefilter", start=start)
         flat, ok = grid.index_of(mech.tip_positions(q)[:, :coords])
-        hit[flat[ok]] = True
-    hit = hit.reshape(grid.shape)
+        flat_hit[flat[ok]] = True
+    hit = flat_hit.reshape(grid.shape)
     grown = hit.copy()
     for axis in range(grid.dims):
         for shift in (-1, 1):
@@ -122,9 +123,9 @@ def evaluate_cells(
     fl = concatenate_flags(list(parts)) if parts else None
     if fl is not None and K > 1:  # at every orientation
         C = len(nodes)
-        fl = PointFlags(nodes, fl.reachable.reshape(K, C).all(axis=0),
-                        fl.pre.reshape(K, C).all(axis=0),
-                        fl.post.reshape(K, C, -1).all(axis=0), fl.cpu)
+        fl = PointFlags(nodes, np.all(fl.reachable.reshape(K, C), axis=0),
+                        np.all(fl.pre.reshape(K, C), axis=0),
+                        np.all(fl.post.reshape(K, C, -1), axis=0), fl.cpu)
     shape = grid.shape
     out = {k: np.zeros(shape, dtype=bool) for k in ("reachable", "pre")}
     post = np.zeros(shape + (mech.n,), dtype=bool)

@@ -23,7 +23,7 @@ def wrap(a: np.ndarray | float) -> np.ndarray:
     return (np.asarray(a, dtype=float) + np.pi) % TWO_PI - np.pi
 
 
-def on_arc(theta: np.ndarray, start: np.ndarray, width: np.ndarray,
+def on_arc(theta: np.ndarray | float, start: np.ndarray | float, width: np.ndarray | float,
            tol: float = 0.0) -> np.ndarray:
     """True where angle ``theta`` lies on the arc (start, width) (closed, within ``tol``)."""
     u = (np.asarray(theta, dtype=float) - start) % TWO_PI
@@ -52,7 +52,7 @@ def arc_in_band(start: np.ndarray, width: np.ndarray, shift: np.ndarray | float,
     return (cmin >= lo - tol) & (cmax <= hi + tol)
 
 
-def in_band(c: np.ndarray, shift: np.ndarray | float, lo: np.ndarray,
+def in_band(c: np.ndarray | float, shift: np.ndarray | float, lo: np.ndarray,
             hi: np.ndarray) -> np.ndarray:
     """True where lo <= cos(c - shift) <= hi."""
     v = np.cos(np.asarray(c, dtype=float) - shift)

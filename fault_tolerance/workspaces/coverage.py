@@ -145,7 +145,7 @@ def ends_and_coverage(mech: Mechanism, points: np.ndarray, lower: np.ndarray,
     idx = np.flatnonzero(todo)
     q, ok = _end_solutions(mech, points[idx], lower, upper, physical, seed)
     ends = np.zeros((len(points), mech.n), dtype=bool)
-    ends[idx] = ok.any(axis=3).all(axis=1).T
+    ends[idx] = np.all(np.any(ok, axis=3), axis=1).T
     width = upper - lower
     covered = ends & (width <= 0)[None, :]  # a standby joint: its one value
     periodic = np.array([t in ("revolute", "continuous") for t in mech.joint_types])

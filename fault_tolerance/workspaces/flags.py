@@ -62,9 +62,9 @@ class PointFlags(Conditions):
 
 def concatenate_flags(parts: list[PointFlags]) -> PointFlags:
     """The flags of several point sets, in order."""
-    return PointFlags(*(np.concatenate([getattr(p, f) for p in parts])
-                        for f in ("points", "reachable", "pre", "post")),
-                      cpu=float(sum(p.cpu for p in parts)))
+    points, reachable, pre, post = (np.concatenate([getattr(p, f) for p in parts])
+                                    for f in ("points", "reachable", "pre", "post"))
+    return PointFlags(points, reachable, pre, post, cpu=float(sum(p.cpu for p in parts)))
 
 
 def holds(ranges: tuple[JointRange, ...], lower: float, upper: float, periodic: bool,

@@ -95,7 +95,7 @@ def artificial_limits(mech: Any, artificial: Any, physical: str = "physical") ->
     elif isinstance(artificial, os.PathLike):
         from fault_tolerance.manifolds.inputs import read_limits
 
-        arr = read_limits(mech, artificial)
+        arr = read_limits(mech, os.fspath(artificial))
     elif isinstance(artificial, str):
         arr = _parse_text(artificial, n, names)
     else:

@@ -62,18 +62,18 @@ class Layout:
 
     def unpack(self, x: np.ndarray, arm: Planar3R) -> tuple[Planar3R, Arcs]:
         """The arm (lengths) and the link-angle arcs of a parameter vector."""
-        x = list(np.asarray(x, dtype=float))
+        values = np.asarray(x, dtype=float).tolist()
         centre = np.zeros(3)
         width = np.zeros(3)
         if self.turn:
-            centre[0] = x.pop(0)
+            centre[0] = values.pop(0)
         for j in range(3):
             if j > 0:
-                centre[j] = x.pop(0)
+                centre[j] = values.pop(0)
             if j != self.standby:
-                width[j] = min(max(x.pop(0), 0.0), TWO_PI)
+                width[j] = min(max(values.pop(0), 0.0), TWO_PI)
         if self.design:
-            l1, l2 = x
+            l1, l2 = values
             lo = MIN_LINK * self.reach
             l1, l2 = max(l1, lo), max(l2, lo)
             l3 = max(self.reach - l1 - l2, lo)

@@ -28,6 +28,7 @@ closed form; a point is tested by the closed-form inverse kinematics of the 2R (
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -224,7 +225,7 @@ class Planar3R:
         return np.unique(np.clip(np.array(out, dtype=float), 0.0, self.reach))
 
 
-def planar3r_of(mech: object) -> Planar3R | None:
+def planar3r_of(mech: Any) -> Planar3R | None:
     """The closed form of a mechanism that is a planar 3R on the planar-position task, or None.
 
     A DH arm of three revolute joints whose tip, by the closed form with its link lengths
@@ -240,7 +241,9 @@ def planar3r_of(mech: object) -> Planar3R | None:
         return None
     flip = np.pi * (a < 0)
     offsets = np.asarray(dh["theta"], dtype=float) + flip - np.r_[0.0, flip[:2]]
-    arm = Planar3R(tuple(float(v) for v in np.abs(a)), tuple(float(v) for v in offsets))
+    l1, l2, l3 = (float(v) for v in np.abs(a))
+    o1, o2, o3 = (float(v) for v in offsets)
+    arm = Planar3R((l1, l2, l3), (o1, o2, o3))
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (FK_CHECKS, 3))
     err = np.abs(arm.tip(q) - mech.tip_positions(q)[:, :2]).max()
     return arm if err <= FK_TOL else None

@@ -55,7 +55,7 @@ def reachable_in_boxes(mech: Mechanism, points: np.ndarray, lower: np.ndarray,
                        upper: np.ndarray, starts: int = REACH_STARTS,
                        seed: int = 0) -> np.ndarray:
     """(B,) True where point b (B, k) is reached with lower[b] <= q <= upper[b] (B, n)."""
-    return solve_in_boxes(mech, points, lower, upper, starts, seed)[1].any(axis=1)
+    return np.asarray(solve_in_boxes(mech, points, lower, upper, starts, seed)[1].any(axis=1))
 
 
 def reachable(mech: Mechanism, points: np.ndarray, lower: np.ndarray, upper: np.ndarray,

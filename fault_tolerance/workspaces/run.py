@@ -254,13 +254,13 @@ def ftw(
     comp = None if points is None else completion(
         mech, arm, limits, points, failure_probability, max_failures, physical, int(seeds),
         int(seed))
-    extra = {}
+    cells = result.cells
+    assert cells is not None  # both evaluations (closed form, engine) fill the cell table
     if locked is not None:
-        extra["locked"] = locked_workspace(mech, result.cells, locked, physical, int(seed),
-                                           arm)
+        result = replace(result, locked=locked_workspace(mech, cells, locked, physical,
+                                                         int(seed), arm))
     if max_failures >= 2:
-        extra["multi"] = two_failures(mech, result.cells, limits, physical, int(seed))
-    result = replace(result, **extra)
+        result = replace(result, multi=two_failures(mech, cells, limits, physical, int(seed)))
     if opt is not None and opt.reach is not None and arm is not None:
         result = replace(result, robot=f"{mech.name} (designed: links "
                          f"{', '.join(f'{v:.4g}' for v in arm.lengths)} m)")
