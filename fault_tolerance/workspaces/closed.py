@@ -24,7 +24,7 @@ from fault_tolerance.workspaces.result import (
     quadrature_measure,
 )
 
-#: Radial step of the quadrature as a fraction of the reach (0.5 ms per circle set).
+#: Radial step of the quadrature as a fraction of the reach (its cost: benchmarks/README.md).
 DEFAULT_STEP_FRACTION = 1.0 / 600.0
 #: Cells per reach of the per-cell table and the pictures.
 TABLE_CELLS = 120
