@@ -4,7 +4,9 @@ The relative manipulability index rho = w(reduced J) / w(J) of Roberts, Yu and
 Maciejewski (IEEE T-RO 2008) for every combination of failed joints, computed from the
 principal minors of the null-space projector.
 
-Every public name is importable from here; the modules behind them are imported on first
+``__all__`` is the public API, one line per name in docs/api.md (tests/test_public_api.py
+keeps the two equal); the option values and the building blocks are imported from their
+modules. Every public name is importable from here; the modules behind them are imported on first
 use (PEP 562 ``__getattr__``), so that ``import fault_tolerance`` (and every command, which
 imports it first) loads only what it touches: the CLI's ``analyze`` does not load the
 search, the design, the viewer or the ranking code.
@@ -45,7 +47,6 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         bound,
         manipulability,
         null_space,
-        principal_minors,
         projector,
         relative_manipulability,
         rho_from_null_space,
@@ -68,7 +69,6 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
         FreeLevel,
         ProbabilityReport,
         analyze_failures,
-        failure_probabilities,
         free_swinging_jacobian,
         free_swinging_rho,
     )
@@ -88,12 +88,8 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from fault_tolerance.paths import PathPlan, TaskPath, arc_path, line_path, plan_path
     from fault_tolerance.ranking import RankResult, rank
     from fault_tolerance.robot.evaluate import analyze_mechanism
-    from fault_tolerance.robot.gradients import (
-        jacobian_derivative,
-        rho_gradient,
-        rho_squared_jacobian,
-    )
-    from fault_tolerance.robot.loaders import builtin_robots, load, robot_names
+    from fault_tolerance.robot.gradients import rho_gradient
+    from fault_tolerance.robot.loaders import load, robot_names
     from fault_tolerance.robot.mechanism import Mechanism
     from fault_tolerance.robot.worst_case import worst_case
     from fault_tolerance.viewer import ViewScene, view
@@ -116,7 +112,6 @@ _LAZY: dict[str, str] = {
     "bound": "fault_tolerance.core.analysis",
     "manipulability": "fault_tolerance.core.analysis",
     "null_space": "fault_tolerance.core.analysis",
-    "principal_minors": "fault_tolerance.core.analysis",
     "projector": "fault_tolerance.core.analysis",
     "relative_manipulability": "fault_tolerance.core.analysis",
     "rho_from_null_space": "fault_tolerance.core.analysis",
@@ -139,7 +134,6 @@ _LAZY: dict[str, str] = {
     "FreeLevel": "fault_tolerance.failures",
     "ProbabilityReport": "fault_tolerance.failures",
     "analyze_failures": "fault_tolerance.failures",
-    "failure_probabilities": "fault_tolerance.failures",
     "free_swinging_jacobian": "fault_tolerance.failures",
     "free_swinging_rho": "fault_tolerance.failures",
     "StructuralZeros": "fault_tolerance.failures.zero_sets",
@@ -166,10 +160,7 @@ _LAZY: dict[str, str] = {
     "RankResult": "fault_tolerance.ranking",
     "rank": "fault_tolerance.ranking",
     "analyze_mechanism": "fault_tolerance.robot.evaluate",
-    "jacobian_derivative": "fault_tolerance.robot.gradients",
     "rho_gradient": "fault_tolerance.robot.gradients",
-    "rho_squared_jacobian": "fault_tolerance.robot.gradients",
-    "builtin_robots": "fault_tolerance.robot.loaders",
     "load": "fault_tolerance.robot.loaders",
     "robot_names": "fault_tolerance.robot.loaders",
     "Mechanism": "fault_tolerance.robot.mechanism",
@@ -249,17 +240,14 @@ __all__ = [
     "analyze_mechanism",
     "arc_path",
     "bound",
-    "builtin_robots",
     "compare",
     "design_robot",
     "dh_from_jacobian",
     "equal_fault_tolerance",
-    "failure_probabilities",
     "free_swinging_jacobian",
     "free_swinging_rho",
     "ftw",
     "integrality",
-    "jacobian_derivative",
     "line_path",
     "load",
     "manipulability",
@@ -268,7 +256,6 @@ __all__ = [
     "optimal_map",
     "optimal_null_space",
     "plan_path",
-    "principal_minors",
     "projector",
     "q_from_degrees",
     "q_to_degrees",
@@ -276,7 +263,6 @@ __all__ = [
     "relative_manipulability",
     "rho_from_null_space",
     "rho_gradient",
-    "rho_squared_jacobian",
     "robot_names",
     "search",
     "self_motion",

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 import fault_tolerance as ft
+from fault_tolerance.robot.loaders import builtin_robots
 from fault_tolerance.robot.loaders.builtin import PACKAGE_ROBOTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,7 +67,7 @@ def installed(tmp_path_factory):
     return python, venv / "bin", wheel, env, elsewhere
 
 
-def test_wheel_ships_the_robot_tables_license_and_version(installed):
+def test_wheel_ships_the_robot_tables_license_version_and_type_marker(installed):
     _, _, wheel, _, _ = installed
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
@@ -77,6 +78,7 @@ def test_wheel_ships_the_robot_tables_license_and_version(installed):
     for t in tables:
         assert f"fault_tolerance/robot/data/{t}" in names
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    assert "fault_tolerance/py.typed" in names  # PEP 561: type checkers read the hints
     assert f"Version: {ft.__version__}\n" in metadata
     assert "License-Expression: BSD-3-Clause" in metadata
     assert "Requires-Dist: meshcat<0.4,>=0.3.2" in metadata
@@ -86,8 +88,9 @@ def test_installed_package_loads_every_builtin_from_another_directory(installed)
     python, _, _, env, elsewhere = installed
     code = (
         "import json, fault_tolerance as ft\n"
+        "from fault_tolerance.robot.loaders import builtin_robots\n"
         "out = {'file': ft.__file__, 'version': ft.__version__, 'robots': {}}\n"
-        "for name in sorted(ft.builtin_robots()):\n"
+        "for name in sorted(builtin_robots()):\n"
         "    m = ft.load(name)\n"
         "    out['robots'][name] = [m.n, m.m, m.source]\n"
         "print(json.dumps(out))\n"
@@ -96,7 +99,7 @@ def test_installed_package_loads_every_builtin_from_another_directory(installed)
     assert Path(data["file"]).is_relative_to(python.parents[1])  # the wheel, not the checkout
     assert data["version"] == ft.__version__
     expected = {name: [m.n, m.m, m.source]
-                for name, m in ((n, ft.load(n)) for n in sorted(ft.builtin_robots()))}
+                for name, m in ((n, ft.load(n)) for n in sorted(builtin_robots()))}
     assert data["robots"] == expected
     assert set(expected) >= {"table1-gsp7", "table2-7r", "table3-gsp8", "table4-8r",
                              "eq11-jacobian", "eq12-jacobian", "eq26-jacobian"}
@@ -110,4 +113,4 @@ def test_installed_command_analyzes_a_builtin_from_another_directory(installed):
     assert data["robot"] == "table2-7r" and data["n"] == 7
     assert abs(data["failures"][0]["worst"] - 0.3775) < 5e-4
     proc = _run([str(bindir / "fault-tolerance"), "robots", "--json"], cwd=elsewhere, env=env)
-    assert sorted(json.loads(proc.stdout)["builtin"]) == sorted(ft.builtin_robots())
+    assert sorted(json.loads(proc.stdout)["builtin"]) == sorted(builtin_robots())

@@ -15,7 +15,7 @@ row scaling (the det(D)^2 factors cancel in eq. 3).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -52,17 +52,19 @@ def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np
     The result (the first smallest, as ``argmin``) does not depend on the slicing of
     :func:`fault_tolerance.core.minors.minor_slices`.
     """
-    best = at = None
+    best: np.ndarray | None = None
+    at: np.ndarray | None = None
     for s, minors in minor_slices(P, idx):
         rho = rho_from_minors(minors)
         arg = np.argmin(rho, axis=0)
         val = np.take_along_axis(rho, arg[None], axis=0)[0]
-        if best is None:
+        if best is None or at is None:
             best, at = val, arg
         else:
             better = val < best
             best = np.where(better, val, best)
             at = np.where(better, arg + s, at)
+    assert best is not None and at is not None  # idx has a subset: one slice at least
     return best, at
 
 
@@ -217,9 +219,8 @@ def worst_case_batch_last(
         # batch of two so that a row's result never depends on the chunk it is in
         two = worst_case_batch_last(np.concatenate([A, A], axis=-1), K, singular_values,
                                     exclude)
-        return WorstCase(K, *(getattr(two, k)[:1] for k in (
-            "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")),
-            bounds=two.bounds)
+        return replace(two, **{k: getattr(two, k)[:1] for k in (
+            "worst", "worst_subset", "rho1", "sigma_min", "manipulability", "singular")})
     fac = factor_batch_last(A, lower=singular_values)
     singular = fac.singular
     diag = projector_diagonal(fac)
@@ -266,6 +267,7 @@ def _levels(rho1: np.ndarray, P: np.ndarray | None, n: int, m: int, K: int,
             at = np.argmin(cols, axis=1)
             worst[:, 0] = np.take_along_axis(cols, at[:, None], axis=1)[:, 0]
         else:
+            assert P is not None  # the caller builds the projector stack when K >= 2
             worst[:, f - 1], at = _worst_minor(P, f, idx)
         which[:, f - 1] = at if rows is None else rows[at]
     return worst, which

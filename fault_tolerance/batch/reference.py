@@ -106,7 +106,7 @@ def worst_case_reference(
         if f == 1:
             rho1[ok] = rho
         if exclude:
-            cannot = np.isin(subsets(n, f), exclude).any(axis=1)
+            cannot = np.asarray(np.isin(subsets(n, f), exclude).any(axis=1))
             rho = np.where(cannot[None, :], np.inf, rho)
         which[ok, f - 1] = np.argmin(rho, axis=1)
         worst[ok, f - 1] = np.take_along_axis(rho, which[ok, f - 1 : f], axis=1)[:, 0]

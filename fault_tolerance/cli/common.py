@@ -11,7 +11,7 @@ import argparse
 import re
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -37,7 +37,7 @@ class Parser(argparse.ArgumentParser):
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str) -> None:  # noqa: D102
+    def error(self, message: str) -> NoReturn:  # noqa: D102
         raise UsageError(f"{message}{choice_hint(message)} (see '{self.prog} --help')")
 
     def _print_message(self, message: str, file: Any = None) -> None:
@@ -45,7 +45,7 @@ class Parser(argparse.ArgumentParser):
         if message:
             (file or sys.stderr).write(message)
 
-    def exit(self, status: int = 0, message: str | None = None) -> None:  # noqa: D102
+    def exit(self, status: int = 0, message: str | None = None) -> NoReturn:  # noqa: D102
         if message:
             self._print_message(message, sys.stderr)
         flush_stdout()  # --help on a full device or a closed pipe is an error, not exit 0
@@ -212,8 +212,11 @@ def console(stderr: bool = False) -> Any:
     return out
 
 
-def add_vector_option(parser: argparse.ArgumentParser, flag: str, **kwargs: Any) -> None:
-    """Add an option taking a list of numbers; a negative first value works."""
+def add_vector_option(parser: argparse._ActionsContainer, flag: str, **kwargs: Any) -> None:
+    """Add an option taking a list of numbers; a negative first value works.
+
+    ``parser``: a parser or one of its (mutually exclusive) argument groups.
+    """
     VECTOR_OPTIONS.add(flag)
     parser.add_argument(flag, **kwargs)
 
@@ -330,8 +333,9 @@ def load_from_args(args: argparse.Namespace, geometry: bool = True,
             warn(str(w.message))
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    if hasattr(args, "length_scale") and mech.unit_warning():
-        warn(mech.unit_warning() + "; choose it with --length-scale L")
+    unit = mech.unit_warning() if hasattr(args, "length_scale") else None
+    if unit:
+        warn(unit + "; choose it with --length-scale L")
     return mech
 
 

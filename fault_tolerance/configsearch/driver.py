@@ -269,6 +269,7 @@ def unconstrained(mech: Mechanism, options: SearchOptions, deadline: Deadline
         res = run_search(mech, plain)
     except SearchError:
         return None
+    assert res.dexterity is not None  # every assembled result has its dexterity
     return Unconstrained(q=res.q, worst=tuple(lvl.worst for lvl in res.levels if lvl.optimized),
                          dexterity=res.dexterity)
 

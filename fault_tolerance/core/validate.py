@@ -69,7 +69,7 @@ def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures
     Raises:
         InputError: not a whole number, < 1 or > n (the message names ``parameter``).
     """
-    if type(max_failures) is int and 1 <= max_failures <= n:  # the common case, ~0.1 us
+    if type(max_failures) is int and 1 <= max_failures <= n:  # the common case, no numpy call
         return max_failures
     if isinstance(max_failures, (bool, np.bool_)) or not isinstance(
         max_failures, (int, np.integer, float, np.floating)
@@ -141,7 +141,7 @@ _ALWAYS_FITS = 19
 
 
 def check_tolerance(tolerance: Any, parameter: str = "tolerance") -> float:
-    """A tolerance: a finite real number >= 0 (not a bool); returns it as given.
+    """A tolerance: a finite real number >= 0 (not a bool); returns it as a float.
 
     Raises:
         InputError: anything else (the message names ``parameter``).
@@ -153,7 +153,7 @@ def check_tolerance(tolerance: Any, parameter: str = "tolerance") -> float:
     ) or not np.isfinite(tolerance) or tolerance < 0:
         raise InputError(f"{parameter} must be a finite number >= 0, got {tolerance!r}",
                          parameter=parameter)
-    return tolerance
+    return float(tolerance)
 
 
 def subset_count(n: int, max_failures: int) -> int:

@@ -87,6 +87,7 @@ def plan_map(mech: Mechanism, robot: RobotSpec | None, settings: MapSettings,
         cannot_fail=failure.apply(mech).cannot_fail_columns,
     )
     floor = pilot_floor(mech, plan, floor)
+    assert floor.min_manipulability is not None  # pilot_floor resolves a pending floor
     return replace(plan, floor=float(floor.min_manipulability)), floor
 
 

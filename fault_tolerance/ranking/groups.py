@@ -42,9 +42,10 @@ def ranking_of(score: np.ndarray, twins: np.ndarray | None, grouped: bool
         pair = np.where(twins >= 0, 0.5 * (score + score[np.maximum(twins, 0)]), score)
     heads = np.flatnonzero(lead == np.arange(C))
     order = heads[np.lexsort((heads, -pair[heads]))]
-    ranking, ranks = [], np.empty(C, dtype=np.int64)
+    ordered: list[int] = []
+    ranks = np.empty(C, dtype=np.int64)
     for r, h in enumerate(order, start=1):
         members = sorted({int(h), int(twins[h])} - {-1}) if twins[h] >= 0 else [int(h)]
-        ranking.extend(members)
+        ordered.extend(members)
         ranks[members] = r
-    return np.array(ranking, dtype=np.int64), ranks
+    return np.array(ordered, dtype=np.int64), ranks

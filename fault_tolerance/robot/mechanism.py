@@ -34,8 +34,7 @@ TASK_ROWS: dict[str, tuple[int, ...]] = {
 INERTIAL_SOURCES = ("urdf", "example-robot-data")
 
 #: Batches at least this large use the vectorized chain; smaller ones loop over Pinocchio
-#: (measured on Panda: the chain costs 160 us at B = 1, 2.2 us/config at B = 100 like the
-#: loop, 0.75 us/config at B = 4096 against 2.2 for the loop).
+#: (where the two costs per configuration meet: benchmarks/README.md).
 CHAIN_MIN_BATCH = 100
 
 #: Jacobian reference frames accepted by :meth:`Mechanism.jacobian`.
@@ -234,6 +233,8 @@ class Mechanism:
     @cached_property
     def frame_id(self) -> int:
         """Pinocchio frame id of the tip frame (see :func:`frame_index`)."""
+        if self.tip_frame is None:
+            raise InputError(f"{self.name} ({self.source}) has no kinematic model")
         return frame_index(self.model, self.tip_frame)
 
     @cached_property
@@ -253,7 +254,7 @@ class Mechanism:
         return single, idx_arr[single], cont, idx_arr[cont]
 
     @cached_property
-    def _jacobian_index(self) -> tuple[np.ndarray, np.ndarray]:
+    def _jacobian_index(self) -> tuple[np.ndarray, ...]:
         """np.ix_ of the task rows and the analyzed velocity columns."""
         return np.ix_(np.array(self.task_rows), self.v_indices)
 
@@ -492,12 +493,15 @@ class Mechanism:
             self.cannot_fail_columns) for i in range(0, max(arr.shape[0], 1), CHUNK_SIZE)])
         return float(out[0]) if one else out
 
-    def _columns(self, joints: Any) -> list[int]:
-        """Column indices of joint names or indices (one or a list)."""
+    def _columns(self, joints: Any) -> list[Any]:
+        """Column indices of joint names or indices (one or a list).
+
+        Items that are not names are passed on as given (the caller checks the indices).
+        """
         from fault_tolerance.errors import JointNotFound
 
         items = [joints] if isinstance(joints, (str, int, np.integer)) else list(joints)
-        cols = []
+        cols: list[Any] = []
         for j in items:
             if isinstance(j, str):
                 if j not in self.joint_names:
@@ -540,6 +544,7 @@ class Mechanism:
         """The vectorized :class:`fault_tolerance.robot.chain.Chain` (None: Pinocchio loop)."""
         from fault_tolerance.robot.chain import build_chain
 
+        assert self.base_q is not None  # every loader of a Pinocchio model sets it
         return build_chain(self.model, self.frame_id, self.joint_ids, self.base_q, self.data)
 
     @cached_property
@@ -567,8 +572,7 @@ class Mechanism:
         out = np.empty((arr.shape[0], self.m, self.n))
         full = np.array(self.base_q, dtype=float, copy=True)
         model, data, fid = self.model, self.data, self.frame_id
-        cs = np.cos(arr[:, cont]) if cont.size else None
-        sn = np.sin(arr[:, cont]) if cont.size else None
+        cs, sn = np.cos(arr[:, cont]), np.sin(arr[:, cont])  # (B, 0) without continuous joints
         for b in range(arr.shape[0]):
             full[single_q] = arr[b, single]
             if cont.size:
@@ -622,6 +626,7 @@ class Mechanism:
         arr = self.check_qs(qs)
         B = arr.shape[0]
         if self.model is None:
+            assert self.matrix is not None  # __post_init__: a model or a matrix
             shape = (self.m, self.n, B) if batch_last else (B, self.m, self.n)
             src = self.matrix[:, :, None] if batch_last else self.matrix
             return np.broadcast_to(src, shape).copy()
@@ -629,6 +634,7 @@ class Mechanism:
         if method not in (None, "chain", "pinocchio"):
             raise InputError(f"unknown Jacobian method {method!r}; valid: chain, pinocchio")
         method = method or self.jacobian_method(B)
+        P: np.ndarray | None
         if B == 0:
             out = np.zeros((self.m, self.n, 0) if batch_last else (0, self.m, self.n))
             P = np.zeros((0, 3))

@@ -81,8 +81,8 @@ def workspace_html(result: Any, mech: Any, floor: bool = False, meshes: bool = F
         _frame_camera(vis, np.vstack([_chain_points(mech, q0), centers]), ws.size)
     steps = []
     for k, s in enumerate(STEPS):
-        rgb = _viridis(np.array([s]))[0]
-        steps.append((colors.Role(f"voxel{k}", "", (*rgb, 1.0), ""),
+        r, gr, b = (float(c) for c in _viridis(np.array([s]))[0][:3])
+        steps.append((colors.Role(f"voxel{k}", "", (r, gr, b, 1.0), ""),
                       f"voxel: best rho_1 = {s * bound:.3f} ({s:.0%} of bound (9))"))
     steps.append((colors.LABEL, f"voxels where the tip reaches them ({ws.size:g} m, half "
                                 f"transparent); hide them in the controls: Scene, "

@@ -1,10 +1,10 @@
 """Checks of a robot description before Pinocchio sees it: size, tree, inertial values.
 
-Pinocchio trusts its input: a URDF link with two parent joints (a kinematic loop) gave a
-corrupt model (joint names doubled) or a segmentation fault, a 400-joint model allocated
-4 GB of data per ``createData`` (about 52 n^3 bytes), and inertial values its parser cannot
-read (``nan``, ``inf``, text) became 0 without a word. These checks read the XML (or the
-row count of a table) first:
+Pinocchio trusts its input: a URDF link with two parent joints (a kinematic loop) gives a
+corrupt model (joint names doubled) or a segmentation fault, a model of n joints takes
+about 52 n^3 bytes per ``createData`` (4 GB for 400 joints), and inertial values its
+parser cannot read (``nan``, ``inf``, text) become 0 without a word. These checks read the
+XML (or the row count of a table) first:
 
 * :func:`check_joint_count`: at most :data:`MAX_JOINTS` moving joints.
 * :func:`check_tree`: unique names, every joint between declared links, each link the
@@ -27,7 +27,8 @@ from fault_tolerance.errors import ModelError
 #: Most moving joints a model may have: Pinocchio's data takes about 52 n^3 bytes (300
 #: joints: 1.4 GB, built once per mechanism).
 MAX_JOINTS = 300
-#: Bytes per n^3 of one Pinocchio data (measured: 200 joints 0.47 GB, 300 joints 1.41 GB).
+#: Bytes per n^3 of one Pinocchio data (fitted to its size at 200 and 300 joints:
+#: benchmarks/README.md).
 DATA_BYTES_PER_CUBE = 52
 #: Relative tolerance of the inertia checks (URDF values carry a few digits).
 INERTIA_TOL = 1e-6
@@ -53,6 +54,20 @@ def moving_joints(root: Any) -> int:
     return sum(1 for j in root.iter("joint") if j.get("type", "") != "fixed")
 
 
+def _end_link(joint: Any, tag: str, declared: set[str], source: str) -> str:
+    """The declared link that a URDF joint's ``<parent>`` or ``<child>`` element names.
+
+    Raises:
+        ModelError: the element is missing, names no link, or one not declared.
+    """
+    element = joint.find(tag)
+    link = element.get("link") if element is not None else None
+    if link is None or link not in declared:
+        raise ModelError(f"{source}: joint {joint.get('name')!r} has {tag} link {link!r}, "
+                         "which is not a declared <link>")
+    return link
+
+
 def check_tree(root: Any, source: str) -> None:
     """Refuse a URDF whose links and joints are not one tree.
 
@@ -69,13 +84,7 @@ def check_tree(root: Any, source: str) -> None:
     children: dict[str, list[str]] = {}
     for j in joints:
         name = j.get("name")
-        ends = [(tag, (j.find(tag).get("link") if j.find(tag) is not None else None))
-                for tag in ("parent", "child")]
-        for tag, link in ends:
-            if link is None or link not in declared:
-                raise ModelError(f"{source}: joint {name!r} has {tag} link {link!r}, which is "
-                                 "not a declared <link>")
-        parent, child = ends[0][1], ends[1][1]
+        parent, child = (_end_link(j, tag, declared, source) for tag in ("parent", "child"))
         if child in parent_of:
             raise ModelError(
                 f"{source}: link {child!r} is the child of two joints ({parent_of[child]!r} "
