@@ -38,7 +38,7 @@ from fault_tolerance.errors import (
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and IDEs
     from fault_tolerance.batch.kernel import WorstCase, singular_mask, worst_case_batch
-    from fault_tolerance.compare import Comparison, compare
+    from fault_tolerance.comparison import Comparison, compare
     from fault_tolerance.configsearch import SearchResult, TradeoffCurve, search, tradeoff
     from fault_tolerance.core.analysis import (
         FailureLevel,
@@ -100,8 +100,8 @@ _LAZY: dict[str, str] = {
     "WorstCase": "fault_tolerance.batch.kernel",
     "singular_mask": "fault_tolerance.batch.kernel",
     "worst_case_batch": "fault_tolerance.batch.kernel",
-    "Comparison": "fault_tolerance.compare",
-    "compare": "fault_tolerance.compare",
+    "Comparison": "fault_tolerance.comparison",
+    "compare": "fault_tolerance.comparison",
     "SearchResult": "fault_tolerance.configsearch",
     "TradeoffCurve": "fault_tolerance.configsearch",
     "search": "fault_tolerance.configsearch",

@@ -22,7 +22,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("configsearch", "design"),
     ("manifolds",),
     ("mapping", "workspaces", "paths"),  # workspaces: the failure-tolerant workspace (ft.ftw)
-    ("ranking", "compare"),
+    ("ranking", "comparison"),
     ("plots", "viewer"),
     ("cli",),
     ("__main__",),

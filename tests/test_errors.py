@@ -145,3 +145,17 @@ def test_library_errors_derive_from_root():
     assert e.value.expected == tuple(f"joint{i}" for i in range(1, 8))
     with pytest.raises(ft.FaultToleranceError):
         ft.load("table2-7r").jacobian(np.full(7, np.inf))
+
+
+def test_internal_invariants_raise_under_python_O_too():
+    from fault_tolerance.core.invariant import InternalError, present
+
+    assert present(3, "x") == 3
+    with pytest.raises(InternalError, match="internal invariant broken: x"):
+        present(None, "x")
+    assert issubclass(InternalError, ft.FaultToleranceError)
+    code = ("from fault_tolerance.core.invariant import present\n"
+            "try:\n    present(None, 'w')\nexcept Exception as e:\n    print(type(e).__name__)")
+    out = subprocess.run([sys.executable, "-O", "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "InternalError"

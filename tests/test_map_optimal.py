@@ -189,7 +189,7 @@ def test_compare_bad_input(run_cli):
 
 
 def test_pr2_left_arm_spelling_loads_the_arm():
-    from fault_tolerance.compare import robot_of
+    from fault_tolerance.comparison import robot_of
 
     mech = robot_of("pr2-left-arm").load()
     assert mech.n == 7 and mech.joint_names[0] == "l_shoulder_pan_joint"
@@ -205,3 +205,8 @@ def test_two_workers_give_the_in_process_map(reuse_dask_cluster):
         np.testing.assert_array_equal(a.best, b.best)
         np.testing.assert_array_equal(a.q, b.q)
     assert local.to_dict()["fraction"] == dask.to_dict()["fraction"]
+
+
+def test_compare_without_an_orientation_is_refused_before_any_work():
+    with pytest.raises(ft.InputError, match="fixed tool orientation"):
+        ft.compare(["panda", "xarm7"], orientation=None, samples=100)

@@ -42,3 +42,12 @@ def test_the_building_blocks_left_out_of_the_root_stay_importable():
                rho_squared_jacobian, builtin_robots):
         assert fn.__name__ not in ft.__all__
         assert callable(fn)
+
+
+def test_no_public_name_is_a_subpackage_name():
+    # importing fault_tolerance.<name> binds the module to the package attribute <name>,
+    # which would then hide the lazily imported function of the same name (ft.compare)
+    import pkgutil
+
+    subpackages = {m.name for m in pkgutil.iter_modules(ft.__path__)}
+    assert not subpackages & set(ft.__all__)

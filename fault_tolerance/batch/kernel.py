@@ -31,6 +31,7 @@ from fault_tolerance.batch.scratch import BLOCK as _BLOCK
 from fault_tolerance.batch.sigma_min import sigma_min
 from fault_tolerance.core import validate
 from fault_tolerance.core.analysis import bound
+from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import minor_slices
 from fault_tolerance.core.numerics import rho_from_minors
 from fault_tolerance.core.subsets import failable_subsets
@@ -64,8 +65,8 @@ def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np
             better = val < best
             best = np.where(better, val, best)
             at = np.where(better, arg + s, at)
-    assert best is not None and at is not None  # idx has a subset: one slice at least
-    return best, at
+    return (present(best, "idx has a subset: one slice at least"),
+            present(at, "idx has a subset: one slice at least"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -267,7 +268,7 @@ def _levels(rho1: np.ndarray, P: np.ndarray | None, n: int, m: int, K: int,
             at = np.argmin(cols, axis=1)
             worst[:, 0] = np.take_along_axis(cols, at[:, None], axis=1)[:, 0]
         else:
-            assert P is not None  # the caller builds the projector stack when K >= 2
+            P = present(P, "the caller builds the projector stack when K >= 2")
             worst[:, f - 1], at = _worst_minor(P, f, idx)
         which[:, f - 1] = at if rows is None else rows[at]
     return worst, which

@@ -102,7 +102,7 @@ def _cells_table(cmp: Any) -> dict[str, np.ndarray]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``compare``."""
-    from fault_tolerance.compare.run import compare
+    from fault_tolerance.comparison.run import compare
 
     if args.plot:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))

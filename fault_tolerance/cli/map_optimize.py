@@ -86,9 +86,10 @@ def settings_from_args(args: argparse.Namespace) -> Any:
     """The :class:`~fault_tolerance.mapping.optimal.OptimalSettings` of the command line."""
     from fault_tolerance.mapping.optimal.settings import OptimalSettings
 
-    orientation = None if args.orientation is None else parse_vector(args.orientation,
-                                                                      "--orientation")
-    axis = None if args.tool_axis is None else parse_vector(args.tool_axis, "--tool-axis")
+    orientation = None if args.orientation is None else tuple(
+        float(v) for v in parse_vector(args.orientation, "--orientation"))
+    axis = None if args.tool_axis is None else tuple(
+        float(v) for v in parse_vector(args.tool_axis, "--tool-axis"))
     return OptimalSettings(cell=args.voxel, orientation=orientation, tool_axis=axis,
                            rolls=args.rolls, slice=_slice(args), threshold=args.threshold,
                            refine=args.refine, samples=args.samples, seeds=args.seeds,

@@ -129,7 +129,7 @@ def _level_results(report: Report, options: SearchOptions) -> tuple[LevelResult,
             f=lvl.f, worst=lvl.worst, worst_joints=lvl.worst_joints, bound=lvl.bound,
             optimized=lvl.f in options.levels,
             structural_zero=lvl.f > report.r or (zs is not None and len(zs.zero) > 0),
-            zero_sets=None if zs is None else zs.to_dict(st.joint_names)))
+            zero_sets=None if zs is None or st is None else zs.to_dict(st.joint_names)))
     return tuple(out)
 
 

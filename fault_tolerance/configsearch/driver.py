@@ -41,6 +41,7 @@ from fault_tolerance.configsearch.robust import (
 from fault_tolerance.configsearch.starts import SearchSetup, prepare_search
 from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.floor import DexterityFloor
+from fault_tolerance.core.invariant import present
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import SearchError
 from fault_tolerance.failures.model import FailureMode, FailureModel
@@ -269,9 +270,9 @@ def unconstrained(mech: Mechanism, options: SearchOptions, deadline: Deadline
         res = run_search(mech, plain)
     except SearchError:
         return None
-    assert res.dexterity is not None  # every assembled result has its dexterity
+    dexterity = present(res.dexterity, "every assembled result has its dexterity")
     return Unconstrained(q=res.q, worst=tuple(lvl.worst for lvl in res.levels if lvl.optimized),
-                         dexterity=res.dexterity)
+                         dexterity=dexterity)
 
 
 def _nothing_found(mech: Mechanism, setup: SearchSetup, problem: SearchProblem,

@@ -21,6 +21,7 @@ import numpy as np
 from fault_tolerance.batch.threads import single_threaded_blas
 from fault_tolerance.core.analysis import bound, rho_from_null_space
 from fault_tolerance.core.deadline import Deadline
+from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import adjugate, principal_minors
 from fault_tolerance.core.subsets import subsets
 from fault_tolerance.core.validate import check_problem_size
@@ -406,8 +407,7 @@ def numerical_null_space(
             report(start.done * levels, starts * levels, stage="null space", unit="runs")
 
     run = maximize(problem, (N.ravel() for N in frames), deadline, observe)
-    best = run.best
-    assert best is not None  # every frame is acceptable
+    best = present(run.best, "every frame is acceptable")
     values = np.full((starts, failures), np.nan)
     values[: len(run.rows)] = run.rows
     for rec in run.records:  # levels above where a start was dropped were not optimized

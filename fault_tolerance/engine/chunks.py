@@ -36,6 +36,7 @@ from typing import Any
 from fault_tolerance.batch.threads import single_threaded_blas
 from fault_tolerance.core.cache import cached as cached  # the per-process cache, re-exported
 from fault_tolerance.core.deadline import Deadline
+from fault_tolerance.core.invariant import present
 from fault_tolerance.engine import cluster as _cluster
 from fault_tolerance.engine.cluster import EngineError
 from fault_tolerance.engine.progress import Progress, check_progress
@@ -130,7 +131,7 @@ def map_chunks(
         EngineError: the cluster could not be started or reached, or was lost.
     """
     # A range stays lazy: a map of 10^14 samples is 3 x 10^9 chunk indices.
-    ids = chunks if isinstance(chunks, range) else list(chunks)
+    ids: Any = chunks if isinstance(chunks, range) else list(chunks)
     chunk_of = None  # with groups: the chunk indices (ids are then the groups)
     if merge is not None and int(group) > 1:
         fn, ids, chunk_of = functools.partial(grouped, fn, merge), _groups(ids, int(group)), ids
@@ -175,7 +176,7 @@ def grouped(fn: Callable[[int], Any], merge: Callable[[Any, Any], Any],
     return out
 
 
-def _groups(ids: Sequence[int], g: int) -> Sequence[Sequence[int]]:
+def _groups(ids: Sequence[int], g: int) -> Sequence[Sequence[int]] | _RangeGroups:
     """Consecutive groups of ``g`` chunk indices (lazy for a range)."""
     if isinstance(ids, range):
         return _RangeGroups(ids, g)
@@ -273,7 +274,7 @@ def _connect(distributed: Any, workers: int | None, scheduler: str | None) -> tu
     if workers is not None:
         cluster = local_cluster(int(workers))
         return cluster, distributed.Client(cluster, timeout=CONNECT_TIMEOUT)
-    assert scheduler is not None  # the engine options name workers or a scheduler
+    scheduler = present(scheduler, "the engine options name workers or a scheduler")
     security = _cluster.check_address(scheduler)
     _cluster.probe(scheduler, security)
     try:

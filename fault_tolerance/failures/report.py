@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.analysis import Report, analyze, bound
+from fault_tolerance.core.invariant import present
 from fault_tolerance.core.levels import SubsetLevel
 from fault_tolerance.core.numerics import EQUAL_TOL, ZERO_TOL
 from fault_tolerance.core.schema import document, level_dict
@@ -206,7 +207,7 @@ class FailureReport:
             }
             listed = [lvl.to_dict(indices) for lvl in self.free]
         if self.failure_mode is FailureMode.FREE:
-            assert free is not None  # the free mode evaluates the free-swinging levels
+            free = present(free, "the free mode evaluates the free-swinging levels")
             out["failures"] = listed
             out["critical_joints"] = free["critical_joints"]
             out["structural_critical_joints"] = free["structural_critical_joints"]

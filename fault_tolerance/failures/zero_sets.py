@@ -25,6 +25,7 @@ and ``search ur5 --task position`` called f = 2, 3 "optimized" at rho = 0).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,7 +65,7 @@ class StructuralLevel:
         """Every f-subset is a zero set (f > r, or structurally)."""
         return len(self.zero) == self.total
 
-    def to_dict(self, names: tuple[str, ...]) -> dict:
+    def to_dict(self, names: Sequence[str]) -> dict:
         """JSON-ready: counts and the minimal sets by joint name."""
         return {"f": self.f, "zero_sets": len(self.zero), "total": self.total,
                 "every_set": self.every,

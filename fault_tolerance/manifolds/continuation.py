@@ -151,8 +151,8 @@ def correct(
 
 
 def _correct_compiled(task: tuple, targets: TaskTargets, qp: np.ndarray, normal: np.ndarray,
-                      anchor: np.ndarray | None, tol: float,
-                      iterations: int) -> tuple[np.ndarray, ...]:
+                      anchor: np.ndarray | None, tol: float, iterations: int
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`correct` by the compiled corrector."""
     qp = compiled._arg(qp)
     B, n = qp.shape

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch.kernel import WorstCase, concatenate, worst_case_jacobians
+from fault_tolerance.core.invariant import present
 from fault_tolerance.failures.model import FailureModel
 from fault_tolerance.mapping.reductions import joint_stats
 from fault_tolerance.mapping.voxels import voxel_keys, voxel_stats
@@ -110,12 +111,11 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Mechanism | None = None) ->
     process).
     """
     if mech is None:
-        assert plan.robot is not None  # a plan without a robot is run with its mechanism
-        mech = plan.robot.cached()
+        mech = present(plan.robot, "a plan without a robot runs with its mechanism").cached()
     qs = chunk_configurations(np.array(plan.lower), np.array(plan.upper), plan.seed, chunk,
                               plan.chunk_size, plan.samples)
     wc = evaluate(mech, qs, plan.max_failures, plan.cannot_fail, tips=True)
-    tips = wc.tip_positions[:, : 2 if plan.planar else 3]
+    tips = present(wc.tip_positions, "evaluate(tips=True)")[:, : 2 if plan.planar else 3]
     out: tuple[Any, ...] = (
         joint_stats(wc, mech.n, np.array(plan.levels) if plan.levels else None),
         voxel_stats(tips, wc.worst[:, 0], wc.manipulability, plan.floor, plan.voxel))

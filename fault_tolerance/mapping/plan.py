@@ -15,6 +15,7 @@ import numpy as np
 
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.floor import DexterityFloor
+from fault_tolerance.core.invariant import present
 from fault_tolerance.core.validate import check_problem_size
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.errors import InputError, NotRedundantError
@@ -87,8 +88,8 @@ def plan_map(mech: Mechanism, robot: RobotSpec | None, settings: MapSettings,
         cannot_fail=failure.apply(mech).cannot_fail_columns,
     )
     floor = pilot_floor(mech, plan, floor)
-    assert floor.min_manipulability is not None  # pilot_floor resolves a pending floor
-    return replace(plan, floor=float(floor.min_manipulability)), floor
+    value = present(floor.min_manipulability, "pilot_floor resolves a pending floor")
+    return replace(plan, floor=float(value)), floor
 
 
 def pilot_floor(mech: Mechanism, plan: ChunkPlan, floor: DexterityFloor) -> DexterityFloor:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.floor import DexterityFloor
+from fault_tolerance.core.invariant import present
 from fault_tolerance.engine.options import MAX_CHUNK, EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError
@@ -246,7 +247,7 @@ class MapReduction:
 
         stats, plan = self.joint, self.plan
         structural = structural_zeros(mech, plan.max_failures, exclude=plan.cannot_fail)
-        assert stats is not None  # at least one chunk (run_map refuses a map of none)
+        stats = present(stats, "at least one chunk (run_map refuses a map of none)")
         sig, w = distributions(stats)
         bounds = worst_case(mech, mech.q0, max_failures=plan.max_failures).bounds
         return MapResult(

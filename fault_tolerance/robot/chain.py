@@ -26,6 +26,8 @@ from typing import Any, Literal, overload
 
 import numpy as np
 
+from fault_tolerance.core.invariant import present
+
 #: Pinocchio joint model names whose motion depends on another joint (not vectorized).
 _UNSUPPORTED = ("Mimic", "Composite")
 
@@ -168,7 +170,7 @@ class Chain:
         and ``batch_last=True`` (the tip point, world axes).
         """
         R, p, axes, origins = self.forward(qs, rotation=True)
-        assert R is not None  # rotation=True
+        R = present(R, "forward(rotation=True) returns the rotations")
         return R, p, self._assemble(R, p, axes, origins, rows, "local_world_aligned", True)
 
     def _assemble(
@@ -188,7 +190,7 @@ class Chain:
             lin = np.where(rev[:, None, None], cross3(axes, lever), axes)
             ang = np.where(rev[:, None, None], axes, 0.0)
         if reference == "local":
-            assert R is not None  # forward(rotation=True) for the local frame
+            R = present(R, "forward(rotation=True) for the local frame")
             lin = np.einsum("jib,kjb->kib", R, lin)
             ang = np.einsum("jib,kjb->kib", R, ang)
         # each task row written once, straight into the result

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.invariant import present
 from fault_tolerance.errors import ConfigurationError, InputError
 from fault_tolerance.sampling.box import periodic_joints
 
@@ -544,8 +545,8 @@ class Mechanism:
         """The vectorized :class:`fault_tolerance.robot.chain.Chain` (None: Pinocchio loop)."""
         from fault_tolerance.robot.chain import build_chain
 
-        assert self.base_q is not None  # every loader of a Pinocchio model sets it
-        return build_chain(self.model, self.frame_id, self.joint_ids, self.base_q, self.data)
+        base_q = present(self.base_q, "every loader of a Pinocchio model sets base_q")
+        return build_chain(self.model, self.frame_id, self.joint_ids, base_q, self.data)
 
     @cached_property
     def _lean(self) -> tuple[Any, ...]:
@@ -626,9 +627,9 @@ class Mechanism:
         arr = self.check_qs(qs)
         B = arr.shape[0]
         if self.model is None:
-            assert self.matrix is not None  # __post_init__: a model or a matrix
+            matrix = present(self.matrix, "__post_init__: a model or a matrix")
             shape = (self.m, self.n, B) if batch_last else (B, self.m, self.n)
-            src = self.matrix[:, :, None] if batch_last else self.matrix
+            src = matrix[:, :, None] if batch_last else matrix
             return np.broadcast_to(src, shape).copy()
         reference_frame(reference)
         if method not in (None, "chain", "pinocchio"):

@@ -253,9 +253,9 @@ def task_residuals(
     Compiled (:mod:`fault_tolerance.batch.numba_task`) when the manifold engine is and
     ``method`` is None; ``method`` ("chain", "pinocchio") forces the numpy reference.
     """
-    task = compiled_task(mech) if method is None else None
-    if task is not None:
-        return _compiled_residuals(task, mech, qs, targets)
+    plan = compiled_task(mech) if method is None else None
+    if plan is not None:
+        return _compiled_residuals(plan, mech, qs, targets)
     R, p, J = mech.tip_kinematics(qs, method=method)
     B = R.shape[0]
     tgt_p = np.broadcast_to(targets.positions, (B, 3))

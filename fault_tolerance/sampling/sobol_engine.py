@@ -100,7 +100,10 @@ class ScrambledSobol:
 
     def __init__(self, dim: int, rng: np.random.Generator):
         bit_gen = rng.bit_generator
-        child = np.random.Generator(type(bit_gen)(bit_gen.seed_seq.spawn(1)[0]))
+        seq = bit_gen.seed_seq
+        if not isinstance(seq, np.random.SeedSequence):
+            raise TypeError("the generator's seed sequence cannot spawn (not a SeedSequence)")
+        child = np.random.Generator(type(bit_gen)(seq.spawn(1)[0]))
         shift_bits = child.integers(2, size=(dim, BITS), dtype=np.uint32)
         self.shift = (shift_bits.astype(np.uint64) << np.arange(BITS, dtype=np.uint64)).sum(
             axis=1, dtype=np.uint64)

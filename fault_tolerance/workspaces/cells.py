@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.invariant import present
 from fault_tolerance.engine import chunks as engine
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.robot.spec import RobotSpec
@@ -62,8 +63,7 @@ def chunk_flags(plan: CellPlan, chunk: int, mech: Any = None) -> PointFlags:
     """The flags of chunk ``chunk``'s points (an engine task)."""
     t0 = time.process_time()
     if mech is None:
-        assert plan.spec is not None  # a plan run on workers carries the robot's spec
-        mech = plan.spec.cached()
+        mech = present(plan.spec, "a plan run on workers carries the robot's spec").cached()
     pts = plan.points[chunk * plan.chunk: (chunk + 1) * plan.chunk]
     fl = engine_flags(mech, pts, np.array(plan.lower), np.array(plan.upper), plan.physical,
                       plan.seeds, plan.seed)

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.invariant import present
 from fault_tolerance.engine.progress import Progress
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.robot.mechanism import Mechanism
@@ -254,8 +255,7 @@ def ftw(
     comp = None if points is None else completion(
         mech, arm, limits, points, failure_probability, max_failures, physical, int(seeds),
         int(seed))
-    cells = result.cells
-    assert cells is not None  # both evaluations (closed form, engine) fill the cell table
+    cells = present(result.cells, "both evaluations (closed form, engine) fill the cells")
     if locked is not None:
         result = replace(result, locked=locked_workspace(mech, cells, locked, physical,
                                                          int(seed), arm))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fault_tolerance.core.invariant import present
 from fault_tolerance.mapping.optimal.settings import AXES, OptimalSettings
 from fault_tolerance.mapping.voxels import voxel_keys
 from fault_tolerance.robot.mechanism import Mechanism
@@ -121,7 +122,8 @@ def cell_targets(centres: np.ndarray, task: str, settings: OptimalSettings
     if task in ("position", "planar-position"):
         return centres[:, : 3 if task == "position" else 2].copy(), cell, roll
     if task == "planar":
-        return np.column_stack([centres[:, :2], np.full(V, settings.orientation[0])]), cell, roll
+        phi = present(settings.orientation, "a planar-pose cell has its orientation")[0]
+        return np.column_stack([centres[:, :2], np.full(V, phi)]), cell, roll
     if settings.orientation is not None:
         return np.column_stack([centres, np.tile(settings.orientation, (V, 1))]), cell, roll
     k = settings.rolls

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fault_tolerance.core.invariant import present
 from fault_tolerance.mapping.optimal.optimum import TargetOptima, optimize_targets
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.spec import RobotSpec
@@ -49,8 +50,7 @@ def optimal_chunk(plan: OptimalPlan, chunk: int, mech: Mechanism | None = None
                   ) -> TargetOptima:
     """The optima of the targets of task ``chunk`` (the plan's robot loaded once per process)."""
     if mech is None:
-        assert plan.robot is not None  # a plan without a robot runs with its mechanism
-        mech = plan.robot.cached()
+        mech = present(plan.robot, "a plan without a robot runs with its mechanism").cached()
     rows = plan.targets[chunk * plan.chunk: (chunk + 1) * plan.chunk]
     return optimize_targets(mech, rows, plan.floor, plan.seeds, plan.seed, chunk)
 

@@ -77,7 +77,7 @@ def reachable(mech: Mechanism, tg: TaskTargets, seeds: int, seed: int
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(np.repeat(np.arange(B), seeds)),
                    max_iter=REACH_ITERATIONS)
     q = np.where(sol.converged[:, None], sol.q, np.nan).reshape(B, seeds, mech.n)
-    return sol.converged.reshape(B, seeds).any(axis=1), q
+    return np.asarray(sol.converged.reshape(B, seeds).any(axis=1)), q
 
 
 def _traced(mech: Mechanism, values: np.ndarray, seeds: int, seed: int) -> tuple:
@@ -173,7 +173,7 @@ def _best_sampled(mech: Mechanism, tg: TaskTargets, sols: np.ndarray, floor: flo
     order = np.argsort(-val.reshape(B, S), axis=1)[:, :ASCENT_STARTS]
     rows = (np.arange(B)[:, None] * S + order).ravel()
     rows = rows[val[rows] > -1.0]
-    out = TargetOptima(inside.reshape(B, S).any(axis=1), np.full(B, np.nan),
+    out = TargetOptima(np.asarray(inside.reshape(B, S).any(axis=1)), np.full(B, np.nan),
                        np.full((B, n), np.nan), ok.reshape(B, S).sum(axis=1))
     if rows.size:
         owner = rows // S

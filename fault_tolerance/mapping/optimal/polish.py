@@ -57,8 +57,8 @@ def polish(mech: Mechanism, tg: TaskTargets, q0: np.ndarray, floor: float,
     from scipy.optimize import minimize
 
     n = q0.size
-    lo = np.where(np.isfinite(mech.lower), mech.lower, None)
-    hi = np.where(np.isfinite(mech.upper), mech.upper, None)
+    lo = [float(v) if np.isfinite(v) else None for v in mech.lower]
+    hi = [float(v) if np.isfinite(v) else None for v in mech.upper]
     cache: dict = {}
 
     def vg(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

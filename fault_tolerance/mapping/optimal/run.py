@@ -22,6 +22,7 @@ import numpy as np
 
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.floor import DexterityFloor
+from fault_tolerance.core.invariant import present
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError, NotRedundantError
@@ -111,15 +112,16 @@ def run_optimal_map(robot: RobotSpec | Mechanism, settings: OptimalSettings | No
                       max_failures=1, voxel=settings.cell, planar=dims == 2, floor=0.0)
     floor = pilot_floor(mech, pilot, DexterityFloor(None) if floor is None else floor)
     tips = region_tips(mech, settings.samples, settings.seed)
+    floor_value = float(present(floor.min_manipulability, "pilot_floor resolves the floor"))
     grids: list[OptimalGrid] = []
     for size in settings.sizes:
-        grids.append(_grid(mech, spec, settings, float(floor.min_manipulability), tips, size,
+        grids.append(_grid(mech, spec, settings, floor_value, tips, size,
                            dims, engine, report, grids[-1] if grids else None))
     return OptimalMap(
         robot=mech.name, task=mech.task, joint_names=tuple(mech.joint_names), n=mech.n,
         m=mech.m, dims=dims, orientation=settings.orientation, tool_axis=settings.tool_axis,
         rolls=settings.rolls, slice=settings.slice, threshold=settings.threshold,
-        bound=bound(mech.n, mech.r, 1), floor=float(floor.min_manipulability),
+        bound=bound(mech.n, mech.r, 1), floor=floor_value,
         floor_rule=floor.rule, method="traced" if mech.r == 1 else "ascent",
         seeds=settings.seeds, seed=settings.seed, samples=settings.samples, grids=tuple(grids))
 
@@ -143,11 +145,12 @@ def _grid(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings, fl
     task = (functools.partial(optimal_chunk, plan) if spec is not None
             else functools.partial(optimal_chunk_with, mech, plan))
     parts: list[TargetOptima] = []
-    done = [0]
+    counted = [0]
 
-    def tick(_done: int, _total: int, chunk: int, **_info: Any) -> None:
-        done[0] += len(targets[chunk * plan.chunk: (chunk + 1) * plan.chunk])
-        report(done[0], len(targets), unit="targets", cell=size)
+    def tick(done: int, total: int, **info: Any) -> None:
+        chunk = int(info["chunk"])
+        counted[0] += len(targets[chunk * plan.chunk: (chunk + 1) * plan.chunk])
+        report(counted[0], len(targets), unit="targets", cell=size)
 
     engine.run(task, range(plan.tasks), progress=tick,
                consume=lambda _pos, part: parts.append(part))

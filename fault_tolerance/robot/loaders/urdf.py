@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.invariant import InternalError
 from fault_tolerance.errors import (
     FaultToleranceWarning,
     FrameNotFound,
@@ -231,7 +232,8 @@ def mechanism_from_model(
                 "or give joints=NAMES"
             )
     kinds = tuple(kind for j in ids if (kind := _joint_kind(model.joints[j])) is not None)
-    assert len(kinds) == len(ids)  # the analyzed joints are 1-DoF joints (one_dof_joints)
+    if len(kinds) != len(ids):
+        raise InternalError("the analyzed joints are 1-DoF joints (one_dof_joints)")
     lower = np.full(len(ids), -np.inf)
     upper = np.full(len(ids), np.inf)
     q0 = np.zeros(len(ids))

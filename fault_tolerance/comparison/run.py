@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.compare.result import Comparison, RobotSummary
-from fault_tolerance.compare.robots import robot_of
+from fault_tolerance.comparison.result import Comparison, RobotSummary
+from fault_tolerance.comparison.robots import robot_of
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.floor import DexterityFloor
 from fault_tolerance.engine.options import EngineOptions
@@ -110,14 +110,18 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
     for name in names:  # every robot loads before any work
         robot_of(name).cached()
     axes = OptimalSettings(cell=cell, orientation=orientation)
+    if axes.orientation is None:
+        raise InputError("compare needs a fixed tool orientation (roll, pitch, yaw in rad; "
+                         f"default {DOWN})", parameter="orientation")
     engine = EngineOptions(workers, scheduler)
+    orientation = tuple(axes.orientation)
     rows, tables = [], {}
     for k, name in enumerate(names):
         summary, cells = summarize(name, settings.samples, settings.seed, float(level),
-                                   settings.voxel, axes.orientation, engine)
+                                   settings.voxel, orientation, engine)
         rows.append(summary)
         tables[name] = cells
         report(k + 1, len(names), unit="robots")
     return Comparison(robots=tuple(rows), samples=settings.samples, seed=settings.seed,
                       level=float(level), cell=settings.voxel,
-                      orientation=tuple(axes.orientation), cells=tables)
+                      orientation=orientation, cells=tables)
