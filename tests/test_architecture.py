@@ -121,11 +121,7 @@ def test_no_import_cycles():
 #: layers such as ``ft.map`` read long but do little).
 MAX_FUNCTION_LINES = 60
 #: Functions allowed past it, each with its reason.
-LONG_FUNCTIONS = {
-    # the loaders' validation is being reworked on a parallel branch; split them after it lands
-    "robot/loaders/urdf.py:mechanism_from_model",
-    "robot/loaders/dh.py:parse_dh",
-}
+LONG_FUNCTIONS: set[str] = set()
 
 
 def _function_lengths(root: Path = PACKAGE) -> dict[str, int]:

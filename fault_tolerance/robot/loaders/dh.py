@@ -88,7 +88,41 @@ def base_matrix(base: Any) -> np.ndarray:
 def parse_dh(table: CsvTable) -> dict:
     """Parse a DH table into a dict: convention, alpha, a, theta, d, type, lower, upper, names."""
     path = table.path
-    header = table.header or ()
+    header = _check_header(table)
+    convention = table.meta.get("convention", "standard").lower()
+    if convention not in ("standard", "modified"):
+        raise TableFormatError(
+            path, f"unknown convention {convention!r}; use 'standard' or 'modified'"
+        )
+    col = {c: header.index(c) for c in header}
+    out: dict[str, Any] = {c: [] for c in DH_COLUMNS + ("type", "lower", "upper", "names")}
+    for i, (ln, cells) in enumerate(table.rows):
+        for key, value in _parse_row(table, col, i, ln, cells).items():
+            out[key].append(value)
+    if len(set(out["names"])) != len(out["names"]):
+        raise TableFormatError(path, "joint names in column 'name' must be distinct")
+    inertias = _parse_inertias(table, col)
+    result = {
+        "convention": convention,
+        "alpha": np.array(out["alpha"]),
+        "a": np.array(out["a"]),
+        "theta": np.array(out["theta"]),
+        "d": np.array(out["d"]),
+        "type": tuple(out["type"]),
+        "lower": np.array(out["lower"]),
+        "upper": np.array(out["upper"]),
+        "names": tuple(out["names"]),
+        "base": _parse_base(table),
+    }
+    if inertias is not None:
+        result["inertias"] = inertias
+    return result
+
+
+def _check_header(table: CsvTable) -> tuple[str, ...]:
+    """The table's columns; every required DH column present and none unknown."""
+    path = table.path
+    header = tuple(table.header or ())
     missing = [c for c in DH_COLUMNS if c not in header]
     if missing:
         raise TableFormatError(
@@ -103,64 +137,46 @@ def parse_dh(table: CsvTable) -> dict:
             path,
             f"unknown column {unknown[0]!r}; DH columns are {','.join(DH_COLUMNS + DH_OPTIONAL)}",
         )
-    convention = table.meta.get("convention", "standard").lower()
-    if convention not in ("standard", "modified"):
+    return header
+
+
+def _parse_row(table: CsvTable, col: dict[str, int], i: int, ln: int,
+               cells: Sequence[str]) -> dict[str, Any]:
+    """Joint ``i``'s DH parameters, type, limits and name from its row (file line ``ln``)."""
+    path = table.path
+    row: dict[str, Any] = {c: parse_float(table, ln, c, cells[col[c]]) for c in DH_COLUMNS}
+    kind = cells[col["type"]].upper() if "type" in col and cells[col["type"]] else "R"
+    if kind not in ("R", "P"):
         raise TableFormatError(
-            path, f"unknown convention {convention!r}; use 'standard' or 'modified'"
+            path, f"joint type {cells[col['type']]!r}: use R (revolute) or P (prismatic)", ln
         )
-    col = {c: header.index(c) for c in header}
-    out: dict[str, Any] = {c: [] for c in DH_COLUMNS + ("type", "lower", "upper", "names")}
-    for i, (ln, cells) in enumerate(table.rows):
-        for c in DH_COLUMNS:
-            out[c].append(parse_float(table, ln, c, cells[col[c]]))
-        kind = cells[col["type"]].upper() if "type" in col and cells[col["type"]] else "R"
-        if kind not in ("R", "P"):
-            raise TableFormatError(
-                path, f"joint type {cells[col['type']]!r}: use R (revolute) or P (prismatic)", ln
-            )
-        out["type"].append(kind)
-        lo = parse_float(table, ln, "lower", cells[col["lower"]], True, -math.inf) \
-            if "lower" in col else -math.inf
-        hi = parse_float(table, ln, "upper", cells[col["upper"]], True, math.inf) \
-            if "upper" in col else math.inf
-        if lo >= hi:  # as for a URDF joint: lower < upper, or no limit
-            raise TableFormatError(
-                path, f"lower limit {lo:g} is not below upper limit {hi:g}; a joint needs "
-                "lower < upper (leave both empty for no limit)", ln)
-        out["lower"].append(lo)
-        out["upper"].append(hi)
-        name = cells[col["name"]] if "name" in col and cells[col["name"]] else f"joint{i + 1}"
-        out["names"].append(name)
-    if len(set(out["names"])) != len(out["names"]):
-        raise TableFormatError(path, "joint names in column 'name' must be distinct")
-    inertias = _parse_inertias(table, col)
-    base = np.eye(4)
-    if "base" in table.meta:
-        try:
-            values = [float(v) for v in table.meta["base"].replace(",", " ").split()]
-            if len(values) != 6 or not all(math.isfinite(v) for v in values):
-                raise ValueError
-        except ValueError as e:
-            raise TableFormatError(
-                path, f"'# base:' needs 6 finite numbers x y z roll pitch yaw, got "
-                f"{table.meta['base']!r}"
-            ) from e
-        base = base_matrix(np.array(values))
-    result = {
-        "convention": convention,
-        "alpha": np.array(out["alpha"]),
-        "a": np.array(out["a"]),
-        "theta": np.array(out["theta"]),
-        "d": np.array(out["d"]),
-        "type": tuple(out["type"]),
-        "lower": np.array(out["lower"]),
-        "upper": np.array(out["upper"]),
-        "names": tuple(out["names"]),
-        "base": base,
-    }
-    if inertias is not None:
-        result["inertias"] = inertias
-    return result
+    lo = parse_float(table, ln, "lower", cells[col["lower"]], True, -math.inf) \
+        if "lower" in col else -math.inf
+    hi = parse_float(table, ln, "upper", cells[col["upper"]], True, math.inf) \
+        if "upper" in col else math.inf
+    if lo >= hi:  # as for a URDF joint: lower < upper, or no limit
+        raise TableFormatError(
+            path, f"lower limit {lo:g} is not below upper limit {hi:g}; a joint needs "
+            "lower < upper (leave both empty for no limit)", ln)
+    name = cells[col["name"]] if "name" in col and cells[col["name"]] else f"joint{i + 1}"
+    row.update(type=kind, lower=lo, upper=hi, names=name)
+    return row
+
+
+def _parse_base(table: CsvTable) -> np.ndarray:
+    """The (4, 4) base transform of the ``# base: x y z roll pitch yaw`` line (identity)."""
+    if "base" not in table.meta:
+        return np.eye(4)
+    try:
+        values = [float(v) for v in table.meta["base"].replace(",", " ").split()]
+        if len(values) != 6 or not all(math.isfinite(v) for v in values):
+            raise ValueError
+    except ValueError as e:
+        raise TableFormatError(
+            table.path, f"'# base:' needs 6 finite numbers x y z roll pitch yaw, got "
+            f"{table.meta['base']!r}"
+        ) from e
+    return base_matrix(np.array(values))
 
 
 def _parse_inertias(table: CsvTable, col: dict[str, int]) -> np.ndarray | None:

@@ -199,60 +199,16 @@ def mechanism_from_model(
     # getFrameId returns nframes for a missing frame, and using that id segfaults: check first.
     if not model.existFrame(tip_name):
         raise FrameNotFound(tip_name, frames)
-    valid = one_dof_joints(model)
-    if joints:
-        ids = []
-        for j in joints:
-            if j not in valid:
-                if model.existJointName(j) and _is_mimic(model.joints[model.getJointId(j)]):
-                    raise InputError(
-                        f"joint {j!r} is a mimic joint: it follows its master joint and is "
-                        f"analyzed through it; valid joints: {', '.join(valid)}"
-                    )
-                raise JointNotFound(j, valid)
-            ids.append(model.getJointId(j))
-        if len(set(ids)) != len(ids):
-            raise InputError(f"the joint list names a joint twice: {', '.join(joints)}")
-        from fault_tolerance.robot.mechanism import frame_index
-
-        supports = set(model.supports[model.frames[frame_index(model, tip_name)].parentJoint])
-        idle = [model.names[j] for j in ids if j not in supports]
-        if idle:
-            warnings.warn(
-                f"{_joint_list(idle)} not move the tip frame {tip_name!r} (a zero column "
-                "of the Jacobian)",
-                FaultToleranceWarning,
-                stacklevel=3,
-            )
-    else:
-        ids = chain_joints(model, tip_name)
-        if not ids:
-            raise InputError(
-                f"no 1-DoF joint supports the tip frame {tip_name!r}; choose another tip=FRAME "
-                "or give joints=NAMES"
-            )
+    ids = _named_joints(model, joints, tip_name) if joints else chain_joints(model, tip_name)
+    if not ids:
+        raise InputError(
+            f"no 1-DoF joint supports the tip frame {tip_name!r}; choose another tip=FRAME "
+            "or give joints=NAMES"
+        )
     kinds = tuple(kind for j in ids if (kind := _joint_kind(model.joints[j])) is not None)
     if len(kinds) != len(ids):
         raise InternalError("the analyzed joints are 1-DoF joints (one_dof_joints)")
-    lower = np.full(len(ids), -np.inf)
-    upper = np.full(len(ids), np.inf)
-    q0 = np.zeros(len(ids))
-    for k, j in enumerate(ids):
-        jm = model.joints[j]
-        if kinds[k] == "continuous":
-            c, s = base_q[jm.idx_q : jm.idx_q + 2]
-            q0[k] = np.arctan2(s, c)
-            continue
-        lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
-        # Pinocchio's "no limit" is +-max double; URDF files without limits give 0, 0.
-        if lo >= hi and not lo == hi == 0:
-            raise ModelError(
-                f"joint {model.names[j]!r} has lower limit {lo:g} >= upper limit {hi:g}; "
-                "a joint needs lower < upper (or no limits)"
-            )
-        if np.isfinite(lo) and np.isfinite(hi) and lo < hi and max(abs(lo), abs(hi)) < 1e300:
-            lower[k], upper[k] = lo, hi
-        q0[k] = base_q[jm.idx_q]  # the reference; the nominal rule clips it
+    lower, upper, q0 = _joint_limits(model, ids, kinds, base_q)
     base = np.array(base_q, dtype=float, copy=True)
     from fault_tolerance.robot.nominal import with_regular_nominal
 
@@ -277,6 +233,67 @@ def mechanism_from_model(
     )
     _check_axes(model, ids, base, mech.data)  # the mechanism's data: built once (O(n^3))
     return with_regular_nominal(mech)
+
+
+def _named_joints(model: Any, joints: Sequence[str], tip_name: str) -> list[int]:
+    """The Pinocchio joint ids of ``joints`` (1-DoF, no mimic, no repeats).
+
+    Warns about a named joint that does not move the tip frame (a zero column).
+    """
+    from fault_tolerance.robot.mechanism import frame_index
+
+    valid = one_dof_joints(model)
+    ids = []
+    for j in joints:
+        if j not in valid:
+            if model.existJointName(j) and _is_mimic(model.joints[model.getJointId(j)]):
+                raise InputError(
+                    f"joint {j!r} is a mimic joint: it follows its master joint and is "
+                    f"analyzed through it; valid joints: {', '.join(valid)}"
+                )
+            raise JointNotFound(j, valid)
+        ids.append(model.getJointId(j))
+    if len(set(ids)) != len(ids):
+        raise InputError(f"the joint list names a joint twice: {', '.join(joints)}")
+    supports = set(model.supports[model.frames[frame_index(model, tip_name)].parentJoint])
+    idle = [model.names[j] for j in ids if j not in supports]
+    if idle:
+        warnings.warn(
+            f"{_joint_list(idle)} not move the tip frame {tip_name!r} (a zero column "
+            "of the Jacobian)",
+            FaultToleranceWarning,
+            stacklevel=4,
+        )
+    return ids
+
+
+def _joint_limits(model: Any, ids: Sequence[int], kinds: tuple[str, ...], base_q: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lower, upper, q0) of the analyzed joints, (n,) each (rad or m; +-inf: no limit).
+
+    A continuous joint's value is the angle of its (cos, sin) pair; q0 is the reference
+    configuration ``base_q`` (the nominal rule clips it later).
+    """
+    lower = np.full(len(ids), -np.inf)
+    upper = np.full(len(ids), np.inf)
+    q0 = np.zeros(len(ids))
+    for k, j in enumerate(ids):
+        jm = model.joints[j]
+        if kinds[k] == "continuous":
+            c, s = base_q[jm.idx_q : jm.idx_q + 2]
+            q0[k] = np.arctan2(s, c)
+            continue
+        lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+        # Pinocchio's "no limit" is +-max double; URDF files without limits give 0, 0.
+        if lo >= hi and not lo == hi == 0:
+            raise ModelError(
+                f"joint {model.names[j]!r} has lower limit {lo:g} >= upper limit {hi:g}; "
+                "a joint needs lower < upper (or no limits)"
+            )
+        if np.isfinite(lo) and np.isfinite(hi) and lo < hi and max(abs(lo), abs(hi)) < 1e300:
+            lower[k], upper[k] = lo, hi
+        q0[k] = base_q[jm.idx_q]
+    return lower, upper, q0
 
 
 def _check_axes(model: Any, ids: Sequence[int], q: np.ndarray, data: Any) -> None:
