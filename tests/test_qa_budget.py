@@ -195,9 +195,23 @@ def test_map_time_limit_gives_the_finished_prefix_labelled(run_cli):
 
 
 @pytest.mark.slow
-def test_rank_time_limit_keeps_the_first_candidates(run_cli):
+def test_rank_time_limit_keeps_the_first_candidates(run_cli, monkeypatch):
+    # every candidate block takes at least 0.2 s, so a 0.3 s limit stops after one or two of
+    # the 8 blocks however fast the kernel is (the compiled one ranks all 60 in 0.2 s)
+    import time
+
+    import fault_tolerance.ranking.run as rank_run
+
+    real = rank_run.rank_task
+
+    def slow_task(*args, **kwargs):
+        time.sleep(0.2)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(rank_run, "rank_task", slow_task)
     res = ft.rank("eq11-jacobian", orders=60, samples=2000, time_limit=0.3)
     assert res.timed_out and res.requested == 60 and 1 <= len(res) < 60
+    monkeypatch.setattr(rank_run, "rank_task", real)
     full = ft.rank("eq11-jacobian", orders=60, samples=2000)
     assert not full.timed_out and full.requested == len(full) == 60
     C = len(res)
@@ -205,6 +219,7 @@ def test_rank_time_limit_keeps_the_first_candidates(run_cli):
     assert np.array_equal(res.measures, full.measures[:C], equal_nan=True)
     doc = res.to_document()
     assert doc["timed_out"] is True and doc["requested"] == 60 and doc["candidates"] == C
+    monkeypatch.setattr(rank_run, "rank_task", slow_task)
     code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "60", "--time-limit", "0.3",
                              "--no-progress")
     assert code == 0, err
