@@ -106,3 +106,28 @@ def test_compiled_curves_have_the_numpy_stations(panda):
             for rg, rw in zip(cg.ranges, cw.ranges):
                 assert rg.full == rw.full
                 assert abs(rg.lower - rw.lower) < 1e-8 and abs(rg.upper - rw.upper) < 1e-8
+
+
+def test_ik_with_locked_joints_and_a_box_is_the_same_with_either_kernel(panda):
+    # the compiled solver has no box and no locked joints: such calls must take the numpy
+    # loop under either kernel (the failure-tolerant workspace's locked IK depends on it)
+    rng = np.random.default_rng(4)
+    X = task_coordinates(panda.with_task("position"),
+                         rng.uniform(panda.lower, panda.upper, size=(8, 7)))
+    mech = panda.with_task("position")
+    tg = task_targets(mech, np.repeat(X, 8, axis=0))
+    free = np.ones(7, bool)
+    free[3] = False  # joint 4 locked at its seed value
+    mid = 0.5 * (panda.lower + panda.upper)
+    lo, hi = mid - 0.25 * (panda.upper - panda.lower), mid + 0.25 * (panda.upper - panda.lower)
+    seeds = rng.uniform(lo, hi, size=(64, 7))  # inside the box, as the FTW's starts are
+    lo[3], hi[3] = -np.inf, np.inf
+    a, b = _both(lambda: ik.solve_ik(mech, seeds, tg, free=free, lower=lo, upper=hi))
+    np.testing.assert_array_equal(b.converged, a.converged)
+    assert b.converged.mean() > 0.1
+    ok = b.converged  # the residuals compiled: rounding only, where the solves converge
+    np.testing.assert_allclose(b.q[ok], a.q[ok], atol=1e-9)
+    assert np.array_equal(b.q[:, 3], seeds[:, 3])
+    inside = np.delete(np.arange(7), 3)
+    assert (b.q[:, inside] >= lo[inside] - 1e-15).all()
+    assert (b.q[:, inside] <= hi[inside] + 1e-15).all()

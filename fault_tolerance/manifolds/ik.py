@@ -71,12 +71,14 @@ def solve_ik(
     Returns:
         An :class:`IKSolution`; pairs that did not reach ``tol`` keep their best point.
         Compiled pair by pair (:func:`fault_tolerance.batch.numba_trace.ik_batch`) when the
-        engine is; the same iteration.
+        engine is and neither ``free`` nor a box is given; the same iteration.
     """
     q = np.array(seeds, dtype=float, copy=True)
     B, _n = q.shape
     idx = np.zeros(B, dtype=int) if len(targets) == 1 and B > 1 else np.arange(B)
-    task = compiled_task(mech)
+    # the compiled solver has neither locked joints nor a box: those take the numpy loop
+    plain = free is None and lower is None and upper is None
+    task = compiled_task(mech) if plain else None
     if task is not None:
         err = np.empty(B)
         it = compiled.trace_kernels()[0].ik_batch(
