@@ -1,4 +1,4 @@
-"""Shared fixtures: the paper's robots, a numpy column-deletion oracle, a CLI runner.
+"""Shared fixtures: the paper's robots, a CLI runner, the shared Dask cluster.
 
 Also the fast-lane rule (``make check`` = ``pytest -m "not slow"``): a test is ``slow`` when it
 costs more than ``FAST_LANE_CPU_SECONDS`` of CPU (the process's and its waited-for children's,
@@ -12,11 +12,10 @@ the fast lane starts no kernels).
 
 from __future__ import annotations
 
-import itertools
 import os
 import time
+from pathlib import Path
 
-import numpy as np
 import pytest
 
 # Figures render headless, here and in subprocesses; matplotlib itself loads only in the tests
@@ -30,8 +29,11 @@ os.environ["MPLBACKEND"] = "Agg"
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 FAST_LANE_CPU_SECONDS = 0.3
-_SLOW_FILES = frozenset({"test_notebooks.py", "test_viewer_browser.py", "test_install.py",
-                         "test_import.py", "test_design_reproducible.py"})  # fresh interpreters
+#: Files (relative to tests/) whose every test is slow: notebooks, the browser, the wheel install,
+#: and the fresh interpreters of test_import.py and design/test_reproducible.py.
+_SLOW_FILES = frozenset({"test_notebooks.py", "viewer/test_browser.py", "test_install.py",
+                         "test_import.py", "design/test_reproducible.py"})
+_TESTS = Path(__file__).resolve().parent
 _SLOW_FIXTURES = frozenset({"dask_cluster", "reuse_dask_cluster"})
 
 
@@ -67,7 +69,7 @@ def pytest_collection_modifyitems(config, items):
     """Mark slow what starts a notebook kernel, a browser, a Dask cluster or a pip install."""
     for item in items:
         if (
-            item.path.name in _SLOW_FILES
+            _test_file(item) in _SLOW_FILES
             or item.get_closest_marker("browser") is not None
             or _SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ()))
         ):
@@ -79,6 +81,12 @@ def pytest_collection_modifyitems(config, items):
         first = items.index(dask[0])
         rest = [item for item in items if not _uses_dask_cluster(item)]
         items[:] = rest[:first] + dask + rest[first:]
+
+
+def _test_file(item) -> str:
+    """The item's file relative to tests/ ("" for a file elsewhere)."""
+    path = item.path.resolve()
+    return path.relative_to(_TESTS).as_posix() if path.is_relative_to(_TESTS) else ""
 
 
 def _cpu_now() -> float:
@@ -143,40 +151,6 @@ def pytest_terminal_summary(terminalreporter, config):
             terminalreporter.write_sep("=", title)
             for nodeid, cpu in over:
                 write(f"{cpu:7.2f}s {nodeid}")
-
-
-def rz(t: float) -> np.ndarray:
-    """Oracle: homogeneous rotation about z."""
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
-
-
-def rx(t: float) -> np.ndarray:
-    """Oracle: homogeneous rotation about x."""
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
-
-
-def tr(x: float, y: float, z: float) -> np.ndarray:
-    """Oracle: homogeneous translation."""
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
-
-
-def rho_by_deletion(J: np.ndarray, failed) -> float:
-    """Oracle: eq. (2), rho = w(J with columns removed) / w(J), by determinants."""
-    keep = [k for k in range(J.shape[1]) if k not in set(failed)]
-    Jr = J[:, keep]
-    w = np.sqrt(np.linalg.det(J @ J.T))
-    if Jr.shape[1] < J.shape[0]:
-        return 0.0
-    return float(np.sqrt(max(np.linalg.det(Jr @ Jr.T), 0.0)) / w)
-
-
-def all_rho_by_deletion(J: np.ndarray, f: int) -> np.ndarray:
-    """Oracle rho for every f-subset, lexicographic order."""
-    return np.array([rho_by_deletion(J, c) for c in itertools.combinations(range(J.shape[1]), f)])
 
 
 @pytest.fixture

@@ -22,8 +22,7 @@ import pytest
 import fault_tolerance as ft
 from fault_tolerance.robot.loaders import builtin_robots
 from fault_tolerance.robot.loaders.builtin import PACKAGE_ROBOTS
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.helpers import ROOT
 
 # One wheel and one venv for the module, also under pytest-xdist (make test: --dist loadgroup).
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("install")]

@@ -34,11 +34,13 @@ from nbclient.exceptions import (  # noqa: E402
     DeadKernelError,
 )
 
+from tests.helpers import ROOT  # noqa: E402
+
 # slow: a kernel start and every example; one group: one pytest-xdist worker runs them all in
 # its one kernel (see the module docstring)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("notebooks")]
 
-NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+NOTEBOOK_DIR = ROOT / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 KERNEL_NAME = "python3"
 CELL_TIMEOUT = 600  # seconds per cell
@@ -69,6 +71,7 @@ import os as _os
 _os.chdir({cwd!r})
 del _os
 import sys as _sys
+from tests.helpers import ROOT
 if "matplotlib.pyplot" in _sys.modules:
     _sys.modules["matplotlib.pyplot"].close("all")
 del _sys

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
-
-from conftest import all_rho_by_deletion
+from tests.oracles import all_rho_by_deletion
 
 INV_SQRT7 = 1 / sqrt(7)
 PAIR_OPT_8 = 2 * sin(pi / 8) / 8  # Theorem 5 for n = 8: 0.0957

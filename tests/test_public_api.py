@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import fault_tolerance as ft
+from tests.helpers import ROOT
 
-API_PAGE = Path(__file__).resolve().parents[1] / "docs" / "api.md"
+API_PAGE = ROOT / "docs" / "api.md"
 
 
 def _documented() -> set[str]:

@@ -8,6 +8,7 @@ import pytest
 
 from fault_tolerance.errors import InputError
 from fault_tolerance.mapping import map as ft_map
+from tests.helpers import ROOT
 
 SMALL = ("--samples", "600", "--chunk-size", "512", "--voxel", "0.3", "--no-progress")
 
@@ -42,14 +43,13 @@ def test_help_examples_name_sources_that_exist(run_cli, capsys):
     # Before: 'map planar4r.csv --task planar' (help) and 'map tests/data/planar4r.csv'
     # (docs/map.md) named files a user does not have; the built-in is 'planar4r'.
     import re
-    from pathlib import Path
 
     from fault_tolerance.cli import main
 
     with pytest.raises(SystemExit):
         main(["map", "--help"])
     out = capsys.readouterr().out
-    doc = (Path(__file__).parent.parent / "docs" / "map.md").read_text()
+    doc = (ROOT / "docs" / "map.md").read_text()
     for text in (out, doc):
         sources = re.findall(r"fault-tolerance map (\S+)", text)
         assert sources and "planar4r" in sources

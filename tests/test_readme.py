@@ -10,11 +10,12 @@ from __future__ import annotations
 import re
 import shlex
 import sys
-from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+from tests.helpers import ROOT
+
+README = ROOT / "README.md"
 PYPROJECT = README.parent / "pyproject.toml"
 BLOCK = re.compile(r"^```(sh|console|python)\n(.*?)^```", re.S | re.M)
 #: Values given to these options in the test (the README's budgets take minutes).

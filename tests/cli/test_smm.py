@@ -1,0 +1,346 @@
+"""``fault-tolerance smm`` and its outputs: the document, the table, the figure, the page.
+
+The oracle is the planar 3R arm of tests/test_manifolds.py (closed forms in
+benchmarks/oracles.py): the counts and the critical values the command prints, writes to
+JSON and to the station table are the closed-form ones; every station reaches the target;
+the target forms and the units (degrees) agree with each other; the animation keeps the tip
+on the target while the joints move and shows each joint's halo at its critical points.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import sys
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.core.schema import LEVEL_KEYS
+from fault_tolerance.io.documents import to_json
+from fault_tolerance.io.tables import read_table
+from fault_tolerance.manifolds.inputs import TARGET_COLUMNS, read_limits, read_targets
+from fault_tolerance.robot.task import TARGET_FORMS, task_coordinates, task_residuals, task_targets
+from tests.helpers import DATA, ROOT
+
+P3 = str(DATA / "planar3r.csv")
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from oracles import (  # noqa: E402 - the planar 3R closed forms
+    planar3r_component_count,
+    planar3r_critical_values,
+    wrap_pi,
+)
+
+#: Targets on both sides of the count changes (radius 0.3, 0.7, 1.3).
+TARGETS = np.array([[0.2, 0.05], [0.45, -0.2], [1.0, 0.3], [-1.2, 1.0]])
+
+
+@pytest.fixture(scope="module")
+def planar3r():
+    return ft.load(P3, task="planar-position")
+
+
+def _json(run_cli, *argv):
+    code, out, err = run_cli("smm", *argv, "--json")
+    assert code == 0, err
+    return json.loads(out)
+
+
+def _targets_file(tmp_path, header, rows, name="targets.csv"):
+    path = tmp_path / name
+    path.write_text(header + "\n" + "\n".join(",".join(repr(float(v)) for v in r)
+                                              for r in rows) + "\n")
+    return str(path)
+
+
+def _check_level(lv, f):
+    assert tuple(lv)[: len(LEVEL_KEYS)] == LEVEL_KEYS
+    assert lv["f"] == f and lv["gap"] == lv["bound"] - lv["worst"]
+    assert len(lv["worst_joints"]) == f and lv["gap"] >= -1e-12
+
+
+@pytest.mark.slow
+def test_json_counts_and_critical_values_are_the_closed_form_ones(run_cli, tmp_path):
+    path = _targets_file(tmp_path, "x,y", TARGETS)
+    d = _json(run_cli, P3, "--task", "planar-position", "--targets", path, "--limits", "none")
+    assert list(d)[:2] == ["schema", "version"] and d["schema"] == "fault-tolerance/smm/1"
+    assert (d["robot"], d["task"], d["n"], d["m"], d["r"]) == ("planar3r", "planar-position",
+                                                              3, 2, 1)
+    assert d["limits"] == {"kind": "none", "lower": [None] * 3, "upper": [None] * 3}
+    assert [t["count"] for t in d["targets"]] == planar3r_component_count(TARGETS).tolist()
+    assert [t["count"] for t in d["targets"]] == [2, 1, 2, 1]
+    for t, x in zip(d["targets"], TARGETS):
+        assert t["target"] == x.tolist() and t["target_form"] == "x,y (m)"
+        exact = planar3r_critical_values(x)
+        for j in range(3):
+            got = np.sort(wrap_pi([c["value"] for comp in t["components"]
+                                   for c in comp["critical"] if c["joint"] == f"joint{j + 1}"]))
+            assert got.size == exact[j].size
+            assert np.abs(wrap_pi(got - exact[j])).max(initial=0) < 1e-9
+        for comp in t["components"]:
+            assert comp["closed"] and not comp["sampled"] and comp["residual"] < 1e-10
+            assert comp["length"] > 0 and comp["stations"] > 10
+            assert all(c["rho"] < 1e-10 for c in comp["critical"])
+            assert comp["runs"][0]["start"] is None  # no limits: the whole component
+            _check_level(comp["failures"][0], 1)
+        best = t["failures"][0]
+        _check_level(best, 1)
+        assert best["worst"] == max(c["failures"][0]["worst"] for c in t["components"])
+        assert t["components"][best["component"]]["failures"][0]["worst"] == best["worst"]
+
+
+def test_the_point_oracle_is_exact_on_the_manifold_and_sees_a_step_off_it(planar3r):
+    from oracles import planar3r_point_error
+
+    sm = ft.self_motion(planar3r, [0.684147, 0.0], limits="none")  # passes by q2 = pi
+    for comp in sm.components:
+        assert planar3r_point_error([0.684147, 0.0], comp.points) < 1e-10
+        _, J = task_residuals(planar3r, comp.points, task_targets(planar3r, [0.684147, 0.0]))
+        normal = J[:, 0, :] / np.linalg.norm(J[:, 0, :], axis=1, keepdims=True)
+        off = comp.points + 1e-6 * normal  # off the manifold: the tip moves by 1e-6 |J n|
+        assert planar3r_point_error([0.684147, 0.0], off) > 2e-7
+
+
+def test_best_level_is_the_kernel_at_its_station(planar3r):
+    sm = ft.self_motion(planar3r, [1.0, 0.3], limits="none", max_failures=2)
+    (i, lv1), (_, lv2) = sm.best_levels()
+    comp = sm.components[i]
+    assert lv1.worst == np.nanmax(comp.worst[:, 0]) == sm.best(1)[0]
+    wc = ft.worst_case(planar3r, lv1.q[None], max_failures=1)
+    assert wc.worst[0, 0] == pytest.approx(lv1.worst, abs=1e-14)
+    assert lv1.worst_joints == (planar3r.joint_names[int(np.argmin(wc.rho1[0]))],)
+    assert lv1.bound == ft.bound(3, 1, 1) and lv2.worst == 0.0 and lv2.bound == 0.0
+    assert np.array_equal(lv1.q, comp.points[lv1.station]) and lv1.arc == comp.arc[lv1.station]
+
+
+def test_out_table_has_every_station_on_the_target(run_cli, tmp_path, planar3r):
+    out = tmp_path / "stations.csv"
+    code, _, err = run_cli("smm", P3, "--task", "planar-position", "--target", "1.0,0.3",
+                           "--out", str(out), "--failures", "2", "--limits", "none")
+    assert code == 0, err
+    cols, meta = read_table(out)
+    assert meta["schema"] == "fault-tolerance/smm/1" and meta["joints"] == "joint1,joint2,joint3"
+    assert list(cols) == ["target", "component", "station", "arc", "q_joint1", "q_joint2",
+                          "q_joint3", "rho_joint1", "rho_joint2", "rho_joint3", "worst_f1",
+                          "worst_f2", "sigma_min", "manipulability", "inside_limits"]
+    sm = ft.self_motion(planar3r, [1.0, 0.3], limits="none", max_failures=2)
+    assert len(cols["arc"]) == sum(c.points.shape[0] for c in sm.components)
+    q = np.column_stack([cols[f"q_joint{j}"] for j in (1, 2, 3)])
+    e, _ = task_residuals(planar3r, q, task_targets(planar3r, [1.0, 0.3]))
+    assert np.abs(e).max() < 1e-10
+    assert np.array_equal(np.unique(cols["component"]), [0, 1]) and cols["inside_limits"].all()
+    rho = np.column_stack([cols[f"rho_joint{j}"] for j in (1, 2, 3)])
+    np.testing.assert_allclose(rho.min(axis=1), cols["worst_f1"], atol=1e-12)
+    assert np.all(cols["worst_f2"] == 0.0)  # f = 2 > r = 1
+
+
+def test_a_limits_file_cuts_runs_that_end_on_the_limits(run_cli, tmp_path, planar3r):
+    limits = tmp_path / "limits.csv"
+    limits.write_text("joint,lower,upper\njoint1,-0.5,1.2\njoint2,,2.0\n")
+    lim = read_limits(planar3r, limits)
+    assert lim[0].tolist() == [-0.5, 1.2] and lim[1].tolist() == [-np.inf, 2.0]
+    assert np.all(np.isinf(lim[2]))  # joint3: the DH table has no limits
+    d = _json(run_cli, P3, "--task", "planar-position", "--target", "1.0,0.3", "--limits",
+              str(limits))
+    assert d["limits"]["kind"] == "given" and d["limits"]["lower"][:2] == [-0.5, None]
+    ends = 0
+    for comp in d["targets"][0]["components"]:
+        for run in comp["runs"]:
+            for key in ("start", "end"):
+                lim_end = run[f"{key}_limit"]
+                if lim_end is None:
+                    continue
+                j = int(lim_end["joint"][-1]) - 1
+                value = {"lower": lim[j, 0], "upper": lim[j, 1]}[lim_end["limit"]]
+                rng = run["ranges"][j]
+                assert min(abs(rng["lower"] - value), abs(rng["upper"] - value)) < 1e-9
+                ends += 1
+    assert ends >= 2
+    q0 = np.array([0.2, 1.2, -0.4])
+    inside = ft.self_motion(planar3r, task_coordinates(planar3r, q0[None])[0], limits=lim)
+    assert any(run.ranges[0].contains(0.2, True, 1e-9) for c in inside.components
+               for run in c.runs)
+
+
+@pytest.mark.slow
+def test_degrees_and_the_three_pose_forms_agree(run_cli, tmp_path):
+    import pinocchio as pin
+
+    mech = ft.load("table2-7r")
+    q = np.array([0.3, -0.4, 0.5, 1.1, -0.2, 0.6, 0.1])
+    rpy = task_coordinates(mech, q[None])[0]
+    M = mech.tip_pose(q)
+    forms = {
+        "rpy": ("x,y,z,roll,pitch,yaw", rpy, []),
+        "deg": ("yaw,x,y,z,roll,pitch", np.r_[np.rad2deg(rpy[5]), rpy[:3],
+                                              np.rad2deg(rpy[3:5])], ["--degrees"]),
+        "quat": ("x,y,z,qx,qy,qz,qw", np.r_[M.translation, pin.Quaternion(M.rotation).coeffs()],
+                 []),
+        "matrix": (",".join(TARGET_COLUMNS["spatial"][16]), M.homogeneous.reshape(-1), []),
+    }
+    docs = {}
+    for key, (header, row, extra) in forms.items():
+        path = _targets_file(tmp_path, header, [row], f"{key}.csv")
+        docs[key] = _json(run_cli, "table2-7r", "--targets", path, *extra)["targets"][0]
+    ref = docs["rpy"]
+    for key, t in docs.items():
+        assert t["count"] == ref["count"] >= 1, key
+        for a, b in zip(t["components"], ref["components"]):
+            assert a["length"] == pytest.approx(b["length"], abs=1e-8), key
+            for ra, rb in zip(a["ranges"], b["ranges"]):
+                assert ra["lower"] == pytest.approx(rb["lower"], abs=1e-8), key
+    assert read_targets(mech, tmp_path / "deg.csv", degrees=True)[0] == pytest.approx(rpy)
+
+
+def test_target_columns_cover_every_form():
+    assert {t: set(f) for t, f in TARGET_COLUMNS.items()} == \
+        {t: set(f) for t, f in TARGET_FORMS.items()}
+    for task, forms in TARGET_COLUMNS.items():
+        for k, cols in forms.items():
+            assert len(cols) == k == len(set(cols)), (task, k)
+            if k < 9:  # the named forms: the columns are the words of the description
+                assert TARGET_FORMS[task][k].startswith(",".join(cols)), (task, k)
+
+
+def test_text_summary_prints_units_ranges_and_critical_points(run_cli):
+    code, out, err = run_cli("smm", P3, "--task", "planar-position", "--target", "1.0,0.3",
+                             "--degrees", "--limits", "none")
+    assert code == 0 and err == "", err
+    flat = " ".join(out.split())
+    assert "2 components" in flat and "component 1: closed, length" in flat
+    assert "joint1 (deg)" in flat and "full circle" in flat and "certified" in flat
+    assert "no joint limits (--limits none): the whole component" in flat
+    assert "best worst-case ρ for f = 1:" in flat and "bound (9) 0.5774" in flat
+    exact = np.rad2deg(planar3r_critical_values([1.0, 0.3])[1])  # joint2, in degrees
+    printed = [float(v) for v in re.findall(r"(-?\d+\.\d\d) (?:max|min) @", out)]
+    for v in exact:
+        assert min(abs(v - p) for p in printed) < 0.006 or \
+            min(abs(v + 360 - p) for p in printed) < 0.006
+
+
+def test_many_targets_print_an_overview(run_cli, tmp_path):
+    path = _targets_file(tmp_path, "y,x", TARGETS[:, ::-1])
+    code, out, err = run_cli("smm", P3, "--task", "planar-position", "--targets", path,
+                             "--limits", "none")
+    assert code == 0, err
+    assert "smm planar3r: 4/4 targets" in err  # the progress line (stderr is not a terminal)
+    assert "targets" in out and out.count("target ") >= 4
+    code, _, err = run_cli("smm", P3, "--task", "planar-position", "--targets", path,
+                           "--limits", "none", "--quiet")
+    assert code == 0 and err == ""
+
+
+def test_the_document_is_the_librarys(run_cli, planar3r):
+    d = _json(run_cli, P3, "--task", "planar-position", "--target", "0.45,-0.2")
+    sm = ft.self_motion(planar3r, [0.45, -0.2])
+    lib = json.loads(to_json(sm.to_document(planar3r)))
+    assert lib == d
+    assert isinstance(sm, ft.SelfMotion) and isinstance(sm.components[0], ft.Component)
+
+
+def test_figure_smoke(planar3r):
+    from fault_tolerance.plots.smm import joint_pairs, smm_figure
+
+    sm = ft.self_motion(planar3r, [1.0, 0.3], limits="none")
+    fig = smm_figure(sm)
+    assert len(fig.axes) == 2 * len(sm.components) + len(joint_pairs(3))
+    crit = [c for c in sm.components[0].critical]
+    q_axis = fig.axes[0]
+    marks = [ln for ln in q_axis.lines if ln.get_marker() == "o"]
+    assert len(marks) == len(crit)  # every critical point of the first component drawn
+    assert joint_pairs(7) == [(0, 1), (2, 3), (4, 5), (5, 6)] and joint_pairs(3) == [(0, 1),
+                                                                                     (1, 2)]
+
+
+def _commands(page: str) -> list[dict]:
+    import umsgpack
+
+    blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', page)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def test_animation_keeps_the_tip_on_the_target_and_lights_critical_joints(planar3r, tmp_path):
+    from fault_tolerance.viewer.animation import (
+        FPS,
+        SECONDS,
+        component_frames,
+        write_self_motion_html,
+    )
+
+    x = [1.0, 0.3]
+    sm = ft.self_motion(planar3r, x, limits="none")
+    path = write_self_motion_html(sm, planar3r, tmp_path / "smm.html")
+    page = path.read_text()
+    assert "<title>planar3r self-motion - fault-tolerance</title>" in page
+    assert 'id="ft-legend"' in page and "orange halo" in page and "critical at arc" in page
+    (anim,) = [c for c in _commands(page) if c["type"] == "set_animation"]
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    assert anim["options"]["play"] and all(c["fps"] == FPS for c in clips.values())
+    tool = next(c for p, c in clips.items() if p.endswith("/visuals/tool"))
+    track = next(t for t in tool["tracks"] if t["name"] == ".position")
+    times = np.array([k["time"] for k in track["keys"]]) / FPS
+    assert times[0] == 0 and times[-1] == pytest.approx(SECONDS)
+    tip = np.array([k["value"] for k in track["keys"]])
+    # the stations and critical points are on the manifold; between them, joint-space
+    # interpolation leaves the tip O(step^2) off the target
+    assert np.abs(tip[:, :2] - x).max() < 5e-3
+    assert np.median(np.abs(tip[:, :2] - x)) < 1e-3
+    moved = clips["/meshcat/planar3r/visuals/joint_joint3"]
+    pos = np.array([k["value"] for k in next(
+        t for t in moved["tracks"] if t["name"] == ".position")["keys"]])
+    assert np.ptp(pos, axis=0).max() > 0.1  # the arm moves
+    best = sm.best_levels()[0][0]
+    lit = set()
+    for k in range(3):
+        halo = clips[f"/meshcat/planar3r_critical/joint{k + 1}"]
+        shown = [key["value"] for t in halo["tracks"] if t["name"] == ".visible"
+                 for key in t["keys"]]
+        if any(shown):
+            lit.add(k)
+        assert not all(shown)
+    assert lit == {c.joint for c in sm.components[best].critical}
+    every = component_frames(sm, "all")  # one after another, at one speed
+    assert [fr.component for fr in every] == list(range(len(sm.components)))
+    longest = max(c.length for c in sm.components)
+    for fr in every:
+        assert fr.time[-1] == pytest.approx(SECONDS * sm.components[fr.component].length
+                                            / longest)
+        assert np.all(np.diff(fr.time) > 0)
+
+
+@pytest.mark.slow
+def test_sampled_manifold_of_a_planar_4r(run_cli):
+    d = _json(run_cli, "planar4r", "--task", "planar-position", "--target", "1.2,0.8",
+              "--failures", "2")
+    assert d["r"] == 2
+    (t,) = d["targets"]
+    for comp in t["components"]:
+        assert comp["sampled"] and comp["length"] is None and not comp["closed"]
+        assert comp["residual"] < 1e-10
+        for lv, f in zip(comp["failures"], (1, 2)):
+            _check_level(lv, f)
+            assert lv["arc"] is None  # NaN: no arc length on a sampled component
+    code, out, _ = run_cli("smm", "planar4r", "--task", "planar-position", "--target",
+                           "1.2,0.8")
+    assert code == 0 and "sampled (r = 2)" in out
+
+
+@pytest.mark.slow
+def test_panda_pose_every_output(run_cli, tmp_path):
+    files = {k: tmp_path / f"smm.{k}" for k in ("parquet", "png", "html")}
+    pytest.importorskip("pyarrow")
+    d = _json(run_cli, "panda", "--target", "0.4,0.1,0.5,3.1416,0,0", "--failures", "2",
+              "--out", str(files["parquet"]), "--plot", str(files["png"]), "--html",
+              str(files["html"]))
+    (t,) = d["targets"]
+    assert t["count"] >= 2 and all(c["closed"] for c in t["components"])
+    for comp in t["components"]:
+        assert [lv["f"] for lv in comp["failures"]] == [1, 2]
+        _check_level(comp["failures"][0], 1)
+        assert comp["failures"][1]["worst"] == 0.0  # f = 2 > r = 1
+    cols, _ = read_table(files["parquet"])
+    assert len(cols["arc"]) == sum(c["stations"] for c in t["components"])
+    assert files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "set_animation" in [c["type"] for c in _commands(files["html"].read_text())]

@@ -1,0 +1,109 @@
+"""The DH builder (Pinocchio model) against an independent numpy product of DH matrices."""
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.robot.loaders.dh import format_dh_table
+from tests.oracles import rx, rz, tr
+
+
+def oracle(alpha, a, theta, d, types, q, convention, base=np.eye(4)):
+    """Tip pose and geometric Jacobian (tip point, world axes) by numpy DH products."""
+    T = base.copy()
+    axes = []
+    for i in range(len(alpha)):
+        th = theta[i] + (q[i] if types[i] == "R" else 0.0)
+        di = d[i] + (q[i] if types[i] == "P" else 0.0)
+        if convention == "standard":
+            axes.append(T.copy())
+            T = T @ rz(th) @ tr(0, 0, di) @ tr(a[i], 0, 0) @ rx(alpha[i])
+        else:
+            T = T @ rx(alpha[i]) @ tr(a[i], 0, 0)
+            axes.append(T.copy())
+            T = T @ rz(th) @ tr(0, 0, di)
+    p = T[:3, 3]
+    cols = []
+    for A, kind in zip(axes, types):
+        z, o = A[:3, 2], A[:3, 3]
+        cols.append(np.r_[np.cross(z, p - o), z] if kind == "R" else np.r_[z, np.zeros(3)])
+    return T, np.array(cols).T
+
+
+def write_table(tmp_path, rng, n, convention, types, base=None):
+    alpha = rng.uniform(-np.pi, np.pi, n)
+    a = rng.uniform(-1, 1, n)
+    theta = rng.uniform(-np.pi, np.pi, n)
+    d = rng.uniform(-1, 1, n)
+    text = format_dh_table(alpha, a, theta, d, types=types, convention=convention, base=base,
+                           name="random")
+    path = tmp_path / f"arm_{convention}.csv"
+    path.write_text(text)
+    return path, (alpha, a, theta, d)
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+@pytest.mark.parametrize("types", ["RRRRRRR", "RRPRRRR", "PRRRPRRR"])
+def test_dh_model_matches_numpy_product(tmp_path, convention, types):
+    rng = np.random.default_rng(len(types) + (convention == "modified"))
+    n = len(types)
+    base = np.r_[rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)]
+    path, (alpha, a, theta, d) = write_table(tmp_path, rng, n, convention, list(types), base)
+    mech = ft.load(path)
+    assert mech.source == "dh" and mech.n == n and mech.dh["convention"] == convention
+    assert mech.joint_types == tuple("revolute" if t == "R" else "prismatic" for t in types)
+    B = np.eye(4)
+    import pinocchio as pin
+
+    B[:3, :3] = pin.rpy.rpyToMatrix(*base[3:])
+    B[:3, 3] = base[:3]
+    for _ in range(3):
+        q = rng.uniform(-1, 1, n)
+        T, J = oracle(alpha, a, theta, d, types, q, convention, B)
+        pose = mech.tip_pose(q)
+        np.testing.assert_allclose(pose.homogeneous, T, atol=1e-12)
+        np.testing.assert_allclose(mech.jacobian(q), J, atol=1e-12)
+
+
+def test_table2_and_table4_jacobian_match_oracle():
+    for name in ("table2-7r", "table4-8r"):
+        mech = ft.load(name)
+        dh = mech.dh
+        q = np.linspace(-0.3, 0.4, mech.n)
+        _, J = oracle(dh["alpha"], dh["a"], dh["theta"], dh["d"], dh["type"], q, "standard")
+        np.testing.assert_allclose(mech.jacobian(q), J, atol=1e-12)
+
+
+def test_dh_limits_names_and_roundtrip(tmp_path):
+    text = (
+        "# name: limited\n# convention: standard\n"
+        "theta,d,a,alpha,type,lower,upper,name\n"
+        "0,0.3,0,1.5707963267948966,R,-2.5,2.5,shoulder\n"
+        "0,0,0.4,0,R,,,elbow\n"
+        "0,0.1,0,0,P,0,0.5,slide\n"
+        "0,0,0.2,0,R,-1,1,wrist\n"
+    )
+    path = tmp_path / "limited.csv"
+    path.write_text(text)
+    mech = ft.load(path, task="position")
+    assert mech.name == "limited"
+    assert mech.joint_names == ("shoulder", "elbow", "slide", "wrist")
+    np.testing.assert_array_equal(mech.lower, [-2.5, -np.inf, 0.0, -1.0])
+    np.testing.assert_array_equal(mech.upper, [2.5, np.inf, 0.5, 1.0])
+    assert list(mech.periodic) == [False, True, False, False]
+    model = mech.model
+    assert np.all(np.isfinite(model.lowerPositionLimit)) and np.all(
+        np.isfinite(model.upperPositionLimit))
+    import pinocchio as pin
+
+    assert np.all(np.isfinite(pin.randomConfiguration(model)))
+    assert mech.outside_limits([3.0, 0, 0.2, 0]) == ("shoulder",)
+    text2 = format_dh_table(mech.dh["alpha"], mech.dh["a"], mech.dh["theta"], mech.dh["d"],
+                            types=mech.dh["type"], names=mech.joint_names, lower=mech.lower,
+                            upper=mech.upper)
+    path2 = tmp_path / "again.csv"
+    path2.write_text(text2)
+    mech2 = ft.load(path2, task="position")
+    q = [0.3, -0.2, 0.1, 0.5]
+    np.testing.assert_allclose(mech2.jacobian(q), mech.jacobian(q), atol=0)
+    np.testing.assert_array_equal(mech2.lower, mech.lower)
