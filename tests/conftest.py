@@ -271,4 +271,3 @@ def reuse_dask_cluster(dask_cluster, monkeypatch):
 
     monkeypatch.setattr(engine, "local_cluster", local_cluster)
     return dask_cluster
-

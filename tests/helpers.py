@@ -1,14 +1,19 @@
-"""Shared by test modules at any depth of tests/: where the repository's files are, and the
-check that a command failed with one ``error:`` line."""
+"""Shared by test modules at any depth of tests/: where the repository's files are, the check
+that a command failed with one ``error:`` line, the command as a real process."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 #: The repository's root (README.md, docs/, notebooks/, robots/, benchmarks/).
 ROOT = Path(__file__).resolve().parents[1]
 #: The test robots and files (tests/data/).
 DATA = ROOT / "tests" / "data"
+#: The command line as a process (``python -m fault_tolerance``); :func:`run_process` runs it.
+CLI = [sys.executable, "-m", "fault_tolerance"]
 
 
 def expect_error(run_cli, *argv: str, match: str | None = None, code: int = 2) -> str:
@@ -26,3 +31,20 @@ def expect_error(run_cli, *argv: str, match: str | None = None, code: int = 2) -
     if match:
         assert match in lines[0], lines[0]
     return lines[0]
+
+
+def write(tmp_path: Path, name: str, text: str | bytes, mode: str = "w") -> str:
+    """Write ``text`` (bytes when ``mode`` is ``"wb"``) to ``tmp_path / name``; its path."""
+    p = tmp_path / name
+    if mode == "wb":
+        p.write_bytes(text)
+    else:
+        p.write_text(text)
+    return str(p)
+
+
+def run_process(*argv: str, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
+    """The command line in a new process (this checkout first on ``PYTHONPATH``), its output
+    captured as bytes: for the tests where the real process is the point."""
+    full_env = {**os.environ, "PYTHONPATH": str(ROOT), **(env or {})}
+    return subprocess.run([*CLI, *argv], capture_output=True, env=full_env, timeout=180, **kw)

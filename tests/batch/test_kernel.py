@@ -11,6 +11,7 @@ from fault_tolerance.batch import sigma_min as smallest_singular
 from fault_tolerance.batch.factor import factor
 from fault_tolerance.batch.reference import deletion_rho, worst_case_reference
 from fault_tolerance.core import numerics as ft_numerics
+from fault_tolerance.core import validate
 from fault_tolerance.core.minors import principal_minors
 from tests.oracles import all_rho_by_deletion
 
@@ -450,7 +451,7 @@ def test_bordered_minors_match_lu_determinants(n, K, monkeypatch):
     """level_minors (each adj(A) shared by the subsets bordered from it, in slices) equals
     LU determinants, and equals minors() subset by subset bit for bit, for one matrix and
     for every member of an (n, n, B) stack (the kernel's layout)."""
-    from fault_tolerance.core import minors, validate
+    from fault_tolerance.core import minors
 
     rng = np.random.default_rng(n)
     N = np.linalg.qr(rng.normal(size=(n, 6)))[0]
@@ -713,3 +714,9 @@ def test_worst_case_batch_is_the_kernel_worst_bit_for_bit(name, f, request):
         assert (got[~expect] == 0.0).all()
     for sl in (slice(0, 1), slice(5, 7), slice(100, 2149)):
         np.testing.assert_array_equal(ft.worst_case_batch(J[sl], f), want[sl])
+
+
+# ------------------------------------------------------------------ ft.worst_case takes a mechanism
+def test_worst_case_of_an_array_says_it_takes_a_mechanism():
+    with pytest.raises(ft.InputError, match="takes a Mechanism.*ft.worst_case_batch"):
+        ft.worst_case(np.zeros((6, 7)), 1)

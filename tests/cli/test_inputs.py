@@ -1,6 +1,6 @@
-"""QA round 2, classes 4 and 7: odd inputs are one error line that speaks flags (issue 27).
-
-Each case was a traceback or a misleading message before; the comment says which.
+"""Odd values on the command line: huge seeds, counts and sizes, e-notation, design files of
+any shape; each refused one is one error line that speaks flags (issue 8; issue 27, classes 4
+and 7: each case was a traceback or a misleading message before; the comment says which).
 """
 
 from __future__ import annotations
@@ -12,16 +12,7 @@ import pytest
 
 import fault_tolerance as ft
 from fault_tolerance.errors import InputError
-
-
-def one_error(run_cli, *argv: str) -> str:
-    code, out, err = run_cli(*argv)
-    assert code == 2 and out == "", (out, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), err
-    assert "Traceback" not in err
-    return lines[0]
-
+from tests.helpers import expect_error
 
 RANK = ("--orders", "2", "--samples", "20", "--no-progress")
 
@@ -42,21 +33,21 @@ def test_design_json_files_of_any_shape(run_cli, tmp_path, text, expected):
     # "needs m = 6, got m = 6".
     path = tmp_path / "design.json"
     path.write_text(text)
-    assert expected in one_error(run_cli, "rank", str(path), *RANK)
+    assert expected in expect_error(run_cli, "rank", str(path), *RANK)
 
 
 def test_rank_seed_and_tip_length(run_cli):
     # Before: --seed -1 was a numpy ValueError traceback, --tip-length 1e308 a LinAlgError
-    assert one_error(run_cli, "rank", "eq11-jacobian", *RANK, "--seed", "-1") == \
+    assert expect_error(run_cli, "rank", "eq11-jacobian", *RANK, "--seed", "-1") == \
         "error: --seed must be a whole number >= 0, got -1"
-    assert "--tip-length must be within +-1e+06" in one_error(
+    assert "--tip-length must be within +-1e+06" in expect_error(
         run_cli, "rank", "eq11-jacobian", *RANK, "--tip-length", "1e308")
 
 
 @pytest.mark.slow
 def test_search_robust_radius_at_the_edge_of_the_float_range(run_cli):
     # Before: OverflowError: high - low range exceeds valid bounds
-    assert "--robust-radius must be at most 1e+06" in one_error(
+    assert "--robust-radius must be at most 1e+06" in expect_error(
         run_cli, "search", "panda", "--robust-radius", "1e308", "--starts", "2")
 
 
@@ -66,7 +57,7 @@ def test_search_robust_radius_at_the_edge_of_the_float_range(run_cli):
 ])
 def test_theory_of_astronomical_joint_counts(run_cli, n, expected):
     # Before: OverflowError tracebacks (1e300 --json, and the 4,300-digit N)
-    line = one_error(run_cli, "theory", n, "--json")
+    line = expect_error(run_cli, "theory", n, "--json")
     assert expected in line and len(line) < 300  # the 4,300 digits are not echoed
 
 
@@ -83,11 +74,11 @@ def test_failure_probability_files_that_are_binary_or_name_a_joint_twice(run_cli
     # Before: UnicodeDecodeError traceback; a joint named twice took the last value silently.
     binary = tmp_path / "p.bin"
     binary.write_bytes(bytes(range(256)) * 8)
-    line = one_error(run_cli, "analyze", "panda", "--failure-probability", str(binary))
+    line = expect_error(run_cli, "analyze", "panda", "--failure-probability", str(binary))
     assert "is not a text file" in line
     twice = tmp_path / "p.csv"
     twice.write_text("panda_joint1,0.1\npanda_joint1,0.2\n")
-    assert "joint 'panda_joint1' is named twice (0.1 and 0.2)" in one_error(
+    assert "joint 'panda_joint1' is named twice (0.1 and 0.2)" in expect_error(
         run_cli, "map", "panda", "--failure-probability", str(twice), "--no-progress")
 
 
@@ -100,7 +91,7 @@ def test_inertias_that_break_the_eigen_solver(run_cli, tmp_path, mode):
              for k in range(7)]
     path = tmp_path / "heavy.csv"
     path.write_text("\n".join(rows) + "\n")
-    line = one_error(run_cli, "analyze", str(path), "--q", "0.1,0.2,0.3,0.4,0.5,0.6,0.7",
+    line = expect_error(run_cli, "analyze", str(path), "--q", "0.1,0.2,0.3,0.4,0.5,0.6,0.7",
                      "--failure-mode", mode)
     assert "the joint-space inertia matrix of the analyzed joints is not finite" in line
 
@@ -119,9 +110,9 @@ def test_negative_values_in_e_notation_for_every_option(run_cli):
     code, out, err = run_cli("rank", "eq11-jacobian", *RANK, "--tip-length", "-1e3", "--json")
     assert code == 0, err
     assert json.loads(out)["top"]
-    assert "--tip-length must be" in one_error(run_cli, "rank", "eq11-jacobian", *RANK,
+    assert "--tip-length must be" in expect_error(run_cli, "rank", "eq11-jacobian", *RANK,
                                                "--tip-length", "-2E7")
-    assert one_error(run_cli, "map", "table2-7r", "--seed", "-1e0", "--no-progress") == \
+    assert expect_error(run_cli, "map", "table2-7r", "--seed", "-1e0", "--no-progress") == \
         "error: argument --seed: invalid int value: '-1e0' (see 'fault-tolerance map --help')"
 
 
@@ -136,7 +127,7 @@ def test_orders_in_e_notation_like_samples(run_cli):
 def test_a_file_name_starting_with_a_dash_gets_a_hint(run_cli, tmp_path, monkeypatch):
     # Before: "the following arguments are required: SOURCE"
     monkeypatch.chdir(tmp_path)
-    line = one_error(run_cli, "analyze", "-arm.csv")
+    line = expect_error(run_cli, "analyze", "-arm.csv")
     assert "'-arm.csv' starts with '-' and is read as an option" in line
     assert "./-arm.csv" in line and "'fault-tolerance analyze -- -arm.csv'" in line
 
@@ -145,3 +136,49 @@ def test_library_messages_keep_python_names():
     with pytest.raises(InputError, match="seed must be a whole number >= 0") as e:
         ft.rank("eq11-jacobian", orders=2, samples=20, seed=-1)
     assert "--" not in str(e.value)
+
+
+# ------------------------------------------------------------------ sizes and seeds
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", ["0", str(2**32 + 5), "123456789012345678901234567890"])
+def test_huge_seeds_work(run_cli, seed):
+    code, out, err = run_cli("search", "table4-8r", "--seed", seed, "--starts", "2",
+                             "--explore", "2", "--quiet", "--json")
+    assert code == 0, err
+    assert json.loads(out)["seed"] == int(seed)
+
+
+@pytest.mark.parametrize("command", [["search", "table2-7r"], ["design", "--n", "7"]])
+def test_negative_seed(run_cli, command):
+    expect_error(run_cli, *command, "--seed", "-1", match="--seed must be a whole number >= 0")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("starts", ["1e9", "1e20"])
+def test_astronomical_starts_are_drawn_lazily(run_cli, starts):
+    code, out, err = run_cli("search", "table2-7r", "--starts", starts, "--time-limit", "0.5",
+                             "--quiet", "--json", "--failures", "1")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["requested_starts"] == int(float(starts)) and d["timed_out"]
+    assert 1 <= d["starts"] < 10_000
+
+
+def test_huge_subset_count_is_refused_with_a_way_out(run_cli, tmp_path):
+    J = np.random.default_rng(0).standard_normal((6, 40))
+    path = tmp_path / "j640.csv"
+    np.savetxt(path, J, delimiter=",")
+    line = expect_error(run_cli, "analyze", str(path), "--failures", "6", "--json",
+                        match="4,598,478 failure subsets")
+    assert "C(40, 6) = 3,838,380" in line and "use --failures <= 5" in line
+    with pytest.raises(ft.ProblemTooLarge, match="use max_failures <= 5") as e:
+        ft.analyze(J, max_failures=6)
+    assert e.value.count == sum(int(ft.subsets(40, f).shape[0]) for f in range(1, 6)) + 3838380
+
+
+def test_huge_jacobian_width_is_refused_before_the_svd():
+    J = np.zeros((6, 1_200_000))
+    with pytest.raises(ft.ProblemTooLarge, match=r"\(1200000, 1199994\) null-space matrix"):
+        ft.analyze(J)
+    with pytest.raises(ft.ProblemTooLarge):
+        ft.worst_case_batch(J[None], 1)

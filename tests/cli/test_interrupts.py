@@ -1,10 +1,10 @@
-"""QA round 2, class 10: signals and the local cluster's life cycle; quiet plots (issue 27).
+"""Ctrl-C, SIGTERM and SIGHUP: exit 130 or 128 + N with one line, nothing left running (issue
+27, class 10).
 
 Before: SIGINT during the local cluster's start-up ended in ``AssertionError: Status.init``;
 SIGTERM or SIGHUP to ``map``/``rank --workers 2`` left ``multiprocessing.resource_tracker``
 warnings about leaked semaphores and exited with the raw signal status (-15); SIGINT to
-``theory --plot`` of 100,000 levels seemed ignored (the figure took minutes); non-Latin
-joint names printed eight glyph warnings per plot.
+``theory --plot`` of 100,000 levels seemed ignored (the figure took minutes).
 """
 
 from __future__ import annotations
@@ -135,14 +135,96 @@ def test_a_theory_plot_of_100000_levels_is_drawn_in_seconds(tmp_path):
     assert "Traceback" not in err
 
 
-def test_non_latin_joint_names_plot_without_glyph_warnings(run_cli, tmp_path):
-    rows = ["alpha,a,theta,d,name", "1.5708,0,0,0.3,関節1", "-1.5708,0,0,0,関節2",
-            "1.5708,0,0,0.4,关节3", "-1.5708,0,0,0,сустав4", "1.5708,0,0,0.3,σ5",
-            "-1.5708,0,0,0,ἄρθρον6", "0,0,0,0.1,ข้อต่อ7"]
-    path = tmp_path / "names.csv"
-    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
-    code, out, err = run_cli("analyze", str(path), "--q", "0.1,0.2,0.3,0.4,0.5,0.6,0.7",
-                             "--plot", str(tmp_path / "a.png"))
-    assert code == 0, err
-    assert "Glyph" not in err and "warning" not in err
-    assert (tmp_path / "a.png").stat().st_size > 0
+# ------------------------------------------------------------------ Ctrl-C
+#: The child restores SIGINT as a shell gives it (default handler, not blocked) in Python
+#: after exec, then runs the CLI. A pytest-xdist worker can hand its children SIGINT ignored
+#: or blocked (both survive exec), and a preexec_fn cannot do this safely: the worker has
+#: threads (the shared Dask cluster), and Python code between fork and exec can deadlock
+#: on a lock another thread held at the fork (the child then never starts).
+_SIGINT_AS_FROM_A_TERMINAL = (
+    "import runpy, signal, sys; "
+    "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
+    "signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "sys.argv = ['fault-tolerance', *sys.argv[1:]]; "
+    "runpy.run_module('fault_tolerance', run_name='__main__')"
+)
+
+
+def _signal_state(pid: int) -> str:
+    with open(f"/proc/{pid}/status") as fh:
+        return " ".join(ln.strip() for ln in fh if ln.startswith(("SigBlk", "SigIgn", "SigCgt")))
+
+
+def _wait_until_running(proc, timeout: float = 120.0) -> None:
+    """Wait until the child is inside the command (Pinocchio mapped: the robot is loading).
+
+    A SIGINT that lands while Python is still importing the CLI module cannot be caught by
+    the CLI, so a fixed sleep made this test depend on the machine's load.
+    """
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        with open(f"/proc/{proc.pid}/maps") as fh:
+            if "pinocchio" in fh.read():
+                break
+        time.sleep(0.1)
+    time.sleep(1.0)  # past the robot load, into the search
+
+
+@pytest.mark.slow
+def test_ctrl_c_exits_130_with_one_line():
+    proc = subprocess.Popen([sys.executable, "-c", _SIGINT_AS_FROM_A_TERMINAL,
+                             "search", "table2-7r", "--starts", "1e9", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    state = ""
+    try:
+        _wait_until_running(proc)
+        state = _signal_state(proc.pid)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:  # never leave a 1e9-start search running after a failure (it runs for hours)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, (err, state)
+    assert err.decode().strip() == "error: interrupted" and out == b""
+
+
+def test_an_interrupt_in_a_finalizer_still_stops_the_command(monkeypatch, capsys):
+    """A Ctrl-C whose handler runs inside a __del__, where Python drops exceptions
+    ("Exception ignored in ..."), still stops the command: exit 130, one line, no traceback
+    (seen in CI: the SIGINT landed in numpy's NpzFile.__del__ and search --starts 1e9 ran on)."""
+    import fault_tolerance.cli.robots as robots_cli
+    from fault_tolerance.cli import main
+
+    class Finalized:
+        def __del__(self):
+            raise KeyboardInterrupt  # what the SIGINT handler does when it runs here
+
+    ran = []
+
+    def run(args):
+        Finalized()  # dropped at once: the interrupt is raised inside its finalizer
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end:  # the command's work, which the interrupt must stop
+            time.sleep(0.005)
+        ran.append(True)
+        return 0
+
+    monkeypatch.setattr(robots_cli, "run", run)
+    assert main(["robots"]) == 130
+    assert not ran
+    assert capsys.readouterr().err.strip() == "error: interrupted"
+    # outside a command the previous hook is back (an unrelated finalizer error is reported)
+    assert sys.unraisablehook is not None and "keep_interrupts" not in repr(sys.unraisablehook)
+
+    # a command that ends before the interrupt comes back is still interrupted, and no
+    # interrupt arrives later (the re-delivery is cancelled)
+    def quick(args):
+        Finalized()
+        return 0
+
+    monkeypatch.setattr(robots_cli, "run", quick)
+    assert main(["robots"]) == 130
+    assert capsys.readouterr().err.strip() == "error: interrupted"
+    time.sleep(0.2)  # past REDELIVER_AFTER: a stray interrupt would be raised here

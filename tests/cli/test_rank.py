@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
+
+from fault_tolerance.errors import ProblemTooLarge
+from fault_tolerance.ranking import rank
 
 
 def test_help_has_examples(capsys):
@@ -97,3 +101,81 @@ def test_rank_design_json_with_signs(run_cli, tmp_path):
     assert (d["source"], d["candidates"], d["generated"]) == ("d7", 3, 3 * 64)
     assert all(r["duplicates"] == 63 for r in d["top"])  # every sign pattern is equivalent
     assert d["failures"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-9)
+
+
+# ------------------------------------------------------------------ sizes, written tables and names
+def test_huge_samples_refused_with_the_largest_that_fits(run_cli):
+    # Before: "error: out of memory; ask for less (fewer failures, starts or joints)".
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "5", "--samples",
+                             "100000000000000")
+    assert code == 2 and out == ""
+    assert err.startswith("error: --samples = 100,000,000,000,000 would hold")
+    assert "use --samples <= " in err
+    with pytest.raises(ProblemTooLarge) as info:
+        rank("eq11-jacobian", orders=1, samples=10**9)
+    assert info.value.parameter == "samples" and info.value.limit < 10**9
+    assert "--" not in str(info.value)
+
+
+def test_dh_out_dir_is_created_and_its_tables_analyze_to_the_design_rho(run_cli, tmp_path):
+    # Before: the --help example '--dh-out-dir best8/' failed unless best8/ existed.
+    out_dir = tmp_path / "best"
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "4", "--samples", "100",
+                             "--top", "2", "--dh-out-dir", str(out_dir), "--json",
+                             "--no-progress")
+    assert code == 0, err
+    d = json.loads(out)
+    files = sorted(out_dir.glob("rank*.csv"))
+    assert len(files) == 2
+    res = rank("eq11-jacobian", orders=4, samples=100)
+    for r, path in enumerate(files):
+        c = int(res.ranking[r])
+        assert path.name == f"rank{r + 1:02d}-cand{c:04d}.csv"
+        code, out2, err = run_cli("analyze", str(path), "--json")
+        assert code == 0, err
+        a = json.loads(out2)
+        assert a["failures"][0]["worst"] == pytest.approx(res.design_rho[c, 0], abs=1e-9)
+        assert a["failures"][0]["bound"] == pytest.approx(d["failures"][0]["bound"])
+
+
+def test_dh_out_dir_unwritable_or_orphan_is_refused_before_work(run_cli, tmp_path):
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
+                             "--dh-out-dir", "/proc", "--no-progress")
+    assert code == 2 and err.startswith("error: cannot write '/proc/rank01-cand0000.csv'")
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
+                             "--dh-out-dir", str(tmp_path / "a" / "b"), "--no-progress")
+    assert code == 2 and "parent directory" in err and not (tmp_path / "a").exists()
+
+
+@pytest.mark.parametrize("value", ["nan", "inf"])
+def test_non_finite_tip_length_names_the_flag(run_cli, value):
+    # Before: "error: the Jacobian has non-finite entries (NaN or infinity)".
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
+                             "--tip-length", value, "--no-progress")
+    assert code == 2 and out == ""
+    assert err.startswith("error: --tip-length must be a finite length, got ")
+
+
+def test_markup_and_escapes_in_the_source_name_print_literally(run_cli, tmp_path):
+    # Before: rich.errors.MarkupError traceback from the table title.
+    import fault_tolerance
+
+    data = Path(fault_tolerance.__file__).parent / "robot" / "data"
+    table = (data / "table2-7r.csv").read_text().splitlines()
+    body = [line for line in table if not line.startswith("# name")]
+    path = tmp_path / "evil.csv"
+    path.write_text("\n".join(["# name: [/red][link=x]evil\x1b[31m", *body]) + "\n")
+    code, out, err = run_cli("rank", str(path), "--orders", "2", "--samples", "50",
+                             "--no-progress")
+    assert code == 0, err
+    assert "rank [/red][link=x]evil\\x1b[31m: 2 candidates" in out
+    assert "\x1b" not in out
+
+
+def test_samples_accepts_scientific_notation(run_cli):
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "1e2",
+                             "--no-progress", "--json")
+    assert code == 0, err
+    assert json.loads(out)["samples"] == 100
+    code, _, err = run_cli("rank", "eq11-jacobian", "--samples", "1.5")
+    assert code == 2 and "expected a whole number" in err

@@ -23,7 +23,7 @@ from fault_tolerance.io.documents import to_json
 from fault_tolerance.io.tables import read_table
 from fault_tolerance.manifolds.inputs import TARGET_COLUMNS, read_limits, read_targets
 from fault_tolerance.robot.task import TARGET_FORMS, task_coordinates, task_residuals, task_targets
-from tests.helpers import DATA, ROOT
+from tests.helpers import DATA, ROOT, expect_error, write
 
 P3 = str(DATA / "planar3r.csv")
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -344,3 +344,80 @@ def test_panda_pose_every_output(run_cli, tmp_path):
     assert len(cols["arc"]) == sum(c["stations"] for c in t["components"])
     assert files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "set_animation" in [c["type"] for c in _commands(files["html"].read_text())]
+
+
+# ------------------------------------------------------------------ bad targets and malformed files
+P3_ARGS = ("smm", P3, "--task", "planar-position")
+
+
+def _smm_files(tmp_path):
+    return ["--out", str(tmp_path / "s.csv"), "--plot", str(tmp_path / "s.png"),
+            "--html", str(tmp_path / "s.html")]
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (P3_ARGS + ("--target", "5,0"),
+         "--target (5,0) is unreachable: the closest the tip came from 64 seeds is 2.7 away"),
+        (P3_ARGS + ("--target", "2.3,0"),
+         "--target (2.3,0) is at a singular point: every configuration found that reaches it "
+         "(64 of 64 seeds) is singular"),
+        (("smm", P3, "--task", "planar", "--target", "1,0.5,0.2"),
+         "not redundant: 3 joints for a 3-dimensional task (need n > m); rho is 0 for any "
+         "failure; target (1,0.5,0.2) is reached by a finite set of configurations, not a "
+         "self-motion manifold: 2 distinct configurations found from 64 seeds"),
+        (P3_ARGS + ("--target", "1,2,3"),
+         "a planar-position --target takes 2 numbers: x,y (m); got 3 numbers"),
+        (P3_ARGS + ("--target", "1,x"), "--target must be comma-separated numbers"),
+        (P3_ARGS + ("--target", "1,,2"), "--target has an empty value (position 2 of 3)"),
+        (("smm", "table2-7r", "--target", "0.3,0,0.5,0,0,0,2"),
+         "a quaternion --target must have unit norm"),
+        (("smm", "eq26-jacobian", "--target", "0,0,0,0,0,0"),
+         "eq26-jacobian (jacobian) has a constant Jacobian: it has no task coordinates"),
+        (("smm", "table1-gsp7", "--target", "0,0,0,0,0,0"),
+         "table1-gsp7 (struts) has a constant Jacobian: it has no task coordinates"),
+        (P3_ARGS, "one of the arguments --target --targets is required"),
+        (P3_ARGS + ("--target", "1,0.3", "--step", "0"), "--step must be a positive step"),
+        (P3_ARGS + ("--target", "1,0.3", "--seeds", "0"), "--seeds must be >= 1, got 0"),
+    ],
+)
+def test_smm_bad_targets_are_one_line_and_write_nothing(run_cli, tmp_path, argv, match):
+    expect_error(run_cli, *argv, *_smm_files(tmp_path), match=match)
+    assert list(tmp_path.iterdir()) == []  # no partial file, no staged file
+
+
+@pytest.mark.parametrize(
+    "name, text, match",
+    [
+        ("targets", "1.0,0.3\n", "a targets file needs a header row naming its columns; for "
+                                 "the planar-position task: x,y"),
+        ("targets", "x,z\n1.0,0.3\n", "columns x,z name no planar-position target; expected "
+                                      "x,y (in any order)"),
+        ("targets", "x,y\n1.0,abc\n", ":2: non-numeric value 'abc' in column 'y'"),
+        ("targets", "x,y\n1.0,0.3,2\n", ":2: ragged row: 3 values where 2 are expected"),
+        ("targets", "x,y\n", "the table has no data rows"),
+        ("limits", "joint,lower,upper\nelbow,0,1\n",
+         ":2: unknown joint 'elbow'; valid joints: joint1, joint2, joint3"),
+        ("limits", "joint,lower,upper\njoint2,1,-1\n",
+         ":2: lower limit 1 of joint2 is above its upper limit -1"),
+        ("limits", "joint,lower,upper\njoint2,0,1\njoint2,0,2\n", "joint joint2 is listed twice"),
+        ("limits", "name,min,max\njoint2,0,1\n",
+         "a limits file needs the header joint,lower,upper (found: name,min,max)"),
+        ("limits", "joint,lower,upper\njoint2,0,inf\n", "value 'inf' in column 'upper' is not "
+                                                        "finite"),
+    ],
+)
+def test_smm_malformed_files_are_one_line(run_cli, tmp_path, name, text, match):
+    path = write(tmp_path, f"{name}.csv", text)
+    chosen = ["--targets", path] if name == "targets" else ["--target", "1.0,0.3", "--limits",
+                                                            path]
+    line = expect_error(run_cli, *P3_ARGS, *chosen, "--out", str(tmp_path / "s.npz"),
+                        match=match)
+    assert path in line
+    assert not (tmp_path / "s.npz").exists()
+
+
+def test_smm_missing_limits_file(run_cli, tmp_path):
+    expect_error(run_cli, *P3_ARGS, "--target", "1,0.3", "--limits", str(tmp_path / "no.csv"),
+                 match="cannot read")

@@ -17,7 +17,7 @@ from fault_tolerance.io.documents import to_json
 from fault_tolerance.optimize import select
 from fault_tolerance.robot.loaders.dh import format_dh_table
 from fault_tolerance.sampling.box import joint_box
-from tests.helpers import ROOT
+from tests.helpers import ROOT, expect_error
 
 REFERENCE = ROOT / "robots" / "reference" / "panda_search.json"
 
@@ -299,3 +299,12 @@ def test_a_held_pose_is_exact_when_the_optimum_sits_on_a_joint_limit():
     assert np.isclose(q, mech.lower, atol=1e-12).any()  # the optimum is on a limit
     dp, dr = PoseConstraint(mech, pose_target(mech, pose)).errors(q)
     assert dp < 1e-10 and dr < 1e-10
+
+
+# ----------------------------------------------------------------- a constant Jacobian
+def test_constant_jacobian_search_points_to_analyze_in_each_language(run_cli, table2):
+    mech = ft.load("table1-gsp7")
+    with pytest.raises(ft.SearchError, match=r"\(ft\.analyze\)") as e:
+        ft.search(mech)
+    assert "fault-tolerance" not in str(e.value)
+    assert "('fault-tolerance analyze')" in expect_error(run_cli, "search", "table1-gsp7")

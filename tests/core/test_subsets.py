@@ -1,4 +1,5 @@
-"""QA pass: search and map refuse millions of subsets up front; the kernel's levels f >= 4."""
+"""Many failure subsets: search, map, design and the gradients refuse millions up front, take
+the rest in slices (the same bits), and the kernel's levels f >= 4 match column deletion."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import pytest
 import fault_tolerance as ft
 from fault_tolerance.batch import kernel
 from fault_tolerance.core import validate
+from tests.helpers import expect_error
 from tests.oracles import all_rho_by_deletion
 
 
@@ -24,14 +26,6 @@ def arm100(tmp_path_factory):
     return str(path)
 
 
-def _one_error(run_cli, *argv):
-    code, out, err = run_cli(*argv)
-    assert code == 2 and out == "" and "Traceback" not in err, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), err
-    return lines[0]
-
-
 @pytest.mark.parametrize("command", [
     ("search", "--starts", "1"),
     ("search", "--starts", "1", "--explore", "0"),
@@ -39,7 +33,7 @@ def _one_error(run_cli, *argv):
 ])
 def test_millions_of_subsets_are_refused_up_front_by_the_cli(run_cli, arm100, command):
     # Before: search a ValueError traceback (1.5 GB), map "out of memory" after ~1 GB
-    line = _one_error(run_cli, command[0], arm100, "--failures", "4", *command[1:])
+    line = expect_error(run_cli, command[0], arm100, "--failures", "4", *command[1:])
     assert "4,087,975 failure subsets" in line and "C(100, 4) = 3,921,225" in line
     assert line.endswith("use --failures <= 3")
 
@@ -89,33 +83,9 @@ def test_subsets_in_slices_give_the_same_bits(monkeypatch):
     np.testing.assert_array_equal(whole.worst_subset, sliced.worst_subset)
 
 
-def test_worst_case_of_an_array_says_it_takes_a_mechanism():
-    with pytest.raises(ft.InputError, match="takes a Mechanism.*ft.worst_case_batch"):
-        ft.worst_case(np.zeros((6, 7)), 1)
-
-
-def test_constant_jacobian_search_points_to_analyze_in_each_language(run_cli, table2):
-    mech = ft.load("table1-gsp7")
-    with pytest.raises(ft.SearchError, match=r"\(ft\.analyze\)") as e:
-        ft.search(mech)
-    assert "fault-tolerance" not in str(e.value)
-    assert "('fault-tolerance analyze')" in _one_error(run_cli, "search", "table1-gsp7")
-
-
-def test_infinite_time_limit_is_not_called_non_positive(run_cli, table2):
-    for argv in (("search", "table2-7r"), ("design", "--n", "8")):
-        line = _one_error(run_cli, *argv, "--time-limit", "inf")
-        assert "--time-limit must be a finite positive number of seconds, got inf" in line
-        assert "omit --time-limit for no limit" in line
-    with pytest.raises(ft.InputError, match="finite positive.*omit time_limit"):
-        ft.search(table2, time_limit=math.inf)
-    with pytest.raises(ft.DesignError, match="finite positive.*omit time_limit"):
-        ft.design_robot(8, time_limit=math.inf)
-
-
 def test_a_design_whose_verification_would_be_refused_is_refused_up_front(run_cli):
     # Before: design --n 100 --failures 4 ran silently, to be refused by analyze at the end
-    line = _one_error(run_cli, "design", "--n", "100", "--failures", "4")
+    line = expect_error(run_cli, "design", "--n", "100", "--failures", "4")
     assert "4,087,975 failure subsets" in line and line.endswith("use --failures <= 3")
     with pytest.raises(ft.ProblemTooLarge, match="use max_failures <= 3"):
         ft.design_robot(100, max_failures=4)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import json
 from fractions import Fraction
 from math import comb
 
@@ -289,68 +288,6 @@ def test_bad_input(args):
         theory(*args)
 
 
-def _cli(capsys, *argv):
-    from fault_tolerance.cli import main
-
-    code = main(["theory", *map(str, argv)])
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def test_cli_theory_json(capsys):
-    code, out, err = _cli(capsys, 16, "--failures", 3, "--json")
-    assert code == 0
-    d = json.loads(out)
-    assert d["schema"] == "fault-tolerance/theory/1" and d["version"] == ft.__version__
-    assert (d["n"], d["m"], d["r"], d["max_failures"]) == (16, 6, 10, 3)
-    assert d["free_parameters_paper"] == 4 and d["free_parameters_effective"] == -3
-    levels = d["failures"]
-    assert [lv["f"] for lv in levels] == [1, 2, 3]
-    assert [lv["verdict"] for lv in levels] == ["possible", "impossible", "impossible"]
-    assert levels[1]["bound"] == pytest.approx(np.sqrt(comb(10, 2) / comb(16, 2)))
-    assert "Theorem 4" in levels[1]["reason"] and "Theorem 3" in levels[2]["reason"]
-    assert levels[0]["worst"] == pytest.approx(levels[0]["bound"])
-    assert levels[1]["speed_bound"] == pytest.approx(levels[1]["bound"] ** (1 / 6))
-
-
-def test_cli_theory_text(capsys):
-    code, out, _ = _cli(capsys, 6, "--task-dim", 3, "--failures", 2)
-    assert code == 0
-    assert "f = 2: bound (9) 0.447214, equal fault tolerance possible" in out
-    assert "icosahedron" in out
-    code, out, _ = _cli(capsys, 6, "--task", "planar", "--failures", 2)
-    assert "equal fault tolerance impossible" in out
-    code, out, _ = _cli(capsys, 8, "--failures", 2)
-    assert "24 - 2r" in out and "17 - 2r" in out and "20 (the paper's count" in out
-    assert "13 effective" in out and "Theorem 2" in out and "bound 89.09 %" in out
-    assert "proven optimum 0.095671" in out and "(at the optimum 67.63 %)" in out
-    code, out, _ = _cli(capsys, 4, "--task", "planar-position", "--failures", 2)
-    assert "proven optimum 0.353553" in out
-
-
-@pytest.mark.parametrize(
-    "argv, word",
-    [((6,), "N >= 7"), ((7, "--failures", 0), "--failures"), ((7, "--task-dim", 0), "--task-dim"),
-     ((8, "--task", "planar", "--task-dim", 6), "--task planar"), (("x",), "whole number"),
-     ((7, "--failures", "1.5"), "whole number")],
-)
-def test_cli_theory_bad_input(capsys, argv, word):
-    code, out, err = _cli(capsys, *argv)
-    assert code == 2 and out == ""
-    assert err.startswith("error:") and word in err and "Traceback" not in err
-
-
-def test_cli_theory_plot(tmp_path, capsys):
-    out = tmp_path / "th.png"
-    code, stdout, err = _cli(capsys, 10, "--failures", 4, "--plot", out)
-    assert code == 0 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "f = 4: bound (9) 0.069007" in stdout and f"wrote {out}" in err
-    code, stdout, err = _cli(capsys, 10, "--plot", tmp_path / "no" / "th.png")
-    assert code == 2 and stdout == "" and err.startswith("error:")
-    code, stdout, err = _cli(capsys, 10, "--plot", tmp_path / "th.txt")
-    assert code == 2 and not (tmp_path / "th.txt").exists()
-
-
 @pytest.mark.slow  # three multi-start syntheses of 14-15 lines
 def test_generic_realizability_ends_at_r_8_not_12():
     # Random equal-norm null spaces: realizable at n = 14 (17 - 2r = 1), not at n = 15
@@ -361,14 +298,3 @@ def test_generic_realizability_ends_at_r_8_not_12():
     res = synthesize(equal_norm_frame(rng.standard_normal((15, 9))), starts=3, seed=0)
     assert not res.success and "17 - 2r" in res.message and "not realizable" in res.message
     assert not synthesize(harmonic_frame(14, 8), starts=3, seed=0).success
-
-
-def test_cli_theory_levels_follow_the_json_vocabulary(capsys):
-    code, out, _ = _cli(capsys, 8, "--failures", 2, "--json")
-    levels = json.loads(out)["failures"]
-    for lv in levels:
-        assert {"f", "worst", "worst_joints", "bound", "gap", "verdict"} <= set(lv)
-    assert levels[1]["gap"] == pytest.approx(1 / np.sqrt(28) - 2 * np.sin(np.pi / 8) / 8)
-    code, out, _ = _cli(capsys, 9, "--failures", 2, "--json")
-    assert json.loads(out)["failures"][1]["worst"] is None  # no proven optimum: null
-    assert json.loads(out)["failures"][1]["gap"] is None

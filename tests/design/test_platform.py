@@ -18,7 +18,7 @@ from fault_tolerance.robot.loaders.struts import (
 )
 from fault_tolerance.viewer import colors, geometry
 from fault_tolerance.viewer.marks import compute_marks
-from tests.viewer.test_viewer import object_colors, rgb_int, scene_commands
+from tests.viewer.pages import object_colors, rgb_int, scene_commands
 
 #: eq. (12) of the paper.
 N12 = 0.5 * np.array([[1, 0], [0, 1], [-1, 0], [0, -1]] * 2, dtype=float)

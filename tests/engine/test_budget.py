@@ -1,4 +1,4 @@
-"""QA round 2, classes 2 and 3: every command estimates its work and honours its time limit.
+"""Issue 27, classes 2 and 3: every command estimates its work and honours its time limit.
 
 Before (issue 27): ``map --samples 1e12`` ran on (46 days at the measured rate), ``rank``
 with 10 columns started 3.6 M candidates, 12 columns with ``--orders 1e8`` and 30 columns
@@ -10,6 +10,7 @@ just above it; the measured cost is replaced by a fixed one where the boundary m
 from __future__ import annotations
 
 import json
+import math
 import time
 
 import numpy as np
@@ -22,6 +23,7 @@ from fault_tolerance.errors import DesignError, ModelError, ProblemTooLarge
 from fault_tolerance.ranking import estimate as rank_estimate
 from fault_tolerance.ranking.candidates import MAX_CANDIDATES, check_candidate_count
 from fault_tolerance.robot.loaders.checks import MAX_JOINTS, check_joint_count
+from tests.helpers import expect_error, write
 
 
 def one_line(err: str) -> str:
@@ -248,3 +250,46 @@ def test_tradeoff_time_limit_is_for_the_whole_curve(run_cli):
     spent = time.perf_counter() - t0
     assert code == 0, err
     assert spent < 5, spent  # before: 15.7 s
+
+
+# ------------------------------------------------------------------ time limits on the command line
+@pytest.mark.slow
+def test_time_limit_bounds_a_100_joint_search(run_cli, tmp_path):
+    rng = np.random.default_rng(0)
+    rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
+                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(100))
+    path = write(tmp_path, "arm100.csv", "alpha,a,theta,d\n" + rows)
+    code, out, err = run_cli("search", path, "--time-limit", "1", "--quiet", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    # stopped by the limit with a regular configuration (before: 54 s, or a singular one)
+    assert d["timed_out"] and d["starts"] < d["requested_starts"]
+    assert d["failures"][0]["worst"] > 0 and len(d["q"]) == 100
+
+
+@pytest.mark.slow
+def test_design_time_limit_and_progress(run_cli):
+    from fault_tolerance.design import design_robot
+
+    calls = []
+    d = design_robot(30, 6, 2, time_limit=0.5, starts=2,
+                     progress=lambda done, total, **info: calls.append(
+                         (info["stage"], done, total)))
+    assert d.null_space.timed_out and "time limit reached" in d.null_space.message
+    assert ("null space", 1, 2) in calls
+    assert ("null space", 2, 2) not in calls  # the start the deadline skipped is not "done"
+    assert d.to_dict()["timed_out"] is True
+    with pytest.raises(ft.DesignError, match="time_limit must be a finite positive"):
+        design_robot(8, time_limit=0)
+
+
+# ------------------------------------------------------------------ an infinite time limit
+def test_infinite_time_limit_is_not_called_non_positive(run_cli, table2):
+    for argv in (("search", "table2-7r"), ("design", "--n", "8")):
+        line = expect_error(run_cli, *argv, "--time-limit", "inf")
+        assert "--time-limit must be a finite positive number of seconds, got inf" in line
+        assert "omit --time-limit for no limit" in line
+    with pytest.raises(ft.InputError, match="finite positive.*omit time_limit"):
+        ft.search(table2, time_limit=math.inf)
+    with pytest.raises(ft.DesignError, match="finite positive.*omit time_limit"):
+        ft.design_robot(8, time_limit=math.inf)

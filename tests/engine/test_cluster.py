@@ -1,4 +1,4 @@
-"""QA round 2, class 1: cluster faults on real clusters, and bit-for-bit results (issue 27).
+"""Cluster faults on real clusters, and bit-for-bit results (issue 27, class 1).
 
 The promise: a lost worker's work is recomputed and the result is unchanged; anything else
 (no worker, the scheduler gone, an address that is not a Dask scheduler) is an error with

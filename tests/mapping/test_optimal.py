@@ -1,8 +1,6 @@
-"""Issue 25: the per-point optimal map (``map --optimize``) and ``compare``."""
+"""Issue 25: the per-point optimal map (``ft.optimal_map``, mapping/optimal)."""
 
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
@@ -11,7 +9,6 @@ import fault_tolerance as ft
 from fault_tolerance.mapping.optimal import OptimalSettings, optimal_map
 from fault_tolerance.mapping.optimal.cells import cell_targets, tool_rotations
 from fault_tolerance.mapping.optimal.optimum import optimize_targets
-from fault_tolerance.mapping.output import read
 from fault_tolerance.robot.task import task_coordinates, task_targets
 from tests.helpers import DATA
 
@@ -135,66 +132,6 @@ def test_tool_axis_targets_point_the_axis_and_take_the_best_roll():
     assert g.best[k] == pytest.approx(np.nanmax(per_roll), abs=1e-12)
 
 
-def test_cli_optimize_json_and_out(run_cli, tmp_path):
-    out = tmp_path / "cells.npz"
-    code, stdout, err = run_cli("map", PLANAR3R, "--task", "planar", "--optimize", "--voxel",
-                                "0.5", "--refine", "2", "--json", "--out", str(out))
-    assert code == 0, err
-    d = json.loads(stdout)
-    assert d["schema"] == "fault-tolerance/map-optimize/1"
-    assert d["method"] == "traced" and [g["cell"] for g in d["grids"]] == [1.0, 0.5]
-    cols, meta = read(out)
-    assert {"x", "y", "reachable", "best_rho1", "sigma_min", "q_joint1"} <= set(cols)
-    assert meta["fraction"] == d["fraction"]
-    ok = ~np.isnan(cols["best_rho1"])
-    assert np.all(cols["reachable"][ok]) and np.all(cols["sigma_min"][ok] > 0)
-
-
-@pytest.mark.parametrize("extra, message", [
-    (("--orientation", "1,2"), "--orientation takes 1 or 3 finite numbers, got 1,2"),
-    (("--orientation", "1"), "orientation takes roll,pitch,yaw with the spatial task"),
-    (("--slice", "w=3"), "--slice takes AXIS=VALUE"),
-    (("--failures", "2"), "--optimize maps one failure"),
-    (("--orientation", "0,0,0", "--tool-axis", "0,0,1"), "not both"),
-    (("--tool-axis", "0,0,0"), "nonzero direction"),
-    (("--rolls", "0"), "--rolls must be >= 1"),
-])
-def test_cli_optimize_bad_input(run_cli, extra, message):
-    code, stdout, err = run_cli("map", "panda", "--optimize", "--voxel", "0.5", *extra)
-    assert code == 2 and stdout == ""
-    assert err.count("error:") == 1 and message in err
-
-
-def test_compare_two_arms_one_table(run_cli, tmp_path):
-    png = tmp_path / "cmp.png"
-    code, stdout, err = run_cli("compare", "panda", "xarm7", "--samples", "2000", "--cell",
-                                "0.4", "--json", "--plot", str(png), "--no-progress")
-    assert code == 0, err
-    d = json.loads(stdout)
-    assert d["schema"] == "fault-tolerance/compare/1"
-    assert [r["name"] for r in d["robots"]] == ["panda", "xarm7"]
-    for r in d["robots"]:
-        assert r["weak_joint"] in r["joints"] and 0 <= r["region_fraction"] <= 1
-        assert r["best_post_failure"] > 0 and r["q05"] <= r["median"] <= r["q95"]
-    assert d["best"] in ("panda", "xarm7") and d["best"] in d["verdict"]
-    assert png.read_bytes()[:4] == b"\x89PNG"
-
-
-def test_compare_bad_input(run_cli):
-    code, stdout, err = run_cli("compare", "panda")
-    assert code == 2 and "two or more robots" in err and err.count("error:") == 1
-    code, stdout, err = run_cli("compare", "panda", "no-such-robot-xyz", "--samples", "100")
-    assert code == 2 and err.count("error:") == 1
-
-
-def test_pr2_left_arm_spelling_loads_the_arm():
-    from fault_tolerance.comparison import robot_of
-
-    mech = robot_of("pr2-left-arm").load()
-    assert mech.n == 7 and mech.joint_names[0] == "l_shoulder_pan_joint"
-    assert mech.joint_names[-1] == "l_wrist_roll_joint"
-
-
 def test_two_workers_give_the_in_process_map(reuse_dask_cluster):
     # workers=2 runs on the session's two-worker cluster (conftest.reuse_dask_cluster)
     kw = dict(task="planar", cell=0.5, refine=2, min_manipulability=0.05)
@@ -204,8 +141,3 @@ def test_two_workers_give_the_in_process_map(reuse_dask_cluster):
         np.testing.assert_array_equal(a.best, b.best)
         np.testing.assert_array_equal(a.q, b.q)
     assert local.to_dict()["fraction"] == dask.to_dict()["fraction"]
-
-
-def test_compare_without_an_orientation_is_refused_before_any_work():
-    with pytest.raises(ft.InputError, match="fixed tool orientation"):
-        ft.compare(["panda", "xarm7"], orientation=None, samples=100)

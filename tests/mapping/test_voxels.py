@@ -1,8 +1,7 @@
-"""QA round 2, class 5: no wrong answer without a word (issue 27).
+"""The map's voxel keys (mapping/voxels.py): no wrong answer without a word (issue 27, class 5).
 
 Voxel keys were clipped into the boundary voxels (``--voxel 1e-7``, DH lengths of 1e5:
-samples merged into the faces of the map), and a rank-deficient design was ranked
-although no arm realizes it ("keeps the design's rho to 7.5e-01").
+samples merged into the faces of the map).
 """
 
 from __future__ import annotations
@@ -12,7 +11,6 @@ import json
 import numpy as np
 import pytest
 
-import fault_tolerance as ft
 from fault_tolerance.errors import InputError
 from fault_tolerance.mapping.voxels import voxel_centers, voxel_keys
 
@@ -57,19 +55,3 @@ def test_huge_link_lengths_are_named(run_cli, tmp_path, length, expected):
                              "--no-progress")
     assert code == 2 and out == "" and err.count("\n") == 1
     assert expected in err
-
-
-def test_a_rank_deficient_design_is_not_ranked(run_cli, tmp_path):
-    # Before: ranked, with "every candidate keeps the design's rho to 6.0e-01"
-    rng = np.random.default_rng(1)
-    d = rng.normal(size=(7, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    m = np.cross(d, [0.3, 0.0, 0.0])  # seven lines through one point: rank 3
-    path = tmp_path / "flat.json"
-    path.write_text(json.dumps({"jacobian": np.vstack([d.T, m.T]).tolist(), "m": 6}))
-    code, out, err = run_cli("rank", str(path), "--orders", "3", "--samples", "20",
-                             "--no-progress")
-    assert code == 2 and out == ""
-    assert "the Jacobian has rank 3 < 6" in err and "rho is undefined" in err
-    with pytest.raises(InputError, match="rank 3 < 6"):
-        ft.rank(np.vstack([d.T, m.T]), orders=2, samples=20)

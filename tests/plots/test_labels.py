@@ -1,4 +1,5 @@
-"""QA pass: a robot name that is invalid mathtext ('$\\foo{$') does not break --plot."""
+"""Names in figures: a robot name that is invalid mathtext ('$\\foo{$') does not break --plot,
+and non-Latin joint names plot without glyph warnings (issue 27, class 10)."""
 
 from __future__ import annotations
 
@@ -49,3 +50,17 @@ def test_valid_mathtext_is_still_rendered_as_math():
     _literal_bad_math(fig)
     assert good.get_parse_math() and not bad.get_parse_math()
     plt.close(fig)
+
+
+# ------------------------------------------------------------------ non-Latin names
+def test_non_latin_joint_names_plot_without_glyph_warnings(run_cli, tmp_path):
+    rows = ["alpha,a,theta,d,name", "1.5708,0,0,0.3,関節1", "-1.5708,0,0,0,関節2",
+            "1.5708,0,0,0.4,关节3", "-1.5708,0,0,0,сустав4", "1.5708,0,0,0.3,σ5",
+            "-1.5708,0,0,0,ἄρθρον6", "0,0,0,0.1,ข้อต่อ7"]
+    path = tmp_path / "names.csv"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    code, out, err = run_cli("analyze", str(path), "--q", "0.1,0.2,0.3,0.4,0.5,0.6,0.7",
+                             "--plot", str(tmp_path / "a.png"))
+    assert code == 0, err
+    assert "Glyph" not in err and "warning" not in err
+    assert (tmp_path / "a.png").stat().st_size > 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fault_tolerance as ft
+from fault_tolerance.errors import InputError
 from fault_tolerance.ranking.candidates import (
     candidate_jacobian,
     equivalence_key,
@@ -331,3 +333,20 @@ def test_property_equivalence_key_invariant_under_motion_and_signs(seed, flips):
     d2 = (d @ R.T) * s
     m2 = (m @ R.T + np.cross(t, d @ R.T)) * s
     assert equivalence_key(*line_gram(d2, m2)) == equivalence_key(*line_gram(d, m))
+
+
+# ------------------------------------------------------------------ a rank-deficient design
+def test_a_rank_deficient_design_is_not_ranked(run_cli, tmp_path):
+    # Before: ranked, with "every candidate keeps the design's rho to 6.0e-01"
+    rng = np.random.default_rng(1)
+    d = rng.normal(size=(7, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    m = np.cross(d, [0.3, 0.0, 0.0])  # seven lines through one point: rank 3
+    path = tmp_path / "flat.json"
+    path.write_text(json.dumps({"jacobian": np.vstack([d.T, m.T]).tolist(), "m": 6}))
+    code, out, err = run_cli("rank", str(path), "--orders", "3", "--samples", "20",
+                             "--no-progress")
+    assert code == 2 and out == ""
+    assert "the Jacobian has rank 3 < 6" in err and "rho is undefined" in err
+    with pytest.raises(InputError, match="rank 3 < 6"):
+        ft.rank(np.vstack([d.T, m.T]), orders=2, samples=20)

@@ -1,4 +1,5 @@
-"""QA round 2, classes 5 and 9: models Pinocchio would take wrongly are refused (issue 27).
+"""Model checks (robot/loaders/checks.py): models Pinocchio would take wrongly are refused
+(issue 27, classes 5 and 9).
 
 A URDF with a kinematic loop gave a corrupt model (joint names 'j1, j3, j3') or a
 segmentation fault inside Pinocchio; inertial values its parser cannot read (nan, inf,
@@ -14,6 +15,7 @@ import pytest
 
 import fault_tolerance as ft
 from fault_tolerance.errors import ModelError
+from tests.helpers import expect_error
 
 
 def urdf(n: int = 7, inertia=None, extra_joints: str = "") -> str:
@@ -37,14 +39,6 @@ def urdf(n: int = 7, inertia=None, extra_joints: str = "") -> str:
 Q = "0.1,0.2,0.3,0.4,0.5,0.6,0.7"
 
 
-def one_error(run_cli, *argv: str) -> str:
-    code, out, err = run_cli(*argv)
-    assert code == 2 and out == "", (out, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), err
-    return lines[0]
-
-
 @pytest.mark.parametrize(("extra", "expected"), [
     # a link with two parents: the loop closes on l5
     ("<joint name='loop' type='revolute'><parent link='l2'/><child link='l5'/>"
@@ -59,7 +53,7 @@ def test_a_urdf_that_is_not_one_tree_is_refused_before_pinocchio(run_cli, tmp_pa
                                                                   expected):
     path = tmp_path / "arm.urdf"
     path.write_text(urdf(extra_joints=extra))
-    assert expected in one_error(run_cli, "analyze", str(path))
+    assert expected in expect_error(run_cli, "analyze", str(path))
 
 
 def test_two_roots_and_unreachable_links_are_named(tmp_path):
@@ -90,7 +84,7 @@ def test_unreadable_or_unphysical_inertias_are_refused_for_free_swinging(run_cli
                                                                          attrs, expected):
     path = tmp_path / "arm.urdf"
     path.write_text(urdf(inertia={4: attrs}))
-    line = one_error(run_cli, "analyze", str(path), "--q", Q, "--failure-mode", "free")
+    line = expect_error(run_cli, "analyze", str(path), "--q", Q, "--failure-mode", "free")
     assert f"link 'l4': {expected}" in line
     # the locked-joint analysis needs no inertia: it is not refused
     code, out, err = run_cli("analyze", str(path), "--q", Q, "--json")

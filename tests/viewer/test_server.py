@@ -1,4 +1,4 @@
-"""QA round 2, class 8: the live viewer is for this machine's own pages only (issue 27).
+"""The live viewer's server is for this machine's own pages only (issue 27, class 8).
 
 It bound 127.0.0.1, but any page the user visited could reach it by DNS rebinding: GET
 /static/ was served for any ``Host``, a websocket with ``Origin`` and ``Host`` both

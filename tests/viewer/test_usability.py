@@ -12,7 +12,7 @@ import pytest
 import fault_tolerance as ft
 from fault_tolerance.viewer.labels import merge_coincident
 from fault_tolerance.viewer.marks import compute_marks
-from tests.viewer.test_viewer import scene_commands
+from tests.viewer.pages import scene_commands
 
 
 def _labels(cmds):

@@ -7,7 +7,6 @@ kernel's socket table (/proc/net/tcp*) and a real websocket client.
 
 from __future__ import annotations
 
-import base64
 import os
 import re
 import signal
@@ -30,6 +29,7 @@ from fault_tolerance.viewer.export import recording_visualizer
 from fault_tolerance.viewer.marks import compute_marks, resolve_joints
 from tests.helpers import ROOT as REPO
 from tests.oracles import rx, rz, tr
+from tests.viewer.pages import object_colors, rgb_int, scene_commands
 
 CLI = [sys.executable, "-m", "fault_tolerance"]
 
@@ -66,28 +66,6 @@ def segment_ends(M, obj):
     half = obj.geometry.halfLength
     z = M.rotation[:, 2]
     return M.translation - half * z, M.translation + half * z
-
-
-def scene_commands(page: str) -> list[dict]:
-    """Decode the meshcat commands embedded in a static page."""
-    import umsgpack
-
-    blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', page)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
-
-
-def object_colors(commands) -> dict[str, int]:
-    """Path -> material colour (int 0xRRGGBB) of every set_object command."""
-    out = {}
-    for c in commands:
-        if c["type"] == "set_object" and c["object"].get("materials"):
-            out[c["path"]] = c["object"]["materials"][0].get("color")
-    return out
-
-
-def rgb_int(role) -> int:
-    r, g, b = (int(x * 255) for x in role.rgba[:3])
-    return r * 256**2 + g * 256 + b
 
 
 def write_random_dh(tmp_path, seed, convention, scale=1.0, n=7,

@@ -1,0 +1,43 @@
+"""``fault-tolerance map --optimize`` (cli/map_optimize.py): the document, the table, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from fault_tolerance.mapping.output import read
+from tests.helpers import DATA
+
+PLANAR3R = str(DATA / "planar3r.csv")
+
+
+def test_cli_optimize_json_and_out(run_cli, tmp_path):
+    out = tmp_path / "cells.npz"
+    code, stdout, err = run_cli("map", PLANAR3R, "--task", "planar", "--optimize", "--voxel",
+                                "0.5", "--refine", "2", "--json", "--out", str(out))
+    assert code == 0, err
+    d = json.loads(stdout)
+    assert d["schema"] == "fault-tolerance/map-optimize/1"
+    assert d["method"] == "traced" and [g["cell"] for g in d["grids"]] == [1.0, 0.5]
+    cols, meta = read(out)
+    assert {"x", "y", "reachable", "best_rho1", "sigma_min", "q_joint1"} <= set(cols)
+    assert meta["fraction"] == d["fraction"]
+    ok = ~np.isnan(cols["best_rho1"])
+    assert np.all(cols["reachable"][ok]) and np.all(cols["sigma_min"][ok] > 0)
+
+
+@pytest.mark.parametrize("extra, message", [
+    (("--orientation", "1,2"), "--orientation takes 1 or 3 finite numbers, got 1,2"),
+    (("--orientation", "1"), "orientation takes roll,pitch,yaw with the spatial task"),
+    (("--slice", "w=3"), "--slice takes AXIS=VALUE"),
+    (("--failures", "2"), "--optimize maps one failure"),
+    (("--orientation", "0,0,0", "--tool-axis", "0,0,1"), "not both"),
+    (("--tool-axis", "0,0,0"), "nonzero direction"),
+    (("--rolls", "0"), "--rolls must be >= 1"),
+])
+def test_cli_optimize_bad_input(run_cli, extra, message):
+    code, stdout, err = run_cli("map", "panda", "--optimize", "--voxel", "0.5", *extra)
+    assert code == 2 and stdout == ""
+    assert err.count("error:") == 1 and message in err
