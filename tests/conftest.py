@@ -155,11 +155,20 @@ def pytest_terminal_summary(terminalreporter, config):
 
 @pytest.fixture
 def run_cli(capsys):
-    """Run the CLI in-process; returns (exit code, stdout, stderr)."""
+    """Run the CLI in process; returns (exit code, stdout, stderr).
+
+    The one way the tests run a command (a subprocess only where the real process is the
+    point). ``--help`` and ``--version`` end in argparse's ``SystemExit``: its code is the exit
+    code, as the process would exit with. A test that replaces ``sys.stdout`` (a full device,
+    an ASCII stream) reads what the command wrote from its own stream.
+    """
     from fault_tolerance.cli import main
 
     def _run(*argv: str):
-        code = main(list(argv))
+        try:
+            code = main(list(argv))
+        except SystemExit as e:
+            code = e.code if isinstance(e.code, int) else 2
         out, err = capsys.readouterr()
         return code, out, err
 

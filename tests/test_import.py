@@ -37,6 +37,7 @@ def loaded() -> dict[str, set[str]]:
     probe = "import json as _json, sys as _sys\n"
     for name, code in STEPS.items():
         probe += f"{code}\nprint({name!r}, _json.dumps(sorted(_sys.modules)))\n"
+    # a subprocess: the point is a fresh interpreter's sys.modules
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                           check=True, timeout=120)
     out = {}

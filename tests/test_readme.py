@@ -69,9 +69,8 @@ def test_every_command_has_an_example_and_every_example_parses(run_cli):
         args = parser.parse_args(argv)  # a UsageError names a flag the command no longer has
         assert args.command == argv[0]
     assert ["--help"] in EXAMPLES
-    with pytest.raises(SystemExit) as e:
-        run_cli("--help")
-    assert e.value.code == 0
+    code, out, _ = run_cli("--help")
+    assert code == 0 and "usage: fault-tolerance" in out
 
 
 def _run_example(run_cli, tmp_path, monkeypatch, argv):

@@ -105,19 +105,18 @@ def test_robots_command(run_cli):
     assert code == 0 and "table2-7r" in out and "panda" in out
 
 
-def test_every_command_has_help_with_example(capsys):
-    from fault_tolerance.cli import COMMANDS, main
+def test_every_command_has_help_with_example(run_cli):
+    from fault_tolerance.cli import COMMANDS
 
     for name in COMMANDS:
-        with pytest.raises(SystemExit) as e:
-            main([name, "--help"])
-        assert e.value.code == 0
-        out = capsys.readouterr().out
+        code, out, _ = run_cli(name, "--help")
+        assert code == 0
         assert "examples:" in out and f"fault-tolerance {name}" in out
 
 
 @pytest.mark.slow
 def test_module_entry_point():
+    # a subprocess: the point is `python -m fault_tolerance` and its exit status
     res = subprocess.run([sys.executable, "-m", "fault_tolerance", "analyze", "eq11-jacobian",
                           "--json"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

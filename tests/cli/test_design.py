@@ -17,18 +17,13 @@ def _json(run_cli, *argv):
 
 
 def test_help_has_examples(run_cli):
-    with pytest.raises(SystemExit) as exc:
-        run_cli("design", "--help")
-    assert exc.value.code == 0
+    code, out, err = run_cli("design", "--help")
+    assert code == 0 and err == "" and "examples:" in out
 
 
-def test_help_text(capsys):
-    from fault_tolerance.cli import main
-
-    with pytest.raises(SystemExit):
-        main(["design", "--help"])
-    out = capsys.readouterr().out
-    assert "examples:" in out and "--n 8 --failures 2" in out
+def test_help_text(run_cli):
+    code, out, _ = run_cli("design", "--help")
+    assert code == 0 and "examples:" in out and "--n 8 --failures 2" in out
 
 
 @pytest.mark.slow

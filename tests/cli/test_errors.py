@@ -114,6 +114,7 @@ def test_plot_in_missing_directory_leaves_nothing(run_cli, tmp_path):
 
 @pytest.mark.slow
 def test_no_traceback_from_real_process(tmp_path):
+    # a subprocess: the point is the process's own stderr and exit status
     res = subprocess.run([sys.executable, "-m", "fault_tolerance", "analyze", "pandaa"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and res.stderr.startswith("error: ")
@@ -142,6 +143,7 @@ def test_internal_invariants_raise_under_python_O_too():
     assert issubclass(InternalError, ft.FaultToleranceError)
     code = ("from fault_tolerance.core.invariant import present\n"
             "try:\n    present(None, 'w')\nexcept Exception as e:\n    print(type(e).__name__)")
+    # a subprocess: the point is an interpreter started with -O (asserts stripped)
     out = subprocess.run([sys.executable, "-O", "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "InternalError"

@@ -126,13 +126,9 @@ def test_probability_file_errors(run_cli, tmp_path):
     assert json.loads(out)["probabilities"]["p"] == [0.1] * 7
 
 
-def test_help_has_examples(capsys):
-    from fault_tolerance.cli import main
-
-    with pytest.raises(SystemExit):
-        main(["analyze", "--help"])
-    out = capsys.readouterr().out
-    assert "--failure-mode {locked,free,both}" in out and "--rho-min" in out
+def test_help_has_examples(run_cli):
+    code, out, _ = run_cli("analyze", "--help")
+    assert code == 0 and "--failure-mode {locked,free,both}" in out and "--rho-min" in out
     assert "analyze panda --failure-mode both" in out
 
 

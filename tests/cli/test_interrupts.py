@@ -23,6 +23,7 @@ from tests.helpers import ROOT
 
 
 def start(*argv: str) -> subprocess.Popen:
+    """The command as a process of its own group (the point of these tests: real signals)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.Popen([sys.executable, "-m", "fault_tolerance", *argv],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
@@ -190,12 +191,11 @@ def test_ctrl_c_exits_130_with_one_line():
     assert err.decode().strip() == "error: interrupted" and out == b""
 
 
-def test_an_interrupt_in_a_finalizer_still_stops_the_command(monkeypatch, capsys):
+def test_an_interrupt_in_a_finalizer_still_stops_the_command(monkeypatch, run_cli):
     """A Ctrl-C whose handler runs inside a __del__, where Python drops exceptions
     ("Exception ignored in ..."), still stops the command: exit 130, one line, no traceback
     (seen in CI: the SIGINT landed in numpy's NpzFile.__del__ and search --starts 1e9 ran on)."""
     import fault_tolerance.cli.robots as robots_cli
-    from fault_tolerance.cli import main
 
     class Finalized:
         def __del__(self):
@@ -212,9 +212,9 @@ def test_an_interrupt_in_a_finalizer_still_stops_the_command(monkeypatch, capsys
         return 0
 
     monkeypatch.setattr(robots_cli, "run", run)
-    assert main(["robots"]) == 130
-    assert not ran
-    assert capsys.readouterr().err.strip() == "error: interrupted"
+    code, _, err = run_cli("robots")
+    assert code == 130 and not ran
+    assert err.strip() == "error: interrupted"
     # outside a command the previous hook is back (an unrelated finalizer error is reported)
     assert sys.unraisablehook is not None and "keep_interrupts" not in repr(sys.unraisablehook)
 
@@ -225,6 +225,6 @@ def test_an_interrupt_in_a_finalizer_still_stops_the_command(monkeypatch, capsys
         return 0
 
     monkeypatch.setattr(robots_cli, "run", quick)
-    assert main(["robots"]) == 130
-    assert capsys.readouterr().err.strip() == "error: interrupted"
+    code, _, err = run_cli("robots")
+    assert code == 130 and err.strip() == "error: interrupted"
     time.sleep(0.2)  # past REDELIVER_AFTER: a stray interrupt would be raised here

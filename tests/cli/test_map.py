@@ -79,12 +79,9 @@ def test_constant_jacobian_source_is_refused(run_cli):
     assert code == 2 and "constant Jacobian" in err
 
 
-def test_help_text_lists_examples(capsys):
-    from fault_tolerance.cli import build_parser
-
-    with pytest.raises(SystemExit):
-        build_parser().parse_args(["map", "--help"])
-    text = capsys.readouterr().out
+def test_help_text_lists_examples(run_cli):
+    code, text, _ = run_cli("map", "--help")
+    assert code == 0
     assert "examples:" in text and "fault-tolerance map panda" in text
     assert "dask scheduler" in text and "--scheduler" in text
 
@@ -130,16 +127,13 @@ def test_samples_accepts_scientific_notation(run_cli):
     assert code == 2 and "expected a whole number" in err
 
 
-def test_help_examples_name_sources_that_exist(run_cli, capsys):
+def test_help_examples_name_sources_that_exist(run_cli):
     # Before: 'map planar4r.csv --task planar' (help) and 'map tests/data/planar4r.csv'
     # (docs/map.md) named files a user does not have; the built-in is 'planar4r'.
     import re
 
-    from fault_tolerance.cli import main
-
-    with pytest.raises(SystemExit):
-        main(["map", "--help"])
-    out = capsys.readouterr().out
+    code, out, _ = run_cli("map", "--help")
+    assert code == 0
     doc = (ROOT / "docs" / "map.md").read_text()
     for text in (out, doc):
         sources = re.findall(r"fault-tolerance map (\S+)", text)

@@ -239,6 +239,7 @@ def test_overwriting_through_a_symlink_keeps_the_link(run_cli, tmp_path):
 
 @pytest.mark.slow
 def test_stdout_on_a_full_device():
+    # a subprocess: the point is a real stdout descriptor on /dev/full
     with open("/dev/full", "w") as full:
         res = subprocess.run([*CLI, "analyze", "table2-7r", "--json"], stdout=full,
                              stderr=subprocess.PIPE, text=True, timeout=180,
@@ -250,6 +251,7 @@ def test_stdout_on_a_full_device():
 
 @pytest.mark.slow
 def test_real_closed_stdout_and_full_device_keep_the_files(tmp_path):
+    # a subprocess: the point is the real descriptors (fd 1 closed, /dev/full)
     # the real descriptors: fd 1 closed (`>&-`), and stdout on /dev/full after the plot
     plot = tmp_path / "a.png"
     plot.write_text("old")
@@ -270,6 +272,7 @@ def test_real_closed_stdout_and_full_device_keep_the_files(tmp_path):
 
 @pytest.mark.slow
 def test_stdout_on_a_closed_pipe(tmp_path):
+    # a subprocess: the point is a real pipe whose reader goes away
     # The pipe holds 4 KiB (F_SETPIPE_SZ, set before the child starts) and the report is
     # 10 KiB, so the child cannot finish writing before this end is closed: with the default
     # 64 KiB pipe a short report fitted whole and the child sometimes exited 0 (a race).

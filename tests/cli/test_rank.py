@@ -12,13 +12,9 @@ from fault_tolerance.errors import ProblemTooLarge
 from fault_tolerance.ranking import rank
 
 
-def test_help_has_examples(capsys):
-    from fault_tolerance.cli import main
-
-    with pytest.raises(SystemExit):
-        main(["rank", "--help"])
-    out = capsys.readouterr().out
-    assert "examples:" in out and "--orders all" in out
+def test_help_has_examples(run_cli):
+    code, out, _ = run_cli("rank", "--help")
+    assert code == 0 and "examples:" in out and "--orders all" in out
 
 
 @pytest.mark.slow

@@ -4,16 +4,9 @@ from __future__ import annotations
 
 import itertools
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-from tests.helpers import ROOT
-
-EXE = Path(sys.executable).with_name("fault-tolerance")
 
 
 def test_json_output_is_one_object_with_the_contract_fields(run_cli):
@@ -106,12 +99,10 @@ def test_constant_jacobian_source_is_an_error(run_cli):
     assert code == 2 and "constant Jacobian" in err
 
 
-@pytest.mark.slow
-def test_help_has_examples():
-    res = subprocess.run([str(EXE), "search", "--help"], capture_output=True, text=True,
-                         cwd=ROOT, check=False)
-    assert res.returncode == 0
-    assert "examples:" in res.stdout and "fault-tolerance search panda" in res.stdout
+def test_help_has_examples(run_cli):
+    code, out, _ = run_cli("search", "--help")
+    assert code == 0
+    assert "examples:" in out and "fault-tolerance search panda" in out
 
 
 def test_json_reports_dexterity_floor_and_robustness(run_cli):

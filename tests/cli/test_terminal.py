@@ -13,14 +13,13 @@ from tests.cli.robot_files import ARM7, chain_urdf
 from tests.helpers import run_process, write
 
 
-def run_ascii(monkeypatch, *argv: str) -> str:
-    """Run the CLI in-process with stdout an ASCII text stream; returns what it wrote."""
-    from fault_tolerance.cli import main
-
+def run_ascii(run_cli, monkeypatch, *argv: str) -> str:
+    """Run the CLI (``run_cli``) with stdout an ASCII text stream; returns what it wrote."""
     raw = io.BytesIO()
     out = io.TextIOWrapper(raw, encoding="ascii", write_through=True)
     monkeypatch.setattr(sys, "stdout", out)
-    assert main(list(argv)) == 0
+    code, _, err = run_cli(*argv)
+    assert code == 0, err
     out.flush()
     return raw.getvalue().decode("ascii")
 
@@ -42,8 +41,8 @@ def table_blocks(text: str) -> list[list[str]]:
     ("analyze", "table2-7r", "--failures", "2"),
     ("rank", "table2-7r", "--orders", "12", "--samples", "16", "--top", "3"),
 ])
-def test_ascii_tables_are_aligned_and_spelled_out(monkeypatch, capsys, argv):
-    text = run_ascii(monkeypatch, *argv)
+def test_ascii_tables_are_aligned_and_spelled_out(run_cli, monkeypatch, argv):
+    text = run_ascii(run_cli, monkeypatch, *argv)
     assert "?" not in text  # every character the output uses has an ASCII spelling
     blocks = table_blocks(text)
     assert blocks
@@ -96,6 +95,7 @@ def test_progress_bar_shows_the_name_literally(run_cli):
                                  {"PYTHONIOENCODING": "latin-1"},
                                  {"LANG": "C", "LC_ALL": "C", "PYTHONUTF8": "0"}])
 def test_non_utf8_stdout_degrades_to_ascii(env):
+    # a subprocess: the interpreter reads PYTHONIOENCODING and the locale when it starts
     res = run_process("analyze", "table4-8r", "--failures", "2", env=env)
     assert res.returncode == 0, res.stderr
     assert b"UnicodeEncodeError" not in res.stderr and res.stderr == b""

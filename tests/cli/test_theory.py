@@ -11,16 +11,13 @@ import pytest
 import fault_tolerance as ft
 
 
-def _cli(capsys, *argv):
-    from fault_tolerance.cli import main
-
-    code = main(["theory", *map(str, argv)])
-    out = capsys.readouterr()
-    return code, out.out, out.err
+def _cli(run_cli, *argv):
+    """``fault-tolerance theory ARGV`` (numbers and paths as they are typed)."""
+    return run_cli("theory", *map(str, argv))
 
 
-def test_cli_theory_json(capsys):
-    code, out, err = _cli(capsys, 16, "--failures", 3, "--json")
+def test_cli_theory_json(run_cli):
+    code, out, err = _cli(run_cli, 16, "--failures", 3, "--json")
     assert code == 0
     d = json.loads(out)
     assert d["schema"] == "fault-tolerance/theory/1" and d["version"] == ft.__version__
@@ -35,18 +32,18 @@ def test_cli_theory_json(capsys):
     assert levels[1]["speed_bound"] == pytest.approx(levels[1]["bound"] ** (1 / 6))
 
 
-def test_cli_theory_text(capsys):
-    code, out, _ = _cli(capsys, 6, "--task-dim", 3, "--failures", 2)
+def test_cli_theory_text(run_cli):
+    code, out, _ = _cli(run_cli, 6, "--task-dim", 3, "--failures", 2)
     assert code == 0
     assert "f = 2: bound (9) 0.447214, equal fault tolerance possible" in out
     assert "icosahedron" in out
-    code, out, _ = _cli(capsys, 6, "--task", "planar", "--failures", 2)
+    code, out, _ = _cli(run_cli, 6, "--task", "planar", "--failures", 2)
     assert "equal fault tolerance impossible" in out
-    code, out, _ = _cli(capsys, 8, "--failures", 2)
+    code, out, _ = _cli(run_cli, 8, "--failures", 2)
     assert "24 - 2r" in out and "17 - 2r" in out and "20 (the paper's count" in out
     assert "13 effective" in out and "Theorem 2" in out and "bound 89.09 %" in out
     assert "proven optimum 0.095671" in out and "(at the optimum 67.63 %)" in out
-    code, out, _ = _cli(capsys, 4, "--task", "planar-position", "--failures", 2)
+    code, out, _ = _cli(run_cli, 4, "--task", "planar-position", "--failures", 2)
     assert "proven optimum 0.353553" in out
 
 
@@ -56,29 +53,29 @@ def test_cli_theory_text(capsys):
      ((8, "--task", "planar", "--task-dim", 6), "--task planar"), (("x",), "whole number"),
      ((7, "--failures", "1.5"), "whole number")],
 )
-def test_cli_theory_bad_input(capsys, argv, word):
-    code, out, err = _cli(capsys, *argv)
+def test_cli_theory_bad_input(run_cli, argv, word):
+    code, out, err = _cli(run_cli, *argv)
     assert code == 2 and out == ""
     assert err.startswith("error:") and word in err and "Traceback" not in err
 
 
-def test_cli_theory_plot(tmp_path, capsys):
+def test_cli_theory_plot(tmp_path, run_cli):
     out = tmp_path / "th.png"
-    code, stdout, err = _cli(capsys, 10, "--failures", 4, "--plot", out)
+    code, stdout, err = _cli(run_cli, 10, "--failures", 4, "--plot", out)
     assert code == 0 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "f = 4: bound (9) 0.069007" in stdout and f"wrote {out}" in err
-    code, stdout, err = _cli(capsys, 10, "--plot", tmp_path / "no" / "th.png")
+    code, stdout, err = _cli(run_cli, 10, "--plot", tmp_path / "no" / "th.png")
     assert code == 2 and stdout == "" and err.startswith("error:")
-    code, stdout, err = _cli(capsys, 10, "--plot", tmp_path / "th.txt")
+    code, stdout, err = _cli(run_cli, 10, "--plot", tmp_path / "th.txt")
     assert code == 2 and not (tmp_path / "th.txt").exists()
 
 
-def test_cli_theory_levels_follow_the_json_vocabulary(capsys):
-    code, out, _ = _cli(capsys, 8, "--failures", 2, "--json")
+def test_cli_theory_levels_follow_the_json_vocabulary(run_cli):
+    code, out, _ = _cli(run_cli, 8, "--failures", 2, "--json")
     levels = json.loads(out)["failures"]
     for lv in levels:
         assert {"f", "worst", "worst_joints", "bound", "gap", "verdict"} <= set(lv)
     assert levels[1]["gap"] == pytest.approx(1 / np.sqrt(28) - 2 * np.sin(np.pi / 8) / 8)
-    code, out, _ = _cli(capsys, 9, "--failures", 2, "--json")
+    code, out, _ = _cli(run_cli, 9, "--failures", 2, "--json")
     assert json.loads(out)["failures"][1]["worst"] is None  # no proven optimum: null
     assert json.loads(out)["failures"][1]["gap"] is None

@@ -15,13 +15,10 @@ from fault_tolerance.errors import did_you_mean
 from fault_tolerance.sampling.box import canonical_angles
 
 
-def test_version(capsys):
-    from fault_tolerance.cli import main
-
-    with pytest.raises(SystemExit) as e:
-        main(["--version"])
-    assert e.value.code == 0
-    assert capsys.readouterr().out == f"fault-tolerance {ft.__version__}\n"
+def test_version(run_cli):
+    code, out, err = run_cli("--version")
+    assert code == 0 and err == ""
+    assert out == f"fault-tolerance {ft.__version__}\n"
 
 
 @pytest.mark.parametrize("argv, hint", [

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
-from fault_tolerance.cli import main
 from fault_tolerance.core.analysis import subsets
 from fault_tolerance.design.null_space import (
     NullSpaceProblem,
@@ -94,19 +93,19 @@ def test_n10_r4_top_level_zero_is_diagnosed():
 
 
 @pytest.mark.slow
-def test_design_warns_about_a_zero_level(capsys):
-    code = main(["design", "--n", "10", "--failures", "4", "--starts", "2",
-                 "--synthesis-starts", "2", "--json"])
-    out = capsys.readouterr()
+def test_design_warns_about_a_zero_level(run_cli):
+    code, out, err = run_cli("design", "--n", "10", "--failures", "4", "--starts", "2",
+                             "--synthesis-starts", "2", "--json")
     assert code == 0
-    d = json.loads(out.out)
+    d = json.loads(out)
     assert d["failures"][3]["zero_subsets"] == 22 and d["failures"][3]["worst"] < 1e-12
     assert d["zero_level"]["raisable"] is False
-    assert "warning: f = 4: the designed worst rho is 0 (22 of 210" in out.err
+    assert "warning: f = 4: the designed worst rho is 0 (22 of 210" in err
     # a design without zero levels has no warning
-    assert main(["design", "--n", "8", "--failures", "2", "--synthesis-starts", "1", "--json"]) == 0
-    out = capsys.readouterr()
-    assert json.loads(out.out)["warnings"] == [] and "warning" not in out.err
+    code, out, err = run_cli("design", "--n", "8", "--failures", "2", "--synthesis-starts", "1",
+                             "--json")
+    assert code == 0
+    assert json.loads(out)["warnings"] == [] and "warning" not in err
 
 
 def test_a_zero_below_the_top_level():

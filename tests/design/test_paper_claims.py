@@ -8,7 +8,7 @@ import pytest
 
 import fault_tolerance as ft
 from fault_tolerance.design.null_space import equal_norm_frame, half_circle
-from tests.helpers import ROOT as REPO
+from tests.helpers import ROOT
 
 
 def projector_of(name: str) -> np.ndarray:
@@ -36,7 +36,7 @@ def test_printed_realizations_have_the_printed_null_spaces(table, equation, with
 def test_a_wrong_digit_would_be_seen(tmp_path):
     # Table II with one value changed in its third decimal (alpha_3 1.712 -> 1.717) moves the
     # null space beyond the tolerance: the check can fail.
-    text = (REPO / "fault_tolerance" / "robot" / "data" / "table2-7r.csv").read_text()
+    text = (ROOT / "fault_tolerance" / "robot" / "data" / "table2-7r.csv").read_text()
     assert "1.712,1.319" in text
     bad = tmp_path / "bad7r.csv"
     bad.write_text(text.replace("1.712,1.319", "1.717,1.319"))

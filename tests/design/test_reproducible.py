@@ -25,6 +25,7 @@ def test_first_call_in_a_fresh_process_equals_a_later_one():
     # and with more starts another null space (|P_N - P_N'| = 0.46 for n = 9, K = 3).
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
     env["OPENBLAS_NUM_THREADS"] = "2"  # threads available, as on a user's machine
+    # a subprocess: the point is a fresh interpreter (nothing imported before the design)
     out = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True,
                          text=True, timeout=120, check=True).stdout.split()
     assert out[0] == "True", f"the first design differs from the next by {out[1]}"

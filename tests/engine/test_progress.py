@@ -109,6 +109,7 @@ design_robot(8, 6, 2, starts=1, synthesis_starts=1, method="numerical", progress
 assert seen, "no progress reported"
 print(sorted(k for k in sys.modules if k == "rich" or k.startswith("rich.")))
 """
+    # a subprocess: the point is a fresh interpreter's sys.modules
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300)
     assert res.returncode == 0, res.stderr

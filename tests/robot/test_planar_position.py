@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
-from fault_tolerance.cli import main
 from fault_tolerance.core.theory import optimum
 from fault_tolerance.design.null_space import half_circle
 from fault_tolerance.errors import InputError
@@ -68,15 +67,15 @@ def test_planar_position_rejects_a_spatial_arm():
         ft.load("table2-7r", task="planar-position")
 
 
-def test_cli_planar_position(capsys):
-    assert main(["analyze", "planar4r", "--task", "planar-position", "--failures", "2"]) == 0
-    out = capsys.readouterr().out
+def test_cli_planar_position(run_cli):
+    code, out, _ = run_cli("analyze", "planar4r", "--task", "planar-position", "--failures", "2")
+    assert code == 0
     assert "worst ρ = 0.3536" in out and "worst ρ = 0.7071" in out
-    assert main(["analyze", "table2-7r", "--task", "planar-position"]) == 2
-    err = capsys.readouterr().err
+    code, _, err = run_cli("analyze", "table2-7r", "--task", "planar-position")
+    assert code == 2
     assert err.startswith("error:") and "planar arm" in err and "Traceback" not in err
-    assert main(["analyze", "planar4r", "--task", "position"]) == 2
-    assert "--task planar-position" in capsys.readouterr().err
+    code, _, err = run_cli("analyze", "planar4r", "--task", "position")
+    assert code == 2 and "--task planar-position" in err
 
 
 def test_planar_position_batch_jacobians_match_single():
@@ -88,10 +87,9 @@ def test_planar_position_batch_jacobians_match_single():
 
 
 @pytest.mark.slow
-def test_search_reaches_theorem_5_in_the_planar_position_task(capsys):
+def test_search_reaches_theorem_5_in_the_planar_position_task(run_cli):
     # from random starts only (not the nominal optimum): the optimum is (1/2) sin(pi/4)
-    code = main(["search", "planar4r", "--task", "planar-position", "--failures", "2",
-                 "--starts", "20", "--seed", "1", "--no-nominal", "--quiet"])
-    out = capsys.readouterr().out
+    code, out, _ = run_cli("search", "planar4r", "--task", "planar-position", "--failures", "2",
+                           "--starts", "20", "--seed", "1", "--no-nominal", "--quiet")
     assert code == 0
     assert "0.70711" in out and "0.35355" in out

@@ -171,6 +171,7 @@ def test_no_command_imports_scipy_stats():
         "    with contextlib.redirect_stdout(io.StringIO()):\n"
         "        assert main(argv) == 0, argv\n"
         "    assert 'scipy.stats' not in sys.modules, argv\n")
+    # a subprocess: the point is a fresh interpreter's sys.modules
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=300)
 
 

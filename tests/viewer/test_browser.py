@@ -28,10 +28,10 @@ import numpy as np
 import pytest
 
 import fault_tolerance as ft
-from tests.helpers import ROOT as REPO
+from tests.helpers import ROOT
 
-ARTIFACTS = REPO / "test-artifacts" / "viewer"
-DOC_IMAGES = REPO / "docs" / "images"
+ARTIFACTS = ROOT / "test-artifacts" / "viewer"
+DOC_IMAGES = ROOT / "docs" / "images"
 WIDTH, HEIGHT = 800, 600
 #: The wall-clock limit for one DevTools answer (s).
 SHOT_TIMEOUT = 120

@@ -12,7 +12,6 @@ import re
 import signal
 import socket
 import subprocess
-import sys
 import time
 import urllib.request
 from pathlib import Path
@@ -27,11 +26,9 @@ from fault_tolerance.robot.loaders.dh import format_dh_table
 from fault_tolerance.viewer import colors, geometry
 from fault_tolerance.viewer.export import recording_visualizer
 from fault_tolerance.viewer.marks import compute_marks, resolve_joints
-from tests.helpers import ROOT as REPO
+from tests.helpers import CLI, ROOT
 from tests.oracles import rx, rz, tr
 from tests.viewer.pages import object_colors, rgb_int, scene_commands
-
-CLI = [sys.executable, "-m", "fault_tolerance"]
 
 
 # ---------------------------------------------------------------- oracles and helpers
@@ -459,9 +456,10 @@ def test_cli_html_in_missing_directory(tmp_path, run_cli):
 @pytest.mark.slow
 def test_cli_serves_on_loopback_until_interrupted():
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # a subprocess: the point is a real server process stopped by SIGINT
     proc = subprocess.Popen(
         [*CLI, "view", "table4-8r", "--worst", "2", "--no-open", "--port", "0"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=REPO,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT,
     )
     try:
         url = proc.stdout.readline().strip()
