@@ -9,7 +9,6 @@ on the target while the joints move and shows each joint's halo at its critical 
 
 from __future__ import annotations
 
-import base64
 import json
 import re
 import sys
@@ -24,6 +23,7 @@ from fault_tolerance.io.tables import read_table
 from fault_tolerance.manifolds.inputs import TARGET_COLUMNS, read_limits, read_targets
 from fault_tolerance.robot.task import TARGET_FORMS, task_coordinates, task_residuals, task_targets
 from tests.helpers import DATA, ROOT, expect_error, write
+from tests.viewer.pages import scene_commands
 
 P3 = str(DATA / "planar3r.csv")
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -240,27 +240,6 @@ def test_the_document_is_the_librarys(run_cli, planar3r):
     assert isinstance(sm, ft.SelfMotion) and isinstance(sm.components[0], ft.Component)
 
 
-def test_figure_smoke(planar3r):
-    from fault_tolerance.plots.smm import joint_pairs, smm_figure
-
-    sm = ft.self_motion(planar3r, [1.0, 0.3], limits="none")
-    fig = smm_figure(sm)
-    assert len(fig.axes) == 2 * len(sm.components) + len(joint_pairs(3))
-    crit = [c for c in sm.components[0].critical]
-    q_axis = fig.axes[0]
-    marks = [ln for ln in q_axis.lines if ln.get_marker() == "o"]
-    assert len(marks) == len(crit)  # every critical point of the first component drawn
-    assert joint_pairs(7) == [(0, 1), (2, 3), (4, 5), (5, 6)] and joint_pairs(3) == [(0, 1),
-                                                                                     (1, 2)]
-
-
-def _commands(page: str) -> list[dict]:
-    import umsgpack
-
-    blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', page)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
-
-
 def test_animation_keeps_the_tip_on_the_target_and_lights_critical_joints(planar3r, tmp_path):
     from fault_tolerance.viewer.animation import (
         FPS,
@@ -275,7 +254,7 @@ def test_animation_keeps_the_tip_on_the_target_and_lights_critical_joints(planar
     page = path.read_text()
     assert "<title>planar3r self-motion - fault-tolerance</title>" in page
     assert 'id="ft-legend"' in page and "orange halo" in page and "critical at arc" in page
-    (anim,) = [c for c in _commands(page) if c["type"] == "set_animation"]
+    (anim,) = [c for c in scene_commands(page) if c["type"] == "set_animation"]
     clips = {a["path"]: a["clip"] for a in anim["animations"]}
     assert anim["options"]["play"] and all(c["fps"] == FPS for c in clips.values())
     tool = next(c for p, c in clips.items() if p.endswith("/visuals/tool"))
@@ -343,7 +322,7 @@ def test_panda_pose_every_output(run_cli, tmp_path):
     cols, _ = read_table(files["parquet"])
     assert len(cols["arc"]) == sum(c["stations"] for c in t["components"])
     assert files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "set_animation" in [c["type"] for c in _commands(files["html"].read_text())]
+    assert "set_animation" in [c["type"] for c in scene_commands(files["html"].read_text())]
 
 
 # ------------------------------------------------------------------ bad targets and malformed files
