@@ -71,7 +71,6 @@ import os as _os
 _os.chdir({cwd!r})
 del _os
 import sys as _sys
-from tests.helpers import ROOT
 if "matplotlib.pyplot" in _sys.modules:
     _sys.modules["matplotlib.pyplot"].close("all")
 del _sys
