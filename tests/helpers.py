@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 #: The repository's root (README.md, docs/, notebooks/, robots/, benchmarks/).
 ROOT = Path(__file__).resolve().parents[1]
 #: The test robots and files (tests/data/).
@@ -41,6 +43,15 @@ def write(tmp_path: Path, name: str, text: str | bytes, mode: str = "w") -> str:
     else:
         p.write_text(text)
     return str(p)
+
+
+def random_dh_table(rows: int, seed: int) -> str:
+    """A random DH table (alpha, a, theta, d) of ``rows`` revolute joints: alpha in
+    [-1.6, 1.6] rad, a and d in [0, 0.2] m, four decimals (a long arm for the size limits)."""
+    rng = np.random.default_rng(seed)
+    body = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
+                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(rows))
+    return "alpha,a,theta,d\n" + body
 
 
 def run_process(*argv: str, env: dict | None = None, **kw) -> subprocess.CompletedProcess:

@@ -20,6 +20,7 @@ from fault_tolerance.robot.gradients import (
     sigma_min_gradient,
 )
 from fault_tolerance.sampling import joint_box
+from tests.helpers import random_dh_table
 from tests.oracles import rho_by_deletion
 
 
@@ -196,11 +197,8 @@ def test_robust_worst_stops_at_the_deadline_after_one_chunk(tmp_path):
     # and that chunk is the first perturbations of the seed (the same minimum over them).
     from fault_tolerance.configsearch.screen import _chunk
 
-    rng = np.random.default_rng(0)
-    rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
-                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(100))
     path = tmp_path / "arm100.csv"
-    path.write_text("alpha,a,theta,d\n" + rows)
+    path.write_text(random_dh_table(100, seed=0))
     mech = ft.load(str(path))
     space = joint_box(mech)
     q = mech.q0

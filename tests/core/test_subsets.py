@@ -11,18 +11,15 @@ import pytest
 import fault_tolerance as ft
 from fault_tolerance.batch import kernel
 from fault_tolerance.core import validate
-from tests.helpers import expect_error
+from tests.helpers import expect_error, random_dh_table
 from tests.oracles import all_rho_by_deletion
 
 
 @pytest.fixture(scope="module")
 def arm100(tmp_path_factory):
     """A random 100-row DH table (the shape of test_time_limit_bounds_a_100_joint_search)."""
-    rng = np.random.default_rng(0)
-    rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
-                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(100))
     path = tmp_path_factory.mktemp("arm100") / "arm100.csv"
-    path.write_text("alpha,a,theta,d\n" + rows)
+    path.write_text(random_dh_table(100, seed=0))
     return str(path)
 
 

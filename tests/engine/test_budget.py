@@ -23,7 +23,7 @@ from fault_tolerance.errors import DesignError, ModelError, ProblemTooLarge
 from fault_tolerance.ranking import estimate as rank_estimate
 from fault_tolerance.ranking.candidates import MAX_CANDIDATES, check_candidate_count
 from fault_tolerance.robot.loaders.checks import MAX_JOINTS, check_joint_count
-from tests.helpers import expect_error, write
+from tests.helpers import expect_error, random_dh_table, write
 
 
 def one_line(err: str) -> str:
@@ -228,11 +228,8 @@ def test_a_time_limit_that_ends_before_the_first_chunk_is_an_error(run_cli):
 def test_search_time_limit_holds_for_a_long_arm(tmp_path):
     # Before: the first screening chunk (10,000 configurations of a 200-joint arm, 10 s)
     # ran whole, whatever the time limit.
-    rng = np.random.default_rng(1)
-    rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
-                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(150))
     path = tmp_path / "arm150.csv"
-    path.write_text("alpha,a,theta,d\n" + rows)
+    path.write_text(random_dh_table(150, seed=1))
     mech = ft.load(str(path))
     t0 = time.perf_counter()
     res = ft.search(mech, max_failures=1, time_limit=1.0)
@@ -255,10 +252,7 @@ def test_tradeoff_time_limit_is_for_the_whole_curve(run_cli):
 # ------------------------------------------------------------------ time limits on the command line
 @pytest.mark.slow
 def test_time_limit_bounds_a_100_joint_search(run_cli, tmp_path):
-    rng = np.random.default_rng(0)
-    rows = "".join(f"{rng.uniform(-1.6, 1.6):.4f},{rng.uniform(0, 0.2):.4f},0,"
-                   f"{rng.uniform(0, 0.2):.4f}\n" for _ in range(100))
-    path = write(tmp_path, "arm100.csv", "alpha,a,theta,d\n" + rows)
+    path = write(tmp_path, "arm100.csv", random_dh_table(100, seed=0))
     code, out, err = run_cli("search", path, "--time-limit", "1", "--quiet", "--json")
     assert code == 0, err
     d = json.loads(out)
