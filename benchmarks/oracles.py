@@ -7,7 +7,7 @@
   [|l1 - l2|, l1 + l2]); its components are the arcs of feasible phi (two when every phi is
   feasible), and the critical points have closed forms: rho_1 = 0 where the elbow, wrist
   and tip are collinear (q3 = 0 or pi), rho_2 = 0 where the base, wrist and tip are,
-  rho_3 = 0 where the base, elbow and tip are (tests/test_manifolds.py, bench_smm.py).
+  rho_3 = 0 where the base, elbow and tip are (tests/manifolds/test_manifolds.py, bench_smm.py).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ Two kernels compute the :class:`~fault_tolerance.batch.kernel.WorstCase` of a ba
 The compiled kernel decides only the members the numpy kernel decides in its plain path;
 the others (a row norm outside (TINY_ROW, HUGE_ROW), the rank test's band, singular
 members, sigma_min not certified after the last squaring) are handed to the numpy
-kernel, so both give the same contract and agree to rounding (tests/test_compiled.py:
+kernel, so both give the same contract and agree to rounding (tests/batch/test_compiled.py:
 rho to 1e-12, sigma_min and w to 1e-11 relative on 10^5 configurations).
 
 The switch: :func:`set_kernel` or the environment variable ``FAULT_TOLERANCE_KERNEL``

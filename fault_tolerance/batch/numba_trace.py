@@ -6,7 +6,7 @@ row (a curve, a seed) at a time, on the compiled residual of :mod:`.numba_task`:
 versions step many rows at once with thousands of small numpy calls per curve, these take
 every decision of a row in compiled code. The same algorithm, constant by constant (the
 constants are passed in from the numpy modules), so the curves agree with the numpy
-engine's to rounding (tests/test_manifolds_compiled.py).
+engine's to rounding (tests/manifolds/test_compiled.py).
 
 ``task`` bundles the residual's constants: (plan, tip rotation, task number, task rows);
 ``target`` a row's target: (position (3,), rotation (3, 3), planar angle).

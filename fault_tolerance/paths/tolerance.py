@@ -17,7 +17,7 @@ off the sampled components) the locked arm is followed further, one station at a
 until a lookup decides or the path ends. The continuation is thus computed once per node
 and reused by every node whose locked arm passes near it; the result equals the full
 continuation (:func:`~fault_tolerance.paths.events.follow_events`) except where two
-changes of T_i lie within one node spacing on a component (tests/test_paths.py compares
+changes of T_i lie within one node spacing on a component (tests/paths/test_paths.py compares
 both).
 """
 

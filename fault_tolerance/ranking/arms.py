@@ -9,7 +9,7 @@ those same placements for C arms and evaluates the chain that
 :func:`fault_tolerance.robot.chain.build_chain` reads from such a model (one constant SE(3)
 before each joint, the z axis, a constant SE(3) to the tip), for all C arms and B samples
 in one vectorized pass: no Pinocchio model is built per candidate, and no Python loop runs
-per candidate or per configuration. ``tests/test_rank.py`` checks the placements and the
+per candidate or per configuration. ``tests/ranking/test_rank.py`` checks the placements and the
 Jacobians against a freshly built ``pin.Model`` per arm (Pinocchio's
 ``computeFrameJacobian``) to 1e-12.
 """

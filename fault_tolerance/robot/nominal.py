@@ -23,7 +23,7 @@ ray ends, linearized projections (minimum-norm steps onto the linearized boundar
 the limits and nearer, after a cone search around each (rays in a narrowing cone about its
 direction, bisected: no gradient, so it also works where the two smallest singular values
 meet). Distances are Euclidean in joint space (radians, metres). It is a
-local method: ``tests/test_nominal.py`` checks that no regular configuration lies in the
+local method: ``tests/robot/test_nominal.py`` checks that no regular configuration lies in the
 ball of 0.9 times its distance (4,000 samples) for the xArm7 and the iiwa.
 """
 

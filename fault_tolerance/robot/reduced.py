@@ -6,7 +6,7 @@ joint i welded at v: :func:`locked_mechanism` builds it as its own
 other joints in their column order, the same tip frame and task), so that everything that
 works on a mechanism (Jacobians, tip kinematics, the task residual) works on the locked
 arm. Its Jacobian is the original one without column i, at configurations with q_i = v
-(tests/test_paths.py checks it); no geometry is reduced (kinematics only).
+(tests/paths/test_paths.py checks it); no geometry is reduced (kinematics only).
 """
 
 from __future__ import annotations

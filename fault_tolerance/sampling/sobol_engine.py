@@ -18,7 +18,7 @@ _sobol.pyx, 1.15-1.17), step by step:
   of the 1,024 low parts (built by doubling, the reflection g(2^c + j) = 2^c ^ g(2^c - 1 - j))
   and one XOR per point.
 
-tests/test_sampling.py checks it against scipy for several dimensions, seeds, starts and
+tests/sampling/test_sampling.py checks it against scipy for several dimensions, seeds, starts and
 counts. Dimensions above :data:`SHIPPED_DIMENSIONS` use scipy itself.
 """
 
