@@ -256,6 +256,9 @@ def _check_dh_out_dir(d: Path, others: dict[str, str | None]) -> None:
                          "not exist (only the last directory is created)")
     check_output_path(where / "rank01-cand0000.csv", (".csv",))
     for flag, path in others.items():
+        if path and same_file_key(Path(path)) == same_file_key(d):
+            raise InputError(f"{flag} and --dh-out-dir name the same path {str(d)!r}; give "
+                             "--dh-out-dir a directory of its own")
         if path and same_file_key(Path(path).parent) == same_file_key(d) \
                 and DH_TABLE.fullmatch(Path(path).name):
             raise InputError(f"{flag} {path!r} is in --dh-out-dir {str(d)!r} under a DH "

@@ -64,6 +64,7 @@ def test_rank_parquet(run_cli, tmp_path):
         (["--orders", "2", "--out", "r.txt"], "must end with"),
         (["--orders", "2", "--failures", "2"], "--failures must be <= n - m"),
         (["--orders", "2", "--dh-out-dir", "nope/deeper/"], "parent directory"),
+        (["--orders", "2", "--out", "r.csv", "--dh-out-dir", "r.csv"], "name the same path"),
         (["--orders", "2", "--view-index", "1"], "go together"),
         (["--orders", "2", "--view-index", "7", "--html", "v.html"], "candidate index"),
         (["--orders", "2", "--score", "speed"], "unknown measure"),
@@ -73,6 +74,7 @@ def test_rank_errors(run_cli, tmp_path, monkeypatch, argv, words):
     monkeypatch.chdir(tmp_path)
     code, out, err = run_cli("rank", "eq11-jacobian", "--samples", "4", *argv)
     assert code == 2 and err.startswith("error:") and words in err, err
+    assert out == "" and not list(tmp_path.iterdir())  # refused before any work or file
     assert "Traceback" not in err and out == ""
     assert not list(tmp_path.iterdir())  # no partial output
 
