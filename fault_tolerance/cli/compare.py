@@ -74,7 +74,7 @@ def print_comparison(cmp: Any) -> None:
                       f"{r.q05:.3g}", f"{r.median:.3g}", f"{100 * r.joint_fraction:.1f} %",
                       f"{r.best_post_failure:.3g}", f"{r.region_median:.3f}",
                       f"{100 * r.region_fraction:.0f} ± {100 * r.region_error:.0f} %",
-                      f"{r.region_volume:.3f}",
+                      f"{r.region_volume:.3f} ± {r.region_volume_error:.3f}",
                       f"{markup_safe(r.weak_joint)} ({100 * r.weak_share:.0f} %)",
                       markup_safe(", ".join(r.structural)) or "none")
     out.print(table)
@@ -82,7 +82,7 @@ def print_comparison(cmp: Any) -> None:
               "median: the best ρ₁ per reachable cell (tool orientation "
               f"{', '.join(f'{v:.3g}' for v in cmp.orientation)}), its median; region: the "
               f"fraction of reachable cells whose best configuration keeps ρ₁ ≥ {cmp.level:g}, "
-              "± the stated error; volume: those cells")
+              "± the stated error; volume: those cells, ± the same error")
     out.print(f"[bold]verdict:[/bold] {markup_safe(cmp.verdict())}")
 
 

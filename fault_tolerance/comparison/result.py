@@ -31,7 +31,8 @@ class RobotSummary:
         region_fraction: the per-point optimal map's fraction of reachable cells with best
             rho_1 >= the level; region_error: its stated error.
         reachable_cells: cells reachable with the orientation; region_volume: the volume
-            (m^3, cells x cell^3) whose best rho_1 clears the level.
+            (m^3, cells x cell^3) whose best rho_1 clears the level; region_volume_error: its
+            stated error (region_error x the reachable volume).
         region_median: the median best rho_1 over the reachable cells.
         best_cell: (3,) the centre of the cell with the best rho_1; best_value there.
         cell_values: the best rho_1 of every admissible cell, sorted (their CDF).
@@ -58,6 +59,7 @@ class RobotSummary:
     region_error: float
     reachable_cells: int
     region_volume: float
+    region_volume_error: float
     region_median: float
     best_cell: np.ndarray
     best_value: float
@@ -75,6 +77,7 @@ class RobotSummary:
             "structural_critical_joints": list(self.structural),
             "region_fraction": self.region_fraction, "region_error": self.region_error,
             "reachable_cells": self.reachable_cells, "region_volume": self.region_volume,
+            "region_volume_error": self.region_volume_error,
             "region_median": self.region_median, "best_cell": self.best_cell.tolist(),
             "best_value": self.best_value, "seconds": self.seconds,
         }
@@ -106,14 +109,37 @@ class Comparison:
         return max(self.robots, key=lambda r: (np.nan_to_num(r.region_volume, nan=-1.0),
                                                np.nan_to_num(r.joint_fraction, nan=-1.0)))
 
+    def runner_up(self) -> RobotSummary | None:
+        """The robot whose volume interval overlaps the best one's (None: it is separated).
+
+        Two volumes within their stated errors (:attr:`RobotSummary.region_volume_error`)
+        are not ordered by this cell size.
+        """
+        b = self.best()
+        close = [r for r in self.robots if r is not b and np.isfinite(r.region_volume)
+                 and r.region_volume + r.region_volume_error
+                 >= b.region_volume - b.region_volume_error]
+        return max(close, key=lambda r: r.region_volume) if close else None
+
     def verdict(self) -> str:
-        """One sentence: which robot keeps the most workspace, and where it is best."""
+        """One sentence: which robot keeps the most workspace, and where it is best.
+
+        When another robot's volume lies within the stated errors, the sentence says the
+        two are not separated at this cell size.
+        """
         b = self.best()
         where = ", ".join(f"{v:.2f}" for v in b.best_cell)
-        return (f"{b.name} keeps the largest volume with best ρ₁ ≥ {self.level:g} "
-                f"({b.region_volume:.3f} m³, {100 * b.region_fraction:.0f} % of its reachable "
-                f"cells, tool orientation {', '.join(f'{v:.3g}' for v in self.orientation)}); "
-                f"its best cell is at ({where}) m with ρ₁ = {b.best_value:.3f}")
+        text = (f"{b.name} keeps the largest volume with best ρ₁ ≥ {self.level:g} "
+                f"({b.region_volume:.3f} ± {b.region_volume_error:.3f} m³, "
+                f"{100 * b.region_fraction:.0f} % of its reachable cells, tool orientation "
+                f"{', '.join(f'{v:.3g}' for v in self.orientation)}); its best cell is at "
+                f"({where}) m with ρ₁ = {b.best_value:.3f}")
+        s = self.runner_up()
+        if s is not None:
+            text += (f"; but {s.name} ({s.region_volume:.3f} ± {s.region_volume_error:.3f} "
+                     f"m³) is within the stated errors: not separated at {self.cell:g} m "
+                     "cells (a smaller --cell narrows the errors)")
+        return text
 
     def to_document(self) -> dict:
         """The ``compare --json`` document (schema ``fault-tolerance/compare/1``)."""

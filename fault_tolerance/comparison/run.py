@@ -72,6 +72,7 @@ def summarize(name: str, samples: int, seed: int, level: float, cell: float,
         structural=res.critical_joints, cdf=lvl.cdf(), region_fraction=g.fraction,
         region_error=g.error, reachable_cells=int(g.reachable.sum()),
         region_volume=float(np.sum(np.nan_to_num(g.best, nan=-1.0) >= level)) * g.size ** 3,
+        region_volume_error=float(g.error) * int(g.reachable.sum()) * g.size ** 3,
         region_median=float(np.median(g.best[ok])) if ok.any() else float("nan"),
         best_cell=g.centres[top].copy(), best_value=float(g.best[top]) if ok.any() else
         float("nan"), cell_values=np.sort(g.best[ok]), seconds=time.perf_counter() - start)

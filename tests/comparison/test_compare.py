@@ -18,3 +18,38 @@ def test_pr2_left_arm_spelling_loads_the_arm():
 def test_compare_without_an_orientation_is_refused_before_any_work():
     with pytest.raises(ft.InputError, match="fixed tool orientation"):
         ft.compare(["panda", "xarm7"], orientation=None, samples=100)
+
+
+def _summary(name, volume, error):
+    import numpy as np
+
+    from fault_tolerance.comparison import RobotSummary
+
+    return RobotSummary(
+        name=name, robot=name, n=7, m=6, joint_names=tuple(f"j{i}" for i in range(7)),
+        bound=0.378, mean=0.04, q05=0.001, median=0.03, q95=0.1, joint_fraction=0.05,
+        best_post_failure=0.007, weak_joint="j3", weak_share=0.6, structural=(),
+        cdf=(np.zeros(2), np.zeros(2)), region_fraction=0.2, region_error=0.1,
+        reachable_cells=100, region_volume=volume, region_volume_error=error,
+        region_median=0.07, best_cell=np.zeros(3), best_value=0.2, cell_values=np.zeros(1),
+        seconds=1.0)
+
+
+@pytest.mark.parametrize("other, error, separated", [
+    (0.30, 0.05, True),    # 0.45 - 0.05 > 0.30 + 0.05
+    (0.38, 0.05, False),   # 0.40 <= 0.43: the intervals overlap
+    (0.41, 0.00, False),
+])
+def test_verdict_says_when_the_volumes_are_not_separated(other, error, separated):
+    from fault_tolerance.comparison import Comparison
+
+    cmp = Comparison(robots=(_summary("a", 0.45, 0.05), _summary("b", other, error)),
+                     samples=100, seed=0, level=0.1, cell=0.2, orientation=(3.14, 0.0, 0.0),
+                     cells={})
+    assert cmp.best().name == "a"
+    assert (cmp.runner_up() is None) is separated
+    text = cmp.verdict()
+    assert text.startswith("a keeps the largest volume") and "0.450 ± 0.050 m³" in text
+    assert ("not separated at 0.2 m cells" in text) is not separated
+    if not separated:
+        assert "b (" in text
