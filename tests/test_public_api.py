@@ -51,3 +51,20 @@ def test_no_public_name_is_a_subpackage_name():
 
     subpackages = {m.name for m in pkgutil.iter_modules(ft.__path__)}
     assert not subpackages & set(ft.__all__)
+
+
+def test_the_lazy_table_and_the_type_checking_imports_say_the_same():
+    # ft.__init__ lists each lazily imported name twice: in _LAZY (name -> module, for
+    # __getattr__) and as an import under TYPE_CHECKING (for type checkers); they must agree
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(ft))
+    block = next(node for node in tree.body if isinstance(node, ast.If)
+                 and getattr(node.test, "id", None) == "TYPE_CHECKING")
+    typed = {alias.name: stmt.module for stmt in block.body if isinstance(stmt, ast.ImportFrom)
+             for alias in stmt.names}
+    assert typed == ft._LAZY
+    eager = {name for name in ft.__all__ if name not in ft._LAZY}
+    assert all(name in vars(ft) for name in eager)  # the version and the errors
+    assert set(ft._LAZY) <= set(ft.__all__)
