@@ -29,7 +29,7 @@ import contextlib
 import os
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -110,12 +110,14 @@ def use_kernel(name: str) -> Iterator[None]:
         _STATE["kernel"] = before
 
 
-def compiled_for(batch: int, max_failures: int, m: int) -> bool:
+def compiled_for(batch: int, max_failures: int, m: int, exclude: Sequence[int] = ()) -> bool:
     """True when a batch of ``batch`` (m, n) Jacobians at K = ``max_failures`` runs compiled.
 
-    The compiled kernel takes K <= :data:`COMPILED_MAX_LEVEL` and m <= :data:`COMPILED_MAX_ROWS`.
+    The compiled kernel takes K <= :data:`COMPILED_MAX_LEVEL`, m <= :data:`COMPILED_MAX_ROWS`
+    and no excluded columns (joints that cannot fail: ``exclude``), which it has no way to
+    leave out of the failed sets.
     """
-    if max_failures > COMPILED_MAX_LEVEL or m > COMPILED_MAX_ROWS:
+    if max_failures > COMPILED_MAX_LEVEL or m > COMPILED_MAX_ROWS or len(exclude):
         return False
     name = kernel_setting()
     if name == "numpy":

@@ -158,5 +158,5 @@ def warm_worker(plan: ChunkPlan) -> None:
     if plan.robot is None:
         return
     mech = plan.robot.cached()
-    if compiled.compiled_for(plan.chunk_size, plan.max_failures, mech.m):
+    if compiled.compiled_for(plan.chunk_size, plan.max_failures, mech.m, plan.cannot_fail):
         compiled.prepare()

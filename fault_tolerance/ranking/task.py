@@ -93,8 +93,8 @@ class RankPlan:
                    samples=S, sample_block=B, candidate_block=int(candidate_block),
                    seed=int(seed), max_failures=int(max_failures), token=uuid.uuid4().hex,
                    cannot_fail=tuple(int(i) for i in cannot_fail),
-                   compiled=not cannot_fail and compiled.compiled_for(
-                       C * S, int(max_failures), jacobian.shape[0]))
+                   compiled=compiled.compiled_for(C * S, int(max_failures), jacobian.shape[0],
+                                                  tuple(cannot_fail)))
 
     @property
     def candidates(self) -> int:

@@ -97,8 +97,7 @@ def worst_case(
     method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
     if tip_positions and not mech.has_kinematics:
         raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
-    # the fused kernel has no excluded joints: those go through the numpy kernel
-    if method == "chain" and not exclude and compiled.compiled_for(arr.shape[0], K, mech.m):
+    if method == "chain" and compiled.compiled_for(arr.shape[0], K, mech.m, exclude):
         method, chunk = "fused", max(chunk, compiled.COMPILED_CHUNK)
     parts = [
         _chunk(mech, arr[i : i + chunk], method, K, singular_values, tip_positions, exclude)

@@ -118,6 +118,7 @@ def test_kernel_switch(monkeypatch):
     assert not compiled.compiled_for(10**9, 1, 6)
     monkeypatch.setenv(compiled.ENV, "numba")
     assert compiled.compiled_for(1, 1, 6)
+    assert not compiled.compiled_for(1, 1, 6, exclude=(2,))  # no way to leave joints out
     with compiled.use_kernel("numpy"):
         assert not compiled.compiled_for(10**9, 1, 6)
     assert compiled.kernel_setting() == "numba"
