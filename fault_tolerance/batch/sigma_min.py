@@ -13,6 +13,7 @@ import numpy as np
 
 from fault_tolerance.batch.factor import Factor, members
 from fault_tolerance.batch.scratch import scratch
+from fault_tolerance.core.invariant import present
 
 
 def _lower_inverse(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -142,9 +143,8 @@ def sigma_min(fac: Factor, A: np.ndarray) -> np.ndarray:
     ``A`` is the (m, n, B) stack of Jacobians, for the SVD of the few members whose X
     over- or underflows. Singular members get NaN here (the caller takes their SVD).
     """
-    if fac.lower is None:
-        raise ValueError("sigma_min needs the factor of factor(lower=True)")
-    return sigma_min_lower(fac.lower, fac.singular, A)
+    lower = present(fac.lower, "sigma_min is given the factor of factor(lower=True)")
+    return sigma_min_lower(lower, fac.singular, A)
 
 
 def sigma_min_lower(M: np.ndarray, sing: np.ndarray, A: np.ndarray) -> np.ndarray:
