@@ -376,7 +376,7 @@ def _stack(jacobians: np.ndarray, max_failures: int, singular_values: bool, thre
     if B:
         fused = _modules().fused
         with _threads(threads):
-            fused(J, _NO_PLAN, _NO_Q, _NO_Q, _NO_Q, np.arange(m, dtype=np.int64), np.ones(n), K,
+            fused(J, _NO_PLAN, _NO_Q, _NO_Q, np.arange(m, dtype=np.int64), np.ones(n), K,
                   bool(singular_values), *_subsets(n, K), _groups(B), *outs, _NO_TIPS,
                   _NO_POST if post is None else post)
     bad = np.flatnonzero(outs[-1])
@@ -384,17 +384,16 @@ def _stack(jacobians: np.ndarray, max_failures: int, singular_values: bool, thre
         np.moveaxis(J[idx], 0, -1), K, singular_values)), bad
 
 
-def worst_case_chain(plan: tuple, cos_sin: tuple[np.ndarray, np.ndarray], qs: np.ndarray,
-                     rows: np.ndarray, scale: np.ndarray, max_failures: int,
-                     singular_values: bool, tips: bool,
+def worst_case_chain(plan: tuple, qs: np.ndarray, rows: np.ndarray, scale: np.ndarray,
+                     max_failures: int, singular_values: bool, tips: bool,
                      redo: Callable[[np.ndarray], WorstCase],
                      threads: bool = True) -> tuple[WorstCase, np.ndarray | None]:
     """The fused kernel on a serial chain: configurations -> :class:`WorstCase` (and tips).
 
     Args:
         plan: :func:`fault_tolerance.robot.chain.plan_arrays` of the chain.
-        cos_sin: (cos q, sin q), each (n, B) (:func:`fault_tolerance.robot.chain.cos_sin`).
-        qs: (B, n) configurations, validated.
+        qs: (B, n) configurations, validated (cos q and sin q are computed on the kernel's
+            lanes from numpy's tan(q / 2), as :func:`fault_tolerance.robot.chain.cos_sin`).
         rows: task rows of [linear; angular] (int64).
         scale: (n,) column factors (1, or the length scale for prismatic joints).
         max_failures: K (<= :data:`COMPILED_MAX_LEVEL`).
@@ -409,11 +408,12 @@ def worst_case_chain(plan: tuple, cos_sin: tuple[np.ndarray, np.ndarray], qs: np
     outs = _outputs(B, n, K)
     P = np.empty((B, 3)) if tips else _NO_TIPS
     if B:
-        cs, sn = (_arg(a) for a in cos_sin)
+        qT = _arg(qs.T)
+        tq = np.tan(0.5 * qT)  # numpy's SIMD tan; cos, sin from it on the lanes
         plan = (*(_arg(a, a.dtype) for a in plan[:8]), int(plan[8]))
         fused = _modules().fused
         with _threads(threads):
-            fused(_NO_STACK, plan, cs, sn, _arg(qs.T), _arg(rows, np.int64), _arg(scale),
+            fused(_NO_STACK, plan, tq, qT, _arg(rows, np.int64), _arg(scale),
                   K, bool(singular_values), *_subsets(n, K), _groups(B), *outs, P, _NO_POST)
     return _finish(outs, n, len(rows), K, singular_values, redo), (P if tips else None)
 
@@ -422,7 +422,7 @@ def _warm(fused: Any) -> None:
     """Run the entry point once on a 2 x 3 stack and a toy chain (loads or compiles it)."""
     J = np.array([[[1.0, 0.0, 0.5], [0.0, 1.0, 0.25]]] * 2)
     outs = _outputs(2, 3, 1)
-    fused(J, _NO_PLAN, _NO_Q, _NO_Q, _NO_Q, np.arange(2, dtype=np.int64), np.ones(3), 1, True,
+    fused(J, _NO_PLAN, _NO_Q, _NO_Q, np.arange(2, dtype=np.int64), np.ones(3), 1, True,
           *_subsets(3, 1), 1, *outs, _NO_TIPS, np.empty((2, 3)))
     if len(fused.signatures) != 1:  # pragma: no cover - a second type would be compiled
         raise RuntimeError(f"the compiled kernel has {len(fused.signatures)} signatures")

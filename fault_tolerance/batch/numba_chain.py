@@ -61,12 +61,58 @@ def _turn(R, axis, c, s, T, nb):
 
 
 @njit(**_JIT)
-def chain_block(plan, cs, sn, qT, lo, nb, rows, scale, W, R, p, ax, org, T):
+def _cos_sin(tq, col, lo, nb, sign, cs):
+    """The lanes' (cos q, sign sin q) of joint ``col`` into cs, from t = tan(q / 2) (``tq``).
+
+    The arithmetic of :func:`fault_tolerance.robot.chain.cos_sin` (the same bits; ``sign``
+    is +-1, an exact factor).
+    """
+    tb = tq[col, lo:lo + nb]  # a C view: tq[col, lo + b] would be a gather (wraparound)
+    for b in range(nb):
+        t = tb[b]
+        t2 = t * t
+        u = 1.0 / (1.0 + t2)
+        cs[0, b] = (1.0 - t2) * u
+        cs[1, b] = (2.0 * t * u) * sign
+
+
+@njit(**_JIT)
+def _axis(R, kk, sign, axis, out, nb):
+    """The joint's world axis into out (3, L): sign R[:, kk] (kk >= 0), else R axis."""
+    if kk >= 0:
+        for i in range(3):
+            for b in range(nb):
+                out[i, b] = R[i, kk, b] * sign
+        return
+    a0, a1, a2 = axis[0], axis[1], axis[2]
+    for i in range(3):
+        for b in range(nb):
+            out[i, b] = (R[i, 0, b] * a0 + R[i, 1, b] * a1) + R[i, 2, b] * a2
+
+
+@njit(**_JIT)
+def _plane(R, u, v, cs, nb):
+    """R[:, u], R[:, v] <- the plane rotation of the two columns by (c, s) = ``cs``."""
+    for i in range(3):
+        for b in range(nb):
+            c = cs[0, b]
+            s = cs[1, b]
+            ru = R[i, u, b] * c
+            ru += R[i, v, b] * s
+            rv = R[i, v, b] * c
+            rv -= R[i, u, b] * s
+            R[i, v, b] = rv
+            R[i, u, b] = ru
+
+
+@njit(**_JIT)
+def chain_block(plan, tq, qT, lo, nb, rows, scale, W, R, p, ax, org, T, cs):
     """The Jacobians of configurations lo .. lo + nb - 1 into W (m, n, L); tip p (3, L).
 
-    ``plan`` is the tuple of :func:`fault_tolerance.robot.chain.plan_arrays`; ``cs``, ``sn``
-    (n, B) are cos q and sin q (:func:`fault_tolerance.robot.chain.cos_sin`), ``qT`` (n, B)
-    the joint values, ``scale`` (n,) the column factors.
+    ``plan`` is the tuple of :func:`fault_tolerance.robot.chain.plan_arrays`; ``tq`` (n, B)
+    is tan(q / 2) (cos q and sin q follow as in :func:`fault_tolerance.robot.chain.cos_sin`,
+    on the lanes), ``qT`` (n, B) the joint values, ``scale`` (n,) the column factors, ``cs``
+    (2, L) work space.
     """
     offsets, folds, has_fold, principal, signs, axes, revolute, columns, _ = plan
     k = columns.shape[0]
@@ -81,42 +127,31 @@ def chain_block(plan, cs, sn, qT, lo, nb, rows, scale, W, R, p, ax, org, T):
             _fold(R, folds[st], T, nb)
         col = columns[st]
         kk = principal[st]
-        for i in range(3):
-            for b in range(nb):
-                if kk >= 0:
-                    ax[st, i, b] = R[i, kk, b] * signs[st]
-                else:
-                    ax[st, i, b] = (R[i, 0, b] * axes[st, 0] + R[i, 1, b] * axes[st, 1]) \
-                        + R[i, 2, b] * axes[st, 2]
-                org[st, i, b] = p[i, b]
+        _axis(R, kk, signs[st], axes[st], ax[st], nb)
+        org[st, :, :nb] = p[:, :nb]
         if not revolute[st]:
+            qb = qT[col, lo:lo + nb]
             for i in range(3):
                 for b in range(nb):
-                    p[i, b] = p[i, b] + ax[st, i, b] * qT[col, lo + b]
+                    p[i, b] = p[i, b] + ax[st, i, b] * qb[b]
         elif kk >= 0:
-            u, v = (kk + 1) % 3, (kk + 2) % 3
-            for i in range(3):
-                for b in range(nb):
-                    c = cs[col, lo + b]
-                    s = sn[col, lo + b] if signs[st] > 0 else -sn[col, lo + b]
-                    ru = R[i, u, b] * c
-                    ru += R[i, v, b] * s
-                    rv = R[i, v, b] * c
-                    rv -= R[i, u, b] * s
-                    R[i, v, b] = rv
-                    R[i, u, b] = ru
+            _cos_sin(tq, col, lo, nb, signs[st], cs)
+            _plane(R, (kk + 1) % 3, (kk + 2) % 3, cs, nb)
         else:
-            _turn(R, axes[st], cs[col, lo:lo + nb], sn[col, lo:lo + nb], T, nb)
+            _cos_sin(tq, col, lo, nb, 1.0, cs)
+            _turn(R, axes[st], cs[0], cs[1], T, nb)
             R[:, :, :nb] = T[:, :, :nb]
     _offset(p, R, offsets[k], nb)
     _rows(revolute, columns, rows, scale, nb, p, ax, org, W)
+
 
 @njit(**_JIT)
 def _rows(revolute, columns, rows, scale, nb, p, ax, org, W):
     """The task rows of the Jacobians (local_world_aligned) into W (m, n, L).
 
     From the joints' world axes ``ax``, origins ``org`` and the tip ``p``; columns of
-    joints off the chain are 0.
+    joints off the chain are 0. Every case (prismatic, angular row, linear row) is a
+    branch-free loop over the lanes of its own.
     """
     k = columns.shape[0]
     m = rows.shape[0]
@@ -126,20 +161,14 @@ def _rows(revolute, columns, rows, scale, nb, p, ax, org, W):
         f = scale[col]
         for r in range(m):
             src = rows[r]
-            for b in range(nb):
-                a0, a1, a2 = ax[st, 0, b], ax[st, 1, b], ax[st, 2, b]
-                if not revolute[st]:
-                    v = ax[st, src, b] if src < 3 else 0.0
-                elif src >= 3:
-                    v = ax[st, src - 3, b]
-                else:
-                    l0 = p[0, b] - org[st, 0, b]
-                    l1 = p[1, b] - org[st, 1, b]
-                    l2 = p[2, b] - org[st, 2, b]
-                    if src == 0:
-                        v = a1 * l2 - a2 * l1
-                    elif src == 1:
-                        v = a2 * l0 - a0 * l2
-                    else:
-                        v = a0 * l1 - a1 * l0
-                W[r, col, b] = v * f
+            if not revolute[st] or src >= 3:
+                if revolute[st] or src < 3:
+                    a = src - 3 if revolute[st] else src
+                    for b in range(nb):
+                        W[r, col, b] = ax[st, a, b] * f
+                continue
+            u, v = (src + 1) % 3, (src + 2) % 3
+            for b in range(nb):  # (a x (p - o))_src = a_u l_v - a_v l_u
+                lu = p[u, b] - org[st, u, b]
+                lv = p[v, b] - org[st, v, b]
+                W[r, col, b] = (ax[st, u, b] * lv - ax[st, v, b] * lu) * f

@@ -26,7 +26,7 @@ from fault_tolerance.batch.numba_sigma import _JIT, LANES, sigma_block
 def deletion_work(m, n):
     """(U, T, q, W2, a2, flags, sigmas) of one thread group."""
     L = LANES
-    return (np.empty((n, m, L)), np.empty((m + 1, m, L)), np.empty((m + 1, L)),
+    return (np.empty((m, n, L)), np.empty((m + 1, m, L)), np.empty((m + 1, L)),
             np.zeros((m, m, L)), np.empty((m, L)), np.empty(L, np.bool_), np.empty(L))
 
 
@@ -39,7 +39,7 @@ def _delete_row(W, a, U, diag, i, nb, T, q, W2, a2):
             for b in range(nb):
                 T[k, j, b] = W[j, k, b] if j > k else (-a[k, b] if j == k else 0.0)
         for b in range(nb):
-            q[k, b] = U[i, k, b]
+            q[k, b] = U[k, i, b]
     for j in range(m):
         for b in range(nb):
             T[m, j, b] = 0.0
@@ -64,19 +64,18 @@ def _delete_row(W, a, U, diag, i, nb, T, q, W2, a2):
 
 
 @njit(**_JIT)
-def deletions_block(W, a, tau, diag, nb, lo, flag, post, dwork, swork, acc):
-    """post[lo + b, i] = sigma_min(J_-i) of the block's members; undecided ones flagged."""
+def deletions_block(W, a, tau, diag, nb, flag, post, dwork, swork, acc):
+    """post[b, i] = sigma_min(J_-i) of the block's members (views); undecided ones flagged."""
     U, T, q, W2, a2, fl, sig = dwork
     X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = swork
-    n = U.shape[0]
+    n = U.shape[1]
     basis(W, nb, tau, U, 0, acc)
     for i in range(n):
         _delete_row(W, a, U, diag, i, nb, T, q, W2, a2)
         for b in range(nb):
-            fl[b] = flag[lo + b]
-        sigma_block(W2, a2, nb, fl, 0, sig, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb,
-                    acc)
+            fl[b] = flag[b]
+        sigma_block(W2, a2, nb, fl, sig, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb)
         for b in range(nb):
-            post[lo + b, i] = sig[b]
+            post[b, i] = sig[b]
             if fl[b]:
-                flag[lo + b] = True
+                flag[b] = True

@@ -17,7 +17,7 @@ from fault_tolerance.batch.numba_kernel import _JIT, LANES, _work, kernel_block,
 
 
 @njit(**_JIT)
-def _group(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
+def _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
            sigma, w, flag, tips, post):
     """Blocks g * per .. (g + 1) * per - 1 (one thread's share), from J or from the chain."""
     n = J.shape[2] if J.shape[0] else plan[8]
@@ -33,34 +33,36 @@ def _group(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, w
     p = np.empty((3, LANES))
     ax = np.empty((max(k, 1), 3, LANES))
     org = np.empty((max(k, 1), 3, LANES))
+    cs = np.empty((2, LANES))
     for blk in range(g * per, min(blocks, (g + 1) * per)):
         lo = blk * LANES
         nb = min(LANES, B - lo)
         if J.shape[0]:
             stack_block(J, lo, nb, W)
         else:
-            chain_block(plan, cs, sn, qT, lo, nb, rows, scale, W, R, p, ax, org, T)
+            chain_block(plan, tq, qT, lo, nb, rows, scale, W, R, p, ax, org, T, cs)
             if tips.shape[0]:
+                tb = tips[lo:lo + nb]
                 for i in range(3):
                     for b in range(nb):
-                        tips[lo + b, i] = p[i, b]
+                        tb[b, i] = p[i, b]
         kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, w, flag,
                      post, dwork)
 
 
 @njit(parallel=True, **_JIT)
-def fused(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, groups, worst, which, rho1,
+def fused(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, groups, worst, which, rho1,
           sigma, w, flag, tips, post):
     """The kernel on B members (the rows of the outputs), threaded over ``groups``.
 
     The Jacobians are J (B, m, n) when it has members, else the chain's (``plan`` of
-    :func:`fault_tolerance.robot.chain.plan_arrays`; ``cs``, ``sn``, ``qT`` (n, B) cos q,
-    sin q, q; ``rows`` the task rows, ``scale`` the column factors). ``tips`` (B, 3)
+    :func:`fault_tolerance.robot.chain.plan_arrays`; ``tq``, ``qT`` (n, B) tan(q / 2) and
+    q; ``rows`` the task rows, ``scale`` the column factors). ``tips`` (B, 3)
     receives the tip positions when it has rows, ``post`` (B, n) sigma_min(J_-i) of every
     deleted column when it has rows.
     """
     B = worst.shape[0]
     per = ((B + LANES - 1) // LANES + groups - 1) // groups
     for g in prange(groups):
-        _group(J, plan, cs, sn, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
+        _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
                sigma, w, flag, tips, post)

@@ -30,10 +30,12 @@ _TINY = float(np.finfo(float).tiny)
 
 @njit(**_JIT)
 def _clip_rho(v: float) -> float:
-    """Rho of a minor: :func:`fault_tolerance.core.numerics.rho_from_minors` of one value."""
-    if v < MINOR_EPS:
-        return 0.0
-    return np.sqrt(min(v, 1.0))
+    """Rho of a minor: :func:`fault_tolerance.core.numerics.rho_from_minors` of one value.
+
+    A select, not a branch (the loops over the lanes that call it vectorize).
+    """
+    root = np.sqrt(min(v, 1.0))
+    return 0.0 if v < MINOR_EPS else root
 
 
 @njit(**_JIT)
@@ -83,7 +85,7 @@ def _householder(W, nb, nr, piv, tau, a, acc):
 
 
 @njit(**_JIT)
-def _rank_and_w(nb, nr, piv, plain, rtol, flag, w_out, lo):
+def _rank_and_w(nb, nr, piv, plain, rtol, flag, w_out):
     """The pivots' rank decision (members not surely regular are flagged) and w = prod(pivots)."""
     m = nr.shape[0]
     limit = rtol * float(m) ** (m / 2.0)
@@ -96,30 +98,45 @@ def _rank_and_w(nb, nr, piv, plain, rtol, flag, w_out, lo):
             least = min(least, d)
             prod *= d
             w *= nr[k, b] * d
-        w_out[lo + b] = w
+        w_out[b] = w
         if not plain[b] or least <= rtol or not prod > limit:
-            flag[lo + b] = True
+            flag[b] = True
 
 
 @njit(**_JIT)
-def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, lo):
-    """The rho of every single failure, and the worst rho and its subset for f = 1..K <= 3."""
-    n, r, _ = N.shape
+def _singles(N, nb, diag, rr, best, at, worst, which, rho1):
+    """The rho of every single failure (diag = |N_i|^2) and the worst of them (f = 1).
+
+    Every loop over the lanes is branch-free (a select), so it vectorizes.
+    """
+    r, n, _ = N.shape
+    for b in range(nb):
+        best[b] = np.inf
+        at[b] = 0
     for i in range(n):
         for b in range(nb):
             diag[i, b] = 0.0
         for c in range(r):
             for b in range(nb):
-                diag[i, b] += N[i, c, b] * N[i, c, b]
-    for b in range(nb):
-        best, at = np.inf, 0
-        for i in range(n):
+                diag[i, b] += N[c, i, b] * N[c, i, b]
+        for b in range(nb):
             v = _clip_rho(diag[i, b])
-            rho1[lo + b, i] = v
-            if v < best:
-                best, at = v, i
-        worst[lo + b, 0] = best
-        which[lo + b, 0] = at
+            rr[i, b] = v
+            less = v < best[b]
+            best[b] = v if less else best[b]
+            at[b] = i if less else at[b]
+    for b in range(nb):
+        worst[b, 0] = best[b]
+        which[b, 0] = at[b]
+        for i in range(n):
+            rho1[b, i] = rr[i, b]
+
+
+@njit(**_JIT)
+def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, rr, best, at):
+    """The rho of every single failure, and the worst rho and its subset for f = 1..K <= 3."""
+    r, n, _ = N.shape
+    _singles(N, nb, diag, rr, best, at, worst, which, rho1)
     if K < 2:
         return
     for i in range(n):
@@ -129,14 +146,14 @@ def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, lo):
                 P[i, j, b] = 0.0
             for c in range(r):
                 for b in range(nb):
-                    P[i, j, b] += N[i, c, b] * N[j, c, b]
+                    P[i, j, b] += N[c, i, b] * N[c, j, b]
             for b in range(nb):
                 P[j, i, b] = P[i, j, b]
     for f in range(2, K + 1):
         if f > r:
             for b in range(nb):
-                worst[lo + b, f - 1] = 0.0
-                which[lo + b, f - 1] = 0
+                worst[b, f - 1] = 0.0
+                which[b, f - 1] = 0
             continue
         for b in range(nb):
             best, at = np.inf, 0
@@ -155,8 +172,8 @@ def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, lo):
                                   + y * (x * z - eb * y))
                     if v < best:
                         best, at = v, s
-            worst[lo + b, f - 1] = best
-            which[lo + b, f - 1] = at
+            worst[b, f - 1] = best
+            which[b, f - 1] = at
 
 
 @njit(**_JIT)
@@ -169,12 +186,12 @@ def _work(m, n, K):
     L = LANES
     f64 = np.float64
     return (np.empty((m, L)), np.empty((m, L)), np.empty((m, L)), np.empty((m, L)),
-            np.empty(L), np.empty((n, max(n - m, 1), L)), np.empty((n, L)),
+            np.empty(L), np.empty((max(n - m, 1), n, L)), np.empty((n, L)),
             np.empty((n, n, L)) if K >= 2 else np.empty((1, 1, L)),
             np.zeros((MS, MS, L), f64), np.zeros((MS, MS, L)), np.zeros((MS, MS, L)),
             np.zeros((MS, MS, L)), np.empty(L), np.empty(L), np.empty(L, np.bool_),
             np.zeros((MS, L)), np.zeros((MS, L)), np.empty(L, np.int64), np.empty((6, L)),
-            np.empty(L, np.int64))
+            np.empty(L, np.int64), np.empty((n, L)), np.empty(L), np.empty(L, np.int64))
 
 
 @njit(**_JIT)
@@ -185,17 +202,20 @@ def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, 
     ``post`` (B, n) with rows: also sigma_min(J_-i) of every deleted column
     (:mod:`.numba_deletion`, with the work ``dwork``).
     """
-    nr, piv, tau, a, acc, N, diag, P, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = work
+    nr, piv, tau, a, acc, N, diag, P, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = work[:20]
+    rr, best, at = work[20:]
     m = W.shape[0]
+    hi = lo + nb  # the block's rows of the outputs, as views: no index arithmetic in loops
+    fl, wb = flag[lo:hi], w[lo:hi]
     plain = _householder(W, nb, nr, piv, tau, a, acc)
-    _rank_and_w(nb, nr, piv, plain, RANK_RTOL, flag, w, lo)
+    _rank_and_w(nb, nr, piv, plain, RANK_RTOL, fl, wb)
     basis(W, nb, tau, N, m, acc)
-    _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, lo)
+    _levels(N, nb, K, sub2, sub3, diag, P, worst[lo:hi], which[lo:hi], rho1[lo:hi], rr, best,
+            at)
     if sv:
-        sigma_block(W, a, nb, flag, lo, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, tw,
-                    kb, acc)
+        sigma_block(W, a, nb, fl, sigma[lo:hi], X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb)
     if post.shape[0]:
-        deletions_block(W, a, tau, diag, nb, lo, flag, post, dwork,
+        deletions_block(W, a, tau, diag, nb, fl, post[lo:hi], dwork,
                         (X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb), acc)
 
 
@@ -203,7 +223,8 @@ def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, 
 def stack_block(J, lo, nb, W):
     """Members lo .. lo + nb - 1 of a (B, m, n) stack into the work array W (m, n, L)."""
     _, m, n = J.shape
+    Jb = J[lo:lo + nb]
     for b in range(nb):
         for i in range(m):
             for j in range(n):
-                W[i, j, b] = J[lo + b, i, j]
+                W[i, j, b] = Jb[b, i, j]

@@ -32,15 +32,17 @@ def reflect(W, k, X, nb, tau, acc):
 
 @njit(**_JIT)
 def basis(W, nb, tau, E, start, acc):
-    """E = H_0 ... H_{m-1} [e_start, e_start+1, ...] (n, c, L): columns of the orthogonal factor.
+    """E = H_0 ... H_{m-1} [e_start, e_start+1, ...] (c, n, L): columns of the orthogonal factor.
+
+    Column c is E[c] (n, L), C-contiguous (a strided view would make every load a gather).
 
     ``start = m`` gives the null-space basis N (as the numpy kernel), ``start = 0`` U.
     """
     m, n, _ = W.shape
-    for j in range(n):
-        for c in range(E.shape[1]):
+    for c in range(E.shape[0]):
+        for j in range(n):
             for b in range(nb):
-                E[j, c, b] = 1.0 if j == start + c else 0.0
+                E[c, j, b] = 1.0 if j == start + c else 0.0
     for k in range(m - 1, -1, -1):
-        for c in range(E.shape[1]):
-            reflect(W, k, E[:, c], nb, tau, acc)
+        for c in range(E.shape[0]):
+            reflect(W, k, E[c], nb, tau, acc)

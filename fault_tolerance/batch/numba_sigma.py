@@ -25,7 +25,7 @@ from numba import njit
 from fault_tolerance.batch.sigma_min import CERTIFY, SQUARINGS
 
 #: Configurations per block (the innermost axis of every work array).
-LANES = 64
+LANES = 256
 #: Largest task dimension m of the compiled kernel (the padded size of its m x m matrices).
 MS = 6
 _TINY = float(np.finfo(float).tiny)
@@ -36,40 +36,63 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
 @njit(**_JIT)
-def _inverse(W, a, m, nb, flag, lo, X, tr, acc):
-    """X = M^-1 (lower triangular, zero-padded) and tr = ||X||_F^2, M = R^T of the factor.
+def _lower(W, a, m, nb, flag, M):
+    """M (MS, MS, L) = R^T of the factor (W below the diagonal, -a on it), padded with I.
 
-    :func:`fault_tolerance.batch.sigma_min._lower_inverse`; flagged members get M = I.
+    Flagged members get M = I. Only the lower triangle is written (and read).
     """
-    for b in range(nb):
-        tr[b] = 0.0
-    for i in range(m):
-        for b in range(nb):
-            X[i, i, b] = 1.0 / (1.0 if flag[lo + b] else -a[i, b])
-        for j in range(i):
-            for b in range(nb):
-                acc[b] = 0.0
-            for k in range(i):
+    for i in range(MS):
+        for k in range(i):
+            if i < m:
                 for b in range(nb):
-                    acc[b] += (0.0 if flag[lo + b] else W[i, k, b]) * X[k, j, b]
+                    M[i, k, b] = 0.0 if flag[b] else W[i, k, b]
+            else:
+                M[i, k, :nb] = 0.0
+        if i < m:
             for b in range(nb):
-                X[i, j, b] = -acc[b] * X[i, i, b]
-        for b in range(nb):
-            acc[b] = 0.0
-        for j in range(i + 1):
-            for b in range(nb):
-                acc[b] += X[i, j, b] * X[i, j, b]
-        for b in range(nb):
-            tr[b] += acc[b]
+                M[i, i, b] = 1.0 if flag[b] else -a[i, b]
+        else:
+            M[i, i, :nb] = 1.0
 
 
 @njit(**_JIT)
-def _unit_gram(X, m, nb, flag, lo, A0, tr, scale):
+def _inverse(W, a, m, nb, flag, X, tr, M):
+    """X = M^-1 (lower triangular, zero-padded) and tr = ||X||_F^2, M = R^T of the factor.
+
+    :func:`fault_tolerance.batch.sigma_min._lower_inverse` (the same order of the sums);
+    flagged members get M = I. M (the padded factor, :func:`_lower`) is work space. Every
+    loop over the matrix indices has the constant trip count MS (unrolled), inside one
+    loop over the lanes (vectorized); the padding rows are set to zero after.
+    """
+    _lower(W, a, m, nb, flag, M)
+    for b in range(nb):
+        for i in range(MS):
+            d = 1.0 / M[i, i, b]
+            X[i, i, b] = d
+            for j in range(i):
+                s = 0.0
+                for k in range(j, i):  # X[k, j] = 0 for k < j: the same sum
+                    s += M[i, k, b] * X[k, j, b]
+                X[i, j, b] = -s * d
+    for i in range(m, MS):
+        X[i, :, :nb] = 0.0
+    for b in range(nb):
+        t = 0.0
+        for i in range(MS):
+            s = 0.0
+            for j in range(i + 1):
+                s += X[i, j, b] * X[i, j, b]
+            t += s
+        tr[b] = t
+
+
+@njit(**_JIT)
+def _unit_gram(X, m, nb, flag, A0, tr, scale):
     """A0 = X^T X / tr (MS, MS, L); members whose X over- or underflows are flagged."""
     for b in range(nb):
         t = tr[b]
         if not (np.isfinite(t) and t >= _TINY):
-            flag[lo + b] = True
+            flag[b] = True
             tr[b] = 1.0
             for i in range(m):
                 for j in range(m):
@@ -158,19 +181,18 @@ def _pack(A, A0, c, keep):
 
 
 @njit(**_JIT)
-def sigma_block(W, a, nb, flag, lo, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb,
-                acc):
+def sigma_block(W, a, nb, flag, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb):
     """sigma_min (task units) of the block's unflagged members, certified; else flagged.
 
     ``W`` and ``a`` hold the Householder factor (M = R^T: W below the diagonal, -a on it);
     X, A0, A, S are (MS, MS, L) work arrays whose padding is zero.
     """
     m = W.shape[0]
-    _inverse(W, a, m, nb, flag, lo, X, tr, acc)
-    _unit_gram(X, m, nb, flag, lo, A0, tr, theta)
+    _inverse(W, a, m, nb, flag, X, tr, S)
+    _unit_gram(X, m, nb, flag, A0, tr, theta)
     cnt = 0
     for b in range(nb):
-        if not flag[lo + b]:
+        if not flag[b]:
             lane[cnt] = b
             if cnt != b:
                 for i in range(MS):
@@ -189,7 +211,7 @@ def sigma_block(W, a, nb, flag, lo, sigma, X, A0, A, S, tr, theta, ok, x, y, lan
         for c in range(cnt):
             b = lane[c]
             if ok[c]:
-                sigma[lo + b] = 1.0 / np.sqrt(tr[b] * theta[c])
+                sigma[b] = 1.0 / np.sqrt(tr[b] * theta[c])
             else:
                 lane[keep] = b
                 if keep != c:
@@ -199,4 +221,4 @@ def sigma_block(W, a, nb, flag, lo, sigma, X, A0, A, S, tr, theta, ok, x, y, lan
         if cnt == 0:
             return
     for c in range(cnt):
-        flag[lo + lane[c]] = True
+        flag[lane[c]] = True

@@ -26,7 +26,6 @@ from fault_tolerance.core.validate import (
     check_problem_size,
 )
 from fault_tolerance.errors import InputError, NotRedundantError
-from fault_tolerance.robot.chain import cos_sin
 from fault_tolerance.robot.mechanism import Mechanism
 
 
@@ -114,8 +113,6 @@ def _fused(mech: Any, qs: np.ndarray, K: int, singular_values: bool, tips: bool)
     def redo(idx: np.ndarray) -> WorstCase:
         return _chunk(mech, qs[idx], "chain", K, singular_values, False)
 
-    wc, P = compiled.worst_case_chain(chain.arrays, cos_sin(np.ascontiguousarray(qs.T)), qs,
-                                      np.array(mech.task_rows, dtype=np.int64), scale, K,
-                                      singular_values, tips,
-                                      redo)
+    wc, P = compiled.worst_case_chain(chain.arrays, qs, np.array(mech.task_rows, dtype=np.int64),
+                                      scale, K, singular_values, tips, redo)
     return dataclasses.replace(wc, tip_positions=P) if tips else wc
