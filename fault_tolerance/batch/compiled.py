@@ -384,6 +384,29 @@ def _stack(jacobians: np.ndarray, max_failures: int, singular_values: bool, thre
         np.moveaxis(J[idx], 0, -1), K, singular_values)), bad
 
 
+#: Configurations per pass of :func:`_half_tan` (its buffer stays in the cache).
+_TAN_BLOCK = 4096
+
+
+def _half_tan(qs: np.ndarray) -> np.ndarray:
+    """tan(q / 2) (n, B) of (B, n) configurations, for the kernel's cos and sin.
+
+    numpy's SIMD tan on C-contiguous rows, as :func:`fault_tolerance.robot.chain.cos_sin`
+    (the same bits), a cache-sized block at a time: the transpose, the halving and the tan
+    of a whole batch in three full-size passes cost 50 ns per Panda configuration against
+    8 ns for the tan.
+    """
+    B, n = qs.shape
+    out = np.empty((n, B))
+    buf = np.empty((n, min(B, _TAN_BLOCK)))
+    for lo in range(0, B, _TAN_BLOCK):
+        hi = min(B, lo + _TAN_BLOCK)
+        half = buf[:, : hi - lo]
+        np.multiply(qs[lo:hi].T, 0.5, out=half)
+        np.tan(half, out=out[:, lo:hi])
+    return out
+
+
 def worst_case_chain(plan: tuple, qs: np.ndarray, rows: np.ndarray, scale: np.ndarray,
                      max_failures: int, singular_values: bool, tips: bool,
                      redo: Callable[[np.ndarray], WorstCase],
@@ -408,12 +431,11 @@ def worst_case_chain(plan: tuple, qs: np.ndarray, rows: np.ndarray, scale: np.nd
     outs = _outputs(B, n, K)
     P = np.empty((B, 3)) if tips else _NO_TIPS
     if B:
-        qT = _arg(qs.T)
-        tq = np.tan(0.5 * qT)  # numpy's SIMD tan; cos, sin from it on the lanes
         plan = (*(_arg(a, a.dtype) for a in plan[:8]), int(plan[8]))
+        qT = _NO_Q if plan[6].all() else _arg(qs.T)  # q itself: prismatic joints only
         fused = _modules().fused
         with _threads(threads):
-            fused(_NO_STACK, plan, tq, qT, _arg(rows, np.int64), _arg(scale),
+            fused(_NO_STACK, plan, _half_tan(qs), qT, _arg(rows, np.int64), _arg(scale),
                   K, bool(singular_values), *_subsets(n, K), _groups(B), *outs, P, _NO_POST)
     return _finish(outs, n, len(rows), K, singular_values, redo), (P if tips else None)
 
