@@ -40,7 +40,16 @@ def _fold(R, D, T, nb):
                 for j in range(3):
                     s += R[i, j, b] * D[j, k]
                 T[i, k, b] = s
-    R[:, :, :nb] = T[:, :, :nb]
+    _copy(T, R, nb)
+
+
+@njit(**_JIT)
+def _copy(T, R, nb):
+    """R[:, :, :nb] = T[:, :, :nb] as lane loops (a slice assignment copies element-wise)."""
+    for i in range(3):
+        for k in range(3):
+            for b in range(nb):
+                R[i, k, b] = T[i, k, b]
 
 
 @njit(**_JIT)
@@ -128,7 +137,10 @@ def chain_block(plan, tq, qT, lo, nb, rows, scale, W, R, p, ax, org, T, cs):
         col = columns[st]
         kk = principal[st]
         _axis(R, kk, signs[st], axes[st], ax[st], nb)
-        org[st, :, :nb] = p[:, :nb]
+        o = org[st]
+        for i in range(3):
+            for b in range(nb):
+                o[i, b] = p[i, b]
         if not revolute[st]:
             qb = qT[col, lo:lo + nb]
             for i in range(3):
@@ -140,7 +152,7 @@ def chain_block(plan, tq, qT, lo, nb, rows, scale, W, R, p, ax, org, T, cs):
         else:
             _cos_sin(tq, col, lo, nb, 1.0, cs)
             _turn(R, axes[st], cs[0], cs[1], T, nb)
-            R[:, :, :nb] = T[:, :, :nb]
+            _copy(T, R, nb)
     _offset(p, R, offsets[k], nb)
     _rows(revolute, columns, rows, scale, nb, p, ax, org, W)
 

@@ -14,6 +14,7 @@ from numba import njit, prange
 from fault_tolerance.batch.numba_chain import chain_block
 from fault_tolerance.batch.numba_deletion import deletion_work
 from fault_tolerance.batch.numba_kernel import _JIT, LANES, _work, kernel_block, stack_block
+from fault_tolerance.batch.numba_sigma import sigma_drain, sigma_queue
 
 
 @njit(**_JIT)
@@ -34,6 +35,7 @@ def _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which
     ax = np.empty((max(k, 1), 3, LANES))
     org = np.empty((max(k, 1), 3, LANES))
     cs = np.empty((2, LANES))
+    queue = sigma_queue()
     for blk in range(g * per, min(blocks, (g + 1) * per)):
         lo = blk * LANES
         nb = min(LANES, B - lo)
@@ -47,7 +49,9 @@ def _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which
                     for b in range(nb):
                         tb[b, i] = p[i, b]
         kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, w, flag,
-                     post, dwork)
+                     post, dwork, queue)
+    if sv:
+        sigma_drain(queue, m, flag, sigma, work[8:20])
 
 
 @njit(parallel=True, **_JIT)

@@ -22,7 +22,7 @@ from numba import njit
 from fault_tolerance.batch.factor import HUGE_ROW, TINY_ROW
 from fault_tolerance.batch.numba_deletion import deletions_block
 from fault_tolerance.batch.numba_reflect import basis, reflect
-from fault_tolerance.batch.numba_sigma import _JIT, LANES, MS, sigma_block
+from fault_tolerance.batch.numba_sigma import _JIT, LANES, MS, sigma_queued
 from fault_tolerance.core.numerics import MINOR_EPS, RANK_RTOL
 
 _TINY = float(np.finfo(float).tiny)
@@ -196,11 +196,13 @@ def _work(m, n, K):
 
 @njit(**_JIT)
 def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, w, flag,
-                 post, dwork):
+                 post, dwork, queue):
     """Every output of members lo .. lo + nb - 1 from their Jacobians in W (m, n, L), in place.
 
     ``post`` (B, n) with rows: also sigma_min(J_-i) of every deleted column
-    (:mod:`.numba_deletion`, with the work ``dwork``).
+    (:mod:`.numba_deletion`, with the work ``dwork``). sigma_min's undecided members wait
+    in ``queue`` (:func:`~fault_tolerance.batch.numba_sigma.sigma_queued`): after the last
+    block, :func:`~fault_tolerance.batch.numba_sigma.sigma_drain` decides them.
     """
     nr, piv, tau, a, acc, N, diag, P, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = work[:20]
     rr, best, at = work[20:]
@@ -213,7 +215,7 @@ def kernel_block(W, nb, lo, K, sv, sub2, sub3, work, worst, which, rho1, sigma, 
     _levels(N, nb, K, sub2, sub3, diag, P, worst[lo:hi], which[lo:hi], rho1[lo:hi], rr, best,
             at)
     if sv:
-        sigma_block(W, a, nb, fl, sigma[lo:hi], X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb)
+        sigma_queued(W, a, nb, lo, flag, sigma, work[8:20], queue)
     if post.shape[0]:
         deletions_block(W, a, tau, diag, nb, fl, post[lo:hi], dwork,
                         (X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb), acc)

@@ -97,6 +97,7 @@ def _unit_gram(X, m, nb, flag, A0, tr, scale):
             for i in range(m):
                 for j in range(m):
                     X[i, j, b] = 1.0 if i == j else 0.0
+    for b in range(nb):
         scale[b] = 1.0 / np.sqrt(tr[b])
     for i in range(m):
         for j in range(i + 1):
@@ -126,35 +127,56 @@ def _square(A, S, cnt):
 
 
 @njit(**_JIT)
-def _temple(A0, A, m, cnt, p, theta, ok, x, y, tw, kb):
-    """:func:`fault_tolerance.batch.sigma_min._temple` on the first ``cnt`` lanes.
-
-    A = A0^(2^p); ``tw`` (6, L) and ``kb`` (L,) are work space.
-    """
-    best, xx, xy, yy, tr, beta = tw[0], tw[1], tw[2], tw[3], tw[4], tw[5]
+def _column(A, x, kb, best, cnt):
+    """The column of A with the largest diagonal (the first of equals) into x (MS, L)."""
     for b in range(cnt):
         best[b] = A[0, 0, b]
         kb[b] = 0
     for k in range(1, MS):
         for b in range(cnt):
-            if A[k, k, b] > best[b]:
-                best[b] = A[k, k, b]
-                kb[b] = k
+            d = A[k, k, b]
+            more = d > best[b]
+            best[b] = d if more else best[b]
+            kb[b] = k if more else kb[b]
+    for i in range(MS):  # selects, not a gather A[kb[b], i, b]
+        for b in range(cnt):
+            v = A[0, i, b]
+            for k in range(1, MS):
+                v = A[k, i, b] if kb[b] == k else v
+            x[i, b] = v
+
+
+@njit(**_JIT)
+def _temple(A0, A, m, cnt, p, theta, ok, x, y, tw, kb):
+    """:func:`fault_tolerance.batch.sigma_min._temple` on the first ``cnt`` lanes.
+
+    A = A0^(2^p); ``tw`` (6, L) and ``kb`` (L,) are work space. Each loop over the lanes
+    touches a few arrays only (LLVM vectorizes a loop only when it can check the arrays'
+    overlap in a few comparisons), with the sums in the order of the numpy kernel.
+    """
+    best, xx, yy, tr, beta = tw[0], tw[1], tw[3], tw[4], tw[5]
+    _column(A, x, kb, best, cnt)
     for i in range(MS):
         for b in range(cnt):
-            x[i, b] = A[kb[b], i, b]
-    for b in range(cnt):
-        sxx, sxy, syy, st = 0.0, 0.0, 0.0, 0.0
-        for i in range(MS):
             yi = 0.0
             for j in range(MS):
                 yi += A0[i, j, b] * x[j, b]
+            y[i, b] = yi
+    for b in range(cnt):
+        sxx, sxy = 0.0, 0.0
+        for i in range(MS):
             sxx += x[i, b] * x[i, b]
-            sxy += x[i, b] * yi
-            syy += yi * yi
-            st += A[i, i, b]
-        xx[b], xy[b], yy[b], tr[b] = sxx, sxy, syy, st
+            sxy += x[i, b] * y[i, b]
+        xx[b] = sxx
         theta[b] = sxy / sxx
+    for b in range(cnt):
+        syy, st = 0.0, 0.0
+        for i in range(MS):
+            syy += y[i, b] * y[i, b]
+            st += A[i, i, b]
+        yy[b] = syy
+        tr[b] = st
+    for b in range(cnt):
         best[b] = theta[b]  # theta^(2^p) below
     for _ in range(p):
         for b in range(cnt):
@@ -168,16 +190,59 @@ def _temple(A0, A, m, cnt, p, theta, ok, x, y, tw, kb):
     for b in range(cnt):
         th = theta[b]
         eps2 = max(yy[b] / xx[b] - th * th, 0.0) + 8.0 * m * _EPS * th * th
-        ok[b] = th > beta[b] and eps2 <= CERTIFY * th * (th - beta[b])
+        ok[b] = (th > beta[b]) & (eps2 <= CERTIFY * th * (th - beta[b]))
 
 
 @njit(**_JIT)
-def _pack(A, A0, c, keep):
-    """Move lane c of A and A0 to lane ``keep`` (keep < c)."""
+def _compact(A, A0, lane, cnt):
+    """Lanes lane[0] < lane[1] < ... of A and A0 moved to lanes 0 .. cnt - 1, row by row.
+
+    (One lane of an (MS, MS, L) array is 36 cache lines; a row of lanes is contiguous.)
+    """
     for i in range(MS):
         for j in range(MS):
-            A[i, j, keep] = A[i, j, c]
-            A0[i, j, keep] = A0[i, j, c]
+            for c in range(cnt):
+                A[i, j, c] = A[i, j, lane[c]]
+                A0[i, j, c] = A0[i, j, lane[c]]
+
+
+@njit(**_JIT)
+def _first_stage(W, a, nb, flag, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb):
+    """The first certificate (A0^(2^first)) of the block's unflagged members.
+
+    Certified members get ``sigma``; returns (cnt, A, S): A holds A0^(2^first) of every
+    lane, lane[0 .. cnt - 1] are the undecided members' lanes (ascending), S is the other
+    buffer of the squarings. Flagged lanes are computed along (their M is I) and skipped.
+    """
+    m = W.shape[0]
+    _inverse(W, a, m, nb, flag, X, tr, S)
+    _unit_gram(X, m, nb, flag, A0, tr, theta)
+    first = SQUARINGS[0]
+    _square(A0, A, nb)
+    for _ in range(first - 1):
+        _square(A, S, nb)
+        A, S = S, A
+    _temple(A0, A, m, nb, first, theta, ok, x, y, tw, kb)
+    keep = 0
+    for b in range(nb):
+        if flag[b]:
+            continue
+        if ok[b]:
+            sigma[b] = 1.0 / np.sqrt(tr[b] * theta[b])
+        else:
+            lane[keep] = b
+            keep += 1
+    return keep, A, S
+
+
+@njit(**_JIT)
+def _last_stage(A0, A, S, m, cnt, theta, ok, x, y, tw, kb):
+    """The squarings from A0^(2^first) (in A) to A0^(2^last) and their certificate (ok)."""
+    first, last = SQUARINGS
+    for _ in range(last - first):
+        _square(A, S, cnt)
+        A, S = S, A
+    _temple(A0, A, m, cnt, last, theta, ok, x, y, tw, kb)
 
 
 @njit(**_JIT)
@@ -185,40 +250,71 @@ def sigma_block(W, a, nb, flag, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, t
     """sigma_min (task units) of the block's unflagged members, certified; else flagged.
 
     ``W`` and ``a`` hold the Householder factor (M = R^T: W below the diagonal, -a on it);
-    X, A0, A, S are (MS, MS, L) work arrays whose padding is zero.
+    X, A0, A, S are (MS, MS, L) work arrays whose padding is zero. The members the first
+    certificate leaves undecided are squared on in place (:func:`sigma_queued` collects
+    them over blocks instead).
     """
-    m = W.shape[0]
-    _inverse(W, a, m, nb, flag, X, tr, S)
-    _unit_gram(X, m, nb, flag, A0, tr, theta)
-    cnt = 0
-    for b in range(nb):
-        if not flag[b]:
-            lane[cnt] = b
-            if cnt != b:
-                for i in range(MS):
-                    for j in range(MS):
-                        A0[i, j, cnt] = A0[i, j, b]
-            cnt += 1
-    first, last = SQUARINGS
-    _square(A0, A, cnt)
-    for p in range(2, last + 1):
-        _square(A, S, cnt)
-        A, S = S, A
-        if p != first and p != last:
-            continue
-        _temple(A0, A, m, cnt, p, theta, ok, x, y, tw, kb)
-        keep = 0
-        for c in range(cnt):
-            b = lane[c]
-            if ok[c]:
-                sigma[b] = 1.0 / np.sqrt(tr[b] * theta[c])
-            else:
-                lane[keep] = b
-                if keep != c:
-                    _pack(A, A0, c, keep)
-                keep += 1
-        cnt = keep
-        if cnt == 0:
-            return
+    cnt, A, S = _first_stage(W, a, nb, flag, sigma, X, A0, A, S, tr, theta, ok, x, y, lane,
+                             tw, kb)
+    if cnt == 0:
+        return
+    _compact(A, A0, lane, cnt)
+    _last_stage(A0, A, S, W.shape[0], cnt, theta, ok, x, y, tw, kb)
     for c in range(cnt):
-        flag[lane[c]] = True
+        b = lane[c]
+        if ok[c]:
+            sigma[b] = 1.0 / np.sqrt(tr[b] * theta[c])
+        else:
+            flag[b] = True
+
+
+@njit(**_JIT)
+def sigma_queue():
+    """The queue of :func:`sigma_queued`: (A, A0, S, tr, member index, count)."""
+    L = LANES
+    return (np.zeros((MS, MS, L)), np.zeros((MS, MS, L)), np.zeros((MS, MS, L)), np.empty(L),
+            np.empty(L, np.int64), np.zeros(1, np.int64))
+
+
+@njit(**_JIT)
+def sigma_queued(W, a, nb, lo, flag, sigma, work, queue):
+    """:func:`sigma_block` of members lo .. lo + nb - 1 (``flag``, ``sigma`` the whole (B,)).
+
+    The members the first certificate leaves undecided (17 % of random Panda
+    configurations) go to ``queue`` (:func:`sigma_queue`), whose full lanes are squared on
+    together (:func:`sigma_drain`; the last call must be followed by one): squaring them
+    in each block on its few lanes cost more than the whole first stage.
+    """
+    X, A0, A, S, tr, theta, ok, x, y, lane, tw, kb = work
+    cnt, A, S = _first_stage(W, a, nb, flag[lo:lo + nb], sigma[lo:lo + nb], X, A0, A, S, tr,
+                             theta, ok, x, y, lane, tw, kb)
+    QA, QA0, _, qtr, qidx, qn = queue
+    if qn[0] + cnt > LANES:
+        sigma_drain(queue, W.shape[0], flag, sigma, work)
+    k = qn[0]
+    for i in range(MS):  # row by row (one lane is 36 cache lines)
+        for j in range(MS):
+            for c in range(cnt):
+                QA[i, j, k + c] = A[i, j, lane[c]]
+                QA0[i, j, k + c] = A0[i, j, lane[c]]
+    for c in range(cnt):
+        qtr[k + c] = tr[lane[c]]
+        qidx[k + c] = lo + lane[c]
+    qn[0] = k + cnt
+
+
+@njit(**_JIT)
+def sigma_drain(queue, m, flag, sigma, work):
+    """The last stage of the queued members: sigma_min certified, else flagged; queue emptied."""
+    _, _, _, _, _, theta, ok, x, y, _, tw, kb = work
+    QA, QA0, QS, qtr, qidx, qn = queue
+    cnt = qn[0]
+    if cnt == 0:
+        return
+    _last_stage(QA0, QA, QS, m, cnt, theta, ok, x, y, tw, kb)
+    for c in range(cnt):
+        if ok[c]:
+            sigma[qidx[c]] = 1.0 / np.sqrt(qtr[c] * theta[c])
+        else:
+            flag[qidx[c]] = True
+    qn[0] = 0
