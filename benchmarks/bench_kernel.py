@@ -340,11 +340,13 @@ def bench_fused(quick: bool) -> None:
         {"numpy kernel": (t_np, B), "bare pin.computeFrameJacobian loop": (t_pin, B // 8)},
         ">= 4x the numpy kernel, <= 0.5x the Jacobian loop (>= 2x)")
     row("numba ft.worst_case(singular_values=False)", t_nb0, B,
-        {"numpy kernel": (t_np0, B)}, ">= 5x")
+        {"numpy kernel": (t_np0, B)},
+        ">= 5x (set when the numpy path took 1.6 us: docs/performance.md)")
     numba.set_num_threads(2)
     t2, t1 = timed_together([run("numba"), _one_thread(run("numba"))], rep)
     print(f"  2 threads: {t1[1] / t2[1]:.2f}x one thread (wall; CPU {t2[0] / B * 1e9:.0f} "
-          f"against {t1[0] / B * 1e9:.0f} ns per configuration)   goal: >= 1.6x")
+          f"against {t1[0] / B * 1e9:.0f} ns per configuration; load "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)   goal: >= 1.6x")
     bench_fused_accuracy(10_000 if quick else 100_000)
 
 

@@ -3,8 +3,10 @@
 The arithmetic of :func:`fault_tolerance.batch.sigma_min.sigma_min` (X = M^-1 by forward
 substitution, A0 = X^T X / ||X||_F^2, the squarings of :data:`~fault_tolerance.batch.
 sigma_min.SQUARINGS`, the Kato-Temple certificate) on a block of configurations; the
-members the first certificate leaves undecided are packed to the front of the lanes and
-squared on. Cheaper than the numpy arithmetic in two ways: the squarings compute the
+members the first certificate leaves undecided (17 % of random Panda configurations) are
+squared on together, 64 at a time, from a per-thread queue (:func:`sigma_queued`,
+:func:`sigma_drain`), or compacted row by row within the block (:func:`sigma_block`, for
+rank's deletions). Cheaper than the numpy arithmetic in two ways: the squarings compute the
 upper triangle only, and the matrices are zero-padded to :data:`MS` x :data:`MS` (extra
 zero eigenvalues: lambda_max, the trace and every sum are unchanged) so that every loop
 over the matrix indices has a constant trip count, which LLVM unrolls to vectorize the

@@ -196,3 +196,16 @@ def test_compiled_rank_quantities_and_deletions(panda, table4):
         np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-14)
         _, post = compiled.worst_case_and_deletions(J, K)
         np.testing.assert_allclose(post, deleted_sigma_min(J), rtol=1e-11, atol=1e-14)
+
+
+@pytest.mark.parametrize("count", [1, 4095, 4096, 4097, 9000])
+def test_half_tangents_are_the_numpy_chains_bits(count):
+    """The fused kernel's tan(q / 2), computed a block at a time, is bit for bit the tan
+    of the whole transposed batch that robot.chain.cos_sin is given (so the compiled
+    chain's cos and sin, and its tip positions, are the numpy chain's)."""
+    qs = np.random.default_rng(count).uniform(-7.0, 7.0, size=(count, 7))
+    qs[0, :3] = [np.pi, -np.pi, 0.0]
+    want = np.tan(0.5 * np.ascontiguousarray(qs.T))
+    got = compiled._half_tan(qs)
+    assert got.shape == (7, count) and got.flags.c_contiguous
+    np.testing.assert_array_equal(got.view(np.int64), want.view(np.int64))
