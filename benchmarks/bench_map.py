@@ -26,11 +26,13 @@ BLAS runs single-threaded (as in Dask workers), so "in process" is one core.
 
 ``--optimize`` runs the per-point optimal map instead (issue 25): Panda, tool pointing down
 (orientation pi, 0, 0), grids of 20, 10 and 5 cm (``--cell`` the finest) over the reachable
-workspace on two Dask workers (``--workers``), and prints per grid the cells, the time and
-the region fraction with its stated error. Goals: the 5 cm map in <= 10 minutes, converged to
-two significant digits (successive fractions agree within the stated error, and to 2
-significant digits). ``--threshold`` is the level as a fraction of the bound (9); the
-fraction at the absolute level rho_1 >= 0.1 of issue 25 is printed too.
+workspace on two Dask workers (``--workers``), then ``--adapt`` (default 1) adaptive levels
+(only the 5 cm cells on the region's or the workspace's boundary split into 2.5 cm cells),
+and prints per grid and level the cells, the time and the region fraction with its stated
+error. Goals: the 5 cm map in <= 10 minutes, converged to two significant digits (the last
+two estimates agree within the stated error, and to 2 significant digits).
+``--threshold`` is the level as a fraction of the bound (9); the fraction at the absolute
+level rho_1 >= 0.1 of issue 25 is printed too for the uniform grids.
 """
 
 from __future__ import annotations
@@ -114,7 +116,8 @@ def optimize(args: argparse.Namespace) -> int:
     def run(scheduler: str | None = None) -> tuple[Any, float, float]:
         t0, c0 = time.perf_counter(), time.process_time()
         res = optimal_map("panda", cell=args.cell, orientation=(np.pi, 0.0, 0.0),
-                          refine=args.refine, threshold=args.threshold, scheduler=scheduler)
+                          refine=args.refine, adapt=args.adapt, threshold=args.threshold,
+                          scheduler=scheduler)
         return res, time.perf_counter() - t0, time.process_time() - c0
 
     if args.workers:
@@ -130,25 +133,31 @@ def optimize(args: argparse.Namespace) -> int:
         cpu = sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
     else:
         res, wall, cpu = run()
-    from fault_tolerance.mapping.optimal.result import region_fraction
+    from fault_tolerance.mapping.optimal.lattice import cell_index, free_axes, region_fraction
 
     for g in res.grids:
         ok = ~np.isnan(g.best)
-        at, err, _ = region_fraction(g.centres, g.reachable, g.best, 0.1, g.size, res.dims)
+        at, err, _ = region_fraction(cell_index(g.centres, g.size, free_axes(res.dims, None)),
+                                     g.reachable, np.nan_to_num(g.best, nan=-1.0) >= 0.1)
         print(f"cell {g.size:g} m: {g.cells:,} candidate cells, {int(g.reachable.sum()):,} "
               f"reachable, {g.seconds:.1f} s; fraction >= {res.threshold:g} x bound = "
-              f"{100 * g.fraction:.2f} % +- {100 * g.error:.2f} %; fraction rho_1 >= 0.1 = "
-              f"{100 * at:.1f} % +- {100 * err:.1f} %; median best rho_1 "
+              f"{100 * g.fraction:.3f} % +- {100 * g.error:.3f} %; fraction rho_1 >= 0.1 = "
+              f"{100 * at:.2f} % +- {100 * err:.1f} %; median best rho_1 "
               f"{np.median(g.best[ok]):.4f}")
-    a, b = res.grids[-2:] if len(res.grids) > 1 else (res.grid, res.grid)
-    digits = f"{a.fraction:.2g}" == f"{b.fraction:.2g}"
+    for r in res.refinements:
+        print(f"adaptive cell {r.size:g} m: {r.split:,} boundary cells split, {r.cells:,} cells "
+              f"evaluated ({r.leaves:,} in the composite, {r.reachable_leaves:,} reachable), "
+              f"{r.seconds:.1f} s; fraction >= {res.threshold:g} x bound = "
+              f"{100 * r.fraction:.3f} % +- {100 * r.error:.3f} %")
+    digits = res.digits
     idle = cpu / max(args.workers, 1)
     print(f"total {wall:.1f} s wall ({'met' if wall <= 600 else 'NOT met'}: goal <= 600 s), "
           f"{cpu:.1f} s CPU (workers') on {args.workers or 1} worker(s); on idle cores the wall "
           f"time would be about CPU / workers = {idle:.0f} s "
           f"({'met' if idle <= 600 else 'NOT met'} by that estimate); converged within the "
-          f"stated error: {res.converged}; same 2 significant digits at the last two grids: "
-          f"{digits}; load {tuple(round(x, 2) for x in os.getloadavg())} on "
+          f"stated error: {res.converged}; significant digits shared by the last two "
+          f"estimates: {digits} ({'met' if digits and digits >= 2 else 'NOT met'}: goal 2); "
+          f"load {tuple(round(x, 2) for x in os.getloadavg())} on "
           f"{os.cpu_count()} cores")
     return 0
 def whole_process(argv: list[str]) -> float:
@@ -179,6 +188,8 @@ def main() -> int:
                         help="the per-point optimal map benchmark instead")
     parser.add_argument("--cell", type=float, default=0.05, help="finest cell (--optimize)")
     parser.add_argument("--refine", type=int, default=3, help="grids (--optimize)")
+    parser.add_argument("--adapt", type=int, default=1,
+                        help="adaptive levels after the finest grid (--optimize)")
     parser.add_argument("--threshold", type=float, default=0.5,
                         help="fraction of the bound (--optimize)")
     parser.add_argument("--workers", type=int, default=2, help="Dask workers (--optimize)")

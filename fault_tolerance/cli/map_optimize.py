@@ -18,6 +18,7 @@ __all__ = ["add_optimize_arguments", "run_optimize"]
 
 EXAMPLES = """  fault-tolerance map panda --optimize --orientation 3.1416,0,0 --voxel 0.1
   fault-tolerance map panda --optimize --orientation 3.1416,0,0 --z 0.4 --refine 3
+  fault-tolerance map panda --optimize --orientation 3.1416,0,0 --voxel 0.1 --refine 2 --adapt 1
   fault-tolerance map panda --optimize --tool-axis 0,0,-1 --rolls 8 --z 0.3 --voxel 0.1
   fault-tolerance map panda --optimize --voxel 0.1 --workers 2 --out cells.parquet
 """
@@ -44,6 +45,10 @@ def add_optimize_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--refine", type=int, default=1, metavar="N",
                    help="grids at --voxel x 2^(N-1), ..., --voxel: the region fraction's "
                    "convergence (default 1)")
+    g.add_argument("--adapt", type=int, default=0, metavar="N",
+                   help="then N adaptive levels: only the cells on the region's or the "
+                   "workspace's boundary are split into cells of half the edge, down to "
+                   "--voxel / 2^N (0-3; default 0)")
     g.add_argument("--seeds", type=int, default=32, metavar="S",
                    help="inverse-kinematics seeds per cell (default 32)")
 
@@ -80,6 +85,8 @@ def check_optimize_args(args: argparse.Namespace) -> None:
                         ("--seeds", args.seeds)):
         if value < 1:
             raise InputError(f"{flag} must be >= 1, got {value}")
+    if not 0 <= args.adapt <= 3:
+        raise InputError(f"--adapt takes 0 to 3 adaptive levels, got {args.adapt}")
 
 
 def settings_from_args(args: argparse.Namespace) -> Any:
@@ -92,8 +99,8 @@ def settings_from_args(args: argparse.Namespace) -> Any:
         float(v) for v in parse_vector(args.tool_axis, "--tool-axis"))
     return OptimalSettings(cell=args.voxel, orientation=orientation, tool_axis=axis,
                            rolls=args.rolls, slice=_slice(args), threshold=args.threshold,
-                           refine=args.refine, samples=args.samples, seeds=args.seeds,
-                           seed=args.seed)
+                           refine=args.refine, adapt=args.adapt, samples=args.samples,
+                           seeds=args.seeds, seed=args.seed)
 
 
 def print_optimal(res: Any) -> None:
@@ -116,18 +123,23 @@ def print_optimal(res: Any) -> None:
     for col in ("cell (m)", "cells", "reachable", "fraction ≥ level", "± error", "median ρ₁",
                 "best ρ₁", "seconds"):
         table.add_column(col, justify="right")
-    for g in res.grids:
+    for g in res.sequence:
         d = g.to_dict()
-        table.add_row(f"{g.size:g}", str(g.cells), str(d["reachable"]),
-                      f"{100 * g.fraction:.1f} %", f"{100 * g.error:.1f} %",
+        table.add_row(f"{g.size:g}" + (" (adaptive)" if d.get("adaptive") else ""),
+                      str(g.cells), str(d["reachable"]),
+                      f"{100 * g.fraction:.3g} %", f"{100 * g.error:.2g} %",
                       "-" if d["median"] is None else f"{d['median']:.4f}",
                       "-" if d["best"] is None else f"{d['best']:.4f}", f"{g.seconds:.1f}")
     out.print(table)
     out.print(summary_line(res))
     if res.converged is not None:
-        out.print("converged: the last two grids agree within the finer grid's error"
-                  if res.converged else "not converged: the last two grids differ by more "
-                  "than the finer grid's error; refine further (--refine, smaller --voxel)")
+        a, b = res.sequence[-2:]
+        agree = ("they are equal" if a.fraction == b.fraction else
+                 f"they share {res.digits} significant digit(s)")
+        out.print(("converged: the last two grids agree within the finer grid's error; "
+                   if res.converged else "not converged: the last two grids differ by more "
+                   "than the finer grid's error (refine further: --refine, --adapt, smaller "
+                   "--voxel); ") + agree)
 
 
 def run_optimize(args: argparse.Namespace) -> int:

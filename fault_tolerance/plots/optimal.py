@@ -44,15 +44,24 @@ def optimal_figure(res: Any, title: str = "") -> Any:
         fig.colorbar(image, ax=list(axes[:-1]), label="ρ₁ (top: bound (9)); empty: unreachable",
                      shrink=0.85)
     ax = axes[-1]
-    sizes = np.array([gr.size for gr in res.grids])
-    frac = np.array([gr.fraction for gr in res.grids])
-    err = np.array([gr.error for gr in res.grids])
-    ax.errorbar(sizes, 100 * frac, yerr=100 * err, marker="o", capsize=4)
+    seq = res.sequence
+    sizes = np.array([gr.size for gr in seq])
+    frac = np.array([gr.fraction for gr in seq])
+    err = np.array([gr.error for gr in seq])
+    uniform = len(res.grids)
+    ax.errorbar(sizes[:uniform], 100 * frac[:uniform], yerr=100 * err[:uniform], marker="o",
+                capsize=4, label="uniform grids")
+    if len(seq) > uniform:
+        k = uniform - 1  # the adaptive levels continue from the finest grid
+        ax.errorbar(sizes[k:], 100 * frac[k:], yerr=100 * err[k:], marker="s", capsize=4,
+                    linestyle="--", label="adaptive (boundary cells split)")
+        ax.legend(fontsize=8, loc="best")
     ax.set_xscale("log")
     ax.invert_xaxis()
     ax.set_xlabel("cell edge (m)")
     ax.set_ylabel(f"% of reachable cells with ρ₁ ≥ {res.threshold:g} × bound")
     ax.set_title("region fraction over the grids (± stated error)", fontsize=9)
+    ax.grid(alpha=0.3)
     fig.suptitle(title or f"{res.robot}: per-point optimal map ({res.task}, {res.method})",
                  fontsize=11)
     return fig

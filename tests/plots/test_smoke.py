@@ -139,6 +139,19 @@ def test_optimal_figure(tmp_path):
     written_png(fig, tmp_path)
 
 
+def test_optimal_figure_draws_the_adaptive_levels(tmp_path):
+    from fault_tolerance.plots.optimal import optimal_figure
+
+    res = ft.optimal_map(PLANAR3R, task="planar", cell=1.0, seeds=4, samples=256, adapt=1)
+    fig = optimal_figure(res)
+    fraction = fig.axes[1]
+    adaptive = fraction.containers[1].lines[0]  # from the finest grid to the adaptive level
+    np.testing.assert_array_equal(adaptive.get_xdata(), [1.0, 0.5])
+    np.testing.assert_array_equal(adaptive.get_ydata(), [100 * res.grid.fraction,
+                                                         100 * res.refinements[0].fraction])
+    written_png(fig, tmp_path)
+
+
 def test_path_figure(planar3r, tmp_path):
     from fault_tolerance.paths.path import line_path
     from fault_tolerance.plots.path import path_figure

@@ -1,13 +1,14 @@
-"""The frozen result of a per-point optimal map: one :class:`OptimalGrid` per refinement.
+"""The frozen result of a per-point optimal map: its grids and adaptive levels.
 
+One :class:`OptimalGrid` per uniform grid, then one :class:`~.adapt.Refinement` per
+adaptive level.
 The region fraction of a grid is the fraction of its reachable cells (some configuration
 reaches the cell's target inside the joint limits) whose best worst-case rho_1 is at least
-the threshold times the bound (9). Its stated discretization error is half the fraction of
-the reachable cells that have a face neighbour (reachable) of the other class: each cell is
-judged at its centre, so only the cells the region's boundary crosses can be misjudged, and
-a cell is misjudged by at most its whole volume (a conservative bound when the boundary is
-resolved: misjudged cells on either side partly cancel). Unreachable cells are empty (NaN),
-not zero.
+the threshold times the bound (9), with the stated discretization error of
+:func:`~.lattice.region_fraction` (the region's and the workspace's boundary cells).
+Unreachable cells are empty (NaN), not zero. The estimates of the uniform grids and then of
+the adaptive levels form one sequence (:attr:`OptimalMap.sequence`); the map's fraction is
+the last.
 """
 
 from __future__ import annotations
@@ -20,39 +21,9 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.schema import document
-from fault_tolerance.mapping.voxels import voxel_keys
+from fault_tolerance.mapping.optimal.adapt import Refinement
 
-__all__ = ["OptimalGrid", "OptimalMap", "region_fraction"]
-
-
-def _boundary(centres: np.ndarray, size: float, dims: int, above: np.ndarray,
-              plane: int | None) -> np.ndarray:
-    """(V,) True where a face neighbour of a cell (among ``centres``) is of the other class."""
-    keys = voxel_keys(centres[:, :dims], size)
-    other_up, other_down = set(keys[~above].tolist()), set(keys[above].tolist())
-    out = np.zeros(len(centres), dtype=bool)
-    for k in range(dims):
-        if k == plane:
-            continue
-        for sign in (1.0, -1.0):
-            moved = centres[:, :dims].copy()
-            moved[:, k] += sign * size
-            nk = voxel_keys(moved, size).tolist()
-            out |= np.array([(n in other_up) if a else (n in other_down)
-                             for n, a in zip(nk, above)], dtype=bool)
-    return out
-
-
-def region_fraction(centres: np.ndarray, reachable: np.ndarray, best: np.ndarray,
-                    level: float, size: float, dims: int, plane: int | None = None
-                    ) -> tuple[float, float, int]:
-    """(fraction, stated error, boundary cells) of the reachable cells with best >= level."""
-    R = int(reachable.sum())
-    if R == 0:
-        return float("nan"), float("nan"), 0
-    above = np.nan_to_num(best[reachable], nan=-1.0) >= level
-    edge = _boundary(centres[reachable], size, dims, above, plane)
-    return float(above.mean()), 0.5 * float(edge.sum()) / R, int(edge.sum())
+__all__ = ["OptimalGrid", "OptimalMap", "same_digits"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +95,9 @@ class OptimalMap:
         method: ``"traced"`` (r = 1: exact along every component found) or ``"ascent"``
             (r >= 2: local ascent from the inverse-kinematics solutions, a lower bound).
         seeds, seed, samples: the engine's seeds per target, the seed, the region sample.
-        grids: one :class:`OptimalGrid` per refinement, coarsest first.
+        grids: one :class:`OptimalGrid` per uniform grid, coarsest first.
+        refinements: one :class:`~.adapt.Refinement` per adaptive level after the finest
+            grid (``adapt``), coarsest first.
     """
 
     robot: str
@@ -146,24 +119,44 @@ class OptimalMap:
     seed: int
     samples: int
     grids: tuple[OptimalGrid, ...]
+    refinements: tuple[Refinement, ...] = ()
 
     @property
     def grid(self) -> OptimalGrid:
-        """The finest grid."""
+        """The finest uniform grid (its cells are ``--out``'s)."""
         return self.grids[-1]
 
     @property
+    def sequence(self) -> tuple[OptimalGrid | Refinement, ...]:
+        """Every estimate of the region fraction: the uniform grids, then the adaptive levels."""
+        return tuple(self.grids) + tuple(self.refinements)
+
+    @property
     def fraction(self) -> float:
-        """The finest grid's region fraction."""
-        return self.grid.fraction
+        """The region fraction of the last estimate (the finest cells)."""
+        return self.sequence[-1].fraction
+
+    @property
+    def error(self) -> float:
+        """The stated error of :attr:`fraction`."""
+        return self.sequence[-1].error
 
     @property
     def converged(self) -> bool | None:
-        """The last two fractions agree within the finer grid's stated error (None: one grid)."""
-        if len(self.grids) < 2:
+        """The last two fractions agree within the finer one's stated error (None: one)."""
+        if len(self.sequence) < 2:
             return None
-        a, b = self.grids[-2], self.grids[-1]
+        a, b = self.sequence[-2:]
         return bool(abs(a.fraction - b.fraction) <= b.error)
+
+    @property
+    def digits(self) -> int | None:
+        """Significant digits on which the last two fractions agree (None: one estimate)."""
+        if len(self.sequence) < 2:
+            return None
+        a, b = self.sequence[-2:]
+        return max((k for k in range(1, 7) if same_digits(a.fraction, b.fraction, k)),
+                   default=0)
 
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
         """``{"cells": columns}`` of the finest grid (``--out``)."""
@@ -200,14 +193,28 @@ class OptimalMap:
             "threshold": self.threshold, "bound": self.bound, "level": self.threshold *
             self.bound, "floor": self.floor, "floor_rule": self.floor_rule,
             "method": self.method, "seeds": self.seeds, "seed": self.seed,
-            "samples": self.samples, "fraction": self.fraction, "error": self.grid.error,
-            "converged": self.converged, "grids": [g.to_dict() for g in self.grids],
+            "samples": self.samples, "fraction": self.fraction, "error": self.error,
+            "converged": self.converged, "digits": self.digits,
+            "grids": [g.to_dict() for g in self.grids],
+            "refinements": [r.to_dict() for r in self.refinements],
         }
+
+
+def same_digits(a: float, b: float, k: int) -> bool:
+    """``a`` and ``b`` round to the same ``k`` significant digits (on the larger's scale)."""
+    if not (np.isfinite(a) and np.isfinite(b)):
+        return False
+    scale = max(abs(a), abs(b))
+    if scale == 0:
+        return True
+    unit = 10.0 ** (np.floor(np.log10(scale)) - k + 1)
+    return bool(round(a / unit) == round(b / unit))
 
 
 def summary_line(res: Any) -> str:
     """One line: the finest fraction with its error and the sequence over the grids."""
-    seq = ", ".join(f"{100 * g.fraction:.1f} ± {100 * g.error:.1f} % at {g.size:g} m"
-                    for g in res.grids)
+    seq = ", ".join(f"{100 * g.fraction:.3g} ± {100 * g.error:.2g} % at {g.size:g} m"
+                    + (" (adaptive)" if isinstance(g, Refinement) else "")
+                    for g in res.sequence)
     return (f"best ρ₁ ≥ {res.threshold:g} × bound ({res.threshold * res.bound:.4f}) in "
-            f"{100 * res.fraction:.1f} % of the reachable cells; over the grids: {seq}")
+            f"{100 * res.fraction:.3g} % of the reachable cells; over the grids: {seq}")

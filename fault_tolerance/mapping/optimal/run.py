@@ -27,6 +27,7 @@ from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.mapping.chunk import ChunkPlan
+from fault_tolerance.mapping.optimal.adapt import Leaves, Refinement, split_cells
 from fault_tolerance.mapping.optimal.cells import (
     candidate_cells,
     cell_targets,
@@ -34,8 +35,15 @@ from fault_tolerance.mapping.optimal.cells import (
     region_tips,
 )
 from fault_tolerance.mapping.optimal.chunk import OptimalPlan, optimal_chunk, optimal_chunk_with
+from fault_tolerance.mapping.optimal.lattice import (
+    cell_centres,
+    cell_index,
+    children,
+    free_axes,
+    region_fraction,
+)
 from fault_tolerance.mapping.optimal.optimum import TargetOptima
-from fault_tolerance.mapping.optimal.result import OptimalGrid, OptimalMap, region_fraction
+from fault_tolerance.mapping.optimal.result import OptimalGrid, OptimalMap
 from fault_tolerance.mapping.optimal.settings import AXES, OptimalSettings, optimal_task
 from fault_tolerance.mapping.plan import pilot_floor
 from fault_tolerance.robot.mechanism import Mechanism
@@ -49,7 +57,8 @@ __all__ = ["optimal_map", "run_optimal_map"]
 
 def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
                 tool_axis: Any = None, rolls: int = 8, slice: Any = None,
-                threshold: float = 0.5, refine: int = 1, samples: int = 100_000,
+                threshold: float = 0.5, refine: int = 1, adapt: int = 0,
+                samples: int = 100_000,
                 seeds: int = 32, seed: int = 0, min_manipulability: float | None = None,
                 task: str = "spatial", tip: str | None = None, joints: Any = None,
                 package_dirs: tuple[str, ...] = (), workers: int | None = None,
@@ -68,7 +77,7 @@ def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
     """
     settings = OptimalSettings(cell=cell, orientation=orientation, tool_axis=tool_axis,
                                rolls=rolls, slice=slice, threshold=threshold, refine=refine,
-                               samples=samples, seeds=seeds, seed=seed)
+                               adapt=adapt, samples=samples, seeds=seeds, seed=seed)
     robot = source if isinstance(source, Mechanism) else RobotSpec.of(
         source, tip=tip, joints=joints, task=task, package_dirs=package_dirs)
     return run_optimal_map(robot, settings, floor=DexterityFloor(min_manipulability),
@@ -117,13 +126,22 @@ def run_optimal_map(robot: RobotSpec | Mechanism, settings: OptimalSettings | No
     for size in settings.sizes:
         grids.append(_grid(mech, spec, settings, floor_value, tips, size,
                            dims, engine, report, grids[-1] if grids else None))
+    g = grids[-1]
+    leaves = Leaves(size=g.size, index=cell_index(g.centres, g.size, free_axes(
+        dims, settings.slice)), reachable=g.reachable, above=_above(mech, settings, g.best))
+    levels: list[Refinement] = []
+    for _ in range(settings.adapt):
+        level, leaves = _refine(mech, spec, settings, floor_value, leaves, dims, engine,
+                                report)
+        levels.append(level)
     return OptimalMap(
         robot=mech.name, task=mech.task, joint_names=tuple(mech.joint_names), n=mech.n,
         m=mech.m, dims=dims, orientation=settings.orientation, tool_axis=settings.tool_axis,
         rolls=settings.rolls, slice=settings.slice, threshold=settings.threshold,
         bound=bound(mech.n, mech.r, 1), floor=floor_value,
         floor_rule=floor.rule, method="traced" if mech.r == 1 else "ascent",
-        seeds=settings.seeds, seed=settings.seed, samples=settings.samples, grids=tuple(grids))
+        seeds=settings.seeds, seed=settings.seed, samples=settings.samples, grids=tuple(grids),
+        refinements=tuple(levels))
 
 
 def _grid(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings, floor: float,
@@ -139,6 +157,51 @@ def _grid(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings, fl
     if coarse is not None:
         centres = centres[near_reachable(centres, coarse.centres, coarse.reachable,
                                          coarse.size, dims)]
+    reachable, best, q, rolls = _evaluate(mech, spec, settings, floor, centres, size,
+                                          engine, report)
+    sig, w = np.full(len(centres), np.nan), np.full(len(centres), np.nan)
+    ok = ~np.isnan(best)
+    if ok.any():
+        wc = worst_case(mech, q[ok], max_failures=1)
+        sig[ok], w[ok] = wc.sigma_min, wc.manipulability
+    index = cell_index(centres, size, free_axes(dims, settings.slice))
+    fraction, error, edge = region_fraction(index, reachable, _above(mech, settings, best))
+    return OptimalGrid(size=size, centres=centres, reachable=reachable, best=best, q=q,
+                       roll=rolls, sigma_min=sig, manipulability=w, fraction=fraction,
+                       error=error, boundary=edge, seconds=time.perf_counter() - start)
+
+
+def _above(mech: Mechanism, settings: OptimalSettings, best: np.ndarray) -> np.ndarray:
+    """(V,) cells whose best rho_1 reaches the threshold times the bound (9)."""
+    level = settings.threshold * bound(mech.n, mech.r, 1)
+    return np.nan_to_num(best, nan=-1.0) >= level
+
+
+def _refine(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings, floor: float,
+            leaves: Leaves, dims: int, engine: EngineOptions, report: Any
+            ) -> tuple[Refinement, Leaves]:
+    """One adaptive level: the boundary cells of ``leaves`` split and evaluated (:mod:`.adapt`)."""
+    start = time.perf_counter()
+    axes = free_axes(dims, settings.slice)
+    split = split_cells(leaves)
+    size = 0.5 * leaves.size
+    centres = cell_centres(children(leaves.index[split]), size, axes, settings.slice)
+    reachable, best, q, rolls = _evaluate(mech, spec, settings, floor, centres, size,
+                                          engine, report)
+    nxt = leaves.refined(split, reachable, _above(mech, settings, best))
+    fraction, error, edge = nxt.fraction()
+    level = Refinement(size=size, split=int(split.sum()), centres=centres,
+                       reachable=reachable, best=best, q=q, roll=rolls,
+                       leaves=len(nxt.index), reachable_leaves=int(nxt.reachable.sum()),
+                       fraction=fraction, error=error, boundary=edge,
+                       seconds=time.perf_counter() - start)
+    return level, nxt
+
+
+def _evaluate(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings,
+              floor: float, centres: np.ndarray, size: float, engine: EngineOptions,
+              report: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(reachable, best, q, roll) per cell: the cells' targets as tasks on the engine."""
     targets, cell_of, roll = cell_targets(centres, mech.task, settings)
     plan = OptimalPlan(robot=spec, targets=targets, chunk=settings.chunk, floor=floor,
                        seeds=settings.seeds, seed=settings.seed)
@@ -154,15 +217,13 @@ def _grid(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings, fl
 
     engine.run(task, range(plan.tasks), progress=tick,
                consume=lambda _pos, part: parts.append(part))
-    return _cells(mech, settings, centres, cell_of, roll, parts, size, dims,
-                  time.perf_counter() - start)
+    return _per_cell(len(centres), mech.n, cell_of, roll, parts)
 
 
-def _cells(mech: Mechanism, settings: OptimalSettings, centres: np.ndarray,
-           cell_of: np.ndarray, roll: np.ndarray, parts: list[TargetOptima], size: float,
-           dims: int, seconds: float) -> OptimalGrid:
-    """The per-cell best of the targets' optima (the best roll of each cell)."""
-    V, n = len(centres), mech.n
+def _per_cell(V: int, n: int, cell_of: np.ndarray, roll: np.ndarray,
+              parts: list[TargetOptima]) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]:
+    """(reachable, best, q, roll) per cell: the best of each cell's targets (its rolls)."""
     reach = np.concatenate([p.reachable for p in parts]) if parts else np.zeros(0, bool)
     value = np.concatenate([p.value for p in parts]) if parts else np.zeros(0)
     qs = np.concatenate([p.q for p in parts]) if parts else np.zeros((0, n))
@@ -173,14 +234,4 @@ def _cells(mech: Mechanism, settings: OptimalSettings, centres: np.ndarray,
     best, q, rolls = np.full(V, np.nan), np.full((V, n), np.nan), np.zeros(V)
     best[cell_of[first]], q[cell_of[first]] = value[first], qs[first]
     rolls[cell_of[first]] = roll[first]
-    sig, w = np.full(V, np.nan), np.full(V, np.nan)
-    ok = ~np.isnan(best)
-    if ok.any():
-        wc = worst_case(mech, q[ok], max_failures=1)
-        sig[ok], w[ok] = wc.sigma_min, wc.manipulability
-    plane = None if settings.slice is None else AXES.index(settings.slice[0])
-    level = settings.threshold * bound(mech.n, mech.r, 1)
-    fraction, error, edge = region_fraction(centres, reachable, best, level, size, dims, plane)
-    return OptimalGrid(size=size, centres=centres, reachable=reachable, best=best, q=q,
-                       roll=rolls, sigma_min=sig, manipulability=w, fraction=fraction,
-                       error=error, boundary=edge, seconds=seconds)
+    return reachable, best, q, rolls

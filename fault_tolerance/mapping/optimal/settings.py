@@ -16,10 +16,12 @@ import numpy as np
 
 from fault_tolerance.errors import InputError
 
-__all__ = ["AXES", "OptimalSettings", "optimal_task"]
+__all__ = ["AXES", "MAX_ADAPT", "OptimalSettings", "optimal_task"]
 
 #: Axis names of a slice (``slice=("z", 0.4)``).
 AXES = "xyz"
+#: Most adaptive levels (the composite lattice holds 8^adapt times the finest grid's cells).
+MAX_ADAPT = 3
 
 
 def _whole(name: str, value: Any, least: int) -> int:
@@ -60,6 +62,9 @@ class OptimalSettings:
             bound (9), in [0, 1].
         refine: grids computed: cell x 2^(refine-1), ..., cell x 2, cell (the sequence of
             region fractions shows the convergence).
+        adapt: adaptive levels after the finest grid (0 to :data:`MAX_ADAPT`): each splits
+            only the cells on the region's or the workspace's boundary into cells of half
+            the edge (:mod:`.adapt`), down to cell / 2^adapt.
         samples: joint-space samples whose tip positions find the candidate cells.
         seeds: inverse-kinematics seeds per cell (the manifold engine's; 32: on 240 Panda
             cells with a fixed orientation 16, 32 and 64 seeds found the same reachable
@@ -75,6 +80,7 @@ class OptimalSettings:
     slice: tuple[str, float] | None = None
     threshold: float = 0.5
     refine: int = 1
+    adapt: int = 0
     samples: int = 100_000
     seeds: int = 32
     seed: int = 0
@@ -107,9 +113,13 @@ class OptimalSettings:
                                not np.isfinite(float(sl[1]))):
             raise InputError(f"slice must be (axis, value) with axis x, y or z, got {sl!r}",
                              parameter="slice")
-        for name, least in (("rolls", 1), ("refine", 1), ("samples", 1), ("seeds", 1),
-                            ("seed", 0), ("chunk", 1)):
+        for name, least in (("rolls", 1), ("refine", 1), ("adapt", 0), ("samples", 1),
+                            ("seeds", 1), ("seed", 0), ("chunk", 1)):
             object.__setattr__(self, name, _whole(name, getattr(self, name), least))
+        if self.adapt > MAX_ADAPT:
+            raise InputError(f"adapt takes 0 to {MAX_ADAPT} adaptive levels, got {self.adapt} "
+                             f"(each level holds 2^d times the cells of the one before)",
+                             parameter="adapt")
         object.__setattr__(self, "cell", float(self.cell))
         object.__setattr__(self, "threshold", float(self.threshold))
         object.__setattr__(self, "orientation", orientation)

@@ -1,0 +1,121 @@
+"""Adaptive refinement of a per-point map's boundary cells (``map --optimize --adapt N``).
+
+Each cell of a grid is judged at its centre, so only the cells that a boundary crosses can
+be misjudged: the region's boundary (a reachable cell with a reachable face neighbour on
+the other side of the level) and the workspace's (a candidate cell with a face neighbour
+whose reachability differs; cells that are not candidates are unreachable). A refinement
+level splits exactly those cells of the previous level into 2^d cells of half the edge,
+evaluates the new cells like any grid's, and keeps every other cell whole: the
+region fraction of the composite (every cell weighted by its volume) is the fraction the
+uniform grid of the finer edge would give wherever the cells kept whole are all on one
+side of both boundaries, at the cost of the boundary cells only. After a split, a cell kept
+whole that now touches a split neighbour of the other class is on the boundary at the next
+level and is split then.
+
+The composite is held as a uniform lattice of the finest edge (:class:`Leaves`): a cell
+kept whole stands as its 2^d children, each carrying its value (so the fraction and the
+boundary test are those of a uniform grid), and only the evaluated cells' values and
+configurations are kept in the :class:`Refinement`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fault_tolerance.mapping.optimal.lattice import children, neighbour_differs, region_fraction
+
+__all__ = ["Leaves", "Refinement", "split_cells"]
+
+
+@dataclass(frozen=True, eq=False)
+class Leaves:
+    """The composite lattice of a level: every cell at one edge, evaluated or inherited.
+
+    Attributes:
+        size: cell edge, metres.
+        index: (V, d) integer cells (:mod:`.lattice`).
+        reachable: (V,) reachable (judged at the cell's own centre or its ancestor's).
+        above: (V,) best rho_1 >= the level (likewise).
+    """
+
+    size: float
+    index: np.ndarray
+    reachable: np.ndarray
+    above: np.ndarray
+
+    def fraction(self) -> tuple[float, float, int]:
+        """(fraction, stated error, boundary cells), as :func:`.lattice.region_fraction`."""
+        return region_fraction(self.index, self.reachable, self.above)
+
+    def refined(self, split: np.ndarray, reachable: np.ndarray, above: np.ndarray
+                ) -> Leaves:
+        """The next level: every cell halved.
+
+        The children of the ``split`` cells take the evaluated ``reachable`` and ``above``
+        (in :func:`.lattice.children` order); the others take their parent's.
+        """
+        per = 2 ** self.index.shape[1]
+        index = children(self.index)
+        parent = np.repeat(np.arange(len(self.index)), per)
+        mine = np.repeat(split, per)
+        reach = self.reachable[parent].copy()
+        up = self.above[parent].copy()
+        reach[mine], up[mine] = reachable, above
+        return Leaves(size=0.5 * self.size, index=index, reachable=reach, above=up)
+
+
+def split_cells(leaves: Leaves) -> np.ndarray:
+    """(V,) the cells on the region's or the workspace's boundary (module docstring)."""
+    reach_edge = neighbour_differs(leaves.index, leaves.reachable, absent=False)
+    region_edge = leaves.reachable & neighbour_differs(
+        leaves.index, leaves.above & leaves.reachable, among=leaves.reachable)
+    return reach_edge | region_edge
+
+
+@dataclass(frozen=True, eq=False)
+class Refinement:
+    """One adaptive level: the boundary cells of the previous level, split and evaluated.
+
+    Attributes:
+        size: the new cells' edge, metres.
+        split: cells of the previous level split.
+        centres: (E, 3) the evaluated cells' centres, metres (E = split x 2^d).
+        reachable, best, q, roll: per evaluated cell, as :class:`.result.OptimalGrid`'s.
+        leaves: cells of the composite at this edge (evaluated or inherited).
+        reachable_leaves: of them, reachable.
+        fraction, error, boundary: the composite's region fraction, its stated error and
+            its boundary cells (:func:`.lattice.region_fraction`).
+        seconds: wall time of this level.
+    """
+
+    size: float
+    split: int
+    centres: np.ndarray
+    reachable: np.ndarray
+    best: np.ndarray
+    q: np.ndarray
+    roll: np.ndarray
+    leaves: int
+    reachable_leaves: int
+    fraction: float
+    error: float
+    boundary: int
+    seconds: float
+
+    @property
+    def cells(self) -> int:
+        """Cells evaluated at this level."""
+        return len(self.centres)
+
+    def to_dict(self) -> dict:
+        """The level's summary (no per-cell values)."""
+        ok = ~np.isnan(self.best)
+        return {"cell": self.size, "adaptive": True, "split": self.split,
+                "cells": self.cells, "leaves": self.leaves,
+                "reachable": self.reachable_leaves, "fraction": self.fraction,
+                "error": self.error, "boundary": self.boundary,
+                "best": float(np.max(self.best[ok])) if ok.any() else None,
+                "median": float(np.median(self.best[ok])) if ok.any() else None,
+                "seconds": self.seconds}
