@@ -46,9 +46,11 @@ def add_optimize_arguments(p: argparse.ArgumentParser) -> None:
                    help="grids at --voxel x 2^(N-1), ..., --voxel: the region fraction's "
                    "convergence (default 1)")
     g.add_argument("--adapt", type=int, default=0, metavar="N",
-                   help="then N adaptive levels: only the cells on the region's or the "
-                   "workspace's boundary are split into cells of half the edge, down to "
-                   "--voxel / 2^N (0-3; default 0)")
+                   help="then N adaptive levels: only the cells on the region's boundary are "
+                   "split into cells of half the edge, down to --voxel / 2^N (0-3; default 0)")
+    g.add_argument("--adapt-workspace", action="store_true",
+                   help="the adaptive levels split the workspace's boundary cells too (the "
+                   "reachable volume: often most of the boundary cells)")
     g.add_argument("--seeds", type=int, default=32, metavar="S",
                    help="inverse-kinematics seeds per cell (default 32)")
 
@@ -99,7 +101,8 @@ def settings_from_args(args: argparse.Namespace) -> Any:
         float(v) for v in parse_vector(args.tool_axis, "--tool-axis"))
     return OptimalSettings(cell=args.voxel, orientation=orientation, tool_axis=axis,
                            rolls=args.rolls, slice=_slice(args), threshold=args.threshold,
-                           refine=args.refine, adapt=args.adapt, samples=args.samples,
+                           refine=args.refine, adapt=args.adapt,
+                           adapt_workspace=args.adapt_workspace, samples=args.samples,
                            seeds=args.seeds, seed=args.seed)
 
 

@@ -79,8 +79,7 @@ def _disk_leaves(size, radius_reach, radius_up):
     index = np.array(list(itertools.product(range(-r, r), repeat=2)))
     c = (index + 0.5) * size
     dist = np.linalg.norm(c, axis=1)
-    return Leaves(size=size, index=index, reachable=dist < radius_reach,
-                  above=dist < radius_up)
+    return Leaves.of_grid(size, index, dist < radius_reach, dist < radius_up)
 
 
 def test_refining_only_boundary_cells_gives_the_uniform_finer_grid():
@@ -105,21 +104,41 @@ def test_refining_only_boundary_cells_gives_the_uniform_finer_grid():
     assert err < 0.05
 
 
-def test_region_fraction_counts_reachable_cells_and_both_boundaries():
-    index = np.arange(6)[:, None]  # a row of cells (1-D: no neighbours off the row)
-    reach = np.array([1, 1, 1, 1, 0, 0], bool)
-    up = np.array([1, 1, 0, 0, 1, 0], bool)  # cell 4 is above but unreachable: not counted
-    f, err, edge = region_fraction(index, reach, up)
-    assert f == 0.5
-    assert edge == 2  # cells 1 and 2
-    # reach boundary: cells 0 (off-lattice neighbour), 3 and 4 (reach differs)
-    assert err == pytest.approx(0.5 * (2 + 0.5 * 3) / 4)
-    assert np.isnan(region_fraction(index, np.zeros(6, bool), up)[0])
+def test_without_the_workspace_its_boundary_keeps_its_judged_cells_in_the_error():
+    grid = _disk_leaves(0.25, 1.0, 0.55)
+    f0, err0, _ = grid.fraction()
+    split = split_cells(grid, workspace=False)
+    assert split.sum() < split_cells(grid).sum()
+    c = cell_centres(children(grid.index[split]), 0.125, free_axes(2, None), None)
+    dist = np.linalg.norm(c[:, :2], axis=1)
+    fine = grid.refined(split, dist < 1.0, dist < 0.55)
+    assert np.all(fine.judged[np.repeat(split, 4)] == 0) and np.all(
+        fine.judged[~np.repeat(split, 4)] == 1)
+    # the workspace boundary's cells were not re-judged: each still counts its whole coarse
+    # cell (4 fine cells), so the error's workspace share is not halved by the finer lattice
+    f1, err1, _ = fine.fraction()
+    untouched = region_fraction(fine.index, fine.reachable, fine.above)[1]
+    assert err1 > untouched
+
+
+def test_a_boundary_cell_judged_coarser_counts_its_whole_cell_once():
+    # a row of six cells: 0-3 reachable, 4-5 not; cells 2 and 3 stand for one cell kept whole
+    # (judged one level coarser), the others were evaluated at their own centres
+    index = np.arange(6)[:, None]
+    reachable = np.array([1, 1, 1, 1, 0, 0], bool)
+    judged = np.array([0, 0, 1, 1, 0, 0])
+    f, err, _ = region_fraction(index, reachable, np.ones(6, bool), judged)
+    # workspace boundary: cells 0 (off the row), 3 and 4; cell 3 counts the whole cell {2, 3}
+    assert f == 1.0 and err == pytest.approx(0.5 * (1 + 2 + 1) / 4)
+    assert region_fraction(index, reachable, np.ones(6, bool))[1] == pytest.approx(
+        0.5 * 3 / 4)
 
 
 def test_same_digits():
     assert same_digits(0.2004, 0.2013, 2) and not same_digits(0.2004, 0.2013, 3)
-    assert not same_digits(0.0042, 0.0030, 1) and same_digits(0.00298, 0.00302, 2)
+    assert same_digits(0.2004, 0.1996, 2) and not same_digits(0.2004, 0.1946, 2)
+    assert same_digits(0.2004, 0.1946, 1)
+    assert not same_digits(0.0042, 0.0030, 2) and same_digits(0.00298, 0.00302, 2)
     assert not same_digits(float("nan"), 0.1, 1) and same_digits(0.0, 0.0, 3)
 
 
@@ -153,7 +172,8 @@ def _planar_exact_fraction(floor, level):
 
 @pytest.mark.slow
 def test_planar3r_adaptive_levels_converge_to_the_exact_fraction():
-    res = optimal_map(PLANAR3R, task="planar", cell=0.25, refine=2, threshold=0.75, adapt=2)
+    res = optimal_map(PLANAR3R, task="planar", cell=0.25, refine=2, threshold=0.75, adapt=2,
+                      adapt_workspace=True)
     exact = _planar_exact_fraction(res.floor, res.threshold * res.bound)
     assert 0.3 < exact < 0.7  # the level cuts the region (a real check)
     seq = res.sequence
@@ -175,6 +195,10 @@ def test_planar3r_adaptive_levels_converge_to_the_exact_fraction():
     assert [r["cell"] for r in d["refinements"]] == [0.125, 0.0625]
     assert d["fraction"] == res.fraction and d["error"] == res.error
     assert d["digits"] == res.digits
+    # the region's boundary alone: the same fraction to the workspace's cells, fewer cells
+    alone = optimal_map(PLANAR3R, task="planar", cell=0.25, refine=2, threshold=0.75, adapt=2)
+    assert alone.refinements[-1].cells < last.cells
+    assert abs(alone.fraction - exact) <= alone.error
 
 
 def test_adapt_is_checked():

@@ -88,8 +88,8 @@ def neighbour_differs(index: np.ndarray, value: np.ndarray, among: np.ndarray | 
     return out
 
 
-def region_fraction(index: np.ndarray, reachable: np.ndarray, above: np.ndarray
-                    ) -> tuple[float, float, int]:
+def region_fraction(index: np.ndarray, reachable: np.ndarray, above: np.ndarray,
+                    judged: np.ndarray | None = None) -> tuple[float, float, int]:
     """(fraction, stated error, boundary cells) of the reachable cells that are ``above``.
 
     Cells of one edge, each judged at its centre: only the cells a boundary crosses can be
@@ -105,6 +105,10 @@ def region_fraction(index: np.ndarray, reachable: np.ndarray, above: np.ndarray
         index: (V, d) distinct integer cells (the candidates).
         reachable: (V,) reachable cells.
         above: (V,) cells whose best rho_1 reaches the level (read where reachable).
+        judged: (V,) for a composite (:mod:`.adapt`), how many halvings coarser than these
+            cells each one's values were judged (0: at its own centre). A boundary cell
+            judged coarser counts with the whole cell it was judged in (once, however many
+            of its cells lie on the boundary). None: all 0.
     """
     reachable = np.asarray(reachable, dtype=bool)
     R = int(reachable.sum())
@@ -114,5 +118,16 @@ def region_fraction(index: np.ndarray, reachable: np.ndarray, above: np.ndarray
     edge = reachable & neighbour_differs(index, up, among=reachable)
     reach_edge = neighbour_differs(index, reachable, absent=False)
     fraction = float(up.sum()) / R
-    error = 0.5 * (float(edge.sum()) + fraction * float(reach_edge.sum())) / R
+    error = 0.5 * (_judged_volume(index, edge, judged)
+                   + fraction * _judged_volume(index, reach_edge, judged)) / R
     return fraction, error, int(edge.sum())
+
+
+def _judged_volume(index: np.ndarray, edge: np.ndarray, judged: np.ndarray | None) -> float:
+    """Volume, in cells of ``index``'s edge, of the distinct judged cells holding an edge cell."""
+    if judged is None or not edge.any():
+        return float(edge.sum())
+    up = np.asarray(judged, dtype=np.int64)[edge]
+    ancestors = index[edge] >> up[:, None]  # floor(i / 2^k), negative indices included
+    distinct = np.unique(np.column_stack([ancestors, up]), axis=0)
+    return float(np.sum(2.0 ** (index.shape[1] * distinct[:, -1])))

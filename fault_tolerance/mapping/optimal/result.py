@@ -201,14 +201,18 @@ class OptimalMap:
 
 
 def same_digits(a: float, b: float, k: int) -> bool:
-    """``a`` and ``b`` round to the same ``k`` significant digits (on the larger's scale)."""
+    """``a`` and ``b`` agree to ``k`` significant digits.
+
+    They differ by at most half a unit of the k-th significant digit of the larger (20.04
+    and 19.96 agree to 2, 20.04 and 19.46 to 1).
+    """
     if not (np.isfinite(a) and np.isfinite(b)):
         return False
     scale = max(abs(a), abs(b))
     if scale == 0:
         return True
     unit = 10.0 ** (np.floor(np.log10(scale)) - k + 1)
-    return bool(round(a / unit) == round(b / unit))
+    return bool(abs(a - b) <= 0.5 * unit)
 
 
 def summary_line(res: Any) -> str:

@@ -58,7 +58,7 @@ __all__ = ["optimal_map", "run_optimal_map"]
 def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
                 tool_axis: Any = None, rolls: int = 8, slice: Any = None,
                 threshold: float = 0.5, refine: int = 1, adapt: int = 0,
-                samples: int = 100_000,
+                adapt_workspace: bool = False, samples: int = 100_000,
                 seeds: int = 32, seed: int = 0, min_manipulability: float | None = None,
                 task: str = "spatial", tip: str | None = None, joints: Any = None,
                 package_dirs: tuple[str, ...] = (), workers: int | None = None,
@@ -77,7 +77,8 @@ def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
     """
     settings = OptimalSettings(cell=cell, orientation=orientation, tool_axis=tool_axis,
                                rolls=rolls, slice=slice, threshold=threshold, refine=refine,
-                               adapt=adapt, samples=samples, seeds=seeds, seed=seed)
+                               adapt=adapt, adapt_workspace=adapt_workspace,
+                               samples=samples, seeds=seeds, seed=seed)
     robot = source if isinstance(source, Mechanism) else RobotSpec.of(
         source, tip=tip, joints=joints, task=task, package_dirs=package_dirs)
     return run_optimal_map(robot, settings, floor=DexterityFloor(min_manipulability),
@@ -127,8 +128,8 @@ def run_optimal_map(robot: RobotSpec | Mechanism, settings: OptimalSettings | No
         grids.append(_grid(mech, spec, settings, floor_value, tips, size,
                            dims, engine, report, grids[-1] if grids else None))
     g = grids[-1]
-    leaves = Leaves(size=g.size, index=cell_index(g.centres, g.size, free_axes(
-        dims, settings.slice)), reachable=g.reachable, above=_above(mech, settings, g.best))
+    leaves = Leaves.of_grid(g.size, cell_index(g.centres, g.size, free_axes(
+        dims, settings.slice)), g.reachable, _above(mech, settings, g.best))
     levels: list[Refinement] = []
     for _ in range(settings.adapt):
         level, leaves = _refine(mech, spec, settings, floor_value, leaves, dims, engine,
@@ -183,7 +184,7 @@ def _refine(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings, 
     """One adaptive level: the boundary cells of ``leaves`` split and evaluated (:mod:`.adapt`)."""
     start = time.perf_counter()
     axes = free_axes(dims, settings.slice)
-    split = split_cells(leaves)
+    split = split_cells(leaves, settings.adapt_workspace)
     size = 0.5 * leaves.size
     centres = cell_centres(children(leaves.index[split]), size, axes, settings.slice)
     reachable, best, q, rolls = _evaluate(mech, spec, settings, floor, centres, size,

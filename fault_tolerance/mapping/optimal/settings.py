@@ -63,8 +63,11 @@ class OptimalSettings:
         refine: grids computed: cell x 2^(refine-1), ..., cell x 2, cell (the sequence of
             region fractions shows the convergence).
         adapt: adaptive levels after the finest grid (0 to :data:`MAX_ADAPT`): each splits
-            only the cells on the region's or the workspace's boundary into cells of half
-            the edge (:mod:`.adapt`), down to cell / 2^adapt.
+            only the cells on the region's boundary into cells of half the edge
+            (:mod:`.adapt`), down to cell / 2^adapt.
+        adapt_workspace: the adaptive levels split the workspace's boundary cells too (the
+            reachable volume, the fraction's denominator; on the Panda with the tool down
+            they are most of the boundary cells).
         samples: joint-space samples whose tip positions find the candidate cells.
         seeds: inverse-kinematics seeds per cell (the manifold engine's; 32: on 240 Panda
             cells with a fixed orientation 16, 32 and 64 seeds found the same reachable
@@ -81,6 +84,7 @@ class OptimalSettings:
     threshold: float = 0.5
     refine: int = 1
     adapt: int = 0
+    adapt_workspace: bool = False
     samples: int = 100_000
     seeds: int = 32
     seed: int = 0
@@ -121,6 +125,7 @@ class OptimalSettings:
                              f"(each level holds 2^d times the cells of the one before)",
                              parameter="adapt")
         object.__setattr__(self, "cell", float(self.cell))
+        object.__setattr__(self, "adapt_workspace", bool(self.adapt_workspace))
         object.__setattr__(self, "threshold", float(self.threshold))
         object.__setattr__(self, "orientation", orientation)
         object.__setattr__(self, "tool_axis", None if axis is None else tuple(
