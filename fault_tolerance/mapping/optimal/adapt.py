@@ -16,7 +16,7 @@ level and is split then.
 The composite is held as a uniform lattice of the finest edge (:class:`Leaves`): a cell
 kept whole stands as its 2^d children, each carrying its value (so the fraction and the
 boundary test are those of a uniform grid), and only the evaluated cells' values and
-configurations are kept in the :class:`Refinement`. Each cell remembers how much coarser
+configurations are kept in the :class:`~.result.Refinement`. Each cell remembers how much coarser
 the cell its values were judged in is, so that the stated error counts a boundary cell kept
 whole with its whole volume (:func:`.lattice.region_fraction`).
 """
@@ -29,7 +29,7 @@ import numpy as np
 
 from fault_tolerance.mapping.optimal.lattice import children, neighbour_differs, region_fraction
 
-__all__ = ["Leaves", "Refinement", "split_cells"]
+__all__ = ["Leaves", "split_cells"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,50 +92,3 @@ def split_cells(leaves: Leaves, workspace: bool = True) -> np.ndarray:
     if workspace:
         region_edge |= neighbour_differs(leaves.index, leaves.reachable, absent=False)
     return region_edge
-
-
-@dataclass(frozen=True, eq=False)
-class Refinement:
-    """One adaptive level: the boundary cells of the previous level, split and evaluated.
-
-    Attributes:
-        size: the new cells' edge, metres.
-        split: cells of the previous level split.
-        centres: (E, 3) the evaluated cells' centres, metres (E = split x 2^d).
-        reachable, best, q, roll: per evaluated cell, as :class:`.result.OptimalGrid`'s.
-        leaves: cells of the composite at this edge (evaluated or inherited).
-        reachable_leaves: of them, reachable.
-        fraction, error, boundary: the composite's region fraction, its stated error and
-            its boundary cells (:func:`.lattice.region_fraction`).
-        seconds: wall time of this level.
-    """
-
-    size: float
-    split: int
-    centres: np.ndarray
-    reachable: np.ndarray
-    best: np.ndarray
-    q: np.ndarray
-    roll: np.ndarray
-    leaves: int
-    reachable_leaves: int
-    fraction: float
-    error: float
-    boundary: int
-    seconds: float
-
-    @property
-    def cells(self) -> int:
-        """Cells evaluated at this level."""
-        return len(self.centres)
-
-    def to_dict(self) -> dict:
-        """The level's summary (no per-cell values)."""
-        ok = ~np.isnan(self.best)
-        return {"cell": self.size, "adaptive": True, "split": self.split,
-                "cells": self.cells, "leaves": self.leaves,
-                "reachable": self.reachable_leaves, "fraction": self.fraction,
-                "error": self.error, "boundary": self.boundary,
-                "best": float(np.max(self.best[ok])) if ok.any() else None,
-                "median": float(np.median(self.best[ok])) if ok.any() else None,
-                "seconds": self.seconds}

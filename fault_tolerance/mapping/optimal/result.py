@@ -1,7 +1,7 @@
 """The frozen result of a per-point optimal map: its grids and adaptive levels.
 
-One :class:`OptimalGrid` per uniform grid, then one :class:`~.adapt.Refinement` per
-adaptive level.
+One :class:`OptimalGrid` per uniform grid, then one :class:`Refinement` per adaptive level
+(:mod:`.adapt`).
 The region fraction of a grid is the fraction of its reachable cells (some configuration
 reaches the cell's target inside the joint limits) whose best worst-case rho_1 is at least
 the threshold times the bound (9), with the stated discretization error of
@@ -21,9 +21,8 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.schema import document
-from fault_tolerance.mapping.optimal.adapt import Refinement
 
-__all__ = ["OptimalGrid", "OptimalMap", "same_digits"]
+__all__ = ["OptimalGrid", "OptimalMap", "Refinement", "same_digits"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,13 +65,63 @@ class OptimalGrid:
 
     def to_dict(self) -> dict:
         """The grid's summary (no per-cell values)."""
-        ok = ~np.isnan(self.best)
         return {"cell": self.size, "cells": self.cells,
-                "reachable": int(self.reachable.sum()), "admissible": int(ok.sum()),
+                "reachable": int(self.reachable.sum()),
+                "admissible": int((~np.isnan(self.best)).sum()),
                 "fraction": self.fraction, "error": self.error, "boundary": self.boundary,
-                "best": float(np.max(self.best[ok])) if ok.any() else None,
-                "median": float(np.median(self.best[ok])) if ok.any() else None,
+                **_values(self.best), "seconds": self.seconds}
+
+
+def _values(best: np.ndarray) -> dict:
+    """The largest and the median best rho_1 of the cells that have one (None: none)."""
+    ok = ~np.isnan(best)
+    return {"best": float(np.max(best[ok])) if ok.any() else None,
+            "median": float(np.median(best[ok])) if ok.any() else None}
+
+
+@dataclass(frozen=True, eq=False)
+class Refinement:
+    """One adaptive level: the boundary cells of the previous level, split and evaluated.
+
+    Attributes:
+        size: the new cells' edge, metres.
+        split: cells of the previous level split.
+        centres: (E, 3) the evaluated cells' centres, metres (E = split x 2^d).
+        reachable, best, q, roll: per evaluated cell, as :class:`OptimalGrid`'s.
+        leaves: cells of the composite at this edge (evaluated or inherited).
+        reachable_leaves: of them, reachable.
+        fraction, error, boundary: the composite's region fraction, its stated error and
+            its boundary cells (:func:`.lattice.region_fraction`).
+        seconds: wall time of this level.
+    """
+
+    size: float
+    split: int
+    centres: np.ndarray
+    reachable: np.ndarray
+    best: np.ndarray
+    q: np.ndarray
+    roll: np.ndarray
+    leaves: int
+    reachable_leaves: int
+    fraction: float
+    error: float
+    boundary: int
+    seconds: float
+
+    @property
+    def cells(self) -> int:
+        """Cells evaluated at this level."""
+        return len(self.centres)
+
+    def to_dict(self) -> dict:
+        """The level's summary (no per-cell values)."""
+        return {"cell": self.size, "adaptive": True, "split": self.split,
+                "cells": self.cells, "leaves": self.leaves,
+                "reachable": self.reachable_leaves, "fraction": self.fraction,
+                "error": self.error, "boundary": self.boundary, **_values(self.best),
                 "seconds": self.seconds}
+
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,7 +145,7 @@ class OptimalMap:
             (r >= 2: local ascent from the inverse-kinematics solutions, a lower bound).
         seeds, seed, samples: the engine's seeds per target, the seed, the region sample.
         grids: one :class:`OptimalGrid` per uniform grid, coarsest first.
-        refinements: one :class:`~.adapt.Refinement` per adaptive level after the finest
+        refinements: one :class:`Refinement` per adaptive level after the finest
             grid (``adapt``), coarsest first.
     """
 

@@ -27,7 +27,7 @@ from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.mapping.chunk import ChunkPlan
-from fault_tolerance.mapping.optimal.adapt import Leaves, Refinement, split_cells
+from fault_tolerance.mapping.optimal.adapt import Leaves, split_cells
 from fault_tolerance.mapping.optimal.cells import (
     candidate_cells,
     cell_targets,
@@ -43,7 +43,7 @@ from fault_tolerance.mapping.optimal.lattice import (
     region_fraction,
 )
 from fault_tolerance.mapping.optimal.optimum import TargetOptima
-from fault_tolerance.mapping.optimal.result import OptimalGrid, OptimalMap
+from fault_tolerance.mapping.optimal.result import OptimalGrid, OptimalMap, Refinement
 from fault_tolerance.mapping.optimal.settings import AXES, OptimalSettings, optimal_task
 from fault_tolerance.mapping.plan import pilot_floor
 from fault_tolerance.robot.mechanism import Mechanism
