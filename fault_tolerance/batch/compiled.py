@@ -158,6 +158,24 @@ def trace_kernels() -> tuple[Any, Any]:
     return mods
 
 
+def event_kernels() -> Any:
+    """The compiled event locator and membership test (numba_events), loaded once."""
+    mod = _STATE.get("events")
+    if mod is None:
+        trace_kernels()
+        with _LOCK:
+            if _STATE.get("events") is None:
+                _STATE["events"] = _with_notice(_load_events)
+            mod = _STATE["events"]
+    return mod
+
+
+def _load_events() -> Any:
+    from fault_tolerance.batch import numba_events
+
+    return numba_events
+
+
 def _load_trace() -> tuple[Any, Any]:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from fault_tolerance.batch import numba_cache
@@ -430,5 +448,5 @@ def _warm(fused: Any) -> None:
 
 __all__ = ["COMPILED_CHUNK", "COMPILED_MAX_LEVEL", "COMPILED_MAX_ROWS", "COMPILED_MIN_BATCH",
            "ENV", "KERNELS", "available", "compiled_for", "engine_compiled", "kernel_setting",
-           "prepare", "set_kernel", "set_notice", "trace_kernels", "use_kernel",
+           "prepare", "set_kernel", "set_notice", "trace_kernels", "event_kernels", "use_kernel",
            "worst_case_and_deletions", "worst_case_chain", "worst_case_stack"]

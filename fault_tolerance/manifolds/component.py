@@ -20,7 +20,7 @@ from fault_tolerance.manifolds.result import (
     Run,
     SingularPoint,
 )
-from fault_tolerance.manifolds.torus import TWO_PI, inside_limits, limit_offset, wrap
+from fault_tolerance.manifolds.torus import TWO_PI, inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals
 from fault_tolerance.robot.worst_case import worst_case
@@ -151,9 +151,9 @@ def limit_runs(
     """The maximal arcs of each curve inside the joint limits, ends located on the limits."""
     inside_j = [inside_limits(cv.points, lower, upper, periodic) for cv in curves]
     c, k, j = _events(curves, lambda i, _: np.nonzero(inside_j[i][:-1] != inside_j[i][1:]))
-    offset = lambda q: limit_offset(q, lower, upper, periodic)  # noqa: E731
     if c.size:
-        loc, arc = _locate_all(mech, targets, curves, c, k, events.limit_distance(j, offset))
+        loc, arc = _locate_all(mech, targets, curves, c, k,
+                               events.limit_distance(j, lower, upper, periodic))
         at = wrap(loc.q, periodic)[np.arange(c.size), j]
         side = np.where(np.abs(at - lower[j]) <= np.abs(at - upper[j]), "lower", "upper")
     out: list[tuple[Run, ...]] = []

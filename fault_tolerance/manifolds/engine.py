@@ -15,7 +15,15 @@ import numpy as np
 
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.component import build_components
-from fault_tolerance.manifolds.continuation import DEFAULT_STEP, Curve, correct, trace
+from fault_tolerance.batch import compiled
+from fault_tolerance.manifolds.continuation import (
+    CORRECTOR_TOL,
+    DEFAULT_STEP,
+    MAX_CORRECTIONS,
+    Curve,
+    correct,
+    trace,
+)
 from fault_tolerance.manifolds.ik import solve_ik
 from fault_tolerance.manifolds.levels import with_best_levels
 from fault_tolerance.manifolds.reach import (
@@ -29,7 +37,7 @@ from fault_tolerance.manifolds.result import SelfMotion
 from fault_tolerance.manifolds.sampled import sampled_components
 from fault_tolerance.manifolds.torus import difference, wrap
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets, task_targets
+from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_targets
 from fault_tolerance.sampling.box import torus_box
 from fault_tolerance.sampling.points import box_points
 
@@ -110,26 +118,78 @@ def _members_all(
 ROUND_STARTS, ROUND_SPACING = 4, 1.0
 
 
+def _chosen(q: np.ndarray, periodic: np.ndarray) -> list[int]:
+    """Rows of one target's pending solutions q (P, n) that start one round of tracing.
+
+    Up to ROUND_STARTS of them, in order, mutually ROUND_SPACING apart (likely on
+    different components).
+    """
+    chosen: list[int] = []
+    for i in range(q.shape[0]):
+        if all(np.linalg.norm(difference(q[i], q[c], periodic)) >= ROUND_SPACING
+               for c in chosen):
+            chosen.append(i)
+            if len(chosen) == ROUND_STARTS:
+                break
+    return chosen
+
+
 def _round_starts(
     qsol: np.ndarray, pending: list[np.ndarray], periodic: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(target of each start, starts (C, n)) of one round of tracing.
-
-    Up to ROUND_STARTS pending solutions per target, mutually ROUND_SPACING apart (likely
-    on different components).
-    """
+    """(target of each start, starts (C, n)) of one round of tracing (:func:`_chosen`)."""
     todo, first = [], []
     for b, p in enumerate(pending):
-        chosen: list[np.ndarray] = []
-        for i in p:
-            q = qsol[b, i]
-            if all(np.linalg.norm(difference(q, c, periodic)) >= ROUND_SPACING for c in chosen):
-                chosen.append(q)
-                if len(chosen) == ROUND_STARTS:
-                    break
+        chosen = [qsol[b, p[i]] for i in _chosen(qsol[b, p], periodic)]
         todo += [b] * len(chosen)
         first += chosen
     return np.array(todo, dtype=int), np.array(first)
+
+
+#: The constants of the compiled membership test, in the order of
+#: :func:`fault_tolerance.batch.numba_events.members`.
+_MEMBER_SETTINGS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MEMBER_RADIUS, MEMBER_TOL)
+
+
+def _members_compiled(task: tuple, tg: TaskTargets, curve: Curve, q: np.ndarray,
+                      periodic: np.ndarray) -> np.ndarray:
+    """(S,) True where solution q[s] (of the one target ``tg``) lies on ``curve``."""
+    on = np.empty(q.shape[0], dtype=bool)
+    tp, tR, ta = target_rows(tg, 1)
+    compiled.event_kernels().members(
+        task, (tp[0], tR[0], float(ta[0])), compiled._arg(curve.points),
+        compiled._arg(curve.tangents), compiled._arg(q), compiled._arg(periodic, np.bool_),
+        _MEMBER_SETTINGS, on)
+    return on
+
+
+def _trace_target_compiled(mech: Mechanism, task: tuple, tg: TaskTargets, q: np.ndarray,
+                           periodic: np.ndarray, step: float
+                           ) -> tuple[list[Curve], list[int]]:
+    """(curves, solutions on each) of one target from its regular solutions q (P, n).
+
+    The rounds of the batched loop of :func:`self_motions`, a curve at a time: each traced
+    curve is tested against every pending solution at once, and a round's start that
+    already lies on a curve of the round is not traced (the batched loop traces it and
+    drops the repeat: the same components).
+    """
+    curves: list[Curve] = []
+    counts: list[int] = []
+    pending = np.arange(q.shape[0])
+    while pending.size:
+        taken = np.zeros(pending.size, dtype=bool)
+        for i in _chosen(q[pending], periodic):
+            if taken[i]:
+                continue
+            curve = trace(mech, tg, q[pending[i]][None], periodic, step=step)[0]
+            on = _members_compiled(task, tg, curve, q[pending], periodic)
+            mine = on & ~taken
+            if mine.any():
+                curves.append(curve)
+                counts.append(int(mine.sum()))
+                taken |= on
+        pending = pending[~taken]
+    return curves, counts
 
 
 def _sampled(mech: Mechanism, tg: TaskTargets, b: int, solutions: np.ndarray,
@@ -255,7 +315,12 @@ def self_motions(
     if mech.r > 1:
         return _sampled_all(mech, tg, qsol, pending, singular, (lower, upper, label), periodic,
                             max_failures, seed)
-    while any(p.size for p in pending):
+    task = compiled_task(mech)
+    if task is not None:
+        for b in range(B):
+            curves[b], counts[b] = _trace_target_compiled(
+                mech, task, tg.take([b]), qsol[b, pending[b]], periodic, step)
+    while task is None and any(p.size for p in pending):
         todo, first = _round_starts(qsol, pending, periodic)
         new = trace(mech, tg.take(todo), first, periodic, step=step)
         sol_t = np.concatenate([np.full(pending[b].size, b) for b in range(B)])

@@ -19,9 +19,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fault_tolerance.manifolds.continuation import correct, tangents
+from fault_tolerance.batch import compiled
+from fault_tolerance.core.invariant import InternalError
+from fault_tolerance.manifolds.continuation import (
+    CORRECTOR_TOL,
+    MAX_CORRECTIONS,
+    correct,
+    tangents,
+)
+from fault_tolerance.manifolds.torus import limit_offset
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets
+from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows
 
 #: Illinois iterations at most.
 MAX_ITERATIONS = 60
@@ -64,6 +72,9 @@ def locate(
 
     ``g`` must have opposite signs (or a zero) at a and b; ``targets`` has B rows.
     """
+    task = compiled_task(mech)
+    if task is not None and isinstance(g, Event):
+        return _locate_compiled(task, targets, a, b, ta, g)
     B = a.shape[0]
     rows = np.arange(B)
     chord = b - a
@@ -118,24 +129,72 @@ def _at_rows(
     return q, t, ok, g(q, J, t, idx)
 
 
-def tangent_component(joints: np.ndarray) -> Scalar:
+@dataclass(frozen=True, eq=False)
+class Event:
+    """A :data:`Scalar` that the compiled locator knows by number.
+
+    Attributes:
+        kind: 0 the tangent's component of joint ``joints[row]``; 1 det [J; t^T]; 2 the
+            signed distance of joint ``joints[row]`` inside its limits.
+        joints: (B,) the joint of each row (kinds 0 and 2).
+        lower: (n,) lower limits (kind 2), rad or m.
+        upper: (n,) upper limits (kind 2).
+        periodic: (n,) the coordinates on the circle (kind 2).
+    """
+
+    kind: int
+    joints: np.ndarray
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    periodic: np.ndarray | None = None
+
+    def __call__(self, q: np.ndarray, J: np.ndarray, t: np.ndarray,
+                 rows: np.ndarray) -> np.ndarray:
+        if self.kind == 0:
+            return t[np.arange(t.shape[0]), self.joints[rows]]
+        if self.kind == 1:
+            return np.linalg.det(np.concatenate([J, t[:, None, :]], axis=1))
+        if self.lower is None or self.upper is None or self.periodic is None:
+            raise InternalError("a limit event without its limits")
+        off = limit_offset(q, self.lower, self.upper, self.periodic)
+        return off[np.arange(q.shape[0]), self.joints[rows]]
+
+
+def tangent_component(joints: np.ndarray) -> Event:
     """G = t_j for joint ``joints[row]`` (a critical point of that joint)."""
-    def g(q: np.ndarray, J: np.ndarray, t: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        return t[np.arange(t.shape[0]), joints[rows]]
-    return g
+    return Event(0, np.asarray(joints, dtype=np.int64))
 
 
-def augmented_determinant() -> Scalar:
+def augmented_determinant() -> Event:
     """G = det [J; t^T] (zero where J loses rank)."""
-    def g(q: np.ndarray, J: np.ndarray, t: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        return np.linalg.det(np.concatenate([J, t[:, None, :]], axis=1))
-    return g
+    return Event(1, np.zeros(0, dtype=np.int64))
 
 
-def limit_distance(
-    joints: np.ndarray, offset: Callable[[np.ndarray], np.ndarray]
-) -> Scalar:
-    """G = the signed distance of joint ``joints[row]`` inside its limits (``offset(q)``)."""
-    def g(q: np.ndarray, J: np.ndarray, t: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        return offset(q)[np.arange(q.shape[0]), joints[rows]]
-    return g
+def limit_distance(joints: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                   periodic: np.ndarray) -> Event:
+    """G = the signed distance of joint ``joints[row]`` inside its limits (``limit_offset``)."""
+    return Event(2, np.asarray(joints, dtype=np.int64), lower, upper, periodic)
+
+
+def _locate_compiled(task: tuple, targets: TaskTargets, a: np.ndarray, b: np.ndarray,
+                     ta: np.ndarray, g: Event) -> Located:
+    """:func:`locate` by the compiled locator, event by event."""
+    B, n = a.shape
+    joints = g.joints if g.kind != 1 else np.zeros(B, dtype=np.int64)
+    lower = np.zeros(n) if g.lower is None else g.lower
+    upper = np.zeros(n) if g.upper is None else g.upper
+    periodic = np.zeros(n, dtype=bool) if g.periodic is None else g.periodic
+    out = (np.empty((B, n)), np.empty((B, n)), np.empty(B), np.empty(B),
+           np.empty(B, dtype=bool))
+    if B:
+        compiled.event_kernels().locate_batch(
+            task, *target_rows(targets, B), compiled._arg(a), compiled._arg(b),
+            compiled._arg(ta), int(g.kind), compiled._arg(joints, np.int64),
+            compiled._arg(lower), compiled._arg(upper), compiled._arg(periodic, np.bool_),
+            _SETTINGS, *out)
+    return Located(q=out[0], tangent=out[1], value=out[2], s=out[3], converged=out[4])
+
+
+#: The constants of the compiled locator, in the order of
+#: :func:`fault_tolerance.batch.numba_events.locate_batch`.
+_SETTINGS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), float(MAX_ITERATIONS), S_TOL)

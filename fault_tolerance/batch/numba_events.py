@@ -1,0 +1,165 @@
+"""The events of traced curves located in compiled code, and the membership of solutions.
+
+:func:`locate_batch` is :func:`fault_tolerance.manifolds.events.locate` row by row (the
+numpy version iterates the Illinois variant of regula falsi on every event at once, each
+event's steps depending on that event alone, so an event at a time gives the same points):
+on the chord of a segment [a, b], the corrector's point on the hyperplane through
+a + s d normal to d, the tangent oriented like the one at a, and g there: the tangent's
+component of a joint (kind 0: a critical point), det [J; t^T] (kind 1: a singular point) or
+the signed distance of a joint inside its limits (kind 2, as
+:func:`fault_tolerance.manifolds.torus.limit_offset`).
+
+:func:`members` is the membership test of :mod:`fault_tolerance.manifolds.engine` for one
+traced curve and many solutions of its target: the nearest station on the torus, then the
+corrector on the hyperplane through the solution normal to that station's tangent.
+
+``settings`` carries the numpy modules' constants: (CORRECTOR_TOL, MAX_CORRECTIONS,
+MAX_ITERATIONS, S_TOL) for :func:`locate_batch`; (CORRECTOR_TOL, MAX_CORRECTIONS,
+MEMBER_RADIUS, MEMBER_TOL) for :func:`members`.
+
+Imports numba (see :mod:`fault_tolerance.batch.numba_kernel`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from fault_tolerance.batch.numba_sigma import _JIT
+from fault_tolerance.batch.numba_task import work
+from fault_tolerance.batch.numba_trace import _norm, correct1, difference, tangent1
+
+_TWO_PI = 2.0 * np.pi
+
+
+@njit(**_JIT)
+def limit_offset1(x, lo, hi, periodic):
+    """The signed distance of one joint value x inside [lo, hi] (``torus.limit_offset``)."""
+    if periodic:
+        width = hi - lo
+        if not (math.isfinite(width) and width < _TWO_PI):
+            return np.inf
+        u = (x - 0.5 * (lo + hi) + np.pi) % _TWO_PI - np.pi
+        return 0.5 * width - abs(u)
+    out = min(x - lo, hi - x)
+    return np.inf if math.isnan(out) else out
+
+
+@njit(**_JIT)
+def _g(kind, joint, q, J, t, lower, upper, periodic):
+    """The scalar of an event of ``kind`` at (q, J(q), t)."""
+    if kind == 0:
+        return t[joint]
+    if kind == 1:
+        m, n = J.shape
+        A = np.empty((n, n))
+        A[:m] = J
+        A[m] = t
+        return np.linalg.det(A)
+    return limit_offset1(q[joint], lower[joint], upper[joint], periodic[joint])
+
+
+@njit(**_JIT)
+def _at(task, target, a, d, ta, s, kind, joint, lim, settings, q, t, J, qp, w):
+    """Corrector point q, tangent t at chord position s; returns (converged, g)."""
+    lower, upper, periodic = lim
+    for i in range(a.shape[0]):
+        qp[i] = a[i] + s * d[i]
+    ok, _, _ = correct1(task, target, qp, d, qp, settings[0], int(settings[1]), q, J, w)
+    tangent1(J, ta, t, w)
+    return ok, _g(kind, joint, q, J, t, lower, upper, periodic)
+
+
+@njit(**_JIT)
+def _sign(x):
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
+
+
+@njit(**_JIT)
+def locate1(task, target, a, b, ta, kind, joint, lim, settings, q, t, w):
+    """The zero of g on [a, b] (q, t in place); returns (|g|, s, converged)."""
+    n = a.shape[0]
+    m = task[3].shape[0]
+    J = np.empty((m, n))
+    d, qp, qm, tm = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    length = 0.0
+    for i in range(n):
+        d[i] = b[i] - a[i]
+        length += d[i] * d[i]
+    length = math.sqrt(length)
+    scale = length if length > 0 else 1.0
+    for i in range(n):
+        d[i] /= scale
+    lo, hi = 0.0, length
+    ok_lo, g_lo = _at(task, target, a, d, ta, lo, kind, joint, lim, settings, q, t, J, qp, w)
+    ok_hi, g_hi = _at(task, target, a, d, ta, hi, kind, joint, lim, settings, qm, tm, J, qp,
+                      w)
+    ok, gv, s = ok_lo, g_lo, lo
+    if abs(g_hi) < abs(g_lo):
+        q[:], t[:], ok, gv, s = qm, tm, ok_hi, g_hi, hi
+    side = 0
+    active = _sign(g_lo) * _sign(g_hi) < 0 and hi - lo > settings[3]
+    for _ in range(int(settings[2])):
+        if not active:
+            break
+        sm = min(max((lo * g_hi - hi * g_lo) / (g_hi - g_lo), lo), hi)
+        ok, gm = _at(task, target, a, d, ta, sm, kind, joint, lim, settings, q, t, J, qp, w)
+        gv, s = gm, sm
+        if _sign(gm) == _sign(g_lo):  # the zero is in [sm, hi]
+            lo, g_lo = sm, gm
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
+        else:
+            hi, g_hi = sm, gm
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
+        active = gm != 0 and hi - lo > settings[3] and abs(gm) > 1e-15
+    return abs(gv), s, ok
+
+
+@njit(**_JIT)
+def locate_batch(task, tps, tRs, tangs, a, b, ta, kind, joints, lower, upper, periodic,
+                 settings, q, t, value, s, ok):
+    """:func:`locate1` of every row (targets by row; one ``kind``, ``joints`` by row)."""
+    w = work(task, a.shape[1])
+    lim = (lower, upper, periodic)
+    for r in range(a.shape[0]):
+        value[r], s[r], ok[r] = locate1(task, (tps[r], tRs[r], tangs[r]), a[r], b[r], ta[r],
+                                        kind, joints[r], lim, settings, q[r], t[r], w)
+
+
+@njit(**_JIT)
+def members(task, target, P, T, Q, periodic, settings, on):
+    """On[s]: solution Q[s] lies on the curve of stations P (K, n), tangents T (K, n)."""
+    K, n = P.shape
+    m = task[3].shape[0]
+    w = work(task, n)
+    J = np.empty((m, n))
+    d, p, qp, qc = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for r in range(Q.shape[0]):
+        q = Q[r]
+        best, k = np.inf, 0
+        for kk in range(K):
+            difference(q, P[kk], periodic, d)
+            dist = 0.0
+            for i in range(n):
+                dist += d[i] * d[i]
+            if dist < best:
+                best, k = dist, kk
+        difference(q, P[k], periodic, d)
+        on[r] = False
+        if _norm(d) > settings[2]:
+            continue
+        sigma = 0.0
+        for i in range(n):
+            p[i] = q[i] - d[i]
+            sigma += T[k, i] * (q[i] - p[i])
+        for i in range(n):
+            qp[i] = p[i] + sigma * T[k, i]
+        ok, _, _ = correct1(task, target, qp, T[k], q, settings[0], int(settings[1]), qc, J, w)
+        difference(qc, q, periodic, d)
+        on[r] = ok and _norm(d) <= settings[3]
