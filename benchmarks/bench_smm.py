@@ -30,8 +30,9 @@ import sys
 import time
 from pathlib import Path
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")  # one core
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+             "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core (numba's threads too: the batch kernel)
 
 import numpy as np  # noqa: E402
 
@@ -159,7 +160,8 @@ def main() -> int:
     n_batch = args.batch or (100 if args.quick else 1000)
     n_oracle = args.oracle or (1000 if args.quick else 10_000)
     print(f"fault-tolerance {ft.__version__}, one core (OPENBLAS_NUM_THREADS="
-          f"{os.environ['OPENBLAS_NUM_THREADS']})")
+          f"{os.environ['OPENBLAS_NUM_THREADS']}, NUMBA_NUM_THREADS="
+          f"{os.environ['NUMBA_NUM_THREADS']})")
     from fault_tolerance.batch import compiled
 
     kernels = [args.kernel] if args.kernel else (

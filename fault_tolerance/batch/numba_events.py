@@ -28,8 +28,16 @@ import numpy as np
 from numba import njit
 
 from fault_tolerance.batch.numba_sigma import _JIT
-from fault_tolerance.batch.numba_task import work
-from fault_tolerance.batch.numba_trace import _norm, correct1, difference, tangent1
+from fault_tolerance.batch.numba_task import copy2, work
+from fault_tolerance.batch.numba_trace import (
+    _FREE,
+    _norm,
+    _system,
+    correct1,
+    difference,
+    note,
+    tangent1,
+)
 
 _TWO_PI = 2.0 * np.pi
 
@@ -48,28 +56,51 @@ def limit_offset1(x, lo, hi, periodic):
 
 
 @njit(**_JIT)
-def _g(kind, joint, q, J, t, lower, upper, periodic):
+def _det(A, M):
+    """Det(A) by Gaussian elimination with partial pivoting in the work M (n, n)."""
+    n = A.shape[0]
+    copy2(A, M)
+    det = 1.0
+    for k in range(n):
+        piv, best = k, abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > best:
+                piv, best = i, abs(M[i, k])
+        if best == 0.0:
+            return 0.0
+        if piv != k:
+            for j in range(n):
+                M[k, j], M[piv, j] = M[piv, j], M[k, j]
+            det = -det
+        det *= M[k, k]
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k + 1, n):
+                M[i, j] -= f * M[k, j]
+    return det
+
+
+@njit(**_JIT)
+def _g(kind, joint, q, J, t, lim, w):
     """The scalar of an event of ``kind`` at (q, J(q), t)."""
+    lower, upper, periodic = lim
     if kind == 0:
         return t[joint]
     if kind == 1:
-        m, n = J.shape
-        A = np.empty((n, n))
-        A[:m] = J
-        A[m] = t
-        return np.linalg.det(A)
+        A = w[11]
+        _system(J, t, A)
+        return _det(A, w[9])
     return limit_offset1(q[joint], lower[joint], upper[joint], periodic[joint])
 
 
 @njit(**_JIT)
-def _at(task, target, a, d, ta, s, kind, joint, lim, settings, q, t, J, qp, w):
+def _at(task, target, a, d, ta, s, kind, joint, lim, settings, q, t, J, qp, w, flag):
     """Corrector point q, tangent t at chord position s; returns (converged, g)."""
-    lower, upper, periodic = lim
     for i in range(a.shape[0]):
         qp[i] = a[i] + s * d[i]
-    ok, _, _ = correct1(task, target, qp, d, qp, settings[0], int(settings[1]), q, J, w)
-    tangent1(J, ta, t, w)
-    return ok, _g(kind, joint, q, J, t, lower, upper, periodic)
+    ok, _, _ = correct1(task, target, qp, d, qp, settings[0], int(settings[1]), q, J, w, flag)
+    tangent1(J, ta, t, w, flag)
+    return ok, _g(kind, joint, q, J, t, lim, w)
 
 
 @njit(**_JIT)
@@ -78,12 +109,13 @@ def _sign(x):
 
 
 @njit(**_JIT)
-def locate1(task, target, a, b, ta, kind, joint, lim, settings, q, t, w):
-    """The zero of g on [a, b] (q, t in place); returns (|g|, s, converged)."""
+def locate1(task, target, a, b, ta, kind, joint, lim, settings, q, t, w, J, v, flag):
+    """The zero of g on [a, b] (q, t in place); returns (|g|, s, converged).
+
+    J (m, n) and v (4, n) are work space.
+    """
     n = a.shape[0]
-    m = task[3].shape[0]
-    J = np.empty((m, n))
-    d, qp, qm, tm = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    d, qp, qm, tm = v[0], v[1], v[2], v[3]
     length = 0.0
     for i in range(n):
         d[i] = b[i] - a[i]
@@ -93,19 +125,23 @@ def locate1(task, target, a, b, ta, kind, joint, lim, settings, q, t, w):
     for i in range(n):
         d[i] /= scale
     lo, hi = 0.0, length
-    ok_lo, g_lo = _at(task, target, a, d, ta, lo, kind, joint, lim, settings, q, t, J, qp, w)
+    ok_lo, g_lo = _at(task, target, a, d, ta, lo, kind, joint, lim, settings, q, t, J, qp, w,
+                      flag)
     ok_hi, g_hi = _at(task, target, a, d, ta, hi, kind, joint, lim, settings, qm, tm, J, qp,
-                      w)
+                      w, flag)
     ok, gv, s = ok_lo, g_lo, lo
     if abs(g_hi) < abs(g_lo):
-        q[:], t[:], ok, gv, s = qm, tm, ok_hi, g_hi, hi
+        for i in range(n):
+            q[i], t[i] = qm[i], tm[i]
+        ok, gv, s = ok_hi, g_hi, hi
     side = 0
     active = _sign(g_lo) * _sign(g_hi) < 0 and hi - lo > settings[3]
     for _ in range(int(settings[2])):
         if not active:
             break
         sm = min(max((lo * g_hi - hi * g_lo) / (g_hi - g_lo), lo), hi)
-        ok, gm = _at(task, target, a, d, ta, sm, kind, joint, lim, settings, q, t, J, qp, w)
+        ok, gm = _at(task, target, a, d, ta, sm, kind, joint, lim, settings, q, t, J, qp, w,
+                     flag)
         gv, s = gm, sm
         if _sign(gm) == _sign(g_lo):  # the zero is in [sm, hi]
             lo, g_lo = sm, gm
@@ -122,25 +158,38 @@ def locate1(task, target, a, b, ta, kind, joint, lim, settings, q, t, w):
 
 
 @njit(**_JIT)
-def locate_batch(task, tps, tRs, tangs, a, b, ta, kind, joints, lower, upper, periodic,
-                 settings, q, t, value, s, ok):
-    """:func:`locate1` of every row (targets by row; one ``kind``, ``joints`` by row)."""
-    w = work(task, a.shape[1])
-    lim = (lower, upper, periodic)
-    for r in range(a.shape[0]):
+def _locate_rows(task, tps, tRs, tangs, a, b, ta, kind, joints, lim, settings, q, t, value,
+                 s, ok, w, J, v, rows, flag, redo):
+    """:func:`locate1` of ``rows`` (``flag``, ``redo`` as ``numba_trace._correct_rows``)."""
+    for r in rows:
         value[r], s[r], ok[r] = locate1(task, (tps[r], tRs[r], tangs[r]), a[r], b[r], ta[r],
-                                        kind, joints[r], lim, settings, q[r], t[r], w)
+                                        kind, joints[r], lim, settings, q[r], t[r], w, J, v,
+                                        flag)
+        note(flag, redo, r)
+
+
+_locate_free = njit(**_FREE)(_locate_rows.py_func)
 
 
 @njit(**_JIT)
-def members(task, target, P, T, Q, periodic, settings, on):
-    """On[s]: solution Q[s] lies on the curve of stations P (K, n), tangents T (K, n)."""
-    K, n = P.shape
-    m = task[3].shape[0]
+def locate_batch(task, tps, tRs, tangs, a, b, ta, kind, joints, lower, upper, periodic,
+                 settings, q, t, value, s, ok):
+    """:func:`locate1` of every row (targets by row; one ``kind``, ``joints`` by row)."""
+    B, n = a.shape
     w = work(task, n)
-    J = np.empty((m, n))
-    d, p, qp, qc = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    for r in range(Q.shape[0]):
+    redo = np.zeros(B, dtype=np.int64)
+    args = (task, tps, tRs, tangs, a, b, ta, kind, joints, (lower, upper, periodic), settings,
+            q, t, value, s, ok, w, np.empty((task[3].shape[0], n)), np.empty((4, n)))
+    _locate_free(*args, np.arange(B), np.zeros(1, dtype=np.int64), redo)
+    _locate_rows(*args, np.flatnonzero(redo), None, redo)
+
+
+@njit(**_JIT)
+def _member_rows(task, target, P, T, Q, periodic, settings, on, w, J, v, rows, flag, redo):
+    """The membership of the solutions ``rows`` (``flag``, ``redo`` as ``_locate_rows``)."""
+    K, n = P.shape
+    d, p, qp, qc = v[0], v[1], v[2], v[3]
+    for r in rows:
         q = Q[r]
         best, k = np.inf, 0
         for kk in range(K):
@@ -160,6 +209,22 @@ def members(task, target, P, T, Q, periodic, settings, on):
             sigma += T[k, i] * (q[i] - p[i])
         for i in range(n):
             qp[i] = p[i] + sigma * T[k, i]
-        ok, _, _ = correct1(task, target, qp, T[k], q, settings[0], int(settings[1]), qc, J, w)
+        ok, _, _ = correct1(task, target, qp, T[k], q, settings[0], int(settings[1]), qc, J, w,
+                            flag)
         difference(qc, q, periodic, d)
         on[r] = ok and _norm(d) <= settings[3]
+        note(flag, redo, r)
+
+
+_member_free = njit(**_FREE)(_member_rows.py_func)
+
+
+@njit(**_JIT)
+def members(task, target, P, T, Q, periodic, settings, on):
+    """On[s]: solution Q[s] lies on the curve of stations P (K, n), tangents T (K, n)."""
+    S, n = Q.shape
+    redo = np.zeros(S, dtype=np.int64)
+    args = (task, target, P, T, Q, periodic, settings, on, work(task, n),
+            np.empty((task[3].shape[0], n)), np.empty((4, n)))
+    _member_free(*args, np.arange(S), np.zeros(1, dtype=np.int64), redo)
+    _member_rows(*args, np.flatnonzero(redo), None, redo)

@@ -35,6 +35,15 @@ def mat3(A, B, out):
 
 
 @njit(inline="always", **_JIT)
+def copy2(src, dst):
+    """Dst[:, :] = src, element by element (no temporary: code without the runtime's
+    allocator, see :mod:`fault_tolerance.batch.numba_trace`, may run it)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@njit(inline="always", **_JIT)
 def pose(plan, tip, q, w):
     """Tip rotation R, position p, joint axes ax and origins org at q, into the work ``w``.
 
@@ -56,11 +65,11 @@ def pose(plan, tip, q, w):
                     p[i] += R[i, j] * v
         if st == k:
             mat3(R, tip, T)
-            R[:, :] = T
+            copy2(T, R)
             break
         if has_fold[st]:
             mat3(R, folds[st], T)
-            R[:, :] = T
+            copy2(T, R)
         kk = principal[st]
         for i in range(3):
             if kk >= 0:
@@ -168,7 +177,9 @@ def residual(plan, tip, task, rows, q, tp, tR, tang, e, J, w):
     pose(plan, tip, q, w)
     R, T, p, ax, org, phi, Jl, B3 = w[0], w[1], w[3], w[4], w[5], w[6], w[7], w[8]
     m = rows.shape[0]
-    J[:, :] = 0.0
+    for r in range(m):
+        for j in range(J.shape[1]):
+            J[r, j] = 0.0
     for st in range(k):
         col = plan[7][st]
         rev = plan[6][st]
@@ -202,7 +213,9 @@ def residual(plan, tip, task, rows, q, tp, tR, tang, e, J, w):
     for i in range(3):
         for j in range(n):
             B3[i, j] = (Jl[i, 0] * J[rot, j] + Jl[i, 1] * J[rot + 1, j]) + Jl[i, 2] * J[rot + 2, j]
-    J[rot:rot + 3] = B3
+    for i in range(3):
+        for j in range(n):
+            J[rot + i, j] = B3[i, j]
     if task == 0:
         for i in range(3):
             e[i] = p[i] - tp[i]
@@ -217,8 +230,9 @@ def lu_solve(A, b, x, M, y):
     Returns the sign of det(A) (0 where a pivot is exactly 0: x is then meaningless).
     """
     n = A.shape[0]
-    M[:, :] = A
-    y[:] = b
+    copy2(A, M)
+    for i in range(n):
+        y[i] = b[i]
     sign = 1.0
     for k in range(n):
         piv, best = k, abs(M[k, k])

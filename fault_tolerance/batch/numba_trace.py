@@ -19,10 +19,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from fault_tolerance.batch.numba_sigma import _JIT
-from fault_tolerance.batch.numba_task import lu_solve, residual, work
+from fault_tolerance.batch.numba_task import copy2, lu_solve, residual, work
+
+#: Compiled without numba's runtime (no reference counting, no allocation): the rows'
+#: loops, which otherwise spend about half their time counting references to the work
+#: arrays (measured: NRT_incref/NRT_decref 56 % of a traced curve's samples).
+_FREE = {**_JIT, "_nrt": False}
 
 #: Why a traced curve stopped, by number (``trace_curve``'s ``reason``).
 REASONS = ("", "closed", "length", "stuck", "steps")
@@ -43,27 +49,88 @@ def _norm(x):
     return math.sqrt(s)
 
 
+def singular(A, b, x, flag):
+    """Where :func:`_solve` met an exactly singular A: the least-squares x, or a flag.
+
+    ``flag`` None (code with numba's runtime): x = lstsq(A, b), numpy's answer. ``flag`` an
+    int64 array (code compiled without the runtime, ``_FREE``, which cannot allocate):
+    flag[0] = 1, and the caller runs the row again with ``flag`` None.
+    """
+
+
+@overload(singular, jit_options=_JIT)
+def _singular(A, b, x, flag):
+    if isinstance(flag, types.NoneType):
+        def lstsq(A, b, x, flag):
+            x[:] = np.linalg.lstsq(A, b)[0]
+        return lstsq
+
+    def flagged(A, b, x, flag):
+        flag[0] = 1
+    return flagged
+
+
+def note(flag, redo, b):
+    """Move a raised :func:`singular` flag to redo[b] (nothing for a None flag)."""
+
+
+@overload(note, jit_options=_JIT)
+def _note(flag, redo, b):
+    if isinstance(flag, types.NoneType):
+        def nothing(flag, redo, b):
+            pass
+        return nothing
+
+    def move(flag, redo, b):
+        if flag[0] != 0:
+            redo[b] = 1
+            flag[0] = 0
+    return move
+
+
+def flagged(flag):
+    """A :func:`singular` flag was raised (never for None)."""
+
+
+@overload(flagged, jit_options=_JIT)
+def _flagged(flag):
+    if isinstance(flag, types.NoneType):
+        return lambda flag: False
+    return lambda flag: flag[0] != 0
+
+
 @njit(**_JIT)
-def _solve(A, b, x, M, y):
-    """Solve A x = b (least squares where A is singular); the sign of det(A).
+def _solve(A, b, x, M, y, flag):
+    """Solve A x = b (least squares where A is singular: :func:`singular`); the sign of det(A).
 
     M (n, n) and y (n,) are work space.
     """
     sign = lu_solve(A, b, x, M, y)
     if sign == 0.0:
-        x[:] = np.linalg.lstsq(A, b)[0]
+        singular(A, b, x, flag)
     return sign
 
 
-@njit(**_JIT)
-def correct1(task, target, qp, normal, anchor, tol, iterations, q, J, w):
+@njit(inline="always", **_JIT)
+def _system(J, last, A):
+    """A = [J; last^T] (element by element)."""
+    m, n = J.shape
+    for j in range(n):
+        for i in range(m):
+            A[i, j] = J[i, j]
+        A[m, j] = last[j]
+
+
+@njit(inline="always", **_JIT)
+def correct1(task, target, qp, normal, anchor, tol, iterations, q, J, w, flag):
     """Newton on [f(q) - x; normal^T (q - anchor)] = 0 from qp; q and J(q) in place.
 
     Returns (converged, first correction, contraction) as ``continuation.correct``.
     """
     n = q.shape[0]
     m = J.shape[0]
-    q[:] = qp
+    for i in range(n):
+        q[i] = qp[i]
     M, y, A, rhs, dq, e = w[9], w[10], w[11], w[12], w[13], w[14]
     first = second = 0.0
     converged = False
@@ -77,34 +144,36 @@ def correct1(task, target, qp, normal, anchor, tol, iterations, q, J, w):
             break
         if k == iterations:
             break
-        A[:m] = J
-        A[m] = normal
+        _system(J, normal, A)
         for i in range(m):
             rhs[i] = -e[i]
         rhs[m] = -plane
-        _solve(A, rhs, dq, M, y)
+        _solve(A, rhs, dq, M, y, flag)
         size = _norm(dq)
         if k == 0:
             first = size
         elif k == 1:
             second = size
-        q += dq
+        for i in range(n):
+            q[i] += dq[i]
     contraction = second / first if first > 0 else 0.0
     return converged, first, contraction
 
 
-@njit(**_JIT)
-def tangent1(J, ref, t, w):
+@njit(inline="always", **_JIT)
+def tangent1(J, ref, t, w, flag):
     """The unit null vector t of J with t_old^T y = 1 (``continuation.tangents``); sign det."""
-    m, n = J.shape
+    n = J.shape[1]
     M, yy, A, rhs, y = w[9], w[10], w[11], w[12], w[13]
-    A[:m] = J
-    A[m] = ref
-    rhs[:] = 0.0
+    _system(J, ref, A)
+    for i in range(n):
+        rhs[i] = 0.0
     rhs[n - 1] = 1.0
-    _solve(A, rhs, y, M, yy)
-    t[:] = y / _norm(y)
-    A[m] = t
+    _solve(A, rhs, y, M, yy, flag)
+    size = _norm(y)
+    for i in range(n):
+        t[i] = y[i] / size
+    _system(J, t, A)
     return lu_solve(A, rhs, y, M, yy)
 
 
@@ -133,30 +202,107 @@ def difference(a, b, periodic, out):
 
 
 @njit(**_JIT)
+def _correct_rows(task, tps, tRs, tangs, qp, normal, anchor, tol, iterations, q, J, ok,
+                  first, contraction, w, rows, flag, redo):
+    """:func:`correct1` of ``rows``; ``flag`` (1,) int64 or None (:func:`singular`): a row
+    that raised it is marked in ``redo``."""
+    for b in rows:
+        ok[b], first[b], contraction[b] = correct1(
+            task, (tps[b], tRs[b], tangs[b]), qp[b], normal[b], anchor[b], tol, iterations,
+            q[b], J[b], w, flag)
+        note(flag, redo, b)
+
+
+_correct_free = njit(**_FREE)(_correct_rows.py_func)
+
+
+@njit(**_JIT)
 def correct_batch(task, tps, tRs, tangs, qp, normal, anchor, tol, iterations, q, J, ok,
                   first, contraction):
     """:func:`correct1` of every row (targets by row)."""
     w = work(task, qp.shape[1])
-    for b in range(qp.shape[0]):
-        ok[b], first[b], contraction[b] = correct1(
-            task, (tps[b], tRs[b], tangs[b]), qp[b], normal[b], anchor[b], tol, iterations,
-            q[b], J[b], w)
+    redo = np.zeros(qp.shape[0], dtype=np.int64)
+    args = (task, tps, tRs, tangs, qp, normal, anchor, tol, iterations, q, J, ok, first,
+            contraction, w)
+    _correct_free(*args, np.arange(qp.shape[0]), np.zeros(1, dtype=np.int64), redo)
+    _correct_rows(*args, np.flatnonzero(redo), None, redo)
+
+
+@njit(**_JIT)
+def _tangent_rows(J, ref, t, sign, w, rows, flag, redo):
+    """:func:`tangent1` of ``rows`` (``flag``, ``redo`` as :func:`_correct_rows`)."""
+    for b in rows:
+        sign[b] = tangent1(J[b], ref[b], t[b], w, flag)
+        note(flag, redo, b)
+
+
+_tangent_free = njit(**_FREE)(_tangent_rows.py_func)
 
 
 @njit(**_JIT)
 def tangents_batch(task, J, ref, t, sign):
     """:func:`tangent1` of every row."""
     w = work(task, J.shape[2])
-    for b in range(J.shape[0]):
-        sign[b] = tangent1(J[b], ref[b], t[b], w)
+    redo = np.zeros(J.shape[0], dtype=np.int64)
+    _tangent_free(J, ref, t, sign, w, np.arange(J.shape[0]), np.zeros(1, dtype=np.int64), redo)
+    _tangent_rows(J, ref, t, sign, w, np.flatnonzero(redo), None, redo)
+
+
+@njit(**_FREE)
+def _residual_rows(task, tps, tRs, tangs, qs, e, J, w):
+    for b in range(qs.shape[0]):
+        _res(task, (tps[b], tRs[b], tangs[b]), qs[b], e[b], J[b], w)
 
 
 @njit(**_JIT)
 def residual_batch(task, tps, tRs, tangs, qs, e, J):
     """The residual and its Jacobian of every row (targets by row)."""
-    w = work(task, qs.shape[1])
-    for b in range(qs.shape[0]):
-        _res(task, (tps[b], tRs[b], tangs[b]), qs[b], e[b], J[b], w)
+    _residual_rows(task, tps, tRs, tangs, qs, e, J, work(task, qs.shape[1]))
+
+
+@njit(**_JIT)
+def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err, w, J, rows, flag,
+             redo):
+    """Damped least squares from ``rows`` of q (``flag``, ``redo`` as :func:`_correct_rows`).
+
+    Returns the largest number of iterations a row used.
+    """
+    n = q.shape[1]
+    e, e2, J2, x, cand, A, M, y = w[14], w[15], w[16], w[17], w[18], w[19], w[20], w[21]
+    m = e.shape[0]
+    most = 0
+    for b in rows:
+        target = (tps[b], tRs[b], tangs[b])
+        _res(task, target, q[b], e, J, w)
+        err[b] = _norm(e)
+        lam, it = 1e-2, 0
+        while err[b] > tol and lam < 1e8 and it < max_iter:
+            it += 1
+            _ik_system(J, 0.0 if err[b] < newton_zone else lam, A)
+            _solve(A, e, x, M, y, flag)
+            for j in range(n):
+                s = 0.0
+                for i in range(m):
+                    s += J[i, j] * x[i]
+                cand[j] = q[b, j] - s
+            _res(task, target, cand, e2, J2, w)
+            e2n = _norm(e2)
+            if e2n < err[b]:
+                for j in range(n):
+                    q[b, j] = cand[j]
+                for i in range(m):
+                    e[i] = e2[i]
+                copy2(J2, J)
+                err[b] = e2n
+                lam = max(lam / 3.0, 1e-9)
+            else:
+                lam *= 4.0
+        note(flag, redo, b)
+        most = max(most, it)
+    return most
+
+
+_ik_free = njit(**_FREE)(_ik_rows.py_func)
 
 
 @njit(**_JIT)
@@ -167,32 +313,15 @@ def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err):
     """
     B, n = q.shape
     w = work(task, n)
-    e, e2, J2, x, cand, A, M, y = w[14], w[15], w[16], w[17], w[18], w[19], w[20], w[21]
-    J = np.empty(J2.shape)
-    most = 0
-    for b in range(B):
-        target = (tps[b], tRs[b], tangs[b])
-        _res(task, target, q[b], e, J, w)
-        err[b] = _norm(e)
-        lam, it = 1e-2, 0
-        while err[b] > tol and lam < 1e8 and it < max_iter:
-            it += 1
-            _ik_system(J, 0.0 if err[b] < newton_zone else lam, A)
-            _solve(A, e, x, M, y)
-            for j in range(n):
-                s = 0.0
-                for i in range(x.shape[0]):
-                    s += J[i, j] * x[i]
-                cand[j] = q[b, j] - s
-            _res(task, target, cand, e2, J2, w)
-            e2n = _norm(e2)
-            if e2n < err[b]:
-                q[b], e[:], J[:, :], err[b] = cand, e2, J2, e2n
-                lam = max(lam / 3.0, 1e-9)
-            else:
-                lam *= 4.0
-        most = max(most, it)
-    return most
+    J = np.empty(w[16].shape)
+    marks = np.zeros(B, dtype=np.int64)
+    start = q.copy()
+    args = (task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err, w, J)
+    most = _ik_free(*args, np.arange(B), np.zeros(1, dtype=np.int64), marks)
+    redo = np.flatnonzero(marks)
+    for b in redo:
+        q[b] = start[b]
+    return max(most, _ik_rows(*args, redo, None, marks))
 
 
 @njit(**_JIT)
