@@ -69,11 +69,16 @@ def critical_points(
     out: list[list[CriticalPoint]] = [[] for _ in curves]
     if c.size:
         loc, arc = _locate_all(mech, targets, curves, c, k, events.tangent_component(j))
-        for e in np.argsort(arc, kind="stable"):
-            kind = "max" if curves[c[e]].tangents[k[e], j[e]] > 0 else "min"
+        T = np.concatenate([cv.tangents for cv in curves])
+        rows = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])[c] + k
+        up = T[rows, j] > 0
+        qw = wrap(loc.q, periodic)
+        rho = np.abs(loc.tangent[np.arange(c.size), j])
+        value = loc.q[np.arange(c.size), j]
+        for e in np.argsort(arc, kind="stable").tolist():
             out[c[e]].append(CriticalPoint(
-                joint=int(j[e]), q=wrap(loc.q[e], periodic), arc=float(arc[e]),
-                rho=float(abs(loc.tangent[e, j[e]])), value=float(loc.q[e, j[e]]), kind=kind))
+                joint=int(j[e]), q=qw[e].copy(), arc=float(arc[e]), rho=float(rho[e]),
+                value=float(value[e]), kind="max" if up[e] else "min"))
     return [tuple(x) for x in out]
 
 

@@ -359,7 +359,7 @@ def trace(
     starts = np.asarray(starts, dtype=float)
     task = compiled_task(mech)
     if task is not None:
-        return _trace_compiled(task, targets, starts, periodic, step, max_length, max_steps)
+        return trace_with(task, targets, starts, periodic, step, max_length, max_steps)
     C = starts.shape[0]
     st = _begin(mech, targets, starts, step)
     active = np.arange(C)
@@ -385,10 +385,12 @@ _LIMITS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MAX_TURN, MAX_FIRST_CORRECTION
            FLIP_STEP, CLOSURE_TOL)
 
 
-def _trace_compiled(task: tuple, targets: TaskTargets, starts: np.ndarray,
-                    periodic: np.ndarray, step: float, max_length: float,
-                    max_steps: int) -> list[Curve]:
-    """:func:`trace` by the compiled tracer, one curve at a time."""
+def trace_with(task: tuple, targets: TaskTargets, starts: np.ndarray, periodic: np.ndarray,
+               step: float = DEFAULT_STEP, max_length: float = MAX_LENGTH,
+               max_steps: int = 100_000) -> list[Curve]:
+    """:func:`trace` by the compiled tracer, one curve at a time, for the compiled task
+    ``task`` of :func:`fault_tolerance.robot.task.compiled_task` (made once by a caller
+    that traces many curves)."""
     from fault_tolerance.batch.numba_trace import REASONS
 
     curve = compiled.trace_kernels()[1].trace_curve

@@ -9,6 +9,7 @@ inside the joint limits (:mod:`.component`).
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,7 @@ from fault_tolerance.manifolds.continuation import (
     Curve,
     correct,
     trace,
+    trace_with,
 )
 from fault_tolerance.manifolds.ik import solve_ik
 from fault_tolerance.manifolds.levels import with_best_levels
@@ -38,7 +40,7 @@ from fault_tolerance.manifolds.sampled import sampled_components
 from fault_tolerance.manifolds.torus import difference, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_targets
-from fault_tolerance.sampling.box import torus_box
+from fault_tolerance.sampling.box import JointBox, torus_box
 from fault_tolerance.sampling.points import box_points
 
 #: Inverse-kinematics seeds per target.
@@ -181,7 +183,7 @@ def _trace_target_compiled(mech: Mechanism, task: tuple, tg: TaskTargets, q: np.
         for i in _chosen(q[pending], periodic):
             if taken[i]:
                 continue
-            curve = trace(mech, tg, q[pending[i]][None], periodic, step=step)[0]
+            curve = trace_with(task, tg, q[pending[i]][None], periodic, step)[0]
             on = _members_compiled(task, tg, curve, q[pending], periodic)
             mine = on & ~taken
             if mine.any():
@@ -232,6 +234,19 @@ def _sampled_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: li
         S, len(pending[b]) + int(singular[b]), int(singular[b])) if pending[b].size else
         _empty(mech, tg, b, limits, periodic, S, int(singular[b]))
         for b in range(len(tg))], max_failures)
+
+
+@functools.lru_cache(maxsize=32)
+def _seeds(lower: tuple, upper: tuple, bounded: tuple, periodic: tuple, count: int,
+           seed: int) -> np.ndarray:
+    """The (count, n) inverse-kinematics seeds in the torus box (the same for every target).
+
+    Read-only (cached: every target of a mechanism draws the same Sobol points).
+    """
+    box = JointBox(np.array(lower), np.array(upper), np.array(bounded), np.array(periodic))
+    out = box_points(box, count, seed, "manifolds.seeds")
+    out.flags.writeable = False
+    return out
 
 
 def _check_mode(unreachable: str) -> None:
@@ -301,7 +316,8 @@ def self_motions(
     box = torus_box(mech)
     periodic = box.periodic
     B, S = len(tg), int(seeds)
-    start = box_points(box, S, seed, "manifolds.seeds")
+    start = _seeds(tuple(box.lower), tuple(box.upper), tuple(box.bounded), tuple(periodic), S,
+                   int(seed))
     pair = np.repeat(np.arange(B), S)
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(pair))
     curves: list[list[Curve]] = [[] for _ in range(B)]
