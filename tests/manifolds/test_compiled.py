@@ -131,3 +131,82 @@ def test_ik_with_locked_joints_and_a_box_is_the_same_with_either_kernel(panda):
     inside = np.delete(np.arange(7), 3)
     assert (b.q[:, inside] >= lo[inside] - 1e-15).all()
     assert (b.q[:, inside] <= hi[inside] + 1e-15).all()
+
+
+def test_exactly_singular_systems_take_numpys_least_squares(panda):
+    # a zero normal makes the corrector's and the tangent's systems exactly singular: the
+    # compiled rows (run without numba's runtime) flag them and run again with it, through
+    # lstsq as numpy does; the regular rows of the same call are untouched
+    rng = np.random.default_rng(5)
+    q0 = rng.uniform(panda.lower, panda.upper, size=(6, 7))
+    tg = task_targets(panda, task_coordinates(panda, q0))
+    normal = rng.normal(size=q0.shape)
+    normal[::2] = 0.0
+    qp = q0 + 1e-3 * rng.normal(size=q0.shape)
+    r0, r1 = _both(lambda: continuation.correct(panda, tg, qp, normal))
+    for a, b in zip(r0, r1):
+        np.testing.assert_allclose(b, a, atol=1e-9, rtol=1e-6)
+    _, J = task_residuals(panda, q0, tg)
+    ref = continuation.null_tangents(J)
+    ref[1::2] = J[1::2, 0]  # in J's row space: [J; ref^T] is singular
+    (t0, s0), (t1, s1) = _both(lambda: continuation.tangents(J, ref))
+    assert np.isfinite(t0).all()
+    np.testing.assert_allclose(t1, t0, atol=1e-9)
+    np.testing.assert_array_equal(s1[::2], s0[::2])
+
+
+def test_compiled_determinant_is_numpys():
+    from fault_tolerance.batch.numba_events import _det
+
+    rng = np.random.default_rng(6)
+    for n in (1, 3, 7):
+        for _ in range(20):
+            A = rng.normal(size=(n, n))
+            assert _det(A, np.empty((n, n))) == pytest.approx(np.linalg.det(A), rel=1e-12)
+    singular = np.ones((4, 4))
+    assert abs(_det(singular, np.empty((4, 4)))) < 1e-15
+
+
+def test_compiled_events_and_membership_are_numpys(panda):
+    """Critical points and limit crossings located on one curve's segments, and which
+    solutions lie on it, by both kernels."""
+    from fault_tolerance.manifolds import events
+    from fault_tolerance.manifolds.engine import _members_all, _members_compiled
+    from fault_tolerance.manifolds.torus import inside_limits
+    from fault_tolerance.robot.task import compiled_task
+
+    rng = np.random.default_rng(7)
+    x = task_coordinates(panda, rng.uniform(panda.lower, panda.upper, size=(1, 7)))
+    sm = self_motions(panda, x)[0]
+    tg = task_targets(panda, x)
+    per = sm.periodic
+    curve = continuation.trace(panda, tg, sm.components[0].points[:1], per)[0]
+    P, T = curve.points, curve.tangents
+    k, j = np.nonzero(np.sign(T[:-1]) * np.sign(T[1:]) < 0)
+    assert k.size >= 4
+    inside = inside_limits(P, panda.lower, panda.upper, per)
+    kl, jl = np.nonzero(inside[:-1] != inside[1:])
+    assert kl.size >= 1
+    for kk, g in ((k, events.tangent_component(j)),
+                  (kl, events.limit_distance(jl, panda.lower, panda.upper, per))):
+        rows = tg.take(np.zeros(kk.size, dtype=int))
+        a, b = _both(lambda kk=kk, g=g, rows=rows: events.locate(panda, rows, P[kk], P[kk + 1],
+                                                                 T[kk], g))
+        np.testing.assert_array_equal(b.converged, a.converged)
+        assert a.converged.all()
+        np.testing.assert_allclose(b.q, a.q, atol=1e-9)
+        np.testing.assert_allclose(b.s, a.s, atol=1e-9)
+        assert (b.value < 1e-9).all()
+    # solutions: stations moved along the curve (on it), and moved off it (not on it)
+    on_curve = P[5::40] + 1e-3 * T[5::40]
+    on_curve = continuation.correct(panda, tg.take(np.zeros(len(on_curve), dtype=int)),
+                                    on_curve, T[5::40])[0]
+    off = on_curve + 1e-4 * rng.normal(size=on_curve.shape)
+    Q = np.concatenate([on_curve, off, *(c.points[:1] for c in sm.components[1:])])
+    with compiled.use_kernel("numpy"):
+        want = _members_all(panda, tg, np.zeros(len(Q), dtype=int), Q, [curve], np.zeros(1),
+                            per)[:, 0]
+    with compiled.use_kernel("numba"):
+        got = _members_compiled(compiled_task(panda), tg, curve, Q, per)
+    np.testing.assert_array_equal(got, want)
+    assert want[:len(on_curve)].all() and not want[len(on_curve):2 * len(on_curve)].any()
