@@ -36,8 +36,11 @@ def mat3(A, B, out):
 
 @njit(inline="always", **_JIT)
 def copy2(src, dst):
-    """Dst[:, :] = src, element by element (no temporary: code without the runtime's
-    allocator, see :mod:`fault_tolerance.batch.numba_trace`, may run it)."""
+    """Dst[:, :] = src, element by element (no temporary).
+
+    Code compiled without numba's runtime (:mod:`fault_tolerance.batch.numba_trace`) cannot
+    allocate the temporary a slice assignment may need.
+    """
     for i in range(src.shape[0]):
         for j in range(src.shape[1]):
             dst[i, j] = src[i, j]

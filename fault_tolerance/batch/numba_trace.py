@@ -204,8 +204,11 @@ def difference(a, b, periodic, out):
 @njit(**_JIT)
 def _correct_rows(task, tps, tRs, tangs, qp, normal, anchor, tol, iterations, q, J, ok,
                   first, contraction, w, rows, flag, redo):
-    """:func:`correct1` of ``rows``; ``flag`` (1,) int64 or None (:func:`singular`): a row
-    that raised it is marked in ``redo``."""
+    """:func:`correct1` of ``rows``.
+
+    ``flag`` (1,) int64 or None (:func:`singular`): a row that raised it is marked in
+    ``redo`` (then run again with None).
+    """
     for b in rows:
         ok[b], first[b], contraction[b] = correct1(
             task, (tps[b], tRs[b], tangs[b]), qp[b], normal[b], anchor[b], tol, iterations,

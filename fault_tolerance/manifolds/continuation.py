@@ -388,9 +388,11 @@ _LIMITS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MAX_TURN, MAX_FIRST_CORRECTION
 def trace_with(task: tuple, targets: TaskTargets, starts: np.ndarray, periodic: np.ndarray,
                step: float = DEFAULT_STEP, max_length: float = MAX_LENGTH,
                max_steps: int = 100_000) -> list[Curve]:
-    """:func:`trace` by the compiled tracer, one curve at a time, for the compiled task
-    ``task`` of :func:`fault_tolerance.robot.task.compiled_task` (made once by a caller
-    that traces many curves)."""
+    """:func:`trace` by the compiled tracer, one curve at a time.
+
+    ``task``: :func:`fault_tolerance.robot.task.compiled_task` of the mechanism (made once
+    by a caller that traces many curves).
+    """
     from fault_tolerance.batch.numba_trace import REASONS
 
     curve = compiled.trace_kernels()[1].trace_curve

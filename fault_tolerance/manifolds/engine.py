@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.component import build_components
-from fault_tolerance.batch import compiled
 from fault_tolerance.manifolds.continuation import (
     CORRECTOR_TOL,
     DEFAULT_STEP,
@@ -127,9 +127,11 @@ def _chosen(q: np.ndarray, periodic: np.ndarray) -> list[int]:
     different components).
     """
     chosen: list[int] = []
+    if not q.shape[0]:
+        return chosen
+    far = np.linalg.norm(difference(q[:, None], q[None], periodic), axis=-1) >= ROUND_SPACING
     for i in range(q.shape[0]):
-        if all(np.linalg.norm(difference(q[i], q[c], periodic)) >= ROUND_SPACING
-               for c in chosen):
+        if far[i, chosen].all():
             chosen.append(i)
             if len(chosen) == ROUND_STARTS:
                 break

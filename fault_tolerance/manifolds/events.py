@@ -150,6 +150,7 @@ class Event:
 
     def __call__(self, q: np.ndarray, J: np.ndarray, t: np.ndarray,
                  rows: np.ndarray) -> np.ndarray:
+        """G (B,) at q (B, n), J (B, m, n), t (B, n) of the events ``rows`` (B,)."""
         if self.kind == 0:
             return t[np.arange(t.shape[0]), self.joints[rows]]
         if self.kind == 1:
