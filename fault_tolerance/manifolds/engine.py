@@ -196,6 +196,40 @@ def _trace_target_compiled(mech: Mechanism, task: tuple, tg: TaskTargets, q: np.
     return curves, counts
 
 
+def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list[np.ndarray],
+               periodic: np.ndarray, step: float) -> tuple[list[list[Curve]], list[list[int]]]:
+    """(curves, solutions on each) of every target, from its regular solutions ``pending``.
+
+    Compiled: target by target (:func:`_trace_target_compiled`). numpy: in rounds, the
+    rounds' curves of every target traced together, then tested against every solution.
+    """
+    B = len(pending)
+    curves: list[list[Curve]] = [[] for _ in range(B)]
+    counts: list[list[int]] = [[] for _ in range(B)]
+    task = compiled_task(mech)
+    if task is not None:
+        for b in range(B):
+            curves[b], counts[b] = _trace_target_compiled(
+                mech, task, tg.take([b]), qsol[b, pending[b]], periodic, step)
+        return curves, counts
+    while any(p.size for p in pending):
+        todo, first = _round_starts(qsol, pending, periodic)
+        new = trace(mech, tg.take(todo), first, periodic, step=step)
+        sol_t = np.concatenate([np.full(pending[b].size, b) for b in range(B)])
+        sol_i = np.concatenate(pending)
+        on = _members_all(mech, tg, sol_t, qsol[sol_t, sol_i], new, todo, periodic)
+        taken = np.zeros(sol_t.size, dtype=bool)
+        for c in range(len(new)):  # in order: a later curve on a taken component is a repeat
+            mine = on[:, c] & ~taken
+            if not mine.any():
+                continue
+            curves[todo[c]].append(new[c])
+            counts[todo[c]].append(int(mine.sum()))
+            taken |= on[:, c]
+        pending = [sol_i[(sol_t == b) & ~taken] for b in range(B)]
+    return curves, counts
+
+
 def _sampled(mech: Mechanism, tg: TaskTargets, b: int, solutions: np.ndarray,
              lower: np.ndarray, upper: np.ndarray, label: str, periodic: np.ndarray,
              max_failures: int, seed: int, seeds: int, converged: int,
@@ -322,8 +356,6 @@ def self_motions(
                    int(seed))
     pair = np.repeat(np.arange(B), S)
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(pair))
-    curves: list[list[Curve]] = [[] for _ in range(B)]
-    counts: list[list[int]] = [[] for _ in range(B)]
     if unreachable == "raise":
         check_reached(mech, tg, sol, S)
     if mech.r == 0:
@@ -333,26 +365,7 @@ def self_motions(
     if mech.r > 1:
         return _sampled_all(mech, tg, qsol, pending, singular, (lower, upper, label), periodic,
                             max_failures, seed)
-    task = compiled_task(mech)
-    if task is not None:
-        for b in range(B):
-            curves[b], counts[b] = _trace_target_compiled(
-                mech, task, tg.take([b]), qsol[b, pending[b]], periodic, step)
-    while task is None and any(p.size for p in pending):
-        todo, first = _round_starts(qsol, pending, periodic)
-        new = trace(mech, tg.take(todo), first, periodic, step=step)
-        sol_t = np.concatenate([np.full(pending[b].size, b) for b in range(B)])
-        sol_i = np.concatenate(pending)
-        on = _members_all(mech, tg, sol_t, qsol[sol_t, sol_i], new, todo, periodic)
-        taken = np.zeros(sol_t.size, dtype=bool)
-        for c in range(len(new)):  # in order: a later curve on a taken component is a repeat
-            mine = on[:, c] & ~taken
-            if not mine.any():
-                continue
-            curves[todo[c]].append(new[c])
-            counts[todo[c]].append(int(mine.sum()))
-            taken |= on[:, c]
-        pending = [sol_i[(sol_t == b) & ~taken] for b in range(B)]
+    curves, counts = _trace_all(mech, tg, qsol, pending, periodic, step)
     owner = [b for b in range(B) for _ in curves[b]]
     built = build_components(mech, tg.take(np.array(owner, dtype=int)),
                              [c for cs in curves for c in cs], lower, upper, periodic,
