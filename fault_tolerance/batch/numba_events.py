@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from fault_tolerance.batch.numba_sigma import _JIT
-from fault_tolerance.batch.numba_task import copy2, work
+from fault_tolerance.batch.numba_task import lu_solve, work
 from fault_tolerance.batch.numba_trace import (
     _FREE,
     _norm,
@@ -56,27 +56,16 @@ def limit_offset1(x, lo, hi, periodic):
 
 
 @njit(**_JIT)
-def _det(A, M):
-    """Det(A) by Gaussian elimination with partial pivoting in the work M (n, n)."""
-    n = A.shape[0]
-    copy2(A, M)
-    det = 1.0
-    for k in range(n):
-        piv, best = k, abs(M[k, k])
-        for i in range(k + 1, n):
-            if abs(M[i, k]) > best:
-                piv, best = i, abs(M[i, k])
-        if best == 0.0:
-            return 0.0
-        if piv != k:
-            for j in range(n):
-                M[k, j], M[piv, j] = M[piv, j], M[k, j]
-            det = -det
-        det *= M[k, k]
-        for i in range(k + 1, n):
-            f = M[i, k] / M[k, k]
-            for j in range(k + 1, n):
-                M[i, j] -= f * M[k, j]
+def _det(A, M, b, x, y):
+    """Det(A): the sign of :func:`~.numba_task.lu_solve` times |product of its pivots|.
+
+    M (n, n), b, x, y (n,) are work space (b is zeroed).
+    """
+    for i in range(b.shape[0]):
+        b[i] = 0.0
+    det = lu_solve(A, b, x, M, y)
+    for k in range(A.shape[0]):
+        det *= abs(M[k, k])
     return det
 
 
@@ -89,7 +78,7 @@ def _g(kind, joint, q, J, t, lim, w):
     if kind == 1:
         A = w[11]
         _system(J, t, A)
-        return _det(A, w[9])
+        return _det(A, w[9], w[12], w[13], w[10])
     return limit_offset1(q[joint], lower[joint], upper[joint], periodic[joint])
 
 

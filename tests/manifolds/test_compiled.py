@@ -162,9 +162,10 @@ def test_compiled_determinant_is_numpys():
     for n in (1, 3, 7):
         for _ in range(20):
             A = rng.normal(size=(n, n))
-            assert _det(A, np.empty((n, n))) == pytest.approx(np.linalg.det(A), rel=1e-12)
-    singular = np.ones((4, 4))
-    assert abs(_det(singular, np.empty((4, 4)))) < 1e-15
+            work = (np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n))
+            assert _det(A, *work) == pytest.approx(np.linalg.det(A), rel=1e-12)
+    work = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4))
+    assert abs(_det(np.ones((4, 4)), *work)) < 1e-15
 
 
 def test_compiled_events_and_membership_are_numpys(panda):
