@@ -446,24 +446,7 @@ def _warm(fused: Any) -> None:
         raise RuntimeError(f"the compiled kernel has {len(fused.signatures)} signatures")
 
 
-__all__ = [
-    "COMPILED_CHUNK",
-    "COMPILED_MAX_LEVEL",
-    "COMPILED_MAX_ROWS",
-    "COMPILED_MIN_BATCH",
-    "ENV",
-    "KERNELS",
-    "available",
-    "compiled_for",
-    "engine_compiled",
-    "event_kernels",
-    "kernel_setting",
-    "prepare",
-    "set_kernel",
-    "set_notice",
-    "trace_kernels",
-    "use_kernel",
-    "worst_case_and_deletions",
-    "worst_case_chain",
-    "worst_case_stack",
-]
+__all__ = ["COMPILED_CHUNK", "COMPILED_MAX_LEVEL", "COMPILED_MAX_ROWS", "COMPILED_MIN_BATCH",
+           "ENV", "KERNELS", "available", "compiled_for", "engine_compiled", "event_kernels",
+           "kernel_setting", "prepare", "set_kernel", "set_notice", "trace_kernels",
+           "use_kernel", "worst_case_and_deletions", "worst_case_chain", "worst_case_stack"]
