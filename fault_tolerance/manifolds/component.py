@@ -20,7 +20,7 @@ from fault_tolerance.manifolds.result import (
     Run,
     SingularPoint,
 )
-from fault_tolerance.manifolds.torus import TWO_PI, inside_limits, limit_offset, wrap
+from fault_tolerance.manifolds.torus import TWO_PI, inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals
 from fault_tolerance.robot.worst_case import worst_case
@@ -69,11 +69,16 @@ def critical_points(
     out: list[list[CriticalPoint]] = [[] for _ in curves]
     if c.size:
         loc, arc = _locate_all(mech, targets, curves, c, k, events.tangent_component(j))
-        for e in np.argsort(arc, kind="stable"):
-            kind = "max" if curves[c[e]].tangents[k[e], j[e]] > 0 else "min"
+        T = np.concatenate([cv.tangents for cv in curves])
+        rows = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])[c] + k
+        up = T[rows, j] > 0
+        qw = wrap(loc.q, periodic)
+        rho = np.abs(loc.tangent[np.arange(c.size), j])
+        value = loc.q[np.arange(c.size), j]
+        for e in np.argsort(arc, kind="stable").tolist():
             out[c[e]].append(CriticalPoint(
-                joint=int(j[e]), q=wrap(loc.q[e], periodic), arc=float(arc[e]),
-                rho=float(abs(loc.tangent[e, j[e]])), value=float(loc.q[e, j[e]]), kind=kind))
+                joint=int(j[e]), q=qw[e].copy(), arc=float(arc[e]), rho=float(rho[e]),
+                value=float(value[e]), kind="max" if up[e] else "min"))
     return [tuple(x) for x in out]
 
 
@@ -151,9 +156,9 @@ def limit_runs(
     """The maximal arcs of each curve inside the joint limits, ends located on the limits."""
     inside_j = [inside_limits(cv.points, lower, upper, periodic) for cv in curves]
     c, k, j = _events(curves, lambda i, _: np.nonzero(inside_j[i][:-1] != inside_j[i][1:]))
-    offset = lambda q: limit_offset(q, lower, upper, periodic)  # noqa: E731
     if c.size:
-        loc, arc = _locate_all(mech, targets, curves, c, k, events.limit_distance(j, offset))
+        loc, arc = _locate_all(mech, targets, curves, c, k,
+                               events.limit_distance(j, lower, upper, periodic))
         at = wrap(loc.q, periodic)[np.arange(c.size), j]
         side = np.where(np.abs(at - lower[j]) <= np.abs(at - upper[j]), "lower", "upper")
     out: list[tuple[Run, ...]] = []

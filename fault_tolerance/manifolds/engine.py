@@ -9,13 +9,23 @@ inside the joint limits (:mod:`.component`).
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
 
+from fault_tolerance.batch import compiled
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.component import build_components
-from fault_tolerance.manifolds.continuation import DEFAULT_STEP, Curve, correct, trace
+from fault_tolerance.manifolds.continuation import (
+    CORRECTOR_TOL,
+    DEFAULT_STEP,
+    MAX_CORRECTIONS,
+    Curve,
+    correct,
+    trace,
+    trace_with,
+)
 from fault_tolerance.manifolds.ik import solve_ik
 from fault_tolerance.manifolds.levels import with_best_levels
 from fault_tolerance.manifolds.reach import (
@@ -29,8 +39,8 @@ from fault_tolerance.manifolds.result import SelfMotion
 from fault_tolerance.manifolds.sampled import sampled_components
 from fault_tolerance.manifolds.torus import difference, wrap
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets, task_targets
-from fault_tolerance.sampling.box import torus_box
+from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_targets
+from fault_tolerance.sampling.box import JointBox, torus_box
 from fault_tolerance.sampling.points import box_points
 
 #: Inverse-kinematics seeds per target.
@@ -110,26 +120,114 @@ def _members_all(
 ROUND_STARTS, ROUND_SPACING = 4, 1.0
 
 
+def _chosen(q: np.ndarray, periodic: np.ndarray) -> list[int]:
+    """Rows of one target's pending solutions q (P, n) that start one round of tracing.
+
+    Up to ROUND_STARTS of them, in order, mutually ROUND_SPACING apart (likely on
+    different components).
+    """
+    chosen: list[int] = []
+    if not q.shape[0]:
+        return chosen
+    far = np.linalg.norm(difference(q[:, None], q[None], periodic), axis=-1) >= ROUND_SPACING
+    for i in range(q.shape[0]):
+        if far[i, chosen].all():
+            chosen.append(i)
+            if len(chosen) == ROUND_STARTS:
+                break
+    return chosen
+
+
 def _round_starts(
     qsol: np.ndarray, pending: list[np.ndarray], periodic: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(target of each start, starts (C, n)) of one round of tracing.
-
-    Up to ROUND_STARTS pending solutions per target, mutually ROUND_SPACING apart (likely
-    on different components).
-    """
+    """(target of each start, starts (C, n)) of one round of tracing (:func:`_chosen`)."""
     todo, first = [], []
     for b, p in enumerate(pending):
-        chosen: list[np.ndarray] = []
-        for i in p:
-            q = qsol[b, i]
-            if all(np.linalg.norm(difference(q, c, periodic)) >= ROUND_SPACING for c in chosen):
-                chosen.append(q)
-                if len(chosen) == ROUND_STARTS:
-                    break
+        chosen = [qsol[b, p[i]] for i in _chosen(qsol[b, p], periodic)]
         todo += [b] * len(chosen)
         first += chosen
     return np.array(todo, dtype=int), np.array(first)
+
+
+#: The constants of the compiled membership test, in the order of
+#: :func:`fault_tolerance.batch.numba_events.members`.
+_MEMBER_SETTINGS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MEMBER_RADIUS, MEMBER_TOL)
+
+
+def _members_compiled(task: tuple, tg: TaskTargets, curve: Curve, q: np.ndarray,
+                      periodic: np.ndarray) -> np.ndarray:
+    """(S,) True where solution q[s] (of the one target ``tg``) lies on ``curve``."""
+    on = np.empty(q.shape[0], dtype=bool)
+    tp, tR, ta = target_rows(tg, 1)
+    compiled.event_kernels().members(
+        task, (tp[0], tR[0], float(ta[0])), compiled._arg(curve.points),
+        compiled._arg(curve.tangents), compiled._arg(q), compiled._arg(periodic, np.bool_),
+        _MEMBER_SETTINGS, on)
+    return on
+
+
+def _trace_target_compiled(mech: Mechanism, task: tuple, tg: TaskTargets, q: np.ndarray,
+                           periodic: np.ndarray, step: float
+                           ) -> tuple[list[Curve], list[int]]:
+    """(curves, solutions on each) of one target from its regular solutions q (P, n).
+
+    The rounds of the batched loop of :func:`self_motions`, a curve at a time: each traced
+    curve is tested against every pending solution at once, and a round's start that
+    already lies on a curve of the round is not traced (the batched loop traces it and
+    drops the repeat: the same components).
+    """
+    curves: list[Curve] = []
+    counts: list[int] = []
+    pending = np.arange(q.shape[0])
+    while pending.size:
+        taken = np.zeros(pending.size, dtype=bool)
+        for i in _chosen(q[pending], periodic):
+            if taken[i]:
+                continue
+            curve = trace_with(task, tg, q[pending[i]][None], periodic, step)[0]
+            on = _members_compiled(task, tg, curve, q[pending], periodic)
+            mine = on & ~taken
+            if mine.any():
+                curves.append(curve)
+                counts.append(int(mine.sum()))
+                taken |= on
+        pending = pending[~taken]
+    return curves, counts
+
+
+def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list[np.ndarray],
+               periodic: np.ndarray, step: float) -> tuple[list[list[Curve]], list[list[int]]]:
+    """(curves, solutions on each) of every target, from its regular solutions ``pending``.
+
+    Compiled: target by target (:func:`_trace_target_compiled`). numpy: in rounds, the
+    rounds' curves of every target traced together, then tested against every solution.
+    """
+    B = len(pending)
+    curves: list[list[Curve]] = [[] for _ in range(B)]
+    counts: list[list[int]] = [[] for _ in range(B)]
+    task = compiled_task(mech)
+    if task is not None:
+        for b in range(B):
+            curves[b], counts[b] = _trace_target_compiled(
+                mech, task, tg.take([b]), qsol[b, pending[b]], periodic, step)
+        return curves, counts
+    while any(p.size for p in pending):
+        todo, first = _round_starts(qsol, pending, periodic)
+        new = trace(mech, tg.take(todo), first, periodic, step=step)
+        sol_t = np.concatenate([np.full(pending[b].size, b) for b in range(B)])
+        sol_i = np.concatenate(pending)
+        on = _members_all(mech, tg, sol_t, qsol[sol_t, sol_i], new, todo, periodic)
+        taken = np.zeros(sol_t.size, dtype=bool)
+        for c in range(len(new)):  # in order: a later curve on a taken component is a repeat
+            mine = on[:, c] & ~taken
+            if not mine.any():
+                continue
+            curves[todo[c]].append(new[c])
+            counts[todo[c]].append(int(mine.sum()))
+            taken |= on[:, c]
+        pending = [sol_i[(sol_t == b) & ~taken] for b in range(B)]
+    return curves, counts
 
 
 def _sampled(mech: Mechanism, tg: TaskTargets, b: int, solutions: np.ndarray,
@@ -172,6 +270,19 @@ def _sampled_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: li
         S, len(pending[b]) + int(singular[b]), int(singular[b])) if pending[b].size else
         _empty(mech, tg, b, limits, periodic, S, int(singular[b]))
         for b in range(len(tg))], max_failures)
+
+
+@functools.lru_cache(maxsize=32)
+def _seeds(lower: tuple, upper: tuple, bounded: tuple, periodic: tuple, count: int,
+           seed: int) -> np.ndarray:
+    """The (count, n) inverse-kinematics seeds in the torus box (the same for every target).
+
+    Read-only (cached: every target of a mechanism draws the same Sobol points).
+    """
+    box = JointBox(np.array(lower), np.array(upper), np.array(bounded), np.array(periodic))
+    out = box_points(box, count, seed, "manifolds.seeds")
+    out.flags.writeable = False
+    return out
 
 
 def _check_mode(unreachable: str) -> None:
@@ -241,11 +352,10 @@ def self_motions(
     box = torus_box(mech)
     periodic = box.periodic
     B, S = len(tg), int(seeds)
-    start = box_points(box, S, seed, "manifolds.seeds")
+    start = _seeds(tuple(box.lower), tuple(box.upper), tuple(box.bounded), tuple(periodic), S,
+                   int(seed))
     pair = np.repeat(np.arange(B), S)
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(pair))
-    curves: list[list[Curve]] = [[] for _ in range(B)]
-    counts: list[list[int]] = [[] for _ in range(B)]
     if unreachable == "raise":
         check_reached(mech, tg, sol, S)
     if mech.r == 0:
@@ -255,21 +365,7 @@ def self_motions(
     if mech.r > 1:
         return _sampled_all(mech, tg, qsol, pending, singular, (lower, upper, label), periodic,
                             max_failures, seed)
-    while any(p.size for p in pending):
-        todo, first = _round_starts(qsol, pending, periodic)
-        new = trace(mech, tg.take(todo), first, periodic, step=step)
-        sol_t = np.concatenate([np.full(pending[b].size, b) for b in range(B)])
-        sol_i = np.concatenate(pending)
-        on = _members_all(mech, tg, sol_t, qsol[sol_t, sol_i], new, todo, periodic)
-        taken = np.zeros(sol_t.size, dtype=bool)
-        for c in range(len(new)):  # in order: a later curve on a taken component is a repeat
-            mine = on[:, c] & ~taken
-            if not mine.any():
-                continue
-            curves[todo[c]].append(new[c])
-            counts[todo[c]].append(int(mine.sum()))
-            taken |= on[:, c]
-        pending = [sol_i[(sol_t == b) & ~taken] for b in range(B)]
+    curves, counts = _trace_all(mech, tg, qsol, pending, periodic, step)
     owner = [b for b in range(B) for _ in curves[b]]
     built = build_components(mech, tg.take(np.array(owner, dtype=int)),
                              [c for cs in curves for c in cs], lower, upper, periodic,
