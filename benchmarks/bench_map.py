@@ -26,8 +26,8 @@ BLAS runs single-threaded (as in Dask workers), so "in process" is one core.
 
 ``--optimize`` runs the per-point optimal map instead (issue 25): Panda, tool pointing down
 (orientation pi, 0, 0), grids of 20, 10 and 5 cm (``--cell`` the finest) over the reachable
-workspace on two Dask workers (``--workers``), then ``--adapt`` (default 1) adaptive levels
-(only the 5 cm cells on the region's or the workspace's boundary split into 2.5 cm cells),
+workspace on two Dask workers (``--workers``), then ``--adapt`` (default 3) adaptive levels
+(only the cells on the region's boundary split, 5 cm down to 6.25 mm),
 and prints per grid and level the cells, the time and the region fraction with its stated
 error. Goals: the 5 cm map in <= 10 minutes, converged to two significant digits (the last
 two estimates agree within the stated error, and to 2 significant digits).
@@ -188,7 +188,7 @@ def main() -> int:
                         help="the per-point optimal map benchmark instead")
     parser.add_argument("--cell", type=float, default=0.05, help="finest cell (--optimize)")
     parser.add_argument("--refine", type=int, default=3, help="grids (--optimize)")
-    parser.add_argument("--adapt", type=int, default=1,
+    parser.add_argument("--adapt", type=int, default=3,
                         help="adaptive levels after the finest grid (--optimize)")
     parser.add_argument("--threshold", type=float, default=0.5,
                         help="fraction of the bound (--optimize)")
