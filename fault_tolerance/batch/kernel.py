@@ -328,8 +328,10 @@ def worst_case_batch(jacobians: Any, f: int = 1, exclude: Any = ()) -> np.ndarra
 
 
 def concatenate(parts: list[WorstCase]) -> WorstCase:
-    """Join the :class:`WorstCase` of consecutive chunks."""
+    """Join the :class:`WorstCase` of consecutive chunks (one chunk: itself, not a copy)."""
     first = parts[0]
+    if len(parts) == 1:
+        return first
     return WorstCase(
         max_failures=first.max_failures,
         worst=np.concatenate([p.worst for p in parts]),

@@ -102,7 +102,7 @@ def worst_case(
         _chunk(mech, arr[i : i + chunk], method, K, singular_values, tip_positions, exclude)
         for i in range(0, max(arr.shape[0], 1), chunk)
     ]
-    return parts[0] if len(parts) == 1 else concatenate(parts)  # one chunk: no copy
+    return concatenate(parts)
 
 
 def _fused(mech: Any, qs: np.ndarray, K: int, singular_values: bool, tips: bool) -> WorstCase:
