@@ -26,6 +26,7 @@ any worker. numba is imported on first use; its machine code is cached on disk
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import threading
 import time
@@ -64,8 +65,13 @@ _STATE: dict[str, Any] = {"kernel": None, "notice": None, "modules": None}
 _LOCK = threading.Lock()
 
 
+@functools.cache
 def available() -> bool:
-    """True when numba can be imported (the ``numba`` extra is installed)."""
+    """True when numba can be imported (the ``numba`` extra is installed).
+
+    Asked once per process: the search of the import path costs ~30 us, and the engine and
+    every kernel call ask (about six times per self-motion target).
+    """
     import importlib.util
 
     return importlib.util.find_spec("numba") is not None
