@@ -167,7 +167,7 @@ def _members_compiled(task: tuple, tg: TaskTargets, curve: Curve, q: np.ndarray,
     return on
 
 
-def _trace_target_compiled(mech: Mechanism, task: tuple, tg: TaskTargets, q: np.ndarray,
+def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
                            periodic: np.ndarray, step: float
                            ) -> tuple[list[Curve], list[int]]:
     """(curves, solutions on each) of one target from its regular solutions q (P, n).
@@ -210,7 +210,7 @@ def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list
     if task is not None:
         for b in range(B):
             curves[b], counts[b] = _trace_target_compiled(
-                mech, task, tg.take([b]), qsol[b, pending[b]], periodic, step)
+                task, tg.take([b]), qsol[b, pending[b]], periodic, step)
         return curves, counts
     while any(p.size for p in pending):
         todo, first = _round_starts(qsol, pending, periodic)
@@ -272,13 +272,20 @@ def _sampled_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: li
         for b in range(len(tg))], max_failures)
 
 
+def ik_seeds(box: JointBox, count: int, seed: int) -> np.ndarray:
+    """The (count, n) inverse-kinematics seeds of the engine in ``box`` (read-only).
+
+    The same Sobol points for every target of a mechanism (the ``manifolds.seeds`` stream),
+    drawn once per box, count and seed.
+    """
+    return _seeds(tuple(box.lower), tuple(box.upper), tuple(box.bounded), tuple(box.periodic),
+                  int(count), int(seed))
+
+
 @functools.lru_cache(maxsize=32)
 def _seeds(lower: tuple, upper: tuple, bounded: tuple, periodic: tuple, count: int,
            seed: int) -> np.ndarray:
-    """The (count, n) inverse-kinematics seeds in the torus box (the same for every target).
-
-    Read-only (cached: every target of a mechanism draws the same Sobol points).
-    """
+    """:func:`ik_seeds` of a box given as tuples (the cache's key)."""
     box = JointBox(np.array(lower), np.array(upper), np.array(bounded), np.array(periodic))
     out = box_points(box, count, seed, "manifolds.seeds")
     out.flags.writeable = False
@@ -352,8 +359,7 @@ def self_motions(
     box = torus_box(mech)
     periodic = box.periodic
     B, S = len(tg), int(seeds)
-    start = _seeds(tuple(box.lower), tuple(box.upper), tuple(box.bounded), tuple(periodic), S,
-                   int(seed))
+    start = ik_seeds(box, S, seed)
     pair = np.repeat(np.arange(B), S)
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(pair))
     if unreachable == "raise":
@@ -381,4 +387,5 @@ def self_motions(
     return with_best_levels(mech, out, max_failures)
 
 
-__all__ = ["DEFAULT_SEEDS", "UnreachableTarget", "self_motion", "self_motions", "wrap"]
+__all__ = ["DEFAULT_SEEDS", "UnreachableTarget", "ik_seeds", "self_motion", "self_motions",
+           "wrap"]

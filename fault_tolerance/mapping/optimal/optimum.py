@@ -29,7 +29,7 @@ import numpy as np
 
 from fault_tolerance.errors import InputError
 from fault_tolerance.manifolds.best import best_along_many
-from fault_tolerance.manifolds.engine import self_motions
+from fault_tolerance.manifolds.engine import ik_seeds, self_motions
 from fault_tolerance.manifolds.ik import solve_ik
 from fault_tolerance.manifolds.torus import inside_limits, wrap
 from fault_tolerance.mapping.optimal.polish import polish
@@ -37,7 +37,6 @@ from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals, task_targets
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.box import joint_box, torus_box
-from fault_tolerance.sampling.points import box_points
 from fault_tolerance.sampling.seeds import generator
 
 __all__ = ["ASCENT_STARTS", "ASCENT_STEPS", "POLISHED", "REACH_ITERATIONS", "TargetOptima",
@@ -71,8 +70,7 @@ class TargetOptima:
 def reachable(mech: Mechanism, tg: TaskTargets, seeds: int, seed: int
               ) -> tuple[np.ndarray, np.ndarray]:
     """(reached (B,), solutions (B, S, n) NaN where not converged) from the engine's seeds."""
-    box = torus_box(mech) if mech.r == 1 else joint_box(mech)
-    start = box_points(box, seeds, seed, "manifolds.seeds")
+    start = ik_seeds(torus_box(mech) if mech.r == 1 else joint_box(mech), seeds, seed)
     B = len(tg)
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(np.repeat(np.arange(B), seeds)),
                    max_iter=REACH_ITERATIONS)
