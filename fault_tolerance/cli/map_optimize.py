@@ -87,8 +87,10 @@ def check_optimize_args(args: argparse.Namespace) -> None:
                         ("--seeds", args.seeds)):
         if value < 1:
             raise InputError(f"{flag} must be >= 1, got {value}")
-    if not 0 <= args.adapt <= 3:
-        raise InputError(f"--adapt takes 0 to 3 adaptive levels, got {args.adapt}")
+    from fault_tolerance.mapping.optimal.settings import MAX_ADAPT
+
+    if not 0 <= args.adapt <= MAX_ADAPT:
+        raise InputError(f"--adapt takes 0 to {MAX_ADAPT} adaptive levels, got {args.adapt}")
 
 
 def settings_from_args(args: argparse.Namespace) -> Any:

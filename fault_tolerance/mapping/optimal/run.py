@@ -40,7 +40,6 @@ from fault_tolerance.mapping.optimal.lattice import (
     cell_index,
     children,
     free_axes,
-    region_fraction,
 )
 from fault_tolerance.mapping.optimal.optimum import TargetOptima
 from fault_tolerance.mapping.optimal.result import OptimalGrid, OptimalMap, Refinement
@@ -127,10 +126,10 @@ def run_optimal_map(robot: RobotSpec | Mechanism, settings: OptimalSettings | No
     for size in settings.sizes:
         grids.append(_grid(mech, spec, settings, floor_value, tips, size,
                            dims, engine, report, grids[-1] if grids else None))
-    g = grids[-1]
-    leaves = Leaves.of_grid(g.size, cell_index(g.centres, g.size, free_axes(
-        dims, settings.slice)), g.reachable, _above(mech, settings, g.best))
     levels: list[Refinement] = []
+    if settings.adapt:
+        g = grids[-1]
+        leaves = _leaves(mech, settings, dims, g.size, g.centres, g.reachable, g.best)
     for _ in range(settings.adapt):
         level, leaves = _refine(mech, spec, settings, floor_value, leaves, dims, engine,
                                 report)
@@ -165,11 +164,18 @@ def _grid(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings, fl
     if ok.any():
         wc = worst_case(mech, q[ok], max_failures=1)
         sig[ok], w[ok] = wc.sigma_min, wc.manipulability
-    index = cell_index(centres, size, free_axes(dims, settings.slice))
-    fraction, error, edge = region_fraction(index, reachable, _above(mech, settings, best))
+    fraction, error, edge = _leaves(mech, settings, dims, size, centres, reachable,
+                                    best).fraction()
     return OptimalGrid(size=size, centres=centres, reachable=reachable, best=best, q=q,
                        roll=rolls, sigma_min=sig, manipulability=w, fraction=fraction,
                        error=error, boundary=edge, seconds=time.perf_counter() - start)
+
+
+def _leaves(mech: Mechanism, settings: OptimalSettings, dims: int, size: float,
+            centres: np.ndarray, reachable: np.ndarray, best: np.ndarray) -> Leaves:
+    """The cells of a uniform grid as the lattice its fraction and adaptive levels read."""
+    index = cell_index(centres, size, free_axes(dims, settings.slice))
+    return Leaves.of_grid(size, index, reachable, _above(mech, settings, best))
 
 
 def _above(mech: Mechanism, settings: OptimalSettings, best: np.ndarray) -> np.ndarray:
