@@ -1,10 +1,12 @@
 """The events of traced curves located in compiled code, and the membership of solutions.
 
 :func:`locate_batch` is :func:`fault_tolerance.manifolds.events.locate` row by row (the
-numpy version iterates the Illinois variant of regula falsi on every event at once, each
+numpy version iterates Anderson and Bjorck's regula falsi on every event at once, each
 event's steps depending on that event alone, so an event at a time gives the same points):
-on the chord of a segment [a, b], the corrector's point on the hyperplane through
-a + s d normal to d, the tangent oriented like the one at a, and g there: the tangent's
+on the chord of a segment [a, b] between two stations (g at its ends from the stations
+themselves), the corrector's point on the hyperplane through a + s d normal to d, started
+from the nearer end of the bracket, the tangent oriented like the one at a, and g there:
+the tangent's
 component of a joint (kind 0: a critical point), det [J; t^T] (kind 1: a singular point) or
 the signed distance of a joint inside its limits (kind 2, as
 :func:`fault_tolerance.manifolds.torus.limit_offset`).
@@ -14,7 +16,7 @@ traced curve and many solutions of its target: the nearest station on the torus,
 corrector on the hyperplane through the solution normal to that station's tangent.
 
 ``settings`` carries the numpy modules' constants: (CORRECTOR_TOL, MAX_CORRECTIONS,
-MAX_ITERATIONS, S_TOL) for :func:`locate_batch`; (CORRECTOR_TOL, MAX_CORRECTIONS,
+MAX_ITERATIONS, S_TOL, MIN_ALONG) for :func:`locate_batch`; (CORRECTOR_TOL, MAX_CORRECTIONS,
 MEMBER_RADIUS, MEMBER_TOL) for :func:`members`.
 
 Imports numba (see :mod:`fault_tolerance.batch.numba_kernel`).
@@ -32,6 +34,7 @@ from fault_tolerance.batch.numba_task import lu_solve, work
 from fault_tolerance.batch.numba_trace import (
     _FREE,
     _norm,
+    _res,
     _system,
     correct1,
     difference,
@@ -83,13 +86,57 @@ def _g(kind, joint, q, J, t, lim, w):
 
 
 @njit(**_JIT)
-def _at(task, target, a, d, ta, s, kind, joint, lim, settings, q, t, J, qp, w, flag):
-    """Corrector point q, tangent t at chord position s; returns (converged, g)."""
-    for i in range(a.shape[0]):
-        qp[i] = a[i] + s * d[i]
-    ok, _, _ = correct1(task, target, qp, d, qp, settings[0], int(settings[1]), q, J, w, flag)
+def predicted(a, d, s, qe, te, se, min_along, anchor, x):
+    """``events.predicted`` of one row: the start x and the anchor a + s d, in place."""
+    n = a.shape[0]
+    along = 0.0
+    for i in range(n):
+        anchor[i] = a[i] + s * d[i]
+        along += d[i] * te[i]
+    if not abs(along) >= min_along:
+        for i in range(n):
+            x[i] = anchor[i]
+        return
+    step = (s - se) / along
+    for i in range(n):
+        x[i] = qe[i] + step * te[i]
+    off = 0.0
+    for i in range(n):
+        off += d[i] * (x[i] - anchor[i])
+    for i in range(n):
+        x[i] -= off * d[i]
+
+
+@njit(**_JIT)
+def _at(task, target, a, d, ta, s, ends, kind, joint, lim, settings, q, t, J, v, w, flag):
+    """Corrector point q, tangent t at chord position s; returns (converged, g).
+
+    The corrector starts at the prediction from the bracket end nearer in s: ``ends`` =
+    (lo, hi) their chord positions, v[4:8] their points and tangents (q_lo, t_lo, q_hi,
+    t_hi); v[1] and v[8] are work space.
+    """
+    lo, hi = ends
+    near_lo = s - lo <= hi - s
+    qe, te, se = (v[4], v[5], lo) if near_lo else (v[6], v[7], hi)
+    predicted(a, d, s, qe, te, se, settings[4], v[1], v[8])
+    ok, _, _ = correct1(task, target, v[8], d, v[1], settings[0], int(settings[1]), q, J, w,
+                        flag)
     tangent1(J, ta, t, w, flag)
     return ok, _g(kind, joint, q, J, t, lim, w)
+
+
+@njit(**_JIT)
+def _station(task, target, q, t, kind, joint, lim, J, w):
+    """G at a station q with its tangent t (J(q) evaluated only for kind 1)."""
+    if kind == 1:
+        _res(task, target, q, w[14], J, w)
+    return _g(kind, joint, q, J, t, lim, w)
+
+
+@njit(**_JIT)
+def _keep(src_q, src_t, dst_q, dst_t):
+    for i in range(src_q.shape[0]):
+        dst_q[i], dst_t[i] = src_q[i], src_t[i]
 
 
 @njit(**_JIT)
@@ -98,13 +145,20 @@ def _sign(x):
 
 
 @njit(**_JIT)
-def locate1(task, target, a, b, ta, kind, joint, lim, settings, q, t, w, J, v, flag):
-    """The zero of g on [a, b] (q, t in place); returns (|g|, s, converged).
+def _shrink(g_new, g_old):
+    """``events.shrink`` of one row."""
+    m = 1.0 - g_new / g_old
+    return m if m > 0 else 0.5
 
-    J (m, n) and v (4, n) are work space.
+
+@njit(**_JIT)
+def locate1(task, target, a, b, ta, tb, kind, joint, lim, settings, q, t, w, J, v, flag):
+    """The zero of g on [a, b] between two stations (q, t in place); (|g|, s, converged).
+
+    J (m, n) and v (9, n) are work space.
     """
     n = a.shape[0]
-    d, qp, qm, tm = v[0], v[1], v[2], v[3]
+    d = v[0]
     length = 0.0
     for i in range(n):
         d[i] = b[i] - a[i]
@@ -114,46 +168,46 @@ def locate1(task, target, a, b, ta, kind, joint, lim, settings, q, t, w, J, v, f
     for i in range(n):
         d[i] /= scale
     lo, hi = 0.0, length
-    ok_lo, g_lo = _at(task, target, a, d, ta, lo, kind, joint, lim, settings, q, t, J, qp, w,
-                      flag)
-    ok_hi, g_hi = _at(task, target, a, d, ta, hi, kind, joint, lim, settings, qm, tm, J, qp,
-                      w, flag)
-    ok, gv, s = ok_lo, g_lo, lo
+    _keep(a, ta, v[4], v[5])
+    _keep(b, tb, v[6], v[7])
+    g_lo = _station(task, target, a, ta, kind, joint, lim, J, w)
+    g_hi = _station(task, target, b, tb, kind, joint, lim, J, w)
+    ok, gv, s = True, g_lo, lo
+    _keep(a, ta, q, t)
     if abs(g_hi) < abs(g_lo):
-        for i in range(n):
-            q[i], t[i] = qm[i], tm[i]
-        ok, gv, s = ok_hi, g_hi, hi
+        _keep(b, tb, q, t)
+        gv, s = g_hi, hi
     side = 0
     active = _sign(g_lo) * _sign(g_hi) < 0 and hi - lo > settings[3]
     for _ in range(int(settings[2])):
         if not active:
             break
         sm = min(max((lo * g_hi - hi * g_lo) / (g_hi - g_lo), lo), hi)
-        ok, gm = _at(task, target, a, d, ta, sm, kind, joint, lim, settings, q, t, J, qp, w,
-                     flag)
+        ok, gm = _at(task, target, a, d, ta, sm, (lo, hi), kind, joint, lim, settings, q, t,
+                     J, v, w, flag)
         gv, s = gm, sm
         if _sign(gm) == _sign(g_lo):  # the zero is in [sm, hi]
-            lo, g_lo = sm, gm
             if side == 1:
-                g_hi *= 0.5
-            side = 1
+                g_hi *= _shrink(gm, g_lo)
+            lo, g_lo, side = sm, gm, 1
+            _keep(q, t, v[4], v[5])
         else:
-            hi, g_hi = sm, gm
             if side == -1:
-                g_lo *= 0.5
-            side = -1
+                g_lo *= _shrink(gm, g_hi)
+            hi, g_hi, side = sm, gm, -1
+            _keep(q, t, v[6], v[7])
         active = gm != 0 and hi - lo > settings[3] and abs(gm) > 1e-15
     return abs(gv), s, ok
 
 
 @njit(**_JIT)
-def _locate_rows(task, tps, tRs, tangs, a, b, ta, kind, joints, lim, settings, q, t, value,
-                 s, ok, w, J, v, rows, flag, redo):
+def _locate_rows(task, tps, tRs, tangs, a, b, ta, tb, kind, joints, lim, settings, q, t,
+                 value, s, ok, w, J, v, rows, flag, redo):
     """:func:`locate1` of ``rows`` (``flag``, ``redo`` as ``numba_trace._correct_rows``)."""
     for r in rows:
         value[r], s[r], ok[r] = locate1(task, (tps[r], tRs[r], tangs[r]), a[r], b[r], ta[r],
-                                        kind, joints[r], lim, settings, q[r], t[r], w, J, v,
-                                        flag)
+                                        tb[r], kind, joints[r], lim, settings, q[r], t[r], w,
+                                        J, v, flag)
         note(flag, redo, r)
 
 
@@ -161,14 +215,14 @@ _locate_free = njit(**_FREE)(_locate_rows.py_func)
 
 
 @njit(**_JIT)
-def locate_batch(task, tps, tRs, tangs, a, b, ta, kind, joints, lower, upper, periodic,
+def locate_batch(task, tps, tRs, tangs, a, b, ta, tb, kind, joints, lower, upper, periodic,
                  settings, q, t, value, s, ok):
     """:func:`locate1` of every row (targets by row; one ``kind``, ``joints`` by row)."""
     B, n = a.shape
     w = work(task, n)
     redo = np.zeros(B, dtype=np.int64)
-    args = (task, tps, tRs, tangs, a, b, ta, kind, joints, (lower, upper, periodic), settings,
-            q, t, value, s, ok, w, np.empty((task[3].shape[0], n)), np.empty((4, n)))
+    args = (task, tps, tRs, tangs, a, b, ta, tb, kind, joints, (lower, upper, periodic), settings,
+            q, t, value, s, ok, w, np.empty((task[3].shape[0], n)), np.empty((9, n)))
     _locate_free(*args, np.arange(B), np.zeros(1, dtype=np.int64), redo)
     _locate_rows(*args, np.flatnonzero(redo), None, redo)
 

@@ -239,12 +239,31 @@ def _first_stage(W, a, nb, flag, sigma, X, A0, A, S, tr, theta, ok, x, y, lane, 
 
 @njit(**_JIT)
 def _last_stage(A0, A, S, m, cnt, theta, ok, x, y, tw, kb):
-    """The squarings from A0^(2^first) (in A) to A0^(2^last) and their certificate (ok)."""
+    """The squarings from A0^(2^first) (in A) to A0^(2^last) and their certificate (ok).
+
+    The members the certificate still leaves undecided get ``eigvalsh`` of their A0, as
+    in the numpy kernel (:func:`fault_tolerance.batch.sigma_min._lambda_max_unit`); ok
+    stays False only where that is not a positive number.
+    """
     first, last = SQUARINGS
     for _ in range(last - first):
         _square(A, S, cnt)
         A, S = S, A
     _temple(A0, A, m, cnt, last, theta, ok, x, y, tw, kb)
+    for c in range(cnt):
+        if not ok[c]:
+            theta[c] = _eig_max(A0, m, c)
+            ok[c] = np.isfinite(theta[c]) and theta[c] > 0.0
+
+
+@njit(**_JIT)
+def _eig_max(A0, m, c):
+    """The largest eigenvalue of lane c's symmetric m x m matrix of A0 (MS, MS, L)."""
+    a = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            a[i, j] = A0[i, j, c]
+    return np.linalg.eigvalsh(a)[m - 1]
 
 
 @njit(**_JIT)

@@ -21,7 +21,7 @@ from fault_tolerance.manifolds.result import Component
 from fault_tolerance.manifolds.torus import inside_limits
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets
-from fault_tolerance.robot.worst_case import worst_case
+from fault_tolerance.robot.worst_case import engine_worst_case
 from fault_tolerance.sampling.box import angle_difference
 
 #: Stations refined per component (the best ones, at least this far apart in arc).
@@ -112,7 +112,7 @@ def best_along_many(
     def value_rows(rows: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(admissible worst-case rho or -1, q) at chord positions s of brackets rows."""
         q, good = _point(mech, rows_target.take(rows), a[rows], d[rows], s)
-        wc = worst_case(mech, q, max_failures=f)
+        wc = engine_worst_case(mech, q, max_failures=f)
         v = np.nan_to_num(wc.worst[:, f - 1], nan=-1.0)
         adm = good & (wc.manipulability >= min_manipulability)
         if lower is not None and upper is not None:
@@ -150,7 +150,7 @@ def _choose(mech: Mechanism, comps: Sequence[Component], which: np.ndarray, pick
         q = best_q[i] if best_v[i] >= station else comps[c].points[k]
         qs.append(q)
         meta.append((int(c), float(max(best_v[i], station)), k))
-    w = worst_case(mech, np.array(qs), max_failures=f).manipulability
+    w = engine_worst_case(mech, np.array(qs), max_failures=f).manipulability
     for (c, value, k), q, wq in zip(meta, qs, w):
         out[c] = Best(value, np.array(q, dtype=float), float(wq), k)
     return out

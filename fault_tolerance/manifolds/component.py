@@ -23,7 +23,7 @@ from fault_tolerance.manifolds.result import (
 from fault_tolerance.manifolds.torus import TWO_PI, inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals
-from fault_tolerance.robot.worst_case import worst_case
+from fault_tolerance.robot.worst_case import engine_worst_case
 
 
 def _sign_changes(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +54,7 @@ def _locate_all(mech: Mechanism, targets: TaskTargets, curves: list[Curve], c: n
     T = np.concatenate([cv.tangents for cv in curves]) if c.size else np.zeros((0, n))
     S = np.concatenate([cv.arc for cv in curves]) if c.size else np.zeros(0)
     row = offsets[c] + k
-    loc = events.locate(mech, targets.take(c), P[row], P[row + 1], T[row], g)
+    loc = events.locate(mech, targets.take(c), P[row], P[row + 1], T[row], T[row + 1], g)
     return loc, S[row] + np.linalg.norm(loc.q - P[row], axis=1)
 
 
@@ -261,7 +261,7 @@ def build_components(
     sizes = [cv.points.shape[0] for cv in curves]
     owner = np.repeat(np.arange(len(curves)), sizes)
     pts = np.concatenate([cv.points for cv in curves])
-    wc = worst_case(mech, wrap(pts, periodic), max_failures=max_failures)
+    wc = engine_worst_case(mech, wrap(pts, periodic), max_failures=max_failures)
     e, _ = task_residuals(mech, pts, targets.take(owner))
     res = np.linalg.norm(e, axis=1)
     cut = np.cumsum([0, *sizes])

@@ -3,8 +3,12 @@
 Between stations p_k and p_(k+1) of a curve, the curve is parametrized by the chord: q(s)
 is the corrector's point on the hyperplane through p_k + s d (d the unit chord, normal d),
 s in [0, |p_(k+1) - p_k|], so that q(0) = p_k and q(end) = p_(k+1) exactly. A scalar g(q)
-that changes sign over the segment has a zero there, found by the Illinois variant of
-regula falsi on s, vectorized over every event of every curve at once:
+that changes sign over the segment has a zero there, found by regula falsi on s
+(Anderson and Bjorck's variant: :func:`shrink`) from g at the two stations themselves,
+vectorized over every event of every curve at once. Each new point's corrector starts
+from the bracket end nearer in s, moved along its tangent onto the new hyperplane
+(:func:`predicted`): the steps of s shrink fast, so one Newton step or none is left,
+where a start on the chord sits off the curve by the chord's sag every time.
 
 - a critical point of joint i: g = t_i, the i-th component of the unit tangent (rho_i = |t_i|
   on a one-dimensional manifold: joint i turns back there);
@@ -29,12 +33,15 @@ from fault_tolerance.manifolds.continuation import (
 )
 from fault_tolerance.manifolds.torus import limit_offset
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows
+from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_residuals
 
-#: Illinois iterations at most.
+#: Regula falsi iterations at most.
 MAX_ITERATIONS = 60
 #: Stop when the bracket in s (joint units) is this narrow.
 S_TOL = 1e-13
+#: A bracket end's tangent must have at least this component along the chord to predict
+#: from (else the corrector starts on the chord).
+MIN_ALONG = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,67 +73,110 @@ def locate(
     a: np.ndarray,
     b: np.ndarray,
     ta: np.ndarray,
+    tb: np.ndarray,
     g: Scalar,
 ) -> Located:
-    """The zero of g on each segment [a, b] (B, n) of a curve, with tangent ``ta`` at a.
+    """The zero of g on each segment [a, b] (B, n) of a curve, tangents ``ta``, ``tb`` there.
 
-    ``g`` must have opposite signs (or a zero) at a and b; ``targets`` has B rows.
+    ``a`` and ``b`` are stations of the curve (on the manifold, their unit tangents
+    oriented along it): g is evaluated there as it is, and must have opposite signs (or a
+    zero) at a and b; ``targets`` has B rows.
     """
     task = compiled_task(mech)
     if task is not None and isinstance(g, Event):
-        return _locate_compiled(task, targets, a, b, ta, g)
+        return _locate_compiled(task, targets, a, b, ta, tb, g)
     B = a.shape[0]
-    rows = np.arange(B)
     chord = b - a
     length = np.linalg.norm(chord, axis=1)
     d = chord / np.where(length > 0, length, 1.0)[:, None]
-
-    def at(s: np.ndarray) -> tuple[np.ndarray, ...]:
-        qp = a + s[:, None] * d
-        q, J, ok, _, _ = correct(mech, targets, qp, d)
-        t, _ = tangents(J, ta)
-        return q, t, ok, g(q, J, t, rows)
-
     lo, hi = np.zeros(B), length.copy()
-    q_lo, t_lo, ok_lo, g_lo = at(lo)
-    q_hi, t_hi, ok_hi, g_hi = at(hi)
-    q, t, ok, gv, s = q_lo.copy(), t_lo.copy(), ok_lo.copy(), g_lo.copy(), lo.copy()
+    ends = [a.copy(), ta.copy(), b.copy(), tb.copy()]  # the bracket's points and tangents
+    g_lo, g_hi = _at_station(mech, targets, a, ta, g), _at_station(mech, targets, b, tb, g)
     pick_hi = np.abs(g_hi) < np.abs(g_lo)
-    q[pick_hi], t[pick_hi], ok[pick_hi], gv[pick_hi], s[pick_hi] = \
-        q_hi[pick_hi], t_hi[pick_hi], ok_hi[pick_hi], g_hi[pick_hi], hi[pick_hi]
-    side = np.zeros(B, dtype=int)  # which end was kept twice (Illinois)
+    q, t = np.where(pick_hi[:, None], b, a), np.where(pick_hi[:, None], tb, ta)
+    ok, gv, s = np.ones(B, dtype=bool), np.where(pick_hi, g_hi, g_lo), np.where(pick_hi, hi, lo)
+    side = np.zeros(B, dtype=int)  # which end was replaced last (Anderson-Bjorck)
     active = (np.sign(g_lo) * np.sign(g_hi) < 0) & (hi - lo > S_TOL)
     for _ in range(MAX_ITERATIONS):
         idx = np.flatnonzero(active)
         if not idx.size:
             break
         gl, gh = g_lo[idx], g_hi[idx]
-        sm = (lo[idx] * gh - hi[idx] * gl) / (gh - gl)
-        sm = np.clip(sm, lo[idx], hi[idx])
-        qm, tm, okm, gm = _at_rows(mech, targets, a, d, ta, g, idx, sm)
+        sm = np.clip((lo[idx] * gh - hi[idx] * gl) / (gh - gl), lo[idx], hi[idx])
+        near = (sm - lo[idx] <= hi[idx] - sm)[:, None]
+        start = predicted(a[idx], d[idx], sm, np.where(near, ends[0][idx], ends[2][idx]),
+                          np.where(near, ends[1][idx], ends[3][idx]),
+                          np.where(near[:, 0], lo[idx], hi[idx]))
+        qm, tm, okm, gm = _at_rows(mech, targets, a, d, ta, g, idx, sm, start)
         q[idx], t[idx], ok[idx], gv[idx], s[idx] = qm, tm, okm, gm, sm
         left = np.sign(gm) == np.sign(gl)
         # the zero is in [sm, hi] where g(sm) has the sign of g(lo)
         li, ri = idx[left], idx[~left]
-        lo[li], g_lo[li] = sm[left], gm[left]
-        g_hi[li] = np.where(side[li] == 1, 0.5 * g_hi[li], g_hi[li])
-        side[li] = 1
-        hi[ri], g_hi[ri] = sm[~left], gm[~left]
-        g_lo[ri] = np.where(side[ri] == -1, 0.5 * g_lo[ri], g_lo[ri])
-        side[ri] = -1
+        g_hi[li] *= np.where(side[li] == 1, shrink(gm[left], gl[left]), 1.0)
+        lo[li], g_lo[li], side[li] = sm[left], gm[left], 1
+        ends[0][li], ends[1][li] = qm[left], tm[left]
+        g_lo[ri] *= np.where(side[ri] == -1, shrink(gm[~left], gh[~left]), 1.0)
+        hi[ri], g_hi[ri], side[ri] = sm[~left], gm[~left], -1
+        ends[2][ri], ends[3][ri] = qm[~left], tm[~left]
         active[idx] = (gm != 0) & (hi[idx] - lo[idx] > S_TOL) & (np.abs(gm) > 1e-15)
     return Located(q=q, tangent=t, value=np.abs(gv), s=s, converged=ok)
 
 
+def shrink(g_new: np.ndarray, g_old: np.ndarray) -> np.ndarray:
+    """Anderson and Bjorck's factor for the kept end's g when the same end moves twice.
+
+    1 - g_new / g_old (g_old the value at the end g_new replaces: same sign), or 1/2
+    where that is not positive; the Illinois variant takes 1/2 always. Order about 1.7
+    against Illinois' 1.44 (N. Anderson and A. Bjorck, "A new high order method of regula
+    falsi type for computing a root of an equation", BIT 13, 1973).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = 1.0 - g_new / g_old
+    return np.where(m > 0, m, 0.5)
+
+
+def _at_station(mech: Mechanism, targets: TaskTargets, q: np.ndarray, t: np.ndarray,
+                g: Scalar) -> np.ndarray:
+    """G (B,) at stations q (B, n) with their tangents t (J(q) only where g reads it)."""
+    B, n = q.shape
+    if isinstance(g, Event) and g.kind != 1:
+        J = np.zeros((B, n - 1, n))
+    else:
+        _, J = task_residuals(mech, q, targets)
+    return g(q, J, t, np.arange(B))
+
+
 def _at_rows(
     mech: Mechanism, targets: TaskTargets, a: np.ndarray, d: np.ndarray, ta: np.ndarray,
-    g: Scalar, idx: np.ndarray, s: np.ndarray,
+    g: Scalar, idx: np.ndarray, s: np.ndarray, start: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
-    """The corrected point, tangent, convergence and g at chord position s of rows idx."""
-    qp = a[idx] + s[:, None] * d[idx]
-    q, J, ok, _, _ = correct(mech, targets.take(idx), qp, d[idx])
+    """The corrected point, tangent, convergence and g at chord position s of rows idx.
+
+    The corrector starts from ``start`` (B, n) on the hyperplane through a + s d.
+    """
+    anchor = a[idx] + s[:, None] * d[idx]
+    q, J, ok, _, _ = correct(mech, targets.take(idx), start, d[idx], anchor)
     t, _ = tangents(J, ta[idx])
     return q, t, ok, g(q, J, t, idx)
+
+
+def predicted(a: np.ndarray, d: np.ndarray, s: np.ndarray, qe: np.ndarray, te: np.ndarray,
+              se: np.ndarray) -> np.ndarray:
+    """The corrector's start (B, n) on the hyperplane through a + s d (normal d, unit).
+
+    From the corrected point ``qe`` (B, n) at chord position ``se`` (B,) along its unit
+    tangent ``te`` (B, n) to the hyperplane, then projected onto it exactly; the chord's
+    point a + s d where the tangent runs within 60 degrees of the hyperplane
+    (|d . te| < :data:`MIN_ALONG`). The corrected point does not depend on the start
+    beyond the corrector's tolerance; its Newton steps do.
+    """
+    anchor = a + s[:, None] * d
+    along = np.einsum("bi,bi->b", d, te)
+    ok = np.abs(along) >= MIN_ALONG
+    step = np.where(ok, (s - se) / np.where(ok, along, 1.0), 0.0)
+    x = qe + step[:, None] * te
+    x -= np.einsum("bi,bi->b", d, x - anchor)[:, None] * d
+    return np.where(ok[:, None], x, anchor)
 
 
 @dataclass(frozen=True, eq=False)
@@ -178,7 +228,7 @@ def limit_distance(joints: np.ndarray, lower: np.ndarray, upper: np.ndarray,
 
 
 def _locate_compiled(task: tuple, targets: TaskTargets, a: np.ndarray, b: np.ndarray,
-                     ta: np.ndarray, g: Event) -> Located:
+                     ta: np.ndarray, tb: np.ndarray, g: Event) -> Located:
     """:func:`locate` by the compiled locator, event by event."""
     B, n = a.shape
     joints = g.joints if g.kind != 1 else np.zeros(B, dtype=np.int64)
@@ -190,7 +240,7 @@ def _locate_compiled(task: tuple, targets: TaskTargets, a: np.ndarray, b: np.nda
     if B:
         compiled.event_kernels().locate_batch(
             task, *target_rows(targets, B), compiled._arg(a), compiled._arg(b),
-            compiled._arg(ta), int(g.kind), compiled._arg(joints, np.int64),
+            compiled._arg(ta), compiled._arg(tb), int(g.kind), compiled._arg(joints, np.int64),
             compiled._arg(lower), compiled._arg(upper), compiled._arg(periodic, np.bool_),
             _SETTINGS, *out)
     return Located(q=out[0], tangent=out[1], value=out[2], s=out[3], converged=out[4])
@@ -198,4 +248,5 @@ def _locate_compiled(task: tuple, targets: TaskTargets, a: np.ndarray, b: np.nda
 
 #: The constants of the compiled locator, in the order of
 #: :func:`fault_tolerance.batch.numba_events.locate_batch`.
-_SETTINGS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), float(MAX_ITERATIONS), S_TOL)
+_SETTINGS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), float(MAX_ITERATIONS), S_TOL,
+             MIN_ALONG)

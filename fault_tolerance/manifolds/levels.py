@@ -20,7 +20,7 @@ from fault_tolerance.core.subsets import subsets
 from fault_tolerance.manifolds.result import BestLevel, SelfMotion
 from fault_tolerance.manifolds.torus import inside_limits
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.worst_case import worst_case
+from fault_tolerance.robot.worst_case import engine_worst_case
 
 
 def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failures: int
@@ -32,7 +32,7 @@ def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failure
     rows = [(ci, f, c.best_station(f)) for ci, c in enumerate(comps) for f in range(1, F + 1)]
     if not rows:
         return tuple(motions)
-    wc = worst_case(mech, np.array([comps[ci].points[k] for ci, _, k in rows]),
+    wc = engine_worst_case(mech, np.array([comps[ci].points[k] for ci, _, k in rows]),
                     max_failures=F)
     names = tuple(mech.joint_names)
     levels: list[list[BestLevel]] = [[] for _ in comps]

@@ -24,7 +24,7 @@ from fault_tolerance.manifolds.result import Component, CriticalPoint, JointRang
 from fault_tolerance.manifolds.torus import TWO_PI, difference, inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals
-from fault_tolerance.robot.worst_case import worst_case
+from fault_tolerance.robot.worst_case import engine_worst_case
 from fault_tolerance.sampling.seeds import generator
 
 #: Random-walk steps from each solution, and the step (rad, m).
@@ -252,7 +252,7 @@ def sampled_components(
         pts = walks[mine][ok[mine]]
         ranges, crit = _ranges(mech, target, pts, periodic, None, None)
         runs = _pieces(mech, target, pts, periodic, lower, upper)
-        wc = worst_case(mech, wrap(pts, periodic), max_failures=max_failures)
+        wc = engine_worst_case(mech, wrap(pts, periodic), max_failures=max_failures)
         e, J = task_residuals(mech, pts, target.take(np.zeros(len(pts), dtype=int)))
         out.append(Component(
             points=wrap(pts, periodic), arc=np.full(len(pts), np.nan), closed=False,

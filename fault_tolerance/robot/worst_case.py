@@ -77,6 +77,54 @@ def worst_case(
     Returns:
         A :class:`WorstCase` with B rows, independent of ``chunk_size``.
     """
+    arr, K, exclude = _checked(mech, qs, max_failures, exclude)
+    # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
+    method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
+    if tip_positions and not mech.has_kinematics:
+        raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
+    chunk = max(1, int(chunk_size))
+    if method == "chain" and compiled.compiled_for(arr.shape[0], K, mech.m, exclude):
+        method, chunk = "fused", max(chunk, compiled.COMPILED_CHUNK)
+    return _run(mech, arr, method, chunk, K, singular_values, tip_positions, exclude)
+
+
+def engine_worst_case(mech: Mechanism, qs: np.ndarray, max_failures: int = 1) -> WorstCase:
+    """:func:`worst_case` of the manifold engine's stations: many small batches.
+
+    When the engine runs compiled (:func:`fault_tolerance.batch.compiled.engine_compiled`:
+    numba is loaded already) a serial chain takes the fused kernel at any batch size (the
+    batch kernel takes it from :data:`~fault_tolerance.batch.compiled.COMPILED_MIN_BATCH`
+    configurations, so that a process with a small batch does not load numba for it);
+    otherwise this is :func:`worst_case`. The same kernel for every call of one run: rho
+    and w agree with the numpy kernel bit for bit, sigma_min to rounding.
+
+    Args:
+        mech: a :class:`fault_tolerance.Mechanism` (its own joints that cannot fail).
+        qs: (B, n) configurations (radians or metres).
+        max_failures: K >= 1.
+    """
+    arr, K, exclude = _checked(mech, qs, max_failures, None)
+    big = compiled.COMPILED_MIN_BATCH  # as a batch of this size would be run, at any size
+    method = mech.jacobian_method(big) if mech.has_kinematics else None
+    if not (method == "chain" and compiled.engine_compiled()
+            and compiled.compiled_for(big, K, mech.m, exclude)):
+        return worst_case(mech, arr, max_failures=K)
+    return _run(mech, arr, "fused", compiled.COMPILED_CHUNK, K, True, False, exclude)
+
+
+def _run(mech: Any, arr: np.ndarray, method: str | None, chunk: int, K: int,
+         singular_values: bool, tips: bool, exclude: tuple[int, ...]) -> WorstCase:
+    """The chunks of a validated batch by one Jacobian ``method``, concatenated."""
+    parts = [
+        _chunk(mech, arr[i : i + chunk], method, K, singular_values, tips, exclude)
+        for i in range(0, max(arr.shape[0], 1), chunk)
+    ]
+    return concatenate(parts)
+
+
+def _checked(mech: Any, qs: Any, max_failures: int, exclude: Any
+             ) -> tuple[np.ndarray, int, tuple[int, ...]]:
+    """(configurations (B, n), K, excluded columns) of :func:`worst_case`'s arguments."""
     if not isinstance(mech, Mechanism):
         raise InputError(
             f"worst_case takes a Mechanism (ft.load(...)) and configurations, got "
@@ -89,20 +137,8 @@ def worst_case(
                else check_exclude(exclude, mech.joint_names))
     check_failable(K, mech.n, exclude)
     check_problem_size(mech.n, mech.m, min(K, mech.r))  # before any Jacobian is built
-    arr = np.atleast_2d(np.asarray(qs, dtype=float))
-    chunk = max(1, int(chunk_size))
-    arr = mech.check_qs(arr)
-    # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
-    method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
-    if tip_positions and not mech.has_kinematics:
-        raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
-    if method == "chain" and compiled.compiled_for(arr.shape[0], K, mech.m, exclude):
-        method, chunk = "fused", max(chunk, compiled.COMPILED_CHUNK)
-    parts = [
-        _chunk(mech, arr[i : i + chunk], method, K, singular_values, tip_positions, exclude)
-        for i in range(0, max(arr.shape[0], 1), chunk)
-    ]
-    return concatenate(parts)
+    arr = mech.check_qs(np.atleast_2d(np.asarray(qs, dtype=float)))
+    return arr, K, exclude
 
 
 def _fused(mech: Any, qs: np.ndarray, K: int, singular_values: bool, tips: bool) -> WorstCase:

@@ -192,7 +192,7 @@ def test_compiled_events_and_membership_are_numpys(panda):
                   (kl, events.limit_distance(jl, panda.lower, panda.upper, per))):
         rows = tg.take(np.zeros(kk.size, dtype=int))
         a, b = _both(lambda kk=kk, g=g, rows=rows: events.locate(panda, rows, P[kk], P[kk + 1],
-                                                                 T[kk], g))
+                                                                 T[kk], T[kk + 1], g))
         np.testing.assert_array_equal(b.converged, a.converged)
         assert a.converged.all()
         np.testing.assert_allclose(b.q, a.q, atol=1e-9)
