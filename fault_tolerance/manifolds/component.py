@@ -107,7 +107,11 @@ def _range(joint: int, values: np.ndarray, periodic: bool, winds: bool) -> Joint
     ``winds``: the joint turns fully around along the curve (a closed curve whose end is
     2 pi k, k != 0, from its start in that joint).
     """
-    lo, hi = float(values.min()), float(values.max())
+    return _span(joint, float(values.min()), float(values.max()), periodic, winds)
+
+
+def _span(joint: int, lo: float, hi: float, periodic: bool, winds: bool) -> JointRange:
+    """:func:`_range` from the extremes lo <= hi of the joint's continuous values."""
     if periodic and (winds or hi - lo >= TWO_PI - 1e-12):
         return JointRange(joint, -np.pi, np.pi, True)
     if periodic:
@@ -126,9 +130,8 @@ def joint_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np
     """
     P, arc = curve.points, curve.arc
     if within is None:
-        mask = np.ones(arc.size, dtype=bool)
-    else:
-        mask = (arc >= within[0]) & (arc <= within[1])
+        return _whole_ranges(curve, critical, periodic, extra)
+    mask = (arc >= within[0]) & (arc <= within[1])
     out = []
     for j in range(P.shape[1]):
         vals = [P[mask, j]]
@@ -148,13 +151,29 @@ def joint_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np
     return tuple(out)
 
 
+def _whole_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.ndarray,
+                  extra: np.ndarray | None) -> tuple[JointRange, ...]:
+    """:func:`joint_ranges` over the whole curve: the extremes of every joint at once."""
+    P = curve.points
+    V = P if extra is None else np.concatenate([P, extra])
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    for c in critical:
+        lo[c.joint] = min(lo[c.joint], c.value)
+        hi[c.joint] = max(hi[c.joint], c.value)
+    winds = curve.closed & (np.abs(P[-1] - P[0]) > np.pi)
+    return tuple(_span(j, float(lo[j]), float(hi[j]), bool(periodic[j]), bool(winds[j]))
+                 for j in range(P.shape[1]))
+
+
 def limit_runs(
     mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     critical: list[tuple[CriticalPoint, ...]], lower: np.ndarray, upper: np.ndarray,
     periodic: np.ndarray,
 ) -> list[tuple[Run, ...]]:
     """The maximal arcs of each curve inside the joint limits, ends located on the limits."""
-    inside_j = [inside_limits(cv.points, lower, upper, periodic) for cv in curves]
+    cut = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])
+    every = inside_limits(np.concatenate([cv.points for cv in curves]), lower, upper, periodic)
+    inside_j = [every[cut[i]:cut[i + 1]] for i in range(len(curves))]
     c, k, j = _events(curves, lambda i, _: np.nonzero(inside_j[i][:-1] != inside_j[i][1:]))
     if c.size:
         loc, arc = _locate_all(mech, targets, curves, c, k,

@@ -127,14 +127,11 @@ def _chosen(q: np.ndarray, periodic: np.ndarray) -> list[int]:
     different components).
     """
     chosen: list[int] = []
-    if not q.shape[0]:
-        return chosen
-    far = np.linalg.norm(difference(q[:, None], q[None], periodic), axis=-1) >= ROUND_SPACING
-    for i in range(q.shape[0]):
-        if far[i, chosen].all():
-            chosen.append(i)
-            if len(chosen) == ROUND_STARTS:
-                break
+    free = np.ones(q.shape[0], dtype=bool)  # far from every row chosen so far
+    while len(chosen) < ROUND_STARTS and free.any():
+        i = int(np.argmax(free))  # the first free row, in order
+        chosen.append(i)
+        free &= np.linalg.norm(difference(q, q[i], periodic), axis=-1) >= ROUND_SPACING
     return chosen
 
 

@@ -17,6 +17,7 @@ Everything is batched over configurations (B, n) and targets (B, ...).
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -230,10 +231,19 @@ def compiled_task(mech: Mechanism) -> tuple | None:
 
     if not mech.has_kinematics or mech.chain is None or not compiled.engine_compiled():
         return None
-    chain = mech.chain
-    plan = (*(compiled._arg(a, a.dtype) for a in chain.arrays[:8]), int(chain.arrays[8]))
-    return (plan, compiled._arg(chain.plan.tip_rotation), TASK_NUMBERS[mech.task],
-            np.array(mech.task_rows, dtype=np.int64))
+    task = _TASKS.get(mech)
+    if task is None:
+        chain = mech.chain
+        plan = (*(compiled._arg(a, a.dtype) for a in chain.arrays[:8]), int(chain.arrays[8]))
+        task = (plan, compiled._arg(chain.plan.tip_rotation), TASK_NUMBERS[mech.task],
+                np.array(mech.task_rows, dtype=np.int64))
+        _TASKS[mech] = task
+    return task
+
+
+#: :func:`compiled_task`'s tuples, one per mechanism (a mechanism is immutable; the engine
+#: asks ~6 times per target).
+_TASKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def target_rows(targets: TaskTargets, B: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
