@@ -183,12 +183,12 @@ def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
             if taken[i]:
                 continue
             curve = trace_with(task, tg, q[pending[i]][None], periodic, step)[0]
-            on = _members_compiled(task, tg, curve, q[pending], periodic)
-            mine = on & ~taken
-            if mine.any():
+            free = np.flatnonzero(~taken)  # a taken solution is on an earlier curve already
+            mine = free[_members_compiled(task, tg, curve, q[pending[free]], periodic)]
+            if mine.size:
                 curves.append(curve)
-                counts.append(int(mine.sum()))
-                taken |= on
+                counts.append(int(mine.size))
+                taken[mine] = True
         pending = pending[~taken]
     return curves, counts
 

@@ -209,3 +209,58 @@ def test_half_tangents_are_the_numpy_chains_bits(count):
     got = compiled._half_tan(qs)
     assert got.shape == (7, count) and got.flags.c_contiguous
     np.testing.assert_array_equal(got.view(np.int64), want.view(np.int64))
+
+
+def test_near_ties_of_sigma_min_are_decided_compiled(monkeypatch):
+    """Jacobians whose two smallest singular values tie to 1e-10 (so no number of squarings
+    certifies lambda_max) get eigvalsh inside the compiled kernel: no member is flagged
+    for the numpy kernel, and sigma_min is the SVD's to 1e-12 relative."""
+    rng = np.random.default_rng(21)
+    B, m, n = 64, 6, 7
+    U = np.linalg.qr(rng.normal(size=(B, m, m)))[0]
+    V = np.linalg.qr(rng.normal(size=(B, n, m)))[0]
+    s = np.sort(rng.uniform(0.5, 5.0, size=(B, m)), axis=1)[:, ::-1].copy()
+    s[:, -2] = s[:, -1] * (1.0 + 1e-10)
+    J = np.einsum("bij,bj,bkj->bik", U, s, V)
+    flagged = []
+    finish = compiled._finish
+
+    def spy(outs, *args):
+        flagged.append(int(outs[5].sum()))
+        return finish(outs, *args)
+
+    monkeypatch.setattr(compiled, "_finish", spy)
+    got = compiled.worst_case_stack(J, 1)
+    assert flagged == [0]
+    want = np.linalg.svd(J, compute_uv=False)[:, -1]
+    np.testing.assert_allclose(got.sigma_min, want, rtol=1e-12, atol=0)
+    _assert_same_contract(got, batch_kernel.worst_case_jacobians(J, 1))
+
+
+def test_engine_worst_case_is_the_fused_kernel_at_any_size(table2, monkeypatch):
+    """The manifold engine's stations go through the fused kernel even in a batch of 3
+    (below COMPILED_MIN_BATCH), with the numpy kernel's rho and w on the same (chain)
+    Jacobians bit for bit; with the numpy setting it is ft.worst_case."""
+    from fault_tolerance.robot.worst_case import _chunk, engine_worst_case
+
+    q = _configurations(table2, 3, 4)
+    calls = []
+    chain = compiled.worst_case_chain
+
+    def spy(*args, **kwargs):
+        calls.append(args[1].shape[0])
+        return chain(*args, **kwargs)
+
+    monkeypatch.setattr(compiled, "worst_case_chain", spy)
+    with compiled.use_kernel("auto"):
+        got = engine_worst_case(table2, q, max_failures=2)
+    assert calls == [3]
+    with compiled.use_kernel("numpy"):
+        want = ft.worst_case(table2, q, max_failures=2)
+        assert engine_worst_case(table2, q, max_failures=2).worst.tobytes() == \
+            want.worst.tobytes()
+    assert len(calls) == 1  # the numpy setting: not compiled
+    want = _chunk(table2, q, "chain", 2, True, False)  # the numpy kernel on the chain
+    np.testing.assert_array_equal(got.worst, want.worst)
+    np.testing.assert_array_equal(got.manipulability, want.manipulability)
+    np.testing.assert_allclose(got.sigma_min, want.sigma_min, rtol=1e-11, atol=0)
