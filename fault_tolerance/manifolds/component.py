@@ -73,12 +73,13 @@ def critical_points(
         rows = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])[c] + k
         up = T[rows, j] > 0
         qw = wrap(loc.q, periodic)
-        rho = np.abs(loc.tangent[np.arange(c.size), j])
-        value = loc.q[np.arange(c.size), j]
+        rho = np.abs(loc.tangent[np.arange(c.size), j]).tolist()
+        value = loc.q[np.arange(c.size), j].tolist()
+        cl, jl, al, ul = c.tolist(), j.tolist(), arc.tolist(), up.tolist()
         for e in np.argsort(arc, kind="stable").tolist():
-            out[c[e]].append(CriticalPoint(
-                joint=int(j[e]), q=qw[e].copy(), arc=float(arc[e]), rho=float(rho[e]),
-                value=float(value[e]), kind="max" if up[e] else "min"))
+            out[cl[e]].append(CriticalPoint(
+                joint=jl[e], q=qw[e].copy(), arc=al[e], rho=rho[e], value=value[e],
+                kind="max" if ul[e] else "min"))
     return [tuple(x) for x in out]
 
 
@@ -157,12 +158,14 @@ def _whole_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: n
     P = curve.points
     V = P if extra is None else np.concatenate([P, extra])
     lo, hi = V.min(axis=0), V.max(axis=0)
-    for c in critical:
-        lo[c.joint] = min(lo[c.joint], c.value)
-        hi[c.joint] = max(hi[c.joint], c.value)
-    winds = curve.closed & (np.abs(P[-1] - P[0]) > np.pi)
-    return tuple(_span(j, float(lo[j]), float(hi[j]), bool(periodic[j]), bool(winds[j]))
-                 for j in range(P.shape[1]))
+    if critical:
+        joint = np.array([c.joint for c in critical])
+        value = np.array([c.value for c in critical])
+        np.minimum.at(lo, joint, value)
+        np.maximum.at(hi, joint, value)
+    winds = (curve.closed & (np.abs(P[-1] - P[0]) > np.pi)).tolist()
+    return tuple(_span(j, a, b, p, w) for j, (a, b, p, w) in
+                 enumerate(zip(lo.tolist(), hi.tolist(), periodic.tolist(), winds)))
 
 
 def limit_runs(
