@@ -130,7 +130,7 @@ def shrink(g_new: np.ndarray, g_old: np.ndarray) -> np.ndarray:
     against Illinois' 1.44 (N. Anderson and A. Bjorck, "A new high order method of regula
     falsi type for computing a root of an equation", BIT 13, 1973).
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):  # a tiny g_old: m = -inf, then 1/2
         m = 1.0 - g_new / g_old
     return np.where(m > 0, m, 0.5)
 
