@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -65,11 +65,15 @@ def test_compiled_prediction_is_numpys():
         np.testing.assert_allclose(x, want, atol=1e-14, rtol=0)
 
 
+@settings(max_examples=500)
 @given(st.floats(-10, 10, allow_nan=False), st.floats(-10, 10, allow_nan=False))
+@example(4.086981218294762e-162, -1.4708309736792122e-182)  # the product underflows
+@example(4.086981218294762e-162, 1.4708309736792122e-182)  # the ratio overflows
 def test_anderson_bjorck_factor(g_new, g_old):
     """1 - g_new / g_old where that is in (0, 1] (progress on the same side), else 1/2."""
-    if g_old == 0 or g_new * g_old < 0:
-        return  # the factor is taken only for two values of the same sign
+    if g_old == 0 or np.sign(g_new) != np.sign(g_old):
+        return  # the factor is taken only for two values of the same sign (the product of
+        # two tiny values of opposite signs underflows to -0.0: compare the signs)
     m = float(events.shrink(np.array([g_new]), np.array([g_old]))[0])
     ratio = g_new / g_old
     assert m == (1.0 - ratio if ratio < 1.0 else 0.5)
