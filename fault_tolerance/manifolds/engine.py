@@ -186,11 +186,41 @@ def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
             free = np.flatnonzero(~taken)  # a taken solution is on an earlier curve already
             mine = free[_members_compiled(task, tg, curve, q[pending[free]], periodic)]
             if mine.size:
+                taken[mine] = True
+                on = [_members_compiled(task, tg, c, _probes(curve), periodic) for c in curves]
+                same = _repeat_of(on)
+                if same is not None:  # traced again from a solution the test missed
+                    counts[same] += int(mine.size)
+                    continue
                 curves.append(curve)
                 counts.append(int(mine.size))
-                taken[mine] = True
         pending = pending[~taken]
     return curves, counts
+
+
+#: Stations of a new curve tested against a target's earlier curves (:func:`_repeat_of`).
+PROBES = 8
+
+
+def _probes(curve: Curve) -> np.ndarray:
+    """(<= PROBES, n) stations spread along ``curve``, for :func:`_repeat_of`."""
+    K = curve.points.shape[0]
+    return curve.points[np.unique(np.linspace(0, K - 1, PROBES).astype(int))]
+
+
+def _repeat_of(on: list[np.ndarray]) -> int | None:
+    """The earlier curve a new curve repeats, from its probes' memberships ``on[c]``, or None.
+
+    A solution's membership test reads the nearest station; where another part of the same
+    curve passes closer than the solution's own stations (a curve that comes back near
+    itself, close to a singular point), it misses, and the solution starts a trace of a
+    component already traced. Two components share no regular point, so a new curve with
+    half of its probes on an earlier one is that one.
+    """
+    for c, hits in enumerate(on):
+        if hits.size and 2 * int(hits.sum()) >= hits.size:
+            return c
+    return None
 
 
 def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list[np.ndarray],
@@ -220,9 +250,17 @@ def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list
             mine = on[:, c] & ~taken
             if not mine.any():
                 continue
-            curves[todo[c]].append(new[c])
-            counts[todo[c]].append(int(mine.sum()))
             taken |= on[:, c]
+            b = int(todo[c])
+            probes = _probes(new[c])
+            hits = _members_all(mech, tg, np.full(len(probes), b), probes, curves[b],
+                                np.full(len(curves[b]), b), periodic) if curves[b] else None
+            same = None if hits is None else _repeat_of(list(hits.T))
+            if same is not None:  # traced again from a solution the test missed
+                counts[b][same] += int(mine.sum())
+                continue
+            curves[b].append(new[c])
+            counts[b].append(int(mine.sum()))
         pending = [sol_i[(sol_t == b) & ~taken] for b in range(B)]
     return curves, counts
 

@@ -137,3 +137,39 @@ def test_whole_curve_ranges_are_the_per_joint_concatenation(table2):
                     winds = curve.closed and abs(curve.points[-1, j] - curve.points[0, j]) > np.pi
                     want = _range(j, np.concatenate(v), bool(sm.periodic[j]), winds)
                     assert got[j] == want
+
+
+def _bench_pose(mech, count: int, seed: int = 0) -> np.ndarray:
+    """benchmarks/bench_smm.py's pose targets: tip poses of random configurations in limits."""
+    lo = np.where(np.isfinite(mech.lower), mech.lower, -np.pi)
+    hi = np.where(np.isfinite(mech.upper), mech.upper, np.pi)
+    q = lo + (hi - lo) * np.random.default_rng(seed).uniform(0.05, 0.95, (count, mech.n))
+    return task_coordinates(mech, q)
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_curve_traced_twice_is_one_component(panda, kernel):
+    """A Panda target whose curve comes back within 7e-6 rad of itself near a singular point:
+    one IK solution's nearest station is on the other pass (0.073 rad away, across the
+    curve), so its membership test missed and it was traced again as a fifth component.
+    The repeat is recognized (its stations lie on the earlier curve) and its seed counted
+    there: 4 components, no one's stations on another, every regular solution on one."""
+    from fault_tolerance.manifolds import continuation
+    from fault_tolerance.manifolds.engine import _members_all
+
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    x = _bench_pose(panda, 21)[10]
+    with compiled.use_kernel(kernel):
+        sm = self_motion(panda, x)
+    assert len(sm.components) == 4
+    assert sum(c.seeds for c in sm.components) == sm.converged - sm.singular_seeds
+    tg = task_targets(panda, x[None])
+    curves = continuation.trace(panda, tg.take(np.zeros(4, dtype=int)),
+                                np.array([c.points[0] for c in sm.components]), sm.periodic)
+    for i, ci in enumerate(curves):
+        probes = ci.points[:: max(1, ci.points.shape[0] // 8)]
+        others = [c for j, c in enumerate(curves) if j != i]
+        on = _members_all(panda, tg, np.zeros(len(probes), dtype=int), probes, others,
+                          np.zeros(len(others), dtype=int), sm.periodic)
+        assert not on.any()
