@@ -157,15 +157,13 @@ def _whole_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: n
     """:func:`joint_ranges` over the whole curve: the extremes of every joint at once."""
     P = curve.points
     V = P if extra is None else np.concatenate([P, extra])
-    lo, hi = V.min(axis=0), V.max(axis=0)
-    if critical:
-        joint = np.array([c.joint for c in critical])
-        value = np.array([c.value for c in critical])
-        np.minimum.at(lo, joint, value)
-        np.maximum.at(hi, joint, value)
+    lo, hi = V.min(axis=0).tolist(), V.max(axis=0).tolist()
+    for c in critical:  # a Python loop: ufunc.at costs more on a few dozen values
+        lo[c.joint] = min(lo[c.joint], c.value)
+        hi[c.joint] = max(hi[c.joint], c.value)
     winds = (curve.closed & (np.abs(P[-1] - P[0]) > np.pi)).tolist()
     return tuple(_span(j, a, b, p, w) for j, (a, b, p, w) in
-                 enumerate(zip(lo.tolist(), hi.tolist(), periodic.tolist(), winds)))
+                 enumerate(zip(lo, hi, periodic.tolist(), winds)))
 
 
 def limit_runs(
