@@ -187,8 +187,7 @@ def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
             mine = free[_members_compiled(task, tg, curve, q[pending[free]], periodic)]
             if mine.size:
                 taken[mine] = True
-                on = [_members_compiled(task, tg, c, _probes(curve), periodic) for c in curves]
-                same = _repeat_of(on)
+                same = _repeat_of(_probe_hits(task, tg, curve, curves, periodic))
                 if same is not None:  # traced again from a solution the test missed
                     counts[same] += int(mine.size)
                     continue
@@ -206,6 +205,22 @@ def _probes(curve: Curve) -> np.ndarray:
     """(<= PROBES, n) stations spread along ``curve``, for :func:`_repeat_of`."""
     K = curve.points.shape[0]
     return curve.points[np.unique(np.linspace(0, K - 1, PROBES).astype(int))]
+
+
+def _probe_hits(task: tuple, tg: TaskTargets, curve: Curve, earlier: list[Curve],
+                periodic: np.ndarray) -> list[np.ndarray]:
+    """The memberships of ``curve``'s probes on each earlier curve (compiled test).
+
+    Two probes first (the start and the middle station); the rest only on a curve that
+    holds one of them (a distinct component holds neither: one corrector each, not 8).
+    """
+    probes = _probes(curve)
+    first = probes[[0, len(probes) // 2]]
+    out = []
+    for c in earlier:
+        hits = _members_compiled(task, tg, c, first, periodic)
+        out.append(_members_compiled(task, tg, c, probes, periodic) if hits.any() else hits)
+    return out
 
 
 def _repeat_of(on: list[np.ndarray]) -> int | None:
