@@ -10,6 +10,7 @@ inside the joint limits (:mod:`.component`).
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -187,7 +188,8 @@ def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
             mine = free[_members_compiled(task, tg, curve, q[pending[free]], periodic)]
             if mine.size:
                 taken[mine] = True
-                same = _repeat_of(_probe_hits(task, tg, curve, curves, periodic))
+                same = _repeat_of(_probe_hits(curve, len(curves), lambda c, Q: _members_compiled(
+                    task, tg, curves[c], Q, periodic)))
                 if same is not None:  # traced again from a solution the test missed
                     counts[same] += int(mine.size)
                     continue
@@ -207,20 +209,30 @@ def _probes(curve: Curve) -> np.ndarray:
     return curve.points[np.unique(np.linspace(0, K - 1, PROBES).astype(int))]
 
 
-def _probe_hits(task: tuple, tg: TaskTargets, curve: Curve, earlier: list[Curve],
-                periodic: np.ndarray) -> list[np.ndarray]:
-    """The memberships of ``curve``'s probes on each earlier curve (compiled test).
+def _probe_hits(curve: Curve, earlier: int,
+                member: Callable[[int, np.ndarray], np.ndarray]) -> list[np.ndarray]:
+    """The memberships of ``curve``'s probes on each of the ``earlier`` curves.
 
-    Two probes first (the start and the middle station); the rest only on a curve that
-    holds one of them (a distinct component holds neither: one corrector each, not 8).
+    ``member(c, Q)`` (len(Q),): points Q on earlier curve c (either engine's test). Two
+    probes first (the start and the middle station); the rest only on a curve that holds
+    one of them (a distinct component holds neither: 2 correctors each, not 8).
     """
     probes = _probes(curve)
     first = probes[[0, len(probes) // 2]]
     out = []
-    for c in earlier:
-        hits = _members_compiled(task, tg, c, first, periodic)
-        out.append(_members_compiled(task, tg, c, probes, periodic) if hits.any() else hits)
+    for c in range(earlier):
+        hits = member(c, first)
+        out.append(member(c, probes) if hits.any() else hits)
     return out
+
+
+def _member_test(mech: Mechanism, tg: TaskTargets, b: int, earlier: list[Curve],
+                 periodic: np.ndarray) -> Callable[[int, np.ndarray], np.ndarray]:
+    """:func:`_probe_hits`'s test by the numpy engine: points Q of target b on earlier[k]."""
+    def member(k: int, Q: np.ndarray) -> np.ndarray:
+        return _members_all(mech, tg, np.full(len(Q), b), Q, [earlier[k]], np.array([b]),
+                            periodic)[:, 0]
+    return member
 
 
 def _repeat_of(on: list[np.ndarray]) -> int | None:
@@ -267,10 +279,8 @@ def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list
                 continue
             taken |= on[:, c]
             b = int(todo[c])
-            probes = _probes(new[c])
-            hits = _members_all(mech, tg, np.full(len(probes), b), probes, curves[b],
-                                np.full(len(curves[b]), b), periodic) if curves[b] else None
-            same = None if hits is None else _repeat_of(list(hits.T))
+            same = _repeat_of(_probe_hits(new[c], len(curves[b]),
+                                          _member_test(mech, tg, b, curves[b], periodic)))
             if same is not None:  # traced again from a solution the test missed
                 counts[b][same] += int(mine.sum())
                 continue
