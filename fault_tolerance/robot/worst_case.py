@@ -78,14 +78,22 @@ def worst_case(
         A :class:`WorstCase` with B rows, independent of ``chunk_size``.
     """
     arr, K, exclude = _checked(mech, qs, max_failures, exclude)
-    # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
-    method = mech.jacobian_method(arr.shape[0]) if mech.has_kinematics else None
     if tip_positions and not mech.has_kinematics:
         raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
+    # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
+    method = _method(mech, arr.shape[0], K, exclude)
     chunk = max(1, int(chunk_size))
-    if method == "chain" and compiled.compiled_for(arr.shape[0], K, mech.m, exclude):
-        method, chunk = "fused", max(chunk, compiled.COMPILED_CHUNK)
+    if method == "fused":
+        chunk = max(chunk, compiled.COMPILED_CHUNK)
     return _run(mech, arr, method, chunk, K, singular_values, tip_positions, exclude)
+
+
+def _method(mech: Any, batch: int, K: int, exclude: tuple[int, ...]) -> str | None:
+    """How a batch of ``batch`` rows is run: "fused", "chain", "pinocchio" or None."""
+    method = mech.jacobian_method(batch) if mech.has_kinematics else None
+    if method == "chain" and compiled.compiled_for(batch, K, mech.m, exclude):
+        return "fused"
+    return method
 
 
 def engine_worst_case(mech: Mechanism, qs: np.ndarray, max_failures: int = 1) -> WorstCase:
@@ -104,12 +112,12 @@ def engine_worst_case(mech: Mechanism, qs: np.ndarray, max_failures: int = 1) ->
         max_failures: K >= 1.
     """
     arr, K, exclude = _checked(mech, qs, max_failures, None)
-    big = compiled.COMPILED_MIN_BATCH  # as a batch of this size would be run, at any size
-    method = mech.jacobian_method(big) if mech.has_kinematics else None
-    if not (method == "chain" and compiled.engine_compiled()
-            and compiled.compiled_for(big, K, mech.m, exclude)):
-        return worst_case(mech, arr, max_failures=K)
-    return _run(mech, arr, "fused", compiled.COMPILED_CHUNK, K, True, False, exclude)
+    # as a batch of COMPILED_MIN_BATCH rows would be run, at any size
+    if compiled.engine_compiled() and _method(
+            mech, compiled.COMPILED_MIN_BATCH, K, exclude) == "fused":
+        return _run(mech, arr, "fused", compiled.COMPILED_CHUNK, K, True, False, exclude)
+    return _run(mech, arr, _method(mech, arr.shape[0], K, exclude), CHUNK_SIZE, K, True,
+                False, exclude)
 
 
 def _run(mech: Any, arr: np.ndarray, method: str | None, chunk: int, K: int,
