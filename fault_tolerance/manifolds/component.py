@@ -46,8 +46,13 @@ def _events(curves: list[Curve], changes) -> tuple[np.ndarray, np.ndarray, np.nd
 
 
 def _locate_all(mech: Mechanism, targets: TaskTargets, curves: list[Curve], c: np.ndarray,
-                k: np.ndarray, g: events.Scalar) -> tuple[events.Located, np.ndarray]:
-    """Locate the zero of g on segment k of curve c for every event at once, with its arc."""
+                k: np.ndarray, g: events.Scalar
+                ) -> tuple[events.Located, np.ndarray, np.ndarray]:
+    """Locate the zero of g on segment k of curve c for every event at once.
+
+    Returns (the located points, their arc, the tangents (E, n) at each segment's first
+    station).
+    """
     n = curves[0].points.shape[1]
     offsets = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])
     P = np.concatenate([cv.points for cv in curves]) if c.size else np.zeros((0, n))
@@ -55,7 +60,7 @@ def _locate_all(mech: Mechanism, targets: TaskTargets, curves: list[Curve], c: n
     S = np.concatenate([cv.arc for cv in curves]) if c.size else np.zeros(0)
     row = offsets[c] + k
     loc = events.locate(mech, targets.take(c), P[row], P[row + 1], T[row], T[row + 1], g)
-    return loc, S[row] + np.linalg.norm(loc.q - P[row], axis=1)
+    return loc, S[row] + np.linalg.norm(loc.q - P[row], axis=1), T[row]
 
 
 def critical_points(
@@ -68,10 +73,8 @@ def critical_points(
     c, k, j = _events(curves, lambda _, cv: _sign_changes(cv.tangents))
     out: list[list[CriticalPoint]] = [[] for _ in curves]
     if c.size:
-        loc, arc = _locate_all(mech, targets, curves, c, k, events.tangent_component(j))
-        T = np.concatenate([cv.tangents for cv in curves])
-        rows = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])[c] + k
-        up = T[rows, j] > 0
+        loc, arc, ta = _locate_all(mech, targets, curves, c, k, events.tangent_component(j))
+        up = ta[np.arange(c.size), j] > 0
         qw = wrap(loc.q, periodic)
         rho = np.abs(loc.tangent[np.arange(c.size), j]).tolist()
         value = loc.q[np.arange(c.size), j].tolist()
@@ -93,7 +96,7 @@ def singular_points(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     c, k, _ = _events(curves, flips)
     out: list[list[SingularPoint]] = [[] for _ in curves]
     if c.size:
-        loc, arc = _locate_all(mech, targets, curves, c, k, events.augmented_determinant())
+        loc, arc, _ = _locate_all(mech, targets, curves, c, k, events.augmented_determinant())
         _, J = task_residuals(mech, loc.q, targets.take(c))
         smin = np.linalg.svd(J, compute_uv=False)[:, -1]
         for e in range(c.size):
@@ -177,7 +180,7 @@ def limit_runs(
     inside_j = [every[cut[i]:cut[i + 1]] for i in range(len(curves))]
     c, k, j = _events(curves, lambda i, _: np.nonzero(inside_j[i][:-1] != inside_j[i][1:]))
     if c.size:
-        loc, arc = _locate_all(mech, targets, curves, c, k,
+        loc, arc, _ = _locate_all(mech, targets, curves, c, k,
                                events.limit_distance(j, lower, upper, periodic))
         at = wrap(loc.q, periodic)[np.arange(c.size), j]
         side = np.where(np.abs(at - lower[j]) <= np.abs(at - upper[j]), "lower", "upper")
