@@ -155,25 +155,25 @@ def trace_kernels() -> tuple[Any, Any]:
     Their first use compiles them (once per installation; the notice of
     :func:`set_notice` is told as for the batch kernel).
     """
-    mods = _STATE.get("trace")
-    if mods is None:
-        with _LOCK:
-            if _STATE.get("trace") is None:
-                _STATE["trace"] = _with_notice(_load_trace)
-            mods = _STATE["trace"]
-    return mods
+    return _once("trace", lambda: _with_notice(_load_trace))
 
 
 def event_kernels() -> Any:
     """The compiled event locator and membership test (numba_events), loaded once."""
-    mod = _STATE.get("events")
-    if mod is None:
-        trace_kernels()
+    if _STATE.get("events") is None:
+        trace_kernels()  # installs the cache fingerprint first
+    return _once("events", lambda: _with_notice(_load_events))
+
+
+def _once(key: str, load: Callable[[], Any]) -> Any:
+    """``_STATE[key]``, set by ``load()`` on the first call (one thread loads, the others wait)."""
+    value = _STATE.get(key)
+    if value is None:
         with _LOCK:
-            if _STATE.get("events") is None:
-                _STATE["events"] = _with_notice(_load_events)
-            mod = _STATE["events"]
-    return mod
+            if _STATE.get(key) is None:
+                _STATE[key] = load()
+            value = _STATE[key]
+    return value
 
 
 def _load_events() -> Any:
@@ -238,13 +238,7 @@ def set_notice(notice: Callable[[str], None] | None) -> None:
 
 def _modules() -> Any:
     """The module of the compiled entry point, imported (and its cached code loaded) once."""
-    mods = _STATE["modules"]
-    if mods is None:
-        with _LOCK:
-            if _STATE["modules"] is None:
-                _STATE["modules"] = _load()
-            mods = _STATE["modules"]
-    return mods
+    return _once("modules", _load)
 
 
 def _load() -> Any:
