@@ -33,14 +33,15 @@ from fault_tolerance.batch.numba_trace import (
 
 
 @njit(**_JIT)
-def _record(buf, count, q, t, s, o):
-    """Write a station into row ``count`` of the (capacity, 2 n + 2) buffer."""
+def _record(buf, count, q, t, s, o, res):
+    """Write a station into row ``count`` of the (capacity, 2 n + 3) buffer."""
     n = q.shape[0]
     for i in range(n):
         buf[count, i] = q[i]
         buf[count, n + i] = t[i]
     buf[count, 2 * n] = s
     buf[count, 2 * n + 1] = o
+    buf[count, 2 * n + 2] = res
 
 
 @njit(**_JIT)
@@ -93,6 +94,7 @@ def _steps(task, target, start, periodic, step, max_length, max_steps, limits, w
             qp[i] = q[i] + h * t[i]
         ok, first, contraction = correct1(task, target, qp, t, qp, tol, int(iters), qc, J, w,
                                           flag)
+        res = _norm(w[14])  # the corrector's residual at qc
         oc = tangent1(J, t, tc, w, flag)
         turn = math.acos(min(max(_dot(tc, t), -1.0), 1.0))
         if not (ok and first <= max_first * h and contraction <= 0.5 and turn <= max_turn
@@ -114,6 +116,8 @@ def _steps(task, target, start, periodic, step, max_length, max_steps, limits, w
             for i in range(n):
                 qa[i], tc[i] = q0[i], t0[i]
             oa, reason = o0, 1
+            _res(task, target, qa, w[14], J, w)
+            res = _norm(w[14])
         arc = 0.0
         for i in range(n):
             arc += (qa[i] - q[i]) ** 2
@@ -121,7 +125,7 @@ def _steps(task, target, start, periodic, step, max_length, max_steps, limits, w
         s += math.sqrt(arc)
         o, g_prev = oa, g
         steps += 1
-        _record(buf, count, q, t, s, o)
+        _record(buf, count, q, t, s, o, res)
         count += 1
         ratio = max(math.sqrt(first / (0.1 * h)), math.sqrt(contraction / 0.1),
                     turn / (0.3 * max_turn))
@@ -149,7 +153,7 @@ def _begin(task, target, start, step, w, J, v, sc, buf):
     v[_T] = v[_T0]
     sc[:] = 0.0
     sc[_H], sc[_O], sc[_O0] = min(step, 0.05), o0, o0
-    _record(buf, 0, v[_Q], v[_T], 0.0, o0)
+    _record(buf, 0, v[_Q], v[_T], 0.0, o0, _norm(e))
 
 
 @njit(**_JIT)
@@ -164,9 +168,9 @@ def _room(buf, count):
 
 @njit(**_JIT)
 def trace_curve(task, target, start, periodic, step, max_length, max_steps, limits):
-    """The stations of the curve through ``start``: (buffer (K, 2 n + 2), reason, rejected).
+    """The stations of the curve through ``start``: (buffer (K, 2 n + 3), reason, rejected).
 
-    Each buffer row is (q (n), t (n), arc, orientation); ``reason`` indexes
+    Each buffer row is (q (n), t (n), arc, orientation, residual norm at q); ``reason`` indexes
     :data:`fault_tolerance.batch.numba_trace.REASONS`. The steps run without numba's
     runtime; a curve that meets an exactly singular system is traced again with it.
     """
@@ -174,7 +178,7 @@ def trace_curve(task, target, start, periodic, step, max_length, max_steps, limi
     w = work(task, n)
     J = np.empty((task[3].shape[0], n))
     v, sc = np.empty((10, n)), np.empty(9)
-    buf = np.empty((256, 2 * n + 2))
+    buf = np.empty((256, 2 * n + 3))
     flag = np.zeros(1, dtype=np.int64)
     _begin(task, target, start, step, w, J, v, sc, buf)
     count = 1

@@ -4,11 +4,11 @@
 numpy version iterates Anderson and Bjorck's regula falsi on every event at once, each
 event's steps depending on that event alone, so an event at a time gives the same points):
 on the chord of a segment [a, b] between two stations (g at its ends from the stations
-themselves), the corrector's point on the hyperplane through a + s d normal to d, started
-from the nearer end of the bracket, the tangent oriented like the one at a, and g there:
-the tangent's
-component of a joint (kind 0: a critical point), det [J; t^T] (kind 1: a singular point) or
-the signed distance of a joint inside its limits (kind 2, as
+themselves; a critical point's first position from the Hermite cubic through them,
+``events.hermite_zero``), the corrector's point on the hyperplane through a + s d normal
+to d, started from the nearer end of the bracket, the tangent oriented like the one at a,
+and g there: the tangent's component of a joint (kind 0: a critical point), det [J; t^T]
+(kind 1: a singular point) or the signed distance of a joint inside its limits (kind 2, as
 :func:`fault_tolerance.manifolds.torus.limit_offset`).
 
 :func:`members` is the membership test of :mod:`fault_tolerance.manifolds.engine` for one
@@ -16,8 +16,8 @@ traced curve and many solutions of its target: the nearest station on the torus,
 corrector on the hyperplane through the solution normal to that station's tangent.
 
 ``settings`` carries the numpy modules' constants: (CORRECTOR_TOL, MAX_CORRECTIONS,
-MAX_ITERATIONS, S_TOL, MIN_ALONG) for :func:`locate_batch`; (CORRECTOR_TOL, MAX_CORRECTIONS,
-MEMBER_RADIUS, MEMBER_TOL) for :func:`members`.
+MAX_ITERATIONS, S_TOL, MIN_ALONG, HERMITE_STEPS) for :func:`locate_batch`; (CORRECTOR_TOL,
+MAX_CORRECTIONS, MEMBER_RADIUS, MEMBER_TOL) for :func:`members`.
 
 Imports numba (see :mod:`fault_tolerance.batch.numba_kernel`).
 """
@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
+from fault_tolerance.batch.numba_curve import _dot
 from fault_tolerance.batch.numba_sigma import _JIT
 from fault_tolerance.batch.numba_task import lu_solve, work
 from fault_tolerance.batch.numba_trace import (
@@ -145,6 +146,32 @@ def _sign(x):
 
 
 @njit(**_JIT)
+def hermite_zero1(lo, hi, q0, q1, m0, m1):
+    """``events.hermite_zero`` of one row (NaN where m0 and m1 have the same sign)."""
+    c = (q1 - q0) / (hi - lo)
+    A = 3.0 * (m0 + m1) - 6.0 * c
+    Bq = 6.0 * c - 4.0 * m0 - 2.0 * m1
+    r = math.sqrt(max(Bq * Bq - 4.0 * A * m0, 0.0))
+    qq = -0.5 * (Bq + math.copysign(r, Bq))
+    u1, u2 = qq / A, m0 / qq
+    u = u2 if 0.0 <= u2 <= 1.0 else u1
+    if not (0.0 <= u <= 1.0 and m0 * m1 < 0.0):
+        return np.nan
+    return lo + u * (hi - lo)
+
+
+@njit(**_JIT)
+def _hermite_step(sm, d, v, lo, hi, joint, min_along):
+    """``events._hermite_step`` of one row: the bracket's ends are v[4:8]."""
+    a0 = _dot(d, v[5])
+    a1 = _dot(d, v[7])
+    if not (abs(a0) >= min_along and abs(a1) >= min_along):
+        return sm
+    s = hermite_zero1(lo, hi, v[4][joint], v[6][joint], v[5][joint] / a0, v[7][joint] / a1)
+    return s if math.isfinite(s) else sm
+
+
+@njit(**_JIT)
 def _shrink(g_new, g_old):
     """``events.shrink`` of one row."""
     m = 1.0 - g_new / g_old
@@ -179,10 +206,12 @@ def locate1(task, target, a, b, ta, tb, kind, joint, lim, settings, q, t, w, J, 
         gv, s = g_hi, hi
     side = 0
     active = _sign(g_lo) * _sign(g_hi) < 0 and hi - lo > settings[3]
-    for _ in range(int(settings[2])):
+    for it in range(int(settings[2])):
         if not active:
             break
         sm = min(max((lo * g_hi - hi * g_lo) / (g_hi - g_lo), lo), hi)
+        if kind == 0 and it < settings[5]:
+            sm = _hermite_step(sm, d, v, lo, hi, joint, settings[4])
         ok, gm = _at(task, target, a, d, ta, sm, (lo, hi), kind, joint, lim, settings, q, t,
                      J, v, w, flag)
         gv, s = gm, sm

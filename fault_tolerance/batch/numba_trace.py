@@ -162,19 +162,22 @@ def correct1(task, target, qp, normal, anchor, tol, iterations, q, J, w, flag):
 
 @njit(inline="always", **_JIT)
 def tangent1(J, ref, t, w, flag):
-    """The unit null vector t of J with t_old^T y = 1 (``continuation.tangents``); sign det."""
+    """The unit null vector t of J with t_old^T y = 1 (``continuation.tangents``); sign det.
+
+    The sign of det [J; t^T] is that of det [J; t_old^T], from the same factorization:
+    t_old = (t_old^T t) t + J^T c with t_old^T t = 1 / |y| > 0.
+    """
     n = J.shape[1]
     M, yy, A, rhs, y = w[9], w[10], w[11], w[12], w[13]
     _system(J, ref, A)
     for i in range(n):
         rhs[i] = 0.0
     rhs[n - 1] = 1.0
-    _solve(A, rhs, y, M, yy, flag)
+    sign = _solve(A, rhs, y, M, yy, flag)
     size = _norm(y)
     for i in range(n):
         t[i] = y[i] / size
-    _system(J, t, A)
-    return lu_solve(A, rhs, y, M, yy)
+    return sign
 
 
 @njit(**_JIT)
@@ -264,10 +267,12 @@ def residual_batch(task, tps, tRs, tangs, qs, e, J):
 
 
 @njit(**_JIT)
-def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err, w, J, rows, flag,
-             redo):
+def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w, J, rows,
+             flag, redo):
     """Damped least squares from ``rows`` of q (``flag``, ``redo`` as :func:`_correct_rows`).
 
+    ``stall`` = (relative reduction, floor): a row stops after an accepted step that reduced
+    its residual norm by less than that fraction while above the floor (stagnation).
     Returns the largest number of iterations a row used.
     """
     n = q.shape[1]
@@ -291,6 +296,7 @@ def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err, w, J, ro
             _res(task, target, cand, e2, J2, w)
             e2n = _norm(e2)
             if e2n < err[b]:
+                stuck = e2n > stall[1] and err[b] - e2n <= stall[0] * err[b]
                 for j in range(n):
                     q[b, j] = cand[j]
                 for i in range(m):
@@ -298,6 +304,8 @@ def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err, w, J, ro
                 copy2(J2, J)
                 err[b] = e2n
                 lam = max(lam / 3.0, 1e-9)
+                if stuck:
+                    break
             else:
                 lam *= 4.0
         note(flag, redo, b)
@@ -309,9 +317,10 @@ _ik_free = njit(**_FREE)(_ik_rows.py_func)
 
 
 @njit(**_JIT)
-def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err):
+def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err):
     """Damped least squares from every row of q (in place; ``manifolds.ik.solve_ik``).
 
+    ``stall`` as :func:`_ik_rows`; ``err`` (B,) receives the final residual norms.
     Returns the largest number of iterations a row used.
     """
     B, n = q.shape
@@ -319,7 +328,7 @@ def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err):
     J = np.empty(w[16].shape)
     marks = np.zeros(B, dtype=np.int64)
     start = q.copy()
-    args = (task, tps, tRs, tangs, q, tol, max_iter, newton_zone, err, w, J)
+    args = (task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w, J)
     most = _ik_free(*args, np.arange(B), np.zeros(1, dtype=np.int64), marks)
     redo = np.flatnonzero(marks)
     for b in redo:

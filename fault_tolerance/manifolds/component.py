@@ -13,12 +13,14 @@ import numpy as np
 
 from fault_tolerance.manifolds import events
 from fault_tolerance.manifolds.continuation import Curve
+from fault_tolerance.manifolds.levels import best_level
 from fault_tolerance.manifolds.result import (
     Component,
     CriticalPoint,
     JointRange,
     Run,
     SingularPoint,
+    best_station,
 )
 from fault_tolerance.manifolds.torus import TWO_PI, inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
@@ -172,9 +174,13 @@ def _whole_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: n
 def limit_runs(
     mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     critical: list[tuple[CriticalPoint, ...]], lower: np.ndarray, upper: np.ndarray,
-    periodic: np.ndarray,
+    periodic: np.ndarray, whole: list[tuple[JointRange, ...]] | None = None,
 ) -> list[tuple[Run, ...]]:
-    """The maximal arcs of each curve inside the joint limits, ends located on the limits."""
+    """The maximal arcs of each curve inside the joint limits, ends located on the limits.
+
+    ``whole``: each curve's :func:`joint_ranges` over all of it, where the caller has them
+    (a curve inside the limits throughout is one run with those ranges).
+    """
     cut = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])
     every = inside_limits(np.concatenate([cv.points for cv in curves]), lower, upper, periodic)
     inside_j = [every[cut[i]:cut[i + 1]] for i in range(len(curves))]
@@ -189,7 +195,8 @@ def limit_runs(
         inside = np.asarray(inside_j[i].all(axis=1))
         if inside.all():
             out.append((Run(None, None, None, None, cv.length,
-                            joint_ranges(cv, critical[i], periodic)),))
+                            joint_ranges(cv, critical[i], periodic) if whole is None
+                            else whole[i]),))
         elif not inside.any():
             out.append(())
         else:
@@ -267,6 +274,20 @@ def _run_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.
     return tuple(out)
 
 
+def _residuals(mech: Mechanism, targets: TaskTargets, curves: list[Curve], pts: np.ndarray,
+               owner: np.ndarray) -> np.ndarray:
+    """|f(q) - x| at every station ``pts`` (the curves' stations, concatenated).
+
+    The tracer's own where every curve kept them (the same residual at the same points),
+    else evaluated.
+    """
+    kept = [cv.residuals for cv in curves if cv.residuals is not None]
+    if len(kept) == len(curves):
+        return np.concatenate(kept)
+    e, _ = task_residuals(mech, pts, targets.take(owner))
+    return np.linalg.norm(e, axis=1)
+
+
 def build_components(
     mech: Mechanism, targets: TaskTargets, curves: list[Curve], lower: np.ndarray,
     upper: np.ndarray, periodic: np.ndarray, max_failures: int, seeds: list[int],
@@ -274,30 +295,34 @@ def build_components(
     """The :class:`Component` of each traced curve; ``targets`` has one row per curve.
 
     Every event of every curve is located in one vectorized pass, and the kernel runs once
-    over all stations.
+    over all stations: their worst cases, and the best level per f (:func:`best_level`) with
+    the worst subset at its station.
     """
     if not curves:
         return []
     critical = critical_points(mech, targets, curves, periodic)
     singular = singular_points(mech, targets, curves, periodic)
-    runs = limit_runs(mech, targets, curves, critical, lower, upper, periodic)
+    ranges = [joint_ranges(cv, critical[i], periodic) for i, cv in enumerate(curves)]
+    runs = limit_runs(mech, targets, curves, critical, lower, upper, periodic, ranges)
     sizes = [cv.points.shape[0] for cv in curves]
     owner = np.repeat(np.arange(len(curves)), sizes)
     pts = np.concatenate([cv.points for cv in curves])
     wc = engine_worst_case(mech, wrap(pts, periodic), max_failures=max_failures)
-    e, _ = task_residuals(mech, pts, targets.take(owner))
-    res = np.linalg.norm(e, axis=1)
+    res = _residuals(mech, targets, curves, pts, owner)
     cut = np.cumsum([0, *sizes])
     out = []
     for i, cv in enumerate(curves):
         sl = slice(cut[i], cut[i + 1])
+        points, worst = wrap(cv.points, periodic), wc.worst[sl]
+        best = [best_station(worst, f) for f in range(1, max_failures + 1)]
         out.append(Component(
-            points=wrap(cv.points, periodic), arc=cv.arc.copy(), closed=cv.closed,
-            reason=cv.reason,
+            points=points, arc=cv.arc.copy(), closed=cv.closed, reason=cv.reason,
             rho=np.abs(cv.tangents) if mech.column_scale is None else wc.rho1[sl],
-            worst=wc.worst[sl], sigma_min=wc.sigma_min[sl],
-            manipulability=wc.manipulability[sl],
-            ranges=joint_ranges(cv, critical[i], periodic), critical=critical[i],
+            worst=worst, sigma_min=wc.sigma_min[sl], manipulability=wc.manipulability[sl],
+            ranges=ranges[i], critical=critical[i],
             singular=singular[i], runs=runs[i], seeds=seeds[i],
-            residual=float(res[sl].max())))
+            residual=float(res[sl].max()),
+            best_levels=tuple(best_level(
+                mech, f, worst, points, cv.arc, k, int(wc.worst_subset[cut[i] + k, f - 1]),
+                (lower, upper, periodic)) for f, k in enumerate(best, start=1))))
     return out

@@ -70,6 +70,8 @@ class Curve:
         reason: why tracing stopped: ``"closed"``, ``"length"`` (MAX_LENGTH reached),
             ``"stuck"`` (the step fell below MIN_STEP: a singular point), ``"steps"``.
         rejected: steps refused and retried with a smaller h.
+        residuals: (K,) |f(q) - x| at each station, where the tracer kept them (the
+            compiled one: the corrector's last residual), else None.
     """
 
     points: np.ndarray
@@ -79,6 +81,7 @@ class Curve:
     closed: bool
     reason: str
     rejected: int
+    residuals: np.ndarray | None = None
 
     @property
     def length(self) -> float:
@@ -188,13 +191,14 @@ def tangents(J: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarr
     A = np.concatenate([J, reference[:, None, :]], axis=1)
     rhs = np.zeros((B, n))
     rhs[:, -1] = 1.0
+    # det [J; t^T] has the sign of det [J; reference^T]: reference = (reference . t) t + J^T c
+    # with reference . t = 1 / |y| > 0
+    sign = np.sign(np.linalg.det(A))
     try:
         y = np.linalg.solve(A, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
         y = _lstsq(A, rhs)
-    t = y / np.linalg.norm(y, axis=1, keepdims=True)
-    A[:, -1] = t
-    return t, np.sign(np.linalg.det(A))
+    return y / np.linalg.norm(y, axis=1, keepdims=True), sign
 
 
 def _engine_task(B: int, n: int) -> tuple | None:
@@ -406,7 +410,8 @@ def trace_with(task: tuple, targets: TaskTargets, starts: np.ndarray, periodic: 
                                       float(max_length), int(max_steps), _LIMITS)
         out.append(Curve(points=buf[:, :n].copy(), tangents=buf[:, n:2 * n].copy(),
                          arc=buf[:, 2 * n].copy(), orientation=buf[:, 2 * n + 1].copy(),
-                         closed=reason == 1, reason=REASONS[reason], rejected=int(rejected)))
+                         closed=reason == 1, reason=REASONS[reason], rejected=int(rejected),
+                         residuals=buf[:, 2 * n + 2].copy()))
     return out
 
 

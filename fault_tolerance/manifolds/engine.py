@@ -444,7 +444,7 @@ def self_motions(
             target=tg.values[b].copy(), r=mech.r, components=comps, lower=lower,
             upper=upper, limits=label, seeds=S, converged=int(sol.converged[pair == b].sum()),
             periodic=periodic, singular_seeds=int(singular[b])))
-    return with_best_levels(mech, out, max_failures)
+    return tuple(out)
 
 
 __all__ = ["DEFAULT_SEEDS", "UnreachableTarget", "ik_seeds", "self_motion", "self_motions",

@@ -5,10 +5,13 @@ is the corrector's point on the hyperplane through p_k + s d (d the unit chord, 
 s in [0, |p_(k+1) - p_k|], so that q(0) = p_k and q(end) = p_(k+1) exactly. A scalar g(q)
 that changes sign over the segment has a zero there, found by regula falsi on s
 (Anderson and Bjorck's variant: :func:`shrink`) from g at the two stations themselves,
-vectorized over every event of every curve at once. Each new point's corrector starts
-from the bracket end nearer in s, moved along its tangent onto the new hyperplane
-(:func:`predicted`): the steps of s shrink fast, so one Newton step or none is left,
-where a start on the chord sits off the curve by the chord's sag every time.
+vectorized over every event of every curve at once; a critical point's first position is
+the zero of the slope of the cubic Hermite interpolant of its joint through the two
+stations (values and slopes, :func:`hermite_zero`), about 0.6 fewer iterations per
+point. Each new point's corrector starts from the bracket end nearer in s, moved along its
+tangent onto the new hyperplane (:func:`predicted`): the steps of s shrink fast, so one
+Newton step or none is left, where a start on the chord sits off the curve by the chord's
+sag every time.
 
 - a critical point of joint i: g = t_i, the i-th component of the unit tangent (rho_i = |t_i|
   on a one-dimensional manifold: joint i turns back there);
@@ -35,6 +38,9 @@ from fault_tolerance.manifolds.torus import limit_offset
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_residuals
 
+#: The first iterations of a critical point that take the Hermite cubic's zero
+#: (:func:`hermite_zero`); later ones are regula falsi.
+HERMITE_STEPS = 1
 #: Regula falsi iterations at most.
 MAX_ITERATIONS = 60
 #: Stop when the bracket in s (joint units) is this narrow.
@@ -96,13 +102,16 @@ def locate(
     q, t = np.where(pick_hi[:, None], b, a), np.where(pick_hi[:, None], tb, ta)
     ok, gv, s = np.ones(B, dtype=bool), np.where(pick_hi, g_hi, g_lo), np.where(pick_hi, hi, lo)
     side = np.zeros(B, dtype=int)  # which end was replaced last (Anderson-Bjorck)
+    joints = g.joints if isinstance(g, Event) and g.kind == 0 else None  # Hermite's
     active = (np.sign(g_lo) * np.sign(g_hi) < 0) & (hi - lo > S_TOL)
-    for _ in range(MAX_ITERATIONS):
+    for it in range(MAX_ITERATIONS):
         idx = np.flatnonzero(active)
         if not idx.size:
             break
         gl, gh = g_lo[idx], g_hi[idx]
         sm = np.clip((lo[idx] * gh - hi[idx] * gl) / (gh - gl), lo[idx], hi[idx])
+        if joints is not None and it < HERMITE_STEPS:
+            sm = _hermite_step(sm, idx, d, ends, lo, hi, joints)
         near = (sm - lo[idx] <= hi[idx] - sm)[:, None]
         start = predicted(a[idx], d[idx], sm, np.where(near, ends[0][idx], ends[2][idx]),
                           np.where(near, ends[1][idx], ends[3][idx]),
@@ -120,6 +129,48 @@ def locate(
         ends[2][ri], ends[3][ri] = qm[~left], tm[~left]
         active[idx] = (gm != 0) & (hi[idx] - lo[idx] > S_TOL) & (np.abs(gm) > 1e-15)
     return Located(q=q, tangent=t, value=np.abs(gv), s=s, converged=ok)
+
+
+def hermite_zero(lo: np.ndarray, hi: np.ndarray, q0: np.ndarray, q1: np.ndarray,
+                 m0: np.ndarray, m1: np.ndarray) -> np.ndarray:
+    """Where the cubic Hermite interpolant of one joint on [lo, hi] turns back: s (B,).
+
+    The cubic takes the values q0, q1 and the slopes dq/ds m0, m1 at lo and hi; its slope
+    is a quadratic in u = (s - lo) / (hi - lo) with the values m0 at 0 and m1 at 1, so of
+    opposite signs it has exactly one zero in [0, 1], taken from the stable form of the
+    quadratic formula. NaN where m0 and m1 do not have opposite signs.
+    """
+    with np.errstate(all="ignore"):
+        c = (q1 - q0) / (hi - lo)
+        A = 3.0 * (m0 + m1) - 6.0 * c
+        Bq = 6.0 * c - 4.0 * m0 - 2.0 * m1
+        r = np.sqrt(np.maximum(Bq * Bq - 4.0 * A * m0, 0.0))
+        qq = -0.5 * (Bq + np.copysign(r, Bq))
+        u1, u2 = qq / A, m0 / qq
+        u = np.where((u2 >= 0.0) & (u2 <= 1.0), u2, u1)
+        u = np.where((u >= 0.0) & (u <= 1.0) & (m0 * m1 < 0.0), u, np.nan)
+        return lo + u * (hi - lo)
+
+
+def _hermite_step(sm: np.ndarray, idx: np.ndarray, d: np.ndarray, ends: list[np.ndarray],
+                  lo: np.ndarray, hi: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """The next chord position of critical-point rows ``idx``: :func:`hermite_zero`.
+
+    The bracket ends are points of the curve with their unit tangents t, so the slopes in
+    the chord's parameter are t_j / (d . t); where an end's tangent runs within 60 degrees of
+    the hyperplane (|d . t| < :data:`MIN_ALONG`) or the zero is not found, the regula falsi
+    position ``sm`` stays.
+    """
+    j = joints[idx]
+    rows = np.arange(idx.size)
+    t0, t1 = ends[1][idx], ends[3][idx]
+    a0 = np.einsum("bi,bi->b", d[idx], t0)
+    a1 = np.einsum("bi,bi->b", d[idx], t1)
+    ok = (np.abs(a0) >= MIN_ALONG) & (np.abs(a1) >= MIN_ALONG)
+    with np.errstate(all="ignore"):
+        s = hermite_zero(lo[idx], hi[idx], ends[0][idx, j], ends[2][idx, j],
+                         t0[rows, j] / a0, t1[rows, j] / a1)
+    return np.where(ok & np.isfinite(s), s, sm)
 
 
 def shrink(g_new: np.ndarray, g_old: np.ndarray) -> np.ndarray:
@@ -249,4 +300,4 @@ def _locate_compiled(task: tuple, targets: TaskTargets, a: np.ndarray, b: np.nda
 #: The constants of the compiled locator, in the order of
 #: :func:`fault_tolerance.batch.numba_events.locate_batch`.
 _SETTINGS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), float(MAX_ITERATIONS), S_TOL,
-             MIN_ALONG)
+             MIN_ALONG, float(HERMITE_STEPS))

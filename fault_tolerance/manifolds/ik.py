@@ -6,7 +6,8 @@ residual of :func:`fault_tolerance.robot.task.task_residuals`, with a damping la
 that shrinks after a successful step and grows after a failed one (Marquardt's rule), and
 plain Gauss-Newton (minimum-norm) steps once the residual is small, so the last digits
 converge quadratically. Joint limits are not imposed: the self-motion manifold lives on
-the whole torus of the revolute joints (limits are applied to it afterwards). Optionally
+the whole torus of the revolute joints (limits are applied to it afterwards). A pair whose
+residual stagnates above 1e-6 (a local minimum) stops early (:data:`IK_STALL`). Optionally
 (``free``, ``lower``/``upper``) joints are held still and the others kept in a box by
 clipping each step: inverse kinematics with locked joints, or inside artificial limits.
 """
@@ -27,6 +28,14 @@ IK_TOL = 1e-12
 IK_ITERATIONS = 200
 #: Residual norm below which steps are undamped (Gauss-Newton).
 _NEWTON_ZONE = 1e-4
+#: A pair stops (stagnation: a local minimum of the residual, or a crawl towards none)
+#: after an accepted step that reduced its residual norm by less than this fraction while
+#: the norm was above :data:`IK_STALL_FLOOR`, as MINPACK's ``ftol`` ends Levenberg-Marquardt.
+#: Measured on 12,800 seeds of the 7R arm and of the Panda (64 per target, 200 targets): no
+#: pair that would have converged stops; 15 % and 28 % of the iterations are saved.
+IK_STALL = 1e-8
+#: The residual norm below which a pair never stops for stagnation (its Newton steps).
+IK_STALL_FLOOR = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,11 +92,12 @@ def solve_ik(
         err = np.empty(B)
         it = compiled.trace_kernels()[0].ik_batch(
             task, *target_rows(targets.take(idx), B), q, float(tol), int(max_iter),
-            _NEWTON_ZONE, err) if B else 0
+            _NEWTON_ZONE, (IK_STALL, IK_STALL_FLOOR), err) if B else 0
         return IKSolution(q=q, error=err, converged=err <= tol, iterations=int(it))
     e, J = task_residuals(mech, q, targets.take(idx))
     err = np.linalg.norm(e, axis=1)
     lam = np.full(B, 1e-2)
+    stopped = np.zeros(B, dtype=bool)  # stagnated
     active = np.flatnonzero(err > tol)
     it = 0
     m = e.shape[1]
@@ -111,11 +121,14 @@ def solve_ik(
         e2, J2 = task_residuals(mech, cand, targets.take(idx[active]))
         err2 = np.linalg.norm(e2, axis=1)
         better = err2 < err[active]
+        stalled = active[better & (err2 > IK_STALL_FLOOR) &
+                         (err[active] - err2 <= IK_STALL * err[active])]
         win = active[better]
         q[win], e[win], J[win], err[win] = cand[better], e2[better], J2[better], err2[better]
         lam[win] = np.maximum(lam[win] / 3.0, 1e-9)
         lose = active[~better]
         lam[lose] *= 4.0
-        # pairs that cannot improve (damping exhausted) or have converged stop
-        active = active[(err[active] > tol) & (lam[active] < 1e8)]
+        # pairs that cannot improve (damping exhausted), stagnate or have converged stop
+        stopped[stalled] = True
+        active = active[(err[active] > tol) & (lam[active] < 1e8) & ~stopped[active]]
     return IKSolution(q=q, error=err, converged=err <= tol, iterations=it)

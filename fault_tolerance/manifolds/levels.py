@@ -1,11 +1,13 @@
 """Where along each component the robot is most fault tolerant: the best level per f.
 
 The components carry the worst-case rho of every station for f = 1..F (the batch kernel,
-run once over all stations), not which subset is the worst. :func:`with_best_levels` picks,
-per component and f, the station with the largest worst-case rho and runs the kernel once
-more, on those F stations of every component together, for the worst-case subset there:
-a :class:`~fault_tolerance.manifolds.result.BestLevel` per f, the same quantity ``search
---pose`` maximizes at one target. The level's ``worst`` is the component's stored value.
+run once over all stations), and for a traced curve (r = 1) which subset is the worst at
+each: :func:`best_level` is the :class:`~fault_tolerance.manifolds.result.BestLevel` at the
+station with the largest worst-case rho for f failures, the same quantity ``search --pose``
+maximizes at one target. :func:`with_best_levels` (the sampled components, r >= 2) picks
+those stations and runs the kernel once more, on the F stations of every component
+together, for the worst-case subset there. The level's ``worst`` is the component's
+stored value.
 """
 
 from __future__ import annotations
@@ -23,6 +25,22 @@ from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.worst_case import engine_worst_case
 
 
+def best_level(mech: Mechanism, f: int, worst: np.ndarray, points: np.ndarray,
+               arc: np.ndarray, k: int, at: int, limits: tuple) -> BestLevel:
+    """The :class:`BestLevel` for f failures at station k of a component.
+
+    ``worst`` (K, F) its stations' worst-case rho, ``points`` (K, n) and ``arc`` (K,) its
+    stations, ``at`` the index of the worst f-subset at station k (in
+    :func:`fault_tolerance.core.subsets.subsets` order; < 0: none), ``limits`` (lower,
+    upper, periodic) of the self-motion's runs.
+    """
+    joints = None if at < 0 else tuple(mech.joint_names[j] for j in subsets(mech.n, f)[at])
+    return BestLevel(f=f, worst=float(worst[k, f - 1]), worst_joints=joints,
+                     bound=bound(mech.n, mech.r, f), station=k, arc=float(arc[k]),
+                     q=points[k].copy(),
+                     inside_limits=bool(inside_limits(points[k], *limits).all()))
+
+
 def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failures: int
                      ) -> tuple[SelfMotion, ...]:
     """``motions`` with each component's :attr:`~.Component.best_levels` for f = 1..F."""
@@ -33,18 +51,13 @@ def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failure
     if not rows:
         return tuple(motions)
     wc = engine_worst_case(mech, np.array([comps[ci].points[k] for ci, _, k in rows]),
-                    max_failures=F)
-    names = tuple(mech.joint_names)
+                           max_failures=F)
     levels: list[list[BestLevel]] = [[] for _ in comps]
     for row, (ci, f, k) in enumerate(rows):
         c, sm = comps[ci], owner[ci]
-        at = int(wc.worst_subset[row, f - 1])
-        joints = None if at < 0 else tuple(names[j] for j in subsets(mech.n, f)[at])
-        levels[ci].append(BestLevel(
-            f=f, worst=float(c.worst[k, f - 1]), worst_joints=joints,
-            bound=bound(mech.n, mech.r, f), station=k, arc=float(c.arc[k]),
-            q=c.points[k].copy(), inside_limits=bool(
-                inside_limits(c.points[k], sm.lower, sm.upper, sm.periodic).all())))
+        levels[ci].append(best_level(mech, f, c.worst, c.points, c.arc, k,
+                                     int(wc.worst_subset[row, f - 1]),
+                                     (sm.lower, sm.upper, sm.periodic)))
     out, ci = [], 0
     for sm in motions:
         new = []
@@ -55,4 +68,4 @@ def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failure
     return tuple(out)
 
 
-__all__ = ["with_best_levels"]
+__all__ = ["best_level", "with_best_levels"]

@@ -87,9 +87,32 @@ def _ratios(mech: Mechanism, tg: TaskTargets, q: np.ndarray, owner: np.ndarray) 
     """sigma_min(J) / sigma_max(J) (B,) of configurations q (B, n) for targets ``owner``."""
     if not owner.size:
         return np.zeros(0)
-    _, J = task_residuals(mech, q, tg.take(owner))
+    return _ratios_of(task_residuals(mech, q, tg.take(owner))[1])
+
+
+def _ratios_of(J: np.ndarray) -> np.ndarray:
+    """sigma_min / sigma_max (B,) of Jacobians J (B, m, n)."""
     s = np.linalg.svd(J, compute_uv=False)
     return s[:, -1] / np.maximum(s[:, 0], np.finfo(float).tiny)
+
+
+def regular_jacobians(J: np.ndarray) -> np.ndarray:
+    """(B,) sigma_min(J) / sigma_max(J) > SINGULAR_RATIO of Jacobians J (B, m, n), m <= n.
+
+    Certified for the whole batch at once by one Cholesky factorization of
+    J J^T - SINGULAR_RATIO^2 |J|_F^2 I (positive definite: sigma_min^2 exceeds that multiple
+    of |J|_F^2 >= sigma_max^2), a sixth of the SVDs' cost; where it fails (some member is
+    singular or close), from the ratios themselves.
+    """
+    A = J @ np.swapaxes(J, 1, 2)
+    m = A.shape[1]
+    A[:, np.arange(m), np.arange(m)] -= (SINGULAR_RATIO**2 *
+                                         np.einsum("bij,bij->b", J, J))[:, None]
+    try:
+        np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        return _ratios_of(J) > SINGULAR_RATIO
+    return np.ones(J.shape[0], dtype=bool)
 
 
 def regular_solutions(mech: Mechanism, tg: TaskTargets, sol: IKSolution,
@@ -104,8 +127,9 @@ def regular_solutions(mech: Mechanism, tg: TaskTargets, sol: IKSolution,
     B = len(tg)
     conv = sol.converged.reshape(B, seeds)
     b, i = np.nonzero(conv)
-    ratio = _ratios(mech, tg, sol.q.reshape(B, seeds, -1)[b, i], b)
-    regular = ratio > SINGULAR_RATIO
+    regular = regular_jacobians(task_residuals(
+        mech, sol.q.reshape(B, seeds, -1)[b, i], tg.take(b))[1]) if b.size else \
+        np.zeros(0, dtype=bool)
     keep = [i[(b == k) & regular] for k in range(B)]
     singular = np.bincount(b[~regular], minlength=B)
     return keep, singular

@@ -187,6 +187,11 @@ class BestLevel:
                           inside_limits=self.inside_limits)
 
 
+def best_station(worst: np.ndarray, f: int = 1) -> int:
+    """The row of ``worst`` (K, F) with the largest worst-case rho for f failures (NaN last)."""
+    return int(np.argmax(np.nan_to_num(worst[:, f - 1], nan=-1.0)))
+
+
 @dataclass(frozen=True, eq=False)
 class Component:
     """One connected component of the self-motion manifold of a target (r = 1: a curve).
@@ -244,7 +249,7 @@ class Component:
 
     def best_station(self, f: int = 1) -> int:
         """The index of the station with the largest worst-case rho for f failures."""
-        return int(np.argmax(np.nan_to_num(self.worst[:, f - 1], nan=-1.0)))
+        return best_station(self.worst, f)
 
     def to_dict(self, names: tuple[str, ...], index: int = 0) -> dict:
         """JSON-ready: what the component is, its ranges, critical points, runs and levels.

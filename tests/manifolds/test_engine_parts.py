@@ -173,3 +173,185 @@ def test_a_curve_traced_twice_is_one_component(panda, kernel):
         on = _members_all(panda, tg, np.zeros(len(probes), dtype=int), probes, others,
                           np.zeros(len(others), dtype=int), sm.periodic)
         assert not on.any()
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_tangent_orientation_is_the_determinant_with_the_new_tangent(kernel):
+    """``tangents`` reads the sign of det [J; t^T] off det [J; reference^T] (one
+    factorization): the same sign as the determinant with t itself, for references on
+    either side, and t . reference > 0."""
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    from fault_tolerance.manifolds.continuation import tangents
+
+    rng = np.random.default_rng(11)
+    B, n = 500, 7
+    J = rng.normal(size=(B, n - 1, n))
+    ref = _unit(rng, (B, n))
+    with compiled.use_kernel(kernel):
+        t, sign = tangents(J, ref)
+    np.testing.assert_allclose(np.einsum("bij,bj->bi", J, t), 0.0, atol=1e-12)
+    assert (np.einsum("bi,bi->b", t, ref) > 0).all()
+    direct = np.sign(np.linalg.det(np.concatenate([J, t[:, None, :]], axis=1)))
+    np.testing.assert_array_equal(sign, direct)
+    assert (sign > 0).any() and (sign < 0).any()
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_ik_stagnation_stop_loses_no_converging_seed(table2, kernel, monkeypatch):
+    """The IK's stagnation stop (ik.IK_STALL) against the same solver without it (a
+    relative reduction of 0 never stops): on the benchmark's 7R pose targets, the same seeds
+    converge, to the same points, and (numpy, whose residual evaluations are counted) at
+    least 5 % fewer iterations are run in all."""
+    from fault_tolerance.manifolds import ik
+    from fault_tolerance.manifolds.engine import ik_seeds
+    from fault_tolerance.sampling.box import torus_box
+
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    X = _bench_pose(table2, 12, seed=1)
+    S = 64
+    seeds = np.tile(ik_seeds(torus_box(table2), S, 0), (len(X), 1))
+    tg = task_targets(table2, np.repeat(X, S, axis=0))
+    rows = [0]
+    evaluate = ik.task_residuals
+
+    def counted(mech, q, targets):
+        rows[0] += q.shape[0]
+        return evaluate(mech, q, targets)
+
+    def run():
+        rows[0] = 0
+        with compiled.use_kernel(kernel):
+            return ik.solve_ik(table2, seeds, tg), rows[0]
+
+    monkeypatch.setattr(ik, "task_residuals", counted)
+    stop, work_stop = run()
+    monkeypatch.setattr(ik, "IK_STALL", 0.0)
+    free, work_free = run()
+    np.testing.assert_array_equal(stop.converged, free.converged)
+    ok = free.converged
+    assert ok.mean() > 0.8 and (~ok).any()  # some seeds stagnate (local minima)
+    np.testing.assert_allclose(stop.q[ok], free.q[ok], atol=1e-12)
+    if kernel == "numpy":
+        assert work_stop < 0.95 * work_free
+
+
+def test_traced_residuals_are_the_evaluated_ones(table2):
+    """The compiled tracer keeps each station's residual from its corrector (and the
+    start's, for the closing station): the residuals evaluated afresh, bit for bit."""
+    if not compiled.available():
+        pytest.skip("numba is not installed")
+    from fault_tolerance.manifolds import continuation
+
+    X = _bench_pose(table2, 3, seed=2)
+    tg = task_targets(table2, X)
+    with compiled.use_kernel("numba"):
+        sms = ft.self_motions(table2, X)
+        starts = np.array([sm.components[0].points[0] for sm in sms])
+        curves = continuation.trace(table2, tg, starts, sms[0].periodic)
+        for b, cv in enumerate(curves):
+            assert cv.closed and cv.residuals is not None
+            e, _ = task_residuals(table2, cv.points, tg.take(np.full(len(cv.points), b)))
+            np.testing.assert_array_equal(cv.residuals, np.linalg.norm(e, axis=1))
+    with compiled.use_kernel("numpy"):
+        assert continuation.trace(table2, tg.take([0]), starts[:1],
+                                  sms[0].periodic)[0].residuals is None
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_traced_best_levels_are_the_recomputed_ones(table2, kernel):
+    """A traced component's best levels come from the kernel pass over all of its stations;
+    :func:`with_best_levels` (which runs the kernel again at the chosen stations) gives the
+    same levels, and each level is the largest worst case along the component."""
+    from fault_tolerance.manifolds.levels import with_best_levels
+
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    X = _bench_pose(table2, 3, seed=5)
+    with compiled.use_kernel(kernel):
+        sms = ft.self_motions(table2, X, max_failures=2)
+        again = with_best_levels(table2, sms, 2)
+    for sm, sm2 in zip(sms, again):
+        for c, c2 in zip(sm.components, sm2.components):
+            assert len(c.best_levels) == 2
+            for lv, lv2 in zip(c.best_levels, c2.best_levels):
+                assert (lv.f, lv.station, lv.worst, lv.worst_joints, lv.inside_limits) == \
+                    (lv2.f, lv2.station, lv2.worst, lv2.worst_joints, lv2.inside_limits)
+                assert lv.worst == np.nanmax(c.worst[:, lv.f - 1])
+                assert lv.worst_joints is not None and len(lv.worst_joints) == lv.f
+
+
+def _cubic_cases(rng: np.random.Generator, B: int) -> tuple[np.ndarray, ...]:
+    """(lo, hi, coefficients (B, 4), the zero of the slope in [lo, hi]) of cubics q(s)."""
+    lo = rng.uniform(-1, 1, B)
+    hi = lo + rng.uniform(0.01, 0.5, B)
+    root = lo + rng.uniform(0.05, 0.95, B) * (hi - lo)
+    other = root + rng.choice([-1, 1], B) * rng.uniform(1.0, 3.0, B) * (hi - lo)
+    k = rng.choice([-1, 1], B) * rng.uniform(0.5, 2.0, B)
+    # q'(s) = 3 k (s - root)(s - other): one zero inside, one outside the bracket
+    coef = np.stack([rng.normal(size=B), 3 * k * root * other, -1.5 * k * (root + other),
+                     k], axis=1)
+    return lo, hi, coef, root
+
+
+def _q(coef: np.ndarray, s: np.ndarray) -> np.ndarray:
+    return coef[:, 0] + coef[:, 1] * s + coef[:, 2] * s**2 + coef[:, 3] * s**3
+
+
+def _dq(coef: np.ndarray, s: np.ndarray) -> np.ndarray:
+    return coef[:, 1] + 2 * coef[:, 2] * s + 3 * coef[:, 3] * s**2
+
+
+def test_hermite_zero_is_exact_on_a_cubic():
+    """The Hermite cubic through a cubic's values and slopes is the cubic: its slope's zero
+    in the bracket is found to rounding; slopes of one sign give NaN."""
+    rng = np.random.default_rng(21)
+    lo, hi, coef, root = _cubic_cases(rng, 400)
+    s = events.hermite_zero(lo, hi, _q(coef, lo), _q(coef, hi), _dq(coef, lo), _dq(coef, hi))
+    np.testing.assert_allclose(s, root, atol=1e-12)
+    assert ((s >= lo) & (s <= hi)).all()
+    same = events.hermite_zero(lo, hi, _q(coef, lo), _q(coef, hi), _dq(coef, lo),
+                               _dq(coef, lo))
+    assert np.isnan(same).all()
+
+
+def test_compiled_hermite_zero_is_numpys():
+    if not compiled.available():
+        pytest.skip("numba is not installed")
+    zero1 = compiled.event_kernels().hermite_zero1
+    rng = np.random.default_rng(22)
+    lo, hi, coef, _ = _cubic_cases(rng, 100)
+    q0, q1 = _q(coef, lo), _q(coef, hi)
+    m0, m1 = _dq(coef, lo) + 1e-3 * rng.normal(size=100), _dq(coef, hi)
+    want = events.hermite_zero(lo, hi, q0, q1, m0, m1)
+    got = np.array([zero1(*v) for v in zip(lo, hi, q0, q1, m0, m1)])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+
+
+def test_regularity_test_is_the_singular_value_ratio():
+    """``reach.regular_jacobians`` (one Cholesky certificate per batch, the SVD where it
+    fails) against sigma_min / sigma_max > SINGULAR_RATIO, on batches of 6 x 7 Jacobians
+    with chosen ratios on both sides of the limit, mixed and alone."""
+    from fault_tolerance.manifolds.reach import SINGULAR_RATIO, regular_jacobians
+
+    rng = np.random.default_rng(31)
+
+    def jacobians(ratios: np.ndarray) -> np.ndarray:
+        out = []
+        for r in ratios:
+            U = np.linalg.qr(rng.normal(size=(6, 6)))[0]
+            V = np.linalg.qr(rng.normal(size=(7, 7)))[0][:, :6]
+            s = np.geomspace(1.0, r, 6) * rng.uniform(0.1, 10.0)
+            out.append(U @ np.diag(s) @ V.T)
+        return np.array(out)
+
+    limit = SINGULAR_RATIO
+    for ratios in (np.geomspace(1e-3, 1.0, 40),  # all regular: the certificate
+                   np.array([1e-9, 0.5 * limit, 0.99 * limit, 1.01 * limit, 2 * limit,
+                             3 * limit, 1e-4, 0.3]),  # mixed: the SVD
+                   np.array([1.01 * limit, 3 * limit, 10 * limit, 1e-4]),  # just regular
+                   np.full(5, 1e-10)):  # all singular
+        J = jacobians(ratios)
+        s = np.linalg.svd(J, compute_uv=False)
+        np.testing.assert_array_equal(regular_jacobians(J), s[:, -1] / s[:, 0] > limit)
