@@ -9,6 +9,8 @@ crosses its limit, located the same way.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from fault_tolerance.manifolds import events
@@ -72,20 +74,34 @@ def critical_points(
 
     ``targets`` has one row per curve.
     """
+    return _critical(mech, targets, curves, periodic)[0]
+
+
+#: The located critical points of many curves as arrays, for :func:`limit_runs`: (curve,
+#: segment k, joint, arc, q (E, n) on the stations' sheet, unit tangent (E, n)).
+Turns = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], periodic: np.ndarray
+              ) -> tuple[list[tuple[CriticalPoint, ...]], Turns]:
+    """:func:`critical_points`, and the same points as :data:`Turns`."""
     c, k, j = _events(curves, lambda _, cv: _sign_changes(cv.tangents))
     out: list[list[CriticalPoint]] = [[] for _ in curves]
-    if c.size:
-        loc, arc, ta = _locate_all(mech, targets, curves, c, k, events.tangent_component(j))
-        up = ta[np.arange(c.size), j] > 0
-        qw = wrap(loc.q, periodic)
-        rho = np.abs(loc.tangent[np.arange(c.size), j]).tolist()
-        value = loc.q[np.arange(c.size), j].tolist()
-        cl, jl, al, ul = c.tolist(), j.tolist(), arc.tolist(), up.tolist()
-        for e in np.argsort(arc, kind="stable").tolist():
-            out[cl[e]].append(CriticalPoint(
-                joint=jl[e], q=qw[e].copy(), arc=al[e], rho=rho[e], value=value[e],
-                kind="max" if ul[e] else "min"))
-    return [tuple(x) for x in out]
+    n = curves[0].points.shape[1] if curves else 0
+    if not c.size:
+        return [tuple(x) for x in out], (c, k, j, np.zeros(0), np.zeros((0, n)),
+                                         np.zeros((0, n)))
+    loc, arc, ta = _locate_all(mech, targets, curves, c, k, events.tangent_component(j))
+    up = ta[np.arange(c.size), j] > 0
+    qw = wrap(loc.q, periodic)
+    rho = np.abs(loc.tangent[np.arange(c.size), j]).tolist()
+    value = loc.q[np.arange(c.size), j].tolist()
+    cl, jl, al, ul = c.tolist(), j.tolist(), arc.tolist(), up.tolist()
+    for e in np.argsort(arc, kind="stable").tolist():
+        out[cl[e]].append(CriticalPoint(
+            joint=jl[e], q=qw[e].copy(), arc=al[e], rho=rho[e], value=value[e],
+            kind="max" if ul[e] else "min"))
+    return [tuple(x) for x in out], (c, k, j, arc, loc.q, loc.tangent)
 
 
 def singular_points(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
@@ -175,69 +191,153 @@ def limit_runs(
     mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     critical: list[tuple[CriticalPoint, ...]], lower: np.ndarray, upper: np.ndarray,
     periodic: np.ndarray, whole: list[tuple[JointRange, ...]] | None = None,
+    turns: Turns | None = None,
 ) -> list[tuple[Run, ...]]:
     """The maximal arcs of each curve inside the joint limits, ends located on the limits.
 
+    A joint crosses a limit between two stations where its insideness differs, and also
+    between two stations where it does not, when the joint turns back in between beyond
+    the limit (a short excursion out, or in): its critical points there split the segment
+    into pieces on which the joint is monotone, and each crossing is located on its piece.
     ``whole``: each curve's :func:`joint_ranges` over all of it, where the caller has them
-    (a curve inside the limits throughout is one run with those ranges).
+    (a curve inside the limits throughout is one run with those ranges); ``turns``: the
+    critical points as :func:`_critical` gives them (else located again).
     """
+    if turns is None:
+        turns = _critical(mech, targets, curves, periodic)[1]
     cut = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])
     every = inside_limits(np.concatenate([cv.points for cv in curves]), lower, upper, periodic)
     inside_j = [every[cut[i]:cut[i + 1]] for i in range(len(curves))]
-    c, k, j = _events(curves, lambda i, _: np.nonzero(inside_j[i][:-1] != inside_j[i][1:]))
-    if c.size:
-        loc, arc, _ = _locate_all(mech, targets, curves, c, k,
-                               events.limit_distance(j, lower, upper, periodic))
-        at = wrap(loc.q, periodic)[np.arange(c.size), j]
-        side = np.where(np.abs(at - lower[j]) <= np.abs(at - upper[j]), "lower", "upper")
+    turning = _turning(turns, every, cut, (lower, upper, periodic))
+    found = _crossings(mech, targets, curves, turning, inside_j, (lower, upper, periodic))
     out: list[tuple[Run, ...]] = []
     for i, cv in enumerate(curves):
         inside = np.asarray(inside_j[i].all(axis=1))
-        if inside.all():
+        if not found[i] and inside.all():
             out.append((Run(None, None, None, None, cv.length,
                             joint_ranges(cv, critical[i], periodic) if whole is None
                             else whole[i]),))
-        elif not inside.any():
+        elif not found[i] and not inside.any():
             out.append(())
         else:
-            mine = np.flatnonzero(c == i)
-            crossings = sorted(zip(arc[mine], k[mine], j[mine], side[mine], mine))
-            out.append(_runs_from_crossings(cv, critical[i], inside, crossings, loc.q,
-                                            periodic))
+            out.append(_runs_from_crossings(cv, critical[i], inside_j[i], found[i], periodic))
     return out
 
 
+def _turning(turns: Turns, every: np.ndarray, cut: np.ndarray,
+             limits: tuple[np.ndarray, np.ndarray, np.ndarray]
+             ) -> dict[tuple[int, int, int], list]:
+    """The critical points that change a segment's crossings, by (curve, segment k, joint).
+
+    Those whose joint's insideness differs from that at one of their segment's stations
+    (``every``: the stations' insideness, the curves' rows from ``cut``); the others add no
+    crossing. Each as (arc, q, tangent, inside), in arc order.
+    """
+    c, k, j, arc, q, t = turns
+    out: dict[tuple[int, int, int], list] = {}
+    if not c.size:
+        return out
+    inside = inside_limits(q, *limits)[np.arange(c.size), j]
+    row = cut[c] + k
+    for x in np.flatnonzero((inside != every[row, j]) | (inside != every[row + 1, j])).tolist():
+        out.setdefault((int(c[x]), int(k[x]), int(j[x])), []).append(
+            (float(arc[x]), q[x], t[x], bool(inside[x])))
+    for v in out.values():
+        v.sort(key=lambda z: z[0])
+    return out
+
+
+def _crossings(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
+               turning: dict[tuple[int, int, int], list], inside_j: list[np.ndarray],
+               limits: tuple[np.ndarray, np.ndarray, np.ndarray]) -> list[list[tuple]]:
+    """Every limit crossing of each curve: (arc, segment k, joint, side, point (n,)), by arc.
+
+    The pieces of segment k for joint j run between its stations and the ``turning``
+    points of joint j on it (:func:`_turning`); a piece whose ends differ in joint j's
+    insideness holds one crossing, located on it by :func:`events.locate`.
+    """
+    lower, upper, periodic = limits
+    pieces: list[tuple] = []  # (curve, k, j, (point, tangent, arc) at both ends)
+    for i, cv in enumerate(curves):
+        P, T, S = cv.points, cv.tangents, cv.arc
+        ks, js = np.nonzero(inside_j[i][:-1] != inside_j[i][1:])
+        for k, j in zip(ks.tolist(), js.tolist()):
+            if (i, k, j) not in turning:
+                pieces.append((i, k, j, (P[k], T[k], S[k]), (P[k + 1], T[k + 1], S[k + 1])))
+    for (i, k, j), points in turning.items():
+        P, T, S = curves[i].points, curves[i].tangents, curves[i].arc
+        nodes = [(P[k], T[k], S[k], bool(inside_j[i][k, j]))]
+        nodes += [(q, t, arc, inside) for arc, q, t, inside in points]
+        nodes.append((P[k + 1], T[k + 1], S[k + 1], bool(inside_j[i][k + 1, j])))
+        for a, b in itertools.pairwise(nodes):
+            if a[3] != b[3]:
+                pieces.append((i, k, j, (a[0], a[1], a[2]), (b[0], b[1], b[2])))
+    found: list[list[tuple]] = [[] for _ in curves]
+    if not pieces:
+        return found
+    c = np.array([pc[0] for pc in pieces])
+    j = np.array([pc[2] for pc in pieces])
+    A = np.array([pc[3][0] for pc in pieces])
+    loc = events.locate(mech, targets.take(c), A, np.array([pc[4][0] for pc in pieces]),
+                        np.array([pc[3][1] for pc in pieces]),
+                        np.array([pc[4][1] for pc in pieces]),
+                        events.limit_distance(j, lower, upper, periodic))
+    arc = np.array([pc[3][2] for pc in pieces]) + np.linalg.norm(loc.q - A, axis=1)
+    at = wrap(loc.q, periodic)[np.arange(c.size), j]
+    side = np.where(np.abs(at - lower[j]) <= np.abs(at - upper[j]), "lower", "upper")
+    for e, pc in enumerate(pieces):
+        found[pc[0]].append((float(arc[e]), pc[1], int(j[e]), str(side[e]), loc.q[e]))
+    for f in found:
+        f.sort(key=lambda x: x[0])
+    return found
+
+
 def _runs_from_crossings(
-    curve: Curve, critical: tuple[CriticalPoint, ...], inside: np.ndarray,
-    crossings: list, located: np.ndarray, periodic: np.ndarray,
+    curve: Curve, critical: tuple[CriticalPoint, ...], inside_j: np.ndarray,
+    crossings: list, periodic: np.ndarray,
 ) -> tuple[Run, ...]:
-    """Walk the stations (cyclically for a closed curve) and cut runs at the crossings."""
+    """Walk the segments (cyclically for a closed curve) and cut runs at the crossings.
+
+    Each crossing flips its joint's insideness; a run starts where every joint comes
+    inside and ends where one leaves. The state is taken afresh from the stations at every
+    segment, so a crossing that was not found cannot carry over.
+    """
     runs: list[tuple[tuple, tuple]] = []
     total = curve.length
+    P, S = curve.points, curve.arc
     start: tuple | None = None  # (arc, joint, side, point) where the current run started
-    first_open: tuple | None = None  # a run that was already inside at station 0
-    if inside[0]:
-        first_open = (0.0, None, None, curve.points[0])
-        start = first_open
+    first_open = bool(inside_j[0].all())  # a run was already inside at station 0
+    if first_open:
+        start = (0.0, None, None, P[0])
     by_station: dict[int, list] = {}
     for c in crossings:
         by_station.setdefault(int(c[1]), []).append(c)
-    for kk in range(inside.size - 1):
-        if inside[kk] and not inside[kk + 1]:  # leaves: the earliest crossing on the segment
-            arc, _, jj, sd, idx = min(by_station[kk])
-            if start is not None:
-                runs.append((start, (arc, int(jj), str(sd), located[idx])))
+    for kk in range(inside_j.shape[0] - 1):
+        state = inside_j[kk].copy()
+        now = bool(state.all())
+        if now and start is None:  # the stations disagree with the crossings so far
+            start = (float(S[kk]), None, None, P[kk])
+        elif not now and start is not None:
+            runs.append((start, (float(S[kk]), None, None, P[kk])))
             start = None
-        elif not inside[kk] and inside[kk + 1]:  # enters: the latest crossing on the segment
-            arc, _, jj, sd, idx = max(by_station[kk])
-            start = (arc, int(jj), str(sd), located[idx])
+        for arc, _, jj, sd, q in by_station.get(kk, ()):
+            state[jj] = not state[jj]
+            was, now = now, bool(state.all())
+            if was and not now and start is not None:
+                runs.append((start, (arc, int(jj), str(sd), q)))
+                start = None
+            elif now and not was:
+                start = (arc, int(jj), str(sd), q)
+    if start is not None and not inside_j[-1].all():  # the last stations disagree too
+        runs.append((start, (total, None, None, P[-1])))
+        start = None
     if start is not None:
-        if curve.closed and first_open is not None and runs:
+        if curve.closed and first_open and runs:
             # the run through the start of a closed curve: join its two halves
             head = runs.pop(0)
             runs.append((start, (head[1][0] + total, *head[1][1:])))
         else:
-            runs.append((start, (total, None, None, curve.points[-1])))
+            runs.append((start, (total, None, None, P[-1])))
     out = []
     for (a, ja, sa, qa), (b, jb, sb, qb) in runs:
         out.append(Run(start=float(a), end=float(b - total if b > total else b),
@@ -300,10 +400,10 @@ def build_components(
     """
     if not curves:
         return []
-    critical = critical_points(mech, targets, curves, periodic)
+    critical, turns = _critical(mech, targets, curves, periodic)
     singular = singular_points(mech, targets, curves, periodic)
     ranges = [joint_ranges(cv, critical[i], periodic) for i, cv in enumerate(curves)]
-    runs = limit_runs(mech, targets, curves, critical, lower, upper, periodic, ranges)
+    runs = limit_runs(mech, targets, curves, critical, lower, upper, periodic, ranges, turns)
     sizes = [cv.points.shape[0] for cv in curves]
     owner = np.repeat(np.arange(len(curves)), sizes)
     pts = np.concatenate([cv.points for cv in curves])

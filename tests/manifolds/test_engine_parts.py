@@ -355,3 +355,53 @@ def test_regularity_test_is_the_singular_value_ratio():
         J = jacobians(ratios)
         s = np.linalg.svd(J, compute_uv=False)
         np.testing.assert_array_equal(regular_jacobians(J), s[:, -1] / s[:, 0] > limit)
+
+
+def _excursion_case(kernel: str, limit_side: str):
+    """(component, joint j, its limit, its one run) of a planar 3R target whose joint j has
+    limits just below its maximum, traced with ``kernel``.
+
+    "upper": the joint leaves its limits for ~2e-3 rad of arc around its maximum;
+    "lower": it is inside them only there.
+    """
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    arm = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
+    x = np.array([1.2, 0.7])
+    with compiled.use_kernel(kernel):
+        comp = self_motion(arm, x, limits="none").components[0]
+        r = next(r for r in comp.ranges if not r.full and r.width < 5.0)
+        cp = next(c for c in comp.critical if c.joint == r.joint and c.kind == "max")
+        j, limit = r.joint, cp.value - 1e-6
+        limits = np.column_stack([np.full(3, -np.inf), np.full(3, np.inf)])
+        limits[j] = (r.lower - 0.5, limit) if limit_side == "upper" else (limit, limit + 0.5)
+        c = self_motion(arm, x, limits=limits).components[0]
+    assert (c.points[:, j] < limit).all()  # every station on one side: inside ("upper")
+    assert len(c.runs) == 1
+    run = c.runs[0]
+    assert run.start_limit == (j, limit_side) and run.end_limit == (j, limit_side)
+    return c, j, limit, run
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_limit_excursion_between_two_stations_is_found(kernel):
+    """A joint that turns back just beyond its limit between two stations (every station on
+    one side) leaves and re-enters there: the run is cut at two crossings on the limit, a
+    few thousandths of a radian of arc apart, both located (the joint's critical point
+    splits the segment); the stations alone saw none."""
+    c, j, limit, run = _excursion_case(kernel, "upper")
+    assert c.closed
+    gap = (run.start - run.end) % c.length  # the excursion, from the exit to the re-entry
+    assert 1e-4 < gap < 1e-2
+    assert abs(run.length + gap - c.length) < 1e-6
+    assert abs(run.ranges[j].upper - limit) < 1e-9
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_short_run_between_two_stations_is_found(kernel):
+    """The other way round: every station outside the limits, and the joint comes inside
+    only around its maximum, between two stations: one short run, both ends on the limit."""
+    c, j, limit, run = _excursion_case(kernel, "lower")
+    assert 1e-4 < run.length < 1e-2
+    assert abs(run.ranges[j].lower - limit) < 1e-9
+    assert run.ranges[j].upper > limit
