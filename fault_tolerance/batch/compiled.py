@@ -221,7 +221,7 @@ def _with_notice(load: Callable[[], Any]) -> Any:
     notice = _STATE["notice"]
     if notice is not None:
         timer = threading.Timer(NOTICE_AFTER, notice, args=(
-            "compiling the numba kernel (once per installation; a minute or two)...",))
+            "compiling the numba kernel (once per installation; a few minutes)...",))
         timer.daemon = True
         timer.start()
     try:
