@@ -191,7 +191,7 @@ def limit_runs(
     mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     critical: list[tuple[CriticalPoint, ...]], lower: np.ndarray, upper: np.ndarray,
     periodic: np.ndarray, whole: list[tuple[JointRange, ...]] | None = None,
-    turns: Turns | None = None,
+    turns: Turns | None = None, every: np.ndarray | None = None,
 ) -> list[tuple[Run, ...]]:
     """The maximal arcs of each curve inside the joint limits, ends located on the limits.
 
@@ -201,12 +201,15 @@ def limit_runs(
     into pieces on which the joint is monotone, and each crossing is located on its piece.
     ``whole``: each curve's :func:`joint_ranges` over all of it, where the caller has them
     (a curve inside the limits throughout is one run with those ranges); ``turns``: the
-    critical points as :func:`_critical` gives them (else located again).
+    critical points as :func:`_critical` gives them (else located again); ``every``: the
+    stations' :func:`inside_limits`, concatenated (else evaluated).
     """
     if turns is None:
         turns = _critical(mech, targets, curves, periodic)[1]
     cut = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])
-    every = inside_limits(np.concatenate([cv.points for cv in curves]), lower, upper, periodic)
+    if every is None:
+        every = inside_limits(np.concatenate([cv.points for cv in curves]), lower, upper,
+                              periodic)
     inside_j = [every[cut[i]:cut[i + 1]] for i in range(len(curves))]
     turning = _turning(turns, every, cut, (lower, upper, periodic))
     found = _crossings(mech, targets, curves, turning, inside_j, (lower, upper, periodic))
@@ -403,17 +406,21 @@ def build_components(
     critical, turns = _critical(mech, targets, curves, periodic)
     singular = singular_points(mech, targets, curves, periodic)
     ranges = [joint_ranges(cv, critical[i], periodic) for i, cv in enumerate(curves)]
-    runs = limit_runs(mech, targets, curves, critical, lower, upper, periodic, ranges, turns)
     sizes = [cv.points.shape[0] for cv in curves]
     owner = np.repeat(np.arange(len(curves)), sizes)
     pts = np.concatenate([cv.points for cv in curves])
-    wc = engine_worst_case(mech, wrap(pts, periodic), max_failures=max_failures)
+    every = inside_limits(pts, lower, upper, periodic)
+    runs = limit_runs(mech, targets, curves, critical, lower, upper, periodic, ranges, turns,
+                      every)
+    wrapped = wrap(pts, periodic)
+    wc = engine_worst_case(mech, wrapped, max_failures=max_failures)
     res = _residuals(mech, targets, curves, pts, owner)
     cut = np.cumsum([0, *sizes])
+    inside = np.asarray(every.all(axis=1))
     out = []
     for i, cv in enumerate(curves):
         sl = slice(cut[i], cut[i + 1])
-        points, worst = wrap(cv.points, periodic), wc.worst[sl]
+        points, worst = wrapped[sl], wc.worst[sl]
         best = [best_station(worst, f) for f in range(1, max_failures + 1)]
         out.append(Component(
             points=points, arc=cv.arc.copy(), closed=cv.closed, reason=cv.reason,
@@ -424,5 +431,5 @@ def build_components(
             residual=float(res[sl].max()),
             best_levels=tuple(best_level(
                 mech, f, worst, points, cv.arc, k, int(wc.worst_subset[cut[i] + k, f - 1]),
-                (lower, upper, periodic)) for f, k in enumerate(best, start=1))))
+                bool(inside[cut[i] + k])) for f, k in enumerate(best, start=1))))
     return out

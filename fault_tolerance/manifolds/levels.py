@@ -26,19 +26,18 @@ from fault_tolerance.robot.worst_case import engine_worst_case
 
 
 def best_level(mech: Mechanism, f: int, worst: np.ndarray, points: np.ndarray,
-               arc: np.ndarray, k: int, at: int, limits: tuple) -> BestLevel:
+               arc: np.ndarray, k: int, at: int, inside: bool) -> BestLevel:
     """The :class:`BestLevel` for f failures at station k of a component.
 
     ``worst`` (K, F) its stations' worst-case rho, ``points`` (K, n) and ``arc`` (K,) its
     stations, ``at`` the index of the worst f-subset at station k (in
-    :func:`fault_tolerance.core.subsets.subsets` order; < 0: none), ``limits`` (lower,
-    upper, periodic) of the self-motion's runs.
+    :func:`fault_tolerance.core.subsets.subsets` order; < 0: none), ``inside``: station k
+    is inside the joint limits of the self-motion's runs.
     """
     joints = None if at < 0 else tuple(mech.joint_names[j] for j in subsets(mech.n, f)[at])
     return BestLevel(f=f, worst=float(worst[k, f - 1]), worst_joints=joints,
                      bound=bound(mech.n, mech.r, f), station=k, arc=float(arc[k]),
-                     q=points[k].copy(),
-                     inside_limits=bool(inside_limits(points[k], *limits).all()))
+                     q=points[k].copy(), inside_limits=inside)
 
 
 def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failures: int
@@ -55,9 +54,9 @@ def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failure
     levels: list[list[BestLevel]] = [[] for _ in comps]
     for row, (ci, f, k) in enumerate(rows):
         c, sm = comps[ci], owner[ci]
-        levels[ci].append(best_level(mech, f, c.worst, c.points, c.arc, k,
-                                     int(wc.worst_subset[row, f - 1]),
-                                     (sm.lower, sm.upper, sm.periodic)))
+        levels[ci].append(best_level(
+            mech, f, c.worst, c.points, c.arc, k, int(wc.worst_subset[row, f - 1]),
+            bool(inside_limits(c.points[k], sm.lower, sm.upper, sm.periodic).all())))
     out, ci = [], 0
     for sm in motions:
         new = []
