@@ -188,15 +188,26 @@ def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
             mine = free[_members_compiled(task, tg, curve, q[pending[free]], periodic)]
             if mine.size:
                 taken[mine] = True
-                same = _repeat_of(_probe_hits(curve, len(curves), lambda c, Q: _members_compiled(
-                    task, tg, curves[c], Q, periodic)))
-                if same is not None:  # traced again from a solution the test missed
-                    counts[same] += int(mine.size)
-                    continue
-                curves.append(curve)
-                counts.append(int(mine.size))
+                _add_curve(curves, counts, curve, int(mine.size), lambda c, Q: _members_compiled(
+                    task, tg, curves[c], Q, periodic))
         pending = pending[~taken]
     return curves, counts
+
+
+def _add_curve(curves: list[Curve], counts: list[int], curve: Curve, found: int,
+               member: Callable[[int, np.ndarray], np.ndarray]) -> None:
+    """Add a target's newly traced ``curve`` with the ``found`` solutions on it, in place.
+
+    Unless it repeats one of the target's ``curves`` (:func:`_repeat_of`, by either engine's
+    test ``member``): traced again from a solution whose membership test missed, its
+    solutions are counted on that curve.
+    """
+    same = _repeat_of(_probe_hits(curve, len(curves), member))
+    if same is None:
+        curves.append(curve)
+        counts.append(found)
+    else:
+        counts[same] += found
 
 
 #: Stations of a new curve tested against a target's earlier curves (:func:`_repeat_of`).
@@ -279,13 +290,8 @@ def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list
                 continue
             taken |= on[:, c]
             b = int(todo[c])
-            same = _repeat_of(_probe_hits(new[c], len(curves[b]),
-                                          _member_test(mech, tg, b, curves[b], periodic)))
-            if same is not None:  # traced again from a solution the test missed
-                counts[b][same] += int(mine.sum())
-                continue
-            curves[b].append(new[c])
-            counts[b].append(int(mine.sum()))
+            _add_curve(curves[b], counts[b], new[c], int(mine.sum()),
+                       _member_test(mech, tg, b, curves[b], periodic))
         pending = [sol_i[(sol_t == b) & ~taken] for b in range(B)]
     return curves, counts
 
