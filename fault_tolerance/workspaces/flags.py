@@ -29,7 +29,6 @@ from fault_tolerance.workspaces.coverage import ends_and_coverage
 from fault_tolerance.workspaces.limits import physical_limits
 from fault_tolerance.workspaces.planar3r import Planar3R
 from fault_tolerance.workspaces.reach import reachable
-from fault_tolerance.workspaces.refine import short_runs
 from fault_tolerance.workspaces.result import Conditions
 
 #: Slack (rad, m) when testing that an artificial range lies in a range of Theta_i.
@@ -119,8 +118,6 @@ def engine_theta(
         sms = self_motions(mech, points, limits=np.column_stack([lower, upper]), seeds=seeds,
                            seed=seed, unreachable="empty")
         pre = np.array([any(c.runs for c in sm.components) for sm in sms], dtype=bool)
-        pre |= short_runs(mech, sms, lower, upper,  # arcs inside A between two stations
-                          np.flatnonzero(~pre & np.array([bool(sm.components) for sm in sms])))
     else:  # sampled manifolds rarely enter a narrow box: inverse kinematics inside A
         sms, pre = None, reachable(mech, points, lower, upper, seed=seed)
     phys = self_motions(mech, points, limits="physical" if separate else "none", seeds=seeds,

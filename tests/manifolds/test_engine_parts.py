@@ -18,9 +18,9 @@ from hypothesis.extra.numpy import arrays
 import fault_tolerance as ft
 from fault_tolerance.batch import compiled
 from fault_tolerance.manifolds import events
-from fault_tolerance.manifolds.component import _range, joint_ranges
 from fault_tolerance.manifolds.continuation import Curve
 from fault_tolerance.manifolds.engine import ROUND_SPACING, ROUND_STARTS, _chosen, self_motion
+from fault_tolerance.manifolds.ranges import _range, joint_ranges
 from fault_tolerance.manifolds.torus import difference
 from fault_tolerance.robot.task import task_coordinates, task_residuals, task_targets
 from tests.helpers import DATA

@@ -71,6 +71,37 @@ def test_engine_matches_the_closed_forms(case):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("case", ["unequal", "disconnected"])
+def test_engine_w_of_a_matches_the_closed_forms_at_its_boundary(case):
+    """x in W(A) at points 1e-5 to 1e-3 m either side of W(A)'s closed-form boundary,
+    where the runs inside A are arcs far shorter than one step (0.25 rad): the engine's
+    runs alone (their crossings located between stations) give the closed forms' answer.
+    (Before the crossings were located between stations, most of the points inside were
+    missed: 894 of 900 for "unequal".)"""
+    path, lim = CASES[case]
+    mech = ft.load(str(DATA / path), task="planar-position")
+    arm = planar3r_of(mech)
+    lo, hi = np.array(lim)[:, 0], np.array(lim)[:, 1]
+    rng = np.random.default_rng(2)
+    P = rng.uniform(-arm.reach, arm.reach, (4000, 2))
+    pre = closed_form_flags(arm, lo, hi, P).pre
+    a = P[pre][:40]
+    b = P[~pre][rng.integers((~pre).sum(), size=len(a))]
+    for _ in range(30):  # bisection to the boundary between a (in W(A)) and b (not)
+        m = 0.5 * (a + b)
+        f = closed_form_flags(arm, lo, hi, m).pre[:, None]
+        a, b = np.where(f, m, a), np.where(f, b, m)
+    u = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    X = np.vstack([a - d * u for d in (1e-3, 1e-4, 1e-5)] +
+                  [b + d * u for d in (1e-3, 1e-4, 1e-5)])
+    exact = closed_form_flags(arm, lo, hi, X).pre
+    assert exact.sum() == 3 * len(a)
+    got = engine_flags(mech, X, lo, hi).pre
+    bad = np.flatnonzero(got != exact)
+    assert not bad.size, (case, X[bad], exact[bad])
+
+
+@pytest.mark.slow
 def test_engine_area_brackets_the_exact_area():
     lim = "-0.6:0.6,0.5:1.6,0.6:1.7"
     src = str(DATA / "planar3r.csv")

@@ -1,0 +1,108 @@
+"""The range of each joint over a traced curve, or over an arc of it (a run).
+
+The extremes of joint i along a one-dimensional component are at its critical points
+(:mod:`fault_tolerance.manifolds.component`), so the range of the stations' values completed
+by the critical values is exact to rounding. A revolute joint's range is an interval on
+the circle, or the whole circle where the joint turns fully around.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fault_tolerance.manifolds.continuation import Curve
+from fault_tolerance.manifolds.result import CriticalPoint, JointRange
+from fault_tolerance.manifolds.torus import TWO_PI
+
+
+def _range(joint: int, values: np.ndarray, periodic: bool, winds: bool) -> JointRange:
+    """The range of one joint from its continuous values along a curve (extremes included).
+
+    ``winds``: the joint turns fully around along the curve (a closed curve whose end is
+    2 pi k, k != 0, from its start in that joint).
+    """
+    return _span(joint, float(values.min()), float(values.max()), periodic, winds)
+
+
+def _span(joint: int, lo: float, hi: float, periodic: bool, winds: bool) -> JointRange:
+    """:func:`_range` from the extremes lo <= hi of the joint's continuous values."""
+    if periodic and (winds or hi - lo >= TWO_PI - 1e-12):
+        return JointRange(joint, -np.pi, np.pi, True)
+    if periodic:
+        start = (lo + np.pi) % TWO_PI - np.pi
+        return JointRange(joint, start, start + (hi - lo))
+    return JointRange(joint, lo, hi)
+
+
+def joint_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.ndarray,
+                 within: tuple[float, float] | None = None,
+                 extra: np.ndarray | None = None) -> tuple[JointRange, ...]:
+    """The range of each joint over the curve, or over the arc interval ``within``.
+
+    The station values are completed by the critical values in the interval (the true
+    extremes) and by ``extra`` (B, n) points (a run's end points).
+    """
+    P, arc = curve.points, curve.arc
+    if within is None:
+        return _whole_ranges(curve, critical, periodic, extra)
+    mask = (arc >= within[0]) & (arc <= within[1])
+    out = []
+    for j in range(P.shape[1]):
+        vals = [P[mask, j]]
+        crit = [c.value for c in critical if c.joint == j and
+                (within is None or within[0] <= c.arc <= within[1])]
+        if crit:
+            vals.append(np.array(crit))
+        if extra is not None:
+            vals.append(extra[:, j])
+        v = np.concatenate(vals)
+        if periodic[j] and within is not None:
+            # values on one sheet: continuous along the run, by unwrapping around its median
+            ref = float(np.median(P[mask, j])) if mask.any() else float(v[0])
+            v = ref + ((v - ref + np.pi) % TWO_PI - np.pi)
+        winds = curve.closed and within is None and abs(P[-1, j] - P[0, j]) > np.pi
+        out.append(_range(j, v, bool(periodic[j]), winds))
+    return tuple(out)
+
+
+def _whole_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.ndarray,
+                  extra: np.ndarray | None) -> tuple[JointRange, ...]:
+    """:func:`joint_ranges` over the whole curve: the extremes of every joint at once."""
+    P = curve.points
+    V = P if extra is None else np.concatenate([P, extra])
+    lo, hi = V.min(axis=0).tolist(), V.max(axis=0).tolist()
+    for c in critical:  # a Python loop: ufunc.at costs more on a few dozen values
+        lo[c.joint] = min(lo[c.joint], c.value)
+        hi[c.joint] = max(hi[c.joint], c.value)
+    winds = (curve.closed & (np.abs(P[-1] - P[0]) > np.pi)).tolist()
+    return tuple(_span(j, a, b, p, w) for j, (a, b, p, w) in
+                 enumerate(zip(lo, hi, periodic.tolist(), winds)))
+
+
+def run_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.ndarray,
+                a: float, b: float, qa: np.ndarray, qb: np.ndarray) -> tuple[JointRange, ...]:
+    """The joint ranges over the arc [a, b] of a curve, from stations, critical points, ends.
+
+    b > length: the run passes through the start of a closed curve; the part past the
+    start is moved by the curve's winding (points[-1] - points[0], a multiple of 2 pi per
+    revolute joint) so that the run is continuous on one sheet.
+    """
+    P, arc, total = curve.points, curve.arc, curve.length
+    shift = P[-1] - P[0]
+    parts = [P[(arc >= a) & (arc <= min(b, total))], qa[None]]
+    crit = [(c.joint, c.value) for c in critical if a <= c.arc <= b]
+    end = qb
+    if b > total:
+        parts.append(P[arc <= b - total] + shift)
+        crit += [(c.joint, c.value + shift[c.joint]) for c in critical if c.arc <= b - total]
+        end = qb + shift if np.linalg.norm(qb - P[0]) < np.linalg.norm(qb - P[-1]) else qb
+    parts.append(end[None])
+    pts = np.concatenate(parts)
+    out = []
+    for j in range(P.shape[1]):
+        v = np.concatenate([pts[:, j], [val for jj, val in crit if jj == j]])
+        out.append(_range(j, v, bool(periodic[j]), False))
+    return tuple(out)
+
+
+__all__ = ["joint_ranges", "run_ranges"]
