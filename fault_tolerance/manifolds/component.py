@@ -17,6 +17,7 @@ from fault_tolerance.manifolds.levels import best_level
 from fault_tolerance.manifolds.ranges import joint_ranges
 from fault_tolerance.manifolds.result import Component, CriticalPoint, SingularPoint, best_station
 from fault_tolerance.manifolds.runs import Turns, limit_runs
+from fault_tolerance.manifolds.stations import Stations
 from fault_tolerance.manifolds.torus import inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals
@@ -42,7 +43,7 @@ def _events(curves: list[Curve], changes) -> tuple[np.ndarray, np.ndarray, np.nd
         np.concatenate(js).astype(int)
 
 
-def _locate_all(mech: Mechanism, targets: TaskTargets, curves: list[Curve], c: np.ndarray,
+def _locate_all(mech: Mechanism, targets: TaskTargets, st: Stations, c: np.ndarray,
                 k: np.ndarray, g: events.Scalar
                 ) -> tuple[events.Located, np.ndarray, np.ndarray]:
     """Locate the zero of g on segment k of curve c for every event at once.
@@ -50,14 +51,10 @@ def _locate_all(mech: Mechanism, targets: TaskTargets, curves: list[Curve], c: n
     Returns (the located points, their arc, the tangents (E, n) at each segment's first
     station).
     """
-    n = curves[0].points.shape[1]
-    offsets = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])
-    P = np.concatenate([cv.points for cv in curves]) if c.size else np.zeros((0, n))
-    T = np.concatenate([cv.tangents for cv in curves]) if c.size else np.zeros((0, n))
-    S = np.concatenate([cv.arc for cv in curves]) if c.size else np.zeros(0)
-    row = offsets[c] + k
+    P, T = st.points, st.tangents
+    row = st.offsets[c] + k
     loc = events.locate(mech, targets.take(c), P[row], P[row + 1], T[row], T[row + 1], g)
-    return loc, S[row] + np.linalg.norm(loc.q - P[row], axis=1), T[row]
+    return loc, st.arc[row] + np.linalg.norm(loc.q - P[row], axis=1), T[row]
 
 
 def critical_points(
@@ -67,19 +64,19 @@ def critical_points(
 
     ``targets`` has one row per curve.
     """
-    return _critical(mech, targets, curves, periodic)[0]
+    return _critical(mech, targets, curves, Stations.of(curves), periodic)[0] if curves else []
 
 
-def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], periodic: np.ndarray
-              ) -> tuple[list[tuple[CriticalPoint, ...]], Turns]:
-    """:func:`critical_points`, and the same points as :data:`Turns`."""
+def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: Stations,
+              periodic: np.ndarray) -> tuple[list[tuple[CriticalPoint, ...]], Turns]:
+    """:func:`critical_points` (``st``: the curves' stations), and the same as :data:`Turns`."""
     c, k, j = _events(curves, lambda _, cv: _sign_changes(cv.tangents))
     out: list[list[CriticalPoint]] = [[] for _ in curves]
     n = curves[0].points.shape[1] if curves else 0
     if not c.size:
         return [tuple(x) for x in out], (c, k, j, np.zeros(0), np.zeros((0, n)),
                                          np.zeros((0, n)))
-    loc, arc, ta = _locate_all(mech, targets, curves, c, k, events.tangent_component(j))
+    loc, arc, ta = _locate_all(mech, targets, st, c, k, events.tangent_component(j))
     up = ta[np.arange(c.size), j] > 0
     qw = wrap(loc.q, periodic)
     rho = np.abs(loc.tangent[np.arange(c.size), j]).tolist()
@@ -93,8 +90,12 @@ def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], period
 
 
 def singular_points(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
-                    periodic: np.ndarray) -> list[tuple[SingularPoint, ...]]:
-    """Where det [J; t^T] changes sign along each curve: J loses rank there."""
+                    periodic: np.ndarray, stations: Stations | None = None
+                    ) -> list[tuple[SingularPoint, ...]]:
+    """Where det [J; t^T] changes sign along each curve: J loses rank there.
+
+    ``stations``: the curves' :class:`Stations`, where the caller has them.
+    """
     def flips(_: int, cv: Curve) -> tuple[np.ndarray, np.ndarray]:
         kk = np.flatnonzero(cv.orientation[:-1] * cv.orientation[1:] < 0)
         return kk, np.zeros(kk.size, dtype=int)
@@ -102,7 +103,8 @@ def singular_points(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     c, k, _ = _events(curves, flips)
     out: list[list[SingularPoint]] = [[] for _ in curves]
     if c.size:
-        loc, arc, _ = _locate_all(mech, targets, curves, c, k, events.augmented_determinant())
+        st = Stations.of(curves) if stations is None else stations
+        loc, arc, _ = _locate_all(mech, targets, st, c, k, events.augmented_determinant())
         _, J = task_residuals(mech, loc.q, targets.take(c))
         smin = np.linalg.svd(J, compute_uv=False)[:, -1]
         for e in range(c.size):
@@ -111,9 +113,9 @@ def singular_points(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     return [tuple(x) for x in out]
 
 
-def _residuals(mech: Mechanism, targets: TaskTargets, curves: list[Curve], pts: np.ndarray,
-               owner: np.ndarray) -> np.ndarray:
-    """|f(q) - x| at every station ``pts`` (the curves' stations, concatenated).
+def _residuals(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: Stations
+               ) -> np.ndarray:
+    """|f(q) - x| at every station of the curves (``st``), concatenated.
 
     The tracer's own where every curve kept them (the same residual at the same points),
     else evaluated.
@@ -121,7 +123,7 @@ def _residuals(mech: Mechanism, targets: TaskTargets, curves: list[Curve], pts: 
     kept = [cv.residuals for cv in curves if cv.residuals is not None]
     if len(kept) == len(curves):
         return np.concatenate(kept)
-    e, _ = task_residuals(mech, pts, targets.take(owner))
+    e, _ = task_residuals(mech, st.points, targets.take(st.owner))
     return np.linalg.norm(e, axis=1)
 
 
@@ -137,23 +139,21 @@ def build_components(
     """
     if not curves:
         return []
-    critical, turns = _critical(mech, targets, curves, periodic)
-    singular = singular_points(mech, targets, curves, periodic)
+    st = Stations.of(curves)
+    critical, turns = _critical(mech, targets, curves, st, periodic)
+    singular = singular_points(mech, targets, curves, periodic, st)
     ranges = [joint_ranges(cv, critical[i], periodic) for i, cv in enumerate(curves)]
-    sizes = [cv.points.shape[0] for cv in curves]
-    owner = np.repeat(np.arange(len(curves)), sizes)
-    pts = np.concatenate([cv.points for cv in curves])
-    every = inside_limits(pts, lower, upper, periodic)
+    every = inside_limits(st.points, lower, upper, periodic)
     runs = limit_runs(mech, targets, curves, critical, lower, upper, periodic, ranges, turns,
-                      every)
-    wrapped = wrap(pts, periodic)
+                      every, st)
+    wrapped = wrap(st.points, periodic)
     wc = engine_worst_case(mech, wrapped, max_failures=max_failures)
-    res = _residuals(mech, targets, curves, pts, owner)
-    cut = np.cumsum([0, *sizes])
+    res = _residuals(mech, targets, curves, st)
+    cut = st.offsets
     inside = np.asarray(every.all(axis=1))
     out = []
     for i, cv in enumerate(curves):
-        sl = slice(cut[i], cut[i + 1])
+        sl = st.of_curve(i)
         points, worst = wrapped[sl], wc.worst[sl]
         best = [best_station(worst, f) for f in range(1, max_failures + 1)]
         out.append(Component(

@@ -16,6 +16,7 @@ from fault_tolerance.manifolds import events
 from fault_tolerance.manifolds.continuation import Curve
 from fault_tolerance.manifolds.ranges import run_ranges
 from fault_tolerance.manifolds.result import CriticalPoint, JointRange, Run
+from fault_tolerance.manifolds.stations import Stations
 from fault_tolerance.manifolds.torus import TWO_PI, inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets
@@ -34,7 +35,7 @@ def limit_runs(
     mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     critical: list[tuple[CriticalPoint, ...]], lower: np.ndarray, upper: np.ndarray,
     periodic: np.ndarray, whole: list[tuple[JointRange, ...]], turns: Turns,
-    every: np.ndarray,
+    every: np.ndarray, stations: Stations,
 ) -> list[tuple[Run, ...]]:
     """The maximal arcs of each curve inside the joint limits, ends located on the limits.
 
@@ -59,14 +60,14 @@ def limit_runs(
         turns: the curves' critical points (:data:`Turns`).
         every: the stations' :func:`~fault_tolerance.manifolds.torus.inside_limits`,
             concatenated over the curves (K, n).
+        stations: the curves' :class:`~fault_tolerance.manifolds.stations.Stations`.
     """
-    cut = np.cumsum([0, *(cv.points.shape[0] for cv in curves)])
+    cut = stations.offsets
     inside_j = [every[cut[i]:cut[i + 1]] for i in range(len(curves))]
     limits = (lower, upper, periodic)
     narrow = narrow_sweep(lower, upper, periodic)
-    stations = np.concatenate([cv.points for cv in curves]) if np.isfinite(narrow).any() \
-        else None
-    turning = _turning(turns, every, cut, limits, narrow, stations)
+    turning = _turning(turns, every, cut, limits, narrow,
+                       stations.points if np.isfinite(narrow).any() else None)
     found = _crossings(mech, targets, curves, turning, inside_j, limits, narrow)
     out: list[tuple[Run, ...]] = []
     for i, cv in enumerate(curves):
