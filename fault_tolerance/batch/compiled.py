@@ -289,6 +289,9 @@ def _arg(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     another type: every argument of the entry point goes through this, so that there is
     one compilation (``_warm``'s), not one per caller.
     """
+    if (type(a) is np.ndarray and a.dtype == dtype and a.flags.c_contiguous
+            and a.flags.writeable):
+        return a  # the common case, without np.require's flag parsing (~3 us a call)
     return np.require(a, dtype=dtype, requirements=["C", "W"])
 
 

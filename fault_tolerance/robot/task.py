@@ -247,10 +247,23 @@ _TASKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def target_rows(targets: TaskTargets, B: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(positions (B, 3), rotations (B, 3, 3), angles (B,)) of B rows (one target broadcast)."""
-    return (np.ascontiguousarray(np.broadcast_to(targets.positions, (B, 3)), dtype=float),
-            np.ascontiguousarray(np.broadcast_to(targets.rotations, (B, 3, 3)), dtype=float),
-            np.ascontiguousarray(np.broadcast_to(targets.angles, (B,)), dtype=float))
+    """(positions (B, 3), rotations (B, 3, 3), angles (B,)) of B rows (one target broadcast).
+
+    C-contiguous, writable float arrays (the compiled engine's argument types).
+    """
+    return (_rows(targets.positions, (B, 3)), _rows(targets.rotations, (B, 3, 3)),
+            _rows(targets.angles, (B,)))
+
+
+def _rows(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``a`` broadcast to ``shape`` as a C-contiguous, writable float array.
+
+    ``a`` itself when it is one already (the engine asks ~10 times per target).
+    """
+    if (a.shape == shape and a.dtype == np.float64 and a.flags.c_contiguous
+            and a.flags.writeable):
+        return a
+    return np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float)
 
 
 def task_residuals(
