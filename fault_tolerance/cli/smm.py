@@ -77,7 +77,8 @@ def register(sub: Any) -> None:
     p.add_argument("--step", type=number, default=DEFAULT_STEP, metavar="S",
                    help=f"largest continuation step (rad, m; default {DEFAULT_STEP:g})")
     p.add_argument("--seeds", type=count, default=DEFAULT_SEEDS, metavar="N",
-                   help=f"inverse-kinematics seeds per target (default {DEFAULT_SEEDS})")
+                   help=f"inverse-kinematics seeds per target (default {DEFAULT_SEEDS}); a "
+                        "target where they are thin gets more rounds, up to 15x (r = 1)")
     p.add_argument("--seed", type=count, default=0, metavar="S",
                    help="seed of the inverse-kinematics seeds (default 0)")
     p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",

@@ -166,18 +166,21 @@ def _members_compiled(task: tuple, tg: TaskTargets, curve: Curve, q: np.ndarray,
 
 
 def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
-                           periodic: np.ndarray, step: float
-                           ) -> tuple[list[Curve], list[int]]:
-    """(curves, solutions on each) of one target from its regular solutions q (P, n).
+                           periodic: np.ndarray, step: float, curves: list[Curve],
+                           counts: list[int]) -> None:
+    """Add the curves of one target from its regular solutions q (P, n), in place.
 
-    The rounds of the batched loop of :func:`self_motions`, a curve at a time: each traced
-    curve is tested against every pending solution at once, and a round's start that
-    already lies on a curve of the round is not traced (the batched loop traces it and
-    drops the repeat: the same components).
+    ``curves`` and ``counts`` (the solutions on each) hold the target's curves so far (a
+    solution on one of them is counted there). The rounds of the batched loop of
+    :func:`self_motions`, a curve at a time: each traced curve is tested against every
+    pending solution at once, and a round's start that already lies on a curve of the round
+    is not traced (the batched loop traces it and drops the repeat: the same components).
     """
-    curves: list[Curve] = []
-    counts: list[int] = []
     pending = np.arange(q.shape[0])
+    for c, curve in enumerate(curves):
+        on = _members_compiled(task, tg, curve, q[pending], periodic)
+        counts[c] += int(on.sum())
+        pending = pending[~on]
     while pending.size:
         taken = np.zeros(pending.size, dtype=bool)
         for i in _chosen(q[pending], periodic):
@@ -191,7 +194,6 @@ def _trace_target_compiled(task: tuple, tg: TaskTargets, q: np.ndarray,
                 _add_curve(curves, counts, curve, int(mine.size), lambda c, Q: _members_compiled(
                     task, tg, curves[c], Q, periodic))
         pending = pending[~taken]
-    return curves, counts
 
 
 def _add_curve(curves: list[Curve], counts: list[int], curve: Curve, found: int,
@@ -262,21 +264,24 @@ def _repeat_of(on: list[np.ndarray]) -> int | None:
 
 
 def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list[np.ndarray],
-               periodic: np.ndarray, step: float) -> tuple[list[list[Curve]], list[list[int]]]:
-    """(curves, solutions on each) of every target, from its regular solutions ``pending``.
+               periodic: np.ndarray, step: float, curves: list[list[Curve]],
+               counts: list[list[int]]) -> None:
+    """Add the curves of every target from its regular solutions ``pending``, in place.
 
-    Compiled: target by target (:func:`_trace_target_compiled`). numpy: in rounds, the
-    rounds' curves of every target traced together, then tested against every solution.
+    ``curves[b]`` and ``counts[b]`` (the solutions on each) hold target b's curves so far
+    (a solution on one of them is counted there, not traced). Compiled: target by target
+    (:func:`_trace_target_compiled`). numpy: in rounds, the rounds' curves of every target
+    traced together, then tested against every solution.
     """
     B = len(pending)
-    curves: list[list[Curve]] = [[] for _ in range(B)]
-    counts: list[list[int]] = [[] for _ in range(B)]
     task = compiled_task(mech)
     if task is not None:
         for b in range(B):
-            curves[b], counts[b] = _trace_target_compiled(
-                task, tg.take([b]), qsol[b, pending[b]], periodic, step)
-        return curves, counts
+            _trace_target_compiled(task, tg.take([b]), qsol[b, pending[b]], periodic, step,
+                                   curves[b], counts[b])
+        return
+    pending = [_off_curves(mech, tg, b, qsol[b, pending[b]], pending[b], curves[b],
+                           counts[b], periodic) for b in range(B)]
     while any(p.size for p in pending):
         todo, first = _round_starts(qsol, pending, periodic)
         new = trace(mech, tg.take(todo), first, periodic, step=step)
@@ -293,7 +298,21 @@ def _trace_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list
             _add_curve(curves[b], counts[b], new[c], int(mine.sum()),
                        _member_test(mech, tg, b, curves[b], periodic))
         pending = [sol_i[(sol_t == b) & ~taken] for b in range(B)]
-    return curves, counts
+
+
+def _off_curves(mech: Mechanism, tg: TaskTargets, b: int, q: np.ndarray, rows: np.ndarray,
+                curves: list[Curve], counts: list[int], periodic: np.ndarray) -> np.ndarray:
+    """The ``rows`` of target b's solutions q (P, n) on none of its ``curves`` (numpy test).
+
+    The others are counted on their curve (``counts``, in place).
+    """
+    if not curves or not rows.size:
+        return rows
+    on = _members_all(mech, tg, np.full(len(q), b), q, curves, np.full(len(curves), b),
+                      periodic)
+    for c in range(len(curves)):
+        counts[c] += int((on[:, c] & ~on[:, :c].any(axis=1)).sum())
+    return rows[~on.any(axis=1)]
 
 
 def _sampled(mech: Mechanism, tg: TaskTargets, b: int, solutions: np.ndarray,
@@ -338,24 +357,73 @@ def _sampled_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: li
         for b in range(len(tg))], max_failures)
 
 
-def ik_seeds(box: JointBox, count: int, seed: int) -> np.ndarray:
+def ik_seeds(box: JointBox, count: int, seed: int, start: int = 0) -> np.ndarray:
     """The (count, n) inverse-kinematics seeds of the engine in ``box`` (read-only).
 
-    The same Sobol points for every target of a mechanism (the ``manifolds.seeds`` stream),
-    drawn once per box, count and seed.
+    The same Sobol points for every target of a mechanism (the ``manifolds.seeds`` stream,
+    points ``start`` .. ``start + count - 1``), drawn once per box, count, seed and start.
     """
     return _seeds(tuple(box.lower), tuple(box.upper), tuple(box.bounded), tuple(box.periodic),
-                  int(count), int(seed))
+                  int(count), int(seed), int(start))
 
 
 @functools.lru_cache(maxsize=32)
 def _seeds(lower: tuple, upper: tuple, bounded: tuple, periodic: tuple, count: int,
-           seed: int) -> np.ndarray:
+           seed: int, start: int) -> np.ndarray:
     """:func:`ik_seeds` of a box given as tuples (the cache's key)."""
     box = JointBox(np.array(lower), np.array(upper), np.array(bounded), np.array(periodic))
-    out = box_points(box, count, seed, "manifolds.seeds")
+    out = box_points(box, count, seed, "manifolds.seeds", start=start)
     out.flags.writeable = False
     return out
+
+
+#: A target has too few seeds while fewer than this many of its solutions are regular, or
+#: while one of its components holds a single solution (a basin that small suggests others
+#: that no seed found): it gets another round of seeds (:func:`_more_seeds`).
+MIN_REGULAR = 16
+#: Each further round has twice the seeds of the last; all rounds together at most this
+#: many times the first (64 seeds: 128, 256 and 512 more, 960 in all).
+MAX_SEED_FACTOR = 16
+
+
+def _thin(counts: list[int], regular: int) -> bool:
+    """True for a target whose solutions may have missed a component (:data:`MIN_REGULAR`).
+
+    ``regular``: its regular solutions, ``counts`` of them on each of its curves. Never
+    for a target without a regular solution (unreachable, or singular).
+    """
+    return regular > 0 and (regular < MIN_REGULAR or min(counts, default=2) < 2)
+
+
+def _more_seeds(mech: Mechanism, tg: TaskTargets, box: JointBox, seeds: int, seed: int,
+                periodic: np.ndarray, step: float, curves: list[list[Curve]],
+                counts: list[list[int]], tally: np.ndarray) -> None:
+    """Rounds of more seeds for the targets that have too few (:func:`_thin`), in place.
+
+    Each round solves the new seeds of the targets still thin (the next points of the
+    seeds' stream), counts the solutions that lie on a traced curve there, and traces the
+    others (:func:`_trace_all`). ``tally`` (B, 4): per target the seeds tried, converged,
+    singular and regular solutions, updated.
+    """
+    extra = seeds
+    while True:
+        extra *= 2
+        todo = np.array([b for b in range(len(tg)) if _thin(counts[b], int(tally[b, 3]))
+                         and tally[b, 0] + extra <= MAX_SEED_FACTOR * seeds], dtype=int)
+        if not todo.size:
+            return
+        start = ik_seeds(box, extra, seed, int(tally[todo[0], 0]))  # the same for all
+        sub = tg.take(todo)
+        sol = solve_ik(mech, np.tile(start, (todo.size, 1)), sub.take(
+            np.repeat(np.arange(todo.size), extra)))
+        pending, singular = regular_solutions(mech, sub, sol, extra)
+        mine_c, mine_k = [curves[b] for b in todo], [counts[b] for b in todo]
+        _trace_all(mech, sub, sol.q.reshape(todo.size, extra, mech.n), pending, periodic,
+                   step, mine_c, mine_k)  # the targets' own lists, extended in place
+        tally[todo, 0] += extra
+        tally[todo, 1] += sol.converged.reshape(todo.size, extra).sum(axis=1)
+        tally[todo, 2] += singular
+        tally[todo, 3] += [p.size for p in pending]
 
 
 def _check_mode(unreachable: str) -> None:
@@ -383,7 +451,9 @@ def self_motion(
             (e.g. a pose x,y,z,roll,pitch,yaw for the spatial task).
         limits: ``"physical"`` (the mechanism's joint limits), ``"none"`` or (n, 2) lower and
             upper values (artificial limits): the runs of each component inside them.
-        seeds: inverse-kinematics seeds (scrambled Sobol over the torus).
+        seeds: inverse-kinematics seeds (scrambled Sobol over the torus); for r = 1 a target
+            where they are thin gets more rounds (:data:`MIN_REGULAR`), up to
+            :data:`MAX_SEED_FACTOR` - 1 times as many.
         step: the largest continuation step (rad, m).
         max_failures: the worst-case rho along the components for f = 1..max_failures.
         seed: seed of the Sobol seeds.
@@ -437,7 +507,12 @@ def self_motions(
     if mech.r > 1:
         return _sampled_all(mech, tg, qsol, pending, singular, (lower, upper, label), periodic,
                             max_failures, seed)
-    curves, counts = _trace_all(mech, tg, qsol, pending, periodic, step)
+    curves: list[list[Curve]] = [[] for _ in range(B)]
+    counts: list[list[int]] = [[] for _ in range(B)]
+    _trace_all(mech, tg, qsol, pending, periodic, step, curves, counts)
+    tally = np.column_stack([np.full(B, S), sol.converged.reshape(B, S).sum(axis=1),
+                             singular, [p.size for p in pending]]).astype(int)
+    _more_seeds(mech, tg, box, S, seed, periodic, step, curves, counts, tally)
     owner = [b for b in range(B) for _ in curves[b]]
     built = build_components(mech, tg.take(np.array(owner, dtype=int)),
                              [c for cs in curves for c in cs], lower, upper, periodic,
@@ -448,10 +523,10 @@ def self_motions(
         out.append(SelfMotion(
             mechanism=mech.name, joint_names=tuple(mech.joint_names), task=mech.task,
             target=tg.values[b].copy(), r=mech.r, components=comps, lower=lower,
-            upper=upper, limits=label, seeds=S, converged=int(sol.converged[pair == b].sum()),
-            periodic=periodic, singular_seeds=int(singular[b])))
+            upper=upper, limits=label, seeds=int(tally[b, 0]), converged=int(tally[b, 1]),
+            periodic=periodic, singular_seeds=int(tally[b, 2])))
     return tuple(out)
 
 
-__all__ = ["DEFAULT_SEEDS", "UnreachableTarget", "ik_seeds", "self_motion", "self_motions",
-           "wrap"]
+__all__ = ["DEFAULT_SEEDS", "MAX_SEED_FACTOR", "MIN_REGULAR", "UnreachableTarget", "ik_seeds",
+           "self_motion", "self_motions", "wrap"]

@@ -283,7 +283,8 @@ class SelfMotion:
         lower: (n,) the joint limits the runs were computed for (-inf/inf: none).
         upper: (n,) upper limits.
         limits: ``"physical"``, ``"none"`` or ``"given"``.
-        seeds: inverse-kinematics seeds tried; ``converged`` of them reached the target.
+        seeds: inverse-kinematics seeds tried (every round: a target where the first were
+            thin gets more); ``converged`` of them reached the target.
         converged: seeds that reached the target.
         periodic: (n,) the joints on the circle (revolute).
         singular_seeds: converged seeds at configurations where J loses rank, not traced

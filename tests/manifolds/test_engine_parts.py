@@ -405,3 +405,51 @@ def test_a_short_run_between_two_stations_is_found(kernel):
     assert 1e-4 < run.length < 1e-2
     assert abs(run.ranges[j].lower - limit) < 1e-9
     assert run.ranges[j].upper > limit
+
+
+def test_thin_targets_are_those_with_few_solutions_or_a_single_seed_component():
+    from fault_tolerance.manifolds.engine import MIN_REGULAR, _thin
+
+    assert not _thin([30, 20, 14], 64)
+    assert _thin([30, 20, 1], 51)  # a component that one seed found: others may be missed
+    assert _thin([4, 3], MIN_REGULAR - 9)  # few regular solutions
+    assert not _thin([], 0)  # no regular solution (unreachable, or singular): no more seeds
+    assert not _thin([8, 8], MIN_REGULAR)
+
+
+#: A Panda configuration near the workspace boundary: of 64 seeds, 5 reach its tip pose, on
+#: 3 of the pose's 4 components (the configuration's own is missed); found with 128 more.
+_THIN_PANDA = [1.4884731325421199, 1.3425191787377657, -1.6461471163429222,
+               -0.5175743989796726, -0.02064912512427286, 2.311879499413974,
+               -0.2114062562891812]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_target_with_few_converged_seeds_gets_more(panda, kernel, monkeypatch):
+    """The first 64 seeds are too few for this target (5 converge; a component holds one
+    of them): a second round of 128 finds the fourth component, the one holding the
+    configuration the target was made from. Without the rounds it is missed."""
+    from fault_tolerance.manifolds import engine
+
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    q = np.array(_THIN_PANDA)
+    x = task_coordinates(panda, q[None])[0]
+    with compiled.use_kernel(kernel):
+        sm = self_motion(panda, x)
+        monkeypatch.setattr(engine, "MAX_SEED_FACTOR", 1)
+        first = self_motion(panda, x)
+    assert (first.seeds, first.converged, len(first.components)) == (64, 5, 3)
+    assert sm.seeds == 192 and sm.converged > first.converged and len(sm.components) == 4
+    assert sorted(c.seeds for c in sm.components) == [2, 3, 8, 10]
+    # the first round's three are among the four (the same curves: ranges to rounding)
+    for c in first.components:
+        assert any(all(abs(a.lower - b.lower) < 1e-9 and abs(a.upper - b.upper) < 1e-9
+                       for a, b in zip(c.ranges, d.ranges)) for d in sm.components)
+    periodic = np.ones(panda.n, dtype=bool)
+    near = [np.linalg.norm(difference(c.points, q, periodic), axis=1).min()
+            for c in sm.components]
+    assert min(near) < 0.1  # a station of the fourth within a step of q
+    assert min(np.linalg.norm(difference(c.points, q, periodic), axis=1).min()
+               for c in first.components) > 1.0
