@@ -128,18 +128,18 @@ def _runs_lines(mech: Any, sm: Any, comp: Any, u: Units) -> list[str]:
 
 
 def _best_lines(levels: Sequence[Any], r: int, u: Units,
-                where: Sequence[int] | None = None) -> list[str]:
+                where: Sequence[int] | None = None, label: str = "best") -> list[str]:
     out = []
     for k, lv in enumerate(levels):
         if lv.f > r:
-            out.append(f"best worst-case ρ for f = {lv.f}: every ρ = 0 (f > r = {r})")
+            out.append(f"{label} worst-case ρ for f = {lv.f}: every ρ = 0 (f > r = {r})")
             continue
         joints = ", ".join(lv.worst_joints or ()) or "-"
         on = "" if where is None else f" on component {where[k] + 1}"
         at = f" at arc {u.arc(lv.arc)} {u.arc_unit}" if np.isfinite(lv.arc) else \
             f" at sample {lv.station + 1}"
         inside = "inside" if lv.inside_limits else "outside"
-        out.append(f"best worst-case ρ for f = {lv.f}: {lv.worst:.4f} (bound (9) "
+        out.append(f"{label} worst-case ρ for f = {lv.f}: {lv.worst:.4f} (bound (9) "
                    f"{lv.bound:.4f}, gap {lv.gap:.4f}){on}{at} ({inside} the limits); "
                    f"worst joints there: {markup_safe(joints)}")
     return out
@@ -163,6 +163,9 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
         out.print(f"singular points (J loses rank) at arc {arcs} {u.arc_unit}")
     for line in _best_lines(comp.best_levels, sm.r, u):
         out.print(line)
+    if comp.best_levels and not comp.best_levels[0].inside_limits and comp.best_levels_within:
+        for line in _best_lines(comp.best_levels_within, sm.r, u, label="within the limits, best"):
+            out.print(line)
 
 
 def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units) -> None:
@@ -182,6 +185,13 @@ def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units) -> 
     best = sm.best_levels()
     for line in _best_lines([lv for _, lv in best], sm.r, u, [i for i, _ in best]):
         out.print(line)
+    if best and not best[0][1].inside_limits:
+        within = sm.best_levels(within_limits=True)
+        for line in _best_lines([lv for _, lv in within], sm.r, u, [i for i, _ in within],
+                                label="within the limits, best"):
+            out.print(line)
+        if not within:
+            out.print(f"within the limits ({sm.limits}): no station of any component")
     for i, comp in enumerate(sm.components):
         print_component(out, mech, sm, i, comp, u)
 
@@ -191,16 +201,18 @@ def _overview(out: Any, motions: Sequence[Any], u: Units) -> None:
 
     table = Table(title="targets", title_justify="left", show_edge=False)
     for col in ("target", "values", "components", "closed", "best ρ₁", "on component",
-                "at arc"):
+                "at arc", "best ρ₁ within limits"):
         table.add_column(col, justify="left" if col == "values" else "right")
     for b, sm in enumerate(motions):
         best = sm.best_levels()
         i, lv = best[0] if best else (None, None)
+        within = sm.best_levels(within_limits=True)
         table.add_row(str(b + 1), u.target(sm.task, sm.target),
                       str(len(sm.components)), str(sum(c.closed for c in sm.components)),
                       "-" if lv is None else f"{lv.worst:.4f}",
                       "-" if i is None else str(i + 1),
-                      "-" if lv is None else u.arc(lv.arc))
+                      "-" if lv is None else u.arc(lv.arc),
+                      "-" if not within else f"{within[0][1].worst:.4f}")
     out.print(table)
 
 

@@ -13,9 +13,9 @@ import numpy as np
 
 from fault_tolerance.manifolds import events
 from fault_tolerance.manifolds.continuation import Curve
-from fault_tolerance.manifolds.levels import best_level
+from fault_tolerance.manifolds.levels import curve_levels
 from fault_tolerance.manifolds.ranges import joint_ranges
-from fault_tolerance.manifolds.result import Component, CriticalPoint, SingularPoint, best_station
+from fault_tolerance.manifolds.result import Component, CriticalPoint, SingularPoint
 from fault_tolerance.manifolds.runs import Turns, limit_runs
 from fault_tolerance.manifolds.stations import Stations
 from fault_tolerance.manifolds.torus import inside_limits, wrap
@@ -149,13 +149,13 @@ def build_components(
     wrapped = wrap(st.points, periodic)
     wc = engine_worst_case(mech, wrapped, max_failures=max_failures)
     res = _residuals(mech, targets, curves, st)
-    cut = st.offsets
     inside = np.asarray(every.all(axis=1))
     out = []
     for i, cv in enumerate(curves):
         sl = st.of_curve(i)
         points, worst = wrapped[sl], wc.worst[sl]
-        best = [best_station(worst, f) for f in range(1, max_failures + 1)]
+        best, within = curve_levels(mech, max_failures, worst, points, cv.arc,
+                                    wc.worst_subset[sl], inside[sl])
         out.append(Component(
             points=points, arc=cv.arc.copy(), closed=cv.closed, reason=cv.reason,
             rho=np.abs(cv.tangents) if mech.column_scale is None else wc.rho1[sl],
@@ -163,7 +163,5 @@ def build_components(
             ranges=ranges[i], critical=critical[i],
             singular=singular[i], runs=runs[i], seeds=seeds[i],
             residual=float(res[sl].max()),
-            best_levels=tuple(best_level(
-                mech, f, worst, points, cv.arc, k, int(wc.worst_subset[cut[i] + k, f - 1]),
-                bool(inside[cut[i] + k])) for f, k in enumerate(best, start=1))))
+            best_levels=best, best_levels_within=within))
     return out

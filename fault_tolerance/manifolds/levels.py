@@ -2,12 +2,17 @@
 
 The components carry the worst-case rho of every station for f = 1..F (the batch kernel,
 run once over all stations), and for a traced curve (r = 1) which subset is the worst at
-each: :func:`best_level` is the :class:`~fault_tolerance.manifolds.result.BestLevel` at the
-station with the largest worst-case rho for f failures, the same quantity ``search --pose``
-maximizes at one target. :func:`with_best_levels` (the sampled components, r >= 2) picks
+each: :func:`best_level` (:func:`curve_levels` for a traced curve) is the
+:class:`~fault_tolerance.manifolds.result.BestLevel` at the station with the largest
+worst-case rho for f failures, the same quantity ``search --pose`` maximizes at one
+target. :func:`with_best_levels` (the sampled components, r >= 2) picks
 those stations and runs the kernel once more, on the F stations of every component
 together, for the worst-case subset there. The level's ``worst`` is the component's
 stored value.
+
+Each component also has the same levels among its stations inside the joint limits
+(``best_levels_within``): where a user can work. Where the best station is inside, the two
+are the same level.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.subsets import subsets
-from fault_tolerance.manifolds.result import BestLevel, SelfMotion
+from fault_tolerance.manifolds.result import BestLevel, SelfMotion, best_station
 from fault_tolerance.manifolds.torus import inside_limits
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.worst_case import engine_worst_case
@@ -40,31 +45,69 @@ def best_level(mech: Mechanism, f: int, worst: np.ndarray, points: np.ndarray,
                      q=points[k].copy(), inside_limits=inside)
 
 
+def curve_levels(mech: Mechanism, max_failures: int, worst: np.ndarray, points: np.ndarray,
+                 arc: np.ndarray, subset: np.ndarray, inside: np.ndarray
+                 ) -> tuple[tuple[BestLevel, ...], tuple[BestLevel, ...]]:
+    """(best levels, best levels within the limits) for f = 1..F of one traced curve.
+
+    ``worst`` (K, F) and ``subset`` (K, F) its stations' worst-case rho and the index of
+    their worst f-subset (the kernel's ``worst_subset``), ``points`` (K, n), ``arc`` (K,),
+    ``inside`` (K,) the stations inside the joint limits. Within the limits: () where no
+    station is inside them.
+    """
+    def level(f: int, k: int) -> BestLevel:
+        return best_level(mech, f, worst, points, arc, k, int(subset[k, f - 1]),
+                          bool(inside[k]))
+
+    best = tuple(level(f, best_station(worst, f)) for f in range(1, int(max_failures) + 1))
+    if not inside.any():
+        return best, ()
+    return best, tuple(lv if lv.inside_limits else level(lv.f, best_station(worst, lv.f, inside))
+                       for lv in best)
+
+
 def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failures: int
                      ) -> tuple[SelfMotion, ...]:
-    """``motions`` with each component's :attr:`~.Component.best_levels` for f = 1..F."""
+    """``motions`` with each component's best levels for f = 1..F, overall and within limits.
+
+    :attr:`~.Component.best_levels` and :attr:`~.Component.best_levels_within`; the kernel
+    runs once, on the chosen stations of every component together.
+    """
     comps = [c for sm in motions for c in sm.components]
     owner = [sm for sm in motions for _ in sm.components]
     F = int(max_failures)
-    rows = [(ci, f, c.best_station(f)) for ci, c in enumerate(comps) for f in range(1, F + 1)]
+    inside = [np.asarray(inside_limits(c.points, sm.lower, sm.upper, sm.periodic).all(axis=1))
+              for c, sm in zip(comps, owner)]
+    rows: list[tuple[int, int, int, bool]] = []  # (component, f, station, within only)
+    for ci, c in enumerate(comps):
+        for f in range(1, F + 1):
+            k = c.best_station(f)
+            rows.append((ci, f, k, False))
+            if not inside[ci][k] and inside[ci].any():
+                rows.append((ci, f, best_station(c.worst, f, inside[ci]), True))
     if not rows:
         return tuple(motions)
-    wc = engine_worst_case(mech, np.array([comps[ci].points[k] for ci, _, k in rows]),
+    wc = engine_worst_case(mech, np.array([comps[ci].points[k] for ci, _, k, _ in rows]),
                            max_failures=F)
     levels: list[list[BestLevel]] = [[] for _ in comps]
-    for row, (ci, f, k) in enumerate(rows):
-        c, sm = comps[ci], owner[ci]
-        levels[ci].append(best_level(
-            mech, f, c.worst, c.points, c.arc, k, int(wc.worst_subset[row, f - 1]),
-            bool(inside_limits(c.points[k], sm.lower, sm.upper, sm.periodic).all())))
+    within: list[list[BestLevel]] = [[] for _ in comps]
+    for row, (ci, f, k, only) in enumerate(rows):
+        c = comps[ci]
+        lv = best_level(mech, f, c.worst, c.points, c.arc, k,
+                        int(wc.worst_subset[row, f - 1]), bool(inside[ci][k]))
+        if not only:
+            levels[ci].append(lv)
+        if lv.inside_limits:
+            within[ci].append(lv)
     out, ci = [], 0
     for sm in motions:
         new = []
         for c in sm.components:
-            new.append(dataclasses.replace(c, best_levels=tuple(levels[ci])))
+            new.append(dataclasses.replace(c, best_levels=tuple(levels[ci]),
+                                           best_levels_within=tuple(within[ci])))
             ci += 1
         out.append(dataclasses.replace(sm, components=tuple(new)))
     return tuple(out)
 
 
-__all__ = ["best_level", "with_best_levels"]
+__all__ = ["best_level", "curve_levels", "with_best_levels"]

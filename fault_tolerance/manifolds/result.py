@@ -187,9 +187,17 @@ class BestLevel:
                           inside_limits=self.inside_limits)
 
 
-def best_station(worst: np.ndarray, f: int = 1) -> int:
-    """The row of ``worst`` (K, F) with the largest worst-case rho for f failures (NaN last)."""
-    return int(np.argmax(np.nan_to_num(worst[:, f - 1], nan=-1.0)))
+def best_station(worst: np.ndarray, f: int = 1, among: np.ndarray | None = None) -> int:
+    """The row of ``worst`` (K, F) with the largest worst-case rho for f failures (NaN last).
+
+    ``among`` (K,): only the rows where it is True (-1 where none is).
+    """
+    v = np.nan_to_num(worst[:, f - 1], nan=-1.0)
+    if among is None:
+        return int(np.argmax(v))
+    if not among.any():
+        return -1
+    return int(np.argmax(np.where(among, v, -np.inf)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,6 +222,8 @@ class Component:
         residual: the largest task residual of any station (metres and radians).
         best_levels: per f = 1..F the station with the best worst case (a
             :class:`BestLevel`, with its worst-case joints), filled by the engine.
+        best_levels_within: the same among the stations inside the joint limits (where a
+            user can work), per f; () where no station is inside them.
     """
 
     points: np.ndarray
@@ -231,6 +241,7 @@ class Component:
     seeds: int
     residual: float
     best_levels: tuple[BestLevel, ...] = ()
+    best_levels_within: tuple[BestLevel, ...] = ()
 
     @property
     def sampled(self) -> bool:
@@ -266,6 +277,7 @@ class Component:
             "singular": [s.to_dict() for s in self.singular],
             "runs": [run.to_dict(names) for run in self.runs],
             "failures": [lv.to_dict() for lv in self.best_levels],
+            "failures_within_limits": [lv.to_dict() for lv in self.best_levels_within],
         }
 
 
@@ -333,16 +345,19 @@ class SelfMotion:
                 best, where = v, q
         return best, where
 
-    def best_levels(self) -> tuple[tuple[int, BestLevel], ...]:
+    def best_levels(self, within_limits: bool = False) -> tuple[tuple[int, BestLevel], ...]:
         """Per f = 1..F: (component index, its :class:`BestLevel`) of the best component.
 
         The component whose best station has the largest worst-case rho for f failures
-        (the first of equals); () without components.
+        (the first of equals); () without components. ``within_limits``: among the stations
+        inside the joint limits (:attr:`Component.best_levels_within`; () where none is).
         """
         out = []
-        F = max((len(c.best_levels) for c in self.components), default=0)
+        levels = [c.best_levels_within if within_limits else c.best_levels
+                  for c in self.components]
+        F = max((len(lv) for lv in levels), default=0)
         for f in range(1, F + 1):
-            cands = [(i, c.best_levels[f - 1]) for i, c in enumerate(self.components)]
+            cands = [(i, lv[f - 1]) for i, lv in enumerate(levels) if lv]
             out.append(max(cands, key=lambda item: np.nan_to_num(item[1].worst, nan=-1.0)))
         return tuple(out)
 
@@ -357,6 +372,8 @@ class SelfMotion:
             "count": len(self.components),
             "components": [c.to_dict(names, i) for i, c in enumerate(self.components)],
             "failures": [lv.to_dict(component=i) for i, lv in self.best_levels()],
+            "failures_within_limits": [lv.to_dict(component=i)
+                                       for i, lv in self.best_levels(within_limits=True)],
             "joint_ranges": [
                 {"joint": names[j],
                  "within_limits": [r.to_dict(names) for r in self.joint_range(j, True)],

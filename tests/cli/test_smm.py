@@ -400,3 +400,61 @@ def test_smm_malformed_files_are_one_line(run_cli, tmp_path, name, text, match):
 def test_smm_missing_limits_file(run_cli, tmp_path):
     expect_error(run_cli, *P3_ARGS, "--target", "1,0.3", "--limits", str(tmp_path / "no.csv"),
                  match="cannot read")
+
+
+def _inside(sm, comp):
+    from fault_tolerance.manifolds.torus import inside_limits
+
+    return inside_limits(comp.points, sm.lower, sm.upper, sm.periodic).all(axis=1)
+
+
+@pytest.mark.parametrize("name", [pytest.param("panda", marks=pytest.mark.slow), "planar4r"])
+def test_best_within_the_limits_is_the_best_station_inside_them(name):
+    """Per component, the best level within the limits is the station of largest worst-case
+    rho among those inside the limits (brute force), the kernel's value there; the same
+    level where the overall best is inside; the target's is the best of its components'."""
+    if name == "panda":
+        mech = ft.load("panda")
+        x = [0.4, 0.1, 0.5, 3.1416, 0.0, 0.0]
+        sm = ft.self_motion(mech, x, max_failures=2)
+    else:  # r = 2: sampled components, the levels of with_best_levels
+        mech = ft.load(str(DATA / "planar4r.csv"), task="planar-position")
+        sm = ft.self_motion(mech, [1.2, 0.9], limits=np.column_stack(
+            [np.full(4, -2.0), np.full(4, 2.0)]))  # about a tenth of the samples inside
+    outside = 0
+    for comp in sm.components:
+        ins = _inside(sm, comp)
+        if not ins.any():
+            assert comp.best_levels_within == ()
+            continue
+        for lv, lw in zip(comp.best_levels, comp.best_levels_within):
+            f = lw.f
+            assert lw.inside_limits and ins[lw.station]
+            assert lw.worst == np.nanmax(np.where(ins, comp.worst[:, f - 1], -np.inf))
+            assert lw.worst == pytest.approx(
+                ft.worst_case(mech, lw.q[None], max_failures=f).worst[0, f - 1], abs=1e-14)
+            if lv.inside_limits:
+                assert lw is lv
+            else:
+                outside += 1
+                assert lw.worst <= lv.worst
+    within = sm.best_levels(within_limits=True)
+    assert within and within[0][1].worst == max(
+        c.best_levels_within[0].worst for c in sm.components if c.best_levels_within)
+    assert outside  # the best stations of some components are outside the limits
+    if name == "panda":
+        assert not sm.best_levels()[0][1].inside_limits
+        d = sm.to_dict()
+        assert d["failures_within_limits"][0]["inside_limits"] is True
+        assert d["failures_within_limits"][0]["worst"] == within[0][1].worst
+
+
+def test_summary_names_the_best_within_the_limits(run_cli):
+    """Where the best station is outside the limits, the summary says the best inside."""
+    code, out, err = run_cli("smm", "panda", "--target", "0.4,0.1,0.5,3.1416,0,0")
+    assert code == 0, err
+    lines = out.splitlines()
+    head = next(k for k, line in enumerate(lines) if line.startswith("best worst-case"))
+    assert "outside the limits" in lines[head]
+    assert lines[head + 1].startswith("within the limits, best worst-case ρ for f = 1: ")
+    assert "inside the limits" in lines[head + 1]
