@@ -97,12 +97,17 @@ def sampled_frames(comp: Any, index: int) -> Frames:
 
 
 def component_frames(sm: Any, component: int | str = "best") -> list[Frames]:
-    """The frames to animate: one component (an index, or ``"best"``) or ``"all"``."""
+    """The frames to animate: one component (an index, or ``"best"``) or ``"all"``.
+
+    ``"best"``: the component with the best worst-case rho_1 within the joint limits (where
+    the arm can work), or over the whole manifold where no station is inside them.
+    """
     comps = sm.components
     if component == "all":
         chosen = list(range(len(comps)))
     elif component == "best":
-        chosen = [sm.best_levels()[0][0]] if comps and comps[0].best_levels else [0]
+        best = (sm.best_levels(within_limits=True) or sm.best_levels()) if comps else ()
+        chosen = [best[0][0]] if best else [0]
     else:
         chosen = [int(component)]
     lengths = [comps[i].length for i in chosen if not comps[i].sampled]

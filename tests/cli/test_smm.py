@@ -270,7 +270,7 @@ def test_animation_keeps_the_tip_on_the_target_and_lights_critical_joints(planar
     pos = np.array([k["value"] for k in next(
         t for t in moved["tracks"] if t["name"] == ".position")["keys"]])
     assert np.ptp(pos, axis=0).max() > 0.1  # the arm moves
-    best = sm.best_levels()[0][0]
+    best = (sm.best_levels(within_limits=True) or sm.best_levels())[0][0]
     lit = set()
     for k in range(3):
         halo = clips[f"/meshcat/planar3r_critical/joint{k + 1}"]
