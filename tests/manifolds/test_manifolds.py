@@ -250,6 +250,9 @@ def test_search_pose_agrees_with_the_best_along_the_manifold(name):
         best = max(b.value for c in sm.components
                    if (b := best_along(mech, tg, c, 1, *lim)) is not None)
         assert best >= found.level(1).worst - 1e-9
+        # the best station within the limits is below the refined maximum, within a step
+        station = sm.best_levels(within_limits=True)[0][1]
+        assert station.inside_limits and best - 0.05 < station.worst <= best + 1e-12
         # the search's configuration is on a component, and the local maximum along it
         # next to that configuration is the search's value
         on = [c for c in sm.components if _member(mech, x, np.asarray(found.q), c, sm.periodic)]
