@@ -85,7 +85,10 @@ def run_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.n
 
     b > length: the run passes through the start of a closed curve; the part past the
     start is moved by the curve's winding (points[-1] - points[0], a multiple of 2 pi per
-    revolute joint) so that the run is continuous on one sheet.
+    revolute joint) so that the run is continuous on one sheet; so is its end ``qb``, which
+    lies in that part (located from its stations, on the sheet of points[0]). (It was moved
+    only when nearer points[0] than points[-1], which a run ending far along the curve is
+    not: a joint that winds then had the range of the run's complement.)
     """
     P, arc, total = curve.points, curve.arc, curve.length
     shift = P[-1] - P[0]
@@ -95,7 +98,7 @@ def run_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.n
     if b > total:
         parts.append(P[arc <= b - total] + shift)
         crit += [(c.joint, c.value + shift[c.joint]) for c in critical if c.arc <= b - total]
-        end = qb + shift if np.linalg.norm(qb - P[0]) < np.linalg.norm(qb - P[-1]) else qb
+        end = qb + shift  # located past the start, on the sheet of points[0]
     parts.append(end[None])
     pts = np.concatenate(parts)
     out = []

@@ -127,3 +127,38 @@ def test_double_crossings_and_narrow_sweeps():
     lo, hi = np.array([-1.0, 0.0, -3.0, -np.inf]), np.array([1.0, 6.0, 3.0, 1.0])
     np.testing.assert_allclose(narrow_sweep(lo, hi, np.array([False, True, True, True])),
                                [2.0, TWO_PI - 6.0, TWO_PI - 6.0, np.inf])
+
+
+#: A Panda pose whose second component winds once in joint 5 (index 4) and has a run from
+#: joint 1's lower limit, through the component's start, to joint 5's lower limit 7.2 rad
+#: of arc later.
+_WINDING_PANDA = [0.4098946330540406, -0.26745951263029316, 0.6016653289052364,
+                  2.9689366212530373, -0.2366978337342163, -0.981466813736342]
+
+
+@pytest.mark.slow
+def test_the_ranges_of_a_run_through_the_start_of_a_winding_component():
+    """Each run's joint ranges lie within the limits, and equal those of a trace with a
+    step of 0.02 to rounding. (The run's end was moved to the sheet after the start only
+    when it was nearer the first station than the last; ending far along the component, it
+    was not, and joint 5's range was that of the run's complement.)"""
+    panda = ft.load("panda")
+    coarse = self_motion(panda, _WINDING_PANDA)
+    fine = self_motion(panda, _WINDING_PANDA, step=0.02)
+    comp = coarse.components[1]
+    assert comp.closed and comp.ranges[4].full and not any(c.joint == 4 for c in comp.critical)
+    through = [r for r in comp.runs if r.end < r.start]  # through the start
+    assert through and through[0].end_limit == (4, "lower")
+    assert through[0].ranges[4].lower == pytest.approx(panda.lower[4], abs=1e-9)
+    for sm in (coarse, fine):
+        for c in sm.components:
+            for run in c.runs:
+                for j, r in enumerate(run.ranges):
+                    assert not r.full
+                    lo = r.lower + TWO_PI * np.round((panda.lower[j] - r.lower) / TWO_PI)
+                    if lo < panda.lower[j] - 1e-9:
+                        lo += TWO_PI  # on the limits' sheet
+                    assert lo >= panda.lower[j] - 1e-9 and lo + r.width <= panda.upper[j] + 1e-9
+    for j in range(panda.n):
+        for a, b in zip(coarse.joint_range(j, True), fine.joint_range(j, True)):
+            assert abs(a.lower - b.lower) < 1e-8 and abs(a.upper - b.upper) < 1e-8
