@@ -13,6 +13,7 @@ import numpy as np
 
 from fault_tolerance.manifolds import events
 from fault_tolerance.manifolds.continuation import Curve
+from fault_tolerance.manifolds.dips import dip_candidates, split_points
 from fault_tolerance.manifolds.levels import curve_levels
 from fault_tolerance.manifolds.ranges import joint_ranges
 from fault_tolerance.manifolds.result import Component, CriticalPoint, SingularPoint
@@ -69,14 +70,33 @@ def critical_points(
 
 def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: Stations,
               periodic: np.ndarray) -> tuple[list[tuple[CriticalPoint, ...]], Turns]:
-    """:func:`critical_points` (``st``: the curves' stations), and the same as :data:`Turns`."""
+    """:func:`critical_points` (``st``: the curves' stations), and the same as :data:`Turns`.
+
+    One critical point between two stations where t_j changes sign; two where it keeps its
+    sign but dips through zero in between (:mod:`.dips`: the segment split there).
+    """
     c, k, j = _events(curves, lambda _, cv: _sign_changes(cv.tangents))
     out: list[list[CriticalPoint]] = [[] for _ in curves]
     n = curves[0].points.shape[1] if curves else 0
+    row = st.offsets[c] + k
+    A, B, TA, TB = st.points[row], st.points[row + 1], st.tangents[row], st.tangents[row + 1]
+    base = st.arc[row]
+    r2, j2, u2 = dip_candidates(st, periodic)
+    if r2.size:
+        owner = st.owner
+        keep, qm, tm, am = split_points(mech, targets, st, owner, r2, j2, u2)
+        r2, j2 = r2[keep], j2[keep]
+        c2, k2 = owner[r2], r2 - st.offsets[owner[r2]]
+        P, T = st.points, st.tangents
+        c, k, j = np.r_[c, c2, c2], np.r_[k, k2, k2], np.r_[j, j2, j2]
+        A, B = np.concatenate([A, P[r2], qm]), np.concatenate([B, qm, P[r2 + 1]])
+        TA, TB = np.concatenate([TA, T[r2], tm]), np.concatenate([TB, tm, T[r2 + 1]])
+        base = np.r_[base, st.arc[r2], am]
     if not c.size:
         return [tuple(x) for x in out], (c, k, j, np.zeros(0), np.zeros((0, n)),
                                          np.zeros((0, n)))
-    loc, arc, ta = _locate_all(mech, targets, st, c, k, events.tangent_component(j))
+    loc = events.locate(mech, targets.take(c), A, B, TA, TB, events.tangent_component(j))
+    arc, ta = base + np.linalg.norm(loc.q - A, axis=1), TA
     up = ta[np.arange(c.size), j] > 0
     qw = wrap(loc.q, periodic)
     rho = np.abs(loc.tangent[np.arange(c.size), j]).tolist()

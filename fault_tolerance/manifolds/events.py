@@ -211,6 +211,18 @@ def _at_rows(
     return q, t, ok, g(q, J, t, idx)
 
 
+def at_rows(mech: Mechanism, targets: TaskTargets, a: np.ndarray, d: np.ndarray,
+            ta: np.ndarray, g: Scalar, s: np.ndarray, start: np.ndarray
+            ) -> tuple[np.ndarray, ...]:
+    """(q, t, converged, g) (B, n), (B, n), (B,), (B,) at chord position s of B segments.
+
+    Segment b starts at a[b] (tangent ``ta[b]``) along the unit chord d[b]; the corrector
+    starts from ``start`` on the hyperplane through a + s d (:func:`predicted`), and the
+    tangent is oriented like ``ta``. ``targets`` has B rows.
+    """
+    return _at_rows(mech, targets, a, d, ta, g, np.arange(a.shape[0]), s, start)
+
+
 def predicted(a: np.ndarray, d: np.ndarray, s: np.ndarray, qe: np.ndarray, te: np.ndarray,
               se: np.ndarray) -> np.ndarray:
     """The corrector's start (B, n) on the hyperplane through a + s d (normal d, unit).

@@ -1,0 +1,69 @@
+"""Pairs of critical points between two stations (a joint that turns back twice in a step).
+
+The oracle is the same component traced with a step of 0.02, whose stations see the pair as
+two sign changes of t_j; the default trace (step 0.25) has the pair inside one segment,
+where t_j keeps its sign at both stations, and finds it by the Hermite model's dip
+(:mod:`fault_tolerance.manifolds.dips`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.batch import compiled
+from fault_tolerance.manifolds import dips
+from fault_tolerance.manifolds.engine import self_motion
+from fault_tolerance.manifolds.stations import Stations
+
+#: A pose of the paper's 7R arm whose second component has a shallow minimum and maximum of
+#: joint 4 (index 3) 0.1 rad of arc apart, 6.6e-5 rad apart in value.
+_POSE = [-0.10445507154239009, -1.7634103872148597, 0.04063310270464093, 0.5750924690827254,
+         0.7994284435587368, -0.01969954540214777]
+
+
+def _pair(comp):
+    return [c for c in comp.critical if c.joint == 3 and abs(c.value + 4.67295) < 1e-4]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_pair_of_critical_points_within_one_step_is_found(kernel, monkeypatch):
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    arm = ft.load("table2-7r")
+    with compiled.use_kernel(kernel):
+        comp = self_motion(arm, _POSE, limits="none").components[1]
+        fine = self_motion(arm, _POSE, limits="none", step=0.02).components[1]
+        monkeypatch.setattr(dips, "DIP_MARGIN", -np.inf)  # no segment tested
+        before = self_motion(arm, _POSE, limits="none").components[1]
+    got, want = _pair(comp), _pair(fine)
+    assert [c.kind for c in got] == [c.kind for c in want] == ["min", "max"]
+    for a, b in zip(got, want):
+        assert abs(a.value - b.value) < 1e-9 and a.rho < 1e-9
+        assert abs(a.arc - b.arc) < 1e-2  # the traces' arcs are chord sums
+    k = int(np.searchsorted(comp.arc, got[0].arc))
+    assert comp.arc[k - 1] < got[0].arc < got[1].arc < comp.arc[k]  # inside one segment
+    assert len(comp.critical) == len(fine.critical) == len(before.critical) + 2
+    assert _pair(before) == []
+
+
+def test_the_hermite_dip_of_a_cubic():
+    """Stations on q_1(s) = s^3 - 0.3 s^2 + 0.02 s (a maximum at s = 0.0423 and a minimum
+    at s = 0.1577, both inside the segment [0, 0.25]), q_0 = s: the dip is predicted there;
+    a monotone q_1 (s^3 + s) and a segment between two curves are not tested."""
+    def station(s, cubic):
+        q1 = s ** 3 - 0.3 * s ** 2 + 0.02 * s if cubic else s ** 3 + s
+        dq1 = 3 * s ** 2 - 0.6 * s + 0.02 if cubic else 3 * s ** 2 + 1
+        t = np.array([1.0, dq1]) / np.hypot(1.0, dq1)
+        return np.array([s, q1]), t
+
+    pts, tans = zip(*[station(0.0, True), station(0.25, True), station(0.0, False),
+                      station(0.25, False)])
+    st = Stations(points=np.array(pts), tangents=np.array(tans),
+                  arc=np.array([0.0, 0.25, 0.0, 0.25]), offsets=np.array([0, 2, 4]))
+    rows, joints, u = dips.dip_candidates(st, np.zeros(2, dtype=bool))
+    assert rows.tolist() == [0] and joints.tolist() == [1]
+    # the model's slope is a quadratic with its extremum halfway between the two zeros
+    assert u[0] * 0.25 == pytest.approx(0.1, abs=0.02)
