@@ -100,6 +100,8 @@ def _joint_table(mech: Any, comp: Any, u: Units) -> Any:
         interval, width, ends = _range_text(comp.ranges[j], u)
         crit, rho = _critical_text([c for c in comp.critical if c.joint == j],
                                    comp.ranges[j], u)
+        if j in comp.stationary:
+            crit, rho = "constant along the component: critical everywhere", "0"
         table.add_row(f"{markup_safe(name)} ({u.unit(j)})", interval, width, ends, crit, rho)
     return table
 

@@ -24,6 +24,16 @@ from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals
 from fault_tolerance.robot.worst_case import engine_worst_case
 
+#: A joint whose tangent component stays within this at every station of a traced curve
+#: does not move along it (rho_i = 0 all along): its sign changes there are rounding, not
+#: critical points.
+STATIONARY_TOL = 1e-10
+
+
+def stationary_joints(curve: Curve) -> np.ndarray:
+    """(n,) True for the joints that do not move along ``curve`` (:data:`STATIONARY_TOL`)."""
+    return np.abs(curve.tangents).max(axis=0) <= STATIONARY_TOL
+
 
 def _sign_changes(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(station k, column j) where column j of (K, n) values changes sign from k to k + 1."""
@@ -75,15 +85,23 @@ def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: St
     One critical point between two stations where t_j changes sign; two where it keeps its
     sign but dips through zero in between (:mod:`.dips`: the segment split there).
     """
-    c, k, j = _events(curves, lambda _, cv: _sign_changes(cv.tangents))
+    still = np.array([stationary_joints(cv) for cv in curves])  # (C, n)
+
+    def moving(i: int, cv: Curve) -> tuple[np.ndarray, np.ndarray]:
+        kk, jj = _sign_changes(cv.tangents)
+        keep = ~still[i][jj]
+        return kk[keep], jj[keep]
+
+    c, k, j = _events(curves, moving)
     out: list[list[CriticalPoint]] = [[] for _ in curves]
     n = curves[0].points.shape[1] if curves else 0
     row = st.offsets[c] + k
     A, B, TA, TB = st.points[row], st.points[row + 1], st.tangents[row], st.tangents[row + 1]
     base = st.arc[row]
     r2, j2, u2 = dip_candidates(st, periodic)
+    owner = st.owner
+    r2, j2, u2 = (x[~still[owner[r2], j2]] for x in (r2, j2, u2))
     if r2.size:
-        owner = st.owner
         keep, qm, tm, am = split_points(mech, targets, st, owner, r2, j2, u2)
         r2, j2 = r2[keep], j2[keep]
         c2, k2 = owner[r2], r2 - st.offsets[owner[r2]]
@@ -182,6 +200,7 @@ def build_components(
             worst=worst, sigma_min=wc.sigma_min[sl], manipulability=wc.manipulability[sl],
             ranges=ranges[i], critical=critical[i],
             singular=singular[i], runs=runs[i], seeds=seeds[i],
+            stationary=tuple(np.flatnonzero(stationary_joints(cv)).tolist()),
             residual=float(res[sl].max()),
             best_levels=best, best_levels_within=within))
     return out

@@ -215,7 +215,8 @@ class Component:
         sigma_min: (K,) smallest singular value of J.
         manipulability: (K,) w(J).
         ranges: one :class:`JointRange` per joint over the whole component.
-        critical: the critical points of every joint, in arc order.
+        critical: the critical points of every joint, in arc order (none of a
+            ``stationary`` joint).
         singular: points where J loses rank (normally none).
         runs: the arcs inside the joint limits (empty: the component is outside them).
         seeds: how many inverse-kinematics seeds landed on this component.
@@ -224,6 +225,11 @@ class Component:
             :class:`BestLevel`, with its worst-case joints), filled by the engine.
         best_levels_within: the same among the stations inside the joint limits (where a
             user can work), per f; () where no station is inside them.
+        stationary: the joints that do not move along the component (the tangent's
+            component below :data:`~fault_tolerance.manifolds.component.STATIONARY_TOL` at
+            every station: rho_i = 0 all along, the joint critical everywhere; e.g. the
+            elbow of an arm whose self-motion turns the elbow about the shoulder-wrist
+            line). Their range is a single value; no critical points are listed for them.
     """
 
     points: np.ndarray
@@ -242,6 +248,7 @@ class Component:
     residual: float
     best_levels: tuple[BestLevel, ...] = ()
     best_levels_within: tuple[BestLevel, ...] = ()
+    stationary: tuple[int, ...] = ()
 
     @property
     def sampled(self) -> bool:
@@ -274,6 +281,7 @@ class Component:
             "residual": self.residual,
             "ranges": [r.to_dict(names) for r in self.ranges],
             "critical": [c.to_dict(names) for c in self.critical],
+            "stationary": [names[j] for j in self.stationary],
             "singular": [s.to_dict() for s in self.singular],
             "runs": [run.to_dict(names) for run in self.runs],
             "failures": [lv.to_dict() for lv in self.best_levels],

@@ -85,6 +85,7 @@ def traced_frames(comp: Any, index: int, periodic: np.ndarray, speed: float) -> 
         t = int(np.argmin(np.abs(s - c.arc)))
         q[t] += difference(c.q, q[t], periodic)  # the critical configuration itself
         critical[np.abs(s - c.arc) <= window, c.joint] = True
+    critical[:, list(comp.stationary)] = True  # a joint that does not move: critical all along
     return Frames(index, q, (s - s[0]) / speed, critical)
 
 

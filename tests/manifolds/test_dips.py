@@ -67,3 +67,35 @@ def test_the_hermite_dip_of_a_cubic():
     assert rows.tolist() == [0] and joints.tolist() == [1]
     # the model's slope is a quadratic with its extremum halfway between the two zeros
     assert u[0] * 0.25 == pytest.approx(0.1, abs=0.02)
+
+
+#: An iiwa14 pose (DH table): its self-motion turns the arm about the shoulder-wrist line,
+#: the elbow (joint 4, index 3) fixed at 0.1035 rad all along.
+_IIWA_POSE = [0.5167212718232841, -0.6259611202876048, 0.3729728759601796, 1.2166078171057615,
+              -0.5904252262707628, 2.4469157580782404]
+
+
+@pytest.mark.slow
+def test_a_joint_that_does_not_move_is_stationary_not_critical_at_rounding(run_cli):
+    """The elbow's tangent component is rounding (<= 1e-10) at every station: its sign
+    changes there are not critical points (they were: 32 with the default step, 145 with a
+    step of 0.05, one for each change of the rounding's sign). The component says the
+    joint is stationary (rho = 0 all along), and the other joints' critical points are
+    those of a finer trace."""
+    from tests.helpers import DATA
+
+    iiwa = ft.load(str(DATA / "iiwa14-dh.csv"))
+    coarse = self_motion(iiwa, _IIWA_POSE)
+    fine = self_motion(iiwa, _IIWA_POSE, step=0.05)
+    for sm in (coarse, fine):
+        for comp in sm.components:
+            assert comp.stationary == (3,)
+            assert not [c for c in comp.critical if c.joint == 3]
+            assert comp.ranges[3].width < 1e-9 and comp.rho[:, 3].max() <= 1e-10
+            assert comp.to_dict(iiwa.joint_names)["stationary"] == [iiwa.joint_names[3]]
+    assert sorted(len(c.critical) for c in coarse.components) == \
+        sorted(len(c.critical) for c in fine.components)
+    target = ",".join(repr(v) for v in _IIWA_POSE)
+    code, out, err = run_cli("smm", str(DATA / "iiwa14-dh.csv"), "--target", target)
+    assert code == 0, err
+    assert "constant along the component: critical everywhere" in out
