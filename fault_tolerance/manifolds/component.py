@@ -98,7 +98,7 @@ def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: St
     row = st.offsets[c] + k
     A, B, TA, TB = st.points[row], st.points[row + 1], st.tangents[row], st.tangents[row + 1]
     base = st.arc[row]
-    r2, j2, u2 = dip_candidates(st, periodic)
+    r2, j2, u2 = dip_candidates(st)
     owner = st.owner
     r2, j2, u2 = (x[~still[owner[r2], j2]] for x in (r2, j2, u2))
     if r2.size:

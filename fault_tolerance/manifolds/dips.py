@@ -20,41 +20,52 @@ import numpy as np
 
 from fault_tolerance.manifolds import events
 from fault_tolerance.manifolds.stations import Stations
-from fault_tolerance.manifolds.torus import difference
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets
 
 #: A segment is tested where the Hermite model's t_j dips to this or beyond zero (the model
 #: is a cubic; the tested point's own t_j decides).
 DIP_MARGIN = 1e-3
+#: Segments evaluated at a time (bounded temporaries, in the cache).
+CHUNK = 8192
 
 
-def dip_candidates(st: Stations, periodic: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def dip_candidates(st: Stations) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(station row, joint j, chord position u in (0, 1)) of every segment to test.
 
     A segment (rows r, r + 1 of one curve) where t_j has one sign at both ends and the
     derivative of the Hermite cubic of q_j comes within :data:`DIP_MARGIN` of zero (or
-    crosses it) at its extremum u inside the segment.
+    crosses it) at its extremum u inside the segment. Every segment, :data:`CHUNK` rows at a
+    time (the stations are on each curve's continuous sheet, and the arc increments are the
+    chords' lengths).
     """
-    P, T = st.points, st.tangents
-    if P.shape[0] < 2:
-        return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
-    last = np.zeros(P.shape[0] - 1, dtype=bool)
-    last[st.offsets[1:-1] - 1] = True  # the pair (end of a curve, start of the next)
-    d = difference(P[1:], P[:-1], periodic)
-    h = np.linalg.norm(d, axis=1)[:, None]
+    P, T, S = st.points, st.tangents, st.arc
+    rows, joints, where = [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)], [np.zeros(0)]
+    seam = np.zeros(max(P.shape[0] - 1, 0), dtype=bool)
+    seam[st.offsets[1:-1] - 1] = True  # the pair (end of a curve, start of the next)
+    for lo in range(0, P.shape[0] - 1, CHUNK):
+        hi = min(lo + CHUNK, P.shape[0] - 1)
+        r, j, u = _dips(P[lo:hi + 1], T[lo:hi + 1], S[lo:hi + 1], seam[lo:hi])
+        rows.append(r + lo)
+        joints.append(j)
+        where.append(u)
+    return np.concatenate(rows), np.concatenate(joints), np.concatenate(where)
+
+
+def _dips(P: np.ndarray, T: np.ndarray, S: np.ndarray, seam: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`dip_candidates` of the segments between K stations (P, T (K, n), S (K,))."""
+    h = np.diff(S)[:, None]
     t0, t1 = T[:-1], T[1:]
-    sign = np.sign(t0)
-    m = sign * d / np.where(h > 0, h, 1.0)  # the secant slope, t_j's sign at row r positive
-    a0, a1 = sign * t0, sign * t1
-    A = 6.0 * m - 4.0 * a0 - 2.0 * a1  # the model's slope: a0 + A u + B u^2
-    B = 3.0 * a0 + 3.0 * a1 - 6.0 * m
+    sign = np.where(t0 < 0, -1.0, 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
+        m = sign * (P[1:] - P[:-1]) / h  # the secant slope, t_j's sign at the first positive
+        a0, a1 = sign * t0, sign * t1
+        A = 6.0 * m - 4.0 * a0 - 2.0 * a1  # the model's slope: a0 + A u + B u^2
+        B = 3.0 * a0 + 3.0 * a1 - 6.0 * m
         u = -A / (2.0 * B)
-        low = a0 - A * A / (4.0 * B)
-    same = (np.sign(t0) == np.sign(t1)) & (t0 != 0)
-    test = same & (B > 0) & (u > 0) & (u < 1) & (low <= DIP_MARGIN) & ~last[:, None]
+        test = (t0 * t1 > 0) & (B > 0) & (u > 0) & (u < 1) & \
+            (a0 - A * A / (4.0 * B) <= DIP_MARGIN) & (h > 0) & ~seam[:, None]
     r, j = np.nonzero(test)
     return r, j, u[r, j]
 

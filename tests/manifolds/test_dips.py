@@ -63,7 +63,7 @@ def test_the_hermite_dip_of_a_cubic():
                       station(0.25, False)])
     st = Stations(points=np.array(pts), tangents=np.array(tans),
                   arc=np.array([0.0, 0.25, 0.0, 0.25]), offsets=np.array([0, 2, 4]))
-    rows, joints, u = dips.dip_candidates(st, np.zeros(2, dtype=bool))
+    rows, joints, u = dips.dip_candidates(st)
     assert rows.tolist() == [0] and joints.tolist() == [1]
     # the model's slope is a quadratic with its extremum halfway between the two zeros
     assert u[0] * 0.25 == pytest.approx(0.1, abs=0.02)
