@@ -453,3 +453,24 @@ def test_a_target_with_few_converged_seeds_gets_more(panda, kernel, monkeypatch)
     assert min(near) < 0.1  # a station of the fourth within a step of q
     assert min(np.linalg.norm(difference(c.points, q, periodic), axis=1).min()
                for c in first.components) > 1.0
+
+
+def test_targets_in_passes_give_the_one_pass_results(monkeypatch):
+    """self_motions runs TARGET_CHUNK targets at a time; each target's result is the same
+    as in one pass (bit for bit), the order kept."""
+    from fault_tolerance.manifolds import engine
+
+    arm = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-1.6, 1.6, (20, 2))
+    whole = engine.self_motions(arm, X, unreachable="empty")
+    monkeypatch.setattr(engine, "TARGET_CHUNK", 7)
+    parts = engine.self_motions(arm, X, unreachable="empty")
+    assert len(parts) == len(whole) == 20
+    for a, b in zip(whole, parts):
+        assert np.array_equal(a.target, b.target) and len(a.components) == len(b.components)
+        assert (a.seeds, a.converged) == (b.seeds, b.converged)
+        for ca, cb in zip(a.components, b.components):
+            assert np.array_equal(ca.points, cb.points)
+            assert [(c.joint, c.arc, c.value, c.kind) for c in ca.critical] == \
+                [(c.joint, c.arc, c.value, c.kind) for c in cb.critical]
