@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.cli.common import (
+    UsageError,
     add_source_arguments,
     add_vector_option,
     check_output_args,
@@ -22,6 +23,7 @@ from fault_tolerance.cli.common import (
 EPILOG = """examples:
   fault-tolerance smm panda --target 0.4,0.1,0.5,3.1416,0,0
   fault-tolerance smm panda --target 0.4,0.1,0.5,180,0,0 --degrees --failures 2
+  fault-tolerance smm panda --target 0.4,0.1,0.5,3.1416,0,0 --refine
   fault-tolerance smm panda --target 0.4,0.1,0.5,1,0,0,0 --json
   fault-tolerance smm panda --target 1,0,0,0.4,0,-1,0,0.1,0,0,-1,0.5,0,0,0,1
   fault-tolerance smm panda --task position --target 0.4,0.1,0.5 --limits none
@@ -83,6 +85,10 @@ def register(sub: Any) -> None:
                    help="seed of the inverse-kinematics seeds (default 0)")
     p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="the worst-case rho along the manifold for f = 1..K (default 1)")
+    p.add_argument("--refine", action="store_true",
+                   help="also the most fault-tolerant configuration within the limits, "
+                   "refined along the components (golden section between the stations; the "
+                   "optimum search --pose finds; r = 1)")
     p.add_argument("--degrees", action="store_true",
                    help="angles in degrees: the target's roll, pitch, yaw (theta), a limits "
                    "file, and the printed joint values")
@@ -161,8 +167,19 @@ def run(args: argparse.Namespace) -> int:
     check_output_args(args)
     mech = load_from_args(args, geometry=args.html is not None)
     values = targets_from_args(mech, args)
+    if args.refine and mech.r != 1:
+        raise UsageError(f"--refine refines along traced components (r = 1); the "
+                         f"{mech.task} task of {mech.name} has r = {mech.r}")
     motions = trace_targets(mech, values, limits_from_args(mech, args), args)
     doc = motions_document(motions, mech)
+    refined = refine_targets(mech, motions, args.max_failures) if args.refine else None
+    if refined is not None:
+        for b, levels in enumerate(refined):
+            doc["targets"][b]["refined_within_limits"] = [
+                {"f": f, "worst": best.value, "q": best.q.tolist(), "component": i,
+                 "manipulability": best.manipulability}
+                for f, found in enumerate(levels, start=1) if found is not None
+                for i, best in [found]]
     if args.out:
         write_table(args.out, station_columns(motions),
                     {"schema": doc["schema"], "robot": str(mech.name), "task": mech.task,
@@ -178,5 +195,13 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_document(doc)
     else:
-        print_summary(mech, motions, degrees=args.degrees)
+        print_summary(mech, motions, degrees=args.degrees, refined=refined)
     return 0
+
+
+def refine_targets(mech: Any, motions: tuple[Any, ...], max_failures: int) -> list[list[Any]]:
+    """Per target and f = 1..K: (component, refined :class:`~.best.Best`) or None."""
+    from fault_tolerance.manifolds.best import refined_bests
+
+    per_f = [refined_bests(mech, motions, f) for f in range(1, max_failures + 1)]
+    return [[per_f[f][b] for f in range(max_failures)] for b in range(len(motions))]

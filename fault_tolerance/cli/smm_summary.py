@@ -170,8 +170,26 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
             out.print(line)
 
 
-def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units) -> None:
-    """One target: its line, the best levels over the manifold, every component."""
+def _refined_lines(mech: Any, levels: Sequence[Any], u: Units) -> list[str]:
+    """The refined best configuration within the limits per f (``smm --refine``)."""
+    out = []
+    for f, found in enumerate(levels, start=1):
+        if found is None:
+            out.append(f"refined within the limits, f = {f}: no station inside the limits")
+            continue
+        i, best = found
+        q = ", ".join(u.value(j, float(v)) for j, v in enumerate(best.q))
+        out.append(f"refined within the limits, f = {f}: worst-case ρ {best.value:.6f} on "
+                   f"component {i + 1}, w(J) {best.manipulability:.4g}, at q = ({q})")
+    return out
+
+
+def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units,
+                 refined: Sequence[Any] | None = None) -> None:
+    """One target: its line, the best levels over the manifold, every component.
+
+    ``refined``: per f the refined best within the limits (``--refine``), or None.
+    """
     from fault_tolerance.robot.task import TARGET_FORMS
 
     form = TARGET_FORMS.get(sm.task, {}).get(sm.target.size, "")
@@ -194,6 +212,8 @@ def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units) -> 
             out.print(line)
         if not within:
             out.print(f"within the limits ({sm.limits}): no station of any component")
+    for line in _refined_lines(mech, refined or (), u):
+        out.print(line)
     for i, comp in enumerate(sm.components):
         print_component(out, mech, sm, i, comp, u)
 
@@ -218,8 +238,9 @@ def _overview(out: Any, motions: Sequence[Any], u: Units) -> None:
     out.print(table)
 
 
-def print_summary(mech: Any, motions: Sequence[Any], degrees: bool = False) -> None:
-    """The summary of every target's self-motion.
+def print_summary(mech: Any, motions: Sequence[Any], degrees: bool = False,
+                  refined: Sequence[Any] | None = None) -> None:
+    """The summary of every target's self-motion (``refined``: per target, ``--refine``'s).
 
     With more than one target an overview table first; the first :data:`DETAILED_TARGETS`
     targets in detail.
@@ -233,7 +254,8 @@ def print_summary(mech: Any, motions: Sequence[Any], degrees: bool = False) -> N
     if len(motions) > 1:
         _overview(out, motions, u)
     for b, sm in enumerate(motions[:DETAILED_TARGETS]):
-        print_target(out, mech, sm, b, len(motions), u)
+        print_target(out, mech, sm, b, len(motions), u,
+                     None if refined is None else refined[b])
     if len(motions) > DETAILED_TARGETS:
         out.print(f"(targets {DETAILED_TARGETS + 1} to {len(motions)}: in the overview "
                   "above; every detail with --json, every station with --out)")

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from fault_tolerance.manifolds.continuation import correct
-from fault_tolerance.manifolds.result import Component
+from fault_tolerance.manifolds.result import Component, SelfMotion
 from fault_tolerance.manifolds.torus import inside_limits
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets
+from fault_tolerance.robot.task import TaskTargets, task_targets
 from fault_tolerance.robot.worst_case import engine_worst_case
 from fault_tolerance.sampling.box import angle_difference
 
@@ -121,6 +121,32 @@ def best_along_many(
 
     best_v, best_q = _golden(value_rows, length)
     return _choose(mech, comps, which_a, picks, best_v, best_q, f, out)
+
+
+def refined_bests(mech: Mechanism, motions: Sequence[SelfMotion], f: int = 1,
+                  within_limits: bool = True) -> list[tuple[int, Best] | None]:
+    """Per target, the refined most fault-tolerant configuration of its self-motion (r = 1).
+
+    The component whose refined maximum of the worst-case rho_f (:func:`best_along`; inside
+    the joint limits of the self-motion's runs with ``within_limits``) is the largest, as
+    (component index, :class:`Best`); None for a target without an admissible station.
+    Every component of every target in one golden-section search.
+    """
+    comps = [c for sm in motions for c in sm.components]
+    owner = np.array([b for b, sm in enumerate(motions) for _ in sm.components], dtype=int)
+    out: list[tuple[int, Best] | None] = [None] * len(motions)
+    if not comps:
+        return out
+    first = motions[0]
+    lim = (first.lower, first.upper) if within_limits else (None, None)
+    bests = best_along_many(mech, task_targets(mech, np.array([sm.target for sm in motions])),
+                            comps, owner, f, lim[0], lim[1], first.periodic)
+    index = [i for sm in motions for i in range(len(sm.components))]
+    for c, b in enumerate(owner.tolist()):
+        best = bests[c]
+        if best is not None and (out[b] is None or best.value > out[b][1].value):
+            out[b] = (index[c], best)
+    return out
 
 
 def _chords(comps: Sequence[Component], which: np.ndarray, picks: np.ndarray,

@@ -458,3 +458,34 @@ def test_summary_names_the_best_within_the_limits(run_cli):
     assert "outside the limits" in lines[head]
     assert lines[head + 1].startswith("within the limits, best worst-case ρ for f = 1: ")
     assert "inside the limits" in lines[head + 1]
+
+
+@pytest.mark.slow
+def test_refine_finds_the_optimum_search_pose_finds(run_cli):
+    """``--refine``: the most fault-tolerant configuration within the limits, refined along
+    the components, is the optimum of ``search --pose`` at the same target (to 1e-9; here
+    they agree to about 1e-14), inside the limits, on the target, and not below the best
+    station within the limits."""
+    from fault_tolerance.manifolds.torus import inside_limits
+
+    x = [0.4, 0.1, 0.5, 3.1416, 0.0, 0.0]
+    d = _json(run_cli, "panda", "--target", ",".join(map(str, x)), "--refine")
+    (ref,) = d["targets"][0]["refined_within_limits"]
+    station = d["targets"][0]["failures_within_limits"][0]["worst"]
+    panda = ft.load("panda")
+    q = np.array(ref["q"])
+    assert ref["f"] == 1 and ref["worst"] >= station
+    assert inside_limits(q, panda.lower, panda.upper, np.ones(7, dtype=bool)).all()
+    e, _ = task_residuals(panda, q[None], task_targets(panda, x))
+    assert np.linalg.norm(e) < 1e-10
+    assert ft.worst_case(panda, q[None]).worst[0, 0] == pytest.approx(ref["worst"], abs=1e-12)
+    found = ft.search(panda, pose=x, max_failures=1, starts=40, min_manipulability=0)
+    assert ref["worst"] == pytest.approx(found.level(1).worst, abs=1e-9)
+    code, out, err = run_cli("smm", "panda", "--target", ",".join(map(str, x)), "--refine")
+    assert code == 0, err
+    assert f"refined within the limits, f = 1: worst-case ρ {ref['worst']:.6f}" in out
+
+
+def test_refine_needs_traced_components(run_cli):
+    expect_error(run_cli, "smm", "panda", "--task", "position", "--target", "0.4,0.1,0.5",
+                 "--refine", match="--refine refines along traced components (r = 1)")

@@ -474,3 +474,22 @@ def test_targets_in_passes_give_the_one_pass_results(monkeypatch):
             assert np.array_equal(ca.points, cb.points)
             assert [(c.joint, c.arc, c.value, c.kind) for c in ca.critical] == \
                 [(c.joint, c.arc, c.value, c.kind) for c in cb.critical]
+
+
+def test_refined_bests_are_the_best_of_each_targets_components():
+    """refined_bests (all targets in one search) is, per target, the best of best_along
+    over its components one at a time, on the component it names."""
+    from fault_tolerance.manifolds.best import best_along, refined_bests
+    from fault_tolerance.manifolds.engine import self_motions
+
+    arm = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
+    X = np.array([[0.0, 1.0], [1.8, 0.0], [0.15, 0.1]])  # 2, 1 and 2 components
+    motions = self_motions(arm, X, limits="none")
+    assert [len(sm.components) for sm in motions] == [2, 1, 2]
+    got = refined_bests(arm, motions)
+    for sm, x, (i, best) in zip(motions, X, got):
+        one = [best_along(arm, task_targets(arm, x), c, 1, sm.lower, sm.upper, sm.periodic)
+               for c in sm.components]
+        k = int(np.argmax([b.value for b in one]))
+        assert i == k and best.value == pytest.approx(one[k].value, abs=1e-12)
+        assert best.value >= sm.components[i].best_levels[0].worst
