@@ -35,39 +35,12 @@ def _span(joint: int, lo: float, hi: float, periodic: bool, winds: bool) -> Join
 
 
 def joint_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.ndarray,
-                 within: tuple[float, float] | None = None,
                  extra: np.ndarray | None = None) -> tuple[JointRange, ...]:
-    """The range of each joint over the curve, or over the arc interval ``within``.
+    """The range of each joint over the whole curve, the extremes of every joint at once.
 
-    The station values are completed by the critical values in the interval (the true
-    extremes) and by ``extra`` (B, n) points (a run's end points).
+    The station values are completed by the critical values (the true extremes) and by
+    ``extra`` (B, n) points.
     """
-    P, arc = curve.points, curve.arc
-    if within is None:
-        return _whole_ranges(curve, critical, periodic, extra)
-    mask = (arc >= within[0]) & (arc <= within[1])
-    out = []
-    for j in range(P.shape[1]):
-        vals = [P[mask, j]]
-        crit = [c.value for c in critical if c.joint == j and
-                (within is None or within[0] <= c.arc <= within[1])]
-        if crit:
-            vals.append(np.array(crit))
-        if extra is not None:
-            vals.append(extra[:, j])
-        v = np.concatenate(vals)
-        if periodic[j] and within is not None:
-            # values on one sheet: continuous along the run, by unwrapping around its median
-            ref = float(np.median(P[mask, j])) if mask.any() else float(v[0])
-            v = ref + ((v - ref + np.pi) % TWO_PI - np.pi)
-        winds = curve.closed and within is None and abs(P[-1, j] - P[0, j]) > np.pi
-        out.append(_range(j, v, bool(periodic[j]), winds))
-    return tuple(out)
-
-
-def _whole_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.ndarray,
-                  extra: np.ndarray | None) -> tuple[JointRange, ...]:
-    """:func:`joint_ranges` over the whole curve: the extremes of every joint at once."""
     P = curve.points
     V = P if extra is None else np.concatenate([P, extra])
     lo, hi = V.min(axis=0).tolist(), V.max(axis=0).tolist()
