@@ -54,18 +54,23 @@ def _events(curves: list[Curve], changes) -> tuple[np.ndarray, np.ndarray, np.nd
         np.concatenate(js).astype(int)
 
 
-def _locate_all(mech: Mechanism, targets: TaskTargets, st: Stations, c: np.ndarray,
-                k: np.ndarray, g: events.Scalar
-                ) -> tuple[events.Located, np.ndarray, np.ndarray]:
-    """Locate the zero of g on segment k of curve c for every event at once.
-
-    Returns (the located points, their arc, the tangents (E, n) at each segment's first
-    station).
-    """
-    P, T = st.points, st.tangents
+def _segments(st: Stations, c: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(a, b, ta, tb, arc at a) of segment k of curve c (stations k and k + 1), per event."""
     row = st.offsets[c] + k
-    loc = events.locate(mech, targets.take(c), P[row], P[row + 1], T[row], T[row + 1], g)
-    return loc, st.arc[row] + np.linalg.norm(loc.q - P[row], axis=1), T[row]
+    P, T = st.points, st.tangents
+    return P[row], P[row + 1], T[row], T[row + 1], st.arc[row]
+
+
+def _locate(mech: Mechanism, targets: TaskTargets, c: np.ndarray,
+            ends: tuple[np.ndarray, ...], g: events.Scalar
+            ) -> tuple[events.Located, np.ndarray]:
+    """Locate the zero of g on each piece ``ends`` (a, b, ta, tb, arc at a) of curve c.
+
+    Every event at once; returns (the located points, their arc).
+    """
+    a, b, ta, tb, base = ends
+    loc = events.locate(mech, targets.take(c), a, b, ta, tb, g)
+    return loc, base + np.linalg.norm(loc.q - a, axis=1)
 
 
 def critical_points(
@@ -75,18 +80,21 @@ def critical_points(
 
     ``targets`` has one row per curve.
     """
-    return _critical(mech, targets, curves, Stations.of(curves), periodic)[0] if curves else []
+    if not curves:
+        return []
+    still = np.array([stationary_joints(cv) for cv in curves])
+    return _critical(mech, targets, curves, Stations.of(curves), still, periodic)[0]
 
 
 def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: Stations,
-              periodic: np.ndarray) -> tuple[list[tuple[CriticalPoint, ...]], Turns]:
+              still: np.ndarray, periodic: np.ndarray
+              ) -> tuple[list[tuple[CriticalPoint, ...]], Turns]:
     """:func:`critical_points` (``st``: the curves' stations), and the same as :data:`Turns`.
 
     One critical point between two stations where t_j changes sign; two where it keeps its
-    sign but dips through zero in between (:mod:`.dips`: the segment split there).
+    sign but dips through zero in between (:mod:`.dips`: the segment split there). None of
+    a joint that does not move (``still`` (C, n): :func:`stationary_joints` per curve).
     """
-    still = np.array([stationary_joints(cv) for cv in curves])  # (C, n)
-
     def moving(i: int, cv: Curve) -> tuple[np.ndarray, np.ndarray]:
         kk, jj = _sign_changes(cv.tangents)
         keep = ~still[i][jj]
@@ -94,10 +102,8 @@ def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: St
 
     c, k, j = _events(curves, moving)
     out: list[list[CriticalPoint]] = [[] for _ in curves]
-    n = curves[0].points.shape[1] if curves else 0
-    row = st.offsets[c] + k
-    A, B, TA, TB = st.points[row], st.points[row + 1], st.tangents[row], st.tangents[row + 1]
-    base = st.arc[row]
+    n = st.points.shape[1]
+    A, B, TA, TB, base = _segments(st, c, k)
     r2, j2, u2 = dip_candidates(st)
     owner = st.owner
     r2, j2, u2 = (x[~still[owner[r2], j2]] for x in (r2, j2, u2))
@@ -113,9 +119,8 @@ def _critical(mech: Mechanism, targets: TaskTargets, curves: list[Curve], st: St
     if not c.size:
         return [tuple(x) for x in out], (c, k, j, np.zeros(0), np.zeros((0, n)),
                                          np.zeros((0, n)))
-    loc = events.locate(mech, targets.take(c), A, B, TA, TB, events.tangent_component(j))
-    arc, ta = base + np.linalg.norm(loc.q - A, axis=1), TA
-    up = ta[np.arange(c.size), j] > 0
+    loc, arc = _locate(mech, targets, c, (A, B, TA, TB, base), events.tangent_component(j))
+    up = TA[np.arange(c.size), j] > 0
     qw = wrap(loc.q, periodic)
     rho = np.abs(loc.tangent[np.arange(c.size), j]).tolist()
     value = loc.q[np.arange(c.size), j].tolist()
@@ -142,7 +147,8 @@ def singular_points(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     out: list[list[SingularPoint]] = [[] for _ in curves]
     if c.size:
         st = Stations.of(curves) if stations is None else stations
-        loc, arc, _ = _locate_all(mech, targets, st, c, k, events.augmented_determinant())
+        loc, arc = _locate(mech, targets, c, _segments(st, c, k),
+                           events.augmented_determinant())
         _, J = task_residuals(mech, loc.q, targets.take(c))
         smin = np.linalg.svd(J, compute_uv=False)[:, -1]
         for e in range(c.size):
@@ -178,7 +184,8 @@ def build_components(
     if not curves:
         return []
     st = Stations.of(curves)
-    critical, turns = _critical(mech, targets, curves, st, periodic)
+    still = np.array([stationary_joints(cv) for cv in curves])  # (C, n)
+    critical, turns = _critical(mech, targets, curves, st, still, periodic)
     singular = singular_points(mech, targets, curves, periodic, st)
     ranges = [joint_ranges(cv, critical[i], periodic) for i, cv in enumerate(curves)]
     every = inside_limits(st.points, lower, upper, periodic)
@@ -200,7 +207,7 @@ def build_components(
             worst=worst, sigma_min=wc.sigma_min[sl], manipulability=wc.manipulability[sl],
             ranges=ranges[i], critical=critical[i],
             singular=singular[i], runs=runs[i], seeds=seeds[i],
-            stationary=tuple(np.flatnonzero(stationary_joints(cv)).tolist()),
+            stationary=tuple(np.flatnonzero(still[i]).tolist()),
             residual=float(res[sl].max()),
             best_levels=best, best_levels_within=within))
     return out
