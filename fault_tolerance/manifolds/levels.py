@@ -2,13 +2,12 @@
 
 The components carry the worst-case rho of every station for f = 1..F (the batch kernel,
 run once over all stations), and for a traced curve (r = 1) which subset is the worst at
-each: :func:`best_level` (:func:`curve_levels` for a traced curve) is the
-:class:`~fault_tolerance.manifolds.result.BestLevel` at the station with the largest
-worst-case rho for f failures, the same quantity ``search --pose`` maximizes at one
-target. :func:`with_best_levels` (the sampled components, r >= 2) picks
-those stations and runs the kernel once more, on the F stations of every component
-together, for the worst-case subset there. The level's ``worst`` is the component's
-stored value.
+each. :func:`best_level` is the :class:`~fault_tolerance.manifolds.result.BestLevel` at
+the station with the largest worst-case rho for f failures, the same quantity ``search
+--pose`` maximizes at one target; :func:`curve_levels` gives a component's levels per f.
+:func:`with_best_levels` (the sampled components, r >= 2, whose worst subsets the kernel
+did not keep) runs the kernel once more, on the chosen stations of every component
+together. The level's ``worst`` is the component's stored value.
 
 Each component also has the same levels among its stations inside the joint limits
 (``best_levels_within``): where a user can work. Where the best station is inside, the two
@@ -48,12 +47,12 @@ def best_level(mech: Mechanism, f: int, worst: np.ndarray, points: np.ndarray,
 def curve_levels(mech: Mechanism, max_failures: int, worst: np.ndarray, points: np.ndarray,
                  arc: np.ndarray, subset: np.ndarray, inside: np.ndarray
                  ) -> tuple[tuple[BestLevel, ...], tuple[BestLevel, ...]]:
-    """(best levels, best levels within the limits) for f = 1..F of one traced curve.
+    """(best levels, best levels within the limits) for f = 1..F of one component.
 
     ``worst`` (K, F) and ``subset`` (K, F) its stations' worst-case rho and the index of
-    their worst f-subset (the kernel's ``worst_subset``), ``points`` (K, n), ``arc`` (K,),
-    ``inside`` (K,) the stations inside the joint limits. Within the limits: () where no
-    station is inside them.
+    their worst f-subset (the kernel's ``worst_subset``; read at the chosen stations only),
+    ``points`` (K, n), ``arc`` (K,), ``inside`` (K,) the stations inside the joint limits.
+    Within the limits: () where no station is inside them.
     """
     def level(f: int, k: int) -> BestLevel:
         return best_level(mech, f, worst, points, arc, k, int(subset[k, f - 1]),
@@ -70,41 +69,33 @@ def with_best_levels(mech: Mechanism, motions: Sequence[SelfMotion], max_failure
                      ) -> tuple[SelfMotion, ...]:
     """``motions`` with each component's best levels for f = 1..F, overall and within limits.
 
-    :attr:`~.Component.best_levels` and :attr:`~.Component.best_levels_within`; the kernel
-    runs once, on the chosen stations of every component together.
+    :attr:`~.Component.best_levels` and :attr:`~.Component.best_levels_within` by
+    :func:`curve_levels`, whose stations (the best overall and the best inside the limits,
+    per f) are the only ones that need their worst subset: the kernel runs once, on those
+    stations of every component together.
     """
     comps = [c for sm in motions for c in sm.components]
     owner = [sm for sm in motions for _ in sm.components]
     F = int(max_failures)
     inside = [np.asarray(inside_limits(c.points, sm.lower, sm.upper, sm.periodic).all(axis=1))
               for c, sm in zip(comps, owner)]
-    rows: list[tuple[int, int, int, bool]] = []  # (component, f, station, within only)
-    for ci, c in enumerate(comps):
-        for f in range(1, F + 1):
-            k = c.best_station(f)
-            rows.append((ci, f, k, False))
-            if not inside[ci][k] and inside[ci].any():
-                rows.append((ci, f, best_station(c.worst, f, inside[ci]), True))
+    rows = sorted({(ci, k) for ci, c in enumerate(comps) for f in range(1, F + 1)
+                   for k in (best_station(c.worst, f), best_station(c.worst, f, inside[ci]))
+                   if k >= 0})
     if not rows:
         return tuple(motions)
-    wc = engine_worst_case(mech, np.array([comps[ci].points[k] for ci, _, k, _ in rows]),
+    wc = engine_worst_case(mech, np.array([comps[ci].points[k] for ci, k in rows]),
                            max_failures=F)
-    levels: list[list[BestLevel]] = [[] for _ in comps]
-    within: list[list[BestLevel]] = [[] for _ in comps]
-    for row, (ci, f, k, only) in enumerate(rows):
-        c = comps[ci]
-        lv = best_level(mech, f, c.worst, c.points, c.arc, k,
-                        int(wc.worst_subset[row, f - 1]), bool(inside[ci][k]))
-        if not only:
-            levels[ci].append(lv)
-        if lv.inside_limits:
-            within[ci].append(lv)
+    subset = [np.full(c.worst.shape, -1, dtype=np.int64) for c in comps]
+    for row, (ci, k) in enumerate(rows):
+        subset[ci][k] = wc.worst_subset[row]
     out, ci = [], 0
     for sm in motions:
         new = []
         for c in sm.components:
-            new.append(dataclasses.replace(c, best_levels=tuple(levels[ci]),
-                                           best_levels_within=tuple(within[ci])))
+            best, within = curve_levels(mech, F, c.worst, c.points, c.arc, subset[ci],
+                                        inside[ci])
+            new.append(dataclasses.replace(c, best_levels=best, best_levels_within=within))
             ci += 1
         out.append(dataclasses.replace(sm, components=tuple(new)))
     return tuple(out)
