@@ -149,10 +149,8 @@ def _turning(turns: Turns, every: np.ndarray, cut: np.ndarray,
     keep = (inside != every[row, j]) | (inside != every[row + 1, j])
     if stations is not None:
         x = q[np.arange(c.size), j]
-        for at in (row, row + 1):
-            d = np.abs(x - stations[at, j])
-            d = np.where(periodic[j], np.minimum(d % TWO_PI, TWO_PI - d % TWO_PI), d)
-            keep |= d >= narrow[j]
+        for at in (row, row + 1):  # on the stations' sheet: the joint's travel as it is
+            keep |= np.abs(x - stations[at, j]) >= narrow[j]
     for x in np.flatnonzero(keep).tolist():
         out.setdefault((int(c[x]), int(k[x]), int(j[x])), []).append(
             (q[x], t[x], float(arc[x]), bool(inside[x])))
@@ -179,10 +177,8 @@ def _crossings(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
     for i, cv in enumerate(curves):
         ks, js = np.nonzero(inside_j[i][:-1] != inside_j[i][1:])
         pairs = set(zip(ks.tolist(), js.tolist()))
-        if wide:
-            d = np.abs(cv.points[1:] - cv.points[:-1])
-            d = np.where(periodic, np.minimum(d % TWO_PI, TWO_PI - d % TWO_PI), d)
-            kw, jw = np.nonzero(d >= narrow)
+        if wide:  # the stations are on the curve's continuous sheet
+            kw, jw = np.nonzero(np.abs(cv.points[1:] - cv.points[:-1]) >= narrow)
             pairs |= set(zip(kw.tolist(), jw.tolist()))
         for k, j in sorted(pairs):
             if (i, k, j) not in turning:
