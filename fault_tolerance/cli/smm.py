@@ -176,10 +176,8 @@ def run(args: argparse.Namespace) -> int:
     if refined is not None:
         for b, levels in enumerate(refined):
             doc["targets"][b]["refined_within_limits"] = [
-                {"f": f, "worst": best.value, "q": best.q.tolist(), "component": i,
-                 "manipulability": best.manipulability}
-                for f, found in enumerate(levels, start=1) if found is not None
-                for i, best in [found]]
+                _refined_dict(f, *found) for f, found in enumerate(levels, start=1)
+                if found is not None]
     if args.out:
         write_table(args.out, station_columns(motions),
                     {"schema": doc["schema"], "robot": str(mech.name), "task": mech.task,
@@ -197,6 +195,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         print_summary(mech, motions, degrees=args.degrees, refined=refined)
     return 0
+
+
+def _refined_dict(f: int, component: int, best: Any) -> dict:
+    """One f's ``refined_within_limits`` entry (docs/schema.md)."""
+    return {"f": f, "worst": best.value, "q": best.q.tolist(), "component": component,
+            "manipulability": best.manipulability}
 
 
 def refine_targets(mech: Any, motions: tuple[Any, ...], max_failures: int) -> list[list[Any]]:

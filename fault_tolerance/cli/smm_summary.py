@@ -170,7 +170,7 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
             out.print(line)
 
 
-def _refined_lines(mech: Any, levels: Sequence[Any], u: Units) -> list[str]:
+def _refined_lines(levels: Sequence[Any], u: Units) -> list[str]:
     """The refined best configuration within the limits per f (``smm --refine``)."""
     out = []
     for f, found in enumerate(levels, start=1):
@@ -212,7 +212,7 @@ def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units,
             out.print(line)
         if not within:
             out.print(f"within the limits ({sm.limits}): no station of any component")
-    for line in _refined_lines(mech, refined or (), u):
+    for line in _refined_lines(refined or (), u):
         out.print(line)
     for i, comp in enumerate(sm.components):
         print_component(out, mech, sm, i, comp, u)
