@@ -61,8 +61,7 @@ def _dips(P: np.ndarray, T: np.ndarray, S: np.ndarray, seam: np.ndarray
     with np.errstate(divide="ignore", invalid="ignore"):
         m = sign * (P[1:] - P[:-1]) / h  # the secant slope, t_j's sign at the first positive
         a0, a1 = sign * t0, sign * t1
-        A = 6.0 * m - 4.0 * a0 - 2.0 * a1  # the model's slope: a0 + A u + B u^2
-        B = 3.0 * a0 + 3.0 * a1 - 6.0 * m
+        A, B = events.hermite_slope(m, a0, a1)  # the model's slope: a0 + A u + B u^2
         u = -A / (2.0 * B)
         test = (t0 * t1 > 0) & (B > 0) & (u > 0) & (u < 1) & \
             (a0 - A * A / (4.0 * B) <= DIP_MARGIN) & (h > 0) & ~seam[:, None]

@@ -131,6 +131,16 @@ def locate(
     return Located(q=q, tangent=t, value=np.abs(gv), s=s, converged=ok)
 
 
+def hermite_slope(c: np.ndarray, m0: np.ndarray, m1: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(B, A): the slope of a cubic Hermite interpolant is m0 + B u + A u^2 on u in [0, 1].
+
+    ``c`` the secant slope (the values' difference over the interval), ``m0`` and ``m1``
+    the slopes at its ends, all in the same parameter.
+    """
+    return 6.0 * c - 4.0 * m0 - 2.0 * m1, 3.0 * (m0 + m1) - 6.0 * c
+
+
 def hermite_zero(lo: np.ndarray, hi: np.ndarray, q0: np.ndarray, q1: np.ndarray,
                  m0: np.ndarray, m1: np.ndarray) -> np.ndarray:
     """Where the cubic Hermite interpolant of one joint on [lo, hi] turns back: s (B,).
@@ -141,9 +151,7 @@ def hermite_zero(lo: np.ndarray, hi: np.ndarray, q0: np.ndarray, q1: np.ndarray,
     quadratic formula. NaN where m0 and m1 do not have opposite signs.
     """
     with np.errstate(all="ignore"):
-        c = (q1 - q0) / (hi - lo)
-        A = 3.0 * (m0 + m1) - 6.0 * c
-        Bq = 6.0 * c - 4.0 * m0 - 2.0 * m1
+        Bq, A = hermite_slope((q1 - q0) / (hi - lo), m0, m1)
         r = np.sqrt(np.maximum(Bq * Bq - 4.0 * A * m0, 0.0))
         qq = -0.5 * (Bq + np.copysign(r, Bq))
         u1, u2 = qq / A, m0 / qq
