@@ -10,6 +10,7 @@ inside the joint limits (:mod:`.component`).
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -377,22 +378,44 @@ def _seeds(lower: tuple, upper: tuple, bounded: tuple, periodic: tuple, count: i
     return out
 
 
-#: A target has too few seeds while fewer than this many of its solutions are regular, or
-#: while one of its components holds a single solution (a basin that small suggests others
-#: that no seed found): it gets another round of seeds (:func:`_more_seeds`).
+#: A target has too few seeds while fewer than this many of its solutions are regular (near
+#: the workspace boundary few seeds converge): it gets another round (:func:`_more_seeds`).
 MIN_REGULAR = 16
-#: Each further round has twice the seeds of the last; all rounds together at most this
-#: many times the first (64 seeds: 128, 256 and 512 more, 960 in all).
+#: ... or while one of its components holds fewer than this many of them: a component whose
+#: basin were as small as that one's would have been missed by all of them with probability
+#: about exp(-MIN_PER_COMPONENT) (1e-3; a component that one seed found: 0.37).
+MIN_PER_COMPONENT = 7
+#: ... or while a component whose basin were as large as the average found one, 1/(c + 1) of
+#: the solutions with c components found, would have been missed by all of them with a
+#: probability above this (independent seeds: (c / (c + 1))^N; with 8 components, as most
+#: Panda, xArm7 and iiwa14 pose targets have, N >= 118: :func:`covering`).
+MISS_PROBABILITY = 1e-6
+#: The first further round has as many seeds as the first, each later one twice as many as
+#: the last; all rounds together at most this many times the first (64 seeds: 64, 128,
+#: 256 and 512 more, 1024 in all).
 MAX_SEED_FACTOR = 16
 
 
-def _thin(counts: list[int], regular: int) -> bool:
-    """True for a target whose solutions may have missed a component (:data:`MIN_REGULAR`).
+def covering(components: int) -> int:
+    """Regular solutions that a target with ``components`` found needs (:data:`MISS_PROBABILITY`).
 
-    ``regular``: its regular solutions, ``counts`` of them on each of its curves. Never
-    for a target without a regular solution (unreachable, or singular).
+    The smallest N with (c / (c + 1))^N <= MISS_PROBABILITY, at least :data:`MIN_REGULAR`.
     """
-    return regular > 0 and (regular < MIN_REGULAR or min(counts, default=2) < 2)
+    if components < 1:
+        return MIN_REGULAR
+    need = math.log(MISS_PROBABILITY) / math.log(components / (components + 1))
+    return max(MIN_REGULAR, math.ceil(need - 1e-9))
+
+
+def _thin(counts: list[int], regular: int) -> bool:
+    """True for a target whose solutions may have missed a component.
+
+    ``regular``: its regular solutions, ``counts`` of them on each of its curves: fewer than
+    :func:`covering` of them, or a component holding fewer than :data:`MIN_PER_COMPONENT`.
+    Never for a target without a regular solution (unreachable, or singular).
+    """
+    return regular > 0 and (regular < covering(len(counts))
+                            or min(counts, default=MIN_PER_COMPONENT) < MIN_PER_COMPONENT)
 
 
 def _more_seeds(mech: Mechanism, tg: TaskTargets, box: JointBox, seeds: int, seed: int,
@@ -405,7 +428,7 @@ def _more_seeds(mech: Mechanism, tg: TaskTargets, box: JointBox, seeds: int, see
     others (:func:`_trace_all`). ``tally`` (B, 4): per target the seeds tried, converged,
     singular and regular solutions, updated.
     """
-    extra = seeds
+    extra = seeds // 2
     while True:
         extra *= 2
         todo = np.array([b for b in range(len(tg)) if _thin(counts[b], int(tally[b, 3]))
@@ -546,5 +569,6 @@ def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, ste
     return tuple(out)
 
 
-__all__ = ["DEFAULT_SEEDS", "MAX_SEED_FACTOR", "MIN_REGULAR", "UnreachableTarget", "ik_seeds",
-           "self_motion", "self_motions", "wrap"]
+__all__ = ["DEFAULT_SEEDS", "MAX_SEED_FACTOR", "MIN_PER_COMPONENT", "MIN_REGULAR",
+           "MISS_PROBABILITY", "UnreachableTarget", "covering", "ik_seeds", "self_motion",
+           "self_motions", "wrap"]

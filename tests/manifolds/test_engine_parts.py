@@ -414,11 +414,29 @@ def test_thin_targets_are_those_with_few_solutions_or_a_single_seed_component():
     assert _thin([30, 20, 1], 51)  # a component that one seed found: others may be missed
     assert _thin([4, 3], MIN_REGULAR - 9)  # few regular solutions
     assert not _thin([], 0)  # no regular solution (unreachable, or singular): no more seeds
-    assert not _thin([8, 8], MIN_REGULAR)
+    assert not _thin([20], 20) and _thin([8, 8], 16)  # two components want 35
+    # eight components of 64 solutions: a ninth as large as their average (1/9 of the
+    # seeds) escapes all 64 with probability (8/9)^64 = 5e-4: more seeds
+    assert _thin([8] * 8, 64)
+    # a 7R target whose fourth component holds 4 % of 4096 seeds and none of the first 64:
+    # a component of 3 says that basins that small exist (missed with probability ~e^-3)
+    assert _thin([54, 7, 3], 64)
+    assert not _thin([16] * 8, 128)
+
+
+def test_covering_is_the_smallest_count_that_misses_an_average_basin_rarely():
+    from fault_tolerance.manifolds.engine import MIN_REGULAR, MISS_PROBABILITY, covering
+
+    assert covering(0) == MIN_REGULAR and covering(1) == 20  # (1/2)^20 < 1e-6
+    for c in range(1, 40):
+        n = covering(c)
+        assert (c / (c + 1)) ** n <= MISS_PROBABILITY < (c / (c + 1)) ** (n - 1) or (
+            n == MIN_REGULAR and (c / (c + 1)) ** n <= MISS_PROBABILITY)
+    assert [covering(c) for c in (2, 4, 8)] == [35, 62, 118]
 
 
 #: A Panda configuration near the workspace boundary: of 64 seeds, 5 reach its tip pose, on
-#: 3 of the pose's 4 components (the configuration's own is missed); found with 128 more.
+#: 3 of the pose's 4 components (the configuration's own is missed); found with more rounds.
 _THIN_PANDA = [1.4884731325421199, 1.3425191787377657, -1.6461471163429222,
                -0.5175743989796726, -0.02064912512427286, 2.311879499413974,
                -0.2114062562891812]
@@ -428,8 +446,9 @@ _THIN_PANDA = [1.4884731325421199, 1.3425191787377657, -1.6461471163429222,
 @pytest.mark.parametrize("kernel", ["auto", "numpy"])
 def test_a_target_with_few_converged_seeds_gets_more(panda, kernel, monkeypatch):
     """The first 64 seeds are too few for this target (5 converge; a component holds one
-    of them): a second round of 128 finds the fourth component, the one holding the
-    configuration the target was made from. Without the rounds it is missed."""
+    of them): the further rounds (64, 128, 256 and 512 more; 116 of the 1024 converge, 62
+    regular ones being :func:`covering` of 4 components) find the fourth component, the one
+    holding the configuration the target was made from. Without the rounds it is missed."""
     from fault_tolerance.manifolds import engine
 
     if kernel == "auto" and not compiled.available():
@@ -441,8 +460,8 @@ def test_a_target_with_few_converged_seeds_gets_more(panda, kernel, monkeypatch)
         monkeypatch.setattr(engine, "MAX_SEED_FACTOR", 1)
         first = self_motion(panda, x)
     assert (first.seeds, first.converged, len(first.components)) == (64, 5, 3)
-    assert sm.seeds == 192 and sm.converged > first.converged and len(sm.components) == 4
-    assert sorted(c.seeds for c in sm.components) == [2, 3, 8, 10]
+    assert sm.seeds == 1024 and sm.converged == 116 and len(sm.components) == 4
+    assert sorted(c.seeds for c in sm.components) == [27, 27, 31, 31]
     # the first round's three are among the four (the same curves: ranges to rounding)
     for c in first.components:
         assert any(all(abs(a.lower - b.lower) < 1e-9 and abs(a.upper - b.upper) < 1e-9
@@ -493,3 +512,4 @@ def test_refined_bests_are_the_best_of_each_targets_components():
         k = int(np.argmax([b.value for b in one]))
         assert i == k and best.value == pytest.approx(one[k].value, abs=1e-12)
         assert best.value >= sm.components[i].best_levels[0].worst
+
