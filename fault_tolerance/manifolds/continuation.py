@@ -21,7 +21,8 @@ Many curves are traced at once, vectorized over curves (each with its own step):
   1990, ch. 6);
 - closure: the curve is closed when it crosses the hyperplane through its start normal to
   its start tangent, going the same way, and the corrector on that section lands on the
-  start itself (to :data:`CLOSURE_TOL`), a test on the torus that needs no distance guess.
+  start itself (to :data:`CLOSURE_TOL`, wider at an ill-conditioned start), a test on the
+  torus that needs no distance guess.
 """
 
 from __future__ import annotations
@@ -53,6 +54,11 @@ MIN_STEP = 1e-7
 FLIP_STEP = 1e-4
 #: Distance (joint units) within which a section crossing confirms closure.
 CLOSURE_TOL = 1e-8
+#: ... widened at an ill-conditioned start to this many times the corrector's joint-space
+#: accuracy there, CORRECTOR_TOL / sigma_min(J) (a near-singular iiwa14 pose, sigma_min
+#: ~3e-6: the start and its corrected copy 1e-8 to 1e-7 apart, so its curves went round
+#: 2, 8 or 25 times before closing by chance, or not at all): :func:`closure_tolerances`.
+CLOSURE_MARGIN = 10.0
 #: Arc length (joint units) after which an unclosed curve stops.
 MAX_LENGTH = 200.0
 
@@ -257,6 +263,7 @@ class _Trace:
     starts: np.ndarray
     t0: np.ndarray
     o0: np.ndarray
+    closure: np.ndarray  # closure_tolerances at the starts
     q: np.ndarray
     t: np.ndarray
     o: np.ndarray
@@ -270,14 +277,37 @@ class _Trace:
     buf: _Buffer
 
 
+def closure_tolerances(J: np.ndarray) -> np.ndarray:
+    """(C,) the distance within which closure is confirmed, from J (C, m, n) at the starts.
+
+    :data:`CLOSURE_TOL`, or :data:`CLOSURE_MARGIN` times CORRECTOR_TOL / sigma_min(J) where
+    that is larger (sigma_min(J) below 1e-3; the corrector's square system [J; t^T] has the
+    singular values of J and 1).
+
+    One Cholesky factorization of J J^T - 1e-6 I certifies the common case for all at once;
+    the singular values only where it fails.
+    """
+    C = J.shape[0]
+    floor = CLOSURE_MARGIN * CORRECTOR_TOL / CLOSURE_TOL
+    A = J @ np.swapaxes(J, 1, 2)
+    A[:, np.arange(A.shape[1]), np.arange(A.shape[1])] -= floor**2
+    try:
+        np.linalg.cholesky(A)
+        return np.full(C, CLOSURE_TOL)
+    except np.linalg.LinAlgError:
+        s = np.linalg.svd(J, compute_uv=False)[:, -1]
+    return np.maximum(CLOSURE_TOL, CLOSURE_MARGIN * CORRECTOR_TOL / np.maximum(s, 1e-300))
+
+
 def _begin(mech: Mechanism, targets: TaskTargets, starts: np.ndarray, step: float) -> _Trace:
     """The state at the starts: tangents oriented by det [J; t^T] > 0, a first small step."""
     C = starts.shape[0]
     _, J0 = task_residuals(mech, starts, targets)
     t0 = null_tangents(J0)
     _, o0 = tangents(J0, t0)
-    st = _Trace(starts=starts, t0=t0, o0=o0, q=starts.copy(), t=t0.copy(), o=o0.copy(),
-                h=np.full(C, min(step, 0.05)), s=np.zeros(C), rejected=np.zeros(C, dtype=int),
+    st = _Trace(starts=starts, t0=t0, o0=o0, closure=closure_tolerances(J0), q=starts.copy(),
+                t=t0.copy(), o=o0.copy(), h=np.full(C, min(step, 0.05)), s=np.zeros(C),
+                rejected=np.zeros(C, dtype=int),
                 steps=np.zeros(C, dtype=int), reason=np.array([""] * C, dtype=object),
                 g_prev=np.zeros(C), left=np.zeros(C, dtype=bool), buf=_Buffer())
     st.buf.add(np.arange(C), st.q, st.t, st.s, o0)
@@ -323,7 +353,7 @@ def _accept(mech: Mechanism, targets: TaskTargets, st: _Trace, acc: np.ndarray,
         (np.einsum("bi,bi->b", ta, st.t0[acc]) > 0) & (dist <= 2.0 * step + 4.0 * st.h[acc])
     if crossing.any():
         confirmed = _confirm_closure(mech, targets, acc[crossing], q_prev[crossing],
-                                     st.starts, st.t0, periodic)
+                                     st.starts, st.t0, st.closure, periodic)
         closing = np.zeros(acc.size, dtype=bool)
         closing[np.flatnonzero(crossing)[confirmed]] = True
         cid = acc[closing]
@@ -384,7 +414,8 @@ def trace(
 
 
 #: The constants of the compiled trace, in the order of
-#: :func:`fault_tolerance.batch.numba_curve.trace_curve`.
+#: :func:`fault_tolerance.batch.numba_curve.trace_curve` (the last, CLOSURE_TOL, replaced
+#: per curve by :func:`closure_tolerances`).
 _LIMITS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MAX_TURN, MAX_FIRST_CORRECTION, MIN_STEP,
            FLIP_STEP, CLOSURE_TOL)
 
@@ -399,15 +430,20 @@ def trace_with(task: tuple, targets: TaskTargets, starts: np.ndarray, periodic: 
     """
     from fault_tolerance.batch.numba_trace import REASONS
 
-    curve = compiled.trace_kernels()[1].trace_curve
+    kernels = compiled.trace_kernels()
+    curve = kernels[1].trace_curve
     C, n = starts.shape
     tp, tR, ta = target_rows(targets, C)
     per = compiled._arg(periodic, np.bool_)
+    arr = compiled._arg(starts)
+    J0 = np.empty((C, n - 1, n))
+    kernels[0].residual_batch(task, tp, tR, ta, arr, np.empty((C, n - 1)), J0)
+    closure = closure_tolerances(J0)
     out = []
     for c in range(C):
-        buf, reason, rejected = curve(task, (tp[c], tR[c], float(ta[c])),
-                                      compiled._arg(starts[c]), per, float(step),
-                                      float(max_length), int(max_steps), _LIMITS)
+        buf, reason, rejected = curve(task, (tp[c], tR[c], float(ta[c])), arr[c], per,
+                                      float(step), float(max_length), int(max_steps),
+                                      _LIMITS[:-1] + (float(closure[c]),))
         out.append(Curve(points=buf[:, :n].copy(), tangents=buf[:, n:2 * n].copy(),
                          arc=buf[:, 2 * n].copy(), orientation=buf[:, 2 * n + 1].copy(),
                          closed=reason == 1, reason=REASONS[reason], rejected=int(rejected),
@@ -417,15 +453,16 @@ def trace_with(task: tuple, targets: TaskTargets, starts: np.ndarray, periodic: 
 
 def _confirm_closure(
     mech: Mechanism, targets: TaskTargets, ids: np.ndarray, q_prev: np.ndarray,
-    starts: np.ndarray, t0: np.ndarray, periodic: np.ndarray,
+    starts: np.ndarray, t0: np.ndarray, tolerance: np.ndarray, periodic: np.ndarray,
 ) -> np.ndarray:
     """Indices into ``ids`` of the curves whose last step crossed their start's section.
 
     Only a crossing at the start itself counts: the corrector on the section
     t0^T (q - q0) = 0 from the previous station ``q_prev`` (B, n) must land on q0 (moved
-    onto the sheet of the previous station: the same 2 pi shifts) to :data:`CLOSURE_TOL`.
+    onto the sheet of the previous station: the same 2 pi shifts) to the curve's
+    ``tolerance`` (:func:`closure_tolerances`).
     """
     q0 = q_prev - difference(q_prev, starts[ids], periodic)
     qc, _, ok, _, _ = correct(mech, targets.take(ids), q_prev, t0[ids], anchor=q0)
-    near = np.linalg.norm(qc - q0, axis=1) <= CLOSURE_TOL
+    near = np.linalg.norm(qc - q0, axis=1) <= tolerance[ids]
     return np.flatnonzero(ok & near)

@@ -513,3 +513,54 @@ def test_refined_bests_are_the_best_of_each_targets_components():
         assert i == k and best.value == pytest.approx(one[k].value, abs=1e-12)
         assert best.value >= sm.components[i].best_levels[0].worst
 
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-9.0, 0.0))
+def test_closure_tolerance_is_the_margin_over_the_corrector_accuracy(seed, log_sigma):
+    """CLOSURE_TOL where sigma_min(J) >= 1e-3; CLOSURE_MARGIN * CORRECTOR_TOL / sigma_min
+    below (J with the singular values 1, ..., 10^log_sigma), the batch's members apart."""
+    from fault_tolerance.manifolds.continuation import (
+        CLOSURE_MARGIN,
+        CLOSURE_TOL,
+        CORRECTOR_TOL,
+        closure_tolerances,
+    )
+
+    rng = np.random.default_rng(seed)
+    sig = np.array([1.0, 0.7, 0.5, 0.3, 0.2, 10.0**log_sigma])
+    U = np.linalg.qr(rng.normal(size=(6, 6)))[0]
+    V = np.linalg.qr(rng.normal(size=(7, 7)))[0]
+    J = np.stack([U @ np.diag(sig) @ V[:6], U @ np.diag(sig[:5].tolist() + [0.1]) @ V[:6]])
+    got = closure_tolerances(J)
+    want = max(CLOSURE_TOL, CLOSURE_MARGIN * CORRECTOR_TOL / sig[-1])
+    assert got[0] == pytest.approx(want, rel=1e-6)
+    assert got[1] == CLOSURE_TOL  # a well-conditioned start beside it keeps the default
+
+
+#: An iiwa14 configuration with the elbow nearly straight (4.1e-5 rad): sigma_min(J) ~3e-6
+#: on every component of its pose. Its 8 components each turn joints 3 and 5 once round
+#: (length 2 pi sqrt 2); with the fixed closure tolerance of 1e-8 (below the corrector's
+#: joint-space accuracy there) two never closed and two went round 2 and 8 times.
+_STRAIGHT_IIWA = [-2.78304185856004, -1.0723955552804378, 2.359684511865325,
+                  4.141609272378943e-05, 1.6774751504928016, -0.10176507000541846,
+                  1.6323256466413332]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_near_singular_target_closes_its_components_once_round(kernel):
+    if kernel == "auto" and not compiled.available():
+        pytest.skip("numba is not installed")
+    iiwa = ft.load(str(DATA / "iiwa14-dh.csv"))
+    q = np.array(_STRAIGHT_IIWA)
+    with compiled.use_kernel(kernel):
+        sm = self_motion(iiwa, task_coordinates(iiwa, q[None])[0])
+    assert len(sm.components) == 8
+    for c in sm.components:
+        assert c.closed and c.arc[-1] == pytest.approx(2 * np.pi * np.sqrt(2), rel=1e-4)
+        assert len(c.critical) == 8
+    # the elbow's two signs (+-4.1e-5) are different components, found 4 and 4
+    assert sorted(np.sign(c.points[0, 3]) for c in sm.components) == [-1] * 4 + [1] * 4
+    periodic = np.ones(iiwa.n, dtype=bool)
+    assert min(np.linalg.norm(difference(c.points, q, periodic), axis=1).min()
+               for c in sm.components) < 0.25
