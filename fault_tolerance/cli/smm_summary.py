@@ -129,6 +129,20 @@ def _runs_lines(mech: Any, sm: Any, comp: Any, u: Units) -> list[str]:
     return out
 
 
+def _coverage_lines(sm: Any) -> list[str]:
+    """How likely a component escaped the seeds (:attr:`SelfMotion.miss_probabilities`)."""
+    if not sm.components:
+        return []
+    average, smallest = sm.miss_probabilities
+    total = sum(c.seeds for c in sm.components)
+    fewest = min(c.seeds for c in sm.components)
+    line = (f"  a component as large as the average found one would have escaped all {total} "
+            f"solutions with probability {average:.1g}")
+    if len(sm.components) > 1:
+        line += f", one as small as the smallest ({fewest}) with {smallest:.1g}"
+    return [line + " (independent seeds; --seeds for more)"]
+
+
 def _best_lines(levels: Sequence[Any], r: int, u: Units,
                 where: Sequence[int] | None = None, label: str = "best") -> list[str]:
     out = []
@@ -202,6 +216,8 @@ def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units,
     if sm.singular_seeds:
         out.print(f"  {sm.singular_seeds} of them landed where the Jacobian loses rank "
                   "(a singular set of configurations, not traced)")
+    for line in _coverage_lines(sm):
+        out.print(line)
     best = sm.best_levels()
     for line in _best_lines([lv for _, lv in best], sm.r, u, [i for i, _ in best]):
         out.print(line)

@@ -10,7 +10,6 @@ inside the joint limits (:mod:`.component`).
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -28,6 +27,7 @@ from fault_tolerance.manifolds.continuation import (
     trace,
     trace_with,
 )
+from fault_tolerance.manifolds.coverage import thin
 from fault_tolerance.manifolds.ik import solve_ik
 from fault_tolerance.manifolds.levels import with_best_levels
 from fault_tolerance.manifolds.reach import (
@@ -378,60 +378,26 @@ def _seeds(lower: tuple, upper: tuple, bounded: tuple, periodic: tuple, count: i
     return out
 
 
-#: A target has too few seeds while fewer than this many of its solutions are regular (near
-#: the workspace boundary few seeds converge): it gets another round (:func:`_more_seeds`).
-MIN_REGULAR = 16
-#: ... or while one of its components holds fewer than this many of them: a component whose
-#: basin were as small as that one's would have been missed by all of them with probability
-#: about exp(-MIN_PER_COMPONENT) (1e-3; a component that one seed found: 0.37).
-MIN_PER_COMPONENT = 7
-#: ... or while a component whose basin were as large as the average found one, 1/(c + 1) of
-#: the solutions with c components found, would have been missed by all of them with a
-#: probability above this (independent seeds: (c / (c + 1))^N; with 8 components, as most
-#: Panda, xArm7 and iiwa14 pose targets have, N >= 118: :func:`covering`).
-MISS_PROBABILITY = 1e-6
 #: The first further round has as many seeds as the first, each later one twice as many as
 #: the last; all rounds together at most this many times the first (64 seeds: 64, 128,
 #: 256 and 512 more, 1024 in all).
 MAX_SEED_FACTOR = 16
 
 
-def covering(components: int) -> int:
-    """Regular solutions that a target with ``components`` found needs (:data:`MISS_PROBABILITY`).
-
-    The smallest N with (c / (c + 1))^N <= MISS_PROBABILITY, at least :data:`MIN_REGULAR`.
-    """
-    if components < 1:
-        return MIN_REGULAR
-    need = math.log(MISS_PROBABILITY) / math.log(components / (components + 1))
-    return max(MIN_REGULAR, math.ceil(need - 1e-9))
-
-
-def _thin(counts: list[int], regular: int) -> bool:
-    """True for a target whose solutions may have missed a component.
-
-    ``regular``: its regular solutions, ``counts`` of them on each of its curves: fewer than
-    :func:`covering` of them, or a component holding fewer than :data:`MIN_PER_COMPONENT`.
-    Never for a target without a regular solution (unreachable, or singular).
-    """
-    return regular > 0 and (regular < covering(len(counts))
-                            or min(counts, default=MIN_PER_COMPONENT) < MIN_PER_COMPONENT)
-
-
 def _more_seeds(mech: Mechanism, tg: TaskTargets, box: JointBox, seeds: int, seed: int,
                 periodic: np.ndarray, step: float, curves: list[list[Curve]],
                 counts: list[list[int]], tally: np.ndarray) -> None:
-    """Rounds of more seeds for the targets that have too few (:func:`_thin`), in place.
+    """Rounds of more seeds for the targets that have too few (:func:`.coverage.thin`).
 
     Each round solves the new seeds of the targets still thin (the next points of the
     seeds' stream), counts the solutions that lie on a traced curve there, and traces the
     others (:func:`_trace_all`). ``tally`` (B, 4): per target the seeds tried, converged,
-    singular and regular solutions, updated.
+    singular and regular solutions, updated in place.
     """
     extra = seeds // 2
     while True:
         extra *= 2
-        todo = np.array([b for b in range(len(tg)) if _thin(counts[b], int(tally[b, 3]))
+        todo = np.array([b for b in range(len(tg)) if thin(counts[b], int(tally[b, 3]))
                          and tally[b, 0] + extra <= MAX_SEED_FACTOR * seeds], dtype=int)
         if not todo.size:
             return
@@ -475,7 +441,7 @@ def self_motion(
         limits: ``"physical"`` (the mechanism's joint limits), ``"none"`` or (n, 2) lower and
             upper values (artificial limits): the runs of each component inside them.
         seeds: inverse-kinematics seeds (scrambled Sobol over the torus); for r = 1 a target
-            where they are thin gets more rounds (:data:`MIN_REGULAR`), up to
+            where they are thin gets more rounds (:func:`.coverage.thin`), up to
             :data:`MAX_SEED_FACTOR` - 1 times as many.
         step: the largest continuation step (rad, m).
         max_failures: the worst-case rho along the components for f = 1..max_failures.
@@ -569,6 +535,5 @@ def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, ste
     return tuple(out)
 
 
-__all__ = ["DEFAULT_SEEDS", "MAX_SEED_FACTOR", "MIN_PER_COMPONENT", "MIN_REGULAR",
-           "MISS_PROBABILITY", "UnreachableTarget", "covering", "ik_seeds", "self_motion",
+__all__ = ["DEFAULT_SEEDS", "MAX_SEED_FACTOR", "UnreachableTarget", "ik_seeds", "self_motion",
            "self_motions", "wrap"]

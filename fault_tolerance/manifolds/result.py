@@ -15,6 +15,7 @@ import numpy as np
 
 from fault_tolerance.core.schema import document, level_dict
 from fault_tolerance.io.documents import mechanism_fields
+from fault_tolerance.manifolds.coverage import miss_probabilities
 from fault_tolerance.manifolds.torus import TWO_PI, inside_limits
 from fault_tolerance.robot.task import TARGET_FORMS
 
@@ -344,6 +345,16 @@ class SelfMotion:
                 parts.append(c.ranges[joint])
         return merge_ranges(parts, bool(self.periodic[joint]))
 
+    @property
+    def miss_probabilities(self) -> tuple[float, float]:
+        """(average, smallest): how likely a component like the found ones escaped every seed.
+
+        :func:`fault_tolerance.manifolds.coverage.miss_probabilities` of the solutions on
+        each component: one as large as the average found one, one as small as the
+        smallest (independent seeds; estimates, not bounds).
+        """
+        return miss_probabilities([c.seeds for c in self.components])
+
     def best(self, f: int = 1) -> tuple[float, np.ndarray | None]:
         """The largest worst-case rho for f failures over all components (and where)."""
         best, where = -1.0, None
@@ -378,6 +389,7 @@ class SelfMotion:
             "seeds": self.seeds, "converged": self.converged,
             "singular_seeds": self.singular_seeds,
             "count": len(self.components),
+            "miss_probability": dict(zip(("average", "smallest"), self.miss_probabilities)),
             "components": [c.to_dict(names, i) for i, c in enumerate(self.components)],
             "failures": [lv.to_dict(component=i) for i, lv in self.best_levels()],
             "failures_within_limits": [lv.to_dict(component=i)

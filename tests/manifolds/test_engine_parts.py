@@ -407,34 +407,6 @@ def test_a_short_run_between_two_stations_is_found(kernel):
     assert run.ranges[j].upper > limit
 
 
-def test_thin_targets_are_those_with_few_solutions_or_a_single_seed_component():
-    from fault_tolerance.manifolds.engine import MIN_REGULAR, _thin
-
-    assert not _thin([30, 20, 14], 64)
-    assert _thin([30, 20, 1], 51)  # a component that one seed found: others may be missed
-    assert _thin([4, 3], MIN_REGULAR - 9)  # few regular solutions
-    assert not _thin([], 0)  # no regular solution (unreachable, or singular): no more seeds
-    assert not _thin([20], 20) and _thin([8, 8], 16)  # two components want 35
-    # eight components of 64 solutions: a ninth as large as their average (1/9 of the
-    # seeds) escapes all 64 with probability (8/9)^64 = 5e-4: more seeds
-    assert _thin([8] * 8, 64)
-    # a 7R target whose fourth component holds 4 % of 4096 seeds and none of the first 64:
-    # a component of 3 says that basins that small exist (missed with probability ~e^-3)
-    assert _thin([54, 7, 3], 64)
-    assert not _thin([16] * 8, 128)
-
-
-def test_covering_is_the_smallest_count_that_misses_an_average_basin_rarely():
-    from fault_tolerance.manifolds.engine import MIN_REGULAR, MISS_PROBABILITY, covering
-
-    assert covering(0) == MIN_REGULAR and covering(1) == 20  # (1/2)^20 < 1e-6
-    for c in range(1, 40):
-        n = covering(c)
-        assert (c / (c + 1)) ** n <= MISS_PROBABILITY < (c / (c + 1)) ** (n - 1) or (
-            n == MIN_REGULAR and (c / (c + 1)) ** n <= MISS_PROBABILITY)
-    assert [covering(c) for c in (2, 4, 8)] == [35, 62, 118]
-
-
 #: A Panda configuration near the workspace boundary: of 64 seeds, 5 reach its tip pose, on
 #: 3 of the pose's 4 components (the configuration's own is missed); found with more rounds.
 _THIN_PANDA = [1.4884731325421199, 1.3425191787377657, -1.6461471163429222,
