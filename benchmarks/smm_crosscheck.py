@@ -79,8 +79,12 @@ def against_fine(coarse, fine) -> tuple[int, int, int, int, float]:
         for cc in cs.components:
             d = [sum(abs(a.lower - b.lower) + abs(a.upper - b.upper)
                      for a, b in zip(cc.ranges, cf.ranges)) for cf in fs.components]
-            cf = fs.components[int(np.argmin(d))]
-            worst = max(worst, min(d))
+            # the nearest ranges, then the nearest length (components whose every joint
+            # covers the full circle have the same ranges)
+            k = min(range(len(d)), key=lambda i: (round(d[i], 6),
+                                                  abs(cc.length - fs.components[i].length)))
+            cf = fs.components[k]
+            worst = max(worst, d[k])
             crit += len(cc.critical) != len(cf.critical)
             sing += len(cc.singular) != len(cf.singular)
             runs += len(cc.runs) != len(cf.runs)
