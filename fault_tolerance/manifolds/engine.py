@@ -505,11 +505,13 @@ def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, ste
     start = ik_seeds(box, S, seed)
     pair = np.repeat(np.arange(B), S)
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(pair))
-    if unreachable == "raise":
-        check_reached(mech, tg, sol, S)
     if mech.r == 0:
+        if unreachable == "raise":
+            check_reached(mech, tg, sol, S)
         raise finite_solutions(mech, tg, sol, S, periodic)
     pending, singular = regular_solutions(mech, tg, sol, S)
+    if unreachable == "raise":
+        check_reached(mech, tg, sol, S, pending)
     qsol = sol.q.reshape(B, S, mech.n)
     if mech.r > 1:
         return _sampled_all(mech, tg, qsol, pending, singular, (lower, upper, label), periodic,

@@ -135,12 +135,15 @@ def regular_solutions(mech: Mechanism, tg: TaskTargets, sol: IKSolution,
     return keep, singular
 
 
-def check_reached(mech: Mechanism, tg: TaskTargets, sol: IKSolution, seeds: int) -> None:
+def check_reached(mech: Mechanism, tg: TaskTargets, sol: IKSolution, seeds: int,
+                  regular: list[np.ndarray] | None = None) -> None:
     """Refuse targets that no seed reached or whose solutions are all singular.
 
-    ``sol`` holds ``seeds`` solutions per target, target by target. The first converged
-    solution of each target is tested; only a target whose first one is singular has all of
-    its solutions tested (a regular target costs one Jacobian).
+    ``sol`` holds ``seeds`` solutions per target, target by target. ``regular``: per target
+    its regular solutions (:func:`regular_solutions`), where known: a target with converged
+    solutions and none of them regular is singular. Otherwise the first converged solution
+    of each target is tested; only a target whose first one is singular has all of its
+    solutions tested (a regular target costs one Jacobian).
 
     Raises:
         UnreachableTarget: no seed of a target converged, and none came close at a
@@ -159,9 +162,13 @@ def check_reached(mech: Mechanism, tg: TaskTargets, sol: IKSolution, seeds: int)
             if near <= NEAR_MISS_RATIO:
                 raise SingularTarget(tg.describe(b), near, 0, seeds, float(err[b, k]))
         raise UnreachableTarget(tg.describe(b), float(err[b, k]), seeds)
-    first = np.argmax(conv, axis=1)
-    ratio = _ratios(mech, tg, q[np.arange(B), first], np.arange(B))
-    for b in np.flatnonzero(ratio <= SINGULAR_RATIO).tolist():
+    if regular is not None:
+        suspects = [b for b in range(B) if not regular[b].size]
+    else:
+        first = np.argmax(conv, axis=1)
+        ratio = _ratios(mech, tg, q[np.arange(B), first], np.arange(B))
+        suspects = np.flatnonzero(ratio <= SINGULAR_RATIO).tolist()
+    for b in suspects:
         mine = np.flatnonzero(conv[b])
         all_ratios = _ratios(mech, tg, q[b, mine], np.full(mine.size, b))
         if np.all(all_ratios <= SINGULAR_RATIO):
