@@ -212,7 +212,7 @@ def _warm_trace(trace: Any, curve: Any) -> None:
            np.empty(1))
     trace.correct_batch(task, tp, tR, ta, q, t, q.copy(), 1e-12, 6, *out)
     curve.trace_curve(task, (tp[0], tR[0], 0.0), q[0], np.ones(3, dtype=np.bool_), 0.25,
-                      200.0, 100_000, (1e-12, 6.0, 0.3, 0.3, 1e-7, 1e-4, 1e-8))
+                      200.0, 100_000, (1e-12, 6.0, 0.3, 0.3, 1e-7, 1e-4, 0.3, 1e-8))
 
 
 def _with_notice(load: Callable[[], Any]) -> Any:

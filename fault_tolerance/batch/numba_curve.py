@@ -6,7 +6,7 @@ alone, so a curve at a time gives the same stations): predictor q + h t, the cor
 the hyperplane normal to t, the tangent by continuity, the step control and the closure
 test on the section through the start. ``limits`` carries the numpy module's constants in
 its order: (CORRECTOR_TOL, MAX_CORRECTIONS, MAX_TURN, MAX_FIRST_CORRECTION, MIN_STEP,
-FLIP_STEP, CLOSURE_TOL).
+FLIP_STEP, STEP_TURN, CLOSURE_TOL).
 
 Imports numba (see :mod:`fault_tolerance.batch.numba_kernel`).
 """
@@ -47,7 +47,7 @@ def _record(buf, count, q, t, s, o, res):
 @njit(**_JIT)
 def _closes(task, target, q_prev, start, t0, periodic, limits, q0, qc, J, w, flag):
     """The corrector on the start's section from q_prev lands on the start (on q_prev's sheet)."""
-    tol, iters, _, _, _, _, closure = limits
+    tol, iters, _, _, _, _, _, closure = limits
     d = w[22]
     difference(q_prev, start, periodic, d)
     for i in range(d.shape[0]):
@@ -82,7 +82,7 @@ def _steps(task, target, start, periodic, step, max_length, max_steps, limits, w
     Returns the number of stations in ``buf``; ``flag`` as
     :func:`fault_tolerance.batch.numba_trace.singular` (set: stop, run it again with None).
     """
-    tol, iters, max_turn, max_first, min_step, flip_step, _ = limits
+    tol, iters, max_turn, max_first, min_step, flip_step, step_turn, _ = limits
     n = start.shape[0]
     q, t, t0, tc, qp, qc, qa, q0, d0, qz = (v[_Q], v[_T], v[_T0], v[_TC], v[_QP], v[_QC],
                                             v[_QA], v[_Q0], v[_D0], v[_QZ])
@@ -122,13 +122,13 @@ def _steps(task, target, start, periodic, step, max_length, max_steps, limits, w
         for i in range(n):
             arc += (qa[i] - q[i]) ** 2
             q[i], t[i] = qa[i], tc[i]
-        s += math.sqrt(arc)
+        s += math.sqrt(arc) * (1.0 + turn * turn / 24.0)  # the arc over the chord
         o, g_prev = oa, g
         steps += 1
         _record(buf, count, q, t, s, o, res)
         count += 1
         ratio = max(math.sqrt(first / (0.1 * h)), math.sqrt(contraction / 0.1),
-                    turn / (0.3 * max_turn))
+                    turn / (step_turn * max_turn))
         h = min(h * min(max(1.0 / (ratio if ratio > 0 else 0.5), 0.5), 2.0), step)
         if reason == 0 and s >= max_length:
             reason = 2

@@ -42,6 +42,9 @@ CORRECTOR_TOL = 1e-12
 MAX_CORRECTIONS = 6
 #: Largest turn of the tangent in one step (rad).
 MAX_TURN = 0.3
+#: The turn of the tangent a step aims at, as a fraction of MAX_TURN (the next step grows
+#: or shrinks by how far this one's turn was from it).
+STEP_TURN = 0.7
 #: Largest first correction relative to the step.
 MAX_FIRST_CORRECTION = 0.3
 #: Default largest step (joint units: rad, m).
@@ -328,22 +331,27 @@ def _advance(mech: Mechanism, targets: TaskTargets, st: _Trace, a: np.ndarray,
     st.rejected[bad] += 1
     st.reason[bad[st.h[bad] < MIN_STEP]] = "stuck"
     acc = a[good]
-    _accept(mech, targets, st, acc, qc[good], tc[good], oc[good], periodic, step)
+    _accept(mech, targets, st, acc, qc[good], tc[good], oc[good], turn[good], periodic, step)
     # grow or shrink the next step with how easy this one was
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.maximum.reduce([
             np.sqrt(first[good] / (0.1 * st.h[acc])),
             np.sqrt(contraction[good] / 0.1),
-            turn[good] / (0.3 * MAX_TURN),
+            turn[good] / (STEP_TURN * MAX_TURN),
         ])
     factor = np.clip(1.0 / np.where(ratio > 0, ratio, 0.5), 0.5, 2.0)
     st.h[acc] = np.minimum(st.h[acc] * factor, step)
 
 
 def _accept(mech: Mechanism, targets: TaskTargets, st: _Trace, acc: np.ndarray,
-            qa: np.ndarray, ta: np.ndarray, oa: np.ndarray, periodic: np.ndarray,
-            step: float) -> None:
-    """Take the accepted steps of curves ``acc``; a step over the start's section closes."""
+            qa: np.ndarray, ta: np.ndarray, oa: np.ndarray, turn: np.ndarray,
+            periodic: np.ndarray, step: float) -> None:
+    """Take the accepted steps of curves ``acc``; a step over the start's section closes.
+
+    The arc grows by the chord times 1 + turn^2 / 24 (``turn``: the angle between the
+    tangents at its ends), the arc of a circle over its chord: the chord alone is short by
+    about turn^2 / 24 of the step (0.1 % over a component at the default step).
+    """
     q_prev = st.q[acc]
     d0 = difference(qa, st.starts[acc], periodic)
     g = np.einsum("bi,bi->b", st.t0[acc], d0)
@@ -361,7 +369,7 @@ def _accept(mech: Mechanism, targets: TaskTargets, st: _Trace, acc: np.ndarray,
         qa[closing] = q_prev[closing] - difference(q_prev[closing], st.starts[cid], periodic)
         ta[closing], oa[closing] = st.t0[cid], st.o0[cid]
         st.reason[cid] = "closed"
-    st.s[acc] += np.linalg.norm(qa - q_prev, axis=1)
+    st.s[acc] += np.linalg.norm(qa - q_prev, axis=1) * (1.0 + turn * turn / 24.0)
     st.q[acc], st.t[acc], st.o[acc], st.g_prev[acc] = qa, ta, oa, g
     st.steps[acc] += 1
     st.buf.add(acc, qa, ta, st.s[acc], oa)
@@ -417,7 +425,7 @@ def trace(
 #: :func:`fault_tolerance.batch.numba_curve.trace_curve` (the last, CLOSURE_TOL, replaced
 #: per curve by :func:`closure_tolerances`).
 _LIMITS = (CORRECTOR_TOL, float(MAX_CORRECTIONS), MAX_TURN, MAX_FIRST_CORRECTION, MIN_STEP,
-           FLIP_STEP, CLOSURE_TOL)
+           FLIP_STEP, STEP_TURN, CLOSURE_TOL)
 
 
 def trace_with(task: tuple, targets: TaskTargets, starts: np.ndarray, periodic: np.ndarray,

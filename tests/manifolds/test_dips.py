@@ -17,14 +17,15 @@ from fault_tolerance.manifolds import dips
 from fault_tolerance.manifolds.engine import self_motion
 from fault_tolerance.manifolds.stations import Stations
 
-#: A pose of the paper's 7R arm whose second component has a shallow minimum and maximum of
-#: joint 4 (index 3) 0.1 rad of arc apart, 6.6e-5 rad apart in value.
-_POSE = [-0.10445507154239009, -1.7634103872148597, 0.04063310270464093, 0.5750924690827254,
-         0.7994284435587368, -0.01969954540214777]
+#: A pose of the paper's 7R arm whose first component has a shallow maximum and minimum of
+#: joint 4 (index 3) 0.085 rad of arc apart, 8.9e-6 rad apart in value, inside one segment of
+#: the default trace.
+_POSE = [0.9721540163195078, -2.6772649943983766, -1.5157059271574131, -1.5137581212058135,
+         -0.12110030830847908, -2.028303368995804]
 
 
 def _pair(comp):
-    return [c for c in comp.critical if c.joint == 3 and abs(c.value + 4.67295) < 1e-4]
+    return [c for c in comp.critical if c.joint == 3 and abs(c.value - 1.81257) < 1e-4]
 
 
 @pytest.mark.slow
@@ -34,15 +35,15 @@ def test_a_pair_of_critical_points_within_one_step_is_found(kernel, monkeypatch)
         pytest.skip("numba is not installed")
     arm = ft.load("table2-7r")
     with compiled.use_kernel(kernel):
-        comp = self_motion(arm, _POSE, limits="none").components[1]
-        fine = self_motion(arm, _POSE, limits="none", step=0.02).components[1]
+        comp = self_motion(arm, _POSE, limits="none").components[0]
+        fine = self_motion(arm, _POSE, limits="none", step=0.02).components[0]
         monkeypatch.setattr(dips, "DIP_MARGIN", -np.inf)  # no segment tested
-        before = self_motion(arm, _POSE, limits="none").components[1]
+        before = self_motion(arm, _POSE, limits="none").components[0]
     got, want = _pair(comp), _pair(fine)
-    assert [c.kind for c in got] == [c.kind for c in want] == ["min", "max"]
+    assert [c.kind for c in got] == [c.kind for c in want] == ["max", "min"]
     for a, b in zip(got, want):
         assert abs(a.value - b.value) < 1e-9 and a.rho < 1e-9
-        assert abs(a.arc - b.arc) < 1e-2  # the traces' arcs are chord sums
+        assert abs(a.arc - b.arc) < 1e-4  # chords corrected by the turn: 1.2e-5 apart
     k = int(np.searchsorted(comp.arc, got[0].arc))
     assert comp.arc[k - 1] < got[0].arc < got[1].arc < comp.arc[k]  # inside one segment
     assert len(comp.critical) == len(fine.critical) == len(before.critical) + 2

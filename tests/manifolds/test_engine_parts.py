@@ -367,7 +367,7 @@ def _excursion_case(kernel: str, limit_side: str):
     if kernel == "auto" and not compiled.available():
         pytest.skip("numba is not installed")
     arm = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
-    x = np.array([1.2, 0.7])
+    x = np.array([1.2, 0.6])  # no station within 8e-4 rad of the joint's maximum
     with compiled.use_kernel(kernel):
         comp = self_motion(arm, x, limits="none").components[0]
         r = next(r for r in comp.ranges if not r.full and r.width < 5.0)
