@@ -174,10 +174,10 @@ def run(args: argparse.Namespace) -> int:
     doc = motions_document(motions, mech)
     refined = refine_targets(mech, motions, args.max_failures) if args.refine else None
     if refined is not None:
-        for b, levels in enumerate(refined):
-            doc["targets"][b]["refined_within_limits"] = [
-                _refined_dict(f, *found) for f, found in enumerate(levels, start=1)
-                if found is not None]
+        for b, (overall, within) in enumerate(refined):
+            for key, levels in (("refined", overall), ("refined_within_limits", within)):
+                doc["targets"][b][key] = [_refined_dict(f, *found) for f, found in
+                                          enumerate(levels, start=1) if found is not None]
     if args.out:
         write_table(args.out, station_columns(motions),
                     {"schema": doc["schema"], "robot": str(mech.name), "task": mech.task,
@@ -198,14 +198,22 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _refined_dict(f: int, component: int, best: Any) -> dict:
-    """One f's ``refined_within_limits`` entry (docs/schema.md)."""
+    """One f's ``refined`` or ``refined_within_limits`` entry (docs/schema.md)."""
     return {"f": f, "worst": best.value, "q": best.q.tolist(), "component": component,
             "manipulability": best.manipulability}
 
 
-def refine_targets(mech: Any, motions: tuple[Any, ...], max_failures: int) -> list[list[Any]]:
-    """Per target and f = 1..K: (component, refined :class:`~.best.Best`) or None."""
+def refine_targets(mech: Any, motions: tuple[Any, ...],
+                   max_failures: int) -> list[tuple[list[Any], list[Any]]]:
+    """Per target the refined bests (overall, within the limits).
+
+    Each per f = 1..K: (component, refined :class:`~.best.Best`) or None.
+    """
     from fault_tolerance.manifolds.best import refined_bests
 
-    per_f = [refined_bests(mech, motions, f) for f in range(1, max_failures + 1)]
-    return [[per_f[f][b] for f in range(max_failures)] for b in range(len(motions))]
+    out = []
+    for within in (False, True):
+        per_f = [refined_bests(mech, motions, f, within_limits=within)
+                 for f in range(1, max_failures + 1)]
+        out.append([[per_f[f][b] for f in range(max_failures)] for b in range(len(motions))])
+    return list(zip(out[0], out[1]))

@@ -184,17 +184,34 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
             out.print(line)
 
 
-def _refined_lines(levels: Sequence[Any], u: Units) -> list[str]:
-    """The refined best configuration within the limits per f (``smm --refine``)."""
+def _refined_lines(refined: Any, sm: Any, u: Units) -> list[str]:
+    """``smm --refine``'s lines, per f up to r (above it every rho is 0).
+
+    The refined best overall (and whether it is inside the limits), then the refined best
+    within the limits where the overall one is not.
+    """
+    from fault_tolerance.manifolds.torus import inside_limits
+
+    if refined is None:
+        return []
+    overall, within = refined
     out = []
-    for f, found in enumerate(levels, start=1):
-        if found is None:
-            out.append(f"refined within the limits, f = {f}: no station inside the limits")
-            continue
-        i, best = found
-        q = ", ".join(u.value(j, float(v)) for j, v in enumerate(best.q))
-        out.append(f"refined within the limits, f = {f}: worst-case ρ {best.value:.6f} on "
-                   f"component {i + 1}, w(J) {best.manipulability:.4g}, at q = ({q})")
+    for f, (top, lim) in enumerate(zip(overall[:sm.r], within[:sm.r]), start=1):
+        inside = top is not None and bool(inside_limits(top[1].q, sm.lower, sm.upper,
+                                                        sm.periodic).all())
+        for label, found in (("refined", top), ("refined within the limits", lim)):
+            if label != "refined" and inside:
+                break
+            if found is None:
+                out.append(f"{label}, f = {f}: no station"
+                           + (" inside the limits" if label != "refined" else ""))
+                continue
+            i, best = found
+            q = ", ".join(u.value(j, float(v)) for j, v in enumerate(best.q))
+            where = (" (inside the limits)" if inside else " (outside the limits)") \
+                if label == "refined" else ""
+            out.append(f"{label}, f = {f}: worst-case ρ {best.value:.6f} on component {i + 1}"
+                       f"{where}, w(J) {best.manipulability:.4g}, at q = ({q})")
     return out
 
 
@@ -202,7 +219,8 @@ def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units,
                  refined: Sequence[Any] | None = None) -> None:
     """One target: its line, the best levels over the manifold, every component.
 
-    ``refined``: per f the refined best within the limits (``--refine``), or None.
+    ``refined``: (overall, within the limits), each per f the refined best (``--refine``),
+    or None.
     """
     from fault_tolerance.robot.task import TARGET_FORMS
 
@@ -228,7 +246,7 @@ def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units,
             out.print(line)
         if not within:
             out.print(f"within the limits ({sm.limits}): no station of any component")
-    for line in _refined_lines(refined or (), u):
+    for line in _refined_lines(refined, sm, u):
         out.print(line)
     for i, comp in enumerate(sm.components):
         print_component(out, mech, sm, i, comp, u)

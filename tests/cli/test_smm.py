@@ -484,6 +484,19 @@ def test_refine_finds_the_optimum_search_pose_finds(run_cli):
     code, out, err = run_cli("smm", "panda", "--target", ",".join(map(str, x)), "--refine")
     assert code == 0, err
     assert f"refined within the limits, f = 1: worst-case ρ {ref['worst']:.6f}" in out
+    # the refined best overall: on the target, at least the best station anywhere and the
+    # refined best within the limits; here outside the limits, on another component than
+    # the best station (which the station spacing alone would have headlined)
+    (top,) = d["targets"][0]["refined"]
+    qt = np.array(top["q"])
+    e, _ = task_residuals(panda, qt[None], task_targets(panda, x))
+    assert np.linalg.norm(e) < 1e-10
+    assert ft.worst_case(panda, qt[None]).worst[0, 0] == pytest.approx(top["worst"], abs=1e-12)
+    best_station = d["targets"][0]["failures"][0]
+    assert top["worst"] >= best_station["worst"] and top["worst"] >= ref["worst"]
+    assert not inside_limits(qt, panda.lower, panda.upper, np.ones(7, dtype=bool)).all()
+    assert (f"refined, f = 1: worst-case ρ {top['worst']:.6f} on component "
+            f"{top['component'] + 1} (outside the limits)") in out
 
 
 def test_refine_needs_traced_components(run_cli):
