@@ -18,7 +18,7 @@ import numpy as np
 
 from fault_tolerance.manifolds.continuation import correct
 from fault_tolerance.manifolds.result import Component, SelfMotion
-from fault_tolerance.manifolds.torus import inside_limits
+from fault_tolerance.manifolds.torus import inside_limits, wrap
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_targets
 from fault_tolerance.robot.worst_case import engine_worst_case
@@ -28,6 +28,11 @@ from fault_tolerance.sampling.box import angle_difference
 CANDIDATES, SPACING = 4, 0.5
 #: Golden-section iterations (the bracket shrinks by 0.618 each).
 ITERATIONS = 40
+#: Refined maxima of one component within this of its best are ties (a symmetric arm's
+#: component holds several equal maxima): the smallest configuration is taken (wrapped,
+#: rounded to 1e-6, lexicographic), so that the choice does not depend on which stations
+#: the trace happened to place nearest each.
+TIE = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,7 +125,7 @@ def best_along_many(
         return np.where(adm, v, -1.0), q
 
     best_v, best_q = _golden(value_rows, length)
-    return _choose(mech, comps, which_a, picks, best_v, best_q, f, out)
+    return _choose(mech, comps, which_a, picks, best_v, best_q, f, out, periodic)
 
 
 def refined_bests(mech: Mechanism, motions: Sequence[SelfMotion], f: int = 1,
@@ -164,13 +169,15 @@ def _chords(comps: Sequence[Component], which: np.ndarray, picks: np.ndarray,
 
 
 def _choose(mech: Mechanism, comps: Sequence[Component], which: np.ndarray, picks: list[int],
-            best_v: np.ndarray, best_q: np.ndarray, f: int,
-            out: list[Best | None]) -> list[Best | None]:
-    """The best refined pick of each component (never below its station)."""
+            best_v: np.ndarray, best_q: np.ndarray, f: int, out: list[Best | None],
+            periodic: np.ndarray | None = None) -> list[Best | None]:
+    """The best refined pick of each component (never below its station; ties: :data:`TIE`)."""
     qs, meta = [], []
+    periodic = np.ones(best_q.shape[1], dtype=bool) if periodic is None else periodic
     for c in np.unique(which):
         rows = np.flatnonzero(which == c)
-        i = rows[int(np.argmax(best_v[rows]))]
+        tied = rows[best_v[rows] >= best_v[rows].max() - TIE]
+        i = min(tied.tolist(), key=lambda r: np.round(wrap(best_q[r], periodic), 6).tolist())
         k = picks[i]
         station = float(np.nan_to_num(comps[c].worst[k, f - 1], nan=-1.0))
         q = best_q[i] if best_v[i] >= station else comps[c].points[k]

@@ -536,3 +536,25 @@ def test_a_near_singular_target_closes_its_components_once_round(kernel):
     periodic = np.ones(iiwa.n, dtype=bool)
     assert min(np.linalg.norm(difference(c.points, q, periodic), axis=1).min()
                for c in sm.components) < 0.25
+
+
+def test_tied_refined_maxima_of_a_component_give_the_smallest_configuration():
+    """Two refined picks of one component with equal values (a symmetric arm's component
+    holds several): the smaller configuration (wrapped, lexicographic) whichever pick came
+    first, so that the choice does not depend on where the trace put its stations."""
+    from types import SimpleNamespace
+
+    from fault_tolerance.manifolds.best import TIE, _choose
+
+    arm = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
+    qa, qb = np.array([0.4, 0.9, -0.3]), np.array([0.4 - 2 * np.pi, 0.2, 1.0])  # qb wraps to
+    comp = SimpleNamespace(worst=np.zeros((3, 1)), points=np.zeros((3, 3)))  # (0.4, 0.2, 1)
+    for order in ((qa, qb), (qb, qa)):
+        best_q = np.array(order)
+        got = _choose(arm, [comp], np.array([0, 0]), [0, 2], np.array([0.5, 0.5 - TIE / 2]),
+                      best_q, 1, [None], np.ones(3, dtype=bool))[0]
+        assert np.allclose(got.q, qb) and got.value in (0.5, 0.5 - TIE / 2)
+    # a pick better by more than TIE wins whatever its configuration
+    got = _choose(arm, [comp], np.array([0, 0]), [0, 2], np.array([0.5, 0.5 - 1e-9]),
+                  np.array([qa, qb]), 1, [None], np.ones(3, dtype=bool))[0]
+    assert np.allclose(got.q, qa) and got.value == 0.5
