@@ -176,4 +176,21 @@ def sigma_min_lower(M: np.ndarray, sing: np.ndarray, A: np.ndarray) -> np.ndarra
     return out
 
 
-__all__ = ["CERTIFY", "SQUARINGS", "sigma_min", "sigma_min_lower"]
+def all_above(J: np.ndarray, floor2: np.ndarray | float) -> bool:
+    """True when sigma_min(J_b)^2 > floor2 (a number, or (B,)) for every member of J (B, m, n).
+
+    One Cholesky factorization of the batch's J J^T - floor2 I (positive definite exactly
+    then): a sixth of the SVDs' cost; False where some member is at or below its floor (or
+    close), for the caller to decide member by member.
+    """
+    A = J @ np.swapaxes(J, 1, 2)
+    m = A.shape[1]
+    A[:, np.arange(m), np.arange(m)] -= np.asarray(floor2, dtype=float).reshape(-1, 1)
+    try:
+        np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+__all__ = ["CERTIFY", "SQUARINGS", "all_above", "sigma_min", "sigma_min_lower"]

@@ -32,9 +32,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from fault_tolerance.batch import compiled
+from fault_tolerance.batch.sigma_min import all_above
 from fault_tolerance.manifolds.torus import difference
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.task import TaskTargets, compiled_task, target_rows, task_residuals
+from fault_tolerance.robot.task import (
+    TaskTargets,
+    compiled_residuals,
+    compiled_task,
+    target_rows,
+    task_residuals,
+)
 
 #: Residual norm (metres and radians) every traced point satisfies.
 CORRECTOR_TOL = 1e-12
@@ -287,18 +294,13 @@ def closure_tolerances(J: np.ndarray) -> np.ndarray:
     that is larger (sigma_min(J) below 1e-3; the corrector's square system [J; t^T] has the
     singular values of J and 1).
 
-    One Cholesky factorization of J J^T - 1e-6 I certifies the common case for all at once;
-    the singular values only where it fails.
+    :func:`fault_tolerance.batch.sigma_min.all_above` certifies the common case for all at
+    once; the singular values only where it fails.
     """
-    C = J.shape[0]
     floor = CLOSURE_MARGIN * CORRECTOR_TOL / CLOSURE_TOL
-    A = J @ np.swapaxes(J, 1, 2)
-    A[:, np.arange(A.shape[1]), np.arange(A.shape[1])] -= floor**2
-    try:
-        np.linalg.cholesky(A)
-        return np.full(C, CLOSURE_TOL)
-    except np.linalg.LinAlgError:
-        s = np.linalg.svd(J, compute_uv=False)[:, -1]
+    if all_above(J, floor**2):
+        return np.full(J.shape[0], CLOSURE_TOL)
+    s = np.linalg.svd(J, compute_uv=False)[:, -1]
     return np.maximum(CLOSURE_TOL, CLOSURE_MARGIN * CORRECTOR_TOL / np.maximum(s, 1e-300))
 
 
@@ -438,18 +440,15 @@ def trace_with(task: tuple, targets: TaskTargets, starts: np.ndarray, periodic: 
     """
     from fault_tolerance.batch.numba_trace import REASONS
 
-    kernels = compiled.trace_kernels()
-    curve = kernels[1].trace_curve
+    curve = compiled.trace_kernels()[1].trace_curve
     C, n = starts.shape
     tp, tR, ta = target_rows(targets, C)
     per = compiled._arg(periodic, np.bool_)
-    arr = compiled._arg(starts)
-    J0 = np.empty((C, n - 1, n))
-    kernels[0].residual_batch(task, tp, tR, ta, arr, np.empty((C, n - 1)), J0)
-    closure = closure_tolerances(J0)
+    closure = closure_tolerances(compiled_residuals(task, starts, targets)[1])
     out = []
     for c in range(C):
-        buf, reason, rejected = curve(task, (tp[c], tR[c], float(ta[c])), arr[c], per,
+        buf, reason, rejected = curve(task, (tp[c], tR[c], float(ta[c])),
+                                      compiled._arg(starts[c]), per,
                                       float(step), float(max_length), int(max_steps),
                                       _LIMITS[:-1] + (float(closure[c]),))
         out.append(Curve(points=buf[:, :n].copy(), tangents=buf[:, n:2 * n].copy(),

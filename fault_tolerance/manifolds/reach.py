@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fault_tolerance.batch.sigma_min import all_above
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.ik import IKSolution
 from fault_tolerance.manifolds.torus import difference
@@ -104,15 +105,9 @@ def regular_jacobians(J: np.ndarray) -> np.ndarray:
     of |J|_F^2 >= sigma_max^2), a sixth of the SVDs' cost; where it fails (some member is
     singular or close), from the ratios themselves.
     """
-    A = J @ np.swapaxes(J, 1, 2)
-    m = A.shape[1]
-    A[:, np.arange(m), np.arange(m)] -= (SINGULAR_RATIO**2 *
-                                         np.einsum("bij,bij->b", J, J))[:, None]
-    try:
-        np.linalg.cholesky(A)
-    except np.linalg.LinAlgError:
-        return _ratios_of(J) > SINGULAR_RATIO
-    return np.ones(J.shape[0], dtype=bool)
+    if all_above(J, SINGULAR_RATIO**2 * np.einsum("bij,bij->b", J, J)):
+        return np.ones(J.shape[0], dtype=bool)
+    return _ratios_of(J) > SINGULAR_RATIO
 
 
 def regular_solutions(mech: Mechanism, tg: TaskTargets, sol: IKSolution,

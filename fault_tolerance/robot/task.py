@@ -304,11 +304,22 @@ def task_residuals(
 def _compiled_residuals(task: tuple, mech: Mechanism, qs: np.ndarray,
                         targets: TaskTargets) -> tuple[np.ndarray, np.ndarray]:
     """:func:`task_residuals` by the compiled residual."""
+    return compiled_residuals(task, mech.check_qs(qs), targets)
+
+
+def compiled_residuals(task: tuple, qs: np.ndarray,
+                       targets: TaskTargets) -> tuple[np.ndarray, np.ndarray]:
+    """The residual (B, m) and its Jacobian (B, m, n) of rows qs (B, n), compiled.
+
+    By the compiled residual of ``task`` (:func:`compiled_task`; m its task rows), the
+    targets by row (one is broadcast).
+    """
     from fault_tolerance.batch import compiled
 
-    arr = compiled._arg(mech.check_qs(qs))
-    B = arr.shape[0]
-    e, J = np.empty((B, mech.m)), np.empty((B, mech.m, mech.n))
+    arr = compiled._arg(qs)
+    B, n = arr.shape
+    m = task[3].shape[0]
+    e, J = np.empty((B, m)), np.empty((B, m, n))
     if B:
         compiled.trace_kernels()[0].residual_batch(task, *target_rows(targets, B), arr, e, J)
     return e, J

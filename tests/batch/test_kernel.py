@@ -720,3 +720,16 @@ def test_worst_case_batch_is_the_kernel_worst_bit_for_bit(name, f, request):
 def test_worst_case_of_an_array_says_it_takes_a_mechanism():
     with pytest.raises(ft.InputError, match="takes a Mechanism.*ft.worst_case_batch"):
         ft.worst_case(np.zeros((6, 7)), 1)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_all_above_is_every_sigma_min_over_its_floor(seed):
+    """all_above(J, floor2): True exactly when sigma_min(J_b)^2 > floor2_b for every member
+    (a shared number or one per member), against the SVD; margins of 1 % either side."""
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(20, 6, 7))
+    s2 = np.linalg.svd(J, compute_uv=False)[:, -1] ** 2
+    assert smallest_singular.all_above(J, 0.99 * s2)
+    assert smallest_singular.all_above(J, 0.99 * s2.min())
+    assert not smallest_singular.all_above(J, 0.99 * s2 + np.eye(20)[seed] * 0.02 * s2)
+    assert not smallest_singular.all_above(J, 1.01 * s2.min())
