@@ -184,6 +184,17 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
             out.print(line)
 
 
+def _refined_line(label: str, f: int, found: Any, u: Units, where: str = "",
+                  none: str = "no station") -> str:
+    """One f's refined best (``found``: (component, :class:`~.best.Best`), or None: ``none``)."""
+    if found is None:
+        return f"{label}, f = {f}: {none}"
+    i, best = found
+    q = ", ".join(u.value(j, float(v)) for j, v in enumerate(best.q))
+    return (f"{label}, f = {f}: worst-case ρ {best.value:.6f} on component {i + 1}{where}, "
+            f"w(J) {best.manipulability:.4g}, at q = ({q})")
+
+
 def _refined_lines(refined: Any, sm: Any, u: Units) -> list[str]:
     """``smm --refine``'s lines, per f up to r (above it every rho is 0).
 
@@ -199,19 +210,11 @@ def _refined_lines(refined: Any, sm: Any, u: Units) -> list[str]:
     for f, (top, lim) in enumerate(zip(overall[:sm.r], within[:sm.r]), start=1):
         inside = top is not None and bool(inside_limits(top[1].q, sm.lower, sm.upper,
                                                         sm.periodic).all())
-        for label, found in (("refined", top), ("refined within the limits", lim)):
-            if label != "refined" and inside:
-                break
-            if found is None:
-                out.append(f"{label}, f = {f}: no station"
-                           + (" inside the limits" if label != "refined" else ""))
-                continue
-            i, best = found
-            q = ", ".join(u.value(j, float(v)) for j, v in enumerate(best.q))
-            where = (" (inside the limits)" if inside else " (outside the limits)") \
-                if label == "refined" else ""
-            out.append(f"{label}, f = {f}: worst-case ρ {best.value:.6f} on component {i + 1}"
-                       f"{where}, w(J) {best.manipulability:.4g}, at q = ({q})")
+        where = " (inside the limits)" if inside else " (outside the limits)"
+        out.append(_refined_line("refined", f, top, u, where if top is not None else ""))
+        if not inside:
+            out.append(_refined_line("refined within the limits", f, lim, u,
+                                     none="no station inside the limits"))
     return out
 
 

@@ -170,10 +170,9 @@ def _chords(comps: Sequence[Component], which: np.ndarray, picks: np.ndarray,
 
 def _choose(mech: Mechanism, comps: Sequence[Component], which: np.ndarray, picks: list[int],
             best_v: np.ndarray, best_q: np.ndarray, f: int, out: list[Best | None],
-            periodic: np.ndarray | None = None) -> list[Best | None]:
+            periodic: np.ndarray) -> list[Best | None]:
     """The best refined pick of each component (never below its station; ties: :data:`TIE`)."""
     qs, meta = [], []
-    periodic = np.ones(best_q.shape[1], dtype=bool) if periodic is None else periodic
     for c in np.unique(which):
         rows = np.flatnonzero(which == c)
         tied = rows[best_v[rows] >= best_v[rows].max() - TIE]
