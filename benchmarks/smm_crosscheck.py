@@ -11,7 +11,12 @@ and the iiwa14 (DH table), per arm:
    everything between the default's): targets whose component counts differ, components
    whose counts of critical points, singular points or runs differ, the largest difference
    of a whole-component joint range end;
-3. every run's joint ranges lie within the joint limits.
+3. every run's joint ranges lie within the joint limits;
+4. with ``--against-seeds N``: the targets where the default seeds (and their rounds) found
+   fewer components than N seeds.
+
+``--step-turn X`` traces the default (not the fine) trace with another step-control target
+(``continuation.STEP_TURN``), as the stop-34 sweep did; ``--arms`` a subset.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 
 import fault_tolerance as ft  # noqa: E402
+from fault_tolerance.manifolds import continuation  # noqa: E402
 from fault_tolerance.manifolds.engine import _members_all  # noqa: E402
 from fault_tolerance.manifolds.torus import TWO_PI  # noqa: E402
 from fault_tolerance.robot.task import task_coordinates, task_targets  # noqa: E402
@@ -115,14 +121,26 @@ def main() -> None:
     p.add_argument("--targets", type=int, default=200, help="targets per arm (default 200)")
     p.add_argument("--fine", type=float, default=0.05, help="the fine trace's step (0.05)")
     p.add_argument("--seed", type=int, default=31)
+    p.add_argument("--against-seeds", type=int, default=0, metavar="N",
+                   help="also count the targets where N seeds find more components")
+    p.add_argument("--step-turn", type=float, default=continuation.STEP_TURN,
+                   help=f"the default trace's STEP_TURN (default {continuation.STEP_TURN})")
+    p.add_argument("--arms", default=",".join(ARMS), help="comma-separated subset of "
+                   + ", ".join(ARMS))
     args = p.parse_args()
     print(f"fault-tolerance {ft.__version__}; {args.targets} pose targets per arm, "
-          f"step 0.25 against {args.fine:g}")
-    for name, source in ARMS.items():
-        mech = ft.load(source)
+          f"step 0.25 (STEP_TURN {args.step_turn:g}) against {args.fine:g}")
+    limits = continuation._LIMITS
+    for name in args.arms.split(","):
+        mech = ft.load(ARMS[name])
         Q = configurations(mech, args.targets, args.seed)
         X = task_coordinates(mech, Q)
+        # both engines' step control (the compiled one reads it from _LIMITS)
+        turn = continuation.STEP_TURN
+        continuation.STEP_TURN = args.step_turn
+        continuation._LIMITS = limits[:6] + (args.step_turn,) + limits[7:]
         coarse = ft.self_motions(mech, X, unreachable="empty")
+        continuation._LIMITS, continuation.STEP_TURN = limits, turn
         fine = ft.self_motions(mech, X, step=args.fine, unreachable="empty")
         missed = on_found(mech, Q, X, coarse)
         counts, crit, sing, runs, worst = against_fine(coarse, fine)
@@ -131,8 +149,14 @@ def main() -> None:
               f"configuration on none of them: {missed}; against the fine trace: targets with "
               f"other component counts {counts}, components with other counts of critical "
               f"points {crit}, singular points {sing}, runs {runs}, largest summed range "
-              f"difference {worst:.1e}; runs with a range outside the limits: {bad} of {total}",
-              flush=True)
+              f"difference {worst:.1e}; runs with a range outside the limits: {bad} of {total}; "
+              f"stations {sum(len(c.points) for s in coarse for c in s.components)}, seeds "
+              f"per target {np.mean([s.seeds for s in coarse]):.1f}", flush=True)
+        if args.against_seeds:
+            many = ft.self_motions(mech, X, seeds=args.against_seeds, unreachable="empty")
+            short = sum(len(a.components) < len(b.components) for a, b in zip(coarse, many))
+            print(f"  against {args.against_seeds} seeds ({sum(len(s.components) for s in many)} "
+                  f"components): targets with fewer components {short}", flush=True)
 
 
 if __name__ == "__main__":
