@@ -11,7 +11,8 @@ WORKERS ?= 2
 # common in containers): the suite starts about a hundred Python processes (CLI subprocesses,
 # notebook kernels, Dask workers), each of which would compile the package again, and pytest
 # would rewrite every test module's asserts again in each worker. Measured on the two-core
-# machine: `make test`'s pytest 55-58 s with it, 64-68 s without (docs/development.md).
+# machine (when the suite was a third of its size): pytest 55-58 s with it, 64-68 s without
+# (docs/development.md). The whole `make test` takes 4-6 min on two cores now.
 unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: demo test check lint bench clean
@@ -54,7 +55,9 @@ check: $(DEVSTAMP)
 	$(BIN)/mypy fault_tolerance
 	$(BIN)/python -m pytest -q -n $(WORKERS) -m "not slow"
 
-bench: $(STAMP)
+# The benchmarks need every extra (Dask for map, rank, ftw and path; numba; pyarrow): [dev]
+# has them all.
+bench: $(DEVSTAMP)
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done
 
 clean:

@@ -222,10 +222,11 @@ def bench_analyze(quick: bool) -> None:
         peak_o = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     print("6. analyze, n = 40, f <= 5 (random 6 x 40)")
+    against = ("previous analyze skipped (--quick)" if quick else
+               f"{t_o[0] / t_a[0]:.2f}x vs previous analyze [{t_o[0] * 1e3:.1f} ms CPU, "
+               f"peak {peak_o / 1e6:.1f} MB]")
     print(f"  analyze: {t_a[0] * 1e3:.1f} ms CPU, {t_a[1] * 1e3:.1f} ms wall, peak "
-          f"{peak / 1e6:.1f} MB; {t_o[0] / t_a[0]:.2f}x vs previous analyze "
-          f"[{t_o[0] * 1e3:.1f} ms CPU, peak {peak_o / 1e6:.1f} MB]   "
-          "goal: <= 120 ms, <= 120 MB")
+          f"{peak / 1e6:.1f} MB; {against}   goal: <= 120 ms, <= 120 MB")
 
     from fault_tolerance.cli import main
 
@@ -312,13 +313,13 @@ def _cold_and_warm() -> str:
 
 def bench_fused(quick: bool) -> None:
     """Rows 9-12 (issue 26): the fused compiled kernel against the numpy kernel, one run."""
-    import numba
-
     from fault_tolerance.batch import compiled
 
     if not compiled.available():
         print("9-12. the fused kernel: numba is not installed (pip install '.[numba]')")
         return
+    import numba
+
     B = 16_384 if quick else 65_536
     rep = 3 if quick else 7
     panda = ft.load("panda")

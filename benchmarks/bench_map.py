@@ -98,14 +98,20 @@ def timed_map(samples: int, **kwargs) -> tuple[object, float, float, Clock]:
     return res, time.process_time() - c0, time.perf_counter() - w0, clock
 
 
+#: The memory row's child process. Its peak is the VmHWM of its own address space
+#: (/proc/self/status): ru_maxrss survives exec on Linux, so a child started by this
+#: benchmark's large process reported that process's peak (733 MB for a 265 MB map).
 CHILD = """
-import resource, sys, time
+import sys, time
 import fault_tolerance as ft
 from fault_tolerance import engine  # noqa: E402
 from fault_tolerance.io.documents import to_json  # noqa: E402
 t = time.perf_counter()
 ft.map("panda", samples=int(sys.argv[1]), max_failures=1)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, time.perf_counter() - t)
+secs = time.perf_counter() - t
+with open("/proc/self/status") as f:
+    hwm = next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+print(hwm / 1024, secs)
 """
 
 
@@ -164,15 +170,21 @@ def whole_process(argv: list[str]) -> float:
     """CPU seconds (user + system) of one ``fault-tolerance`` process, start-up included."""
     import resource
 
+    # bytecode caching on, as `make` runs everything (PYTHONDONTWRITEBYTECODE=1, common in
+    # containers, makes every process compile the modules it imports: +0.4 s here)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run([sys.executable, "-m", "fault_tolerance", *argv], check=True,
+    subprocess.run([sys.executable, "-m", "fault_tolerance", *argv], check=True, env=env,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def processes() -> None:
-    """Row 5: whole-process CPU of analyze and of two maps (the best of three runs)."""
+    """Row 5: whole-process CPU of analyze and of two maps (the best of three runs).
+
+    The best of three: the first run of a fresh checkout also writes the bytecode caches.
+    """
     for argv, goal in ((["analyze", "panda", "--json"], 0.6),
                        (["map", "panda", "--samples", "10000", "--json"], 0.8),
                        (["map", "panda", "--samples", "1000000", "--json"], 2.5)):

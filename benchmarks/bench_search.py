@@ -169,10 +169,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--case", action="append", choices=CASES)
     parser.add_argument("--no-tradeoff", action="store_true")
     args = parser.parse_args(argv)
-    seeds = args.seeds or (3 if args.quick else 20)
+    seeds = (3 if args.quick else 20) if args.seeds is None else args.seeds
     base = args.baseline_seeds if args.baseline_seeds is not None else (1 if args.quick else 5)
-    fseeds = args.floor_seeds or (1 if args.quick else 5)
-    budget = args.budget or (3.0 if args.quick else 10.0)
+    fseeds = (1 if args.quick else 5) if args.floor_seeds is None else args.floor_seeds
+    budget = (3.0 if args.quick else 10.0) if args.budget is None else args.budget
+    if seeds < 1 or fseeds < 0 or budget <= 0:
+        parser.error(f"--seeds must be >= 1, --floor-seeds >= 0 and --budget > 0, got "
+                     f"{seeds}, {fseeds}, {budget:g}")
     cases = args.case or list(CASES)
     w0, c0 = time.perf_counter(), time.process_time()
     print(f"fault-tolerance {ft.__version__}: search benchmark, {seeds} seeds per robot "
@@ -180,7 +183,8 @@ def main(argv: list[str] | None = None) -> int:
     for case in cases:
         unconstrained(case, seeds, base if case in ("panda", "tiago", "xarm7") else 0, budget)
     for case in cases:
-        floored(case, fseeds)
+        if fseeds > 0:  # 0: no default-floor rows
+            floored(case, fseeds)
     if not args.no_tradeoff:
         curve()
     print(f"\ntotal {time.perf_counter() - w0:.1f} s wall, {time.process_time() - c0:.1f} s CPU")

@@ -150,15 +150,18 @@ def oracle(count: int) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--single", type=int, help="targets one at a time (default 20)")
-    parser.add_argument("--batch", type=int, help="targets traced together (default 1000)")
-    parser.add_argument("--oracle", type=int, help="planar 3R oracle targets (default 10^4)")
+    parser.add_argument("--single", type=int, help="targets one at a time (default 20; 0: skip)")
+    parser.add_argument("--batch", type=int,
+                        help="targets traced together (default 1000; 0: skip)")
+    parser.add_argument("--oracle", type=int,
+                        help="planar 3R oracle targets (default 10^4; 0: skip)")
     parser.add_argument("--kernel", choices=("numba", "numpy"),
                         help="one engine only (default: both, the compiled one first)")
     args = parser.parse_args()
-    n_single = args.single or (5 if args.quick else 20)
-    n_batch = args.batch or (100 if args.quick else 1000)
-    n_oracle = args.oracle or (1000 if args.quick else 10_000)
+    # 0 skips a row (``args.x or default`` read 0 as "not given": --oracle 0 ran 10^4)
+    n_single = (5 if args.quick else 20) if args.single is None else args.single
+    n_batch = (100 if args.quick else 1000) if args.batch is None else args.batch
+    n_oracle = (1000 if args.quick else 10_000) if args.oracle is None else args.oracle
     print(f"fault-tolerance {ft.__version__}, one core (OPENBLAS_NUM_THREADS="
           f"{os.environ['OPENBLAS_NUM_THREADS']}, NUMBA_NUM_THREADS="
           f"{os.environ['NUMBA_NUM_THREADS']})")
@@ -170,11 +173,14 @@ def main() -> int:
         with compiled.use_kernel(kernel):
             print(f"engine: {kernel}")
             for name in ("table2-7r", "panda"):
-                single(name, n_single)
+                if n_single > 0:
+                    single(name, n_single)
             for name in ("table2-7r", "panda"):
-                batch(name, n_batch)
-    with compiled.use_kernel(kernels[0]):
-        oracle(n_oracle)
+                if n_batch > 0:
+                    batch(name, n_batch)
+    if n_oracle > 0:
+        with compiled.use_kernel(kernels[0]):
+            oracle(n_oracle)
     return 0
 
 

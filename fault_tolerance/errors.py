@@ -39,6 +39,18 @@ def did_you_mean(word: str, choices: Iterable[str]) -> str:
                                 ", ".join(names[:-1]) + " or " + names[-1]) + "?"
 
 
+def rename_parameter(message: str, parameter: str, name: str) -> str:
+    """``message`` with the word ``parameter`` replaced by ``name`` (not inside other words).
+
+    The rule by which the CLI shows a Python parameter as its flag (``max_failures`` ->
+    ``--failures``), and by which a function reports a parameter of a function it calls
+    under its own name (``compare``'s ``cell`` for the map's ``voxel``).
+    """
+    import re
+
+    return re.sub(rf"(?<![\w-]){re.escape(parameter)}(?![\w-])", name, message)
+
+
 class FaultToleranceError(Exception):
     """Root of every exception raised by fault-tolerance.
 

@@ -33,7 +33,7 @@ from fault_tolerance.cli.common import (
 )
 from fault_tolerance.cli.interrupts import Terminated, keep_interrupts, terminate_as_interrupt
 from fault_tolerance.cli.terminal import cli_streams, error_line, stdout_closed, visible
-from fault_tolerance.errors import FaultToleranceError
+from fault_tolerance.errors import FaultToleranceError, rename_parameter
 from fault_tolerance.io.files import PendingOutputs, deferred_outputs
 
 #: Subcommand modules in this package; each has ``register(subparsers)``.
@@ -138,8 +138,7 @@ def cli_message(error: BaseException, flags: dict[str, str]) -> str:
     message = _KWARG.sub(kwarg, message)
     parameter = getattr(error, "parameter", None)
     if parameter and parameter in flags:
-        message = re.sub(rf"(?<![\w-]){re.escape(parameter)}(?![\w-])", flags[parameter],
-                         message)
+        message = rename_parameter(message, parameter, flags[parameter])
     return message
 
 

@@ -72,6 +72,27 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+_POWERS = "⁰¹²³⁴⁵⁶"
+
+
+def _w_unit(mech: Any) -> str:
+    """The unit of w(J) of an all-revolute arm: m^k, k its task's linear rows (m/rad each).
+
+    w is the product of the singular values, so it scales as L^k with the length unit L;
+    sigma_min has no single unit (the rows mix m/rad and rad/rad). Nothing for a constant
+    Jacobian (the table's units) or a chain with prismatic joints (mixed units).
+    """
+    from fault_tolerance.robot.mechanism import TASK_ROWS
+
+    if not mech.has_kinematics or any(t == "prismatic" for t in mech.joint_types):
+        return ""
+    k = sum(1 for row in TASK_ROWS[mech.task] if row < 3)
+    if k == 0:
+        return " (dimensionless: angular rows only)"
+    return (f" m{_POWERS[k] if k > 1 else ''} (the task's {k} linear rows in m/rad: w scales "
+            f"as L{_POWERS[k] if k > 1 else ''} with the length unit L)")
+
+
 def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12,
                  failures: Any = None) -> None:
     """Rich tables per f, worst first, with the bound and a verdict line.
@@ -86,7 +107,7 @@ def print_report(mech: Any, q: np.ndarray, report: Report, top: int = 12,
         out.print("q = [" + ", ".join(f"{v:.4f}" for v in q) + "]"
                   + (f" ({mech.nominal_note})" if mech.nominal_note and np.array_equal(
                       q, mech.q0) else ""), markup=False)
-    out.print(f"manipulability w(J) = {report.manipulability:.6g}, "
+    out.print(f"manipulability w(J) = {report.manipulability:.6g}{_w_unit(mech)}, "
               f"σ_min(J) = {report.sigma_min:.4g}")
     if report.excluded:
         out.print(f"cannot fail (--exclude-failures): "

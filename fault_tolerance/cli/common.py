@@ -291,10 +291,12 @@ def parse_vector(text: str, what: str = "--q") -> np.ndarray:
 
 
 def parse_names(text: str | None) -> list[str] | None:
-    """Split 'a,b,c' into names (None stays None)."""
+    """Split 'a,b,c' into names (None stays None), as ``ft.load`` splits one string."""
+    from fault_tolerance.robot.loaders import name_list
+
     if text is None:
         return None
-    names = [p.strip() for p in text.split(",") if p.strip()]
+    names = list(name_list(text, "names"))
     if not names:
         raise InputError("a list of joint names is empty")
     return names
@@ -345,6 +347,10 @@ def q_from_args(mech: Any, args: argparse.Namespace) -> np.ndarray:
 
     if args.q is None:
         q = mech.check_q(None)
+    elif not mech.has_kinematics:
+        raise InputError(f"--q: {mech.name} ({mech.source}) is a constant Jacobian with no "
+                         f"configuration; its rho does not depend on q: drop --q",
+                         parameter="q")
     else:
         q = parse_vector(args.q)
         q = q_from_degrees(mech, q) if args.degrees else mech.check_q(q)

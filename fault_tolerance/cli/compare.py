@@ -70,7 +70,8 @@ def print_comparison(cmp: Any) -> None:
         table.add_column(col, justify="left" if col in ("robot", "weak joint", "structural")
                          else "right")
     for r in cmp.robots:
-        table.add_row(markup_safe(r.name), str(r.n), f"{r.bound:.3f}", f"{r.mean:.4f}",
+        name = markup_safe(r.name) + (" (partial)" if r.timed_out else "")
+        table.add_row(name, str(r.n), f"{r.bound:.3f}", f"{r.mean:.4f}",
                       f"{r.q05:.3g}", f"{r.median:.3g}", f"{100 * r.joint_fraction:.1f} %",
                       f"{r.best_post_failure:.3g}", f"{r.region_median:.3f}",
                       f"{100 * r.region_fraction:.0f} ± {100 * r.region_error:.0f} %",
@@ -83,6 +84,11 @@ def print_comparison(cmp: Any) -> None:
               f"{', '.join(f'{v:.3g}' for v in cmp.orientation)}), its median; region: the "
               f"fraction of reachable cells whose best configuration keeps ρ₁ ≥ {cmp.level:g}, "
               "± the stated error; volume: those cells, ± the same error")
+    if cmp.timed_out:
+        left = [n for n in cmp.requested if n not in {r.name for r in cmp.robots}]
+        out.print("time limit (timed_out): the rows marked partial are the finished part of "
+                  "their maps" + (f"; not started: {markup_safe(', '.join(left))}" if left
+                                  else ""))
     out.print(f"[bold]verdict:[/bold] {markup_safe(cmp.verdict())}")
 
 
@@ -117,7 +123,8 @@ def run(args: argparse.Namespace) -> int:
         cmp = compare(args.robots, samples=args.samples, cell=args.cell,
                       orientation=parse_vector(args.orientation, "--orientation"),
                       level=args.level, seed=args.seed, workers=engine.workers,
-                      scheduler=engine.scheduler, progress=progress)
+                      scheduler=engine.scheduler, time_limit=engine.time_limit,
+                      max_work=engine.max_work, progress=progress)
     if args.plot:
         from fault_tolerance.plots.compare import compare_figure
 

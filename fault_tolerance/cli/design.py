@@ -171,7 +171,8 @@ def _write_outputs(args: argparse.Namespace, result: Any, outputs: OutputBatch) 
     n, K = result.n, result.max_failures
     comments = [
         f"designed by fault-tolerance: n = {n}, max_failures = {K}, "
-        f"orthogonal = {args.orthogonal}, seed = {args.seed}",
+        f"orthogonal (J J^T diagonal) = {bool(result.orthogonal)} (required: "
+        f"{args.orthogonal}), seed = {args.seed}",
         "worst rho per level: " + ", ".join(f"f={lv.f}: {lv.worst!r}" for lv in result.levels),
     ]
     if "--dh-out" in outputs:

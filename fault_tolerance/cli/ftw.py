@@ -21,12 +21,13 @@ from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import check_output_path, save_figure
 
 EPILOG = """examples:
-  fault-tolerance ftw tests/data/planar3r.csv --task planar-position \\
-      --artificial -0.6:0.6,0.5:1.6,0.6:1.7 --plot ftw.png
-  fault-tolerance ftw arm3.csv --task planar-position --optimize-limits --json
-  fault-tolerance ftw arm3.csv --task planar-position --design --standby 3
-  fault-tolerance ftw arm3.csv --task planar-position --artificial=-0.3:0.3,-1.9:1.9,-1.9:1.9 \\
-      --tasks points.csv --failure-probability 0.05 --optimize-limits
+  fault-tolerance ftw planar3r --task planar-position \\
+      --artificial=-0.6:0.6,0.5:1.6,0.6:1.7 --plot ftw.png
+  fault-tolerance ftw planar3r --task planar-position --optimize-limits --json
+  fault-tolerance ftw planar3r --task planar-position --design --standby 3 --starts 4
+  printf 'x,y\\n1.5,0.5\\n0.4,1.6\\n-1.2,1.0\\n' > points.csv
+  fault-tolerance ftw planar3r --task planar-position --tasks points.csv \\
+      --failure-probability 0.05 --optimize-limits
   fault-tolerance ftw panda --task position --limits panda_limits.csv --resolution 0.05 \\
       --workers 2 --out panda_ftw.parquet --html ftw.html
 
@@ -88,7 +89,8 @@ def _add_mode_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--design", action="store_true",
                    help="link lengths and limits together, at the source's total reach")
     p.add_argument("--standby", metavar="JOINT",
-                   help="with --design: a joint held at one value before a failure")
+                   help="with --design (or --optimize-limits without --tasks): a joint held "
+                   "at one value before a failure, a name or a number 1..n")
     p.add_argument("--starts", type=count, default=12, help="optimization starts (12)")
     p.add_argument("--tasks", metavar="POINTS.csv",
                    help="task points, a CSV file with a header naming the task's columns (x,y "
@@ -164,6 +166,17 @@ def run(args: argparse.Namespace) -> int:
     from fault_tolerance.workspaces import ftw
 
     _check_outputs(args)
+    if args.standby is not None and not (args.design or (args.optimize_limits
+                                                         and args.tasks is None)):
+        raise InputError(f"--standby (a joint held at one value before a failure) applies "
+                         f"when the FTW area is optimized: with --design, or with "
+                         f"--optimize-limits without --tasks; got --standby {args.standby}")
+    if (args.artificial is not None or args.limits_file is not None) and (
+            args.optimize_limits or args.design):
+        given = "--artificial" if args.artificial is not None else "--limits"
+        raise InputError(f"{given} gives the artificial limits to evaluate, which "
+                         f"{'--design' if args.design else '--optimize-limits'} finds: give "
+                         f"one or the other")
     args.task = _task(args)
     kwargs = dict(
         task=_task(args), physical=args.physical, resolution=args.resolution,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,11 @@ from fault_tolerance.cli.failure_options import (
     print_map_failures,
 )
 from fault_tolerance.cli.map_optimize import EXAMPLES as OPTIMIZE_EXAMPLES
-from fault_tolerance.cli.map_optimize import add_optimize_arguments, run_optimize
+from fault_tolerance.cli.map_optimize import (
+    add_optimize_arguments,
+    given_optimize_options,
+    run_optimize,
+)
 from fault_tolerance.cli.options import (
     add_engine_arguments,
     add_floor_arguments,
@@ -33,6 +38,7 @@ from fault_tolerance.cli.options import (
 )
 from fault_tolerance.cli.progress import progress_display
 from fault_tolerance.cli.terminal import markup_safe
+from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import check_output_path, save_figure
 from fault_tolerance.mapping.plan import FLOOR_FRACTION, PILOT_SAMPLES
 from fault_tolerance.mapping.result import MIN_VOXEL_SAMPLES, QUANTILES
@@ -85,6 +91,8 @@ def register(sub: Any) -> None:
                         f"(default {FLOOR_FRACTION:g} x the median w(J) of the first "
                         f"{PILOT_SAMPLES} samples; 0 disables)")
     add_engine_arguments(p, chunk_size=True)
+    # None: not given (--optimize refuses a given one); engine_options takes the default
+    p.set_defaults(chunk_size=None)
     p.add_argument("--out", metavar="FILE",
                    help="write the voxel table and statistics: .parquet (pyarrow) or .npz")
     p.add_argument("--json", action="store_true",
@@ -106,9 +114,20 @@ def _check_args(args: argparse.Namespace) -> None:
         (args.seed >= 0, f"--seed must be >= 0, got {args.seed}"),
         (args.voxel > 0, f"--voxel must be a positive size in metres, got {args.voxel}"),
         (0 <= args.threshold <= 1, f"--threshold must be in [0, 1], got {args.threshold}"),
-        (args.chunk_size >= 1, f"--chunk-size must be >= 1, got {args.chunk_size}"),
+        (args.chunk_size is None or args.chunk_size >= 1,
+         f"--chunk-size must be >= 1, got {args.chunk_size}"),
     ]
     require(checks)
+
+
+def _check_mode(args: argparse.Namespace) -> None:
+    """Refuse the per-point map's options without --optimize (the sampled map ignores them)."""
+    given = [] if args.optimize else given_optimize_options(args)
+    if given:
+        one = len(given) == 1
+        raise InputError(f"{', '.join(given)} {'is an option' if one else 'are options'} of "
+                         "the per-point optimal map (map --optimize): add --optimize, or drop "
+                         f"{'it' if one else 'them'} for the sampled map")
 
 
 def print_summary(res: Any) -> None:
@@ -164,14 +183,25 @@ def print_summary(res: Any) -> None:
     kind = "squares" if ws.dims == 2 else "voxels"
     (lo, hi), (flo, fhi) = res.workspace_intervals()
     console.print(f"workspace: {ws.count.size:,} {kind} of {ws.size:g} m; best ρ₁ ≥ "
-                  f"{res.threshold:g} × bound in {100 * res.workspace_fraction:.1f} % of the "
-                  f"sampled volume [{100 * lo:.1f}, {100 * hi:.1f}] "
-                  f"({100 * res.workspace_fraction_floor:.1f} % [{100 * flo:.1f}, "
-                  f"{100 * fhi:.1f}] with w(J) ≥ floor {res.floor:.3g}: {res.floor_rule}); "
+                  f"{res.threshold:g} × bound in "
+                  f"{_percent_interval(res.workspace_fraction, lo, hi)} of the sampled volume "
+                  f"({_percent_interval(res.workspace_fraction_floor, flo, fhi)} with "
+                  f"w(J) ≥ floor {res.floor:.3g}: {res.floor_rule}); "
                   "95 % bootstrap intervals over the voxels; samples per voxel: median "
                   f"{int(np.median(ws.regular)) if ws.regular.size else 0}, "
                   f"{100 * ws.undersampled_fraction:.1f} % under {MIN_VOXEL_SAMPLES}")
     print_map_failures(console, res.failure_models)
+
+
+def _percent_interval(value: float, lo: float, hi: float) -> str:
+    """``value`` % [lo, hi] with the decimals that show the interval (fractions in [0, 1]).
+
+    One decimal for a wide interval, up to four for a narrow one: an estimate of 0.155 %
+    in [0.085, 0.225] printed to one decimal read 0.2 % [0.1, 0.2], on its own bound.
+    """
+    width = 100 * (hi - lo)
+    places = 1 if not width > 0 else min(4, max(1, 1 - math.floor(math.log10(width))))
+    return f"{100 * value:.{places}f} % [{100 * lo:.{places}f}, {100 * hi:.{places}f}]"
 
 
 def _zero_row(res: Any, lvl: Any) -> list[str]:
@@ -226,6 +256,7 @@ def run(args: argparse.Namespace) -> int:
     from fault_tolerance.mapping.settings import MapSettings
 
     _check_args(args)
+    _check_mode(args)
     check_failure_args(args)
     engine = engine_options(args)
     floor = dexterity_floor(args)

@@ -8,13 +8,14 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.cli.common import add_vector_option, parse_vector, print_document, robot_spec
+from fault_tolerance.cli.failure_options import excluded_from_args
 from fault_tolerance.cli.options import dexterity_floor, engine_options
 from fault_tolerance.cli.progress import progress_display
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import save_figure
 
-__all__ = ["add_optimize_arguments", "run_optimize"]
+__all__ = ["add_optimize_arguments", "given_optimize_options", "run_optimize"]
 
 EXAMPLES = """  fault-tolerance map panda --optimize --orientation 3.1416,0,0 --voxel 0.1
   fault-tolerance map panda --optimize --orientation 3.1416,0,0 --z 0.4 --refine 3
@@ -36,22 +37,22 @@ def add_optimize_arguments(p: argparse.ArgumentParser) -> None:
                       "planar arm); default: free (the position task)")
     add_vector_option(g, "--tool-axis", metavar="X,Y,Z",
                       help="the tip frame's z axis along this direction, roll free (sampled)")
-    g.add_argument("--rolls", type=int, default=8, metavar="K",
+    g.add_argument("--rolls", type=int, default=None, metavar="K",
                    help="roll angles sampled about --tool-axis (default 8)")
     add_vector_option(g, "--z", type=float, metavar="H",
                       help="only the cells of the plane z = H (a working height, metres)")
     g.add_argument("--slice", metavar="AXIS=VALUE",
                    help="only the cells of one plane, e.g. x=0.4 (the same as --z for z)")
-    g.add_argument("--refine", type=int, default=1, metavar="N",
+    g.add_argument("--refine", type=int, default=None, metavar="N",
                    help="grids at --voxel x 2^(N-1), ..., --voxel: the region fraction's "
                    "convergence (default 1)")
-    g.add_argument("--adapt", type=int, default=0, metavar="N",
+    g.add_argument("--adapt", type=int, default=None, metavar="N",
                    help="then N adaptive levels: only the cells on the region's boundary are "
                    "split into cells of half the edge, down to --voxel / 2^N (0-3; default 0)")
     g.add_argument("--adapt-workspace", action="store_true",
                    help="the adaptive levels split the workspace's boundary cells too (the "
                    "reachable volume: often most of the boundary cells)")
-    g.add_argument("--seeds", type=int, default=32, metavar="S",
+    g.add_argument("--seeds", type=int, default=None, metavar="S",
                    help="inverse-kinematics seeds per cell (default 32)")
 
 
@@ -73,8 +74,32 @@ def _slice(args: argparse.Namespace) -> tuple[str, float] | None:
     return (axis.strip(), number)
 
 
+#: The options of ``--optimize`` and their values when not given (None: no value).
+OPTIMIZE_DEFAULTS: dict[str, Any] = {"orientation": None, "tool_axis": None, "rolls": 8,
+                                     "z": None, "slice": None, "refine": 1, "adapt": 0,
+                                     "adapt_workspace": False, "seeds": 32}
+
+
+def given_optimize_options(args: argparse.Namespace) -> list[str]:
+    """The --optimize options given on the command line (their defaults are None/False)."""
+    return ["--" + name.replace("_", "-") for name in OPTIMIZE_DEFAULTS
+            if getattr(args, name, None) not in (None, False)]
+
+
+def _defaults(args: argparse.Namespace) -> None:
+    """Fill in the --optimize options not given with their defaults."""
+    for name, value in OPTIMIZE_DEFAULTS.items():
+        if getattr(args, name, None) is None:
+            setattr(args, name, value)
+
+
 def check_optimize_args(args: argparse.Namespace) -> None:
-    """Refuse the plain map's options that a per-point map does not take."""
+    """Refuse the plain map's options that a per-point map does not take (and bad values).
+
+    The --optimize options not given take their defaults here.
+    """
+    rolls_given = args.rolls is not None
+    _defaults(args)
     if args.max_failures != 1:
         raise InputError("--optimize maps one failure (f = 1); drop --failures")
     if getattr(args, "failure_probability", None) is not None or \
@@ -83,6 +108,9 @@ def check_optimize_args(args: argparse.Namespace) -> None:
                          "--failure-probability")
     if args.html:
         raise InputError("--html draws the sampled map; drop it with --optimize")
+    if getattr(args, "chunk_size", None) is not None:
+        raise InputError("--chunk-size sizes the sampled map's tasks (map without "
+                         "--optimize); drop it with --optimize")
     for flag, value in (("--rolls", args.rolls), ("--refine", args.refine),
                         ("--seeds", args.seeds)):
         if value < 1:
@@ -91,6 +119,9 @@ def check_optimize_args(args: argparse.Namespace) -> None:
 
     if not 0 <= args.adapt <= MAX_ADAPT:
         raise InputError(f"--adapt takes 0 to {MAX_ADAPT} adaptive levels, got {args.adapt}")
+    if rolls_given and args.tool_axis is None:
+        raise InputError("--rolls samples the roll about --tool-axis; give --tool-axis X,Y,Z "
+                         "or drop --rolls")
 
 
 def settings_from_args(args: argparse.Namespace) -> Any:
@@ -124,17 +155,32 @@ def print_optimal(res: Any) -> None:
               f"(r = {res.n - res.m}), {what}"
               + (f", slice {res.slice[0]} = {res.slice[1]:g} m" if res.slice else "")
               + f"; method {res.method}; floor w(J) ≥ {res.floor:.3g} ({res.floor_rule})")
+    if res.cannot_fail:
+        out.print(f"cannot fail (--exclude-failures): {markup_safe(', '.join(res.cannot_fail))}"
+                  "; every worst case is over the failures of the other joints")
+    if res.timed_out:
+        g = res.grid
+        out.print(f"time limit: a partial map (timed_out): the last grid measured "
+                  f"{g.cells:,} of its {g.requested:,} cells (the first in cell order), and "
+                  "the grids and levels after it were not started")
     table = Table(title="grids", title_justify="left", show_edge=False)
     for col in ("cell (m)", "cells", "reachable", "fraction ≥ level", "± error", "median ρ₁",
                 "best ρ₁", "seconds"):
         table.add_column(col, justify="right")
     for g in res.sequence:
         d = g.to_dict()
-        table.add_row(f"{g.size:g}" + (" (adaptive)" if d.get("adaptive") else ""),
-                      str(g.cells), str(d["reachable"]),
-                      f"{100 * g.fraction:.3g} %", f"{100 * g.error:.2g} %",
-                      "-" if d["median"] is None else f"{d['median']:.4f}",
-                      "-" if d["best"] is None else f"{d['best']:.4f}", f"{g.seconds:.1f}")
+        adaptive = bool(d.get("adaptive"))
+        # an adaptive level is a composite: its leaves (the split cells' halves and the
+        # cells inherited from the level above) and, of them, the reachable; its median
+        # and best are over the cells it evaluated (none when nothing was split)
+        none = "- (none split)" if adaptive and not d["split"] else "-"
+        table.add_row(f"{g.size:g}" + (" (adaptive)" if adaptive else ""),
+                      f"{d['leaves']:,} ({d['split']:,} split)" if adaptive else str(g.cells),
+                      str(d["reachable"]),
+                      f"{100 * g.fraction:.3g} %" if np.isfinite(g.fraction) else "-",
+                      f"{100 * g.error:.2g} %" if np.isfinite(g.error) else "-",
+                      none if d["median"] is None else f"{d['median']:.4f}",
+                      none if d["best"] is None else f"{d['best']:.4f}", f"{g.seconds:.1f}")
     out.print(table)
     out.print(summary_line(res))
     if res.converged is not None:
@@ -156,7 +202,7 @@ def run_optimize(args: argparse.Namespace) -> int:
     engine, floor = engine_options(args), dexterity_floor(args)
     with progress_display("map --optimize", enabled=not args.no_progress) as progress:
         res = run_optimal_map(robot_spec(args), settings, floor=floor, engine=engine,
-                              progress=progress)
+                              progress=progress, exclude_failures=excluded_from_args(args))
     if args.out:
         res.write(args.out)
     if args.plot:

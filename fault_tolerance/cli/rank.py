@@ -29,7 +29,7 @@ EPILOG = """examples:
   fault-tolerance rank design7.json --signs --json
   fault-tolerance rank eq26-jacobian --orders 50 --failures 2 --dh-out-dir best8/
   fault-tolerance rank eq11-jacobian --orders 120 --view-index 0 --html cand0.html
-  fault-tolerance view best8/rank01-cand0012.csv --html best.html   # view a written table
+  fault-tolerance view best8/rank01-cand0004.csv --html best.html   # the best one above
 
 SOURCE is an optimal line Jacobian: a design result (*.json from 'design --json'), a
 Jacobian CSV, a built-in (eq11-jacobian, eq26-jacobian), or a spatial serial arm (its
@@ -66,8 +66,9 @@ def register(sub: Any) -> None:
                    help="worst-case rho for f = 1..K (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of samples and orders (default 0)")
     p.add_argument("--exclude-failures", metavar="JOINTS",
-                   help="comma-separated arm joints that cannot fail, joint1..jointN (the "
-                   "position in every realized arm)")
+                   help="comma-separated joints that cannot fail, joint1..jointN: jointC "
+                   "turns about column C of the Jacobian in every candidate (its name in "
+                   "the --dh-out-dir tables)")
     add_engine_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
     p.add_argument("--score", default=None, metavar="MEASURE",
@@ -155,7 +156,9 @@ def _check_outputs(args: argparse.Namespace) -> None:
     if args.plot:
         check_output_path(args.plot, (".png", ".pdf", ".svg"))
     if args.html:
-        check_output_path(args.html, (".html",))
+        from fault_tolerance.viewer.export import check_html_path
+
+        check_html_path(args.html)  # .html or .htm, as every --html
     files = {"--out": args.out, "--plot": args.plot, "--html": args.html}
     check_distinct(list(files.items()))
     if args.dh_out_dir:

@@ -192,7 +192,7 @@ def _configuration_table(mech: Any, result: SearchResult, degrees: bool) -> Any:
     table.add_column(f"q ({unit})", justify="right")
     table.add_column("lower", justify="right")
     table.add_column("upper", justify="right")
-    table.add_column("")
+    table.add_column("limit")
     rot = [t in ("revolute", "continuous") for t in mech.joint_types]
     for i, name in enumerate(result.joint_names):
         conv = np.rad2deg if (degrees and rot[i]) else (lambda v: v)
@@ -209,7 +209,7 @@ def _levels_table(mech: Any, result: SearchResult) -> Any:
 
     levels = Table(title="worst case per number of failures", title_justify="left",
                    show_edge=False)
-    for col in ("f", "worst ρ", "failed joints", "bound (9)", "gap", ""):
+    for col in ("f", "worst ρ", "failed joints", "bound (9)", "gap", "level"):
         levels.add_column(for_stdout(col), justify="right"
                           if col in ("f", "worst ρ", "bound (9)", "gap") else "left")
     for lvl in result.levels:

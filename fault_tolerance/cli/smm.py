@@ -106,13 +106,10 @@ def register(sub: Any) -> None:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    checks = [
-        (args.step > 0, f"--step must be a positive step (rad, m), got {args.step:g}"),
-        (args.seeds >= 1, f"--seeds must be >= 1, got {args.seeds}"),
-        (args.seed >= 0, f"--seed must be >= 0, got {args.seed}"),
-        (args.max_failures >= 1, f"--failures must be >= 1, got {args.max_failures}"),
-    ]
-    require(checks)
+    from fault_tolerance.manifolds.inputs import check_trace_options
+
+    check_trace_options(args.seeds, args.step, args.seed)
+    require([(args.max_failures >= 1, f"--failures must be >= 1, got {args.max_failures}")])
 
 
 def targets_from_args(mech: Any, args: argparse.Namespace) -> np.ndarray:
@@ -142,18 +139,42 @@ def trace_targets(mech: Any, values: np.ndarray, limits: Any, args: argparse.Nam
     """:func:`~fault_tolerance.manifolds.engine.self_motions` of every target, in chunks."""
     from fault_tolerance.cli.progress import progress_display
     from fault_tolerance.manifolds.engine import self_motions
+    from fault_tolerance.manifolds.reach import SingularTarget, UnreachableTarget
 
     out: list[Any] = []
     B = values.shape[0]
     with progress_display(f"smm {mech.name}", enabled=not args.quiet and B > 1) as progress:
         for lo in range(0, B, CHUNK_TARGETS):
-            out += self_motions(mech, values[lo:lo + CHUNK_TARGETS], limits=limits,
-                                seeds=args.seeds, step=args.step,
-                                max_failures=args.max_failures, seed=args.seed)
+            chunk = values[lo:lo + CHUNK_TARGETS]
+            try:
+                out += self_motions(mech, chunk, limits=limits, seeds=args.seeds,
+                                    step=args.step, max_failures=args.max_failures,
+                                    seed=args.seed)
+            except (UnreachableTarget, SingularTarget) as e:
+                if args.targets is None:
+                    raise
+                raise _file_target_error(args.targets, lo, e) from e
             if progress is not None:
                 progress(len(out), B, unit="targets",
                          components=sum(len(sm.components) for sm in out))
     return tuple(out)
+
+
+def _file_target_error(path: str, lo: int, error: Any) -> Exception:
+    """The engine's error about a target of a --targets file, naming the file and its line.
+
+    ``error.index``: the target's row in the call that raised, whose first target is row
+    ``lo`` of the file.
+    """
+    from fault_tolerance.errors import TableFormatError
+    from fault_tolerance.robot.loaders.table import read_csv
+
+    text = str(error)
+    if error.index is None:  # pragma: no cover - the engine's check names the row
+        return TableFormatError(path, text)
+    row = lo + error.index
+    return TableFormatError(path, f"target {row + 1} {text.removeprefix('target ')}",
+                            line=read_csv(path).rows[row][0])
 
 
 def run(args: argparse.Namespace) -> int:

@@ -69,9 +69,13 @@ class Units:
         return f"{s * self.arc_factor:.3f}" if self.arc_factor != 1.0 else f"{s:.4f}"
 
 
-def _range_text(r: Any, u: Units) -> tuple[str, str, str]:
-    """(interval, width, ends) of a :class:`JointRange`."""
-    ends = "certified" if r.certified else "sampled"
+def _range_text(r: Any, u: Units, sampled: bool = True) -> tuple[str, str, str]:
+    """(interval, width, ends) of a :class:`JointRange` (of a sampled or a traced component).
+
+    Uncertified ends are ``sampled`` (r >= 2) or ``traced part`` (an open curve: the range
+    of what was traced, the component may reach further).
+    """
+    ends = "certified" if r.certified else "sampled" if sampled else "traced part"
     if r.full:
         return "full circle", "", ends
     return (f"[{u.value(r.joint, r.lower)}, {u.value(r.joint, r.upper)}]",
@@ -97,7 +101,7 @@ def _joint_table(mech: Any, comp: Any, u: Units) -> Any:
         table.add_column(col, justify="left" if col in ("joint", "critical points (value "
                                                         "kind @ arc)", "ends") else "right")
     for j, name in enumerate(mech.joint_names):
-        interval, width, ends = _range_text(comp.ranges[j], u)
+        interval, width, ends = _range_text(comp.ranges[j], u, comp.sampled)
         crit, rho = _critical_text([c for c in comp.critical if c.joint == j],
                                    comp.ranges[j], u)
         if j in comp.stationary:
@@ -168,6 +172,9 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
                 "ranges climbed to certified ends from the samples")
     else:
         state = "closed" if comp.closed else f"open (tracing stopped: {comp.reason})"
+        if comp.reason == "steps":  # the step cap, not the manifold: say what to change
+            state = (f"open (tracing stopped after {comp.points.shape[0] - 1:,} steps; its "
+                     f"ranges are the traced part's: a larger --step traces it whole)")
         what = (f"{state}, length {u.arc(comp.length)} {u.arc_unit}, "
                 f"{comp.points.shape[0]} stations, {comp.seeds} seeds")
     out.print(f"[bold]component {i + 1}[/bold]: {what}, residual ≤ {comp.residual:.1e}")

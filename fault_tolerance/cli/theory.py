@@ -110,13 +110,16 @@ def print_theory(report: Any) -> None:
            "Section II-B's count generalized: m (m - c) - c r, c conditions per column")
         + f"); {report.free_parameters_effective} effective after the {report.gauge}-dimensional "
         "gauge" + (" of rigid motions and the length unit (17 - 2r)" if spatial else "")
-        + f"; orthogonal: {report.free_parameters_orthogonal_independent} independent "
-        f"(the paper's count {report.free_parameters_orthogonal})"
+        + f"; orthogonal: {report.free_parameters_orthogonal_independent} independent"
+        + (f" (the paper's count 9 - 2r = {report.free_parameters_orthogonal})" if spatial
+           else "")
     )
     if report.integrality is not None:
         c = report.integrality
         print(
-            f"eqs. (20)-(22): q^2 = {c.q_squared}, q an integer: {c.integer}, "
+            f"eqs. (20)-(22): q^2 = {c.q_squared}"
+            + (f", q = {c.q} (eq. (22)'s sign)" if c.integer else ", q an integer: False")
+            + ", "
             f"n1 = (q + n)/2 an integer: {c.parity}"
         )
     for w in report.warnings:

@@ -11,7 +11,9 @@ from fault_tolerance.cli.common import (
     load_from_args,
     parse_names,
     q_from_args,
+    warn,
 )
+from fault_tolerance.errors import InputError
 
 EPILOG = """colours:
   red     failed joints (--failed) and the worst-case set of --worst F failures
@@ -68,11 +70,12 @@ def run(args: argparse.Namespace) -> int:
         # fail before loading anything when the port is taken
         for s in bind_loopback(args.port):
             s.close()
+    failed = _failed_names(args.failed)
     mech = load_from_args(args)
     q = q_from_args(mech, args)
-    failed = parse_names(args.failed) or ()
     if args.html is not None:
         view(mech, q, failed=failed, worst=args.worst, html=args.html, grid=args.grid)
+        _warn_structural(mech, args.worst)
         return 0
     import signal
     import sys
@@ -81,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     from fault_tolerance.viewer.view import run_server
 
     server = serve(mech, q, failed=failed, worst=args.worst, port=args.port, grid=args.grid)
+    _warn_structural(mech, args.worst)
     previous = _stop_on_sigterm()
     try:
         run_server(server, open_browser=not args.no_open, url_stream=sys.stdout)
@@ -88,6 +92,24 @@ def run(args: argparse.Namespace) -> int:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+def _failed_names(text: str | None) -> tuple[str, ...]:
+    """--failed as names, each once (a joint named twice is refused)."""
+    names = parse_names(text) or []
+    twice = sorted({n for n in names if names.count(n) > 1}, key=names.index)
+    if twice:
+        raise InputError(f"--failed names {', '.join(twice)} more than once; give each failed "
+                         "joint once")
+    return tuple(names)
+
+
+def _warn_structural(mech: Any, worst: int | None) -> None:
+    """Warn that --worst F with F > r marks one of many sets, every one with rho = 0."""
+    if worst is None or not 1 <= mech.r < worst <= mech.n:
+        return
+    warn(f"every set of {worst} joints has rho = 0 (f = {worst} > r = n - m = {mech.r}): "
+         f"the red set is only one of them, not a worst case; give --worst <= {mech.r}")
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:

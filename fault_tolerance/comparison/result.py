@@ -37,6 +37,8 @@ class RobotSummary:
         best_cell: (3,) the centre of the cell with the best rho_1; best_value there.
         cell_values: the best rho_1 of every admissible cell, sorted (their CDF).
         seconds: wall time for this robot.
+        timed_out: the time limit cut this robot's sampled or per-point map (its figures
+            are those of the finished part).
     """
 
     name: str
@@ -65,6 +67,7 @@ class RobotSummary:
     best_value: float
     cell_values: np.ndarray
     seconds: float
+    timed_out: bool = False
 
     def to_dict(self) -> dict:
         """JSON-ready (the CDF left out: ``map --json`` has it)."""
@@ -80,6 +83,7 @@ class RobotSummary:
             "region_volume_error": self.region_volume_error,
             "region_median": self.region_median, "best_cell": self.best_cell.tolist(),
             "best_value": self.best_value, "seconds": self.seconds,
+            "timed_out": self.timed_out,
         }
 
 
@@ -94,6 +98,8 @@ class Comparison:
         cell: the per-point map's cell edge (m); orientation: its tool orientation (rad),
             the same in every robot's base frame.
         cells: the per-point optimal maps' cell tables (robot column first), for ``--out``.
+        requested: the robots asked for (those after the time limit ran out are not in
+            ``robots``).
     """
 
     robots: tuple[RobotSummary, ...]
@@ -103,6 +109,13 @@ class Comparison:
     cell: float
     orientation: tuple[float, ...]
     cells: dict
+    requested: tuple[str, ...] = ()
+
+    @property
+    def timed_out(self) -> bool:
+        """The time limit cut a robot's maps, or left robots of :attr:`requested` out."""
+        return any(r.timed_out for r in self.robots) or len(self.robots) < len(
+            self.requested)
 
     def best(self) -> RobotSummary:
         """The robot with the largest region volume (ties: the larger joint fraction)."""
@@ -147,4 +160,6 @@ class Comparison:
             "samples": self.samples, "seed": self.seed, "level": self.level,
             "cell": self.cell, "orientation": list(self.orientation),
             "robots": [r.to_dict() for r in self.robots], "best": self.best().name,
-            "verdict": self.verdict()})
+            "verdict": self.verdict(), "requested": list(self.requested or
+                                                         [r.name for r in self.robots]),
+            "timed_out": self.timed_out})

@@ -21,10 +21,11 @@ import numpy as np
 from fault_tolerance.comparison.result import Comparison, RobotSummary
 from fault_tolerance.comparison.robots import robot_of
 from fault_tolerance.core.analysis import bound
+from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.floor import DexterityFloor
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
-from fault_tolerance.errors import InputError
+from fault_tolerance.errors import InputError, NotRedundantError, rename_parameter
 from fault_tolerance.mapping.optimal.run import run_optimal_map
 from fault_tolerance.mapping.optimal.settings import OptimalSettings
 from fault_tolerance.mapping.result import QUANTILES
@@ -75,13 +76,15 @@ def summarize(name: str, samples: int, seed: int, level: float, cell: float,
         region_volume_error=float(g.error) * int(g.reachable.sum()) * g.size ** 3,
         region_median=float(np.median(g.best[ok])) if ok.any() else float("nan"),
         best_cell=g.centres[top].copy(), best_value=float(g.best[top]) if ok.any() else
-        float("nan"), cell_values=np.sort(g.best[ok]), seconds=time.perf_counter() - start)
+        float("nan"), cell_values=np.sort(g.best[ok]), seconds=time.perf_counter() - start,
+        timed_out=bool(res.timed_out or opt.timed_out))
     return summary, cells
 
 
 def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL,
             orientation: Any = DOWN, level: float = LEVEL, seed: int = 0,
             workers: int | None = None, scheduler: str | None = None,
+            time_limit: float | None = None, max_work: float | None = None,
             progress: Progress | None = None) -> Comparison:
     """Compare robots (names, files or arm spellings such as ``pr2-left-arm``).
 
@@ -95,34 +98,60 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
         seed: the samples' seed.
         workers: run on a local Dask cluster of this many workers (default in process).
         scheduler: run on an existing Dask cluster (``tcp://HOST:PORT``).
+        time_limit: seconds for the whole comparison: each robot's maps get what is left
+            (labelled ``timed_out`` when cut), robots not started are left out.
+        max_work: the estimated CPU seconds each robot's maps may take without a time
+            limit (default :data:`~fault_tolerance.engine.budget.MAX_WORK`).
         progress: ``progress(done, total, unit="robots")`` after each robot.
 
     Raises:
         InputError: fewer than two robots, or bad settings.
     """
-    names = [str(r) for r in robots]
+    from fault_tolerance.robot.loaders import name_list
+
+    names = list(name_list(robots, "robots", comma=False))  # one string is one robot
     if len(names) < 2:
-        raise InputError(f"compare needs two or more robots, got {len(names)}",
+        raise InputError(f"compare needs two or more robots (a list of names or files), got "
+                         f"{len(names)}{'' if not names else f': {names[0]!r}'}",
                          parameter="robots")
     report = check_progress(progress)
     if not (isinstance(level, (int, float, np.number)) and 0 < level <= 1):
         raise InputError(f"level must be a rho in (0, 1], got {level!r}", parameter="level")
+    OptimalSettings(cell=cell)  # the cell edge, checked as compare's own ("cell ...")
     settings = MapSettings(samples, 1, seed, cell, 0.5)  # checks the numbers
-    for name in names:  # every robot loads before any work
-        robot_of(name).cached()
+    for name in names:  # every robot loads, and is redundant for its task, before any work
+        mech = robot_of(name).cached()
+        if mech.r < 1:
+            raise NotRedundantError(mech.n, mech.m, hint=f"{name}: compare needs redundant "
+                                    f"robots ({mech.n} joints, task {mech.task})")
     axes = OptimalSettings(cell=cell, orientation=orientation)
     if axes.orientation is None:
         raise InputError("compare needs a fixed tool orientation (roll, pitch, yaw in rad; "
                          f"default {DOWN})", parameter="orientation")
-    engine = EngineOptions(workers, scheduler)
+    EngineOptions(workers, scheduler, time_limit=time_limit, max_work=max_work)  # checks
+    deadline = Deadline.after(time_limit)
     orientation = tuple(axes.orientation)
     rows, tables = [], {}
     for k, name in enumerate(names):
-        summary, cells = summarize(name, settings.samples, settings.seed, float(level),
-                                   settings.voxel, orientation, engine)
+        left = deadline.remaining() if deadline.limited else None
+        if left is not None and left <= 0:
+            break  # the robots after this one are left out (Comparison.timed_out)
+        engine = EngineOptions(workers, scheduler, time_limit=left, max_work=max_work)
+        try:
+            summary, cells = summarize(name, settings.samples, settings.seed, float(level),
+                                       settings.voxel, orientation, engine)
+        except InputError as e:  # the sampled map's voxel is compare's cell: name it so
+            if e.parameter != "voxel":
+                raise
+            raise InputError(rename_parameter(str(e), "voxel", "cell"),
+                             parameter="cell") from e
         rows.append(summary)
         tables[name] = cells
         report(k + 1, len(names), unit="robots")
+    if len(rows) < 2:
+        raise InputError(f"the time limit (time_limit={time_limit:g} s) ran out after "
+                         f"{len(rows)} of the {len(names)} robots; compare needs two: give a "
+                         "longer one", parameter="time_limit")
     return Comparison(robots=tuple(rows), samples=settings.samples, seed=settings.seed,
                       level=float(level), cell=settings.voxel,
-                      orientation=orientation, cells=tables)
+                      orientation=orientation, cells=tables, requested=tuple(names))

@@ -28,7 +28,7 @@ import numpy as np
 from fault_tolerance.batch.threads import single_threaded_blas
 from fault_tolerance.configsearch.assemble import CRITICAL_TOL, SearchRun, assemble
 from fault_tolerance.configsearch.objective import OBJECTIVES
-from fault_tolerance.configsearch.options import SearchOptions, search_options
+from fault_tolerance.configsearch.options import SearchOptions, search_options, search_source
 from fault_tolerance.configsearch.pose import unreachable
 from fault_tolerance.configsearch.problem import SearchProblem
 from fault_tolerance.configsearch.result import SearchResult, Unconstrained
@@ -112,8 +112,9 @@ def search(
     """Search for a configuration that is optimally fault tolerant for up to K failures.
 
     Args:
-        mech: a mechanism with a kinematic model (a serial arm), or a source name for
-            :func:`fault_tolerance.load` (loaded with the default options).
+        mech: a mechanism with a kinematic model (a serial arm), or a robot name or file
+            (a str or path) for :func:`fault_tolerance.load` (loaded with the default
+            options).
         max_failures: K, the number of lexicographic levels (default min(r, 3)); levels with
             f > r are reported (rho = 0 there) but not optimized.
         starts: number of refined starts (>= 1): the best screened configurations in
@@ -174,13 +175,11 @@ def search(
 
     Raises:
         SearchError: constant-Jacobian source, or an unreachable pose.
-        InputError: invalid arguments.
+        InputError: invalid arguments (a source that is neither a Mechanism nor a str or
+            path included).
         NotRedundantError: n <= m.
     """
-    if isinstance(mech, str):
-        from fault_tolerance.robot.loaders import load
-
-        mech = load(mech)
+    mech = search_source(mech)
     if length_scale is not None:
         mech = mech.with_length_scale(length_scale)
     options = search_options(

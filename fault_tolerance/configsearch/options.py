@@ -9,6 +9,7 @@ model and the objective, the robust box, the floor
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -31,7 +32,27 @@ from fault_tolerance.failures.zero_sets import StructuralZeros, structural_zeros
 from fault_tolerance.optimize.budget import Budget
 from fault_tolerance.robot.mechanism import Mechanism
 
-__all__ = ["SearchOptions", "search_options"]
+__all__ = ["SearchOptions", "search_options", "search_source"]
+
+
+def search_source(source: Any, parameter: str = "mech") -> Mechanism:
+    """The searched mechanism: a Mechanism as given; a robot name or file loaded by ``ft.load``.
+
+    Raises:
+        InputError: ``source`` is neither a Mechanism nor a str or path (a number, None, an
+            array: a Jacobian has no configuration to search).
+        SourceNotFound, ModelError: as :func:`fault_tolerance.load`.
+    """
+    if isinstance(source, Mechanism):
+        return source
+    if isinstance(source, (str, os.PathLike)):
+        from fault_tolerance.robot.loaders import load
+
+        return load(source)
+    raise InputError(
+        f"{parameter} must be a Mechanism (ft.load(...)) or a robot name or file (a str or "
+        f"path), got {type(source).__name__}; a Jacobian matrix has no configuration to "
+        "search (analyze it with ft.analyze)", parameter=parameter)
 
 
 @dataclass(frozen=True, eq=False)

@@ -19,7 +19,7 @@ from fault_tolerance.configsearch.evaluator import Evaluator
 from fault_tolerance.configsearch.screen import screen as run_screen
 from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.schema import document
-from fault_tolerance.core.validate import check_time_limit
+from fault_tolerance.core.validate import check_time_limit, real_array
 from fault_tolerance.engine.progress import Progress
 from fault_tolerance.io.documents import mechanism_fields
 from fault_tolerance.robot.mechanism import Mechanism
@@ -138,8 +138,36 @@ def max_manipulability(mech: Mechanism, space: JointBox, seed: int = 0,
     return float(np.exp(best)), best_q
 
 
+#: The keywords of :func:`fault_tolerance.search` that :func:`tradeoff` sets itself.
+OWN_KEYWORDS = ("mech", "min_manipulability")
+
+
+def check_search_options(options: dict[str, Any]) -> None:
+    """Refuse keywords of :func:`tradeoff` that :func:`fault_tolerance.search` does not take.
+
+    Raises:
+        InputError: ``min_manipulability`` (each point's floor is fraction * w_max: give
+            ``fractions``), or a keyword that is not a search option (naming the valid ones).
+    """
+    import inspect
+
+    from fault_tolerance.configsearch.driver import search
+    from fault_tolerance.errors import InputError, did_you_mean
+
+    if "min_manipulability" in options:
+        raise InputError("tradeoff sets min_manipulability itself: each point's floor is "
+                         "fraction * w_max; give fractions (each in [0, 1)) instead",
+                         parameter="min_manipulability")
+    valid = [k for k in inspect.signature(search).parameters if k not in OWN_KEYWORDS]
+    for key in options:
+        if key not in valid:
+            raise InputError(f"tradeoff got an unknown keyword argument {key!r}; it takes "
+                             f"fractions and the options of ft.search: {', '.join(valid)}"
+                             f"{did_you_mean(key, valid)}", parameter=key)
+
+
 def tradeoff(
-    mech: Mechanism,
+    mech: Mechanism | str,
     *,
     fractions: Any = DEFAULT_FRACTIONS,
     max_failures: int = 1,
@@ -153,7 +181,8 @@ def tradeoff(
     """Best worst-case rho for each floor W = fraction * w_max on w(J).
 
     Args:
-        mech: a mechanism with a kinematic model.
+        mech: a mechanism with a kinematic model, or a robot name or file (as
+            :func:`fault_tolerance.search`).
         fractions: floors relative to the best w(J), each in [0, 1].
         max_failures: K of each search.
         seed: seed of every search (and of the w_max screen).
@@ -161,20 +190,29 @@ def tradeoff(
         use_limits: respect the joint limits.
         robust_radius: perturbation radius of the reported robust worst case.
         progress: passed to each search (:mod:`fault_tolerance.engine.progress`).
-        **search_options: passed to :func:`fault_tolerance.search` (``screen``, ...);
+        **search_options: passed to :func:`fault_tolerance.search` (``screen``, ...; not
+            ``min_manipulability``: each point's floor comes from ``fractions``);
             ``time_limit`` bounds the whole curve (the time left is shared by the points
             still to search).
 
     Returns:
         A :class:`TradeoffCurve`.
+
+    Raises:
+        InputError: a bad source, fraction or keyword (an unknown one, or
+            ``min_manipulability``).
     """
     import time
 
+    from fault_tolerance.configsearch.options import search_source
     from fault_tolerance.errors import InputError
 
-    fr = np.sort(np.asarray(fractions, dtype=float).reshape(-1))
+    mech = search_source(mech)
+    check_search_options(search_options)
+    fr = np.sort(real_array(fractions, "fractions", "fractions: numbers in [0, 1)").ravel())
     if fr.size == 0 or np.any(~np.isfinite(fr)) or np.any(fr < 0) or np.any(fr >= 1):
-        raise InputError(f"trade-off fractions must be in [0, 1), got {list(fractions)}")
+        raise InputError(f"trade-off fractions must be in [0, 1), got {fr.tolist()}",
+                         parameter="fractions")
     t0 = time.perf_counter()
     limit = search_options.get("time_limit")
     deadline = None if limit is None else Deadline.after(check_time_limit(limit))

@@ -28,21 +28,32 @@ from fault_tolerance.core.validate import (
     check_max_failures,
     check_problem_size,
     check_stack,
+    check_subsets,
     check_tolerance,
+    check_whole,
+    real_array,
 )
 from fault_tolerance.errors import InputError, NotRedundantError, SingularConfigurationError
 
 
-def _check_matrix(J: Any) -> np.ndarray:
-    if np.iscomplexobj(J):
-        raise InputError("a Jacobian must be real; got a complex matrix")
-    try:
-        # C order: the results do not depend on how the caller laid the matrix out
-        arr = np.ascontiguousarray(J, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"a Jacobian must be a 2-D array of real numbers: {e}") from e
+def _real_matrix(J: Any) -> np.ndarray:
+    """J as a C-ordered 2-D float array of finite reals, at least one row and one column.
+
+    Raises:
+        InputError: complex, ragged or non-numeric values, not 2-D, empty, NaN or infinity.
+    """
+    # C order: the results do not depend on how the caller laid the matrix out
+    arr = np.ascontiguousarray(real_array(J, "a Jacobian", "a 2-D array of real numbers"))
     if arr.ndim != 2:
         raise InputError(f"a Jacobian must be a 2-D (m, n) array, got shape {arr.shape}")
+    if arr.size == 0:
+        raise InputError(f"a Jacobian needs at least one row and one column, got shape "
+                         f"{arr.shape}")
+    return arr
+
+
+def _check_matrix(J: Any) -> np.ndarray:
+    arr = _real_matrix(J)
     # one reduction decides the common case (a sum of finite numbers may still overflow)
     if not math.isfinite(float(np.einsum("ij->", arr))) and not np.all(np.isfinite(arr)):
         raise InputError("the Jacobian has non-finite entries (NaN or infinity)")
@@ -152,9 +163,12 @@ def rho_from_null_space(N: np.ndarray, f: int, idx: np.ndarray | None = None) ->
     Returns:
         rho, shape (C,) or (B, C); exactly 0 where f > r.
     """
+    if not isinstance(N, np.ndarray) or N.ndim not in (2, 3):
+        raise InputError(f"N must be an (n, r) null-space matrix or a (B, n, r) stack, got "
+                         f"shape {np.shape(N)}", parameter="N")
     n, r = N.shape[-2], N.shape[-1]
-    if idx is None:
-        idx = subsets(n, f)
+    f = check_max_failures(f, n, parameter="f")
+    idx = subsets(n, f) if idx is None else check_subsets(idx, n, f)
     if f > r:
         return np.zeros(N.shape[:-2] + (idx.shape[0],))
     P = N @ np.swapaxes(N, -1, -2)
@@ -177,6 +191,8 @@ def relative_manipulability(J: Any, failed: Sequence[int] | int) -> float:
         raise InputError(f"failed must be distinct indices in 0..{n - 1}, got {failed}",
                          parameter="failed")
     N = null_space(arr)
+    if not failed_idx:  # nothing failed: w(J) / w(J)
+        return 1.0
     idx = np.array([sorted(failed_idx)], dtype=int).reshape(1, len(failed_idx))
     return float(rho_from_null_space(N, len(failed_idx), idx)[0])
 
@@ -226,13 +242,34 @@ def reduced_sigma_min(J: Any, failed: Sequence[int]) -> float:
 
 
 def manipulability(J: Any) -> float:
-    """Yoshikawa manipulability w(J) = sqrt(det(J J^T)) of an (m, n) Jacobian."""
-    arr = np.asarray(J, dtype=float)
-    return float(np.prod(np.linalg.svd(arr, compute_uv=False)))
+    """Yoshikawa manipulability w(J) = sqrt(det(J J^T)) of an (m, n) Jacobian.
+
+    The product of the m singular values: 0 when m > n (J J^T has rank n < m).
+
+    Raises:
+        InputError: not a 2-D array of finite real numbers.
+    """
+    arr = _real_matrix(J)
+    if not np.all(np.isfinite(arr)):
+        raise InputError("the Jacobian has non-finite entries (NaN or infinity)")
+    m, n = arr.shape
+    if m > n:
+        return 0.0
+    return float(np.prod(_gesdd(arr, full=False)[0]))
 
 
 def bound(n: int, r: int, f: int) -> float:
-    """Bound (9) on the worst case (and (10) on the best case): sqrt(C(r, f) / C(n, f))."""
+    """Bound (9) on the worst case (and (10) on the best case): sqrt(C(r, f) / C(n, f)).
+
+    0 when f > r (every f-subset leaves a rank-deficient Jacobian) or f > n.
+
+    Raises:
+        InputError: n, r or f not whole numbers, n < 1, r < 0, f < 1 or r > n.
+    """
+    n, r, f = check_whole(n, "n", 1), check_whole(r, "r", 0), check_whole(f, "f", 1)
+    if r > n:
+        raise InputError(f"the redundancy r = {r} cannot exceed the number of joints n = {n}",
+                         parameter="r")
     if f > n:
         return 0.0
     return math.sqrt(comb(r, f) / comb(n, f)) if f <= r else 0.0
@@ -314,7 +351,9 @@ class Report:
         parts = []
         if equal:
             k = max(equal)
-            parts.append(f"equally fault tolerant to {k} failure" + ("s" if k > 1 else ""))
+            tol = self.levels[k - 1].tolerance
+            parts.append(f"equally fault tolerant to {k} failure" + ("s" if k > 1 else "")
+                         + f" (every ρ within {tol:g} of the bound, the tolerance on eq. (13))")
         for lvl in self.levels:
             if lvl.f > self.r:
                 parts.append(f"any {lvl.f} failures lose full motion (f > r = {self.r})")
@@ -326,6 +365,16 @@ class Report:
                 )
                 break
         return "; ".join(parts)
+
+    def to_document(self, indices: bool = True) -> dict:
+        """The ``analyze --json`` document of this Jacobian, header included (docs/schema.md).
+
+        The body of :meth:`to_dict`; ``ft.analyze_mechanism(...).to_document(mech, q)`` adds
+        the robot, the task and the configuration.
+        """
+        from fault_tolerance.core.schema import document
+
+        return document("analyze", self.to_dict(indices))
 
     def to_dict(self, indices: bool = True) -> dict:
         """JSON-ready dictionary following the ``analyze --json`` contract.
@@ -390,7 +439,9 @@ def _level(
         mean = float(rho.mean())
         sum_squares = float(np.einsum("i,i->", rho, rho))
     failed = idx[k].tolist()
-    smin = reduced_sigma_min(arr, failed)
+    # rho = 0 (the reporting rule: the minors below ZERO_TOL) is a rank-deficient reduced
+    # Jacobian: its sigma_min is 0, not the rounding noise an SVD gives (6e-17)
+    smin = reduced_sigma_min(arr, failed) if worst > 0.0 else 0.0
     b = bound(n, r, f)
     if f > r:
         equal = False  # eq. (13) is defined for f <= r; for f > r every rho is 0
@@ -487,9 +538,14 @@ def analyze(
             rho = np.zeros(idx.shape[0])
             vals = None
         levels.append(_level(arr, names, f, r, idx, rho, tolerance, vals, smin))
+    # the report's arrays are its own and read-only: a caller's later writes to J (which
+    # np.ascontiguousarray does not copy) or to the report cannot make it contradict itself
+    jac = arr.copy() if isinstance(J, np.ndarray) and np.shares_memory(arr, J) else arr
+    for a in (jac, N, *(lvl.rho for lvl in levels)):
+        a.flags.writeable = False
     return Report(
         joint_names=names,
-        jacobian=arr,
+        jacobian=jac,
         manipulability=w,
         null_space=N,
         levels=tuple(levels),

@@ -12,8 +12,11 @@ documents into text.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 from fault_tolerance._version import __version__
 
@@ -31,8 +34,36 @@ def schema_name(command: str) -> str:
     return f"fault-tolerance/{command}/{SCHEMA_VERSION}"
 
 
+def json_clean(x: Any) -> Any:
+    """``x`` as plain JSON values: the one cleaning of every document (docs/schema.md).
+
+    Non-finite floats (NaN, +-inf) become None; numpy arrays become lists, numpy scalars
+    Python ``int``, ``float`` and ``bool``; tuples and sets become lists; dicts and lists are
+    cleaned item by item (a new container; ``x`` is not changed). Anything else is kept.
+    ``json.dumps(json_clean(x), allow_nan=False)`` then succeeds for any result document.
+    """
+    if isinstance(x, dict):
+        return {k: json_clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, set, frozenset)):
+        return [json_clean(v) for v in x]
+    if isinstance(x, float):  # np.float64 too (a float subclass)
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.ndarray):
+        return json_clean(x.tolist())
+    if isinstance(x, (np.bool_, bool)):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating):
+        return json_clean(float(x))
+    return x
+
+
 def document(command: str, body: Mapping[str, Any]) -> dict[str, Any]:
     """The document of ``command``: ``schema`` and ``version``, then the keys of ``body``.
+
+    The body is cleaned by :func:`json_clean` (non-finite numbers as None, numpy values as
+    Python ones), so every result's ``to_document()`` is plain JSON.
 
     Raises:
         ValueError: ``body`` already has a header key (a result must not write its own).
@@ -40,7 +71,7 @@ def document(command: str, body: Mapping[str, Any]) -> dict[str, Any]:
     clash = [k for k in HEADER_KEYS if k in body]
     if clash:
         raise ValueError(f"the document body of {command!r} has header keys {clash}")
-    return {"schema": schema_name(command), "version": __version__, **body}
+    return {"schema": schema_name(command), "version": __version__, **json_clean(dict(body))}
 
 
 def level_gap(bound: float | None, worst: float | None) -> float | None:
@@ -93,6 +124,7 @@ __all__ = [
     "LEVEL_KEYS",
     "SCHEMA_VERSION",
     "document",
+    "json_clean",
     "level_dict",
     "level_gap",
     "schema_name",

@@ -14,6 +14,9 @@ from math import comb
 
 import numpy as np
 
+from fault_tolerance.core.validate import check_whole
+from fault_tolerance.errors import ProblemTooLarge
+
 #: Subset arrays up to this many entries are cached (at most 64 of them: <= 512 MB is
 #: never reached in practice, a few MB typically); larger ones are built on each call.
 _SUBSET_CACHE_ENTRIES = 1 << 20
@@ -52,14 +55,31 @@ def grow(prev: np.ndarray, n: int, bordered: tuple | None = None) -> np.ndarray:
     return out
 
 
+#: Most entries (C(n, f) f) of one subset array: 1 GiB of indices. Larger requests are
+#: refused (:class:`~fault_tolerance.errors.ProblemTooLarge`) before any memory is taken.
+MAX_SUBSET_ENTRIES = 1 << 27
+
+
 def subsets(n: int, f: int) -> np.ndarray:
     """All f-subsets of range(n) in lexicographic order, shape (C(n, f), f), dtype int.
 
     Built vectorized (each level bordered from the previous one, :func:`grow`); small
-    results are cached. The result is read-only (copy it before writing).
+    results are cached. The result is read-only (copy it before writing). f > n gives no
+    subsets, shape (0, f).
+
+    Raises:
+        InputError: n or f not a whole number >= 0.
+        ProblemTooLarge: more than :data:`MAX_SUBSET_ENTRIES` entries (C(n, f) f).
     """
-    n, f = int(n), int(f)
-    if 0 <= f <= n and comb(n, f) * max(f, 1) > _SUBSET_CACHE_ENTRIES:
+    n, f = check_whole(n, "n"), check_whole(f, "f")
+    size = comb(n, f) * max(f, 1) if f <= n else 0
+    if size > MAX_SUBSET_ENTRIES:
+        raise ProblemTooLarge(
+            f"the {f}-subsets of {n} joints are C({n}, {f}) = {comb(n, f):,} failed sets "
+            f"({size * 8 / 2**30:.3g} GiB of indices), more than the "
+            f"{MAX_SUBSET_ENTRIES:,} entries supported; use fewer failures or joints",
+            count=size, limit=MAX_SUBSET_ENTRIES, parameter="f")
+    if size > _SUBSET_CACHE_ENTRIES:
         return _build_subsets(n, f)
     return _subsets(n, f)
 

@@ -27,12 +27,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
-from math import isqrt, log10
+from math import isqrt
 
 import numpy as np
 
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.schema import document, level_dict
+from fault_tolerance.core.validate import short_int
 from fault_tolerance.errors import DesignError, ProblemTooLarge
 
 #: Conditions per Jacobian column by task: a spatial line (|d| = 1, d . m = 0), a planar
@@ -61,7 +62,9 @@ class Integrality:
 
     Attributes:
         q_squared: q^2 = (m - r)^2 (n - 1) / (r m) as an exact fraction.
-        q: |q| when q is an integer, else None.
+        q: q when it is an integer, else None, with the sign of eq. (22) (b < 0 there:
+            q = (r - m) sqrt((n - 1)/(r m)), so q = -2 at n = 9, m = 6 as in Section IV;
+            the sign of b is a choice, so parity does not depend on it).
         integer: q is an integer (eq. 22).
         parity: q + n is even, so that n1 = (q + n)/2 is an integer (the parity argument).
     """
@@ -82,26 +85,45 @@ class Integrality:
 
 
 def integrality(n: int, m: int) -> Integrality:
-    """Check eqs. (20)-(22): q = (1 - 2a)/b with a = r/n, b = sqrt(r (n - r)/(n - 1))/n.
+    """Check eqs. (20)-(22): q = (1 - 2a)/b with a = r/n, b = -sqrt(r (n - r)/(n - 1))/n.
 
     For m = 6 this is q = (r - 6) sqrt((r + 5)/(6 r)) (eq. 22), an integer only for
-    r = 1, 3, 6, 10; r = 3 gives |q| = 2, of the wrong parity.
+    r = 1, 3, 6, 10; r = 3 gives q = -2, of the wrong parity.
     """
+    _check_request(n, m, None, None)
     r = n - m
     q2 = Fraction((m - r) ** 2 * (n - 1), r * m)
     q = None
     if q2.denominator == 1:
         root = isqrt(q2.numerator)
         if root * root == q2.numerator:
-            q = root
+            q = root if r >= m else -root  # the sign of (r - m), eq. (22)
     return Integrality(
         q_squared=q2, q=q, integer=q is not None, parity=q is not None and (q + n) % 2 == 0
     )
 
 
+#: The column kind of a task dimension no named task has (m = 1, 4, 5, 7, ...): columns
+#: anywhere in R^m, no condition on them; the gauge is the rotations of R^m and the unit.
+UNCONSTRAINED = "unconstrained"
+
+
 def default_task(m: int) -> str:
-    """The task assumed for a task dimension: spatial (6), planar position (2), else position."""
-    return {6: "spatial", 2: "planar-position"}.get(m, "position")
+    """The task assumed for a task dimension m.
+
+    Spatial (6), position (3), planar position (2), else :data:`UNCONSTRAINED` columns in R^m.
+    """
+    return {6: "spatial", 3: "position", 2: "planar-position"}.get(m, UNCONSTRAINED)
+
+
+def gauge_dimension(kind: str, m: int) -> int:
+    """The gauge dimension of a column kind in R^m (:data:`GAUGE_DIMENSION`).
+
+    m (m - 1) / 2 + 1 (the rotations of R^m and the unit) for :data:`UNCONSTRAINED` columns.
+    """
+    if kind == UNCONSTRAINED:
+        return m * (m - 1) // 2 + 1
+    return GAUGE_DIMENSION[kind]
 
 
 def equal_fault_tolerance(
@@ -119,7 +141,11 @@ def equal_fault_tolerance(
     Returns:
         (possible, reason): True, False, or None when neither the paper's theorems nor the
         checks past the paper decide it (the reason names the theorem or argument).
+
+    Raises:
+        DesignError: n <= m, m < 1, f < 1 or an unknown task.
     """
+    _check_request(n, m, f, task, parameter="f")
     r = n - m
     kind = task or default_task(m)
     if f > r:
@@ -138,7 +164,7 @@ def equal_fault_tolerance(
     if not check.integer:
         return False, f"eqs. (20)-(22): q^2 = {check.q_squared} is not the square of an integer"
     if not check.parity:
-        return False, f"parity (Section IV): q = +-{check.q} and n = {n} differ in parity, " \
+        return False, f"parity (Section IV): q = {check.q} and n = {n} differ in parity, " \
             "so n1 = (q + n)/2 is not an integer"
     if m == 6 and r == 6:
         return False, "Theorem 4: the row structure of N^T gives a non-integer count (n3 = 5/2)"
@@ -287,8 +313,9 @@ class TheoryReport:
                "Section II-B's count generalized")
             + f"), {self.free_parameters_effective} effective after the "
             f"{self.gauge}-dimensional gauge (rigid motions and the length unit); "
-            f"{self.free_parameters_orthogonal_independent} if also orthogonal "
-            f"(the paper's count: {self.free_parameters_orthogonal})"
+            f"{self.free_parameters_orthogonal_independent} if also orthogonal"
+            + (f" (the paper's count: {self.free_parameters_orthogonal})" if self.task ==
+               "spatial" else "")
         ]
         for lvl in self.levels:
             opt = "unknown" if lvl.optimum is None else f"{lvl.optimum:.4f}"
@@ -324,7 +351,7 @@ def effective_count(n: int, m: int = 6, task: str | None = None) -> tuple[int, i
     shape, so 17 - 2r parameters are left to satisfy design constraints (r <= 8 generically).
     """
     kind = task or default_task(m)
-    gauge = GAUGE_DIMENSION.get(kind, 0)
+    gauge = gauge_dimension(kind, m)
     return gauge, dimension_count(n, m, kind)[0] - gauge
 
 
@@ -381,14 +408,6 @@ def optimum(
 MAX_JOINTS = 2**53
 
 
-def _short(value: int) -> str:
-    """An integer for a message: its digits, or its order of magnitude when huge."""
-    value = int(value)
-    if abs(value) < 10**40:
-        return str(value)
-    return f"about 10^{int(log10(abs(value)))}"
-
-
 def theory(
     n: int, m: int = 6, max_failures: int | None = None, task: str | None = None
 ) -> TheoryReport:
@@ -428,21 +447,26 @@ def theory(
     )
 
 
-def _check_request(n: int, m: int, max_failures: int | None, task: str | None) -> int:
+def _check_request(n: int, m: int, max_failures: int | None, task: str | None,
+                   parameter: str = "max_failures") -> int:
     """K (default min(r, 3)) after n, m, the task and K are checked.
 
     Raises:
         DesignError: n <= m, m < 1, K < 1 or an unknown task.
         ProblemTooLarge: more than :data:`MAX_LEVELS` levels.
     """
-    if int(n) != n or int(m) != m:
+    if not all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+               for v in (n, m)):
         raise DesignError(f"n and m must be integers, got n = {n!r}, m = {m!r}")
+    if max_failures is not None and (isinstance(max_failures, (bool, np.bool_)) or
+                                     not isinstance(max_failures, (int, np.integer))):
+        raise DesignError(f"{parameter} must be a whole number >= 1, got {max_failures!r}")
     if m < 1:
         raise DesignError(f"the task dimension must be >= 1, got m = {m}")
     if n > MAX_JOINTS or m > MAX_JOINTS:
         raise DesignError(f"n and m must be at most 2^53 = {MAX_JOINTS:,} (the bounds use n "
-                          f"and r as floats, exact up to there), got n = {_short(n)}, "
-                          f"m = {_short(m)}")
+                          f"and r as floats, exact up to there), got n = {short_int(n)}, "
+                          f"m = {short_int(m)}")
     if n <= m:
         raise DesignError(
             f"n = {n} joints are not redundant for a task of dimension m = {m}; need n >= {m + 1}"
@@ -454,7 +478,7 @@ def _check_request(n: int, m: int, max_failures: int | None, task: str | None) -
     r = n - m
     K = min(r, 3) if max_failures is None else int(max_failures)
     if K < 1:
-        raise DesignError(f"max_failures must be >= 1, got {max_failures}")
+        raise DesignError(f"{parameter} must be >= 1, got {max_failures}")
     if K > MAX_LEVELS:
         raise ProblemTooLarge(
             f"max_failures = {K} asks for {K} levels, one report line each; the limit is "

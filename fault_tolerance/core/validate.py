@@ -46,6 +46,21 @@ def bounded_slices(count: int, item_bytes: int) -> Iterator[slice]:
         yield slice(s, s + step)
 
 
+def real_array(values: Any, what: str, expected: str) -> np.ndarray:
+    """``values`` as a float array (not copied when it is one).
+
+    Raises:
+        InputError: complex values ("``what`` must be real"), or values numpy cannot read as
+            one float array, ragged or not numbers ("expected ``expected``").
+    """
+    try:
+        if np.iscomplexobj(values):
+            raise InputError(f"{what} must be real; got complex values")
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"expected {expected}: {e}") from e
+
+
 def check_stack(jacobians: Any, redundant: bool = True) -> np.ndarray:
     """A (B, m, n) stack of real Jacobians as a float array (not copied when it is one).
 
@@ -53,14 +68,54 @@ def check_stack(jacobians: Any, redundant: bool = True) -> np.ndarray:
         InputError: complex values, or not three-dimensional.
         NotRedundantError: n <= m (only with ``redundant``).
     """
-    if np.iscomplexobj(jacobians):
-        raise InputError("Jacobians must be real; got complex values")
-    arr = np.asarray(jacobians, dtype=float)
+    arr = real_array(jacobians, "Jacobians", "a (B, m, n) stack of real Jacobians")
     if arr.ndim != 3:
         raise InputError(f"expected a (B, m, n) stack of Jacobians, got shape {arr.shape}")
+    if arr.shape[1] == 0 or arr.shape[2] == 0:
+        raise InputError(f"a (B, m, n) stack of Jacobians needs m >= 1 rows and n >= 1 "
+                         f"columns, got shape {arr.shape}")
     if redundant and arr.shape[2] <= arr.shape[1]:
         raise NotRedundantError(arr.shape[2], arr.shape[1])
     return arr
+
+
+def check_subsets(idx: Any, n: int, f: int, parameter: str = "idx") -> np.ndarray:
+    """Failed sets given by a caller: a (C, f) array of distinct column indices in 0..n-1.
+
+    Returns them as an int array (rows in any order; each row's order does not matter).
+
+    Raises:
+        InputError: not whole numbers, not (C, f), an index outside 0..n-1 or a row naming a
+            column twice.
+    """
+    try:
+        arr = np.asarray(idx)
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{parameter} must be a (C, {f}) array of column indices: {e}",
+                         parameter=parameter) from e
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        raise InputError(f"{parameter} must hold whole-number column indices, got dtype "
+                         f"{arr.dtype}", parameter=parameter)
+    if arr.ndim != 2 or arr.shape[1] != f:
+        per = "index" if f == 1 else "indices"
+        raise InputError(f"{parameter} must be a (C, {f}) array of failed sets ({f} column "
+                         f"{per} per row), got shape {arr.shape}", parameter=parameter)
+    arr = arr.astype(int, copy=False)
+    if arr.size and (arr.min() < 0 or arr.max() >= n):
+        raise InputError(f"{parameter} holds column indices outside 0..{n - 1}",
+                         parameter=parameter)
+    if f > 1 and arr.size and np.any(np.diff(np.sort(arr, axis=1), axis=1) == 0):
+        raise InputError(f"{parameter} has a failed set naming a column twice",
+                         parameter=parameter)
+    return arr
+
+
+def short_int(value: int) -> str:
+    """An integer for a message: its digits, or its order of magnitude when huge."""
+    value = int(value)
+    if abs(value) < 10**40:
+        return str(value)
+    return f"about 10^{len(str(abs(value))) - 1}"
 
 
 def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures") -> int:
@@ -73,15 +128,16 @@ def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures
         return max_failures
     if isinstance(max_failures, (bool, np.bool_)) or not isinstance(
         max_failures, (int, np.integer, float, np.floating)
-    ) or not np.isfinite(max_failures) or int(max_failures) != max_failures:
+    ) or (not isinstance(max_failures, (int, np.integer))  # a Python int may pass 2^64
+          and (not math.isfinite(max_failures) or int(max_failures) != max_failures)):
         raise InputError(f"{parameter} must be a whole number >= 1, got {max_failures!r}",
                          parameter=parameter)
     K = int(max_failures)
     if K < 1:
         raise InputError(f"{parameter} must be >= 1, got {K}", parameter=parameter)
     if n < K:
-        raise InputError(f"{parameter} must be <= {n} (cannot fail {K} of {n} joints), got {K}",
-                         parameter=parameter)
+        raise InputError(f"{parameter} must be <= {n} (cannot fail {short_int(K)} of {n} "
+                         f"joints), got {short_int(K)}", parameter=parameter)
     return K
 
 
@@ -210,9 +266,21 @@ def check_time_limit(time_limit: Any, error: type[FaultToleranceError] = InputEr
     return float(time_limit)
 
 
+def check_whole(value: Any, parameter: str, least: int = 0) -> int:
+    """A whole number >= ``least`` (an int or a numpy integer, not a bool) as an int.
+
+    Raises:
+        InputError: anything else ("``parameter`` must be a whole number >= ``least``").
+    """
+    if type(value) is int and value >= least:  # the common case, no numpy call
+        return value
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+            or value < least:
+        raise InputError(f"{parameter} must be a whole number >= {least}, got {value!r}",
+                         parameter=parameter)
+    return int(value)
+
+
 def check_seed(seed: Any, parameter: str = "seed") -> int:
     """A random seed: a whole number >= 0 (any size)."""
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"{parameter} must be a whole number >= 0, got {seed!r}",
-                         parameter=parameter)
-    return int(seed)
+    return check_whole(seed, parameter, 0)

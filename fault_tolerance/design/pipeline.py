@@ -45,6 +45,11 @@ def check_design(n: int, m: int, max_failures: int) -> None:
     check_request(n, n - m, max_failures)
 
 
+#: Largest |tip_length| (the design's length unit: its lines' moments are of order 1, and a
+#: tip 1e300 away made the reloaded Jacobian singular in floating point).
+MAX_TIP_LENGTH = 1e6
+
+
 def design_robot(
     n: int,
     m: int = 6,
@@ -97,6 +102,12 @@ def design_robot(
             synthesis_starts < 1):
         raise DesignError(f"synthesis_starts must be a whole number >= 1, got "
                           f"{synthesis_starts!r}", parameter="synthesis_starts")
+    if isinstance(tip_length, (bool, np.bool_)) or not isinstance(
+            tip_length, (int, float, np.integer, np.floating)) or not (
+            abs(tip_length) <= MAX_TIP_LENGTH):
+        raise DesignError(f"tip_length must be a finite length within +-{MAX_TIP_LENGTH:g} "
+                          f"(the designed lines have unit directions and lengths of order "
+                          f"1), got {tip_length!r}", parameter="tip_length")
     check_progress(progress)
     th = theory(n, m, max_failures)
     ns = _null_space(n, m, max_failures, null_space, method=method, seed=seed,

@@ -65,7 +65,8 @@ def duration(seconds: float) -> str:
 
 
 def check_work(estimate: Estimate, limit: float | None, *, parameter: str,
-               what: str, also: str = "", partial: str = "for a partial result") -> None:
+               what: str, also: str = "", partial: str = "for a partial result",
+               fewer: str | None = None) -> None:
     """Refuse an estimate above ``limit`` CPU seconds (None: :data:`MAX_WORK`).
 
     Args:
@@ -75,6 +76,8 @@ def check_work(estimate: Estimate, limit: float | None, *, parameter: str,
         what: the request, for the message (``"a map of 10^12 configurations"``).
         also: another way out (``"fewer samples"``).
         partial: what a time limit gives instead (the way out it names).
+        fewer: the first way out, in the caller's words, where the count is not one
+            parameter (default: ``parameter`` <= the largest count that fits, or ``also``).
 
     Raises:
         ProblemTooLarge: over the limit; names the estimate, the limit and the largest
@@ -84,9 +87,9 @@ def check_work(estimate: Estimate, limit: float | None, *, parameter: str,
     if estimate.seconds <= limit:
         return
     fits = int(limit / estimate.cost) if estimate.cost > 0 else estimate.count
-    if fits >= 1:
+    if fewer is None and fits >= 1:
         fewer = f"ask for {parameter} <= {fits:,}" + (f" or {also}" if also else "")
-    else:
+    elif fewer is None:
         fewer = f"even one of the {estimate.unit} is over it" + (
             f": ask for {also}" if also else "")
     raise ProblemTooLarge(

@@ -97,6 +97,9 @@ def _host_port(address: str) -> tuple[str, int] | None:
         host, port = parse_host_port(location)
     except ValueError as e:
         raise EngineError(f"{address!r} needs a port, e.g. tcp://HOST:8786") from e
+    if not 0 < int(port) < 65536:  # the socket layer would wrap it (99999 tried 34463)
+        raise EngineError(f"{address!r}: port {port} is not a TCP port (1-65535), e.g. "
+                          "tcp://HOST:8786")
     return host, int(port)
 
 

@@ -33,7 +33,10 @@ import numpy as np
 from fault_tolerance.batch.kernel import singular_mask
 from fault_tolerance.core.analysis import null_spaces_batch, rho_from_null_space
 from fault_tolerance.core.numerics import ZERO_TOL
+from fault_tolerance.core.schema import json_clean
 from fault_tolerance.core.subsets import failable_subsets
+from fault_tolerance.core.validate import check_exclude, check_max_failures, check_whole
+from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.sampling.box import joint_box
 from fault_tolerance.sampling.seeds import generator
@@ -118,10 +121,10 @@ class StructuralZeros:
                 f"minimal sets: {sets}{more}")
 
     def to_dict(self) -> dict:
-        """JSON-ready."""
-        return {"samples": self.samples, "certificate": self.certificate,
-                "margin": self.margin,
-                "levels": [lvl.to_dict(self.joint_names) for lvl in self.levels]}
+        """JSON-ready (NaN ``certificate`` and ``margin`` as None: no set to measure)."""
+        return json_clean({"samples": self.samples, "certificate": self.certificate,
+                           "margin": self.margin,
+                           "levels": [lvl.to_dict(self.joint_names) for lvl in self.levels]})
 
 
 def _minimal(zero_by_level: list[np.ndarray]) -> list[tuple[tuple[int, ...], ...]]:
@@ -147,12 +150,26 @@ def structural_zeros(mech: Mechanism, max_failures: int, samples: int = SAMPLES,
     The configurations are uniform in the joint box, drawn from the ``"pilot"`` stream
     (seed 0, a numpy generator: no scipy import in ``analyze``): the answer does not depend
     on a command's seed.
+
+    Raises:
+        NotRedundantError: n <= m (every failure set is zero).
+        InputError: ``max_failures`` not in 1..n, ``samples`` not a whole number >= 1, or
+            an unknown or repeated joint in ``exclude`` (names or column indices).
     """
-    n, r, K = mech.n, mech.r, int(max_failures)
-    skip = tuple(mech.cannot_fail_columns if exclude is None else exclude)
+    n, r = mech.n, mech.r
+    if r < 1:
+        raise NotRedundantError(n, mech.m)
+    K = check_max_failures(max_failures, n)
+    samples = check_whole(samples, "samples", 1)
+    skip = tuple(mech.cannot_fail_columns) if exclude is None else check_exclude(
+        exclude, mech.joint_names)
     qs = joint_box(mech).scale(generator(0, "pilot").random((samples, n)))
     Js = mech.jacobians(qs)
     Js = Js[~singular_mask(Js)]
+    if not len(Js):
+        raise InputError(f"none of the {samples} sampled configurations is regular: which "
+                         f"failure sets are zero everywhere cannot be decided; use more "
+                         f"samples (default {SAMPLES})", parameter="samples")
     N = null_spaces_batch(Js) if len(Js) else np.zeros((0, n, max(r, 0)))
     zeros, cert, margin = [], 0.0, np.inf
     for f in range(1, K + 1):

@@ -17,42 +17,19 @@ from typing import IO, Any
 
 import numpy as np
 
+from fault_tolerance.core.schema import json_clean
+
 #: Subsets per written chunk of a streamed ``indices`` array (bounded memory).
 CHUNK = 1 << 16
 
 
-def _default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating,)):
-        return float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    if isinstance(obj, (tuple, set)):
-        return list(obj)
-    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
-
-
-def _clean(x: Any) -> Any:
-    """``x`` with non-finite floats as None, numpy arrays and scalars as Python values."""
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
-    if isinstance(x, np.floating):
-        return _clean(float(x))
-    return x
-
-
 def to_json(obj: Any) -> str:
-    """JSON text of ``obj`` (numpy arrays and scalars converted; NaN becomes null)."""
-    return json.dumps(_clean(obj), default=_default)
+    """JSON text of ``obj``: numpy values converted, NaN and infinities as null.
+
+    The one cleaning of :func:`~fault_tolerance.core.schema.json_clean`, as in every
+    ``to_document()``.
+    """
+    return json.dumps(json_clean(obj))
 
 
 def mechanism_fields(mechanism: Any) -> dict[str, Any]:

@@ -28,11 +28,23 @@ from fault_tolerance.robot.worst_case import engine_worst_case
 #: does not move along it (rho_i = 0 all along): its sign changes there are rounding, not
 #: critical points.
 STATIONARY_TOL = 1e-10
+#: A joint whose values along a traced curve stay within this (rad, m) does not move along
+#: it either: at a singular point on the curve (a target where two branches of the
+#: self-motion cross) the tangent is not defined, so a joint held constant by the branch
+#: shows tangent components far above STATIONARY_TOL there, and its spurious sign changes
+#: were reported as critical points with rho_i up to 0.7 (planar 3R, target (1, 0)).
+STATIONARY_SPAN = 1e-8
 
 
 def stationary_joints(curve: Curve) -> np.ndarray:
-    """(n,) True for the joints that do not move along ``curve`` (:data:`STATIONARY_TOL`)."""
-    return np.abs(curve.tangents).max(axis=0) <= STATIONARY_TOL
+    """(n,) True for the joints that do not move along ``curve``.
+
+    Their tangent components stay within :data:`STATIONARY_TOL`, or their (continuous)
+    values within :data:`STATIONARY_SPAN`.
+    """
+    P = curve.points
+    return (np.abs(curve.tangents).max(axis=0) <= STATIONARY_TOL) | (
+        P.max(axis=0) - P.min(axis=0) <= STATIONARY_SPAN)
 
 
 def _sign_changes(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

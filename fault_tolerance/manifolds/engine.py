@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch import compiled
+from fault_tolerance.core.validate import check_max_failures
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.component import build_components
 from fault_tolerance.manifolds.continuation import (
@@ -29,6 +30,7 @@ from fault_tolerance.manifolds.continuation import (
 )
 from fault_tolerance.manifolds.coverage import thin
 from fault_tolerance.manifolds.ik import solve_ik
+from fault_tolerance.manifolds.inputs import check_trace_options
 from fault_tolerance.manifolds.levels import with_best_levels
 from fault_tolerance.manifolds.reach import (
     UnreachableTarget,
@@ -476,16 +478,21 @@ def self_motions(
     ``unreachable="empty"``: a target without a regular solution (unreachable, or singular)
     gets a :class:`SelfMotion` without components instead of raising (a grid of points).
     :data:`TARGET_CHUNK` targets at a time (bounded memory; each target's result does not
-    depend on the others).
+    depend on the others). No targets (shape (0, k)): an empty tuple.
     """
     _check_mode(unreachable)
     if mech.r < 0:
         raise NotRedundantError(mech.n, mech.m)
+    seeds, step, seed = check_trace_options(seeds, step, seed)
+    max_failures = check_max_failures(max_failures, mech.n)
     tg = task_targets(mech, targets)
+    if not len(tg):  # no targets: no manifolds (the limits are still checked)
+        _limits(mech, limits)
+        return ()
     if len(tg) > TARGET_CHUNK:
         return tuple(sm for lo in range(0, len(tg), TARGET_CHUNK) for sm in _self_motions(
             mech, tg.take(np.arange(lo, min(lo + TARGET_CHUNK, len(tg)))), limits, seeds,
-            step, max_failures, seed, unreachable))
+            step, max_failures, seed, unreachable, first=lo))
     return _self_motions(mech, tg, limits, seeds, step, max_failures, seed, unreachable)
 
 
@@ -496,8 +503,12 @@ TARGET_CHUNK = 256
 
 
 def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, step: float,
-                  max_failures: int, seed: int, unreachable: str) -> tuple[SelfMotion, ...]:
-    """:func:`self_motions` of the targets ``tg`` in one pass."""
+                  max_failures: int, seed: int, unreachable: str, first: int = 0
+                  ) -> tuple[SelfMotion, ...]:
+    """:func:`self_motions` of the targets ``tg`` in one pass.
+
+    ``tg[0]`` is row ``first`` of the caller's targets (the errors' ``index``).
+    """
     lower, upper, label = _limits(mech, limits)
     box = torus_box(mech)
     periodic = box.periodic
@@ -507,11 +518,11 @@ def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, ste
     sol = solve_ik(mech, np.tile(start, (B, 1)), tg.take(pair))
     if mech.r == 0:
         if unreachable == "raise":
-            check_reached(mech, tg, sol, S)
+            check_reached(mech, tg, sol, S, first=first)
         raise finite_solutions(mech, tg, sol, S, periodic)
     pending, singular = regular_solutions(mech, tg, sol, S)
     if unreachable == "raise":
-        check_reached(mech, tg, sol, S, pending)
+        check_reached(mech, tg, sol, S, pending, first)
     qsol = sol.q.reshape(B, S, mech.n)
     if mech.r > 1:
         return _sampled_all(mech, tg, qsol, pending, singular, (lower, upper, label), periodic,

@@ -7,6 +7,8 @@
 - :func:`read_limits`: a CSV file ``joint,lower,upper`` of artificial joint limits; a joint
   that is not listed keeps its physical limits, an empty cell means no limit on that side,
   and the limits need not lie within the physical ones.
+- :func:`check_seeds`, :func:`check_trace_options`: the engine's seeds, step and seed
+  (every caller of the engine, the library's and the commands', checks them here).
 
 Every malformed file is one :class:`~fault_tolerance.errors.TableFormatError` naming the
 file, the line and what was expected.
@@ -21,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.units import revolute_mask
+from fault_tolerance.core.validate import check_seed
 from fault_tolerance.errors import InputError, TableFormatError
 from fault_tolerance.robot.loaders.table import CsvTable, parse_float, read_csv
 from fault_tolerance.robot.mechanism import Mechanism
@@ -141,13 +144,48 @@ def read_limits(mech: Mechanism, path: str | Path, degrees: bool = False) -> np.
     return out
 
 
+def check_seeds(seeds: Any, seed: Any) -> tuple[int, int]:
+    """(seeds, seed) checked: inverse-kinematics seeds per target >= 1, a random seed >= 0.
+
+    The engine's seeding arguments, as every caller (``self_motion``, ``plan_path``,
+    ``ftw`` and their commands) takes them.
+
+    Raises:
+        InputError: ``seeds`` not a whole number >= 1, or ``seed`` not one >= 0.
+    """
+    if isinstance(seeds, (bool, np.bool_)) or not isinstance(seeds, (int, np.integer)):
+        raise InputError(f"seeds must be a whole number >= 1, got {seeds!r}",
+                         parameter="seeds")
+    if seeds < 1:
+        raise InputError(f"seeds must be >= 1, got {seeds}", parameter="seeds")
+    return int(seeds), check_seed(seed)
+
+
+def check_trace_options(seeds: Any, step: Any, seed: Any = 0) -> tuple[int, float, int]:
+    """(seeds, step, seed) of the manifold engine, checked (:func:`check_seeds`).
+
+    Raises:
+        InputError: seeds not a whole number >= 1, step not a finite number > 0 (rad, m),
+            seed not a whole number >= 0 (each message names its parameter).
+    """
+    seeds, seed = check_seeds(seeds, seed)
+    if isinstance(step, (bool, np.bool_)) or not isinstance(
+            step, (int, float, np.integer, np.floating)) or not 0.0 < step < math.inf:
+        raise InputError(f"step must be a finite number > 0 (rad, m), got {step!r}",
+                         parameter="step")
+    return seeds, float(step), seed
+
+
 __all__ = [
     "ANGLES",
     "LIMIT_COLUMNS",
     "TARGET_COLUMNS",
     "angle_mask",
+    "check_seeds",
+    "check_trace_options",
     "expected_target_columns",
     "read_limits",
     "read_targets",
     "target_values",
 ]
+

@@ -24,14 +24,19 @@ def _range(joint: int, values: np.ndarray, periodic: bool, winds: bool) -> Joint
     return _span(joint, float(values.min()), float(values.max()), periodic, winds)
 
 
-def _span(joint: int, lo: float, hi: float, periodic: bool, winds: bool) -> JointRange:
-    """:func:`_range` from the extremes lo <= hi of the joint's continuous values."""
+def _span(joint: int, lo: float, hi: float, periodic: bool, winds: bool,
+          certified: bool = True) -> JointRange:
+    """:func:`_range` from the extremes lo <= hi of the joint's continuous values.
+
+    ``certified`` False: the values are those of a curve whose tracing stopped (open), so
+    its ends may lie short of the component's extremes; a full circle is certified anyway.
+    """
     if periodic and (winds or hi - lo >= TWO_PI - 1e-12):
         return JointRange(joint, -np.pi, np.pi, True)
     if periodic:
         start = (lo + np.pi) % TWO_PI - np.pi
-        return JointRange(joint, start, start + (hi - lo))
-    return JointRange(joint, lo, hi)
+        return JointRange(joint, start, start + (hi - lo), certified=certified)
+    return JointRange(joint, lo, hi, certified=certified)
 
 
 def joint_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np.ndarray,
@@ -39,7 +44,8 @@ def joint_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np
     """The range of each joint over the whole curve, the extremes of every joint at once.
 
     The station values are completed by the critical values (the true extremes) and by
-    ``extra`` (B, n) points.
+    ``extra`` (B, n) points. The ranges of an open curve (its tracing stopped: singular
+    point, length or step cap) are not certified: the untraced part may reach further.
     """
     P = curve.points
     V = P if extra is None else np.concatenate([P, extra])
@@ -48,7 +54,8 @@ def joint_ranges(curve: Curve, critical: tuple[CriticalPoint, ...], periodic: np
         lo[c.joint] = min(lo[c.joint], c.value)
         hi[c.joint] = max(hi[c.joint], c.value)
     winds = (curve.closed & (np.abs(P[-1] - P[0]) > np.pi)).tolist()
-    return tuple(_span(j, a, b, p, w) for j, (a, b, p, w) in
+    closed = bool(curve.closed)
+    return tuple(_span(j, a, b, p, w, closed) for j, (a, b, p, w) in
                  enumerate(zip(lo, hi, periodic.tolist(), winds)))
 
 

@@ -43,14 +43,16 @@ class UnreachableTarget(InputError):
 
     Attributes:
         distance: the smallest residual any seed reached (metres and radians combined).
+        index: the target's row among those the call was given (None: not known).
     """
 
-    def __init__(self, target: str, distance: float, seeds: int):
+    def __init__(self, target: str, distance: float, seeds: int, index: int | None = None):
         """The target's numbers, the smallest residual reached and the seeds tried."""
         super().__init__(
             f"target ({target}) is unreachable: the closest the tip came from {seeds} seeds "
             f"is {distance:.3g} away (metres and radians combined)", parameter="target")
         self.distance = distance
+        self.index = index
 
 
 class SingularTarget(InputError):
@@ -59,10 +61,11 @@ class SingularTarget(InputError):
     Attributes:
         ratio: the largest sigma_min(J) / sigma_max(J) over the configurations found.
         found: how many seeds reached the target.
+        index: the target's row among those the call was given (None: not known).
     """
 
     def __init__(self, target: str, ratio: float, found: int, seeds: int,
-                 distance: float | None = None):
+                 distance: float | None = None, index: int | None = None):
         """The target's numbers, the largest ratio, the seeds that reached it and tried.
 
         ``distance``: no seed converged; the closest came this close (a near miss).
@@ -82,6 +85,7 @@ class SingularTarget(InputError):
             parameter="target")
         self.ratio = ratio
         self.found = found
+        self.index = index
 
 
 def _ratios(mech: Mechanism, tg: TaskTargets, q: np.ndarray, owner: np.ndarray) -> np.ndarray:
@@ -131,14 +135,15 @@ def regular_solutions(mech: Mechanism, tg: TaskTargets, sol: IKSolution,
 
 
 def check_reached(mech: Mechanism, tg: TaskTargets, sol: IKSolution, seeds: int,
-                  regular: list[np.ndarray] | None = None) -> None:
+                  regular: list[np.ndarray] | None = None, first: int = 0) -> None:
     """Refuse targets that no seed reached or whose solutions are all singular.
 
     ``sol`` holds ``seeds`` solutions per target, target by target. ``regular``: per target
     its regular solutions (:func:`regular_solutions`), where known: a target with converged
     solutions and none of them regular is singular. Otherwise the first converged solution
     of each target is tested; only a target whose first one is singular has all of its
-    solutions tested (a regular target costs one Jacobian).
+    solutions tested (a regular target costs one Jacobian). ``first``: the row of ``tg``'s
+    first target among the caller's (the errors' ``index``).
 
     Raises:
         UnreachableTarget: no seed of a target converged, and none came close at a
@@ -155,8 +160,9 @@ def check_reached(mech: Mechanism, tg: TaskTargets, sol: IKSolution, seeds: int,
         if err[b, k] <= NEAR_MISS:
             near = float(_ratios(mech, tg, q[b, k][None], np.array([b]))[0])
             if near <= NEAR_MISS_RATIO:
-                raise SingularTarget(tg.describe(b), near, 0, seeds, float(err[b, k]))
-        raise UnreachableTarget(tg.describe(b), float(err[b, k]), seeds)
+                raise SingularTarget(tg.describe(b), near, 0, seeds, float(err[b, k]),
+                                     index=first + b)
+        raise UnreachableTarget(tg.describe(b), float(err[b, k]), seeds, index=first + b)
     if regular is not None:
         suspects = [b for b in range(B) if not regular[b].size]
     else:
@@ -167,7 +173,8 @@ def check_reached(mech: Mechanism, tg: TaskTargets, sol: IKSolution, seeds: int,
         mine = np.flatnonzero(conv[b])
         all_ratios = _ratios(mech, tg, q[b, mine], np.full(mine.size, b))
         if np.all(all_ratios <= SINGULAR_RATIO):
-            raise SingularTarget(tg.describe(b), float(all_ratios.max()), mine.size, seeds)
+            raise SingularTarget(tg.describe(b), float(all_ratios.max()), mine.size, seeds,
+                                 index=first + b)
 
 
 def distinct(q: np.ndarray, periodic: np.ndarray, tol: float = SAME_SOLUTION) -> np.ndarray:

@@ -209,12 +209,12 @@ class WorkspaceMap:
         vals = self.best_floor if floor else self.best
         if vals.size == 0:
             return float("nan"), float("nan")
-        hit = (np.nan_to_num(vals, nan=-1.0) >= value).astype(float)
+        hit = np.nan_to_num(vals, nan=-1.0) >= value
         rng = generator(seed, "map.bootstrap")
-        draws = rng.integers(0, hit.size, size=(BOOTSTRAP, hit.size), dtype=np.int64) \
-            if hit.size * BOOTSTRAP <= 1 << 26 else None
-        means = hit[draws].mean(axis=1) if draws is not None else \
-            rng.binomial(hit.size, hit.mean(), BOOTSTRAP) / hit.size
+        # resampling N voxels of a 0/1 vector with replacement counts its ones as
+        # Binomial(N, mean): the bootstrap's distribution exactly, without the (BOOTSTRAP, N)
+        # draws (0.1 s per interval for 8,000 voxels, two per map)
+        means = rng.binomial(hit.size, float(hit.mean()), BOOTSTRAP) / hit.size
         tail = 100 * (1 - COVERAGE) / 2
         lo, hi = np.percentile(means, [tail, 100 - tail])
         return float(lo), float(hi)

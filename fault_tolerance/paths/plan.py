@@ -30,6 +30,7 @@ from fault_tolerance.errors import FaultToleranceError, InputError, NotRedundant
 from fault_tolerance.failures.probabilities import check_probabilities
 from fault_tolerance.manifolds.best import best_along
 from fault_tolerance.manifolds.engine import DEFAULT_SEEDS, UnreachableTarget, self_motions
+from fault_tolerance.manifolds.inputs import check_seeds
 from fault_tolerance.manifolds.result import SelfMotion
 from fault_tolerance.manifolds.torus import wrap
 from fault_tolerance.paths.baselines import track
@@ -54,6 +55,8 @@ FRONT_LEVELS = 6
 START_TOL = 1e-6
 #: Worst-case rho values this close are a tie between best starts.
 TIE = 1e-9
+#: Most manifold samples (nodes) of a plan, all stations together.
+MAX_NODES = 5_000_000
 
 
 class UnreachableStation(InputError):
@@ -86,6 +89,26 @@ def _check(mech: Mechanism, objective: str, max_step: float, margin: float) -> N
                          parameter="max_step")
     if not (np.isfinite(margin) and margin >= 0):
         raise InputError(f"margin must be >= 0, got {margin!r}", parameter="margin")
+
+
+def check_spacing(spacing: Any, max_step: float) -> float:
+    """The arc length between the planner's nodes: ``spacing``, or max_step / 4 for None.
+
+    Raises:
+        InputError: not a finite number > 0.
+    """
+    if spacing is None:
+        return max_step / 4.0
+    try:
+        value = float(spacing)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0):
+        got = f"{value:g}" if isinstance(spacing, (int, float, np.number)) else repr(spacing)
+        raise InputError(f"spacing must be a positive arc length (rad) between the "
+                         f"planner's manifold samples (default a quarter of the largest "
+                         f"joint step: {max_step / 4.0:g}), got {got}", parameter="spacing")
+    return value
 
 
 def _manifold_chunk(mech: Mechanism, values: np.ndarray, limits: Any, seeds: int, seed: int,
@@ -288,11 +311,14 @@ def plan_path(
         A :class:`~fault_tolerance.paths.result.PathPlan`.
 
     Raises:
-        NotRedundantError: r = 0. InputError: r >= 2, bad arguments, an unreachable
+        NotRedundantError: r = 0. InputError: r >= 2, bad arguments (a spacing that is
+            not a positive number, seeds < 1, seed < 0), an unreachable
             station (:class:`UnreachableStation`), a disconnected graph
             (:class:`~fault_tolerance.paths.graph.DisconnectedPath`).
     """
     _check(mech, objective, float(max_step), float(margin))
+    spacing = check_spacing(spacing, float(max_step))
+    seeds, seed = check_seeds(seeds, seed)
     path = path if isinstance(path, TaskPath) else values_path(mech, path)
     report = check_progress(progress)
     weights = _weights(mech, failure_probability)
@@ -301,7 +327,7 @@ def plan_path(
     sms = manifolds(mech, path, limits, seeds, seed, workers, scheduler, report)
     lim = Limits(sms[0].lower, sms[0].upper, sms[0].periodic)
     q0 = None if start is None else check_start(mech, path, start, lim)
-    nodes, allowed = _nodes(mech, path, sms, lim, spacing or max_step / 4.0, q0)
+    nodes, allowed = _nodes(mech, path, sms, lim, spacing, q0)
     clock("manifolds")
     T, succ = _tolerance(mech, path, nodes, lim, margin, report)
     w = np.ones(mech.n) if weights is None else weights
@@ -395,7 +421,16 @@ class _Clock:
 
 def _nodes(mech: Mechanism, path: TaskPath, sms: tuple[SelfMotion, ...], lim: Limits,
            spacing: float, q0: np.ndarray | None) -> tuple[Nodes, np.ndarray]:
-    """(the planner's nodes, the nodes a plan may use): with a start, station 0 is it."""
+    """(the planner's nodes, the nodes a plan may use): with a start, station 0 is it.
+
+    Raises:
+        InputError: the spacing gives more than :data:`MAX_NODES` nodes.
+    """
+    total = sum(float(c.length) / spacing for sm in sms for c in sm.components)
+    if total > MAX_NODES:
+        raise InputError(f"spacing {spacing:g} gives about {total:.3g} manifold samples; the "
+                         f"most is {MAX_NODES:,}: give a spacing of at least "
+                         f"{spacing * total / MAX_NODES:.3g}", parameter="spacing")
     nodes = sample_nodes(mech, path, sms, spacing, lim)
     if q0 is None:
         return nodes, nodes.inside.copy()

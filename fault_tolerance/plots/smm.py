@@ -50,23 +50,52 @@ def _unit(sm: Any, j: int, degrees: bool) -> str:
     return "deg" if degrees else "rad"
 
 
-def _shade_runs(ax: Any, comp: Any) -> None:
-    """Shade the arcs of a traced component that lie inside the joint limits."""
+def _arc_factor(sm: Any, degrees: bool) -> float:
+    """From the arc length (a joint-space norm, rad and m) to the plotted unit.
+
+    In deg with ``degrees`` only when every joint is an angle (as the text output prints it).
+    """
+    return 180.0 / np.pi if degrees and np.asarray(sm.periodic, dtype=bool).all() else 1.0
+
+
+def _arc_unit(sm: Any, degrees: bool) -> str:
+    """The unit of the plotted arc length: deg, rad, m, or "rad, m" for a mixed arm."""
+    periodic = np.asarray(sm.periodic, dtype=bool)
+    if _arc_factor(sm, degrees) != 1.0:
+        return "deg"
+    return "rad" if periodic.all() else ("m" if not periodic.any() else "rad, m")
+
+
+def _target_text(sm: Any, degrees: bool) -> str:
+    """The target's numbers for the title: its angles in deg with ``degrees``."""
+    from fault_tolerance.manifolds.inputs import angle_mask
+
+    v = np.array(sm.target, dtype=float).ravel()
+    mask = angle_mask(sm.task, v.size)
+    if degrees and mask.size == v.size:
+        v[mask] = np.rad2deg(v[mask])
+    unit = (" (angles in deg)" if degrees else " (angles in rad)") if mask.any() else ""
+    return ",".join(f"{x:.4g}" for x in v) + ")" + unit
+
+
+def _shade_runs(ax: Any, comp: Any, f: float = 1.0) -> None:
+    """Shade the arcs of a traced component that lie inside the joint limits (arc times f)."""
     for run in comp.runs:
         if run.start is None:
-            ax.axvspan(0, comp.length, color="#2ca02c", alpha=0.08, lw=0)
+            ax.axvspan(0, f * comp.length, color="#2ca02c", alpha=0.08, lw=0)
         elif run.end >= run.start:
-            ax.axvspan(run.start, run.end, color="#2ca02c", alpha=0.12, lw=0)
+            ax.axvspan(f * run.start, f * run.end, color="#2ca02c", alpha=0.12, lw=0)
         else:  # through the start of a closed component
-            ax.axvspan(run.start, comp.length, color="#2ca02c", alpha=0.12, lw=0)
-            ax.axvspan(0, run.end, color="#2ca02c", alpha=0.12, lw=0)
+            ax.axvspan(f * run.start, f * comp.length, color="#2ca02c", alpha=0.12, lw=0)
+            ax.axvspan(0, f * run.end, color="#2ca02c", alpha=0.12, lw=0)
 
 
 def _along(ax_q: Any, ax_rho: Any, sm: Any, i: int, comp: Any, degrees: bool) -> None:
     """q_i and rho_i along one component (against the sample index when sampled)."""
     scale = _scale(sm, degrees)
     colors = [f"C{j % 10}" for j in range(sm.n)]
-    x = np.arange(comp.points.shape[0]) if comp.sampled else comp.arc
+    f = _arc_factor(sm, degrees)
+    x = np.arange(comp.points.shape[0]) if comp.sampled else f * comp.arc
     for j, name in enumerate(sm.joint_names):
         if comp.sampled:
             ax_q.plot(x, comp.points[:, j] * scale[j], ".", ms=1.5, color=colors[j], label=name)
@@ -81,24 +110,24 @@ def _along(ax_q: Any, ax_rho: Any, sm: Any, i: int, comp: Any, degrees: bool) ->
         ax_rho.plot(x, comp.rho[:, j], lw=1.0, color=colors[j])
     for c in comp.critical:
         if np.isfinite(c.arc):
-            ax_q.plot(c.arc, c.q[c.joint] * scale[c.joint], "o", ms=4, mfc="none",
+            ax_q.plot(f * c.arc, c.q[c.joint] * scale[c.joint], "o", ms=4, mfc="none",
                       color=colors[c.joint])
-            ax_rho.plot(c.arc, c.rho, "x", ms=5, color=colors[c.joint])
+            ax_rho.plot(f * c.arc, c.rho, "x", ms=5, color=colors[c.joint])
     ax_rho.plot(x, comp.worst[:, 0], "k--" if not comp.sampled else "k.", lw=1.0,
                 ms=1.5, label="worst-case ρ₁")
     if comp.best_levels:
         lv = comp.best_levels[0]
-        where = lv.station if comp.sampled else lv.arc
+        where = lv.station if comp.sampled else f * lv.arc
         ax_rho.axvline(where, color="k", ls=":", lw=0.8)
         ax_rho.axhline(lv.bound, color="#888888", ls="-.", lw=0.8, label="bound (9)")
     if not comp.sampled:
-        _shade_runs(ax_q, comp)
-        _shade_runs(ax_rho, comp)
+        _shade_runs(ax_q, comp, f)
+        _shade_runs(ax_rho, comp, f)
     what = "sampled" if comp.sampled else ("closed" if comp.closed else comp.reason)
     ax_q.set_title(f"component {i + 1} ({what})", fontsize=10)
     ax_q.set_ylabel("q" + (" (deg)" if degrees else " (rad)"))
     ax_rho.set_ylabel("ρᵢ (o, x: critical, ρᵢ = 0)")
-    ax_rho.set_xlabel("sample" if comp.sampled else "arc length")
+    ax_rho.set_xlabel("sample" if comp.sampled else f"arc length ({_arc_unit(sm, degrees)})")
     ax_rho.set_ylim(-0.02, 1.02)
 
 
@@ -174,8 +203,8 @@ def smm_figure(sm: Any, degrees: bool = False, title: str = "") -> Any:
             ax.legend(fontsize=6, loc="upper right")
     count = len(sm.components)
     more = f", {len(shown)} drawn along their arc" if count > len(shown) else ""
-    target = ",".join(f"{v:.4g}" for v in sm.target)
-    fig.suptitle(title or f"{sm.mechanism}: self-motion of ({target}), {count} component"
+    target = _target_text(sm, degrees)
+    fig.suptitle(title or f"{sm.mechanism}: self-motion of ({target}, {count} component"
                  f"{'s' if count != 1 else ''}{more}", fontsize=11)
     return fig
 

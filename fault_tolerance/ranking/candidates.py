@@ -43,6 +43,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from fault_tolerance.core.validate import real_array
 from fault_tolerance.design.realize import lines_from_jacobian
 from fault_tolerance.errors import InputError, ProblemTooLarge
 from fault_tolerance.sampling.seeds import generator
@@ -83,17 +84,54 @@ class CandidateSet:
         return int(self.orders.shape[1])
 
 
+#: What ``orders`` may be, for the messages.
+ORDERS_FORMS = "'all', a number of orders or a (C, n) array of 0-based column orders"
+
+
+def explicit_orders(n: int, orders: Any) -> np.ndarray:
+    """An explicit (C, n) array of 0-based column orders, checked, as int64.
+
+    Raises:
+        InputError: not a (C, n) array with C >= 1, values that are not whole column
+            indices, or a row that is not a permutation of 0..n-1 (the first one named).
+    """
+    arr = real_array(orders, "orders", f"orders as a (C, {n}) array of 0-based column orders")
+    if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] != n:
+        raise InputError(f"orders must be {ORDERS_FORMS.replace('(C, n)', f'(C, {n})')} "
+                         f"with C >= 1, got an array of shape {arr.shape}", parameter="orders")
+    whole = np.isfinite(arr) & (arr == np.round(arr))
+    if not whole.all():
+        row = int(np.flatnonzero(~whole.all(axis=1))[0])
+        raise InputError(f"each order must be whole column indices 0..{n - 1}, got "
+                         f"{arr[row].tolist()} (row {row})", parameter="orders")
+    ints = arr.astype(np.int64)
+    bad = np.flatnonzero(np.any(np.sort(ints, axis=1) != np.arange(n), axis=1))
+    if bad.size:
+        raise InputError(f"each order must be a permutation of 0..{n - 1}, got "
+                         f"{ints[bad[0]].tolist()} (row {int(bad[0])})", parameter="orders")
+    return ints
+
+
 def order_count(n: int, orders: Any) -> int:
-    """The number of column orders ``orders`` asks for (``"all"``: n!; N: min(N, n!))."""
+    """The number of column orders ``orders`` asks for (``"all"``: n!; N: min(N, n!)).
+
+    Raises:
+        InputError: another string, a count that is not a whole number >= 1, or a bad
+            explicit array (:func:`explicit_orders`).
+    """
     if isinstance(orders, str):
         if orders != "all":
-            raise InputError(f"orders must be 'all' or a number of orders, got {orders!r}")
+            raise InputError(f"orders must be {ORDERS_FORMS}, got {orders!r}",
+                             parameter="orders")
         return math.factorial(n)
-    if np.ndim(orders) == 2:
-        return int(np.shape(orders)[0])
-    if isinstance(orders, bool) or int(orders) != orders or orders < 1:
-        raise InputError(f"the number of orders must be an integer >= 1, got {orders!r}",
-                         parameter="orders")
+    if isinstance(orders, (list, tuple, np.ndarray)) and np.ndim(orders) != 0:
+        return int(explicit_orders(n, orders).shape[0])
+    number = isinstance(orders, (int, np.integer)) or (
+        isinstance(orders, (float, np.floating)) and math.isfinite(orders))
+    if isinstance(orders, (bool, np.bool_)) or not number or int(orders) != orders \
+            or orders < 1:
+        raise InputError(f"the number of orders must be a whole number >= 1 (or orders "
+                         f"'all' or a (C, {n}) array), got {orders!r}", parameter="orders")
     return min(int(orders), math.factorial(n))
 
 
@@ -239,16 +277,9 @@ def make_candidates(
     n = d.shape[0]
     check_candidate_count(n, orders, signs)  # before any order or pattern is generated
     if isinstance(orders, str):
-        if orders != "all":
-            raise InputError(f"orders must be 'all' or a number of orders, got {orders!r}")
-        order_arr = all_orders(n)
-    elif np.ndim(orders) == 2:
-        order_arr = np.asarray(orders, dtype=np.int64)
-        bad = [list(o) for o in order_arr if sorted(o) != list(range(n))]
-        if order_arr.shape[1] != n or bad:
-            raise InputError(
-                f"each order must be a permutation of 0..{n - 1}, got {bad[0] if bad else orders}"
-            )
+        order_arr = all_orders(n)  # check_candidate_count refused another string
+    elif isinstance(orders, (list, tuple, np.ndarray)) and np.ndim(orders) != 0:
+        order_arr = explicit_orders(n, orders)
     else:  # a count (random_orders refuses one that is not a whole number >= 1)
         order_arr = random_orders(n, cast(int, orders), seed)
     sign_arr = sign_patterns(n) if signs else np.ones((1, n), dtype=np.int64)
@@ -316,6 +347,7 @@ __all__ = [
     "candidate_jacobian",
     "check_candidate_count",
     "equivalence_key",
+    "explicit_orders",
     "line_gram",
     "make_candidates",
     "order_count",

@@ -59,7 +59,10 @@ class RankResult:
         grouped: the score has the same distribution on a candidate and its reversed arm
             (w and rho measures), so reversed pairs are ranked as one group
             (:mod:`fault_tolerance.ranking.groups`).
-        cannot_fail: the arm joints that cannot fail (``exclude_failures``).
+        cannot_fail: the joints that cannot fail (``exclude_failures``), by the names of
+            the DH tables: ``joint<c>`` turns about column c of the Jacobian.
+        sample_block: samples per task; with ``samples`` and ``seed`` it fixes the samples
+            (None: not recorded).
     """
 
     source: str
@@ -87,6 +90,7 @@ class RankResult:
     ranks: np.ndarray | None = None
     grouped: bool = False
     cannot_fail: tuple[str, ...] = ()
+    sample_block: int | None = None
 
     def __len__(self) -> int:
         """Number of candidates."""
@@ -173,13 +177,18 @@ class RankResult:
         return write_table(p, self.tables()["candidates"], self.table_metadata())
 
     def design_report(self) -> Any:
-        """:func:`fault_tolerance.analyze` of the best candidate's arm at q = 0 (or None)."""
+        """:func:`fault_tolerance.analyze` of the best candidate's arm at q = 0 (or None).
+
+        Its joints are named as in the DH tables (by column), and :attr:`cannot_fail` is
+        left out of every failure, as in the ranking.
+        """
         from fault_tolerance.core.analysis import analyze
 
         if not len(self):
             return None
         mech = self.mechanism(int(self.ranking[0]))
-        return analyze(mech.jacobian(mech.q0), self.max_failures, mech.joint_names)
+        return analyze(mech.jacobian(mech.q0), self.max_failures, mech.joint_names,
+                       exclude=self.cannot_fail)
 
     def failure_levels(self, report: Any = None) -> list[dict]:
         """The ``failures`` levels: design point and sampled worst-case rho per f.
@@ -221,6 +230,7 @@ class RankResult:
             "generated": self.generated,
             "samples": self.samples,
             "seed": self.seed,
+            "sample_block": self.sample_block,
             "max_failures": self.max_failures,
             "bounds": self.bounds.tolist(),
             "score": self.score_name,

@@ -39,6 +39,19 @@ from fault_tolerance.sampling.points import CHUNK_SIZE, chunk_size_of
 __all__ = ["DEFAULT_PARETO", "DEFAULT_SCORE", "RankReduction", "rank", "rank_task", "run_rank"]
 
 
+def check_block(value: Any, parameter: str) -> int:
+    """A block size (samples or candidates per task): a whole number >= 1, as an int.
+
+    Raises:
+        InputError: anything else (bools and fractions included), naming ``parameter``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+            or value < 1:
+        raise InputError(f"{parameter} must be a whole number >= 1 (per task; it does not "
+                         f"have to divide the total), got {value!r}", parameter=parameter)
+    return int(value)
+
+
 def rank(
     source: Any,
     *,
@@ -79,10 +92,12 @@ def rank(
         dedupe: remove candidates provably equivalent to an earlier one.
         tip_length: tip offset along the last axis of every realized arm (length unit).
         score: the measure the ranking sorts by (descending).
-        pareto: the two measures of the Pareto front (maximized).
-        sample_block: samples per task (the map's chunk size, so samples match a map).
-        candidate_block: candidates per task (default from the sample block size; does not
-            change the result).
+        pareto: the two measures of the Pareto front (maximized): a pair, or one string
+            ``"a,b"``.
+        sample_block: samples per task, a whole number >= 1 (the map's chunk size, so
+            samples match a map; at most ``samples`` is used).
+        candidate_block: candidates per task, a whole number >= 1 (default from the sample
+            block size; does not change the result).
         progress: called as ``progress(configurations_done, configurations,
             unit="configurations", candidates=candidates_done)`` after each task
             (:mod:`fault_tolerance.engine.progress`; configurations = candidates x samples).
@@ -90,8 +105,9 @@ def rank(
             the candidates measured so far (the first ones, same indices; ``timed_out``).
         max_work: CPU seconds of estimated work allowed without a time limit (default
             :data:`~fault_tolerance.engine.budget.MAX_WORK`; see :mod:`.estimate`).
-        exclude_failures: arm joints that cannot fail, ``joint1`` .. ``joint<n>`` (the
-            position in every realized arm).
+        exclude_failures: the joints that cannot fail, ``joint1`` .. ``joint<n>``: jointC
+            is the joint turning about column C of the Jacobian, in every candidate (the
+            name it has in the candidate's DH table, :meth:`~.result.RankResult.table`).
 
     Returns:
         A :class:`~.result.RankResult`.
@@ -105,7 +121,7 @@ def rank(
                             max_failures=max_failures, seed=seed, dedupe=dedupe,
                             tip_length=tip_length, score=score, pareto=pareto,
                             exclude_failures=exclude_failures)
-    block = max(1, min(int(sample_block), settings.samples))
+    block = min(check_block(sample_block, "sample_block"), settings.samples)
     engine = EngineOptions(workers, scheduler, block, time_limit, max_work)
     return run_rank(source, settings, engine=engine, candidate_block=candidate_block,
                     progress=progress)
@@ -123,6 +139,8 @@ def run_rank(source: Any, settings: RankSettings | None = None, *,
     """
     settings = settings or RankSettings()
     engine = engine or EngineOptions()
+    if candidate_block is not None:
+        check_block(candidate_block, "candidate_block")
     report = check_progress(progress)
     K = settings.max_failures
     src = resolve_source(source, design_failures=K, seed=settings.seed)
@@ -229,5 +247,6 @@ class RankReduction:
             tip_length=float(settings.tip_length),
             requested=self.plan.candidates, timed_out=self.plan.candidates > C,
             twins=cands.twins, ranks=ranks, grouped=grouped,
-            cannot_fail=tuple(settings.exclude_failures),
+            cannot_fail=tuple(f"joint{c + 1}" for c in settings.cannot_fail(src.n)),
+            sample_block=int(self.plan.sample_block),
         )

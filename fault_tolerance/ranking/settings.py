@@ -52,6 +52,25 @@ def _check_quantile_memory(samples: int, max_failures: int) -> None:
         count=samples, limit=lo, parameter="samples")
 
 
+def _pareto_pair(pareto: Any) -> tuple[Any, ...]:
+    """The Pareto measures as a tuple: a pair as given, or one string ``"a,b"`` split.
+
+    Raises:
+        InputError: a single measure, or neither a string nor a sequence of measures.
+    """
+    if isinstance(pareto, str):
+        names = tuple(p.strip() for p in pareto.split(","))
+        if len(names) == 1:
+            raise InputError(f"pareto needs two measures, got the one measure {pareto!r}; "
+                             f"give two, e.g. ({DEFAULT_PARETO[0]!r}, {DEFAULT_PARETO[1]!r}) "
+                             f"or '{DEFAULT_PARETO[0]},{DEFAULT_PARETO[1]}'", parameter="pareto")
+        return names
+    if not isinstance(pareto, (list, tuple)):
+        raise InputError(f"pareto must be two measures, e.g. ({DEFAULT_PARETO[0]!r}, "
+                         f"{DEFAULT_PARETO[1]!r}), got {pareto!r}", parameter="pareto")
+    return tuple(pareto)
+
+
 @dataclass(frozen=True)
 class RankSettings:
     """The candidates, the samples and the order of a ranking (see :func:`~.run.rank`).
@@ -65,10 +84,11 @@ class RankSettings:
         dedupe: remove candidates provably equivalent to an earlier one.
         tip_length: tip offset along the last axis of every realized arm.
         score: the measure sorted by (descending).
-        pareto: the two measures of the Pareto front.
-        exclude_failures: the arm joints that cannot fail, by name (``joint1`` is the first
-            joint of every realized arm); every post-failure measure and worst case is over
-            the failed sets without them.
+        pareto: the two measures of the Pareto front (a pair, or one string ``"a,b"``).
+        exclude_failures: the joints that cannot fail, by name: ``jointC`` is the joint
+            turning about column C of the Jacobian (1-based), in every candidate, the name
+            it has in the candidate's DH table (``--dh-out-dir``); every post-failure
+            measure and worst case is over the failed sets without them.
     """
 
     orders: Any = "all"
@@ -88,7 +108,7 @@ class RankSettings:
         Raises:
             InputError: samples < 1, K < 1, a tip length that is not finite or beyond
                 :data:`MAX_TIP_LENGTH`, a negative seed, an unknown measure, a Pareto front
-                of other than two measures.
+                of other than two different measures.
             ProblemTooLarge: quantiles of too many samples for memory.
         """
         if int(self.samples) != self.samples or self.samples < 1:
@@ -108,6 +128,7 @@ class RankSettings:
             raise InputError(f"tip_length must be within +-{MAX_TIP_LENGTH:g} (in the unit of "
                              f"the arms' lengths), got {length!r}", parameter="tip_length")
         object.__setattr__(self, "seed", check_seed(self.seed))
+        object.__setattr__(self, "pareto", _pareto_pair(self.pareto))
         self._check_measures(K)
         object.__setattr__(self, "samples", int(self.samples))
         object.__setattr__(self, "max_failures", K)
@@ -117,7 +138,7 @@ class RankSettings:
                            (names,) if isinstance(names, str) else tuple(names or ()))
 
     def cannot_fail(self, n: int) -> tuple[int, ...]:
-        """The 0-based arm joints of :attr:`exclude_failures` for n-joint arms, checked.
+        """The 0-based Jacobian columns of :attr:`exclude_failures` for n columns, checked.
 
         Raises:
             InputError: a name that is not ``joint1`` .. ``joint<n>``, or K more than the
@@ -137,4 +158,9 @@ class RankSettings:
                 raise InputError(f"unknown measure {name!r}; measures: {', '.join(names)}",
                                  parameter="score" if name == self.score else "pareto")
         if len(self.pareto) != 2:
-            raise InputError(f"pareto needs two measures, got {self.pareto!r}")
+            raise InputError(f"pareto needs two measures, got {self.pareto!r}",
+                             parameter="pareto")
+        if self.pareto[0] == self.pareto[1]:
+            raise InputError(f"pareto needs two different measures, got {self.pareto[0]!r} "
+                             f"twice; e.g. {DEFAULT_PARETO[0]},{DEFAULT_PARETO[1]}",
+                             parameter="pareto")

@@ -53,7 +53,9 @@ class RankPlan:
         seed: the seed of the samples.
         max_failures: K.
         token: names this run's candidate blocks in the arms cache (None: not cached).
-        cannot_fail: the 0-based arm joints that cannot fail.
+        cannot_fail: the 0-based columns of J whose joints cannot fail (the same joints in
+            every candidate, at the arm position of that column in its order, and named
+            ``joint<c + 1>`` in every DH table; see docs/rank.md).
         compiled: the samples go through the compiled kernel (decided once for the whole
             run, by its C x S configurations: :func:`fault_tolerance.batch.compiled.
             compiled_for`), so every task and worker computes the same bits.
@@ -129,7 +131,8 @@ def _design_check(
 
     Returns:
         (worst (C, K), error (C,)): the arms' worst rho per f = 1..K (over the subsets
-        without a joint of ``cannot_fail``) and, per arm, the largest difference from rho
+        without a joint realizing a column of ``cannot_fail``) and, per arm, the largest
+        difference from rho
         of the designed columns in the arm's order (signs applied) over every subset of
         f <= K joints.
     """
@@ -142,9 +145,19 @@ def _design_check(
     for f in range(1, max_failures + 1):
         r_arm = rho_from_null_space(N_arm, f)
         err = np.maximum(err, np.max(np.abs(r_arm - rho_from_null_space(N_des, f)), axis=1))
-        rows = failable_rows(subsets(n, f), cannot_fail)
-        worst[:, f - 1] = np.min(r_arm if rows is None else r_arm[:, rows], axis=1)
+        if not cannot_fail:
+            worst[:, f - 1] = np.min(r_arm, axis=1)
+            continue
+        for i, positions in enumerate(_arm_positions(tables.orders, cannot_fail)):
+            rows = failable_rows(subsets(n, f), positions)
+            worst[i, f - 1] = np.min(r_arm[i] if rows is None else r_arm[i, rows])
     return worst, err
+
+
+def _arm_positions(orders: np.ndarray, columns: tuple[int, ...]) -> list[tuple[int, ...]]:
+    """Per arm, the sorted 0-based arm positions of the joints realizing ``columns``."""
+    inverse = np.argsort(orders, axis=1)  # inverse[i, c]: the position of column c
+    return [tuple(sorted(int(inverse[i, c]) for c in columns)) for i in range(len(orders))]
 
 
 #: (key, (tables, arms)) of the last candidate block realized in this process: the sample
@@ -166,14 +179,26 @@ def _block_arms(plan: RankPlan, cb: int, lo: int, hi: int, signs: np.ndarray):
 
 
 def _evaluate(arms: ArmBatch, qs: np.ndarray, K: int, cannot_fail: tuple[int, ...] = (),
-              fast: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(values (C, B, Q), singular (C, B)) of every arm at every sample, in cache-sized steps."""
+              fast: bool = False, orders: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(values (C, B, Q), singular (C, B)) of every arm at every sample, in cache-sized steps.
+
+    ``cannot_fail``: columns of J (the arms' ``orders`` say which joint realizes each); with
+    it, each arm's Jacobian columns are put in column order first (every measure is a
+    function of the set of columns), so the same columns are left out of every arm.
+    """
     C, B = len(arms), qs.shape[0]
+    if cannot_fail and orders is None:
+        raise ValueError("cannot_fail names columns of J: give the arms' orders")
     values = np.empty((C, B, len(quantity_names(K))))
     singular = np.empty((C, B), dtype=bool)
     step = max(1, EVAL_CONFIGURATIONS // B)  # arms per evaluation, to stay in cache
     for a in range(0, C, step):
         Js = arms[a : a + step].jacobians(qs)
+        if cannot_fail:  # arm position k realizes column order[k]: back to column order
+            assert orders is not None
+            inverse = np.argsort(orders[a : a + step], axis=1)
+            Js = np.take_along_axis(Js, inverse[:, None, None, :], axis=3)
         v, s = sample_quantities(Js.reshape(-1, *Js.shape[2:]), K, cannot_fail, compiled=fast)
         values[a : a + step] = v.reshape(-1, B, v.shape[1])
         singular[a : a + step] = s.reshape(-1, B)
@@ -205,7 +230,8 @@ def rank_task(plan: RankPlan, chunk: int) -> tuple[Any, np.ndarray | None, np.nd
                               plan.samples)
     signs = plan.signs[lo:hi].astype(float)
     tables, arms = _block_arms(plan, cb, lo, hi, signs)
-    values, singular = _evaluate(arms, qs, plan.max_failures, plan.cannot_fail, plan.compiled)
+    values, singular = _evaluate(arms, qs, plan.max_failures, plan.cannot_fail, plan.compiled,
+                                 orders=tables.orders)
     part = reduce_block(values, singular, plan.keep)
     if sb == 0:
         d_rho, d_err = _design_check(arms, tables, plan.jacobian, signs, plan.max_failures,

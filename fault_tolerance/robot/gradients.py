@@ -29,7 +29,12 @@ from fault_tolerance.core.analysis import null_space
 from fault_tolerance.core.minors import adjugate, principal_minors
 from fault_tolerance.core.numerics import rho_from_minors, smooth_squares
 from fault_tolerance.core.subsets import subsets
-from fault_tolerance.core.validate import bounded_slices, check_problem_size
+from fault_tolerance.core.validate import (
+    bounded_slices,
+    check_max_failures,
+    check_problem_size,
+    check_subsets,
+)
 from fault_tolerance.errors import InputError, SingularConfigurationError
 from fault_tolerance.robot.mechanism import Mechanism, reference_frame
 
@@ -259,7 +264,13 @@ def rho_squared_jacobian(
 
     Returns:
         ``(rho2, grad)`` of shapes (C,) and (C, n).
+
+    Raises:
+        InputError: f not in 1..n, or ``idx`` not (C, f) distinct column indices.
     """
+    f = check_max_failures(f, mech.n, parameter="f")
+    if idx is not None:
+        idx = check_subsets(idx, mech.n, f)
     J, dJ = jacobian_derivative(mech, q)
     return rho_squared_gradient(J, dJ, f, idx)
 

@@ -51,7 +51,7 @@ def reference_frame(reference: str) -> Any:
     Raises:
         InputError: an unknown name (the valid ones are listed).
     """
-    rf = _REFERENCE_FRAMES.get(reference)
+    rf = _REFERENCE_FRAMES.get(reference) if isinstance(reference, str) else None
     if rf is not None:
         return rf
     import pinocchio as pin
@@ -317,7 +317,7 @@ class Mechanism:
         ``note``: how it was chosen (:attr:`nominal_note`; empty: given by the caller).
 
         Raises:
-            ConfigurationError: wrong length or non-finite values.
+            ConfigurationError: wrong length, complex or non-finite values.
         """
         return dataclasses.replace(self, q0=self.check_q(q), nominal_note=str(note))
 
@@ -326,8 +326,19 @@ class Mechanism:
 
         Args:
             length_scale: L > 0, metres per radian (1 = metres).
+
+        Raises:
+            InputError: not a finite number > 0.
         """
-        return dataclasses.replace(self, length_scale=float(length_scale))
+        try:
+            L = float(length_scale)
+        except (TypeError, ValueError) as e:
+            raise InputError(f"length_scale must be a number of metres > 0, got "
+                             f"{length_scale!r}", parameter="length_scale") from e
+        if isinstance(length_scale, (bool, np.bool_)) or not (0.0 < L < math.inf):
+            raise InputError(f"length_scale must be a finite number of metres > 0, got "
+                             f"{length_scale!r}", parameter="length_scale")
+        return dataclasses.replace(self, length_scale=L)
 
     def with_task(self, task: str) -> Mechanism:
         """Return a copy analyzed in another task space (see :data:`TASK_ROWS`).
@@ -359,16 +370,11 @@ class Mechanism:
             q: joint values (n,), radians or metres; ``None`` means :attr:`q0`.
 
         Raises:
-            ConfigurationError: wrong length or non-finite values.
+            ConfigurationError: wrong length, complex or non-finite values.
         """
         if q is None:
             return np.array(self.q0, dtype=float)
-        try:
-            arr = np.asarray(q, dtype=float).reshape(-1)
-        except (TypeError, ValueError) as e:
-            raise ConfigurationError(
-                f"configuration must be {self.n} numbers, got {q!r}", self.joint_names
-            ) from e
+        arr = self._real(q, f"configuration must be {self.n} real numbers").reshape(-1)
         if arr.size != self.n:
             raise ConfigurationError(
                 f"configuration has {arr.size} values but {self.name} has {self.n} joints: "
@@ -384,19 +390,48 @@ class Mechanism:
             )
         return arr
 
+    def _real(self, q: Any, expected: str) -> np.ndarray:
+        """``q`` as a float array (any shape), refusing complex and non-numeric values."""
+        try:
+            raw = np.asarray(q)
+            arr = None if raw.dtype.kind == "c" else raw.astype(float, copy=False)
+        except (TypeError, ValueError) as e:
+            raise ConfigurationError(f"{expected}, got {q!r}", self.joint_names) from e
+        if arr is None:
+            raise ConfigurationError(
+                f"{expected}; got complex values (joint values are real, rad or m)",
+                self.joint_names)
+        return arr
+
     def canonical(self, q: Any) -> np.ndarray:
         """The same configuration(s) (..., n), each revolute angle its least equivalent.
 
         The equivalent (mod 2 pi) of least magnitude inside the joint limits: 4.893 rad
         becomes -1.390 for a joint limited to +-2 pi
         (:func:`~fault_tolerance.sampling.box.canonical_angles`).
+
+        Raises:
+            ConfigurationError: ``q``'s last axis is not n long, or complex values.
         """
         from fault_tolerance.sampling.box import canonical_angles
 
-        return canonical_angles(q, self.joint_types, self.lower, self.upper)
+        arr = self._real(q, f"configurations must be real numbers of shape (..., {self.n})")
+        if arr.ndim == 0 or arr.shape[-1] != self.n:
+            raise ConfigurationError(
+                f"configurations must have shape (..., {self.n}) for the joints "
+                f"{', '.join(self.joint_names)}, got shape {arr.shape}", self.joint_names)
+        return canonical_angles(arr, self.joint_types, self.lower, self.upper)
 
     def outside_limits(self, q: Any | None = None, tol: float = 1e-9) -> tuple[str, ...]:
-        """Names of the joints whose value in ``q`` is outside the joint limits."""
+        """Names of the joints whose value in ``q`` is outside the joint limits by > ``tol``.
+
+        Raises:
+            ConfigurationError: a bad configuration. InputError: ``tol`` is not a finite
+                number >= 0.
+        """
+        from fault_tolerance.core.validate import check_tolerance
+
+        tol = check_tolerance(tol, "tol")
         arr = self.check_q(q)
         bad = (arr < self.lower - tol) | (arr > self.upper + tol)
         return tuple(self.joint_names[i] for i in np.flatnonzero(bad))
@@ -516,14 +551,11 @@ class Mechanism:
         """Validate a batch of configurations once and return it as a (B, n) float array.
 
         Raises:
-            ConfigurationError: wrong shape or non-finite values (naming the joints).
+            ConfigurationError: wrong shape, complex or non-finite values (naming the
+                joints).
         """
-        try:
-            arr = np.atleast_2d(np.asarray(qs, dtype=float))
-        except (TypeError, ValueError) as e:
-            raise ConfigurationError(
-                f"configurations must be numbers of shape (B, {self.n})", self.joint_names
-            ) from e
+        arr = np.atleast_2d(self._real(qs, f"configurations must be real numbers of shape "
+                                           f"(B, {self.n})"))
         if arr.ndim != 2 or arr.shape[1] != self.n:
             raise ConfigurationError(
                 f"configurations must have shape (B, {self.n}) for the joints "
@@ -764,7 +796,8 @@ class Mechanism:
 
         Same values as :meth:`mass_matrix` row by row (one ``crba`` per configuration).
         """
-        arr = np.atleast_2d(np.asarray(qs, dtype=float))
+        arr = np.atleast_2d(self._real(qs, f"configurations must be real numbers of shape "
+                                           f"(B, {self.n})"))
         if arr.ndim != 2 or arr.shape[1] != self.n:
             raise ConfigurationError(
                 f"configurations must have shape (B, {self.n}), got {arr.shape}",

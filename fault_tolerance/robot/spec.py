@@ -81,15 +81,18 @@ class RobotSpec:
            length_scale: float | None = None) -> RobotSpec:
         """The spec of ``ft.load``'s keyword arguments (paths as text, lists as tuples).
 
+        One string is one item (``joints`` split at commas, as by ``ft.load``).
+
         Raises:
             InputError: a value of the wrong type, or a length scale that is not positive.
         """
-        if isinstance(joints, str):
-            raise InputError(f"joints must be a list of joint names, got {joints!r}",
-                             parameter="joints")
+        from fault_tolerance.robot.loaders import name_list
+
+        names = name_list(joints, "joints")  # one string is one joint ("a,b": two)
         return cls(
-            source=str(source), tip=tip, joints=tuple(joints) if joints else None, task=task,
-            package_dirs=tuple(str(d) for d in package_dirs), transpose=bool(transpose),
+            source=str(source), tip=tip, joints=names or None, task=task,
+            package_dirs=name_list(package_dirs, "package_dirs", comma=False),
+            transpose=bool(transpose),
             length_scale=None if length_scale is None else float(length_scale),
         )
 

@@ -24,6 +24,7 @@ from fault_tolerance.core.validate import (
     check_failable,
     check_max_failures,
     check_problem_size,
+    check_whole,
 )
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.robot.mechanism import Mechanism
@@ -82,7 +83,7 @@ def worst_case(
         raise InputError(f"{mech.name} ({mech.source}) has no kinematic model (no tip)")
     # one method for every chunk, chosen by the whole batch: rows do not depend on chunking
     method = _method(mech, arr.shape[0], K, exclude)
-    chunk = max(1, int(chunk_size))
+    chunk = check_whole(chunk_size, "chunk_size", 1)
     if method == "fused":
         chunk = max(chunk, compiled.COMPILED_CHUNK)
     return _run(mech, arr, method, chunk, K, singular_values, tip_positions, exclude)
@@ -145,7 +146,7 @@ def _checked(mech: Any, qs: Any, max_failures: int, exclude: Any
                else check_exclude(exclude, mech.joint_names))
     check_failable(K, mech.n, exclude)
     check_problem_size(mech.n, mech.m, min(K, mech.r))  # before any Jacobian is built
-    arr = mech.check_qs(np.atleast_2d(np.asarray(qs, dtype=float)))
+    arr = mech.check_qs(qs)  # refuses complex, ragged and non-finite values
     return arr, K, exclude
 
 

@@ -130,9 +130,11 @@ def canonical_angles(q: Any, joint_types: Sequence[str], lower: Any, upper: Any)
 
     A revolute joint at q is at the same pose at q + 2 pi k; among the equivalents inside
     [lower, upper] (a joint whose limits span more than 2 pi, such as a UR5's +-2 pi, has
-    several) this picks the one of least magnitude (4.893 rad becomes -1.390). Unlimited
-    revolute joints land in [-pi, pi]; prismatic joints and angles with no other
-    equivalent inside their limits are kept. Shape (..., n).
+    several) this picks the one of least magnitude (4.893 rad becomes -1.390), also for an
+    angle given outside its limits (a trace on the torus brings a limited joint back 2 pi
+    away: -2.576 becomes 3.707 for the Panda's joint 6). Unlimited revolute joints land in
+    [-pi, pi]; prismatic joints and angles with no equivalent inside their limits are kept.
+    Shape (..., n).
     """
     out = np.array(q, dtype=float, copy=True)
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
@@ -142,12 +144,12 @@ def canonical_angles(q: Any, joint_types: Sequence[str], lower: Any, upper: Any)
             continue
         x = out[..., j]
         near = x - two_pi * np.round(x / two_pi)  # in [-pi, pi]
-        best = x.copy()
+        best = np.full_like(x, np.inf)
         for k in (0.0, 1.0, -1.0):  # the equivalents around 0, least magnitude first
             c = near + k * two_pi
             ok = (c >= lo[j] - 1e-12) & (c <= hi[j] + 1e-12) & (np.abs(c) < np.abs(best))
             best = np.where(ok, c, best)
-        out[..., j] = best
+        out[..., j] = np.where(np.isfinite(best), best, x)
     return out
 
 

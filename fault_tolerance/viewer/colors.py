@@ -50,8 +50,8 @@ BASE = Role("base", "dark grey", (0.25, 0.25, 0.28, 1.0), "base (attachment) mar
 TOOL = Role("tool", "green", (0.10, 0.65, 0.25, 1.0), "tool (tip frame) / platform points")
 
 LABEL = Role("label", "black", (0.0, 0.0, 0.0, 1.0),
-             "numbers: joint (Jacobian column) numbers; '2,3': joints whose origins (nearly) "
-             "coincide")
+             "numbers: joint (Jacobian column) numbers; '1,2': joints whose origins coincide "
+             "(one label)")
 
 #: Every role, in legend order.
 ROLES: tuple[Role, ...] = (FAILED, CRITICAL, JOINT, LINK, BASE, TOOL, LABEL)

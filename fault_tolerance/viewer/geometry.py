@@ -183,7 +183,10 @@ def chain_geometry(mech: Any, marks: JointMarks) -> tuple[Any, Sizes]:
 
 
 def joint_markers(mech: Any, marks: JointMarks, reach: float) -> tuple[Any, Sizes]:
-    """Collars around the failed and critical joints of a meshed (URDF) robot, and a tool sphere.
+    """A collar around every joint of a meshed (URDF) robot, coloured by its role; the tool.
+
+    Failed joints red, critical ones orange, the working ones blue (slimmer and longer), as
+    in the key.
 
     Args:
         mech: the mechanism (with a Pinocchio model).
@@ -195,13 +198,13 @@ def joint_markers(mech: Any, marks: JointMarks, reach: float) -> tuple[Any, Size
 
     sizes = Sizes(reach)
     gm = pin.GeometryModel()
-    radius, length = 0.065 * reach, 0.07 * reach
     for name, jid, axis in zip(mech.joint_names, mech.joint_ids, joint_axes(mech)):
         role = marks.role_of(name)
-        if role is colors.JOINT:
-            continue
+        # a working joint's collar is slimmer and longer: the failed and critical ones stand
+        # out, and it still shows past a highlighted collar at the same origin
+        kr, kl = (0.7, 1.6) if role is colors.JOINT else (1.0, 1.0)
         _add(gm, f"marker_{name}", jid, _axis_placement(np.zeros(3), axis),
-             coal.Cylinder(radius, length), role)
+             coal.Cylinder(kr * 0.065 * reach, kl * 0.07 * reach), role)
     model = mech.model
     tip = model.frames[mech.frame_id]
     _add(gm, "tool", tip.parentJoint, tip.placement, coal.Sphere(0.02 * reach), colors.TOOL)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import uuid
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -57,8 +58,17 @@ class TextSprite:
         return {"type": "set_object", "path": self.path, "object": obj}
 
 
+#: Labels closer than this fraction of the arm's reach are at one point (their origins
+#: coincide, as the Panda's joints 1 and 2).
+COINCIDENT = 1e-3
+#: Labels closer than this fraction of a label's size would overlap on screen (the text is
+#: about 0.4 of the sprite high and up to 0.6 wide): they are drawn as one too, and the key
+#: says so (not that they coincide).
+OVERLAP = 0.7
+
+
 def merge_coincident(labels: Sequence[tuple[str, np.ndarray]], tol: float) -> list[str]:
-    """The text of each label once labels at (nearly) one point are one: ``"2,3"`` and ``""``.
+    """The text of each label once labels at (about) one point are one: ``"2,3"`` and ``""``.
 
     Joint origins coincide in many arms (the Panda's and the iiwa's wrist and shoulder
     axes meet), where numbers drawn one on top of the other cannot be read. Labels within
@@ -79,11 +89,57 @@ def merge_coincident(labels: Sequence[tuple[str, np.ndarray]], tol: float) -> li
     return texts
 
 
+@dataclass(frozen=True)
+class MergedLabels:
+    """The labels' texts once merged, and which merged ones are at one point.
+
+    Attributes:
+        texts: each label's text (``""``: drawn in an earlier label), as
+            :func:`merge_coincident` with the overlap tolerance.
+        coincident: the merged texts whose members are at one point (within the coincidence
+            tolerance); the other merged texts are of labels that would overlap on screen.
+    """
+
+    texts: tuple[str, ...]
+    coincident: tuple[str, ...]
+
+    def key(self, what: str = "joint", at: str = "") -> str:
+        """The key line of the numbers: which labels were merged, and why.
+
+        ``what``: ``"joint"`` or ``"strut"``; ``at``: where the numbers sit (``", at r_i"``).
+        """
+        head = f"numbers: {what} (Jacobian column) numbers{at}"
+        merged = [t for t in self.texts if "," in t]
+        same = [t for t in merged if t in self.coincident]
+        near = [t for t in merged if t not in self.coincident]
+        place = "origins" if what == "joint" else "numbers"
+        if same:
+            head += f"; {_quoted(same)}: {what}s whose {place} coincide (one label)"
+        if near:
+            head += (f"; {_quoted(near)}: {what}s closer together than a label, so their "
+                     "labels would overlap (one label, at the first)")
+        return head
+
+
+def _quoted(texts: Sequence[str]) -> str:
+    return " and ".join(f"'{t}'" for t in texts)
+
+
+def merge_labels(labels: Sequence[tuple[str, np.ndarray]], coincide: float, overlap: float
+                 ) -> MergedLabels:
+    """Merge labels within ``overlap`` (metres); note which are within ``coincide``."""
+    texts = merge_coincident(labels, max(overlap, coincide))
+    exact = set(merge_coincident(labels, coincide))
+    return MergedLabels(tuple(texts), tuple(t for t in texts if "," in t and t in exact))
+
+
 def add_labels(vis: Any, path: str, labels: Sequence[tuple[str, np.ndarray]], size: float,
-               merge: float = 0.0) -> None:
-    """Draw (text, world position (3,)) labels under the meshcat ``path``.
+               merge: float = 0.0) -> list[str]:
+    """Draw (text, world position (3,)) labels under the meshcat ``path``; the drawn texts.
 
     ``merge``: labels within this distance (metres) are drawn as one (:func:`merge_coincident`).
+    A label whose text is ``""`` is not drawn. Returns the text of each label (``""`` for
+    one drawn in an earlier label).
     """
     import meshcat.transformations as tf
 
@@ -95,3 +151,4 @@ def add_labels(vis: Any, path: str, labels: Sequence[tuple[str, np.ndarray]], si
         node.window.send(TextSprite(node.path.lower(), text, size,
                                     font_size=110 if len(text) <= 2 else 80))
         node.set_transform(tf.translation_matrix(np.asarray(position, float)))
+    return texts

@@ -31,6 +31,7 @@ class JointMarks:
         worst_f: F of ``--worst F``, or None.
         worst_rho: rho of the worst-case set, or None.
         critical: joints whose single failure gives rho = 0.
+        r: the degree of redundancy n - m, or None (not computed).
         notes: why something could not be computed (for example a singular configuration).
     """
 
@@ -42,7 +43,13 @@ class JointMarks:
     worst_f: int | None = None
     worst_rho: float | None = None
     critical: tuple[str, ...] = ()
+    r: int | None = None
     notes: tuple[str, ...] = ()
+
+    @property
+    def worst_is_structural(self) -> bool:
+        """``--worst F`` with F > r: every set of F joints has rho = 0, the red one of many."""
+        return self.worst_f is not None and self.r is not None and self.worst_f > self.r
 
     @property
     def red(self) -> tuple[str, ...]:
@@ -65,7 +72,13 @@ class JointMarks:
         if self.failed:
             rho = f", rho = {self.failed_rho:.4f}" if self.failed_rho is not None else ""
             red_parts.append(f"failed: {', '.join(self.failed)}{rho}")
-        if self.worst_f is not None:
+        if self.worst_is_structural:
+            red_parts.append(
+                f"every set of {self.worst_f} joints has rho = 0 (f = {self.worst_f} > r = "
+                f"n - m = {self.r}); the red set is one of them, not a worst case: "
+                f"{', '.join(self.worst)}"
+            )
+        elif self.worst_f is not None:
             rho = f", rho = {self.worst_rho:.4f}" if self.worst_rho is not None else ""
             red_parts.append(
                 f"worst case of {self.worst_f} failure{'s' if self.worst_f > 1 else ''}: "
@@ -184,11 +197,12 @@ def compute_marks(
     worst_set: tuple[str, ...] = ()
     worst_rho = None
     critical: tuple[str, ...] = ()
+    r = None
     if worst is not None:
         report = analyze(J, max_failures=worst, joint_names=names)
         level = report.level(worst)
         worst_set, worst_rho = tuple(level.worst_joints), float(level.worst)
-        critical = report.critical_joints
+        critical, r = report.critical_joints, int(report.r)
     else:
         try:
             critical = analyze(J, max_failures=1, joint_names=names).critical_joints
@@ -210,5 +224,6 @@ def compute_marks(
         worst_f=worst,
         worst_rho=worst_rho,
         critical=tuple(critical),
+        r=r,
         notes=tuple(notes),
     )

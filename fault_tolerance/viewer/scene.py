@@ -25,7 +25,13 @@ import numpy as np
 
 from fault_tolerance.errors import ViewerError
 from fault_tolerance.viewer import colors, geometry
-from fault_tolerance.viewer.labels import add_labels
+from fault_tolerance.viewer.labels import (
+    COINCIDENT,
+    OVERLAP,
+    MergedLabels,
+    add_labels,
+    merge_labels,
+)
 from fault_tolerance.viewer.marks import JointMarks
 
 #: Vertical field of view of meshcat's default camera, degrees.
@@ -187,11 +193,19 @@ def _exit_distance(start: np.ndarray, u: np.ndarray, center: np.ndarray, radius:
     return max(0.0, -b + math.sqrt(disc)) if disc > 0 else 0.0
 
 
-def _number(vis: Any, root: str, positions: Any, size: float) -> None:
-    """Label the joints 1..n at their world positions (k, 3); coinciding ones as one."""
+def _number(vis: Any, root: str, positions: Any, size: float, reach: float) -> MergedLabels:
+    """Label the joints 1..n at their world positions (k, 3); coinciding ones as one.
+
+    Labels whose origins coincide (within :data:`~.labels.COINCIDENT` of the arm's
+    ``reach``, metres) are one label, and so are labels closer than
+    :data:`~.labels.OVERLAP` of a label's ``size`` (they would overlap on screen); the
+    result says which is which, for the key.
+    """
+    labels = [(str(k + 1), p) for k, p in enumerate(np.asarray(positions, float))]
+    merged = merge_labels(labels, COINCIDENT * reach, OVERLAP * size)
     add_labels(vis, f"/meshcat/{root}_labels",
-               [(str(k + 1), p) for k, p in enumerate(np.asarray(positions, float))], size,
-               merge=0.9 * size)
+               [(t, p) for t, (_, p) in zip(merged.texts, labels)], size)
+    return merged
 
 
 def _setup_background(vis: Any, grid: bool) -> None:
@@ -212,18 +226,18 @@ def _populate_meshes(vis: Any, mech: Any, marks: JointMarks, root: str, full_q: 
     viz.display(full_q)
     markers.display(full_q)
     center, radius, camera = _frame_camera(vis, points, 0.12 * reach, body_sphere(mech, full_q))
-    _number(vis, root, points[1:-1], 0.12 * reach)
+    numbers = _number(vis, root, points[1:-1], 0.12 * reach, reach)
     extra = [(colors.LINK, "links: the robot's own meshes")]
     if recoloured:
         extra.append((colors.FAILED, "meshes of the links moved by failed joints"))
     extra.append((colors.TOOL, f"tool (tip frame {mech.tip_frame})"))
-    extra.append((colors.LABEL, colors.LABEL.meaning))
+    extra.append((colors.LABEL, numbers.key()))
     return SceneInfo("meshes", center, radius, camera, tuple(extra), f"/meshcat/{root}",
                      (viz, markers), np.zeros(3))
 
 
-def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: bool = False
-             ) -> SceneInfo:
+def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: bool = False,
+             links: str = "") -> SceneInfo:
     """Draw ``mech`` at configuration ``q`` into the meshcat visualizer ``vis``.
 
     Args:
@@ -233,6 +247,8 @@ def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: boo
         marks: highlighted joints.
         grid: show meshcat's ground grid (hidden by default; the scene is shifted to
             centre the mechanism, so the grid would not be at the floor).
+        links: the key's line for the links of a generated chain of a URDF robot (default:
+            no meshes were loaded, with the --package-dir hint).
 
     Raises:
         ViewerError: a Jacobian-matrix source (it has no geometry).
@@ -246,12 +262,13 @@ def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: boo
         base, top, _ = geometry.strut_endpoints(mech.struts)
         center, radius, camera = _frame_camera(vis, np.vstack([base, top]), sizes.marker_radius)
         lift = np.array([0.0, 0.0, 2.5 * sizes.marker_radius])
-        _number(vis, root, [r + lift for r in mech.struts[:, 3:6]], 0.45 * sizes.scale)
+        numbers = _number(vis, root, [r + lift for r in mech.struts[:, 3:6]],
+                          0.45 * sizes.scale, 2 * sizes.scale)
         extra = (
             (colors.BASE, "base attachment points (strut ends)"),
             (colors.TOOL, "platform attachment points (strut ends)"),
             (colors.LINK, "closest points r_i and the origin"),
-            (colors.LABEL, "numbers: strut (Jacobian column) numbers, at r_i"),
+            (colors.LABEL, numbers.key("strut", ", at r_i")),
         )
         return SceneInfo("struts", center, radius, camera, extra, f"/meshcat/{root}")
     if mech.model is None:
@@ -268,16 +285,17 @@ def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: boo
     viz.display(full_q)
     center, radius, camera = _frame_camera(vis, points, sizes.joint_length)
     lift = np.array([0.0, 0.0, 1.6 * sizes.joint_radius])
-    _number(vis, root, points[1:-1] + lift, 0.6 * sizes.scale)
+    numbers = _number(vis, root, points[1:-1] + lift, 0.6 * sizes.scale,
+                      geometry.chain_reach(mech))
     if mech.source == "dh":
         links = "links: offsets d_i along each joint axis, then common normals a_i"
     else:
-        links = ("links: generated, no meshes loaded (for package:// meshes give "
-                 "--package-dir DIR)")
+        links = links or ("links: generated, no meshes loaded (for package:// meshes give "
+                          "--package-dir DIR)")
     extra = (
         (colors.LINK, links),
         (colors.BASE, "base"),
         (colors.TOOL, f"tool (tip frame {mech.tip_frame})"),
-        (colors.LABEL, colors.LABEL.meaning),
+        (colors.LABEL, numbers.key()),
     )
     return SceneInfo("chain", center, radius, camera, extra, f"/meshcat/{root}", (viz,), lift)

@@ -29,6 +29,9 @@ from fault_tolerance.viewer.scene import (
 
 #: Legend steps of the voxel colour scale (fractions of bound (9)).
 STEPS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: The key's line for the links of a map page (drawn as the generated chain, by design).
+MAP_LINKS = ("links: generated chain instead of the robot's meshes (a map page draws no "
+             "meshes, to keep the page small)")
 #: Opacity of the voxel points, and their size as a fraction of the voxel edge.
 VOXEL_OPACITY, VOXEL_POINT = 0.45, 0.45
 
@@ -73,7 +76,7 @@ def workspace_html(result: Any, mech: Any, floor: bool = False, meshes: bool = F
     q0 = mech.check_q(None)
     marks = compute_marks(mech, q0, (), None)
     vis = export.recording_visualizer()
-    info = populate(vis, mech, q0, marks)
+    info = populate(vis, mech, q0, marks, links="" if meshes else MAP_LINKS)
     root = node_name(str(mech.name))
     if len(centers):
         vis[f"/meshcat/{root}_workspace"].set_object(

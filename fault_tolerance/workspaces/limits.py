@@ -7,7 +7,7 @@ prismatic joint's the whole line) and may not be empty (a_i > b_i). A zero-width
 (a_i = b_i) is a *standby* joint: held at one value before the failure of another.
 
 Forms accepted: an (n, 2) array of (a_i, b_i); the text ``a1:b1,a2:b2,...`` (radians, or
-metres for prismatic joints; ``-`` for a joint left at its physical range); or a
+metres for prismatic joints, finite; ``-`` for a joint left at its physical range); or a
 ``joint,lower,upper`` CSV file (the self-motion command's limits file).
 """
 
@@ -70,6 +70,10 @@ def _parse_text(text: str, n: int, names: tuple[str, ...]) -> np.ndarray:
         if len(ab) > 2:
             raise InputError(f"artificial range {i + 1} ({names[i]}) must be a:b, got "
                              f"{part!r}", parameter="artificial")
+        if not np.all(np.isfinite(out[i])):
+            raise InputError(f"artificial range {i + 1} ({names[i]}) must be a:b (finite "
+                             f"numbers; '-' keeps the joint's physical range), got {part!r}",
+                             parameter="artificial")
     return out
 
 
@@ -79,9 +83,10 @@ def artificial_limits(mech: Any, artificial: Any, physical: str = "physical") ->
     Args:
         mech: the arm.
         artificial: None (the physical limits), an (n, 2) array (NaN rows: physical),
-            the text ``a1:b1,...``, or a path (``os.PathLike``) of a ``joint,lower,upper``
-            CSV file (:func:`fault_tolerance.manifolds.inputs.read_limits`). An infinite or
-            NaN end keeps the physical limit on that side.
+            the text ``a1:b1,...`` (finite numbers, ``-`` for a physical row), or a path
+            (``os.PathLike``) of a ``joint,lower,upper`` CSV file
+            (:func:`fault_tolerance.manifolds.inputs.read_limits`). An infinite or NaN end of
+            an array or a file keeps the physical limit on that side.
         physical: the physical-limit mode (:func:`physical_limits`).
 
     Raises:

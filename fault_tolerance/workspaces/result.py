@@ -182,7 +182,8 @@ class Optimization:
         optima: the distinct local optima, best first.
         starts: starts run; evaluations: objective evaluations; seconds: wall time.
         reach: the fixed total reach of a design (m), or None.
-        standby: the joint held still before a failure in a design, or None.
+        standby: the joint (0-based index) held still before a failure in a design, or
+            None; the document names it.
     """
 
     objective: str
@@ -193,11 +194,12 @@ class Optimization:
     reach: float | None = None
     standby: int | None = None
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
+    def to_dict(self, names: tuple[str, ...]) -> dict[str, Any]:
+        """JSON-ready; ``names``: the joint names (the standby joint is named)."""
         return {"objective": self.objective, "starts": self.starts,
                 "evaluations": self.evaluations, "seconds": self.seconds,
-                "reach": self.reach, "standby": self.standby,
+                "reach": self.reach,
+                "standby": None if self.standby is None else names[self.standby],
                 "optima": [o.to_dict() for o in self.optima]}
 
 
@@ -349,7 +351,7 @@ class FTWResult:
             "notes": list(self.notes),
         }
         if self.optimization is not None:
-            body["optimization"] = self.optimization.to_dict()
+            body["optimization"] = self.optimization.to_dict(names)
         if self.completion is not None:
             body["task_completion"] = self.completion.to_dict(names)
         if self.locked is not None:

@@ -144,6 +144,22 @@ def _planar_step(mech: Mechanism) -> float:
     return reach / PLANAR_CELLS
 
 
+def check_standby(standby: Any, design: bool, optimize_limits: bool, tasks: bool) -> None:
+    """Refuse a standby joint where nothing uses it: it applies to the FTW area's optimization.
+
+    Raises:
+        InputError: ``standby`` without ``design`` or ``optimize_limits``, or with
+            ``tasks`` (the probability of task completion has no standby joint).
+    """
+    if standby is None or design or (optimize_limits and not tasks):
+        return
+    raise InputError(f"standby (a joint held at one value before a failure) applies when the "
+                     f"FTW area is optimized: with design, or with optimize_limits without "
+                     f"tasks; got standby {standby!r} "
+                     + ("with tasks" if tasks and not design else "without either"),
+                     parameter="standby")
+
+
 def optimized(mech: Mechanism, arm: Planar3R | None, design: bool, standby: Any,
               starts: int, seed: int, points: np.ndarray | None, probabilities: Any,
               max_failures: int) -> tuple[Planar3R, np.ndarray, Optimization]:
@@ -162,6 +178,20 @@ def optimized(mech: Mechanism, arm: Planar3R | None, design: bool, standby: Any,
                          parameter="design")
     opt, arm, limits = optimize_area(arm, design, standby_joint(mech, standby), starts, seed)
     return arm, limits, opt
+
+
+def _check_options(artificial: Any, seeds: Any, seed: Any, standby: Any, design: bool,
+                   optimize_limits: bool, tasks: bool) -> tuple[int, int]:
+    """(seeds, seed) of :func:`ftw`, after the options that do not go together are refused."""
+    from fault_tolerance.manifolds.inputs import check_seeds
+
+    out = check_seeds(seeds, seed)
+    check_standby(standby, design, optimize_limits, tasks)
+    if artificial is not None and (optimize_limits or design):
+        raise InputError("the artificial limits are what optimize_limits and design find: "
+                         "give limits to evaluate, or optimize them, not both",
+                         parameter="artificial")
+    return out
 
 
 def ftw(
@@ -212,7 +242,8 @@ def ftw(
             the probability of task completion): every distinct local optimum is in
             ``result.optimization`` and the result is the best one's FTW.
         design: optimize the link lengths (fixed total reach) and the limits together.
-        standby: with ``design``: a joint held at one value before a failure.
+        standby: with ``design`` (or ``optimize_limits`` without ``tasks``): a joint held
+            at one value before a failure, a joint name or a 1-based number.
         starts: starts of the optimizations.
         tasks: (P, k) task points: the probability of task completion.
         failure_probability: p_i per joint (one number: every joint).
@@ -236,9 +267,13 @@ def ftw(
 
     Raises:
         InputError: bad limits (outside the physical ones, empty), a task without a
-            position, a bad resolution or orientation, unreachable task points.
+            position, a bad resolution or orientation, unreachable task points, seeds < 1
+            or seed < 0, a standby joint without design, artificial limits with
+            optimize_limits or design.
         NotRedundantError: the task is not redundant.
     """
+    seeds, seed = _check_options(artificial, seeds, seed, standby, design, optimize_limits,
+                                 tasks is not None)
     mech, spec = load_arm(source, task, tip, joints, package_dirs, transpose)
     check_arm(mech)
     arm = closed_form_arm(mech, physical, method)
@@ -267,5 +302,5 @@ def ftw(
     return replace(result, optimization=opt, completion=comp)
 
 
-__all__ = ["FTW_SEEDS", "METHODS", "check_arm", "closed_form_arm", "evaluate", "ftw",
-           "load_arm", "optimized"]
+__all__ = ["FTW_SEEDS", "METHODS", "check_arm", "check_standby", "closed_form_arm",
+           "evaluate", "ftw", "load_arm", "optimized"]

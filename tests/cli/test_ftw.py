@@ -45,6 +45,7 @@ def test_json_document(run_cli):
     assert sum(d["boundary"]["bound_by"].values()) == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_out_plot_and_html(run_cli, tmp_path):
     out, png, html = tmp_path / "c.csv", tmp_path / "f.png", tmp_path / "f.html"
     code, _, err = run_cli("ftw", ARM, "--task", "planar-position", LIM, "--out", str(out),

@@ -357,7 +357,7 @@ def _smm_files(tmp_path):
         (("smm", "table1-gsp7", "--target", "0,0,0,0,0,0"),
          "table1-gsp7 (struts) has a constant Jacobian: it has no task coordinates"),
         (P3_ARGS, "one of the arguments --target --targets is required"),
-        (P3_ARGS + ("--target", "1,0.3", "--step", "0"), "--step must be a positive step"),
+        (P3_ARGS + ("--target", "1,0.3", "--step", "0"), "--step must be a finite number > 0"),
         (P3_ARGS + ("--target", "1,0.3", "--seeds", "0"), "--seeds must be >= 1, got 0"),
     ],
 )

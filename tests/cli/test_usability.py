@@ -52,6 +52,12 @@ def test_angles_are_reported_as_the_equivalent_of_least_magnitude():
                                      9.0 - 2 * np.pi])
     assert out[0] == pytest.approx(-1.390, abs=1e-3)  # the example
     # only equivalents inside the limits: joint 3 (limits [0, 2 pi]) keeps 5.0
+    # an angle given outside its limits comes back inside when an equivalent is there (the
+    # per-point map's traced joint 6 of the Panda, limits [-0.0175, 3.7525]: -2.576 is 3.707)
+    panda = [(-0.0175, 3.7525), (-np.pi, 0.5)]
+    back = canonical_angles([-2.576, 4.0], ["revolute"] * 2, *np.array(panda).T)
+    np.testing.assert_allclose(back, [-2.576 + 2 * np.pi, 4.0 - 2 * np.pi])
+    assert canonical_angles([9.0], ["revolute"], [0.0], [1.0])[0] == 9.0  # none inside: kept
 
 
 @pytest.mark.slow

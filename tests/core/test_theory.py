@@ -69,13 +69,16 @@ def test_integrality_leaves_1_3_6_10():
     # Section IV: of the divisors of 180, q of eq. (22) is an integer only for r = 1, 3, 6, 10.
     assert spatial_integrality_candidates(500) == [1, 3, 6, 10]
     for r in range(1, 60):
-        q22 = abs((r - 6) * np.sqrt((r + 5) / (6 * r)))
-        assert float(integrality(r + 6, 6).q_squared) == pytest.approx(q22**2)
+        q22 = (r - 6) * np.sqrt((r + 5) / (6 * r))
+        c = integrality(r + 6, 6)
+        assert float(c.q_squared) == pytest.approx(q22**2)
+        if c.integer:  # the signed q of eq. (22)
+            assert c.q == pytest.approx(q22)
 
 
 def test_parity_removes_r3_and_keeps_6_and_10():
     c3, c6, c10 = integrality(9, 6), integrality(12, 6), integrality(16, 6)
-    assert (c3.q, c3.integer, c3.parity) == (2, True, False)
+    assert (c3.q, c3.integer, c3.parity) == (-2, True, False)  # Section IV: q = -2
     assert (c6.q, c6.parity) == (0, True)
     assert (c10.q, c10.parity) == (2, True)
     assert integrality(13, 6).q_squared == Fraction(2, 7)

@@ -246,6 +246,8 @@ def test_an_address_that_is_not_a_dask_scheduler_is_named_at_once(short_waits, r
     ("tls://127.0.0.1:8786", "tls:// needs certificates and none are configured"),
     ("ucx://127.0.0.1:8786", "pip install distributed-ucxx"),
     ("inproc://x", "needs one of the schemes tcp://, tls://"),
+    # the socket layer wrapped 99999 to 34463 and said nothing listened there
+    ("tcp://127.0.0.1:99999", "port 99999 is not a TCP port (1-65535)"),
 ])
 def test_schemes_this_installation_cannot_speak_say_what_is_missing(run_cli, address,
                                                                      expected):

@@ -8,7 +8,7 @@
   within the joint step, every configuration is inside the limits.
 - The documented line (docs/path.md): the null-space gradient of the worst-case rho
   tolerates fewer events than pseudoinverse tracking, which tolerates fewer than half,
-  and the plan tolerates at least 99 %.
+  and the plan tolerates at least 99 % (the documented counts: 183, 47 and 45 of 183).
 - The planner's per-node tolerance (continuation reused backwards) equals the full
   continuation; the reduced model (buildReducedModel) equals the Jacobian without the
   locked column, and its recovery equals the event table's continuation.
@@ -114,6 +114,10 @@ def test_documented_line_gradient_below_pseudoinverse_below_plan(planar):
     plan, pinv, grad = (mo.events.fraction() for mo in res.motions)
     assert grad < pinv < 0.5
     assert plan >= 0.99
+    # the figures of docs/path.md's table, from the start q0 both baselines share
+    assert [int(mo.events.tolerated.sum()) for mo in res.motions] == [183, 47, 45]
+    assert [round(mo.min_rho, 4) for mo in res.motions] == [0.4106, 0.0003, 0.4103]
+    np.testing.assert_allclose(res.baselines[0].q[0], [-3.116, -2.522, 2.522], atol=5e-4)
     _feasible(planar, res)
     # the gradient raises the worst-case rho (its objective), not the tolerated events
     assert np.mean(res.baselines[1].worst) > np.mean(res.baselines[0].worst) + 0.2

@@ -2,10 +2,11 @@
 
 Modules: :mod:`.settings` (:class:`OptimalSettings`, the cells' task), :mod:`.cells` (the
 candidate cells and their targets), :mod:`.optimum` (the optimum over each target's
-self-motion), :mod:`.chunk` (one engine task), :mod:`.lattice` (the cells' integer lattice,
-face neighbours, the region fraction and its error), :mod:`.adapt` (adaptive levels of the
-boundary cells), :mod:`.result` (the frozen :class:`OptimalMap`), :mod:`.run`
-(:func:`optimal_map`).
+self-motion), :mod:`.starts` (the r >= 2 spread starts), :mod:`.neighbours` (seeding each
+target from its neighbour cells' optima), :mod:`.chunk` (one engine task), :mod:`.lattice`
+(the cells' integer lattice, face neighbours, the region fraction and its error),
+:mod:`.adapt` (adaptive levels of the boundary cells), :mod:`.result` (the frozen
+:class:`OptimalMap`), :mod:`.run` (:func:`optimal_map`).
 """
 
 from fault_tolerance.mapping.optimal.result import OptimalGrid, OptimalMap, Refinement

@@ -21,8 +21,7 @@ from fault_tolerance.robot.task import target_numbers
 from fault_tolerance.sampling.box import joint_box
 from fault_tolerance.sampling.points import CHUNK_SIZE, chunk_configurations, chunk_count
 
-__all__ = ["candidate_cells", "cell_targets", "near_reachable", "region_tips",
-           "tool_rotations"]
+__all__ = ["candidate_cells", "cell_targets", "region_tips", "tool_rotations"]
 
 
 def region_tips(mech: Mechanism, samples: int, seed: int) -> np.ndarray:
@@ -75,24 +74,6 @@ def candidate_cells(tips: np.ndarray, size: float, dims: int,
         centres[:, AXES.index(slice_[0])] = slice_[1]
     order = np.argsort(voxel_keys(centres[:, :dims], size), kind="stable")
     return centres[order]
-
-
-def near_reachable(centres: np.ndarray, coarse: np.ndarray, reachable: np.ndarray,
-                   coarse_size: float, dims: int) -> np.ndarray:
-    """(V,) True where a cell lies in a coarse cell within one cell of a reachable one.
-
-    A refined grid tests only these cells: a reachable fine cell whose coarse cell was
-    judged unreachable (at its centre) lies on the coarse region's boundary, next to a
-    reachable coarse cell; only a reachable island smaller than a coarse cell and away from
-    the region can be missed.
-    """
-    if not reachable.any():
-        return np.zeros(len(centres), dtype=bool)
-    near = _grow(np.floor(coarse[reachable][:, :dims] / coarse_size).astype(np.int64),
-                 faces=False)
-    mine = np.floor(centres[:, :dims] / coarse_size).astype(np.int64)
-    keys = voxel_keys((near + 0.5) * coarse_size, coarse_size)
-    return np.isin(voxel_keys((mine + 0.5) * coarse_size, coarse_size), keys)
 
 
 def tool_rotations(axis: np.ndarray, rolls: int) -> np.ndarray:

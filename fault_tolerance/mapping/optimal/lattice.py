@@ -8,12 +8,14 @@ of a slice (whose cells all lie on one plane). The cells of edge size / 2 inside
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from fault_tolerance.mapping.optimal.settings import AXES
 
-__all__ = ["cell_centres", "cell_index", "children", "free_axes", "neighbour_differs",
-           "region_fraction"]
+__all__ = ["cell_centres", "cell_index", "cell_lookup", "children", "free_axes",
+           "neighbour_differs", "region_fraction"]
 
 #: Indices per axis a packed key holds (+-2^20, as the sampled map's voxel keys).
 _OFFSET = 1 << 20
@@ -56,6 +58,26 @@ def _keys(index: np.ndarray) -> np.ndarray:
     return key
 
 
+def cell_lookup(index: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The lookup of cells in ``index`` (V, d; distinct integer cells), sorted once.
+
+    ``lookup(query)``: (Q,) the row of ``index`` holding each cell of ``query`` (Q, d), -1
+    where none does (packed keys and a binary search).
+    """
+    keys = _keys(index)
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+
+    def lookup(query: np.ndarray) -> np.ndarray:
+        if not len(index):
+            return np.full(len(query), -1, dtype=np.int64)
+        nk = _keys(query)
+        pos = np.minimum(np.searchsorted(ordered, nk), len(ordered) - 1)
+        return np.where(ordered[pos] == nk, order[pos], -1).astype(np.int64)
+
+    return lookup
+
+
 def neighbour_differs(index: np.ndarray, value: np.ndarray, among: np.ndarray | None = None,
                       absent: bool | None = None) -> np.ndarray:
     """(V,) True where a face neighbour of a cell has the other ``value``.
@@ -68,20 +90,17 @@ def neighbour_differs(index: np.ndarray, value: np.ndarray, among: np.ndarray | 
     """
     value = np.asarray(value, dtype=bool)
     among = np.ones(len(index), dtype=bool) if among is None else np.asarray(among, bool)
-    keys = _keys(index)
-    order = np.argsort(keys, kind="stable")
-    ordered = keys[order]
     out = np.zeros(len(index), dtype=bool)
     if not len(index):
         return out
+    find = cell_lookup(index)
     for k in range(index.shape[1]):
         for step in (1, -1):
             moved = index.copy()
             moved[:, k] += step
-            nk = _keys(moved)
-            pos = np.minimum(np.searchsorted(ordered, nk), len(ordered) - 1)
-            j = order[pos]
-            found = (ordered[pos] == nk) & among[j]
+            at = find(moved)
+            j = np.maximum(at, 0)
+            found = (at >= 0) & among[j]
             out |= found & (value[j] != value)
             if absent is not None:
                 out |= ~found & (value != absent)

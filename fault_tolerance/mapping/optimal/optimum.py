@@ -17,8 +17,11 @@ configuration per point of a region).
   directions, corrected back onto the target, kept when the worst case improves and the
   configuration stays admissible, the step adapted per start), and the best
   :data:`POLISHED` ascents of each target are polished by SLSQP on the epigraph form
-  (:func:`~.polish.polish`: the problem ``search --pose`` solves). The value is a local
-  optimum from many starts, a lower bound of the global one.
+  (:func:`~.polish.polish`: the problem ``search --pose`` solves); so are the spread starts
+  of a larger pool of solutions, ranked by a linear prediction of their value
+  (:mod:`.starts`), and, after the grid, its neighbour cells' optima (:mod:`.neighbours`,
+  :func:`seeded_targets`). The value is the best of these local optima, a lower bound of
+  the global one (on the planar 4R it equals a brute force's: ``benchmarks/optimal_gap.py``).
 """
 
 from __future__ import annotations
@@ -33,14 +36,16 @@ from fault_tolerance.manifolds.engine import ik_seeds, self_motions
 from fault_tolerance.manifolds.ik import solve_ik
 from fault_tolerance.manifolds.torus import inside_limits, wrap
 from fault_tolerance.mapping.optimal.polish import polish
+from fault_tolerance.mapping.optimal.starts import pool, predicted, spread_starts
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals, task_targets
 from fault_tolerance.robot.worst_case import worst_case
-from fault_tolerance.sampling.box import joint_box, torus_box
+from fault_tolerance.sampling.box import canonical_angles, joint_box, torus_box
 from fault_tolerance.sampling.seeds import generator
 
-__all__ = ["ASCENT_STARTS", "ASCENT_STEPS", "POLISHED", "REACH_ITERATIONS", "TargetOptima",
-           "ascend", "optimize_targets", "reachable"]
+__all__ = ["ASCENT_STARTS", "ASCENT_STEPS", "POLISHED", "REACH_ITERATIONS",
+           "SEED_IK_ITERATIONS", "TargetOptima", "ascend", "optimize_targets", "reachable",
+           "seeded_targets"]
 
 #: Inverse-kinematics iterations of the reach test (a reachable target converges in ~10).
 REACH_ITERATIONS = 60
@@ -48,6 +53,8 @@ REACH_ITERATIONS = 60
 ASCENT_STARTS, ASCENT_STEPS = 6, 60
 #: r >= 2: ascents per target polished by SLSQP (the best ones).
 POLISHED = 2
+#: Inverse-kinematics iterations moving a neighbour's optimum onto a target.
+SEED_IK_ITERATIONS = 30
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +124,11 @@ def _best_traced(mech: Mechanism, values: np.ndarray, floor: float, seeds: int, 
                                sm.lower, sm.upper, sm.periodic, floor)
         for b, res in zip(owner, best):
             if res is not None and not res.value <= out.value[b]:
-                out.value[b], out.q[b] = res.value, wrap(res.q, sm.periodic)
+                out.value[b] = res.value
+                # inside the limits: the trace brings a limited joint back 2 pi away; the
+                # clip only takes off rounding
+                out.q[b] = np.clip(canonical_angles(res.q, mech.joint_types, sm.lower,
+                                                    sm.upper), sm.lower, sm.upper)
     return out
 
 
@@ -158,8 +169,12 @@ def ascend(mech: Mechanism, tg: TaskTargets, q: np.ndarray, floor: float,
 
 
 def _best_sampled(mech: Mechanism, tg: TaskTargets, sols: np.ndarray, floor: float,
-                  seed: int, chunk: int) -> TargetOptima:
-    """With r >= 2: local ascent from the best admissible solutions of each target."""
+                  seed: int, chunk: int, spread: bool = True) -> TargetOptima:
+    """With r >= 2: local ascent from the best admissible solutions of each target.
+
+    ``spread``: also polish the spread starts of a larger pool (:mod:`.starts`; False: the
+    ascents only, the start set before them, kept for comparison).
+    """
     B, S, n = sols.shape
     flat = sols.reshape(B * S, n)
     ok = ~np.isnan(flat).any(axis=1)
@@ -180,26 +195,82 @@ def _best_sampled(mech: Mechanism, tg: TaskTargets, sols: np.ndarray, floor: flo
         for b in np.unique(owner):
             mine = np.flatnonzero(owner == b)
             for i in mine[np.argsort(-v[mine])][:POLISHED]:
-                if v[i] < 0:
-                    continue
-                done = polish(mech, tg.take([b]), q[i], floor)
-                qi, vi = (q[i], v[i]) if done is None or done[1] < v[i] else done
-                if not vi <= out.value[b]:
-                    out.value[b], out.q[b] = vi, wrap(qi, mech.periodic)
+                if v[i] >= 0:
+                    _polished(mech, tg, b, q[i], v[i], floor, out)
+    if spread:
+        _spread_polish(mech, tg, sols, out.reachable, floor, S, seed, out)
+    return out
+
+
+def _polished(mech: Mechanism, tg: TaskTargets, b: int, q0: np.ndarray, v0: float,
+              floor: float, out: TargetOptima) -> None:
+    """Polish q0 (of admissible value v0, or -1) on target b; keep the better in ``out``."""
+    done = polish(mech, tg.take([b]), q0, floor)
+    qi, vi = (q0, v0) if done is None or done[1] < v0 else done
+    if vi >= 0 and not vi <= out.value[b]:
+        out.value[b], out.q[b] = vi, wrap(qi, mech.periodic)
+
+
+def _spread_polish(mech: Mechanism, tg: TaskTargets, sols: np.ndarray, reach: np.ndarray,
+                   floor: float, seeds: int, seed: int, out: TargetOptima) -> None:
+    """Polish each target's :func:`~.starts.spread_starts` of its pool (:mod:`.starts`)."""
+    full = np.concatenate([sols, pool(mech, tg, seeds, seed, reach)], axis=1)
+    B, P, n = full.shape
+    flat = full.reshape(B * P, n)
+    rows = np.flatnonzero(~np.isnan(flat).any(axis=1) & np.repeat(reach, P))
+    if not rows.size:
+        return
+    owner = rows // P
+    q = wrap(flat[rows], mech.periodic)
+    val = _admissible_values(mech, q, floor)
+    ok = val > -1.0
+    score = np.full(len(rows), -1.0)
+    if ok.any():
+        score[ok] = np.maximum(predicted(mech, tg.take(owner[ok]), q[ok]), val[ok])
+    for b in np.unique(owner):
+        mine = np.flatnonzero(owner == b)
+        for i in mine[spread_starts(q[mine], score[mine], mech.periodic)]:
+            _polished(mech, tg, b, q[i], val[i], floor, out)
+
+
+def seeded_targets(mech: Mechanism, values: np.ndarray, starts: np.ndarray, floor: float
+                   ) -> TargetOptima:
+    """The best polish of each target (B, k) from its starts (B, S, n; NaN rows: none).
+
+    Each start (a neighbour cell's optimum, :mod:`.neighbours`) is moved onto the target by
+    inverse kinematics (:data:`SEED_IK_ITERATIONS`), then polished (:func:`~.polish.polish`);
+    value NaN where no start gives an admissible configuration.
+    """
+    tg = task_targets(mech, values)
+    B, S, n = starts.shape
+    out = TargetOptima(np.zeros(B, bool), np.full(B, np.nan), np.full((B, n), np.nan),
+                       np.zeros(B, np.int64))
+    flat = starts.reshape(B * S, n)
+    rows = np.flatnonzero(~np.isnan(flat).any(axis=1))
+    if not rows.size:
+        return out
+    owner = rows // S
+    sol = solve_ik(mech, flat[rows], tg.take(owner), max_iter=SEED_IK_ITERATIONS)
+    q = wrap(sol.q, mech.periodic)
+    val = _admissible_values(mech, q, floor)
+    for k in np.flatnonzero(sol.converged):
+        _polished(mech, tg, int(owner[k]), q[k], float(val[k]), floor, out)
+    out.reachable[:] = ~np.isnan(out.value)
     return out
 
 
 def optimize_targets(mech: Mechanism, values: np.ndarray, floor: float, seeds: int,
-                     seed: int, chunk: int = 0) -> TargetOptima:
+                     seed: int, chunk: int = 0, spread: bool = True) -> TargetOptima:
     """The :class:`TargetOptima` of targets (B, k) in the mechanism's task (module docstring).
 
-    ``chunk`` splits the random stream of the r >= 2 ascent (a task of the engine).
+    ``chunk`` splits the random stream of the r >= 2 ascent (a task of the engine);
+    ``spread`` (r >= 2): also the spread starts of :mod:`.starts` (False: the ascents only).
     """
     tg = task_targets(mech, values)
     B, n = len(tg), mech.n
     reached, sols = reachable(mech, tg, seeds, seed)
     if mech.r >= 2:
-        return _best_sampled(mech, tg, sols, floor, seed, chunk)
+        return _best_sampled(mech, tg, sols, floor, seed, chunk, spread)
     out = TargetOptima(np.zeros(B, bool), np.full(B, np.nan), np.full((B, n), np.nan),
                        np.zeros(B, np.int64))
     idx = np.flatnonzero(reached)

@@ -2,7 +2,8 @@
 
 The max-min of the single-failure indices is written as a smooth problem in (q, t):
 
-    maximize t  subject to  rho_i(q) >= t (i = 1..n),  e(q) = 0 (the task target),
+    maximize t  subject to  rho_i(q) >= t (each joint i that can fail),
+                            e(q) = 0 (the task target),
                             log w(q) >= log W (the dexterity floor),  lower <= q <= upper,
 
 with rho_i = |N_i| the row norms of an orthonormal basis of the null space of the task
@@ -52,11 +53,14 @@ def polish(mech: Mechanism, tg: TaskTargets, q0: np.ndarray, floor: float,
     """(q, min_i rho_i) of the local optimum from q0 on the target ``tg`` (one row).
 
     None when SLSQP ends at a point that does not hold the target (1e-9), leaves the
-    limits, or is below the floor. ``floor``: W on w(J) (0: none).
+    limits, or is below the floor. ``floor``: W on w(J) (0: none). The joints of
+    ``mech.cannot_fail`` take no constraint (the worst case over the others).
     """
     from scipy.optimize import minimize
 
     n = q0.size
+    excluded = set(mech.cannot_fail_columns)
+    cols = np.array([i for i in range(n) if i not in excluded])  # the joints that can fail
     lo = [float(v) if np.isfinite(v) else None for v in mech.lower]
     hi = [float(v) if np.isfinite(v) else None for v in mech.upper]
     cache: dict = {}
@@ -70,12 +74,12 @@ def polish(mech: Mechanism, tg: TaskTargets, q0: np.ndarray, floor: float,
 
     def ineq(x: np.ndarray) -> np.ndarray:
         v, _ = vg(x)
-        out = v[:n] - x[n]
+        out = v[cols] - x[n]
         return np.append(out, v[n] - np.log(floor)) if floor > 0 else out
 
     def ineq_jac(x: np.ndarray) -> np.ndarray:
         _, g = vg(x)
-        rows = np.hstack([g[:n], -np.ones((n, 1))])
+        rows = np.hstack([g[cols], -np.ones((len(cols), 1))])
         return np.vstack([rows, np.append(g[n], 0.0)]) if floor > 0 else rows
 
     def eq(x: np.ndarray) -> np.ndarray:
@@ -86,7 +90,7 @@ def polish(mech: Mechanism, tg: TaskTargets, q0: np.ndarray, floor: float,
         return np.hstack([de, np.zeros((de.shape[0], 1))])
 
     rho0, _ = vg(np.append(q0, 0.0))
-    x0 = np.append(q0, rho0[:n].min())
+    x0 = np.append(q0, rho0[cols].min())
     res = minimize(lambda x: -x[n], x0, jac=lambda x: np.append(np.zeros(n), -1.0),
                    method="SLSQP", bounds=list(zip(lo, hi)) + [(0.0, 1.0)],
                    constraints=[{"type": "ineq", "fun": ineq, "jac": ineq_jac},
@@ -98,4 +102,4 @@ def polish(mech: Mechanism, tg: TaskTargets, q0: np.ndarray, floor: float,
     inside = np.all((q >= mech.lower - 1e-9) & (q <= mech.upper + 1e-9))
     if err > 1e-9 or not inside or (floor > 0 and logw[0] < np.log(floor)):
         return None
-    return q, float(rho[0].min())
+    return q, float(rho[0][cols].min())

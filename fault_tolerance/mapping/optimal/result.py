@@ -43,6 +43,9 @@ class OptimalGrid:
         error: its stated discretization error.
         boundary: reachable cells on the region's boundary.
         seconds: wall time of this grid.
+        requested_cells: the grid's candidate cells (None: ``cells``); more than
+            ``cells`` when the time limit stopped the grid (its cells are then the first
+            candidates).
     """
 
     size: float
@@ -57,15 +60,21 @@ class OptimalGrid:
     error: float
     boundary: int
     seconds: float
+    requested_cells: int | None = None
+
+    @property
+    def requested(self) -> int:
+        """The grid's candidate cells (``cells`` unless the time limit stopped the grid)."""
+        return self.cells if self.requested_cells is None else int(self.requested_cells)
 
     @property
     def cells(self) -> int:
-        """Candidate cells."""
+        """Cells measured (the candidate cells, or the first ones under a time limit)."""
         return len(self.centres)
 
     def to_dict(self) -> dict:
         """The grid's summary (no per-cell values)."""
-        return {"cell": self.size, "cells": self.cells,
+        return {"cell": self.size, "cells": self.cells, "requested": self.requested,
                 "reachable": int(self.reachable.sum()),
                 "admissible": int((~np.isnan(self.best)).sum()),
                 "fraction": self.fraction, "error": self.error, "boundary": self.boundary,
@@ -147,6 +156,10 @@ class OptimalMap:
         grids: one :class:`OptimalGrid` per uniform grid, coarsest first.
         refinements: one :class:`Refinement` per adaptive level after the finest
             grid (``adapt``), coarsest first.
+        cannot_fail: joints that cannot fail (``exclude_failures``): every worst case is
+            over the failures of the others.
+        timed_out: the time limit stopped the map: the last grid holds its first cells
+            (``cells`` < ``requested``) or the grids and levels after it were not started.
     """
 
     robot: str
@@ -169,6 +182,8 @@ class OptimalMap:
     samples: int
     grids: tuple[OptimalGrid, ...]
     refinements: tuple[Refinement, ...] = ()
+    cannot_fail: tuple[str, ...] = ()
+    timed_out: bool = False
 
     @property
     def grid(self) -> OptimalGrid:
@@ -234,7 +249,7 @@ class OptimalMap:
         """The summary as plain values (no per-cell values: those go to ``--out``)."""
         return {
             "robot": self.robot, "task": self.task, "joints": list(self.joint_names),
-            "n": self.n, "m": self.m, "dims": self.dims,
+            "excluded_joints": list(self.cannot_fail), "n": self.n, "m": self.m, "dims": self.dims,
             "orientation": None if self.orientation is None else list(self.orientation),
             "tool_axis": None if self.tool_axis is None else list(self.tool_axis),
             "rolls": self.rolls if self.tool_axis is not None else None,
@@ -244,6 +259,7 @@ class OptimalMap:
             "method": self.method, "seeds": self.seeds, "seed": self.seed,
             "samples": self.samples, "fraction": self.fraction, "error": self.error,
             "converged": self.converged, "digits": self.digits,
+            "timed_out": self.timed_out,
             "grids": [g.to_dict() for g in self.grids],
             "refinements": [r.to_dict() for r in self.refinements],
         }

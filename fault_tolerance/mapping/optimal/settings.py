@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import check_whole
 from fault_tolerance.errors import InputError
 
 __all__ = ["AXES", "MAX_ADAPT", "OptimalSettings", "optimal_task"]
@@ -22,13 +23,6 @@ __all__ = ["AXES", "MAX_ADAPT", "OptimalSettings", "optimal_task"]
 AXES = "xyz"
 #: Most adaptive levels (the composite lattice holds 8^adapt times the finest grid's cells).
 MAX_ADAPT = 3
-
-
-def _whole(name: str, value: Any, least: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or \
-            value < least:
-        raise InputError(f"{name} must be an integer >= {least}, got {value!r}", parameter=name)
-    return int(value)
 
 
 def _finite(name: str, value: Any, count: tuple[int, ...]) -> tuple[float, ...] | None:
@@ -119,7 +113,7 @@ class OptimalSettings:
                              parameter="slice")
         for name, least in (("rolls", 1), ("refine", 1), ("adapt", 0), ("samples", 1),
                             ("seeds", 1), ("seed", 0), ("chunk", 1)):
-            object.__setattr__(self, name, _whole(name, getattr(self, name), least))
+            object.__setattr__(self, name, check_whole(getattr(self, name), name, least))
         if self.adapt > MAX_ADAPT:
             raise InputError(f"adapt takes 0 to {MAX_ADAPT} adaptive levels, got {self.adapt} "
                              f"(each level holds 2^d times the cells of the one before)",

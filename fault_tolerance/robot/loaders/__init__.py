@@ -39,6 +39,7 @@ __all__ = [
     "format_strut_table",
     "load",
     "load_file",
+    "name_list",
     "robot_names",
 ]
 
@@ -81,13 +82,11 @@ def load_file(
     else:
         mech = load_matrix(p, transpose=transpose, name=name)
     if joints and list(joints) != list(mech.joint_names):
-        bad = [j for j in joints if j not in mech.joint_names]
-        if bad:
-            from fault_tolerance.errors import JointNotFound
-
-            raise JointNotFound(bad[0], mech.joint_names)
-        raise InputError("joints selects joints of URDF robots only; a table uses all rows",
-                         parameter="joints")
+        # whatever the names: a table has no chain to choose from (the phrase has the
+        # parameter's name once, as the CLI turns that word into its flag)
+        raise InputError(f"joints applies to URDF robots only; {p.name} is a table, analyzed "
+                         f"with every joint it lists ({', '.join(mech.joint_names)}): leave "
+                         "joints out", parameter="joints")
     if tip:
         raise InputError(f"tip applies to URDF robots; {p.name} is a table", parameter="tip")
     return mech.with_task(task) if mech.source != "dh" else mech
@@ -128,8 +127,43 @@ def _existing_file(p: Path, text: str) -> bool:
     return True
 
 
+def name_list(value: Any, parameter: str, comma: bool = True) -> tuple[str, ...]:
+    """A list argument as a tuple of strings: one string is one item, not its letters.
+
+    With ``comma`` a string is split at commas (``"a,b"``: the command line's form); a
+    str or path alone is one item; None is ().
+
+    Raises:
+        InputError: neither a string, a path nor a sequence of them (naming ``parameter``).
+    """
+    if value is None:
+        return ()
+    if isinstance(value, str):
+        return tuple(p.strip() for p in value.split(",") if p.strip()) if comma else (value,)
+    if isinstance(value, os.PathLike):
+        return (os.fspath(value),)
+    if not isinstance(value, (list, tuple)) or not all(
+            isinstance(v, (str, os.PathLike)) for v in value):
+        raise InputError(f"{parameter} must be a list of names (or one string), got "
+                         f"{value!r}", parameter=parameter)
+    return tuple(str(v) for v in value)
+
+
+def _check_source(source: Any) -> str:
+    """The source as text; refuse an empty one and one that is not a str or path."""
+    if not isinstance(source, (str, os.PathLike)):
+        raise InputError(f"a robot source must be a robot name or a file (a str or path), got "
+                         f"{type(source).__name__}; ft.robot_names() lists the names",
+                         parameter="source")
+    text = str(source)
+    if not text.strip():
+        raise InputError("a robot source is empty; give a robot file (*.urdf, *.xacro, *.csv) "
+                         "or a robot name (ft.robot_names() lists them)", parameter="source")
+    return text
+
+
 def load(
-    source: str | Path,
+    source: str | os.PathLike[str],
     *,
     tip: str | None = None,
     joints: Sequence[str] | None = None,
@@ -143,10 +177,12 @@ def load(
     Args:
         source: path or robot name.
         tip: tip frame of a URDF robot (default: a conventional end-effector frame).
-        joints: joints to analyze, in column order (default: the 1-DoF chain to the tip).
+        joints: joints to analyze, in column order (default: the 1-DoF chain to the tip): a
+            list of names, or one string (``"a"``, or ``"a,b"`` as on the command line).
         task: ``spatial`` (m = 6), ``position``, ``orientation`` or ``planar`` (m = 3), or
             ``planar-position`` (m = 2; an arm whose joint axes are all parallel to z).
-        package_dirs: mesh directories for URDF ``package://`` URIs.
+        package_dirs: mesh directories for URDF ``package://`` URIs (a list, or one
+            directory).
         transpose: a Jacobian CSV is stored as J^T.
         geometry: load the meshes of URDF and example-robot-data robots (the viewer needs
             them; the kinematics and every number are the same without).
@@ -156,10 +192,12 @@ def load(
 
     Raises:
         SourceNotFound: neither a file nor a known robot name (lists the names).
-        InputError: a package directory does not exist.
+        InputError: an empty source, a package directory that does not exist.
     """
+    text = _check_source(source)
+    joints = name_list(joints, "joints") or None
+    package_dirs = name_list(package_dirs, "package_dirs", comma=False)
     check_package_dirs(package_dirs)
-    text = str(source)
     p = Path(text).expanduser()
     builtins = builtin_robots()
     is_name = text in builtins or text in robot_data_names()

@@ -9,19 +9,34 @@ from pathlib import Path
 PACKAGE_ROBOTS = Path(__file__).resolve().parents[1] / "data"
 
 
+#: The environment variable naming another directory of built-in robot tables.
+ROBOTS_VARIABLE = "FAULT_TOLERANCE_ROBOTS"
+
+
 def robots_dir() -> Path:
-    """The directory of the built-in robot files (``$FAULT_TOLERANCE_ROBOTS`` overrides)."""
-    env = os.environ.get("FAULT_TOLERANCE_ROBOTS")
-    if env:
-        return Path(env)
-    return PACKAGE_ROBOTS
+    """The directory of the built-in robot files (``$FAULT_TOLERANCE_ROBOTS`` overrides).
+
+    Raises:
+        InputError: the variable names a path that is not an existing directory (every
+            built-in robot would be silently unknown).
+    """
+    env = os.environ.get(ROBOTS_VARIABLE)
+    if not env:
+        return PACKAGE_ROBOTS
+    d = Path(env).expanduser()
+    if not d.is_dir():
+        from fault_tolerance.errors import InputError
+
+        what = "is not a directory" if d.exists() else "does not exist"
+        raise InputError(f"${ROBOTS_VARIABLE} names the directory {env!r}, which {what}; "
+                         f"point it at a directory of robot tables, or unset it for the "
+                         f"built-in ones ({PACKAGE_ROBOTS})")
+    return d
 
 
 def builtin_robots() -> dict[str, Path]:
     """Built-in robot names (file stems) mapped to their CSV files."""
     d = robots_dir()
-    if not d.is_dir():
-        return {}
     return {p.stem: p for p in sorted(d.glob("*.csv"))}
 
 

@@ -111,7 +111,10 @@ def load_robot_data(
         try:
             robot = example_robot_data.load(name)
         except Exception as e:  # the loaders raise assorted errors (missing files, SRDF, ...)
-            raise ModelError(f"example-robot-data could not load {name!r}: {e}") from e
+            import pinocchio as pin
+
+            raise ModelError(f"example-robot-data could not load {name!r} with pinocchio "
+                             f"{pin.__version__}: {e}") from e
         model, q0, urdf = robot.model, robot.q0, getattr(robot, "urdf", None)
         visual, collision = robot.visual_model, robot.collision_model
     return mechanism_from_model(

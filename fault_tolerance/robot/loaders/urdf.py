@@ -175,6 +175,16 @@ def chain_joints(model: Any, tip: str) -> list[int]:
             j > 0 and _joint_kind(model.joints[j])]
 
 
+def _no_joints(model: Any, tip_name: str) -> InputError:
+    """The error for a tip frame that no 1-DoF joint supports (or a model without any)."""
+    if not one_dof_joints(model):  # a quadrotor (example-robot-data's hector, iris): no arm
+        return InputError(f"{model.name or 'the model'} has no 1-DoF joint at all (only a "
+                          "free-flying or fixed base): there is nothing whose failure to "
+                          "analyze")
+    return InputError(f"no 1-DoF joint supports the tip frame {tip_name!r}; choose another "
+                      "tip=FRAME or give joints=NAMES")
+
+
 def mechanism_from_model(
     model: Any,
     *,
@@ -201,10 +211,7 @@ def mechanism_from_model(
         raise FrameNotFound(tip_name, frames)
     ids = _named_joints(model, joints, tip_name) if joints else chain_joints(model, tip_name)
     if not ids:
-        raise InputError(
-            f"no 1-DoF joint supports the tip frame {tip_name!r}; choose another tip=FRAME "
-            "or give joints=NAMES"
-        )
+        raise _no_joints(model, tip_name)
     kinds = tuple(kind for j in ids if (kind := _joint_kind(model.joints[j])) is not None)
     if len(kinds) != len(ids):
         raise InternalError("the analyzed joints are 1-DoF joints (one_dof_joints)")

@@ -1,0 +1,214 @@
+"""Bad inputs of the task commands (path, ftw, smm) found by an audit: one error line each.
+
+- path: --seeds, --seed and --spacing are checked (by ``ft.plan_path``, whose messages the
+  CLI turns into its flags); a zero spacing is an error, not the default.
+- ftw: --seeds and --seed are checked for every method; a literal ``nan`` in --artificial is
+  refused ('-' is the physical range); --standby and --artificial are refused where nothing
+  would use them; the document names the standby joint.
+- smm --targets: a target of the file that is unreachable is named by the file and line.
+- ftw --help: its examples use the built-in planar3r and run.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+
+import pytest
+
+import fault_tolerance as ft
+from fault_tolerance.errors import FaultToleranceError, InputError
+from fault_tolerance.manifolds.inputs import check_seeds
+from fault_tolerance.paths.plan import check_spacing
+from fault_tolerance.workspaces.limits import artificial_limits
+from tests.helpers import expect_error
+
+PATH = ("path", "planar3r", "--task", "planar-position", "--line", "-1.2,0.55", "1.75,0.55",
+        "--stations", "21", "--no-progress")
+FTW = ("ftw", "planar3r", "--task", "planar-position", "--no-progress")
+LIM = "--artificial=-0.6:0.6,0.5:1.6,0.6:1.7"
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--seeds", "0"], "error: --seeds must be >= 1, got 0"),
+    (["--seeds", "-3"], "error: --seeds must be >= 1, got -3"),
+    (["--seed", "-1"], "error: --seed must be a whole number >= 0, got -1"),
+    (["--spacing", "nan"], "error: --spacing must be a positive arc length (rad)"),
+    (["--spacing", "inf"], "got inf"),
+    (["--spacing", "0"], "(default a quarter of the largest joint step: 0.05), got 0"),
+    (["--spacing", "-1"], "error: --spacing must be a positive arc length"),
+    (["--spacing", "0.04", "--max-step", "0.4"], None),  # a valid spacing passes the checks
+])
+def test_path_seeds_and_spacing_are_checked_before_any_work(run_cli, extra, match):
+    if match is None:  # the next check (--stations 1) shows the spacing was accepted
+        expect_error(run_cli, *PATH, *extra, "--stations", "1", match="stations must be")
+        return
+    expect_error(run_cli, *PATH, *extra, match=match)
+
+
+@pytest.mark.slow
+def test_path_spacing_of_too_many_samples_is_refused(run_cli):
+    line = expect_error(run_cli, *PATH, "--seeds", "8", "--spacing", "1e-300",
+                        match="error: --spacing 1e-300 gives about")
+    assert "the most is 5,000,000: give a --spacing of at least" in line
+
+
+def test_plan_path_checks_its_arguments_in_the_library():
+    arm = ft.load("planar3r", task="planar-position")
+    path = ft.line_path(arm, [-1.2, 0.55], [1.75, 0.55], 5)
+    for kwargs, match in [({"seeds": 0}, "seeds must be >= 1, got 0"),
+                          ({"seeds": 2.5}, "seeds must be a whole number"),
+                          ({"seed": -1}, "seed must be a whole number >= 0, got -1"),
+                          ({"spacing": 0.0}, "spacing must be a positive arc length"),
+                          ({"spacing": float("nan")}, "got nan"),
+                          ({"spacing": "x"}, "got 'x'")]:
+        with pytest.raises(InputError, match=match) as e:
+            ft.plan_path(arm, path, **kwargs)
+        assert isinstance(e.value, FaultToleranceError)
+        assert e.value.parameter == next(iter(kwargs))
+    assert check_spacing(None, 0.2) == 0.05  # None is the default: max_step / 4
+    assert check_spacing(0.1, 0.2) == 0.1
+    assert check_seeds(64, 0) == (64, 0)
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--seeds", "0"], "error: --seeds must be >= 1, got 0"),
+    (["--seeds", "-2"], "error: --seeds must be >= 1, got -2"),
+    (["--seed", "-1"], "error: --seed must be a whole number >= 0, got -1"),
+])
+def test_ftw_seeds_are_checked_for_every_method(run_cli, extra, match):
+    for method in ("engine", "auto"):
+        expect_error(run_cli, *FTW, LIM, "--method", method, "--resolution", "0.3", *extra,
+                     match=match)
+
+
+def test_ftw_library_checks_seeds():
+    with pytest.raises(InputError, match="seeds must be >= 1, got 0"):
+        ft.ftw("planar3r", "-0.6:0.6,0.5:1.6,0.6:1.7", task="planar-position",
+               method="engine", resolution=0.3, seeds=0)
+    with pytest.raises(InputError, match="seed must be a whole number >= 0, got -1"):
+        ft.ftw("planar3r", task="planar-position", seed=-1)
+
+
+@pytest.mark.parametrize("text", ["-1:nan,-1:1,-1:1", "nan:1,-1:1,-1:1", "-1:inf,-1:1,-1:1",
+                                  "nan,-1:1,-1:1"])
+def test_ftw_artificial_text_refuses_non_finite_values(run_cli, text):
+    expect_error(run_cli, *FTW, f"--artificial={text}",
+                 match="error: --artificial range 1 (joint1) must be a:b (finite numbers; "
+                       "'-' keeps the joint's physical range)")
+
+
+def test_ftw_artificial_dash_keeps_the_physical_range():
+    arm = ft.load("planar3r", task="planar-position")
+    lim = artificial_limits(arm, "-,-1:1,0.5:0.5")
+    assert lim.tolist() == [[-3.141592653589793, 3.141592653589793], [-1.0, 1.0], [0.5, 0.5]]
+    with pytest.raises(InputError, match="finite numbers"):
+        artificial_limits(arm, "-1:nan,-1:1,-1:1")
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--standby", "7"], "got --standby 7"),
+    (["--standby", "3", LIM], "with --design, or with --optimize-limits without --tasks"),
+    (["--standby", "3", "--optimize-limits", "--tasks", "t.csv"], "got --standby 3"),
+    ([LIM, "--optimize-limits"], "--artificial gives the artificial limits to evaluate, "
+                                 "which --optimize-limits finds"),
+    (["--limits", "l.csv", "--design"], "--limits gives the artificial limits to evaluate, "
+                                        "which --design finds"),
+])
+def test_ftw_options_that_would_be_ignored_are_refused(run_cli, extra, match):
+    line = expect_error(run_cli, *FTW, *extra, match=match)
+    if "--standby" in extra:
+        assert "applies when the FTW area is optimized" in line
+
+
+def test_ftw_library_refuses_a_standby_joint_nothing_uses():
+    with pytest.raises(InputError, match="standby .* applies when the FTW area is optimized"
+                       ) as e:
+        ft.ftw("planar3r", task="planar-position", standby=7)
+    assert e.value.parameter == "standby"
+    with pytest.raises(InputError, match="with tasks"):
+        ft.ftw("planar3r", task="planar-position", optimize_limits=True, standby=3,
+               tasks=[[1.5, 0.5]])
+    with pytest.raises(InputError, match="not both"):
+        ft.ftw("planar3r", "-1:1,-1:1,-1:1", task="planar-position", optimize_limits=True)
+
+
+def test_standby_is_named_in_the_document():
+    from fault_tolerance.workspaces.result import LimitOptimum, Optimization
+
+    opt = Optimization(objective="area", optima=(), starts=1, evaluations=2, seconds=0.5,
+                       reach=3.0, standby=2)
+    d = opt.to_dict(("a", "b", "c"))
+    assert d["standby"] == "c" and d["reach"] == 3.0 and d["objective"] == "area"
+    assert Optimization("area", (), 1, 2, 0.5).to_dict(("a", "b", "c"))["standby"] is None
+    assert LimitOptimum  # the optima's own dicts are unchanged
+
+
+@pytest.mark.slow
+def test_ftw_design_json_names_the_standby_joint(run_cli):
+    code, out, err = run_cli(*FTW, "--design", "--standby", "3", "--starts", "1", "--json")
+    assert code == 0, err
+    opt = json.loads(out)["optimization"]
+    assert opt["standby"] == "joint3" and opt["reach"] == pytest.approx(3.0)
+    assert opt["optima"][0]["limits"][2][0] == opt["optima"][0]["limits"][2][1]
+
+
+def test_smm_targets_file_names_the_unreachable_row(run_cli, tmp_path):
+    f = tmp_path / "t.csv"
+    f.write_text("x,y\n1.5,0.7\n5,5\n")
+    line = expect_error(run_cli, "smm", "planar3r", "--task", "planar-position", "--targets",
+                        str(f), "--seeds", "8", "--quiet")
+    assert line.startswith(f"error: {f}:3: target 2 (5,5) is unreachable: the closest the "
+                           "tip came from 8 seeds is 4.07 away"), line
+    assert "--target " not in line
+
+
+def test_smm_targets_file_names_the_line_past_blank_and_comment_lines(run_cli, tmp_path):
+    f = tmp_path / "t.csv"
+    f.write_text("x,y\n\n1.5,0.7\n# a comment\n3,0\n")
+    line = expect_error(run_cli, "smm", "planar3r", "--task", "planar-position", "--targets",
+                        str(f), "--seeds", "8", "--quiet")
+    assert line.startswith(f"error: {f}:5: target 2 (3,0) is at a singular point"), line
+
+
+def test_smm_single_target_keeps_its_flag(run_cli):
+    expect_error(run_cli, "smm", "planar3r", "--task", "planar-position", "--target", "5,5",
+                 "--seeds", "8", match="error: --target (5,5) is unreachable")
+
+
+def _help_examples(run_cli) -> list[list[str]]:
+    code, out, _ = run_cli("ftw", "--help")
+    assert code == 0
+    text = out.split("examples:")[1].split("\n\n")[0].replace("\\\n", " ")
+    return [shlex.split(ln) for ln in text.splitlines() if ln.strip()]
+
+
+def test_ftw_help_examples_use_shipped_robots(run_cli):
+    examples = _help_examples(run_cli)
+    commands = [e for e in examples if e[0] == "fault-tolerance"]
+    assert len(commands) == 5
+    assert [e[2] for e in commands] == ["planar3r"] * 4 + ["panda"]
+    assert not any("tests/data" in w or w == "arm3.csv" for e in examples for w in e)
+    # the task points file is written by the example before it
+    assert examples[3][0] == "printf" and examples[3][-1] == "points.csv"
+
+
+@pytest.mark.slow
+def test_ftw_help_examples_run(run_cli, tmp_path, monkeypatch):
+    """Every planar example, with 1 optimization start (the Panda one takes minutes)."""
+    monkeypatch.chdir(tmp_path)
+    examples = _help_examples(run_cli)
+    (tmp_path / "points.csv").write_text(
+        examples[3][1].encode().decode("unicode_escape"))  # what printf writes
+    for argv in examples:
+        if argv[0] != "fault-tolerance" or argv[2] == "panda":
+            continue
+        argv = argv[1:]
+        if "--starts" in argv:
+            del argv[argv.index("--starts"):argv.index("--starts") + 2]
+        if "--optimize-limits" in argv or "--design" in argv:
+            argv += ["--starts", "1"]
+        code, out, err = run_cli(*argv, "--no-progress")
+        assert code == 0, (argv, err)
+        assert out.strip(), argv
+    assert (tmp_path / "ftw.png").stat().st_size > 10_000
