@@ -8,6 +8,7 @@ data that helps debugging (the valid names, the singular values, ...).
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 
 def _listing(names: Iterable[str], limit: int = 40) -> str:
@@ -64,6 +65,25 @@ class FaultToleranceError(Exception):
     def __init__(self, *args: object, parameter: str | None = None):
         super().__init__(*args)
         self.parameter = parameter
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle as (class, message args, attributes), not through ``__init__``.
+
+        The default reduction calls ``cls(*self.args)``, which fails for every subclass
+        whose ``__init__`` takes other arguments than its message (``FrameNotFound(name,
+        frames)``): such an error raised in a Dask worker would reach the driver as a
+        ``TypeError`` about unpickling instead of itself.
+        """
+        return _rebuild, (type(self), self.args, dict(self.__dict__))
+
+
+def _rebuild(cls: type[FaultToleranceError], args: tuple[object, ...],
+             state: dict[str, Any]) -> FaultToleranceError:
+    """The error of class ``cls`` with message ``args`` and attributes ``state`` (unpickling)."""
+    error = cls.__new__(cls, *args)
+    error.args = args
+    error.__dict__.update(state)
+    return error
 
 
 class InputError(FaultToleranceError, ValueError):

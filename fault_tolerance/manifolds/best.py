@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -33,6 +34,31 @@ ITERATIONS = 40
 #: rounded to 1e-6, lexicographic), so that the choice does not depend on which stations
 #: the trace happened to place nearest each.
 TIE = 1e-12
+
+
+class Along(Protocol):
+    """What the search reads of a component: its stations and their values.
+
+    A :class:`~fault_tolerance.manifolds.result.Component` is one; so is any object with
+    ``points`` (K, n) wrapped stations, ``arc`` (K,), ``worst`` (K, f) worst-case rho per f
+    and ``manipulability`` (K,) w(J) there.
+    """
+
+    @property
+    def points(self) -> np.ndarray:
+        """(K, n) the stations, wrapped."""
+
+    @property
+    def arc(self) -> np.ndarray:
+        """(K,) arc length of each station (joint units)."""
+
+    @property
+    def worst(self) -> np.ndarray:
+        """(K, f) worst-case rho per number of failures at each station."""
+
+    @property
+    def manipulability(self) -> np.ndarray:
+        """(K,) w(J) at each station."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,7 +113,7 @@ def best_along(
 
 
 def best_along_many(
-    mech: Mechanism, targets: TaskTargets, comps: Sequence[Component], owner: np.ndarray,
+    mech: Mechanism, targets: TaskTargets, comps: Sequence[Along], owner: np.ndarray,
     f: int = 1, lower: np.ndarray | None = None, upper: np.ndarray | None = None,
     periodic: np.ndarray | None = None, min_manipulability: float = 0.0,
     near: np.ndarray | None = None,
@@ -154,7 +180,7 @@ def refined_bests(mech: Mechanism, motions: Sequence[SelfMotion], f: int = 1,
     return out
 
 
-def _chords(comps: Sequence[Component], which: np.ndarray, picks: np.ndarray,
+def _chords(comps: Sequence[Along], which: np.ndarray, picks: np.ndarray,
             periodic: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(start a, unit direction d, length) of the chord around each picked station."""
     a, b = [], []
@@ -168,7 +194,7 @@ def _chords(comps: Sequence[Component], which: np.ndarray, picks: np.ndarray,
     return A, d / np.where(length > 0, length, 1.0)[:, None], length
 
 
-def _choose(mech: Mechanism, comps: Sequence[Component], which: np.ndarray, picks: list[int],
+def _choose(mech: Mechanism, comps: Sequence[Along], which: np.ndarray, picks: list[int],
             best_v: np.ndarray, best_q: np.ndarray, f: int, out: list[Best | None],
             periodic: np.ndarray) -> list[Best | None]:
     """The best refined pick of each component (never below its station; ties: :data:`TIE`)."""
@@ -188,7 +214,7 @@ def _choose(mech: Mechanism, comps: Sequence[Component], which: np.ndarray, pick
     return out
 
 
-def _stations(comp: Component, f: int, lower: np.ndarray | None, upper: np.ndarray | None,
+def _stations(comp: Along, f: int, lower: np.ndarray | None, upper: np.ndarray | None,
               periodic: np.ndarray, min_manipulability: float,
               near: np.ndarray | None) -> list[int]:
     """The stations to refine: the best admissible ones, SPACING apart in arc.

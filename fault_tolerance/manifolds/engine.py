@@ -502,6 +502,57 @@ def self_motions(
 TARGET_CHUNK = 256
 
 
+def _curves_of(mech: Mechanism, tg: TaskTargets, sol: Any, regular: tuple[list, np.ndarray],
+               box: JointBox, S: int, seed: int, step: float, rounds: bool = True
+               ) -> tuple[list[list[Curve]], list[list[int]], np.ndarray]:
+    """(curves, solutions on each, tally (B, 4)) of r = 1 targets from their first seeds.
+
+    ``sol``: the IK of the first ``S`` seeds of every target; ``regular``: its regular
+    solutions per target and the singular counts (:func:`.reach.regular_solutions`);
+    ``rounds``: then the rounds of more seeds for thin targets (:func:`_more_seeds`).
+    """
+    pending, singular = regular
+    B = len(tg)
+    curves: list[list[Curve]] = [[] for _ in range(B)]
+    counts: list[list[int]] = [[] for _ in range(B)]
+    _trace_all(mech, tg, sol.q.reshape(B, S, mech.n), pending, box.periodic, step, curves,
+               counts)
+    tally = np.column_stack([np.full(B, S), sol.converged.reshape(B, S).sum(axis=1),
+                             singular, [p.size for p in pending]]).astype(int)
+    if rounds:
+        _more_seeds(mech, tg, box, S, seed, box.periodic, step, curves, counts, tally)
+    return curves, counts, tally
+
+
+def traced_curves(mech: Mechanism, targets: Any, seeds: int = DEFAULT_SEEDS,
+                  step: float = DEFAULT_STEP, seed: int = 0, rounds: bool = True
+                  ) -> list[list[Curve]]:
+    """The traced curves of each target of an r = 1 task, without their analysis.
+
+    The curves :func:`self_motions` traces (the same seeds, in the same order; its
+    components' points are these curves' stations, wrapped), for a caller that needs only
+    the stations (the per-point optimal map): no critical points, ranges or limit runs. A
+    target without a regular solution (unreachable or singular) has no curves.
+    ``rounds=False``: the first ``seeds`` only, without the rounds of more seeds that
+    certify a component count (:func:`.coverage.thin`).
+    """
+    if mech.r != 1:
+        raise InputError(f"traced curves need a task redundant by one (r = 1), got "
+                         f"r = {mech.r}", parameter="task")
+    seeds, step, seed = check_trace_options(seeds, step, seed)
+    tg = task_targets(mech, targets)
+    box = torus_box(mech)
+    out: list[list[Curve]] = []
+    for lo in range(0, len(tg), TARGET_CHUNK):
+        part = tg.take(np.arange(lo, min(lo + TARGET_CHUNK, len(tg))))
+        start = ik_seeds(box, seeds, seed)
+        sol = solve_ik(mech, np.tile(start, (len(part), 1)),
+                       part.take(np.repeat(np.arange(len(part)), seeds)))
+        regular = regular_solutions(mech, part, sol, seeds)
+        out += _curves_of(mech, part, sol, regular, box, seeds, seed, step, rounds)[0]
+    return out
+
+
 def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, step: float,
                   max_failures: int, seed: int, unreachable: str, first: int = 0
                   ) -> tuple[SelfMotion, ...]:
@@ -527,12 +578,7 @@ def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, ste
     if mech.r > 1:
         return _sampled_all(mech, tg, qsol, pending, singular, (lower, upper, label), periodic,
                             max_failures, seed)
-    curves: list[list[Curve]] = [[] for _ in range(B)]
-    counts: list[list[int]] = [[] for _ in range(B)]
-    _trace_all(mech, tg, qsol, pending, periodic, step, curves, counts)
-    tally = np.column_stack([np.full(B, S), sol.converged.reshape(B, S).sum(axis=1),
-                             singular, [p.size for p in pending]]).astype(int)
-    _more_seeds(mech, tg, box, S, seed, periodic, step, curves, counts, tally)
+    curves, counts, tally = _curves_of(mech, tg, sol, (pending, singular), box, S, seed, step)
     owner = [b for b in range(B) for _ in curves[b]]
     built = build_components(mech, tg.take(np.array(owner, dtype=int)),
                              [c for cs in curves for c in cs], lower, upper, periodic,
@@ -549,4 +595,4 @@ def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, ste
 
 
 __all__ = ["DEFAULT_SEEDS", "MAX_SEED_FACTOR", "UnreachableTarget", "ik_seeds", "self_motion",
-           "self_motions", "wrap"]
+           "self_motions", "traced_curves", "wrap"]

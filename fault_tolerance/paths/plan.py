@@ -113,8 +113,16 @@ def check_spacing(spacing: Any, max_step: float) -> float:
 
 def _manifold_chunk(mech: Mechanism, values: np.ndarray, limits: Any, seeds: int, seed: int,
                     chunks: list[np.ndarray], c: int) -> tuple[SelfMotion, ...]:
-    """The manifolds of the stations of chunk c (a Dask task)."""
-    return self_motions(mech, values[chunks[c]], limits=limits, seeds=seeds, seed=seed)
+    """The manifolds of the stations of chunk c (a Dask task).
+
+    Raises:
+        UnreachableStation: a station of the chunk is unreachable (numbered on the path).
+    """
+    try:
+        return self_motions(mech, values[chunks[c]], limits=limits, seeds=seeds, seed=seed)
+    except UnreachableTarget as e:
+        station = -1 if e.index is None else int(chunks[c][e.index])
+        raise UnreachableStation(station, e) from e
 
 
 def _kinematics_only(mech: Mechanism) -> Mechanism:
@@ -134,13 +142,9 @@ def manifolds(mech: Mechanism, path: TaskPath, limits: Any, seeds: int, seed: in
     chunks = np.array_split(np.arange(K1), min(parts, K1))
     arm = mech if engine.in_process else _kinematics_only(mech)
     fn = functools.partial(_manifold_chunk, arm, path.values, limits, seeds, seed, chunks)
-    try:
-        out = engine.run(fn, range(len(chunks)),
-                         progress=lambda done, total, **_: progress(
-                             done, total, stage="manifolds", unit="chunks"))
-    except UnreachableTarget as e:
-        bad = [k for k in range(K1) if path.targets.describe(k) in str(e)]
-        raise UnreachableStation(bad[0] if bad else -1, e) from e
+    out = engine.run(fn, range(len(chunks)),
+                     progress=lambda done, total, **_: progress(
+                         done, total, stage="manifolds", unit="chunks"))
     return tuple(sm for part in out for sm in part)
 
 

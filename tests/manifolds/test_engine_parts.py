@@ -558,3 +558,39 @@ def test_tied_refined_maxima_of_a_component_give_the_smallest_configuration():
     got = _choose(arm, [comp], np.array([0, 0]), [0, 2], np.array([0.5, 0.5 - 1e-9]),
                   np.array([qa, qb]), 1, [None], np.ones(3, dtype=bool))[0]
     assert np.allclose(got.q, qa) and got.value == 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("source, task", [
+    (str(DATA / "planar3r.csv"), "planar-position"), ("table2-7r", "spatial")])
+def test_traced_curves_are_the_self_motions_stations(load_robot, source, task):
+    from fault_tolerance.manifolds.engine import self_motions, traced_curves
+    from fault_tolerance.manifolds.torus import wrap
+
+    mech = load_robot(source, task=task) if task != "spatial" else load_robot(source)
+    qs = np.random.default_rng(5).uniform(-2, 2, size=(3, mech.n))
+    far = task_coordinates(mech, qs[:1]) * 0 + 100.0  # out of reach: no curves
+    targets = np.vstack([task_coordinates(mech, qs), far])
+    sms = self_motions(mech, targets, limits="none", seeds=16, unreachable="empty")
+    curves = traced_curves(mech, targets, seeds=16)
+    assert [len(cs) for cs in curves] == [len(sm.components) for sm in sms]
+    assert min(len(cs) for cs in curves[:3]) >= 1 and curves[3] == []
+    periodic = sms[0].periodic
+    for cs, sm in zip(curves, sms):
+        for cv, comp in zip(cs, sm.components):
+            np.testing.assert_array_equal(wrap(cv.points, periodic), comp.points)
+            np.testing.assert_array_equal(cv.arc, comp.arc)
+    first = traced_curves(mech, targets, seeds=16, rounds=False)
+    for cs, few in zip(curves[:3], first):  # without rounds: the first curves, no others
+        assert 1 <= len(few) <= len(cs)
+        for cv, f in zip(cs, few):
+            np.testing.assert_array_equal(cv.points, f.points)
+
+
+def test_traced_curves_refuse_a_task_not_redundant_by_one(load_robot):
+    from fault_tolerance.errors import InputError
+    from fault_tolerance.manifolds.engine import traced_curves
+
+    mech = load_robot("panda", task="position")
+    with pytest.raises(InputError, match="r = 4"):
+        traced_curves(mech, [[0.4, 0.0, 0.5]])

@@ -245,3 +245,14 @@ def test_manifolds_on_dask_workers_give_the_same_plan(planar, reuse_dask_cluster
     for a, b in zip(local.motions, remote.motions):  # the baselines' start is the same too
         assert np.array_equal(a.events.tolerated, b.events.tolerated), a.method
         assert np.abs(angle_difference(a.q, b.q, planar.periodic)).max() < 1e-9, a.method
+
+
+def test_an_unreachable_station_is_numbered_on_the_path_in_any_chunk(planar):
+    from fault_tolerance.paths.plan import UnreachableStation, _manifold_chunk
+
+    values = np.array([[1.0, 1.0], [1.2, 1.0], [1.4, 1.0], [3.5, 0.0], [1.6, 1.0]])
+    chunks = [np.array([0, 1]), np.array([2, 3, 4])]
+    assert len(_manifold_chunk(planar, values, "none", 8, 0, chunks, 0)) == 2
+    with pytest.raises(UnreachableStation, match="station 3 of the path") as info:
+        _manifold_chunk(planar, values, "none", 8, 0, chunks, 1)
+    assert info.value.station == 3

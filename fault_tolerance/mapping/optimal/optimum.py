@@ -8,7 +8,9 @@ configuration per point of a region).
 * Reach: inverse kinematics from the manifold engine's seeds (:func:`reachable`); a target
   no seed reaches is unreachable (empty, not zero).
 * r = 1 (a 7R arm with a fixed orientation): the engine traces every component of the
-  self-motion (:func:`fault_tolerance.manifolds.engine.self_motions`) and
+  self-motion (:func:`fault_tolerance.manifolds.engine.traced_curves`: the curves
+  :func:`~fault_tolerance.manifolds.engine.self_motions` traces, without their critical
+  points, ranges and limit runs, which a cell's value does not use) and
   :func:`~fault_tolerance.manifolds.best.best_along_many` refines the maximum along each,
   inside the limits and above the floor: the optimum to rounding, over every component the
   seeds found.
@@ -30,22 +32,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fault_tolerance.errors import InputError
 from fault_tolerance.manifolds.best import best_along_many
-from fault_tolerance.manifolds.engine import ik_seeds, self_motions
+from fault_tolerance.manifolds.continuation import Curve
+from fault_tolerance.manifolds.engine import ik_seeds, traced_curves
 from fault_tolerance.manifolds.ik import solve_ik
 from fault_tolerance.manifolds.torus import inside_limits, wrap
 from fault_tolerance.mapping.optimal.polish import polish
 from fault_tolerance.mapping.optimal.starts import pool, predicted, spread_starts
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, task_residuals, task_targets
-from fault_tolerance.robot.worst_case import worst_case
+from fault_tolerance.robot.worst_case import engine_worst_case, worst_case
 from fault_tolerance.sampling.box import canonical_angles, joint_box, torus_box
 from fault_tolerance.sampling.seeds import generator
 
 __all__ = ["ASCENT_STARTS", "ASCENT_STEPS", "POLISHED", "REACH_ITERATIONS",
-           "SEED_IK_ITERATIONS", "TargetOptima", "ascend", "optimize_targets", "reachable",
-           "seeded_targets"]
+           "SEED_IK_ITERATIONS", "SEED_ROUNDS", "TargetOptima", "ascend", "optimize_targets",
+           "reachable", "seeded_targets"]
 
 #: Inverse-kinematics iterations of the reach test (a reachable target converges in ~10).
 REACH_ITERATIONS = 60
@@ -55,6 +57,9 @@ ASCENT_STARTS, ASCENT_STEPS = 6, 60
 POLISHED = 2
 #: Inverse-kinematics iterations moving a neighbour's optimum onto a target.
 SEED_IK_ITERATIONS = 30
+#: r = 1: the engine's rounds of more seeds for thin targets (they certify a component
+#: count, which a cell's best value does not need; see docs/map.md "Cost").
+SEED_ROUNDS = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,50 +90,63 @@ def reachable(mech: Mechanism, tg: TaskTargets, seeds: int, seed: int
     return np.asarray(sol.converged.reshape(B, seeds).any(axis=1)), q
 
 
-def _traced(mech: Mechanism, values: np.ndarray, seeds: int, seed: int) -> tuple:
-    """The self-motions of targets that passed the reach test (None: refused by the engine).
+@dataclass(frozen=True, eq=False)
+class _Along:
+    """The stations of one traced curve as :func:`best_along_many` reads them.
 
-    A batch the engine refuses (a target it finds unreachable or singular) is split until
-    the culprit is alone.
+    points (K, n) wrapped, arc (K,), worst (K, 1) worst-case rho_1, manipulability (K,):
+    what a :class:`~fault_tolerance.manifolds.result.Component` holds at its stations.
     """
-    try:
-        return self_motions(mech, values, seeds=seeds, seed=seed)
-    except InputError:
-        if len(values) == 1:
-            return (None,)
-        half = len(values) // 2
-        return _traced(mech, values[:half], seeds, seed) + _traced(mech, values[half:],
-                                                                   seeds, seed)
+
+    points: np.ndarray
+    arc: np.ndarray
+    worst: np.ndarray
+    manipulability: np.ndarray
+
+
+def _stations(mech: Mechanism, curves: list[list[Curve]]) -> tuple[list[_Along], list[int]]:
+    """(every curve's stations with their worst case, the target of each), one kernel pass."""
+    flat = [(b, cv) for b, cs in enumerate(curves) for cv in cs]
+    if not flat:
+        return [], []
+    periodic = torus_box(mech).periodic
+    points = wrap(np.concatenate([cv.points for _, cv in flat]), periodic)
+    wc = engine_worst_case(mech, points, max_failures=1)
+    ends = np.cumsum([0] + [len(cv.points) for _, cv in flat])
+    return [_Along(points[a:e], cv.arc, wc.worst[a:e], wc.manipulability[a:e])
+            for (_, cv), a, e in zip(flat, ends[:-1], ends[1:])], [b for b, _ in flat]
 
 
 def _best_traced(mech: Mechanism, values: np.ndarray, floor: float, seeds: int, seed: int
                  ) -> TargetOptima:
-    """With r = 1: trace every component and refine the best along each (module docstring)."""
+    """With r = 1: trace every component and refine the best along each (module docstring).
+
+    The engine's curves without their analysis (:func:`traced_curves`), from the first
+    ``seeds`` only (:data:`SEED_ROUNDS`).
+    """
     B, n = len(values), mech.n
     out = TargetOptima(np.zeros(B, bool), np.full(B, np.nan), np.full((B, n), np.nan),
                        np.zeros(B, np.int64))
-    sms = _traced(mech, values, seeds, seed)
-    comps, owner = [], []
-    for b, sm in enumerate(sms):
-        if sm is None:
-            continue
-        out.components[b] = len(sm.components)
-        for c in sm.components:
-            if inside_limits(c.points, sm.lower, sm.upper, sm.periodic).all(axis=1).any():
-                out.reachable[b] = True
-                comps.append(c)
-                owner.append(b)
-    if comps:
-        sm = next(s for s in sms if s is not None)
-        best = best_along_many(mech, task_targets(mech, values), comps, np.array(owner), 1,
-                               sm.lower, sm.upper, sm.periodic, floor)
-        for b, res in zip(owner, best):
-            if res is not None and not res.value <= out.value[b]:
-                out.value[b] = res.value
-                # inside the limits: the trace brings a limited joint back 2 pi away; the
-                # clip only takes off rounding
-                out.q[b] = np.clip(canonical_angles(res.q, mech.joint_types, sm.lower,
-                                                    sm.upper), sm.lower, sm.upper)
+    curves = traced_curves(mech, values, seeds=seeds, seed=seed, rounds=SEED_ROUNDS)
+    out.components[:] = [len(cs) for cs in curves]
+    lower, upper = np.asarray(mech.lower, float), np.asarray(mech.upper, float)
+    periodic = torus_box(mech).periodic
+    along, owner = _stations(mech, curves)
+    comps, mine = [], []
+    for c, b in zip(along, owner):
+        if inside_limits(c.points, lower, upper, periodic).all(axis=1).any():
+            out.reachable[b] = True
+            comps.append(c)
+            mine.append(b)
+    best = best_along_many(mech, task_targets(mech, values), comps, np.array(mine, int), 1,
+                           lower, upper, periodic, floor)
+    for b, res in zip(mine, best):
+        if res is not None and not res.value <= out.value[b]:
+            out.value[b] = res.value
+            # inside the limits: the trace brings a limited joint back 2 pi away; the
+            # clip only takes off rounding
+            out.q[b] = np.clip(canonical_angles(res.q, mech.joint_types, lower, upper),
+                               lower, upper)
     return out
 
 
