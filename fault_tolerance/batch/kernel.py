@@ -25,20 +25,21 @@ from fault_tolerance.batch.factor import (
     members,
     projector_batch,
     projector_diagonal,
-    singular_mask,
 )
+from fault_tolerance.batch.factor import singular_mask as _singular_mask
 from fault_tolerance.batch.scratch import BLOCK as _BLOCK
 from fault_tolerance.batch.sigma_min import sigma_min
 from fault_tolerance.core import validate
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import minor_slices
-from fault_tolerance.core.numerics import rho_from_minors
+from fault_tolerance.core.numerics import RANK_RTOL, rho_from_minors
 from fault_tolerance.core.subsets import failable_subsets
 from fault_tolerance.core.validate import (
     check_failable,
     check_max_failures,
     check_problem_size,
+    check_rtol,
     check_stack,
 )
 from fault_tolerance.errors import InputError, NotRedundantError
@@ -344,6 +345,27 @@ def concatenate(parts: list[WorstCase]) -> WorstCase:
         tip_positions=None if first.tip_positions is None else np.concatenate(
             [p.tip_positions for p in parts]),
     )
+
+
+def singular_mask(jacobians: Any, rtol: float = RANK_RTOL) -> np.ndarray:
+    """True for the members of a (B, m, n) stack that are numerically rank-deficient.
+
+    Scale-free: each row is divided by its norm first (a row of zeros is singular), and
+    the rank test is sigma_min <= ``rtol`` * sigma_max of the equilibrated matrix
+    (:func:`fault_tolerance.batch.factor.singular_mask`).
+
+    Args:
+        jacobians: a (B, m, n) stack of real Jacobians.
+        rtol: the relative rank tolerance, a finite real number in (0, 1) (default
+            :data:`~fault_tolerance.core.numerics.RANK_RTOL`).
+
+    Returns:
+        (B,) bool.
+
+    Raises:
+        InputError: ``rtol`` not in (0, 1), or not a (B, m, n) stack of real numbers.
+    """
+    return _singular_mask(jacobians, check_rtol(rtol))
 
 
 __all__ = [

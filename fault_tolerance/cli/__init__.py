@@ -27,6 +27,7 @@ from fault_tolerance.cli.common import (
     VECTOR_OPTIONS,
     Parser,
     UsageError,
+    check_distinct_files,
     finish_outputs,
     flag_names,
     option_hint,
@@ -297,6 +298,7 @@ def _main(args_list: list[str]) -> int:
                 raise UsageError(str(e) + dash_hint(args_list)) from e
             flags = flag_names(args._commands[args.command])
             check_stdout(args)
+            check_distinct_files(args)
             with keep_interrupts():  # the command's work: a Ctrl-C in a finalizer stops it
                 code = int(args.func(args) or 0)
             finish_outputs()  # stdout first: files are replaced only if it took the output

@@ -8,6 +8,7 @@ The robot source group: :func:`add_source_arguments` (and :func:`add_length_scal
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -377,6 +378,40 @@ def check_output_args(args: argparse.Namespace, table: Any = None) -> None:
         check_output_path(args.plot, FIGURE_SUFFIXES)
     if getattr(args, "html", None):
         check_html_path(args.html)
+
+
+#: The options naming a file a command writes, and those naming one it reads.
+OUTPUT_OPTIONS = ("out", "plot", "html", "dh_out", "struts_out")
+INPUT_OPTIONS = ("source", "robots", "targets", "limits", "limits_file", "tasks", "path_file",
+                 "null_space", "failure_probability")
+
+
+def check_distinct_files(args: argparse.Namespace) -> None:
+    """Refuse an output that is an input file of the command, or another output.
+
+    Raises:
+        InputError: e.g. ``--out targets.csv`` with ``--targets targets.csv`` (the input
+            would be replaced by the output), or two outputs naming one file.
+    """
+    from fault_tolerance.io.files import check_distinct, same_file_key
+
+    def flag(dest: str) -> str:
+        if dest in ("source", "robots"):
+            return dest.upper()
+        return "--" + dest.replace("_file", "").replace("_", "-")
+
+    inputs: dict[Any, str] = {}
+    for dest in INPUT_OPTIONS:
+        value = getattr(args, dest, None)
+        for v in value if isinstance(value, list) else [value]:
+            if isinstance(v, str) and v and os.path.isfile(v):
+                inputs.setdefault(same_file_key(v), flag(dest))
+    outputs = [(flag(dest), getattr(args, dest, None)) for dest in OUTPUT_OPTIONS]
+    for name, value in outputs:
+        if isinstance(value, str) and value and same_file_key(value) in inputs:
+            raise InputError(f"{name} {value} is the file the command reads as "
+                             f"{inputs[same_file_key(value)]}: choose another output file")
+    check_distinct([(n, v) for n, v in outputs if isinstance(v, str)])
 
 
 def warn(message: str) -> None:

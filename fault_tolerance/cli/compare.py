@@ -17,7 +17,7 @@ from fault_tolerance.io.files import check_output_path, save_figure
 EPILOG = """examples:
   fault-tolerance compare panda xarm7 pr2-left-arm
   fault-tolerance compare panda xarm7 pr2-left-arm --plot cdf.png --json
-  fault-tolerance compare panda table2-7r --samples 100000 --cell 0.1 --workers 2
+  fault-tolerance compare panda xarm7 --samples 100000 --cell 0.1 --workers 2
   fault-tolerance compare panda xarm7 --orientation 0,1.5708,0 --out cells.parquet
 
 Arm spellings: pr2-left-arm, pr2-right-arm (the PR2's arm from the shoulder pan to the wrist
@@ -94,16 +94,19 @@ def print_comparison(cmp: Any) -> None:
 
 def _cells_table(cmp: Any) -> dict[str, np.ndarray]:
     """One table of every robot's cells (robot, x, y, z, best_rho1, sigma_min, q_0..)."""
-    cols: dict[str, list] = {}
+    parts = []
     for name, t in cmp.cells.items():
         size = len(t["x"])
         base = {"robot": np.array([name] * size), **{k: t[k] for k in ("x", "y", "z",
                 "reachable", "best_rho1", "sigma_min", "manipulability")}}
         joints = [k for k in t if k.startswith("q_")]
         base.update({f"q_{j}": t[k] for j, k in enumerate(joints)})
-        for k, v in base.items():
-            cols.setdefault(k, []).append(v)
-    return {k: np.concatenate(v) for k, v in cols.items()}
+        parts.append((size, base))
+    width = max(sum(k.startswith("q_") for k in b) for _, b in parts)
+    keys = [k for k in parts[0][1] if not k.startswith("q_")] + [f"q_{j}" for j in range(width)]
+    # a robot with fewer joints has NaN in the columns of the joints it lacks
+    return {k: np.concatenate([b[k] if k in b else np.full(size, np.nan) for size, b in parts])
+            for k in keys}
 
 
 def run(args: argparse.Namespace) -> int:

@@ -53,8 +53,9 @@ def register(sub: Any) -> None:
                    help="realize this null space (a CSV of n rows and r columns, any basis, "
                    "e.g. eq. (12)) instead of designing one; N = n, M = n - r")
     p.add_argument("--joints", action=_JointsIsCount, help=argparse.SUPPRESS)
-    p.add_argument("--task-dim", dest="m", type=count, default=6, metavar="M",
-                   help="task dimension (default 6, spatial; others give the null space only)")
+    p.add_argument("--task-dim", dest="m", type=count, default=None, metavar="M",
+                   help="task dimension (default 6, spatial, or n - r of --null-space; others "
+                   "give the null space only)")
     p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="design for up to K failures, 1 <= K <= N - M (default 1)")
     p.add_argument("--orthogonal", action="store_true",
@@ -149,16 +150,29 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _given_null_space(args: argparse.Namespace) -> Any:
-    """The --null-space matrix (setting --n and --task-dim from its shape), or None."""
+    """The --null-space matrix (setting --n and --task-dim from its shape), or None.
+
+    Without --null-space, --task-dim defaults to 6.
+
+    Raises:
+        DesignError: no --n and no --null-space, or an --n or a --task-dim that disagrees
+            with the shape (n, r) of the --null-space matrix (M = n - r).
+    """
     if not args.null_space:
         if args.n is None:
             raise DesignError("give --n N (the number of joints) or --null-space FILE.csv")
+        args.m = 6 if args.m is None else args.m
         return None
     given = read_null_space(args.null_space)
     n_given, r_given = given.shape
     if args.n is not None and args.n != n_given:
         raise DesignError(f"--n {args.n} does not match --null-space "
                           f"{args.null_space!r} ({n_given} rows); drop --n")
+    if args.m is not None and args.m != n_given - r_given:
+        raise DesignError(f"--task-dim {args.m} does not match --null-space "
+                          f"{args.null_space!r} (n = {n_given} rows, r = {r_given} "
+                          f"column{'s' if r_given > 1 else ''}: task dimension n - r = "
+                          f"{n_given - r_given}); drop --task-dim")
     args.n = n_given
     args.m = n_given - r_given
     return given

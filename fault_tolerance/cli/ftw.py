@@ -72,7 +72,8 @@ def _add_limit_options(p: argparse.ArgumentParser) -> None:
                    "their physical limits; none: unlimited)")
     p.add_argument("--resolution", type=number, metavar="H",
                    help="step in metres: the radial step of the planar 3R's quadrature, or "
-                   "the cell size of the engine (default reach/600, reach/40, 0.05 m)")
+                   "the cell size of the engine (default reach/600, reach/40, 0.05 m; at "
+                   "most reach/16 for the quadrature, whose error compares h, 2h and 4h)")
     add_vector_option(p, "--orientation", metavar="R,P,Y[;R,P,Y...]",
                       help="tool orientation of the spatial task (roll,pitch,yaw; several "
                       "separated by ';': the FTW at all of them) or of the "
@@ -224,8 +225,11 @@ def print_summary(res: Any) -> None:
 
     out = make_console()
     unit = res.unit.replace("^2", "²").replace("^3", "³")
-    out.print(f"[bold]{markup_safe(res.robot)}[/bold]: task {res.task}, {res.method}, "
-              f"physical limits {res.physical_mode}, {res.seconds:.2f} s")
+    held = "" if res.orientation is None else ", tool orientation " + "; ".join(
+        ",".join(f"{v:.4g}" for v in row) for row in res.orientation) + " rad"
+    seeds = "" if res.seeds is None else f", {res.seeds} seeds per cell (seed {res.seed})"
+    out.print(f"[bold]{markup_safe(res.robot)}[/bold]: task {res.task}{held}, {res.method}"
+              f"{seeds}, physical limits {res.physical_mode}, {res.seconds:.2f} s")
     for name, (a, b), m in zip(res.joint_names, res.artificial, res.post):
         out.print(f"  {markup_safe(name)}: A = [{a:.4f}, {b:.4f}]  post-failure part "
                   f"{_measure(m, unit)}")

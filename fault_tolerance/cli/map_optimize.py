@@ -83,7 +83,8 @@ OPTIMIZE_DEFAULTS: dict[str, Any] = {"orientation": None, "tool_axis": None, "ro
 def given_optimize_options(args: argparse.Namespace) -> list[str]:
     """The --optimize options given on the command line (their defaults are None/False)."""
     return ["--" + name.replace("_", "-") for name in OPTIMIZE_DEFAULTS
-            if getattr(args, name, None) not in (None, False)]
+            if getattr(args, name, None) is not None
+            and getattr(args, name, None) is not False]  # 0 (--z 0) is given
 
 
 def _defaults(args: argparse.Namespace) -> None:

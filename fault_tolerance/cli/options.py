@@ -38,15 +38,19 @@ __all__ = [
 ]
 
 
-def add_engine_arguments(parser: argparse.ArgumentParser, chunk_size: bool = False) -> None:
+#: --time-limit's help where the result of what finished is reported.
+TIME_LIMIT_HELP = ("stop taking new work after SEC seconds and report what finished (labelled "
+                   "timed_out; no work estimate is refused then)")
+
+
+def add_engine_arguments(parser: argparse.ArgumentParser, chunk_size: bool = False,
+                         time_limit: str = TIME_LIMIT_HELP) -> None:
     """Add --workers and --scheduler (mutually exclusive), --time-limit and --max-work.
 
-    With ``chunk_size``, also --chunk-size.
+    With ``chunk_size``, also --chunk-size; ``time_limit``: the help of --time-limit.
     """
     parser.add_argument(
-        "--time-limit", type=number, default=None, metavar="SEC",
-        help="stop taking new work after SEC seconds and report what finished (labelled "
-        "timed_out; no work estimate is refused then)")
+        "--time-limit", type=number, default=None, metavar="SEC", help=time_limit)
     parser.add_argument(
         "--max-work", type=number, default=None, metavar="SEC",
         help="largest estimated work, in CPU seconds, started without --time-limit (default "

@@ -63,7 +63,9 @@ def register(sub: Any) -> None:
     add_source_arguments(p)
     _add_path_arguments(p)
     _add_plan_arguments(p)
-    add_engine_arguments(p)
+    add_engine_arguments(p, time_limit="give up after SEC seconds: a plan not finished is no "
+                         "plan, so it is an error and nothing is written (no work estimate "
+                         "is refused then)")
     _add_output_arguments(p)
     p.set_defaults(func=run)
 

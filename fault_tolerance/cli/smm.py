@@ -43,7 +43,8 @@ EPILOG = """examples:
 --targets FILE: a CSV file with one target per row under a header naming the columns of
 one form, e.g. x,y,z,roll,pitch,yaw or x,y,z,qx,qy,qz,qw (m11,...,m44 for the 4x4 form).
 --limits FILE: a CSV file with the header joint,lower,upper and one row per joint to limit
-(the others keep their physical limits; an empty cell is no limit on that side).
+(the others keep their physical limits; an empty cell is no limit on that side, for a
+revolute joint on both sides or neither).
 """
 
 #: Targets traced per library call (the progress is reported between calls).

@@ -138,9 +138,16 @@ class Comparison:
         """One sentence: which robot keeps the most workspace, and where it is best.
 
         When another robot's volume lies within the stated errors, the sentence says the
-        two are not separated at this cell size.
+        two are not separated at this cell size; when no robot keeps the level in any cell,
+        it says so (and names no robot).
         """
         b = self.best()
+        if not b.region_volume > 0:
+            values = [r.best_value for r in self.robots if r.best_value == r.best_value]
+            top = f"{max(values):.3f}" if values else "none (no reachable cell)"
+            return (f"no robot keeps best ρ₁ ≥ {self.level:g} in any {self.cell:g} m cell "
+                    f"(tool orientation {', '.join(f'{v:.3g}' for v in self.orientation)}); "
+                    f"the highest best ρ₁ of a cell: {top} (a lower --level counts more)")
         where = ", ".join(f"{v:.2f}" for v in b.best_cell)
         text = (f"{b.name} keeps the largest volume with best ρ₁ ≥ {self.level:g} "
                 f"({b.region_volume:.3f} ± {b.region_volume_error:.3f} m³, "

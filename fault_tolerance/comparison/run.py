@@ -12,6 +12,8 @@ minutes on two cores.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -43,22 +45,32 @@ DOWN = (float(np.pi), 0.0, 0.0)
 
 
 def summarize(name: str, samples: int, seed: int, level: float, cell: float,
-              orientation: tuple[float, ...], engine: EngineOptions
-              ) -> tuple[RobotSummary, dict]:
+              orientation: tuple[float, ...], engine: EngineOptions,
+              progress: Progress | None = None) -> tuple[RobotSummary, dict]:
     """The :class:`RobotSummary` of one robot and its per-point cell table.
 
     ``level``: the rho_1 counted, the same for every robot (its fraction of each robot's
-    bound (9) is the maps' threshold).
+    bound (9) is the maps' threshold). ``engine.time_limit`` bounds both maps together.
+    ``progress``: the maps' reports, their stages prefixed with the robot's name.
     """
     start = time.perf_counter()
     spec = robot_of(name)
     mech = spec.cached()
     threshold = min(1.0, level / bound(mech.n, mech.r, 1))
-    res = run_map(spec, MapSettings(samples, 1, seed, cell, threshold), engine=engine)
+    def report(stage: str) -> Progress | None:
+        return None if progress is None else functools.partial(_staged, progress,
+                                                                f"{name} {stage}")
+
+    res = run_map(spec, MapSettings(samples, 1, seed, cell, threshold), engine=engine,
+                  progress=report("sampled map"))
+    if engine.time_limit is not None:  # the per-point map gets what the sampled one left
+        left = engine.time_limit - (time.perf_counter() - start)
+        engine = dataclasses.replace(engine, time_limit=max(left, 1e-3))
     opt = run_optimal_map(spec, OptimalSettings(cell=cell, orientation=orientation,
                                                 threshold=threshold, samples=samples,
                                                 seed=seed),
-                          floor=DexterityFloor(None), engine=engine)
+                          floor=DexterityFloor(None), engine=engine,
+                          progress=report("per-point map"))
     lvl, g = res.levels[0], opt.grid
     q = dict(zip(QUANTILES, lvl.quantiles))
     weak = int(np.argmax(lvl.worst_fraction))
@@ -79,6 +91,15 @@ def summarize(name: str, samples: int, seed: int, level: float, cell: float,
         float("nan"), cell_values=np.sort(g.best[ok]), seconds=time.perf_counter() - start,
         timed_out=bool(res.timed_out or opt.timed_out))
     return summary, cells
+
+
+def _staged(progress: Progress, label: str, done: int, total: int, **info: Any) -> None:
+    """``progress`` of one robot's map under the stage ``label`` (the robot and the map).
+
+    The map's own stage, if it has one, follows the label.
+    """
+    stage = info.pop("stage", None)
+    progress(done, total, stage=label if not stage else f"{label} {stage}", **info)
 
 
 def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL,
@@ -102,10 +123,11 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
             (labelled ``timed_out`` when cut), robots not started are left out.
         max_work: the estimated CPU seconds each robot's maps may take without a time
             limit (default :data:`~fault_tolerance.engine.budget.MAX_WORK`).
-        progress: ``progress(done, total, unit="robots")`` after each robot.
+        progress: ``progress(done, total, unit="robots")`` after each robot, and each
+            robot's maps' reports (their ``stage`` prefixed with the robot's name).
 
     Raises:
-        InputError: fewer than two robots, or bad settings.
+        InputError: fewer than two robots, a robot given twice, or bad settings.
     """
     from fault_tolerance.robot.loaders import name_list
 
@@ -114,6 +136,10 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
         raise InputError(f"compare needs two or more robots (a list of names or files), got "
                          f"{len(names)}{'' if not names else f': {names[0]!r}'}",
                          parameter="robots")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise InputError(f"compare needs different robots; {', '.join(repeated)} is given "
+                         "more than once", parameter="robots")
     report = check_progress(progress)
     if not (isinstance(level, (int, float, np.number)) and 0 < level <= 1):
         raise InputError(f"level must be a rho in (0, 1], got {level!r}", parameter="level")
@@ -139,7 +165,8 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
         engine = EngineOptions(workers, scheduler, time_limit=left, max_work=max_work)
         try:
             summary, cells = summarize(name, settings.samples, settings.seed, float(level),
-                                       settings.voxel, orientation, engine)
+                                       settings.voxel, orientation, engine,
+                                       None if progress is None else report)
         except InputError as e:  # the sampled map's voxel is compare's cell: name it so
             if e.parameter != "voxel":
                 raise

@@ -27,6 +27,7 @@ from fault_tolerance.core.validate import (
     check_failable,
     check_max_failures,
     check_problem_size,
+    check_rtol,
     check_stack,
     check_subsets,
     check_tolerance,
@@ -138,11 +139,20 @@ def _null_space_and_singular_values(
 def null_space(J: Any, rtol: float = RANK_RTOL, hint: str = "") -> np.ndarray:
     """Orthonormal null-space basis N of a full-rank (m, n) Jacobian, shape (n, r).
 
+    Args:
+        J: the (m, n) Jacobian, m < n, finite real values.
+        rtol: the relative rank tolerance, a finite real number in (0, 1): J is singular
+            when the smallest singular value of its row-equilibrated form is at most
+            ``rtol`` times the largest (default :data:`RANK_RTOL`).
+        hint: appended to the singular-configuration error message.
+
     Raises:
+        InputError: J not a 2-D array of finite reals, or ``rtol`` not in (0, 1).
         NotRedundantError: n <= m.
         SingularConfigurationError: J has rank < m (the error carries the rank and the
             smallest singular values).
     """
+    rtol = check_rtol(rtol)
     return _null_space_and_singular_values(_check_matrix(J), rtol, hint)[0]
 
 
@@ -152,20 +162,51 @@ def projector(J: Any) -> np.ndarray:
     return N @ N.T
 
 
-def rho_from_null_space(N: np.ndarray, f: int, idx: np.ndarray | None = None) -> np.ndarray:
+def _null_space_matrix(N: Any) -> np.ndarray:
+    """N as a float (n, r) matrix or (B, n, r) stack of finite reals (not copied if one).
+
+    Raises:
+        InputError: complex, ragged or non-numeric values, not 2-D or 3-D, NaN or infinity.
+    """
+    expected = "an (n, r) null-space matrix or a (B, n, r) stack of real numbers"
+    if isinstance(N, np.ndarray) and N.dtype == np.float64:
+        arr = N
+    else:
+        try:
+            raw = np.asarray(N)
+        except (TypeError, ValueError) as e:  # ragged
+            raise InputError(f"N must be {expected}: {e}", parameter="N") from e
+        if raw.dtype.kind == "c":
+            raise InputError("N must be real; got complex values", parameter="N")
+        if raw.dtype.kind not in "iuf":
+            raise InputError(f"N must be {expected}, got values of dtype {raw.dtype}",
+                             parameter="N")
+        arr = raw.astype(float)
+    if arr.ndim not in (2, 3):
+        raise InputError(f"N must be an (n, r) null-space matrix or a (B, n, r) stack, got "
+                         f"shape {arr.shape}", parameter="N")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("N has non-finite entries (NaN or infinity)", parameter="N")
+    return arr
+
+
+def rho_from_null_space(N: Any, f: int, idx: np.ndarray | None = None) -> np.ndarray:
     """Relative manipulability indices for all f-subsets from a null-space matrix.
 
     Args:
-        N: (n, r) orthonormal null-space matrix, or a (B, n, r) stack.
+        N: (n, r) orthonormal null-space matrix, or a (B, n, r) stack (any array-like of
+            real numbers).
         f: number of failed joints.
         idx: optional (C, f) subsets.
 
     Returns:
         rho, shape (C,) or (B, C); exactly 0 where f > r.
+
+    Raises:
+        InputError: N not a 2-D or 3-D array of finite real numbers, f not in 1..n, or
+            ``idx`` not (C, f) distinct column indices.
     """
-    if not isinstance(N, np.ndarray) or N.ndim not in (2, 3):
-        raise InputError(f"N must be an (n, r) null-space matrix or a (B, n, r) stack, got "
-                         f"shape {np.shape(N)}", parameter="N")
+    N = _null_space_matrix(N)
     n, r = N.shape[-2], N.shape[-1]
     f = check_max_failures(f, n, parameter="f")
     idx = subsets(n, f) if idx is None else check_subsets(idx, n, f)
@@ -320,11 +361,22 @@ class Report:
         return self.null_space @ self.null_space.T
 
     def level(self, f: int) -> FailureLevel:
-        """The :class:`FailureLevel` for f failures."""
+        """The :class:`FailureLevel` for f failures.
+
+        Raises:
+            InputError: f not a whole number (not a bool, not a string) among the analyzed
+                levels 1..K.
+        """
+        K = len(self.levels)
+        whole = isinstance(f, (int, np.integer)) or (
+            isinstance(f, (float, np.floating)) and math.isfinite(f) and f == int(f))
+        if isinstance(f, (bool, np.bool_)) or not whole or not 1 <= f <= K:
+            raise InputError(f"f must be a whole number in 1..{K}, got {f!r}", parameter="f")
         for lvl in self.levels:
-            if lvl.f == f:
+            if lvl.f == int(f):
                 return lvl
-        raise InputError(f"no level f = {f}; analyzed f = 1..{len(self.levels)}")
+        raise InputError(f"no level f = {f}; analyzed f = 1..{K}",  # pragma: no cover
+                         parameter="f")
 
     @property
     def critical_joints(self) -> tuple[str, ...]:
@@ -475,6 +527,41 @@ def _default_names(n: int) -> tuple[str, ...]:
     return tuple(f"q{i + 1}" for i in range(n))
 
 
+def _joint_names(joint_names: Any, n: int) -> tuple[str, ...]:
+    """The n column names of ``joint_names`` (None: ``q1..qn``).
+
+    One string is split at commas (``"j1,j2,j3"``, as ``ft.load(joints=...)`` and the
+    command line take a list), not into its letters.
+
+    Raises:
+        InputError: not a string or a sequence of strings, a name given twice, or not n
+            names.
+    """
+    if joint_names is None:
+        return _default_names(n)
+    if isinstance(joint_names, str):
+        names = tuple(p.strip() for p in joint_names.split(",") if p.strip())
+    elif type(joint_names) is tuple and all(type(v) is str for v in joint_names):
+        names = joint_names  # the common case (a mechanism's names)
+    else:
+        try:
+            given: tuple[Any, ...] | None = tuple(joint_names)
+        except TypeError:
+            given = None
+        if given is None or not all(isinstance(v, str) for v in given):
+            raise InputError(f"joint_names must be a list of strings (or one comma-separated "
+                             f"string), got {joint_names!r}", parameter="joint_names")
+        names = tuple(str(v) for v in given)
+    if len(names) != n:
+        raise InputError(f"{len(names)} joint names for a Jacobian with {n} columns",
+                         parameter="joint_names")
+    if len(set(names)) != n:
+        twice = sorted({v for v in names if names.count(v) > 1})
+        raise InputError(f"joint_names must be distinct; given twice: {', '.join(twice)}",
+                         parameter="joint_names")
+    return names
+
+
 def analyze(
     J: Any,
     max_failures: int | None = None,
@@ -489,7 +576,8 @@ def analyze(
         J: full-rank (m, n) Jacobian with m < n.
         max_failures: K; default min(r, 3, the joints that can fail). Levels with f > r are
             reported with rho = 0.
-        joint_names: column names (default ``q1..qn``).
+        joint_names: n distinct column names (a sequence of strings, or one string of
+            comma-separated names; default ``q1..qn``).
         tolerance: absolute tolerance on rho for equal fault tolerance (eq. 13).
         hint: appended to the singular-configuration error message.
         exclude: joints that cannot fail (names of ``joint_names`` or column indices): each
@@ -499,13 +587,17 @@ def analyze(
 
     Returns:
         A :class:`Report`.
+
+    Raises:
+        InputError: J not a 2-D array of finite reals, bad ``max_failures``, ``tolerance``
+            or ``exclude``, or ``joint_names`` not n distinct strings.
+        NotRedundantError: n <= m.
+        SingularConfigurationError: J has rank < m.
     """
     arr = _check_matrix(J)
     m, n = arr.shape
     r = n - m
-    names = tuple(joint_names) if joint_names is not None else _default_names(n)
-    if len(names) != n:
-        raise InputError(f"{len(names)} joint names for a Jacobian with {n} columns")
+    names = _joint_names(joint_names, n)
     cannot = check_exclude(exclude, names)
     if max_failures is None:
         K = min(r, 3, n - len(cannot))

@@ -33,8 +33,8 @@ import numpy as np
 
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.schema import document, level_dict
-from fault_tolerance.core.validate import short_int
-from fault_tolerance.errors import DesignError, ProblemTooLarge
+from fault_tolerance.core.validate import check_max_failures, short_int
+from fault_tolerance.errors import DesignError, InputError, ProblemTooLarge
 
 #: Conditions per Jacobian column by task: a spatial line (|d| = 1, d . m = 0), a planar
 #: revolute column (unit angular part), a unit rotation axis, an unconstrained position column.
@@ -143,6 +143,7 @@ def equal_fault_tolerance(
         checks past the paper decide it (the reason names the theorem or argument).
 
     Raises:
+        InputError: n, m or f not a whole number, or f > n (more failures than joints).
         DesignError: n <= m, m < 1, f < 1 or an unknown task.
     """
     _check_request(n, m, f, task, parameter="f")
@@ -422,6 +423,7 @@ def theory(
             planar-position when m = 2, else position, i.e. unconstrained columns).
 
     Raises:
+        InputError: n, m or K not a whole number, or K > n (more failures than joints).
         DesignError: n <= m, m < 1, K < 1 or an unknown task.
     """
     K = _check_request(n, m, max_failures, task)
@@ -452,15 +454,19 @@ def _check_request(n: int, m: int, max_failures: int | None, task: str | None,
     """K (default min(r, 3)) after n, m, the task and K are checked.
 
     Raises:
+        InputError: n, m or K not a whole number (an int or a numpy integer, not a bool), or
+            K > n (more failures than joints).
         DesignError: n <= m, m < 1, K < 1 or an unknown task.
         ProblemTooLarge: more than :data:`MAX_LEVELS` levels.
     """
-    if not all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
-               for v in (n, m)):
-        raise DesignError(f"n and m must be integers, got n = {n!r}, m = {m!r}")
+    for name, value in (("n", n), ("m", m)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise InputError(f"n and m must be integers, got n = {n!r}, m = {m!r}",
+                             parameter=name)
     if max_failures is not None and (isinstance(max_failures, (bool, np.bool_)) or
                                      not isinstance(max_failures, (int, np.integer))):
-        raise DesignError(f"{parameter} must be a whole number >= 1, got {max_failures!r}")
+        raise InputError(f"{parameter} must be a whole number >= 1, got {max_failures!r}",
+                         parameter=parameter)
     if m < 1:
         raise DesignError(f"the task dimension must be >= 1, got m = {m}")
     if n > MAX_JOINTS or m > MAX_JOINTS:
@@ -479,6 +485,7 @@ def _check_request(n: int, m: int, max_failures: int | None, task: str | None,
     K = min(r, 3) if max_failures is None else int(max_failures)
     if K < 1:
         raise DesignError(f"{parameter} must be >= 1, got {max_failures}")
+    check_max_failures(K, n, parameter)  # K <= n: no more failures than joints
     if K > MAX_LEVELS:
         raise ProblemTooLarge(
             f"max_failures = {K} asks for {K} levels, one report line each; the limit is "

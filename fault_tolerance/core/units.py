@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import check_mechanism
+
 
 def revolute_mask(mech: Any) -> np.ndarray:
     """(n,) True for the revolute and continuous joints of a mechanism."""
@@ -24,8 +26,10 @@ def q_from_degrees(mech: Any, values: Any) -> np.ndarray:
         values: (n,) joint values: degrees for revolute joints, metres for prismatic ones.
 
     Raises:
+        InputError: ``mech`` not a Mechanism (a robot name: load it with ``ft.load``).
         ConfigurationError: wrong length or non-finite values (see ``Mechanism.check_q``).
     """
+    check_mechanism(mech, "q_from_degrees")
     q = mech.check_q(values).copy()
     rot = revolute_mask(mech)
     q[rot] = np.deg2rad(q[rot])
@@ -33,7 +37,13 @@ def q_from_degrees(mech: Any, values: Any) -> np.ndarray:
 
 
 def q_to_degrees(mech: Any, q: Any) -> np.ndarray:
-    """The configuration (n,) with its revolute entries converted from radians to degrees."""
+    """The configuration (n,) with its revolute entries converted from radians to degrees.
+
+    Raises:
+        InputError: ``mech`` not a Mechanism (a robot name: load it with ``ft.load``).
+        ConfigurationError: wrong length or non-finite values (see ``Mechanism.check_q``).
+    """
+    check_mechanism(mech, "q_to_degrees")
     out = mech.check_q(q).copy()
     rot = revolute_mask(mech)
     out[rot] = np.rad2deg(out[rot])

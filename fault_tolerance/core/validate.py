@@ -7,6 +7,7 @@ parameter name (the CLI replaces it with its flag).
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterator, Sequence
 from math import comb
 from typing import Any
@@ -284,3 +285,48 @@ def check_whole(value: Any, parameter: str, least: int = 0) -> int:
 def check_seed(seed: Any, parameter: str = "seed") -> int:
     """A random seed: a whole number >= 0 (any size)."""
     return check_whole(seed, parameter, 0)
+
+
+def check_mechanism(mech: Any, function: str, parameter: str = "mech") -> Any:
+    """``mech`` itself when it is a :class:`~fault_tolerance.Mechanism`.
+
+    A robot name or a file is not loaded here (that is :func:`fault_tolerance.load`'s job,
+    with its options): the message says so.
+
+    Args:
+        mech: what the caller gave.
+        function: the public function's name, for the message.
+        parameter: the argument's name.
+
+    Raises:
+        InputError: anything else ("``function`` takes a Mechanism (ft.load(...)), got
+            'table2-7r' (a str)").
+    """
+    # core sits below robot (no import of it here): a Mechanism exists only once its module
+    # has been imported, so the class is looked up where that import left it
+    module = sys.modules.get("fault_tolerance.robot.mechanism")
+    if module is not None and isinstance(mech, module.Mechanism):
+        return mech
+    shown = repr(mech)
+    if len(shown) > 60:
+        shown = shown[:57] + "..."
+    kind = "" if mech is None else f" (a {type(mech).__name__})"
+    hint = f"; load it first: ft.load({mech!r})" if isinstance(mech, str) else ""
+    raise InputError(f"{function} takes a Mechanism (ft.load(...)), got {shown}{kind}{hint}",
+                     parameter=parameter)
+
+
+def check_rtol(rtol: Any, parameter: str = "rtol") -> float:
+    """A relative rank tolerance: a finite real number in (0, 1) (not a bool), as a float.
+
+    Raises:
+        InputError: anything else (the message names ``parameter``).
+    """
+    if type(rtol) is float and 0.0 < rtol < 1.0:  # the common case, no numpy call
+        return rtol
+    if isinstance(rtol, (bool, np.bool_)) or not isinstance(
+            rtol, (int, float, np.integer, np.floating)) or not 0.0 < float(rtol) < 1.0:
+        raise InputError(f"{parameter} must be a finite real number in (0, 1) (a relative "
+                         f"tolerance on the singular values, e.g. 1e-9), got {rtol!r}",
+                         parameter=parameter)
+    return float(rtol)

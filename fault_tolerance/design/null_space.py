@@ -15,6 +15,7 @@ two failures, and so on up to K failures.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from fault_tolerance.core.minors import adjugate, principal_minors
 from fault_tolerance.core.subsets import subsets
 from fault_tolerance.core.validate import check_problem_size
 from fault_tolerance.engine.progress import Progress, check_progress
-from fault_tolerance.errors import DesignError
+from fault_tolerance.errors import DesignError, InputError
 from fault_tolerance.optimize.lexicographic import StartReport, maximize
 from fault_tolerance.optimize.problem import Problem, SolverOptions
 
@@ -43,17 +44,29 @@ FTOL = 1e-12
 SETTLED = (0, 9)
 
 
+def check_integer(value: Any, parameter: str) -> None:
+    """Refuse a count that is not a whole number: only an int or a numpy integer passes.
+
+    Raises:
+        InputError: a bool, a float (even 7.0: the design's counts index arrays), a string,
+            None or anything else ("``parameter`` must be a whole number, got ...").
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"{parameter} must be a whole number, got {value!r}",
+                         parameter=parameter)
+
+
 def check_request(n: int, r: int, failures: int) -> None:
     """Validate (n, r, K) for a null-space design.
 
     Raises:
+        InputError: n, r or K not a whole number (an int or a numpy integer, not a bool).
         DesignError: r < 1, n <= r, K < 1 or K > r.
         ProblemTooLarge: more failure subsets than an analysis supports (the design's
             verification is one).
     """
     for name, value in (("n", n), ("r", r), ("max_failures", failures)):
-        if isinstance(value, bool) or int(value) != value:
-            raise DesignError(f"{name} must be a whole number, got {value!r}", parameter=name)
+        check_integer(value, name)
     if r < 1:
         raise DesignError(
             f"the degree of redundancy r = n - m must be >= 1, got r = {r}; "
@@ -351,6 +364,8 @@ class NullSpaceProblem(Problem):
 
     def feasible(self, x: np.ndarray) -> bool:
         """Level 1 (equal row norms) still optimal, to :data:`KEEP_TOL` on rho^2."""
+        if not np.all(np.isfinite(x)):  # an optimizer's step gone astray: not feasible
+            return False
         worst1 = float(rho_from_null_space(x.reshape(self.n, self.r), 1).min())
         return worst1 >= self.lower(0, self.bounds_[1])
 

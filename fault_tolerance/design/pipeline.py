@@ -15,6 +15,7 @@ from fault_tolerance.core.theory import optimum, theory
 from fault_tolerance.core.validate import check_seed
 from fault_tolerance.design.null_space import (
     NullSpaceResult,
+    check_integer,
     check_request,
     design_null_space,
     given_null_space,
@@ -32,12 +33,15 @@ def check_design(n: int, m: int, max_failures: int) -> None:
     """Validate a design request (n joints, task dimension m, K failures) before any work.
 
     Raises:
+        InputError: n, m or K not a whole number (an int or a numpy integer, not a bool).
         DesignError: m < 1, n < m + 1, K < 1 or K > n - m (the message names the parameter).
     """
-    if isinstance(m, bool) or int(m) != m or m < 1:
+    check_integer(m, "m")
+    if m < 1:
         raise DesignError(f"m (the task dimension) must be a whole number >= 1, got {m!r}",
                           parameter="m")
-    if isinstance(n, bool) or int(n) != n or n < m + 1:
+    check_integer(n, "n")
+    if n < m + 1:
         raise DesignError(
             f"n must be >= {m + 1}: a redundant robot for a task of dimension {m} needs at "
             f"least {m + 1} joints, got {n}", parameter="n"
@@ -93,6 +97,7 @@ def design_robot(
         A :class:`Design` (``success`` False with the reason when no line Jacobian was found).
 
     Raises:
+        InputError: n, m or max_failures not a whole number (a string, a float, None).
         DesignError: n < m + 1, K < 1, K > r, or other bad arguments.
     """
     check_design(n, m, max_failures)

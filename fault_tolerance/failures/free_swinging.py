@@ -23,7 +23,7 @@ import numpy as np
 from fault_tolerance.batch.kernel import singular_mask
 from fault_tolerance.core.numerics import clip_squares
 from fault_tolerance.core.subsets import subsets
-from fault_tolerance.core.validate import bounded_slices
+from fault_tolerance.core.validate import bounded_slices, check_max_failures, check_subsets
 from fault_tolerance.errors import InputError
 
 
@@ -155,16 +155,14 @@ def free_swinging_rho(J: Any, M: Any, f: int = 1, idx: np.ndarray | None = None)
         so rho is 0 or at least ``ZERO_TOL``); not bounded by 1.
 
     Raises:
-        InputError: bad shapes or f. A rank-deficient J (``kernel.singular_mask``) is not
-            an error here: its row is NaN.
+        InputError: bad shapes, f not a whole number in 1..n, or ``idx`` not a (C, f) array
+            of distinct column indices in 0..n-1. A rank-deficient J
+            (``kernel.singular_mask``) is not an error here: its row is NaN.
     """
     Ja, Ma = check_inertia(J, M)
     m, n = Ja.shape[-2], Ja.shape[-1]
-    if int(f) != f or not 1 <= f <= n:
-        raise InputError(f"the number of failures must be an integer in 1..{n}, got {f}")
-    if idx is None:
-        idx = subsets(n, int(f))
-    idx = np.asarray(idx, dtype=int).reshape(-1, int(f))
+    f = check_max_failures(f, n, parameter="f")
+    idx = subsets(n, f) if idx is None else check_subsets(idx, n, f)
     if n - f < m:
         return np.zeros(Ja.shape[:-2] + (idx.shape[0],))
     # w(A J_free) / w(A J) does not depend on an invertible A: with J J^T = L L^T and

@@ -35,7 +35,12 @@ from fault_tolerance.core.analysis import null_spaces_batch, rho_from_null_space
 from fault_tolerance.core.numerics import ZERO_TOL
 from fault_tolerance.core.schema import json_clean
 from fault_tolerance.core.subsets import failable_subsets
-from fault_tolerance.core.validate import check_exclude, check_max_failures, check_whole
+from fault_tolerance.core.validate import (
+    check_exclude,
+    check_max_failures,
+    check_mechanism,
+    check_whole,
+)
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.sampling.box import joint_box
@@ -153,9 +158,11 @@ def structural_zeros(mech: Mechanism, max_failures: int, samples: int = SAMPLES,
 
     Raises:
         NotRedundantError: n <= m (every failure set is zero).
-        InputError: ``max_failures`` not in 1..n, ``samples`` not a whole number >= 1, or
-            an unknown or repeated joint in ``exclude`` (names or column indices).
+        InputError: ``mech`` not a Mechanism, ``max_failures`` not in 1..n, ``samples``
+            not a whole number >= 1, or an unknown or repeated joint in ``exclude`` (names
+            or column indices).
     """
+    check_mechanism(mech, "structural_zeros")
     n, r = mech.n, mech.r
     if r < 1:
         raise NotRedundantError(n, mech.m)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch import compiled
-from fault_tolerance.core.validate import check_max_failures
+from fault_tolerance.core.validate import check_max_failures, check_mechanism
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.component import build_components
 from fault_tolerance.manifolds.continuation import (
@@ -69,6 +69,15 @@ def _limits(mech: Mechanism, limits: Any) -> tuple[np.ndarray, np.ndarray, str]:
     if arr.shape != (mech.n, 2) or np.any(np.isnan(arr)) or np.any(arr[:, 0] > arr[:, 1]):
         raise InputError(f"limits must be {mech.n} (lower, upper) pairs with lower <= upper "
                          f"for the joints {', '.join(mech.joint_names)}", parameter="limits")
+    rot = torus_box(mech).periodic
+    one_sided = rot & (np.isfinite(arr[:, 0]) != np.isfinite(arr[:, 1]))
+    if one_sided.any():
+        j = int(np.flatnonzero(one_sided)[0])
+        side, value = ("upper", arr[j, 1]) if np.isfinite(arr[j, 1]) else ("lower", arr[j, 0])
+        raise InputError(f"revolute joint {mech.joint_names[j]} has {side} limit "
+                         f"{value:g} rad but no limit on the other side: on the circle of a "
+                         "revolute joint one side alone bounds nothing; give both sides "
+                         "(e.g. -3.1416 and 2) or neither", parameter="limits")
     return arr[:, 0].copy(), arr[:, 1].copy(), "given"
 
 
@@ -458,8 +467,13 @@ def self_motion(
         UnreachableTarget: no seed reached the target (``distance``: how close one came).
         SingularTarget: every configuration found that reaches the target is singular (a
             point of the workspace boundary or of an interior singular set).
-        InputError: a malformed target, or a mechanism without kinematics.
+        InputError: a malformed target, more than one target (:func:`self_motions` takes
+            many), ``mech`` not a Mechanism, or a mechanism without kinematics.
     """
+    check_mechanism(mech, "self_motion")
+    if len(task_targets(mech, target)) != 1:
+        raise InputError(f"self_motion takes one target, got {len(task_targets(mech, target))}"
+                         "; self_motions traces many", parameter="target")
     return self_motions(mech, target, limits, seeds, step, max_failures, seed)[0]
 
 
@@ -479,7 +493,11 @@ def self_motions(
     gets a :class:`SelfMotion` without components instead of raising (a grid of points).
     :data:`TARGET_CHUNK` targets at a time (bounded memory; each target's result does not
     depend on the others). No targets (shape (0, k)): an empty tuple.
+
+    Raises:
+        InputError: ``mech`` not a Mechanism, and as :func:`self_motion`.
     """
+    check_mechanism(mech, "self_motions")
     _check_mode(unreachable)
     if mech.r < 0:
         raise NotRedundantError(mech.n, mech.m)

@@ -5,7 +5,8 @@
 - :func:`read_targets`: a CSV file, one target per row, with a header naming the columns of
   one form (:data:`TARGET_COLUMNS`, in any order), e.g. ``x,y,z,roll,pitch,yaw``.
 - :func:`read_limits`: a CSV file ``joint,lower,upper`` of artificial joint limits; a joint
-  that is not listed keeps its physical limits, an empty cell means no limit on that side,
+  that is not listed keeps its physical limits, an empty cell means no limit on that side
+  (the engine refuses a revolute joint limited on one side only),
   and the limits need not lie within the physical ones.
 - :func:`check_seeds`, :func:`check_trace_options`: the engine's seeds, step and seed
   (every caller of the engine, the library's and the commands', checks them here).

@@ -205,12 +205,20 @@ def _crossings(mech: Mechanism, targets: TaskTargets, curves: list[Curve],
                         events.limit_distance(j, lower, upper, periodic))
     arc = np.array([pc[3][2] for pc in pieces]) + np.linalg.norm(loc.q - A, axis=1)
     at = wrap(loc.q, periodic)[np.arange(c.size), j]
-    side = np.where(np.abs(at - lower[j]) <= np.abs(at - upper[j]), "lower", "upper")
+    side = np.where(_gap(at, lower[j], periodic[j]) <= _gap(at, upper[j], periodic[j]),
+                    "lower", "upper")
     for e, pc in enumerate(pieces):
         found[pc[0]].append((float(arc[e]), pc[1], int(j[e]), str(side[e]), loc.q[e]))
     for f in found:
         f.sort(key=lambda x: x[0])
     return found
+
+
+def _gap(at: np.ndarray, limit: np.ndarray, periodic: np.ndarray) -> np.ndarray:
+    """|at - limit|, on the circle where ``periodic`` (a limit outside [-pi, pi) included)."""
+    with np.errstate(invalid="ignore"):
+        d = at - limit
+        return np.abs(np.where(periodic, (d + np.pi) % (2 * np.pi) - np.pi, d))
 
 
 def _ends(curve: Curve, k: int, j: int, inside: np.ndarray) -> list[Node]:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import check_mechanism
 from fault_tolerance.errors import InputError
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, exp3, log3, target_numbers, task_targets
@@ -182,7 +183,12 @@ def line_path(mech: Mechanism, start: Any, end: Any, stations: int = 51) -> Task
     Positions move on the segment and orientations on the geodesic, both at constant speed
     in s. ``start`` and ``end`` take the forms of the mechanism's task
     (:data:`~fault_tolerance.robot.task.TARGET_FORMS`).
+
+    Raises:
+        InputError: ``mech`` not a Mechanism, ``stations`` not a whole number >= 2, or an
+            end that is not one target of the task.
     """
+    check_mechanism(mech, "line_path")
     K1 = _check_stations(stations)
     ends = _targets(mech, start, end)
     u = np.linspace(0.0, 1.0, K1)
@@ -213,7 +219,12 @@ def arc_path(mech: Mechanism, start: Any, middle: Any, end: Any, stations: int =
 
     The orientation (spatial and planar tasks) turns from the start's to the end's along
     the geodesic at constant speed; the middle target's orientation is not used.
+
+    Raises:
+        InputError: ``mech`` not a Mechanism, ``stations`` not a whole number >= 2, a task
+            without positions, a point that is not one target, or three points on a line.
     """
+    check_mechanism(mech, "arc_path")
     K1 = _check_stations(stations)
     if mech.task == "orientation":
         raise InputError("an arc needs positions; the orientation task has none (give "

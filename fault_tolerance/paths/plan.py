@@ -22,7 +22,12 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.deadline import Deadline
-from fault_tolerance.core.validate import check_time_limit
+from fault_tolerance.core.validate import (
+    check_mechanism,
+    check_time_limit,
+    check_whole,
+    short_int,
+)
 from fault_tolerance.engine.budget import Estimate, check_work, pilot_cost
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
@@ -51,8 +56,9 @@ OBJECTIVES = ("tolerated", "min-rho", "tradeoff")
 DEFAULT_MAX_STEP = 0.2
 #: Levels of the tradeoff front.
 FRONT_LEVELS = 6
-#: A start closer than this to its first station (residual) is accepted and polished.
-START_TOL = 1e-6
+#: A start this close (rad, m: the largest joint's step) to a configuration of its first
+#: station is accepted and polished onto it: one typed to 4 decimals is within it.
+START_TOL = 1e-3
 #: Worst-case rho values this close are a tie between best starts.
 TIE = 1e-9
 #: Most manifold samples (nodes) of a plan, all stations together.
@@ -185,8 +191,8 @@ def check_start(mech: Mechanism, path: TaskPath, start: Any, lim: Limits) -> np.
     gap = float(np.abs(qc[0] - q).max())
     if not ok[0] or gap > START_TOL:
         raise InputError(f"the start configuration does not reach the first station (it is "
-                         f"{gap:.3g} from the nearest configuration that does)",
-                         parameter="start")
+                         f"{gap:.3g} from the nearest configuration that does; accepted "
+                         f"within {START_TOL:g} and polished)", parameter="start")
     if not lim.inside(qc).all():
         raise InputError("the start configuration is outside the joint limits",
                          parameter="start")
@@ -196,28 +202,74 @@ def check_start(mech: Mechanism, path: TaskPath, start: Any, lim: Limits) -> np.
 def _weights(mech: Mechanism, failure_probability: Any) -> np.ndarray | None:
     if failure_probability is None:
         return None
-    return check_probabilities(failure_probability, mech.n, mech.joint_names)
+    p = check_probabilities(failure_probability, mech.n, mech.joint_names)
+    if not np.any(p > 0):
+        raise InputError("failure_probability is 0 for every joint, which weighs no event: "
+                         "give some joint a probability > 0 (or none, for every joint alike)",
+                         parameter="failure_probability")
+    return p
 
 
 def _fail_event(mech: Mechanism, path: TaskPath, fail: Any) -> tuple[int, int] | None:
-    """(joint index, station) of ``fail`` = (joint name or index, station), checked."""
+    """(joint index, station) of ``fail`` = (joint name or index, station), checked.
+
+    Raises:
+        InputError: not a pair (a bare string is none), a station that is not a whole number
+            in 0..K, or a joint index that is not one in 0..n - 1.
+        JointNotFound: a joint name the mechanism does not have.
+    """
     if fail is None:
         return None
-    try:
-        joint, station = fail
-    except (TypeError, ValueError) as e:
-        raise InputError(f"fail must be (joint, station), got {fail!r}", parameter="fail") \
-            from e
+    expected = (f"fail must be (joint, station) with a whole-number station in "
+                f"0..{path.stations - 1} and a joint name or a joint index in "
+                f"0..{mech.n - 1}, got {fail!r}")
+
+    def whole(value: Any, size: int) -> int | None:
+        """``value`` as an int in 0..size - 1 (an integral float too), or None."""
+        if isinstance(value, (bool, np.bool_)) or not isinstance(
+                value, (int, np.integer, float, np.floating)):
+            return None
+        if isinstance(value, (float, np.floating)) and not (
+                np.isfinite(value) and value == int(value)):
+            return None
+        return int(value) if 0 <= value < size else None
+
+    if isinstance(fail, np.ndarray) and fail.shape == (2,):
+        fail = tuple(fail.tolist())
+    if not isinstance(fail, (tuple, list)) or len(fail) != 2:
+        raise InputError(expected, parameter="fail")
+    joint, station = fail
     if isinstance(joint, str):
         if joint not in mech.joint_names:
             from fault_tolerance.errors import JointNotFound
 
             raise JointNotFound(joint, mech.joint_names)
         joint = mech.joint_names.index(joint)
-    if not 0 <= int(joint) < mech.n or not 0 <= int(station) < path.stations:
-        raise InputError(f"fail needs a joint index in 0..{mech.n - 1} and a station in "
-                         f"0..{path.stations - 1}, got {fail!r}", parameter="fail")
-    return int(joint), int(station)
+    else:
+        joint = whole(joint, mech.n)
+    station = whole(station, path.stations)
+    if joint is None or station is None:
+        raise InputError(expected, parameter="fail")
+    return joint, station
+
+
+def _check_tuning(gradient_gain: Any, front_levels: Any) -> tuple[float, int]:
+    """(gradient_gain, front_levels) as (float, int), checked.
+
+    Raises:
+        InputError: a gradient_gain that is not a finite number > 0, or front_levels not
+            a whole number >= 1.
+    """
+    number = not isinstance(gradient_gain, (bool, np.bool_)) and isinstance(
+        gradient_gain, (int, float, np.integer, np.floating))
+    # nan and inf fail the comparison, and an int past the floats does not overflow float()
+    gain = float(gradient_gain) if number and abs(gradient_gain) <= 1e300 else float("nan")
+    if not gain > 0:
+        got = short_int(int(gradient_gain)) if number and isinstance(
+            gradient_gain, (int, np.integer)) else repr(gradient_gain)
+        raise InputError(f"gradient_gain must be a finite number > 0 (rad^2: the step of the "
+                         f"gradient baseline, default 1), got {got}", parameter="gradient_gain")
+    return gain, check_whole(front_levels, "front_levels", 1)
 
 
 
@@ -315,18 +367,19 @@ def plan_path(
         A :class:`~fault_tolerance.paths.result.PathPlan`.
 
     Raises:
-        NotRedundantError: r = 0. InputError: r >= 2, bad arguments (a spacing that is
-            not a positive number, seeds < 1, seed < 0), an unreachable
+        NotRedundantError: r = 0. InputError: r >= 2, bad arguments (spacing, seeds, seed,
+            fail, gradient_gain, front_levels, all-zero probabilities), an unreachable
             station (:class:`UnreachableStation`), a disconnected graph
-            (:class:`~fault_tolerance.paths.graph.DisconnectedPath`).
+            (:class:`~fault_tolerance.paths.graph.DisconnectedPath`); ``mech`` not a
+            Mechanism (a robot name: load it with ``ft.load``).
     """
-    _check(mech, objective, float(max_step), float(margin))
+    _check(check_mechanism(mech, "plan_path"), objective, float(max_step), float(margin))
     spacing = check_spacing(spacing, float(max_step))
     seeds, seed = check_seeds(seeds, seed)
     path = path if isinstance(path, TaskPath) else values_path(mech, path)
     report = check_progress(progress)
-    weights = _weights(mech, failure_probability)
-    event = _fail_event(mech, path, fail)
+    weights, event = _weights(mech, failure_probability), _fail_event(mech, path, fail)
+    gradient_gain, front_levels = _check_tuning(gradient_gain, front_levels)
     clock = _Clock(_check_work(mech, path, limits, seeds, seed, max_work, time_limit))
     sms = manifolds(mech, path, limits, seeds, seed, workers, scheduler, report)
     lim = Limits(sms[0].lower, sms[0].upper, sms[0].periodic)
@@ -371,7 +424,8 @@ class PlanTimeout(FaultToleranceError):
     def __init__(self, stage: str, seconds: float):
         """The stage that ended past the limit, and the limit."""
         super().__init__(f"path planning passed its time limit of {seconds:g} s in the "
-                         f"{stage} stage; give a larger time_limit or fewer stations")
+                         f"{stage} stage (no partial plan is kept); give a larger "
+                         "time_limit or fewer stations", parameter="time_limit")
         self.stage = stage
 
 

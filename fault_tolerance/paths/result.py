@@ -88,8 +88,12 @@ class Motion:
         return float(np.nanmin(w)) if w.size else float("nan")
 
     def worst_events(self, names: tuple[str, ...], count: int = 5) -> list[dict]:
-        """The untolerated events that fail soonest after they start (up to ``count``)."""
-        k, i = np.nonzero(~self.events.tolerated)
+        """The untolerated events that fail soonest after they start (up to ``count``).
+
+        Events at stations the motion never reached (reason "not reached") are not events
+        that failed and are left out.
+        """
+        k, i = np.nonzero(~self.events.tolerated & (self.events.reached >= 0))
         if not k.size:
             return []
         left = self.events.reached[k, i] - k

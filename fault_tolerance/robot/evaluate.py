@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.analysis import EQUAL_TOL, Report, analyze
+from fault_tolerance.core.validate import check_mechanism
 from fault_tolerance.errors import NotRedundantError, SingularConfigurationError
 
 
@@ -119,8 +120,10 @@ def analyze_mechanism(
     Raises:
         NotRedundantError: n <= m (with the planar hint when the arm is planar).
         SingularConfigurationError: J loses rank at ``q`` (with a hint).
-        InputError: bad ``max_failures`` or ``tolerance``.
+        InputError: ``mech`` not a Mechanism (a robot name: load it with ``ft.load``), bad
+            ``max_failures`` or ``tolerance``.
     """
+    check_mechanism(mech, "analyze_mechanism")
     q = mech.check_q(q)
     J = mech.jacobian(q)
     hint = singular_hint(mech, J)

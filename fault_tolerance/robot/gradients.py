@@ -32,6 +32,7 @@ from fault_tolerance.core.subsets import subsets
 from fault_tolerance.core.validate import (
     bounded_slices,
     check_max_failures,
+    check_mechanism,
     check_problem_size,
     check_subsets,
 )
@@ -290,7 +291,12 @@ def rho_gradient(
         ``(rho, grad)`` of shapes (C,) and (C, n); rho by the reporting rule
         (:func:`~fault_tolerance.core.numerics.rho_from_minors`: 0 or at least ZERO_TOL),
         and rows where rho = 0 (rho is not differentiable there) are NaN.
+
+    Raises:
+        InputError: ``mech`` not a Mechanism, f not in 1..n, or ``idx`` not (C, f) distinct
+            column indices.
     """
+    check_mechanism(mech, "rho_gradient")
     rho2, g2 = rho_squared_jacobian(mech, q, f, idx)
     rho = rho_from_minors(rho2)
     with np.errstate(divide="ignore", invalid="ignore"):

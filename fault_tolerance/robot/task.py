@@ -88,12 +88,19 @@ def _rpy(values: np.ndarray) -> np.ndarray:
     return R
 
 
+#: How far from a rotation a typed target's rotation part may be (a unit quaternion's norm,
+#: or R R^T - I): values typed to 4 digits (0.7071) are within it; the target is then made an
+#: exact rotation (the quaternion normalized, the matrix its nearest rotation).
+ROTATION_TOL = 1e-3
+
+
 def _quaternion(values: np.ndarray) -> np.ndarray:
-    """(B, 4) x, y, z, w unit quaternions -> (B, 3, 3) rotations."""
+    """(B, 4) x, y, z, w unit quaternions (normalized) -> (B, 3, 3) rotations."""
     norm = np.linalg.norm(values, axis=1)
-    if np.any(np.abs(norm - 1.0) > 1e-6):
-        raise InputError(f"a quaternion target must have unit norm (qx,qy,qz,qw), got norms "
-                         f"{np.round(norm, 6).tolist()[:3]}", parameter="target")
+    if np.any(np.abs(norm - 1.0) > ROTATION_TOL):
+        raise InputError(f"a quaternion target must have unit norm (qx,qy,qz,qw) to "
+                         f"{ROTATION_TOL:g}, got norms {np.round(norm, 6).tolist()[:3]}",
+                         parameter="target")
     x, y, z, w = (values / norm[:, None]).T
     R = np.empty((values.shape[0], 3, 3))
     R[:, 0] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], 1)
@@ -103,13 +110,18 @@ def _quaternion(values: np.ndarray) -> np.ndarray:
 
 
 def _rotation_matrix(values: np.ndarray, rows: str) -> np.ndarray:
-    """(B, 9) rotation matrices row by row, checked orthonormal with det +1."""
+    """(B, 9) rotation matrices row by row, checked, each made its nearest rotation.
+
+    Orthonormal with det +1 to :data:`ROTATION_TOL`; the nearest rotation is the polar factor.
+    """
     R = values.reshape(-1, 3, 3)
     err = np.abs(np.einsum("bij,bkj->bik", R, R) - np.eye(3)).max(axis=(1, 2))
-    if np.any(err > 1e-6) or np.any(np.linalg.det(R) < 0):
+    if np.any(err > ROTATION_TOL) or np.any(np.linalg.det(R) < 0):
         raise InputError(f"the rotation part of a {rows} target must be a rotation matrix "
-                         "(orthonormal, determinant +1)", parameter="target")
-    return R.copy()
+                         f"(orthonormal to {ROTATION_TOL:g}, determinant +1); the largest "
+                         f"|R R^T - I| is {float(err.max()):.3g}", parameter="target")
+    U, _, Vt = np.linalg.svd(R)
+    return U @ Vt
 
 
 def task_targets(mech: Mechanism, values: Any) -> TaskTargets:
@@ -132,8 +144,8 @@ def task_targets(mech: Mechanism, values: Any) -> TaskTargets:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError) as e:
         raise InputError(f"a target must be numbers, got {values!r}", parameter="target") from e
-    if arr.ndim == 3 and arr.shape[1:] == (4, 4):
-        arr = arr.reshape(-1, 16)
+    if arr.shape[-2:] == (4, 4) and arr.ndim in (2, 3) and 16 in forms:
+        arr = arr.reshape(-1, 16)  # one 4x4 matrix or a stack of them
     arr = np.atleast_2d(arr)
     if arr.ndim != 2 or arr.shape[1] not in forms:
         accepted = "; ".join(f"{k} numbers: {v}" for k, v in forms.items())

@@ -299,6 +299,10 @@ class FTWResult:
         locked: the workspace after the ``locked`` joints' locks, or None.
         multi: the FTW for two locked joints (``max_failures >= 2``), or None.
         notes: sentences about the method (approximations, prefilters).
+        orientation: (K, k) the tool orientations the FTW holds at (roll, pitch, yaw or
+            theta, rad), None for a task without one.
+        seeds: the engine's inverse-kinematics seeds per cell (None: closed forms).
+        seed: the seed of every seeded draw.
     """
 
     robot: str
@@ -321,6 +325,9 @@ class FTWResult:
     locked: LockedWorkspace | None = None
     multi: MultiFailure | None = None
     notes: tuple[str, ...] = field(default=())
+    orientation: np.ndarray | None = None
+    seeds: int | None = None
+    seed: int | None = None
 
     @property
     def n(self) -> int:
@@ -342,7 +349,9 @@ class FTWResult:
             "method": self.method, "dims": self.dims, "unit": self.unit,
             "artificial_limits": self.artificial.tolist(),
             "physical_limits": self.physical.tolist(), "physical_mode": self.physical_mode,
-            "resolution": self.resolution, "seconds": self.seconds,
+            "resolution": self.resolution,
+            "orientation": None if self.orientation is None else self.orientation.tolist(),
+            "seeds": self.seeds, "seed": self.seed, "seconds": self.seconds,
             "cell_cpu_seconds": None if self.cells is None else self.cells.cpu,
             "ftw": self.ftw.to_dict(), "pre_failure": self.pre.to_dict(),
             "post_failure": {n: m.to_dict() for n, m in zip(names, self.post)},

@@ -22,7 +22,7 @@ from fault_tolerance.workspaces.locked import locked_workspace, two_failures
 from fault_tolerance.workspaces.optimize import optimize_area, optimize_completion, standby_joint
 from fault_tolerance.workspaces.planar3r import Planar3R, planar3r_of
 from fault_tolerance.workspaces.result import FTWResult, Optimization
-from fault_tolerance.workspaces.tasks import completion, task_points
+from fault_tolerance.workspaces.tasks import check_failure_count, completion, task_points
 
 #: Inverse-kinematics seeds per cell of the engine path.
 FTW_SEEDS = 32
@@ -99,12 +99,21 @@ def orientation_of(mech: Mechanism, orientation: Any) -> np.ndarray | None:
     return arr.reshape(-1, k)
 
 
+#: The closed form's largest step h, as a fraction of the reach: at 4h ~ the reach the
+#: quadrature's panels fall on the breakpoints and the areas at h, 2h, 4h agree whatever
+#: their error (a stated error of 0).
+MAX_STEP_FRACTION = 1 / 16
+
+
 def check_resolution(resolution: Any) -> float | None:
     """None or a positive finite step (m)."""
     if resolution is None:
         return None
-    r = float(resolution)
-    if not (np.isfinite(r) and r > 0):
+    try:
+        r = float(resolution)
+    except (TypeError, ValueError):
+        r = float("nan")
+    if isinstance(resolution, bool) or not (np.isfinite(r) and r > 0):
         raise InputError(f"resolution must be a positive length in metres, got {resolution!r}",
                          parameter="resolution")
     return r
@@ -120,6 +129,11 @@ def evaluate(
     t0 = time.perf_counter()
     phys = physical_limits(mech, physical)
     if arm is not None:
+        if resolution is not None and resolution > arm.reach * MAX_STEP_FRACTION:
+            raise InputError(f"resolution must be at most the reach / "
+                             f"{1 / MAX_STEP_FRACTION:g} = {arm.reach * MAX_STEP_FRACTION:.4g} m "
+                             f"for the closed form (its error compares the areas at h, 2h and "
+                             f"4h), got {resolution:g} m", parameter="resolution")
         parts = closed_form(arm, limits[:, 0], limits[:, 1], resolution)
         step = resolution or arm.reach * DEFAULT_STEP_FRACTION
         method = "closed form"
@@ -192,6 +206,19 @@ def _check_options(artificial: Any, seeds: Any, seed: Any, standby: Any, design:
                          "give limits to evaluate, or optimize them, not both",
                          parameter="artificial")
     return out
+
+
+def _check_counts(mech: Mechanism, max_failures: Any, workers: Any) -> int:
+    """K = ``max_failures`` in [0, n], checked with ``workers`` (None or >= 1) before work.
+
+    Raises:
+        InputError: either out of range or not a whole number.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(
+            workers, (int, np.integer)) or workers < 1):
+        raise InputError(f"workers must be an integer >= 1, got {workers!r}",
+                         parameter="workers")
+    return check_failure_count(max_failures, mech.n)
 
 
 def ftw(
@@ -276,6 +303,7 @@ def ftw(
                                  tasks is not None)
     mech, spec = load_arm(source, task, tip, joints, package_dirs, transpose)
     check_arm(mech)
+    max_failures = _check_counts(mech, max_failures, workers)
     arm = closed_form_arm(mech, physical, method)
     points = task_points(mech, tasks) if tasks is not None else None
     opt = None
@@ -284,9 +312,11 @@ def ftw(
                                      points, failure_probability, max_failures)
     else:
         limits = artificial_limits(mech, artificial, physical)
+    orient = orientation_of(mech, orientation)
     result = evaluate(mech, spec, limits, physical, arm, check_resolution(resolution),
-                      orientation_of(mech, orientation), int(seeds), int(seed), workers,
-                      scheduler, progress)
+                      orient, int(seeds), int(seed), workers, scheduler, progress)
+    result = replace(result, orientation=orient, seed=int(seed),
+                     seeds=None if arm is not None else int(seeds))
     comp = None if points is None else completion(
         mech, arm, limits, points, failure_probability, max_failures, physical, int(seeds),
         int(seed))

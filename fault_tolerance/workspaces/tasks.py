@@ -61,14 +61,25 @@ def completion_closed(arm: Planar3R, arcs: Arcs, points: np.ndarray, p: np.ndarr
     return (sum(q * r for _, q, r in terms) if ok else 0.0), terms, fl.inside, fl.pre
 
 
+def check_failure_count(max_failures: Any, n: int) -> int:
+    """K = ``max_failures`` of the FTW and its probability of task completion, in [0, n].
+
+    Raises:
+        InputError: not a whole number in [0, n].
+    """
+    if isinstance(max_failures, (bool, np.bool_)) or not (
+            isinstance(max_failures, (int, np.integer)) and 0 <= max_failures <= n):
+        raise InputError(f"max_failures must be a whole number in [0, {n}], got "
+                         f"{max_failures!r}", parameter="max_failures")
+    return int(max_failures)
+
+
 def completion(mech: Mechanism, arm: Planar3R | None, limits: np.ndarray, points: np.ndarray,
                probabilities: Any, max_failures: int, physical: str, seeds: int,
                seed: int) -> TaskCompletion:
     """The probability of task completion of ``points`` under the artificial limits."""
     p = check_probabilities(probabilities, mech.n)
-    if not (isinstance(max_failures, (int, np.integer)) and 0 <= max_failures <= mech.n):
-        raise InputError(f"max_failures must be a whole number in [0, {mech.n}], got "
-                         f"{max_failures!r}", parameter="max_failures")
+    check_failure_count(max_failures, mech.n)
     if arm is not None:
         arcs = arm.arcs(limits[:, 0], limits[:, 1])
         _check_reachable(points, closed_form_flags(arm, limits[:, 0], limits[:, 1],

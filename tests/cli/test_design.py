@@ -124,3 +124,14 @@ def test_errors_exit_2_one_line(run_cli, tmp_path, argv, words):
 def test_missing_output_directory(run_cli, tmp_path):
     code, _, err = run_cli("design", "--n", "7", "--dh-out", str(tmp_path / "no" / "a.csv"))
     assert code == 2 and "does not exist" in err
+
+
+def test_null_space_refuses_a_conflicting_task_dim(run_cli, tmp_path):
+    # a 7 x 1 null space is a task of dimension 6: --task-dim 5 was silently overwritten
+    ns = tmp_path / "ns7.csv"
+    ns.write_text("0.3779644730092272\n" * 7)
+    code, out, err = run_cli("design", "--null-space", str(ns), "--task-dim", "5")
+    assert code == 2 and out == ""
+    assert err.startswith("error: --task-dim 5 does not match --null-space")
+    assert "task dimension n - r = 6); drop --task-dim" in err
+    assert len(err.strip().splitlines()) == 1

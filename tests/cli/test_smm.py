@@ -138,13 +138,13 @@ def test_out_table_has_every_station_on_the_target(run_cli, tmp_path, planar3r):
 
 def test_a_limits_file_cuts_runs_that_end_on_the_limits(run_cli, tmp_path, planar3r):
     limits = tmp_path / "limits.csv"
-    limits.write_text("joint,lower,upper\njoint1,-0.5,1.2\njoint2,,2.0\n")
+    limits.write_text("joint,lower,upper\njoint1,-0.5,1.2\njoint2,-3.0,2.0\n")
     lim = read_limits(planar3r, limits)
-    assert lim[0].tolist() == [-0.5, 1.2] and lim[1].tolist() == [-np.inf, 2.0]
+    assert lim[0].tolist() == [-0.5, 1.2] and lim[1].tolist() == [-3.0, 2.0]
     assert np.all(np.isinf(lim[2]))  # joint3: the DH table has no limits
     d = _json(run_cli, P3, "--task", "planar-position", "--target", "1.0,0.3", "--limits",
               str(limits))
-    assert d["limits"]["kind"] == "given" and d["limits"]["lower"][:2] == [-0.5, None]
+    assert d["limits"]["kind"] == "given" and d["limits"]["lower"][:2] == [-0.5, -3.0]
     ends = 0
     for comp in d["targets"][0]["components"]:
         for run in comp["runs"]:

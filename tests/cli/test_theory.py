@@ -79,3 +79,23 @@ def test_cli_theory_levels_follow_the_json_vocabulary(run_cli):
     code, out, _ = _cli(run_cli, 9, "--failures", 2, "--json")
     assert json.loads(out)["failures"][1]["worst"] is None  # no proven optimum: null
     assert json.loads(out)["failures"][1]["gap"] is None
+
+
+def test_cli_theory_refuses_more_failures_than_joints(run_cli):
+    # K = N exits 0 (the levels past r are 0); K = N + 1 printed f = 9 of an 8-joint arm
+    assert _cli(run_cli, 8, "--failures", 8, "--json")[0] == 0
+    code, out, err = _cli(run_cli, 8, "--failures", 9)
+    assert code == 2 and out == ""
+    assert err == "error: --failures must be <= 8 (cannot fail 9 of 8 joints), got 9\n"
+
+
+def test_theory_and_equal_fault_tolerance_refuse_more_failures_than_joints():
+    with pytest.raises(ft.InputError, match=r"max_failures must be <= 8 \(cannot fail 9 of 8"):
+        ft.theory(8, 6, 9)
+    with pytest.raises(ft.InputError, match=r"f must be <= 7 \(cannot fail 8 of 7 joints") as e:
+        ft.equal_fault_tolerance(7, 6, 8)
+    assert e.value.parameter == "f"
+    assert ft.equal_fault_tolerance(7, 6, 7)[0] is False  # K = n: every rho is 0
+    with pytest.raises(ft.InputError, match="max_failures must be a whole number") as e:
+        ft.theory(8, 6, "2")
+    assert e.value.parameter == "max_failures"

@@ -141,3 +141,17 @@ def test_two_workers_give_the_in_process_map(reuse_dask_cluster):
         np.testing.assert_array_equal(a.best, b.best)
         np.testing.assert_array_equal(a.q, b.q)
     assert local.to_dict()["fraction"] == dask.to_dict()["fraction"]
+
+
+@pytest.mark.parametrize("bad", ["zz", 0.4, "z4", ("z", "a"), ("z",), ("xy", 1.0), ("", 1.0),
+                                 (["z"], 1.0), ("z", np.nan), ("z", True), {"z": 1.0},
+                                 ("z", None)])
+def test_a_malformed_slice_is_refused(bad):
+    # "zz" leaked a ValueError (float("z")), 0.4 a TypeError (len), "z4" became ("z", 4.0)
+    with pytest.raises(ft.InputError, match=r"slice must be \(axis, value\) with axis x, y or z"):
+        OptimalSettings(cell=0.5, slice=bad)
+    if bad in ("zz", 0.4):
+        with pytest.raises(ft.InputError, match=r"slice must be \(axis, value\)") as e:
+            ft.optimal_map("planar3r", cell=0.5, slice=bad)
+        assert e.value.parameter == "slice"
+    assert OptimalSettings(cell=0.5, slice=["x", np.float64(2)]).slice == ("x", 2.0)

@@ -38,6 +38,28 @@ def _finite(name: str, value: Any, count: tuple[int, ...]) -> tuple[float, ...] 
     return tuple(float(v) for v in arr)
 
 
+def _slice(value: Any) -> tuple[str, float]:
+    """``slice`` = (axis, value) as (str, float), checked.
+
+    Raises:
+        InputError: anything but a pair of an axis x, y or z and a finite number (a bare
+            string such as "z4" or a lone number included).
+    """
+    error = InputError(f"slice must be (axis, value) with axis x, y or z and value a finite "
+                       f"coordinate (m), got {value!r}", parameter="slice")
+    if isinstance(value, np.ndarray) and value.shape == (2,):
+        value = tuple(value.tolist())
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise error
+    axis, at = value
+    if not isinstance(axis, str) or axis not in tuple(AXES):
+        raise error
+    if isinstance(at, (bool, np.bool_)) or not isinstance(
+            at, (int, float, np.integer, np.floating)) or not abs(at) <= 1e300:
+        raise error  # nan and inf fail the comparison; an int past the floats too
+    return str(axis), float(at)
+
+
 @dataclass(frozen=True)
 class OptimalSettings:
     """The cells of a per-point optimal map and how each is optimized.
@@ -106,11 +128,7 @@ class OptimalSettings:
                              parameter="orientation")
         if axis is not None and np.linalg.norm(axis) < 1e-9:
             raise InputError("tool_axis must be a nonzero direction", parameter="tool_axis")
-        sl = self.slice
-        if sl is not None and (len(sl) != 2 or sl[0] not in AXES or
-                               not np.isfinite(float(sl[1]))):
-            raise InputError(f"slice must be (axis, value) with axis x, y or z, got {sl!r}",
-                             parameter="slice")
+        sl = None if self.slice is None else _slice(self.slice)
         for name, least in (("rolls", 1), ("refine", 1), ("adapt", 0), ("samples", 1),
                             ("seeds", 1), ("seed", 0), ("chunk", 1)):
             object.__setattr__(self, name, check_whole(getattr(self, name), name, least))
@@ -124,8 +142,7 @@ class OptimalSettings:
         object.__setattr__(self, "orientation", orientation)
         object.__setattr__(self, "tool_axis", None if axis is None else tuple(
             float(v) for v in np.asarray(axis) / np.linalg.norm(axis)))
-        if sl is not None:
-            object.__setattr__(self, "slice", (str(sl[0]), float(sl[1])))
+        object.__setattr__(self, "slice", sl)
 
     @property
     def sizes(self) -> tuple[float, ...]:

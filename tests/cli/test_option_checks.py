@@ -1,0 +1,112 @@
+"""Options refused before any work, and outputs that cannot replace inputs (stop 36's audit).
+
+Each refusal is one ``error:`` line and exit code 2, and leaves every file as it was.
+"""
+
+import json
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.helpers import expect_error, write
+
+PLANAR = ("planar3r", "--task", "planar-position")
+
+
+def test_an_output_cannot_replace_an_input_file(run_cli, tmp_path):
+    targets = write(tmp_path, "t.csv", "y,x\n0.5,1.5\n1.0,0.2\n")
+    expect_error(run_cli, "smm", *PLANAR, "--targets", targets, "--out", targets,
+                 match=f"--out {targets} is the file the command reads as --targets")
+    assert Path(targets).read_text() == "y,x\n0.5,1.5\n1.0,0.2\n"
+    limits = write(tmp_path, "l.csv", "joint,lower,upper\njoint1,-1,1\n")
+    expect_error(run_cli, "path", *PLANAR, "--line", "1.0,0.5", "1.5,0.5", "--limits", limits,
+                 "--out", limits, match="reads as --limits")
+    assert Path(limits).read_text() == "joint,lower,upper\njoint1,-1,1\n"
+
+
+def test_two_outputs_cannot_be_one_file(run_cli, tmp_path):
+    out = str(tmp_path / "a.png")
+    expect_error(run_cli, "smm", *PLANAR, "--target", "1.5,0.5", "--plot", out, "--html", out,
+                 match="--plot and --html name the same file")
+
+
+def test_a_one_sided_limit_of_a_revolute_joint_is_refused(run_cli, tmp_path):
+    limits = write(tmp_path, "l.csv", "joint,lower,upper\njoint1,-1,1\njoint2,,2\n")
+    expect_error(run_cli, "smm", *PLANAR, "--target", "1.5,0.5", "--limits", limits,
+                 match="revolute joint joint2 has upper limit 2 rad but no limit on the other")
+
+
+def test_ftw_checks_the_failure_count_on_every_path(run_cli):
+    expect_error(run_cli, "ftw", *PLANAR, "--failures", "4",
+                 match="--failures must be a whole number in [0, 3], got 4")
+
+
+def test_ftw_refuses_a_quadrature_step_near_the_reach(run_cli):
+    """At h = 5 m (reach 3 m) the areas at h, 2h, 4h agree and an error of 0 was stated."""
+    expect_error(run_cli, "ftw", *PLANAR, "--resolution", "5",
+                 match="--resolution must be at most the reach / 16 = 0.1875 m")
+
+
+def test_ftw_document_records_orientation_and_seeds(run_cli):
+    code, out, _ = run_cli("ftw", *PLANAR, "--json", "--no-progress")
+    assert code == 0
+    doc = json.loads(out)
+    assert doc["orientation"] is None and doc["seeds"] is None and doc["seed"] == 0
+
+
+def test_map_refuses_a_zero_valued_optimize_option_without_optimize(run_cli):
+    """--z 0 (the table plane) was taken for 'not given' (0 == False) and ignored."""
+    for opt in (("--z", "0"), ("--refine", "0"), ("--adapt", "0")):
+        expect_error(run_cli, "map", "table2-7r", "--samples", "100", *opt,
+                     match=f"{opt[0]} is an option of the per-point optimal map")
+
+
+def test_path_refuses_failure_probabilities_that_are_all_zero(run_cli):
+    expect_error(run_cli, "path", *PLANAR, "--line", "1.0,0.5", "1.5,0.5", "--stations", "5",
+                 "--failure-probability", "0,0,0",
+                 match="--failure-probability is 0 for every joint")
+
+
+def test_worst_events_leave_out_stations_never_reached():
+    """A motion stopped at station 0: the events of stations 1..K are 'not reached'
+    (reached -1) and were listed first as the events that 'fail soonest'."""
+    from fault_tolerance.paths.result import Motion
+
+    K1, n = 4, 3
+    reached = np.full((K1, n), -1)
+    reached[0] = [0, 0, 2]
+    reason = np.full((K1, n), "not reached", dtype=object)
+    reason[0] = ["limit", "boundary", ""]
+    ev = types.SimpleNamespace(
+        tolerated=np.zeros((K1, n), dtype=bool), reached=reached, reason=reason,
+        limit_joint=np.full((K1, n), -1), s=np.zeros((K1, n)), tip_jump=np.zeros((K1, n)),
+        tip_jump_angular=np.zeros((K1, n)), speed_jump=np.zeros((K1, n)))
+    events = Motion.worst_events(types.SimpleNamespace(events=ev), ("a", "b", "c"))
+    assert [(e["station"], e["joint"]) for e in events] == [(0, "a"), (0, "b"), (0, "c")]
+    assert all(e["reason"] != "not reached" for e in events)
+
+
+@pytest.mark.slow
+def test_a_path_past_its_time_limit_names_the_option(run_cli):
+    expect_error(run_cli, "path", *PLANAR, "--line", "-1.2,0.55", "1.75,0.55", "--stations",
+                 "21", "--time-limit", "0.001", "--no-progress",
+                 match="(no partial plan is kept); give a larger --time-limit")
+
+
+def test_a_start_typed_to_four_decimals_is_accepted_and_polished():
+    """path.md prints q0 = (-3.116, -2.522, 2.522) (rounded): it was refused at 5e-4."""
+    import fault_tolerance as ft
+    from fault_tolerance.paths.plan import Limits, check_start
+
+    mech = ft.load("planar3r", task="planar-position")
+    path = ft.line_path(mech, [-1.2, 0.55], [1.75, 0.55], 5)
+    inf = np.full(3, np.inf)
+    lim = Limits(-inf, inf, np.ones(3, dtype=bool))
+    q = check_start(mech, path, [-3.116, -2.522, 2.522], lim)
+    assert np.abs(q - [-3.116, -2.522, 2.522]).max() < 1e-3
+    x = ft.robot.task.task_coordinates(mech, q[None])[0]
+    np.testing.assert_allclose(x, [-1.2, 0.55], atol=1e-10)
+    with pytest.raises(ft.InputError, match="accepted within 0.001 and polished"):
+        check_start(mech, path, [-3.0, -2.522, 2.522], lim)
