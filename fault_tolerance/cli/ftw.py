@@ -73,7 +73,7 @@ def _add_limit_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resolution", type=number, metavar="H",
                    help="step in metres: the radial step of the planar 3R's quadrature, or "
                    "the cell size of the engine (default reach/600, reach/40, 0.05 m; at "
-                   "most reach/16 for the quadrature, whose error compares h, 2h and 4h)")
+                   "most reach/8 for the quadrature, whose error compares h, 2h and 4h)")
     add_vector_option(p, "--orientation", metavar="R,P,Y[;R,P,Y...]",
                       help="tool orientation of the spatial task (roll,pitch,yaw; several "
                       "separated by ';': the FTW at all of them) or of the "

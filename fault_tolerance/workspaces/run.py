@@ -102,7 +102,7 @@ def orientation_of(mech: Mechanism, orientation: Any) -> np.ndarray | None:
 #: The closed form's largest step h, as a fraction of the reach: at 4h ~ the reach the
 #: quadrature's panels fall on the breakpoints and the areas at h, 2h, 4h agree whatever
 #: their error (a stated error of 0).
-MAX_STEP_FRACTION = 1 / 16
+MAX_STEP_FRACTION = 1 / 8
 
 
 def check_resolution(resolution: Any) -> float | None:

@@ -46,7 +46,7 @@ def test_ftw_checks_the_failure_count_on_every_path(run_cli):
 def test_ftw_refuses_a_quadrature_step_near_the_reach(run_cli):
     """At h = 5 m (reach 3 m) the areas at h, 2h, 4h agree and an error of 0 was stated."""
     expect_error(run_cli, "ftw", *PLANAR, "--resolution", "5",
-                 match="--resolution must be at most the reach / 16 = 0.1875 m")
+                 match="--resolution must be at most the reach / 8 = 0.375 m")
 
 
 def test_ftw_document_records_orientation_and_seeds(run_cli):
