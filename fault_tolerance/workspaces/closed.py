@@ -19,6 +19,7 @@ from fault_tolerance.workspaces.result import (
     PRE_FAILURE,
     Boundary,
     Cells,
+    Measure,
     Parts,
     exact_measure,
     quadrature_measure,
@@ -80,14 +81,18 @@ def closed_form(arm: Planar3R, lower: np.ndarray, upper: np.ndarray,
         step: the radial step h of the quadrature (m); default reach / 600.
         cells: cells per reach of the per-cell table.
     """
-    h = arm.reach * DEFAULT_STEP_FRACTION if step is None else float(step)
+    finest = arm.reach * DEFAULT_STEP_FRACTION
+    h = finest if step is None else float(step)
     arcs = arm.arcs(lower, upper)
-    post = [quadrature_measure(area_sequence(arm, arcs, "joint1", h))]
+
+    def sequence(name: str) -> Measure:
+        return quadrature_measure(area_sequence(arm, arcs, name, h, finest=min(h, finest)))
+
+    post = [sequence("joint1")]
     post += [exact_measure(annulus_area(*arm.radial(j, arcs))) for j in (1, 2)]
     lo, hi = ftw_radii(arm, arcs)
-    ftw = quadrature_measure(area_sequence(arm, arcs, "ftw", h)) if hi > lo else \
-        exact_measure(0.0)
-    return Parts(ftw=ftw, pre=quadrature_measure(area_sequence(arm, arcs, "pre", h)),
+    ftw = sequence("ftw") if hi > lo else exact_measure(0.0)
+    return Parts(ftw=ftw, pre=sequence("pre"),
                  post=tuple(post), boundary=_ring_boundary(arm, arcs, h),
                  cells=closed_form_cells(arm, lower, upper, 2 * arm.reach / cells),
                  notes=("planar 3R closed forms: exact sets on every circle, radial "

@@ -109,11 +109,19 @@ def ftw_area(arm: Planar3R, arcs: Arcs, h: float) -> float:
     return set_rings(arm, arcs, "ftw", h).area("ftw")
 
 
-def area_sequence(arm: Planar3R, arcs: Arcs, name: str, h: float,
-                  levels: int = 3) -> tuple[tuple[float, float], ...]:
-    """((step, area), ...) of one set at h, 2h, 4h, ... (finest first)."""
-    return tuple((h * 2**k, set_rings(arm, arcs, name, h * 2**k).area(name))
-                 for k in range(levels))
+def area_sequence(arm: Planar3R, arcs: Arcs, name: str, h: float, levels: int = 3,
+                  finest: float | None = None) -> tuple[tuple[float, float], ...]:
+    """((step, area), ...) of one set at h, 2h, 4h, ... (finest first).
+
+    Where h splits no panel between two cut radii (the nodes at h and 2h are the same, so
+    the areas agree whatever their error and the estimate would be 0), h is halved until it
+    does or reaches ``finest`` (m; None: never): the sequence's steps are the ones used.
+    """
+    while True:
+        rings = [set_rings(arm, arcs, name, h * 2**k) for k in range(levels)]
+        if finest is None or h <= finest or rings[0].rho.size != rings[1].rho.size:
+            return tuple((h * 2**k, r.area(name)) for k, r in enumerate(rings))
+        h = max(h / 2, finest)
 
 
 __all__ = ["SETS", "Rings", "area_sequence", "ftw_area", "ftw_radii", "radial_nodes",

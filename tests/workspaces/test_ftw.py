@@ -267,3 +267,18 @@ def test_limits_are_checked(panda):
     mech = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
     with pytest.raises(InputError, match="wider than a turn"):
         artificial_limits(mech, "-4:4,-,-")
+
+
+@pytest.mark.slow
+def test_a_coarse_step_that_splits_no_panel_is_halved_until_it_does():
+    """At h = 0.28 m on the 2.3 m arm no panel between two cut radii was split at h or 2h:
+    the three areas agreed to the last bit and the FTW read 0.283042 +- 0, outside the
+    true 0.283049. h is halved until it splits a panel: the stated interval holds the
+    default step's value."""
+    src = str(DATA / "planar3r.csv")
+    lim = "-0.6:0.6,0.5:1.6,0.6:1.7"
+    fine = ft.ftw(src, lim, task="planar-position").ftw
+    coarse = ft.ftw(src, lim, task="planar-position", resolution=0.28).ftw
+    assert coarse.error > 0 and coarse.lower <= fine.value <= coarse.upper
+    steps = [s for s, _ in coarse.sequence]
+    assert steps[0] < 0.28 and steps == [steps[0] * 2**k for k in range(3)]
