@@ -27,7 +27,12 @@ from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.floor import DexterityFloor
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
-from fault_tolerance.errors import InputError, NotRedundantError, rename_parameter
+from fault_tolerance.errors import (
+    InputError,
+    NotRedundantError,
+    ProblemTooLarge,
+    rename_parameter,
+)
 from fault_tolerance.mapping.optimal.run import run_optimal_map
 from fault_tolerance.mapping.optimal.settings import OptimalSettings
 from fault_tolerance.mapping.result import QUANTILES
@@ -167,6 +172,9 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
             summary, cells = summarize(name, settings.samples, settings.seed, float(level),
                                        settings.voxel, orientation, engine,
                                        None if progress is None else report)
+        except ProblemTooLarge as e:  # a work estimate: say whose
+            raise ProblemTooLarge(f"{name}: {e}", count=e.count, limit=e.limit,
+                                  parameter=e.parameter) from e
         except InputError as e:  # the sampled map's voxel is compare's cell: name it so
             if e.parameter != "voxel":
                 raise

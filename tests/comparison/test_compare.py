@@ -105,3 +105,10 @@ def test_each_robots_maps_report_progress_under_its_name():
     assert any(s and s.startswith("xarm7 per-point map") for s in stages)
     assert calls[-1][:2] == (2, 2) and calls[-1][2].get("unit") == "robots"
     assert not cmp.timed_out
+
+
+@pytest.mark.slow
+def test_a_work_estimate_refusal_names_the_robot():
+    with pytest.raises(ft.ProblemTooLarge, match=r"^table2-7r: a per-point map of ") as err:
+        ft.compare(["table2-7r", "panda"], samples=2000, cell=0.1, max_work=1)
+    assert err.value.count > 0 and err.value.parameter == "max_work"
