@@ -107,6 +107,11 @@ def _staged(progress: Progress, label: str, done: int, total: int, **info: Any) 
     progress(done, total, stage=label if not stage else f"{label} {stage}", **info)
 
 
+def _whose(name: str, e: ProblemTooLarge) -> ProblemTooLarge:
+    """A work-estimate refusal ``e`` of robot ``name``, its message headed by the name."""
+    return ProblemTooLarge(f"{name}: {e}", count=e.count, limit=e.limit, parameter=e.parameter)
+
+
 def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL,
             orientation: Any = DOWN, level: float = LEVEL, seed: int = 0,
             workers: int | None = None, scheduler: str | None = None,
@@ -173,8 +178,7 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
                                        settings.voxel, orientation, engine,
                                        None if progress is None else report)
         except ProblemTooLarge as e:  # a work estimate: say whose
-            raise ProblemTooLarge(f"{name}: {e}", count=e.count, limit=e.limit,
-                                  parameter=e.parameter) from e
+            raise _whose(name, e) from e
         except InputError as e:  # the sampled map's voxel is compare's cell: name it so
             if e.parameter != "voxel":
                 raise
