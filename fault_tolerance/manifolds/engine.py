@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch import compiled
+from fault_tolerance.core.units import revolute_mask
 from fault_tolerance.core.validate import check_max_failures, check_mechanism
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.component import build_components
@@ -69,8 +70,7 @@ def _limits(mech: Mechanism, limits: Any) -> tuple[np.ndarray, np.ndarray, str]:
     if arr.shape != (mech.n, 2) or np.any(np.isnan(arr)) or np.any(arr[:, 0] > arr[:, 1]):
         raise InputError(f"limits must be {mech.n} (lower, upper) pairs with lower <= upper "
                          f"for the joints {', '.join(mech.joint_names)}", parameter="limits")
-    rot = torus_box(mech).periodic
-    one_sided = rot & (np.isfinite(arr[:, 0]) != np.isfinite(arr[:, 1]))
+    one_sided = revolute_mask(mech) & (np.isfinite(arr[:, 0]) != np.isfinite(arr[:, 1]))
     if one_sided.any():
         j = int(np.flatnonzero(one_sided)[0])
         side, value = ("upper", arr[j, 1]) if np.isfinite(arr[j, 1]) else ("lower", arr[j, 0])
@@ -471,9 +471,10 @@ def self_motion(
             many), ``mech`` not a Mechanism, or a mechanism without kinematics.
     """
     check_mechanism(mech, "self_motion")
-    if len(task_targets(mech, target)) != 1:
-        raise InputError(f"self_motion takes one target, got {len(task_targets(mech, target))}"
-                         "; self_motions traces many", parameter="target")
+    count = len(task_targets(mech, target))
+    if count != 1:
+        raise InputError(f"self_motion takes one target, got {count}; self_motions traces "
+                         "many", parameter="target")
     return self_motions(mech, target, limits, seeds, step, max_failures, seed)[0]
 
 

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.invariant import present
+from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.robot.mechanism import Mechanism
@@ -208,16 +209,14 @@ def _check_options(artificial: Any, seeds: Any, seed: Any, standby: Any, design:
     return out
 
 
-def _check_counts(mech: Mechanism, max_failures: Any, workers: Any) -> int:
-    """K = ``max_failures`` in [0, n], checked with ``workers`` (None or >= 1) before work.
+def _check_counts(mech: Mechanism, max_failures: Any, workers: Any, scheduler: Any) -> int:
+    """K = ``max_failures`` in [0, n], checked with the engine options before work.
 
     Raises:
-        InputError: either out of range or not a whole number.
+        InputError: K out of range or not a whole number; workers < 1, or both workers
+            and scheduler (:class:`~fault_tolerance.engine.options.EngineOptions`).
     """
-    if workers is not None and (isinstance(workers, bool) or not isinstance(
-            workers, (int, np.integer)) or workers < 1):
-        raise InputError(f"workers must be an integer >= 1, got {workers!r}",
-                         parameter="workers")
+    EngineOptions(workers, scheduler)  # checks them as every engine caller does
     return check_failure_count(max_failures, mech.n)
 
 
@@ -303,7 +302,7 @@ def ftw(
                                  tasks is not None)
     mech, spec = load_arm(source, task, tip, joints, package_dirs, transpose)
     check_arm(mech)
-    max_failures = _check_counts(mech, max_failures, workers)
+    max_failures = _check_counts(mech, max_failures, workers, scheduler)
     arm = closed_form_arm(mech, physical, method)
     points = task_points(mech, tasks) if tasks is not None else None
     opt = None
