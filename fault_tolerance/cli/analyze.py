@@ -137,12 +137,18 @@ def level_head(report: Report, lvl: Any) -> str:
                     f"C({report.n},{lvl.f}) to {lvl.expected_sum_squares})")
     return (
         f"f = {lvl.f}: worst ρ = {lvl.worst:.4f} "
-        f"({markup_safe(', '.join(lvl.worst_joints))}), "
+        f"({markup_safe(', '.join(lvl.worst_joints))}{_ties(lvl)}), "
         f"mean {lvl.mean:.4f}, bound (9) {lvl.bound:.4f}, {identity}, "
         f"speed ratio ρ^(1/m) {100 * lvl.mean_speed_ratio:.2f} % (geometric mean over "
         f"directions), worst direction σ_min {report.sigma_min:.4g} → "
         f"{lvl.min_singular_value:.4g} ({_percent(lvl.min_speed_ratio)})"
     )
+
+
+def _ties(lvl: Any) -> str:
+    """``"; 4 sets tie"`` when several failure sets share the worst rho (to 1e-12)."""
+    ties = getattr(lvl, "worst_ties", 1)
+    return f"; {ties} sets tie" if ties > 1 else ""
 
 
 def _percent(ratio: float) -> str:

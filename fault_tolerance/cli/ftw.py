@@ -219,6 +219,12 @@ def _measure(m: Any, unit: str) -> str:
     return f"{m.value:.6g} ± {m.error:.2g} {unit}"
 
 
+def _after_failure(mode: str) -> str:
+    """What bounds the joints that still move after a failure (``--limits``)."""
+    return ("after a failure the joints stay within their physical limits" if mode == "physical"
+            else "after a failure the joints are unbounded (--physical-limits none)")
+
+
 def print_summary(res: Any) -> None:
     """The text summary: limits, measures, convergence, boundary, optima, completion."""
     from fault_tolerance.cli.common import console as make_console
@@ -229,7 +235,7 @@ def print_summary(res: Any) -> None:
         ",".join(f"{v:.4g}" for v in row) for row in res.orientation) + " rad"
     seeds = "" if res.seeds is None else f", {res.seeds} seeds per cell (seed {res.seed})"
     out.print(f"[bold]{markup_safe(res.robot)}[/bold]: task {res.task}{held}, {res.method}"
-              f"{seeds}, physical limits {res.physical_mode}, {res.seconds:.2f} s")
+              f"{seeds}, {_after_failure(res.physical_mode)}, {res.seconds:.2f} s")
     for name, (a, b), m in zip(res.joint_names, res.artificial, res.post):
         out.print(f"  {markup_safe(name)}: A = [{a:.4f}, {b:.4f}]  post-failure part "
                   f"{_measure(m, unit)}")

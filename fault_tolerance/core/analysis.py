@@ -454,6 +454,11 @@ class Report:
 #: per-call overhead dominates for a handful of numbers).
 _TINY = 32
 
+#: Subsets whose rho is within this of the worst tie with it (rounding: rho of different
+#: minors of one Jacobian differs by a few 1e-16 where the exact values are equal); the
+#: worst case names the first of them in lexicographic order and counts them.
+TIE_TOL = 1e-12
+
 
 @lru_cache(maxsize=1024)
 def _kept_columns(n: int, failed: tuple[int, ...]) -> np.ndarray:
@@ -481,13 +486,15 @@ def _level(
     C = rho.shape[0]
     small = (rho.tolist() if vals is None else vals) if C <= _TINY else None
     if small is not None:
-        k = small.index(min(small))
-        worst, best = small[k], max(small)
+        worst, best = min(small), max(small)
+        tied = [i for i, v in enumerate(small) if v <= worst + TIE_TOL]
+        k, ties = tied[0], len(tied)
         mean = sum(small) / C
         sum_squares = sum(v * v for v in small)
     else:
-        k = int(np.argmin(rho))
-        worst, best = float(rho[k]), float(rho.max())
+        worst, best = float(rho.min()), float(rho.max())
+        tied_mask = rho <= worst + TIE_TOL
+        k, ties = int(np.argmax(tied_mask)), int(np.count_nonzero(tied_mask))
         mean = float(rho.mean())
         sum_squares = float(np.einsum("i,i->", rho, rho))
     failed = idx[k].tolist()
@@ -518,6 +525,7 @@ def _level(
         min_speed_ratio=smin / sigma_min if sigma_min > 0 else math.nan,
         equally_fault_tolerant=equal,
         tolerance=tolerance,
+        worst_ties=ties,
     )
 
 

@@ -129,6 +129,9 @@ class FailureLevel(SubsetLevel):
         equally_fault_tolerant: all rho within ``tolerance`` of the bound (eq. 13); always
             False for f > r, where every rho is 0.
         tolerance: the tolerance used for ``equally_fault_tolerant``.
+        worst_ties: how many subsets tie with the worst (rho within 1e-12 of it,
+            ``core.analysis.TIE_TOL``); ``worst_subset`` is the first of them in
+            lexicographic order.
     """
 
     sum_squares: float
@@ -138,6 +141,7 @@ class FailureLevel(SubsetLevel):
     min_speed_ratio: float
     equally_fault_tolerant: bool
     tolerance: float
+    worst_ties: int = 1
 
     @property
     def speed_retained(self) -> float:
@@ -159,6 +163,7 @@ class FailureLevel(SubsetLevel):
             "speed_retained": self.mean_speed_ratio,  # deprecated alias (schema.md)
             "min_singular_value": self.min_singular_value,
             "equally_fault_tolerant": self.equally_fault_tolerant,
+            "worst_ties": self.worst_ties,
         }
         if indices:
             out["indices"] = self.indices()

@@ -121,3 +121,13 @@ def test_module_entry_point():
                           "--json"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["r"] == 1
+
+
+def test_ties_of_the_worst_case_are_counted(run_cli):
+    code, out, err = run_cli("analyze", "planar4r", "--task", "planar-position",
+                             "--failures", "2")
+    assert code == 0, err
+    assert "worst ρ = 0.3536 (joint1, joint2; 4 sets tie)" in out
+    code, out, err = run_cli("analyze", "table4-8r", "--failures", "1", "--json")
+    level = json.loads(out)["failures"][0]
+    assert code == 0 and level["worst_ties"] == 1

@@ -29,6 +29,13 @@ def test_text_summary(run_cli):
     assert "FTW 0.283049" in out and "closed form" in out
     assert "pre-failure workspace W(A) 2.613" in out
     assert "bound by: pre-failure" in out and "joint1" in out
+    assert "after a failure the joints stay within their physical limits" in out
+
+
+def test_summary_names_what_bounds_the_joints_after_a_failure(run_cli):
+    code, out, err = run_cli("ftw", ARM, "--task", "planar-position", LIM, "--no-progress",
+                             "--physical-limits", "none")
+    assert code == 0 and "the joints are unbounded (--physical-limits none)" in out, err
 
 
 def test_json_document(run_cli):

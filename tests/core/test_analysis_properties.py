@@ -141,3 +141,26 @@ def test_adjugate_identity_also_for_singular_blocks(f):
     A[0] = np.outer(X[0, :, 0], X[0, :, 0])  # rank 1: det 0, adjugate still defined
     adj = adjugate(A)
     np.testing.assert_allclose(A @ adj, np.linalg.det(A)[:, None, None] * np.eye(f), atol=1e-10)
+
+
+@settings(max_examples=40, deadline=None)
+@given(jacobians())
+def test_worst_case_names_the_first_of_its_ties(data):
+    J, _ = data
+    n = J.shape[1]
+    for lvl in ft.analyze(J, max_failures=min(n, 3)).levels:
+        tied = np.flatnonzero(lvl.rho <= lvl.rho.min() + 1e-12)
+        assert lvl.worst == lvl.rho.min()
+        assert lvl.worst_ties == tied.size == lvl.to_dict(indices=False)["worst_ties"]
+        assert lvl.worst_subset == tuple(lvl.subsets[tied[0]])
+
+
+def test_planar4r_pairs_tie_four_ways_and_the_first_is_named():
+    # four of the six pairs of Theorem 5's arm have rho = sin(pi/4)/2 exactly; rounding
+    # decided which one argmin named ((joint3, joint4) before the ties were counted)
+    rep = ft.analyze(ft.load("planar4r", task="planar-position").jacobian(), max_failures=2)
+    one, two = rep.levels
+    assert one.worst_ties == 4 and one.worst_subset == (0,)
+    assert two.worst_ties == 4 and two.worst_subset == (0, 1)
+    assert sorted(map(tuple, two.subsets[np.abs(two.rho - two.worst) < 1e-12])) == [
+        (0, 1), (0, 3), (1, 2), (2, 3)]
