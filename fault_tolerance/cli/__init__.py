@@ -74,6 +74,10 @@ _NUMBER = re.compile(r"^-(\d|\.\d|inf|nan|infinity)", re.IGNORECASE)
 #: A negative number as one value (argparse takes ``-1`` and ``-.5`` but not ``-1e6``).
 _NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$|^-(inf|infinity|nan)$",
                        re.IGNORECASE)
+#: Numbers separated by commas or colons (``-0.5,0.3``, ``-0.6:0.6``): a value, not a name.
+_NUMBER_LIST = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+|inf|nan)(e[-+]?\d+)?"
+                          r"([,:][-+]?((\d+\.?\d*|\.\d+|inf|nan)(e[-+]?\d+)?)?)*$",
+                          re.IGNORECASE)
 
 
 def value_options(parser: argparse.ArgumentParser) -> set[str]:
@@ -237,7 +241,7 @@ def dash_hint(argv: Sequence[str]) -> str:
         if tok == "--":
             return ""
         if tok.startswith("-") and not tok.startswith("--") and len(tok) > 2 \
-                and not _NEGATIVE.match(tok):
+                and not _NEGATIVE.match(tok) and not _NUMBER_LIST.match(tok):
             before = " ".join(argv[:k])
             return (f"; {tok!r} starts with '-' and is read as an option: give the file as "
                     f"./{tok} (or after --: 'fault-tolerance {before} -- {tok}')")

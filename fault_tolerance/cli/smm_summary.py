@@ -133,10 +133,22 @@ def _runs_lines(mech: Any, sm: Any, comp: Any, u: Units) -> list[str]:
     return out
 
 
+def _open_text(sm: Any) -> str:
+    """``", 3 of them open (...)"``: components traced only in part (the count may be off)."""
+    k = sm.open_components
+    if not k:
+        return ""
+    return (f", {'all' if k == len(sm.components) else k} of them open (traced in part: "
+            "one curve's pieces may be counted as several components)")
+
+
 def _coverage_lines(sm: Any) -> list[str]:
     """How likely a component escaped the seeds (:attr:`SelfMotion.miss_probabilities`)."""
     if not sm.components:
         return []
+    if sm.open_components:
+        return ["  no estimate of a missed component: with open components the count itself "
+                "is not certain"]
     average, smallest = sm.miss_probabilities
     total = sum(c.seeds for c in sm.components)
     fewest = min(c.seeds for c in sm.components)
@@ -240,7 +252,7 @@ def print_target(out: Any, mech: Any, sm: Any, b: int, total: int, u: Units,
     values = u.target(sm.task, sm.target)
     out.print(f"[bold]target {b + 1} of {total}[/bold]: {values} ({markup_safe(form)}); "
               f"{sm.converged} of {sm.seeds} seeds reached it: [bold]{len(sm.components)} "
-              f"component{'s' if len(sm.components) != 1 else ''}[/bold]")
+              f"component{'s' if len(sm.components) != 1 else ''}[/bold]{_open_text(sm)}")
     if sm.singular_seeds:
         out.print(f"  {sm.singular_seeds} of them landed where the Jacobian loses rank "
                   "(a singular set of configurations, not traced)")

@@ -346,6 +346,16 @@ class SelfMotion:
         return merge_ranges(parts, bool(self.periodic[joint]))
 
     @property
+    def open_components(self) -> int:
+        """Traced components (r = 1) that did not close: stuck, too long or out of steps.
+
+        Each is the part of a curve that one seed's trace reached, so pieces of one curve
+        traced from different seeds may be counted as different components: with any open,
+        the count and :attr:`miss_probabilities` are not certain.
+        """
+        return sum(1 for c in self.components if not c.closed and not c.sampled)
+
+    @property
     def miss_probabilities(self) -> tuple[float, float]:
         """(average, smallest): how likely a component like the found ones escaped every seed.
 
@@ -388,7 +398,7 @@ class SelfMotion:
             "index": index, "target": self.target.tolist(), "target_form": form,
             "seeds": self.seeds, "converged": self.converged,
             "singular_seeds": self.singular_seeds,
-            "count": len(self.components),
+            "count": len(self.components), "open": self.open_components,
             "miss_probability": dict(zip(("average", "smallest"), self.miss_probabilities)),
             "components": [c.to_dict(names, i) for i, c in enumerate(self.components)],
             "failures": [lv.to_dict(component=i) for i, lv in self.best_levels()],
@@ -466,7 +476,9 @@ def merge_ranges(parts: list[JointRange], periodic: bool) -> tuple[JointRange, .
     """Union of ranges of one joint as disjoint ranges, in order of their lower end.
 
     On the circle (``periodic``), each range is (start in [-pi, pi), width); the union is
-    merged on the line over two turns and the copies folded back.
+    merged on the line over two turns and the copies folded back. A merged range is
+    certified only where every part it merges is (an inner approximation among them may
+    reach beyond the others' certified ends); a full circle is exact either way.
     """
     if not parts:
         return ()
@@ -475,23 +487,25 @@ def merge_ranges(parts: list[JointRange], periodic: bool) -> tuple[JointRange, .
         return (JointRange(joint, -np.pi, np.pi, True),)
     if periodic:
         starts = [(p.lower + np.pi) % TWO_PI - np.pi for p in parts]
-        ivs = sorted((a, a + p.width) for a, p in zip(starts, parts))
-        ivs += [(lo + TWO_PI, hi + TWO_PI) for lo, hi in ivs]
+        ivs = sorted((a, a + p.width, p.certified) for a, p in zip(starts, parts))
+        ivs += [(lo + TWO_PI, hi + TWO_PI, c) for lo, hi, c in ivs]
     else:
-        ivs = sorted((p.lower, p.upper) for p in parts)
-    merged: list[list[float]] = []
-    for lo, hi in ivs:
+        ivs = sorted((p.lower, p.upper, p.certified) for p in parts)
+    merged: list[list] = []
+    for lo, hi, cert in ivs:
         if merged and lo <= merged[-1][1]:
             merged[-1][1] = max(merged[-1][1], hi)
+            merged[-1][2] = merged[-1][2] and cert
         else:
-            merged.append([lo, hi])
+            merged.append([lo, hi, cert])
     if not periodic:
-        return tuple(JointRange(joint, lo, hi) for lo, hi in merged)
-    if any(hi - lo >= TWO_PI for lo, hi in merged):
+        return tuple(JointRange(joint, lo, hi, certified=c) for lo, hi, c in merged)
+    if any(hi - lo >= TWO_PI for lo, hi, _ in merged):
         return (JointRange(joint, -np.pi, np.pi, True),)
-    first = [(lo, hi) for lo, hi in merged if lo < np.pi]
+    first = [(lo, hi, c) for lo, hi, c in merged if lo < np.pi]
     # a range whose copy one turn up lies inside another is the wrapped end of that one
-    keep = [(lo, hi) for lo, hi in first
+    keep = [(lo, hi, c) for lo, hi, c in first
             if not any(a <= lo + TWO_PI and hi + TWO_PI <= b and b - a > hi - lo + 1e-12
-                       for a, b in merged)]
-    return tuple(JointRange(joint, lo, hi) for lo, hi in keep)
+                       for a, b, _ in merged)]
+    return tuple(JointRange(joint, lo, hi, certified=c) for lo, hi, c in keep)
+

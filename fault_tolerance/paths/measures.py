@@ -25,15 +25,26 @@ from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.box import angle_difference
 
 
-def joint_speeds(q: np.ndarray, reached: int, periodic: np.ndarray) -> np.ndarray:
-    """(K + 1, n) forward-difference joint speeds per unit s (the last: backward)."""
+def joint_speeds(mech: Mechanism, path: TaskPath, q: np.ndarray, reached: int,
+                 periodic: np.ndarray) -> np.ndarray:
+    """(K + 1, n) the planned joint speeds per unit s, consistent with the path: J qdot = dx/ds.
+
+    The differences of the stations (central inside, one-sided at the ends) give the
+    motion's null-space part; the least-norm correction J^+ (dx/ds - J qdot) makes them
+    drive the tip at the path's velocity (stop 37's audit: forward differences alone missed
+    it by up to 28 %). NaN past the last station reached.
+    """
     K = q.shape[0] - 1
     out = np.full(q.shape, np.nan)
     if reached < 1:
         return out
     d = angle_difference(q[1: reached + 1], q[:reached], periodic) * K
-    out[:reached] = d
-    out[reached] = d[-1]
+    fd = np.empty((reached + 1, q.shape[1]))
+    fd[0], fd[reached] = d[0], d[-1]
+    fd[1:reached] = 0.5 * (d[:-1] + d[1:])
+    _, _, J = mech.tip_kinematics(q[: reached + 1])
+    miss = path.velocity()[: reached + 1] - np.einsum("kmn,kn->km", J, fd)
+    out[: reached + 1] = fd + np.einsum("knm,km->kn", np.linalg.pinv(J, rcond=1e-10), miss)
     return out
 
 
@@ -77,7 +88,7 @@ def event_tables(mech: Mechanism, path: TaskPath, motions: list[tuple[np.ndarray
     mi, kk, jj = (np.array([r[c] for r in rows], dtype=int) for c in range(3))
     Q = np.array([motions[m][0][k] for m, k in zip(mi, kk)]).reshape(-1, n)
     out = follow_events(mech, path, Q, kk, jj, limits, margin)
-    qdots = [joint_speeds(q, reached, limits.periodic) for q, reached in motions]
+    qdots = [joint_speeds(mech, path, q, reached, limits.periodic) for q, reached in motions]
     qd = np.array([qdots[m][k] for m, k in zip(mi, kk)]).reshape(-1, n)
     lin, ang, jump = _jumps(mech, path, Q, qd, kk, jj)
     names = reason_names(out.reason)
@@ -111,7 +122,8 @@ def measure(mech: Mechanism, path: TaskPath, named: list[tuple[str, np.ndarray, 
         smin[: reached + 1] = wc.sigma_min
         steps = np.abs(angle_difference(q[1: reached + 1], q[:reached], limits.periodic))
         out.append(Motion(method=method, q=q, reached=reached, stopped=stopped,
-                          qdot=joint_speeds(q, reached, limits.periodic), worst=worst,
+                          qdot=joint_speeds(mech, path, q, reached, limits.periodic),
+                          worst=worst,
                           rho1=rho1, sigma_min=smin, events=table,
                           largest_step=float(steps.max()) if steps.size else 0.0))
     return out

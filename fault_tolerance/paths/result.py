@@ -62,7 +62,8 @@ class Motion:
         q: (K + 1, n) the configuration at each station (NaN after a stop).
         reached: the last station reached (K: the whole path).
         stopped: why the motion stopped before the end (``""``: it did not).
-        qdot: (K + 1, n) the planned joint speeds (forward differences; rad per unit s).
+        qdot: (K + 1, n) the planned joint speeds (rad per unit s): the stations' central
+            differences corrected to J qdot = dx/ds (least norm), NaN past ``reached``.
         worst: (K + 1,) the worst-case rho of one failure at each station.
         rho1: (K + 1, n) rho of each single failure at each station.
         sigma_min: (K + 1,) sigma_min(J) at each station.

@@ -132,6 +132,20 @@ def test_a_file_name_starting_with_a_dash_gets_a_hint(run_cli, tmp_path, monkeyp
     assert "./-arm.csv" in line and "'fault-tolerance analyze -- -arm.csv'" in line
 
 
+@pytest.mark.parametrize("argv", [
+    ("smm", "planar3r", "--task", "planar-position", "--target", "-0.5,0.3", "--seeds", "abc"),
+    ("path", "planar3r", "--task", "planar-position", "--line", "-1.2,0.55", "1.75,0.55",
+     "--objective", "foo"),
+    ("ftw", "planar3r", "--task", "planar-position", "--artificial=-0.6:0.6,-:-,-1e-1:1",
+     "--resolution", "x"),
+])
+def test_negative_number_lists_get_no_file_name_hint(run_cli, argv):
+    # stop 37's audit: every usage error on a line with '-0.5,0.3' also said "give the file
+    # as ./-0.5,0.3", a value that was parsed fine and is no file
+    line = expect_error(run_cli, *argv)
+    assert "starts with '-'" not in line, line
+
+
 def test_library_messages_keep_python_names():
     with pytest.raises(InputError, match="seed must be a whole number >= 0") as e:
         ft.rank("eq11-jacobian", orders=2, samples=20, seed=-1)

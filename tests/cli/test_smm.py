@@ -220,6 +220,16 @@ def test_text_summary_prints_units_ranges_and_critical_points(run_cli):
             min(abs(v + 360 - p) for p in printed) < 0.006
 
 
+@pytest.mark.slow
+def test_open_components_are_said_open_and_the_coverage_estimate_left_out(run_cli):
+    code, out, err = run_cli("smm", P3, "--task", "planar-position", "--target", "1.5,0.5",
+                             "--step", "1e-4", "--seeds", "4")
+    assert code == 0, err
+    flat = " ".join(out.split())
+    assert "of them open (traced in part: one curve's pieces may be counted" in flat
+    assert "no estimate of a missed component" in flat and "would have escaped" not in flat
+
+
 def test_many_targets_print_an_overview(run_cli, tmp_path):
     path = _targets_file(tmp_path, "y,x", TARGETS[:, ::-1])
     code, out, err = run_cli("smm", P3, "--task", "planar-position", "--targets", path,

@@ -197,6 +197,20 @@ def test_merge_ranges_on_the_circle():
     assert merge_ranges([R(0, -1.0, 0.0), R(0, -0.5, 1.0)], False) == (R(0, -1.0, 1.0),)
 
 
+def test_merged_range_is_certified_only_where_every_part_is():
+    R = JointRange
+    sampled = R(0, -0.5, 1.0, certified=False)  # an inner approximation
+    got = merge_ranges([R(0, -1.0, 0.0), sampled, R(0, 2.0, 2.5)], False)
+    assert [g.certified for g in got] == [False, True]
+    got = merge_ranges([R(0, -1.0, 0.0), sampled, R(0, 2.0, 2.5)], True)
+    assert [(g.lower, g.upper, g.certified) for g in got] == [(-1.0, 1.0, False),
+                                                              (2.0, 2.5, True)]
+    # across pi: the uncertified part is merged through its copy one turn up
+    got = merge_ranges([R(0, -3.0, -2.9, certified=False), R(0, 2.5, 3.5)], True)
+    assert got == (R(0, 2.5, 3.5, certified=False),)
+    assert merge_ranges([R(0, 0.0, 4.0, certified=False), R(0, 3.9, 6.3)], True)[0].certified
+
+
 def test_torus_helpers():
     periodic = np.array([True, False])
     assert np.allclose(wrap(np.array([3.5, 3.5]), periodic), [3.5 - TWO_PI, 3.5])

@@ -45,6 +45,13 @@ def test_a_curve_stopped_by_the_step_cap_has_uncertified_ranges() -> None:
     assert all(inner)
     assert max(w.width - r.width for r, w in zip(part.ranges, comp.ranges, strict=True)) > 0.5
     assert not np.isnan(part.points).any()
+    # stop 37's audit: the target's merged ranges said "certified" over uncertified parts,
+    # and the count did not say its components were open (pieces of one curve counted apart)
+    assert whole.open_components == 0 and whole.to_dict()["open"] == 0
+    assert short.open_components == len(short.components) == short.to_dict()["open"]
+    assert not any(r.certified for j in range(3) for r in short.joint_range(j, False)
+                   if not r.full)
+    assert all(r.certified for j in range(3) for r in whole.joint_range(j, False))
 
 
 def test_joints_held_by_a_branch_through_singular_points_are_stationary() -> None:

@@ -106,6 +106,17 @@ def test_plans_are_feasible_and_predicted_exactly(planar, plans, name):
     _feasible(planar, res)
     assert res.predicted == res.plan.events.tolerated.sum()
     assert res.plan.events.fraction() >= max(b.events.fraction() for b in res.baselines)
+    # the planned speeds drive the tip at the path's velocity (stop 37's audit: forward
+    # differences missed it by up to 28 %), and their null-space part follows the stations
+    for m in (res.plan, *res.baselines):
+        k = m.reached + 1
+        _, _, J = planar.tip_kinematics(m.q[:k])
+        assert np.abs(np.einsum("kmn,kn->km", J, m.qdot[:k]) - res.path.velocity()[:k]).max() \
+            < 1e-9
+        d = angle_difference(m.q[1:k], m.q[: k - 1], planar.periodic) * (res.path.stations - 1)
+        mid = 0.5 * (d[:-1] + d[1:])
+        assert np.abs(m.qdot[1: k - 1] - mid).max() < 0.5 * np.abs(mid).max()
+        assert np.isnan(m.qdot[k:]).all()
 
 
 @pytest.mark.slow
