@@ -28,6 +28,7 @@ from fault_tolerance.cli.failure_options import (
 )
 from fault_tolerance.cli.terminal import for_stdout, markup_safe, plain_title, visible
 from fault_tolerance.core.analysis import Report
+from fault_tolerance.errors import InputError
 from fault_tolerance.failures import failure_report
 from fault_tolerance.failures.model import FailureMode
 from fault_tolerance.io.files import FIGURE_SUFFIXES, OutputBatch
@@ -188,6 +189,8 @@ def _level_table(report: Report, lvl: Any, top: int) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
     check_failure_args(args)
+    if args.top < 0:
+        raise InputError(f"--top must be >= 0 (0: every row), got {args.top}")
     outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES)])
     mech = load_from_args(args, geometry=False)
     if args.exclude_failures is not None:  # joints that cannot fail, applied to the robot

@@ -216,14 +216,20 @@ def print_design(result: Any) -> None:
     for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "rho^(1/m)",
                 "sigma_min ratio", "lost"):
         table.add_column(col, justify="right" if col not in ("joints",) else "left")
+    ties = {lvl.f: lvl.worst_ties for lvl in result.analysis.levels}
     for lv in result.levels:
+        tied = f" ({ties[lv.f]} sets tie)" if ties.get(lv.f, 1) > 1 else ""
         table.add_row(
-            str(lv.f), f"{lv.worst:.6f}", ",".join(lv.worst_joints), f"{lv.bound:.6f}",
+            str(lv.f), f"{lv.worst:.6f}", ",".join(lv.worst_joints) + tied, f"{lv.bound:.6f}",
             f"{lv.gap:.6f}", "-" if lv.optimum is None else f"{lv.optimum:.6f}",
             f"{100 * lv.mean_speed_ratio:.2f}%", f"{100 * lv.min_speed_ratio:.3g}%",
             f"{lv.zero_subsets} of {comb(result.n, lv.f)}" if lv.zero_subsets else "-",
         )
     console.print(table)
+    if result.dh is not None:
+        console.print("sigma_min ratio: of the designed Jacobian (its columns as lines, the strut "
+                      "table's); the DH arm has the same rho but its own sigma_min ratio (its "
+                      "Jacobian at the tip frame): analyze its table for it")
     console.print(f"null space: {result.null_space.message}")
     if result.synthesis is not None:
         console.print(

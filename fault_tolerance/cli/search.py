@@ -136,7 +136,8 @@ def _add_search_arguments(p: argparse.ArgumentParser) -> None:
                       help="the first start instead of the nominal configuration (radians and "
                       "metres; degrees with --degrees)")
     add_vector_option(p, "--pose", metavar='"X Y Z ROLL PITCH YAW"',
-                      help="hold the tip at this pose (m, rad, base frame) while searching; "
+                      help="hold the tip at this pose (m, rad or deg with --degrees, base "
+                      "frame) while searching; "
                       "3 numbers (x y z) with --task position")
     p.add_argument("--no-limits", action="store_true",
                    help="ignore joint limits (every revolute joint becomes periodic)")
@@ -149,7 +150,8 @@ def _add_search_arguments(p: argparse.ArgumentParser) -> None:
                    help="differential-evolution generations before the local starts "
                    "(default 300 for multi-level searches, else 0; 0 disables)")
     p.add_argument("--degrees", action="store_true",
-                   help="angles in degrees: --q, and the printed configuration")
+                   help="angles in degrees: --q, the roll, pitch and yaw of --pose, and the "
+                   "printed configuration")
 
 
 def _add_output_arguments(p: argparse.ArgumentParser) -> None:
@@ -216,7 +218,9 @@ def _levels_table(mech: Any, result: SearchResult) -> Any:
         note = "optimized" if lvl.optimized else (
             for_stdout("f > r: ρ = 0") if lvl.f > mech.r else
             for_stdout("structural: ρ = 0 everywhere") if lvl.structural_zero else "")
-        levels.add_row(str(lvl.f), f"{lvl.worst:.5f}", markup_safe(", ".join(lvl.worst_joints)),
+        tied = f" ({lvl.worst_ties} sets tie)" if lvl.worst_ties > 1 and lvl.worst > 0 else ""
+        levels.add_row(str(lvl.f), f"{lvl.worst:.5f}",
+                       markup_safe(", ".join(lvl.worst_joints)) + tied,
                        f"{lvl.bound:.5f}", f"{lvl.gap:.5f}", note)
     return levels
 
@@ -297,6 +301,8 @@ def _run_tradeoff(args: argparse.Namespace, mech: Any, outputs: Any) -> int:
         use_limits=not args.no_limits, robust_radius=args.robust_radius, screen=work.screen,
         min_sigma=args.min_sigma, objective=args.objective,
         level_tolerance=args.level_tolerance, time_limit=work.time_limit,
+        include_nominal=not args.no_nominal, explore=args.explore,
+        robust_samples=args.robust_samples,
     )
     if "--plot" in outputs:
         from fault_tolerance.plots.search import tradeoff_figure
@@ -315,6 +321,8 @@ def run(args: argparse.Namespace) -> int:
     outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES),
                            ("--html", args.html, (".html", ".htm"))])
     pose = None if args.pose is None else parse_vector(args.pose, "--pose")
+    if pose is not None and args.degrees and pose.size == 6:
+        pose[3:] = np.deg2rad(pose[3:])  # roll, pitch, yaw (the README: rad unless --degrees)
     _check_combinations(args)
     mech = load_from_args(args, geometry=bool(args.html or args.view))
     if args.q is not None:
@@ -374,6 +382,11 @@ def _check_combinations(args: argparse.Namespace) -> None:
         raise InputError("--tradeoff cannot be combined with --pose")
     if args.tradeoff and args.min_manipulability is not None:
         raise InputError("--tradeoff chooses the floors itself; drop --min-manipulability")
+    shown = [flag for flag, given in (("--html", args.html), ("--view", args.view)) if given]
+    if args.tradeoff and shown:
+        raise InputError(f"--tradeoff finds a curve of configurations, not one to show: drop "
+                         f"{' and '.join(shown)} (show a point of the curve with "
+                         "'fault-tolerance view ROBOT --q Q1,...,Qn', its q from --json)")
 
 
 def _check_failure_model(mech: Any, failure: FailureModel, args: argparse.Namespace) -> None:

@@ -105,7 +105,9 @@ def _verdict(mech: Mechanism, report: Report, levels: tuple[LevelResult, ...],
         )
     return "; ".join(
         f"worst rho{lvl.f} = {lvl.worst:.4f} (bound {lvl.bound:.4f}) at "
-        f"{', '.join(lvl.worst_joints)}" for lvl in levels if lvl.optimized
+        f"{', '.join(lvl.worst_joints)}"
+        + (f" (and {lvl.worst_ties - 1} more sets tied with it)" if lvl.worst_ties > 1 else "")
+        for lvl in levels if lvl.optimized
     )
 
 
@@ -129,7 +131,8 @@ def _level_results(report: Report, options: SearchOptions) -> tuple[LevelResult,
             f=lvl.f, worst=lvl.worst, worst_joints=lvl.worst_joints, bound=lvl.bound,
             optimized=lvl.f in options.levels,
             structural_zero=lvl.f > report.r or (zs is not None and len(zs.zero) > 0),
-            zero_sets=None if zs is None or st is None else zs.to_dict(st.joint_names)))
+            zero_sets=None if zs is None or st is None else zs.to_dict(st.joint_names),
+            worst_ties=lvl.worst_ties))
     return tuple(out)
 
 

@@ -116,16 +116,20 @@ class LevelResult(LevelSummary):
             when f > r): the worst case is 0 wherever the arm is.
         zero_sets: the level's structural zero sets as JSON (counts, minimal sets by name),
             or None.
+        worst_ties: how many subsets share the worst rho to 1e-12 (an optimum often
+            equalizes several: the active set); ``worst_joints`` names the first of them.
     """
 
     optimized: bool
     structural_zero: bool = False
     zero_sets: dict | None = None
+    worst_ties: int = 1
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return {**super().to_dict(), "optimized": self.optimized,
-                "structural_zero": self.structural_zero, "zero_sets": self.zero_sets}
+                "structural_zero": self.structural_zero, "zero_sets": self.zero_sets,
+                "worst_ties": self.worst_ties}
 
 
 @dataclass(frozen=True)

@@ -190,12 +190,20 @@ def _null_space_matrix(N: Any) -> np.ndarray:
     return arr
 
 
+#: Largest |N^T N - I| entry for which N counts as orthonormal (rounding of an SVD or QR basis
+#: is ~1e-15); a basis further from it is replaced by its projector N (N^T N)^-1 N^T.
+ORTHONORMAL_TOL = 1e-8
+
+
 def rho_from_null_space(N: Any, f: int, idx: np.ndarray | None = None) -> np.ndarray:
     """Relative manipulability indices for all f-subsets from a null-space matrix.
 
+    rho depends on the null space only, not its basis: a basis whose columns are not
+    orthonormal (|N^T N - I| above :data:`ORTHONORMAL_TOL`) is used through its projector
+    N (N^T N)^-1 N^T, which is N N^T for an orthonormal one.
+
     Args:
-        N: (n, r) orthonormal null-space matrix, or a (B, n, r) stack (any array-like of
-            real numbers).
+        N: (n, r) null-space basis, or a (B, n, r) stack (any array-like of real numbers).
         f: number of failed joints.
         idx: optional (C, f) subsets.
 
@@ -203,8 +211,8 @@ def rho_from_null_space(N: Any, f: int, idx: np.ndarray | None = None) -> np.nda
         rho, shape (C,) or (B, C); exactly 0 where f > r.
 
     Raises:
-        InputError: N not a 2-D or 3-D array of finite real numbers, f not in 1..n, or
-            ``idx`` not (C, f) distinct column indices.
+        InputError: N not a 2-D or 3-D array of finite real numbers, N with linearly
+            dependent columns, f not in 1..n, or ``idx`` not (C, f) distinct column indices.
     """
     N = _null_space_matrix(N)
     n, r = N.shape[-2], N.shape[-1]
@@ -212,6 +220,24 @@ def rho_from_null_space(N: Any, f: int, idx: np.ndarray | None = None) -> np.nda
     idx = subsets(n, f) if idx is None else check_subsets(idx, n, f)
     if f > r:
         return np.zeros(N.shape[:-2] + (idx.shape[0],))
+    G = np.swapaxes(N, -1, -2) @ N
+    if np.abs(G - np.eye(r)).max(initial=0.0) <= ORTHONORMAL_TOL:
+        return rho_from_orthonormal(N, f, idx)
+    try:
+        # a rank-deficient basis: Cholesky of its Gram matrix fails
+        L = np.linalg.cholesky(G)
+        if np.any(np.diagonal(L, axis1=-2, axis2=-1) <= 1e-12 * np.sqrt(
+                np.abs(np.diagonal(G, axis1=-2, axis2=-1)).max(axis=-1, keepdims=True))):
+            raise np.linalg.LinAlgError
+    except np.linalg.LinAlgError as e:
+        raise InputError(f"N's {r} columns are linearly dependent: it is no basis of a "
+                         f"null space of dimension {r}", parameter="N") from e
+    Q = np.swapaxes(np.linalg.solve(L, np.swapaxes(N, -1, -2)), -1, -2)  # N L^-T, orthonormal
+    return rho_from_orthonormal(Q, f, idx)
+
+
+def rho_from_orthonormal(N: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
+    """rho of the subsets ``idx`` (C, f) from an orthonormal N (n, r) or stack, unchecked."""
     P = N @ np.swapaxes(N, -1, -2)
     return rho_from_minors(principal_minors(P, f, idx))
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch.threads import single_threaded_blas
-from fault_tolerance.core.analysis import bound, rho_from_null_space
+from fault_tolerance.core.analysis import bound, rho_from_null_space, rho_from_orthonormal
 from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import adjugate, principal_minors
@@ -366,7 +366,8 @@ class NullSpaceProblem(Problem):
         """Level 1 (equal row norms) still optimal, to :data:`KEEP_TOL` on rho^2."""
         if not np.all(np.isfinite(x)):  # an optimizer's step gone astray: not feasible
             return False
-        worst1 = float(rho_from_null_space(x.reshape(self.n, self.r), 1).min())
+        worst1 = float(rho_from_orthonormal(x.reshape(self.n, self.r), 1,
+                                            subsets(self.n, 1)).min())
         return worst1 >= self.lower(0, self.bounds_[1])
 
 

@@ -32,7 +32,9 @@ class DesignLevel(LevelSummary):
             geometric mean of the singular-value ratios of the worst reduced Jacobian.
         zero_subsets: how many f-joint failures have rho = 0 (lose full motion).
         min_speed_ratio: sigma_min of the worst reduced Jacobian over sigma_min(J) (the
-            worst direction's speed ratio).
+            worst direction's speed ratio) of the designed Jacobian J (for m = 6 its line
+            Jacobian, which the strut table realizes). rho is the same for every
+            realization; this ratio is not: the DH arm's, at its tip frame, differs.
     """
 
     optimum: float | None

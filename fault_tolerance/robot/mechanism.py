@@ -93,6 +93,11 @@ def frame_index(model: Any, name: str) -> int:
     return ids[0]
 
 
+#: The array fields of a :class:`Mechanism`, stored read-only (stop 37's audit: writing into
+#: ``mech.q0`` changed every later analysis of that mechanism).
+_ARRAY_FIELDS = ("q0", "lower", "upper", "base_q", "matrix", "struts", "q_reference")
+
+
 @dataclass(frozen=True, eq=False)
 class Mechanism:
     """A robot whose locked-joint failures can be analyzed.
@@ -164,7 +169,13 @@ class Mechanism:
     _data: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        """Create the Pinocchio data and check the task name."""
+        """Create the Pinocchio data and check the task name; freeze the arrays."""
+        for name in _ARRAY_FIELDS:  # a frozen mechanism: its arrays are read-only copies
+            value = getattr(self, name)
+            if value is not None:
+                arr = np.array(value, dtype=float)
+                arr.setflags(write=False)
+                object.__setattr__(self, name, arr)
         if self.model is None and self.matrix is None:
             raise InputError("a mechanism needs a Pinocchio model or a Jacobian matrix")
         if self.model is not None:

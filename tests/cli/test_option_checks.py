@@ -110,3 +110,49 @@ def test_a_start_typed_to_four_decimals_is_accepted_and_polished():
     np.testing.assert_allclose(x, [-1.2, 0.55], atol=1e-10)
     with pytest.raises(ft.InputError, match="accepted within 0.001 and polished"):
         check_start(mech, path, [-3.0, -2.522, 2.522], lim)
+
+
+@pytest.mark.parametrize("source,what", [
+    ("panda", "panda is an example-robot-data robot"), ("table2-7r", "is a DH table"),
+    ("table1-gsp7", "is a strut table"),
+])
+def test_transpose_is_refused_where_it_would_be_ignored(run_cli, source, what):
+    # stop 37's audit: --transpose on a robot, a DH or a strut table was silently ignored
+    line = expect_error(run_cli, "analyze", source, "--transpose",
+                        match="--transpose applies to Jacobian CSV tables only")
+    assert what in line
+
+
+def test_analyze_top_must_not_be_negative(run_cli):
+    expect_error(run_cli, "analyze", "table2-7r", "--top", "-1", match="--top must be >= 0")
+
+
+@pytest.mark.parametrize("extra,named", [(("--html", "x.html"), "--html"),
+                                         (("--view",), "--view")])
+def test_tradeoff_refuses_the_single_configuration_outputs(run_cli, tmp_path, extra, named):
+    # stop 37's audit: --tradeoff wrote no --html page and said nothing
+    extra = tuple(str(tmp_path / e) if e.endswith(".html") else e for e in extra)
+    expect_error(run_cli, "search", "table2-7r", "--tradeoff", *extra,
+                 match=f"--tradeoff finds a curve of configurations, not one to show: drop "
+                 f"{named}")
+    assert not (tmp_path / "x.html").exists()
+
+
+@pytest.mark.slow
+def test_search_pose_angles_are_degrees_with_degrees(run_cli):
+    # stop 37's audit: --degrees converted --q but held roll 180 rad
+    code, out, err = run_cli("search", "panda", "--pose", "0.4 0.1 0.5 180 0 0", "--degrees",
+                             "--starts", "2", "--screen", "32", "--quiet", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["pose"][3:] == pytest.approx([np.pi, 0.0, 0.0], abs=1e-12)
+    assert doc["pose_error"] < 1e-9
+
+
+@pytest.mark.slow
+def test_tradeoff_passes_the_search_options_on(run_cli):
+    base = ("search", "table2-7r", "--starts", "2", "--screen", "64", "--tradeoff", "--json",
+            "--quiet")
+    a = json.loads(run_cli(*base)[1])
+    b = json.loads(run_cli(*base, "--no-nominal", "--explore", "20")[1])
+    assert [p["q"] for p in a["points"]] != [p["q"] for p in b["points"]]

@@ -164,3 +164,26 @@ def test_planar4r_pairs_tie_four_ways_and_the_first_is_named():
     assert two.worst_ties == 4 and two.worst_subset == (0, 1)
     assert sorted(map(tuple, two.subsets[np.abs(two.rho - two.worst) < 1e-12])) == [
         (0, 1), (0, 3), (1, 2), (2, 3)]
+
+
+@settings(max_examples=40, deadline=None)
+@given(jacobians(), st.integers(0, 2**32 - 1))
+def test_rho_from_any_basis_of_the_null_space(data, seed):
+    # stop 37's audit: a basis that was not orthonormal gave wrong rho without a word
+    J, _ = data
+    n, r = J.shape[1], J.shape[1] - J.shape[0]
+    N = ft.null_space(J)
+    R = np.random.default_rng(seed).normal(size=(r, r)) + 2 * np.eye(r)
+    for f in range(1, min(r, 3) + 1):
+        want = all_rho_by_deletion(J, f) if f <= 2 else ft.rho_from_null_space(N, f)
+        got = ft.rho_from_null_space(N @ R, f)
+        assert got == pytest.approx(want, abs=1e-8)
+        stacked = ft.rho_from_null_space(np.stack([N, 3.0 * N]), f)
+        assert stacked == pytest.approx(np.stack([want, want]), abs=1e-8)
+
+
+def test_rho_from_a_dependent_basis_is_refused():
+    N = ft.null_space(ft.load("table4-8r").jacobian())
+    with pytest.raises(ft.InputError, match="linearly dependent") as err:
+        ft.rho_from_null_space(np.column_stack([N[:, 0], 2 * N[:, 0]]), 1)
+    assert err.value.parameter == "N"

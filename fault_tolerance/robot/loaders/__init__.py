@@ -64,6 +64,7 @@ def load_file(
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix in (".urdf", ".xacro"):
+        _no_transpose(transpose, f"{p.name} is a robot description")
         loader = load_urdf
         if suffix == ".xacro":
             from fault_tolerance.robot.loaders.xacro_files import load_xacro as loader
@@ -76,8 +77,10 @@ def load_file(
         )
     table = read_csv(p)
     if table.header is not None and is_dh_header(table.header):
+        _no_transpose(transpose, f"{p.name} is a DH table")
         mech = load_dh(p, task=task, name=name)
     elif table.header is not None and is_strut_header(table.header):
+        _no_transpose(transpose, f"{p.name} is a strut table")
         mech = load_struts(p, name=name)
     else:
         mech = load_matrix(p, transpose=transpose, name=name)
@@ -90,6 +93,13 @@ def load_file(
     if tip:
         raise InputError(f"tip applies to URDF robots; {p.name} is a table", parameter="tip")
     return mech.with_task(task) if mech.source != "dh" else mech
+
+
+def _no_transpose(transpose: bool, what: str) -> None:
+    """Refuse ``transpose`` for a source that is not a Jacobian table (it would be ignored)."""
+    if transpose:
+        raise InputError(f"transpose applies to Jacobian CSV tables only; {what}: leave "
+                         "transpose out", parameter="transpose")
 
 
 class AmbiguousSource(FaultToleranceWarning):
@@ -214,6 +224,7 @@ def load(
         return load_file(builtins[text], tip=tip, joints=joints, task=task,
                          package_dirs=package_dirs, transpose=transpose, name=text)
     if text in robot_data_names():
+        _no_transpose(transpose, f"{text} is an example-robot-data robot")
         return load_robot_data(text, tip=tip, joints=joints, task=task, geometry=geometry)
     reason = None
     if p.suffix or "/" in text or "\\" in text:
