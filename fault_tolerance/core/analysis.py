@@ -237,7 +237,7 @@ def rho_from_null_space(N: Any, f: int, idx: np.ndarray | None = None) -> np.nda
 
 
 def rho_from_orthonormal(N: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
-    """rho of the subsets ``idx`` (C, f) from an orthonormal N (n, r) or stack, unchecked."""
+    """The rho of the subsets ``idx`` (C, f) from an orthonormal N (n, r) or stack, unchecked."""
     P = N @ np.swapaxes(N, -1, -2)
     return rho_from_minors(principal_minors(P, f, idx))
 

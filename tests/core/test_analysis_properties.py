@@ -171,7 +171,7 @@ def test_planar4r_pairs_tie_four_ways_and_the_first_is_named():
 def test_rho_from_any_basis_of_the_null_space(data, seed):
     # stop 37's audit: a basis that was not orthonormal gave wrong rho without a word
     J, _ = data
-    n, r = J.shape[1], J.shape[1] - J.shape[0]
+    r = J.shape[1] - J.shape[0]
     N = ft.null_space(J)
     R = np.random.default_rng(seed).normal(size=(r, r)) + 2 * np.eye(r)
     for f in range(1, min(r, 3) + 1):
