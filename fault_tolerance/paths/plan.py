@@ -391,8 +391,11 @@ def plan_path(
     clock("tolerance")
     chosen = _choose(nodes, succ, (T * w).sum(axis=1), objective, float(max_step),
                      lim.periodic, allowed, front_levels)
-    refined = [(f, *refine(mech, path, nodes, T, p, w, float(max_step), lim, margin, f)[:2])
-               for f, p in chosen]
+    # the front's top level twice: also refined for rho alone, the min-rho plan's way
+    rho_first = [objective == "min-rho"] * len(chosen) + [True] * (objective == "tradeoff")
+    refined = [(f, *refine(mech, path, nodes, T, p, w, float(max_step), lim, margin, f,
+                           rho_first=first)[:2])
+               for (f, p), first in zip(chosen + chosen[-1:], rho_first)]
     clock("plan")
     q_start = q0 if q0 is not None else best_start(mech, path, lim, seeds, seed)
     base = [track(mech, path, q_start, lim, gradient=g, gain=gradient_gain,

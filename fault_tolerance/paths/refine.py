@@ -7,6 +7,11 @@ a candidate is taken when it is inside the limits, within the joint step of both
 neighbouring stations, tolerates at least the (weighted) events the station tolerated,
 and has a larger worst-case rho (the plan's minimum and its sum both grow). Even and odd
 stations alternate, so that each candidate is checked against fixed neighbours.
+
+For the ``min-rho`` objective (``rho_first``) rho is the objective and the tolerated events
+are not: a candidate need not keep them, and the sweep runs :data:`RHO_ROUNDS` rounds (stop
+37's audit: held to the node plan's events, the min-rho plan's minimum ended 0.016 below a
+plan of another objective on the same nodes).
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from fault_tolerance.sampling.box import angle_difference, wrap_angles
 FRACTIONS = (0.75, 0.5, 0.25)
 #: Rounds (each halves the fractions) of the even-odd sweep.
 ROUNDS = 2
+#: Rounds of the sweep where rho comes first (the min-rho objective).
+RHO_ROUNDS = 5
 
 
 def _candidates(mech: Mechanism, path: TaskPath, nodes: Nodes, plan: np.ndarray,
@@ -52,15 +59,17 @@ def _candidates(mech: Mechanism, path: TaskPath, nodes: Nodes, plan: np.ndarray,
 
 def refine(mech: Mechanism, path: TaskPath, nodes: Nodes, T: np.ndarray, plan: np.ndarray,
            weights: np.ndarray, max_step: float, limits: Limits, margin: float = 0.0,
-           floor: float = -np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+           floor: float = -np.inf, rho_first: bool = False
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The refined plan: (q (K + 1, n), tolerance (K + 1, n), worst-case rho (K + 1,)).
 
-    ``floor``: candidates must keep rho >= floor (the tradeoff front's level).
+    ``floor``: candidates must keep rho >= floor (the tradeoff front's level);
+    ``rho_first``: candidates need not keep the tolerated events (the min-rho objective).
     """
     K = path.stations - 1
     q, tol, rho = nodes.q[plan].copy(), T[plan].copy(), nodes.worst[plan].copy()
     periodic = limits.periodic
-    for rnd in range(ROUNDS):
+    for rnd in range(RHO_ROUNDS if rho_first else ROUNDS):
         for parity in (0, 1):
             ks = np.arange(parity, K + 1, 2)
             cq, st, ok = _candidates(mech, path, nodes, plan, q, ks, 0.5 ** rnd, periodic)
@@ -80,7 +89,8 @@ def refine(mech: Mechanism, path: TaskPath, nodes: Nodes, T: np.ndarray, plan: n
             if not st.size:
                 continue
             ct = point_tolerance(mech, path, nodes, T, cq, st, limits, margin)
-            keep = (ct * weights).sum(axis=1) >= (tol[st] * weights).sum(axis=1) - 1e-12
+            keep = np.full(st.size, True) if rho_first else (
+                (ct * weights).sum(axis=1) >= (tol[st] * weights).sum(axis=1) - 1e-12)
             for c in np.flatnonzero(keep)[np.argsort(-cr[keep])]:
                 k = st[c]
                 if cr[c] > rho[k]:  # the best candidate of each station wins

@@ -198,6 +198,11 @@ def test_tradeoff_front_and_min_rho_objective(planar, plans):
     assert frac == sorted(frac, reverse=True) and rho == sorted(rho)
     assert frac[0] == pytest.approx(tol.plan.events.fraction())
     assert rho[-1] == pytest.approx(best.plan.min_rho, abs=1e-6)
+    # stop 37's audit: held to its node plan's events, the min-rho plan ended at 0.5564,
+    # under the 0.5725 of a plan weighted to joint 1 on the same nodes
+    one = plan_path(planar, path, spacing=0.1, seeds=24, failure_probability=[1, 0, 0])
+    assert best.plan.min_rho >= one.plan.min_rho and best.plan.min_rho > 0.576
+    assert [round(p.tolerated, 3) for p in front] == [1.0, 0.683, 0.508, 0.46]
 
 
 @pytest.mark.slow
