@@ -25,8 +25,11 @@ from fault_tolerance.robot.task import TaskTargets, task_targets
 from fault_tolerance.robot.worst_case import engine_worst_case
 from fault_tolerance.sampling.box import angle_difference
 
-#: Stations refined per component (the best ones, at least this far apart in arc).
-CANDIDATES, SPACING = 4, 0.5
+#: Stations refined per component (local maxima of the stations' values first, then the
+#: best others, at least this far apart in arc). Stop 37's audit: the 4 best stations alone
+#: missed a sharp peak between two stations of a lower local maximum (a unit planar 3R cell
+#: 0.5314 against 0.5773).
+CANDIDATES, SPACING = 8, 0.5
 #: Golden-section iterations (the bracket shrinks by 0.618 each).
 ITERATIONS = 40
 #: Refined maxima of one component within this of its best are ties (a symmetric arm's
@@ -217,7 +220,10 @@ def _choose(mech: Mechanism, comps: Sequence[Along], which: np.ndarray, picks: l
 def _stations(comp: Along, f: int, lower: np.ndarray | None, upper: np.ndarray | None,
               periodic: np.ndarray, min_manipulability: float,
               near: np.ndarray | None) -> list[int]:
-    """The stations to refine: the best admissible ones, SPACING apart in arc.
+    """The stations to refine: admissible local maxima, then the best others, SPACING apart.
+
+    Each chord spans a pick's two neighbours, so a peak between two stations is bracketed
+    when one of them is a local maximum of the stations' values.
 
     With ``near``: only the station nearest that configuration.
     """
@@ -230,8 +236,13 @@ def _stations(comp: Along, f: int, lower: np.ndarray | None, upper: np.ndarray |
         return []
     if near is not None:
         return [int(np.argmin(np.linalg.norm(angle_difference(P, near, periodic), axis=1)))]
+    adm = np.where(ok, val, -np.inf)
+    edge = np.full(1, -np.inf)
+    peak = ok & (adm >= np.concatenate([edge, adm[:-1]])) & (adm >= np.concatenate([adm[1:],
+                                                                                  edge]))
+    order = np.lexsort((-adm, ~peak))  # the local maxima first, each group best first
     picks: list[int] = []
-    for k in np.argsort(-np.where(ok, val, -np.inf)):
+    for k in order:
         if not ok[k] or len(picks) == CANDIDATES:
             break
         if all(abs(comp.arc[k] - comp.arc[p]) >= SPACING for p in picks):

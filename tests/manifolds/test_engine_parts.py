@@ -486,6 +486,47 @@ def test_refined_bests_are_the_best_of_each_targets_components():
         assert best.value >= sm.components[i].best_levels[0].worst
 
 
+def _unit_planar3r_best_by_brute_force(x: np.ndarray) -> float:
+    """Oracle: the largest worst-case rho_1 over the unit planar 3R's self-motion of x.
+
+    The self-motion parametrized by the first joint (40,001 values, both elbows), rho by
+    deleting columns of the closed-form planar Jacobian.
+    """
+    q1 = np.linspace(-np.pi, np.pi, 40001)
+    e = np.stack([np.cos(q1), np.sin(q1)], axis=1)  # the elbow of link 1
+    d = x - e
+    c3 = (np.sum(d * d, axis=1) - 2.0) / 2.0
+    ok = np.abs(c3) <= 1
+    best = -1.0
+    for sign in (1.0, -1.0):
+        t3 = sign * np.arccos(np.clip(c3, -1, 1))
+        a2 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(np.sin(t3), 1 + np.cos(t3))
+        w = e + np.stack([np.cos(a2), np.sin(a2)], axis=1)  # the wrist
+        cols = [x - 0 * e, x - e, x - w]
+        J = np.stack([np.stack([-c[:, 1], c[:, 0]], axis=1) for c in cols], axis=2)
+        full = np.linalg.det(J @ np.swapaxes(J, 1, 2))
+        rho = [np.sqrt(np.abs(np.linalg.det(np.delete(J, i, 2) @ np.swapaxes(
+            np.delete(J, i, 2), 1, 2))) / full) for i in range(3)]
+        best = max(best, float(np.min(rho, axis=0)[ok].max()))
+    return best
+
+
+@pytest.mark.parametrize("x", [(-0.3, 1.1), (0.9, 0.5), (1.1, -0.3)])
+def test_refined_best_finds_a_sharp_peak_between_stations(x):
+    # stop 37's audit: the 4 best stations alone missed the isotropic peak (rho_1 =
+    # 1/sqrt(3)) between two stations of a lower local maximum: 0.5314 at (-0.3, 1.1)
+    from fault_tolerance.manifolds.best import refined_bests
+
+    arm = ft.load("planar3r", task="planar-position")
+    sm = ft.self_motion(arm, list(x), limits="none")
+    (_, best), = refined_bests(arm, [sm])
+    want = _unit_planar3r_best_by_brute_force(np.array(x))
+    # the grid's best is a lower bound (the peak is a kink between grid points), the
+    # bound (9) an upper one; here the peak reaches the bound
+    assert want - 1e-9 <= best.value <= np.sqrt(1 / 3) + 1e-12
+    assert want > 0.577
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(-9.0, 0.0))
 def test_closure_tolerance_is_the_margin_over_the_corrector_accuracy(seed, log_sigma):
