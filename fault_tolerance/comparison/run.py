@@ -107,6 +107,18 @@ def _staged(progress: Progress, label: str, done: int, total: int, **info: Any) 
     progress(done, total, stage=label if not stage else f"{label} {stage}", **info)
 
 
+def _in_compare_terms(e: InputError, name: str, done: str, time_limit: float | None
+                      ) -> InputError:
+    """A map's refusal as compare's: the given time limit, the cell for the voxel."""
+    if e.parameter == "time_limit":  # the given limit, not the time left of it
+        return InputError(f"the time limit (time_limit={time_limit:g} s) ran out in {name}'s "
+                          f"maps before their first results ({done}); give a longer one",
+                          parameter="time_limit")
+    if e.parameter == "voxel":  # the sampled map's voxel is compare's cell: name it so
+        return InputError(rename_parameter(str(e), "voxel", "cell"), parameter="cell")
+    return e
+
+
 def _whose(name: str, e: ProblemTooLarge) -> ProblemTooLarge:
     """A work-estimate refusal ``e`` of robot ``name``, its message headed by the name."""
     return ProblemTooLarge(f"{name}: {e}", count=e.count, limit=e.limit, parameter=e.parameter)
@@ -179,11 +191,9 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
                                        None if progress is None else report)
         except ProblemTooLarge as e:  # a work estimate: say whose
             raise _whose(name, e) from e
-        except InputError as e:  # the sampled map's voxel is compare's cell: name it so
-            if e.parameter != "voxel":
-                raise
-            raise InputError(rename_parameter(str(e), "voxel", "cell"),
-                             parameter="cell") from e
+        except InputError as e:
+            raise _in_compare_terms(e, name, f"{k} of the {len(names)} robots done",
+                                    time_limit) from e
         rows.append(summary)
         tables[name] = cells
         report(k + 1, len(names), unit="robots")

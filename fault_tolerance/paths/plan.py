@@ -291,6 +291,21 @@ def _choose(nodes: Nodes, succ: np.ndarray, score: np.ndarray, objective: str,
                                  allowed & (nodes.worst >= f))) for f in floors]
 
 
+def _refined(mech: Mechanism, path: TaskPath, nodes: Nodes, T: np.ndarray,
+             chosen: list[tuple[float, np.ndarray]], w: np.ndarray, objective: str,
+             max_step: float, lim: Limits, margin: float
+             ) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """(floor, q, tolerance) of each chosen plan refined (:func:`.refine.refine`).
+
+    Rho first for ``min-rho``; the tradeoff front's top level twice, also refined for rho
+    alone, the min-rho plan's way.
+    """
+    rho_first = [objective == "min-rho"] * len(chosen) + [True] * (objective == "tradeoff")
+    return [(f, *refine(mech, path, nodes, T, p, w, max_step, lim, margin, f,
+                        rho_first=first)[:2])
+            for (f, p), first in zip(chosen + chosen[-1:], rho_first)]
+
+
 def _front(mech: Mechanism, path: TaskPath, refined: list[tuple[float, np.ndarray, np.ndarray]],
            lim: Limits, margin: float) -> tuple[FrontPoint, ...]:
     """The tradeoff front: each level's exact tolerated fraction and minimum rho."""
@@ -391,11 +406,8 @@ def plan_path(
     clock("tolerance")
     chosen = _choose(nodes, succ, (T * w).sum(axis=1), objective, float(max_step),
                      lim.periodic, allowed, front_levels)
-    # the front's top level twice: also refined for rho alone, the min-rho plan's way
-    rho_first = [objective == "min-rho"] * len(chosen) + [True] * (objective == "tradeoff")
-    refined = [(f, *refine(mech, path, nodes, T, p, w, float(max_step), lim, margin, f,
-                           rho_first=first)[:2])
-               for (f, p), first in zip(chosen + chosen[-1:], rho_first)]
+    refined = _refined(mech, path, nodes, T, chosen, w, objective, float(max_step), lim,
+                       margin)
     clock("plan")
     q_start = q0 if q0 is not None else best_start(mech, path, lim, seeds, seed)
     base = [track(mech, path, q_start, lim, gradient=g, gain=gradient_gain,

@@ -156,3 +156,21 @@ def test_tradeoff_passes_the_search_options_on(run_cli):
     a = json.loads(run_cli(*base)[1])
     b = json.loads(run_cli(*base, "--no-nominal", "--explore", "20")[1])
     assert [p["q"] for p in a["points"]] != [p["q"] for p in b["points"]]
+
+
+@pytest.mark.slow
+def test_map_optimize_refuses_cells_larger_than_the_workspace(run_cli, tmp_path):
+    # stop 37's audit: --refine 12 made 102.4 m cells, none reachable, and printed NaN
+    out = tmp_path / "m.npz"
+    line = expect_error(run_cli, "map", *PLANAR, "--optimize", "--refine", "12", "--samples",
+                        "2000", "--out", str(out),
+                        match="--refine 12 makes the coarsest cells 102.4 m, larger than")
+    assert "give --refine at most 7 for cells of 0.05 m" in line and not out.exists()
+
+
+@pytest.mark.slow
+def test_compare_time_limit_error_names_the_given_limit(run_cli):
+    # stop 37's audit: it quoted the time left (0.00998 s) and a chunk_size compare lacks
+    line = expect_error(run_cli, "compare", "panda", "xarm7", "--time-limit", "0.001",
+                        match="the time limit (--time-limit 0.001 s) ran out in panda's maps")
+    assert "chunk" not in line

@@ -156,6 +156,7 @@ def run_optimal_map(robot: RobotSpec | Mechanism, settings: OptimalSettings | No
     floor = pilot_floor(mech, pilot, DexterityFloor(None) if floor is None else floor)
     tips = region_tips(mech, settings.samples, settings.seed)
     floor_value = float(present(floor.min_manipulability, "pilot_floor resolves the floor"))
+    _check_coarsest(settings, tips, dims)
     candidates = [candidate_cells(tips, size, dims, settings.slice) for size in settings.sizes]
     if not len(candidates[-1]):
         raise InputError(_no_candidates(settings, tips, dims), parameter="slice")
@@ -278,6 +279,27 @@ def _remaining(engine: EngineOptions, deadline: Deadline) -> EngineOptions | Non
         return engine
     left = deadline.remaining()
     return replace(engine, time_limit=left) if left > 0 else None
+
+
+def _check_coarsest(settings: OptimalSettings, tips: np.ndarray, dims: int) -> None:
+    """Refuse a ``refine`` whose coarsest cells are larger than the workspace.
+
+    Such a grid's few cells have their centres outside the reach (stop 37's audit:
+    ``--refine 12`` on a 3 m planar arm made grids of 102.4 m cells, none reachable, and a
+    summary of NaN).
+
+    Raises:
+        InputError: the coarsest cell edge above the sampled tips' largest extent.
+    """
+    extent = float(np.max(np.ptp(tips[:, :dims], axis=0)))
+    sizes = settings.sizes
+    if sizes[0] <= extent:
+        return
+    most = sum(1 for s in sizes if s <= extent)
+    raise InputError(
+        f"refine {settings.refine} makes the coarsest cells {sizes[0]:g} m, larger than the "
+        f"workspace ({extent:.3g} m across the sampled tips); give refine at most "
+        f"{max(most, 1)} for cells of {settings.cell:g} m", parameter="refine")
 
 
 def _check_work(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings,
