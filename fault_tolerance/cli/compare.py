@@ -42,7 +42,10 @@ def register(sub: Any) -> None:
     p.add_argument("--cell", type=float, default=0.2, metavar="SIZE",
                    help="per-point map cell edge in metres (default 0.2)")
     add_vector_option(p, "--orientation", default="3.14159265,0,0", metavar="R,P,Y",
-                      help="tool orientation of the per-point maps (default pointing down)")
+                      help="tool orientation of the per-point maps (rad, deg with --degrees; "
+                      "default pointing down)")
+    p.add_argument("--degrees", action="store_true",
+                   help="--orientation in degrees (the output stays in radians)")
     p.add_argument("--level", type=float, default=0.1, metavar="RHO",
                    help="the worst-case ρ₁ counted by the fractions and volumes, the same for "
                    "every robot (default 0.1)")
@@ -124,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     engine = engine_options(args)
     with progress_display("compare", enabled=not args.no_progress) as progress:
         cmp = compare(args.robots, samples=args.samples, cell=args.cell,
-                      orientation=parse_vector(args.orientation, "--orientation"),
+                      orientation=_orientation(args),
                       level=args.level, seed=args.seed, workers=engine.workers,
                       scheduler=engine.scheduler, time_limit=engine.time_limit,
                       max_work=engine.max_work, progress=progress)
@@ -144,3 +147,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         print_comparison(cmp)
     return 0
+
+
+def _orientation(args: argparse.Namespace) -> Any:
+    """--orientation in radians (given in degrees with --degrees)."""
+    rpy = parse_vector(args.orientation, "--orientation")
+    return np.deg2rad(rpy) if args.degrees else rpy

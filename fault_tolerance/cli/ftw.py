@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+import numpy as np
+
 from fault_tolerance.cli.common import (
     add_source_arguments,
     add_vector_option,
@@ -31,10 +33,10 @@ EPILOG = """examples:
   fault-tolerance ftw panda --task position --limits panda_limits.csv --resolution 0.05 \\
       --workers 2 --out panda_ftw.parquet --html ftw.html
 
---artificial takes one range a:b per joint (radians; '-' keeps the physical range, a:a
-holds a standby joint); --limits FILE reads joint,lower,upper rows; --tasks FILE a header
-naming the task's columns (x,y or x,y,z) and a point per row. --task pose is the spatial task
-(x, y, z and roll, pitch, yaw given by --orientation).
+--artificial takes one range a:b per joint (radians, degrees with --degrees; '-' keeps the
+physical range, a:a holds a standby joint); --limits FILE reads joint,lower,upper rows;
+--tasks FILE a header naming the task's columns (x,y or x,y,z) and a point per row.
+--task pose is the spatial task (x, y, z and roll, pitch, yaw given by --orientation).
 """
 
 
@@ -74,6 +76,9 @@ def _add_limit_options(p: argparse.ArgumentParser) -> None:
                    help="step in metres: the radial step of the planar 3R's quadrature, or "
                    "the cell size of the engine (default reach/600, reach/40, 0.05 m; at "
                    "most reach/8 for the quadrature, whose error compares h, 2h and 4h)")
+    p.add_argument("--degrees", action="store_true",
+                   help="angles in degrees: --artificial, --limits and --locked of revolute "
+                   "joints, --orientation (the output stays in radians)")
     add_vector_option(p, "--orientation", metavar="R,P,Y[;R,P,Y...]",
                       help="tool orientation of the spatial task (roll,pitch,yaw; several "
                       "separated by ';': the FTW at all of them) or of the "
@@ -130,10 +135,44 @@ def _pose_alias(p: argparse.ArgumentParser) -> None:
 
 
 def _artificial(args: argparse.Namespace) -> Any:
-    """The --artificial text, or the --limits file's path (None: the physical limits)."""
+    """The --artificial text, or the --limits file's path (None: the physical limits).
+
+    With --degrees: the (n, 2) limits in radians (the revolute joints' converted; NaN rows
+    keep the physical range).
+    """
     from pathlib import Path
 
-    return Path(args.limits_file) if args.limits_file is not None else args.artificial
+    if not args.degrees or (args.artificial is None and args.limits_file is None):
+        return Path(args.limits_file) if args.limits_file is not None else args.artificial
+    from fault_tolerance.core.units import revolute_mask
+    from fault_tolerance.manifolds.inputs import read_limits
+    from fault_tolerance.workspaces.limits import parse_limits_text
+
+    mech = robot_spec(args).cached()
+    if args.limits_file is not None:
+        return read_limits(mech, args.limits_file, degrees=True)
+    arr = parse_limits_text(args.artificial, mech.n, tuple(mech.joint_names))
+    arr[revolute_mask(mech)] = np.deg2rad(arr[revolute_mask(mech)])
+    return arr
+
+
+def _angles(args: argparse.Namespace) -> tuple[Any, Any]:
+    """(--orientation rows, --locked) in radians (converted from degrees with --degrees)."""
+    rows = None if args.orientation is None else [
+        parse_vector(o, "--orientation") for o in args.orientation.split(";")]
+    if not args.degrees:
+        return rows, args.locked
+    from fault_tolerance.core.units import revolute_mask
+    from fault_tolerance.workspaces.locked import parse_locked
+
+    rows = None if rows is None else [np.deg2rad(r) for r in rows]
+    if args.locked is None:
+        return rows, None
+    mech = robot_spec(args).cached()
+    joints, values = parse_locked(mech, args.locked)
+    rot = revolute_mask(mech)
+    return rows, {mech.joint_names[j]: float(np.deg2rad(v) if rot[j] else v)
+                  for j, v in zip(joints, values)}
 
 
 def _tasks(args: argparse.Namespace) -> Any:
@@ -179,16 +218,16 @@ def run(args: argparse.Namespace) -> int:
                          f"{'--design' if args.design else '--optimize-limits'} finds: give "
                          f"one or the other")
     args.task = _task(args)
+    orientation, locked = _angles(args)
     kwargs = dict(
         task=_task(args), physical=args.physical, resolution=args.resolution,
-        orientation=None if args.orientation is None else
-        [parse_vector(o, "--orientation") for o in args.orientation.split(";")],
+        orientation=orientation,
         method=args.method.replace("-", " "), optimize_limits=args.optimize_limits,
         design=args.design, standby=args.standby, starts=args.starts,
         tasks=None if args.tasks is None else _tasks(args),
         failure_probability=0.1 if args.failure_probability is None else
         parse_vector(args.failure_probability, "--failure-probability"),
-        max_failures=args.max_failures, locked=args.locked, seeds=args.seeds, seed=args.seed,
+        max_failures=args.max_failures, locked=locked, seeds=args.seeds, seed=args.seed,
         workers=args.workers,
         scheduler=args.scheduler, tip=args.tip, joints=parse_names(args.joints),
         package_dirs=tuple(args.package_dirs), transpose=args.transpose)

@@ -33,8 +33,10 @@ def add_optimize_arguments(p: argparse.ArgumentParser) -> None:
                    "over the cell's self-motion with the dexterity floor, and the "
                    "configuration achieving it (in --out)")
     add_vector_option(g, "--orientation", metavar="R,P,Y",
-                      help="fixed tool orientation (roll,pitch,yaw in rad; one angle for a "
-                      "planar arm); default: free (the position task)")
+                      help="fixed tool orientation (roll,pitch,yaw in rad, deg with --degrees; "
+                      "one angle for a planar arm); default: free (the position task)")
+    g.add_argument("--degrees", action="store_true",
+                   help="--orientation in degrees (the output stays in radians)")
     add_vector_option(g, "--tool-axis", metavar="X,Y,Z",
                       help="the tip frame's z axis along this direction, roll free (sampled)")
     g.add_argument("--rolls", type=int, default=None, metavar="K",
@@ -77,7 +79,7 @@ def _slice(args: argparse.Namespace) -> tuple[str, float] | None:
 #: The options of ``--optimize`` and their values when not given (None: no value).
 OPTIMIZE_DEFAULTS: dict[str, Any] = {"orientation": None, "tool_axis": None, "rolls": 8,
                                      "z": None, "slice": None, "refine": 1, "adapt": 0,
-                                     "adapt_workspace": False, "seeds": 32}
+                                     "adapt_workspace": False, "seeds": 32, "degrees": False}
 
 
 def given_optimize_options(args: argparse.Namespace) -> list[str]:
@@ -109,6 +111,9 @@ def check_optimize_args(args: argparse.Namespace) -> None:
                          "--failure-probability")
     if args.html:
         raise InputError("--html draws the sampled map; drop it with --optimize")
+    if args.degrees and args.orientation is None:
+        raise InputError("--degrees applies to --orientation; give --orientation R,P,Y or "
+                         "drop --degrees")
     if getattr(args, "chunk_size", None) is not None:
         raise InputError("--chunk-size sizes the sampled map's tasks (map without "
                          "--optimize); drop it with --optimize")
@@ -131,6 +136,8 @@ def settings_from_args(args: argparse.Namespace) -> Any:
 
     orientation = None if args.orientation is None else tuple(
         float(v) for v in parse_vector(args.orientation, "--orientation"))
+    if orientation is not None and args.degrees:
+        orientation = tuple(float(np.deg2rad(v)) for v in orientation)
     axis = None if args.tool_axis is None else tuple(
         float(v) for v in parse_vector(args.tool_axis, "--tool-axis"))
     return OptimalSettings(cell=args.voxel, orientation=orientation, tool_axis=axis,

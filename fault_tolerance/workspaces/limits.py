@@ -50,7 +50,7 @@ def physical_limits(mech: Any, physical: str = "physical") -> np.ndarray:
     return np.column_stack([lo, hi])
 
 
-def _parse_text(text: str, n: int, names: tuple[str, ...]) -> np.ndarray:
+def parse_limits_text(text: str, n: int, names: tuple[str, ...]) -> np.ndarray:
     """``a1:b1,...`` -> (n, 2), NaN rows for ``-`` (physical)."""
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != n:
@@ -102,7 +102,7 @@ def artificial_limits(mech: Any, artificial: Any, physical: str = "physical") ->
 
         arr = read_limits(mech, os.fspath(artificial))
     elif isinstance(artificial, str):
-        arr = _parse_text(artificial, n, names)
+        arr = parse_limits_text(artificial, n, names)
     else:
         try:
             arr = np.array(artificial, dtype=float).reshape(-1, 2)
@@ -145,4 +145,4 @@ def format_limits(limits: np.ndarray) -> str:
 
 
 __all__ = ["LIMIT_TOL", "PHYSICAL_MODES", "artificial_limits", "format_limits",
-           "physical_limits"]
+           "parse_limits_text", "physical_limits"]

@@ -174,3 +174,42 @@ def test_compare_time_limit_error_names_the_given_limit(run_cli):
     line = expect_error(run_cli, "compare", "panda", "xarm7", "--time-limit", "0.001",
                         match="the time limit (--time-limit 0.001 s) ran out in panda's maps")
     assert "chunk" not in line
+
+
+def _ftw_value(run_cli, *argv):
+    code, out, err = run_cli("ftw", *PLANAR, "--json", "--no-progress", *argv)
+    assert code == 0, err
+    doc = json.loads(out)
+    return doc["ftw"]["value"], doc
+
+
+@pytest.mark.slow
+def test_ftw_takes_degrees_for_every_angle(run_cli, tmp_path):
+    # stop 37's audit: ftw, map and compare had no --degrees (radians only)
+    rad = "-0.6:0.6,0.5:1.6,0.6:1.7"
+    deg = ",".join(":".join(f"{np.rad2deg(float(v)):.12f}" for v in part.split(":"))
+                   for part in rad.split(","))
+    want, doc = _ftw_value(run_cli, f"--artificial={rad}", "--locked", "joint2=1.0")
+    got, doc_deg = _ftw_value(run_cli, f"--artificial={deg}", "--degrees", "--locked",
+                              f"joint2={np.rad2deg(1.0):.12f}")
+    assert got == pytest.approx(want, rel=1e-9)
+    assert np.allclose(doc_deg["artificial_limits"], doc["artificial_limits"], atol=1e-10)
+    assert doc_deg["locked"]["values"] == pytest.approx([1.0], abs=1e-12)
+    assert doc_deg["locked"]["measure"]["value"] == pytest.approx(
+        doc["locked"]["measure"]["value"], rel=1e-9)
+    limits = write(tmp_path, "l.csv", f"joint,lower,upper\njoint2,{np.rad2deg(0.5):.12f},"
+                   f"{np.rad2deg(1.6):.12f}\n")
+    got, _ = _ftw_value(run_cli, "--limits", limits, "--degrees")
+    want, _ = _ftw_value(run_cli, "--artificial=-,0.5:1.6,-")
+    assert got == pytest.approx(want, rel=1e-9)
+
+
+def test_map_and_compare_orientation_in_degrees(run_cli):
+    from fault_tolerance.cli.compare import _orientation
+
+    ns = types.SimpleNamespace(orientation="180,0,90", degrees=True)
+    assert np.allclose(_orientation(ns), [np.pi, 0.0, np.pi / 2])
+    expect_error(run_cli, "map", *PLANAR, "--degrees", match="--degrees is an option of the "
+                 "per-point optimal map")
+    expect_error(run_cli, "map", *PLANAR, "--optimize", "--degrees",
+                 match="--degrees applies to --orientation")
