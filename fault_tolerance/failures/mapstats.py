@@ -230,7 +230,8 @@ def locked_rho_levels(Js: np.ndarray, K: int) -> list[np.ndarray]:
 
 def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, model: FailureModel,
                         max_failures: int = 1, voxel_keys: np.ndarray | None = None,
-                        free_excluded: tuple[int, ...] = ()) -> FailureMapStats:
+                        free_excluded: tuple[int, ...] = (),
+                        cannot_fail: tuple[int, ...] = ()) -> FailureMapStats:
     """The failure-model statistics of one chunk.
 
     Args:
@@ -243,7 +244,9 @@ def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, model: FailureModel,
             :data:`~fault_tolerance.failures.probabilities.RHO_MIN_FRACTION` x the bound (9)).
         max_failures: K, the largest failure sets counted in the keep probability.
         voxel_keys: (B,) voxel keys of the samples' tips, to bin the series per voxel.
-        free_excluded: joints left out of ``free_worst_kept``.
+        free_excluded: joints left out of ``free_worst_kept`` (structurally 0 when free).
+        cannot_fail: joints that cannot fail (``exclude_failures``), left out of every free
+            series and count, as ``analyze`` leaves them out.
     """
     n = mech.n
     ok = ~np.asarray(wc.singular, dtype=bool)
@@ -257,7 +260,7 @@ def chunk_failure_stats(mech: Any, qs: np.ndarray, wc: Any, model: FailureModel,
         out["expected_locked"] = np.asarray(wc.rho1)[ok] @ weights
     if model.mode.free:
         rho = _free_single(mech, qs[ok])
-        critical, worst_counts = _free_series(out, rho, free_excluded)
+        critical, worst_counts = _free_series(out, rho, free_excluded, cannot_fail)
         if "expected_free" in names:
             out["expected_free"] = rho @ weights
     if model.probabilities is not None:
@@ -282,17 +285,24 @@ def _free_single(mech: Any, good: np.ndarray) -> np.ndarray:
     return np.nan_to_num(rho, nan=0.0)  # the map's singular test already removed singular J
 
 
-def _free_series(out: dict, rho: np.ndarray, free_excluded: tuple[int, ...]
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Add ``free_worst`` and ``free_worst_kept``; the per-joint critical and worst counts."""
+def _free_series(out: dict, rho: np.ndarray, free_excluded: tuple[int, ...],
+                 cannot_fail: tuple[int, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """Add ``free_worst`` and ``free_worst_kept``; the per-joint critical and worst counts.
+
+    The joints that cannot fail take no part (their counts stay 0); ``free_worst_kept``
+    also leaves out ``free_excluded``.
+    """
     n = rho.shape[1]
-    out["free_worst"] = rho.min(axis=1) if len(rho) else np.zeros(0)
-    kept = np.setdiff1d(np.arange(n), np.asarray(free_excluded, dtype=int))
-    kept = kept if kept.size else np.arange(n)
+    allowed = np.setdiff1d(np.arange(n), np.asarray(cannot_fail, dtype=int))
+    allowed = allowed if allowed.size else np.arange(n)
+    out["free_worst"] = rho[:, allowed].min(axis=1) if len(rho) else np.zeros(0)
+    kept = np.setdiff1d(allowed, np.asarray(free_excluded, dtype=int))
+    kept = kept if kept.size else allowed
     out["free_worst_kept"] = rho[:, kept].min(axis=1) if len(rho) else np.zeros(0)
-    critical = (rho < ZERO_TOL).sum(axis=0).astype(np.int64)
-    worst = (np.bincount(rho.argmin(axis=1), minlength=n).astype(np.int64) if len(rho)
-             else np.zeros(n, dtype=np.int64))
+    critical = np.zeros(n, dtype=np.int64)
+    critical[allowed] = (rho[:, allowed] < ZERO_TOL).sum(axis=0)
+    worst = (np.bincount(allowed[rho[:, allowed].argmin(axis=1)], minlength=n).astype(np.int64)
+             if len(rho) else np.zeros(n, dtype=np.int64))
     return critical, worst
 
 

@@ -124,7 +124,7 @@ def chunk_partial(plan: ChunkPlan, chunk: int, mech: Mechanism | None = None) ->
 
         out += (chunk_failure_stats(mech, qs, wc, plan.failure, plan.max_failures,
                                     voxel_keys(tips, plan.voxel),
-                                    tuple(sorted({*plan.free_excluded, *plan.cannot_fail}))),)
+                                    tuple(plan.free_excluded), tuple(plan.cannot_fail)),)
     return out
 
 

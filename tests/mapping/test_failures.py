@@ -77,6 +77,23 @@ def test_map_failure_series_match_the_oracle(load_robot):
     assert plain.levels[0].mean == res.levels[0].mean
 
 
+@pytest.mark.slow
+def test_map_free_series_leave_out_the_joints_that_cannot_fail(load_robot):
+    """Stop 37's audit: --exclude-failures changed the locked level but the free series
+    still took the excluded joint's rho (free_worst 0 everywhere, joint7 critical 100 %)."""
+    mech = load_robot("xarm7")
+    samples, chunk = 96, 48
+    res = run_map("xarm7", samples=samples, chunk_size=chunk, failure_mode="free",
+                  exclude_failures=["joint7"])
+    fm = res.failure_models
+    _, kept, _, _, _ = _oracle(mech, samples, chunk, P)  # kept: without joint7
+    s = fm.get("free_worst")
+    assert s.min == pytest.approx(kept.min(), abs=1e-9) and s.min > 0
+    assert s.mean == pytest.approx(kept.mean(), abs=1e-9)
+    assert fm.free_critical_fraction[-1] == 0.0 and fm.free_worst_fraction[-1] == 0.0
+    assert fm.free_worst_fraction.sum() == pytest.approx(1.0)
+
+
 def test_map_probabilities_only_and_equal_p(load_robot):
     """Equal p_i: the expected locked rho given one failure is the mean of rho_i per sample."""
     samples, chunk = 256, 128
