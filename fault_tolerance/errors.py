@@ -229,8 +229,13 @@ class SearchError(FaultToleranceError):
     """A configuration search could not be carried out (for example, an unreachable pose)."""
 
 
-class DesignError(FaultToleranceError):
-    """A design request is impossible or the optimizer found no solution."""
+class DesignError(InputError):
+    """A design request is impossible or the optimizer found no solution.
+
+    An :class:`InputError` (a ``ValueError``): nearly every one is a request whose values
+    cannot be met (``ft.theory(7, 0)``, an unknown method); stop 37's audit found
+    ``except ValueError`` code written from docs/api.md missing them.
+    """
 
 
 class ViewerError(FaultToleranceError):

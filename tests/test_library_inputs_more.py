@@ -175,3 +175,29 @@ def test_joint_names_are_checked(names, message):
         ft.analyze(J, 1, joint_names=names)
     assert isinstance(info.value, InputError)
     assert info.value.parameter == "joint_names"
+
+
+@pytest.mark.parametrize("call", [
+    lambda m: ft.map(m, samples=64, tip="nonexistent_frame"),
+    lambda m: ft.map(m, samples=64, joints=["zz"]),
+    lambda m: ft.optimal_map(m, tip="x", samples=64),
+    lambda m: ft.ftw(m, None, joints=["zz"]),
+])
+def test_load_options_with_a_loaded_mechanism_are_refused(call):
+    # stop 37's audit: they were ignored, the result was for the whole loaded chain
+    arm = ft.load("planar3r", task="planar-position")
+    with pytest.raises(ft.InputError, match="apply to a source name or file, not to a "
+                       "loaded Mechanism"):
+        call(arm)
+
+
+def test_analyze_failures_refuses_options_it_would_ignore():
+    # stop 37's audit: rho_min without probabilities (and a mass matrix in the locked mode)
+    # were silently ignored
+    J = ft.load("table2-7r").jacobian()
+    with pytest.raises(ft.InputError, match="rho_min is the threshold of the keep") as err:
+        ft.analyze_failures(J, 1, rho_min=0.3)
+    assert err.value.parameter == "rho_min"
+    with pytest.raises(ft.InputError, match="mass_matrix is used by the free-swinging"):
+        ft.analyze_failures(J, 1, mass_matrix=np.eye(7))
+    assert ft.analyze_failures(J, 1, rho_min=0.3, probabilities=[0.1] * 7) is not None

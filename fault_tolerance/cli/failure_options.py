@@ -258,7 +258,8 @@ def failure_report_from_args(mech: Any, q: np.ndarray, locked: Report,
             raise inertia_error(mech, model.mode, e) from e
     try:
         fr = failure_report(locked, mass_matrix=M, failure_mode=model.mode,
-                            probabilities=model.probabilities, rho_min=args.rho_min)
+                            probabilities=model.probabilities,
+                            rho_min=None if model.probabilities is None else args.rho_min)
     except InputError as e:
         if model.probabilities is not None and "probabilit" in str(e):
             raise InputError(f"--failure-probability: {e}") from e

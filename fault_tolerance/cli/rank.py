@@ -173,13 +173,16 @@ def _write_outputs(args: argparse.Namespace, result: Any) -> list[str]:
         written.append(args.out)
     if args.dh_out_dir:
         make_output_directory(args.dh_out_dir)  # removed again if the command fails
-        for r, c in enumerate(result.ranking[: args.top]):
-            path = Path(args.dh_out_dir) / dh_table_name(r, int(c))
-            text = result.table(int(c)).to_csv(
-                name=f"{result.source}-cand{int(c)}",
+        for row in result.rows(args.top):  # the table's rank (a reversed pair shares one)
+            r, c = row["rank"] - 1, row["index"]
+            pair = (" (a reversed pair shares its rank, by the mean of its two values)"
+                    if result.grouped else "")
+            path = Path(args.dh_out_dir) / dh_table_name(r, c)
+            text = result.table(c).to_csv(
+                name=f"{result.source}-cand{c}",
                 comments=[f"rank {r + 1} of {len(result)} by {result.score_name} "
-                          f"({float(result.score[c])!r}); column order "
-                          f"{result.order_text(int(c))}"],
+                          f"({float(result.score[c])!r}){pair}; column order "
+                          f"{result.order_text(c)}"],
             )
             write_text(path, text)
             written.append(str(path))
@@ -257,7 +260,12 @@ def _check_dh_out_dir(d: Path, others: dict[str, str | None]) -> None:
     if not where.is_dir():
         raise InputError(f"--dh-out-dir {str(d)!r}: its parent directory {str(where)!r} does "
                          "not exist (only the last directory is created)")
-    check_output_path(where / "rank01-cand0000.csv", (".csv",))
+    try:  # a probe file: the message names the directory asked for, not the probe
+        check_output_path(where / "rank01-cand0000.csv", (".csv",))
+    except InputError as e:
+        raise InputError(f"--dh-out-dir {str(d)!r} cannot be written"
+                         + ("" if where == d else f" (it would be made in {str(where)!r})")
+                         + f": {str(e).split(': ', 1)[-1]}") from e
     for flag, path in others.items():
         if path and same_file_key(Path(path)) == same_file_key(d):
             raise InputError(f"{flag} and --dh-out-dir name the same path {str(d)!r}; give "

@@ -178,6 +178,9 @@ def print_result(mech: Any, result: SearchResult, degrees: bool = False) -> None
     )
     out.print(_configuration_table(mech, result, degrees))
     out.print(_levels_table(mech, result))
+    if result.excluded_joints:
+        out.print(f"cannot fail (--exclude-failures, left out of every worst case): "
+                  f"{markup_safe(', '.join(result.excluded_joints))}")
     out.print(result.null_space.describe())
     _print_details(out, result)
     label = "verdict" if result.fault_tolerant else "[red]not fault tolerant[/red]"

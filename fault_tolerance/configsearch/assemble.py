@@ -222,4 +222,5 @@ def assemble(mech: Mechanism, q: np.ndarray, options: SearchOptions, setup: Sear
         probabilities=None if expected is None else np.asarray(options.failure.probabilities,
                                                                dtype=float),
         failure_mode=options.failure.mode.value, free=free,
+        excluded_joints=tuple(mech.cannot_fail),
     )

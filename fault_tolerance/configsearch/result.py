@@ -267,6 +267,8 @@ class SearchResult:
         screened: configurations screened with the batch kernel (0 = Sobol starts).
         length_scale: metres per radian of the prismatic columns.
         warnings: warnings about the result (mixed revolute/prismatic units).
+        excluded_joints: the joints that cannot fail (``exclude_failures``), left out of
+            every worst case.
         expected_rho: the expected rho given one failure at ``q`` (objective
             ``"expected"``), else None.
         probabilities: (n,) the failure probabilities of the expected objective, or None.
@@ -311,6 +313,7 @@ class SearchResult:
     failure_mode: str = "locked"
     free: FreeSearch | None = None
     unconstrained: Unconstrained | None = None
+    excluded_joints: tuple[str, ...] = ()
 
     def level(self, f: int) -> LevelResult:
         """The :class:`LevelResult` for f failures."""
@@ -372,6 +375,7 @@ class SearchResult:
             "probabilities": None if self.probabilities is None
             else [float(v) for v in self.probabilities],
             "failure_mode": self.failure_mode,
+            "excluded_joints": list(self.excluded_joints),
             "free_swinging": None if self.free is None else self.free.to_dict(),
             "unconstrained": None if self.unconstrained is None
             else self.unconstrained.to_dict(),

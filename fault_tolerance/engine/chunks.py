@@ -31,6 +31,7 @@ import itertools
 import logging
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
 from typing import Any
 
 from fault_tolerance.batch.threads import single_threaded_blas
@@ -228,7 +229,25 @@ def local_cluster(workers: int) -> Any:
                 _abandon_on_interrupt(distributed):
             return _start_local_cluster(distributed, workers)
     except Exception as e:
-        raise EngineError(f"could not start a local Dask cluster: {e}") from e
+        raise EngineError(f"could not start a local Dask cluster: {e}{_main_guard_hint()}") from e
+
+
+def _main_guard_hint() -> str:
+    """The usual cause in a script: its work is not under ``if __name__ == "__main__":``.
+
+    Dask's worker processes start by importing the main module again; a script that calls
+    ``ft.rank(..., workers=2)`` at its top level starts a cluster in each of them, and the
+    nannies fail (stop 37's audit). Empty outside a script (a notebook, the CLI).
+    """
+    import sys
+
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if path is None or "fault_tolerance" in str(path) or getattr(main, "__spec__", None):
+        return ""
+    return (f"; if {Path(path).name} calls this at its top level, put the calls under "
+            "'if __name__ == \"__main__\":' (the worker processes import the main module "
+            "again)")
 
 
 @contextlib.contextmanager

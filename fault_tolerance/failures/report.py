@@ -187,6 +187,8 @@ class FailureReport:
         head = mechanism_fields(mechanism)
         if q is not None:
             head["q"] = [float(v) for v in np.asarray(q, dtype=float).ravel()]
+        if mechanism is not None:  # rho depends on it where revolute and prismatic mix
+            head["length_scale"] = float(mechanism.length_scale)
         return document("analyze", {**head, **self.to_dict(indices)})
 
     def to_dict(self, indices: bool = True) -> dict:
@@ -296,6 +298,14 @@ def failure_report(
     (the free-swinging levels use its Jacobian and its K).
     """
     mode = FailureMode.parse(failure_mode)
+    if rho_min is not None and probabilities is None:  # stop 37's audit: silently ignored
+        raise InputError("rho_min is the threshold of the keep probability, which needs "
+                         "probabilities (one p_i per joint); give them or leave rho_min out",
+                         parameter="rho_min")
+    if mass_matrix is not None and not mode.free:
+        raise InputError(f"mass_matrix is used by the free-swinging model; failure mode "
+                         f"{mode.value!r} ignores it: give failure_mode='free' or 'both', or "
+                         "leave mass_matrix out", parameter="mass_matrix")
     free = None
     M = None
     if mode.free:

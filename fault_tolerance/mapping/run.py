@@ -44,7 +44,7 @@ from fault_tolerance.mapping.result import MapResult, WorkspaceMap, build_levels
 from fault_tolerance.mapping.settings import VOXEL, MapSettings
 from fault_tolerance.mapping.voxels import VoxelStats, empty_voxels
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.spec import RobotSpec
+from fault_tolerance.robot.spec import RobotSpec, check_no_load_options
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.points import CHUNK_SIZE, chunk_count, chunk_size_of
 
@@ -136,6 +136,8 @@ def map(
     floor = DexterityFloor(min_manipulability)
     failure = FailureModel.of(failure_mode, probabilities, rho_min, exclude_failures)
     robot: RobotSpec | Mechanism
+    check_no_load_options(source, tip=tip, joints=joints, package_dirs=package_dirs,
+                          transpose=transpose)
     if isinstance(source, Mechanism):
         mech = source if task in ("spatial", source.task) else source.with_task(task)
         robot = mech if length_scale is None else mech.with_length_scale(length_scale)

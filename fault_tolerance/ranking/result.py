@@ -161,9 +161,21 @@ class RankResult:
         return out
 
     def table_metadata(self) -> dict[str, str]:
-        """The metadata written with the candidate table: schema, source, samples, seed, score."""
+        """The metadata written with the candidate table: the settings behind its numbers.
+
+        schema, source, samples, seed, score, and (stop 37's audit: two files of different
+        settings could not be told apart, nor a partial one from a whole) max_failures,
+        tip_length, excluded_joints (comma-separated), sample_block, grouped, candidates,
+        requested and timed_out.
+        """
         return {"schema": SCHEMA, "source": self.source, "samples": str(self.samples),
-                "seed": str(self.seed), "score": self.score_name}
+                "seed": str(self.seed), "score": self.score_name,
+                "max_failures": str(self.max_failures), "tip_length": repr(self.tip_length),
+                "excluded_joints": ",".join(self.cannot_fail),
+                "sample_block": str(self.sample_block), "grouped": str(self.grouped).lower(),
+                "candidates": str(len(self)),
+                "requested": str(len(self) if self.requested is None else self.requested),
+                "timed_out": str(self.timed_out).lower()}
 
     def tables(self) -> dict[str, dict[str, list]]:
         """``{"candidates": columns}``: every candidate, best first (the keys of :meth:`rows`)."""

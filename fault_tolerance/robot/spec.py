@@ -22,7 +22,29 @@ from fault_tolerance.core.cache import cached
 from fault_tolerance.errors import InputError
 from fault_tolerance.robot.mechanism import Mechanism
 
-__all__ = ["RobotSpec"]
+__all__ = ["RobotSpec", "check_no_load_options"]
+
+
+def check_no_load_options(source: Any, **options: Any) -> None:
+    """Refuse load options (``tip=``, ``joints=``, ...) given with a loaded Mechanism.
+
+    They choose what :func:`fault_tolerance.load` builds from a name or a file; a loaded
+    Mechanism already is one, so they would be ignored (stop 37's audit: ``ft.map(mech,
+    joints=["zz"])`` mapped every joint without a word). ``options``: each option's value;
+    None, False and empty ones count as not given.
+
+    Raises:
+        InputError: a Mechanism with some option given (naming them).
+    """
+    if not isinstance(source, Mechanism):
+        return
+    given = sorted(k for k, v in options.items()
+                   if v is not None and v is not False and not (
+                       isinstance(v, (tuple, list, str)) and len(v) == 0))
+    if given:
+        raise InputError(f"load options ({', '.join(given)}) apply to a source name or file, "
+                         f"not to a loaded Mechanism ({source.name}): pass its source, or "
+                         "leave them out", parameter=given[0])
 
 
 def _absolute(text: str) -> str:

@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.printable import visible
-from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import pending_outputs
 from fault_tolerance.viewer import export
 from fault_tolerance.viewer.marks import JointMarks, compute_marks
@@ -67,13 +66,10 @@ class ViewScene:
 def _mechanism(source_or_mechanism: Any, load_kwargs: dict) -> Any:
     from fault_tolerance.robot.loaders import load
     from fault_tolerance.robot.mechanism import Mechanism
+    from fault_tolerance.robot.spec import check_no_load_options
 
     if isinstance(source_or_mechanism, Mechanism):
-        if load_kwargs:
-            raise InputError(
-                f"load options ({', '.join(sorted(load_kwargs))}) apply to a source name or "
-                "file, not to a Mechanism"
-            )
+        check_no_load_options(source_or_mechanism, **{k: True for k in load_kwargs})
         return source_or_mechanism
     return load(source_or_mechanism, **load_kwargs)
 

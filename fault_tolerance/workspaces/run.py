@@ -13,7 +13,7 @@ from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.spec import RobotSpec
+from fault_tolerance.robot.spec import RobotSpec, check_no_load_options
 from fault_tolerance.workspaces.closed import DEFAULT_STEP_FRACTION, closed_form
 from fault_tolerance.workspaces.completion import check_probabilities
 from fault_tolerance.workspaces.engine_path import LATTICE_COORDS, ORIENTATION_VALUES, engine_parts
@@ -37,6 +37,8 @@ def load_arm(source: Any, task: str | None, tip: str | None = None, joints: Any 
              package_dirs: tuple[str, ...] = (), transpose: bool = False
              ) -> tuple[Mechanism, RobotSpec | None]:
     """(mechanism, its picklable spec or None) of a source name, file or loaded Mechanism."""
+    check_no_load_options(source, tip=tip, joints=joints, package_dirs=package_dirs,
+                          transpose=transpose)
     if isinstance(source, Mechanism):
         mech = source if task is None or task == source.task else source.with_task(task)
         return mech, None
@@ -255,7 +257,9 @@ def ftw(
 
     Args:
         source: a robot name, a file (URDF, DH table) or a loaded Mechanism.
-        artificial: A: None (the physical limits), (n, 2) values, or ``"a1:b1,..."``.
+        artificial: A: None (the physical limits), (n, 2) values (rad, m; a NaN or
+            infinite end keeps the physical limit on that side, as ``-`` does in the text
+            form), ``"a1:b1,..."``, or the ``os.PathLike`` of a ``joint,lower,upper`` file.
         task: the task space (default: the source's; a planar arm needs
             ``"planar-position"``).
         physical: ``"physical"`` (the joints' limits hold after a failure) or ``"none"``.

@@ -136,10 +136,28 @@ def test_dh_out_dir_is_created_and_its_tables_analyze_to_the_design_rho(run_cli,
         assert a["failures"][0]["bound"] == pytest.approx(d["failures"][0]["bound"])
 
 
+@pytest.mark.slow
+def test_dh_out_dir_names_carry_the_tables_rank_under_grouped_scores(run_cli, tmp_path):
+    # stop 37's audit: a reversed pair shares a rank in the table, but the files were
+    # numbered 1, 2, 3, 4 and the second of a pair said "rank 2"
+    out_dir = tmp_path / "grp"
+    code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "24", "--samples", "16",
+                             "--score", "post_w_mean", "--top", "4", "--dh-out-dir",
+                             str(out_dir), "--json", "--no-progress")
+    assert code == 0, err
+    res = rank("eq11-jacobian", orders=24, samples=16, score="post_w_mean")
+    assert res.grouped
+    want = sorted(f"rank{row['rank']:02d}-cand{row['index']:04d}.csv" for row in res.rows(4))
+    assert sorted(p.name for p in out_dir.glob("rank*.csv")) == want
+    for row in res.rows(4):
+        head = (out_dir / f"rank{row['rank']:02d}-cand{row['index']:04d}.csv").read_text()
+        assert head.startswith(f"# rank {row['rank']} of 24 by post_w_mean")
+
+
 def test_dh_out_dir_unwritable_or_orphan_is_refused_before_work(run_cli, tmp_path):
     code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
                              "--dh-out-dir", "/proc", "--no-progress")
-    assert code == 2 and err.startswith("error: cannot write '/proc/rank01-cand0000.csv'")
+    assert code == 2 and err.startswith("error: --dh-out-dir '/proc' cannot be written: "), err
     code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "2", "--samples", "50",
                              "--dh-out-dir", str(tmp_path / "a" / "b"), "--no-progress")
     assert code == 2 and "parent directory" in err and not (tmp_path / "a").exists()

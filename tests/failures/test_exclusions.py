@@ -130,6 +130,8 @@ def test_search_never_reports_an_excluded_joint(load_robot):
     res = ft.search(mech, max_failures=2, starts=2, screen=256, seed=0,
                     exclude_failures=["joint1"])
     assert res.report.excluded == ("joint1",)
+    # stop 37's audit: the document did not say so (analyze, map and rank do)
+    assert res.excluded_joints == ("joint1",) and res.to_dict()["excluded_joints"] == ["joint1"]
     for lvl in res.levels:
         assert "joint1" not in lvl.worst_joints
     J = mech.jacobian(res.q)

@@ -90,6 +90,7 @@ def test_core_and_failure_results_give_their_documents(load_robot):
     analyzed = failure_report(ft.analyze(mech.jacobian(mech.q0), 1)).to_document(mech, mech.q0)
     assert list(analyzed)[2:7] == ["robot", "source", "task", "tip", "q"]
     assert analyzed["q"] == mech.q0.tolist() and analyzed["failure_mode"] == "locked"
+    assert analyzed["length_scale"] == 1.0  # stop 37's audit: rho depends on it, unrecorded
 
 
 @pytest.mark.slow

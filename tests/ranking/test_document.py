@@ -28,3 +28,21 @@ def test_an_analysis_has_the_analyze_document() -> None:
                                                                              "version"]
     assert doc["failures"][0]["worst"] == ft.analyze(J, 2).level(1).worst
     json.dumps(doc, allow_nan=False)
+
+
+def test_the_written_table_records_the_settings_behind_its_numbers(tmp_path):
+    # stop 37's audit: only schema, source, samples, seed and score were written, so two
+    # files of different settings (or a time-limited, partial one) could not be told apart
+    import pyarrow.parquet as pq
+
+    import fault_tolerance as ft
+
+    res = ft.rank("eq11-jacobian", orders=3, samples=40, tip_length=0.5,
+                  exclude_failures=["joint3"])
+    path = res.write(tmp_path / "r.parquet")
+    meta = {k.decode(): v.decode() for k, v in pq.read_schema(path).metadata.items()
+            if not k.startswith(b"pandas")}
+    assert meta["tip_length"] == "0.5" and meta["excluded_joints"] == "joint3"
+    assert meta["max_failures"] == "1" and meta["timed_out"] == "false"
+    assert meta["candidates"] == meta["requested"] == "3"
+    assert meta["sample_block"] == str(res.sample_block) and meta["grouped"] in ("true", "false")

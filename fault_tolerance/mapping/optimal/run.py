@@ -47,7 +47,7 @@ from fault_tolerance.mapping.optimal.result import OptimalGrid, OptimalMap, Refi
 from fault_tolerance.mapping.optimal.settings import AXES, OptimalSettings, optimal_task
 from fault_tolerance.mapping.plan import pilot_floor
 from fault_tolerance.robot.mechanism import Mechanism
-from fault_tolerance.robot.spec import RobotSpec
+from fault_tolerance.robot.spec import RobotSpec, check_no_load_options
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.box import joint_box
 from fault_tolerance.sampling.points import CHUNK_SIZE
@@ -92,6 +92,7 @@ def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
                                rolls=rolls, slice=slice, threshold=threshold, refine=refine,
                                adapt=adapt, adapt_workspace=adapt_workspace,
                                samples=samples, seeds=seeds, seed=seed)
+    check_no_load_options(source, tip=tip, joints=joints, package_dirs=package_dirs)
     robot = source if isinstance(source, Mechanism) else RobotSpec.of(
         source, tip=tip, joints=joints, task=task, package_dirs=package_dirs)
     engine = EngineOptions(workers, scheduler, time_limit=time_limit, max_work=max_work)
