@@ -176,7 +176,10 @@ def _level_table(report: Report, lvl: Any, top: int) -> Any:
     for rank, k in enumerate(shown, start=1):
         rho = float(lvl.rho[k])
         ratio = f"{rho / lvl.bound:.3f}" if lvl.bound > 0 else "-"
-        smin = reduced_sigma_min(report.jacobian, lvl.subsets[k]) / report.sigma_min
+        # rho = 0 (the reporting rule) is a rank-deficient reduced Jacobian: sigma_min 0, as
+        # in the level's line, not an SVD's rounding noise (1e-14 %)
+        smin = 0.0 if rho == 0.0 else (
+            reduced_sigma_min(report.jacobian, lvl.subsets[k]) / report.sigma_min)
         table.add_row(str(rank), markup_safe(", ".join(lvl.names(k))), f"{rho:.4f}", ratio,
                       f"{100 * rho ** (1 / report.m):.1f} %", _percent(smin),
                       style="red" if rho <= 1e-9 else None)

@@ -76,6 +76,7 @@ def register(sub: Any) -> None:
     p.add_argument("--dh-out", metavar="FILE.csv", help="write the standard DH table")
     p.add_argument("--struts-out", metavar="FILE.csv", help="write the strut table")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
     p.add_argument("--plot", metavar="FILE.png", help="save the null-space rows and levels")
     p.set_defaults(func=run)
 
@@ -128,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     check_design(n, m, K)
     order = parse_order(args.order, n) if args.order else None
     work = budget(args, 12, DesignError)
-    with progress_display("design") as progress:
+    with progress_display("design", enabled=not args.no_progress) as progress:
         result = design_robot(
             n, m, K, orthogonal=args.orthogonal, order=order, seed=args.seed,
             starts=work.starts, synthesis_starts=args.synthesis_starts, method=args.method,

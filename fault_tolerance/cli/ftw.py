@@ -279,8 +279,8 @@ def print_summary(res: Any) -> None:
         out.print(f"  {markup_safe(name)}: A = [{a:.4f}, {b:.4f}]  post-failure part "
                   f"{_measure(m, unit)}")
     seq = ", ".join(f"{v:.6g} (h = {s:.3g})" for s, v in res.ftw.sequence)
-    out.print(f"FTW {_measure(res.ftw, unit)} [{res.ftw.lower:.6g}, {res.ftw.upper:.6g}]; "
-              f"convergence: {seq}")
+    out.print(f"FTW {_measure(res.ftw, unit)} [{res.ftw.lower:.6g}, {res.ftw.upper:.6g}]"
+              + (f"; convergence: {seq}" if seq else ""))
     out.print(f"pre-failure workspace W(A) {_measure(res.pre, unit)}")
     bounds = ", ".join(f"{markup_safe(k)} {100 * v:.0f} %" for k, v in
                        res.boundary.fractions(res.joint_names).items())

@@ -71,7 +71,7 @@ def null_space_circle(ax: Any, N: np.ndarray, labels: Any = None) -> None:
     phi0 = np.min(np.arctan2(P[:, 1], P[:, 0]))
     ideal = phi0 + np.pi * np.arange(n) / n
     ax.scatter(radius * np.cos(ideal), radius * np.sin(ideal), marker="x", color="#999999",
-               label="π k / n (eq. 23)", zorder=2)
+               label="π k / n (eq. 23)", zorder=4)  # on top: they coincide at the optimum
     for i, (x, y) in enumerate(P):
         ax.plot([0, x], [0, y], color="#1f77b4", lw=1)
         name = labels[i] if labels is not None else str(i + 1)
@@ -81,8 +81,8 @@ def null_space_circle(ax: Any, N: np.ndarray, labels: Any = None) -> None:
     ax.set_xlim(-1.15 * radius, 1.15 * radius)
     ax.set_ylim(-0.1 * radius, 1.2 * radius)
     ax.set_title("null-space rows on the half circle", fontsize=9)
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=2,
-              frameon=False)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2,
+              frameon=False)  # below the tick labels
 
 
 def convergence(ax: Any, result: Any) -> None:

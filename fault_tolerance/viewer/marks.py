@@ -117,9 +117,13 @@ class JointMarks:
         out.extend(f"  note: {note}" for note in self.notes)
         return "\n".join(visible(line) for line in out)  # names are printed to a terminal
 
-    def legend_html(self, extra: Sequence[tuple[colors.Role, str]] = ()) -> str:
-        """The colour key as a small HTML box (for the standalone export)."""
-        return legend_box(self.robot, [*self.key_lines(), *extra], self.notes)
+    def legend_html(self, extra: Sequence[tuple[colors.Role, str]] = (),
+                    notes: Sequence[str] = ()) -> str:
+        """The colour key as a small HTML box (for the standalone export).
+
+        ``notes``: lines without a colour of their own, after the marks' notes.
+        """
+        return legend_box(self.robot, [*self.key_lines(), *extra], (*self.notes, *notes))
 
 
 def legend_box(title: str, rows: Sequence[tuple[colors.Role, str]],

@@ -229,7 +229,7 @@ def _populate_meshes(vis: Any, mech: Any, marks: JointMarks, root: str, full_q: 
     numbers = _number(vis, root, points[1:-1], 0.12 * reach, reach)
     extra = [(colors.LINK, "links: the robot's own meshes")]
     if recoloured:
-        extra.append((colors.FAILED, "meshes of the links moved by failed joints"))
+        extra.append((colors.FAILED, "the link each failed joint drives (its own body's meshes)"))
     extra.append((colors.TOOL, f"tool (tip frame {mech.tip_frame})"))
     extra.append((colors.LABEL, numbers.key()))
     return SceneInfo("meshes", center, radius, camera, tuple(extra), f"/meshcat/{root}",

@@ -87,12 +87,11 @@ def workspace_html(result: Any, mech: Any, floor: bool = False, meshes: bool = F
         r, gr, b = (float(c) for c in _viridis(np.array([s]))[0][:3])
         steps.append((colors.Role(f"voxel{k}", "", (r, gr, b, 1.0), ""),
                       f"voxel: best rho_1 = {s * bound:.3f} ({s:.0%} of bound (9))"))
-    steps.append((colors.LABEL, f"voxels where the tip reaches them ({ws.size:g} m, half "
-                                f"transparent); hide them in the controls: Scene, "
-                                f"{root}_workspace"))
+    note = (f"voxels where the tip reaches them ({ws.size:g} m, half transparent); hide them "
+            f"in the controls: Scene, {root}_workspace")  # a note: no colour of its own
     extra = (*info.extra, *steps)
     return export.finish_html(vis.static_html(), f"{mech.name} map - fault-tolerance",
-                              marks.legend_html(extra))
+                              marks.legend_html(extra, notes=(note,)))
 
 
 def write_workspace_html(result: Any, mech: Any, path: str | os.PathLike) -> Path:

@@ -213,3 +213,11 @@ def test_map_and_compare_orientation_in_degrees(run_cli):
                  "per-point optimal map")
     expect_error(run_cli, "map", *PLANAR, "--optimize", "--degrees",
                  match="--degrees applies to --orientation")
+
+
+def test_design_progress_can_be_turned_off(run_cli):
+    # stop 37's audit: design had no --no-progress (every other long command has one)
+    code, out, err = run_cli("design", "--n", "5", "--task-dim", "3", "--json",
+                             "--no-progress")
+    assert code == 0 and err == "", err
+    assert json.loads(out)["n"] == 5
