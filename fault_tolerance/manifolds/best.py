@@ -28,8 +28,9 @@ from fault_tolerance.sampling.box import angle_difference
 #: Stations refined per component (local maxima of the stations' values first, then the
 #: best others, at least this far apart in arc). Stop 37's audit: the 4 best stations alone
 #: missed a sharp peak between two stations of a lower local maximum (a unit planar 3R cell
-#: 0.5314 against 0.5773).
-CANDIDATES, SPACING = 8, 0.5
+#: 0.5314 against 0.5773); the 4 best local maxima find it, at the same cost (8 candidates
+#: cost a Panda per-point map ~12 % more CPU and changed none of its 172 cells).
+CANDIDATES, SPACING = 4, 0.5
 #: Golden-section iterations (the bracket shrinks by 0.618 each).
 ITERATIONS = 40
 #: Refined maxima of one component within this of its best are ties (a symmetric arm's
