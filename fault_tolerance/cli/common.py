@@ -337,8 +337,10 @@ def load_from_args(args: argparse.Namespace, geometry: bool = True,
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     unit = mech.unit_warning() if hasattr(args, "length_scale") else None
-    if unit:
+    if unit and getattr(args, "length_scale", None) is None:
         warn(unit + "; choose it with --length-scale L")
+    elif unit:  # chosen: say so once, as a note, not as advice to choose it
+        info(unit.replace("here ", "the given --length-scale: ", 1))
     return mech
 
 

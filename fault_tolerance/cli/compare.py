@@ -49,7 +49,7 @@ def register(sub: Any) -> None:
     p.add_argument("--level", type=float, default=0.1, metavar="RHO",
                    help="the worst-case ρ₁ counted by the fractions and volumes, the same for "
                    "every robot (default 0.1)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="sampling seed")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="sampling seed (default 0)")
     add_engine_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="the CDFs overlaid and the volumes")

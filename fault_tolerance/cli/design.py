@@ -72,7 +72,7 @@ def register(sub: Any) -> None:
     p.add_argument("--method", choices=("auto", "closed-form", "numerical"), default="auto",
                    help="null space: closed form where known (auto), or always numerical")
     p.add_argument("--tip-length", type=number, default=0.0, metavar="L",
-                   help="offset of the DH tip frame along the last axis (default 0)")
+                   help="offset of the DH tip frame along the last axis, m (default 0)")
     p.add_argument("--dh-out", metavar="FILE.csv", help="write the standard DH table")
     p.add_argument("--struts-out", metavar="FILE.csv", help="write the strut table")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

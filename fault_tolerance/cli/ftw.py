@@ -64,8 +64,8 @@ def _add_limit_options(p: argparse.ArgumentParser) -> None:
     """--artificial / --limits, --physical-limits, --resolution, --orientation, --method."""
     limits = p.add_mutually_exclusive_group()
     add_vector_option(limits, "--artificial", metavar="A1:B1,...",
-                      help="artificial limits, one a:b per joint (default: the physical "
-                      "limits)")
+                      help="artificial limits, one a:b per joint, rad (m for a prismatic joint; "
+                      "deg with --degrees; default: the physical limits)")
     limits.add_argument("--limits", dest="limits_file", metavar="FILE",
                         help="artificial limits from a joint,lower,upper CSV file (joints not "
                         "listed keep their physical limits)")
@@ -107,7 +107,8 @@ def _add_mode_options(p: argparse.ArgumentParser) -> None:
                    help="at most K joints fail together (default 1): in the probability, and "
                    "with K >= 2 the FTW for any two locked joints (arms with r >= 2)")
     p.add_argument("--locked", metavar="JOINT=VALUE,...",
-                   help="also the workspace with these joints locked at these values")
+                   help="also the workspace with these joints locked at these values (rad, m; "
+                   "deg with --degrees)")
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
@@ -132,6 +133,8 @@ def _pose_alias(p: argparse.ArgumentParser) -> None:
     for action in p._actions:
         if action.dest == "task":
             action.choices = (*(action.choices or ()), "pose")
+            action.help = (action.help or "") + "; pose: the spatial task at the tool " \
+                "orientation of --orientation"
 
 
 def _artificial(args: argparse.Namespace) -> Any:

@@ -184,10 +184,11 @@ def print_summary(res: Any) -> None:
     (lo, hi), (flo, fhi) = res.workspace_intervals()
     console.print(f"workspace: {ws.count.size:,} {kind} of {ws.size:g} m; best ρ₁ ≥ "
                   f"{res.threshold:g} × bound in "
-                  f"{_percent_interval(res.workspace_fraction, lo, hi)} of the sampled volume "
+                  f"{_percent_interval(res.workspace_fraction, lo, hi)} of the sampled "
+                  f"{'area' if ws.dims == 2 else 'volume'} "
                   f"({_percent_interval(res.workspace_fraction_floor, flo, fhi)} with "
                   f"w(J) ≥ floor {res.floor:.3g}: {res.floor_rule}); "
-                  "95 % bootstrap intervals over the voxels; samples per voxel: median "
+                  f"95 % bootstrap intervals over the {kind}; samples per {kind[:-1]}: median "
                   f"{int(np.median(ws.regular)) if ws.regular.size else 0}, "
                   f"{100 * ws.undersampled_fraction:.1f} % under {MIN_VOXEL_SAMPLES}")
     print_map_failures(console, res.failure_models)

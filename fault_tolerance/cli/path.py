@@ -94,7 +94,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
                    help="a tolerated failure keeps sigma_min of the reduced Jacobian >= M "
                    "along its recovery (task units; default 0)")
     p.add_argument("--max-step", type=number, default=0.2, metavar="RAD",
-                   help="largest joint step between stations (default 0.2)")
+                   help="largest joint step between stations, rad (m for a prismatic joint; "
+                   "default 0.2)")
     p.add_argument("--start", default="auto", metavar="auto|Q1,...,Qn",
                    help="the configuration at the first station (default auto: the planner "
                    "chooses)")
@@ -107,8 +108,8 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fail", metavar="JOINT@STATION",
                    help="the failure to replay: the recovery of the remaining joints")
     p.add_argument("--spacing", type=number, metavar="RAD",
-                   help="arc length between the planner's manifold samples (default "
-                   "max-step / 4)")
+                   help="arc length between the planner's manifold samples, in joint units "
+                   "(rad, m; default max-step / 4)")
     p.add_argument("--seeds", type=count, default=64, metavar="N",
                    help="inverse-kinematics seeds per station (default 64)")
     p.add_argument("--seed", type=count, default=0, help="seed of those seeds (default 0)")

@@ -30,18 +30,22 @@ from fault_tolerance.core.printable import visible
 
 #: Seconds between two plain progress lines (stderr not a terminal).
 PERIOD = 5.0
+#: What a search's ``best`` values are, per objective (``objective=`` of its reports).
+OBJECTIVE_LABELS = {"rho": "rho", "robust": "robust rho", "post-failure": "post-failure w",
+                    "expected": "expected rho"}
 
 
 def describe(info: dict[str, Any]) -> str:
     """The info of a call other than stage and unit, as text: ``best rho1=0.4123, ...``."""
     parts = []
+    label = OBJECTIVE_LABELS.get(str(info.get("objective", "rho")), "rho")
     for key, value in info.items():
-        if key in ("stage", "unit", "chunk"):
+        if key in ("stage", "unit", "chunk", "objective"):
             continue
         if key == "best":
             if value:
                 parts.append("best " + " ".join(
-                    f"rho{f}={v:.4f}" for f, v in enumerate(value, start=1)))
+                    f"{label}{f}={v:.4f}" for f, v in enumerate(value, start=1)))
         elif isinstance(value, int):
             parts.append(f"{key} {value:,}")
         else:

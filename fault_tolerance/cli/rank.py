@@ -77,7 +77,7 @@ def register(sub: Any) -> None:
     p.add_argument("--pareto", default=None, metavar="X,Y",
                    help=f"two measures of the Pareto front (default {','.join(DEFAULT_PARETO)})")
     p.add_argument("--tip-length", type=number, default=0.0, metavar="L",
-                   help="tip offset along the last axis of every arm (default 0)")
+                   help="tip offset along the last axis of every arm, m (default 0)")
     p.add_argument("--out", metavar="FILE", help="write all candidates (.csv or .parquet)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save the Pareto plot")

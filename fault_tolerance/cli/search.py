@@ -242,13 +242,17 @@ def _print_details(out: Any, result: SearchResult) -> None:
         out.print(result.floor.describe())
     if result.unconstrained is not None:
         out.print(unconstrained_line(result.unconstrained))
+    elif result.timed_out and result.floor is not None and result.floor.defaulted:
+        out.print("without a floor: not searched (the time limit passed first)")
     if result.robust is not None:
         rob = result.robust
         vals = ", ".join(f"rho{f + 1} {v:.4f}" for f, v in enumerate(rob.worst)
                          if result.levels[f].optimized)
+        cut = (f" of the {rob.requested} asked for: the time limit stopped the sampling"
+               if rob.samples < rob.requested else "")
         out.print(
             f"robust: sampled worst case over |dq_i| <= {rob.radius:g} ({rob.samples} "
-            f"samples): {vals} (median rho1 {rob.median[0]:.4f})"
+            f"samples{cut}): {vals} (median rho1 {rob.median[0]:.4f})"
         )
     if result.free is not None:
         _print_free(out, result.free)

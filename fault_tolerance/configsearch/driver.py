@@ -68,15 +68,17 @@ class _Progress:
     first); see :mod:`fault_tolerance.engine.progress`.
     """
 
-    def __init__(self, progress: Progress | None, total: int):
+    def __init__(self, progress: Progress | None, total: int, objective: str = "rho"):
         self.report = check_progress(progress)
         self.total = int(total)
         self.done = 0
         self.best: tuple[float, ...] = ()
+        self.objective = objective  # what ``best`` holds (stop 37's audit: it said rho1)
 
     def update(self, done: int, best: tuple[float, ...]) -> None:
         self.done, self.best = int(done), tuple(best)
-        self.report(self.done, self.total, unit="starts", best=self.best)
+        self.report(self.done, self.total, unit="starts", best=self.best,
+                    objective=self.objective)
 
     def close(self, done: int) -> None:
         """Report the final count (starts may end without an update: unreachable, timed out)."""
@@ -212,7 +214,7 @@ def run_search(mech: Mechanism, options: SearchOptions,
     problem = SearchProblem(setup.evaluator, options.objective, setup.space, options.tolerance,
                             setup.floor, setup.constraint, hurry=deadline.limited)
     history: list[tuple[float, int, int, tuple[float, ...]]] = []
-    bar = _Progress(progress, options.budget.starts)
+    bar = _Progress(progress, options.budget.starts, options.objective.name)
     done = 0
 
     def observe(report: StartReport) -> None:

@@ -46,6 +46,8 @@ class Robustness:
         median: (K,) median over the perturbations of the worst-case rho.
         min_manipulability: the sampled minimum of w(J).
         singular: how many perturbed configurations were singular.
+        requested: the perturbations asked for (``samples`` is fewer where a time limit
+            stopped the sampling; 0: not recorded).
     """
 
     radius: float
@@ -55,12 +57,14 @@ class Robustness:
     median: np.ndarray
     min_manipulability: float
     singular: int
+    requested: int = 0
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary."""
         return {
             "radius": self.radius,
             "samples": self.samples,
+            "requested": self.requested or self.samples,
             "seed": self.seed,
             "method": "sampled",
             "worst": self.worst.tolist(),
@@ -129,12 +133,14 @@ def robust_worst(
                         singular_values=False)
              for start, stop in timed_slices(len(Q), chunk, deadline)]
     wc = concatenate(parts)
+    requested = len(Q)
     Q = Q[: len(wc)]
     worst = np.zeros((len(Q), K))
     worst[:, :Kr] = np.nan_to_num(wc.worst, nan=0.0)
     return Robustness(
         radius=float(radius),
         samples=len(Q),
+        requested=requested,
         seed=int(seed),
         worst=worst.min(axis=0),
         median=np.median(worst, axis=0),

@@ -76,3 +76,14 @@ def test_cli_lines_when_stderr_is_not_a_terminal(run_cli):
     code, out, err = run_cli("map", "table2-7r", "--samples", "1024", "--voxel", "100",
                              "--no-progress")
     assert code == 0 and err == "", err
+
+
+def test_a_search_progress_names_the_objective_it_reports():
+    # stop 37's audit: "best rho1=0.0074" was the post-failure w, not rho_1
+    from fault_tolerance.cli.progress import describe
+
+    assert describe({"best": (0.25,), "unit": "starts"}) == "best rho1=0.2500"
+    assert describe({"best": (0.0074,), "objective": "post-failure"}) == \
+        "best post-failure w1=0.0074"
+    assert describe({"best": (0.287, 0.1), "objective": "expected"}) == \
+        "best expected rho1=0.2870 expected rho2=0.1000"

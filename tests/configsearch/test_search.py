@@ -308,3 +308,19 @@ def test_constant_jacobian_search_points_to_analyze_in_each_language(run_cli, ta
         ft.search(mech)
     assert "fault-tolerance" not in str(e.value)
     assert "('fault-tolerance analyze')" in expect_error(run_cli, "search", "table1-gsp7")
+
+
+def test_a_robust_sample_cut_by_the_time_limit_says_how_many_were_asked_for():
+    # stop 37's audit: --time-limit cut 2000 perturbations to 64 without a word
+    import time
+
+    from fault_tolerance.configsearch.robust import robust_worst
+    from fault_tolerance.sampling import joint_box
+
+    mech = ft.load("table2-7r")
+    space = joint_box(mech)
+    whole = robust_worst(mech, space, mech.q0, 1, 0.01, 5000, 0)
+    cut = robust_worst(mech, space, mech.q0, 1, 0.01, 5000, 0, deadline=time.perf_counter())
+    assert whole.samples == whole.requested == 5000
+    assert cut.requested == 5000 and 1 <= cut.samples < 5000
+    assert cut.to_dict()["requested"] == 5000
