@@ -279,9 +279,17 @@ def unconstrained(mech: Mechanism, options: SearchOptions, deadline: Deadline
 def _nothing_found(mech: Mechanism, setup: SearchSetup, problem: SearchProblem,
                    run: MultiStart) -> SearchError:
     """The error of a search without a single acceptable configuration."""
-    if setup.target is not None:
-        return unreachable(setup.target, problem.closest[0], problem.closest[1], run.starts)
     dex = setup.floor
+    if setup.target is not None:
+        err = unreachable(setup.target, problem.closest[0], problem.closest[1], run.starts)
+        if not dex.active:
+            return err
+        # stop 37's audit: a reachable pose whose configurations all lie below the floor
+        # was called unreachable (the floor holds every local solve back)
+        return SearchError(f"{err}, every start held to the {dex.describe()}; the pose may be "
+                           "reachable only below it: min_manipulability=0 searches without "
+                           "a floor", parameter="min_manipulability")
+
     return SearchError(
         f"the search of {mech.name} found no non-singular configuration"
         + (f" satisfying the {dex.describe()}; lower min_manipulability / min_sigma "

@@ -499,7 +499,7 @@ def merge_ranges(parts: list[JointRange], periodic: bool) -> tuple[JointRange, .
         else:
             merged.append([lo, hi, cert])
     if not periodic:
-        return tuple(JointRange(joint, lo, hi, certified=c) for lo, hi, c in merged)
+        return tuple(JointRange(joint, lo, hi, certified=bool(c)) for lo, hi, c in merged)
     if any(hi - lo >= TWO_PI for lo, hi, _ in merged):
         return (JointRange(joint, -np.pi, np.pi, True),)
     first = [(lo, hi, c) for lo, hi, c in merged if lo < np.pi]
@@ -507,5 +507,5 @@ def merge_ranges(parts: list[JointRange], periodic: bool) -> tuple[JointRange, .
     keep = [(lo, hi, c) for lo, hi, c in first
             if not any(a <= lo + TWO_PI and hi + TWO_PI <= b and b - a > hi - lo + 1e-12
                        for a, b, _ in merged)]
-    return tuple(JointRange(joint, lo, hi, certified=c) for lo, hi, c in keep)
+    return tuple(JointRange(joint, lo, hi, certified=bool(c)) for lo, hi, c in keep)
 

@@ -75,13 +75,15 @@ class _UnionFind:
 
 
 def steer(mech: Mechanism, targets: TaskTargets, a: np.ndarray, b: np.ndarray,
-          periodic: np.ndarray, step: float = 0.2, iterations: int = 80) -> np.ndarray:
+          periodic: np.ndarray, step: float = 0.2, iterations: int = 80,
+          box: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(P,) True where a walk on the manifold from a (P, n) reaches b (P, n).
 
     Each step moves along the projection of (b - q) on the tangent space, by at most
     ``step``, and is corrected back onto the manifold; a walk that stops getting closer
     (a local minimum of the distance on the manifold) ends unreached: False means only
-    "not shown to be connected".
+    "not shown to be connected". ``box``: (lower, upper) (n,) bounds on the walk, in the
+    coordinates of a and b (a step that would leave them ends the walk unreached).
     """
     q = a.copy()
     P = q.shape[0]
@@ -106,6 +108,9 @@ def steer(mech: Mechanism, targets: TaskTargets, a: np.ndarray, b: np.ndarray,
         nd = np.linalg.norm(difference(b[active], cand, periodic), axis=1)
         progress = (np.linalg.norm(e, axis=1) <= 1e-11) & (nd < dist[active] - 1e-3 * step) & \
             (gn > 1e-3 * dist[active])
+        if box is not None:  # stop 37's audit: pieces apart inside the limits were joined
+            with np.errstate(invalid="ignore"):
+                progress &= np.all((cand >= box[0] - 1e-12) & (cand <= box[1] + 1e-12), axis=1)
         ok = active[progress]
         q[ok], dist[ok] = cand[progress], nd[progress]
         active = ok
@@ -113,11 +118,12 @@ def steer(mech: Mechanism, targets: TaskTargets, a: np.ndarray, b: np.ndarray,
 
 
 def _connect(mech: Mechanism, target: TaskTargets, sols: np.ndarray, periodic: np.ndarray,
-             neighbours: int = 3, rounds: int = 3) -> np.ndarray:
+             neighbours: int = 3, rounds: int = 3,
+             box: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Component label of each solution (S, n), by steering between them on the manifold.
 
     First to each solution's nearest neighbours, then between the closest solutions of the
-    groups still apart.
+    groups still apart; ``box``: the walks stay within these bounds (:func:`steer`).
     """
     S = sols.shape[0]
     uf = _UnionFind(S)
@@ -132,9 +138,10 @@ def _connect(mech: Mechanism, target: TaskTargets, sols: np.ndarray, periodic: n
         if not pairs:
             break
         ii, jj = np.array(sorted(pairs)).T
-        ok = steer(mech, target.take(np.zeros(ii.size, dtype=int)), sols[ii], sols[jj], periodic)
+        ok = steer(mech, target.take(np.zeros(ii.size, dtype=int)), sols[ii], sols[jj], periodic,
+                   box=box)
         ok |= steer(mech, target.take(np.zeros(ii.size, dtype=int)), sols[jj], sols[ii],
-                    periodic) & ~ok
+                    periodic, box=box) & ~ok
         for a, b in zip(ii[ok], jj[ok]):
             uf.union(int(a), int(b))
         roots = np.array([uf.find(i) for i in range(S)])
@@ -282,7 +289,7 @@ def _pieces(mech: Mechanism, target: TaskTargets, pts: np.ndarray, periodic: np.
         pick = np.linspace(0, sub.shape[0] - 1, 24).astype(int)
     else:
         pick = np.arange(sub.shape[0])
-    lab = _connect(mech, target, sub[pick], periodic)
+    lab = _connect(mech, target, sub[pick], periodic, box=(lower, upper))
     D = np.linalg.norm(difference(sub[:, None], sub[pick][None], periodic), axis=2)
     labels = lab[np.argmin(D, axis=1)]
     out = []

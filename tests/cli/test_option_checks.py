@@ -221,3 +221,17 @@ def test_design_progress_can_be_turned_off(run_cli):
                              "--no-progress")
     assert code == 0 and err == "", err
     assert json.loads(out)["n"] == 5
+
+
+@pytest.mark.slow
+def test_a_pose_reachable_only_below_the_default_floor_says_so(run_cli):
+    # stop 37's audit: a reachable xArm7 pose (forward kinematics of an in-limits q) was
+    # called unreachable, the floor unnamed; without a floor the same search succeeds
+    pose = "0.031143 -0.191674 0.282928 -0.241464 -0.656159 1.422892"
+    line = expect_error(run_cli, "search", "xarm7", "--pose", pose, "--quiet", "--starts", "10",
+                        match="the pose may be reachable only below it: --min-manipulability 0")
+    assert "dexterity floor" in line
+    code, out, err = run_cli("search", "xarm7", "--pose", pose, "--quiet", "--starts", "10",
+                             "--min-manipulability", "0", "--json")
+    assert code == 0, err
+    assert json.loads(out)["pose_error"] < 1e-6
