@@ -165,6 +165,18 @@ def event_kernels() -> Any:
     return _once("events", lambda: _with_notice(_load_events))
 
 
+def prepare_engine() -> None:
+    """Compile (or load from the cache) the manifold engine's kernels, when it runs compiled.
+
+    Called in the driver before a Dask cluster takes the engine's tasks, so that a first
+    compilation says "compiling..." where the user sees it and the workers then load the
+    cached kernels (stop 37's audit: each worker compiled its own, for minutes, unseen).
+    """
+    if engine_compiled():
+        trace_kernels()
+        event_kernels()
+
+
 def _once(key: str, load: Callable[[], Any]) -> Any:
     """``_STATE[key]``, set by ``load()`` on the first call (one thread loads, the others wait)."""
     value = _STATE.get(key)
@@ -473,5 +485,6 @@ def _warm(fused: Any) -> None:
 
 __all__ = ["COMPILED_CHUNK", "COMPILED_MAX_LEVEL", "COMPILED_MAX_ROWS", "COMPILED_MIN_BATCH",
            "ENV", "KERNELS", "available", "compiled_for", "engine_compiled", "event_kernels",
-           "kernel_setting", "prepare", "set_kernel", "set_notice", "trace_kernels",
+           "kernel_setting", "prepare", "prepare_engine", "set_kernel", "set_notice",
+           "trace_kernels",
            "use_kernel", "worst_case_and_deletions", "worst_case_chain", "worst_case_stack"]

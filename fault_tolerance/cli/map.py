@@ -130,6 +130,27 @@ def _check_mode(args: argparse.Namespace) -> None:
                          f"{'it' if one else 'them'} for the sampled map")
 
 
+def _joints_table(res: Any) -> Any:
+    """Per joint (f = 1): how often it is the worst, how often critical (rho = 0)."""
+    from rich.table import Table
+
+    joints = Table(title="per joint (f = 1)", title_justify="left", show_edge=False)
+    for col in ("joint", "worst", "critical (ρ = 0)"):
+        joints.add_column(col, justify="left" if col == "joint" else "right")
+    for k, name in enumerate(res.joint_names):
+        if name in res.cannot_fail:
+            joints.add_row(markup_safe(name), "cannot fail", "")
+            continue
+        joints.add_row(markup_safe(name), f"{100 * res.levels[0].worst_fraction[k]:.2f} %",
+                       f"{100 * res.critical_fraction[k]:.3f} %")
+    return joints
+
+
+def _extent(dims: int) -> str:
+    """What a workspace fraction is of: a planar map's area, a spatial map's volume."""
+    return "area" if dims == 2 else "volume"
+
+
 def print_summary(res: Any) -> None:
     """Rich tables: per f the distribution vs the bound; per joint; the workspace."""
     from rich.table import Table
@@ -164,16 +185,7 @@ def print_summary(res: Any) -> None:
     console.print("quantiles: certified (the exact quantile of the samples lies within the "
                   "digits shown; a histogram of 0.2 % bins, docs/map.md)")
     _print_structural(console, res)
-    joints = Table(title="per joint (f = 1)", title_justify="left", show_edge=False)
-    for col in ("joint", "worst", "critical (ρ = 0)"):
-        joints.add_column(col, justify="left" if col == "joint" else "right")
-    for k, name in enumerate(res.joint_names):
-        if name in res.cannot_fail:
-            joints.add_row(markup_safe(name), "cannot fail", "")
-            continue
-        joints.add_row(markup_safe(name), f"{100 * res.levels[0].worst_fraction[k]:.2f} %",
-                       f"{100 * res.critical_fraction[k]:.3f} %")
-    console.print(joints)
+    console.print(_joints_table(res))
     s, w, lvl = res.sigma_min, res.manipulability, res.levels[0]
     console.print(f"σ_min(J): min {s.min:.3g}, mean {s.mean:.3g}, max "
                   f"{s.max:.3g}; w(J): min {w.min:.3g}, mean {w.mean:.3g}, max {w.max:.3g}; "
@@ -185,7 +197,7 @@ def print_summary(res: Any) -> None:
     console.print(f"workspace: {ws.count.size:,} {kind} of {ws.size:g} m; best ρ₁ ≥ "
                   f"{res.threshold:g} × bound in "
                   f"{_percent_interval(res.workspace_fraction, lo, hi)} of the sampled "
-                  f"{'area' if ws.dims == 2 else 'volume'} "
+                  f"{_extent(ws.dims)} "
                   f"({_percent_interval(res.workspace_fraction_floor, flo, fhi)} with "
                   f"w(J) ≥ floor {res.floor:.3g}: {res.floor_rule}); "
                   f"95 % bootstrap intervals over the {kind}; samples per {kind[:-1]}: median "

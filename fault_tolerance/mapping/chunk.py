@@ -157,6 +157,18 @@ def warm_worker(plan: ChunkPlan) -> None:
 
     if plan.robot is None:
         return
-    mech = plan.robot.cached()
-    if compiled.compiled_for(plan.chunk_size, plan.max_failures, mech.m, plan.cannot_fail):
+    if runs_compiled(plan, plan.robot.cached()):
         compiled.prepare()
+
+
+def runs_compiled(plan: ChunkPlan, mech: Mechanism) -> bool:
+    """Whether the plan's chunks run the compiled kernel.
+
+    Judged on a chunk's real length, ``min(chunk_size, samples)`` (stop 37's audit: a
+    2000-sample map on 2 workers had each worker compile, for minutes, a kernel its
+    chunks below :data:`~fault_tolerance.batch.compiled.COMPILED_MIN_BATCH` never ran).
+    """
+    from fault_tolerance.batch import compiled
+
+    return compiled.compiled_for(min(plan.chunk_size, plan.samples), plan.max_failures, mech.m,
+                                 plan.cannot_fail)

@@ -35,6 +35,7 @@ from fault_tolerance.mapping.chunk import (
     chunk_with,
     evaluate,
     merge_partials,
+    runs_compiled,
     task_group,
     warm_worker,
 )
@@ -182,6 +183,12 @@ def run_map(robot: RobotSpec | Mechanism, settings: MapSettings | None = None, *
     engine.check_work(functools.partial(_pilot, mech, plan), plan.samples,
                       unit="configurations", group=plan.chunk_size, parameter="samples",
                       what=f"a map of {plan.samples:,} configurations")
+    if not engine.in_process and runs_compiled(plan, mech):
+        # compiled here first, where "compiling..." reaches the user; the workers then
+        # load it from the cache instead of each compiling it at once, unseen
+        from fault_tolerance.batch import compiled
+
+        compiled.prepare()
     task = (functools.partial(chunk_partial, plan) if spec is not None
             else functools.partial(chunk_with, mech, plan))
     reduction = MapReduction(plan, report)

@@ -148,6 +148,10 @@ def manifolds(mech: Mechanism, path: TaskPath, limits: Any, seeds: int, seed: in
     chunks = np.array_split(np.arange(K1), min(parts, K1))
     arm = mech if engine.in_process else _kinematics_only(mech)
     fn = functools.partial(_manifold_chunk, arm, path.values, limits, seeds, seed, chunks)
+    if not engine.in_process:  # compiled here, where it is seen, then cached for the workers
+        from fault_tolerance.batch.compiled import prepare_engine
+
+        prepare_engine()
     out = engine.run(fn, range(len(chunks)),
                      progress=lambda done, total, **_: progress(
                          done, total, stage="manifolds", unit="chunks"))

@@ -117,6 +117,10 @@ def evaluate_cells(
         functools.partial(_chunk_with, mech, plan)
     report = check_progress(progress)
     count = -(-len(pts) // CHUNK_CELLS)
+    if workers is not None or scheduler is not None:  # compiled here, where it is seen
+        from fault_tolerance.batch.compiled import prepare_engine
+
+        prepare_engine()
     parts = engine.map_chunks(fn, range(count), workers=workers, scheduler=scheduler,
                               progress=lambda done, total, **_: report(done, total,
                                                                       unit="chunks"))

@@ -276,3 +276,23 @@ def test_length_scale_multiplies_prismatic_columns(tmp_path):
     assert res.levels[0].mean == pytest.approx(np.mean(worst), abs=1e-9)
     plain = ft_map(path, task="position", samples=200, chunk_size=64, voxel=0.1)
     assert plain.levels[0].mean != pytest.approx(res.levels[0].mean, abs=1e-6)
+
+
+@pytest.mark.parametrize("samples, compiled", [(2000, False), (40_000, True)])
+def test_workers_warm_the_compiled_kernel_only_for_chunks_that_run_it(samples, compiled,
+                                                                     monkeypatch):
+    # stop 37's audit: a 2000-sample map on 2 workers had each compile, for minutes, a
+    # kernel its 2000-configuration chunks (below COMPILED_MIN_BATCH) never ran
+    from fault_tolerance.batch import compiled as kernels
+    from fault_tolerance.core.floor import DexterityFloor
+    from fault_tolerance.engine.options import EngineOptions
+    from fault_tolerance.failures.model import FailureModel
+    from fault_tolerance.mapping.chunk import runs_compiled
+    from fault_tolerance.mapping.plan import plan_map
+    from fault_tolerance.mapping.run import MapSettings
+
+    monkeypatch.setattr(kernels, "available", lambda: True)
+    mech = ft.load("table2-7r")
+    plan, _ = plan_map(mech, None, MapSettings(samples=samples), FailureModel(),
+                       DexterityFloor(0.0), EngineOptions())
+    assert runs_compiled(plan, mech) is compiled

@@ -58,3 +58,8 @@ def test_without_the_xacro_package_the_cli_names_the_extra(run_cli, monkeypatch)
     monkeypatch.setitem(sys.modules, "xacro", None)
     code, out, err = run_cli("analyze", str(XACRO), "--package-dir", str(PKGS))
     assert code == 2 and "pip install 'fault-tolerance[xacro]'" in err
+    # and the library says it too, as a ModelError (stop 37's audit: a bare
+    # ModuleNotFoundError)
+    with pytest.raises(ModelError, match=r"needs the xacro package: pip install "
+                       r"'fault-tolerance\[xacro\]'"):
+        ft.load(XACRO, package_dirs=[str(PKGS)], geometry=False)

@@ -426,6 +426,10 @@ def _evaluate(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings
         report(counted[0], len(targets), unit="targets", cell=size)
 
     deadline = Deadline.after(engine.time_limit)
+    if not engine.in_process:  # compiled here, where it is seen, then cached for the workers
+        from fault_tolerance.batch.compiled import prepare_engine
+
+        prepare_engine()
     engine.run(task, range(plan.tasks), progress=tick,
                consume=lambda _pos, part: parts.append(part))
     if mech.r >= 2 and parts and sum(len(p.value) for p in parts) == len(targets):

@@ -71,10 +71,15 @@ def expand_xacro(path: str | Path, package_dirs: Sequence[str | Path] = ()) -> s
     Raises:
         ModelError: xacro cannot expand the file (the message is xacro's).
         InputError: a ``$(find pkg)`` that no package directory answers.
-        ModuleNotFoundError: the ``xacro`` package is not installed (the CLI names the
-            extra: ``pip install 'fault-tolerance[xacro]'``).
+        ModelError: also when the ``xacro`` package is not installed (naming the extra:
+            ``pip install 'fault-tolerance[xacro]'``; stop 37's audit: the library raised a
+            bare ModuleNotFoundError).
     """
-    import xacro
+    try:
+        import xacro
+    except ImportError as e:
+        raise ModelError(f"{str(path)!r} is a xacro file, which needs the xacro package: "
+                         "pip install 'fault-tolerance[xacro]'") from e
 
     printed = io.StringIO()
     try:
