@@ -304,16 +304,25 @@ def _connect(distributed: Any, workers: int | None, scheduler: str | None) -> tu
         ) from e
 
 
+#: Loggers kept off stderr while a Dask run lasts: the client's own lines (a lost
+#: scheduler, reconnects), and asyncio's and tornado's "Future exception was never
+#: retrieved" tracebacks of the comms a stop (Ctrl-C, SIGTERM) closes mid-message (stop
+#: 37's audit: 30 lines before "error: terminated by SIGTERM").
+QUIET_LOGGERS = ("distributed", "asyncio", "tornado")
+
+
 @contextlib.contextmanager
 def _quiet_client() -> Iterator[None]:
-    """The client's own log lines (a lost scheduler, reconnects) stay off stderr."""
-    log = logging.getLogger("distributed")
-    level = log.level
-    log.setLevel(logging.CRITICAL)
+    """The :data:`QUIET_LOGGERS` at CRITICAL for the block (their levels restored after)."""
+    logs = [logging.getLogger(name) for name in QUIET_LOGGERS]
+    levels = [log.level for log in logs]
+    for log in logs:
+        log.setLevel(logging.CRITICAL)
     try:
         yield
     finally:
-        log.setLevel(level)
+        for log, level in zip(logs, levels):
+            log.setLevel(level)
 
 
 def _run_dask(
