@@ -310,6 +310,11 @@ def _refined(mech: Mechanism, path: TaskPath, nodes: Nodes, T: np.ndarray,
             for (f, p), first in zip(chosen + chosen[-1:], rho_first)]
 
 
+#: A front point must raise the minimum rho by more than this over the points that
+#: tolerate more (stop 37's audit: "100 % at 0.4106, 99.5 % at 0.4106", a gain of 3e-8).
+FRONT_RHO_TOL = 1e-6
+
+
 def _front(mech: Mechanism, path: TaskPath, refined: list[tuple[float, np.ndarray, np.ndarray]],
            lim: Limits, margin: float) -> tuple[FrontPoint, ...]:
     """The tradeoff front: each level's exact tolerated fraction and minimum rho."""
@@ -323,7 +328,7 @@ def _front(mech: Mechanism, path: TaskPath, refined: list[tuple[float, np.ndarra
     points.sort(key=lambda p: (-p.tolerated, -p.min_rho))
     pareto, best_rho = [], -np.inf
     for p in points:
-        if p.min_rho > best_rho + 1e-12:
+        if p.min_rho > best_rho + FRONT_RHO_TOL:
             pareto.append(p)
             best_rho = p.min_rho
     return tuple(pareto)

@@ -272,3 +272,12 @@ def test_an_unreachable_station_is_numbered_on_the_path_in_any_chunk(planar):
     with pytest.raises(UnreachableStation, match="station 3 of the path") as info:
         _manifold_chunk(planar, values, "none", 8, 0, chunks, 1)
     assert info.value.station == 3
+
+
+@pytest.mark.slow
+def test_a_front_point_must_raise_the_minimum_rho_by_more_than_rounding(planar):
+    # stop 37's audit: "100 % at rho >= 0.4106, 99.5 % at rho >= 0.4106" (a gain of 3e-8);
+    # docs/path.md: on this line there is no price, a front of one point
+    path = line_path(planar, [-1.2, 0.55], [1.75, 0.55], 61)
+    front = plan_path(planar, path, objective="tradeoff").front
+    assert len(front) == 1 and front[0].tolerated == 1.0
