@@ -142,10 +142,13 @@ def _rich_bar(out: Any) -> Any:
     from rich.text import Text
 
     class Rate(ProgressColumn):
+        # the average since the start (rich's windowed speed read 8 M/s for chunks landing
+        # in bursts), without the unit, which the column before names (stop 37's audit:
+        # the line wrapped on 80 columns)
         def render(self, task: Any) -> Text:
-            speed = task.finished_speed or task.speed
-            unit = task.fields.get("unit") or "items"
-            return Text("" if speed is None else f"{speed:,.0f} {unit}/s")
+            elapsed = task.finished_time or task.elapsed
+            speed = task.completed / elapsed if elapsed else None
+            return Text("" if not speed else f"{speed:,.0f}/s")
 
     return Progress(
         TextColumn("{task.description}"), BarColumn(bar_width=20), MofNCompleteColumn(),
