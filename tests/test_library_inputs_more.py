@@ -201,3 +201,25 @@ def test_analyze_failures_refuses_options_it_would_ignore():
     with pytest.raises(ft.InputError, match="mass_matrix is used by the free-swinging"):
         ft.analyze_failures(J, 1, mass_matrix=np.eye(7))
     assert ft.analyze_failures(J, 1, rho_min=0.3, probabilities=[0.1] * 7) is not None
+
+
+@pytest.mark.slow
+def test_load_options_not_given_in_any_spelling_pass_and_far_poses_blame_no_floor():
+    # stop 37's review: np.False_ and empty arrays counted as given; a pose 4 m out of
+    # reach was blamed on the dexterity floor
+    from fault_tolerance.robot.spec import check_no_load_options
+
+    arm = ft.load("planar3r", task="planar-position")
+    check_no_load_options(arm, transpose=np.False_, joints=np.array([]), tip=None,
+                          package_dirs=())
+    with pytest.raises(ft.InputError, match=r"load options \(transpose\)"):
+        check_no_load_options(arm, transpose=np.True_)
+    with pytest.raises(ft.SearchError) as err:
+        ft.search(ft.load("panda"), pose=[5, 0, 0, 0, 0, 0], starts=2)
+    assert "below it" not in str(err.value) and "is unreachable" in str(err.value)
+
+
+def test_finest_cells_larger_than_the_workspace_name_the_cell():
+    with pytest.raises(ft.InputError, match="cells of 7 m are larger than the workspace") as e:
+        ft.optimal_map(ft.load("planar3r", task="planar-position"), cell=7.0, samples=2000)
+    assert e.value.parameter == "cell"

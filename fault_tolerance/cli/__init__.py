@@ -301,6 +301,10 @@ def _main(args_list: list[str]) -> int:
             except UsageError as e:
                 raise UsageError(str(e) + dash_hint(args_list)) from e
             flags = flag_names(args._commands[args.command])
+            # a library parameter under another name in this command (map --optimize's cell
+            # is --voxel): set_defaults(parameter_aliases={"cell": "voxel"})
+            flags.update({k: flags[v] for k, v in
+                          getattr(args, "parameter_aliases", {}).items() if v in flags})
             check_stdout(args)
             check_distinct_files(args)
             with keep_interrupts():  # the command's work: a Ctrl-C in a finalizer stops it

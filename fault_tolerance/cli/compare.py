@@ -41,7 +41,7 @@ def register(sub: Any) -> None:
                    help="joint-space samples per robot (default 20000)")
     p.add_argument("--cell", type=float, default=0.2, metavar="SIZE",
                    help="per-point map cell edge in metres (default 0.2)")
-    add_vector_option(p, "--orientation", default="3.14159265,0,0", metavar="R,P,Y",
+    add_vector_option(p, "--orientation", default=None, metavar="R,P,Y",
                       help="tool orientation of the per-point maps (rad, deg with --degrees; "
                       "default pointing down)")
     p.add_argument("--degrees", action="store_true",
@@ -150,6 +150,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _orientation(args: argparse.Namespace) -> Any:
-    """--orientation in radians (given in degrees with --degrees)."""
+    """--orientation in radians (given in degrees with --degrees; default pointing down).
+
+    The default is the library's, in radians, whatever --degrees says (stop 37's review:
+    a default given as text was converted too, to a roll of 3.14 degrees).
+    """
+    from fault_tolerance.comparison.run import DOWN
+
+    if args.orientation is None:
+        return np.array(DOWN)
     rpy = parse_vector(args.orientation, "--orientation")
     return np.deg2rad(rpy) if args.degrees else rpy

@@ -104,7 +104,7 @@ def register(sub: Any) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
     add_failure_arguments(p)
     add_optimize_arguments(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, parameter_aliases={"cell": "voxel"})
 
 
 def _check_args(args: argparse.Namespace) -> None:

@@ -221,7 +221,7 @@ def _levels_table(mech: Any, result: SearchResult) -> Any:
         note = "optimized" if lvl.optimized else (
             for_stdout("f > r: ρ = 0") if lvl.f > mech.r else
             for_stdout("structural: ρ = 0 everywhere") if lvl.structural_zero else "")
-        tied = f" ({lvl.worst_ties} sets tie)" if lvl.worst_ties > 1 and lvl.worst > 0 else ""
+        tied = f" ({lvl.worst_ties} sets tie)" if lvl.worst_ties > 1 else ""
         levels.add_row(str(lvl.f), f"{lvl.worst:.5f}",
                        markup_safe(", ".join(lvl.worst_joints)) + tied,
                        f"{lvl.bound:.5f}", f"{lvl.gap:.5f}", note)

@@ -276,19 +276,26 @@ def unconstrained(mech: Mechanism, options: SearchOptions, deadline: Deadline
                          dexterity=dexterity)
 
 
+#: (m, rad): a search held to a floor that came this close to a pose may have missed it
+#: only for the floor (an xArm7 pose reachable at w(J) = 0.0078 ended 0.016 m away).
+NEAR_POSE = (0.1, 0.5)
+
+
 def _nothing_found(mech: Mechanism, setup: SearchSetup, problem: SearchProblem,
                    run: MultiStart) -> SearchError:
     """The error of a search without a single acceptable configuration."""
     dex = setup.floor
     if setup.target is not None:
         err = unreachable(setup.target, problem.closest[0], problem.closest[1], run.starts)
-        if not dex.active:
-            return err
+        if not dex.active or problem.closest[0] > NEAR_POSE[0] or \
+                problem.closest[1] > NEAR_POSE[1]:
+            return err  # far off: the pose itself is out of reach, the floor aside
         # stop 37's audit: a reachable pose whose configurations all lie below the floor
         # was called unreachable (the floor holds every local solve back)
+        off = "min_manipulability=0" + (" and min_sigma=0" if dex.min_sigma > 0 else "")
         return SearchError(f"{err}, every start held to the {dex.describe()}; the pose may be "
-                           "reachable only below it: min_manipulability=0 searches without "
-                           "a floor", parameter="min_manipulability")
+                           f"reachable only below it: {off} searches without a floor",
+                           parameter="min_manipulability")
 
     return SearchError(
         f"the search of {mech.name} found no non-singular configuration"

@@ -20,7 +20,13 @@ import numpy as np
 
 from fault_tolerance.core.levels import FailureLevel
 from fault_tolerance.core.minors import level_minors, principal_minors
-from fault_tolerance.core.numerics import EQUAL_TOL, RANK_RTOL, ZERO_TOL, rho_from_minors
+from fault_tolerance.core.numerics import (
+    EQUAL_TOL,
+    RANK_RTOL,
+    TIE_TOL,
+    ZERO_TOL,
+    rho_from_minors,
+)
 from fault_tolerance.core.subsets import failable_rows, failable_subsets, subsets
 from fault_tolerance.core.validate import (
     check_exclude,
@@ -220,9 +226,18 @@ def rho_from_null_space(N: Any, f: int, idx: np.ndarray | None = None) -> np.nda
     idx = subsets(n, f) if idx is None else check_subsets(idx, n, f)
     if f > r:
         return np.zeros(N.shape[:-2] + (idx.shape[0],))
+    with np.errstate(over="ignore", invalid="ignore"):  # a huge basis: not orthonormal
+        G = np.swapaxes(N, -1, -2) @ N
+        if np.abs(G - np.eye(r)).max(initial=0.0) <= ORTHONORMAL_TOL:
+            return rho_from_orthonormal(N, f, idx)
+    # unit columns first: a basis scaled by 1e-200 or 1e200 is still one (stop 37's review)
+    peak = np.abs(N).max(axis=-2, keepdims=True)  # first by the largest entry: no underflow
+    if np.any(peak == 0):
+        raise InputError(f"N has a zero column: it is no basis of a null space of dimension "
+                         f"{r}", parameter="N")
+    N = N / peak
+    N = N / np.linalg.norm(N, axis=-2, keepdims=True)
     G = np.swapaxes(N, -1, -2) @ N
-    if np.abs(G - np.eye(r)).max(initial=0.0) <= ORTHONORMAL_TOL:
-        return rho_from_orthonormal(N, f, idx)
     try:
         # a rank-deficient basis: Cholesky of its Gram matrix fails
         L = np.linalg.cholesky(G)
@@ -479,11 +494,6 @@ class Report:
 #: Levels with at most this many subsets get their statistics in plain Python (numpy's
 #: per-call overhead dominates for a handful of numbers).
 _TINY = 32
-
-#: Subsets whose rho is within this of the worst tie with it (rounding: rho of different
-#: minors of one Jacobian differs by a few 1e-16 where the exact values are equal); the
-#: worst case names the first of them in lexicographic order and counts them.
-TIE_TOL = 1e-12
 
 
 @lru_cache(maxsize=1024)

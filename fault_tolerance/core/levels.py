@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fault_tolerance.core.numerics import TIE_TOL
 from fault_tolerance.core.schema import level_dict
 
 
@@ -80,8 +81,17 @@ class SubsetLevel:
         return self.bound - self.worst
 
     def order(self) -> np.ndarray:
-        """Indices into :attr:`subsets` sorted worst first (stable)."""
-        return np.argsort(self.rho, kind="stable")
+        """Indices into :attr:`subsets` sorted worst first (stable).
+
+        The sets tied with the worst (rho within ``core.numerics.TIE_TOL``) come first in
+        lexicographic order, as the worst case names them (stop 37's review: the table led
+        with the set rounding made smallest, beside a headline naming the first).
+        """
+        rho = np.asarray(self.rho)
+        if not rho.size:
+            return np.zeros(0, dtype=int)
+        low = float(rho.min())
+        return np.argsort(np.where(rho <= low + TIE_TOL, low, rho), kind="stable")
 
     def names(self, k: int) -> tuple[str, ...]:
         """Joint names of subset number ``k``."""
@@ -130,7 +140,7 @@ class FailureLevel(SubsetLevel):
             False for f > r, where every rho is 0.
         tolerance: the tolerance used for ``equally_fault_tolerant``.
         worst_ties: how many subsets tie with the worst (rho within 1e-12 of it,
-            ``core.analysis.TIE_TOL``); ``worst_subset`` is the first of them in
+            ``core.numerics.TIE_TOL``); ``worst_subset`` is the first of them in
             lexicographic order.
     """
 

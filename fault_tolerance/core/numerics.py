@@ -29,6 +29,11 @@ MINOR_EPS = 1e-14
 #: rho below this counts as zero (a critical joint or subset): sqrt(MINOR_EPS).
 ZERO_TOL = 1e-7
 
+#: Subsets whose rho is within this of the worst tie with it (rounding: rho of different
+#: minors of one Jacobian differs by a few 1e-16 where the exact values are equal); the
+#: worst case names the first of them in lexicographic order and counts them.
+TIE_TOL = 1e-12
+
 
 def clip_squares(squares: np.ndarray, bounded: bool = True) -> np.ndarray:
     """rho^2 from computed values: below :data:`MINOR_EPS` 0, and at most 1 if ``bounded``.
@@ -63,5 +68,5 @@ def smooth_squares(minors: np.ndarray) -> np.ndarray:
     return np.clip(minors, 0.0, 1.0)
 
 
-__all__ = ["EQUAL_TOL", "MINOR_EPS", "RANK_RTOL", "ZERO_TOL", "clip_squares",
+__all__ = ["EQUAL_TOL", "MINOR_EPS", "RANK_RTOL", "TIE_TOL", "ZERO_TOL", "clip_squares",
            "rho_from_minors", "smooth_squares"]

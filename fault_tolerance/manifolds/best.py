@@ -239,8 +239,13 @@ def _stations(comp: Along, f: int, lower: np.ndarray | None, upper: np.ndarray |
         return [int(np.argmin(np.linalg.norm(angle_difference(P, near, periodic), axis=1)))]
     adm = np.where(ok, val, -np.inf)
     edge = np.full(1, -np.inf)
-    peak = ok & (adm >= np.concatenate([edge, adm[:-1]])) & (adm >= np.concatenate([adm[1:],
-                                                                                  edge]))
+    if getattr(comp, "closed", False) and adm.size > 2:  # the last station is the first
+        ring = adm[:-1]
+        peak = np.append(ok[:-1] & (ring >= np.roll(ring, 1)) & (ring >= np.roll(ring, -1)),
+                         False)
+    else:
+        peak = ok & (adm >= np.concatenate([edge, adm[:-1]])) & (
+            adm >= np.concatenate([adm[1:], edge]))
     order = np.lexsort((-adm, ~peak))  # the local maxima first, each group best first
     picks: list[int] = []
     for k in order:

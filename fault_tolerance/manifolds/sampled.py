@@ -270,6 +270,31 @@ def sampled_components(
     return out
 
 
+def _join_picks(mech: Mechanism, target: TaskTargets, sub: np.ndarray, pick: np.ndarray,
+                lab: np.ndarray, periodic: np.ndarray, box: tuple[np.ndarray, np.ndarray],
+                tries: int = 3) -> np.ndarray:
+    """Each sample's group: that of the nearest pick a walk inside ``box`` reaches (-1: none).
+
+    Stop 37's review: joined to its nearest pick by straight distance, a sample beside a
+    gap inside the limits could join the group across it and widen that group's range. A
+    sample no walk joins to one of its ``tries`` nearest picks is left out (its group's
+    ranges stay inner approximations, never wider).
+    """
+    labels = np.full(sub.shape[0], -1)
+    labels[pick] = lab
+    D = np.linalg.norm(difference(sub[:, None], sub[pick][None], periodic), axis=2)
+    order = np.argsort(D, axis=1)
+    for k in range(min(tries, pick.size)):
+        todo = np.flatnonzero(labels < 0)
+        if not todo.size:
+            break
+        near = pick[order[todo, k]]
+        ok = steer(mech, target.take(np.zeros(todo.size, dtype=int)), sub[todo], sub[near],
+                   periodic, step=0.05, box=box)
+        labels[todo[ok]] = labels[near[ok]]
+    return labels
+
+
 def _pieces(mech: Mechanism, target: TaskTargets, pts: np.ndarray, periodic: np.ndarray,
             lower: np.ndarray, upper: np.ndarray) -> tuple[Run, ...]:
     """The pieces of a sampled component inside the limits, with certified ranges.
@@ -290,10 +315,11 @@ def _pieces(mech: Mechanism, target: TaskTargets, pts: np.ndarray, periodic: np.
     else:
         pick = np.arange(sub.shape[0])
     lab = _connect(mech, target, sub[pick], periodic, box=(lower, upper))
-    D = np.linalg.norm(difference(sub[:, None], sub[pick][None], periodic), axis=2)
-    labels = lab[np.argmin(D, axis=1)]
+    labels = _join_picks(mech, target, sub, pick, lab, periodic, (lower, upper))
     out = []
-    for c in range(labels.max() + 1):
+    for c in range(lab.max() + 1):
+        if not np.any(labels == c):
+            continue
         ranges, _ = _ranges(mech, target, sub[labels == c], periodic, lower, upper)
         out.append(Run(start=None, end=None, start_limit=None, end_limit=None,
                        length=float("nan"), ranges=ranges))

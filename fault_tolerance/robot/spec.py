@@ -25,6 +25,15 @@ from fault_tolerance.robot.mechanism import Mechanism
 __all__ = ["RobotSpec", "check_no_load_options"]
 
 
+def _given(value: Any) -> bool:
+    """An option counts as given unless None, false (``np.False_`` too) or empty."""
+    if value is None or isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (str, tuple, list, np.ndarray)):
+        return np.size(value) > 0 if isinstance(value, np.ndarray) else len(value) > 0
+    return True
+
+
 def check_no_load_options(source: Any, **options: Any) -> None:
     """Refuse load options (``tip=``, ``joints=``, ...) given with a loaded Mechanism.
 
@@ -38,9 +47,7 @@ def check_no_load_options(source: Any, **options: Any) -> None:
     """
     if not isinstance(source, Mechanism):
         return
-    given = sorted(k for k, v in options.items()
-                   if v is not None and v is not False and not (
-                       isinstance(v, (tuple, list, str)) and len(v) == 0))
+    given = sorted(k for k, v in options.items() if _given(v))
     if given:
         raise InputError(f"load options ({', '.join(given)}) apply to a source name or file, "
                          f"not to a loaded Mechanism ({source.name}): pass its source, or "

@@ -209,6 +209,10 @@ def test_map_and_compare_orientation_in_degrees(run_cli):
 
     ns = types.SimpleNamespace(orientation="180,0,90", degrees=True)
     assert np.allclose(_orientation(ns), [np.pi, 0.0, np.pi / 2])
+    # the default points down, with --degrees too (stop 37's review: it became 3.14 deg)
+    for degrees in (False, True):
+        ns = types.SimpleNamespace(orientation=None, degrees=degrees)
+        assert np.allclose(_orientation(ns), [np.pi, 0.0, 0.0])
     expect_error(run_cli, "map", *PLANAR, "--degrees", match="--degrees is an option of the "
                  "per-point optimal map")
     expect_error(run_cli, "map", *PLANAR, "--optimize", "--degrees",

@@ -187,3 +187,16 @@ def test_rho_from_a_dependent_basis_is_refused():
     with pytest.raises(ft.InputError, match="linearly dependent") as err:
         ft.rho_from_null_space(np.column_stack([N[:, 0], 2 * N[:, 0]]), 1)
     assert err.value.parameter == "N"
+
+
+def test_the_table_order_leads_with_the_named_worst_and_scaled_bases_are_bases():
+    # stop 37's review: the table led with the set rounding made smallest, beside a
+    # headline naming the first tied one; a basis scaled by 1e-200 was called dependent
+    rep = ft.analyze(ft.load("planar4r", task="planar-position").jacobian(), max_failures=2)
+    two = rep.levels[1]
+    assert tuple(two.subsets[two.order()[0]]) == two.worst_subset == (0, 1)
+    assert [tuple(two.subsets[k]) for k in two.order()[:4]] == [(0, 1), (0, 3), (1, 2), (2, 3)]
+    N = ft.null_space(ft.load("table4-8r").jacobian())
+    for scale in (1e-200, 1e200):
+        assert ft.rho_from_null_space(scale * N, 2) == pytest.approx(
+            ft.rho_from_null_space(N, 2), abs=1e-12)

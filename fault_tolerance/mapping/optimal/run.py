@@ -297,10 +297,14 @@ def _check_coarsest(settings: OptimalSettings, tips: np.ndarray, dims: int) -> N
     if sizes[0] <= extent:
         return
     most = sum(1 for s in sizes if s <= extent)
+    if most == 0:  # the finest cells alone are larger than the workspace
+        raise InputError(f"cells of {settings.cell:g} m are larger than the workspace "
+                         f"({extent:.3g} m across the sampled tips); give cell below that",
+                         parameter="cell")
     raise InputError(
         f"refine {settings.refine} makes the coarsest cells {sizes[0]:g} m, larger than the "
         f"workspace ({extent:.3g} m across the sampled tips); give refine at most "
-        f"{max(most, 1)} for cells of {settings.cell:g} m", parameter="refine")
+        f"{most} for cells of {settings.cell:g} m", parameter="refine")
 
 
 def _check_work(mech: Mechanism, spec: RobotSpec | None, settings: OptimalSettings,
