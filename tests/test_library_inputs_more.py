@@ -192,14 +192,13 @@ def test_load_options_with_a_loaded_mechanism_are_refused(call):
 
 
 def test_analyze_failures_refuses_options_it_would_ignore():
-    # stop 37's audit: rho_min without probabilities (and a mass matrix in the locked mode)
-    # were silently ignored
+    # stop 37's audit: rho_min without probabilities was silently ignored
     J = ft.load("table2-7r").jacobian()
     with pytest.raises(ft.InputError, match="rho_min is the threshold of the keep") as err:
         ft.analyze_failures(J, 1, rho_min=0.3)
     assert err.value.parameter == "rho_min"
-    with pytest.raises(ft.InputError, match="mass_matrix is used by the free-swinging"):
-        ft.analyze_failures(J, 1, mass_matrix=np.eye(7))
+    # a mass matrix with the locked mode stays allowed: a loop over the modes passes it
+    assert ft.analyze_failures(J, 1, mass_matrix=np.eye(7)).free is None
     assert ft.analyze_failures(J, 1, rho_min=0.3, probabilities=[0.1] * 7) is not None
 
 

@@ -302,10 +302,6 @@ def failure_report(
         raise InputError("rho_min is the threshold of the keep probability, which needs "
                          "probabilities (one p_i per joint); give them or leave rho_min out",
                          parameter="rho_min")
-    if mass_matrix is not None and not mode.free:
-        raise InputError(f"mass_matrix is used by the free-swinging model; failure mode "
-                         f"{mode.value!r} ignores it: give failure_mode='free' or 'both', or "
-                         "leave mass_matrix out", parameter="mass_matrix")
     free = None
     M = None
     if mode.free:
