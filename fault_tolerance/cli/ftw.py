@@ -155,7 +155,8 @@ def _artificial(args: argparse.Namespace) -> Any:
     if args.limits_file is not None:
         return read_limits(mech, args.limits_file, degrees=True)
     arr = parse_limits_text(args.artificial, mech.n, tuple(mech.joint_names))
-    arr[revolute_mask(mech)] = np.deg2rad(arr[revolute_mask(mech)])
+    rot = revolute_mask(mech)
+    arr[rot] = np.deg2rad(arr[rot])
     return arr
 
 

@@ -296,7 +296,6 @@ def _nothing_found(mech: Mechanism, setup: SearchSetup, problem: SearchProblem,
         return SearchError(f"{err}, every start held to the {dex.describe()}; the pose may be "
                            f"reachable only below it: {off} searches without a floor",
                            parameter="min_manipulability")
-
     return SearchError(
         f"the search of {mech.name} found no non-singular configuration"
         + (f" satisfying the {dex.describe()}; lower min_manipulability / min_sigma "

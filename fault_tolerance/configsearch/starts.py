@@ -96,13 +96,13 @@ def _floor(options: SearchOptions, screened: Any, mech: Mechanism,
     """The dexterity floor: given, or the default from the screening sample."""
     if not options.floor.pending:
         return options.floor
+    what = None  # the default "<count> screened configurations"
     if screened is None:  # a pose is held or screening is off: a small sample for the median
         sample = box_points(space, 1024, options.seed, "search.floor")
         w = worst_case(mech, sample, max_failures=1, singular_values=False).manipulability
     else:  # the first of the two screening stages (the second screens above the floor)
         w = screened.manipulability
-        return options.floor.resolve(
-            w, fraction=SEARCH_FLOOR_FRACTION, statistic="largest",
-            sample=f"the first screening stage's {np.count_nonzero(np.isfinite(w))} "
-            "configurations")
-    return options.floor.resolve(w, fraction=SEARCH_FLOOR_FRACTION, statistic="largest")
+        what = (f"the first screening stage's {np.count_nonzero(np.isfinite(w))} "
+                "configurations")
+    return options.floor.resolve(w, fraction=SEARCH_FLOOR_FRACTION, statistic="largest",
+                                 sample=what)

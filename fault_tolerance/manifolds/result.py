@@ -508,4 +508,3 @@ def merge_ranges(parts: list[JointRange], periodic: bool) -> tuple[JointRange, .
             if not any(a <= lo + TWO_PI and hi + TWO_PI <= b and b - a > hi - lo + 1e-12
                        for a, b, _ in merged)]
     return tuple(JointRange(joint, lo, hi, certified=bool(c)) for lo, hi, c in keep)
-

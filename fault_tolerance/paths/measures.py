@@ -80,15 +80,21 @@ def _grid(at: tuple[np.ndarray, np.ndarray], values: np.ndarray, shape: tuple[in
 
 
 def event_tables(mech: Mechanism, path: TaskPath, motions: list[tuple[np.ndarray, int]],
-                 limits: Limits, margin: float) -> list[EventTable]:
-    """The :class:`EventTable` of each (q (K + 1, n), last station reached) motion."""
+                 limits: Limits, margin: float,
+                 qdots: list[np.ndarray] | None = None) -> list[EventTable]:
+    """The :class:`EventTable` of each (q (K + 1, n), last station reached) motion.
+
+    ``qdots``: each motion's :func:`joint_speeds`, when the caller has them already.
+    """
     K1, n = path.stations, mech.n
     rows = [(m, k, i) for m, (_, reached) in enumerate(motions)
             for k in range(reached + 1) for i in range(n)]
     mi, kk, jj = (np.array([r[c] for r in rows], dtype=int) for c in range(3))
     Q = np.array([motions[m][0][k] for m, k in zip(mi, kk)]).reshape(-1, n)
     out = follow_events(mech, path, Q, kk, jj, limits, margin)
-    qdots = [joint_speeds(mech, path, q, reached, limits.periodic) for q, reached in motions]
+    if qdots is None:
+        qdots = [joint_speeds(mech, path, q, reached, limits.periodic)
+                 for q, reached in motions]
     qd = np.array([qdots[m][k] for m, k in zip(mi, kk)]).reshape(-1, n)
     lin, ang, jump = _jumps(mech, path, Q, qd, kk, jj)
     names = reason_names(out.reason)
@@ -111,9 +117,11 @@ def event_tables(mech: Mechanism, path: TaskPath, motions: list[tuple[np.ndarray
 def measure(mech: Mechanism, path: TaskPath, named: list[tuple[str, np.ndarray, int, str]],
             limits: Limits, margin: float) -> list[Motion]:
     """The :class:`Motion` of each (method, q, reached, stopped) motion."""
-    tables = event_tables(mech, path, [(q, r) for _, q, r, _ in named], limits, margin)
+    qdots = [joint_speeds(mech, path, q, reached, limits.periodic)
+             for _, q, reached, _ in named]
+    tables = event_tables(mech, path, [(q, r) for _, q, r, _ in named], limits, margin, qdots)
     out = []
-    for (method, q, reached, stopped), table in zip(named, tables):
+    for (method, q, reached, stopped), table, qdot in zip(named, tables, qdots):
         worst = np.full(path.stations, np.nan)
         smin = np.full(path.stations, np.nan)
         rho1 = np.full((path.stations, mech.n), np.nan)
@@ -122,9 +130,7 @@ def measure(mech: Mechanism, path: TaskPath, named: list[tuple[str, np.ndarray, 
         smin[: reached + 1] = wc.sigma_min
         steps = np.abs(angle_difference(q[1: reached + 1], q[:reached], limits.periodic))
         out.append(Motion(method=method, q=q, reached=reached, stopped=stopped,
-                          qdot=joint_speeds(mech, path, q, reached, limits.periodic),
-                          worst=worst,
-                          rho1=rho1, sigma_min=smin, events=table,
+                          qdot=qdot, worst=worst, rho1=rho1, sigma_min=smin, events=table,
                           largest_step=float(steps.max()) if steps.size else 0.0))
     return out
 

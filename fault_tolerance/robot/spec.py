@@ -29,8 +29,10 @@ def _given(value: Any) -> bool:
     """An option counts as given unless None, false (``np.False_`` too) or empty."""
     if value is None or isinstance(value, (bool, np.bool_)):
         return bool(value)
-    if isinstance(value, (str, tuple, list, np.ndarray)):
-        return np.size(value) > 0 if isinstance(value, np.ndarray) else len(value) > 0
+    if isinstance(value, np.ndarray):
+        return value.size > 0
+    if isinstance(value, (str, tuple, list)):
+        return len(value) > 0
     return True
 
 
