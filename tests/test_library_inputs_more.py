@@ -222,3 +222,17 @@ def test_finest_cells_larger_than_the_workspace_name_the_cell():
     with pytest.raises(ft.InputError, match="cells of 7 m are larger than the workspace") as e:
         ft.optimal_map(ft.load("planar3r", task="planar-position"), cell=7.0, samples=2000)
     assert e.value.parameter == "cell"
+
+
+def test_an_explicit_task_applies_to_a_loaded_mechanism():
+    """ft.map and ft.optimal_map: task=None keeps a Mechanism's own task, and any task given
+    is applied, "spatial" too (it was taken for the default and dropped, audit 38)."""
+    position = ft.load("table2-7r", task="position")
+    assert ft.map(position, samples=64, chunk_size=64).m == 3
+    assert ft.map(position, samples=64, chunk_size=64, task="spatial").m == 6
+    planar = ft.load("planar4r", task="planar-position")
+    with pytest.raises(ft.InputError, match="the task is 'planar-position'"):
+        ft.optimal_map(planar, orientation=[0.0], cell=20.0, samples=64)
+    # the planar task takes the angle: the next error is the cell, not the task
+    with pytest.raises(ft.InputError, match="cells of 20 m are larger than the workspace"):
+        ft.optimal_map(planar, task="planar", orientation=[0.0], cell=20.0, samples=64)

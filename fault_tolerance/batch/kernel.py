@@ -33,7 +33,7 @@ from fault_tolerance.core import validate
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import minor_slices
-from fault_tolerance.core.numerics import RANK_RTOL, rho_from_minors
+from fault_tolerance.core.numerics import RANK_RTOL, TIE_TOL, first_worst, rho_from_minors
 from fault_tolerance.core.subsets import failable_subsets
 from fault_tolerance.core.validate import (
     check_failable,
@@ -51,21 +51,23 @@ CHUNK_SIZE = 4096
 def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Smallest rho over the (C, f) subsets ``idx`` of a (n, n, B) stack, and its row in ``idx``.
 
-    The result (the first smallest, as ``argmin``) does not depend on the slicing of
-    :func:`fault_tolerance.core.minors.minor_slices`.
+    The smallest is exact; its row is the first within ``TIE_TOL`` of the smallest so far
+    (:func:`fault_tolerance.core.numerics.first_worst` within a slice of
+    :func:`fault_tolerance.core.minors.minor_slices`, a later slice's only if it is smaller by
+    more than ``TIE_TOL``), so ties that rounding breaks name the first subset, as
+    :func:`fault_tolerance.analyze` does, whatever the slicing.
     """
     best: np.ndarray | None = None
     at: np.ndarray | None = None
     for s, minors in minor_slices(P, idx):
         rho = rho_from_minors(minors)
-        arg = np.argmin(rho, axis=0)
-        val = np.take_along_axis(rho, arg[None], axis=0)[0]
+        arg = first_worst(rho, axis=0)
+        val = np.min(rho, axis=0)
         if best is None or at is None:
             best, at = val, arg
         else:
-            better = val < best
-            best = np.where(better, val, best)
-            at = np.where(better, arg + s, at)
+            at = np.where(val < best - TIE_TOL, arg + s, at)
+            best = np.minimum(val, best)
     return (present(best, "idx has a subset: one slice at least"),
             present(at, "idx has a subset: one slice at least"))
 
@@ -266,8 +268,8 @@ def _levels(rho1: np.ndarray, P: np.ndarray | None, n: int, m: int, K: int,
             continue
         if f == 1:
             cols = rho1 if rows is None else rho1[:, rows]
-            at = np.argmin(cols, axis=1)
-            worst[:, 0] = np.take_along_axis(cols, at[:, None], axis=1)[:, 0]
+            at = first_worst(cols, axis=1)
+            worst[:, 0] = np.min(cols, axis=1)
         else:
             P = present(P, "the caller builds the projector stack when K >= 2")
             worst[:, f - 1], at = _worst_minor(P, f, idx)

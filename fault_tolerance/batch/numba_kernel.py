@@ -23,7 +23,7 @@ from fault_tolerance.batch.factor import HUGE_ROW, TINY_ROW
 from fault_tolerance.batch.numba_deletion import deletions_block
 from fault_tolerance.batch.numba_reflect import basis, reflect
 from fault_tolerance.batch.numba_sigma import _JIT, LANES, MS, sigma_queued
-from fault_tolerance.core.numerics import MINOR_EPS, RANK_RTOL
+from fault_tolerance.core.numerics import MINOR_EPS, RANK_RTOL, TIE_TOL
 
 _TINY = float(np.finfo(float).tiny)
 
@@ -122,9 +122,10 @@ def _singles(N, nb, diag, rr, best, at, worst, which, rho1):
         for b in range(nb):
             v = _clip_rho(diag[i, b])
             rr[i, b] = v
-            less = v < best[b]
-            best[b] = v if less else best[b]
-            at[b] = i if less else at[b]
+            best[b] = min(v, best[b])
+    for i in range(n - 1, -1, -1):  # the first within TIE_TOL of the smallest (first_worst)
+        for b in range(nb):
+            at[b] = i if rr[i, b] <= best[b] + TIE_TOL else at[b]
     for b in range(nb):
         worst[b, 0] = best[b]
         which[b, 0] = at[b]
@@ -134,7 +135,11 @@ def _singles(N, nb, diag, rr, best, at, worst, which, rho1):
 
 @njit(**_JIT)
 def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, rr, best, at):
-    """The rho of every single failure, and the worst rho and its subset for f = 1..K <= 3."""
+    """The rho of every single failure, and the worst rho and its subset for f = 1..K <= 3.
+
+    The subset named is the first within ``TIE_TOL`` of the smallest so far (the numpy
+    kernel's rule), so ties that rounding breaks name the joints :func:`ft.analyze` names.
+    """
     r, n, _ = N.shape
     _singles(N, nb, diag, rr, best, at, worst, which, rho1)
     if K < 2:
@@ -161,8 +166,9 @@ def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, rr, best, at):
                 for s in range(sub2.shape[0]):
                     i, j = sub2[s, 0], sub2[s, 1]
                     v = _clip_rho(P[i, i, b] * P[j, j, b] - P[i, j, b] ** 2)
-                    if v < best:
-                        best, at = v, s
+                    if v < best - TIE_TOL:  # a later subset only if smaller beyond a tie
+                        at = s
+                    best = min(v, best)
             else:
                 for s in range(sub3.shape[0]):
                     i, j, k = sub3[s, 0], sub3[s, 1], sub3[s, 2]
@@ -170,8 +176,9 @@ def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, rr, best, at):
                     x, y, z = P[i, j, b], P[i, k, b], P[j, k, b]
                     v = _clip_rho(ea * (eb * ec - z * z) + x * (y * z - x * ec)
                                   + y * (x * z - eb * y))
-                    if v < best:
-                        best, at = v, s
+                    if v < best - TIE_TOL:  # a later subset only if smaller beyond a tie
+                        at = s
+                    best = min(v, best)
             worst[b, f - 1] = best
             which[b, f - 1] = at
 

@@ -33,7 +33,7 @@ from fault_tolerance.batch.kernel import (
     empty_worst_case,
     level_bounds,
 )
-from fault_tolerance.core.numerics import rho_from_minors
+from fault_tolerance.core.numerics import first_worst, rho_from_minors
 from fault_tolerance.core.subsets import subsets
 from fault_tolerance.core.validate import bounded_slices, check_stack
 
@@ -108,8 +108,8 @@ def worst_case_reference(
         if exclude:
             cannot = np.asarray(np.isin(subsets(n, f), exclude).any(axis=1))
             rho = np.where(cannot[None, :], np.inf, rho)
-        which[ok, f - 1] = np.argmin(rho, axis=1)
-        worst[ok, f - 1] = np.take_along_axis(rho, which[ok, f - 1 : f], axis=1)[:, 0]
+        which[ok, f - 1] = first_worst(rho, axis=1)
+        worst[ok, f - 1] = np.min(rho, axis=1)
     return WorstCase(
         max_failures=K,
         worst=worst,

@@ -217,9 +217,8 @@ def print_design(result: Any) -> None:
     for col in ("f", "worst rho", "joints", "bound (9)", "gap", "proven optimum", "rho^(1/m)",
                 "sigma_min ratio", "lost"):
         table.add_column(col, justify="right" if col not in ("joints",) else "left")
-    ties = {lvl.f: lvl.worst_ties for lvl in result.analysis.levels}
     for lv in result.levels:
-        tied = f" ({ties[lv.f]} sets tie)" if ties.get(lv.f, 1) > 1 else ""
+        tied = f" ({lv.worst_ties} sets tie)" if lv.worst_ties > 1 else ""
         table.add_row(
             str(lv.f), f"{lv.worst:.6f}", ",".join(lv.worst_joints) + tied, f"{lv.bound:.6f}",
             f"{lv.gap:.6f}", "-" if lv.optimum is None else f"{lv.optimum:.6f}",

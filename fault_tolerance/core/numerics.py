@@ -68,5 +68,17 @@ def smooth_squares(minors: np.ndarray) -> np.ndarray:
     return np.clip(minors, 0.0, 1.0)
 
 
+def first_worst(rho: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The index of the worst along ``axis``: the first value within :data:`TIE_TOL` of the min.
+
+    The rule :class:`fault_tolerance.core.levels.FailureLevel` names its worst subset by, so
+    a tie that rounding breaks (rho equal in exact arithmetic, a few 1e-16 apart) names the
+    same joints in every command. ``rho``: any shape without NaN along ``axis``; returns
+    its shape without ``axis`` (int64).
+    """
+    low = np.min(rho, axis=axis, keepdims=True)
+    return np.argmax(rho <= low + TIE_TOL, axis=axis)
+
+
 __all__ = ["EQUAL_TOL", "MINOR_EPS", "RANK_RTOL", "TIE_TOL", "ZERO_TOL", "clip_squares",
-           "rho_from_minors", "smooth_squares"]
+           "first_worst", "rho_from_minors", "smooth_squares"]

@@ -185,7 +185,7 @@ def _levels(report: Report, n: int, m: int) -> tuple[DesignLevel, ...]:
             f=lvl.f, worst=lvl.worst, worst_joints=lvl.worst_joints, bound=lvl.bound,
             optimum=optimum(n, m, lvl.f), mean_speed_ratio=lvl.mean_speed_ratio,
             zero_subsets=int(np.sum(np.asarray(lvl.rho) < ZERO_TOL)),
-            min_speed_ratio=lvl.min_speed_ratio,
+            min_speed_ratio=lvl.min_speed_ratio, worst_ties=lvl.worst_ties,
         )
         for lvl in report.levels
     )

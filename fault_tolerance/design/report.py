@@ -35,12 +35,15 @@ class DesignLevel(LevelSummary):
             worst direction's speed ratio) of the designed Jacobian J (for m = 6 its line
             Jacobian, which the strut table realizes). rho is the same for every
             realization; this ratio is not: the DH arm's, at its tip frame, differs.
+        worst_ties: how many subsets share the worst rho to 1e-12 (an optimal design
+            equalizes many); ``worst_joints`` names the first of them.
     """
 
     optimum: float | None
     mean_speed_ratio: float
     zero_subsets: int = 0
     min_speed_ratio: float = float("nan")
+    worst_ties: int = 1
 
     @property
     def speed_retained(self) -> float:
@@ -56,6 +59,7 @@ class DesignLevel(LevelSummary):
             "min_speed_ratio": self.min_speed_ratio,
             "speed_retained": self.mean_speed_ratio,  # deprecated alias (schema.md)
             "zero_subsets": self.zero_subsets,
+            "worst_ties": self.worst_ties,
         }
 
 

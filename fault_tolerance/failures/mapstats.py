@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.numerics import ZERO_TOL
+from fault_tolerance.core.numerics import ZERO_TOL, first_worst
 from fault_tolerance.core.quantiles import CertifiedQuantiles, certified_quantiles, fine_histogram
 from fault_tolerance.core.subsets import subsets
 from fault_tolerance.core.validate import bounded_slices
@@ -301,7 +301,8 @@ def _free_series(out: dict, rho: np.ndarray, free_excluded: tuple[int, ...],
     out["free_worst_kept"] = rho[:, kept].min(axis=1) if len(rho) else np.zeros(0)
     critical = np.zeros(n, dtype=np.int64)
     critical[allowed] = (rho[:, allowed] < ZERO_TOL).sum(axis=0)
-    worst = (np.bincount(allowed[rho[:, allowed].argmin(axis=1)], minlength=n).astype(np.int64)
+    worst = (np.bincount(allowed[first_worst(rho[:, allowed], axis=1)],
+                         minlength=n).astype(np.int64)
              if len(rho) else np.zeros(n, dtype=np.int64))
     return critical, worst
 

@@ -16,7 +16,7 @@ import numpy as np
 from fault_tolerance.core.analysis import Report, analyze, bound
 from fault_tolerance.core.invariant import present
 from fault_tolerance.core.levels import SubsetLevel
-from fault_tolerance.core.numerics import EQUAL_TOL, ZERO_TOL
+from fault_tolerance.core.numerics import EQUAL_TOL, TIE_TOL, ZERO_TOL, first_worst
 from fault_tolerance.core.schema import document, level_dict
 from fault_tolerance.core.subsets import failable_subsets
 from fault_tolerance.errors import InputError
@@ -44,9 +44,12 @@ class FreeLevel(SubsetLevel):
         bound: the locked-joint bound (9), for reference (it does not bound free rho; the
             JSON level has ``bound`` and ``gap`` null and this value as ``locked_bound``).
         m: the task dimension.
+        worst_ties: how many subsets tie with the worst (within 1e-12,
+            ``core.numerics.TIE_TOL``); ``worst_subset`` is the first of them.
     """
 
     m: int
+    worst_ties: int = 1
 
     def summary_dict(self) -> dict:
         """The level keys with ``bound`` and ``gap`` null (bound (9) does not bound free rho).
@@ -77,6 +80,7 @@ class FreeLevel(SubsetLevel):
             "sum_squares": float(np.sum(self.rho ** 2)),
             "mean_speed_ratio": self.mean_speed_ratio,
             "speed_retained": self.mean_speed_ratio,  # deprecated alias (schema.md)
+            "worst_ties": self.worst_ties,
         }
         if indices:
             out["indices"] = self.indices()
@@ -98,12 +102,13 @@ def free_levels(
     for f in range(1, int(max_failures) + 1):
         idx = failable_subsets(n, f, exclude)[0]
         rho = free_swinging_rho(Ja, Ma, f, idx)
-        k = int(np.argmin(rho))
+        k = int(first_worst(rho))
         out.append(
             FreeLevel(
-                f=f, subsets=idx, rho=rho, joint_names=names, worst=float(rho[k]),
+                f=f, subsets=idx, rho=rho, joint_names=names, worst=float(rho.min()),
                 worst_subset=tuple(int(i) for i in idx[k]), best=float(rho.max()),
                 mean=float(rho.mean()), bound=bound(n, n - m, f), m=m,
+                worst_ties=int(np.count_nonzero(rho <= rho.min() + TIE_TOL)),
             )
         )
     return tuple(out)

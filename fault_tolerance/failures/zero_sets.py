@@ -144,6 +144,31 @@ def _minimal(zero_by_level: list[np.ndarray]) -> list[tuple[tuple[int, ...], ...
     return out
 
 
+def _no_regular_sample(mech: Mechanism, jacobians: np.ndarray) -> None:
+    """Raise why no sampled (B, m, n) Jacobian is regular: the task, or too few samples.
+
+    Raises:
+        InputError: always: the task, when the Jacobian's rank is below m at every sample
+            (the arm cannot move in some task direction: a planar arm and a 3-D task),
+            else too few samples (``parameter`` "samples").
+    """
+    from fault_tolerance.robot.evaluate import singular_hint
+
+    B, m = jacobians.shape[:2]
+    finite = jacobians[np.isfinite(jacobians).all(axis=(1, 2))]
+    rank = int(np.linalg.matrix_rank(finite).max()) if len(finite) else 0
+    if rank < m:
+        hint = singular_hint(mech, finite[0]) if len(finite) else ""
+        raise InputError(
+            f"{mech.name} is singular at every one of {B} sampled configurations with "
+            f"task={mech.task!r} (the Jacobian's rank is at most {rank} < m = {m}): the arm "
+            "cannot move in some direction of this task anywhere; "
+            + (hint or "choose a task of fewer directions"))
+    raise InputError(f"none of the {B} sampled configurations is regular: which failure "
+                     f"sets are zero everywhere cannot be decided; use more samples (the "
+                     f"structural test's, default {SAMPLES})", parameter="samples")
+
+
 def structural_zeros(mech: Mechanism, max_failures: int, samples: int = SAMPLES,
                      exclude: tuple[int, ...] | None = None) -> StructuralZeros:
     """The failure sets of up to ``max_failures`` joints that are zero at every configuration.
@@ -171,12 +196,10 @@ def structural_zeros(mech: Mechanism, max_failures: int, samples: int = SAMPLES,
     skip = tuple(mech.cannot_fail_columns) if exclude is None else check_exclude(
         exclude, mech.joint_names)
     qs = joint_box(mech).scale(generator(0, "pilot").random((samples, n)))
-    Js = mech.jacobians(qs)
-    Js = Js[~singular_mask(Js)]
+    every = mech.jacobians(qs)
+    Js = every[~singular_mask(every)]
     if not len(Js):
-        raise InputError(f"none of the {samples} sampled configurations is regular: which "
-                         f"failure sets are zero everywhere cannot be decided; use more "
-                         f"samples (default {SAMPLES})", parameter="samples")
+        _no_regular_sample(mech, every)
     N = null_spaces_batch(Js) if len(Js) else np.zeros((0, n, max(r, 0)))
     zeros, cert, margin = [], 0.0, np.inf
     for f in range(1, K + 1):

@@ -29,6 +29,7 @@ from fault_tolerance.engine.options import MAX_CHUNK, EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError
 from fault_tolerance.failures.model import FailureMode, FailureModel
+from fault_tolerance.failures.zero_sets import StructuralZeros, structural_zeros
 from fault_tolerance.mapping.chunk import (
     ChunkPlan,
     chunk_partial,
@@ -62,7 +63,7 @@ def map(
     max_failures: int = 1,
     seed: int = 0,
     voxel: float = VOXEL,
-    task: str = "spatial",
+    task: str | None = None,
     tip: str | None = None,
     joints: Any = None,
     package_dirs: tuple[str, ...] = (),
@@ -93,7 +94,8 @@ def map(
         max_failures: K: statistics for f = 1..K failed joints.
         seed: sampling seed; chunk c depends on (seed, c) alone.
         voxel: voxel edge, metres (squares in x, y for ``task="planar"``).
-        task: task space (``"planar"`` bins squares in x, y).
+        task: task space (``"planar"`` bins squares in x, y); None: a loaded Mechanism's
+            own, ``"spatial"`` for a source name or file.
         tip: tip frame of a URDF arm.
         joints: joints to analyze (default: the chain to the tip).
         package_dirs: mesh directories of a URDF.
@@ -140,10 +142,10 @@ def map(
     check_no_load_options(source, tip=tip, joints=joints, package_dirs=package_dirs,
                           transpose=transpose)
     if isinstance(source, Mechanism):
-        mech = source if task in ("spatial", source.task) else source.with_task(task)
+        mech = source if task is None else source.with_task(task)
         robot = mech if length_scale is None else mech.with_length_scale(length_scale)
     else:
-        robot = RobotSpec.of(source, tip=tip, joints=joints, task=task,
+        robot = RobotSpec.of(source, tip=tip, joints=joints, task=task or "spatial",
                              package_dirs=package_dirs, transpose=transpose,
                              length_scale=length_scale)
     return run_map(robot, settings, failure=failure, floor=floor, engine=engine,
@@ -180,6 +182,8 @@ def run_map(robot: RobotSpec | Mechanism, settings: MapSettings | None = None, *
         mech, spec = robot.cached(), robot.absolute()
     plan, floor = plan_map(mech, spec, settings, failure or FailureModel(),
                            DexterityFloor(None) if floor is None else floor, engine)
+    # before any chunk: a task the arm is singular in everywhere fails here, not at the end
+    structural = structural_zeros(mech, plan.max_failures, exclude=plan.cannot_fail)
     engine.check_work(functools.partial(_pilot, mech, plan), plan.samples,
                       unit="configurations", group=plan.chunk_size, parameter="samples",
                       what=f"a map of {plan.samples:,} configurations")
@@ -191,7 +195,7 @@ def run_map(robot: RobotSpec | Mechanism, settings: MapSettings | None = None, *
         compiled.prepare()
     task = (functools.partial(chunk_partial, plan) if spec is not None
             else functools.partial(chunk_with, mech, plan))
-    reduction = MapReduction(plan, report)
+    reduction = MapReduction(plan, report, structural)
     engine.run(task, range(chunk_count(plan.samples, plan.chunk_size)),
                progress=reduction.tick, consume=reduction.consume, merge=merge_partials,
                group=task_group(plan),
@@ -217,12 +221,14 @@ class MapReduction:
     Attributes:
         plan: the map's plan.
         report: the checked progress callback.
+        structural: the failure sets zero at every configuration (decided before the chunks).
         joint, voxels, failures: the merged joint-space, voxel and failure-model partials.
         done: configurations finished.
     """
 
     plan: ChunkPlan
     report: Any
+    structural: StructuralZeros
     joint: JointStats | None = None
     voxels: VoxelStats = field(default_factory=empty_voxels)
     failures: Any = None
@@ -252,10 +258,8 @@ class MapReduction:
                ) -> MapResult:
         """The :class:`MapResult` of the merged partials."""
         from fault_tolerance.failures.mapstats import summarize
-        from fault_tolerance.failures.zero_sets import structural_zeros
 
-        stats, plan = self.joint, self.plan
-        structural = structural_zeros(mech, plan.max_failures, exclude=plan.cannot_fail)
+        stats, plan, structural = self.joint, self.plan, self.structural
         stats = present(stats, "at least one chunk (run_map refuses a map of none)")
         sig, w = distributions(stats)
         bounds = worst_case(mech, mech.q0, max_failures=plan.max_failures).bounds

@@ -228,13 +228,26 @@ class Planar3R:
 def planar3r_of(mech: Any) -> Planar3R | None:
     """The closed form of a mechanism that is a planar 3R on the planar-position task, or None.
 
-    A DH arm of three revolute joints whose tip, by the closed form with its link lengths
-    and offsets, agrees with its own kinematics to :data:`FK_TOL` at a few configurations.
+    Three revolute joints (a DH table, a URDF, any source with kinematics) whose tip, by the
+    closed form with the link lengths and offsets read from the mechanism, agrees with its
+    own kinematics to :data:`FK_TOL` at a few configurations.
     """
-    dh = getattr(mech, "dh", None)
-    if dh is None or getattr(mech, "task", None) != "planar-position" or len(dh["a"]) != 3:
+    if getattr(mech, "task", None) != "planar-position" or getattr(mech, "n", 0) != 3:
         return None
-    if tuple(dh["type"]) != ("R", "R", "R"):
+    if not getattr(mech, "has_kinematics", False):
+        return None
+    dh = getattr(mech, "dh", None)
+    arm = _from_dh(dh) if dh is not None else _from_kinematics(mech)
+    if arm is None:
+        return None
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (FK_CHECKS, 3))
+    err = np.abs(arm.tip(q) - mech.tip_positions(q)[:, :2]).max()
+    return arm if err <= FK_TOL else None
+
+
+def _from_dh(dh: dict) -> Planar3R | None:
+    """The link lengths and offsets of a standard DH table of three revolute joints."""
+    if len(dh["a"]) != 3 or tuple(dh["type"]) != ("R", "R", "R"):
         return None
     a = np.asarray(dh["a"], dtype=float)
     if dh.get("convention") != "standard" or np.any(np.abs(a) < 1e-12):
@@ -243,10 +256,30 @@ def planar3r_of(mech: Any) -> Planar3R | None:
     offsets = np.asarray(dh["theta"], dtype=float) + flip - np.r_[0.0, flip[:2]]
     l1, l2, l3 = (float(v) for v in np.abs(a))
     o1, o2, o3 = (float(v) for v in offsets)
-    arm = Planar3R((l1, l2, l3), (o1, o2, o3))
-    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (FK_CHECKS, 3))
-    err = np.abs(arm.tip(q) - mech.tip_positions(q)[:, :2]).max()
-    return arm if err <= FK_TOL else None
+    return Planar3R((l1, l2, l3), (o1, o2, o3))
+
+
+def _from_kinematics(mech: Any) -> Planar3R | None:
+    """Link lengths and offsets from the tip and the planar Jacobian at q = 0.
+
+    A joint turning about +z at p moves the tip x with the column (-(x - p)_y, (x - p)_x),
+    so p = x - (J[1, i], -J[0, i]); the closed form needs joint 1 at the origin (the caller
+    checks the whole forward kinematics, so any other geometry is refused there).
+    """
+    q = np.zeros(3)
+    tip = mech.tip_positions(q[None])[0, :2]
+    J = mech.jacobian(q)
+    if J.shape != (2, 3):
+        return None
+    joints = tip[None, :] - np.stack([J[1], -J[0]], axis=1)
+    links = np.diff(np.vstack([joints, tip]), axis=0)
+    lengths = np.hypot(links[:, 0], links[:, 1])
+    if np.any(lengths < 1e-12):
+        return None
+    heading = np.arctan2(links[:, 1], links[:, 0])
+    o1, o2, o3 = (float(v) for v in np.diff(np.r_[0.0, heading]))
+    l1, l2, l3 = (float(v) for v in lengths)
+    return Planar3R((l1, l2, l3), (o1, o2, o3))
 
 
 __all__ = ["FK_TOL", "Arcs", "Planar3R", "planar3r_of"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -22,7 +23,7 @@ from fault_tolerance.workspaces.limits import artificial_limits, physical_limits
 from fault_tolerance.workspaces.locked import locked_workspace, two_failures
 from fault_tolerance.workspaces.optimize import optimize_area, optimize_completion, standby_joint
 from fault_tolerance.workspaces.planar3r import Planar3R, planar3r_of
-from fault_tolerance.workspaces.result import FTWResult, Optimization
+from fault_tolerance.workspaces.result import FTWResult, Measure, Optimization
 from fault_tolerance.workspaces.tasks import check_failure_count, completion, task_points
 
 #: Inverse-kinematics seeds per cell of the engine path.
@@ -151,7 +152,23 @@ def evaluate(
         artificial=limits.copy(), physical=phys, physical_mode=physical,
         dims=LATTICE_COORDS[mech.task], ftw=parts.ftw, pre=parts.pre, post=parts.post,
         boundary=parts.boundary, cells=parts.cells, resolution=float(step),
-        seconds=time.perf_counter() - t0, notes=parts.notes)
+        seconds=time.perf_counter() - t0,
+        notes=parts.notes + _empty_note(parts.ftw, parts.post, mech.joint_names))
+
+
+def _empty_note(ftw: Measure, post: tuple[Measure, ...], names: Sequence[str]
+                ) -> tuple[str, ...]:
+    """Why an FTW is empty and what to do (audit 38: "0 m²" alone left users stuck)."""
+    if ftw.upper > 0:
+        return ()
+    zero = [name for name, m in zip(names, post) if m.upper <= 0]
+    its = "its artificial range A" if len(zero) == 1 else "their artificial ranges A"
+    why = (f"no point stays reachable at every lock angle of {', '.join(zero)} within "
+           f"{its}" if zero else
+           "the post-failure parts of the joints do not overlap")
+    return (f"the FTW is empty: {why}; narrow the artificial limits (--artificial, "
+            "artificial= in ft.ftw) or let --optimize-limits (optimize_limits=True) choose "
+            "them",)
 
 
 def _planar_step(mech: Mechanism) -> float:

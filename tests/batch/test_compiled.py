@@ -264,3 +264,18 @@ def test_engine_worst_case_is_the_fused_kernel_at_any_size(table2, monkeypatch):
     np.testing.assert_array_equal(got.worst, want.worst)
     np.testing.assert_array_equal(got.manipulability, want.manipulability)
     np.testing.assert_allclose(got.sigma_min, want.sigma_min, rtol=1e-11, atol=0)
+
+
+def test_ties_name_the_subset_analyze_names_compiled():
+    """The compiled kernel's rule for a tie rounding breaks is the numpy kernel's (the
+    first within TIE_TOL of the smallest), so both name the subsets ft.analyze names."""
+    from tests.batch.test_kernel import _tied_stack
+
+    stack = _tied_stack()
+    want = batch_kernel.worst_case_jacobians(stack, 3)
+    got = compiled.worst_case_stack(stack, 3)
+    np.testing.assert_array_equal(got.worst_subset, want.worst_subset)
+    first = [list(ft.analyze(stack[0], 3).level(f).worst_subset) for f in (1, 2, 3)]
+    names = [ft.analyze(stack[0], 3).level(f).subsets.tolist().index(first[f - 1])
+             for f in (1, 2, 3)]
+    assert (got.worst_subset == names).all()

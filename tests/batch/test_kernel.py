@@ -733,3 +733,33 @@ def test_all_above_is_every_sigma_min_over_its_floor(seed):
     assert smallest_singular.all_above(J, 0.99 * s2.min())
     assert not smallest_singular.all_above(J, 0.99 * s2 + np.eye(20)[seed] * 0.02 * s2)
     assert not smallest_singular.all_above(J, 1.01 * s2.min())
+
+
+def _tied_stack(count: int = 200) -> np.ndarray:
+    """eq. (12)'s Jacobian in random frames: every rho tied in exact arithmetic, the ties
+    broken differently by rounding in each member (B, 6, 8)."""
+    from scipy.stats import special_ortho_group
+
+    J = ft.load("eq12-jacobian").jacobian()
+    frames = special_ortho_group.rvs(J.shape[0], size=count, random_state=4)
+    return np.einsum("bij,jk->bik", frames, J)
+
+
+def test_ties_name_the_subset_analyze_names():
+    """A tie that rounding breaks names the first tied subset in every kernel, as
+    ft.analyze's worst_subset does (first_worst), not whichever rounding made smallest."""
+    stack = _tied_stack()
+    K = 2
+    want = np.array([[ft.analyze(J, K).level(f).subsets.tolist().index(
+        list(ft.analyze(J, K).level(f).worst_subset)) for f in (1, 2)] for J in stack[:20]])
+    assert (want == want[0]).all()  # the same first subset in every frame
+    for got in (batch_kernel.worst_case_jacobians(stack, K),
+                worst_case_reference(stack, K)):
+        assert (got.worst_subset == want[0]).all(), got.worst_subset
+    rho = batch_kernel.worst_case_jacobians(stack, 1).rho1
+    assert np.ptp(rho, axis=1).max() > 0.0  # rounding does break the ties
+    nudge = np.zeros(rho.shape[1])
+    nudge[3] = -1e-13  # within TIE_TOL: still a tie, the first joint named
+    assert (ft_numerics.first_worst(rho + nudge) == 0).all()
+    nudge[3] = -1e-11  # beyond it: joint 4 is the worst
+    assert (ft_numerics.first_worst(rho + nudge) == 3).all()

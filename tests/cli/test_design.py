@@ -36,6 +36,7 @@ def test_design_7_then_analyze(run_cli, tmp_path):
     # the closed-form null space has no seed of its own; the synthesis used --seed
     assert d["seed"] == 3 and d["method"] != "numerical"
     assert d["failures"][0]["worst"] == pytest.approx(1 / np.sqrt(7), abs=1e-12)
+    assert d["failures"][0]["worst_ties"] == 7  # an optimal design equalizes every rho
     assert d["failures"][0]["bound"] == pytest.approx(1 / np.sqrt(7))
     assert np.array(d["null_space"]).shape == (7, 1)
     assert np.array(d["jacobian"]).shape == (6, 7)

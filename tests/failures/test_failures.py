@@ -495,3 +495,18 @@ def test_mass_matrix_derivative_with_a_length_scale(load_robot):
                    for e in np.eye(mech.n)], -1)
     np.testing.assert_allclose(dM, fd, atol=1e-7 * max(1.0, np.abs(fd).max()))
     assert np.abs(dM[0]).max() > 0  # the prismatic row moves
+
+
+def test_free_levels_count_ties_and_name_the_first():
+    """eq. (12)'s Jacobian in a rotated frame with M = I: rounding breaks the exact ties of
+    the free-swinging index; the level counts them and names the first (as locked levels)."""
+    from scipy.stats import special_ortho_group
+
+    from fault_tolerance.failures.report import free_levels
+
+    J = special_ortho_group.rvs(6, random_state=2) @ ft.load("eq12-jacobian").jacobian()
+    for lvl in free_levels(J, np.eye(8), 2, [f"j{i}" for i in range(8)]):
+        tied = np.flatnonzero(lvl.rho <= lvl.rho.min() + 1e-12)
+        assert tied.size > 1 and lvl.worst_ties == tied.size
+        assert lvl.worst_subset == tuple(lvl.subsets[tied[0]])
+        assert lvl.worst == lvl.rho.min() and lvl.to_dict()["worst_ties"] == tied.size

@@ -186,6 +186,23 @@ def test_bad_arguments():
         ft_map(ft.load("table2-7r"), samples=10, workers=2)
 
 
+def test_a_task_singular_everywhere_fails_before_the_chunks(monkeypatch):
+    """A planar arm with the 3-D position task: the error names the task and the planar one
+    (not "use more --samples", which cannot help), before any chunk is evaluated."""
+    from fault_tolerance.mapping import run as map_run
+
+    def no_chunk(*args, **kwargs):
+        raise AssertionError("a chunk ran")
+
+    for name in ("chunk_with", "chunk_partial", "_pilot"):
+        monkeypatch.setattr(map_run, name, no_chunk)
+    with pytest.raises(InputError, match=r"singular at every one of 24 sampled configurations "
+                       r"with task='position' \(the Jacobian's rank is at most 2 < m = 3\)"
+                       r".*try task='planar-position'") as err:
+        ft_map("planar4r", task="position", samples=200, voxel=0.2)
+    assert err.value.parameter != "samples"
+
+
 def _assert_identical(a, b):
     for field in a.stats.__dataclass_fields__:
         x, y = getattr(a.stats, field), getattr(b.stats, field)

@@ -282,3 +282,57 @@ def test_a_coarse_step_that_splits_no_panel_is_halved_until_it_does():
     assert coarse.error > 0 and coarse.lower <= fine.value <= coarse.upper
     steps = [s for s, _ in coarse.sequence]
     assert steps[0] < 0.28 and steps == [steps[0] * 2**k for k in range(3)]
+
+
+_PLANAR_URDF = """<?xml version="1.0"?>
+<robot name="p3"><link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/>
+<link name="tool0"/>
+<joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+<origin xyz="0 0 0" rpy="0 0 0.3"/><axis xyz="0 0 1"/></joint>
+<joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/>
+<origin xyz="1 0 0" rpy="0 0 -0.2"/><axis xyz="0 0 1"/></joint>
+<joint name="j3" type="continuous"><parent link="l2"/><child link="l3"/>
+<origin xyz="0.8 0 0"/><axis xyz="0 0 1"/></joint>
+<joint name="tip" type="fixed"><parent link="l3"/><child link="tool0"/>
+<origin xyz="0.5 0 0"/></joint></robot>
+"""
+
+
+@pytest.mark.slow
+def test_a_planar_3r_urdf_gets_the_closed_form(tmp_path):
+    """A planar 3R given as a URDF (no DH table) is found by its kinematics: links and
+    offsets read from the tip and the Jacobian, checked on the forward kinematics, and its
+    FTW is the closed form's of the same arm (it was refused, or sent to the engine)."""
+    path = tmp_path / "p3.urdf"
+    path.write_text(_PLANAR_URDF)
+    mech = ft.load(str(path), task="planar-position")
+    arm = planar3r_of(mech)
+    assert arm is not None
+    np.testing.assert_allclose(arm.lengths, (1.0, 0.8, 0.5), atol=1e-12)
+    np.testing.assert_allclose(arm.offsets, (0.3, -0.2, 0.0), atol=1e-12)
+    table = tmp_path / "p3.csv"  # the same arm as a DH table
+    table.write_text("alpha,a,theta,d\n0,1.0,0.3,0\n0,0.8,-0.2,0\n0,0.5,0,0\n")
+    lim = CASES["unequal"][1]
+    got = ft.ftw(mech, lim, resolution=0.05)
+    want = ft.ftw(str(table), lim, task="planar-position", resolution=0.05)
+    assert got.method == want.method == "closed form"
+    assert got.ftw.value == pytest.approx(want.ftw.value, rel=1e-12) and got.ftw.value > 0
+    # a URDF that is not a planar 3R about its base (joint 1 off the origin) is refused
+    moved = tmp_path / "moved.urdf"
+    moved.write_text(_PLANAR_URDF.replace('xyz="0 0 0" rpy="0 0 0.3"', 'xyz="0.1 0 0"'))
+    assert planar3r_of(ft.load(str(moved), task="planar-position")) is None
+
+
+@pytest.mark.slow
+def test_an_empty_ftw_says_why_and_what_to_do():
+    """The planar 3R with A the whole circle: joints 2 and 3 locked anywhere leave no common
+    point, so the FTW is 0; the result's notes say which joints and how to get a non-empty
+    one (audit 38: "0 m²" alone), and a non-empty FTW has no such note."""
+    empty = ft.ftw("planar3r", task="planar-position")
+    assert empty.ftw.value == 0.0
+    [note] = [n for n in empty.notes if n.startswith("the FTW is empty")]
+    assert "lock angle of joint2, joint3 within their artificial ranges" in note
+    assert "--optimize-limits" in note
+    full = ft.ftw("planar3r", CASES["equal"][1], task="planar-position")
+    assert full.ftw.value > 3.0
+    assert not [n for n in full.notes if "empty" in n]

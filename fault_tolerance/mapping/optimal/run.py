@@ -65,7 +65,7 @@ def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
                 adapt_workspace: bool = False, samples: int = 100_000,
                 seeds: int = 32, seed: int = 0, min_manipulability: float | None = None,
                 exclude_failures: Sequence[str] | None = None,
-                task: str = "spatial", tip: str | None = None, joints: Any = None,
+                task: str | None = None, tip: str | None = None, joints: Any = None,
                 package_dirs: tuple[str, ...] = (), workers: int | None = None,
                 scheduler: str | None = None, time_limit: float | None = None,
                 max_work: float | None = None, progress: Progress | None = None
@@ -73,7 +73,8 @@ def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
     """The per-point optimal map of a robot (see :class:`~.settings.OptimalSettings`).
 
     ``source`` is a robot name or file (as :func:`fault_tolerance.load`, with ``task``,
-    ``tip``, ``joints``, ``package_dirs``) or a loaded mechanism (in process only);
+    ``tip``, ``joints``, ``package_dirs``; ``task`` None is ``"spatial"``) or a loaded
+    mechanism (in process only; ``task`` None keeps its own, another is applied to it);
     ``min_manipulability`` the dexterity floor (None: the map's default rule, 0: none);
     ``exclude_failures`` joints that cannot fail (every worst case is over the failures of
     the others); ``workers``/``scheduler`` the Dask backend; ``time_limit`` seconds after
@@ -93,8 +94,12 @@ def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
                                adapt=adapt, adapt_workspace=adapt_workspace,
                                samples=samples, seeds=seeds, seed=seed)
     check_no_load_options(source, tip=tip, joints=joints, package_dirs=package_dirs)
-    robot = source if isinstance(source, Mechanism) else RobotSpec.of(
-        source, tip=tip, joints=joints, task=task, package_dirs=package_dirs)
+    robot: Mechanism | RobotSpec
+    if isinstance(source, Mechanism):
+        robot = source if task is None else source.with_task(task)
+    else:
+        robot = RobotSpec.of(source, tip=tip, joints=joints, task=task or "spatial",
+                             package_dirs=package_dirs)
     engine = EngineOptions(workers, scheduler, time_limit=time_limit, max_work=max_work)
     return run_optimal_map(robot, settings, floor=DexterityFloor(min_manipulability),
                            engine=engine, progress=progress,
