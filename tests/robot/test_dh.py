@@ -1,9 +1,12 @@
 """The DH builder (Pinocchio model) against an independent numpy product of DH matrices."""
 
+import warnings
+
 import numpy as np
 import pytest
 
 import fault_tolerance as ft
+from fault_tolerance.errors import FaultToleranceWarning
 from fault_tolerance.robot.loaders.dh import format_dh_table
 from tests.oracles import rx, rz, tr
 
@@ -107,3 +110,61 @@ def test_dh_limits_names_and_roundtrip(tmp_path):
     q = [0.3, -0.2, 0.1, 0.5]
     np.testing.assert_allclose(mech2.jacobian(q), mech.jacobian(q), atol=0)
     np.testing.assert_array_equal(mech2.lower, mech.lower)
+
+
+@pytest.mark.parametrize(("limits", "side", "other"), [("0.5,", "lower", "upper"),
+                                                       (",2", "upper", "lower")])
+def test_a_revolute_joint_with_one_limit_is_refused(tmp_path, limits, side, other):
+    """A one-sided revolute limit was kept by analyze and search but mapped as periodic."""
+    path = tmp_path / "half.csv"
+    path.write_text("alpha,a,theta,d,type,lower,upper,name\n"
+                    "1.5707963267948966,0,0,0.3,R,,,base\n"
+                    f"0,0.4,0,0,R,{limits},elbow\n"
+                    "0,0.2,0,0,R,-1,1,wrist\n")
+    with pytest.raises(ft.InputError) as info:
+        ft.load(path, task="position")
+    message = str(info.value)
+    assert message.startswith(f"{path}:3: revolute joint 'elbow' has a {side} limit")
+    assert f"no {other} limit" in message
+    assert "a revolute joint's limits are both or neither" in message
+
+
+DEGREES = ("alpha,a,theta,d\n122.441,1.438,-11.746,0.0\n111.555,-0.528,56.264,1.329\n"
+           "98.090,1.319,-123.702,1.325\n121.467,0.124,-84.511,1.084\n"
+           "145.130,1.3,-51.910,-0.817\n84.970,1.407,54.717,-1.119\n0.000,0.875,-155.845,-0.88\n")
+
+
+def test_a_table_in_degrees_warns(tmp_path):
+    """table2-7r with alpha and theta in degrees loaded silently as another robot."""
+    path = tmp_path / "deg.csv"
+    path.write_text(DEGREES)
+    with pytest.warns(FaultToleranceWarning) as caught:
+        ft.load(path)
+    (message,) = [str(w.message) for w in caught]
+    assert message.startswith(f"{path}: the angle columns alpha (largest 145.13), theta "
+                              "(largest -155.845) have values beyond 2 pi in magnitude: DH "
+                              "angles are radians")
+
+
+def test_revolute_limits_in_degrees_warn_but_prismatic_ones_and_radians_do_not(tmp_path):
+    limited = tmp_path / "lim.csv"
+    limited.write_text("alpha,a,theta,d,type,lower,upper\n1.5,0.3,0,0,R,-170,170\n"
+                       "0,0.2,0,0,P,-10,10\n0,0.2,0,0,R,-6.2832,6.2832\n")
+    with pytest.warns(FaultToleranceWarning) as caught:
+        ft.load(limited, task="position")
+    (message,) = [str(w.message) for w in caught]
+    assert "the angle columns lower (largest -170), upper (largest 170) have" in message
+    plain = tmp_path / "rad.csv"  # prismatic limits of 10 m and +-2 pi (rounded) are fine
+    plain.write_text("alpha,a,theta,d,type,lower,upper\n1.5,0.3,-3.1,0,R,-6.2832,6.2832\n"
+                     "0,0.2,0,0,P,-10,10\n0,0.2,3.1,0,R,,\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ft.load(plain, task="position")
+
+
+def test_the_degrees_warning_is_a_warning_line_of_the_cli(tmp_path, run_cli):
+    path = tmp_path / "deg.csv"
+    path.write_text(DEGREES)
+    code, out, err = run_cli("analyze", str(path))
+    assert code == 0 and "w(J) = 7.36657" in out
+    assert err.startswith(f"warning: {path}: the angle columns alpha (largest 145.13)")

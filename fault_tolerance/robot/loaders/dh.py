@@ -8,7 +8,9 @@ T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)), ``# name: ...`` and
 R = Rz(yaw) Ry(pitch) Rx(roll) as ``pin.rpy.rpyToMatrix``). Then a header row naming the
 columns: required ``alpha,a,theta,d`` (radians, metres, any order); optional ``type``
 (``R`` revolute, default, or ``P`` prismatic), ``lower``, ``upper`` (joint limits; empty
-means unlimited) and ``name``. The joint variable adds to theta (R) or to d (P).
+means unlimited; a revolute joint has both or neither) and ``name``. The joint variable adds
+to theta (R) or to d (P). Angle values beyond 2 pi in magnitude (alpha, theta, a revolute
+joint's limits) give a warning: a table in degrees read as radians is another robot.
 
 Optional link inertias (needed only for free-swinging failures): ``mass`` (kg, > 0) and
 ``com_x, com_y, com_z`` (m), ``inertia_xx, inertia_yy, inertia_zz, inertia_xy,
@@ -22,6 +24,7 @@ inertia cells are 0; when ``mass`` is absent the model has placeholder inertias 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.printable import comment_lines
-from fault_tolerance.errors import TableFormatError
+from fault_tolerance.errors import FaultToleranceWarning, TableFormatError
 from fault_tolerance.robot.loaders.table import CsvTable, parse_float, read_csv
 
 DH_COLUMNS = ("alpha", "a", "theta", "d")
@@ -37,6 +40,9 @@ DH_INERTIA = ("mass", "com_x", "com_y", "com_z", "inertia_xx", "inertia_yy", "in
               "inertia_xy", "inertia_xz", "inertia_yz")
 DH_OPTIONAL = ("type", "lower", "upper", "name") + DH_INERTIA
 TIP_FRAME = "tip"
+#: Angles (rad) beyond this in magnitude give the degrees warning: 2 pi, and a little more
+#: for limits of +-2 pi rounded up (6.2832).
+DEGREES_HINT = 2.0 * math.pi + 1e-3
 
 
 def is_dh_header(header: Sequence[str]) -> bool:
@@ -116,7 +122,32 @@ def parse_dh(table: CsvTable) -> dict:
     }
     if inertias is not None:
         result["inertias"] = inertias
+    _warn_degrees(path, result)
     return result
+
+
+def _warn_degrees(path: str, dh: dict) -> None:
+    """Warn when an angle column has values beyond 2 pi in magnitude (likely degrees).
+
+    The angle columns are alpha and theta, and lower and upper of the revolute joints
+    (radians); each offending column is named with its value of largest magnitude.
+    """
+    rot = np.array([t == "R" for t in dh["type"]], dtype=bool)
+    columns = {"alpha": dh["alpha"], "theta": dh["theta"], "lower": dh["lower"][rot],
+               "upper": dh["upper"][rot]}
+    found = []
+    for column, values in columns.items():
+        finite = values[np.isfinite(values)]
+        if finite.size and np.max(np.abs(finite)) > DEGREES_HINT:
+            found.append(f"{column} (largest {finite[np.argmax(np.abs(finite))]:g})")
+    if found:
+        what = ", ".join(found)
+        warnings.warn(
+            f"{path}: the angle column{'s' if len(found) > 1 else ''} {what} "
+            f"{'have' if len(found) > 1 else 'has'} values beyond 2 pi in magnitude: DH "
+            "angles are radians, so the table is probably in degrees; convert it "
+            "(multiply by pi/180) unless these angles are meant", FaultToleranceWarning,
+            stacklevel=3)
 
 
 def _check_header(table: CsvTable) -> tuple[str, ...]:
@@ -159,8 +190,19 @@ def _parse_row(table: CsvTable, col: dict[str, int], i: int, ln: int,
             path, f"lower limit {lo:g} is not below upper limit {hi:g}; a joint needs "
             "lower < upper (leave both empty for no limit)", ln)
     name = cells[col["name"]] if "name" in col and cells[col["name"]] else f"joint{i + 1}"
+    if kind == "R" and math.isfinite(lo) != math.isfinite(hi):
+        raise TableFormatError(path, _one_sided_message(name, lo, hi), ln)
     row.update(type=kind, lower=lo, upper=hi, names=name)
     return row
+
+
+def _one_sided_message(name: str, lo: float, hi: float) -> str:
+    """Why a revolute joint with one finite limit (rad) is refused, and what would do."""
+    side, value, other = ("lower", lo, "upper") if math.isfinite(lo) else ("upper", hi, "lower")
+    return (f"revolute joint {name!r} has a {side} limit ({value:g} rad) but no {other} "
+            "limit: a revolute joint's limits are both or neither (on its circle one side "
+            f"alone bounds nothing); give the {other} limit too, or leave both empty for a "
+            "joint that turns freely")
 
 
 def _parse_base(table: CsvTable) -> np.ndarray:

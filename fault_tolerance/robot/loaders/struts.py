@@ -8,7 +8,8 @@ A strut table has the columns ``nx,ny,nz,rx,ry,rz`` (infinite lines) and, option
 ``tb,tp``: the signed positions along n_i, measured from r_i, of the base and the platform
 attachment points, b_i = r_i + tb_i n_i and p_i = r_i + tp_i n_i (strut length |tp_i - tb_i|),
 so a platform can be built from it. Alternatively a table gives the attachment points
-themselves, ``bx,by,bz,px,py,pz``, and the lines are derived. Parsed strut arrays are (n, 6)
+themselves, ``bx,by,bz,px,py,pz``, and the lines are derived. An optional ``name`` column
+names the struts (distinct names; an empty cell is ``strut<i>``). Parsed strut arrays are (n, 6)
 rows [n_i, r_i], or (n, 8) rows [n_i, r_i, tb_i, tp_i] when attachment points are known.
 """
 
@@ -31,6 +32,8 @@ ATTACHMENT_COLUMNS = ("tb", "tp")
 POINT_COLUMNS = ("bx", "by", "bz", "px", "py", "pz")
 #: Directions whose norm differs from 1 by more than this are rejected (tables are rounded).
 NORM_TOL = 0.02
+#: Struts of this length (m) or less are refused: coincident attachment points.
+ZERO_LENGTH = 1e-12
 
 
 def is_strut_header(header: Sequence[str]) -> bool:
@@ -58,7 +61,7 @@ def struts_from_points(base: np.ndarray, platform: np.ndarray) -> np.ndarray:
     b = np.asarray(base, dtype=float).reshape(-1, 3)
     p = np.asarray(platform, dtype=float).reshape(-1, 3)
     length = np.linalg.norm(p - b, axis=1)
-    if np.any(length <= 1e-12):
+    if np.any(length <= ZERO_LENGTH):
         k = int(np.argmin(length))
         raise ValueError(f"strut {k + 1} has coincident base and platform points")
     n = (p - b) / length[:, None]
@@ -113,6 +116,16 @@ def parse_struts(table: CsvTable) -> np.ndarray:
             f"{','.join(POINT_COLUMNS)}"
         )
     struts = np.column_stack([cols[c] for c in required])
+    _check_lines(table, struts)
+    return struts
+
+
+def _check_lines(table: CsvTable, struts: np.ndarray) -> None:
+    """Refuse a row whose direction is not a unit vector or whose strut has zero length.
+
+    ``struts``: the (n, 6) or (n, 8) rows of ``table``; the length |tp - tb| (m) is checked
+    when the attachment columns are present, as :func:`struts_from_points` checks points.
+    """
     norms = np.linalg.norm(struts[:, :3], axis=1)
     for k, (ln, _) in enumerate(table.rows):
         if abs(norms[k] - 1.0) > NORM_TOL:
@@ -120,7 +133,24 @@ def parse_struts(table: CsvTable) -> np.ndarray:
                 table.path, f"strut direction (nx, ny, nz) must be a unit vector, |n| = "
                 f"{norms[k]:.4g}", ln
             )
-    return struts
+        if struts.shape[1] >= 8 and abs(struts[k, 7] - struts[k, 6]) <= ZERO_LENGTH:
+            raise TableFormatError(
+                table.path, f"strut {k + 1} has zero length: tb = {struts[k, 6]:g} and tp = "
+                f"{struts[k, 7]:g} put its base and platform points at the same place; give "
+                "tp != tb (the strut length is |tp - tb|)", ln
+            )
+
+
+def _check_distinct(table: CsvTable, names: Sequence[str]) -> None:
+    """Refuse a strut table whose ``name`` column (empty cells: strut<i>) repeats a name."""
+    first: dict[str, int] = {}
+    for name, (ln, _) in zip(names, table.rows):
+        if name in first:
+            raise TableFormatError(
+                table.path, f"strut names in column 'name' must be distinct: {name!r} is on "
+                f"lines {first[name]} and {ln}", ln
+            )
+        first[name] = ln
 
 
 def load_struts(path: str | Path, name: str | None = None) -> Any:
@@ -134,8 +164,8 @@ def load_struts(path: str | Path, name: str | None = None) -> Any:
     if table.header and "name" in table.header:
         k = table.header.index("name")
         given = tuple(cells[k] or names[i] for i, (_, cells) in enumerate(table.rows))
-        if len(set(given)) == n:
-            names = given
+        _check_distinct(table, given)
+        names = given
     return Mechanism(
         name=name or table.meta.get("name") or Path(path).stem,
         source="struts",
