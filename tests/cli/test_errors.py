@@ -29,6 +29,21 @@ def test_malformed_and_truncated_urdf(run_cli, tmp_path):
     expect_error(run_cli, "analyze", bad, match="not a valid URDF")
 
 
+def test_empty_and_binary_robot_files_say_so(run_cli, tmp_path):
+    """urdfdom's codes and the codec's message were the whole explanation."""
+    noise = bytes([0x00, 0x13, 0x7f, 0xb1, 0xfe, 0x41])
+    empty = write(tmp_path, "empty.urdf", "")
+    assert expect_error(run_cli, "analyze", empty) == (
+        f"error: {empty!r} is empty; a URDF is XML text in UTF-8 with a <robot> root element")
+    line = expect_error(run_cli, "analyze", write(tmp_path, "bin.urdf", noise, "wb"),
+                        match="bin.urdf' is not a UTF-8 XML text file (byte 3 is 0xb1")
+    assert "model.cpp" not in line and "XML_ERROR" not in line
+    table = write(tmp_path, "bin.csv", noise, "wb")
+    assert expect_error(run_cli, "analyze", table) == (
+        f"error: cannot read {table!r}: it is not a UTF-8 text table (byte 3 is 0xb1: binary "
+        "data or another encoding); save it as comma-separated text in UTF-8")
+
+
 def test_unknown_tip_and_joint(run_cli):
     line = expect_error(run_cli, "analyze", "panda", "--tip", "nope", match="unknown frame 'nope'")
     assert "panda_hand_tcp" in line

@@ -134,6 +134,26 @@ def test_joints_off_the_tip_chain_warn(mimic_urdf, run_cli):
         ft.load(mimic_urdf, tip="l8", joints=["j1", "j2", "j3", "j4", "j5", "j6", "j7"])
 
 
+def test_joints_naming_a_floating_or_fixed_joint_say_what_it_is(tmp_path, run_cli):
+    """--joints with the floating base said "unknown joint 'float'", though it exists."""
+    extra = ('<link name="world"/><joint name="float" type="floating"><parent link="world"/>'
+             '<child link="l0"/></joint>')
+    path = chain_urdf(tmp_path / "float7.urdf", n=7, extra=extra, tip_links=[("tool", "l7")])
+    valid = "j1, j2, j3, j4, j5, j6, j7"
+    with pytest.raises(ft.InputError) as info:
+        ft.load(path, joints=["float", "j1", "j2", "j3", "j4", "j5", "j6"])
+    assert str(info.value) == (
+        "joint 'float' is a floating joint (6 degrees of freedom, FreeFlyer), which cannot be "
+        "analyzed: it is held fixed at the nominal configuration; the 1-DoF joints that can "
+        f"be analyzed: {valid}")
+    code, out, err = run_cli("analyze", str(path), "--joints", "tool_joint,j1,j2,j3,j4,j5,j6")
+    assert code == 2 and out == ""
+    assert err == ("error: joint 'tool_joint' is a fixed joint: it does not move, so it cannot "
+                   f"fail; the 1-DoF joints that can be analyzed: {valid}\n")
+    with pytest.raises(ft.JointNotFound, match=f"unknown joint 'universe'; valid joints: {valid}"):
+        ft.load(path, joints=["universe", "j1"])
+
+
 def test_missing_package_dir_is_an_error(mimic_urdf, tmp_path, run_cli):
     missing = tmp_path / "no-such-dir"
     with pytest.raises(ft.InputError, match="does not exist"):

@@ -119,3 +119,35 @@ def test_the_urdf_model_data_is_built_once(tmp_path, monkeypatch):
     monkeypatch.setattr(pinocchio.Model, "createData", counting)
     mech = ft.load(str(path), geometry=False)
     assert built == [mech.model.njoints]  # the mechanism's own (before: two at load)
+
+
+@pytest.mark.parametrize(("content", "expected"), [
+    (b"", "is empty; a URDF is XML text in UTF-8 with a <robot> root element"),
+    (b"  \n\n", "is empty; a URDF is XML text in UTF-8 with a <robot> root element"),
+    (bytes([0x7f, 0x45, 0x4c, 0x46, 0x02, 0x01, 0xb1, 0x00]),
+     "is not a UTF-8 XML text file (byte 6 is 0xb1: binary data or another encoding); a URDF "
+     "is XML text in UTF-8 with a <robot> root element"),
+    # Latin-1 loaded in Pinocchio, then its names raised a UnicodeDecodeError (a traceback)
+    ('<?xml version="1.0" encoding="ISO-8859-1"?><robot name="café"><link name="a"/></robot>'
+     .encode("latin-1"), "is not a UTF-8 XML text file (byte 59 is 0xe9: binary data or another "
+     "encoding); a URDF is XML text in UTF-8 with a <robot> root element"),
+    (b"<html><body/></html>", "is not a valid URDF model: its root element is <html>; a URDF "
+     "is XML text in UTF-8 with a <robot> root element"),
+])
+def test_a_file_that_is_no_urdf_text_says_what_it_is(tmp_path, content, expected):
+    """urdfdom's internal text (XML_ERROR_EMPTY_DOCUMENT ... model.cpp) was the message."""
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(content)
+    with pytest.raises(ModelError) as info:
+        ft.load(path)
+    assert str(info.value) == f"{str(path)!r} {expected}"
+
+
+def test_malformed_xml_names_the_line_not_the_parser_source(tmp_path):
+    path = tmp_path / "cut.urdf"
+    path.write_text(urdf().replace("</robot>", ""))  # the last line, unclosed
+    with pytest.raises(ModelError) as info:
+        ft.load(path)
+    assert str(info.value) == (f"{str(path)!r} is not a valid URDF model (a URDF is XML text in "
+                               "UTF-8 with a <robot> root element): malformed XML "
+                               "(XML_ERROR_PARSING) at line 1")

@@ -65,7 +65,11 @@ def read_csv(path: str | Path) -> CsvTable:
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8-sig")  # spreadsheets write a byte-order mark
-    except (OSError, UnicodeDecodeError) as e:
+    except UnicodeDecodeError as e:
+        raise InputError(f"cannot read {str(p)!r}: it is not a UTF-8 text table (byte "
+                         f"{e.start} is {e.object[e.start]:#04x}: binary data or another "
+                         "encoding); save it as comma-separated text in UTF-8") from e
+    except OSError as e:
         raise InputError(f"cannot read {str(p)!r}: {e}") from e
     meta: dict[str, str] = {}
     header: tuple[str, ...] | None = None

@@ -253,12 +253,7 @@ def _named_joints(model: Any, joints: Sequence[str], tip_name: str) -> list[int]
     ids = []
     for j in joints:
         if j not in valid:
-            if model.existJointName(j) and _is_mimic(model.joints[model.getJointId(j)]):
-                raise InputError(
-                    f"joint {j!r} is a mimic joint: it follows its master joint and is "
-                    f"analyzed through it; valid joints: {', '.join(valid)}"
-                )
-            raise JointNotFound(j, valid)
+            raise _not_analyzable(model, j, valid)
         ids.append(model.getJointId(j))
     if len(set(ids)) != len(ids):
         raise InputError(f"the joint list names a joint twice: {', '.join(joints)}")
@@ -272,6 +267,32 @@ def _named_joints(model: Any, joints: Sequence[str], tip_name: str) -> list[int]
             stacklevel=4,
         )
     return ids
+
+
+def _not_analyzable(model: Any, name: str, valid: Sequence[str]) -> InputError:
+    """The error for a ``joints`` name that is no 1-DoF joint of the model.
+
+    A mimic joint, a joint of several degrees of freedom (a floating base) and a fixed
+    joint are named as what they are; any other name is unknown (:class:`JointNotFound`).
+    """
+    import pinocchio as pin
+
+    listed = f"the 1-DoF joints that can be analyzed: {', '.join(valid)}"
+    jid = model.getJointId(name) if model.existJointName(name) else 0
+    if jid > 0 and _is_mimic(model.joints[jid]):
+        return InputError(f"joint {name!r} is a mimic joint: it follows its master joint and "
+                          f"is analyzed through it; {listed}")
+    if jid > 0:
+        joint = model.joints[jid]
+        kind = "floating" if "FreeFlyer" in joint.shortname() else "multi-DoF"
+        return InputError(f"joint {name!r} is a {kind} joint ({joint.nv} degrees of freedom, "
+                          f"{joint.shortname().removeprefix('JointModel')}), which cannot be "
+                          f"analyzed: it is held fixed at the nominal configuration; {listed}")
+    fixed = [f for f in model.frames if f.name == name and f.type == pin.FrameType.FIXED_JOINT]
+    if fixed and name != "universe":
+        return InputError(f"joint {name!r} is a fixed joint: it does not move, so it cannot "
+                          f"fail; {listed}")
+    return JointNotFound(name, valid)
 
 
 def _joint_limits(model: Any, ids: Sequence[int], kinds: tuple[str, ...], base_q: np.ndarray
@@ -415,6 +436,7 @@ def load_urdf(
     if not p.is_file():
         raise InputError(f"URDF file not found: {str(p)!r}")
     check_package_dirs(package_dirs)
+    check_urdf_text(p)
     problems = _check_description(p)
     mimics = mimic_joints(p)
     build = pin.buildModelFromUrdf
@@ -423,7 +445,8 @@ def load_urdf(
     try:
         model, _ = _parse_quietly(build, str(p))
     except ModelError as e:
-        raise ModelError(f"{str(p)!r} is not a valid URDF model: {e}") from e
+        raise ModelError(f"{str(p)!r} is not a valid URDF model ({URDF_EXPECTED}): "
+                         f"{_parser_detail(str(e))}") from e
     dirs = [str(d) for d in package_dirs] or [str(p.parent), str(p.parent.parent)]
     visual = collision = None
     if geometry:
@@ -448,6 +471,48 @@ def load_urdf(
     )
 
 
+#: What a URDF file is, for the messages about one that is not.
+URDF_EXPECTED = "a URDF is XML text in UTF-8 with a <robot> root element"
+
+
+def check_urdf_text(path: Path) -> None:
+    """Refuse an empty file and one that is not UTF-8 text before the XML parsers read it.
+
+    (urdfdom reports both with its internal error codes, and Pinocchio cannot return the
+    names of a file that is not UTF-8.)
+
+    Raises:
+        ModelError: the file is empty (or only whitespace) or not UTF-8 text.
+        InputError: it cannot be read.
+    """
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise InputError(f"cannot read {str(path)!r}: {e.strerror or e}") from e
+    if not data.strip():
+        raise ModelError(f"{str(path)!r} is empty; {URDF_EXPECTED}")
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ModelError(f"{str(path)!r} is not a UTF-8 XML text file (byte {e.start} is "
+                         f"{data[e.start]:#04x}: binary data or another encoding); "
+                         f"{URDF_EXPECTED}") from e
+
+
+def _parser_detail(message: str) -> str:
+    """The URDF parser's message in user terms: the XML error and its line, not its source.
+
+    ``Error:   Error=XML_ERROR_PARSING ErrorID=15 (0xf) Line number=5 at line 103 in
+    /project/urdfdom/.../model.cpp`` becomes ``malformed XML (XML_ERROR_PARSING) at line
+    5``; other messages are kept without the parser's source location.
+    """
+    text = re.sub(r"\s*at line \d+ in \S+\.(?:cpp|hpp|h)\b", "", message).strip()
+    xml = re.search(r"Error=(XML_\w+).*?Line number=(\d+)", text)
+    if xml:
+        return f"malformed XML ({xml.group(1)}) at line {xml.group(2)}"
+    return re.sub(r"^Error:\s*", "", text) or message
+
+
 def _check_description(path: Path) -> tuple[str, ...]:
     """Size and tree checks before Pinocchio reads the file; the inertial problems.
 
@@ -464,6 +529,10 @@ def _check_description(path: Path) -> tuple[str, ...]:
         root = ET.parse(str(path)).getroot()
     except (ET.ParseError, OSError):
         return ()
+    tag = root.tag.rsplit("}", 1)[-1]  # without a default namespace
+    if tag != "robot":
+        raise ModelError(f"{str(path)!r} is not a valid URDF model: its root element is "
+                         f"<{tag}>; {URDF_EXPECTED}")
     check_joint_count(moving_joints(root), repr(str(path)))
     check_tree(root, f"{str(path)!r} is not a valid URDF model")
     return inertial_problems(root)
