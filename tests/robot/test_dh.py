@@ -129,6 +129,23 @@ def test_a_revolute_joint_with_one_limit_is_refused(tmp_path, limits, side, othe
     assert "a revolute joint's limits are both or neither" in message
 
 
+def test_a_prismatic_joint_with_one_limit_is_refused(tmp_path):
+    """A one-sided prismatic limit: analyze clipped q to it, map sampled the joint below it
+    and search ended outside it (audit 38); a URDF needs both limits too."""
+    path = tmp_path / "half.csv"
+    path.write_text("alpha,a,theta,d,type,lower,upper\n"
+                    "1.5707963267948966,0,0,0.3,R,,\n"
+                    "0,0.4,0,0,P,0.2,\n"
+                    "0,0.2,0,0,R,-1,1\n")
+    with pytest.raises(ft.InputError) as info:
+        ft.load(path, task="position")
+    assert str(info.value).startswith(f"{path}:3: prismatic joint 'joint2' has a lower limit "
+                                      "(0.2 m) but no upper limit")
+    both = tmp_path / "both.csv"
+    both.write_text(path.read_text().replace("P,0.2,", "P,0.2,0.5"))
+    np.testing.assert_array_equal(ft.load(both, task="position").lower[1], 0.2)
+
+
 DEGREES = ("alpha,a,theta,d\n122.441,1.438,-11.746,0.0\n111.555,-0.528,56.264,1.329\n"
            "98.090,1.319,-123.702,1.325\n121.467,0.124,-84.511,1.084\n"
            "145.130,1.3,-51.910,-0.817\n84.970,1.407,54.717,-1.119\n0.000,0.875,-155.845,-0.88\n")

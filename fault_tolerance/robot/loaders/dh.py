@@ -8,7 +8,7 @@ T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)), ``# name: ...`` and
 R = Rz(yaw) Ry(pitch) Rx(roll) as ``pin.rpy.rpyToMatrix``). Then a header row naming the
 columns: required ``alpha,a,theta,d`` (radians, metres, any order); optional ``type``
 (``R`` revolute, default, or ``P`` prismatic), ``lower``, ``upper`` (joint limits; empty
-means unlimited; a revolute joint has both or neither) and ``name``. The joint variable adds
+means unlimited; a joint has both or neither) and ``name``. The joint variable adds
 to theta (R) or to d (P). Angle values beyond 2 pi in magnitude (alpha, theta, a revolute
 joint's limits) give a warning: a table in degrees read as radians is another robot.
 
@@ -190,19 +190,23 @@ def _parse_row(table: CsvTable, col: dict[str, int], i: int, ln: int,
             path, f"lower limit {lo:g} is not below upper limit {hi:g}; a joint needs "
             "lower < upper (leave both empty for no limit)", ln)
     name = cells[col["name"]] if "name" in col and cells[col["name"]] else f"joint{i + 1}"
-    if kind == "R" and math.isfinite(lo) != math.isfinite(hi):
-        raise TableFormatError(path, _one_sided_message(name, lo, hi), ln)
+    if math.isfinite(lo) != math.isfinite(hi):
+        raise TableFormatError(path, _one_sided_message(name, kind, lo, hi), ln)
     row.update(type=kind, lower=lo, upper=hi, names=name)
     return row
 
 
-def _one_sided_message(name: str, lo: float, hi: float) -> str:
-    """Why a revolute joint with one finite limit (rad) is refused, and what would do."""
+def _one_sided_message(name: str, kind: str, lo: float, hi: float) -> str:
+    """Why a joint with one finite limit (rad or m) is refused, and what would do."""
     side, value, other = ("lower", lo, "upper") if math.isfinite(lo) else ("upper", hi, "lower")
-    return (f"revolute joint {name!r} has a {side} limit ({value:g} rad) but no {other} "
-            "limit: a revolute joint's limits are both or neither (on its circle one side "
-            f"alone bounds nothing); give the {other} limit too, or leave both empty for a "
-            "joint that turns freely")
+    if kind == "R":
+        return (f"revolute joint {name!r} has a {side} limit ({value:g} rad) but no {other} "
+                "limit: a revolute joint's limits are both or neither (on its circle one side "
+                f"alone bounds nothing); give the {other} limit too, or leave both empty for a "
+                "joint that turns freely")
+    return (f"prismatic joint {name!r} has a {side} limit ({value:g} m) but no {other} limit: "
+            "a joint's limits are both or neither (sampling, search and the joint box need "
+            f"both, as a URDF does); give the {other} limit too, or leave both empty")
 
 
 def _parse_base(table: CsvTable) -> np.ndarray:
