@@ -380,7 +380,7 @@ def plan_path(
         front_levels: levels of the rho floor on the tradeoff front.
         workers: compute the manifolds on a local Dask cluster of this many workers.
         scheduler: or on the Dask cluster at this address (``tcp://HOST:8786``).
-        progress: ``progress(done, total, **info)`` (stages manifolds, tolerance).
+        progress: ``progress(done, total, **info)`` (stages manifolds, tolerance and edges: each station once, in "stations").
         time_limit: seconds; a plan still unfinished at a stage's end stops with
             :class:`PlanTimeout` (a partial plan is not a plan). None: no limit.
         max_work: the largest estimated work in CPU seconds started (default
@@ -455,12 +455,17 @@ class PlanTimeout(FaultToleranceError):
 
 def _tolerance(mech: Mechanism, path: TaskPath, nodes: Nodes, lim: Limits, margin: float,
                report: Progress) -> tuple[np.ndarray, Any]:
-    """(the joints each node tolerates, each node's successors), reported as two passes."""
-    report(0, 2, stage="tolerance", unit="passes")
-    T = node_tolerance(mech, path, nodes, lim, margin)
-    report(1, 2, stage="tolerance", unit="passes")
-    succ = successors(mech, path, nodes, lim)
-    report(2, 2, stage="tolerance", unit="passes")
+    """(the joints each node tolerates, each node's successors), reported per station.
+
+    Two stages: "tolerance" (the stations from the last backwards) and "edges".
+    """
+    K = path.stations
+    report(0, K, stage="tolerance", unit="stations")
+    T = node_tolerance(mech, path, nodes, lim, margin,
+                       tick=lambda done: report(done, K, stage="tolerance", unit="stations"))
+    report(0, K, stage="edges", unit="stations")
+    succ = successors(mech, path, nodes, lim,
+                      tick=lambda done: report(done, K, stage="edges", unit="stations"))
     return T, succ
 
 

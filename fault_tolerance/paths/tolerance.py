@@ -23,6 +23,8 @@ both).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from fault_tolerance.paths.events import start_checks
@@ -125,21 +127,33 @@ def _first_steps(mech: Mechanism, path: TaskPath, q: np.ndarray, k: np.ndarray,
 
 
 def node_tolerance(mech: Mechanism, path: TaskPath, nodes: Nodes, limits: Limits,
-                   margin: float = 0.0) -> np.ndarray:
-    """(N, n) T_i at every node inside the limits (False outside them)."""
+                   margin: float = 0.0, tick: Callable[[int], None] | None = None
+                   ) -> np.ndarray:
+    """(N, n) T_i at every node inside the limits (False outside them).
+
+    ``tick(done)``: called with the stations finished (from the last one backwards), for
+    progress.
+    """
     K, n = path.stations - 1, mech.n
+    tick = tick or _no_tick
     node = np.repeat(np.flatnonzero(nodes.inside), n)
     joint = np.tile(np.arange(n), node.size // n)
     st = nodes.station[node]
     last, go, landed = _first_steps(mech, path, nodes.q[node], st, joint, limits, margin)
     T = np.zeros((len(nodes), n), dtype=bool)
     T[node[last], joint[last]] = True
+    tick(1)
     for k in range(K - 1, -1, -1):  # backwards: station k + 1 is known when k is looked up
         mine = st[go] == k
         r = go[mine]
         T[node[r], joint[r]] = _resolve(mech, path, nodes, T, landed[mine], k + 1, joint[r],
                                         limits, margin)
+        tick(K + 1 - k)
     return T
+
+
+def _no_tick(done: int) -> None:
+    """No progress report."""
 
 
 def point_tolerance(mech: Mechanism, path: TaskPath, nodes: Nodes, T: np.ndarray,
@@ -161,13 +175,16 @@ def point_tolerance(mech: Mechanism, path: TaskPath, nodes: Nodes, T: np.ndarray
     return out
 
 
-def successors(mech: Mechanism, path: TaskPath, nodes: Nodes, limits: Limits) -> np.ndarray:
+def successors(mech: Mechanism, path: TaskPath, nodes: Nodes, limits: Limits,
+               tick: Callable[[int], None] | None = None) -> np.ndarray:
     """(N,) the component each node's pseudoinverse step to the next station lands on.
 
     -1 where the step fails, at the last station, and outside the limits. An edge of the
-    plan's graph joins a node to nodes of that component only (continuity).
+    plan's graph joins a node to nodes of that component only (continuity). ``tick(done)``:
+    the stations finished, for progress.
     """
     K = path.stations - 1
+    tick = tick or _no_tick
     out = np.full(len(nodes), -1)
     go = np.flatnonzero(nodes.inside & (nodes.station < K))
     step = advance(mech, path, nodes.q[go], nodes.station[go], all_columns(mech.n, go.size),
@@ -180,6 +197,8 @@ def successors(mech: Mechanism, path: TaskPath, nodes: Nodes, limits: Limits) ->
         idx, dist = nearest_nodes(nodes, q[mine], k + 1, limits.periodic)
         ok = (idx >= 0) & (dist <= 2.0 * nodes.spacing)
         out[go[mine][ok]] = nodes.component[idx[ok]]
+        tick(k + 1)
+    tick(K + 1)
     return out
 
 

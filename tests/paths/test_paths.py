@@ -281,3 +281,19 @@ def test_a_front_point_must_raise_the_minimum_rho_by_more_than_rounding(planar):
     path = line_path(planar, [-1.2, 0.55], [1.75, 0.55], 61)
     front = plan_path(planar, path, objective="tradeoff").front
     assert len(front) == 1 and front[0].tolerated == 1.0
+
+
+def test_the_tolerance_stages_report_every_station(planar):
+    """Progress per station in the tolerance and edges stages (it was once per pass, so a
+    plan could go quiet for 8.5 s), each from 0 to the station count, never backwards."""
+    calls = []
+    path = line_path(planar, [1.6, 1.4], [-1.4, 1.1], 11)
+    plan_path(planar, path, spacing=0.2, seeds=8,
+              progress=lambda done, total, **info: calls.append((info.get("stage"), done,
+                                                                 total, info.get("unit"))))
+    for stage in ("tolerance", "edges"):
+        mine = [(d, t, u) for s, d, t, u in calls if s == stage]
+        done = [d for d, _, _ in mine]
+        assert {(t, u) for _, t, u in mine} == {(11, "stations")}
+        assert done[0] == 0 and done[-1] == 11 and len(set(done)) == 12
+        assert done == sorted(done)
