@@ -380,7 +380,8 @@ def plan_path(
         front_levels: levels of the rho floor on the tradeoff front.
         workers: compute the manifolds on a local Dask cluster of this many workers.
         scheduler: or on the Dask cluster at this address (``tcp://HOST:8786``).
-        progress: ``progress(done, total, **info)`` (stages manifolds, tolerance and edges: each station once, in "stations").
+        progress: ``progress(done, total, **info)`` (stages manifolds, then tolerance and
+            edges, each counting the stations).
         time_limit: seconds; a plan still unfinished at a stage's end stops with
             :class:`PlanTimeout` (a partial plan is not a plan). None: no limit.
         max_work: the largest estimated work in CPU seconds started (default
