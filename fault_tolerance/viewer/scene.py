@@ -19,6 +19,7 @@ import math
 import re
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -236,6 +237,30 @@ def _populate_meshes(vis: Any, mech: Any, marks: JointMarks, root: str, full_q: 
                      (viz, markers), np.zeros(3))
 
 
+def generated_links_key(mech: Any) -> str:
+    """The key's line for generated links of a URDF robot: why its own meshes are not drawn.
+
+    Names the mesh files that were not found (Pinocchio loads all of a robot's meshes or
+    none) and the directories searched, or says the description has no meshes.
+    """
+    from fault_tolerance.robot.loaders.meshes import mesh_files, missing_meshes
+
+    if mech.urdf_path is None or not mesh_files(mech.urdf_path):
+        return "links: generated (the description has no meshes)"
+    missing = missing_meshes(mech.urdf_path, mech.package_dirs)
+    if not missing:
+        return "links: generated, its meshes could not be loaded"
+    shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3
+                                      else "")
+    here = Path(mech.urdf_path).resolve().parent
+    searched = ", ".join(dict.fromkeys([str(here)] + [str(Path(d).resolve())
+                                                       for d in mech.package_dirs]))
+    hint = ("; for package:// meshes give --package-dir DIR (the folder holding the package)"
+            if any(n.startswith("package://") for n in missing) else "")
+    return (f"links: generated, every mesh dropped: {len(missing)} mesh file(s) not found "
+            f"({shown}; searched {searched}){hint}")
+
+
 def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: bool = False,
              links: str = "") -> SceneInfo:
     """Draw ``mech`` at configuration ``q`` into the meshcat visualizer ``vis``.
@@ -290,8 +315,7 @@ def populate(vis: Any, mech: Any, q: np.ndarray, marks: JointMarks, *, grid: boo
     if mech.source == "dh":
         links = "links: offsets d_i along each joint axis, then common normals a_i"
     else:
-        links = links or ("links: generated, no meshes loaded (for package:// meshes give "
-                          "--package-dir DIR)")
+        links = links or generated_links_key(mech)
     extra = (
         (colors.LINK, links),
         (colors.BASE, "base"),

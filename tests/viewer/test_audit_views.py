@@ -190,3 +190,51 @@ def test_rank_html_accepts_htm_like_every_html(tmp_path):
     args.html = str(tmp_path / "x.txt")
     with pytest.raises(InputError, match=r"\.html"):
         _check_outputs(args)
+
+
+# --- 6. meshes that are not found ------------------------------------------------------------
+
+_MESH_URDF = """<?xml version="1.0"?>
+<robot name="meshy"><link name="base"/>
+<link name="l1"><visual><geometry><mesh filename="{one}"/></geometry></visual></link>
+<link name="l2"><visual><geometry><mesh filename="{two}"/></geometry></visual></link>
+<link name="l3"/><link name="tool0"/>
+<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.3"/>
+<axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.3 0 0"/>
+<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+<joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.3 0 0"/>
+<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+<joint name="tip" type="fixed"><parent link="l3"/><child link="tool0"/>
+<origin xyz="0.1 0 0"/></joint></robot>
+"""
+
+
+def test_a_missing_mesh_is_named_in_the_key(tmp_path):
+    """One mesh not found drops every mesh (Pinocchio loads them whole or not at all): the
+    key names the missing file and where it looked, and suggests --package-dir only for
+    package:// meshes (it suggested it even when it was given, audit 38)."""
+    from fault_tolerance.robot.loaders.meshes import missing_meshes
+    from fault_tolerance.viewer.scene import generated_links_key
+
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "box.stl").write_text("solid box\nendsolid box\n")
+    path = tmp_path / "arm.urdf"
+    path.write_text(_MESH_URDF.format(one="meshes/box.stl", two="missing/l2.dae"))
+    mech = ft.load(str(path))
+    assert mech.visual_model is None
+    assert missing_meshes(path, mech.package_dirs) == ("missing/l2.dae",)
+    key = generated_links_key(mech)
+    assert "1 mesh file(s) not found (missing/l2.dae; searched " in key
+    assert str(tmp_path.resolve()) in key and "package-dir" not in key
+    path.write_text(_MESH_URDF.format(one="package://pkg/meshes/box.stl",
+                                      two="package://pkg/none.dae"))
+    mech = ft.load(str(path), package_dirs=[str(tmp_path)])
+    assert missing_meshes(path, mech.package_dirs) == ("package://pkg/none.dae",)
+    assert "give --package-dir DIR" in generated_links_key(mech)
+    bare = tmp_path / "bare.urdf"
+    bare.write_text(_MESH_URDF.replace('<visual><geometry><mesh filename="{one}"/></geometry>'
+                                       '</visual>', "").replace(
+        '<visual><geometry><mesh filename="{two}"/></geometry></visual>', ""))
+    assert generated_links_key(ft.load(str(bare))) == (
+        "links: generated (the description has no meshes)")
