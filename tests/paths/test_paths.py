@@ -128,6 +128,10 @@ def test_documented_line_gradient_below_pseudoinverse_below_plan(planar):
     # the figures of docs/path.md's table, from the start q0 both baselines share
     assert [int(mo.events.tolerated.sum()) for mo in res.motions] == [183, 47, 45]
     assert [round(mo.min_rho, 4) for mo in res.motions] == [0.4106, 0.0003, 0.4103]
+    # the velocity-jump columns (3 significant digits, as printed): they went stale once
+    jumps = [[f"{np.nanmax(mo.events.tip_jump):.3g}", f"{np.nanmax(mo.events.speed_jump):.3g}"]
+             for mo in res.motions]
+    assert jumps == [["16.9", "11.1"], ["5.35", "5.68e+03"], ["14.2", "23.5"]]
     np.testing.assert_allclose(res.baselines[0].q[0], [-3.116, -2.522, 2.522], atol=5e-4)
     _feasible(planar, res)
     # the gradient raises the worst-case rho (its objective), not the tolerated events
