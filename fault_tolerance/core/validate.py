@@ -267,17 +267,25 @@ def check_time_limit(time_limit: Any, error: type[FaultToleranceError] = InputEr
     return float(time_limit)
 
 
-def check_whole(value: Any, parameter: str, least: int = 0) -> int:
-    """A whole number >= ``least`` (an int or a numpy integer, not a bool) as an int.
+def check_whole(value: Any, parameter: str, least: int | None = 0,
+                most: int | None = None) -> int:
+    """A whole number in [``least``, ``most``] (an int or a numpy integer, not a bool) as an int.
+
+    Not a float, even 7.0 (counts index arrays). ``least`` or ``most`` None: no bound there.
 
     Raises:
-        InputError: anything else ("``parameter`` must be a whole number >= ``least``").
+        InputError: anything else ("``parameter`` must be a whole number >= ``least``", "in
+            [least, most]" with both bounds, or without any).
     """
-    if type(value) is int and value >= least:  # the common case, no numpy call
+    low = -math.inf if least is None else least
+    high = math.inf if most is None else most
+    if type(value) is int and low <= value <= high:  # the common case, no numpy call
         return value
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
-            or value < least:
-        raise InputError(f"{parameter} must be a whole number >= {least}, got {value!r}",
+            or not low <= value <= high:
+        span = ("" if least is None and most is None else f" >= {least}" if most is None
+                else f" <= {most}" if least is None else f" in [{least}, {most}]")
+        raise InputError(f"{parameter} must be a whole number{span}, got {value!r}",
                          parameter=parameter)
     return int(value)
 

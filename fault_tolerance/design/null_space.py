@@ -25,9 +25,9 @@ from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import adjugate, principal_minors
 from fault_tolerance.core.subsets import subsets
-from fault_tolerance.core.validate import check_problem_size
+from fault_tolerance.core.validate import check_problem_size, check_whole
 from fault_tolerance.engine.progress import Progress, check_progress
-from fault_tolerance.errors import DesignError, InputError
+from fault_tolerance.errors import DesignError
 from fault_tolerance.optimize.lexicographic import StartReport, maximize
 from fault_tolerance.optimize.problem import Problem, SolverOptions
 
@@ -47,13 +47,14 @@ SETTLED = (0, 9)
 def check_integer(value: Any, parameter: str) -> None:
     """Refuse a count that is not a whole number: only an int or a numpy integer passes.
 
+    :func:`fault_tolerance.core.validate.check_whole` without bounds (the design checks the
+    ranges itself, with its own reasons).
+
     Raises:
         InputError: a bool, a float (even 7.0: the design's counts index arrays), a string,
             None or anything else ("``parameter`` must be a whole number, got ...").
     """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise InputError(f"{parameter} must be a whole number, got {value!r}",
-                         parameter=parameter)
+    check_whole(value, parameter, least=None)
 
 
 def check_request(n: int, r: int, failures: int) -> None:

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import check_whole
 from fault_tolerance.errors import InputError
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.workspaces.completion import (
@@ -67,11 +68,7 @@ def check_failure_count(max_failures: Any, n: int) -> int:
     Raises:
         InputError: not a whole number in [0, n].
     """
-    if isinstance(max_failures, (bool, np.bool_)) or not (
-            isinstance(max_failures, (int, np.integer)) and 0 <= max_failures <= n):
-        raise InputError(f"max_failures must be a whole number in [0, {n}], got "
-                         f"{max_failures!r}", parameter="max_failures")
-    return int(max_failures)
+    return check_whole(max_failures, "max_failures", 0, n)
 
 
 def completion(mech: Mechanism, arm: Planar3R | None, limits: np.ndarray, points: np.ndarray,
