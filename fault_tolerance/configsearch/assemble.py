@@ -24,6 +24,7 @@ from fault_tolerance.configsearch.result import (
 from fault_tolerance.configsearch.robust import Robustness
 from fault_tolerance.configsearch.starts import SearchSetup
 from fault_tolerance.core.analysis import ZERO_TOL, Report, analyze
+from fault_tolerance.core.numerics import first_worst
 from fault_tolerance.failures.model import FailureMode
 from fault_tolerance.robot.mechanism import Mechanism
 
@@ -169,8 +170,8 @@ def free_side(mech: Mechanism, q: np.ndarray, options: SearchOptions,
         if lvl.f not in options.levels:
             continue
         keep = evaluator.free_keep[lvl.f]
-        k = int(np.flatnonzero(keep)[np.argmin(lvl.rho[keep])]) if keep.any() else int(
-            np.argmin(lvl.rho))
+        k = int(np.flatnonzero(keep)[first_worst(lvl.rho[keep])]) if keep.any() else int(
+            first_worst(lvl.rho))
         out.append({"f": lvl.f, "worst": float(lvl.rho[k]), "worst_joints": list(lvl.names(k)),
                     "worst_all": float(lvl.worst), "bound": float(lvl.bound)})
     ev = evaluator(q)

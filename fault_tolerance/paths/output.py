@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.analysis import bound
+from fault_tolerance.core.numerics import first_worst
 from fault_tolerance.core.schema import document, level_dict, schema_name
 from fault_tolerance.io.tables import check_table_output, write_table
 
@@ -27,7 +28,9 @@ def _motion_dict(res: Any, mo: Any) -> dict:
     k = int(np.nanargmin(mo.worst)) if np.isfinite(mo.worst).any() else 0
     ev = mo.events
     rho = mo.rho1[k]
-    worst = [names[int(np.nanargmin(rho))]] if np.isfinite(rho).any() else None
+    finite = np.isfinite(rho)
+    worst = ([names[int(np.flatnonzero(finite)[first_worst(rho[finite])])]] if finite.any()
+             else None)
     level = level_dict(1, mo.min_rho, worst, bound(res.n, 1, 1), station=k)
     return {
         "method": mo.method, "tolerated": ev.fraction(),
