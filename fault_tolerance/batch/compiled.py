@@ -228,19 +228,26 @@ def _warm_trace(trace: Any, curve: Any) -> None:
 
 
 def _with_notice(load: Callable[[], Any]) -> Any:
-    """``load()``, telling the notice of :func:`set_notice` if it takes over NOTICE_AFTER s."""
-    timer = None
+    """``load()``, telling the notice of :func:`set_notice` if it takes over NOTICE_AFTER s.
+
+    Under the machine-wide compilation lock (:mod:`.compile_lock`): a process that finds
+    another compiling waits for it and then loads the cache it wrote.
+    """
+    from fault_tolerance.batch.compile_lock import compile_lock
+
     notice = _STATE["notice"]
-    if notice is not None:
-        timer = threading.Timer(NOTICE_AFTER, notice, args=(
-            "compiling the numba kernel (once per installation; a few minutes)...",))
-        timer.daemon = True
-        timer.start()
-    try:
-        return load()
-    finally:
-        if timer is not None:
-            timer.cancel()
+    with compile_lock(notice):
+        timer = None
+        if notice is not None:
+            timer = threading.Timer(NOTICE_AFTER, notice, args=(
+                "compiling the numba kernel (once per installation; a few minutes)...",))
+            timer.daemon = True
+            timer.start()
+        try:
+            return load()
+        finally:
+            if timer is not None:
+                timer.cancel()
 
 
 def set_notice(notice: Callable[[str], None] | None) -> None:

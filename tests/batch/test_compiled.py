@@ -279,3 +279,31 @@ def test_ties_name_the_subset_analyze_names_compiled():
     names = [ft.analyze(stack[0], 3).level(f).subsets.tolist().index(first[f - 1])
              for f in (1, 2, 3)]
     assert (got.worst_subset == names).all()
+
+
+def test_a_second_process_waits_for_the_compilation(monkeypatch):
+    """The machine-wide lock around a kernel load: a holder (here another open of the lock
+    file, which flock treats as another process) makes the next load wait and say so; it
+    proceeds when the holder lets go."""
+    import threading
+    import time
+
+    from fault_tolerance.batch import compile_lock
+
+    pytest.importorskip("fcntl")
+    monkeypatch.setattr(compile_lock, "WAIT_NOTICE_AFTER", 0.05)
+    told, order = [], []
+
+    def second():
+        with compile_lock.compile_lock(told.append):
+            order.append("second")
+
+    with compile_lock.compile_lock():
+        waiter = threading.Thread(target=second)
+        waiter.start()
+        time.sleep(0.5)
+        order.append("first released")
+    waiter.join(10)
+    assert order == ["first released", "second"]
+    assert told and "another process is compiling the numba kernel" in told[0]
+    assert compile_lock.lock_path().name.startswith("fault-tolerance-numba-")
