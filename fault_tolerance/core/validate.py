@@ -47,19 +47,24 @@ def bounded_slices(count: int, item_bytes: int) -> Iterator[slice]:
         yield slice(s, s + step)
 
 
-def real_array(values: Any, what: str, expected: str) -> np.ndarray:
+def real_array(values: Any, what: str, expected: str, parameter: str | None = None
+               ) -> np.ndarray:
     """``values`` as a float array (not copied when it is one).
+
+    ``parameter`` (optional) is the argument's name the error carries.
 
     Raises:
         InputError: complex values ("``what`` must be real"), or values numpy cannot read as
-            one float array, ragged or not numbers ("expected ``expected``").
+            one float array: ragged, not numbers, or integers beyond the float range
+            ("expected ``expected``").
     """
     try:
-        if np.iscomplexobj(values):
-            raise InputError(f"{what} must be real; got complex values")
-        return np.asarray(values, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"expected {expected}: {e}") from e
+        arr = None if np.iscomplexobj(values) else np.asarray(values, dtype=float)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise InputError(f"expected {expected}: {e}", parameter=parameter) from e
+    if arr is None:
+        raise InputError(f"{what} must be real; got complex values", parameter=parameter)
+    return arr
 
 
 def check_stack(jacobians: Any, redundant: bool = True) -> np.ndarray:

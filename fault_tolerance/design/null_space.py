@@ -25,7 +25,7 @@ from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import adjugate, principal_minors
 from fault_tolerance.core.subsets import subsets
-from fault_tolerance.core.validate import check_problem_size
+from fault_tolerance.core.validate import check_problem_size, check_seed, real_array
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import DesignError, InputError
 from fault_tolerance.optimize.lexicographic import StartReport, maximize
@@ -408,8 +408,12 @@ def numerical_null_space(
 
     Returns:
         A :class:`NullSpaceResult` (``start_values`` holds each start's level values).
+
+    Raises:
+        InputError: ``seed`` not a whole number >= 0 (None too: the result is reproducible).
     """
     check_request(n, r, failures)
+    seed = check_seed(seed)
     if starts < 1:
         raise DesignError(f"starts must be >= 1, got {starts}", parameter="starts")
     report = check_progress(progress)
@@ -476,9 +480,11 @@ def design_null_space(
         deadline: see :func:`numerical_null_space`.
 
     Raises:
+        InputError: ``seed`` not a whole number >= 0 (checked for every method).
         DesignError: a bad request (K > r, K < 1, n <= r) or an unknown method.
     """
     check_request(n, r, failures)
+    seed = check_seed(seed)
     if method not in ("auto", "closed-form", "numerical"):
         raise DesignError(f"unknown method {method!r}; use auto, closed-form or numerical")
     if method == "numerical":
@@ -520,13 +526,11 @@ def given_null_space(N: np.ndarray, failures: int = 1) -> NullSpaceResult:
     The columns are orthonormalized (QR); the worst rho per level is that of the given space.
 
     Raises:
+        InputError: complex or non-numeric entries.
         DesignError: not a finite 2-D array with n > r >= 1, rank-deficient columns, or a bad
             number of failures.
     """
-    try:
-        A = np.asarray(N, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise DesignError(f"the null space must be a numeric (n, r) matrix: {e}") from e
+    A = real_array(N, "the null space", "a numeric (n, r) null-space matrix")
     if A.ndim == 1:
         A = A[:, None]
     if A.ndim != 2 or A.shape[1] < 1 or not np.all(np.isfinite(A)):

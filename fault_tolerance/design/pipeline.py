@@ -20,7 +20,12 @@ from fault_tolerance.design.null_space import (
     design_null_space,
     given_null_space,
 )
-from fault_tolerance.design.realize import dh_from_jacobian, struts_from_jacobian, verify_dh
+from fault_tolerance.design.realize import (
+    check_tip_length,
+    dh_from_jacobian,
+    struts_from_jacobian,
+    verify_dh,
+)
 from fault_tolerance.design.report import Design, DesignLevel
 from fault_tolerance.design.synthesis import complement_basis, synthesize
 from fault_tolerance.design.zero_levels import ZeroLevel, zero_level
@@ -47,11 +52,6 @@ def check_design(n: int, m: int, max_failures: int) -> None:
             f"least {m + 1} joints, got {n}", parameter="n"
         )
     check_request(n, n - m, max_failures)
-
-
-#: Largest |tip_length| (the design's length unit: its lines' moments are of order 1, and a
-#: tip 1e300 away made the reloaded Jacobian singular in floating point).
-MAX_TIP_LENGTH = 1e6
 
 
 def design_robot(
@@ -107,12 +107,7 @@ def design_robot(
             synthesis_starts < 1):
         raise DesignError(f"synthesis_starts must be a whole number >= 1, got "
                           f"{synthesis_starts!r}", parameter="synthesis_starts")
-    if isinstance(tip_length, (bool, np.bool_)) or not isinstance(
-            tip_length, (int, float, np.integer, np.floating)) or not (
-            abs(tip_length) <= MAX_TIP_LENGTH):
-        raise DesignError(f"tip_length must be a finite length within +-{MAX_TIP_LENGTH:g} "
-                          f"(the designed lines have unit directions and lengths of order "
-                          f"1), got {tip_length!r}", parameter="tip_length")
+    tip_length = check_tip_length(tip_length)
     check_progress(progress)
     th = theory(n, m, max_failures)
     ns = _null_space(n, m, max_failures, null_space, method=method, seed=seed,

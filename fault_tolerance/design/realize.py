@@ -26,10 +26,31 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import real_array
 from fault_tolerance.errors import DesignError
 
 #: Axes whose directions have |z_{k-1} x z_k| below this are treated as parallel.
 PARALLEL_TOL = 1e-9
+#: Largest |tip_length| (the design's length unit: its lines' moments are of order 1, and a
+#: tip 1e300 away made the reloaded Jacobian singular in floating point).
+MAX_TIP_LENGTH = 1e6
+
+
+def check_tip_length(tip_length: Any) -> float:
+    """The tip offset d_n of a DH realization: a finite number within +-:data:`MAX_TIP_LENGTH`.
+
+    Returns it as a float (length unit of the design).
+
+    Raises:
+        DesignError: a bool, a string, NaN, infinity or a length beyond the limit.
+    """
+    if isinstance(tip_length, (bool, np.bool_)) or not isinstance(
+            tip_length, (int, float, np.integer, np.floating)) or not (
+            abs(tip_length) <= MAX_TIP_LENGTH):
+        raise DesignError(f"tip_length must be a finite length within +-{MAX_TIP_LENGTH:g} "
+                          f"(the designed lines have unit directions and lengths of order "
+                          f"1), got {tip_length!r}", parameter="tip_length")
+    return float(tip_length)
 
 
 def lines_from_jacobian(J: np.ndarray, tol: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
@@ -44,7 +65,7 @@ def lines_from_jacobian(J: np.ndarray, tol: float = 1e-6) -> tuple[np.ndarray, n
     Raises:
         DesignError: J is not (6, n), not finite, or a column is not a line within ``tol``.
     """
-    J = np.asarray(J, dtype=float)
+    J = real_array(J, "the Jacobian", "a real (6, n) line Jacobian")
     if J.ndim != 2 or J.shape[0] != 6:
         raise DesignError(
             f"a line Jacobian is (6, n) with columns [direction; moment], got shape {J.shape}"
@@ -310,8 +331,12 @@ def dh_tables(
         tol: tolerance of the line check (see :func:`lines_from_jacobian`).
 
     Raises:
-        DesignError: J is not a line Jacobian, or a row of ``orders`` is not a permutation.
+        InputError: J with complex or non-numeric entries.
+        DesignError: J is not a line Jacobian, a row of ``orders`` is not a permutation, or
+            ``tip_length`` is not a finite length within +-:data:`MAX_TIP_LENGTH`
+            (:func:`check_tip_length`).
     """
+    tip_length = check_tip_length(tip_length)
     d_all, m_all = lines_from_jacobian(J, tol)
     n = d_all.shape[0]
     perm = _permutations(orders, n)
@@ -411,6 +436,12 @@ def dh_from_jacobian(
     Returns:
         A :class:`DHTable`; ``to_csv()`` gives the file the loader reads. (Many orders at
         once: :func:`dh_tables`, of which this is the one-order case.)
+
+    Raises:
+        InputError: J with complex or non-numeric entries.
+        DesignError: J is not a line Jacobian within ``tol``, ``order`` is not a
+            permutation, or ``tip_length`` is not a finite length within
+            +-:data:`MAX_TIP_LENGTH` (:func:`check_tip_length`).
     """
     d_all, _ = lines_from_jacobian(J, tol)
     perm = _check_order(order, d_all.shape[0])

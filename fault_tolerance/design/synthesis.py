@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch.threads import single_threaded_blas
+from fault_tolerance.core.validate import check_seed, real_array
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import DesignError
 
@@ -263,8 +264,11 @@ def synthesize(
         start reached the constraints.
 
     Raises:
+        InputError: N with complex or non-numeric entries, or ``seed`` not a whole number
+            >= 0.
         DesignError: N is not (n, n - 6) with n >= 7 and full column rank, or starts < 1.
     """
+    seed = check_seed(seed)
     Nq, U = _checked_null_space(N, starts)
     n, r = Nq.shape
     report = check_progress(progress)
@@ -304,9 +308,10 @@ def _checked_null_space(N: Any, starts: int) -> tuple[np.ndarray, np.ndarray]:
     """(Nq, U): N orthonormalized (n, r) and its (n, 6) orthonormal complement.
 
     Raises:
+        InputError: complex or non-numeric entries.
         DesignError: N is not (n, n - 6) and of full column rank, or starts < 1.
     """
-    N = np.asarray(N, dtype=float)
+    N = real_array(N, "the null-space matrix", "a real (n, n - 6) null-space matrix")
     if N.ndim != 2:
         raise DesignError(f"the null-space matrix must be 2-D (n, r), got shape {N.shape}")
     n, r = N.shape
@@ -380,6 +385,8 @@ def synthesize_jacobian(
     See :func:`synthesize`.
 
     Raises:
+        InputError: N with complex or non-numeric entries, or ``seed`` not a whole number
+            >= 0.
         DesignError: bad N, or no feasible Jacobian found (the message says why).
     """
     result = synthesize(N, orthogonal=orthogonal, seed=seed, starts=starts)

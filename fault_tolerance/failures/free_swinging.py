@@ -23,7 +23,12 @@ import numpy as np
 from fault_tolerance.batch.kernel import singular_mask
 from fault_tolerance.core.numerics import clip_squares
 from fault_tolerance.core.subsets import subsets
-from fault_tolerance.core.validate import bounded_slices, check_max_failures, check_subsets
+from fault_tolerance.core.validate import (
+    bounded_slices,
+    check_max_failures,
+    check_subsets,
+    real_array,
+)
 from fault_tolerance.errors import InputError
 
 
@@ -31,11 +36,11 @@ def check_inertia(J: Any, M: Any) -> tuple[np.ndarray, np.ndarray]:
     """J (..., m, n) and a symmetric positive definite M (..., n, n) as float arrays.
 
     Raises:
-        InputError: shapes that do not match, non-finite values, or an M that is not
-            symmetric positive definite.
+        InputError: complex or non-numeric values, shapes that do not match, non-finite
+            values, or an M that is not symmetric positive definite.
     """
-    Ja = np.asarray(J, dtype=float)
-    Ma = np.asarray(M, dtype=float)
+    Ja = real_array(J, "the Jacobian", "an (m, n) Jacobian of real numbers")
+    Ma = real_array(M, "the inertia matrix", "an (n, n) inertia matrix of real numbers")
     if Ja.ndim < 2:
         raise InputError(f"the Jacobian must be an (m, n) matrix, got shape {Ja.shape}")
     n = Ja.shape[-1]

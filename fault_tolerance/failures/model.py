@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_exclude, check_failable
+from fault_tolerance.core.validate import check_exclude, check_failable, real_array
 from fault_tolerance.errors import InputError
 from fault_tolerance.failures.probabilities import (
     default_thresholds,
@@ -105,11 +105,9 @@ class FailureModel:
         """Parse the mode and the numbers (:meth:`check` checks them against a robot)."""
         object.__setattr__(self, "mode", FailureMode.parse(self.mode))
         if self.probabilities is not None:
-            try:
-                p = np.asarray(self.probabilities, dtype=float).reshape(-1)
-            except (TypeError, ValueError) as e:
-                raise InputError(f"failure probabilities must be numbers in [0, 1], got "
-                                 f"{self.probabilities!r}", parameter="probabilities") from e
+            p = real_array(self.probabilities, "failure probabilities",
+                           "failure probabilities: numbers in [0, 1]",
+                           parameter="probabilities").reshape(-1)
             object.__setattr__(self, "probabilities", tuple(float(v) for v in p))
         if self.rho_min is not None:
             object.__setattr__(self, "rho_min", _threshold(self.rho_min))

@@ -29,6 +29,7 @@ import numpy as np
 
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.numerics import ZERO_TOL
+from fault_tolerance.core.validate import real_array
 from fault_tolerance.errors import InputError
 
 #: Default rho_min as a fraction of the bound (9) sqrt(C(r, f) / C(n, f)) of each level.
@@ -39,12 +40,11 @@ def check_probabilities(p: Any, n: int, joint_names: Sequence[str] | None = None
     """Validate n failure probabilities and return them as a float array of shape (n,).
 
     Raises:
-        InputError: the wrong count, non-numbers, or values outside [0, 1].
+        InputError: the wrong count, non-numbers (complex ones too), or values outside
+            [0, 1].
     """
-    try:
-        arr = np.asarray(p, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"failure probabilities must be {n} numbers in [0, 1], got {p!r}") from e
+    arr = real_array(p, "failure probabilities", f"{n} failure probabilities in [0, 1]"
+                     ).reshape(-1)
     if arr.size != n:
         names = f" ({', '.join(joint_names)})" if joint_names else ""
         raise InputError(

@@ -38,6 +38,17 @@ def test_manipulability_refuses_what_is_not_one_real_matrix(bad: object) -> None
         ft.manipulability(bad)
 
 
+@pytest.mark.parametrize("function", [ft.analyze, ft.null_space, ft.projector,
+                                      ft.manipulability,
+                                      lambda J: ft.relative_manipulability(J, 0)])
+def test_an_integer_beyond_the_float_range_is_an_input_error(function) -> None:
+    # a raw OverflowError ("int too large to convert to float") escaped real_array
+    with pytest.raises(ft.InputError, match="^expected a 2-D array of real numbers: int too "
+                       "large to convert to float$"):
+        function([[10**400, 2, 3], [0, 1, 1]])
+    assert ft.manipulability([[10**300, 0, 0], [0, 1, 0]]) == pytest.approx(1e300)
+
+
 def test_subsets_refuses_sizes_that_do_not_fit_before_taking_memory() -> None:
     with pytest.raises(ft.ProblemTooLarge) as err:
         ft.subsets(100, 50)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -44,3 +45,47 @@ def test_impossible_designs_are_still_design_errors_and_valid_ones_unchanged():
         optimal_null_space(8, 2, 3)
     N = optimal_null_space(np.int64(7), 1, np.int64(1))
     assert np.allclose(np.abs(N), 1 / np.sqrt(7))
+
+
+_LINES = ft.synthesize_jacobian(optimal_null_space(7, 1))
+
+
+def test_design_functions_refuse_complex_matrices():
+    # the imaginary part was dropped with a ComplexWarning: a (6, 7) Jacobian came back
+    N = optimal_null_space(7, 1)
+    with pytest.raises(ft.InputError, match="^the null-space matrix must be real; got complex"):
+        ft.synthesize_jacobian(N + 1j)
+    with pytest.raises(ft.InputError, match="^the Jacobian must be real; got complex values$"):
+        ft.dh_from_jacobian(_LINES + 1j)
+    with pytest.raises(ft.InputError, match="^the null space must be real; got complex"):
+        ft.design_robot(7, null_space=N + 1j)
+
+
+@pytest.mark.parametrize("tip", [math.nan, math.inf, -math.inf, 1e7, "1", None, True])
+def test_dh_from_jacobian_checks_tip_length_as_design_robot_does(tip):
+    # NaN and inf were written into the DH table (d_n = nan); "1" raised a numpy error
+    message = r"^tip_length must be a finite length within \+-1e\+06 "
+    with pytest.raises(ft.DesignError, match=message) as e:
+        ft.dh_from_jacobian(_LINES, tip_length=tip)
+    assert e.value.parameter == "tip_length"
+    with pytest.raises(ft.DesignError, match=message):
+        ft.design_robot(7, tip_length=tip)
+
+
+def test_dh_from_jacobian_keeps_a_valid_tip_length():
+    for tip in (0, 2.5, np.float32(-1.0), 10**6):
+        assert ft.dh_from_jacobian(_LINES, tip_length=tip).d[-1] == float(tip)
+
+
+@pytest.mark.parametrize("seed", [-1, 2.5, None, "1", True])
+def test_null_space_and_synthesis_check_the_seed_as_design_robot_does(seed):
+    # -1 and 2.5 raised numpy's ValueError / TypeError; None gave an unreproducible result
+    message = rf"^seed must be a whole number >= 0, got {re.escape(repr(seed))}$"
+    calls = [lambda: optimal_null_space(8, 2, 2, method="numerical", starts=1, seed=seed),
+             lambda: optimal_null_space(7, 1, seed=seed),
+             lambda: ft.synthesize_jacobian(optimal_null_space(7, 1), seed=seed),
+             lambda: ft.design_robot(7, seed=seed)]
+    for call in calls:
+        with pytest.raises(ft.InputError, match=message) as e:
+            call()
+        assert e.value.parameter == "seed"

@@ -20,6 +20,7 @@ from fault_tolerance.failures import (
     free_swinging_rho,
     set_probabilities,
 )
+from fault_tolerance.failures.model import FailureModel
 from fault_tolerance.robot import mechanism as ft_mechanism
 
 pin = pytest.importorskip("pinocchio")
@@ -324,6 +325,32 @@ def test_probability_errors():
         failure_probabilities(rep.levels, [0.1, np.nan, 0.1, 0.1], rep.joint_names)
     with pytest.raises(InputError, match="rho_min"):
         failure_probabilities(rep.levels, [0.1] * 4, rep.joint_names, rho_min=-1)
+
+
+def test_complex_probabilities_are_refused_not_cast():
+    # an array with imaginary parts was cast to its real part (a ComplexWarning only): the
+    # expected rho was that of p = 0.1 while p + 0.9j was asked for
+    J = np.random.default_rng(1).normal(size=(3, 5))
+    p = np.full(5, 0.1)
+    assert analyze_failures(J, 1, probabilities=p).locked_probabilities.expected_rho == \
+        pytest.approx(0.78288690184133)
+    with pytest.raises(InputError, match="^failure probabilities must be real; got complex"):
+        analyze_failures(J, 1, probabilities=p + 0.9j)
+    with pytest.raises(InputError, match="^failure probabilities must be real") as e:
+        FailureModel(probabilities=tuple(p + 0.5j))
+    assert e.value.parameter == "probabilities"
+
+
+@pytest.mark.parametrize("which", ["J", "M"])
+def test_free_swinging_refuses_complex_input(which):
+    # the imaginary part was dropped: the same rho as for the real matrices
+    J = np.random.default_rng(1).normal(size=(3, 5))
+    M = np.eye(5)
+    J, M = (J + 1j, M) if which == "J" else (J, M + 1j * np.ones((5, 5)))
+    what = "the Jacobian" if which == "J" else "the inertia matrix"
+    for call in (lambda: free_swinging_rho(J, M, 1), lambda: free_swinging_jacobian(J, M, 1)):
+        with pytest.raises(InputError, match=f"^{what} must be real; got complex values$"):
+            call()
 
 
 # ------------------------------------------------------------------- the report
