@@ -102,7 +102,8 @@ def _add_mode_options(p: argparse.ArgumentParser) -> None:
                    help="task points, a CSV file with a header naming the task's columns (x,y "
                    "or x,y,z): the probability of task completion")
     add_vector_option(p, "--failure-probability", metavar="P1,...",
-                      help="failure probability per joint, or one for all (default 0.1)")
+                      help="with --tasks: failure probability per joint, or one for all "
+                      "(default 0.1)")
     p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="at most K joints fail together (default 1): in the probability, and "
                    "with K >= 2 the FTW for any two locked joints (arms with r >= 2)")
@@ -229,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
         method=args.method.replace("-", " "), optimize_limits=args.optimize_limits,
         design=args.design, standby=args.standby, starts=args.starts,
         tasks=None if args.tasks is None else _tasks(args),
-        failure_probability=0.1 if args.failure_probability is None else
+        failure_probability=None if args.failure_probability is None else
         parse_vector(args.failure_probability, "--failure-probability"),
         max_failures=args.max_failures, locked=locked, seeds=args.seeds, seed=args.seed,
         workers=args.workers,

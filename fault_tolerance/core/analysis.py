@@ -252,7 +252,19 @@ def rho_from_null_space(N: Any, f: int, idx: np.ndarray | None = None) -> np.nda
 
 
 def rho_from_orthonormal(N: np.ndarray, f: int, idx: np.ndarray) -> np.ndarray:
-    """The rho of the subsets ``idx`` (C, f) from an orthonormal N (n, r) or stack, unchecked."""
+    """The rho of the subsets ``idx`` (C, f) from an orthonormal N (n, r) or stack, unchecked.
+
+    Only the entries of P_N = N N^T the subsets name are formed: f = 1 its diagonal
+    |N_i|^2 (as :func:`analyze` takes it), f >= 2 the projector of the rows of N that
+    ``idx`` uses, never an (n, n) matrix for a few of many joints (an (n, n) P of
+    n = 10^6 joints was 7 TiB).
+    """
+    if f == 1:
+        rows = N[..., idx[:, 0], :]
+        return rho_from_minors(np.einsum("...ia,...ia->...i", rows, rows))
+    used = np.unique(idx)
+    if 0 < used.size < N.shape[-2]:
+        N, idx = N[..., used, :], np.searchsorted(used, idx)
     P = N @ np.swapaxes(N, -1, -2)
     return rho_from_minors(principal_minors(P, f, idx))
 
@@ -462,8 +474,11 @@ class Report:
     def to_document(self, indices: bool = True) -> dict:
         """The ``analyze --json`` document of this Jacobian, header included (docs/schema.md).
 
-        The body of :meth:`to_dict`; ``ft.analyze_mechanism(...).to_document(mech, q)`` adds
-        the robot, the task and the configuration.
+        The body of :meth:`to_dict`: the Jacobian's analysis only (a Report does not know the
+        robot). The document ``analyze --json`` writes, with the robot, the task and the
+        configuration, is :meth:`FailureReport.to_document(mech, q)
+        <fault_tolerance.failures.report.FailureReport.to_document>`:
+        ``ft.analyze_failures(mech.jacobian(q), K, mech.joint_names).to_document(mech, q)``.
         """
         from fault_tolerance.core.schema import document
 

@@ -212,8 +212,13 @@ def minor_slices(P: np.ndarray, idx: np.ndarray) -> Iterator[tuple[int, np.ndarr
 
 
 def _sliced(P: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """:func:`minors` of every subset of ``idx``, computed in :func:`minor_slices`."""
+    """:func:`minors` of every subset of ``idx``, computed in :func:`minor_slices`.
+
+    No subsets (a (0, f) ``idx``) give no minors: shape (0,) or (0, B).
+    """
     parts = [part for _, part in minor_slices(P, idx)]
+    if not parts:
+        return np.zeros((0,) + P.shape[2:])
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 

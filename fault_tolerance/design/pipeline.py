@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from math import comb
+from math import comb, isqrt
 from typing import Any
 
 import numpy as np
@@ -12,7 +12,7 @@ import numpy as np
 from fault_tolerance.core.analysis import Report, analyze
 from fault_tolerance.core.numerics import ZERO_TOL
 from fault_tolerance.core.theory import optimum, theory
-from fault_tolerance.core.validate import check_seed
+from fault_tolerance.core.validate import MAX_NULL_SPACE_ENTRIES, check_seed
 from fault_tolerance.design.null_space import (
     NullSpaceResult,
     check_integer,
@@ -30,7 +30,7 @@ from fault_tolerance.design.report import Design, DesignLevel
 from fault_tolerance.design.synthesis import complement_basis, synthesize
 from fault_tolerance.design.zero_levels import ZeroLevel, zero_level
 from fault_tolerance.engine.progress import Progress, check_progress
-from fault_tolerance.errors import DesignError
+from fault_tolerance.errors import DesignError, ProblemTooLarge
 from fault_tolerance.optimize.budget import Budget
 
 
@@ -40,6 +40,8 @@ def check_design(n: int, m: int, max_failures: int) -> None:
     Raises:
         InputError: n, m or K not a whole number (an int or a numpy integer, not a bool).
         DesignError: m < 1, n < m + 1, K < 1 or K > n - m (the message names the parameter).
+        ProblemTooLarge: more failure subsets than an analysis supports, or n^2 above
+            :data:`~fault_tolerance.core.validate.MAX_NULL_SPACE_ENTRIES`.
     """
     check_integer(m, "m")
     if m < 1:
@@ -52,6 +54,13 @@ def check_design(n: int, m: int, max_failures: int) -> None:
             f"least {m + 1} joints, got {n}", parameter="n"
         )
     check_request(n, n - m, max_failures)
+    if n * n > MAX_NULL_SPACE_ENTRIES:  # the realization and its analysis take (n, n) SVDs
+        raise ProblemTooLarge(
+            f"a design of n = {n:,} joints realizes a ({m}, {n}) Jacobian through ({n}, {n}) "
+            f"matrices ({n * n * 8 / 2**30:.3g} GiB each); at most "
+            f"{MAX_NULL_SPACE_ENTRIES:,} entries are supported: use n <= "
+            f"{isqrt(MAX_NULL_SPACE_ENTRIES):,}", count=n * n, limit=MAX_NULL_SPACE_ENTRIES,
+            parameter="n")
 
 
 def design_robot(
@@ -99,6 +108,7 @@ def design_robot(
     Raises:
         InputError: n, m or max_failures not a whole number (a string, a float, None).
         DesignError: n < m + 1, K < 1, K > r, or other bad arguments.
+        ProblemTooLarge: a design too large for memory (:func:`check_design`).
     """
     check_design(n, m, max_failures)
     seed = check_seed(seed)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from math import comb
 
 import numpy as np
 
@@ -41,7 +42,7 @@ from fault_tolerance.core.validate import (
     check_mechanism,
     check_whole,
 )
-from fault_tolerance.errors import InputError, NotRedundantError
+from fault_tolerance.errors import InputError, NotRedundantError, ProblemTooLarge
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.sampling.box import joint_box
 from fault_tolerance.sampling.seeds import generator
@@ -50,6 +51,8 @@ __all__ = ["SAMPLES", "StructuralLevel", "StructuralZeros", "structural_zeros"]
 
 #: Random configurations of the test (regular ones are kept).
 SAMPLES = 24
+#: Bytes the test's per-sample arrays may hold (see :func:`_check_sample_memory`).
+SAMPLE_MEMORY = 2**30
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,6 +147,28 @@ def _minimal(zero_by_level: list[np.ndarray]) -> list[tuple[tuple[int, ...], ...
     return out
 
 
+def _check_sample_memory(mech: Mechanism, max_failures: int, samples: int) -> None:
+    """Refuse, before drawing them, more samples than :data:`SAMPLE_MEMORY` holds.
+
+    Per configuration the test holds its joint values, frames, Jacobian, null space,
+    projector and the rho of the largest level: about 8 (n + 16 (n + 1) + m n + n r + n^2
+    + max C(n, f)) bytes.
+
+    Raises:
+        ProblemTooLarge: over the limit; names the memory, the limit and the most samples.
+    """
+    n, m, r = mech.n, mech.m, mech.r
+    sets = max(comb(n, f) for f in range(1, max_failures + 1))
+    per_sample = 8 * (n + 16 * (n + 1) + m * n + n * r + n * n + sets)
+    fits = SAMPLE_MEMORY // per_sample
+    if samples > fits:
+        raise ProblemTooLarge(
+            f"samples = {samples:,} would hold about {samples * per_sample / 2**30:,.3g} GiB "
+            f"of configurations, Jacobians, null spaces and rho ({per_sample:,} bytes each), "
+            f"more than the {SAMPLE_MEMORY / 2**30:g} GiB supported; use samples <= {fits:,}",
+            count=samples, limit=fits, parameter="samples")
+
+
 def structural_zeros(mech: Mechanism, max_failures: int, samples: int = SAMPLES,
                      exclude: tuple[int, ...] | None = None) -> StructuralZeros:
     """The failure sets of up to ``max_failures`` joints that are zero at every configuration.
@@ -161,6 +186,7 @@ def structural_zeros(mech: Mechanism, max_failures: int, samples: int = SAMPLES,
         InputError: ``mech`` not a Mechanism, ``max_failures`` not in 1..n, ``samples``
             not a whole number >= 1, or an unknown or repeated joint in ``exclude`` (names
             or column indices).
+        ProblemTooLarge: more ``samples`` than :data:`SAMPLE_MEMORY` holds.
     """
     check_mechanism(mech, "structural_zeros")
     n, r = mech.n, mech.r
@@ -168,6 +194,7 @@ def structural_zeros(mech: Mechanism, max_failures: int, samples: int = SAMPLES,
         raise NotRedundantError(n, mech.m)
     K = check_max_failures(max_failures, n)
     samples = check_whole(samples, "samples", 1)
+    _check_sample_memory(mech, K, samples)
     skip = tuple(mech.cannot_fail_columns) if exclude is None else check_exclude(
         exclude, mech.joint_names)
     qs = joint_box(mech).scale(generator(0, "pilot").random((samples, n)))

@@ -22,10 +22,13 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.validate import check_mechanism
-from fault_tolerance.errors import InputError
+from fault_tolerance.errors import InputError, ProblemTooLarge
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, exp3, log3, target_numbers, task_targets
 
+#: Most stations of a generated path (:func:`line_path`, :func:`arc_path`): about 0.2 GB
+#: while it is generated (10^9 stations took 7.45 GiB in one array before the refusal).
+MAX_STATIONS = 1_000_000
 #: Tasks whose targets have a position part (rows of the task Jacobian).
 POSITION_ROWS = {"spatial": slice(0, 3), "position": slice(0, 3), "planar": slice(0, 2),
                  "planar-position": slice(0, 2)}
@@ -160,15 +163,27 @@ def _named(tg: TaskTargets) -> TaskTargets:
 
 
 def _check_stations(stations: Any) -> int:
+    """The station count of a generated path: a whole number in 2..:data:`MAX_STATIONS`.
+
+    Raises:
+        InputError: not a whole number >= 2.
+        ProblemTooLarge: more than :data:`MAX_STATIONS` (refused before any memory).
+    """
     if isinstance(stations, bool) or int(stations) != stations or stations < 2:
         raise InputError(f"stations must be a whole number >= 2, got {stations!r}",
                          parameter="stations")
+    if stations > MAX_STATIONS:
+        raise ProblemTooLarge(
+            f"stations = {int(stations):,} is more than the {MAX_STATIONS:,} a path supports "
+            f"(a plan samples the self-motion manifold of every station); use stations <= "
+            f"{MAX_STATIONS:,}", count=int(stations),
+            limit=MAX_STATIONS, parameter="stations")
     return int(stations)
 
 
 def _targets(mech: Mechanism, *given: Any) -> TaskTargets:
     """The targets of several single targets (each in any form of the task), stacked."""
-    parts = [task_targets(mech, np.atleast_1d(np.asarray(v, dtype=float))) for v in given]
+    parts = [task_targets(mech, v) for v in given]  # its parser checks the numbers too
     if any(len(p) != 1 for p in parts):
         raise InputError("each end of a line or an arc is one target", parameter="path")
     return _named(TaskTargets(
@@ -186,7 +201,9 @@ def line_path(mech: Mechanism, start: Any, end: Any, stations: int = 51) -> Task
 
     Raises:
         InputError: ``mech`` not a Mechanism, ``stations`` not a whole number >= 2, or an
-            end that is not one target of the task.
+            end that is not one target of the task (not numbers: "a target must be
+            numbers").
+        ProblemTooLarge: more than :data:`MAX_STATIONS` stations.
     """
     check_mechanism(mech, "line_path")
     K1 = _check_stations(stations)
@@ -223,6 +240,7 @@ def arc_path(mech: Mechanism, start: Any, middle: Any, end: Any, stations: int =
     Raises:
         InputError: ``mech`` not a Mechanism, ``stations`` not a whole number >= 2, a task
             without positions, a point that is not one target, or three points on a line.
+        ProblemTooLarge: more than :data:`MAX_STATIONS` stations.
     """
     check_mechanism(mech, "arc_path")
     K1 = _check_stations(stations)

@@ -43,12 +43,13 @@ from fault_tolerance.paths.follow import Limits, all_columns, newton
 from fault_tolerance.paths.graph import best_plan, bottleneck
 from fault_tolerance.paths.measures import event_tables, measure
 from fault_tolerance.paths.nodes import Nodes, sample_nodes, with_start
-from fault_tolerance.paths.path import TaskPath, values_path
+from fault_tolerance.paths.path import POSITION_ROWS, ROTATION_ROWS, TaskPath, values_path
 from fault_tolerance.paths.recovery import recover
 from fault_tolerance.paths.refine import refine
 from fault_tolerance.paths.result import FrontPoint, PathPlan
 from fault_tolerance.paths.tolerance import node_tolerance, successors
 from fault_tolerance.robot.mechanism import Mechanism
+from fault_tolerance.robot.task import TaskTargets, task_residuals
 
 #: Objectives of :func:`plan_path`.
 OBJECTIVES = ("tolerated", "min-rho", "tradeoff")
@@ -182,6 +183,17 @@ def best_start(mech: Mechanism, path: TaskPath, lim: Limits, seeds: int, seed: i
     return min(tied, key=lambda q: np.round(q, 6).tolist())
 
 
+def _task_gap(mech: Mechanism, q: np.ndarray, target: TaskTargets) -> str:
+    """How far the tip at q is from ``target``: its position (m) and orientation (rad)."""
+    e = task_residuals(mech, q[None], target)[0][0]
+    parts = []
+    if mech.task in POSITION_ROWS:
+        parts.append(f"the tip is {float(np.linalg.norm(e[POSITION_ROWS[mech.task]])):.3g} m")
+    if mech.task in ROTATION_ROWS:
+        parts.append(f"{float(np.linalg.norm(e[ROTATION_ROWS[mech.task]])):.3g} rad")
+    return " and ".join(parts) + " from it"
+
+
 def check_start(mech: Mechanism, path: TaskPath, start: Any, lim: Limits) -> np.ndarray:
     """A given start polished onto station 0 (minimum-norm Newton).
 
@@ -190,10 +202,15 @@ def check_start(mech: Mechanism, path: TaskPath, start: Any, lim: Limits) -> np.
             outside the joint limits.
     """
     q = mech.check_q(start)
-    qc, ok, _ = newton(mech, q[None], path.at(np.array([0]), np.zeros(1)),
-                       all_columns(mech.n, 1), False)
+    station = path.at(np.array([0]), np.zeros(1))
+    qc, ok, _ = newton(mech, q[None], station, all_columns(mech.n, 1), False)
+    if not ok[0]:  # the iterate is not a configuration of the station: no distance to it
+        raise InputError(f"the start configuration does not reach the first station: Newton "
+                         f"from it did not converge to station 0 ({_task_gap(mech, q, station)}"
+                         f"); give a configuration within {START_TOL:g} (rad, m) of one that "
+                         f"reaches it", parameter="start")
     gap = float(np.abs(qc[0] - q).max())
-    if not ok[0] or gap > START_TOL:
+    if gap > START_TOL:
         raise InputError(f"the start configuration does not reach the first station (it is "
                          f"{gap:.3g} from the nearest configuration that does; accepted "
                          f"within {START_TOL:g} and polished)", parameter="start")

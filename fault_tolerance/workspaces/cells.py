@@ -21,6 +21,7 @@ import numpy as np
 from fault_tolerance.core.invariant import present
 from fault_tolerance.engine import chunks as engine
 from fault_tolerance.engine.progress import Progress, check_progress
+from fault_tolerance.errors import ProblemTooLarge
 from fault_tolerance.robot.spec import RobotSpec
 from fault_tolerance.sampling.box import JointBox
 from fault_tolerance.sampling.points import box_points
@@ -34,6 +35,9 @@ PREFILTER_PER_CELL = 40
 PREFILTER_MAX = 2_000_000
 #: Nodes per engine task.
 CHUNK_CELLS = 64
+#: Most nodes of the engine's lattice (the default steps give 6,400 planar and about
+#: 10^5 spatial nodes; 4 x 10^6 nodes are hours of engine work and 0.1 GB per array).
+MAX_LATTICE_NODES = 4_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,8 +149,22 @@ def _chunk_with(mech: Any, plan: CellPlan, chunk: int) -> PointFlags:
 
 
 def lattice(mech: Any, box: JointBox, step: float, coords: int, seed: int) -> Grid:
-    """The lattice of ``step`` around the sampled tips of ``box``."""
+    """The lattice of ``step`` around the sampled tips of ``box``.
+
+    Raises:
+        ProblemTooLarge: more than :data:`MAX_LATTICE_NODES` nodes (before any per-node
+            array); names the count and the smallest step that fits.
+    """
     lo, hi = reach_box(mech, box, coords, seed)
+    nodes = float(np.prod((np.asarray(hi) - np.asarray(lo)) / step + 3.0))
+    if nodes > MAX_LATTICE_NODES:
+        # 2 % above the scaled step: the margin nodes and the printed rounding stay inside
+        fits = 1.02 * step * (nodes / MAX_LATTICE_NODES) ** (1.0 / coords)
+        raise ProblemTooLarge(
+            f"resolution {step:g} m gives a lattice of about {nodes:,.3g} nodes over the "
+            f"reachable box, more than the {MAX_LATTICE_NODES:,} supported (the engine tests "
+            f"one node in 5-300 ms); use resolution >= {fits:.3g} m",
+            count=int(min(nodes, 2**62)), limit=MAX_LATTICE_NODES, parameter="resolution")
     return box_grid(lo, hi, step)
 
 

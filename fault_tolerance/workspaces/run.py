@@ -11,7 +11,7 @@ import numpy as np
 from fault_tolerance.core.invariant import present
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress
-from fault_tolerance.errors import InputError, NotRedundantError
+from fault_tolerance.errors import InputError, NotRedundantError, ProblemTooLarge
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.spec import RobotSpec, check_no_load_options
 from fault_tolerance.workspaces.closed import DEFAULT_STEP_FRACTION, closed_form
@@ -25,6 +25,8 @@ from fault_tolerance.workspaces.planar3r import Planar3R, planar3r_of
 from fault_tolerance.workspaces.result import FTWResult, Optimization
 from fault_tolerance.workspaces.tasks import check_failure_count, completion, task_points
 
+#: Failure probability of every joint in the probability of task completion (``tasks``).
+DEFAULT_FAILURE_PROBABILITY = 0.1
 #: Inverse-kinematics seeds per cell of the engine path.
 FTW_SEEDS = 32
 #: Default lattice step of the engine path: planar (fraction of the reach), spatial (m).
@@ -106,6 +108,10 @@ def orientation_of(mech: Mechanism, orientation: Any) -> np.ndarray | None:
 #: quadrature's panels fall on the breakpoints and the areas at h, 2h, 4h agree whatever
 #: their error (a stated error of 0).
 MAX_STEP_FRACTION = 1 / 8
+#: The closed form's smallest step h, as a fraction of the reach: the planar 3R of reach
+#: 3 m took 4 s and 0.7 GB at h = 1e-4 m (reach / 30000), and both grow as 1 / h
+#: (h = 1e-5 m: 51 s and 5.5 GB; 1e-9 m ran out of memory after 43 s).
+MIN_STEP_FRACTION = 1 / 20000
 
 
 def check_resolution(resolution: Any) -> float | None:
@@ -122,6 +128,33 @@ def check_resolution(resolution: Any) -> float | None:
     return r
 
 
+def check_closed_form_step(arm: Planar3R, resolution: float | None) -> None:
+    """The closed form's radial step h (m): None, or in [reach x MIN, reach x MAX fraction].
+
+    Raises:
+        InputError: h above the reach x :data:`MAX_STEP_FRACTION` (the error estimate
+            compares the areas at h, 2h and 4h).
+        ProblemTooLarge: h below the reach x :data:`MIN_STEP_FRACTION` (its quadrature
+            nodes, about 0.7 GB at the limit, grow as 1 / h).
+    """
+    if resolution is None:
+        return
+    if resolution > arm.reach * MAX_STEP_FRACTION:
+        raise InputError(f"resolution must be at most the reach / "
+                         f"{1 / MAX_STEP_FRACTION:g} = {arm.reach * MAX_STEP_FRACTION:.4g} m "
+                         f"for the closed form (its error compares the areas at h, 2h and "
+                         f"4h), got {resolution:g} m", parameter="resolution")
+    finest = arm.reach * MIN_STEP_FRACTION
+    if resolution < finest:
+        raise ProblemTooLarge(
+            f"resolution {resolution:g} m is finer than the reach / {1 / MIN_STEP_FRACTION:,g}"
+            f" = {finest:.4g} m the closed form supports (its quadrature takes about "
+            f"{arm.reach / resolution:,.3g} panels per set, memory and time growing as "
+            f"1 / resolution); use resolution >= {finest:.4g} m (default reach / "
+            f"{1 / DEFAULT_STEP_FRACTION:g})", count=int(min(arm.reach / resolution, 2**62)),
+            limit=int(1 / MIN_STEP_FRACTION), parameter="resolution")
+
+
 def evaluate(
     mech: Mechanism, spec: RobotSpec | None, limits: np.ndarray, physical: str,
     arm: Planar3R | None, resolution: float | None, orientation: np.ndarray | None,
@@ -132,11 +165,7 @@ def evaluate(
     t0 = time.perf_counter()
     phys = physical_limits(mech, physical)
     if arm is not None:
-        if resolution is not None and resolution > arm.reach * MAX_STEP_FRACTION:
-            raise InputError(f"resolution must be at most the reach / "
-                             f"{1 / MAX_STEP_FRACTION:g} = {arm.reach * MAX_STEP_FRACTION:.4g} m "
-                             f"for the closed form (its error compares the areas at h, 2h and "
-                             f"4h), got {resolution:g} m", parameter="resolution")
+        check_closed_form_step(arm, resolution)
         parts = closed_form(arm, limits[:, 0], limits[:, 1], resolution)
         step = resolution or arm.reach * DEFAULT_STEP_FRACTION
         method = "closed form"
@@ -197,6 +226,24 @@ def optimized(mech: Mechanism, arm: Planar3R | None, design: bool, standby: Any,
     return arm, limits, opt
 
 
+def check_failure_probability(failure_probability: Any, tasks: bool) -> Any:
+    """The failure probabilities of the task completion: the given ones, or the default.
+
+    They weigh the probability of task completion only, so without ``tasks`` they are
+    refused (as ``search`` refuses probabilities its objective does not use), not ignored.
+
+    Raises:
+        InputError: ``failure_probability`` given without ``tasks``.
+    """
+    if failure_probability is None:
+        return DEFAULT_FAILURE_PROBABILITY
+    if not tasks:
+        raise InputError("failure_probability weighs the probability of task completion, "
+                         "which needs task points (tasks=POINTS); give them or leave "
+                         "failure_probability out", parameter="failure_probability")
+    return failure_probability
+
+
 def _check_options(artificial: Any, seeds: Any, seed: Any, standby: Any, design: bool,
                    optimize_limits: bool, tasks: bool) -> tuple[int, int]:
     """(seeds, seed) of :func:`ftw`, after the options that do not go together are refused."""
@@ -236,7 +283,7 @@ def ftw(
     standby: Any = None,
     starts: int = 12,
     tasks: Any = None,
-    failure_probability: Any = 0.1,
+    failure_probability: Any = None,
     max_failures: int = 1,
     locked: Any = None,
     seeds: int = FTW_SEEDS,
@@ -276,7 +323,8 @@ def ftw(
             at one value before a failure, a joint name or a 1-based number.
         starts: starts of the optimizations.
         tasks: (P, k) task points: the probability of task completion.
-        failure_probability: p_i per joint (one number: every joint).
+        failure_probability: p_i per joint (one number: every joint) of the probability of
+            task completion; with ``tasks`` only (default :data:`DEFAULT_FAILURE_PROBABILITY`).
         max_failures: K, the most joints that fail together: in the probability of task
             completion, and for K >= 2 the FTW for any two locked joints
             (``result.multi``, arms with r >= 2).
@@ -299,11 +347,15 @@ def ftw(
         InputError: bad limits (outside the physical ones, empty), a task without a
             position, a bad resolution or orientation, unreachable task points, seeds < 1
             or seed < 0, a standby joint without design, artificial limits with
-            optimize_limits or design.
+            optimize_limits or design, failure_probability without tasks (or not n
+            numbers in [0, 1] with them).
+        ProblemTooLarge: a resolution too fine for memory (the closed form's quadrature,
+            the engine's lattice).
         NotRedundantError: the task is not redundant.
     """
     seeds, seed = _check_options(artificial, seeds, seed, standby, design, optimize_limits,
                                  tasks is not None)
+    failure_probability = check_failure_probability(failure_probability, tasks is not None)
     mech, spec = load_arm(source, task, tip, joints, package_dirs, transpose)
     check_arm(mech)
     max_failures = _check_counts(mech, max_failures, workers, scheduler)
@@ -335,5 +387,6 @@ def ftw(
     return replace(result, optimization=opt, completion=comp)
 
 
-__all__ = ["FTW_SEEDS", "METHODS", "check_arm", "check_standby", "closed_form_arm",
-           "evaluate", "ftw", "load_arm", "optimized"]
+__all__ = ["DEFAULT_FAILURE_PROBABILITY", "FTW_SEEDS", "METHODS", "check_arm",
+           "check_closed_form_step", "check_failure_probability", "check_standby",
+           "closed_form_arm", "evaluate", "ftw", "load_arm", "optimized"]

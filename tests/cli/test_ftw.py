@@ -122,6 +122,14 @@ def test_unreachable_task_points_and_bad_files(run_cli, tmp_path):
            str(tmp_path / "x.txt"), match=".parquet")
 
 
+@pytest.mark.slow  # the CLI loads the arm (~0.4 s)
+def test_a_failure_probability_without_tasks_is_refused(run_cli):
+    # --failure-probability 2 (and any other value) was accepted and ignored without --tasks
+    _error(run_cli, "ftw", ARM, "--task", "planar-position", LIM, "--failure-probability",
+           "2", match="--failure-probability weighs the probability of task completion, "
+           "which needs task points (--tasks POINTS)")
+
+
 def test_optimize_needs_the_closed_forms(run_cli):
     _error(run_cli, "ftw", str(DATA / "planar4r.csv"), "--task", "planar-position",
            "--optimize-limits", match="closed forms")

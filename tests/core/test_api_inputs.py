@@ -93,6 +93,20 @@ def test_rho_from_null_space_checks_the_failed_sets() -> None:
     assert np.array_equal(ft.rho_from_null_space(N, 2, rows[::-1, ::-1]), full[::-1])
 
 
+@pytest.mark.parametrize("f", [1, 2])
+def test_no_failed_sets_give_no_rho(f: int) -> None:
+    # a (0, f) idx (accepted by check_subsets) raised "need at least one array to
+    # concatenate"; free_swinging_rho already gave an empty array
+    N = ft.null_space([[1.0, 2, 3, 4], [0, 1, -1, 2]])
+    none = np.zeros((0, f), int)
+    rho = ft.rho_from_null_space(N, f, none)
+    assert rho.shape == (0,) and rho.dtype == float
+    assert ft.rho_from_null_space(np.stack([N, N]), f, none).shape == (2, 0)
+    rho, grad = ft.rho_gradient(ft.load("planar4r", task="planar-position"), None, f, none)
+    assert rho.shape == (0,) and grad.shape == (0, 4)
+    assert ft.free_swinging_rho([[1.0, 2, 3, 4], [0, 1, -1, 2]], np.eye(4), f, none).shape == (0,)
+
+
 def test_rho_gradient_checks_f_and_the_failed_sets() -> None:
     mech = ft.load("table2-7r")
     with pytest.raises(ft.InputError, match=r"\(C, 1\)"):
@@ -130,6 +144,20 @@ def test_structural_zeros_checks_its_arguments() -> None:
     for a, b in zip(by_name.levels, by_index.levels, strict=True):
         assert (a.total, a.minimal) == (b.total, b.minimal) and np.array_equal(a.zero, b.zero)
     assert by_name.levels[0].total == mech.n - 1
+
+
+def test_structural_zeros_refuses_samples_beyond_its_memory_before_drawing_them() -> None:
+    from fault_tolerance.failures.zero_sets import _check_sample_memory
+
+    # samples=10**9 raised a raw MemoryError (29.8 GiB of configurations)
+    mech = ft.load("planar4r", task="planar")
+    with pytest.raises(ft.ProblemTooLarge, match=r"^samples = 1,000,000,000 would hold "
+                       r"about .* GiB .*more than the 1 GiB supported; use samples <= ") as e:
+        ft.structural_zeros(mech, 1, samples=10**9)
+    assert e.value.parameter == "samples" and 10**5 < e.value.limit < 10**7
+    _check_sample_memory(mech, 1, e.value.limit)  # the suggested count is accepted
+    with pytest.raises(ft.ProblemTooLarge):
+        _check_sample_memory(mech, 1, e.value.limit + 1)
 
 
 def test_theory_helpers_refuse_what_the_theorems_do_not_cover() -> None:

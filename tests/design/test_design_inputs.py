@@ -89,3 +89,22 @@ def test_null_space_and_synthesis_check_the_seed_as_design_robot_does(seed):
         with pytest.raises(ft.InputError, match=message) as e:
             call()
         assert e.value.parameter == "seed"
+
+
+def test_a_null_space_of_many_joints_takes_no_n_by_n_projector():
+    # optimal_null_space(10**6, 1) formed the (n, n) projector for the f = 1 check: a raw
+    # MemoryError of 7.28 TiB; its rho are the row norms (as analyze takes them)
+    n = 10**6
+    N = optimal_null_space(n, 1)
+    assert N.shape == (n, 1) and np.allclose(N, 1 / np.sqrt(n))
+    H = optimal_null_space(200_000, 2)  # theorem 5: a pair's rho is (2/n) |sin(pi (j-i)/n)|
+    pair = ft.rho_from_null_space(H, 2, np.array([[0, 50_000], [3, 100_003]]))
+    assert pair == pytest.approx([1e-5 * np.sin(np.pi / 4), 1e-5], rel=1e-9)
+    assert ft.rho_from_null_space(H, 1, np.array([[7]])) == pytest.approx([np.sqrt(1e-5)])
+
+
+def test_a_design_too_large_for_memory_is_refused_before_any_work():
+    with pytest.raises(ft.ProblemTooLarge, match=r"^a design of n = 1,000,000 joints "
+                       r"realizes a \(999999, 1000000\) Jacobian .*use n <= 7,071$") as e:
+        ft.design_robot(10**6, 10**6 - 1)
+    assert e.value.parameter == "n" and e.value.limit == 50_000_000

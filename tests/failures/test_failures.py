@@ -522,3 +522,20 @@ def test_mass_matrix_derivative_with_a_length_scale(load_robot):
                    for e in np.eye(mech.n)], -1)
     np.testing.assert_allclose(dM, fd, atol=1e-7 * max(1.0, np.abs(fd).max()))
     assert np.abs(dM[0]).max() > 0  # the prismatic row moves
+
+
+@pytest.mark.slow  # loads a robot (~0.5 s)
+def test_the_report_documents_the_call_that_adds_the_robot():
+    # Report.to_document's docstring named ft.analyze_mechanism(...).to_document(mech, q),
+    # a TypeError (a Report takes no mechanism): the documented call is the one that works
+    doc = ft.Report.to_document.__doc__
+    assert "analyze_mechanism(...).to_document(mech, q)" not in doc
+    call = "ft.analyze_failures(mech.jacobian(q), K, mech.joint_names).to_document(mech, q)"
+    assert call in " ".join(doc.split())
+    mech = ft.load("planar4r", task="planar-position")
+    q, K = np.array([0.1, 0.2, 0.3, 0.4]), 1
+    full = eval(call, {"ft": ft, "mech": mech, "q": q, "K": K})
+    bare = ft.analyze_mechanism(mech, q, max_failures=K).to_document()
+    assert (full["robot"], full["task"], full["q"]) == ("planar4r", "planar-position",
+                                                         q.tolist())
+    assert full["schema"] == bare["schema"] and full["failures"] == bare["failures"]

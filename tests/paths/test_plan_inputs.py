@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 import fault_tolerance as ft
@@ -54,3 +55,45 @@ def test_bad_front_levels_and_gradient_gain_are_refused(planar, path, kw, match)
     with pytest.raises(ft.InputError, match=match) as e:
         ft.plan_path(planar, path, **kw)
     assert e.value.parameter == next(iter(k for k in kw if k != "objective"))
+
+
+@pytest.mark.parametrize("make", [
+    lambda m, k: line_path(m, [-1.2, 0.55], [1.75, 0.55], k),
+    lambda m, k: ft.arc_path(m, [-1.0, 0.0], [0.0, 1.0], [1.0, 0.0], k),
+])
+def test_too_many_stations_are_refused_before_memory_is_taken(planar, make):
+    # 10^9 stations raised a raw MemoryError (7.45 GiB), 10^7 took 7 s and 2.2 GB
+    with pytest.raises(ft.ProblemTooLarge, match=r"^stations = 1,000,000,000 is more than "
+                       r"the 1,000,000 a path supports .*; use stations <= 1,000,000$") as e:
+        make(planar, 10**9)
+    assert e.value.parameter == "stations" and e.value.limit == 1_000_000
+    assert make(planar, 3).stations == 3
+
+
+@pytest.mark.parametrize("make", [
+    lambda m, a: line_path(m, a, [1.0, 1.0], 5),
+    lambda m, a: line_path(m, [1.0, 1.0], a, 5),
+    lambda m, a: ft.arc_path(m, a, [0.0, 1.0], [1.0, 0.0], 5),
+])
+def test_a_string_end_gets_the_target_parsers_error(planar, make):
+    # float('1,2') leaked a raw ValueError; self_motion's parser says what is wrong
+    with pytest.raises(ft.InputError, match=r"^a target must be numbers, got '1,2'$") as e:
+        make(planar, "1,2")
+    assert e.value.parameter == "target"
+    assert line_path(planar, (1.0, 0.5), [1, 1], 3).values.tolist() == [
+        [1.0, 0.5], [1.0, 0.75], [1.0, 1.0]]
+
+
+@pytest.mark.slow  # plans the manifolds of the first station (~1 s)
+@pytest.mark.parametrize(("start", "distance"), [([10.0, 10.0, 10.0], 1.49),
+                                                 ([3.0, 0.1, 0.1], 1.84)])
+def test_a_start_newton_cannot_bring_to_the_path_says_so(planar, path, start, distance):
+    # the message said the start was "0 from the nearest configuration that does": the
+    # gap was measured to Newton's unconverged iterate
+    tip = planar.tip_positions(np.array([start]))[0, :2]
+    assert np.linalg.norm(tip - [-1.2, 0.55]) == pytest.approx(distance, abs=0.005)
+    with pytest.raises(ft.InputError, match=r"^the start configuration does not reach the "
+                       r"first station: Newton from it did not converge to station 0 \(the "
+                       rf"tip is {distance} m from it\); give a configuration within 0\.001 ") as e:
+        ft.plan_path(planar, path, start=start, seeds=8)
+    assert e.value.parameter == "start" and "is 0 from" not in str(e.value)

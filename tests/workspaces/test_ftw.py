@@ -282,3 +282,42 @@ def test_a_coarse_step_that_splits_no_panel_is_halved_until_it_does():
     assert coarse.error > 0 and coarse.lower <= fine.value <= coarse.upper
     steps = [s for s, _ in coarse.sequence]
     assert steps[0] < 0.28 and steps == [steps[0] * 2**k for k in range(3)]
+
+
+_PLANAR3R_LIMITS = [[-0.32, 0.32], [-1.94, 1.94], [-1.94, 1.94]]
+
+
+def test_a_closed_form_step_too_fine_for_memory_is_refused_up_front():
+    # resolution=1e-9 ran the quadrature for 43 s, then raised a raw MemoryError
+    arm = ft.load("planar3r", task="planar-position")
+    with pytest.raises(ft.ProblemTooLarge, match=r"^resolution 1e-09 m is finer than the "
+                       r"reach / 20,000 = 0\.00015 m .*use resolution >= 0\.00015 m") as e:
+        ft.ftw(arm, _PLANAR3R_LIMITS, resolution=1e-9)
+    assert e.value.parameter == "resolution" and e.value.limit == 20000
+
+
+def test_an_engine_lattice_too_large_is_refused_and_names_a_step_that_fits():
+    from fault_tolerance.workspaces.cells import MAX_LATTICE_NODES, lattice
+    from fault_tolerance.workspaces.engine_path import limits_box
+    from fault_tolerance.workspaces.limits import physical_limits
+
+    arm = ft.load("planar3r", task="planar-position")
+    with pytest.raises(ft.ProblemTooLarge, match=r"^resolution 1e-09 m gives a lattice of "
+                       r"about .* nodes .*more than the 4,000,000 supported") as e:
+        ft.ftw(arm, _PLANAR3R_LIMITS, resolution=1e-9, method="engine")
+    assert e.value.parameter == "resolution" and e.value.limit == MAX_LATTICE_NODES
+    fits = float(str(e.value).rsplit(">= ", 1)[1].split()[0])
+    box = limits_box(physical_limits(arm))
+    grid = lattice(arm, box, fits, 2, 0)  # the suggested step fits
+    assert MAX_LATTICE_NODES / 1.1 < np.prod(grid.shape) <= MAX_LATTICE_NODES
+
+
+@pytest.mark.parametrize("p", [2, -0.1, [0.1, 0.1], 0.1])
+def test_a_failure_probability_without_tasks_is_refused_not_ignored(p):
+    # ftw returned an FTWResult for p = 2, -0.1 or the wrong count when no tasks were
+    # given; search refuses probabilities its objective does not use, and so does ftw
+    arm = ft.load("planar3r", task="planar-position")
+    with pytest.raises(InputError, match=r"^failure_probability weighs the probability of "
+                       r"task completion, which needs task points \(tasks=POINTS\)") as e:
+        ft.ftw(arm, _PLANAR3R_LIMITS, resolution=0.1, failure_probability=p)
+    assert e.value.parameter == "failure_probability"
