@@ -198,8 +198,9 @@ def run(args: argparse.Namespace) -> int:
     if refined is not None:
         for b, (overall, within) in enumerate(refined):
             for key, levels in (("refined", overall), ("refined_within_limits", within)):
-                doc["targets"][b][key] = [_refined_dict(f, *found) for f, found in
-                                          enumerate(levels, start=1) if found is not None]
+                doc["targets"][b][key] = [_refined_dict(f, *found, motions[b].sheet)
+                                          for f, found in enumerate(levels, start=1)
+                                          if found is not None]
     if args.out:
         write_table(args.out, station_columns(motions),
                     {"schema": doc["schema"], "robot": str(mech.name), "task": mech.task,
@@ -219,10 +220,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _refined_dict(f: int, component: int, best: Any) -> dict:
-    """One f's ``refined`` or ``refined_within_limits`` entry (docs/schema.md)."""
-    return {"f": f, "worst": best.value, "q": best.q.tolist(), "component": component,
-            "manipulability": best.manipulability}
+def _refined_dict(f: int, component: int, best: Any, sheet: Any) -> dict:
+    """One f's ``refined`` or ``refined_within_limits`` entry (docs/schema.md); q on the
+    target's limits sheet (:class:`~fault_tolerance.manifolds.result.Sheet`)."""
+    return {"f": f, "worst": best.value, "q": sheet.q(best.q).tolist(),
+            "component": component, "manipulability": best.manipulability}
 
 
 def refine_targets(mech: Any, motions: tuple[Any, ...],

@@ -203,13 +203,16 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
             out.print(line)
 
 
-def _refined_line(label: str, f: int, found: Any, u: Units, where: str = "",
+def _refined_line(label: str, f: int, found: Any, u: Units, sheet: Any, where: str = "",
                   none: str = "no station") -> str:
-    """One f's refined best (``found``: (component, :class:`~.best.Best`), or None: ``none``)."""
+    """One f's refined best (``found``: (component, :class:`~.best.Best`), or None: ``none``).
+
+    ``sheet``: the target's :class:`~fault_tolerance.manifolds.result.Sheet` (q as commanded).
+    """
     if found is None:
         return f"{label}, f = {f}: {none}"
     i, best = found
-    q = ", ".join(u.value(j, float(v)) for j, v in enumerate(best.q))
+    q = ", ".join(u.value(j, float(v)) for j, v in enumerate(sheet.q(best.q)))
     return (f"{label}, f = {f}: worst-case ρ {best.value:.6f} on component {i + 1}{where}, "
             f"w(J) {best.manipulability:.4g}, at q = ({q})")
 
@@ -230,9 +233,10 @@ def _refined_lines(refined: Any, sm: Any, u: Units) -> list[str]:
         inside = top is not None and bool(inside_limits(top[1].q, sm.lower, sm.upper,
                                                         sm.periodic).all())
         where = " (inside the limits)" if inside else " (outside the limits)"
-        out.append(_refined_line("refined", f, top, u, where if top is not None else ""))
+        out.append(_refined_line("refined", f, top, u, sm.sheet,
+                                 where if top is not None else ""))
         if not inside:
-            out.append(_refined_line("refined within the limits", f, lim, u,
+            out.append(_refined_line("refined within the limits", f, lim, u, sm.sheet,
                                      none="no station inside the limits"))
     return out
 

@@ -8,7 +8,7 @@ of its stations (``station_columns``, :func:`station_columns` for many targets).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -18,6 +18,43 @@ from fault_tolerance.io.documents import mechanism_fields
 from fault_tolerance.manifolds.coverage import miss_probabilities
 from fault_tolerance.manifolds.torus import TWO_PI, inside_limits
 from fault_tolerance.robot.task import TARGET_FORMS
+
+
+@dataclass(frozen=True, eq=False)
+class Sheet:
+    """Where the documents put revolute angles: the 2 pi shift inside the joint limits.
+
+    The engine keeps revolute joints wrapped to [-pi, pi) (it works on the torus); a limited
+    joint's angle inside its limits is shown as the equivalent in [lower, upper] instead
+    (the Panda's joint 6: 3.444, not -2.839), as ``search``, ``map --optimize`` and
+    :meth:`fault_tolerance.Mechanism.canonical` give it, so a configuration read from the
+    JSON or a table is the one to command. Angles with no equivalent inside the limits, and
+    prismatic joints, are kept.
+
+    Attributes:
+        lower, upper: (n,) the limits the runs were computed for.
+        revolute: (n,) the joints on the circle.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    revolute: np.ndarray
+
+    def q(self, q: np.ndarray) -> np.ndarray:
+        """The configuration(s) (..., n) on the limits' sheet."""
+        from fault_tolerance.sampling.box import canonical_angles
+
+        kinds = ["revolute" if r else "prismatic" for r in self.revolute]
+        return canonical_angles(q, kinds, self.lower, self.upper)
+
+    def range(self, r: JointRange) -> JointRange:
+        """A range inside the limits moved by whole turns with its lower end onto the sheet."""
+        if r.full or not self.revolute[r.joint]:
+            return r
+        q = np.zeros(self.lower.shape)
+        q[r.joint] = r.lower
+        shift = float(self.q(q)[r.joint] - r.lower)
+        return replace(r, lower=r.lower + shift, upper=r.upper + shift) if shift else r
 
 
 @dataclass(frozen=True)
@@ -92,10 +129,11 @@ class CriticalPoint:
     value: float
     kind: str
 
-    def to_dict(self, names: tuple[str, ...]) -> dict:
-        """JSON-ready."""
+    def to_dict(self, names: tuple[str, ...], sheet: Sheet | None = None) -> dict:
+        """JSON-ready (``q`` on the ``sheet``, when given)."""
+        q = self.q if sheet is None else sheet.q(self.q)
         return {"joint": names[self.joint], "kind": self.kind, "value": self.value,
-                "arc": self.arc, "rho": self.rho, "q": self.q.tolist()}
+                "arc": self.arc, "rho": self.rho, "q": q.tolist()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,9 +150,10 @@ class SingularPoint:
     arc: float
     sigma_min: float
 
-    def to_dict(self) -> dict:
-        """JSON-ready."""
-        return {"arc": self.arc, "sigma_min": self.sigma_min, "q": self.q.tolist()}
+    def to_dict(self, sheet: Sheet | None = None) -> dict:
+        """JSON-ready (``q`` on the ``sheet``, when given)."""
+        q = self.q if sheet is None else sheet.q(self.q)
+        return {"arc": self.arc, "sigma_min": self.sigma_min, "q": q.tolist()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,13 +176,14 @@ class Run:
     length: float
     ranges: tuple[JointRange, ...]
 
-    def to_dict(self, names: tuple[str, ...]) -> dict:
-        """JSON-ready."""
+    def to_dict(self, names: tuple[str, ...], sheet: Sheet | None = None) -> dict:
+        """JSON-ready (the ranges on the ``sheet``, when given)."""
         def lim(x: tuple[int, str] | None) -> dict | None:
             return None if x is None else {"joint": names[x[0]], "limit": x[1]}
+        ranges = self.ranges if sheet is None else tuple(sheet.range(r) for r in self.ranges)
         return {"start": self.start, "end": self.end, "start_limit": lim(self.start_limit),
                 "end_limit": lim(self.end_limit), "length": self.length,
-                "ranges": [r.to_dict(names) for r in self.ranges]}
+                "ranges": [r.to_dict(names) for r in ranges]}
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,14 +217,15 @@ class BestLevel:
         """Bound - worst: how far the best worst case along the component is from (9)."""
         return self.bound - self.worst
 
-    def to_dict(self, **extras: Any) -> dict:
+    def to_dict(self, sheet: Sheet | None = None, **extras: Any) -> dict:
         """The level (:func:`~fault_tolerance.core.schema.level_dict`) and its place.
 
         The level keys, then ``extras`` (``component=i`` for a target's best), then
-        ``station``, ``arc``, ``q`` and ``inside_limits``.
+        ``station``, ``arc``, ``q`` (on the ``sheet``, when given) and ``inside_limits``.
         """
+        q = self.q if sheet is None else sheet.q(self.q)
         return level_dict(self.f, self.worst, self.worst_joints, self.bound, **extras,
-                          station=self.station, arc=self.arc, q=self.q.tolist(),
+                          station=self.station, arc=self.arc, q=q.tolist(),
                           inside_limits=self.inside_limits)
 
 
@@ -270,10 +311,12 @@ class Component:
         """The index of the station with the largest worst-case rho for f failures."""
         return best_station(self.worst, f)
 
-    def to_dict(self, names: tuple[str, ...], index: int = 0) -> dict:
+    def to_dict(self, names: tuple[str, ...], index: int = 0, sheet: Sheet | None = None
+                ) -> dict:
         """JSON-ready: what the component is, its ranges, critical points, runs and levels.
 
         The stations themselves are in the table (:meth:`SelfMotion.station_columns`).
+        Configurations and the runs' ranges on the ``sheet``, when given.
         """
         return {
             "index": index, "closed": self.closed, "reason": self.reason,
@@ -281,12 +324,12 @@ class Component:
             "stations": int(self.points.shape[0]), "seeds": self.seeds,
             "residual": self.residual,
             "ranges": [r.to_dict(names) for r in self.ranges],
-            "critical": [c.to_dict(names) for c in self.critical],
+            "critical": [c.to_dict(names, sheet) for c in self.critical],
             "stationary": [names[j] for j in self.stationary],
-            "singular": [s.to_dict() for s in self.singular],
-            "runs": [run.to_dict(names) for run in self.runs],
-            "failures": [lv.to_dict() for lv in self.best_levels],
-            "failures_within_limits": [lv.to_dict() for lv in self.best_levels_within],
+            "singular": [s.to_dict(sheet) for s in self.singular],
+            "runs": [run.to_dict(names, sheet) for run in self.runs],
+            "failures": [lv.to_dict(sheet) for lv in self.best_levels],
+            "failures_within_limits": [lv.to_dict(sheet) for lv in self.best_levels_within],
         }
 
 
@@ -390,9 +433,17 @@ class SelfMotion:
             out.append(max(cands, key=lambda item: np.nan_to_num(item[1].worst, nan=-1.0)))
         return tuple(out)
 
+    @property
+    def sheet(self) -> Sheet:
+        """Where the documents put revolute angles (:class:`Sheet`)."""
+        return Sheet(self.lower, self.upper, self.periodic)
+
     def to_dict(self, index: int = 0) -> dict:
-        """JSON-ready: the target, its components, the best levels, the joint ranges."""
-        names = self.joint_names
+        """JSON-ready: the target, its components, the best levels, the joint ranges.
+
+        Configurations and ranges inside the limits are on the limits' sheet (:class:`Sheet`).
+        """
+        names, sheet = self.joint_names, self.sheet
         form = TARGET_FORMS.get(self.task, {}).get(int(self.target.size))
         return {
             "index": index, "target": self.target.tolist(), "target_form": form,
@@ -400,13 +451,14 @@ class SelfMotion:
             "singular_seeds": self.singular_seeds,
             "count": len(self.components), "open": self.open_components,
             "miss_probability": dict(zip(("average", "smallest"), self.miss_probabilities)),
-            "components": [c.to_dict(names, i) for i, c in enumerate(self.components)],
-            "failures": [lv.to_dict(component=i) for i, lv in self.best_levels()],
-            "failures_within_limits": [lv.to_dict(component=i)
+            "components": [c.to_dict(names, i, sheet) for i, c in enumerate(self.components)],
+            "failures": [lv.to_dict(sheet, component=i) for i, lv in self.best_levels()],
+            "failures_within_limits": [lv.to_dict(sheet, component=i)
                                        for i, lv in self.best_levels(within_limits=True)],
             "joint_ranges": [
                 {"joint": names[j],
-                 "within_limits": [r.to_dict(names) for r in self.joint_range(j, True)],
+                 "within_limits": [sheet.range(r).to_dict(names)
+                                   for r in self.joint_range(j, True)],
                  "whole": [r.to_dict(names) for r in self.joint_range(j, False)]}
                 for j in range(self.n)],
         }
@@ -448,7 +500,8 @@ def station_columns(motions: Sequence[SelfMotion], first: int = 0) -> dict[str, 
     """Every station of every component as table columns, one row per station.
 
     ``target`` (index, from ``first``), ``component``, ``station``, ``arc`` (NaN on sampled
-    components), ``q_<joint>`` and ``rho_<joint>`` per joint, ``worst_f<f>`` per f,
+    components), ``q_<joint>`` (on the limits' sheet, :class:`Sheet`) and ``rho_<joint>`` per
+    joint, ``worst_f<f>`` per f,
     ``sigma_min``, ``manipulability`` and ``inside_limits`` (every joint within the limits
     the runs were computed for).
     """
@@ -460,7 +513,8 @@ def station_columns(motions: Sequence[SelfMotion], first: int = 0) -> dict[str, 
             K = c.points.shape[0]
             part = {"target": np.full(K, first + b), "component": np.full(K, i),
                     "station": np.arange(K), "arc": c.arc}
-            part.update({f"q_{n}": c.points[:, j] for j, n in enumerate(names)})
+            points = sm.sheet.q(c.points)
+            part.update({f"q_{n}": points[:, j] for j, n in enumerate(names)})
             part.update({f"rho_{n}": c.rho[:, j] for j, n in enumerate(names)})
             part.update({f"worst_f{f}": c.worst[:, f - 1] for f in range(1, F + 1)})
             inside = inside_limits(c.points, sm.lower, sm.upper, sm.periodic)

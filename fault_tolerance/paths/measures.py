@@ -22,7 +22,7 @@ from fault_tolerance.paths.path import POSITION_ROWS, ROTATION_ROWS, TaskPath
 from fault_tolerance.paths.result import EventTable, Motion, reason_names
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.worst_case import worst_case
-from fault_tolerance.sampling.box import angle_difference
+from fault_tolerance.sampling.box import angle_difference, trajectory_on_limits
 
 
 def joint_speeds(mech: Mechanism, path: TaskPath, q: np.ndarray, reached: int,
@@ -122,6 +122,8 @@ def measure(mech: Mechanism, path: TaskPath, named: list[tuple[str, np.ndarray, 
     tables = event_tables(mech, path, [(q, r) for _, q, r, _ in named], limits, margin, qdots)
     out = []
     for (method, q, reached, stopped), table, qdot in zip(named, tables, qdots):
+        # the joints as commanded: inside the limits on their sheet, not wrapped to [-pi, pi)
+        q = trajectory_on_limits(q, mech.joint_types, limits.lower, limits.upper)
         worst = np.full(path.stations, np.nan)
         smin = np.full(path.stations, np.nan)
         rho1 = np.full((path.stations, mech.n), np.nan)

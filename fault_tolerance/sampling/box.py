@@ -125,6 +125,24 @@ class JointBox:
         return self.bounded & near
 
 
+def trajectory_on_limits(q: np.ndarray, joint_types: Sequence[str], lower: Any, upper: Any
+                         ) -> np.ndarray:
+    """A joint trajectory (K, n) moved by whole turns per joint onto the limits' sheet.
+
+    Each revolute joint's column is shifted by the one 2 pi k that puts its first finite
+    value where :func:`canonical_angles` puts it, so a continuous trajectory stays continuous
+    (no jump of 2 pi where a per-row choice would switch equivalents) and one inside the
+    limits reads inside them (the Panda's joint 6 at 3.44, not -2.84). NaN rows stay NaN.
+    """
+    out = np.array(q, dtype=float, copy=True)
+    finite = np.isfinite(out).all(axis=1)
+    if not finite.any():
+        return out
+    first = out[int(np.argmax(finite))]
+    shift = canonical_angles(first, joint_types, lower, upper) - first
+    return out + np.where(np.isfinite(shift), shift, 0.0)
+
+
 def canonical_angles(q: Any, joint_types: Sequence[str], lower: Any, upper: Any) -> np.ndarray:
     """The same configuration with each revolute angle as the equivalent nearest to 0.
 
