@@ -198,7 +198,8 @@ def run(args: argparse.Namespace) -> int:
     if refined is not None:
         for b, (overall, within) in enumerate(refined):
             for key, levels in (("refined", overall), ("refined_within_limits", within)):
-                doc["targets"][b][key] = [_refined_dict(f, *found, motions[b].sheet)
+                doc["targets"][b][key] = [_refined_dict(f, found[0], found[1],
+                                                        motions[b].sheet)
                                           for f, found in enumerate(levels, start=1)
                                           if found is not None]
     if args.out:
@@ -221,8 +222,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _refined_dict(f: int, component: int, best: Any, sheet: Any) -> dict:
-    """One f's ``refined`` or ``refined_within_limits`` entry (docs/schema.md); q on the
-    target's limits sheet (:class:`~fault_tolerance.manifolds.result.Sheet`)."""
+    """One f's ``refined`` or ``refined_within_limits`` entry (docs/schema.md).
+
+    ``q`` on the target's limits sheet (:class:`~fault_tolerance.manifolds.result.Sheet`).
+    """
     return {"f": f, "worst": best.value, "q": sheet.q(best.q).tolist(),
             "component": component, "manipulability": best.manipulability}
 
