@@ -119,6 +119,8 @@ def _runs_lines(mech: Any, sm: Any, comp: Any, u: Units) -> list[str]:
         return ["no joint limits (--limits none): the whole component"]
     if not comp.runs:
         return ["runs inside the limits: none (the component lies outside them)"]
+    if comp.sampled:
+        return _sampled_runs_lines(mech, sm, comp, u)
     out = [f"runs inside the limits ({sm.limits}): {len(comp.runs)}"]
     for run in comp.runs:
         if run.start is None:
@@ -130,6 +132,27 @@ def _runs_lines(mech: Any, sm: Any, comp: Any, u: Units) -> list[str]:
                                        _limit_name(mech, run.end_limit) or "the end"))
         out.append(f"  arc {u.arc(run.start)} → {u.arc(run.end)} {u.arc_unit}{through}, "
                    f"length {u.arc(run.length)}: from {ends}")
+    return out
+
+
+def _sampled_runs_lines(mech: Any, sm: Any, comp: Any, u: Units) -> list[str]:
+    """The pieces of a sampled (r >= 2) component inside the limits, each by its ranges.
+
+    A sampled component has no arc length: a piece is not "the whole component" (audit 38:
+    five pieces each printed so), it is told by the joint ranges it spans.
+    """
+    if len(comp.runs) == 1 and all(r.full or not np.isfinite(sm.lower[r.joint])
+                                   for r in comp.runs[0].ranges):
+        return [f"inside the limits ({sm.limits}): the whole component"]
+    out = [f"pieces inside the limits ({sm.limits}): {len(comp.runs)} (joint ranges of each)"]
+    for k, run in enumerate(comp.runs, start=1):
+        spans = ", ".join(
+            f"{markup_safe(mech.joint_names[r.joint])} "
+            + ("full circle" if r.full else
+               f"[{u.value(r.joint, sm.sheet.range(r).lower)}, "
+               f"{u.value(r.joint, sm.sheet.range(r).upper)}]")
+            for r in run.ranges)
+        out.append(f"  piece {k}: {spans}")
     return out
 
 

@@ -512,3 +512,13 @@ def test_refine_finds_the_optimum_search_pose_finds(run_cli):
 def test_refine_needs_traced_components(run_cli):
     expect_error(run_cli, "smm", "panda", "--task", "position", "--target", "0.4,0.1,0.5",
                  "--refine", match="--refine refines along traced components (r = 1)")
+
+
+@pytest.mark.slow
+def test_sampled_pieces_inside_the_limits_are_told_by_their_ranges(run_cli):
+    """r = 4 (Panda, position): the pieces of a sampled component inside the limits are
+    listed with their joint ranges, not each as "the whole component" (audit 38)."""
+    code, out, err = run_cli("smm", "panda", "--task", "position", "--target", "0.1,-0.5,0.3")
+    assert code == 0, err
+    assert "pieces inside the limits (physical): 5 (joint ranges of each)" in out
+    assert "  piece 2: panda_joint1 [" in out and "the whole component" not in out
