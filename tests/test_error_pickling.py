@@ -30,6 +30,7 @@ CASES = [
     SingularTarget("0, 0, 1", 1e-9, 12, 64, index=1),
     UnreachableStation(4, UNREACHABLE),
     DisconnectedPath(2, 0.1, "the self-motions do not meet"),
+    DisconnectedPath(0, 0.1, "none of its nodes is inside them", outside=True),
     PlanTimeout("stations", 30.0),
     OutputError("/no/such/dir/x.json", "no such directory", parameter="out"),
     EngineError("no scheduler at tcp://1.2.3.4:8786"),

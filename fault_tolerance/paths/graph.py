@@ -34,12 +34,24 @@ class DisconnectedPath(InputError):
         station: the first station no node of which can be reached.
     """
 
-    def __init__(self, station: int, max_step: float, reason: str):
-        """The station, the joint step, and why (no node inside the limits, or no edge)."""
-        super().__init__(
-            f"no plan reaches station {station} from station {station - 1} with joint steps "
-            f"<= {max_step:g} rad: {reason}; allow larger steps (max_step) or use more "
-            "stations", parameter="max_step")
+    def __init__(self, station: int, max_step: float, reason: str, outside: bool = False):
+        """The station, the joint step, and why (no node inside the limits, or no edge).
+
+        ``outside``: the station has no configuration inside the limits at all, which no
+        step size or station count changes (audit 38: station 0 was "not reached from
+        station -1", with advice that could not help).
+        """
+        if outside:
+            where = "the path starts" if station == 0 else f"station {station} lies"
+            super().__init__(
+                f"{where} where no configuration reaching the target is inside the joint "
+                f"limits (station {station}: {reason}); move the path into the workspace "
+                "they allow, or widen them (limits=...)")
+        else:
+            super().__init__(
+                f"no plan reaches station {station} from station {station - 1} with joint "
+                f"steps <= {max_step:g} rad: {reason}; allow larger steps (max_step) or use "
+                "more stations", parameter="max_step")
         self.station = station
 
 
@@ -75,7 +87,7 @@ def best_plan(nodes: Nodes, succ: np.ndarray, score: np.ndarray, max_step: float
     back = np.full(len(nodes), -1)
     first = nodes.at(0)
     if not allowed[first].any():
-        raise DisconnectedPath(0, max_step, "no node of station 0 is admissible")
+        raise DisconnectedPath(0, max_step, "none of its nodes is inside them", outside=True)
     for k in range(stations - 1):
         A, B = nodes.at(k), nodes.at(k + 1)
         E = edges(nodes, succ, k, max_step, periodic, allowed & np.isfinite(S))
@@ -86,9 +98,11 @@ def best_plan(nodes: Nodes, succ: np.ndarray, score: np.ndarray, max_step: float
         best = np.argmax(RA, axis=0) if RA.size else np.zeros(0, dtype=int)
         reach = np.isfinite(smax)
         if not reach.any():
-            why = ("no node of it is inside the limits" if not allowed[B].any()
-                   else "the joints would have to move further in one step")
-            raise DisconnectedPath(k + 1, max_step, why)
+            if not allowed[B].any():
+                raise DisconnectedPath(k + 1, max_step, "none of its nodes is inside them",
+                                       outside=True)
+            raise DisconnectedPath(k + 1, max_step,
+                                   "the joints would have to move further in one step")
         b = np.arange(B.start, B.stop)
         S[b] = np.where(reach, smax + score[b], -np.inf)
         R[b] = np.where(reach, np.minimum(RA[best, np.arange(b.size)], nodes.worst[b]), -np.inf)

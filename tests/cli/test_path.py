@@ -165,3 +165,17 @@ def test_work_estimate_refuses_a_plan_over_max_work(run_cli):
                         match="planning a path of")
     assert "--stations <=" in line or "even one" in line
     assert "--time-limit" in line and "--max-work" in line
+
+
+@pytest.mark.slow
+def test_a_start_outside_the_limits_names_the_limits_not_the_step(run_cli, tmp_path):
+    """Station 0 with no configuration inside the limits: the error says so and points at
+    the limits ("no plan reaches station 0 from station -1 ... --max-step" before)."""
+    f = tmp_path / "lim4.csv"
+    f.write_text("joint,lower,upper\njoint1,-1.5,1.5\njoint2,-1.8,1.8\njoint3,-1.8,1.8\n"
+                 "joint4,-1.8,1.8\n")
+    line = expect_error(run_cli, "path", "planar4r", "--task", "planar", "--line",
+                        "2.5,0.5,0.5", "1.0,2.5,1.5", "--stations", "21", "--limits", str(f),
+                        "--no-progress", match="the path starts where no configuration "
+                        "reaching the target is inside the joint limits")
+    assert "station -1" not in line and "--max-step" not in line and "--limits" in line
