@@ -294,3 +294,73 @@ def test_search_gradients_on_a_mimic_chain(mimic_urdf, tmp_path):
     res = ft.search(mech, max_failures=1, starts=2, seed=0, explore=0, screen=64,
                     robust_radius=0)
     assert 0 < res.levels[0].worst <= ft.bound(7, 1, 1) + 1e-12
+
+
+def planar_mimic_urdf(path, mimic_limit=(-0.5, 0.9), multiplier=-2.0, offset=0.1):
+    """A planar arm j1..j4 (z axes, links 1, 1, 1, 0.5 m) and j5 = multiplier * j4 + offset.
+
+    j4's own limits are [-1.2, 1.2]; j5's are ``mimic_limit``.
+    """
+    lengths = (0.0, 1.0, 1.0, 1.0, 0.5)
+    limits = ((-2.5, 2.5),) * 3 + ((-1.2, 1.2), mimic_limit)
+    links = "".join(f'<link name="l{i}"/>' for i in range(6)) + '<link name="tool0"/>'
+    joints = ""
+    for i in range(1, 6):
+        lo, hi = limits[i - 1]
+        tag = (f'<mimic joint="j4" multiplier="{multiplier}" offset="{offset}"/>'
+               if i == 5 else "")
+        joints += (
+            f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/>'
+            f'<child link="l{i}"/><origin xyz="{lengths[i - 1]} 0 0"/><axis xyz="0 0 1"/>'
+            f'<limit lower="{lo}" upper="{hi}" effort="1" velocity="1"/>{tag}</joint>'
+        )
+    joints += ('<joint name="jtip" type="fixed"><parent link="l5"/><child link="tool0"/>'
+               '<origin xyz="0.5 0 0"/></joint>')
+    path.write_text(f'<robot name="pmimic">{links}{joints}</robot>')
+    return path
+
+
+def test_mimic_limits_narrow_the_master(tmp_path):
+    """A mimic joint's own <limit> was ignored: j4 could move j5 past its hard stop."""
+    # j5 = -2 j4 + 0.1 in [-0.5, 0.9]  <=>  j4 in [(0.9 - 0.1) / -2, (-0.5 - 0.1) / -2]
+    mech = ft.load(planar_mimic_urdf(tmp_path / "neg.urdf"), task="planar")
+    np.testing.assert_allclose(mech.lower, [-2.5, -2.5, -2.5, -0.4], atol=1e-15)
+    np.testing.assert_allclose(mech.upper, [2.5, 2.5, 2.5, 0.3], atol=1e-15)
+    assert mech.lower[3] <= mech.q0[3] <= mech.upper[3]
+    # A positive multiplier; j4's own limit stays where it is the tighter one.
+    mech = ft.load(planar_mimic_urdf(tmp_path / "pos.urdf", (-0.5, 3.0), 1.0, 0.0))
+    np.testing.assert_allclose([mech.lower[3], mech.upper[3]], [-0.5, 1.2])
+    # Without limits on the mimic (0, 0: the URDF default) j4 keeps its own.
+    mech = ft.load(planar_mimic_urdf(tmp_path / "free.urdf", (0, 0)))
+    np.testing.assert_allclose([mech.lower[3], mech.upper[3]], [-1.2, 1.2])
+
+
+def test_constant_or_impossible_mimic_is_refused(tmp_path):
+    # Multiplier 0: j5 stays at its offset; inside its limits j4 keeps its own box.
+    mech = ft.load(planar_mimic_urdf(tmp_path / "c.urdf", (-0.5, 0.9), 0.0, 0.2))
+    np.testing.assert_allclose([mech.lower[3], mech.upper[3]], [-1.2, 1.2])
+    with pytest.raises(ft.ModelError, match=r"joint 'j5' mimics 'j4' with multiplier 0, so it "
+                       r"stays at its offset 1, outside its limits \[-0.5, 0.9\]"):
+        ft.load(planar_mimic_urdf(tmp_path / "out.urdf", (-0.5, 0.9), 0.0, 1.0))
+    # j5 = j4 + 3 in [-0.5, 0.9] needs j4 in [-3.5, -2.1], outside j4's [-1.2, 1.2].
+    with pytest.raises(ft.ModelError, match=r"need j4 in \[-3.5, -2.1\], which does not "
+                       r"overlap j4's limits \[-1.2, 1.2\]"):
+        ft.load(planar_mimic_urdf(tmp_path / "far.urdf", (-0.5, 0.9), 1.0, 3.0))
+
+
+@pytest.mark.slow
+def test_self_motion_and_search_keep_the_mimic_inside_its_limits(tmp_path, run_cli):
+    path = planar_mimic_urdf(tmp_path / "m.urdf", (-0.5, 0.5), 1.0, 0.0)
+    mech = ft.load(path, task="planar")
+    motion = ft.self_motion(mech, [2.0, 1.0, 0.8], seeds=16)
+    qs = [lv.q for _, lv in motion.best_levels(within_limits=True)]
+    assert qs and all(-0.5 <= q[3] <= 0.5 for q in qs)
+    result = ft.search(mech, starts=2, screen=64, max_failures=1)
+    assert -0.5 - 1e-12 <= result.q[3] <= 0.5 + 1e-12
+    code, out, err = run_cli("smm", str(path), "--task", "planar", "--target", "2,1,0.8",
+                             "--seeds", "16", "--json")
+    assert code == 0, err
+    import json
+
+    doc = json.loads(out)
+    assert doc["limits"]["lower"][3] == -0.5 and doc["limits"]["upper"][3] == 0.5

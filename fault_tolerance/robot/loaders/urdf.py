@@ -14,7 +14,8 @@ import re
 import tempfile
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -200,8 +201,12 @@ def mechanism_from_model(
     urdf_path: str | None = None,
     default: str | None = None,
     inertia_problems: tuple[str, ...] = (),
+    mimics: Mapping[str, Mimic] | None = None,
 ) -> Any:
-    """Build a :class:`Mechanism` from a Pinocchio model: pick the tip and the joints."""
+    """Build a :class:`Mechanism` from a Pinocchio model: pick the tip and the joints.
+
+    ``mimics`` (:func:`mimic_joints`): the limits of the mimic joints narrow their masters'.
+    """
     from fault_tolerance.robot.mechanism import Mechanism
 
     frames = [f.name for f in model.frames]
@@ -216,6 +221,7 @@ def mechanism_from_model(
     if len(kinds) != len(ids):
         raise InternalError("the analyzed joints are 1-DoF joints (one_dof_joints)")
     lower, upper, q0 = _joint_limits(model, ids, kinds, base_q)
+    lower, upper = narrow_to_mimics([model.names[j] for j in ids], lower, upper, mimics or {})
     base = np.array(base_q, dtype=float, copy=True)
     from fault_tolerance.robot.nominal import with_regular_nominal
 
@@ -370,18 +376,106 @@ def check_package_dirs(package_dirs: Sequence[str | Path]) -> None:
             raise InputError(f"package directory {str(d)!r} is not a directory")
 
 
-def mimic_joints(path: str | Path) -> dict[str, str]:
-    """The mimic joints of a URDF file, each mapped to the joint it follows.
+@dataclass(frozen=True)
+class Mimic:
+    """A URDF ``<mimic>``: joint = multiplier * master + offset, and the joint's own limits.
+
+    Attributes:
+        joint: the mimic joint's name.
+        master: the joint it follows.
+        multiplier: rad/rad, m/m (or m/rad, rad/m between kinds), URDF default 1.
+        offset: rad or m, URDF default 0.
+        lower: the mimic joint's lower limit (rad or m), ``-inf`` without a limit.
+        upper: its upper limit, ``+inf`` without a limit.
+    """
+
+    joint: str
+    master: str
+    multiplier: float
+    offset: float
+    lower: float
+    upper: float
+
+    def master_range(self) -> tuple[float, float]:
+        """The interval of master values that keep the mimic joint inside its limits.
+
+        ``(-inf, inf)`` when the mimic has no limits or a zero multiplier (a constant
+        joint, checked by :meth:`check_constant`).
+        """
+        c, d = self.multiplier, self.offset
+        if c == 0 or not (np.isfinite(self.lower) or np.isfinite(self.upper)):
+            return -np.inf, np.inf
+        a, b = (self.lower - d) / c, (self.upper - d) / c
+        return (a, b) if c > 0 else (b, a)
+
+    def check_constant(self) -> None:
+        """Refuse a zero-multiplier mimic whose constant value is outside its limits.
+
+        Raises:
+            ModelError: ``offset`` is outside [lower, upper].
+        """
+        if self.multiplier == 0 and not self.lower <= self.offset <= self.upper:
+            raise ModelError(
+                f"joint {self.joint!r} mimics {self.master!r} with multiplier 0, so it stays "
+                f"at its offset {self.offset:g}, outside its limits [{self.lower:g}, "
+                f"{self.upper:g}]; give an offset inside the limits (or other limits)"
+            )
+
+
+def _number(tag: ET.Element, key: str, default: float, where: str) -> float:
+    """The float attribute ``key`` of ``tag`` (``default`` when absent).
 
     Raises:
-        ModelError: a ``<mimic>`` names a joint the file does not have (or none at all).
+        ModelError: the attribute is not a finite number.
+    """
+    text = tag.get(key)
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = np.nan
+    if not np.isfinite(value):
+        raise ModelError(f"{where}: {key}={text!r} is not a finite number")
+    return value
+
+
+def _mimic_limits(joint: ET.Element, name: str) -> tuple[float, float]:
+    """(lower, upper) of a mimic joint's own ``<limit>``, +-inf without one.
+
+    As for the analyzed joints (:func:`_joint_limits`), a continuous joint and a limit of
+    0, 0 (the URDF default) mean no limit.
+
+    Raises:
+        ModelError: lower >= upper.
+    """
+    limit = joint.find("limit")
+    if joint.get("type") == "continuous" or limit is None:
+        return -np.inf, np.inf
+    where = f"joint {name!r} <limit>"
+    lo, hi = _number(limit, "lower", 0.0, where), _number(limit, "upper", 0.0, where)
+    if lo == hi == 0:
+        return -np.inf, np.inf
+    if lo >= hi:
+        raise ModelError(f"joint {name!r} has lower limit {lo:g} >= upper limit {hi:g}; "
+                         "a joint needs lower < upper (or no limits)")
+    return lo, hi
+
+
+def mimic_joints(path: str | Path) -> dict[str, Mimic]:
+    """The mimic joints of a URDF file, by name: the joint each follows, how, its limits.
+
+    Raises:
+        ModelError: a ``<mimic>`` names a joint the file does not have (or none at all),
+            a multiplier, offset or limit is not a number, or a constant mimic
+            (multiplier 0) is outside its limits.
     """
     try:
         root = ET.parse(str(path)).getroot()
     except (ET.ParseError, OSError):
         return {}  # Pinocchio's parser reports what is wrong with the file
     joints = {name: j for j in root.iter("joint") if (name := j.get("name")) is not None}
-    out: dict[str, str] = {}
+    out: dict[str, Mimic] = {}
     for name, joint in joints.items():
         tag = joint.find("mimic")
         if tag is None:
@@ -394,11 +488,53 @@ def mimic_joints(path: str | Path) -> dict[str, str]:
                 f"joint {name!r} mimics joint {master!r}, which {str(path)!r} does not have; "
                 f"joints: {', '.join(n for n in joints if n)}"
             )
-        out[name] = master
+        where = f"joint {name!r} <mimic>"
+        out[name] = Mimic(name, master, _number(tag, "multiplier", 1.0, where),
+                          _number(tag, "offset", 0.0, where), *_mimic_limits(joint, name))
+        out[name].check_constant()
     return out
 
 
-def _mimic_builder(mimics: dict[str, str]) -> Any:
+def narrow_to_mimics(names: Sequence[str], lower: np.ndarray, upper: np.ndarray,
+                     mimics: Mapping[str, Mimic]) -> tuple[np.ndarray, np.ndarray]:
+    """The analyzed joints' limits intersected with the ranges their mimic joints allow.
+
+    A mimic joint is no column: its limits constrain its master (mimic = multiplier *
+    master + offset must stay inside them), so the master's box is narrowed to
+    :meth:`Mimic.master_range`.
+
+    Args:
+        names: the analyzed joints, (n,).
+        lower: their lower limits (n,), rad or m, -inf where unlimited.
+        upper: their upper limits (n,), rad or m, +inf where unlimited.
+        mimics: the model's mimic joints (:func:`mimic_joints`).
+
+    Returns:
+        (lower, upper), new (n,) arrays.
+
+    Raises:
+        ModelError: no master value keeps a mimic joint inside its limits.
+    """
+    lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    for mimic in mimics.values():
+        if mimic.master not in names:
+            continue
+        k = list(names).index(mimic.master)
+        a, b = mimic.master_range()
+        new_lo, new_hi = max(lo[k], a), min(hi[k], b)
+        if not new_lo < new_hi:
+            raise ModelError(
+                f"joint {mimic.joint!r} mimics {mimic.master!r} ({mimic.joint} = "
+                f"{mimic.multiplier:g} * {mimic.master} + {mimic.offset:g}): its limits "
+                f"[{mimic.lower:g}, {mimic.upper:g}] need {mimic.master} in [{a:g}, {b:g}], "
+                f"which does not overlap {mimic.master}'s limits [{lo[k]:g}, {hi[k]:g}]; "
+                "fix the limits or the multiplier and offset"
+            )
+        lo[k], hi[k] = new_lo, new_hi
+    return lo, hi
+
+
+def _mimic_builder(mimics: dict[str, Mimic]) -> Any:
     """``buildModelFromUrdf(path, mimic=True)``, or a clear error on a Pinocchio without it."""
     import pinocchio as pin
 
@@ -406,7 +542,7 @@ def _mimic_builder(mimics: dict[str, str]) -> Any:
         try:
             return pin.buildModelFromUrdf(path, mimic=True)
         except TypeError as e:  # Boost.Python.ArgumentError: no ``mimic`` argument
-            pairs = ", ".join(f"{k} follows {v}" for k, v in mimics.items())
+            pairs = ", ".join(f"{k} follows {v.master}" for k, v in mimics.items())
             raise ModelError(
                 f"the URDF has mimic joints ({pairs}) and Pinocchio {pin.__version__} cannot "
                 "load them as mimic joints; install a Pinocchio whose buildModelFromUrdf "
@@ -468,6 +604,7 @@ def load_urdf(
         package_dirs=dirs,
         urdf_path=str(p),
         inertia_problems=problems,
+        mimics=mimics,
     )
 
 
