@@ -7,7 +7,13 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.cli.common import add_vector_option, parse_vector, print_document, robot_spec
+from fault_tolerance.cli.common import (
+    add_vector_option,
+    load_from_args,
+    parse_vector,
+    print_document,
+    robot_spec,
+)
 from fault_tolerance.cli.failure_options import excluded_from_args
 from fault_tolerance.cli.options import dexterity_floor, engine_options
 from fault_tolerance.cli.progress import progress_display
@@ -207,6 +213,7 @@ def run_optimize(args: argparse.Namespace) -> int:
 
     check_optimize_args(args)
     settings = settings_from_args(args)
+    load_from_args(args, cached=True)  # its warnings (a mixed revolute/prismatic chain)
     engine, floor = engine_options(args), dexterity_floor(args)
     with progress_display("map --optimize", enabled=not args.no_progress) as progress:
         res = run_optimal_map(robot_spec(args), settings, floor=floor, engine=engine,

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.cli.common import (
+    add_length_scale_argument,
     add_source_arguments,
     check_output_args,
     count,
@@ -61,6 +62,7 @@ def register(sub: Any) -> None:
     # negative number): the values of --line, --arc and --start start with a digit
     p._negative_number_matcher = re.compile(r"^-\.?\d")
     add_source_arguments(p)
+    add_length_scale_argument(p)
     _add_path_arguments(p)
     _add_plan_arguments(p)
     add_engine_arguments(p, time_limit="give up after SEC seconds: a plan not finished is no "

@@ -9,6 +9,7 @@ import numpy as np
 
 from fault_tolerance.cli.common import (
     UsageError,
+    add_length_scale_argument,
     add_source_arguments,
     add_vector_option,
     check_output_args,
@@ -69,6 +70,7 @@ def register(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     add_source_arguments(p)
+    add_length_scale_argument(p)
     where = p.add_mutually_exclusive_group(required=True)
     add_vector_option(where, "--target", metavar="X1,...,Xk",
                       help="the target's numbers, comma separated (the forms are listed below)")

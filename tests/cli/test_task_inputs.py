@@ -21,7 +21,7 @@ from fault_tolerance.errors import FaultToleranceError, InputError
 from fault_tolerance.manifolds.inputs import check_seeds
 from fault_tolerance.paths.plan import check_spacing
 from fault_tolerance.workspaces.limits import artificial_limits
-from tests.helpers import expect_error
+from tests.helpers import expect_error, write
 
 PATH = ("path", "planar3r", "--task", "planar-position", "--line", "-1.2,0.55", "1.75,0.55",
         "--stations", "21", "--no-progress")
@@ -212,3 +212,39 @@ def test_ftw_help_examples_run(run_cli, tmp_path, monkeypatch):
         assert code == 0, (argv, err)
         assert out.strip(), argv
     assert (tmp_path / "ftw.png").stat().st_size > 10_000
+
+
+#: A planar arm R, R, P, R (a DH table): the planar task has r = 1.
+MIXED_DH = ("alpha,a,theta,d,type,lower,upper\n0,1,0,0,R,,\n1.5707963267948966,1,0,0,R,,\n"
+            "-1.5707963267948966,0,0,0.5,P,0,1\n0,1,0,0,R,,\n")
+
+MIXED_RUNS = {
+    "smm": ("smm", "{}", "--task", "planar", "--target", "1.6,0.66,0.3", "--seeds", "16",
+            "--json"),
+    "path": ("path", "{}", "--task", "planar", "--line", "1.6,0.66,0.3", "1.6,0.7,0.3",
+             "--stations", "3", "--json", "--no-progress"),
+    "map --optimize": ("map", "{}", "--task", "planar", "--optimize", "--orientation", "0.3",
+                       "--voxel", "1", "--seeds", "4", "--samples", "300", "--json",
+                       "--no-progress"),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", list(MIXED_RUNS))
+def test_mixed_units_warn_in_every_task_command(command, tmp_path, run_cli):
+    """smm, path and map --optimize reported rho of a revolute/prismatic arm without the
+    warning that analyze and map print, and smm and path took no --length-scale."""
+    source = write(tmp_path, "rrpr.csv", MIXED_DH)
+    argv = [a.format(source) for a in MIXED_RUNS[command]]
+    unit = ft.load(source, task="planar").unit_warning()
+    assert unit is not None
+    code, out, err = run_cli(*argv)
+    assert code == 0, err
+    warning = f"warning: {unit}; choose it with --length-scale L\n"
+    assert err.count("warning:") == 1 and warning in err
+    code, analyzed, analyze_err = run_cli("analyze", source, "--task", "planar")
+    assert warning in analyze_err  # the same line as analyze's
+    code, scaled, err = run_cli(*argv, "--length-scale", "0.1")
+    assert code == 0, err
+    assert "warning:" not in err and "the given --length-scale: 0.1 m per radian" in err
+    assert scaled != out  # rho in units of 0.1 m per radian
