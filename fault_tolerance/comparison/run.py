@@ -45,6 +45,10 @@ __all__ = ["CELL", "LEVEL", "SAMPLES", "compare", "summarize"]
 SAMPLES, CELL = 20_000, 0.2
 #: Default level: worst-case rho_1 >= 0.1 (issue 25's user question).
 LEVEL = 0.1
+#: How to compare planar arms, which compare (the spatial task, volumes in m^3) cannot take.
+PLANAR_ARMS = ("to compare planar arms, map each in its task: "
+               "map {name} --task planar --optimize --orientation THETA (or --task "
+               "planar-position; ft.optimal_map(..., task='planar'))")
 #: Default tool orientation of the per-point maps: pointing down (roll pi).
 DOWN = (float(np.pi), 0.0, 0.0)
 
@@ -170,8 +174,9 @@ def compare(robots: Sequence[str], *, samples: int = SAMPLES, cell: float = CELL
     for name in names:  # every robot loads, and is redundant for its task, before any work
         mech = robot_of(name).cached()
         if mech.r < 1:
-            raise NotRedundantError(mech.n, mech.m, hint=f"{name}: compare needs redundant "
-                                    f"robots ({mech.n} joints, task {mech.task})")
+            raise NotRedundantError(mech.n, mech.m, hint=f"{name}: compare needs robots "
+                                    f"redundant in the spatial task ({mech.n} joints, m = "
+                                    f"{mech.m}); {PLANAR_ARMS.format(name=name)}")
     axes = OptimalSettings(cell=cell, orientation=orientation)
     if axes.orientation is None:
         raise InputError("compare needs a fixed tool orientation (roll, pitch, yaw in rad; "

@@ -124,6 +124,11 @@ def _rotation_matrix(values: np.ndarray, rows: str) -> np.ndarray:
     return U @ Vt
 
 
+#: What the task-level functions need, and what a constant Jacobian can do instead.
+SERIAL_ARM = ("a serial arm (a URDF, a DH table or a robot name); the rho of a strut table "
+              "or a Jacobian is the same at every pose: analyze gives it")
+
+
 def task_targets(mech: Mechanism, values: Any) -> TaskTargets:
     """Parse targets of ``mech``'s task: (k,) one target, or (B, k) many.
 
@@ -136,7 +141,8 @@ def task_targets(mech: Mechanism, values: Any) -> TaskTargets:
     """
     if not mech.has_kinematics:
         raise InputError(f"{mech.name} ({mech.source}) has a constant Jacobian: it has no "
-                         "task coordinates to reach", parameter="target")
+                         "task coordinates to reach; targets, paths and self-motions need "
+                         f"{SERIAL_ARM}", parameter="target")
     forms = TARGET_FORMS.get(mech.task)
     if forms is None:  # pragma: no cover - every task of TASK_ROWS has a form
         raise InputError(f"no target form for the task {mech.task!r}", parameter="target")

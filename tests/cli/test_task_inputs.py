@@ -248,3 +248,46 @@ def test_mixed_units_warn_in_every_task_command(command, tmp_path, run_cli):
     assert code == 0, err
     assert "warning:" not in err and "the given --length-scale: 0.1 m per radian" in err
     assert scaled != out  # rho in units of 0.1 m per radian
+
+
+#: What a constant Jacobian can do instead, in the messages of the task commands.
+INSTEAD = ("a serial arm (a URDF, a DH table or a robot name); the rho of a strut table or a "
+           "Jacobian is the same at every pose: analyze gives it")
+
+
+@pytest.mark.parametrize(
+    ("argv", "start"),
+    [
+        (("smm", "table1-gsp7", "--target", "0,0,1,0,0,0"),
+         "table1-gsp7 (struts) has a constant Jacobian: it has no task coordinates to reach; "
+         "targets, paths and self-motions need "),
+        (("path", "table1-gsp7", "--line", "0,0,1,0,0,0", "0,0,1.1,0,0,0"),
+         "table1-gsp7 (struts) has a constant Jacobian: it has no task coordinates to reach; "
+         "targets, paths and self-motions need "),
+        (("map", "table1-gsp7", "--optimize", "--voxel", "0.5"),
+         "table1-gsp7 (struts) has a constant Jacobian and no tip position: no cells to map; "
+         "the per-point optimal map needs "),
+    ],
+)
+def test_strut_tables_in_task_commands_say_what_would_work(argv, start, run_cli):
+    """smm and path said only "no task coordinates"; map --optimize blamed --task position,
+    a flag the user had not given."""
+    line = expect_error(run_cli, *argv)
+    assert line.startswith(f"error: {start}") and line.endswith(INSTEAD)
+    assert "--task" not in line
+
+
+def test_optimal_map_of_a_strut_table_says_what_would_work():
+    with pytest.raises(InputError) as info:
+        ft.optimal_map("table1-gsp7", cell=0.5)
+    assert str(info.value).endswith(f"the per-point optimal map needs {INSTEAD}")
+
+
+def test_compare_says_how_to_compare_planar_arms(run_cli):
+    line = expect_error(run_cli, "compare", "planar4r", "table2-7r", "--samples", "300")
+    assert line == (
+        "error: not redundant: 4 joints for a 6-dimensional task (need n > m); rho is 0 for "
+        "any failure; planar4r: compare needs robots redundant in the spatial task (4 joints, "
+        "m = 6); to compare planar arms, map each in its task: map planar4r --task planar "
+        "--optimize --orientation THETA (or --task planar-position; "
+        "ft.optimal_map(..., task='planar'))")

@@ -48,6 +48,7 @@ from fault_tolerance.mapping.optimal.settings import AXES, OptimalSettings, opti
 from fault_tolerance.mapping.plan import pilot_floor
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.spec import RobotSpec, check_no_load_options
+from fault_tolerance.robot.task import SERIAL_ARM
 from fault_tolerance.robot.worst_case import worst_case
 from fault_tolerance.sampling.box import joint_box
 from fault_tolerance.sampling.points import CHUNK_SIZE
@@ -106,6 +107,12 @@ def optimal_map(source: Any, *, cell: float = 0.05, orientation: Any = None,
                            exclude_failures=exclude_failures)
 
 
+def _no_cells(mech: Mechanism) -> InputError:
+    """The refusal of a constant-Jacobian source (a strut table, a Jacobian): no cells."""
+    return InputError(f"{mech.name} ({mech.source}) has a constant Jacobian and no tip "
+                      f"position: no cells to map; the per-point optimal map needs {SERIAL_ARM}")
+
+
 def _mechanism(robot: RobotSpec | Mechanism, settings: OptimalSettings, engine: EngineOptions,
                exclude_failures: Sequence[str] | None = None
                ) -> tuple[Mechanism, RobotSpec | None]:
@@ -118,14 +125,19 @@ def _mechanism(robot: RobotSpec | Mechanism, settings: OptimalSettings, engine: 
             raise InputError("a loaded Mechanism runs in process only; pass its source name "
                              "or file to run on a Dask cluster")
         if not robot.has_kinematics:
-            raise InputError(f"{robot.name} has a constant Jacobian: no cells to map")
+            raise _no_cells(robot)
         mech, spec = robot.with_task(optimal_task(robot.task, settings)), None
     else:
         spec = replace(robot.absolute(), task=optimal_task(robot.task, settings))
-        mech = spec.cached()
+        try:
+            mech = spec.cached()
+        except InputError as e:  # in the cells' task, a constant Jacobian refuses that task
+            given = robot.absolute().cached()
+            if not given.has_kinematics:
+                raise _no_cells(given) from e
+            raise
         if not mech.has_kinematics:
-            raise InputError(f"{mech.name} ({mech.source}) has a constant Jacobian: no cells "
-                             "to map")
+            raise _no_cells(mech)
     if exclude_failures is not None:
         names = (exclude_failures,) if isinstance(exclude_failures, str) else tuple(
             exclude_failures)
