@@ -21,7 +21,7 @@ from fault_tolerance.errors import FaultToleranceError, InputError
 from fault_tolerance.manifolds.inputs import check_seeds
 from fault_tolerance.paths.plan import check_spacing
 from fault_tolerance.workspaces.limits import artificial_limits
-from tests.helpers import expect_error
+from tests.helpers import expect_error, write
 
 PATH = ("path", "planar3r", "--task", "planar-position", "--line", "-1.2,0.55", "1.75,0.55",
         "--stations", "21", "--no-progress")
@@ -212,3 +212,82 @@ def test_ftw_help_examples_run(run_cli, tmp_path, monkeypatch):
         assert code == 0, (argv, err)
         assert out.strip(), argv
     assert (tmp_path / "ftw.png").stat().st_size > 10_000
+
+
+#: A planar arm R, R, P, R (a DH table): the planar task has r = 1.
+MIXED_DH = ("alpha,a,theta,d,type,lower,upper\n0,1,0,0,R,,\n1.5707963267948966,1,0,0,R,,\n"
+            "-1.5707963267948966,0,0,0.5,P,0,1\n0,1,0,0,R,,\n")
+
+MIXED_RUNS = {
+    "smm": ("smm", "{}", "--task", "planar", "--target", "1.6,0.66,0.3", "--seeds", "16",
+            "--json"),
+    "path": ("path", "{}", "--task", "planar", "--line", "1.6,0.66,0.3", "1.6,0.7,0.3",
+             "--stations", "3", "--json", "--no-progress"),
+    "map --optimize": ("map", "{}", "--task", "planar", "--optimize", "--orientation", "0.3",
+                       "--voxel", "1", "--seeds", "4", "--samples", "300", "--json",
+                       "--no-progress"),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", list(MIXED_RUNS))
+def test_mixed_units_warn_in_every_task_command(command, tmp_path, run_cli):
+    """smm, path and map --optimize reported rho of a revolute/prismatic arm without the
+    warning that analyze and map print, and smm and path took no --length-scale."""
+    source = write(tmp_path, "rrpr.csv", MIXED_DH)
+    argv = [a.format(source) for a in MIXED_RUNS[command]]
+    unit = ft.load(source, task="planar").unit_warning()
+    assert unit is not None
+    code, out, err = run_cli(*argv)
+    assert code == 0, err
+    warning = f"warning: {unit}; choose it with --length-scale L\n"
+    assert err.count("warning:") == 1 and warning in err
+    code, analyzed, analyze_err = run_cli("analyze", source, "--task", "planar")
+    assert warning in analyze_err  # the same line as analyze's
+    code, scaled, err = run_cli(*argv, "--length-scale", "0.1")
+    assert code == 0, err
+    assert "warning:" not in err and "the given --length-scale: 0.1 m per radian" in err
+    assert scaled != out  # rho in units of 0.1 m per radian
+
+
+#: What a constant Jacobian can do instead, in the messages of the task commands.
+INSTEAD = ("a serial arm (a URDF, a DH table or a robot name); the rho of a strut table or a "
+           "Jacobian is the same at every pose: analyze gives it")
+
+
+@pytest.mark.parametrize(
+    ("argv", "start"),
+    [
+        (("smm", "table1-gsp7", "--target", "0,0,1,0,0,0"),
+         "table1-gsp7 (struts) has a constant Jacobian: it has no task coordinates to reach; "
+         "targets, paths and self-motions need "),
+        (("path", "table1-gsp7", "--line", "0,0,1,0,0,0", "0,0,1.1,0,0,0"),
+         "table1-gsp7 (struts) has a constant Jacobian: it has no task coordinates to reach; "
+         "targets, paths and self-motions need "),
+        (("map", "table1-gsp7", "--optimize", "--voxel", "0.5"),
+         "table1-gsp7 (struts) has a constant Jacobian and no tip position: no cells to map; "
+         "the per-point optimal map needs "),
+    ],
+)
+def test_strut_tables_in_task_commands_say_what_would_work(argv, start, run_cli):
+    """smm and path said only "no task coordinates"; map --optimize blamed --task position,
+    a flag the user had not given."""
+    line = expect_error(run_cli, *argv)
+    assert line.startswith(f"error: {start}") and line.endswith(INSTEAD)
+    assert "--task" not in line
+
+
+def test_optimal_map_of_a_strut_table_says_what_would_work():
+    with pytest.raises(InputError) as info:
+        ft.optimal_map("table1-gsp7", cell=0.5)
+    assert str(info.value).endswith(f"the per-point optimal map needs {INSTEAD}")
+
+
+def test_compare_says_how_to_compare_planar_arms(run_cli):
+    line = expect_error(run_cli, "compare", "planar4r", "table2-7r", "--samples", "300")
+    assert line == (
+        "error: not redundant: 4 joints for a 6-dimensional task (need n > m); rho is 0 for "
+        "any failure; planar4r: compare needs robots redundant in the spatial task (4 joints, "
+        "m = 6); to compare planar arms, map each in its task: map planar4r --task planar "
+        "--optimize --orientation THETA (or --task planar-position; "
+        "ft.optimal_map(..., task='planar'))")
