@@ -33,28 +33,20 @@ def _end_solutions(mech: Mechanism, points: np.ndarray, lower: np.ndarray, upper
                    physical: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(q (n, 2, P, S, n), converged (n, 2, P, S)): solutions with joint i locked at its ends.
 
-    The joints are tested in turn, and a point with an unreachable end is not tested for
-    the later joints (its FTW answer is known: no).
+    Every joint is tested at every point, whatever the other joints' answers (each joint's
+    post-failure flag is its own test), in one batch of the n x 2 x P locked problems.
     """
     P, n = len(points), mech.n
     S = REACH_STARTS
-    q = np.zeros((n, 2, P, S, n))
-    ok = np.zeros((n, 2, P, S), dtype=bool)
-    alive = np.arange(P)
-    for i in range(n):
-        if not alive.size:
-            break
-        los, his = [], []
-        for c in (lower[i], upper[i]):
-            lo, hi = locked_boxes(physical, (i,), np.full((alive.size, 1), c))
-            los.append(lo)
-            his.append(hi)
-        qi, oki = solve_in_boxes(mech, np.tile(points[alive], (2, 1)), np.concatenate(los),
-                                 np.concatenate(his), S, seed)
-        q[i][:, alive] = qi.reshape(2, alive.size, S, n)
-        ok[i][:, alive] = oki.reshape(2, alive.size, S)
-        alive = alive[ok[i][:, alive].any(axis=2).all(axis=0)]
-    return q, ok
+    values = np.concatenate([np.full((P, 1), c) for i in range(n)
+                             for c in (lower[i], upper[i])])
+    joint = np.repeat(np.arange(n), 2 * P)
+    lo = np.tile(physical[:, 0], (2 * n * P, 1))
+    hi = np.tile(physical[:, 1], (2 * n * P, 1))
+    rows = np.arange(2 * n * P)
+    lo[rows, joint] = hi[rows, joint] = values[:, 0]
+    q, ok = solve_in_boxes(mech, np.tile(points, (2 * n, 1)), lo, hi, S, seed)
+    return q.reshape(n, 2, P, S, n), ok.reshape(n, 2, P, S)
 
 
 def _distinct_starts(q: np.ndarray, ok: np.ndarray, periodic: np.ndarray) -> np.ndarray:
@@ -138,8 +130,9 @@ def ends_and_coverage(mech: Mechanism, points: np.ndarray, lower: np.ndarray,
         lower: (n,) the lower artificial limits.
         upper: (n,) the upper artificial limits.
         physical: (n, 2) the physical limits (a revolute joint with a turn: unbounded).
-        todo: (P,) the points to test (the others: no end, no coverage); a point with an
-            unreachable end is not tested further.
+        todo: (P,) the points to test (the others: no end, no coverage). Each joint is
+            tested on its own: a joint with an unreachable end is not covered, and the
+            other joints are tested all the same.
         seed: seed of the inverse-kinematics starts.
     """
     idx = np.flatnonzero(todo)
@@ -152,8 +145,7 @@ def ends_and_coverage(mech: Mechanism, points: np.ndarray, lower: np.ndarray,
     turn = periodic & (physical[:, 1] - physical[:, 0] >= TWO_PI - 1e-12)
     bounds = (np.where(turn, -np.inf, physical[:, 0]), np.where(turn, np.inf, physical[:, 1]))
     cov = _Coverage(lower, upper)
-    pairs = [(int(idx[k]), i) for k in np.flatnonzero(ends[idx].all(axis=1))
-             for i in range(mech.n) if width[i] > 0]
+    pairs = [(int(p), i) for p, i in zip(*np.nonzero(ends & (width > 0)[None, :]))]
     pos = {int(p): k for k, p in enumerate(idx)}
     sols = {(p, i): [(q[i, 0, pos[p]], ok[i, 0, pos[p]], 1.0),
                      (q[i, 1, pos[p]], ok[i, 1, pos[p]], -1.0)] for p, i in pairs}

@@ -33,20 +33,30 @@ def limits_box(limits: np.ndarray) -> JointBox:
 
 
 def cells_boundary(cells: Cells) -> Boundary:
-    """The inside nodes next to an outside node, labelled by why that neighbour is outside."""
+    """The inside nodes next to an outside node, labelled by why that neighbour is outside.
+
+    The neighbour is outside W(A) (label 0, pre-failure), or in W(A) and some joints fail
+    there: the node is listed once per failing joint i (label i), so the boundary's shares
+    count every joint that bounds the FTW there, not just the first.
+    """
     inside = cells.inside
     b_in, _ = neighbours_differ(inside)
-    code = np.where(~cells.pre, PRE_FAILURE, np.argmin(cells.post, axis=-1) + 1)
-    label = np.full(inside.shape, -1)
+    fails = np.concatenate([~cells.pre[..., None], cells.pre[..., None] & ~cells.post],
+                           axis=-1)  # (shape, n + 1): why a node is outside
+    why = np.zeros(inside.shape + fails.shape[-1:], dtype=bool)
+    found = np.zeros(inside.shape, dtype=bool)
     pad_in = np.pad(inside, 1, constant_values=False)
-    pad_code = np.pad(code, 1, constant_values=PRE_FAILURE)
+    pad_fails = np.pad(fails, [(1, 1)] * inside.ndim + [(0, 0)])
+    pad_fails[..., PRE_FAILURE] |= ~np.pad(np.ones(inside.shape, dtype=bool), 1)
     core = tuple(slice(1, -1) for _ in inside.shape)
     for axis in range(inside.ndim):
         for shift in (-1, 1):
             out = ~np.roll(pad_in, shift, axis=axis)[core]
-            take = b_in & out & (label < 0)
-            label[take] = np.roll(pad_code, shift, axis=axis)[core][take]
-    return Boundary(points=cells.grid.points(b_in), bound=label[b_in].astype(int))
+            take = b_in & out & ~found
+            why[take] = np.roll(pad_fails, shift, axis=axis)[core][take]
+            found |= take
+    node, label = np.nonzero(why[b_in])
+    return Boundary(points=cells.grid.points(b_in)[node], bound=label.astype(int))
 
 
 def engine_parts(
@@ -69,7 +79,11 @@ def engine_parts(
              f"({seeds} inverse-kinematics seeds per node)"]
     if mech.r >= 2:
         notes.append(f"r = {mech.r}: the joint ranges Theta_i are inner approximations "
-                     "(sampled manifolds, certified ends), so the FTW is conservative")
+                     "(climbs and sampled manifolds, ends at local extremes), so the FTW is "
+                     "conservative")
+    if planar and mech.r >= 2:
+        notes.append("the post-failure flags are tested at the nodes in W(A) only: the "
+                     "post-failure measures cover W(A)")
     if not planar:
         notes.append("nodes outside the sampled pre-failure workspace W(A) are not tested: "
                      "the post-failure measures cover the tested nodes only")

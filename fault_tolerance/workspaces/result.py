@@ -75,7 +75,8 @@ class Boundary:
     Attributes:
         points: (K, d) points on (or, for cells, next to) the boundary (m).
         bound: (K,) 0 where the pre-failure workspace W(A) bounds the FTW, i where joint
-            i's failure does (its post-failure workspace over A_i).
+            i's failure does (its post-failure workspace over A_i). A point several
+            joints bound is listed once per joint (the engine's lattice).
     """
 
     points: np.ndarray

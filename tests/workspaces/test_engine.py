@@ -179,3 +179,104 @@ def test_an_orientation_set_is_the_intersection():
     both = ft.ftw(mech, lim, orientation=[[0.0], [0.2]], **kw)
     assert one.ftw.value > 0 and two.ftw.value > 0
     assert np.array_equal(both.cells.inside, one.cells.inside & two.cells.inside)
+
+
+def _planar_links(mech):
+    """(base (2,), link vectors (n, 2)) at q = 0 of a planar arm of revolute +z joints, read
+    off its forward kinematics (joint k's centre: midway between the tips at q_k = 0, pi)."""
+    def tip(q):
+        return mech.tip_pose(np.asarray(q, float)).translation[:2]
+
+    n, t0 = mech.n, tip(np.zeros(mech.n))
+    centres = np.array([0.5 * (t0 + tip(np.pi * np.eye(n)[k])) for k in range(n)])
+    links = np.diff(np.vstack([centres, t0]), axis=0)
+    q = np.random.default_rng(0).uniform(-3, 3, (5, n))
+    angle = np.cumsum(q, axis=1)
+    rot = np.stack([np.stack([np.cos(angle), -np.sin(angle)], -1),
+                    np.stack([np.sin(angle), np.cos(angle)], -1)], -2)  # (5, n, 2, 2)
+    model = centres[0] + np.einsum("skij,kj->si", rot, links)
+    assert np.allclose(model, [tip(qq) for qq in q], atol=1e-12)
+    return centres[0], links
+
+
+def _locked_reach_oracle(mech, points, lower, upper, values=201):
+    """(P, n) every lock of joint i across [lower_i, upper_i] leaves the point reachable, for
+    an unlimited planar arm: with joint i locked at c the rest is a 3-link chain (joint 1:
+    from the rotated first link's end; joint i > 1: links i-1 and i one rigid link), whose
+    reach about its base is the annulus [max(0, 2 max L - sum L), sum L]."""
+    base, v = _planar_links(mech)
+    n, out = mech.n, np.ones((len(points), mech.n), dtype=bool)
+    for i in range(n):
+        for c in np.linspace(lower[i], upper[i], values):
+            rot = np.array([[np.cos(c), -np.sin(c)], [np.sin(c), np.cos(c)]])
+            L = list(np.linalg.norm(v, axis=1))
+            if i == 0:
+                start, L = base + rot @ v[0], L[1:]
+            else:
+                start, L[i - 1] = base, float(np.linalg.norm(v[i - 1] + rot @ v[i]))
+                del L[i]
+            d = np.linalg.norm(points - start, axis=1)
+            out[:, i] &= (d >= max(0.0, 2 * max(L) - sum(L)) - 1e-12) & (d <= sum(L) + 1e-12)
+    return out
+
+
+_R2_LIMITS = np.array([[-0.8, 0.8]] * 4)
+
+
+def test_r2_flags_test_every_joint_on_its_own():
+    """planar4r, r = 2, A_i = [-0.8, 0.8]: at points where joint 4 (or joints 1 and 4)
+    cannot lock everywhere in A_i, the other joints' flags are still their own answers
+    (against locked closed-form reach). Before, a joint with an unreachable end left every
+    flag False there: (3.0, 0.3) read (False, False, False, False), not (T, T, T, F)."""
+    mech = ft.load("planar4r", task="planar-position")
+    X = np.array([[3.0, 0.3], [-1.5, 2.1], [-1.8, 1.5], [-1.5, 0.6], [1.5, 2.4]])
+    exact = _locked_reach_oracle(mech, X, _R2_LIMITS[:, 0], _R2_LIMITS[:, 1])
+    assert exact.tolist() == [[True, True, True, False], [False, True, True, False],
+                              [False, True, True, True], [True] * 4, [True, True, True, False]]
+    got = engine_flags(mech, X, _R2_LIMITS[:, 0], _R2_LIMITS[:, 1])
+    assert got.pre.all()
+    assert np.array_equal(got.post, exact)
+    assert got.inside.tolist() == [False, False, False, True, False]
+
+
+@pytest.mark.slow
+def test_r2_post_failure_parts_and_boundary_against_locked_reach():
+    """The per-joint post-failure parts of planar4r (r = 2) are the oracle's at every node
+    in W(A) (174, 220, 220 and 129 cells of 0.09 m²; before: 125 each, the FTW's), the FTW
+    is unchanged (125 cells), and joint 4, which fails at more of the FTW's outer
+    neighbours, bounds more of it than joint 1 (before: joint 1 54 %, joint 4 none)."""
+    mech = ft.load("planar4r", task="planar-position")
+    res = ft.ftw(mech, _R2_LIMITS, resolution=0.3)
+    cells = res.cells
+    pre = cells.pre & cells.evaluated
+    exact = _locked_reach_oracle(mech, cells.grid.points(pre), _R2_LIMITS[:, 0],
+                                 _R2_LIMITS[:, 1])
+    assert np.array_equal(cells.post[pre], exact)
+    assert exact.sum(axis=0).tolist() == [174, 220, 220, 129]
+    assert [m.value for m in res.post] == pytest.approx([15.66, 19.8, 19.8, 11.61])
+    assert int(cells.inside.sum()) == 125 and res.ftw.value == pytest.approx(11.25)
+    assert res.pre.value == pytest.approx(19.98)
+    fr = res.boundary.fractions(res.joint_names)
+    assert set(fr) == {"pre-failure", "joint1", "joint4"}
+    assert fr["joint4"] > fr["joint1"] > 0.1 and sum(fr.values()) == pytest.approx(1.0)
+
+
+def test_a_cells_boundary_names_every_joint_that_fails_next_to_it():
+    """A 1 x 4 row: FTW, FTW, a node where joints 2 and 3 fail, a node outside W(A). The
+    second node is labelled by joints 2 and 3 (before: joint 1, the first False flag), the
+    first by the lattice's edge (pre-failure)."""
+    from fault_tolerance.workspaces.engine_path import cells_boundary
+    from fault_tolerance.workspaces.grid import Grid
+    from fault_tolerance.workspaces.result import Cells
+
+    grid = Grid(step=0.5, first=np.array([0, 0]), shape=(4, 1))
+    post = np.ones((4, 1, 3), dtype=bool)
+    post[2, 0] = [True, False, False]
+    pre = np.array([[True], [True], [True], [False]])
+    cells = Cells(grid=grid, evaluated=np.ones((4, 1), bool), reachable=pre.copy(), pre=pre,
+                  post=post)
+    b = cells_boundary(cells)
+    assert b.points.tolist() == [[0.0, 0.0], [0.5, 0.0], [0.5, 0.0]]
+    assert b.bound.tolist() == [0, 2, 3]
+    assert b.fractions(("j1", "j2", "j3")) == pytest.approx(
+        {"pre-failure": 1 / 3, "j2": 1 / 3, "j3": 1 / 3})
