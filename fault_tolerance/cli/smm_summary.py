@@ -2,8 +2,9 @@
 
 Per target: the count of components and where along them the worst-case rho is best; per
 component: closed or not, its length, seeds and stations, a table of the joints (range, an
-interval or the full circle, certified or sampled; the critical points where rho_i = 0 with
-their kind and certificate), the runs inside the joint limits and the singular points.
+interval or the full circle; ends certified, local extremes or sampled; the critical points
+where rho_i = 0 with their kind and certificate), the runs inside the joint limits and the
+singular points.
 Joint values are printed in rad (m for prismatic joints) or, with ``--degrees``, in deg.
 """
 
@@ -72,10 +73,13 @@ class Units:
 def _range_text(r: Any, u: Units, sampled: bool = True) -> tuple[str, str, str]:
     """(interval, width, ends) of a :class:`JointRange` (of a sampled or a traced component).
 
-    Uncertified ends are ``sampled`` (r >= 2) or ``traced part`` (an open curve: the range
-    of what was traced, the component may reach further).
+    Certified ends of an inner approximation (a sampled component, r >= 2) are ``local
+    extremes``: critical points or limits the climbs reached, which the true range can
+    exceed. Uncertified ends are ``sampled`` (r >= 2) or ``traced part`` (an open curve:
+    the range of what was traced, the component may reach further).
     """
-    ends = "certified" if r.certified else "sampled" if sampled else "traced part"
+    ends = ("certified" if r.exact else "local extremes") if r.certified else \
+        "sampled" if sampled else "traced part"
     if r.full:
         return "full circle", "", ends
     return (f"[{u.value(r.joint, r.lower)}, {u.value(r.joint, r.upper)}]",
@@ -181,7 +185,8 @@ def print_component(out: Any, mech: Any, sm: Any, i: int, comp: Any, u: Units) -
     """One component: its line, its joint table, its runs, singular points and best levels."""
     if comp.sampled:
         what = (f"sampled (r = {sm.r}), {comp.points.shape[0]} samples, {comp.seeds} seeds; "
-                "ranges climbed to certified ends from the samples")
+                "ranges climbed from the samples to local extremes (critical points or "
+                "limits): inner approximations, the true ranges can be wider")
     else:
         state = "closed" if comp.closed else f"open (tracing stopped: {comp.reason})"
         if comp.reason == "steps":  # the step cap, not the manifold: say what to change

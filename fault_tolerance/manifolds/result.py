@@ -33,6 +33,11 @@ class JointRange:
             around along the component); then lower = -pi, upper = pi.
         certified: both ends are critical points (rho_joint = 0) or limits, located to
             rounding; False for a range read from samples (an inner approximation).
+        exact: the range is the joint's whole range over the set: its ends are the
+            extremes (r = 1: of a closed traced curve; a full circle). False for an inner
+            approximation, which the true range can exceed: a sampled component's (r >= 2;
+            certified ends are then local extremes, reached by a climb from the samples)
+            or any range whose ends are not certified (always False then).
     """
 
     joint: int
@@ -40,6 +45,12 @@ class JointRange:
     upper: float
     full: bool = False
     certified: bool = True
+    exact: bool = True
+
+    def __post_init__(self) -> None:
+        """Uncertified ends are never exact (the range is then the samples' or traced part's)."""
+        if self.exact and not self.certified and not self.full:
+            object.__setattr__(self, "exact", False)  # uncertified ends: inner
 
     @property
     def width(self) -> float:
@@ -67,9 +78,10 @@ class JointRange:
         return float(lo + (value - lo + tol) % TWO_PI - tol)
 
     def to_dict(self, names: tuple[str, ...]) -> dict:
-        """JSON-ready: joint, lower, upper, width, full."""
+        """JSON-ready: joint, lower, upper, width, full, certified, exact."""
         return {"joint": names[self.joint], "lower": self.lower, "upper": self.upper,
-                "width": self.width, "full": self.full, "certified": self.certified}
+                "width": self.width, "full": self.full, "certified": self.certified,
+                "exact": self.exact}
 
 
 @dataclass(frozen=True, eq=False)
@@ -477,8 +489,8 @@ def merge_ranges(parts: list[JointRange], periodic: bool) -> tuple[JointRange, .
 
     On the circle (``periodic``), each range is (start in [-pi, pi), width); the union is
     merged on the line over two turns and the copies folded back. A merged range is
-    certified only where every part it merges is (an inner approximation among them may
-    reach beyond the others' certified ends); a full circle is exact either way.
+    certified (exact) only where every part it merges is (an inner approximation among them
+    may reach beyond the others' certified ends); a full circle is exact either way.
     """
     if not parts:
         return ()
@@ -487,24 +499,27 @@ def merge_ranges(parts: list[JointRange], periodic: bool) -> tuple[JointRange, .
         return (JointRange(joint, -np.pi, np.pi, True),)
     if periodic:
         starts = [(p.lower + np.pi) % TWO_PI - np.pi for p in parts]
-        ivs = sorted((a, a + p.width, p.certified) for a, p in zip(starts, parts))
-        ivs += [(lo + TWO_PI, hi + TWO_PI, c) for lo, hi, c in ivs]
+        ivs = sorted((a, a + p.width, p.certified, p.exact) for a, p in zip(starts, parts))
+        ivs += [(lo + TWO_PI, hi + TWO_PI, c, e) for lo, hi, c, e in ivs]
     else:
-        ivs = sorted((p.lower, p.upper, p.certified) for p in parts)
+        ivs = sorted((p.lower, p.upper, p.certified, p.exact) for p in parts)
     merged: list[list] = []
-    for lo, hi, cert in ivs:
+    for lo, hi, cert, ex in ivs:
         if merged and lo <= merged[-1][1]:
             merged[-1][1] = max(merged[-1][1], hi)
             merged[-1][2] = merged[-1][2] and cert
+            merged[-1][3] = merged[-1][3] and ex
         else:
-            merged.append([lo, hi, cert])
+            merged.append([lo, hi, cert, ex])
     if not periodic:
-        return tuple(JointRange(joint, lo, hi, certified=bool(c)) for lo, hi, c in merged)
-    if any(hi - lo >= TWO_PI for lo, hi, _ in merged):
+        return tuple(JointRange(joint, lo, hi, certified=bool(c), exact=bool(e))
+                     for lo, hi, c, e in merged)
+    if any(hi - lo >= TWO_PI for lo, hi, _, _ in merged):
         return (JointRange(joint, -np.pi, np.pi, True),)
-    first = [(lo, hi, c) for lo, hi, c in merged if lo < np.pi]
+    first = [m for m in merged if m[0] < np.pi]
     # a range whose copy one turn up lies inside another is the wrapped end of that one
-    keep = [(lo, hi, c) for lo, hi, c in first
+    keep = [(lo, hi, c, e) for lo, hi, c, e in first
             if not any(a <= lo + TWO_PI and hi + TWO_PI <= b and b - a > hi - lo + 1e-12
-                       for a, b, _ in merged)]
-    return tuple(JointRange(joint, lo, hi, certified=bool(c)) for lo, hi, c in keep)
+                       for a, b, _, _ in merged)]
+    return tuple(JointRange(joint, lo, hi, certified=bool(c), exact=bool(e))
+                 for lo, hi, c, e in keep)

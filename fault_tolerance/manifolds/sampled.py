@@ -12,7 +12,8 @@ is not taken from the sample extremes: from the samples with the largest and sma
 values, :func:`fault_tolerance.manifolds.extremes.joint_extremes` climbs to the critical
 points (rho_i = 0, or a limit), which bound the range. The range found is an inner
 approximation of the true one (a maximum the samples never came near can be missed) whose
-ends are certified.
+ends are certified critical points or limits: local extremes, not necessarily the range's
+ends (``JointRange.exact`` False).
 """
 
 from __future__ import annotations
@@ -229,7 +230,9 @@ def _ranges(mech: Mechanism, target: TaskTargets, pts: np.ndarray, periodic: np.
             out.append(JointRange(j, -np.pi, np.pi, True))
             continue
         start = (lo + np.pi) % TWO_PI - np.pi if periodic[j] and not bounded[j] else lo
-        out.append(JointRange(j, float(start), float(start + hi - lo), False, certified))
+        # an inner approximation: certified ends are local extremes, the range may be wider
+        out.append(JointRange(j, float(start), float(start + hi - lo), False, certified,
+                              exact=False))
         for k, kind in ((k_hi, "max"), (k_lo, "min")):
             if k is not None:
                 crit.append(CriticalPoint(joint=j, q=wrap(ex.q[k], periodic),

@@ -5,9 +5,10 @@ the joint values q_i along the arc length (the runs inside the joint limits shad
 critical points, where rho_i = 0 and q_i turns back, marked), and rho_i with the worst-case
 rho_1 along it (the critical points marked on the axis, the best station dotted). Below,
 every component in a few joint-angle planes. A sampled component (r >= 2) has no arc
-length: its samples are drawn as points against their index, with the certified ends of
-each range as dotted lines. Revolute joints are drawn wrapped to [-pi, pi) (the lines are
-broken where they wrap), in rad or deg. Render only: the figure is returned.
+length: its samples are drawn as points against their index, with the ends of each range
+(local extremes: an inner approximation) as dotted lines. Revolute joints are drawn
+wrapped to [-pi, pi) (the lines are broken where they wrap), in rad or deg. Render only:
+the figure is returned.
 """
 
 from __future__ import annotations

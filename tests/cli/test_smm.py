@@ -317,6 +317,33 @@ def test_sampled_manifold_of_a_planar_4r(run_cli):
 
 
 @pytest.mark.slow
+def test_sampled_ranges_are_said_to_be_inner_approximations(run_cli):
+    """r >= 2: a sampled range's certified ends are local extremes of the climbs, not the
+    range's ends (audit 38 G, 5: the Panda's joint 3 reached -2.843 inside the limits below a
+    "certified" -2.567). JSON: ``exact`` false beside ``certified`` true; text: the ends are
+    ``local extremes`` and the component line says the ranges are inner approximations.
+    r = 1: a closed curve's ranges are exact."""
+    d = _json(run_cli, "planar4r", "--task", "planar-position", "--target", "3.0,0.3")
+    (comp,) = d["targets"][0]["components"]
+    assert comp["sampled"] and len(comp["ranges"]) == 4
+    for r in comp["ranges"]:
+        assert not r["full"] and r["certified"] is True and r["exact"] is False
+    for jr in d["targets"][0]["joint_ranges"]:
+        assert all(r["exact"] is False for r in jr["within_limits"] + jr["whole"])
+    code, out, _ = run_cli("smm", "planar4r", "--task", "planar-position", "--target",
+                           "3.0,0.3")
+    flat = " ".join(out.split())
+    assert code == 0 and "inner approximations, the true ranges can be wider" in flat
+    rows = [line for line in out.splitlines() if line.startswith("joint")][1:]
+    assert len(rows) == 4 and all("local extremes" in row and "certified" not in row
+                                  for row in rows)
+    d = _json(run_cli, P3, "--task", "planar-position", "--target", "1.0,0.3", "--limits",
+              "none")
+    for comp in d["targets"][0]["components"]:
+        assert comp["closed"] and all(r["exact"] is True for r in comp["ranges"])
+
+
+@pytest.mark.slow
 def test_panda_pose_every_output(run_cli, tmp_path):
     files = {k: tmp_path / f"smm.{k}" for k in ("parquet", "png", "html")}
     pytest.importorskip("pyarrow")

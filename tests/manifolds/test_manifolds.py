@@ -211,6 +211,22 @@ def test_merged_range_is_certified_only_where_every_part_is():
     assert merge_ranges([R(0, 0.0, 4.0, certified=False), R(0, 3.9, 6.3)], True)[0].certified
 
 
+def test_merged_range_is_exact_only_where_every_part_is():
+    """``exact`` (the whole range, not an inner approximation) survives a merge only where
+    every merged part is exact; uncertified ends are never exact; a full circle is."""
+    R = JointRange
+    inner = R(0, -0.5, 1.0, exact=False)  # a sampled range: certified local extremes
+    assert inner.certified and not inner.exact
+    assert not R(0, 0.0, 1.0, certified=False).exact and R(0, -np.pi, np.pi, True).exact
+    got = merge_ranges([R(0, -1.0, 0.0), inner, R(0, 2.0, 2.5)], False)
+    assert [(g.lower, g.upper, g.certified, g.exact) for g in got] == [
+        (-1.0, 1.0, True, False), (2.0, 2.5, True, True)]
+    got = merge_ranges([R(0, -3.0, -2.9, exact=False), R(0, 2.5, 3.5)], True)
+    assert got == (R(0, 2.5, 3.5, exact=False),)
+    assert merge_ranges([inner, R(0, 0.9, 6.3)], True)[0].exact  # a full circle
+    assert inner.to_dict(("j",))["exact"] is False
+
+
 def test_torus_helpers():
     periodic = np.array([True, False])
     assert np.allclose(wrap(np.array([3.5, 3.5]), periodic), [3.5 - TWO_PI, 3.5])
