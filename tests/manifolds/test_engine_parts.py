@@ -448,7 +448,9 @@ def test_a_target_with_few_converged_seeds_gets_more(panda, kernel, monkeypatch)
 
 def test_targets_in_passes_give_the_one_pass_results(monkeypatch):
     """self_motions runs TARGET_CHUNK targets at a time; each target's result is the same
-    as in one pass (bit for bit), the order kept."""
+    as in one pass (bit for bit on the compiled engine; to 1e-12 on the numpy one, whose
+    batched linear algebra rounds by batch size), the order kept."""
+    from fault_tolerance.batch import compiled
     from fault_tolerance.manifolds import engine
 
     arm = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
@@ -462,9 +464,16 @@ def test_targets_in_passes_give_the_one_pass_results(monkeypatch):
         assert np.array_equal(a.target, b.target) and len(a.components) == len(b.components)
         assert (a.seeds, a.converged) == (b.seeds, b.converged)
         for ca, cb in zip(a.components, b.components):
-            assert np.array_equal(ca.points, cb.points)
-            assert [(c.joint, c.arc, c.value, c.kind) for c in ca.critical] == \
-                [(c.joint, c.arc, c.value, c.kind) for c in cb.critical]
+            assert [(c.joint, c.kind) for c in ca.critical] == \
+                [(c.joint, c.kind) for c in cb.critical]
+            got = [np.array([[c.arc, c.value] for c in x.critical]).reshape(-1, 2)
+                   for x in (ca, cb)]
+            if compiled.engine_compiled():
+                assert np.array_equal(ca.points, cb.points)
+                assert np.array_equal(*got)
+            else:
+                np.testing.assert_allclose(ca.points, cb.points, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(*got, rtol=0, atol=1e-12)
 
 
 def test_refined_bests_are_the_best_of_each_targets_components():

@@ -309,6 +309,7 @@ def test_workers_warm_the_compiled_kernel_only_for_chunks_that_run_it(samples, c
     from fault_tolerance.mapping.run import MapSettings
 
     monkeypatch.setattr(kernels, "available", lambda: True)
+    monkeypatch.delenv(kernels.ENV, raising=False)  # the rule of "auto", whatever the shell's
     mech = ft.load("table2-7r")
     plan, _ = plan_map(mech, None, MapSettings(samples=samples), FailureModel(),
                        DexterityFloor(0.0), EngineOptions())
