@@ -16,6 +16,7 @@ The kernel's CPU time is charged, in ``--cpu-durations``, to the test that ends 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
@@ -89,16 +90,30 @@ def _client(nb, km=None, timeout: int = CELL_TIMEOUT, cwd: Path | None = None):
     )
 
 
+#: Kernel starts tried before a notebook test errors (each with fresh ports).
+KERNEL_ATTEMPTS = 3
+
+
 def start_kernel(cwd: Path):
     """A running "python3" kernel (nbclient's asynchronous ``KernelManager``) with cwd ``cwd``.
 
     nbclient notices a kernel that dies mid-cell only through an asynchronous manager, so
     the kernel is started the way nbclient starts its own.
     """
-    client = _client(nbformat.v4.new_notebook(), cwd=cwd)
-    km = client.create_kernel_manager()
-    client.start_new_kernel()
-    return km
+    for attempt in range(KERNEL_ATTEMPTS):
+        client = _client(nbformat.v4.new_notebook(), cwd=cwd)
+        km = client.create_kernel_manager()
+        try:
+            client.start_new_kernel()
+            return km
+        except RuntimeError:  # "Kernel died before replying": a port it was given was taken
+            # by another process before the kernel bound it (jupyter_client picks the ports,
+            # then the kernel binds them; seen once beside the Dask tests of the other worker)
+            with contextlib.suppress(Exception):
+                run_sync(km.shutdown_kernel)(now=True)
+            if attempt == KERNEL_ATTEMPTS - 1:
+                raise
+    raise AssertionError("unreachable: the last attempt returns or raises")
 
 
 def stop_kernel(km) -> None:
