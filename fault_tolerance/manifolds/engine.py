@@ -337,7 +337,8 @@ def _sampled(mech: Mechanism, tg: TaskTargets, b: int, solutions: np.ndarray,
     return SelfMotion(mechanism=mech.name, joint_names=tuple(mech.joint_names), task=mech.task,
                       target=tg.values[b].copy(), r=mech.r, components=tuple(comps),
                       lower=lower, upper=upper, limits=label, seeds=seeds,
-                      converged=converged, periodic=periodic, singular_seeds=singular)
+                      converged=converged, periodic=periodic, singular_seeds=singular,
+                      length_scale=mech.length_scale)
 
 
 def _empty(mech: Mechanism, tg: TaskTargets, b: int, limits: tuple, periodic: np.ndarray,
@@ -350,7 +351,8 @@ def _empty(mech: Mechanism, tg: TaskTargets, b: int, limits: tuple, periodic: np
     return SelfMotion(mechanism=mech.name, joint_names=tuple(mech.joint_names), task=mech.task,
                       target=tg.values[b].copy(), r=mech.r, components=(), lower=lower,
                       upper=upper, limits=label, seeds=seeds, converged=int(singular),
-                      periodic=periodic, singular_seeds=int(singular))
+                      periodic=periodic, singular_seeds=int(singular),
+                      length_scale=mech.length_scale)
 
 
 def _sampled_all(mech: Mechanism, tg: TaskTargets, qsol: np.ndarray, pending: list,
@@ -609,7 +611,8 @@ def _self_motions(mech: Mechanism, tg: TaskTargets, limits: Any, seeds: int, ste
             mechanism=mech.name, joint_names=tuple(mech.joint_names), task=mech.task,
             target=tg.values[b].copy(), r=mech.r, components=comps, lower=lower,
             upper=upper, limits=label, seeds=int(tally[b, 0]), converged=int(tally[b, 1]),
-            periodic=periodic, singular_seeds=int(tally[b, 2])))
+            periodic=periodic, singular_seeds=int(tally[b, 2]),
+            length_scale=mech.length_scale))
     return tuple(out)
 
 

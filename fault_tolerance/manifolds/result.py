@@ -365,6 +365,8 @@ class SelfMotion:
         periodic: (n,) the joints on the circle (revolute).
         singular_seeds: converged seeds at configurations where J loses rank, not traced
             from (near them the configurations reaching the target need not be a manifold).
+        length_scale: metres per radian of the prismatic columns (rho depends on it where
+            revolute and prismatic joints mix).
     """
 
     mechanism: str
@@ -380,6 +382,7 @@ class SelfMotion:
     converged: int
     periodic: np.ndarray
     singular_seeds: int = 0
+    length_scale: float = 1.0
 
     @property
     def n(self) -> int:
@@ -502,6 +505,7 @@ def motions_document(motions: Sequence[SelfMotion], mechanism: Any = None) -> di
     return document("smm", {
         **head, "joints": list(first.joint_names), "n": first.n, "m": first.n - first.r,
         "r": first.r, "max_failures": _max_failures(motions),
+        "length_scale": float(first.length_scale),
         "limits": {"kind": first.limits, "lower": first.lower.tolist(),
                    "upper": first.upper.tolist()},
         "targets": [sm.to_dict(b) for b, sm in enumerate(motions)],

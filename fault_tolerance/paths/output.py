@@ -65,7 +65,7 @@ def to_document(res: Any) -> dict:
     n, m = res.n, res.n - 1
     return document("path", {
         "robot": res.mechanism, "joints": list(res.joint_names), "task": p.task,
-        "n": n, "m": m, "r": n - m, "max_failures": 1,
+        "n": n, "m": m, "r": n - m, "max_failures": 1, "length_scale": res.length_scale,
         "failures": _motion_dict(res, res.plan)["failures"],
         "path": {"kind": p.kind, "description": p.description, "stations": p.stations,
                  "s": p.s, "targets": p.values},

@@ -31,7 +31,12 @@ from fault_tolerance.core.validate import (
 from fault_tolerance.engine.budget import Estimate, check_work, pilot_cost
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
-from fault_tolerance.errors import FaultToleranceError, InputError, NotRedundantError
+from fault_tolerance.errors import (
+    FaultToleranceError,
+    InputError,
+    NotRedundantError,
+    ProblemTooLarge,
+)
 from fault_tolerance.failures.probabilities import check_probabilities
 from fault_tolerance.manifolds.best import best_along
 from fault_tolerance.manifolds.engine import DEFAULT_SEEDS, UnreachableTarget, self_motions
@@ -452,7 +457,8 @@ def plan_path(
         objective=objective, max_step=float(max_step), margin=float(margin),
         limits=sms[0].limits, lower=lim.lower, upper=lim.upper, probabilities=weights,
         plan=motions[0], baselines=tuple(motions[1:]), front=front, recovery=rec,
-        nodes=len(nodes), predicted=float(refined[0][2].sum()), timings=clock.laps)
+        nodes=len(nodes), predicted=float(refined[0][2].sum()), timings=clock.laps,
+        length_scale=float(mech.length_scale))
 
 
 #: The whole plan costs about this many times the stations' manifolds (which are a small
@@ -529,13 +535,14 @@ def _nodes(mech: Mechanism, path: TaskPath, sms: tuple[SelfMotion, ...], lim: Li
     """(the planner's nodes, the nodes a plan may use): with a start, station 0 is it.
 
     Raises:
-        InputError: the spacing gives more than :data:`MAX_NODES` nodes.
+        ProblemTooLarge: the spacing gives more than :data:`MAX_NODES` nodes.
     """
     total = sum(float(c.length) / spacing for sm in sms for c in sm.components)
     if total > MAX_NODES:
-        raise InputError(f"spacing {spacing:g} gives about {total:.3g} manifold samples; the "
-                         f"most is {MAX_NODES:,}: give a spacing of at least "
-                         f"{spacing * total / MAX_NODES:.3g}", parameter="spacing")
+        raise ProblemTooLarge(f"spacing {spacing:g} gives about {total:.3g} manifold samples; "
+                              f"the most is {MAX_NODES:,}: give a spacing of at least "
+                              f"{spacing * total / MAX_NODES:.3g}", count=int(min(total, 2**62)),
+                              limit=MAX_NODES, parameter="spacing")
     nodes = sample_nodes(mech, path, sms, spacing, lim)
     if q0 is None:
         return nodes, nodes.inside.copy()

@@ -198,6 +198,8 @@ class PathPlan:
         nodes: the number of manifold samples the planner chose from.
         predicted: the plan's tolerated count the planner predicted from its nodes.
         timings: seconds per stage (manifolds, tolerance, plan, baselines, events).
+        length_scale: metres per radian of the prismatic columns (rho depends on it where
+            revolute and prismatic joints mix).
     """
 
     mechanism: str
@@ -217,6 +219,7 @@ class PathPlan:
     nodes: int
     predicted: float
     timings: dict
+    length_scale: float = 1.0
 
     @property
     def motions(self) -> tuple[Motion, ...]:

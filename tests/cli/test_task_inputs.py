@@ -248,6 +248,9 @@ def test_mixed_units_warn_in_every_task_command(command, tmp_path, run_cli):
     assert code == 0, err
     assert "warning:" not in err and "the given --length-scale: 0.1 m per radian" in err
     assert scaled != out  # rho in units of 0.1 m per radian
+    # the JSON of smm and path said nothing of the length scale its rho depends on
+    assert json.loads(out)["length_scale"] == 1.0
+    assert json.loads(scaled)["length_scale"] == 0.1
 
 
 #: What a constant Jacobian can do instead, in the messages of the task commands.

@@ -97,3 +97,14 @@ def test_a_start_newton_cannot_bring_to_the_path_says_so(planar, path, start, di
                        rf"tip is {distance} m from it\); give a configuration within 0\.001 ") as e:
         ft.plan_path(planar, path, start=start, seeds=8)
     assert e.value.parameter == "start" and "is 0 from" not in str(e.value)
+
+
+def test_too_many_manifold_samples_is_problem_too_large(planar, path, monkeypatch):
+    # it was a plain InputError, unlike every other "too large" refusal
+    from fault_tolerance.paths import plan
+
+    monkeypatch.setattr(plan, "MAX_NODES", 50)
+    with pytest.raises(ft.ProblemTooLarge, match=r"manifold samples; the most is 50: give a "
+                       r"spacing of at least") as e:
+        ft.plan_path(planar, path, spacing=0.1, seeds=24)
+    assert e.value.limit == 50 and e.value.count > 50 and e.value.parameter == "spacing"

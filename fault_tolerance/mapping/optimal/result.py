@@ -160,6 +160,8 @@ class OptimalMap:
             over the failures of the others.
         timed_out: the time limit stopped the map: the last grid holds its first cells
             (``cells`` < ``requested``) or the grids and levels after it were not started.
+        length_scale: metres per radian of the prismatic columns (rho depends on it where
+            revolute and prismatic joints mix).
     """
 
     robot: str
@@ -184,6 +186,7 @@ class OptimalMap:
     refinements: tuple[Refinement, ...] = ()
     cannot_fail: tuple[str, ...] = ()
     timed_out: bool = False
+    length_scale: float = 1.0
 
     @property
     def grid(self) -> OptimalGrid:
@@ -259,7 +262,7 @@ class OptimalMap:
             "method": self.method, "seeds": self.seeds, "seed": self.seed,
             "samples": self.samples, "fraction": self.fraction, "error": self.error,
             "converged": self.converged, "digits": self.digits,
-            "timed_out": self.timed_out,
+            "timed_out": self.timed_out, "length_scale": self.length_scale,
             "grids": [g.to_dict() for g in self.grids],
             "refinements": [r.to_dict() for r in self.refinements],
         }

@@ -193,7 +193,8 @@ def run_optimal_map(robot: RobotSpec | Mechanism, settings: OptimalSettings | No
         bound=bound(mech.n, mech.r, 1), floor=floor_value,
         floor_rule=floor.rule, method="traced" if mech.r == 1 else "ascent",
         seeds=settings.seeds, seed=settings.seed, samples=settings.samples, grids=tuple(grids),
-        refinements=tuple(levels), cannot_fail=tuple(mech.cannot_fail), timed_out=timed_out)
+        refinements=tuple(levels), cannot_fail=tuple(mech.cannot_fail), timed_out=timed_out,
+        length_scale=float(mech.length_scale))
     if not res.grid.reachable.any():
         raise InputError(_none_reachable(res, tips, engine.time_limit if timed_out else None),
                          parameter="time_limit" if timed_out else "slice")
