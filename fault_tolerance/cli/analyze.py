@@ -17,6 +17,7 @@ from fault_tolerance.cli.common import (
     number,
     print_document,
     q_from_args,
+    warn,
 )
 from fault_tolerance.cli.failure_options import (
     add_failure_arguments,
@@ -201,6 +202,9 @@ def run(args: argparse.Namespace) -> int:
     q = q_from_args(mech, args)
     report = analyze_mechanism(mech, q, max_failures=args.max_failures,
                                tolerance=args.tolerance)
+    accuracy = report.accuracy_warning()
+    if accuracy:
+        warn(accuracy)
     failures = failure_report_from_args(mech, q, report, args) if wants_failure_models(
         args) else None
     if "--plot" in outputs:

@@ -22,6 +22,7 @@ from fault_tolerance.core.levels import FailureLevel
 from fault_tolerance.core.minors import level_minors, principal_minors
 from fault_tolerance.core.numerics import (
     EQUAL_TOL,
+    ILL_CONDITIONED,
     RANK_RTOL,
     TIE_TOL,
     ZERO_TOL,
@@ -41,6 +42,8 @@ from fault_tolerance.core.validate import (
     real_array,
 )
 from fault_tolerance.errors import InputError, NotRedundantError, SingularConfigurationError
+
+_EPS = float(np.finfo(float).eps)
 
 
 def _real_matrix(J: Any) -> np.ndarray:
@@ -413,6 +416,28 @@ class Report:
         """P_N = N N^T, shape (n, n)."""
         return self.null_space @ self.null_space.T
 
+    @property
+    def condition(self) -> float:
+        """The 2-norm condition number of J with its rows scaled to unit norm (>= 1).
+
+        The matrix the rank test reads (scale-free: a change of units of a task row does
+        not change it). rho, w and sigma_min are computed with a relative error of up to
+        about machine epsilon times it (:data:`~fault_tolerance.core.numerics.ILL_CONDITIONED`).
+        """
+        E = self.jacobian / np.linalg.norm(self.jacobian, axis=1, keepdims=True)
+        s = _gesdd(E, full=False)[0]
+        return float(s[0] / s[-1])
+
+    def accuracy_warning(self) -> str | None:
+        """A sentence on the digits lost where J is ill-conditioned (None: not)."""
+        cond = self.condition
+        if not cond > ILL_CONDITIONED:
+            return None
+        return (f"the Jacobian is ill-conditioned here (condition number {cond:.2g} with its "
+                f"rows scaled to unit norm; near a singular configuration): rho, w and "
+                f"sigma_min carry relative errors up to about {cond * _EPS:.0e} (machine "
+                f"epsilon times the condition number)")
+
     def level(self, f: int) -> FailureLevel:
         """The :class:`FailureLevel` for f failures.
 
@@ -496,6 +521,7 @@ class Report:
             "r": self.r,
             "manipulability": self.manipulability,
             "sigma_min": self.sigma_min,
+            "condition": self.condition,
             "null_space": self.null_space.tolist(),
             "critical_joints": list(self.critical_joints),
             "verdict": self.verdict(),

@@ -23,11 +23,19 @@ RANK_RTOL = 1e-9
 #: Default absolute tolerance on rho for "equally fault tolerant" (eq. 13). Generous enough
 #: for the paper's tables, which are printed with three decimals.
 EQUAL_TOL = 1e-3
-#: Principal minors (rho^2) below this are rounding noise of an exact zero (the minors of a
-#: projector are computed to about f * machine epsilon) and are set to 0.
+#: Principal minors (rho^2) below this are set to 0: for f >= 2 they are at the level of
+#: the rounding of an exact zero (the minors of a projector are computed to about f *
+#: machine epsilon, with cancellation); for f = 1, rho_i^2 = |N_i|^2 has no cancellation
+#: and is accurate far below, but the one threshold is kept for every f, so that a reported
+#: 0 means the same at every level: rho < ZERO_TOL, less than 1e-7 of w(J) left.
 MINOR_EPS = 1e-14
 #: rho below this counts as zero (a critical joint or subset): sqrt(MINOR_EPS).
 ZERO_TOL = 1e-7
+#: Above this condition number of the row-equilibrated J (rows scaled to unit norm, the
+#: matrix the rank test reads), rho, w and sigma_min lose digits: their relative error
+#: grows as about 1e-16 times it, up to about 1e-7 just inside RANK_RTOL (1 / 1e9).
+#: ``analyze`` warns above it (:attr:`fault_tolerance.Report.condition`).
+ILL_CONDITIONED = 1e6
 
 #: Subsets whose rho is within this of the worst tie with it (rounding: rho of different
 #: minors of one Jacobian differs by a few 1e-16 where the exact values are equal); the
