@@ -29,6 +29,7 @@ from fault_tolerance.cli.failure_options import (
 )
 from fault_tolerance.cli.terminal import for_stdout, markup_safe, plain_title, visible
 from fault_tolerance.core.analysis import Report
+from fault_tolerance.core.numerics import TIE_TOL
 from fault_tolerance.errors import InputError
 from fault_tolerance.failures import failure_report
 from fault_tolerance.failures.model import FailureMode
@@ -140,11 +141,24 @@ def level_head(report: Report, lvl: Any) -> str:
     return (
         f"f = {lvl.f}: worst ρ = {lvl.worst:.4f} "
         f"({markup_safe(', '.join(lvl.worst_joints))}{_ties(lvl)}), "
-        f"mean {lvl.mean:.4f}, bound (9) {lvl.bound:.4f}, {identity}, "
+        f"mean {lvl.mean:.4f}, bound (9) {lvl.bound:.4f}{_optimum(report, lvl)}, {identity}, "
         f"speed ratio ρ^(1/m) {100 * lvl.mean_speed_ratio:.2f} % (geometric mean over "
         f"directions), worst direction σ_min {report.sigma_min:.4g} → "
         f"{lvl.min_singular_value:.4g} ({_percent(lvl.min_speed_ratio)})"
     )
+
+
+def _unattainable(report: Report, lvl: Any) -> float | None:
+    """The proven optimum of the level where it is below the bound (9), else None."""
+    best = report.optimum(lvl.f)
+    return best if best is not None and best < lvl.bound - TIE_TOL else None
+
+
+def _optimum(report: Report, lvl: Any) -> str:
+    """``", proven optimum 0.0957 (the bound is unattainable)"`` where it applies."""
+    best = _unattainable(report, lvl)
+    return "" if best is None else (f", proven optimum {best:.4f} (the bound is unattainable "
+                                    f"for n = {report.n}, m = {report.m})")
 
 
 def _ties(lvl: Any) -> str:
@@ -170,13 +184,16 @@ def _level_table(report: Report, lvl: Any, top: int) -> Any:
                   show_edge=False)
     table.add_column("#", justify="right")
     table.add_column("failed " + ("joint" if lvl.f == 1 else "joints"))
-    for col in ("ρ", "ρ / bound", "ρ^(1/m)", "σ_min after / before"):
+    best = _unattainable(report, lvl)
+    ref = lvl.bound if best is None else best
+    for col in ("ρ", "ρ / bound" if best is None else "ρ / optimum", "ρ^(1/m)",
+                "σ_min after / before"):
         table.add_column(for_stdout(col), justify="right")
     order = lvl.order()
     shown = order if top <= 0 else order[:top]
     for rank, k in enumerate(shown, start=1):
         rho = float(lvl.rho[k])
-        ratio = f"{rho / lvl.bound:.3f}" if lvl.bound > 0 else "-"
+        ratio = f"{rho / ref:.3f}" if ref > 0 else "-"
         # rho = 0 (the reporting rule) is a rank-deficient reduced Jacobian: sigma_min 0, as
         # in the level's line, not an SVD's rounding noise (1e-14 %)
         smin = 0.0 if rho == 0.0 else (

@@ -386,6 +386,11 @@ class Report:
             failed sets without them.
         sigma_min: sigma_min(J), task units (each level's ``min_speed_ratio`` is its
             ``min_singular_value`` over this).
+        optima: per level, the proven optimal worst rho of any robot with this n, m and
+            task (:func:`fault_tolerance.core.theory.optimum`: below the bound (9) where the
+            bound cannot be reached, e.g. Theorem 5's 0.0957 for n = 8, f = 2), None where
+            unknown; empty when the task is not known (``ft.analyze`` of a bare matrix:
+            :func:`ft.analyze_mechanism <fault_tolerance.analyze_mechanism>` fills it).
     """
 
     joint_names: tuple[str, ...]
@@ -395,6 +400,7 @@ class Report:
     levels: tuple[FailureLevel, ...]
     excluded: tuple[str, ...] = ()
     sigma_min: float = math.nan
+    optima: tuple[float | None, ...] = ()
 
     @property
     def m(self) -> int:
@@ -427,6 +433,18 @@ class Report:
         E = self.jacobian / np.linalg.norm(self.jacobian, axis=1, keepdims=True)
         s = _gesdd(E, full=False)[0]
         return float(s[0] / s[-1])
+
+    def optimum(self, f: int) -> float | None:
+        """The proven optimal worst rho of level f (:attr:`optima`), or None if unknown."""
+        return self.optima[f - 1] if f <= len(self.optima) else None
+
+    def _optimum_note(self, f: int) -> str:
+        """``"; proven optimum 0.0957"`` where the bound (9) of level f is unattainable."""
+        best = self.optimum(f)
+        lvl = self.levels[f - 1]
+        if best is None or not best < lvl.bound - TIE_TOL:
+            return ""
+        return f"; proven optimum {best:.4f}, {100 * lvl.worst / best:.1f} % of it"
 
     def accuracy_warning(self) -> str | None:
         """A sentence on the digits lost where J is ill-conditioned (None: not)."""
@@ -491,7 +509,7 @@ class Report:
             if not lvl.equally_fault_tolerant:
                 parts.append(
                     f"worst {lvl.f}-failure rho = {lvl.worst:.4f} at {', '.join(lvl.worst_joints)} "
-                    f"(bound {lvl.bound:.4f})"
+                    f"(bound {lvl.bound:.4f}{self._optimum_note(lvl.f)})"
                 )
                 break
         return "; ".join(parts)
@@ -528,7 +546,8 @@ class Report:
             "max_failures": len(self.levels),
             "excluded_joints": list(self.excluded),
             "tolerance": self.levels[0].tolerance if self.levels else None,
-            "failures": [lvl.to_dict(indices) for lvl in self.levels],
+            "failures": [{**lvl.to_dict(indices), "optimum": self.optimum(lvl.f)}
+                         for lvl in self.levels],
         }
 
 

@@ -7,6 +7,7 @@ for.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -24,6 +25,7 @@ from fault_tolerance.failures.free_swinging import check_inertia, free_swinging_
 from fault_tolerance.failures.model import FailureMode
 from fault_tolerance.failures.probabilities import ProbabilityReport, failure_probabilities
 from fault_tolerance.io.documents import mechanism_fields
+from fault_tolerance.robot.evaluate import with_optima
 
 #: Failure models: locked joints (the paper), free-swinging joints, or both side by side.
 FAILURE_MODES = FailureMode.names()
@@ -192,9 +194,12 @@ class FailureReport:
         head = mechanism_fields(mechanism)
         if q is not None:
             head["q"] = [float(v) for v in np.asarray(q, dtype=float).ravel()]
+        me = self
         if mechanism is not None:  # rho depends on it where revolute and prismatic mix
             head["length_scale"] = float(mechanism.length_scale)
-        return document("analyze", {**head, **self.to_dict(indices)})
+            if not self.locked.optima:  # the task is known now: the levels' proven optima
+                me = dataclasses.replace(self, locked=with_optima(self.locked, mechanism.task))
+        return document("analyze", {**head, **me.to_dict(indices)})
 
     def to_dict(self, indices: bool = True) -> dict:
         """JSON-ready dictionary with the ``analyze --json`` keys.

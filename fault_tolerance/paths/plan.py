@@ -453,12 +453,17 @@ def plan_path(
                                              motions[0].qdot[event[1]], *event, lim, margin)
     clock("events")
     return PathPlan(
-        mechanism=mech.name, joint_names=tuple(mech.joint_names), path=path,
-        objective=objective, max_step=float(max_step), margin=float(margin),
-        limits=sms[0].limits, lower=lim.lower, upper=lim.upper, probabilities=weights,
-        plan=motions[0], baselines=tuple(motions[1:]), front=front, recovery=rec,
-        nodes=len(nodes), predicted=float(refined[0][2].sum()), timings=clock.laps,
-        length_scale=float(mech.length_scale))
+        **_about(mech), path=path, objective=objective, max_step=float(max_step),
+        margin=float(margin), limits=sms[0].limits, lower=lim.lower, upper=lim.upper,
+        probabilities=weights, plan=motions[0], baselines=tuple(motions[1:]), front=front,
+        recovery=rec, nodes=len(nodes), predicted=float(refined[0][2].sum()),
+        timings=clock.laps)
+
+
+def _about(mech: Mechanism) -> dict[str, Any]:
+    """The :class:`PathPlan` fields of the mechanism: its name, joints and length scale."""
+    return {"mechanism": mech.name, "joint_names": tuple(mech.joint_names),
+            "length_scale": float(mech.length_scale)}
 
 
 #: The whole plan costs about this many times the stations' manifolds (which are a small

@@ -8,11 +8,13 @@ configuration needs another configuration.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
 from fault_tolerance.core.analysis import EQUAL_TOL, Report, analyze
+from fault_tolerance.core.theory import COLUMN_CONDITIONS, optimum
 from fault_tolerance.core.validate import check_mechanism
 from fault_tolerance.errors import NotRedundantError, SingularConfigurationError
 
@@ -130,14 +132,29 @@ def analyze_mechanism(
     if mech.n <= mech.m:
         raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
     try:
-        return analyze(J, max_failures=max_failures, joint_names=mech.joint_names,
-                       tolerance=tolerance, hint=hint, exclude=mech.cannot_fail_columns)
+        report = analyze(J, max_failures=max_failures, joint_names=mech.joint_names,
+                         tolerance=tolerance, hint=hint, exclude=mech.cannot_fail_columns)
     except SingularConfigurationError as e:
         # only now, on the error path: sample for a regular configuration to suggest
         advice = singular_advice(mech, q, J)
         if advice == hint:
             raise
         raise SingularConfigurationError(e.rank, e.rows, e.singular_values, hint=advice) from e
+    return with_optima(report, mech.task)
+
+
+def with_optima(report: Report, task: str | None) -> Report:
+    """``report`` with :attr:`Report.optima` for the task (none with joints that cannot fail).
+
+    The proven optimum of each level (:func:`fault_tolerance.core.theory.optimum`) is a
+    statement about every failed set, so a report over only some of them has none.
+    """
+    if report.excluded:
+        return report
+    task = task if task in COLUMN_CONDITIONS else None
+    optima = tuple(optimum(report.n, report.m, lvl.f, task, level_bound=lvl.bound)
+                   for lvl in report.levels)
+    return dataclasses.replace(report, optima=optima)
 
 
 __all__ = [

@@ -131,3 +131,36 @@ def test_ties_of_the_worst_case_are_counted(run_cli):
     code, out, err = run_cli("analyze", "table4-8r", "--failures", "1", "--json")
     level = json.loads(out)["failures"][0]
     assert code == 0 and level["worst_ties"] == 1
+
+
+def test_the_proven_optimum_where_the_bound_is_unattainable(run_cli):
+    """Table IV's optimal two-failure design read as "rho / bound 0.505" (half of what is
+    possible), though Theorem 5 proves 0.0957 the best any 8-joint spatial arm can do."""
+    optimum = 2 * np.sin(np.pi / 8) / 8  # Theorem 5, r = 2
+    code, out, err = run_cli("analyze", "table4-8r", "--failures", "2", "--json")
+    assert code == 0, err
+    levels = json.loads(out)["failures"]
+    assert levels[0]["optimum"] == levels[0]["bound"] == pytest.approx(1 / sqrt(8) * sqrt(2))
+    assert levels[1]["optimum"] == pytest.approx(optimum, abs=1e-15)
+    assert levels[1]["bound"] == pytest.approx(sqrt(1 / 28))
+    code, out, err = run_cli("analyze", "table4-8r", "--failures", "2", "--top", "1")
+    assert "proven optimum 0.0957 (the bound is unattainable for n = 8, m = 6)" in out
+    assert "ρ / optimum" in out and "0.998" in out
+    assert "(bound 0.1890; proven optimum 0.0957, 99.8 % of it)" in out
+    # where the bound is the optimum, nothing changes
+    code, out, err = run_cli("analyze", "table2-7r")
+    assert "optimum" not in out and "ρ / bound" in out
+
+
+def test_optima_need_the_task_and_every_failed_set():
+    J = ft.load("table4-8r").jacobian()
+    assert ft.analyze(J, 2).optima == () and ft.analyze(J, 2).to_dict()["failures"][1][
+        "optimum"] is None
+    mech = ft.load("table4-8r")
+    full = ft.analyze_mechanism(mech, max_failures=2)
+    assert full.optimum(2) == pytest.approx(2 * np.sin(np.pi / 8) / 8, abs=1e-15)
+    # the documented call that adds the robot gets them too
+    doc = ft.analyze_failures(J, 2, mech.joint_names).to_document(mech, mech.q0)
+    assert doc["failures"][1]["optimum"] == full.optimum(2)
+    # over only some failed sets the optimum of all of them says nothing
+    assert ft.analyze_mechanism(mech.with_cannot_fail([0]), max_failures=2).optima == ()
