@@ -22,6 +22,7 @@ from fault_tolerance.core.theory import (
 from fault_tolerance.design.null_space import (
     equal_norm_frame,
     equal_null_vector,
+    half_circle,
     harmonic_frame,
     icosahedral_frame,
 )
@@ -158,6 +159,136 @@ def test_no_spatial_arm_is_equally_fault_tolerant_to_two_failures():
         assert equal_fault_tolerance(r + 6, 6, 2)[0] is False
 
 
+# Theorem 4, r = 6 (n = 12, m = 6), checked without the verdict's text: equal fault tolerance
+# to two failures fixes the projector P = N N^T up to signs, and no projector of that form
+# exists.
+
+
+def equal_projector_constants(n: int, r: int) -> tuple[float, float]:
+    """(diagonal, |off-diagonal|) of P when every rho_i and rho_ij is at the bound (9).
+
+    rho_F^2 = det P_FF (the principal minor), so rho_i^2 = P_ii and rho_ij^2 = P_ii P_jj -
+    P_ij^2: equal fault tolerance to one and two failures (Theorem 1) gives P_ii = bound_1^2
+    and P_ij^2 = bound_1^4 - bound_2^2 (eq. 15).
+    """
+    a = ft.bound(n, r, 1) ** 2
+    return a, float(np.sqrt(a**2 - ft.bound(n, r, 2) ** 2))
+
+
+def test_rho_is_the_principal_minor_of_the_projector():
+    # the identity behind equal_projector_constants, on the library's rho
+    N = np.linalg.qr(np.random.default_rng(3).standard_normal((12, 6)))[0]
+    P = N @ N.T
+    pairs = list(itertools.combinations(range(12), 2))
+    minors = [np.linalg.det(P[np.ix_(s, s)]) for s in pairs]
+    assert ft.rho_from_null_space(N, 1) ** 2 == pytest.approx(np.diag(P), abs=1e-14)
+    assert ft.rho_from_null_space(N, 2) ** 2 == pytest.approx(minors, abs=1e-14)
+
+
+def test_theorem_4_r6_would_need_a_conference_matrix_of_order_12():
+    a, c = equal_projector_constants(12, 6)
+    assert a == pytest.approx(1 / 2, abs=1e-15)
+    assert ft.bound(12, 6, 2) ** 2 == pytest.approx(15 / 66, abs=1e-15)
+    assert c**2 == pytest.approx(1 / 4 - 15 / 66, abs=1e-15)
+    assert c**2 == pytest.approx(1 / 44, abs=1e-15)  # c = 1/(2 sqrt(11))
+    # P = I/2 + c S (S symmetric, zero diagonal, +-1 off it) gives P^2 - P = c^2 S^2 - I/4,
+    # so P is a projector exactly when S^2 = 11 I: S is a symmetric conference matrix.
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        S = np.triu(rng.choice([-1.0, 1.0], (12, 12)), 1)
+        S += S.T
+        P = np.eye(12) / 2 + c * S
+        np.testing.assert_allclose(P @ P - P, (S @ S - 11 * np.eye(12)) / 44, atol=1e-14)
+    assert equal_fault_tolerance(12, 6, 2)[0] is False
+
+
+def test_the_same_constants_give_the_icosahedral_conference_matrix_at_n6():
+    # The control: n = 6, r = 3, where the library says equal fault tolerance is possible;
+    # its icosahedral frame has P = I/2 + S/(2 sqrt(5)) with S a conference matrix of order 6.
+    a, c = equal_projector_constants(6, 3)
+    assert (a, c**2) == pytest.approx((1 / 2, 1 / 20), abs=1e-15)
+    P = icosahedral_frame() @ icosahedral_frame().T
+    S = (P - a * np.eye(6)) / c
+    np.testing.assert_allclose(np.abs(S), 1 - np.eye(6), atol=1e-12)
+    np.testing.assert_allclose(S @ S, 5 * np.eye(6), atol=1e-12)
+    assert equal_fault_tolerance(6, 3, 2)[0] is True
+
+
+def normalized_three_rows(n: int) -> tuple[int, int]:
+    """(second rows, completions to three rows) of a normalized symmetric conference matrix.
+
+    Conjugating S by a diagonal +-1 matrix keeps it symmetric with S^2 = (n - 1) I, so its
+    first row (and column) can be taken as 0, 1, ..., 1. Every second row (1, 0, +-1, ...)
+    orthogonal to the first is enumerated, and for each every third row (1, S_23, 0, +-1, ...)
+    orthogonal to both (S^2 = (n - 1) I makes distinct rows orthogonal).
+    """
+    row1 = np.r_[0.0, np.ones(n - 1)]
+    signs2 = np.array(list(itertools.product([1.0, -1.0], repeat=n - 2)))
+    rows2 = np.hstack([np.ones((len(signs2), 1)), np.zeros((len(signs2), 1)), signs2])
+    rows2 = rows2[rows2 @ row1 == 0]
+    signs3 = np.array(list(itertools.product([1.0, -1.0], repeat=n - 3)))
+    completions = 0
+    for row2 in rows2:
+        rows3 = np.hstack([np.ones((len(signs3), 1)), np.full((len(signs3), 1), row2[2]),
+                           np.zeros((len(signs3), 1)), signs3])
+        completions += int(np.sum((rows3 @ row1 == 0) & (rows3 @ row2 == 0)))
+    return len(rows2), completions
+
+
+def test_no_conference_matrix_of_order_12_exists_exhaustively():
+    # Order 12: the 252 = C(10, 5) second rows (n1 = n2 = 5 signs each way) have no third row.
+    assert normalized_three_rows(12) == (252, 0)
+    # the search is not vacuous: orders 6 and 10 (conference matrices exist) have completions,
+    # order 8 (none exists, 8 = 0 mod 4 like 12) has none
+    assert normalized_three_rows(6)[1] > 0 and normalized_three_rows(10)[1] > 0
+    assert normalized_three_rows(8)[1] == 0
+
+
+def test_no_conference_matrix_of_order_12_by_counting():
+    # Rows 1-3 normalized as above, S_23 = s. Count the 9 columns k >= 4 by (S_2k, S_3k):
+    # x_{++}, x_{+-}, x_{-+}, x_{--}. Row 2 . row 1 = 0, row 3 . row 1 = 0, row 2 . row 3 = 0
+    # and the total give a linear system whose solution is not integral for either s.
+    M = np.array([[1, 1, 1, 1], [1, 1, -1, -1], [1, -1, 1, -1], [1, -1, -1, 1]], dtype=float)
+    for n, integral in ((12, False), (10, True), (6, True)):
+        for s in (1, -1):
+            x = np.linalg.solve(M, [n - 3, -s, -s, -1])
+            assert np.allclose(x, np.round(x)) is integral
+    # s = 1 is the paper's choice (N_23 = a): the five columns with S_2k = -1 split 5/2, 5/2,
+    # the paper's n3 = n4 = 5/2
+    assert np.linalg.solve(M, [9, -1, -1, -1]) == pytest.approx([3 / 2, 5 / 2, 5 / 2, 5 / 2])
+    assert np.linalg.solve(M, [9, 1, 1, -1]) == pytest.approx([5 / 2, 5 / 2, 5 / 2, 3 / 2])
+
+
+def test_theorem_4_r6_proof_constants_a9_a10():
+    # The appendix's row structure of N^T (A1) = the Cholesky factor of P's leading block
+    # (N^T upper triangular, first row and N_22 made positive by sign changes).
+    a, c = equal_projector_constants(12, 6)
+    P3 = np.array([[a, c, c], [c, a, c], [c, c, a]])  # S_12 = S_13 = 1; S_23 = 1 (N_23 = a)
+    Nt = np.linalg.cholesky(P3).T  # columns 1-3 of N^T, upper triangular
+    sqrt11 = np.sqrt(11)
+    assert Nt[0, 0] == pytest.approx(1 / np.sqrt(2), abs=1e-15)
+    assert Nt[1, 1] == pytest.approx(np.sqrt(5 / 11), abs=1e-15)  # N_22
+    assert Nt[0, 1] == pytest.approx(1 / np.sqrt(22), abs=1e-15)  # N_12 (and every N_1k)
+    # (A9): 1/22 + sqrt(5/11) N_2k = +-1/(2 sqrt(11)) for the columns k >= 3
+    col = {(s2, s3): np.linalg.solve(Nt.T, c * np.array([1.0, s2, s3]))
+           for s2 in (1, -1) for s3 in (1, -1)}
+    a9, b9 = col[1, 1][1], col[-1, 1][1]
+    assert (a9, b9) == pytest.approx(((sqrt11 - 1) / np.sqrt(220), (-sqrt11 - 1) / np.sqrt(220)))
+    assert Nt[1, 2] == pytest.approx(a9)
+    # row 1 . row 2 = 0 with n1 + n2 = 10: n1 = n2 = 5
+    n12 = np.linalg.solve([[a9, b9], [1, 1]], [-Nt[1, 1], 10])
+    assert n12 == pytest.approx([5, 5])
+    assert Nt[2, 2] == pytest.approx(np.sqrt(2 / 5 + 1 / (10 * sqrt11)))  # N_33
+    alpha, beta = col[1, 1][2], col[1, -1][2]  # N_3k, k = 4..7 (N_2k = a)
+    gamma, delta = col[-1, 1][2], col[-1, -1][2]  # N_3k, k = 8..12 (N_2k = b)
+    assert gamma == pytest.approx(np.sqrt((44 - sqrt11) / 770)) and delta == pytest.approx(-gamma)
+    # (A10): row 3 . row 1 = 0, row 3 . row 2 = 0, n1 + n2 = 4, n3 + n4 = 5
+    A10 = np.array([[alpha, beta, gamma, delta], [a9 * alpha, a9 * beta, b9 * gamma, b9 * delta],
+                    [1, 1, 0, 0], [0, 0, 1, 1]])
+    counts = np.linalg.solve(A10, [-Nt[2, 2], -a9 * Nt[2, 2], 4, 5])
+    assert counts[2:] == pytest.approx([5 / 2, 5 / 2])  # n3 = n4 = 5/2: not integers
+
+
 def test_eq_20_on_the_clebsch_projector():
     # The r = 10 case that integrality and parity leave: the Clebsch graph gives a projector of
     # the form (16) with q = -2 in eq. (20); every pair rho equals the bound (9).
@@ -268,7 +399,12 @@ def test_speed_retained_section_6():
 
 
 def test_known_optima():
-    assert optimum(8, 6, 2) == pytest.approx(2 * np.sin(np.pi / 8) / 8)
+    # Theorem 5: the paper's 0.0957, reached by the half circle of eq. (24) (built by
+    # ft.design, not by the closed form optimum returns)
+    assert optimum(8, 6, 2) == pytest.approx(0.0957, abs=5e-5)
+    assert optimum(8, 6, 2) == pytest.approx(ft.rho_from_null_space(half_circle(8), 2).min(),
+                                             abs=1e-12)
+    assert optimum(4, 2, 2) == pytest.approx(0.3536, abs=5e-5)  # planar4r, docs/theory.md
     assert optimum(9, 6, 2) is None
     assert optimum(4, 1, 3) == pytest.approx(ft.bound(4, 3, 3))
     assert optimum(7, 6, 2) == 0.0
