@@ -29,6 +29,7 @@ from fault_tolerance.batch.factor import (
 from fault_tolerance.batch.factor import singular_mask as _singular_mask
 from fault_tolerance.batch.scratch import BLOCK as _BLOCK
 from fault_tolerance.batch.sigma_min import sigma_min
+from fault_tolerance.core import minors as minor_ops
 from fault_tolerance.core import validate
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.invariant import present
@@ -51,25 +52,45 @@ CHUNK_SIZE = 4096
 def _worst_minor(P: np.ndarray, f: int, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Smallest rho over the (C, f) subsets ``idx`` of a (n, n, B) stack, and its row in ``idx``.
 
-    The smallest is exact; its row is the first within ``TIE_TOL`` of the smallest so far
-    (:func:`fault_tolerance.core.numerics.first_worst` within a slice of
-    :func:`fault_tolerance.core.minors.minor_slices`, a later slice's only if it is smaller by
-    more than ``TIE_TOL``), so ties that rounding breaks name the first subset, as
-    :func:`fault_tolerance.analyze` does, whatever the slicing.
+    The smallest is exact; its row is the first within ``TIE_TOL`` of it
+    (:func:`fault_tolerance.core.numerics.first_worst` over all of ``idx``), so ties that
+    rounding breaks name the first subset, as :func:`fault_tolerance.analyze` does, whatever
+    the slicing of :func:`fault_tolerance.core.minors.minor_slices`: each slice keeps its
+    smallest, its own first within ``TIE_TOL`` of that and the value there; a member whose
+    global smallest is lower than that value by more than ``TIE_TOL`` (near-ties in a chain
+    across slices) has that slice scanned again.
     """
-    best: np.ndarray | None = None
-    at: np.ndarray | None = None
+    parts = []
     for s, minors in minor_slices(P, idx):
         rho = rho_from_minors(minors)
         arg = first_worst(rho, axis=0)
-        val = np.min(rho, axis=0)
-        if best is None or at is None:
-            best, at = val, arg
-        else:
-            at = np.where(val < best - TIE_TOL, arg + s, at)
-            best = np.minimum(val, best)
-    return (present(best, "idx has a subset: one slice at least"),
-            present(at, "idx has a subset: one slice at least"))
+        parts.append((s, rho.shape[0], arg, np.min(rho, axis=0),
+                      np.take_along_axis(rho, arg[None], axis=0)[0]))
+    present(parts or None, "idx has a subset: one slice at least")
+    if len(parts) == 1:
+        return parts[0][3], parts[0][2]
+    best = np.minimum.reduce([part[3] for part in parts])
+    at = np.full(best.shape, -1, dtype=np.int64)
+    for s, count, arg, low, there in parts:
+        first = (at < 0) & (low <= best + TIE_TOL)  # this slice holds the first of them
+        at = np.where(first & (there <= best + TIE_TOL), arg + s, at)
+        again = np.flatnonzero(first & (there > best + TIE_TOL))
+        if again.size:
+            at.reshape(-1)[again] = s + _first_within(P, idx[s:s + count], again,
+                                                      best.reshape(-1)[again])
+    return best, at
+
+
+def _first_within(P: np.ndarray, idx: np.ndarray, members: np.ndarray,
+                  best: np.ndarray) -> np.ndarray:
+    """The first row of ``idx`` whose rho is within ``TIE_TOL`` of ``best``, per member.
+
+    ``members`` index the flattened batch axes of P (n, n, B...); ``best`` (len(members),).
+    """
+    n = P.shape[0]
+    sub = P.reshape(n, n, -1)[:, :, members]
+    rho = rho_from_minors(minor_ops.minors(sub, idx))
+    return np.argmax(rho <= best + TIE_TOL, axis=0)
 
 
 @dataclass(frozen=True, eq=False)

@@ -137,8 +137,10 @@ def _singles(N, nb, diag, rr, best, at, worst, which, rho1):
 def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, rr, best, at):
     """The rho of every single failure, and the worst rho and its subset for f = 1..K <= 3.
 
-    The subset named is the first within ``TIE_TOL`` of the smallest so far (the numpy
-    kernel's rule), so ties that rounding breaks name the joints :func:`ft.analyze` names.
+    The subset named is the first within ``TIE_TOL`` of the smallest
+    (:func:`fault_tolerance.core.numerics.first_worst`, two passes over the level's values),
+    so ties that rounding breaks name the joints :func:`ft.analyze` names, even where
+    near-ties form a chain longer than ``TIE_TOL``.
     """
     r, n, _ = N.shape
     _singles(N, nb, diag, rr, best, at, worst, which, rho1)
@@ -154,6 +156,7 @@ def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, rr, best, at):
                     P[i, j, b] += N[c, i, b] * N[c, j, b]
             for b in range(nb):
                 P[j, i, b] = P[i, j, b]
+    vals = np.empty(max(sub2.shape[0], sub3.shape[0], 1))
     for f in range(2, K + 1):
         if f > r:
             for b in range(nb):
@@ -161,24 +164,28 @@ def _levels(N, nb, K, sub2, sub3, diag, P, worst, which, rho1, rr, best, at):
                 which[b, f - 1] = 0
             continue
         for b in range(nb):
-            best, at = np.inf, 0
+            best = np.inf
+            C = sub2.shape[0] if f == 2 else sub3.shape[0]
             if f == 2:
-                for s in range(sub2.shape[0]):
+                for s in range(C):
                     i, j = sub2[s, 0], sub2[s, 1]
                     v = _clip_rho(P[i, i, b] * P[j, j, b] - P[i, j, b] ** 2)
-                    if v < best - TIE_TOL:  # a later subset only if smaller beyond a tie
-                        at = s
+                    vals[s] = v
                     best = min(v, best)
             else:
-                for s in range(sub3.shape[0]):
+                for s in range(C):
                     i, j, k = sub3[s, 0], sub3[s, 1], sub3[s, 2]
                     ea, eb, ec = P[i, i, b], P[j, j, b], P[k, k, b]
                     x, y, z = P[i, j, b], P[i, k, b], P[j, k, b]
                     v = _clip_rho(ea * (eb * ec - z * z) + x * (y * z - x * ec)
                                   + y * (x * z - eb * y))
-                    if v < best - TIE_TOL:  # a later subset only if smaller beyond a tie
-                        at = s
+                    vals[s] = v
                     best = min(v, best)
+            at = 0
+            for s in range(C):  # the first within TIE_TOL of the smallest (first_worst)
+                if vals[s] <= best + TIE_TOL:
+                    at = s
+                    break
             worst[b, f - 1] = best
             which[b, f - 1] = at
 

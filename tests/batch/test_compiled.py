@@ -307,3 +307,18 @@ def test_a_second_process_waits_for_the_compilation(monkeypatch):
     assert order == ["first released", "second"]
     assert told and "another process is compiling the numba kernel" in told[0]
     assert compile_lock.lock_path().name.startswith("fault-tolerance-numba-")
+
+
+def test_a_chain_of_near_ties_is_named_as_analyze_names_it_compiled():
+    """The compiled f >= 2 loop kept a later subset only if smaller beyond TIE_TOL than the
+    smallest so far: on a chain of near-ties it named (0, 1), 1.4e-12 above the worst it
+    reported, where ft.analyze names (0, 2)."""
+    from tests.batch.test_kernel import chained_ties
+
+    J = chained_ties()
+    level = ft.analyze(J, 2).level(2)
+    want = level.subsets.tolist().index(list(level.worst_subset))
+    got = compiled.worst_case_stack(np.stack([J] * 3), 2)
+    assert (got.worst_subset[:, 1] == want).all() and want != 0
+    np.testing.assert_array_equal(got.worst, batch_kernel.worst_case_jacobians(
+        np.stack([J] * 3), 2).worst)

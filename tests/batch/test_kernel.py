@@ -763,3 +763,38 @@ def test_ties_name_the_subset_analyze_names():
     assert (ft_numerics.first_worst(rho + nudge) == 0).all()
     nudge[3] = -1e-11  # beyond it: joint 4 is the worst
     assert (ft_numerics.first_worst(rho + nudge) == 3).all()
+
+
+def chained_ties() -> np.ndarray:
+    """A 2 x 4 Jacobian whose pair rho of (0, 1), (0, 2), (0, 3) fall 0.7e-12 apart in turn
+    (audit 39, U7): (0, 1) is within TIE_TOL of (0, 2) but not of the smallest, (0, 3)."""
+    def cols(d: float) -> np.ndarray:
+        y3, y2, x3 = 1 - d, 1 - 2 * d, 0.3
+        return np.array([[0, 1, (1 + x3 * y2) / y3, x3], [-5, 0, y2, y3]], float)
+
+    w = np.sqrt(np.linalg.det(cols(0.0) @ cols(0.0).T))
+    return cols(0.7e-12 * w)
+
+
+def test_a_chain_of_near_ties_names_the_first_within_tie_tol_of_the_smallest(monkeypatch):
+    """The numpy kernel's slices kept a later subset only if smaller than the smallest so
+    far by more than TIE_TOL, so a chain of near-ties across slices named a subset 1.4e-12
+    above the worst it reported; analyze names the first within TIE_TOL of the worst."""
+    J = chained_ties()
+    level = ft.analyze(J, 2).level(2)
+    rho = level.rho
+    want = int(ft_numerics.first_worst(rho))
+    assert rho[0] - rho.min() > ft_numerics.TIE_TOL >= rho[want] - rho.min()  # a real chain
+    assert tuple(level.worst_subset) == tuple(level.subsets[want])
+    one = batch_kernel.worst_case_jacobians(J[None], 2)
+    assert one.worst_subset[0, 1] == want  # one slice: first_worst over all
+    from fault_tolerance.core import minors as minor_ops
+
+    def single(P, idx):  # every subset a slice of its own
+        for s in range(idx.shape[0]):
+            yield s, minor_ops.minors(P, idx[s:s + 1])
+
+    monkeypatch.setattr(batch_kernel, "minor_slices", single)
+    sliced = batch_kernel.worst_case_jacobians(np.stack([J, J, J]), 2)
+    assert (sliced.worst_subset[:, 1] == want).all()
+    assert (sliced.worst[:, 1] == one.worst[0, 1]).all()
