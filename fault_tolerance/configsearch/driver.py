@@ -27,7 +27,7 @@ import numpy as np
 
 from fault_tolerance.batch.threads import single_threaded_blas
 from fault_tolerance.configsearch.assemble import CRITICAL_TOL, SearchRun, assemble
-from fault_tolerance.configsearch.objective import OBJECTIVES
+from fault_tolerance.configsearch.objective import LEVEL_TOL, OBJECTIVES
 from fault_tolerance.configsearch.options import SearchOptions, search_options, search_source
 from fault_tolerance.configsearch.pose import unreachable
 from fault_tolerance.configsearch.problem import SearchProblem
@@ -57,8 +57,6 @@ __all__ = ["CRITICAL_TOL", "DEFAULT_STARTS", "LEVEL_TOL", "OBJECTIVES", "ROBUST_
 DEFAULT_STARTS = 100
 #: Refined optima that the robust objective refines and compares.
 ROBUST_CANDIDATES = 4
-#: Default lexicographic tolerance on rho: lower levels stay within it of their optimum.
-LEVEL_TOL = 1e-4
 
 
 class _Progress:

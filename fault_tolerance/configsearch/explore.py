@@ -1,25 +1,31 @@
 """A global screen before the local refinements: differential evolution on a scalar merit.
 
 For several lexicographic levels the basin of the optimum can be tiny (for the paper's 8R
-arm, about 1e-4 of the joint space: plain multi-start rarely lands in it). The merit
+arm, about 1e-4 of the joint space: plain multi-start rarely lands in it). The evolution
+climbs the merit
 
     M(q) = sum_f worst_f(q) / bound_f      (f over the optimized levels)
 
-rewards configurations that are good at every level at once; a vectorized differential
+which rewards configurations that are good at every level at once; a vectorized differential
 evolution (all Jacobians of a population at once through
-:func:`fault_tolerance.worst_case`, the one batch kernel) finds its high region, and the
-best distinct members of the final population become the first starts of the local
-lexicographic refinement.
+:func:`fault_tolerance.worst_case`, the one batch kernel) finds its high region. M is a
+heuristic for *where* to look only: the final population is ranked lexicographically with
+the level tolerance (:func:`~fault_tolerance.configsearch.objective.lexicographic_merit`,
+the order of the search's final choice; ranking by M traded single-failure rho for pair
+rho), and its best distinct members in that order become starts of the local
+lexicographic refinement. An evolution on the lexicographic merit itself finds the 8R
+arm's two-level optimum less often (12 starts, seeds 0-3: 2 of 4, against 3 of 4 on M):
+its population gathers on level 1 alone before level 2 can count.
 """
 
 from __future__ import annotations
 
 import time
 from math import comb
-from typing import Any
 
 import numpy as np
 
+from fault_tolerance.configsearch.objective import LEVEL_TOL, lexicographic_merit
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.worst_case import worst_case
@@ -44,6 +50,7 @@ def explore(
     seed: int,
     deadline: float | None = None,
     runs: int | None = None,
+    tolerance: float = LEVEL_TOL,
 ) -> tuple[np.ndarray, int]:
     """:data:`RUNS` independent differential evolutions (:func:`explore_once`), joined.
 
@@ -60,7 +67,7 @@ def explore(
         if k and deadline is not None and time.perf_counter() > deadline:
             break
         found, count = explore_once(mech, space, levels, generations, int(seed), deadline,
-                                    run=k)
+                                    run=k, tolerance=tolerance)
         parts.append(found)
         total += count
     width = max(len(p) for p in parts)
@@ -76,6 +83,7 @@ def explore_once(
     seed: int,
     deadline: float | None = None,
     run: int = 0,
+    tolerance: float = LEVEL_TOL,
 ) -> tuple[np.ndarray, int]:
     """Differential evolution on the merit M(q) within the search box.
 
@@ -87,6 +95,7 @@ def explore_once(
         seed: seed of the ``"search.explore"`` stream (deterministic).
         deadline: ``time.perf_counter()`` value at which to stop early.
         run: which of the independent evolutions (the stream's index).
+        tolerance: the lexicographic tolerance on rho of the merit.
 
     Returns:
         ``(candidates, evaluations)``: up to :data:`CANDIDATES` distinct configurations
@@ -94,7 +103,7 @@ def explore_once(
     """
     from scipy.optimize import differential_evolution
 
-    merit = _Merit(mech, levels, deadline)
+    merit = _Merit(mech, levels, deadline, tolerance)
 
     def callback(intermediate_result) -> bool:
         return bool(deadline is not None and time.perf_counter() > deadline)
@@ -114,20 +123,26 @@ def explore_once(
         recombination=0.9,
         callback=callback,
     )
-    return _distinct(res, space), merit.count
+    pop = np.asarray(getattr(res, "population", np.atleast_2d(res.x)), dtype=float)
+    ranking = _Merit(mech, levels, None, tolerance, lexicographic=True)
+    energies = ranking(pop.T)  # one more evaluation of the final population
+    return _distinct(pop, energies, space), merit.count + ranking.count
 
 
 class _Merit:
     """-M(q) of a (n, P) population (scipy's vectorized layout); counts the evaluations.
 
     Members are evaluated in batches of bounded memory (C(n, f) minors each), with a deadline
-    check between batches: past it, the rest keep merit 0 (the worst).
+    check between batches: past it, the rest keep merit 0 (the worst). With
+    ``lexicographic``, the lexicographic merit with the level tolerance instead of M.
     """
 
-    def __init__(self, mech: Mechanism, levels: tuple[int, ...], deadline: float | None):
+    def __init__(self, mech: Mechanism, levels: tuple[int, ...], deadline: float | None,
+                 tolerance: float = LEVEL_TOL, lexicographic: bool = False):
         n = mech.n
         self.mech, self.levels, self.deadline = mech, levels, deadline
-        self.scale = {f: bound(n, mech.r, f) for f in levels}
+        self.tolerance, self.lexicographic = float(tolerance), bool(lexicographic)
+        self.bounds = np.array([bound(n, mech.r, f) for f in levels])
         self.chunk = max(1, min(256, 200_000 // max(1, sum(comb(n, f) for f in levels))))
         self.count = 0
 
@@ -143,18 +158,18 @@ class _Merit:
             worst = np.nan_to_num(
                 worst_case(self.mech, part, max_failures=max(self.levels),
                            singular_values=False).worst, nan=0.0)
-            for f in self.levels:
-                total[start : start + chunk] += worst[:, f - 1] / self.scale[f]
+            worst = worst[:, [f - 1 for f in self.levels]]
+            total[start : start + chunk] = (
+                lexicographic_merit(worst, self.bounds, self.tolerance)
+                if self.lexicographic else (worst / self.bounds).sum(axis=1))
         return -total
 
 
-def _distinct(res: Any, space: JointBox) -> np.ndarray:
-    """The best member and up to :data:`CANDIDATES` - 1 others, each 0.1 from the earlier."""
-    pop = np.asarray(getattr(res, "population", np.atleast_2d(res.x)), dtype=float)
-    energies = np.asarray(getattr(res, "population_energies", [res.fun]), dtype=float)
-    order = np.argsort(energies)
-    chosen: list[np.ndarray] = [np.asarray(res.x, dtype=float)]
-    for i in order:
+def _distinct(pop: np.ndarray, energies: np.ndarray, space: JointBox) -> np.ndarray:
+    """Up to :data:`CANDIDATES` members (P, n), lowest energy (P,) first, each 0.1 apart."""
+    order = np.argsort(energies, kind="stable")
+    chosen: list[np.ndarray] = [pop[order[0]]]
+    for i in order[1:]:
         if len(chosen) >= CANDIDATES:
             break
         cand = pop[i]

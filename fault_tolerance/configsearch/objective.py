@@ -34,6 +34,7 @@ from fault_tolerance.failures.model import FailureMode
 from fault_tolerance.robot.mechanism import Mechanism
 
 __all__ = [
+    "LEVEL_TOL",
     "OBJECTIVES",
     "ExpectedObjective",
     "Objective",
@@ -41,12 +42,50 @@ __all__ = [
     "RhoObjective",
     "RobustObjective",
     "check_failure_mode",
+    "lexicographic_merit",
     "make_objective",
     "objective_class",
     "objectives_for",
 ]
 
 Merit = tuple[np.ndarray, np.ndarray]
+
+#: Default lexicographic tolerance on rho: lower levels stay within it of their optimum.
+LEVEL_TOL = 1e-4
+
+
+def lexicographic_merit(worst: np.ndarray, bounds: Any, tolerance: float = LEVEL_TOL
+                        ) -> np.ndarray:
+    """One value per row whose order is lexicographic over the levels (the screens' ranking).
+
+    Level 1 decides; two rows whose level-1 values fall in the same step of ``tolerance``
+    (the value rounded down to a multiple of it) tie, and level 2 decides between them;
+    and so on, the last level by its value. So a row ranked first is within ``tolerance``
+    of the best level-1 value of the rows, as the search's final choice is (a sum over the
+    levels is not: it trades single-failure rho for pair rho).
+
+    Args:
+        worst: (B, L) worst-case rho per row and level, each within [0, bound].
+        bounds: (L,) bound (9) of each level (> 0).
+        tolerance: the lexicographic tolerance on rho (> 0).
+
+    Returns:
+        (B,) merits (higher is better); one level: its value itself.
+    """
+    worst = np.asarray(worst, dtype=float)
+    if worst.shape[1] == 1:
+        return worst[:, 0].copy()
+    merit = np.zeros(worst.shape[0])
+    weight = 1.0
+    for g, b in enumerate(np.asarray(bounds, dtype=float)):
+        x = np.clip(worst[:, g], 0.0, b) / b
+        if g == worst.shape[1] - 1:
+            merit += weight * x
+            break
+        step = float(tolerance) / b
+        merit += weight * np.floor(x / step) * step
+        weight *= 0.5 * step  # the levels above stay below one step of this level
+    return merit
 
 
 class Objective:
@@ -79,17 +118,17 @@ class Objective:
         """The value of each optimized level at the evaluation (higher is better)."""
         return tuple(evaluator.worst(ev, f) for f in evaluator.levels)
 
-    def screen_merit(self, wc: WorstCase, levels: tuple[int, ...]) -> np.ndarray:
+    def screen_merit(self, wc: WorstCase, levels: tuple[int, ...],
+                     tolerance: float = LEVEL_TOL) -> np.ndarray:
         """What the batch screen ranks a :class:`~fault_tolerance.WorstCase` by (B,).
 
-        The worst-case rho of a single optimized level, or the sum over the levels of
-        worst_f / bound_f; -inf where singular.
+        The worst-case rho of the optimized levels, lexicographically with the level
+        tolerance (:func:`lexicographic_merit`; one level: its worst-case rho); -inf where
+        singular.
         """
         worst = np.nan_to_num(wc.worst, nan=0.0)
-        if len(levels) == 1:
-            merit = worst[:, levels[0] - 1]
-        else:
-            merit = sum(worst[:, f - 1] / wc.bounds[f - 1] for f in levels)
+        cols = [f - 1 for f in levels]
+        merit = lexicographic_merit(worst[:, cols], wc.bounds[cols], tolerance)
         return np.where(wc.singular, -np.inf, merit)
 
     def merit(self, evaluator: Evaluator, ev: Evaluation, f: int) -> Merit:
@@ -141,8 +180,9 @@ class PostFailureObjective(Objective):
         w = ev.manipulability
         return tuple(ev.worst(f) * w for f in evaluator.levels)
 
-    def screen_merit(self, wc: WorstCase, levels: tuple[int, ...]) -> np.ndarray:
-        """worst_1 * w(J) (-inf where singular)."""
+    def screen_merit(self, wc: WorstCase, levels: tuple[int, ...],
+                     tolerance: float = LEVEL_TOL) -> np.ndarray:
+        """worst_1 * w(J) (-inf where singular): level 1 alone."""
         worst = np.nan_to_num(wc.worst, nan=0.0)
         merit = worst[:, 0] * np.nan_to_num(wc.manipulability, nan=0.0)
         return np.where(wc.singular, -np.inf, merit)

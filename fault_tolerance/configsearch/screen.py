@@ -4,8 +4,10 @@ Only a few percent of random starts end in the basin of the best optimum (6 of 5
 Panda), so refining every Sobol point spends most of the time in basins that cannot win.
 :func:`screen` streams a large scrambled Sobol sample (seeded) through
 :func:`fault_tolerance.robot.worst_case.worst_case` in chunks (bounded memory) and keeps, per
-configuration, a merit (the worst-case objective of level 1, or the sum over the optimized
-levels of worst_f / bound_f), w(J), sigma_min(J) and the kernel's singular flag.
+configuration, a merit (the worst-case objective of level 1, or, for several optimized
+levels, their worst cases lexicographically with the level tolerance:
+:func:`~fault_tolerance.configsearch.objective.lexicographic_merit`), w(J), sigma_min(J) and
+the kernel's singular flag.
 
 A raw sample value says little about the height of the basin it sits in, so
 :func:`climb` then improves the best ``top`` configurations that satisfy the dexterity
@@ -36,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch.kernel import CHUNK_SIZE
-from fault_tolerance.configsearch.objective import Objective, RhoObjective
+from fault_tolerance.configsearch.objective import LEVEL_TOL, Objective, RhoObjective
 from fault_tolerance.core.floor import DexterityFloor
 from fault_tolerance.engine.budget import timed_slices
 from fault_tolerance.robot.mechanism import Mechanism
@@ -110,6 +112,7 @@ def screen(
     chunk_size: int = CHUNK_SIZE,
     deadline: float | None = None,
     start: int = 0,
+    tolerance: float = LEVEL_TOL,
 ) -> Screen:
     """Screen ``count`` scrambled Sobol configurations with the batch kernel.
 
@@ -128,6 +131,7 @@ def screen(
             :func:`~fault_tolerance.engine.budget.timed_slices`).
         start: index of the first point in the stream (stage 2 continues stage 1's
             sequence, so the two stages together are one Sobol set).
+        tolerance: the lexicographic tolerance on rho of the merit (several levels).
 
     Returns:
         A :class:`Screen` (possibly shorter than ``count`` when the deadline passed).
@@ -142,7 +146,7 @@ def screen(
     for i, stop in timed_slices(len(qs), int(chunk_size), deadline):
         chunk = qs[i:stop]
         wc = worst_case(mech, chunk, max_failures=K, chunk_size=chunk_size)
-        merit = objective.screen_merit(wc, levels)
+        merit = objective.screen_merit(wc, levels, tolerance)
         if np.any(~wc.singular):
             np.maximum(max_rho1, np.nanmax(wc.rho1[~wc.singular], axis=0), out=max_rho1)
         parts.append((chunk, merit, wc.manipulability, wc.sigma_min, wc.singular))
@@ -166,6 +170,7 @@ def climb(
     rounds: int = CLIMB_ROUNDS[0],
     deadline: float | None = None,
     stage: int = 0,
+    tolerance: float = LEVEL_TOL,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Batched stochastic hill climb of configurations on the screening merit.
 
@@ -182,6 +187,7 @@ def climb(
         rounds: rounds (the step shrinks geometrically from 0.3 to 0.03 rad).
         deadline: ``time.perf_counter()`` value after which the climb stops.
         stage: the screening stage (index of the stream: each stage climbs anew).
+        tolerance: the lexicographic tolerance on rho of the merit (several levels).
 
     Returns:
         ``(q, merit)``: the climbed configurations and merits (never worse than given).
@@ -209,7 +215,7 @@ def climb(
             if deadline is not None and time.perf_counter() > deadline:
                 break  # the rest keep -inf (never accepted)
             wc = worst_case(mech, C[i : i + step_chunk], max_failures=K)
-            part = objective.screen_merit(wc, levels)
+            part = objective.screen_merit(wc, levels, tolerance)
             if floor is not None and floor.active:
                 part = np.where(floor.satisfied(wc.manipulability, wc.sigma_min), part, -np.inf)
             flat[i : i + step_chunk] = part
@@ -257,14 +263,17 @@ class ScreenedStarts:
         floor_of: Callable[[Screen], DexterityFloor],
         count: int,
         deadline: float | None = None,
+        tolerance: float = LEVEL_TOL,
     ):
         """Screen stage 1 and climb its best configurations."""
         self.mech, self.space, self.seed = mech, space, int(seed)
         self.levels, self.objective, self.deadline = levels, objective, deadline
+        self.tolerance = float(tolerance)
         self.count = int(count)
         self.first = max(1, int(total) // 2)
         self.rest = int(total) - self.first
-        self.screen = screen(mech, space, self.first, seed, levels, objective, deadline=deadline)
+        self.screen = screen(mech, space, self.first, seed, levels, objective, deadline=deadline,
+                             tolerance=self.tolerance)
         self.floor = floor_of(self.screen)
         self.head: list[np.ndarray] = []
         self.used: set[int] = set()
@@ -278,7 +287,8 @@ class ScreenedStarts:
             return np.zeros((0, self.mech.n))
         q, merit = climb(self.mech, self.space, self.screen.q[idx], self.screen.merit[idx],
                          self.seed, self.levels, self.objective, self.floor,
-                         rounds=rounds, deadline=self.deadline, stage=stage)
+                         rounds=rounds, deadline=self.deadline, stage=stage,
+                         tolerance=self.tolerance)
         return q[np.argsort(-merit, kind="stable")]
 
     def __len__(self) -> int:
@@ -316,7 +326,8 @@ class ScreenedStarts:
             return
         if self.rest > 0:
             second = screen(self.mech, self.space, self.rest, self.seed, self.levels,
-                            self.objective, deadline=self.deadline, start=self.first)
+                            self.objective, deadline=self.deadline, start=self.first,
+                            tolerance=self.tolerance)
             self.screen = _join(self.screen, second)
         self.used.clear()  # stage 2 climbs the best of the whole sample, longer
         yield from more(self._climbed(CLIMB_TOP[1], CLIMB_ROUNDS[1], 1))

@@ -69,7 +69,7 @@ def prepare_search(mech: Mechanism, options: SearchOptions, deadline: Deadline) 
     found = np.zeros((0, mech.n))
     if options.generations > 0 and target is None:
         found, count = run_explore(mech, space, options.levels, options.generations,
-                                   options.seed, screen_deadline)
+                                   options.seed, screen_deadline, tolerance=options.tolerance)
         evaluator.evaluations += count
     nominal = np.asarray(mech.q0, dtype=float) if options.include_nominal else None
     budget = options.budget
@@ -77,7 +77,7 @@ def prepare_search(mech: Mechanism, options: SearchOptions, deadline: Deadline) 
         screened = ScreenedStarts(
             mech, space, budget.screen, options.seed, options.levels,
             options.objective, lambda sc: _floor(options, sc, mech, space),
-            budget.starts, deadline=screen_deadline,
+            budget.starts, deadline=screen_deadline, tolerance=options.tolerance,
         )
         if nominal is not None:
             screened.head.append(space.wrap(nominal))

@@ -9,6 +9,7 @@ import pytest
 
 import fault_tolerance as ft
 from fault_tolerance.configsearch.floor import DexterityFloor, default_floor
+from fault_tolerance.configsearch.objective import lexicographic_merit
 from fault_tolerance.configsearch.robust import perturbations, robust_worst
 from fault_tolerance.configsearch.screen import climb, screen
 from fault_tolerance.configsearch.tradeoff import tradeoff
@@ -236,6 +237,36 @@ def test_post_failure_objective_is_rho_times_w(panda):
 
 
 # ----------------------------------------------------------------- screening
+def test_lexicographic_merit_ranks_level_one_first():
+    bounds = [0.5, 0.25]
+    # level 1 decides beyond one tolerance step, whatever level 2 is
+    m = lexicographic_merit(np.array([[0.3002, 0.0], [0.3000, 0.25]]), bounds, 1e-4)
+    assert m[0] > m[1]
+    # within one step (both in [0.3001, 0.3002)) level 2 decides
+    m = lexicographic_merit(np.array([[0.30019, 0.01], [0.30011, 0.09]]), bounds, 1e-4)
+    assert m[1] > m[0]
+    # a sum over the levels prefers the second row; the merit does not
+    m = lexicographic_merit(np.array([[0.40, 0.02], [0.35, 0.20]]), bounds, 1e-4)
+    assert m[0] > m[1]
+    # one level: the value itself
+    np.testing.assert_array_equal(lexicographic_merit(np.array([[0.3], [0.2]]), [0.5]),
+                                  [0.3, 0.2])
+
+
+def test_screen_of_two_levels_ranks_level_one_first(table4):
+    # audit 39 R: the screen ranked by worst1/b1 + worst2/b2, so its best start was not
+    # the best at level 1
+    space = joint_box(table4)
+    sc = screen(table4, space, 512, 0, (1, 2))
+    wc = ft.worst_case(table4, sc.q, max_failures=2)
+    ok = ~wc.singular
+    top = sc.ranked()[0]
+    assert wc.worst[top, 0] >= np.max(wc.worst[ok, 0]) - 1e-4
+    q, v = climb(table4, space, sc.q[[top]], sc.merit[[top]], 0, (1, 2), rounds=3)
+    climbed = ft.worst_case(table4, q, max_failures=2).worst[0, 0]
+    assert climbed >= wc.worst[top, 0] - 1e-4  # never trades level 1 for level 2
+
+
 def test_screen_ranks_by_the_kernel_and_climb_never_worsens(panda):
     space = joint_box(panda)
     sc = screen(panda, space, 512, 0, (1,))

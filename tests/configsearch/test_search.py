@@ -79,6 +79,23 @@ def test_lexicographic_levels_respect_the_tolerance(table4, seed):
     assert double.level(1).worst <= ft.bound(8, 2, 1) + 1e-12  # 0.5, bound (9)
 
 
+@pytest.mark.slow  # two searches per seed
+@pytest.mark.parametrize("seed", [0, 2])
+def test_two_levels_keep_the_single_failure_optimum(table4, seed):
+    # audit 39 R: the screen ranked starts by worst1/b1 + worst2/b2, so a two-level search
+    # refined other starts than the one-level search and returned a worse level 1 (here
+    # seed 0: 0.49837 against 0.49861, seed 2: 0.49683 against 0.49824; on the Panda's
+    # position task 0.68490 against 0.69210). Ranked lexicographically, the same starts are
+    # refined and level 1 stays within the tolerance (level 2 holds it within tol / 2).
+    kw = dict(starts=6, seed=seed, include_nominal=False, screen=1024, robust_radius=0)
+    single = ft.search(table4, max_failures=1, **kw)
+    double = ft.search(table4, max_failures=2, explore=0, **kw)
+    tol = double.level_tolerance
+    assert double.level(1).worst >= single.level(1).worst - tol / 2 - 1e-9
+    assert double.level(1).worst <= ft.bound(8, 2, 1) + 1e-12
+    assert double.level(2).worst > 0.01
+
+
 def test_select_is_lexicographic_with_tolerance(table4):
     # the search's rule (the rho objective): within level_tolerance of the best at a level
     values = [(0.50, 0.01), (0.49995, 0.09), (0.47, 0.2)]
