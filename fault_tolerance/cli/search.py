@@ -265,7 +265,9 @@ def unconstrained_line(u: Any) -> str:
     """The optimum without a floor, beside a result whose floor the default rule chose."""
     d = u.dexterity
     worst = ", ".join(f"rho{f} = {v:.4f}" for f, v in enumerate(u.worst, start=1))
-    return (f"without a floor (the paper's problem, --min-manipulability 0): worst {worst} at "
+    where = (f"a {u.starts}-start search" if u.starts else "the floored result")
+    return (f"without a floor (the paper's problem, --min-manipulability 0; best of {where}, "
+            f"a lower bound on its optimum): worst {worst} at "
             f"w(J) = {d.manipulability:.4g}, sigma_min(J) = {d.sigma_min:.4g}, condition "
             f"number {d.condition:.4g}, post-failure w = {d.post_failure[0]:.4g}")
 

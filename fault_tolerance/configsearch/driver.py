@@ -241,22 +241,24 @@ def run_search(mech: Mechanism, options: SearchOptions,
     if not (setup.floor.defaulted and setup.floor.active) or deadline.passed():
         return result
     return dataclasses.replace(result, unconstrained=unconstrained(
-        mech.with_nominal(result.q), options, deadline))
+        mech.with_nominal(result.q), options, deadline, result))
 
 
 #: Refined starts of the comparison search without a floor.
 UNCONSTRAINED_STARTS = 4
 
 
-def unconstrained(mech: Mechanism, options: SearchOptions, deadline: Deadline
-                  ) -> Unconstrained | None:
-    """The optimum of the same search without a floor (fewer starts, no robust sample).
+def unconstrained(mech: Mechanism, options: SearchOptions, deadline: Deadline,
+                  floored: SearchResult | None = None) -> Unconstrained | None:
+    """The best of a short search without a floor (fewer starts, no robust sample).
 
     What a result with a default floor reports beside itself (``result.unconstrained``):
-    ``mech``'s nominal configuration is that result, a start of this search (feasible
-    without the floor, and the driver never ends below a start), so the optimum without a
-    floor is never reported below the one with it. None when nothing is found before the
-    deadline.
+    ``mech``'s nominal configuration is that result (``floored``), a start of this search
+    (feasible without the floor), and the floored result is reported instead whenever the
+    short search ends lexicographically below it, so the value without a floor is never
+    below the one with it. It is a lower bound on the unfloored optimum (audit 39 R: xArm7
+    0.3088 from 4 starts, 0.31892 from a full search). None when nothing is found before
+    the deadline.
     """
     plain = dataclasses.replace(
         options, floor=DexterityFloor(0.0, options.floor.min_sigma),
@@ -268,10 +270,25 @@ def unconstrained(mech: Mechanism, options: SearchOptions, deadline: Deadline
     try:
         res = run_search(mech, plain)
     except SearchError:
+        res = None
+    best = _at_least(res, floored)
+    if best is None:
         return None
-    dexterity = present(res.dexterity, "every assembled result has its dexterity")
-    return Unconstrained(q=res.q, worst=tuple(lvl.worst for lvl in res.levels if lvl.optimized),
-                         dexterity=dexterity)
+    dexterity = present(best.dexterity, "every assembled result has its dexterity")
+    return Unconstrained(q=best.q, worst=_optimized_worst(best), dexterity=dexterity,
+                         starts=0 if best is floored else best.starts)
+
+
+def _optimized_worst(result: SearchResult) -> tuple[float, ...]:
+    """The worst-case rho of each optimized level."""
+    return tuple(lvl.worst for lvl in result.levels if lvl.optimized)
+
+
+def _at_least(res: SearchResult | None, floored: SearchResult | None) -> SearchResult | None:
+    """``res``, or ``floored`` where ``res`` is missing or lexicographically below it."""
+    if res is None or floored is None:
+        return floored if res is None else res
+    return floored if _optimized_worst(res) < _optimized_worst(floored) else res
 
 
 #: (m, rad): a search held to a floor that came this close to a pose may have missed it

@@ -166,21 +166,26 @@ class Unconstrained:
     """The optimum of the same search without a dexterity floor (the paper's problem).
 
     Reported next to a result whose floor the default rule chose, so that the price of the
-    floor is visible: the worst-case rho it gives up and the dexterity it buys.
+    floor is visible: the worst-case rho it gives up and the dexterity it buys. It comes
+    from a short search (``starts`` refined starts, the floored result among them), so its
+    values are a lower bound on the unfloored optimum, never below the floored result.
 
     Attributes:
-        q: (n,) the configuration of the optimum without a floor.
+        q: (n,) the best configuration found without a floor.
         worst: per optimized level, its worst-case rho.
         dexterity: its :class:`Dexterity` (sigma_min, w, condition number, post-failure w).
+        starts: refined starts of the short search (0: the floored result itself).
     """
 
     q: np.ndarray
     worst: tuple[float, ...]
     dexterity: Dexterity
+    starts: int = 0
 
     def to_dict(self) -> dict:
         """JSON-ready dictionary (the ``unconstrained`` object of ``search --json``)."""
-        return {"q": self.q.tolist(), "worst": list(self.worst), **self.dexterity.to_dict()}
+        return {"q": self.q.tolist(), "worst": list(self.worst), **self.dexterity.to_dict(),
+                "starts": int(self.starts), "lower_bound": True}
 
 
 @dataclass(frozen=True, eq=False)

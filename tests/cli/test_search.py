@@ -112,11 +112,21 @@ def test_json_reports_dexterity_floor_and_robustness(run_cli):
     d = json.loads(out)
     assert d["floor"]["min_manipulability"] > 0 and "largest" in d["floor"]["source"]
     u = d["unconstrained"]  # the default floor comes with the optimum without one
-    assert u["worst"][0] >= d["failures"][0]["worst"] - 1e-3 and u["condition"] >= 1
+    assert u["worst"][0] >= d["failures"][0]["worst"] and u["condition"] >= 1
+    assert u["lower_bound"] is True and 0 <= u["starts"] <= 3  # a short search's best
     assert d["manipulability"] >= d["floor"]["min_manipulability"] * (1 - 1e-6)
     assert d["sigma_min"] > 0 and d["condition"] >= 1 and d["singular"] is False
     assert d["robust"]["radius"] == 0.01 and d["robust"]["samples"] == 50
     assert d["objective"] == "rho" and d["screened"] > 0
+
+
+def test_value_without_a_floor_says_it_is_a_short_searchs_lower_bound(run_cli):
+    code, out, err = run_cli("search", "panda", "--starts", "2", "--screen", "512",
+                             "--robust-radius", "0", "--quiet")
+    assert code == 0, err
+    line = next(x for x in out.splitlines() if x.startswith("without a floor"))
+    assert "a lower bound on its optimum" in line
+    assert "-start search" in line or "the floored result" in line
 
 
 def test_human_output_prints_dexterity_and_the_floor(run_cli):

@@ -146,6 +146,25 @@ def test_default_search_gives_a_usable_pose_and_the_price_of_the_floor(panda):
     assert given.unconstrained is None  # a given floor is the user's choice
 
 
+@pytest.mark.slow  # three searches
+def test_value_without_a_floor_is_a_short_search_never_below_the_floored_one(panda):
+    # audit 39 R: the line read as the paper's optimum (xArm7 0.3088 from 4 starts against
+    # 0.31892); it is the best of a short search, a lower bound, and never below the
+    # floored result (feasible without the floor)
+    from fault_tolerance.configsearch.driver import _at_least
+
+    res = ft.search(panda, starts=2, screen=512, seed=0, robust_radius=0)
+    u = res.unconstrained
+    assert u is not None and u.starts in (0, 1, 2)
+    assert u.worst >= tuple(lvl.worst for lvl in res.levels if lvl.optimized)
+    d = res.to_dict()["unconstrained"]
+    assert d["lower_bound"] is True and d["starts"] == u.starts
+    low = ft.search(panda, starts=1, screen=0, seed=0, robust_radius=0, min_manipulability=0.1)
+    assert low.worst[0] < res.worst[0]  # a higher floor: a lower value
+    assert _at_least(low, res) is res and _at_least(res, low) is res
+    assert _at_least(None, res) is res and _at_least(low, None) is low
+
+
 def test_default_search_keeps_the_floor_and_reports_dexterity(panda):
     result = ft.search(panda, starts=12, seed=1, screen=2048)
     floor = result.floor
