@@ -9,6 +9,7 @@ import pytest
 
 import fault_tolerance as ft
 from fault_tolerance.configsearch.floor import DexterityFloor, default_floor
+from fault_tolerance.configsearch.objective import lexicographic_merit
 from fault_tolerance.configsearch.robust import perturbations, robust_worst
 from fault_tolerance.configsearch.screen import climb, screen
 from fault_tolerance.configsearch.tradeoff import tradeoff
@@ -145,6 +146,25 @@ def test_default_search_gives_a_usable_pose_and_the_price_of_the_floor(panda):
     assert given.unconstrained is None  # a given floor is the user's choice
 
 
+@pytest.mark.slow  # three searches
+def test_value_without_a_floor_is_a_short_search_never_below_the_floored_one(panda):
+    # audit 39 R: the line read as the paper's optimum (xArm7 0.3088 from 4 starts against
+    # 0.31892); it is the best of a short search, a lower bound, and never below the
+    # floored result (feasible without the floor)
+    from fault_tolerance.configsearch.driver import _at_least
+
+    res = ft.search(panda, starts=2, screen=512, seed=0, robust_radius=0)
+    u = res.unconstrained
+    assert u is not None and u.starts in (0, 1, 2)
+    assert u.worst >= tuple(lvl.worst for lvl in res.levels if lvl.optimized)
+    d = res.to_dict()["unconstrained"]
+    assert d["lower_bound"] is True and d["starts"] == u.starts
+    low = ft.search(panda, starts=1, screen=0, seed=0, robust_radius=0, min_manipulability=0.1)
+    assert low.worst[0] < res.worst[0]  # a higher floor: a lower value
+    assert _at_least(low, res) is res and _at_least(res, low) is res
+    assert _at_least(None, res) is res and _at_least(low, None) is low
+
+
 def test_default_search_keeps_the_floor_and_reports_dexterity(panda):
     result = ft.search(panda, starts=12, seed=1, screen=2048)
     floor = result.floor
@@ -236,6 +256,36 @@ def test_post_failure_objective_is_rho_times_w(panda):
 
 
 # ----------------------------------------------------------------- screening
+def test_lexicographic_merit_ranks_level_one_first():
+    bounds = [0.5, 0.25]
+    # level 1 decides beyond one tolerance step, whatever level 2 is
+    m = lexicographic_merit(np.array([[0.3002, 0.0], [0.3000, 0.25]]), bounds, 1e-4)
+    assert m[0] > m[1]
+    # within one step (both in [0.3001, 0.3002)) level 2 decides
+    m = lexicographic_merit(np.array([[0.30019, 0.01], [0.30011, 0.09]]), bounds, 1e-4)
+    assert m[1] > m[0]
+    # a sum over the levels prefers the second row; the merit does not
+    m = lexicographic_merit(np.array([[0.40, 0.02], [0.35, 0.20]]), bounds, 1e-4)
+    assert m[0] > m[1]
+    # one level: the value itself
+    np.testing.assert_array_equal(lexicographic_merit(np.array([[0.3], [0.2]]), [0.5]),
+                                  [0.3, 0.2])
+
+
+def test_screen_of_two_levels_ranks_level_one_first(table4):
+    # audit 39 R: the screen ranked by worst1/b1 + worst2/b2, so its best start was not
+    # the best at level 1
+    space = joint_box(table4)
+    sc = screen(table4, space, 512, 0, (1, 2))
+    wc = ft.worst_case(table4, sc.q, max_failures=2)
+    ok = ~wc.singular
+    top = sc.ranked()[0]
+    assert wc.worst[top, 0] >= np.max(wc.worst[ok, 0]) - 1e-4
+    q, v = climb(table4, space, sc.q[[top]], sc.merit[[top]], 0, (1, 2), rounds=3)
+    climbed = ft.worst_case(table4, q, max_failures=2).worst[0, 0]
+    assert climbed >= wc.worst[top, 0] - 1e-4  # never trades level 1 for level 2
+
+
 def test_screen_ranks_by_the_kernel_and_climb_never_worsens(panda):
     space = joint_box(panda)
     sc = screen(panda, space, 512, 0, (1,))
