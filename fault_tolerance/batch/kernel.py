@@ -42,7 +42,7 @@ from fault_tolerance.core.validate import (
     check_rtol,
     check_stack,
 )
-from fault_tolerance.errors import InputError, NotRedundantError
+from fault_tolerance.errors import NotRedundantError
 
 #: Default number of configurations per chunk.
 CHUNK_SIZE = 4096
@@ -118,10 +118,7 @@ def check_levels(n: int, m: int, max_failures: Any, exclude: tuple[int, ...] = (
     """
     if n <= m:
         raise NotRedundantError(n, m)
-    K = int(max_failures)
-    if max_failures != K or K < 1 or n < K:
-        raise InputError(f"max_failures must be an integer in 1..{n}, got {max_failures!r}",
-                         parameter="max_failures")
+    K = check_max_failures(max_failures, n)
     check_failable(K, n, exclude)
     check_problem_size(n, m, min(K, n - m))
     return K

@@ -146,7 +146,7 @@ def equal_fault_tolerance(
         InputError: n, m or f not a whole number, or f > n (more failures than joints).
         DesignError: n <= m, m < 1, f < 1 or an unknown task.
     """
-    _check_request(n, m, f, task, parameter="f")
+    f = _check_request(n, m, f, task, parameter="f")
     r = n - m
     kind = task or default_task(m)
     if f > r:
@@ -454,19 +454,18 @@ def _check_request(n: int, m: int, max_failures: int | None, task: str | None,
     """K (default min(r, 3)) after n, m, the task and K are checked.
 
     Raises:
-        InputError: n, m or K not a whole number (an int or a numpy integer, not a bool), or
-            K > n (more failures than joints).
-        DesignError: n <= m, m < 1, K < 1 or an unknown task.
+        InputError: n or m not a whole number (an int or a numpy integer, not a bool), K
+            not one (2.0 is taken as 2, as every entry point takes it).
+        DesignError: n <= m, m < 1, K < 1, K > n (more failures than joints) or an
+            unknown task.
         ProblemTooLarge: more than :data:`MAX_LEVELS` levels.
     """
     for name, value in (("n", n), ("m", m)):
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
             raise InputError(f"n and m must be integers, got n = {n!r}, m = {m!r}",
                              parameter=name)
-    if max_failures is not None and (isinstance(max_failures, (bool, np.bool_)) or
-                                     not isinstance(max_failures, (int, np.integer))):
-        raise InputError(f"{parameter} must be a whole number >= 1, got {max_failures!r}",
-                         parameter=parameter)
+    if max_failures is not None:  # its type first, as before n <= m is looked at
+        check_max_failures(max_failures, None, parameter, error=DesignError)
     if m < 1:
         raise DesignError(f"the task dimension must be >= 1, got m = {m}")
     if n > MAX_JOINTS or m > MAX_JOINTS:
@@ -482,10 +481,8 @@ def _check_request(n: int, m: int, max_failures: int | None, task: str | None,
     if task is not None and TASK_DIMENSION[task] != m:
         raise DesignError(f"task {task!r} has dimension {TASK_DIMENSION[task]}, not m = {m}")
     r = n - m
-    K = min(r, 3) if max_failures is None else int(max_failures)
-    if K < 1:
-        raise DesignError(f"{parameter} must be >= 1, got {max_failures}")
-    check_max_failures(K, n, parameter)  # K <= n: no more failures than joints
+    K = min(r, 3) if max_failures is None else check_max_failures(
+        max_failures, n, parameter, error=DesignError)  # K <= n: no more failures than joints
     if K > MAX_LEVELS:
         raise ProblemTooLarge(
             f"max_failures = {K} asks for {K} levels, one report line each; the limit is "

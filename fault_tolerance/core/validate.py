@@ -124,26 +124,51 @@ def short_int(value: int) -> str:
     return f"about 10^{len(str(abs(value))) - 1}"
 
 
-def check_max_failures(max_failures: Any, n: int, parameter: str = "max_failures") -> int:
+def check_max_failures(max_failures: Any, n: int | None, parameter: str = "max_failures", *,
+                       least: int = 1, least_why: str = "", most: int | None = None,
+                       most_why: str = "", error: type[InputError] = InputError) -> int:
     """Validate K = ``max_failures`` against n joints; returns it as an int.
 
+    The one K check of every entry point (analyze, map, search, smm, ftw, theory, rank,
+    design): an int, a numpy integer or an integral float (2.0) is taken; a bool, a string,
+    a fraction or a non-finite float is not.
+
+    Args:
+        max_failures: K.
+        n: the joints (K <= n: no more failures than joints); None where the robot is not
+            known yet (then only the lower bound is checked).
+        parameter: the name the messages carry.
+        least: the smallest K (1; ftw takes 0, the intact arm alone).
+        least_why: why K starts at ``least`` when it is not 1 (in the message).
+        most: an upper bound tighter than n (rank and design: K <= r = n - m).
+        most_why: why K stops at ``most`` (in the message).
+        error: the class of the out-of-range errors (design and theory: DesignError).
+
     Raises:
-        InputError: not a whole number, < 1 or > n (the message names ``parameter``).
+        InputError: not a whole number (the message names ``parameter``).
+        ``error``: K < ``least``, K > n or K > ``most``.
     """
-    if type(max_failures) is int and 1 <= max_failures <= n:  # the common case, no numpy call
+    if (type(max_failures) is int and least <= max_failures and (n is None or max_failures <= n)
+            and (most is None or max_failures <= most)):  # the common case, no numpy call
         return max_failures
     if isinstance(max_failures, (bool, np.bool_)) or not isinstance(
         max_failures, (int, np.integer, float, np.floating)
     ) or (not isinstance(max_failures, (int, np.integer))  # a Python int may pass 2^64
           and (not math.isfinite(max_failures) or int(max_failures) != max_failures)):
-        raise InputError(f"{parameter} must be a whole number >= 1, got {max_failures!r}",
+        raise InputError(f"{parameter} must be a whole number >= {least}, got {max_failures!r}",
                          parameter=parameter)
     K = int(max_failures)
-    if K < 1:
-        raise InputError(f"{parameter} must be >= 1, got {K}", parameter=parameter)
-    if n < K:
-        raise InputError(f"{parameter} must be <= {n} (cannot fail {short_int(K)} of {n} "
-                         f"joints), got {short_int(K)}", parameter=parameter)
+    if least > K:
+        why = f" ({least_why})" if least_why else ""
+        raise error(f"{parameter} must be >= {least}{why}, got {short_int(K)}",
+                    parameter=parameter)
+    if n is not None and n < K:
+        raise error(f"{parameter} must be <= {n} (cannot fail {short_int(K)} of {n} "
+                    f"joints), got {short_int(K)}", parameter=parameter)
+    if most is not None and most < K:
+        why = f" ({most_why})" if most_why else ""
+        raise error(f"{parameter} must be <= {most}{why}, got {short_int(K)}",
+                    parameter=parameter)
     return K
 
 

@@ -25,7 +25,13 @@ from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.invariant import present
 from fault_tolerance.core.minors import adjugate, principal_minors
 from fault_tolerance.core.subsets import subsets
-from fault_tolerance.core.validate import check_problem_size, check_seed, check_whole, real_array
+from fault_tolerance.core.validate import (
+    check_max_failures,
+    check_problem_size,
+    check_seed,
+    check_whole,
+    real_array,
+)
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import DesignError
 from fault_tolerance.optimize.lexicographic import StartReport, maximize
@@ -57,17 +63,22 @@ def check_integer(value: Any, parameter: str) -> None:
     check_whole(value, parameter, least=None)
 
 
-def check_request(n: int, r: int, failures: int) -> None:
-    """Validate (n, r, K) for a null-space design.
+def check_request(n: int, r: int, failures: Any) -> int:
+    """Validate (n, r, K) for a null-space design; returns K as an int.
+
+    K is checked as every entry point checks it (2.0 taken as 2), with K <= r: more
+    failures than degrees of redundancy cannot be designed for.
 
     Raises:
-        InputError: n, r or K not a whole number (an int or a numpy integer, not a bool).
+        InputError: n or r not a whole number (an int or a numpy integer, not a bool), K
+            not one.
         DesignError: r < 1, n <= r, K < 1 or K > r.
         ProblemTooLarge: more failure subsets than an analysis supports (the design's
             verification is one).
     """
-    for name, value in (("n", n), ("r", r), ("max_failures", failures)):
+    for name, value in (("n", n), ("r", r)):
         check_integer(value, name)
+    check_max_failures(failures, None, error=DesignError)  # its type first, as before
     if r < 1:
         raise DesignError(
             f"the degree of redundancy r = n - m must be >= 1, got r = {r}; "
@@ -75,16 +86,12 @@ def check_request(n: int, r: int, failures: int) -> None:
         )
     if n <= r:
         raise DesignError(f"n = {n} joints cannot have r = {r} degrees of redundancy (need n > r)")
-    if failures < 1:
-        raise DesignError(f"max_failures must be >= 1, got {failures}", parameter="max_failures")
-    if failures > r:
-        raise DesignError(
-            f"cannot design for {failures} failures with r = {r} degrees of redundancy: any "
-            f"{r + 1} failures lose full motion (rho = 0); use max_failures <= {r}",
-            parameter="max_failures",
-        )
+    K = check_max_failures(failures, n, most=r, error=DesignError,
+                           most_why=f"r = {r} degrees of redundancy: any {r + 1} failures "
+                           "leave rho = 0, so no design tolerates them")
     # the m = n - r of the designed Jacobian: the same refusal (and limit) as its analysis
-    check_problem_size(n, n - r, failures)
+    check_problem_size(n, n - r, K)
+    return K
 
 
 def equal_null_vector(n: int) -> np.ndarray:
@@ -413,7 +420,7 @@ def numerical_null_space(
     Raises:
         InputError: ``seed`` not a whole number >= 0 (None too: the result is reproducible).
     """
-    check_request(n, r, failures)
+    failures = check_request(n, r, failures)
     seed = check_seed(seed)
     if starts < 1:
         raise DesignError(f"starts must be >= 1, got {starts}", parameter="starts")
@@ -484,7 +491,7 @@ def design_null_space(
         InputError: ``seed`` not a whole number >= 0 (checked for every method).
         DesignError: a bad request (K > r, K < 1, n <= r) or an unknown method.
     """
-    check_request(n, r, failures)
+    failures = check_request(n, r, failures)
     seed = check_seed(seed)
     if method not in ("auto", "closed-form", "numerical"):
         raise DesignError(f"unknown method {method!r}; use auto, closed-form or numerical")
@@ -539,7 +546,7 @@ def given_null_space(N: np.ndarray, failures: int = 1) -> NullSpaceResult:
             f"the null space must be a finite (n, r) matrix with r >= 1, got shape {A.shape}"
         )
     n, r = A.shape
-    check_request(n, r, failures)
+    failures = check_request(n, r, failures)
     s = np.linalg.svd(A, compute_uv=False)
     if s[-1] <= 1e-10 * s[0]:
         raise DesignError(

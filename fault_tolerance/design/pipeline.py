@@ -34,11 +34,14 @@ from fault_tolerance.errors import DesignError, ProblemTooLarge
 from fault_tolerance.optimize.budget import Budget
 
 
-def check_design(n: int, m: int, max_failures: int) -> None:
+def check_design(n: int, m: int, max_failures: Any) -> int:
     """Validate a design request (n joints, task dimension m, K failures) before any work.
 
+    Returns K as an int (2.0 taken as 2, as every entry point takes it).
+
     Raises:
-        InputError: n, m or K not a whole number (an int or a numpy integer, not a bool).
+        InputError: n or m not a whole number (an int or a numpy integer, not a bool), K
+            not one.
         DesignError: m < 1, n < m + 1, K < 1 or K > n - m (the message names the parameter).
         ProblemTooLarge: more failure subsets than an analysis supports, or n^2 above
             :data:`~fault_tolerance.core.validate.MAX_NULL_SPACE_ENTRIES`.
@@ -53,7 +56,7 @@ def check_design(n: int, m: int, max_failures: int) -> None:
             f"n must be >= {m + 1}: a redundant robot for a task of dimension {m} needs at "
             f"least {m + 1} joints, got {n}", parameter="n"
         )
-    check_request(n, n - m, max_failures)
+    K = check_request(n, n - m, max_failures)
     if n * n > MAX_NULL_SPACE_ENTRIES:  # the realization and its analysis take (n, n) SVDs
         raise ProblemTooLarge(
             f"a design of n = {n:,} joints realizes a ({m}, {n}) Jacobian through ({n}, {n}) "
@@ -61,6 +64,7 @@ def check_design(n: int, m: int, max_failures: int) -> None:
             f"{MAX_NULL_SPACE_ENTRIES:,} entries are supported: use n <= "
             f"{isqrt(MAX_NULL_SPACE_ENTRIES):,}", count=n * n, limit=MAX_NULL_SPACE_ENTRIES,
             parameter="n")
+    return K
 
 
 def design_robot(
@@ -106,11 +110,12 @@ def design_robot(
         A :class:`Design` (``success`` False with the reason when no line Jacobian was found).
 
     Raises:
-        InputError: n, m or max_failures not a whole number (a string, a float, None).
+        InputError: n, m or max_failures not a whole number (a string, a fraction, None;
+            max_failures = 2.0 is taken as 2, as every entry point takes it).
         DesignError: n < m + 1, K < 1, K > r, or other bad arguments.
         ProblemTooLarge: a design too large for memory (:func:`check_design`).
     """
-    check_design(n, m, max_failures)
+    max_failures = check_design(n, m, max_failures)
     seed = check_seed(seed)
     budget = Budget.of(starts, time_limit=time_limit, error=DesignError)
     if isinstance(synthesis_starts, bool) or int(synthesis_starts) != synthesis_starts or (

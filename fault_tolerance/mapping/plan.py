@@ -16,7 +16,7 @@ import numpy as np
 from fault_tolerance.core.analysis import bound
 from fault_tolerance.core.floor import DexterityFloor
 from fault_tolerance.core.invariant import present
-from fault_tolerance.core.validate import check_problem_size
+from fault_tolerance.core.validate import check_max_failures, check_problem_size
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.failures.model import FailureModel
@@ -48,10 +48,8 @@ def check_mappable(mech: Mechanism, max_failures: int) -> None:
                          "position to map; map needs a kinematic chain (URDF, DH or robot name)")
     if mech.r < 1:
         raise NotRedundantError(mech.n, mech.m)
-    if max_failures > mech.n:
-        raise InputError(f"max_failures must be <= n = {mech.n}, got {max_failures}",
-                         parameter="max_failures")
-    check_problem_size(mech.n, mech.m, int(max_failures))  # before any sample is drawn
+    K = check_max_failures(max_failures, mech.n)
+    check_problem_size(mech.n, mech.m, K)  # before any sample is drawn
 
 
 def _thresholds(mech: Mechanism, failure: FailureModel, K: int) -> tuple[float, ...] | None:

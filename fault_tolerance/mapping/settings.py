@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import check_max_failures
 from fault_tolerance.errors import InputError
 
 __all__ = ["VOXEL", "MapSettings"]
@@ -56,14 +57,14 @@ class MapSettings:
         """Check the values (the messages name the parameters).
 
         Raises:
-            InputError: a count that is not an integer in range, a size or fraction that is
+            InputError: a count that is not an integer in range (K: a whole number >= 1,
+                2.0 taken as 2, as every entry point takes it), a size or fraction that is
                 not a finite number in range.
         """
-        for name, least in (("samples", 1), ("max_failures", 1)):
-            value = getattr(self, name)
-            if not _integer(value) or value < least:
-                raise InputError(f"{name} must be an integer >= {least}, got {value!r}",
-                                 parameter=name)
+        if not _integer(self.samples) or self.samples < 1:
+            raise InputError(f"samples must be an integer >= 1, got {self.samples!r}",
+                             parameter="samples")
+        K = check_max_failures(self.max_failures, None)  # <= n: checked against the robot
         if not _integer(self.seed) or self.seed < 0:
             raise InputError(f"seed must be an integer >= 0, got {self.seed!r}", parameter="seed")
         voxel, threshold = _number("voxel", self.voxel), _number("threshold", self.threshold)
@@ -72,7 +73,7 @@ class MapSettings:
         if not (np.isfinite(threshold) and 0 <= threshold <= 1):
             raise InputError(f"threshold must be a fraction of the bound in [0, 1], got "
                              f"{self.threshold!r}")
-        for name, value in (("samples", int(self.samples)), ("max_failures",
-                            int(self.max_failures)), ("seed", int(self.seed)),
+        for name, value in (("samples", int(self.samples)), ("max_failures", K),
+                            ("seed", int(self.seed)),
                             ("voxel", voxel), ("threshold", threshold)):
             object.__setattr__(self, name, value)

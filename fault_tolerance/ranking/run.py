@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.analysis import bound
+from fault_tolerance.core.validate import check_max_failures
 from fault_tolerance.engine.budget import check_work
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
@@ -144,9 +145,9 @@ def run_rank(source: Any, settings: RankSettings | None = None, *,
     report = check_progress(progress)
     K = settings.max_failures
     src = resolve_source(source, design_failures=K, seed=settings.seed)
-    if src.n - 6 < K:
-        raise InputError(f"max_failures must be <= n - m = {src.n - 6}, got {K}",
-                         parameter="max_failures")
+    r = src.n - 6  # the candidates are line Jacobians, m = 6
+    check_max_failures(K, src.n, most=r, most_why=f"n - m = {r}: more failures leave every "
+                       "candidate rho = 0")
     check_candidate_count(src.n, settings.orders, settings.signs)  # counted, not generated
     if engine.time_limit is None:
         estimate = rank_estimate(rank_task, src.jacobian, settings, engine.chunk_size)

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_seed
+from fault_tolerance.core.validate import check_max_failures, check_seed
 from fault_tolerance.errors import InputError, ProblemTooLarge
 from fault_tolerance.ranking.measures import keep_count, measure_names, quantity_names
 
@@ -114,10 +114,7 @@ class RankSettings:
         if int(self.samples) != self.samples or self.samples < 1:
             raise InputError(f"samples must be an integer >= 1, got {self.samples!r}",
                              parameter="samples")
-        K = int(self.max_failures)
-        if self.max_failures != K or K < 1:
-            raise InputError(f"max_failures must be an integer >= 1, got "
-                             f"{self.max_failures!r}", parameter="max_failures")
+        K = check_max_failures(self.max_failures, None)  # <= n - m: against the source
         _check_quantile_memory(int(self.samples), K)
         length = self.tip_length
         if isinstance(length, bool) or not isinstance(length, (int, float, np.number)) \

@@ -93,6 +93,27 @@ def frame_index(model: Any, name: str) -> int:
     return ids[0]
 
 
+def check_length_scale(length_scale: Any, parameter: str = "length_scale") -> float:
+    """L, metres per radian of the prismatic Jacobian columns, as a float.
+
+    The one check of L (the :class:`Mechanism` constructor, :meth:`Mechanism.
+    with_length_scale`, :class:`~fault_tolerance.robot.spec.RobotSpec` and ``ft.load``): a
+    finite number > 0, or what ``float()`` reads as one (the text ``"2"``).
+
+    Raises:
+        InputError: a bool (numpy's too), not a number, not finite or not > 0.
+    """
+    try:
+        L = None if isinstance(length_scale, (bool, np.bool_)) else float(length_scale)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise InputError(f"{parameter} must be a finite number of metres > 0, got "
+                         f"{length_scale!r}", parameter=parameter) from e
+    if L is None or not 0.0 < L < math.inf:
+        raise InputError(f"{parameter} must be a finite number of metres > 0, got "
+                         f"{length_scale!r}", parameter=parameter)
+    return L
+
+
 #: The array fields of a :class:`Mechanism`, stored read-only (stop 37's audit: writing into
 #: ``mech.q0`` changed every later analysis of that mechanism).
 _ARRAY_FIELDS = ("q0", "lower", "upper", "base_q", "matrix", "struts", "q_reference")
@@ -187,10 +208,7 @@ class Mechanism:
                 from fault_tolerance.robot.planar import check_planar_axes
 
                 check_planar_axes(self)
-        L = self.length_scale
-        if isinstance(L, bool) or not (np.isfinite(L) and L > 0):
-            raise InputError(f"length_scale must be a positive number of metres, got {L!r}",
-                             parameter="length_scale")
+        object.__setattr__(self, "length_scale", check_length_scale(self.length_scale))
         if self.cannot_fail:
             from fault_tolerance.core.validate import check_exclude
 
@@ -341,15 +359,7 @@ class Mechanism:
         Raises:
             InputError: not a finite number > 0.
         """
-        try:
-            L = float(length_scale)
-        except (TypeError, ValueError) as e:
-            raise InputError(f"length_scale must be a number of metres > 0, got "
-                             f"{length_scale!r}", parameter="length_scale") from e
-        if isinstance(length_scale, (bool, np.bool_)) or not (0.0 < L < math.inf):
-            raise InputError(f"length_scale must be a finite number of metres > 0, got "
-                             f"{length_scale!r}", parameter="length_scale")
-        return dataclasses.replace(self, length_scale=L)
+        return dataclasses.replace(self, length_scale=check_length_scale(length_scale))
 
     def with_task(self, task: str) -> Mechanism:
         """Return a copy analyzed in another task space (see :data:`TASK_ROWS`).

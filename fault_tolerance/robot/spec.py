@@ -20,7 +20,7 @@ import numpy as np
 
 from fault_tolerance.core.cache import cached
 from fault_tolerance.errors import InputError
-from fault_tolerance.robot.mechanism import Mechanism
+from fault_tolerance.robot.mechanism import Mechanism, check_length_scale
 
 __all__ = ["RobotSpec", "check_no_load_options"]
 
@@ -100,11 +100,8 @@ class RobotSpec:
                                  parameter=name)
         if self.tip is not None and not isinstance(self.tip, str):
             raise InputError(f"tip must be a frame name, got {self.tip!r}", parameter="tip")
-        L = self.length_scale
-        if L is not None and (isinstance(L, (bool, np.bool_)) or not isinstance(
-                L, (int, float, np.integer, np.floating)) or not (np.isfinite(L) and L > 0)):
-            raise InputError(f"length_scale must be a positive number of metres, got {L!r}",
-                             parameter="length_scale")
+        if self.length_scale is not None:  # the check of the Mechanism it makes
+            object.__setattr__(self, "length_scale", check_length_scale(self.length_scale))
 
     @classmethod
     def of(cls, source: Any, *, tip: str | None = None, joints: Sequence[str] | None = None,
@@ -124,7 +121,7 @@ class RobotSpec:
             source=str(source), tip=tip, joints=names or None, task=task,
             package_dirs=name_list(package_dirs, "package_dirs", comma=False),
             transpose=bool(transpose),
-            length_scale=None if length_scale is None else float(length_scale),
+            length_scale=length_scale,
         )
 
     def absolute(self) -> RobotSpec:

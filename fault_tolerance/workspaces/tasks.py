@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_whole
+from fault_tolerance.core.validate import check_max_failures
 from fault_tolerance.errors import InputError
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.workspaces.completion import (
@@ -65,10 +65,14 @@ def completion_closed(arm: Planar3R, arcs: Arcs, points: np.ndarray, p: np.ndarr
 def check_failure_count(max_failures: Any, n: int) -> int:
     """K = ``max_failures`` of the FTW and its probability of task completion, in [0, n].
 
+    The K check of every entry point, from 0 (the intact arm: the probability that no
+    joint fails) where the others start at 1; 2.0 is taken as 2 as they take it.
+
     Raises:
         InputError: not a whole number in [0, n].
     """
-    return check_whole(max_failures, "max_failures", 0, n)
+    return check_max_failures(max_failures, n, least=0,
+                              least_why="0: no joint fails, the intact arm alone")
 
 
 def completion(mech: Mechanism, arm: Planar3R | None, limits: np.ndarray, points: np.ndarray,

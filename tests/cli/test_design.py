@@ -102,7 +102,8 @@ def test_human_output_and_plot(run_cli, tmp_path):
     "argv, words",
     [
         (["--n", "6"], "at least 7 joints"),
-        (["--n", "8", "--failures", "3"], "--failures <= 2"),
+        (["--n", "8", "--failures", "3"],
+         "--failures must be <= 2 (r = 2 degrees of redundancy"),
         (["--n", "8", "--failures", "0"], ">= 1"),
         (["--n", "8", "--order", "1,2,3"], "--order"),
         (["--n", "7", "--task-dim", "3", "--dh-out", "x.csv"], "spatial"),

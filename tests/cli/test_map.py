@@ -104,7 +104,7 @@ TINY = ("--samples", "600", "--chunk-size", "512", "--voxel", "0.3", "--no-progr
 def test_failures_above_n_names_the_flag(run_cli):
     code, out, err = run_cli("map", "table2-7r", *TINY, "--failures", "8")
     assert code == 2 and out == ""
-    assert err.strip() == "error: --failures must be <= n = 7, got 8"
+    assert err.strip() == "error: --failures must be <= 7 (cannot fail 8 of 7 joints), got 8"
 
 
 def test_huge_chunk_size_is_refused_up_front(run_cli):

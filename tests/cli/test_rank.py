@@ -62,7 +62,8 @@ def test_rank_parquet(run_cli, tmp_path):
     [
         (["--orders", "x"], "--orders must be"),
         (["--orders", "2", "--out", "r.txt"], "must end with"),
-        (["--orders", "2", "--failures", "2"], "--failures must be <= n - m"),
+        (["--orders", "2", "--failures", "2"],
+         "--failures must be <= 1 (n - m = 1: more failures leave"),
         (["--orders", "2", "--dh-out-dir", "nope/deeper/"], "parent directory"),
         (["--orders", "2", "--out", "r.csv", "--dh-out-dir", "r.csv"], "name the same path"),
         (["--orders", "2", "--view-index", "1"], "go together"),

@@ -163,7 +163,7 @@ def test_mixed_chain_warns_and_takes_a_length_scale(run_cli):
         (["--min-sigma", "-0.1"], "--min-sigma must be a number >= 0"),
         (["--robust-radius", "-1"], "--robust-radius must be >= 0"),
         (["--screen", "-5"], "--screen must be a whole number >= 0"),
-        (["--length-scale", "0"], "--length-scale must be a positive"),
+        (["--length-scale", "0"], "--length-scale must be a finite number of metres > 0"),
         (["--objective", "fast"], "invalid choice"),
         (["--tradeoff", "--min-manipulability", "0.1"], "--tradeoff chooses the floors"),
     ],

@@ -33,9 +33,21 @@ def test_design_robot_refuses_other_counts_that_are_not_whole_numbers(kw, name):
 @pytest.mark.parametrize("args, name", [((7, 1, "a"), "max_failures"), ((7.0, 1), "n"),
                                         ((7, math.nan), "r"), ((7, True), "r")])
 def test_optimal_null_space_refuses_counts_that_are_not_whole_numbers(args, name):
-    with pytest.raises(ft.InputError, match=rf"^{name} must be a whole number, got ") as e:
+    with pytest.raises(ft.InputError, match=rf"^{name} must be a whole number( >= 1)?, got ") \
+            as e:
         optimal_null_space(*args)
     assert e.value.parameter == name
+
+
+def test_a_design_takes_k_as_an_integral_float_as_every_entry_point_does():
+    """Audit 39 U item 4: K = 1.0 was refused by the design (and map, ftw, theory) while
+    analyze, worst_case and search took it; K > r keeps its reason in the shared wording."""
+    N = optimal_null_space(7, 1, 1.0)
+    assert N.shape == (7, 1) and np.allclose(np.abs(N[:, 0]), 1 / np.sqrt(7))
+    with pytest.raises(ft.DesignError, match=r"^max_failures must be <= 1 \(r = 1 degrees of "
+                       r"redundancy: any 2 failures leave rho = 0, so no design tolerates "
+                       r"them\), got 2$"):
+        optimal_null_space(7, 1, 2.0)
 
 
 def test_impossible_designs_are_still_design_errors_and_valid_ones_unchanged():

@@ -123,7 +123,8 @@ def test_given_null_space_is_orthonormalized_and_checked():
     assert ns.worst == pytest.approx([0.5, 0.0], abs=1e-12)
     with pytest.raises(DesignError, match="linearly dependent"):
         given_null_space(np.column_stack([N12[:, 0], N12[:, 0]]))
-    with pytest.raises(DesignError, match="cannot design for 3 failures"):
+    with pytest.raises(DesignError, match=r"max_failures must be <= 2 \(r = 2 degrees of "
+                       r"redundancy: any 3 failures leave rho = 0"):
         given_null_space(N12, failures=3)
 
 

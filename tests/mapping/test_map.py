@@ -178,7 +178,8 @@ def test_bad_arguments():
         ft_map("panda", samples=10, voxel="big")
     with pytest.raises(InputError, match="threshold"):
         ft_map("panda", samples=10, threshold=2.0)
-    with pytest.raises(InputError, match="max_failures must be <= n"):
+    with pytest.raises(InputError,
+                       match=r"max_failures must be <= 7 \(cannot fail 8 of 7 joints\), got 8"):
         ft_map("table2-7r", samples=10, max_failures=8)
     with pytest.raises(InputError, match="constant Jacobian"):
         ft_map("table1-gsp7", samples=10)

@@ -285,7 +285,8 @@ def test_workers_2_identical_to_in_process(eq11, reuse_dask_cluster):
 def test_errors():
     with pytest.raises(ft.InputError, match="unknown measure"):
         ft.rank(7, orders=2, samples=4, score="nope")
-    with pytest.raises(ft.InputError, match="max_failures must be <= n - m"):
+    with pytest.raises(ft.InputError, match=r"max_failures must be <= 1 \(n - m = 1: more "
+                       r"failures leave every candidate rho = 0\), got 2"):
         ft.rank("eq11-jacobian", orders=2, samples=4, max_failures=2)
     with pytest.raises(ft.InputError, match="orders must be"):
         ft.rank("eq11-jacobian", orders="some", samples=4)

@@ -151,3 +151,25 @@ def test_malformed_xml_names_the_line_not_the_parser_source(tmp_path):
     assert str(info.value) == (f"{str(path)!r} is not a valid URDF model (a URDF is XML text in "
                                "UTF-8 with a <robot> root element): malformed XML "
                                "(XML_ERROR_PARSING) at line 1")
+
+
+@pytest.mark.slow
+def test_length_scale_has_one_check_on_every_path():
+    """Audit 39 U item 11: the constructor let numpy's TypeError out for "2" and took
+    np.True_; with_length_scale took "2" and refused np.True_; RobotSpec refused "2"."""
+    import dataclasses
+
+    from fault_tolerance.robot.spec import RobotSpec
+
+    m = ft.load("planar4r", task="planar-position")
+    makers = [m.with_length_scale, lambda L: dataclasses.replace(m, length_scale=L),
+              lambda L: RobotSpec(source="planar4r", length_scale=L),
+              lambda L: RobotSpec.of("planar4r", length_scale=L)]
+    for make in makers:
+        got = make("2").length_scale
+        assert got == 2.0 and type(got) is float
+        for bad in (np.True_, True, "x", [1.0, 2.0], 0, -1.0, np.inf, np.nan):
+            with pytest.raises(ft.InputError, match=r"^length_scale must be a finite number "
+                               r"of metres > 0, got ") as e:
+                make(bad)
+            assert e.value.parameter == "length_scale"
