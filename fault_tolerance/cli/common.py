@@ -120,6 +120,20 @@ def count(text: str) -> int:
     return int(value)
 
 
+def check_orientation_degrees(args: argparse.Namespace) -> None:
+    """Refuse ``--degrees`` without ``--orientation``, the one value it converts.
+
+    map --optimize and compare: ``--degrees`` means "--orientation in degrees", so alone it
+    would be dropped without a word (the default orientation is in radians).
+
+    Raises:
+        InputError: ``args.degrees`` set and ``args.orientation`` None.
+    """
+    if args.degrees and args.orientation is None:
+        raise InputError("--degrees applies to --orientation; give --orientation R,P,Y or "
+                         "drop --degrees")
+
+
 def require(checks: Sequence[tuple[bool, str]]) -> None:
     """Raise :class:`InputError` with the message of the first ``(ok, message)`` not ok."""
     for ok, message in checks:
@@ -301,6 +315,32 @@ def parse_names(text: str | None) -> list[str] | None:
     if not names:
         raise InputError("a list of joint names is empty")
     return names
+
+
+def joint_name(text: str, names: Sequence[str], option: str) -> str:
+    """A joint of a command-line option: its name, or its 1-based number 1..n as its name.
+
+    The one rule of every option naming joints (``--exclude-failures``, ``--failed``,
+    ``--fail``, ``--standby``, ``--locked``): ``3`` is the third joint, ``joint3`` for the
+    default names (the library's integers are 0-based column indices; the command line
+    turns its numbers into names before calling it). A name wins over a number; other text
+    is returned as given, for the library to check as a name.
+
+    Raises:
+        InputError: a number outside 1..n (the message lists the joints).
+    """
+    text = text.strip()
+    if text in names or not text.isdigit():
+        return text
+    if 1 <= int(text) <= len(names):
+        return names[int(text) - 1]
+    raise InputError(f"{option}: joint number {shown(text)} is not in 1..{len(names)} (joints "
+                     f"are numbered from 1); joints: {', '.join(names)}")
+
+
+def joint_names(items: Sequence[str], names: Sequence[str], option: str) -> tuple[str, ...]:
+    """:func:`joint_name` of each of ``items``."""
+    return tuple(joint_name(item, names, option) for item in items)
 
 
 def robot_spec(args: argparse.Namespace) -> RobotSpec:

@@ -7,9 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.cli.common import add_vector_option, count, parse_vector, print_document
+from fault_tolerance.cli.common import (
+    add_vector_option,
+    check_orientation_degrees,
+    count,
+    parse_vector,
+    print_document,
+)
 from fault_tolerance.cli.options import add_engine_arguments, engine_options
-from fault_tolerance.cli.progress import progress_display
+from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import check_output_path, save_figure
@@ -49,13 +55,13 @@ def register(sub: Any) -> None:
     p.add_argument("--level", type=float, default=0.1, metavar="RHO",
                    help="the worst-case ρ₁ counted by the fractions and volumes, the same for "
                    "every robot (default 0.1)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="sampling seed (default 0)")
+    p.add_argument("--seed", type=count, default=0, metavar="S", help="sampling seed (default 0)")
     add_engine_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="the CDFs overlaid and the volumes")
     p.add_argument("--out", metavar="FILE",
                    help="the per-point cells of every robot: .parquet or .npz")
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
     p.set_defaults(func=run)
 
 
@@ -124,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
         check_out_path(args.out)
     if len(args.robots) < 2:
         raise InputError(f"compare needs two or more robots, got {len(args.robots)}")
+    check_orientation_degrees(args)
     engine = engine_options(args)
     with progress_display("compare", enabled=not args.no_progress) as progress:
         cmp = compare(args.robots, samples=args.samples, cell=args.cell,

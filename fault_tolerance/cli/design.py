@@ -8,7 +8,7 @@ from typing import Any
 
 from fault_tolerance.cli.common import count, info, number, print_document, warn
 from fault_tolerance.cli.options import add_budget_arguments, budget
-from fault_tolerance.cli.progress import progress_display
+from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.errors import DesignError
 from fault_tolerance.io.files import FIGURE_SUFFIXES, OutputBatch
 
@@ -76,7 +76,7 @@ def register(sub: Any) -> None:
     p.add_argument("--dh-out", metavar="FILE.csv", help="write the standard DH table")
     p.add_argument("--struts-out", metavar="FILE.csv", help="write the strut table")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
     p.add_argument("--plot", metavar="FILE.png", help="save the null-space rows and levels")
     p.set_defaults(func=run)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -56,22 +57,28 @@ def add_exclude_argument(parser: argparse.ArgumentParser) -> None:
     """Add --exclude-failures NAMES (joints that cannot fail)."""
     parser.add_argument(
         "--exclude-failures", metavar="JOINTS",
-        help="comma-separated joints that cannot fail (a brake, a joint assumed reliable): "
-        "every worst case is over the failed sets without them")
+        help="comma-separated joints (names or numbers 1..n) that cannot fail (a brake, a "
+        "joint assumed reliable): every worst case is over the failed sets without them")
 
 
-def excluded_from_args(args: argparse.Namespace) -> tuple[str, ...]:
-    """The joint names of --exclude-failures (empty without it)."""
-    from fault_tolerance.cli.common import parse_names
+def excluded_from_args(args: argparse.Namespace, names: Sequence[str] | None = None
+                       ) -> tuple[str, ...]:
+    """The joint names of --exclude-failures (empty without it).
+
+    With ``names`` (the robot's joints), a joint number 1..n is turned into its name
+    (:func:`~fault_tolerance.cli.common.joint_name`) and an unknown joint refused.
+    """
+    from fault_tolerance.cli.common import joint_names, parse_names
 
     text = getattr(args, "exclude_failures", None)
     if text is None:
         return ()
     try:
-        return tuple(parse_names(text) or ())
+        given = tuple(parse_names(text) or ())
     except InputError:
         raise InputError("--exclude-failures is empty; give comma-separated joint names") \
             from None
+    return given if names is None else joint_names(given, names, "--exclude-failures")
 
 
 def failure_model_from_args(mech: Any, args: argparse.Namespace,
@@ -96,7 +103,8 @@ def failure_model_from_args(mech: Any, args: argparse.Namespace,
         except InputError as e:
             raise InputError(f"--failure-probability: {e}") from e
     rho_min = getattr(args, "rho_min", None) if p is not None else None
-    model = FailureModel(mode, None if p is None else tuple(p), rho_min, excluded_from_args(args))
+    model = FailureModel(mode, None if p is None else tuple(p), rho_min,
+                         excluded_from_args(args, mech.joint_names))
     if model.cannot_fail:
         model.check(mech, getattr(args, "max_failures", None))
     return model

@@ -11,13 +11,14 @@ from fault_tolerance.cli.common import (
     add_source_arguments,
     add_vector_option,
     count,
+    joint_name,
     number,
     parse_names,
     parse_vector,
     print_document,
     robot_spec,
 )
-from fault_tolerance.cli.progress import progress_display
+from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import check_output_path, save_figure
@@ -108,7 +109,8 @@ def _add_mode_options(p: argparse.ArgumentParser) -> None:
                    help="at most K joints fail together (default 1): in the probability, and "
                    "with K >= 2 the FTW for any two locked joints (arms with r >= 2)")
     p.add_argument("--locked", metavar="JOINT=VALUE,...",
-                   help="also the workspace with these joints locked at these values (rad, m; "
+                   help="also the workspace with these joints (names or numbers 1..n) locked "
+                   "at these values (rad, m; "
                    "deg with --degrees)")
 
 
@@ -126,7 +128,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="FILE", help="the per-cell table (.parquet, .csv, .npz)")
     p.add_argument("--plot", metavar="FILE.png", help="the FTW over the pre-failure workspace")
     p.add_argument("--html", metavar="FILE.html", help="the arm and the FTW in meshcat")
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
 
 
 def _pose_alias(p: argparse.ArgumentParser) -> None:
@@ -161,20 +163,38 @@ def _artificial(args: argparse.Namespace) -> Any:
     return arr
 
 
+def _named(args: argparse.Namespace, text: str | None, option: str) -> str | None:
+    """--standby JOINT or --locked JOINT=VALUE,... with each joint number 1..n as its name.
+
+    The library's integer joints are 0-based columns; the command line's numbers are
+    1-based in every option (:func:`~fault_tolerance.cli.common.joint_name`), so they are
+    turned into names here.
+    """
+    if text is None:
+        return None
+    names = robot_spec(args).cached().joint_names
+    if option == "--standby":
+        return joint_name(text, names, option)
+    pairs = [part.split("=", 1) for part in text.split(",")]
+    return ",".join(joint_name(p[0], names, option) + "=" + p[1] if len(p) == 2 else p[0]
+                    for p in pairs)
+
+
 def _angles(args: argparse.Namespace) -> tuple[Any, Any]:
     """(--orientation rows, --locked) in radians (converted from degrees with --degrees)."""
     rows = None if args.orientation is None else [
         parse_vector(o, "--orientation") for o in args.orientation.split(";")]
+    locked = _named(args, args.locked, "--locked")
     if not args.degrees:
-        return rows, args.locked
+        return rows, locked
     from fault_tolerance.core.units import revolute_mask
     from fault_tolerance.workspaces.locked import parse_locked
 
     rows = None if rows is None else [np.deg2rad(r) for r in rows]
-    if args.locked is None:
+    if locked is None:
         return rows, None
     mech = robot_spec(args).cached()
-    joints, values = parse_locked(mech, args.locked)
+    joints, values = parse_locked(mech, locked)
     rot = revolute_mask(mech)
     return rows, {mech.joint_names[j]: float(np.deg2rad(v) if rot[j] else v)
                   for j, v in zip(joints, values)}
@@ -228,7 +248,8 @@ def run(args: argparse.Namespace) -> int:
         task=_task(args), physical=args.physical, resolution=args.resolution,
         orientation=orientation,
         method=args.method.replace("-", " "), optimize_limits=args.optimize_limits,
-        design=args.design, standby=args.standby, starts=args.starts,
+        design=args.design, standby=_named(args, args.standby, "--standby"),
+        starts=args.starts,
         tasks=None if args.tasks is None else _tasks(args),
         failure_probability=None if args.failure_probability is None else
         parse_vector(args.failure_probability, "--failure-probability"),

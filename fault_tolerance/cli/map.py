@@ -36,7 +36,7 @@ from fault_tolerance.cli.options import (
     dexterity_floor,
     engine_options,
 )
-from fault_tolerance.cli.progress import progress_display
+from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import check_output_path, save_figure
@@ -78,9 +78,9 @@ def register(sub: Any) -> None:
     add_source_arguments(p)
     p.add_argument("--samples", type=count, default=100_000, metavar="N",
                    help="configurations to sample (default 100000)")
-    p.add_argument("--failures", dest="max_failures", type=int, default=1, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="statistics for f = 1..K failed joints (default 1)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="sampling seed (default 0)")
+    p.add_argument("--seed", type=count, default=0, metavar="S", help="sampling seed (default 0)")
     p.add_argument("--voxel", type=float, default=0.05, metavar="SIZE",
                    help="voxel edge in metres (squares in x, y with --task planar; default 0.05)")
     add_length_scale_argument(p)
@@ -101,7 +101,7 @@ def register(sub: Any) -> None:
                    help="CDFs per f vs bound (9), per-joint criticality, workspace views")
     p.add_argument("--html", metavar="FILE.html",
                    help="the voxels as coloured points beside the robot (standalone meshcat)")
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
     add_failure_arguments(p)
     add_optimize_arguments(p)
     p.set_defaults(func=run, parameter_aliases={"cell": "voxel"})

@@ -9,6 +9,8 @@ import numpy as np
 
 from fault_tolerance.cli.common import (
     add_vector_option,
+    check_orientation_degrees,
+    count,
     load_from_args,
     parse_vector,
     print_document,
@@ -45,22 +47,22 @@ def add_optimize_arguments(p: argparse.ArgumentParser) -> None:
                    help="--orientation in degrees (the output stays in radians)")
     add_vector_option(g, "--tool-axis", metavar="X,Y,Z",
                       help="the tip frame's z axis along this direction, roll free (sampled)")
-    g.add_argument("--rolls", type=int, default=None, metavar="K",
+    g.add_argument("--rolls", type=count, default=None, metavar="K",
                    help="roll angles sampled about --tool-axis (default 8)")
     add_vector_option(g, "--z", type=float, metavar="H",
                       help="only the cells of the plane z = H (a working height, metres)")
     g.add_argument("--slice", metavar="AXIS=VALUE",
                    help="only the cells of one plane, e.g. x=0.4 (the same as --z for z)")
-    g.add_argument("--refine", type=int, default=None, metavar="N",
+    g.add_argument("--refine", type=count, default=None, metavar="N",
                    help="grids at --voxel x 2^(N-1), ..., --voxel: the region fraction's "
                    "convergence (default 1)")
-    g.add_argument("--adapt", type=int, default=None, metavar="N",
+    g.add_argument("--adapt", type=count, default=None, metavar="N",
                    help="then N adaptive levels: only the cells on the region's boundary are "
                    "split into cells of half the edge, down to --voxel / 2^N (0-3; default 0)")
     g.add_argument("--adapt-workspace", action="store_true",
                    help="the adaptive levels split the workspace's boundary cells too (the "
                    "reachable volume: often most of the boundary cells)")
-    g.add_argument("--seeds", type=int, default=None, metavar="S",
+    g.add_argument("--seeds", type=count, default=None, metavar="S",
                    help="inverse-kinematics seeds per cell (default 32)")
 
 
@@ -117,9 +119,7 @@ def check_optimize_args(args: argparse.Namespace) -> None:
                          "--failure-probability")
     if args.html:
         raise InputError("--html draws the sampled map; drop it with --optimize")
-    if args.degrees and args.orientation is None:
-        raise InputError("--degrees applies to --orientation; give --orientation R,P,Y or "
-                         "drop --degrees")
+    check_orientation_degrees(args)
     if getattr(args, "chunk_size", None) is not None:
         raise InputError("--chunk-size sizes the sampled map's tasks (map without "
                          "--optimize); drop it with --optimize")
@@ -213,11 +213,12 @@ def run_optimize(args: argparse.Namespace) -> int:
 
     check_optimize_args(args)
     settings = settings_from_args(args)
-    load_from_args(args, cached=True)  # its warnings (a mixed revolute/prismatic chain)
+    mech = load_from_args(args, cached=True)  # its warnings (a mixed revolute/prismatic chain)
     engine, floor = engine_options(args), dexterity_floor(args)
     with progress_display("map --optimize", enabled=not args.no_progress) as progress:
         res = run_optimal_map(robot_spec(args), settings, floor=floor, engine=engine,
-                              progress=progress, exclude_failures=excluded_from_args(args))
+                              progress=progress,
+                              exclude_failures=excluded_from_args(args, mech.joint_names))
     if args.out:
         res.write(args.out)
     if args.plot:

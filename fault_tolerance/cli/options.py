@@ -56,11 +56,11 @@ def add_engine_arguments(parser: argparse.ArgumentParser, chunk_size: bool = Fal
         help="largest estimated work, in CPU seconds, started without --time-limit (default "
         f"{MAX_WORK:g} = {MAX_WORK / 3600:g} h; the estimate times a pilot of the work)")
     if chunk_size:
-        parser.add_argument("--chunk-size", type=int, default=CHUNK_SIZE, metavar="B",
+        parser.add_argument("--chunk-size", type=count, default=CHUNK_SIZE, metavar="B",
                             help=f"configurations per task (default {CHUNK_SIZE}; it fixes the "
                             "samples with --seed)")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
+    where.add_argument("--workers", type=count, metavar="N",
                        help="start a local Dask cluster with N worker processes")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="submit to an existing Dask cluster, e.g. tcp://HOST:8786")

@@ -13,13 +13,14 @@ from fault_tolerance.cli.common import (
     add_source_arguments,
     check_output_args,
     count,
+    joint_name,
     load_from_args,
     number,
     parse_vector,
     print_document,
 )
 from fault_tolerance.cli.options import add_engine_arguments, engine_options
-from fault_tolerance.cli.progress import progress_display
+from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import save_figure
@@ -128,7 +129,7 @@ def _add_output_arguments(p: argparse.ArgumentParser) -> None:
                    "path, of the plan and the baselines")
     p.add_argument("--html", metavar="FILE.html",
                    help="a replay: the planned motion, then the --fail event's recovery")
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
 
 
 def _path(mech: Any, args: argparse.Namespace) -> Any:
@@ -157,14 +158,11 @@ def _fail(mech: Any, text: str | None, stations: int) -> tuple[int, int] | None:
     if not sep or not joint or not station.strip().isdigit():
         raise InputError(f"--fail must be JOINT@STATION (a joint name or number 1..{mech.n} "
                          f"and a station 0..{stations - 1}), got {text!r}")
-    joint = joint.strip()
-    if joint in mech.joint_names:
-        j = mech.joint_names.index(joint)
-    elif joint.isdigit() and 1 <= int(joint) <= mech.n:
-        j = int(joint) - 1
-    else:
+    joint = joint_name(joint, mech.joint_names, "--fail")  # a number 1..n: its name
+    if joint not in mech.joint_names:
         raise InputError(f"--fail: unknown joint {joint!r}; joints: "
                          f"{', '.join(mech.joint_names)} (or 1..{mech.n})")
+    j = mech.joint_names.index(joint)
     k = int(station)
     if k >= stations:
         raise InputError(f"--fail: station {k} is past the last station {stations - 1}")

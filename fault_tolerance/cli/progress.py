@@ -13,11 +13,14 @@ The library reports ``progress(done, total, **info)`` (:mod:`fault_tolerance.eng
   failed command prints only its ``error:`` line), so a long run piped to a log is never
   silent.
 
-``--quiet`` / ``--no-progress`` pass ``enabled=False``: the library gets ``progress=None``.
+``--no-progress`` (or its alias ``--quiet``, one option of every command that reports
+progress: :func:`add_progress_argument`) passes ``enabled=False``: the library gets
+``progress=None``.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -33,6 +36,15 @@ PERIOD = 5.0
 #: What a search's ``best`` values are, per objective (``objective=`` of its reports).
 OBJECTIVE_LABELS = {"rho": "rho", "robust": "robust rho", "post-failure": "post-failure w",
                     "expected": "expected rho"}
+
+
+def add_progress_argument(parser: argparse.ArgumentParser | Any) -> None:
+    """``--no-progress`` and its alias ``--quiet`` (``args.no_progress``): no progress on stderr.
+
+    The one definition, so every command that reports progress takes both spellings.
+    """
+    parser.add_argument("--no-progress", "--quiet", dest="no_progress", action="store_true",
+                        help="no progress on stderr (--quiet is the same)")
 
 
 def describe(info: dict[str, Any]) -> str:

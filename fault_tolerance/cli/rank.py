@@ -11,7 +11,7 @@ from typing import Any
 from fault_tolerance.cli.common import console, count, number, print_document
 from fault_tolerance.cli.failure_options import excluded_from_args
 from fault_tolerance.cli.options import add_engine_arguments, engine_options
-from fault_tolerance.cli.progress import progress_display
+from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.errors import InputError
 from fault_tolerance.io.files import (
     check_distinct,
@@ -53,7 +53,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument("source", nargs="?", metavar="SOURCE",
                    help="design JSON, Jacobian CSV, built-in Jacobian or serial arm")
-    p.add_argument("--n", type=int, metavar="N", help="design an optimal N-joint robot inline")
+    p.add_argument("--n", type=count, metavar="N", help="design an optimal N-joint robot inline")
     p.add_argument("--orders", default="all", metavar="all|N",
                    help="all n! column orders (default) or N seeded random ones")
     p.add_argument("--signs", action="store_true",
@@ -62,15 +62,15 @@ def register(sub: Any) -> None:
                    help="keep candidates that are provably equivalent to an earlier one")
     p.add_argument("--samples", type=count, default=2000, metavar="S",
                    help="joint-space samples per candidate (default 2000)")
-    p.add_argument("--failures", dest="max_failures", type=int, default=1, metavar="K",
+    p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="worst-case rho for f = 1..K (default 1)")
-    p.add_argument("--seed", type=int, default=0, help="seed of samples and orders (default 0)")
+    p.add_argument("--seed", type=count, default=0, help="seed of samples and orders (default 0)")
     p.add_argument("--exclude-failures", metavar="JOINTS",
                    help="comma-separated joints that cannot fail, joint1..jointN: jointC "
                    "turns about column C of the Jacobian in every candidate (its name in "
                    "the --dh-out-dir tables)")
     add_engine_arguments(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
     p.add_argument("--score", default=None, metavar="MEASURE",
                    help=f"measure to sort by (default {DEFAULT_SCORE}; a w- or rho-based "
                    "measure ranks each reversed pair as one group)")
@@ -81,10 +81,10 @@ def register(sub: Any) -> None:
     p.add_argument("--out", metavar="FILE", help="write all candidates (.csv or .parquet)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png", help="save the Pareto plot")
-    p.add_argument("--top", type=int, default=10, metavar="T",
+    p.add_argument("--top", type=count, default=10, metavar="T",
                    help="candidates printed, labelled and written by --dh-out-dir (default 10)")
     p.add_argument("--dh-out-dir", metavar="DIR", help="write the DH tables of the top T")
-    p.add_argument("--view-index", type=int, metavar="K", help="candidate to export with --html")
+    p.add_argument("--view-index", type=count, metavar="K", help="candidate to export with --html")
     p.add_argument("--html", metavar="FILE.html", help="write candidate K's viewer page")
     p.set_defaults(func=run)
 
@@ -99,6 +99,16 @@ def _parse_orders(text: str) -> str | int:
     if value < 1:
         raise InputError(f"--orders must be 'all' or a number >= 1, got {text!r}")
     return value
+
+
+def _excluded(args: argparse.Namespace) -> tuple[str, ...]:
+    """--exclude-failures as jointC names: a number C is jointC, the joint about column C.
+
+    The candidates' joints are joint1..jointN (N is known once the source is), so a number
+    becomes its name as every joint option's number does (1-based).
+    """
+    return tuple(f"joint{int(name)}" if name.isdigit() else name
+                 for name in excluded_from_args(args))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -121,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
                             max_failures=args.max_failures, seed=args.seed,
                             dedupe=not args.no_dedupe, tip_length=args.tip_length,
                             score=args.score or DEFAULT_SCORE, pareto=_parse_pareto(args.pareto),
-                            exclude_failures=excluded_from_args(args))
+                            exclude_failures=_excluded(args))
     with progress_display("rank", enabled=not args.no_progress) as progress:
         result = run_rank(args.n if args.n is not None else args.source, settings,
                           engine=replace(engine, chunk_size=min(engine.chunk_size, args.samples)),

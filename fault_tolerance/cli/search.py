@@ -27,7 +27,7 @@ from fault_tolerance.cli.options import (
     budget,
     dexterity_floor,
 )
-from fault_tolerance.cli.progress import progress_display
+from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.cli.terminal import for_stdout, markup_safe, visible
 from fault_tolerance.configsearch.driver import DEFAULT_STARTS, LEVEL_TOL, run_search
 from fault_tolerance.configsearch.objective import OBJECTIVES, objective_class, objectives_for
@@ -159,7 +159,7 @@ def _add_output_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE.png",
                    help="save a figure: rho before (nominal) and after, convergence")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
     p.add_argument("--view", action="store_true",
                    help="show the found configuration in the browser (meshcat)")
     p.add_argument("--html", metavar="FILE.html",
@@ -347,7 +347,7 @@ def run(args: argparse.Namespace) -> int:
         level_tolerance=args.level_tolerance, explore=args.explore, objective=args.objective,
         robust_radius=args.robust_radius, robust_samples=args.robust_samples,
     )
-    with progress_display(f"search {mech.name}", enabled=not args.quiet) as progress:
+    with progress_display(f"search {mech.name}", enabled=not args.no_progress) as progress:
         result = run_search(mech, options, progress)
     _write_outputs(args, mech, result, outputs)
     if args.json:

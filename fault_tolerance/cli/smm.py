@@ -20,6 +20,7 @@ from fault_tolerance.cli.common import (
     print_document,
     require,
 )
+from fault_tolerance.cli.progress import add_progress_argument
 
 EPILOG = """examples:
   fault-tolerance smm panda --target 0.4,0.1,0.5,3.1416,0,0
@@ -104,7 +105,7 @@ def register(sub: Any) -> None:
     p.add_argument("--html", metavar="FILE.html",
                    help="an animation of the arm along its self-motion (standalone meshcat; "
                    "the first target's component with the best worst-case rho_1)")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_progress_argument(p)
     p.set_defaults(func=run)
 
 
@@ -146,7 +147,7 @@ def trace_targets(mech: Any, values: np.ndarray, limits: Any, args: argparse.Nam
 
     out: list[Any] = []
     B = values.shape[0]
-    with progress_display(f"smm {mech.name}", enabled=not args.quiet and B > 1) as progress:
+    with progress_display(f"smm {mech.name}", enabled=not args.no_progress and B > 1) as progress:
         for lo in range(0, B, CHUNK_TARGETS):
             chunk = values[lo:lo + CHUNK_TARGETS]
             try:

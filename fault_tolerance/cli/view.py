@@ -8,6 +8,8 @@ from typing import Any
 from fault_tolerance.cli.common import (
     add_q_arguments,
     add_source_arguments,
+    count,
+    joint_names,
     load_from_args,
     parse_names,
     q_from_args,
@@ -45,14 +47,15 @@ def register(subparsers: Any) -> None:
     )
     add_source_arguments(p)
     add_q_arguments(p)
-    p.add_argument("--failed", metavar="NAMES", help="comma-separated failed joints (drawn red)")
+    p.add_argument("--failed", metavar="NAMES",
+                   help="comma-separated failed joints, names or numbers 1..n (drawn red)")
     p.add_argument(
-        "--worst", metavar="F", type=int, help="draw the worst-case set of F failures red"
+        "--worst", metavar="F", type=count, help="draw the worst-case set of F failures red"
     )
     p.add_argument("--html", metavar="FILE", help="write a standalone HTML file and exit")
     p.add_argument("--no-open", action="store_true", help="do not open a web browser")
     p.add_argument(
-        "--port", type=int, help="HTTP port on 127.0.0.1 (default: first free from 7000)"
+        "--port", type=count, help="HTTP port on 127.0.0.1 (default: first free from 7000)"
     )
     p.add_argument("--grid", action="store_true", help="show meshcat's grid")
     p.set_defaults(func=run, needs_stdout=lambda args: args.html is None)  # the URL
@@ -72,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
             s.close()
     failed = _failed_names(args.failed)
     mech = load_from_args(args)
+    failed = joint_names(failed, mech.joint_names, "--failed")  # numbers 1..n as names
     q = q_from_args(mech, args)
     if args.html is not None:
         view(mech, q, failed=failed, worst=args.worst, html=args.html, grid=args.grid)

@@ -39,10 +39,24 @@ GRID = 3
 SET_SAMPLES = 64
 
 
-def parse_locked(mech: Mechanism, locked: Any) -> tuple[tuple[int, ...], np.ndarray]:
-    """(joints, values) of ``{"name": value}`` or the text ``name=value,...``.
+def _column(key: Any, names: list[str]) -> int:
+    """The column of a locked joint: a name, or an int (numpy's too) as a 0-based index.
 
-    A joint is named by its name or its 1-based number.
+    -1 for anything else (the caller refuses it).
+    """
+    if isinstance(key, str):
+        return names.index(key) if key in names else -1
+    if isinstance(key, (int, np.integer)) and not isinstance(key, (bool, np.bool_)):
+        return int(key)
+    return -1
+
+
+def parse_locked(mech: Mechanism, locked: Any) -> tuple[tuple[int, ...], np.ndarray]:
+    """(joints, values) of ``{joint: value}`` or the text ``name=value,...``.
+
+    A joint is its name or (a dict key) its 0-based column index, the library's joint rule
+    (``ft.analyze(exclude=...)``, ``view(failed=...)``; the command line's numbers 1..n are
+    turned into names before).
 
     Raises:
         InputError: an unknown joint, a repeated one, a non-numeric value.
@@ -55,11 +69,14 @@ def parse_locked(mech: Mechanism, locked: Any) -> tuple[tuple[int, ...], np.ndar
         if len(item) != 2:
             raise InputError(f"locked joints are name=value pairs, got {item!r}",
                              parameter="locked")
-        key, val = str(item[0]).strip(), item[1]
-        j = names.index(key) if key in names else int(key) - 1 if key.isdigit() else -1
+        key, val = item[0], item[1]
+        if isinstance(key, str):
+            key = key.strip()
+        j = _column(key, names)
         if not 0 <= j < mech.n or j in joints:
-            raise InputError(f"locked joint {key!r} is not a joint ({', '.join(names)}) or is "
-                             "given twice", parameter="locked")
+            raise InputError(f"locked joint {key!r} is not a joint ({', '.join(names)}, or a "
+                             f"column index 0..{mech.n - 1}) or is given twice",
+                             parameter="locked")
         try:
             values.append(float(val))
         except ValueError:

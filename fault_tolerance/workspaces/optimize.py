@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import check_exclude
 from fault_tolerance.errors import InputError
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.sampling.seeds import stream
@@ -229,20 +230,17 @@ def optimize_completion(arm: Planar3R, points: np.ndarray, p: np.ndarray, max_fa
 
 
 def standby_joint(mech: Mechanism, standby: Any) -> int | None:
-    """The index of a standby joint given by name or 1-based number (None: none)."""
+    """The index of a standby joint given by name or 0-based column index (None: none).
+
+    The library's joint rule (``ft.analyze(exclude=...)``, ``view(failed=...)``): an
+    integer is a 0-based column index, text a joint name.
+
+    Raises:
+        InputError: an unknown name or an index outside 0..n-1.
+    """
     if standby is None:
         return None
-    names = list(mech.joint_names)
-    if str(standby) in names:
-        return names.index(str(standby))
-    try:
-        k = int(standby)
-    except (TypeError, ValueError):
-        k = 0
-    if not 1 <= k <= mech.n:
-        raise InputError(f"the standby joint must be a joint name ({', '.join(names)}) or a "
-                         f"number 1..{mech.n}, got {standby!r}", parameter="standby")
-    return k - 1
+    return check_exclude([standby], mech.joint_names, parameter="standby")[0]
 
 
 __all__ = ["Layout", "area_error", "maximize", "optimize_area", "optimize_completion",

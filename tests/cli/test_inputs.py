@@ -113,7 +113,7 @@ def test_negative_values_in_e_notation_for_every_option(run_cli):
     assert "--tip-length must be" in expect_error(run_cli, "rank", "eq11-jacobian", *RANK,
                                                "--tip-length", "-2E7")
     assert expect_error(run_cli, "map", "table2-7r", "--seed", "-1e0", "--no-progress") == \
-        "error: argument --seed: invalid int value: '-1e0' (see 'fault-tolerance map --help')"
+        "error: --seed must be >= 0, got -1"  # a count as every count option reads one
 
 
 def test_orders_in_e_notation_like_samples(run_cli):

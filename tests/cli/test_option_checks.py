@@ -40,7 +40,7 @@ def test_a_one_sided_limit_of_a_revolute_joint_is_refused(run_cli, tmp_path):
 
 def test_ftw_checks_the_failure_count_on_every_path(run_cli):
     expect_error(run_cli, "ftw", *PLANAR, "--failures", "4",
-                 match="--failures must be a whole number in [0, 3], got 4")
+                 match="--failures must be <= 3 (cannot fail 4 of 3 joints), got 4")
 
 
 def test_ftw_refuses_a_quadrature_step_near_the_reach(run_cli):
@@ -239,3 +239,100 @@ def test_a_pose_reachable_only_below_the_default_floor_says_so(run_cli):
                              "--min-manipulability", "0", "--json")
     assert code == 0, err
     assert json.loads(out)["pose_error"] < 1e-6
+
+
+@pytest.mark.parametrize("argv, dest, value", [
+    (["map", "planar4r", "--failures", "1e0", "--seed", "1e30"], "seed", 10**30),
+    (["map", "planar4r", "--failures", "1e0"], "max_failures", 1),
+    (["map", "planar4r", "--workers", "1e0", "--chunk-size", "2e3"], "chunk_size", 2000),
+    (["map", "planar4r", "--optimize", "--seeds", "1e1", "--rolls", "2e0"], "seeds", 10),
+    (["map", "planar4r", "--optimize", "--refine", "3e0", "--adapt", "1e0"], "refine", 3),
+    (["rank", "--n", "7e0", "--seed", "1e30", "--top", "5e0"], "seed", 10**30),
+    (["rank", "--n", "7", "--failures", "2e0", "--view-index", "1e0"], "max_failures", 2),
+    (["compare", "a", "b", "--seed", "1e3"], "seed", 1000),
+    (["view", "planar4r", "--worst", "1e0", "--port", "7e3"], "port", 7000),
+])
+def test_every_count_option_reads_exponent_notation(argv, dest, value):
+    """Audit 39 U item 5: map, rank, compare, map --optimize, view and the engine options
+    parsed their counts with int(), refusing the 1e3 that search and ftw take."""
+    from fault_tolerance.cli import build_parser
+
+    assert getattr(build_parser().parse_args(argv), dest) == value
+
+
+@pytest.mark.parametrize("command", [("map", "planar4r"), ("rank", "--n", "7"),
+                                     ("compare", "a", "b"), ("view", "planar4r")])
+def test_a_fractional_count_has_the_one_whole_number_message(run_cli, command):
+    flag = "--seed" if command[0] != "view" else "--worst"
+    err = expect_error(run_cli, *command, flag, "1.5")
+    assert f"argument {flag}: expected a whole number, got '1.5'" in err, err
+
+
+@pytest.mark.parametrize("command", ["map", "ftw", "path", "compare", "rank", "design",
+                                     "smm", "search"])
+def test_every_command_reporting_progress_takes_quiet_and_no_progress(command):
+    """Audit 39 U item 9: smm and search took only --quiet, the others only --no-progress."""
+    from fault_tolerance.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if hasattr(a, "choices") and a.choices
+               and command in a.choices).choices[command]
+    option = next(a for a in sub._actions if a.dest == "no_progress")
+    assert set(option.option_strings) == {"--no-progress", "--quiet"}
+    assert "--quiet is the same" in option.help
+
+
+@pytest.mark.slow
+def test_quiet_and_no_progress_both_silence_the_progress(run_cli):
+    for flag in ("--quiet", "--no-progress"):
+        code, out, err = run_cli("smm", "planar4r", "--task", "planar-position", "--target",
+                                 "1.5,0.5", "--seeds", "4", flag)
+        assert code == 0 and out and err == "", err
+        code, out, err = run_cli("map", "planar4r", "--task", "planar-position", "--samples",
+                                 "4", flag)
+        assert code == 0 and out and "map:" not in err, err
+
+
+def test_compare_refuses_degrees_without_an_orientation_as_map_optimize_does(run_cli):
+    """Audit 39 U item 12: compare dropped --degrees without a word and started the work."""
+    message = ("error: --degrees applies to --orientation; give --orientation R,P,Y or drop "
+               "--degrees")
+    assert expect_error(run_cli, "compare", "table2-7r", "table4-8r", "--degrees",
+                        "--samples", "100") == message
+    assert expect_error(run_cli, "map", *PLANAR[:1], "--task", "planar-position",
+                        "--optimize", "--degrees") == message
+
+
+@pytest.mark.slow
+def test_every_joint_option_takes_a_number_1_to_n(run_cli, monkeypatch, tmp_path):
+    """Audit 39 U item 6: ftw --locked/--standby and path --fail took joint numbers 1..n,
+    analyze --exclude-failures and view --failed refused them ("unknown joint '1'")."""
+    code, out, err = run_cli("analyze", *PLANAR, "--exclude-failures", "1", "--json")
+    assert code == 0 and json.loads(out)["excluded_joints"] == ["joint1"]
+    assert expect_error(run_cli, "analyze", *PLANAR, "--exclude-failures", "4") == (
+        "error: --exclude-failures: joint number '4' is not in 1..3 (joints are numbered from "
+        "1); joints: joint1, joint2, joint3")
+    expect_error(run_cli, "ftw", *PLANAR, "--locked", "4=0.5",
+                 match="--locked: joint number '4' is not in 1..3")
+    expect_error(run_cli, "path", *PLANAR, "--line", "1.5,0.5", "1.4,0.6", "--fail", "4@1",
+                 match="--fail: joint number '4' is not in 1..3")
+    seen = {}
+    import fault_tolerance.viewer as viewer
+
+    monkeypatch.setattr(viewer, "view",
+                        lambda mech, q, failed, **kw: seen.setdefault("f", failed))
+    assert run_cli("view", "planar3r", "--failed", "2,joint3", "--html",
+                   str(tmp_path / "x.html"))[0] == 0
+    assert seen["f"] == ("joint2", "joint3")
+
+
+def test_ftw_turns_its_joint_numbers_into_names_for_the_library():
+    from fault_tolerance.cli import build_parser
+    from fault_tolerance.cli.ftw import _angles, _named
+
+    args = build_parser().parse_args(["ftw", *PLANAR, "--locked", "1=0.5,joint3=1",
+                                      "--standby", "2"])
+    assert _named(args, args.standby, "--standby") == "joint2"
+    assert _angles(args)[1] == "joint1=0.5,joint3=1"
+    args = build_parser().parse_args(["ftw", *PLANAR, "--locked", "1=90", "--degrees"])
+    assert _angles(args)[1] == {"joint1": pytest.approx(np.pi / 2)}

@@ -64,7 +64,8 @@ def test_optimized_limits_for_a_task_set():
 
 @pytest.mark.slow
 def test_a_standby_design_more_than_doubles_the_area():
-    res = ft.ftw("planar3r", task="planar-position", design=True, standby=3, starts=1)
+    # standby=2: joint3 (0-based column index, the library rule)
+    res = ft.ftw("planar3r", task="planar-position", design=True, standby=2, starts=1)
     best = res.optimization.optima[0]
     assert sum(best.lengths) == pytest.approx(3.0, abs=1e-9)
     assert best.limits[2, 0] == best.limits[2, 1]  # joint 3 held still
@@ -87,7 +88,7 @@ def test_the_workspace_after_a_lock_is_the_annulus():
 
 
 def test_bad_optimization_requests():
-    with pytest.raises(InputError, match="standby joint"):
+    with pytest.raises(InputError, match="standby: unknown joint .joint9."):
         ft.ftw("planar3r", task="planar-position", design=True, standby="joint9")
     with pytest.raises(InputError, match="locked joint"):
         ft.ftw("planar3r", task="planar-position", locked="joint7=0.1")
@@ -103,3 +104,28 @@ def test_closed_form_flags_at_the_optimum_are_symmetric():
     a = closed_form_flags(arm, lower, -lower, P)
     b = closed_form_flags(arm, lower, -lower, P * [1, -1])
     assert np.array_equal(a.inside, b.inside)
+
+
+@pytest.mark.slow
+def test_integer_joints_are_0_based_columns_as_everywhere_in_the_library():
+    """Audit 39 U item 6: ftw's standby=1 and locked={1: ...} were joint1 (1-based) where
+    analyze(exclude=[1]), view(failed=[1]) and plan_path(fail=(1, ...)) mean joint2."""
+    from fault_tolerance.core.validate import check_exclude
+    from fault_tolerance.workspaces.locked import parse_locked
+    from fault_tolerance.workspaces.optimize import standby_joint
+
+    m = ft.load("planar3r", task="planar-position")
+    assert standby_joint(m, 1) == 1 == check_exclude([1], m.joint_names)[0]
+    assert standby_joint(m, np.int64(0)) == 0 and standby_joint(m, "joint3") == 2
+    joints, values = parse_locked(m, {1: 0.5, "joint3": -0.25})
+    assert joints == (1, 2) and values.tolist() == [0.5, -0.25]
+    assert parse_locked(m, "joint1=0.5")[0] == (0,)
+    with pytest.raises(InputError, match=r"standby takes joint names or column indices in "
+                       r"0\.\.2, got 3"):
+        standby_joint(m, 3)
+    with pytest.raises(InputError, match=r"locked joint 3 is not a joint \(joint1, joint2, "
+                       r"joint3, or a column index 0\.\.2\)"):
+        parse_locked(m, {3: 0.5})
+    for text in ("1=0.5", {"1": 0.5}):  # text is a name: numbers are the command line's
+        with pytest.raises(InputError, match="locked joint '1' is not a joint"):
+            parse_locked(m, text)
