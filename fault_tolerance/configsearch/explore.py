@@ -124,8 +124,12 @@ def explore_once(
         callback=callback,
     )
     pop = np.asarray(getattr(res, "population", np.atleast_2d(res.x)), dtype=float)
-    ranking = _Merit(mech, levels, None, tolerance, lexicographic=True)
-    energies = ranking(pop.T)  # one more evaluation of the final population
+    # one more evaluation of the final population, within the time limit (past it, members
+    # not reached keep the worst merit: the evaluated ones go first)
+    ranking = _Merit(mech, levels, deadline, tolerance, lexicographic=True)
+    energies = ranking(pop.T)
+    if not ranking.count and hasattr(res, "population_energies"):  # the limit had passed
+        energies = np.asarray(res.population_energies, dtype=float)
     return _distinct(pop, energies, space), merit.count + ranking.count
 
 
