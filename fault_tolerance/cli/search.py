@@ -45,6 +45,7 @@ from fault_tolerance.core.floor import SEARCH_FLOOR_FRACTION
 from fault_tolerance.errors import InputError
 from fault_tolerance.failures.model import FailureMode, FailureModel
 from fault_tolerance.io.files import FIGURE_SUFFIXES, OutputBatch
+from fault_tolerance.manifolds.inputs import target_values
 
 EPILOG = f"""examples:
   fault-tolerance search panda
@@ -70,7 +71,9 @@ dexterity; the output then also gives the optimum without a floor; 0 = the paper
 unconstrained problem, which sends real arms next to singularities) and sigma_min(J) >=
 --min-sigma. Every result reports sigma_min(J), w(J), the condition number and the sampled
 worst case over joint perturbations of +-{DEFAULT_RADIUS:g} rad (--robust-radius).
---pose holds the tip at x y z (m) roll pitch yaw (rad) in the base frame while searching.
+--pose holds the tip at a pose in the base frame while searching: x y z (m) roll pitch yaw
+(rad), or the other forms of smm --target (7 numbers with a quaternion, 16 for a 4x4 matrix;
+x y z alone with --task position).
 """
 
 
@@ -136,9 +139,10 @@ def _add_search_arguments(p: argparse.ArgumentParser) -> None:
                       help="the first start instead of the nominal configuration (radians and "
                       "metres; degrees with --degrees)")
     add_vector_option(p, "--pose", metavar='"X Y Z ROLL PITCH YAW"',
-                      help="hold the tip at this pose (m, rad or deg with --degrees, base "
-                      "frame) while searching; "
-                      "3 numbers (x y z) with --task position")
+                      help="hold the tip at this pose (base frame) while searching, in a form "
+                      "of smm --target: 6 numbers x y z (m) roll pitch yaw (rad, deg with "
+                      "--degrees), 7 x y z qx qy qz qw, or a 4x4 matrix (16, row by row); "
+                      "3 numbers x y z with --task position")
     p.add_argument("--no-limits", action="store_true",
                    help="ignore joint limits (every revolute joint becomes periodic)")
     p.add_argument("--no-nominal", action="store_true",
@@ -328,10 +332,10 @@ def run(args: argparse.Namespace) -> int:
     outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES),
                            ("--html", args.html, (".html", ".htm"))])
     pose = None if args.pose is None else parse_vector(args.pose, "--pose")
-    if pose is not None and args.degrees and pose.size == 6:
-        pose[3:] = np.deg2rad(pose[3:])  # roll, pitch, yaw (the README: rad unless --degrees)
     _check_combinations(args)
     mech = load_from_args(args, geometry=bool(args.html or args.view))
+    if pose is not None:  # smm's --target forms; roll, pitch, yaw in degrees with --degrees
+        pose = target_values(mech, pose, args.degrees)
     if args.q is not None:
         mech = mech.with_nominal(q_from_args(mech, args))
     failure = failure_model_from_args(mech, args,

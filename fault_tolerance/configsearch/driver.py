@@ -125,8 +125,10 @@ def search(
         seed: seed of the screening sample, the starts and the robustness samples (the
             search is deterministic for a given seed).
         time_limit: stop after this many seconds (> 0) with the best found so far.
-        pose: hold the tip at this pose: (6,) [x, y, z (m), roll, pitch, yaw (rad)] in the
-            base frame (3 numbers for the position task) or a ``pin.SE3``.
+        pose: hold the tip at this pose (base frame): a target of the task in a form of
+            :data:`~fault_tolerance.robot.task.TARGET_FORMS` (as ``self_motion``'s, e.g.
+            (6,) [x, y, z (m), roll, pitch, yaw (rad)], (7,) with a quaternion, a 4x4
+            matrix; (3,) [x, y, z] for the position task) or a ``pin.SE3``.
         use_limits: respect the joint limits (default); False treats every revolute joint
             as periodic.
         include_nominal: start from ``mech.q0`` first.

@@ -13,9 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.errors import InputError, SearchError
+from fault_tolerance.errors import InputError, SearchError, rename_parameter
 from fault_tolerance.robot.gradients import pose_error_jacobian
 from fault_tolerance.robot.mechanism import Mechanism
+from fault_tolerance.robot.task import TaskTargets, target_numbers, task_targets
 from fault_tolerance.sampling.box import JointBox
 
 #: Pose error (m and rad) below which a configuration holds the pose.
@@ -28,7 +29,7 @@ class PoseTarget:
 
     Attributes:
         placement: the target tip placement ``pin.SE3`` in the base frame.
-        values: the given numbers: (x, y, z, roll, pitch, yaw) or (x, y, z).
+        values: (x, y, z, roll, pitch, yaw) (m, rad), or (x, y, z) for the position task.
         position_only: True for the position task (orientation free).
     """
 
@@ -43,17 +44,30 @@ class PoseTarget:
 
 
 def pose_target(mech: Mechanism, pose: Any) -> PoseTarget:
-    """Build the pose target from "x y z roll pitch yaw" numbers or a ``pin.SE3``.
+    """Build the pose target from a target's numbers or a ``pin.SE3``.
+
+    The numbers are read by the one target parser of the self-motion commands,
+    :func:`fault_tolerance.robot.task.task_targets` (its forms,
+    :data:`~fault_tolerance.robot.task.TARGET_FORMS`): a pose as 6 numbers x, y, z (m),
+    roll, pitch, yaw (rad; R = Rz(yaw) Ry(pitch) Rx(roll), ``pin.rpy``), 7 numbers x, y, z,
+    qx, qy, qz, qw or a 4x4 matrix (16 numbers) for the spatial task; 3 numbers x, y, z for
+    the position task (which holds no orientation: 6 numbers there are refused, as
+    ``self_motion`` refuses them).
 
     Args:
         mech: the mechanism (its task decides what is held: spatial -> the full pose,
-            position -> the tip point; 3 numbers are enough for the position task).
-        pose: (6,) [x, y, z (m), roll, pitch, yaw (rad)] in the base frame, (3,) [x, y, z]
-            for the position task, or a ``pin.SE3``.
+            position -> the tip point).
+        pose: one target in a form of the task (above, base frame), or a ``pin.SE3``.
+
+    Returns:
+        The target; its ``values`` are x, y, z, roll, pitch, yaw (m, rad) for the spatial
+        task (the given numbers of the 6-number form, else converted), x, y, z for the
+        position task.
 
     Raises:
-        InputError: wrong number of values, non-finite values, or a task other than
-            spatial / position.
+        InputError: a task other than spatial / position, or numbers that are no target of
+            the task (the wrong count, naming the accepted forms; not finite; not a rotation;
+            more than one target), with ``parameter="pose"``.
     """
     import pinocchio as pin
 
@@ -69,22 +83,30 @@ def pose_target(mech: Mechanism, pose: Any) -> PoseTarget:
     if isinstance(pose, pin.SE3):
         placement = pin.SE3(pose)
         values = np.concatenate([placement.translation, pin.rpy.matrixToRpy(placement.rotation)])
-        return PoseTarget(placement, values, position_only)
-    try:
-        values = np.asarray(pose, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as e:
-        raise InputError(f"pose must be numbers 'x y z roll pitch yaw', got {pose!r}",
-                         parameter="pose") from e
-    allowed = (3, 6) if position_only else (6,)
-    if values.size not in allowed:
-        need = "3 (x y z) or 6" if position_only else "6 (x y z roll pitch yaw)"
-        raise InputError(f"pose needs {need} numbers, got {values.size}", parameter="pose")
-    if not np.all(np.isfinite(values)):
-        raise InputError(f"pose values must be finite, got {values.tolist()}",
-                         parameter="pose")
-    rpy = values[3:6] if values.size == 6 else np.zeros(3)
-    placement = pin.SE3(pin.rpy.rpyToMatrix(*rpy), values[:3].copy())
+        return PoseTarget(placement, values[:3] if position_only else values, position_only)
+    targets = _one_target(mech, pose)
+    placement = pin.SE3(targets.rotations[0].copy(), targets.positions[0].copy())
+    given = targets.values[0]
+    if position_only or given.size == 6:
+        values = given.copy()
+    else:  # the quaternion and matrix forms, as x, y, z, roll, pitch, yaw
+        values = target_numbers("spatial", targets.positions, targets.rotations,
+                                targets.angles)[0]
     return PoseTarget(placement, values, position_only)
+
+
+def _one_target(mech: Mechanism, pose: Any) -> TaskTargets:
+    """``pose`` parsed by :func:`task_targets` as one target; its errors name ``pose``."""
+    try:
+        targets = task_targets(mech, pose)
+    except InputError as e:
+        if e.parameter != "target":
+            raise
+        raise InputError(rename_parameter(str(e), "target", "pose"), parameter="pose") from e
+    if len(targets) != 1:
+        raise InputError(f"pose is one target (a search holds one pose), got {len(targets)} "
+                         "targets", parameter="pose")
+    return targets
 
 
 class PoseConstraint:

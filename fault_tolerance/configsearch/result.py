@@ -252,7 +252,8 @@ class SearchResult:
         seed: the seed.
         timed_out: the time limit stopped the search early.
         level_tolerance: the lexicographic tolerance on rho of the lower levels.
-        pose: the held pose (x, y, z, roll, pitch, yaw) or None.
+        pose: the held pose (x, y, z, roll, pitch, yaw) (m, rad), (x, y, z) for the
+            position task, or None.
         pose_error: max(position error m, orientation error rad), None without a pose.
         pose_errors: (position error m, orientation error rad), None without a pose.
         start_values: (starts, K') worst-case rho reached from each start (NaN where a

@@ -171,7 +171,7 @@ def task_targets(mech: Mechanism, values: Any) -> TaskTargets:
         else:
             H = arr.reshape(B, 4, 4)
             if np.any(np.abs(H[:, 3] - [0, 0, 0, 1]) > 1e-12):
-                raise InputError("the last row of a 4x4 pose target must be 0,0,0,1",
+                raise InputError("the last row of a 4x4 target must be 0,0,0,1",
                                  parameter="target")
             rotations = _rotation_matrix(H[:, :3, :3].reshape(B, 9), "4x4")
     elif mech.task == "position":

@@ -62,6 +62,40 @@ def test_pose_with_negative_first_value(run_cli):
                                atol=1e-6)
 
 
+def test_position_task_pose_of_six_numbers_is_refused_as_smm_refuses_the_target(run_cli):
+    """Audit 39 U item 1: the roll, pitch and yaw were dropped (orientation error 0)."""
+    six = "0.4,0.1,0.5,3.1416,0,0"
+    code, out, err = run_cli("search", "panda", "--task", "position", "--pose", six,
+                             "--starts", "1", "--json")
+    assert (code, out) == (2, "")
+    assert err.strip() == "error: a position --pose takes 3 numbers: x,y,z (m); got 6 numbers"
+    code, _, smm = run_cli("smm", "panda", "--task", "position", "--target", six,
+                           "--seeds", "4", "--json")
+    assert code == 2 and smm.strip() == err.strip().replace("--pose", "--target")
+
+
+@pytest.mark.slow
+def test_pose_as_a_quaternion_like_smm_target(run_cli):
+    """The 7-number form of smm --target (x,y,z,qx,qy,qz,qw) holds the pose; the JSON pose
+    is its x, y, z, roll, pitch, yaw."""
+    import pinocchio as pin
+
+    import fault_tolerance as ft
+
+    mech = ft.load("panda", geometry=False)
+    T = mech.tip_pose(np.array([0.3, -0.4, 0.2, -2.0, 0.1, 1.7, 0.6]))
+    quaternion = np.r_[T.translation, pin.Quaternion(T.rotation).coeffs()]
+    code, out, err = run_cli("search", "panda", "--pose", ",".join(f"{v:.15f}" for v in
+                                                                   quaternion),
+                             "--starts", "2", "--screen", "32", "--quiet", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["pose"] == pytest.approx(np.r_[T.translation, pin.rpy.matrixToRpy(T.rotation)])
+    assert d["pose_error"] <= 1e-6
+    np.testing.assert_allclose(mech.tip_pose(np.array(d["q"])).homogeneous, T.homogeneous,
+                               atol=1e-6)
+
+
 def test_html_export_of_the_found_configuration(run_cli, tmp_path):
     page = tmp_path / "found.html"
     code, out, err = run_cli("search", "table2-7r", "--starts", "2", "--html", str(page),
@@ -78,7 +112,8 @@ def test_html_export_of_the_found_configuration(run_cli, tmp_path):
         (["--time-limit", "-2"], "--time-limit must be a finite positive"),
         (["--failures", "0"], "--failures must be >= 1"),
         (["--pose", "1 2 x 0 0 0"], "--pose must be"),
-        (["--pose", "0.1 0.2 0.3"], "6 (x y z roll pitch yaw)"),
+        (["--pose", "0.1 0.2 0.3"], "a spatial --pose takes 6 numbers: x,y,z,roll,pitch,yaw"),
+        (["--pose", "0.4,0.1,0.5,1,1,0,0"], "a quaternion --pose must have unit norm"),
         (["--pose", "3 0 0.5 0 0 0", "--starts", "2"], "unreachable"),
         (["--joints", "panda_joint1,nope"], "nope"),
         (["--plot", "/no/such/dir/x.png"], "does not exist"),

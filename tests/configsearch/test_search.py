@@ -195,6 +195,51 @@ def test_malformed_pose(panda, pose, match):
         ft.search(panda, starts=1, pose=pose)
 
 
+def test_a_position_task_pose_of_six_numbers_is_refused_like_a_self_motion_target():
+    """Audit 39 U item 1: the rpy of 6 numbers was dropped and the orientation error
+    reported 0; the pose now goes through the self-motion target parser (task_targets)."""
+    mech = ft.load("panda", task="position", geometry=False)
+    pose = [0.4, 0.1, 0.5, 3.1416, 0.0, 0.0]
+    with pytest.raises(ft.InputError) as held:
+        ft.search(mech, max_failures=1, starts=1, pose=pose)
+    assert str(held.value) == "a position pose takes 3 numbers: x,y,z (m); got 6 numbers"
+    assert held.value.parameter == "pose"
+    with pytest.raises(ft.InputError) as target:
+        ft.self_motion(mech, pose, seeds=1)
+    assert str(target.value) == str(held.value).replace("pose", "target")
+
+
+def test_pose_takes_every_form_of_a_spatial_target(panda):
+    """The quaternion (7) and 4x4 matrix (16, or a (4, 4) array) forms hold the same pose as
+    x, y, z, roll, pitch, yaw, and the result's pose is those 6 numbers."""
+    import pinocchio as pin
+
+    from fault_tolerance.configsearch.pose import pose_target
+
+    T = panda.tip_pose(np.array([0.3, -0.4, 0.2, -2.0, 0.1, 1.7, 0.6]))
+    rpy = np.r_[T.translation, pin.rpy.matrixToRpy(T.rotation)]
+    quaternion = np.r_[T.translation, pin.Quaternion(T.rotation).coeffs()]  # scalar last
+    for pose in (rpy, quaternion, T.homogeneous, T.homogeneous.reshape(-1)):
+        target = pose_target(panda, pose)
+        np.testing.assert_allclose(target.placement.homogeneous, T.homogeneous, atol=1e-12)
+        np.testing.assert_allclose(target.values, rpy, atol=1e-12)
+    assert pose_target(panda, rpy).values.tolist() == rpy.tolist()  # as given
+    position = ft.load("panda", task="position", geometry=False)
+    assert pose_target(position, T).values.tolist() == T.translation.tolist()
+
+
+@pytest.mark.parametrize("pose,match", [
+    ([0.4, 0.1, 0.5, 1.0, 1.0, 0.0, 0.0], "a quaternion pose must have unit norm"),
+    (np.diag([2.0, 1.0, 1.0, 1.0]), "the rotation part of a 4x4 pose must be a rotation"),
+    (np.ones((4, 4)), "the last row of a 4x4 pose must be 0,0,0,1"),
+    ([[0.4, 0.1, 0.5, 0, 0, 0], [0.4, 0.1, 0.5, 0, 0, 0]], "pose is one target"),
+])
+def test_pose_that_is_no_single_spatial_target(panda, pose, match):
+    with pytest.raises(ft.InputError, match=match) as e:
+        ft.search(panda, starts=1, pose=pose)
+    assert e.value.parameter == "pose"
+
+
 def test_pose_needs_spatial_or_position_task():
     mech = ft.load("panda", task="orientation", geometry=False)
     with pytest.raises(ft.InputError, match="spatial or position"):
