@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.batch import compiled
-from fault_tolerance.core.units import revolute_mask
 from fault_tolerance.core.validate import check_max_failures, check_mechanism
 from fault_tolerance.errors import InputError, NotRedundantError
 from fault_tolerance.manifolds.component import build_components
@@ -31,7 +30,7 @@ from fault_tolerance.manifolds.continuation import (
 )
 from fault_tolerance.manifolds.coverage import thin
 from fault_tolerance.manifolds.ik import solve_ik
-from fault_tolerance.manifolds.inputs import check_trace_options
+from fault_tolerance.manifolds.inputs import check_trace_options, check_two_sided
 from fault_tolerance.manifolds.levels import with_best_levels
 from fault_tolerance.manifolds.reach import (
     UnreachableTarget,
@@ -70,14 +69,7 @@ def _limits(mech: Mechanism, limits: Any) -> tuple[np.ndarray, np.ndarray, str]:
     if arr.shape != (mech.n, 2) or np.any(np.isnan(arr)) or np.any(arr[:, 0] > arr[:, 1]):
         raise InputError(f"limits must be {mech.n} (lower, upper) pairs with lower <= upper "
                          f"for the joints {', '.join(mech.joint_names)}", parameter="limits")
-    one_sided = revolute_mask(mech) & (np.isfinite(arr[:, 0]) != np.isfinite(arr[:, 1]))
-    if one_sided.any():
-        j = int(np.flatnonzero(one_sided)[0])
-        side, value = ("upper", arr[j, 1]) if np.isfinite(arr[j, 1]) else ("lower", arr[j, 0])
-        raise InputError(f"revolute joint {mech.joint_names[j]} has {side} limit "
-                         f"{value:g} rad but no limit on the other side: on the circle of a "
-                         "revolute joint one side alone bounds nothing; give both sides "
-                         "(e.g. -3.1416 and 2) or neither", parameter="limits")
+    check_two_sided(mech, arr)
     return arr[:, 0].copy(), arr[:, 1].copy(), "given"
 
 

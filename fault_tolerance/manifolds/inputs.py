@@ -6,7 +6,8 @@
   one form (:data:`TARGET_COLUMNS`, in any order), e.g. ``x,y,z,roll,pitch,yaw``.
 - :func:`read_limits`: a CSV file ``joint,lower,upper`` of artificial joint limits; a joint
   that is not listed keeps its physical limits, an empty cell means no limit on that side
-  (the engine refuses a revolute joint limited on one side only),
+  (refused for a revolute joint limited on one side only: :func:`check_two_sided`, which
+  the engine applies to its limits too),
   and the limits need not lie within the physical ones.
 - :func:`check_seeds`, :func:`check_trace_options`: the engine's seeds, step and seed
   (every caller of the engine, the library's and the commands', checks them here).
@@ -120,11 +121,14 @@ def read_limits(mech: Mechanism, path: str | Path, degrees: bool = False) -> np.
     """(n, 2) lower and upper joint limits from a ``joint,lower,upper`` CSV file.
 
     Joints not in the file keep their physical limits; an empty cell is no limit on that
-    side. ``degrees``: the values of revolute joints are in degrees.
+    side, which a revolute joint may not have on one side only (:func:`check_two_sided`,
+    the check of ``self_motion``'s limits: every reader of the file, ``smm``, ``path`` and
+    ``ftw``, refuses such a row). ``degrees``: the values of revolute joints are in degrees.
 
     Raises:
         TableFormatError: a header other than joint,lower,upper, an unknown or repeated
             joint, a non-numeric value, lower > upper.
+        InputError: a revolute joint limited on one side only.
     """
     table = read_csv(path)
     if table.header is None or tuple(table.header) != LIMIT_COLUMNS:
@@ -142,7 +146,34 @@ def read_limits(mech: Mechanism, path: str | Path, degrees: bool = False) -> np.
             raise TableFormatError(table.path, f"joint {names[j]} is listed twice", ln)
         seen.add(j)
         out[j] = np.deg2rad([lo, hi]) if degrees and rot[j] else (lo, hi)
+    check_two_sided(mech, out)
     return out
+
+
+def check_two_sided(mech: Mechanism, limits: np.ndarray) -> None:
+    """Refuse a revolute joint limited on one side only (an infinite end, a finite one).
+
+    The one meaning of an empty cell of a limits file (:func:`read_limits`) and of an
+    infinite end of the engine's limits: no limit on that side, which on the circle of a
+    revolute joint bounds nothing unless the other side is unlimited too.
+
+    Args:
+        mech: the mechanism.
+        limits: (n, 2) lower and upper limits (rad, m; +-inf: none on that side).
+
+    Raises:
+        InputError: a revolute joint with exactly one finite limit (naming it and the side),
+            ``parameter="limits"``.
+    """
+    arr = np.asarray(limits, dtype=float)
+    one_sided = revolute_mask(mech) & (np.isfinite(arr[:, 0]) != np.isfinite(arr[:, 1]))
+    if one_sided.any():
+        j = int(np.flatnonzero(one_sided)[0])
+        side, value = ("upper", arr[j, 1]) if np.isfinite(arr[j, 1]) else ("lower", arr[j, 0])
+        raise InputError(f"revolute joint {mech.joint_names[j]} has {side} limit "
+                         f"{value:g} rad but no limit on the other side: on the circle of a "
+                         "revolute joint one side alone bounds nothing; give both sides "
+                         "(e.g. -3.1416 and 2) or neither", parameter="limits")
 
 
 def check_seeds(seeds: Any, seed: Any) -> tuple[int, int]:
@@ -184,6 +215,7 @@ __all__ = [
     "angle_mask",
     "check_seeds",
     "check_trace_options",
+    "check_two_sided",
     "expected_target_columns",
     "read_limits",
     "read_targets",

@@ -8,7 +8,8 @@ prismatic joint's the whole line) and may not be empty (a_i > b_i). A zero-width
 
 Forms accepted: an (n, 2) array of (a_i, b_i); the text ``a1:b1,a2:b2,...`` (radians, or
 metres for prismatic joints, finite; ``-`` for a joint left at its physical range); or a
-``joint,lower,upper`` CSV file (the self-motion command's limits file).
+``joint,lower,upper`` CSV file (the self-motion command's limits file, read by its reader:
+an empty cell is no limit on that side, refused for a revolute joint limited on one side).
 """
 
 from __future__ import annotations
@@ -86,12 +87,16 @@ def artificial_limits(mech: Any, artificial: Any, physical: str = "physical") ->
             the text ``a1:b1,...`` (finite numbers, ``-`` for a physical row), or a path
             (``os.PathLike``) of a ``joint,lower,upper`` CSV file
             (:func:`fault_tolerance.manifolds.inputs.read_limits`). An infinite or NaN end of
-            an array or a file keeps the physical limit on that side.
+            an array keeps the physical limit on that side; an empty cell of a file is no
+            limit on that side, refused for a revolute joint limited on one side only
+            (:func:`~fault_tolerance.manifolds.inputs.check_two_sided`, as ``self_motion``
+            and ``plan_path`` refuse it).
         physical: the physical-limit mode (:func:`physical_limits`).
 
     Raises:
         InputError: the wrong count, an empty range (a_i > b_i), a range wider than a
-            turn, or outside the physical limits (naming the joint and its limits).
+            turn, or outside the physical limits (naming the joint and its limits); a file's
+            revolute joint limited on one side only.
     """
     phys = physical_limits(mech, physical)
     n, names = mech.n, tuple(mech.joint_names)

@@ -88,6 +88,25 @@ def test_limits_file(run_cli, tmp_path):
     assert json.loads(out)["artificial_limits"] == [[-0.6, 0.6], [0.5, 1.6], [0.6, 1.7]]
 
 
+def test_a_one_sided_limits_row_is_refused_as_smm_and_path_refuse_it(run_cli, tmp_path):
+    """Audit 39 U item 2: ftw --limits took 'joint1,-1,' as [-1, pi]; smm refused it."""
+    f = tmp_path / "onesided.csv"
+    f.write_text("joint,lower,upper\njoint1,-1,\n")
+    code, out, ftw_err = run_cli("ftw", ARM, "--task", "planar-position", "--limits", str(f),
+                                 "--json")
+    assert (code, out) == (2, "")
+    assert ftw_err.strip() == (
+        "error: revolute joint joint1 has lower limit -1 rad but no limit on the other side: "
+        "on the circle of a revolute joint one side alone bounds nothing; give both sides "
+        "(e.g. -3.1416 and 2) or neither")
+    code, _, smm_err = run_cli("smm", ARM, "--task", "planar-position", "--target", "1.5,0.5",
+                               "--limits", str(f), "--seeds", "4")
+    assert code == 2 and smm_err == ftw_err
+    code, _, degrees_err = run_cli("ftw", ARM, "--task", "planar-position", "--limits",
+                                   str(f), "--degrees")
+    assert code == 2 and "joint1 has lower limit -0.0174533 rad but no limit" in degrees_err
+
+
 @pytest.mark.parametrize("argv, match", [
     (["panda", "--task", "position", "--artificial", "0:3.5,-,-,-,-,-,-"],
      "outside its physical limits"),

@@ -269,6 +269,32 @@ def test_limits_are_checked(panda):
         artificial_limits(mech, "-4:4,-,-")
 
 
+def test_a_limits_file_with_a_one_sided_revolute_row_is_refused_as_self_motion_does(tmp_path):
+    """Audit 39 U item 2: ftw filled the empty side from the physical turn ([-1, pi]) where
+    self_motion and plan_path refuse the same file; one check (check_two_sided) for all."""
+    from pathlib import Path
+
+    from fault_tolerance.manifolds.inputs import read_limits
+
+    mech = ft.load(str(DATA / "planar3r.csv"), task="planar-position")
+    f = tmp_path / "onesided.csv"
+    f.write_text("joint,lower,upper\njoint1,-1,\n")
+    with pytest.raises(InputError) as ftw_error:
+        artificial_limits(mech, Path(f))
+    with pytest.raises(InputError) as engine_error:
+        ft.self_motion(mech, [1.5, 0.5], limits=[[-1, np.inf], [-np.inf, np.inf],
+                                                  [-np.inf, np.inf]], seeds=1)
+    assert str(ftw_error.value) == str(engine_error.value) == (
+        "revolute joint joint1 has lower limit -1 rad but no limit on the other side: on the "
+        "circle of a revolute joint one side alone bounds nothing; give both sides (e.g. "
+        "-3.1416 and 2) or neither")
+    with pytest.raises(InputError, match="joint1 has lower limit -1 rad"):
+        read_limits(mech, f)
+    f.write_text("joint,lower,upper\njoint1,-1,2\njoint2,,\n")  # both sides, or neither
+    assert artificial_limits(mech, Path(f)).tolist() == [[-1, 2], [-np.pi, np.pi],
+                                                         [-np.pi, np.pi]]
+
+
 @pytest.mark.slow
 def test_a_coarse_step_that_splits_no_panel_is_halved_until_it_does():
     """At h = 0.28 m on the 2.3 m arm no panel between two cut radii was split at h or 2h:
