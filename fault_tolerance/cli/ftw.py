@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -19,7 +21,7 @@ from fault_tolerance.cli.common import (
 )
 from fault_tolerance.cli.progress import progress_display
 from fault_tolerance.cli.terminal import markup_safe
-from fault_tolerance.errors import InputError
+from fault_tolerance.errors import InputError, rename_parameter
 from fault_tolerance.io.files import check_output_path, save_figure
 
 EPILOG = """examples:
@@ -236,7 +238,8 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler, tip=args.tip, joints=parse_names(args.joints),
         package_dirs=tuple(args.package_dirs), transpose=args.transpose)
-    with progress_display("ftw", enabled=not args.no_progress) as progress:
+    with progress_display("ftw", enabled=not args.no_progress) as progress, \
+            _limits_file_named(args):
         res = ftw(args.source, _artificial(args), progress=progress, **kwargs)
     _write(args, res)
     if args.json:
@@ -244,6 +247,22 @@ def run(args: argparse.Namespace) -> int:
     else:
         print_summary(res)
     return 0
+
+
+@contextmanager
+def _limits_file_named(args: argparse.Namespace) -> Iterator[None]:
+    """Errors about the artificial limits name ``--limits FILE`` when the file gave them.
+
+    The library's parameter is ``artificial`` whichever form the limits came in; the CLI
+    would show it as ``--artificial``, an option the user did not give.
+    """
+    try:
+        yield
+    except InputError as e:
+        if args.limits_file is None or e.parameter != "artificial":
+            raise
+        raise InputError(rename_parameter(str(e), "artificial",
+                                          f"--limits {args.limits_file}")) from e
 
 
 def _write(args: argparse.Namespace, res: Any) -> None:

@@ -107,6 +107,18 @@ def test_a_one_sided_limits_row_is_refused_as_smm_and_path_refuse_it(run_cli, tm
     assert code == 2 and "joint1 has lower limit -0.0174533 rad but no limit" in degrees_err
 
 
+def test_a_limits_file_error_names_the_limits_file_not_artificial(run_cli, tmp_path):
+    """Audit 39 U item 8: a --limits FILE range wider than a turn read 'the --artificial
+    range of joint1', an option the user did not give."""
+    f = tmp_path / "wide.csv"
+    f.write_text("joint,lower,upper\njoint1,-4,4\n")
+    _error(run_cli, "ftw", ARM, "--task", "planar-position", "--limits", str(f),
+           match=f"error: the --limits {f} range of joint1, [-4, 4], is wider than a turn "
+           "(2 pi)")
+    _error(run_cli, "ftw", ARM, "--task", "planar-position", "--artificial=-4:4,-,-",
+           match="error: the --artificial range of joint1, [-4, 4], is wider than a turn")
+
+
 @pytest.mark.parametrize("argv, match", [
     (["panda", "--task", "position", "--artificial", "0:3.5,-,-,-,-,-,-"],
      "outside its physical limits"),
