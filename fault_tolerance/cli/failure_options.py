@@ -3,7 +3,9 @@
 ``--failure-mode``, ``--failure-probability``, ``--rho-min`` and ``--exclude-failures``
 (:func:`add_failure_arguments`) -> one :class:`~fault_tolerance.failures.model.FailureModel`
 (:func:`failure_model_from_args`), so that every command that offers them (analyze, map,
-search) shares one parser, one set of checks in flag terms and one printer.
+search) shares one parser, one set of checks in flag terms and one printer;
+``--failure-probability`` of path and ftw is parsed by the same
+:func:`probabilities_from_args`.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ MODE_HELP = ("locked joints (default, the paper), free-swinging joints (zero tor
              "the inertia coupling; needs a URDF robot), or both side by side")
 #: The --failure-probability help of the commands that weigh every failure set by it.
 PROBABILITY_HELP = ("independent failure probability of each joint over a mission, in [0, 1] "
-                    "(comma separated, or a file of numbers or 'joint,p' lines)")
+                    "(comma separated, one for every joint, or a file of numbers or 'joint,p' "
+                    "lines)")
 
 
 def add_failure_arguments(parser: argparse.ArgumentParser, rho_min: bool = True,
@@ -103,7 +106,12 @@ def failure_model_from_args(mech: Any, args: argparse.Namespace,
 
 
 def probabilities_from_args(mech: Any, text: str | None) -> np.ndarray | None:
-    """Parse --failure-probability: numbers, or a file of numbers or 'joint,p' lines."""
+    """Parse --failure-probability: numbers, or a file of numbers or 'joint,p' lines.
+
+    The one parser of the option (analyze, map, search, path, ftw): one number per joint,
+    or one number for every joint, comma separated or in a file; each in [0, 1]
+    (:func:`~fault_tolerance.failures.probabilities.check_probabilities`). Returns (n,).
+    """
     if text is None:
         return None
     if os.path.isfile(text):
@@ -114,7 +122,8 @@ def probabilities_from_args(mech: Any, text: str | None) -> np.ndarray | None:
         values = []
     if not values or os.sep in text:
         raise InputError(f"--failure-probability {text!r} is neither an existing file nor "
-                         f"comma-separated numbers (one per joint: {', '.join(mech.joint_names)})")
+                         f"comma-separated numbers (one per joint: {', '.join(mech.joint_names)}"
+                         "; or one for every joint)")
     return _checked(mech, parse_vector_allowing_nan(text))
 
 
@@ -131,7 +140,7 @@ def _checked(mech: Any, p: np.ndarray) -> np.ndarray:
     from fault_tolerance.failures import check_probabilities
 
     try:
-        return check_probabilities(p, mech.n, mech.joint_names)
+        return check_probabilities(p, mech.n, mech.joint_names, one_for_all=True)
     except InputError as e:
         raise InputError(f"--failure-probability: {e}") from e
 

@@ -103,9 +103,10 @@ def _add_mode_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tasks", metavar="POINTS.csv",
                    help="task points, a CSV file with a header naming the task's columns (x,y "
                    "or x,y,z): the probability of task completion")
-    add_vector_option(p, "--failure-probability", metavar="P1,...",
-                      help="with --tasks: failure probability per joint, or one for all "
-                      "(default 0.1)")
+    add_vector_option(p, "--failure-probability", metavar="P1,...,Pn|FILE",
+                      help="with --tasks: failure probability per joint, in [0, 1] (comma "
+                      "separated, one for every joint, or a file of numbers or 'joint,p' "
+                      "lines; default 0.1)")
     p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="at most K joints fail together (default 1): in the probability, and "
                    "with K >= 2 the FTW for any two locked joints (arms with r >= 2)")
@@ -189,6 +190,20 @@ def _tasks(args: argparse.Namespace) -> Any:
     return read_targets(robot_spec(args).cached(), args.tasks)
 
 
+def _failure_probability(args: argparse.Namespace) -> Any:
+    """(n,) --failure-probability, parsed as every command parses it (None: the default).
+
+    Without --tasks it weighs nothing: refused by :func:`ftw` before it is parsed.
+    """
+    from fault_tolerance.cli.failure_options import probabilities_from_args
+    from fault_tolerance.workspaces.run import check_failure_probability
+
+    check_failure_probability(args.failure_probability, args.tasks is not None)
+    if args.failure_probability is None:
+        return None
+    return probabilities_from_args(robot_spec(args).cached(), args.failure_probability)
+
+
 def _task(args: argparse.Namespace) -> str:
     return "spatial" if args.task == "pose" else args.task
 
@@ -232,8 +247,7 @@ def run(args: argparse.Namespace) -> int:
         method=args.method.replace("-", " "), optimize_limits=args.optimize_limits,
         design=args.design, standby=args.standby, starts=args.starts,
         tasks=None if args.tasks is None else _tasks(args),
-        failure_probability=None if args.failure_probability is None else
-        parse_vector(args.failure_probability, "--failure-probability"),
+        failure_probability=_failure_probability(args),
         max_failures=args.max_failures, locked=locked, seeds=args.seeds, seed=args.seed,
         workers=args.workers,
         scheduler=args.scheduler, tip=args.tip, joints=parse_names(args.joints),

@@ -105,8 +105,9 @@ def _add_plan_arguments(p: argparse.ArgumentParser) -> None:
                    help="joint limits every motion respects: physical (default), none, or a "
                    "joint,lower,upper CSV file (artificial limits)")
     p.add_argument("--failure-probability", metavar="P1,...,Pn|FILE",
-                   help="per-joint failure probabilities: the planner maximizes the "
-                   "probability-weighted tolerated fraction")
+                   help="failure probabilities in [0, 1] (comma separated, one for every "
+                   "joint, or a file of numbers or 'joint,p' lines): the planner maximizes "
+                   "the probability-weighted tolerated fraction")
     p.add_argument("--fail", metavar="JOINT@STATION",
                    help="the failure to replay: the recovery of the remaining joints")
     p.add_argument("--spacing", type=number, metavar="RAD",

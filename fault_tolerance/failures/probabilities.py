@@ -36,29 +36,52 @@ from fault_tolerance.errors import InputError
 RHO_MIN_FRACTION = 0.5
 
 
-def check_probabilities(p: Any, n: int, joint_names: Sequence[str] | None = None) -> np.ndarray:
+def check_probabilities(p: Any, n: int, joint_names: Sequence[str] | None = None,
+                        one_for_all: bool = False) -> np.ndarray:
     """Validate n failure probabilities and return them as a float array of shape (n,).
+
+    The one check of every failure probability, the library's and the commands'
+    (``--failure-probability`` of analyze, map, search, path and ftw:
+    :func:`fault_tolerance.cli.failure_options.probabilities_from_args`). All zeros pass:
+    where they leave nothing to weigh, the caller says why (the expected rho given one
+    failure, :func:`single_failure_weights`; the weighted fraction of ``plan_path``).
+
+    Args:
+        p: (n,) probabilities in [0, 1], one per joint; with ``one_for_all`` also one
+            number for every joint.
+        n: the number of joints.
+        joint_names: the n names, for the messages.
+        one_for_all: a single number applies to every joint (the commands' option and
+            ``ftw``'s argument take that form).
 
     Raises:
         InputError: the wrong count, non-numbers (complex ones too), or values outside
-            [0, 1].
+            [0, 1] (naming the joints), with ``parameter="failure_probability"``.
     """
-    arr = real_array(p, "failure probabilities", f"{n} failure probabilities in [0, 1]"
-                     ).reshape(-1)
+    arr = real_array(p, "failure probabilities", f"{n} failure probabilities in [0, 1]",
+                     parameter="failure_probability").reshape(-1)
+    if one_for_all and arr.size == 1:
+        _check_range(arr, ["every joint"])
+        return np.full(n, float(arr[0]))
     if arr.size != n:
         names = f" ({', '.join(joint_names)})" if joint_names else ""
+        alone = " (or one for every joint)" if one_for_all else ""
         raise InputError(
             f"{arr.size} failure probabilities for {n} joints{names}; give one per joint"
-        )
+            f"{alone}", parameter="failure_probability")
+    _check_range(arr, [joint_names[i] if joint_names else f"#{i + 1}" for i in range(n)])
+    return arr
+
+
+def _check_range(arr: np.ndarray, names: Sequence[str]) -> None:
+    """Every probability of ``arr`` in [0, 1] (NaN and inf are not), naming the bad ones."""
     bad = ~(np.isfinite(arr) & (arr >= 0) & (arr <= 1))
     if np.any(bad):
         where = np.flatnonzero(bad).tolist()
-        which = [joint_names[i] if joint_names else f"#{i + 1}" for i in where]
         values = ", ".join(f"{arr[i]:g}" for i in where)
-        raise InputError(
-            f"failure probabilities must be in [0, 1]; got {values} for {', '.join(which)}"
-        )
-    return arr
+        raise InputError(f"failure probabilities must be in [0, 1]; got {values} for "
+                         f"{', '.join(names[i] for i in where)}",
+                         parameter="failure_probability")
 
 
 def single_failure_weights(probabilities: Any, n: int, joint_names: Any = None) -> np.ndarray:

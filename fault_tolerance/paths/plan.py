@@ -231,7 +231,9 @@ def _weights(mech: Mechanism, failure_probability: Any) -> np.ndarray | None:
     p = check_probabilities(failure_probability, mech.n, mech.joint_names)
     if not np.any(p > 0):
         raise InputError("failure_probability is 0 for every joint, which weighs no event: "
-                         "give some joint a probability > 0 (or none, for every joint alike)",
+                         "the probability-weighted tolerated fraction the planner maximizes "
+                         "would be 0/0; give some joint a probability > 0 (or none, for "
+                         "every joint alike)",
                          parameter="failure_probability")
     return p
 

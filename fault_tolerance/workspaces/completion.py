@@ -22,7 +22,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from fault_tolerance.errors import InputError
 from fault_tolerance.manifolds.result import JointRange
 from fault_tolerance.workspaces.circle import band_breaks, in_band, on_arc, partition
 from fault_tolerance.workspaces.planar3r import Arcs, Planar3R
@@ -38,22 +37,6 @@ def failure_sets(p: np.ndarray, max_failures: int) -> list[tuple[tuple[int, ...]
             mask[list(S)] = True
             out.append((S, float(np.prod(np.where(mask, p, 1.0 - p)))))
     return out
-
-
-def check_probabilities(p: object, n: int) -> np.ndarray:
-    """(n,) failure probabilities in [0, 1] (one number applies to every joint)."""
-    try:
-        arr = np.atleast_1d(np.asarray(p, dtype=float))
-    except (TypeError, ValueError):
-        raise InputError("failure_probability must be numbers in [0, 1]",
-                         parameter="failure_probability") from None
-    if arr.size == 1:
-        arr = np.full(n, float(arr[0]))
-    if arr.shape != (n,) or not np.all((arr >= 0) & (arr <= 1)):
-        raise InputError(f"failure_probability must be {n} numbers in [0, 1] (or one for "
-                         f"every joint), got {np.asarray(p).tolist()!r}",
-                         parameter="failure_probability")
-    return arr
 
 
 def band_lock_fraction(start: float, width: float, shift: np.ndarray, lo: np.ndarray,
@@ -102,5 +85,5 @@ def range_lock_fraction(ranges: Sequence[tuple[JointRange, ...]], lower: float, 
     return float(min(1.0, np.sum(size[inside]) / width))
 
 
-__all__ = ["band_lock_fraction", "check_probabilities", "closed_lock_fractions",
+__all__ = ["band_lock_fraction", "closed_lock_fractions",
            "failure_sets", "range_lock_fraction"]

@@ -13,10 +13,10 @@ from fault_tolerance.core.invariant import present
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress
 from fault_tolerance.errors import InputError, NotRedundantError, ProblemTooLarge
+from fault_tolerance.failures.probabilities import check_probabilities
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.spec import RobotSpec, check_no_load_options
 from fault_tolerance.workspaces.closed import DEFAULT_STEP_FRACTION, closed_form
-from fault_tolerance.workspaces.completion import check_probabilities
 from fault_tolerance.workspaces.engine_path import LATTICE_COORDS, ORIENTATION_VALUES, engine_parts
 from fault_tolerance.workspaces.flags import limited
 from fault_tolerance.workspaces.limits import artificial_limits, physical_limits
@@ -233,7 +233,7 @@ def optimized(mech: Mechanism, arm: Planar3R | None, design: bool, standby: Any,
                          "physical limits (the manifold engine tests one cell in 5-300 ms)",
                          parameter="optimize_limits")
     if points is not None and not design:
-        p = check_probabilities(probabilities, 3)
+        p = check_probabilities(probabilities, 3, mech.joint_names, one_for_all=True)
         opt, limits = optimize_completion(arm, points, p, max_failures, starts, seed)
         return arm, limits, opt
     if points is not None:

@@ -14,9 +14,9 @@ import numpy as np
 
 from fault_tolerance.core.validate import check_whole
 from fault_tolerance.errors import InputError
+from fault_tolerance.failures.probabilities import check_probabilities
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.workspaces.completion import (
-    check_probabilities,
     closed_lock_fractions,
     failure_sets,
     range_lock_fraction,
@@ -75,7 +75,7 @@ def completion(mech: Mechanism, arm: Planar3R | None, limits: np.ndarray, points
                probabilities: Any, max_failures: int, physical: str, seeds: int,
                seed: int) -> TaskCompletion:
     """The probability of task completion of ``points`` under the artificial limits."""
-    p = check_probabilities(probabilities, mech.n)
+    p = check_probabilities(probabilities, mech.n, mech.joint_names, one_for_all=True)
     check_failure_count(max_failures, mech.n)
     if arm is not None:
         arcs = arm.arcs(limits[:, 0], limits[:, 1])

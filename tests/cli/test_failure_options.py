@@ -126,6 +126,75 @@ def test_probability_file_errors(run_cli, tmp_path):
     assert json.loads(out)["probabilities"]["p"] == [0.1] * 7
 
 
+def _probability_commands(tmp_path):
+    """Every command with --failure-probability, on the planar 3R (n = 3)."""
+    arm = ("planar3r", "--task", "planar-position")
+    pts = tmp_path / "pts.csv"
+    pts.write_text("x,y\n1.5,0.5\n")
+    return {"analyze": ("analyze", *arm, "--json"),
+            "map": ("map", *arm, "--samples", "4", "--json", "--no-progress"),
+            "search": ("search", "planar4r", "--task", "planar-position", "--objective",
+                       "expected", "--starts", "1", "--json", "--quiet"),
+            "path": ("path", *arm, "--line", "1.5,0.5", "1.4,0.6", "--stations", "3",
+                     "--seeds", "8", "--json", "--no-progress"),
+            "ftw": ("ftw", *arm, "--tasks", str(pts), "--json", "--no-progress")}
+
+
+@pytest.mark.slow  # five commands load the arm
+@pytest.mark.parametrize("value, message", [
+    ("1.5", "error: --failure-probability: failure probabilities must be in [0, 1]; got 1.5 "
+     "for every joint"),
+    ("0.1,0.2", "error: --failure-probability: 2 failure probabilities for 3 joints (joint1, "
+     "joint2, joint3); give one per joint (or one for every joint)"),
+    ("0.1,x", "error: --failure-probability '0.1,x' is neither an existing file nor "
+     "comma-separated numbers (one per joint: joint1, joint2, joint3; or one for every "
+     "joint)"),
+])
+def test_every_command_refuses_a_failure_probability_alike(run_cli, tmp_path, value, message):
+    """Audit 39 U item 3: ftw parsed the option itself (its own messages; no FILE)."""
+    for name, argv in _probability_commands(tmp_path).items():
+        if name == "search":  # a 4R: its own count
+            continue
+        code, out, err = run_cli(*argv, f"--failure-probability={value}")
+        assert (code, out, err.strip()) == (2, "", message), name
+
+
+@pytest.mark.slow
+def test_every_command_reads_one_value_a_list_and_a_file_alike(run_cli, tmp_path):
+    """One number for every joint (ftw only took it), a FILE (ftw refused it): the same
+    probabilities in every command; all zeros refused only where they leave the result
+    undefined (path's weighted fraction, map's and search's E[rho | one failure])."""
+    commands = _probability_commands(tmp_path)
+    listed = tmp_path / "p.txt"
+    listed.write_text("0.1\n0.1\n0.2\n")
+    for value, p in (("0.1", [0.1] * 3), (str(listed), [0.1, 0.1, 0.2]),
+                     ("0,0,0", [0.0] * 3)):
+        docs = {}
+        for name in ("analyze", "ftw", "map", "path"):
+            code, out, err = run_cli(*commands[name], "--failure-probability", value)
+            if name == "path" and value == "0,0,0":
+                assert code == 2 and "is 0 for every joint, which weighs no event: the " \
+                    "probability-weighted tolerated fraction the planner maximizes would " \
+                    "be 0/0" in err
+                continue
+            if name == "map" and value == "0,0,0":  # its series: E[rho | one failure]
+                assert code == 2 and "the probability of exactly one failure is 0 for " \
+                    "these failure probabilities, so the expected rho given one failure is " \
+                    "undefined" in err
+                continue
+            assert code == 0, (name, err)
+            docs[name] = json.loads(out)
+        assert docs["analyze"]["probabilities"]["p"] == p
+        assert docs["ftw"]["task_completion"]["failure_probabilities"] == p
+        if "path" in docs:
+            assert docs["path"]["failure_probability"] == p
+            assert docs["map"]["probabilities"] == p
+    code, _, err = run_cli(*commands["search"], "--failure-probability", "0")
+    assert code == 2 and "the probability of exactly one failure is 0" in err
+    code, out, err = run_cli(*commands["search"], "--failure-probability", "0.1")
+    assert code == 0 and json.loads(out)["probabilities"] == [0.1] * 4, err
+
+
 def test_help_has_examples(run_cli):
     code, out, _ = run_cli("analyze", "--help")
     assert code == 0 and "--failure-mode {locked,free,both}" in out and "--rho-min" in out

@@ -148,7 +148,8 @@ def test_unreachable_task_points_and_bad_files(run_cli, tmp_path):
     good = tmp_path / "good.csv"
     good.write_text("x,y\n1.5,0.3\n")
     _error(run_cli, "ftw", ARM, "--task", "planar-position", LIM, "--tasks", str(good),
-           "--failure-probability", "2", match="--failure-probability must be 3 numbers")
+           "--failure-probability", "2", match="error: --failure-probability: failure "
+           "probabilities must be in [0, 1]; got 2 for every joint")
     _error(run_cli, "ftw", ARM, "--task", "planar-position", LIM, "--out",
            str(tmp_path / "x.txt"), match=".parquet")
 

@@ -327,6 +327,43 @@ def test_probability_errors():
         failure_probabilities(rep.levels, [0.1] * 4, rep.joint_names, rho_min=-1)
 
 
+def test_one_probability_for_every_joint_only_where_asked():
+    """Audit 39 U item 3: the one check of every --failure-probability and of ft.ftw; one
+    number for all joints with ``one_for_all`` (the commands' option), else one per joint."""
+    from fault_tolerance.failures import check_probabilities
+
+    names = ("a", "b", "c")
+    assert check_probabilities(0.1, 3, names, one_for_all=True).tolist() == [0.1] * 3
+    assert check_probabilities([0.2], 3, names, one_for_all=True).tolist() == [0.2] * 3
+    assert check_probabilities([0, 0, 0], 3, names, one_for_all=True).tolist() == [0.0] * 3
+    with pytest.raises(InputError) as e:
+        check_probabilities(1.5, 3, names, one_for_all=True)
+    assert str(e.value) == "failure probabilities must be in [0, 1]; got 1.5 for every joint"
+    assert e.value.parameter == "failure_probability"
+    with pytest.raises(InputError, match=r"^2 failure probabilities for 3 joints \(a, b, c\); "
+                       r"give one per joint \(or one for every joint\)$"):
+        check_probabilities([0.1, 0.2], 3, names, one_for_all=True)
+    with pytest.raises(InputError, match=r"^1 failure probabilities for 3 joints \(a, b, c\); "
+                       "give one per joint$"):
+        check_probabilities(0.1, 3, names)
+
+
+def test_ftw_checks_its_failure_probability_with_the_shared_check():
+    """ft.ftw had a checker of its own (workspaces.completion.check_probabilities) with its
+    own messages; it now uses failures.check_probabilities (one number for every joint)."""
+    from tests.helpers import DATA
+
+    arm, kw = str(DATA / "planar3r-equal.csv"), dict(task="planar-position",
+                                                     tasks=[[1.5, 0.0]])
+    with pytest.raises(InputError) as e:
+        ft.ftw(arm, "-2:2,0:3,-1:1", failure_probability=[0.1, 1.5, 0.1], **kw)
+    assert str(e.value) == "failure probabilities must be in [0, 1]; got 1.5 for joint2"
+    one = ft.ftw(arm, "-2:2,0:3,-1:1", failure_probability=0.1, **kw).completion
+    each = ft.ftw(arm, "-2:2,0:3,-1:1", failure_probability=[0.1] * 3, **kw).completion
+    assert one.probabilities.tolist() == [0.1] * 3
+    assert one.probability == each.probability
+
+
 def test_complex_probabilities_are_refused_not_cast():
     # an array with imaginary parts was cast to its real part (a ComplexWarning only): the
     # expected rho was that of p = 0.1 while p + 0.9j was asked for
