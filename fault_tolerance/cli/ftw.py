@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -20,7 +22,7 @@ from fault_tolerance.cli.common import (
 )
 from fault_tolerance.cli.progress import add_progress_argument, progress_display
 from fault_tolerance.cli.terminal import markup_safe
-from fault_tolerance.errors import InputError
+from fault_tolerance.errors import InputError, rename_parameter
 from fault_tolerance.io.files import check_output_path, save_figure
 
 EPILOG = """examples:
@@ -102,9 +104,10 @@ def _add_mode_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tasks", metavar="POINTS.csv",
                    help="task points, a CSV file with a header naming the task's columns (x,y "
                    "or x,y,z): the probability of task completion")
-    add_vector_option(p, "--failure-probability", metavar="P1,...",
-                      help="with --tasks: failure probability per joint, or one for all "
-                      "(default 0.1)")
+    add_vector_option(p, "--failure-probability", metavar="P1,...,Pn|FILE",
+                      help="with --tasks: failure probability per joint, in [0, 1] (comma "
+                      "separated, one for every joint, or a file of numbers or 'joint,p' "
+                      "lines; default 0.1)")
     p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="at most K joints fail together (default 1): in the probability, and "
                    "with K >= 2 the FTW for any two locked joints (arms with r >= 2)")
@@ -207,6 +210,20 @@ def _tasks(args: argparse.Namespace) -> Any:
     return read_targets(robot_spec(args).cached(), args.tasks)
 
 
+def _failure_probability(args: argparse.Namespace) -> Any:
+    """(n,) --failure-probability, parsed as every command parses it (None: the default).
+
+    Without --tasks it weighs nothing: refused by :func:`ftw` before it is parsed.
+    """
+    from fault_tolerance.cli.failure_options import probabilities_from_args
+    from fault_tolerance.workspaces.run import check_failure_probability
+
+    check_failure_probability(args.failure_probability, args.tasks is not None)
+    if args.failure_probability is None:
+        return None
+    return probabilities_from_args(robot_spec(args).cached(), args.failure_probability)
+
+
 def _task(args: argparse.Namespace) -> str:
     return "spatial" if args.task == "pose" else args.task
 
@@ -251,13 +268,13 @@ def run(args: argparse.Namespace) -> int:
         design=args.design, standby=_named(args, args.standby, "--standby"),
         starts=args.starts,
         tasks=None if args.tasks is None else _tasks(args),
-        failure_probability=None if args.failure_probability is None else
-        parse_vector(args.failure_probability, "--failure-probability"),
+        failure_probability=_failure_probability(args),
         max_failures=args.max_failures, locked=locked, seeds=args.seeds, seed=args.seed,
         workers=args.workers,
         scheduler=args.scheduler, tip=args.tip, joints=parse_names(args.joints),
         package_dirs=tuple(args.package_dirs), transpose=args.transpose)
-    with progress_display("ftw", enabled=not args.no_progress) as progress:
+    with progress_display("ftw", enabled=not args.no_progress) as progress, \
+            _limits_file_named(args):
         res = ftw(args.source, _artificial(args), progress=progress, **kwargs)
     _write(args, res)
     if args.json:
@@ -265,6 +282,22 @@ def run(args: argparse.Namespace) -> int:
     else:
         print_summary(res)
     return 0
+
+
+@contextmanager
+def _limits_file_named(args: argparse.Namespace) -> Iterator[None]:
+    """Errors about the artificial limits name ``--limits FILE`` when the file gave them.
+
+    The library's parameter is ``artificial`` whichever form the limits came in; the CLI
+    would show it as ``--artificial``, an option the user did not give.
+    """
+    try:
+        yield
+    except InputError as e:
+        if args.limits_file is None or e.parameter != "artificial":
+            raise
+        raise InputError(rename_parameter(str(e), "artificial",
+                                          f"--limits {args.limits_file}")) from e
 
 
 def _write(args: argparse.Namespace, res: Any) -> None:

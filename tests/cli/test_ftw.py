@@ -88,6 +88,37 @@ def test_limits_file(run_cli, tmp_path):
     assert json.loads(out)["artificial_limits"] == [[-0.6, 0.6], [0.5, 1.6], [0.6, 1.7]]
 
 
+def test_a_one_sided_limits_row_is_refused_as_smm_and_path_refuse_it(run_cli, tmp_path):
+    """Audit 39 U item 2: ftw --limits took 'joint1,-1,' as [-1, pi]; smm refused it."""
+    f = tmp_path / "onesided.csv"
+    f.write_text("joint,lower,upper\njoint1,-1,\n")
+    code, out, ftw_err = run_cli("ftw", ARM, "--task", "planar-position", "--limits", str(f),
+                                 "--json")
+    assert (code, out) == (2, "")
+    assert ftw_err.strip() == (
+        "error: revolute joint joint1 has lower limit -1 rad but no limit on the other side: "
+        "on the circle of a revolute joint one side alone bounds nothing; give both sides "
+        "(e.g. -3.1416 and 2) or neither")
+    code, _, smm_err = run_cli("smm", ARM, "--task", "planar-position", "--target", "1.5,0.5",
+                               "--limits", str(f), "--seeds", "4")
+    assert code == 2 and smm_err == ftw_err
+    code, _, degrees_err = run_cli("ftw", ARM, "--task", "planar-position", "--limits",
+                                   str(f), "--degrees")
+    assert code == 2 and "joint1 has lower limit -0.0174533 rad but no limit" in degrees_err
+
+
+def test_a_limits_file_error_names_the_limits_file_not_artificial(run_cli, tmp_path):
+    """Audit 39 U item 8: a --limits FILE range wider than a turn read 'the --artificial
+    range of joint1', an option the user did not give."""
+    f = tmp_path / "wide.csv"
+    f.write_text("joint,lower,upper\njoint1,-4,4\n")
+    _error(run_cli, "ftw", ARM, "--task", "planar-position", "--limits", str(f),
+           match=f"error: the --limits {f} range of joint1, [-4, 4], is wider than a turn "
+           "(2 pi)")
+    _error(run_cli, "ftw", ARM, "--task", "planar-position", "--artificial=-4:4,-,-",
+           match="error: the --artificial range of joint1, [-4, 4], is wider than a turn")
+
+
 @pytest.mark.parametrize("argv, match", [
     (["panda", "--task", "position", "--artificial", "0:3.5,-,-,-,-,-,-"],
      "outside its physical limits"),
@@ -117,7 +148,8 @@ def test_unreachable_task_points_and_bad_files(run_cli, tmp_path):
     good = tmp_path / "good.csv"
     good.write_text("x,y\n1.5,0.3\n")
     _error(run_cli, "ftw", ARM, "--task", "planar-position", LIM, "--tasks", str(good),
-           "--failure-probability", "2", match="--failure-probability must be 3 numbers")
+           "--failure-probability", "2", match="error: --failure-probability: failure "
+           "probabilities must be in [0, 1]; got 2 for every joint")
     _error(run_cli, "ftw", ARM, "--task", "planar-position", LIM, "--out",
            str(tmp_path / "x.txt"), match=".parquet")
 
