@@ -7,7 +7,7 @@ import pickle
 import pytest
 
 from fault_tolerance import errors
-from fault_tolerance.engine.cluster import EngineError
+from fault_tolerance.engine.cluster import EngineError, worker_import_error
 from fault_tolerance.io.files import OutputError
 from fault_tolerance.manifolds.reach import SingularTarget, UnreachableTarget
 from fault_tolerance.paths.graph import DisconnectedPath
@@ -34,6 +34,7 @@ CASES = [
     PlanTimeout("stations", 30.0),
     OutputError("/no/such/dir/x.json", "no such directory", parameter="out"),
     EngineError("no scheduler at tcp://1.2.3.4:8786"),
+    worker_import_error("tcp://1.2.3.4:8786", "ModuleNotFoundError: No module named 'x'"),
 ]
 
 

@@ -29,10 +29,13 @@ import contextlib
 import functools
 import itertools
 import logging
+import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from fault_tolerance.batch.threads import single_threaded_blas
 from fault_tolerance.core.cache import cached as cached  # the per-process cache, re-exported
@@ -57,6 +60,38 @@ def _dask() -> Any:
             "pip install 'fault-tolerance[distributed]'"
         ) from e
     return distributed
+
+
+def max_local_workers() -> int:
+    """The most worker processes of a local cluster: 4 per CPU of this machine.
+
+    Each is a process of its own (~100 MB and a second of start-up); far more than the CPUs
+    only share them, and ``--workers 100000`` (a typo) spent minutes building nannies
+    without a word. A real cluster is started with ``dask worker`` (``scheduler=``).
+    """
+    return 4 * (os.cpu_count() or 1)
+
+
+def check_workers(workers: Any) -> None:
+    """Check a local cluster's worker count (None: no local cluster).
+
+    Raises:
+        InputError: not an integer in 1..:func:`max_local_workers`.
+    """
+    if workers is None:
+        return
+    integer = isinstance(workers, (int, np.integer)) and not isinstance(workers, (bool,
+                                                                                  np.bool_))
+    if not integer or workers < 1:
+        raise InputError(f"workers must be an integer >= 1, got {workers!r}",
+                         parameter="workers")
+    most = max_local_workers()
+    if workers > most:
+        raise InputError(
+            f"workers must be at most {most} (4 per CPU of this machine: a local cluster "
+            f"starts one process per worker), got {workers}; for a larger cluster start "
+            "'dask scheduler' and 'dask worker ADDRESS' on each host, and give "
+            "scheduler=ADDRESS", parameter="workers")
 
 
 def single_threaded(fn: Callable[[int], Any], chunk: int) -> Any:
@@ -128,7 +163,8 @@ def map_chunks(
         deadline stopped the run).
 
     Raises:
-        InputError: both ``workers`` and ``scheduler``, or ``workers < 1``.
+        InputError: both ``workers`` and ``scheduler``, or ``workers`` outside
+            1..:func:`max_local_workers`.
         EngineError: the cluster could not be started or reached, or was lost.
     """
     # A range stays lazy: a map of 10^14 samples is 3 x 10^9 chunk indices.
@@ -138,8 +174,7 @@ def map_chunks(
         fn, ids, chunk_of = functools.partial(grouped, fn, merge), _groups(ids, int(group)), ids
     if workers is not None and scheduler is not None:
         raise InputError("give either workers (a local cluster) or scheduler, not both")
-    if workers is not None and (int(workers) != workers or workers < 1):
-        raise InputError(f"workers must be an integer >= 1, got {workers!r}")
+    check_workers(workers)
     order = _Ordered(len(ids), consume)
     report = check_progress(progress)
     total = len(ids)
@@ -343,15 +378,26 @@ def _run_dask(
             cluster, client = _connect(distributed, workers, scheduler)
             address = scheduler or client.scheduler.address
             with client:
-                if warm is not None:
-                    from fault_tolerance.engine.warmup import register
-
-                    register(client, warm)
-                _collect(distributed, client, fn, ids, finished,
-                         _cluster.Watch(client, address), deadline)
+                watch = _cluster.Watch(client, address)
+                watch.ready(deadline.passed)  # a worker that imports the package, first
+                with _warmed(client, warm, address, unregister=cluster is None):
+                    _collect(distributed, client, fn, ids, finished, watch, deadline)
         finally:
             if cluster is not None:
                 cluster.close()
+
+
+def _warmed(client: Any, warm: Callable[[], Any] | None, address: str,
+            unregister: bool) -> contextlib.AbstractContextManager[None]:
+    """The warm-up plugin registered for the run (:mod:`fault_tolerance.engine.warmup`).
+
+    ``unregister``: remove it when the run ends (an external cluster, which outlives it).
+    """
+    if warm is None:
+        return contextlib.nullcontext()
+    from fault_tolerance.engine.warmup import registered
+
+    return registered(client, warm, address, unregister)
 
 
 def _collect(distributed: Any, client: Any, fn: Callable[[int], Any], ids: Sequence[int],
@@ -414,8 +460,10 @@ __all__ = [
     "WINDOW",
     "EngineError",
     "cached",
+    "check_workers",
     "grouped",
     "local_cluster",
     "map_chunks",
+    "max_local_workers",
     "single_threaded",
 ]

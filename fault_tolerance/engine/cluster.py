@@ -12,7 +12,9 @@ Every wait on a cluster has a bound and a sentence for when it runs out:
 * :class:`Watch`: while a run waits for results, the scheduler must stay connected and keep
   at least one worker; none for :data:`NO_WORKER_TIMEOUT` seconds is an error naming the
   address (a lost worker with others left, or one that comes back, changes nothing: Dask
-  recomputes its tasks).
+  recomputes its tasks). Every worker it sees must import this version of fault_tolerance
+  (:func:`check_imports`, run again whenever the number of workers changes); a worker that
+  cannot is an error naming the cause, before any task is sent to it where possible.
 
 The timeouts are module constants, read at call time (tests patch them).
 """
@@ -22,6 +24,7 @@ from __future__ import annotations
 import asyncio
 import socket
 import time
+from collections.abc import Callable
 from typing import Any
 
 from fault_tolerance.errors import FaultToleranceError
@@ -38,6 +41,66 @@ SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
 
 class EngineError(FaultToleranceError):
     """The Dask backend could not start, connect or finish (for example, a bad address)."""
+
+
+class WorkerImportError(EngineError):
+    """The Dask workers cannot import fault_tolerance, or run another version of it."""
+
+
+def worker_import_error(address: str, reason: str) -> WorkerImportError:
+    """``the Dask workers at ADDRESS cannot import fault_tolerance: REASON; install it ...``."""
+    from fault_tolerance import __version__
+
+    return WorkerImportError(
+        f"the Dask workers at {address} cannot import fault_tolerance: {reason}; install it "
+        f"in the workers' environment (fault-tolerance {__version__}, the version of this "
+        "process, on every worker host)")
+
+
+def _import_probe() -> Callable[[], tuple[bool, str]]:
+    """The function :func:`check_imports` runs on every worker.
+
+    It returns (True, the version) or (False, the import's error). It is nested, so that
+    it is pickled by value: it runs on a worker that cannot import this module.
+    """
+    def probe() -> tuple[bool, str]:
+        try:
+            import fault_tolerance
+        except Exception as e:
+            return False, f"{type(e).__name__}: {e}"
+        return True, str(getattr(fault_tolerance, "__version__", "unknown"))
+
+    return probe
+
+
+def check_imports(client: Any, address: str) -> int:
+    """Check that every worker attached imports fault_tolerance, of this version.
+
+    A worker that cannot import it fails to read the tasks and warm-up plugin sent to it
+    (it closes its connection and exits), which otherwise looks like a lost worker.
+    ``client.run`` sends :func:`_import_probe`'s function, which runs there anyway.
+
+    Returns:
+        The number of workers checked (0 while none is attached, or the scheduler is going
+        away: :class:`Watch` says so).
+
+    Raises:
+        WorkerImportError: a worker cannot import fault_tolerance or has another version.
+    """
+    from fault_tolerance import __version__
+
+    try:
+        answers = client.run(_import_probe(), on_error="return")
+    except Exception:  # the scheduler going away
+        return 0
+    for worker, answer in sorted(answers.items()):
+        ok, text = answer if isinstance(answer, tuple) else (False, f"{answer!r}")
+        if not ok:
+            raise worker_import_error(address, f"{text} (worker {worker})")
+        if text != __version__:
+            raise worker_import_error(address, f"worker {worker} has version {text}, this "
+                                      f"process {__version__}")
+    return len(answers)
 
 
 def _start_hint(address: str) -> str:
@@ -171,29 +234,55 @@ class Watch:
         self.client = client
         self.address = address
         self.last_worker = time.monotonic()
+        self.checked = 0  # the number of workers at the last import check (0: none yet)
 
     def check(self) -> None:
-        """Raise if the scheduler is gone or no worker has been attached for too long.
+        """Raise if the scheduler is gone, a worker lacks the package, or none is attached.
+
+        No worker attached is an error after :data:`NO_WORKER_TIMEOUT` s.
 
         Raises:
             EngineError: the scheduler was lost, or no worker for :data:`NO_WORKER_TIMEOUT`.
+            WorkerImportError: a worker cannot import fault_tolerance (:func:`check_imports`,
+                whenever the number of workers has changed).
         """
         if self.client.status not in ("running", "connecting"):
             raise lost_scheduler(self.address)
         now = time.monotonic()
-        if self.client.status == "running" and self._threads() > 0:
+        workers, threads = self._workers() if self.client.status == "running" else (0, 0)
+        if threads > 0:
             self.last_worker = now
+            if workers != self.checked:
+                self.checked = check_imports(self.client, self.address)
         elif now - self.last_worker > float(NO_WORKER_TIMEOUT):
             raise EngineError(
                 f"no Dask worker has been attached to the scheduler at {self.address} for "
                 f"{NO_WORKER_TIMEOUT:g} s (all lost, or none started); start one with "
                 f"'dask worker {self.address}'")
+        else:
+            self.checked = 0
 
-    def _threads(self) -> int:
+    def ready(self, passed: Callable[[], bool] = lambda: False) -> None:
+        """Wait (bounded as :meth:`check`) for a worker, and check the workers' imports.
+
+        ``passed()`` True (the run's deadline) ends the wait early.
+
+        Raises:
+            EngineError: as :meth:`check`.
+        """
+        self.check()
+        while (not self.checked and not passed() and self.client.status == "running"
+               and self._workers()[1] == 0):
+            time.sleep(float(POLL))
+            self.check()
+
+    def _workers(self) -> tuple[int, int]:
+        """(workers, threads) attached to the scheduler."""
         try:
-            return int(self.client.scheduler_info(n_workers=0).get("total_threads", 0))
+            info = self.client.scheduler_info(n_workers=0)
+            return int(info.get("n_workers", 0)), int(info.get("total_threads", 0))
         except Exception:  # the scheduler is going away: the status says so next time
-            return 0
+            return 0, 0
 
 
 def lost_scheduler(address: str) -> EngineError:
@@ -209,8 +298,11 @@ __all__ = [
     "SCHEMES",
     "EngineError",
     "Watch",
+    "WorkerImportError",
     "cannot_connect",
     "check_address",
+    "check_imports",
     "lost_scheduler",
     "probe",
+    "worker_import_error",
 ]

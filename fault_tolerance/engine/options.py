@@ -20,7 +20,7 @@ import numpy as np
 from fault_tolerance.core.deadline import Deadline
 from fault_tolerance.core.validate import check_time_limit
 from fault_tolerance.engine.budget import check_work, pilot_estimate
-from fault_tolerance.engine.chunks import map_chunks
+from fault_tolerance.engine.chunks import check_workers, map_chunks
 from fault_tolerance.engine.progress import Progress
 from fault_tolerance.errors import InputError
 from fault_tolerance.sampling.points import CHUNK_SIZE
@@ -40,7 +40,8 @@ class EngineOptions:
     """The backend and the task size of a chunked run.
 
     Attributes:
-        workers: run on a local Dask cluster of this many worker processes (>= 1), or None.
+        workers: run on a local Dask cluster of this many worker processes (1 to 4 per CPU:
+            :func:`~fault_tolerance.engine.chunks.max_local_workers`), or None.
         scheduler: the address of an existing Dask scheduler (``tcp://HOST:PORT``), or None.
         chunk_size: configurations per task, 1..:data:`MAX_CHUNK`.
         time_limit: seconds after which no task starts (the run returns the finished
@@ -59,14 +60,13 @@ class EngineOptions:
         """Check the values (before any work).
 
         Raises:
-            InputError: both workers and scheduler, workers < 1, a scheduler that is not a
-                string, or a chunk size outside [1, :data:`MAX_CHUNK`].
+            InputError: both workers and scheduler, workers outside
+                1..:func:`~fault_tolerance.engine.chunks.max_local_workers`, a scheduler
+                that is not a string, or a chunk size outside [1, :data:`MAX_CHUNK`].
         """
         if self.workers is not None and self.scheduler is not None:
             raise InputError("give either workers (a local cluster) or scheduler, not both")
-        if self.workers is not None and (not _integer(self.workers) or self.workers < 1):
-            raise InputError(f"workers must be an integer >= 1, got {self.workers!r}",
-                             parameter="workers")
+        check_workers(self.workers)
         if self.scheduler is not None and not isinstance(self.scheduler, str):
             raise InputError(f"scheduler must be an address like tcp://HOST:8786, got "
                              f"{self.scheduler!r}", parameter="scheduler")

@@ -7,14 +7,23 @@ worker joins (also a worker restarted by its nanny), so that every task is stead
 work; the tasks then find the mechanism in the per-process cache
 (:func:`fault_tolerance.core.cache.cached`) and the kernel loaded. Imports distributed:
 only the Dask backend imports this module.
+
+The plugin lives as long as the run (:func:`registered`): it is registered under a name of
+its own (two runs on one cluster keep theirs apart) and unregistered when the run ends, also
+when it fails, so that a shared cluster keeps nothing of a finished run (a worker joining
+later would run the old run's ``warm()``, or fail to start where the package is missing).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import uuid
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
+
+from fault_tolerance.engine.cluster import EngineError, worker_import_error
 
 
 class Warmup(WorkerPlugin):
@@ -30,10 +39,43 @@ class Warmup(WorkerPlugin):
         self.warm()
 
 
-def register(client: Any, warm: Callable[[], Any] | None) -> None:
-    """Register :class:`Warmup` of ``warm`` on the client's cluster (nothing when None)."""
-    if warm is not None:
-        client.register_plugin(Warmup(warm), name=Warmup.name)
+@contextlib.contextmanager
+def registered(client: Any, warm: Callable[[], Any] | None, address: str,
+               unregister: bool = True) -> Iterator[None]:
+    """:class:`Warmup` of ``warm`` registered on the client's cluster for the block.
+
+    Nothing when ``warm`` is None. With ``unregister`` (a cluster that outlives the run),
+    the plugin is unregistered at the end of the block (whatever ends it) while the client
+    is still connected; a local cluster closed after the run needs no unregistering.
+
+    Raises:
+        WorkerImportError: a worker could not unpickle the plugin (no fault_tolerance).
+        EngineError: ``warm()`` failed on a worker (its error in the message).
+    """
+    if warm is None:
+        yield
+        return
+    name = f"{Warmup.name}-{uuid.uuid4().hex}"
+    try:
+        try:
+            client.register_plugin(Warmup(warm), name=name)
+        except Exception as e:  # distributed re-raises the worker's error as a bare Exception
+            raise _warm_up_failed(address, e) from e
+        yield
+    finally:
+        if unregister and client.status == "running":  # kept even when a worker failed
+            with contextlib.suppress(Exception):  # a worker that never added it says so
+                client.unregister_worker_plugin(name)
 
 
-__all__ = ["Warmup", "register"]
+def _warm_up_failed(address: str, error: Exception) -> EngineError:
+    """The error of a warm-up plugin a worker could not load or run."""
+    text = str(error) or type(error).__name__
+    if "fault_tolerance" in text and ("ModuleNotFoundError" in text or "ImportError" in text
+                                      or isinstance(error, ImportError)):
+        return worker_import_error(address, text)
+    return EngineError(f"the Dask workers at {address} could not warm up (load the "
+                       f"mechanism, the kernel) before the run: {text}")
+
+
+__all__ = ["Warmup", "registered"]

@@ -77,9 +77,10 @@ def processes():
     """Started processes, killed (their whole group) at the end."""
     started: list[subprocess.Popen] = []
 
-    def start(*argv: str) -> subprocess.Popen:
+    def start(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen:
         p = subprocess.Popen([DASK, *argv], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL, start_new_session=True)
+                             stderr=subprocess.DEVNULL, start_new_session=True,
+                             env=None if env is None else {**os.environ, **env})
         started.append(p)
         return p
 
@@ -102,10 +103,11 @@ def start_scheduler(start, dashboard: int | None = None) -> tuple[str, subproces
     return f"tcp://127.0.0.1:{port}", process
 
 
-def start_workers(start, address: str, n: int, nanny: bool = True) -> subprocess.Popen:
+def start_workers(start, address: str, n: int, nanny: bool = True,
+                  env: dict[str, str] | None = None) -> subprocess.Popen:
     extra = [] if nanny else ["--no-nanny"]
     return start("worker", address, "--nworkers", str(n), "--nthreads", "1", "--no-dashboard",
-                 "--host", "127.0.0.1", *extra)
+                 "--host", "127.0.0.1", *extra, env=env)
 
 
 def wait_workers(address: str, n: int) -> dict:
@@ -125,6 +127,33 @@ def test_a_scheduler_without_workers_fails_within_the_timeout(short_waits):
             engine.map_chunks(triple, range(3), scheduler=address)
         assert time.monotonic() - t0 < 10
         assert f"'dask worker {address}'" in str(e.value)
+
+
+def test_a_worker_that_cannot_import_the_package_is_named_at_once(short_waits, run_cli,
+                                                                 tmp_path):
+    # Before: map failed with a 60-line traceback from the warm-up plugin's registration
+    # (exit 1), and rank/ftw/path waited NO_WORKER_TIMEOUT for "no Dask worker ... (all
+    # lost, or none started)": the worker had died reading its first task.
+    shadow = tmp_path / "fault_tolerance"  # first on the worker's path: its import fails
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("raise ImportError('not installed on this host')\n")
+    with processes() as start:
+        address, _ = start_scheduler(start)
+        start_workers(start, address, 1, nanny=False, env={"PYTHONPATH": str(tmp_path)})
+        worker = next(iter(wait_workers(address, 1)))  # its address
+        expected = (f"the Dask workers at {address} cannot import fault_tolerance: ImportError: "
+                    f"not installed on this host (worker {worker}); install it in the workers' "
+                    f"environment (fault-tolerance {ft.__version__}, the version of this "
+                    "process, on every worker host)")
+        code, out, err = run_cli("map", "panda", "--samples", "1000", "--scheduler", address,
+                                 "--json", "--out", str(tmp_path / "m.parquet"))
+        assert (code, out) == (2, "")
+        assert err.startswith(f"error: {expected}") and err.count("\n") == 1
+        t0 = time.monotonic()
+        with pytest.raises(cluster.WorkerImportError) as e:
+            ft.rank("eq26-jacobian", orders=3, samples=50, scheduler=address)
+        assert str(e.value) == expected and time.monotonic() - t0 < 5
+        assert not (tmp_path / "m.parquet").exists()
 
 
 MAP = {"samples": 20 * 4096, "chunk_size": 4096, "voxel": 0.2}

@@ -124,3 +124,126 @@ def test_dask_submits_a_bounded_window_in_chunk_order(monkeypatch, reuse_dask_cl
                              consume=lambda p, r: got.append((p, r))) == []
     assert got == [(p, 3 * p) for p in range(9)]
     assert engine.map_chunks(triple, [5, 2, 8], workers=2) == [15, 6, 24]
+
+
+# ------------------------------------------------------------------ the local cluster's size
+@pytest.mark.slow  # the CLI's imports
+def test_workers_above_four_per_cpu_are_refused_before_any_cluster_starts(run_cli):
+    # Before: --workers 100000 built 100,000 nannies in this process, silently, for minutes.
+    import os
+
+    from fault_tolerance.engine.options import EngineOptions
+
+    most = engine.max_local_workers()
+    assert most == 4 * (os.cpu_count() or 1)
+    for call in (lambda: engine.map_chunks(triple, [1], workers=most + 1),
+                 lambda: EngineOptions(workers=100_000)):
+        with pytest.raises(InputError, match=rf"workers must be at most {most} \(4 per CPU") as e:
+            call()
+        assert "'dask worker ADDRESS'" in str(e.value) and e.value.parameter == "workers"
+    code, out, err = run_cli("map", "planar3r", "--samples", "1000", "--workers", "100000")
+    assert (code, out) == (2, "")
+    assert err == (f"error: --workers must be at most {most} (4 per CPU of this machine: a "
+                   "local cluster starts one process per worker), got 100000; for a larger "
+                   "cluster start 'dask scheduler' and 'dask worker ADDRESS' on each host, "
+                   "and give --scheduler ADDRESS\n")
+
+
+# ------------------------------------------------------------------ the workers' imports
+class _FakeClient:
+    """A client whose scheduler reports ``workers`` and whose workers answer ``answers``."""
+
+    status = "running"
+
+    def __init__(self):
+        self.answers: dict[str, object] = {}
+        self.runs = 0
+
+    def scheduler_info(self, n_workers: int = 0) -> dict:
+        return {"n_workers": len(self.answers), "total_threads": len(self.answers)}
+
+    def run(self, fn, on_error: str = "raise") -> dict:
+        self.runs += 1
+        return dict(self.answers)
+
+
+def test_the_watch_checks_the_imports_of_every_new_set_of_workers():
+    # Before: a worker that cannot import fault_tolerance died on its first task and the run
+    # reported "no Dask worker ... (all lost, or none started)" after 60 s.
+    from fault_tolerance import __version__
+    from fault_tolerance.engine import cluster
+
+    client = _FakeClient()
+    watch = cluster.Watch(client, "tcp://10.0.0.5:8786")
+    client.answers = {"tcp://10.0.0.6:1": (True, __version__)}
+    watch.check()
+    watch.check()
+    assert client.runs == 1  # once per change of the workers, not per poll
+    client.answers["tcp://10.0.0.7:1"] = (False, "ModuleNotFoundError: No module named "
+                                                 "'fault_tolerance'")
+    with pytest.raises(cluster.WorkerImportError) as e:
+        watch.check()
+    assert str(e.value) == (
+        "the Dask workers at tcp://10.0.0.5:8786 cannot import fault_tolerance: "
+        "ModuleNotFoundError: No module named 'fault_tolerance' (worker tcp://10.0.0.7:1); "
+        f"install it in the workers' environment (fault-tolerance {__version__}, the version "
+        "of this process, on every worker host)")
+    assert isinstance(e.value, engine.EngineError) and isinstance(e.value, FaultToleranceError)
+    client.answers = {"tcp://10.0.0.8:1": (True, "0.0.1")}
+    with pytest.raises(cluster.WorkerImportError, match=(
+            f"worker tcp://10.0.0.8:1 has version 0.0.1, this process {__version__}")):
+        cluster.Watch(client, "tcp://10.0.0.5:8786").check()
+
+
+def test_the_import_probe_runs_where_fault_tolerance_cannot_be_imported(tmp_path):
+    # The probe travels pickled by value: a worker without the package can run it.
+    import subprocess
+    import sys
+
+    import cloudpickle
+
+    from fault_tolerance.engine import cluster
+
+    shadow = tmp_path / "fault_tolerance"
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("raise ImportError('not installed here')\n")
+    (tmp_path / "probe.pkl").write_bytes(cloudpickle.dumps(cluster._import_probe()))
+    code = ("import pickle, sys; print(pickle.loads(open(sys.argv[1], 'rb').read())())")
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "probe.pkl")],
+                         env={"PYTHONPATH": str(tmp_path)}, capture_output=True, text=True,
+                         check=True, cwd=tmp_path).stdout
+    assert out == "(False, 'ImportError: not installed here')\n"
+    from fault_tolerance import __version__
+
+    assert cluster._import_probe()() == (True, __version__)
+
+
+# ------------------------------------------------------------------ the warm-up plugin
+def _warm_up_plugins(cluster) -> list[str]:
+    return [name for name in cluster.scheduler.worker_plugins
+            if name.startswith("fault-tolerance-warmup")]
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("dask")
+def test_the_warm_up_plugin_is_removed_when_the_run_ends(dask_cluster):
+    # Before: 'fault-tolerance-warmup' stayed on the scheduler after every run (also a
+    # failed one), and every worker joining later ran the old run's warm() or failed to start.
+    import importlib
+
+    address = dask_cluster.scheduler_address
+    warm = functools.partial(int)  # a warm() every worker can run
+    assert engine.map_chunks(triple, range(4), scheduler=address, warm=warm) == [0, 3, 6, 9]
+    assert _warm_up_plugins(dask_cluster) == []
+    with pytest.raises(ZeroDivisionError):  # a failed run
+        engine.map_chunks(functools.partial(operator.truediv, 1), [1, 0], scheduler=address,
+                          warm=warm)
+    assert _warm_up_plugins(dask_cluster) == []
+    broken = functools.partial(importlib.import_module, "no_such_module_for_this_test")
+    with pytest.raises(engine.EngineError) as e:  # a warm() that fails on the workers
+        engine.map_chunks(triple, [1], scheduler=address, warm=broken)
+    assert str(e.value).startswith(
+        f"the Dask workers at {address} could not warm up (load the mechanism, the kernel) "
+        "before the run: ")
+    assert "No module named 'no_such_module_for_this_test'" in str(e.value)
+    assert _warm_up_plugins(dask_cluster) == []
