@@ -1,8 +1,8 @@
 """``ft.plan_path``: a fault-tolerant plan along a task path, with its baselines.
 
 1. The self-motion manifold of every station (:func:`fault_tolerance.manifolds.engine.
-   self_motions`, all stations at once, or in chunks on Dask workers), resampled along
-   arc length into nodes (:mod:`.nodes`).
+   self_motions`, in chunks of :data:`MANIFOLD_CHUNK` stations, in process or on Dask
+   workers), resampled along arc length into nodes (:mod:`.nodes`).
 2. The tolerance of every node: for each joint, whether its locking there is tolerated
    (:mod:`.tolerance`: one continuation step per node and joint, reused backwards).
 3. The plan: Viterbi over the stations (:mod:`.graph`) for the objective, then a local
@@ -123,6 +123,12 @@ def check_spacing(spacing: Any, max_step: float) -> float:
     return value
 
 
+#: Stations per manifold task, on every backend (a fixed split, so that the plan is the same
+#: bits in process and on any Dask cluster). In process, tasks of 16 stations cost ~1.3x one
+#: batch on a planar 3R (the manifolds are 10-15 % of a plan) and the same on a Panda.
+MANIFOLD_CHUNK = 16
+
+
 def _manifold_chunk(mech: Mechanism, values: np.ndarray, limits: Any, seeds: int, seed: int,
                     chunks: list[np.ndarray], c: int) -> tuple[SelfMotion, ...]:
     """The manifolds of the stations of chunk c (a Dask task).
@@ -147,11 +153,15 @@ def _kinematics_only(mech: Mechanism) -> Mechanism:
 def manifolds(mech: Mechanism, path: TaskPath, limits: Any, seeds: int, seed: int,
               workers: int | None, scheduler: str | None, progress: Progress
               ) -> tuple[SelfMotion, ...]:
-    """The self-motion manifold of every station (one batch, or chunks on Dask)."""
+    """The self-motion manifold of every station, in tasks of :data:`MANIFOLD_CHUNK`.
+
+    The same tasks on every backend (in process, and for any number of Dask workers): the
+    engine's rounding depends on the stations traced together, so a split by backend gave
+    plans that differed in the last bits (1e-14) between in process and Dask.
+    """
     K1 = path.stations
     engine = EngineOptions(workers, scheduler)
-    parts = 1 if engine.in_process else 4 * max(engine.parallelism, 2)
-    chunks = np.array_split(np.arange(K1), min(parts, K1))
+    chunks = [np.arange(lo, min(lo + MANIFOLD_CHUNK, K1)) for lo in range(0, K1, MANIFOLD_CHUNK)]
     arm = mech if engine.in_process else _kinematics_only(mech)
     fn = functools.partial(_manifold_chunk, arm, path.values, limits, seeds, seed, chunks)
     if not engine.in_process:  # compiled here, where it is seen, then cached for the workers

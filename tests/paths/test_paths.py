@@ -259,12 +259,21 @@ def test_spatial_plan_is_feasible_and_exact(load_robot):
 
 
 def test_manifolds_on_dask_workers_give_the_same_plan(planar, reuse_dask_cluster):
-    path = line_path(planar, [1.6, 1.4], [-1.4, 1.1], 21)
+    # Before: the stations were traced in 1 batch in process and in 4 x workers chunks on
+    # Dask, and the plans differed by ~1e-14 (q, max_tip_jump, the worst rho); now the
+    # chunks are MANIFOLD_CHUNK stations on every backend and the plans are the same bits.
+    path = line_path(planar, [1.6, 1.4], [-1.4, 1.1], 21)  # two chunks of stations
     local = plan_path(planar, path, spacing=0.1, seeds=24)
     remote = plan_path(planar, path, spacing=0.1, seeds=24, workers=2)
-    for a, b in zip(local.motions, remote.motions):  # the baselines' start is the same too
+    assert local.nodes == remote.nodes
+    for a, b in zip(local.motions, remote.motions, strict=True):  # the baselines too
         assert np.array_equal(a.events.tolerated, b.events.tolerated), a.method
-        assert np.abs(angle_difference(a.q, b.q, planar.periodic)).max() < 1e-9, a.method
+        assert np.array_equal(a.q, b.q), a.method
+        assert np.array_equal(a.qdot, b.qdot), a.method
+    a, b = local.to_document(), remote.to_document()
+    for doc in (a, b):
+        doc.pop("timings")
+    assert repr(a) == repr(b)  # the --json document, float for float
 
 
 def test_an_unreachable_station_is_numbered_on_the_path_in_any_chunk(planar):
