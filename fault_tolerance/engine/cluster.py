@@ -49,12 +49,12 @@ class WorkerImportError(EngineError):
 
 def worker_import_error(address: str, reason: str) -> WorkerImportError:
     """``the Dask workers at ADDRESS cannot import fault_tolerance: REASON; install it ...``."""
-    from fault_tolerance import __version__
+    from fault_tolerance import _version
 
     return WorkerImportError(
         f"the Dask workers at {address} cannot import fault_tolerance: {reason}; install it "
-        f"in the workers' environment (fault-tolerance {__version__}, the version of this "
-        "process, on every worker host)")
+        f"in the workers' environment (fault-tolerance {_version.__version__}, the version "
+        "of this process, on every worker host)")
 
 
 def _import_probe() -> Callable[[], tuple[bool, str]]:
@@ -65,10 +65,10 @@ def _import_probe() -> Callable[[], tuple[bool, str]]:
     """
     def probe() -> tuple[bool, str]:
         try:
-            import fault_tolerance
+            from fault_tolerance import _version  # the package's __init__ first
         except Exception as e:
             return False, f"{type(e).__name__}: {e}"
-        return True, str(getattr(fault_tolerance, "__version__", "unknown"))
+        return True, str(_version.__version__)
 
     return probe
 
@@ -87,8 +87,9 @@ def check_imports(client: Any, address: str) -> int:
     Raises:
         WorkerImportError: a worker cannot import fault_tolerance or has another version.
     """
-    from fault_tolerance import __version__
+    from fault_tolerance import _version
 
+    version = _version.__version__
     try:
         answers = client.run(_import_probe(), on_error="return")
     except Exception:  # the scheduler going away
@@ -97,9 +98,9 @@ def check_imports(client: Any, address: str) -> int:
         ok, text = answer if isinstance(answer, tuple) else (False, f"{answer!r}")
         if not ok:
             raise worker_import_error(address, f"{text} (worker {worker})")
-        if text != __version__:
+        if text != version:
             raise worker_import_error(address, f"worker {worker} has version {text}, this "
-                                      f"process {__version__}")
+                                      f"process {version}")
     return len(answers)
 
 

@@ -172,11 +172,15 @@ def test_a_slow_first_load_says_compiling(monkeypatch):
     monkeypatch.setattr(compiled, "NOTICE_AFTER", 0.05)
     monkeypatch.setattr(compiled, "_warm", lambda fused: time.sleep(0.4))
     compiled.prepare()
-    assert len(said) == 1 and said[0].startswith("compiling the numba kernel")
+    # another test process compiling at the same time (a cold cache) adds the lock's notice
+    waiting = "another process is compiling the numba kernel; waiting for it"
+    told = [s for s in said if not s.startswith(waiting)]
+    assert len(told) == 1 and told[0].startswith("compiling the numba kernel")
+    count = len(said)
     monkeypatch.setitem(compiled._STATE, "modules", None)
     monkeypatch.setattr(compiled, "_warm", lambda fused: None)
     compiled.prepare()
-    assert len(said) == 1
+    assert len(said) == count
 
 
 @pytest.mark.slow

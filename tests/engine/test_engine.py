@@ -219,9 +219,18 @@ def test_the_import_probe_runs_where_fault_tolerance_cannot_be_imported(tmp_path
 
 
 # ------------------------------------------------------------------ the warm-up plugin
-def _warm_up_plugins(cluster) -> list[str]:
-    return [name for name in cluster.scheduler.worker_plugins
-            if name.startswith("fault-tolerance-warmup")]
+def _warm_up_plugins(cluster, settle: set[str] | None = None) -> set[str]:
+    """The warm-up plugins on the scheduler; with ``settle``, waited for (up to 5 s) to be
+    those again (the unregistration reaches the scheduler as a message)."""
+    import time
+
+    deadline = time.monotonic() + 5.0
+    while True:
+        names = {name for name in cluster.scheduler.worker_plugins
+                 if name.startswith("fault-tolerance-warmup")}
+        if settle is None or names == settle or time.monotonic() > deadline:
+            return names
+        time.sleep(0.05)
 
 
 @pytest.mark.slow
@@ -232,13 +241,16 @@ def test_the_warm_up_plugin_is_removed_when_the_run_ends(dask_cluster):
     import importlib
 
     address = dask_cluster.scheduler_address
+    # the session's cluster may hold the plugin of a run another test interrupted (a client
+    # killed by a signal cannot clean up): each run here must leave the set as it found it
+    before = _warm_up_plugins(dask_cluster)
     warm = functools.partial(int)  # a warm() every worker can run
     assert engine.map_chunks(triple, range(4), scheduler=address, warm=warm) == [0, 3, 6, 9]
-    assert _warm_up_plugins(dask_cluster) == []
+    assert _warm_up_plugins(dask_cluster, before) == before
     with pytest.raises(ZeroDivisionError):  # a failed run
         engine.map_chunks(functools.partial(operator.truediv, 1), [1, 0], scheduler=address,
                           warm=warm)
-    assert _warm_up_plugins(dask_cluster) == []
+    assert _warm_up_plugins(dask_cluster, before) == before
     broken = functools.partial(importlib.import_module, "no_such_module_for_this_test")
     with pytest.raises(engine.EngineError) as e:  # a warm() that fails on the workers
         engine.map_chunks(triple, [1], scheduler=address, warm=broken)
@@ -246,4 +258,4 @@ def test_the_warm_up_plugin_is_removed_when_the_run_ends(dask_cluster):
         f"the Dask workers at {address} could not warm up (load the mechanism, the kernel) "
         "before the run: ")
     assert "No module named 'no_such_module_for_this_test'" in str(e.value)
-    assert _warm_up_plugins(dask_cluster) == []
+    assert _warm_up_plugins(dask_cluster, before) == before
