@@ -486,8 +486,11 @@ def self_motions(
 
     ``unreachable="empty"``: a target without a regular solution (unreachable, or singular)
     gets a :class:`SelfMotion` without components instead of raising (a grid of points).
-    :data:`TARGET_CHUNK` targets at a time (bounded memory; each target's result does not
-    depend on the others). No targets (shape (0, k)): an empty tuple.
+    :data:`TARGET_CHUNK` targets at a time (bounded memory). Each target's components, counts
+    and certificates do not depend on the others, but its stations can differ to rounding
+    (about 3e-13 rad measured) with the batch it is traced in; :func:`ft.plan_path
+    <fault_tolerance.plan_path>` traces fixed chunks of stations so that its plans are the
+    same on every backend. No targets (shape (0, k)): an empty tuple.
 
     Raises:
         InputError: ``mech`` not a Mechanism, and as :func:`self_motion`.

@@ -111,7 +111,10 @@ class RankSettings:
                 of other than two different measures.
             ProblemTooLarge: quantiles of too many samples for memory.
         """
-        if int(self.samples) != self.samples or self.samples < 1:
+        n = self.samples
+        if isinstance(n, (bool, np.bool_)) or not isinstance(
+                n, (int, float, np.integer, np.floating)) or not np.isfinite(n) \
+                or int(n) != n or n < 1:  # a string or None leaked int()'s ValueError
             raise InputError(f"samples must be an integer >= 1, got {self.samples!r}",
                              parameter="samples")
         K = check_max_failures(self.max_failures, None)  # <= n - m: against the source

@@ -351,3 +351,12 @@ def test_a_rank_deficient_design_is_not_ranked(run_cli, tmp_path):
     assert "the Jacobian has rank 3 < 6" in err and "rho is undefined" in err
     with pytest.raises(InputError, match="rank 3 < 6"):
         ft.rank(np.vstack([d.T, m.T]), orders=2, samples=20)
+
+
+@pytest.mark.parametrize("samples", ["x", "2000", None, math.nan, math.inf, True, 0, 2.5])
+def test_rank_settings_refuse_samples_that_are_no_count(samples):
+    # a string or None leaked int()'s ValueError (not a FaultToleranceError)
+    from fault_tolerance.ranking.settings import RankSettings
+
+    with pytest.raises(ft.InputError, match=r"^samples must be an integer >= 1, got "):
+        RankSettings(samples=samples)
