@@ -195,9 +195,9 @@ def _empty_note(ftw: Measure, post: tuple[Measure, ...], names: Sequence[str]
     why = (f"no point stays reachable at every lock angle of {', '.join(zero)} within "
            f"{its}" if zero else
            "the post-failure parts of the joints do not overlap")
-    return (f"the FTW is empty: {why}; narrow the artificial limits (--artificial, "
-            "artificial= in ft.ftw) or let --optimize-limits (optimize_limits=True) choose "
-            "them",)
+    return (f"the FTW is empty: {why}; narrow the artificial limits (--artificial or "
+            "a --limits file; artificial= in ft.ftw) or let --optimize-limits "
+            "(optimize_limits=True) choose them",)
 
 
 def _planar_step(mech: Mechanism) -> float:

@@ -359,6 +359,7 @@ def test_an_empty_ftw_says_why_and_what_to_do():
     [note] = [n for n in empty.notes if n.startswith("the FTW is empty")]
     assert "lock angle of joint2, joint3 within their artificial ranges" in note
     assert "--optimize-limits" in note
+    assert "(--artificial or a --limits file; artificial= in ft.ftw)" in note  # not only one
     full = ft.ftw("planar3r", CASES["equal"][1], task="planar-position")
     assert full.ftw.value > 3.0
     assert not [n for n in full.notes if "empty" in n]
