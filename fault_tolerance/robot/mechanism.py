@@ -204,7 +204,7 @@ class Mechanism:
                 raise InputError(
                     f"unknown task {self.task!r}; valid tasks: {', '.join(TASK_ROWS)}"
                 )
-            if self.task == "planar-position":
+            if self.task in ("planar", "planar-position"):
                 from fault_tolerance.robot.planar import check_planar_axes
 
                 check_planar_axes(self)

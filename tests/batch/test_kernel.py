@@ -400,7 +400,7 @@ def _arm_with_every_joint_type():
 
 
 @pytest.mark.parametrize("reference", ["local_world_aligned", "world", "local"])
-@pytest.mark.parametrize("task", ["spatial", "position", "planar"])
+@pytest.mark.parametrize("task", ["spatial", "position", "orientation"])
 def test_jacobians_match_pinocchio_for_every_joint_type(reference, task):
     mech = _arm_with_every_joint_type().with_task(task)
     assert mech.chain is not None

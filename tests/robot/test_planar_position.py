@@ -93,3 +93,16 @@ def test_search_reaches_theorem_5_in_the_planar_position_task(run_cli):
                            "--starts", "20", "--seed", "1", "--no-nominal", "--quiet")
     assert code == 0
     assert "0.70711" in out and "0.35355" in out
+
+
+@pytest.mark.parametrize("command", [
+    ("analyze",), ("smm", "--target", "0.3,0.2,0.5"), ("path", "--line", "0.3,0.2,0.5",
+                                                      "0.3,0.3,0.5"),
+])
+def test_the_planar_task_refuses_a_spatial_arm(run_cli, command):
+    """Its angle atan2(R_yx, R_xx) is not the integral of J's z rotation row on a spatial
+    arm: the self-motions and paths would have followed the wrong manifold (audit 39 U10)."""
+    code, out, err = run_cli(command[0], "table2-7r", "--task", "planar", *command[1:])
+    assert code == 2 and out == ""
+    assert err.startswith("error: the planar task needs a planar arm") and "joint2" in err
+    assert "Traceback" not in err

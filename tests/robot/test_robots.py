@@ -124,7 +124,11 @@ def test_task_rows():
 
     np.testing.assert_allclose(task("position").jacobian(q), J6[:3])
     np.testing.assert_allclose(task("orientation").jacobian(q), J6[3:])
-    np.testing.assert_allclose(task("planar").jacobian(q), J6[[0, 1, 5]])
+    with pytest.raises(ft.InputError, match="planar task needs a planar arm.*panda_joint2"):
+        task("planar")  # its planar angle is not the integral of the z rotation row
+    arm = ft.load("planar4r", geometry=False)
+    np.testing.assert_allclose(ft.load("planar4r", task="planar").jacobian(q[:4]),
+                               arm.jacobian(q[:4])[[0, 1, 5]])
     rep = ft.analyze(task("position").jacobian(q), max_failures=4)
     assert rep.r == 4 and rep.level(4).sum_squares == pytest.approx(1.0)
 
