@@ -13,11 +13,10 @@ import sys
 
 import pytest
 
-from tests.helpers import ROOT
+from tests.helpers import ROOT, cli_examples, fenced_blocks, missing_shown
 
 README = ROOT / "README.md"
 PYPROJECT = README.parent / "pyproject.toml"
-BLOCK = re.compile(r"^```(sh|console|python)\n(.*?)^```", re.S | re.M)
 #: Values given to these options in the test (the README's budgets take minutes).
 BUDGET = {"--samples": "64", "--orders": "3"}
 #: Options added per command for the same reason.
@@ -27,18 +26,7 @@ CHEAP = {"theory", "robots"}
 
 
 def _blocks(kind: str) -> list[str]:
-    return [body for k, body in BLOCK.findall(README.read_text(encoding="utf-8")) if k == kind]
-
-
-def _examples() -> list[list[str]]:
-    """The argument lists of every ``fault-tolerance`` line (continuations joined)."""
-    out = []
-    for body in _blocks("sh") + _blocks("console"):
-        for line in body.replace("\\\n", " ").splitlines():
-            line = line.removeprefix("$ ").strip()
-            if line.startswith("fault-tolerance "):
-                out.append(shlex.split(line, comments=True)[1:])
-    return out
+    return [body for _, body in fenced_blocks(README, kind)]
 
 
 def _scaled(argv: list[str]) -> list[str]:
@@ -49,7 +37,8 @@ def _scaled(argv: list[str]) -> list[str]:
     return out + EXTRA.get(argv[0], [])
 
 
-EXAMPLES = _examples()
+#: The argument lists of every ``fault-tolerance`` line (continuations joined).
+EXAMPLES = cli_examples(README)
 
 
 def _params(dask: bool) -> list:
@@ -60,13 +49,13 @@ def _params(dask: bool) -> list:
 
 
 def test_every_command_has_an_example_and_every_example_parses(run_cli):
-    from fault_tolerance.cli import COMMANDS, build_parser
+    from fault_tolerance.cli import COMMANDS, build_parser, parse_command_line
 
     parser = build_parser()
     commands = [argv for argv in EXAMPLES if argv[0] != "--help"]
     assert {argv[0] for argv in commands} == set(COMMANDS)
     for argv in commands:
-        args = parser.parse_args(argv)  # a UsageError names a flag the command no longer has
+        args = parse_command_line(argv, parser)  # a UsageError names a flag no longer there
         assert args.command == argv[0]
     assert ["--help"] in EXAMPLES
     code, out, _ = run_cli("--help")
@@ -101,11 +90,7 @@ def test_console_example_prints_what_the_readme_shows(run_cli):
     command, *shown = body.splitlines()
     code, out, err = run_cli(*shlex.split(command.removeprefix("$ "))[1:])
     assert code == 0, err
-    flat = " ".join(out.split())  # rich wraps long lines at the terminal width
-    for line in shown:
-        line = line.removesuffix("...").strip()
-        if line:
-            assert " ".join(line.split()) in flat, line
+    assert not missing_shown(shown, out)  # rich wraps long lines at the terminal width
 
 
 @pytest.mark.slow  # ft.load("panda") loads the meshes (~1 s)

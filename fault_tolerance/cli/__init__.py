@@ -281,6 +281,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _main(args_list)
 
 
+def parse_command_line(args_list: Sequence[str],
+                       parser: argparse.ArgumentParser | None = None) -> argparse.Namespace:
+    """The command line parsed as :func:`main` parses it, without running the command.
+
+    A negative value is joined to its option (``--q -0.3,1``), and an argument no option
+    takes is refused: :class:`UsageError` (with a hint where a dash went missing).
+    """
+    parser = parser or build_parser()
+    args_list = list(args_list)
+    try:
+        args, extras = parser.parse_known_args(
+            _join_negative_values(args_list, value_options(parser)))
+        if extras:
+            raise UsageError(unrecognized_message(args.command, extras,
+                                                  args._commands[args.command]))
+    except UsageError as e:
+        raise UsageError(str(e) + dash_hint(args_list)) from e
+    return args
+
+
 def _main(args_list: list[str]) -> int:
     flags: dict[str, str] = {}
     pending: PendingOutputs | None = None
@@ -291,15 +311,7 @@ def _main(args_list: list[str]) -> int:
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.showwarning = _show_warning
             compiled.set_notice(_say)  # a cold first compilation says so on stderr
-            parser = build_parser()
-            try:
-                args, extras = parser.parse_known_args(
-                    _join_negative_values(args_list, value_options(parser)))
-                if extras:
-                    raise UsageError(unrecognized_message(args.command, extras,
-                                                          args._commands[args.command]))
-            except UsageError as e:
-                raise UsageError(str(e) + dash_hint(args_list)) from e
+            args = parse_command_line(args_list)
             flags = flag_names(args._commands[args.command])
             # a library parameter under another name in this command (map --optimize's cell
             # is --voxel): set_defaults(parameter_aliases={"cell": "voxel"})
