@@ -107,9 +107,20 @@ def _verdict(mech: Mechanism, report: Report, levels: tuple[LevelResult, ...],
     return "; ".join(
         f"worst rho{lvl.f} = {lvl.worst:.4f} (bound {lvl.bound:.4f}) at "
         f"{', '.join(lvl.worst_joints)}"
-        + (f" (and {lvl.worst_ties - 1} more sets tied with it)" if lvl.worst_ties > 1 else "")
+        + tie_note(lvl.worst_ties)
         for lvl in levels if lvl.optimized
     )
+
+
+def tie_note(ties: int) -> str:
+    """The verdict's note on the sets tied with the named worst one ("" for none).
+
+    " (and 1 more set tied with it)", " (and 3 more sets tied with it)".
+    """
+    if ties <= 1:
+        return ""
+    more = ties - 1
+    return f" (and {more} more {'set' if more == 1 else 'sets'} tied with it)"
 
 
 def _structural_note(options: SearchOptions) -> str:

@@ -386,3 +386,12 @@ def test_a_robust_sample_cut_by_the_time_limit_says_how_many_were_asked_for():
     assert whole.samples == whole.requested == 5000
     assert cut.requested == 5000 and 1 <= cut.samples < 5000
     assert cut.to_dict()["requested"] == 5000
+
+
+def test_the_verdict_counts_the_tied_sets_in_the_right_number():
+    # docs40: "worst rho2 = 0.0956 ... at joint1, joint2 (and 1 more sets tied with it)"
+    from fault_tolerance.configsearch.assemble import tie_note
+
+    assert tie_note(1) == "" and tie_note(0) == ""
+    assert tie_note(2) == " (and 1 more set tied with it)"
+    assert tie_note(4) == " (and 3 more sets tied with it)"
