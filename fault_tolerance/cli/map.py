@@ -50,7 +50,7 @@ EPILOG = """examples:
   fault-tolerance map panda --samples 200000 --voxel 0.1 --plot map.png --html map.html
   fault-tolerance map planar4r --task planar --voxel 0.1
   fault-tolerance map panda --samples 100000000 --scheduler tcp://10.0.0.5:8786
-  fault-tolerance map panda --samples 20000 --failure-mode both \
+  fault-tolerance map panda --samples 20000 --failure-mode both \\
       --failure-probability 0.01,0.01,0.01,0.1,0.01,0.01,0.01 --rho-min 0.2 --out m.parquet
 
 per-point optimal map (the best configuration per cell, with a fixed orientation, a tool

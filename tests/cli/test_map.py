@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -143,3 +144,13 @@ def test_help_examples_name_sources_that_exist(run_cli):
                              "--samples", "1000", "--no-progress", "--json")
     assert code == 0, err
     assert json.loads(out)["task"] == "planar"
+
+
+def test_the_help_example_keeps_its_line_continuation(run_cli):
+    # the epilog's "\" + newline was a Python line continuation: help printed
+    # "--failure-mode both       --failure-probability ..." on one line
+    code, out, _ = run_cli("map", "--help")
+    assert code == 0
+    assert "--failure-mode both \\\n      --failure-probability 0.01," in out
+    assert not [ln for ln in out.splitlines() if ln.startswith("  fault-tolerance ")
+                and re.search(r"\S {3,}--", ln)]
