@@ -207,3 +207,78 @@ def _keys(document) -> set[str]:
     if isinstance(document, list):
         return set().union(*(_keys(v) for v in document))
     return set()
+
+
+#: Every page with a Python example (the README's own is run by tests/test_readme.py).
+PYTHON_PAGES = [p for p in PAGES + [ROOT / "README.md"] if fenced_blocks(p, "python")]
+#: The Python examples run in the slow lane: page -> its blocks (in order, one namespace).
+#: Left out: search (20 s a search), rank (a Dask cluster over 5040 orders), view (serves
+#: until Ctrl-C) and the blocks that load the user's own files.
+RUNNABLE = {"analyze": (0, 1), "design": (0,), "failure-models": (0,), "path": (0,),
+            "robots": (0,)}
+
+
+def _api_names(tree) -> list[str]:
+    """The dotted ``ft.NAME[.NAME...]`` references and ``from M import N`` names of a block."""
+    import ast
+
+    names = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names += [f"{node.module}:{a.name}" for a in node.names]
+        elif isinstance(node, ast.Attribute) and not isinstance(node.ctx, ast.Store):
+            chain, inner = [node.attr], node.value
+            while isinstance(inner, ast.Attribute):
+                chain.append(inner.attr)
+                inner = inner.value
+            if isinstance(inner, ast.Name) and inner.id == "ft":
+                names.append("fault_tolerance:" + ".".join(reversed(chain)))
+    return names
+
+
+def _resolves(name: str) -> bool:
+    import importlib
+
+    module, dotted = name.split(":")
+    obj = importlib.import_module(module)
+    for part in dotted.split("."):
+        if not hasattr(obj, part):
+            try:
+                obj = importlib.import_module(f"{obj.__name__}.{part}")
+            except (ImportError, AttributeError):
+                return False
+        else:
+            obj = getattr(obj, part)
+    return True
+
+
+@pytest.mark.parametrize("page", PYTHON_PAGES, ids=lambda p: p.stem)
+def test_python_examples_name_the_real_api(page):
+    import ast
+
+    missing = []
+    for _, body in fenced_blocks(page, "python"):
+        tree = ast.parse(body)  # a SyntaxError names the page's block
+        missing += [n for n in _api_names(tree) if not _resolves(n)]
+    assert not missing, (page.name, missing)
+
+
+def test_the_api_check_finds_a_missing_name():
+    import ast
+
+    names = _api_names(ast.parse("from fault_tolerance.batch.kernel import nope\nft.no_such()"))
+    assert names == ["fault_tolerance.batch.kernel:nope", "fault_tolerance:no_such"]
+    assert not any(_resolves(n) for n in names)
+    assert _resolves("fault_tolerance:viewer.serve") and _resolves("fault_tolerance:analyze")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stem", sorted(RUNNABLE))
+def test_python_examples_run(tmp_path, monkeypatch, stem):
+    page = ROOT / "docs" / f"{stem}.md"
+    blocks = fenced_blocks(page, "python")
+    monkeypatch.chdir(tmp_path)  # design.md writes arm8.csv
+    scope: dict = {"__name__": "__docs__"}
+    for i in RUNNABLE[stem]:
+        exec(compile(blocks[i][1], f"{page.name}, python block {i + 1}", "exec"), scope)
+    assert "ft" in scope
