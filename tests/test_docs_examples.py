@@ -3,9 +3,11 @@
 Fast lane (argparse only, nothing runs): every ``fault-tolerance ...`` line of a page's sh
 and console blocks parses with the CLI's parser, no command hides in a block of another kind,
 every option a synopsis names is an option of its command, and every input file an example
-names is in the repository or made on the page before it. Slow lane: the commands of the
-console blocks, run in page order as written (their budgets are the page's: the numbers
-shown are those budgets' numbers), print what the page shows after them.
+names is in the repository or made on the page before it; so does every example of every
+``--help``; the Python examples name functions the package has. Slow lane: the commands of
+the console blocks, run in page order as written (their budgets are the page's: the numbers
+shown are those budgets' numbers), print what the page shows after them, and five pages'
+Python examples run.
 """
 
 from __future__ import annotations
@@ -282,3 +284,26 @@ def test_python_examples_run(tmp_path, monkeypatch, stem):
     for i in RUNNABLE[stem]:
         exec(compile(blocks[i][1], f"{page.name}, python block {i + 1}", "exec"), scope)
     assert "ft" in scope
+
+
+def _help_examples() -> list[tuple[str, str]]:
+    """(command, example line) of every ``fault-tolerance ...`` line of every ``--help``."""
+    from fault_tolerance.cli import COMMANDS
+
+    out = []
+    for name in COMMANDS:
+        text = _subcommand(name).format_help().replace("\\\n", " ")
+        out += [(name, s.strip()) for s in text.splitlines()
+                if s.strip().startswith("fault-tolerance ")]
+    return out
+
+
+def test_every_help_example_parses():
+    from fault_tolerance.cli import COMMANDS, parse_command_line
+
+    examples = _help_examples()
+    assert {name for name, _ in examples} == set(COMMANDS) and len(examples) >= 60
+    for _, line in examples:  # design's help also shows the analyze of its table
+        argv = cli_argv(line)
+        args = parse_command_line(argv, _parser())  # a UsageError names the flag
+        assert args.command == argv[0], line
