@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.units import revolute_mask
-from fault_tolerance.core.validate import check_seed
-from fault_tolerance.errors import InputError, TableFormatError
+from fault_tolerance.core.validate import check_seed, short_int
+from fault_tolerance.errors import InputError, ProblemTooLarge, TableFormatError
 from fault_tolerance.robot.loaders.table import CsvTable, parse_float, read_csv
 from fault_tolerance.robot.mechanism import Mechanism
 
@@ -176,20 +176,31 @@ def check_two_sided(mech: Mechanism, limits: np.ndarray) -> None:
                          "(e.g. -3.1416 and 2) or neither", parameter="limits")
 
 
+#: Most inverse-kinematics seeds per target: the engine draws up to 16 times as many
+#: (its rounds for thin targets) from one Sobol block of 2^30 points, and holds them all.
+MAX_SEEDS = 2**20
+
+
 def check_seeds(seeds: Any, seed: Any) -> tuple[int, int]:
-    """(seeds, seed) checked: inverse-kinematics seeds per target >= 1, a random seed >= 0.
+    """(seeds, seed) checked: seeds per target in 1..:data:`MAX_SEEDS`, a random seed >= 0.
 
     The engine's seeding arguments, as every caller (``self_motion``, ``plan_path``,
     ``ftw`` and their commands) takes them.
 
     Raises:
         InputError: ``seeds`` not a whole number >= 1, or ``seed`` not one >= 0.
+        ProblemTooLarge: more than :data:`MAX_SEEDS` seeds (refused before any memory).
     """
     if isinstance(seeds, (bool, np.bool_)) or not isinstance(seeds, (int, np.integer)):
         raise InputError(f"seeds must be a whole number >= 1, got {seeds!r}",
                          parameter="seeds")
     if seeds < 1:
-        raise InputError(f"seeds must be >= 1, got {seeds}", parameter="seeds")
+        raise InputError(f"seeds must be >= 1, got {short_int(seeds)}", parameter="seeds")
+    if seeds > MAX_SEEDS:
+        raise ProblemTooLarge(
+            f"seeds = {short_int(seeds)} is more than the {MAX_SEEDS:,} supported per target "
+            f"(the engine draws up to 16 times as many); use seeds <= {MAX_SEEDS:,}",
+            count=min(int(seeds), 2**62), limit=MAX_SEEDS, parameter="seeds")
     return int(seeds), check_seed(seed)
 
 
@@ -211,6 +222,7 @@ def check_trace_options(seeds: Any, step: Any, seed: Any = 0) -> tuple[int, floa
 __all__ = [
     "ANGLES",
     "LIMIT_COLUMNS",
+    "MAX_SEEDS",
     "TARGET_COLUMNS",
     "angle_mask",
     "check_seeds",

@@ -46,6 +46,18 @@ def test_path_seeds_and_spacing_are_checked_before_any_work(run_cli, extra, matc
     expect_error(run_cli, *PATH, *extra, match=match)
 
 
+@pytest.mark.parametrize("command", [
+    ("smm", "planar3r", "--task", "planar-position", "--target", "1.2,0.8", "--no-progress"),
+    PATH,
+])
+def test_more_seeds_than_the_engine_draws_are_refused(run_cli, command):
+    """Stop 40's audit: --seeds 1e400 (or 2e9) ended in the Sobol sampler's ValueError."""
+    expect_error(run_cli, *command, "--seeds", "1e400", match=(
+        "error: --seeds = about 10^400 is more than the 1,048,576 supported per target"))
+    assert expect_error(run_cli, *command, "--seeds", "2000000").endswith(
+        "use --seeds <= 1,048,576")
+
+
 @pytest.mark.slow
 def test_path_spacing_of_too_many_samples_is_refused(run_cli):
     line = expect_error(run_cli, *PATH, "--seeds", "8", "--spacing", "1e-300",

@@ -28,6 +28,17 @@ def test_bad_engine_options_are_input_errors(kw: dict, name: str) -> None:
     assert err.value.parameter == name
 
 
+def test_more_seeds_than_supported_are_too_large() -> None:
+    """Stop 40's audit: 2^30 seeds reached the Sobol sampler's ValueError."""
+    from fault_tolerance.manifolds.inputs import MAX_SEEDS, check_seeds
+
+    assert check_seeds(MAX_SEEDS, 0) == (MAX_SEEDS, 0)
+    with pytest.raises(ft.ProblemTooLarge, match="seeds = 1048577 is more than") as err:
+        ft.self_motion(ARM, TARGET, seeds=MAX_SEEDS + 1)
+    assert (err.value.parameter, err.value.count, err.value.limit) == (
+        "seeds", MAX_SEEDS + 1, MAX_SEEDS)
+
+
 @pytest.mark.slow
 def test_a_curve_stopped_by_the_step_cap_has_uncertified_ranges() -> None:
     whole = ft.self_motion(ARM, TARGET)
