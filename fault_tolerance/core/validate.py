@@ -116,11 +116,14 @@ def check_subsets(idx: Any, n: int, f: int, parameter: str = "idx") -> np.ndarra
     return arr
 
 
-def short_int(value: int) -> str:
-    """An integer for a message: its digits, or its order of magnitude when huge."""
+def short_int(value: int, commas: bool = False) -> str:
+    """An integer for a message: its digits, or its order of magnitude when huge.
+
+    ``commas``: ``1,000`` (below 10^40); huge: ``about 10^400``.
+    """
     value = int(value)
     if abs(value) < 10**40:
-        return str(value)
+        return f"{value:,}" if commas else str(value)
     return f"about 10^{len(str(abs(value))) - 1}"
 
 

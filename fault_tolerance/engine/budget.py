@@ -18,6 +18,7 @@ A long command (map, rank, and later ftw and path) does two things with this mod
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -25,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from fault_tolerance.core.validate import short_int
 from fault_tolerance.errors import ProblemTooLarge
 
 #: CPU seconds of estimated work a command starts without being asked for more (1 h).
@@ -51,8 +53,11 @@ class Estimate:
 
     @property
     def seconds(self) -> float:
-        """The estimated CPU seconds of the whole request."""
-        return self.count * self.cost
+        """The estimated CPU seconds of the whole request (inf past a float's range)."""
+        try:
+            return self.count * self.cost
+        except OverflowError:  # a count of 10^400 (--samples 1e400) is no float
+            return math.inf
 
 
 def duration(seconds: float) -> str:
@@ -86,6 +91,8 @@ def check_work(estimate: Estimate, limit: float | None, *, parameter: str,
     limit = MAX_WORK if limit is None else limit
     if estimate.seconds <= limit:
         return
+    took = (f"about {duration(estimate.seconds)}" if math.isfinite(estimate.seconds)
+            else "more than 10^300 years")  # a count of 10^400 (--samples 1e400)
     fits = int(limit / estimate.cost) if estimate.cost > 0 else estimate.count
     if fewer is None and fits >= 1:
         fewer = f"ask for {parameter} <= {fits:,}" + (f" or {also}" if also else "")
@@ -93,8 +100,9 @@ def check_work(estimate: Estimate, limit: float | None, *, parameter: str,
         fewer = f"even one of the {estimate.unit} is over it" + (
             f": ask for {also}" if also else "")
     raise ProblemTooLarge(
-        f"{what} would take about {duration(estimate.seconds)} of CPU time "
-        f"({estimate.count:,} {estimate.unit} at {estimate.cost:.2g} s each, measured), "
+        f"{what} would take {took} of CPU time "
+        f"({short_int(estimate.count, commas=True)} {estimate.unit} at {estimate.cost:.2g} s "
+        "each, measured), "
         f"more than the limit of {duration(limit)} (max_work={limit:g}); {fewer}, "
         f"give time_limit=SECONDS {partial}, or "
         "raise max_work=SECONDS", count=estimate.count, limit=max(fits, 0),

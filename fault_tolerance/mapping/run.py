@@ -25,6 +25,7 @@ import numpy as np
 
 from fault_tolerance.core.floor import DexterityFloor
 from fault_tolerance.core.invariant import present
+from fault_tolerance.core.validate import short_int
 from fault_tolerance.engine.options import MAX_CHUNK, EngineOptions
 from fault_tolerance.engine.progress import Progress, check_progress
 from fault_tolerance.errors import InputError
@@ -186,7 +187,7 @@ def run_map(robot: RobotSpec | Mechanism, settings: MapSettings | None = None, *
     structural = structural_zeros(mech, plan.max_failures, exclude=plan.cannot_fail)
     engine.check_work(functools.partial(_pilot, mech, plan), plan.samples,
                       unit="configurations", group=plan.chunk_size, parameter="samples",
-                      what=f"a map of {plan.samples:,} configurations")
+                      what=f"a map of {short_int(plan.samples, commas=True)} configurations")
     if not engine.in_process and runs_compiled(plan, mech):
         # compiled here first, where "compiling..." reaches the user; the workers then
         # load it from the cache instead of each compiling it at once, unseen

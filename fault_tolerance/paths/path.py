@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_mechanism
+from fault_tolerance.core.validate import check_mechanism, short_int
 from fault_tolerance.errors import InputError, ProblemTooLarge
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.robot.task import TaskTargets, exp3, log3, target_numbers, task_targets
@@ -174,7 +174,8 @@ def _check_stations(stations: Any) -> int:
                          parameter="stations")
     if stations > MAX_STATIONS:
         raise ProblemTooLarge(
-            f"stations = {int(stations):,} is more than the {MAX_STATIONS:,} a path supports "
+            f"stations = {short_int(stations, commas=True)} is more than the {MAX_STATIONS:,} a "
+            f"path supports "
             f"(a plan samples the self-motion manifold of every station); use stations <= "
             f"{MAX_STATIONS:,}", count=int(stations),
             limit=MAX_STATIONS, parameter="stations")

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_max_failures, check_seed
+from fault_tolerance.core.validate import check_max_failures, check_seed, short_int
 from fault_tolerance.errors import InputError, ProblemTooLarge
 from fault_tolerance.ranking.measures import keep_count, measure_names, quantity_names
 
@@ -39,17 +40,20 @@ def _quantile_bytes(samples: int, q: int) -> int:
 def _check_quantile_memory(samples: int, max_failures: int) -> None:
     """Refuse a sample count whose exact quantiles would not fit :data:`QUANTILE_MEMORY`."""
     q = len(quantity_names(max_failures))
-    need = _quantile_bytes(samples, q)
+    capped = min(samples, 2**62)  # keep_count counts in floats: 10^400 is none
+    need = _quantile_bytes(capped, q)
     if need <= QUANTILE_MEMORY:
         return
-    lo, hi = 1, samples
+    lo, hi = 1, capped
     while hi - lo > 1:  # the largest sample count that fits
         mid = (lo + hi) // 2
         lo, hi = (mid, hi) if _quantile_bytes(mid, q) <= QUANTILE_MEMORY else (lo, mid)
+    size = (f"{need / 2**30:,.1f} GiB" if capped == samples
+            else f"more than {need / 2**30:,.3g} GiB")
     raise ProblemTooLarge(
-        f"samples = {samples:,} would hold {need / 2**30:,.1f} GiB per candidate for the "
+        f"samples = {short_int(samples, commas=True)} would hold {size} per candidate for the "
         f"exact 5 % quantiles of {q} quantities; use samples <= {lo:,}",
-        count=samples, limit=lo, parameter="samples")
+        count=capped, limit=lo, parameter="samples")
 
 
 def _pareto_pair(pareto: Any) -> tuple[Any, ...]:
@@ -113,8 +117,10 @@ class RankSettings:
         """
         n = self.samples
         if isinstance(n, (bool, np.bool_)) or not isinstance(
-                n, (int, float, np.integer, np.floating)) or not np.isfinite(n) \
-                or int(n) != n or n < 1:  # a string or None leaked int()'s ValueError
+                n, (int, float, np.integer, np.floating)) or (isinstance(
+                    n, (float, np.floating)) and not math.isfinite(n)) \
+                or int(n) != n or n < 1:  # a string or None leaked int()'s ValueError,
+            # and np.isfinite(10**400) numpy's TypeError
             raise InputError(f"samples must be an integer >= 1, got {self.samples!r}",
                              parameter="samples")
         K = check_max_failures(self.max_failures, None)  # <= n - m: against the source

@@ -85,6 +85,26 @@ def test_the_default_limit_refuses_days_of_map_and_rank(run_cli):
     assert "--" not in str(e.value) and "max_work=3600" in str(e.value)
 
 
+def test_counts_past_a_float_are_refused_in_one_short_line(run_cli, fixed_cost):
+    """Stop 40's audit: ``map --samples 1e400`` ended in OverflowError (count x cost), ``rank
+    --samples 1e400`` in numpy's TypeError, and ``path --stations 1e400`` printed 400 digits."""
+    fixed_cost(1e-3)
+    line = expect_error(run_cli, "map", "planar3r", "--task", "planar-position", "--samples",
+                        "1e400", "--no-progress", match="error: a map of about 10^400 "
+                        "configurations would take more than 10^300 years of CPU time (about "
+                        "10^400 configurations at 0.001 s each, measured)")
+    assert "ask for --samples <= 3,600,000" in line
+    assert budget.Estimate(10**400, 1e-3, "units").seconds == math.inf
+    line = expect_error(run_cli, "rank", "eq11-jacobian", "--samples", "1e400",
+                        match="error: --samples = about 10^400 would hold more than ")
+    assert line.endswith("use --samples <= 89,478,460")
+    line = expect_error(run_cli, "path", "planar3r", "--task", "planar-position", "--line",
+                        "1.2,0.5", "1.3,0.6", "--stations", "1e400")
+    assert line == ("error: --stations = about 10^400 is more than the 1,000,000 a path "
+                    "supports (a plan samples the self-motion manifold of every station); use "
+                    "--stations <= 1,000,000")
+
+
 @pytest.mark.slow
 def test_the_measured_estimate_is_near_the_real_cost(monkeypatch):
     # the pilot's estimate against the work it predicts (the CPU of the map itself)
