@@ -127,10 +127,6 @@ def check_optimize_args(args: argparse.Namespace) -> None:
                         ("--seeds", args.seeds)):
         if value < 1:
             raise InputError(f"{flag} must be >= 1, got {value}")
-    from fault_tolerance.mapping.optimal.settings import MAX_ADAPT
-
-    if not 0 <= args.adapt <= MAX_ADAPT:
-        raise InputError(f"--adapt takes 0 to {MAX_ADAPT} adaptive levels, got {args.adapt}")
     if rolls_given and args.tool_axis is None:
         raise InputError("--rolls samples the roll about --tool-axis; give --tool-axis X,Y,Z "
                          "or drop --rolls")

@@ -36,6 +36,16 @@ def test_cli_optimize_json_and_out(run_cli, tmp_path):
     (("--orientation", "0,0,0", "--tool-axis", "0,0,1"), "not both"),
     (("--tool-axis", "0,0,0"), "nonzero direction"),
     (("--rolls", "0"), "--rolls must be >= 1"),
+    # stop 40's audit: --refine and --samples 1e400 hung, --seeds 1e400 and --rolls 1e400
+    # (with --tool-axis) ended in tracebacks, --rolls 1e9 in "out of memory; ask for less
+    # (fewer failures, starts or joints)", --adapt 1e400 printed its 401 digits
+    (("--refine", "1e400"), "--refine takes 1 to 30 grids, got about 10^400 (the coarsest"),
+    (("--samples", "1e400"), "--samples = about 10^400 is more than the 10,000,000 supported"),
+    (("--seeds", "1e400"), "--seeds = about 10^400 is more than the 1,048,576 supported"),
+    (("--tool-axis", "0,0,-1", "--rolls", "1e9"),
+     "--rolls = 1,000,000,000 is more than the 360 supported (one roll angle a degree); use "
+     "--rolls <= 360"),
+    (("--adapt", "1e400"), "--adapt takes 0 to 3 adaptive levels, got about 10^400 (each"),
 ])
 def test_cli_optimize_bad_input(run_cli, extra, message):
     code, stdout, err = run_cli("map", "panda", "--optimize", "--voxel", "0.5", *extra)

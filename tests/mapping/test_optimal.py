@@ -143,6 +143,23 @@ def test_two_workers_give_the_in_process_map(reuse_dask_cluster):
     assert local.to_dict()["fraction"] == dask.to_dict()["fraction"]
 
 
+def test_counts_past_memory_are_refused_by_the_settings():
+    """Stop 40's audit: huge refine and samples hung, huge seeds and rolls raised numpy's or
+    the Sobol sampler's ValueError; the most that is held is the bound."""
+    from fault_tolerance.mapping.optimal.settings import MAX_REFINE, MAX_ROLLS, MAX_SAMPLES
+
+    ok = OptimalSettings(cell=0.5, refine=MAX_REFINE, rolls=MAX_ROLLS, samples=MAX_SAMPLES)
+    assert (ok.refine, ok.rolls, ok.samples) == (30, 360, 10_000_000)
+    assert ok.sizes[0] == 0.5 * 2**29
+    with pytest.raises(ft.InputError, match="refine takes 1 to 30 grids, got 31") as e:
+        OptimalSettings(refine=MAX_REFINE + 1)
+    assert e.value.parameter == "refine"
+    for name, most in (("rolls", MAX_ROLLS), ("samples", MAX_SAMPLES), ("seeds", 2**20)):
+        with pytest.raises(ft.ProblemTooLarge, match=f"^{name} = about 10\\^400 is more") as e:
+            OptimalSettings(**{name: 10**400})
+        assert (e.value.parameter, e.value.limit) == (name, most)
+
+
 @pytest.mark.parametrize("bad", ["zz", 0.4, "z4", ("z", "a"), ("z",), ("xy", 1.0), ("", 1.0),
                                  (["z"], 1.0), ("z", np.nan), ("z", True), {"z": 1.0},
                                  ("z", None)])

@@ -14,15 +14,22 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_whole
-from fault_tolerance.errors import InputError
+from fault_tolerance.core.validate import check_whole, short_int
+from fault_tolerance.errors import InputError, ProblemTooLarge
 
-__all__ = ["AXES", "MAX_ADAPT", "OptimalSettings", "optimal_task"]
+__all__ = ["AXES", "MAX_ADAPT", "MAX_REFINE", "MAX_ROLLS", "MAX_SAMPLES", "OptimalSettings",
+           "optimal_task"]
 
 #: Axis names of a slice (``slice=("z", 0.4)``).
 AXES = "xyz"
 #: Most adaptive levels (the composite lattice holds 8^adapt times the finest grid's cells).
 MAX_ADAPT = 3
+#: Most grids of ``refine`` (the coarsest cell is cell x 2^(refine-1); 2^29 x 1 mm is 537 km).
+MAX_REFINE = 30
+#: Most roll angles per cell about a tool axis (one a degree).
+MAX_ROLLS = 360
+#: Most joint-space samples of the region (their (samples, 3) tips are held: 240 MB).
+MAX_SAMPLES = 10_000_000
 
 
 def _finite(name: str, value: Any, count: tuple[int, ...]) -> tuple[float, ...] | None:
@@ -129,13 +136,7 @@ class OptimalSettings:
         if axis is not None and np.linalg.norm(axis) < 1e-9:
             raise InputError("tool_axis must be a nonzero direction", parameter="tool_axis")
         sl = None if self.slice is None else _slice(self.slice)
-        for name, least in (("rolls", 1), ("refine", 1), ("adapt", 0), ("samples", 1),
-                            ("seeds", 1), ("seed", 0), ("chunk", 1)):
-            object.__setattr__(self, name, check_whole(getattr(self, name), name, least))
-        if self.adapt > MAX_ADAPT:
-            raise InputError(f"adapt takes 0 to {MAX_ADAPT} adaptive levels, got {self.adapt} "
-                             f"(each level holds 2^d times the cells of the one before)",
-                             parameter="adapt")
+        self._check_counts()
         object.__setattr__(self, "cell", float(self.cell))
         object.__setattr__(self, "adapt_workspace", bool(self.adapt_workspace))
         object.__setattr__(self, "threshold", float(self.threshold))
@@ -143,6 +144,39 @@ class OptimalSettings:
         object.__setattr__(self, "tool_axis", None if axis is None else tuple(
             float(v) for v in np.asarray(axis) / np.linalg.norm(axis)))
         object.__setattr__(self, "slice", sl)
+
+    def _check_counts(self) -> None:
+        """The whole-number settings, each below the most that is held in memory.
+
+        Raises:
+            InputError: not a whole number in range (adapt above :data:`MAX_ADAPT`, refine
+                above :data:`MAX_REFINE`).
+            ProblemTooLarge: rolls, samples or seeds above :data:`MAX_ROLLS`,
+                :data:`MAX_SAMPLES`, :data:`~fault_tolerance.manifolds.inputs.MAX_SEEDS`
+                (stop 40's audit: a huge count hung, or ended in numpy's size error).
+        """
+        from fault_tolerance.manifolds.inputs import check_seeds
+
+        for name, least in (("rolls", 1), ("refine", 1), ("adapt", 0), ("samples", 1),
+                            ("seeds", 1), ("seed", 0), ("chunk", 1)):
+            object.__setattr__(self, name, check_whole(getattr(self, name), name, least))
+        check_seeds(self.seeds, self.seed)
+        if self.adapt > MAX_ADAPT:
+            raise InputError(f"adapt takes 0 to {MAX_ADAPT} adaptive levels, got "
+                             f"{short_int(self.adapt)} (each level holds 2^d times the cells "
+                             "of the one before)", parameter="adapt")
+        if self.refine > MAX_REFINE:
+            raise InputError(f"refine takes 1 to {MAX_REFINE} grids, got "
+                             f"{short_int(self.refine)} (the coarsest cell is cell x "
+                             "2^(refine-1): past any workspace)", parameter="refine")
+        for name, most, why in (("rolls", MAX_ROLLS, "one roll angle a degree"),
+                                ("samples", MAX_SAMPLES, "the tip of every joint-space "
+                                 "sample is held in memory")):
+            value = getattr(self, name)
+            if value > most:
+                raise ProblemTooLarge(f"{name} = {short_int(value, commas=True)} is more than "
+                                      f"the {most:,} supported ({why}); use {name} <= {most:,}",
+                                      count=min(value, 2**62), limit=most, parameter=name)
 
     @property
     def sizes(self) -> tuple[float, ...]:
