@@ -124,6 +124,9 @@ def probabilities_from_args(mech: Any, text: str | None) -> np.ndarray | None:
         return None
     if os.path.isfile(text):
         return _checked(mech, _read_probability_file(mech, text))
+    if os.path.isdir(text):
+        raise InputError(f"--failure-probability {text!r} is a directory; give a file of "
+                         "numbers or 'joint,p' lines, or comma-separated numbers")
     try:
         values = [float(part) for part in text.replace(",", " ").split()]
     except ValueError:
@@ -171,9 +174,14 @@ MAX_FILE_BYTES = 1 << 20
 
 
 def _read_probability_file(mech: Any, path: str) -> np.ndarray:
+    """The probabilities of a file: numbers, or 'joint,p' lines under an optional header.
+
+    A byte-order mark (a spreadsheet's UTF-8) is dropped, and so is a first line of names
+    alone, none of them a joint (a header such as ``joint,p``).
+    """
     lines = []
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8-sig") as fh:
             text = fh.read(MAX_FILE_BYTES + 1)
     except UnicodeDecodeError as e:
         raise InputError(f"--failure-probability file {path!r} is not a text file (byte "
@@ -185,8 +193,12 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
         line = raw.split("#", 1)[0].strip()
         if line:
             lines.append([p.strip() for p in line.replace(";", ",").split(",") if p.strip()])
+    if lines and lines[0][0] not in mech.joint_names and not any(
+            is_number(word) for cell in lines[0] for word in cell.split()):
+        lines = lines[1:]  # a header (joint,p), not a joint's line nor numbers
     if not lines:
-        raise InputError(f"--failure-probability file {path} has no values")
+        raise InputError(f"--failure-probability file {path} has no values; give one number "
+                         "per joint, or 'joint,p' lines")
     named = [row for row in lines if len(row) == 2 and not is_number(row[0])]
     if not named:
         try:

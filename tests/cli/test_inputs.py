@@ -12,7 +12,7 @@ import pytest
 
 import fault_tolerance as ft
 from fault_tolerance.errors import InputError
-from tests.helpers import expect_error
+from tests.helpers import expect_error, write
 
 RANK = ("--orders", "2", "--samples", "20", "--no-progress")
 
@@ -80,6 +80,35 @@ def test_failure_probability_files_that_are_binary_or_name_a_joint_twice(run_cli
     twice.write_text("panda_joint1,0.1\npanda_joint1,0.2\n")
     assert "joint 'panda_joint1' is named twice (0.1 and 0.2)" in expect_error(
         run_cli, "map", "panda", "--failure-probability", str(twice), "--no-progress")
+
+
+def test_failure_probability_files_with_a_header_or_a_byte_order_mark(run_cli, tmp_path):
+    """Stop 40's audit: a header line ``joint,p`` was read as a joint called 'joint' (every
+    such file failed with "unknown joint 'joint'", whatever was wrong in it), a spreadsheet's
+    byte-order mark made the first joint '\\ufeffjoint1', and a directory was "neither an
+    existing file nor comma-separated numbers"."""
+    argv = ("analyze", "planar3r", "--task", "planar-position", "--json")
+    for name, text in [("header.csv", "joint,p\njoint1,0.1\njoint2,0.2\njoint3,0.3\n"),
+                       ("bom.csv", "\ufeffjoint1,0.1\njoint2,0.2\njoint3,0.3\n"),
+                       ("bom-header.csv", "\ufeffJoint,Probability\r\njoint1,0.1\r\n"
+                        "joint2,0.2\r\njoint3,0.3\r\n"),
+                       ("numbers.csv", "p\n0.1\n0.2\n0.3\n")]:
+        code, out, err = run_cli(*argv, "--failure-probability", write(tmp_path, name, text))
+        assert code == 0, err
+        assert json.loads(out)["probabilities"]["p"] == [0.1, 0.2, 0.3], name
+    only = write(tmp_path, "only.csv", "joint,p\n")
+    assert expect_error(run_cli, *argv, "--failure-probability", only) == (
+        f"error: --failure-probability file {only} has no values; give one number per "
+        "joint, or 'joint,p' lines")
+    high = write(tmp_path, "high.csv", "joint,p\njoint1,1.5\njoint2,0.1\njoint3,0.1\n")
+    expect_error(run_cli, *argv, "--failure-probability", high,
+                 match="failure probabilities must be in [0, 1]; got 1.5 for joint1")
+    typo = write(tmp_path, "typo.csv", "joint,p\njoint1,0.1\nelbow,0.1\njoint3,0.1\n")
+    expect_error(run_cli, *argv, "--failure-probability", typo,
+                 match="unknown joint 'elbow'; valid joints: joint1, joint2, joint3")
+    assert expect_error(run_cli, *argv, "--failure-probability", str(tmp_path)) == (
+        f"error: --failure-probability {str(tmp_path)!r} is a directory; give a file of "
+        "numbers or 'joint,p' lines, or comma-separated numbers")
 
 
 @pytest.mark.slow
