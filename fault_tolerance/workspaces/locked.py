@@ -19,11 +19,12 @@ All reachability is bounded, locked inverse kinematics (:mod:`fault_tolerance.wo
 from __future__ import annotations
 
 import itertools
+import math
 from typing import Any
 
 import numpy as np
 
-from fault_tolerance.errors import InputError
+from fault_tolerance.errors import InputError, did_you_mean
 from fault_tolerance.robot.mechanism import Mechanism
 from fault_tolerance.sampling.seeds import stream
 from fault_tolerance.sampling.sobol import sobol
@@ -51,6 +52,19 @@ def _column(key: Any, names: list[str]) -> int:
     return -1
 
 
+def _lock_value(key: Any, val: Any) -> float:
+    """A lock value: a finite number (rad, m)."""
+    try:
+        value = float(val)
+    except (TypeError, ValueError):
+        raise InputError(f"the lock value of {key} must be a number, got {val!r}",
+                         parameter="locked") from None
+    if not math.isfinite(value):
+        raise InputError(f"the lock value of {key} must be a finite number, got {val!r}",
+                         parameter="locked")
+    return value
+
+
 def parse_locked(mech: Mechanism, locked: Any) -> tuple[tuple[int, ...], np.ndarray]:
     """(joints, values) of ``{joint: value}`` or the text ``name=value,...``.
 
@@ -59,7 +73,8 @@ def parse_locked(mech: Mechanism, locked: Any) -> tuple[tuple[int, ...], np.ndar
     turned into names before).
 
     Raises:
-        InputError: an unknown joint, a repeated one, a non-numeric value.
+        InputError: an unknown joint (the message lists the joints), a repeated one, a
+            value that is not a finite number.
     """
     names = list(mech.joint_names)
     items = locked.items() if isinstance(locked, dict) else \
@@ -73,15 +88,15 @@ def parse_locked(mech: Mechanism, locked: Any) -> tuple[tuple[int, ...], np.ndar
         if isinstance(key, str):
             key = key.strip()
         j = _column(key, names)
-        if not 0 <= j < mech.n or j in joints:
-            raise InputError(f"locked joint {key!r} is not a joint ({', '.join(names)}, or a "
-                             f"column index 0..{mech.n - 1}) or is given twice",
+        if not 0 <= j < mech.n:
+            valid = (f"{did_you_mean(key, names)}; joints: {', '.join(names)}"
+                     if isinstance(key, str) else
+                     f" ({', '.join(names)}, or a column index 0..{mech.n - 1})")
+            raise InputError(f"locked joint {key!r} is not a joint{valid}", parameter="locked")
+        if j in joints:
+            raise InputError(f"locked joint {names[j]} is given twice; lock each joint once",
                              parameter="locked")
-        try:
-            values.append(float(val))
-        except ValueError:
-            raise InputError(f"the lock value of {key} must be a number, got {val!r}",
-                             parameter="locked") from None
+        values.append(_lock_value(key, val))
         joints.append(j)
     if not joints:
         raise InputError("locked names no joint", parameter="locked")

@@ -102,6 +102,21 @@ def test_ftw_library_checks_seeds():
         ft.ftw("planar3r", task="planar-position", seed=-1)
 
 
+@pytest.mark.parametrize("locked, line", [
+    ("nope=1", "error: --locked joint 'nope' is not a joint; joints: joint1, joint2, joint3"),
+    ("jiont2=1", "error: --locked joint 'jiont2' is not a joint; did you mean 'joint2'?; "
+     "joints: joint1, joint2, joint3"),
+    ("joint1=1,1=0.5", "error: --locked joint joint1 is given twice; lock each joint once"),
+    ("joint1=nan", "error: the lock value of joint1 must be a finite number, got 'nan'"),
+    ("2=-inf", "error: the lock value of joint2 must be a finite number, got '-inf'"),
+])
+def test_ftw_locked_names_the_joints_and_refuses_non_finite_values(run_cli, locked, line):
+    """Stop 40's audit: an unknown or repeated --locked joint was "not a joint (joint1,
+    joint2, joint3, or a column index 0..2) or is given twice" (the command line numbers
+    joints 1..n), and a NaN lock value "is outside its physical limits"."""
+    assert expect_error(run_cli, *FTW, LIM, f"--locked={locked}") == line
+
+
 @pytest.mark.parametrize("text", ["-1:nan,-1:1,-1:1", "nan:1,-1:1,-1:1", "-1:inf,-1:1,-1:1",
                                   "nan,-1:1,-1:1"])
 def test_ftw_artificial_text_refuses_non_finite_values(run_cli, text):
