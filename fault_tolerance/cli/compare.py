@@ -11,6 +11,7 @@ from fault_tolerance.cli.common import (
     add_vector_option,
     check_orientation_degrees,
     count,
+    number,
     parse_vector,
     print_document,
 )
@@ -45,14 +46,14 @@ def register(sub: Any) -> None:
                    help="robot names, files or arm spellings (two or more)")
     p.add_argument("--samples", type=count, default=20_000, metavar="N",
                    help="joint-space samples per robot (default 20000)")
-    p.add_argument("--cell", type=float, default=0.2, metavar="SIZE",
+    p.add_argument("--cell", type=number, default=0.2, metavar="SIZE",
                    help="per-point map cell edge in metres (default 0.2)")
     add_vector_option(p, "--orientation", default=None, metavar="R,P,Y",
                       help="tool orientation of the per-point maps (rad, deg with --degrees; "
                       "default pointing down)")
     p.add_argument("--degrees", action="store_true",
                    help="--orientation in degrees (the output stays in radians)")
-    p.add_argument("--level", type=float, default=0.1, metavar="RHO",
+    p.add_argument("--level", type=number, default=0.1, metavar="RHO",
                    help="the worst-case ρ₁ counted by the fractions and volumes, the same for "
                    "every robot (default 0.1)")
     p.add_argument("--seed", type=count, default=0, metavar="S", help="sampling seed (default 0)")

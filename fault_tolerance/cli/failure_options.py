@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.cli.common import add_vector_option, parse_vector, warn
+from fault_tolerance.cli.common import add_vector_option, number, parse_vector, warn
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.core.analysis import Report
 from fault_tolerance.errors import InputError, ModelError
@@ -50,7 +50,7 @@ def add_failure_arguments(parser: argparse.ArgumentParser, rho_min: bool = True,
     if not rho_min:
         return
     parser.add_argument(
-        "--rho-min", type=float, metavar="RHO",
+        "--rho-min", type=number, metavar="RHO",
         help="threshold for the probability of keeping rho >= RHO (default "
         f"{RHO_MIN_FRACTION:g} x the bound (9) of each f)",
     )

@@ -13,6 +13,7 @@ from fault_tolerance.cli.common import (
     add_source_arguments,
     count,
     load_from_args,
+    number,
     print_document,
     require,
     robot_spec,
@@ -81,10 +82,10 @@ def register(sub: Any) -> None:
     p.add_argument("--failures", dest="max_failures", type=count, default=1, metavar="K",
                    help="statistics for f = 1..K failed joints (default 1)")
     p.add_argument("--seed", type=count, default=0, metavar="S", help="sampling seed (default 0)")
-    p.add_argument("--voxel", type=float, default=0.05, metavar="SIZE",
+    p.add_argument("--voxel", type=number, default=0.05, metavar="SIZE",
                    help="voxel edge in metres (squares in x, y with --task planar; default 0.05)")
     add_length_scale_argument(p)
-    p.add_argument("--threshold", type=float, default=0.5, metavar="FRACTION",
+    p.add_argument("--threshold", type=number, default=0.5, metavar="FRACTION",
                    help="workspace summary: voxels whose best rho_1 >= FRACTION x bound (9) "
                    "(default 0.5)")
     add_floor_arguments(p, "dexterity floor on w(J) for the per-voxel best above the floor "

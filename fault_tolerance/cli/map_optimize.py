@@ -12,6 +12,7 @@ from fault_tolerance.cli.common import (
     check_orientation_degrees,
     count,
     load_from_args,
+    number,
     parse_vector,
     print_document,
     robot_spec,
@@ -49,7 +50,7 @@ def add_optimize_arguments(p: argparse.ArgumentParser) -> None:
                       help="the tip frame's z axis along this direction, roll free (sampled)")
     g.add_argument("--rolls", type=count, default=None, metavar="K",
                    help="roll angles sampled about --tool-axis (default 8)")
-    add_vector_option(g, "--z", type=float, metavar="H",
+    add_vector_option(g, "--z", type=number, metavar="H",
                       help="only the cells of the plane z = H (a working height, metres)")
     g.add_argument("--slice", metavar="AXIS=VALUE",
                    help="only the cells of one plane, e.g. x=0.4 (the same as --z for z)")

@@ -268,6 +268,25 @@ def test_a_fractional_count_has_the_one_whole_number_message(run_cli, command):
     assert f"argument {flag}: expected a whole number, got '1.5'" in err, err
 
 
+def test_every_real_option_has_the_one_number_message(run_cli):
+    """Stop 40's audit: map --voxel/--threshold/--z, compare --cell/--level and --rho-min
+    parsed with float() ("invalid float value: 'abc'"), the others with common.number."""
+    import argparse
+
+    from fault_tolerance.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    floats = [(name, action.option_strings[0]) for name, command in sub.choices.items()
+              for action in command._actions if action.type is float]
+    assert floats == []
+    for argv in (("map", "planar4r", "--voxel", "abc"), ("compare", "a", "b", "--level", "x"),
+                 ("analyze", "planar4r", "--rho-min", "")):
+        err = expect_error(run_cli, *argv)
+        assert err.startswith(f"error: argument {argv[-2]}: expected a number, got "
+                              f"{argv[-1]!r}"), err
+
+
 @pytest.mark.parametrize("command", ["map", "ftw", "path", "compare", "rank", "design",
                                      "smm", "search"])
 def test_every_command_reporting_progress_takes_quiet_and_no_progress(command):
