@@ -17,10 +17,11 @@ import numpy as np
 
 from fault_tolerance.configsearch.explore import DEFAULT_GENERATIONS
 from fault_tolerance.configsearch.objective import Objective, check_failure_mode, make_objective
-from fault_tolerance.configsearch.robust import MAX_RADIUS
+from fault_tolerance.configsearch.robust import MAX_RADIUS, MAX_ROBUST_SAMPLES
 from fault_tolerance.configsearch.screen import DEFAULT_SCREEN
 from fault_tolerance.core.floor import DexterityFloor
 from fault_tolerance.core.validate import (
+    check_at_most,
     check_failable,
     check_max_failures,
     check_problem_size,
@@ -187,6 +188,8 @@ def search_options(mech: Mechanism, *, budget: Budget, floor: DexterityFloor,
     if int(samples) != samples or samples < 1:
         raise InputError(f"robust_samples must be a whole number >= 1, got {samples!r}",
                          parameter="robust_samples")
+    check_at_most(int(samples), MAX_ROBUST_SAMPLES, "robust_samples", "the perturbed "
+                  "configurations are held in memory")
     check_failure_mode(objective, failure.mode, mech)
     zeros = structural_zeros(mech, K)
     levels = _optimized(zeros, K, mech.r)

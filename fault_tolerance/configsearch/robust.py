@@ -32,6 +32,9 @@ DEFAULT_RADIUS = 0.01
 MAX_RADIUS = 1e6
 #: Default number of sampled perturbations.
 DEFAULT_SAMPLES = 2000
+#: Most perturbations of the robust worst case (held at once; stop 40's audit: 1e9 asked for
+#: a (10^9, n) array).
+MAX_ROBUST_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)

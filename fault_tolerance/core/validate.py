@@ -323,6 +323,23 @@ def check_whole(value: Any, parameter: str, least: int | None = 0,
     return int(value)
 
 
+def check_at_most(value: int, most: int, parameter: str, why: str) -> int:
+    """A count of at most ``most`` (``why``: what holds it), as given.
+
+    The one bound of the counts whose arrays are held in memory at once (seeds per target,
+    screened configurations, robust samples, a per-point map's samples and rolls).
+
+    Raises:
+        ProblemTooLarge: ``value`` > ``most``: "seeds = about 10^400 is more than the
+            1,048,576 supported (why); use seeds <= 1,048,576", before any memory.
+    """
+    if value > most:
+        raise ProblemTooLarge(f"{parameter} = {short_int(value, commas=True)} is more than the "
+                              f"{most:,} supported ({why}); use {parameter} <= {most:,}",
+                              count=min(int(value), 2**62), limit=most, parameter=parameter)
+    return value
+
+
 def check_seed(seed: Any, parameter: str = "seed") -> int:
     """A random seed: a whole number >= 0 (any size)."""
     return check_whole(seed, parameter, 0)

@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.units import revolute_mask
-from fault_tolerance.core.validate import check_seed, short_int
-from fault_tolerance.errors import InputError, ProblemTooLarge, TableFormatError
+from fault_tolerance.core.validate import check_at_most, check_seed, short_int
+from fault_tolerance.errors import InputError, TableFormatError
 from fault_tolerance.robot.loaders.table import CsvTable, parse_float, read_csv
 from fault_tolerance.robot.mechanism import Mechanism
 
@@ -196,11 +196,8 @@ def check_seeds(seeds: Any, seed: Any) -> tuple[int, int]:
                          parameter="seeds")
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {short_int(seeds)}", parameter="seeds")
-    if seeds > MAX_SEEDS:
-        raise ProblemTooLarge(
-            f"seeds = {short_int(seeds)} is more than the {MAX_SEEDS:,} supported per target "
-            f"(the engine draws up to 16 times as many); use seeds <= {MAX_SEEDS:,}",
-            count=min(int(seeds), 2**62), limit=MAX_SEEDS, parameter="seeds")
+    check_at_most(seeds, MAX_SEEDS, "seeds", "per target; the engine draws up to 16 times as "
+                  "many")
     return int(seeds), check_seed(seed)
 
 

@@ -14,10 +14,14 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.deadline import Deadline
-from fault_tolerance.core.validate import check_time_limit
+from fault_tolerance.core.validate import check_at_most, check_time_limit
 from fault_tolerance.errors import FaultToleranceError, InputError
 
-__all__ = ["Budget"]
+__all__ = ["MAX_SCREEN", "Budget"]
+
+#: Most screened configurations (each held with its merit and dexterities; the default is
+#: 16,384; stop 40's audit: 2e9 asked for a (2 x 10^9, n) array).
+MAX_SCREEN = 10_000_000
 
 
 def _whole(value: Any, least: int, name: str, error: type[FaultToleranceError]) -> int:
@@ -53,10 +57,14 @@ class Budget:
         Raises:
             InputError (or ``error``): starts < 1, screen < 0 or not whole, a time limit
                 that is not a finite positive number (the message names the parameter).
+            ProblemTooLarge: screen above :data:`MAX_SCREEN`.
         """
         n = _whole(starts, 1, "starts", error)
         check_time_limit(time_limit, error)
-        return cls(starts=n, screen=None if screen is None else _whole(screen, 0, "screen", error),
+        if screen is not None:
+            screen = check_at_most(_whole(screen, 0, "screen", error), MAX_SCREEN, "screen",
+                                   "the screened configurations are held in memory")
+        return cls(starts=n, screen=screen,
                    time_limit=None if time_limit is None else float(time_limit))
 
     def deadline(self) -> Deadline:

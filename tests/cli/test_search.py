@@ -211,6 +211,14 @@ def test_mixed_chain_warns_and_takes_a_length_scale(run_cli):
         (["--length-scale", "0"], "--length-scale must be a finite number of metres > 0"),
         (["--objective", "fast"], "invalid choice"),
         (["--tradeoff", "--min-manipulability", "0.1"], "--tradeoff chooses the floors"),
+        # stop 40's audit: 2e9 screened configurations or 1e9 robust samples were drawn as
+        # one array (the process was killed), 1e400 ended in a ValueError traceback
+        (["--screen", "2e9"], "--screen = 2,000,000,000 is more than the 10,000,000 supported "
+         "(the screened configurations are held in memory); use --screen <= 10,000,000"),
+        (["--screen", "1e400"], "--screen = about 10^400 is more than the 10,000,000"),
+        (["--robust-samples", "1e9", "--objective", "robust"], "--robust-samples = "
+         "1,000,000,000 is more than the 1,000,000 supported (the perturbed configurations "
+         "are held in memory); use --robust-samples <= 1,000,000"),
     ],
 )
 def test_bad_new_options_are_one_error_line(run_cli, argv, match):

@@ -53,7 +53,8 @@ def test_path_seeds_and_spacing_are_checked_before_any_work(run_cli, extra, matc
 def test_more_seeds_than_the_engine_draws_are_refused(run_cli, command):
     """Stop 40's audit: --seeds 1e400 (or 2e9) ended in the Sobol sampler's ValueError."""
     expect_error(run_cli, *command, "--seeds", "1e400", match=(
-        "error: --seeds = about 10^400 is more than the 1,048,576 supported per target"))
+        "error: --seeds = about 10^400 is more than the 1,048,576 supported (per target; "
+        "the engine draws up to 16 times as many)"))
     assert expect_error(run_cli, *command, "--seeds", "2000000").endswith(
         "use --seeds <= 1,048,576")
 

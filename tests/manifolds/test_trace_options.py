@@ -33,7 +33,7 @@ def test_more_seeds_than_supported_are_too_large() -> None:
     from fault_tolerance.manifolds.inputs import MAX_SEEDS, check_seeds
 
     assert check_seeds(MAX_SEEDS, 0) == (MAX_SEEDS, 0)
-    with pytest.raises(ft.ProblemTooLarge, match="seeds = 1048577 is more than") as err:
+    with pytest.raises(ft.ProblemTooLarge, match="seeds = 1,048,577 is more than") as err:
         ft.self_motion(ARM, TARGET, seeds=MAX_SEEDS + 1)
     assert (err.value.parameter, err.value.count, err.value.limit) == (
         "seeds", MAX_SEEDS + 1, MAX_SEEDS)

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_whole, short_int
-from fault_tolerance.errors import InputError, ProblemTooLarge
+from fault_tolerance.core.validate import check_at_most, check_whole, short_int
+from fault_tolerance.errors import InputError
 
 __all__ = ["AXES", "MAX_ADAPT", "MAX_REFINE", "MAX_ROLLS", "MAX_SAMPLES", "OptimalSettings",
            "optimal_task"]
@@ -169,14 +169,9 @@ class OptimalSettings:
             raise InputError(f"refine takes 1 to {MAX_REFINE} grids, got "
                              f"{short_int(self.refine)} (the coarsest cell is cell x "
                              "2^(refine-1): past any workspace)", parameter="refine")
-        for name, most, why in (("rolls", MAX_ROLLS, "one roll angle a degree"),
-                                ("samples", MAX_SAMPLES, "the tip of every joint-space "
-                                 "sample is held in memory")):
-            value = getattr(self, name)
-            if value > most:
-                raise ProblemTooLarge(f"{name} = {short_int(value, commas=True)} is more than "
-                                      f"the {most:,} supported ({why}); use {name} <= {most:,}",
-                                      count=min(value, 2**62), limit=most, parameter=name)
+        check_at_most(self.rolls, MAX_ROLLS, "rolls", "one roll angle a degree")
+        check_at_most(self.samples, MAX_SAMPLES, "samples", "the tip of every joint-space "
+                      "sample is held in memory")
 
     @property
     def sizes(self) -> tuple[float, ...]:
