@@ -30,6 +30,7 @@ from typing import Any
 from fault_tolerance.cli.common import console, info
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.core.printable import visible
+from fault_tolerance.core.validate import short_int
 
 #: Seconds between two plain progress lines (stderr not a terminal).
 PERIOD = 5.0
@@ -69,9 +70,10 @@ def plain_line(label: str, done: int, total: int, elapsed: float, info: dict[str
     """One progress line: ``label: [stage ]done/total unit (pct %), elapsed s[, info]``."""
     stage = f"{info['stage']} " if info.get("stage") else ""
     unit = f" {info['unit']}" if info.get("unit") else ""
-    pct = f" ({100.0 * done / total:.0f} %)" if total > 0 else ""
+    pct = f" ({100 * done / total:.0f} %)" if total > 0 else ""  # ints: total may be 10^400
     extra = describe(info)
-    return (f"{label}: {stage}{done:,}/{total:,}{unit}{pct}, {elapsed:.1f} s"
+    return (f"{label}: {stage}{done:,}/{short_int(total, commas=True)}{unit}{pct}, "
+            f"{elapsed:.1f} s"
             + (f", {extra}" if extra else ""))
 
 
@@ -124,6 +126,7 @@ class ProgressDisplay:
         _print(info_line)
 
     def _draw(self, done: int, total: int, info: dict[str, Any]) -> None:
+        total = min(total, 10**300)  # rich's estimates are floats (--synthesis-starts 1e400)
         if self.bar is None:
             self.bar = _rich_bar(self.console)
             self.bar.start()

@@ -264,9 +264,10 @@ def check_problem_size(n: int, m: int, max_failures: int, parameter: str = "max_
         return  # at most 2^n subsets and n^2 null-space entries: nothing to refuse
     r = n - m
     if n * max(r, 0) > MAX_NULL_SPACE_ENTRIES:
-        gib = n * r * 8 / 2**30
+        gib = f"{n * r * 8 / 2**30:.3g}" if n < 10**100 else short_int(n * r * 8 >> 30)
+        rows, cols = short_int(n), short_int(r)  # a float's range: --n 1e400
         raise ProblemTooLarge(
-            f"a ({m}, {n}) Jacobian has an ({n}, {r}) null-space matrix ({gib:.3g} GiB); "
+            f"a ({m}, {rows}) Jacobian has an ({rows}, {cols}) null-space matrix ({gib} GiB); "
             f"at most {MAX_NULL_SPACE_ENTRIES:,} entries are supported: analyze fewer joints",
             count=n * r, limit=MAX_NULL_SPACE_ENTRIES)
     total = subset_count(n, max_failures)

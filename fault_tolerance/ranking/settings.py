@@ -11,6 +11,7 @@ import numpy as np
 from fault_tolerance.core.validate import check_max_failures, check_seed, short_int
 from fault_tolerance.errors import InputError, ProblemTooLarge
 from fault_tolerance.ranking.measures import keep_count, measure_names, quantity_names
+from fault_tolerance.robot.loaders.checks import MAX_JOINTS
 
 __all__ = ["DEFAULT_PARETO", "DEFAULT_SCORE", "MAX_TIP_LENGTH", "QUANTILE_MEMORY",
            "RankSettings"]
@@ -124,7 +125,10 @@ class RankSettings:
             raise InputError(f"samples must be an integer >= 1, got {self.samples!r}",
                              parameter="samples")
         K = check_max_failures(self.max_failures, None)  # <= n - m: against the source
-        _check_quantile_memory(int(self.samples), K)
+        # the measures of at most MAX_JOINTS levels (K = 10^9 built 10^9 names, hanging
+        # before the source's K <= n - m refused it)
+        levels = min(K, MAX_JOINTS)
+        _check_quantile_memory(int(self.samples), levels)
         length = self.tip_length
         if isinstance(length, bool) or not isinstance(length, (int, float, np.number)) \
                 or not np.isfinite(length):
@@ -135,7 +139,7 @@ class RankSettings:
                              f"the arms' lengths), got {length!r}", parameter="tip_length")
         object.__setattr__(self, "seed", check_seed(self.seed))
         object.__setattr__(self, "pareto", _pareto_pair(self.pareto))
-        self._check_measures(K)
+        self._check_measures(levels)
         object.__setattr__(self, "samples", int(self.samples))
         object.__setattr__(self, "max_failures", K)
         object.__setattr__(self, "pareto", tuple(self.pareto))

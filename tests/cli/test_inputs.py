@@ -225,3 +225,11 @@ def test_huge_jacobian_width_is_refused_before_the_svd():
         ft.analyze(J)
     with pytest.raises(ft.ProblemTooLarge):
         ft.worst_case_batch(J[None], 1)
+
+
+def test_a_joint_count_past_a_float_is_refused_in_one_short_line(run_cli):
+    """Stop 40's audit: design --n 1e400 ended in OverflowError (the GiB of the null space)."""
+    assert expect_error(run_cli, "design", "--n", "1e400") == (
+        "error: a (6, about 10^400) Jacobian has an (about 10^400, about 10^399) null-space "
+        "matrix (about 10^791 GiB); at most 50,000,000 entries are supported: analyze fewer "
+        "joints")

@@ -63,6 +63,22 @@ def test_the_bar_on_a_terminal_shows_names_literally():
     assert "search [/red]{x}" in text and "3/10" in text and "best rho1=0.2500" in text
 
 
+def test_a_total_past_a_float_is_drawn_and_printed():
+    """Stop 40's audit: design --synthesis-starts 1e400 ended in OverflowError in the plain
+    line (100.0 * done / total) and in rich's time estimate on a terminal."""
+    from rich.console import Console
+
+    assert plain_line("design", 3, 10**400, 1.0, {"stage": "jacobian", "unit": "starts"}) == (
+        "design: jacobian 3/about 10^400 starts (0 %), 1.0 s")
+    buf = io.StringIO()
+    show = ProgressDisplay("design", out=Console(file=buf, force_terminal=True, width=200,
+                                                 color_system=None), terminal=True)
+    for done in range(3):
+        show(done, 10**400, unit="starts")
+    show.close()
+    assert "design" in buf.getvalue()
+
+
 def test_disabled_display_is_none():
     with progress_display("map", enabled=False) as show:
         assert show is None

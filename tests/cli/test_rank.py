@@ -10,6 +10,8 @@ import pytest
 
 from fault_tolerance.errors import ProblemTooLarge
 from fault_tolerance.ranking import rank
+from fault_tolerance.ranking.settings import RankSettings
+from tests.helpers import expect_error
 
 
 def test_help_has_examples(run_cli):
@@ -103,6 +105,15 @@ def test_rank_design_json_with_signs(run_cli, tmp_path):
 
 
 # ------------------------------------------------------------------ sizes, written tables and names
+def test_huge_failures_are_refused_against_the_source_at_once(run_cli):
+    """Stop 40's audit: rank --failures 1e9 built 10^9 measure names before the source's
+    K <= n check (it hung)."""
+    assert expect_error(run_cli, "rank", "--n", "7", "--orders", "3", "--samples", "50",
+                        "--failures", "1e9") == (
+        "error: --failures must be <= 7 (cannot fail 1000000000 of 7 joints), got 1000000000")
+    assert RankSettings(max_failures=10**400).max_failures == 10**400  # the source refuses it
+
+
 def test_huge_samples_refused_with_the_largest_that_fits(run_cli):
     # Before: "error: out of memory; ask for less (fewer failures, starts or joints)".
     code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "5", "--samples",
