@@ -107,6 +107,22 @@ def singular_advice(mech: Any, q: np.ndarray, J: np.ndarray) -> str:
             "fault-tolerant one")
 
 
+def _not_redundant(mech: Any, hint: str) -> NotRedundantError:
+    """The n <= m error; a Jacobian with more rows than columns may be J^T, or a DH table.
+
+    Stop 40's audit: a J^T file without ``--transpose``, and a DH table without its header
+    (read as a plain matrix), were "not redundant" and nothing more.
+    """
+    if mech.source == "jacobian" and mech.m > mech.n:
+        error = NotRedundantError(mech.n, mech.m, hint=(
+            f"the matrix has {mech.m} rows and {mech.n} columns (one per joint); if the file "
+            "stores J^T (one row per joint), read it with transpose; a table without a "
+            "header row is a Jacobian (a DH table needs the header alpha,a,theta,d)"))
+        error.parameter = "transpose"
+        return error
+    return NotRedundantError(mech.n, mech.m, hint=hint)
+
+
 def analyze_mechanism(
     mech: Any,
     q: Any = None,
@@ -130,7 +146,7 @@ def analyze_mechanism(
     J = mech.jacobian(q)
     hint = singular_hint(mech, J)
     if mech.n <= mech.m:
-        raise NotRedundantError(mech.n, mech.m, hint=hint if "planar" in hint else "")
+        raise _not_redundant(mech, hint if "planar" in hint else "")
     try:
         report = analyze(J, max_failures=max_failures, joint_names=mech.joint_names,
                          tolerance=tolerance, hint=hint, exclude=mech.cannot_fail_columns)

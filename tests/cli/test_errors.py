@@ -71,6 +71,9 @@ def test_unknown_tip_and_joint(run_cli):
         ("nx,ny,nz,rx,ry,rz\n0,0,1,0,0,0\n1,0,0\n", "ragged row"),
         ("foo,bar\n1,2\n", "unrecognized columns"),
         ("1,2,3\n4,x,6\n", "non-numeric"),
+        # stop 40's audit: the repeated name was not named (the struts' check names it)
+        ("name,alpha,a,theta,d\nj,1,0,0,0\nk,1,0,0,0\nj,1,0,0,0\n",
+         "table.csv:4: joint names in column 'name' must be distinct: 'j' is on lines 2 and 4"),
     ],
 )
 def test_bad_tables(run_cli, tmp_path, text, match):
@@ -108,6 +111,24 @@ def test_planar_arm_analyzed_spatially_suggests_planar(run_cli, tmp_path):
 
 def test_not_redundant(run_cli):
     expect_error(run_cli, "analyze", "ur5", match="not redundant: 6 joints")
+
+
+def test_a_tall_jacobian_table_suggests_transpose_and_a_dh_header(run_cli, tmp_path):
+    """Stop 40's audit: a J^T file read without --transpose, and a DH table without its
+    header (a plain matrix), were "not redundant" and nothing more."""
+    rows = "\n".join(",".join("1" if c == r or r == 6 else "0" for c in range(6))
+                     for r in range(7))
+    path = write(tmp_path, "jt.csv", rows + "\n")
+    assert expect_error(run_cli, "analyze", path).endswith(
+        "rho is 0 for any failure; the matrix has 7 rows and 6 columns (one per joint); if the "
+        "file stores J^T (one row per joint), read it with --transpose; a table without a "
+        "header row is a Jacobian (a DH table needs the header alpha,a,theta,d)")
+    code, out, err = run_cli("analyze", path, "--transpose", "--json")
+    assert code == 0, err
+    assert json.loads(out)["n"] == 7
+    with pytest.raises(ft.NotRedundantError, match="read it with transpose;") as e:
+        ft.analyze_mechanism(ft.load(path))
+    assert e.value.parameter == "transpose"
     path = DATA / "planar4_continuous.urdf"
     expect_error(run_cli, "analyze", str(path), match="try --task planar")
 

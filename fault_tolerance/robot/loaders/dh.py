@@ -33,7 +33,12 @@ import numpy as np
 
 from fault_tolerance.core.printable import comment_lines
 from fault_tolerance.errors import FaultToleranceWarning, TableFormatError
-from fault_tolerance.robot.loaders.table import CsvTable, parse_float, read_csv
+from fault_tolerance.robot.loaders.table import (
+    CsvTable,
+    check_distinct_names,
+    parse_float,
+    read_csv,
+)
 
 DH_COLUMNS = ("alpha", "a", "theta", "d")
 DH_INERTIA = ("mass", "com_x", "com_y", "com_z", "inertia_xx", "inertia_yy", "inertia_zz",
@@ -105,8 +110,7 @@ def parse_dh(table: CsvTable) -> dict:
     for i, (ln, cells) in enumerate(table.rows):
         for key, value in _parse_row(table, col, i, ln, cells).items():
             out[key].append(value)
-    if len(set(out["names"])) != len(out["names"]):
-        raise TableFormatError(path, "joint names in column 'name' must be distinct")
+    check_distinct_names(table, out["names"], "joint")
     inertias = _parse_inertias(table, col)
     result = {
         "convention": convention,

@@ -23,7 +23,12 @@ import numpy as np
 
 from fault_tolerance.core.printable import comment_lines
 from fault_tolerance.errors import TableFormatError
-from fault_tolerance.robot.loaders.table import CsvTable, numeric_columns, read_csv
+from fault_tolerance.robot.loaders.table import (
+    CsvTable,
+    check_distinct_names,
+    numeric_columns,
+    read_csv,
+)
 
 STRUT_COLUMNS = ("nx", "ny", "nz", "rx", "ry", "rz")
 #: Optional columns: attachment positions along each line (base, platform).
@@ -141,18 +146,6 @@ def _check_lines(table: CsvTable, struts: np.ndarray) -> None:
             )
 
 
-def _check_distinct(table: CsvTable, names: Sequence[str]) -> None:
-    """Refuse a strut table whose ``name`` column (empty cells: strut<i>) repeats a name."""
-    first: dict[str, int] = {}
-    for name, (ln, _) in zip(names, table.rows):
-        if name in first:
-            raise TableFormatError(
-                table.path, f"strut names in column 'name' must be distinct: {name!r} is on "
-                f"lines {first[name]} and {ln}", ln
-            )
-        first[name] = ln
-
-
 def load_struts(path: str | Path, name: str | None = None) -> Any:
     """Load a strut table file into a constant-Jacobian :class:`Mechanism`."""
     from fault_tolerance.robot.mechanism import Mechanism
@@ -164,7 +157,7 @@ def load_struts(path: str | Path, name: str | None = None) -> Any:
     if table.header and "name" in table.header:
         k = table.header.index("name")
         given = tuple(cells[k] or names[i] for i, (_, cells) in enumerate(table.rows))
-        _check_distinct(table, given)
+        check_distinct_names(table, given, "strut")
         names = given
     return Mechanism(
         name=name or table.meta.get("name") or Path(path).stem,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -110,6 +111,21 @@ def read_csv(path: str | Path) -> CsvTable:
                 str(p), f"ragged row: {len(cells)} values where {width} are expected", lineno
             )
     return CsvTable(str(p), meta, header, tuple(rows))
+
+
+def check_distinct_names(table: CsvTable, names: Sequence[str], what: str) -> None:
+    """Refuse a table whose ``name`` column (one name per row) repeats a name.
+
+    ``what``: ``"joint"`` or ``"strut"``, for the message, which names the lines.
+    """
+    first: dict[str, int] = {}
+    for name, (ln, _) in zip(names, table.rows):
+        if name in first:
+            raise TableFormatError(
+                table.path, f"{what} names in column 'name' must be distinct: {name!r} is on "
+                f"lines {first[name]} and {ln}", ln
+            )
+        first[name] = ln
 
 
 def parse_float(table: CsvTable, lineno: int, column: str, text: str, allow_empty: bool = False,
