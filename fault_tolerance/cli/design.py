@@ -9,6 +9,7 @@ from typing import Any
 from fault_tolerance.cli.common import count, info, number, print_document, warn
 from fault_tolerance.cli.options import add_budget_arguments, budget
 from fault_tolerance.cli.progress import add_progress_argument, progress_display
+from fault_tolerance.core.validate import short_int
 from fault_tolerance.errors import DesignError
 from fault_tolerance.io.files import FIGURE_SUFFIXES, OutputBatch
 
@@ -124,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
                            ("--plot", args.plot, FIGURE_SUFFIXES)])
     if m != 6 and (args.dh_out or args.struts_out):
         raise DesignError(
-            f"--dh-out and --struts-out need a spatial design (--task-dim 6), got --task-dim {m}"
+            f"--dh-out and --struts-out need a spatial design (--task-dim 6), got --task-dim "
+            f"{short_int(m)}"
         )
     check_design(n, m, K)
     order = parse_order(args.order, n) if args.order else None

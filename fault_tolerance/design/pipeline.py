@@ -12,7 +12,7 @@ import numpy as np
 from fault_tolerance.core.analysis import Report, analyze
 from fault_tolerance.core.numerics import ZERO_TOL
 from fault_tolerance.core.theory import optimum, theory
-from fault_tolerance.core.validate import MAX_NULL_SPACE_ENTRIES, check_seed
+from fault_tolerance.core.validate import MAX_NULL_SPACE_ENTRIES, check_seed, short_int
 from fault_tolerance.design.null_space import (
     NullSpaceResult,
     check_integer,
@@ -52,9 +52,10 @@ def check_design(n: int, m: int, max_failures: Any) -> int:
                           parameter="m")
     check_integer(n, "n")
     if n < m + 1:
+        least, dim = short_int(m + 1), short_int(m)  # --task-dim 1e400: no 401 digits
         raise DesignError(
-            f"n must be >= {m + 1}: a redundant robot for a task of dimension {m} needs at "
-            f"least {m + 1} joints, got {n}", parameter="n"
+            f"n must be >= {least}: a redundant robot for a task of dimension {dim} needs at "
+            f"least {least} joints, got {short_int(n)}", parameter="n"
         )
     K = check_request(n, n - m, max_failures)
     if n * n > MAX_NULL_SPACE_ENTRIES:  # the realization and its analysis take (n, n) SVDs

@@ -7,6 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from tests.helpers import expect_error
+
 V957 = 2 * np.sin(np.pi / 8) / 8
 
 
@@ -111,6 +113,9 @@ def test_human_output_and_plot(run_cli, tmp_path):
           "--synthesis-starts", "1"], "dimension count"),
         (["--n", "x"], "whole number"),
         (["--joints", "7"], "--n 7"),
+        # stop 40's audit: the 401 digits of the task dimension, three times
+        (["--n", "7", "--task-dim", "1e400", "--dh-out", "x.csv"],
+         "got --task-dim about 10^400"),
     ],
 )
 def test_errors_exit_2_one_line(run_cli, tmp_path, argv, words):
@@ -121,6 +126,12 @@ def test_errors_exit_2_one_line(run_cli, tmp_path, argv, words):
     assert err.startswith("error:") and words in err
     assert len(err.strip().splitlines()) == 1
     assert not out_file.exists()
+
+
+def test_a_huge_task_dimension_is_named_short(run_cli):
+    assert expect_error(run_cli, "design", "--n", "7", "--task-dim", "1e400") == (
+        "error: --n must be >= about 10^400: a redundant robot for a task of dimension about "
+        "10^400 needs at least about 10^400 joints, got 7")
 
 
 def test_missing_output_directory(run_cli, tmp_path):
