@@ -40,6 +40,16 @@ def did_you_mean(word: str, choices: Iterable[str]) -> str:
                                 ", ".join(names[:-1]) + " or " + names[-1]) + "?"
 
 
+def undecodable(error: UnicodeDecodeError) -> str:
+    """Where a file stops being UTF-8 text, for a message.
+
+    ``"byte 3 is 0xb1: binary data or another encoding"``: the one wording of the readers of
+    tables, URDFs and design JSON files.
+    """
+    return (f"byte {error.start} is {error.object[error.start]:#04x}: binary data or another "
+            "encoding")
+
+
 def rename_parameter(message: str, parameter: str, name: str) -> str:
     """``message`` with the word ``parameter`` replaced by ``name`` (not inside other words).
 

@@ -20,7 +20,7 @@ import numpy as np
 from fault_tolerance.cli.common import add_vector_option, number, parse_vector, warn
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.core.analysis import Report
-from fault_tolerance.errors import InputError, ModelError
+from fault_tolerance.errors import InputError, ModelError, undecodable
 from fault_tolerance.failures import RHO_MIN_FRACTION, FailureReport, failure_report
 from fault_tolerance.failures.model import FailureMode, FailureModel
 from fault_tolerance.failures.probabilities import single_failure_weights
@@ -184,8 +184,8 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
         with open(path, encoding="utf-8-sig") as fh:
             text = fh.read(MAX_FILE_BYTES + 1)
     except UnicodeDecodeError as e:
-        raise InputError(f"--failure-probability file {path!r} is not a text file (byte "
-                         f"{e.start} is not UTF-8); give numbers or 'joint,p' lines") from e
+        raise InputError(f"--failure-probability file {path!r} is not UTF-8 text "
+                         f"({undecodable(e)}); give numbers or 'joint,p' lines") from e
     if len(text) > MAX_FILE_BYTES:
         raise InputError(f"--failure-probability file {path!r} is larger than "
                          f"{MAX_FILE_BYTES:,} characters; it holds one value per joint")

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from fault_tolerance.cli.common import count, print_document
+from fault_tolerance.core.validate import short_int
 from fault_tolerance.errors import DesignError
 from fault_tolerance.io.files import FIGURE_SUFFIXES, check_output_path, save_figure
 
@@ -67,8 +68,8 @@ def theory_from_args(args: argparse.Namespace) -> Any:
         raise DesignError(f"--task-dim must be >= 1, got {m}")
     n = args.joints
     if n <= m:
-        raise DesignError(f"N = {n} joints are not redundant for a task of dimension {m}; "
-                          f"give N >= {m + 1}")
+        raise DesignError(f"N = {short_int(n)} joints are not redundant for a task of "
+                          f"dimension {short_int(m)}; give N >= {short_int(m + 1)}")
     if args.max_failures is not None and args.max_failures < 1:
         raise DesignError(f"--failures must be >= 1, got {args.max_failures}")
     return theory(n, m, args.max_failures, task=args.task)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.design.realize import lines_from_jacobian
-from fault_tolerance.errors import InputError
+from fault_tolerance.errors import InputError, undecodable
 
 #: Line tolerance for Jacobians read from files (the paper's eqs. 11 and 26 have 3 decimals).
 FILE_LINE_TOL = 5e-3
@@ -134,6 +134,10 @@ def resolve_source(
             raise InputError(f"design file not found: {text!r}")
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as e:
+            raise InputError(f"cannot read the design JSON {text!r}: it is not UTF-8 text "
+                             f"({undecodable(e)}); give the JSON file 'design --json' "
+                             "wrote") from e
         except (OSError, ValueError) as e:
             raise InputError(f"cannot read the design JSON {text!r}: {e}") from e
         except RecursionError as e:

@@ -14,6 +14,7 @@ import numpy as np
 
 from fault_tolerance.core.analysis import analyze, relative_manipulability
 from fault_tolerance.core.printable import visible
+from fault_tolerance.core.validate import short_int
 from fault_tolerance.errors import FaultToleranceError, InputError, JointNotFound
 from fault_tolerance.viewer import colors
 
@@ -192,7 +193,8 @@ def compute_marks(
     if worst is not None:
         if isinstance(worst, bool) or int(worst) != worst or not 1 <= int(worst) <= len(names):
             raise InputError(
-                f"worst must be a number of failures in 1..{len(names)}, got {worst!r}",
+                f"worst must be a number of failures in 1..{len(names)}, got "
+                f"{short_int(worst) if isinstance(worst, int) else repr(worst)}",
                 parameter="worst",
             )
         worst = int(worst)

@@ -61,6 +61,19 @@ def test_theory_of_astronomical_joint_counts(run_cli, n, expected):
     assert expected in line and len(line) < 300  # the 4,300 digits are not echoed
 
 
+@pytest.mark.parametrize("argv, line", [
+    (("theory", "7", "--task-dim", "1e400"), "error: N = 7 joints are not redundant for a task "
+     "of dimension about 10^400; give N >= about 10^400"),
+    (("view", "planar4r", "--no-open", "--worst", "1e400"),
+     "error: --worst must be a number of failures in 1..4, got about 10^400"),
+])
+def test_huge_counts_are_named_by_their_magnitude(run_cli, tmp_path, argv, line):
+    """Stop 40's audit: these echoed the 401 digits of 1e400 (twice for theory)."""
+    extra = ("--html", str(tmp_path / "v.html")) if argv[0] == "view" else ()
+    assert expect_error(run_cli, *argv, *extra) == line
+    assert not (tmp_path / "v.html").exists()
+
+
 def test_counts_in_e_notation_are_exact(run_cli):
     # Before: 1e30 was parsed through a float: 1000000000000000019884624838656
     from fault_tolerance.cli.common import count
@@ -75,7 +88,7 @@ def test_failure_probability_files_that_are_binary_or_name_a_joint_twice(run_cli
     binary = tmp_path / "p.bin"
     binary.write_bytes(bytes(range(256)) * 8)
     line = expect_error(run_cli, "analyze", "panda", "--failure-probability", str(binary))
-    assert "is not a text file" in line
+    assert "is not UTF-8 text (byte 128 is 0x80: binary data or another encoding)" in line
     twice = tmp_path / "p.csv"
     twice.write_text("panda_joint1,0.1\npanda_joint1,0.2\n")
     assert "joint 'panda_joint1' is named twice (0.1 and 0.2)" in expect_error(

@@ -105,6 +105,15 @@ def test_rank_design_json_with_signs(run_cli, tmp_path):
 
 
 # ------------------------------------------------------------------ sizes, written tables and names
+def test_a_binary_design_json_is_named_as_not_utf8(run_cli, tmp_path):
+    """Stop 40's audit: the codec's "'utf-8' codec can't decode byte 0xb1 in position 3"."""
+    path = tmp_path / "d.json"
+    path.write_bytes(bytes([0x7b, 0x0a, 0x20, 0xb1, 0x00]))
+    assert expect_error(run_cli, "rank", str(path)) == (
+        f"error: cannot read the design JSON {str(path)!r}: it is not UTF-8 text (byte 3 is "
+        "0xb1: binary data or another encoding); give the JSON file 'design --json' wrote")
+
+
 def test_huge_failures_are_refused_against_the_source_at_once(run_cli):
     """Stop 40's audit: rank --failures 1e9 built 10^9 measure names before the source's
     K <= n check (it hung)."""

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fault_tolerance.errors import InputError, TableFormatError
+from fault_tolerance.errors import InputError, TableFormatError, undecodable
 
 
 @dataclass(frozen=True)
@@ -67,9 +67,8 @@ def read_csv(path: str | Path) -> CsvTable:
     try:
         text = p.read_text(encoding="utf-8-sig")  # spreadsheets write a byte-order mark
     except UnicodeDecodeError as e:
-        raise InputError(f"cannot read {str(p)!r}: it is not a UTF-8 text table (byte "
-                         f"{e.start} is {e.object[e.start]:#04x}: binary data or another "
-                         "encoding); save it as comma-separated text in UTF-8") from e
+        raise InputError(f"cannot read {str(p)!r}: it is not a UTF-8 text table "
+                         f"({undecodable(e)}); save it as comma-separated text in UTF-8") from e
     except OSError as e:
         raise InputError(f"cannot read {str(p)!r}: {e}") from e
     meta: dict[str, str] = {}

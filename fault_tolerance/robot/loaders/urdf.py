@@ -28,6 +28,7 @@ from fault_tolerance.errors import (
     InputError,
     JointNotFound,
     ModelError,
+    undecodable,
 )
 
 #: Conventional end-effector frame names, tried in order (shell patterns) for the default tip.
@@ -631,8 +632,7 @@ def check_urdf_text(path: Path) -> None:
     try:
         data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ModelError(f"{str(path)!r} is not a UTF-8 XML text file (byte {e.start} is "
-                         f"{data[e.start]:#04x}: binary data or another encoding); "
+        raise ModelError(f"{str(path)!r} is not a UTF-8 XML text file ({undecodable(e)}); "
                          f"{URDF_EXPECTED}") from e
 
 
