@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
                           engine=replace(engine, chunk_size=min(engine.chunk_size, args.samples)),
                           progress=progress)
         if args.view_index is not None:  # inside: a refused index prints no progress line
-            result.check_index(args.view_index)
+            result.check_index(args.view_index, "view_index")
     written = _write_outputs(args, result)
     if args.json:
         print_document(result.to_document(top=args.top, written=written))

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.schema import document, level_dict, schema_name
+from fault_tolerance.core.validate import short_int
 from fault_tolerance.errors import InputError
 from fault_tolerance.io.tables import check_table_output, write_table
 
@@ -112,10 +113,14 @@ class RankResult:
         """(C,) the ranking score (the ``score_name`` measure)."""
         return self.column(self.score_name)
 
-    def check_index(self, index: int) -> int:
-        """``index`` as an int in 0..C-1 (a candidate index), or InputError."""
+    def check_index(self, index: int, parameter: str = "index") -> int:
+        """``index`` as an int in 0..C-1 (a candidate index), or InputError.
+
+        ``parameter``: the name the message gives it (the command's ``view_index``).
+        """
         if int(index) != index or not 0 <= index < len(self):
-            raise InputError(f"candidate index must be in 0..{len(self) - 1}, got {index!r}")
+            raise InputError(f"{parameter} must be a candidate index in 0..{len(self) - 1}, "
+                             f"got {short_int(index)}", parameter=parameter)
         return int(index)
 
     def order_text(self, index: int) -> str:

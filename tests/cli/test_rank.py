@@ -69,7 +69,9 @@ def test_rank_parquet(run_cli, tmp_path):
         (["--orders", "2", "--dh-out-dir", "nope/deeper/"], "parent directory"),
         (["--orders", "2", "--out", "r.csv", "--dh-out-dir", "r.csv"], "name the same path"),
         (["--orders", "2", "--view-index", "1"], "go together"),
-        (["--orders", "2", "--view-index", "7", "--html", "v.html"], "candidate index"),
+        # stop 40's audit: "candidate index must be in 0..1", the flag unnamed
+        (["--orders", "2", "--view-index", "7", "--html", "v.html"],
+         "error: --view-index must be a candidate index in 0..1, got 7"),
         (["--orders", "2", "--score", "speed"], "unknown measure"),
     ],
 )
