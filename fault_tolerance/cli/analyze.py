@@ -11,6 +11,7 @@ from fault_tolerance.cli.common import (
     add_length_scale_argument,
     add_q_arguments,
     add_source_arguments,
+    check_degrees,
     console,
     count,
     load_from_args,
@@ -210,6 +211,7 @@ def _level_table(report: Report, lvl: Any, top: int) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Run ``analyze``."""
     check_failure_args(args)
+    check_degrees(args, {"--q Q1,...,Qn": args.q})
     if args.top < 0:
         raise InputError(f"--top must be >= 0 (0: every row), got {args.top}")
     outputs = OutputBatch([("--plot", args.plot, FIGURE_SUFFIXES)])

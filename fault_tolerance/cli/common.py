@@ -120,18 +120,35 @@ def count(text: str) -> int:
     return int(value)
 
 
+def check_degrees(args: argparse.Namespace, converted: dict[str, Any]) -> None:
+    """Refuse ``--degrees`` when none of the values it converts is given.
+
+    ``converted``: each option it converts (its usage, ``"--q Q1,...,Qn"``) and its value
+    (None: not given). Alone, ``--degrees`` would be dropped without a word (every default
+    is in radians): map --optimize and compare (--orientation), analyze and view (--q), ftw
+    (--artificial, --limits, --locked, --orientation).
+
+    Raises:
+        InputError: ``args.degrees`` set and every value None.
+    """
+    if not args.degrees or any(v is not None for v in converted.values()):
+        return
+    usages = list(converted)
+    if len(usages) == 1:
+        flag = usages[0].split()[0]
+        raise InputError(f"--degrees applies to {flag}; give {usages[0]} or drop --degrees")
+    flags = [u.split()[0] for u in usages]
+    raise InputError(f"--degrees applies to {', '.join(flags[:-1])} or {flags[-1]}; give one "
+                     "of them or drop --degrees")
+
+
 def check_orientation_degrees(args: argparse.Namespace) -> None:
     """Refuse ``--degrees`` without ``--orientation``, the one value it converts.
 
-    map --optimize and compare: ``--degrees`` means "--orientation in degrees", so alone it
-    would be dropped without a word (the default orientation is in radians).
-
-    Raises:
-        InputError: ``args.degrees`` set and ``args.orientation`` None.
+    map --optimize and compare: ``--degrees`` means "--orientation in degrees"
+    (:func:`check_degrees`).
     """
-    if args.degrees and args.orientation is None:
-        raise InputError("--degrees applies to --orientation; give --orientation R,P,Y or "
-                         "drop --degrees")
+    check_degrees(args, {"--orientation R,P,Y": args.orientation})
 
 
 def require(checks: Sequence[tuple[bool, str]]) -> None:

@@ -12,6 +12,7 @@ import numpy as np
 from fault_tolerance.cli.common import (
     add_source_arguments,
     add_vector_option,
+    check_degrees,
     count,
     joint_name,
     number,
@@ -248,6 +249,8 @@ def run(args: argparse.Namespace) -> int:
     from fault_tolerance.workspaces import ftw
 
     _check_outputs(args)
+    check_degrees(args, {"--artificial": args.artificial, "--limits": args.limits_file,
+                         "--locked": args.locked, "--orientation": args.orientation})
     if args.standby is not None and not (args.design or (args.optimize_limits
                                                          and args.tasks is None)):
         raise InputError(f"--standby (a joint held at one value before a failure) applies "

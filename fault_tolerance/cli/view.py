@@ -8,6 +8,7 @@ from typing import Any
 from fault_tolerance.cli.common import (
     add_q_arguments,
     add_source_arguments,
+    check_degrees,
     count,
     joint_names,
     load_from_args,
@@ -67,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     from fault_tolerance.viewer.export import check_html_path
     from fault_tolerance.viewer.server import bind_loopback
 
+    check_degrees(args, {"--q Q1,...,Qn": args.q})
     if args.html is not None:
         check_html_path(args.html)
     elif args.port is not None:

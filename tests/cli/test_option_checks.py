@@ -322,6 +322,21 @@ def test_compare_refuses_degrees_without_an_orientation_as_map_optimize_does(run
                         "--optimize", "--degrees") == message
 
 
+@pytest.mark.parametrize("argv, line", [
+    (("analyze", "planar3r", "--task", "planar-position", "--degrees"),
+     "error: --degrees applies to --q; give --q Q1,...,Qn or drop --degrees"),
+    (("view", "planar4r", "--no-open", "--degrees"),
+     "error: --degrees applies to --q; give --q Q1,...,Qn or drop --degrees"),
+    (("ftw", "planar3r", "--task", "planar-position", "--degrees"),
+     "error: --degrees applies to --artificial, --limits, --locked or --orientation; give one "
+     "of them or drop --degrees"),
+])
+def test_degrees_with_nothing_to_convert_is_refused_by_every_command(run_cli, argv, line):
+    """Stop 40's audit: analyze, view and ftw dropped a lone --degrees without a word (the
+    defaults are radians), where map --optimize and compare refused it."""
+    assert expect_error(run_cli, *argv) == line
+
+
 @pytest.mark.slow
 def test_every_joint_option_takes_a_number_1_to_n(run_cli, monkeypatch, tmp_path):
     """Audit 39 U item 6: ftw --locked/--standby and path --fail took joint numbers 1..n,
