@@ -14,13 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_max_failures
+from fault_tolerance.core.validate import check_at_most, check_max_failures
 from fault_tolerance.errors import InputError
 
-__all__ = ["VOXEL", "MapSettings"]
+__all__ = ["MAX_SAMPLES", "VOXEL", "MapSettings"]
 
 #: Default voxel edge, metres.
 VOXEL = 0.05
+#: Most configurations of one map (stop 40's audit: with a time limit, which skips the work
+#: estimate, --samples 1e20 overflowed the chunk range; counts are exact in floats below).
+MAX_SAMPLES = 2**53
 
 
 def _integer(value: Any) -> bool:
@@ -60,10 +63,13 @@ class MapSettings:
             InputError: a count that is not an integer in range (K: a whole number >= 1,
                 2.0 taken as 2, as every entry point takes it), a size or fraction that is
                 not a finite number in range.
+            ProblemTooLarge: more than :data:`MAX_SAMPLES` samples.
         """
         if not _integer(self.samples) or self.samples < 1:
             raise InputError(f"samples must be an integer >= 1, got {self.samples!r}",
                              parameter="samples")
+        check_at_most(self.samples, MAX_SAMPLES, "samples", "2^53, exact in the floats of "
+                      "the statistics; at a microsecond each, 285 years")
         K = check_max_failures(self.max_failures, None)  # <= n: checked against the robot
         if not _integer(self.seed) or self.seed < 0:
             raise InputError(f"seed must be an integer >= 0, got {self.seed!r}", parameter="seed")

@@ -86,13 +86,22 @@ def test_the_default_limit_refuses_days_of_map_and_rank(run_cli):
 
 
 def test_counts_past_a_float_are_refused_in_one_short_line(run_cli, fixed_cost):
-    """Stop 40's audit: ``map --samples 1e400`` ended in OverflowError (count x cost), ``rank
-    --samples 1e400`` in numpy's TypeError, and ``path --stations 1e400`` printed 400 digits."""
+    """Stop 40's audit: ``map --samples 1e400`` ended in OverflowError (count x cost), with
+    ``--time-limit`` (no estimate) ``--samples 1e20`` overflowed the chunk range, ``rank
+    --samples 1e400`` ended in numpy's TypeError, and ``path --stations 1e400`` printed 400
+    digits."""
     fixed_cost(1e-3)
-    line = expect_error(run_cli, "map", "planar3r", "--task", "planar-position", "--samples",
-                        "1e400", "--no-progress", match="error: a map of about 10^400 "
-                        "configurations would take more than 10^300 years of CPU time (about "
-                        "10^400 configurations at 0.001 s each, measured)")
+    map_argv = ("map", "planar3r", "--task", "planar-position", "--no-progress")
+    for extra in ((), ("--time-limit", "5")):
+        assert expect_error(run_cli, *map_argv, "--samples", "1e400", *extra) == (
+            "error: --samples = about 10^400 is more than the 9,007,199,254,740,992 supported "
+            "(2^53, exact in the floats of the statistics; at a microsecond each, 285 years); "
+            "use --samples <= 9,007,199,254,740,992")
+    expect_error(run_cli, *map_argv, "--samples", "1e20", "--time-limit", "5",
+                 match="error: --samples = 100,000,000,000,000,000,000 is more than the")
+    line = expect_error(run_cli, *map_argv, "--samples", "1e15", match=(
+        "error: a map of 1,000,000,000,000,000 configurations would take about 3.17e+04 "
+        "years of CPU time"))
     assert "ask for --samples <= 3,600,000" in line
     assert budget.Estimate(10**400, 1e-3, "units").seconds == math.inf
     line = expect_error(run_cli, "rank", "eq11-jacobian", "--samples", "1e400",
