@@ -117,7 +117,8 @@ def _not_redundant(mech: Any, hint: str) -> NotRedundantError:
         error = NotRedundantError(mech.n, mech.m, hint=(
             f"the matrix has {mech.m} rows and {mech.n} columns (one per joint); if the file "
             "stores J^T (one row per joint), read it with transpose; a table without a "
-            "header row is a Jacobian (a DH table needs the header alpha,a,theta,d)"))
+            "header row is a Jacobian (a DH table needs the header alpha,a,theta,d, a strut "
+            "table nx,ny,nz,rx,ry,rz)"))
         error.parameter = "transpose"
         return error
     return NotRedundantError(mech.n, mech.m, hint=hint)

@@ -122,7 +122,8 @@ def test_a_tall_jacobian_table_suggests_transpose_and_a_dh_header(run_cli, tmp_p
     assert expect_error(run_cli, "analyze", path).endswith(
         "rho is 0 for any failure; the matrix has 7 rows and 6 columns (one per joint); if the "
         "file stores J^T (one row per joint), read it with --transpose; a table without a "
-        "header row is a Jacobian (a DH table needs the header alpha,a,theta,d)")
+        "header row is a Jacobian (a DH table needs the header alpha,a,theta,d, a strut table "
+        "nx,ny,nz,rx,ry,rz)")
     code, out, err = run_cli("analyze", path, "--transpose", "--json")
     assert code == 0, err
     assert json.loads(out)["n"] == 7
