@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from fault_tolerance.core.invariant import present
+from fault_tolerance.core.validate import check_whole
 from fault_tolerance.engine.options import EngineOptions
 from fault_tolerance.engine.progress import Progress
 from fault_tolerance.errors import InputError, NotRedundantError, ProblemTooLarge
@@ -262,11 +263,16 @@ def check_failure_probability(failure_probability: Any, tasks: bool) -> Any:
 
 
 def _check_options(artificial: Any, seeds: Any, seed: Any, standby: Any, design: bool,
-                   optimize_limits: bool, tasks: bool) -> tuple[int, int]:
-    """(seeds, seed) of :func:`ftw`, after the options that do not go together are refused."""
+                   optimize_limits: bool, tasks: bool, starts: Any = 12) -> tuple[int, int]:
+    """(seeds, seed) of :func:`ftw`, after the options that do not go together are refused.
+
+    ``starts`` is checked whether or not anything is optimized, as the seeds are (stop 40's
+    audit: ``--starts -1`` passed without a word when nothing was optimized).
+    """
     from fault_tolerance.manifolds.inputs import check_seeds
 
     out = check_seeds(seeds, seed)
+    check_whole(starts, "starts", 1)
     check_standby(standby, design, optimize_limits, tasks)
     if artificial is not None and (optimize_limits or design):
         raise InputError("the artificial limits are what optimize_limits and design find: "
@@ -371,7 +377,7 @@ def ftw(
         NotRedundantError: the task is not redundant.
     """
     seeds, seed = _check_options(artificial, seeds, seed, standby, design, optimize_limits,
-                                 tasks is not None)
+                                 tasks is not None, starts)
     failure_probability = check_failure_probability(failure_probability, tasks is not None)
     mech, spec = load_arm(source, task, tip, joints, package_dirs, transpose)
     check_arm(mech)

@@ -95,6 +95,16 @@ def test_ftw_seeds_are_checked_for_every_method(run_cli, extra, match):
                      match=match)
 
 
+@pytest.mark.parametrize("extra", [(), ("--optimize-limits",)])
+def test_ftw_starts_are_checked_whether_or_not_anything_is_optimized(run_cli, extra):
+    """Stop 40's audit: --starts -1 passed without a word when nothing was optimized."""
+    args = (*FTW, LIM) if not extra else (*FTW, *extra)
+    assert expect_error(run_cli, *args, "--starts", "-1") == (
+        "error: --starts must be a whole number >= 1, got -1")
+    with pytest.raises(InputError, match="starts must be a whole number >= 1, got 0"):
+        ft.ftw("planar3r", task="planar-position", starts=0)
+
+
 def test_ftw_library_checks_seeds():
     with pytest.raises(InputError, match="seeds must be >= 1, got 0"):
         ft.ftw("planar3r", "-0.6:0.6,0.5:1.6,0.6:1.7", task="planar-position",
