@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from fault_tolerance.cli.common import add_vector_option, parse_vector, warn
+from fault_tolerance.cli.common import add_vector_option, number, parse_vector, warn
 from fault_tolerance.cli.terminal import markup_safe
 from fault_tolerance.core.analysis import Report
-from fault_tolerance.errors import InputError, ModelError
+from fault_tolerance.errors import InputError, ModelError, undecodable
 from fault_tolerance.failures import RHO_MIN_FRACTION, FailureReport, failure_report
 from fault_tolerance.failures.model import FailureMode, FailureModel
 from fault_tolerance.failures.probabilities import single_failure_weights
@@ -50,7 +50,7 @@ def add_failure_arguments(parser: argparse.ArgumentParser, rho_min: bool = True,
     if not rho_min:
         return
     parser.add_argument(
-        "--rho-min", type=float, metavar="RHO",
+        "--rho-min", type=number, metavar="RHO",
         help="threshold for the probability of keeping rho >= RHO (default "
         f"{RHO_MIN_FRACTION:g} x the bound (9) of each f)",
     )
@@ -124,6 +124,9 @@ def probabilities_from_args(mech: Any, text: str | None) -> np.ndarray | None:
         return None
     if os.path.isfile(text):
         return _checked(mech, _read_probability_file(mech, text))
+    if os.path.isdir(text):
+        raise InputError(f"--failure-probability {text!r} is a directory; give a file of "
+                         "numbers or 'joint,p' lines, or comma-separated numbers")
     try:
         values = [float(part) for part in text.replace(",", " ").split()]
     except ValueError:
@@ -171,13 +174,18 @@ MAX_FILE_BYTES = 1 << 20
 
 
 def _read_probability_file(mech: Any, path: str) -> np.ndarray:
+    """The probabilities of a file: numbers, or 'joint,p' lines under an optional header.
+
+    A byte-order mark (a spreadsheet's UTF-8) is dropped, and so is a first line of names
+    alone, none of them a joint (a header such as ``joint,p``).
+    """
     lines = []
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8-sig") as fh:
             text = fh.read(MAX_FILE_BYTES + 1)
     except UnicodeDecodeError as e:
-        raise InputError(f"--failure-probability file {path!r} is not a text file (byte "
-                         f"{e.start} is not UTF-8); give numbers or 'joint,p' lines") from e
+        raise InputError(f"--failure-probability file {path!r} is not UTF-8 text "
+                         f"({undecodable(e)}); give numbers or 'joint,p' lines") from e
     if len(text) > MAX_FILE_BYTES:
         raise InputError(f"--failure-probability file {path!r} is larger than "
                          f"{MAX_FILE_BYTES:,} characters; it holds one value per joint")
@@ -185,8 +193,12 @@ def _read_probability_file(mech: Any, path: str) -> np.ndarray:
         line = raw.split("#", 1)[0].strip()
         if line:
             lines.append([p.strip() for p in line.replace(";", ",").split(",") if p.strip()])
+    if lines and lines[0][0] not in mech.joint_names and not any(
+            is_number(word) for cell in lines[0] for word in cell.split()):
+        lines = lines[1:]  # a header (joint,p), not a joint's line nor numbers
     if not lines:
-        raise InputError(f"--failure-probability file {path} has no values")
+        raise InputError(f"--failure-probability file {path} has no values; give one number "
+                         "per joint, or 'joint,p' lines")
     named = [row for row in lines if len(row) == 2 and not is_number(row[0])]
     if not named:
         try:

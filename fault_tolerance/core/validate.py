@@ -116,11 +116,14 @@ def check_subsets(idx: Any, n: int, f: int, parameter: str = "idx") -> np.ndarra
     return arr
 
 
-def short_int(value: int) -> str:
-    """An integer for a message: its digits, or its order of magnitude when huge."""
+def short_int(value: int, commas: bool = False) -> str:
+    """An integer for a message: its digits, or its order of magnitude when huge.
+
+    ``commas``: ``1,000`` (below 10^40); huge: ``about 10^400``.
+    """
     value = int(value)
     if abs(value) < 10**40:
-        return str(value)
+        return f"{value:,}" if commas else str(value)
     return f"about 10^{len(str(abs(value))) - 1}"
 
 
@@ -261,9 +264,10 @@ def check_problem_size(n: int, m: int, max_failures: int, parameter: str = "max_
         return  # at most 2^n subsets and n^2 null-space entries: nothing to refuse
     r = n - m
     if n * max(r, 0) > MAX_NULL_SPACE_ENTRIES:
-        gib = n * r * 8 / 2**30
+        gib = f"{n * r * 8 / 2**30:.3g}" if n < 10**100 else short_int(n * r * 8 >> 30)
+        rows, cols = short_int(n), short_int(r)  # a float's range: --n 1e400
         raise ProblemTooLarge(
-            f"a ({m}, {n}) Jacobian has an ({n}, {r}) null-space matrix ({gib:.3g} GiB); "
+            f"a ({m}, {rows}) Jacobian has an ({rows}, {cols}) null-space matrix ({gib} GiB); "
             f"at most {MAX_NULL_SPACE_ENTRIES:,} entries are supported: analyze fewer joints",
             count=n * r, limit=MAX_NULL_SPACE_ENTRIES)
     total = subset_count(n, max_failures)
@@ -318,6 +322,23 @@ def check_whole(value: Any, parameter: str, least: int | None = 0,
         raise InputError(f"{parameter} must be a whole number{span}, got {value!r}",
                          parameter=parameter)
     return int(value)
+
+
+def check_at_most(value: int, most: int, parameter: str, why: str) -> int:
+    """A count of at most ``most`` (``why``: what holds it), as given.
+
+    The one bound of the counts whose arrays are held in memory at once (seeds per target,
+    screened configurations, robust samples, a per-point map's samples and rolls).
+
+    Raises:
+        ProblemTooLarge: ``value`` > ``most``: "seeds = about 10^400 is more than the
+            1,048,576 supported (why); use seeds <= 1,048,576", before any memory.
+    """
+    if value > most:
+        raise ProblemTooLarge(f"{parameter} = {short_int(value, commas=True)} is more than the "
+                              f"{most:,} supported ({why}); use {parameter} <= {most:,}",
+                              count=min(int(value), 2**62), limit=most, parameter=parameter)
+    return value
 
 
 def check_seed(seed: Any, parameter: str = "seed") -> int:

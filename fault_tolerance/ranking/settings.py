@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from fault_tolerance.core.validate import check_max_failures, check_seed
+from fault_tolerance.core.validate import check_max_failures, check_seed, short_int
 from fault_tolerance.errors import InputError, ProblemTooLarge
 from fault_tolerance.ranking.measures import keep_count, measure_names, quantity_names
+from fault_tolerance.robot.loaders.checks import MAX_JOINTS
 
 __all__ = ["DEFAULT_PARETO", "DEFAULT_SCORE", "MAX_TIP_LENGTH", "QUANTILE_MEMORY",
            "RankSettings"]
@@ -39,17 +41,20 @@ def _quantile_bytes(samples: int, q: int) -> int:
 def _check_quantile_memory(samples: int, max_failures: int) -> None:
     """Refuse a sample count whose exact quantiles would not fit :data:`QUANTILE_MEMORY`."""
     q = len(quantity_names(max_failures))
-    need = _quantile_bytes(samples, q)
+    capped = min(samples, 2**62)  # keep_count counts in floats: 10^400 is none
+    need = _quantile_bytes(capped, q)
     if need <= QUANTILE_MEMORY:
         return
-    lo, hi = 1, samples
+    lo, hi = 1, capped
     while hi - lo > 1:  # the largest sample count that fits
         mid = (lo + hi) // 2
         lo, hi = (mid, hi) if _quantile_bytes(mid, q) <= QUANTILE_MEMORY else (lo, mid)
+    size = (f"{need / 2**30:,.1f} GiB" if capped == samples
+            else f"more than {need / 2**30:,.3g} GiB")
     raise ProblemTooLarge(
-        f"samples = {samples:,} would hold {need / 2**30:,.1f} GiB per candidate for the "
+        f"samples = {short_int(samples, commas=True)} would hold {size} per candidate for the "
         f"exact 5 % quantiles of {q} quantities; use samples <= {lo:,}",
-        count=samples, limit=lo, parameter="samples")
+        count=capped, limit=lo, parameter="samples")
 
 
 def _pareto_pair(pareto: Any) -> tuple[Any, ...]:
@@ -113,12 +118,17 @@ class RankSettings:
         """
         n = self.samples
         if isinstance(n, (bool, np.bool_)) or not isinstance(
-                n, (int, float, np.integer, np.floating)) or not np.isfinite(n) \
-                or int(n) != n or n < 1:  # a string or None leaked int()'s ValueError
+                n, (int, float, np.integer, np.floating)) or (isinstance(
+                    n, (float, np.floating)) and not math.isfinite(n)) \
+                or int(n) != n or n < 1:  # a string or None leaked int()'s ValueError,
+            # and np.isfinite(10**400) numpy's TypeError
             raise InputError(f"samples must be an integer >= 1, got {self.samples!r}",
                              parameter="samples")
         K = check_max_failures(self.max_failures, None)  # <= n - m: against the source
-        _check_quantile_memory(int(self.samples), K)
+        # the measures of at most MAX_JOINTS levels (K = 10^9 built 10^9 names, hanging
+        # before the source's K <= n - m refused it)
+        levels = min(K, MAX_JOINTS)
+        _check_quantile_memory(int(self.samples), levels)
         length = self.tip_length
         if isinstance(length, bool) or not isinstance(length, (int, float, np.number)) \
                 or not np.isfinite(length):
@@ -129,7 +139,7 @@ class RankSettings:
                              f"the arms' lengths), got {length!r}", parameter="tip_length")
         object.__setattr__(self, "seed", check_seed(self.seed))
         object.__setattr__(self, "pareto", _pareto_pair(self.pareto))
-        self._check_measures(K)
+        self._check_measures(levels)
         object.__setattr__(self, "samples", int(self.samples))
         object.__setattr__(self, "max_failures", K)
         object.__setattr__(self, "pareto", tuple(self.pareto))

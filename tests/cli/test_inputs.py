@@ -12,7 +12,7 @@ import pytest
 
 import fault_tolerance as ft
 from fault_tolerance.errors import InputError
-from tests.helpers import expect_error
+from tests.helpers import expect_error, write
 
 RANK = ("--orders", "2", "--samples", "20", "--no-progress")
 
@@ -61,6 +61,19 @@ def test_theory_of_astronomical_joint_counts(run_cli, n, expected):
     assert expected in line and len(line) < 300  # the 4,300 digits are not echoed
 
 
+@pytest.mark.parametrize("argv, line", [
+    (("theory", "7", "--task-dim", "1e400"), "error: N = 7 joints are not redundant for a task "
+     "of dimension about 10^400; give N >= about 10^400"),
+    (("view", "planar4r", "--no-open", "--worst", "1e400"),
+     "error: --worst must be a number of failures in 1..4, got about 10^400"),
+])
+def test_huge_counts_are_named_by_their_magnitude(run_cli, tmp_path, argv, line):
+    """Stop 40's audit: these echoed the 401 digits of 1e400 (twice for theory)."""
+    extra = ("--html", str(tmp_path / "v.html")) if argv[0] == "view" else ()
+    assert expect_error(run_cli, *argv, *extra) == line
+    assert not (tmp_path / "v.html").exists()
+
+
 def test_counts_in_e_notation_are_exact(run_cli):
     # Before: 1e30 was parsed through a float: 1000000000000000019884624838656
     from fault_tolerance.cli.common import count
@@ -75,11 +88,40 @@ def test_failure_probability_files_that_are_binary_or_name_a_joint_twice(run_cli
     binary = tmp_path / "p.bin"
     binary.write_bytes(bytes(range(256)) * 8)
     line = expect_error(run_cli, "analyze", "panda", "--failure-probability", str(binary))
-    assert "is not a text file" in line
+    assert "is not UTF-8 text (byte 128 is 0x80: binary data or another encoding)" in line
     twice = tmp_path / "p.csv"
     twice.write_text("panda_joint1,0.1\npanda_joint1,0.2\n")
     assert "joint 'panda_joint1' is named twice (0.1 and 0.2)" in expect_error(
         run_cli, "map", "panda", "--failure-probability", str(twice), "--no-progress")
+
+
+def test_failure_probability_files_with_a_header_or_a_byte_order_mark(run_cli, tmp_path):
+    """Stop 40's audit: a header line ``joint,p`` was read as a joint called 'joint' (every
+    such file failed with "unknown joint 'joint'", whatever was wrong in it), a spreadsheet's
+    byte-order mark made the first joint '\\ufeffjoint1', and a directory was "neither an
+    existing file nor comma-separated numbers"."""
+    argv = ("analyze", "planar3r", "--task", "planar-position", "--json")
+    for name, text in [("header.csv", "joint,p\njoint1,0.1\njoint2,0.2\njoint3,0.3\n"),
+                       ("bom.csv", "\ufeffjoint1,0.1\njoint2,0.2\njoint3,0.3\n"),
+                       ("bom-header.csv", "\ufeffJoint,Probability\r\njoint1,0.1\r\n"
+                        "joint2,0.2\r\njoint3,0.3\r\n"),
+                       ("numbers.csv", "p\n0.1\n0.2\n0.3\n")]:
+        code, out, err = run_cli(*argv, "--failure-probability", write(tmp_path, name, text))
+        assert code == 0, err
+        assert json.loads(out)["probabilities"]["p"] == [0.1, 0.2, 0.3], name
+    only = write(tmp_path, "only.csv", "joint,p\n")
+    assert expect_error(run_cli, *argv, "--failure-probability", only) == (
+        f"error: --failure-probability file {only} has no values; give one number per "
+        "joint, or 'joint,p' lines")
+    high = write(tmp_path, "high.csv", "joint,p\njoint1,1.5\njoint2,0.1\njoint3,0.1\n")
+    expect_error(run_cli, *argv, "--failure-probability", high,
+                 match="failure probabilities must be in [0, 1]; got 1.5 for joint1")
+    typo = write(tmp_path, "typo.csv", "joint,p\njoint1,0.1\nelbow,0.1\njoint3,0.1\n")
+    expect_error(run_cli, *argv, "--failure-probability", typo,
+                 match="unknown joint 'elbow'; valid joints: joint1, joint2, joint3")
+    assert expect_error(run_cli, *argv, "--failure-probability", str(tmp_path)) == (
+        f"error: --failure-probability {str(tmp_path)!r} is a directory; give a file of "
+        "numbers or 'joint,p' lines, or comma-separated numbers")
 
 
 @pytest.mark.slow
@@ -196,3 +238,11 @@ def test_huge_jacobian_width_is_refused_before_the_svd():
         ft.analyze(J)
     with pytest.raises(ft.ProblemTooLarge):
         ft.worst_case_batch(J[None], 1)
+
+
+def test_a_joint_count_past_a_float_is_refused_in_one_short_line(run_cli):
+    """Stop 40's audit: design --n 1e400 ended in OverflowError (the GiB of the null space)."""
+    assert expect_error(run_cli, "design", "--n", "1e400") == (
+        "error: a (6, about 10^400) Jacobian has an (about 10^400, about 10^399) null-space "
+        "matrix (about 10^791 GiB); at most 50,000,000 entries are supported: analyze fewer "
+        "joints")

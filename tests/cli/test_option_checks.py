@@ -268,6 +268,25 @@ def test_a_fractional_count_has_the_one_whole_number_message(run_cli, command):
     assert f"argument {flag}: expected a whole number, got '1.5'" in err, err
 
 
+def test_every_real_option_has_the_one_number_message(run_cli):
+    """Stop 40's audit: map --voxel/--threshold/--z, compare --cell/--level and --rho-min
+    parsed with float() ("invalid float value: 'abc'"), the others with common.number."""
+    import argparse
+
+    from fault_tolerance.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    floats = [(name, action.option_strings[0]) for name, command in sub.choices.items()
+              for action in command._actions if action.type is float]
+    assert floats == []
+    for argv in (("map", "planar4r", "--voxel", "abc"), ("compare", "a", "b", "--level", "x"),
+                 ("analyze", "planar4r", "--rho-min", "")):
+        err = expect_error(run_cli, *argv)
+        assert err.startswith(f"error: argument {argv[-2]}: expected a number, got "
+                              f"{argv[-1]!r}"), err
+
+
 @pytest.mark.parametrize("command", ["map", "ftw", "path", "compare", "rank", "design",
                                      "smm", "search"])
 def test_every_command_reporting_progress_takes_quiet_and_no_progress(command):
@@ -301,6 +320,21 @@ def test_compare_refuses_degrees_without_an_orientation_as_map_optimize_does(run
                         "--samples", "100") == message
     assert expect_error(run_cli, "map", *PLANAR[:1], "--task", "planar-position",
                         "--optimize", "--degrees") == message
+
+
+@pytest.mark.parametrize("argv, line", [
+    (("analyze", "planar3r", "--task", "planar-position", "--degrees"),
+     "error: --degrees applies to --q; give --q Q1,...,Qn or drop --degrees"),
+    (("view", "planar4r", "--no-open", "--degrees"),
+     "error: --degrees applies to --q; give --q Q1,...,Qn or drop --degrees"),
+    (("ftw", "planar3r", "--task", "planar-position", "--degrees"),
+     "error: --degrees applies to --artificial, --limits, --locked or --orientation; give one "
+     "of them or drop --degrees"),
+])
+def test_degrees_with_nothing_to_convert_is_refused_by_every_command(run_cli, argv, line):
+    """Stop 40's audit: analyze, view and ftw dropped a lone --degrees without a word (the
+    defaults are radians), where map --optimize and compare refused it."""
+    assert expect_error(run_cli, *argv) == line
 
 
 @pytest.mark.slow

@@ -10,6 +10,8 @@ import pytest
 
 from fault_tolerance.errors import ProblemTooLarge
 from fault_tolerance.ranking import rank
+from fault_tolerance.ranking.settings import RankSettings
+from tests.helpers import expect_error
 
 
 def test_help_has_examples(run_cli):
@@ -67,7 +69,9 @@ def test_rank_parquet(run_cli, tmp_path):
         (["--orders", "2", "--dh-out-dir", "nope/deeper/"], "parent directory"),
         (["--orders", "2", "--out", "r.csv", "--dh-out-dir", "r.csv"], "name the same path"),
         (["--orders", "2", "--view-index", "1"], "go together"),
-        (["--orders", "2", "--view-index", "7", "--html", "v.html"], "candidate index"),
+        # stop 40's audit: "candidate index must be in 0..1", the flag unnamed
+        (["--orders", "2", "--view-index", "7", "--html", "v.html"],
+         "error: --view-index must be a candidate index in 0..1, got 7"),
         (["--orders", "2", "--score", "speed"], "unknown measure"),
     ],
 )
@@ -103,6 +107,24 @@ def test_rank_design_json_with_signs(run_cli, tmp_path):
 
 
 # ------------------------------------------------------------------ sizes, written tables and names
+def test_a_binary_design_json_is_named_as_not_utf8(run_cli, tmp_path):
+    """Stop 40's audit: the codec's "'utf-8' codec can't decode byte 0xb1 in position 3"."""
+    path = tmp_path / "d.json"
+    path.write_bytes(bytes([0x7b, 0x0a, 0x20, 0xb1, 0x00]))
+    assert expect_error(run_cli, "rank", str(path)) == (
+        f"error: cannot read the design JSON {str(path)!r}: it is not UTF-8 text (byte 3 is "
+        "0xb1: binary data or another encoding); give the JSON file 'design --json' wrote")
+
+
+def test_huge_failures_are_refused_against_the_source_at_once(run_cli):
+    """Stop 40's audit: rank --failures 1e9 built 10^9 measure names before the source's
+    K <= n check (it hung)."""
+    assert expect_error(run_cli, "rank", "--n", "7", "--orders", "3", "--samples", "50",
+                        "--failures", "1e9") == (
+        "error: --failures must be <= 7 (cannot fail 1000000000 of 7 joints), got 1000000000")
+    assert RankSettings(max_failures=10**400).max_failures == 10**400  # the source refuses it
+
+
 def test_huge_samples_refused_with_the_largest_that_fits(run_cli):
     # Before: "error: out of memory; ask for less (fewer failures, starts or joints)".
     code, out, err = run_cli("rank", "eq11-jacobian", "--orders", "5", "--samples",

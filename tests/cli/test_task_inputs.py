@@ -46,6 +46,19 @@ def test_path_seeds_and_spacing_are_checked_before_any_work(run_cli, extra, matc
     expect_error(run_cli, *PATH, *extra, match=match)
 
 
+@pytest.mark.parametrize("command", [
+    ("smm", "planar3r", "--task", "planar-position", "--target", "1.2,0.8", "--no-progress"),
+    PATH,
+])
+def test_more_seeds_than_the_engine_draws_are_refused(run_cli, command):
+    """Stop 40's audit: --seeds 1e400 (or 2e9) ended in the Sobol sampler's ValueError."""
+    expect_error(run_cli, *command, "--seeds", "1e400", match=(
+        "error: --seeds = about 10^400 is more than the 1,048,576 supported (per target; "
+        "the engine draws up to 16 times as many)"))
+    assert expect_error(run_cli, *command, "--seeds", "2000000").endswith(
+        "use --seeds <= 1,048,576")
+
+
 @pytest.mark.slow
 def test_path_spacing_of_too_many_samples_is_refused(run_cli):
     line = expect_error(run_cli, *PATH, "--seeds", "8", "--spacing", "1e-300",
@@ -82,12 +95,37 @@ def test_ftw_seeds_are_checked_for_every_method(run_cli, extra, match):
                      match=match)
 
 
+@pytest.mark.parametrize("extra", [(), ("--optimize-limits",)])
+def test_ftw_starts_are_checked_whether_or_not_anything_is_optimized(run_cli, extra):
+    """Stop 40's audit: --starts -1 passed without a word when nothing was optimized."""
+    args = (*FTW, LIM) if not extra else (*FTW, *extra)
+    assert expect_error(run_cli, *args, "--starts", "-1") == (
+        "error: --starts must be a whole number >= 1, got -1")
+    with pytest.raises(InputError, match="starts must be a whole number >= 1, got 0"):
+        ft.ftw("planar3r", task="planar-position", starts=0)
+
+
 def test_ftw_library_checks_seeds():
     with pytest.raises(InputError, match="seeds must be >= 1, got 0"):
         ft.ftw("planar3r", "-0.6:0.6,0.5:1.6,0.6:1.7", task="planar-position",
                method="engine", resolution=0.3, seeds=0)
     with pytest.raises(InputError, match="seed must be a whole number >= 0, got -1"):
         ft.ftw("planar3r", task="planar-position", seed=-1)
+
+
+@pytest.mark.parametrize("locked, line", [
+    ("nope=1", "error: --locked joint 'nope' is not a joint; joints: joint1, joint2, joint3"),
+    ("jiont2=1", "error: --locked joint 'jiont2' is not a joint; did you mean 'joint2'?; "
+     "joints: joint1, joint2, joint3"),
+    ("joint1=1,1=0.5", "error: --locked joint joint1 is given twice; lock each joint once"),
+    ("joint1=nan", "error: the lock value of joint1 must be a finite number, got 'nan'"),
+    ("2=-inf", "error: the lock value of joint2 must be a finite number, got '-inf'"),
+])
+def test_ftw_locked_names_the_joints_and_refuses_non_finite_values(run_cli, locked, line):
+    """Stop 40's audit: an unknown or repeated --locked joint was "not a joint (joint1,
+    joint2, joint3, or a column index 0..2) or is given twice" (the command line numbers
+    joints 1..n), and a NaN lock value "is outside its physical limits"."""
+    assert expect_error(run_cli, *FTW, LIM, f"--locked={locked}") == line
 
 
 @pytest.mark.parametrize("text", ["-1:nan,-1:1,-1:1", "nan:1,-1:1,-1:1", "-1:inf,-1:1,-1:1",

@@ -5,12 +5,13 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from fault_tolerance.errors import InputError, TableFormatError
+from fault_tolerance.errors import InputError, TableFormatError, undecodable
 
 
 @dataclass(frozen=True)
@@ -66,9 +67,8 @@ def read_csv(path: str | Path) -> CsvTable:
     try:
         text = p.read_text(encoding="utf-8-sig")  # spreadsheets write a byte-order mark
     except UnicodeDecodeError as e:
-        raise InputError(f"cannot read {str(p)!r}: it is not a UTF-8 text table (byte "
-                         f"{e.start} is {e.object[e.start]:#04x}: binary data or another "
-                         "encoding); save it as comma-separated text in UTF-8") from e
+        raise InputError(f"cannot read {str(p)!r}: it is not a UTF-8 text table "
+                         f"({undecodable(e)}); save it as comma-separated text in UTF-8") from e
     except OSError as e:
         raise InputError(f"cannot read {str(p)!r}: {e}") from e
     meta: dict[str, str] = {}
@@ -110,6 +110,21 @@ def read_csv(path: str | Path) -> CsvTable:
                 str(p), f"ragged row: {len(cells)} values where {width} are expected", lineno
             )
     return CsvTable(str(p), meta, header, tuple(rows))
+
+
+def check_distinct_names(table: CsvTable, names: Sequence[str], what: str) -> None:
+    """Refuse a table whose ``name`` column (one name per row) repeats a name.
+
+    ``what``: ``"joint"`` or ``"strut"``, for the message, which names the lines.
+    """
+    first: dict[str, int] = {}
+    for name, (ln, _) in zip(names, table.rows):
+        if name in first:
+            raise TableFormatError(
+                table.path, f"{what} names in column 'name' must be distinct: {name!r} is on "
+                f"lines {first[name]} and {ln}", ln
+            )
+        first[name] = ln
 
 
 def parse_float(table: CsvTable, lineno: int, column: str, text: str, allow_empty: bool = False,
