@@ -194,11 +194,12 @@ def check_seeds(seeds: Any, seed: Any) -> tuple[int, int]:
     if isinstance(seeds, (bool, np.bool_)) or not isinstance(seeds, (int, np.integer)):
         raise InputError(f"seeds must be a whole number >= 1, got {seeds!r}",
                          parameter="seeds")
+    seeds = int(seeds)
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {short_int(seeds)}", parameter="seeds")
     check_at_most(seeds, MAX_SEEDS, "seeds", "per target; the engine draws up to 16 times as "
                   "many")
-    return int(seeds), check_seed(seed)
+    return seeds, check_seed(seed)
 
 
 def check_trace_options(seeds: Any, step: Any, seed: Any = 0) -> tuple[int, float, int]:
