@@ -440,6 +440,7 @@ def plan_path(
     weights, event = _weights(mech, failure_probability), _fail_event(mech, path, fail)
     gradient_gain, front_levels = _check_tuning(gradient_gain, front_levels)
     clock = _Clock(_check_work(mech, path, limits, seeds, seed, max_work, time_limit))
+    report = _timed(report, clock.deadline)
     sms = manifolds(mech, path, limits, seeds, seed, workers, scheduler, report)
     lim = Limits(sms[0].lower, sms[0].upper, sms[0].periodic)
     q0 = None if start is None else check_start(mech, path, start, lim)
@@ -526,6 +527,24 @@ def _check_work(mech: Mechanism, path: TaskPath, limits: Any, seeds: int, seed: 
                what=f"planning a path of {path.stations:,} points",
                partial="to stop with an error after that long")
     return deadline
+
+
+def _timed(report: Progress, deadline: Deadline) -> Progress:
+    """``report``, then :class:`PlanTimeout` at a tick past the deadline.
+
+    The stages report per chunk of stations (manifolds) and per station (tolerance, edges),
+    so a time limit stops the plan within one of those, not at the end of a stage (a
+    61-station manifolds stage under load ran 2.5 s past a 2 s limit).
+    """
+    if not deadline.limited:
+        return report
+
+    def tick(done: int, total: int, **info: Any) -> None:
+        report(done, total, **info)
+        if done < total and deadline.passed():
+            raise PlanTimeout(str(info.get("stage", "planning")), float(deadline.seconds or 0.0))
+
+    return tick
 
 
 class _Clock:

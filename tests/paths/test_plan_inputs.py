@@ -108,3 +108,25 @@ def test_too_many_manifold_samples_is_problem_too_large(planar, path, monkeypatc
                        r"spacing of at least") as e:
         ft.plan_path(planar, path, spacing=0.1, seeds=24)
     assert e.value.limit == 50 and e.value.count > 50 and e.value.parameter == "spacing"
+
+
+@pytest.mark.slow  # traces the first chunks of 41 stations' manifolds
+def test_a_time_limit_stops_the_plan_inside_a_stage(planar):
+    """The time limit is checked at every progress tick, not only when a stage ends: the
+    manifolds stage of 41 stations (3 chunks) stops at the first tick past the limit."""
+    import time
+
+    from fault_tolerance.paths.plan import PlanTimeout
+
+    ticks = []
+
+    def slow(done, total, **info):
+        ticks.append((info.get("stage"), done, total))
+        time.sleep(0.4)  # the first tick alone passes the limit
+
+    long = line_path(planar, [-1.2, 0.55], [1.75, 0.55], 41)
+    with pytest.raises(PlanTimeout, match="time limit of 0.2 s in the manifolds stage") as e:
+        ft.plan_path(planar, long, time_limit=0.2, progress=slow)
+    assert e.value.stage == "manifolds"
+    assert ticks and all(stage == "manifolds" for stage, _, _ in ticks)
+    assert ticks[-1][1] < ticks[-1][2]  # stopped before the stage's last chunk
