@@ -439,14 +439,13 @@ def plan_path(
     report = check_progress(progress)
     weights, event = _weights(mech, failure_probability), _fail_event(mech, path, fail)
     gradient_gain, front_levels = _check_tuning(gradient_gain, front_levels)
-    clock = _Clock(_check_work(mech, path, limits, seeds, seed, max_work, time_limit))
-    report = _timed(report, clock.deadline)
-    sms = manifolds(mech, path, limits, seeds, seed, workers, scheduler, report)
+    clock = _Clock(_check_work(mech, path, limits, seeds, seed, max_work, time_limit), report)
+    sms = manifolds(mech, path, limits, seeds, seed, workers, scheduler, clock.report)
     lim = Limits(sms[0].lower, sms[0].upper, sms[0].periodic)
     q0 = None if start is None else check_start(mech, path, start, lim)
     nodes, allowed = _nodes(mech, path, sms, lim, spacing, q0)
     clock("manifolds")
-    T, succ = _tolerance(mech, path, nodes, lim, margin, report)
+    T, succ = _tolerance(mech, path, nodes, lim, margin, clock.report)
     w = np.ones(mech.n) if weights is None else weights
     clock("tolerance")
     chosen = _choose(nodes, succ, (T * w).sum(axis=1), objective, float(max_step),
@@ -550,13 +549,15 @@ def _timed(report: Progress, deadline: Deadline) -> Progress:
 class _Clock:
     """Wall seconds per stage: ``clock(name)`` ends the stage that started at the last call.
 
-    A stage that ends past the deadline raises :class:`PlanTimeout`.
+    A stage that ends past the deadline raises :class:`PlanTimeout`; so does a tick of
+    ``report`` (``self.report``) within a stage.
     """
 
-    def __init__(self, deadline: Deadline) -> None:
+    def __init__(self, deadline: Deadline, report: Progress) -> None:
         self.last = time.perf_counter()
         self.laps: dict[str, float] = {}
         self.deadline = deadline
+        self.report = _timed(report, deadline)
 
     def __call__(self, name: str) -> None:
         now = time.perf_counter()
