@@ -136,8 +136,8 @@ def resolve_source(
             data = json.loads(path.read_text(encoding="utf-8"))
         except UnicodeDecodeError as e:
             raise InputError(f"cannot read the design JSON {text!r}: it is not UTF-8 text "
-                             f"({undecodable(e)}); give the JSON file 'design --json' "
-                             "wrote") from e
+                             f"({undecodable(e)}); give a design result's JSON (what the design "
+                             "command writes as JSON)") from e
         except (OSError, ValueError) as e:
             raise InputError(f"cannot read the design JSON {text!r}: {e}") from e
         except RecursionError as e:

@@ -113,7 +113,8 @@ def test_a_binary_design_json_is_named_as_not_utf8(run_cli, tmp_path):
     path.write_bytes(bytes([0x7b, 0x0a, 0x20, 0xb1, 0x00]))
     assert expect_error(run_cli, "rank", str(path)) == (
         f"error: cannot read the design JSON {str(path)!r}: it is not UTF-8 text (byte 3 is "
-        "0xb1: binary data or another encoding); give the JSON file 'design --json' wrote")
+        "0xb1: binary data or another encoding); give a design result's JSON (what the design "
+        "command writes as JSON)")
 
 
 def test_huge_failures_are_refused_against_the_source_at_once(run_cli):
