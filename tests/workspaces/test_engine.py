@@ -16,7 +16,7 @@ import fault_tolerance as ft
 from fault_tolerance.workspaces.flags import closed_form_flags, engine_flags
 from fault_tolerance.workspaces.limits import physical_limits
 from fault_tolerance.workspaces.planar3r import planar3r_of
-from fault_tolerance.workspaces.reach import locked_boxes, reachable_in_boxes
+from fault_tolerance.workspaces.reach import locked_boxes, reachable_in_boxes, solve_in_boxes
 from tests.helpers import DATA
 
 CASES = {
@@ -242,8 +242,9 @@ def test_r2_flags_test_every_joint_on_its_own():
 @pytest.mark.slow
 def test_r2_post_failure_parts_and_boundary_against_locked_reach():
     """The per-joint post-failure parts of planar4r (r = 2) are the oracle's at every node
-    in W(A) (174, 220, 220 and 129 cells of 0.09 m²; before: 125 each, the FTW's), the FTW
-    is unchanged (125 cells), and joint 4, which fails at more of the FTW's outer
+    in W(A) (176, 225, 225 and 131 cells of 0.09 m²; before: 125 each, the FTW's), the FTW
+    has 127 cells (125 before the face-aware box steps of manifolds/ik.py found 5 more
+    nodes of W(A), 227), and joint 4, which fails at more of the FTW's outer
     neighbours, bounds more of it than joint 1 (before: joint 1 54 %, joint 4 none)."""
     mech = ft.load("planar4r", task="planar-position")
     res = ft.ftw(mech, _R2_LIMITS, resolution=0.3)
@@ -252,10 +253,10 @@ def test_r2_post_failure_parts_and_boundary_against_locked_reach():
     exact = _locked_reach_oracle(mech, cells.grid.points(pre), _R2_LIMITS[:, 0],
                                  _R2_LIMITS[:, 1])
     assert np.array_equal(cells.post[pre], exact)
-    assert exact.sum(axis=0).tolist() == [174, 220, 220, 129]
-    assert [m.value for m in res.post] == pytest.approx([15.66, 19.8, 19.8, 11.61])
-    assert int(cells.inside.sum()) == 125 and res.ftw.value == pytest.approx(11.25)
-    assert res.pre.value == pytest.approx(19.98)
+    assert exact.sum(axis=0).tolist() == [176, 225, 225, 131]
+    assert [m.value for m in res.post] == pytest.approx([15.84, 20.25, 20.25, 11.79])
+    assert int(cells.inside.sum()) == 127 and res.ftw.value == pytest.approx(11.43)
+    assert res.pre.value == pytest.approx(20.43)
     fr = res.boundary.fractions(res.joint_names)
     assert set(fr) == {"pre-failure", "joint1", "joint4"}
     assert fr["joint4"] > fr["joint1"] > 0.1 and sum(fr.values()) == pytest.approx(1.0)
@@ -280,3 +281,34 @@ def test_a_cells_boundary_names_every_joint_that_fails_next_to_it():
     assert b.bound.tolist() == [0, 2, 3]
     assert b.fractions(("j1", "j2", "j3")) == pytest.approx(
         {"pre-failure": 1 / 3, "j2": 1 / 3, "j3": 1 / 3})
+
+
+_FACE_LIMITS = np.array([[-0.5, 0.5], [0.3, 1.2], [0.3, 1.2], [0.3, 1.2]])
+
+
+def test_w_of_a_holds_the_tips_of_configurations_on_the_faces_of_a():
+    """planar4r (r = 2): the tip of a configuration inside A with two joints on their
+    artificial limits is in W(A). Before, the box-clipped steps approached such solutions
+    linearly and stopped short (residuals 3e-8 to 8e-5 against 1e-9): 14 of these 400 tips
+    were missed, among them the lattice nodes (0.2, 1.4) and (1.2, -0.6) of ``ftw
+    --resolution 0.2`` (reached at q = (0.5, 1.1752, 1.0491, 1.1989) and
+    (-0.5, 0.4703, 1.1942, 0.4173))."""
+    from fault_tolerance.robot.task import task_coordinates
+
+    mech = ft.load("planar4r", task="planar-position")
+    lo, hi = _FACE_LIMITS[:, 0], _FACE_LIMITS[:, 1]
+    rng = np.random.default_rng(3)
+    q = lo + rng.uniform(0, 1, (400, 4)) * (hi - lo)
+    for k in range(len(q)):
+        j = rng.choice(4, 2, replace=False)
+        q[k, j] = _FACE_LIMITS[j, rng.integers(0, 2, 2)]
+    lattice = np.array([[0.5, 1.17517314, 1.04910743, 1.19885314],
+                        [-0.5, 0.47025881, 1.19422999, 0.41725346]])
+    X = task_coordinates(mech, np.vstack([q, lattice]))
+    assert np.allclose(X[-2:], [[0.2, 1.4], [1.2, -0.6]], atol=1e-7)
+    assert engine_flags(mech, X, lo, hi, sampled=False).pre.all()
+    # the solutions found lie in A and reach the tips
+    sols, ok = solve_in_boxes(mech, X, np.tile(lo, (len(X), 1)), np.tile(hi, (len(X), 1)))
+    best = sols[np.arange(len(X)), np.argmax(ok, axis=1)]
+    assert ok.any(axis=1).all() and np.all(best >= lo) and np.all(best <= hi)
+    assert np.abs(task_coordinates(mech, best) - X).max() < 1e-8
