@@ -121,7 +121,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     """--seed, --seeds, Dask, and the outputs."""
     p.add_argument("--seed", type=count, default=0, help="seed of every draw (default 0)")
     p.add_argument("--seeds", type=count, default=32, metavar="S",
-                   help="inverse-kinematics seeds per cell of the engine (default 32)")
+                   help="inverse-kinematics seeds per cell of the engine's manifolds (default 32; "
+                        "r >= 2: W(A) and the locked ends take 12 starts)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=count, metavar="N",
                        help="run the engine's cells on a local Dask cluster of N processes")

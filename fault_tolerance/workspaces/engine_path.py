@@ -17,6 +17,7 @@ from fault_tolerance.engine.progress import Progress
 from fault_tolerance.sampling.box import JointBox
 from fault_tolerance.workspaces.cells import evaluate_cells, lattice, prefilter
 from fault_tolerance.workspaces.grid import neighbours_differ
+from fault_tolerance.workspaces.reach import REACH_STARTS
 from fault_tolerance.workspaces.result import PRE_FAILURE, Boundary, Cells, Parts, cells_measure
 
 #: Task-space coordinates of the lattice per task (the rest is the orientation).
@@ -75,8 +76,11 @@ def engine_parts(
     candidates = prefilter(mech, box, grid, coords, seed)
     cells = evaluate_cells(mech, spec, grid, candidates, artificial[:, 0], artificial[:, 1],
                            physical, orientation, seeds, seed, workers, scheduler, progress)
+    use = (f"{seeds} inverse-kinematics seeds per node" if mech.r == 1 else
+           f"W(A) and the locked ends by inverse kinematics from {REACH_STARTS} starts per "
+           f"node, {seeds} seeds for the sampled manifolds")
     notes = [f"manifold engine at {int(candidates.sum())} nodes of a {step:g} m lattice "
-             f"({seeds} inverse-kinematics seeds per node)"]
+             f"({use})"]
     if mech.r >= 2:
         notes.append(f"r = {mech.r}: the joint ranges Theta_i are inner approximations "
                      "(climbs and sampled manifolds, ends at local extremes), so the FTW is "

@@ -257,6 +257,9 @@ def test_r2_post_failure_parts_and_boundary_against_locked_reach():
     assert [m.value for m in res.post] == pytest.approx([15.84, 20.25, 20.25, 11.79])
     assert int(cells.inside.sum()) == 127 and res.ftw.value == pytest.approx(11.43)
     assert res.pre.value == pytest.approx(20.43)
+    # the seeds of --seeds are the sampled manifolds'; W(A) and the ends take 12 starts
+    assert res.notes[0].endswith("(W(A) and the locked ends by inverse kinematics from "
+                                 "12 starts per node, 32 seeds for the sampled manifolds)")
     fr = res.boundary.fractions(res.joint_names)
     assert set(fr) == {"pre-failure", "joint1", "joint4"}
     assert fr["joint4"] > fr["joint1"] > 0.1 and sum(fr.values()) == pytest.approx(1.0)
