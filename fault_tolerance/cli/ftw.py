@@ -355,12 +355,26 @@ def print_summary(res: Any) -> None:
                                                                   res.locked.values))
         out.print(f"workspace with {lk} locked: {_measure(res.locked.measure, unit)}")
     if res.completion is not None:
-        c = res.completion
-        out.print(f"probability of task completion {c.probability:.6g} ({len(c.points)} "
-                  f"points, {int(c.guaranteed.sum())} guaranteed, up to {c.max_failures} "
-                  "failure(s))")
+        _print_completion(out, res.completion, res.optimization is None)
     for note in res.notes:
         out.print(f"note: {markup_safe(note)}")
+
+
+def _print_completion(out: Any, c: Any, fixed_limits: bool) -> None:
+    """P(completion), and the task points outside W(A) that make it 0 whatever fails."""
+    out.print(f"probability of task completion {c.probability:.6g} ({len(c.points)} "
+              f"points, {int(c.guaranteed.sum())} guaranteed, up to {c.max_failures} "
+              "failure(s))")
+    outside = np.flatnonzero(~np.asarray(c.pre, bool))
+    if outside.size:
+        listed = ", ".join(f"{k + 1} ({', '.join(f'{v:g}' for v in c.points[k])})"
+                           for k in outside)
+        advice = " (widen the artificial limits or use --optimize-limits)" if fixed_limits \
+            else ""
+        out.print(f"  task point{'s' if outside.size > 1 else ''} {listed} (rows of --tasks) "
+                  f"{'are' if outside.size > 1 else 'is'} outside W(A): no configuration "
+                  f"inside the artificial limits reaches {'them' if outside.size > 1 else 'it'}"
+                  f", so the task cannot be completed whatever fails{advice}")
 
 
 def _print_optima(out: Any, res: Any) -> None:

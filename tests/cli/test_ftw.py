@@ -78,6 +78,26 @@ def test_tasks_and_probability(run_cli, tmp_path):
     assert c["probability"] == pytest.approx(0.95**3 + 3 * 0.05 * 0.95**2, abs=1e-12)
 
 
+def test_a_zero_completion_names_the_task_points_outside_w_of_a(run_cli, tmp_path):
+    """The unit-link planar3r under LIM: (1.5, 0.5) and (-1.2, 1) are outside W(A) (no
+    configuration in A reaches them: 300 inverse-kinematics starts in A each), so
+    P(completion) = 0 whatever fails; the text said "0 (3 points, 0 guaranteed, ...)" and
+    not why. It names the points and what to change."""
+    pts = tmp_path / "pts.csv"
+    pts.write_text("x,y\n1.5,0.5\n0.4,1.6\n-1.2,1.0\n")
+    argv = ("ftw", "planar3r", "--task", "planar-position", LIM, "--tasks", str(pts),
+            "--failure-probability", "0.05", "--no-progress")
+    code, out, err = run_cli(*argv)
+    assert code == 0, err
+    assert "probability of task completion 0 (3 points, 0 guaranteed" in out
+    assert ("task points 1 (1.5, 0.5), 3 (-1.2, 1) (rows of --tasks) are outside W(A): no "
+            "configuration inside the artificial limits reaches them, so the task cannot be "
+            "completed whatever fails (widen the artificial limits or use --optimize-limits)"
+            in " ".join(out.split()))
+    code, out, err = run_cli(*argv[:-1], "--json")
+    assert json.loads(out)["task_completion"]["pre_failure"] == [False, True, False]
+
+
 def test_limits_file(run_cli, tmp_path):
     f = tmp_path / "lim.csv"
     f.write_text("# artificial limits\njoint,lower,upper\njoint1,-0.6,0.6\njoint2,0.5,1.6\n"
