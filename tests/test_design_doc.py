@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,9 @@ import pytest
 import fault_tolerance as ft
 
 DESIGN_PAGE = Path(__file__).resolve().parents[1] / "docs" / "design.md"
+#: A residual at the level of rounding (1e-15 and below): its digits are the CPU's and its
+#: BLAS's (a residual the page shows as 4.4e-16 is 2.2e-16 on another machine).
+ROUNDING = re.compile(r"\b\d\.\de-(1[5-9]|[2-9]\d)\b")
 
 
 def test_the_theory_summary_line_prints_lines_not_a_list(capsys):
@@ -47,5 +51,7 @@ def test_the_documented_design_tables_are_the_commands_output(run_cli, tmp_path,
     shown = _block_after(DESIGN_PAGE.read_text(), "fault-tolerance " + " ".join(argv))
     code, out, err = run_cli(*argv)
     assert code == 0, err
-    got = out.splitlines()
+    got = [ROUNDING.sub("<rounding>", line) for line in out.splitlines()]
+    shown = [ROUNDING.sub("<rounding>", line) for line in shown]
     assert shown and all(line in got for line in shown), [s for s in shown if s not in got]
+    assert any("line residual <rounding>" in line for line in got)  # and not 1e-12

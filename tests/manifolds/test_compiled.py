@@ -47,8 +47,10 @@ def test_compiled_residual_is_the_numpy_residual(panda, task):
     np.testing.assert_allclose(e1, e0, atol=1e-10, rtol=0)
 
 
-def test_compiled_planar_residual(table2):
-    mech = table2.with_task("planar")
+def test_compiled_planar_residual():
+    import fault_tolerance as ft
+
+    mech = ft.load("planar4r", task="planar")  # the planar task needs a planar arm
     rng = np.random.default_rng(2)
     Q = rng.uniform(-np.pi, np.pi, size=(200, mech.n))
     tg = task_targets(mech, task_coordinates(mech, rng.uniform(-3, 3, size=(200, mech.n))))
