@@ -263,7 +263,7 @@ def check_failure_probability(failure_probability: Any, tasks: bool) -> Any:
 
 
 def _check_options(artificial: Any, seeds: Any, seed: Any, standby: Any, design: bool,
-                   optimize_limits: bool, tasks: bool, starts: Any = 12) -> tuple[int, int]:
+                   optimize_limits: bool, tasks: bool, starts: Any) -> tuple[int, int]:
     """(seeds, seed) of :func:`ftw`, after the options that do not go together are refused.
 
     ``starts`` is checked whether or not anything is optimized, as the seeds are (stop 40's
