@@ -370,7 +370,7 @@ _NO_STACK = np.zeros((0, 1, 2))
 _NO_PLAN = (np.zeros((2, 3)), np.zeros((1, 3, 3)), np.zeros(1, dtype=np.bool_),
             np.zeros(1, dtype=np.int64), np.ones(1), np.zeros((1, 3)),
             np.ones(1, dtype=np.bool_), np.zeros(1, dtype=np.int64), 2)
-_NO_Q = np.zeros((2, 0))
+_NO_Q = np.zeros((0, 1))
 _NO_TIPS = np.zeros((0, 3))
 _NO_POST = np.zeros((0, 1))
 
@@ -416,35 +416,12 @@ def _stack(jacobians: np.ndarray, max_failures: int, singular_values: bool, thre
     if B:
         fused = _modules().fused
         with _threads(threads):
-            fused(J, _NO_PLAN, _NO_Q, _NO_Q, np.arange(m, dtype=np.int64), np.ones(n), K,
+            fused(J, _NO_PLAN, _NO_Q, np.arange(m, dtype=np.int64), np.ones(n), K,
                   bool(singular_values), *_subsets(n, K), _groups(B), *outs, _NO_TIPS,
                   _NO_POST if post is None else post)
     bad = np.flatnonzero(outs[-1])
     return _finish(outs, n, m, K, singular_values, lambda idx: worst_case_batch_last(
         np.moveaxis(J[idx], 0, -1), K, singular_values)), bad
-
-
-#: Configurations per pass of :func:`_half_tan` (its buffer stays in the cache).
-_TAN_BLOCK = 4096
-
-
-def _half_tan(qs: np.ndarray) -> np.ndarray:
-    """tan(q / 2) (n, B) of (B, n) configurations, for the kernel's cos and sin.
-
-    numpy's SIMD tan on C-contiguous rows, as :func:`fault_tolerance.robot.chain.cos_sin`
-    (the same bits), a cache-sized block at a time: the transpose, the halving and the tan
-    of a whole batch in three full-size passes cost 50 ns per Panda configuration against
-    8 ns for the tan.
-    """
-    B, n = qs.shape
-    out = np.empty((n, B))
-    buf = np.empty((n, min(B, _TAN_BLOCK)))
-    for lo in range(0, B, _TAN_BLOCK):
-        hi = min(B, lo + _TAN_BLOCK)
-        half = buf[:, : hi - lo]
-        np.multiply(qs[lo:hi].T, 0.5, out=half)
-        np.tan(half, out=out[:, lo:hi])
-    return out
 
 
 def worst_case_chain(plan: tuple, qs: np.ndarray, rows: np.ndarray, scale: np.ndarray,
@@ -456,7 +433,7 @@ def worst_case_chain(plan: tuple, qs: np.ndarray, rows: np.ndarray, scale: np.nd
     Args:
         plan: :func:`fault_tolerance.robot.chain.plan_arrays` of the chain.
         qs: (B, n) configurations, validated (cos q and sin q are computed on the kernel's
-            lanes from numpy's tan(q / 2), as :func:`fault_tolerance.robot.chain.cos_sin`).
+            lanes, :mod:`fault_tolerance.batch.numba_trig`).
         rows: task rows of [linear; angular] (int64).
         scale: (n,) column factors (1, or the length scale for prismatic joints).
         max_failures: K (<= :data:`COMPILED_MAX_LEVEL`).
@@ -472,10 +449,9 @@ def worst_case_chain(plan: tuple, qs: np.ndarray, rows: np.ndarray, scale: np.nd
     P = np.empty((B, 3)) if tips else _NO_TIPS
     if B:
         plan = (*(_arg(a, a.dtype) for a in plan[:8]), int(plan[8]))
-        qT = _NO_Q if plan[6].all() else _arg(qs.T)  # q itself: prismatic joints only
         fused = _modules().fused
         with _threads(threads):
-            fused(_NO_STACK, plan, _half_tan(qs), qT, _arg(rows, np.int64), _arg(scale),
+            fused(_NO_STACK, plan, _arg(qs), _arg(rows, np.int64), _arg(scale),
                   K, bool(singular_values), *_subsets(n, K), _groups(B), *outs, P, _NO_POST)
     return _finish(outs, n, len(rows), K, singular_values, redo), (P if tips else None)
 
@@ -484,7 +460,7 @@ def _warm(fused: Any) -> None:
     """Run the entry point once on a 2 x 3 stack and a toy chain (loads or compiles it)."""
     J = np.array([[[1.0, 0.0, 0.5], [0.0, 1.0, 0.25]]] * 2)
     outs = _outputs(2, 3, 1)
-    fused(J, _NO_PLAN, _NO_Q, _NO_Q, np.arange(2, dtype=np.int64), np.ones(3), 1, True,
+    fused(J, _NO_PLAN, _NO_Q, np.arange(2, dtype=np.int64), np.ones(3), 1, True,
           *_subsets(3, 1), 1, *outs, _NO_TIPS, np.empty((2, 3)))
     if len(fused.signatures) != 1:  # pragma: no cover - a second type would be compiled
         raise RuntimeError(f"the compiled kernel has {len(fused.signatures)} signatures")

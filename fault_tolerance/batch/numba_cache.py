@@ -19,7 +19,7 @@ from pathlib import Path
 from numba.core import caching
 
 from fault_tolerance.batch import factor, sigma_min
-from fault_tolerance.core import numerics
+from fault_tolerance.core import numerics, trig
 
 _HERE = Path(__file__).resolve().parent
 
@@ -40,7 +40,8 @@ def fingerprint() -> str:
         h.update(path.name.encode())
         h.update(path.read_bytes())
     constants = (numerics.MINOR_EPS, numerics.RANK_RTOL, factor.TINY_ROW, factor.HUGE_ROW,
-                 sigma_min.CERTIFY, sigma_min.SQUARINGS)
+                 sigma_min.CERTIFY, sigma_min.SQUARINGS, trig.D1, trig.D2, trig.D3,
+                 trig.TWO_OVER_PI, trig.ROUND, trig.REDUCED, trig.SIN, trig.COS)
     h.update(repr(constants).encode())
     return h.hexdigest()
 

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from fault_tolerance.batch.numba_kernel import _JIT
+from fault_tolerance.batch.numba_trig import cos_sin_lanes
 
 
 @njit(**_JIT)
@@ -70,19 +71,11 @@ def _turn(R, axis, c, s, T, nb):
 
 
 @njit(**_JIT)
-def _cos_sin(tq, col, lo, nb, sign, cs):
-    """The lanes' (cos q, sign sin q) of joint ``col`` into cs, from t = tan(q / 2) (``tq``).
-
-    The arithmetic of :func:`fault_tolerance.robot.chain.cos_sin` (the same bits; ``sign``
-    is +-1, an exact factor).
-    """
-    tb = tq[col, lo:lo + nb]  # a C view: tq[col, lo + b] would be a gather (wraparound)
-    for b in range(nb):
-        t = tb[b]
-        t2 = t * t
-        u = 1.0 / (1.0 + t2)
-        cs[0, b] = (1.0 - t2) * u
-        cs[1, b] = (2.0 * t * u) * sign
+def _block_values(qs, lo, nb, qb):
+    """qb[j, b] = qs[lo + b, j]: the block's joint values with the lanes innermost."""
+    for j in range(qs.shape[1]):
+        for b in range(nb):
+            qb[j, b] = qs[lo + b, j]
 
 
 @njit(**_JIT)
@@ -115,16 +108,16 @@ def _plane(R, u, v, cs, nb):
 
 
 @njit(**_JIT)
-def chain_block(plan, tq, qT, lo, nb, rows, scale, W, R, p, ax, org, T, cs):
+def chain_block(plan, qs, lo, nb, rows, scale, W, R, p, ax, org, T, cs, qb):
     """The Jacobians of configurations lo .. lo + nb - 1 into W (m, n, L); tip p (3, L).
 
-    ``plan`` is the tuple of :func:`fault_tolerance.robot.chain.plan_arrays`; ``tq`` (n, B)
-    is tan(q / 2) (cos q and sin q follow as in :func:`fault_tolerance.robot.chain.cos_sin`,
-    on the lanes), ``qT`` (n, B) the joint values, ``scale`` (n,) the column factors, ``cs``
-    (2, L) work space.
+    ``plan`` is the tuple of :func:`fault_tolerance.robot.chain.plan_arrays`; ``qs`` (B, n)
+    the joint values (cos q and sin q on the lanes: :mod:`.numba_trig`), ``scale`` (n,) the
+    column factors, ``cs`` (2, L) and ``qb`` (n, L) work space.
     """
     offsets, folds, has_fold, principal, signs, axes, revolute, columns, _ = plan
     k = columns.shape[0]
+    _block_values(qs, lo, nb, qb)
     for i in range(3):
         for j in range(3):
             for b in range(nb):
@@ -142,15 +135,15 @@ def chain_block(plan, tq, qT, lo, nb, rows, scale, W, R, p, ax, org, T, cs):
             for b in range(nb):
                 o[i, b] = p[i, b]
         if not revolute[st]:
-            qb = qT[col, lo:lo + nb]
+            qc = qb[col]
             for i in range(3):
                 for b in range(nb):
-                    p[i, b] = p[i, b] + ax[st, i, b] * qb[b]
+                    p[i, b] = p[i, b] + ax[st, i, b] * qc[b]
         elif kk >= 0:
-            _cos_sin(tq, col, lo, nb, signs[st], cs)
+            cos_sin_lanes(qb[col], nb, signs[st], cs)
             _plane(R, (kk + 1) % 3, (kk + 2) % 3, cs, nb)
         else:
-            _cos_sin(tq, col, lo, nb, 1.0, cs)
+            cos_sin_lanes(qb[col], nb, 1.0, cs)
             _turn(R, axes[st], cs[0], cs[1], T, nb)
             _copy(T, R, nb)
     _offset(p, R, offsets[k], nb)

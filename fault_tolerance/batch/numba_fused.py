@@ -18,7 +18,7 @@ from fault_tolerance.batch.numba_sigma import sigma_drain, sigma_queue
 
 
 @njit(**_JIT)
-def _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
+def _group(J, plan, qs, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
            sigma, w, flag, tips, post):
     """Blocks g * per .. (g + 1) * per - 1 (one thread's share), from J or from the chain."""
     n = J.shape[2] if J.shape[0] else plan[8]
@@ -35,6 +35,7 @@ def _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which
     ax = np.empty((max(k, 1), 3, LANES))
     org = np.empty((max(k, 1), 3, LANES))
     cs = np.empty((2, LANES))
+    qb = np.empty((n, LANES))
     queue = sigma_queue()
     for blk in range(g * per, min(blocks, (g + 1) * per)):
         lo = blk * LANES
@@ -42,7 +43,7 @@ def _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which
         if J.shape[0]:
             stack_block(J, lo, nb, W)
         else:
-            chain_block(plan, tq, qT, lo, nb, rows, scale, W, R, p, ax, org, T, cs)
+            chain_block(plan, qs, lo, nb, rows, scale, W, R, p, ax, org, T, cs, qb)
             if tips.shape[0]:
                 tb = tips[lo:lo + nb]
                 for i in range(3):
@@ -55,18 +56,18 @@ def _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which
 
 
 @njit(parallel=True, **_JIT)
-def fused(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, groups, worst, which, rho1,
+def fused(J, plan, qs, rows, scale, K, sv, sub2, sub3, groups, worst, which, rho1,
           sigma, w, flag, tips, post):
     """The kernel on B members (the rows of the outputs), threaded over ``groups``.
 
     The Jacobians are J (B, m, n) when it has members, else the chain's (``plan`` of
-    :func:`fault_tolerance.robot.chain.plan_arrays`; ``tq``, ``qT`` (n, B) tan(q / 2) and
-    q; ``rows`` the task rows, ``scale`` the column factors). ``tips`` (B, 3)
+    :func:`fault_tolerance.robot.chain.plan_arrays`; ``qs`` (B, n) the configurations;
+    ``rows`` the task rows, ``scale`` the column factors). ``tips`` (B, 3)
     receives the tip positions when it has rows, ``post`` (B, n) sigma_min(J_-i) of every
     deleted column when it has rows.
     """
     B = worst.shape[0]
     per = ((B + LANES - 1) // LANES + groups - 1) // groups
     for g in prange(groups):
-        _group(J, plan, tq, qT, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
+        _group(J, plan, qs, rows, scale, K, sv, sub2, sub3, g, per, worst, which, rho1,
                sigma, w, flag, tips, post)

@@ -27,6 +27,7 @@ from typing import Any, Literal, overload
 import numpy as np
 
 from fault_tolerance.core.invariant import present
+from fault_tolerance.core.trig import cos_sin
 
 #: Pinocchio joint model names whose motion depends on another joint (not vectorized).
 _UNSUPPORTED = ("Mimic", "Composite")
@@ -293,19 +294,6 @@ def _add_columns(p: np.ndarray, R: np.ndarray, offset: tuple[tuple[int, float], 
     """Add R v to p in place, for a constant v given by its nonzero components."""
     for j, value in offset:
         p += R[:, j] * value
-
-
-def cos_sin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cos q, sin q) from t = tan(q / 2): cos = (1 - t^2) / (1 + t^2), sin = 2 t / (1 + t^2).
-
-    numpy evaluates float64 ``tan`` with SIMD instructions but ``cos`` and ``sin`` one
-    element at a time, so one ``tan`` costs less than both calls (benchmarks/README.md).
-    Absolute error a few eps (t = +-1e16 at q = +-pi gives cos = -1 and sin ~ 1e-16).
-    """
-    t = np.tan(0.5 * q)
-    t2 = t * t
-    u = 1.0 / (1.0 + t2)
-    return (1.0 - t2) * u, 2.0 * t * u
 
 
 def cross3(u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fault_tolerance as ft
 from fault_tolerance.batch import compiled
@@ -202,17 +204,22 @@ def test_compiled_rank_quantities_and_deletions(panda, table4):
         np.testing.assert_allclose(post, deleted_sigma_min(J), rtol=1e-11, atol=1e-14)
 
 
-@pytest.mark.parametrize("count", [1, 4095, 4096, 4097, 9000])
-def test_half_tangents_are_the_numpy_chains_bits(count):
-    """The fused kernel's tan(q / 2), computed a block at a time, is bit for bit the tan
-    of the whole transposed batch that robot.chain.cos_sin is given (so the compiled
-    chain's cos and sin, and its tip positions, are the numpy chain's)."""
-    qs = np.random.default_rng(count).uniform(-7.0, 7.0, size=(count, 7))
-    qs[0, :3] = [np.pi, -np.pi, 0.0]
-    want = np.tan(0.5 * np.ascontiguousarray(qs.T))
-    got = compiled._half_tan(qs)
-    assert got.shape == (7, count) and got.flags.c_contiguous
-    np.testing.assert_array_equal(got.view(np.int64), want.view(np.int64))
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.floats(-1e9, 1e9, allow_nan=False), min_size=1, max_size=300),
+       st.sampled_from([1.0, -1.0]))
+def test_compiled_cos_sin_are_the_numpy_chains_bits(values, sign):
+    """The lanes' cos and sign * sin (numba_trig) are robot.trig.cos_sin's bit for bit, at
+    any finite angle (past REDUCED too), so the compiled chain's Jacobians and tip
+    positions are the numpy chain's."""
+    from fault_tolerance.batch import numba_trig
+    from fault_tolerance.core.trig import cos_sin
+
+    q = np.array(values + [np.pi, -np.pi, 0.0, np.pi / 2, 2.0**26, -(2.0**26) + 1])
+    cs = np.empty((2, q.size))
+    numba_trig.cos_sin_lanes(q, q.size, sign, cs)
+    c, s = cos_sin(q)
+    np.testing.assert_array_equal(cs[0].view(np.int64), c.view(np.int64))
+    np.testing.assert_array_equal(cs[1].view(np.int64), (s * sign).view(np.int64))
 
 
 def test_near_ties_of_sigma_min_are_decided_compiled(monkeypatch):

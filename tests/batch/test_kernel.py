@@ -585,18 +585,54 @@ def test_kernel_leaves_its_input_alone():
 
 
 # ------------------------------------------------- the chain's constants, cos/sin, layouts
-def test_cos_sin_from_the_half_angle_tangent():
-    """cos and sin from tan(q/2) agree with numpy's to 2 eps, at +-pi, +-pi/2, large |q|."""
-    from fault_tolerance.robot.chain import cos_sin
+def test_cos_sin_split_of_half_pi():
+    """D1 + D2 + D3 is pi / 2 to half an ulp of D3 (1.5e-33), D1 and D2 have 25 significant
+    bits (so k D1 and k D2 are exact for |k| < 2^28), and 2 / pi and the rounding constant
+    are what they say."""
+    from decimal import Decimal, getcontext
+
+    from fault_tolerance.core import trig
+
+    getcontext().prec = 60
+    pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494")
+    split = Decimal(trig.D1) + Decimal(trig.D2) + Decimal(trig.D3)
+    assert abs(split - pi / 2) <= Decimal(float(np.spacing(trig.D3))) / 2
+    for part in (trig.D1, trig.D2):
+        mantissa = int(part.hex().split(".")[1].split("p")[0], 16)
+        assert mantissa % (1 << 28) == 0  # 52 - 24 trailing zero bits: 25 significant
+    assert float(2 / pi) == trig.TWO_OVER_PI
+    assert trig.ROUND == 1.5 * 2.0**52
+
+
+def test_cos_sin_accuracy_and_special_values():
+    """The chain's cos and sin are within 1.6 ulp of the value and 0.8 eps of an 80-bit
+    reference (1.4e5 values, |q| < 6.7e7), exact at 0, odd and even, libm's own beyond
+    REDUCED (without an overflow warning), of any shape."""
+    from fault_tolerance.core.trig import REDUCED, cos_sin
 
     rng = np.random.default_rng(30)
-    q = np.concatenate([rng.uniform(-10, 10, 200_000), rng.uniform(-1e4, 1e4, 20_000),
-                        [np.pi, -np.pi, np.pi / 2, -np.pi / 2, 0.0, 3 * np.pi, 1e-300]])
+    q = np.concatenate([rng.uniform(-np.pi, np.pi, 100_000), rng.uniform(-1e4, 1e4, 20_000),
+                        rng.uniform(-REDUCED, REDUCED, 20_000),
+                        [np.pi, -np.pi, np.pi / 2, -np.pi / 2, 3 * np.pi, 1e-300, 5e-324]])
     c, s = cos_sin(q)
-    np.testing.assert_allclose(c, np.cos(q), rtol=0, atol=4.5e-16)
-    np.testing.assert_allclose(s, np.sin(q), rtol=0, atol=4.5e-16)
-    small = rng.uniform(-1e-8, 1e-8, 1000)  # relative accuracy of sin near 0
-    np.testing.assert_allclose(cos_sin(small)[1], np.sin(small), rtol=1e-15)
+    if np.finfo(np.longdouble).eps < 1e-18:  # an extended or quad reference
+        ql = q.astype(np.longdouble)
+        for got, want in ((c, np.cos(ql)), (s, np.sin(ql))):
+            err = np.abs(got - want).astype(float)
+            assert err.max() <= 0.8 * np.finfo(float).eps
+            assert (err <= 1.6 * np.spacing(np.abs(want).astype(float))).all()
+    np.testing.assert_allclose(c, np.cos(q), rtol=0, atol=2.5e-16)
+    np.testing.assert_allclose(s, np.sin(q), rtol=0, atol=2.5e-16)
+    np.testing.assert_allclose(s[-2:], q[-2:], rtol=1e-16)  # sin q = q near 0
+    c0, s0 = cos_sin(np.zeros(3))
+    assert (c0 == 1.0).all() and (s0 == 0.0).all()
+    np.testing.assert_array_equal(cos_sin(-q)[0], c)
+    np.testing.assert_array_equal(cos_sin(-q)[1], -s)
+    far = np.array([REDUCED, -REDUCED * 3, 1e12, -1e300])
+    np.testing.assert_array_equal(cos_sin(far)[0], np.cos(far))
+    np.testing.assert_array_equal(cos_sin(far)[1], np.sin(far))
+    shaped = q[:600].reshape(2, 3, 100)  # any shape
+    np.testing.assert_array_equal(cos_sin(shaped)[1], s[:600].reshape(2, 3, 100))
 
 
 def test_chain_plan_folds_only_what_it_must(panda, table2):
