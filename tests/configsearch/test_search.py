@@ -160,9 +160,17 @@ def test_nominal_start_is_used_and_never_worse(panda):
 
 
 def test_no_limits_treats_revolute_joints_as_periodic(panda):
+    """Without limits every revolute joint is periodic: nothing is at a limit, and each angle
+    is reported as its least equivalent (mod 2 pi) inside the URDF's limits where there is
+    one (Panda's joint 6, limited to [-0.0175, 3.7525], may read 3.22 for -3.06), else in
+    [-pi, pi]."""
     result = ft.search(panda, starts=6, seed=0, use_limits=False, screen=1024)
     assert result.at_limits == ()
-    assert np.all(np.abs(result.q) <= np.pi)
+    q = result.q
+    np.testing.assert_array_equal(panda.canonical(q), q)
+    inside = (q >= panda.lower) & (q <= panda.upper)
+    assert np.all(inside | (np.abs(q) <= np.pi))
+    assert np.all(np.abs(q) <= 2 * np.pi)
 
 
 def test_time_limit_stops_early_with_the_best_so_far(panda):
