@@ -161,7 +161,7 @@ def _given_null_space(args: argparse.Namespace) -> Any:
         DesignError: no --n and no --null-space, or an --n or a --task-dim that disagrees
             with the shape (n, r) of the --null-space matrix (M = n - r).
     """
-    if not args.null_space:
+    if args.null_space is None:
         if args.n is None:
             raise DesignError("give --n N (the number of joints) or --null-space FILE.csv")
         args.m = 6 if args.m is None else args.m

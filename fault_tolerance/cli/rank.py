@@ -130,7 +130,8 @@ def run(args: argparse.Namespace) -> int:
     settings = RankSettings(orders=orders, signs=args.signs, samples=args.samples,
                             max_failures=args.max_failures, seed=args.seed,
                             dedupe=not args.no_dedupe, tip_length=args.tip_length,
-                            score=args.score or DEFAULT_SCORE, pareto=_parse_pareto(args.pareto),
+                            score=DEFAULT_SCORE if args.score is None else args.score,
+                            pareto=_parse_pareto(args.pareto),
                             exclude_failures=_excluded(args))
     with progress_display("rank", enabled=not args.no_progress) as progress:
         result = run_rank(args.n if args.n is not None else args.source, settings,
@@ -147,8 +148,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _parse_pareto(text: str | None) -> tuple[str, str]:
-    """--pareto X,Y as two measure names (default :data:`DEFAULT_PARETO`)."""
-    if not text:
+    """--pareto X,Y as two measure names (default :data:`DEFAULT_PARETO`; '' is refused)."""
+    if text is None:
         return DEFAULT_PARETO
     pareto = [s.strip() for s in text.split(",")]
     if len(pareto) != 2:

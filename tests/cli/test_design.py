@@ -148,3 +148,11 @@ def test_null_space_refuses_a_conflicting_task_dim(run_cli, tmp_path):
     assert err.startswith("error: --task-dim 5 does not match --null-space")
     assert "task dimension n - r = 6); drop --task-dim" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_an_empty_null_space_name_is_refused(run_cli, tmp_path, monkeypatch):
+    # stop 41: --null-space '' was read as "no --null-space", and --n 7 then designed one
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli("design", "--n", "7", "--null-space", "", "--json")
+    assert code == 2 and out == "" and not list(tmp_path.iterdir())
+    assert err == "error: --null-space '': expected the name of a CSV file, got ''\n"

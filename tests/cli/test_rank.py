@@ -73,6 +73,9 @@ def test_rank_parquet(run_cli, tmp_path):
         (["--orders", "2", "--view-index", "7", "--html", "v.html"],
          "error: --view-index must be a candidate index in 0..1, got 7"),
         (["--orders", "2", "--score", "speed"], "unknown measure"),
+        # stop 40's note: an empty --score or --pareto was read as the default
+        (["--orders", "2", "--score", ""], "unknown measure ''; measures: "),
+        (["--orders", "2", "--pareto", ""], "--pareto needs two measures X,Y, got ''"),
     ],
 )
 def test_rank_errors(run_cli, tmp_path, monkeypatch, argv, words):

@@ -63,6 +63,8 @@ def read_csv(path: str | Path) -> CsvTable:
         InputError: the file cannot be read.
         TableFormatError: it has no data rows, or rows of different lengths.
     """
+    if not str(path).strip():  # Path("") is "." (read as "a directory")
+        raise InputError(f"expected the name of a CSV file, got {str(path)!r}")
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8-sig")  # spreadsheets write a byte-order mark
