@@ -80,9 +80,14 @@ def check_imports(client: Any, address: str) -> int:
     (it closes its connection and exits), which otherwise looks like a lost worker.
     ``client.run`` sends :func:`_import_probe`'s function, which runs there anyway.
 
+    A worker whose connection fails during the check (an ``OSError``, such as distributed's
+    ``CommClosedError``: killed, or leaving) is not counted, so :class:`Watch` checks again
+    when the set of workers next changes; it is not an import failure (before, a worker
+    killed as the check ran was reported as one).
+
     Returns:
-        The number of workers checked (0 while none is attached, or the scheduler is going
-        away: :class:`Watch` says so).
+        The number of workers that answered (0 while none is attached, or the scheduler is
+        going away: :class:`Watch` says so).
 
     Raises:
         WorkerImportError: a worker cannot import fault_tolerance or has another version.
@@ -94,14 +99,18 @@ def check_imports(client: Any, address: str) -> int:
         answers = client.run(_import_probe(), on_error="return")
     except Exception:  # the scheduler going away
         return 0
+    answered = 0
     for worker, answer in sorted(answers.items()):
+        if isinstance(answer, OSError):  # the worker went away while it was asked
+            continue
+        answered += 1
         ok, text = answer if isinstance(answer, tuple) else (False, f"{answer!r}")
         if not ok:
             raise worker_import_error(address, f"{text} (worker {worker})")
         if text != version:
             raise worker_import_error(address, f"worker {worker} has version {text}, this "
                                       f"process {version}")
-    return len(answers)
+    return answered
 
 
 def _start_hint(address: str) -> str:

@@ -195,6 +195,25 @@ def test_the_watch_checks_the_imports_of_every_new_set_of_workers():
         cluster.Watch(client, "tcp://10.0.0.5:8786").check()
 
 
+def test_a_worker_lost_during_the_import_check_is_not_an_import_failure():
+    # stop 41's CI: a worker killed as the check ran answered CommClosedError, reported as
+    # "the Dask workers ... cannot import fault_tolerance: CommClosedError(...)"
+    from distributed.comm.core import CommClosedError
+
+    from fault_tolerance import __version__
+    from fault_tolerance.engine import cluster
+
+    client = _FakeClient()
+    client.answers = {"tcp://10.0.0.6:1": (True, __version__),
+                      "tcp://10.0.0.7:1": CommClosedError("in <TCP (closed)>: reset by peer")}
+    assert cluster.check_imports(client, "tcp://10.0.0.5:8786") == 1  # the lost one uncounted
+    client.answers = {"tcp://10.0.0.7:1": TimeoutError("timed out")}
+    assert cluster.check_imports(client, "tcp://10.0.0.5:8786") == 0
+    client.answers = {"tcp://10.0.0.9:1": RuntimeError("cannot unpickle the probe")}
+    with pytest.raises(cluster.WorkerImportError, match="RuntimeError"):  # not a lost link
+        cluster.check_imports(client, "tcp://10.0.0.5:8786")
+
+
 def test_the_import_probe_runs_where_fault_tolerance_cannot_be_imported(tmp_path):
     # The probe travels pickled by value: a worker without the package can run it.
     import subprocess
