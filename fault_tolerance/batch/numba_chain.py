@@ -72,10 +72,15 @@ def _turn(R, axis, c, s, T, nb):
 
 @njit(**_JIT)
 def _block_values(qs, lo, nb, qb):
-    """qb[j, b] = qs[lo + b, j]: the block's joint values with the lanes innermost."""
+    """qb[j, b] = qs[lo + b, j]: the block's joint values with the lanes innermost.
+
+    From a C view of the block's rows (``qs[lo + b, j]`` would check each index for
+    numba's negative-index wraparound).
+    """
+    rows = qs[lo:lo + nb]
     for j in range(qs.shape[1]):
         for b in range(nb):
-            qb[j, b] = qs[lo + b, j]
+            qb[j, b] = rows[b, j]
 
 
 @njit(**_JIT)
