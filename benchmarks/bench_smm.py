@@ -1,6 +1,6 @@
 """Benchmark: self-motion manifolds (``ft.self_motion``) per target, amortized, and the oracle.
 
-Run: ``.venv/bin/python benchmarks/bench_smm.py [--quick] [--single N] [--batch N]
+Run: ``.venv/bin/python benchmarks/bench_smm.py [--quick] [--single N] [--batch N] [--ik N]
 [--oracle N]``
 
 In one process, on one core (BLAS single-threaded), each line with the goal of issue 22:
@@ -11,12 +11,16 @@ In one process, on one core (BLAS single-threaded), each line with the goal of i
    Goal (7R, 6-D pose): <= 5 ms per complete manifold.
 2. ``--batch`` targets traced together (``ft.self_motions``, the continuation vectorized over
    targets): CPU and wall per target and per component. Goal (7R): <= 1 ms per manifold.
-3. The planar 3R exact oracle (benchmarks/oracles.py) on ``--oracle`` targets across the
+3. The compiled IK alone (``--ik`` targets x 64 seeds, the engine's): on the kernel's
+   lanes (``batch/numba_ik.py``) against the one-row loop it replaced, alternated in this
+   process: CPU per (seed, target) pair, the ratio, and whether the same pairs converge.
+4. The planar 3R exact oracle (benchmarks/oracles.py) on ``--oracle`` targets across the
    whole workspace: the count of components against the closed form, the largest error of
    the critical values (every joint's, matched one to one), the largest distance of a
    station from the closed-form manifold. Goal: matched to 1e-9 on 10^4 targets.
 
-``--quick``: 5 single targets, 100 together, 10^3 oracle targets (a smoke run, not the goals).
+``--quick``: 5 single targets, 100 together, 50 for the IK row, 10^3 oracle targets (a smoke
+run, not the goals).
 Rows 1 and 2 run for both engines in the same process, the compiled one (issue 26: the
 corrector, tangents, tracing and IK in numba) and the numpy one (the reference);
 ``--kernel numba|numpy`` runs one.
@@ -100,6 +104,55 @@ def batch(name: str, count: int) -> None:
           f"{1e3 * cpu / comps:.2f} ms CPU per component{goal}")
 
 
+def ik_rows(name: str, count: int, repeats: int = 3) -> None:
+    """The compiled IK of ``count`` targets x 64 seeds: on the lanes against one row at a time.
+
+    The engine's seeds and targets (``manifolds.engine``), both iterations in this process,
+    alternated ``repeats`` times (the least CPU time of each): the lanes
+    (``numba_ik.ik_lanes``, the engine's IK) against the one-row loop it replaced
+    (``numba_trace._ik_rows``, kept for the rows whose system is singular on the lanes).
+    """
+    from fault_tolerance.batch import numba_ik, numba_task, numba_trace
+    from fault_tolerance.manifolds import ik
+    from fault_tolerance.manifolds.engine import DEFAULT_SEEDS, ik_seeds
+    from fault_tolerance.robot.task import compiled_task, target_rows, task_targets
+    from fault_tolerance.sampling.box import torus_box
+
+    mech = ft.load(name)
+    task = compiled_task(mech)
+    S = DEFAULT_SEEDS
+    seeds = np.tile(ik_seeds(torus_box(mech), S, 0), (count, 1))
+    tg = task_targets(mech, pose_targets(mech, count, seed=2))
+    rows = target_rows(tg.take(np.repeat(np.arange(count), S)), len(seeds))
+    args = (ik.IK_TOL, ik.IK_ITERATIONS, ik._NEWTON_ZONE, (ik.IK_STALL, ik.IK_STALL_FLOOR))
+    w = numba_task.work(task, mech.n)
+    B = len(seeds)
+
+    def lanes():
+        q, err = seeds.copy(), np.empty(B)
+        numba_ik.ik_lanes(task, *rows, q, *args, err, np.zeros(B, dtype=np.int64))
+        return err
+
+    def one_row():
+        q, err = seeds.copy(), np.empty(B)
+        numba_trace._ik_rows(task, *rows, q, *args, err, w, np.empty(w[16].shape),
+                             np.arange(B), None, np.zeros(B, dtype=np.int64))
+        return err
+
+    best = {"lanes": np.inf, "row": np.inf}
+    for _ in range(repeats):
+        e_lanes, c, _w = clocked(lanes)
+        best["lanes"] = min(best["lanes"], c)
+        e_row, c, _w = clocked(one_row)
+        best["row"] = min(best["row"], c)
+    same = np.array_equal(e_lanes <= ik.IK_TOL, e_row <= ik.IK_TOL)
+    print(f"{name}, the IK of {count} targets x {S} seeds: on the lanes "
+          f"{1e6 * best['lanes'] / B:.2f} us CPU per pair, one row at a time "
+          f"{1e6 * best['row'] / B:.2f} us ({best['row'] / best['lanes']:.2f}x); "
+          f"{int((e_lanes <= ik.IK_TOL).sum())} of {B} pairs converge "
+          f"({'the same' if same else 'NOT the same'} pairs both ways)")
+
+
 def _critical_error(x: np.ndarray, sm: ft.SelfMotion) -> tuple[float, bool]:
     """(largest critical-value error against the closed form, same number per joint)."""
     exact = planar3r_critical_values(x)
@@ -153,6 +206,8 @@ def main() -> int:
     parser.add_argument("--single", type=int, help="targets one at a time (default 20; 0: skip)")
     parser.add_argument("--batch", type=int,
                         help="targets traced together (default 1000; 0: skip)")
+    parser.add_argument("--ik", type=int, help="targets of the compiled IK row (default "
+                        "200 x 64 seeds; 0: skip)")
     parser.add_argument("--oracle", type=int,
                         help="planar 3R oracle targets (default 10^4; 0: skip)")
     parser.add_argument("--kernel", choices=("numba", "numpy"),
@@ -161,6 +216,7 @@ def main() -> int:
     # 0 skips a row (``args.x or default`` read 0 as "not given": --oracle 0 ran 10^4)
     n_single = (5 if args.quick else 20) if args.single is None else args.single
     n_batch = (100 if args.quick else 1000) if args.batch is None else args.batch
+    n_ik = (50 if args.quick else 200) if args.ik is None else args.ik
     n_oracle = (1000 if args.quick else 10_000) if args.oracle is None else args.oracle
     print(f"fault-tolerance {ft.__version__}, one core (OPENBLAS_NUM_THREADS="
           f"{os.environ['OPENBLAS_NUM_THREADS']}, NUMBA_NUM_THREADS="
@@ -178,6 +234,9 @@ def main() -> int:
             for name in ("table2-7r", "panda"):
                 if n_batch > 0:
                     batch(name, n_batch)
+            for name in ("table2-7r", "panda"):
+                if kernel == "numba" and n_ik > 0:
+                    ik_rows(name, n_ik)
     if n_oracle > 0:
         with compiled.use_kernel(kernels[0]):
             oracle(n_oracle)

@@ -4,7 +4,9 @@ The arithmetic of :func:`fault_tolerance.manifolds.continuation.correct`, ``tang
 ``null_tangents`` and ``trace`` and of :func:`fault_tolerance.manifolds.ik.solve_ik`, one
 row (a curve, a seed) at a time, on the compiled residual of :mod:`.numba_task`: the numpy
 versions step many rows at once with thousands of small numpy calls per curve, these take
-every decision of a row in compiled code. The same algorithm, constant by constant (the
+every decision of a row in compiled code. The IK's rows run many at a time on the
+kernel's lanes (:mod:`.numba_ik`), this module's one-row loop taking the rows whose
+system is singular there. The same algorithm, constant by constant (the
 constants are passed in from the numpy modules), so the curves agree with the numpy
 engine's to rounding (tests/manifolds/test_compiled.py).
 
@@ -22,6 +24,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
+from fault_tolerance.batch.numba_ik import ik_lanes
 from fault_tolerance.batch.numba_sigma import _JIT
 from fault_tolerance.batch.numba_task import copy2, lu_solve, residual, work
 
@@ -313,27 +316,25 @@ def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w
     return most
 
 
-_ik_free = njit(**_FREE)(_ik_rows.py_func)
-
-
 @njit(**_JIT)
 def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err):
     """Damped least squares from every row of q (in place; ``manifolds.ik.solve_ik``).
 
-    ``stall`` as :func:`_ik_rows`; ``err`` (B,) receives the final residual norms.
-    Returns the largest number of iterations a row used.
+    The rows run on the kernel's lanes (:func:`.numba_ik.ik_lanes`); a row whose system
+    broke down there is solved again from its seed one row at a time (:func:`_ik_rows`,
+    least squares where singular). ``stall`` as :func:`_ik_rows`; ``err`` (B,) receives
+    the final residual norms. Returns the largest number of iterations a row used.
     """
     B, n = q.shape
-    w = work(task, n)
-    J = np.empty(w[16].shape)
     marks = np.zeros(B, dtype=np.int64)
-    start = q.copy()
-    args = (task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w, J)
-    most = _ik_free(*args, np.arange(B), np.zeros(1, dtype=np.int64), marks)
+    most = ik_lanes(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, marks)
     redo = np.flatnonzero(marks)
-    for b in redo:
-        q[b] = start[b]
-    return max(most, _ik_rows(*args, redo, None, marks))
+    if redo.size:
+        w = work(task, n)
+        J = np.empty(w[16].shape)
+        most = max(most, _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone,
+                                  stall, err, w, J, redo, None, marks))
+    return most
 
 
 @njit(**_JIT)

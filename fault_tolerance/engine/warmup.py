@@ -21,6 +21,7 @@ import uuid
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from distributed.comm.core import CommClosedError
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from fault_tolerance.engine.cluster import EngineError, worker_import_error
@@ -57,15 +58,41 @@ def registered(client: Any, warm: Callable[[], Any] | None, address: str,
         return
     name = f"{Warmup.name}-{uuid.uuid4().hex}"
     try:
-        try:
-            client.register_plugin(Warmup(warm), name=name)
-        except Exception as e:  # distributed re-raises the worker's error as a bare Exception
-            raise _warm_up_failed(address, e) from e
+        _register(client, Warmup(warm), name, address)
         yield
     finally:
         if unregister and client.status == "running":  # kept even when a worker failed
             with contextlib.suppress(Exception):  # a worker that never added it says so
                 client.unregister_worker_plugin(name)
+
+
+#: Broadcasts of the plugin tried when a worker's connection fails during one.
+REGISTER_TRIES = 3
+
+
+def _register(client: Any, plugin: Warmup, name: str, address: str) -> None:
+    """Register ``plugin`` on every worker; a worker lost during the broadcast is not an error.
+
+    A worker whose connection fails while the scheduler broadcasts the plugin
+    (distributed's ``CommClosedError``, or a timeout: a worker that was just killed and not
+    yet removed) fails the whole broadcast. The scheduler has recorded the plugin before
+    it broadcasts, so every worker that joins later runs it; the broadcast is repeated (a
+    worker that already ran ``setup`` runs it again: ``warm()`` is cached) up to
+    :data:`REGISTER_TRIES` times, and after that the run goes on: warming up saves time,
+    it is not needed for results, and the run recomputes a lost worker's tasks
+    (:func:`fault_tolerance.engine.cluster.check_imports` reads a lost worker the same way).
+    Any other error, an ``OSError`` such as a robot file missing on a worker included, is
+    the plugin's own failure.
+    """
+    for attempt in range(REGISTER_TRIES):
+        try:
+            client.register_plugin(plugin, name=name)
+            return
+        except (CommClosedError, TimeoutError):  # a worker's connection failed: lost
+            if attempt == REGISTER_TRIES - 1:
+                return
+        except Exception as e:  # distributed re-raises the worker's error as a bare Exception
+            raise _warm_up_failed(address, e) from e
 
 
 def _warm_up_failed(address: str, error: Exception) -> EngineError:

@@ -214,6 +214,49 @@ def test_a_worker_lost_during_the_import_check_is_not_an_import_failure():
         cluster.check_imports(client, "tcp://10.0.0.5:8786")
 
 
+class _PluginClient:
+    """A client whose ``register_plugin`` raises the listed errors first, then succeeds."""
+
+    status = "running"
+
+    def __init__(self, errors):
+        self.errors, self.calls, self.removed = list(errors), 0, []
+
+    def register_plugin(self, plugin, name):
+        self.calls += 1
+        if self.errors:
+            raise self.errors.pop(0)
+
+    def unregister_worker_plugin(self, name):
+        self.removed.append(name)
+
+
+def test_a_worker_lost_during_the_warm_up_broadcast_is_not_a_failed_warm_up():
+    # stop 41's "left alone": a worker dying during register_plugin's broadcast was
+    # reported as "could not warm up: CommClosedError(...)", the import check's race
+    from distributed.comm.core import CommClosedError
+
+    from fault_tolerance.engine import warmup
+
+    lost = CommClosedError("in <TCP (closed) Scheduler Broadcast>: reset by peer")
+    client = _PluginClient([lost])
+    with warmup.registered(client, int, "tcp://10.0.0.5:8786"):
+        pass
+    assert client.calls == 2 and len(client.removed) == 1  # broadcast again, then removed
+    client = _PluginClient([lost, TimeoutError("timed out"), lost, lost])
+    ran = []
+    with warmup.registered(client, int, "tcp://10.0.0.5:8786"):
+        ran.append(True)  # the run goes on: warming up saves time, results do not need it
+    assert ran and client.calls == warmup.REGISTER_TRIES
+    for error, expected in ((FileNotFoundError("robots/arm.urdf"), "could not warm up"),
+                            (RuntimeError("boom"), "before the run: boom")):
+        client = _PluginClient([error])  # the plugin's own failure, an OSError included
+        with (pytest.raises(warmup.EngineError, match=expected),
+              warmup.registered(client, int, "tcp://10.0.0.5:8786")):
+            pass
+        assert client.calls == 1
+
+
 def test_the_import_probe_runs_where_fault_tolerance_cannot_be_imported(tmp_path):
     # The probe travels pickled by value: a worker without the package can run it.
     import subprocess

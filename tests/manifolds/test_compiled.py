@@ -213,3 +213,73 @@ def test_compiled_events_and_membership_are_numpys(panda):
         got = _members_compiled(compiled_task(panda), tg, curve, Q, per)
     np.testing.assert_array_equal(got, want)
     assert want[:len(on_curve)].all() and not want[len(on_curve):2 * len(on_curve)].any()
+
+
+def _one_row_ik(task, rows, q, args):
+    """The one-row compiled IK (numba_trace._ik_rows, no lanes) from seeds q: (q, err, most)."""
+    from fault_tolerance.batch import numba_task, numba_trace
+
+    q = q.copy()
+    err = np.empty(len(q))
+    w = numba_task.work(task, q.shape[1])
+    most = numba_trace._ik_rows(task, *rows, q, *args, err, w, np.empty(w[16].shape),
+                                np.arange(len(q)), None, np.zeros(len(q), dtype=np.int64))
+    return q, err, most
+
+
+@pytest.mark.parametrize("name, task", [("table2-7r", "spatial"), ("panda", "position"),
+                                        ("panda", "orientation"), ("planar4r", "planar"),
+                                        ("planar4r", "planar-position")])
+def test_ik_on_the_lanes_is_the_one_row_iteration(name, task):
+    # numba_ik.ik_lanes: 700 rows (refilled lanes, then the last ones compacted) against
+    # the same iteration one row at a time: the same rows converge, to the same points
+    import fault_tolerance as ft
+    from fault_tolerance.batch import numba_ik
+    from fault_tolerance.robot.task import compiled_task, target_rows
+
+    mech = ft.load(name, task=task)
+    rng = np.random.default_rng(7)
+    lo = np.where(np.isfinite(mech.lower), mech.lower, -np.pi)
+    hi = np.where(np.isfinite(mech.upper), mech.upper, np.pi)
+    X = task_coordinates(mech, rng.uniform(lo, hi, size=(700, mech.n)))
+    seeds = rng.uniform(-np.pi, np.pi, size=(700, mech.n))
+    with compiled.use_kernel("numba"):
+        ctask = compiled_task(mech)
+    rows = target_rows(task_targets(mech, X), 700)
+    args = (ik.IK_TOL, ik.IK_ITERATIONS, ik._NEWTON_ZONE, (ik.IK_STALL, ik.IK_STALL_FLOOR))
+    q1, e1, most1 = _one_row_ik(ctask, rows, seeds, args)
+    q2, e2 = seeds.copy(), np.empty(700)
+    redo = np.zeros(700, dtype=np.int64)
+    most2 = numba_ik.ik_lanes(ctask, *rows, q2, *args, e2, redo)
+    assert not redo.any()
+    c1, c2 = e1 <= ik.IK_TOL, e2 <= ik.IK_TOL
+    np.testing.assert_array_equal(c2, c1)
+    assert c1.mean() > 0.3 and abs(most2 - most1) <= 2
+    np.testing.assert_allclose(q2[c1], q1[c1], atol=1e-6)  # a point apart only along the
+    e, _ = task_residuals(mech, q2[c1], task_targets(mech, X[c1]))  # manifold, to rounding
+    assert np.abs(e).max() <= 1e-12
+
+
+def test_a_singular_system_on_the_lanes_is_solved_again_one_row_at_a_time():
+    # a planar 3R of zero-length links: J = 0, so a Newton step's J J^T + 1e-14 tr I is 0
+    # and its Cholesky factorization breaks down; ik_batch then runs the row's one-row
+    # iteration (least squares), which damps out at its seed
+    from fault_tolerance.batch import numba_ik, numba_trace
+
+    plan = (np.zeros((4, 3)), np.zeros((3, 3, 3)), np.zeros(3, dtype=np.bool_),
+            np.full(3, 2, dtype=np.int64), np.ones(3), np.tile([0.0, 0.0, 1.0], (3, 1)),
+            np.ones(3, dtype=np.bool_), np.arange(3, dtype=np.int64), 3)
+    task = (plan, np.eye(3), 4, np.array([0, 1], dtype=np.int64))
+    tp = np.array([[5e-5, 0.0, 0.0], [0.0, 0.0, 0.0]])  # in the Newton zone; the origin
+    tR, ta = np.tile(np.eye(3), (2, 1, 1)), np.zeros(2)
+    seeds = np.array([[0.3, 0.4, -0.2], [0.1, 0.2, 0.3]])
+    args = (ik.IK_TOL, ik.IK_ITERATIONS, ik._NEWTON_ZONE, (ik.IK_STALL, ik.IK_STALL_FLOOR))
+    q, err, redo = seeds.copy(), np.empty(2), np.zeros(2, dtype=np.int64)
+    numba_ik.ik_lanes(task, tp, tR, ta, q, *args, err, redo)
+    assert redo.tolist() == [1, 0] and err[1] == 0.0  # the origin: reached at the seed
+    np.testing.assert_array_equal(q, seeds)  # a row to redo keeps its seed
+    q, err = seeds.copy(), np.empty(2)
+    most = numba_trace.ik_batch(task, tp, tR, ta, q, *args, err)
+    assert most == 17  # rejected steps until lam = 1e-2 4^17 >= 1e8
+    np.testing.assert_array_equal(q, seeds)
+    assert err[0] == pytest.approx(5e-5, rel=1e-12)
