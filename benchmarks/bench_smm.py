@@ -13,7 +13,9 @@ In one process, on one core (BLAS single-threaded), each line with the goal of i
    targets): CPU and wall per target and per component. Goal (7R): <= 1 ms per manifold.
 3. The compiled IK alone (``--ik`` targets x 64 seeds, the engine's): on the kernel's
    lanes (``batch/numba_ik.py``) against the one-row loop it replaced, alternated in this
-   process: CPU per (seed, target) pair, the ratio, and whether the same pairs converge.
+   process: CPU per (seed, target) pair, the ratio, and whether the same pairs converge;
+   then ``ft.self_motions`` of ``--ik`` targets with either IK, alternated: what the lanes
+   save on whole manifolds.
 4. The planar 3R exact oracle (benchmarks/oracles.py) on ``--oracle`` targets across the
    whole workspace: the count of components against the closed form, the largest error of
    the critical values (every joint's, matched one to one), the largest distance of a
@@ -109,10 +111,10 @@ def ik_rows(name: str, count: int, repeats: int = 3) -> None:
 
     The engine's seeds and targets (``manifolds.engine``), both iterations in this process,
     alternated ``repeats`` times (the least CPU time of each): the lanes
-    (``numba_ik.ik_lanes``, the engine's IK) against the one-row loop it replaced
+    (``numba_trace.ik_batch``, the engine's IK) against the one-row loop it replaced
     (``numba_trace._ik_rows``, kept for the rows whose system is singular on the lanes).
     """
-    from fault_tolerance.batch import numba_ik, numba_task, numba_trace
+    from fault_tolerance.batch import numba_task, numba_trace
     from fault_tolerance.manifolds import ik
     from fault_tolerance.manifolds.engine import DEFAULT_SEEDS, ik_seeds
     from fault_tolerance.robot.task import compiled_task, target_rows, task_targets
@@ -130,13 +132,14 @@ def ik_rows(name: str, count: int, repeats: int = 3) -> None:
 
     def lanes():
         q, err = seeds.copy(), np.empty(B)
-        numba_ik.ik_lanes(task, *rows, q, *args, err, np.zeros(B, dtype=np.int64))
+        numba_trace.ik_batch(task, *rows, q, *args, err, ik.IK_LANES_TAIL)
         return err
 
     def one_row():
         q, err = seeds.copy(), np.empty(B)
         numba_trace._ik_rows(task, *rows, q, *args, err, w, np.empty(w[16].shape),
-                             np.arange(B), None, np.zeros(B, dtype=np.int64))
+                             np.arange(B), (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)),
+                             None, np.zeros(B, dtype=np.int64))
         return err
 
     best = {"lanes": np.inf, "row": np.inf}
@@ -151,6 +154,47 @@ def ik_rows(name: str, count: int, repeats: int = 3) -> None:
           f"{1e6 * best['row'] / B:.2f} us ({best['row'] / best['lanes']:.2f}x); "
           f"{int((e_lanes <= ik.IK_TOL).sum())} of {B} pairs converge "
           f"({'the same' if same else 'NOT the same'} pairs both ways)")
+    engine_ab(mech, count, repeats)
+
+
+def _one_row_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, tail, w):
+    """``numba_trace.ik_batch`` as it was before the lanes: every row one at a time."""
+    from fault_tolerance.batch import numba_trace
+
+    B = len(q)
+    return numba_trace._ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall,
+                                err, w, np.empty(w[16].shape), np.arange(B),
+                                (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)), None,
+                                np.zeros(B, dtype=np.int64))
+
+
+def engine_ab(mech: ft.Mechanism, count: int, repeats: int) -> None:
+    """``ft.self_motions`` of ``count`` targets with the lanes' IK and with the one-row IK.
+
+    Alternated ``repeats`` times in this process (the least CPU time of each): what the
+    lanes save on whole manifolds, the rest of the engine the same code.
+    """
+    from fault_tolerance.batch import numba_task, numba_trace
+    from fault_tolerance.robot.task import compiled_task
+
+    X = pose_targets(mech, count, seed=1)
+    w = numba_task.work(compiled_task(mech), mech.n)
+    lanes_ik = numba_trace.ik_batch
+    best = {"lanes": np.inf, "row": np.inf}
+    comps = {}
+    try:
+        for _ in range(repeats):
+            for label, fn in (("lanes", lanes_ik), ("row", lambda *a: _one_row_batch(*a, w=w))):
+                numba_trace.ik_batch = fn
+                sms, c, _w = clocked(lambda: ft.self_motions(mech, X))
+                best[label] = min(best[label], c)
+                comps[label] = sum(len(sm.components) for sm in sms)
+    finally:
+        numba_trace.ik_batch = lanes_ik
+    print(f"{mech.name}, {count} pose targets together, the engine with the IK on the lanes: "
+          f"{1e3 * best['lanes'] / count:.2f} ms CPU per manifold, with the one-row IK "
+          f"{1e3 * best['row'] / count:.2f} ms ({best['row'] / best['lanes']:.2f}x); "
+          f"components {comps['lanes']} and {comps['row']}")
 
 
 def _critical_error(x: np.ndarray, sm: ft.SelfMotion) -> tuple[float, bool]:

@@ -215,7 +215,7 @@ def _warm_trace(trace: Any, curve: Any) -> None:
     tp, tR, ta = np.array([[1.5, 0.5, 0.0]]), np.eye(3)[None].copy(), np.zeros(1)
     q = np.array([[0.3, 0.4, -0.2]])
     err = np.empty(1)
-    trace.ik_batch(task, tp, tR, ta, q, 1e-12, 200, 1e-4, (1e-8, 1e-6), err)
+    trace.ik_batch(task, tp, tR, ta, q, 1e-12, 200, 1e-4, (1e-8, 1e-6), err, 4)
     e, J = np.empty((1, 2)), np.empty((1, 2, 3))
     trace.residual_batch(task, tp, tR, ta, q, e, J)
     t, sign = np.empty((1, 3)), np.empty(1)

@@ -9,14 +9,16 @@ the lanes), the task's rows (:func:`_task_lanes`); then each lane decides as the
 loop does (accept or reject, the damping, stop), and the accepted candidates, the systems
 J J^T + damp I, their Cholesky solves and the next candidates are loops with the lanes
 innermost. A row that stops (converged, stagnated, damped out, at the iteration limit)
-gives its lane to the next row, so the lanes stay full until the rows run out.
+gives its lane to the next row, so the lanes stay full until the rows run out; the last
+few rows (``tail`` lanes or fewer, the seeds that converge slowly or not at all) continue
+one row at a time from their state, where a pass's fixed cost would exceed theirs.
 
 The one-row code evaluates the residual with the scalar chain of :mod:`.numba_task`
 (libm's cos and sin) and solves by LU: the two differ by rounding (the same rows converge;
 tests/manifolds/test_compiled.py). A system whose Cholesky factorization breaks down (a
-pivot that is not positive: J J^T singular to rounding in a Newton step) marks its row in
-``redo``; the caller solves those rows again from their seeds with the one-row code
-(least squares where singular).
+pivot that is not positive: J J^T singular to rounding in a Newton step) marks its row;
+the caller solves it again from its seed with the one-row code (least squares where
+singular).
 
 Imports numba (see :mod:`fault_tolerance.batch.numba_kernel`).
 """
@@ -214,13 +216,17 @@ def _lanes(n, m, k):
 
 
 @njit(**_JIT)
-def ik_lanes(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, redo):
+def ik_lanes(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, rest, start,
+             tail):
     """Damped least squares from every row of q on the lanes (in place; see the module).
 
     ``stall`` = (relative reduction, floor) as :func:`.numba_trace._ik_rows`; ``err`` (B,)
-    receives the final residual norms; ``redo`` (B,) is set to 1 for the rows to solve
-    again with the one-row code (q keeps their seeds). Returns the largest number of
-    iterations a row used.
+    receives the final residual norms of the rows done here. The rows left for the one-row
+    code are marked in ``rest`` (B,) with their state in ``start`` = (damping, iterations
+    done) (B,) each: 1 a row whose system broke down (q keeps its seed, start 1e-2 and 0),
+    2 a row still running when no more rows were waiting and ``tail`` or fewer lanes were
+    in use (a lane's fixed cost then exceeds a row's: q holds its point). Returns the
+    largest number of iterations a row used here.
     """
     plan, tip, kind, rows = task
     B, n = q.shape
@@ -241,9 +247,33 @@ def ik_lanes(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, r
         nb, nxt, most = _decide(nb, nxt, most, q, targets, st, err, (tol, max_iter, newton_zone,
                                                                      stall[0], stall[1]))
         _blend(nb, st)
+        if nxt == B and nb <= tail:
+            _hand_off(nb, q, st, rest, start)
+            break
         _steps(st[1][1], st[2][1], st[3][2], st[0][1], nb, work[6], work[7], st[0][2], st[5])
-        nb, nxt = _take_steps(nb, nxt, q, targets, st, redo)
+        nb, nxt = _take_steps(nb, nxt, q, targets, st, rest, start)
     return most
+
+
+@njit(**_JIT)
+def _hand_off(nb, q, st, rest, start):
+    """The rows still on the lanes, marked 2 with their point and state for the one-row code.
+
+    After :func:`_decide` a running lane has counted the iteration it is about to take; the
+    one-row loop counts it again as it takes it.
+    """
+    Qx = st[0][1]
+    lam = st[3][1]
+    slot, it, fresh = st[4][0], st[4][1], st[4][2]
+    for b in range(nb):
+        row = slot[b]
+        rest[row] = 2
+        if fresh[b]:  # loaded and not evaluated: from its seed
+            start[0][row], start[1][row] = 1e-2, 0
+            continue
+        for j in range(q.shape[1]):
+            q[row, j] = Qx[b, j]
+        start[0][row], start[1][row] = lam[b], it[b] - 1
 
 
 @njit(**_JIT)
@@ -359,11 +389,12 @@ def _free(b, nb, nxt, q, targets, st):
 
 
 @njit(**_JIT)
-def _take_steps(nb, nxt, q, targets, st, redo):
+def _take_steps(nb, nxt, q, targets, st, rest, start):
     """The steps' candidates become the lanes' next evaluations.
 
-    A fresh lane keeps its seed; a lane whose system broke down marks its row in ``redo``
-    and frees the lane. Returns (lanes in use, next row).
+    A fresh lane keeps its seed; a lane whose system broke down marks its row 1 in ``rest``
+    (from its seed: ``start`` 1e-2 and 0) and frees the lane. Returns (lanes in use, next
+    row).
     """
     Qc, cand = st[0][0], st[0][2]
     slot, fresh = st[4][0], st[4][2]
@@ -373,7 +404,8 @@ def _take_steps(nb, nxt, q, targets, st, redo):
         if fresh[b]:
             b += 1
         elif not ok[b]:
-            redo[slot[b]] = 1
+            rest[slot[b]] = 1
+            start[0][slot[b]], start[1][slot[b]] = 1e-2, 0
             nb, nxt, b = _free(b, nb, nxt, q, targets, st)
         else:
             for j in range(Qc.shape[1]):

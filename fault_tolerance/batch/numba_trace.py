@@ -271,11 +271,13 @@ def residual_batch(task, tps, tRs, tangs, qs, e, J):
 
 @njit(**_JIT)
 def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w, J, rows,
-             flag, redo):
+             start, flag, redo):
     """Damped least squares from ``rows`` of q (``flag``, ``redo`` as :func:`_correct_rows`).
 
     ``stall`` = (relative reduction, floor): a row stops after an accepted step that reduced
     its residual norm by less than that fraction while above the floor (stagnation).
+    ``start`` = (damping (B,), iterations done (B,)) of each row as it starts (1e-2 and 0
+    from a seed; a row continued from the lanes' state, :func:`.numba_ik.ik_lanes`).
     Returns the largest number of iterations a row used.
     """
     n = q.shape[1]
@@ -286,7 +288,7 @@ def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w
         target = (tps[b], tRs[b], tangs[b])
         _res(task, target, q[b], e, J, w)
         err[b] = _norm(e)
-        lam, it = 1e-2, 0
+        lam, it = start[0][b], start[1][b]
         while err[b] > tol and lam < 1e8 and it < max_iter:
             it += 1
             _ik_system(J, 0.0 if err[b] < newton_zone else lam, A)
@@ -317,23 +319,26 @@ def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w
 
 
 @njit(**_JIT)
-def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err):
+def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, tail):
     """Damped least squares from every row of q (in place; ``manifolds.ik.solve_ik``).
 
-    The rows run on the kernel's lanes (:func:`.numba_ik.ik_lanes`); a row whose system
-    broke down there is solved again from its seed one row at a time (:func:`_ik_rows`,
-    least squares where singular). ``stall`` as :func:`_ik_rows`; ``err`` (B,) receives
-    the final residual norms. Returns the largest number of iterations a row used.
+    The rows run on the kernel's lanes (:func:`.numba_ik.ik_lanes`) until ``tail`` or fewer
+    are left, which continue one row at a time (:func:`_ik_rows`) from the lanes' state,
+    as does from its seed a row whose system broke down on the lanes (least squares where
+    singular). ``stall`` as :func:`_ik_rows`; ``err`` (B,) receives the final residual
+    norms. Returns the largest number of iterations a row used.
     """
     B, n = q.shape
     marks = np.zeros(B, dtype=np.int64)
-    most = ik_lanes(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, marks)
-    redo = np.flatnonzero(marks)
-    if redo.size:
+    start = (np.full(B, 1e-2), np.zeros(B, dtype=np.int64))
+    most = ik_lanes(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, marks,
+                    start, tail)
+    rest = np.flatnonzero(marks)
+    if rest.size:
         w = work(task, n)
         J = np.empty(w[16].shape)
         most = max(most, _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone,
-                                  stall, err, w, J, redo, None, marks))
+                                  stall, err, w, J, rest, start, None, marks))
     return most
 
 

@@ -38,6 +38,10 @@ _NEWTON_ZONE = 1e-4
 IK_STALL = 1e-8
 #: The residual norm below which a pair never stops for stagnation (its Newton steps).
 IK_STALL_FLOOR = 1e-6
+#: The compiled IK runs its pairs on the kernel's lanes; once no pair is waiting and this
+#: many or fewer are still running, they continue one at a time (a pass over a few lanes
+#: costs more than their one-row iterations: :mod:`fault_tolerance.batch.numba_ik`).
+IK_LANES_TAIL = 4
 
 
 def _dls_step(J: np.ndarray, e: np.ndarray, damp: np.ndarray, eye: np.ndarray) -> np.ndarray:
@@ -113,8 +117,9 @@ def solve_ik(
 
     Returns:
         An :class:`IKSolution`; pairs that did not reach ``tol`` keep their best point.
-        Compiled pair by pair (:func:`fault_tolerance.batch.numba_trace.ik_batch`) when the
-        engine is and neither ``free`` nor a box is given; the same iteration.
+        Compiled (:func:`fault_tolerance.batch.numba_trace.ik_batch`, the pairs on the
+        kernel's lanes) when the engine is and neither ``free`` nor a box is given; the
+        same iteration.
     """
     q = np.array(seeds, dtype=float, copy=True)
     B, _n = q.shape
@@ -126,7 +131,7 @@ def solve_ik(
         err = np.empty(B)
         it = compiled.trace_kernels()[0].ik_batch(
             task, *target_rows(targets.take(idx), B), q, float(tol), int(max_iter),
-            _NEWTON_ZONE, (IK_STALL, IK_STALL_FLOOR), err) if B else 0
+            _NEWTON_ZONE, (IK_STALL, IK_STALL_FLOOR), err, IK_LANES_TAIL) if B else 0
         return IKSolution(q=q, error=err, converged=err <= tol, iterations=int(it))
     e, J = task_residuals(mech, q, targets.take(idx))
     err = np.linalg.norm(e, axis=1)

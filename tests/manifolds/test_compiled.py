@@ -222,8 +222,10 @@ def _one_row_ik(task, rows, q, args):
     q = q.copy()
     err = np.empty(len(q))
     w = numba_task.work(task, q.shape[1])
+    B = len(q)
     most = numba_trace._ik_rows(task, *rows, q, *args, err, w, np.empty(w[16].shape),
-                                np.arange(len(q)), None, np.zeros(len(q), dtype=np.int64))
+                                np.arange(B), (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)),
+                                None, np.zeros(B, dtype=np.int64))
     return q, err, most
 
 
@@ -232,9 +234,10 @@ def _one_row_ik(task, rows, q, args):
                                         ("planar4r", "planar-position")])
 def test_ik_on_the_lanes_is_the_one_row_iteration(name, task):
     # numba_ik.ik_lanes: 700 rows (refilled lanes, then the last ones compacted) against
-    # the same iteration one row at a time: the same rows converge, to the same points
+    # the same iteration one row at a time: the same rows converge, to the same points;
+    # ik_batch, whose last few rows continue one at a time, the same again
     import fault_tolerance as ft
-    from fault_tolerance.batch import numba_ik
+    from fault_tolerance.batch import numba_ik, numba_trace
     from fault_tolerance.robot.task import compiled_task, target_rows
 
     mech = ft.load(name, task=task)
@@ -249,15 +252,51 @@ def test_ik_on_the_lanes_is_the_one_row_iteration(name, task):
     args = (ik.IK_TOL, ik.IK_ITERATIONS, ik._NEWTON_ZONE, (ik.IK_STALL, ik.IK_STALL_FLOOR))
     q1, e1, most1 = _one_row_ik(ctask, rows, seeds, args)
     q2, e2 = seeds.copy(), np.empty(700)
-    redo = np.zeros(700, dtype=np.int64)
-    most2 = numba_ik.ik_lanes(ctask, *rows, q2, *args, e2, redo)
-    assert not redo.any()
-    c1, c2 = e1 <= ik.IK_TOL, e2 <= ik.IK_TOL
+    rest = np.zeros(700, dtype=np.int64)
+    start = (np.full(700, 1e-2), np.zeros(700, dtype=np.int64))
+    most2 = numba_ik.ik_lanes(ctask, *rows, q2, *args, e2, rest, start, 0)  # all on lanes
+    assert not rest.any()
+    q3, e3 = seeds.copy(), np.empty(700)
+    most3 = numba_trace.ik_batch(ctask, *rows, q3, *args, e3, 16)
+    c1, c2, c3 = e1 <= ik.IK_TOL, e2 <= ik.IK_TOL, e3 <= ik.IK_TOL
     np.testing.assert_array_equal(c2, c1)
-    assert c1.mean() > 0.3 and abs(most2 - most1) <= 2
-    np.testing.assert_allclose(q2[c1], q1[c1], atol=1e-6)  # a point apart only along the
-    e, _ = task_residuals(mech, q2[c1], task_targets(mech, X[c1]))  # manifold, to rounding
-    assert np.abs(e).max() <= 1e-12
+    np.testing.assert_array_equal(c3, c1)
+    assert c1.mean() > 0.3 and abs(most2 - most1) <= 2 and abs(most3 - most1) <= 2
+    for qx in (q2, q3):
+        np.testing.assert_allclose(qx[c1], q1[c1], atol=1e-6)  # apart only along the
+        e, _ = task_residuals(mech, qx[c1], task_targets(mech, X[c1]))  # manifold
+        assert np.abs(e).max() <= 1e-12
+
+
+def test_the_last_rows_on_the_lanes_continue_one_row_at_a_time_from_their_state():
+    # ik_lanes with tail 3: the rows still running when 3 lanes are left are handed over
+    # (marked 2, q their point, start their damping and iterations), and the one-row loop
+    # finishes them as if they had stayed on the lanes
+    import fault_tolerance as ft
+    from fault_tolerance.batch import numba_ik, numba_task, numba_trace
+    from fault_tolerance.robot.task import compiled_task, target_rows
+
+    mech = ft.load("table2-7r")
+    rng = np.random.default_rng(11)
+    X = task_coordinates(mech, rng.uniform(-2, 2, size=(40, 7)))
+    seeds = rng.uniform(-np.pi, np.pi, size=(40, 7))
+    with compiled.use_kernel("numba"):
+        ctask = compiled_task(mech)
+    rows = target_rows(task_targets(mech, X), 40)
+    args = (ik.IK_TOL, ik.IK_ITERATIONS, ik._NEWTON_ZONE, (ik.IK_STALL, ik.IK_STALL_FLOOR))
+    q, err, rest = seeds.copy(), np.full(40, np.nan), np.zeros(40, dtype=np.int64)
+    start = (np.full(40, 1e-2), np.zeros(40, dtype=np.int64))
+    numba_ik.ik_lanes(ctask, *rows, q, *args, err, rest, start, 3)
+    handed = np.flatnonzero(rest == 2)
+    assert 1 <= handed.size <= 3 and np.isnan(err[handed]).all()  # not finished on lanes
+    assert (start[1][handed] > 0).all() and (q[handed] != seeds[handed]).any()
+    w = numba_task.work(ctask, 7)
+    numba_trace._ik_rows(ctask, *rows, q, *args, err, w, np.empty(w[16].shape), handed,
+                         start, None, rest)
+    q1, e1, _ = _one_row_ik(ctask, rows, seeds, args)
+    np.testing.assert_array_equal(err <= ik.IK_TOL, e1 <= ik.IK_TOL)
+    c = e1 <= ik.IK_TOL
+    np.testing.assert_allclose(q[c], q1[c], atol=1e-6)
 
 
 def test_a_singular_system_on_the_lanes_is_solved_again_one_row_at_a_time():
@@ -274,12 +313,14 @@ def test_a_singular_system_on_the_lanes_is_solved_again_one_row_at_a_time():
     tR, ta = np.tile(np.eye(3), (2, 1, 1)), np.zeros(2)
     seeds = np.array([[0.3, 0.4, -0.2], [0.1, 0.2, 0.3]])
     args = (ik.IK_TOL, ik.IK_ITERATIONS, ik._NEWTON_ZONE, (ik.IK_STALL, ik.IK_STALL_FLOOR))
-    q, err, redo = seeds.copy(), np.empty(2), np.zeros(2, dtype=np.int64)
-    numba_ik.ik_lanes(task, tp, tR, ta, q, *args, err, redo)
-    assert redo.tolist() == [1, 0] and err[1] == 0.0  # the origin: reached at the seed
+    q, err, rest = seeds.copy(), np.empty(2), np.zeros(2, dtype=np.int64)
+    start = (np.full(2, 0.5), np.full(2, 9))
+    numba_ik.ik_lanes(task, tp, tR, ta, q, *args, err, rest, start, 0)
+    assert rest.tolist() == [1, 0] and err[1] == 0.0  # the origin: reached at the seed
+    assert start[0][0] == 1e-2 and start[1][0] == 0  # again from its seed
     np.testing.assert_array_equal(q, seeds)  # a row to redo keeps its seed
     q, err = seeds.copy(), np.empty(2)
-    most = numba_trace.ik_batch(task, tp, tR, ta, q, *args, err)
+    most = numba_trace.ik_batch(task, tp, tR, ta, q, *args, err, 0)
     assert most == 17  # rejected steps until lam = 1e-2 4^17 >= 1e8
     np.testing.assert_array_equal(q, seeds)
     assert err[0] == pytest.approx(5e-5, rel=1e-12)
