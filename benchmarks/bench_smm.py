@@ -138,8 +138,7 @@ def ik_rows(name: str, count: int, repeats: int = 3) -> None:
     def one_row():
         q, err = seeds.copy(), np.empty(B)
         numba_trace._ik_rows(task, *rows, q, *args, err, w, np.empty(w[16].shape),
-                             np.arange(B), (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)),
-                             None, np.zeros(B, dtype=np.int64))
+                             np.arange(B), (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)))
         return err
 
     best = {"lanes": np.inf, "row": np.inf}
@@ -164,8 +163,7 @@ def _one_row_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, 
     B = len(q)
     return numba_trace._ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall,
                                 err, w, np.empty(w[16].shape), np.arange(B),
-                                (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)), None,
-                                np.zeros(B, dtype=np.int64))
+                                (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)))
 
 
 def engine_ab(mech: ft.Mechanism, count: int, repeats: int) -> None:

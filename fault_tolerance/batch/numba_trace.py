@@ -271,8 +271,8 @@ def residual_batch(task, tps, tRs, tangs, qs, e, J):
 
 @njit(**_JIT)
 def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w, J, rows,
-             start, flag, redo):
-    """Damped least squares from ``rows`` of q (``flag``, ``redo`` as :func:`_correct_rows`).
+             start):
+    """Damped least squares from ``rows`` of q (least squares where a system is singular).
 
     ``stall`` = (relative reduction, floor): a row stops after an accepted step that reduced
     its residual norm by less than that fraction while above the floor (stagnation).
@@ -292,7 +292,7 @@ def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w
         while err[b] > tol and lam < 1e8 and it < max_iter:
             it += 1
             _ik_system(J, 0.0 if err[b] < newton_zone else lam, A)
-            _solve(A, e, x, M, y, flag)
+            _solve(A, e, x, M, y, None)
             for j in range(n):
                 s = 0.0
                 for i in range(m):
@@ -313,7 +313,6 @@ def _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, w
                     break
             else:
                 lam *= 4.0
-        note(flag, redo, b)
         most = max(most, it)
     return most
 
@@ -338,7 +337,7 @@ def ik_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, t
         w = work(task, n)
         J = np.empty(w[16].shape)
         most = max(most, _ik_rows(task, tps, tRs, tangs, q, tol, max_iter, newton_zone,
-                                  stall, err, w, J, rest, start, None, marks))
+                                  stall, err, w, J, rest, start))
     return most
 
 

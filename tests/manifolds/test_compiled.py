@@ -224,8 +224,7 @@ def _one_row_ik(task, rows, q, args):
     w = numba_task.work(task, q.shape[1])
     B = len(q)
     most = numba_trace._ik_rows(task, *rows, q, *args, err, w, np.empty(w[16].shape),
-                                np.arange(B), (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)),
-                                None, np.zeros(B, dtype=np.int64))
+                                np.arange(B), (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)))
     return q, err, most
 
 
@@ -292,7 +291,7 @@ def test_the_last_rows_on_the_lanes_continue_one_row_at_a_time_from_their_state(
     assert (start[1][handed] > 0).all() and (q[handed] != seeds[handed]).any()
     w = numba_task.work(ctask, 7)
     numba_trace._ik_rows(ctask, *rows, q, *args, err, w, np.empty(w[16].shape), handed,
-                         start, None, rest)
+                         start)
     q1, e1, _ = _one_row_ik(ctask, rows, seeds, args)
     np.testing.assert_array_equal(err <= ik.IK_TOL, e1 <= ik.IK_TOL)
     c = e1 <= ik.IK_TOL
