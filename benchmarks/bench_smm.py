@@ -137,8 +137,7 @@ def ik_rows(name: str, count: int, repeats: int = 3) -> None:
 
     def one_row():
         q, err = seeds.copy(), np.empty(B)
-        numba_trace._ik_rows(task, *rows, q, *args, err, w, np.empty(w[16].shape),
-                             np.arange(B), (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)))
+        _one_row_batch(task, *rows, q, *args, err, ik.IK_LANES_TAIL, w)
         return err
 
     best = {"lanes": np.inf, "row": np.inf}
@@ -153,7 +152,7 @@ def ik_rows(name: str, count: int, repeats: int = 3) -> None:
           f"{1e6 * best['row'] / B:.2f} us ({best['row'] / best['lanes']:.2f}x); "
           f"{int((e_lanes <= ik.IK_TOL).sum())} of {B} pairs converge "
           f"({'the same' if same else 'NOT the same'} pairs both ways)")
-    engine_ab(mech, count, repeats)
+    engine_ab(mech, count, repeats, w)
 
 
 def _one_row_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, err, tail, w):
@@ -166,17 +165,16 @@ def _one_row_batch(task, tps, tRs, tangs, q, tol, max_iter, newton_zone, stall, 
                                 (np.full(B, 1e-2), np.zeros(B, dtype=np.int64)))
 
 
-def engine_ab(mech: ft.Mechanism, count: int, repeats: int) -> None:
+def engine_ab(mech: ft.Mechanism, count: int, repeats: int, w: tuple) -> None:
     """``ft.self_motions`` of ``count`` targets with the lanes' IK and with the one-row IK.
 
     Alternated ``repeats`` times in this process (the least CPU time of each): what the
-    lanes save on whole manifolds, the rest of the engine the same code.
+    lanes save on whole manifolds, the rest of the engine the same code. ``w``: the one-row
+    IK's work arrays (``numba_task.work``).
     """
-    from fault_tolerance.batch import numba_task, numba_trace
-    from fault_tolerance.robot.task import compiled_task
+    from fault_tolerance.batch import numba_trace
 
     X = pose_targets(mech, count, seed=1)
-    w = numba_task.work(compiled_task(mech), mech.n)
     lanes_ik = numba_trace.ik_batch
     best = {"lanes": np.inf, "row": np.inf}
     comps = {}
