@@ -84,13 +84,12 @@ def _register(client: Any, plugin: Warmup, name: str, address: str) -> None:
     Any other error, an ``OSError`` such as a robot file missing on a worker included, is
     the plugin's own failure.
     """
-    for attempt in range(REGISTER_TRIES):
+    for _ in range(REGISTER_TRIES):
         try:
             client.register_plugin(plugin, name=name)
             return
         except (CommClosedError, TimeoutError):  # a worker's connection failed: lost
-            if attempt == REGISTER_TRIES - 1:
-                return
+            continue
         except Exception as e:  # distributed re-raises the worker's error as a bare Exception
             raise _warm_up_failed(address, e) from e
 
